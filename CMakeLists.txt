@@ -1,0 +1,37 @@
+cmake_minimum_required(VERSION 3.18)
+project(motionrecon VERSION 0.1.0 DESCRIPTION "Human motion reconstruction from a single video with a motion library" LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 17)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+# Under scikit-build-core (pip install .) only the Python module is built.
+if(SKBUILD)
+  set(_mr_default_cpp OFF)
+  set(_mr_default_python ON)
+else()
+  set(_mr_default_cpp ON)
+  set(_mr_default_python OFF)
+endif()
+option(MOTIONRECON_BUILD_TESTS "Build the GoogleTest suite (ctest)" ${_mr_default_cpp})
+option(MOTIONRECON_BUILD_BENCHMARKS "Build the Google Benchmark binaries" ${_mr_default_cpp})
+option(MOTIONRECON_BUILD_PYTHON "Build the pybind11 module motionrecon._core" ${_mr_default_python})
+option(MOTIONRECON_INSTALL "Install the C++ library and its CMake package" ${_mr_default_cpp})
+
+find_package(glm REQUIRED)
+
+add_subdirectory(cpp)
+
+if(MOTIONRECON_BUILD_PYTHON)
+  add_subdirectory(cpp/bindings)
+endif()
+if(MOTIONRECON_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests/cpp)
+endif()
+if(MOTIONRECON_BUILD_BENCHMARKS)
+  add_subdirectory(benchmarks)
+endif()

@@ -1,0 +1,43 @@
+include(GNUInstallDirs)
+add_library(motionrecon_core
+  src/status.cc
+  src/rotation.cc
+  src/dof_map.cc
+  src/skeleton.cc
+  src/motion.cc
+  src/bvh.cc
+  src/forward_kinematics.cc
+)
+add_library(motionrecon::core ALIAS motionrecon_core)
+set_target_properties(motionrecon_core PROPERTIES
+  EXPORT_NAME core
+  OUTPUT_NAME motionrecon
+  POSITION_INDEPENDENT_CODE ON)
+target_include_directories(motionrecon_core PUBLIC
+  $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>
+  $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+target_compile_features(motionrecon_core PUBLIC cxx_std_17)
+# Every translation unit, ours and our users', must agree on GLM's options
+# (TOOLCHAIN.md): identity-initialised quaternions, gtx headers allowed.
+target_compile_definitions(motionrecon_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
+target_link_libraries(motionrecon_core PUBLIC glm::glm)
+target_compile_options(motionrecon_core PRIVATE -Wall -Wextra -Wpedantic)
+
+if(MOTIONRECON_INSTALL)
+  include(GNUInstallDirs)
+  include(CMakePackageConfigHelpers)
+  install(TARGETS motionrecon_core EXPORT motionreconTargets
+    ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+    RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR}
+    INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  install(DIRECTORY include/motionrecon DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+  set(_mr_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/motionrecon)
+  install(EXPORT motionreconTargets NAMESPACE motionrecon:: DESTINATION ${_mr_cmake_dir})
+  configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/motionreconConfig.cmake.in
+    ${CMAKE_CURRENT_BINARY_DIR}/motionreconConfig.cmake INSTALL_DESTINATION ${_mr_cmake_dir})
+  write_basic_package_version_file(${CMAKE_CURRENT_BINARY_DIR}/motionreconConfigVersion.cmake
+    COMPATIBILITY SameMinorVersion)
+  install(FILES ${CMAKE_CURRENT_BINARY_DIR}/motionreconConfig.cmake
+    ${CMAKE_CURRENT_BINARY_DIR}/motionreconConfigVersion.cmake DESTINATION ${_mr_cmake_dir})
+endif()

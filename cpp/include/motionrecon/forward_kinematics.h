@@ -1,0 +1,77 @@
+// Forward kinematics (FK) and its analytic Jacobian.
+//
+// Model/data split: the Skeleton is read-only; every result and scratch
+// buffer lives in an FkWorkspace, one per thread. After construction no call
+// here allocates.
+//
+// FK of one pose: world rotation of joint j
+//   R_j = R_parent(j) * q_j,         R_root = q_root,
+// world position
+//   p_j = p_parent(j) + R_parent(j) offset_j,   p_root = root_position + offset_root,
+// and End Site e: p_e = p_parent(e) + R_parent(e) offset_e.
+//
+// Jacobian with respect to the DOF vector theta of the skeleton's DOF map
+// (dof_map.h: q_j = q_j_base * exp(B_j theta_j), root = root_base + t).
+// With phi_j = B_j theta_j and Jr the right Jacobian of SO(3), the world
+// axis of DOF k of joint j is
+//   w_k = R_j Jr(phi_j) b_k,
+// and for every point i that moves with joint j's subtree
+//   d p_i / d theta_k = w_k x (p_i - p_j).
+// Root translation columns are the identity.
+#pragma once
+
+#include <vector>
+
+#include "motionrecon/motion.h"
+#include "motionrecon/skeleton.h"
+
+namespace motionrecon {
+
+class FkWorkspace {
+ public:
+  explicit FkWorkspace(const Skeleton& skeleton);
+
+  // Results of the last ForwardKinematics / PoseWithDofs call.
+  std::vector<Quat> local_rotations;   // J (the pose actually evaluated)
+  std::vector<Quat> global_rotations;  // J, joint frame -> world
+  std::vector<Vec3> positions;         // J + E points, metres, world frame
+  // Results of the last DofAxes call, one per DOF (size num_dofs).
+  std::vector<Vec3> dof_axes;     // w_k (unit vectors for hinge/ball at 0)
+  std::vector<int> dof_joint;     // joint moved by DOF k (-1 for root translation)
+
+  // Private plan, derived from the skeleton at construction: for each point,
+  // the chain of ancestor joints (nearest first) that carry DOF.
+  std::vector<std::vector<int>> point_dof_ancestors;
+  int num_joints = 0;
+  int num_points = 0;
+  int num_dofs = 0;
+};
+
+// FK of one pose. `local_rotations` has J unit quaternions.
+void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
+                       const Quat* local_rotations, FkWorkspace* workspace);
+
+// FK of every frame of a motion: writes F x (J + E) x 3 doubles (metres,
+// frame-major, point order of Skeleton::point_name) to `positions`.
+void ForwardKinematicsMotion(const Motion& motion, double* positions);
+
+// Applies a DOF vector to a base pose (dof_map.h) and runs FK on the result.
+// `theta` has skeleton.dof_map().num_dofs() values; nullptr means zero.
+void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
+                  const double* theta, FkWorkspace* workspace);
+
+// After PoseWithDofs with the same theta: fills workspace->dof_axes.
+void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* workspace);
+
+// Positions and Jacobian of chosen points at base (+) theta.
+//   points:    n point indices (joints or End Sites)
+//   positions: n x 3 output (metres), may be nullptr
+//   jacobian:  (3 n) x N output, row-major, N = num_dofs; row 3 i + c is
+//              coordinate c of point i. Entries of DOF that do not move a
+//              point are set to zero.
+// Runs PoseWithDofs and DofAxes internally.
+void PointJacobian(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
+                   const double* theta, const int* points, int n, FkWorkspace* workspace,
+                   double* positions, double* jacobian);
+
+}  // namespace motionrecon

@@ -1,0 +1,67 @@
+// A motion: a skeleton sampled at a uniform frame rate.
+//
+// Frame f is at time f * frame_time() seconds. Per frame the motion holds the
+// root position (metres, world frame: right-handed, Y up) and the local
+// rotation of every joint relative to its parent (unit quaternions; in numpy
+// arrays (w, x, y, z)). Storage is frame-major: rotation(f, j) is element
+// f * num_joints + j. A Motion is a value type; all methods are const.
+#pragma once
+
+#include <vector>
+
+#include "motionrecon/rotation.h"
+#include "motionrecon/skeleton.h"
+
+namespace motionrecon {
+
+class Motion {
+ public:
+  // Validates: skeleton non-null, frame_time finite and > 0, at least one
+  // frame, root_positions.size() == F, rotations.size() == F * J, every value
+  // finite, every quaternion within 1e-4 of unit length (then normalised).
+  // Throws InvalidArgument naming the offending frame and joint.
+  Motion(SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_positions,
+         std::vector<Quat> rotations);
+
+  const SkeletonPtr& skeleton_ptr() const { return skeleton_; }
+  const Skeleton& skeleton() const { return *skeleton_; }
+  double frame_time() const { return frame_time_; }
+  double fps() const { return 1.0 / frame_time_; }
+  int num_frames() const { return static_cast<int>(root_positions_.size()); }
+  int num_joints() const { return skeleton_->num_joints(); }
+  // Time of the last frame, (F - 1) * frame_time, seconds.
+  double duration() const { return (num_frames() - 1) * frame_time_; }
+
+  const Vec3& root_position(int f) const { return root_positions_[f]; }
+  const Quat& rotation(int f, int j) const { return rotations_[f * num_joints() + j]; }
+  // Pointer to the J rotations of frame f.
+  const Quat* frame_rotations(int f) const { return &rotations_[f * num_joints()]; }
+  const std::vector<Vec3>& root_positions() const { return root_positions_; }
+  const std::vector<Quat>& rotations() const { return rotations_; }
+
+  // Frames [begin, end) as a new motion (same frame time); throws if the range
+  // is empty or outside [0, F].
+  Motion Slice(int begin, int end) const;
+
+  // Poses at arbitrary times (seconds, each in [0, duration()] up to 1e-9 s):
+  // rotations by short-arc slerp, root positions linearly, between the two
+  // neighbouring frames. The result's frame time is `frame_time` (the caller
+  // states what spacing the times have). Throws for a time outside the clip
+  // or not finite.
+  Motion SampleAt(const std::vector<double>& times, double frame_time) const;
+
+  // The motion resampled at `fps` frames per second over [0, duration()]:
+  // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9).
+  Motion Resample(double fps) const;
+
+  // Same frames on another skeleton of the same topology (e.g. scaled).
+  Motion WithSkeleton(SkeletonPtr skeleton) const;
+
+ private:
+  SkeletonPtr skeleton_;
+  double frame_time_;
+  std::vector<Vec3> root_positions_;
+  std::vector<Quat> rotations_;
+};
+
+}  // namespace motionrecon

@@ -1,0 +1,525 @@
+#include "motionrecon/bvh.h"
+
+#include <sys/stat.h>
+#include <unistd.h>
+
+#include <cerrno>
+#include <charconv>
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+
+#include "motionrecon/status.h"
+
+namespace motionrecon {
+namespace {
+
+constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+
+struct Token {
+  std::string_view text;
+  int line;
+};
+
+// Splits the hierarchy into whitespace-separated tokens; braces are tokens
+// of their own even when glued to a name.
+class Tokenizer {
+ public:
+  Tokenizer(std::string_view text, const std::string& path) : text_(text), path_(path) {}
+
+  bool Next(Token* t) {
+    while (pos_ < text_.size() && std::isspace(static_cast<unsigned char>(text_[pos_]))) {
+      if (text_[pos_] == '\n') ++line_;
+      ++pos_;
+    }
+    if (pos_ >= text_.size()) return false;
+    const size_t start = pos_;
+    if (text_[pos_] == '{' || text_[pos_] == '}') {
+      ++pos_;
+    } else {
+      while (pos_ < text_.size() && !std::isspace(static_cast<unsigned char>(text_[pos_])) &&
+             text_[pos_] != '{' && text_[pos_] != '}') {
+        ++pos_;
+      }
+    }
+    *t = {text_.substr(start, pos_ - start), line_};
+    return true;
+  }
+
+  Token Expect(const char* what) {
+    Token t;
+    if (!Next(&t)) Fail(line_, std::string("the file ends where ") + what + " was expected; the file is truncated");
+    return t;
+  }
+
+  void ExpectWord(const char* word) {
+    Token t = Expect(word);
+    if (t.text != word) {
+      Fail(t.line, "expected '" + std::string(word) + "' but found '" + std::string(t.text) + "'");
+    }
+  }
+
+  double Number(const char* what) {
+    Token t = Expect(what);
+    double v;
+    if (!ParseDouble(t.text, &v)) {
+      Fail(t.line, std::string(what) + " must be a finite number, found '" + std::string(t.text) + "'");
+    }
+    return v;
+  }
+
+  [[noreturn]] void Fail(int line, const std::string& message) const {
+    throw FileFormatError(path_, line, message);
+  }
+
+  // Offset just past the current token and the line there.
+  size_t pos() const { return pos_; }
+  int line() const { return line_; }
+
+  static bool ParseDouble(std::string_view s, double* v) {
+    if (!s.empty() && s[0] == '+') s.remove_prefix(1);
+    const char* end = s.data() + s.size();
+    auto [ptr, ec] = std::from_chars(s.data(), end, *v);
+    return ec == std::errc() && ptr == end && std::isfinite(*v);
+  }
+
+ private:
+  std::string_view text_;
+  const std::string& path_;
+  size_t pos_ = 0;
+  int line_ = 1;
+};
+
+struct Hierarchy {
+  std::vector<JointSpec> joints;
+  std::vector<EndSite> end_sites;
+  std::vector<int> channel_lines;
+};
+
+void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name) {
+  const int index = static_cast<int>(h.joints.size());
+  h.joints.push_back({std::string(name.text), parent, Vec3(0.0), {}});
+  h.channel_lines.push_back(name.line);
+  tok.ExpectWord("{");
+  bool has_offset = false;
+  for (;;) {
+    Token t = tok.Expect("OFFSET, CHANNELS, JOINT, End Site or '}'");
+    if (t.text == "OFFSET") {
+      Vec3 o;
+      o.x = tok.Number("OFFSET x");
+      o.y = tok.Number("OFFSET y");
+      o.z = tok.Number("OFFSET z");
+      h.joints[index].offset = o;
+      has_offset = true;
+    } else if (t.text == "CHANNELS") {
+      Token n = tok.Expect("the channel count");
+      int count = -1;
+      auto [p, ec] = std::from_chars(n.text.data(), n.text.data() + n.text.size(), count);
+      if (ec != std::errc() || p != n.text.data() + n.text.size() || count < 0 || count > 6) {
+        tok.Fail(n.line, "CHANNELS must be followed by a count from 0 to 6, found '" +
+                             std::string(n.text) + "'");
+      }
+      auto& channels = h.joints[index].channels;
+      channels.clear();
+      for (int i = 0; i < count; ++i) {
+        Token c = tok.Expect("a channel name");
+        Channel ch;
+        if (!ParseChannelName(std::string(c.text), &ch)) {
+          tok.Fail(c.line, "unknown channel '" + std::string(c.text) + "' of joint '" +
+                               h.joints[index].name +
+                               "'; channels are Xposition Yposition Zposition Xrotation "
+                               "Yrotation Zrotation (is the CHANNELS count right?)");
+        }
+        for (Channel other : channels) {
+          if (other == ch) tok.Fail(c.line, "channel " + std::string(c.text) + " is listed twice");
+        }
+        if (!IsRotation(ch) && parent != -1) {
+          tok.Fail(c.line, "joint '" + h.joints[index].name +
+                               "' has a position channel; motionrecon supports position "
+                               "channels on the root only");
+        }
+        channels.push_back(ch);
+      }
+      h.channel_lines[index] = n.line;
+    } else if (t.text == "JOINT") {
+      Token child = tok.Expect("a joint name");
+      ParseJoint(tok, h, index, child);
+    } else if (t.text == "End") {
+      tok.ExpectWord("Site");
+      tok.ExpectWord("{");
+      tok.ExpectWord("OFFSET");
+      Vec3 o;
+      o.x = tok.Number("OFFSET x");
+      o.y = tok.Number("OFFSET y");
+      o.z = tok.Number("OFFSET z");
+      tok.ExpectWord("}");
+      std::string site = h.joints[index].name + "_End";
+      int count = 0;
+      for (const auto& e : h.end_sites) count += (e.parent == index);
+      if (count > 0) site += std::to_string(count + 1);
+      h.end_sites.push_back({site, index, o});
+    } else if (t.text == "}") {
+      if (!has_offset) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has no OFFSET");
+      return;
+    } else {
+      tok.Fail(t.line, "unexpected '" + std::string(t.text) +
+                           "'; expected OFFSET, CHANNELS, JOINT, End Site or '}'");
+    }
+  }
+}
+
+// Lines of the text after `pos`, with their 1-based numbers.
+struct LineCursor {
+  std::string_view text;
+  size_t pos;
+  int line;
+  bool Next(std::string_view* out, int* number) {
+    while (pos < text.size()) {
+      const size_t end = text.find('\n', pos);
+      const size_t stop = end == std::string_view::npos ? text.size() : end;
+      std::string_view l = text.substr(pos, stop - pos);
+      const int n = line;
+      pos = stop + 1;
+      ++line;
+      size_t a = l.find_first_not_of(" \t\r");
+      if (a == std::string_view::npos) continue;  // blank line
+      *out = l.substr(a);
+      *number = n;
+      return true;
+    }
+    return false;
+  }
+};
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) {
+    throw FileFormatError(path, 0, std::string("cannot open the file (") + std::strerror(errno) +
+                                       "); check the path");
+  }
+  std::ostringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Shortest decimal text that reads back to exactly `v`.
+std::string Shortest(double v) {
+  char buf[64];
+  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  return std::string(buf, r.ptr);
+}
+
+void AppendFixed(std::string* out, double v, int decimals) {
+  char buf[64];
+  auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  out->append(buf, r.ptr);
+}
+
+}  // namespace
+
+double InferBvhScale(const Skeleton& s) {
+  if (IsCmuSkeleton(s)) return kCmuUnitMetres;
+  const std::vector<Vec3> rest = s.RestPositions();
+  double lo = rest[0].y, hi = rest[0].y;
+  for (const Vec3& p : rest) lo = std::min(lo, p.y), hi = std::max(hi, p.y);
+  const double h = hi - lo;
+  struct Unit {
+    double lo, hi, metres;
+  };
+  // Adult heights 1.0 .. 2.5 m in each unit (mm, cm, inches, m).
+  static const Unit kUnits[] = {{1000, 2500, 0.001}, {100, 250, 0.01}, {40, 99, 0.0254}, {1.0, 2.5, 1.0}};
+  for (const Unit& u : kUnits) {
+    if (h >= u.lo && h <= u.hi) return u.metres;
+  }
+  throw InvalidArgument("cannot infer the length unit: the rest pose is " + Shortest(h) +
+                        " file units tall, which fits none of m, cm, mm or inches for an adult; "
+                        "pass scale= (metres per file unit) explicitly");
+}
+
+Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
+  if (!(scale >= 0.0) || !std::isfinite(scale)) {
+    throw InvalidArgument("BVH scale must be a positive number of metres per file unit "
+                          "(or 0 to infer it), got " + Shortest(scale));
+  }
+  Tokenizer tok(text, path);
+  tok.ExpectWord("HIERARCHY");
+  Token root_word = tok.Expect("ROOT");
+  if (root_word.text != "ROOT") {
+    tok.Fail(root_word.line, "expected 'ROOT' but found '" + std::string(root_word.text) + "'");
+  }
+  Hierarchy h;
+  ParseJoint(tok, h, -1, tok.Expect("the root's name"));
+  Token motion_word;
+  if (!tok.Next(&motion_word)) {
+    tok.Fail(tok.line(), "the file has no MOTION section after the hierarchy; it is truncated");
+  }
+  if (motion_word.text != "MOTION") {
+    tok.Fail(motion_word.line, "expected 'MOTION' after the hierarchy but found '" +
+                                   std::string(motion_word.text) + "'");
+  }
+  tok.ExpectWord("Frames:");
+  const Token frames_token = tok.Expect("the frame count");
+  long frames = -1;
+  {
+    auto [p, ec] = std::from_chars(frames_token.text.data(),
+                                   frames_token.text.data() + frames_token.text.size(), frames);
+    if (ec != std::errc() || p != frames_token.text.data() + frames_token.text.size() || frames < 1) {
+      tok.Fail(frames_token.line, "'Frames:' must be followed by a frame count >= 1, found '" +
+                                      std::string(frames_token.text) + "'");
+    }
+  }
+  tok.ExpectWord("Frame");
+  tok.ExpectWord("Time:");
+  const Token ft = tok.Expect("the frame time");
+  double frame_time;
+  if (!Tokenizer::ParseDouble(ft.text, &frame_time) || frame_time <= 0.0) {
+    tok.Fail(ft.line, "'Frame Time:' must be a positive number of seconds, found '" +
+                          std::string(ft.text) + "'");
+  }
+
+  // The skeleton in file units decides the scale, then is rebuilt in metres.
+  Skeleton file_skeleton = [&] {
+    try {
+      return Skeleton(h.joints, h.end_sites);
+    } catch (const InvalidArgument& e) {
+      throw FileFormatError(path, 1, std::string("invalid hierarchy: ") + e.what());
+    }
+  }();
+  if (scale == kAutoScale) {
+    try {
+      scale = InferBvhScale(file_skeleton);
+    } catch (const InvalidArgument& e) {
+      throw FileFormatError(path, 1, e.what());
+    }
+  }
+  std::vector<JointSpec> joints = h.joints;
+  std::vector<EndSite> ends = h.end_sites;
+  for (auto& j : joints) j.offset *= scale;
+  for (auto& e : ends) e.offset *= scale;
+  auto skeleton = std::make_shared<const Skeleton>(std::move(joints), std::move(ends), scale);
+
+  // Column layout of a row.
+  const int nj = skeleton->num_joints();
+  struct Column {
+    int joint;
+    Channel channel;
+  };
+  std::vector<Column> columns;
+  for (int j = 0; j < nj; ++j) {
+    for (Channel c : skeleton->joint(j).channels) columns.push_back({j, c});
+  }
+  const size_t width = columns.size();
+
+  std::vector<Vec3> roots(frames);
+  std::vector<Quat> rots(static_cast<size_t>(frames) * nj);
+  std::vector<double> values(width);
+  LineCursor lines{text, tok.pos(), tok.line()};
+  // The cursor starts on the Frame Time line; skip its remainder.
+  {
+    const size_t end = text.find('\n', lines.pos);
+    lines.pos = end == std::string_view::npos ? text.size() : end + 1;
+    lines.line = ft.line + 1;
+  }
+  const Vec3 root_offset = skeleton->offset(0);
+  int last_line = ft.line;
+  for (long f = 0; f < frames; ++f) {
+    std::string_view row;
+    int number;
+    if (!lines.Next(&row, &number)) {
+      throw FileFormatError(path, last_line,
+                            "the file ends after " + std::to_string(f) + " of " +
+                                std::to_string(frames) + " frames ('Frames:' at line " +
+                                std::to_string(frames_token.line) +
+                                "); the file is truncated or 'Frames:' is wrong");
+    }
+    last_line = number;
+    size_t count = 0;
+    size_t p = 0;
+    while (p < row.size()) {
+      while (p < row.size() && (row[p] == ' ' || row[p] == '\t' || row[p] == '\r')) ++p;
+      if (p >= row.size()) break;
+      size_t q = p;
+      while (q < row.size() && row[q] != ' ' && row[q] != '\t' && row[q] != '\r') ++q;
+      const std::string_view item = row.substr(p, q - p);
+      if (count < width) {
+        if (!Tokenizer::ParseDouble(item, &values[count])) {
+          const Column& c = columns[count];
+          throw FileFormatError(path, number,
+                                "frame " + std::to_string(f) + ", value " + std::to_string(count + 1) +
+                                    " (" + skeleton->joint_name(c.joint) + " " +
+                                    ChannelName(c.channel) + ") is '" + std::string(item) +
+                                    "', not a finite number; fix or remove this frame");
+        }
+      }
+      ++count;
+      p = q;
+    }
+    if (count != width) {
+      throw FileFormatError(path, number,
+                            "frame " + std::to_string(f) + " has " + std::to_string(count) +
+                                " values but the hierarchy declares " + std::to_string(width) +
+                                " channels; the row or the CHANNELS lines are wrong");
+    }
+    Vec3 root = root_offset;
+    size_t c = 0;
+    for (int j = 0; j < nj; ++j) {
+      int axes[6];
+      double angles[6];
+      int n = 0;
+      for (Channel ch : skeleton->joint(j).channels) {
+        const double v = values[c++];
+        if (IsRotation(ch)) {
+          axes[n] = ChannelAxis(ch);
+          angles[n++] = v * kDegToRad;
+        } else {
+          root[ChannelAxis(ch)] += v * scale;
+        }
+      }
+      rots[f * nj + j] = QuatFromAxisAngles(axes, angles, n);
+    }
+    roots[f] = root;
+  }
+  std::string_view extra;
+  int extra_line;
+  if (lines.Next(&extra, &extra_line)) {
+    throw FileFormatError(path, extra_line,
+                          "the file has more rows than 'Frames: " + std::to_string(frames) +
+                              "' (line " + std::to_string(frames_token.line) +
+                              "); fix the frame count or remove the extra rows");
+  }
+  return Motion(skeleton, frame_time, std::move(roots), std::move(rots));
+}
+
+Motion ReadBvh(const std::string& path, double scale) {
+  const std::string text = ReadFile(path);
+  return ParseBvh(text, path, scale);
+}
+
+std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch) {
+  if (decimals < 0 || decimals > 17) throw InvalidArgument("FormatBvh: decimals must be in 0..17");
+  const Skeleton& s = motion.skeleton();
+  const double unit = s.file_unit();
+  std::string out = "HIERARCHY\n";
+  std::vector<std::vector<int>> children(s.num_joints());
+  std::vector<std::vector<int>> ends(s.num_joints());
+  for (int j = 1; j < s.num_joints(); ++j) children[s.parent(j)].push_back(j);
+  for (int e = 0; e < s.num_end_sites(); ++e) ends[s.end_site(e).parent].push_back(e);
+  auto offset_line = [&](const std::string& indent, const Vec3& o) {
+    out += indent + "OFFSET ";
+    AppendFixed(&out, o.x / unit, decimals);
+    out += ' ';
+    AppendFixed(&out, o.y / unit, decimals);
+    out += ' ';
+    AppendFixed(&out, o.z / unit, decimals);
+    out += '\n';
+  };
+  // Joints are written depth-first; a parent-before-child order that is not
+  // depth-first is re-ordered, so rows follow the written order.
+  std::vector<int> order;
+  auto write = [&](auto&& self, int j, int depth) -> void {
+    order.push_back(j);
+    const std::string in(depth, '\t');
+    out += in + (j == 0 ? "ROOT " : "JOINT ") + s.joint_name(j) + "\n" + in + "{\n";
+    offset_line(in + "\t", s.offset(j));
+    out += in + "\tCHANNELS " + std::to_string(s.joint(j).channels.size());
+    for (Channel c : s.joint(j).channels) out += std::string(" ") + ChannelName(c);
+    out += '\n';
+    for (int c : children[j]) self(self, c, depth + 1);
+    for (int e : ends[j]) {
+      out += in + "\tEnd Site\n" + in + "\t{\n";
+      offset_line(in + "\t\t", s.end_site(e).offset);
+      out += in + "\t}\n";
+    }
+    out += in + "}\n";
+  };
+  write(write, 0, 0);
+
+  const int nf = motion.num_frames();
+  out += "MOTION\nFrames: " + std::to_string(nf) + "\nFrame Time: " + Shortest(motion.frame_time()) + "\n";
+  // Per joint: the rotation axes and the previous frame's angles.
+  struct JointChannels {
+    int axes[3];
+    int n = 0;
+    double previous[3] = {0.0, 0.0, 0.0};
+  };
+  std::vector<JointChannels> jc(s.num_joints());
+  for (int j = 0; j < s.num_joints(); ++j) {
+    for (Channel c : s.joint(j).channels) {
+      if (!IsRotation(c)) continue;
+      if (jc[j].n == 3) throw InvalidArgument("FormatBvh: joint '" + s.joint_name(j) + "' has more than 3 rotation channels");
+      jc[j].axes[jc[j].n++] = ChannelAxis(c);
+    }
+  }
+  bool root_has_position = false;
+  for (Channel c : s.joint(0).channels) root_has_position |= !IsRotation(c);
+  out.reserve(out.size() + static_cast<size_t>(nf) * (s.num_joints() * 3 + 3) * (decimals + 6));
+  for (int f = 0; f < nf; ++f) {
+    bool first = true;
+    if (!root_has_position && glm::length(motion.root_position(f) - s.offset(0)) > 1e-9) {
+      throw InvalidArgument("FormatBvh: frame " + std::to_string(f) +
+                            ": the root moves but the root has no position channels");
+    }
+    for (int j : order) {
+      JointChannels& c = jc[j];
+      double angles[3];
+      const bool continuous = branch == EulerBranch::kContinuous ||
+                              (branch == EulerBranch::kContinuousRoot && j == 0);
+      const double* previous = (f > 0 && continuous) ? c.previous : nullptr;
+      if (!AxisAnglesFromQuat(motion.rotation(f, j), c.axes, c.n, previous, angles)) {
+        throw InvalidArgument("FormatBvh: frame " + std::to_string(f) + ": the rotation of joint '" +
+                              s.joint_name(j) + "' cannot be written with its " +
+                              std::to_string(c.n) + " rotation channels");
+      }
+      int r = 0;
+      for (Channel ch : s.joint(j).channels) {
+        double v;
+        if (IsRotation(ch)) {
+          c.previous[r] = angles[r];
+          v = angles[r++] / kDegToRad;
+        } else {
+          const int a = ChannelAxis(ch);
+          v = (motion.root_position(f)[a] - s.offset(0)[a]) / unit;
+        }
+        if (!first) out += ' ';
+        first = false;
+        AppendFixed(&out, v, decimals);
+      }
+    }
+    out += '\n';
+  }
+  return out;
+}
+
+void WriteBvh(const Motion& motion, const std::string& path, int decimals, EulerBranch branch) {
+  const std::string text = FormatBvh(motion, decimals, branch);  // may throw: nothing written yet
+  std::string tmpl = path + ".tmp.XXXXXX";
+  std::vector<char> name(tmpl.begin(), tmpl.end());
+  name.push_back('\0');
+  const int fd = mkstemp(name.data());
+  if (fd < 0) {
+    throw FileFormatError(path, 0, std::string("cannot create a file next to it (") +
+                                       std::strerror(errno) + "); check that the folder exists and is writable");
+  }
+  size_t done = 0;
+  while (done < text.size()) {
+    const ssize_t n = write(fd, text.data() + done, text.size() - done);
+    if (n <= 0) {
+      const int err = errno;
+      close(fd);
+      std::remove(name.data());
+      throw FileFormatError(path, 0, std::string("writing failed (") + std::strerror(err) + "); check the free space");
+    }
+    done += static_cast<size_t>(n);
+  }
+  fchmod(fd, 0644);
+  if (close(fd) != 0 || std::rename(name.data(), path.c_str()) != 0) {
+    const int err = errno;
+    std::remove(name.data());
+    throw FileFormatError(path, 0, std::string("cannot replace the file (") + std::strerror(err) + ")");
+  }
+}
+
+}  // namespace motionrecon

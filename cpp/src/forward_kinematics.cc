@@ -1,0 +1,139 @@
+#include "motionrecon/forward_kinematics.h"
+
+#include <algorithm>
+
+namespace motionrecon {
+
+FkWorkspace::FkWorkspace(const Skeleton& skeleton)
+    : local_rotations(skeleton.num_joints(), IdentityQuat()),
+      global_rotations(skeleton.num_joints(), IdentityQuat()),
+      positions(skeleton.num_points(), Vec3(0.0)),
+      dof_axes(skeleton.dof_map().num_dofs(), Vec3(0.0)),
+      dof_joint(skeleton.dof_map().num_dofs(), -1),
+      point_dof_ancestors(skeleton.num_points()),
+      num_joints(skeleton.num_joints()),
+      num_points(skeleton.num_points()),
+      num_dofs(skeleton.dof_map().num_dofs()) {
+  const DofMap& map = skeleton.dof_map();
+  for (int j = 0; j < num_joints; ++j) {
+    for (int k = 0; k < map.joint_dofs(j); ++k) dof_joint[map.joint_offset(j) + k] = j;
+  }
+  // A joint's own rotation does not move its origin: the chain of a joint
+  // starts at its parent; the chain of an End Site starts at its parent joint.
+  for (int p = 0; p < num_points; ++p) {
+    int a = p < num_joints ? skeleton.parent(p) : skeleton.point_joint(p);
+    for (; a >= 0; a = skeleton.parent(a)) {
+      if (map.joint_dofs(a) > 0) point_dof_ancestors[p].push_back(a);
+    }
+  }
+}
+
+void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
+                       const Quat* local_rotations, FkWorkspace* ws) {
+  const int nj = ws->num_joints;
+  if (ws->local_rotations.data() != local_rotations) {
+    std::copy(local_rotations, local_rotations + nj, ws->local_rotations.begin());
+  }
+  const auto& joints = skeleton.joints();
+  ws->global_rotations[0] = ws->local_rotations[0];
+  ws->positions[0] = root_position;
+  for (int j = 1; j < nj; ++j) {
+    const int p = joints[j].parent;
+    ws->global_rotations[j] = ws->global_rotations[p] * ws->local_rotations[j];
+    ws->positions[j] = ws->positions[p] + ws->global_rotations[p] * joints[j].offset;
+  }
+  const auto& ends = skeleton.end_sites();
+  for (size_t e = 0; e < ends.size(); ++e) {
+    const int p = ends[e].parent;
+    ws->positions[nj + e] = ws->positions[p] + ws->global_rotations[p] * ends[e].offset;
+  }
+}
+
+void ForwardKinematicsMotion(const Motion& motion, double* positions) {
+  const Skeleton& s = motion.skeleton();
+  FkWorkspace ws(s);
+  const int np = s.num_points();
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    ForwardKinematics(s, motion.root_position(f), motion.frame_rotations(f), &ws);
+    double* out = positions + static_cast<size_t>(f) * np * 3;
+    for (int p = 0; p < np; ++p) {
+      out[3 * p] = ws.positions[p].x;
+      out[3 * p + 1] = ws.positions[p].y;
+      out[3 * p + 2] = ws.positions[p].z;
+    }
+  }
+}
+
+void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
+                  const double* theta, FkWorkspace* ws) {
+  const DofMap& map = skeleton.dof_map();
+  Vec3 root = base_root;
+  for (int j = 0; j < ws->num_joints; ++j) {
+    if (theta && map.joint_dofs(j) > 0) {
+      ws->local_rotations[j] = base_rotations[j] * QuatExp(map.JointIncrement(j, theta));
+    } else {
+      ws->local_rotations[j] = base_rotations[j];
+    }
+  }
+  if (theta && map.root_translation()) root += Vec3(theta[0], theta[1], theta[2]);
+  ForwardKinematics(skeleton, root, ws->local_rotations.data(), ws);
+}
+
+void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
+  const DofMap& map = skeleton.dof_map();
+  if (map.root_translation()) {
+    ws->dof_axes[0] = Vec3(1, 0, 0);
+    ws->dof_axes[1] = Vec3(0, 1, 0);
+    ws->dof_axes[2] = Vec3(0, 0, 1);
+  }
+  for (int j = 0; j < ws->num_joints; ++j) {
+    const int k = map.joint_dofs(j);
+    if (k == 0) continue;
+    const auto& axes = map.axes(j);
+    const Quat& r = ws->global_rotations[j];
+    const int o = map.joint_offset(j);
+    if (!theta || k == 1) {
+      // Jr(phi) b = b when phi is zero or parallel to b (a hinge).
+      for (int i = 0; i < k; ++i) ws->dof_axes[o + i] = r * axes[i];
+    } else {
+      const Mat3 jr = RightJacobian(map.JointIncrement(j, theta));
+      for (int i = 0; i < k; ++i) ws->dof_axes[o + i] = r * (jr * axes[i]);
+    }
+  }
+}
+
+void PointJacobian(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
+                   const double* theta, const int* points, int n, FkWorkspace* ws,
+                   double* positions, double* jacobian) {
+  PoseWithDofs(skeleton, base_root, base_rotations, theta, ws);
+  DofAxes(skeleton, theta, ws);
+  const DofMap& map = skeleton.dof_map();
+  const int nd = ws->num_dofs;
+  for (int i = 0; i < n; ++i) {
+    const int p = points[i];
+    const Vec3& x = ws->positions[p];
+    if (positions) {
+      positions[3 * i] = x.x;
+      positions[3 * i + 1] = x.y;
+      positions[3 * i + 2] = x.z;
+    }
+    if (!jacobian) continue;
+    double* r0 = jacobian + static_cast<size_t>(3 * i) * nd;
+    double* r1 = r0 + nd;
+    double* r2 = r1 + nd;
+    std::fill(r0, r0 + 3 * nd, 0.0);
+    if (map.root_translation()) r0[0] = r1[1] = r2[2] = 1.0;
+    for (int a : ws->point_dof_ancestors[p]) {
+      const Vec3 lever = x - ws->positions[a];
+      const int o = map.joint_offset(a);
+      for (int k = 0; k < map.joint_dofs(a); ++k) {
+        const Vec3 col = glm::cross(ws->dof_axes[o + k], lever);
+        r0[o + k] = col.x;
+        r1[o + k] = col.y;
+        r2[o + k] = col.z;
+      }
+    }
+  }
+}
+
+}  // namespace motionrecon

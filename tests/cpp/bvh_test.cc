@@ -1,0 +1,258 @@
+#include "motionrecon/bvh.h"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+
+#include "motionrecon/forward_kinematics.h"
+#include "motionrecon/status.h"
+#include "test_util.h"
+
+namespace motionrecon {
+namespace {
+
+using testing::DataPath;
+using testing::FixturePath;
+using testing::RawRows;
+using testing::ReadText;
+using testing::TmpPath;
+
+TEST(Bvh, ReadsHandWrittenFixture) {
+  const Motion m = ReadBvh(FixturePath("two_joints.bvh"));
+  const Skeleton& s = m.skeleton();
+  ASSERT_EQ(s.num_joints(), 2);
+  ASSERT_EQ(s.num_end_sites(), 1);
+  EXPECT_EQ(s.end_site(0).name, "Arm_End");
+  EXPECT_EQ(s.joint(1).channels.size(), 3u);
+  EXPECT_EQ(s.joint(1).channels[0], Channel::kZrotation);
+  EXPECT_DOUBLE_EQ(s.file_unit(), 1.0);  // 2 units tall: metres
+  EXPECT_EQ(m.frame_time(), 0.04);
+  ASSERT_EQ(m.num_frames(), 2);
+  // Frame 1: root at (1, 2, 3) turned 90 deg about z; Arm turned another 90.
+  FkWorkspace ws(s);
+  ForwardKinematics(s, m.root_position(1), m.frame_rotations(1), &ws);
+  EXPECT_NEAR(glm::length(ws.positions[0] - Vec3(1, 2, 3)), 0.0, 1e-12);
+  EXPECT_NEAR(glm::length(ws.positions[1] - Vec3(1, 3, 3)), 0.0, 1e-12);
+  EXPECT_NEAR(glm::length(ws.positions[2] - Vec3(1, 1, 3)), 0.0, 1e-12);
+}
+
+TEST(Bvh, ExplicitScaleMultipliesLengths) {
+  const Motion m = ReadBvh(FixturePath("two_joints.bvh"), 0.01);
+  EXPECT_EQ(m.skeleton().offset(1), Vec3(0.01, 0, 0));
+  EXPECT_NEAR(glm::length(m.root_position(1) - Vec3(0.01, 0.02, 0.03)), 0.0, 1e-15);
+  EXPECT_THROW(ReadBvh(FixturePath("two_joints.bvh"), -1.0), InvalidArgument);
+}
+
+TEST(Bvh, FrameTimeIsKeptExactly) {
+  const std::string path = DataPath("cmu_10_04_walk.bvh");
+  const Motion m = ReadBvh(path);
+  EXPECT_EQ(m.frame_time(), 0.0083333);
+  EXPECT_NE(FormatBvh(m).find("Frame Time: 0.0083333\n"), std::string::npos);
+}
+
+// Every channel value of every shipped clip survives write -> read.
+TEST(Bvh, RoundTripReproducesEveryChannelOfEveryShippedClip) {
+  for (const auto& clip : testing::ShippedClips()) {
+    const std::string original = ReadText(DataPath(clip));
+    const Motion m = ParseBvh(original, clip);
+    const std::string path = TmpPath("rt_" + clip);
+    WriteBvh(m, path);
+    const std::string written = ReadText(path);
+    const auto a = RawRows(original), b = RawRows(written);
+    ASSERT_EQ(a.size(), b.size()) << clip;
+    double worst = 0.0;
+    for (size_t f = 0; f < a.size(); ++f) {
+      ASSERT_EQ(a[f].size(), b[f].size()) << clip << " frame " << f;
+      for (size_t c = 0; c < a[f].size(); ++c) worst = std::max(worst, std::abs(a[f][c] - b[f][c]));
+    }
+    // The clips print 4 decimals, we print 6: all that may differ is round-off.
+    EXPECT_LT(worst, 2e-6) << clip;
+    // And reading the written file gives the same motion and skeleton.
+    const Motion back = ReadBvh(path);
+    ASSERT_TRUE(back.skeleton().SameTopology(m.skeleton()));
+    EXPECT_EQ(back.frame_time(), m.frame_time());
+    for (int j = 0; j < m.num_joints(); ++j) {
+      EXPECT_NEAR(glm::length(back.skeleton().offset(j) - m.skeleton().offset(j)), 0.0, 1e-8);
+    }
+    for (int e = 0; e < m.skeleton().num_end_sites(); ++e) {
+      EXPECT_NEAR(glm::length(back.skeleton().end_site(e).offset - m.skeleton().end_site(e).offset), 0.0, 1e-8);
+    }
+  }
+}
+
+// An independent FK: rotation matrices built from the raw channel values
+// (degrees, R = Rz Ry Rx) and chained by hand, without the library's
+// quaternions, compared with the library's FK on every 10th frame.
+TEST(Bvh, ForwardKinematicsMatchesIndependentMatrixComputation) {
+  const std::string text = ReadText(DataPath("cmu_10_01_soccer_kick.bvh"));
+  const Motion m = ParseBvh(text, "kick");
+  const Skeleton& s = m.skeleton();
+  const auto rows = RawRows(text);
+  const double u = kCmuUnitMetres, d2r = M_PI / 180.0;
+  auto rz = [](double t) { return Mat3(Vec3(cos(t), sin(t), 0), Vec3(-sin(t), cos(t), 0), Vec3(0, 0, 1)); };
+  auto ry = [](double t) { return Mat3(Vec3(cos(t), 0, -sin(t)), Vec3(0, 1, 0), Vec3(sin(t), 0, cos(t))); };
+  auto rx = [](double t) { return Mat3(Vec3(1, 0, 0), Vec3(0, cos(t), sin(t)), Vec3(0, -sin(t), cos(t))); };
+  FkWorkspace ws(s);
+  double worst = 0.0;
+  for (size_t f = 0; f < rows.size(); f += 10) {
+    const auto& r = rows[f];
+    std::vector<Mat3> g(s.num_joints());
+    std::vector<Vec3> p(s.num_points());
+    for (int j = 0; j < s.num_joints(); ++j) {
+      const int c = j == 0 ? 3 : 3 + 3 * j;  // root: 3 positions first
+      const Mat3 local = rz(r[c] * d2r) * ry(r[c + 1] * d2r) * rx(r[c + 2] * d2r);
+      if (j == 0) {
+        g[0] = local;
+        p[0] = u * Vec3(r[0], r[1], r[2]);
+      } else {
+        g[j] = g[s.parent(j)] * local;
+        p[j] = p[s.parent(j)] + g[s.parent(j)] * s.offset(j);
+      }
+    }
+    for (int e = 0; e < s.num_end_sites(); ++e) {
+      const int pj = s.end_site(e).parent;
+      p[s.num_joints() + e] = p[pj] + g[pj] * s.end_site(e).offset;
+    }
+    ForwardKinematics(s, m.root_position(f), m.frame_rotations(f), &ws);
+    for (int i = 0; i < s.num_points(); ++i) worst = std::max(worst, glm::length(ws.positions[i] - p[i]));
+  }
+  EXPECT_LT(worst, 1e-12);
+}
+
+// ---- malformed input: an error naming the file and the line ---------------
+
+struct Bad {
+  const char* name;
+  std::string text;
+  int line;
+  const char* says;
+};
+
+std::string Fixture() { return ReadText(FixturePath("two_joints.bvh")); }
+std::string Replace(std::string s, const std::string& from, const std::string& to) {
+  return s.replace(s.find(from), from.size(), to);
+}
+
+TEST(Bvh, MalformedFilesNameFileAndLine) {
+  const std::string good = Fixture();
+  const std::vector<Bad> cases = {
+      {"truncated rows", good.substr(0, good.rfind("1 2 3")), 19, "truncated"},
+      {"truncated hierarchy", good.substr(0, good.find("End Site")), 10, "truncated"},
+      {"short row", Replace(good, "90 90 0 0", "90 90 0"), 20, "has 8 values"},
+      {"long row", Replace(good, "90 90 0 0", "90 90 0 0 1"), 20, "has 10 values"},
+      {"unknown channel", Replace(good, "Xrotation Yrotation", "Xrotation Wrotation"), 5, "unknown channel 'Wrotation'"},
+      {"nan", Replace(good, "90 90 0 0", "90 nan 0 0"), 20, "not a finite number"},
+      {"inf", Replace(good, "0 0 0 0 0 0 0 0 0", "0 0 0 0 0 0 0 inf 0"), 19, "not a finite number"},
+      {"missing MOTION", good.substr(0, good.find("MOTION")), 16, "no MOTION"},
+      {"bad frame count", Replace(good, "Frames: 2", "Frames: two"), 17, "frame count"},
+      {"extra rows", good + "0 0 0 0 0 0 0 0 0\n", 21, "more rows"},
+      {"bad frame time", Replace(good, "0.04", "-0.04"), 18, "Frame Time"},
+      {"position on a joint", Replace(good, "CHANNELS 3 Zrotation", "CHANNELS 3 Zposition"), 9, "root only"},
+      {"not BVH", "hello", 1, "HIERARCHY"},
+  };
+  for (const Bad& c : cases) {
+    try {
+      ParseBvh(c.text, "broken.bvh");
+      ADD_FAILURE() << c.name << ": no error";
+    } catch (const FileFormatError& e) {
+      EXPECT_EQ(e.path(), "broken.bvh") << c.name;
+      EXPECT_EQ(e.line(), c.line) << c.name << ": " << e.what();
+      EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << c.name << ": " << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("broken.bvh:" + std::to_string(c.line) + ": ", 0), 0u) << e.what();
+    }
+  }
+}
+
+TEST(Bvh, MissingFileIsAFileFormatError) {
+  try {
+    ReadBvh("/nonexistent/clip.bvh");
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_EQ(e.line(), 0);
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/clip.bvh"), std::string::npos);
+  }
+}
+
+TEST(Bvh, UnknownUnitAsksForAScale) {
+  const std::string tall = Replace(Fixture(), "OFFSET 0 2 0", "OFFSET 0 20 0");  // 20 units
+  EXPECT_THROW(ParseBvh(tall, "tall.bvh"), FileFormatError);
+  EXPECT_NO_THROW(ParseBvh(tall, "tall.bvh", 0.1));
+  const std::string cm = Replace(Fixture(), "OFFSET 0 2 0", "OFFSET 0 170 0");
+  EXPECT_DOUBLE_EQ(ParseBvh(cm, "cm.bvh").skeleton().file_unit(), 0.01);
+}
+
+TEST(Bvh, WriteFailureLeavesNoFile) {
+  const Motion m = ReadBvh(FixturePath("two_joints.bvh"));
+  EXPECT_THROW(WriteBvh(m, "/nonexistent-folder/out.bvh"), FileFormatError);
+  // A motion whose rotation does not fit the joint's channels is rejected
+  // before the file is touched.
+  std::vector<JointSpec> joints = m.skeleton().joints();
+  joints[1].channels = {Channel::kZrotation};
+  auto one = std::make_shared<const Skeleton>(joints, m.skeleton().end_sites());
+  const Motion bad(one, 0.04, m.root_positions(), m.rotations());
+  const std::string path = TmpPath("must_not_exist.bvh");
+  std::remove(path.c_str());
+  EXPECT_NO_THROW(WriteBvh(Motion(one, 0.04, {m.root_position(0)}, {m.rotation(0, 0), m.rotation(0, 1)}), path));
+  std::remove(path.c_str());
+  std::vector<Quat> rots = m.rotations();
+  rots[3] = QuatExp(Vec3(0.3, 0.0, 0.0));  // frame 1, Arm: about x, but Arm only has Zrotation
+  EXPECT_THROW(WriteBvh(Motion(one, 0.04, m.root_positions(), rots), path), InvalidArgument);
+  EXPECT_FALSE(std::ifstream(path).good());
+}
+
+TEST(Bvh, OtherChannelOrdersRoundTrip) {
+  const Motion m = ReadBvh(FixturePath("two_joints.bvh"));
+  const Motion back = ParseBvh(FormatBvh(m), "again");
+  for (int f = 0; f < m.num_frames(); ++f) {
+    for (int j = 0; j < m.num_joints(); ++j) {
+      EXPECT_LT(testing::RotationDistance(back.rotation(f, j), m.rotation(f, j)), 1e-9);
+    }
+  }
+  EXPECT_NE(FormatBvh(m).find("CHANNELS 3 Zrotation Xrotation Yrotation"), std::string::npos);
+  EXPECT_NE(FormatBvh(m).find("1.000000 2.000000 3.000000 0.000000 0.000000 90.000000 90.000000"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+// The three Euler rules on a root that turns past 180 deg.
+TEST(Bvh, EulerBranchRules) {
+  const Motion m = ReadBvh(testing::DataPath("cmu_01_01_forward_jumps.bvh"));
+  auto max_abs_root_channel = [](const std::string& text) {
+    double worst = 0.0;
+    for (const auto& row : testing::RawRows(text)) {
+      for (int c = 3; c < 6; ++c) worst = std::max(worst, std::abs(row[c]));
+    }
+    return worst;
+  };
+  auto max_jump = [](const std::string& text, int column) {
+    const auto rows = testing::RawRows(text);
+    double worst = 0.0;
+    for (size_t f = 2; f < rows.size(); ++f) worst = std::max(worst, std::abs(rows[f][column] - rows[f - 1][column]));
+    return worst;
+  };
+  const std::string principal = FormatBvh(m, 4, EulerBranch::kPrincipal);
+  const std::string continuous = FormatBvh(m, 4, EulerBranch::kContinuous);
+  EXPECT_LE(max_abs_root_channel(principal), 180.0 + 1e-4);
+  EXPECT_GT(max_abs_root_channel(continuous), 190.0);  // the turn keeps going
+  EXPECT_GT(max_jump(principal, 3), 90.0);             // a flip where the heading wraps
+  // Near gimbal lock (heading through +-90 deg) the clip's own Z channel
+  // jumps 44 deg in a frame; the continuous rule adds no jump of its own.
+  const std::string original = testing::ReadText(testing::DataPath("cmu_01_01_forward_jumps.bvh"));
+  EXPECT_LE(max_jump(continuous, 3), max_jump(original, 3) + 1e-3);
+  // All three describe the same rotations.
+  for (const std::string* text : {&principal, &continuous}) {
+    const Motion back = ParseBvh(*text, "rules");
+    for (int f = 0; f < m.num_frames(); f += 50) {
+      EXPECT_LT(AngleBetween(back.rotation(f, 0), m.rotation(f, 0)), 1e-5);
+    }
+  }
+}
+
+}  // namespace
+}  // namespace motionrecon

@@ -1,0 +1,99 @@
+#include "motionrecon/motion.h"
+
+#include <gtest/gtest.h>
+
+#include "motionrecon/bvh.h"
+#include "motionrecon/status.h"
+#include "test_util.h"
+
+namespace motionrecon {
+namespace {
+
+using testing::RotationDistance;
+
+class MotionTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() { clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_05_soccer_kick.bvh"))); }
+  static void TearDownTestSuite() { delete clip_; }
+  static Motion* clip_;
+};
+Motion* MotionTest::clip_ = nullptr;
+
+TEST_F(MotionTest, SliceKeepsFramesAndRate) {
+  const Motion s = clip_->Slice(1, 11);
+  EXPECT_EQ(s.num_frames(), 10);
+  EXPECT_EQ(s.frame_time(), clip_->frame_time());
+  EXPECT_EQ(s.root_position(0), clip_->root_position(1));
+  EXPECT_EQ(s.rotation(9, 4), clip_->rotation(10, 4));
+  EXPECT_THROW(clip_->Slice(5, 5), InvalidArgument);
+  EXPECT_THROW(clip_->Slice(0, clip_->num_frames() + 1), InvalidArgument);
+  EXPECT_THROW(clip_->Slice(-1, 3), InvalidArgument);
+}
+
+TEST_F(MotionTest, SampleAtFrameTimesReproducesFrames) {
+  std::vector<double> times;
+  for (int f = 0; f < clip_->num_frames(); f += 37) times.push_back(f * clip_->frame_time());
+  const Motion s = clip_->SampleAt(times, 0.5);
+  for (size_t i = 0; i < times.size(); ++i) {
+    const int f = static_cast<int>(i) * 37;
+    EXPECT_NEAR(glm::length(s.root_position(i) - clip_->root_position(f)), 0.0, 1e-12);
+    for (int j = 0; j < clip_->num_joints(); ++j) {
+      EXPECT_LT(RotationDistance(s.rotation(i, j), clip_->rotation(f, j)), 1e-9);
+    }
+  }
+}
+
+TEST_F(MotionTest, SampleBetweenFramesInterpolates) {
+  const double dt = clip_->frame_time();
+  const Motion s = clip_->SampleAt({100.25 * dt}, dt);
+  const Vec3 expect = 0.75 * clip_->root_position(100) + 0.25 * clip_->root_position(101);
+  EXPECT_NEAR(glm::length(s.root_position(0) - expect), 0.0, 1e-12);
+  for (int j = 0; j < clip_->num_joints(); ++j) {
+    const Quat a = clip_->rotation(100, j), b = clip_->rotation(101, j);
+    EXPECT_NEAR(AngleBetween(a, s.rotation(0, j)), 0.25 * AngleBetween(a, b), 1e-9);
+  }
+}
+
+TEST_F(MotionTest, SampleOutsideTheClipIsAnError) {
+  EXPECT_THROW(clip_->SampleAt({-0.01}, 0.1), InvalidArgument);
+  EXPECT_THROW(clip_->SampleAt({clip_->duration() + 0.01}, 0.1), InvalidArgument);
+  EXPECT_THROW(clip_->SampleAt({NAN}, 0.1), InvalidArgument);
+  EXPECT_THROW(clip_->SampleAt({}, 0.1), InvalidArgument);
+  EXPECT_NO_THROW(clip_->SampleAt({clip_->duration() + 1e-12}, 0.1));
+}
+
+TEST_F(MotionTest, ResampleCountsFramesOverTheDuration) {
+  const Motion r = clip_->Resample(30.0);
+  EXPECT_EQ(r.num_frames(), static_cast<int>(std::floor(clip_->duration() * 30.0 + 1e-9)) + 1);
+  EXPECT_DOUBLE_EQ(r.fps(), 30.0);
+  // Frame 3 of the 30 Hz motion is at 0.1 s = frame 12.0006 of the 120 Hz clip.
+  const Motion direct = clip_->SampleAt({0.1}, 1.0);
+  EXPECT_LT(RotationDistance(r.rotation(3, 7), direct.rotation(0, 7)), 1e-12);
+  EXPECT_THROW(clip_->Resample(0.0), InvalidArgument);
+}
+
+TEST_F(MotionTest, ValidatesInput) {
+  const auto& s = clip_->skeleton_ptr();
+  const int j = s->num_joints();
+  std::vector<Quat> rots(j, IdentityQuat());
+  EXPECT_NO_THROW(Motion(s, 0.01, {Vec3(0.0)}, rots));
+  EXPECT_THROW(Motion(s, 0.0, {Vec3(0.0)}, rots), InvalidArgument);
+  EXPECT_THROW(Motion(s, 0.01, {}, {}), InvalidArgument);
+  EXPECT_THROW(Motion(s, 0.01, {Vec3(0.0), Vec3(0.0)}, rots), InvalidArgument);
+  EXPECT_THROW(Motion(nullptr, 0.01, {Vec3(0.0)}, rots), InvalidArgument);
+  EXPECT_THROW(Motion(s, 0.01, {Vec3(NAN)}, rots), InvalidArgument);
+  auto bad = rots;
+  bad[3] = Quat(2.0, 0.0, 0.0, 0.0);
+  try {
+    Motion(s, 0.01, {Vec3(0.0)}, bad);
+    FAIL();
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("rotations[0, 3]"), std::string::npos) << e.what();
+  }
+  bad[3] = Quat(1.00001, 0.0, 0.0, 0.0);  // nearly unit: normalised
+  const Motion m(s, 0.01, {Vec3(0.0)}, bad);
+  EXPECT_DOUBLE_EQ(m.rotation(0, 3).w, 1.0);
+}
+
+}  // namespace
+}  // namespace motionrecon
