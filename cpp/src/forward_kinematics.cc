@@ -2,6 +2,8 @@
 
 #include <algorithm>
 
+#include "motionrecon/status.h"
+
 namespace motionrecon {
 
 FkWorkspace::FkWorkspace(const Skeleton& skeleton)
@@ -61,6 +63,33 @@ void ForwardKinematicsMotion(const Motion& motion, double* positions) {
       out[3 * p + 1] = ws.positions[p].y;
       out[3 * p + 2] = ws.positions[p].z;
     }
+  }
+}
+
+Vec3 CentreOfMass(const Skeleton& skeleton, const FkWorkspace& ws) {
+  const auto& masses = skeleton.segment_masses();
+  if (masses.empty()) {
+    throw InvalidArgument("the skeleton has no segment masses; set them with WithSegmentMasses");
+  }
+  Vec3 sum(0.0);
+  double total = 0.0;
+  for (const SegmentMass& m : masses) {
+    sum += m.fraction * (ws.positions[m.joint] + ws.global_rotations[m.joint] * m.local_com);
+    total += m.fraction;
+  }
+  if (!(total > 0.0)) throw InvalidArgument("the segment masses sum to zero");
+  return sum / total;
+}
+
+void CentreOfMassMotion(const Motion& motion, double* com) {
+  const Skeleton& s = motion.skeleton();
+  FkWorkspace ws(s);
+  for (int f = 0; f < motion.num_frames(); ++f) {
+    ForwardKinematics(s, motion.root_position(f), motion.frame_rotations(f), &ws);
+    const Vec3 c = CentreOfMass(s, ws);
+    com[3 * f] = c.x;
+    com[3 * f + 1] = c.y;
+    com[3 * f + 2] = c.z;
   }
 }
 

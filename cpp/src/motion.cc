@@ -43,6 +43,11 @@ Motion::Motion(SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_p
   }
 }
 
+Motion::Motion(Trusted, SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_positions,
+               std::vector<Quat> rotations)
+    : skeleton_(std::move(skeleton)), frame_time_(frame_time),
+      root_positions_(std::move(root_positions)), rotations_(std::move(rotations)) {}
+
 Motion Motion::Slice(int begin, int end) const {
   if (begin < 0 || end > num_frames() || begin >= end) {
     throw InvalidArgument("Motion::Slice: range [" + std::to_string(begin) + ", " +
@@ -50,7 +55,7 @@ Motion Motion::Slice(int begin, int end) const {
                           std::to_string(num_frames()) + ")");
   }
   const int j = num_joints();
-  return Motion(skeleton_, frame_time_,
+  return Motion(Trusted{}, skeleton_, frame_time_,
                 std::vector<Vec3>(root_positions_.begin() + begin, root_positions_.begin() + end),
                 std::vector<Quat>(rotations_.begin() + static_cast<size_t>(begin) * j,
                                   rotations_.begin() + static_cast<size_t>(end) * j));
@@ -79,7 +84,10 @@ Motion Motion::SampleAt(const std::vector<double>& times, double frame_time) con
       rots[i * j + k] = (u == 0.0) ? rotation(f0, k) : Slerp(rotation(f0, k), rotation(f1, k), u);
     }
   }
-  return Motion(skeleton_, frame_time, std::move(roots), std::move(rots));
+  if (!(frame_time > 0.0) || !std::isfinite(frame_time)) {
+    throw InvalidArgument("Motion::SampleAt: frame_time must be a positive number of seconds");
+  }
+  return Motion(Trusted{}, skeleton_, frame_time, std::move(roots), std::move(rots));
 }
 
 Motion Motion::Resample(double fps) const {
@@ -97,7 +105,7 @@ Motion Motion::WithSkeleton(SkeletonPtr skeleton) const {
     throw InvalidArgument("Motion::WithSkeleton: the new skeleton must have the same joints, "
                           "parents and End Sites");
   }
-  return Motion(std::move(skeleton), frame_time_, root_positions_, rotations_);
+  return Motion(Trusted{}, std::move(skeleton), frame_time_, root_positions_, rotations_);
 }
 
 }  // namespace motionrecon

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "motionrecon/bvh.h"
+#include "motionrecon/status.h"
 #include "test_util.h"
 
 namespace motionrecon {
@@ -163,6 +164,42 @@ TEST_F(FkTest, FeetAreNearTheGroundWhenStanding) {
   EXPECT_LT(toe - lowest, 0.05);
   EXPECT_GT(head - toe, 1.3);
   EXPECT_LT(head - toe, 2.0);
+}
+
+}  // namespace
+}  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+TEST(Fk, CentreOfMassAtRestMatchesTheMassTableAndFollowsTheRoot) {
+  const Motion m = ReadBvh(testing::DataPath("cmu_10_04_walk.bvh"));
+  const Skeleton& s = m.skeleton();
+  FkWorkspace ws(s);
+  std::vector<Quat> rest(s.num_joints(), IdentityQuat());
+  ForwardKinematics(s, Vec3(0.0), rest.data(), &ws);
+  Vec3 expect(0.0);
+  const auto rp = s.RestPositions();
+  for (const auto& mass : s.segment_masses()) expect += mass.fraction * (rp[mass.joint] + mass.local_com);
+  EXPECT_NEAR(glm::length(CentreOfMass(s, ws) - expect), 0.0, 1e-12);
+  // Rotating and moving the whole body moves its centre of mass rigidly.
+  const Quat turn = QuatExp(Vec3(0.2, 1.0, -0.3));
+  rest[0] = turn;
+  ForwardKinematics(s, Vec3(1.0, 2.0, 3.0), rest.data(), &ws);
+  EXPECT_NEAR(glm::length(CentreOfMass(s, ws) - (Vec3(1.0, 2.0, 3.0) + turn * expect)), 0.0, 1e-12);
+  // Per-frame and whole-motion versions agree.
+  const Motion part = m.Slice(10, 13);
+  std::vector<double> com(9);
+  CentreOfMassMotion(part, com.data());
+  ForwardKinematics(s, part.root_position(2), part.frame_rotations(2), &ws);
+  EXPECT_EQ(Vec3(com[6], com[7], com[8]), CentreOfMass(s, ws));
+}
+
+TEST(Fk, CentreOfMassNeedsMasses) {
+  const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
+  FkWorkspace ws(m.skeleton());
+  ForwardKinematics(m.skeleton(), m.root_position(0), m.frame_rotations(0), &ws);
+  EXPECT_THROW(CentreOfMass(m.skeleton(), ws), InvalidArgument);
 }
 
 }  // namespace

@@ -55,6 +55,15 @@ void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
 // frame-major, point order of Skeleton::point_name) to `positions`.
 void ForwardKinematicsMotion(const Motion& motion, double* positions);
 
+// Centre of mass (metres, world) of the pose last evaluated in `workspace`
+// (eq. 10 of the paper without the root split): sum_i m_i (p_j(i) + R_j(i)
+// c_i) / sum_i m_i over the skeleton's segment masses. Throws
+// InvalidArgument if the skeleton has no segment masses.
+Vec3 CentreOfMass(const Skeleton& skeleton, const FkWorkspace& workspace);
+
+// Centre of mass of every frame: writes F x 3 doubles to `com`.
+void CentreOfMassMotion(const Motion& motion, double* com);
+
 // Applies a DOF vector to a base pose (dof_map.h) and runs FK on the result.
 // `theta` has skeleton.dof_map().num_dofs() values; nullptr means zero.
 void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,

@@ -58,6 +58,11 @@ class Motion {
   Motion WithSkeleton(SkeletonPtr skeleton) const;
 
  private:
+  // For data that is already valid (slices, samples): no checks, no renormalisation.
+  struct Trusted {};
+  Motion(Trusted, SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_positions,
+         std::vector<Quat> rotations);
+
   SkeletonPtr skeleton_;
   double frame_time_;
   std::vector<Vec3> root_positions_;

@@ -1,0 +1,57 @@
+// Bindings of bvh.h.
+#include "motionrecon/bvh.h"
+
+#include <pybind11/stl.h>
+
+#include "numpy_util.h"
+
+namespace motionrecon::bindings {
+namespace {
+
+EulerBranch ParseBranch(const std::string& s) {
+  if (s == "continuous_root") return EulerBranch::kContinuousRoot;
+  if (s == "continuous") return EulerBranch::kContinuous;
+  if (s == "principal") return EulerBranch::kPrincipal;
+  throw py::value_error("euler must be 'continuous_root', 'continuous' or 'principal', got '" + s + "'");
+}
+
+}  // namespace
+
+void BindBvh(py::module_& m) {
+  m.attr("CMU_UNIT_METRES") = kCmuUnitMetres;
+  m.def(
+      "read_bvh",
+      [](const std::string& path, double scale) {
+        py::gil_scoped_release release;
+        return ReadBvh(path, scale);
+      },
+      py::arg("path"), py::arg("scale") = kAutoScale,
+      "Read a BVH file; scale = metres per file unit, 0 to infer it.");
+  m.def(
+      "parse_bvh",
+      [](const std::string& text, const std::string& name, double scale) {
+        py::gil_scoped_release release;
+        return ParseBvh(text, name, scale);
+      },
+      py::arg("text"), py::arg("name") = "<string>", py::arg("scale") = kAutoScale,
+      "Parse BVH text; name is used in error messages.");
+  m.def(
+      "format_bvh",
+      [](const Motion& motion, int decimals, const std::string& euler) {
+        const EulerBranch b = ParseBranch(euler);
+        py::gil_scoped_release release;
+        return FormatBvh(motion, decimals, b);
+      },
+      py::arg("motion"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root");
+  m.def(
+      "write_bvh",
+      [](const Motion& motion, const std::string& path, int decimals, const std::string& euler) {
+        const EulerBranch b = ParseBranch(euler);
+        py::gil_scoped_release release;
+        WriteBvh(motion, path, decimals, b);
+      },
+      py::arg("motion"), py::arg("path"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root",
+      "Write a BVH file atomically (a temporary file, then a rename).");
+}
+
+}  // namespace motionrecon::bindings

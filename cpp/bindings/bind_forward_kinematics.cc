@@ -1,0 +1,198 @@
+// Bindings of forward_kinematics.h.
+#include "motionrecon/forward_kinematics.h"
+
+#include <pybind11/stl.h>
+
+#include "numpy_util.h"
+
+namespace motionrecon::bindings {
+namespace {
+
+// A skeleton with its own FK workspace: reuse one per thread for repeated
+// calls (it is not safe to share one between threads).
+class Kinematics {
+ public:
+  explicit Kinematics(std::shared_ptr<Skeleton> s) : skeleton_(std::move(s)), ws_(*skeleton_) {}
+
+  const std::shared_ptr<Skeleton>& skeleton() const { return skeleton_; }
+
+  // (F, P, 3) or (P, 3) positions.
+  Array Forward(const py::object& roots_obj, const py::object& rots_obj) {
+    const py::ssize_t nj = skeleton_->num_joints(), np = skeleton_->num_points();
+    bool batched_r = false, batched_q = false;
+    Array r = AsMaybeBatched(roots_obj, "root_positions", {3}, "root positions in metres", &batched_r);
+    Array q = AsMaybeBatched(rots_obj, "rotations", {nj, 4}, "unit quaternions (w, x, y, z)", &batched_q);
+    if (batched_r != batched_q || (batched_r && r.shape(0) != q.shape(0))) {
+      throw py::value_error("root_positions " + ShapeText(r) + " and rotations " + ShapeText(q) +
+                            " must both be one pose ((3,), (J, 4)) or the same number of frames ((F, 3), (F, J, 4))");
+    }
+    const py::ssize_t nf = batched_r ? r.shape(0) : 1;
+    std::vector<Quat> quats = ToQuats(q);
+    CheckUnit(quats);
+    Array out(batched_r ? std::vector<py::ssize_t>{nf, np, 3} : std::vector<py::ssize_t>{np, 3});
+    double* o = out.mutable_data();
+    const double* rp = r.data();
+    {
+      py::gil_scoped_release release;
+      for (py::ssize_t f = 0; f < nf; ++f) {
+        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]), &quats[f * nj], &ws_);
+        for (py::ssize_t p = 0; p < np; ++p) {
+          o[(f * np + p) * 3] = ws_.positions[p].x;
+          o[(f * np + p) * 3 + 1] = ws_.positions[p].y;
+          o[(f * np + p) * 3 + 2] = ws_.positions[p].z;
+        }
+      }
+    }
+    return out;
+  }
+
+  // (3,) centre of mass of one pose.
+  Array Com(const py::object& root_obj, const py::object& rots_obj) {
+    Pose(root_obj, rots_obj, py::none());
+    ForwardKinematics(*skeleton_, root_, rots_.data(), &ws_);
+    const Vec3 c = CentreOfMass(*skeleton_, ws_);
+    return Vec3sToArray(&c, 1, {3});
+  }
+
+  // (positions (n, 3), jacobian (n, 3, N)).
+  py::tuple Jacobian(const py::object& root_obj, const py::object& rots_obj, const py::object& theta_obj,
+                     const py::object& points_obj) {
+    const int nd = skeleton_->dof_map().num_dofs();
+    Pose(root_obj, rots_obj, theta_obj);
+    std::vector<int> points = Points(points_obj);
+    const py::ssize_t n = static_cast<py::ssize_t>(points.size());
+    Array pos({n, py::ssize_t{3}});
+    Array jac({n, py::ssize_t{3}, static_cast<py::ssize_t>(nd)});
+    PointJacobian(*skeleton_, root_, rots_.data(), theta_.empty() ? nullptr : theta_.data(), points.data(),
+                  static_cast<int>(n), &ws_, pos.mutable_data(), jac.mutable_data());
+    return py::make_tuple(pos, jac);
+  }
+
+  // (N, 3) world axes of the DOF.
+  Array Axes(const py::object& root_obj, const py::object& rots_obj, const py::object& theta_obj) {
+    Pose(root_obj, rots_obj, theta_obj);
+    const double* t = theta_.empty() ? nullptr : theta_.data();
+    PoseWithDofs(*skeleton_, root_, rots_.data(), t, &ws_);
+    DofAxes(*skeleton_, t, &ws_);
+    return Vec3sToArray(ws_.dof_axes.data(), ws_.dof_axes.size(), {static_cast<py::ssize_t>(ws_.dof_axes.size()), 3});
+  }
+
+  // (root (3,), rotations (J, 4)) of base (+) theta.
+  py::tuple Apply(const py::object& root_obj, const py::object& rots_obj, const py::object& theta_obj) {
+    Pose(root_obj, rots_obj, theta_obj);
+    PoseWithDofs(*skeleton_, root_, rots_.data(), theta_.empty() ? nullptr : theta_.data(), &ws_);
+    const auto& dm = skeleton_->dof_map();
+    Vec3 root = root_;
+    if (!theta_.empty() && dm.root_translation()) root += Vec3(theta_[0], theta_[1], theta_[2]);
+    return py::make_tuple(Vec3sToArray(&root, 1, {3}),
+                          QuatsToArray(ws_.local_rotations.data(), ws_.local_rotations.size(),
+                                       {skeleton_->num_joints(), 4}));
+  }
+
+ private:
+  void Pose(const py::object& root_obj, const py::object& rots_obj, const py::object& theta_obj) {
+    const py::ssize_t nj = skeleton_->num_joints();
+    Array r = AsArray(root_obj, "base_root", {3}, "the base root position in metres");
+    Array q = AsArray(rots_obj, "base_rotations", {nj, 4}, "base unit quaternions (w, x, y, z)");
+    root_ = Vec3(r.data()[0], r.data()[1], r.data()[2]);
+    rots_ = ToQuats(q);
+    CheckUnit(rots_);
+    theta_.clear();
+    if (!theta_obj.is_none()) {
+      Array t = AsArray(theta_obj, "theta", {skeleton_->dof_map().num_dofs()}, "the DOF vector");
+      theta_.assign(t.data(), t.data() + t.size());
+    }
+  }
+
+  std::vector<int> Points(const py::object& obj) const {
+    std::vector<int> points;
+    if (obj.is_none()) {
+      for (int p = 0; p < skeleton_->num_points(); ++p) points.push_back(p);
+      return points;
+    }
+    for (const py::handle& item : obj) {
+      if (py::isinstance<py::str>(item)) {
+        points.push_back(skeleton_->PointIndex(item.cast<std::string>()));
+      } else {
+        const int p = item.cast<int>();
+        if (p < 0 || p >= skeleton_->num_points()) {
+          throw py::index_error("point index " + std::to_string(p) + " is outside 0.." +
+                                std::to_string(skeleton_->num_points() - 1));
+        }
+        points.push_back(p);
+      }
+    }
+    return points;
+  }
+
+  void CheckUnit(std::vector<Quat>& q) const {
+    const size_t nj = skeleton_->num_joints();
+    for (size_t i = 0; i < q.size(); ++i) {
+      const double n = std::sqrt(q[i].w * q[i].w + q[i].x * q[i].x + q[i].y * q[i].y + q[i].z * q[i].z);
+      if (std::abs(n - 1.0) > 1e-4) {
+        throw py::value_error("rotations: quaternion of frame " + std::to_string(i / nj) + ", joint '" +
+                              skeleton_->joint_name(i % nj) + "' has norm " + std::to_string(n) +
+                              "; pass unit quaternions (w, x, y, z)");
+      }
+      q[i] /= n;
+    }
+  }
+
+  std::shared_ptr<Skeleton> skeleton_;
+  FkWorkspace ws_;
+  Vec3 root_{0.0};
+  std::vector<Quat> rots_;
+  std::vector<double> theta_;
+};
+
+}  // namespace
+
+void BindForwardKinematics(py::module_& m) {
+  py::class_<Kinematics>(m, "Kinematics", R"doc(
+Forward kinematics and its analytic Jacobian for one skeleton, with a reusable
+workspace (create one per thread). Points are the skeleton's joints followed by
+its End Sites (Skeleton.point_names).)doc")
+      .def(py::init<std::shared_ptr<Skeleton>>(), py::arg("skeleton"))
+      .def_property_readonly("skeleton", &Kinematics::skeleton)
+      .def("forward", &Kinematics::Forward, py::arg("root_positions"), py::arg("rotations"),
+           "World positions (metres) of all points: (P, 3) for one pose (root (3,), rotations (J, 4)) "
+           "or (F, P, 3) for F poses.")
+      .def("jacobian", &Kinematics::Jacobian, py::arg("base_root"), py::arg("base_rotations"),
+           py::arg("theta") = py::none(), py::arg("points") = py::none(),
+           "Positions (n, 3) and Jacobian (n, 3, N) of the points (names or indices; all if None) "
+           "at base (+) theta with respect to the DOF vector theta (None = zeros).")
+      .def("dof_axes", &Kinematics::Axes, py::arg("base_root"), py::arg("base_rotations"),
+           py::arg("theta") = py::none(), "World axis of every DOF (N, 3) at base (+) theta.")
+      .def("centre_of_mass", &Kinematics::Com, py::arg("root_position"), py::arg("rotations"),
+           "(3,) centre of mass (metres) of one pose from the skeleton's segment masses.")
+      .def("apply_dofs", &Kinematics::Apply, py::arg("base_root"), py::arg("base_rotations"),
+           py::arg("theta"), "The pose base (+) theta: (root (3,), rotations (J, 4)).");
+  m.def(
+      "forward_kinematics_motion",
+      [](const Motion& motion) {
+        const py::ssize_t nf = motion.num_frames(), np = motion.skeleton().num_points();
+        Array out({nf, np, py::ssize_t{3}});
+        double* o = out.mutable_data();
+        {
+          py::gil_scoped_release release;
+          ForwardKinematicsMotion(motion, o);
+        }
+        return out;
+      },
+      py::arg("motion"), "(F, P, 3) world positions of all points of every frame, metres.");
+  m.def(
+      "centre_of_mass_motion",
+      [](const Motion& motion) {
+        const py::ssize_t nf = motion.num_frames();
+        Array out({nf, py::ssize_t{3}});
+        double* o = out.mutable_data();
+        {
+          py::gil_scoped_release release;
+          CentreOfMassMotion(motion, o);
+        }
+        return out;
+      },
+      py::arg("motion"), "(F, 3) centre of mass of every frame, metres (needs segment masses).");
+}
+
+}  // namespace motionrecon::bindings

@@ -1,0 +1,81 @@
+// Bindings of motion.h.
+#include "motionrecon/motion.h"
+
+#include <pybind11/stl.h>
+
+#include "numpy_util.h"
+
+namespace motionrecon::bindings {
+namespace {
+
+std::shared_ptr<Skeleton> Mutable(const SkeletonPtr& s) { return std::const_pointer_cast<Skeleton>(s); }
+
+}  // namespace
+
+void BindMotion(py::module_& m) {
+  py::class_<Motion>(m, "Motion", R"doc(
+A skeleton sampled at a uniform rate: frame f is at f * frame_time seconds.
+root_positions (F, 3) are metres in the world frame (Y up); rotations
+(F, J, 4) are local joint rotations, unit quaternions (w, x, y, z).
+A Motion is immutable: the array properties return copies.)doc")
+      .def(py::init([](std::shared_ptr<Skeleton> skeleton, double frame_time, const py::object& roots,
+                       const py::object& rotations) {
+             if (!skeleton) throw py::value_error("skeleton must not be None");
+             const py::ssize_t j = skeleton->num_joints();
+             Array r = AsArray(roots, "root_positions", {-1, 3}, "root positions in metres");
+             Array q = AsArray(rotations, "rotations", {r.shape(0), j, 4},
+                               "unit quaternions (w, x, y, z) per frame and joint");
+             return Motion(skeleton, frame_time, ToVec3s(r), ToQuats(q));
+           }),
+           py::arg("skeleton"), py::arg("frame_time"), py::arg("root_positions"), py::arg("rotations"))
+      .def_property_readonly("skeleton", [](const Motion& mo) { return Mutable(mo.skeleton_ptr()); })
+      .def_property_readonly("frame_time", &Motion::frame_time, "Seconds between frames (exactly as read).")
+      .def_property_readonly("fps", &Motion::fps, "1 / frame_time.")
+      .def_property_readonly("num_frames", &Motion::num_frames)
+      .def_property_readonly("num_joints", &Motion::num_joints)
+      .def_property_readonly("duration", &Motion::duration, "Time of the last frame, seconds.")
+      .def_property_readonly("root_positions",
+                             [](const Motion& mo) {
+                               return Vec3sToArray(mo.root_positions().data(), mo.num_frames(), {mo.num_frames(), 3});
+                             },
+                             "(F, 3) root positions, metres (a copy).")
+      .def_property_readonly("rotations",
+                             [](const Motion& mo) {
+                               return QuatsToArray(mo.rotations().data(), mo.rotations().size(),
+                                                   {mo.num_frames(), mo.num_joints(), 4});
+                             },
+                             "(F, J, 4) local rotations (w, x, y, z) (a copy).")
+      .def("slice", &Motion::Slice, py::arg("begin"), py::arg("end"),
+           "Frames [begin, end) as a new motion with the same frame time.")
+      .def("sample",
+           [](const Motion& mo, const py::object& times_obj) {
+             Array t = AsArray(times_obj, "times", {-1}, "times in seconds");
+             std::vector<double> times(t.data(), t.data() + t.size());
+             Motion s = [&] {
+               py::gil_scoped_release release;
+               return mo.SampleAt(times, mo.frame_time());
+             }();
+             const py::ssize_t n = s.num_frames();
+             return py::make_tuple(Vec3sToArray(s.root_positions().data(), n, {n, 3}),
+                                   QuatsToArray(s.rotations().data(), s.rotations().size(), {n, s.num_joints(), 4}));
+           },
+           py::arg("times"),
+           "Poses at arbitrary times in [0, duration] (seconds): returns (root_positions (T, 3), "
+           "rotations (T, J, 4)); rotations by short-arc slerp, positions linearly.")
+      .def("resample",
+           [](const Motion& mo, double fps) {
+             py::gil_scoped_release release;
+             return mo.Resample(fps);
+           },
+           py::arg("fps"), "The motion at another frame rate over [0, duration].")
+      .def("with_skeleton",
+           [](const Motion& mo, std::shared_ptr<Skeleton> s) { return mo.WithSkeleton(s); },
+           py::arg("skeleton"), "The same frames on a skeleton of the same topology.")
+      .def("__len__", &Motion::num_frames)
+      .def("__repr__", [](const Motion& mo) {
+        return "<motionrecon.Motion " + std::to_string(mo.num_frames()) + " frames at " +
+               std::to_string(mo.fps()) + " fps, " + std::to_string(mo.num_joints()) + " joints>";
+      });
+}
+
+}  // namespace motionrecon::bindings

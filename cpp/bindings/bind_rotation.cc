@@ -1,0 +1,127 @@
+// Bindings of rotation.h: vectorised over any leading axes.
+#include "motionrecon/rotation.h"
+
+#include "numpy_util.h"
+
+namespace motionrecon::bindings {
+namespace {
+
+// Leading shape of an (..., k) array after checking its last axis.
+std::vector<py::ssize_t> Leading(const Array& a, py::ssize_t k, const char* name) {
+  if (a.ndim() < 1 || a.shape(a.ndim() - 1) != k) {
+    throw py::value_error(std::string(name) + ": expected shape (..., " + std::to_string(k) +
+                          "), got " + ShapeText(a));
+  }
+  return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim() - 1);
+}
+
+Array ToArray(const py::handle& obj, const char* name) {
+  auto a = Array::ensure(obj);
+  if (!a) {
+    PyErr_Clear();
+    throw py::type_error(std::string(name) + ": expected a numeric array");
+  }
+  const double* p = a.data();
+  for (py::ssize_t i = 0; i < a.size(); ++i) {
+    if (!std::isfinite(p[i])) throw py::value_error(std::string(name) + ": contains NaN or inf");
+  }
+  return a;
+}
+
+std::vector<py::ssize_t> With(std::vector<py::ssize_t> s, py::ssize_t k) {
+  s.push_back(k);
+  return s;
+}
+
+void CheckUnit(const Quat& q, size_t i, const char* name) {
+  const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  if (std::abs(n - 1.0) > 1e-4) {
+    throw py::value_error(std::string(name) + ": quaternion " + std::to_string(i) + " has norm " +
+                          std::to_string(n) + "; pass unit quaternions (w, x, y, z)");
+  }
+}
+
+}  // namespace
+
+void BindRotation(py::module_& m) {
+  m.def(
+      "quat_exp",
+      [](const py::object& v_obj) {
+        Array v = ToArray(v_obj, "v");
+        auto lead = Leading(v, 3, "v");
+        const size_t n = v.size() / 3;
+        Array out(With(lead, 4));
+        for (size_t i = 0; i < n; ++i) {
+          const double* p = v.data() + 3 * i;
+          QuatToWxyz(QuatExp(Vec3(p[0], p[1], p[2])), out.mutable_data() + 4 * i);
+        }
+        return out;
+      },
+      py::arg("v"),
+      "Rotation vectors (..., 3) (axis * full angle, radians) -> unit quaternions (..., 4) (w, x, y, z).");
+  m.def(
+      "quat_log",
+      [](const py::object& q_obj) {
+        Array q = ToArray(q_obj, "q");
+        auto lead = Leading(q, 4, "q");
+        const size_t n = q.size() / 4;
+        Array out(With(lead, 3));
+        for (size_t i = 0; i < n; ++i) {
+          const Quat qi = QuatFromWxyz(q.data() + 4 * i);
+          CheckUnit(qi, i, "q");
+          const Vec3 v = QuatLog(qi);
+          double* o = out.mutable_data() + 3 * i;
+          o[0] = v.x, o[1] = v.y, o[2] = v.z;
+        }
+        return out;
+      },
+      py::arg("q"),
+      "Unit quaternions (..., 4) (w, x, y, z) -> rotation vectors (..., 3) on the short arc (|v| <= pi).");
+  m.def(
+      "quat_multiply",
+      [](const py::object& a_obj, const py::object& b_obj) {
+        Array a = ToArray(a_obj, "a"), b = ToArray(b_obj, "b");
+        auto lead = Leading(a, 4, "a");
+        if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
+        Array out(With(lead, 4));
+        for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
+          QuatToWxyz(Compose(QuatFromWxyz(a.data() + 4 * i), QuatFromWxyz(b.data() + 4 * i)),
+                     out.mutable_data() + 4 * i);
+        }
+        return out;
+      },
+      py::arg("a"), py::arg("b"), "Hamilton products a * b (apply b, then a), shapes (..., 4).");
+  m.def(
+      "slerp",
+      [](const py::object& a_obj, const py::object& b_obj, double t) {
+        Array a = ToArray(a_obj, "a"), b = ToArray(b_obj, "b");
+        auto lead = Leading(a, 4, "a");
+        if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
+        if (!std::isfinite(t)) throw py::value_error("t must be finite");
+        Array out(With(lead, 4));
+        for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
+          const Quat qa = QuatFromWxyz(a.data() + 4 * i), qb = QuatFromWxyz(b.data() + 4 * i);
+          CheckUnit(qa, i, "a");
+          CheckUnit(qb, i, "b");
+          QuatToWxyz(Slerp(qa, qb, t), out.mutable_data() + 4 * i);
+        }
+        return out;
+      },
+      py::arg("a"), py::arg("b"), py::arg("t"),
+      "Short-arc spherical interpolation from a (t = 0) to b (t = 1), shapes (..., 4) (w, x, y, z).");
+  m.def(
+      "quat_angle",
+      [](const py::object& a_obj, const py::object& b_obj) {
+        Array a = ToArray(a_obj, "a"), b = ToArray(b_obj, "b");
+        auto lead = Leading(a, 4, "a");
+        if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
+        py::array_t<double> out(lead);
+        for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
+          out.mutable_data()[i] = AngleBetween(QuatFromWxyz(a.data() + 4 * i), QuatFromWxyz(b.data() + 4 * i));
+        }
+        return out;
+      },
+      py::arg("a"), py::arg("b"), "Geodesic angle (radians, [0, pi]) between rotations a and b, shapes (..., 4).");
+}
+
+}  // namespace motionrecon::bindings

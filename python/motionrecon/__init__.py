@@ -1,0 +1,56 @@
+"""motionrecon: 3D human motion from a single uncalibrated video and a motion library.
+
+The method is Park, Choi & Shin (2002). This package wraps the C++ core
+(``motionrecon._core``) with numpy arrays in and out. Conventions
+(docs/conventions.md): metres, Y up, seconds; quaternions (w, x, y, z);
+rotation vectors are axis * full angle in radians.
+"""
+
+from __future__ import annotations
+
+from . import errors
+from ._core import (
+    DofMap,
+    Kinematics,
+    Motion,
+    SegmentMass,
+    Skeleton,
+    quat_angle,
+    quat_exp,
+    quat_log,
+    quat_multiply,
+    slerp,
+)
+from .bvh import CMU_UNIT_METRES, load_bvh, save_bvh
+from .dof_maps import dof_map_from_dict, dof_map_to_dict, load_dof_map, save_dof_map
+from .errors import FileFormatError, InvalidArgumentError, MotionreconError
+from .kinematics import centre_of_mass, dof_jacobian, forward_kinematics
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "CMU_UNIT_METRES",
+    "DofMap",
+    "FileFormatError",
+    "InvalidArgumentError",
+    "Kinematics",
+    "Motion",
+    "MotionreconError",
+    "SegmentMass",
+    "Skeleton",
+    "centre_of_mass",
+    "dof_jacobian",
+    "dof_map_from_dict",
+    "dof_map_to_dict",
+    "errors",
+    "forward_kinematics",
+    "load_bvh",
+    "load_dof_map",
+    "quat_angle",
+    "quat_exp",
+    "quat_log",
+    "quat_multiply",
+    "save_bvh",
+    "save_dof_map",
+    "slerp",
+]

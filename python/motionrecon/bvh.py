@@ -1,0 +1,58 @@
+"""Reading and writing BVH motion files (the C++ core does the work)."""
+
+from __future__ import annotations
+
+import os
+from typing import Literal, Union
+
+from . import _core
+from ._core import Motion
+
+__all__ = ["load_bvh", "save_bvh", "CMU_UNIT_METRES"]
+
+#: Metres per unit of the CMU (cgspeed) BVH conversion.
+CMU_UNIT_METRES: float = _core.CMU_UNIT_METRES
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+
+def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto") -> Motion:
+    """Read a BVH file into a :class:`Motion` in metres.
+
+    Args:
+        path: the BVH file.
+        scale: metres per file unit, or ``"auto"``: 0.056444 for the CMU skeleton,
+            otherwise inferred from the rest-pose height (m, cm, mm or inches);
+            a height that fits no unit raises and asks for an explicit scale.
+
+    Raises:
+        FileFormatError: naming the file and line, for any malformed input.
+    """
+    if isinstance(scale, str):
+        if scale != "auto":
+            raise ValueError(f"scale must be a number of metres per file unit or 'auto', got {scale!r}")
+        value = 0.0
+    else:
+        value = float(scale)
+        if not value > 0.0:
+            raise ValueError(f"scale must be > 0 metres per file unit, got {scale!r}")
+    return _core.read_bvh(os.fspath(path), value)
+
+
+def save_bvh(
+    motion: Motion,
+    path: PathLike,
+    *,
+    decimals: int = 6,
+    euler: Literal["continuous_root", "continuous", "principal"] = "continuous_root",
+) -> None:
+    """Write a motion as BVH in its skeleton's file unit and channel orders.
+
+    The file is replaced atomically (a temporary file in the same folder, then a
+    rename), so a failure never leaves a partial file. ``euler`` picks which of
+    the equivalent angle triplets is written: ``"continuous_root"`` (default)
+    keeps the root's angles continuous from frame to frame and writes principal
+    angles for the other joints; ``"continuous"`` does so for every joint;
+    ``"principal"`` writes the middle angle in [-90, 90] deg everywhere.
+    """
+    _core.write_bvh(motion, os.fspath(path), int(decimals), euler)

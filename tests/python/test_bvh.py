@@ -1,0 +1,103 @@
+"""BVH reading and writing from Python: round trips, units, and errors (never an abort)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+
+from conftest import CLIPS, FIXTURES, MOCAP, raw_rows
+
+
+def test_all_shipped_clips_are_present() -> None:
+    assert len(CLIPS) == 5
+
+
+@pytest.mark.parametrize("clip", CLIPS)
+def test_round_trip_reproduces_every_channel(clip: str, tmp_path: Path) -> None:
+    motion = mr.load_bvh(MOCAP / clip)
+    out = tmp_path / clip
+    mr.save_bvh(motion, out)
+    a = np.array(raw_rows(MOCAP / clip))
+    b = np.array(raw_rows(out))
+    assert a.shape == b.shape
+    assert np.abs(a - b).max() < 2e-6  # the clips print 4 decimals, we print 6
+    back = mr.load_bvh(out)
+    assert back.frame_time == motion.frame_time
+    np.testing.assert_allclose(back.skeleton.offsets, motion.skeleton.offsets, atol=1e-8)
+    np.testing.assert_allclose(back.skeleton.end_site_offsets, motion.skeleton.end_site_offsets, atol=1e-8)
+    assert back.skeleton.joint_names == motion.skeleton.joint_names
+    assert back.skeleton.channels == motion.skeleton.channels
+
+
+def test_cmu_units_frame_time_and_layout(kick: mr.Motion) -> None:
+    s = kick.skeleton
+    assert s.num_joints == 31 and s.num_end_sites == 7
+    assert s.file_unit == mr.CMU_UNIT_METRES
+    assert kick.frame_time == 0.0083333
+    assert s.channels[0] == ["Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation"]
+    # Root position: channel value times the CMU unit.
+    first = raw_rows(MOCAP / "cmu_10_01_soccer_kick.bvh")[1]
+    np.testing.assert_allclose(kick.root_positions[1], np.array(first[:3]) * 0.056444, atol=1e-12)
+    assert "Head_End" in s.point_names
+
+
+def test_explicit_scale(tmp_path: Path) -> None:
+    m = mr.load_bvh(FIXTURES / "two_joints.bvh", scale=0.01)
+    np.testing.assert_allclose(m.skeleton.offsets[1], [0.01, 0.0, 0.0])
+    with pytest.raises(ValueError):
+        mr.load_bvh(FIXTURES / "two_joints.bvh", scale=-2.0)
+    with pytest.raises(ValueError):
+        mr.load_bvh(FIXTURES / "two_joints.bvh", scale="metres")  # type: ignore[arg-type]
+
+
+BAD = {
+    "truncated": (lambda t: t[: t.rfind("1 2 3")], 19, "truncated"),
+    "short row": (lambda t: t.replace("90 90 0 0", "90 90 0"), 20, "has 8 values"),
+    "unknown channel": (lambda t: t.replace("Xrotation Yrotation", "Xrotation Qrotation"), 5, "unknown channel"),
+    "nan": (lambda t: t.replace("90 90 0 0", "90 NaN 0 0"), 20, "not a finite number"),
+    "missing MOTION": (lambda t: t[: t.find("MOTION")], 16, "no MOTION"),
+}
+
+
+@pytest.mark.parametrize("case", sorted(BAD))
+def test_malformed_file_raises_with_file_and_line(case: str, tmp_path: Path) -> None:
+    edit, line, says = BAD[case]
+    path = tmp_path / "broken.bvh"
+    path.write_text(edit((FIXTURES / "two_joints.bvh").read_text()))
+    with pytest.raises(mr.FileFormatError, match=says) as info:
+        mr.load_bvh(path)
+    assert info.value.path == str(path)
+    assert info.value.line == line
+    assert str(info.value).startswith(f"{path}:{line}: ")
+    assert isinstance(info.value, ValueError)
+
+
+def test_missing_file(tmp_path: Path) -> None:
+    with pytest.raises(mr.FileFormatError, match="cannot open"):
+        mr.load_bvh(tmp_path / "nope.bvh")
+
+
+def test_failed_write_leaves_no_file(tmp_path: Path, walk: mr.Motion) -> None:
+    with pytest.raises(mr.FileFormatError):
+        mr.save_bvh(walk, tmp_path / "no" / "such" / "folder.bvh")
+    # An existing file is replaced whole or not at all.
+    target = tmp_path / "keep.bvh"
+    target.write_text("old")
+    with pytest.raises(ValueError):
+        mr.save_bvh(walk, target, euler="sideways")  # type: ignore[arg-type]
+    assert target.read_text() == "old"
+    assert list(tmp_path.iterdir()) == [target]
+
+
+def test_euler_rules(tmp_path: Path) -> None:
+    jumps = mr.load_bvh(MOCAP / "cmu_01_01_forward_jumps.bvh")
+    mr.save_bvh(jumps, tmp_path / "p.bvh", euler="principal", decimals=4)
+    rows = np.array(raw_rows(tmp_path / "p.bvh"))
+    assert np.abs(rows[:, 3:6]).max() <= 180.0 + 1e-4
+    assert np.abs(rows[:, 4]).max() <= 90.0 + 1e-4
+    back = mr.load_bvh(tmp_path / "p.bvh")
+    assert mr.quat_angle(back.rotations, jumps.rotations).max() < 1e-5

@@ -1,0 +1,39 @@
+"""The command-line tool and the package surface."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import motionrecon as mr
+
+from conftest import MOCAP
+
+
+def test_info_prints_skeleton_and_fk(capsys) -> None:
+    from motionrecon import cli
+
+    assert cli.main(["info", str(MOCAP / "cmu_10_04_walk.bvh"), "--frame", "100"]) == 0
+    out = capsys.readouterr().out
+    assert "31 joints, 7 End Sites, 38 points" in out
+    assert "40 DOF in all" in out
+    assert "forward kinematics at frame 100" in out
+    assert "Head_End" in out and "centre of mass" in out
+
+
+def test_info_reports_errors_without_traceback(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n")
+    proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", str(bad)], capture_output=True, text=True)
+    assert proc.returncode == 1
+    assert f"{bad}:4:" in proc.stderr or f"{bad}:3:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_public_names_exist_and_stubs_ship() -> None:
+    for name in mr.__all__:
+        assert hasattr(mr, name), name
+    pkg = Path(mr.__file__).parent
+    assert (pkg / "py.typed").exists()
+    assert (pkg / "_core.pyi").exists()
