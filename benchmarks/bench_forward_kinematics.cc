@@ -31,7 +31,7 @@ void BM_FkOnePose(benchmark::State& state) {
 BENCHMARK(BM_FkOnePose);
 
 void BM_FkMotion1000Frames(benchmark::State& state) {
-  const Motion m = Clip().Slice(1, 801).Resample(150.0).Slice(0, 1000);
+  const Motion m = Clip().Slice(1, 801).Resample(160.0).Slice(0, 1000);
   std::vector<double> out(static_cast<size_t>(m.num_frames()) * m.skeleton().num_points() * 3);
   for (auto _ : state) {
     ForwardKinematicsMotion(m, out.data());

@@ -15,10 +15,14 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
       point_dof_ancestors(skeleton.num_points()),
       num_joints(skeleton.num_joints()),
       num_points(skeleton.num_points()),
-      num_dofs(skeleton.dof_map().num_dofs()) {
+      num_dofs(skeleton.dof_map().num_dofs()),
+      jr_a(skeleton.num_joints(), 0.5),
+      jr_b(skeleton.num_joints(), 1.0 / 6.0) {
   const DofMap& map = skeleton.dof_map();
   for (int j = 0; j < num_joints; ++j) {
     for (int k = 0; k < map.joint_dofs(j); ++k) dof_joint[map.joint_offset(j) + k] = j;
+    if (map.joint_dofs(j) > 0) dof_joints.push_back(j);
+    zero_offset.push_back(j > 0 && skeleton.offset(j) == Vec3(0.0));
   }
   // A joint's own rotation does not move its origin: the chain of a joint
   // starts at its parent; the chain of an End Site starts at its parent joint.
@@ -42,7 +46,9 @@ void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
   for (int j = 1; j < nj; ++j) {
     const int p = joints[j].parent;
     ws->global_rotations[j] = ws->global_rotations[p] * ws->local_rotations[j];
-    ws->positions[j] = ws->positions[p] + ws->global_rotations[p] * joints[j].offset;
+    // Joints that sit on their parent (zero offset) need no rotation.
+    ws->positions[j] = ws->zero_offset[j] ? ws->positions[p]
+                                          : ws->positions[p] + ws->global_rotations[p] * joints[j].offset;
   }
   const auto& ends = skeleton.end_sites();
   for (size_t e = 0; e < ends.size(); ++e) {
@@ -97,11 +103,11 @@ void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* b
                   const double* theta, FkWorkspace* ws) {
   const DofMap& map = skeleton.dof_map();
   Vec3 root = base_root;
-  for (int j = 0; j < ws->num_joints; ++j) {
-    if (theta && map.joint_dofs(j) > 0) {
-      ws->local_rotations[j] = base_rotations[j] * QuatExp(map.JointIncrement(j, theta));
-    } else {
-      ws->local_rotations[j] = base_rotations[j];
+  std::copy(base_rotations, base_rotations + ws->num_joints, ws->local_rotations.begin());
+  if (theta) {
+    for (int j : ws->dof_joints) {
+      ws->local_rotations[j] =
+          base_rotations[j] * QuatExp(map.JointIncrement(j, theta), &ws->jr_a[j], &ws->jr_b[j]);
     }
   }
   if (theta && map.root_translation()) root += Vec3(theta[0], theta[1], theta[2]);
@@ -115,19 +121,14 @@ void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
     ws->dof_axes[1] = Vec3(0, 1, 0);
     ws->dof_axes[2] = Vec3(0, 0, 1);
   }
-  for (int j = 0; j < ws->num_joints; ++j) {
+  for (int j : ws->dof_joints) {
     const int k = map.joint_dofs(j);
-    if (k == 0) continue;
     const auto& axes = map.axes(j);
-    const Quat& r = ws->global_rotations[j];
-    const int o = map.joint_offset(j);
-    if (!theta || k == 1) {
-      // Jr(phi) b = b when phi is zero or parallel to b (a hinge).
-      for (int i = 0; i < k; ++i) ws->dof_axes[o + i] = r * axes[i];
-    } else {
-      const Mat3 jr = RightJacobian(map.JointIncrement(j, theta));
-      for (int i = 0; i < k; ++i) ws->dof_axes[o + i] = r * (jr * axes[i]);
-    }
+    Mat3 r = glm::mat3_cast(ws->global_rotations[j]);
+    // Jr(phi) b = b when phi is zero or parallel to b (a hinge).
+    if (theta && k > 1) r = r * RightJacobian(map.JointIncrement(j, theta), ws->jr_a[j], ws->jr_b[j]);
+    Vec3* out = &ws->dof_axes[map.joint_offset(j)];
+    for (int i = 0; i < k; ++i) out[i] = r * axes[i];
   }
 }
 

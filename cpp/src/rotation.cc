@@ -72,19 +72,36 @@ Mat3 Skew(const Vec3& v) {
   return Mat3(Vec3(0.0, v.z, -v.y), Vec3(-v.z, 0.0, v.x), Vec3(v.y, -v.x, 0.0));
 }
 
-Mat3 RightJacobian(const Vec3& phi) {
-  const double theta2 = glm::dot(phi, phi);
-  double a, b;  // a = (1 - cos t) / t^2, b = (t - sin t) / t^3
+Quat QuatExp(const Vec3& v, double* jr_a, double* jr_b) {
+  const double theta2 = glm::dot(v, v);
   if (theta2 < 1e-6) {
-    a = 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0;
-    b = 1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0;
-  } else {
-    const double theta = std::sqrt(theta2);
-    a = (1.0 - std::cos(theta)) / theta2;
-    b = (theta - std::sin(theta)) / (theta2 * theta);
+    *jr_a = 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0;
+    *jr_b = 1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0;
+    return QuatExp(v);
   }
-  const Mat3 k = Skew(phi);
-  return Mat3(1.0) - a * k + b * (k * k);
+  const double theta = std::sqrt(theta2);
+  const double s = std::sin(0.5 * theta), c = std::cos(0.5 * theta);
+  // 1 - cos t = 2 s^2, sin t = 2 s c.
+  *jr_a = 2.0 * s * s / theta2;
+  *jr_b = (theta - 2.0 * s * c) / (theta2 * theta);
+  const double k = s / theta;
+  return Quat(c, k * v.x, k * v.y, k * v.z);
+}
+
+Mat3 RightJacobian(const Vec3& phi, double a, double b) {
+  // I - a [phi]x + b [phi]x^2, with [phi]x^2 = phi phi^T - |phi|^2 I.
+  const double d = 1.0 - b * glm::dot(phi, phi);
+  const double x = phi.x, y = phi.y, z = phi.z;
+  // Columns (GLM is column-major).
+  return Mat3(Vec3(d + b * x * x, b * x * y - a * z, b * x * z + a * y),
+              Vec3(b * x * y + a * z, d + b * y * y, b * y * z - a * x),
+              Vec3(b * x * z - a * y, b * y * z + a * x, d + b * z * z));
+}
+
+Mat3 RightJacobian(const Vec3& phi) {
+  double a, b;
+  QuatExp(phi, &a, &b);
+  return RightJacobian(phi, a, b);
 }
 
 Quat QuatFromAxisAngles(const int* axes, const double* angles, int n) {

@@ -40,11 +40,17 @@ class FkWorkspace {
   std::vector<int> dof_joint;     // joint moved by DOF k (-1 for root translation)
 
   // Private plan, derived from the skeleton at construction: for each point,
-  // the chain of ancestor joints (nearest first) that carry DOF.
+  // the chain of ancestor joints (nearest first) that carry DOF; the joints
+  // that carry DOF; which joints sit on their parent (zero offset).
   std::vector<std::vector<int>> point_dof_ancestors;
+  std::vector<int> dof_joints;
+  std::vector<char> zero_offset;
   int num_joints = 0;
   int num_points = 0;
   int num_dofs = 0;
+  // Right-Jacobian coefficients of each joint's increment, left by
+  // PoseWithDofs for DofAxes (one sine/cosine per joint for both).
+  std::vector<double> jr_a, jr_b;
 };
 
 // FK of one pose. `local_rotations` has J unit quaternions.
@@ -69,7 +75,8 @@ void CentreOfMassMotion(const Motion& motion, double* com);
 void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
                   const double* theta, FkWorkspace* workspace);
 
-// After PoseWithDofs with the same theta: fills workspace->dof_axes.
+// After PoseWithDofs with the same theta (it relies on what that call left
+// in the workspace): fills workspace->dof_axes.
 void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* workspace);
 
 // Positions and Jacobian of chosen points at base (+) theta.

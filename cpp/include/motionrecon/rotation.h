@@ -68,6 +68,14 @@ double AngleBetween(const Quat& a, const Quat& b);
 // Exact to round-off at phi = 0 (series).
 Mat3 RightJacobian(const Vec3& phi);
 
+// exp(v) together with the coefficients a = (1 - cos t) / t^2 and
+// b = (t - sin t) / t^3 (t = |v|) of Jr(v) = I - a [v]x + b [v]x^2, from a
+// single sine/cosine evaluation (series near t = 0).
+Quat QuatExp(const Vec3& v, double* jr_a, double* jr_b);
+
+// Jr(phi) from its coefficients (see above).
+Mat3 RightJacobian(const Vec3& phi, double jr_a, double jr_b);
+
 // The skew matrix [v]x with [v]x w = cross(v, w).
 Mat3 Skew(const Vec3& v);
 

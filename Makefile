@@ -1,0 +1,45 @@
+# The two set-up commands of README.md:
+#   make demo   install what is missing, then run the main job on shipped data
+#   make test   install what is missing, then run every test (ctest + pytest)
+# Other targets: make bench (benchmarks, side by side with peers), make clean.
+
+PY      := .venv/bin/python
+CPP_BUILD := build/cpp
+PY_BUILD  := build/python
+DEMO_CLIP := data/mocap/cmu_10_01_soccer_kick.bvh
+
+.PHONY: demo test setup setup-bench cpp-build cpp-test py-install py-test bench clean
+
+demo: setup py-install
+	$(PY) -m motionrecon info $(DEMO_CLIP)
+
+test: setup cpp-test py-test
+
+setup:
+	@scripts/setup.sh
+
+setup-bench:
+	@scripts/setup.sh bench
+
+$(CPP_BUILD)/build.ninja:
+	cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release
+
+cpp-build: $(CPP_BUILD)/build.ninja
+	cmake --build $(CPP_BUILD)
+
+cpp-test: cpp-build
+	ctest --test-dir $(CPP_BUILD) --output-on-failure -j2
+
+# No build isolation: the build uses .venv's pybind11 and scikit-build-core,
+# and an unchanged tree reinstalls in about a second.
+py-install:
+	$(PY) -m pip install -q --no-build-isolation -Cbuild-dir=$(PY_BUILD) .
+
+py-test: py-install
+	$(PY) -m pytest
+
+bench: setup-bench cpp-build py-install
+	$(PY) benchmarks/run_fk_benchmarks.py --build-dir $(CPP_BUILD)
+
+clean:
+	rm -rf build

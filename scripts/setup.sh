@@ -1,0 +1,54 @@
+#!/usr/bin/env bash
+# Installs whatever is missing to build and test motionrecon on Debian 12:
+# system packages with apt-get (through sudo when not root) and the Python
+# packages into the project's virtual environment .venv. When everything is
+# already there it only checks, in about a second.
+#
+#   scripts/setup.sh          build + test requirements
+#   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+
+apt_packages=(cmake ninja-build g++ make libglm-dev libgtest-dev libbenchmark-dev)
+python=${PYTHON:-python3}
+
+missing=()
+for p in "${apt_packages[@]}"; do
+  dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed" || missing+=("$p")
+done
+if ! command -v "$python" >/dev/null 2>&1; then
+  missing+=(python3 python3-venv python3-dev)
+  python=python3
+else
+  # A virtual environment with pip, and the headers pybind11 compiles against.
+  "$python" -c "import venv, ensurepip" 2>/dev/null || missing+=(python3-venv)
+  "$python" -c "import os, sys, sysconfig; sys.exit(not os.path.exists(os.path.join(sysconfig.get_paths()['include'], 'Python.h')))" \
+    || missing+=(python3-dev)
+fi
+if ((${#missing[@]})); then
+  echo "setup: installing Debian packages: ${missing[*]}"
+  sudo=""
+  [ "$(id -u)" -ne 0 ] && sudo=sudo
+  $sudo apt-get update -qq
+  DEBIAN_FRONTEND=noninteractive $sudo apt-get install -y -qq --no-install-recommends "${missing[@]}"
+fi
+
+if [ ! -x .venv/bin/python ]; then
+  echo "setup: creating .venv with $("$python" --version)"
+  "$python" -m venv .venv
+fi
+
+install_requirements() {  # $1 = requirements file; reinstalls only when it changed
+  local stamp=".venv/.stamp-$(basename "$1")-$(sha256sum "$1" | cut -c1-16)"
+  if [ ! -f "$stamp" ]; then
+    echo "setup: pip install -r $1"
+    .venv/bin/python -m pip install -q --upgrade pip
+    .venv/bin/python -m pip install -q -r "$1"
+    rm -f .venv/.stamp-"$(basename "$1")"-*
+    touch "$stamp"
+  fi
+}
+install_requirements requirements-dev.txt
+if [ "${1:-}" = "bench" ]; then
+  install_requirements requirements-bench.txt
+fi
