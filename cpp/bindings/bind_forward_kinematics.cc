@@ -3,6 +3,8 @@
 
 #include <pybind11/stl.h>
 
+#include <cstring>
+
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -27,22 +29,33 @@ class Kinematics {
                             " must both be one pose ((3,), (J, 4)) or the same number of frames ((F, 3), (F, J, 4))");
     }
     const py::ssize_t nf = batched_r ? r.shape(0) : 1;
-    std::vector<Quat> quats = ToQuats(q);
-    CheckUnit(quats);
     Array out(batched_r ? std::vector<py::ssize_t>{nf, np, 3} : std::vector<py::ssize_t>{np, 3});
     double* o = out.mutable_data();
     const double* rp = r.data();
-    {
-      py::gil_scoped_release release;
+    const double* qp = q.data();
+    auto run = [&] {
       for (py::ssize_t f = 0; f < nf; ++f) {
-        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]), &quats[f * nj], &ws_);
+        // Convert (and check) the frame's quaternions straight into the workspace.
+        for (py::ssize_t j = 0; j < nj; ++j) ws_.local_rotations[j] = QuatFromWxyz(qp + 4 * (f * nj + j));
+        const std::string bad = NormaliseOrExplain(ws_.local_rotations, f);
+        if (!bad.empty()) return bad;
+        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]), ws_.local_rotations.data(), &ws_);
         for (py::ssize_t p = 0; p < np; ++p) {
           o[(f * np + p) * 3] = ws_.positions[p].x;
           o[(f * np + p) * 3 + 1] = ws_.positions[p].y;
           o[(f * np + p) * 3 + 2] = ws_.positions[p].z;
         }
       }
+      return std::string();
+    };
+    std::string bad;
+    if (nf >= 64) {  // releasing the GIL costs more than one pose takes
+      py::gil_scoped_release release;
+      bad = run();
+    } else {
+      bad = run();
     }
+    if (!bad.empty()) throw py::value_error(bad);
     return out;
   }
 
@@ -95,8 +108,10 @@ class Kinematics {
     Array r = AsArray(root_obj, "base_root", {3}, "the base root position in metres");
     Array q = AsArray(rots_obj, "base_rotations", {nj, 4}, "base unit quaternions (w, x, y, z)");
     root_ = Vec3(r.data()[0], r.data()[1], r.data()[2]);
-    rots_ = ToQuats(q);
-    CheckUnit(rots_);
+    rots_.resize(nj);
+    for (py::ssize_t j = 0; j < nj; ++j) rots_[j] = QuatFromWxyz(q.data() + 4 * j);
+    const std::string bad = NormaliseOrExplain(rots_);
+    if (!bad.empty()) throw py::value_error(bad);
     theta_.clear();
     if (!theta_obj.is_none()) {
       Array t = AsArray(theta_obj, "theta", {skeleton_->dof_map().num_dofs()}, "the DOF vector");
@@ -125,17 +140,18 @@ class Kinematics {
     return points;
   }
 
-  void CheckUnit(std::vector<Quat>& q) const {
-    const size_t nj = skeleton_->num_joints();
-    for (size_t i = 0; i < q.size(); ++i) {
-      const double n = std::sqrt(q[i].w * q[i].w + q[i].x * q[i].x + q[i].y * q[i].y + q[i].z * q[i].z);
+  // Normalises near-unit quaternions; returns a message for the first that
+  // is not (frame `frame`), or "" if all are fine.
+  std::string NormaliseOrExplain(std::vector<Quat>& q, py::ssize_t frame = 0) const {
+    for (size_t j = 0; j < q.size(); ++j) {
+      const double n = std::sqrt(q[j].w * q[j].w + q[j].x * q[j].x + q[j].y * q[j].y + q[j].z * q[j].z);
       if (std::abs(n - 1.0) > 1e-4) {
-        throw py::value_error("rotations: quaternion of frame " + std::to_string(i / nj) + ", joint '" +
-                              skeleton_->joint_name(i % nj) + "' has norm " + std::to_string(n) +
-                              "; pass unit quaternions (w, x, y, z)");
+        return "rotations: quaternion of frame " + std::to_string(frame) + ", joint '" + skeleton_->joint_name(j) +
+               "' has norm " + std::to_string(n) + "; pass unit quaternions (w, x, y, z)";
       }
-      q[i] /= n;
+      q[j] /= n;
     }
+    return "";
   }
 
   std::shared_ptr<Skeleton> skeleton_;

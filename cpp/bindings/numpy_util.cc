@@ -38,11 +38,13 @@ bool Matches(const Array& a, std::initializer_list<py::ssize_t> shape, size_t sk
   return true;
 }
 
-Array Convert(const py::handle& obj, const char* name, const std::string& expect) {
+// `expect` builds the description of what was expected, only on failure.
+template <typename Expect>
+Array Convert(const py::handle& obj, const char* name, Expect expect) {
   auto a = Array::ensure(obj);
   if (!a) {
     PyErr_Clear();
-    throw py::type_error(std::string(name) + ": expected a float64 array " + expect +
+    throw py::type_error(std::string(name) + ": expected a float64 array " + expect() +
                          ", got an object of type " + std::string(py::str(obj.get_type().attr("__name__"))) +
                          " that numpy cannot convert to numbers");
   }
@@ -63,8 +65,7 @@ void CheckFinite(const Array& a, const char* name) {
 
 Array AsArray(const py::handle& obj, const char* name, std::initializer_list<py::ssize_t> shape,
               const char* what, bool finite) {
-  const std::string expect = "of " + std::string(what) + " with shape " + Expected(shape, false);
-  Array a = Convert(obj, name, expect);
+  Array a = Convert(obj, name, [&] { return "of " + std::string(what) + " with shape " + Expected(shape, false); });
   if (!Matches(a, shape, 0)) {
     throw py::value_error(std::string(name) + ": expected " + std::string(what) + " with shape " +
                           Expected(shape, false) + ", got shape " + ShapeText(a));
@@ -75,9 +76,9 @@ Array AsArray(const py::handle& obj, const char* name, std::initializer_list<py:
 
 Array AsMaybeBatched(const py::handle& obj, const char* name,
                      std::initializer_list<py::ssize_t> shape, const char* what, bool* batched) {
-  const std::string expect = "of " + std::string(what) + " with shape " + Expected(shape, false) +
-                             " or " + Expected(shape, true);
-  Array a = Convert(obj, name, expect);
+  Array a = Convert(obj, name, [&] {
+    return "of " + std::string(what) + " with shape " + Expected(shape, false) + " or " + Expected(shape, true);
+  });
   if (Matches(a, shape, 0)) {
     *batched = false;
   } else if (Matches(a, shape, 1)) {

@@ -117,6 +117,19 @@ Fixture& F() {
 }
 
 // ---- forward kinematics of one pose (all 38 points) ------------------------
+// Ours from the local rotations of the pose (what a Pinocchio configuration holds).
+void BM_Ours_FkPose(benchmark::State& st) {
+  auto& f = F();
+  mr::FkWorkspace ws(f.s);
+  mr::PoseWithDofs(f.s, f.motion.root_position(f.frame), f.motion.frame_rotations(f.frame), f.theta.data(), &ws);
+  const std::vector<mr::Quat> pose = ws.local_rotations;
+  const mr::Vec3 root = ws.positions[0];
+  for (auto _ : st) {
+    mr::ForwardKinematics(f.s, root, pose.data(), &ws);
+    benchmark::DoNotOptimize(ws.positions.data());
+  }
+}
+// Ours from base pose + DOF vector (one exp per DOF joint more).
 void BM_Ours_Fk(benchmark::State& st) {
   auto& f = F();
   mr::FkWorkspace ws(f.s);
@@ -142,6 +155,20 @@ void BM_Ours_FkDofAxes(benchmark::State& st) {
   for (auto _ : st) {
     mr::PoseWithDofs(f.s, f.motion.root_position(f.frame), f.motion.frame_rotations(f.frame), f.theta.data(), &ws);
     mr::DofAxes(f.s, f.theta.data(), &ws);
+    benchmark::DoNotOptimize(ws.dof_axes.data());
+  }
+}
+// The same pose given directly (theta = 0 on it): the tangent-space Jacobian,
+// which is what computeJointJacobians computes from a configuration.
+void BM_Ours_FkDofAxesTangent(benchmark::State& st) {
+  auto& f = F();
+  mr::FkWorkspace ws(f.s);
+  mr::PoseWithDofs(f.s, f.motion.root_position(f.frame), f.motion.frame_rotations(f.frame), f.theta.data(), &ws);
+  const std::vector<mr::Quat> pose = ws.local_rotations;
+  const mr::Vec3 root = ws.positions[0];
+  for (auto _ : st) {
+    mr::ForwardKinematics(f.s, root, pose.data(), &ws);
+    mr::DofAxes(f.s, nullptr, &ws);
     benchmark::DoNotOptimize(ws.dof_axes.data());
   }
 }
@@ -190,9 +217,11 @@ void BM_Pinocchio_FkPointJacobian(benchmark::State& st) {
   st.counters["points"] = static_cast<double>(points.size());
 }
 
+BENCHMARK(BM_Ours_FkPose);
 BENCHMARK(BM_Ours_Fk);
 BENCHMARK(BM_Pinocchio_Fk);
 BENCHMARK(BM_Ours_FkDofAxes);
+BENCHMARK(BM_Ours_FkDofAxesTangent);
 BENCHMARK(BM_Pinocchio_ComputeJointJacobians);
 BENCHMARK(BM_Ours_FkPointJacobian)->Arg(0)->Arg(1);
 BENCHMARK(BM_Pinocchio_FkPointJacobian)->Arg(0)->Arg(1);
