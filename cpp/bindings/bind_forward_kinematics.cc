@@ -18,8 +18,9 @@ class Kinematics {
 
   const std::shared_ptr<Skeleton>& skeleton() const { return skeleton_; }
 
-  // (F, P, 3) or (P, 3) positions.
-  Array Forward(const py::object& roots_obj, const py::object& rots_obj) {
+  // (F, P, 3) or (P, 3) positions; with `orientations`, also (F, P, 4) or (P, 4)
+  // world rotations (an End Site has its parent joint's).
+  py::object Forward(const py::object& roots_obj, const py::object& rots_obj, bool orientations) {
     const py::ssize_t nj = skeleton_->num_joints(), np = skeleton_->num_points();
     bool batched_r = false, batched_q = false;
     Array r = AsMaybeBatched(roots_obj, "root_positions", {3}, "root positions in metres", &batched_r);
@@ -31,6 +32,9 @@ class Kinematics {
     const py::ssize_t nf = batched_r ? r.shape(0) : 1;
     Array out(batched_r ? std::vector<py::ssize_t>{nf, np, 3} : std::vector<py::ssize_t>{np, 3});
     double* o = out.mutable_data();
+    Array rot_out(orientations ? (batched_r ? std::vector<py::ssize_t>{nf, np, 4} : std::vector<py::ssize_t>{np, 4})
+                               : std::vector<py::ssize_t>{0});
+    double* ro = rot_out.mutable_data();
     const double* rp = r.data();
     const double* qp = q.data();
     auto run = [&] {
@@ -44,6 +48,7 @@ class Kinematics {
           o[(f * np + p) * 3] = ws_.positions[p].x;
           o[(f * np + p) * 3 + 1] = ws_.positions[p].y;
           o[(f * np + p) * 3 + 2] = ws_.positions[p].z;
+          if (orientations) QuatToWxyz(ws_.global_rotations[skeleton_->point_joint(p)], ro + (f * np + p) * 4);
         }
       }
       return std::string();
@@ -56,7 +61,8 @@ class Kinematics {
       bad = run();
     }
     if (!bad.empty()) throw py::value_error(bad);
-    return out;
+    if (orientations) return py::make_tuple(out, rot_out);
+    return std::move(out);
   }
 
   // (3,) centre of mass of one pose.
@@ -171,8 +177,10 @@ its End Sites (Skeleton.point_names).)doc")
       .def(py::init<std::shared_ptr<Skeleton>>(), py::arg("skeleton"))
       .def_property_readonly("skeleton", &Kinematics::skeleton)
       .def("forward", &Kinematics::Forward, py::arg("root_positions"), py::arg("rotations"),
+           py::arg("orientations") = false,
            "World positions (metres) of all points: (P, 3) for one pose (root (3,), rotations (J, 4)) "
-           "or (F, P, 3) for F poses.")
+           "or (F, P, 3) for F poses. With orientations=True returns (positions, world rotations "
+           "(P, 4) or (F, P, 4), (w, x, y, z)); an End Site has its parent joint's rotation.")
       .def("jacobian", &Kinematics::Jacobian, py::arg("base_root"), py::arg("base_rotations"),
            py::arg("theta") = py::none(), py::arg("points") = py::none(),
            "Positions (n, 3) and Jacobian (n, 3, N) of the points (names or indices; all if None) "

@@ -34,8 +34,18 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
   }
 }
 
+namespace {
+void CheckWorkspace(const Skeleton& skeleton, const FkWorkspace& ws) {
+  if (ws.num_joints != skeleton.num_joints() || ws.num_points != skeleton.num_points() ||
+      ws.num_dofs != skeleton.dof_map().num_dofs()) {
+    throw InvalidArgument("FkWorkspace was built for another skeleton or DOF map; build one per skeleton");
+  }
+}
+}  // namespace
+
 void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
                        const Quat* local_rotations, FkWorkspace* ws) {
+  CheckWorkspace(skeleton, *ws);
   const int nj = ws->num_joints;
   if (ws->local_rotations.data() != local_rotations) {
     std::copy(local_rotations, local_rotations + nj, ws->local_rotations.begin());
@@ -73,6 +83,7 @@ void ForwardKinematicsMotion(const Motion& motion, double* positions) {
 }
 
 Vec3 CentreOfMass(const Skeleton& skeleton, const FkWorkspace& ws) {
+  CheckWorkspace(skeleton, ws);
   const auto& masses = skeleton.segment_masses();
   if (masses.empty()) {
     throw InvalidArgument("the skeleton has no segment masses; set them with WithSegmentMasses");
@@ -101,6 +112,7 @@ void CentreOfMassMotion(const Motion& motion, double* com) {
 
 void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
                   const double* theta, FkWorkspace* ws) {
+  CheckWorkspace(skeleton, *ws);
   const DofMap& map = skeleton.dof_map();
   Vec3 root = base_root;
   std::copy(base_rotations, base_rotations + ws->num_joints, ws->local_rotations.begin());
@@ -115,6 +127,7 @@ void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* b
 }
 
 void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
+  CheckWorkspace(skeleton, *ws);
   const DofMap& map = skeleton.dof_map();
   if (map.root_translation()) {
     ws->dof_axes[0] = Vec3(1, 0, 0);

@@ -1,6 +1,7 @@
 """Type stubs of the C++ core module (motionrecon._core)."""
 
 from collections.abc import Sequence
+from typing import Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -111,7 +112,14 @@ class Kinematics:
     def __init__(self, skeleton: Skeleton) -> None: ...
     @property
     def skeleton(self) -> Skeleton: ...
-    def forward(self, root_positions: ArrayLike, rotations: ArrayLike) -> NDArray[np.float64]: ...
+    @overload
+    def forward(
+        self, root_positions: ArrayLike, rotations: ArrayLike, orientations: Literal[False] = False
+    ) -> NDArray[np.float64]: ...
+    @overload
+    def forward(
+        self, root_positions: ArrayLike, rotations: ArrayLike, orientations: Literal[True]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
     def jacobian(
         self,
         base_root: ArrayLike,

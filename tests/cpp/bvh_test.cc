@@ -38,6 +38,37 @@ TEST(Bvh, ReadsHandWrittenFixture) {
   EXPECT_NEAR(glm::length(ws.positions[2] - Vec3(1, 1, 3)), 0.0, 1e-12);
 }
 
+// One- and two-channel joints, a joint with two End Sites, a root with
+// shuffled position channels and an OFFSET, and a frame time of many digits.
+TEST(Bvh, BranchesFixture) {
+  const std::string text = ReadText(FixturePath("branches.bvh"));
+  const Motion m = ParseBvh(text, "branches.bvh");
+  const Skeleton& s = m.skeleton();
+  ASSERT_EQ(s.num_end_sites(), 3);
+  EXPECT_EQ(s.end_site(1).name, "Chest_End");
+  EXPECT_EQ(s.end_site(2).name, "Chest_End2");
+  EXPECT_EQ(m.frame_time(), 0.033333333333333333);
+  // Frame 1: channels Z X Y = 0.5 1 0 -> root at OFFSET + (1, 0, 0.5); heading 90 deg about y.
+  EXPECT_NEAR(glm::length(m.root_position(1) - Vec3(1.0, 0.9, 0.5)), 0.0, 1e-12);
+  FkWorkspace ws(s);
+  ForwardKinematics(s, m.root_position(1), m.frame_rotations(1), &ws);
+  // Knee: -45 deg about x, after the root's 90 deg about y; the foot swings forward.
+  const Vec3 knee = ws.positions[s.PointIndex("Knee")];
+  const Vec3 foot = ws.positions[s.PointIndex("Knee_End")];
+  EXPECT_NEAR(glm::length(knee - Vec3(1.0, 0.45, 0.5)), 0.0, 1e-12);
+  const Vec3 shin = Rotate(QuatExp(Vec3(0, M_PI / 2, 0)) * QuatExp(Vec3(-M_PI / 4, 0, 0)), Vec3(0, -0.45, 0));
+  EXPECT_NEAR(glm::length(foot - (knee + shin)), 0.0, 1e-12);
+  const Motion back = ParseBvh(FormatBvh(m), "again");
+  for (int f = 0; f < m.num_frames(); ++f) {
+    for (int j = 0; j < s.num_joints(); ++j) {
+      EXPECT_LT(testing::RotationDistance(back.rotation(f, j), m.rotation(f, j)), 1e-9);
+    }
+    EXPECT_NEAR(glm::length(back.root_position(f) - m.root_position(f)), 0.0, 1e-9);
+  }
+  EXPECT_NE(FormatBvh(m).find("Frame Time: 0.03333333333333333\n"), std::string::npos);
+  EXPECT_NE(FormatBvh(m).find("CHANNELS 2 Yrotation Zrotation"), std::string::npos);
+}
+
 TEST(Bvh, ExplicitScaleMultipliesLengths) {
   const Motion m = ReadBvh(FixturePath("two_joints.bvh"), 0.01);
   EXPECT_EQ(m.skeleton().offset(1), Vec3(0.01, 0, 0));

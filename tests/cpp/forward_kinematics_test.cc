@@ -195,6 +195,16 @@ TEST(Fk, CentreOfMassAtRestMatchesTheMassTableAndFollowsTheRoot) {
   EXPECT_EQ(Vec3(com[6], com[7], com[8]), CentreOfMass(s, ws));
 }
 
+TEST(Fk, WorkspaceOfAnotherSkeletonIsRejected) {
+  const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
+  const Motion kick = ReadBvh(testing::DataPath("cmu_10_05_soccer_kick.bvh"));
+  FkWorkspace ws(m.skeleton());
+  EXPECT_THROW(ForwardKinematics(kick.skeleton(), kick.root_position(0), kick.frame_rotations(0), &ws),
+               InvalidArgument);
+  const Skeleton fewer = m.skeleton().WithDofMap(DofMap(false, {{Vec3(1, 0, 0)}, {}}));
+  EXPECT_THROW(PoseWithDofs(fewer, m.root_position(0), m.frame_rotations(0), nullptr, &ws), InvalidArgument);
+}
+
 TEST(Fk, CentreOfMassNeedsMasses) {
   const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
   FkWorkspace ws(m.skeleton());

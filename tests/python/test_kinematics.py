@@ -146,3 +146,23 @@ def test_centre_of_mass(walk: mr.Motion) -> None:
     assert abs(travel_com - travel_hips) < 0.1
     k = mr.Kinematics(walk.skeleton)
     np.testing.assert_allclose(k.centre_of_mass(walk.root_positions[50], walk.rotations[50]), com[50])
+
+
+def test_orientations(kick: mr.Motion) -> None:
+    s = kick.skeleton
+    k = mr.Kinematics(s)
+    pos, rot = k.forward(kick.root_positions[40], kick.rotations[40], orientations=True)
+    assert pos.shape == (38, 3) and rot.shape == (38, 4)
+    np.testing.assert_array_equal(pos, k.forward(kick.root_positions[40], kick.rotations[40]))
+    # World rotation of a child = parent's world rotation * its local rotation.
+    knee, hip = s.joint_index("LeftLeg"), s.joint_index("LeftUpLeg")
+    expect = mr.quat_multiply(rot[hip], kick.rotations[40, knee])
+    assert mr.quat_angle(rot[knee], expect) < 1e-12
+    # The offset to a child is rotated by the parent's world rotation.
+    foot = s.joint_index("LeftFoot")
+    w = Rotation.from_quat(rot[knee][[1, 2, 3, 0]])
+    np.testing.assert_allclose(pos[foot] - pos[knee], w.apply(s.offsets[foot]), atol=1e-12)
+    end = s.point_index("Head_End")
+    np.testing.assert_array_equal(rot[end], rot[s.joint_index("Head")])
+    _, rots = k.forward(kick.root_positions[:5], kick.rotations[:5], orientations=True)
+    assert rots.shape == (5, 38, 4)

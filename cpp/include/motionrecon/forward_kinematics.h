@@ -27,6 +27,8 @@
 
 namespace motionrecon {
 
+// Results and scratch of the algorithms below, for one skeleton and DOF map
+// (a workspace of another skeleton is rejected with InvalidArgument).
 class FkWorkspace {
  public:
   explicit FkWorkspace(const Skeleton& skeleton);
