@@ -7,6 +7,7 @@ add_library(motionrecon_core
   src/motion.cc
   src/bvh.cc
   src/forward_kinematics.cc
+  src/camera.cc
 )
 add_library(motionrecon::core ALIAS motionrecon_core)
 set_target_properties(motionrecon_core PROPERTIES
