@@ -22,6 +22,19 @@ option(MOTIONRECON_BUILD_PYTHON "Build the pybind11 module motionrecon._core" ${
 option(MOTIONRECON_INSTALL "Install the C++ library and its CMake package" ${_mr_default_cpp})
 
 find_package(glm REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
+# Debian's Ceres package points its target at the static libceres.a, so every
+# binary would carry its own 3.5 MB copy; link the shared library instead
+# when it is there (TOOLCHAIN.md).
+foreach(_cfg RELEASE NOCONFIG)
+  get_target_property(_ceres_location Ceres::ceres IMPORTED_LOCATION_${_cfg})
+  if(_ceres_location AND _ceres_location MATCHES "\\.a$")
+    string(REGEX REPLACE "\\.a$" ".so" _ceres_shared "${_ceres_location}")
+    if(EXISTS "${_ceres_shared}")
+      set_target_properties(Ceres::ceres PROPERTIES IMPORTED_LOCATION_${_cfg} "${_ceres_shared}")
+    endif()
+  endif()
+endforeach()
 
 add_subdirectory(cpp)
 

@@ -8,6 +8,7 @@ add_library(motionrecon_core
   src/bvh.cc
   src/forward_kinematics.cc
   src/camera.cc
+  src/cost_functions.cc
 )
 add_library(motionrecon::core ALIAS motionrecon_core)
 set_target_properties(motionrecon_core PROPERTIES
@@ -21,7 +22,7 @@ target_compile_features(motionrecon_core PUBLIC cxx_std_17)
 # Every translation unit, ours and our users', must agree on GLM's options
 # (TOOLCHAIN.md): identity-initialised quaternions, gtx headers allowed.
 target_compile_definitions(motionrecon_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
-target_link_libraries(motionrecon_core PUBLIC glm::glm)
+target_link_libraries(motionrecon_core PUBLIC glm::glm Ceres::ceres)
 target_compile_options(motionrecon_core PRIVATE -Wall -Wextra -Wpedantic)
 
 if(MOTIONRECON_INSTALL)

@@ -9,7 +9,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
-apt_packages=(cmake ninja-build g++ make libglm-dev libgtest-dev libbenchmark-dev)
+apt_packages=(cmake ninja-build g++ make libglm-dev libceres-dev libgtest-dev libbenchmark-dev)
 python=${PYTHON:-python3}
 
 missing=()

@@ -1,0 +1,98 @@
+// Ceres cost functions of the per-frame objective (paper eq. 5) with
+// analytic Jacobians built on the forward-kinematics Jacobian.
+//
+//   g(theta, c) = sum_i w_i rho(|pbar_i - P_c f_i(x^r (+) theta)|^2) + omega |theta|^2
+//
+// Parameter blocks (all doubles):
+//   theta       N   rotational DOF increments on the timewarped reference pose
+//                   (the solver skeleton's DOF map has no root translation:
+//                   projections are root-relative, so it would not be seen)
+//   rotation    3   camera rotation vector r (camera.h)
+//   gamma       1   distance / focal length
+//   root_image  2   the root's image position, only when the root feature is
+//                   missing in the frame (otherwise the feature is used)
+// Residuals are in normalised image units (2 per feature) and sqrt(omega)
+// theta for the prior; w_i and rho enter through a ceres::LossFunction
+// (ceres::ScaledLoss(rho, w_i)) attached by the solver.
+#pragma once
+
+#include <ceres/cost_function.h>
+
+#include <memory>
+#include <vector>
+
+#include "motionrecon/camera.h"
+#include "motionrecon/forward_kinematics.h"
+
+namespace motionrecon {
+
+// The skeleton with the same DOF axes but no root translation: the DOF map
+// the per-frame solver works in.
+Skeleton WithoutRootTranslation(const Skeleton& skeleton);
+
+// FK of a frame's feature points, shared by that frame's FeatureCost blocks:
+// positions (root-relative, metres) and their Jacobian with respect to theta
+// are computed once per distinct theta (compared by value, so it is also
+// correct under Ceres' gradient checker). One instance per frame and thread.
+class FrameKinematics {
+ public:
+  // `skeleton` must have no root translation in its DOF map. The base pose
+  // is `base_rotations` (J quaternions) with the root at the origin.
+  FrameKinematics(SkeletonPtr skeleton, std::vector<Quat> base_rotations, std::vector<int> points);
+
+  // Brings the cache to theta (N = num_dofs values).
+  void Update(const double* theta);
+  const Vec3& position(int i) const { return positions_[i]; }
+  // Row-major 3 x N block of point i.
+  const double* jacobian(int i) const { return &jacobian_[static_cast<size_t>(3 * i) * num_dofs_]; }
+  int num_dofs() const { return num_dofs_; }
+  int num_points() const { return static_cast<int>(points_.size()); }
+  const Skeleton& skeleton() const { return *skeleton_; }
+  const std::vector<Quat>& base_rotations() const { return base_; }
+  // The pose base (+) theta after Update (local rotations, J).
+  const std::vector<Quat>& pose() const { return ws_.local_rotations; }
+
+ private:
+  SkeletonPtr skeleton_;
+  std::vector<Quat> base_;
+  std::vector<int> points_;
+  int num_dofs_;
+  FkWorkspace ws_;
+  std::vector<double> theta_;
+  bool valid_ = false;
+  std::vector<Vec3> positions_;
+  std::vector<double> jacobian_;
+  std::vector<double> scratch_positions_;
+};
+
+// One feature: residual = observed - projection (2 values). Parameter
+// blocks theta, rotation, gamma, and root_image if `root_is_unknown`.
+class FeatureCost : public ceres::CostFunction {
+ public:
+  // `point` indexes the FrameKinematics' point list; `root_image` is the
+  // root feature (ignored when root_is_unknown).
+  FeatureCost(FrameKinematics* kinematics, int point, const Vec2& observed, double focal,
+              bool root_is_unknown, const Vec2& root_image);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  FrameKinematics* kin_;
+  int point_;
+  Vec2 observed_;
+  double focal_;
+  bool root_unknown_;
+  Vec2 root_image_;
+};
+
+// The reference prior sqrt(omega) theta (N residuals), one parameter block theta.
+// |theta_j|^2 is exactly eq. 4's dist for joint j in full-angle units.
+class PriorCost : public ceres::CostFunction {
+ public:
+  PriorCost(int num_dofs, double omega);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  double sqrt_omega_;
+};
+
+}  // namespace motionrecon

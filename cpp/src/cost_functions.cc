@@ -1,0 +1,117 @@
+#include "motionrecon/cost_functions.h"
+
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+
+#include "motionrecon/status.h"
+
+namespace motionrecon {
+
+Skeleton WithoutRootTranslation(const Skeleton& skeleton) {
+  const DofMap& m = skeleton.dof_map();
+  std::vector<std::vector<Vec3>> axes(m.num_joints());
+  for (int j = 0; j < m.num_joints(); ++j) axes[j] = m.axes(j);
+  return skeleton.WithDofMap(DofMap(false, std::move(axes)));
+}
+
+FrameKinematics::FrameKinematics(SkeletonPtr skeleton, std::vector<Quat> base_rotations,
+                                 std::vector<int> points)
+    : skeleton_(std::move(skeleton)), base_(std::move(base_rotations)), points_(std::move(points)),
+      num_dofs_(skeleton_->dof_map().num_dofs()), ws_(*skeleton_), theta_(num_dofs_, 0.0),
+      positions_(points_.size()), jacobian_(points_.size() * 3 * num_dofs_),
+      scratch_positions_(points_.size() * 3) {
+  if (skeleton_->dof_map().root_translation()) {
+    throw InvalidArgument("FrameKinematics: the solver's DOF map must not translate the root");
+  }
+  if (static_cast<int>(base_.size()) != skeleton_->num_joints()) {
+    throw InvalidArgument("FrameKinematics: base_rotations must have one quaternion per joint");
+  }
+  for (int p : points_) {
+    if (p < 0 || p >= skeleton_->num_points()) throw InvalidArgument("FrameKinematics: point index out of range");
+  }
+}
+
+void FrameKinematics::Update(const double* theta) {
+  if (valid_ && std::memcmp(theta, theta_.data(), sizeof(double) * num_dofs_) == 0) return;
+  PointJacobian(*skeleton_, Vec3(0.0), base_.data(), theta, points_.data(), num_points(), &ws_,
+                scratch_positions_.data(), jacobian_.data());
+  for (int i = 0; i < num_points(); ++i) {
+    positions_[i] = Vec3(scratch_positions_[3 * i], scratch_positions_[3 * i + 1], scratch_positions_[3 * i + 2]);
+  }
+  std::copy(theta, theta + num_dofs_, theta_.begin());
+  valid_ = true;
+}
+
+FeatureCost::FeatureCost(FrameKinematics* kinematics, int point, const Vec2& observed, double focal,
+                         bool root_is_unknown, const Vec2& root_image)
+    : kin_(kinematics), point_(point), observed_(observed), focal_(focal), root_unknown_(root_is_unknown),
+      root_image_(root_image) {
+  set_num_residuals(2);
+  auto* sizes = mutable_parameter_block_sizes();
+  sizes->push_back(kinematics->num_dofs());
+  sizes->push_back(3);
+  sizes->push_back(1);
+  if (root_unknown_) sizes->push_back(2);
+}
+
+bool FeatureCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  kin_->Update(parameters[0]);
+  Camera cam;
+  cam.rotation = Vec3(parameters[1][0], parameters[1][1], parameters[1][2]);
+  cam.gamma = parameters[2][0];
+  cam.root_image = root_unknown_ ? Vec2(parameters[3][0], parameters[3][1]) : root_image_;
+  const bool want = jacobians != nullptr;
+  const Mat3 r = glm::mat3_cast(QuatExp(cam.rotation));
+  const Mat3 jl = want ? RightJacobian(-cam.rotation) : Mat3(1.0);
+  Vec2 u;
+  ProjectionJacobians pj;
+  if (!ProjectWith(r, jl, cam, focal_, kin_->position(point_), &u, want ? &pj : nullptr)) return false;
+  residuals[0] = observed_.x - u.x;
+  residuals[1] = observed_.y - u.y;
+  if (!want) return true;
+  const int n = kin_->num_dofs();
+  if (jacobians[0]) {
+    // -du/dp * dp/dtheta
+    const double* jp = kin_->jacobian(point_);
+    for (int row = 0; row < 2; ++row) {
+      double* out = jacobians[0] + row * n;
+      const double a = pj.d_point[row][0], b = pj.d_point[row][1], c = pj.d_point[row][2];
+      for (int k = 0; k < n; ++k) out[k] = -(a * jp[k] + b * jp[n + k] + c * jp[2 * n + k]);
+    }
+  }
+  if (jacobians[1]) {
+    for (int row = 0; row < 2; ++row) {
+      for (int k = 0; k < 3; ++k) jacobians[1][row * 3 + k] = -pj.d_rotation[row][k];
+    }
+  }
+  if (jacobians[2]) {
+    jacobians[2][0] = -pj.d_gamma[0];
+    jacobians[2][1] = -pj.d_gamma[1];
+  }
+  if (root_unknown_ && jacobians[3]) {
+    jacobians[3][0] = -1.0;
+    jacobians[3][1] = 0.0;
+    jacobians[3][2] = 0.0;
+    jacobians[3][3] = -1.0;
+  }
+  return true;
+}
+
+PriorCost::PriorCost(int num_dofs, double omega) : sqrt_omega_(std::sqrt(omega)) {
+  if (!(omega >= 0.0) || !std::isfinite(omega)) throw InvalidArgument("PriorCost: omega must be >= 0");
+  set_num_residuals(num_dofs);
+  mutable_parameter_block_sizes()->push_back(num_dofs);
+}
+
+bool PriorCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const int n = num_residuals();
+  for (int k = 0; k < n; ++k) residuals[k] = sqrt_omega_ * parameters[0][k];
+  if (jacobians && jacobians[0]) {
+    std::fill(jacobians[0], jacobians[0] + n * n, 0.0);
+    for (int k = 0; k < n; ++k) jacobians[0][k * n + k] = sqrt_omega_;
+  }
+  return true;
+}
+
+}  // namespace motionrecon

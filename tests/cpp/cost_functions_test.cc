@@ -1,0 +1,133 @@
+#include "motionrecon/cost_functions.h"
+
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include "motionrecon/bvh.h"
+#include "motionrecon/status.h"
+#include "test_util.h"
+
+namespace motionrecon {
+namespace {
+
+class CostTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_02_soccer_kick.bvh")));
+    solver_ = std::make_shared<const Skeleton>(WithoutRootTranslation(clip_->skeleton()));
+  }
+  static void TearDownTestSuite() { delete clip_; }
+  static std::vector<int> Points() {
+    std::vector<int> p;
+    for (const char* n : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightFoot", "Head", "LeftHand",
+                          "RightForeArm", "LeftToeBase_End"}) {
+      p.push_back(solver_->PointIndex(n));
+    }
+    return p;
+  }
+  static Motion* clip_;
+  static SkeletonPtr solver_;
+};
+Motion* CostTest::clip_ = nullptr;
+SkeletonPtr CostTest::solver_;
+
+// Analytic vs numeric Jacobians of every parameter block; absolute and
+// relative tolerance (the checker's relative test alone flags structural zeros).
+void ExpectGradientsMatch(const ceres::CostFunction& cost, const std::vector<const double*>& params,
+                          const std::string& label) {
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = 1e-7;
+  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
+  ceres::GradientChecker checker(&cost, no_manifolds, nd);
+  ceres::GradientChecker::ProbeResults results;
+  checker.Probe(params.data(), 1e-5, &results);
+  ASSERT_EQ(results.jacobians.size(), params.size()) << label;
+  for (size_t b = 0; b < params.size(); ++b) {
+    const auto& a = results.jacobians[b];
+    const auto& n = results.numeric_jacobians[b];
+    const double worst = (a - n).cwiseAbs().maxCoeff();
+    EXPECT_LT(worst, 1e-6 * std::max(1.0, n.cwiseAbs().maxCoeff())) << label << " block " << b;
+  }
+}
+
+TEST_F(CostTest, FeatureCostGradientWithRootFeature) {
+  const int frame = 120;
+  std::vector<Quat> base(clip_->frame_rotations(frame), clip_->frame_rotations(frame) + clip_->num_joints());
+  FrameKinematics kin(solver_, base, Points());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  std::vector<double> theta(kin.num_dofs());
+  for (double& t : theta) t = u(rng);
+  double rotation[3] = {0.2, 1.3, -0.1}, gamma[1] = {2.5};
+  for (double focal : {kWeakPerspective, 3.0}) {
+    for (int i = 0; i < kin.num_points(); ++i) {
+      FeatureCost cost(&kin, i, Vec2(0.1, -0.3), focal, false, Vec2(0.05, 0.02));
+      ExpectGradientsMatch(cost, {theta.data(), rotation, gamma}, "point " + std::to_string(i));
+    }
+  }
+}
+
+TEST_F(CostTest, FeatureCostGradientWithUnknownRootImage) {
+  const int frame = 300;
+  std::vector<Quat> base(clip_->frame_rotations(frame), clip_->frame_rotations(frame) + clip_->num_joints());
+  FrameKinematics kin(solver_, base, Points());
+  std::vector<double> theta(kin.num_dofs(), 0.0);  // at the reference pose
+  double rotation[3] = {0.0, 0.0, 0.0}, gamma[1] = {3.0}, root[2] = {0.1, 0.2};
+  for (int i = 0; i < kin.num_points(); ++i) {
+    FeatureCost cost(&kin, i, Vec2(0.3, 0.3), 2.0, true, Vec2(0.0));
+    ExpectGradientsMatch(cost, {theta.data(), rotation, gamma, root}, "root unknown " + std::to_string(i));
+  }
+}
+
+TEST_F(CostTest, FeatureResidualIsObservedMinusProjection) {
+  const int frame = 50;
+  std::vector<Quat> base(clip_->frame_rotations(frame), clip_->frame_rotations(frame) + clip_->num_joints());
+  FrameKinematics kin(solver_, base, Points());
+  std::vector<double> theta(kin.num_dofs(), 0.0);
+  double rotation[3] = {0.1, 0.2, 0.3}, gamma[1] = {2.0};
+  FeatureCost cost(&kin, 3, Vec2(0.4, -0.1), 2.5, false, Vec2(0.05, 0.0));
+  const double* params[3] = {theta.data(), rotation, gamma};
+  double r[2];
+  ASSERT_TRUE(cost.Evaluate(params, r, nullptr));
+  Camera cam;
+  cam.rotation = Vec3(0.1, 0.2, 0.3);
+  cam.gamma = 2.0;
+  cam.root_image = Vec2(0.05, 0.0);
+  FkWorkspace ws(*solver_);
+  ForwardKinematics(*solver_, Vec3(0.0), base.data(), &ws);
+  Vec2 u;
+  ASSERT_TRUE(Project(cam, 2.5, ws.positions[Points()[3]], &u));
+  EXPECT_NEAR(r[0], 0.4 - u.x, 1e-15);
+  EXPECT_NEAR(r[1], -0.1 - u.y, 1e-15);
+  // Behind the camera: the evaluation fails instead of returning garbage.
+  double near_gamma[1] = {1e-3};
+  const double* behind[3] = {theta.data(), rotation, near_gamma};
+  FeatureCost persp(&kin, 3, Vec2(0.0), 0.01, false, Vec2(0.0));
+  bool any_failed = false;
+  for (int i = 0; i < kin.num_points(); ++i) {
+    FeatureCost c(&kin, i, Vec2(0.0), 0.01, false, Vec2(0.0));
+    any_failed |= !c.Evaluate(behind, r, nullptr);
+  }
+  EXPECT_TRUE(any_failed);
+}
+
+TEST_F(CostTest, PriorCostGradientAndValue) {
+  PriorCost prior(solver_->dof_map().num_dofs(), 0.04);
+  std::vector<double> theta(solver_->dof_map().num_dofs());
+  for (size_t k = 0; k < theta.size(); ++k) theta[k] = 0.01 * static_cast<double>(k) - 0.1;
+  ExpectGradientsMatch(prior, {theta.data()}, "prior");
+  std::vector<double> r(theta.size());
+  const double* params[1] = {theta.data()};
+  ASSERT_TRUE(prior.Evaluate(params, r.data(), nullptr));
+  EXPECT_NEAR(r[5], 0.2 * theta[5], 1e-15);
+  EXPECT_THROW(PriorCost(3, -1.0), InvalidArgument);
+}
+
+TEST_F(CostTest, SolverSkeletonHasNoRootTranslation) {
+  EXPECT_EQ(solver_->dof_map().num_dofs(), 37);
+  EXPECT_FALSE(solver_->dof_map().root_translation());
+  EXPECT_THROW(FrameKinematics(clip_->skeleton_ptr(), std::vector<Quat>(31), {0}), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace motionrecon
