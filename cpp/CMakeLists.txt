@@ -9,6 +9,7 @@ add_library(motionrecon_core
   src/forward_kinematics.cc
   src/camera.cc
   src/cost_functions.cc
+  src/pose_solver.cc
 )
 add_library(motionrecon::core ALIAS motionrecon_core)
 set_target_properties(motionrecon_core PROPERTIES

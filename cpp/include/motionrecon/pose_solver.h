@@ -1,0 +1,115 @@
+// The per-frame pose + camera solver (paper section 5, eqs. 2-5, Fig. 4).
+//
+// For every video frame t, find the rotation increments theta on the
+// timewarped reference pose x^r(t) and the reduced camera c = (r, gamma)
+// (camera.h) minimising eq. 5:
+//   sum_i w_i rho(|pbar_i - P_c f_i(x^r (+) theta)|^2) + omega |theta|^2,
+// where |theta_j|^2 = |log(q_r^-1 q)|^2 is eq. 4's dist in full-angle units.
+// Frames are independent and solved in parallel; the result does not depend
+// on the number of threads.
+//
+// Gauge: rotating the root by Q and the camera by Q^-1 gives the same image.
+// The prior keeps the root's increment small, so the camera takes up the
+// global orientation; compare cameras through exp(r) * R_root, which is
+// gauge-free.
+#pragma once
+
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "motionrecon/camera.h"
+#include "motionrecon/skeleton.h"
+
+namespace motionrecon {
+
+enum class RobustLoss { kNone, kHuber, kCauchy };
+enum class SolveStrategy {
+  kAlternating,  // camera with the body fixed, then the body with the camera fixed, repeated (Fig. 4)
+  kJoint,        // camera and body together
+};
+enum class DenseSolver { kNormalCholesky, kQr };
+
+struct PoseSolverOptions {
+  double prior_weight = 1e-3;  // omega (normalised units^2 per rad^2)
+  RobustLoss loss = RobustLoss::kNone;
+  double loss_scale = 0.02;  // normalised image units (Huber / Cauchy)
+  double focal_length = kWeakPerspective;  // f, normalised units, or kWeakPerspective
+  SolveStrategy strategy = SolveStrategy::kAlternating;
+  DenseSolver dense_solver = DenseSolver::kNormalCholesky;
+  int max_rounds = 30;              // alternation rounds
+  double round_tolerance = 1e-10;   // stop alternating when the objective falls by less (relative)
+  int max_iterations = 100;         // Levenberg-Marquardt iterations per (sub)solve
+  double function_tolerance = 1e-14;
+  double gradient_tolerance = 1e-16;
+  double parameter_tolerance = 1e-12;
+  int num_threads = 0;              // 0: all cores
+  bool warm_start = false;          // start frame t from frame t-1's solution (within chunks)
+  int warm_start_chunk = 8;         // frames per sequential chunk when warm-starting
+  // Optional bounds on theta (the solver DOF vector, no root translation);
+  // empty, or one value per DOF (use +-infinity for none). Radians.
+  std::vector<double> lower_bounds, upper_bounds;
+
+  // "" if valid, else a message naming the field and the allowed values.
+  std::string Validate(int num_dofs) const;
+};
+
+// The data of a clip: per frame the base pose and the 2D features.
+struct PoseProblem {
+  SkeletonPtr skeleton;       // its DOF map gives the unknowns (root translation is ignored)
+  std::vector<int> points;    // P feature points (skeleton point indices, distinct)
+  int num_frames = 0;
+  std::vector<Quat> reference;   // F x J local rotations of the (timewarped) reference
+  std::vector<double> features;  // F x P x 2 normalised image coordinates
+  std::vector<double> weights;   // F x P confidences w >= 0; 0 marks a missing feature
+
+  // "" if valid, else a message naming the field, frame and point.
+  std::string Validate() const;
+};
+
+// Flags of a frame's result (bit mask).
+enum FrameFlag : uint32_t {
+  kConverged = 1u << 0,          // the last solve reported convergence
+  kTooFewFeatures = 1u << 1,     // kept the reference pose and an interpolated camera
+  kCameraFallback = 1u << 2,     // initial camera not from pelvis + both hips
+  kRootImageEstimated = 1u << 3, // the root feature was missing: its image was solved for
+  kIterationLimit = 1u << 4,     // stopped by max_iterations or max_rounds
+  kSolverFailure = 1u << 5,      // Ceres could not solve (kept the initial values)
+};
+
+// How the initial camera was found (paper 5.3).
+enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kNone };
+
+struct FrameResult {
+  std::vector<double> theta;  // the displacement d(i) of eq. 6 in the solver DOF vector (no root translation)
+  Quat root_rotation;         // the solved root rotation (world)
+  Camera camera;
+  double error = 0.0;          // eq. 13: sum over present features of |pbar - P_c f(x)|^2
+  double initial_error = 0.0;  // eq. 13 at the reference pose and the initial camera
+  int iterations = 0;          // Levenberg-Marquardt iterations over all sub-solves
+  int rounds = 0;              // alternation rounds (1 for the joint solve)
+  double time_seconds = 0.0;
+  uint32_t flags = 0;
+  InitialCamera initial_camera = InitialCamera::kNone;
+};
+
+struct PoseSolverSummary {
+  int num_frames = 0;
+  int num_converged = 0;
+  int num_flagged = 0;  // too few features or solver failure
+  double error_min = 0.0, error_max = 0.0, error_mean = 0.0;  // eq. 13 over solved frames
+  double total_seconds = 0.0;  // wall clock
+  int num_threads = 1;
+  std::string BriefReport() const;  // one line
+};
+
+// The solver DOF vector layout: `skeleton`'s DOF map without root
+// translation. Its size is the length of FrameResult::theta.
+int SolverDofCount(const Skeleton& skeleton);
+
+// Solves every frame. Throws InvalidArgument (naming the field) for invalid
+// options or problem data before any solve starts.
+std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const PoseProblem& problem,
+                                    PoseSolverSummary* summary);
+
+}  // namespace motionrecon
