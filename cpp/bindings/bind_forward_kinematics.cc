@@ -14,7 +14,7 @@ namespace {
 // calls (it is not safe to share one between threads).
 class Kinematics {
  public:
-  explicit Kinematics(std::shared_ptr<Skeleton> s) : skeleton_(std::move(s)), ws_(*skeleton_) {}
+  explicit Kinematics(std::shared_ptr<Skeleton> s) : skeleton_(Checked(std::move(s))), ws_(*skeleton_) {}
 
   const std::shared_ptr<Skeleton>& skeleton() const { return skeleton_; }
 
@@ -37,28 +37,32 @@ class Kinematics {
     double* ro = rot_out.mutable_data();
     const double* rp = r.data();
     const double* qp = q.data();
-    auto run = [&] {
+    auto run = [&](FkWorkspace& ws) {
       for (py::ssize_t f = 0; f < nf; ++f) {
         // Convert (and check) the frame's quaternions straight into the workspace.
-        for (py::ssize_t j = 0; j < nj; ++j) ws_.local_rotations[j] = QuatFromWxyz(qp + 4 * (f * nj + j));
-        const std::string bad = NormaliseOrExplain(ws_.local_rotations, f);
+        for (py::ssize_t j = 0; j < nj; ++j) ws.local_rotations[j] = QuatFromWxyz(qp + 4 * (f * nj + j));
+        const std::string bad = NormaliseOrExplain(ws.local_rotations, f);
         if (!bad.empty()) return bad;
-        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]), ws_.local_rotations.data(), &ws_);
+        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]), ws.local_rotations.data(), &ws);
         for (py::ssize_t p = 0; p < np; ++p) {
-          o[(f * np + p) * 3] = ws_.positions[p].x;
-          o[(f * np + p) * 3 + 1] = ws_.positions[p].y;
-          o[(f * np + p) * 3 + 2] = ws_.positions[p].z;
-          if (orientations) QuatToWxyz(ws_.global_rotations[skeleton_->point_joint(p)], ro + (f * np + p) * 4);
+          o[(f * np + p) * 3] = ws.positions[p].x;
+          o[(f * np + p) * 3 + 1] = ws.positions[p].y;
+          o[(f * np + p) * 3 + 2] = ws.positions[p].z;
+          if (orientations) QuatToWxyz(ws.global_rotations[skeleton_->point_joint(p)], ro + (f * np + p) * 4);
         }
       }
       return std::string();
     };
     std::string bad;
-    if (nf >= 64) {  // releasing the GIL costs more than one pose takes
+    if (nf >= 64) {
+      // Long batches release the GIL, with a workspace of their own so that
+      // other threads may use this object meanwhile. (For one pose releasing
+      // the GIL costs more than the pose takes.)
+      FkWorkspace local(*skeleton_);
       py::gil_scoped_release release;
-      bad = run();
+      bad = run(local);
     } else {
-      bad = run();
+      bad = run(ws_);
     }
     if (!bad.empty()) throw py::value_error(bad);
     if (orientations) return py::make_tuple(out, rot_out);
@@ -125,8 +129,17 @@ class Kinematics {
     }
   }
 
+  static std::shared_ptr<Skeleton> Checked(std::shared_ptr<Skeleton> s) {
+    if (!s) throw py::value_error("Kinematics: skeleton must not be None");
+    return s;
+  }
+
   std::vector<int> Points(const py::object& obj) const {
     std::vector<int> points;
+    if (py::isinstance<py::str>(obj) || py::isinstance<py::bytes>(obj)) {
+      throw py::type_error("points: expected a list of point names or indices, got a single string; "
+                           "wrap it in a list");
+    }
     if (obj.is_none()) {
       for (int p = 0; p < skeleton_->num_points(); ++p) points.push_back(p);
       return points;
@@ -174,7 +187,7 @@ void BindForwardKinematics(py::module_& m) {
 Forward kinematics and its analytic Jacobian for one skeleton, with a reusable
 workspace (create one per thread). Points are the skeleton's joints followed by
 its End Sites (Skeleton.point_names).)doc")
-      .def(py::init<std::shared_ptr<Skeleton>>(), py::arg("skeleton"))
+      .def(py::init<std::shared_ptr<Skeleton>>(), py::arg("skeleton").none(false))
       .def_property_readonly("skeleton", &Kinematics::skeleton)
       .def("forward", &Kinematics::Forward, py::arg("root_positions"), py::arg("rotations"),
            py::arg("orientations") = false,

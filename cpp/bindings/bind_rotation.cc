@@ -85,8 +85,10 @@ void BindRotation(py::module_& m) {
         if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
         Array out(With(lead, 4));
         for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
-          QuatToWxyz(Compose(QuatFromWxyz(a.data() + 4 * i), QuatFromWxyz(b.data() + 4 * i)),
-                     out.mutable_data() + 4 * i);
+          const Quat qa = QuatFromWxyz(a.data() + 4 * i), qb = QuatFromWxyz(b.data() + 4 * i);
+          CheckUnit(qa, i, "a");
+          CheckUnit(qb, i, "b");
+          QuatToWxyz(Compose(qa, qb), out.mutable_data() + 4 * i);
         }
         return out;
       },
@@ -117,7 +119,10 @@ void BindRotation(py::module_& m) {
         if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
         py::array_t<double> out(lead);
         for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
-          out.mutable_data()[i] = AngleBetween(QuatFromWxyz(a.data() + 4 * i), QuatFromWxyz(b.data() + 4 * i));
+          const Quat qa = QuatFromWxyz(a.data() + 4 * i), qb = QuatFromWxyz(b.data() + 4 * i);
+          CheckUnit(qa, i, "a");
+          CheckUnit(qb, i, "b");
+          out.mutable_data()[i] = AngleBetween(qa, qb);
         }
         return out;
       },

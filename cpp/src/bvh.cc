@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -18,6 +19,29 @@ namespace motionrecon {
 namespace {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr int kMaxDepth = 1000;  // deeper hierarchies are rejected (no skeleton is that deep)
+
+// File text quoted in a message: printable ASCII only, at most 40 characters.
+std::string Quote(std::string_view s) {
+  std::string out;
+  for (char c : s.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
+  if (s.size() > 40) out += "...";
+  return out;
+}
+
+bool ValidUtf8(std::string_view s) {
+  size_t i = 0;
+  while (i < s.size()) {
+    const unsigned char c = static_cast<unsigned char>(s[i]);
+    int extra = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : -1;
+    if (extra < 0 || i + extra >= s.size() + (extra == 0 ? 1 : 0)) return false;
+    for (int k = 1; k <= extra; ++k) {
+      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
+    }
+    i += extra + 1;
+  }
+  return true;
+}
 
 struct Token {
   std::string_view text;
@@ -58,7 +82,7 @@ class Tokenizer {
   void ExpectWord(const char* word) {
     Token t = Expect(word);
     if (t.text != word) {
-      Fail(t.line, "expected '" + std::string(word) + "' but found '" + std::string(t.text) + "'");
+      Fail(t.line, "expected '" + std::string(word) + "' but found '" + Quote(t.text) + "'");
     }
   }
 
@@ -66,7 +90,7 @@ class Tokenizer {
     Token t = Expect(what);
     double v;
     if (!ParseDouble(t.text, &v)) {
-      Fail(t.line, std::string(what) + " must be a finite number, found '" + std::string(t.text) + "'");
+      Fail(t.line, std::string(what) + " must be a finite number, found '" + Quote(t.text) + "'");
     }
     return v;
   }
@@ -80,7 +104,7 @@ class Tokenizer {
   int line() const { return line_; }
 
   static bool ParseDouble(std::string_view s, double* v) {
-    if (!s.empty() && s[0] == '+') s.remove_prefix(1);
+    if (s.size() > 1 && s[0] == '+' && s[1] != '-' && s[1] != '+') s.remove_prefix(1);
     const char* end = s.data() + s.size();
     auto [ptr, ec] = std::from_chars(s.data(), end, *v);
     return ec == std::errc() && ptr == end && std::isfinite(*v);
@@ -99,15 +123,23 @@ struct Hierarchy {
   std::vector<int> channel_lines;
 };
 
-void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name) {
+void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int depth) {
+  if (depth > kMaxDepth) {
+    tok.Fail(name.line, "the hierarchy is nested deeper than " + std::to_string(kMaxDepth) +
+                            " joints; is a closing '}' missing?");
+  }
+  if (name.text == "{" || name.text == "}" || !ValidUtf8(name.text)) {
+    tok.Fail(name.line, "'" + Quote(name.text) + "' is not a joint name (names are UTF-8 words)");
+  }
   const int index = static_cast<int>(h.joints.size());
   h.joints.push_back({std::string(name.text), parent, Vec3(0.0), {}});
   h.channel_lines.push_back(name.line);
   tok.ExpectWord("{");
-  bool has_offset = false;
+  bool has_offset = false, has_channels = false, has_children = false;
   for (;;) {
     Token t = tok.Expect("OFFSET, CHANNELS, JOINT, End Site or '}'");
     if (t.text == "OFFSET") {
+      if (has_offset) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has a second OFFSET");
       Vec3 o;
       o.x = tok.Number("OFFSET x");
       o.y = tok.Number("OFFSET y");
@@ -115,12 +147,19 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name) {
       h.joints[index].offset = o;
       has_offset = true;
     } else if (t.text == "CHANNELS") {
+      if (has_channels) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has a second CHANNELS line");
+      if (has_children) {
+        tok.Fail(t.line, "CHANNELS of joint '" + h.joints[index].name +
+                             "' come after its children; put them before the first JOINT");
+      }
+      has_channels = true;
       Token n = tok.Expect("the channel count");
       int count = -1;
       auto [p, ec] = std::from_chars(n.text.data(), n.text.data() + n.text.size(), count);
-      if (ec != std::errc() || p != n.text.data() + n.text.size() || count < 0 || count > 6) {
+      if (ec != std::errc() || p != n.text.data() + n.text.size() || count < 0 || count > 6 ||
+          n.text[0] == '-') {
         tok.Fail(n.line, "CHANNELS must be followed by a count from 0 to 6, found '" +
-                             std::string(n.text) + "'");
+                             Quote(n.text) + "'");
       }
       auto& channels = h.joints[index].channels;
       channels.clear();
@@ -128,13 +167,13 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name) {
         Token c = tok.Expect("a channel name");
         Channel ch;
         if (!ParseChannelName(std::string(c.text), &ch)) {
-          tok.Fail(c.line, "unknown channel '" + std::string(c.text) + "' of joint '" +
+          tok.Fail(c.line, "unknown channel '" + Quote(c.text) + "' of joint '" +
                                h.joints[index].name +
                                "'; channels are Xposition Yposition Zposition Xrotation "
                                "Yrotation Zrotation (is the CHANNELS count right?)");
         }
         for (Channel other : channels) {
-          if (other == ch) tok.Fail(c.line, "channel " + std::string(c.text) + " is listed twice");
+          if (other == ch) tok.Fail(c.line, "channel " + Quote(c.text) + " is listed twice");
         }
         if (!IsRotation(ch) && parent != -1) {
           tok.Fail(c.line, "joint '" + h.joints[index].name +
@@ -145,9 +184,11 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name) {
       }
       h.channel_lines[index] = n.line;
     } else if (t.text == "JOINT") {
+      has_children = true;
       Token child = tok.Expect("a joint name");
-      ParseJoint(tok, h, index, child);
+      ParseJoint(tok, h, index, child, depth + 1);
     } else if (t.text == "End") {
+      has_children = true;
       tok.ExpectWord("Site");
       tok.ExpectWord("{");
       tok.ExpectWord("OFFSET");
@@ -165,7 +206,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name) {
       if (!has_offset) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has no OFFSET");
       return;
     } else {
-      tok.Fail(t.line, "unexpected '" + std::string(t.text) +
+      tok.Fail(t.line, "unexpected '" + Quote(t.text) +
                            "'; expected OFFSET, CHANNELS, JOINT, End Site or '}'");
     }
   }
@@ -208,13 +249,16 @@ std::string ReadFile(const std::string& path) {
 // Shortest decimal text that reads back to exactly `v`.
 std::string Shortest(double v) {
   char buf[64];
-  auto r = std::to_chars(buf, buf + sizeof buf, v);
+  auto r = std::to_chars(buf, buf + sizeof buf, v);  // shortest form: at most 24 characters
+  if (r.ec != std::errc()) return "?";
   return std::string(buf, r.ptr);
 }
 
+// Fixed-point text of v; throws for magnitudes no BVH reader would take.
 void AppendFixed(std::string* out, double v, int decimals) {
-  char buf[64];
+  char buf[400];  // 309 digits + sign + point + 17 decimals fit
   auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
+  if (r.ec != std::errc()) throw InvalidArgument("FormatBvh: the value " + Shortest(v) + " cannot be written");
   out->append(buf, r.ptr);
 }
 
@@ -239,26 +283,34 @@ double InferBvhScale(const Skeleton& s) {
                         "pass scale= (metres per file unit) explicitly");
 }
 
-Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
+Motion ParseBvh(std::string_view text_in, const std::string& path, double scale) {
   if (!(scale >= 0.0) || !std::isfinite(scale)) {
     throw InvalidArgument("BVH scale must be a positive number of metres per file unit "
                           "(or 0 to infer it), got " + Shortest(scale));
+  }
+  // Old Mac files end lines with CR alone: read them as LF.
+  std::string cr_text;
+  std::string_view text = text_in;
+  if (text.find('\n') == std::string_view::npos && text.find('\r') != std::string_view::npos) {
+    cr_text.assign(text);
+    std::replace(cr_text.begin(), cr_text.end(), '\r', '\n');
+    text = cr_text;
   }
   Tokenizer tok(text, path);
   tok.ExpectWord("HIERARCHY");
   Token root_word = tok.Expect("ROOT");
   if (root_word.text != "ROOT") {
-    tok.Fail(root_word.line, "expected 'ROOT' but found '" + std::string(root_word.text) + "'");
+    tok.Fail(root_word.line, "expected 'ROOT' but found '" + Quote(root_word.text) + "'");
   }
   Hierarchy h;
-  ParseJoint(tok, h, -1, tok.Expect("the root's name"));
+  ParseJoint(tok, h, -1, tok.Expect("the root's name"), 0);
   Token motion_word;
   if (!tok.Next(&motion_word)) {
     tok.Fail(tok.line(), "the file has no MOTION section after the hierarchy; it is truncated");
   }
   if (motion_word.text != "MOTION") {
     tok.Fail(motion_word.line, "expected 'MOTION' after the hierarchy but found '" +
-                                   std::string(motion_word.text) + "'");
+                                   Quote(motion_word.text) + "'");
   }
   tok.ExpectWord("Frames:");
   const Token frames_token = tok.Expect("the frame count");
@@ -268,16 +320,25 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
                                    frames_token.text.data() + frames_token.text.size(), frames);
     if (ec != std::errc() || p != frames_token.text.data() + frames_token.text.size() || frames < 1) {
       tok.Fail(frames_token.line, "'Frames:' must be followed by a frame count >= 1, found '" +
-                                      std::string(frames_token.text) + "'");
+                                      Quote(frames_token.text) + "'");
     }
   }
   tok.ExpectWord("Frame");
   tok.ExpectWord("Time:");
   const Token ft = tok.Expect("the frame time");
   double frame_time;
-  if (!Tokenizer::ParseDouble(ft.text, &frame_time) || frame_time <= 0.0) {
-    tok.Fail(ft.line, "'Frame Time:' must be a positive number of seconds, found '" +
-                          std::string(ft.text) + "'");
+  if (!Tokenizer::ParseDouble(ft.text, &frame_time) || !(frame_time >= 1e-9) || frame_time > 1e6) {
+    tok.Fail(ft.line, "'Frame Time:' must be a number of seconds between 1e-9 and 1e6, found '" +
+                          Quote(ft.text) + "'");
+  }
+  {
+    // Nothing else may follow on the Frame Time line.
+    const size_t end = text.find('\n', tok.pos());
+    const std::string_view rest = text.substr(tok.pos(), end == std::string_view::npos ? std::string_view::npos
+                                                                                        : end - tok.pos());
+    if (rest.find_first_not_of(" \t\r") != std::string_view::npos) {
+      tok.Fail(ft.line, "unexpected text after the frame time: '" + Quote(rest) + "'");
+    }
   }
 
   // The skeleton in file units decides the scale, then is rebuilt in metres.
@@ -295,11 +356,14 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
       throw FileFormatError(path, 1, e.what());
     }
   }
-  std::vector<JointSpec> joints = h.joints;
-  std::vector<EndSite> ends = h.end_sites;
-  for (auto& j : joints) j.offset *= scale;
-  for (auto& e : ends) e.offset *= scale;
-  auto skeleton = std::make_shared<const Skeleton>(std::move(joints), std::move(ends), scale);
+  std::shared_ptr<const Skeleton> skeleton;
+  try {
+    skeleton = std::make_shared<const Skeleton>(file_skeleton.Scaled(scale).joints(),
+                                                file_skeleton.Scaled(scale).end_sites(), scale);
+  } catch (const InvalidArgument& e) {
+    throw FileFormatError(path, 1, std::string("the hierarchy in metres is invalid (") + e.what() +
+                                       "); check the scale");
+  }
 
   // Column layout of a row.
   const int nj = skeleton->num_joints();
@@ -313,8 +377,9 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
   }
   const size_t width = columns.size();
 
-  std::vector<Vec3> roots(frames);
-  std::vector<Quat> rots(static_cast<size_t>(frames) * nj);
+  // Grown row by row: a header claiming many frames costs nothing until they are there.
+  std::vector<Vec3> roots;
+  std::vector<Quat> rots;
   std::vector<double> values(width);
   LineCursor lines{text, tok.pos(), tok.line()};
   // The cursor starts on the Frame Time line; skip its remainder.
@@ -327,7 +392,13 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
   int last_line = ft.line;
   for (long f = 0; f < frames; ++f) {
     std::string_view row;
-    int number;
+    int number = last_line;
+    if (width == 0) {
+      // No channels: every frame is the rest pose and its row is empty.
+      roots.push_back(root_offset);
+      rots.insert(rots.end(), nj, IdentityQuat());
+      continue;
+    }
     if (!lines.Next(&row, &number)) {
       throw FileFormatError(path, last_line,
                             "the file ends after " + std::to_string(f) + " of " +
@@ -350,7 +421,7 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
           throw FileFormatError(path, number,
                                 "frame " + std::to_string(f) + ", value " + std::to_string(count + 1) +
                                     " (" + skeleton->joint_name(c.joint) + " " +
-                                    ChannelName(c.channel) + ") is '" + std::string(item) +
+                                    ChannelName(c.channel) + ") is '" + Quote(item) +
                                     "', not a finite number; fix or remove this frame");
         }
       }
@@ -378,9 +449,13 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
           root[ChannelAxis(ch)] += v * scale;
         }
       }
-      rots[f * nj + j] = QuatFromAxisAngles(axes, angles, n);
+      rots.push_back(QuatFromAxisAngles(axes, angles, n));
     }
-    roots[f] = root;
+    if (!std::isfinite(root.x) || !std::isfinite(root.y) || !std::isfinite(root.z)) {
+      throw FileFormatError(path, number, "frame " + std::to_string(f) +
+                                              ": the root position overflows in metres; check the scale");
+    }
+    roots.push_back(root);
   }
   std::string_view extra;
   int extra_line;
@@ -390,7 +465,11 @@ Motion ParseBvh(std::string_view text, const std::string& path, double scale) {
                               "' (line " + std::to_string(frames_token.line) +
                               "); fix the frame count or remove the extra rows");
   }
-  return Motion(skeleton, frame_time, std::move(roots), std::move(rots));
+  try {
+    return Motion(skeleton, frame_time, std::move(roots), std::move(rots));
+  } catch (const InvalidArgument& e) {
+    throw FileFormatError(path, frames_token.line, e.what());
+  }
 }
 
 Motion ReadBvh(const std::string& path, double scale) {
@@ -453,14 +532,19 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch) {
       jc[j].axes[jc[j].n++] = ChannelAxis(c);
     }
   }
-  bool root_has_position = false;
-  for (Channel c : s.joint(0).channels) root_has_position |= !IsRotation(c);
+  bool root_axis_written[3] = {false, false, false};
+  for (Channel c : s.joint(0).channels) {
+    if (!IsRotation(c)) root_axis_written[ChannelAxis(c)] = true;
+  }
   out.reserve(out.size() + static_cast<size_t>(nf) * (s.num_joints() * 3 + 3) * (decimals + 6));
   for (int f = 0; f < nf; ++f) {
     bool first = true;
-    if (!root_has_position && glm::length(motion.root_position(f) - s.offset(0)) > 1e-9) {
-      throw InvalidArgument("FormatBvh: frame " + std::to_string(f) +
-                            ": the root moves but the root has no position channels");
+    for (int a = 0; a < 3; ++a) {
+      if (!root_axis_written[a] && std::abs(motion.root_position(f)[a] - s.offset(0)[a]) > 1e-9) {
+        throw InvalidArgument("FormatBvh: frame " + std::to_string(f) + ": the root moves along " +
+                              std::string(1, "xyz"[a]) + " but has no " + std::string(1, "XYZ"[a]) +
+                              "position channel to hold it");
+      }
     }
     for (int j : order) {
       JointChannels& c = jc[j];

@@ -16,6 +16,7 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
       num_joints(skeleton.num_joints()),
       num_points(skeleton.num_points()),
       num_dofs(skeleton.dof_map().num_dofs()),
+      owner(&skeleton),
       jr_a(skeleton.num_joints(), 0.5),
       jr_b(skeleton.num_joints(), 1.0 / 6.0) {
   const DofMap& map = skeleton.dof_map();
@@ -36,9 +37,8 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
 
 namespace {
 void CheckWorkspace(const Skeleton& skeleton, const FkWorkspace& ws) {
-  if (ws.num_joints != skeleton.num_joints() || ws.num_points != skeleton.num_points() ||
-      ws.num_dofs != skeleton.dof_map().num_dofs()) {
-    throw InvalidArgument("FkWorkspace was built for another skeleton or DOF map; build one per skeleton");
+  if (ws.owner != &skeleton) {
+    throw InvalidArgument("FkWorkspace was built for another Skeleton object; build one per skeleton");
   }
 }
 }  // namespace

@@ -94,7 +94,11 @@ Motion Motion::Resample(double fps) const {
   if (!(fps > 0.0) || !std::isfinite(fps)) {
     throw InvalidArgument("Motion::Resample: fps must be a positive number");
   }
-  const int n = static_cast<int>(std::floor(duration() * fps + 1e-9)) + 1;
+  const double count = std::floor(duration() * fps + 1e-9) + 1.0;
+  if (count > 1e8) {
+    throw InvalidArgument("Motion::Resample: " + std::to_string(fps) + " fps would give more than 1e8 frames");
+  }
+  const int n = static_cast<int>(count);
   std::vector<double> times(n);
   for (int i = 0; i < n; ++i) times[i] = std::min(i / fps, duration());
   return SampleAt(times, 1.0 / fps);

@@ -122,16 +122,18 @@ bool AxisAnglesFromQuat(const Quat& q_in, const int* axes, int n, const double* 
     return AngleBetween(q, AxisQuat(axes[0], a)) <= tolerance;
   }
   if (n == 2) {
-    // Decompose with the missing axis appended; representable iff it is ~0.
-    const int third = 3 - axes[0] - axes[1];
+    // q = Ri(a) Rj(b) iff its decomposition with the missing axis k appended,
+    // Ri(a) Rj(b) Rk(c), has c = 0 on one of its two branches.
     if (axes[0] == axes[1]) return false;
-    const int full[3] = {axes[0], axes[1], third};
-    double prev3[3] = {0.0, 0.0, 0.0};
-    if (previous) prev3[0] = previous[0], prev3[1] = previous[1];
+    const int full[3] = {axes[0], axes[1], 3 - axes[0] - axes[1]};
     double a3[3];
-    AxisAnglesFromQuat(q, full, 3, prev3, a3, tolerance);
-    angles[0] = a3[0];
-    angles[1] = a3[1];
+    AxisAnglesFromQuat(q, full, 3, nullptr, a3, tolerance);
+    if (std::abs(std::remainder(a3[2], 2.0 * kPi)) > 0.5 * kPi) {
+      a3[0] += kPi;  // the other branch: (a + pi, pi - b, c + pi)
+      a3[1] = kPi - a3[1];
+    }
+    angles[0] = previous ? Unwrap(a3[0], previous[0]) : std::remainder(a3[0], 2.0 * kPi);
+    angles[1] = previous ? Unwrap(a3[1], previous[1]) : std::remainder(a3[1], 2.0 * kPi);
     return AngleBetween(q, QuatFromAxisAngles(axes, angles, 2)) <= tolerance;
   }
   if (n != 3) return false;

@@ -69,6 +69,9 @@ void Skeleton::Validate() const {
                             "; a parent must come before its child");
     }
     if (!finite(s.offset)) throw InvalidArgument(where + " has a non-finite offset");
+    int depth = 0;
+    for (int a = s.parent; a >= 0 && depth <= 1000; a = joints_[a].parent) ++depth;
+    if (depth > 1000) throw InvalidArgument(where + " is more than 1000 joints deep");
     bool seen[6] = {false, false, false, false, false, false};
     for (Channel c : s.channels) {
       if (seen[static_cast<int>(c)]) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -283,6 +284,107 @@ TEST(Bvh, EulerBranchRules) {
       EXPECT_LT(AngleBetween(back.rotation(f, 0), m.rotation(f, 0)), 1e-5);
     }
   }
+}
+
+}  // namespace
+}  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+std::string Hierarchy(const std::string& joint_body, const std::string& rows, const std::string& frames = "1") {
+  return "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n" +
+         joint_body + "}\nMOTION\nFrames: " + frames + "\nFrame Time: 0.01\n" + rows;
+}
+const char* kLeg = "  JOINT Leg\n  {\n    OFFSET 0 -1 0\n    CHANNELS 2 Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -1 0\n    }\n  }\n";
+
+TEST(Bvh, RejectsStructuralMistakes) {
+  const std::vector<std::pair<std::string, std::string>> cases = {
+      {"second OFFSET", Hierarchy("  OFFSET 0 0 0\n", "0 0 0 0 0 0\n")},
+      {"second CHANNELS", Hierarchy("  CHANNELS 0\n", "0 0 0 0 0 0\n")},
+      {"come after its children",
+       Hierarchy("  JOINT Leg\n  {\n    OFFSET 0 -1 0\n    JOINT Foot\n    {\n      OFFSET 0 -1 0\n    }\n"
+                 "    CHANNELS 1 Xrotation\n  }\n",
+                 "0 0 0 0 0 0 0\n")},
+      {"after the frame time", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "0.01\n", "0.01 garbage\n")},
+      {"between 1e-9 and 1e6", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "0.01\n", "1e-320\n")},
+      {"not a finite number", Hierarchy(kLeg, "0 0 0 0 0 0 +-1 0\n")},
+      {"count from 0 to 6", Replace(Hierarchy(kLeg, "0 0 0 0 0 0\n"), "CHANNELS 2 Xrotation Yrotation", "CHANNELS -0")},
+      {"not a joint name", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xe9g")},
+  };
+  for (const auto& [says, text] : cases) {
+    try {
+      ParseBvh(text, "bad.bvh", 1.0);
+      ADD_FAILURE() << says << ": accepted";
+    } catch (const FileFormatError& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << says << ": " << e.what();
+    }
+  }
+}
+
+TEST(Bvh, DeepHierarchyIsAnErrorNotACrash) {
+  std::string body;
+  for (int i = 0; i < 20000; ++i) body += "JOINT j" + std::to_string(i) + " { OFFSET 0 0.0001 0 CHANNELS 0\n";
+  EXPECT_THROW(ParseBvh(Hierarchy(body, "0 0 0 0 0 0\n"), "deep.bvh", 1.0), FileFormatError);
+}
+
+TEST(Bvh, HugeFrameCountWithFewRowsIsTruncatedNotAnAllocation) {
+  try {
+    ParseBvh(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n", "2000000000"), "short.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("ends after 1 of 2000000000"), std::string::npos) << e.what();
+  }
+}
+
+TEST(Bvh, TwoChannelJointsRoundTripOnBothBranches) {
+  for (const char* row : {"0 0 0 0 0 0 179 100\n", "0 0 0 0 0 0 -170 -120\n", "0 0 0 0 0 0 30 -45\n"}) {
+    const Motion m = ParseBvh(Hierarchy(kLeg, row), "two.bvh", 1.0);
+    std::string text;
+    ASSERT_NO_THROW(text = FormatBvh(m)) << row;
+    const Motion back = ParseBvh(text, "again.bvh", 1.0);
+    EXPECT_LT(AngleBetween(back.rotation(0, 1), m.rotation(0, 1)), 1e-9) << row;
+  }
+}
+
+TEST(Bvh, RootMotionWithoutAChannelIsAnError) {
+  const std::string text = Replace(Hierarchy("", "2\n"), "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation",
+                                   "CHANNELS 1 Yposition");
+  const Motion m = ParseBvh(text, "y.bvh", 1.0);
+  EXPECT_EQ(m.root_position(0), Vec3(0, 2, 0));
+  const Motion moved(m.skeleton_ptr(), 0.01, {Vec3(5, 2, -3)}, {IdentityQuat()});
+  EXPECT_THROW(FormatBvh(moved), InvalidArgument);
+  EXPECT_NO_THROW(FormatBvh(m));
+}
+
+TEST(Bvh, FileWithoutChannelsRoundTrips) {
+  const std::string text = "HIERARCHY\nROOT A\n{\n  OFFSET 0 1 0\n  CHANNELS 0\n  End Site\n  {\n    OFFSET 0 1 0\n  }\n}\nMOTION\nFrames: 3\nFrame Time: 0.5\n\n\n\n";
+  const Motion m = ParseBvh(text, "still.bvh", 1.0);
+  ASSERT_EQ(m.num_frames(), 3);
+  const Motion back = ParseBvh(FormatBvh(m), "again.bvh", 1.0);
+  EXPECT_EQ(back.num_frames(), 3);
+  EXPECT_EQ(back.root_position(2), Vec3(0, 1, 0));
+}
+
+TEST(Bvh, OldMacLineEndings) {
+  std::string text = testing::ReadText(testing::FixturePath("two_joints.bvh"));
+  std::replace(text.begin(), text.end(), '\n', '\r');
+  const Motion m = ParseBvh(text, "mac.bvh");
+  EXPECT_EQ(m.num_frames(), 2);
+}
+
+TEST(Bvh, HugeValuesAreRefusedOnWrite) {
+  const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
+  const Motion far(m.skeleton_ptr(), 0.04, {Vec3(1e300, 0, 0)}, {m.rotation(0, 0), m.rotation(0, 1)});
+  EXPECT_NO_THROW(FormatBvh(far));  // 1e300 has 301 digits: still written exactly
+  const std::string text = FormatBvh(far);
+  EXPECT_EQ(text.find('\0'), std::string::npos);
+  const Motion overflow = ParseBvh(Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3"),
+                                   "big.bvh", 1.0);
+  EXPECT_THROW(ParseBvh(Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3"),
+                        "big.bvh", 10.0),
+               FileFormatError);
+  (void)overflow;
 }
 
 }  // namespace

@@ -214,3 +214,17 @@ TEST(Fk, CentreOfMassNeedsMasses) {
 
 }  // namespace
 }  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+TEST(Fk, WorkspaceBelongsToItsSkeletonObject) {
+  const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
+  const Skeleton copy = m.skeleton();  // equal content, another object
+  FkWorkspace ws(m.skeleton());
+  EXPECT_NO_THROW(ForwardKinematics(m.skeleton(), m.root_position(0), m.frame_rotations(0), &ws));
+  EXPECT_THROW(ForwardKinematics(copy, m.root_position(0), m.frame_rotations(0), &ws), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace motionrecon

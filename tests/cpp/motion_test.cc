@@ -97,3 +97,14 @@ TEST_F(MotionTest, ValidatesInput) {
 
 }  // namespace
 }  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+TEST(Motion, ResampleRefusesAbsurdRates) {
+  const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
+  EXPECT_THROW(m.Resample(1e12), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace motionrecon

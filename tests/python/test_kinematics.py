@@ -166,3 +166,32 @@ def test_orientations(kick: mr.Motion) -> None:
     np.testing.assert_array_equal(rot[end], rot[s.joint_index("Head")])
     _, rots = k.forward(kick.root_positions[:5], kick.rotations[:5], orientations=True)
     assert rots.shape == (5, 38, 4)
+
+
+def test_none_and_single_string_are_rejected(kick: mr.Motion) -> None:
+    with pytest.raises((TypeError, ValueError)):
+        mr.Kinematics(None)  # type: ignore[arg-type]
+    k = mr.Kinematics(kick.skeleton)
+    with pytest.raises(TypeError, match="single string"):
+        k.jacobian(kick.root_positions[0], kick.rotations[0], None, "LeftLeg")  # type: ignore[arg-type]
+
+
+def test_long_batches_do_not_share_the_workspace(kick: mr.Motion) -> None:
+    import threading
+
+    k = mr.Kinematics(kick.skeleton)
+    expect = k.forward(kick.root_positions[:400], kick.rotations[:400])
+    results: list[np.ndarray] = []
+
+    def run() -> None:
+        for _ in range(5):
+            results.append(k.forward(kick.root_positions[:400], kick.rotations[:400]))
+
+    threads = [threading.Thread(target=run) for _ in range(3)]
+    for t in threads:
+        t.start()
+    for t in threads:
+        t.join()
+    assert len(results) == 15
+    for r in results:
+        np.testing.assert_array_equal(r, expect)

@@ -89,3 +89,10 @@ def test_bad_input() -> None:
         mr.quat_log(np.array([2.0, 0.0, 0.0, 0.0]))
     with pytest.raises(TypeError):
         mr.quat_exp("not numbers")
+
+
+def test_zero_quaternions_are_rejected() -> None:
+    with pytest.raises(ValueError, match="norm"):
+        mr.quat_angle(np.zeros(4), np.array([1.0, 0, 0, 0]))
+    with pytest.raises(ValueError, match="norm"):
+        mr.quat_multiply(np.zeros(4), np.array([1.0, 0, 0, 0]))

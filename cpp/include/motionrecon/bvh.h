@@ -44,7 +44,7 @@ Motion ParseBvh(std::string_view text, const std::string& source_name,
 double InferBvhScale(const Skeleton& skeleton_in_file_units);
 
 // Which of the angle triplets that give a rotation the writer prints.
-//  * kPrincipal: middle angle in [-90, 90] deg, outer angles in (-180, 180].
+//  * kPrincipal: middle angle in [-90, 90] deg, outer angles in [-180, 180].
 //  * kContinuous: the triplet (either branch, any 360-degree shift) closest
 //    to the previous frame's, so curves never flip or wrap.
 //  * kContinuousRoot (default): kContinuous for the root, kPrincipal for the

@@ -7,7 +7,9 @@
 // FK of one pose: world rotation of joint j
 //   R_j = R_parent(j) * q_j,         R_root = q_root,
 // world position
-//   p_j = p_parent(j) + R_parent(j) offset_j,   p_root = root_position + offset_root,
+//   p_j = p_parent(j) + R_parent(j) offset_j,   p_root = root_position
+// (root_position is the root joint's world position; readers of BVH add
+// the root OFFSET to the position channels, see motion.h),
 // and End Site e: p_e = p_parent(e) + R_parent(e) offset_e.
 //
 // Jacobian with respect to the DOF vector theta of the skeleton's DOF map
@@ -27,8 +29,9 @@
 
 namespace motionrecon {
 
-// Results and scratch of the algorithms below, for one skeleton and DOF map
-// (a workspace of another skeleton is rejected with InvalidArgument).
+// Results and scratch of the algorithms below. A workspace belongs to the
+// Skeleton object it was built from; passing another skeleton object (even
+// an equal copy) throws InvalidArgument.
 class FkWorkspace {
  public:
   explicit FkWorkspace(const Skeleton& skeleton);
@@ -50,6 +53,7 @@ class FkWorkspace {
   int num_joints = 0;
   int num_points = 0;
   int num_dofs = 0;
+  const Skeleton* owner = nullptr;  // the skeleton object this workspace was built for
   // Right-Jacobian coefficients of each joint's increment, left by
   // PoseWithDofs for DofAxes (one sine/cosine per joint for both).
   std::vector<double> jr_a, jr_b;

@@ -51,7 +51,7 @@ class Motion {
   Motion SampleAt(const std::vector<double>& times, double frame_time) const;
 
   // The motion resampled at `fps` frames per second over [0, duration()]:
-  // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9).
+  // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9); at most 1e8 frames.
   Motion Resample(double fps) const;
 
   // Same frames on another skeleton of the same topology (e.g. scaled).

@@ -49,8 +49,8 @@ Vec3 QuatLog(const Quat& q);
 Quat ShortArc(const Quat& q);
 
 // Spherical linear interpolation from a (t = 0) to b (t = 1) along the short
-// arc; the result is unit. Falls back to normalised linear interpolation when
-// a and b are closer than ~1e-8 rad.
+// arc, computed as a * exp(t log(a^-1 b)) (accurate also for nearly equal
+// rotations); the result is unit.
 Quat Slerp(const Quat& a, const Quat& b, double t);
 
 // a * b: the rotation that applies b, then a.
@@ -90,7 +90,7 @@ Quat QuatFromAxisAngles(const int* axes, const double* angles, int n);
 // Decomposes q into angles about the n given axes. For n = 3 the axes must be
 // distinct (Tait-Bryan). Of the two angle triplets that give q, and of all
 // their 2*pi shifts, returns the one closest to `previous` (pass nullptr for
-// the canonical one: middle angle in [-pi/2, pi/2], others in (-pi, pi]).
+// the canonical one: middle angle in [-pi/2, pi/2], others in [-pi, pi]).
 // Keeping the previous frame's branch makes written channels continuous.
 // For n < 3 the rotation must be representable by those axes: returns false
 // (and leaves `angles` unspecified) if the residual rotation exceeds

@@ -59,13 +59,18 @@ class Skeleton {
  public:
   // Validates the joints (unique non-empty names, parent before child, one
   // root, finite offsets, each channel at most once, position channels on the
-  // root only) and throws InvalidArgument naming the joint otherwise.
+  // root only, at most 1000 joints deep) and throws InvalidArgument naming the joint otherwise.
   // `dof_map` defaults to DefaultDofMap(*this); masses default to
   // DeLevaSegmentMasses(*this) (empty if the joint names are not recognised).
   // `file_unit` is the number of metres per unit of the file the skeleton was
   // read from (1 if it was built in code); writers use it to restore units.
   Skeleton(std::vector<JointSpec> joints, std::vector<EndSite> end_sites,
            double file_unit = 1.0);
+  Skeleton(const Skeleton&) = default;
+  Skeleton(Skeleton&&) = default;
+  // Immutable: no assignment (workspaces refer to the object they were built for).
+  Skeleton& operator=(const Skeleton&) = delete;
+  Skeleton& operator=(Skeleton&&) = delete;
 
   int num_joints() const { return static_cast<int>(joints_.size()); }
   int num_end_sites() const { return static_cast<int>(end_sites_.size()); }
