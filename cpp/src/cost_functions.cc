@@ -43,6 +43,20 @@ void FrameKinematics::Update(const double* theta) {
   valid_ = true;
 }
 
+void FrameKinematics::CameraRotation(const double* r, const Mat3** rotation, const Mat3** left_jacobian) {
+  if (!camera_valid_ || std::memcmp(r, camera_r_, sizeof camera_r_) != 0) {
+    const Vec3 v(r[0], r[1], r[2]);
+    double a, b;
+    const Quat q = QuatExp(-v, &a, &b);  // Jl(r) = Jr(-r); exp(r) = conj(exp(-r))
+    camera_rotation_ = glm::mat3_cast(glm::conjugate(q));
+    camera_jl_ = RightJacobian(-v, a, b);
+    std::copy(r, r + 3, camera_r_);
+    camera_valid_ = true;
+  }
+  *rotation = &camera_rotation_;
+  *left_jacobian = &camera_jl_;
+}
+
 FeatureCost::FeatureCost(FrameKinematics* kinematics, int point, const Vec2& observed, double focal,
                          bool root_is_unknown, const Vec2& root_image)
     : kin_(kinematics), point_(point), observed_(observed), focal_(focal), root_unknown_(root_is_unknown),
@@ -62,11 +76,11 @@ bool FeatureCost::Evaluate(double const* const* parameters, double* residuals, d
   cam.gamma = parameters[2][0];
   cam.root_image = root_unknown_ ? Vec2(parameters[3][0], parameters[3][1]) : root_image_;
   const bool want = jacobians != nullptr;
-  const Mat3 r = glm::mat3_cast(QuatExp(cam.rotation));
-  const Mat3 jl = want ? RightJacobian(-cam.rotation) : Mat3(1.0);
+  const Mat3 *r, *jl;
+  kin_->CameraRotation(parameters[1], &r, &jl);
   Vec2 u;
   ProjectionJacobians pj;
-  if (!ProjectWith(r, jl, cam, focal_, kin_->position(point_), &u, want ? &pj : nullptr)) return false;
+  if (!ProjectWith(*r, *jl, cam, focal_, kin_->position(point_), &u, want ? &pj : nullptr)) return false;
   residuals[0] = observed_.x - u.x;
   residuals[1] = observed_.y - u.y;
   if (!want) return true;

@@ -3,6 +3,7 @@
 #include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
+#include <ceres/tiny_solver.h>
 
 #include <algorithm>
 #include <atomic>
@@ -74,40 +75,72 @@ class FrameProblem {
     std::vector<int> points;
     for (int s : slots) points.push_back(p.points[s]);
     kin_ = std::make_unique<FrameKinematics>(sh.solver_skeleton, std::move(base), points);
+    points_ = points;
     root_present_ = sh.root_slot >= 0 && Weight(p, frame, sh.root_slot) > 0.0;
     const Vec2 root_image = root_present_ ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1])
                                           : Vec2(0.0);
     theta.assign(sh.num_dofs, 0.0);
-    ceres::Problem::Options po;
-    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
-    problem_ = std::make_unique<ceres::Problem>(po);
+    with_prior_ = with_prior;
     for (size_t i = 0; i < slots.size(); ++i) {
       const int s = slots[i];
       if (s == sh.root_slot || Weight(p, frame, s) <= 0.0) continue;
       const double* f = Feature(p, frame, s);
-      auto* cost = new FeatureCost(kin_.get(), static_cast<int>(i), Vec2(f[0], f[1]), sh.options.focal_length,
-                                   !root_present_, root_image);
-      auto loss = MakeLoss(sh.options, Weight(p, frame, s));
-      if (root_present_) {
-        problem_->AddResidualBlock(cost, loss.release(), theta.data(), rotation, &gamma);
-      } else {
-        problem_->AddResidualBlock(cost, loss.release(), theta.data(), rotation, &gamma, root_image_param);
-      }
+      costs_.push_back(std::make_unique<FeatureCost>(kin_.get(), static_cast<int>(i), Vec2(f[0], f[1]),
+                                                     sh.options.focal_length, !root_present_, root_image));
+      cost_ptrs_.push_back(costs_.back().get());
+      weights_.push_back(Weight(p, frame, s));
       ++num_features_;
     }
-    if (with_prior && sh.num_dofs > 0) {
-      problem_->AddResidualBlock(new PriorCost(sh.num_dofs, sh.options.prior_weight), nullptr, theta.data());
+    if (root_present_) root_image_param[0] = root_image.x, root_image_param[1] = root_image.y;
+    // DOF that move no present feature only meet the prior, whose optimum is 0:
+    // the packed solve leaves them out.
+    const Skeleton& sk = *sh.solver_skeleton;
+    const DofMap& dm = sk.dof_map();
+    std::vector<char> moves(sh.num_dofs, 0);
+    for (size_t i = 0; i < slots.size(); ++i) {
+      if (slots[i] == sh.root_slot || Weight(p, frame, slots[i]) <= 0.0) continue;
+      const int pt = points[i];
+      for (int a = pt < sk.num_joints() ? sk.parent(pt) : sk.point_joint(pt); a >= 0; a = sk.parent(a)) {
+        for (int k = 0; k < dm.joint_dofs(a); ++k) moves[dm.joint_offset(a) + k] = 1;
+      }
+    }
+    for (int k = 0; k < sh.num_dofs; ++k) {
+      if (moves[k]) active_dofs.push_back(k);
+    }
+  }
+
+  // Indices of the DOF that move at least one present feature.
+  std::vector<int> active_dofs;
+
+  // The Ceres Problem of the same objective, built on first use.
+  ceres::Problem& problem() {
+    if (problem_) return *problem_;
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+    problem_ = std::make_unique<ceres::Problem>(po);
+    for (size_t t = 0; t < costs_.size(); ++t) {
+      auto loss = MakeLoss(sh_.options, weights_[t]);
+      if (root_present_) {
+        problem_->AddResidualBlock(costs_[t].get(), loss.release(), theta.data(), rotation, &gamma);
+      } else {
+        problem_->AddResidualBlock(costs_[t].get(), loss.release(), theta.data(), rotation, &gamma, root_image_param);
+      }
+    }
+    if (with_prior_ && sh_.num_dofs > 0) {
+      prior_ = std::make_unique<PriorCost>(sh_.num_dofs, sh_.options.prior_weight);
+      problem_->AddResidualBlock(prior_.get(), nullptr, theta.data());
     }
     if (num_features_ > 0) {
       problem_->SetParameterLowerBound(&gamma, 0, 1e-9);
-      const auto& lo = sh.options.lower_bounds;
-      const auto& hi = sh.options.upper_bounds;
+      const auto& lo = sh_.options.lower_bounds;
+      const auto& hi = sh_.options.upper_bounds;
       for (size_t k = 0; k < lo.size(); ++k) {
         if (std::isfinite(lo[k])) problem_->SetParameterLowerBound(theta.data(), k, lo[k]);
         if (std::isfinite(hi[k])) problem_->SetParameterUpperBound(theta.data(), k, hi[k]);
       }
     }
-    if (root_present_) root_image_param[0] = root_image.x, root_image_param[1] = root_image.y;
+    return *problem_;
   }
 
   int num_features() const { return num_features_; }
@@ -115,7 +148,7 @@ class FrameProblem {
 
   // 1/2 sum of squared (robustified, weighted) residuals; false if invalid.
   bool Objective(double* value) {
-    return problem_->Evaluate(ceres::Problem::EvaluateOptions(), value, nullptr, nullptr, nullptr);
+    return problem().Evaluate(ceres::Problem::EvaluateOptions(), value, nullptr, nullptr, nullptr);
   }
 
   void SetCamera(const Camera& c) {
@@ -133,10 +166,11 @@ class FrameProblem {
 
   // One Levenberg-Marquardt solve with the given blocks free.
   ceres::Solver::Summary Solve(bool body, bool camera) {
+    ceres::Problem& pr = problem();
     auto set = [&](double* block, bool variable) {
-      if (!problem_->HasParameterBlock(block)) return;
-      if (variable) problem_->SetParameterBlockVariable(block);
-      else problem_->SetParameterBlockConstant(block);
+      if (!pr.HasParameterBlock(block)) return;
+      if (variable) pr.SetParameterBlockVariable(block);
+      else pr.SetParameterBlockConstant(block);
     };
     set(theta.data(), body);
     set(rotation, camera);
@@ -153,11 +187,24 @@ class FrameProblem {
     so.logging_type = ceres::SILENT;
     so.minimizer_progress_to_stdout = false;
     ceres::Solver::Summary summary;
-    ceres::Solve(so, problem_.get(), &summary);
+    ceres::Solve(so, &pr, &summary);
     return summary;
   }
 
   FrameKinematics& kinematics() { return *kin_; }
+
+  // The same objective solved with ceres::TinySolver (dense LM with very
+  // little overhead), over the body and/or the camera. Robust losses enter
+  // through the square-root reformulation of each feature term (PackedFunction).
+  // No bounds. Returns the status; `iterations` is added to.
+  bool TinySolve(bool body, bool camera, int* iterations, bool* converged);
+
+  // 1/2 of the objective by the packed evaluation (no Ceres Problem).
+  double PackedObjective(bool with_prior) const;
+
+  const std::vector<FeatureCost*>& costs() const { return cost_ptrs_; }
+  const std::vector<double>& weights() const { return weights_; }
+  const Shared& shared() const { return sh_; }
 
   std::vector<double> theta;
   double rotation[3] = {0.0, 0.0, 0.0};
@@ -168,10 +215,190 @@ class FrameProblem {
   const Shared& sh_;
   int frame_;
   std::unique_ptr<FrameKinematics> kin_;
-  std::unique_ptr<ceres::Problem> problem_;
+  std::vector<int> points_;
   bool root_present_ = false;
+  bool with_prior_ = false;
   int num_features_ = 0;
+  std::vector<std::unique_ptr<FeatureCost>> costs_;
+  std::vector<FeatureCost*> cost_ptrs_;
+  std::vector<double> weights_;
+  std::unique_ptr<PriorCost> prior_;
+  std::unique_ptr<ceres::Problem> problem_;  // last: destroyed first, it refers to the costs
 };
+
+// w * rho(s) for s = |r|^2 of one feature term, with its first two
+// derivatives (rho = identity without a robust loss).
+void WeightedLoss(const PoseSolverOptions& o, double w, double s, double out[3]) {
+  if (o.loss == RobustLoss::kNone) {
+    out[0] = w * s, out[1] = w, out[2] = 0.0;
+    return;
+  }
+  if (o.loss == RobustLoss::kHuber) {
+    ceres::HuberLoss(o.loss_scale).Evaluate(s, out);
+  } else {
+    ceres::CauchyLoss(o.loss_scale).Evaluate(s, out);
+  }
+  out[0] *= w, out[1] *= w, out[2] *= w;
+}
+
+// The frame's objective as one residual vector for ceres::TinySolver:
+// x = [theta (if the body is free) | r, gamma, root image if unknown (if the
+// camera is free)]. A feature term w rho(|r|^2) becomes the residual
+// g(s) r with g = sqrt(w rho(s) / s), whose squared norm is exactly the
+// term; its Jacobian is differentiated exactly (g' from rho and rho').
+class PackedFunction {
+ public:
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
+
+  PackedFunction(FrameProblem* fp, bool body, bool camera, bool with_prior)
+      : fp_(fp), body_(body), camera_(camera), prior_(with_prior && body),
+        n_(fp->shared().num_dofs), cam_size_(fp->root_present() ? 4 : 6) {
+    if (body_) active_ = fp->active_dofs;
+    na_ = static_cast<int>(active_.size());
+    num_params_ = na_ + (camera_ ? cam_size_ : 0);
+    num_residuals_ = 2 * static_cast<int>(fp->costs().size()) + (prior_ ? na_ : 0);
+    jt_.resize(2 * n_);
+    theta_.resize(n_);
+  }
+  int NumResiduals() const { return num_residuals_; }
+  int NumParameters() const { return num_params_; }
+
+  // Packs / unpacks the free parameters.
+  void Pack(double* x) const {
+    int k = 0;
+    for (int i : active_) x[k++] = fp_->theta[i];
+    if (camera_) {
+      for (int i = 0; i < 3; ++i) x[k++] = fp_->rotation[i];
+      x[k++] = fp_->gamma;
+      if (cam_size_ == 6) x[k++] = fp_->root_image_param[0], x[k++] = fp_->root_image_param[1];
+    }
+  }
+  void Unpack(const double* x) const {
+    int k = 0;
+    for (int i : active_) fp_->theta[i] = x[k++];
+    if (camera_) {
+      for (int i = 0; i < 3; ++i) fp_->rotation[i] = x[k++];
+      fp_->gamma = x[k++];
+      if (cam_size_ == 6) fp_->root_image_param[0] = x[k++], fp_->root_image_param[1] = x[k++];
+    }
+  }
+
+  bool operator()(const double* x, double* residuals, double* jacobian) const {
+    // Parameter blocks: free ones from x, fixed ones from the frame problem.
+    std::copy(fp_->theta.begin(), fp_->theta.end(), theta_.begin());
+    for (int i = 0; i < na_; ++i) theta_[active_[i]] = x[i];
+    const double* cam = camera_ ? x + na_ : nullptr;
+    double rotation[3], gamma, root[2];
+    for (int i = 0; i < 3; ++i) rotation[i] = cam ? cam[i] : fp_->rotation[i];
+    gamma = cam ? cam[3] : fp_->gamma;
+    root[0] = (cam && cam_size_ == 6) ? cam[4] : fp_->root_image_param[0];
+    root[1] = (cam && cam_size_ == 6) ? cam[5] : fp_->root_image_param[1];
+    const double* params[4] = {theta_.data(), rotation, &gamma, root};
+    double jr[6], jg[2], jroot[4];
+    double* blocks[4] = {na_ > 0 ? jt_.data() : nullptr, camera_ ? jr : nullptr, camera_ ? jg : nullptr,
+                         camera_ ? jroot : nullptr};
+    const int m = num_residuals_;
+    const int cam_col = na_;
+    const PoseSolverOptions& o = fp_->shared().options;
+    bool valid = true;
+    for (size_t t = 0; t < fp_->costs().size(); ++t) {
+      double r[2];
+      if (!fp_->costs()[t]->Evaluate(params, r, jacobian ? blocks : nullptr)) {
+        valid = false;
+        r[0] = r[1] = 1e6;  // a step that puts a point behind the camera is rejected
+      }
+      const double sq = r[0] * r[0] + r[1] * r[1];
+      double rho[3];
+      WeightedLoss(o, fp_->weights()[t], sq, rho);
+      double g, dg;  // residual scale and d g / d s
+      if (sq > 1e-300) {
+        g = std::sqrt(rho[0] / sq);
+        dg = (rho[1] * sq - rho[0]) / (2.0 * g * sq * sq);
+        if (!(g > 0.0) || !std::isfinite(dg)) dg = 0.0;
+      } else {
+        g = std::sqrt(rho[1]);
+        dg = g > 0.0 ? rho[2] / (4.0 * g) : 0.0;
+      }
+      residuals[2 * t] = g * r[0];
+      residuals[2 * t + 1] = g * r[1];
+      if (!jacobian || !valid) continue;
+      // d(g r)/dx = g J + r (dg * 2 r^T J)
+      auto put = [&](int col, double j0, double j1) {
+        const double common = 2.0 * dg * (r[0] * j0 + r[1] * j1);
+        jacobian[static_cast<size_t>(col) * m + 2 * t] = g * j0 + r[0] * common;
+        jacobian[static_cast<size_t>(col) * m + 2 * t + 1] = g * j1 + r[1] * common;
+      };
+      for (int i = 0; i < na_; ++i) put(i, jt_[active_[i]], jt_[n_ + active_[i]]);
+      if (camera_) {
+        for (int k = 0; k < 3; ++k) put(cam_col + k, jr[k], jr[3 + k]);
+        put(cam_col + 3, jg[0], jg[1]);
+        if (cam_size_ == 6) {
+          put(cam_col + 4, jroot[0], jroot[2]);
+          put(cam_col + 5, jroot[1], jroot[3]);
+        }
+      }
+    }
+    if (prior_) {
+      const double sw = std::sqrt(o.prior_weight);
+      const int row0 = 2 * static_cast<int>(fp_->costs().size());
+      for (int i = 0; i < na_; ++i) residuals[row0 + i] = sw * theta_[active_[i]];
+      if (jacobian) {
+        for (int k = 0; k < num_params_; ++k) {
+          double* col = jacobian + static_cast<size_t>(k) * m;
+          std::fill(col + row0, col + m, 0.0);
+          if (k < na_) col[row0 + k] = sw;
+        }
+      }
+    }
+    return valid || jacobian == nullptr;
+  }
+
+ private:
+  FrameProblem* fp_;
+  bool body_, camera_, prior_;
+  int n_, cam_size_, na_ = 0, num_params_ = 0, num_residuals_ = 0;
+  std::vector<int> active_;
+  mutable std::vector<double> jt_, theta_;
+};
+
+bool FrameProblem::TinySolve(bool body, bool camera, int* iterations, bool* converged) {
+  if (body) {
+    // DOF that move no feature sit at the prior's optimum (a warm start may have moved them).
+    std::vector<double> kept(theta.size(), 0.0);
+    for (int k : active_dofs) kept[k] = theta[k];
+    theta = kept;
+  }
+  PackedFunction fn(this, body, camera, true);
+  if (fn.NumResiduals() == 0 || fn.NumParameters() == 0) return true;
+  using Solver = ceres::TinySolver<PackedFunction>;
+  Solver solver;
+  Solver::Parameters x(fn.NumParameters());
+  fn.Pack(x.data());
+  const double start_cost = PackedObjective(true);
+  solver.options.max_num_iterations = sh_.options.max_iterations;
+  solver.options.gradient_tolerance = sh_.options.gradient_tolerance;
+  solver.options.parameter_tolerance = sh_.options.parameter_tolerance;
+  // TinySolver's function tolerance is absolute: make it relative to the start.
+  solver.options.function_tolerance = sh_.options.function_tolerance * std::max(start_cost, 1e-300);
+  const auto& summary = solver.Solve(fn, &x);
+  fn.Unpack(x.data());
+  *iterations += std::max(0, summary.iterations);
+  *converged = summary.status != Solver::HIT_MAX_ITERATIONS;
+  return std::isfinite(summary.final_cost) && summary.final_cost >= 0.0;
+}
+
+double FrameProblem::PackedObjective(bool with_prior) const {
+  PackedFunction fn(const_cast<FrameProblem*>(this), false, false, with_prior);
+  std::vector<double> r(fn.NumResiduals());
+  fn(nullptr, r.data(), nullptr);
+  double sum = 0.0;
+  for (double v : r) sum += v * v;
+  if (with_prior) {
+    for (double t : theta) sum += sh_.options.prior_weight * t * t;
+  }
+  return 0.5 * sum;  // (inactive DOF are 0, so the full prior equals the packed one)
+}
 
 // eq. 13 over the present features of a frame, at theta and camera.
 double FrameError(const Shared& sh, int frame, const std::vector<double>& theta, const Camera& cam) {
@@ -237,20 +464,19 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   FrameProblem judge(sh, frame, everything, false);
   double best = INFINITY;
   for (int yaw = 0; yaw < 8; ++yaw) {
-    for (double pitch : {0.0, 0.5}) {
-      Camera start;
-      const Quat q = QuatExp(Vec3(pitch, 0.0, 0.0)) * QuatExp(Vec3(0.0, yaw * kPi / 4, 0.0));
-      start.rotation = QuatLog(q);
-      start.gamma = gamma0;
-      start.root_image = centre;
-      fit.SetCamera(start);
-      fit.Solve(false, true);
-      judge.SetCamera(fit.GetCamera());
-      double value;
-      if (judge.Objective(&value) && value < best) {
-        best = value;
-        *out = fit.GetCamera();
-      }
+    Camera start;
+    start.rotation = Vec3(0.0, yaw * kPi / 4, 0.0);
+    start.gamma = gamma0;
+    start.root_image = centre;
+    fit.SetCamera(start);
+    int iterations = 0;
+    bool converged = false;
+    if (!fit.TinySolve(false, true, &iterations, &converged)) continue;
+    judge.SetCamera(fit.GetCamera());
+    const double value = judge.PackedObjective(false);
+    if (value < best) {
+      best = value;
+      *out = fit.GetCamera();
     }
   }
   return std::isfinite(best);
@@ -288,6 +514,11 @@ void FillCameras(std::vector<Camera>* cams, std::vector<char>* has) {
   }
 }
 
+bool UseTinySolver(const PoseSolverOptions& o) {
+  return o.backend == SolverBackend::kTinySolver ||
+         (o.backend == SolverBackend::kAuto && o.lower_bounds.empty() && o.upper_bounds.empty());
+}
+
 void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::vector<double>* warm_theta,
                 FrameResult* r) {
   const auto start = Clock::now();
@@ -306,7 +537,31 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
     limited |= s.termination_type == ceres::NO_CONVERGENCE;
     failed |= !s.IsSolutionUsable();
   };
-  if (o.strategy == SolveStrategy::kJoint) {
+  const bool tiny = UseTinySolver(o);
+  if (tiny) {
+    auto tiny_step = [&](bool body, bool camera) {
+      bool conv = false;
+      failed |= !fp.TinySolve(body, camera, &r->iterations, &conv);
+      converged = conv;
+      limited |= !conv;
+    };
+    if (o.strategy == SolveStrategy::kJoint) {
+      tiny_step(true, true);
+      r->rounds = 1;
+    } else {
+      double previous = fp.PackedObjective(true);
+      for (int round = 0; round < o.max_rounds; ++round) {
+        limited = false;
+        tiny_step(false, true);
+        tiny_step(true, false);
+        r->rounds = round + 1;
+        const double value = fp.PackedObjective(true);
+        if (!(previous - value > o.round_tolerance * std::max(previous, 1e-300))) break;
+        previous = value;
+        if (round + 1 == o.max_rounds) limited = true;
+      }
+    }
+  } else if (o.strategy == SolveStrategy::kJoint) {
     account(fp.Solve(true, true));
     r->rounds = 1;
   } else {
@@ -367,6 +622,9 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
     }
   }
   if (lower_bounds.empty() != upper_bounds.empty()) return bad("lower_bounds", "give both bounds or neither");
+  if (backend == SolverBackend::kTinySolver && !lower_bounds.empty()) {
+    return bad("backend", "the TinySolver backend has no bounds; use kAuto or kCeresProblem with bounds");
+  }
   for (size_t k = 0; k < lower_bounds.size(); ++k) {
     if (std::isnan(lower_bounds[k]) || std::isnan(upper_bounds[k]) || !(lower_bounds[k] <= 0.0) ||
         !(upper_bounds[k] >= 0.0)) {

@@ -52,6 +52,10 @@ class FrameKinematics {
   // The pose base (+) theta after Update (local rotations, J).
   const std::vector<Quat>& pose() const { return ws_.local_rotations; }
 
+  // R = exp(r) and Jl(r) of the camera rotation vector r (3 values), cached
+  // like the FK so that a frame's features share one evaluation.
+  void CameraRotation(const double* r, const Mat3** rotation, const Mat3** left_jacobian);
+
  private:
   SkeletonPtr skeleton_;
   std::vector<Quat> base_;
@@ -63,6 +67,9 @@ class FrameKinematics {
   std::vector<Vec3> positions_;
   std::vector<double> jacobian_;
   std::vector<double> scratch_positions_;
+  double camera_r_[3] = {0.0, 0.0, 0.0};
+  bool camera_valid_ = false;
+  Mat3 camera_rotation_{1.0}, camera_jl_{1.0};
 };
 
 // One feature: residual = observed - projection (2 values). Parameter

@@ -28,21 +28,33 @@ enum class SolveStrategy {
   kAlternating,  // camera with the body fixed, then the body with the camera fixed, repeated (Fig. 4)
   kJoint,        // camera and body together
 };
-enum class DenseSolver { kNormalCholesky, kQr };
+enum class DenseSolver { kNormalCholesky, kQr };  // for the Ceres Problem backend
+enum class SolverBackend {
+  kAuto,          // TinySolver unless bounds are set (then the Ceres Problem)
+  kTinySolver,    // ceres::TinySolver: dense LM with very little overhead; no bounds
+  kCeresProblem,  // ceres::Problem + ceres::Solve with the CostFunctions of cost_functions.h
+};
 
 struct PoseSolverOptions {
   double prior_weight = 1e-3;  // omega (normalised units^2 per rad^2)
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.02;  // normalised image units (Huber / Cauchy)
   double focal_length = kWeakPerspective;  // f, normalised units, or kWeakPerspective
-  SolveStrategy strategy = SolveStrategy::kAlternating;
+  // The joint solve is the default: on the shipped clips it reaches a lower
+  // objective in ~20x fewer iterations than the paper's alternation
+  // (docs/solver.md has the measurements).
+  SolveStrategy strategy = SolveStrategy::kJoint;
+  SolverBackend backend = SolverBackend::kAuto;
   DenseSolver dense_solver = DenseSolver::kNormalCholesky;
   int max_rounds = 30;              // alternation rounds
   double round_tolerance = 1e-10;   // stop alternating when the objective falls by less (relative)
   int max_iterations = 100;         // Levenberg-Marquardt iterations per (sub)solve
-  double function_tolerance = 1e-14;
-  double gradient_tolerance = 1e-16;
-  double parameter_tolerance = 1e-12;
+  // Stop when the objective changes by less than this fraction, the step is
+  // this small relative to the parameters, or the gradient's max norm falls
+  // below gradient_tolerance.
+  double function_tolerance = 1e-10;
+  double gradient_tolerance = 1e-14;
+  double parameter_tolerance = 1e-10;
   int num_threads = 0;              // 0: all cores
   bool warm_start = false;          // start frame t from frame t-1's solution (within chunks)
   int warm_start_chunk = 8;         // frames per sequential chunk when warm-starting

@@ -1,0 +1,220 @@
+#include "motionrecon/pose_solver.h"
+
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "motionrecon/bvh.h"
+#include "motionrecon/cost_functions.h"
+#include "motionrecon/forward_kinematics.h"
+#include "motionrecon/status.h"
+#include "test_util.h"
+
+namespace motionrecon {
+namespace {
+
+const char* const kFeatureNames[] = {"Hips",      "LeftUpLeg",    "LeftLeg",      "LeftFoot",     "LeftToeBase",
+                                     "RightUpLeg", "RightLeg",    "RightFoot",    "RightToeBase", "Neck",
+                                     "Head",       "LeftArm",     "LeftForeArm",  "LeftHand",     "RightArm",
+                                     "RightForeArm", "RightHand", "Head_End"};
+
+// A synthetic video of a real clip: the truth is the reference with random
+// increments, seen through a known camera.
+struct Synthetic {
+  SkeletonPtr skeleton;
+  PoseProblem problem;
+  std::vector<Camera> cameras;
+  std::vector<std::vector<double>> truth_theta;
+  std::vector<Quat> truth_root;
+};
+
+Synthetic MakeSynthetic(int num_frames, double perturbation, double noise, double missing, double focal,
+                        unsigned seed) {
+  static const Motion clip = ReadBvh(testing::DataPath("cmu_10_01_soccer_kick.bvh"));
+  Synthetic s;
+  s.skeleton = clip.skeleton_ptr();
+  const Skeleton solver = WithoutRootTranslation(*s.skeleton);
+  const int nj = s.skeleton->num_joints();
+  PoseProblem& p = s.problem;
+  p.skeleton = s.skeleton;
+  for (const char* n : kFeatureNames) p.points.push_back(s.skeleton->PointIndex(n));
+  p.num_frames = num_frames;
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  FkWorkspace ws(solver);
+  const int n = SolverDofCount(*s.skeleton);
+  for (int f = 0; f < num_frames; ++f) {
+    const int frame = 450 + 3 * f;  // around the kick
+    const Quat* base = clip.frame_rotations(frame);
+    p.reference.insert(p.reference.end(), base, base + nj);
+    std::vector<double> theta(n);
+    for (double& t : theta) t = perturbation * u(rng);
+    PoseWithDofs(solver, Vec3(0.0), base, theta.data(), &ws);
+    Camera cam;
+    cam.rotation = Vec3(0.1 * u(rng), 1.4 + 0.05 * f, 0.05 * u(rng));  // side view, slowly panning
+    cam.gamma = 2.2 + 0.1 * u(rng);
+    cam.root_image = Vec2(0.1 * u(rng), 0.05 * u(rng));
+    for (int point : p.points) {
+      Vec2 img;
+      EXPECT_TRUE(Project(cam, focal, ws.positions[point], &img));
+      const bool drop = u(rng) < 2.0 * missing - 1.0;
+      p.features.push_back(img.x + noise * gauss(rng));
+      p.features.push_back(img.y + noise * gauss(rng));
+      p.weights.push_back(drop ? 0.0 : 1.0);
+    }
+    s.cameras.push_back(cam);
+    s.truth_theta.push_back(theta);
+    s.truth_root.push_back(ws.local_rotations[0]);
+  }
+  return s;
+}
+
+// exp(r) * R_root: the root's orientation seen from the camera (gauge-free).
+Quat SeenRoot(const Camera& c, const Quat& root) { return QuatExp(c.rotation) * root; }
+
+TEST(PoseSolver, ZeroNoiseReachesExactFitAndRecoversTheCamera) {
+  Synthetic s = MakeSynthetic(6, 0.15, 0.0, 0.0, kWeakPerspective, 1);
+  PoseSolverOptions o;
+  o.prior_weight = 1e-8;
+  o.function_tolerance = o.parameter_tolerance = 1e-14;
+  PoseSolverSummary summary;
+  const auto results = SolvePoses(o, s.problem, &summary);
+  for (int f = 0; f < s.problem.num_frames; ++f) {
+    const FrameResult& r = results[f];
+    EXPECT_LT(r.error, 1e-10) << "frame " << f << " initial " << r.initial_error;
+    EXPECT_GT(r.initial_error, 1e-3) << f;  // the reference alone does not fit
+    EXPECT_LT(AngleBetween(SeenRoot(r.camera, r.root_rotation), SeenRoot(s.cameras[f], s.truth_root[f])), 0.1) << f;
+    EXPECT_NEAR(r.camera.gamma / s.cameras[f].gamma, 1.0, 0.1) << f;
+    EXPECT_EQ(r.initial_camera, InitialCamera::kPelvisAndHips);
+  }
+  EXPECT_EQ(summary.num_frames, 6);
+  EXPECT_LT(summary.error_max, 1e-10);
+}
+
+TEST(PoseSolver, PerspectiveZeroNoise) {
+  Synthetic s = MakeSynthetic(4, 0.15, 0.0, 0.0, 3.0, 2);
+  PoseSolverOptions o;
+  o.prior_weight = 1e-8;
+  o.function_tolerance = o.parameter_tolerance = 1e-14;
+  o.focal_length = 3.0;
+  const auto results = SolvePoses(o, s.problem, nullptr);
+  for (const FrameResult& r : results) EXPECT_LT(r.error, 1e-10);
+}
+
+TEST(PoseSolver, NoiseAndMissingFeaturesIncludingTheRoot) {
+  const double sigma = 0.003;  // ~1.5 px on a 1000 px image
+  Synthetic s = MakeSynthetic(8, 0.15, sigma, 0.15, kWeakPerspective, 3);
+  // Drop the root feature in two frames.
+  const size_t np = s.problem.points.size();
+  s.problem.weights[2 * np] = 0.0;
+  s.problem.weights[5 * np] = 0.0;
+  PoseSolverOptions alt;
+  alt.prior_weight = 1e-4;
+  PoseSolverOptions joint = alt;
+  joint.strategy = SolveStrategy::kJoint;
+  const auto a = SolvePoses(alt, s.problem, nullptr);
+  const auto j = SolvePoses(joint, s.problem, nullptr);
+  for (int f = 0; f < s.problem.num_frames; ++f) {
+    int present = 0;
+    for (size_t k = 0; k < np; ++k) present += s.problem.weights[f * np + k] > 0.0;
+    const double floor = 2.0 * present * sigma * sigma;  // expected eq. 13 of the truth
+    EXPECT_LT(a[f].error, 2.0 * floor) << f;
+    EXPECT_LT(a[f].error, 0.05 * a[f].initial_error) << f;
+    EXPECT_NEAR(a[f].error, j[f].error, 0.25 * floor) << f;
+    EXPECT_EQ((a[f].flags & kRootImageEstimated) != 0, s.problem.weights[f * np] == 0.0) << f;
+  }
+}
+
+TEST(PoseSolver, DeterministicForAnyThreadCount) {
+  Synthetic s = MakeSynthetic(7, 0.15, 0.002, 0.1, kWeakPerspective, 4);
+  for (bool warm : {false, true}) {
+    PoseSolverOptions one;
+    one.num_threads = 1;
+    one.warm_start = warm;
+    one.warm_start_chunk = 3;
+    PoseSolverOptions two = one;
+    two.num_threads = 2;
+    const auto a = SolvePoses(one, s.problem, nullptr);
+    const auto b = SolvePoses(two, s.problem, nullptr);
+    for (size_t f = 0; f < a.size(); ++f) {
+      EXPECT_EQ(a[f].theta, b[f].theta) << f;
+      EXPECT_EQ(a[f].camera.gamma, b[f].camera.gamma) << f;
+      EXPECT_EQ(a[f].error, b[f].error) << f;
+    }
+  }
+}
+
+TEST(PoseSolver, FrameWithTooFewFeaturesKeepsTheReferenceAndInterpolatesTheCamera) {
+  Synthetic s = MakeSynthetic(5, 0.1, 0.0, 0.0, kWeakPerspective, 5);
+  const size_t np = s.problem.points.size();
+  for (size_t k = 1; k < np; ++k) s.problem.weights[2 * np + k] = 0.0;  // frame 2: only the root
+  PoseSolverOptions o;
+  const auto r = SolvePoses(o, s.problem, nullptr);
+  EXPECT_TRUE(r[2].flags & kTooFewFeatures);
+  EXPECT_EQ(r[2].theta, std::vector<double>(SolverDofCount(*s.skeleton), 0.0));
+  EXPECT_NEAR(r[2].camera.gamma, 0.5 * (r[1].camera.gamma + r[3].camera.gamma), 1e-12);
+  EXPECT_FALSE(r[1].flags & kTooFewFeatures);
+}
+
+TEST(PoseSolver, InvalidInputIsRejectedBeforeSolving) {
+  Synthetic s = MakeSynthetic(2, 0.1, 0.0, 0.0, kWeakPerspective, 6);
+  PoseSolverOptions o;
+  auto expect_error = [&](PoseProblem p, const PoseSolverOptions& opts, const std::string& says) {
+    try {
+      SolvePoses(opts, p, nullptr);
+      ADD_FAILURE() << says << ": accepted";
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+    }
+  };
+  PoseProblem p = s.problem;
+  p.features[3] = NAN;
+  expect_error(p, o, "PoseProblem.features[frame 0, point 'LeftUpLeg']");
+  p = s.problem;
+  p.weights[4] = -1.0;
+  expect_error(p, o, "PoseProblem.weights[frame 0");
+  p = s.problem;
+  std::fill(p.weights.begin(), p.weights.end(), 0.0);
+  expect_error(p, o, "every feature of every frame is missing");
+  p = s.problem;
+  p.reference.pop_back();
+  expect_error(p, o, "PoseProblem.reference");
+  p = s.problem;
+  p.points[1] = p.points[0];
+  expect_error(p, o, "listed twice");
+  PoseSolverOptions bad = o;
+  bad.focal_length = -1.0;
+  expect_error(s.problem, bad, "PoseSolverOptions.focal_length");
+  bad = o;
+  bad.prior_weight = NAN;
+  expect_error(s.problem, bad, "PoseSolverOptions.prior_weight");
+  bad = o;
+  bad.loss = RobustLoss::kHuber;
+  bad.loss_scale = 0.0;
+  expect_error(s.problem, bad, "PoseSolverOptions.loss_scale");
+  bad = o;
+  bad.lower_bounds.assign(3, -1.0);
+  bad.upper_bounds.assign(3, 1.0);
+  expect_error(s.problem, bad, "PoseSolverOptions.lower_bounds");
+}
+
+TEST(PoseSolver, RobustLossResistsAnOutlier) {
+  Synthetic s = MakeSynthetic(3, 0.1, 0.001, 0.0, kWeakPerspective, 7);
+  const size_t np = s.problem.points.size();
+  s.problem.features[(1 * np + 13) * 2] += 0.3;  // frame 1, LeftHand: a gross outlier
+  PoseSolverOptions plain, robust;
+  plain.prior_weight = robust.prior_weight = 1e-2;
+  robust.loss = RobustLoss::kCauchy;
+  robust.loss_scale = 0.01;
+  const auto a = SolvePoses(plain, s.problem, nullptr);
+  const auto b = SolvePoses(robust, s.problem, nullptr);
+  // The robust fit leaves the outlier unexplained instead of bending the
+  // pose towards it, and changes little where there is no outlier.
+  EXPECT_GT(b[1].error, a[1].error);
+  EXPECT_GT(b[1].error, 0.5 * 0.3 * 0.3);
+  for (int f : {0, 2}) EXPECT_NEAR(b[f].error, a[f].error, 0.2 * a[f].error + 1e-8) << f;
+}
+
+}  // namespace
+}  // namespace motionrecon
