@@ -11,6 +11,7 @@ void BindSkeleton(py::module_& m);
 void BindMotion(py::module_& m);
 void BindBvh(py::module_& m);
 void BindForwardKinematics(py::module_& m);
+void BindPoseSolver(py::module_& m);
 }  // namespace motionrecon::bindings
 
 PYBIND11_MODULE(_core, m) {
@@ -34,4 +35,5 @@ PYBIND11_MODULE(_core, m) {
   motionrecon::bindings::BindMotion(m);
   motionrecon::bindings::BindBvh(m);
   motionrecon::bindings::BindForwardKinematics(m);
+  motionrecon::bindings::BindPoseSolver(m);
 }

@@ -11,6 +11,7 @@ from __future__ import annotations
 from . import errors
 from ._core import (
     DofMap,
+    project,
     Kinematics,
     Motion,
     SegmentMass,
@@ -25,6 +26,7 @@ from .bvh import CMU_UNIT_METRES, load_bvh, save_bvh
 from .dof_maps import dof_map_from_dict, dof_map_to_dict, load_dof_map, save_dof_map
 from .errors import FileFormatError, InvalidArgumentError, MotionreconError
 from .kinematics import centre_of_mass, dof_jacobian, forward_kinematics
+from .solver import FrameFlag, FrameSolution, SolverOptions, solve_frames
 
 __version__ = "0.1.0"
 
@@ -32,12 +34,15 @@ __all__ = [
     "CMU_UNIT_METRES",
     "DofMap",
     "FileFormatError",
+    "FrameFlag",
+    "FrameSolution",
     "InvalidArgumentError",
     "Kinematics",
     "Motion",
     "MotionreconError",
     "SegmentMass",
     "Skeleton",
+    "SolverOptions",
     "centre_of_mass",
     "dof_jacobian",
     "dof_map_from_dict",
@@ -51,6 +56,8 @@ __all__ = [
     "quat_log",
     "quat_multiply",
     "save_bvh",
+    "project",
     "save_dof_map",
     "slerp",
+    "solve_frames",
 ]

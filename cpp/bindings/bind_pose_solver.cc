@@ -1,0 +1,203 @@
+// Bindings of pose_solver.h (and the camera of camera.h).
+#include "motionrecon/pose_solver.h"
+
+#include <pybind11/stl.h>
+
+#include <cmath>
+
+#include "motionrecon/camera.h"
+#include "numpy_util.h"
+
+namespace motionrecon::bindings {
+namespace {
+
+template <typename E>
+struct Names {
+  std::vector<std::pair<const char*, E>> items;
+  E Parse(const std::string& field, const std::string& value) const {
+    std::string allowed;
+    for (const auto& [n, e] : items) {
+      if (value == n) return e;
+      allowed += (allowed.empty() ? "" : ", ") + std::string("'") + n + "'";
+    }
+    throw py::value_error("SolverOptions." + field + ": '" + value + "' is not one of " + allowed);
+  }
+  std::string Name(E e) const {
+    for (const auto& [n, v] : items) {
+      if (v == e) return n;
+    }
+    return "?";
+  }
+};
+
+const Names<RobustLoss> kLoss{{{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
+const Names<SolveStrategy> kStrategy{{{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}}};
+const Names<SolverBackend> kBackend{
+    {{"auto", SolverBackend::kAuto}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
+const Names<DenseSolver> kDense{{{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
+
+const char* InitialCameraName(InitialCamera c) {
+  switch (c) {
+    case InitialCamera::kPelvisAndHips: return "pelvis_and_hips";
+    case InitialCamera::kTorsoPoints: return "torso_points";
+    case InitialCamera::kNeighbourFrame: return "neighbour_frame";
+    default: return "none";
+  }
+}
+
+}  // namespace
+
+void BindPoseSolver(py::module_& m) {
+  py::class_<PoseSolverOptions>(m, "SolverOptions", R"doc(
+Options of the per-frame pose + camera solver (paper eq. 5). Keyword arguments
+set fields by name; see docs/solver.md for what each does.)doc")
+      .def(py::init([](const py::kwargs& kwargs) {
+             auto o = std::make_unique<PoseSolverOptions>();
+             py::object self = py::cast(o.get(), py::return_value_policy::reference);
+             for (const auto& [key, value] : kwargs) {
+               const std::string k = py::str(key);
+               if (!py::hasattr(self, k.c_str()) || k.rfind("_", 0) == 0) {
+                 throw py::type_error("SolverOptions: unknown option '" + k + "'");
+               }
+               self.attr(k.c_str()) = value;
+             }
+             return o;
+           }))
+      .def_readwrite("prior_weight", &PoseSolverOptions::prior_weight, "omega of eq. 5 (per rad^2, normalised units^2)")
+      .def_property("loss", [](const PoseSolverOptions& o) { return kLoss.Name(o.loss); },
+                    [](PoseSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
+                    "'none', 'huber' or 'cauchy'")
+      .def_readwrite("loss_scale", &PoseSolverOptions::loss_scale, "robust loss scale, normalised image units")
+      .def_readwrite("focal_length", &PoseSolverOptions::focal_length,
+                     "clip-wide focal length in normalised units; math.inf = weak perspective")
+      .def_property("strategy", [](const PoseSolverOptions& o) { return kStrategy.Name(o.strategy); },
+                    [](PoseSolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
+                    "'joint' (camera and body together, default) or 'alternating' (Fig. 4)")
+      .def_property("backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
+                    [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
+                    "'auto', 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)")
+      .def_property("dense_solver", [](const PoseSolverOptions& o) { return kDense.Name(o.dense_solver); },
+                    [](PoseSolverOptions& o, const std::string& v) { o.dense_solver = kDense.Parse("dense_solver", v); },
+                    "'normal_cholesky' or 'qr' (Ceres Problem backend)")
+      .def_readwrite("max_rounds", &PoseSolverOptions::max_rounds)
+      .def_readwrite("round_tolerance", &PoseSolverOptions::round_tolerance)
+      .def_readwrite("max_iterations", &PoseSolverOptions::max_iterations)
+      .def_readwrite("function_tolerance", &PoseSolverOptions::function_tolerance)
+      .def_readwrite("gradient_tolerance", &PoseSolverOptions::gradient_tolerance)
+      .def_readwrite("parameter_tolerance", &PoseSolverOptions::parameter_tolerance)
+      .def_readwrite("num_threads", &PoseSolverOptions::num_threads, "0 = all cores")
+      .def_readwrite("warm_start", &PoseSolverOptions::warm_start)
+      .def_readwrite("warm_start_chunk", &PoseSolverOptions::warm_start_chunk)
+      .def_readwrite("lower_bounds", &PoseSolverOptions::lower_bounds, "per solver DOF (radians) or empty")
+      .def_readwrite("upper_bounds", &PoseSolverOptions::upper_bounds, "per solver DOF (radians) or empty")
+      .def("validate", [](const PoseSolverOptions& o, int n) { return o.Validate(n); }, py::arg("num_dofs"),
+           "'' if valid for a solver DOF vector of num_dofs values, else the problem");
+
+  m.def("solver_dof_count", [](const Skeleton& s) { return SolverDofCount(s); }, py::arg("skeleton"),
+        "Length of the solver's DOF vector: the skeleton's DOF map without root translation.");
+
+  m.def(
+      "solve_poses",
+      [](std::shared_ptr<Skeleton> skeleton, const py::object& reference, const py::object& features,
+         const py::object& weights, const std::vector<int>& points, const PoseSolverOptions& options) {
+        if (!skeleton) throw py::value_error("skeleton must not be None");
+        const py::ssize_t nj = skeleton->num_joints();
+        const py::ssize_t np = static_cast<py::ssize_t>(points.size());
+        Array ref = AsArray(reference, "reference_rotations", {-1, nj, 4}, "unit quaternions (w, x, y, z)");
+        const py::ssize_t nf = ref.shape(0);
+        Array feat = AsArray(features, "features", {nf, np, 2}, "normalised image coordinates", false);
+        Array w = AsArray(weights, "confidences", {nf, np}, "feature confidences (0 = missing)");
+        PoseProblem p;
+        p.skeleton = skeleton;
+        p.points = points;
+        p.num_frames = static_cast<int>(nf);
+        p.reference = ToQuats(ref);
+        p.features.assign(feat.data(), feat.data() + feat.size());
+        p.weights.assign(w.data(), w.data() + w.size());
+        // Missing features may hold NaN; the solver never reads them.
+        for (size_t i = 0; i < p.weights.size(); ++i) {
+          if (p.weights[i] == 0.0) p.features[2 * i] = p.features[2 * i + 1] = 0.0;
+        }
+        PoseSolverSummary summary;
+        std::vector<FrameResult> results;
+        {
+          py::gil_scoped_release release;
+          results = SolvePoses(options, p, &summary);
+        }
+        const py::ssize_t n = SolverDofCount(*skeleton);
+        Array theta({nf, n}), root({nf, py::ssize_t{4}}), cam_r({nf, py::ssize_t{3}}), gamma({nf}),
+            root_image({nf, py::ssize_t{2}}), error({nf}), initial_error({nf}), time({nf});
+        py::array_t<int> iterations(nf), rounds(nf);
+        py::array_t<uint32_t> flags(nf);
+        py::list initial_camera;
+        for (py::ssize_t f = 0; f < nf; ++f) {
+          const FrameResult& r = results[f];
+          std::copy(r.theta.begin(), r.theta.end(), theta.mutable_data() + f * n);
+          QuatToWxyz(r.root_rotation, root.mutable_data() + 4 * f);
+          cam_r.mutable_data()[3 * f] = r.camera.rotation.x;
+          cam_r.mutable_data()[3 * f + 1] = r.camera.rotation.y;
+          cam_r.mutable_data()[3 * f + 2] = r.camera.rotation.z;
+          gamma.mutable_data()[f] = r.camera.gamma;
+          root_image.mutable_data()[2 * f] = r.camera.root_image.x;
+          root_image.mutable_data()[2 * f + 1] = r.camera.root_image.y;
+          error.mutable_data()[f] = r.error;
+          initial_error.mutable_data()[f] = r.initial_error;
+          time.mutable_data()[f] = r.time_seconds;
+          iterations.mutable_data()[f] = r.iterations;
+          rounds.mutable_data()[f] = r.rounds;
+          flags.mutable_data()[f] = r.flags;
+          initial_camera.append(InitialCameraName(r.initial_camera));
+        }
+        py::dict out;
+        out["theta"] = theta;
+        out["root_rotations"] = root;
+        out["camera_rotations"] = cam_r;
+        out["gammas"] = gamma;
+        out["root_images"] = root_image;
+        out["errors"] = error;
+        out["initial_errors"] = initial_error;
+        out["times"] = time;
+        out["iterations"] = iterations;
+        out["rounds"] = rounds;
+        out["flags"] = flags;
+        out["initial_camera"] = initial_camera;
+        out["report"] = summary.BriefReport();
+        out["total_seconds"] = summary.total_seconds;
+        out["num_threads"] = summary.num_threads;
+        return out;
+      },
+      py::arg("skeleton"), py::arg("reference_rotations"), py::arg("features"), py::arg("confidences"),
+      py::arg("points"), py::arg("options"),
+      "Low-level entry of motionrecon.solve_frames (use that).");
+
+  m.def(
+      "project",
+      [](const py::object& points_obj, const py::object& rotation_obj, double gamma, const py::object& root_obj,
+         double focal) {
+        bool batched = false;
+        Array pts = AsMaybeBatched(points_obj, "points", {3}, "root-relative positions in metres", &batched);
+        Array r = AsArray(rotation_obj, "rotation", {3}, "a camera rotation vector");
+        Array root = AsArray(root_obj, "root_image", {2}, "the root's image position");
+        Camera c;
+        c.rotation = Vec3(r.data()[0], r.data()[1], r.data()[2]);
+        c.gamma = gamma;
+        c.root_image = Vec2(root.data()[0], root.data()[1]);
+        const py::ssize_t n = batched ? pts.shape(0) : 1;
+        Array out(batched ? std::vector<py::ssize_t>{n, 2} : std::vector<py::ssize_t>{2});
+        for (py::ssize_t i = 0; i < n; ++i) {
+          Vec2 u;
+          const double* p = pts.data() + 3 * i;
+          if (!Project(c, focal, Vec3(p[0], p[1], p[2]), &u)) {
+            throw py::value_error("project: point " + std::to_string(i) + " is not in front of the camera");
+          }
+          out.mutable_data()[2 * i] = u.x;
+          out.mutable_data()[2 * i + 1] = u.y;
+        }
+        return out;
+      },
+      py::arg("points"), py::arg("rotation"), py::arg("gamma"), py::arg("root_image"),
+      py::arg("focal_length") = kWeakPerspective,
+      "Project root-relative points (3,) or (N, 3) with the reduced camera (camera.h): (2,) or (N, 2).");
+}
+
+}  // namespace motionrecon::bindings

@@ -1,0 +1,142 @@
+"""The per-frame pose + camera solver (paper section 5, eq. 5), numpy in and out.
+
+The work is done by the C++ core (``pose_solver.h``); this module checks and
+shapes the arrays and wraps the result.
+"""
+
+from __future__ import annotations
+
+import enum
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from ._core import Kinematics, Skeleton, SolverOptions
+
+__all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"]
+
+
+class FrameFlag(enum.IntFlag):
+    """Status bits of a solved frame (``FrameSolution.flags``)."""
+
+    CONVERGED = 1
+    TOO_FEW_FEATURES = 2  # kept the reference pose and an interpolated camera
+    CAMERA_FALLBACK = 4  # initial camera not from the pelvis and both hips
+    ROOT_IMAGE_ESTIMATED = 8  # the root feature was missing: its image was solved for
+    ITERATION_LIMIT = 16
+    SOLVER_FAILURE = 32  # kept the initial values
+
+
+@dataclass(frozen=True)
+class FrameSolution:
+    """The solved frames. Arrays have the frame count F first.
+
+    theta: (F, N) the displacement d(i) of eq. 6 in the solver DOF vector (the
+    skeleton's DOF map without root translation; full-angle radians).
+    root_rotations: (F, 4) solved root rotations (w, x, y, z).
+    camera_rotations (F, 3), gammas (F,), root_images (F, 2): the reduced camera.
+    errors / initial_errors: (F,) eq. 13 after solving / at the reference pose and initial camera.
+    """
+
+    skeleton: Skeleton
+    reference_rotations: np.ndarray
+    theta: np.ndarray
+    root_rotations: np.ndarray
+    camera_rotations: np.ndarray
+    gammas: np.ndarray
+    root_images: np.ndarray
+    errors: np.ndarray
+    initial_errors: np.ndarray
+    iterations: np.ndarray
+    rounds: np.ndarray
+    times: np.ndarray
+    flags: np.ndarray
+    initial_camera: list[str]
+    report: str
+    total_seconds: float
+    num_threads: int
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.theta.shape[0])
+
+    def dof_vectors(self) -> np.ndarray:
+        """(F, skeleton.dof_map.num_dofs): theta with zero root translation in front when the map has it."""
+        if self.skeleton.dof_map.root_translation:
+            return np.concatenate([np.zeros((self.num_frames, 3)), self.theta], axis=1)
+        return self.theta.copy()
+
+    def rotations(self) -> np.ndarray:
+        """(F, J, 4) local joint rotations of the solved poses, reference (+) theta."""
+        k = Kinematics(self.skeleton)
+        dofs = self.dof_vectors()
+        zero = np.zeros(3)
+        return np.stack([k.apply_dofs(zero, self.reference_rotations[f], dofs[f])[1] for f in range(self.num_frames)])
+
+    def flag_names(self, frame: int) -> list[str]:
+        return [f.name for f in FrameFlag if f & int(self.flags[frame])]  # type: ignore[misc]
+
+
+def solve_frames(
+    skeleton: Skeleton,
+    reference_rotations: np.ndarray,
+    features: np.ndarray,
+    points: Sequence[str | int],
+    confidences: np.ndarray | None = None,
+    options: SolverOptions | None = None,
+    **option_values: object,
+) -> FrameSolution:
+    """Solve every frame for the pose and the camera against its 2D features.
+
+    Args:
+        skeleton: the (actor-scaled) skeleton; its DOF map gives the unknowns.
+        reference_rotations: (F, J, 4) the timewarped reference pose of every video
+            frame, local rotations (w, x, y, z).
+        features: (F, P, 2) normalised image coordinates (DESIGN.md: origin at the image
+            centre, v up, the longer side spans [-1, 1]); NaN where a feature is missing.
+        points: the P skeleton points (names or indices) the features belong to.
+        confidences: (F, P) weights w_i >= 0, 0 = missing. Default: 1 where the feature is
+            finite, 0 where it is NaN.
+        options: a :class:`SolverOptions`; keyword arguments override its fields
+            (``solve_frames(..., prior_weight=1e-2, loss="huber")``).
+
+    Raises:
+        ValueError / TypeError naming the argument, frame and point for bad input; the
+        solver never sees invalid data.
+    """
+    opts = SolverOptions() if options is None else options
+    if option_values:
+        merged = SolverOptions()
+        for name in dir(opts):
+            if not name.startswith("_") and not callable(getattr(opts, name)):
+                setattr(merged, name, getattr(opts, name))
+        for name, value in option_values.items():
+            if name.startswith("_") or not hasattr(merged, name):
+                raise TypeError(f"solve_frames: unknown option {name!r}")
+            setattr(merged, name, value)
+        opts = merged
+    if isinstance(points, (str, bytes)):
+        raise TypeError("points: expected a list of point names or indices, got a single string")
+    idx = []
+    for p in points:
+        if isinstance(p, str):
+            idx.append(skeleton.point_index(p))
+        else:
+            i = int(p)
+            if not 0 <= i < skeleton.num_points:
+                raise ValueError(f"points: index {i} is outside 0..{skeleton.num_points - 1}")
+            idx.append(i)
+    try:
+        feats = np.asarray(features, dtype=np.float64)
+    except (TypeError, ValueError) as e:
+        raise TypeError(f"features: expected a float array of shape (F, {len(idx)}, 2): {e}") from None
+    if confidences is None:
+        if feats.ndim != 3 or feats.shape[-1] != 2:
+            raise ValueError(f"features: expected shape (F, {len(idx)}, 2), got {feats.shape}")
+        conf = np.all(np.isfinite(feats), axis=-1).astype(np.float64)
+    else:
+        conf = np.asarray(confidences, dtype=np.float64)
+    raw = _core.solve_poses(skeleton, reference_rotations, feats, conf, idx, opts)
+    return FrameSolution(skeleton=skeleton, reference_rotations=np.array(reference_rotations, dtype=np.float64), **raw)

@@ -1,0 +1,126 @@
+"""The per-frame pose + camera solver from Python: accuracy on synthetic views of real mocap, and bad input."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+
+FEATURES = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
+            "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm",
+            "RightHand"]
+
+
+def synthetic(kick: mr.Motion, frames: int = 5, perturb: float = 0.15, noise: float = 0.0, focal: float = math.inf,
+              seed: int = 0):
+    """Truth = reference (+) random theta, seen by a known tracking camera."""
+    s = kick.skeleton
+    rng = np.random.default_rng(seed)
+    k = mr.Kinematics(s)
+    idx = [s.point_index(n) for n in FEATURES]
+    ref = kick.rotations[500 : 500 + 4 * frames : 4]
+    feats = np.zeros((frames, len(idx), 2))
+    for f in range(frames):
+        theta = np.concatenate([np.zeros(3), rng.uniform(-perturb, perturb, mr._core.solver_dof_count(s))])
+        _, rots = k.apply_dofs(np.zeros(3), ref[f], theta)
+        pts = k.forward(np.zeros(3), rots)[idx]
+        feats[f] = mr.project(pts, np.array([0.05, 1.5, 0.0]), 2.3, np.array([0.1, 0.0]), focal)
+    return ref, feats + noise * rng.normal(size=feats.shape)
+
+
+def test_zero_noise_fits_exactly(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick)
+    sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, prior_weight=1e-8, function_tolerance=1e-14,
+                          parameter_tolerance=1e-14)
+    assert sol.errors.max() < 1e-10
+    assert np.all(sol.initial_errors > 1e-3)
+    assert all(c == "pelvis_and_hips" for c in sol.initial_camera)
+    assert np.all(sol.flags & mr.FrameFlag.CONVERGED)
+    assert sol.theta.shape == (5, 37) and sol.dof_vectors().shape == (5, 40)
+    assert "PoseSolver: 5 frames" in sol.report
+    # The solved poses reproduce the features through the solved cameras.
+    k = mr.Kinematics(kick.skeleton)
+    rots = sol.rotations()
+    idx = [kick.skeleton.point_index(n) for n in FEATURES]
+    for f in range(5):
+        pts = k.forward(np.zeros(3), rots[f])[idx]
+        img = mr.project(pts, sol.camera_rotations[f], sol.gammas[f], sol.root_images[f])
+        np.testing.assert_allclose(img, feats[f], atol=1e-5)
+
+
+def test_perspective_and_missing_root(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, focal=3.0, noise=0.002, seed=1)
+    feats[1, 0] = np.nan  # root feature missing in frame 1
+    feats[3, [4, 13]] = np.nan
+    sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, focal_length=3.0, prior_weight=1e-4)
+    assert sol.flags[1] & mr.FrameFlag.ROOT_IMAGE_ESTIMATED
+    assert not sol.flags[0] & mr.FrameFlag.ROOT_IMAGE_ESTIMATED
+    present = np.isfinite(feats[..., 0]).sum(axis=1)
+    floor = 2 * present * 0.002**2  # expected eq. 13 of the truth
+    assert np.all(sol.errors < 3 * floor)
+    joint = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, focal_length=3.0, prior_weight=1e-4,
+                            strategy="alternating", max_rounds=200)
+    np.testing.assert_allclose(joint.errors, sol.errors, rtol=0.3, atol=1e-6)
+
+
+def test_thread_count_does_not_change_results(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, frames=6, noise=0.002, seed=2)
+    a = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, num_threads=1)
+    b = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, num_threads=2)
+    np.testing.assert_array_equal(a.theta, b.theta)
+    np.testing.assert_array_equal(a.gammas, b.gammas)
+
+
+def test_options_object_and_overrides(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, frames=2)
+    opts = mr.SolverOptions(prior_weight=1e-2, loss="cauchy", loss_scale=0.01)
+    sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, options=opts, max_iterations=5)
+    assert np.all(sol.iterations <= 5 + 5)  # per sub-solve limit
+    with pytest.raises(TypeError, match="unknown option 'omega'"):
+        mr.solve_frames(kick.skeleton, ref, feats, FEATURES, omega=1.0)
+    with pytest.raises(ValueError, match="SolverOptions.focal_length"):
+        mr.solve_frames(kick.skeleton, ref, feats, FEATURES, focal_length=-2.0)
+    with pytest.raises(ValueError, match="'joint', 'alternating'"):
+        mr.SolverOptions(strategy="random")
+
+
+@pytest.mark.parametrize(
+    "change, error, says",
+    [
+        (lambda r, f, c: (r[:, :30], f, c), ValueError, r"reference_rotations: expected .* \(any, 31, 4\)"),
+        (lambda r, f, c: (r, f[:, :5], c), ValueError, r"features: expected .* \(2, 17, 2\)"),
+        (lambda r, f, c: (r, f, -c), ValueError, r"PoseProblem.weights\[frame 0, point 'Hips'\]"),
+        (lambda r, f, c: (r, f, 0 * c), ValueError, "every feature of every frame is missing"),
+        (lambda r, f, c: (r * 2.0, f, c), ValueError, "not a unit quaternion"),
+        (lambda r, f, c: (r, np.where(np.arange(17)[None, :, None] == 3, np.nan, f), c), ValueError,
+         r"PoseProblem.features\[frame 0, point 'LeftFoot'\]: not finite"),
+        (lambda r, f, c: (r, f, c[:, :3]), ValueError, "confidences"),
+        (lambda r, f, c: (r, "text", c), TypeError, "features"),
+    ],
+)
+def test_bad_input_raises_never_aborts(kick: mr.Motion, change, error, says) -> None:
+    ref, feats = synthetic(kick, frames=2)
+    conf = np.ones(feats.shape[:2])
+    r, f, c = change(ref, feats, conf)
+    with pytest.raises(error, match=says):
+        mr.solve_frames(kick.skeleton, r, f, FEATURES, confidences=c)
+
+
+def test_unknown_point_names(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, frames=1)
+    with pytest.raises(ValueError, match="unknown point 'Nose'"):
+        mr.solve_frames(kick.skeleton, ref, feats, FEATURES[:-1] + ["Nose"])
+    with pytest.raises(TypeError, match="single string"):
+        mr.solve_frames(kick.skeleton, ref, feats, "Hips")  # type: ignore[arg-type]
+
+
+def test_frame_with_too_few_features_is_flagged(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, frames=3)
+    feats[1, 1:] = np.nan
+    sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES)
+    assert sol.flags[1] & mr.FrameFlag.TOO_FEW_FEATURES
+    assert "TOO_FEW_FEATURES" in sol.flag_names(1)
+    np.testing.assert_array_equal(sol.theta[1], 0.0)
