@@ -126,7 +126,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
         }
         const py::ssize_t n = SolverDofCount(*skeleton);
         Array theta({nf, n}), root({nf, py::ssize_t{4}}), cam_r({nf, py::ssize_t{3}}), gamma({nf}),
-            root_image({nf, py::ssize_t{2}}), error({nf}), initial_error({nf}), time({nf});
+            root_image({nf, py::ssize_t{2}}), error({nf}), initial_error({nf}), time({nf}),
+            start({nf, py::ssize_t{6}});
         py::array_t<int> iterations(nf), rounds(nf);
         py::array_t<uint32_t> flags(nf);
         py::list initial_camera;
@@ -140,6 +141,10 @@ set fields by name; see docs/solver.md for what each does.)doc")
           gamma.mutable_data()[f] = r.camera.gamma;
           root_image.mutable_data()[2 * f] = r.camera.root_image.x;
           root_image.mutable_data()[2 * f + 1] = r.camera.root_image.y;
+          const Camera& c0 = r.initial_camera_value;
+          const double start_row[6] = {c0.rotation.x, c0.rotation.y, c0.rotation.z, c0.gamma, c0.root_image.x,
+                                       c0.root_image.y};
+          std::copy(start_row, start_row + 6, start.mutable_data() + 6 * f);
           error.mutable_data()[f] = r.error;
           initial_error.mutable_data()[f] = r.initial_error;
           time.mutable_data()[f] = r.time_seconds;
@@ -155,6 +160,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
         out["gammas"] = gamma;
         out["root_images"] = root_image;
         out["errors"] = error;
+        out["initial_cameras"] = start;
         out["initial_errors"] = initial_error;
         out["times"] = time;
         out["iterations"] = iterations;

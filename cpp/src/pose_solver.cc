@@ -20,6 +20,8 @@ namespace motionrecon {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+// Starting headings of the initial-camera fit, evenly around the vertical.
+constexpr int kCameraStarts = 4;
 
 using Clock = std::chrono::steady_clock;
 
@@ -463,9 +465,9 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   for (size_t s = 0; s < everything.size(); ++s) everything[s] = static_cast<int>(s);
   FrameProblem judge(sh, frame, everything, false);
   double best = INFINITY;
-  for (int yaw = 0; yaw < 8; ++yaw) {
+  for (int yaw = 0; yaw < kCameraStarts; ++yaw) {
     Camera start;
-    start.rotation = Vec3(0.0, yaw * kPi / 4, 0.0);
+    start.rotation = Vec3(0.0, yaw * 2.0 * kPi / kCameraStarts, 0.0);
     start.gamma = gamma0;
     start.root_image = centre;
     fit.SetCamera(start);
@@ -526,6 +528,7 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
   for (size_t s = 0; s < all.size(); ++s) all[s] = static_cast<int>(s);
   FrameProblem fp(sh, frame, all, true);
   fp.SetCamera(initial);
+  r->initial_camera_value = initial;
   r->initial_error = FrameError(sh, frame, fp.theta, initial);
   if (warm_theta) fp.theta = *warm_theta;
   if (!fp.root_present()) r->flags |= kRootImageEstimated;
@@ -821,7 +824,7 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
     if (!enough[f]) {
       r.flags |= kTooFewFeatures;
       r.theta.assign(num_dofs, 0.0);
-      r.camera = solved[f];
+      r.camera = r.initial_camera_value = solved[f];
       r.error = r.initial_error = FrameError(sh, f, r.theta, r.camera);
     }
     const Quat base = problem.reference[static_cast<size_t>(f) * nj];

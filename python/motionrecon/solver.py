@@ -49,6 +49,7 @@ class FrameSolution:
     root_images: np.ndarray
     errors: np.ndarray
     initial_errors: np.ndarray
+    initial_cameras: np.ndarray  # (F, 6): r (3), gamma, root image (2) where each solve started
     iterations: np.ndarray
     rounds: np.ndarray
     times: np.ndarray

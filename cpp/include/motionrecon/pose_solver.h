@@ -51,10 +51,11 @@ struct PoseSolverOptions {
   int max_iterations = 100;         // Levenberg-Marquardt iterations per (sub)solve
   // Stop when the objective changes by less than this fraction, the step is
   // this small relative to the parameters, or the gradient's max norm falls
-  // below gradient_tolerance.
-  double function_tolerance = 1e-10;
-  double gradient_tolerance = 1e-14;
-  double parameter_tolerance = 1e-10;
+  // below gradient_tolerance. Ceres' own defaults (docs/solver.md measures
+  // what tighter ones buy: nothing visible in eq. 13 at 1.6-2x the time).
+  double function_tolerance = 1e-6;
+  double gradient_tolerance = 1e-10;
+  double parameter_tolerance = 1e-8;
   int num_threads = 0;              // 0: all cores
   bool warm_start = false;          // start frame t from frame t-1's solution (within chunks)
   int warm_start_chunk = 8;         // frames per sequential chunk when warm-starting
@@ -96,6 +97,7 @@ struct FrameResult {
   std::vector<double> theta;  // the displacement d(i) of eq. 6 in the solver DOF vector (no root translation)
   Quat root_rotation;         // the solved root rotation (world)
   Camera camera;
+  Camera initial_camera_value;  // where the solve started (paper 5.3, or the fallback)
   double error = 0.0;          // eq. 13: sum over present features of |pbar - P_c f(x)|^2
   double initial_error = 0.0;  // eq. 13 at the reference pose and the initial camera
   int iterations = 0;          // Levenberg-Marquardt iterations over all sub-solves
