@@ -70,6 +70,10 @@ set fields by name; see docs/solver.md for what each does.)doc")
       .def_readwrite("loss_scale", &PoseSolverOptions::loss_scale, "robust loss scale, normalised image units")
       .def_readwrite("focal_length", &PoseSolverOptions::focal_length,
                      "clip-wide focal length in normalised units; math.inf = weak perspective")
+      .def_readwrite("estimate_focal_length", &PoseSolverOptions::estimate_focal_length,
+                     "estimate the clip-wide focal length (focal_length is then ignored)")
+      .def_readwrite("focal_search_min", &PoseSolverOptions::focal_search_min,
+                     "shortest focal length the estimate considers, normalised units")
       .def_property("strategy", [](const PoseSolverOptions& o) { return kStrategy.Name(o.strategy); },
                     [](PoseSolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
                     "'joint' (camera and body together, default) or 'alternating' (Fig. 4)")
@@ -127,7 +131,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
         const py::ssize_t n = SolverDofCount(*skeleton);
         Array theta({nf, n}), root({nf, py::ssize_t{4}}), cam_r({nf, py::ssize_t{3}}), gamma({nf}),
             root_image({nf, py::ssize_t{2}}), error({nf}), initial_error({nf}), time({nf}),
-            start({nf, py::ssize_t{6}});
+            start({nf, py::ssize_t{6}}), objective({nf});
         py::array_t<int> iterations(nf), rounds(nf);
         py::array_t<uint32_t> flags(nf);
         py::list initial_camera;
@@ -146,6 +150,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
                                        c0.root_image.y};
           std::copy(start_row, start_row + 6, start.mutable_data() + 6 * f);
           error.mutable_data()[f] = r.error;
+          objective.mutable_data()[f] = r.objective;
           initial_error.mutable_data()[f] = r.initial_error;
           time.mutable_data()[f] = r.time_seconds;
           iterations.mutable_data()[f] = r.iterations;
@@ -161,6 +166,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
         out["root_images"] = root_image;
         out["errors"] = error;
         out["initial_cameras"] = start;
+        out["objectives"] = objective;
+        out["focal_length"] = summary.focal_length;
         out["initial_errors"] = initial_error;
         out["times"] = time;
         out["iterations"] = iterations;

@@ -591,6 +591,9 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
   if (converged && !failed) r->flags |= kConverged;
   if (limited) r->flags |= kIterationLimit;
   r->error = FrameError(sh, frame, r->theta, r->camera);
+  fp.theta = r->theta;
+  fp.SetCamera(r->camera);
+  r->objective = 2.0 * fp.PackedObjective(true);
   r->time_seconds = Seconds(start, Clock::now());
 }
 
@@ -618,6 +621,9 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   }
   if (num_threads < 0) return bad("num_threads", "must be >= 0 (0 = all cores)");
   if (warm_start_chunk < 1) return bad("warm_start_chunk", "must be >= 1");
+  if (estimate_focal_length && (!(focal_search_min > 0.0) || !std::isfinite(focal_search_min))) {
+    return bad("focal_search_min", "must be a finite number > 0 (normalised units)");
+  }
   for (const auto* b : {&lower_bounds, &upper_bounds}) {
     if (!b->empty() && static_cast<int>(b->size()) != num_dofs) {
       return bad(b == &lower_bounds ? "lower_bounds" : "upper_bounds",
@@ -690,15 +696,17 @@ std::string PoseSolverSummary::BriefReport() const {
   std::ostringstream s;
   s << "PoseSolver: " << num_frames << " frames, " << num_converged << " converged, " << num_flagged
     << " flagged; eq. 13 error min " << error_min << " max " << error_max << " mean " << error_mean << "; "
-    << total_seconds * 1e3 << " ms on " << num_threads << " thread" << (num_threads == 1 ? "" : "s");
+    << total_seconds * 1e3 << " ms on " << num_threads << " thread" << (num_threads == 1 ? "" : "s")
+    << "; focal length " << (std::isinf(focal_length) ? std::string("inf (weak perspective)") : std::to_string(focal_length));
   return s.str();
 }
 
-std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const PoseProblem& problem,
-                                    PoseSolverSummary* summary) {
-  if (std::string e = problem.Validate(); !e.empty()) throw InvalidArgument(e);
+namespace {
+
+// Solves all frames with options.focal_length (inputs already validated).
+std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PoseProblem& problem,
+                                  PoseSolverSummary* summary) {
   const int num_dofs = SolverDofCount(*problem.skeleton);
-  if (std::string e = options.Validate(num_dofs); !e.empty()) throw InvalidArgument(e);
   const auto start = Clock::now();
   Shared sh{options, problem, std::make_shared<const Skeleton>(WithoutRootTranslation(*problem.skeleton)),
             num_dofs, -1, {}, {}};
@@ -851,7 +859,72 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
     }
     summary->error_mean = n ? sum / n : 0.0;
     summary->total_seconds = Seconds(start, Clock::now());
+    summary->focal_length = options.focal_length;
   }
+  return results;
+}
+
+// The frames `frames` of a problem as a problem of their own.
+PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
+  PoseProblem q;
+  q.skeleton = p.skeleton;
+  q.points = p.points;
+  q.num_frames = static_cast<int>(frames.size());
+  const size_t nj = p.skeleton->num_joints(), np = p.points.size();
+  for (int f : frames) {
+    q.reference.insert(q.reference.end(), p.reference.begin() + f * nj, p.reference.begin() + (f + 1) * nj);
+    q.features.insert(q.features.end(), p.features.begin() + f * np * 2, p.features.begin() + (f + 1) * np * 2);
+    q.weights.insert(q.weights.end(), p.weights.begin() + f * np, p.weights.begin() + (f + 1) * np);
+  }
+  return q;
+}
+
+// Clip-wide focal length minimising the summed objective of (up to 16
+// evenly spaced) frames: golden-section search over u = 1/f in
+// [0, 1 / focal_search_min]; u = 0 is weak perspective.
+double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& problem) {
+  std::vector<int> frames;
+  const int count = std::min(problem.num_frames, 16);
+  for (int i = 0; i < count; ++i) frames.push_back(static_cast<int>((i + 0.5) * problem.num_frames / count));
+  const PoseProblem sub = SubProblem(problem, frames);
+  auto cost = [&](double u) {
+    PoseSolverOptions o = options;
+    o.focal_length = u > 0.0 ? 1.0 / u : kWeakPerspective;
+    double total = 0.0;
+    for (const FrameResult& r : SolveAll(o, sub, nullptr)) total += r.objective;
+    return total;
+  };
+  const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
+  double a = 0.0, b = 1.0 / options.focal_search_min;
+  double c = b - phi * (b - a), d = a + phi * (b - a);
+  double fc = cost(c), fd = cost(d);
+  for (int it = 0; it < 20 && b - a > 1e-3 * (1.0 / options.focal_search_min); ++it) {
+    if (fc < fd) {
+      b = d, d = c, fd = fc;
+      c = b - phi * (b - a), fc = cost(c);
+    } else {
+      a = c, c = d, fc = fd;
+      d = a + phi * (b - a), fd = cost(d);
+    }
+  }
+  const double u = 0.5 * (a + b);
+  // Weak perspective wins when the end of the interval does at least as well.
+  return cost(0.0) <= cost(u) ? kWeakPerspective : 1.0 / u;
+}
+
+}  // namespace
+
+std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const PoseProblem& problem,
+                                    PoseSolverSummary* summary) {
+  if (std::string e = problem.Validate(); !e.empty()) throw InvalidArgument(e);
+  const int num_dofs = SolverDofCount(*problem.skeleton);
+  if (std::string e = options.Validate(num_dofs); !e.empty()) throw InvalidArgument(e);
+  if (!options.estimate_focal_length) return SolveAll(options, problem, summary);
+  const auto start = Clock::now();
+  PoseSolverOptions used = options;
+  used.focal_length = EstimateFocalLength(options, problem);
+  auto results = SolveAll(used, problem, summary);
+  if (summary) summary->total_seconds = Seconds(start, Clock::now());
   return results;
 }
 

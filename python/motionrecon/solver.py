@@ -38,6 +38,8 @@ class FrameSolution:
     root_rotations: (F, 4) solved root rotations (w, x, y, z).
     camera_rotations (F, 3), gammas (F,), root_images (F, 2): the reduced camera.
     errors / initial_errors: (F,) eq. 13 after solving / at the reference pose and initial camera.
+    Project a solved pose with ``motionrecon.project(points, camera_rotations[f], gammas[f],
+    root_images[f], focal_length)``.
     """
 
     skeleton: Skeleton
@@ -50,6 +52,8 @@ class FrameSolution:
     errors: np.ndarray
     initial_errors: np.ndarray
     initial_cameras: np.ndarray  # (F, 6): r (3), gamma, root image (2) where each solve started
+    objectives: np.ndarray  # (F,) eq. 5 at the solution
+    focal_length: float  # the clip-wide focal length used (given or estimated; inf = weak perspective)
     iterations: np.ndarray
     rounds: np.ndarray
     times: np.ndarray

@@ -218,3 +218,76 @@ TEST(PoseSolver, RobustLossResistsAnOutlier) {
 
 }  // namespace
 }  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+TEST(PoseSolver, BoundsAreRespectedByTheCeresBackend) {
+  Synthetic s = MakeSynthetic(3, 0.2, 0.0, 0.0, kWeakPerspective, 8);
+  const int n = SolverDofCount(*s.skeleton);
+  PoseSolverOptions free_options;
+  free_options.prior_weight = 1e-6;
+  const auto free = SolvePoses(free_options, s.problem, nullptr);
+  double widest = 0.0;
+  for (const auto& r : free) {
+    for (double t : r.theta) widest = std::max(widest, std::abs(t));
+  }
+  ASSERT_GT(widest, 0.1);
+  PoseSolverOptions bounded = free_options;
+  bounded.lower_bounds.assign(n, -0.05);
+  bounded.upper_bounds.assign(n, 0.05);
+  const auto r = SolvePoses(bounded, s.problem, nullptr);  // kAuto picks the Ceres Problem
+  for (size_t f = 0; f < r.size(); ++f) {
+    for (double t : r[f].theta) {
+      EXPECT_GE(t, -0.05 - 1e-12);
+      EXPECT_LE(t, 0.05 + 1e-12);
+    }
+    EXPECT_GT(r[f].error, free[f].error);  // the bounds cost fit
+  }
+  PoseSolverOptions tiny = bounded;
+  tiny.backend = SolverBackend::kTinySolver;
+  EXPECT_THROW(SolvePoses(tiny, s.problem, nullptr), InvalidArgument);
+}
+
+TEST(PoseSolver, CeresAndTinyBackendsAgree) {
+  Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
+  PoseSolverOptions a, b;
+  a.backend = SolverBackend::kTinySolver;
+  b.backend = SolverBackend::kCeresProblem;
+  a.function_tolerance = b.function_tolerance = 1e-12;
+  a.parameter_tolerance = b.parameter_tolerance = 1e-12;
+  for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber}) {
+    a.loss = b.loss = loss;
+    const auto ra = SolvePoses(a, s.problem, nullptr);
+    const auto rb = SolvePoses(b, s.problem, nullptr);
+    for (size_t f = 0; f < ra.size(); ++f) {
+      EXPECT_NEAR(ra[f].error, rb[f].error, 1e-3 * rb[f].error + 1e-12) << f;
+    }
+  }
+}
+
+}  // namespace
+}  // namespace motionrecon
+
+namespace motionrecon {
+namespace {
+
+TEST(PoseSolver, EstimatesTheFocalLength) {
+  Synthetic s = MakeSynthetic(8, 0.15, 0.0, 0.0, 2.0, 10);
+  PoseSolverOptions o;
+  o.prior_weight = 1e-6;
+  o.estimate_focal_length = true;
+  PoseSolverSummary summary;
+  const auto r = SolvePoses(o, s.problem, &summary);
+  EXPECT_NEAR(summary.focal_length, 2.0, 0.2);
+  for (const auto& f : r) EXPECT_LT(f.error, 1e-6);
+  Synthetic weak = MakeSynthetic(8, 0.15, 0.0, 0.0, kWeakPerspective, 11);
+  SolvePoses(o, weak.problem, &summary);
+  EXPECT_GT(summary.focal_length, 20.0);  // weak perspective or a very long lens
+  PoseSolverOptions bad = o;
+  bad.focal_search_min = 0.0;
+  EXPECT_THROW(SolvePoses(bad, s.problem, nullptr), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace motionrecon

@@ -124,3 +124,10 @@ def test_frame_with_too_few_features_is_flagged(kick: mr.Motion) -> None:
     assert sol.flags[1] & mr.FrameFlag.TOO_FEW_FEATURES
     assert "TOO_FEW_FEATURES" in sol.flag_names(1)
     np.testing.assert_array_equal(sol.theta[1], 0.0)
+
+
+def test_focal_length_estimate(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, frames=8, focal=2.0, seed=3)
+    sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, estimate_focal_length=True, prior_weight=1e-6)
+    assert sol.focal_length == pytest.approx(2.0, rel=0.1)
+    assert "focal length" in sol.report

@@ -40,6 +40,11 @@ struct PoseSolverOptions {
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.02;  // normalised image units (Huber / Cauchy)
   double focal_length = kWeakPerspective;  // f, normalised units, or kWeakPerspective
+  // Estimate f for the whole clip instead (focal_length is then ignored):
+  // the f in [focal_search_min, infinity] that minimises the summed eq. 5
+  // over up to 16 evenly spaced frames (a golden-section search over 1/f).
+  bool estimate_focal_length = false;
+  double focal_search_min = 0.5;  // normalised units (0.5: a ~127 deg field of view across the long side)
   // The joint solve is the default: on the shipped clips it reaches a lower
   // objective in ~20x fewer iterations than the paper's alternation
   // (docs/solver.md has the measurements).
@@ -99,6 +104,7 @@ struct FrameResult {
   Camera camera;
   Camera initial_camera_value;  // where the solve started (paper 5.3, or the fallback)
   double error = 0.0;          // eq. 13: sum over present features of |pbar - P_c f(x)|^2
+  double objective = 0.0;      // eq. 5 at the solution (weights, robust loss and prior included)
   double initial_error = 0.0;  // eq. 13 at the reference pose and the initial camera
   int iterations = 0;          // Levenberg-Marquardt iterations over all sub-solves
   int rounds = 0;              // alternation rounds (1 for the joint solve)
@@ -114,6 +120,7 @@ struct PoseSolverSummary {
   double error_min = 0.0, error_max = 0.0, error_mean = 0.0;  // eq. 13 over solved frames
   double total_seconds = 0.0;  // wall clock
   int num_threads = 1;
+  double focal_length = kWeakPerspective;  // the one used (given or estimated)
   std::string BriefReport() const;  // one line
 };
 
