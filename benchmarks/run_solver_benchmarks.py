@@ -157,6 +157,64 @@ def python_side_by_side() -> dict:
     }
 
 
+# (clip as the video, its centre frame, clip as the reference, its centre frame): the
+# kicks aligned on their ball impacts, the jump on two different hops' take-offs, the
+# walk against itself 0.1 s later (the only walk shipped).
+PAIRS = [
+    ("cmu_10_01_soccer_kick.bvh", 597, "cmu_10_02_soccer_kick.bvh", 350),
+    ("cmu_10_02_soccer_kick.bvh", 350, "cmu_10_05_soccer_kick.bvh", 303),
+    ("cmu_10_05_soccer_kick.bvh", 303, "cmu_10_01_soccer_kick.bvh", 597),
+    ("cmu_10_04_walk.bvh", 275, "cmu_10_04_walk.bvh", 287),
+    ("cmu_01_01_forward_jumps.bvh", 230, "cmu_01_01_forward_jumps.bvh", 431),
+]
+
+
+def strategies_on_shipped_clips() -> list[dict]:
+    """Alternating (Fig. 4) vs joint on every shipped clip: 51 frames at 24 Hz, side view, 0.002 noise."""
+    rows = []
+    for video, vc, reference, rc in PAIRS:
+        truth = mr.load_bvh(ROOT / "data" / "mocap" / video)
+        ref = mr.load_bvh(ROOT / "data" / "mocap" / reference)
+        s = truth.skeleton
+        k = mr.Kinematics(s)
+        idx = [s.point_index(n) for n in FEATURES]
+        rng = np.random.default_rng(7)
+        vf = [vc + 5 * (i - 25) for i in range(51)]
+        rf = [rc + 5 * (i - 25) for i in range(51)]
+        feats = np.stack([mr.project(k.forward(np.zeros(3), truth.rotations[f])[idx], np.array([0.05, 1.45, 0.0]),
+                                     2.4, np.zeros(2)) for f in vf])
+        feats += rng.normal(scale=0.002, size=feats.shape)
+        row = {"video": video, "reference": reference}
+        for strategy in ("joint", "alternating"):
+            sol = mr.solve_frames(s, ref.rotations[rf], feats, FEATURES, strategy=strategy, num_threads=1,
+                                  max_rounds=100)
+            row[strategy] = {
+                "eq13_mean": float(sol.errors.mean()),
+                "objective_mean": float(sol.objectives.mean()),
+                "iterations_mean": float(sol.iterations.mean()),
+                "solve_us_median": float(np.median(sol.times) * 1e6),
+                "converged": int(np.count_nonzero(sol.flags & mr.FrameFlag.CONVERGED)),
+            }
+        row["reference_eq13_mean"] = float(sol.initial_errors.mean())
+        rows.append(row)
+    return rows
+
+
+def strategy_table(rows: list[dict]) -> str:
+    lines = [
+        "| video / reference | eq. 13 at reference | joint: eq. 5, eq. 13, iterations, µs | alternating: eq. 5, eq. 13, iterations, µs |",
+        "|---|---:|---|---|",
+    ]
+    for r in rows:
+        j, a = r["joint"], r["alternating"]
+        lines.append(
+            f"| {r['video'].removeprefix('cmu_').removesuffix('.bvh')} / {r['reference'].removeprefix('cmu_').removesuffix('.bvh')} "
+            f"| {r['reference_eq13_mean']:.3g} "
+            f"| {j['objective_mean']:.3g}, {j['eq13_mean']:.3g}, {j['iterations_mean']:.1f}, {j['solve_us_median']:.0f} "
+            f"| {a['objective_mean']:.3g}, {a['eq13_mean']:.3g}, {a['iterations_mean']:.1f}, {a['solve_us_median']:.0f} |")
+    return "\n".join(lines)
+
+
 def table(cpp: dict[str, float], py: dict) -> str:
     def us(name: str) -> str:
         return f"{cpp[name] / 1e3:.0f}"
@@ -200,7 +258,9 @@ def main() -> int:
     args = parser.parse_args()
     cpp = run_google_benchmark(Path(args.build_dir) / "benchmarks" / "bench_pose_solver")
     py = python_side_by_side()
-    text = table(cpp, py)
+    py["strategies"] = strategies_on_shipped_clips()
+    text = table(cpp, py) + "\n\nAlternating vs joint on every shipped clip (means over 51 frames; µs = median solve):\n\n" + \
+        strategy_table(py["strategies"])
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "solver_benchmarks.json").write_text(
         json.dumps({"machine": machine(), "cpp_ns": cpp, "python": py}, indent=2) + "\n")
