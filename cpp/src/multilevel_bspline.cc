@@ -1,0 +1,313 @@
+#include "motionrecon/multilevel_bspline.h"
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "motionrecon/status.h"
+
+namespace motionrecon {
+namespace {
+
+// Uniform cubic B-spline basis at u in [0, 1] and its derivatives in u.
+inline void Basis(double u, double b[4]) {
+  const double v = 1.0 - u, u2 = u * u, u3 = u2 * u;
+  b[0] = v * v * v / 6.0;
+  b[1] = (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0;
+  b[2] = (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0;
+  b[3] = u3 / 6.0;
+}
+inline void Basis1(double u, double b[4]) {
+  const double v = 1.0 - u;
+  b[0] = -0.5 * v * v;
+  b[1] = 1.5 * u * u - 2.0 * u;
+  b[2] = -1.5 * u * u + u + 0.5;
+  b[3] = 0.5 * u * u;
+}
+inline void Basis2(double u, double b[4]) {
+  b[0] = 1.0 - u;
+  b[1] = 3.0 * u - 2.0;
+  b[2] = -3.0 * u + 1.0;
+  b[3] = u;
+}
+
+// Interval index and local parameter of time t on a lattice of n intervals.
+inline int Locate(double t, double start, double h, int n, double* u) {
+  const double s = (t - start) / h;
+  int i = static_cast<int>(std::floor(s));
+  i = std::min(std::max(i, 0), n - 1);
+  *u = s - i;
+  return i;
+}
+
+// Solves the symmetric positive definite banded system A x = b in place
+// (A: m rows, band[j * 4 + d] = A(j, j + d), d = 0..3; b: m x C row-major,
+// column `channel` only when channel >= 0, all columns otherwise).
+void BandCholeskySolve(std::vector<double> band, int m, double* b, int channels, int channel) {
+  // L L^T with L(j, j - d) stored at band[j * 4 + d] (d = 0 diagonal).
+  std::vector<double> l(static_cast<size_t>(m) * 4, 0.0);
+  for (int j = 0; j < m; ++j) {
+    for (int d = 3; d >= 1; --d) {  // L(j, j-d)
+      const int i = j - d;
+      if (i < 0) continue;
+      double s = band[i * 4 + d];  // A(i, j) = A(j, i)
+      for (int e = 1; e + d <= 3; ++e) {  // sum_k L(j,k) L(i,k), k = i - e
+        const int k = i - e;
+        if (k < 0) break;
+        s -= l[j * 4 + d + e] * l[i * 4 + e];
+      }
+      l[j * 4 + d] = s / l[i * 4];
+    }
+    double s = band[j * 4];
+    for (int d = 1; d <= 3 && j - d >= 0; ++d) s -= l[j * 4 + d] * l[j * 4 + d];
+    l[j * 4] = std::sqrt(std::max(s, 1e-300));
+  }
+  const int c0 = channel >= 0 ? channel : 0, c1 = channel >= 0 ? channel + 1 : channels;
+  for (int c = c0; c < c1; ++c) {
+    for (int j = 0; j < m; ++j) {  // forward: L y = b
+      double s = b[j * channels + c];
+      for (int d = 1; d <= 3 && j - d >= 0; ++d) s -= l[j * 4 + d] * b[(j - d) * channels + c];
+      b[j * channels + c] = s / l[j * 4];
+    }
+    for (int j = m - 1; j >= 0; --j) {  // backward: L^T x = y
+      double s = b[j * channels + c];
+      for (int d = 1; d <= 3 && j + d < m; ++d) s -= l[(j + d) * 4 + d] * b[(j + d) * channels + c];
+      b[j * channels + c] = s / l[j * 4];
+    }
+  }
+}
+
+// One level's lattice (n + 3 control points) fitted to `residual`.
+std::vector<double> FitLevel(const std::vector<double>& times, const std::vector<double>& residual,
+                             const std::vector<double>& weights, const std::vector<char>& present, int channels,
+                             bool per_channel, double start, double h, int n, MultilevelBSpline::Method method) {
+  const int m = n + 3;
+  const size_t k_count = times.size();
+  std::vector<double> phi(static_cast<size_t>(m) * channels, 0.0);
+  if (method == MultilevelBSpline::Method::kBsplineApproximation) {
+    std::vector<double> den(phi.size(), 0.0);
+    for (size_t k = 0; k < k_count; ++k) {
+      double u, b[4];
+      const int i = Locate(times[k], start, h, n, &u);
+      Basis(u, b);
+      const double s = b[0] * b[0] + b[1] * b[1] + b[2] * b[2] + b[3] * b[3];
+      for (int c = 0; c < channels; ++c) {
+        if (!present[k * channels + c]) continue;
+        const double z = residual[k * channels + c];
+        for (int a = 0; a < 4; ++a) {
+          const double w2 = weights[k] * b[a] * b[a];
+          phi[(i + a) * channels + c] += w2 * b[a] * z / s;
+          den[(i + a) * channels + c] += w2;
+        }
+      }
+    }
+    for (size_t j = 0; j < phi.size(); ++j) phi[j] = den[j] > 0.0 ? phi[j] / den[j] : 0.0;
+    return phi;
+  }
+  // Weighted least squares with a tiny ridge: normal equations, banded.
+  auto assemble = [&](int channel, std::vector<double>* band) {
+    band->assign(static_cast<size_t>(m) * 4, 0.0);
+    for (size_t k = 0; k < k_count; ++k) {
+      if (channel >= 0 && !present[k * channels + channel]) continue;
+      double u, b[4];
+      const int i = Locate(times[k], start, h, n, &u);
+      Basis(u, b);
+      for (int a = 0; a < 4; ++a) {
+        for (int d = 0; a + d < 4; ++d) (*band)[(i + a) * 4 + d] += weights[k] * b[a] * b[a + d];
+      }
+    }
+    double mean = 0.0;
+    for (int j = 0; j < m; ++j) mean += (*band)[j * 4];
+    mean /= m;
+    const double ridge = 1e-9 * (mean > 0.0 ? mean : 1.0);
+    for (int j = 0; j < m; ++j) (*band)[j * 4] += ridge;
+  };
+  for (size_t k = 0; k < k_count; ++k) {
+    double u, b[4];
+    const int i = Locate(times[k], start, h, n, &u);
+    Basis(u, b);
+    for (int c = 0; c < channels; ++c) {
+      if (!present[k * channels + c]) continue;
+      const double z = weights[k] * residual[k * channels + c];
+      for (int a = 0; a < 4; ++a) phi[(i + a) * channels + c] += b[a] * z;
+    }
+  }
+  std::vector<double> band;
+  if (!per_channel) {
+    assemble(-1, &band);
+    BandCholeskySolve(band, m, phi.data(), channels, -1);
+  } else {
+    for (int c = 0; c < channels; ++c) {
+      assemble(c, &band);
+      BandCholeskySolve(band, m, phi.data(), channels, c);
+    }
+  }
+  return phi;
+}
+
+// The same spline on a lattice of half the spacing (2n intervals).
+std::vector<double> Refine(const std::vector<double>& coarse, int n, int channels) {
+  std::vector<double> fine(static_cast<size_t>(2 * n + 3) * channels);
+  for (int c = 0; c < channels; ++c) {
+    auto at = [&](int i) { return coarse[i * channels + c]; };
+    for (int i = 0; i <= n + 1; ++i) fine[(2 * i) * channels + c] = 0.5 * (at(i) + at(i + 1));
+    for (int i = 1; i <= n + 1; ++i) {
+      fine[(2 * i - 1) * channels + c] = (at(i - 1) + 6.0 * at(i) + at(i + 1)) / 8.0;
+    }
+  }
+  return fine;
+}
+
+void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n, double t,
+                     double* value, double* first, double* second, bool accumulate) {
+  double u, b[4];
+  const int i = Locate(t, start, h, n, &u);
+  Basis(u, b);
+  for (int c = 0; c < channels; ++c) {
+    double v = 0.0;
+    for (int a = 0; a < 4; ++a) v += b[a] * lattice[(i + a) * channels + c];
+    value[c] = accumulate ? value[c] + v : v;
+  }
+  if (first) {
+    Basis1(u, b);
+    for (int c = 0; c < channels; ++c) {
+      double v = 0.0;
+      for (int a = 0; a < 4; ++a) v += b[a] * lattice[(i + a) * channels + c];
+      first[c] = v / h;
+    }
+  }
+  if (second) {
+    Basis2(u, b);
+    for (int c = 0; c < channels; ++c) {
+      double v = 0.0;
+      for (int a = 0; a < 4; ++a) v += b[a] * lattice[(i + a) * channels + c];
+      second[c] = v / (h * h);
+    }
+  }
+}
+
+}  // namespace
+
+MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, const double* values,
+                                         int num_channels, const double* weights, const Options& options) {
+  if (num_samples < 1) throw InvalidArgument("MultilevelBSpline::Fit: no samples");
+  if (num_channels < 1) throw InvalidArgument("MultilevelBSpline::Fit: num_channels must be >= 1");
+  if (!(options.knot_spacing > 0.0) || !std::isfinite(options.knot_spacing)) {
+    throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing must be a finite number > 0, got " +
+                          std::to_string(options.knot_spacing));
+  }
+  for (int k = 0; k < num_samples; ++k) {
+    if (!std::isfinite(times[k])) throw InvalidArgument("MultilevelBSpline::Fit: times[" + std::to_string(k) + "] is not finite");
+    if (k > 0 && times[k] < times[k - 1]) {
+      throw InvalidArgument("MultilevelBSpline::Fit: times must be sorted; times[" + std::to_string(k) + "] = " +
+                            std::to_string(times[k]) + " < times[" + std::to_string(k - 1) + "]");
+    }
+    if (weights && (!(weights[k] >= 0.0) || !std::isfinite(weights[k]))) {
+      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) + "] must be finite and >= 0");
+    }
+  }
+  MultilevelBSpline s;
+  s.channels_ = num_channels;
+  s.spacing_ = options.knot_spacing;
+  s.start_ = std::isnan(options.start) ? times[0] : options.start;
+  s.end_ = std::isnan(options.end) ? times[num_samples - 1] : options.end;
+  if (!std::isfinite(s.start_) || !std::isfinite(s.end_) || s.end_ < s.start_ || times[0] < s.start_ ||
+      times[num_samples - 1] > s.end_) {
+    throw InvalidArgument("MultilevelBSpline::Fit: the domain [start, end] must be finite and contain every sample");
+  }
+  // Samples, with NaN values as missing entries.
+  std::vector<double> t(times, times + num_samples);
+  std::vector<double> w(num_samples, 1.0);
+  if (weights) w.assign(weights, weights + num_samples);
+  std::vector<double> residual(values, values + static_cast<size_t>(num_samples) * num_channels);
+  std::vector<char> present(residual.size());
+  bool per_channel = false;
+  for (size_t i = 0; i < residual.size(); ++i) {
+    present[i] = std::isfinite(residual[i]) && w[i / num_channels] > 0.0;
+    if (!std::isfinite(residual[i])) {
+      if (!std::isnan(residual[i])) {
+        throw InvalidArgument("MultilevelBSpline::Fit: values[" + std::to_string(i / num_channels) + ", " +
+                              std::to_string(i % num_channels) + "] is infinite (NaN marks a missing value)");
+      }
+      per_channel = true;
+      residual[i] = 0.0;
+    }
+  }
+  for (int c = 0; c < num_channels; ++c) {
+    bool any = false;
+    for (int k = 0; k < num_samples && !any; ++k) any = present[k * num_channels + c];
+    if (!any) {
+      throw InvalidArgument("MultilevelBSpline::Fit: channel " + std::to_string(c) +
+                            " has no sample (all NaN or zero weight)");
+    }
+  }
+  // Levels: the coarsest spans the domain with one interval.
+  const double length = std::max(s.end_ - s.start_, options.knot_spacing);
+  const int k_levels = std::max(0, static_cast<int>(std::ceil(std::log2(length / options.knot_spacing) - 1e-12)));
+  if (k_levels > 24) throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing is too small for the domain (> 2^24 intervals)");
+  const double h0 = options.knot_spacing * std::ldexp(1.0, k_levels);
+  std::vector<double> folded;
+  for (int level = 0; level <= k_levels; ++level) {
+    const int n = 1 << level;
+    const double h = h0 / n;
+    std::vector<double> phi = FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n, options.method);
+    // Residual for the next level.
+    for (int k = 0; k < num_samples; ++k) {
+      double v[64];
+      std::vector<double> big;
+      double* out = v;
+      if (num_channels > 64) {
+        big.resize(num_channels);
+        out = big.data();
+      }
+      EvaluateLattice(phi, num_channels, s.start_, h, n, t[k], out, nullptr, nullptr, false);
+      for (int c = 0; c < num_channels; ++c) residual[k * num_channels + c] -= out[c];
+    }
+    if (level == 0) {
+      folded = phi;
+    } else {
+      folded = Refine(folded, n / 2, num_channels);
+      for (size_t j = 0; j < folded.size(); ++j) folded[j] += phi[j];
+    }
+    s.level_spacing_.push_back(h);
+    if (options.keep_levels) s.levels_.push_back(std::move(phi));
+  }
+  s.control_ = std::move(folded);
+  s.spacing_ = h0 / (1 << k_levels);
+  return s;
+}
+
+void MultilevelBSpline::CheckTimes(const double* times, int n) const {
+  const double tol = 1e-9 * std::max(1.0, end_ - start_);
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(times[i]) || times[i] < start_ - tol || times[i] > end_ + tol) {
+      throw InvalidArgument("MultilevelBSpline::Evaluate: times[" + std::to_string(i) + "] = " +
+                            std::to_string(times[i]) + " is outside the domain [" + std::to_string(start_) + ", " +
+                            std::to_string(end_) + "]");
+    }
+  }
+}
+
+void MultilevelBSpline::Evaluate(const double* times, int n, double* values, double* first, double* second) const {
+  CheckTimes(times, n);
+  const int intervals = num_control_points() - 3;
+  for (int i = 0; i < n; ++i) {
+    EvaluateLattice(control_, channels_, start_, spacing_, intervals, times[i], values + i * channels_,
+                    first ? first + i * channels_ : nullptr, second ? second + i * channels_ : nullptr, false);
+  }
+}
+
+void MultilevelBSpline::EvaluateLevels(const double* times, int n, double* values) const {
+  if (levels_.empty()) throw InvalidArgument("MultilevelBSpline::EvaluateLevels: fit with keep_levels = true");
+  CheckTimes(times, n);
+  std::fill(values, values + static_cast<size_t>(n) * channels_, 0.0);
+  for (size_t l = 0; l < levels_.size(); ++l) {
+    const int intervals = static_cast<int>(levels_[l].size()) / channels_ - 3;
+    for (int i = 0; i < n; ++i) {
+      EvaluateLattice(levels_[l], channels_, start_, level_spacing_[l], intervals, times[i], values + i * channels_,
+                      nullptr, nullptr, true);
+    }
+  }
+}
+
+}  // namespace motionrecon
