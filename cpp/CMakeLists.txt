@@ -11,6 +11,7 @@ add_library(motionrecon_core
   src/cost_functions.cc
   src/pose_solver.cc
   src/multilevel_bspline.cc
+  src/displacement_map.cc
 )
 add_library(motionrecon::core ALIAS motionrecon_core)
 set_target_properties(motionrecon_core PROPERTIES
