@@ -8,7 +8,8 @@ pybind11_add_module(_core
   bind_motion.cc
   bind_bvh.cc
   bind_forward_kinematics.cc
-  bind_pose_solver.cc)
+  bind_pose_solver.cc
+  bind_multilevel_bspline.cc)
 target_link_libraries(_core PRIVATE motionrecon::core)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 install(TARGETS _core DESTINATION motionrecon)

@@ -1,7 +1,7 @@
 """Type stubs of the C++ core module (motionrecon._core)."""
 
 from collections.abc import Sequence
-from typing import Literal, overload
+from typing import Any, Literal, overload
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -146,3 +146,79 @@ def format_bvh(motion: Motion, decimals: int = 6, euler: str = "continuous_root"
 def write_bvh(motion: Motion, path: str, decimals: int = 6, euler: str = "continuous_root") -> None: ...
 def forward_kinematics_motion(motion: Motion) -> NDArray[np.float64]: ...
 def centre_of_mass_motion(motion: Motion) -> NDArray[np.float64]: ...
+
+class SolverOptions:
+    prior_weight: float
+    loss: str
+    loss_scale: float
+    focal_length: float
+    estimate_focal_length: bool
+    focal_search_min: float
+    strategy: str
+    backend: str
+    dense_solver: str
+    max_rounds: int
+    round_tolerance: float
+    max_iterations: int
+    function_tolerance: float
+    gradient_tolerance: float
+    parameter_tolerance: float
+    num_threads: int
+    warm_start: bool
+    warm_start_chunk: int
+    lower_bounds: list[float]
+    upper_bounds: list[float]
+    def __init__(self, **kwargs: object) -> None: ...
+    def validate(self, num_dofs: int) -> str: ...
+
+def solver_dof_count(skeleton: Skeleton) -> int: ...
+def solve_poses(
+    skeleton: Skeleton,
+    reference_rotations: ArrayLike,
+    features: ArrayLike,
+    confidences: ArrayLike,
+    points: Sequence[int],
+    options: SolverOptions,
+) -> dict[str, object]: ...
+def project(
+    points: ArrayLike, rotation: ArrayLike, gamma: float, root_image: ArrayLike, focal_length: float = ...
+) -> NDArray[np.float64]: ...
+
+class MultilevelBSpline:
+    @staticmethod
+    def fit(
+        times: ArrayLike,
+        values: ArrayLike,
+        knot_spacing: float,
+        weights: ArrayLike | None = None,
+        method: str = "least_squares",
+        domain: tuple[float, float] | None = None,
+        keep_levels: bool = False,
+    ) -> MultilevelBSpline: ...
+    @property
+    def num_channels(self) -> int: ...
+    @property
+    def start(self) -> float: ...
+    @property
+    def end(self) -> float: ...
+    @property
+    def knot_spacing(self) -> float: ...
+    @property
+    def num_levels(self) -> int: ...
+    @property
+    def control_points(self) -> NDArray[np.float64]: ...
+    def evaluate(self, times: ArrayLike, derivatives: int = 0) -> Any: ...
+    def evaluate_levels(self, times: ArrayLike) -> NDArray[np.float64]: ...
+
+def displacement(motion: Motion, reference: Motion) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
+def add_displacement(reference: Motion, root: ArrayLike, rotations: ArrayLike) -> Motion: ...
+def dof_displacement(motion: Motion, reference: Motion) -> NDArray[np.float64]: ...
+def add_dof_displacement(reference: Motion, theta: ArrayLike) -> Motion: ...
+def smooth_dof_displacement(
+    reference: Motion,
+    sample_times: ArrayLike,
+    theta: ArrayLike,
+    knot_spacing: float,
+    weights: ArrayLike | None = None,
+    method: str = "least_squares",
+) -> Motion: ...
