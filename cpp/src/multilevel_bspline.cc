@@ -9,6 +9,15 @@
 namespace motionrecon {
 namespace {
 
+// The channel loops below vectorise; where the CPU has AVX2, GCC's function
+// multi-versioning runs a 4-wide copy (chosen once at load time, with a
+// generic fallback), without requiring AVX2 of the whole build.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#define MR_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define MR_VECTOR_CLONES
+#endif
+
 // Uniform cubic B-spline basis at u in [0, 1] and its derivatives in u.
 inline void Basis(double u, double b[4]) {
   const double v = 1.0 - u, u2 = u * u, u3 = u2 * u;
@@ -43,7 +52,7 @@ inline int Locate(double t, double start, double h, int n, double* u) {
 // Solves the symmetric positive definite banded system A x = b in place
 // (A: m rows, band[j * 4 + d] = A(j, j + d), d = 0..3; b: m x C row-major,
 // column `channel` only when channel >= 0, all columns otherwise).
-void BandCholeskySolve(std::vector<double> band, int m, double* b, int channels, int channel) {
+MR_VECTOR_CLONES void BandCholeskySolve(const std::vector<double>& band, int m, double* b, int channels, int channel) {
   // L L^T with L(j, j - d) stored at band[j * 4 + d] (d = 0 diagonal).
   std::vector<double> l(static_cast<size_t>(m) * 4, 0.0);
   for (int j = 0; j < m; ++j) {
@@ -62,23 +71,58 @@ void BandCholeskySolve(std::vector<double> band, int m, double* b, int channels,
     for (int d = 1; d <= 3 && j - d >= 0; ++d) s -= l[j * 4 + d] * l[j * 4 + d];
     l[j * 4] = std::sqrt(std::max(s, 1e-300));
   }
+  std::vector<double> inv(m);
+  for (int j = 0; j < m; ++j) inv[j] = 1.0 / l[j * 4];
+  // Channels innermost: their substitutions are independent, so they run
+  // side by side instead of waiting on one long dependency chain.
   const int c0 = channel >= 0 ? channel : 0, c1 = channel >= 0 ? channel + 1 : channels;
-  for (int c = c0; c < c1; ++c) {
-    for (int j = 0; j < m; ++j) {  // forward: L y = b
-      double s = b[j * channels + c];
-      for (int d = 1; d <= 3 && j - d >= 0; ++d) s -= l[j * 4 + d] * b[(j - d) * channels + c];
-      b[j * channels + c] = s / l[j * 4];
+  for (int j = 0; j < m; ++j) {  // forward: L y = b
+    double* bj = b + static_cast<size_t>(j) * channels;
+    for (int d = 1; d <= 3 && j - d >= 0; ++d) {
+      const double ljd = l[j * 4 + d];
+      const double* bk = b + static_cast<size_t>(j - d) * channels;
+      for (int c = c0; c < c1; ++c) bj[c] -= ljd * bk[c];
     }
-    for (int j = m - 1; j >= 0; --j) {  // backward: L^T x = y
-      double s = b[j * channels + c];
-      for (int d = 1; d <= 3 && j + d < m; ++d) s -= l[(j + d) * 4 + d] * b[(j + d) * channels + c];
-      b[j * channels + c] = s / l[j * 4];
+    for (int c = c0; c < c1; ++c) bj[c] *= inv[j];
+  }
+  for (int j = m - 1; j >= 0; --j) {  // backward: L^T x = y
+    double* bj = b + static_cast<size_t>(j) * channels;
+    for (int d = 1; d <= 3 && j + d < m; ++d) {
+      const double ljd = l[(j + d) * 4 + d];
+      const double* bk = b + static_cast<size_t>(j + d) * channels;
+      for (int c = c0; c < c1; ++c) bj[c] -= ljd * bk[c];
     }
+    for (int c = c0; c < c1; ++c) bj[c] *= inv[j];
   }
 }
 
+// Adds the ridge lambda (1e-13 of the mean diagonal) to a band matrix; returns lambda.
+double AddRidge(std::vector<double>* band, int m) {
+  double mean = 0.0;
+  for (int j = 0; j < m; ++j) mean += (*band)[j * 4];
+  mean /= m;
+  const double ridge = 1e-13 * (mean > 0.0 ? mean : 1.0);
+  for (int j = 0; j < m; ++j) (*band)[j * 4] += ridge;
+  return ridge;
+}
+
+// Normal matrix B^T W B of a lattice of n intervals (band[j * 4 + d] = A(j, j + d)).
+std::vector<double> NormalBand(const std::vector<double>& times, const std::vector<double>& weights, double start,
+                               double h, int n) {
+  std::vector<double> band(static_cast<size_t>(n + 3) * 4, 0.0);
+  for (size_t k = 0; k < times.size(); ++k) {
+    double u, b[4];
+    const int i = Locate(times[k], start, h, n, &u);
+    Basis(u, b);
+    for (int a = 0; a < 4; ++a) {
+      for (int d = 0; a + d < 4; ++d) band[(i + a) * 4 + d] += weights[k] * b[a] * b[a + d];
+    }
+  }
+  return band;
+}
+
 // One level's lattice (n + 3 control points) fitted to `residual`.
-std::vector<double> FitLevel(const std::vector<double>& times, const std::vector<double>& residual,
+MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, const std::vector<double>& residual,
                              const std::vector<double>& weights, const std::vector<char>& present, int channels,
                              bool per_channel, double start, double h, int n, MultilevelBSpline::Method method) {
   const int m = n + 3;
@@ -116,20 +160,18 @@ std::vector<double> FitLevel(const std::vector<double>& times, const std::vector
         for (int d = 0; a + d < 4; ++d) (*band)[(i + a) * 4 + d] += weights[k] * b[a] * b[a + d];
       }
     }
-    double mean = 0.0;
-    for (int j = 0; j < m; ++j) mean += (*band)[j * 4];
-    mean /= m;
-    const double ridge = 1e-9 * (mean > 0.0 ? mean : 1.0);
-    for (int j = 0; j < m; ++j) (*band)[j * 4] += ridge;
+    AddRidge(band, m);
   };
+  // Right-hand sides B^T W z; missing values were set to 0, so they add nothing.
   for (size_t k = 0; k < k_count; ++k) {
     double u, b[4];
     const int i = Locate(times[k], start, h, n, &u);
     Basis(u, b);
-    for (int c = 0; c < channels; ++c) {
-      if (!present[k * channels + c]) continue;
-      const double z = weights[k] * residual[k * channels + c];
-      for (int a = 0; a < 4; ++a) phi[(i + a) * channels + c] += b[a] * z;
+    const double* z = &residual[k * channels];
+    for (int a = 0; a < 4; ++a) {
+      const double wb = weights[k] * b[a];
+      double* out = &phi[static_cast<size_t>(i + a) * channels];
+      for (int c = 0; c < channels; ++c) out[c] += wb * z[c];
     }
   }
   std::vector<double> band;
@@ -145,9 +187,46 @@ std::vector<double> FitLevel(const std::vector<double>& times, const std::vector
   return phi;
 }
 
+
+
+
+// residual -= (lattice at every sample); missing entries stay 0.
+MR_VECTOR_CLONES void SubtractLevel(const std::vector<double>& lattice, int channels, double start, double h, int n,
+                                    const std::vector<double>& times, const std::vector<char>& present,
+                                    bool per_channel, std::vector<double>* residual) {
+  std::vector<double> v(channels);
+  for (size_t k = 0; k < times.size(); ++k) {
+    double u, b[4];
+    const int i = Locate(times[k], start, h, n, &u);
+    Basis(u, b);
+    const double* rows = &lattice[static_cast<size_t>(i) * channels];
+    double* r = &(*residual)[k * channels];
+    for (int c = 0; c < channels; ++c) {
+      const double f = b[0] * rows[c] + b[1] * rows[channels + c] + b[2] * rows[2 * channels + c] +
+                       b[3] * rows[3 * channels + c];
+      r[c] = (per_channel && !present[k * channels + c]) ? 0.0 : r[c] - f;
+    }
+  }
+}
+
+// S^T y for the refinement S of a lattice of n intervals (Refine below): the
+// right-hand side B^T W z of the coarse lattice from the fine one's.
+MR_VECTOR_CLONES std::vector<double> RefineTranspose(const std::vector<double>& fine, int n, int channels) {
+  std::vector<double> coarse(static_cast<size_t>(n + 3) * channels, 0.0);
+  auto add = [&](int i, int f, double w) {
+    double* out = &coarse[static_cast<size_t>(i) * channels];
+    const double* in = &fine[static_cast<size_t>(f) * channels];
+    for (int c = 0; c < channels; ++c) out[c] += w * in[c];
+  };
+  for (int i = 0; i <= n + 1; ++i) add(i, 2 * i, 0.5), add(i + 1, 2 * i, 0.5);
+  for (int i = 1; i <= n + 1; ++i) add(i - 1, 2 * i - 1, 0.125), add(i, 2 * i - 1, 0.75), add(i + 1, 2 * i - 1, 0.125);
+  return coarse;
+}
+
 // The same spline on a lattice of half the spacing (2n intervals).
-std::vector<double> Refine(const std::vector<double>& coarse, int n, int channels) {
-  std::vector<double> fine(static_cast<size_t>(2 * n + 3) * channels);
+MR_VECTOR_CLONES void RefineInto(const std::vector<double>& coarse, int n, int channels, std::vector<double>* out) {
+  std::vector<double>& fine = *out;
+  fine.resize(static_cast<size_t>(2 * n + 3) * channels);
   for (int c = 0; c < channels; ++c) {
     auto at = [&](int i) { return coarse[i * channels + c]; };
     for (int i = 0; i <= n + 1; ++i) fine[(2 * i) * channels + c] = 0.5 * (at(i) + at(i + 1));
@@ -155,34 +234,29 @@ std::vector<double> Refine(const std::vector<double>& coarse, int n, int channel
       fine[(2 * i - 1) * channels + c] = (at(i - 1) + 6.0 * at(i) + at(i + 1)) / 8.0;
     }
   }
-  return fine;
 }
 
-void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n, double t,
+inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n, double t,
                      double* value, double* first, double* second, bool accumulate) {
   double u, b[4];
   const int i = Locate(t, start, h, n, &u);
+  const double* rows = &lattice[static_cast<size_t>(i) * channels];
+  auto combine = [&](const double w[4], double scale, double* out, bool add) {
+    for (int c = 0; c < channels; ++c) {
+      const double v = w[0] * rows[c] + w[1] * rows[channels + c] + w[2] * rows[2 * channels + c] +
+                       w[3] * rows[3 * channels + c];
+      out[c] = add ? out[c] + scale * v : scale * v;
+    }
+  };
   Basis(u, b);
-  for (int c = 0; c < channels; ++c) {
-    double v = 0.0;
-    for (int a = 0; a < 4; ++a) v += b[a] * lattice[(i + a) * channels + c];
-    value[c] = accumulate ? value[c] + v : v;
-  }
+  combine(b, 1.0, value, accumulate);
   if (first) {
     Basis1(u, b);
-    for (int c = 0; c < channels; ++c) {
-      double v = 0.0;
-      for (int a = 0; a < 4; ++a) v += b[a] * lattice[(i + a) * channels + c];
-      first[c] = v / h;
-    }
+    combine(b, 1.0 / h, first, false);
   }
   if (second) {
     Basis2(u, b);
-    for (int c = 0; c < channels; ++c) {
-      double v = 0.0;
-      for (int a = 0; a < 4; ++a) v += b[a] * lattice[(i + a) * channels + c];
-      second[c] = v / (h * h);
-    }
+    combine(b, 1.0 / (h * h), second, false);
   }
 }
 
@@ -245,29 +319,83 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   const double length = std::max(s.end_ - s.start_, options.knot_spacing);
   const int k_levels = std::max(0, static_cast<int>(std::ceil(std::log2(length / options.knot_spacing) - 1e-12)));
   if (k_levels > 24) throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing is too small for the domain (> 2^24 intervals)");
-  const double h0 = options.knot_spacing * std::ldexp(1.0, k_levels);
+  // The coarsest interval is the domain itself, so every lattice ends at the
+  // domain's end; the finest spacing is length / 2^k <= knot_spacing.
+  const double h0 = length;
   std::vector<double> folded;
-  for (int level = 0; level <= k_levels; ++level) {
+  int level = 0;
+  int used_samples = 0;
+  for (int k = 0; k < num_samples; ++k) used_samples += w[k] > 0.0;
+  if (options.method == Method::kLeastSquares && !per_channel) {
+    // Least squares without per-channel gaps, in a form that needs no
+    // residuals: with psi the coarser levels refined onto level L's lattice
+    // and lambda the ridge, the residual fit phi = (A + lambda)^-1 (b - A psi)
+    // gives psi + phi = (A + lambda)^-1 (b + lambda psi): a ridge towards the
+    // coarser levels instead of towards zero. b_L = S^T b_(L+1) follows from
+    // the right-hand side B^T W z of the finest such level. This is used
+    // while a level has no more control points than samples; beyond that the
+    // normal matrix is singular and its null space would amplify round-off,
+    // so the remaining (finest) levels fit explicit residuals.
+    int top = -1;
+    while (top < k_levels && (1 << (top + 1)) + 3 <= used_samples) ++top;
+    std::vector<std::vector<double>> rhs(top + 1);
+    if (top >= 0) {
+      const int n = 1 << top;
+      const double h = h0 / n;
+      rhs[top].assign(static_cast<size_t>(n + 3) * num_channels, 0.0);
+      for (int k = 0; k < num_samples; ++k) {
+        double u, b[4];
+        const int i = Locate(t[k], s.start_, h, n, &u);
+        Basis(u, b);
+        const double* z = &residual[static_cast<size_t>(k) * num_channels];
+        for (int a = 0; a < 4; ++a) {
+          double* out = &rhs[top][static_cast<size_t>(i + a) * num_channels];
+          const double wb = w[k] * b[a];
+          for (int c = 0; c < num_channels; ++c) out[c] += wb * z[c];
+        }
+      }
+      for (int l = top - 1; l >= 0; --l) rhs[l] = RefineTranspose(rhs[l + 1], 1 << l, num_channels);
+    }
+    std::vector<double> scratch;
+    for (; level <= top; ++level) {
+      const int n = 1 << level;
+      const double h = h0 / n;
+      std::vector<double> band = NormalBand(t, w, s.start_, h, n);
+      const double lambda = AddRidge(&band, n + 3);
+      std::vector<double>& x = rhs[level];
+      if (level > 0) {
+        RefineInto(folded, n / 2, num_channels, &scratch);  // psi
+        for (size_t j = 0; j < x.size(); ++j) x[j] += lambda * scratch[j];
+      }
+      BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
+      if (options.keep_levels) {
+        std::vector<double> phi = x;
+        if (level > 0) {
+          for (size_t j = 0; j < phi.size(); ++j) phi[j] -= scratch[j];
+        }
+        s.levels_.push_back(std::move(phi));
+      }
+      folded.swap(x);
+      s.level_spacing_.push_back(h);
+    }
+    if (level > 0 && level <= k_levels) {
+      SubtractLevel(folded, num_channels, s.start_, h0 / (1 << (level - 1)), 1 << (level - 1), t, present,
+                    per_channel, &residual);
+    }
+  }
+  for (; level <= k_levels; ++level) {
     const int n = 1 << level;
     const double h = h0 / n;
-    std::vector<double> phi = FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n, options.method);
-    // Residual for the next level.
-    for (int k = 0; k < num_samples; ++k) {
-      double v[64];
-      std::vector<double> big;
-      double* out = v;
-      if (num_channels > 64) {
-        big.resize(num_channels);
-        out = big.data();
-      }
-      EvaluateLattice(phi, num_channels, s.start_, h, n, t[k], out, nullptr, nullptr, false);
-      for (int c = 0; c < num_channels; ++c) residual[k * num_channels + c] -= out[c];
-    }
-    if (level == 0) {
+    std::vector<double> phi =
+        FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n, options.method);
+    if (level < k_levels) SubtractLevel(phi, num_channels, s.start_, h, n, t, present, per_channel, &residual);
+    if (folded.empty()) {
       folded = phi;
     } else {
-      folded = Refine(folded, n / 2, num_channels);
-      for (size_t j = 0; j < folded.size(); ++j) folded[j] += phi[j];
+      std::vector<double> refined;
+      RefineInto(folded, n / 2, num_channels, &refined);
+      for (size_t j = 0; j < refined.size(); ++j) refined[j] += phi[j];
+      folded.swap(refined);
     }
     s.level_spacing_.push_back(h);
     if (options.keep_levels) s.levels_.push_back(std::move(phi));

@@ -42,8 +42,10 @@ TEST(MultilevelBSpline, ReproducesACubicExactly) {
       const double x = dense[i];
       for (int c = 0; c < 3; ++c) {
         EXPECT_NEAR(v[i * 3 + c], Cubic(x, c), 1e-7) << "h " << h;
-        EXPECT_NEAR(d1[i * 3 + c], (2.0 - c) - 0.1 * x + 0.003 * (c + 1) * x * x, 1e-7) << "h " << h;
-        EXPECT_NEAR(d2[i * 3 + c], -0.1 + 0.006 * (c + 1) * x, 1e-7) << "h " << h;
+        // Values reach ~220: 1e-7 is ~1e-9 relative (the ridge); derivatives
+        // amplify it by 1/h and 1/h^2.
+        EXPECT_NEAR(d1[i * 3 + c], (2.0 - c) - 0.1 * x + 0.003 * (c + 1) * x * x, 1e-6) << "h " << h;
+        EXPECT_NEAR(d2[i * 3 + c], -0.1 + 0.006 * (c + 1) * x, 1e-5) << "h " << h;
       }
     }
   }
@@ -116,6 +118,7 @@ TEST(MultilevelBSpline, RefinementEqualsTheSumOfTheLevels) {
     o.method = method;
     const auto s = MultilevelBSpline::Fit(t.data(), 60, z.data(), 2, nullptr, o);
     EXPECT_EQ(s.num_levels(), 7);  // 37 / 1 -> 64 intervals at the finest level
+    EXPECT_NEAR(s.knot_spacing(), 37.0 / 64.0, 1e-15);
     const auto dense = Range(0.0, 37.0, 333);
     std::vector<double> a(333 * 2), b(333 * 2);
     s.Evaluate(dense.data(), 333, a.data());

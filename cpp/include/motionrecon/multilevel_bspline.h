@@ -6,6 +6,9 @@
 // B-spline f. A hierarchy of control lattices goes from one interval that
 // spans the whole domain down to the finest knot spacing h (halving each
 // time); each level fits the residual z_k - (sum of the coarser levels)(t_k).
+// The finest spacing is the domain length divided by the smallest power of
+// two that brings it to at most the requested knot spacing (so 51 frames at
+// spacing 1 use 50 / 64 = 0.78 frames; knot_spacing() tells the one used).
 // The levels are then folded into one spline on the finest lattice by exact
 // B-spline refinement (subdivision), so evaluation costs one spline.
 //
@@ -13,18 +16,16 @@
 //  * kLeastSquares (default): weighted least squares of the level's control
 //    points with a tiny ridge term (1e-9 of the normal matrix' mean
 //    diagonal). Cubic B-splines contain the cubic polynomials, so a cubic is
-//    reproduced to round-off, and control points that no sample reaches
-//    stay 0: across a gap the coarser levels carry the fit, the finer levels
-//    add nothing.
+//    reproduced (to ~1e-9 relative, the ridge's bias), and control points that
+//    no sample reaches stay 0: across a gap the coarser levels carry the fit,
+//    the finer levels add nothing.
 //  * kBsplineApproximation: the local "BA" rule of Lee-Wolberg-Shin (each
 //    sample proposes control values, each control point takes their
 //    w^2-weighted mean); smoother, not exact for polynomials.
 //
 // Times and the knot spacing share one unit (seconds, or video frames). The
 // spline is defined on [start, end] (by default the first and last sample
-// time); evaluating outside it is an error, there is no extrapolation. The
-// lattice may reach past `end` (the finest interval count is a power of two
-// times the coarsest), which changes nothing inside [start, end].
+// time); evaluating outside it is an error, there is no extrapolation.
 #pragma once
 
 #include <limits>
@@ -58,7 +59,7 @@ class MultilevelBSpline {
   int num_channels() const { return channels_; }
   double start() const { return start_; }
   double end() const { return end_; }
-  double knot_spacing() const { return spacing_; }
+  double knot_spacing() const { return spacing_; }  // the finest spacing used (<= the requested)
   int num_levels() const { return static_cast<int>(level_spacing_.size()); }
   // Control points of the folded spline: (intervals + 3) x C row-major;
   // control point i sits at start + (i - 1) * knot_spacing.
