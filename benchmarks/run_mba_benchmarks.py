@@ -77,8 +77,10 @@ def python_side_by_side() -> list[dict]:
             }
             if spacing == 1:  # the smoothing spline has no knot spacing: once per size
                 smooth = lambda: make_smoothing_spline(t, z)(dense)  # noqa: E731
-                row["smoothing_us"] = best_us(smooth, max(1, number // 10))
-                row["smoothing_rms"] = float(np.sqrt(np.mean((smooth() - truth) ** 2)))
+                t0 = timeit.default_timer()
+                result = smooth()  # one call: its GCV takes seconds on 3000 samples
+                row["smoothing_us"] = (timeit.default_timer() - t0) * 1e6
+                row["smoothing_rms"] = float(np.sqrt(np.mean((result - truth) ** 2)))
             rows.append(row)
     return rows
 

@@ -317,11 +317,16 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   }
   // Levels: the coarsest spans the domain with one interval.
   const double length = std::max(s.end_ - s.start_, options.knot_spacing);
-  const int k_levels = std::max(0, static_cast<int>(std::ceil(std::log2(length / options.knot_spacing) - 1e-12)));
-  if (k_levels > 24) throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing is too small for the domain (> 2^24 intervals)");
+  // Levels: n0 * 2^L intervals, L = 0..k, with the coarsest n0 in 1..4
+  // intervals over the whole domain and the finest spacing in
+  // [2/3, 1] x knot_spacing (exactly knot_spacing when it divides evenly).
+  const double target = length / options.knot_spacing;  // finest interval count wanted
+  if (target > 1 << 24) throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing is too small for the domain (> 2^24 intervals)");
+  const int k_levels = target <= 3.0 ? 0 : std::max(0, static_cast<int>(std::floor(std::log2(target / 2.0) + 1e-12)));
+  const int n0 = std::max(1, static_cast<int>(std::ceil(target / std::ldexp(1.0, k_levels) - 1e-9)));
   // The coarsest interval is the domain itself, so every lattice ends at the
   // domain's end; the finest spacing is length / 2^k <= knot_spacing.
-  const double h0 = length;
+  const double h0 = length / n0;  // the coarsest spacing
   std::vector<double> folded;
   int level = 0;
   int used_samples = 0;
@@ -337,11 +342,11 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
     // normal matrix is singular and its null space would amplify round-off,
     // so the remaining (finest) levels fit explicit residuals.
     int top = -1;
-    while (top < k_levels && (1 << (top + 1)) + 3 <= used_samples) ++top;
+    while (top < k_levels && (n0 << (top + 1)) + 3 <= used_samples) ++top;
     std::vector<std::vector<double>> rhs(top + 1);
     if (top >= 0) {
-      const int n = 1 << top;
-      const double h = h0 / n;
+      const int n = n0 << top;
+      const double h = h0 / (1 << top);
       rhs[top].assign(static_cast<size_t>(n + 3) * num_channels, 0.0);
       for (int k = 0; k < num_samples; ++k) {
         double u, b[4];
@@ -354,12 +359,12 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
           for (int c = 0; c < num_channels; ++c) out[c] += wb * z[c];
         }
       }
-      for (int l = top - 1; l >= 0; --l) rhs[l] = RefineTranspose(rhs[l + 1], 1 << l, num_channels);
+      for (int l = top - 1; l >= 0; --l) rhs[l] = RefineTranspose(rhs[l + 1], n0 << l, num_channels);
     }
     std::vector<double> scratch;
     for (; level <= top; ++level) {
-      const int n = 1 << level;
-      const double h = h0 / n;
+      const int n = n0 << level;
+      const double h = h0 / (1 << level);
       std::vector<double> band = NormalBand(t, w, s.start_, h, n);
       const double lambda = AddRidge(&band, n + 3);
       std::vector<double>& x = rhs[level];
@@ -379,13 +384,13 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       s.level_spacing_.push_back(h);
     }
     if (level > 0 && level <= k_levels) {
-      SubtractLevel(folded, num_channels, s.start_, h0 / (1 << (level - 1)), 1 << (level - 1), t, present,
+      SubtractLevel(folded, num_channels, s.start_, h0 / (1 << (level - 1)), n0 << (level - 1), t, present,
                     per_channel, &residual);
     }
   }
   for (; level <= k_levels; ++level) {
-    const int n = 1 << level;
-    const double h = h0 / n;
+    const int n = n0 << level;
+    const double h = h0 / (1 << level);
     std::vector<double> phi =
         FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n, options.method);
     if (level < k_levels) SubtractLevel(phi, num_channels, s.start_, h, n, t, present, per_channel, &residual);
@@ -416,13 +421,21 @@ void MultilevelBSpline::CheckTimes(const double* times, int n) const {
   }
 }
 
+namespace {
+MR_VECTOR_CLONES void EvaluateMany(const std::vector<double>& lattice, int channels, double start, double h,
+                                   int intervals, const double* times, int n, double* values, double* first,
+                                   double* second) {
+  for (int i = 0; i < n; ++i) {
+    EvaluateLattice(lattice, channels, start, h, intervals, times[i], values + static_cast<size_t>(i) * channels,
+                    first ? first + static_cast<size_t>(i) * channels : nullptr,
+                    second ? second + static_cast<size_t>(i) * channels : nullptr, false);
+  }
+}
+}  // namespace
+
 void MultilevelBSpline::Evaluate(const double* times, int n, double* values, double* first, double* second) const {
   CheckTimes(times, n);
-  const int intervals = num_control_points() - 3;
-  for (int i = 0; i < n; ++i) {
-    EvaluateLattice(control_, channels_, start_, spacing_, intervals, times[i], values + i * channels_,
-                    first ? first + i * channels_ : nullptr, second ? second + i * channels_ : nullptr, false);
-  }
+  EvaluateMany(control_, channels_, start_, spacing_, num_control_points() - 3, times, n, values, first, second);
 }
 
 void MultilevelBSpline::EvaluateLevels(const double* times, int n, double* values) const {

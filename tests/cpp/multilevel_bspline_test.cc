@@ -117,8 +117,8 @@ TEST(MultilevelBSpline, RefinementEqualsTheSumOfTheLevels) {
     o.keep_levels = true;
     o.method = method;
     const auto s = MultilevelBSpline::Fit(t.data(), 60, z.data(), 2, nullptr, o);
-    EXPECT_EQ(s.num_levels(), 7);  // 37 / 1 -> 64 intervals at the finest level
-    EXPECT_NEAR(s.knot_spacing(), 37.0 / 64.0, 1e-15);
+    EXPECT_EQ(s.num_levels(), 5);  // 37 / 1 -> 3 x 2^4 = 48 intervals at the finest level
+    EXPECT_NEAR(s.knot_spacing(), 37.0 / 48.0, 1e-15);
     const auto dense = Range(0.0, 37.0, 333);
     std::vector<double> a(333 * 2), b(333 * 2);
     s.Evaluate(dense.data(), 333, a.data());

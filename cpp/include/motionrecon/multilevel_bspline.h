@@ -3,8 +3,8 @@
 // with multilevel B-splines", in one dimension).
 //
 // Samples z_k (C channels) at times t_k are approximated by a uniform cubic
-// B-spline f. A hierarchy of control lattices goes from one interval that
-// spans the whole domain down to the finest knot spacing h (halving each
+// B-spline f. A hierarchy of control lattices goes from 2-4 intervals (1-3
+// for short domains) that span the whole domain down to the finest knot spacing h (halving each
 // time); each level fits the residual z_k - (sum of the coarser levels)(t_k).
 // The finest spacing is the domain length divided by the smallest power of
 // two that brings it to at most the requested knot spacing (so 51 frames at
