@@ -425,6 +425,20 @@ namespace {
 MR_VECTOR_CLONES void EvaluateMany(const std::vector<double>& lattice, int channels, double start, double h,
                                    int intervals, const double* times, int n, double* values, double* first,
                                    double* second) {
+  if (!first && !second) {  // the common case, as one tight loop
+    for (int i = 0; i < n; ++i) {
+      double u, b[4];
+      const int k = Locate(times[i], start, h, intervals, &u);
+      Basis(u, b);
+      const double* r0 = &lattice[static_cast<size_t>(k) * channels];
+      const double* r1 = r0 + channels;
+      const double* r2 = r1 + channels;
+      const double* r3 = r2 + channels;
+      double* out = values + static_cast<size_t>(i) * channels;
+      for (int c = 0; c < channels; ++c) out[c] = b[0] * r0[c] + b[1] * r1[c] + b[2] * r2[c] + b[3] * r3[c];
+    }
+    return;
+  }
   for (int i = 0; i < n; ++i) {
     EvaluateLattice(lattice, channels, start, h, intervals, times[i], values + static_cast<size_t>(i) * channels,
                     first ? first + static_cast<size_t>(i) * channels : nullptr,
