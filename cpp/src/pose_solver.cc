@@ -11,6 +11,7 @@
 #include <mutex>
 #include <cmath>
 #include <sstream>
+#include <system_error>
 #include <thread>
 
 #include "motionrecon/cost_functions.h"
@@ -204,6 +205,9 @@ class FrameProblem {
   // 1/2 of the objective by the packed evaluation (no Ceres Problem).
   double PackedObjective(bool with_prior) const;
 
+  // Whether every feature point is in front of the camera at the current values.
+  bool AllInFront() const;
+
   const std::vector<FeatureCost*>& costs() const { return cost_ptrs_; }
   const std::vector<double>& weights() const { return weights_; }
   const Shared& shared() const { return sh_; }
@@ -373,6 +377,12 @@ bool FrameProblem::TinySolve(bool body, bool camera, int* iterations, bool* conv
   }
   PackedFunction fn(this, body, camera, true);
   if (fn.NumResiduals() == 0 || fn.NumParameters() == 0) return true;
+  // TinySolver does not check that its start can be evaluated (a feature
+  // behind the camera): a start that cannot is a failure, not a convergence.
+  if (!AllInFront()) {
+    *converged = false;
+    return false;
+  }
   using Solver = ceres::TinySolver<PackedFunction>;
   Solver solver;
   Solver::Parameters x(fn.NumParameters());
@@ -388,6 +398,15 @@ bool FrameProblem::TinySolve(bool body, bool camera, int* iterations, bool* conv
   *iterations += std::max(0, summary.iterations);
   *converged = summary.status != Solver::HIT_MAX_ITERATIONS;
   return std::isfinite(summary.final_cost) && summary.final_cost >= 0.0;
+}
+
+bool FrameProblem::AllInFront() const {
+  const double* params[4] = {theta.data(), rotation, &gamma, root_image_param};
+  for (const FeatureCost* c : cost_ptrs_) {
+    double r[2];
+    if (!c->Evaluate(params, r, nullptr)) return false;
+  }
+  return true;
 }
 
 double FrameProblem::PackedObjective(bool with_prior) const {
@@ -459,7 +478,13 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
     const Vec2 d = Vec2(Feature(p, frame, use[i])[0], Feature(p, frame, use[i])[1]) - centre;
     spread2 += glm::dot(d, d);
   }
-  const double gamma0 = spread2 > 1e-12 ? std::sqrt(spread3 / spread2) : 1.0;
+  double gamma0 = spread2 > 1e-12 ? std::sqrt(spread3 / spread2) : 1.0;
+  if (std::isfinite(sh.options.focal_length)) {
+    // Perspective: start with every point well in front (s = gamma - c_z / f > 0).
+    double reach = 0.0;
+    for (size_t i = 0; i < use.size(); ++i) reach = std::max(reach, glm::length(fit.kinematics().position(i)));
+    gamma0 = std::max(gamma0, 2.0 * reach / sh.options.focal_length);
+  }
   // All features at the reference pose, to choose between the candidates.
   std::vector<int> everything(p.points.size());
   for (size_t s = 0; s < everything.size(); ++s) everything[s] = static_cast<int>(s);
@@ -475,6 +500,7 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
     bool converged = false;
     if (!fit.TinySolve(false, true, &iterations, &converged)) continue;
     judge.SetCamera(fit.GetCamera());
+    if (!judge.AllInFront()) continue;  // a camera that sees a feature from behind is no start
     const double value = judge.PackedObjective(false);
     if (value < best) {
       best = value;
@@ -535,7 +561,7 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
   const PoseSolverOptions& o = sh.options;
   bool converged = false, limited = false, failed = false;
   auto account = [&](const ceres::Solver::Summary& s) {
-    r->iterations += static_cast<int>(s.iterations.size()) - 1;
+    r->iterations += std::max(0, static_cast<int>(s.iterations.size()) - 1);
     converged = s.termination_type == ceres::CONVERGENCE;
     limited |= s.termination_type == ceres::NO_CONVERGENCE;
     failed |= !s.IsSolutionUsable();
@@ -682,8 +708,13 @@ std::string PoseProblem::Validate() const {
       if (!(w >= 0.0) || !std::isfinite(w)) return "PoseProblem.weights" + where + ": must be finite and >= 0";
       if (w > 0.0) {
         any = true;
-        if (!std::isfinite(features[(f * np + s) * 2]) || !std::isfinite(features[(f * np + s) * 2 + 1])) {
+        const double u = features[(f * np + s) * 2], v = features[(f * np + s) * 2 + 1];
+        if (!std::isfinite(u) || !std::isfinite(v)) {
           return "PoseProblem.features" + where + ": not finite (give weight 0 for a missing feature)";
+        }
+        if (std::abs(u) > 1e3 || std::abs(v) > 1e3) {
+          return "PoseProblem.features" + where + ": |u| or |v| > 1000; features are normalised image "
+                 "coordinates (the longer side spans [-1, 1]), not pixels";
         }
       }
     }
@@ -747,7 +778,7 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   const int nf = problem.num_frames;
   int threads = options.num_threads > 0 ? options.num_threads
                                         : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  threads = std::min(threads, nf);
+  threads = std::min({threads, nf, 256});
   auto parallel = [&](int count, auto&& body) {
     std::atomic<int> next{0};
     std::exception_ptr error;
@@ -763,7 +794,13 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
       }
     };
     std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(worker);
+    for (int t = 1; t < threads; ++t) {
+      try {
+        pool.emplace_back(worker);
+      } catch (const std::system_error&) {
+        break;  // no more threads to be had: the ones started (and this one) do the work
+      }
+    }
     worker();
     for (auto& t : pool) t.join();
     if (error) std::rethrow_exception(error);
@@ -883,10 +920,26 @@ PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
 // evenly spaced) frames: golden-section search over u = 1/f in
 // [0, 1 / focal_search_min]; u = 0 is weak perspective.
 double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& problem) {
+  // Up to 16 frames spread over the clip, each the best-observed of its stretch.
   std::vector<int> frames;
   const int count = std::min(problem.num_frames, 16);
-  for (int i = 0; i < count; ++i) frames.push_back(static_cast<int>((i + 0.5) * problem.num_frames / count));
-  const PoseProblem sub = SubProblem(problem, frames);
+  const size_t np = problem.points.size();
+  for (int i = 0; i < count; ++i) {
+    const int a = i * problem.num_frames / count, b = (i + 1) * problem.num_frames / count;
+    int best = a, best_present = -1;
+    for (int f = a; f < b; ++f) {
+      int present = 0;
+      for (size_t k = 0; k < np; ++k) present += problem.weights[f * np + k] > 0.0;
+      if (present > best_present) best = f, best_present = present;
+    }
+    frames.push_back(best);
+  }
+  PoseProblem sub = SubProblem(problem, frames);
+  try {
+    SolveAll(options, sub, nullptr);
+  } catch (const InvalidArgument&) {
+    sub = problem;  // no camera could start on those frames: use the whole clip
+  }
   auto cost = [&](double u) {
     PoseSolverOptions o = options;
     o.focal_length = u > 0.0 ? 1.0 / u : kWeakPerspective;
@@ -918,6 +971,10 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
                                     PoseSolverSummary* summary) {
   if (std::string e = problem.Validate(); !e.empty()) throw InvalidArgument(e);
   const int num_dofs = SolverDofCount(*problem.skeleton);
+  if (num_dofs == 0) {
+    throw InvalidArgument("PoseProblem.skeleton: its DOF map has no rotational DOF, so there is no pose to "
+                          "solve for; give joints axes (DofMap)");
+  }
   if (std::string e = options.Validate(num_dofs); !e.empty()) throw InvalidArgument(e);
   if (!options.estimate_focal_length) return SolveAll(options, problem, summary);
   const auto start = Clock::now();

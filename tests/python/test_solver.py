@@ -131,3 +131,23 @@ def test_focal_length_estimate(kick: mr.Motion) -> None:
     sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, estimate_focal_length=True, prior_weight=1e-6)
     assert sol.focal_length == pytest.approx(2.0, rel=0.1)
     assert "focal length" in sol.report
+
+
+def test_review_regressions(kick: mr.Motion) -> None:
+    s = kick.skeleton
+    # A DOF map without rotational DOF: a clear error, not a Ceres CHECK.
+    none = s.with_dof_map(mr.DofMap(True, [None] * s.num_joints))
+    feats = np.array([[[0, 0], [0.1, 0], [-0.1, 0], [0, 0.5]]], dtype=float)
+    with pytest.raises(ValueError, match="no rotational DOF"):
+        mr.solve_frames(none, kick.rotations[:1], feats, ["Hips", "LeftUpLeg", "RightUpLeg", "Head"], backend="ceres")
+    # Pixels instead of normalised coordinates are named as such.
+    ref, good = synthetic(kick, frames=1)
+    with pytest.raises(ValueError, match="not pixels"):
+        mr.solve_frames(s, ref, good * 1e4, FEATURES)
+    # An extreme wide angle: a frame that cannot start is a failure, never "converged with inf".
+    ref, feats = synthetic(kick, frames=3, focal=0.05, seed=5)
+    sol = mr.solve_frames(s, ref, feats, FEATURES, focal_length=0.05)
+    for f in range(3):
+        if not np.isfinite(sol.errors[f]):
+            assert not sol.flags[f] & mr.FrameFlag.CONVERGED
+    assert np.all(sol.iterations >= 0)

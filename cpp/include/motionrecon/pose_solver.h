@@ -61,7 +61,7 @@ struct PoseSolverOptions {
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
-  int num_threads = 0;              // 0: all cores
+  int num_threads = 0;              // 0: all cores (at most 256 and the frame count are used)
   bool warm_start = false;          // start frame t from frame t-1's solution (within chunks)
   int warm_start_chunk = 8;         // frames per sequential chunk when warm-starting
   // Optional bounds on theta (the solver DOF vector, no root translation);
@@ -92,7 +92,7 @@ enum FrameFlag : uint32_t {
   kCameraFallback = 1u << 2,     // initial camera not from pelvis + both hips
   kRootImageEstimated = 1u << 3, // the root feature was missing: its image was solved for
   kIterationLimit = 1u << 4,     // stopped by max_iterations or max_rounds
-  kSolverFailure = 1u << 5,      // Ceres could not solve (kept the initial values)
+  kSolverFailure = 1u << 5,      // the solve could not start or failed (kept the initial values)
 };
 
 // How the initial camera was found (paper 5.3).
