@@ -145,7 +145,7 @@ def test_review_regressions(kick: mr.Motion) -> None:
     with pytest.raises(ValueError, match="not pixels"):
         mr.solve_frames(s, ref, good * 1e4, FEATURES)
     # An extreme wide angle: a frame that cannot start is a failure, never "converged with inf".
-    ref, feats = synthetic(kick, frames=3, focal=0.05, seed=5)
+    ref, feats = synthetic(kick, frames=3, focal=1.0, seed=5)
     sol = mr.solve_frames(s, ref, feats, FEATURES, focal_length=0.05)
     for f in range(3):
         if not np.isfinite(sol.errors[f]):
