@@ -831,8 +831,9 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   }
   const bool any_camera = std::any_of(has_camera.begin(), has_camera.end(), [](char c) { return c != 0; });
   if (!any_camera) {
-    throw InvalidArgument("PoseProblem: no frame has enough torso features (pelvis and hips, or three torso "
-                          "points) to initialise the camera");
+    throw InvalidArgument("PoseProblem: no frame could initialise the camera: each lacks the torso features "
+                          "(pelvis and hips, or three torso points) or has no camera that sees every feature "
+                          "from the front (check focal_length)");
   }
 
   // 2. Solve the frames: independently, or in fixed chunks when warm-starting

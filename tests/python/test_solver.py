@@ -146,8 +146,7 @@ def test_review_regressions(kick: mr.Motion) -> None:
         mr.solve_frames(s, ref, good * 1e4, FEATURES)
     # An extreme wide angle: a frame that cannot start is a failure, never "converged with inf".
     ref, feats = synthetic(kick, frames=3, focal=1.0, seed=5)
-    sol = mr.solve_frames(s, ref, feats, FEATURES, focal_length=0.05)
-    for f in range(3):
-        if not np.isfinite(sol.errors[f]):
-            assert not sol.flags[f] & mr.FrameFlag.CONVERGED
-    assert np.all(sol.iterations >= 0)
+    with pytest.raises(ValueError, match="check focal_length"):
+        mr.solve_frames(s, ref, feats, FEATURES, focal_length=0.05)
+    sol = mr.solve_frames(s, ref, feats, FEATURES, focal_length=1.0)
+    assert np.all(np.isfinite(sol.errors)) and np.all(sol.iterations >= 0)
