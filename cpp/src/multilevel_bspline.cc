@@ -96,14 +96,80 @@ MR_VECTOR_CLONES void BandCholeskySolve(const std::vector<double>& band, int m, 
   }
 }
 
-// Adds the ridge lambda (1e-13 of the mean diagonal) to a band matrix; returns lambda.
+// The ridge: each level's fit is pulled towards what the coarser levels
+// give (the coarsest towards the best cubic polynomial) with this weight
+// relative to the normal matrix' mean diagonal. It keeps control points that
+// samples barely reach (gap edges, levels finer than the samples) at the
+// coarse solution instead of letting them overshoot, and costs a well
+// sampled level only this fraction of its detail.
+constexpr double kRidge = 1e-2;
+
+// Adds the ridge lambda to a band matrix; returns lambda.
 double AddRidge(std::vector<double>* band, int m) {
   double mean = 0.0;
   for (int j = 0; j < m; ++j) mean += (*band)[j * 4];
   mean /= m;
-  const double ridge = 1e-13 * (mean > 0.0 ? mean : 1.0);
+  const double ridge = kRidge * (mean > 0.0 ? mean : 1.0);
   for (int j = 0; j < m; ++j) (*band)[j * 4] += ridge;
   return ridge;
+}
+
+// Control points (n + 3 x C) of each channel's weighted least-squares
+// polynomial of degree <= 3 (lower when there are fewer distinct times) on
+// a lattice of n intervals: for a cubic p on uniform knots,
+// c_i = p(tau_i) - h^2 p''(tau_i) / 6 at the control point's knot tau_i.
+std::vector<double> PolynomialTarget(const std::vector<double>& times, const std::vector<double>& weights,
+                                     const std::vector<double>& values, const std::vector<char>& present,
+                                     int channels, double start, double length, double h, int n) {
+  std::vector<double> out(static_cast<size_t>(n + 3) * channels, 0.0);
+  const double scale = length > 0.0 ? length : 1.0;
+  for (int c = 0; c < channels; ++c) {
+    // Normal equations in s = (t - start) / length, monomials 1, s, s^2, s^3.
+    double g[4][4] = {}, r[4] = {};
+    int distinct = 0;
+    double last = NAN;
+    for (size_t k = 0; k < times.size(); ++k) {
+      if (!present[k * channels + c]) continue;
+      if (!(times[k] == last)) ++distinct, last = times[k];
+      const double x = (times[k] - start) / scale;
+      const double p[4] = {1.0, x, x * x, x * x * x};
+      for (int a = 0; a < 4; ++a) {
+        r[a] += weights[k] * p[a] * values[k * channels + c];
+        for (int b = 0; b < 4; ++b) g[a][b] += weights[k] * p[a] * p[b];
+      }
+    }
+    const int degree = std::min(3, distinct - 1);
+    if (degree < 0) continue;
+    const int d1 = degree + 1;
+    // Gaussian elimination with partial pivoting on the (degree+1)^2 system.
+    double coef[4] = {0.0, 0.0, 0.0, 0.0};
+    for (int col = 0; col < d1; ++col) {
+      int piv = col;
+      for (int row = col + 1; row < d1; ++row) {
+        if (std::abs(g[row][col]) > std::abs(g[piv][col])) piv = row;
+      }
+      std::swap(g[col], g[piv]);
+      std::swap(r[col], r[piv]);
+      if (std::abs(g[col][col]) < 1e-300) continue;
+      for (int row = col + 1; row < d1; ++row) {
+        const double f = g[row][col] / g[col][col];
+        for (int k = col; k < d1; ++k) g[row][k] -= f * g[col][k];
+        r[row] -= f * r[col];
+      }
+    }
+    for (int row = d1 - 1; row >= 0; --row) {
+      double v = r[row];
+      for (int k = row + 1; k < d1; ++k) v -= g[row][k] * coef[k];
+      coef[row] = std::abs(g[row][row]) < 1e-300 ? 0.0 : v / g[row][row];
+    }
+    for (int i = 0; i < n + 3; ++i) {
+      const double x = (i - 1) * h / scale;
+      const double p = coef[0] + x * (coef[1] + x * (coef[2] + x * coef[3]));
+      const double p2 = (2.0 * coef[2] + 6.0 * coef[3] * x) / (scale * scale);
+      out[static_cast<size_t>(i) * channels + c] = p - h * h * p2 / 6.0;
+    }
+  }
+  return out;
 }
 
 // Normal matrix B^T W B of a lattice of n intervals (band[j * 4 + d] = A(j, j + d)).
@@ -122,9 +188,11 @@ std::vector<double> NormalBand(const std::vector<double>& times, const std::vect
 }
 
 // One level's lattice (n + 3 control points) fitted to `residual`.
+// `target` (m x C, or nullptr = 0) is what the ridge pulls towards.
 MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, const std::vector<double>& residual,
                              const std::vector<double>& weights, const std::vector<char>& present, int channels,
-                             bool per_channel, double start, double h, int n, MultilevelBSpline::Method method) {
+                             bool per_channel, double start, double h, int n, MultilevelBSpline::Method method,
+                             const std::vector<double>* target) {
   const int m = n + 3;
   const size_t k_count = times.size();
   std::vector<double> phi(static_cast<size_t>(m) * channels, 0.0);
@@ -148,8 +216,8 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
     for (size_t j = 0; j < phi.size(); ++j) phi[j] = den[j] > 0.0 ? phi[j] / den[j] : 0.0;
     return phi;
   }
-  // Weighted least squares with a tiny ridge: normal equations, banded.
-  auto assemble = [&](int channel, std::vector<double>* band) {
+  // Weighted least squares with the ridge: normal equations, banded.
+  auto assemble = [&](int channel, std::vector<double>* band) -> double {
     band->assign(static_cast<size_t>(m) * 4, 0.0);
     for (size_t k = 0; k < k_count; ++k) {
       if (channel >= 0 && !present[k * channels + channel]) continue;
@@ -160,7 +228,15 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
         for (int d = 0; a + d < 4; ++d) (*band)[(i + a) * 4 + d] += weights[k] * b[a] * b[a + d];
       }
     }
-    AddRidge(band, m);
+    return AddRidge(band, m);
+  };
+  auto pull = [&](double lambda, int channel) {  // rhs += lambda * target
+    if (!target) return;
+    for (int j = 0; j < m; ++j) {
+      for (int c = channel >= 0 ? channel : 0; c < (channel >= 0 ? channel + 1 : channels); ++c) {
+        phi[static_cast<size_t>(j) * channels + c] += lambda * (*target)[static_cast<size_t>(j) * channels + c];
+      }
+    }
   };
   // Right-hand sides B^T W z; missing values were set to 0, so they add nothing.
   for (size_t k = 0; k < k_count; ++k) {
@@ -176,11 +252,11 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
   }
   std::vector<double> band;
   if (!per_channel) {
-    assemble(-1, &band);
+    pull(assemble(-1, &band), -1);
     BandCholeskySolve(band, m, phi.data(), channels, -1);
   } else {
     for (int c = 0; c < channels; ++c) {
-      assemble(c, &band);
+      pull(assemble(c, &band), c);
       BandCholeskySolve(band, m, phi.data(), channels, c);
     }
   }
@@ -292,7 +368,11 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   // Samples, with NaN values as missing entries.
   std::vector<double> t(times, times + num_samples);
   std::vector<double> w(num_samples, 1.0);
-  if (weights) w.assign(weights, weights + num_samples);
+  if (weights) {
+    // Only ratios of weights matter: scale the largest to 1 (no overflow).
+    const double top = *std::max_element(weights, weights + num_samples);
+    for (int k = 0; k < num_samples; ++k) w[k] = top > 0.0 ? weights[k] / top : 0.0;
+  }
   std::vector<double> residual(values, values + static_cast<size_t>(num_samples) * num_channels);
   std::vector<char> present(residual.size());
   bool per_channel = false;
@@ -321,7 +401,10 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   // intervals over the whole domain and the finest spacing in
   // [2/3, 1] x knot_spacing (exactly knot_spacing when it divides evenly).
   const double target = length / options.knot_spacing;  // finest interval count wanted
-  if (target > 1 << 24) throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing is too small for the domain (> 2^24 intervals)");
+  if (target > (1 << 20)) {
+    throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing " + std::to_string(options.knot_spacing) +
+                          " is too small for the domain (more than 2^20 intervals)");
+  }
   const int k_levels = target <= 3.0 ? 0 : std::max(0, static_cast<int>(std::floor(std::log2(target / 2.0) + 1e-12)));
   const int n0 = std::max(1, static_cast<int>(std::ceil(target / std::ldexp(1.0, k_levels) - 1e-9)));
   // The coarsest interval is the domain itself, so every lattice ends at the
@@ -370,8 +453,10 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       std::vector<double>& x = rhs[level];
       if (level > 0) {
         RefineInto(folded, n / 2, num_channels, &scratch);  // psi
-        for (size_t j = 0; j < x.size(); ++j) x[j] += lambda * scratch[j];
+      } else {
+        scratch = PolynomialTarget(t, w, residual, present, num_channels, s.start_, length, h, n);
       }
+      for (size_t j = 0; j < x.size(); ++j) x[j] += lambda * scratch[j];
       BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
       if (options.keep_levels) {
         std::vector<double> phi = x;
@@ -391,8 +476,12 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   for (; level <= k_levels; ++level) {
     const int n = n0 << level;
     const double h = h0 / (1 << level);
-    std::vector<double> phi =
-        FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n, options.method);
+    std::vector<double> target;
+    if (folded.empty() && options.method == Method::kLeastSquares) {
+      target = PolynomialTarget(t, w, residual, present, num_channels, s.start_, length, h, n);
+    }
+    std::vector<double> phi = FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n,
+                                       options.method, target.empty() ? nullptr : &target);
     if (level < k_levels) SubtractLevel(phi, num_channels, s.start_, h, n, t, present, per_channel, &residual);
     if (folded.empty()) {
       folded = phi;

@@ -94,3 +94,26 @@ def test_smooth_dof_displacement_at_the_reference_rate() -> None:
     d = mr.dof_displacement(out, ref)
     np.testing.assert_allclose(d[:, 10], 0.2 * np.arange(240) / ref.fps, atol=1e-7)
     np.testing.assert_allclose(np.delete(d, 10, axis=1), 0.0, atol=1e-9)
+
+
+def test_review_regressions() -> None:
+    rng = np.random.default_rng(0)
+    # Noisy samples with a 1.25 s gap: the spline stays near the data.
+    t = np.arange(161) / 24
+    t = np.r_[t[:30], t[60:]]
+    v = 0.05 * rng.normal(size=(131, 1))
+    s = mr.MultilevelBSpline.fit(t, v, 4 / 24, domain=(0, 7))
+    assert np.abs(s.evaluate(np.linspace(0, 7, 20001))).max() < 2 * np.abs(v).max()
+    # One NaN in channel 0 switches to the per-channel form; the other channels do not change.
+    t3 = np.arange(51) / 24
+    z = np.stack([np.sin(3 * t3 + c) for c in range(4)], 1) + 0.01 * rng.normal(size=(51, 4))
+    a = mr.MultilevelBSpline.fit(t3, z, 1 / 24).evaluate(t3)
+    z2 = z.copy()
+    z2[10, 0] = np.nan
+    b = mr.MultilevelBSpline.fit(t3, z2, 1 / 24).evaluate(t3)
+    np.testing.assert_allclose(a[:, 1:], b[:, 1:], atol=1e-12)
+    # Huge weights and absurdly fine spacings.
+    r = mr.MultilevelBSpline.fit(np.arange(50.0), np.sin(np.arange(50.0))[:, None], 1.0, weights=np.full(50, 1e308))
+    assert np.all(np.isfinite(r.evaluate([10.0])))
+    with pytest.raises(ValueError, match="too small"):
+        mr.MultilevelBSpline.fit(np.arange(10.0), np.arange(10.0)[:, None], 3e-6)

@@ -14,11 +14,13 @@
 //
 // Per level fit (Method):
 //  * kLeastSquares (default): weighted least squares of the level's control
-//    points with a tiny ridge term (1e-9 of the normal matrix' mean
-//    diagonal). Cubic B-splines contain the cubic polynomials, so a cubic is
-//    reproduced (to ~1e-9 relative, the ridge's bias), and control points that
-//    no sample reaches stay 0: across a gap the coarser levels carry the fit,
-//    the finer levels add nothing.
+//    points with a ridge (1e-2 of the normal matrix' mean diagonal) that
+//    pulls each level towards the coarser levels, and the coarsest towards
+//    the samples' best cubic polynomial. Cubic B-splines contain the cubics,
+//    so a cubic is reproduced to round-off; control points that samples
+//    barely reach (gap edges, levels finer than the samples) stay near the
+//    coarse fit instead of overshooting: across a gap the coarser levels
+//    carry the fit. A well-sampled level keeps 99% of its detail per level.
 //  * kBsplineApproximation: the local "BA" rule of Lee-Wolberg-Shin (each
 //    sample proposes control values, each control point takes their
 //    w^2-weighted mean); smoother, not exact for polynomials.
