@@ -120,53 +120,80 @@ double AddRidge(std::vector<double>* band, int m) {
 // c_i = p(tau_i) - h^2 p''(tau_i) / 6 at the control point's knot tau_i.
 std::vector<double> PolynomialTarget(const std::vector<double>& times, const std::vector<double>& weights,
                                      const std::vector<double>& values, const std::vector<char>& present,
-                                     int channels, double start, double length, double h, int n) {
+                                     bool per_channel, int channels, double start, double length, double h, int n) {
   std::vector<double> out(static_cast<size_t>(n + 3) * channels, 0.0);
   const double scale = length > 0.0 ? length : 1.0;
-  for (int c = 0; c < channels; ++c) {
-    // Normal equations in s = (t - start) / length, monomials 1, s, s^2, s^3.
-    double g[4][4] = {}, r[4] = {};
-    int distinct = 0;
+  // Normal equations in s = (t - start) / length, monomials 1, s, s^2, s^3:
+  // one Gram matrix for all channels unless some values are missing.
+  std::vector<double> rhs(4 * static_cast<size_t>(channels), 0.0);
+  auto solve = [&](int c0, int c1, double g_in[4][4], int distinct) {
+    const int degree = std::min(3, distinct - 1);
+    if (degree < 0) return;
+    const int d1 = degree + 1;
+    for (int c = c0; c < c1; ++c) {
+      double g[4][4], r[4], coef[4] = {0.0, 0.0, 0.0, 0.0};
+      for (int a = 0; a < 4; ++a) {
+        r[a] = rhs[a * channels + c];
+        for (int b2 = 0; b2 < 4; ++b2) g[a][b2] = g_in[a][b2];
+      }
+      for (int col = 0; col < d1; ++col) {  // Gaussian elimination, partial pivoting
+        int piv = col;
+        for (int row = col + 1; row < d1; ++row) {
+          if (std::abs(g[row][col]) > std::abs(g[piv][col])) piv = row;
+        }
+        std::swap(g[col], g[piv]);
+        std::swap(r[col], r[piv]);
+        if (std::abs(g[col][col]) < 1e-300) continue;
+        for (int row = col + 1; row < d1; ++row) {
+          const double f = g[row][col] / g[col][col];
+          for (int k = col; k < d1; ++k) g[row][k] -= f * g[col][k];
+          r[row] -= f * r[col];
+        }
+      }
+      for (int row = d1 - 1; row >= 0; --row) {
+        double v = r[row];
+        for (int k = row + 1; k < d1; ++k) v -= g[row][k] * coef[k];
+        coef[row] = std::abs(g[row][row]) < 1e-300 ? 0.0 : v / g[row][row];
+      }
+      for (int i = 0; i < n + 3; ++i) {
+        const double x = (i - 1) * h / scale;
+        const double p = coef[0] + x * (coef[1] + x * (coef[2] + x * coef[3]));
+        const double p2 = (2.0 * coef[2] + 6.0 * coef[3] * x) / (scale * scale);
+        out[static_cast<size_t>(i) * channels + c] = p - h * h * p2 / 6.0;
+      }
+    }
+  };
+  auto accumulate = [&](int channel, double g[4][4], int* distinct) {
     double last = NAN;
     for (size_t k = 0; k < times.size(); ++k) {
-      if (!present[k * channels + c]) continue;
-      if (!(times[k] == last)) ++distinct, last = times[k];
+      if (channel >= 0 && !present[k * channels + channel]) continue;
+      if (weights[k] <= 0.0) continue;
+      if (!(times[k] == last)) ++*distinct, last = times[k];
       const double x = (times[k] - start) / scale;
       const double p[4] = {1.0, x, x * x, x * x * x};
       for (int a = 0; a < 4; ++a) {
-        r[a] += weights[k] * p[a] * values[k * channels + c];
-        for (int b = 0; b < 4; ++b) g[a][b] += weights[k] * p[a] * p[b];
+        for (int b2 = 0; b2 < 4; ++b2) g[a][b2] += weights[k] * p[a] * p[b2];
+        const double wp = weights[k] * p[a];
+        const double* z = &values[k * channels];
+        if (channel >= 0) {
+          rhs[a * channels + channel] += wp * z[channel];
+        } else {
+          for (int c = 0; c < channels; ++c) rhs[a * channels + c] += wp * z[c];
+        }
       }
     }
-    const int degree = std::min(3, distinct - 1);
-    if (degree < 0) continue;
-    const int d1 = degree + 1;
-    // Gaussian elimination with partial pivoting on the (degree+1)^2 system.
-    double coef[4] = {0.0, 0.0, 0.0, 0.0};
-    for (int col = 0; col < d1; ++col) {
-      int piv = col;
-      for (int row = col + 1; row < d1; ++row) {
-        if (std::abs(g[row][col]) > std::abs(g[piv][col])) piv = row;
-      }
-      std::swap(g[col], g[piv]);
-      std::swap(r[col], r[piv]);
-      if (std::abs(g[col][col]) < 1e-300) continue;
-      for (int row = col + 1; row < d1; ++row) {
-        const double f = g[row][col] / g[col][col];
-        for (int k = col; k < d1; ++k) g[row][k] -= f * g[col][k];
-        r[row] -= f * r[col];
-      }
-    }
-    for (int row = d1 - 1; row >= 0; --row) {
-      double v = r[row];
-      for (int k = row + 1; k < d1; ++k) v -= g[row][k] * coef[k];
-      coef[row] = std::abs(g[row][row]) < 1e-300 ? 0.0 : v / g[row][row];
-    }
-    for (int i = 0; i < n + 3; ++i) {
-      const double x = (i - 1) * h / scale;
-      const double p = coef[0] + x * (coef[1] + x * (coef[2] + x * coef[3]));
-      const double p2 = (2.0 * coef[2] + 6.0 * coef[3] * x) / (scale * scale);
-      out[static_cast<size_t>(i) * channels + c] = p - h * h * p2 / 6.0;
+  };
+  if (!per_channel) {
+    double g[4][4] = {};
+    int distinct = 0;
+    accumulate(-1, g, &distinct);
+    solve(0, channels, g, distinct);
+  } else {
+    for (int c = 0; c < channels; ++c) {
+      double g[4][4] = {};
+      int distinct = 0;
+      accumulate(c, g, &distinct);
+      solve(c, c + 1, g, distinct);
     }
   }
   return out;
@@ -454,7 +481,7 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       if (level > 0) {
         RefineInto(folded, n / 2, num_channels, &scratch);  // psi
       } else {
-        scratch = PolynomialTarget(t, w, residual, present, num_channels, s.start_, length, h, n);
+        scratch = PolynomialTarget(t, w, residual, present, per_channel, num_channels, s.start_, length, h, n);
       }
       for (size_t j = 0; j < x.size(); ++j) x[j] += lambda * scratch[j];
       BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
@@ -478,7 +505,7 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
     const double h = h0 / (1 << level);
     std::vector<double> target;
     if (folded.empty() && options.method == Method::kLeastSquares) {
-      target = PolynomialTarget(t, w, residual, present, num_channels, s.start_, length, h, n);
+      target = PolynomialTarget(t, w, residual, present, per_channel, num_channels, s.start_, length, h, n);
     }
     std::vector<double> phi = FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n,
                                        options.method, target.empty() ? nullptr : &target);
