@@ -20,11 +20,12 @@ namespace {
 
 // Uniform cubic B-spline basis at u in [0, 1] and its derivatives in u.
 inline void Basis(double u, double b[4]) {
+  constexpr double k6 = 1.0 / 6.0;
   const double v = 1.0 - u, u2 = u * u, u3 = u2 * u;
-  b[0] = v * v * v / 6.0;
-  b[1] = (3.0 * u3 - 6.0 * u2 + 4.0) / 6.0;
-  b[2] = (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) / 6.0;
-  b[3] = u3 / 6.0;
+  b[0] = v * v * v * k6;
+  b[1] = (3.0 * u3 - 6.0 * u2 + 4.0) * k6;
+  b[2] = (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) * k6;
+  b[3] = u3 * k6;
 }
 inline void Basis1(double u, double b[4]) {
   const double v = 1.0 - u;
@@ -403,15 +404,22 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   std::vector<double> residual(values, values + static_cast<size_t>(num_samples) * num_channels);
   std::vector<char> present(residual.size());
   bool per_channel = false;
-  for (size_t i = 0; i < residual.size(); ++i) {
-    present[i] = std::isfinite(residual[i]) && w[i / num_channels] > 0.0;
-    if (!std::isfinite(residual[i])) {
-      if (!std::isnan(residual[i])) {
-        throw InvalidArgument("MultilevelBSpline::Fit: values[" + std::to_string(i / num_channels) + ", " +
-                              std::to_string(i % num_channels) + "] is infinite (NaN marks a missing value)");
+  for (int k = 0; k < num_samples; ++k) {
+    const bool used = w[k] > 0.0;
+    double* row = &residual[static_cast<size_t>(k) * num_channels];
+    char* mark = &present[static_cast<size_t>(k) * num_channels];
+    for (int c = 0; c < num_channels; ++c) {
+      if (std::isfinite(row[c])) {
+        mark[c] = used;
+        continue;
       }
+      if (!std::isnan(row[c])) {
+        throw InvalidArgument("MultilevelBSpline::Fit: values[" + std::to_string(k) + ", " + std::to_string(c) +
+                              "] is infinite (NaN marks a missing value)");
+      }
+      mark[c] = 0;
       per_channel = true;
-      residual[i] = 0.0;
+      row[c] = 0.0;
     }
   }
   for (int c = 0; c < num_channels; ++c) {
