@@ -5,6 +5,7 @@
 
 #include "motionrecon/forward_kinematics.h"
 #include "motionrecon/status.h"
+#include "small_solve.h"
 
 namespace motionrecon {
 namespace {
@@ -24,24 +25,13 @@ void CheckPair(const Motion& x, const Motion& reference) {
 void Project(const std::vector<Vec3>& axes, const Vec3& v, double* out) {
   const int k = static_cast<int>(axes.size());
   if (k == 0) return;
-  double g[3][3], r[3];
+  double g[4][4] = {}, r[4] = {}, x[4] = {};
   for (int a = 0; a < k; ++a) {
     r[a] = glm::dot(axes[a], v);
     for (int b = 0; b < k; ++b) g[a][b] = glm::dot(axes[a], axes[b]);
   }
-  // Gaussian elimination on the k x k Gram matrix (positive definite).
-  for (int p = 0; p < k; ++p) {
-    for (int q = p + 1; q < k; ++q) {
-      const double f = g[q][p] / g[p][p];
-      for (int c = p; c < k; ++c) g[q][c] -= f * g[p][c];
-      r[q] -= f * r[p];
-    }
-  }
-  for (int p = k - 1; p >= 0; --p) {
-    double s = r[p];
-    for (int c = p + 1; c < k; ++c) s -= g[p][c] * out[c];
-    out[p] = s / g[p][p];
-  }
+  internal::SolveSmall(g, r, k, x);  // the k x k Gram matrix of the axes
+  for (int a = 0; a < k; ++a) out[a] = x[a];
 }
 
 }  // namespace

@@ -5,6 +5,7 @@
 #include <string>
 
 #include "motionrecon/status.h"
+#include "small_solve.h"
 
 namespace motionrecon {
 namespace {
@@ -137,25 +138,7 @@ std::vector<double> PolynomialTarget(const std::vector<double>& times, const std
         r[a] = rhs[a * channels + c];
         for (int b2 = 0; b2 < 4; ++b2) g[a][b2] = g_in[a][b2];
       }
-      for (int col = 0; col < d1; ++col) {  // Gaussian elimination, partial pivoting
-        int piv = col;
-        for (int row = col + 1; row < d1; ++row) {
-          if (std::abs(g[row][col]) > std::abs(g[piv][col])) piv = row;
-        }
-        std::swap(g[col], g[piv]);
-        std::swap(r[col], r[piv]);
-        if (std::abs(g[col][col]) < 1e-300) continue;
-        for (int row = col + 1; row < d1; ++row) {
-          const double f = g[row][col] / g[col][col];
-          for (int k = col; k < d1; ++k) g[row][k] -= f * g[col][k];
-          r[row] -= f * r[col];
-        }
-      }
-      for (int row = d1 - 1; row >= 0; --row) {
-        double v = r[row];
-        for (int k = row + 1; k < d1; ++k) v -= g[row][k] * coef[k];
-        coef[row] = std::abs(g[row][row]) < 1e-300 ? 0.0 : v / g[row][row];
-      }
+      internal::SolveSmall(g, r, d1, coef);
       for (int i = 0; i < n + 3; ++i) {
         const double x = (i - 1) * h / scale;
         const double p = coef[0] + x * (coef[1] + x * (coef[2] + x * coef[3]));
