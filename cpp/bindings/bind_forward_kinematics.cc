@@ -163,8 +163,8 @@ class Kinematics {
   // is not (frame `frame`), or "" if all are fine.
   std::string NormaliseOrExplain(std::vector<Quat>& q, py::ssize_t frame = 0) const {
     for (size_t j = 0; j < q.size(); ++j) {
-      const double n = std::sqrt(q[j].w * q[j].w + q[j].x * q[j].x + q[j].y * q[j].y + q[j].z * q[j].z);
-      if (std::abs(n - 1.0) > 1e-4) {
+      double n;
+      if (!NearUnit(q[j], &n)) {
         return "rotations: quaternion of frame " + std::to_string(frame) + ", joint '" + skeleton_->joint_name(j) +
                "' has norm " + std::to_string(n) + "; pass unit quaternions (w, x, y, z)";
       }

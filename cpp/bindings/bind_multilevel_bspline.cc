@@ -29,9 +29,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
              const std::string& method, const py::object& domain, bool keep_levels) {
             Array t = AsArray(times_obj, "times", {-1}, "sample times");
             const py::ssize_t k = t.shape(0);
-            bool vector = true;
             Array v = AsArray(values_obj, "values", {k, -1}, "sample values (NaN = missing)", false);
-            (void)vector;
             std::vector<double> w;
             if (!weights_obj.is_none()) {
               Array wa = AsArray(weights_obj, "weights", {k}, "sample weights >= 0");

@@ -15,27 +15,14 @@ std::vector<py::ssize_t> Leading(const Array& a, py::ssize_t k, const char* name
   return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim() - 1);
 }
 
-Array ToArray(const py::handle& obj, const char* name) {
-  auto a = Array::ensure(obj);
-  if (!a) {
-    PyErr_Clear();
-    throw py::type_error(std::string(name) + ": expected a numeric array");
-  }
-  const double* p = a.data();
-  for (py::ssize_t i = 0; i < a.size(); ++i) {
-    if (!std::isfinite(p[i])) throw py::value_error(std::string(name) + ": contains NaN or inf");
-  }
-  return a;
-}
-
 std::vector<py::ssize_t> With(std::vector<py::ssize_t> s, py::ssize_t k) {
   s.push_back(k);
   return s;
 }
 
 void CheckUnit(const Quat& q, size_t i, const char* name) {
-  const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-  if (std::abs(n - 1.0) > 1e-4) {
+  double n;
+  if (!NearUnit(q, &n)) {
     throw py::value_error(std::string(name) + ": quaternion " + std::to_string(i) + " has norm " +
                           std::to_string(n) + "; pass unit quaternions (w, x, y, z)");
   }
@@ -47,7 +34,7 @@ void BindRotation(py::module_& m) {
   m.def(
       "quat_exp",
       [](const py::object& v_obj) {
-        Array v = ToArray(v_obj, "v");
+        Array v = AsAnyArray(v_obj, "v");
         auto lead = Leading(v, 3, "v");
         const size_t n = v.size() / 3;
         Array out(With(lead, 4));
@@ -62,7 +49,7 @@ void BindRotation(py::module_& m) {
   m.def(
       "quat_log",
       [](const py::object& q_obj) {
-        Array q = ToArray(q_obj, "q");
+        Array q = AsAnyArray(q_obj, "q");
         auto lead = Leading(q, 4, "q");
         const size_t n = q.size() / 4;
         Array out(With(lead, 3));
@@ -80,7 +67,7 @@ void BindRotation(py::module_& m) {
   m.def(
       "quat_multiply",
       [](const py::object& a_obj, const py::object& b_obj) {
-        Array a = ToArray(a_obj, "a"), b = ToArray(b_obj, "b");
+        Array a = AsAnyArray(a_obj, "a"), b = AsAnyArray(b_obj, "b");
         auto lead = Leading(a, 4, "a");
         if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
         Array out(With(lead, 4));
@@ -96,7 +83,7 @@ void BindRotation(py::module_& m) {
   m.def(
       "slerp",
       [](const py::object& a_obj, const py::object& b_obj, double t) {
-        Array a = ToArray(a_obj, "a"), b = ToArray(b_obj, "b");
+        Array a = AsAnyArray(a_obj, "a"), b = AsAnyArray(b_obj, "b");
         auto lead = Leading(a, 4, "a");
         if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
         if (!std::isfinite(t)) throw py::value_error("t must be finite");
@@ -114,7 +101,7 @@ void BindRotation(py::module_& m) {
   m.def(
       "quat_angle",
       [](const py::object& a_obj, const py::object& b_obj) {
-        Array a = ToArray(a_obj, "a"), b = ToArray(b_obj, "b");
+        Array a = AsAnyArray(a_obj, "a"), b = AsAnyArray(b_obj, "b");
         auto lead = Leading(a, 4, "a");
         if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
         py::array_t<double> out(lead);

@@ -74,6 +74,12 @@ Array AsArray(const py::handle& obj, const char* name, std::initializer_list<py:
   return a;
 }
 
+Array AsAnyArray(const py::handle& obj, const char* name) {
+  Array a = Convert(obj, name, [] { return std::string("of numbers"); });
+  CheckFinite(a, name);
+  return a;
+}
+
 Array AsMaybeBatched(const py::handle& obj, const char* name,
                      std::initializer_list<py::ssize_t> shape, const char* what, bool* batched) {
   Array a = Convert(obj, name, [&] {

@@ -27,6 +27,16 @@ std::string ShapeText(const py::array& a);
 Array AsArray(const py::handle& obj, const char* name, std::initializer_list<py::ssize_t> shape,
               const char* what, bool finite = true);
 
+// `obj` as a float64 C array of any shape; NaN/inf rejected.
+Array AsAnyArray(const py::handle& obj, const char* name);
+
+// Whether q is within 1e-4 of unit length (the tolerance of every binding
+// that takes quaternions); `norm` receives its length.
+inline bool NearUnit(const Quat& q, double* norm) {
+  *norm = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+  return std::isfinite(*norm) && std::abs(*norm - 1.0) <= 1e-4;
+}
+
 // Like AsArray but accepts either `shape` or `shape` with one leading batch
 // axis; `batched` tells which was given.
 Array AsMaybeBatched(const py::handle& obj, const char* name,
