@@ -36,6 +36,10 @@ struct Fixture {
   std::vector<pin::FrameIndex> frames;
   Eigen::VectorXd q;
   std::vector<int> points17;
+  // The evaluated pose base (+) theta as local rotations and root: what a
+  // Pinocchio configuration holds.
+  std::vector<mr::Quat> pose;
+  mr::Vec3 pose_root{0.0};
 
   Fixture() {
     const mr::DofMap& dm = s.dof_map();
@@ -91,6 +95,10 @@ struct Fixture {
                           "RightArm", "RightForeArm", "RightHand"}) {
       points17.push_back(s.PointIndex(n));
     }
+    mr::FkWorkspace ws(s);
+    mr::PoseWithDofs(s, motion.root_position(frame), motion.frame_rotations(frame), theta.data(), &ws);
+    pose = ws.local_rotations;
+    pose_root = ws.positions[0];
     Check();
   }
 
@@ -121,11 +129,8 @@ Fixture& F() {
 void BM_Ours_FkPose(benchmark::State& st) {
   auto& f = F();
   mr::FkWorkspace ws(f.s);
-  mr::PoseWithDofs(f.s, f.motion.root_position(f.frame), f.motion.frame_rotations(f.frame), f.theta.data(), &ws);
-  const std::vector<mr::Quat> pose = ws.local_rotations;
-  const mr::Vec3 root = ws.positions[0];
   for (auto _ : st) {
-    mr::ForwardKinematics(f.s, root, pose.data(), &ws);
+    mr::ForwardKinematics(f.s, f.pose_root, f.pose.data(), &ws);
     benchmark::DoNotOptimize(ws.positions.data());
   }
 }
@@ -163,11 +168,8 @@ void BM_Ours_FkDofAxes(benchmark::State& st) {
 void BM_Ours_FkDofAxesTangent(benchmark::State& st) {
   auto& f = F();
   mr::FkWorkspace ws(f.s);
-  mr::PoseWithDofs(f.s, f.motion.root_position(f.frame), f.motion.frame_rotations(f.frame), f.theta.data(), &ws);
-  const std::vector<mr::Quat> pose = ws.local_rotations;
-  const mr::Vec3 root = ws.positions[0];
   for (auto _ : st) {
-    mr::ForwardKinematics(f.s, root, pose.data(), &ws);
+    mr::ForwardKinematics(f.s, f.pose_root, f.pose.data(), &ws);
     mr::DofAxes(f.s, nullptr, &ws);
     benchmark::DoNotOptimize(ws.dof_axes.data());
   }
