@@ -8,6 +8,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <limits>
 #include <mutex>
 #include <cmath>
 #include <sstream>
@@ -207,6 +208,11 @@ class FrameProblem {
 
   // Whether every feature point is in front of the camera at the current values.
   bool AllInFront() const;
+
+  // eq. 13 at the current values (unweighted, no robust loss; the root
+  // feature, when present, projects onto itself and adds nothing); infinity
+  // when a feature is behind the camera.
+  double Eq13() const;
 
   const std::vector<FeatureCost*>& costs() const { return cost_ptrs_; }
   const std::vector<double>& weights() const { return weights_; }
@@ -409,6 +415,17 @@ bool FrameProblem::AllInFront() const {
   return true;
 }
 
+double FrameProblem::Eq13() const {
+  const double* params[4] = {theta.data(), rotation, &gamma, root_image_param};
+  double e = 0.0;
+  for (const FeatureCost* c : cost_ptrs_) {
+    double r[2];
+    if (!c->Evaluate(params, r, nullptr)) return INFINITY;
+    e += r[0] * r[0] + r[1] * r[1];
+  }
+  return e;
+}
+
 double FrameProblem::PackedObjective(bool with_prior) const {
   PackedFunction fn(const_cast<FrameProblem*>(this), false, false, with_prior);
   std::vector<double> r(fn.NumResiduals());
@@ -555,7 +572,7 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
   FrameProblem fp(sh, frame, all, true);
   fp.SetCamera(initial);
   r->initial_camera_value = initial;
-  r->initial_error = FrameError(sh, frame, fp.theta, initial);
+  r->initial_error = fp.Eq13();
   if (warm_theta) fp.theta = *warm_theta;
   if (!fp.root_present()) r->flags |= kRootImageEstimated;
   const PoseSolverOptions& o = sh.options;
@@ -616,9 +633,9 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
   }
   if (converged && !failed) r->flags |= kConverged;
   if (limited) r->flags |= kIterationLimit;
-  r->error = FrameError(sh, frame, r->theta, r->camera);
   fp.theta = r->theta;
   fp.SetCamera(r->camera);
+  r->error = fp.Eq13();
   r->objective = 2.0 * fp.PackedObjective(true);
   r->time_seconds = Seconds(start, Clock::now());
 }
@@ -936,17 +953,23 @@ double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& 
     frames.push_back(best);
   }
   PoseProblem sub = SubProblem(problem, frames);
-  try {
-    SolveAll(options, sub, nullptr);
-  } catch (const InvalidArgument&) {
-    sub = problem;  // no camera could start on those frames: use the whole clip
-  }
+  bool whole_clip = false;
   auto cost = [&](double u) {
     PoseSolverOptions o = options;
     o.focal_length = u > 0.0 ? 1.0 / u : kWeakPerspective;
-    double total = 0.0;
-    for (const FrameResult& r : SolveAll(o, sub, nullptr)) total += r.objective;
-    return total;
+    for (;;) {
+      try {
+        double total = 0.0;
+        for (const FrameResult& r : SolveAll(o, sub, nullptr)) total += r.objective;
+        return total;
+      } catch (const InvalidArgument&) {
+        // No camera could start on the chosen frames: use the whole clip;
+        // if even that fails, this focal length cannot explain the features.
+        if (whole_clip) return std::numeric_limits<double>::infinity();
+        sub = problem;
+        whole_clip = true;
+      }
+    }
   };
   const double phi = 0.5 * (std::sqrt(5.0) - 1.0);
   double a = 0.0, b = 1.0 / options.focal_search_min;
