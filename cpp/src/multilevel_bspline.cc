@@ -183,11 +183,15 @@ std::vector<double> PolynomialTarget(const std::vector<double>& times, const std
   return out;
 }
 
-// Normal matrix B^T W B of a lattice of n intervals (band[j * 4 + d] = A(j, j + d)).
+
+// Normal matrix B^T W B of a lattice of n intervals (band[j * 4 + d] =
+// A(j, j + d)); with `channel` >= 0 only the samples present in that channel.
 std::vector<double> NormalBand(const std::vector<double>& times, const std::vector<double>& weights, double start,
-                               double h, int n) {
+                               double h, int n, const std::vector<char>* present = nullptr, int channels = 0,
+                               int channel = -1) {
   std::vector<double> band(static_cast<size_t>(n + 3) * 4, 0.0);
   for (size_t k = 0; k < times.size(); ++k) {
+    if (channel >= 0 && !(*present)[k * channels + channel]) continue;
     double u, b[4];
     const int i = Locate(times[k], start, h, n, &u);
     Basis(u, b);
@@ -196,6 +200,23 @@ std::vector<double> NormalBand(const std::vector<double>& times, const std::vect
     }
   }
   return band;
+}
+
+// out (n + 3 x C, zeroed by the caller) += B^T W z for the samples z (K x C;
+// missing values set to 0 add nothing).
+MR_VECTOR_CLONES void AccumulateRhs(const std::vector<double>& times, const std::vector<double>& weights,
+                                    const double* z, int channels, double start, double h, int n, double* out) {
+  for (size_t k = 0; k < times.size(); ++k) {
+    double u, b[4];
+    const int i = Locate(times[k], start, h, n, &u);
+    Basis(u, b);
+    const double* zk = z + k * channels;
+    for (int a = 0; a < 4; ++a) {
+      const double wb = weights[k] * b[a];
+      double* row = out + static_cast<size_t>(i + a) * channels;
+      for (int c = 0; c < channels; ++c) row[c] += wb * zk[c];
+    }
+  }
 }
 
 // One level's lattice (n + 3 control points) fitted to `residual`.
@@ -229,16 +250,7 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
   }
   // Weighted least squares with the ridge: normal equations, banded.
   auto assemble = [&](int channel, std::vector<double>* band) -> double {
-    band->assign(static_cast<size_t>(m) * 4, 0.0);
-    for (size_t k = 0; k < k_count; ++k) {
-      if (channel >= 0 && !present[k * channels + channel]) continue;
-      double u, b[4];
-      const int i = Locate(times[k], start, h, n, &u);
-      Basis(u, b);
-      for (int a = 0; a < 4; ++a) {
-        for (int d = 0; a + d < 4; ++d) (*band)[(i + a) * 4 + d] += weights[k] * b[a] * b[a + d];
-      }
-    }
+    *band = NormalBand(times, weights, start, h, n, &present, channels, channel);
     return AddRidge(band, m);
   };
   auto pull = [&](double lambda, int channel) {  // rhs += lambda * target
@@ -249,18 +261,7 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
       }
     }
   };
-  // Right-hand sides B^T W z; missing values were set to 0, so they add nothing.
-  for (size_t k = 0; k < k_count; ++k) {
-    double u, b[4];
-    const int i = Locate(times[k], start, h, n, &u);
-    Basis(u, b);
-    const double* z = &residual[k * channels];
-    for (int a = 0; a < 4; ++a) {
-      const double wb = weights[k] * b[a];
-      double* out = &phi[static_cast<size_t>(i + a) * channels];
-      for (int c = 0; c < channels; ++c) out[c] += wb * z[c];
-    }
-  }
+  AccumulateRhs(times, weights, residual.data(), channels, start, h, n, phi.data());
   std::vector<double> band;
   if (!per_channel) {
     pull(assemble(-1, &band), -1);
@@ -449,17 +450,7 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       const int n = n0 << top;
       const double h = h0 / (1 << top);
       rhs[top].assign(static_cast<size_t>(n + 3) * num_channels, 0.0);
-      for (int k = 0; k < num_samples; ++k) {
-        double u, b[4];
-        const int i = Locate(t[k], s.start_, h, n, &u);
-        Basis(u, b);
-        const double* z = &residual[static_cast<size_t>(k) * num_channels];
-        for (int a = 0; a < 4; ++a) {
-          double* out = &rhs[top][static_cast<size_t>(i + a) * num_channels];
-          const double wb = w[k] * b[a];
-          for (int c = 0; c < num_channels; ++c) out[c] += wb * z[c];
-        }
-      }
+      AccumulateRhs(t, w, residual.data(), num_channels, s.start_, h, n, rhs[top].data());
       for (int l = top - 1; l >= 0; --l) rhs[l] = RefineTranspose(rhs[l + 1], n0 << l, num_channels);
     }
     std::vector<double> scratch;
