@@ -373,18 +373,17 @@ TEST(Bvh, OldMacLineEndings) {
   EXPECT_EQ(m.num_frames(), 2);
 }
 
-TEST(Bvh, HugeValuesAreRefusedOnWrite) {
+// Huge values are written in full (no garbage from a short buffer), and a
+// position that overflows once scaled to metres is a file error.
+TEST(Bvh, HugeValuesAreWrittenInFullAndOverflowIsAnError) {
   const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
   const Motion far(m.skeleton_ptr(), 0.04, {Vec3(1e300, 0, 0)}, {m.rotation(0, 0), m.rotation(0, 1)});
   EXPECT_NO_THROW(FormatBvh(far));  // 1e300 has 301 digits: still written exactly
   const std::string text = FormatBvh(far);
   EXPECT_EQ(text.find('\0'), std::string::npos);
-  const Motion overflow = ParseBvh(Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3"),
-                                   "big.bvh", 1.0);
-  EXPECT_THROW(ParseBvh(Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3"),
-                        "big.bvh", 10.0),
-               FileFormatError);
-  (void)overflow;
+  const std::string big = Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3");
+  EXPECT_NO_THROW(ParseBvh(big, "big.bvh", 1.0));
+  EXPECT_THROW(ParseBvh(big, "big.bvh", 10.0), FileFormatError);
 }
 
 }  // namespace
