@@ -94,6 +94,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
       .def_readwrite("warm_start_chunk", &PoseSolverOptions::warm_start_chunk)
       .def_readwrite("lower_bounds", &PoseSolverOptions::lower_bounds, "per solver DOF (radians) or empty")
       .def_readwrite("upper_bounds", &PoseSolverOptions::upper_bounds, "per solver DOF (radians) or empty")
+      .def("__copy__", [](const PoseSolverOptions& o) { return o; })
       .def("validate", [](const PoseSolverOptions& o, int n) { return o.Validate(n); }, py::arg("num_dofs"),
            "'' if valid for a solver DOF vector of num_dofs values, else the problem");
 

@@ -6,6 +6,7 @@ shapes the arrays and wraps the result.
 
 from __future__ import annotations
 
+import copy
 import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -113,10 +114,7 @@ def solve_frames(
     """
     opts = SolverOptions() if options is None else options
     if option_values:
-        merged = SolverOptions()
-        for name in dir(opts):
-            if not name.startswith("_") and not callable(getattr(opts, name)):
-                setattr(merged, name, getattr(opts, name))
+        merged = copy.copy(opts)  # the caller's options stay as they are
         for name, value in option_values.items():
             if name.startswith("_") or not hasattr(merged, name):
                 raise TypeError(f"solve_frames: unknown option {name!r}")
