@@ -74,15 +74,17 @@ PoseProblem OneFrame(int i) {
 PoseSolverOptions Options(int strategy, int backend, int dense) {
   PoseSolverOptions o;
   o.strategy = strategy == 0 ? SolveStrategy::kJoint : SolveStrategy::kAlternating;
-  o.backend = backend == 0 ? SolverBackend::kTinySolver : SolverBackend::kCeresProblem;
+  o.backend = backend == 0 ? SolverBackend::kDenseLm : backend == 1 ? SolverBackend::kCeresProblem
+                                                                  : SolverBackend::kTinySolver;
   o.dense_solver = dense == 0 ? DenseSolver::kNormalCholesky : DenseSolver::kQr;
   o.num_threads = 1;
   return o;
 }
 
 // One frame at a time (initial camera + solve), cycling through the clip.
-// Args: strategy (0 joint, 1 alternating), backend (0 TinySolver, 1 Ceres
-// Problem), dense solver of the Problem backend (0 normal Cholesky, 1 QR).
+// Args: strategy (0 joint, 1 alternating), backend (0 our structured LM, the
+// default; 1 Ceres Problem; 2 ceres::TinySolver), dense solver of the Problem
+// backend (0 normal Cholesky, 1 QR).
 void BM_SolveOneFrame(benchmark::State& state) {
   std::vector<PoseProblem> frames;
   for (int i = 0; i < 51; ++i) frames.push_back(OneFrame(i));
@@ -100,11 +102,13 @@ void BM_SolveOneFrame(benchmark::State& state) {
   state.counters["eq13_error"] = error / n;
 }
 BENCHMARK(BM_SolveOneFrame)
-    ->ArgNames({"alternating", "ceres_problem", "qr"})
+    ->ArgNames({"alternating", "backend", "qr"})
     ->Args({0, 0, 0})
+    ->Args({0, 2, 0})
     ->Args({0, 1, 0})
     ->Args({0, 1, 1})
     ->Args({1, 0, 0})
+    ->Args({1, 2, 0})
     ->Args({1, 1, 0})
     ->Args({1, 1, 1})
     ->Unit(benchmark::kMicrosecond);

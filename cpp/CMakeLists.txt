@@ -9,6 +9,7 @@ add_library(motionrecon_core
   src/forward_kinematics.cc
   src/camera.cc
   src/cost_functions.cc
+  src/damped_least_squares.cc
   src/pose_solver.cc
   src/multilevel_bspline.cc
   src/displacement_map.cc
@@ -27,6 +28,8 @@ target_compile_features(motionrecon_core PUBLIC cxx_std_17)
 target_compile_definitions(motionrecon_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
 target_link_libraries(motionrecon_core PUBLIC glm::glm Ceres::ceres)
 target_compile_options(motionrecon_core PRIVATE -Wall -Wextra -Wpedantic)
+# `#pragma omp simd` only (vectorised reductions in a fixed order); no OpenMP runtime.
+target_compile_options(motionrecon_core PRIVATE $<$<CXX_COMPILER_ID:GNU,Clang>:-fopenmp-simd>)
 
 if(MOTIONRECON_INSTALL)
   include(GNUInstallDirs)

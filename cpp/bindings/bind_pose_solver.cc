@@ -33,7 +33,7 @@ struct Names {
 const Names<RobustLoss> kLoss{{{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
 const Names<SolveStrategy> kStrategy{{{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}}};
 const Names<SolverBackend> kBackend{
-    {{"auto", SolverBackend::kAuto}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
+    {{"auto", SolverBackend::kAuto}, {"lm", SolverBackend::kDenseLm}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
 const Names<DenseSolver> kDense{{{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
 
 const char* InitialCameraName(InitialCamera c) {
@@ -79,7 +79,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
                     "'joint' (camera and body together, default) or 'alternating' (Fig. 4)")
       .def_property("backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
                     [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
-                    "'auto', 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)")
+                    "'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)")
       .def_property("dense_solver", [](const PoseSolverOptions& o) { return kDense.Name(o.dense_solver); },
                     [](PoseSolverOptions& o, const std::string& v) { o.dense_solver = kDense.Parse("dense_solver", v); },
                     "'normal_cholesky' or 'qr' (Ceres Problem backend)")

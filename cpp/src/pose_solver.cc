@@ -15,6 +15,7 @@
 #include <system_error>
 #include <thread>
 
+#include "damped_least_squares.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
 
@@ -92,6 +93,7 @@ class FrameProblem {
       costs_.push_back(std::make_unique<FeatureCost>(kin_.get(), static_cast<int>(i), Vec2(f[0], f[1]),
                                                      sh.options.focal_length, !root_present_, root_image));
       cost_ptrs_.push_back(costs_.back().get());
+      feature_points_.push_back(points[i]);
       weights_.push_back(Weight(p, frame, s));
       ++num_features_;
     }
@@ -197,11 +199,12 @@ class FrameProblem {
 
   FrameKinematics& kinematics() { return *kin_; }
 
-  // The same objective solved with ceres::TinySolver (dense LM with very
-  // little overhead), over the body and/or the camera. Robust losses enter
-  // through the square-root reformulation of each feature term (PackedFunction).
-  // No bounds. Returns the status; `iterations` is added to.
-  bool TinySolve(bool body, bool camera, int* iterations, bool* converged);
+  // The same objective solved by a dense Levenberg-Marquardt over the body
+  // and/or the camera: ours (damped_least_squares.h) or ceres::TinySolver,
+  // as the options ask. Robust losses enter through the square-root
+  // reformulation of each feature term (PackedFunction). No bounds. Returns
+  // false on failure; `iterations` is added to.
+  bool DenseSolve(bool body, bool camera, int* iterations, bool* converged);
 
   // 1/2 of the objective by the packed evaluation (no Ceres Problem).
   double PackedObjective(bool with_prior) const;
@@ -215,6 +218,7 @@ class FrameProblem {
   double Eq13() const;
 
   const std::vector<FeatureCost*>& costs() const { return cost_ptrs_; }
+  const std::vector<int>& feature_points() const { return feature_points_; }  // skeleton point of each cost
   const std::vector<double>& weights() const { return weights_; }
   const Shared& shared() const { return sh_; }
 
@@ -233,6 +237,7 @@ class FrameProblem {
   int num_features_ = 0;
   std::vector<std::unique_ptr<FeatureCost>> costs_;
   std::vector<FeatureCost*> cost_ptrs_;
+  std::vector<int> feature_points_;
   std::vector<double> weights_;
   std::unique_ptr<PriorCost> prior_;
   std::unique_ptr<ceres::Problem> problem_;  // last: destroyed first, it refers to the costs
@@ -253,28 +258,57 @@ void WeightedLoss(const PoseSolverOptions& o, double w, double s, double out[3])
   out[0] *= w, out[1] *= w, out[2] *= w;
 }
 
-// The frame's objective as one residual vector for ceres::TinySolver:
-// x = [theta (if the body is free) | r, gamma, root image if unknown (if the
-// camera is free)]. A feature term w rho(|r|^2) becomes the residual
-// g(s) r with g = sqrt(w rho(s) / s), whose squared norm is exactly the
-// term; its Jacobian is differentiated exactly (g' from rho and rho').
-class PackedFunction {
+// The frame's feature terms as one residual vector: x = [theta (if the body
+// is free) | r, gamma, root image if unknown (if the camera is free)]. A
+// feature term w rho(|r|^2) becomes the residual g(s) r with
+// g = sqrt(w rho(s) / s), whose squared norm is exactly the term; its
+// Jacobian is differentiated exactly (g' from rho and rho'). The prior of
+// eq. 5 is not a residual here: the solvers take it as a diagonal.
+class PackedFunction : public internal::LeastSquaresFunction {
  public:
-  using Scalar = double;
-  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
-
-  PackedFunction(FrameProblem* fp, bool body, bool camera, bool with_prior)
-      : fp_(fp), body_(body), camera_(camera), prior_(with_prior && body),
-        n_(fp->shared().num_dofs), cam_size_(fp->root_present() ? 4 : 6) {
-    if (body_) active_ = fp->active_dofs;
+  PackedFunction(FrameProblem* fp, bool body, bool camera)
+      : fp_(fp), body_(body), camera_(camera), n_(fp->shared().num_dofs), cam_size_(fp->root_present() ? 4 : 6) {
+    // Children before parents (DOF of later joints first; the DOF map
+    // numbers joints parents first), the camera last: the envelope of the
+    // normal equations is then small (damped_least_squares.h).
+    if (body_) active_.assign(fp->active_dofs.rbegin(), fp->active_dofs.rend());
     na_ = static_cast<int>(active_.size());
     num_params_ = na_ + (camera_ ? cam_size_ : 0);
-    num_residuals_ = 2 * static_cast<int>(fp->costs().size()) + (prior_ ? na_ : 0);
+    num_residuals_ = 2 * static_cast<int>(fp->costs().size());
     jt_.resize(2 * n_);
     theta_.resize(n_);
   }
-  int NumResiduals() const { return num_residuals_; }
-  int NumParameters() const { return num_params_; }
+
+  // For each packed unknown i, the smallest packed j <= i that a common
+  // feature depends on (the envelope of J^T J; see SolveDampedLeastSquares).
+  std::vector<int> Envelope() const {
+    std::vector<int> packed_of(n_, -1);
+    for (int i = 0; i < na_; ++i) packed_of[active_[i]] = i;
+    std::vector<int> env(num_params_);
+    for (int i = 0; i < num_params_; ++i) env[i] = i;
+    const Skeleton& sk = *fp_->shared().solver_skeleton;
+    const DofMap& dm = sk.dof_map();
+    std::vector<int> deps;
+    for (int pt : fp_->feature_points()) {
+      deps.clear();
+      for (int a = pt < sk.num_joints() ? sk.parent(pt) : sk.point_joint(pt); a >= 0; a = sk.parent(a)) {
+        for (int k = 0; k < dm.joint_dofs(a); ++k) {
+          const int i = packed_of[dm.joint_offset(a) + k];
+          if (i >= 0) deps.push_back(i);
+        }
+      }
+      if (camera_) {
+        for (int k = 0; k < cam_size_; ++k) deps.push_back(na_ + k);
+      }
+      if (deps.empty()) continue;
+      const int first = *std::min_element(deps.begin(), deps.end());
+      for (int i : deps) env[i] = std::min(env[i], first);
+    }
+    return env;
+  }
+  int NumResiduals() const override { return num_residuals_; }
+  int NumParameters() const override { return num_params_; }
+  int NumBodyParameters() const { return na_; }
 
   // Packs / unpacks the free parameters.
   void Pack(double* x) const {
@@ -296,7 +330,9 @@ class PackedFunction {
     }
   }
 
-  bool operator()(const double* x, double* residuals, double* jacobian) const {
+  // Residuals and (if not null) the row-major Jacobian at x; x may be null
+  // when nothing is free.
+  bool Evaluate(const double* x, double* residuals, double* jacobian) const override {
     // Parameter blocks: free ones from x, fixed ones from the frame problem.
     std::copy(fp_->theta.begin(), fp_->theta.end(), theta_.begin());
     for (int i = 0; i < na_; ++i) theta_[active_[i]] = x[i];
@@ -310,16 +346,12 @@ class PackedFunction {
     double jr[6], jg[2], jroot[4];
     double* blocks[4] = {na_ > 0 ? jt_.data() : nullptr, camera_ ? jr : nullptr, camera_ ? jg : nullptr,
                          camera_ ? jroot : nullptr};
-    const int m = num_residuals_;
+    const int np = num_params_;
     const int cam_col = na_;
     const PoseSolverOptions& o = fp_->shared().options;
-    bool valid = true;
     for (size_t t = 0; t < fp_->costs().size(); ++t) {
       double r[2];
-      if (!fp_->costs()[t]->Evaluate(params, r, jacobian ? blocks : nullptr)) {
-        valid = false;
-        r[0] = r[1] = 1e6;  // a step that puts a point behind the camera is rejected
-      }
+      if (!fp_->costs()[t]->Evaluate(params, r, jacobian ? blocks : nullptr)) return false;
       const double sq = r[0] * r[0] + r[1] * r[1];
       double rho[3];
       WeightedLoss(o, fp_->weights()[t], sq, rho);
@@ -334,12 +366,14 @@ class PackedFunction {
       }
       residuals[2 * t] = g * r[0];
       residuals[2 * t + 1] = g * r[1];
-      if (!jacobian || !valid) continue;
+      if (!jacobian) continue;
       // d(g r)/dx = g J + r (dg * 2 r^T J)
+      double* row0 = jacobian + 2 * t * static_cast<size_t>(np);
+      double* row1 = row0 + np;
       auto put = [&](int col, double j0, double j1) {
         const double common = 2.0 * dg * (r[0] * j0 + r[1] * j1);
-        jacobian[static_cast<size_t>(col) * m + 2 * t] = g * j0 + r[0] * common;
-        jacobian[static_cast<size_t>(col) * m + 2 * t + 1] = g * j1 + r[1] * common;
+        row0[col] = g * j0 + r[0] * common;
+        row1[col] = g * j1 + r[1] * common;
       };
       for (int i = 0; i < na_; ++i) put(i, jt_[active_[i]], jt_[n_ + active_[i]]);
       if (camera_) {
@@ -351,58 +385,115 @@ class PackedFunction {
         }
       }
     }
-    if (prior_) {
-      const double sw = std::sqrt(o.prior_weight);
-      const int row0 = 2 * static_cast<int>(fp_->costs().size());
-      for (int i = 0; i < na_; ++i) residuals[row0 + i] = sw * theta_[active_[i]];
-      if (jacobian) {
-        for (int k = 0; k < num_params_; ++k) {
-          double* col = jacobian + static_cast<size_t>(k) * m;
-          std::fill(col + row0, col + m, 0.0);
-          if (k < na_) col[row0 + k] = sw;
-        }
-      }
-    }
-    return valid || jacobian == nullptr;
+    return true;
   }
 
  private:
   FrameProblem* fp_;
-  bool body_, camera_, prior_;
+  bool body_, camera_;
   int n_, cam_size_, na_ = 0, num_params_ = 0, num_residuals_ = 0;
   std::vector<int> active_;
   mutable std::vector<double> jt_, theta_;
 };
 
-bool FrameProblem::TinySolve(bool body, bool camera, int* iterations, bool* converged) {
+// The same objective for ceres::TinySolver, which takes the prior as n more
+// residual rows sqrt(p_k) x_k and a column-major Jacobian (the comparison
+// backend; the default solver uses the diagonal directly).
+class StackedFunction {
+ public:
+  using Scalar = double;
+  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
+  StackedFunction(const PackedFunction& f, const std::vector<double>& prior)
+      : f_(f), m_(f.NumResiduals()), n_(f.NumParameters()) {
+    for (int k = 0; k < n_; ++k) {
+      if (prior[k] > 0.0) rows_.push_back(k), sqrt_prior_.push_back(std::sqrt(prior[k]));
+    }
+    row_major_.resize(static_cast<size_t>(m_) * n_);
+  }
+  int NumResiduals() const { return m_ + static_cast<int>(rows_.size()); }
+  int NumParameters() const { return n_; }
+  bool operator()(const double* x, double* residuals, double* jacobian) const {
+    const int total = NumResiduals();
+    const bool ok = f_.Evaluate(x, residuals, jacobian ? row_major_.data() : nullptr);
+    if (!ok) {
+      // TinySolver does not look at the return value of a trial step:
+      // make the step's cost huge so that it is rejected.
+      std::fill(residuals, residuals + total, 1e6);
+      return false;
+    }
+    for (size_t i = 0; i < rows_.size(); ++i) residuals[m_ + i] = sqrt_prior_[i] * x[rows_[i]];
+    if (jacobian) {
+      std::fill(jacobian, jacobian + static_cast<size_t>(total) * n_, 0.0);
+      for (int r = 0; r < m_; ++r) {
+        for (int c = 0; c < n_; ++c) jacobian[static_cast<size_t>(c) * total + r] = row_major_[static_cast<size_t>(r) * n_ + c];
+      }
+      for (size_t i = 0; i < rows_.size(); ++i) jacobian[static_cast<size_t>(rows_[i]) * total + m_ + i] = sqrt_prior_[i];
+    }
+    return true;
+  }
+
+ private:
+  const PackedFunction& f_;
+  int m_, n_;
+  std::vector<int> rows_;
+  std::vector<double> sqrt_prior_;
+  mutable std::vector<double> row_major_;
+};
+
+bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* converged) {
   if (body) {
     // DOF that move no feature sit at the prior's optimum (a warm start may have moved them).
     std::vector<double> kept(theta.size(), 0.0);
     for (int k : active_dofs) kept[k] = theta[k];
     theta = kept;
   }
-  PackedFunction fn(this, body, camera, true);
-  if (fn.NumResiduals() == 0 || fn.NumParameters() == 0) return true;
-  // TinySolver does not check that its start can be evaluated (a feature
+  PackedFunction fn(this, body, camera);
+  if (num_features_ == 0 || fn.NumParameters() == 0) return true;
+  // Neither solver checks that its start can be evaluated (a feature
   // behind the camera): a start that cannot is a failure, not a convergence.
   if (!AllInFront()) {
     *converged = false;
     return false;
   }
-  using Solver = ceres::TinySolver<PackedFunction>;
-  Solver solver;
-  Solver::Parameters x(fn.NumParameters());
+  const int n = fn.NumParameters();
+  std::vector<double> x(n), prior(n, 0.0);
   fn.Pack(x.data());
-  const double start_cost = PackedObjective(true);
-  solver.options.max_num_iterations = sh_.options.max_iterations;
-  solver.options.gradient_tolerance = sh_.options.gradient_tolerance;
-  solver.options.parameter_tolerance = sh_.options.parameter_tolerance;
-  // TinySolver's function tolerance is absolute: make it relative to the start.
-  solver.options.function_tolerance = sh_.options.function_tolerance * std::max(start_cost, 1e-300);
-  const auto& summary = solver.Solve(fn, &x);
+  for (int k = 0; k < fn.NumBodyParameters(); ++k) prior[k] = sh_.options.prior_weight;
+  if (sh_.options.backend == SolverBackend::kTinySolver) {
+    StackedFunction stacked(fn, prior);
+    using Solver = ceres::TinySolver<StackedFunction>;
+    Solver solver;
+    Solver::Parameters xs = Eigen::Map<Solver::Parameters>(x.data(), n);
+    const double start_cost = PackedObjective(true);
+    solver.options.max_num_iterations = sh_.options.max_iterations;
+    solver.options.gradient_tolerance = sh_.options.gradient_tolerance;
+    solver.options.parameter_tolerance = sh_.options.parameter_tolerance;
+    // TinySolver's function tolerance is absolute, on changes of |f|^2 (twice
+    // the cost): make it the same fraction of the starting cost as ours.
+    solver.options.function_tolerance = 2.0 * sh_.options.function_tolerance * std::max(start_cost, 1e-300);
+    const auto& summary = solver.Solve(stacked, &xs);
+    fn.Unpack(xs.data());
+    *iterations += std::max(0, summary.iterations);
+    *converged = summary.status != Solver::HIT_MAX_ITERATIONS;
+    return std::isfinite(summary.final_cost) && summary.final_cost >= 0.0;
+  }
+  using internal::DampedLeastSquaresSummary;
+  internal::DampedLeastSquaresOptions lo;
+  lo.max_iterations = sh_.options.max_iterations;
+  lo.gradient_tolerance = sh_.options.gradient_tolerance;
+  lo.parameter_tolerance = sh_.options.parameter_tolerance;
+  lo.function_tolerance = sh_.options.function_tolerance;
+  thread_local internal::DampedLeastSquaresWorkspace workspace;
+  const std::vector<int> envelope = fn.Envelope();
+  const DampedLeastSquaresSummary summary =
+      internal::SolveDampedLeastSquares(fn, prior.data(), envelope.data(), lo, x.data(), &workspace);
+  if (summary.status == DampedLeastSquaresSummary::kInvalidStart) {
+    *converged = false;
+    return false;
+  }
   fn.Unpack(x.data());
   *iterations += std::max(0, summary.iterations);
-  *converged = summary.status != Solver::HIT_MAX_ITERATIONS;
+  *converged = summary.status != DampedLeastSquaresSummary::kMaxIterations;
   return std::isfinite(summary.final_cost) && summary.final_cost >= 0.0;
 }
 
@@ -427,9 +518,9 @@ double FrameProblem::Eq13() const {
 }
 
 double FrameProblem::PackedObjective(bool with_prior) const {
-  PackedFunction fn(const_cast<FrameProblem*>(this), false, false, with_prior);
+  PackedFunction fn(const_cast<FrameProblem*>(this), false, false);
   std::vector<double> r(fn.NumResiduals());
-  fn(nullptr, r.data(), nullptr);
+  if (!fn.Evaluate(nullptr, r.data(), nullptr)) return INFINITY;
   double sum = 0.0;
   for (double v : r) sum += v * v;
   if (with_prior) {
@@ -515,7 +606,7 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
     fit.SetCamera(start);
     int iterations = 0;
     bool converged = false;
-    if (!fit.TinySolve(false, true, &iterations, &converged)) continue;
+    if (!fit.DenseSolve(false, true, &iterations, &converged)) continue;
     judge.SetCamera(fit.GetCamera());
     if (!judge.AllInFront()) continue;  // a camera that sees a feature from behind is no start
     const double value = judge.PackedObjective(false);
@@ -559,8 +650,8 @@ void FillCameras(std::vector<Camera>* cams, std::vector<char>* has) {
   }
 }
 
-bool UseTinySolver(const PoseSolverOptions& o) {
-  return o.backend == SolverBackend::kTinySolver ||
+bool UseDenseSolver(const PoseSolverOptions& o) {
+  return o.backend == SolverBackend::kDenseLm || o.backend == SolverBackend::kTinySolver ||
          (o.backend == SolverBackend::kAuto && o.lower_bounds.empty() && o.upper_bounds.empty());
 }
 
@@ -583,23 +674,22 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
     limited |= s.termination_type == ceres::NO_CONVERGENCE;
     failed |= !s.IsSolutionUsable();
   };
-  const bool tiny = UseTinySolver(o);
-  if (tiny) {
-    auto tiny_step = [&](bool body, bool camera) {
+  if (UseDenseSolver(o)) {
+    auto dense_step = [&](bool body, bool camera) {
       bool conv = false;
-      failed |= !fp.TinySolve(body, camera, &r->iterations, &conv);
+      failed |= !fp.DenseSolve(body, camera, &r->iterations, &conv);
       converged = conv;
       limited |= !conv;
     };
     if (o.strategy == SolveStrategy::kJoint) {
-      tiny_step(true, true);
+      dense_step(true, true);
       r->rounds = 1;
     } else {
       double previous = fp.PackedObjective(true);
       for (int round = 0; round < o.max_rounds; ++round) {
         limited = false;
-        tiny_step(false, true);
-        tiny_step(true, false);
+        dense_step(false, true);
+        dense_step(true, false);
         r->rounds = round + 1;
         const double value = fp.PackedObjective(true);
         if (!(previous - value > o.round_tolerance * std::max(previous, 1e-300))) break;
@@ -674,8 +764,9 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
     }
   }
   if (lower_bounds.empty() != upper_bounds.empty()) return bad("lower_bounds", "give both bounds or neither");
-  if (backend == SolverBackend::kTinySolver && !lower_bounds.empty()) {
-    return bad("backend", "the TinySolver backend has no bounds; use kAuto or kCeresProblem with bounds");
+  if ((backend == SolverBackend::kTinySolver || backend == SolverBackend::kDenseLm) &&
+      (!lower_bounds.empty() || !upper_bounds.empty())) {
+    return bad("backend", "the dense backends ('lm', 'tiny') have no bounds; use kAuto or kCeresProblem with bounds");
   }
   for (size_t k = 0; k < lower_bounds.size(); ++k) {
     if (std::isnan(lower_bounds[k]) || std::isnan(upper_bounds[k]) || !(lower_bounds[k] <= 0.0) ||

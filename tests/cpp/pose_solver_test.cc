@@ -244,24 +244,33 @@ TEST(PoseSolver, BoundsAreRespectedByTheCeresBackend) {
     }
     EXPECT_GT(r[f].error, free[f].error);  // the bounds cost fit
   }
-  PoseSolverOptions tiny = bounded;
-  tiny.backend = SolverBackend::kTinySolver;
-  EXPECT_THROW(SolvePoses(tiny, s.problem, nullptr), InvalidArgument);
+  for (SolverBackend dense : {SolverBackend::kDenseLm, SolverBackend::kTinySolver}) {
+    PoseSolverOptions o = bounded;
+    o.backend = dense;
+    EXPECT_THROW(SolvePoses(o, s.problem, nullptr), InvalidArgument);
+  }
 }
 
-TEST(PoseSolver, CeresAndTinyBackendsAgree) {
+TEST(PoseSolver, AllBackendsAgree) {
   Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
-  PoseSolverOptions a, b;
-  a.backend = SolverBackend::kTinySolver;
-  b.backend = SolverBackend::kCeresProblem;
-  a.function_tolerance = b.function_tolerance = 1e-12;
-  a.parameter_tolerance = b.parameter_tolerance = 1e-12;
+  const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kTinySolver, SolverBackend::kCeresProblem};
   for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber}) {
-    a.loss = b.loss = loss;
-    const auto ra = SolvePoses(a, s.problem, nullptr);
-    const auto rb = SolvePoses(b, s.problem, nullptr);
-    for (size_t f = 0; f < ra.size(); ++f) {
-      EXPECT_NEAR(ra[f].error, rb[f].error, 1e-3 * rb[f].error + 1e-12) << f;
+    std::vector<std::vector<FrameResult>> results;
+    for (SolverBackend backend : backends) {
+      PoseSolverOptions o;
+      o.backend = backend;
+      o.function_tolerance = 1e-12;
+      o.parameter_tolerance = 1e-12;
+      o.loss = loss;
+      results.push_back(SolvePoses(o, s.problem, nullptr));
+    }
+    for (size_t b = 1; b < results.size(); ++b) {
+      for (size_t f = 0; f < results[0].size(); ++f) {
+        const FrameResult &x = results[0][f], &y = results[b][f];
+        EXPECT_NEAR(x.error, y.error, 1e-3 * y.error + 1e-12) << "backend " << b << " frame " << f;
+        EXPECT_NEAR(x.objective, y.objective, 1e-6 * y.objective) << "backend " << b << " frame " << f;
+        EXPECT_TRUE(x.flags & kConverged);
+      }
     }
   }
 }

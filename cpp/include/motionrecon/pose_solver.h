@@ -30,8 +30,9 @@ enum class SolveStrategy {
 };
 enum class DenseSolver { kNormalCholesky, kQr };  // for the Ceres Problem backend
 enum class SolverBackend {
-  kAuto,          // TinySolver unless bounds are set (then the Ceres Problem)
-  kTinySolver,    // ceres::TinySolver: dense LM with very little overhead; no bounds
+  kAuto,          // kDenseLm unless bounds are set (then the Ceres Problem)
+  kDenseLm,       // our Levenberg-Marquardt on the structured normal equations (prior as a diagonal); no bounds
+  kTinySolver,    // ceres::TinySolver on the stacked residuals (same steps, dense J^T J); no bounds
   kCeresProblem,  // ceres::Problem + ceres::Solve with the CostFunctions of cost_functions.h
 };
 
@@ -54,10 +55,12 @@ struct PoseSolverOptions {
   int max_rounds = 30;              // alternation rounds
   double round_tolerance = 1e-10;   // stop alternating when the objective falls by less (relative)
   int max_iterations = 100;         // Levenberg-Marquardt iterations per (sub)solve
-  // Stop when the objective changes by less than this fraction, the step is
-  // this small relative to the parameters, or the gradient's max norm falls
-  // below gradient_tolerance. Ceres' own defaults (docs/solver.md measures
-  // what tighter ones buy: nothing visible in eq. 13 at 1.6-2x the time).
+  // Stop when a step changes the objective by less than this fraction of its
+  // value at the start of the (sub)solve (the Ceres Problem backend: of its
+  // current value, ceres::Solve's rule), the step is this small relative to
+  // the parameters, or the gradient's max norm falls below
+  // gradient_tolerance. Ceres' default values (docs/solver.md measures what
+  // tighter ones buy: nothing visible in eq. 13 at 1.6-2x the time).
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;

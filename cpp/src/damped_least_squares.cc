@@ -1,0 +1,218 @@
+#include "damped_least_squares.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include "simd.h"
+
+namespace motionrecon::internal {
+namespace {
+
+// Lower triangle (env[i] <= j <= i) of J^T J for the m x n row-major J, into
+// the n x n row-major `jtj`, plus the column sums of squares and J^T f. Zeros
+// of J are skipped; the inner loops run over contiguous j and vectorise.
+MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m, int n, const int* env, double* jtj,
+                                      double* jtf, double* column_sq) {
+  std::fill(jtj, jtj + static_cast<size_t>(n) * n, 0.0);
+  std::fill(jtf, jtf + n, 0.0);
+  std::fill(column_sq, column_sq + n, 0.0);
+  for (int r = 0; r < m; ++r) {
+    const double* row = jac + static_cast<size_t>(r) * n;
+    const double fr = f[r];
+    for (int j = 0; j < n; ++j) {
+      jtf[j] += row[j] * fr;
+      column_sq[j] += row[j] * row[j];
+    }
+    for (int i = 0; i < n; ++i) {
+      const double a = row[i];
+      if (a == 0.0) continue;
+      double* gi = jtj + static_cast<size_t>(i) * n;
+      for (int j = env[i]; j <= i; ++j) gi[j] += a * row[j];
+    }
+  }
+}
+
+// Dot product of a[0..len) and b[0..len); vectorised in a fixed order
+// (deterministic for a given machine).
+inline double Dot(const double* a, const double* b, int len) {
+  double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+  for (int k = 0; k < len; ++k) sum += a[k] * b[k];
+  return sum;
+}
+
+// In-place Cholesky factorisation A = L L^T of the lower triangle of the
+// n x n row-major A, row by row (the Cholesky-Crout order: each entry is one
+// dot product of two row prefixes). L keeps A's envelope: entries left of
+// env[i] are zero in both and are not touched. False if A is not
+// numerically positive definite.
+MR_VECTOR_CLONES bool Cholesky(double* a, int n, const int* env) {
+  for (int i = 0; i < n; ++i) {
+    double* li = a + static_cast<size_t>(i) * n;
+    const int fi = env[i];
+    for (int j = fi; j < i; ++j) {
+      const double* lj = a + static_cast<size_t>(j) * n;
+      const int k0 = std::max(fi, env[j]);
+      li[j] = (li[j] - Dot(li + k0, lj + k0, j - k0)) / lj[j];
+    }
+    const double d = li[i] - Dot(li + fi, li + fi, i - fi);
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    li[i] = std::sqrt(d);
+  }
+  return true;
+}
+
+// Solves L L^T x = b with the factor of Cholesky(); b is overwritten by x.
+MR_VECTOR_CLONES void CholeskySolve(const double* l, int n, const int* env, double* b) {
+  for (int i = 0; i < n; ++i) {
+    const double* li = l + static_cast<size_t>(i) * n;
+    b[i] = (b[i] - Dot(li + env[i], b + env[i], i - env[i])) / li[i];
+  }
+  for (int i = n - 1; i >= 0; --i) {
+    const double* li = l + static_cast<size_t>(i) * n;
+    b[i] /= li[i];
+    const double xi = b[i];
+    for (int j = env[i]; j < i; ++j) b[j] -= li[j] * xi;
+  }
+}
+
+// s^T A s for the symmetric A stored in its lower triangle.
+MR_VECTOR_CLONES double QuadraticForm(const double* a, int n, const int* env, const double* s) {
+  double sum = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double* ai = a + static_cast<size_t>(i) * n;
+    sum += s[i] * (ai[i] * s[i] + 2.0 * Dot(ai + env[i], s + env[i], i - env[i]));
+  }
+  return sum;
+}
+
+double Cost(const std::vector<double>& r, int m, const double* prior, const double* x, int n) {
+  double sum = 0.0;
+  for (int i = 0; i < m; ++i) sum += r[i] * r[i];
+  for (int k = 0; k < n; ++k) sum += prior[k] * x[k] * x[k];
+  return 0.5 * sum;
+}
+
+}  // namespace
+
+DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f, const double* prior,
+                                                  const int* envelope, const DampedLeastSquaresOptions& o,
+                                                  double* x, DampedLeastSquaresWorkspace* ws) {
+  using Summary = DampedLeastSquaresSummary;
+  Summary summary;
+  const int m = f.NumResiduals(), n = f.NumParameters();
+  const size_t nn = static_cast<size_t>(n) * n;
+  ws->residuals.resize(m);
+  ws->trial_residuals.resize(m);
+  ws->jacobian.resize(static_cast<size_t>(m) * n);
+  ws->jtj.resize(nn);
+  ws->factor.resize(nn);
+  for (auto* v : {&ws->g, &ws->scaling, &ws->step, &ws->dx, &ws->trial_x, &ws->column}) v->resize(n);
+  if (envelope) {
+    ws->envelope.assign(envelope, envelope + n);
+  } else {
+    ws->envelope.assign(n, 0);
+  }
+  const int* env = ws->envelope.data();
+  double* jtj = ws->jtj.data();
+  double* g = ws->g.data();
+  double* s = ws->scaling.data();
+
+  // The Jacobi-scaled normal equations at x (TinySolver's scaling, fixed at
+  // the first linearisation): jtj = S (J^T J + P) S, g = -S (J^T f + P x).
+  double cost = 0.0, gradient_max = 0.0;
+  bool first = true;
+  auto linearize = [&]() {
+    if (!f.Evaluate(x, ws->residuals.data(), ws->jacobian.data())) return false;
+    NormalEquations(ws->jacobian.data(), ws->residuals.data(), m, n, env, jtj, g, ws->column.data());
+    if (first) {
+      for (int k = 0; k < n; ++k) s[k] = 1.0 / (1.0 + std::sqrt(ws->column[k] + prior[k]));
+      first = false;
+    }
+    gradient_max = 0.0;
+    for (int i = 0; i < n; ++i) {
+      double* ji = jtj + static_cast<size_t>(i) * n;
+      ji[i] += prior[i];
+      for (int j = env[i]; j <= i; ++j) ji[j] *= s[i] * s[j];
+      g[i] = -s[i] * (g[i] + prior[i] * x[i]);
+      gradient_max = std::max(gradient_max, std::abs(g[i]));
+    }
+    cost = Cost(ws->residuals, m, prior, x, n);
+    return true;
+  };
+
+  if (!linearize()) {
+    summary.status = Summary::kInvalidStart;
+    return summary;
+  }
+  summary.initial_cost = summary.final_cost = cost;
+  if (gradient_max < o.gradient_tolerance) {
+    summary.status = Summary::kGradientTooSmall;
+    return summary;
+  }
+  double u = 1.0 / o.initial_trust_region_radius, v = 2.0;
+  for (summary.iterations = 1; summary.iterations < o.max_iterations; ++summary.iterations) {
+    for (int i = 0; i < n; ++i) {
+      const size_t row = static_cast<size_t>(i) * n;
+      std::copy(jtj + row + env[i], jtj + row + i + 1, ws->factor.data() + row + env[i]);
+    }
+    for (int i = 0; i < n; ++i) {
+      const double d = jtj[static_cast<size_t>(i) * n + i];
+      ws->factor[static_cast<size_t>(i) * n + i] += u * std::min(std::max(d, 1e-6), 1e32);
+    }
+    if (!Cholesky(ws->factor.data(), n, env)) {
+      u *= v, v *= 2.0;  // not numerically positive definite: damp more
+      continue;
+    }
+    double* step = ws->step.data();
+    std::copy(g, g + n, step);
+    CholeskySolve(ws->factor.data(), n, env, step);
+    double dx_norm = 0.0, x_norm = 0.0;
+    for (int k = 0; k < n; ++k) {
+      ws->dx[k] = s[k] * step[k];
+      dx_norm += ws->dx[k] * ws->dx[k];
+      x_norm += x[k] * x[k];
+    }
+    if (std::sqrt(dx_norm) < o.parameter_tolerance * (std::sqrt(x_norm) + o.parameter_tolerance)) {
+      summary.status = Summary::kStepTooSmall;
+      break;
+    }
+    for (int k = 0; k < n; ++k) ws->trial_x[k] = x[k] + ws->dx[k];
+    const bool ok = f.Evaluate(ws->trial_x.data(), ws->trial_residuals.data(), nullptr);
+    const double trial_cost = ok ? Cost(ws->trial_residuals, m, prior, ws->trial_x.data(), n)
+                                 : std::numeric_limits<double>::infinity();
+    const double change = cost - trial_cost;
+    double model = 0.0;  // the decrease the linear model predicts, g.step - 1/2 step^T jtj step
+    for (int k = 0; k < n; ++k) model += g[k] * step[k];
+    model -= 0.5 * QuadraticForm(jtj, n, env, step);
+    const double rho = change / model;
+    const bool small_change = ok && std::abs(change) < o.function_tolerance * summary.initial_cost;
+    if (ok && rho > 0.0) {
+      std::copy(ws->trial_x.begin(), ws->trial_x.end(), x);
+      cost = trial_cost;
+      if (small_change) {
+        summary.status = Summary::kCostChangeTooSmall;
+        break;
+      }
+      if (!linearize()) break;  // cannot happen: f was evaluated at this x
+      if (gradient_max < o.gradient_tolerance) {
+        summary.status = Summary::kGradientTooSmall;
+        break;
+      }
+      const double t = 2.0 * rho - 1.0;
+      u *= std::max(1.0 / 3.0, 1.0 - t * t * t);
+      v = 2.0;
+    } else {
+      if (small_change) {
+        summary.status = Summary::kCostChangeTooSmall;
+        break;
+      }
+      u *= v, v *= 2.0;
+    }
+  }
+  summary.final_cost = cost;
+  return summary;
+}
+
+}  // namespace motionrecon::internal
