@@ -5,19 +5,14 @@
 #include <string>
 
 #include "motionrecon/status.h"
+#include "simd.h"
 #include "small_solve.h"
 
 namespace motionrecon {
 namespace {
 
-// The channel loops below vectorise; where the CPU has AVX2, GCC's function
-// multi-versioning runs a 4-wide copy (chosen once at load time, with a
-// generic fallback), without requiring AVX2 of the whole build.
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
-#define MR_VECTOR_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define MR_VECTOR_CLONES
-#endif
+// The channel loops below vectorise; MR_VECTOR_CLONES (simd.h) compiles them
+// for AVX2 + FMA as well as the baseline.
 
 // Uniform cubic B-spline basis at u in [0, 1] and its derivatives in u.
 inline void Basis(double u, double b[4]) {
@@ -120,7 +115,7 @@ double AddRidge(std::vector<double>* band, int m) {
 // polynomial of degree <= 3 (lower when there are fewer distinct times) on
 // a lattice of n intervals: for a cubic p on uniform knots,
 // c_i = p(tau_i) - h^2 p''(tau_i) / 6 at the control point's knot tau_i.
-std::vector<double> PolynomialTarget(const std::vector<double>& times, const std::vector<double>& weights,
+MR_VECTOR_CLONES std::vector<double> PolynomialTarget(const std::vector<double>& times, const std::vector<double>& weights,
                                      const std::vector<double>& values, const std::vector<char>& present,
                                      bool per_channel, int channels, double start, double length, double h, int n) {
   std::vector<double> out(static_cast<size_t>(n + 3) * channels, 0.0);
@@ -311,17 +306,59 @@ MR_VECTOR_CLONES std::vector<double> RefineTranspose(const std::vector<double>& 
   return coarse;
 }
 
-// The same spline on a lattice of half the spacing (2n intervals).
+// S^T A S for the banded symmetric A of a lattice of 2n intervals (band[j *
+// 4 + d] = A(j, j + d)) and the refinement S from n intervals: the normal
+// matrix of the coarse lattice, in the same band form. Coarse control point
+// i enters fine points 2i - 3 .. 2i + 1 with weights 1/8, 1/2, 3/4, 1/2, 1/8
+// (RefineInto).
+std::vector<double> CoarsenBand(const std::vector<double>& fine, int n) {
+  const int mf = 2 * n + 3, mc = n + 3;
+  constexpr double kS[5] = {0.125, 0.5, 0.75, 0.5, 0.125};
+  auto a = [&](int p, int q) {
+    if (p > q) std::swap(p, q);
+    return q - p > 3 ? 0.0 : fine[static_cast<size_t>(p) * 4 + (q - p)];
+  };
+  std::vector<double> coarse(static_cast<size_t>(mc) * 4, 0.0);
+  for (int i = 0; i < mc; ++i) {
+    for (int d = 0; d <= 3 && i + d < mc; ++d) {
+      const int j = i + d;
+      double sum = 0.0;
+      for (int u = 0; u < 5; ++u) {
+        const int p = 2 * i - 3 + u;
+        if (p < 0 || p >= mf) continue;
+        for (int v = 0; v < 5; ++v) {
+          const int q = 2 * j - 3 + v;
+          if (q < 0 || q >= mf || std::abs(p - q) > 3) continue;
+          sum += kS[u] * a(p, q) * kS[v];
+        }
+      }
+      coarse[static_cast<size_t>(i) * 4 + d] = sum;
+    }
+  }
+  return coarse;
+}
+
+// The same spline on a lattice of half the spacing (2n intervals). Rows
+// outermost, channels innermost (contiguous: the channel loops vectorise).
 MR_VECTOR_CLONES void RefineInto(const std::vector<double>& coarse, int n, int channels, std::vector<double>* out) {
   std::vector<double>& fine = *out;
   fine.resize(static_cast<size_t>(2 * n + 3) * channels);
-  for (int c = 0; c < channels; ++c) {
-    auto at = [&](int i) { return coarse[i * channels + c]; };
-    for (int i = 0; i <= n + 1; ++i) fine[(2 * i) * channels + c] = 0.5 * (at(i) + at(i + 1));
-    for (int i = 1; i <= n + 1; ++i) {
-      fine[(2 * i - 1) * channels + c] = (at(i - 1) + 6.0 * at(i) + at(i + 1)) / 8.0;
-    }
+  const size_t C = channels;
+  for (int i = 0; i <= n + 1; ++i) {
+    const double* a = &coarse[i * C];
+    const double* b = a + C;
+    double* even = &fine[2 * i * C];
+    for (size_t c = 0; c < C; ++c) even[c] = 0.5 * (a[c] + b[c]);
+    if (i == 0) continue;
+    const double* z = a - C;
+    double* odd = even - C;
+    for (size_t c = 0; c < C; ++c) odd[c] = (z[c] + 6.0 * a[c] + b[c]) * 0.125;
   }
+}
+
+// y += alpha x.
+MR_VECTOR_CLONES void Axpy(double alpha, const double* x, size_t n, double* y) {
+  for (size_t j = 0; j < n; ++j) y[j] += alpha * x[j];
 }
 
 inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n, double t,
@@ -406,10 +443,13 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       row[c] = 0.0;
     }
   }
+  std::vector<char> any(num_channels, 0);
+  for (int k = 0; k < num_samples; ++k) {
+    const char* mark = &present[static_cast<size_t>(k) * num_channels];
+    for (int c = 0; c < num_channels; ++c) any[c] |= mark[c];
+  }
   for (int c = 0; c < num_channels; ++c) {
-    bool any = false;
-    for (int k = 0; k < num_samples && !any; ++k) any = present[k * num_channels + c];
-    if (!any) {
+    if (!any[c]) {
       throw InvalidArgument("MultilevelBSpline::Fit: channel " + std::to_string(c) +
                             " has no sample (all NaN or zero weight)");
     }
@@ -431,20 +471,17 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   const double h0 = length / n0;  // the coarsest spacing
   std::vector<double> folded;
   int level = 0;
-  int used_samples = 0;
-  for (int k = 0; k < num_samples; ++k) used_samples += w[k] > 0.0;
   if (options.method == Method::kLeastSquares && !per_channel) {
     // Least squares without per-channel gaps, in a form that needs no
     // residuals: with psi the coarser levels refined onto level L's lattice
     // and lambda the ridge, the residual fit phi = (A + lambda)^-1 (b - A psi)
     // gives psi + phi = (A + lambda)^-1 (b + lambda psi): a ridge towards the
     // coarser levels instead of towards zero. b_L = S^T b_(L+1) follows from
-    // the right-hand side B^T W z of the finest such level. This is used
-    // while a level has no more control points than samples; beyond that the
-    // normal matrix is singular and its null space would amplify round-off,
-    // so the remaining (finest) levels fit explicit residuals.
-    int top = -1;
-    while (top < k_levels && (n0 << (top + 1)) + 3 <= used_samples) ++top;
+    // the right-hand side B^T W z of the finest level. Levels with more
+    // control points than samples have a singular A, but A + lambda is not
+    // (lambda is relative to A's mean diagonal: its condition number stays
+    // near 1 / kRidge), so every level takes this form.
+    const int top = k_levels;
     std::vector<std::vector<double>> rhs(top + 1);
     if (top >= 0) {
       const int n = n0 << top;
@@ -453,11 +490,18 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       AccumulateRhs(t, w, residual.data(), num_channels, s.start_, h, n, rhs[top].data());
       for (int l = top - 1; l >= 0; --l) rhs[l] = RefineTranspose(rhs[l + 1], n0 << l, num_channels);
     }
+    // Likewise A_L = S^T A_(L+1) S (B_L = B_(L+1) S): one pass over the
+    // samples for the finest normal matrix, the coarser ones from it.
+    std::vector<std::vector<double>> bands(top + 1);
+    if (top >= 0) {
+      bands[top] = NormalBand(t, w, s.start_, h0 / (1 << top), n0 << top);
+      for (int l = top - 1; l >= 0; --l) bands[l] = CoarsenBand(bands[l + 1], n0 << l);
+    }
     std::vector<double> scratch;
     for (; level <= top; ++level) {
       const int n = n0 << level;
       const double h = h0 / (1 << level);
-      std::vector<double> band = NormalBand(t, w, s.start_, h, n);
+      std::vector<double>& band = bands[level];
       const double lambda = AddRidge(&band, n + 3);
       std::vector<double>& x = rhs[level];
       if (level > 0) {
@@ -465,7 +509,7 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       } else {
         scratch = PolynomialTarget(t, w, residual, present, per_channel, num_channels, s.start_, length, h, n);
       }
-      for (size_t j = 0; j < x.size(); ++j) x[j] += lambda * scratch[j];
+      Axpy(lambda, scratch.data(), x.size(), x.data());
       BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
       if (options.keep_levels) {
         std::vector<double> phi = x;
@@ -476,10 +520,6 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       }
       folded.swap(x);
       s.level_spacing_.push_back(h);
-    }
-    if (level > 0 && level <= k_levels) {
-      SubtractLevel(folded, num_channels, s.start_, h0 / (1 << (level - 1)), n0 << (level - 1), t, present,
-                    per_channel, &residual);
     }
   }
   for (; level <= k_levels; ++level) {
