@@ -62,6 +62,17 @@ A Motion is immutable: the array properties return copies.)doc")
            py::arg("times"),
            "Poses at arbitrary times in [0, duration] (seconds): returns (root_positions (T, 3), "
            "rotations (T, J, 4)); rotations by short-arc slerp, positions linearly.")
+      .def("sample_per_joint",
+           [](const Motion& mo, const py::object& times_obj, double frame_time) {
+             Array t = AsArray(times_obj, "times", {-1, mo.num_joints()}, "seconds per output frame and joint");
+             std::vector<double> times(t.data(), t.data() + t.size());
+             py::gil_scoped_release release;
+             return mo.SamplePerJoint(times, frame_time);
+           },
+           py::arg("times"), py::arg("frame_time"),
+           "Poses where every joint has its own time (a timewarp): times (N, J) in seconds; joint j of "
+           "frame i at times[i, j] (short-arc slerp), the root position at the root joint's time. "
+           "Returns a Motion with the given frame time.")
       .def("resample",
            [](const Motion& mo, double fps) {
              py::gil_scoped_release release;

@@ -61,31 +61,68 @@ Motion Motion::Slice(int begin, int end) const {
                                   rotations_.begin() + static_cast<size_t>(end) * j));
 }
 
-Motion Motion::SampleAt(const std::vector<double>& times, double frame_time) const {
-  if (times.empty()) throw InvalidArgument("Motion::SampleAt: no times given");
+namespace {
+
+// Frame pair and fraction of time t (seconds) in a clip; throws outside it.
+void Bracket(const char* who, size_t index, double t, double frame_time, int last, double duration, int* f0, int* f1,
+             double* u) {
   const double tol = 1e-9;
+  if (!std::isfinite(t) || t < -tol || t > duration + tol) {
+    throw InvalidArgument(std::string(who) + ": times[" + std::to_string(index) + "] = " + std::to_string(t) +
+                          " s is outside the clip [0, " + std::to_string(duration) + "] s");
+  }
+  const double x = std::min(std::max(t / frame_time, 0.0), static_cast<double>(last));
+  *f0 = std::min(static_cast<int>(std::floor(x)), last);
+  *f1 = std::min(*f0 + 1, last);
+  *u = x - *f0;
+}
+
+void CheckFrameTime(const char* who, double frame_time) {
+  if (!(frame_time > 0.0) || !std::isfinite(frame_time)) {
+    throw InvalidArgument(std::string(who) + ": frame_time must be a positive number of seconds");
+  }
+}
+
+}  // namespace
+
+Motion Motion::SampleAt(const std::vector<double>& times, double frame_time) const {
+  const char* who = "Motion::SampleAt";
+  if (times.empty()) throw InvalidArgument("Motion::SampleAt: no times given");
+  CheckFrameTime(who, frame_time);
   const int j = num_joints();
-  const int last = num_frames() - 1;
   std::vector<Vec3> roots(times.size());
   std::vector<Quat> rots(times.size() * j);
   for (size_t i = 0; i < times.size(); ++i) {
-    const double t = times[i];
-    if (!std::isfinite(t) || t < -tol || t > duration() + tol) {
-      throw InvalidArgument("Motion::SampleAt: times[" + std::to_string(i) + "] = " +
-                            std::to_string(t) + " s is outside the clip [0, " +
-                            std::to_string(duration()) + "] s");
-    }
-    const double x = std::min(std::max(t / frame_time_, 0.0), static_cast<double>(last));
-    const int f0 = std::min(static_cast<int>(std::floor(x)), last);
-    const int f1 = std::min(f0 + 1, last);
-    const double u = x - f0;
+    int f0, f1;
+    double u;
+    Bracket(who, i, times[i], frame_time_, num_frames() - 1, duration(), &f0, &f1, &u);
     roots[i] = (1.0 - u) * root_positions_[f0] + u * root_positions_[f1];
     for (int k = 0; k < j; ++k) {
       rots[i * j + k] = (u == 0.0) ? rotation(f0, k) : Slerp(rotation(f0, k), rotation(f1, k), u);
     }
   }
-  if (!(frame_time > 0.0) || !std::isfinite(frame_time)) {
-    throw InvalidArgument("Motion::SampleAt: frame_time must be a positive number of seconds");
+  return Motion(Trusted{}, skeleton_, frame_time, std::move(roots), std::move(rots));
+}
+
+Motion Motion::SamplePerJoint(const std::vector<double>& times, double frame_time) const {
+  const char* who = "Motion::SamplePerJoint";
+  const size_t j = num_joints();
+  if (times.empty() || times.size() % j != 0) {
+    throw InvalidArgument("Motion::SamplePerJoint: times must hold N x " + std::to_string(j) +
+                          " values (one per joint per output frame), N >= 1; got " + std::to_string(times.size()));
+  }
+  CheckFrameTime(who, frame_time);
+  const size_t n = times.size() / j;
+  std::vector<Vec3> roots(n);
+  std::vector<Quat> rots(times.size());
+  for (size_t i = 0; i < n; ++i) {
+    for (size_t k = 0; k < j; ++k) {
+      int f0, f1;
+      double u;
+      Bracket(who, i * j + k, times[i * j + k], frame_time_, num_frames() - 1, duration(), &f0, &f1, &u);
+      rots[i * j + k] = (u == 0.0) ? rotation(f0, k) : Slerp(rotation(f0, k), rotation(f1, k), u);
+      if (k == 0) roots[i] = (1.0 - u) * root_positions_[f0] + u * root_positions_[f1];
+    }
   }
   return Motion(Trusted{}, skeleton_, frame_time, std::move(roots), std::move(rots));
 }

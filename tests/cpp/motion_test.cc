@@ -62,6 +62,36 @@ TEST_F(MotionTest, SampleOutsideTheClipIsAnError) {
   EXPECT_NO_THROW(clip_->SampleAt({clip_->duration() + 1e-12}, 0.1));
 }
 
+TEST_F(MotionTest, SamplePerJointTakesEachJointAtItsOwnTime) {
+  const int nj = clip_->num_joints();
+  const double dt = clip_->frame_time();
+  // Output frame i: joint j at (10 + 3 i + j / 7) frames, so joints differ.
+  std::vector<double> times;
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < nj; ++j) times.push_back((10.0 + 3 * i + j / 7.0) * dt);
+  }
+  const Motion s = clip_->SamplePerJoint(times, 0.25);
+  ASSERT_EQ(s.num_frames(), 4);
+  EXPECT_EQ(s.frame_time(), 0.25);
+  for (int i = 0; i < 4; ++i) {
+    for (int j = 0; j < nj; ++j) {
+      const Motion one = clip_->SampleAt({times[i * nj + j]}, dt);
+      EXPECT_LT(RotationDistance(s.rotation(i, j), one.rotation(0, j)), 1e-12) << i << " " << j;
+      if (j == 0) EXPECT_NEAR(glm::length(s.root_position(i) - one.root_position(0)), 0.0, 1e-12);
+    }
+  }
+  // The same time for every joint is SampleAt.
+  std::vector<double> same(static_cast<size_t>(nj), 50.5 * dt);
+  const Motion a = clip_->SamplePerJoint(same, dt), b = clip_->SampleAt({50.5 * dt}, dt);
+  for (int j = 0; j < nj; ++j) EXPECT_LT(RotationDistance(a.rotation(0, j), b.rotation(0, j)), 1e-15);
+  EXPECT_THROW(clip_->SamplePerJoint(std::vector<double>(nj + 1, 0.0), dt), InvalidArgument);
+  EXPECT_THROW(clip_->SamplePerJoint({}, dt), InvalidArgument);
+  std::vector<double> outside(static_cast<size_t>(nj), 0.0);
+  outside[3] = clip_->duration() + 1.0;
+  EXPECT_THROW(clip_->SamplePerJoint(outside, dt), InvalidArgument);
+  EXPECT_THROW(clip_->SamplePerJoint(same, 0.0), InvalidArgument);
+}
+
 TEST_F(MotionTest, ResampleCountsFramesOverTheDuration) {
   const Motion r = clip_->Resample(30.0);
   EXPECT_EQ(r.num_frames(), static_cast<int>(std::floor(clip_->duration() * 30.0 + 1e-9)) + 1);

@@ -50,6 +50,11 @@ class Motion {
   // or not finite.
   Motion SampleAt(const std::vector<double>& times, double frame_time) const;
 
+  // Poses where every joint has its own time (a timewarp, eq. 1): times is
+  // N x J row-major, joint j of output frame i taken at times[i * J + j] as
+  // SampleAt does; the root position follows the root joint's (0) time.
+  Motion SamplePerJoint(const std::vector<double>& times, double frame_time) const;
+
   // The motion resampled at `fps` frames per second over [0, duration()]:
   // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9); at most 1e8 frames.
   Motion Resample(double fps) const;
