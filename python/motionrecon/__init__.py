@@ -31,6 +31,7 @@ from ._core import (
 from .bvh import CMU_UNIT_METRES, load_bvh, save_bvh
 from .dof_maps import dof_map_from_dict, dof_map_to_dict, load_dof_map, save_dof_map
 from .errors import FileFormatError, InvalidArgumentError, MotionreconError
+from .keytimes import KeytimeGroup, Keytimes, detect_foot_contacts, detect_keytimes, load_keytimes, save_keytimes
 from .kinematics import centre_of_mass, dof_jacobian, forward_kinematics
 from .solver import FrameFlag, FrameSolution, SolverOptions, solve_frames
 
@@ -43,6 +44,8 @@ __all__ = [
     "FrameFlag",
     "FrameSolution",
     "InvalidArgumentError",
+    "KeytimeGroup",
+    "Keytimes",
     "Kinematics",
     "Motion",
     "MultilevelBSpline",
@@ -56,6 +59,10 @@ __all__ = [
     "displacement",
     "dof_displacement",
     "dof_jacobian",
+    "detect_foot_contacts",
+    "detect_keytimes",
+    "load_keytimes",
+    "save_keytimes",
     "dof_map_from_dict",
     "dof_map_to_dict",
     "errors",

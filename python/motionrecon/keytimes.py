@@ -1,0 +1,354 @@
+"""Keytimes (paper section 4): the moments of contact marked in a clip, and a detector for them.
+
+A keytime file (DESIGN.md) is JSON::
+
+    {"groups": {"left_foot": {"joints": ["LHipJoint", "LeftUpLeg", ...],
+                              "times": [0.42, 1.10], "events": ["off", "strike"]}, ...}}
+
+Times are seconds from the start of the clip (or of the chosen reference range), sorted
+within a group. ``joints`` are the skeleton joints whose timing the group's keytimes
+drive in the timewarp (eq. 1). Events: ``strike`` / ``off`` for a foot group (the foot is
+in contact from a strike to the next off; before its first event it is in contact if that
+event is ``off``), ``impact``, ``takeoff``, ``landing`` or free names for others. The
+reference's and the video's files pair their groups by name and their times by index, so
+both list the same events in the same order.
+
+The detector (:func:`detect_keytimes`) finds the contacts of a motion-capture clip from
+the height and speed of each foot's points (docs/keytimes.md states the rule and its
+thresholds).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass, field
+from typing import Iterable, Mapping, Sequence, Union
+
+import numpy as np
+
+from . import _core
+from .errors import FileFormatError, InvalidArgumentError
+
+__all__ = [
+    "CMU_FEET",
+    "KeytimeGroup",
+    "Keytimes",
+    "check_keytime_pair",
+    "detect_foot_contacts",
+    "detect_keytimes",
+    "load_keytimes",
+    "save_keytimes",
+]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: Foot groups of the CMU skeleton: the points whose height and speed decide contact
+#: (ankle and toe), and the joints whose timing the group drives (the whole leg).
+CMU_FEET: dict[str, dict[str, tuple[str, ...]]] = {
+    "left_foot": {
+        "points": ("LeftFoot", "LeftToeBase"),
+        "joints": ("LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase"),
+    },
+    "right_foot": {
+        "points": ("RightFoot", "RightToeBase"),
+        "joints": ("RHipJoint", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase"),
+    },
+}
+
+FOOT_EVENTS = ("strike", "off")
+
+
+@dataclass(frozen=True)
+class KeytimeGroup:
+    """One group: the joints it drives, its sorted times (s) and their events."""
+
+    joints: tuple[str, ...]
+    times: tuple[float, ...]
+    events: tuple[str, ...]
+
+    @property
+    def is_foot(self) -> bool:
+        """Whether the group marks foot contacts (has strike / off events)."""
+        return any(e in FOOT_EVENTS for e in self.events)
+
+    def contact_intervals(self, duration: float) -> list[tuple[float, float]]:
+        """Contact intervals ``[(start, end), ...]`` of a foot group over ``[0, duration]``.
+
+        In contact from a strike to the next off; before the first of these if that is an
+        ``off``; after the last if that is a ``strike``. Other events (``impact``) do not
+        change contact. A group without strike / off has no contact.
+        """
+        intervals: list[tuple[float, float]] = []
+        start: float | None = None
+        marks = [(t, e) for t, e in zip(self.times, self.events) if e in FOOT_EVENTS]
+        if marks and marks[0][1] == "off":
+            start = 0.0
+        for t, e in marks:
+            if e == "strike":
+                start = t
+            elif e == "off" and start is not None:
+                intervals.append((start, t))
+                start = None
+        if start is not None:
+            intervals.append((start, duration))
+        return intervals
+
+
+@dataclass(frozen=True)
+class Keytimes:
+    """The keytime groups of one clip (reference or video)."""
+
+    groups: Mapping[str, KeytimeGroup] = field(default_factory=dict)
+    source: str | None = None  # the file it was read from, for messages
+
+    @staticmethod
+    def from_dict(data: object, source: str | None = None) -> "Keytimes":
+        """Parse and check the structure of a keytime document (see the module doc)."""
+        where = source or "keytimes"
+
+        def fail(message: str) -> FileFormatError:
+            return FileFormatError(f"{where}: {message}", path=source)
+
+        if not isinstance(data, dict) or not isinstance(data.get("groups"), dict):
+            raise fail('expected an object {"groups": {name: {"joints", "times", "events"}, ...}}')
+        unknown = set(data) - {"groups", "comment", "source"}
+        if unknown:
+            raise fail(f"unknown key(s) {sorted(unknown)}; allowed: groups, comment, source")
+        groups: dict[str, KeytimeGroup] = {}
+        for name, g in data["groups"].items():
+            at = f"groups.{name}"
+            if not isinstance(g, dict):
+                raise fail(f"{at} must be an object with joints, times and events")
+            missing = {"joints", "times", "events"} - set(g)
+            if missing:
+                raise fail(f"{at} lacks {sorted(missing)}")
+            joints, times, events = g["joints"], g["times"], g["events"]
+            if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints) or not joints:
+                raise fail(f"{at}.joints must be a non-empty list of joint names")
+            if len(set(joints)) != len(joints):
+                raise fail(f"{at}.joints lists a joint twice")
+            if not isinstance(times, list) or not all(isinstance(t, (int, float)) and not isinstance(t, bool)
+                                                      for t in times):
+                raise fail(f"{at}.times must be a list of numbers (seconds)")
+            if not isinstance(events, list) or not all(isinstance(e, str) and e for e in events):
+                raise fail(f"{at}.events must be a list of event names")
+            if len(times) != len(events):
+                raise fail(f"{at} has {len(times)} times but {len(events)} events; give one event per time")
+            for k, t in enumerate(times):
+                if not math.isfinite(t):
+                    raise fail(f"{at}.times[{k}] is not a finite number")
+                if k > 0 and not t > times[k - 1]:
+                    raise fail(f"{at}.times[{k}] = {t} s is not after times[{k - 1}] = {times[k - 1]} s; "
+                               "keytimes must be strictly increasing within a group")
+            contacts = [(k, e) for k, e in enumerate(events) if e in FOOT_EVENTS]
+            for (_, a), (k, b) in zip(contacts, contacts[1:]):
+                if a == b:
+                    raise fail(f"{at}.events[{k}] is a second '{b}' in a row; a foot alternates strike and off")
+            groups[name] = KeytimeGroup(tuple(joints), tuple(float(t) for t in times), tuple(events))
+        joint_owner: dict[str, str] = {}
+        for name, g in groups.items():
+            for j in g.joints:
+                if j in joint_owner:
+                    raise fail(f"joint {j!r} is in groups {joint_owner[j]!r} and {name!r}; "
+                               "a joint follows one group's warp")
+                joint_owner[j] = name
+        return Keytimes(groups, source)
+
+    def to_dict(self) -> dict:
+        return {"groups": {name: {"joints": list(g.joints), "times": [float(t) for t in g.times],
+                                  "events": list(g.events)} for name, g in self.groups.items()}}
+
+    def validate(self, skeleton: _core.Skeleton | None = None, duration: float | None = None) -> None:
+        """Check the joint names against ``skeleton`` and the times against ``[0, duration]`` (s)."""
+        where = self.source or "keytimes"
+        for name, g in self.groups.items():
+            if skeleton is not None:
+                names = set(skeleton.joint_names)
+                for j in g.joints:
+                    if j not in names:
+                        raise InvalidArgumentError(
+                            f"{where}: groups.{name}.joints names {j!r}, which is not a joint of the skeleton "
+                            f"(joints: {', '.join(skeleton.joint_names)})")
+            if duration is not None:
+                for k, t in enumerate(g.times):
+                    if t < 0.0 or t > duration + 1e-9:
+                        raise InvalidArgumentError(
+                            f"{where}: groups.{name}.times[{k}] = {t} s is outside the clip [0, {duration:.6g}] s")
+
+    def all_pairs(self) -> list[tuple[str, int, float]]:
+        """(group, index, time) of every keytime, by time."""
+        out = [(name, k, t) for name, g in self.groups.items() for k, t in enumerate(g.times)]
+        return sorted(out, key=lambda x: x[2])
+
+
+def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
+    """Raise unless both sides have the same groups with the same events in the same order."""
+    a, b = set(reference.groups), set(video.groups)
+    ra, vb = reference.source or "reference keytimes", video.source or "video keytimes"
+    if a != b:
+        raise InvalidArgumentError(
+            f"keytime groups differ: only in {ra}: {sorted(a - b)}, only in {vb}: {sorted(b - a)}; "
+            "both sides must mark the same groups")
+    for name in sorted(a):
+        er, ev = reference.groups[name].events, video.groups[name].events
+        if er != ev:
+            raise InvalidArgumentError(
+                f"group {name!r} has events {list(er)} in {ra} but {list(ev)} in {vb}; "
+                "both sides must list the same events in the same order")
+
+
+def load_keytimes(path: PathLike, skeleton: _core.Skeleton | None = None,
+                  duration: float | None = None) -> Keytimes:
+    """Read a keytime JSON file; with ``skeleton`` / ``duration``, also check names and times."""
+    p = os.fspath(path)
+    try:
+        with open(p, encoding="utf-8") as f:
+            data = json.load(f)
+    except OSError as e:
+        raise FileFormatError(f"{p}: cannot read the keytime file ({e.strerror})", path=p) from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{p}: not UTF-8 text; a keytime file is JSON", path=p) from None
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{p}:{e.lineno}: not valid JSON ({e.msg})", path=p, line=e.lineno) from None
+    k = Keytimes.from_dict(data, source=p)
+    k.validate(skeleton, duration)
+    return k
+
+
+def save_keytimes(keytimes: Keytimes, path: PathLike) -> None:
+    """Write ``keytimes`` as JSON, replacing ``path`` atomically."""
+    p = os.fspath(path)
+    text = json.dumps(keytimes.to_dict(), indent=2) + "\n"
+    folder = os.path.dirname(os.path.abspath(p))
+    fd, tmp = tempfile.mkstemp(prefix=".keytimes-", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(text)
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+def _clean(mask: np.ndarray, min_run: int, min_gap: int) -> np.ndarray:
+    """Fill gaps shorter than min_gap frames inside contact, then drop contacts shorter than min_run."""
+    m = mask.copy()
+
+    def runs(values: np.ndarray, value: bool) -> list[tuple[int, int]]:
+        out, start = [], None
+        for i, v in enumerate(values):
+            if v == value and start is None:
+                start = i
+            elif v != value and start is not None:
+                out.append((start, i))
+                start = None
+        if start is not None:
+            out.append((start, len(values)))
+        return out
+
+    for a, b in runs(m, False):
+        # Short gaps inside a contact, and at the clip's ends next to one (the
+        # one-sided speed estimate there is unreliable), are contact.
+        if b - a < min_gap and (a > 0 or b < len(m)):
+            m[a:b] = True
+    for a, b in runs(m, True):
+        if b - a < min_run:
+            m[a:b] = False
+    return m
+
+
+def detect_foot_contacts(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequence[str]]] = CMU_FEET,
+                         height: float = 0.05, speed: float = 0.5, min_contact: float = 0.1,
+                         min_gap: float = 0.05) -> dict[str, np.ndarray]:
+    """Per frame, whether each foot is on the ground.
+
+    A foot point is *low* when it is within ``height`` metres of its own lowest height in the
+    clip (2nd percentile: the clip's ground, which need not be y = 0) and *slow* when its
+    horizontal speed is under ``speed`` m/s (central differences); a foot is in contact when
+    one of its points is both. Gaps shorter than ``min_gap`` seconds inside a contact are
+    filled and contacts shorter than ``min_contact`` seconds dropped.
+
+    Returns ``{group: bool array (F,)}``.
+    """
+    s = motion.skeleton
+    kin = _core.Kinematics(s)
+    points = {name: [s.point_index(p) for p in spec["points"]] for name, spec in feet.items()}
+    every = sorted({i for idx in points.values() for i in idx})
+    pos = np.stack([kin.forward(motion.root_positions[f], motion.rotations[f])[every]
+                    for f in range(motion.num_frames)])
+    where = {i: k for k, i in enumerate(every)}
+    dt = motion.frame_time
+    vel = np.gradient(pos[:, :, [0, 2]], dt, axis=0) if motion.num_frames > 1 else np.zeros_like(pos[:, :, :2])
+    horizontal_speed = np.linalg.norm(vel, axis=2)
+    out: dict[str, np.ndarray] = {}
+    for name, idx in points.items():
+        cols = [where[i] for i in idx]
+        y = pos[:, cols, 1]
+        floor = np.percentile(y, 2, axis=0)
+        low = y - floor < height
+        slow = horizontal_speed[:, cols] < speed
+        contact = np.any(low & slow, axis=1)
+        out[name] = _clean(contact, max(1, round(min_contact / dt)), max(1, round(min_gap / dt)))
+    return out
+
+
+def _transitions(mask: np.ndarray, dt: float, rise: str, fall: str) -> tuple[list[float], list[str]]:
+    """Times (s) and names of the frames where ``mask`` turns on (``rise``) and off (``fall``)."""
+    times, events = [], []
+    for f in range(1, len(mask)):
+        if mask[f] != mask[f - 1]:
+            times.append(f * dt)
+            events.append(rise if mask[f] else fall)
+    return times, events
+
+
+def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequence[str]]] = CMU_FEET,
+                    impact: bool = False, flights: bool = False, **contact_options: float) -> Keytimes:
+    """Keytimes of a motion-capture clip from its foot contacts (:func:`detect_foot_contacts`).
+
+    Each foot group gets a ``strike`` at the first frame of every contact and an ``off`` at
+    the first frame after it (none at the clip's ends). With ``impact`` (kicks), the kicking
+    foot's group also gets one ``impact``: the frame where a foot point moves fastest while
+    its foot is off the ground; the kicking foot is the one with the fastest such point.
+    With ``flights`` (jumps), a group ``flight`` driving the joints of no foot group (trunk,
+    head, arms) gets a ``takeoff`` / ``landing`` pair around every interval with neither
+    foot on the ground.
+    """
+    contacts = detect_foot_contacts(motion, feet, **contact_options)
+    dt = motion.frame_time
+    groups: dict[str, dict] = {}
+    for name, mask in contacts.items():
+        times, events = _transitions(mask, dt, "strike", "off")
+        groups[name] = {"joints": list(feet[name]["joints"]), "times": times, "events": events}
+    if flights:
+        airborne = ~np.any(np.stack(list(contacts.values())), axis=0)
+        times, events = _transitions(airborne, dt, "takeoff", "landing")
+        # A flight group drives the trunk and arms: the joints of no foot group.
+        used = {j for spec in feet.values() for j in spec["joints"]}
+        trunk = [j for j in motion.skeleton.joint_names if j not in used]
+        groups["flight"] = {"joints": trunk, "times": times, "events": events}
+    if impact:
+        s = motion.skeleton
+        kin = _core.Kinematics(s)
+        best = (-1.0, None, 0)
+        for name, spec in feet.items():
+            idx = [s.point_index(p) for p in spec["points"]]
+            pos = np.stack([kin.forward(motion.root_positions[f], motion.rotations[f])[idx]
+                            for f in range(motion.num_frames)])
+            v = np.linalg.norm(np.gradient(pos, dt, axis=0), axis=2).max(axis=1)
+            v[contacts[name]] = 0.0
+            edge = max(1, round(0.1 / dt))  # one-sided speeds at the clip's ends are unreliable
+            v[:edge] = v[-edge:] = 0.0
+            f = int(np.argmax(v))
+            if v[f] > best[0]:
+                best = (float(v[f]), name, f)
+        if best[1] is not None:
+            g = groups[best[1]]
+            pairs = sorted(zip(g["times"] + [best[2] * dt], g["events"] + ["impact"]))
+            # The impact joins the kicking foot's group (its timing is that foot's).
+            g["times"], g["events"] = [p[0] for p in pairs], [p[1] for p in pairs]
+    return Keytimes.from_dict({"groups": groups}, source=None)
