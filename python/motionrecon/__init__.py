@@ -34,6 +34,7 @@ from .errors import FileFormatError, InvalidArgumentError, MotionreconError
 from .keytimes import KeytimeGroup, Keytimes, detect_foot_contacts, detect_keytimes, load_keytimes, save_keytimes
 from .kinematics import centre_of_mass, dof_jacobian, forward_kinematics
 from .solver import FrameFlag, FrameSolution, SolverOptions, solve_frames
+from .timewarp import Timewarp, build_timewarp
 
 __version__ = "0.1.0"
 
@@ -53,7 +54,9 @@ __all__ = [
     "SegmentMass",
     "Skeleton",
     "SolverOptions",
+    "Timewarp",
     "add_displacement",
+    "build_timewarp",
     "add_dof_displacement",
     "centre_of_mass",
     "displacement",

@@ -1,0 +1,143 @@
+"""Keytime timewarping (paper section 4, eq. 1, Figs. 2-3).
+
+The reference clip ``[0, T_r]`` is put on the video's timeline ``[0, T_v]``: first scaled to
+the video's duration (Fig. 3b), then, for every keytime group, bent piecewise linearly so
+that the group's reference keytimes land exactly on the video's (eq. 1, Figs. 3c-d). Both
+steps together are one piecewise-linear map per group through ``(0, 0)``, the keytime
+pairs ``(t_k, t̄_k)`` and ``(T_r, T_v)``. A group's map drives the joints it lists; joints of
+no group (and the root position, unless the root joint is in a group) follow the map
+through the keytimes of all groups together. The warped reference at video time ``t'``
+takes each joint from the reference at the inverse of its map (rotations by short-arc
+slerp, the root position linearly): :meth:`Timewarp.apply`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Sequence
+
+import numpy as np
+
+from . import _core
+from .errors import InvalidArgumentError
+from .keytimes import Keytimes, check_keytime_pair
+
+__all__ = ["Timewarp", "build_timewarp"]
+
+# Keytimes of different groups closer than this (s) count as the same moment in the
+# all-groups map.
+_SAME_MOMENT = 1e-6
+
+
+@dataclass(frozen=True)
+class Timewarp:
+    """Piecewise-linear maps from reference time to video time, one per group plus the all-groups map.
+
+    ``knots[name] = (reference_knots, video_knots)``, both strictly increasing, from
+    ``(0, 0)`` to ``(reference_duration, video_duration)``; ``None`` names the all-groups map.
+    ``joint_map[j]`` is the name of the map joint ``j`` follows (``None``: the all-groups map).
+    """
+
+    reference_duration: float
+    video_duration: float
+    knots: dict
+    joint_map: tuple
+
+    def to_video(self, reference_times: np.ndarray, group: str | None = None) -> np.ndarray:
+        """Video times of reference times under a group's map (eq. 1)."""
+        r, v = self.knots[group]
+        return np.interp(np.asarray(reference_times, dtype=float), r, v)
+
+    def to_reference(self, video_times: np.ndarray, group: str | None = None) -> np.ndarray:
+        """Reference times that a group's map sends to ``video_times`` (its inverse)."""
+        r, v = self.knots[group]
+        t = np.asarray(video_times, dtype=float)
+        if t.size and (not np.all(np.isfinite(t)) or t.min() < -1e-9 or t.max() > self.video_duration + 1e-9):
+            raise InvalidArgumentError(
+                f"video times must lie in [0, {self.video_duration:.6g}] s (the video's span); "
+                f"got [{t.min():.6g}, {t.max():.6g}]")
+        return np.clip(np.interp(t, v, r), 0.0, self.reference_duration)
+
+    def joint_times(self, video_times: np.ndarray) -> np.ndarray:
+        """(N, J) reference time of every joint at every video time."""
+        t = np.asarray(video_times, dtype=float).reshape(-1)
+        by_map = {name: self.to_reference(t, name) for name in set(self.joint_map)}
+        return np.stack([by_map[name] for name in self.joint_map], axis=1)
+
+    def apply(self, reference: _core.Motion, video_times: np.ndarray, frame_time: float) -> _core.Motion:
+        """The warped reference at ``video_times`` (s) as a Motion with ``frame_time``."""
+        if reference.num_joints != len(self.joint_map):
+            raise InvalidArgumentError(
+                f"the reference has {reference.num_joints} joints but the timewarp was built for "
+                f"{len(self.joint_map)}")
+        if abs(reference.duration - self.reference_duration) > 1e-6:
+            raise InvalidArgumentError(
+                f"the reference lasts {reference.duration:.6g} s but the timewarp was built for "
+                f"{self.reference_duration:.6g} s")
+        return reference.sample_per_joint(self.joint_times(video_times), frame_time)
+
+
+def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
+                 where: str) -> tuple[np.ndarray, np.ndarray]:
+    # Knots: both clips' starts, the keytime pairs, both clips' ends. A keytime at a clip's
+    # start or end on both sides coincides with that end point and is kept once.
+    r = [0.0] + list(ref) + [tr]
+    v = [0.0] + list(vid) + [tv]
+    keep_r, keep_v = [r[0]], [v[0]]
+    for k in range(1, len(r)):
+        dr, dv = r[k] - keep_r[-1], v[k] - keep_v[-1]
+        if abs(dr) <= 1e-9 and abs(dv) <= 1e-9:
+            continue
+        if not (dr > 1e-9 and dv > 1e-9):
+            raise InvalidArgumentError(
+                f"{where}: the keytimes of {name} cannot be mapped: reference {r[k]:.6g} s -> video "
+                f"{v[k]:.6g} s does not come after reference {keep_r[-1]:.6g} s -> video {keep_v[-1]:.6g} s "
+                "(the clips' start and end count as keytimes); a timewarp keeps the order of time on "
+                "both sides, so fix the keytimes that are out of order")
+        keep_r.append(r[k]), keep_v.append(v[k])
+    return np.array(keep_r), np.array(keep_v)
+
+
+def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, reference_duration: float,
+                   video_duration: float, skeleton: _core.Skeleton) -> Timewarp:
+    """The timewarp of eq. 1 from the keytimes of both sides.
+
+    Args:
+        reference_keytimes: keytimes of the reference (seconds into the reference clip or range).
+        video_keytimes: the same groups and events in the video (seconds into the video).
+        reference_duration: the reference's span, s (its last frame's time).
+        video_duration: the video's span, s (``(frames - 1) / fps``).
+        skeleton: the reference's skeleton (joint names for the groups).
+
+    Raises:
+        InvalidArgumentError: groups or events that do not pair up, unknown joints, keytimes
+            outside either clip, or keytimes whose order differs between the two sides.
+    """
+    if not (reference_duration > 0.0 and np.isfinite(reference_duration)):
+        raise InvalidArgumentError(f"the reference must last > 0 s, got {reference_duration}")
+    if not (video_duration > 0.0 and np.isfinite(video_duration)):
+        raise InvalidArgumentError(f"the video must last > 0 s (at least two frames), got {video_duration}")
+    check_keytime_pair(reference_keytimes, video_keytimes)
+    reference_keytimes.validate(skeleton, reference_duration)
+    video_keytimes.validate(skeleton, video_duration)
+    where = f"{reference_keytimes.source or 'reference keytimes'} / {video_keytimes.source or 'video keytimes'}"
+    knots: dict = {}
+    for name, g in reference_keytimes.groups.items():
+        knots[name] = _group_knots(f"group {name!r}", g.times, video_keytimes.groups[name].times,
+                                   reference_duration, video_duration, where)
+    # The all-groups map: every keytime pair, by reference time; pairs of different groups
+    # at the same reference moment merge (their video times averaged).
+    pairs = sorted((t, video_keytimes.groups[name].times[k], name)
+                   for name, g in reference_keytimes.groups.items() for k, t in enumerate(g.times))
+    merged_r: list[float] = []
+    merged_v: list[list[float]] = []
+    for t, tv, _ in pairs:
+        if merged_r and abs(t - merged_r[-1]) < _SAME_MOMENT:
+            merged_v[-1].append(tv)
+        else:
+            merged_r.append(t), merged_v.append([tv])
+    knots[None] = _group_knots("all groups together (the map of joints in no group)", merged_r,
+                               [float(np.mean(v)) for v in merged_v], reference_duration, video_duration, where)
+    owner = {j: name for name, g in reference_keytimes.groups.items() for j in g.joints}
+    joint_map = tuple(owner.get(j) for j in skeleton.joint_names)
+    return Timewarp(float(reference_duration), float(video_duration), knots, joint_map)

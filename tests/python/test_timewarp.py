@@ -1,0 +1,109 @@
+"""Keytime timewarping (eq. 1, Figs. 2-3)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon.keytimes import KeytimeGroup, Keytimes, load_keytimes
+from motionrecon.timewarp import build_timewarp
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+LEFT = ("LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase")
+RIGHT = ("RHipJoint", "RightUpLeg", "RightLeg", "RightFoot", "RightToeBase")
+
+
+@pytest.fixture(scope="module")
+def kick() -> mr.Motion:
+    return mr.load_bvh(DATA / "cmu_10_05_soccer_kick.bvh")
+
+
+def angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Rotation angle between unit quaternions (accurate near 0, unlike arccos of the dot)."""
+    diff = np.minimum(np.linalg.norm(a - b, axis=-1), np.linalg.norm(a + b, axis=-1))
+    return 4.0 * np.arcsin(np.clip(diff / 2.0, 0.0, 1.0))
+
+
+def pair(kick: mr.Motion) -> tuple[Keytimes, Keytimes]:
+    ref = Keytimes({"left_foot": KeytimeGroup(LEFT, (0.85, 1.21, 1.91), ("off", "strike", "off")),
+                    "right_foot": KeytimeGroup(RIGHT, (1.35, 1.92, 2.52), ("off", "strike", "impact"))})
+    vid = Keytimes({"left_foot": KeytimeGroup(LEFT, (0.30, 0.70, 1.20), ("off", "strike", "off")),
+                    "right_foot": KeytimeGroup(RIGHT, (0.80, 1.25, 1.55), ("off", "strike", "impact"))})
+    return ref, vid
+
+
+def test_every_keytime_lands_exactly_where_asked(kick: mr.Motion) -> None:
+    ref, vid = pair(kick)
+    tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
+    names = kick.skeleton.joint_names
+    for name, g in ref.groups.items():
+        target = np.array(vid.groups[name].times)
+        assert np.allclose(tw.to_video(np.array(g.times), name), target, atol=1e-12)
+        assert np.allclose(tw.to_reference(target, name), g.times, atol=1e-12)
+        warped = tw.apply(kick, target, 1 / 30)
+        truth = kick.sample(np.array(g.times))[1]
+        cols = [names.index(j) for j in g.joints]
+        assert angle(warped.rotations[:, cols], truth[:, cols]).max() < 1e-9
+    # The ends of the clips map onto each other for every map.
+    for key in tw.knots:
+        assert np.allclose(tw.to_video(np.array([0.0, kick.duration]), key), [0.0, 2.0])
+
+
+def test_without_keytimes_the_reference_is_scaled_to_the_video(kick: mr.Motion) -> None:
+    tw = build_timewarp(Keytimes({}), Keytimes({}), kick.duration, 1.5, kick.skeleton)
+    t = np.linspace(0.0, 1.5, 46)
+    jt = tw.joint_times(t)
+    assert jt.shape == (46, kick.num_joints)
+    assert np.allclose(jt, (t * kick.duration / 1.5)[:, None], atol=1e-12)
+
+
+def test_joints_of_no_group_follow_all_keytimes_together(kick: mr.Motion) -> None:
+    ref, vid = pair(kick)
+    tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
+    hips = kick.skeleton.joint_names.index("Hips")
+    head = kick.skeleton.joint_names.index("Head")
+    assert tw.joint_map[hips] is None and tw.joint_map[head] is None
+    all_ref = sorted(t for g in ref.groups.values() for t in g.times)
+    all_vid = sorted(t for g in vid.groups.values() for t in g.times)
+    assert np.allclose(tw.to_video(np.array(all_ref)), all_vid, atol=1e-12)
+    # Each map is continuous and increasing.
+    t = np.linspace(0.0, 2.0, 601)
+    for key in tw.knots:
+        r = tw.to_reference(t, key)
+        assert np.all(np.diff(r) > 0.0)
+    # The warped root position follows the root joint's map.
+    warped = tw.apply(kick, t[:5], 1 / 30)
+    assert np.allclose(warped.root_positions, kick.sample(tw.to_reference(t[:5]))[0], atol=1e-12)
+
+
+def test_keytimes_out_of_order_are_an_error(kick: mr.Motion) -> None:
+    ref, vid = pair(kick)
+    # The right foot's off before the left foot's strike in the video, after it in the reference.
+    swapped = Keytimes({"left_foot": vid.groups["left_foot"],
+                        "right_foot": KeytimeGroup(RIGHT, (0.60, 1.25, 1.55), ("off", "strike", "impact"))})
+    with pytest.raises(mr.InvalidArgumentError, match="keeps the order of time"):
+        build_timewarp(ref, swapped, kick.duration, 2.0, kick.skeleton)
+    # A keytime past the video's end.
+    late = Keytimes({"left_foot": vid.groups["left_foot"],
+                     "right_foot": KeytimeGroup(RIGHT, (0.80, 1.25, 2.5), ("off", "strike", "impact"))})
+    with pytest.raises(mr.InvalidArgumentError, match="outside the clip"):
+        build_timewarp(ref, late, kick.duration, 2.0, kick.skeleton)
+    with pytest.raises(mr.InvalidArgumentError, match="groups differ"):
+        build_timewarp(ref, Keytimes({"left_foot": vid.groups["left_foot"]}), kick.duration, 2.0, kick.skeleton)
+    with pytest.raises(mr.InvalidArgumentError, match="at least two frames"):
+        build_timewarp(ref, vid, kick.duration, 0.0, kick.skeleton)
+    tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
+    with pytest.raises(mr.InvalidArgumentError, match="video's span"):
+        tw.to_reference(np.array([2.5]))
+
+
+def test_shipped_side_cars_warp_a_clip_onto_itself_as_the_identity(kick: mr.Motion) -> None:
+    k = load_keytimes(DATA / "cmu_10_05_soccer_kick.keytimes.json")
+    tw = build_timewarp(k, k, kick.duration, kick.duration, kick.skeleton)
+    t = np.arange(0, kick.num_frames, 7) * kick.frame_time
+    assert np.allclose(tw.joint_times(t), t[:, None], atol=1e-12)
+    warped = tw.apply(kick, t, kick.frame_time)
+    assert angle(warped.rotations, kick.rotations[::7]).max() < 1e-9
