@@ -31,7 +31,7 @@ struct Names {
 };
 
 const Names<RobustLoss> kLoss{{{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
-const Names<SolveStrategy> kStrategy{{{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}}};
+const Names<SolveStrategy> kStrategy{{{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}, {"camera_only", SolveStrategy::kCameraOnly}}};
 const Names<SolverBackend> kBackend{
     {{"auto", SolverBackend::kAuto}, {"lm", SolverBackend::kDenseLm}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
 const Names<DenseSolver> kDense{{{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
@@ -76,7 +76,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
                      "shortest focal length the estimate considers, normalised units")
       .def_property("strategy", [](const PoseSolverOptions& o) { return kStrategy.Name(o.strategy); },
                     [](PoseSolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
-                    "'joint' (camera and body together, default) or 'alternating' (Fig. 4)")
+                    "'joint' (camera and body together, default), 'alternating' (Fig. 4) or 'camera_only' (the body stays at the reference pose)")
       .def_property("backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
                     [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
                     "'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)")

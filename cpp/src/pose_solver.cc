@@ -681,8 +681,8 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
       converged = conv;
       limited |= !conv;
     };
-    if (o.strategy == SolveStrategy::kJoint) {
-      dense_step(true, true);
+    if (o.strategy == SolveStrategy::kJoint || o.strategy == SolveStrategy::kCameraOnly) {
+      dense_step(o.strategy == SolveStrategy::kJoint, true);
       r->rounds = 1;
     } else {
       double previous = fp.PackedObjective(true);
@@ -697,8 +697,8 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
         if (round + 1 == o.max_rounds) limited = true;
       }
     }
-  } else if (o.strategy == SolveStrategy::kJoint) {
-    account(fp.Solve(true, true));
+  } else if (o.strategy == SolveStrategy::kJoint || o.strategy == SolveStrategy::kCameraOnly) {
+    account(fp.Solve(o.strategy == SolveStrategy::kJoint, true));
     r->rounds = 1;
   } else {
     double previous = INFINITY;

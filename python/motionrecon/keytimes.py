@@ -178,10 +178,13 @@ class Keytimes:
                         raise InvalidArgumentError(
                             f"{where}: groups.{name}.times[{k}] = {t} s is outside the clip [0, {duration:.6g}] s")
 
-    def all_pairs(self) -> list[tuple[str, int, float]]:
-        """(group, index, time) of every keytime, by time."""
-        out = [(name, k, t) for name, g in self.groups.items() for k, t in enumerate(g.times)]
-        return sorted(out, key=lambda x: x[2])
+    def window(self, start: float, end: float) -> "Keytimes":
+        """The keytimes inside ``[start, end]`` (s), shifted to start at 0 (a part of the clip)."""
+        groups = {}
+        for name, g in self.groups.items():
+            keep = [(t - start, e) for t, e in zip(g.times, g.events) if start <= t <= end]
+            groups[name] = KeytimeGroup(g.joints, tuple(t for t, _ in keep), tuple(e for _, e in keep))
+        return Keytimes(groups, self.source)
 
 
 def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:

@@ -251,6 +251,24 @@ TEST(PoseSolver, BoundsAreRespectedByTheCeresBackend) {
   }
 }
 
+TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
+  Synthetic s = MakeSynthetic(4, 0.15, 0.0, 0.0, kWeakPerspective, 5);
+  PoseSolverOptions o;
+  o.strategy = SolveStrategy::kCameraOnly;
+  for (SolverBackend backend : {SolverBackend::kDenseLm, SolverBackend::kCeresProblem}) {
+    o.backend = backend;
+    const auto r = SolvePoses(o, s.problem, nullptr);
+    PoseSolverOptions joint;
+    const auto full = SolvePoses(joint, s.problem, nullptr);
+    for (size_t f = 0; f < r.size(); ++f) {
+      for (double t : r[f].theta) EXPECT_EQ(t, 0.0);
+      EXPECT_TRUE(r[f].flags & kConverged);
+      EXPECT_LE(r[f].error, r[f].initial_error + 1e-15);  // the camera fit can only help
+      EXPECT_GT(r[f].error, full[f].error);              // but the perturbed body is not fitted
+    }
+  }
+}
+
 TEST(PoseSolver, AllBackendsAgree) {
   Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
   const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kTinySolver, SolverBackend::kCeresProblem};

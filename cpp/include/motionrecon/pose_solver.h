@@ -27,6 +27,7 @@ enum class RobustLoss { kNone, kHuber, kCauchy };
 enum class SolveStrategy {
   kAlternating,  // camera with the body fixed, then the body with the camera fixed, repeated (Fig. 4)
   kJoint,        // camera and body together
+  kCameraOnly,   // the camera alone, the body kept at the given pose (how well a motion fits: Table 2's rows)
 };
 enum class DenseSolver { kNormalCholesky, kQr };  // for the Ceres Problem backend
 enum class SolverBackend {

@@ -1,0 +1,295 @@
+"""2D joint features of a video: the JSON file of DESIGN.md, normalisation, and synthetic features.
+
+A features file::
+
+    {"fps": 30, "image_size": [1920, 1080], "joints": ["Hips", "LeftUpLeg", ...],
+     "frames": [[[x, y, confidence] or null per joint] per frame]}
+
+holds pixel positions (x right, y down, origin at the top-left corner). On load they become
+the paper's normalised coordinates (DESIGN.md): ``u = (x - W/2) / s``, ``v = (H/2 - y) / s``,
+``s = max(W, H) / 2``. ``null`` (or confidence 0) marks a missing feature. The joint names
+are mapped to skeleton points (joints or End Sites) by a joint map; by default a name maps
+to the skeleton point of the same name.
+
+:func:`synthesize_features` makes such features from a motion-capture clip seen by a
+camera that tracks the root: the inputs with known truth for the demo, tests and
+evaluation.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from dataclasses import dataclass
+from typing import Mapping, Sequence, Union
+
+import numpy as np
+
+from . import _core
+from .errors import FileFormatError, InvalidArgumentError
+
+__all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "save_features",
+           "synthesize_features"]
+
+PathLike = Union[str, "os.PathLike[str]"]
+
+#: The 17 CMU skeleton points a 2D detector or an annotator typically marks.
+CMU_FEATURE_POINTS: tuple[str, ...] = (
+    "Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
+    "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm", "RightHand")
+
+
+@dataclass(frozen=True)
+class Features:
+    """2D features of a video in normalised image coordinates.
+
+    points: (F, P, 2) normalised coordinates, NaN where missing.
+    confidences: (F, P) weights >= 0, 0 where missing.
+    names: the P names as in the file; ``point_names`` the skeleton points they map to.
+    """
+
+    fps: float
+    image_size: tuple[int, int]
+    names: tuple[str, ...]
+    point_names: tuple[str, ...]
+    points: np.ndarray
+    confidences: np.ndarray
+    source: str | None = None
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.points.shape[0])
+
+    @property
+    def duration(self) -> float:
+        """Time of the last frame, s (frame k is at k / fps)."""
+        return (self.num_frames - 1) / self.fps
+
+    @property
+    def times(self) -> np.ndarray:
+        return np.arange(self.num_frames) / self.fps
+
+    @property
+    def scale(self) -> float:
+        """Pixels per normalised unit, max(W, H) / 2."""
+        return max(self.image_size) / 2.0
+
+    def to_pixels(self, points: np.ndarray) -> np.ndarray:
+        """Normalised (..., 2) -> pixels (x right, y down)."""
+        w, h = self.image_size
+        p = np.asarray(points, dtype=float)
+        return np.stack([w / 2.0 + self.scale * p[..., 0], h / 2.0 - self.scale * p[..., 1]], axis=-1)
+
+    def to_dict(self) -> dict:
+        px = self.to_pixels(self.points)
+        frames = []
+        for f in range(self.num_frames):
+            row = []
+            for i in range(len(self.names)):
+                if self.confidences[f, i] > 0.0 and np.all(np.isfinite(self.points[f, i])):
+                    row.append([round(float(px[f, i, 0]), 3), round(float(px[f, i, 1]), 3),
+                                round(float(self.confidences[f, i]), 4)])
+                else:
+                    row.append(None)
+            frames.append(row)
+        return {"fps": self.fps, "image_size": list(self.image_size), "joints": list(self.names), "frames": frames}
+
+
+def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
+           joint_map: Mapping[str, str] | None) -> Features:
+    def fail(message: str) -> FileFormatError:
+        return FileFormatError(f"{where}: {message}", path=where)
+
+    if not isinstance(data, dict):
+        raise fail('expected an object {"fps", "image_size", "joints", "frames"}')
+    missing = {"fps", "image_size", "joints", "frames"} - set(data)
+    if missing:
+        raise fail(f"lacks {sorted(missing)}")
+    fps = data["fps"]
+    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (math.isfinite(fps) and fps > 0):
+        raise fail(f"fps must be a number > 0 (frames per second), got {fps!r}")
+    size = data["image_size"]
+    if (not isinstance(size, list) or len(size) != 2 or
+            not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
+        raise fail(f"image_size must be [width, height] in whole pixels > 0, got {size!r}")
+    names = data["joints"]
+    if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
+        raise fail("joints must be a non-empty list of joint names")
+    if len(set(names)) != len(names):
+        dup = sorted({n for n in names if names.count(n) > 1})
+        raise fail(f"joints lists {dup} more than once")
+    frames = data["frames"]
+    if not isinstance(frames, list) or len(frames) < 2:
+        raise fail("frames must be a list of at least 2 frames (one list of joints per frame)")
+    p = len(names)
+    pts = np.full((len(frames), p, 2), np.nan)
+    conf = np.zeros((len(frames), p))
+    for f, row in enumerate(frames):
+        if not isinstance(row, list) or len(row) != p:
+            raise fail(f"frames[{f}] must list {p} entries (one per joint, null when missing)")
+        for i, e in enumerate(row):
+            if e is None:
+                continue
+            if (not isinstance(e, list) or len(e) not in (2, 3) or
+                    not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in e)):
+                raise fail(f"frames[{f}][{i}] ({names[i]}) must be [x, y, confidence], [x, y] or null")
+            if not all(math.isfinite(v) for v in e):
+                raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing feature")
+            c = float(e[2]) if len(e) == 3 else 1.0
+            if c < 0.0:
+                raise fail(f"frames[{f}][{i}] ({names[i]}) has confidence {c} < 0; confidences are >= 0")
+            if c == 0.0:
+                continue
+            pts[f, i] = e[0], e[1]
+            conf[f, i] = c
+    w, h = size
+    s = max(w, h) / 2.0
+    norm = np.stack([(pts[..., 0] - w / 2.0) / s, (h / 2.0 - pts[..., 1]) / s], axis=-1)
+    mapping = dict(joint_map or {})
+    point_names = tuple(mapping.get(n, n) for n in names)
+    if skeleton is not None:
+        for n, target in zip(names, point_names):
+            try:
+                skeleton.point_index(target)
+            except Exception:
+                raise InvalidArgumentError(
+                    f"{where}: joint {n!r} maps to {target!r}, which is not a joint or End Site of the skeleton; "
+                    "give a joint map ({feature name: skeleton point})") from None
+    if not np.any(conf > 0.0):
+        raise fail("no frame has any feature")
+    return Features(float(fps), (int(w), int(h)), tuple(names), point_names, norm, conf, where)
+
+
+def load_features(path: PathLike, skeleton: _core.Skeleton | None = None,
+                  joint_map: Mapping[str, str] | None = None) -> Features:
+    """Read a features JSON file (pixels) into normalised coordinates.
+
+    Args:
+        path: the file.
+        skeleton: when given, every joint name (after ``joint_map``) must be one of its points.
+        joint_map: feature name -> skeleton point name, for names that differ.
+    """
+    p = os.fspath(path)
+    try:
+        with open(p, encoding="utf-8") as f:
+            data = json.load(f)
+    except OSError as e:
+        raise FileFormatError(f"{p}: cannot read the features file ({e.strerror})", path=p) from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{p}: not UTF-8 text; a features file is JSON", path=p) from None
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{p}:{e.lineno}: not valid JSON ({e.msg})", path=p, line=e.lineno) from None
+    return _parse(data, p, skeleton, joint_map)
+
+
+def save_features(features: Features, path: PathLike) -> None:
+    """Write features as JSON (pixels, 3 decimals), replacing ``path`` atomically."""
+    p = os.fspath(path)
+    folder = os.path.dirname(os.path.abspath(p))
+    fd, tmp = tempfile.mkstemp(prefix=".features-", suffix=".tmp", dir=folder)
+    try:
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            json.dump(features.to_dict(), f, separators=(",", ":"))
+            f.write("\n")
+        os.replace(tmp, p)
+    except BaseException:
+        if os.path.exists(tmp):
+            os.unlink(tmp)
+        raise
+
+
+@dataclass(frozen=True)
+class TrackingCamera:
+    """A camera that keeps the root at the image centre (the paper's assumption, section 5.1).
+
+    azimuth: degrees around the vertical, where the camera stands as seen from the root:
+        0 = on the world's +Z side, 90 = on the +X side.
+    elevation: degrees above the horizontal (the camera looks down at the root).
+    distance: metres from the root.
+    focal_length: normalised units (the longer image side spans 2); ``math.inf`` = weak
+        perspective. 2.0 is a ~53 degree field of view across the long side.
+    pan: degrees per second the azimuth turns (a camera that circles the actor).
+    """
+
+    azimuth: float = 90.0
+    elevation: float = 10.0
+    distance: float = 6.0
+    focal_length: float = 2.0
+    pan: float = 0.0
+
+    def rotation(self, t: float) -> np.ndarray:
+        """3x3 world -> camera rotation at time t (camera x right, y up, looking along -z)."""
+        az = math.radians(self.azimuth + self.pan * t)
+        el = math.radians(self.elevation)
+        back = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])  # root -> camera
+        right = np.cross([0.0, 1.0, 0.0], back)
+        right /= np.linalg.norm(right)
+        up = np.cross(back, right)
+        return np.stack([right, up, back])
+
+    def project(self, points: np.ndarray, root: np.ndarray, t: float) -> np.ndarray:
+        """Normalised image positions of world points (N, 3) with the root at the centre."""
+        c = (np.asarray(points) - root) @ self.rotation(t).T
+        gamma = self.distance / self.focal_length
+        s = gamma - c[:, 2] / self.focal_length if math.isfinite(self.focal_length) else np.full(len(c), gamma)
+        if np.any(s <= 0.0):
+            raise InvalidArgumentError("the camera is too close: a point is behind it; increase distance")
+        return c[:, :2] / s[:, None]
+
+
+def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingCamera(), fps: float = 30.0,
+                        noise_px: float = 0.0, occlusion: float = 0.0, seed: int = 0,
+                        image_size: tuple[int, int] = (1920, 1080),
+                        points: Sequence[str] = CMU_FEATURE_POINTS, start: float = 0.0,
+                        end: float | None = None) -> Features:
+    """Project a motion-capture clip into a synthetic video's features.
+
+    The video's frame k is the motion at ``start + k / fps`` (seconds), up to ``end``
+    (default: the clip's end); the features are ``points`` seen by ``camera``, with
+    Gaussian noise of ``noise_px`` pixels per coordinate and each feature dropped with
+    probability ``occlusion`` (independently per frame and point, the root too: the solver
+    then estimates its image; a frame left with fewer than two points besides the root keeps
+    all of them). Deterministic for a ``seed``. The clip's own keytimes in the same window
+    are ``Keytimes.window(start, end)`` of its side-car.
+    """
+    end = motion.duration if end is None else end
+    if not (fps > 0 and math.isfinite(fps)):
+        raise InvalidArgumentError(f"fps must be > 0, got {fps}")
+    if not (0.0 <= start < end <= motion.duration + 1e-9):
+        raise InvalidArgumentError(
+            f"the video window [{start}, {end}] s must lie inside the clip [0, {motion.duration:.6g}] s")
+    if not (0.0 <= occlusion < 1.0):
+        raise InvalidArgumentError(f"occlusion must be in [0, 1), got {occlusion}")
+    if not (noise_px >= 0.0):
+        raise InvalidArgumentError(f"noise_px must be >= 0, got {noise_px}")
+    n = int(math.floor((end - start) * fps + 1e-9)) + 1
+    if n < 2:
+        raise InvalidArgumentError("the video window holds fewer than 2 frames")
+    times = start + np.arange(n) / fps
+    roots, rotations = motion.sample(np.minimum(times, motion.duration))
+    s = motion.skeleton
+    kin = _core.Kinematics(s)
+    idx = [s.point_index(p) for p in points]
+    root_slot = points.index(s.joint_names[0]) if s.joint_names[0] in points else -1
+    rng = np.random.default_rng(seed)
+    scale = max(image_size) / 2.0
+    uv = np.empty((n, len(points), 2))
+    for k in range(n):
+        world = kin.forward(roots[k], rotations[k])[idx]
+        uv[k] = camera.project(world, roots[k], times[k] - start)
+    uv += rng.normal(scale=noise_px / scale, size=uv.shape)
+    drop = rng.random((n, len(points))) < occlusion
+    for k in range(n):
+        keep = [i for i in range(len(points)) if not drop[k, i] and i != root_slot]
+        if len(keep) < 2:
+            drop[k] = False
+    conf = np.where(drop, 0.0, 1.0)
+    uv[drop] = np.nan
+    # Round-trip through pixels at the file's precision (3 decimals) so that saved and
+    # in-memory features are the same.
+    w, h = image_size
+    px = np.round(np.stack([w / 2.0 + scale * uv[..., 0], h / 2.0 - scale * uv[..., 1]], axis=-1), 3)
+    uv = np.stack([(px[..., 0] - w / 2.0) / scale, (h / 2.0 - px[..., 1]) / scale], axis=-1)
+    return Features(float(fps), (int(w), int(h)), tuple(points), tuple(points), uv, conf, None)
