@@ -1,0 +1,210 @@
+"""The whole reconstruction (paper Fig. 1): timewarp, per-frame solve, smoothing, root.
+
+``reconstruct(reference, features, reference_keytimes, video_keytimes, options)`` turns a
+reference clip and a video's 2D features into the actor's motion at the reference's dense
+rate spanning the video. Python orchestrates; FK, the solver and the B-splines run in the
+C++ core. docs/reconstruct.md describes every stage and its choices.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass, field, replace
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from . import _core
+from .errors import InvalidArgumentError
+from .features import Features
+from .keytimes import CMU_FEET, Keytimes
+from .root import RootOptions, contact_intervals, estimate_root
+from .solver import FrameSolution, solve_frames
+from .timewarp import Timewarp, build_timewarp
+
+__all__ = ["ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
+
+
+@dataclass(frozen=True)
+class ReconstructOptions:
+    """Options of :func:`reconstruct`.
+
+    prior_weight: omega of eq. 5 (normalised units^2 per rad^2).
+    knot_spacing: finest knot spacing of the smoothing (eq. 8), in video frames (1 follows
+        the features, 4 smooths).
+    loss / loss_scale: robust loss of the feature terms ("none", "huber", "cauchy") and its
+        scale in normalised image units.
+    focal_length: normalised units; None estimates it over the clip; math.inf is weak perspective.
+    num_threads: solver threads (0: all cores).
+    output_fps: frame rate of the output motion (None: the reference's).
+    actor_scale: the actor's size relative to the reference skeleton (ignored with ``actor``).
+    actor: the actor's skeleton (same topology as the reference's), or None.
+    root: "contacts" (section 6: contacts and flights from the video keytimes) or
+        "reference" (the timewarped reference's root path, scaled to the actor).
+    feet: foot group -> {"points": contact candidate points, "joints": the leg joints};
+        default the CMU skeleton's.
+    """
+
+    prior_weight: float = 1e-3
+    knot_spacing: float = 1.0
+    loss: str = "none"
+    loss_scale: float = 0.02
+    focal_length: float | None = None
+    num_threads: int = 0
+    output_fps: float | None = None
+    actor_scale: float = 1.0
+    actor: _core.Skeleton | None = None
+    root: str = "contacts"
+    feet: Mapping[str, Mapping[str, Sequence[str]]] = field(default_factory=lambda: CMU_FEET)
+    root_options: RootOptions = RootOptions()
+
+    def validate(self) -> None:
+        def bad(name: str, what: str) -> InvalidArgumentError:
+            return InvalidArgumentError(f"ReconstructOptions.{name}: {what}")
+
+        if not (self.prior_weight >= 0 and math.isfinite(self.prior_weight)):
+            raise bad("prior_weight", f"must be a finite number >= 0, got {self.prior_weight}")
+        if not (self.knot_spacing > 0 and math.isfinite(self.knot_spacing)):
+            raise bad("knot_spacing", f"must be > 0 video frames, got {self.knot_spacing}")
+        if self.focal_length is not None and not self.focal_length > 0:
+            raise bad("focal_length", f"must be > 0 (normalised units), inf, or None to estimate; got {self.focal_length}")
+        if self.output_fps is not None and not (self.output_fps > 0 and math.isfinite(self.output_fps)):
+            raise bad("output_fps", f"must be > 0 frames per second, got {self.output_fps}")
+        if not (self.actor_scale > 0 and math.isfinite(self.actor_scale)):
+            raise bad("actor_scale", f"must be > 0, got {self.actor_scale}")
+        if self.root not in ("contacts", "reference"):
+            raise bad("root", f"must be 'contacts' or 'reference', got {self.root!r}")
+        if self.num_threads < 0:
+            raise bad("num_threads", f"must be >= 0 (0: all cores), got {self.num_threads}")
+
+
+@dataclass(frozen=True)
+class Reconstruction:
+    """The result of :func:`reconstruct`.
+
+    motion: the reconstructed motion at ``output_fps``; frame n at n / fps video seconds.
+    cameras: (F, 6) per video frame r (3), gamma, root image (2); ``focal_length`` clip-wide.
+    errors: eq. 13 per video frame for the rows "original" (the reference scaled to the
+        video's duration), "timewarped" and "reconstructed", each with its best camera.
+    solution: the per-frame solve. timings: seconds per stage. root_info: see estimate_root.
+    """
+
+    motion: _core.Motion
+    cameras: np.ndarray
+    focal_length: float
+    errors: dict
+    solution: FrameSolution
+    timewarp: Timewarp
+    timings: dict
+    root_info: dict
+    video_fps: float
+
+    def table(self) -> list[dict]:
+        """Table 2's rows: min / max / mean of e(t)."""
+        return [{"row": name, "min": float(e.min()), "max": float(e.max()), "mean": float(e.mean())}
+                for name, e in self.errors.items()]
+
+    def report(self) -> str:
+        lines = ["| row | min e(t) | max e(t) | mean e(t) |", "|---|---:|---:|---:|"]
+        for r in self.table():
+            lines.append(f"| {r['row']} | {r['min']:.3g} | {r['max']:.3g} | {r['mean']:.3g} |")
+        return "\n".join(lines)
+
+
+def fit_error(skeleton: _core.Skeleton, rotations: np.ndarray, features: Features, focal_length: float,
+              num_threads: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """Eq. 13 per frame of given poses (F, J, 4) against the features, each frame with its best camera.
+
+    Returns (errors (F,), cameras (F, 6)).
+    """
+    sol = solve_frames(skeleton, rotations, features.points, features.point_names, features.confidences,
+                       strategy="camera_only", focal_length=focal_length, num_threads=num_threads)
+    cams = np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1)
+    return sol.errors, cams
+
+
+def _actor_skeleton(reference: _core.Motion, options: ReconstructOptions) -> tuple[_core.Skeleton, float]:
+    ref = reference.skeleton
+    if options.actor is not None:
+        if not options.actor.same_topology(ref):
+            raise InvalidArgumentError("the actor skeleton must have the reference's joints in the same tree")
+        a = options.actor.with_dof_map(ref.dof_map)
+        scale = float(np.linalg.norm(a.offsets, axis=1).sum() / max(np.linalg.norm(ref.offsets, axis=1).sum(), 1e-12))
+        return a, scale
+    if options.actor_scale == 1.0:
+        return ref, 1.0
+    return ref.scaled(options.actor_scale), options.actor_scale
+
+
+def reconstruct(reference: _core.Motion, features: Features, reference_keytimes: Keytimes, video_keytimes: Keytimes,
+                options: ReconstructOptions = ReconstructOptions()) -> Reconstruction:
+    """Reconstruct the actor's motion from the reference and the video's features.
+
+    Args:
+        reference: the reference clip (the part to use: slice it first).
+        features: the video's 2D features (normalised), mapped to the reference's skeleton points.
+        reference_keytimes / video_keytimes: the keytimes of both sides (seconds into each).
+        options: see :class:`ReconstructOptions`.
+
+    Raises:
+        InvalidArgumentError / FileFormatError naming the problem, before any work is done.
+    """
+    options.validate()
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    skeleton, scale = _actor_skeleton(reference, options)
+    for name in features.point_names:
+        skeleton.point_index(name)  # raises naming the point
+    ref = reference.with_skeleton(skeleton)
+    if scale != 1.0:
+        ref = _core.Motion(skeleton, ref.frame_time, ref.root_positions * scale, ref.rotations)
+    fps_out = options.output_fps or reference.fps
+    video_times = features.times
+    tv = features.duration
+    # Output frames n / fps_out up to the first one at or after the video's last frame (so
+    # that the output spans the video); the timewarp is sampled at min(n / fps_out, end).
+    n_out = int(math.ceil(tv * fps_out - 1e-9)) + 1
+    dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
+    warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton)
+    warped_video = warp.apply(ref, video_times, 1.0 / features.fps)
+    warped_dense = warp.apply(ref, dense_times, 1.0 / fps_out)
+    timings["timewarp"] = time.perf_counter() - t0
+
+    t = time.perf_counter()
+    focal = math.inf if options.focal_length is None else options.focal_length
+    sol = solve_frames(skeleton, warped_video.rotations, features.points, features.point_names, features.confidences,
+                       prior_weight=options.prior_weight, loss=options.loss, loss_scale=options.loss_scale,
+                       focal_length=focal, estimate_focal_length=options.focal_length is None,
+                       num_threads=options.num_threads)
+    timings["solve"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    smoothed = _core.smooth_dof_displacement(warped_dense, video_times, sol.dof_vectors(),
+                                             options.knot_spacing / features.fps)
+    timings["smooth"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    root_info: dict = {}
+    motion = smoothed
+    if options.root == "contacts":
+        contacts = contact_intervals(video_keytimes, tv)
+        feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
+        legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
+        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, options.root_options)
+    timings["root"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
+    original = ref.sample(np.minimum(original_times, ref.duration))[1]
+    recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
+    errors = {}
+    errors["original"], _ = fit_error(skeleton, original, features, sol.focal_length, options.num_threads)
+    errors["timewarped"], _ = fit_error(skeleton, warped_video.rotations, features, sol.focal_length,
+                                        options.num_threads)
+    errors["reconstructed"], cameras = fit_error(skeleton, recon_video, features, sol.focal_length,
+                                                 options.num_threads)
+    timings["errors"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+    return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
+                          features.fps)

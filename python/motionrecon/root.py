@@ -1,0 +1,228 @@
+"""The root trajectory (paper section 6, eqs. 9-12).
+
+A tracking camera sees the body relative to its root, so the video alone cannot tell where
+the actor goes. The root path starts as the timewarped reference's (scaled to the actor:
+the horizontal path is the reference's) and is then made plausible:
+
+* **Contact** (6.1): at every frame where a foot is on the ground (from the video's
+  keytimes), its contact point — the foot point lowest in the timewarped reference during
+  that contact — should be at the reference's height for it and stay put for the whole contact.
+  The root shift that does this, averaged over the feet on the ground, is sampled at the
+  contact frames and smoothed over time with multilevel B-splines (eq. 8), as the paper
+  corrects the stance foot's height; what one shift cannot do for two feet at once is done
+  by a damped least-squares IK on each stance leg (hip, knee, ankle DOF), whose change is
+  smoothed the same way (in the spirit of Lee & Shin 1999).
+* **Flight** (6.2): between a take-off and a landing no foot is on the ground, so the
+  centre of gravity (eqs. 10-11, the skeleton's segment masses) follows a parabola under
+  gravity. The reference's does, but the timewarp scales its time and so its curvature;
+  the root is corrected so that the reconstructed centre of gravity follows the parabola
+  with g = 9.81 m/s² through its positions at the take-off and the landing (eq. 12 with the
+  time scale undone), which keeps the root continuous at both ends.
+
+docs/root.md states the choices and what is left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from . import _core
+from .keytimes import Keytimes
+
+__all__ = ["GRAVITY", "RootOptions", "contact_intervals", "flight_intervals", "estimate_root"]
+
+GRAVITY = 9.81  # m/s^2, along -y
+
+
+@dataclass(frozen=True)
+class RootOptions:
+    """Options of the root trajectory.
+
+    knot_spacing: seconds, finest knot spacing of the B-splines that carry the root shift
+        and the stance-leg IK change between contact frames; None (default) = the output's
+        frame time, so that contact frames are met (measured: a 1 / 30 s spacing left the
+        stance foot sliding up to 11 cm, because the per-frame poses move the foot between
+        video frames and a coarser spline cannot cancel that).
+    ik_iterations: Gauss-Newton iterations of the stance-leg IK per frame.
+    ik_damping: damping of the IK (m^2 per rad^2): larger = smaller joint changes.
+    ik_blend: seconds over which a stance leg's IK change fades to none in its swing.
+    flight: apply the ballistic correction to flights between two contacts.
+    """
+
+    knot_spacing: float | None = None
+    ik_iterations: int = 3
+    ik_damping: float = 1e-4
+    ik_blend: float = 0.1
+    flight: bool = True
+
+
+def contact_intervals(keytimes: Keytimes, duration: float) -> dict[str, list[tuple[float, float]]]:
+    """Contact intervals (video seconds) of every foot group of ``keytimes``."""
+    return {name: g.contact_intervals(duration) for name, g in keytimes.groups.items() if g.is_foot}
+
+
+def flight_intervals(contacts: Mapping[str, Sequence[tuple[float, float]]], duration: float) -> list[tuple[float, float]]:
+    """Intervals with no foot on the ground that begin and end at a contact (interior flights)."""
+    events = sorted([(a, 1) for iv in contacts.values() for a, _ in iv] + [(b, -1) for iv in contacts.values() for _, b in iv])
+    out, depth, start = [], 0, None
+    for t, step in sorted(events, key=lambda e: (e[0], -e[1])):
+        depth += step
+        if depth == 0 and step == -1:
+            start = t
+        elif depth == 1 and step == 1 and start is not None:
+            if t > start:
+                out.append((start, t))
+            start = None
+    return [(a, b) for a, b in out if a > 0.0 and b < duration]
+
+
+def _in(times: np.ndarray, intervals: Sequence[tuple[float, float]]) -> np.ndarray:
+    mask = np.zeros(len(times), dtype=bool)
+    for a, b in intervals:
+        mask |= (times >= a - 1e-9) & (times <= b + 1e-9)
+    return mask
+
+
+def _smooth(times: np.ndarray, sample_mask: np.ndarray, values: np.ndarray, spacing: float) -> np.ndarray:
+    """MBA fit of values (F, C) at the masked times, evaluated at every time (0 without samples)."""
+    if not np.any(sample_mask):
+        return np.zeros_like(values)
+    spline = _core.MultilevelBSpline.fit(times[sample_mask], values[sample_mask], spacing,
+                                         domain=(float(times[0]), float(times[-1])))
+    return spline.evaluate(times)
+
+
+def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[str, Sequence[str]],
+                  contacts: Mapping[str, Sequence[tuple[float, float]]], leg_joints: Mapping[str, Sequence[str]],
+                  options: RootOptions = RootOptions()) -> tuple[_core.Motion, dict]:
+    """The motion with its root trajectory (and stance legs) made consistent with the contacts.
+
+    Args:
+        motion: the reconstructed motion (rotations x^c(t)) with the timewarped reference's
+            root path, at the output rate; frame n at n * frame_time video seconds.
+        reference: the timewarped reference at the same times (its feet define the contact
+            points and their heights).
+        feet: foot group -> its contact candidate points (e.g. ankle and toe).
+        contacts: foot group -> contact intervals in video seconds.
+        leg_joints: foot group -> the joints whose DOF the stance-leg IK may change.
+
+    Returns:
+        (motion, info): info has the flights, and per foot the anchors and the residual slide.
+    """
+    s = motion.skeleton
+    n = motion.num_frames
+    times = np.arange(n) * motion.frame_time
+    kin = _core.Kinematics(s)
+    spacing = motion.frame_time if options.knot_spacing is None else options.knot_spacing
+    roots = motion.root_positions.copy()
+    rotations = motion.rotations.copy()
+    ref_pos = kin.forward(reference.root_positions, reference.rotations)
+    point_idx = {f: [s.point_index(p) for p in pts] for f, pts in feet.items()}
+    masks = {f: _in(times, contacts.get(f, [])) for f in feet}
+
+    # The contact point of a foot in each contact: its point lowest on average in the
+    # reference during that contact (one point per contact, so that "stays put" is one point).
+    contact_point = {f: np.full(n, point_idx[f][0]) for f in feet}
+    for f in feet:
+        for a, b in contacts.get(f, []):
+            frames = np.nonzero(_in(times, [(a, b)]))[0]
+            if len(frames):
+                heights = ref_pos[np.ix_(frames, point_idx[f])][:, :, 1].mean(axis=0)
+                contact_point[f][frames] = point_idx[f][int(np.argmin(heights))]
+
+    def positions() -> np.ndarray:
+        return kin.forward(roots, rotations)
+
+    # 1. Anchors: per contact interval, where the contact point should stay: its mean
+    # horizontal position in the motion so far, at the reference's height for it.
+    pos = positions()
+    anchors: dict[str, np.ndarray] = {}
+    for f in feet:
+        target = np.full((n, 3), np.nan)
+        for a, b in contacts.get(f, []):
+            m = _in(times, [(a, b)])
+            if not np.any(m):
+                continue
+            frames = np.nonzero(m)[0]
+            p = pos[frames, contact_point[f][frames]]
+            q = ref_pos[frames, contact_point[f][frames]]
+            target[frames] = [p[:, 0].mean(), q[:, 1].mean(), p[:, 2].mean()]
+        anchors[f] = target
+
+    # 2. The root shift that puts the contact points on their anchors, averaged over the
+    # feet on the ground, smoothed over time (samples at contact frames only).
+    shift = np.zeros((n, 3))
+    count = np.zeros(n)
+    for f in feet:
+        m = masks[f] & np.all(np.isfinite(anchors[f]), axis=1)
+        frames = np.nonzero(m)[0]
+        shift[frames] += anchors[f][frames] - pos[frames, contact_point[f][frames]]
+        count[frames] += 1
+    constrained = count > 0
+    shift[constrained] /= count[constrained, None]
+    roots += _smooth(times, constrained, shift, spacing)
+
+    # 3. Stance-leg IK for what the shared shift leaves, smoothed as a DOF change (each leg
+    # with samples at its own contact frames).
+    dm = s.dof_map
+    offsets, counts = dm.joint_offsets, dm.joint_dofs
+    total_change = np.zeros((n, dm.num_dofs))
+    for f, joints in leg_joints.items():
+        cols = [int(offsets[s.joint_index(j)]) + k for j in joints for k in range(int(counts[s.joint_index(j)]))]
+        frames = np.nonzero(masks[f] & np.all(np.isfinite(anchors[f]), axis=1))[0]
+        if not cols or len(frames) == 0 or options.ik_iterations == 0:
+            continue
+        change = np.zeros((n, len(cols)))
+        for i in frames:
+            theta = np.zeros(dm.num_dofs)
+            for _ in range(options.ik_iterations):
+                p, jac = kin.jacobian(roots[i], rotations[i], theta, [int(contact_point[f][i])])
+                jl = jac[0][:, cols]
+                step = np.linalg.solve(jl.T @ jl + options.ik_damping * np.eye(len(cols)), jl.T @ (anchors[f][i] - p[0]))
+                theta[cols] += step
+            change[i] = theta[cols]
+        # Samples: the IK change at the contact frames, and no change at swing frames more
+        # than ik_blend from a contact; in between the spline blends.
+        mask = np.zeros(n, dtype=bool)
+        mask[frames] = True
+        near = np.min(np.abs(times[:, None] - times[frames][None, :]), axis=1) <= options.ik_blend
+        mask |= ~near
+        total_change[:, cols] += _smooth(times, mask, change, spacing)
+    for i in range(n):
+        if np.any(total_change[i] != 0.0):
+            _, rotations[i] = kin.apply_dofs(np.zeros(3), rotations[i], total_change[i])
+
+    # 4. Flights: the centre of gravity on a parabola through its take-off and landing positions.
+    flights = flight_intervals(contacts, float(times[-1])) if options.flight else []
+    if flights:
+        cog = np.array([kin.centre_of_mass(roots[i], rotations[i]) for i in range(n)])
+        for a, b in flights:
+            frames = np.nonzero((times > a) & (times < b))[0]
+            if len(frames) == 0:
+                continue
+            ia, ib = int(frames[0]) - 1, int(frames[-1]) + 1
+            ta, tb = times[ia], times[ib]
+            span = tb - ta
+            u = (times[frames] - ta) / span
+            line = cog[ia] + np.outer(u, cog[ib] - cog[ia])
+            # y(t) = linear + g/2 (t - ta)(tb - t): the parabola with -g through both ends.
+            line[:, 1] += 0.5 * GRAVITY * (times[frames] - ta) * (tb - times[frames])
+            roots[frames] += line - cog[frames]
+
+    out = _core.Motion(s, motion.frame_time, roots, rotations)
+    final = kin.forward(roots, rotations)
+    info: dict = {"flights": flights, "feet": {}}
+    for f in feet:
+        slides, depth = [], 0.0
+        for a, b in contacts.get(f, []):
+            frames = np.nonzero(_in(times, [(a, b)]))[0]
+            if len(frames) == 0:
+                continue
+            p = final[frames, contact_point[f][frames]]
+            slides.append(float(np.linalg.norm(p[:, [0, 2]].max(0) - p[:, [0, 2]].min(0))))
+            depth = max(depth, float(np.max(anchors[f][frames, 1] - p[:, 1])))
+        info["feet"][f] = {"max_slide_m": max(slides) if slides else 0.0, "max_below_m": depth}
+    return out, info
