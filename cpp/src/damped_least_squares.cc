@@ -17,7 +17,25 @@ MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m,
   std::fill(jtj, jtj + static_cast<size_t>(n) * n, 0.0);
   std::fill(jtf, jtf + n, 0.0);
   std::fill(column_sq, column_sq + n, 0.0);
-  for (int r = 0; r < m; ++r) {
+  // Two rows at a time (a feature's u and v rows share their zeros): half the
+  // passes over the lower triangle.
+  int r = 0;
+  for (; r + 1 < m; r += 2) {
+    const double* row0 = jac + static_cast<size_t>(r) * n;
+    const double* row1 = row0 + n;
+    const double f0 = f[r], f1 = f[r + 1];
+    for (int j = 0; j < n; ++j) {
+      jtf[j] += row0[j] * f0 + row1[j] * f1;
+      column_sq[j] += row0[j] * row0[j] + row1[j] * row1[j];
+    }
+    for (int i = 0; i < n; ++i) {
+      const double a0 = row0[i], a1 = row1[i];
+      if (a0 == 0.0 && a1 == 0.0) continue;
+      double* gi = jtj + static_cast<size_t>(i) * n;
+      for (int j = env[i]; j <= i; ++j) gi[j] += a0 * row0[j] + a1 * row1[j];
+    }
+  }
+  for (; r < m; ++r) {
     const double* row = jac + static_cast<size_t>(r) * n;
     const double fr = f[r];
     for (int j = 0; j < n; ++j) {
@@ -139,7 +157,11 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
       gradient_max = std::max(gradient_max, std::abs(g[i]));
     }
     cost = Cost(ws->residuals, m, prior, x, n);
-    return true;
+    // A NaN would slip through max() and the tolerance tests below.
+    for (int i = 0; i < n; ++i) {
+      if (!std::isfinite(g[i])) return false;
+    }
+    return std::isfinite(cost);
   };
 
   if (!linearize()) {
@@ -149,6 +171,10 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
   summary.initial_cost = summary.final_cost = cost;
   if (gradient_max < o.gradient_tolerance) {
     summary.status = Summary::kGradientTooSmall;
+    return summary;
+  }
+  if (cost < o.cost_threshold) {
+    summary.status = Summary::kCostTooSmall;
     return summary;
   }
   double u = 1.0 / o.initial_trust_region_radius, v = 2.0;
@@ -187,7 +213,7 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
     for (int k = 0; k < n; ++k) model += g[k] * step[k];
     model -= 0.5 * QuadraticForm(jtj, n, env, step);
     const double rho = change / model;
-    const bool small_change = ok && std::abs(change) < o.function_tolerance * summary.initial_cost;
+    const bool small_change = ok && std::abs(change) < o.function_tolerance * cost;
     if (ok && rho > 0.0) {
       std::copy(ws->trial_x.begin(), ws->trial_x.end(), x);
       cost = trial_cost;
@@ -195,9 +221,16 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
         summary.status = Summary::kCostChangeTooSmall;
         break;
       }
-      if (!linearize()) break;  // cannot happen: f was evaluated at this x
+      if (!linearize()) {  // f was evaluated here, but its Jacobian or gradient is not finite
+        summary.status = Summary::kNumericalFailure;
+        break;
+      }
       if (gradient_max < o.gradient_tolerance) {
         summary.status = Summary::kGradientTooSmall;
+        break;
+      }
+      if (cost < o.cost_threshold) {
+        summary.status = Summary::kCostTooSmall;
         break;
       }
       const double t = 2.0 * rho - 1.0;

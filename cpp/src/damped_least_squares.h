@@ -37,12 +37,14 @@ struct DampedLeastSquaresOptions {
   int max_iterations = 50;
   // Stop when max |scaled gradient| < gradient_tolerance (absolute, as in
   // TinySolver), when |dx| < parameter_tolerance (|x| + parameter_tolerance),
-  // or when an accepted or rejected step changes the cost by less than
-  // function_tolerance times the cost at the start (scale-free; TinySolver's
-  // threshold is absolute, ceres::Solve's relative to the current cost).
+  // when an accepted or rejected step changes the cost by less than
+  // function_tolerance times the current cost (relative, as in ceres::Solve;
+  // TinySolver's is absolute), or when the cost falls below cost_threshold
+  // (absolute, TinySolver's default: an exact fit, nothing left to gain).
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
   double function_tolerance = 1e-6;
+  double cost_threshold = 2.220446049250313e-16;
   double initial_trust_region_radius = 1e4;
 };
 
@@ -51,8 +53,10 @@ struct DampedLeastSquaresSummary {
     kGradientTooSmall,
     kStepTooSmall,
     kCostChangeTooSmall,
+    kCostTooSmall,
     kMaxIterations,
-    kInvalidStart,  // f could not be evaluated at the start
+    kInvalidStart,      // f, its Jacobian or the gradient is not finite at the start
+    kNumericalFailure,  // the Jacobian or the gradient became non-finite at an accepted point
   };
   Status status = kMaxIterations;
   int iterations = 0;  // counted as TinySolver counts them

@@ -477,11 +477,17 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
     // and lambda the ridge, the residual fit phi = (A + lambda)^-1 (b - A psi)
     // gives psi + phi = (A + lambda)^-1 (b + lambda psi): a ridge towards the
     // coarser levels instead of towards zero. b_L = S^T b_(L+1) follows from
-    // the right-hand side B^T W z of the finest level. Levels with more
-    // control points than samples have a singular A, but A + lambda is not
-    // (lambda is relative to A's mean diagonal: its condition number stays
-    // near 1 / kRidge), so every level takes this form.
-    const int top = k_levels;
+    // the right-hand side B^T W z of the finest such level. This is used while
+    // a level has no more control points than samples. Beyond that A is
+    // singular and cond(A + lambda) grows with the control points per sample
+    // (about 3e3 at 2 per sample, doubling per level), and this form solves
+    // for the whole values, not the detail, so its error would grow with the
+    // values' size (measured: 1e-6 against 5e-10 for an offset of 1e6); the
+    // remaining (finest) levels fit explicit residuals instead.
+    int used_samples = 0;
+    for (int k = 0; k < num_samples; ++k) used_samples += w[k] > 0.0;
+    int top = -1;
+    while (top < k_levels && (n0 << (top + 1)) + 3 <= used_samples) ++top;
     std::vector<std::vector<double>> rhs(top + 1);
     if (top >= 0) {
       const int n = n0 << top;
@@ -520,6 +526,10 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       }
       folded.swap(x);
       s.level_spacing_.push_back(h);
+    }
+    if (level > 0 && level <= k_levels) {
+      SubtractLevel(folded, num_channels, s.start_, h0 / (1 << (level - 1)), n0 << (level - 1), t, present,
+                    per_channel, &residual);
     }
   }
   for (; level <= k_levels; ++level) {

@@ -469,7 +469,8 @@ bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* con
     solver.options.gradient_tolerance = sh_.options.gradient_tolerance;
     solver.options.parameter_tolerance = sh_.options.parameter_tolerance;
     // TinySolver's function tolerance is absolute, on changes of |f|^2 (twice
-    // the cost): make it the same fraction of the starting cost as ours.
+    // the cost): make it that fraction of the starting cost (ours is relative
+    // to the current cost, which TinySolver cannot express).
     solver.options.function_tolerance = 2.0 * sh_.options.function_tolerance * std::max(start_cost, 1e-300);
     const auto& summary = solver.Solve(stacked, &xs);
     fn.Unpack(xs.data());
@@ -487,7 +488,8 @@ bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* con
   const std::vector<int> envelope = fn.Envelope();
   const DampedLeastSquaresSummary summary =
       internal::SolveDampedLeastSquares(fn, prior.data(), envelope.data(), lo, x.data(), &workspace);
-  if (summary.status == DampedLeastSquaresSummary::kInvalidStart) {
+  if (summary.status == DampedLeastSquaresSummary::kInvalidStart ||
+      summary.status == DampedLeastSquaresSummary::kNumericalFailure) {
     *converged = false;
     return false;
   }

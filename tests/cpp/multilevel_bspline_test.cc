@@ -187,6 +187,28 @@ TEST(MultilevelBSpline, GapsAreBridgedByCoarseLevels) {
   EXPECT_NEAR(v, 7.0, 1e-6);
 }
 
+TEST(MultilevelBSpline, AnOffsetShiftsTheFitExactlyEvenBelowTheSampleSpacing) {
+  // Levels finer than the samples (spacing 0.01 on 30 samples over [0, 1]):
+  // fitting z + 1e6 must give fit(z) + 1e6 to round-off of the offset, which
+  // a fit of whole values instead of residuals on those levels misses by ~1e-6.
+  const auto t = Range(0.0, 1.0, 30);
+  std::vector<double> z, shifted;
+  std::mt19937 rng(4);
+  std::normal_distribution<double> noise(0.0, 0.1);
+  for (double ti : t) {
+    const double v = std::sin(6.0 * ti) + noise(rng);
+    z.push_back(v);
+    shifted.push_back(v + 1e6);
+  }
+  const auto a = MultilevelBSpline::Fit(t.data(), 30, z.data(), 1, nullptr, Spacing(0.01));
+  const auto b = MultilevelBSpline::Fit(t.data(), 30, shifted.data(), 1, nullptr, Spacing(0.01));
+  const auto dense = Range(0.0, 1.0, 301);
+  std::vector<double> va(301), vb(301);
+  a.Evaluate(dense.data(), 301, va.data());
+  b.Evaluate(dense.data(), 301, vb.data());
+  for (int i = 0; i < 301; ++i) EXPECT_NEAR(vb[i] - 1e6, va[i], 5e-9) << dense[i];
+}
+
 TEST(MultilevelBSpline, ConstantAndSingleSample) {
   const double t = 3.0, z = 1.5;
   const auto s = MultilevelBSpline::Fit(&t, 1, &z, 1, nullptr, Spacing(1.0));

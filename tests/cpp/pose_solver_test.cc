@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <random>
+#include <utility>
 
 #include "motionrecon/bvh.h"
 #include "motionrecon/cost_functions.h"
@@ -248,6 +249,24 @@ TEST(PoseSolver, BoundsAreRespectedByTheCeresBackend) {
     PoseSolverOptions o = bounded;
     o.backend = dense;
     EXPECT_THROW(SolvePoses(o, s.problem, nullptr), InvalidArgument);
+  }
+}
+
+TEST(PoseSolver, DefaultToleranceReachesTheMinimumOfTightOnes) {
+  // A start far above the optimum must not end the solve on one slow step
+  // (a function tolerance relative to the starting cost did: +20% in eq. 5).
+  // Missing features include the root's, so 6-parameter cameras take part.
+  for (auto [missing, seed] : {std::pair{0.0, 12u}, std::pair{0.25, 3u}, std::pair{0.25, 7u}}) {
+    Synthetic s = MakeSynthetic(4, 0.3, 0.003, missing, 2.0, seed);
+    PoseSolverOptions loose, tight;
+    tight.backend = SolverBackend::kCeresProblem;
+    tight.function_tolerance = tight.parameter_tolerance = 1e-14;
+    tight.gradient_tolerance = 1e-16;
+    const auto a = SolvePoses(loose, s.problem, nullptr);
+    const auto b = SolvePoses(tight, s.problem, nullptr);
+    for (size_t f = 0; f < a.size(); ++f) {
+      EXPECT_NEAR(a[f].objective, b[f].objective, 1e-3 * b[f].objective) << "seed " << seed << " frame " << f;
+    }
   }
 }
 

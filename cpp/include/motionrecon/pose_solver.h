@@ -57,11 +57,11 @@ struct PoseSolverOptions {
   double round_tolerance = 1e-10;   // stop alternating when the objective falls by less (relative)
   int max_iterations = 100;         // Levenberg-Marquardt iterations per (sub)solve
   // Stop when a step changes the objective by less than this fraction of its
-  // value at the start of the (sub)solve (the Ceres Problem backend: of its
-  // current value, ceres::Solve's rule), the step is this small relative to
-  // the parameters, or the gradient's max norm falls below
+  // current value (ceres::Solve's rule; the TinySolver backend: of its value at
+  // the start, as TinySolver's absolute threshold allows), the step is this
+  // small relative to the parameters, or the gradient's max norm falls below
   // gradient_tolerance. Ceres' default values (docs/solver.md measures what
-  // tighter ones buy: nothing visible in eq. 13 at 1.6-2x the time).
+  // tighter ones buy).
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
