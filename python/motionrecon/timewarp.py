@@ -24,9 +24,9 @@ from .keytimes import Keytimes, check_keytime_pair
 
 __all__ = ["Timewarp", "build_timewarp"]
 
-# Keytimes of different groups closer than this (s) count as the same moment in the
-# all-groups map.
-_SAME_MOMENT = 1e-6
+# Keytimes of different groups closer than this (s) in the reference count as one
+# moment in the all-groups map (a few frames at 120 Hz).
+_SAME_MOMENT = 0.05
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,8 @@ class Timewarp:
     """Piecewise-linear maps from reference time to video time, one per group plus the all-groups map.
 
     ``knots[name] = (reference_knots, video_knots)``, both strictly increasing, from
-    ``(0, 0)`` to ``(reference_duration, video_duration)``; ``None`` names the all-groups map.
+    ``(0, 0)`` to ``(reference_duration, video_duration)``; ``None`` names the all-groups map
+    (absent when every joint follows a group and the groups' keytimes admit none).
     ``joint_map[j]`` is the name of the map joint ``j`` follows (``None``: the all-groups map).
     """
 
@@ -125,19 +126,26 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
     for name, g in reference_keytimes.groups.items():
         knots[name] = _group_knots(f"group {name!r}", g.times, video_keytimes.groups[name].times,
                                    reference_duration, video_duration, where)
-    # The all-groups map: every keytime pair, by reference time; pairs of different groups
-    # at the same reference moment merge (their video times averaged).
-    pairs = sorted((t, video_keytimes.groups[name].times[k], name)
-                   for name, g in reference_keytimes.groups.items() for k, t in enumerate(g.times))
-    merged_r: list[float] = []
-    merged_v: list[list[float]] = []
-    for t, tv, _ in pairs:
-        if merged_r and abs(t - merged_r[-1]) < _SAME_MOMENT:
-            merged_v[-1].append(tv)
-        else:
-            merged_r.append(t), merged_v.append([tv])
-    knots[None] = _group_knots("all groups together (the map of joints in no group)", merged_r,
-                               [float(np.mean(v)) for v in merged_v], reference_duration, video_duration, where)
     owner = {j: name for name, g in reference_keytimes.groups.items() for j in g.joints}
     joint_map = tuple(owner.get(j) for j in skeleton.joint_names)
+    # The all-groups map: every keytime pair, by reference time; keytimes of different
+    # groups within _SAME_MOMENT s of each other in the reference (e.g. both feet leaving
+    # the ground in a jump, a frame or two apart) merge into one knot at their means.
+    pairs = sorted((t, video_keytimes.groups[name].times[k])
+                   for name, g in reference_keytimes.groups.items() for k, t in enumerate(g.times))
+    clusters: list[list[tuple[float, float]]] = []
+    for pr in pairs:
+        if clusters and pr[0] - clusters[-1][0][0] <= _SAME_MOMENT:
+            clusters[-1].append(pr)
+        else:
+            clusters.append([pr])
+    merged_r = [float(np.mean([p[0] for p in c])) for c in clusters]
+    merged_v = [float(np.mean([p[1] for p in c])) for c in clusters]
+    try:
+        knots[None] = _group_knots("all groups together (the map of joints in no group)", merged_r, merged_v,
+                                   reference_duration, video_duration, where)
+    except InvalidArgumentError:
+        if None in joint_map:
+            raise
+        # Every joint follows its own group: the all-groups map is not needed.
     return Timewarp(float(reference_duration), float(video_duration), knots, joint_map)

@@ -29,7 +29,7 @@ def angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def pair(kick: mr.Motion) -> tuple[Keytimes, Keytimes]:
     ref = Keytimes({"left_foot": KeytimeGroup(LEFT, (0.85, 1.21, 1.91), ("off", "strike", "off")),
-                    "right_foot": KeytimeGroup(RIGHT, (1.35, 1.92, 2.52), ("off", "strike", "impact"))})
+                    "right_foot": KeytimeGroup(RIGHT, (1.35, 2.05, 2.52), ("off", "strike", "impact"))})
     vid = Keytimes({"left_foot": KeytimeGroup(LEFT, (0.30, 0.70, 1.20), ("off", "strike", "off")),
                     "right_foot": KeytimeGroup(RIGHT, (0.80, 1.25, 1.55), ("off", "strike", "impact"))})
     return ref, vid
@@ -77,6 +77,18 @@ def test_joints_of_no_group_follow_all_keytimes_together(kick: mr.Motion) -> Non
     # The warped root position follows the root joint's map.
     warped = tw.apply(kick, t[:5], 1 / 30)
     assert np.allclose(warped.root_positions, kick.sample(tw.to_reference(t[:5]))[0], atol=1e-12)
+
+
+def test_near_simultaneous_keytimes_of_two_groups_merge_in_the_all_groups_map(kick: mr.Motion) -> None:
+    # Both feet leave 0.02 s apart, in the opposite order in the video.
+    ref = Keytimes({"left_foot": KeytimeGroup(LEFT, (1.00,), ("off",)),
+                    "right_foot": KeytimeGroup(RIGHT, (1.02,), ("off",))})
+    vid = Keytimes({"left_foot": KeytimeGroup(LEFT, (0.51,), ("off",)),
+                    "right_foot": KeytimeGroup(RIGHT, (0.50,), ("off",))})
+    tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
+    assert tw.to_video(np.array([1.01]))[0] == pytest.approx(0.505)
+    assert tw.to_video(np.array([1.00]), "left_foot")[0] == pytest.approx(0.51)
+    assert tw.to_video(np.array([1.02]), "right_foot")[0] == pytest.approx(0.50)
 
 
 def test_keytimes_out_of_order_are_an_error(kick: mr.Motion) -> None:

@@ -1,0 +1,107 @@
+"""The whole reconstruction on shipped data (issue 5's end-to-end checks)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon.features import TrackingCamera, synthesize_features
+from motionrecon.keytimes import load_keytimes
+from motionrecon.reconstruct import ReconstructOptions, reconstruct
+from motionrecon.root import GRAVITY, contact_intervals
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+NOISE_PX = 2.0
+
+
+def clip_range(motion: mr.Motion, start: float, end: float) -> mr.Motion:
+    return motion.slice(round(start * motion.fps), round(end * motion.fps) + 1)
+
+
+@pytest.fixture(scope="module")
+def kick():
+    """Reference 10_01 (its kick, 4.2-5.7 s) -> a video of 10_02's kick (2.25-3.45 s) at 30 Hz."""
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+                                fps=30.0, noise_px=NOISE_PX, occlusion=0.1, seed=1, start=2.25, end=3.45)
+    result = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(knot_spacing=1.0))
+    return ref, feats, vk, result
+
+
+def test_output_rereads_at_the_references_rate_and_spans_the_video(kick, tmp_path: Path) -> None:
+    ref, feats, _, r = kick
+    mr.save_bvh(r.motion, tmp_path / "motion.bvh")
+    again = mr.load_bvh(tmp_path / "motion.bvh")
+    assert again.num_frames == r.motion.num_frames
+    assert again.fps == pytest.approx(ref.fps, rel=1e-6)
+    assert feats.duration <= again.duration < feats.duration + again.frame_time
+    assert np.allclose(again.root_positions, r.motion.root_positions, atol=1e-5)
+
+
+def test_the_fit_reaches_the_noise_floor(kick) -> None:
+    _, feats, _, r = kick
+    noise_floor = 2.0 * (NOISE_PX / 960.0) ** 2 * (feats.confidences > 0).sum(axis=1).mean()
+    rows = {row["row"]: row["mean"] for row in r.table()}
+    assert rows["reconstructed"] * 10.0 <= rows["timewarped"]
+    assert rows["reconstructed"] <= 2.0 * noise_floor
+    assert rows["timewarped"] <= rows["original"]  # the keytimes help
+
+
+def test_stance_feet_stay_planted_and_above_the_ground(kick) -> None:
+    _, feats, vk, r = kick
+    m = r.motion
+    s = m.skeleton
+    pos = mr.forward_kinematics(m)
+    t = np.arange(m.num_frames) * m.frame_time
+    feet = {"left_foot": ["LeftFoot", "LeftToeBase"], "right_foot": ["RightFoot", "RightToeBase"]}
+    checked = 0
+    for foot, intervals in contact_intervals(vk, feats.duration).items():
+        idx = [s.point_index(p) for p in feet[foot]]
+        for a, b in intervals:
+            frames = np.nonzero((t >= a - 1e-9) & (t <= b + 1e-9))[0]
+            lowest = idx[int(np.argmin(pos[np.ix_(frames, idx)][:, :, 1].mean(axis=0)))]
+            p = pos[frames, lowest][:, [0, 2]]
+            assert np.linalg.norm(p.max(0) - p.min(0)) < 0.01, (foot, a, b)
+            checked += 1
+    assert checked >= 3
+    every_foot_point = [s.point_index(p) for pts in feet.values() for p in pts]
+    assert pos[:, every_foot_point, 1].min() > -0.005
+
+
+def test_flight_follows_gravity() -> None:
+    """Reference: one hop of 01_01 (1.6-2.6 s); video: another hop (3.3-4.2 s)."""
+    jumps = mr.load_bvh(DATA / "cmu_01_01_forward_jumps.bvh")
+    k = load_keytimes(DATA / "cmu_01_01_forward_jumps.keytimes.json")
+    rk, vk = k.window(1.6, 2.6), k.window(3.3, 4.2)
+    feats = synthesize_features(jumps, TrackingCamera(azimuth=120.0, focal_length=2.0), fps=30.0,
+                                noise_px=1.0, occlusion=0.05, seed=2, start=3.3, end=4.2)
+    r = reconstruct(clip_range(jumps, 1.6, 2.6), feats, rk, vk)
+    assert len(r.root_info["flights"]) == 1
+    a, b = r.root_info["flights"][0]
+    cog = mr.centre_of_mass(r.motion)
+    t = np.arange(r.motion.num_frames) * r.motion.frame_time
+    inside = (t > a + 0.02) & (t < b - 0.02)
+    c = np.polyfit(t[inside], cog[inside, 1], 2)
+    assert -2.0 * c[0] == pytest.approx(GRAVITY, rel=0.10)
+    rows = {row["row"]: row["mean"] for row in r.table()}
+    assert rows["reconstructed"] * 10.0 <= rows["timewarped"]
+
+
+def test_keytimes_land_where_asked(kick) -> None:
+    _, _, vk, r = kick
+    for name, g in vk.groups.items():
+        ref_times = np.array(r.timewarp.knots[name][0][1:-1])
+        assert np.allclose(r.timewarp.to_video(ref_times, name), g.times, atol=1e-12)
+
+
+def test_bad_options_are_named() -> None:
+    with pytest.raises(mr.InvalidArgumentError, match="knot_spacing"):
+        ReconstructOptions(knot_spacing=0.0).validate()
+    with pytest.raises(mr.InvalidArgumentError, match="root"):
+        ReconstructOptions(root="floor").validate()
