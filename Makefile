@@ -6,12 +6,11 @@
 PY      := .venv/bin/python
 CPP_BUILD := build/cpp
 PY_BUILD  := build/python
-DEMO_CLIP := data/mocap/cmu_10_01_soccer_kick.bvh
 
 .PHONY: demo test setup setup-bench cpp-build cpp-test py-install py-test bench clean
 
 demo: setup py-install
-	$(PY) -m motionrecon info $(DEMO_CLIP)
+	$(PY) -m motionrecon demo --out build/demo
 
 test: setup cpp-test py-test
 

@@ -13,3 +13,13 @@ pybind11_add_module(_core
 target_link_libraries(_core PRIVATE motionrecon::core)
 target_compile_options(_core PRIVATE -Wall -Wextra)
 install(TARGETS _core DESTINATION motionrecon)
+
+# The clips the demo and the examples use ship inside the package (motionrecon/data),
+# with their keytime side-cars and the licence note, without a second copy in the tree.
+install(FILES
+  ${PROJECT_SOURCE_DIR}/data/mocap/cmu_10_01_soccer_kick.bvh
+  ${PROJECT_SOURCE_DIR}/data/mocap/cmu_10_01_soccer_kick.keytimes.json
+  ${PROJECT_SOURCE_DIR}/data/mocap/cmu_10_02_soccer_kick.bvh
+  ${PROJECT_SOURCE_DIR}/data/mocap/cmu_10_02_soccer_kick.keytimes.json
+  ${PROJECT_SOURCE_DIR}/data/mocap/SOURCES.md
+  DESTINATION motionrecon/data)

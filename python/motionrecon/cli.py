@@ -1,21 +1,30 @@
 """The ``motionrecon`` command-line tool.
 
-``motionrecon info CLIP.bvh`` loads a clip and prints its skeleton, DOF map and
-a few forward-kinematics numbers (the set-up's demo until the reconstruction
-pipeline exists).
+    motionrecon demo                      reconstruct a shipped kick from another kick's features
+    motionrecon reconstruct --reference R.bvh --features F.json --keytimes K.json --out DIR
+    motionrecon synth --motion B.bvh --out DIR   features + keytimes of a synthetic video of a clip
+    motionrecon info CLIP.bvh             a clip's skeleton, DOF map and forward-kinematics numbers
+
+Every command checks its inputs before it writes anything; on bad input it prints one line
+naming the file, the place and the fix, and exits with status 1 (docs/cli.md).
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import math
+import os
 import sys
+import time
+from importlib import resources
+from pathlib import Path
 
 import numpy as np
 
 from .bvh import load_bvh
 from .errors import MotionreconError
 from .kinematics import centre_of_mass, forward_kinematics
-
 
 def _info(args: argparse.Namespace) -> int:
     motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
@@ -61,18 +70,237 @@ def _info(args: argparse.Namespace) -> int:
     return 0
 
 
+
+def _parse_range(text: str) -> tuple[float, float]:
+    try:
+        a, b = (float(v) for v in text.split(":"))
+    except ValueError:
+        raise MotionreconError(f"--reference-range {text!r}: expected START:END in seconds, e.g. 4.2:5.7") from None
+    if not (0.0 <= a < b):
+        raise MotionreconError(f"--reference-range {text!r}: need 0 <= START < END")
+    return a, b
+
+
+def _parse_focal(text: str) -> float | None:
+    if text == "auto":
+        return None
+    if text in ("inf", "weak"):
+        return math.inf
+    try:
+        f = float(text)
+    except ValueError:
+        raise MotionreconError(f"--focal {text!r}: expected a number > 0 (normalised units), 'inf' or 'auto'") from None
+    if not f > 0:
+        raise MotionreconError(f"--focal {text!r}: must be > 0")
+    return f
+
+
+class _Progress:
+    """Stage lines on stderr (a bar on a terminal); silent with --quiet."""
+
+    def __init__(self, total: int, quiet: bool) -> None:
+        self.total, self.done, self.quiet = total, 0, quiet
+        self.tty = sys.stderr.isatty()
+        self.start = time.perf_counter()
+
+    def step(self, what: str) -> None:
+        self.done += 1
+        if self.quiet:
+            return
+        bar = "#" * (20 * self.done // self.total)
+        line = f"[{bar:<20}] {self.done}/{self.total} {what} ({time.perf_counter() - self.start:.2f} s)"
+        if self.tty:
+            sys.stderr.write("\r" + line.ljust(72) + ("\n" if self.done == self.total else ""))
+        else:
+            sys.stderr.write(line + "\n")
+        sys.stderr.flush()
+
+
+def _run_reconstruct(reference_path: str, features_path: str | None, keytimes_path: str, out: str,
+                     args: argparse.Namespace, features=None) -> int:
+    from .features import load_features
+    from .keytimes import load_keytimes
+    from .outputs import write_outputs
+    from .reconstruct import ReconstructOptions, reconstruct
+
+    progress = _Progress(4, args.quiet)
+    reference = load_bvh(reference_path)
+    if args.reference_range:
+        a, b = _parse_range(args.reference_range)
+        if b > reference.duration + 1e-9:
+            raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path} lasts only "
+                                   f"{reference.duration:.3f} s")
+        reference = reference.slice(round(a * reference.fps), round(b * reference.fps) + 1)
+    else:
+        a, b = 0.0, reference.duration
+    side_car = args.reference_keytimes or str(Path(reference_path).with_suffix(".keytimes.json"))
+    if not os.path.exists(side_car):
+        raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
+    ref_keys = load_keytimes(side_car, reference.skeleton)
+    if args.reference_range:
+        ref_keys = ref_keys.window(a, b)
+    ref_keys.validate(reference.skeleton, reference.duration)
+    joint_map = None
+    if args.joint_map:
+        try:
+            joint_map = json.loads(Path(args.joint_map).read_text())
+        except (OSError, ValueError) as e:
+            raise MotionreconError(f"{args.joint_map}: cannot read the joint map ({e})") from None
+        if not isinstance(joint_map, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                                      for k, v in joint_map.items()):
+            raise MotionreconError(f"{args.joint_map}: a joint map is a JSON object {{feature name: skeleton point}}")
+    if features is None:
+        features = load_features(features_path, reference.skeleton, joint_map)
+    video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
+    actor = None
+    if args.actor:
+        actor = load_bvh(args.actor).skeleton
+    options = ReconstructOptions(knot_spacing=args.knot_spacing, focal_length=_parse_focal(args.focal),
+                                 num_threads=args.threads, prior_weight=args.prior_weight, loss=args.loss,
+                                 output_fps=args.output_fps, actor_scale=args.actor_scale, actor=actor,
+                                 root=args.root)
+    options.validate()
+    progress.step("inputs checked")
+    result = reconstruct(reference, features, ref_keys, video_keys, options)
+    progress.step("reconstructed")
+    inputs = {"reference": reference_path, "reference_range": [a, b], "reference_keytimes": side_car,
+              "features": features_path, "keytimes": keytimes_path, "knot_spacing": args.knot_spacing,
+              "focal": args.focal, "actor": args.actor, "actor_scale": args.actor_scale}
+    paths = write_outputs(result, features, out, inputs)
+    progress.step("outputs written")
+    progress.step("done")
+    print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    print(result.report())
+    return 0
+
+
+def _reconstruct(args: argparse.Namespace) -> int:
+    return _run_reconstruct(args.reference, args.features, args.keytimes, args.out, args)
+
+
+def _synth(args: argparse.Namespace) -> int:
+    from .features import TrackingCamera, save_features, synthesize_features
+    from .keytimes import detect_keytimes, load_keytimes, save_keytimes
+
+    motion = load_bvh(args.motion)
+    end = motion.duration if args.end is None else args.end
+    try:
+        w, h = (int(v) for v in args.image_size.lower().split("x"))
+    except ValueError:
+        raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
+    camera = TrackingCamera(azimuth=args.azimuth, elevation=args.elevation, distance=args.distance,
+                            focal_length=_parse_focal(args.focal) or 2.0, pan=args.pan)
+    features = synthesize_features(motion, camera, fps=args.fps, noise_px=args.noise_px, occlusion=args.occlusion,
+                                   seed=args.seed, image_size=(w, h), start=args.start, end=end)
+    side_car = Path(args.motion).with_suffix(".keytimes.json")
+    keys = load_keytimes(side_car) if side_car.exists() else detect_keytimes(motion)
+    keys = keys.window(args.start, args.start + features.duration)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    save_features(features, out / "features.json")
+    save_keytimes(keys, out / "keytimes.json")
+    print(f"wrote {out / 'features.json'} ({features.num_frames} frames at {features.fps:g} fps) and "
+          f"{out / 'keytimes.json'}")
+    return 0
+
+
+def _demo(args: argparse.Namespace) -> int:
+    from .features import TrackingCamera, save_features, synthesize_features
+    from .keytimes import load_keytimes, save_keytimes
+
+    data = resources.files("motionrecon") / "data"
+    reference = str(data / "cmu_10_01_soccer_kick.bvh")
+    actor_path = str(data / "cmu_10_02_soccer_kick.bvh")
+    out = Path(args.out)
+    print("motionrecon demo: the reference is CMU 10_01 (a soccer kick, 4.2-5.7 s); the video is a synthetic")
+    print("30 Hz, 1920x1080 view of another kick, CMU 10_02 (2.25-3.45 s), with 2 px noise, 10% of the")
+    print("features missing and an unknown focal length.")
+    actor = load_bvh(actor_path)
+    features = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+                                   fps=30.0, noise_px=2.0, occlusion=0.1, seed=1, start=2.25, end=3.45)
+    keys = load_keytimes(str(data / "cmu_10_02_soccer_kick.keytimes.json")).window(2.25, 3.45)
+    out.mkdir(parents=True, exist_ok=True)
+    save_features(features, out / "features.json")
+    save_keytimes(keys, out / "keytimes.json")
+    args.reference_range, args.reference_keytimes, args.joint_map = "4.2:5.7", None, None
+    return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
+
+
+def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--knot-spacing", type=float, default=1.0,
+                   help="finest knot spacing of the smoothing, in video frames (1 follows the features, 4 smooths)")
+    p.add_argument("--focal", default="auto",
+                   help="focal length in normalised units (the longer image side spans 2), 'inf' for weak "
+                        "perspective, or 'auto' to estimate it (default)")
+    p.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
+    p.add_argument("--prior-weight", type=float, default=1e-3, help="omega of eq. 5 (default 1e-3)")
+    p.add_argument("--loss", default="none", choices=["none", "huber", "cauchy"], help="robust loss of the features")
+    p.add_argument("--output-fps", type=float, default=None, help="frame rate of motion.bvh (default: the reference's)")
+    p.add_argument("--actor-scale", type=float, default=1.0, help="the actor's size relative to the reference")
+    p.add_argument("--actor", default=None, help="a BVH whose skeleton has the actor's proportions")
+    p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
+                   help="root path: from contacts and flights (default) or the timewarped reference's")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="motionrecon", description=__doc__.splitlines()[0])
+    parser = argparse.ArgumentParser(
+        prog="motionrecon",
+        description="Reconstruct a person's 3D motion from one uncalibrated video's 2D joint features and a "
+                    "similar motion-capture clip (Park, Choi & Shin 2002).",
+        epilog="Start with 'motionrecon demo'. Files and conventions: docs/cli.md and DESIGN.md.")
     sub = parser.add_subparsers(dest="command", required=True)
+
+    demo = sub.add_parser("demo", help="reconstruct a shipped kick from another kick's synthetic features",
+                          description="Reconstructs CMU 10_01's kick from a synthetic video of CMU 10_02's kick and "
+                                      "prints where the outputs are and the fit (the paper's Table 2 rows).")
+    demo.add_argument("--out", default="motionrecon-demo", help="output folder (default ./motionrecon-demo)")
+    _add_reconstruct_options(demo)
+
+    rec = sub.add_parser("reconstruct", help="reference BVH + 2D features + keytimes -> motion.bvh and a report",
+                         description="Writes DIR/motion.bvh (the reconstructed motion at the reference's rate), "
+                                     "DIR/cameras.json, DIR/report.json, DIR/report.md, DIR/errors.png and "
+                                     "DIR/overlay.png. Nothing is written when an input is bad.")
+    rec.add_argument("--reference", required=True, help="the reference clip (BVH)")
+    rec.add_argument("--features", required=True, help="the video's 2D features (JSON, pixels; see docs/cli.md)")
+    rec.add_argument("--keytimes", required=True, help="the video's keytimes (JSON, seconds into the video)")
+    rec.add_argument("--out", required=True, help="output folder (created if needed)")
+    rec.add_argument("--reference-keytimes", default=None,
+                     help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
+    rec.add_argument("--reference-range", default=None,
+                     help="START:END seconds: use this part of the reference (its keytimes are shifted to match)")
+    rec.add_argument("--joint-map", default=None, help="JSON {feature name: skeleton point} for other joint names")
+    _add_reconstruct_options(rec)
+
+    syn = sub.add_parser("synth", help="features and keytimes of a synthetic video of a BVH clip",
+                         description="Projects a clip through a camera that tracks its root, at a video rate, with "
+                                     "pixel noise and missing features: DIR/features.json and DIR/keytimes.json "
+                                     "(the clip's own keytimes in the window, from its side-car or the detector).")
+    syn.add_argument("--motion", required=True, help="the clip (BVH)")
+    syn.add_argument("--out", required=True, help="output folder")
+    syn.add_argument("--start", type=float, default=0.0, help="window start in the clip, s")
+    syn.add_argument("--end", type=float, default=None, help="window end in the clip, s (default: its end)")
+    syn.add_argument("--fps", type=float, default=30.0, help="video rate (default 30)")
+    syn.add_argument("--noise-px", type=float, default=2.0, help="Gaussian pixel noise per coordinate (default 2)")
+    syn.add_argument("--occlusion", type=float, default=0.1, help="fraction of features dropped (default 0.1)")
+    syn.add_argument("--seed", type=int, default=0)
+    syn.add_argument("--image-size", default="1920x1080")
+    syn.add_argument("--azimuth", type=float, default=60.0, help="camera position around the actor, degrees")
+    syn.add_argument("--elevation", type=float, default=8.0, help="camera elevation, degrees")
+    syn.add_argument("--distance", type=float, default=6.0, help="camera distance, metres")
+    syn.add_argument("--focal", default="2", help="focal length, normalised units, or 'inf'")
+    syn.add_argument("--pan", type=float, default=0.0, help="degrees per second the camera circles the actor")
+
     info = sub.add_parser("info", help="print a BVH clip's skeleton and forward-kinematics numbers")
     info.add_argument("clip", help="a BVH file")
     info.add_argument("--frame", type=int, default=None, help="frame for the FK numbers (default 1)")
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
+    handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "info": _info}
     try:
-        return _info(args)
-    except MotionreconError as e:
-        print(f"motionrecon: error: {e}", file=sys.stderr)
+        return handlers[args.command](args)
+    except (MotionreconError, OSError) as e:
+        print(f"motionrecon: error: {str(e).splitlines()[0]}", file=sys.stderr)
         return 1
 
 

@@ -21,13 +21,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass
 from typing import Mapping, Sequence, Union
 
 import numpy as np
 
 from . import _core
+from ._io import atomic_write_text
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "save_features",
@@ -186,18 +186,7 @@ def load_features(path: PathLike, skeleton: _core.Skeleton | None = None,
 
 def save_features(features: Features, path: PathLike) -> None:
     """Write features as JSON (pixels, 3 decimals), replacing ``path`` atomically."""
-    p = os.fspath(path)
-    folder = os.path.dirname(os.path.abspath(p))
-    fd, tmp = tempfile.mkstemp(prefix=".features-", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            json.dump(features.to_dict(), f, separators=(",", ":"))
-            f.write("\n")
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(os.fspath(path), json.dumps(features.to_dict(), separators=(",", ":")) + "\n")
 
 
 @dataclass(frozen=True)

@@ -23,13 +23,13 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from dataclasses import dataclass, field
 from typing import Iterable, Mapping, Sequence, Union
 
 import numpy as np
 
 from . import _core
+from ._io import atomic_write_text
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = [
@@ -223,18 +223,7 @@ def load_keytimes(path: PathLike, skeleton: _core.Skeleton | None = None,
 
 def save_keytimes(keytimes: Keytimes, path: PathLike) -> None:
     """Write ``keytimes`` as JSON, replacing ``path`` atomically."""
-    p = os.fspath(path)
-    text = json.dumps(keytimes.to_dict(), indent=2) + "\n"
-    folder = os.path.dirname(os.path.abspath(p))
-    fd, tmp = tempfile.mkstemp(prefix=".keytimes-", suffix=".tmp", dir=folder)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, p)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
+    atomic_write_text(os.fspath(path), json.dumps(keytimes.to_dict(), indent=2) + "\n")
 
 
 def _clean(mask: np.ndarray, min_run: int, min_gap: int) -> np.ndarray:

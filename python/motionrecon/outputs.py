@@ -1,0 +1,167 @@
+"""What ``motionrecon reconstruct`` writes: motion.bvh, cameras.json, report.json, report.md,
+errors.png and overlay.png (docs/cli.md describes each file).
+
+Everything is rendered in memory or in a temporary folder first and then moved into the
+output folder, so a failure leaves no partial output behind.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import tempfile
+from pathlib import Path
+from typing import Mapping
+
+import numpy as np
+
+from . import _core
+from .features import Features
+from .reconstruct import Reconstruction
+
+__all__ = ["OUTPUT_FILES", "write_outputs"]
+
+OUTPUT_FILES = ("motion.bvh", "cameras.json", "report.json", "report.md", "errors.png", "overlay.png")
+
+# Bones drawn in the overlay (pairs of feature points present in CMU_FEATURE_POINTS).
+_BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"), ("LeftFoot", "LeftToeBase"),
+          ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"), ("RightLeg", "RightFoot"),
+          ("RightFoot", "RightToeBase"), ("Hips", "Neck"), ("Neck", "Head"), ("Neck", "LeftArm"),
+          ("LeftArm", "LeftForeArm"), ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"),
+          ("RightArm", "RightForeArm"), ("RightForeArm", "RightHand")]
+
+
+def _cameras_json(result: Reconstruction, features: Features) -> dict:
+    frames = []
+    for k in range(features.num_frames):
+        c = result.cameras[k]
+        frames.append({"time": round(k / features.fps, 9), "rotation": [float(v) for v in c[:3]],
+                       "gamma": float(c[3]), "root_image": [float(c[4]), float(c[5])]})
+    f = result.focal_length
+    return {"convention": "DESIGN.md reduced camera: R = exp(rotation) maps world to camera (x right, y up, "
+                          "looking along -z); u = root_image + (R p)_xy / (gamma - (R p)_z / focal_length) for a "
+                          "root-relative point p; normalised image units",
+            "focal_length": None if math.isinf(f) else f, "weak_perspective": math.isinf(f), "frames": frames}
+
+
+def _report(result: Reconstruction, features: Features, inputs: Mapping[str, object]) -> dict:
+    return {
+        "inputs": dict(inputs),
+        "video": {"frames": features.num_frames, "fps": features.fps, "duration_s": features.duration,
+                  "image_size": list(features.image_size)},
+        "output": {"frames": result.motion.num_frames, "fps": result.motion.fps},
+        "focal_length": None if math.isinf(result.focal_length) else result.focal_length,
+        "table2": result.table(),
+        "errors": {name: [float(v) for v in e] for name, e in result.errors.items()},
+        "timings_s": result.timings,
+        "root": {"flights": [list(f) for f in result.root_info.get("flights", [])],
+                 "feet": result.root_info.get("feet", {})},
+        "solver": result.solution.report,
+    }
+
+
+def _report_md(report: dict, result: Reconstruction) -> str:
+    lines = ["# Reconstruction report", "",
+             f"Video: {report['video']['frames']} frames at {report['video']['fps']:g} fps "
+             f"({report['video']['duration_s']:.3f} s); output {report['output']['frames']} frames at "
+             f"{report['output']['fps']:.6g} fps.",
+             "Focal length: " + ("weak perspective" if report["focal_length"] is None
+                                 else f"{report['focal_length']:.4g} (normalised units)"),
+             "", "Eq. 13 error e(t) per video frame (normalised image units squared), as the paper's Table 2:", "",
+             result.report(), ""]
+    feet = report["root"]["feet"]
+    if feet:
+        lines.append("Stance feet (contact point during each contact): " + "; ".join(
+            f"{name} slides at most {v['max_slide_m'] * 1000:.1f} mm, at most {v['max_below_m'] * 1000:.1f} mm "
+            "below its ground height" for name, v in feet.items()))
+    if report["root"]["flights"]:
+        lines.append("Flights (ballistic centre of gravity): " + ", ".join(
+            f"{a:.3f}-{b:.3f} s" for a, b in report["root"]["flights"]))
+    lines += ["", "Time per stage: " + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),
+              "", f"Solver: {report['solver']}", ""]
+    return "\n".join(lines)
+
+
+def _errors_png(result: Reconstruction, features: Features, path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
+    for name, e in result.errors.items():
+        ax.semilogy(features.times, np.maximum(e, 1e-12), label=name)
+    ax.set_xlabel("video time (s)")
+    ax.set_ylabel("e(t), eq. 13 (normalised units²)")
+    ax.set_title("Fit to the 2D features per video frame")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend()
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: int = 6) -> None:
+    import cv2
+
+    motion = result.motion
+    s = motion.skeleton
+    kin = _core.Kinematics(s)
+    names = list(features.point_names)
+    idx = [s.point_index(n) for n in names]
+    frames = np.unique(np.linspace(0, features.num_frames - 1, tiles).round().astype(int))
+    w, h = features.image_size
+    tile_w = 480
+    tile_h = max(1, round(tile_w * h / w))
+    sheet = np.full((tile_h * math.ceil(len(frames) / 3), tile_w * 3, 3), 255, np.uint8)
+    scale = tile_w / w
+    for n, k in enumerate(frames):
+        t = min(k / features.fps, motion.duration)
+        _, rot = motion.sample(np.array([t]))
+        p = kin.forward(np.zeros(3), rot[0])[idx]
+        c = result.cameras[k]
+        uv = _core.project(p, c[:3], float(c[3]), c[4:6], result.focal_length)
+        recon_px = features.to_pixels(uv) * scale
+        feat_px = features.to_pixels(features.points[k]) * scale
+        tile = np.full((tile_h, tile_w, 3), 255, np.uint8)
+        for a, b in _BONES:
+            if a in names and b in names:
+                i, j = names.index(a), names.index(b)
+                cv2.line(tile, tuple(int(v) for v in recon_px[i]), tuple(int(v) for v in recon_px[j]), (200, 90, 30), 2,
+                         cv2.LINE_AA)
+        for i in range(len(names)):
+            if features.confidences[k, i] > 0:
+                cv2.circle(tile, tuple(int(v) for v in feat_px[i]), 4, (30, 30, 220), -1, cv2.LINE_AA)
+        cv2.putText(tile, f"frame {k}  t={k / features.fps:.2f}s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
+                    cv2.LINE_AA)
+        cv2.rectangle(tile, (0, 0), (tile_w - 1, tile_h - 1), (180, 180, 180), 1)
+        r, col = divmod(n, 3)
+        sheet[r * tile_h:(r + 1) * tile_h, col * tile_w:(col + 1) * tile_w] = tile
+    cv2.putText(sheet, "red: 2D features   blue: reconstruction projected", (8, sheet.shape[0] - 8),
+                cv2.FONT_HERSHEY_SIMPLEX, 0.45, (0, 0, 0), 1, cv2.LINE_AA)
+    if not cv2.imwrite(str(path), sheet):
+        raise OSError(f"could not write {path}")
+
+
+def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.PathLike,
+                  inputs: Mapping[str, object]) -> dict[str, Path]:
+    """Write the six output files into ``out_dir`` (created if needed); returns their paths."""
+    out = Path(out_dir)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix=".motionrecon-", dir=out.parent) as tmp:
+        t = Path(tmp)
+        _core.write_bvh(result.motion, str(t / "motion.bvh"))
+        (t / "cameras.json").write_text(json.dumps(_cameras_json(result, features), indent=1) + "\n")
+        report = _report(result, features, inputs)
+        (t / "report.json").write_text(json.dumps(report, indent=1) + "\n")
+        (t / "report.md").write_text(_report_md(report, result))
+        _errors_png(result, features, t / "errors.png")
+        _overlay_png(result, features, t / "overlay.png")
+        out.mkdir(exist_ok=True)
+        paths = {}
+        for name in OUTPUT_FILES:
+            os.replace(t / name, out / name)
+            paths[name] = out / name
+    return paths
+
