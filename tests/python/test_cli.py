@@ -1,0 +1,87 @@
+"""The command-line tool: demo, synth, reconstruct, and what bad input gets."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+import motionrecon as mr
+from motionrecon.cli import main
+from motionrecon.outputs import OUTPUT_FILES
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+REF = str(DATA / "cmu_10_01_soccer_kick.bvh")
+ACTOR = str(DATA / "cmu_10_02_soccer_kick.bvh")
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("video")
+    assert main(["synth", "--motion", ACTOR, "--start", "2.25", "--end", "3.45", "--out", str(out),
+                 "--seed", "3"]) == 0
+    return out
+
+
+def test_demo_writes_every_output_and_prints_the_table(tmp_path: Path, capsys) -> None:
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet"]) == 0
+    printed = capsys.readouterr().out
+    for name in OUTPUT_FILES:
+        assert (out / name).stat().st_size > 0, name
+        assert str(out / name) in printed
+    assert "| reconstructed |" in printed and "| timewarped |" in printed
+    report = json.loads((out / "report.json").read_text())
+    rows = {r["row"]: r["mean"] for r in report["table2"]}
+    assert rows["reconstructed"] * 10 < rows["timewarped"]
+    motion = mr.load_bvh(out / "motion.bvh")
+    assert motion.fps == pytest.approx(120.0, rel=1e-4)
+    cams = json.loads((out / "cameras.json").read_text())
+    assert len(cams["frames"]) == report["video"]["frames"]
+
+
+def test_synth_then_reconstruct_a_part_of_the_reference(video: Path, tmp_path: Path) -> None:
+    out = tmp_path / "rec"
+    code = main(["reconstruct", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
+                 str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out),
+                 "--knot-spacing", "4", "--focal", "2", "--threads", "1", "--quiet"])
+    assert code == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["focal_length"] == 2.0
+    assert report["inputs"]["knot_spacing"] == 4.0
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"--features": "missing.json"}, "cannot read the features file"),
+    ({"--keytimes": "bad_keys.json"}, "same events"),
+    ({"--reference-range": "4.2"}, "START:END"),
+    ({"--reference-range": "4.2:99"}, "lasts only"),
+    ({"--focal": "-1"}, "must be > 0"),
+    ({"--knot-spacing": "0"}, "knot_spacing"),
+])
+def test_bad_input_gets_one_line_and_no_output(video: Path, tmp_path: Path, capsys, change: dict,
+                                               message: str) -> None:
+    keys = json.loads((video / "keytimes.json").read_text())
+    keys["groups"]["left_foot"]["events"] = keys["groups"]["left_foot"]["events"][::-1]
+    keys["groups"]["left_foot"]["times"] = keys["groups"]["left_foot"]["times"]
+    (tmp_path / "bad_keys.json").write_text(json.dumps(keys))
+    args = {"--reference": REF, "--reference-range": "4.2:5.7", "--features": str(video / "features.json"),
+            "--keytimes": str(video / "keytimes.json"), "--out": str(tmp_path / "out")}
+    for k, v in change.items():
+        args[k] = v if not v.endswith(".json") else str(tmp_path / v)
+    argv = ["reconstruct", "--quiet"] + [x for kv in args.items() for x in kv]
+    assert main(argv) == 1
+    err = capsys.readouterr().err.strip()
+    assert err.startswith("motionrecon: error:") and message in err and "\n" not in err
+    assert not (tmp_path / "out").exists()
+
+
+def test_help_explains_the_commands(capsys) -> None:
+    with pytest.raises(SystemExit) as e:
+        main(["reconstruct", "--help"])
+    assert e.value.code == 0
+    text = capsys.readouterr().out
+    for flag in ("--reference", "--features", "--keytimes", "--out", "--reference-range", "--actor-scale",
+                 "--knot-spacing", "--focal", "--threads"):
+        assert flag in text
