@@ -10,6 +10,7 @@ add_library(motionrecon_core
   src/camera.cc
   src/cost_functions.cc
   src/damped_least_squares.cc
+  src/point_targets.cc
   src/pose_solver.cc
   src/multilevel_bspline.cc
   src/displacement_map.cc

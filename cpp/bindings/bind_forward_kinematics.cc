@@ -1,8 +1,10 @@
 // Bindings of forward_kinematics.h.
 #include "motionrecon/forward_kinematics.h"
+#include "motionrecon/point_targets.h"
 
 #include <pybind11/stl.h>
 
+#include <cmath>
 #include <cstring>
 
 #include "numpy_util.h"
@@ -230,6 +232,37 @@ its End Sites (Skeleton.point_names).)doc")
         return out;
       },
       py::arg("motion"), "(F, 3) centre of mass of every frame, metres (needs segment masses).");
+  m.def(
+      "solve_point_targets",
+      [](const Motion& motion, const py::object& frames_obj, const py::object& points_obj,
+         const py::object& targets_obj, const py::object& dofs_obj, int iterations, double damping) {
+        Array f = AsArray(frames_obj, "frames", {-1}, "motion frame of each target");
+        Array p = AsArray(points_obj, "points", {f.shape(0)}, "skeleton point of each target");
+        Array x = AsArray(targets_obj, "targets", {f.shape(0), 3}, "world target positions in metres");
+        Array d = AsArray(dofs_obj, "dofs", {-1}, "indices of the DOF the IK may change");
+        std::vector<PointTarget> targets(f.shape(0));
+        for (py::ssize_t t = 0; t < f.shape(0); ++t) {
+          const double fr = f.data()[t], pt = p.data()[t];
+          if (fr != std::floor(fr) || pt != std::floor(pt)) throw py::value_error("frames and points must be integers");
+          targets[t].frame = static_cast<int>(fr);
+          targets[t].point = static_cast<int>(pt);
+          targets[t].target = Vec3(x.data()[3 * t], x.data()[3 * t + 1], x.data()[3 * t + 2]);
+        }
+        std::vector<int> dofs(d.shape(0));
+        for (py::ssize_t k = 0; k < d.shape(0); ++k) dofs[k] = static_cast<int>(d.data()[k]);
+        std::vector<double> out;
+        {
+          py::gil_scoped_release release;
+          out = SolvePointTargets(motion, targets, dofs, iterations, damping);
+        }
+        Array result({f.shape(0), d.shape(0)});
+        if (!out.empty()) std::memcpy(result.mutable_data(), out.data(), out.size() * sizeof(double));
+        return result;
+      },
+      py::arg("motion"), py::arg("frames"), py::arg("points"), py::arg("targets"), py::arg("dofs"),
+      py::arg("iterations") = 3, py::arg("damping") = 1e-4,
+      "Damped least-squares IK per target (frame, point, world position): the change (T, len(dofs)) of the "
+      "given DOF that puts each point on its target (point_targets.h).");
 }
 
 }  // namespace motionrecon::bindings

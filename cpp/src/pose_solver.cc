@@ -25,6 +25,10 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 // Starting headings of the initial-camera fit, evenly around the vertical.
 constexpr int kCameraStarts = 4;
+// The focal-length search: frames it solves, and its tolerance on 1/f
+// relative to the searched range.
+constexpr int kFocalFrames = 8;
+constexpr double kFocalTolerance = 1e-2;
 
 using Clock = std::chrono::steady_clock;
 
@@ -1031,9 +1035,9 @@ PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
 // evenly spaced) frames: golden-section search over u = 1/f in
 // [0, 1 / focal_search_min]; u = 0 is weak perspective.
 double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& problem) {
-  // Up to 16 frames spread over the clip, each the best-observed of its stretch.
+  // Up to kFocalFrames frames spread over the clip, each the best-observed of its stretch.
   std::vector<int> frames;
-  const int count = std::min(problem.num_frames, 16);
+  const int count = std::min(problem.num_frames, kFocalFrames);
   const size_t np = problem.points.size();
   for (int i = 0; i < count; ++i) {
     const int a = i * problem.num_frames / count, b = (i + 1) * problem.num_frames / count;
@@ -1068,7 +1072,9 @@ double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& 
   double a = 0.0, b = 1.0 / options.focal_search_min;
   double c = b - phi * (b - a), d = a + phi * (b - a);
   double fc = cost(c), fd = cost(d);
-  for (int it = 0; it < 20 && b - a > 1e-3 * (1.0 / options.focal_search_min); ++it) {
+  // To 1% of the searched range of 1/f: finer than the estimate's own spread
+  // (docs/solver.md), at 10 golden steps.
+  for (int it = 0; it < 20 && b - a > kFocalTolerance * (1.0 / options.focal_search_min); ++it) {
     if (fc < fd) {
       b = d, d = c, fd = fc;
       c = b - phi * (b - a), fc = cost(c);
@@ -1077,9 +1083,9 @@ double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& 
       d = a + phi * (b - a), fd = cost(d);
     }
   }
-  const double u = 0.5 * (a + b);
+  const double u = fc < fd ? c : d;
   // Weak perspective wins when the end of the interval does at least as well.
-  return cost(0.0) <= cost(u) ? kWeakPerspective : 1.0 / u;
+  return cost(0.0) <= std::min(fc, fd) ? kWeakPerspective : 1.0 / u;
 }
 
 }  // namespace

@@ -112,16 +112,22 @@ class Reconstruction:
         return "\n".join(lines)
 
 
-def fit_error(skeleton: _core.Skeleton, rotations: np.ndarray, features: Features, focal_length: float,
-              num_threads: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. 13 per frame of given poses (F, J, 4) against the features, each frame with its best camera.
+def fit_error(skeleton: _core.Skeleton, rotations: Mapping[str, np.ndarray], features: Features,
+              focal_length: float, num_threads: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+    """Eq. 13 per frame of given motions against the features, each frame with its best camera.
 
-    Returns (errors (F,), cameras (F, 6)).
+    ``rotations`` maps a row name to its poses (F, J, 4); all rows are solved in one call
+    (the solver's camera_only strategy). Returns ``{name: (errors (F,), cameras (F, 6))}``.
     """
-    sol = solve_frames(skeleton, rotations, features.points, features.point_names, features.confidences,
-                       strategy="camera_only", focal_length=focal_length, num_threads=num_threads)
+    names = list(rotations)
+    f = features.num_frames
+    stacked = np.concatenate([rotations[n] for n in names], axis=0)
+    tile = (len(names), 1, 1)
+    sol = solve_frames(skeleton, stacked, np.tile(features.points, tile), features.point_names,
+                       np.tile(features.confidences, (len(names), 1)), strategy="camera_only",
+                       focal_length=focal_length, num_threads=num_threads)
     cams = np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1)
-    return sol.errors, cams
+    return {n: (sol.errors[i * f:(i + 1) * f], cams[i * f:(i + 1) * f]) for i, n in enumerate(names)}
 
 
 def _actor_skeleton(reference: _core.Motion, options: ReconstructOptions) -> tuple[_core.Skeleton, float]:
@@ -198,12 +204,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
     original = ref.sample(np.minimum(original_times, ref.duration))[1]
     recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
-    errors = {}
-    errors["original"], _ = fit_error(skeleton, original, features, sol.focal_length, options.num_threads)
-    errors["timewarped"], _ = fit_error(skeleton, warped_video.rotations, features, sol.focal_length,
-                                        options.num_threads)
-    errors["reconstructed"], cameras = fit_error(skeleton, recon_video, features, sol.focal_length,
-                                                 options.num_threads)
+    rows = fit_error(skeleton, {"original": original, "timewarped": warped_video.rotations,
+                                "reconstructed": recon_video}, features, sol.focal_length, options.num_threads)
+    errors = {name: e for name, (e, _) in rows.items()}
+    cameras = rows["reconstructed"][1]
     timings["errors"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,

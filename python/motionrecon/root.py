@@ -133,12 +133,9 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
                 heights = ref_pos[np.ix_(frames, point_idx[f])][:, :, 1].mean(axis=0)
                 contact_point[f][frames] = point_idx[f][int(np.argmin(heights))]
 
-    def positions() -> np.ndarray:
-        return kin.forward(roots, rotations)
-
     # 1. Anchors: per contact interval, where the contact point should stay: its mean
     # horizontal position in the motion so far, at the reference's height for it.
-    pos = positions()
+    pos = kin.forward(roots, rotations)
     anchors: dict[str, np.ndarray] = {}
     for f in feet:
         target = np.full((n, 3), np.nan)
@@ -165,25 +162,20 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     shift[constrained] /= count[constrained, None]
     roots += _smooth(times, constrained, shift, spacing)
 
-    # 3. Stance-leg IK for what the shared shift leaves, smoothed as a DOF change (each leg
-    # with samples at its own contact frames).
+    # 3. Stance-leg IK for what the shared shift leaves (C++ point_targets.h), smoothed as a
+    # DOF change (each leg with samples at its own contact frames).
     dm = s.dof_map
     offsets, counts = dm.joint_offsets, dm.joint_dofs
     total_change = np.zeros((n, dm.num_dofs))
+    shifted = _core.Motion(s, motion.frame_time, roots, rotations)
     for f, joints in leg_joints.items():
         cols = [int(offsets[s.joint_index(j)]) + k for j in joints for k in range(int(counts[s.joint_index(j)]))]
         frames = np.nonzero(masks[f] & np.all(np.isfinite(anchors[f]), axis=1))[0]
         if not cols or len(frames) == 0 or options.ik_iterations == 0:
             continue
         change = np.zeros((n, len(cols)))
-        for i in frames:
-            theta = np.zeros(dm.num_dofs)
-            for _ in range(options.ik_iterations):
-                p, jac = kin.jacobian(roots[i], rotations[i], theta, [int(contact_point[f][i])])
-                jl = jac[0][:, cols]
-                step = np.linalg.solve(jl.T @ jl + options.ik_damping * np.eye(len(cols)), jl.T @ (anchors[f][i] - p[0]))
-                theta[cols] += step
-            change[i] = theta[cols]
+        change[frames] = _core.solve_point_targets(shifted, frames, contact_point[f][frames], anchors[f][frames],
+                                                   np.array(cols), options.ik_iterations, options.ik_damping)
         # Samples: the IK change at the contact frames, and no change at swing frames more
         # than ik_blend from a contact; in between the spline blends.
         mask = np.zeros(n, dtype=bool)
@@ -191,22 +183,20 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         near = np.min(np.abs(times[:, None] - times[frames][None, :]), axis=1) <= options.ik_blend
         mask |= ~near
         total_change[:, cols] += _smooth(times, mask, change, spacing)
-    for i in range(n):
-        if np.any(total_change[i] != 0.0):
-            _, rotations[i] = kin.apply_dofs(np.zeros(3), rotations[i], total_change[i])
+    if np.any(total_change != 0.0):
+        rotations = _core.add_dof_displacement(shifted, total_change).rotations
 
     # 4. Flights: the centre of gravity on a parabola through its take-off and landing positions.
     flights = flight_intervals(contacts, float(times[-1])) if options.flight else []
     if flights:
-        cog = np.array([kin.centre_of_mass(roots[i], rotations[i]) for i in range(n)])
+        cog = _core.centre_of_mass_motion(_core.Motion(s, motion.frame_time, roots, rotations))
         for a, b in flights:
             frames = np.nonzero((times > a) & (times < b))[0]
             if len(frames) == 0:
                 continue
             ia, ib = int(frames[0]) - 1, int(frames[-1]) + 1
             ta, tb = times[ia], times[ib]
-            span = tb - ta
-            u = (times[frames] - ta) / span
+            u = (times[frames] - ta) / (tb - ta)
             line = cog[ia] + np.outer(u, cog[ib] - cog[ia])
             # y(t) = linear + g/2 (t - ta)(tb - t): the parabola with -g through both ends.
             line[:, 1] += 0.5 * GRAVITY * (times[frames] - ta) * (tb - times[frames])

@@ -44,7 +44,8 @@ struct PoseSolverOptions {
   double focal_length = kWeakPerspective;  // f, normalised units, or kWeakPerspective
   // Estimate f for the whole clip instead (focal_length is then ignored):
   // the f in [focal_search_min, infinity] that minimises the summed eq. 5
-  // over up to 16 evenly spaced frames (a golden-section search over 1/f).
+  // over up to 8 evenly spaced frames (a golden-section search over 1/f to
+  // 1% of its range).
   bool estimate_focal_length = false;
   double focal_search_min = 0.5;  // normalised units (0.5: a ~127 deg field of view across the long side)
   // The joint solve is the default: on the shipped clips it reaches a lower
