@@ -41,6 +41,7 @@ bench: setup-bench cpp-build py-install
 	$(PY) benchmarks/run_fk_benchmarks.py --build-dir $(CPP_BUILD)
 	$(PY) benchmarks/run_solver_benchmarks.py --build-dir $(CPP_BUILD)
 	$(PY) benchmarks/run_mba_benchmarks.py --build-dir $(CPP_BUILD)
+	$(PY) benchmarks/run_pipeline_benchmarks.py
 
 clean:
 	rm -rf build

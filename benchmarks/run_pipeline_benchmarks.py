@@ -1,0 +1,102 @@
+"""The whole reconstruction from Python, split by stage, on 1 and 2 threads (issue 5's benchmark).
+
+    .venv/bin/python benchmarks/run_pipeline_benchmarks.py
+
+Cases (all inputs made by motionrecon.synthesize_features from shipped CMU clips):
+* 51 frames: reference CMU 10_01's kick (4.2-5.7 s), video CMU 10_02's kick (2.25-3.45 s) at
+  42.5 Hz (51 frames over the 1.2 s between the two kicks' matching keytimes), 2 px noise,
+  10% missing; focal length given (2.0) and estimated.
+* 3000 frames: reference CMU 01_01 (forward jumps, 22.9 s), video the same clip seen from
+  another side at 131 Hz (3000 frames), 1 px noise, 5% missing; focal length given.
+Writes benchmarks/results/pipeline_benchmarks.{json,md} and prints the table.
+"""
+
+from __future__ import annotations
+
+import json
+import statistics
+import sys
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import motionrecon as mr  # noqa: E402
+from motionrecon.features import TrackingCamera, synthesize_features  # noqa: E402
+from motionrecon.keytimes import load_keytimes  # noqa: E402
+from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
+from run_fk_benchmarks import machine  # noqa: E402
+
+DATA = ROOT / "data" / "mocap"
+STAGES = ("timewarp", "solve", "smooth", "root", "errors", "total")
+
+
+def kick_case(fps: float):
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+                                fps=fps, noise_px=2.0, occlusion=0.1, seed=1, start=2.25, end=3.45)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    return reference, feats, rk, vk
+
+
+def long_case():
+    clip = mr.load_bvh(DATA / "cmu_01_01_forward_jumps.bvh")
+    k = load_keytimes(DATA / "cmu_01_01_forward_jumps.keytimes.json")
+    fps = 2999 / clip.duration
+    feats = synthesize_features(clip, TrackingCamera(azimuth=120.0, focal_length=2.0), fps=fps, noise_px=1.0,
+                                occlusion=0.05, seed=2)
+    return clip, feats, k, k.window(0.0, feats.duration)
+
+
+def timed(case, options: ReconstructOptions, repeats: int) -> dict:
+    reference, feats, rk, vk = case
+    runs = []
+    for _ in range(repeats):
+        r = reconstruct(reference, feats, rk, vk, options)
+        runs.append(r.timings)
+    out = {stage: statistics.median(run[stage] for run in runs) * 1e3 for stage in STAGES}
+    rows = {row["row"]: row["mean"] for row in r.table()}
+    out.update(frames=feats.num_frames, output_frames=r.motion.num_frames, e_timewarped=rows["timewarped"],
+               e_reconstructed=rows["reconstructed"], focal=r.focal_length)
+    return out
+
+
+def main() -> int:
+    cases = {"51 frames": kick_case(51 / 1.2), "3000 frames": long_case()}
+    results = []
+    for name, case in cases.items():
+        focal_options = [("given", 2.0), ("estimated", None)] if name == "51 frames" else [("given", 2.0)]
+        for focal_name, focal in focal_options:
+            for threads in (1, 2):
+                repeats = 21 if name == "51 frames" else 3
+                reconstruct(*case, ReconstructOptions(focal_length=focal, num_threads=threads))  # warm-up
+                t = timed(case, ReconstructOptions(focal_length=focal, num_threads=threads), repeats)
+                t.update(case=name, focal_mode=focal_name, threads=threads)
+                results.append(t)
+                print(f"{name}, focal {focal_name}, {threads} thread(s): total {t['total']:.1f} ms", flush=True)
+    lines = ["| case | focal | threads | timewarp | solve | smooth | root | errors (Table 2 rows) | total ms | "
+             "per video frame µs | mean e(t) timewarped / reconstructed |",
+             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+    for t in results:
+        lines.append(f"| {t['case']} ({t['output_frames']} output frames) | {t['focal_mode']} | {t['threads']} | "
+                     + " | ".join(f"{t[s]:.1f}" for s in STAGES[:-1])
+                     + f" | {t['total']:.1f} | {t['total'] * 1e3 / t['frames']:.0f} | "
+                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} |")
+    text = "\n".join(lines)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "pipeline_benchmarks.json").write_text(json.dumps({"machine": machine(), "runs": results},
+                                                                 indent=2) + "\n")
+    (RESULTS / "pipeline_benchmarks.md").write_text(
+        f"# Pipeline benchmarks\n\n{json.dumps(machine())}\n\nMedians (ms) of `Reconstruction.timings` from "
+        f"Python; the paper took 19.34 s for its 51-frame reconstruction.\n\n{text}\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
