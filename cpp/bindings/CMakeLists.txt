@@ -23,3 +23,4 @@ install(FILES
   ${PROJECT_SOURCE_DIR}/data/mocap/cmu_10_02_soccer_kick.keytimes.json
   ${PROJECT_SOURCE_DIR}/data/mocap/SOURCES.md
   DESTINATION motionrecon/data)
+install(FILES ${PROJECT_SOURCE_DIR}/data/joint_maps/cmu.json DESTINATION motionrecon/data/joint_maps)

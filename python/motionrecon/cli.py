@@ -118,7 +118,7 @@ class _Progress:
 
 def _run_reconstruct(reference_path: str, features_path: str | None, keytimes_path: str, out: str,
                      args: argparse.Namespace, features=None) -> int:
-    from .features import load_features
+    from .features import load_features, load_joint_map
     from .keytimes import load_keytimes
     from .outputs import write_outputs
     from .reconstruct import ReconstructOptions, reconstruct
@@ -140,15 +140,7 @@ def _run_reconstruct(reference_path: str, features_path: str | None, keytimes_pa
     if args.reference_range:
         ref_keys = ref_keys.window(a, b)
     ref_keys.validate(reference.skeleton, reference.duration)
-    joint_map = None
-    if args.joint_map:
-        try:
-            joint_map = json.loads(Path(args.joint_map).read_text())
-        except (OSError, ValueError) as e:
-            raise MotionreconError(f"{args.joint_map}: cannot read the joint map ({e})") from None
-        if not isinstance(joint_map, dict) or not all(isinstance(k, str) and isinstance(v, str)
-                                                      for k, v in joint_map.items()):
-            raise MotionreconError(f"{args.joint_map}: a joint map is a JSON object {{feature name: skeleton point}}")
+    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
     if features is None:
         features = load_features(features_path, reference.skeleton, joint_map)
     video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
@@ -269,7 +261,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
     rec.add_argument("--reference-range", default=None,
                      help="START:END seconds: use this part of the reference (its keytimes are shifted to match)")
-    rec.add_argument("--joint-map", default=None, help="JSON {feature name: skeleton point} for other joint names")
+    rec.add_argument("--joint-map", default=None,
+                     help="'cmu' (the shipped map of generic names such as left_knee) or a JSON file "
+                          "{feature name: skeleton point}, for feature names that are not skeleton points")
     _add_reconstruct_options(rec)
 
     syn = sub.add_parser("synth", help="features and keytimes of a synthetic video of a BVH clip",

@@ -30,7 +30,7 @@ from . import _core
 from ._io import atomic_write_text
 from .errors import FileFormatError, InvalidArgumentError
 
-__all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "save_features",
+__all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
            "synthesize_features"]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -160,6 +160,33 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     if not np.any(conf > 0.0):
         raise fail("no frame has any feature")
     return Features(float(fps), (int(w), int(h)), tuple(names), point_names, norm, conf, where)
+
+
+def load_joint_map(name_or_path: str | os.PathLike) -> dict[str, str]:
+    """A joint map {feature name: skeleton point}: ``"cmu"`` (shipped, generic names such as
+    ``left_knee`` -> CMU points; data/joint_maps/cmu.json) or a JSON file holding such an
+    object, bare or under ``"map"``."""
+    from importlib import resources
+
+    if os.fspath(name_or_path) == "cmu":
+        text = (resources.files("motionrecon") / "data" / "joint_maps" / "cmu.json").read_text()
+        where = "the shipped CMU joint map"
+    else:
+        where = os.fspath(name_or_path)
+        try:
+            with open(where, encoding="utf-8") as f:
+                text = f.read()
+        except OSError as e:
+            raise FileFormatError(f"{where}: cannot read the joint map ({e.strerror})", path=where) from None
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where, line=e.lineno) from None
+    if isinstance(data, dict) and isinstance(data.get("map"), dict):
+        data = data["map"]
+    if not isinstance(data, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
+        raise FileFormatError(f"{where}: a joint map is a JSON object {{feature name: skeleton point}}", path=where)
+    return dict(data)
 
 
 def load_features(path: PathLike, skeleton: _core.Skeleton | None = None,

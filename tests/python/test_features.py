@@ -113,3 +113,20 @@ def test_unknown_joint_names_ask_for_a_joint_map(tmp_path: Path, kick: mr.Motion
     with pytest.raises(mr.FileFormatError, match="not valid JSON"):
         (tmp_path / "g.json").write_text("{")
         load_features(tmp_path / "g.json")
+
+
+def test_the_shipped_cmu_joint_map_names_generic_joints(tmp_path: Path, kick: mr.Motion) -> None:
+    from motionrecon.features import load_joint_map
+
+    cmu = load_joint_map("cmu")
+    assert cmu["left_knee"] == "LeftLeg" and cmu["head_top"] == "Head_End"
+    for point in cmu.values():
+        kick.skeleton.point_index(point)  # every target exists
+    p = tmp_path / "f.json"
+    p.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["pelvis", "left_knee", "Head"],
+                             "frames": [[[1, 2], [3, 4], [5, 6]]] * 2}))
+    f = load_features(p, kick.skeleton, cmu)
+    assert f.point_names == ("Hips", "LeftLeg", "Head")
+    (tmp_path / "m.json").write_text('{"pelvis": 3}')
+    with pytest.raises(mr.FileFormatError, match="a joint map is a JSON object"):
+        load_joint_map(tmp_path / "m.json")

@@ -105,3 +105,18 @@ def test_bad_options_are_named() -> None:
         ReconstructOptions(knot_spacing=0.0).validate()
     with pytest.raises(mr.InvalidArgumentError, match="root"):
         ReconstructOptions(root="floor").validate()
+
+
+def test_actor_scale_scales_the_skeleton_and_the_root_path(kick) -> None:
+    ref, feats, vk, r = kick
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    big = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(actor_scale=1.1, root="reference"))
+    base = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(root="reference"))
+    assert np.allclose(big.motion.skeleton.offsets, 1.1 * base.motion.skeleton.offsets)
+    assert np.allclose(big.motion.root_positions, 1.1 * base.motion.root_positions)
+    # The 2D fit does not depend on the size (the camera's gamma absorbs it).
+    rows_big = {row["row"]: row["mean"] for row in big.table()}
+    rows = {row["row"]: row["mean"] for row in base.table()}
+    assert rows_big["reconstructed"] == pytest.approx(rows["reconstructed"], rel=0.05)
+    with pytest.raises(mr.InvalidArgumentError, match="actor_scale"):
+        reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(actor_scale=-1.0))
