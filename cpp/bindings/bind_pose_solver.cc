@@ -41,6 +41,7 @@ const char* InitialCameraName(InitialCamera c) {
     case InitialCamera::kPelvisAndHips: return "pelvis_and_hips";
     case InitialCamera::kTorsoPoints: return "torso_points";
     case InitialCamera::kNeighbourFrame: return "neighbour_frame";
+    case InitialCamera::kGiven: return "given";
     default: return "none";
   }
 }
@@ -104,7 +105,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
   m.def(
       "solve_poses",
       [](std::shared_ptr<Skeleton> skeleton, const py::object& reference, const py::object& features,
-         const py::object& weights, const std::vector<int>& points, const PoseSolverOptions& options) {
+         const py::object& weights, const std::vector<int>& points, const PoseSolverOptions& options,
+         const py::object& initial_cameras) {
         if (!skeleton) throw py::value_error("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
@@ -119,6 +121,16 @@ set fields by name; see docs/solver.md for what each does.)doc")
         p.reference = ToQuats(ref);
         p.features.assign(feat.data(), feat.data() + feat.size());
         p.weights.assign(w.data(), w.data() + w.size());
+        if (!initial_cameras.is_none()) {
+          Array c = AsArray(initial_cameras, "initial_cameras", {nf, 6}, "per frame r (3), gamma, root image (2)");
+          p.initial_cameras.resize(nf);
+          for (py::ssize_t f = 0; f < nf; ++f) {
+            const double* v = c.data() + 6 * f;
+            p.initial_cameras[f].rotation = Vec3(v[0], v[1], v[2]);
+            p.initial_cameras[f].gamma = v[3];
+            p.initial_cameras[f].root_image = Vec2(v[4], v[5]);
+          }
+        }
         // Missing features may hold NaN; the solver never reads them.
         for (size_t i = 0; i < p.weights.size(); ++i) {
           if (p.weights[i] == 0.0) p.features[2 * i] = p.features[2 * i + 1] = 0.0;
@@ -181,7 +193,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
         return out;
       },
       py::arg("skeleton"), py::arg("reference_rotations"), py::arg("features"), py::arg("confidences"),
-      py::arg("points"), py::arg("options"),
+      py::arg("points"), py::arg("options"), py::arg("initial_cameras") = py::none(),
       "Low-level entry of motionrecon.solve_frames (use that).");
 
   m.def(

@@ -806,6 +806,20 @@ std::string PoseProblem::Validate() const {
     return "PoseProblem.features: expected frames x points x 2 values";
   }
   if (weights.size() != static_cast<size_t>(num_frames) * np) return "PoseProblem.weights: expected frames x points values";
+  if (!initial_cameras.empty()) {
+    if (initial_cameras.size() != static_cast<size_t>(num_frames)) {
+      return "PoseProblem.initial_cameras: expected none or one per frame (" + std::to_string(num_frames) + ")";
+    }
+    for (int f = 0; f < num_frames; ++f) {
+      const Camera& c = initial_cameras[f];
+      if (!std::isfinite(c.rotation.x) || !std::isfinite(c.rotation.y) || !std::isfinite(c.rotation.z) ||
+          !std::isfinite(c.root_image.x) || !std::isfinite(c.root_image.y) || !(c.gamma > 0.0) ||
+          !std::isfinite(c.gamma)) {
+        return "PoseProblem.initial_cameras[frame " + std::to_string(f) +
+               "]: needs a finite rotation and root image and a finite gamma > 0";
+      }
+    }
+  }
   for (size_t i = 0; i < reference.size(); ++i) {
     const Quat& q = reference[i];
     const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
@@ -924,9 +938,16 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   std::vector<FrameResult> results(nf);
   std::vector<Camera> cameras(nf);
   std::vector<char> has_camera(nf, 0), enough(nf, 0);
+  const bool given = !problem.initial_cameras.empty();
   parallel(nf, [&](int f) {
     enough[f] = EnoughFeatures(sh, f);
     if (!enough[f]) return;
+    if (given) {
+      cameras[f] = problem.initial_cameras[f];
+      has_camera[f] = 1;
+      results[f].initial_camera = InitialCamera::kGiven;
+      return;
+    }
     InitialCamera source;
     if (InitialCameraOf(sh, f, &cameras[f], &source)) {
       has_camera[f] = 1;

@@ -113,19 +113,31 @@ class Reconstruction:
 
 
 def fit_error(skeleton: _core.Skeleton, rotations: Mapping[str, np.ndarray], features: Features,
-              focal_length: float, num_threads: int = 0) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+              focal_length: float, num_threads: int = 0,
+              starts: Mapping[str, np.ndarray] | None = None) -> dict[str, tuple[np.ndarray, np.ndarray]]:
     """Eq. 13 per frame of given motions against the features, each frame with its best camera.
 
-    ``rotations`` maps a row name to its poses (F, J, 4); all rows are solved in one call
-    (the solver's camera_only strategy). Returns ``{name: (errors (F,), cameras (F, 6))}``.
+    ``rotations`` maps a row name to its poses (F, J, 4); a row in ``starts`` starts its
+    camera fit from those cameras (F, 6), the others from paper 5.3's initial camera. Rows
+    are solved with the solver's camera_only strategy, in one call per kind of start.
+    Returns ``{name: (errors (F,), cameras (F, 6))}``.
     """
-    names = list(rotations)
+    starts = starts or {}
+    out: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+    for group in ([n for n in rotations if n not in starts], [n for n in rotations if n in starts]):
+        if group:
+            out.update(_camera_fits(skeleton, rotations, features, focal_length, num_threads, group, starts))
+    return {n: out[n] for n in rotations}
+
+
+def _camera_fits(skeleton, rotations, features, focal_length, num_threads, names, starts):
     f = features.num_frames
     stacked = np.concatenate([rotations[n] for n in names], axis=0)
     tile = (len(names), 1, 1)
+    init = np.concatenate([starts[n] for n in names], axis=0) if names[0] in starts else None
     sol = solve_frames(skeleton, stacked, np.tile(features.points, tile), features.point_names,
                        np.tile(features.confidences, (len(names), 1)), strategy="camera_only",
-                       focal_length=focal_length, num_threads=num_threads)
+                       focal_length=focal_length, num_threads=num_threads, initial_cameras=init)
     cams = np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1)
     return {n: (sol.errors[i * f:(i + 1) * f], cams[i * f:(i + 1) * f]) for i, n in enumerate(names)}
 
@@ -204,8 +216,12 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
     original = ref.sample(np.minimum(original_times, ref.duration))[1]
     recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
+    # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
+    # the reconstructed one from the solved cameras; the original row needs its own start.
+    solved = np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1)
     rows = fit_error(skeleton, {"original": original, "timewarped": warped_video.rotations,
-                                "reconstructed": recon_video}, features, sol.focal_length, options.num_threads)
+                                "reconstructed": recon_video}, features, sol.focal_length, options.num_threads,
+                     starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
     errors = {name: e for name, (e, _) in rows.items()}
     cameras = rows["reconstructed"][1]
     timings["errors"] = time.perf_counter() - t

@@ -92,6 +92,7 @@ def solve_frames(
     points: Sequence[str | int],
     confidences: np.ndarray | None = None,
     options: SolverOptions | None = None,
+    initial_cameras: np.ndarray | None = None,
     **option_values: object,
 ) -> FrameSolution:
     """Solve every frame for the pose and the camera against its 2D features.
@@ -107,6 +108,9 @@ def solve_frames(
             finite, 0 where it is NaN.
         options: a :class:`SolverOptions`; keyword arguments override its fields
             (``solve_frames(..., prior_weight=1e-2, loss="huber")``).
+        initial_cameras: (F, 6) where each frame's solve starts (r (3), gamma, root image (2),
+            as ``FrameSolution.initial_cameras``) instead of the initial camera of paper 5.3;
+            e.g. another solution's cameras for a pose close to its.
 
     Raises:
         ValueError / TypeError naming the argument, frame and point for bad input; the
@@ -141,5 +145,5 @@ def solve_frames(
         conf = np.all(np.isfinite(feats), axis=-1).astype(np.float64)
     else:
         conf = np.asarray(confidences, dtype=np.float64)
-    raw = _core.solve_poses(skeleton, reference_rotations, feats, conf, idx, opts)
+    raw = _core.solve_poses(skeleton, reference_rotations, feats, conf, idx, opts, initial_cameras)
     return FrameSolution(skeleton=skeleton, reference_rotations=np.array(reference_rotations, dtype=np.float64), **raw)

@@ -150,3 +150,23 @@ def test_review_regressions(kick: mr.Motion) -> None:
         mr.solve_frames(s, ref, feats, FEATURES, focal_length=0.05)
     sol = mr.solve_frames(s, ref, feats, FEATURES, focal_length=1.0)
     assert np.all(np.isfinite(sol.errors)) and np.all(sol.iterations >= 0)
+
+
+def test_given_initial_cameras_replace_the_initial_camera_fit(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, noise=0.002, seed=4)
+    first = mr.solve_frames(kick.skeleton, ref, feats, FEATURES)
+    # Starting where the first solve started gives the same solve.
+    again = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, initial_cameras=first.initial_cameras)
+    assert all(c == "given" for c in again.initial_camera)
+    assert np.allclose(again.errors, first.errors, rtol=1e-9, atol=1e-15)
+    # Camera-only from the solved cameras keeps the solved pose's fit for theta = 0 frames.
+    cams = np.concatenate([first.camera_rotations, first.gammas[:, None], first.root_images], axis=1)
+    fit = mr.solve_frames(kick.skeleton, first.rotations(), feats, FEATURES, strategy="camera_only",
+                          initial_cameras=cams)
+    assert np.all(fit.errors <= first.errors * (1 + 1e-6) + 1e-15)
+    with pytest.raises(ValueError, match="initial_cameras"):
+        mr.solve_frames(kick.skeleton, ref, feats, FEATURES, initial_cameras=cams[:2])
+    bad = cams.copy()
+    bad[1, 3] = -1.0
+    with pytest.raises(ValueError, match="initial_cameras"):
+        mr.solve_frames(kick.skeleton, ref, feats, FEATURES, initial_cameras=bad)

@@ -85,6 +85,10 @@ struct PoseProblem {
   std::vector<Quat> reference;   // F x J local rotations of the (timewarped) reference
   std::vector<double> features;  // F x P x 2 normalised image coordinates
   std::vector<double> weights;   // F x P confidences w >= 0; 0 marks a missing feature
+  // Optional: where each frame's solve starts (empty, or one camera per
+  // frame), instead of the initial camera of paper 5.3. The root image of a
+  // frame whose root feature is present is that feature regardless.
+  std::vector<Camera> initial_cameras;
 
   // "" if valid, else a message naming the field, frame and point.
   std::string Validate() const;
@@ -101,7 +105,7 @@ enum FrameFlag : uint32_t {
 };
 
 // How the initial camera was found (paper 5.3).
-enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kNone };
+enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kGiven, kNone };
 
 struct FrameResult {
   std::vector<double> theta;  // the displacement d(i) of eq. 6 in the solver DOF vector (no root translation)
