@@ -12,7 +12,6 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
       positions(skeleton.num_points(), Vec3(0.0)),
       dof_axes(skeleton.dof_map().num_dofs(), Vec3(0.0)),
       dof_joint(skeleton.dof_map().num_dofs(), -1),
-      point_dof_ancestors(skeleton.num_points()),
       num_joints(skeleton.num_joints()),
       num_points(skeleton.num_points()),
       num_dofs(skeleton.dof_map().num_dofs()),
@@ -20,6 +19,8 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
       jr_a(skeleton.num_joints(), 0.5),
       jr_b(skeleton.num_joints(), 1.0 / 6.0) {
   const DofMap& map = skeleton.dof_map();
+  zero_offset.reserve(num_joints);
+  dof_joints.reserve(num_joints);
   for (int j = 0; j < num_joints; ++j) {
     for (int k = 0; k < map.joint_dofs(j); ++k) dof_joint[map.joint_offset(j) + k] = j;
     if (map.joint_dofs(j) > 0) dof_joints.push_back(j);
@@ -27,12 +28,16 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
   }
   // A joint's own rotation does not move its origin: the chain of a joint
   // starts at its parent; the chain of an End Site starts at its parent joint.
+  ancestor_begin.reserve(num_points + 1);
+  ancestors.reserve(static_cast<size_t>(num_points) * 4);
   for (int p = 0; p < num_points; ++p) {
+    ancestor_begin.push_back(static_cast<int>(ancestors.size()));
     int a = p < num_joints ? skeleton.parent(p) : skeleton.point_joint(p);
     for (; a >= 0; a = skeleton.parent(a)) {
-      if (map.joint_dofs(a) > 0) point_dof_ancestors[p].push_back(a);
+      if (map.joint_dofs(a) > 0) ancestors.push_back(a);
     }
   }
+  ancestor_begin.push_back(static_cast<int>(ancestors.size()));
 }
 
 namespace {
@@ -166,7 +171,8 @@ void PointJacobian(const Skeleton& skeleton, const Vec3& base_root, const Quat* 
     double* r2 = r1 + nd;
     std::fill(r0, r0 + 3 * nd, 0.0);
     if (map.root_translation()) r0[0] = r1[1] = r2[2] = 1.0;
-    for (int a : ws->point_dof_ancestors[p]) {
+    for (int c = ws->ancestor_begin[p]; c < ws->ancestor_begin[p + 1]; ++c) {
+      const int a = ws->ancestors[c];
       const Vec3 lever = x - ws->positions[a];
       const int o = map.joint_offset(a);
       for (int k = 0; k < map.joint_dofs(a); ++k) {

@@ -44,10 +44,12 @@ class FkWorkspace {
   std::vector<Vec3> dof_axes;     // w_k (unit vectors for hinge/ball at 0)
   std::vector<int> dof_joint;     // joint moved by DOF k (-1 for root translation)
 
-  // Private plan, derived from the skeleton at construction: for each point,
-  // the chain of ancestor joints (nearest first) that carry DOF; the joints
-  // that carry DOF; which joints sit on their parent (zero offset).
-  std::vector<std::vector<int>> point_dof_ancestors;
+  // Private plan, derived from the skeleton at construction: for each point
+  // p, the chain of ancestor joints (nearest first) that carry DOF, at
+  // ancestors[ancestor_begin[p] .. ancestor_begin[p + 1]) (one array: a
+  // workspace costs a handful of allocations); the joints that carry DOF;
+  // which joints sit on their parent (zero offset).
+  std::vector<int> ancestors, ancestor_begin;
   std::vector<int> dof_joints;
   std::vector<char> zero_offset;
   int num_joints = 0;
