@@ -111,19 +111,24 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
     names = list(features.point_names)
     idx = [s.point_index(n) for n in names]
     frames = np.unique(np.linspace(0, features.num_frames - 1, tiles).round().astype(int))
-    w, h = features.image_size
-    tile_w = 480
-    tile_h = max(1, round(tile_w * h / w))
+    # Every tile shows the same window of the image: the features' extent over the chosen
+    # frames with a margin (the actor is a small part of a wide frame).
+    feat_all = features.to_pixels(features.points[frames])
+    ok = np.isfinite(feat_all).all(axis=-1)
+    lo, hi = feat_all[ok].min(axis=0), feat_all[ok].max(axis=0)
+    centre, half = (lo + hi) / 2.0, max(float((hi - lo).max()) * 0.6, 20.0)
+    tile_w = tile_h = 320
+    scale = tile_w / (2.0 * half)
+    origin = centre - half
     sheet = np.full((tile_h * math.ceil(len(frames) / 3), tile_w * 3, 3), 255, np.uint8)
-    scale = tile_w / w
     for n, k in enumerate(frames):
         t = min(k / features.fps, motion.duration)
         _, rot = motion.sample(np.array([t]))
         p = kin.forward(np.zeros(3), rot[0])[idx]
         c = result.cameras[k]
         uv = _core.project(p, c[:3], float(c[3]), c[4:6], result.focal_length)
-        recon_px = features.to_pixels(uv) * scale
-        feat_px = features.to_pixels(features.points[k]) * scale
+        recon_px = (features.to_pixels(uv) - origin) * scale
+        feat_px = (features.to_pixels(features.points[k]) - origin) * scale
         tile = np.full((tile_h, tile_w, 3), 255, np.uint8)
         for a, b in _BONES:
             if a in names and b in names:
@@ -131,7 +136,7 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
                 cv2.line(tile, tuple(int(v) for v in recon_px[i]), tuple(int(v) for v in recon_px[j]), (200, 90, 30), 2,
                          cv2.LINE_AA)
         for i in range(len(names)):
-            if features.confidences[k, i] > 0:
+            if features.confidences[k, i] > 0 and np.all(np.isfinite(feat_px[i])):
                 cv2.circle(tile, tuple(int(v) for v in feat_px[i]), 4, (30, 30, 220), -1, cv2.LINE_AA)
         cv2.putText(tile, f"frame {k}  t={k / features.fps:.2f}s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
                     cv2.LINE_AA)
