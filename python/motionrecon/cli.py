@@ -116,42 +116,58 @@ class _Progress:
         sys.stderr.flush()
 
 
-def _run_reconstruct(reference_path: str, features_path: str | None, keytimes_path: str, out: str,
-                     args: argparse.Namespace, features=None) -> int:
-    from .features import load_features, load_joint_map
-    from .keytimes import load_keytimes
-    from .outputs import write_outputs
-    from .reconstruct import ReconstructOptions, reconstruct
+def _options(args: argparse.Namespace):
+    """The ReconstructOptions of the command line, checked (before anything is read or written)."""
+    from .reconstruct import ReconstructOptions
 
-    progress = _Progress(4, args.quiet)
-    reference = load_bvh(reference_path)
-    if args.reference_range:
-        a, b = _parse_range(args.reference_range)
-        if b > reference.duration + 1e-9:
-            raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path} lasts only "
-                                   f"{reference.duration:.3f} s")
-        reference = reference.slice(round(a * reference.fps), round(b * reference.fps) + 1)
-    else:
-        a, b = 0.0, reference.duration
-    side_car = args.reference_keytimes or str(Path(reference_path).with_suffix(".keytimes.json"))
-    if not os.path.exists(side_car):
-        raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
-    ref_keys = load_keytimes(side_car, reference.skeleton)
-    if args.reference_range:
-        ref_keys = ref_keys.window(a, b)
-    ref_keys.validate(reference.skeleton, reference.duration)
-    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
-    if features is None:
-        features = load_features(features_path, reference.skeleton, joint_map)
-    video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
-    actor = None
-    if args.actor:
-        actor = load_bvh(args.actor).skeleton
+    actor = load_bvh(args.actor).skeleton if args.actor else None
     options = ReconstructOptions(knot_spacing=args.knot_spacing, focal_length=_parse_focal(args.focal),
                                  num_threads=args.threads, prior_weight=args.prior_weight, loss=args.loss,
                                  output_fps=args.output_fps, actor_scale=args.actor_scale, actor=actor,
                                  root=args.root)
     options.validate()
+    return options
+
+
+def _run_reconstruct(reference_path: str, features_path: str, keytimes_path: str, out: str,
+                     args: argparse.Namespace) -> int:
+    from .features import load_features, load_joint_map
+    from .keytimes import load_keytimes
+    from .outputs import check_output_dir, write_outputs
+    from .reconstruct import reconstruct
+
+    progress = _Progress(4, args.quiet)
+    check_output_dir(out)
+    options = _options(args)
+    reference = load_bvh(reference_path, scale="auto" if args.scale is None else args.scale)
+    if args.reference_range:
+        a, b = _parse_range(args.reference_range)
+        # Half a frame of slack at the end: a clip's printed duration is rounded.
+        if b > reference.duration + 0.5 * reference.frame_time:
+            raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path} lasts only "
+                                   f"{reference.duration:.6g} s")
+        i0 = round(a * reference.fps)
+        i1 = min(reference.num_frames, round(b * reference.fps) + 1)
+        if i1 - i0 < 2:
+            raise MotionreconError(f"--reference-range {args.reference_range}: fewer than 2 frames of {reference_path}")
+        # The keytimes follow the frames actually kept (the range rounds to whole frames).
+        a, b = i0 * reference.frame_time, (i1 - 1) * reference.frame_time
+        reference = reference.slice(i0, i1)
+    else:
+        a, b = 0.0, reference.duration
+    if args.reference_keytimes:
+        side_car = args.reference_keytimes
+    else:
+        side_car = str(Path(reference_path).with_suffix(".keytimes.json"))
+        if not os.path.exists(side_car):
+            raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
+    ref_keys = load_keytimes(side_car, reference.skeleton)
+    if args.reference_range:
+        ref_keys = ref_keys.window(a, b + 1e-9)
+    ref_keys.validate(reference.skeleton, reference.duration)
+    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
+    features = load_features(features_path, reference.skeleton, joint_map)
+    video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
     progress.step("inputs checked")
     result = reconstruct(reference, features, ref_keys, video_keys, options)
     progress.step("reconstructed")
@@ -180,8 +196,13 @@ def _synth(args: argparse.Namespace) -> int:
         w, h = (int(v) for v in args.image_size.lower().split("x"))
     except ValueError:
         raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
+    focal = _parse_focal(args.focal)
+    if focal is None:
+        raise MotionreconError("--focal auto: synth needs the camera's focal length (a number > 0 or 'inf')")
+    if w <= 0 or h <= 0:
+        raise MotionreconError(f"--image-size {args.image_size}: width and height must be > 0 pixels")
     camera = TrackingCamera(azimuth=args.azimuth, elevation=args.elevation, distance=args.distance,
-                            focal_length=_parse_focal(args.focal) or 2.0, pan=args.pan)
+                            focal_length=focal, pan=args.pan)
     features = synthesize_features(motion, camera, fps=args.fps, noise_px=args.noise_px, occlusion=args.occlusion,
                                    seed=args.seed, image_size=(w, h), start=args.start, end=end)
     side_car = Path(args.motion).with_suffix(".keytimes.json")
@@ -200,6 +221,10 @@ def _demo(args: argparse.Namespace) -> int:
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import load_keytimes, save_keytimes
 
+    from .outputs import OUTPUT_FILES, check_output_dir
+
+    check_output_dir(args.out, OUTPUT_FILES + ("features.json", "keytimes.json"))
+    _options(args)  # bad options stop the demo before it writes its inputs
     data = resources.files("motionrecon") / "data"
     reference = str(data / "cmu_10_01_soccer_kick.bvh")
     actor_path = str(data / "cmu_10_02_soccer_kick.bvh")
@@ -214,7 +239,7 @@ def _demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     save_features(features, out / "features.json")
     save_keytimes(keys, out / "keytimes.json")
-    args.reference_range, args.reference_keytimes, args.joint_map = "4.2:5.7", None, None
+    args.reference_range, args.reference_keytimes, args.joint_map, args.scale = "4.2:5.7", None, None, None
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
 
@@ -261,6 +286,8 @@ def main(argv: list[str] | None = None) -> int:
                      help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
     rec.add_argument("--reference-range", default=None,
                      help="START:END seconds: use this part of the reference (its keytimes are shifted to match)")
+    rec.add_argument("--scale", type=float, default=None,
+                     help="metres per unit of the reference BVH (default: inferred; CMU files are recognised)")
     rec.add_argument("--joint-map", default=None,
                      help="'cmu' (the shipped map of generic names such as left_knee) or a JSON file "
                           "{feature name: skeleton point}, for feature names that are not skeleton points")

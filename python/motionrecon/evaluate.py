@@ -145,7 +145,8 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
                 lowest = idx[int(np.argmin(p[np.ix_(frames, idx)][:, :, 1].mean(axis=0)))]
                 step = np.linalg.norm(np.diff(p[frames, lowest][:, [0, 2]], axis=0), axis=1)
                 slides.extend((step * 1000).tolist())
-        flights = flight_intervals(contacts, float(times[-1]))
+        # Flights need every foot marked: an unmarked foot may be on the ground.
+        flights = flight_intervals(contacts, float(times[-1])) if all(f in contacts for f in feet) else []
     else:
         flights = []
     penetration = float(max(0.0, -p[:, foot_idx, 1].min()) * 1000)

@@ -27,7 +27,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text
+from ._io import atomic_write_text, is_json_number
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
@@ -108,12 +108,12 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     if missing:
         raise fail(f"lacks {sorted(missing)}")
     fps = data["fps"]
-    if isinstance(fps, bool) or not isinstance(fps, (int, float)) or not (math.isfinite(fps) and fps > 0):
-        raise fail(f"fps must be a number > 0 (frames per second), got {fps!r}")
+    if not is_json_number(fps) or not float(fps) > 0:
+        raise fail(f"fps must be a number > 0 (frames per second), got {str(fps)[:40]}")
     size = data["image_size"]
     if (not isinstance(size, list) or len(size) != 2 or
-            not all(isinstance(v, int) and not isinstance(v, bool) and v > 0 for v in size)):
-        raise fail(f"image_size must be [width, height] in whole pixels > 0, got {size!r}")
+            not all(isinstance(v, int) and not isinstance(v, bool) and 0 < v <= 1_000_000 for v in size)):
+        raise fail(f"image_size must be [width, height] in whole pixels, 1 to 1000000, got {str(size)[:40]}")
     names = data["joints"]
     if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
         raise fail("joints must be a non-empty list of joint names")
@@ -135,7 +135,7 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
             if (not isinstance(e, list) or len(e) not in (2, 3) or
                     not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in e)):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) must be [x, y, confidence], [x, y] or null")
-            if not all(math.isfinite(v) for v in e):
+            if not all(is_json_number(v) for v in e):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing feature")
             c = float(e[2]) if len(e) == 3 else 1.0
             if c < 0.0:
@@ -149,6 +149,10 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     norm = np.stack([(pts[..., 0] - w / 2.0) / s, (h / 2.0 - pts[..., 1]) / s], axis=-1)
     mapping = dict(joint_map or {})
     point_names = tuple(mapping.get(n, n) for n in names)
+    for k, target in enumerate(point_names):
+        if point_names.index(target) != k:
+            raise fail(f"joints {names[point_names.index(target)]!r} and {names[k]!r} both map to the point "
+                       f"{target!r}; a point takes one feature")
     if skeleton is not None:
         for n, target in zip(names, point_names):
             try:
@@ -178,6 +182,8 @@ def load_joint_map(name_or_path: str | os.PathLike) -> dict[str, str]:
                 text = f.read()
         except OSError as e:
             raise FileFormatError(f"{where}: cannot read the joint map ({e.strerror})", path=where) from None
+        except UnicodeDecodeError:
+            raise FileFormatError(f"{where}: not UTF-8 text; a joint map is JSON", path=where) from None
     try:
         data = json.loads(text)
     except json.JSONDecodeError as e:
@@ -280,6 +286,8 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
         raise InvalidArgumentError(f"occlusion must be in [0, 1), got {occlusion}")
     if not (noise_px >= 0.0):
         raise InvalidArgumentError(f"noise_px must be >= 0, got {noise_px}")
+    if len(image_size) != 2 or not all(int(v) == v and v > 0 for v in image_size):
+        raise InvalidArgumentError(f"image_size must be (width, height) in whole pixels > 0, got {image_size}")
     n = int(math.floor((end - start) * fps + 1e-9)) + 1
     if n < 2:
         raise InvalidArgumentError("the video window holds fewer than 2 frames")

@@ -29,7 +29,7 @@ from typing import Iterable, Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text
+from ._io import atomic_write_text, is_json_number
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = [
@@ -130,9 +130,9 @@ class Keytimes:
                 raise fail(f"{at}.joints must be a non-empty list of joint names")
             if len(set(joints)) != len(joints):
                 raise fail(f"{at}.joints lists a joint twice")
-            if not isinstance(times, list) or not all(isinstance(t, (int, float)) and not isinstance(t, bool)
-                                                      for t in times):
-                raise fail(f"{at}.times must be a list of numbers (seconds)")
+            if not isinstance(times, list) or not all(is_json_number(t) for t in times):
+                raise fail(f"{at}.times must be a list of finite numbers (seconds)")
+            times = [float(t) for t in times]
             if not isinstance(events, list) or not all(isinstance(e, str) and e for e in events):
                 raise fail(f"{at}.events must be a list of event names")
             if len(times) != len(events):
@@ -310,6 +310,8 @@ def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequen
     head, arms) gets a ``takeoff`` / ``landing`` pair around every interval with neither
     foot on the ground.
     """
+    if motion.num_frames < 2:
+        raise InvalidArgumentError("detect_keytimes: the clip has fewer than 2 frames; contacts need motion")
     contacts = detect_foot_contacts(motion, feet, **contact_options)
     dt = motion.frame_time
     groups: dict[str, dict] = {}
@@ -336,7 +338,7 @@ def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequen
             edge = max(1, round(0.1 / dt))  # one-sided speeds at the clip's ends are unreliable
             v[:edge] = v[-edge:] = 0.0
             f = int(np.argmax(v))
-            if v[f] > best[0]:
+            if v[f] > 0.0 and v[f] > best[0]:  # no swing (v all 0): no impact
                 best = (float(v[f]), name, f)
         if best[1] is not None:
             g = groups[best[1]]

@@ -12,15 +12,16 @@ import math
 import os
 import tempfile
 from pathlib import Path
-from typing import Mapping
+from typing import Mapping, Sequence
 
 import numpy as np
 
 from . import _core
+from .errors import InvalidArgumentError
 from .features import Features
 from .reconstruct import Reconstruction
 
-__all__ = ["OUTPUT_FILES", "write_outputs"]
+__all__ = ["OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
 OUTPUT_FILES = ("motion.bvh", "cameras.json", "report.json", "report.md", "errors.png", "overlay.png")
 
@@ -53,7 +54,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
         "output": {"frames": result.motion.num_frames, "fps": result.motion.fps},
         "focal_length": None if math.isinf(result.focal_length) else result.focal_length,
         "table2": result.table(),
-        "errors": {name: [float(v) for v in e] for name, e in result.errors.items()},
+        "errors": {name: [float(v) if np.isfinite(v) else None for v in e] for name, e in result.errors.items()},
         "timings_s": result.timings,
         "root": {"flights": [list(f) for f in result.root_info.get("flights", [])],
                  "feet": result.root_info.get("feet", {})},
@@ -110,7 +111,10 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
     kin = _core.Kinematics(s)
     names = list(features.point_names)
     idx = [s.point_index(n) for n in names]
-    frames = np.unique(np.linspace(0, features.num_frames - 1, tiles).round().astype(int))
+    # Tiles: frames spread over the video among those with features.
+    with_features = np.nonzero(np.any(features.confidences > 0, axis=1))[0]
+    picks = np.unique(np.linspace(0, len(with_features) - 1, tiles).round().astype(int))
+    frames = with_features[picks]
     # Every tile shows the same window of the image: the features' extent over the chosen
     # frames with a margin (the actor is a small part of a wide frame).
     feat_all = features.to_pixels(features.points[frames])
@@ -149,10 +153,30 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
         raise OSError(f"could not write {path}")
 
 
+def check_output_dir(out_dir: str | os.PathLike, names: Sequence[str] = OUTPUT_FILES) -> None:
+    """Raise (before any work) unless ``out_dir`` can take the output files: it is a folder
+    or does not exist yet, and each output name in it is a regular file or absent."""
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise InvalidArgumentError(f"--out {out}: exists and is not a folder; give a folder (it is created if needed)")
+    for name in names:
+        target = out / name
+        if target.exists() and not target.is_file():
+            raise InvalidArgumentError(f"--out {out}: {target} exists and is not a regular file; remove it or "
+                                       "choose another folder")
+    parent = out.parent if not out.exists() else out
+    while not parent.exists():
+        parent = parent.parent
+    if not os.access(parent, os.W_OK):
+        raise InvalidArgumentError(f"--out {out}: {parent} is not writable")
+
+
 def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.PathLike,
                   inputs: Mapping[str, object]) -> dict[str, Path]:
-    """Write the six output files into ``out_dir`` (created if needed); returns their paths."""
+    """Write the six output files into ``out_dir`` (created if needed); returns their paths.
+    Everything is rendered first; the folder is checked again before the files move in."""
     out = Path(out_dir)
+    check_output_dir(out)
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".motionrecon-", dir=out.parent) as tmp:
         t = Path(tmp)
@@ -163,6 +187,7 @@ def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.
         (t / "report.md").write_text(_report_md(report, result))
         _errors_png(result, features, t / "errors.png")
         _overlay_png(result, features, t / "overlay.png")
+        check_output_dir(out)
         out.mkdir(exist_ok=True)
         paths = {}
         for name in OUTPUT_FILES:

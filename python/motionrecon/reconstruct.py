@@ -23,7 +23,10 @@ from .root import RootOptions, contact_intervals, estimate_root
 from .solver import FrameSolution, solve_frames
 from .timewarp import Timewarp, build_timewarp
 
-__all__ = ["ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
+__all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
+
+#: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
+MAX_OUTPUT_FRAMES = 1_000_000
 
 
 @dataclass(frozen=True)
@@ -86,7 +89,8 @@ class Reconstruction:
     motion: the reconstructed motion at ``output_fps``; frame n at n / fps video seconds.
     cameras: (F, 6) per video frame r (3), gamma, root image (2); ``focal_length`` clip-wide.
     errors: eq. 13 per video frame for the rows "original" (the reference scaled to the
-        video's duration), "timewarped" and "reconstructed", each with its best camera.
+        video's duration), "timewarped" and "reconstructed", each with its best camera;
+        NaN at frames without any feature.
     solution: the per-frame solve. timings: seconds per stage. root_info: see estimate_root.
     """
 
@@ -101,8 +105,10 @@ class Reconstruction:
     video_fps: float
 
     def table(self) -> list[dict]:
-        """Table 2's rows: min / max / mean of e(t)."""
-        return [{"row": name, "min": float(e.min()), "max": float(e.max()), "mean": float(e.mean())}
+        """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames
+        without any are NaN in ``errors`` and left out; ``frames`` counts those used)."""
+        return [{"row": name, "min": float(np.nanmin(e)), "max": float(np.nanmax(e)), "mean": float(np.nanmean(e)),
+                 "frames": int(np.count_nonzero(np.isfinite(e)))}
                 for name, e in self.errors.items()]
 
     def report(self) -> str:
@@ -183,6 +189,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     # Output frames n / fps_out up to the first one at or after the video's last frame (so
     # that the output spans the video); the timewarp is sampled at min(n / fps_out, end).
     n_out = int(math.ceil(tv * fps_out - 1e-9)) + 1
+    if n_out > MAX_OUTPUT_FRAMES:
+        raise InvalidArgumentError(
+            f"ReconstructOptions.output_fps: {fps_out:g} fps over the video's {tv:.3f} s gives {n_out} output "
+            f"frames, more than {MAX_OUTPUT_FRAMES}; choose a lower rate")
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
     warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton)
     warped_video = warp.apply(ref, video_times, 1.0 / features.fps)
@@ -198,18 +208,27 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings["solve"] = time.perf_counter() - t
 
     t = time.perf_counter()
-    smoothed = _core.smooth_dof_displacement(warped_dense, video_times, sol.dof_vectors(),
-                                             options.knot_spacing / features.fps)
+    try:
+        smoothed = _core.smooth_dof_displacement(warped_dense, video_times, sol.dof_vectors(),
+                                                 options.knot_spacing / features.fps)
+    except InvalidArgumentError as e:
+        raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames at "
+                                   f"{features.fps:g} fps: {e}") from None
     timings["smooth"] = time.perf_counter() - t
 
     t = time.perf_counter()
     root_info: dict = {}
     motion = smoothed
     if options.root == "contacts":
-        contacts = contact_intervals(video_keytimes, tv)
+        end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
+        contacts = contact_intervals(video_keytimes, end)
         feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
         legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
-        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, options.root_options)
+        # Flights need every foot marked: an unmarked foot may be on the ground.
+        root_options = options.root_options
+        if not all(f in contacts for f in options.feet):
+            root_options = replace(root_options, flight=False)
+        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options)
     timings["root"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -222,7 +241,9 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     rows = fit_error(skeleton, {"original": original, "timewarped": warped_video.rotations,
                                 "reconstructed": recon_video}, features, sol.focal_length, options.num_threads,
                      starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
-    errors = {name: e for name, (e, _) in rows.items()}
+    # A frame without features has nothing to fit: NaN, not a perfect 0.
+    empty = ~np.any(features.confidences > 0, axis=1)
+    errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
     cameras = rows["reconstructed"][1]
     timings["errors"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0

@@ -19,7 +19,7 @@ the horizontal path is the reference's) and is then made plausible:
   with g = 9.81 m/s² through its positions at the take-off and the landing (eq. 12 with the
   time scale undone), which keeps the root continuous at both ends.
 
-docs/root.md states the choices and what is left out.
+docs/reconstruct.md states the choices and what is left out.
 """
 
 from __future__ import annotations
@@ -180,7 +180,11 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         # than ik_blend from a contact; in between the spline blends.
         mask = np.zeros(n, dtype=bool)
         mask[frames] = True
-        near = np.min(np.abs(times[:, None] - times[frames][None, :]), axis=1) <= options.ik_blend
+        # Distance to the nearest contact frame (frames are sorted): O(n log m), no n x m array.
+        contact_times = times[frames]
+        k = np.clip(np.searchsorted(contact_times, times), 1, len(contact_times) - 1) if len(frames) > 1 else 0
+        nearest = np.minimum(np.abs(times - contact_times[k]), np.abs(times - contact_times[np.maximum(k - 1, 0)]))
+        near = nearest <= options.ik_blend
         mask |= ~near
         total_change[:, cols] += _smooth(times, mask, change, spacing)
     if np.any(total_change != 0.0):

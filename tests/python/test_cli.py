@@ -85,3 +85,47 @@ def test_help_explains_the_commands(capsys) -> None:
     for flag in ("--reference", "--features", "--keytimes", "--out", "--reference-range", "--actor-scale",
                  "--knot-spacing", "--focal", "--threads"):
         assert flag in text
+
+
+def _rec_args(video: Path, out: Path, *extra: str) -> list[str]:
+    return ["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
+            str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out), *extra]
+
+
+def test_an_output_folder_that_cannot_take_the_files_is_refused_first(video: Path, tmp_path: Path, capsys) -> None:
+    f = tmp_path / "afile"
+    f.write_text("x")
+    assert main(_rec_args(video, f)) == 1
+    assert "is not a folder" in capsys.readouterr().err and f.read_text() == "x"
+    out = tmp_path / "out"
+    (out / "cameras.json").mkdir(parents=True)
+    (out / "motion.bvh").write_text("old")
+    assert main(_rec_args(video, out)) == 1
+    assert "not a regular file" in capsys.readouterr().err
+    assert (out / "motion.bvh").read_text() == "old"
+
+
+def test_reference_ranges_round_to_frames_and_reach_the_clips_end(video: Path, tmp_path: Path) -> None:
+    assert main(["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2049:5.6003", "--features",
+                 str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out",
+                 str(tmp_path / "a"), "--focal", "2"]) == 0
+    ref = mr.load_bvh(REF)
+    text = f"6.0:{ref.duration:.3f}"  # the printed duration, rounded up past the last frame
+    code = main(["synth", "--motion", REF, "--start", "6.0", "--out", str(tmp_path / "v")])
+    assert code == 0
+    assert main(["reconstruct", "--quiet", "--reference", REF, "--reference-range", text, "--features",
+                 str(tmp_path / "v" / "features.json"), "--keytimes", str(tmp_path / "v" / "keytimes.json"),
+                 "--out", str(tmp_path / "b"), "--focal", "2", "--root", "reference"]) == 0
+
+
+def test_demo_with_bad_options_writes_nothing(tmp_path: Path, capsys) -> None:
+    assert main(["demo", "--out", str(tmp_path / "d"), "--knot-spacing", "0", "--quiet"]) == 1
+    assert "knot_spacing" in capsys.readouterr().err
+    assert not (tmp_path / "d").exists()
+
+
+def test_synth_refuses_what_it_cannot_make(tmp_path: Path, capsys) -> None:
+    assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "s"), "--image-size", "0x0"]) == 1
+    assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "s"), "--focal", "auto"]) == 1
+    err = capsys.readouterr().err
+    assert "must be > 0" in err and "needs the camera's focal length" in err

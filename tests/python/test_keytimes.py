@@ -145,3 +145,15 @@ def test_reference_and_video_must_mark_the_same_events() -> None:
         check_keytime_pair(a, c)
     with pytest.raises(mr.InvalidArgumentError, match="groups differ"):
         check_keytime_pair(a, Keytimes({}))
+
+
+def test_huge_numbers_and_clips_without_motion_are_errors(tmp_path: Path) -> None:
+    p = write(tmp_path, '{"groups": {"l": {"joints": ["LeftFoot"], "times": [1' + "0" * 400 + '], "events": ["off"]}}}')
+    with pytest.raises(mr.FileFormatError, match="finite numbers"):
+        load_keytimes(p)
+    walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
+    with pytest.raises(mr.InvalidArgumentError, match="fewer than 2 frames"):
+        detect_keytimes(walk.slice(0, 1), impact=True)
+    # Standing still (the first 0.5 s of the walk): no swing, so no impact.
+    k = detect_keytimes(walk.slice(0, 60), impact=True)
+    assert all("impact" not in g.events for g in k.groups.values())

@@ -61,7 +61,8 @@ def test_stance_feet_stay_planted_and_above_the_ground(kick) -> None:
     t = np.arange(m.num_frames) * m.frame_time
     feet = {"left_foot": ["LeftFoot", "LeftToeBase"], "right_foot": ["RightFoot", "RightToeBase"]}
     checked = 0
-    for foot, intervals in contact_intervals(vk, feats.duration).items():
+    # Contacts that last to the video's end hold through the output's last frame too.
+    for foot, intervals in contact_intervals(vk, float(t[-1])).items():
         idx = [s.point_index(p) for p in feet[foot]]
         for a, b in intervals:
             frames = np.nonzero((t >= a - 1e-9) & (t <= b + 1e-9))[0]
@@ -120,3 +121,25 @@ def test_actor_scale_scales_the_skeleton_and_the_root_path(kick) -> None:
     assert rows_big["reconstructed"] == pytest.approx(rows["reconstructed"], rel=0.05)
     with pytest.raises(mr.InvalidArgumentError, match="actor_scale"):
         reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(actor_scale=-1.0))
+
+
+def test_one_marked_foot_gives_no_flight_and_frames_without_features_are_left_out(kick) -> None:
+    ref, feats, vk, _ = kick
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    one = lambda k: mr.Keytimes({"right_foot": k.groups["right_foot"]}, k.source)  # noqa: E731
+    points = feats.points.copy()
+    conf = feats.confidences.copy()
+    points[5], conf[5] = np.nan, 0.0
+    holes = mr.Features(feats.fps, feats.image_size, feats.names, feats.point_names, points, conf)
+    r = reconstruct(clip_range(ref, 4.2, 5.7), holes, one(rk), one(vk), ReconstructOptions(focal_length=2.0))
+    assert r.root_info["flights"] == []
+    assert np.isnan(r.errors["reconstructed"][5]) and np.isfinite(r.errors["reconstructed"][4])
+    rows = {row["row"]: row for row in r.table()}
+    assert rows["reconstructed"]["frames"] == feats.num_frames - 1 and rows["reconstructed"]["min"] > 0
+
+
+def test_too_many_output_frames_are_refused(kick) -> None:
+    ref, feats, vk, _ = kick
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    with pytest.raises(mr.InvalidArgumentError, match="output_fps"):
+        reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(output_fps=1e9))
