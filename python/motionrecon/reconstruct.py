@@ -59,6 +59,7 @@ class ReconstructOptions:
     actor_scale: float = 1.0
     actor: _core.Skeleton | None = None
     root: str = "contacts"
+    strategy: str = "joint"  # the per-frame solve: "joint" (default) or "alternating" (Fig. 4)
     feet: Mapping[str, Mapping[str, Sequence[str]]] = field(default_factory=lambda: CMU_FEET)
     root_options: RootOptions = RootOptions()
 
@@ -78,6 +79,8 @@ class ReconstructOptions:
             raise bad("actor_scale", f"must be > 0, got {self.actor_scale}")
         if self.root not in ("contacts", "reference"):
             raise bad("root", f"must be 'contacts' or 'reference', got {self.root!r}")
+        if self.strategy not in ("joint", "alternating"):
+            raise bad("strategy", f"must be 'joint' or 'alternating', got {self.strategy!r}")
         if self.num_threads < 0:
             raise bad("num_threads", f"must be >= 0 (0: all cores), got {self.num_threads}")
 
@@ -204,7 +207,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     sol = solve_frames(skeleton, warped_video.rotations, features.points, features.point_names, features.confidences,
                        prior_weight=options.prior_weight, loss=options.loss, loss_scale=options.loss_scale,
                        focal_length=focal, estimate_focal_length=options.focal_length is None,
-                       num_threads=options.num_threads)
+                       num_threads=options.num_threads, strategy=options.strategy)
     timings["solve"] = time.perf_counter() - t
 
     t = time.perf_counter()
