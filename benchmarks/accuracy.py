@@ -33,7 +33,9 @@ DATA = ROOT / "data" / "mocap"
 RESULTS = ROOT / "benchmarks" / "results"
 KICKS = ["cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "cmu_10_05_soccer_kick"]
 JUMP = "cmu_01_01_forward_jumps"
-HOPS = [(0, 2), (2, 4), (4, 6)]  # (reference take-off, target take-off)
+# (reference take-off, target take-off); the 7th take-off (14.8 s) has one foot leaving 0.06 s
+# before the other, so it pairs with no other hop.
+HOPS = [(0, 2), (2, 4), (4, 7)]
 ROWS = ["reference", "timewarped", "no prior", "no smoothing", "spacing 1", "spacing 4", "alternating"]
 
 
