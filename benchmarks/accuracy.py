@@ -125,12 +125,31 @@ def table2(results: list[dict], kind: str) -> str:
     return "\n".join(lines)
 
 
+def plots(quick: bool) -> list[Path]:
+    """e(t) per row, joint curves and stick figures for the first kick and hop pairing (default condition)."""
+    import accuracy_plots as ap
+
+    out = []
+    stem = "accuracy_quick" if quick else "accuracy"
+    for ref, vid, anchor, i, j in pairings(True):
+        r = run_pairing(DATA, ref, vid, anchor, i, j, Condition(), keep=True)
+        kind = "kick" if anchor == "impact" else "jump"
+        title = f"{short(ref)} -> {short(vid)}" + (f" (take-offs {i} -> {j})" if ref == vid else "")
+        for name, fn in (("errors", ap.errors_plot), ("joints", ap.joints_plot), ("sticks", ap.sticks_plot)):
+            path = RESULTS / f"{stem}_{kind}_{name}.png"
+            RESULTS.mkdir(parents=True, exist_ok=True)
+            fn(r["kept"], title, path)
+            out.append(path)
+    return out
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--quick", action="store_true", help="one kick and one hop pairing, default condition")
     args = parser.parse_args()
     t = time.perf_counter()
     results = run(args.quick)
+    figures = plots(args.quick)
     text = "\n\n".join([summary_table(results, "kick"), summary_table(results, "jump"), table2(results, "kick"),
                         table2(results, "jump")])
     stem = "accuracy_quick" if args.quick else "accuracy"
@@ -141,7 +160,7 @@ def main() -> int:
         f"Rows: the reference as is and timewarped (cameras fitted, bodies fixed), the per-frame solve "
         f"without the prior (omega = 1e-9), without smoothing (knot spacing 0.25), our reconstruction at "
         f"knot spacing 1 and 4, and the paper's alternating solve. {time.perf_counter() - t:.0f} s in all.\n\n"
-        f"{text}\n")
+        f"{text}\n\nFigures: " + ", ".join(f"`{p.name}`" for p in figures) + "\n")
     print(text)
     return 0
 

@@ -111,14 +111,16 @@ def _anchor(keys: Keytimes, event: str, index: int = 0) -> float:
 
 
 def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0, vid_index: int = 0,
-                condition: Condition = Condition(), baselines: bool = True) -> dict:
+                condition: Condition = Condition(), baselines: bool = True, keep: bool = False) -> dict:
     """Reconstruct ``vid_name`` (the truth) from ``ref_name`` and measure every row.
 
     Rows: "reference" (as is, scaled to the video's duration), "timewarped", "no prior"
     (per-frame solve with omega = 1e-9, knot spacing 1), "no smoothing" (knot spacing 0.25
     video frames: the per-frame solutions interpolated), "spacing 1", "spacing 4",
     "alternating" (the paper's Fig. 4 solve, spacing 1). Each row has eq. 13 (Table 2's
-    min / max / mean), the 3D metrics of evaluate(), and the seconds it took.
+    min / max / mean), the 3D metrics of evaluate(), and the seconds it took. With ``keep``,
+    ``"kept"`` also holds every row's motion and e(t), the truth clip and the video times
+    (for plots).
     """
     import time
 
@@ -137,8 +139,11 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     vid_keys = vk.window(v0, v0 + feats.duration)
     base = ReconstructOptions(focal_length=condition.focal_length if condition.focal_known else None)
     rows: dict[str, dict] = {}
+    kept: dict[str, tuple] = {}
 
     def measure(name: str, motion: _core.Motion, errors: np.ndarray, seconds: float) -> None:
+        if keep:
+            kept[name] = (motion, errors)
         e = evaluate(motion, vid, v0, CMU_FEATURE_POINTS, vid_keys)
         rows[name] = {"eq13": eq13_summary(np.nan_to_num(errors, nan=0.0), feats.confidences, feats.image_size),
                       **e.as_dict(), "seconds": seconds}
@@ -165,7 +170,11 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
         measure(name, r.motion, r.errors["reconstructed"], time.perf_counter() - t)
     noise_floor = 2.0 * (condition.noise_px / (max(condition.image_size) / 2.0)) ** 2 * float(
         (feats.confidences > 0).sum(axis=1).mean())
-    return {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
+    out = {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
             "windows": {"reference": [i0 * ref.frame_time, (i1 - 1) * ref.frame_time], "target": [v0, v1]},
             "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "noise_floor": noise_floor,
             "rows": rows}
+    if keep:
+        out["kept"] = {"rows": kept, "truth": vid, "truth_start": v0, "video_times": feats.times,
+                       "camera_azimuth": VIEWS[condition.view][0]}
+    return out
