@@ -80,9 +80,9 @@ def run(quick: bool) -> list[dict]:
 def summary_table(results: list[dict], kind: str) -> str:
     lines = [f"Means over the {kind} pairings (mm unless stated; e(t) as a multiple of the noise floor):", "",
              "| condition | MPJPE: reference / timewarped / no prior / no smoothing / spacing 1 / spacing 4 / "
-             "alternating | PA-MPJPE spacing 1 / 4 | joint angle ° (1) | skating (1) | penetration (1) | "
-             "e(t) mean / floor (1 / 4) |",
-             "|---|---|---|---:|---:|---:|---|"]
+             "alternating | MPJPE feature points (1) | PA-MPJPE spacing 1 / 4 | joint angle ° (1) | skating (1) | "
+             "penetration (1) | root path (1) | e(t) mean / floor (1 / 4) |",
+             "|---|---|---:|---|---:|---:|---:|---:|---|"]
     by_condition: dict[str, list] = {}
     for r in results:
         if r["kind"] == kind:
@@ -97,9 +97,11 @@ def summary_table(results: list[dict], kind: str) -> str:
             return f"{np.mean([r['rows'][row]['eq13']['mean'] / f for r, f in zip(rs, floor)]):.2f}"
 
         lines.append(f"| {cname} | " + " / ".join(f"{m(row, 'mpjpe_mm'):.0f}" for row in ROWS) +
+                     f" | {m('spacing 1', 'mpjpe_features_mm'):.0f}"
                      f" | {m('spacing 1', 'pa_mpjpe_mm'):.0f} / {m('spacing 4', 'pa_mpjpe_mm'):.0f}"
                      f" | {m('spacing 1', 'joint_angle_deg'):.1f} | {m('spacing 1', 'foot_skating_mm'):.2f}"
-                     f" | {m('spacing 1', 'penetration_mm'):.1f} | {ratio('spacing 1')} / {ratio('spacing 4')} |")
+                     f" | {m('spacing 1', 'penetration_mm'):.1f} | {m('spacing 1', 'root_error_mm'):.0f}"
+                     f" | {ratio('spacing 1')} / {ratio('spacing 4')} |")
     return "\n".join(lines)
 
 

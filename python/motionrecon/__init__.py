@@ -30,6 +30,7 @@ from ._core import (
 )
 from .bvh import CMU_UNIT_METRES, load_bvh, save_bvh
 from .dof_maps import dof_map_from_dict, dof_map_to_dict, load_dof_map, save_dof_map
+from . import evaluate  # the metrics module: motionrecon.evaluate.evaluate(...)
 from .errors import FileFormatError, InvalidArgumentError, MotionreconError
 from .features import Features, TrackingCamera, load_features, save_features, synthesize_features
 from .keytimes import KeytimeGroup, Keytimes, detect_foot_contacts, detect_keytimes, load_keytimes, save_keytimes
