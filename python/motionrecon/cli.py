@@ -3,6 +3,7 @@
     motionrecon demo                      reconstruct a shipped kick from another kick's features
     motionrecon reconstruct --reference R.bvh --features F.json --keytimes K.json --out DIR
     motionrecon synth --motion B.bvh --out DIR   features + keytimes of a synthetic video of a clip
+    motionrecon import --format openpose DIR --fps 30 --image-size 1920x1080 --out F.json
     motionrecon info CLIP.bvh             a clip's skeleton, DOF map and forward-kinematics numbers
 
 Every command checks its inputs before it writes anything; on bad input it prints one line
@@ -243,6 +244,35 @@ def _demo(args: argparse.Namespace) -> int:
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
 
+def _import(args: argparse.Namespace) -> int:
+    from .detectors import load_coco, load_mediapipe, load_openpose
+    from .features import save_features
+
+    try:
+        w, h = (int(v) for v in args.image_size.lower().split("x"))
+    except ValueError:
+        raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
+    out = Path(args.out)
+    if out.exists() and not out.is_file():
+        raise MotionreconError(f"--out {out}: exists and is not a file")
+    if args.format == "openpose":
+        feats = load_openpose(args.input, args.fps, (w, h), args.person)
+    elif args.format == "coco":
+        feats = load_coco(args.input, args.fps, (w, h), args.person)
+    else:
+        if args.person is not None:
+            raise MotionreconError("--person: MediaPipe Pose tracks one person; leave it out")
+        feats = load_mediapipe(args.input, args.fps, (w, h))
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_features(feats, out)
+    for note in feats.notes:
+        print(f"note: {note}", file=sys.stderr)
+    present = float((feats.confidences > 0).mean())
+    print(f"wrote {out}: {feats.num_frames} frames at {feats.fps:g} fps, {len(feats.point_names)} CMU points "
+          f"({present:.0%} present)")
+    return 0
+
+
 def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--knot-spacing", type=float, default=1.0,
                    help="finest knot spacing of the smoothing, in video frames (1 follows the features, 4 smooths)")
@@ -312,12 +342,26 @@ def main(argv: list[str] | None = None) -> int:
     syn.add_argument("--focal", default="2", help="focal length, normalised units, or 'inf'")
     syn.add_argument("--pan", type=float, default=0.0, help="degrees per second the camera circles the actor")
 
+    imp = sub.add_parser("import", help="a 2D detector's output -> the features JSON (CMU point names)",
+                         description="Reads OpenPose BODY_25 (a folder of *_keypoints.json), COCO-17 keypoint "
+                                     "results (one JSON list) or MediaPipe Pose landmarks (one JSON list of frames) "
+                                     "and writes the features JSON that 'reconstruct' reads, with the points named "
+                                     "by the CMU skeleton (docs/detectors.md). Example: motionrecon import --format "
+                                     "openpose openpose_json/ --fps 30 --image-size 1920x1080 --out features.json")
+    imp.add_argument("input", help="the detector's output: a folder (openpose) or a JSON file (coco, mediapipe)")
+    imp.add_argument("--format", required=True, choices=["openpose", "coco", "mediapipe"])
+    imp.add_argument("--fps", type=float, required=True, help="the video's frame rate")
+    imp.add_argument("--image-size", required=True, help="the video's WIDTHxHEIGHT in pixels")
+    imp.add_argument("--person", type=int, default=None,
+                     help="person_id (openpose) or track_id (coco) to follow; default: the most confident person")
+    imp.add_argument("--out", required=True, help="the features JSON to write")
+
     info = sub.add_parser("info", help="print a BVH clip's skeleton and forward-kinematics numbers")
     info.add_argument("clip", help="a BVH file")
     info.add_argument("--frame", type=int, default=None, help="frame for the FK numbers (default 1)")
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
-    handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "info": _info}
+    handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import, "info": _info}
     try:
         return handlers[args.command](args)
     except (MotionreconError, OSError) as e:

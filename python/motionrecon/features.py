@@ -57,6 +57,7 @@ class Features:
     points: np.ndarray
     confidences: np.ndarray
     source: str | None = None
+    notes: tuple = ()  # what an importer chose (e.g. which person), for the user
 
     @property
     def num_frames(self) -> int:

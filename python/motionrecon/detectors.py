@@ -1,0 +1,234 @@
+"""Importers for 2D pose detectors' outputs: OpenPose BODY_25, COCO-17 and MediaPipe Pose.
+
+Each reads the detector's own files and returns :class:`~motionrecon.features.Features`
+whose points are named by the CMU skeleton (docs/detectors.md lists every mapping). Points
+a detector does not have as such are *virtual*: the mean of two detector points (the pelvis
+as the mid-hip for COCO-17 and MediaPipe, the neck as the mid-shoulder), with the smaller of
+the two confidences. Zero-confidence points are missing. When a frame holds several people,
+``person`` picks a track / person id; without one, the person with the highest mean
+confidence is taken in every frame and ``Features.notes`` says so.
+"""
+
+from __future__ import annotations
+
+import glob
+import json
+import os
+from typing import Sequence
+
+import numpy as np
+
+from .errors import FileFormatError, InvalidArgumentError
+from .features import Features
+
+__all__ = ["BODY_25", "COCO_17", "MEDIAPIPE_33", "load_coco", "load_mediapipe", "load_openpose"]
+
+BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
+           "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe", "LSmallToe",
+           "LHeel", "RBigToe", "RSmallToe", "RHeel")
+COCO_17 = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
+           "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_hip", "right_hip", "left_knee",
+           "right_knee", "left_ankle", "right_ankle")
+MEDIAPIPE_33 = ("nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
+                "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
+                "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
+                "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip", "right_hip",
+                "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
+                "left_foot_index", "right_foot_index")
+
+# CMU point <- detector point, or (a, b) for the mean of two. Order: the features' order.
+_OPENPOSE_TO_CMU = {
+    "Hips": "MidHip", "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle", "LeftToeBase": "LBigToe",
+    "RightUpLeg": "RHip", "RightLeg": "RKnee", "RightFoot": "RAnkle", "RightToeBase": "RBigToe", "Neck": "Neck",
+    "LeftArm": "LShoulder", "LeftForeArm": "LElbow", "LeftHand": "LWrist", "RightArm": "RShoulder",
+    "RightForeArm": "RElbow", "RightHand": "RWrist", "Head": ("LEar", "REar"),
+}
+_COCO_TO_CMU = {
+    "Hips": ("left_hip", "right_hip"), "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle",
+    "RightUpLeg": "right_hip", "RightLeg": "right_knee", "RightFoot": "right_ankle",
+    "Neck": ("left_shoulder", "right_shoulder"), "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow",
+    "LeftHand": "left_wrist", "RightArm": "right_shoulder", "RightForeArm": "right_elbow",
+    "RightHand": "right_wrist", "Head": ("left_ear", "right_ear"),
+}
+_MEDIAPIPE_TO_CMU = dict(_COCO_TO_CMU, LeftToeBase="left_foot_index", RightToeBase="right_foot_index")
+
+
+def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict) -> tuple:
+    """Detector points (F, D, 2) and confidences (F, D) -> CMU points (F, P, 2), (F, P)."""
+    index = {n: i for i, n in enumerate(names)}
+    out_p = np.full((points.shape[0], len(mapping), 2), np.nan)
+    out_c = np.zeros((points.shape[0], len(mapping)))
+    for k, source in enumerate(mapping.values()):
+        if isinstance(source, tuple):
+            a, b = index[source[0]], index[source[1]]
+            c = np.minimum(conf[:, a], conf[:, b])
+            out_p[:, k] = 0.5 * (points[:, a] + points[:, b])
+        else:
+            c = conf[:, index[source]]
+            out_p[:, k] = points[:, index[source]]
+        out_c[:, k] = c
+    out_p[out_c <= 0] = np.nan
+    out_c[out_c <= 0] = 0.0
+    return out_p, out_c
+
+
+def _features(px: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict, fps: float,
+              image_size: Sequence[int], source: str, notes: list[str]) -> Features:
+    if not (fps > 0 and np.isfinite(fps)):
+        raise InvalidArgumentError(f"{source}: fps must be > 0 (the detector's files do not say; give --fps)")
+    w, h = (int(v) for v in image_size)
+    if w <= 0 or h <= 0:
+        raise InvalidArgumentError(f"{source}: image_size must be (width, height) > 0 pixels")
+    if px.shape[0] < 2:
+        raise FileFormatError(f"{source}: fewer than 2 frames", path=source)
+    p, c = _map(px, conf, names, mapping)
+    if not np.any(c > 0):
+        raise FileFormatError(f"{source}: no frame has any usable keypoint", path=source)
+    s = max(w, h) / 2.0
+    norm = np.stack([(p[..., 0] - w / 2.0) / s, (h / 2.0 - p[..., 1]) / s], axis=-1)
+    cmu = tuple(mapping)
+    return Features(float(fps), (w, h), cmu, cmu, norm, c, source, tuple(notes))
+
+
+def _pick(people: list[tuple[object, np.ndarray]], person: object, counts: dict) -> np.ndarray | None:
+    """One person's (D, 3) array from the frame's people [(id, array)]."""
+    if not people:
+        return None
+    if person is not None:
+        for pid, arr in people:
+            if pid == person:
+                return arr
+        return None
+    if len(people) > 1:
+        counts["multi"] = counts.get("multi", 0) + 1
+    return max(people, key=lambda p: float(np.mean(p[1][:, 2])))[1]
+
+
+def _read_json(path: str):
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except OSError as e:
+        raise FileFormatError(f"{path}: cannot read ({e.strerror})", path=path) from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{path}: not UTF-8 text; expected JSON", path=path) from None
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{path}:{e.lineno}: not valid JSON ({e.msg})", path=path, line=e.lineno) from None
+
+
+def _keypoints(values: object, count: int, where: str) -> np.ndarray:
+    if (not isinstance(values, list) or len(values) != 3 * count or
+            not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
+        raise FileFormatError(f"{where}: expected {3 * count} numbers (x, y, confidence for {count} keypoints)",
+                              path=where.split(":")[0])
+    arr = np.asarray(values, dtype=float).reshape(count, 3)
+    if not np.all(np.isfinite(arr)):
+        raise FileFormatError(f"{where}: a keypoint is not finite", path=where.split(":")[0])
+    return arr
+
+
+def _finish(frames: list[np.ndarray | None], count: int, counts: dict, person: object, where: str,
+            notes: list[str]) -> tuple[np.ndarray, np.ndarray]:
+    arr = np.zeros((len(frames), count, 3))
+    for f, a in enumerate(frames):
+        if a is not None:
+            arr[f] = a
+    if counts.get("multi"):
+        notes.append(f"{where}: {counts['multi']} frame(s) show several people; took the most confident in each "
+                     "(choose one with person=/--person)")
+    if person is not None and all(a is None for a in frames):
+        raise InvalidArgumentError(f"{where}: no frame has person {person!r}")
+    missing = sum(a is None for a in frames)
+    if missing:
+        notes.append(f"{where}: {missing} frame(s) without the person: their features are missing")
+    return arr[..., :2], arr[..., 2]
+
+
+def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[int], person: int | None = None) -> Features:
+    """OpenPose's per-frame JSON files (``*_keypoints.json`` in ``folder``, in name order), BODY_25.
+
+    ``person`` is a ``person_id`` (OpenPose's tracking id) to follow.
+    """
+    where = os.fspath(folder)
+    files = sorted(glob.glob(os.path.join(where, "*_keypoints.json")))
+    if not files:
+        raise FileFormatError(f"{where}: no *_keypoints.json files (OpenPose's --write_json output)", path=where)
+    frames, notes, counts = [], [], {}
+    for path in files:
+        data = _read_json(path)
+        if not isinstance(data, dict) or not isinstance(data.get("people"), list):
+            raise FileFormatError(f"{path}: expected an OpenPose object with a 'people' list", path=path)
+        people = []
+        for k, p in enumerate(data["people"]):
+            if not isinstance(p, dict) or "pose_keypoints_2d" not in p:
+                raise FileFormatError(f"{path}: people[{k}] has no pose_keypoints_2d", path=path)
+            pid = p.get("person_id", [-1])
+            pid = pid[0] if isinstance(pid, list) and pid else pid
+            people.append((pid, _keypoints(p["pose_keypoints_2d"], 25, f"{path}: people[{k}].pose_keypoints_2d")))
+        frames.append(_pick(people, person, counts))
+    px, conf = _finish(frames, 25, counts, person, where, notes)
+    return _features(px, conf, BODY_25, _OPENPOSE_TO_CMU, fps, image_size, where, notes)
+
+
+def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], person: int | None = None) -> Features:
+    """COCO keypoint results (a JSON list of ``{"image_id", "keypoints": [x, y, v] * 17, "score",
+    optional "track_id"}``, as MMPose, rtmlib and Detectron2 write them); frames are the sorted
+    image ids. ``person`` is a ``track_id`` to follow. The visibility / score of each keypoint
+    is its confidence."""
+    where = os.fspath(path)
+    data = _read_json(where)
+    if isinstance(data, dict) and isinstance(data.get("annotations"), list):
+        data = data["annotations"]
+    if not isinstance(data, list) or not data:
+        raise FileFormatError(f"{where}: expected a non-empty list of COCO keypoint results", path=where)
+    by_image: dict[int, list] = {}
+    for k, r in enumerate(data):
+        if not isinstance(r, dict) or "image_id" not in r or "keypoints" not in r:
+            raise FileFormatError(f"{where}: entry {k} needs image_id and keypoints", path=where)
+        arr = _keypoints(r["keypoints"], 17, f"{where}: entry {k}.keypoints")
+        by_image.setdefault(r["image_id"], []).append((r.get("track_id"), arr))
+    try:
+        ids = sorted(by_image)
+    except TypeError:
+        raise FileFormatError(f"{where}: image ids must all be numbers or all be strings", path=where) from None
+    notes: list[str] = []
+    counts: dict = {}
+    frames = [_pick(by_image[i], person, counts) for i in ids]
+    px, conf = _finish(frames, 17, counts, person, where, notes)
+    return _features(px, conf, COCO_17, _COCO_TO_CMU, fps, image_size, where, notes)
+
+
+def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int]) -> Features:
+    """MediaPipe Pose landmarks: a JSON list (or ``{"frames": [...]}``) with one entry per frame,
+    each null (no person) or a list of 33 ``{"x", "y", "z", "visibility"}`` with x and y
+    normalised to the image's width and height (MediaPipe's NormalizedLandmark). The
+    visibility is the confidence."""
+    where = os.fspath(path)
+    data = _read_json(where)
+    if isinstance(data, dict):
+        data = data.get("frames")
+    if not isinstance(data, list):
+        raise FileFormatError(f"{where}: expected a list of frames of 33 landmarks", path=where)
+    w, h = (float(v) for v in image_size)
+    frames: list[np.ndarray | None] = []
+    for f, lm in enumerate(data):
+        if lm is None:
+            frames.append(None)
+            continue
+        if not isinstance(lm, list) or len(lm) != 33:
+            raise FileFormatError(f"{where}: frame {f} must hold 33 landmarks or null", path=where)
+        arr = np.zeros((33, 3))
+        for i, p in enumerate(lm):
+            try:
+                x, y = float(p["x"]), float(p["y"])
+                v = float(p.get("visibility", 1.0))
+            except (TypeError, KeyError, ValueError):
+                raise FileFormatError(f"{where}: frame {f} landmark {i} ({MEDIAPIPE_33[i]}) needs numbers x, y "
+                                      "(and visibility)", path=where) from None
+            if not np.isfinite([x, y, v]).all():
+                raise FileFormatError(f"{where}: frame {f} landmark {i} is not finite", path=where)
+            arr[i] = x * w, y * h, v
+        frames.append(arr)
+    notes: list[str] = []
+    px, conf = _finish(frames, 33, {}, None, where, notes)
+    return _features(px, conf, MEDIAPIPE_33, _MEDIAPIPE_TO_CMU, fps, image_size, where, notes)

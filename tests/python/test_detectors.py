@@ -1,0 +1,134 @@
+"""Importers of 2D detector outputs, on small files written by hand from the formats' specifications."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon.detectors import BODY_25, COCO_17, MEDIAPIPE_33, load_coco, load_mediapipe, load_openpose
+
+W, H = 1000, 500  # s = 500 px per normalised unit
+
+
+def norm(x: float, y: float) -> tuple[float, float]:
+    return ((x - W / 2) / 500.0, (H / 2 - y) / 500.0)
+
+
+def body25(offset: float, conf: float = 0.9) -> list[float]:
+    out = []
+    for i in range(25):
+        out += [100.0 + 10 * i + offset, 50.0 + 5 * i, conf]
+    return out
+
+
+def test_openpose_folder(tmp_path: Path) -> None:
+    for f in range(3):
+        people = [{"person_id": [-1], "pose_keypoints_2d": body25(f)}]
+        if f == 1:  # a second, less confident person
+            people.append({"person_id": [-1], "pose_keypoints_2d": body25(300, conf=0.2)})
+        if f == 2:  # the left knee not detected
+            kp = body25(f)
+            kp[3 * BODY_25.index("LKnee") + 2] = 0.0
+            people = [{"person_id": [-1], "pose_keypoints_2d": kp}]
+        (tmp_path / f"clip_{f:012d}_keypoints.json").write_text(json.dumps({"version": 1.3, "people": people}))
+    feats = load_openpose(tmp_path, fps=25, image_size=(W, H))
+    assert feats.num_frames == 3 and feats.fps == 25
+    i = feats.point_names.index("Hips")
+    mid = BODY_25.index("MidHip")
+    assert feats.points[0, i] == pytest.approx(norm(100 + 10 * mid, 50 + 5 * mid))
+    head = feats.point_names.index("Head")
+    le, re = BODY_25.index("LEar"), BODY_25.index("REar")
+    assert feats.points[0, head] == pytest.approx(norm(100 + 5 * (le + re), 50 + 2.5 * (le + re)))
+    assert feats.points[1, i] == pytest.approx(norm(101 + 10 * mid, 50 + 5 * mid))  # the confident person
+    knee = feats.point_names.index("LeftLeg")
+    assert feats.confidences[2, knee] == 0.0 and np.isnan(feats.points[2, knee]).all()
+    assert any("several people" in n for n in feats.notes)
+    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    for n in feats.point_names:
+        skeleton.point_index(n)
+
+
+def test_openpose_person_id_and_errors(tmp_path: Path) -> None:
+    for f in range(2):
+        people = [{"person_id": [7], "pose_keypoints_2d": body25(0)}, {"person_id": [3], "pose_keypoints_2d": body25(50)}]
+        (tmp_path / f"v_{f:012d}_keypoints.json").write_text(json.dumps({"people": people}))
+    feats = load_openpose(tmp_path, fps=30, image_size=(W, H), person=3)
+    i = feats.point_names.index("LeftUpLeg")
+    k = BODY_25.index("LHip")
+    assert feats.points[0, i] == pytest.approx(norm(150 + 10 * k, 50 + 5 * k))
+    with pytest.raises(mr.InvalidArgumentError, match="no frame has person 9"):
+        load_openpose(tmp_path, fps=30, image_size=(W, H), person=9)
+    (tmp_path / f"v_{5:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": [1, 2, 3]}]}))
+    with pytest.raises(mr.FileFormatError, match="75 numbers"):
+        load_openpose(tmp_path, fps=30, image_size=(W, H))
+    with pytest.raises(mr.FileFormatError, match="no \\*_keypoints.json"):
+        load_openpose(tmp_path / "nothing", fps=30, image_size=(W, H))
+
+
+def coco_kp(offset: float, vis: float = 2.0) -> list[float]:
+    out = []
+    for i in range(17):
+        out += [200.0 + 8 * i + offset, 100.0 + 4 * i, vis]
+    return out
+
+
+def test_coco_results(tmp_path: Path) -> None:
+    results = [{"image_id": 2, "category_id": 1, "keypoints": coco_kp(2), "score": 0.9, "track_id": 1},
+               {"image_id": 1, "category_id": 1, "keypoints": coco_kp(1), "score": 0.9, "track_id": 1},
+               {"image_id": 1, "category_id": 1, "keypoints": coco_kp(90, vis=0.3), "score": 0.4, "track_id": 2}]
+    p = tmp_path / "results.json"
+    p.write_text(json.dumps(results))
+    feats = load_coco(p, fps=30, image_size=(W, H))
+    assert feats.num_frames == 2
+    hips = feats.point_names.index("Hips")
+    lh, rh = COCO_17.index("left_hip"), COCO_17.index("right_hip")
+    assert feats.points[0, hips] == pytest.approx(norm(201 + 4 * (lh + rh), 100 + 2 * (lh + rh)))  # image 1 first
+    two = load_coco(p, fps=30, image_size=(W, H), person=2)
+    assert two.confidences[1].max() == 0.0  # track 2 is not in image 2
+    assert any("without the person" in n for n in two.notes)
+    p.write_text(json.dumps([{"image_id": 1, "keypoints": [1, 2]}]))
+    with pytest.raises(mr.FileFormatError, match="51 numbers"):
+        load_coco(p, fps=30, image_size=(W, H))
+
+
+def test_mediapipe_landmarks(tmp_path: Path) -> None:
+    frame = [{"x": 0.2 + 0.01 * i, "y": 0.3 + 0.005 * i, "z": 0.0, "visibility": 0.8} for i in range(33)]
+    p = tmp_path / "mp.json"
+    p.write_text(json.dumps({"frames": [frame, None, frame]}))
+    feats = load_mediapipe(p, fps=60, image_size=(W, H))
+    toe = feats.point_names.index("LeftToeBase")
+    k = MEDIAPIPE_33.index("left_foot_index")
+    assert feats.points[0, toe] == pytest.approx(norm((0.2 + 0.01 * k) * W, (0.3 + 0.005 * k) * H))
+    assert feats.confidences[1].max() == 0.0 and feats.confidences[0, toe] == pytest.approx(0.8)
+    p.write_text(json.dumps([frame[:10], frame]))
+    with pytest.raises(mr.FileFormatError, match="33 landmarks"):
+        load_mediapipe(p, fps=60, image_size=(W, H))
+    with pytest.raises(mr.InvalidArgumentError, match="fps"):
+        p.write_text(json.dumps([frame, frame]))
+        load_mediapipe(p, fps=0, image_size=(W, H))
+
+
+def test_import_command_writes_features_reconstruct_reads(tmp_path: Path, capsys) -> None:
+    from motionrecon.cli import main
+    from motionrecon.features import load_features
+
+    folder = tmp_path / "op"
+    folder.mkdir()
+    for f in range(2):
+        people = [{"pose_keypoints_2d": body25(f)}, {"pose_keypoints_2d": body25(9, conf=0.1)}]
+        (folder / f"x_{f:012d}_keypoints.json").write_text(json.dumps({"people": people}))
+    out = tmp_path / "features.json"
+    assert main(["import", "--format", "openpose", str(folder), "--fps", "30", "--image-size", f"{W}x{H}",
+                 "--out", str(out)]) == 0
+    captured = capsys.readouterr()
+    assert "several people" in captured.err and "2 frames" in captured.out
+    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    f = load_features(out, skeleton)
+    assert f.num_frames == 2 and "Hips" in f.point_names
+    assert main(["import", "--format", "coco", str(tmp_path / "none.json"), "--fps", "30", "--image-size", "10x10",
+                 "--out", str(tmp_path / "g.json")]) == 1
+    assert "cannot read" in capsys.readouterr().err and not (tmp_path / "g.json").exists()
