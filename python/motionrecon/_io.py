@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import os
 import tempfile
@@ -33,3 +34,18 @@ def is_json_number(v: object) -> bool:
         return math.isfinite(float(v))
     except OverflowError:
         return False
+
+
+def read_json(path: str, what: str) -> object:
+    """Parse a JSON file; errors name the file (and the line) and say what it should be."""
+    from .errors import FileFormatError
+
+    try:
+        with open(path, encoding="utf-8") as f:
+            return json.load(f)
+    except OSError as e:
+        raise FileFormatError(f"{path}: cannot read the {what} ({e.strerror})", path=path) from None
+    except UnicodeDecodeError:
+        raise FileFormatError(f"{path}: not UTF-8 text; a {what} is JSON", path=path) from None
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{path}:{e.lineno}: not valid JSON ({e.msg})", path=path, line=e.lineno) from None

@@ -12,12 +12,12 @@ confidence is taken in every frame and ``Features.notes`` says so.
 from __future__ import annotations
 
 import glob
-import json
 import os
 from typing import Sequence
 
 import numpy as np
 
+from ._io import read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
@@ -104,18 +104,6 @@ def _pick(people: list[tuple[object, np.ndarray]], person: object, counts: dict)
     return max(people, key=lambda p: float(np.mean(p[1][:, 2])))[1]
 
 
-def _read_json(path: str):
-    try:
-        with open(path, encoding="utf-8") as f:
-            return json.load(f)
-    except OSError as e:
-        raise FileFormatError(f"{path}: cannot read ({e.strerror})", path=path) from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{path}: not UTF-8 text; expected JSON", path=path) from None
-    except json.JSONDecodeError as e:
-        raise FileFormatError(f"{path}:{e.lineno}: not valid JSON ({e.msg})", path=path, line=e.lineno) from None
-
-
 def _keypoints(values: object, count: int, where: str) -> np.ndarray:
     if (not isinstance(values, list) or len(values) != 3 * count or
             not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
@@ -155,7 +143,7 @@ def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[in
         raise FileFormatError(f"{where}: no *_keypoints.json files (OpenPose's --write_json output)", path=where)
     frames, notes, counts = [], [], {}
     for path in files:
-        data = _read_json(path)
+        data = read_json(path, "detector output")
         if not isinstance(data, dict) or not isinstance(data.get("people"), list):
             raise FileFormatError(f"{path}: expected an OpenPose object with a 'people' list", path=path)
         people = []
@@ -176,7 +164,7 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
     image ids. ``person`` is a ``track_id`` to follow. The visibility / score of each keypoint
     is its confidence."""
     where = os.fspath(path)
-    data = _read_json(where)
+    data = read_json(where, "detector output")
     if isinstance(data, dict) and isinstance(data.get("annotations"), list):
         data = data["annotations"]
     if not isinstance(data, list) or not data:
@@ -204,7 +192,7 @@ def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int
     normalised to the image's width and height (MediaPipe's NormalizedLandmark). The
     visibility is the confidence."""
     where = os.fspath(path)
-    data = _read_json(where)
+    data = read_json(where, "detector output")
     if isinstance(data, dict):
         data = data.get("frames")
     if not isinstance(data, list):

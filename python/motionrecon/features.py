@@ -27,7 +27,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text, is_json_number
+from ._io import atomic_write_text, is_json_number, read_json
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
@@ -206,16 +206,7 @@ def load_features(path: PathLike, skeleton: _core.Skeleton | None = None,
         joint_map: feature name -> skeleton point name, for names that differ.
     """
     p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as f:
-            data = json.load(f)
-    except OSError as e:
-        raise FileFormatError(f"{p}: cannot read the features file ({e.strerror})", path=p) from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{p}: not UTF-8 text; a features file is JSON", path=p) from None
-    except json.JSONDecodeError as e:
-        raise FileFormatError(f"{p}:{e.lineno}: not valid JSON ({e.msg})", path=p, line=e.lineno) from None
-    return _parse(data, p, skeleton, joint_map)
+    return _parse(read_json(p, "features file"), p, skeleton, joint_map)
 
 
 def save_features(features: Features, path: PathLike) -> None:

@@ -29,7 +29,7 @@ from typing import Iterable, Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text, is_json_number
+from ._io import atomic_write_text, is_json_number, read_json
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = [
@@ -207,16 +207,7 @@ def load_keytimes(path: PathLike, skeleton: _core.Skeleton | None = None,
                   duration: float | None = None) -> Keytimes:
     """Read a keytime JSON file; with ``skeleton`` / ``duration``, also check names and times."""
     p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as f:
-            data = json.load(f)
-    except OSError as e:
-        raise FileFormatError(f"{p}: cannot read the keytime file ({e.strerror})", path=p) from None
-    except UnicodeDecodeError:
-        raise FileFormatError(f"{p}: not UTF-8 text; a keytime file is JSON", path=p) from None
-    except json.JSONDecodeError as e:
-        raise FileFormatError(f"{p}:{e.lineno}: not valid JSON ({e.msg})", path=p, line=e.lineno) from None
-    k = Keytimes.from_dict(data, source=p)
+    k = Keytimes.from_dict(read_json(p, "keytime file"), source=p)
     k.validate(skeleton, duration)
     return k
 

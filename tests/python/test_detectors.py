@@ -19,10 +19,7 @@ def norm(x: float, y: float) -> tuple[float, float]:
 
 
 def body25(offset: float, conf: float = 0.9) -> list[float]:
-    out = []
-    for i in range(25):
-        out += [100.0 + 10 * i + offset, 50.0 + 5 * i, conf]
-    return out
+    return [v for i in range(25) for v in (100.0 + 10 * i + offset, 50.0 + 5 * i, conf)]
 
 
 def test_openpose_folder(tmp_path: Path) -> None:
@@ -70,10 +67,7 @@ def test_openpose_person_id_and_errors(tmp_path: Path) -> None:
 
 
 def coco_kp(offset: float, vis: float = 2.0) -> list[float]:
-    out = []
-    for i in range(17):
-        out += [200.0 + 8 * i + offset, 100.0 + 4 * i, vis]
-    return out
+    return [v for i in range(17) for v in (200.0 + 8 * i + offset, 100.0 + 4 * i, vis)]
 
 
 def test_coco_results(tmp_path: Path) -> None:
