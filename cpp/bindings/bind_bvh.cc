@@ -37,20 +37,21 @@ void BindBvh(py::module_& m) {
       "Parse BVH text; name is used in error messages.");
   m.def(
       "format_bvh",
-      [](const Motion& motion, int decimals, const std::string& euler) {
+      [](const Motion& motion, int decimals, const std::string& euler, double unit) {
         const EulerBranch b = ParseBranch(euler);
         py::gil_scoped_release release;
-        return FormatBvh(motion, decimals, b);
+        return FormatBvh(motion, decimals, b, unit);
       },
-      py::arg("motion"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root");
+      py::arg("motion"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root", py::arg("unit") = 0.0);
   m.def(
       "write_bvh",
-      [](const Motion& motion, const std::string& path, int decimals, const std::string& euler) {
+      [](const Motion& motion, const std::string& path, int decimals, const std::string& euler, double unit) {
         const EulerBranch b = ParseBranch(euler);
         py::gil_scoped_release release;
-        WriteBvh(motion, path, decimals, b);
+        WriteBvh(motion, path, decimals, b, unit);
       },
       py::arg("motion"), py::arg("path"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root",
+      py::arg("unit") = 0.0,
       "Write a BVH file atomically (a temporary file, then a rename).");
 }
 

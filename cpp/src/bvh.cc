@@ -477,10 +477,13 @@ Motion ReadBvh(const std::string& path, double scale) {
   return ParseBvh(text, path, scale);
 }
 
-std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch) {
+std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, double unit_metres) {
   if (decimals < 0 || decimals > 17) throw InvalidArgument("FormatBvh: decimals must be in 0..17");
+  if (!(unit_metres >= 0.0) || !std::isfinite(unit_metres)) {
+    throw InvalidArgument("FormatBvh: unit must be metres per file unit > 0, or 0 for the skeleton's own");
+  }
   const Skeleton& s = motion.skeleton();
-  const double unit = s.file_unit();
+  const double unit = unit_metres > 0.0 ? unit_metres : s.file_unit();
   std::string out = "HIERARCHY\n";
   std::vector<std::vector<int>> children(s.num_joints());
   std::vector<std::vector<int>> ends(s.num_joints());
@@ -577,8 +580,8 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch) {
   return out;
 }
 
-void WriteBvh(const Motion& motion, const std::string& path, int decimals, EulerBranch branch) {
-  const std::string text = FormatBvh(motion, decimals, branch);  // may throw: nothing written yet
+void WriteBvh(const Motion& motion, const std::string& path, int decimals, EulerBranch branch, double unit) {
+  const std::string text = FormatBvh(motion, decimals, branch, unit);  // may throw: nothing written yet
   std::string tmpl = path + ".tmp.XXXXXX";
   std::vector<char> name(tmpl.begin(), tmpl.end());
   name.push_back('\0');

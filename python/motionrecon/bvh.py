@@ -45,8 +45,13 @@ def save_bvh(
     *,
     decimals: int = 6,
     euler: Literal["continuous_root", "continuous", "principal"] = "continuous_root",
+    unit: Union[Literal["file", "m", "cm"], float] = "file",
 ) -> None:
-    """Write a motion as BVH in its skeleton's file unit and channel orders.
+    """Write a motion as BVH in its skeleton's channel orders.
+
+    ``unit``: ``"file"`` (default) writes in the skeleton's file unit (the reference's, e.g. CMU's
+    0.056444 m), ``"m"`` in metres, ``"cm"`` in centimetres (Blender's BVH importer scales by
+    its own setting), or a number of metres per unit.
 
     The file is replaced atomically (a temporary file in the same folder, then a
     rename), so a failure never leaves a partial file. ``euler`` picks which of
@@ -55,4 +60,13 @@ def save_bvh(
     angles for the other joints; ``"continuous"`` does so for every joint;
     ``"principal"`` writes the middle angle in [-90, 90] deg everywhere.
     """
-    _core.write_bvh(motion, os.fspath(path), int(decimals), euler)
+    units = {"file": 0.0, "m": 1.0, "cm": 0.01}
+    if isinstance(unit, str):
+        if unit not in units:
+            raise ValueError(f"unit must be 'file', 'm', 'cm' or metres per unit, got {unit!r}")
+        value = units[unit]
+    else:
+        value = float(unit)
+        if not value > 0.0:
+            raise ValueError(f"unit must be > 0 metres per file unit, got {unit!r}")
+    _core.write_bvh(motion, os.fspath(path), int(decimals), euler, value)

@@ -175,7 +175,7 @@ def _run_reconstruct(reference_path: str, features_path: str, keytimes_path: str
     inputs = {"reference": reference_path, "reference_range": [a, b], "reference_keytimes": side_car,
               "features": features_path, "keytimes": keytimes_path, "knot_spacing": args.knot_spacing,
               "focal": args.focal, "actor": args.actor, "actor_scale": args.actor_scale}
-    paths = write_outputs(result, features, out, inputs)
+    paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit)
     progress.step("outputs written")
     progress.step("done")
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
@@ -287,6 +287,8 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor", default=None, help="a BVH whose skeleton has the actor's proportions")
     p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
                    help="root path: from contacts and flights (default) or the timewarped reference's")
+    p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm"],
+                   help="unit of motion.bvh: the reference file's (default), metres or centimetres")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

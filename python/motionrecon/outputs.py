@@ -17,6 +17,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from . import _core
+from .bvh import save_bvh
 from .errors import InvalidArgumentError
 from .features import Features
 from .reconstruct import Reconstruction
@@ -172,7 +173,7 @@ def check_output_dir(out_dir: str | os.PathLike, names: Sequence[str] = OUTPUT_F
 
 
 def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.PathLike,
-                  inputs: Mapping[str, object]) -> dict[str, Path]:
+                  inputs: Mapping[str, object], bvh_unit: str | float = "file") -> dict[str, Path]:
     """Write the six output files into ``out_dir`` (created if needed); returns their paths.
     Everything is rendered first; the folder is checked again before the files move in."""
     out = Path(out_dir)
@@ -180,7 +181,7 @@ def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.
     out.parent.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory(prefix=".motionrecon-", dir=out.parent) as tmp:
         t = Path(tmp)
-        _core.write_bvh(result.motion, str(t / "motion.bvh"))
+        save_bvh(result.motion, t / "motion.bvh", unit=bvh_unit)
         (t / "cameras.json").write_text(json.dumps(_cameras_json(result, features), indent=1) + "\n")
         report = _report(result, features, inputs)
         (t / "report.json").write_text(json.dumps(report, indent=1) + "\n")

@@ -101,3 +101,24 @@ def test_euler_rules(tmp_path: Path) -> None:
     assert np.abs(rows[:, 4]).max() <= 90.0 + 1e-4
     back = mr.load_bvh(tmp_path / "p.bvh")
     assert mr.quat_angle(back.rotations, jumps.rotations).max() < 1e-5
+
+
+def test_written_unit_is_the_callers_choice(tmp_path) -> None:
+    from pathlib import Path
+
+    import numpy as np
+
+    clip = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh")
+    short = clip.slice(0, 5)
+    for unit, scale in (("m", 1.0), ("cm", 0.01), (0.1, 0.1)):
+        path = tmp_path / f"walk_{unit}.bvh"
+        mr.save_bvh(short, path, unit=unit)
+        again = mr.load_bvh(path, scale=scale)
+        assert np.allclose(again.root_positions, short.root_positions, atol=1e-5)
+        assert np.allclose(again.skeleton.offsets, short.skeleton.offsets, atol=1e-6)
+        assert again.frame_time == short.frame_time
+    text = (tmp_path / "walk_cm.bvh").read_text()
+    hips_offset = text.split("OFFSET", 1)[1].split("\n")[0]
+    assert abs(float(hips_offset.split()[1]) - short.skeleton.offsets[0][1] * 100) < 1e-3
+    with pytest.raises(ValueError, match="unit"):
+        mr.save_bvh(short, tmp_path / "x.bvh", unit="inch")

@@ -56,12 +56,14 @@ enum class EulerBranch { kPrincipal, kContinuous, kContinuousRoot };
 // BVH text of a motion. Channel values are printed with `decimals` digits
 // after the point; the frame time with the shortest text that reads back
 // to the same double.
+// `unit` is the metres per unit to write in (e.g. 1 for metres, 0.01 for
+// centimetres); 0 writes the skeleton's own file unit (the reference's).
 std::string FormatBvh(const Motion& motion, int decimals = 6,
-                      EulerBranch branch = EulerBranch::kContinuousRoot);
+                      EulerBranch branch = EulerBranch::kContinuousRoot, double unit = 0.0);
 
 // Writes FormatBvh(motion) to `path` through a temporary file in the same
 // folder and a rename. Throws FileFormatError if the folder is not writable.
 void WriteBvh(const Motion& motion, const std::string& path, int decimals = 6,
-              EulerBranch branch = EulerBranch::kContinuousRoot);
+              EulerBranch branch = EulerBranch::kContinuousRoot, double unit = 0.0);
 
 }  // namespace motionrecon
