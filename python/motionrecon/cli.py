@@ -273,6 +273,30 @@ def _import(args: argparse.Namespace) -> int:
     return 0
 
 
+def _overlay(args: argparse.Namespace) -> int:
+    from .render import overlay_video
+
+    out = Path(args.out) if args.out else Path(args.result) / "overlay.mp4"
+    n = overlay_video(args.result, out, args.video)
+    print(f"wrote {out} ({n} frames)")
+    return 0
+
+
+def _view(args: argparse.Namespace) -> int:
+    from .render import stick_video
+
+    others = []
+    if args.reference:
+        ref = load_bvh(args.reference)
+        others.append(("reference", ref, args.reference_start))
+    if args.truth:
+        others.append(("truth", load_bvh(args.truth), args.truth_start))
+    out = Path(args.out) if args.out else Path(args.result) / "view.gif"
+    n = stick_video(args.result, out, args.azimuth, args.elevation, others)
+    print(f"wrote {out} ({n} frames)")
+    return 0
+
+
 def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--knot-spacing", type=float, default=1.0,
                    help="finest knot spacing of the smoothing, in video frames (1 follows the features, 4 smooths)")
@@ -358,12 +382,34 @@ def main(argv: list[str] | None = None) -> int:
                      help="person_id (openpose) or track_id (coco) to follow; default: the most confident person")
     imp.add_argument("--out", required=True, help="the features JSON to write")
 
+    ov = sub.add_parser("overlay", help="draw the features and the projected reconstruction on the video",
+                        description="Draws the 2D features (red) and the reconstruction projected with its camera "
+                                    "(blue) on every frame of the video, or on a blank canvas of the image size, and "
+                                    "writes a video. Example: motionrecon overlay --result out/ --video clip.mp4")
+    ov.add_argument("--result", required=True, help="a folder written by 'motionrecon reconstruct'")
+    ov.add_argument("--video", default=None, help="the video the features came from (default: a blank canvas)")
+    ov.add_argument("--out", default=None, help="the video to write, .mp4 or .avi (default RESULT/overlay.mp4)")
+
+    vw = sub.add_parser("view", help="a 3D stick-figure animation of a reconstruction",
+                        description="Writes the reconstruction as a stick figure seen from a chosen view "
+                                    "(orthographic, following the root), optionally beside the reference and the "
+                                    "truth. Example: motionrecon view out/ --azimuth 0 --out out/front.gif")
+    vw.add_argument("result", help="a folder written by 'motionrecon reconstruct'")
+    vw.add_argument("--azimuth", type=float, default=0.0, help="view direction around the vertical, degrees")
+    vw.add_argument("--elevation", type=float, default=15.0, help="view elevation, degrees")
+    vw.add_argument("--reference", default=None, help="also show this BVH (e.g. the reference)")
+    vw.add_argument("--reference-start", type=float, default=0.0, help="its time at the video's start, s")
+    vw.add_argument("--truth", default=None, help="also show this BVH (e.g. the truth of a synthetic video)")
+    vw.add_argument("--truth-start", type=float, default=0.0, help="its time at the video's start, s")
+    vw.add_argument("--out", default=None, help=".gif, .mp4 or .avi (default RESULT/view.gif)")
+
     info = sub.add_parser("info", help="print a BVH clip's skeleton and forward-kinematics numbers")
     info.add_argument("clip", help="a BVH file")
     info.add_argument("--frame", type=int, default=None, help="frame for the FK numbers (default 1)")
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
-    handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import, "info": _info}
+    handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import,
+                "overlay": _overlay, "view": _view, "info": _info}
     try:
         return handlers[args.command](args)
     except (MotionreconError, OSError) as e:

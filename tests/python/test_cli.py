@@ -129,3 +129,24 @@ def test_synth_refuses_what_it_cannot_make(tmp_path: Path, capsys) -> None:
     assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "s"), "--focal", "auto"]) == 1
     err = capsys.readouterr().err
     assert "must be > 0" in err and "needs the camera's focal length" in err
+
+
+def test_overlay_and_view_videos(tmp_path: Path, capsys) -> None:
+    import cv2
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet"]) == 0
+    assert main(["overlay", "--result", str(out), "--out", str(tmp_path / "o.avi")]) == 0
+    cap = cv2.VideoCapture(str(tmp_path / "o.avi"))
+    frames = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+    ok, img = cap.read()
+    cap.release()
+    report = json.loads((out / "report.json").read_text())
+    assert ok and frames == report["video"]["frames"] and img.shape[:2] == (1080, 1920)
+    assert main(["view", str(out), "--truth", ACTOR, "--truth-start", "2.25", "--out", str(tmp_path / "v.gif")]) == 0
+    from PIL import Image
+
+    with Image.open(tmp_path / "v.gif") as gif:
+        assert gif.n_frames > 10 and gif.size == (960, 480)
+    assert main(["overlay", "--result", str(tmp_path / "nothing")]) == 1
+    assert "no motion.bvh" in capsys.readouterr().err
