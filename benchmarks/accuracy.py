@@ -7,7 +7,9 @@ Pairings: every subject-10 kick as the reference for every other kick (anchored 
 impact), and hops of CMU 01_01 reconstructed from other hops (anchored on take-offs).
 Conditions: the default protocol (side view, 2 px noise at 1920x1080, 10% occlusion, 30 Hz,
 focal length estimated), then one factor at a time: views front / 45 / broadcast, noise
-0 / 1 / 5 px, occlusion 0 / 30%, video rate 24 / 60 Hz, focal length known. Writes
+0 / 1 / 5 px, occlusion 0 / 30%, video rate 24 / 60 Hz, focal length known, and features where
+COCO-17 / BODY_25 / MediaPipe detectors put their keypoints (virtual mid-points, toe tips;
+docs/detectors.md) instead of at the skeleton's points. Writes
 benchmarks/results/accuracy.{json,md} (--quick: accuracy_quick.*, one kick pairing and one
 hop pairing at the default condition).
 """
@@ -55,6 +57,8 @@ def conditions(quick: bool) -> dict[str, Condition]:
     out.update({f"occlusion {o:.0%}": replace(d, occlusion=o) for o in (0.0, 0.3)})
     out.update({f"{r:g} Hz": replace(d, fps=r) for r in (24.0, 60.0)})
     out["focal known"] = replace(d, focal_known=True)
+    out.update({f"{name} style": replace(d, style=style) for name, style in
+                (("COCO-17", "coco"), ("BODY_25", "body25"), ("MediaPipe", "mediapipe"))})
     return out
 
 

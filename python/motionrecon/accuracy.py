@@ -19,7 +19,7 @@ import numpy as np
 from . import _core
 from .errors import InvalidArgumentError
 from .evaluate import eq13_summary, evaluate
-from .features import CMU_FEATURE_POINTS, TrackingCamera, synthesize_features
+from .features import TrackingCamera, synthesize_features
 from .keytimes import Keytimes, load_keytimes
 from .reconstruct import ReconstructOptions, reconstruct
 
@@ -43,6 +43,7 @@ class Condition:
     focal_length: float = 2.0  # the true one (normalised units)
     image_size: tuple = (1920, 1080)
     seed: int = 1
+    style: str = "cmu"  # features at the skeleton's points, or where a "coco" / "body25" / "mediapipe" detector sees them
 
     def camera(self) -> TrackingCamera:
         az, el, dist = VIEWS[self.view]
@@ -135,7 +136,7 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     ref_keys = rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9)
     feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
                                 occlusion=condition.occlusion, seed=condition.seed, image_size=condition.image_size,
-                                start=v0, end=v1)
+                                start=v0, end=v1, style=condition.style)
     vid_keys = vk.window(v0, v0 + feats.duration)
     base = ReconstructOptions(focal_length=condition.focal_length if condition.focal_known else None)
     rows: dict[str, dict] = {}
@@ -144,7 +145,7 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     def measure(name: str, motion: _core.Motion, errors: np.ndarray, seconds: float) -> None:
         if keep:
             kept[name] = (motion, errors)
-        e = evaluate(motion, vid, v0, CMU_FEATURE_POINTS, vid_keys)
+        e = evaluate(motion, vid, v0, feats.point_names, vid_keys)
         rows[name] = {"eq13": eq13_summary(np.nan_to_num(errors, nan=0.0), feats.confidences, feats.image_size),
                       **e.as_dict(), "seconds": seconds}
 

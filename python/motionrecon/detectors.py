@@ -1,10 +1,9 @@
 """Importers for 2D pose detectors' outputs: OpenPose BODY_25, COCO-17 and MediaPipe Pose.
 
 Each reads the detector's own files and returns :class:`~motionrecon.features.Features`
-whose points are named by the CMU skeleton (docs/detectors.md lists every mapping). Points
-a detector does not have as such are *virtual*: the mean of two detector points (the pelvis
-as the mid-hip for COCO-17 and MediaPipe, the neck as the mid-shoulder), with the smaller of
-the two confidences. Zero-confidence points are missing. When a frame holds several people,
+whose points are named by the CMU skeleton (docs/detectors.md lists every mapping): the limb
+joints and the toe tips; the pelvis, neck and head keypoints have no matching skeleton point
+and are left out. Zero-confidence points are missing. When a frame holds several people,
 ``person`` picks a track / person id; without one, the person with the highest mean
 confidence is taken in every frame and ``Features.notes`` says so.
 """
@@ -21,7 +20,8 @@ from ._io import read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
-__all__ = ["BODY_25", "COCO_17", "MEDIAPIPE_33", "load_coco", "load_mediapipe", "load_openpose"]
+__all__ = ["BODY_25", "COCO_17", "DETECTOR_STYLES", "MEDIAPIPE_33", "detector_style_points", "load_coco",
+           "load_mediapipe", "load_openpose"]
 
 BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
            "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe", "LSmallToe",
@@ -36,21 +36,39 @@ MEDIAPIPE_33 = ("nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_e
                 "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
                 "left_foot_index", "right_foot_index")
 
-# CMU point <- detector point, or (a, b) for the mean of two. Order: the features' order.
+# CMU point <- detector point. Only keypoints that sit at a skeleton point are mapped: the
+# limb joints, and the big toe / foot index at the toe's tip (the End Site). A detector's
+# pelvis (OpenPose's MidHip, or the mid-hip) is not the mocap root, which sits ~10 cm above
+# the hip joints: fed as the root feature it tripled the suite's MPJPE (docs/detectors.md),
+# so the root's image is left to the solver; the neck and the head have no matching point.
 _OPENPOSE_TO_CMU = {
-    "Hips": "MidHip", "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle", "LeftToeBase": "LBigToe",
-    "RightUpLeg": "RHip", "RightLeg": "RKnee", "RightFoot": "RAnkle", "RightToeBase": "RBigToe", "Neck": "Neck",
-    "LeftArm": "LShoulder", "LeftForeArm": "LElbow", "LeftHand": "LWrist", "RightArm": "RShoulder",
-    "RightForeArm": "RElbow", "RightHand": "RWrist", "Head": ("LEar", "REar"),
+    "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle", "LeftToeBase_End": "LBigToe",
+    "RightUpLeg": "RHip", "RightLeg": "RKnee", "RightFoot": "RAnkle", "RightToeBase_End": "RBigToe",
+    "LeftArm": "LShoulder", "LeftForeArm": "LElbow", "LeftHand": "LWrist",
+    "RightArm": "RShoulder", "RightForeArm": "RElbow", "RightHand": "RWrist",
 }
 _COCO_TO_CMU = {
-    "Hips": ("left_hip", "right_hip"), "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle",
+    "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle",
     "RightUpLeg": "right_hip", "RightLeg": "right_knee", "RightFoot": "right_ankle",
-    "Neck": ("left_shoulder", "right_shoulder"), "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow",
-    "LeftHand": "left_wrist", "RightArm": "right_shoulder", "RightForeArm": "right_elbow",
-    "RightHand": "right_wrist", "Head": ("left_ear", "right_ear"),
+    "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow", "LeftHand": "left_wrist",
+    "RightArm": "right_shoulder", "RightForeArm": "right_elbow", "RightHand": "right_wrist",
 }
-_MEDIAPIPE_TO_CMU = dict(_COCO_TO_CMU, LeftToeBase="left_foot_index", RightToeBase="right_foot_index")
+_MEDIAPIPE_TO_CMU = dict(_COCO_TO_CMU, LeftToeBase_End="left_foot_index", RightToeBase_End="right_foot_index")
+
+
+# Where a detector's keypoints sit, for synthetic detector-style features
+# (synthesize_features(style=...)): the CMU point each importer fills. The model
+# (docs/detectors.md): every mapped keypoint is at its skeleton point; what a style changes
+# is which points there are (no pelvis, neck or head; toe tips instead of toe joints).
+DETECTOR_STYLES = {"body25": tuple(_OPENPOSE_TO_CMU), "coco": tuple(_COCO_TO_CMU),
+                   "mediapipe": tuple(_MEDIAPIPE_TO_CMU)}
+
+
+def detector_style_points(style: str) -> tuple[str, ...]:
+    """The CMU points a ``style`` detector's importer fills (see DETECTOR_STYLES)."""
+    if style not in DETECTOR_STYLES:
+        raise InvalidArgumentError(f"style must be one of {sorted(DETECTOR_STYLES)} or 'cmu', got {style!r}")
+    return DETECTOR_STYLES[style]
 
 
 def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict) -> tuple:
@@ -59,14 +77,8 @@ def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: di
     out_p = np.full((points.shape[0], len(mapping), 2), np.nan)
     out_c = np.zeros((points.shape[0], len(mapping)))
     for k, source in enumerate(mapping.values()):
-        if isinstance(source, tuple):
-            a, b = index[source[0]], index[source[1]]
-            c = np.minimum(conf[:, a], conf[:, b])
-            out_p[:, k] = 0.5 * (points[:, a] + points[:, b])
-        else:
-            c = conf[:, index[source]]
-            out_p[:, k] = points[:, index[source]]
-        out_c[:, k] = c
+        out_c[:, k] = conf[:, index[source]]
+        out_p[:, k] = points[:, index[source]]
     out_p[out_c <= 0] = np.nan
     out_c[out_c <= 0] = 0.0
     return out_p, out_c

@@ -257,7 +257,7 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
                         noise_px: float = 0.0, occlusion: float = 0.0, seed: int = 0,
                         image_size: tuple[int, int] = (1920, 1080),
                         points: Sequence[str] = CMU_FEATURE_POINTS, start: float = 0.0,
-                        end: float | None = None) -> Features:
+                        end: float | None = None, style: str = "cmu") -> Features:
     """Project a motion-capture clip into a synthetic video's features.
 
     The video's frame k is the motion at ``start + k / fps`` (seconds), up to ``end``
@@ -266,7 +266,9 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     probability ``occlusion`` (independently per frame and point, the root too: the solver
     then estimates its image; a frame left with fewer than two points besides the root keeps
     all of them). Deterministic for a ``seed``. The clip's own keytimes in the same window
-    are ``Keytimes.window(start, end)`` of its side-car.
+    are ``Keytimes.window(start, end)`` of its side-car. ``style`` "coco", "body25" or
+    "mediapipe" gives the points such a detector's importer fills instead of ``points``
+    (detectors.DETECTOR_STYLES).
     """
     end = motion.duration if end is None else end
     if not (fps > 0 and math.isfinite(fps)):
@@ -287,6 +289,13 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     roots, rotations = motion.sample(np.minimum(times, motion.duration))
     s = motion.skeleton
     kin = _core.Kinematics(s)
+    if style != "cmu":
+        # The points a 2D detector's importer fills (detectors.DETECTOR_STYLES); ``points``
+        # is ignored.
+        from .detectors import detector_style_points
+
+        points = detector_style_points(style)
+    points = tuple(points)
     idx = [s.point_index(p) for p in points]
     root_slot = points.index(s.joint_names[0]) if s.joint_names[0] in points else -1
     rng = np.random.default_rng(seed)

@@ -34,13 +34,15 @@ def test_openpose_folder(tmp_path: Path) -> None:
         (tmp_path / f"clip_{f:012d}_keypoints.json").write_text(json.dumps({"version": 1.3, "people": people}))
     feats = load_openpose(tmp_path, fps=25, image_size=(W, H))
     assert feats.num_frames == 3 and feats.fps == 25
-    i = feats.point_names.index("Hips")
-    mid = BODY_25.index("MidHip")
-    assert feats.points[0, i] == pytest.approx(norm(100 + 10 * mid, 50 + 5 * mid))
-    head = feats.point_names.index("Head")
-    le, re = BODY_25.index("LEar"), BODY_25.index("REar")
-    assert feats.points[0, head] == pytest.approx(norm(100 + 5 * (le + re), 50 + 2.5 * (le + re)))
-    assert feats.points[1, i] == pytest.approx(norm(101 + 10 * mid, 50 + 5 * mid))  # the confident person
+    # The pelvis, neck and head keypoints are not skeleton points: left out.
+    assert not {"Hips", "Neck", "Head"} & set(feats.point_names)
+    i = feats.point_names.index("LeftUpLeg")
+    hip = BODY_25.index("LHip")
+    assert feats.points[0, i] == pytest.approx(norm(100 + 10 * hip, 50 + 5 * hip))
+    toe = feats.point_names.index("RightToeBase_End")  # the big toe is the toe's tip
+    rt = BODY_25.index("RBigToe")
+    assert feats.points[0, toe] == pytest.approx(norm(100 + 10 * rt, 50 + 5 * rt))
+    assert feats.points[1, i] == pytest.approx(norm(101 + 10 * hip, 50 + 5 * hip))  # the confident person
     knee = feats.point_names.index("LeftLeg")
     assert feats.confidences[2, knee] == 0.0 and np.isnan(feats.points[2, knee]).all()
     assert any("several people" in n for n in feats.notes)
@@ -78,9 +80,10 @@ def test_coco_results(tmp_path: Path) -> None:
     p.write_text(json.dumps(results))
     feats = load_coco(p, fps=30, image_size=(W, H))
     assert feats.num_frames == 2
-    hips = feats.point_names.index("Hips")
-    lh, rh = COCO_17.index("left_hip"), COCO_17.index("right_hip")
-    assert feats.points[0, hips] == pytest.approx(norm(201 + 4 * (lh + rh), 100 + 2 * (lh + rh)))  # image 1 first
+    assert len(feats.point_names) == 12  # the limbs' joints
+    knee = feats.point_names.index("RightLeg")
+    rk = COCO_17.index("right_knee")
+    assert feats.points[0, knee] == pytest.approx(norm(201 + 8 * rk, 100 + 4 * rk))  # image 1 first
     two = load_coco(p, fps=30, image_size=(W, H), person=2)
     assert two.confidences[1].max() == 0.0  # track 2 is not in image 2
     assert any("without the person" in n for n in two.notes)
@@ -94,7 +97,7 @@ def test_mediapipe_landmarks(tmp_path: Path) -> None:
     p = tmp_path / "mp.json"
     p.write_text(json.dumps({"frames": [frame, None, frame]}))
     feats = load_mediapipe(p, fps=60, image_size=(W, H))
-    toe = feats.point_names.index("LeftToeBase")
+    toe = feats.point_names.index("LeftToeBase_End")
     k = MEDIAPIPE_33.index("left_foot_index")
     assert feats.points[0, toe] == pytest.approx(norm((0.2 + 0.01 * k) * W, (0.3 + 0.005 * k) * H))
     assert feats.confidences[1].max() == 0.0 and feats.confidences[0, toe] == pytest.approx(0.8)
@@ -122,7 +125,7 @@ def test_import_command_writes_features_reconstruct_reads(tmp_path: Path, capsys
     assert "several people" in captured.err and "2 frames" in captured.out
     skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
     f = load_features(out, skeleton)
-    assert f.num_frames == 2 and "Hips" in f.point_names
+    assert f.num_frames == 2 and "LeftUpLeg" in f.point_names
     assert main(["import", "--format", "coco", str(tmp_path / "none.json"), "--fps", "30", "--image-size", "10x10",
                  "--out", str(tmp_path / "g.json")]) == 1
     assert "cannot read" in capsys.readouterr().err and not (tmp_path / "g.json").exists()
