@@ -7,15 +7,18 @@ PY      := .venv/bin/python
 CPP_BUILD := build/cpp
 PY_BUILD  := build/python
 
-.PHONY: demo test setup setup-bench cpp-build cpp-test py-install py-test bench clean
+.PHONY: demo test setup setup-test setup-bench cpp-build cpp-test py-install py-test bench clean
 
 demo: setup py-install
 	$(PY) -m motionrecon demo --out build/demo
 
-test: setup cpp-test py-test
+test: setup-test cpp-test py-test
 
 setup:
 	@scripts/setup.sh
+
+setup-test:
+	@scripts/setup.sh test
 
 setup-bench:
 	@scripts/setup.sh bench

@@ -4,12 +4,14 @@
 # packages into the project's virtual environment .venv. When everything is
 # already there it only checks, in about a second.
 #
-#   scripts/setup.sh          build + test requirements
+#   scripts/setup.sh          build requirements (make demo)
+#   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into (make test)
 #   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 apt_packages=(cmake ninja-build g++ make libglm-dev libceres-dev libgtest-dev libbenchmark-dev)
+[ "${1:-}" = "test" ] && apt_packages+=(blender)
 python=${PYTHON:-python3}
 
 missing=()
