@@ -273,11 +273,23 @@ def _import(args: argparse.Namespace) -> int:
     return 0
 
 
+def _frame_progress(done: int, total: int) -> None:
+    """A frame counter on stderr: a bar redrawn every 5% on a terminal, a line every 25% otherwise."""
+    tty = sys.stderr.isatty()
+    parts = 20 if tty else 4
+    if total <= 0 or (done != total and (done * parts) // total == ((done - 1) * parts) // total):
+        return
+    bar = "#" * (20 * done // total)
+    end = "\n" if done == total or not sys.stderr.isatty() else ""
+    sys.stderr.write(("\r" if sys.stderr.isatty() else "") + f"[{bar:<20}] frame {done}/{total}" + end)
+    sys.stderr.flush()
+
+
 def _overlay(args: argparse.Namespace) -> int:
     from .render import overlay_video
 
     out = Path(args.out) if args.out else Path(args.result) / "overlay.mp4"
-    n = overlay_video(args.result, out, args.video)
+    n = overlay_video(args.result, out, args.video, progress=None if args.quiet else _frame_progress)
     print(f"wrote {out} ({n} frames)")
     return 0
 
@@ -292,7 +304,8 @@ def _view(args: argparse.Namespace) -> int:
     if args.truth:
         others.append(("truth", load_bvh(args.truth), args.truth_start))
     out = Path(args.out) if args.out else Path(args.result) / "view.gif"
-    n = stick_video(args.result, out, args.azimuth, args.elevation, others)
+    n = stick_video(args.result, out, args.azimuth, args.elevation, others,
+                    progress=None if args.quiet else _frame_progress)
     print(f"wrote {out} ({n} frames)")
     return 0
 
@@ -326,14 +339,17 @@ def main(argv: list[str] | None = None) -> int:
 
     demo = sub.add_parser("demo", help="reconstruct a shipped kick from another kick's synthetic features",
                           description="Reconstructs CMU 10_01's kick from a synthetic video of CMU 10_02's kick and "
-                                      "prints where the outputs are and the fit (the paper's Table 2 rows).")
+                                      "prints where the outputs are and the fit (the paper's Table 2 rows). "
+                                      "Example: motionrecon demo --out demo/")
     demo.add_argument("--out", default="motionrecon-demo", help="output folder (default ./motionrecon-demo)")
     _add_reconstruct_options(demo)
 
     rec = sub.add_parser("reconstruct", help="reference BVH + 2D features + keytimes -> motion.bvh and a report",
                          description="Writes DIR/motion.bvh (the reconstructed motion at the reference's rate), "
                                      "DIR/cameras.json, DIR/report.json, DIR/report.md, DIR/errors.png and "
-                                     "DIR/overlay.png. Nothing is written when an input is bad.")
+                                     "DIR/overlay.png. Nothing is written when an input is bad. Example: motionrecon "
+                                     "reconstruct --reference kick.bvh --reference-range 4.2:5.7 --features "
+                                     "features.json --keytimes keytimes.json --out result/")
     rec.add_argument("--reference", required=True, help="the reference clip (BVH)")
     rec.add_argument("--features", required=True, help="the video's 2D features (JSON, pixels; see docs/cli.md)")
     rec.add_argument("--keytimes", required=True, help="the video's keytimes (JSON, seconds into the video)")
@@ -352,7 +368,8 @@ def main(argv: list[str] | None = None) -> int:
     syn = sub.add_parser("synth", help="features and keytimes of a synthetic video of a BVH clip",
                          description="Projects a clip through a camera that tracks its root, at a video rate, with "
                                      "pixel noise and missing features: DIR/features.json and DIR/keytimes.json "
-                                     "(the clip's own keytimes in the window, from its side-car or the detector).")
+                                     "(the clip's own keytimes in the window, from its side-car or the detector). "
+                                     "Example: motionrecon synth --motion kick.bvh --start 2.25 --end 3.45 --out video/")
     syn.add_argument("--motion", required=True, help="the clip (BVH)")
     syn.add_argument("--out", required=True, help="output folder")
     syn.add_argument("--start", type=float, default=0.0, help="window start in the clip, s")
@@ -389,6 +406,7 @@ def main(argv: list[str] | None = None) -> int:
     ov.add_argument("--result", required=True, help="a folder written by 'motionrecon reconstruct'")
     ov.add_argument("--video", default=None, help="the video the features came from (default: a blank canvas)")
     ov.add_argument("--out", default=None, help="the video to write, .mp4 or .avi (default RESULT/overlay.mp4)")
+    ov.add_argument("--quiet", action="store_true", help="no progress")
 
     vw = sub.add_parser("view", help="a 3D stick-figure animation of a reconstruction",
                         description="Writes the reconstruction as a stick figure seen from a chosen view "
@@ -402,8 +420,10 @@ def main(argv: list[str] | None = None) -> int:
     vw.add_argument("--truth", default=None, help="also show this BVH (e.g. the truth of a synthetic video)")
     vw.add_argument("--truth-start", type=float, default=0.0, help="its time at the video's start, s")
     vw.add_argument("--out", default=None, help=".gif, .mp4 or .avi (default RESULT/view.gif)")
+    vw.add_argument("--quiet", action="store_true", help="no progress")
 
-    info = sub.add_parser("info", help="print a BVH clip's skeleton and forward-kinematics numbers")
+    info = sub.add_parser("info", help="print a BVH clip's skeleton and forward-kinematics numbers",
+                          description="Example: motionrecon info kick.bvh --frame 10")
     info.add_argument("clip", help="a BVH file")
     info.add_argument("--frame", type=int, default=None, help="frame for the FK numbers (default 1)")
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")

@@ -67,7 +67,8 @@ def _draw_skeleton(img, pts: dict[str, np.ndarray], color, thickness: int = 2) -
             cv2.line(img, tuple(int(v) for v in pts[a]), tuple(int(v) for v in pts[b]), color, thickness, cv2.LINE_AA)
 
 
-def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: str | os.PathLike | None = None) -> int:
+def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: str | os.PathLike | None = None,
+                  progress=None) -> int:
     """Draw the features (red dots) and the projected reconstruction (blue) on each video frame
     (or on a blank canvas of the image size) and write ``out`` (.mp4 / .avi). Returns frames written."""
     import cv2
@@ -111,6 +112,8 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
             cv2.putText(img, f"{k / feats.fps:6.2f} s", (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 0, 0), 2)
             writer.write(img)
             written += 1
+            if progress:
+                progress(written, frames)
     finally:
         writer.release()
         if cap is not None:
@@ -119,7 +122,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
 
 
 def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: float = 0.0, elevation: float = 15.0,
-                others: Sequence[tuple[str, _core.Motion, float]] = (), size: int = 480) -> int:
+                others: Sequence[tuple[str, _core.Motion, float]] = (), size: int = 480, progress=None) -> int:
     """A 3D stick-figure animation of the reconstruction (blue), optionally beside other motions
     (name, motion, start time in it), seen from ``azimuth`` / ``elevation`` degrees (orthographic,
     root-relative, the ground line drawn), written to ``out`` (.mp4 / .avi / .gif)."""
@@ -155,6 +158,8 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             _draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))
             cv2.putText(canvas, name, (k * size + 10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
         frames_out.append(canvas)
+        if progress:
+            progress(len(frames_out), (n + step - 1) // step)
     out_path = Path(out)
     if out_path.suffix.lower() == ".gif":
         from PIL import Image
