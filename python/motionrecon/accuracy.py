@@ -145,7 +145,7 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     def measure(name: str, motion: _core.Motion, errors: np.ndarray, seconds: float) -> None:
         if keep:
             kept[name] = (motion, errors)
-        e = evaluate(motion, vid, v0, feats.point_names, vid_keys)
+        e = evaluate(motion, vid, v0, [n for n in feats.point_names if n in vid.skeleton.point_names], vid_keys)
         rows[name] = {"eq13": eq13_summary(np.nan_to_num(errors, nan=0.0), feats.confidences, feats.image_size),
                       **e.as_dict(), "seconds": seconds}
 

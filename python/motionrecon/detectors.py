@@ -2,8 +2,9 @@
 
 Each reads the detector's own files and returns :class:`~motionrecon.features.Features`
 whose points are named by the CMU skeleton (docs/detectors.md lists every mapping): the limb
-joints and the toe tips; the pelvis, neck and head keypoints have no matching skeleton point
-and are left out. Zero-confidence points are missing. When a frame holds several people,
+joints, the toe tips, and the virtual points MidHip, MidShoulder and MidEars (mid-points of
+two detector keypoints, with the smaller confidence), which reconstruct() adds to the
+skeleton for the solve. Zero-confidence points are missing. When a frame holds several people,
 ``person`` picks a track / person id; without one, the person with the highest mean
 confidence is taken in every frame and ``Features.notes`` says so.
 """
@@ -20,8 +21,8 @@ from ._io import read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
-__all__ = ["BODY_25", "COCO_17", "DETECTOR_STYLES", "MEDIAPIPE_33", "detector_style_points", "load_coco",
-           "load_mediapipe", "load_openpose"]
+__all__ = ["BODY_25", "COCO_17", "DETECTOR_STYLES", "MEDIAPIPE_33", "VIRTUAL_POINTS", "detector_style_points",
+           "load_coco", "load_mediapipe", "load_openpose", "virtual_point_positions", "with_virtual_points"]
 
 BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
            "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe", "LSmallToe",
@@ -36,20 +37,78 @@ MEDIAPIPE_33 = ("nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_e
                 "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
                 "left_foot_index", "right_foot_index")
 
-# CMU point <- detector point. Only keypoints that sit at a skeleton point are mapped: the
-# limb joints, and the big toe / foot index at the toe's tip (the End Site). A detector's
-# pelvis (OpenPose's MidHip, or the mid-hip) is not the mocap root, which sits ~10 cm above
-# the hip joints: fed as the root feature it tripled the suite's MPJPE (docs/detectors.md),
-# so the root's image is left to the solver; the neck and the head have no matching point.
+#: Virtual points: places a detector reports that are no skeleton point, defined on the
+#: skeleton and added to it as End Sites of ``parent`` for the solve (with_virtual_points).
+#: ("mean", a, b): the mid-point of two points; ("towards", a, b, f): from a, the fraction f
+#: of the way to b.
+VIRTUAL_POINTS = {
+    "MidHip": ("Hips", ("mean", "LeftUpLeg", "RightUpLeg")),
+    "MidShoulder": ("Spine1", ("mean", "LeftArm", "RightArm")),
+    "MidEars": ("Head", ("towards", "Head", "Head_End", 0.35)),
+}
+
+
+def virtual_point_positions(skeleton, positions: np.ndarray, name: str) -> np.ndarray:
+    """World place (..., 3) of a virtual point for skeleton points at ``positions`` (..., P, 3)."""
+    _, recipe = VIRTUAL_POINTS[name]
+    a = positions[..., skeleton.point_index(recipe[1]), :]
+    b = positions[..., skeleton.point_index(recipe[2]), :]
+    return 0.5 * (a + b) if recipe[0] == "mean" else a + recipe[3] * (b - a)
+
+
+def with_virtual_points(skeleton, reference, names: Sequence[str]):
+    """The skeleton with the virtual points ``names`` added as End Sites (same joints, DOF map).
+
+    Each End Site's offset in its parent joint's frame is the mean, over the reference's
+    frames, of where the virtual point sits in that frame: exact for MidEars (one rigid
+    segment) and for MidHip (the hip joints hang off the pelvis through joints without DOF),
+    close for MidShoulder (the clavicles follow the reference)."""
+    from . import _core
+
+    kin = _core.Kinematics(skeleton)
+    pos, glob_rot = kin.forward(reference.root_positions, reference.rotations, True)
+    names = [n for n in names if n not in skeleton.point_names]
+    e_names, e_parents, e_offsets = list(skeleton.end_site_names), list(skeleton.end_site_parents), list(skeleton.end_site_offsets)
+    for n in names:
+        if n not in VIRTUAL_POINTS:
+            raise InvalidArgumentError(f"{n!r} is neither a skeleton point nor a known virtual point "
+                                       f"({', '.join(VIRTUAL_POINTS)})")
+        parent = skeleton.joint_index(VIRTUAL_POINTS[n][0])
+        world = virtual_point_positions(skeleton, pos, n) - pos[:, parent]
+        q = glob_rot[:, parent]  # (F, 4) w, x, y, z: joint frame -> world
+        inv = q * np.array([1.0, -1.0, -1.0, -1.0])
+        local = _rotate(inv, world).mean(axis=0)
+        e_names.append(n)
+        e_parents.append(parent)
+        e_offsets.append(local)
+    out = _core.Skeleton(skeleton.joint_names, list(skeleton.parents), skeleton.offsets, skeleton.channels,
+                         e_names, e_parents, np.array(e_offsets))
+    return out.with_dof_map(skeleton.dof_map)
+
+
+def _rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """Rotate vectors v (F, 3) by unit quaternions q (F, 4) (w, x, y, z)."""
+    w, u = q[:, :1], q[:, 1:]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+# CMU point (or virtual point) <- detector point, or (a, b) for the mean of two detector
+# points. Keypoints at a skeleton point map to it (the limb joints; the big toe / foot index
+# to the toe's tip, the End Site); the pelvis, the neck and the head map to the virtual points
+# MidHip, MidShoulder and MidEars, which the solve adds to the skeleton (VIRTUAL_POINTS). A
+# detector's pelvis given as the mocap root instead (which sits ~10 cm above the hip joints)
+# tripled the suite's MPJPE (docs/detectors.md).
 _OPENPOSE_TO_CMU = {
-    "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle", "LeftToeBase_End": "LBigToe",
+    "MidHip": "MidHip", "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle", "LeftToeBase_End": "LBigToe",
     "RightUpLeg": "RHip", "RightLeg": "RKnee", "RightFoot": "RAnkle", "RightToeBase_End": "RBigToe",
-    "LeftArm": "LShoulder", "LeftForeArm": "LElbow", "LeftHand": "LWrist",
-    "RightArm": "RShoulder", "RightForeArm": "RElbow", "RightHand": "RWrist",
+    "MidShoulder": "Neck", "MidEars": ("LEar", "REar"), "LeftArm": "LShoulder", "LeftForeArm": "LElbow",
+    "LeftHand": "LWrist", "RightArm": "RShoulder", "RightForeArm": "RElbow", "RightHand": "RWrist",
 }
 _COCO_TO_CMU = {
-    "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle",
+    "MidHip": ("left_hip", "right_hip"), "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle",
     "RightUpLeg": "right_hip", "RightLeg": "right_knee", "RightFoot": "right_ankle",
+    "MidShoulder": ("left_shoulder", "right_shoulder"), "MidEars": ("left_ear", "right_ear"),
     "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow", "LeftHand": "left_wrist",
     "RightArm": "right_shoulder", "RightForeArm": "right_elbow", "RightHand": "right_wrist",
 }
@@ -57,9 +116,9 @@ _MEDIAPIPE_TO_CMU = dict(_COCO_TO_CMU, LeftToeBase_End="left_foot_index", RightT
 
 
 # Where a detector's keypoints sit, for synthetic detector-style features
-# (synthesize_features(style=...)): the CMU point each importer fills. The model
-# (docs/detectors.md): every mapped keypoint is at its skeleton point; what a style changes
-# is which points there are (no pelvis, neck or head; toe tips instead of toe joints).
+# (synthesize_features(style=...)): the points each importer fills. The model
+# (docs/detectors.md): every mapped keypoint is exactly at its skeleton or virtual point;
+# what a style changes is which points there are.
 DETECTOR_STYLES = {"body25": tuple(_OPENPOSE_TO_CMU), "coco": tuple(_COCO_TO_CMU),
                    "mediapipe": tuple(_MEDIAPIPE_TO_CMU)}
 
@@ -77,8 +136,13 @@ def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: di
     out_p = np.full((points.shape[0], len(mapping), 2), np.nan)
     out_c = np.zeros((points.shape[0], len(mapping)))
     for k, source in enumerate(mapping.values()):
-        out_c[:, k] = conf[:, index[source]]
-        out_p[:, k] = points[:, index[source]]
+        if isinstance(source, tuple):  # a mid-point: the mean, with the smaller confidence
+            a, b = index[source[0]], index[source[1]]
+            out_c[:, k] = np.minimum(conf[:, a], conf[:, b])
+            out_p[:, k] = 0.5 * (points[:, a] + points[:, b])
+        else:
+            out_c[:, k] = conf[:, index[source]]
+            out_p[:, k] = points[:, index[source]]
     out_p[out_c <= 0] = np.nan
     out_c[out_c <= 0] = 0.0
     return out_p, out_c

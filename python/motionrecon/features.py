@@ -155,7 +155,11 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
             raise fail(f"joints {names[point_names.index(target)]!r} and {names[k]!r} both map to the point "
                        f"{target!r}; a point takes one feature")
     if skeleton is not None:
+        from .detectors import VIRTUAL_POINTS
+
         for n, target in zip(names, point_names):
+            if target in VIRTUAL_POINTS:
+                continue  # defined on the skeleton and added for the solve (detectors.with_virtual_points)
             try:
                 skeleton.point_index(target)
             except Exception:
@@ -296,13 +300,16 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
 
         points = detector_style_points(style)
     points = tuple(points)
-    idx = [s.point_index(p) for p in points]
+    from .detectors import VIRTUAL_POINTS, virtual_point_positions
+
+    idx = [s.point_index(p) if p not in VIRTUAL_POINTS or p in s.point_names else -1 for p in points]
     root_slot = points.index(s.joint_names[0]) if s.joint_names[0] in points else -1
     rng = np.random.default_rng(seed)
     scale = max(image_size) / 2.0
     uv = np.empty((n, len(points), 2))
     for k in range(n):
-        world = kin.forward(roots[k], rotations[k])[idx]
+        every = kin.forward(roots[k], rotations[k])
+        world = np.stack([every[i] if i >= 0 else virtual_point_positions(s, every, p) for i, p in zip(idx, points)])
         uv[k] = camera.project(world, roots[k], times[k] - start)
     uv += rng.normal(scale=noise_px / scale, size=uv.shape)
     drop = rng.random((n, len(points))) < occlusion

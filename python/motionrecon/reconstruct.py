@@ -181,8 +181,11 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     skeleton, scale = _actor_skeleton(reference, options)
+    from .detectors import VIRTUAL_POINTS
+
     for name in features.point_names:
-        skeleton.point_index(name)  # raises naming the point
+        if name not in VIRTUAL_POINTS:
+            skeleton.point_index(name)  # raises naming the point
     ref = reference.with_skeleton(skeleton)
     if scale != 1.0:
         ref = _core.Motion(skeleton, ref.frame_time, ref.root_positions * scale, ref.rotations)
@@ -200,11 +203,18 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton)
     warped_video = warp.apply(ref, video_times, 1.0 / features.fps)
     warped_dense = warp.apply(ref, dense_times, 1.0 / fps_out)
+
+    # Virtual feature points (a detector's mid-hip, mid-shoulder, mid-ears) become End Sites of
+    # the skeleton the solve uses; smoothing, root and output keep the reference's skeleton.
+    from .detectors import with_virtual_points
+
+    virtual = [n for n in features.point_names if n not in skeleton.point_names]
+    solve_skeleton = with_virtual_points(skeleton, ref, virtual) if virtual else skeleton
     timings["timewarp"] = time.perf_counter() - t0
 
     t = time.perf_counter()
     focal = math.inf if options.focal_length is None else options.focal_length
-    sol = solve_frames(skeleton, warped_video.rotations, features.points, features.point_names, features.confidences,
+    sol = solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names, features.confidences,
                        prior_weight=options.prior_weight, loss=options.loss, loss_scale=options.loss_scale,
                        focal_length=focal, estimate_focal_length=options.focal_length is None,
                        num_threads=options.num_threads, strategy=options.strategy)
@@ -241,7 +251,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
     # the reconstructed one from the solved cameras; the original row needs its own start.
     solved = np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1)
-    rows = fit_error(skeleton, {"original": original, "timewarped": warped_video.rotations,
+    rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
                                 "reconstructed": recon_video}, features, sol.focal_length, options.num_threads,
                      starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
     # A frame without features has nothing to fit: NaN, not a perfect 0.

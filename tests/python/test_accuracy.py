@@ -40,3 +40,10 @@ def test_quick_suite_numbers_land_in_their_ranges(pairing) -> None:
     if pairing[2] == "takeoff":
         for g in ours["flight_gravity"]:
             assert g == pytest.approx(9.81, rel=0.1)
+
+
+def test_detector_style_features_with_virtual_points_reconstruct_as_well() -> None:
+    r = run_pairing(DATA, "cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "impact", condition=Condition(style="body25"),
+                    baselines=False)
+    ours = r["rows"]["spacing 1"]
+    assert ours["mpjpe_mm"] < 60.0 and ours["eq13"]["mean"] < 3.0 * r["noise_floor"]

@@ -34,8 +34,14 @@ def test_openpose_folder(tmp_path: Path) -> None:
         (tmp_path / f"clip_{f:012d}_keypoints.json").write_text(json.dumps({"version": 1.3, "people": people}))
     feats = load_openpose(tmp_path, fps=25, image_size=(W, H))
     assert feats.num_frames == 3 and feats.fps == 25
-    # The pelvis, neck and head keypoints are not skeleton points: left out.
+    # The pelvis, neck and head are virtual points, not the mocap root, Neck and Head joints.
     assert not {"Hips", "Neck", "Head"} & set(feats.point_names)
+    mid = feats.point_names.index("MidHip")
+    k = BODY_25.index("MidHip")
+    assert feats.points[0, mid] == pytest.approx(norm(100 + 10 * k, 50 + 5 * k))
+    ears = feats.point_names.index("MidEars")
+    le, re = BODY_25.index("LEar"), BODY_25.index("REar")
+    assert feats.points[0, ears] == pytest.approx(norm(100 + 5 * (le + re), 50 + 2.5 * (le + re)))
     i = feats.point_names.index("LeftUpLeg")
     hip = BODY_25.index("LHip")
     assert feats.points[0, i] == pytest.approx(norm(100 + 10 * hip, 50 + 5 * hip))
@@ -47,8 +53,11 @@ def test_openpose_folder(tmp_path: Path) -> None:
     assert feats.confidences[2, knee] == 0.0 and np.isnan(feats.points[2, knee]).all()
     assert any("several people" in n for n in feats.notes)
     skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    from motionrecon.detectors import VIRTUAL_POINTS
+
     for n in feats.point_names:
-        skeleton.point_index(n)
+        if n not in VIRTUAL_POINTS:
+            skeleton.point_index(n)
 
 
 def test_openpose_person_id_and_errors(tmp_path: Path) -> None:
@@ -80,7 +89,10 @@ def test_coco_results(tmp_path: Path) -> None:
     p.write_text(json.dumps(results))
     feats = load_coco(p, fps=30, image_size=(W, H))
     assert feats.num_frames == 2
-    assert len(feats.point_names) == 12  # the limbs' joints
+    assert len(feats.point_names) == 15  # the limbs' joints and three mid-points
+    mid = feats.point_names.index("MidHip")
+    lh, rh = COCO_17.index("left_hip"), COCO_17.index("right_hip")
+    assert feats.points[0, mid] == pytest.approx(norm(201 + 4 * (lh + rh), 100 + 2 * (lh + rh)))
     knee = feats.point_names.index("RightLeg")
     rk = COCO_17.index("right_knee")
     assert feats.points[0, knee] == pytest.approx(norm(201 + 8 * rk, 100 + 4 * rk))  # image 1 first
@@ -129,3 +141,17 @@ def test_import_command_writes_features_reconstruct_reads(tmp_path: Path, capsys
     assert main(["import", "--format", "coco", str(tmp_path / "none.json"), "--fps", "30", "--image-size", "10x10",
                  "--out", str(tmp_path / "g.json")]) == 1
     assert "cannot read" in capsys.readouterr().err and not (tmp_path / "g.json").exists()
+
+
+def test_virtual_points_join_the_skeleton_for_the_solve() -> None:
+    from motionrecon.detectors import virtual_point_positions, with_virtual_points
+
+    clip = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_01_soccer_kick.bvh").slice(500, 560)
+    s2 = with_virtual_points(clip.skeleton, clip, ["MidHip", "MidShoulder", "MidEars"])
+    assert s2.num_joints == clip.skeleton.num_joints and s2.dof_map.num_dofs == clip.skeleton.dof_map.num_dofs
+    aug = mr.Motion(s2, clip.frame_time, clip.root_positions, clip.rotations)
+    p, q = mr.forward_kinematics(aug), mr.forward_kinematics(clip)
+    for n in ("MidHip", "MidShoulder", "MidEars"):
+        assert np.abs(p[:, s2.point_index(n)] - virtual_point_positions(clip.skeleton, q, n)).max() < 1e-9
+    with pytest.raises(mr.InvalidArgumentError, match="virtual point"):
+        with_virtual_points(clip.skeleton, clip, ["Pelvis"])
