@@ -245,7 +245,7 @@ def _demo(args: argparse.Namespace) -> int:
 
 
 def _import(args: argparse.Namespace) -> int:
-    from .detectors import load_coco, load_mediapipe, load_openpose
+    from .detectors import load_coco, load_detector_map, load_mediapipe, load_openpose
     from .features import save_features
 
     try:
@@ -255,14 +255,15 @@ def _import(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_file():
         raise MotionreconError(f"--out {out}: exists and is not a file")
+    mapping = load_detector_map(args.map) if args.map else None
     if args.format == "openpose":
-        feats = load_openpose(args.input, args.fps, (w, h), args.person)
+        feats = load_openpose(args.input, args.fps, (w, h), args.person, mapping)
     elif args.format == "coco":
-        feats = load_coco(args.input, args.fps, (w, h), args.person)
+        feats = load_coco(args.input, args.fps, (w, h), args.person, mapping)
     else:
         if args.person is not None:
             raise MotionreconError("--person: MediaPipe Pose tracks one person; leave it out")
-        feats = load_mediapipe(args.input, args.fps, (w, h))
+        feats = load_mediapipe(args.input, args.fps, (w, h), mapping)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_features(feats, out)
     for note in feats.notes:
@@ -397,6 +398,9 @@ def main(argv: list[str] | None = None) -> int:
     imp.add_argument("--image-size", required=True, help="the video's WIDTHxHEIGHT in pixels")
     imp.add_argument("--person", type=int, default=None,
                      help="person_id (openpose) or track_id (coco) to follow; default: the most confident person")
+    imp.add_argument("--map", default=None,
+                     help="your own detector map: JSON {skeleton or virtual point: keypoint or [a, b]} "
+                          "(default: the shipped CMU map, docs/detectors.md)")
     imp.add_argument("--out", required=True, help="the features JSON to write")
 
     ov = sub.add_parser("overlay", help="draw the features and the projected reconstruction on the video",

@@ -22,7 +22,8 @@ from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
 __all__ = ["BODY_25", "COCO_17", "DETECTOR_STYLES", "MEDIAPIPE_33", "VIRTUAL_POINTS", "detector_style_points",
-           "load_coco", "load_mediapipe", "load_openpose", "virtual_point_positions", "with_virtual_points"]
+           "load_coco", "load_detector_map", "load_mediapipe", "load_openpose", "virtual_point_positions",
+           "with_virtual_points"]
 
 BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
            "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe", "LSmallToe",
@@ -130,6 +131,38 @@ def detector_style_points(style: str) -> tuple[str, ...]:
     return DETECTOR_STYLES[style]
 
 
+def load_detector_map(path: str | os.PathLike) -> dict:
+    """A detector map from a small JSON file: ``{"skeleton or virtual point": "detector keypoint"
+    or ["keypoint a", "keypoint b"] (their mid-point), ...}``, bare or under ``"map"``."""
+    where = os.fspath(path)
+    data = read_json(where, "detector map")
+    if isinstance(data, dict) and isinstance(data.get("map"), dict):
+        data = data["map"]
+    if not isinstance(data, dict) or not data:
+        raise FileFormatError(f"{where}: a detector map is a JSON object {{point: keypoint or [a, b]}}", path=where)
+    out = {}
+    for k, v in data.items():
+        if isinstance(v, str):
+            out[k] = v
+        elif isinstance(v, list) and len(v) == 2 and all(isinstance(x, str) for x in v):
+            out[k] = (v[0], v[1])
+        else:
+            raise FileFormatError(f"{where}: {k!r} must map to a keypoint name or a list of two", path=where)
+    return out
+
+
+def _checked(mapping: dict | None, names: Sequence[str], where: str) -> dict | None:
+    """A user's map, with every keypoint it names checked against the format's keypoints."""
+    if mapping is None:
+        return None
+    for point, source in mapping.items():
+        for key in source if isinstance(source, tuple) else (source,):
+            if key not in names:
+                raise InvalidArgumentError(f"{where}: the detector map sends {point!r} to {key!r}, which is not a "
+                                           f"keypoint of this format ({', '.join(names)})")
+    return dict(mapping)
+
+
 def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict) -> tuple:
     """Detector points (F, D, 2) and confidences (F, D) -> CMU points (F, P, 2), (F, P)."""
     index = {n: i for i, n in enumerate(names)}
@@ -208,7 +241,8 @@ def _finish(frames: list[np.ndarray | None], count: int, counts: dict, person: o
     return arr[..., :2], arr[..., 2]
 
 
-def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[int], person: int | None = None) -> Features:
+def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[int], person: int | None = None,
+                  mapping: dict | None = None) -> Features:
     """OpenPose's per-frame JSON files (``*_keypoints.json`` in ``folder``, in name order), BODY_25.
 
     ``person`` is a ``person_id`` (OpenPose's tracking id) to follow.
@@ -231,10 +265,12 @@ def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[in
             people.append((pid, _keypoints(p["pose_keypoints_2d"], 25, f"{path}: people[{k}].pose_keypoints_2d")))
         frames.append(_pick(people, person, counts))
     px, conf = _finish(frames, 25, counts, person, where, notes)
-    return _features(px, conf, BODY_25, _OPENPOSE_TO_CMU, fps, image_size, where, notes)
+    return _features(px, conf, BODY_25, _checked(mapping, BODY_25, where) or _OPENPOSE_TO_CMU, fps, image_size,
+                     where, notes)
 
 
-def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], person: int | None = None) -> Features:
+def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], person: int | None = None,
+              mapping: dict | None = None) -> Features:
     """COCO keypoint results (a JSON list of ``{"image_id", "keypoints": [x, y, v] * 17, "score",
     optional "track_id"}``, as MMPose, rtmlib and Detectron2 write them); frames are the sorted
     image ids. ``person`` is a ``track_id`` to follow. The visibility / score of each keypoint
@@ -259,10 +295,11 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
     counts: dict = {}
     frames = [_pick(by_image[i], person, counts) for i in ids]
     px, conf = _finish(frames, 17, counts, person, where, notes)
-    return _features(px, conf, COCO_17, _COCO_TO_CMU, fps, image_size, where, notes)
+    return _features(px, conf, COCO_17, _checked(mapping, COCO_17, where) or _COCO_TO_CMU, fps, image_size, where,
+                     notes)
 
 
-def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int]) -> Features:
+def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int], mapping: dict | None = None) -> Features:
     """MediaPipe Pose landmarks: a JSON list (or ``{"frames": [...]}``) with one entry per frame,
     each null (no person) or a list of 33 ``{"x", "y", "z", "visibility"}`` with x and y
     normalised to the image's width and height (MediaPipe's NormalizedLandmark). The
@@ -295,4 +332,5 @@ def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int
         frames.append(arr)
     notes: list[str] = []
     px, conf = _finish(frames, 33, {}, None, where, notes)
-    return _features(px, conf, MEDIAPIPE_33, _MEDIAPIPE_TO_CMU, fps, image_size, where, notes)
+    return _features(px, conf, MEDIAPIPE_33, _checked(mapping, MEDIAPIPE_33, where) or _MEDIAPIPE_TO_CMU, fps,
+                     image_size, where, notes)

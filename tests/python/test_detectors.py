@@ -155,3 +155,19 @@ def test_virtual_points_join_the_skeleton_for_the_solve() -> None:
         assert np.abs(p[:, s2.point_index(n)] - virtual_point_positions(clip.skeleton, q, n)).max() < 1e-9
     with pytest.raises(mr.InvalidArgumentError, match="virtual point"):
         with_virtual_points(clip.skeleton, clip, ["Pelvis"])
+
+
+def test_a_users_detector_map(tmp_path: Path) -> None:
+    from motionrecon.detectors import load_detector_map
+
+    results = [{"image_id": i, "keypoints": coco_kp(i), "score": 0.9} for i in range(2)]
+    (tmp_path / "r.json").write_text(json.dumps(results))
+    (tmp_path / "map.json").write_text(json.dumps({"map": {"LeftLeg": "left_knee", "MidHip": ["left_hip", "right_hip"]}}))
+    feats = load_coco(tmp_path / "r.json", fps=30, image_size=(W, H), mapping=load_detector_map(tmp_path / "map.json"))
+    assert feats.point_names == ("LeftLeg", "MidHip")
+    (tmp_path / "bad.json").write_text(json.dumps({"LeftLeg": "left_kneecap"}))
+    with pytest.raises(mr.InvalidArgumentError, match="left_kneecap"):
+        load_coco(tmp_path / "r.json", fps=30, image_size=(W, H), mapping=load_detector_map(tmp_path / "bad.json"))
+    (tmp_path / "bad2.json").write_text(json.dumps({"LeftLeg": 3}))
+    with pytest.raises(mr.FileFormatError, match="keypoint name"):
+        load_detector_map(tmp_path / "bad2.json")
