@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 import motionrecon as mr
@@ -37,6 +38,13 @@ def test_demo_writes_every_output_and_prints_the_table(tmp_path: Path, capsys) -
     assert rows["reconstructed"] * 10 < rows["timewarped"]
     motion = mr.load_bvh(out / "motion.bvh")
     assert motion.fps == pytest.approx(120.0, rel=1e-4)
+    # The reference's hierarchy, names, channel orders, End Sites and unit.
+    ref = mr.load_bvh(REF).skeleton
+    s = motion.skeleton
+    assert s.joint_names == ref.joint_names and s.channels == ref.channels
+    assert s.end_site_names == ref.end_site_names and s.file_unit == ref.file_unit
+    assert np.allclose(s.offsets, ref.offsets, atol=1e-6)
+    assert motion.frame_time == mr.load_bvh(REF).frame_time
     cams = json.loads((out / "cameras.json").read_text())
     assert len(cams["frames"]) == report["video"]["frames"]
 
