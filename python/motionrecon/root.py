@@ -50,6 +50,8 @@ class RootOptions:
     ik_damping: damping of the IK (m^2 per rad^2): larger = smaller joint changes.
     ik_blend: seconds over which a stance leg's IK change fades to none in its swing.
     flight: apply the ballistic correction to flights between two contacts.
+    ground / ground_blend: lift the root where a foot point would go below y = 0, blended over
+        ground_blend seconds on each side.
     """
 
     knot_spacing: float | None = None
@@ -57,6 +59,8 @@ class RootOptions:
     ik_damping: float = 1e-4
     ik_blend: float = 0.1
     flight: bool = True
+    ground: bool = True
+    ground_blend: float = 0.1
 
 
 def contact_intervals(keytimes: Keytimes, duration: float) -> dict[str, list[tuple[float, float]]]:
@@ -205,6 +209,19 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
             # y(t) = linear + g/2 (t - ta)(tb - t): the parabola with -g through both ends.
             line[:, 1] += 0.5 * GRAVITY * (times[frames] - ta) * (tb - times[frames])
             roots[frames] += line - cog[frames]
+
+    # 5. The ground (y = 0): a foot point below it in a swing (the contact frames sit on their
+    # anchors) lifts the root by the depth, spread over ``ground_blend`` seconds on each side
+    # by a tent so that the root stays continuous.
+    if options.ground:
+        every_foot = sorted({i for idx in point_idx.values() for i in idx})
+        depth = np.maximum(0.0, -kin.forward(roots, rotations)[:, every_foot, 1].min(axis=1))
+        if np.any(depth > 0.0):
+            lift = np.zeros(n)
+            for i in np.nonzero(depth > 0.0)[0]:
+                tent = depth[i] * np.maximum(0.0, 1.0 - np.abs(times - times[i]) / options.ground_blend)
+                lift = np.maximum(lift, tent)
+            roots[:, 1] += lift
 
     out = _core.Motion(s, motion.frame_time, roots, rotations)
     final = kin.forward(roots, rotations)
