@@ -26,14 +26,6 @@ __all__ = ["OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
 OUTPUT_FILES = ("motion.bvh", "cameras.json", "report.json", "report.md", "errors.png", "overlay.png")
 
-# Bones drawn in the overlay (pairs of feature points present in CMU_FEATURE_POINTS).
-_BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"), ("LeftFoot", "LeftToeBase"),
-          ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"), ("RightLeg", "RightFoot"),
-          ("RightFoot", "RightToeBase"), ("Hips", "Neck"), ("Neck", "Head"), ("Neck", "LeftArm"),
-          ("LeftArm", "LeftForeArm"), ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"),
-          ("RightArm", "RightForeArm"), ("RightForeArm", "RightHand")]
-
-
 def _cameras_json(result: Reconstruction, features: Features) -> dict:
     frames = []
     for k in range(features.num_frames):
@@ -107,11 +99,12 @@ def _errors_png(result: Reconstruction, features: Features, path: Path) -> None:
 def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: int = 6) -> None:
     import cv2
 
+    from .render import draw_skeleton
+
     motion = result.motion
     s = motion.skeleton
     kin = _core.Kinematics(s)
     names = list(features.point_names)
-    idx = [s.point_index(n) for n in names]
     # Tiles: frames spread over the video among those with features.
     with_features = np.nonzero(np.any(features.confidences > 0, axis=1))[0]
     picks = np.unique(np.linspace(0, len(with_features) - 1, tiles).round().astype(int))
@@ -129,17 +122,13 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
     for n, k in enumerate(frames):
         t = min(k / features.fps, motion.duration)
         _, rot = motion.sample(np.array([t]))
-        p = kin.forward(np.zeros(3), rot[0])[idx]
+        p = kin.forward(np.zeros(3), rot[0])  # every skeleton point, root-relative
         c = result.cameras[k]
         uv = _core.project(p, c[:3], float(c[3]), c[4:6], result.focal_length)
         recon_px = (features.to_pixels(uv) - origin) * scale
         feat_px = (features.to_pixels(features.points[k]) - origin) * scale
         tile = np.full((tile_h, tile_w, 3), 255, np.uint8)
-        for a, b in _BONES:
-            if a in names and b in names:
-                i, j = names.index(a), names.index(b)
-                cv2.line(tile, tuple(int(v) for v in recon_px[i]), tuple(int(v) for v in recon_px[j]), (200, 90, 30), 2,
-                         cv2.LINE_AA)
+        draw_skeleton(tile, dict(zip(s.point_names, recon_px)), (200, 90, 30))
         for i in range(len(names)):
             if features.confidences[k, i] > 0 and np.all(np.isfinite(feat_px[i])):
                 cv2.circle(tile, tuple(int(v) for v in feat_px[i]), 4, (30, 30, 220), -1, cv2.LINE_AA)

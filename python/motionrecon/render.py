@@ -19,7 +19,7 @@ from .bvh import load_bvh
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features, load_features
 
-__all__ = ["BONES", "overlay_video", "stick_video"]
+__all__ = ["BONES", "draw_skeleton", "overlay_video", "stick_video"]
 
 #: Bones drawn between CMU points (both ends must be present to draw one).
 BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"), ("LeftFoot", "LeftToeBase"),
@@ -59,7 +59,7 @@ def _writer(path: Path, fps: float, size: tuple[int, int]):
     return w
 
 
-def _draw_skeleton(img, pts: dict[str, np.ndarray], color, thickness: int = 2) -> None:
+def draw_skeleton(img, pts: dict[str, np.ndarray], color, thickness: int = 2) -> None:
     import cv2
 
     for a, b in BONES:
@@ -104,7 +104,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
             p = kin.forward(np.zeros(3), rot[0])  # every skeleton point, root-relative
             uv = _core.project(p, np.array(c["rotation"]), float(c["gamma"]), np.array(c["root_image"]), focal)
             px = feats.to_pixels(uv)
-            _draw_skeleton(img, dict(zip(motion.skeleton.point_names, px)), (200, 90, 30), max(2, w // 480))
+            draw_skeleton(img, dict(zip(motion.skeleton.point_names, px)), (200, 90, 30), max(2, w // 480))
             fpx = feats.to_pixels(feats.points[k])
             for i in range(len(names)):
                 if feats.confidences[k, i] > 0:
@@ -155,7 +155,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             named = {p: xy[i] for i, p in enumerate(m.skeleton.point_names)}
             g0 = (int(k * size + 10), int(size * 0.85))
             cv2.line(canvas, g0, (int((k + 1) * size - 10), int(size * 0.85)), (160, 160, 160), 1)
-            _draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))
+            draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))
             cv2.putText(canvas, name, (k * size + 10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
         frames_out.append(canvas)
         if progress:

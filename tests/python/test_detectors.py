@@ -171,3 +171,39 @@ def test_a_users_detector_map(tmp_path: Path) -> None:
     (tmp_path / "bad2.json").write_text(json.dumps({"LeftLeg": 3}))
     with pytest.raises(mr.FileFormatError, match="keypoint name"):
         load_detector_map(tmp_path / "bad2.json")
+
+
+def test_imported_detections_reconstruct_end_to_end(tmp_path: Path) -> None:
+    """A detector-style video (BODY_25 keypoints projected from CMU 10_02) written as OpenPose
+    files, imported, and reconstructed by the command line."""
+    from motionrecon.cli import main
+    from motionrecon.features import TrackingCamera, synthesize_features
+
+    data = Path(__file__).resolve().parents[2] / "data" / "mocap"
+    actor = mr.load_bvh(data / "cmu_10_02_soccer_kick.bvh")
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=30.0, noise_px=1.0, start=2.25, end=3.45,
+                                style="body25")
+    px = feats.to_pixels(feats.points)
+    from motionrecon.detectors import _OPENPOSE_TO_CMU
+
+    folder = tmp_path / "op"
+    folder.mkdir()
+    for f in range(feats.num_frames):
+        kp = np.zeros((25, 3))
+        for k, (point, source) in enumerate(_OPENPOSE_TO_CMU.items()):
+            names = source if isinstance(source, tuple) else (source,)
+            for n in names:  # a mid-point's two ears both at the mid-point
+                kp[BODY_25.index(n)] = [px[f, k, 0], px[f, k, 1], 0.9]
+        (folder / f"v_{f:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": kp.ravel().tolist()}]}))
+    (tmp_path / "keys.json").write_text(json.dumps(
+        mr.load_keytimes(data / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 2.25 + feats.duration).to_dict()))
+    assert main(["import", "--format", "openpose", str(folder), "--fps", "30", "--image-size", "1920x1080",
+                 "--out", str(tmp_path / "f.json")]) == 0
+    out = tmp_path / "rec"
+    assert main(["reconstruct", "--quiet", "--reference", str(data / "cmu_10_01_soccer_kick.bvh"), "--reference-range",
+                 "4.2:5.7", "--features", str(tmp_path / "f.json"), "--keytimes", str(tmp_path / "keys.json"),
+                 "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    rows = {r["row"]: r["mean"] for r in report["table2"]}
+    assert rows["reconstructed"] * 10 < rows["timewarped"]
+    assert main(["overlay", "--quiet", "--result", str(out), "--out", str(tmp_path / "o.avi")]) == 0
