@@ -13,11 +13,12 @@ from __future__ import annotations
 
 import glob
 import os
+import re
 from typing import Sequence
 
 import numpy as np
 
-from ._io import read_json
+from ._io import is_json_number, read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
@@ -183,16 +184,24 @@ def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: di
 
 def _features(px: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict, fps: float,
               image_size: Sequence[int], source: str, notes: list[str]) -> Features:
-    if not (fps > 0 and np.isfinite(fps)):
-        raise InvalidArgumentError(f"{source}: fps must be > 0 (the detector's files do not say; give --fps)")
+    if not (0 < fps <= 10000):
+        raise InvalidArgumentError(f"{source}: fps must be in (0, 10000] (the detector's files do not say; give --fps)")
     w, h = (int(v) for v in image_size)
-    if w <= 0 or h <= 0:
-        raise InvalidArgumentError(f"{source}: image_size must be (width, height) > 0 pixels")
+    if not (0 < w <= 1_000_000 and 0 < h <= 1_000_000):
+        raise InvalidArgumentError(f"{source}: image_size must be (width, height), 1 to 1000000 pixels")
     if px.shape[0] < 2:
         raise FileFormatError(f"{source}: fewer than 2 frames", path=source)
     p, c = _map(px, conf, names, mapping)
     if not np.any(c > 0):
         raise FileFormatError(f"{source}: no frame has any usable keypoint", path=source)
+    seen = p[c > 0]
+    if np.all(np.abs(seen) <= 1.0):
+        raise FileFormatError(f"{source}: every keypoint lies within 1 pixel of the corner: they look normalised "
+                              "(e.g. OpenPose's --keypoint_scale); write pixels", path=source)
+    outside = np.mean((seen[:, 0] < -0.5 * w) | (seen[:, 0] > 1.5 * w) | (seen[:, 1] < -0.5 * h) | (seen[:, 1] > 1.5 * h))
+    if outside > 0.5:
+        raise FileFormatError(f"{source}: {outside:.0%} of the keypoints lie far outside a {w}x{h} image; check "
+                              "--image-size", path=source)
     s = max(w, h) / 2.0
     norm = np.stack([(p[..., 0] - w / 2.0) / s, (h / 2.0 - p[..., 1]) / s], axis=-1)
     cmu = tuple(mapping)
@@ -205,7 +214,7 @@ def _pick(people: list[tuple[object, np.ndarray]], person: object, counts: dict)
         return None
     if person is not None:
         for pid, arr in people:
-            if pid == person:
+            if pid is not None and str(pid) == str(person):
                 return arr
         return None
     if len(people) > 1:
@@ -214,9 +223,8 @@ def _pick(people: list[tuple[object, np.ndarray]], person: object, counts: dict)
 
 
 def _keypoints(values: object, count: int, where: str) -> np.ndarray:
-    if (not isinstance(values, list) or len(values) != 3 * count or
-            not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)):
-        raise FileFormatError(f"{where}: expected {3 * count} numbers (x, y, confidence for {count} keypoints)",
+    if not isinstance(values, list) or len(values) != 3 * count or not all(is_json_number(v) for v in values):
+        raise FileFormatError(f"{where}: expected {3 * count} finite numbers (x, y, confidence for {count} keypoints)",
                               path=where.split(":")[0])
     arr = np.asarray(values, dtype=float).reshape(count, 3)
     if not np.all(np.isfinite(arr)):
@@ -285,15 +293,29 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
     for k, r in enumerate(data):
         if not isinstance(r, dict) or "image_id" not in r or "keypoints" not in r:
             raise FileFormatError(f"{where}: entry {k} needs image_id and keypoints", path=where)
+        image = r["image_id"]
+        if isinstance(image, bool) or not isinstance(image, (int, str)):
+            raise FileFormatError(f"{where}: entry {k}.image_id must be an integer (the frame) or a string",
+                                  path=where)
         arr = _keypoints(r["keypoints"], 17, f"{where}: entry {k}.keypoints")
-        by_image.setdefault(r["image_id"], []).append((r.get("track_id"), arr))
-    try:
-        ids = sorted(by_image)
-    except TypeError:
-        raise FileFormatError(f"{where}: image ids must all be numbers or all be strings", path=where) from None
+        by_image.setdefault(image, []).append((r.get("track_id"), arr))
     notes: list[str] = []
+    if all(isinstance(i, int) for i in by_image):
+        # Integer ids are frame numbers: an image without any detection is a frame without features.
+        ids = list(range(min(by_image), max(by_image) + 1))
+        gaps = len(ids) - len(by_image)
+        if gaps:
+            notes.append(f"{where}: {gaps} image id(s) between {ids[0]} and {ids[-1]} have no detection: "
+                         "those frames have no features")
+    elif all(isinstance(i, str) for i in by_image):
+        # File names: in natural order (frame_2 before frame_10); a missing image cannot be seen.
+        ids = sorted(by_image, key=lambda t: [int(c) if c.isdigit() else c for c in re.split(r"(\d+)", t)])
+        notes.append(f"{where}: image ids are names; frames follow their natural order, and images without "
+                     "detections are not in the file (use integer frame ids to keep the timing)")
+    else:
+        raise FileFormatError(f"{where}: image ids must all be integers or all be strings", path=where)
     counts: dict = {}
-    frames = [_pick(by_image[i], person, counts) for i in ids]
+    frames = [_pick(by_image.get(i, []), person, counts) for i in ids]
     px, conf = _finish(frames, 17, counts, person, where, notes)
     return _features(px, conf, COCO_17, _checked(mapping, COCO_17, where) or _COCO_TO_CMU, fps, image_size, where,
                      notes)
@@ -323,13 +345,17 @@ def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int
             try:
                 x, y = float(p["x"]), float(p["y"])
                 v = float(p.get("visibility", 1.0))
-            except (TypeError, KeyError, ValueError):
+            except (TypeError, KeyError, ValueError, OverflowError):
                 raise FileFormatError(f"{where}: frame {f} landmark {i} ({MEDIAPIPE_33[i]}) needs numbers x, y "
                                       "(and visibility)", path=where) from None
             if not np.isfinite([x, y, v]).all():
                 raise FileFormatError(f"{where}: frame {f} landmark {i} is not finite", path=where)
             arr[i] = x * w, y * h, v
         frames.append(arr)
+    xy = np.array([a[:, :2] / (w, h) for a in frames if a is not None])
+    if xy.size and np.median(np.abs(xy)) > 2.0:
+        raise FileFormatError(f"{where}: landmarks look like pixels (median {np.median(np.abs(xy)):.0f}); MediaPipe's "
+                              "x and y are normalised to the image's width and height (0..1)", path=where)
     notes: list[str] = []
     px, conf = _finish(frames, 33, {}, None, where, notes)
     return _features(px, conf, MEDIAPIPE_33, _checked(mapping, MEDIAPIPE_33, where) or _MEDIAPIPE_TO_CMU, fps,

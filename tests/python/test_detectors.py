@@ -71,7 +71,7 @@ def test_openpose_person_id_and_errors(tmp_path: Path) -> None:
     with pytest.raises(mr.InvalidArgumentError, match="no frame has person 9"):
         load_openpose(tmp_path, fps=30, image_size=(W, H), person=9)
     (tmp_path / f"v_{5:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": [1, 2, 3]}]}))
-    with pytest.raises(mr.FileFormatError, match="75 numbers"):
+    with pytest.raises(mr.FileFormatError, match="75 finite numbers"):
         load_openpose(tmp_path, fps=30, image_size=(W, H))
     with pytest.raises(mr.FileFormatError, match="no \\*_keypoints.json"):
         load_openpose(tmp_path / "nothing", fps=30, image_size=(W, H))
@@ -100,7 +100,7 @@ def test_coco_results(tmp_path: Path) -> None:
     assert two.confidences[1].max() == 0.0  # track 2 is not in image 2
     assert any("without the person" in n for n in two.notes)
     p.write_text(json.dumps([{"image_id": 1, "keypoints": [1, 2]}]))
-    with pytest.raises(mr.FileFormatError, match="51 numbers"):
+    with pytest.raises(mr.FileFormatError, match="51 finite numbers"):
         load_coco(p, fps=30, image_size=(W, H))
 
 
@@ -207,3 +207,25 @@ def test_imported_detections_reconstruct_end_to_end(tmp_path: Path) -> None:
     rows = {r["row"]: r["mean"] for r in report["table2"]}
     assert rows["reconstructed"] * 10 < rows["timewarped"]
     assert main(["overlay", "--quiet", "--result", str(out), "--out", str(tmp_path / "o.avi")]) == 0
+
+
+def test_coco_frame_ids_keep_the_timing_and_bad_values_are_errors(tmp_path: Path) -> None:
+    p = tmp_path / "r.json"
+    p.write_text(json.dumps([{"image_id": i, "keypoints": coco_kp(i)} for i in (0, 1, 4)]))
+    feats = load_coco(p, fps=30, image_size=(W, H))
+    assert feats.num_frames == 5 and feats.confidences[2].max() == 0.0  # ids 2 and 3: no detection
+    assert any("no detection" in n for n in feats.notes)
+    p.write_text(json.dumps([{"image_id": f"frame_{i}.jpg", "keypoints": coco_kp(i)} for i in (10, 2, 1)]))
+    named = load_coco(p, fps=30, image_size=(W, H))
+    knee = named.point_names.index("LeftLeg")
+    k = COCO_17.index("left_knee")
+    assert [round(named.to_pixels(named.points[f, knee])[0]) for f in range(3)] == [201 + 8 * k, 202 + 8 * k, 210 + 8 * k]
+    for bad, says in (([1, 2], "image_id"), (1, "finite numbers")):
+        entry = {"image_id": bad, "keypoints": coco_kp(0)} if says == "image_id" else \
+            {"image_id": 1, "keypoints": [10 ** 400] + coco_kp(0)[1:]}
+        p.write_text(json.dumps([entry, {"image_id": 2, "keypoints": coco_kp(0)}]))
+        with pytest.raises(mr.FileFormatError, match=says):
+            load_coco(p, fps=30, image_size=(W, H))
+    p.write_text(json.dumps([{"image_id": i, "keypoints": [0.5] * 51} for i in range(2)]))
+    with pytest.raises(mr.FileFormatError, match="look normalised"):
+        load_coco(p, fps=30, image_size=(W, H))
