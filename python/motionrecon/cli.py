@@ -172,8 +172,9 @@ def _run_reconstruct(reference_path: str, features_path: str, keytimes_path: str
     progress.step("inputs checked")
     result = reconstruct(reference, features, ref_keys, video_keys, options)
     progress.step("reconstructed")
-    inputs = {"reference": reference_path, "reference_range": [a, b], "reference_keytimes": side_car,
-              "features": features_path, "keytimes": keytimes_path, "knot_spacing": args.knot_spacing,
+    absolute = os.path.abspath
+    inputs = {"reference": absolute(reference_path), "reference_range": [a, b], "reference_keytimes": absolute(side_car),
+              "features": absolute(features_path), "keytimes": absolute(keytimes_path), "knot_spacing": args.knot_spacing,
               "focal": args.focal, "actor": args.actor, "actor_scale": args.actor_scale}
     paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit)
     progress.step("outputs written")

@@ -29,21 +29,55 @@ BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"
          ("RightArm", "RightForeArm"), ("RightForeArm", "RightHand")]
 
 
-def _load_result(result_dir: str | os.PathLike) -> tuple[_core.Motion, dict, Features]:
+def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> tuple[_core.Motion, list, float, Features | None]:
+    """motion.bvh, the checked cameras (one dict per video frame), the focal length, and the
+    features (the file report.json names, or RESULT/features.json when that path is gone)."""
     d = Path(result_dir)
     for name in ("motion.bvh", "cameras.json", "report.json"):
         if not (d / name).is_file():
             raise InvalidArgumentError(f"{d}: no {name}; give a folder written by 'motionrecon reconstruct'")
     motion = load_bvh(d / "motion.bvh")
+    bad = lambda what: FileFormatError(f"{d}/{what}; rerun 'motionrecon reconstruct' for this folder",  # noqa: E731
+                                       path=str(d / what.split(":")[0]))
     try:
         cameras = json.loads((d / "cameras.json").read_text())
         report = json.loads((d / "report.json").read_text())
-    except ValueError as e:
-        raise FileFormatError(f"{d}: cameras.json or report.json is not valid JSON ({e})", path=str(d)) from None
-    feats_path = report.get("inputs", {}).get("features")
-    if not feats_path or not Path(feats_path).is_file():
-        raise InvalidArgumentError(f"{d}/report.json names the features file {feats_path!r}, which is not there")
-    return motion, cameras, load_features(feats_path, motion.skeleton)
+    except (ValueError, UnicodeDecodeError) as e:
+        raise bad(f"cameras.json or report.json: not valid JSON ({e})") from None
+    frames = cameras.get("frames") if isinstance(cameras, dict) else None
+    if not isinstance(frames, list) or not frames:
+        raise bad("cameras.json: no 'frames' list")
+    for k, c in enumerate(frames):
+        try:
+            ok = (len(c["rotation"]) == 3 and len(c["root_image"]) == 2 and float(c["gamma"]) > 0 and
+                  all(np.isfinite([*map(float, c["rotation"]), *map(float, c["root_image"]), float(c["gamma"])])))
+        except (TypeError, KeyError, ValueError):
+            ok = False
+        if not ok:
+            raise bad(f"cameras.json: frames[{k}] needs a rotation (3), a gamma > 0 and a root_image (2)")
+    focal = cameras.get("focal_length")
+    if focal is not None and not (isinstance(focal, (int, float)) and focal > 0):
+        raise bad("cameras.json: focal_length must be a number > 0 or null")
+    focal = math.inf if focal is None else float(focal)
+    if not with_features:
+        return motion, frames, focal, None
+    inputs = report.get("inputs") if isinstance(report, dict) else None
+    feats_path = inputs.get("features") if isinstance(inputs, dict) else None
+    candidates = [Path(feats_path)] if isinstance(feats_path, str) else []
+    if isinstance(feats_path, str) and not Path(feats_path).is_absolute():
+        candidates.append(d.parent / feats_path)
+    candidates.append(d / "features.json")
+    found = next((c for c in candidates if c.is_file()), None)
+    if found is None:
+        raise InvalidArgumentError(f"{d}/report.json names the features file {feats_path!r}, which is not there "
+                                   f"(nor is {d / 'features.json'}); copy the features next to the result")
+    return motion, frames, focal, load_features(found, motion.skeleton)
+
+
+def _temporary(out: Path) -> Path:
+    """A temporary name next to ``out`` (the video is renamed into place when complete)."""
+    out.parent.mkdir(parents=True, exist_ok=True)
+    return out.with_name(f".{out.stem}.partial{out.suffix}")
 
 
 def _writer(path: Path, fps: float, size: tuple[int, int]):
@@ -52,7 +86,7 @@ def _writer(path: Path, fps: float, size: tuple[int, int]):
     suffix = path.suffix.lower()
     fourcc = {".mp4": "mp4v", ".avi": "MJPG"}.get(suffix)
     if fourcc is None:
-        raise InvalidArgumentError(f"{path}: write .mp4 or .avi")
+        raise InvalidArgumentError(f"{path}: a video is written as .mp4 or .avi")
     w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), float(fps), size)
     if not w.isOpened():
         raise InvalidArgumentError(f"{path}: OpenCV cannot write this video format here; try .avi")
@@ -73,21 +107,33 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
     (or on a blank canvas of the image size) and write ``out`` (.mp4 / .avi). Returns frames written."""
     import cv2
 
-    motion, cameras, feats = _load_result(result_dir)
-    focal = cameras.get("focal_length")
-    focal = math.inf if focal is None else float(focal)
+    motion, cam_frames, focal, feats = _load_result(result_dir)
     w, h = feats.image_size
+    frames = min(feats.num_frames, len(cam_frames))
     cap = None
     if video is not None:
         cap = cv2.VideoCapture(os.fspath(video))
         if not cap.isOpened():
             raise InvalidArgumentError(f"{video}: OpenCV cannot open this video")
+        vw, vh = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
+        vfps, vcount = cap.get(cv2.CAP_PROP_FPS), int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
+        problem = None
+        if abs(vw * h - vh * w) > max(w, h):
+            problem = f"is {vw}x{vh}, the features' image {w}x{h}"
+        elif vfps > 0 and abs(vfps - feats.fps) > 0.01 * feats.fps:
+            problem = f"runs at {vfps:g} fps, the features at {feats.fps:g}"
+        elif 0 < vcount < frames:
+            problem = f"has {vcount} frames, the features {frames}"
+        if problem:
+            cap.release()
+            raise InvalidArgumentError(f"{video}: the video {problem}; give the video the features came from")
     out_path = Path(out)
-    writer = _writer(out_path, feats.fps, (w, h))
+    partial = _temporary(out_path)
+    writer = _writer(partial, feats.fps, (w, h))
     kin = _core.Kinematics(motion.skeleton)
     names = list(feats.point_names)
-    frames = min(feats.num_frames, len(cameras["frames"]))
     written = 0
+    done = False
     try:
         for k in range(frames):
             if cap is not None:
@@ -98,7 +144,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
                     img = cv2.resize(img, (w, h))
             else:
                 img = np.full((h, w, 3), 255, np.uint8)
-            c = cameras["frames"][k]
+            c = cam_frames[k]
             t = min(k / feats.fps, motion.duration)
             _, rot = motion.sample(np.array([t]))
             p = kin.forward(np.zeros(3), rot[0])  # every skeleton point, root-relative
@@ -114,10 +160,15 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
             written += 1
             if progress:
                 progress(written, frames)
+        done = True
     finally:
         writer.release()
         if cap is not None:
             cap.release()
+        if done:
+            os.replace(partial, out_path)
+        elif partial.exists():
+            partial.unlink()
     return written
 
 
@@ -128,7 +179,10 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
     root-relative, the ground line drawn), written to ``out`` (.mp4 / .avi / .gif)."""
     import cv2
 
-    motion, _, _ = _load_result(result_dir)
+    out_path = Path(out)
+    if out_path.suffix.lower() not in (".gif", ".mp4", ".avi"):
+        raise InvalidArgumentError(f"{out_path}: a view is written as .gif, .mp4 or .avi")
+    motion, _, _, _ = _load_result(result_dir, with_features=False)
     panels = [("reconstruction", motion, 0.0)] + list(others)
     az, el = math.radians(azimuth), math.radians(elevation)
     right = np.array([math.cos(az), 0.0, -math.sin(az)])
@@ -160,17 +214,23 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
         frames_out.append(canvas)
         if progress:
             progress(len(frames_out), (n + step - 1) // step)
-    out_path = Path(out)
-    if out_path.suffix.lower() == ".gif":
-        from PIL import Image
+    partial = _temporary(out_path)
+    try:
+        if out_path.suffix.lower() == ".gif":
+            from PIL import Image
 
-        images = [Image.fromarray(fr[:, :, ::-1]) for fr in frames_out]
-        images[0].save(out_path, save_all=True, append_images=images[1:], duration=int(1000 * step / fps), loop=0)
-    else:
-        writer = _writer(out_path, fps / step, (size * len(panels), size))
-        try:
-            for fr in frames_out:
-                writer.write(fr)
-        finally:
-            writer.release()
+            images = [Image.fromarray(fr[:, :, ::-1]) for fr in frames_out]
+            images[0].save(partial, format="GIF", save_all=True, append_images=images[1:],
+                           duration=int(1000 * step / fps), loop=0)
+        else:
+            writer = _writer(partial, fps / step, (size * len(panels), size))
+            try:
+                for fr in frames_out:
+                    writer.write(fr)
+            finally:
+                writer.release()
+        os.replace(partial, out_path)
+    finally:
+        if partial.exists():
+            partial.unlink()
     return len(frames_out)

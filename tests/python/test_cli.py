@@ -158,3 +158,22 @@ def test_overlay_and_view_videos(tmp_path: Path, capsys) -> None:
         assert gif.n_frames > 10 and gif.size == (960, 480)
     assert main(["overlay", "--result", str(tmp_path / "nothing")]) == 1
     assert "no motion.bvh" in capsys.readouterr().err
+
+
+def test_overlay_refuses_a_broken_result_and_writes_nothing(tmp_path: Path, capsys) -> None:
+    import shutil
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet"]) == 0
+    moved = tmp_path / "moved"
+    shutil.copytree(out, moved)  # report.json still names demo/features.json; moved/ has its own copy
+    shutil.rmtree(out)
+    assert main(["overlay", "--quiet", "--result", str(moved), "--out", str(tmp_path / "ok.avi")]) == 0
+    cams = json.loads((moved / "cameras.json").read_text())
+    cams["frames"][3]["gamma"] = -1.0
+    (moved / "cameras.json").write_text(json.dumps(cams))
+    assert main(["overlay", "--quiet", "--result", str(moved), "--out", str(tmp_path / "o.avi")]) == 1
+    assert "frames[3]" in capsys.readouterr().err
+    assert not (tmp_path / "o.avi").exists() and not any(p.name.startswith(".") for p in tmp_path.iterdir())
+    assert main(["view", str(moved), "--out", str(tmp_path / "v.png")]) == 1
+    assert ".gif, .mp4 or .avi" in capsys.readouterr().err
