@@ -254,8 +254,8 @@ def _import(args: argparse.Namespace) -> int:
     except ValueError:
         raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
     out = Path(args.out)
-    if out.exists() and not out.is_file():
-        raise MotionreconError(f"--out {out}: exists and is not a file")
+    if args.out.endswith(("/", os.sep)) or (out.exists() and not out.is_file()):
+        raise MotionreconError(f"--out {args.out}: give a file name for the features JSON, not a folder")
     mapping = load_detector_map(args.map) if args.map else None
     if args.format == "openpose":
         feats = load_openpose(args.input, args.fps, (w, h), args.person, mapping)

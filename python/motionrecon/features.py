@@ -158,8 +158,15 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
         from .detectors import VIRTUAL_POINTS
 
         for n, target in zip(names, point_names):
-            if target in VIRTUAL_POINTS:
-                continue  # defined on the skeleton and added for the solve (detectors.with_virtual_points)
+            if target in VIRTUAL_POINTS and target not in skeleton.point_names:
+                # Defined on the skeleton and added for the solve (detectors.with_virtual_points).
+                parent, recipe = VIRTUAL_POINTS[target]
+                missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton.point_names]
+                if missing:
+                    raise InvalidArgumentError(
+                        f"{where}: joint {n!r} is the virtual point {target!r}, defined on {missing} which this "
+                        "skeleton lacks; map it to one of the skeleton's points with a joint map")
+                continue
             try:
                 skeleton.point_index(target)
             except Exception:

@@ -30,6 +30,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from . import _core
+from .errors import InvalidArgumentError
 from .keytimes import Keytimes
 
 __all__ = ["GRAVITY", "RootOptions", "contact_intervals", "flight_intervals", "estimate_root"]
@@ -210,11 +211,16 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
             line[:, 1] += 0.5 * GRAVITY * (times[frames] - ta) * (tb - times[frames])
             roots[frames] += line - cog[frames]
 
-    # 5. The ground (y = 0): a foot point below it in a swing (the contact frames sit on their
-    # anchors) lifts the root by the depth, spread over ``ground_blend`` seconds on each side
-    # by a tent so that the root stays continuous.
+    # 5. The ground (y = 0): a foot point (or its toe's End Site) below it lifts the root by the
+    # depth, spread over ``ground_blend`` seconds on each side by a tent so that the root stays
+    # continuous. This also lifts contact frames where the pose puts another point of the
+    # stance foot (e.g. the heel) below the ground, and with them that contact's anchor.
     if options.ground:
-        every_foot = sorted({i for idx in point_idx.values() for i in idx})
+        if not options.ground_blend > 0.0:
+            raise InvalidArgumentError(f"RootOptions.ground_blend must be > 0 seconds, got {options.ground_blend}")
+        foot_joints = {i for idx in point_idx.values() for i in idx}
+        ends = {s.num_joints + e for e, parent in enumerate(s.end_site_parents) if int(parent) in foot_joints}
+        every_foot = sorted(foot_joints | ends)
         depth = np.maximum(0.0, -kin.forward(roots, rotations)[:, every_foot, 1].min(axis=1))
         if np.any(depth > 0.0):
             lift = np.zeros(n)

@@ -52,6 +52,27 @@ TEST(PointTargets, PutsTheToeOnItsTargetWithTheLegAlone) {
   EXPECT_LT(b, a);
 }
 
+TEST(PointTargets, TargetsOfOneFrameAreMetTogether) {
+  const Motion m = ReadBvh(testing::DataPath("cmu_10_04_walk.bvh"));
+  const Skeleton& s = m.skeleton();
+  const char* leg[] = {"LeftUpLeg", "LeftLeg", "LeftFoot"};
+  const std::vector<int> dofs = LegDofs(s, leg, 3);
+  const int toe = s.PointIndex("LeftToeBase"), ankle = s.PointIndex("LeftFoot");
+  FkWorkspace ws(s);
+  ForwardKinematics(s, m.root_position(120), m.frame_rotations(120), &ws);
+  // Keep the toe, raise the ankle by 2 cm: the leg rotates the foot.
+  const std::vector<PointTarget> targets = {{120, toe, ws.positions[toe]},
+                                            {120, ankle, ws.positions[ankle] + Vec3(0.0, 0.02, 0.0)}};
+  const auto change = SolvePointTargets(m, targets, dofs, 10, 1e-9);
+  for (size_t k = 0; k < dofs.size(); ++k) EXPECT_EQ(change[k], change[dofs.size() + k]);
+  std::vector<double> theta(s.dof_map().num_dofs(), 0.0);
+  for (size_t k = 0; k < dofs.size(); ++k) theta[dofs[k]] = change[k];
+  PoseWithDofs(s, m.root_position(120), m.frame_rotations(120), theta.data(), &ws);
+  // Both within 1 mm (one target alone would leave the other 2 cm off).
+  EXPECT_LT(glm::length(ws.positions[toe] - targets[0].target), 1e-3);
+  EXPECT_LT(glm::length(ws.positions[ankle] - targets[1].target), 1e-3);
+}
+
 TEST(PointTargets, BadInputIsAnError) {
   const Motion m = ReadBvh(testing::DataPath("cmu_10_04_walk.bvh"));
   const std::vector<int> dofs = {3, 4};

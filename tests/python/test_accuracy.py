@@ -49,9 +49,9 @@ def test_detector_style_features_with_virtual_points_reconstruct_as_well() -> No
     assert ours["mpjpe_mm"] < 60.0 and ours["eq13"]["mean"] < 3.0 * r["noise_floor"]
 
 
-def test_no_foot_goes_below_the_ground_in_a_swing() -> None:
-    # BODY_25-style features on hops 2 -> 4 put a swing foot 5 cm below the ground before
-    # the root stage lifted such frames (docs/reconstruct.md).
+def test_no_foot_goes_below_the_ground() -> None:
+    # BODY_25-style features on hops 2 -> 4 put an ankle 5 cm below the ground before the
+    # root stage lifted such frames (docs/reconstruct.md).
     r = run_pairing(DATA, "cmu_01_01_forward_jumps", "cmu_01_01_forward_jumps", "takeoff", 2, 4,
                     condition=Condition(style="body25"), baselines=False)
     assert r["rows"]["spacing 1"]["penetration_mm"] < 1.0

@@ -5,7 +5,8 @@
 // delta of chosen DOF of the skeleton's DOF map that minimises
 //   |p_i(m_f (+) delta) - x|^2 + damping |delta|^2
 // by Gauss-Newton steps on the analytic point Jacobian (forward_kinematics.h),
-// starting from delta = 0 (the motion's pose). Frames are independent.
+// starting from delta = 0 (the motion's pose). Frames are independent; the
+// targets of one frame are solved together (the sum of their squared misses).
 #pragma once
 
 #include <vector>
@@ -20,8 +21,8 @@ struct PointTarget {
   Vec3 target{0.0};  // world position, metres
 };
 
-// Returns targets.size() x dofs.size() DOF changes (row-major), in the order
-// of `dofs` (indices into the DOF vector; the root translation may be among
+// Returns targets.size() x dofs.size() DOF changes (row-major; the targets of
+// one frame share their frame's change), in the order of `dofs` (indices into the DOF vector; the root translation may be among
 // them). Throws InvalidArgument for an out-of-range frame, point or DOF, a
 // negative damping or fewer than 1 iteration.
 std::vector<double> SolvePointTargets(const Motion& motion, const std::vector<PointTarget>& targets,
