@@ -229,3 +229,17 @@ def test_coco_frame_ids_keep_the_timing_and_bad_values_are_errors(tmp_path: Path
     p.write_text(json.dumps([{"image_id": i, "keypoints": [0.5] * 51} for i in range(2)]))
     with pytest.raises(mr.FileFormatError, match="look normalised"):
         load_coco(p, fps=30, image_size=(W, H))
+
+
+def test_virtual_points_need_their_joints_and_import_needs_a_file_name(tmp_path: Path, capsys) -> None:
+    from motionrecon.cli import main
+    from motionrecon.features import load_features
+
+    other = mr.load_bvh(Path(__file__).resolve().parents[1] / "fixtures" / "two_joints.bvh", scale=1.0).skeleton
+    p = tmp_path / "f.json"
+    p.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["MidHip"], "frames": [[[1, 2]], [[1, 2]]]}))
+    with pytest.raises(mr.InvalidArgumentError, match="virtual point 'MidHip'"):
+        load_features(p, other)
+    assert main(["import", "--format", "coco", str(p), "--fps", "30", "--image-size", "10x10",
+                 "--out", str(tmp_path) + "/"]) == 1
+    assert "not a folder" in capsys.readouterr().err
