@@ -806,6 +806,18 @@ std::string PoseProblem::Validate() const {
     return "PoseProblem.features: expected frames x points x 2 values";
   }
   if (weights.size() != static_cast<size_t>(num_frames) * np) return "PoseProblem.weights: expected frames x points values";
+  if (!initial_theta.empty()) {
+    const size_t n = static_cast<size_t>(SolverDofCount(*skeleton));
+    if (initial_theta.size() != static_cast<size_t>(num_frames) * n) {
+      return "PoseProblem.initial_theta: expected none or frames x solver DOF = " + std::to_string(num_frames) +
+             " x " + std::to_string(n) + " values";
+    }
+    for (size_t i = 0; i < initial_theta.size(); ++i) {
+      if (!std::isfinite(initial_theta[i])) {
+        return "PoseProblem.initial_theta[frame " + std::to_string(i / n) + "]: not finite";
+      }
+    }
+  }
   if (!initial_cameras.empty()) {
     if (initial_cameras.size() != static_cast<size_t>(num_frames)) {
       return "PoseProblem.initial_cameras: expected none or one per frame (" + std::to_string(num_frames) + ")";
@@ -979,10 +991,16 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
     const std::vector<double>* warm = nullptr;
     Camera previous_camera;
     bool have_previous = false;
+    std::vector<double> given;
     for (int f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) {
       FrameResult& r = results[f];
       if (!enough[f]) continue;
       const Camera init = (options.warm_start && have_previous) ? previous_camera : cameras[f];
+      if (!problem.initial_theta.empty() && !(options.warm_start && have_previous)) {
+        given.assign(problem.initial_theta.begin() + static_cast<size_t>(f) * num_dofs,
+                     problem.initial_theta.begin() + static_cast<size_t>(f + 1) * num_dofs);
+        warm = &given;
+      }
       SolveFrame(sh, f, init, warm, &r);
       if (!(r.flags & kSolverFailure)) {
         warm = &r.theta;
@@ -1052,7 +1070,7 @@ PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
   return q;
 }
 
-// Clip-wide focal length minimising the summed objective of (up to 16
+// Clip-wide focal length minimising the summed objective of (up to 8
 // evenly spaced) frames: golden-section search over u = 1/f in
 // [0, 1 / focal_search_min]; u = 0 is weak perspective.
 double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& problem) {
@@ -1072,19 +1090,44 @@ double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& 
   }
   PoseProblem sub = SubProblem(problem, frames);
   bool whole_clip = false;
+  // Each evaluation starts from the poses and cameras the previous one solved (a nearby
+  // focal length): no initial-camera fits and a few iterations. If that start fails for a
+  // frame (a feature behind the camera), the evaluation is redone from paper 5.3's start.
+  std::vector<Camera> warm_cameras;
+  std::vector<double> warm_theta;
   auto cost = [&](double u) {
     PoseSolverOptions o = options;
     o.focal_length = u > 0.0 ? 1.0 / u : kWeakPerspective;
     for (;;) {
       try {
+        const bool warm = warm_cameras.size() == static_cast<size_t>(sub.num_frames);
+        sub.initial_cameras = warm ? warm_cameras : std::vector<Camera>();
+        sub.initial_theta = warm ? warm_theta : std::vector<double>();
+        std::vector<FrameResult> results = SolveAll(o, sub, nullptr);
+        const auto failed = [](const FrameResult& r) { return (r.flags & kSolverFailure) != 0; };
+        if (warm && std::any_of(results.begin(), results.end(), failed)) {
+          sub.initial_cameras.clear(), sub.initial_theta.clear();
+          results = SolveAll(o, sub, nullptr);
+        }
+        sub.initial_cameras.clear(), sub.initial_theta.clear();
         double total = 0.0;
-        for (const FrameResult& r : SolveAll(o, sub, nullptr)) total += r.objective;
+        warm_cameras.clear(), warm_theta.clear();
+        for (const FrameResult& r : results) {
+          total += r.objective;
+          warm_cameras.push_back(r.camera);
+          warm_theta.insert(warm_theta.end(), r.theta.begin(), r.theta.end());
+        }
+        if (warm_theta.size() != warm_cameras.size() * static_cast<size_t>(SolverDofCount(*sub.skeleton))) {
+          warm_cameras.clear(), warm_theta.clear();
+        }
         return total;
       } catch (const InvalidArgument&) {
         // No camera could start on the chosen frames: use the whole clip;
         // if even that fails, this focal length cannot explain the features.
         if (whole_clip) return std::numeric_limits<double>::infinity();
         sub = problem;
+        sub.initial_cameras.clear(), sub.initial_theta.clear();
+        warm_cameras.clear(), warm_theta.clear();
         whole_clip = true;
       }
     }

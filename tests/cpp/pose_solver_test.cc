@@ -270,6 +270,26 @@ TEST(PoseSolver, DefaultToleranceReachesTheMinimumOfTightOnes) {
   }
 }
 
+TEST(PoseSolver, GivenStartsResumeASolve) {
+  Synthetic s = MakeSynthetic(4, 0.15, 0.002, 0.0, 2.0, 8);
+  PoseSolverOptions o;
+  o.focal_length = 2.0;
+  const auto first = SolvePoses(o, s.problem, nullptr);
+  PoseProblem again = s.problem;
+  for (const FrameResult& r : first) {
+    again.initial_cameras.push_back(r.camera);
+    again.initial_theta.insert(again.initial_theta.end(), r.theta.begin(), r.theta.end());
+  }
+  const auto resumed = SolvePoses(o, again, nullptr);
+  for (size_t f = 0; f < first.size(); ++f) {
+    EXPECT_EQ(resumed[f].initial_camera, InitialCamera::kGiven);
+    EXPECT_LE(resumed[f].objective, first[f].objective * (1.0 + 1e-9));  // starts at the optimum
+    EXPECT_LT(resumed[f].iterations, first[f].iterations);
+  }
+  again.initial_theta.pop_back();
+  EXPECT_THROW(SolvePoses(o, again, nullptr), InvalidArgument);
+}
+
 TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
   Synthetic s = MakeSynthetic(4, 0.15, 0.0, 0.0, kWeakPerspective, 5);
   PoseSolverOptions o;

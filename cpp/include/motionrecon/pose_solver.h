@@ -89,6 +89,9 @@ struct PoseProblem {
   // frame), instead of the initial camera of paper 5.3. The root image of a
   // frame whose root feature is present is that feature regardless.
   std::vector<Camera> initial_cameras;
+  // Optional: where each frame's theta starts (empty, or F x SolverDofCount values), instead
+  // of the reference pose (theta = 0); e.g. another solve's result for a nearby problem.
+  std::vector<double> initial_theta;
 
   // "" if valid, else a message naming the field, frame and point.
   std::string Validate() const;
