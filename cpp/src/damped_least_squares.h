@@ -45,6 +45,9 @@ struct DampedLeastSquaresOptions {
   double parameter_tolerance = 1e-8;
   double function_tolerance = 1e-6;
   double cost_threshold = 2.220446049250313e-16;
+  // Check every Jacobian against the envelope (two nonzeros of a row at columns j < i need
+  // j >= envelope[i]); a violation throws std::logic_error. For tests: it costs a pass over J.
+  bool check_envelope = false;
   double initial_trust_region_radius = 1e4;
 };
 

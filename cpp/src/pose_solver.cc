@@ -11,6 +11,7 @@
 #include <limits>
 #include <mutex>
 #include <cmath>
+#include <cstdlib>
 #include <sstream>
 #include <system_error>
 #include <thread>
@@ -489,6 +490,8 @@ bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* con
   lo.parameter_tolerance = sh_.options.parameter_tolerance;
   lo.function_tolerance = sh_.options.function_tolerance;
   thread_local internal::DampedLeastSquaresWorkspace workspace;
+  // MOTIONRECON_CHECK_ENVELOPE=1 checks every Jacobian against the envelope (tests).
+  lo.check_envelope = std::getenv("MOTIONRECON_CHECK_ENVELOPE") != nullptr;
   const std::vector<int> envelope = fn.Envelope();
   const DampedLeastSquaresSummary summary =
       internal::SolveDampedLeastSquares(fn, prior.data(), envelope.data(), lo, x.data(), &workspace);

@@ -7,6 +7,7 @@
 #include <Eigen/Dense>
 #include <cmath>
 #include <random>
+#include <stdexcept>
 #include <vector>
 
 namespace motionrecon::internal {
@@ -111,6 +112,20 @@ TEST(DampedLeastSquares, TakesTinySolversStepsWithThePriorAsADiagonal) {
     EXPECT_NEAR(summary.final_cost, tiny_summary.final_cost, 1e-12 * tiny_summary.final_cost);
     for (int k = 0; k < BlockProblem::kN; ++k) EXPECT_NEAR(x[k], xt[k], 1e-10) << "after " << iterations << ", x" << k;
   }
+}
+
+TEST(DampedLeastSquares, AWrongEnvelopeIsCaughtByTheCheck) {
+  const BlockProblem f(3);
+  const std::vector<double> prior = Prior();
+  std::vector<int> diagonal(BlockProblem::kN);
+  for (int i = 0; i < BlockProblem::kN; ++i) diagonal[i] = i;  // claims no coupling at all
+  std::vector<double> x(BlockProblem::kN, 0.1);
+  DampedLeastSquaresOptions o;
+  o.check_envelope = true;
+  DampedLeastSquaresWorkspace ws;
+  EXPECT_THROW(SolveDampedLeastSquares(f, prior.data(), diagonal.data(), o, x.data(), &ws), std::logic_error);
+  const auto env = f.Envelope();
+  EXPECT_NO_THROW(SolveDampedLeastSquares(f, prior.data(), env.data(), o, x.data(), &ws));
 }
 
 TEST(DampedLeastSquares, EnvelopeAndDenseGiveTheSameMinimum) {

@@ -2,6 +2,7 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdlib>
 #include <random>
 #include <utility>
 
@@ -268,6 +269,30 @@ TEST(PoseSolver, DefaultToleranceReachesTheMinimumOfTightOnes) {
       EXPECT_NEAR(a[f].objective, b[f].objective, 1e-3 * b[f].objective) << "seed " << seed << " frame " << f;
     }
   }
+}
+
+TEST(PoseSolver, EveryJacobianStaysInsideItsEnvelope) {
+  // The solver's packed unknowns promise a sparsity envelope (damped_least_squares.h); with
+  // the check on, any Jacobian entry outside it throws. Missing features (the root's too:
+  // 6-parameter cameras), both strategies (body-only and camera-only sub-solves), the
+  // initial-camera fits, every loss, perspective and weak perspective.
+  setenv("MOTIONRECON_CHECK_ENVELOPE", "1", 1);
+  for (double focal : {kWeakPerspective, 2.0}) {
+    for (auto [missing, seed] : {std::pair{0.0, 1u}, std::pair{0.4, 2u}, std::pair{0.6, 3u}}) {
+      Synthetic s = MakeSynthetic(3, 0.2, 0.003, missing, focal, seed);
+      for (auto strategy : {SolveStrategy::kJoint, SolveStrategy::kAlternating}) {
+        for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
+          PoseSolverOptions o;
+          o.focal_length = focal;
+          o.strategy = strategy;
+          o.loss = loss;
+          o.max_rounds = 3;
+          EXPECT_NO_THROW(SolvePoses(o, s.problem, nullptr)) << missing << " " << static_cast<int>(loss);
+        }
+      }
+    }
+  }
+  unsetenv("MOTIONRECON_CHECK_ENVELOPE");
 }
 
 TEST(PoseSolver, GivenStartsResumeASolve) {
