@@ -46,6 +46,8 @@ struct Shared {
   int root_slot;                 // index in problem.points of the root joint, or -1
   std::vector<int> torso_slots;  // slots of pelvis + hips (the paper's 3 points), may be partial
   std::vector<int> fallback_slots;  // other torso points for the initial camera
+  // MOTIONRECON_CHECK_ENVELOPE set: check every Jacobian against its envelope (tests).
+  bool check_envelope = std::getenv("MOTIONRECON_CHECK_ENVELOPE") != nullptr;
 };
 
 const double* Feature(const PoseProblem& p, int frame, int slot) {
@@ -490,8 +492,7 @@ bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* con
   lo.parameter_tolerance = sh_.options.parameter_tolerance;
   lo.function_tolerance = sh_.options.function_tolerance;
   thread_local internal::DampedLeastSquaresWorkspace workspace;
-  // MOTIONRECON_CHECK_ENVELOPE=1 checks every Jacobian against the envelope (tests).
-  lo.check_envelope = std::getenv("MOTIONRECON_CHECK_ENVELOPE") != nullptr;
+  lo.check_envelope = sh_.check_envelope;
   const std::vector<int> envelope = fn.Envelope();
   const DampedLeastSquaresSummary summary =
       internal::SolveDampedLeastSquares(fn, prior.data(), envelope.data(), lo, x.data(), &workspace);
