@@ -13,7 +13,6 @@ naming the file, the place and the fix, and exits with status 1 (docs/cli.md).
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import os
 import sys

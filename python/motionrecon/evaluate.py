@@ -15,7 +15,7 @@ import numpy as np
 from . import _core
 from .errors import InvalidArgumentError
 from .keytimes import CMU_FEET, Keytimes
-from .root import GRAVITY, contact_intervals, flight_intervals
+from .root import contact_intervals, flight_intervals
 
 __all__ = ["Evaluation", "align_rotation", "evaluate", "similarity_align", "eq13_summary"]
 

@@ -12,7 +12,6 @@ import pytest
 import motionrecon as mr
 from motionrecon.features import (
     CMU_FEATURE_POINTS,
-    Features,
     TrackingCamera,
     load_features,
     save_features,
