@@ -15,17 +15,16 @@ namespace {
 // the n x n row-major `jtj`, plus the column sums of squares and J^T f. Zeros
 // of J are skipped; the inner loops run over contiguous j and vectorise.
 MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m, int n, const int* env, double* jtj,
-                                      double* jtf, double* column_sq) {
+                                      double* jtf, double* column_sq, const double* zeros) {
   std::fill(jtj, jtj + static_cast<size_t>(n) * n, 0.0);
   std::fill(jtf, jtf + n, 0.0);
   std::fill(column_sq, column_sq + n, 0.0);
   // Two rows at a time (a feature's u and v rows share their zeros): half the
-  // passes over the lower triangle.
-  int r = 0;
-  for (; r + 1 < m; r += 2) {
+  // passes over the lower triangle. An odd last row pairs with `zeros` (n zeros).
+  for (int r = 0; r < m; r += 2) {
     const double* row0 = jac + static_cast<size_t>(r) * n;
-    const double* row1 = row0 + n;
-    const double f0 = f[r], f1 = f[r + 1];
+    const double* row1 = r + 1 < m ? row0 + n : zeros;
+    const double f0 = f[r], f1 = r + 1 < m ? f[r + 1] : 0.0;
     for (int j = 0; j < n; ++j) {
       jtf[j] += row0[j] * f0 + row1[j] * f1;
       column_sq[j] += row0[j] * row0[j] + row1[j] * row1[j];
@@ -35,20 +34,6 @@ MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m,
       if (a0 == 0.0 && a1 == 0.0) continue;
       double* gi = jtj + static_cast<size_t>(i) * n;
       for (int j = env[i]; j <= i; ++j) gi[j] += a0 * row0[j] + a1 * row1[j];
-    }
-  }
-  for (; r < m; ++r) {
-    const double* row = jac + static_cast<size_t>(r) * n;
-    const double fr = f[r];
-    for (int j = 0; j < n; ++j) {
-      jtf[j] += row[j] * fr;
-      column_sq[j] += row[j] * row[j];
-    }
-    for (int i = 0; i < n; ++i) {
-      const double a = row[i];
-      if (a == 0.0) continue;
-      double* gi = jtj + static_cast<size_t>(i) * n;
-      for (int j = env[i]; j <= i; ++j) gi[j] += a * row[j];
     }
   }
 }
@@ -147,6 +132,7 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
   ws->jtj.resize(nn);
   ws->factor.resize(nn);
   for (auto* v : {&ws->g, &ws->scaling, &ws->step, &ws->dx, &ws->trial_x, &ws->column}) v->resize(n);
+  ws->zeros.assign(n, 0.0);
   if (envelope) {
     ws->envelope.assign(envelope, envelope + n);
   } else {
@@ -164,7 +150,8 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
   auto linearize = [&]() {
     if (!f.Evaluate(x, ws->residuals.data(), ws->jacobian.data())) return false;
     if (o.check_envelope) CheckEnvelope(ws->jacobian.data(), m, n, env);
-    NormalEquations(ws->jacobian.data(), ws->residuals.data(), m, n, env, jtj, g, ws->column.data());
+    NormalEquations(ws->jacobian.data(), ws->residuals.data(), m, n, env, jtj, g, ws->column.data(),
+                    ws->zeros.data());
     if (first) {
       for (int k = 0; k < n; ++k) s[k] = 1.0 / (1.0 + std::sqrt(ws->column[k] + prior[k]));
       first = false;

@@ -69,7 +69,7 @@ struct DampedLeastSquaresSummary {
 
 // Buffers kept between solves (one per thread).
 struct DampedLeastSquaresWorkspace {
-  std::vector<double> residuals, trial_residuals, jacobian, jtj, factor, g, scaling, step, dx, trial_x, column;
+  std::vector<double> residuals, trial_residuals, jacobian, jtj, factor, g, scaling, step, dx, trial_x, column, zeros;
   std::vector<int> envelope;
 };
 

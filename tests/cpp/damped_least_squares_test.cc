@@ -200,6 +200,28 @@ TEST(DampedLeastSquares, LinearProblemReachesTheClosedFormMinimum) {
   for (int k = 0; k < 6; ++k) EXPECT_NEAR(x[k], expected[k], 5e-8) << k;
 }
 
+TEST(DampedLeastSquares, AnOddNumberOfResidualsWorksToo) {
+  // The normal equations take rows in pairs; the last of an odd count pairs with zeros.
+  std::mt19937 rng(9);
+  std::normal_distribution<double> n01;
+  Eigen::MatrixXd a(7, 3);
+  Eigen::VectorXd b(7), p(3);
+  for (int i = 0; i < a.size(); ++i) a.data()[i] = n01(rng);
+  for (int i = 0; i < b.size(); ++i) b[i] = n01(rng);
+  p << 0.2, 0.0, 1.0;
+  const Eigen::VectorXd expected = (a.transpose() * a + Eigen::MatrixXd(p.asDiagonal())).ldlt().solve(a.transpose() * b);
+  const Linear f(a, b);
+  std::vector<double> x(3, 0.0);
+  DampedLeastSquaresOptions o;
+  o.function_tolerance = 0.0;
+  o.parameter_tolerance = 1e-15;
+  o.gradient_tolerance = 1e-14;
+  o.max_iterations = 500;
+  DampedLeastSquaresWorkspace ws;
+  SolveDampedLeastSquares(f, p.data(), nullptr, o, x.data(), &ws);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(x[k], expected[k], 5e-8) << k;
+}
+
 TEST(DampedLeastSquares, AStartThatCannotBeEvaluatedIsReported) {
   Eigen::MatrixXd a = Eigen::MatrixXd::Identity(2, 2);
   const Linear f(a, Eigen::Vector2d(1.0, 2.0));
