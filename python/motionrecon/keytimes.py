@@ -257,12 +257,17 @@ def detect_foot_contacts(motion: _core.Motion, feet: Mapping[str, Mapping[str, S
 
     Returns ``{group: bool array (F,)}``.
     """
+    return _contacts(motion, _core.forward_kinematics_motion(motion), feet, height, speed, min_contact, min_gap)
+
+
+def _contacts(motion: _core.Motion, positions: np.ndarray, feet: Mapping[str, Mapping[str, Sequence[str]]],
+              height: float = 0.05, speed: float = 0.5, min_contact: float = 0.1,
+              min_gap: float = 0.05) -> dict[str, np.ndarray]:
+    """detect_foot_contacts with the motion's points (F, P, 3) already computed."""
     s = motion.skeleton
-    kin = _core.Kinematics(s)
     points = {name: [s.point_index(p) for p in spec["points"]] for name, spec in feet.items()}
     every = sorted({i for idx in points.values() for i in idx})
-    pos = np.stack([kin.forward(motion.root_positions[f], motion.rotations[f])[every]
-                    for f in range(motion.num_frames)])
+    pos = positions[:, every]
     where = {i: k for k, i in enumerate(every)}
     dt = motion.frame_time
     vel = np.gradient(pos[:, :, [0, 2]], dt, axis=0) if motion.num_frames > 1 else np.zeros_like(pos[:, :, :2])
@@ -303,7 +308,8 @@ def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequen
     """
     if motion.num_frames < 2:
         raise InvalidArgumentError("detect_keytimes: the clip has fewer than 2 frames; contacts need motion")
-    contacts = detect_foot_contacts(motion, feet, **contact_options)
+    positions = _core.forward_kinematics_motion(motion)
+    contacts = _contacts(motion, positions, feet, **contact_options)
     dt = motion.frame_time
     groups: dict[str, dict] = {}
     for name, mask in contacts.items():
@@ -318,12 +324,9 @@ def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequen
         groups["flight"] = {"joints": trunk, "times": times, "events": events}
     if impact:
         s = motion.skeleton
-        kin = _core.Kinematics(s)
         best = (-1.0, None, 0)
         for name, spec in feet.items():
-            idx = [s.point_index(p) for p in spec["points"]]
-            pos = np.stack([kin.forward(motion.root_positions[f], motion.rotations[f])[idx]
-                            for f in range(motion.num_frames)])
+            pos = positions[:, [s.point_index(p) for p in spec["points"]]]
             v = np.linalg.norm(np.gradient(pos, dt, axis=0), axis=2).max(axis=1)
             v[contacts[name]] = 0.0
             edge = max(1, round(0.1 / dt))  # one-sided speeds at the clip's ends are unreliable
