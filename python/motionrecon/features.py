@@ -314,10 +314,11 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     rng = np.random.default_rng(seed)
     scale = max(image_size) / 2.0
     uv = np.empty((n, len(points), 2))
+    every = kin.forward(roots, rotations)  # (n, P, 3), one batched call
+    world = np.stack([every[:, i] if i >= 0 else virtual_point_positions(s, every, p) for i, p in zip(idx, points)],
+                     axis=1)
     for k in range(n):
-        every = kin.forward(roots[k], rotations[k])
-        world = np.stack([every[i] if i >= 0 else virtual_point_positions(s, every, p) for i, p in zip(idx, points)])
-        uv[k] = camera.project(world, roots[k], times[k] - start)
+        uv[k] = camera.project(world[k], roots[k], times[k] - start)
     uv += rng.normal(scale=noise_px / scale, size=uv.shape)
     drop = rng.random((n, len(points))) < occlusion
     for k in range(n):
