@@ -71,7 +71,8 @@ def contact_intervals(keytimes: Keytimes, duration: float) -> dict[str, list[tup
 
 def flight_intervals(contacts: Mapping[str, Sequence[tuple[float, float]]], duration: float) -> list[tuple[float, float]]:
     """Intervals with no foot on the ground that begin and end at a contact (interior flights)."""
-    events = sorted([(a, 1) for iv in contacts.values() for a, _ in iv] + [(b, -1) for iv in contacts.values() for _, b in iv])
+    # Contact starts (+1) and ends (-1) in time order, starts first at equal times.
+    events = [(a, 1) for iv in contacts.values() for a, _ in iv] + [(b, -1) for iv in contacts.values() for _, b in iv]
     out, depth, start = [], 0, None
     for t, step in sorted(events, key=lambda e: (e[0], -e[1])):
         depth += step
@@ -115,7 +116,8 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         leg_joints: foot group -> the joints whose DOF the stance-leg IK may change.
 
     Returns:
-        (motion, info): info has the flights, and per foot the anchors and the residual slide.
+        (motion, info): info has the flights and, per foot, the largest slide of a contact point
+        during a contact and the deepest it goes below its anchor height.
     """
     s = motion.skeleton
     n = motion.num_frames
