@@ -12,6 +12,8 @@ add_library(motionrecon_core
   src/damped_least_squares.cc
   src/point_targets.cc
   src/pose_solver.cc
+  src/clip_costs.cc
+  src/clip_solver.cc
   src/multilevel_bspline.cc
   src/displacement_map.cc
 )

@@ -9,6 +9,7 @@ pybind11_add_module(_core
   bind_bvh.cc
   bind_forward_kinematics.cc
   bind_pose_solver.cc
+  bind_clip_solver.cc
   bind_multilevel_bspline.cc)
 target_link_libraries(_core PRIVATE motionrecon::core)
 target_compile_options(_core PRIVATE -Wall -Wextra)

@@ -12,6 +12,7 @@ void BindMotion(py::module_& m);
 void BindBvh(py::module_& m);
 void BindForwardKinematics(py::module_& m);
 void BindPoseSolver(py::module_& m);
+void BindClipSolver(py::module_& m);
 void BindMultilevelBSpline(py::module_& m);
 }  // namespace motionrecon::bindings
 
@@ -37,5 +38,6 @@ PYBIND11_MODULE(_core, m) {
   motionrecon::bindings::BindBvh(m);
   motionrecon::bindings::BindForwardKinematics(m);
   motionrecon::bindings::BindPoseSolver(m);
+  motionrecon::bindings::BindClipSolver(m);
   motionrecon::bindings::BindMultilevelBSpline(m);
 }

@@ -19,6 +19,7 @@ from . import _core
 from .errors import InvalidArgumentError
 from .features import Features
 from .keytimes import CMU_FEET, Keytimes
+from .clip import ClipContact, ClipSolution, choose_branches, solve_clip
 from .root import RootOptions, contact_intervals, estimate_root
 from .solver import FrameSolution, solve_frames
 from .timewarp import Timewarp, build_timewarp
@@ -47,6 +48,13 @@ class ReconstructOptions:
         "reference" (the timewarped reference's root path, scaled to the actor).
     feet: foot group -> {"points": contact candidate points, "joints": the leg joints};
         default the CMU skeleton's.
+    solve: "clip" (default: the per-frame solve, the branch choice, then the whole-clip solve
+        of all frames together with temporal and contact terms; docs/reconstruct.md) or
+        "frames" (each frame alone, as the paper; the root stage then plants the feet).
+    clip: the whole-clip solve's options (None: its defaults, with this prior_weight, loss
+        and loss_scale).
+    turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
+        camera sees it costs in the branch choice (clip.choose_branches).
     """
 
     prior_weight: float = 1e-3
@@ -62,6 +70,9 @@ class ReconstructOptions:
     strategy: str = "joint"  # the per-frame solve: "joint" (default) or "alternating" (Fig. 4)
     feet: Mapping[str, Mapping[str, Sequence[str]]] = field(default_factory=lambda: CMU_FEET)
     root_options: RootOptions = RootOptions()
+    solve: str = "clip"
+    clip: _core.ClipSolverOptions | None = None
+    turn_sigma: float = 0.15
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -81,6 +92,14 @@ class ReconstructOptions:
             raise bad("root", f"must be 'contacts' or 'reference', got {self.root!r}")
         if self.strategy not in ("joint", "alternating"):
             raise bad("strategy", f"must be 'joint' or 'alternating', got {self.strategy!r}")
+        if self.solve not in ("clip", "frames"):
+            raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
+        if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
+            raise bad("turn_sigma", f"must be > 0 radians, got {self.turn_sigma}")
+        if self.clip is not None:
+            problem = self.clip.validate()
+            if problem:
+                raise InvalidArgumentError(f"ReconstructOptions.clip: {problem}")
         if self.num_threads < 0:
             raise bad("num_threads", f"must be >= 0 (0: all cores), got {self.num_threads}")
 
@@ -95,6 +114,7 @@ class Reconstruction:
         video's duration), "timewarped" and "reconstructed", each with its best camera;
         NaN at frames without any feature.
     solution: the per-frame solve. timings: seconds per stage. root_info: see estimate_root.
+    clip: the whole-clip solve (None with solve="frames"); branches: the branch choice's summary.
     """
 
     motion: _core.Motion
@@ -106,6 +126,8 @@ class Reconstruction:
     timings: dict
     root_info: dict
     video_fps: float
+    clip: ClipSolution | None = None
+    branches: dict | None = None
 
     def table(self) -> list[dict]:
         """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames
@@ -220,27 +242,44 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                        num_threads=options.num_threads, strategy=options.strategy)
     timings["solve"] = time.perf_counter() - t
 
+    clip = branches = None
+    dof_vectors = sol.dof_vectors()
+    end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
+    contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
+    if options.solve == "clip":
+        t = time.perf_counter()
+        clip, branches = _clip_solve(solve_skeleton, warped_video, features, sol, contacts, options)
+        dof_vectors = _dof_vectors(solve_skeleton, clip.theta)
+        timings["clip"] = time.perf_counter() - t
+
     t = time.perf_counter()
     try:
-        smoothed = _core.smooth_dof_displacement(warped_dense, video_times, sol.dof_vectors(),
+        smoothed = _core.smooth_dof_displacement(warped_dense, video_times, dof_vectors,
                                                  options.knot_spacing / features.fps)
     except InvalidArgumentError as e:
         raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames at "
                                    f"{features.fps:g} fps: {e}") from None
+    if clip is not None and clip.contacts:
+        # The root's world path of the clip solve, as a displacement of the timewarped
+        # reference's path (its detail between video frames stays), carried to the output rate.
+        shift = clip.root_positions - warped_video.root_positions
+        spline = _core.MultilevelBSpline.fit(video_times, shift, 1.0 / features.fps, domain=(0.0, max(tv, end)))
+        roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
+        smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
     timings["smooth"] = time.perf_counter() - t
 
     t = time.perf_counter()
     root_info: dict = {}
     motion = smoothed
     if options.root == "contacts":
-        end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
-        contacts = contact_intervals(video_keytimes, end)
         feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
         legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
         # Flights need every foot marked: an unmarked foot may be on the ground.
         root_options = options.root_options
         if not all(f in contacts for f in options.feet):
             root_options = replace(root_options, flight=False)
+        if clip is not None and clip.contacts:
+            root_options = replace(root_options, retarget=False)  # the clip solve planted the feet
         motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options)
     timings["root"] = time.perf_counter() - t
 
@@ -250,7 +289,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
     # the reconstructed one from the solved cameras; the original row needs its own start.
-    solved = np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1)
+    solved = (clip.cameras if clip is not None
+              else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
     rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
                                 "reconstructed": recon_video}, features, sol.focal_length, options.num_threads,
                      starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
@@ -261,4 +301,51 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings["errors"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
-                          features.fps)
+                          features.fps, clip, branches)
+
+
+def _dof_vectors(skeleton: _core.Skeleton, theta: np.ndarray) -> np.ndarray:
+    if skeleton.dof_map.root_translation:
+        return np.concatenate([np.zeros((theta.shape[0], 3)), theta], axis=1)
+    return np.array(theta)
+
+
+def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: np.ndarray,
+                   contacts: Mapping[str, Sequence[tuple[float, float]]],
+                   feet: Mapping[str, Mapping[str, Sequence[str]]]) -> list[ClipContact]:
+    """One contact per foot contact interval: its point is the foot point lowest on average in
+    the timewarped reference during the contact, at the reference's mean height for it."""
+    pos = _core.Kinematics(skeleton).forward(warped_video.root_positions, warped_video.rotations)
+    out = []
+    for foot, intervals in contacts.items():
+        if foot not in feet:
+            continue
+        idx = [skeleton.point_index(p) for p in feet[foot]["points"]]
+        for a, b in intervals:
+            frames = np.nonzero((times >= a - 1e-9) & (times <= b + 1e-9))[0]
+            if len(frames) == 0:
+                continue
+            heights = pos[np.ix_(frames, idx)][:, :, 1].mean(axis=0)
+            j = int(np.argmin(heights))
+            out.append(ClipContact(foot, idx[j], int(frames[0]), int(frames[-1]), float(heights[j])))
+    return out
+
+
+def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
+                contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
+    clip_options = options.clip
+    if clip_options is None:
+        clip_options = _core.ClipSolverOptions(prior_weight=options.prior_weight, loss=options.loss,
+                                               loss_scale=options.loss_scale)
+    points = [skeleton.point_index(n) for n in features.point_names]
+    feats = np.where(features.confidences[..., None] > 0, features.points, 0.0)
+    start, branches = choose_branches(skeleton, warped_video.rotations, feats, points, features.confidences, sol,
+                                      options.turn_sigma, clip_options.feature_sigma,
+                                      prior_weight=options.prior_weight, loss=options.loss,
+                                      loss_scale=options.loss_scale, num_threads=options.num_threads,
+                                      strategy=options.strategy)
+    clip_contacts = _clip_contacts(skeleton, warped_video, features.times, contacts, options.feet)
+    clip = solve_clip(skeleton, warped_video.rotations, feats, points, features.confidences, start["theta"],
+                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps,
+                      float(sol.focal_length), clip_options)
+    return clip, branches

@@ -1,0 +1,131 @@
+// Bindings of clip_solver.h (the whole-clip solve).
+#include "motionrecon/clip_solver.h"
+
+#include <pybind11/stl.h>
+
+#include "numpy_util.h"
+
+namespace motionrecon::bindings {
+
+void BindClipSolver(py::module_& m) {
+  py::class_<ClipSolverOptions>(m, "ClipSolverOptions", R"doc(
+Options of the whole-clip solve (docs/reconstruct.md): eq. 5's weights, and the
+physical scales of the temporal and contact terms. Keyword arguments set fields by name.)doc")
+      .def(py::init([](const py::kwargs& kwargs) {
+             auto o = std::make_unique<ClipSolverOptions>();
+             py::object self = py::cast(o.get(), py::return_value_policy::reference);
+             for (const auto& [key, value] : kwargs) {
+               const std::string k = py::str(key);
+               if (!py::hasattr(self, k.c_str()) || k.rfind("_", 0) == 0) {
+                 throw py::type_error("ClipSolverOptions: unknown option '" + k + "'");
+               }
+               self.attr(k.c_str()) = value;
+             }
+             return o;
+           }))
+      .def_readwrite("prior_weight", &ClipSolverOptions::prior_weight, "omega of eq. 5")
+      .def_property(
+          "loss",
+          [](const ClipSolverOptions& o) {
+            return o.loss == RobustLoss::kHuber ? "huber" : o.loss == RobustLoss::kCauchy ? "cauchy" : "none";
+          },
+          [](ClipSolverOptions& o, const std::string& v) {
+            if (v == "none") o.loss = RobustLoss::kNone;
+            else if (v == "huber") o.loss = RobustLoss::kHuber;
+            else if (v == "cauchy") o.loss = RobustLoss::kCauchy;
+            else throw py::value_error("ClipSolverOptions.loss: '" + v + "' is not one of 'none', 'huber', 'cauchy'");
+          },
+          "'none', 'huber' or 'cauchy'")
+      .def_readwrite("loss_scale", &ClipSolverOptions::loss_scale, "normalised image units")
+      .def_readwrite("feature_sigma", &ClipSolverOptions::feature_sigma,
+                     "normalised image units: a quantity one sigma off costs as much as a feature this far off")
+      .def_readwrite("pose_accel_sigma", &ClipSolverOptions::pose_accel_sigma, "rad/s^2 of the correction theta")
+      .def_readwrite("camera_accel_sigma", &ClipSolverOptions::camera_accel_sigma, "rad/s^2 of the camera")
+      .def_readwrite("distance_accel_sigma", &ClipSolverOptions::distance_accel_sigma,
+                     "1/s^2 of gamma relative to its mean")
+      .def_readwrite("root_image_accel_sigma", &ClipSolverOptions::root_image_accel_sigma,
+                     "normalised image units / s^2")
+      .def_readwrite("root_accel_sigma", &ClipSolverOptions::root_accel_sigma, "m/s^2 of the root's world path")
+      .def_readwrite("contact_sigma", &ClipSolverOptions::contact_sigma, "m a contact point may leave its anchor")
+      .def_readwrite("max_iterations", &ClipSolverOptions::max_iterations)
+      .def_readwrite("function_tolerance", &ClipSolverOptions::function_tolerance)
+      .def("__copy__", [](const ClipSolverOptions& o) { return o; })
+      .def("validate", [](const ClipSolverOptions& o) { return o.Validate(); });
+
+  m.def(
+      "solve_clip",
+      [](std::shared_ptr<Skeleton> skeleton, const py::object& reference, const py::object& features,
+         const py::object& weights, const std::vector<int>& points, const py::object& theta,
+         const py::object& cameras, const py::object& root_positions,
+         const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time, double focal_length,
+         const ClipSolverOptions& options) {
+        if (!skeleton) throw py::value_error("skeleton must not be None");
+        const py::ssize_t nj = skeleton->num_joints();
+        const py::ssize_t np = static_cast<py::ssize_t>(points.size());
+        const py::ssize_t nd = SolverDofCount(*skeleton);
+        Array ref = AsArray(reference, "reference_rotations", {-1, nj, 4}, "unit quaternions (w, x, y, z)");
+        const py::ssize_t nf = ref.shape(0);
+        Array feat = AsArray(features, "features", {nf, np, 2}, "normalised image coordinates", false);
+        Array w = AsArray(weights, "confidences", {nf, np}, "feature confidences (0 = missing)");
+        Array th = AsArray(theta, "theta", {nf, nd}, "the solver DOF vector of every frame");
+        Array cam = AsArray(cameras, "cameras", {nf, 6}, "per frame r (3), gamma, root image (2)");
+        Array root = AsArray(root_positions, "root_positions", {nf, 3}, "world root positions, metres");
+        ClipProblem p;
+        p.skeleton = skeleton;
+        p.points = points;
+        p.num_frames = static_cast<int>(nf);
+        p.frame_time = frame_time;
+        p.focal_length = focal_length;
+        p.reference = ToQuats(ref);
+        p.features.assign(feat.data(), feat.data() + feat.size());
+        p.weights.assign(w.data(), w.data() + w.size());
+        for (size_t i = 0; i < p.weights.size(); ++i) {
+          if (p.weights[i] == 0.0) p.features[2 * i] = p.features[2 * i + 1] = 0.0;  // NaN where missing
+        }
+        p.theta.assign(th.data(), th.data() + th.size());
+        p.cameras.resize(nf);
+        for (py::ssize_t f = 0; f < nf; ++f) {
+          const double* v = cam.data() + 6 * f;
+          p.cameras[f].rotation = Vec3(v[0], v[1], v[2]);
+          p.cameras[f].gamma = v[3];
+          p.cameras[f].root_image = Vec2(v[4], v[5]);
+        }
+        p.root_positions.assign(root.data(), root.data() + root.size());
+        for (const auto& [point, first, last, height] : contacts) p.contacts.push_back({point, first, last, height});
+        ClipResult r;
+        {
+          py::gil_scoped_release release;
+          r = SolveClip(options, p);
+        }
+        Array theta_out({nf, nd}), cams({nf, py::ssize_t{6}}), roots({nf, py::ssize_t{3}}), errors({nf}),
+            anchors({static_cast<py::ssize_t>(p.contacts.size()), py::ssize_t{3}});
+        std::copy(r.theta.begin(), r.theta.end(), theta_out.mutable_data());
+        for (py::ssize_t f = 0; f < nf; ++f) {
+          const Camera& c = r.cameras[f];
+          const double row[6] = {c.rotation.x, c.rotation.y, c.rotation.z, c.gamma, c.root_image.x, c.root_image.y};
+          std::copy(row, row + 6, cams.mutable_data() + 6 * f);
+        }
+        std::copy(r.root_positions.begin(), r.root_positions.end(), roots.mutable_data());
+        std::copy(r.errors.begin(), r.errors.end(), errors.mutable_data());
+        std::copy(r.anchors.begin(), r.anchors.end(), anchors.mutable_data());
+        py::dict out;
+        out["theta"] = theta_out;
+        out["cameras"] = cams;
+        out["root_positions"] = roots;
+        out["errors"] = errors;
+        out["anchors"] = anchors;
+        out["initial_cost"] = r.initial_cost;
+        out["final_cost"] = r.final_cost;
+        out["iterations"] = r.iterations;
+        out["converged"] = r.converged;
+        out["seconds"] = r.seconds;
+        out["report"] = r.report;
+        return out;
+      },
+      py::arg("skeleton"), py::arg("reference_rotations"), py::arg("features"), py::arg("confidences"),
+      py::arg("points"), py::arg("theta"), py::arg("cameras"), py::arg("root_positions"), py::arg("contacts"),
+      py::arg("frame_time"), py::arg("focal_length"), py::arg("options"),
+      "Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, height).");
+}
+
+}  // namespace motionrecon::bindings

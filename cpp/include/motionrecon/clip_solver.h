@@ -1,0 +1,102 @@
+// The whole-clip solve: every video frame's pose, camera and root position
+// at once, so that the frames make one coherent motion.
+//
+// The per-frame solve (pose_solver.h) decides each frame alone from eq. 5.
+// A frame's depth, its mirrored camera branch and the world path of the root
+// are not decided by one image, but by the frames around it. Starting from
+// the per-frame solution, this solve minimises over all frames k together
+//
+//   sum_k [ sum_i w_ki rho(|pbar_ki - P_c_k f_i(x^r_k (+) theta_k)|^2)      eq. 5's features
+//           + omega |theta_k|^2 ]                                          eq. 5's prior (eq. 4)
+//   + sum_k s_pose^2     |theta_{k+1} - 2 theta_k + theta_{k-1}|^2          the correction changes smoothly
+//   + sum_k s_cam^2      |log(R_{k+1} R_k^T) - log(R_k R_{k-1}^T)|^2        a camera is a smoothly moving body
+//   + sum_k s_dist^2     (gamma_{k+1} - 2 gamma_k + gamma_{k-1})^2 / gbar^2
+//   + sum_k s_image^2    |u0_{k+1} - 2 u0_k + u0_{k-1}|^2                    the root's image
+//   + sum_k s_root^2     |p_{k+1} - 2 p_k + p_{k-1}|^2                       the root's world path
+//   + sum_contacts sum_{k in contact} s_contact^2 |p_k + f_c(theta_k) - a|^2 stance foot planted
+//
+// with u0_k the root's image position (an unknown in every frame: an observed
+// root feature is one more feature term, so a detector's noisy pelvis does
+// not pin the camera), p_k the root's world position and a = (a_x, h, a_z)
+// a contact's anchor (horizontal position unknown, height h given). Each
+// scale is s = sigma_feature / (sigma_quantity dt^2) for the accelerations
+// and sigma_feature / sigma_contact for contacts: a quantity one sigma off
+// costs as much as one feature coordinate sigma_feature off, so the weights
+// are stated in physical units (ClipSolverOptions). docs/reconstruct.md
+// explains each term and the scan behind the defaults.
+//
+// Ceres (sparse normal Cholesky): the problem is block-banded in time, plus
+// one small block per contact.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "motionrecon/camera.h"
+#include "motionrecon/pose_solver.h"
+#include "motionrecon/skeleton.h"
+
+namespace motionrecon {
+
+struct ClipSolverOptions {
+  double prior_weight = 1e-3;             // omega of eq. 5
+  RobustLoss loss = RobustLoss::kNone;    // on each feature term
+  double loss_scale = 0.02;               // normalised image units
+  double feature_sigma = 0.005;           // normalised image units: the yardstick of the weights below
+  double pose_accel_sigma = 40.0;         // rad/s^2, second derivative of theta (the correction, not the motion)
+  double camera_accel_sigma = 3.0;        // rad/s^2, the camera's angular acceleration
+  double distance_accel_sigma = 3.0;      // 1/s^2, of gamma relative to its clip mean
+  double root_image_accel_sigma = 20.0;   // normalised image units / s^2
+  double root_accel_sigma = 10.0;         // m/s^2, the root's world acceleration
+  double contact_sigma = 0.01;            // m, how far a stance foot's contact point may leave its anchor
+  int max_iterations = 50;
+  double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
+  // "" if valid, else a message naming the field.
+  std::string Validate() const;
+};
+
+// A stance foot's contact: skeleton point `point` stays at one world position
+// (horizontal part unknown, height `height`) from video frame first_frame to
+// last_frame (inclusive).
+struct ClipContact {
+  int point = 0;
+  int first_frame = 0;
+  int last_frame = 0;
+  double height = 0.0;  // m
+};
+
+struct ClipProblem {
+  SkeletonPtr skeleton;       // its DOF map gives the unknowns (root translation ignored)
+  std::vector<int> points;    // P feature points (skeleton point indices, distinct)
+  int num_frames = 0;
+  double frame_time = 0.0;    // s between video frames
+  double focal_length = kWeakPerspective;
+  std::vector<Quat> reference;   // F x J (timewarped reference)
+  std::vector<double> features;  // F x P x 2 normalised image coordinates
+  std::vector<double> weights;   // F x P confidences, 0 = missing
+  // Where the solve starts (e.g. the per-frame solution):
+  std::vector<double> theta;           // F x SolverDofCount
+  std::vector<Camera> cameras;         // F
+  std::vector<double> root_positions;  // F x 3, world, metres
+  std::vector<ClipContact> contacts;
+  std::string Validate() const;
+};
+
+struct ClipResult {
+  std::vector<double> theta;           // F x N
+  std::vector<Camera> cameras;         // F (rotation vectors kept continuous from frame to frame)
+  std::vector<double> root_positions;  // F x 3
+  std::vector<double> anchors;         // contacts x 3 (x, height, z)
+  std::vector<double> errors;          // eq. 13 per frame (0 where no feature)
+  double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
+  int iterations = 0;
+  bool converged = false;
+  double seconds = 0.0;
+  std::string report;  // Ceres' brief report
+};
+
+// Solves the clip. Throws InvalidArgument naming the field for invalid
+// options or data, before Ceres sees them.
+ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& problem);
+
+}  // namespace motionrecon

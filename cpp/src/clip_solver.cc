@@ -1,0 +1,289 @@
+#include "motionrecon/clip_solver.h"
+
+#include <ceres/ceres.h>
+
+#include <chrono>
+#include <cmath>
+#include <memory>
+
+#include "motionrecon/clip_costs.h"
+#include "motionrecon/cost_functions.h"
+#include "motionrecon/status.h"
+
+namespace motionrecon {
+namespace {
+
+// The same rotation with |r| <= pi.
+Vec3 ShortArcVector(const Vec3& r) { return QuatLog(QuatExp(r)); }
+
+std::string Positive(const char* name, double v) {
+  if (v > 0.0 && std::isfinite(v)) return "";
+  return std::string("ClipSolverOptions.") + name + ": must be a finite number > 0, got " + std::to_string(v);
+}
+
+}  // namespace
+
+std::string ClipSolverOptions::Validate() const {
+  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) {
+    return "ClipSolverOptions.prior_weight: must be a finite number >= 0";
+  }
+  for (const auto& [name, v] : {std::pair<const char*, double>{"loss_scale", loss_scale},
+                                {"feature_sigma", feature_sigma},
+                                {"pose_accel_sigma", pose_accel_sigma},
+                                {"camera_accel_sigma", camera_accel_sigma},
+                                {"distance_accel_sigma", distance_accel_sigma},
+                                {"root_image_accel_sigma", root_image_accel_sigma},
+                                {"root_accel_sigma", root_accel_sigma},
+                                {"contact_sigma", contact_sigma}}) {
+    const std::string m = Positive(name, v);
+    if (!m.empty()) return m;
+  }
+  if (max_iterations < 0) return "ClipSolverOptions.max_iterations: must be >= 0";
+  if (!(function_tolerance >= 0.0) || !std::isfinite(function_tolerance)) {
+    return "ClipSolverOptions.function_tolerance: must be a finite number >= 0";
+  }
+  return "";
+}
+
+std::string ClipProblem::Validate() const {
+  if (!skeleton) return "ClipProblem.skeleton: is null";
+  if (!(frame_time > 0.0) || !std::isfinite(frame_time)) return "ClipProblem.frame_time: must be a finite time > 0 s";
+  if (!(focal_length > 0.0)) return "ClipProblem.focal_length: must be > 0 (or infinity: weak perspective)";
+  // The per-frame data have the per-frame solver's rules.
+  PoseProblem p;
+  p.skeleton = skeleton;
+  p.points = points;
+  p.num_frames = num_frames;
+  p.reference = reference;
+  p.features = features;
+  p.weights = weights;
+  p.initial_theta = theta;
+  p.initial_cameras = cameras;
+  std::string m = p.Validate();
+  if (!m.empty()) return "ClipProblem" + m.substr(std::string("PoseProblem").size());
+  const size_t n = static_cast<size_t>(SolverDofCount(*skeleton));
+  if (theta.size() != static_cast<size_t>(num_frames) * n) {
+    return "ClipProblem.theta: expected frames x solver DOF = " + std::to_string(num_frames) + " x " +
+           std::to_string(n) + " values";
+  }
+  if (cameras.size() != static_cast<size_t>(num_frames)) return "ClipProblem.cameras: expected one per frame";
+  if (root_positions.size() != static_cast<size_t>(num_frames) * 3) {
+    return "ClipProblem.root_positions: expected frames x 3 values";
+  }
+  for (size_t i = 0; i < root_positions.size(); ++i) {
+    if (!std::isfinite(root_positions[i])) {
+      return "ClipProblem.root_positions[frame " + std::to_string(i / 3) + "]: not finite";
+    }
+  }
+  for (size_t c = 0; c < contacts.size(); ++c) {
+    const ClipContact& k = contacts[c];
+    const std::string where = "ClipProblem.contacts[" + std::to_string(c) + "]";
+    if (k.point < 0 || k.point >= skeleton->num_points()) return where + ".point: not a point of the skeleton";
+    if (k.first_frame < 0 || k.last_frame >= num_frames || k.first_frame > k.last_frame) {
+      return where + ": frames " + std::to_string(k.first_frame) + ".." + std::to_string(k.last_frame) +
+             " are not an interval of 0.." + std::to_string(num_frames - 1);
+    }
+    if (!std::isfinite(k.height)) return where + ".height: not finite";
+  }
+  return "";
+}
+
+ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& problem) {
+  const auto start = std::chrono::steady_clock::now();
+  if (std::string m = options.Validate(); !m.empty()) throw InvalidArgument(m);
+  if (std::string m = problem.Validate(); !m.empty()) throw InvalidArgument(m);
+
+  const int nf = problem.num_frames;
+  const int np = static_cast<int>(problem.points.size());
+  const int nj = problem.skeleton->num_joints();
+  auto solver_skeleton = std::make_shared<const Skeleton>(WithoutRootTranslation(*problem.skeleton));
+  const int nd = solver_skeleton->dof_map().num_dofs();
+
+  // Unknowns, where the solve starts.
+  ClipResult out;
+  out.theta = problem.theta;
+  out.cameras = problem.cameras;
+  out.root_positions = problem.root_positions;
+  std::vector<double> rotation(3 * nf), gamma(nf), root_image(2 * nf);
+  double gamma_mean = 0.0;
+  for (int k = 0; k < nf; ++k) {
+    const Camera& c = problem.cameras[k];
+    const Vec3 r = ShortArcVector(c.rotation);
+    rotation[3 * k] = r.x, rotation[3 * k + 1] = r.y, rotation[3 * k + 2] = r.z;
+    gamma[k] = c.gamma;
+    gamma_mean += c.gamma / nf;
+    root_image[2 * k] = c.root_image.x, root_image[2 * k + 1] = c.root_image.y;
+  }
+  out.anchors.assign(problem.contacts.size() * 3, 0.0);
+  std::vector<double> anchor_xz(problem.contacts.size() * 2, 0.0);
+
+  // Per frame: the kinematics of its feature points and contact points.
+  std::vector<std::vector<int>> frame_points(nf, problem.points);
+  std::vector<std::vector<std::pair<size_t, int>>> frame_contacts(nf);  // (contact, slot)
+  for (size_t c = 0; c < problem.contacts.size(); ++c) {
+    const ClipContact& k = problem.contacts[c];
+    for (int f = k.first_frame; f <= k.last_frame; ++f) {
+      auto& pts = frame_points[f];
+      int slot = -1;
+      for (size_t i = 0; i < pts.size(); ++i) {
+        if (pts[i] == k.point) slot = static_cast<int>(i);
+      }
+      if (slot < 0) {
+        slot = static_cast<int>(pts.size());
+        pts.push_back(k.point);
+      }
+      frame_contacts[f].push_back({c, slot});
+    }
+  }
+  std::vector<std::unique_ptr<FrameKinematics>> kin(nf);
+  for (int f = 0; f < nf; ++f) {
+    std::vector<Quat> base(problem.reference.begin() + static_cast<size_t>(f) * nj,
+                           problem.reference.begin() + static_cast<size_t>(f + 1) * nj);
+    kin[f] = std::make_unique<FrameKinematics>(solver_skeleton, std::move(base), frame_points[f]);
+  }
+
+  ceres::Problem::Options po;
+  po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
+  po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  ceres::Problem pr(po);
+  double* theta = out.theta.data();
+  auto th = [&](int f) { return theta + static_cast<size_t>(f) * nd; };
+
+  // Eq. 5 per frame: the features (the root's too: its image is an unknown) and the prior.
+  std::vector<std::vector<FeatureCost*>> feature_costs(nf);
+  std::vector<std::vector<int>> feature_slots(nf);
+  for (int f = 0; f < nf; ++f) {
+    for (int s = 0; s < np; ++s) {
+      const double w = problem.weights[static_cast<size_t>(f) * np + s];
+      if (w <= 0.0) continue;
+      const double* p = &problem.features[(static_cast<size_t>(f) * np + s) * 2];
+      auto* cost = new FeatureCost(kin[f].get(), s, Vec2(p[0], p[1]), problem.focal_length, true, Vec2(0.0));
+      ceres::LossFunction* rho = nullptr;
+      if (options.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(options.loss_scale);
+      if (options.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(options.loss_scale);
+      ceres::LossFunction* loss = (rho == nullptr && w == 1.0) ? nullptr
+                                      : new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP);
+      pr.AddResidualBlock(cost, loss, th(f), &rotation[3 * f], &gamma[f], &root_image[2 * f]);
+      feature_costs[f].push_back(cost);
+      feature_slots[f].push_back(s);
+    }
+    if (nd > 0 && options.prior_weight > 0.0) pr.AddResidualBlock(new PriorCost(nd, options.prior_weight), nullptr, th(f));
+  }
+  // Every block must be in the problem even for a frame without features.
+  for (int f = 0; f < nf; ++f) {
+    if (nd > 0) pr.AddParameterBlock(th(f), nd);
+    pr.AddParameterBlock(&rotation[3 * f], 3);
+    pr.AddParameterBlock(&gamma[f], 1);
+    pr.AddParameterBlock(&root_image[2 * f], 2);
+    pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);
+  }
+
+  // Temporal terms: accelerations at equal steps dt, scale sigma_f / (sigma dt^2).
+  const double dt2 = problem.frame_time * problem.frame_time;
+  const double sf = options.feature_sigma;
+  if (nf >= 3) {
+    for (int k = 1; k + 1 < nf; ++k) {
+      if (nd > 0) {
+        pr.AddResidualBlock(new SecondDifferenceCost(nd, sf / (options.pose_accel_sigma * dt2)), nullptr,
+                            th(k - 1), th(k), th(k + 1));
+      }
+      pr.AddResidualBlock(new RotationSecondDifferenceCost(sf / (options.camera_accel_sigma * dt2)), nullptr,
+                          &rotation[3 * (k - 1)], &rotation[3 * k], &rotation[3 * (k + 1)]);
+      pr.AddResidualBlock(new SecondDifferenceCost(1, sf / (options.distance_accel_sigma * dt2 * gamma_mean)),
+                          nullptr, &gamma[k - 1], &gamma[k], &gamma[k + 1]);
+      pr.AddResidualBlock(new SecondDifferenceCost(2, sf / (options.root_image_accel_sigma * dt2)), nullptr,
+                          &root_image[2 * (k - 1)], &root_image[2 * k], &root_image[2 * (k + 1)]);
+    }
+  }
+
+  // The root's world path and the contacts (only with contacts: without one
+  // nothing but the path's smoothness would speak for it).
+  double* root = out.root_positions.data();
+  if (!problem.contacts.empty()) {
+    // Anchors start at the contact point's mean horizontal position.
+    for (size_t c = 0; c < problem.contacts.size(); ++c) {
+      const ClipContact& k = problem.contacts[c];
+      double sx = 0.0, sz = 0.0;
+      for (int f = k.first_frame; f <= k.last_frame; ++f) {
+        int slot = -1;
+        for (const auto& [cc, s] : frame_contacts[f]) {
+          if (cc == c) slot = s;
+        }
+        kin[f]->Update(th(f));
+        const Vec3 p = kin[f]->position(slot);
+        sx += root[3 * f] + p.x;
+        sz += root[3 * f + 2] + p.z;
+      }
+      const double count = k.last_frame - k.first_frame + 1;
+      anchor_xz[2 * c] = sx / count, anchor_xz[2 * c + 1] = sz / count;
+    }
+    const double s_contact = sf / options.contact_sigma;
+    for (int f = 0; f < nf; ++f) {
+      pr.AddParameterBlock(root + 3 * f, 3);
+      for (const auto& [c, slot] : frame_contacts[f]) {
+        pr.AddResidualBlock(new ContactCost(kin[f].get(), slot, problem.contacts[c].height, s_contact), nullptr,
+                            th(f), root + 3 * f, &anchor_xz[2 * c]);
+      }
+    }
+    if (nf >= 3) {
+      for (int k = 1; k + 1 < nf; ++k) {
+        pr.AddResidualBlock(new SecondDifferenceCost(3, sf / (options.root_accel_sigma * dt2)), nullptr,
+                            root + 3 * (k - 1), root + 3 * k, root + 3 * (k + 1));
+      }
+    }
+    // Gauge: shifting every root position and anchor sideways changes nothing;
+    // the first frame keeps its horizontal position.
+    pr.SetManifold(root, new ceres::SubsetManifold(3, {0, 2}));
+  }
+
+  ceres::Solver::Options so;
+  so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  so.sparse_linear_algebra_library_type =
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE : ceres::EIGEN_SPARSE;
+  so.max_num_iterations = options.max_iterations;
+  so.function_tolerance = options.function_tolerance;
+  so.gradient_tolerance = 1e-10;
+  so.parameter_tolerance = 1e-8;
+  // One thread: a frame's cost functions share its FrameKinematics cache.
+  so.num_threads = 1;
+  so.logging_type = ceres::SILENT;
+  so.minimizer_progress_to_stdout = false;
+  ceres::Solver::Summary summary;
+  ceres::Solve(so, &pr, &summary);
+  out.initial_cost = summary.initial_cost;
+  out.final_cost = summary.final_cost;
+  out.iterations = static_cast<int>(summary.iterations.size()) - 1;
+  out.converged = summary.termination_type == ceres::CONVERGENCE;
+  out.report = summary.BriefReport();
+  if (!summary.IsSolutionUsable()) throw Error("the whole-clip solve failed: " + summary.message);
+
+  for (int f = 0; f < nf; ++f) {
+    Camera& c = out.cameras[f];
+    c.rotation = ShortArcVector(Vec3(rotation[3 * f], rotation[3 * f + 1], rotation[3 * f + 2]));
+    c.gamma = gamma[f];
+    c.root_image = Vec2(root_image[2 * f], root_image[2 * f + 1]);
+  }
+  for (size_t c = 0; c < problem.contacts.size(); ++c) {
+    out.anchors[3 * c] = anchor_xz[2 * c];
+    out.anchors[3 * c + 1] = problem.contacts[c].height;
+    out.anchors[3 * c + 2] = anchor_xz[2 * c + 1];
+  }
+  // Eq. 13 per frame at the solution (unweighted, no loss).
+  out.errors.assign(nf, 0.0);
+  for (int f = 0; f < nf; ++f) {
+    const double* params[4] = {th(f), &rotation[3 * f], &gamma[f], &root_image[2 * f]};
+    for (FeatureCost* cost : feature_costs[f]) {
+      double r[2];
+      if (cost->Evaluate(params, r, nullptr)) {
+        out.errors[f] += r[0] * r[0] + r[1] * r[1];
+      } else {
+        out.errors[f] = std::numeric_limits<double>::infinity();
+      }
+    }
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+}  // namespace motionrecon

@@ -1,0 +1,150 @@
+"""Physical plausibility of a reconstruction, where no 3D truth exists.
+
+A 2D fit can be perfect while the 3D motion is impossible: a camera that flips between
+video frames, a root that moves at 20 m/s, a stance foot that rises or drifts. These checks
+measure exactly those, from the reconstruction alone (docs/reconstruct.md, "Saying when it
+is wrong", gives the formulas and the thresholds):
+
+* ``camera_turn_deg``: per pair of neighbouring video frames, the angle between the two
+  cameras' viewing directions in the world (R^T (0, 0, -1) with R = exp(r)).
+* ``root_speed``: the root's speed (m/s) at the output rate, from central differences over
+  one video frame time (so that it does not amplify the output rate's interpolation).
+* per foot contact: the contact point (the foot point lowest on average during the
+  contact) and how far it moves up and down (``lift``: max - min height) and sideways
+  (``slide``: the norm of its horizontal extent) between the contact's first and last frame.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from . import _core
+
+__all__ = ["PhysicsLimits", "PhysicsReport", "check_physics", "camera_view_directions"]
+
+
+@dataclass(frozen=True)
+class PhysicsLimits:
+    """Where a check flags the result as physically implausible (defaults: a person and a
+    hand-held or tracking camera)."""
+
+    camera_turn_deg: float = 15.0  # per video frame
+    root_speed: float = 3.0  # m/s (a run reaches ~8; walks and kicks stay under 3)
+    contact_lift: float = 0.03  # m over a contact
+    contact_slide: float = 0.02  # m over a contact
+    fit_rms_px: float = 25.0  # 2D fit, pixels RMS over the present features
+
+
+@dataclass
+class PhysicsReport:
+    fit_rms_px: float
+    camera_turn_deg: np.ndarray  # (F_video - 1,)
+    root_speed: np.ndarray  # (F_out,)
+    contacts: list[dict] = field(default_factory=list)  # foot, start, end, point, lift_m, slide_m
+    flags: list[str] = field(default_factory=list)
+
+    def as_dict(self) -> dict:
+        turn = self.camera_turn_deg
+        speed = self.root_speed
+        return {
+            "fit_rms_px": self.fit_rms_px,
+            "camera_turn_deg": {"max": float(turn.max()) if turn.size else 0.0,
+                                "mean": float(turn.mean()) if turn.size else 0.0,
+                                "per_frame": [round(float(v), 4) for v in turn]},
+            "root_speed_m_s": {"max": float(speed.max()) if speed.size else 0.0,
+                               "mean": float(speed.mean()) if speed.size else 0.0},
+            "contacts": self.contacts,
+            "flags": list(self.flags),
+        }
+
+    def summary(self) -> str:
+        turn = float(self.camera_turn_deg.max()) if self.camera_turn_deg.size else 0.0
+        speed = float(self.root_speed.max()) if self.root_speed.size else 0.0
+        lift = max((c["lift_m"] for c in self.contacts), default=0.0)
+        slide = max((c["slide_m"] for c in self.contacts), default=0.0)
+        return (f"2D fit {self.fit_rms_px:.1f} px RMS; camera turns at most {turn:.1f} deg per video frame; "
+                f"root speed at most {speed:.2f} m/s; stance contact points move at most {lift * 100:.1f} cm "
+                f"vertically and {slide * 100:.1f} cm sideways")
+
+
+def camera_view_directions(rotation_vectors: np.ndarray) -> np.ndarray:
+    """(F, 3) world viewing direction R^T (0, 0, -1) of each camera r (F, 3)."""
+    r = np.asarray(rotation_vectors, dtype=float)
+    out = np.empty_like(r)
+    for k, v in enumerate(r):
+        # R^T e = exp(-r) e: rotate (0, 0, -1) by -r (Rodrigues).
+        angle = float(np.linalg.norm(v))
+        e = np.array([0.0, 0.0, -1.0])
+        if angle < 1e-12:
+            out[k] = e
+            continue
+        axis = -v / angle
+        out[k] = (e * np.cos(angle) + np.cross(axis, e) * np.sin(angle)
+                  + axis * np.dot(axis, e) * (1.0 - np.cos(angle)))
+    return out
+
+
+def _in(times: np.ndarray, a: float, b: float) -> np.ndarray:
+    return (times >= a - 1e-9) & (times <= b + 1e-9)
+
+
+def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
+                  contacts: Mapping[str, Sequence[tuple[float, float]]], feet: Mapping[str, Sequence[str]],
+                  fit_rms_px: float = float("nan"), limits: PhysicsLimits = PhysicsLimits()) -> PhysicsReport:
+    """The checks above for ``motion`` (output rate, frame n at n * frame_time video seconds),
+    ``cameras`` (F_video, >= 3: rotation vectors first) and the contact intervals (video
+    seconds) of the feet, whose candidate contact points ``feet`` names."""
+    s = motion.skeleton
+    dirs = camera_view_directions(np.asarray(cameras)[:, :3])
+    cosines = np.clip(np.sum(dirs[1:] * dirs[:-1], axis=1), -1.0, 1.0)
+    turn = np.degrees(np.arccos(cosines))
+
+    n = motion.num_frames
+    roots = motion.root_positions
+    step = max(1, int(round(motion.fps / video_fps)))
+    speed = np.zeros(n)
+    if n > 1:
+        idx = np.arange(n)
+        lo, hi = np.maximum(idx - step, 0), np.minimum(idx + step, n - 1)
+        speed = np.linalg.norm(roots[hi] - roots[lo], axis=1) / ((hi - lo) * motion.frame_time)
+
+    times = np.arange(n) * motion.frame_time
+    pos = _core.Kinematics(s).forward(roots, motion.rotations)
+    report_contacts = []
+    for foot, intervals in contacts.items():
+        if foot not in feet:
+            continue
+        idx_pts = [s.point_index(p) for p in feet[foot]]
+        for a, b in intervals:
+            frames = np.nonzero(_in(times, a, b))[0]
+            if len(frames) < 2:
+                continue
+            heights = pos[np.ix_(frames, idx_pts)][:, :, 1].mean(axis=0)
+            point = idx_pts[int(np.argmin(heights))]
+            p = pos[frames, point]
+            lift = float(p[:, 1].max() - p[:, 1].min())
+            slide = float(np.linalg.norm(p[:, [0, 2]].max(0) - p[:, [0, 2]].min(0)))
+            report_contacts.append({"foot": foot, "start_s": float(a), "end_s": float(b),
+                                    "point": s.point_names[point], "lift_m": lift, "slide_m": slide})
+
+    flags = []
+    if turn.size and turn.max() > limits.camera_turn_deg:
+        k = int(np.argmax(turn))
+        flags.append(f"the camera turns {turn.max():.0f} deg between video frames {k} and {k + 1} "
+                     f"(limit {limits.camera_turn_deg:g})")
+    if speed.size and speed.max() > limits.root_speed:
+        flags.append(f"the root moves at {speed.max():.1f} m/s at {times[int(np.argmax(speed))]:.3f} s "
+                     f"(limit {limits.root_speed:g})")
+    for c in report_contacts:
+        if c["lift_m"] > limits.contact_lift:
+            flags.append(f"{c['foot']}'s contact {c['start_s']:.2f}-{c['end_s']:.2f} s: {c['point']} moves "
+                         f"{c['lift_m'] * 100:.1f} cm vertically (limit {limits.contact_lift * 100:g})")
+        if c["slide_m"] > limits.contact_slide:
+            flags.append(f"{c['foot']}'s contact {c['start_s']:.2f}-{c['end_s']:.2f} s: {c['point']} slides "
+                         f"{c['slide_m'] * 100:.1f} cm (limit {limits.contact_slide * 100:g})")
+    if np.isfinite(fit_rms_px) and fit_rms_px > limits.fit_rms_px:
+        flags.append(f"the 2D fit is {fit_rms_px:.1f} px RMS (limit {limits.fit_rms_px:g})")
+    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags)
