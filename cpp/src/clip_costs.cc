@@ -83,41 +83,141 @@ bool RotationSecondDifferenceCost::Evaluate(double const* const* parameters, dou
   return true;
 }
 
-ContactCost::ContactCost(FrameKinematics* kinematics, int point, double height, double scale)
-    : kin_(kinematics), point_(point), height_(height), scale_(scale) {
+JointBlocks JointBlocks::Above(const Skeleton& skeleton, int point, const double* theta) {
+  JointBlocks b;
+  b.theta = theta;
+  const DofMap& dm = skeleton.dof_map();
+  // A joint's own position hangs off its parent; an End Site's off its joint.
+  int a = point < skeleton.num_joints() ? skeleton.parent(point) : skeleton.point_joint(point);
+  for (; a >= 0; a = skeleton.parent(a)) {
+    if (dm.joint_dofs(a) == 0) continue;
+    b.offsets.push_back(dm.joint_offset(a));
+    b.sizes.push_back(dm.joint_dofs(a));
+  }
+  return b;
+}
+
+void JointBlocks::Gather(double const* const* parameters, int num_dofs, double* full) const {
+  std::copy(theta, theta + num_dofs, full);
+  for (size_t b = 0; b < offsets.size(); ++b) std::copy(parameters[b], parameters[b] + sizes[b], full + offsets[b]);
+}
+
+namespace {
+
+// Scratch for a gathered theta (no allocation per evaluation; one per thread).
+double* Scratch(int n) {
+  thread_local std::vector<double> buffer;
+  if (static_cast<int>(buffer.size()) < n) buffer.resize(n);
+  return buffer.data();
+}
+
+// out (rows x size, row-major) = scale * rows x 3 matrix m times the columns
+// [offset, offset + size) of the 3 x N point Jacobian jp.
+void ChainColumns(const double (*m)[3], int rows, const double* jp, int n, int offset, int size, double scale,
+                  double* out) {
+  for (int r = 0; r < rows; ++r) {
+    for (int k = 0; k < size; ++k) {
+      const int c = offset + k;
+      out[r * size + k] = scale * (m[r][0] * jp[c] + m[r][1] * jp[n + c] + m[r][2] * jp[2 * n + c]);
+    }
+  }
+}
+
+}  // namespace
+
+JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point,
+                                             const Vec2& observed, double focal)
+    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), observed_(observed), focal_(focal) {
+  if (point < 0 || point >= kinematics->num_points()) throw InvalidArgument("JointBlockFeatureCost: point out of range");
+  set_num_residuals(2);
+  auto* sizes = mutable_parameter_block_sizes();
+  for (int s : blocks_.sizes) sizes->push_back(s);
+  sizes->push_back(3);
+  sizes->push_back(1);
+  sizes->push_back(2);
+}
+
+bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const int n = kin_->num_dofs();
+  const int nb = static_cast<int>(blocks_.sizes.size());
+  double* full = Scratch(n);
+  blocks_.Gather(parameters, n, full);
+  kin_->Update(full);
+  const double* r = parameters[nb];
+  Camera cam;
+  cam.rotation = Vec3(r[0], r[1], r[2]);
+  cam.gamma = parameters[nb + 1][0];
+  cam.root_image = Vec2(parameters[nb + 2][0], parameters[nb + 2][1]);
+  const bool want = jacobians != nullptr;
+  const Mat3 *rot, *jl;
+  kin_->CameraRotation(r, &rot, &jl);
+  Vec2 u;
+  ProjectionJacobians pj;
+  if (!ProjectWith(*rot, *jl, cam, focal_, kin_->position(point_), &u, want ? &pj : nullptr)) return false;
+  residuals[0] = observed_.x - u.x;
+  residuals[1] = observed_.y - u.y;
+  if (!want) return true;
+  const double* jp = kin_->jacobian(point_);
+  for (int b = 0; b < nb; ++b) {
+    if (jacobians[b]) ChainColumns(pj.d_point, 2, jp, n, blocks_.offsets[b], blocks_.sizes[b], -1.0, jacobians[b]);
+  }
+  if (jacobians[nb]) {
+    for (int row = 0; row < 2; ++row) {
+      for (int k = 0; k < 3; ++k) jacobians[nb][row * 3 + k] = -pj.d_rotation[row][k];
+    }
+  }
+  if (jacobians[nb + 1]) {
+    jacobians[nb + 1][0] = -pj.d_gamma[0];
+    jacobians[nb + 1][1] = -pj.d_gamma[1];
+  }
+  if (jacobians[nb + 2]) {
+    jacobians[nb + 2][0] = -1.0;
+    jacobians[nb + 2][1] = 0.0;
+    jacobians[nb + 2][2] = 0.0;
+    jacobians[nb + 2][3] = -1.0;
+  }
+  return true;
+}
+
+ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double height, double scale)
+    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), height_(height), scale_(scale) {
   if (point < 0 || point >= kinematics->num_points()) throw InvalidArgument("ContactCost: point out of range");
   if (!(scale >= 0.0) || !std::isfinite(scale) || !std::isfinite(height)) {
     throw InvalidArgument("ContactCost: scale must be >= 0 and height finite");
   }
   set_num_residuals(3);
   auto* sizes = mutable_parameter_block_sizes();
-  sizes->push_back(kinematics->num_dofs());
+  for (int s : blocks_.sizes) sizes->push_back(s);
   sizes->push_back(3);
   sizes->push_back(2);
 }
 
 bool ContactCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
-  kin_->Update(parameters[0]);
+  const int n = kin_->num_dofs();
+  const int nb = static_cast<int>(blocks_.sizes.size());
+  double* full = Scratch(n);
+  blocks_.Gather(parameters, n, full);
+  kin_->Update(full);
   const Vec3& p = kin_->position(point_);
-  const double* root = parameters[1];
-  const double* anchor = parameters[2];
+  const double* root = parameters[nb];
+  const double* anchor = parameters[nb + 1];
   residuals[0] = scale_ * (root[0] + p.x - anchor[0]);
   residuals[1] = scale_ * (root[1] + p.y - height_);
   residuals[2] = scale_ * (root[2] + p.z - anchor[1]);
   if (jacobians == nullptr) return true;
-  const int n = kin_->num_dofs();
-  if (jacobians[0]) {
-    const double* jp = kin_->jacobian(point_);
-    for (int i = 0; i < 3 * n; ++i) jacobians[0][i] = scale_ * jp[i];
+  static constexpr double kIdentity[3][3] = {{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
+  const double* jp = kin_->jacobian(point_);
+  for (int b = 0; b < nb; ++b) {
+    if (jacobians[b]) ChainColumns(kIdentity, 3, jp, n, blocks_.offsets[b], blocks_.sizes[b], scale_, jacobians[b]);
   }
-  if (jacobians[1]) {
-    std::fill(jacobians[1], jacobians[1] + 9, 0.0);
-    for (int i = 0; i < 3; ++i) jacobians[1][i * 3 + i] = scale_;
+  if (jacobians[nb]) {
+    std::fill(jacobians[nb], jacobians[nb] + 9, 0.0);
+    for (int i = 0; i < 3; ++i) jacobians[nb][i * 3 + i] = scale_;
   }
-  if (jacobians[2]) {
-    std::fill(jacobians[2], jacobians[2] + 6, 0.0);
-    jacobians[2][0] = -scale_;  // row 0, anchor x
-    jacobians[2][5] = -scale_;  // row 2, anchor z
+  if (jacobians[nb + 1]) {
+    std::fill(jacobians[nb + 1], jacobians[nb + 1] + 6, 0.0);
+    jacobians[nb + 1][0] = -scale_;  // row 0, anchor x
+    jacobians[nb + 1][5] = -scale_;  // row 2, anchor z
   }
   return true;
 }

@@ -3,6 +3,7 @@
 #include <ceres/ceres.h>
 
 #include <chrono>
+#include <functional>
 #include <cmath>
 #include <memory>
 
@@ -142,40 +143,68 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     kin[f] = std::make_unique<FrameKinematics>(solver_skeleton, std::move(base), frame_points[f]);
   }
 
+  // Theta in one block per joint that carries DOF (clip_costs.h: JointBlocks).
+  const DofMap& dm = solver_skeleton->dof_map();
+  std::vector<std::pair<int, int>> joint_blocks;  // (offset, size)
+  for (int j = 0; j < nj; ++j) {
+    if (dm.joint_dofs(j) > 0) joint_blocks.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+  }
+  double* theta = out.theta.data();
+  auto th = [&](int f) { return theta + static_cast<size_t>(f) * nd; };
+
+  // Forward kinematics once per frame and evaluation point, shared by the
+  // frame's costs: Ceres writes the point into our memory, then calls this.
+  struct Prepare : ceres::EvaluationCallback {
+    std::vector<std::unique_ptr<FrameKinematics>>* kin;
+    std::function<double*(int)> theta;
+    void PrepareForEvaluation(bool, bool new_point) override {
+      if (!new_point) return;
+      for (size_t f = 0; f < kin->size(); ++f) (*kin)[f]->Update(theta(static_cast<int>(f)));
+    }
+  } prepare;
+  prepare.kin = &kin;
+  prepare.theta = th;
+
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
   po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
   po.manifold_ownership = ceres::TAKE_OWNERSHIP;
+  po.evaluation_callback = &prepare;
   ceres::Problem pr(po);
-  double* theta = out.theta.data();
-  auto th = [&](int f) { return theta + static_cast<size_t>(f) * nd; };
+  auto blocks_above = [&](int f, int point) {
+    JointBlocks jb = JointBlocks::Above(*solver_skeleton, point, th(f));
+    std::vector<double*> params;
+    for (int o : jb.offsets) params.push_back(th(f) + o);
+    return std::make_pair(jb, params);
+  };
 
   // Eq. 5 per frame: the features (the root's too: its image is an unknown) and the prior.
-  std::vector<std::vector<FeatureCost*>> feature_costs(nf);
-  std::vector<std::vector<int>> feature_slots(nf);
+  std::vector<std::vector<std::pair<JointBlockFeatureCost*, std::vector<double*>>>> feature_costs(nf);
   for (int f = 0; f < nf; ++f) {
+    for (const auto& [o, n] : joint_blocks) pr.AddParameterBlock(th(f) + o, n);
+    pr.AddParameterBlock(&rotation[3 * f], 3);
+    pr.AddParameterBlock(&gamma[f], 1);
+    pr.AddParameterBlock(&root_image[2 * f], 2);
     for (int s = 0; s < np; ++s) {
       const double w = problem.weights[static_cast<size_t>(f) * np + s];
       if (w <= 0.0) continue;
       const double* p = &problem.features[(static_cast<size_t>(f) * np + s) * 2];
-      auto* cost = new FeatureCost(kin[f].get(), s, Vec2(p[0], p[1]), problem.focal_length, true, Vec2(0.0));
+      auto [jb, params] = blocks_above(f, problem.points[s]);
+      auto* cost = new JointBlockFeatureCost(kin[f].get(), jb, s, Vec2(p[0], p[1]), problem.focal_length);
       ceres::LossFunction* rho = nullptr;
       if (options.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(options.loss_scale);
       if (options.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(options.loss_scale);
       ceres::LossFunction* loss = (rho == nullptr && w == 1.0) ? nullptr
                                       : new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP);
-      pr.AddResidualBlock(cost, loss, th(f), &rotation[3 * f], &gamma[f], &root_image[2 * f]);
-      feature_costs[f].push_back(cost);
-      feature_slots[f].push_back(s);
+      params.push_back(&rotation[3 * f]);
+      params.push_back(&gamma[f]);
+      params.push_back(&root_image[2 * f]);
+      pr.AddResidualBlock(cost, loss, params);
+      feature_costs[f].push_back({cost, params});
     }
-    if (nd > 0 && options.prior_weight > 0.0) pr.AddResidualBlock(new PriorCost(nd, options.prior_weight), nullptr, th(f));
-  }
-  // Every block must be in the problem even for a frame without features.
-  for (int f = 0; f < nf; ++f) {
-    if (nd > 0) pr.AddParameterBlock(th(f), nd);
-    pr.AddParameterBlock(&rotation[3 * f], 3);
-    pr.AddParameterBlock(&gamma[f], 1);
-    pr.AddParameterBlock(&root_image[2 * f], 2);
+    if (options.prior_weight > 0.0) {
+      for (const auto& [o, n] : joint_blocks) pr.AddResidualBlock(new PriorCost(n, options.prior_weight), nullptr, th(f) + o);
+    }
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);
   }
 
@@ -184,9 +213,9 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   const double sf = options.feature_sigma;
   if (nf >= 3) {
     for (int k = 1; k + 1 < nf; ++k) {
-      if (nd > 0) {
-        pr.AddResidualBlock(new SecondDifferenceCost(nd, sf / (options.pose_accel_sigma * dt2)), nullptr,
-                            th(k - 1), th(k), th(k + 1));
+      for (const auto& [o, n] : joint_blocks) {
+        pr.AddResidualBlock(new SecondDifferenceCost(n, sf / (options.pose_accel_sigma * dt2)), nullptr,
+                            th(k - 1) + o, th(k) + o, th(k + 1) + o);
       }
       pr.AddResidualBlock(new RotationSecondDifferenceCost(sf / (options.camera_accel_sigma * dt2)), nullptr,
                           &rotation[3 * (k - 1)], &rotation[3 * k], &rotation[3 * (k + 1)]);
@@ -222,8 +251,11 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     for (int f = 0; f < nf; ++f) {
       pr.AddParameterBlock(root + 3 * f, 3);
       for (const auto& [c, slot] : frame_contacts[f]) {
-        pr.AddResidualBlock(new ContactCost(kin[f].get(), slot, problem.contacts[c].height, s_contact), nullptr,
-                            th(f), root + 3 * f, &anchor_xz[2 * c]);
+        auto [jb, params] = blocks_above(f, problem.contacts[c].point);
+        params.push_back(root + 3 * f);
+        params.push_back(&anchor_xz[2 * c]);
+        pr.AddResidualBlock(new ContactCost(kin[f].get(), jb, slot, problem.contacts[c].height, s_contact), nullptr,
+                            params);
       }
     }
     if (nf >= 3) {
@@ -239,8 +271,10 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
 
   ceres::Solver::Options so;
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
+  // Measured on a 49-frame clip (2262 unknowns): CXSparse 8 ms per iteration,
+  // Eigen 9 ms, SuiteSparse (CHOLMOD) 22 ms; CGNR and Schur solvers slower still.
   so.sparse_linear_algebra_library_type =
-      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::SUITE_SPARSE) ? ceres::SUITE_SPARSE : ceres::EIGEN_SPARSE;
+      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::CX_SPARSE) ? ceres::CX_SPARSE : ceres::EIGEN_SPARSE;
   so.max_num_iterations = options.max_iterations;
   so.function_tolerance = options.function_tolerance;
   so.gradient_tolerance = 1e-10;
@@ -272,10 +306,9 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   // Eq. 13 per frame at the solution (unweighted, no loss).
   out.errors.assign(nf, 0.0);
   for (int f = 0; f < nf; ++f) {
-    const double* params[4] = {th(f), &rotation[3 * f], &gamma[f], &root_image[2 * f]};
-    for (FeatureCost* cost : feature_costs[f]) {
+    for (const auto& [cost, params] : feature_costs[f]) {
       double r[2];
-      if (cost->Evaluate(params, r, nullptr)) {
+      if (cost->Evaluate(params.data(), r, nullptr)) {
         out.errors[f] += r[0] * r[0] + r[1] * r[1];
       } else {
         out.errors[f] = std::numeric_limits<double>::infinity();

@@ -36,6 +36,7 @@ class ClipContact:
     first: int
     last: int
     height: float
+    interval: int = 0  # index of the foot's contact interval it comes from
 
 
 @dataclass(frozen=True)

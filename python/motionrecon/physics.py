@@ -93,10 +93,13 @@ def _in(times: np.ndarray, a: float, b: float) -> np.ndarray:
 
 def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
                   contacts: Mapping[str, Sequence[tuple[float, float]]], feet: Mapping[str, Sequence[str]],
-                  fit_rms_px: float = float("nan"), limits: PhysicsLimits = PhysicsLimits()) -> PhysicsReport:
+                  fit_rms_px: float = float("nan"), limits: PhysicsLimits = PhysicsLimits(),
+                  contact_points: Mapping[tuple[str, int], str] | None = None) -> PhysicsReport:
     """The checks above for ``motion`` (output rate, frame n at n * frame_time video seconds),
     ``cameras`` (F_video, >= 3: rotation vectors first) and the contact intervals (video
-    seconds) of the feet, whose candidate contact points ``feet`` names."""
+    seconds) of the feet, whose candidate contact points ``feet`` names. ``contact_points``
+    may name the point of (foot, interval index) that the reconstruction planted; other
+    contacts use the foot point lowest on average during the contact."""
     s = motion.skeleton
     dirs = camera_view_directions(np.asarray(cameras)[:, :3])
     cosines = np.clip(np.sum(dirs[1:] * dirs[:-1], axis=1), -1.0, 1.0)
@@ -118,12 +121,14 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
         if foot not in feet:
             continue
         idx_pts = [s.point_index(p) for p in feet[foot]]
-        for a, b in intervals:
+        for i, (a, b) in enumerate(intervals):
             frames = np.nonzero(_in(times, a, b))[0]
             if len(frames) < 2:
                 continue
             heights = pos[np.ix_(frames, idx_pts)][:, :, 1].mean(axis=0)
             point = idx_pts[int(np.argmin(heights))]
+            if contact_points and (foot, i) in contact_points:
+                point = s.point_index(contact_points[(foot, i)])
             p = pos[frames, point]
             lift = float(p[:, 1].max() - p[:, 1].min())
             slide = float(np.linalg.norm(p[:, [0, 2]].max(0) - p[:, [0, 2]].min(0)))

@@ -129,6 +129,13 @@ class Reconstruction:
     clip: ClipSolution | None = None
     branches: dict | None = None
 
+    def contact_points(self) -> dict:
+        """(foot, contact interval index) -> the point the whole-clip solve planted."""
+        if self.clip is None:
+            return {}
+        names = self.motion.skeleton.point_names
+        return {(c.foot, c.interval): names[c.point] for c in self.clip.contacts if c.point < len(names)}
+
     def table(self) -> list[dict]:
         """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames
         without any are NaN in ``errors`` and left out; ``frames`` counts those used)."""
@@ -279,7 +286,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         if not all(f in contacts for f in options.feet):
             root_options = replace(root_options, flight=False)
         if clip is not None and clip.contacts:
-            root_options = replace(root_options, retarget=False)  # the clip solve planted the feet
+            # The clip solve planted the feet at the video frames; between them (the output
+            # rate) only the root shift of the root stage remains, no stance-leg IK: a root
+            # shift does not move any feature of a camera that looks at the root.
+            root_options = replace(root_options, ik_iterations=0)
         motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options)
     timings["root"] = time.perf_counter() - t
 
@@ -321,13 +331,13 @@ def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: 
         if foot not in feet:
             continue
         idx = [skeleton.point_index(p) for p in feet[foot]["points"]]
-        for a, b in intervals:
+        for i, (a, b) in enumerate(intervals):
             frames = np.nonzero((times >= a - 1e-9) & (times <= b + 1e-9))[0]
             if len(frames) == 0:
                 continue
             heights = pos[np.ix_(frames, idx)][:, :, 1].mean(axis=0)
             j = int(np.argmin(heights))
-            out.append(ClipContact(foot, idx[j], int(frames[0]), int(frames[-1]), float(heights[j])))
+            out.append(ClipContact(foot, idx[j], int(frames[0]), int(frames[-1]), float(heights[j]), i))
     return out
 
 

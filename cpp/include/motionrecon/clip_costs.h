@@ -14,6 +14,8 @@
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/rotation.h"
 
+#include <vector>
+
 namespace motionrecon {
 
 // Inverse of the right Jacobian of SO(3): log(exp(phi) exp(e)) = phi + Jr^-1(phi) e + O(e^2).
@@ -50,19 +52,55 @@ class RotationSecondDifferenceCost : public ceres::CostFunction {
   double scale_;
 };
 
+// The DOF vector theta of one frame split into one parameter block per joint
+// that carries DOF, so that a cost depends only on the joints above its
+// point: its Jacobian has those columns only, and the pose terms (prior,
+// smoothness) become small per-joint blocks. `theta` is the frame's whole
+// vector in the solver's memory; the blocks a cost takes are copied over it
+// before the frame's FrameKinematics is brought up to date (the other joints
+// do not move the cost's point, so their values there do not matter).
+struct JointBlocks {
+  const double* theta = nullptr;  // the frame's N values
+  std::vector<int> offsets;       // first DOF of each block in theta
+  std::vector<int> sizes;         // DOF of each block
+  // The joints that carry DOF and move `point` of `skeleton` (nearest first).
+  static JointBlocks Above(const Skeleton& skeleton, int point, const double* theta);
+  // theta (N values) with the blocks replaced by parameters[0 .. sizes.size()).
+  void Gather(double const* const* parameters, int num_dofs, double* full) const;
+};
+
+// One feature of a frame with theta in joint blocks and the root image an
+// unknown: residual = observed - projection (2 values). Blocks: the joint
+// blocks of `blocks`, then rotation (3), gamma (1), root image (2).
+// `point` indexes the FrameKinematics' point list.
+class JointBlockFeatureCost : public ceres::CostFunction {
+ public:
+  JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point, const Vec2& observed,
+                        double focal);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
+  FrameKinematics* kin_;
+  JointBlocks blocks_;
+  int point_;
+  Vec2 observed_;
+  double focal_;
+};
+
 // A stance foot's contact point held at its anchor in the world:
 //   residual = scale (root + f_c(theta) - (ax, height, az))   (3 values),
 // with f_c the contact point's root-relative world position (FrameKinematics
 // point `point`), root the root's world position (3) and (ax, az) the
 // contact's horizontal anchor (2, shared by the contact's frames); the height
-// is fixed. Blocks theta (N), root (3), anchor (2).
+// is fixed. Blocks: the joint blocks of `blocks`, root (3), anchor (2).
 class ContactCost : public ceres::CostFunction {
  public:
-  ContactCost(FrameKinematics* kinematics, int point, double height, double scale);
+  ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double height, double scale);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   FrameKinematics* kin_;
+  JointBlocks blocks_;
   int point_;
   double height_;
   double scale_;

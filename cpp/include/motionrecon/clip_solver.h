@@ -26,7 +26,10 @@
 // explains each term and the scan behind the defaults.
 //
 // Ceres (sparse normal Cholesky): the problem is block-banded in time, plus
-// one small block per contact.
+// one small block per contact. theta is split into one parameter block per
+// joint that carries DOF, so that a feature's Jacobian has only the joints
+// above it and the pose terms are small blocks; forward kinematics runs once
+// per frame and evaluation point (a ceres::EvaluationCallback).
 #pragma once
 
 #include <string>
@@ -47,8 +50,8 @@ struct ClipSolverOptions {
   double camera_accel_sigma = 3.0;        // rad/s^2, the camera's angular acceleration
   double distance_accel_sigma = 3.0;      // 1/s^2, of gamma relative to its clip mean
   double root_image_accel_sigma = 20.0;   // normalised image units / s^2
-  double root_accel_sigma = 10.0;         // m/s^2, the root's world acceleration
-  double contact_sigma = 0.01;            // m, how far a stance foot's contact point may leave its anchor
+  double root_accel_sigma = 3.0;          // m/s^2, the root's world acceleration
+  double contact_sigma = 0.003;           // m, how far a stance foot's contact point may leave its anchor
   int max_iterations = 50;
   double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
   // "" if valid, else a message naming the field.
@@ -84,7 +87,7 @@ struct ClipProblem {
 
 struct ClipResult {
   std::vector<double> theta;           // F x N
-  std::vector<Camera> cameras;         // F (rotation vectors kept continuous from frame to frame)
+  std::vector<Camera> cameras;         // F (rotation vectors on the short arc, |r| <= pi)
   std::vector<double> root_positions;  // F x 3
   std::vector<double> anchors;         // contacts x 3 (x, height, z)
   std::vector<double> errors;          // eq. 13 per frame (0 where no feature)
