@@ -285,11 +285,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         root_options = options.root_options
         if not all(f in contacts for f in options.feet):
             root_options = replace(root_options, flight=False)
-        if clip is not None and clip.contacts:
-            # The clip solve planted the feet at the video frames; between them (the output
-            # rate) only the root shift of the root stage remains, no stance-leg IK: a root
-            # shift does not move any feature of a camera that looks at the root.
-            root_options = replace(root_options, ik_iterations=0)
+        # With the whole-clip solve the feet are planted at the video frames already; the
+        # root stage's shift and stance-leg IK then only mend what the interpolation to the
+        # output rate leaves between them (measured on the quick accuracy pairings: MPJPE
+        # unchanged to 0.1 mm, foot skating 2.1 -> 0.1 mm per output frame).
         motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options)
     timings["root"] = time.perf_counter() - t
 

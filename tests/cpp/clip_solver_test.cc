@@ -1,0 +1,256 @@
+// The whole-clip solve: finite-difference checks of every analytic Jacobian
+// of its costs (clip_costs.h), and the solver's validation and behaviour.
+#include "motionrecon/clip_solver.h"
+
+#include <ceres/gradient_checker.h>
+#include <gtest/gtest.h>
+
+#include <random>
+
+#include "motionrecon/bvh.h"
+#include "motionrecon/clip_costs.h"
+#include "motionrecon/cost_functions.h"
+#include "motionrecon/status.h"
+#include "test_util.h"
+
+namespace motionrecon {
+namespace {
+
+// Analytic vs numeric (Ceres gradient checker) Jacobians of every block; absolute and
+// relative tolerance (the checker's relative test alone flags structural zeros).
+void ExpectGradientsMatch(const ceres::CostFunction& cost, const std::vector<const double*>& params,
+                          const std::string& label, double tolerance = 1e-6) {
+  ceres::NumericDiffOptions nd;
+  nd.relative_step_size = 1e-7;
+  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
+  ceres::GradientChecker checker(&cost, no_manifolds, nd);
+  ceres::GradientChecker::ProbeResults results;
+  checker.Probe(params.data(), 1e-5, &results);
+  ASSERT_EQ(results.jacobians.size(), params.size()) << label;
+  for (size_t b = 0; b < params.size(); ++b) {
+    const auto& a = results.jacobians[b];
+    const auto& n = results.numeric_jacobians[b];
+    const double worst = (a - n).cwiseAbs().maxCoeff();
+    EXPECT_LT(worst, tolerance * std::max(1.0, n.cwiseAbs().maxCoeff())) << label << " block " << b;
+  }
+}
+
+TEST(ClipCosts, InverseRightJacobianInvertsTheRightJacobian) {
+  std::mt19937 rng(1);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (double scale : {1e-9, 1e-4, 0.5, 2.0, 3.1}) {
+    const Vec3 phi = scale * glm::normalize(Vec3(u(rng), u(rng), u(rng)));
+    const Mat3 product = InverseRightJacobian(phi) * RightJacobian(phi);
+    for (int c = 0; c < 3; ++c) {
+      for (int r = 0; r < 3; ++r) EXPECT_NEAR(product[c][r], c == r ? 1.0 : 0.0, 1e-12) << scale;
+    }
+  }
+}
+
+TEST(ClipCosts, SecondDifferenceGradient) {
+  SecondDifferenceCost cost(3, 7.5);
+  const double a[3] = {0.1, -2.0, 3.0}, b[3] = {0.4, 0.5, -0.6}, c[3] = {1.0, 2.0, 3.5};
+  ExpectGradientsMatch(cost, {a, b, c}, "second difference");
+  double r[3];
+  const double* p[3] = {a, b, c};
+  ASSERT_TRUE(cost.Evaluate(p, r, nullptr));
+  EXPECT_DOUBLE_EQ(r[0], 7.5 * (1.0 - 0.8 + 0.1));
+}
+
+TEST(ClipCosts, RotationSecondDifferenceGradient) {
+  RotationSecondDifferenceCost cost(3.0);
+  std::mt19937 rng(2);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    // Rotation vectors anywhere up to |r| ~ 3 (near pi), neighbours up to 1 rad apart.
+    const Vec3 base = (trial % 4 == 3 ? 3.0 : 1.5) * glm::normalize(Vec3(u(rng), u(rng), u(rng)));
+    double r[3][3];
+    for (int k = 0; k < 3; ++k) {
+      const Vec3 v = base + 0.3 * Vec3(u(rng), u(rng), u(rng));
+      r[k][0] = v.x, r[k][1] = v.y, r[k][2] = v.z;
+    }
+    ExpectGradientsMatch(cost, {r[0], r[1], r[2]}, "rotation trial " + std::to_string(trial), 1e-5);
+  }
+}
+
+TEST(ClipCosts, RotationSecondDifferenceIsZeroForAConstantTurn) {
+  // A camera turning at a constant rate has no angular acceleration, whatever the
+  // rotation vectors' form (one written the long way round).
+  const Quat step = QuatExp(Vec3(0.0, 0.2, 0.05));
+  const Quat q0 = QuatExp(Vec3(0.3, -1.0, 2.0));
+  const Quat q1 = step * q0, q2 = step * q1;
+  Vec3 v1 = QuatLog(q1);
+  v1 -= 2.0 * 3.14159265358979323846 * glm::normalize(v1);  // same rotation, other form
+  const Vec3 v0 = QuatLog(q0), v2 = QuatLog(q2);
+  const double a[3] = {v0.x, v0.y, v0.z}, b[3] = {v1.x, v1.y, v1.z}, c[3] = {v2.x, v2.y, v2.z};
+  const double* p[3] = {a, b, c};
+  double res[3];
+  RotationSecondDifferenceCost cost(1.0);
+  ASSERT_TRUE(cost.Evaluate(p, res, nullptr));
+  for (double v : res) EXPECT_NEAR(v, 0.0, 1e-12);
+}
+
+class ClipSolverTest : public ::testing::Test {
+ protected:
+  static void SetUpTestSuite() {
+    clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_04_walk.bvh")));
+    solver_ = std::make_shared<const Skeleton>(WithoutRootTranslation(clip_->skeleton()));
+  }
+  static void TearDownTestSuite() { delete clip_; }
+  static std::vector<int> Points() {
+    std::vector<int> p;
+    for (const char* n : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightFoot", "Head", "LeftHand",
+                          "RightForeArm", "LeftToeBase_End", "RightToeBase"}) {
+      p.push_back(solver_->PointIndex(n));
+    }
+    return p;
+  }
+  static std::vector<Quat> Pose(int frame) {
+    return std::vector<Quat>(clip_->frame_rotations(frame), clip_->frame_rotations(frame) + clip_->num_joints());
+  }
+  static Motion* clip_;
+  static SkeletonPtr solver_;
+};
+Motion* ClipSolverTest::clip_ = nullptr;
+SkeletonPtr ClipSolverTest::solver_;
+
+TEST_F(ClipSolverTest, JointBlockCostGradients) {
+  FrameKinematics kin(solver_, Pose(200), Points());
+  std::mt19937 rng(3);
+  std::uniform_real_distribution<double> u(-0.4, 0.4);
+  std::vector<double> theta(kin.num_dofs());
+  for (double& t : theta) t = u(rng);
+  const double rot[3] = {0.2, 1.9, -0.1}, gamma[1] = {3.5}, root_image[2] = {0.05, -0.1};
+  const double root[3] = {0.3, 0.9, -1.2}, anchor[2] = {0.4, -1.0};
+  for (double focal : {kWeakPerspective, 2.0}) {
+    for (int i = 0; i < kin.num_points(); ++i) {
+      JointBlocks jb = JointBlocks::Above(*solver_, Points()[i], theta.data());
+      std::vector<const double*> params;
+      for (int o : jb.offsets) params.push_back(theta.data() + o);
+      const std::string label = solver_->point_name(Points()[i]);
+      // A point moves only with the joints above it; the root's rotation is one of them
+      // for every point but the root itself.
+      EXPECT_EQ(jb.offsets.empty(), Points()[i] == solver_->PointIndex("Hips")) << label;
+      JointBlockFeatureCost feature(&kin, jb, i, Vec2(0.1, 0.2), focal);
+      auto fp = params;
+      fp.insert(fp.end(), {rot, gamma, root_image});
+      ExpectGradientsMatch(feature, fp, "feature " + label);
+      ContactCost contact(&kin, jb, i, 0.05, 2.0);
+      auto cp = params;
+      cp.insert(cp.end(), {root, anchor});
+      ExpectGradientsMatch(contact, cp, "contact " + label);
+    }
+  }
+}
+
+TEST_F(ClipSolverTest, JointBlockFeatureCostMatchesThePerFrameCost) {
+  // The same projection as eq. 5's FeatureCost with the root image an unknown.
+  FrameKinematics kin(solver_, Pose(300), Points());
+  std::vector<double> theta(kin.num_dofs(), 0.05);
+  const double rot[3] = {0.1, -2.0, 0.3}, gamma[1] = {4.0}, root_image[2] = {0.1, 0.0};
+  for (int i = 0; i < kin.num_points(); ++i) {
+    JointBlocks jb = JointBlocks::Above(*solver_, Points()[i], theta.data());
+    std::vector<const double*> params;
+    for (int o : jb.offsets) params.push_back(theta.data() + o);
+    params.insert(params.end(), {rot, gamma, root_image});
+    JointBlockFeatureCost a(&kin, jb, i, Vec2(0.3, -0.2), 2.5);
+    FeatureCost b(&kin, i, Vec2(0.3, -0.2), 2.5, true, Vec2(0.0));
+    const double* pb[4] = {theta.data(), rot, gamma, root_image};
+    double ra[2], rb[2];
+    ASSERT_TRUE(a.Evaluate(params.data(), ra, nullptr));
+    ASSERT_TRUE(b.Evaluate(pb, rb, nullptr));
+    EXPECT_NEAR(ra[0], rb[0], 1e-14);
+    EXPECT_NEAR(ra[1], rb[1], 1e-14);
+  }
+}
+
+// A small clip: the walk's frames seen by a camera that turns slowly, one frame's
+// start camera thrown far off; contacts of the right toe.
+ClipProblem WalkProblem(const Motion& clip, const SkeletonPtr& solver, const std::vector<int>& points, int frames) {
+  ClipProblem p;
+  p.skeleton = std::make_shared<const Skeleton>(clip.skeleton());
+  p.points = points;
+  p.num_frames = frames;
+  p.frame_time = 1.0 / 30.0;
+  p.focal_length = kWeakPerspective;
+  const int nd = SolverDofCount(*p.skeleton);
+  FkWorkspace ws(*solver);
+  for (int f = 0; f < frames; ++f) {
+    const int src = 100 + 4 * f;
+    const Quat* q = clip.frame_rotations(src);
+    p.reference.insert(p.reference.end(), q, q + clip.num_joints());
+    Camera cam;
+    cam.rotation = Vec3(0.0, 0.3 + 0.01 * f, 0.0);
+    cam.gamma = 4.0;
+    ForwardKinematics(*solver, Vec3(0.0), q, &ws);
+    for (int pt : points) {
+      Vec2 u;
+      Project(cam, kWeakPerspective, ws.positions[pt], &u);
+      p.features.push_back(u.x);
+      p.features.push_back(u.y);
+      p.weights.push_back(1.0);
+    }
+    cam.rotation += Vec3(0.02, -0.03, 0.01);
+    p.cameras.push_back(cam);
+    const Vec3 root = clip.root_position(src);
+    p.root_positions.insert(p.root_positions.end(), {root.x, root.y, root.z});
+  }
+  p.theta.assign(static_cast<size_t>(frames) * nd, 0.0);
+  return p;
+}
+
+TEST_F(ClipSolverTest, SolvesAClipAndHoldsItsContacts) {
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 12);
+  ClipContact c;
+  c.point = solver_->PointIndex("RightToeBase");
+  c.first_frame = 2;
+  c.last_frame = 7;
+  c.height = 0.04;
+  p.contacts.push_back(c);
+  ClipSolverOptions o;
+  ClipResult r = SolveClip(o, p);
+  EXPECT_LT(r.final_cost, 0.1 * r.initial_cost);
+  ASSERT_EQ(r.anchors.size(), 3u);
+  EXPECT_DOUBLE_EQ(r.anchors[1], 0.04);
+  // The contact point stays within a few contact sigmas of its anchor.
+  FkWorkspace ws(*solver_);
+  const int nd = SolverDofCount(*p.skeleton);
+  for (int f = c.first_frame; f <= c.last_frame; ++f) {
+    std::vector<Quat> pose(p.reference.begin() + f * clip_->num_joints(),
+                           p.reference.begin() + (f + 1) * clip_->num_joints());
+    PoseWithDofs(*solver_, Vec3(0.0), pose.data(), r.theta.data() + f * nd, &ws);
+    const Vec3 pt = ws.positions[c.point] + Vec3(r.root_positions[3 * f], r.root_positions[3 * f + 1],
+                                                 r.root_positions[3 * f + 2]);
+    EXPECT_LT(glm::length(pt - Vec3(r.anchors[0], r.anchors[1], r.anchors[2])), 5 * o.contact_sigma) << f;
+  }
+  for (const Camera& cam : r.cameras) EXPECT_LE(glm::length(cam.rotation), 3.14159265358979323846 + 1e-12);
+}
+
+TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 5);
+  ClipSolverOptions o;
+  o.contact_sigma = 0.0;
+  try {
+    SolveClip(o, p);
+    FAIL() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("ClipSolverOptions.contact_sigma"), std::string::npos) << e.what();
+  }
+  ClipProblem bad = p;
+  bad.contacts.push_back({solver_->PointIndex("LeftFoot"), 3, 9, 0.0});
+  try {
+    SolveClip(ClipSolverOptions(), bad);
+    FAIL() << "no error";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("ClipProblem.contacts[0]"), std::string::npos) << e.what();
+  }
+  bad = p;
+  bad.cameras[2].gamma = -1.0;
+  EXPECT_THROW(SolveClip(ClipSolverOptions(), bad), InvalidArgument);
+  bad = p;
+  bad.frame_time = 0.0;
+  EXPECT_THROW(SolveClip(ClipSolverOptions(), bad), InvalidArgument);
+}
+
+}  // namespace
+}  // namespace motionrecon
