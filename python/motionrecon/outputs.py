@@ -52,6 +52,11 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
         "root": {"flights": [list(f) for f in result.root_info.get("flights", [])],
                  "feet": result.root_info.get("feet", {})},
         "solver": result.solution.report,
+        "clip_solve": None if result.clip is None else {
+            "iterations": result.clip.iterations, "converged": result.clip.converged,
+            "initial_cost": result.clip.initial_cost, "final_cost": result.clip.final_cost,
+            "branch_changes": (result.branches or {}).get("changed", 0), "report": result.clip.report},
+        "physics": None if result.physics is None else result.physics.as_dict(),
     }
 
 
@@ -72,6 +77,10 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     if report["root"]["flights"]:
         lines.append("Flights (ballistic centre of gravity): " + ", ".join(
             f"{a:.3f}-{b:.3f} s" for a, b in report["root"]["flights"]))
+    phys = report.get("physics")
+    if phys:
+        lines += ["", "Physical checks: " + result.physics.summary() + ".",
+                  "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: " + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),
               "", f"Solver: {report['solver']}", ""]
     return "\n".join(lines)

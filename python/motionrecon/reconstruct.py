@@ -20,6 +20,7 @@ from .errors import InvalidArgumentError
 from .features import Features
 from .keytimes import CMU_FEET, Keytimes
 from .clip import ClipContact, ClipSolution, choose_branches, solve_clip
+from .physics import PhysicsReport, check_physics
 from .root import RootOptions, contact_intervals, estimate_root
 from .solver import FrameSolution, solve_frames
 from .timewarp import Timewarp, build_timewarp
@@ -115,6 +116,8 @@ class Reconstruction:
         NaN at frames without any feature.
     solution: the per-frame solve. timings: seconds per stage. root_info: see estimate_root.
     clip: the whole-clip solve (None with solve="frames"); branches: the branch choice's summary.
+    physics: the plausibility checks of motionrecon.physics (camera turn, root speed, stance
+        feet, 2D fit) with their flags.
     """
 
     motion: _core.Motion
@@ -128,6 +131,7 @@ class Reconstruction:
     video_fps: float
     clip: ClipSolution | None = None
     branches: dict | None = None
+    physics: PhysicsReport | None = None
 
     def contact_points(self) -> dict:
         """(foot, contact interval index) -> the point the whole-clip solve planted."""
@@ -308,9 +312,16 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
     cameras = rows["reconstructed"][1]
     timings["errors"] = time.perf_counter() - t
+    present = int(np.count_nonzero(features.confidences > 0))
+    rms_px = math.sqrt(float(np.nansum(errors["reconstructed"])) / max(present, 1)) * features.scale
+    planted = {} if clip is None else {(c.foot, c.interval): skeleton.point_names[c.point] for c in clip.contacts
+                                        if c.point < skeleton.num_points}
+    physics = check_physics(motion, cameras, features.fps, contacts,
+                            {f: spec["points"] for f, spec in options.feet.items()}, rms_px,
+                            contact_points=planted)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
-                          features.fps, clip, branches)
+                          features.fps, clip, branches, physics)
 
 
 def _dof_vectors(skeleton: _core.Skeleton, theta: np.ndarray) -> np.ndarray:

@@ -44,12 +44,18 @@ def test_output_rereads_at_the_references_rate_and_spans_the_video(kick, tmp_pat
     assert np.allclose(again.root_positions, r.motion.root_positions, atol=1e-5)
 
 
-def test_the_fit_reaches_the_noise_floor(kick) -> None:
-    _, feats, _, r = kick
+@pytest.mark.parametrize("solve, floors", [("frames", 2.0), ("clip", 3.0)])
+def test_the_fit_reaches_the_noise_floor(kick, solve: str, floors: float) -> None:
+    """Each frame alone fits to within 2x the noise floor; the whole-clip solve gives up a
+    little of the 2D fit for a continuous camera, body and planted feet (docs/reconstruct.md)."""
+    ref, feats, vk, r = kick
+    if solve == "frames":
+        rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+        r = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(knot_spacing=1.0, solve="frames"))
     noise_floor = 2.0 * (NOISE_PX / 960.0) ** 2 * (feats.confidences > 0).sum(axis=1).mean()
     rows = {row["row"]: row["mean"] for row in r.table()}
     assert rows["reconstructed"] * 10.0 <= rows["timewarped"]
-    assert rows["reconstructed"] <= 2.0 * noise_floor
+    assert rows["reconstructed"] <= floors * noise_floor
     assert rows["timewarped"] <= rows["original"]  # the keytimes help
 
 

@@ -1,0 +1,76 @@
+"""A real detector on a real video: MediaPipe on a hand-held street video (data/video/SOURCES.md).
+
+No 3D truth exists, so the reconstruction is held to physics: a person walking, a camera
+that turns smoothly, stance feet that stay put. Each frame solved alone fails all three
+(the camera flips by 150 degrees between frames, the root moves at over 20 m/s, a stance
+foot rises 20 cm); the whole-clip solve must not.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon.detectors import load_mediapipe
+from motionrecon.reconstruct import ReconstructOptions, reconstruct
+
+ROOT = Path(__file__).resolve().parents[2] / "data"
+FIRST, LAST = 156, 204  # the walk's video frames
+
+
+def _inputs():
+    feats = load_mediapipe(ROOT / "video" / "street_walk.mediapipe.json", 50.0, (1280, 720))
+    feats = replace(feats, points=feats.points[FIRST:LAST + 1], confidences=feats.confidences[FIRST:LAST + 1])
+    ref = mr.load_bvh(ROOT / "mocap" / "cmu_10_04_walk.bvh")
+    i0, i1 = round(1.95 * ref.fps), round(3.2167 * ref.fps) + 1
+    ref_keys = mr.load_keytimes(ROOT / "mocap" / "cmu_10_04_walk.keytimes.json", ref.skeleton)
+    ref_keys = ref_keys.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9)
+    ref = ref.slice(i0, i1)
+    video_keys = mr.load_keytimes(ROOT / "video" / "street_walk_156-204.keytimes.json", ref.skeleton)
+    return ref, feats, ref_keys, video_keys
+
+
+@pytest.fixture(scope="module")
+def walk():
+    ref, feats, rk, vk = _inputs()
+    return {solve: reconstruct(ref, feats, rk, vk, ReconstructOptions(solve=solve)) for solve in ("clip", "frames")}
+
+
+def test_the_whole_clip_solve_walks(walk) -> None:
+    p = walk["clip"].physics
+    assert p.camera_turn_deg.max() <= 15.0  # the camera's view direction between video frames
+    assert p.root_speed.max() <= 3.0  # m/s at every output frame
+    assert len(p.contacts) == 4
+    for c in p.contacts:
+        assert c["lift_m"] <= 0.03, c
+        assert c["slide_m"] <= 0.02, c
+    assert p.fit_rms_px < 20.0
+    assert not p.flags
+
+
+def test_each_frame_alone_does_not_and_the_checks_say_so(walk) -> None:
+    # The same checks flag the per-frame pipeline: the checks can fail.
+    p = walk["frames"].physics
+    assert p.camera_turn_deg.max() > 45.0
+    assert any("camera turns" in f for f in p.flags)
+    assert any("root moves" in f for f in p.flags)
+
+
+def test_the_report_carries_the_checks(walk, tmp_path: Path) -> None:
+    from motionrecon.outputs import write_outputs
+
+    ref, feats, _, _ = _inputs()
+    write_outputs(walk["clip"], feats, tmp_path / "out", {"test": True})
+    import json
+
+    report = json.loads((tmp_path / "out" / "report.json").read_text())
+    assert report["physics"]["camera_turn_deg"]["max"] == pytest.approx(walk["clip"].physics.camera_turn_deg.max())
+    assert report["physics"]["flags"] == []
+    assert report["clip_solve"]["iterations"] >= 1
+    md = (tmp_path / "out" / "report.md").read_text()
+    assert "Physical checks" in md and "nothing flagged" in md
+    assert np.isfinite(report["physics"]["fit_rms_px"])
