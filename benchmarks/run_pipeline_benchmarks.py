@@ -8,7 +8,10 @@ Cases (all inputs made by motionrecon.synthesize_features from shipped CMU clips
   10% missing; focal length given (2.0) and estimated.
 * 3000 frames: reference CMU 01_01 (forward jumps, 22.9 s), video the same clip seen from
   another side at 131 Hz (3000 frames), 1 px noise, 5% missing; focal length given.
-Writes benchmarks/results/pipeline_benchmarks.{json,md} and prints the table.
+Every setting runs both pipelines, interleaved (ABBA: frames, clip, clip, frames, ...): "frames"
+solves each video frame alone (the paper's pipeline), "clip" adds the branch choice and the
+whole-clip solve (docs/reconstruct.md). Writes benchmarks/results/pipeline_benchmarks.{json,md}
+and prints the table, with min / median / max of the clip / frames ratio of the totals.
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ from __future__ import annotations
 import json
 import statistics
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -29,7 +33,7 @@ from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E40
 from run_fk_benchmarks import machine  # noqa: E402
 
 DATA = ROOT / "data" / "mocap"
-STAGES = ("timewarp", "solve", "smooth", "root", "errors", "total")
+STAGES = ("timewarp", "solve", "clip", "smooth", "root", "errors", "total")
 
 
 def kick_case(fps: float):
@@ -52,17 +56,28 @@ def long_case():
     return clip, feats, k, k.window(0.0, feats.duration)
 
 
-def timed(case, options: ReconstructOptions, repeats: int) -> dict:
+def summarise(case, runs: list, last) -> dict:
     reference, feats, rk, vk = case
-    runs = []
-    for _ in range(repeats):
-        r = reconstruct(reference, feats, rk, vk, options)
-        runs.append(r.timings)
-    out = {stage: statistics.median(run[stage] for run in runs) * 1e3 for stage in STAGES}
-    rows = {row["row"]: row["mean"] for row in r.table()}
-    out.update(frames=feats.num_frames, output_frames=r.motion.num_frames, e_timewarped=rows["timewarped"],
-               e_reconstructed=rows["reconstructed"], focal=r.focal_length)
+    out = {stage: statistics.median(run.get(stage, 0.0) for run in runs) * 1e3 for stage in STAGES}
+    rows = {row["row"]: row["mean"] for row in last.table()}
+    out.update(frames=feats.num_frames, output_frames=last.motion.num_frames, e_timewarped=rows["timewarped"],
+               e_reconstructed=rows["reconstructed"], focal=last.focal_length)
     return out
+
+
+def interleaved(case, options: ReconstructOptions, repeats: int) -> tuple[dict, dict, list[float]]:
+    """ABBA over the two pipelines; returns the summaries and the per-pair ratios clip / frames."""
+    reference, feats, rk, vk = case
+    runs = {"frames": [], "clip": []}
+    last = {}
+    order = [("frames", "clip"), ("clip", "frames")]
+    for i in range(repeats):
+        for solve in order[i % 2]:
+            r = reconstruct(reference, feats, rk, vk, replace(options, solve=solve))
+            runs[solve].append(r.timings)
+            last[solve] = r
+    ratios = [c["total"] / f["total"] for f, c in zip(runs["frames"], runs["clip"])]
+    return summarise(case, runs["frames"], last["frames"]), summarise(case, runs["clip"], last["clip"]), ratios
 
 
 def main() -> int:
@@ -71,21 +86,29 @@ def main() -> int:
     for name, case in cases.items():
         focal_options = [("given", 2.0), ("estimated", None)] if name == "51 frames" else [("given", 2.0)]
         for focal_name, focal in focal_options:
-            for threads in (1, 2):
-                repeats = 21 if name == "51 frames" else 3
-                reconstruct(*case, ReconstructOptions(focal_length=focal, num_threads=threads))  # warm-up
-                t = timed(case, ReconstructOptions(focal_length=focal, num_threads=threads), repeats)
-                t.update(case=name, focal_mode=focal_name, threads=threads)
-                results.append(t)
-                print(f"{name}, focal {focal_name}, {threads} thread(s): total {t['total']:.1f} ms", flush=True)
-    lines = ["| case | focal | threads | timewarp | solve | smooth | root | errors (Table 2 rows) | total ms | "
-             "per video frame µs | mean e(t) timewarped / reconstructed |",
-             "|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---|"]
+            for threads in ((1, 2) if name == "51 frames" else (2,)):
+                repeats = 20 if name == "51 frames" else 2
+                options = ReconstructOptions(focal_length=focal, num_threads=threads)
+                reconstruct(*case, options)  # warm-up
+                frames, clip, ratios = interleaved(case, options, repeats)
+                for solve, t in (("frames", frames), ("clip", clip)):
+                    t.update(case=name, focal_mode=focal_name, threads=threads, solve=solve)
+                    results.append(t)
+                results[-1]["ratio_clip_over_frames"] = {"min": min(ratios), "median": statistics.median(ratios),
+                                                         "max": max(ratios), "pairs": len(ratios)}
+                print(f"{name}, focal {focal_name}, {threads} thread(s): frames {frames['total']:.1f} ms, "
+                      f"clip {clip['total']:.1f} ms", flush=True)
+    lines = ["| case | focal | threads | pipeline | timewarp | solve | clip | smooth | root | errors (Table 2 rows) | "
+             "total ms | per video frame µs | mean e(t) timewarped / reconstructed | clip / frames (min / median / max) |",
+             "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|"]
     for t in results:
+        ratio = t.get("ratio_clip_over_frames")
+        ratio_text = f"{ratio['min']:.1f} / {ratio['median']:.1f} / {ratio['max']:.1f}" if ratio else ""
         lines.append(f"| {t['case']} ({t['output_frames']} output frames) | {t['focal_mode']} | {t['threads']} | "
+                     f"{t['solve']} | "
                      + " | ".join(f"{t[s]:.1f}" for s in STAGES[:-1])
                      + f" | {t['total']:.1f} | {t['total'] * 1e3 / t['frames']:.0f} | "
-                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} |")
+                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | {ratio_text} |")
     text = "\n".join(lines)
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "pipeline_benchmarks.json").write_text(json.dumps({"machine": machine(), "runs": results},

@@ -36,6 +36,7 @@ from .features import Features, TrackingCamera, load_features, save_features, sy
 from .keytimes import KeytimeGroup, Keytimes, detect_foot_contacts, detect_keytimes, load_keytimes, save_keytimes
 from .kinematics import centre_of_mass, dof_jacobian, forward_kinematics
 from .solver import FrameFlag, FrameSolution, SolverOptions, solve_frames
+from ._core import ClipSolverOptions
 from .timewarp import Timewarp, build_timewarp
 from .reconstruct import ReconstructOptions, Reconstruction, reconstruct
 
@@ -45,6 +46,7 @@ __all__ = [
     "add_displacement",
     "add_dof_displacement",
     "build_timewarp",
+    "ClipSolverOptions",
     "centre_of_mass",
     "CMU_UNIT_METRES",
     "detect_foot_contacts",

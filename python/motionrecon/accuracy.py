@@ -18,17 +18,17 @@ import numpy as np
 
 from . import _core
 from .errors import InvalidArgumentError
-from .evaluate import eq13_summary, evaluate
-from .features import TrackingCamera, synthesize_features
+from .evaluate import eq13_summary, evaluate, truth_contact_intervals
+from .features import DetectorNoise, TrackingCamera, synthesize_features
 from .keytimes import Keytimes, load_keytimes
 from .reconstruct import ReconstructOptions, reconstruct
 
-__all__ = ["Condition", "VIEWS", "matching_windows", "run_pairing"]
+__all__ = ["Condition", "HARD", "VIEWS", "matching_windows", "run_pairing"]
 
 #: Camera views of the protocol: azimuth (degrees around the actor: 90 = the actor's side in
 #: the CMU clips), elevation (degrees) and distance (m).
 VIEWS = {"side": (90.0, 8.0, 6.0), "front": (0.0, 8.0, 6.0), "45": (45.0, 8.0, 6.0),
-         "broadcast": (60.0, 30.0, 15.0)}
+         "broadcast": (60.0, 30.0, 15.0), "60 pitched": (60.0, 15.0, 6.0)}
 
 
 @dataclass(frozen=True)
@@ -44,11 +44,17 @@ class Condition:
     image_size: tuple = (1920, 1080)
     seed: int = 1
     style: str = "cmu"  # features at the skeleton's points, or where a "coco" / "body25" / "mediapipe" detector sees them
+    detector: DetectorNoise | None = None  # a real detector's kinds of error on top of noise_px
 
     def camera(self) -> TrackingCamera:
         az, el, dist = VIEWS[self.view]
         return TrackingCamera(azimuth=az, elevation=el, distance=dist, focal_length=self.focal_length)
 
+
+#: The harder protocol's condition (the headline): a tracking camera 60 degrees from the front and
+#: 15 degrees down, 25 Hz, a detector's errors (7 px correlated noise at 1080p, 4 px per-point
+#: offsets, 3% of frames with the legs swapped, 2% with an outlier), 10% missing, focal unknown.
+HARD = Condition(view="60 pitched", noise_px=0.0, fps=25.0, detector=DetectorNoise())
 
 _CLUSTER = 0.05  # s: events closer than this count as simultaneous
 
@@ -112,14 +118,19 @@ def _anchor(keys: Keytimes, event: str, index: int = 0) -> float:
 
 
 def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0, vid_index: int = 0,
-                condition: Condition = Condition(), baselines: bool = True, keep: bool = False) -> dict:
+                condition: Condition = Condition(), baselines: bool = True, keep: bool = False,
+                suite: str = "classic") -> dict:
     """Reconstruct ``vid_name`` (the truth) from ``ref_name`` and measure every row.
 
     Rows: "reference" (as is, scaled to the video's duration), "timewarped", "no prior"
     (per-frame solve with omega = 1e-9, knot spacing 1), "no smoothing" (knot spacing 0.25
     video frames: the per-frame solutions interpolated), "spacing 1", "spacing 4",
     "alternating" (the paper's Fig. 4 solve, spacing 1). Each row has eq. 13 (Table 2's
-    min / max / mean), the 3D metrics of evaluate(), and the seconds it took. With ``keep``,
+    min / max / mean), the 3D metrics of evaluate(), and the seconds it took. ``suite="hard"``
+    gives the rows "timewarped", "per-frame solve" (each frame's own solution, no smoothing
+    or root stage), "frames pipeline" (solve="frames", spacing 1), "spacing 1" and "spacing 4"
+    (the default whole-clip pipeline), foot skating against the truth's contacts and the
+    physical checks (camera turn, root speed) of each pipeline. With ``keep``,
     ``"kept"`` also holds every row's motion and e(t), the truth clip and the video times
     (for plots).
     """
@@ -136,18 +147,45 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     ref_keys = rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9)
     feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
                                 occlusion=condition.occlusion, seed=condition.seed, image_size=condition.image_size,
-                                start=v0, end=v1, style=condition.style)
+                                start=v0, end=v1, style=condition.style, detector=condition.detector)
     vid_keys = vk.window(v0, v0 + feats.duration)
     base = ReconstructOptions(focal_length=condition.focal_length if condition.focal_known else None)
     rows: dict[str, dict] = {}
     kept: dict[str, tuple] = {}
 
-    def measure(name: str, motion: _core.Motion, errors: np.ndarray, seconds: float) -> None:
+    truth_contacts = truth_contact_intervals(vid, v0, feats.duration)
+
+    def measure(name: str, motion: _core.Motion, errors: np.ndarray, seconds: float, result=None) -> None:
         if keep:
             kept[name] = (motion, errors)
-        e = evaluate(motion, vid, v0, [n for n in feats.point_names if n in vid.skeleton.point_names], vid_keys)
+        e = evaluate(motion, vid, v0, [n for n in feats.point_names if n in vid.skeleton.point_names], vid_keys,
+                     truth_contacts=truth_contacts)
         rows[name] = {"eq13": eq13_summary(np.nan_to_num(errors, nan=0.0), feats.confidences, feats.image_size),
                       **e.as_dict(), "seconds": seconds}
+        if result is not None and result.physics is not None:
+            rows[name]["camera_turn_max_deg"] = float(result.physics.camera_turn_deg.max())
+            rows[name]["root_speed_max_m_s"] = float(result.physics.root_speed.max())
+
+    if suite == "hard":
+        t = time.perf_counter()
+        main = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=1.0))
+        measure("spacing 1", main.motion, main.errors["reconstructed"], time.perf_counter() - t, main)
+        dense = np.minimum(np.arange(main.motion.num_frames) * main.motion.frame_time, feats.duration)
+        warped = main.timewarp.apply(reference, dense, main.motion.frame_time)
+        measure("timewarped", warped, main.errors["timewarped"], 0.0)
+        t = time.perf_counter()
+        frames = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=1.0, solve="frames"))
+        measure("frames pipeline", frames.motion, frames.errors["reconstructed"], time.perf_counter() - t, frames)
+        sol = frames.solution
+        warped_video = main.timewarp.apply(reference, feats.times, 1.0 / feats.fps)
+        per_frame = _core.Motion(reference.skeleton, 1.0 / feats.fps, warped_video.root_positions, sol.rotations())
+        measure("per-frame solve", per_frame, sol.errors, 0.0)
+        r4 = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=4.0))
+        measure("spacing 4", r4.motion, r4.errors["reconstructed"], 0.0, r4)
+        return {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
+                "windows": {"reference": [i0 * ref.frame_time, (i1 - 1) * ref.frame_time], "target": [v0, v1]},
+                "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "rows": rows,
+                "truth_contacts": truth_contacts}
 
     t = time.perf_counter()
     main = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=1.0))

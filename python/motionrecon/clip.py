@@ -22,8 +22,12 @@ from . import _core
 from ._core import ClipSolverOptions
 from .solver import FrameSolution, solve_frames
 
-__all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "choose_branches", "solve_clip",
-           "gauge_free_orientations"]
+__all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose_branches", "find_faults",
+           "gauge_free_orientations", "predicted_features", "solve_clip"]
+
+#: Left/right point pairs whose features a detector confuses (legs: where feet cross).
+LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),
+                    ("LeftToeBase", "RightToeBase"), ("LeftToeBase_End", "RightToeBase_End"))
 
 
 @dataclass(frozen=True)
@@ -87,22 +91,44 @@ def _candidate(sol: FrameSolution) -> dict:
             "errors": sol.errors, "root_rotations": sol.root_rotations}
 
 
+def swap_legs(point_names: Sequence[str], features: np.ndarray, confidences: np.ndarray,
+              frames: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Features and confidences with the left and right leg points exchanged (in ``frames``, a
+    boolean mask; default every frame)."""
+    names = list(point_names)
+    pairs = [(names.index(a), names.index(b)) for a, b in LEFT_RIGHT_PAIRS if a in names and b in names]
+    f = np.array(features, dtype=float)
+    c = np.array(confidences, dtype=float)
+    rows = np.arange(f.shape[0]) if frames is None else np.nonzero(frames)[0]
+    for a, b in pairs:
+        f[np.ix_(rows, [a, b])] = f[np.ix_(rows, [b, a])]
+        c[np.ix_(rows, [a, b])] = c[np.ix_(rows, [b, a])]
+    return f, c
+
+
 def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
                     points: Sequence[int], confidences: np.ndarray, first: FrameSolution,
-                    turn_sigma: float, feature_sigma: float, **solver_options: object) -> tuple[dict, dict]:
+                    turn_sigma: float, feature_sigma: float, point_names: Sequence[str] | None = None,
+                    pose_sigma: float = 0.25, **solver_options: object) -> tuple[dict, dict]:
     """Pick, per frame, one of several per-frame solutions so that the clip is continuous.
 
-    Candidates of frame k: ``first`` (each frame from paper 5.3's camera), and a pass forward
-    and a pass backward through the clip in which every frame starts from its neighbour's
-    solution (camera and correction theta). The choice minimises, by dynamic programming,
-    sum_k objective_k / feature_sigma^2 + sum_k (turn between k-1 and k / turn_sigma)^2, with the
-    turn the angle between the gauge-free orientations (``gauge_free_orientations``) of the
-    two frames, in radians, and the objective eq. 5 at each solution. Returns the chosen start
-    (theta (F, N), cameras (F, 6), root_rotations (F, 4), errors) and a summary (candidates
-    used per frame).
+    Candidates of frame k: ``first`` (each frame from paper 5.3's camera); a pass forward and
+    a pass backward through the clip in which every frame starts from its neighbour's
+    solution (camera and correction theta); and, given ``point_names`` with left and right
+    leg points, each frame solved with its leg features swapped (a detector's left/right
+    confusion). The choice minimises, by dynamic programming over the clip,
+
+        sum_k objective_k / feature_sigma^2
+        + sum_k (turn_k / turn_sigma)^2 + |theta_k - theta_(k-1)|^2 / pose_sigma^2,
+
+    with turn_k the angle (radians) between the gauge-free orientations
+    (``gauge_free_orientations``) of frames k-1 and k, and the objective eq. 5 at each
+    solution. Returns the chosen start (theta (F, N), cams (F, 6), root_rotations, errors,
+    swapped (F,) bool) and a summary.
     """
     f = first.num_frames
     cands = [_candidate(first)]
+    names = ["own"]
     opts = dict(solver_options)
     opts.pop("estimate_focal_length", None)
     for direction in (1, -1):
@@ -113,16 +139,29 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
         c = _candidate(sol)
         back = np.argsort(order)
         cands.append({k: v[back] for k, v in c.items()})
+        names.append("forward" if direction == 1 else "backward")
+    for c in cands:
+        c["swapped"] = np.zeros(f, dtype=bool)
+    if point_names is not None and any(a in point_names and b in point_names for a, b in LEFT_RIGHT_PAIRS):
+        sf, sc = swap_legs(point_names, features, confidences)
+        sol = solve_frames(skeleton, reference_rotations, sf, points, sc, estimate_focal_length=False,
+                           focal_length=first.focal_length, **opts)
+        c = _candidate(sol)
+        c["swapped"] = np.ones(f, dtype=bool)
+        cands.append(c)
+        names.append("own, legs swapped")
     m = len(cands)
     unary = np.stack([c["objective"] for c in cands], axis=1) / feature_sigma ** 2  # (F, M)
     unary = np.where(np.isfinite(unary), unary, 1e30)
+    orient = np.stack([c["orientation"] for c in cands], axis=1)  # (F, M, 4)
+    theta = np.stack([c["theta"] for c in cands], axis=1)  # (F, M, N)
     cost = unary[0].copy()
     back_ptr = np.zeros((f, m), dtype=int)
     for k in range(1, f):
-        turn = np.stack([_angle(cands[j]["orientation"][k][None, :].repeat(m, 0),
-                                np.stack([cands[i]["orientation"][k - 1] for i in range(m)]))
-                         for j in range(m)], axis=0)  # (M_now, M_prev)
-        total = cost[None, :] + (turn / turn_sigma) ** 2
+        dots = np.abs(np.einsum("ia,ja->ij", orient[k], orient[k - 1]))
+        turn = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))  # (M_now, M_prev)
+        dpose = np.sum((theta[k][:, None, :] - theta[k - 1][None, :, :]) ** 2, axis=2)
+        total = cost[None, :] + (turn / turn_sigma) ** 2 + dpose / pose_sigma ** 2
         back_ptr[k] = np.argmin(total, axis=1)
         cost = total[np.arange(m), back_ptr[k]] + unary[k]
     choice = np.zeros(f, dtype=int)
@@ -130,8 +169,8 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     for k in range(f - 1, 0, -1):
         choice[k - 1] = back_ptr[k, choice[k]]
     pick = {key: np.stack([cands[choice[k]][key][k] for k in range(f)]) for key in cands[0]}
-    names = ["own", "forward", "backward"]
-    info = {"chosen": [names[c] for c in choice], "changed": int(np.count_nonzero(choice != 0))}
+    info = {"chosen": [names[c] for c in choice], "changed": int(np.count_nonzero(choice != 0)),
+            "swapped_frames": [int(k) for k in np.nonzero(pick["swapped"])[0]]}
     return pick, info
 
 
@@ -148,3 +187,103 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"], iterations=raw["iterations"],
                         converged=raw["converged"], seconds=raw["seconds"], report=raw["report"])
+
+
+def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],
+                       theta: np.ndarray, cameras: np.ndarray, focal_length: float) -> np.ndarray:
+    """(F, P, 2) where the solved poses and cameras put the feature points in the image."""
+    kin = _core.Kinematics(skeleton)
+    f = theta.shape[0]
+    lead = np.zeros((f, 3)) if skeleton.dof_map.root_translation else np.zeros((f, 0))
+    dofs = np.concatenate([lead, theta], axis=1)
+    zero = np.zeros(3)
+    rotations = np.stack([kin.apply_dofs(zero, reference_rotations[k], dofs[k])[1] for k in range(f)])
+    pos = kin.forward(np.zeros((f, 3)), rotations)[:, list(points)]
+    out = np.empty((f, len(points), 2))
+    for k in range(f):
+        c = cameras[k]
+        try:
+            out[k] = _core.project(pos[k], c[:3], float(c[3]), c[4:6], focal_length)
+        except ValueError:  # a point behind the camera: nothing to compare with
+            out[k] = np.nan
+    return out
+
+
+@dataclass(frozen=True)
+class Faults:
+    """What :func:`find_faults` found and mended: frames whose left and right leg features were
+    swapped (swapped back), and features that are outliers (dropped), per frame."""
+
+    swapped_frames: tuple[int, ...]
+    outliers: tuple[tuple[int, str], ...]  # (frame, point name)
+
+    def as_dict(self) -> dict:
+        return {"swapped_frames": list(self.swapped_frames),
+                "outliers": [{"frame": f, "point": p} for f, p in self.outliers]}
+
+
+def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: np.ndarray, predicted: np.ndarray,
+                feature_sigma: float, swap_ratio: float = 0.5, outlier_sigmas: float = 8.0,
+                window: int = 3) -> tuple[np.ndarray, np.ndarray, Faults]:
+    """A detector's left/right swaps and outliers, against a robust whole-clip solution.
+
+    ``predicted`` is where a solution that every frame's neighbours constrain puts the points
+    (:func:`predicted_features` of a whole-clip solve with a robust loss). A frame's leg
+    features are swapped back when a swapped assignment (the whole legs, below the hips, or
+    the feet only: detectors often confuse only the crossing feet) fits the prediction with
+    less than ``swap_ratio`` of the cost of the given one (costs truncated at
+    ``outlier_sigmas`` feature sigmas, so that one outlier does not decide). Then a feature is
+    an outlier, and dropped, when it is further than ``outlier_sigmas`` feature sigmas from
+    the prediction and more than 3x further than the same point is in the frames around it
+    (``window`` on each side): a jump, not a pose the reference does not have. Returns the
+    mended features, confidences and what was done.
+    """
+    feats = np.array(features, dtype=float)
+    conf = np.array(confidences, dtype=float)
+    names = list(point_names)
+    pairs = [(names.index(a), names.index(b)) for a, b in LEFT_RIGHT_PAIRS if a in names and b in names]
+    subsets = [pairs, pairs[1:], pairs[2:]] if len(pairs) >= 3 else [pairs]
+    cap = (outlier_sigmas * feature_sigma) ** 2
+
+    def cost(k: int, subset, swap: bool) -> tuple[float, int]:
+        total, used = 0.0, 0
+        for a, b in subset:
+            if conf[k, a] <= 0 or conf[k, b] <= 0:
+                continue
+            used += 1
+            fa, fb = (feats[k, b], feats[k, a]) if swap else (feats[k, a], feats[k, b])
+            total += min(np.sum((fa - predicted[k, a]) ** 2), cap) + min(np.sum((fb - predicted[k, b]) ** 2), cap)
+        return total, used
+
+    swapped = []
+    for k in range(feats.shape[0]):
+        if not pairs or not np.all(np.isfinite(predicted[k])):
+            continue
+        given, used = cost(k, pairs, False)
+        if used < 2 or given <= 2 * used * feature_sigma ** 2:
+            continue
+        best = None
+        for subset in subsets:
+            c_swap = cost(k, subset, True)[0] + given - cost(k, subset, False)[0]
+            if c_swap < swap_ratio * given and (best is None or c_swap < best[0]):
+                best = (c_swap, subset)
+        if best is not None:
+            for a, b in best[1]:
+                feats[k, [a, b]] = feats[k, [b, a]]
+                conf[k, [a, b]] = conf[k, [b, a]]
+            swapped.append(k)
+    outliers = []
+    resid = np.linalg.norm(feats - predicted, axis=2)
+    resid = np.where((conf > 0) & np.isfinite(resid), resid, np.nan)
+    n = feats.shape[0]
+    for k in range(n):
+        lo, hi = max(0, k - window), min(n, k + window + 1)
+        around = np.concatenate([resid[lo:k], resid[k + 1:hi]], axis=0)
+        with np.errstate(all="ignore"):
+            usual = np.nanmedian(around, axis=0) if around.size else np.full(resid.shape[1], np.nan)
+        usual = np.where(np.isfinite(usual), usual, 0.0)
+        bad = np.isfinite(resid[k]) & (resid[k] > outlier_sigmas * feature_sigma) & (resid[k] > 3.0 * usual)
+        for i in np.nonzero(bad)[0]:
+            conf[k, i] = 0.0
+            outliers.append((k, names[i]))
+    return feats, conf, Faults(tuple(swapped), tuple(outliers))

@@ -17,7 +17,7 @@ from .errors import InvalidArgumentError
 from .keytimes import CMU_FEET, Keytimes
 from .root import contact_intervals, flight_intervals
 
-__all__ = ["Evaluation", "align_rotation", "evaluate", "similarity_align", "eq13_summary"]
+__all__ = ["Evaluation", "align_rotation", "evaluate", "similarity_align", "eq13_summary", "truth_contact_intervals"]
 
 
 def align_rotation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -65,9 +65,39 @@ class Evaluation:
     penetration_mm: float        # deepest foot point below the floor (y = 0), 0 if none
     flight_gravity: list = field(default_factory=list)  # fitted g (m/s²) per interior flight
     root_error_mm: float = 0.0   # root path after aligning the start position and the heading
+    # Slide per output frame of the reconstruction's lowest foot point during the *truth's*
+    # contacts (foot near the ground and slow in the truth), when those are given.
+    foot_skating_truth_mm: float = float("nan")
 
     def as_dict(self) -> dict:
         return dict(self.__dict__)
+
+
+def truth_contact_intervals(truth: _core.Motion, start: float, duration: float,
+                            feet: Mapping[str, Mapping[str, Sequence[str]]] = CMU_FEET) -> dict:
+    """Where the truth's feet are on the ground (near the ground and slow: keytimes'
+    detect_foot_contacts), as intervals of video seconds for a video that shows the truth
+    from ``start`` for ``duration`` seconds."""
+    from .keytimes import detect_foot_contacts
+
+    masks = detect_foot_contacts(truth, feet)
+    t = np.arange(truth.num_frames) * truth.frame_time - start
+    out: dict[str, list[tuple[float, float]]] = {}
+    for foot, mask in masks.items():
+        runs, k = [], 0
+        while k < len(mask):
+            if mask[k]:
+                j = k
+                while j + 1 < len(mask) and mask[j + 1]:
+                    j += 1
+                a, b = max(t[k], 0.0), min(t[j], duration)
+                if b > a:
+                    runs.append((float(a), float(b)))
+                k = j + 1
+            else:
+                k += 1
+        out[foot] = runs
+    return out
 
 
 def _points(skeleton: _core.Skeleton, names: Sequence[str] | None) -> list[int]:
@@ -80,7 +110,8 @@ def _points(skeleton: _core.Skeleton, names: Sequence[str] | None) -> list[int]:
 
 def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0,
              feature_points: Sequence[str] | None = None, video_keytimes: Keytimes | None = None,
-             feet: Mapping[str, Mapping[str, Sequence[str]]] = CMU_FEET) -> Evaluation:
+             feet: Mapping[str, Mapping[str, Sequence[str]]] = CMU_FEET,
+             truth_contacts: Mapping[str, Sequence[tuple[float, float]]] | None = None) -> Evaluation:
     """Compare a reconstruction with the truth it was made from.
 
     Args:
@@ -89,6 +120,8 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
             ``truth_start + t``.
         feature_points: the points that had features (for the *_features metrics).
         video_keytimes: the video's keytimes (contacts for foot skating, flights for gravity).
+        truth_contacts: foot -> contact intervals (video seconds) of the truth, for
+            ``foot_skating_truth_mm`` (e.g. :func:`truth_contact_intervals`).
     """
     s = motion.skeleton
     if not s.same_topology(truth.skeleton):
@@ -130,6 +163,22 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
            if n > 3 else 0.0)
     # Feet: slide per contact frame of the contact point (the foot point lowest on average
     # in that contact), penetration below y = 0.
+    def slides_in(contacts: Mapping[str, Sequence[tuple[float, float]]]) -> list[float]:
+        out: list[float] = []
+        for foot, intervals in contacts.items():
+            if foot not in feet:
+                continue
+            idx = [s.point_index(x) for x in feet[foot]["points"]]
+            for a, b in intervals:
+                frames = np.nonzero((times >= a - 1e-9) & (times <= b + 1e-9))[0]
+                if len(frames) < 2:
+                    continue
+                lowest = idx[int(np.argmin(p[np.ix_(frames, idx)][:, :, 1].mean(axis=0)))]
+                step = np.linalg.norm(np.diff(p[frames, lowest][:, [0, 2]], axis=0), axis=1)
+                out.extend((step * 1000).tolist())
+        return out
+
+    truth_slides = slides_in(truth_contacts) if truth_contacts is not None else []
     slides: list[float] = []
     foot_idx = [s.point_index(x) for spec in feet.values() for x in spec["points"]]
     if video_keytimes is not None:
@@ -174,4 +223,5 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
         acceleration_error_mm_s2=acc_err, jitter_mm_s3=jit(rel_p), jitter_truth_mm_s3=jit(rel_q),
         foot_skating_mm=float(np.mean(slides)) if slides else 0.0,
         foot_skating_max_mm=float(np.max(slides)) if slides else 0.0, penetration_mm=penetration,
-        flight_gravity=gravity, root_error_mm=root_error)
+        flight_gravity=gravity, root_error_mm=root_error,
+        foot_skating_truth_mm=float(np.mean(truth_slides)) if truth_slides else float("nan"))

@@ -30,7 +30,7 @@ from . import _core
 from ._io import atomic_write_text, is_json_number, read_json
 from .errors import FileFormatError, InvalidArgumentError
 
-__all__ = ["CMU_FEATURE_POINTS", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
+__all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
            "synthesize_features"]
 
 PathLike = Union[str, "os.PathLike[str]"]
@@ -264,11 +264,59 @@ class TrackingCamera:
         return c[:, :2] / s[:, None]
 
 
+@dataclass(frozen=True)
+class DetectorNoise:
+    """Errors like a real 2D detector's, on top of (or instead of) white pixel noise.
+
+    sigma_px: pixels per coordinate of a temporally correlated error (AR(1): e_k = rho e_(k-1)
+        + sqrt(1 - rho^2) n_k, stationary with standard deviation sigma_px).
+    rho: its correlation from one video frame to the next.
+    offset_px: standard deviation of a constant per-point offset (a detector's keypoint is not
+        at the mocap joint's centre, and the same for every frame).
+    swap_fraction: the fraction of frames whose left and right leg points trade places (a
+        detector's left/right confusion; in runs of 1-3 frames).
+    outlier_fraction: the fraction of frames where one point jumps far (outlier_px, 150-300 px
+        by default: to another person or a background clutter).
+    """
+
+    sigma_px: float = 7.0
+    rho: float = 0.7
+    offset_px: float = 4.0
+    swap_fraction: float = 0.03
+    outlier_fraction: float = 0.02
+    outlier_px: tuple[float, float] = (150.0, 300.0)
+
+
+#: Points whose left and right features a leg swap exchanges.
+_LEG_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),
+              ("LeftToeBase", "RightToeBase"), ("LeftToeBase_End", "RightToeBase_End"))
+
+
+def _detector_errors(n: int, points: Sequence[str], detector: DetectorNoise, scale: float,
+                     rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray, list[int]]:
+    """(n, P, 2) additive errors (normalised units), the swapped frames' mask and outlier frames."""
+    p = len(points)
+    e = np.empty((n, p, 2))
+    e[0] = rng.normal(size=(p, 2))
+    for k in range(1, n):
+        e[k] = detector.rho * e[k - 1] + math.sqrt(1.0 - detector.rho ** 2) * rng.normal(size=(p, 2))
+    e *= detector.sigma_px / scale
+    e += rng.normal(scale=detector.offset_px / scale, size=(1, p, 2))
+    swapped = np.zeros(n, dtype=bool)
+    target = int(round(detector.swap_fraction * n))
+    while swapped.sum() < target:
+        start = int(rng.integers(0, n))
+        swapped[start:start + int(rng.integers(1, 4))] = True
+    outliers = sorted(rng.choice(n, size=int(round(detector.outlier_fraction * n)), replace=False).tolist())
+    return e, swapped, outliers
+
+
 def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingCamera(), fps: float = 30.0,
                         noise_px: float = 0.0, occlusion: float = 0.0, seed: int = 0,
                         image_size: tuple[int, int] = (1920, 1080),
                         points: Sequence[str] = CMU_FEATURE_POINTS, start: float = 0.0,
-                        end: float | None = None, style: str = "cmu") -> Features:
+                        end: float | None = None, style: str = "cmu",
+                        detector: DetectorNoise | None = None) -> Features:
     """Project a motion-capture clip into a synthetic video's features.
 
     The video's frame k is the motion at ``start + k / fps`` (seconds), up to ``end``
@@ -279,7 +327,9 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     all of them). Deterministic for a ``seed``. The clip's own keytimes in the same window
     are ``Keytimes.window(start, end)`` of its side-car. ``style`` "coco", "body25" or
     "mediapipe" gives the points such a detector's importer fills instead of ``points``
-    (detectors.DETECTOR_STYLES).
+    (detectors.DETECTOR_STYLES). ``detector`` adds a real detector's kinds of error
+    (:class:`DetectorNoise`: correlated noise, per-point offsets, left/right leg swaps,
+    outliers); its swapped and outlier frames are listed in the result's ``notes``.
     """
     end = motion.duration if end is None else end
     if not (fps > 0 and math.isfinite(fps)):
@@ -320,6 +370,22 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     for k in range(n):
         uv[k] = camera.project(world[k], roots[k], times[k] - start)
     uv += rng.normal(scale=noise_px / scale, size=uv.shape)
+    notes: tuple = ()
+    if detector is not None:
+        err, swapped, outliers = _detector_errors(n, points, detector, scale, np.random.default_rng(seed + 7919))
+        uv += err
+        pairs = [(points.index(a), points.index(b)) for a, b in _LEG_PAIRS if a in points and b in points]
+        for k in np.nonzero(swapped)[0]:
+            for a, b in pairs:
+                uv[k, [a, b]] = uv[k, [b, a]]
+        out_rng = np.random.default_rng(seed + 104729)
+        for k in outliers:
+            i = int(out_rng.integers(0, len(points)))
+            angle = out_rng.uniform(0.0, 2.0 * math.pi)
+            dist = out_rng.uniform(*detector.outlier_px) / scale
+            uv[k, i] += dist * np.array([math.cos(angle), math.sin(angle)])
+        notes = (f"left/right leg swaps at frames {np.nonzero(swapped)[0].tolist()}",
+                 f"outliers at frames {outliers}")
     drop = rng.random((n, len(points))) < occlusion
     for k in range(n):
         keep = [i for i in range(len(points)) if not drop[k, i] and i != root_slot]
@@ -332,4 +398,4 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     w, h = image_size
     px = np.round(np.stack([w / 2.0 + scale * uv[..., 0], h / 2.0 - scale * uv[..., 1]], axis=-1), 3)
     uv = np.stack([(px[..., 0] - w / 2.0) / scale, (h / 2.0 - px[..., 1]) / scale], axis=-1)
-    return Features(float(fps), (int(w), int(h)), tuple(points), tuple(points), uv, conf, None)
+    return Features(float(fps), (int(w), int(h)), tuple(points), tuple(points), uv, conf, None, notes)

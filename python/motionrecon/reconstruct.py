@@ -19,7 +19,8 @@ from . import _core
 from .errors import InvalidArgumentError
 from .features import Features
 from .keytimes import CMU_FEET, Keytimes
-from .clip import ClipContact, ClipSolution, choose_branches, solve_clip
+from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faults, predicted_features, solve_clip,
+                   swap_legs)
 from .physics import PhysicsReport, check_physics
 from .root import RootOptions, contact_intervals, estimate_root
 from .solver import FrameSolution, solve_frames
@@ -52,8 +53,12 @@ class ReconstructOptions:
     solve: "clip" (default: the per-frame solve, the branch choice, then the whole-clip solve
         of all frames together with temporal and contact terms; docs/reconstruct.md) or
         "frames" (each frame alone, as the paper; the root stage then plants the feet).
-    clip: the whole-clip solve's options (None: its defaults, with this prior_weight, loss
-        and loss_scale).
+    clip: the whole-clip solve's options (None: its defaults with this prior_weight and a
+        Huber loss at twice its feature_sigma; a detector's faults are the rule, not the
+        exception).
+    repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
+        features a detector confused and drop outlier features (clip.find_faults), then solve
+        again; what was mended is in ``Reconstruction.faults``.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
     """
@@ -74,6 +79,7 @@ class ReconstructOptions:
     solve: str = "clip"
     clip: _core.ClipSolverOptions | None = None
     turn_sigma: float = 0.15
+    repair_faults: bool = True
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -132,6 +138,7 @@ class Reconstruction:
     clip: ClipSolution | None = None
     branches: dict | None = None
     physics: PhysicsReport | None = None
+    faults: Faults | None = None
 
     def contact_points(self) -> dict:
         """(foot, contact interval index) -> the point the whole-clip solve planted."""
@@ -253,13 +260,13 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                        num_threads=options.num_threads, strategy=options.strategy)
     timings["solve"] = time.perf_counter() - t
 
-    clip = branches = None
+    clip = branches = faults = None
     dof_vectors = sol.dof_vectors()
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
     contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
     if options.solve == "clip":
         t = time.perf_counter()
-        clip, branches = _clip_solve(solve_skeleton, warped_video, features, sol, contacts, options)
+        clip, branches, faults = _clip_solve(solve_skeleton, warped_video, features, sol, contacts, options)
         dof_vectors = _dof_vectors(solve_skeleton, clip.theta)
         timings["clip"] = time.perf_counter() - t
 
@@ -310,7 +317,9 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     # A frame without features has nothing to fit: NaN, not a perfect 0.
     empty = ~np.any(features.confidences > 0, axis=1)
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
-    cameras = rows["reconstructed"][1]
+    # The cameras of the output: the whole-clip solve's (continuous by construction; the
+    # per-frame camera-only fits behind e(t) may jump where a detector's features do).
+    cameras = clip.cameras if clip is not None else rows["reconstructed"][1]
     timings["errors"] = time.perf_counter() - t
     present = int(np.count_nonzero(features.confidences > 0))
     rms_px = math.sqrt(float(np.nansum(errors["reconstructed"])) / max(present, 1)) * features.scale
@@ -321,7 +330,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                             contact_points=planted)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
-                          features.fps, clip, branches, physics)
+                          features.fps, clip, branches, physics, faults)
 
 
 def _dof_vectors(skeleton: _core.Skeleton, theta: np.ndarray) -> np.ndarray:
@@ -355,17 +364,34 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
     clip_options = options.clip
     if clip_options is None:
-        clip_options = _core.ClipSolverOptions(prior_weight=options.prior_weight, loss=options.loss,
-                                               loss_scale=options.loss_scale)
+        clip_options = _core.ClipSolverOptions(prior_weight=options.prior_weight, loss="huber")
+        clip_options.loss_scale = 2.0 * clip_options.feature_sigma
     points = [skeleton.point_index(n) for n in features.point_names]
     feats = np.where(features.confidences[..., None] > 0, features.points, 0.0)
     start, branches = choose_branches(skeleton, warped_video.rotations, feats, points, features.confidences, sol,
                                       options.turn_sigma, clip_options.feature_sigma,
+                                      point_names=features.point_names if options.repair_faults else None,
                                       prior_weight=options.prior_weight, loss=options.loss,
                                       loss_scale=options.loss_scale, num_threads=options.num_threads,
                                       strategy=options.strategy)
     clip_contacts = _clip_contacts(skeleton, warped_video, features.times, contacts, options.feet)
-    clip = solve_clip(skeleton, warped_video.rotations, feats, points, features.confidences, start["theta"],
-                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps,
-                      float(sol.focal_length), clip_options)
-    return clip, branches
+    focal = float(sol.focal_length)
+    confidences = features.confidences
+    if np.any(start["swapped"]):
+        feats, confidences = swap_legs(features.point_names, feats, confidences, start["swapped"])
+    clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
+                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
+    faults = None
+    if options.repair_faults:
+        predicted = predicted_features(skeleton, warped_video.rotations, points, clip.theta, clip.cameras, focal)
+        mended, conf, faults = find_faults(features.point_names, feats, confidences, predicted,
+                                           clip_options.feature_sigma)
+        # Frames the branch choice swapped back count as swapped (a second swap undoes one).
+        twice = set(faults.swapped_frames) & set(branches["swapped_frames"])
+        once = sorted((set(faults.swapped_frames) | set(branches["swapped_frames"])) - twice)
+        faults = Faults(tuple(once), faults.outliers)
+        if faults.swapped_frames or faults.outliers or twice:
+            mended = np.where(conf[..., None] > 0, mended, 0.0)
+            clip = solve_clip(skeleton, warped_video.rotations, mended, points, conf, clip.theta, clip.cameras,
+                              clip.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
+    return clip, branches, faults
