@@ -92,7 +92,7 @@ def main() -> int:
                 reconstruct(*case, options)  # warm-up
                 frames, clip, ratios = interleaved(case, options, repeats)
                 for solve, t in (("frames", frames), ("clip", clip)):
-                    t.update(case=name, focal_mode=focal_name, threads=threads, solve=solve)
+                    t.update(case=name, focal_mode=focal_name, threads=threads, pipeline=solve)
                     results.append(t)
                 results[-1]["ratio_clip_over_frames"] = {"min": min(ratios), "median": statistics.median(ratios),
                                                          "max": max(ratios), "pairs": len(ratios)}
@@ -105,7 +105,7 @@ def main() -> int:
         ratio = t.get("ratio_clip_over_frames")
         ratio_text = f"{ratio['min']:.1f} / {ratio['median']:.1f} / {ratio['max']:.1f}" if ratio else ""
         lines.append(f"| {t['case']} ({t['output_frames']} output frames) | {t['focal_mode']} | {t['threads']} | "
-                     f"{t['solve']} | "
+                     f"{t['pipeline']} | "
                      + " | ".join(f"{t[s]:.1f}" for s in STAGES[:-1])
                      + f" | {t['total']:.1f} | {t['total'] * 1e3 / t['frames']:.0f} | "
                        f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | {ratio_text} |")

@@ -13,6 +13,7 @@ terms of docs/reconstruct.md.
 from __future__ import annotations
 
 import copy
+import warnings
 from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
@@ -279,7 +280,8 @@ def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: n
     for k in range(n):
         lo, hi = max(0, k - window), min(n, k + window + 1)
         around = np.concatenate([resid[lo:k], resid[k + 1:hi]], axis=0)
-        with np.errstate(all="ignore"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # a point missing in every frame around
             usual = np.nanmedian(around, axis=0) if around.size else np.full(resid.shape[1], np.nan)
         usual = np.where(np.isfinite(usual), usual, 0.0)
         bad = np.isfinite(resid[k]) & (resid[k] > outlier_sigmas * feature_sigma) & (resid[k] > 3.0 * usual)

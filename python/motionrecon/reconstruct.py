@@ -53,9 +53,8 @@ class ReconstructOptions:
     solve: "clip" (default: the per-frame solve, the branch choice, then the whole-clip solve
         of all frames together with temporal and contact terms; docs/reconstruct.md) or
         "frames" (each frame alone, as the paper; the root stage then plants the feet).
-    clip: the whole-clip solve's options (None: its defaults with this prior_weight and a
-        Huber loss at twice its feature_sigma; a detector's faults are the rule, not the
-        exception).
+    clip: the whole-clip solve's options (None: its defaults with this prior_weight; they
+        include a Huber loss at twice the feature sigma: a detector's faults are the rule).
     repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
         features a detector confused and drop outlier features (clip.find_faults), then solve
         again; what was mended is in ``Reconstruction.faults``.
@@ -364,8 +363,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
     clip_options = options.clip
     if clip_options is None:
-        clip_options = _core.ClipSolverOptions(prior_weight=options.prior_weight, loss="huber")
-        clip_options.loss_scale = 2.0 * clip_options.feature_sigma
+        clip_options = _core.ClipSolverOptions(prior_weight=options.prior_weight)
     points = [skeleton.point_index(n) for n in features.point_names]
     feats = np.where(features.confidences[..., None] > 0, features.points, 0.0)
     start, branches = choose_branches(skeleton, warped_video.rotations, feats, points, features.confidences, sol,

@@ -43,8 +43,8 @@ namespace motionrecon {
 
 struct ClipSolverOptions {
   double prior_weight = 1e-3;             // omega of eq. 5
-  RobustLoss loss = RobustLoss::kNone;    // on each feature term
-  double loss_scale = 0.02;               // normalised image units
+  RobustLoss loss = RobustLoss::kHuber;   // on each feature term: a detector's faults are the rule
+  double loss_scale = 0.01;               // normalised image units (2 feature_sigma)
   double feature_sigma = 0.005;           // normalised image units: the yardstick of the weights below
   double pose_accel_sigma = 40.0;         // rad/s^2, second derivative of theta (the correction, not the motion)
   double camera_accel_sigma = 3.0;        // rad/s^2, the camera's angular acceleration
@@ -52,7 +52,9 @@ struct ClipSolverOptions {
   double root_image_accel_sigma = 20.0;   // normalised image units / s^2
   double root_accel_sigma = 3.0;          // m/s^2, the root's world acceleration
   double contact_sigma = 0.003;           // m, how far a stance foot's contact point may leave its anchor
-  int max_iterations = 50;
+  // From the branch choice's start the solve settles in a few iterations: on the harder
+  // accuracy pairings 3, 10 and 50 iterations give the same MPJPE to 1 mm.
+  int max_iterations = 10;
   double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
   // "" if valid, else a message naming the field.
   std::string Validate() const;
