@@ -35,7 +35,7 @@ KICKS = ["cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "cmu_10_05_soccer_kic
 JUMP = "cmu_01_01_forward_jumps"
 WALK = "cmu_10_04_walk"
 HOPS = [(0, 2), (2, 0), (2, 4), (4, 2)]
-STEPS = [(0, 2), (2, 0), (0, 4)]  # foot strikes of the walk
+STEPS = [(0, 2), (2, 0), (3, 5)]  # foot strikes of the walk (windows with the same events)
 ROWS = ["timewarped", "per-frame solve", "frames pipeline", "spacing 1", "spacing 4"]
 CONDITIONS = {"hard": HARD, "classic default": Condition()}
 

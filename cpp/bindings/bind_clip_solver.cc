@@ -24,6 +24,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
              return o;
            }))
       .def_readwrite("prior_weight", &ClipSolverOptions::prior_weight, "omega of eq. 5")
+      .def_readwrite("prior_robust_angle", &ClipSolverOptions::prior_robust_angle,
+                     "radians beyond which a joint's prior grows linearly (0: quadratic)")
       .def_property(
           "loss",
           [](const ClipSolverOptions& o) {

@@ -39,6 +39,9 @@ std::string ClipSolverOptions::Validate() const {
     const std::string m = Positive(name, v);
     if (!m.empty()) return m;
   }
+  if (!(prior_robust_angle >= 0.0) || !std::isfinite(prior_robust_angle)) {
+    return "ClipSolverOptions.prior_robust_angle: must be a finite angle >= 0 (0: quadratic prior)";
+  }
   if (max_iterations < 0) return "ClipSolverOptions.max_iterations: must be >= 0";
   if (!(function_tolerance >= 0.0) || !std::isfinite(function_tolerance)) {
     return "ClipSolverOptions.function_tolerance: must be a finite number >= 0";
@@ -203,7 +206,13 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       feature_costs[f].push_back({cost, params});
     }
     if (options.prior_weight > 0.0) {
-      for (const auto& [o, n] : joint_blocks) pr.AddResidualBlock(new PriorCost(n, options.prior_weight), nullptr, th(f) + o);
+      for (const auto& [o, n] : joint_blocks) {
+        ceres::LossFunction* robust = nullptr;
+        if (options.prior_robust_angle > 0.0) {
+          robust = new ceres::HuberLoss(std::sqrt(options.prior_weight) * options.prior_robust_angle);
+        }
+        pr.AddResidualBlock(new PriorCost(n, options.prior_weight), robust, th(f) + o);
+      }
     }
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);
   }

@@ -58,6 +58,15 @@ class ReconstructOptions:
     repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
         features a detector confused and drop outlier features (clip.find_faults), then solve
         again; what was mended is in ``Reconstruction.faults``.
+    prior_sigma: radians; how far (per DOF, full angle) the whole-clip solve believes the
+        actor's pose to be from the reference's: its prior weight is (feature sigma /
+        prior_sigma)^2 (with ``clip`` None).
+    prior_robust_angle: radians; with ``clip`` None, a joint's prior grows only linearly
+        beyond this correction (ClipSolverOptions.prior_robust_angle): the reference pulls
+        hard on small corrections and gives way where the actor clearly differs.
+    adapt_to_noise: with ``clip`` None, measure the features' noise on the first whole-clip
+        solve (a robust standard deviation of the residuals) and solve again with it as the
+        feature sigma of every weight.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
     """
@@ -79,6 +88,9 @@ class ReconstructOptions:
     clip: _core.ClipSolverOptions | None = None
     turn_sigma: float = 0.15
     repair_faults: bool = True
+    prior_sigma: float = 0.087
+    prior_robust_angle: float = 0.1
+    adapt_to_noise: bool = True
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -100,6 +112,8 @@ class ReconstructOptions:
             raise bad("strategy", f"must be 'joint' or 'alternating', got {self.strategy!r}")
         if self.solve not in ("clip", "frames"):
             raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
+        if not (self.prior_sigma > 0 and math.isfinite(self.prior_sigma)):
+            raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
             raise bad("turn_sigma", f"must be > 0 radians, got {self.turn_sigma}")
         if self.clip is not None:
@@ -362,8 +376,11 @@ def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: 
 def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
     clip_options = options.clip
+    adapt = clip_options is None and options.adapt_to_noise
     if clip_options is None:
-        clip_options = _core.ClipSolverOptions(prior_weight=options.prior_weight)
+        clip_options = _core.ClipSolverOptions()
+        clip_options.prior_weight = (clip_options.feature_sigma / options.prior_sigma) ** 2
+        clip_options.prior_robust_angle = options.prior_robust_angle
     points = [skeleton.point_index(n) for n in features.point_names]
     feats = np.where(features.confidences[..., None] > 0, features.points, 0.0)
     start, branches = choose_branches(skeleton, warped_video.rotations, feats, points, features.confidences, sol,
@@ -380,16 +397,33 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
     faults = None
-    if options.repair_faults:
+    mended, conf = feats, confidences
+    again = False
+    if options.repair_faults or adapt:
         predicted = predicted_features(skeleton, warped_video.rotations, points, clip.theta, clip.cameras, focal)
+    if options.repair_faults:
         mended, conf, faults = find_faults(features.point_names, feats, confidences, predicted,
                                            clip_options.feature_sigma)
         # Frames the branch choice swapped back count as swapped (a second swap undoes one).
         twice = set(faults.swapped_frames) & set(branches["swapped_frames"])
         once = sorted((set(faults.swapped_frames) | set(branches["swapped_frames"])) - twice)
+        again = bool(faults.swapped_frames or faults.outliers)
         faults = Faults(tuple(once), faults.outliers)
-        if faults.swapped_frames or faults.outliers or twice:
-            mended = np.where(conf[..., None] > 0, mended, 0.0)
-            clip = solve_clip(skeleton, warped_video.rotations, mended, points, conf, clip.theta, clip.cameras,
-                              clip.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
+        mended = np.where(conf[..., None] > 0, mended, 0.0)
+    if adapt:
+        # The features' noise, measured on the first solve's residuals (a robust standard
+        # deviation per coordinate), sets the feature yardstick and with it every weight:
+        # the prior believes the reference to prior_sigma radians per DOF, whatever the noise.
+        residual = (mended - predicted)[(conf > 0) & np.all(np.isfinite(predicted), axis=2)]
+        if residual.size:
+            sigma = 1.4826 * float(np.median(np.abs(residual)))
+            sigma = float(np.clip(sigma, 0.2 * clip_options.feature_sigma, 2.0 * clip_options.feature_sigma))
+            clip_options = _core.ClipSolverOptions(feature_sigma=sigma, loss_scale=2.0 * sigma,
+                                                   prior_weight=(sigma / options.prior_sigma) ** 2,
+                                                   prior_robust_angle=options.prior_robust_angle)
+            branches["feature_sigma"] = sigma
+            again = True
+    if again:
+        clip = solve_clip(skeleton, warped_video.rotations, mended, points, conf, clip.theta, clip.cameras,
+                          clip.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
     return clip, branches, faults

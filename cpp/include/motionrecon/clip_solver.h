@@ -43,6 +43,11 @@ namespace motionrecon {
 
 struct ClipSolverOptions {
   double prior_weight = 1e-3;             // omega of eq. 5
+  // A joint whose correction exceeds this angle (radians) meets a prior that grows only
+  // linearly beyond it (a Huber loss on the joint's |theta_j|): the reference pulls hard on
+  // small corrections, and the features win where the actor clearly does something else
+  // (arms holding a sign in a walk). 0: eq. 5's quadratic prior.
+  double prior_robust_angle = 0.0;
   RobustLoss loss = RobustLoss::kHuber;   // on each feature term: a detector's faults are the rule
   double loss_scale = 0.01;               // normalised image units (2 feature_sigma)
   double feature_sigma = 0.005;           // normalised image units: the yardstick of the weights below

@@ -1,0 +1,118 @@
+"""Scan of the whole-clip solve's weights on the harder accuracy protocol.
+
+    .venv/bin/python benchmarks/scan_clip_weights.py [--params NAME ...] [--factors 0.25,0.5,1,2,4]
+
+One weight at a time is multiplied by each factor, the others at their defaults; every
+setting reconstructs all pairings of benchmarks/accuracy_hard.py under motionrecon.accuracy.HARD
+with the default (whole-clip) pipeline at knot spacing 1 and reports the means of MPJPE and
+PA-MPJPE over the feature points, foot skating on the truth's contacts and the largest camera
+turn. The defaults are meant to sit at (or near) the minimum of each row. Writes
+benchmarks/results/clip_weight_scan.{json,md}.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import time
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+
+import motionrecon as mr  # noqa: E402
+from motionrecon.accuracy import HARD, matching_windows, _anchor  # noqa: E402
+from motionrecon.evaluate import evaluate, truth_contact_intervals  # noqa: E402
+from motionrecon.features import synthesize_features  # noqa: E402
+from motionrecon.keytimes import load_keytimes  # noqa: E402
+from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
+from accuracy_hard import DATA, pairings  # noqa: E402
+from run_fk_benchmarks import machine  # noqa: E402
+
+RESULTS = ROOT / "benchmarks" / "results"
+PARAMS = ["prior_weight", "feature_sigma", "pose_accel_sigma", "camera_accel_sigma", "distance_accel_sigma",
+          "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "loss_scale"]
+
+
+def prepared(condition=HARD):
+    """Every pairing's inputs, made once."""
+    out = []
+    for ref_name, vid_name, event, i, j in pairings(False):
+        ref = mr._core.read_bvh(str(DATA / f"{ref_name}.bvh"), 0.0)
+        vid = mr._core.read_bvh(str(DATA / f"{vid_name}.bvh"), 0.0)
+        rk = load_keytimes(DATA / f"{ref_name}.keytimes.json")
+        vk = load_keytimes(DATA / f"{vid_name}.keytimes.json")
+        (r0, r1), (v0, v1) = matching_windows(rk, vk, _anchor(rk, event, i), _anchor(vk, event, j),
+                                              ref.duration, vid.duration)
+        i0, i1 = round(r0 * ref.fps), min(ref.num_frames, round(r1 * ref.fps) + 1)
+        reference = ref.slice(i0, i1)
+        ref_keys = rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9)
+        feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
+                                    occlusion=condition.occlusion, seed=condition.seed,
+                                    image_size=condition.image_size, start=v0, end=v1, style=condition.style,
+                                    detector=condition.detector)
+        vid_keys = vk.window(v0, v0 + feats.duration)
+        out.append((reference, feats, ref_keys, vid_keys, vid, v0, truth_contact_intervals(vid, v0, feats.duration)))
+    return out
+
+
+def score(cases, clip: mr.ClipSolverOptions, **options) -> dict:
+    m, pa, skate, turn = [], [], [], []
+    for reference, feats, rk, vk, truth, v0, contacts in cases:
+        r = reconstruct(reference, feats, rk, vk, ReconstructOptions(clip=clip, **options))
+        e = evaluate(r.motion, truth, v0, [n for n in feats.point_names if n in truth.skeleton.point_names], vk,
+                     truth_contacts=contacts)
+        m.append(e.mpjpe_features_mm)
+        pa.append(e.pa_mpjpe_features_mm)
+        skate.append(e.foot_skating_truth_mm)
+        turn.append(float(r.physics.camera_turn_deg.max()))
+    return {"mpjpe": float(np.mean(m)), "pa_mpjpe": float(np.mean(pa)), "skating": float(np.nanmean(skate)),
+            "turn_max": float(np.max(turn)), "mpjpe_per_pairing": m}
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--params", nargs="*", default=PARAMS)
+    parser.add_argument("--factors", default="0.25,0.5,1,2,4")
+    args = parser.parse_args()
+    factors = [float(v) for v in args.factors.split(",")]
+    t = time.perf_counter()
+    cases = prepared()
+    base = mr.ClipSolverOptions()
+    rows = []
+    for name in args.params:
+        row = {"param": name, "default": getattr(base, name), "runs": []}
+        for k in factors:
+            o = mr.ClipSolverOptions()
+            setattr(o, name, getattr(base, name) * k)
+            extra = {"prior_weight": o.prior_weight} if name == "prior_weight" else {}
+            s = score(cases, o, **extra)
+            s["factor"] = k
+            row["runs"].append(s)
+            print(f"{name:>24} x{k:<5g} MPJPE {s['mpjpe']:.1f} PA {s['pa_mpjpe']:.1f} skating {s['skating']:.2f} "
+                  f"turn {s['turn_max']:.1f}", flush=True)
+        rows.append(row)
+    head = "| weight (default) | " + " | ".join(f"×{k:g}" for k in factors) + " |"
+    lines = ["Mean MPJPE / PA-MPJPE over the feature points (mm) of all harder-protocol pairings, one weight "
+             "scaled at a time:", "", head, "|---|" + "---:|" * len(factors)]
+    for row in rows:
+        best = int(np.argmin([r["mpjpe"] for r in row["runs"]]))
+        cells = [(f"**{r['mpjpe']:.1f}** / {r['pa_mpjpe']:.1f}" if i == best else f"{r['mpjpe']:.1f} / {r['pa_mpjpe']:.1f}")
+                 for i, r in enumerate(row["runs"])]
+        lines.append(f"| {row['param']} ({row['default']:g}) | " + " | ".join(cells) + " |")
+    text = "\n".join(lines)
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / "clip_weight_scan.json").write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1) + "\n")
+    (RESULTS / "clip_weight_scan.md").write_text(
+        f"# Whole-clip solve: weight scan\n\n{json.dumps(machine())}\n\n{__doc__.split(chr(10) + chr(10))[2]}\n\n"
+        f"{time.perf_counter() - t:.0f} s in all.\n\n{text}\n")
+    print(text)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
