@@ -14,6 +14,7 @@ add_library(motionrecon_core
   src/pose_solver.cc
   src/clip_costs.cc
   src/clip_solver.cc
+  src/clip_lm.cc
   src/multilevel_bspline.cc
   src/displacement_map.cc
 )

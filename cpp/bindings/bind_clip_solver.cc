@@ -23,6 +23,15 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
              }
              return o;
            }))
+      .def_property(
+          "backend",
+          [](const ClipSolverOptions& o) { return o.backend == ClipBackend::kCeres ? "ceres" : "structured"; },
+          [](ClipSolverOptions& o, const std::string& v) {
+            if (v == "structured") o.backend = ClipBackend::kStructured;
+            else if (v == "ceres") o.backend = ClipBackend::kCeres;
+            else throw py::value_error("ClipSolverOptions.backend: '" + v + "' is not one of 'structured', 'ceres'");
+          },
+          "'structured' (our Levenberg-Marquardt, default) or 'ceres' (ceres::Solve, the reference)")
       .def_readwrite("prior_weight", &ClipSolverOptions::prior_weight, "omega of eq. 5")
       .def_readwrite("prior_robust_angle", &ClipSolverOptions::prior_robust_angle,
                      "radians beyond which a joint's prior grows linearly (0: quadratic)")

@@ -7,6 +7,7 @@
 #include <cmath>
 #include <memory>
 
+#include "clip_lm.h"
 #include "motionrecon/clip_costs.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
@@ -96,6 +97,11 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   const auto start = std::chrono::steady_clock::now();
   if (std::string m = options.Validate(); !m.empty()) throw InvalidArgument(m);
   if (std::string m = problem.Validate(); !m.empty()) throw InvalidArgument(m);
+  if (options.backend == ClipBackend::kStructured) {
+    ClipResult r = internal::SolveClipStructured(options, problem);
+    r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return r;
+  }
 
   const int nf = problem.num_frames;
   const int np = static_cast<int>(problem.points.size());

@@ -41,7 +41,14 @@
 
 namespace motionrecon {
 
+// How the whole-clip objective is minimised: our structured Levenberg-Marquardt
+// (theta eliminated frame by frame, time linear in the frames; the default),
+// or ceres::Solve with sparse normal Cholesky (the reference it is tested
+// against; 10-100x slower).
+enum class ClipBackend { kStructured, kCeres };
+
 struct ClipSolverOptions {
+  ClipBackend backend = ClipBackend::kStructured;
   double prior_weight = 1e-3;             // omega of eq. 5
   // A joint whose correction exceeds this angle (radians) meets a prior that grows only
   // linearly beyond it (a Huber loss on the joint's |theta_j|): the reference pulls hard on
@@ -51,7 +58,7 @@ struct ClipSolverOptions {
   RobustLoss loss = RobustLoss::kHuber;   // on each feature term: a detector's faults are the rule
   double loss_scale = 0.01;               // normalised image units (2 feature_sigma)
   double feature_sigma = 0.005;           // normalised image units: the yardstick of the weights below
-  double pose_accel_sigma = 40.0;         // rad/s^2, second derivative of theta (the correction, not the motion)
+  double pose_accel_sigma = 40.0;        // rad/s^2, second derivative of theta (the correction, not the motion)
   double camera_accel_sigma = 3.0;        // rad/s^2, the camera's angular acceleration
   double distance_accel_sigma = 3.0;      // 1/s^2, of gamma relative to its clip mean
   double root_image_accel_sigma = 20.0;   // normalised image units / s^2

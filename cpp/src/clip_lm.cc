@@ -1,0 +1,623 @@
+#include "clip_lm.h"
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
+
+#include <algorithm>
+#include <cstdio>
+#include <cstdlib>
+#include <array>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <memory>
+#include <sstream>
+#include <thread>
+
+#include "motionrecon/clip_costs.h"
+#include "motionrecon/cost_functions.h"
+#include "motionrecon/status.h"
+
+namespace motionrecon::internal {
+namespace {
+
+using Matrix = Eigen::MatrixXd;
+using Vector = Eigen::VectorXd;
+using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
+constexpr int kY = 9;  // r (3), gamma, root image (2), root position (3)
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+// w rho(s) and w rho'(s) of a loss (Ceres' HuberLoss / CauchyLoss conventions).
+void Loss(RobustLoss type, double a, double w, double s, double* rho, double* d1) {
+  if (type == RobustLoss::kHuber && s > a * a) {
+    const double r = std::sqrt(s);
+    *rho = w * (2.0 * a * r - a * a);
+    *d1 = w * a / r;
+  } else if (type == RobustLoss::kCauchy) {
+    *rho = w * a * a * std::log1p(s / (a * a));
+    *d1 = w / (1.0 + s / (a * a));
+  } else {
+    *rho = w * s;
+    *d1 = w;
+  }
+}
+
+// Runs fn(begin, end) over [0, n) on up to `threads` threads.
+template <typename Fn>
+void ParallelFor(int n, int threads, Fn fn) {
+  threads = std::max(1, std::min(threads, n / 16));
+  if (threads <= 1) {
+    fn(0, n);
+    return;
+  }
+  std::vector<std::thread> pool;
+  const int chunk = (n + threads - 1) / threads;
+  for (int t = 1; t < threads; ++t) {
+    const int b = t * chunk, e = std::min(n, b + chunk);
+    if (b < e) pool.emplace_back([&fn, b, e] { fn(b, e); });
+  }
+  fn(0, std::min(n, chunk));
+  for (auto& th : pool) th.join();
+}
+
+struct Contact {
+  int frame_slot;  // slot in the frame's kinematics
+  int index;       // contact index (anchor 2 index, 2 index + 1)
+  double height;
+};
+
+// What one frame contributes to a step.
+struct FrameStep {
+  Matrix h;   // m x m (theta then y)
+  Vector g;   // m
+  Matrix e;   // m x 2 nc: couplings with the frame's contacts' anchors
+  Matrix haa; // 2 nc x 2 nc
+  Vector ga;  // 2 nc
+  // After elimination:
+  Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 2nc, 2nc x 2nc
+  Vector r_y, r_a;          // 9, 2nc
+  Matrix xb, xe;            // N x 9, N x 2nc
+  Vector xg;                // N
+  Vector dtheta_diag;       // the theta part of diag(H), for the damping and the model decrease
+  double cost = 0.0;
+};
+
+class Solver {
+ public:
+  Solver(const ClipSolverOptions& o, const ClipProblem& p) : o_(o), p_(p) {
+    nf_ = p.num_frames;
+    np_ = static_cast<int>(p.points.size());
+    nj_ = p.skeleton->num_joints();
+    skel_ = std::make_shared<const Skeleton>(WithoutRootTranslation(*p.skeleton));
+    nd_ = skel_->dof_map().num_dofs();
+    m_ = nd_ + kY;
+    nc_ = static_cast<int>(p.contacts.size());
+    with_root_ = nc_ > 0;
+    threads_ = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    const DofMap& dm = skel_->dof_map();
+    for (int j = 0; j < nj_; ++j) {
+      if (dm.joint_dofs(j) > 0) blocks_.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+    }
+    // Kinematics of each frame: feature points, then contact points.
+    std::vector<std::vector<int>> pts(nf_, p.points);
+    contacts_.resize(nf_);
+    for (int c = 0; c < nc_; ++c) {
+      const ClipContact& k = p.contacts[c];
+      for (int f = k.first_frame; f <= k.last_frame; ++f) {
+        int slot = -1;
+        for (size_t i = 0; i < pts[f].size(); ++i) {
+          if (pts[f][i] == k.point) slot = static_cast<int>(i);
+        }
+        if (slot < 0) {
+          slot = static_cast<int>(pts[f].size());
+          pts[f].push_back(k.point);
+        }
+        contacts_[f].push_back({slot, c, k.height});
+      }
+    }
+    kin_.resize(nf_);
+    for (int f = 0; f < nf_; ++f) {
+      std::vector<Quat> base(p.reference.begin() + static_cast<size_t>(f) * nj_,
+                             p.reference.begin() + static_cast<size_t>(f + 1) * nj_);
+      kin_[f] = std::make_unique<FrameKinematics>(skel_, std::move(base), pts[f]);
+    }
+    // Scales of eq. clip_solver.h.
+    const double dt2 = p.frame_time * p.frame_time;
+    const double sf = o.feature_sigma;
+    gamma_mean_ = 0.0;
+    for (const Camera& c : p.cameras) gamma_mean_ += c.gamma / nf_;
+    s_pose_ = sf / (o.pose_accel_sigma * dt2);
+    s_cam_ = sf / (o.camera_accel_sigma * dt2);
+    s_gamma_ = sf / (o.distance_accel_sigma * dt2 * gamma_mean_);
+    s_image_ = sf / (o.root_image_accel_sigma * dt2);
+    s_root_ = sf / (o.root_accel_sigma * dt2);
+    s_contact_ = sf / o.contact_sigma;
+    // Start.
+    theta_ = p.theta;
+    y_.assign(static_cast<size_t>(nf_) * kY, 0.0);
+    for (int f = 0; f < nf_; ++f) {
+      const Camera& c = p.cameras[f];
+      const Vec3 r = QuatLog(QuatExp(c.rotation));
+      double* y = &y_[static_cast<size_t>(f) * kY];
+      y[0] = r.x, y[1] = r.y, y[2] = r.z, y[3] = c.gamma, y[4] = c.root_image.x, y[5] = c.root_image.y;
+      y[6] = p.root_positions[3 * f], y[7] = p.root_positions[3 * f + 1], y[8] = p.root_positions[3 * f + 2];
+    }
+    anchors_.assign(static_cast<size_t>(2 * nc_), 0.0);
+    for (int c = 0; c < nc_; ++c) {
+      const ClipContact& k = p.contacts[c];
+      double sx = 0.0, sz = 0.0;
+      for (int f = k.first_frame; f <= k.last_frame; ++f) {
+        kin_[f]->Update(&theta_[static_cast<size_t>(f) * nd_]);
+        for (const Contact& ct : contacts_[f]) {
+          if (ct.index != c) continue;
+          const Vec3 q = kin_[f]->position(ct.frame_slot);
+          sx += y_[f * kY + 6] + q.x;
+          sz += y_[f * kY + 8] + q.z;
+        }
+      }
+      const double count = k.last_frame - k.first_frame + 1;
+      anchors_[2 * c] = sx / count, anchors_[2 * c + 1] = sz / count;
+    }
+    // Fixed unknowns: the root path without contacts, and the first frame's horizontal
+    // root position (the gauge: shifting every root and anchor sideways changes nothing).
+    fixed_.assign(static_cast<size_t>(nf_) * kY, 0);
+    for (int f = 0; f < nf_; ++f) {
+      for (int j = 6; j < 9; ++j) fixed_[f * kY + j] = with_root_ ? 0 : 1;
+    }
+    if (with_root_) fixed_[6] = fixed_[8] = 1;
+  }
+
+  ClipResult Run();
+
+ private:
+  double* th(std::vector<double>& t, int f) const { return &t[static_cast<size_t>(f) * nd_]; }
+
+  // The frame's own terms (features, prior, contacts) at (theta, y, anchors); with `step`
+  // also their gradient and IRLS Hessian. Returns 1/2 the frame's objective (inf if invalid).
+  double FrameTerms(int f, const std::vector<double>& theta, const std::vector<double>& y,
+                    const std::vector<double>& anchors, FrameStep* step);
+  // The cross-frame terms; with `grad` their gradient (theta, y, anchors laid out as the
+  // unknowns) and the diagonal of theta's part, with `yy` the y-y blocks (k, k + d).
+  double CrossTerms(const std::vector<double>& theta, const std::vector<double>& y, std::vector<double>* g_theta,
+                    std::vector<double>* g_y, std::vector<double>* h_theta_diag,
+                    std::vector<std::array<Eigen::Matrix<double, kY, kY>, 3>>* yy);
+  double Cost(const std::vector<double>& theta, const std::vector<double>& y, const std::vector<double>& anchors);
+
+  const ClipSolverOptions& o_;
+  const ClipProblem& p_;
+  int nf_, np_, nj_, nd_, m_, nc_, threads_;
+  bool with_root_;
+  SkeletonPtr skel_;
+  std::vector<std::pair<int, int>> blocks_;
+  std::vector<std::vector<Contact>> contacts_;
+  std::vector<std::unique_ptr<FrameKinematics>> kin_;
+  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_;
+  std::vector<double> theta_, y_, anchors_;
+  std::vector<char> fixed_;
+};
+
+double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::vector<double>& y,
+                          const std::vector<double>& anchors, FrameStep* step) {
+  FrameKinematics& kin = *kin_[f];
+  const double* t = &theta[static_cast<size_t>(f) * nd_];
+  const double* yf = &y[static_cast<size_t>(f) * kY];
+  kin.Update(t);
+  Camera cam;
+  cam.rotation = Vec3(yf[0], yf[1], yf[2]);
+  cam.gamma = yf[3];
+  cam.root_image = Vec2(yf[4], yf[5]);
+  if (!(cam.gamma > 0.0)) return kInf;
+  const Mat3 *rot, *jl;
+  kin.CameraRotation(yf, &rot, &jl);
+  const std::vector<Contact>& cts = contacts_[f];
+  const int na = 2 * static_cast<int>(cts.size());
+  if (step) {
+    step->h.setZero(m_, m_);
+    step->g.setZero(m_);
+    step->e.setZero(m_, na);
+    step->haa.setZero(na, na);
+    step->ga.setZero(na);
+  }
+  double cost = 0.0;
+  Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, m_);
+  for (int s = 0; s < np_; ++s) {
+    const double w = p_.weights[static_cast<size_t>(f) * np_ + s];
+    if (w <= 0.0) continue;
+    const double* obs = &p_.features[(static_cast<size_t>(f) * np_ + s) * 2];
+    Vec2 u;
+    ProjectionJacobians pj;
+    if (!ProjectWith(*rot, *jl, cam, p_.focal_length, kin.position(s), &u, step ? &pj : nullptr)) return kInf;
+    const double r0 = obs[0] - u.x, r1 = obs[1] - u.y;
+    double rho, d1;
+    Loss(o_.loss, o_.loss_scale, w, r0 * r0 + r1 * r1, &rho, &d1);
+    cost += 0.5 * rho;
+    if (!step) continue;
+    j.setZero();
+    const double* jp = kin.jacobian(s);
+    for (int row = 0; row < 2; ++row) {
+      const double a = pj.d_point[row][0], b = pj.d_point[row][1], c = pj.d_point[row][2];
+      for (int k = 0; k < nd_; ++k) j(row, k) = -(a * jp[k] + b * jp[nd_ + k] + c * jp[2 * nd_ + k]);
+      for (int k = 0; k < 3; ++k) j(row, nd_ + k) = -pj.d_rotation[row][k];
+      j(row, nd_ + 3) = -pj.d_gamma[row];
+    }
+    j(0, nd_ + 4) = -1.0;
+    j(1, nd_ + 5) = -1.0;
+    const Eigen::Vector2d r(r0, r1);
+    step->h.selfadjointView<Eigen::Lower>().rankUpdate(j.transpose(), d1);
+    step->g.noalias() += d1 * (j.transpose() * r);
+  }
+  // The prior, per joint (Huber beyond prior_robust_angle).
+  const double sw = std::sqrt(o_.prior_weight);
+  for (const auto& [off, n] : blocks_) {
+    double s = 0.0;
+    for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k];
+    s *= o_.prior_weight;
+    double rho, d1;
+    Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone, sw * o_.prior_robust_angle, 1.0, s,
+         &rho, &d1);
+    cost += 0.5 * rho;
+    if (!step) continue;
+    for (int k = 0; k < n; ++k) {
+      step->h(off + k, off + k) += d1 * o_.prior_weight;
+      step->g(off + k) += d1 * o_.prior_weight * t[off + k];
+    }
+  }
+  // Contacts.
+  for (size_t ci = 0; ci < cts.size(); ++ci) {
+    const Contact& ct = cts[ci];
+    const Vec3 q = kin.position(ct.frame_slot);
+    const double* a = &anchors[2 * ct.index];
+    const double res[3] = {s_contact_ * (yf[6] + q.x - a[0]), s_contact_ * (yf[7] + q.y - ct.height),
+                           s_contact_ * (yf[8] + q.z - a[1])};
+    cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
+    if (!step) continue;
+    const double* jp = kin.jacobian(ct.frame_slot);
+    Eigen::Matrix<double, 3, Eigen::Dynamic> jc = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, m_);
+    for (int row = 0; row < 3; ++row) {
+      for (int k = 0; k < nd_; ++k) jc(row, k) = s_contact_ * jp[row * nd_ + k];
+      jc(row, nd_ + 6 + row) = s_contact_;
+    }
+    Eigen::Matrix<double, 3, 2> ja = Eigen::Matrix<double, 3, 2>::Zero();
+    ja(0, 0) = -s_contact_;
+    ja(2, 1) = -s_contact_;
+    const Eigen::Vector3d rv(res[0], res[1], res[2]);
+    step->h.selfadjointView<Eigen::Lower>().rankUpdate(jc.transpose(), 1.0);
+    step->g.noalias() += jc.transpose() * rv;
+    step->e.middleCols(2 * ci, 2).noalias() += jc.transpose() * ja;
+    step->haa.block(2 * ci, 2 * ci, 2, 2).noalias() += ja.transpose() * ja;
+    step->ga.segment(2 * ci, 2).noalias() += ja.transpose() * rv;
+  }
+  if (step) step->h.triangularView<Eigen::StrictlyUpper>() = step->h.transpose();
+  return cost;
+}
+
+double Solver::CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
+                          std::vector<double>* g_theta, std::vector<double>* g_y, std::vector<double>* h_theta_diag,
+                          std::vector<std::array<Eigen::Matrix<double, kY, kY>, 3>>* yy) {
+  if (nf_ < 3) return 0.0;
+  double cost = 0.0;
+  const double c3[3] = {1.0, -2.0, 1.0};
+  // Linear second differences: theta (all DOF), gamma, root image, root position.
+  auto linear = [&](const std::vector<double>& x, int stride, int offset, int dim, double scale,
+                    std::vector<double>* grad, bool into_yy, std::vector<double>* diag) {
+    for (int k = 1; k + 1 < nf_; ++k) {
+      for (int d = 0; d < dim; ++d) {
+        const size_t i0 = static_cast<size_t>(k - 1) * stride + offset + d;
+        const double r = scale * (x[i0 + 2 * stride] - 2.0 * x[i0 + stride] + x[i0]);
+        cost += 0.5 * r * r;
+        if (grad) {
+          for (int a = 0; a < 3; ++a) (*grad)[i0 + a * stride] += scale * c3[a] * r;
+        }
+        if (diag) {
+          // A diagonal that majorises this residual's Hessian s^2 c c^T (Gershgorin: row a
+          // sums to s^2 |c_a| (|1| + |-2| + |1|)), so that leaving the cross-frame blocks out
+          // never makes a step overshoot: 16 s^2 in the interior instead of the exact 6 s^2.
+          for (int a = 0; a < 3; ++a) (*diag)[i0 + a * stride] += 4.0 * scale * scale * std::abs(c3[a]);
+        }
+        if (into_yy && yy) {
+          for (int a = 0; a < 3; ++a) {
+            for (int b = a; b < 3; ++b) (*yy)[k - 1 + a][b - a](offset + d, offset + d) += scale * scale * c3[a] * c3[b];
+          }
+        }
+      }
+    }
+  };
+  linear(theta, nd_, 0, nd_, s_pose_, g_theta, false, h_theta_diag);
+  linear(y, kY, 3, 1, s_gamma_, g_y, true, nullptr);
+  linear(y, kY, 4, 2, s_image_, g_y, true, nullptr);
+  if (with_root_) linear(y, kY, 6, 3, s_root_, g_y, true, nullptr);
+  // The camera's angular acceleration (clip_costs.h).
+  RotationSecondDifferenceCost rot(s_cam_);
+  for (int k = 1; k + 1 < nf_; ++k) {
+    const double* params[3] = {&y[(k - 1) * kY], &y[k * kY], &y[(k + 1) * kY]};
+    double res[3], jac[3][9];
+    double* jacs[3] = {jac[0], jac[1], jac[2]};
+    rot.Evaluate(params, res, g_y ? jacs : nullptr);
+    cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
+    if (!g_y) continue;
+    const Eigen::Vector3d rv(res[0], res[1], res[2]);
+    Eigen::Matrix3d j[3];
+    for (int a = 0; a < 3; ++a) j[a] = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(jac[a]);
+    for (int a = 0; a < 3; ++a) {
+      Eigen::Map<Eigen::Vector3d>(&(*g_y)[(k - 1 + a) * kY]) += j[a].transpose() * rv;
+      if (!yy) continue;
+      for (int b = a; b < 3; ++b) (*yy)[k - 1 + a][b - a].block<3, 3>(0, 0) += j[a].transpose() * j[b];
+    }
+  }
+  return cost;
+}
+
+double Solver::Cost(const std::vector<double>& theta, const std::vector<double>& y,
+                    const std::vector<double>& anchors) {
+  std::vector<double> costs(nf_, 0.0);
+  ParallelFor(nf_, threads_, [&](int b, int e) {
+    for (int f = b; f < e; ++f) costs[f] = FrameTerms(f, theta, y, anchors, nullptr);
+  });
+  double c = CrossTerms(theta, y, nullptr, nullptr, nullptr, nullptr);
+  for (double v : costs) c += v;
+  return c;
+}
+
+ClipResult Solver::Run() {
+  const auto start = std::chrono::steady_clock::now();
+  ClipResult out;
+  std::vector<FrameStep> steps(nf_);
+  const int nred = nf_ * kY + 2 * nc_;
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt;
+  bool analysed = false;
+  double cost = Cost(theta_, y_, anchors_);
+  if (!std::isfinite(cost)) throw InvalidArgument("the whole-clip solve cannot start: a feature point is behind its camera");
+  out.initial_cost = cost;
+  double lambda = 1e-4, nu = 2.0;
+  int iterations = 0, successful = 0;
+  std::string why = "iteration limit";
+  std::vector<double> g_theta, g_y, h_theta_diag, g_a;
+  std::vector<std::array<Eigen::Matrix<double, kY, kY>, 3>> yy(nf_);
+  bool need_assembly = true;
+  for (; iterations < o_.max_iterations; ++iterations) {
+    if (need_assembly) {
+      ParallelFor(nf_, threads_, [&](int b, int e) {
+        for (int f = b; f < e; ++f) steps[f].cost = FrameTerms(f, theta_, y_, anchors_, &steps[f]);
+      });
+      g_theta.assign(theta_.size(), 0.0);
+      g_y.assign(y_.size(), 0.0);
+      h_theta_diag.assign(theta_.size(), 0.0);
+      for (auto& b : yy) {
+        for (auto& m : b) m.setZero();
+      }
+      CrossTerms(theta_, y_, &g_theta, &g_y, &h_theta_diag, &yy);
+      g_a.assign(2 * nc_, 0.0);
+      for (int f = 0; f < nf_; ++f) {
+        FrameStep& s = steps[f];
+        for (int k = 0; k < nd_; ++k) {
+          s.g(k) += g_theta[static_cast<size_t>(f) * nd_ + k];
+          s.h(k, k) += h_theta_diag[static_cast<size_t>(f) * nd_ + k];
+        }
+        for (int k = 0; k < kY; ++k) s.g(nd_ + k) += g_y[static_cast<size_t>(f) * kY + k];
+        for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+          const int c = contacts_[f][ci].index;
+          g_a[2 * c] += s.ga(2 * ci), g_a[2 * c + 1] += s.ga(2 * ci + 1);
+        }
+        for (int k = 0; k < kY; ++k) {
+          if (fixed_[f * kY + k]) s.g(nd_ + k) = 0.0;
+        }
+      }
+      double gmax = 0.0;
+      for (int f = 0; f < nf_; ++f) gmax = std::max(gmax, steps[f].g.cwiseAbs().maxCoeff());
+      for (double v : g_a) gmax = std::max(gmax, std::abs(v));
+      if (gmax < 1e-10) {
+        why = "gradient tolerance";
+        out.converged = true;
+        break;
+      }
+      need_assembly = false;
+    }
+    // Damping: lambda diag(H), the diagonal clamped to [1e-6, 1e32] (Ceres' rule).
+    auto damp = [&](double d) { return lambda * std::clamp(d, 1e-6, 1e32); };
+    std::vector<double> d_y(y_.size()), d_a(2 * nc_, 0.0);
+    for (int f = 0; f < nf_; ++f) {
+      for (int k = 0; k < kY; ++k) d_y[f * kY + k] = steps[f].h(nd_ + k, nd_ + k) + yy[f][0](k, k);
+    }
+    for (int f = 0; f < nf_; ++f) {
+      for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+        const int c = contacts_[f][ci].index;
+        d_a[2 * c] += steps[f].haa(2 * ci, 2 * ci), d_a[2 * c + 1] += steps[f].haa(2 * ci + 1, 2 * ci + 1);
+      }
+    }
+    // Eliminate theta per frame.
+    bool ok = true;
+    ParallelFor(nf_, threads_, [&](int b, int e) {
+      for (int f = b; f < e; ++f) {
+        FrameStep& s = steps[f];
+        Matrix a = s.h.topLeftCorner(nd_, nd_);
+        s.dtheta_diag = a.diagonal().unaryExpr(damp);
+        a.diagonal() += s.dtheta_diag;
+        Eigen::LLT<Matrix> chol(a);
+        if (chol.info() != Eigen::Success) {
+          ok = false;
+          continue;
+        }
+        const auto bm = s.h.topRightCorner(nd_, kY);
+        s.xb = chol.solve(Matrix(bm));
+        s.xg = chol.solve(Vector(s.g.head(nd_)));
+        s.xe = chol.solve(Matrix(s.e.topRows(nd_)));
+        s.s_yy = s.h.bottomRightCorner(kY, kY) - bm.transpose() * s.xb;
+        s.s_ya = s.e.bottomRows(kY) - bm.transpose() * s.xe;
+        s.s_aa = s.haa - s.e.topRows(nd_).transpose() * s.xe;
+        s.r_y = -s.g.tail(kY) + bm.transpose() * s.xg;
+        s.r_a = s.e.topRows(nd_).transpose() * s.xg;
+      }
+    });
+    if (!ok) {
+      lambda *= nu, nu *= 2.0;
+      continue;
+    }
+    // The reduced system in y and the anchors.
+    std::vector<Eigen::Triplet<double>> trip;
+    trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
+    Vector rhs = Vector::Zero(nred);
+    for (int c = 0; c < nc_; ++c) rhs(nf_ * kY + 2 * c) = -g_a[2 * c], rhs(nf_ * kY + 2 * c + 1) = -g_a[2 * c + 1];
+    auto add = [&](int i, int j, double v) {
+      if (i >= j) trip.emplace_back(i, j, v);  // lower triangle
+    };
+    for (int f = 0; f < nf_; ++f) {
+      const FrameStep& s = steps[f];
+      for (int d = 0; d < 3 && f + d < nf_; ++d) {
+        for (int a = 0; a < kY; ++a) {
+          for (int b = 0; b < kY; ++b) {
+            double v = yy[f][d](a, b);
+            if (d == 0) v += s.s_yy(a, b);
+            const int ia = f * kY + a, ib = (f + d) * kY + b;
+            if (fixed_[ia] || fixed_[ib]) continue;
+            if (v != 0.0) add(ib, ia, v);  // H((f + d, b), (f, a)): the lower half
+          }
+        }
+      }
+      for (int a = 0; a < kY; ++a) {
+        const int ia = f * kY + a;
+        if (fixed_[ia]) {
+          add(ia, ia, 1.0);
+          continue;
+        }
+        add(ia, ia, damp(d_y[ia]));
+        rhs(ia) += s.r_y(a);
+      }
+      for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+        const int c = contacts_[f][ci].index;
+        for (int q = 0; q < 2; ++q) {
+          const int iq = nf_ * kY + 2 * c + q;
+          rhs(iq) += s.r_a(2 * ci + q);
+          for (int a = 0; a < kY; ++a) {
+            if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, 2 * ci + q));
+          }
+          for (size_t cj = 0; cj < contacts_[f].size(); ++cj) {
+            const int c2 = contacts_[f][cj].index;
+            for (int q2 = 0; q2 < 2; ++q2) add(iq, nf_ * kY + 2 * c2 + q2, s.s_aa(2 * ci + q, 2 * cj + q2));
+          }
+        }
+      }
+    }
+    for (int c = 0; c < 2 * nc_; ++c) add(nf_ * kY + c, nf_ * kY + c, damp(d_a[c]));
+    Eigen::SparseMatrix<double> sm(nred, nred);
+    sm.setFromTriplets(trip.begin(), trip.end());
+    if (!analysed) {
+      llt.analyzePattern(sm);
+      analysed = true;
+    }
+    llt.factorize(sm);
+    if (llt.info() != Eigen::Success) {
+      lambda *= nu, nu *= 2.0;
+      continue;
+    }
+    const Vector z = llt.solve(rhs);
+    // Back-substitution and the candidate.
+    std::vector<double> theta2 = theta_, y2 = y_, anchors2 = anchors_;
+    double model = 0.0;  // 1/2 (-g^T d + lambda d^T D d)
+    for (int c = 0; c < 2 * nc_; ++c) {
+      const double d = z(nf_ * kY + c);
+      anchors2[c] += d;
+      model += 0.5 * (-g_a[c] * d + damp(d_a[c]) * d * d);
+    }
+    for (int f = 0; f < nf_; ++f) {
+      const FrameStep& s = steps[f];
+      const int nct = static_cast<int>(contacts_[f].size());
+      Vector da(2 * nct);
+      for (int ci = 0; ci < nct; ++ci) {
+        da(2 * ci) = z(nf_ * kY + 2 * contacts_[f][ci].index);
+        da(2 * ci + 1) = z(nf_ * kY + 2 * contacts_[f][ci].index + 1);
+      }
+      Vector dy = z.segment(f * kY, kY);
+      for (int k = 0; k < kY; ++k) {
+        if (fixed_[f * kY + k]) dy(k) = 0.0;
+      }
+      Vector dt = -s.xg - s.xb * dy;
+      if (nct) dt -= s.xe * da;
+      for (int k = 0; k < nd_; ++k) {
+        theta2[static_cast<size_t>(f) * nd_ + k] += dt(k);
+        model += 0.5 * (-s.g(k) * dt(k) + s.dtheta_diag(k) * dt(k) * dt(k));
+      }
+      for (int k = 0; k < kY; ++k) {
+        y2[f * kY + k] += dy(k);
+        if (!fixed_[f * kY + k]) model += 0.5 * (-s.g(nd_ + k) * dy(k) + damp(d_y[f * kY + k]) * dy(k) * dy(k));
+      }
+    }
+    const double cost2 = Cost(theta2, y2, anchors2);
+    const double change = cost - cost2;
+    if (std::getenv("MR_DEBUG")) fprintf(stderr, "it %d lambda %.3g cost %.6g -> %.6g model %.6g\n", iterations, lambda, cost, cost2, model);
+    if (std::isfinite(cost2) && change > 0.0) {
+      const double rho = model > 0.0 ? change / model : 1.0;
+      theta_.swap(theta2), y_.swap(y2), anchors_.swap(anchors2);
+      cost = cost2;
+      ++successful;
+      lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
+      nu = 2.0;
+      need_assembly = true;
+      if (change <= o_.function_tolerance * cost) {
+        ++iterations;
+        why = "function tolerance";
+        out.converged = true;
+        break;
+      }
+    } else {
+      lambda *= nu;
+      nu *= 2.0;
+      if (lambda > 1e16) {
+        why = "no step lowers the objective";
+        out.converged = true;  // at a minimum to the precision of the model
+        break;
+      }
+    }
+  }
+  out.final_cost = cost;
+  out.iterations = iterations;
+  // Results.
+  out.theta = theta_;
+  out.cameras.resize(nf_);
+  out.root_positions.resize(static_cast<size_t>(nf_) * 3);
+  for (int f = 0; f < nf_; ++f) {
+    const double* y = &y_[static_cast<size_t>(f) * kY];
+    Camera& c = out.cameras[f];
+    c.rotation = QuatLog(QuatExp(Vec3(y[0], y[1], y[2])));
+    c.gamma = y[3];
+    c.root_image = Vec2(y[4], y[5]);
+    for (int k = 0; k < 3; ++k) out.root_positions[3 * f + k] = y[6 + k];
+  }
+  out.anchors.resize(3 * nc_);
+  for (int c = 0; c < nc_; ++c) {
+    out.anchors[3 * c] = anchors_[2 * c];
+    out.anchors[3 * c + 1] = p_.contacts[c].height;
+    out.anchors[3 * c + 2] = anchors_[2 * c + 1];
+  }
+  // Eq. 13 per frame (unweighted, no loss).
+  out.errors.assign(nf_, 0.0);
+  for (int f = 0; f < nf_; ++f) {
+    kin_[f]->Update(&theta_[static_cast<size_t>(f) * nd_]);
+    const Camera& c = out.cameras[f];
+    for (int s = 0; s < np_; ++s) {
+      if (p_.weights[static_cast<size_t>(f) * np_ + s] <= 0.0) continue;
+      const double* obs = &p_.features[(static_cast<size_t>(f) * np_ + s) * 2];
+      Vec2 u;
+      if (!Project(c, p_.focal_length, kin_[f]->position(s), &u)) {
+        out.errors[f] = kInf;
+        break;
+      }
+      out.errors[f] += (obs[0] - u.x) * (obs[0] - u.x) + (obs[1] - u.y) * (obs[1] - u.y);
+    }
+  }
+  out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  std::ostringstream rep;
+  rep << "structured LM: " << iterations << " iterations (" << successful << " successful), cost "
+      << out.initial_cost << " -> " << out.final_cost << ", " << why;
+  out.report = rep.str();
+  return out;
+}
+
+}  // namespace
+
+ClipResult SolveClipStructured(const ClipSolverOptions& options, const ClipProblem& problem) {
+  Solver s(options, problem);
+  return s.Run();
+}
+
+}  // namespace motionrecon::internal
