@@ -59,6 +59,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       .def_readwrite("root_accel_sigma", &ClipSolverOptions::root_accel_sigma, "m/s^2 of the root's world path")
       .def_readwrite("contact_sigma", &ClipSolverOptions::contact_sigma, "m a contact point may leave its anchor")
       .def_readwrite("max_iterations", &ClipSolverOptions::max_iterations)
+      .def_readwrite("linear_iterations", &ClipSolverOptions::linear_iterations,
+                     "structured backend: conjugate-gradient iterations per step")
       .def_readwrite("function_tolerance", &ClipSolverOptions::function_tolerance)
       .def("__copy__", [](const ClipSolverOptions& o) { return o; })
       .def("validate", [](const ClipSolverOptions& o) { return o.Validate(); });

@@ -5,8 +5,6 @@
 #include <Eigen/SparseCholesky>
 
 #include <algorithm>
-#include <cstdio>
-#include <cstdlib>
 #include <array>
 #include <chrono>
 #include <cmath>
@@ -78,7 +76,7 @@ struct FrameStep {
   Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 2nc, 2nc x 2nc
   Vector r_y, r_a;          // 9, 2nc
   Matrix xb, xe;            // N x 9, N x 2nc
-  Vector xg;                // N
+  Eigen::LLT<Matrix> chol;  // of the theta block (damped)
   Vector dtheta_diag;       // the theta part of diag(H), for the damping and the model decrease
   double cost = 0.0;
 };
@@ -98,6 +96,19 @@ class Solver {
     const DofMap& dm = skel_->dof_map();
     for (int j = 0; j < nj_; ++j) {
       if (dm.joint_dofs(j) > 0) blocks_.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+    }
+    // The columns of each feature: the DOF above its point (ascending), then r, gamma and
+    // the root image.
+    for (int s = 0; s < np_; ++s) {
+      const JointBlocks jb = JointBlocks::Above(*skel_, p.points[s], nullptr);
+      std::vector<int> cols;
+      for (size_t b = 0; b < jb.offsets.size(); ++b) {
+        for (int k = 0; k < jb.sizes[b]; ++k) cols.push_back(jb.offsets[b] + k);
+      }
+      std::sort(cols.begin(), cols.end());
+      for (int k = 0; k < 6; ++k) cols.push_back(nd_ + k);
+      if (cols.size() > 64) throw InvalidArgument("ClipProblem: a feature point moves with more than 58 DOF");
+      columns_.push_back(std::move(cols));
     }
     // Kinematics of each frame: feature points, then contact points.
     std::vector<std::vector<int>> pts(nf_, p.points);
@@ -190,6 +201,7 @@ class Solver {
   bool with_root_;
   SkeletonPtr skel_;
   std::vector<std::pair<int, int>> blocks_;
+  std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
   std::vector<std::vector<Contact>> contacts_;
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
   double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_;
@@ -220,7 +232,7 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
     step->ga.setZero(na);
   }
   double cost = 0.0;
-  Eigen::Matrix<double, 2, Eigen::Dynamic> j(2, m_);
+  double jrow[2][64];
   for (int s = 0; s < np_; ++s) {
     const double w = p_.weights[static_cast<size_t>(f) * np_ + s];
     if (w <= 0.0) continue;
@@ -233,19 +245,29 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
     Loss(o_.loss, o_.loss_scale, w, r0 * r0 + r1 * r1, &rho, &d1);
     cost += 0.5 * rho;
     if (!step) continue;
-    j.setZero();
+    // The feature moves with the DOF above its point and the camera (r, gamma, root
+    // image) only: its Jacobian and Hessian update touch those columns alone.
+    const std::vector<int>& cols = columns_[s];
+    const int nc = static_cast<int>(cols.size());
     const double* jp = kin.jacobian(s);
     for (int row = 0; row < 2; ++row) {
       const double a = pj.d_point[row][0], b = pj.d_point[row][1], c = pj.d_point[row][2];
-      for (int k = 0; k < nd_; ++k) j(row, k) = -(a * jp[k] + b * jp[nd_ + k] + c * jp[2 * nd_ + k]);
-      for (int k = 0; k < 3; ++k) j(row, nd_ + k) = -pj.d_rotation[row][k];
-      j(row, nd_ + 3) = -pj.d_gamma[row];
+      for (int i = 0; i < nc - 6; ++i) {
+        const int k = cols[i];
+        jrow[row][i] = -(a * jp[k] + b * jp[nd_ + k] + c * jp[2 * nd_ + k]);
+      }
+      for (int k = 0; k < 3; ++k) jrow[row][nc - 6 + k] = -pj.d_rotation[row][k];
+      jrow[row][nc - 3] = -pj.d_gamma[row];
+      jrow[row][nc - 2] = row == 0 ? -1.0 : 0.0;
+      jrow[row][nc - 1] = row == 1 ? -1.0 : 0.0;
     }
-    j(0, nd_ + 4) = -1.0;
-    j(1, nd_ + 5) = -1.0;
-    const Eigen::Vector2d r(r0, r1);
-    step->h.selfadjointView<Eigen::Lower>().rankUpdate(j.transpose(), d1);
-    step->g.noalias() += d1 * (j.transpose() * r);
+    double* h = step->h.data();  // column-major m x m; the lower triangle is filled
+    for (int b = 0; b < nc; ++b) {
+      const double w0 = d1 * jrow[0][b], w1 = d1 * jrow[1][b];
+      double* col = h + static_cast<size_t>(cols[b]) * m_;
+      for (int a = b; a < nc; ++a) col[cols[a]] += w0 * jrow[0][a] + w1 * jrow[1][a];
+      step->g(cols[b]) += w0 * r0 + w1 * r1;
+    }
   }
   // The prior, per joint (Huber beyond prior_robust_angle).
   const double sw = std::sqrt(o_.prior_weight);
@@ -425,7 +447,8 @@ ClipResult Solver::Run() {
         d_a[2 * c] += steps[f].haa(2 * ci, 2 * ci), d_a[2 * c + 1] += steps[f].haa(2 * ci + 1, 2 * ci + 1);
       }
     }
-    // Eliminate theta per frame.
+    // Eliminate theta per frame: the factors of M, the step's matrix with theta's
+    // smoothness majorised by a diagonal.
     bool ok = true;
     ParallelFor(nf_, threads_, [&](int b, int e) {
       for (int f = b; f < e; ++f) {
@@ -433,31 +456,26 @@ ClipResult Solver::Run() {
         Matrix a = s.h.topLeftCorner(nd_, nd_);
         s.dtheta_diag = a.diagonal().unaryExpr(damp);
         a.diagonal() += s.dtheta_diag;
-        Eigen::LLT<Matrix> chol(a);
-        if (chol.info() != Eigen::Success) {
+        s.chol.compute(a);
+        if (s.chol.info() != Eigen::Success) {
           ok = false;
           continue;
         }
         const auto bm = s.h.topRightCorner(nd_, kY);
-        s.xb = chol.solve(Matrix(bm));
-        s.xg = chol.solve(Vector(s.g.head(nd_)));
-        s.xe = chol.solve(Matrix(s.e.topRows(nd_)));
+        s.xb = s.chol.solve(Matrix(bm));
+        s.xe = s.chol.solve(Matrix(s.e.topRows(nd_)));
         s.s_yy = s.h.bottomRightCorner(kY, kY) - bm.transpose() * s.xb;
         s.s_ya = s.e.bottomRows(kY) - bm.transpose() * s.xe;
         s.s_aa = s.haa - s.e.topRows(nd_).transpose() * s.xe;
-        s.r_y = -s.g.tail(kY) + bm.transpose() * s.xg;
-        s.r_a = s.e.topRows(nd_).transpose() * s.xg;
       }
     });
     if (!ok) {
       lambda *= nu, nu *= 2.0;
       continue;
     }
-    // The reduced system in y and the anchors.
+    // The reduced matrix in y and the anchors.
     std::vector<Eigen::Triplet<double>> trip;
     trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
-    Vector rhs = Vector::Zero(nred);
-    for (int c = 0; c < nc_; ++c) rhs(nf_ * kY + 2 * c) = -g_a[2 * c], rhs(nf_ * kY + 2 * c + 1) = -g_a[2 * c + 1];
     auto add = [&](int i, int j, double v) {
       if (i >= j) trip.emplace_back(i, j, v);  // lower triangle
     };
@@ -476,18 +494,12 @@ ClipResult Solver::Run() {
       }
       for (int a = 0; a < kY; ++a) {
         const int ia = f * kY + a;
-        if (fixed_[ia]) {
-          add(ia, ia, 1.0);
-          continue;
-        }
-        add(ia, ia, damp(d_y[ia]));
-        rhs(ia) += s.r_y(a);
+        add(ia, ia, fixed_[ia] ? 1.0 : damp(d_y[ia]));
       }
       for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
         const int c = contacts_[f][ci].index;
         for (int q = 0; q < 2; ++q) {
           const int iq = nf_ * kY + 2 * c + q;
-          rhs(iq) += s.r_a(2 * ci + q);
           for (int a = 0; a < kY; ++a) {
             if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, 2 * ci + q));
           }
@@ -510,41 +522,146 @@ ClipResult Solver::Run() {
       lambda *= nu, nu *= 2.0;
       continue;
     }
-    const Vector z = llt.solve(rhs);
-    // Back-substitution and the candidate.
-    std::vector<double> theta2 = theta_, y2 = y_, anchors2 = anchors_;
-    double model = 0.0;  // 1/2 (-g^T d + lambda d^T D d)
-    for (int c = 0; c < 2 * nc_; ++c) {
-      const double d = z(nf_ * kY + c);
-      anchors2[c] += d;
-      model += 0.5 * (-g_a[c] * d + damp(d_a[c]) * d * d);
-    }
+    // Unknowns laid out flat: theta (F N), y (F 9), anchors (2 C).
+    const size_t n_theta = static_cast<size_t>(nf_) * nd_, n_y = static_cast<size_t>(nf_) * kY;
+    const size_t n_all = n_theta + n_y + 2 * nc_;
+    std::vector<double> lam(n_all);  // the damping, diagonal
     for (int f = 0; f < nf_; ++f) {
-      const FrameStep& s = steps[f];
-      const int nct = static_cast<int>(contacts_[f].size());
-      Vector da(2 * nct);
-      for (int ci = 0; ci < nct; ++ci) {
-        da(2 * ci) = z(nf_ * kY + 2 * contacts_[f][ci].index);
-        da(2 * ci + 1) = z(nf_ * kY + 2 * contacts_[f][ci].index + 1);
+      for (int k = 0; k < nd_; ++k) lam[static_cast<size_t>(f) * nd_ + k] = steps[f].dtheta_diag(k);
+      for (int k = 0; k < kY; ++k) lam[n_theta + f * kY + k] = fixed_[f * kY + k] ? 0.0 : damp(d_y[f * kY + k]);
+    }
+    for (int c = 0; c < 2 * nc_; ++c) lam[n_theta + n_y + c] = damp(d_a[c]);
+    // z = M^-1 b by the elimination (frames in parallel on long clips).
+    const int pcg_threads = nf_ >= 256 ? threads_ : 1;
+    std::vector<Vector> xg(nf_), ra(nf_), oa(nf_);
+    Vector rhs(nred);
+    auto apply_m_inverse = [&](const Vector& bvec, Vector* z) {
+      z->setZero(n_all);
+      rhs.setZero();
+      rhs.tail(2 * nc_) = bvec.tail(2 * nc_);
+      ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
+        for (int f = b0; f < e0; ++f) {
+          const FrameStep& s = steps[f];
+          xg[f] = s.chol.solve(bvec.segment(static_cast<size_t>(f) * nd_, nd_));
+          const Vector ry = bvec.segment(n_theta + f * kY, kY) - s.h.topRightCorner(nd_, kY).transpose() * xg[f];
+          for (int k = 0; k < kY; ++k) rhs(f * kY + k) = fixed_[f * kY + k] ? 0.0 : ry(k);
+          if (!contacts_[f].empty()) ra[f] = s.e.topRows(nd_).transpose() * xg[f];
+        }
+      });
+      for (int f = 0; f < nf_; ++f) {
+        for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+          const int c = contacts_[f][ci].index;
+          rhs(nf_ * kY + 2 * c) -= ra[f](2 * ci), rhs(nf_ * kY + 2 * c + 1) -= ra[f](2 * ci + 1);
+        }
       }
-      Vector dy = z.segment(f * kY, kY);
-      for (int k = 0; k < kY; ++k) {
-        if (fixed_[f * kY + k]) dy(k) = 0.0;
+      const Vector zr = llt.solve(rhs);
+      z->segment(n_theta, n_y + 2 * nc_) = zr;
+      ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
+        for (int f = b0; f < e0; ++f) {
+          const FrameStep& s = steps[f];
+          const int nct = static_cast<int>(contacts_[f].size());
+          Eigen::Matrix<double, kY, 1> dy = zr.segment<kY>(f * kY);
+          for (int k = 0; k < kY; ++k) {
+            if (fixed_[f * kY + k]) dy(k) = 0.0, (*z)(n_theta + f * kY + k) = 0.0;
+          }
+          auto dt = z->segment(static_cast<size_t>(f) * nd_, nd_);
+          dt = xg[f];
+          dt.noalias() -= s.xb * dy;
+          for (int ci = 0; ci < nct; ++ci) {
+            dt.noalias() -= s.xe.col(2 * ci) * zr(nf_ * kY + 2 * contacts_[f][ci].index);
+            dt.noalias() -= s.xe.col(2 * ci + 1) * zr(nf_ * kY + 2 * contacts_[f][ci].index + 1);
+          }
+        }
+      });
+    };
+    // out = (H + damping) v with theta's smoothness exact (for the conjugate gradients).
+    const double s2 = s_pose_ * s_pose_;
+    auto apply_k = [&](const Vector& v, Vector* out) {
+      out->setZero(n_all);
+      ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
+        Vector vf(m_), of(m_);
+        for (int f = b0; f < e0; ++f) {
+          const FrameStep& s = steps[f];
+          vf.head(nd_) = v.segment(static_cast<size_t>(f) * nd_, nd_);
+          vf.tail(kY) = v.segment(n_theta + f * kY, kY);
+          const int nct = static_cast<int>(contacts_[f].size());
+          Vector va(2 * nct);
+          for (int ci = 0; ci < nct; ++ci) {
+            va(2 * ci) = v(n_theta + n_y + 2 * contacts_[f][ci].index);
+            va(2 * ci + 1) = v(n_theta + n_y + 2 * contacts_[f][ci].index + 1);
+          }
+          of.noalias() = s.h * vf;
+          if (nct) of.noalias() += s.e * va;
+          auto ot = out->segment(static_cast<size_t>(f) * nd_, nd_);
+          ot = of.head(nd_) - Eigen::Map<const Vector>(&h_theta_diag[static_cast<size_t>(f) * nd_], nd_)
+                                  .cwiseProduct(vf.head(nd_));  // the majoriser out, the exact term in
+          // theta's smoothness, gathered: out_k = s^2 sum_j c_(k - j + 1) r_j over the interior j
+          // next to k, with r_j = v_(j+1) - 2 v_j + v_(j-1).
+          for (int j = std::max(1, f - 1); j <= std::min(nf_ - 2, f + 1); ++j) {
+            const double c = (j == f) ? -2.0 : 1.0;
+            ot += (s2 * c) * (v.segment(static_cast<size_t>(j + 1) * nd_, nd_) -
+                              2.0 * v.segment(static_cast<size_t>(j) * nd_, nd_) +
+                              v.segment(static_cast<size_t>(j - 1) * nd_, nd_));
+          }
+          auto oy = out->segment(n_theta + f * kY, kY);
+          oy = of.tail(kY);
+          for (int d = 0; d < 3; ++d) {
+            if (f + d < nf_) oy += yy[f][d] * v.segment(n_theta + (f + d) * kY, kY);
+            if (d > 0 && f - d >= 0) oy += yy[f - d][d].transpose() * v.segment(n_theta + (f - d) * kY, kY);
+          }
+          if (nct) oa[f] = s.e.transpose() * vf + s.haa * va;
+        }
+      });
+      for (int f = 0; f < nf_; ++f) {
+        for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+          (*out)(n_theta + n_y + 2 * contacts_[f][ci].index) += oa[f](2 * ci);
+          (*out)(n_theta + n_y + 2 * contacts_[f][ci].index + 1) += oa[f](2 * ci + 1);
+        }
       }
-      Vector dt = -s.xg - s.xb * dy;
-      if (nct) dt -= s.xe * da;
-      for (int k = 0; k < nd_; ++k) {
-        theta2[static_cast<size_t>(f) * nd_ + k] += dt(k);
-        model += 0.5 * (-s.g(k) * dt(k) + s.dtheta_diag(k) * dt(k) * dt(k));
+      for (size_t i = 0; i < n_all; ++i) (*out)(i) += lam[i] * v(i);
+      for (size_t i = n_theta; i < n_theta + n_y; ++i) {
+        if (fixed_[i - n_theta]) (*out)(i) = v(i);
       }
-      for (int k = 0; k < kY; ++k) {
-        y2[f * kY + k] += dy(k);
-        if (!fixed_[f * kY + k]) model += 0.5 * (-s.g(nd_ + k) * dy(k) + damp(d_y[f * kY + k]) * dy(k) * dy(k));
+    };
+    Vector bvec(n_all);
+    for (int f = 0; f < nf_; ++f) {
+      bvec.segment(static_cast<size_t>(f) * nd_, nd_) = -steps[f].g.head(nd_);
+      bvec.segment(n_theta + f * kY, kY) = -steps[f].g.tail(kY);
+    }
+    for (int c = 0; c < 2 * nc_; ++c) bvec(n_theta + n_y + c) = -g_a[c];
+    // Preconditioned conjugate gradients on K d = -g, started from M^-1 (-g).
+    Vector delta, r(n_all), z, pdir, kp;
+    apply_m_inverse(bvec, &delta);
+    if (s_pose_ > 0.0 && nf_ >= 3 && o_.linear_iterations > 0) {
+      apply_k(delta, &kp);
+      r = bvec - kp;
+      apply_m_inverse(r, &z);
+      pdir = z;
+      double rz = r.dot(z);
+      const double tol = 1e-3 * bvec.norm();
+      for (int it = 0; it < o_.linear_iterations && r.norm() > tol; ++it) {
+        apply_k(pdir, &kp);
+        const double pk = pdir.dot(kp);
+        if (!(pk > 0.0)) break;
+        const double alpha = rz / pk;
+        delta += alpha * pdir;
+        r -= alpha * kp;
+        apply_m_inverse(r, &z);
+        const double rz2 = r.dot(z);
+        pdir = z + (rz2 / rz) * pdir;
+        rz = rz2;
       }
     }
+    // The model's decrease: -g.d - 1/2 d.(K - damping).d.
+    apply_k(delta, &kp);
+    double model = 0.0;
+    for (size_t i = 0; i < n_all; ++i) model += bvec(i) * delta(i) - 0.5 * delta(i) * (kp(i) - lam[i] * delta(i));
+    std::vector<double> theta2 = theta_, y2 = y_, anchors2 = anchors_;
+    for (size_t i = 0; i < n_theta; ++i) theta2[i] += delta(i);
+    for (size_t i = 0; i < n_y; ++i) y2[i] += fixed_[i] ? 0.0 : delta(n_theta + i);
+    for (int c = 0; c < 2 * nc_; ++c) anchors2[c] += delta(n_theta + n_y + c);
     const double cost2 = Cost(theta2, y2, anchors2);
     const double change = cost - cost2;
-    if (std::getenv("MR_DEBUG")) fprintf(stderr, "it %d lambda %.3g cost %.6g -> %.6g model %.6g\n", iterations, lambda, cost, cost2, model);
     if (std::isfinite(cost2) && change > 0.0) {
       const double rho = model > 0.0 ? change / model : 1.0;
       theta_.swap(theta2), y_.swap(y2), anchors_.swap(anchors2);

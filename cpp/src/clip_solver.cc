@@ -44,6 +44,7 @@ std::string ClipSolverOptions::Validate() const {
     return "ClipSolverOptions.prior_robust_angle: must be a finite angle >= 0 (0: quadratic prior)";
   }
   if (max_iterations < 0) return "ClipSolverOptions.max_iterations: must be >= 0";
+  if (linear_iterations < 0) return "ClipSolverOptions.linear_iterations: must be >= 0";
   if (!(function_tolerance >= 0.0) || !std::isfinite(function_tolerance)) {
     return "ClipSolverOptions.function_tolerance: must be a finite number >= 0";
   }

@@ -67,6 +67,9 @@ struct ClipSolverOptions {
   // From the branch choice's start the solve settles in a few iterations: on the harder
   // accuracy pairings 3, 10 and 50 iterations give the same MPJPE to 1 mm.
   int max_iterations = 10;
+  // Structured backend: conjugate-gradient iterations per step on the exact step equations
+  // (theta's smoothness couples frames; the per-frame elimination is their preconditioner).
+  int linear_iterations = 10;
   double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
   // "" if valid, else a message naming the field.
   std::string Validate() const;
