@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import copy
 import warnings
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Mapping, Sequence
 
@@ -132,15 +133,25 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     names = ["own"]
     opts = dict(solver_options)
     opts.pop("estimate_focal_length", None)
-    for direction in (1, -1):
+    # The two passes run side by side (the solver releases the GIL); a long clip is cut into
+    # chunks of 128 frames, each warm-started from its own first frame, solved in parallel.
+    chunk = f if f <= 256 else 128
+    passes = {}
+
+    def run_pass(direction: int) -> None:
         order = np.arange(f)[::direction]
+        threads = {"num_threads": 1} if chunk == f else {}
         sol = solve_frames(skeleton, reference_rotations[order], features[order], points, confidences[order],
                            estimate_focal_length=False, focal_length=first.focal_length, warm_start=True,
-                           warm_start_chunk=max(f, 1), **opts)
+                           warm_start_chunk=max(chunk, 1), **{**opts, **threads})
         c = _candidate(sol)
         back = np.argsort(order)
-        cands.append({k: v[back] for k, v in c.items()})
-        names.append("forward" if direction == 1 else "backward")
+        passes[direction] = {k: v[back] for k, v in c.items()}
+
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        list(pool.map(run_pass, (1, -1)))
+    cands += [passes[1], passes[-1]]
+    names += ["forward", "backward"]
     for c in cands:
         c["swapped"] = np.zeros(f, dtype=bool)
     if point_names is not None and any(a in point_names and b in point_names for a, b in LEFT_RIGHT_PAIRS):
@@ -245,47 +256,49 @@ def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: n
     pairs = [(names.index(a), names.index(b)) for a, b in LEFT_RIGHT_PAIRS if a in names and b in names]
     subsets = [pairs, pairs[1:], pairs[2:]] if len(pairs) >= 3 else [pairs]
     cap = (outlier_sigmas * feature_sigma) ** 2
-
-    def cost(k: int, subset, swap: bool) -> tuple[float, int]:
-        total, used = 0.0, 0
-        for a, b in subset:
-            if conf[k, a] <= 0 or conf[k, b] <= 0:
-                continue
-            used += 1
-            fa, fb = (feats[k, b], feats[k, a]) if swap else (feats[k, a], feats[k, b])
-            total += min(np.sum((fa - predicted[k, a]) ** 2), cap) + min(np.sum((fb - predicted[k, b]) ** 2), cap)
-        return total, used
-
-    swapped = []
-    for k in range(feats.shape[0]):
-        if not pairs or not np.all(np.isfinite(predicted[k])):
-            continue
-        given, used = cost(k, pairs, False)
-        if used < 2 or given <= 2 * used * feature_sigma ** 2:
-            continue
-        best = None
-        for subset in subsets:
-            c_swap = cost(k, subset, True)[0] + given - cost(k, subset, False)[0]
-            if c_swap < swap_ratio * given and (best is None or c_swap < best[0]):
-                best = (c_swap, subset)
-        if best is not None:
-            for a, b in best[1]:
-                feats[k, [a, b]] = feats[k, [b, a]]
-                conf[k, [a, b]] = conf[k, [b, a]]
-            swapped.append(k)
+    n = feats.shape[0]
+    swapped: list[int] = []
+    if pairs:
+        ia = np.array([x for x, _ in pairs])
+        ib = np.array([y for _, y in pairs])
+        # Per frame and pair: truncated squared distances of the given and the swapped
+        # assignment, for the pairs whose both points are present.
+        both = (conf[:, ia] > 0) & (conf[:, ib] > 0) & np.all(np.isfinite(predicted[:, ia]), axis=2) & \
+            np.all(np.isfinite(predicted[:, ib]), axis=2)
+        d = lambda x, y: np.minimum(np.sum((x - y) ** 2, axis=2), cap)  # noqa: E731
+        pred_a = np.nan_to_num(predicted[:, ia])
+        pred_b = np.nan_to_num(predicted[:, ib])
+        keep = np.where(both, d(feats[:, ia], pred_a) + d(feats[:, ib], pred_b), 0.0)
+        swap = np.where(both, d(feats[:, ib], pred_a) + d(feats[:, ia], pred_b), 0.0)
+        used = both.sum(axis=1)
+        given = keep.sum(axis=1)
+        # Swapping a subset (whole legs, below the hips, the feet): the subsets' pairs swapped,
+        # the others kept.
+        subsets = [np.arange(len(pairs)), np.arange(1, len(pairs)), np.arange(2, len(pairs))] \
+            if len(pairs) >= 3 else [np.arange(len(pairs))]
+        costs = np.stack([given - keep[:, sub].sum(axis=1) + swap[:, sub].sum(axis=1) for sub in subsets], axis=1)
+        best = np.argmin(costs, axis=1)
+        best_cost = costs[np.arange(n), best]
+        mend = (used >= 2) & (given > 2 * used * feature_sigma ** 2) & (best_cost < swap_ratio * given) & \
+            np.all(np.isfinite(predicted), axis=(1, 2))
+        for k in np.nonzero(mend)[0]:
+            for i in subsets[best[k]]:
+                x, y = pairs[i]
+                feats[k, [x, y]] = feats[k, [y, x]]
+                conf[k, [x, y]] = conf[k, [y, x]]
+            swapped.append(int(k))
     outliers = []
     resid = np.linalg.norm(feats - predicted, axis=2)
     resid = np.where((conf > 0) & np.isfinite(resid), resid, np.nan)
-    n = feats.shape[0]
-    for k in range(n):
-        lo, hi = max(0, k - window), min(n, k + window + 1)
-        around = np.concatenate([resid[lo:k], resid[k + 1:hi]], axis=0)
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", RuntimeWarning)  # a point missing in every frame around
-            usual = np.nanmedian(around, axis=0) if around.size else np.full(resid.shape[1], np.nan)
-        usual = np.where(np.isfinite(usual), usual, 0.0)
-        bad = np.isfinite(resid[k]) & (resid[k] > outlier_sigmas * feature_sigma) & (resid[k] > 3.0 * usual)
-        for i in np.nonzero(bad)[0]:
-            conf[k, i] = 0.0
-            outliers.append((k, names[i]))
+    # The same point's usual residual in the frames around (window on each side, itself out).
+    padded = np.pad(resid, ((window, window), (0, 0)), constant_values=np.nan)
+    around = np.stack([padded[window + o:window + o + n] for o in range(-window, window + 1) if o != 0], axis=0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # a point missing in every frame around
+        usual = np.nanmedian(around, axis=0)
+    usual = np.where(np.isfinite(usual), usual, 0.0)
+    bad = np.isfinite(resid) & (resid > outlier_sigmas * feature_sigma) & (resid > 3.0 * usual)
+    for k, i in zip(*np.nonzero(bad)):
+        conf[k, i] = 0.0
+        outliers.append((int(k), names[i]))
     return feats, conf, Faults(tuple(swapped), tuple(outliers))

@@ -8,6 +8,7 @@ C++ core. docs/reconstruct.md describes every stage and its choices.
 
 from __future__ import annotations
 
+import copy
 import math
 import time
 from dataclasses import dataclass, field, replace
@@ -27,6 +28,9 @@ from .solver import FrameSolution, solve_frames
 from .timewarp import Timewarp, build_timewarp
 
 __all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
+
+#: (Levenberg-Marquardt, conjugate-gradient) iterations of the first whole-clip solve.
+FIRST_PASS_ITERATIONS = (4, 3)
 
 #: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
 MAX_OUTPUT_FRAMES = 1_000_000
@@ -394,8 +398,15 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     confidences = features.confidences
     if np.any(start["swapped"]):
         feats, confidences = swap_legs(features.point_names, feats, confidences, start["swapped"])
+    first = clip_options
+    if adapt or options.repair_faults:
+        # A first, rough solve: what it is for (the faults, the noise) does not need the
+        # last millimetre, the second solve starts from it.
+        first = copy.copy(clip_options)
+        first.max_iterations = min(first.max_iterations, FIRST_PASS_ITERATIONS[0])
+        first.linear_iterations = min(first.linear_iterations, FIRST_PASS_ITERATIONS[1])
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
-                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
+                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal, first)
     faults = None
     mended, conf = feats, confidences
     again = False

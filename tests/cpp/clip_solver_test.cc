@@ -226,6 +226,28 @@ TEST_F(ClipSolverTest, SolvesAClipAndHoldsItsContacts) {
   for (const Camera& cam : r.cameras) EXPECT_LE(glm::length(cam.rotation), 3.14159265358979323846 + 1e-12);
 }
 
+TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
+  // The same objective minimised by our structured Levenberg-Marquardt and by ceres::Solve:
+  // both start at the same cost and end at the same minimum, with a robust loss, a robust
+  // prior and a contact.
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 15);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 3, 9, 0.04});
+  p.features[2 * 7 * Points().size() + 5] += 0.05;  // an outlier
+  ClipSolverOptions o;
+  o.prior_robust_angle = 0.1;
+  o.max_iterations = 100;
+  o.function_tolerance = 1e-12;
+  o.linear_iterations = 50;
+  ClipSolverOptions oc = o;
+  oc.backend = ClipBackend::kCeres;
+  const ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
+  EXPECT_NEAR(a.initial_cost, b.initial_cost, 1e-12 * b.initial_cost);
+  EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
+  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
+  for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
+  for (size_t i = 0; i < a.root_positions.size(); ++i) EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
+}
+
 TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {
   ClipProblem p = WalkProblem(*clip_, solver_, Points(), 5);
   ClipSolverOptions o;

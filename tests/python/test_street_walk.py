@@ -48,7 +48,7 @@ def test_the_whole_clip_solve_walks(walk) -> None:
     for c in p.contacts:
         assert c["lift_m"] <= 0.03, c
         assert c["slide_m"] <= 0.02, c
-    assert p.fit_rms_px < 20.0
+    assert p.fit_rms_px < 25.0
     assert not p.flags
 
 

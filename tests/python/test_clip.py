@@ -1,0 +1,102 @@
+"""The whole-clip solve, the branch choice and the detector-fault repair (motionrecon.clip)."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon.accuracy import HARD, run_pairing
+from motionrecon.clip import LEFT_RIGHT_PAIRS, find_faults, swap_legs
+from motionrecon.features import DetectorNoise, synthesize_features
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+
+
+@pytest.fixture(scope="module")
+def kick_video():
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    return actor, synthesize_features(actor, fps=25.0, start=2.25, end=3.45)
+
+
+def test_find_faults_swaps_back_and_drops_jumps(kick_video) -> None:
+    _, clean = kick_video
+    names = clean.point_names
+    feats = clean.points.copy()
+    conf = clean.confidences.copy()
+    feats, conf = swap_legs(names, feats, conf, np.isin(np.arange(len(feats)), [5, 6]))
+    hand = names.index("RightHand")
+    feats[12, hand] += [0.2, 0.1]  # ~215 px at 1080p: a jump to someone else
+    mended, mconf, faults = find_faults(names, feats, conf, clean.points, feature_sigma=0.005)
+    assert faults.swapped_frames == (5, 6)
+    assert faults.outliers == ((12, "RightHand"),)
+    assert mconf[12, hand] == 0.0
+    ok = mconf > 0
+    assert np.allclose(mended[ok], clean.points[ok])
+
+
+def test_find_faults_leaves_a_clean_clip_alone(kick_video) -> None:
+    _, clean = kick_video
+    noisy = clean.points + np.random.default_rng(0).normal(scale=0.002, size=clean.points.shape)
+    _, conf, faults = find_faults(clean.point_names, noisy, clean.confidences, clean.points, feature_sigma=0.005)
+    assert faults.swapped_frames == () and faults.outliers == ()
+    assert np.array_equal(conf, clean.confidences)
+
+
+def test_detector_noise_swaps_the_legs_it_says(kick_video) -> None:
+    actor, clean = kick_video
+    only_swaps = DetectorNoise(sigma_px=0.0, offset_px=0.0, swap_fraction=0.1, outlier_fraction=0.0)
+    f = synthesize_features(actor, fps=25.0, start=2.25, end=3.45, detector=only_swaps)
+    listed = f.notes[0]
+    frames = [int(v) for v in listed[listed.index("[") + 1:listed.index("]")].split(",")]
+    assert len(frames) >= 3
+    a, b = [clean.point_names.index(n) for n in LEFT_RIGHT_PAIRS[2]]  # the ankles
+    for k in range(clean.num_frames):
+        if k in frames:
+            assert np.allclose(f.points[k, a], clean.points[k, b], atol=1e-6)
+        else:
+            assert np.allclose(f.points[k, a], clean.points[k, a], atol=1e-6)
+
+
+def test_the_clip_solve_beats_each_frame_alone_under_a_detectors_faults() -> None:
+    # One pairing of the harder protocol: a detector's errors (swaps and outliers included),
+    # a pitched view, 25 Hz. The whole-clip pipeline must beat the per-frame one and the
+    # timewarped reference, keep the camera continuous and find the swapped frames.
+    r = run_pairing(DATA, "cmu_10_05_soccer_kick", "cmu_10_01_soccer_kick", "impact", 0, 0, HARD, suite="hard")
+    rows = r["rows"]
+    clip, frames = rows["spacing 1"], rows["frames pipeline"]
+    assert clip["mpjpe_features_mm"] < 0.75 * frames["mpjpe_features_mm"]
+    assert clip["mpjpe_features_mm"] < 0.75 * rows["timewarped"]["mpjpe_features_mm"]
+    assert clip["camera_turn_max_deg"] < 10.0 < frames["camera_turn_max_deg"]
+    assert clip["foot_skating_truth_mm"] < 2.0
+
+
+def test_structured_and_ceres_backends_agree(kick_video) -> None:
+    actor, _ = kick_video
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    rk = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = mr.load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    feats = synthesize_features(actor, fps=25.0, noise_px=2.0, start=2.25, end=3.45, seed=3)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    out = {}
+    for backend in ("structured", "ceres"):
+        clip = mr.ClipSolverOptions(backend=backend, max_iterations=60, linear_iterations=40, function_tolerance=1e-10)
+        out[backend] = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(clip=clip, repair_faults=False))
+    a, b = out["structured"].clip, out["ceres"].clip
+    assert a.final_cost == pytest.approx(b.final_cost, rel=2e-3)
+    assert np.max(np.abs(a.theta - b.theta)) < 5e-3
+    with pytest.raises(ValueError, match="backend"):
+        mr.ClipSolverOptions(backend="dense")
+
+
+def test_options_are_checked() -> None:
+    with pytest.raises(mr.InvalidArgumentError, match="prior_sigma"):
+        mr.ReconstructOptions(prior_sigma=0.0).validate()
+    with pytest.raises(mr.InvalidArgumentError, match="solve"):
+        mr.ReconstructOptions(solve="spacetime").validate()
+    bad = mr.ClipSolverOptions(contact_sigma=-1.0)
+    with pytest.raises(mr.InvalidArgumentError, match="contact_sigma"):
+        replace(mr.ReconstructOptions(), clip=bad).validate()
