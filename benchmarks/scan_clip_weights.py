@@ -2,7 +2,9 @@
 
     .venv/bin/python benchmarks/scan_clip_weights.py [--params NAME ...] [--factors 0.25,0.5,1,2,4]
 
-One weight at a time is multiplied by each factor, the others at their defaults; every
+One weight at a time is multiplied by each factor, the others at their defaults (the
+temporal and contact sigmas of ClipSolverOptions, and prior_sigma / prior_robust_angle /
+turn_sigma of ReconstructOptions; the feature sigma is measured by the pipeline); every
 setting reconstructs all pairings of benchmarks/accuracy_hard.py under motionrecon.accuracy.HARD
 with the default (whole-clip) pipeline at knot spacing 1 and reports the means of MPJPE and
 PA-MPJPE over the feature points, foot skating on the truth's contacts and the largest camera
@@ -34,8 +36,10 @@ from accuracy_hard import DATA, pairings  # noqa: E402
 from run_fk_benchmarks import machine  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
-PARAMS = ["prior_weight", "feature_sigma", "pose_accel_sigma", "camera_accel_sigma", "distance_accel_sigma",
-          "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "loss_scale"]
+CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "distance_accel_sigma", "root_image_accel_sigma",
+               "root_accel_sigma", "contact_sigma"]
+OPTION_PARAMS = ["prior_sigma", "prior_robust_angle", "turn_sigma"]
+PARAMS = OPTION_PARAMS + CLIP_PARAMS
 
 
 def prepared(condition=HARD):
@@ -83,13 +87,18 @@ def main() -> int:
     t = time.perf_counter()
     cases = prepared()
     base = mr.ClipSolverOptions()
+    base_options = ReconstructOptions()
     rows = []
     for name in args.params:
-        row = {"param": name, "default": getattr(base, name), "runs": []}
+        default = getattr(base_options if name in OPTION_PARAMS else base, name)
+        row = {"param": name, "default": default, "runs": []}
         for k in factors:
             o = mr.ClipSolverOptions()
-            setattr(o, name, getattr(base, name) * k)
-            extra = {"prior_weight": o.prior_weight} if name == "prior_weight" else {}
+            extra = {}
+            if name in OPTION_PARAMS:
+                extra[name] = default * k
+            else:
+                setattr(o, name, default * k)
             s = score(cases, o, **extra)
             s["factor"] = k
             row["runs"].append(s)

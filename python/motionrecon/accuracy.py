@@ -123,9 +123,9 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     """Reconstruct ``vid_name`` (the truth) from ``ref_name`` and measure every row.
 
     Rows: "reference" (as is, scaled to the video's duration), "timewarped", "no prior"
-    (per-frame solve with omega = 1e-9, knot spacing 1), "no smoothing" (knot spacing 0.25
-    video frames: the per-frame solutions interpolated), "spacing 1", "spacing 4",
-    "alternating" (the paper's Fig. 4 solve, spacing 1). Each row has eq. 13 (Table 2's
+    (the per-frame pipeline with omega = 1e-9, knot spacing 1), "no smoothing" (knot spacing
+    0.25 video frames), "spacing 1", "spacing 4" (the default whole-clip pipeline),
+    "alternating" (the per-frame pipeline with the paper's Fig. 4 solve, spacing 1). Each row has eq. 13 (Table 2's
     min / max / mean), the 3D metrics of evaluate(), and the seconds it took. ``suite="hard"``
     gives the rows "timewarped", "per-frame solve" (each frame's own solution, no smoothing
     or root stage), "frames pipeline" (solve="frames", spacing 1), "spacing 1" and "spacing 4"
@@ -201,8 +201,10 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     measure("spacing 1", main.motion, main.errors["reconstructed"], seconds1)
     variants = {"spacing 4": {"knot_spacing": 4.0}}
     if baselines:
-        variants.update({"no prior": {"prior_weight": 1e-9}, "no smoothing": {"knot_spacing": 0.25},
-                         "alternating": {"strategy": "alternating"}})
+        # The paper's baselines are per-frame pipelines (solve="frames"): without the prior, and
+        # with Fig. 4's alternation.
+        variants.update({"no prior": {"prior_weight": 1e-9, "solve": "frames"}, "no smoothing": {"knot_spacing": 0.25},
+                         "alternating": {"strategy": "alternating", "solve": "frames"}})
     for name, change in variants.items():
         t = time.perf_counter()
         r = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, **change))

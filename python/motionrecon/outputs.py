@@ -55,7 +55,9 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
         "clip_solve": None if result.clip is None else {
             "iterations": result.clip.iterations, "converged": result.clip.converged,
             "initial_cost": result.clip.initial_cost, "final_cost": result.clip.final_cost,
-            "branch_changes": (result.branches or {}).get("changed", 0), "report": result.clip.report},
+            "branch_changes": (result.branches or {}).get("changed", 0),
+            "feature_sigma": (result.branches or {}).get("feature_sigma"),
+            "faults": None if result.faults is None else result.faults.as_dict(), "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }
 
@@ -79,6 +81,10 @@ def _report_md(report: dict, result: Reconstruction) -> str:
             f"{a:.3f}-{b:.3f} s" for a, b in report["root"]["flights"]))
     phys = report.get("physics")
     if phys:
+        faults = (report.get("clip_solve") or {}).get("faults")
+        if faults:
+            lines += ["", f"Detector faults mended: legs swapped back in video frames {faults['swapped_frames'] or 'none'}; "
+                      f"{len(faults['outliers'])} outlier features dropped."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: " + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),

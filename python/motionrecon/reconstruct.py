@@ -57,18 +57,20 @@ class ReconstructOptions:
     solve: "clip" (default: the per-frame solve, the branch choice, then the whole-clip solve
         of all frames together with temporal and contact terms; docs/reconstruct.md) or
         "frames" (each frame alone, as the paper; the root stage then plants the feet).
-    clip: the whole-clip solve's options (None: its defaults with this prior_weight; they
-        include a Huber loss at twice the feature sigma: a detector's faults are the rule).
+    clip: the whole-clip solve's options (None: ClipSolverOptions(); they include a Huber
+        loss at twice the feature sigma: a detector's faults are the rule). With
+        adapt_to_noise their feature_sigma, loss_scale, prior_weight and prior_robust_angle
+        are set from the measured noise, prior_sigma and prior_robust_angle below.
     repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
         features a detector confused and drop outlier features (clip.find_faults), then solve
         again; what was mended is in ``Reconstruction.faults``.
     prior_sigma: radians; how far (per DOF, full angle) the whole-clip solve believes the
         actor's pose to be from the reference's: its prior weight is (feature sigma /
-        prior_sigma)^2 (with ``clip`` None).
-    prior_robust_angle: radians; with ``clip`` None, a joint's prior grows only linearly
+        prior_sigma)^2 (with adapt_to_noise).
+    prior_robust_angle: radians; with adapt_to_noise, a joint's prior grows only linearly
         beyond this correction (ClipSolverOptions.prior_robust_angle): the reference pulls
         hard on small corrections and gives way where the actor clearly differs.
-    adapt_to_noise: with ``clip`` None, measure the features' noise on the first whole-clip
+    adapt_to_noise: measure the features' noise on the first whole-clip
         solve (a robust standard deviation of the residuals) and solve again with it as the
         feature sigma of every weight.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
@@ -379,10 +381,9 @@ def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: 
 
 def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
-    clip_options = options.clip
-    adapt = clip_options is None and options.adapt_to_noise
-    if clip_options is None:
-        clip_options = _core.ClipSolverOptions()
+    adapt = options.adapt_to_noise
+    clip_options = copy.copy(options.clip) if options.clip is not None else _core.ClipSolverOptions()
+    if adapt:
         clip_options.prior_weight = (clip_options.feature_sigma / options.prior_sigma) ** 2
         clip_options.prior_robust_angle = options.prior_robust_angle
     points = [skeleton.point_index(n) for n in features.point_names]
@@ -429,9 +430,10 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         if residual.size:
             sigma = 1.4826 * float(np.median(np.abs(residual)))
             sigma = float(np.clip(sigma, 0.2 * clip_options.feature_sigma, 2.0 * clip_options.feature_sigma))
-            clip_options = _core.ClipSolverOptions(feature_sigma=sigma, loss_scale=2.0 * sigma,
-                                                   prior_weight=(sigma / options.prior_sigma) ** 2,
-                                                   prior_robust_angle=options.prior_robust_angle)
+            clip_options = copy.copy(clip_options)
+            clip_options.feature_sigma = sigma
+            clip_options.loss_scale = 2.0 * sigma
+            clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
             branches["feature_sigma"] = sigma
             again = True
     if again:

@@ -71,6 +71,8 @@ def test_the_report_carries_the_checks(walk, tmp_path: Path) -> None:
     assert report["physics"]["camera_turn_deg"]["max"] == pytest.approx(walk["clip"].physics.camera_turn_deg.max())
     assert report["physics"]["flags"] == []
     assert report["clip_solve"]["iterations"] >= 1
+    faults = report["clip_solve"]["faults"]
+    assert faults["outliers"] and set(faults["outliers"][0]) == {"frame", "point"}  # the detector's jumps
     md = (tmp_path / "out" / "report.md").read_text()
     assert "Physical checks" in md and "nothing flagged" in md
     assert np.isfinite(report["physics"]["fit_rms_px"])
