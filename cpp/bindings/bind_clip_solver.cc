@@ -52,12 +52,16 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
                      "normalised image units: a quantity one sigma off costs as much as a feature this far off")
       .def_readwrite("pose_accel_sigma", &ClipSolverOptions::pose_accel_sigma, "rad/s^2 of the correction theta")
       .def_readwrite("camera_accel_sigma", &ClipSolverOptions::camera_accel_sigma, "rad/s^2 of the camera")
+      .def_readwrite("camera_roll_sigma", &ClipSolverOptions::camera_roll_sigma,
+                     "rad: how far from level the camera may roll")
       .def_readwrite("distance_accel_sigma", &ClipSolverOptions::distance_accel_sigma,
                      "1/s^2 of gamma relative to its mean")
       .def_readwrite("root_image_accel_sigma", &ClipSolverOptions::root_image_accel_sigma,
                      "normalised image units / s^2")
       .def_readwrite("root_accel_sigma", &ClipSolverOptions::root_accel_sigma, "m/s^2 of the root's world path")
       .def_readwrite("contact_sigma", &ClipSolverOptions::contact_sigma, "m a contact point may leave its anchor")
+      .def_readwrite("contact_height_sigma", &ClipSolverOptions::contact_height_sigma,
+                     "m an anchor may sit from the reference's height for its point")
       .def_readwrite("max_iterations", &ClipSolverOptions::max_iterations)
       .def_readwrite("linear_iterations", &ClipSolverOptions::linear_iterations,
                      "structured backend: conjugate-gradient iterations per step")

@@ -179,17 +179,15 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
   return true;
 }
 
-ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double height, double scale)
-    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), height_(height), scale_(scale) {
+ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale)
+    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), scale_(scale) {
   if (point < 0 || point >= kinematics->num_points()) throw InvalidArgument("ContactCost: point out of range");
-  if (!(scale >= 0.0) || !std::isfinite(scale) || !std::isfinite(height)) {
-    throw InvalidArgument("ContactCost: scale must be >= 0 and height finite");
-  }
+  if (!(scale >= 0.0) || !std::isfinite(scale)) throw InvalidArgument("ContactCost: scale must be >= 0");
   set_num_residuals(3);
   auto* sizes = mutable_parameter_block_sizes();
   for (int s : blocks_.sizes) sizes->push_back(s);
   sizes->push_back(3);
-  sizes->push_back(2);
+  sizes->push_back(3);
 }
 
 bool ContactCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
@@ -202,8 +200,8 @@ bool ContactCost::Evaluate(double const* const* parameters, double* residuals, d
   const double* root = parameters[nb];
   const double* anchor = parameters[nb + 1];
   residuals[0] = scale_ * (root[0] + p.x - anchor[0]);
-  residuals[1] = scale_ * (root[1] + p.y - height_);
-  residuals[2] = scale_ * (root[2] + p.z - anchor[1]);
+  residuals[1] = scale_ * (root[1] + p.y - anchor[1]);
+  residuals[2] = scale_ * (root[2] + p.z - anchor[2]);
   if (jacobians == nullptr) return true;
   static constexpr double kIdentity[3][3] = {{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
   const double* jp = kin_->jacobian(point_);
@@ -215,9 +213,41 @@ bool ContactCost::Evaluate(double const* const* parameters, double* residuals, d
     for (int i = 0; i < 3; ++i) jacobians[nb][i * 3 + i] = scale_;
   }
   if (jacobians[nb + 1]) {
-    std::fill(jacobians[nb + 1], jacobians[nb + 1] + 6, 0.0);
-    jacobians[nb + 1][0] = -scale_;  // row 0, anchor x
-    jacobians[nb + 1][5] = -scale_;  // row 2, anchor z
+    std::fill(jacobians[nb + 1], jacobians[nb + 1] + 9, 0.0);
+    for (int i = 0; i < 3; ++i) jacobians[nb + 1][i * 3 + i] = -scale_;
+  }
+  return true;
+}
+
+double CameraRollCost::Roll(const Mat3& rotation, const Mat3& left_jacobian, double* gradient) {
+  // R^T e_x is R's first row; with exp(r + d) = exp(Jl d) R its change is
+  // R^T [e_x]x Jl d. GLM is column-major: m[col][row].
+  const Mat3 rt = glm::transpose(rotation);
+  if (gradient) {
+    const Mat3 m = rt * Skew(Vec3(1.0, 0.0, 0.0)) * left_jacobian;
+    for (int k = 0; k < 3; ++k) gradient[k] = m[k][1];
+  }
+  return rt[0][1];
+}
+
+bool CameraRollCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const Vec3 r(parameters[0][0], parameters[0][1], parameters[0][2]);
+  const Mat3 rotation = glm::mat3_cast(QuatExp(r));
+  const Mat3 jl = RightJacobian(-r);
+  double g[3];
+  residuals[0] = scale_ * Roll(rotation, jl, g);
+  if (jacobians && jacobians[0]) {
+    for (int k = 0; k < 3; ++k) jacobians[0][k] = scale_ * g[k];
+  }
+  return true;
+}
+
+bool AnchorHeightCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  residuals[0] = scale_ * (parameters[0][1] - height_);
+  if (jacobians && jacobians[0]) {
+    jacobians[0][0] = 0.0;
+    jacobians[0][1] = scale_;
+    jacobians[0][2] = 0.0;
   }
   return true;
 }

@@ -24,6 +24,7 @@ using Matrix = Eigen::MatrixXd;
 using Vector = Eigen::VectorXd;
 using RowMatrix = Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>;
 constexpr int kY = 9;  // r (3), gamma, root image (2), root position (3)
+constexpr int kA = 3;  // a contact's anchor (x, y, z)
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 // w rho(s) and w rho'(s) of a loss (Ceres' HuberLoss / CauchyLoss conventions).
@@ -61,7 +62,7 @@ void ParallelFor(int n, int threads, Fn fn) {
 
 struct Contact {
   int frame_slot;  // slot in the frame's kinematics
-  int index;       // contact index (anchor 2 index, 2 index + 1)
+  int index;       // contact index (anchor kA index .. kA index + 2)
   double height;
 };
 
@@ -144,6 +145,8 @@ class Solver {
     s_image_ = sf / (o.root_image_accel_sigma * dt2);
     s_root_ = sf / (o.root_accel_sigma * dt2);
     s_contact_ = sf / o.contact_sigma;
+    s_height_ = sf / o.contact_height_sigma;
+    s_roll_ = sf / o.camera_roll_sigma;
     // Start.
     theta_ = p.theta;
     y_.assign(static_cast<size_t>(nf_) * kY, 0.0);
@@ -154,7 +157,7 @@ class Solver {
       y[0] = r.x, y[1] = r.y, y[2] = r.z, y[3] = c.gamma, y[4] = c.root_image.x, y[5] = c.root_image.y;
       y[6] = p.root_positions[3 * f], y[7] = p.root_positions[3 * f + 1], y[8] = p.root_positions[3 * f + 2];
     }
-    anchors_.assign(static_cast<size_t>(2 * nc_), 0.0);
+    anchors_.assign(static_cast<size_t>(kA * nc_), 0.0);
     for (int c = 0; c < nc_; ++c) {
       const ClipContact& k = p.contacts[c];
       double sx = 0.0, sz = 0.0;
@@ -168,7 +171,7 @@ class Solver {
         }
       }
       const double count = k.last_frame - k.first_frame + 1;
-      anchors_[2 * c] = sx / count, anchors_[2 * c + 1] = sz / count;
+      anchors_[kA * c] = sx / count, anchors_[kA * c + 1] = k.height, anchors_[kA * c + 2] = sz / count;
     }
     // Fixed unknowns: the root path without contacts, and the first frame's horizontal
     // root position (the gauge: shifting every root and anchor sideways changes nothing).
@@ -204,7 +207,8 @@ class Solver {
   std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
   std::vector<std::vector<Contact>> contacts_;
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
-  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_;
+  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_;
+  std::vector<double> h_anchor_;  // the height prior's Hessian, diagonal
   std::vector<double> theta_, y_, anchors_;
   std::vector<char> fixed_;
 };
@@ -223,7 +227,7 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
   const Mat3 *rot, *jl;
   kin.CameraRotation(yf, &rot, &jl);
   const std::vector<Contact>& cts = contacts_[f];
-  const int na = 2 * static_cast<int>(cts.size());
+  const int na = kA * static_cast<int>(cts.size());
   if (step) {
     step->h.setZero(m_, m_);
     step->g.setZero(m_);
@@ -269,6 +273,18 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
       step->g(cols[b]) += w0 * r0 + w1 * r1;
     }
   }
+  // A level camera (clip_costs.h: CameraRollCost).
+  {
+    double grad[3];
+    const double r = s_roll_ * CameraRollCost::Roll(*rot, *jl, step ? grad : nullptr);
+    cost += 0.5 * r * r;
+    if (step) {
+      for (int a = 0; a < 3; ++a) {
+        step->g(nd_ + a) += s_roll_ * grad[a] * r;
+        for (int b = 0; b <= a; ++b) step->h(nd_ + a, nd_ + b) += s_roll_ * s_roll_ * grad[a] * grad[b];
+      }
+    }
+  }
   // The prior, per joint (Huber beyond prior_robust_angle).
   const double sw = std::sqrt(o_.prior_weight);
   for (const auto& [off, n] : blocks_) {
@@ -289,9 +305,9 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
   for (size_t ci = 0; ci < cts.size(); ++ci) {
     const Contact& ct = cts[ci];
     const Vec3 q = kin.position(ct.frame_slot);
-    const double* a = &anchors[2 * ct.index];
-    const double res[3] = {s_contact_ * (yf[6] + q.x - a[0]), s_contact_ * (yf[7] + q.y - ct.height),
-                           s_contact_ * (yf[8] + q.z - a[1])};
+    const double* a = &anchors[kA * ct.index];
+    const double res[3] = {s_contact_ * (yf[6] + q.x - a[0]), s_contact_ * (yf[7] + q.y - a[1]),
+                           s_contact_ * (yf[8] + q.z - a[2])};
     cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
     if (!step) continue;
     const double* jp = kin.jacobian(ct.frame_slot);
@@ -300,15 +316,13 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
       for (int k = 0; k < nd_; ++k) jc(row, k) = s_contact_ * jp[row * nd_ + k];
       jc(row, nd_ + 6 + row) = s_contact_;
     }
-    Eigen::Matrix<double, 3, 2> ja = Eigen::Matrix<double, 3, 2>::Zero();
-    ja(0, 0) = -s_contact_;
-    ja(2, 1) = -s_contact_;
+    const Eigen::Matrix3d ja = -s_contact_ * Eigen::Matrix3d::Identity();
     const Eigen::Vector3d rv(res[0], res[1], res[2]);
     step->h.selfadjointView<Eigen::Lower>().rankUpdate(jc.transpose(), 1.0);
     step->g.noalias() += jc.transpose() * rv;
-    step->e.middleCols(2 * ci, 2).noalias() += jc.transpose() * ja;
-    step->haa.block(2 * ci, 2 * ci, 2, 2).noalias() += ja.transpose() * ja;
-    step->ga.segment(2 * ci, 2).noalias() += ja.transpose() * rv;
+    step->e.middleCols(kA * ci, kA).noalias() += jc.transpose() * ja;
+    step->haa.block(kA * ci, kA * ci, kA, kA).noalias() += ja.transpose() * ja;
+    step->ga.segment(kA * ci, kA).noalias() += ja.transpose() * rv;
   }
   if (step) step->h.triangularView<Eigen::StrictlyUpper>() = step->h.transpose();
   return cost;
@@ -378,6 +392,10 @@ double Solver::Cost(const std::vector<double>& theta, const std::vector<double>&
   });
   double c = CrossTerms(theta, y, nullptr, nullptr, nullptr, nullptr);
   for (double v : costs) c += v;
+  for (int k = 0; k < nc_; ++k) {
+    const double r = s_height_ * (anchors[kA * k + 1] - p_.contacts[k].height);
+    c += 0.5 * r * r;
+  }
   return c;
 }
 
@@ -385,7 +403,7 @@ ClipResult Solver::Run() {
   const auto start = std::chrono::steady_clock::now();
   ClipResult out;
   std::vector<FrameStep> steps(nf_);
-  const int nred = nf_ * kY + 2 * nc_;
+  const int nred = nf_ * kY + kA * nc_;
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt;
   bool analysed = false;
   double cost = Cost(theta_, y_, anchors_);
@@ -409,7 +427,7 @@ ClipResult Solver::Run() {
         for (auto& m : b) m.setZero();
       }
       CrossTerms(theta_, y_, &g_theta, &g_y, &h_theta_diag, &yy);
-      g_a.assign(2 * nc_, 0.0);
+      g_a.assign(kA * nc_, 0.0);
       for (int f = 0; f < nf_; ++f) {
         FrameStep& s = steps[f];
         for (int k = 0; k < nd_; ++k) {
@@ -419,11 +437,17 @@ ClipResult Solver::Run() {
         for (int k = 0; k < kY; ++k) s.g(nd_ + k) += g_y[static_cast<size_t>(f) * kY + k];
         for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
           const int c = contacts_[f][ci].index;
-          g_a[2 * c] += s.ga(2 * ci), g_a[2 * c + 1] += s.ga(2 * ci + 1);
+          for (int q = 0; q < kA; ++q) g_a[kA * c + q] += s.ga(kA * ci + q);
         }
         for (int k = 0; k < kY; ++k) {
           if (fixed_[f * kY + k]) s.g(nd_ + k) = 0.0;
         }
+      }
+      // Each anchor's height near the reference's height for its point (a soft prior).
+      h_anchor_.assign(kA * nc_, 0.0);
+      for (int c = 0; c < nc_; ++c) {
+        g_a[kA * c + 1] += s_height_ * s_height_ * (anchors_[kA * c + 1] - p_.contacts[c].height);
+        h_anchor_[kA * c + 1] = s_height_ * s_height_;
       }
       double gmax = 0.0;
       for (int f = 0; f < nf_; ++f) gmax = std::max(gmax, steps[f].g.cwiseAbs().maxCoeff());
@@ -437,14 +461,14 @@ ClipResult Solver::Run() {
     }
     // Damping: lambda diag(H), the diagonal clamped to [1e-6, 1e32] (Ceres' rule).
     auto damp = [&](double d) { return lambda * std::clamp(d, 1e-6, 1e32); };
-    std::vector<double> d_y(y_.size()), d_a(2 * nc_, 0.0);
+    std::vector<double> d_y(y_.size()), d_a(kA * nc_, 0.0);
     for (int f = 0; f < nf_; ++f) {
       for (int k = 0; k < kY; ++k) d_y[f * kY + k] = steps[f].h(nd_ + k, nd_ + k) + yy[f][0](k, k);
     }
     for (int f = 0; f < nf_; ++f) {
       for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
         const int c = contacts_[f][ci].index;
-        d_a[2 * c] += steps[f].haa(2 * ci, 2 * ci), d_a[2 * c + 1] += steps[f].haa(2 * ci + 1, 2 * ci + 1);
+        for (int q = 0; q < kA; ++q) d_a[kA * c + q] += steps[f].haa(kA * ci + q, kA * ci + q);
       }
     }
     // Eliminate theta per frame: the factors of M, the step's matrix with theta's
@@ -498,19 +522,19 @@ ClipResult Solver::Run() {
       }
       for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
         const int c = contacts_[f][ci].index;
-        for (int q = 0; q < 2; ++q) {
-          const int iq = nf_ * kY + 2 * c + q;
+        for (int q = 0; q < kA; ++q) {
+          const int iq = nf_ * kY + kA * c + q;
           for (int a = 0; a < kY; ++a) {
-            if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, 2 * ci + q));
+            if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, kA * ci + q));
           }
           for (size_t cj = 0; cj < contacts_[f].size(); ++cj) {
             const int c2 = contacts_[f][cj].index;
-            for (int q2 = 0; q2 < 2; ++q2) add(iq, nf_ * kY + 2 * c2 + q2, s.s_aa(2 * ci + q, 2 * cj + q2));
+            for (int q2 = 0; q2 < kA; ++q2) add(iq, nf_ * kY + kA * c2 + q2, s.s_aa(kA * ci + q, kA * cj + q2));
           }
         }
       }
     }
-    for (int c = 0; c < 2 * nc_; ++c) add(nf_ * kY + c, nf_ * kY + c, damp(d_a[c]));
+    for (int c = 0; c < kA * nc_; ++c) add(nf_ * kY + c, nf_ * kY + c, h_anchor_[c] + damp(d_a[c]));
     Eigen::SparseMatrix<double> sm(nred, nred);
     sm.setFromTriplets(trip.begin(), trip.end());
     if (!analysed) {
@@ -524,13 +548,13 @@ ClipResult Solver::Run() {
     }
     // Unknowns laid out flat: theta (F N), y (F 9), anchors (2 C).
     const size_t n_theta = static_cast<size_t>(nf_) * nd_, n_y = static_cast<size_t>(nf_) * kY;
-    const size_t n_all = n_theta + n_y + 2 * nc_;
+    const size_t n_all = n_theta + n_y + kA * nc_;
     std::vector<double> lam(n_all);  // the damping, diagonal
     for (int f = 0; f < nf_; ++f) {
       for (int k = 0; k < nd_; ++k) lam[static_cast<size_t>(f) * nd_ + k] = steps[f].dtheta_diag(k);
       for (int k = 0; k < kY; ++k) lam[n_theta + f * kY + k] = fixed_[f * kY + k] ? 0.0 : damp(d_y[f * kY + k]);
     }
-    for (int c = 0; c < 2 * nc_; ++c) lam[n_theta + n_y + c] = damp(d_a[c]);
+    for (int c = 0; c < kA * nc_; ++c) lam[n_theta + n_y + c] = damp(d_a[c]);
     // z = M^-1 b by the elimination (frames in parallel on long clips).
     const int pcg_threads = nf_ >= 256 ? threads_ : 1;
     std::vector<Vector> xg(nf_), ra(nf_), oa(nf_);
@@ -538,7 +562,7 @@ ClipResult Solver::Run() {
     auto apply_m_inverse = [&](const Vector& bvec, Vector* z) {
       z->setZero(n_all);
       rhs.setZero();
-      rhs.tail(2 * nc_) = bvec.tail(2 * nc_);
+      rhs.tail(kA * nc_) = bvec.tail(kA * nc_);
       ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
         for (int f = b0; f < e0; ++f) {
           const FrameStep& s = steps[f];
@@ -551,11 +575,11 @@ ClipResult Solver::Run() {
       for (int f = 0; f < nf_; ++f) {
         for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
           const int c = contacts_[f][ci].index;
-          rhs(nf_ * kY + 2 * c) -= ra[f](2 * ci), rhs(nf_ * kY + 2 * c + 1) -= ra[f](2 * ci + 1);
+          for (int q = 0; q < kA; ++q) rhs(nf_ * kY + kA * c + q) -= ra[f](kA * ci + q);
         }
       }
       const Vector zr = llt.solve(rhs);
-      z->segment(n_theta, n_y + 2 * nc_) = zr;
+      z->segment(n_theta, n_y + kA * nc_) = zr;
       ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
         for (int f = b0; f < e0; ++f) {
           const FrameStep& s = steps[f];
@@ -568,8 +592,7 @@ ClipResult Solver::Run() {
           dt = xg[f];
           dt.noalias() -= s.xb * dy;
           for (int ci = 0; ci < nct; ++ci) {
-            dt.noalias() -= s.xe.col(2 * ci) * zr(nf_ * kY + 2 * contacts_[f][ci].index);
-            dt.noalias() -= s.xe.col(2 * ci + 1) * zr(nf_ * kY + 2 * contacts_[f][ci].index + 1);
+            for (int q = 0; q < kA; ++q) dt.noalias() -= s.xe.col(kA * ci + q) * zr(nf_ * kY + kA * contacts_[f][ci].index + q);
           }
         }
       });
@@ -585,10 +608,9 @@ ClipResult Solver::Run() {
           vf.head(nd_) = v.segment(static_cast<size_t>(f) * nd_, nd_);
           vf.tail(kY) = v.segment(n_theta + f * kY, kY);
           const int nct = static_cast<int>(contacts_[f].size());
-          Vector va(2 * nct);
+          Vector va(kA * nct);
           for (int ci = 0; ci < nct; ++ci) {
-            va(2 * ci) = v(n_theta + n_y + 2 * contacts_[f][ci].index);
-            va(2 * ci + 1) = v(n_theta + n_y + 2 * contacts_[f][ci].index + 1);
+            for (int q = 0; q < kA; ++q) va(kA * ci + q) = v(n_theta + n_y + kA * contacts_[f][ci].index + q);
           }
           of.noalias() = s.h * vf;
           if (nct) of.noalias() += s.e * va;
@@ -614,11 +636,11 @@ ClipResult Solver::Run() {
       });
       for (int f = 0; f < nf_; ++f) {
         for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-          (*out)(n_theta + n_y + 2 * contacts_[f][ci].index) += oa[f](2 * ci);
-          (*out)(n_theta + n_y + 2 * contacts_[f][ci].index + 1) += oa[f](2 * ci + 1);
+          for (int q = 0; q < kA; ++q) (*out)(n_theta + n_y + kA * contacts_[f][ci].index + q) += oa[f](kA * ci + q);
         }
       }
       for (size_t i = 0; i < n_all; ++i) (*out)(i) += lam[i] * v(i);
+      for (int c = 0; c < kA * nc_; ++c) (*out)(n_theta + n_y + c) += h_anchor_[c] * v(n_theta + n_y + c);
       for (size_t i = n_theta; i < n_theta + n_y; ++i) {
         if (fixed_[i - n_theta]) (*out)(i) = v(i);
       }
@@ -628,7 +650,7 @@ ClipResult Solver::Run() {
       bvec.segment(static_cast<size_t>(f) * nd_, nd_) = -steps[f].g.head(nd_);
       bvec.segment(n_theta + f * kY, kY) = -steps[f].g.tail(kY);
     }
-    for (int c = 0; c < 2 * nc_; ++c) bvec(n_theta + n_y + c) = -g_a[c];
+    for (int c = 0; c < kA * nc_; ++c) bvec(n_theta + n_y + c) = -g_a[c];
     // Preconditioned conjugate gradients on K d = -g, started from M^-1 (-g).
     Vector delta, r(n_all), z, pdir, kp;
     apply_m_inverse(bvec, &delta);
@@ -659,7 +681,7 @@ ClipResult Solver::Run() {
     std::vector<double> theta2 = theta_, y2 = y_, anchors2 = anchors_;
     for (size_t i = 0; i < n_theta; ++i) theta2[i] += delta(i);
     for (size_t i = 0; i < n_y; ++i) y2[i] += fixed_[i] ? 0.0 : delta(n_theta + i);
-    for (int c = 0; c < 2 * nc_; ++c) anchors2[c] += delta(n_theta + n_y + c);
+    for (int c = 0; c < kA * nc_; ++c) anchors2[c] += delta(n_theta + n_y + c);
     const double cost2 = Cost(theta2, y2, anchors2);
     const double change = cost - cost2;
     if (std::isfinite(cost2) && change > 0.0) {
@@ -702,9 +724,7 @@ ClipResult Solver::Run() {
   }
   out.anchors.resize(3 * nc_);
   for (int c = 0; c < nc_; ++c) {
-    out.anchors[3 * c] = anchors_[2 * c];
-    out.anchors[3 * c + 1] = p_.contacts[c].height;
-    out.anchors[3 * c + 2] = anchors_[2 * c + 1];
+    for (int q = 0; q < kA; ++q) out.anchors[3 * c + q] = anchors_[kA * c + q];
   }
   // Eq. 13 per frame (unweighted, no loss).
   out.errors.assign(nf_, 0.0);

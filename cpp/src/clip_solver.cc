@@ -36,7 +36,9 @@ std::string ClipSolverOptions::Validate() const {
                                 {"distance_accel_sigma", distance_accel_sigma},
                                 {"root_image_accel_sigma", root_image_accel_sigma},
                                 {"root_accel_sigma", root_accel_sigma},
-                                {"contact_sigma", contact_sigma}}) {
+                                {"contact_sigma", contact_sigma},
+                                {"contact_height_sigma", contact_height_sigma},
+                                {"camera_roll_sigma", camera_roll_sigma}}) {
     const std::string m = Positive(name, v);
     if (!m.empty()) return m;
   }
@@ -126,7 +128,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     root_image[2 * k] = c.root_image.x, root_image[2 * k + 1] = c.root_image.y;
   }
   out.anchors.assign(problem.contacts.size() * 3, 0.0);
-  std::vector<double> anchor_xz(problem.contacts.size() * 2, 0.0);
+  std::vector<double> anchor(problem.contacts.size() * 3, 0.0);
 
   // Per frame: the kinematics of its feature points and contact points.
   std::vector<std::vector<int>> frame_points(nf, problem.points);
@@ -224,6 +226,11 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);
   }
 
+  // A level camera, every frame.
+  for (int f = 0; f < nf; ++f) {
+    pr.AddResidualBlock(new CameraRollCost(options.feature_sigma / options.camera_roll_sigma), nullptr,
+                        &rotation[3 * f]);
+  }
   // Temporal terms: accelerations at equal steps dt, scale sigma_f / (sigma dt^2).
   const double dt2 = problem.frame_time * problem.frame_time;
   const double sf = options.feature_sigma;
@@ -261,17 +268,20 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
         sz += root[3 * f + 2] + p.z;
       }
       const double count = k.last_frame - k.first_frame + 1;
-      anchor_xz[2 * c] = sx / count, anchor_xz[2 * c + 1] = sz / count;
+      anchor[3 * c] = sx / count, anchor[3 * c + 1] = k.height, anchor[3 * c + 2] = sz / count;
     }
     const double s_contact = sf / options.contact_sigma;
+    for (size_t c = 0; c < problem.contacts.size(); ++c) {
+      pr.AddResidualBlock(new AnchorHeightCost(problem.contacts[c].height, sf / options.contact_height_sigma), nullptr,
+                          &anchor[3 * c]);
+    }
     for (int f = 0; f < nf; ++f) {
       pr.AddParameterBlock(root + 3 * f, 3);
       for (const auto& [c, slot] : frame_contacts[f]) {
         auto [jb, params] = blocks_above(f, problem.contacts[c].point);
         params.push_back(root + 3 * f);
-        params.push_back(&anchor_xz[2 * c]);
-        pr.AddResidualBlock(new ContactCost(kin[f].get(), jb, slot, problem.contacts[c].height, s_contact), nullptr,
-                            params);
+        params.push_back(&anchor[3 * c]);
+        pr.AddResidualBlock(new ContactCost(kin[f].get(), jb, slot, s_contact), nullptr, params);
       }
     }
     if (nf >= 3) {
@@ -315,9 +325,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     c.root_image = Vec2(root_image[2 * f], root_image[2 * f + 1]);
   }
   for (size_t c = 0; c < problem.contacts.size(); ++c) {
-    out.anchors[3 * c] = anchor_xz[2 * c];
-    out.anchors[3 * c + 1] = problem.contacts[c].height;
-    out.anchors[3 * c + 2] = anchor_xz[2 * c + 1];
+    for (int q = 0; q < 3; ++q) out.anchors[3 * c + q] = anchor[3 * c + q];
   }
   // Eq. 13 per frame at the solution (unweighted, no loss).
   out.errors.assign(nf, 0.0);

@@ -47,6 +47,37 @@ TEST(ClipCosts, InverseRightJacobianInvertsTheRightJacobian) {
   }
 }
 
+TEST(ClipCosts, CameraRollGradientAndValue) {
+  CameraRollCost cost(2.0);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  for (int trial = 0; trial < 10; ++trial) {
+    const double r[3] = {u(rng), u(rng), u(rng)};
+    ExpectGradientsMatch(cost, {r}, "roll " + std::to_string(trial));
+  }
+  // A camera rolled by 0.1 rad about its viewing axis (z) has roll sin(0.1); a pan (about
+  // y) and a tilt (about x) have none.
+  for (const auto& [axis, expected] : {std::pair<Vec3, double>{Vec3(0, 0, 1), std::sin(0.1)},
+                                       {Vec3(0, 1, 0), 0.0}, {Vec3(1, 0, 0), 0.0}}) {
+    const Vec3 v = 0.1 * axis;
+    const double r[3] = {v.x, v.y, v.z};
+    const double* p[1] = {r};
+    double res;
+    ASSERT_TRUE(cost.Evaluate(p, &res, nullptr));
+    EXPECT_NEAR(std::abs(res), 2.0 * std::abs(expected), 1e-12);
+  }
+}
+
+TEST(ClipCosts, AnchorHeightGradient) {
+  AnchorHeightCost cost(0.05, 3.0);
+  const double a[3] = {0.4, 0.09, -1.0};
+  ExpectGradientsMatch(cost, {a}, "anchor height");
+  double r;
+  const double* p[1] = {a};
+  ASSERT_TRUE(cost.Evaluate(p, &r, nullptr));
+  EXPECT_NEAR(r, 3.0 * 0.04, 1e-15);
+}
+
 TEST(ClipCosts, SecondDifferenceGradient) {
   SecondDifferenceCost cost(3, 7.5);
   const double a[3] = {0.1, -2.0, 3.0}, b[3] = {0.4, 0.5, -0.6}, c[3] = {1.0, 2.0, 3.5};
@@ -121,7 +152,7 @@ TEST_F(ClipSolverTest, JointBlockCostGradients) {
   std::vector<double> theta(kin.num_dofs());
   for (double& t : theta) t = u(rng);
   const double rot[3] = {0.2, 1.9, -0.1}, gamma[1] = {3.5}, root_image[2] = {0.05, -0.1};
-  const double root[3] = {0.3, 0.9, -1.2}, anchor[2] = {0.4, -1.0};
+  const double root[3] = {0.3, 0.9, -1.2}, anchor[3] = {0.4, 0.05, -1.0};
   for (double focal : {kWeakPerspective, 2.0}) {
     for (int i = 0; i < kin.num_points(); ++i) {
       JointBlocks jb = JointBlocks::Above(*solver_, Points()[i], theta.data());
@@ -135,7 +166,7 @@ TEST_F(ClipSolverTest, JointBlockCostGradients) {
       auto fp = params;
       fp.insert(fp.end(), {rot, gamma, root_image});
       ExpectGradientsMatch(feature, fp, "feature " + label);
-      ContactCost contact(&kin, jb, i, 0.05, 2.0);
+      ContactCost contact(&kin, jb, i, 2.0);
       auto cp = params;
       cp.insert(cp.end(), {root, anchor});
       ExpectGradientsMatch(contact, cp, "contact " + label);
@@ -211,7 +242,7 @@ TEST_F(ClipSolverTest, SolvesAClipAndHoldsItsContacts) {
   ClipResult r = SolveClip(o, p);
   EXPECT_LT(r.final_cost, 0.1 * r.initial_cost);
   ASSERT_EQ(r.anchors.size(), 3u);
-  EXPECT_DOUBLE_EQ(r.anchors[1], 0.04);
+  EXPECT_NEAR(r.anchors[1], 0.04, 3 * o.contact_height_sigma);
   // The contact point stays within a few contact sigmas of its anchor.
   FkWorkspace ws(*solver_);
   const int nd = SolverDofCount(*p.skeleton);

@@ -10,6 +10,7 @@
 #pragma once
 
 #include <ceres/cost_function.h>
+#include <ceres/sized_cost_function.h>
 
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/rotation.h"
@@ -88,20 +89,48 @@ class JointBlockFeatureCost : public ceres::CostFunction {
 };
 
 // A stance foot's contact point held at its anchor in the world:
-//   residual = scale (root + f_c(theta) - (ax, height, az))   (3 values),
+//   residual = scale (root + f_c(theta) - a)   (3 values),
 // with f_c the contact point's root-relative world position (FrameKinematics
-// point `point`), root the root's world position (3) and (ax, az) the
-// contact's horizontal anchor (2, shared by the contact's frames); the height
-// is fixed. Blocks: the joint blocks of `blocks`, root (3), anchor (2).
+// point `point`), root the root's world position (3) and a the contact's
+// anchor (3, shared by the contact's frames). Blocks: the joint blocks of
+// `blocks`, root (3), anchor (3).
 class ContactCost : public ceres::CostFunction {
  public:
-  ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double height, double scale);
+  ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
   FrameKinematics* kin_;
   JointBlocks blocks_;
   int point_;
+  double scale_;
+};
+
+// A level camera: residual = scale (R^T e_x)_y (1 value), the sine of the
+// camera's roll (its x axis in the world, tilted out of the horizontal); block:
+// the camera rotation vector r (3), R = exp(r). Rolling the camera by a and the
+// body by -a changes nothing in the image; real cameras (hand-held, tracking,
+// broadcast) are nearly level, so this decides the body's lean, which stance
+// contacts would otherwise trade for the feet.
+class CameraRollCost : public ceres::SizedCostFunction<1, 3> {
+ public:
+  explicit CameraRollCost(double scale) : scale_(scale) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+  // The residual without the scale and its gradient (3) for R = exp(r) with Jl(r).
+  static double Roll(const Mat3& rotation, const Mat3& left_jacobian, double* gradient);
+
+ private:
+  double scale_;
+};
+
+// A contact anchor's height near a given one: residual = scale (a_y - height)
+// (1 value); block: the anchor (3).
+class AnchorHeightCost : public ceres::SizedCostFunction<1, 3> {
+ public:
+  AnchorHeightCost(double height, double scale) : height_(height), scale_(scale) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+
+ private:
   double height_;
   double scale_;
 };

@@ -12,13 +12,15 @@
 //   + sum_k s_cam^2      |log(R_{k+1} R_k^T) - log(R_k R_{k-1}^T)|^2        a camera is a smoothly moving body
 //   + sum_k s_dist^2     (gamma_{k+1} - 2 gamma_k + gamma_{k-1})^2 / gbar^2
 //   + sum_k s_image^2    |u0_{k+1} - 2 u0_k + u0_{k-1}|^2                    the root's image
+//   + sum_k s_roll^2     ((R_k^T e_x)_y)^2                                    a level camera
 //   + sum_k s_root^2     |p_{k+1} - 2 p_k + p_{k-1}|^2                       the root's world path
 //   + sum_contacts sum_{k in contact} s_contact^2 |p_k + f_c(theta_k) - a|^2 stance foot planted
+//   + sum_contacts s_height^2 (a_y - h)^2                                     near the reference's height
 //
 // with u0_k the root's image position (an unknown in every frame: an observed
 // root feature is one more feature term, so a detector's noisy pelvis does
 // not pin the camera), p_k the root's world position and a = (a_x, h, a_z)
-// a contact's anchor (horizontal position unknown, height h given). Each
+// a contact's anchor (unknown; its height near the reference's h). Each
 // scale is s = sigma_feature / (sigma_quantity dt^2) for the accelerations
 // and sigma_feature / sigma_contact for contacts: a quantity one sigma off
 // costs as much as one feature coordinate sigma_feature off, so the weights
@@ -60,9 +62,13 @@ struct ClipSolverOptions {
   double feature_sigma = 0.005;           // normalised image units: the yardstick of the weights below
   double pose_accel_sigma = 40.0;        // rad/s^2, second derivative of theta (the correction, not the motion)
   double camera_accel_sigma = 3.0;        // rad/s^2, the camera's angular acceleration
+  double camera_roll_sigma = 0.05;        // rad (sine of): how far from level the camera may roll
   double distance_accel_sigma = 3.0;      // 1/s^2, of gamma relative to its clip mean
   double root_image_accel_sigma = 20.0;   // normalised image units / s^2
   double root_accel_sigma = 3.0;          // m/s^2, the root's world acceleration
+  // m: how far a contact's anchor may sit from the reference's height for its point (the
+  // reference's foot heights are another person's; held hard, they tilt the whole body).
+  double contact_height_sigma = 0.03;
   double contact_sigma = 0.003;           // m, how far a stance foot's contact point may leave its anchor
   // From the branch choice's start the solve settles in a few iterations: on the harder
   // accuracy pairings 3, 10 and 50 iterations give the same MPJPE to 1 mm.
@@ -76,13 +82,13 @@ struct ClipSolverOptions {
 };
 
 // A stance foot's contact: skeleton point `point` stays at one world position
-// (horizontal part unknown, height `height`) from video frame first_frame to
+// (unknown, its height near `height`) from video frame first_frame to
 // last_frame (inclusive).
 struct ClipContact {
   int point = 0;
   int first_frame = 0;
   int last_frame = 0;
-  double height = 0.0;  // m
+  double height = 0.0;  // m, the reference's height for the point
 };
 
 struct ClipProblem {
@@ -106,7 +112,7 @@ struct ClipResult {
   std::vector<double> theta;           // F x N
   std::vector<Camera> cameras;         // F (rotation vectors on the short arc, |r| <= pi)
   std::vector<double> root_positions;  // F x 3
-  std::vector<double> anchors;         // contacts x 3 (x, height, z)
+  std::vector<double> anchors;         // contacts x 3 (x, y, z)
   std::vector<double> errors;          // eq. 13 per frame (0 where no feature)
   double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
   int iterations = 0;
