@@ -36,8 +36,8 @@ from accuracy_hard import DATA, pairings  # noqa: E402
 from run_fk_benchmarks import machine  # noqa: E402
 
 RESULTS = ROOT / "benchmarks" / "results"
-CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "camera_roll_sigma", "distance_accel_sigma", "root_image_accel_sigma",
-               "root_accel_sigma", "contact_sigma", "contact_height_sigma"]
+CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "camera_roll_sigma", "distance_accel_sigma",
+               "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "contact_height_sigma"]
 OPTION_PARAMS = ["prior_sigma", "prior_robust_angle", "turn_sigma"]
 PARAMS = OPTION_PARAMS + CLIP_PARAMS
 

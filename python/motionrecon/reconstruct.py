@@ -319,7 +319,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         # root stage's shift and stance-leg IK then only mend what the interpolation to the
         # output rate leaves between them (measured on the quick accuracy pairings: MPJPE
         # unchanged to 0.1 mm, foot skating 2.1 -> 0.1 mm per output frame).
-        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options)
+        planted = None
+        if clip is not None and clip.contacts:
+            planted = {(c.foot, c.interval): (c.point, clip.anchors[i]) for i, c in enumerate(clip.contacts)}
+        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options, planted)
     timings["root"] = time.perf_counter() - t
 
     t = time.perf_counter()

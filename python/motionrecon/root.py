@@ -54,7 +54,7 @@ class RootOptions:
     ground / ground_blend: lift the root where a foot point would go below y = 0, blended over
         ground_blend seconds on each side.
     retarget: plant the stance feet here (steps 1-3 below: root shift and stance-leg IK).
-        The whole-clip solve plants them itself (docs/reconstruct.md) and turns this off.
+
     """
 
     knot_spacing: float | None = None
@@ -106,7 +106,8 @@ def _smooth(times: np.ndarray, sample_mask: np.ndarray, values: np.ndarray, spac
 
 def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[str, Sequence[str]],
                   contacts: Mapping[str, Sequence[tuple[float, float]]], leg_joints: Mapping[str, Sequence[str]],
-                  options: RootOptions = RootOptions()) -> tuple[_core.Motion, dict]:
+                  options: RootOptions = RootOptions(),
+                  planted: Mapping[tuple[str, int], tuple[int, np.ndarray]] | None = None) -> tuple[_core.Motion, dict]:
     """The motion with its root trajectory (and stance legs) made consistent with the contacts.
 
     Args:
@@ -117,6 +118,8 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         feet: foot group -> its contact candidate points (e.g. ankle and toe).
         contacts: foot group -> contact intervals in video seconds.
         leg_joints: foot group -> the joints whose DOF the stance-leg IK may change.
+        planted: (foot, contact interval index) -> (point, anchor (3,)) where an earlier stage
+            (the whole-clip solve) planted that contact; it is held there.
 
     Returns:
         (motion, info): info has the flights and, per foot, the largest slide of a contact point
@@ -137,11 +140,13 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     # reference during that contact (one point per contact, so that "stays put" is one point).
     contact_point = {f: np.full(n, point_idx[f][0]) for f in feet}
     for f in feet:
-        for a, b in contacts.get(f, []):
+        for i, (a, b) in enumerate(contacts.get(f, [])):
             frames = np.nonzero(_in(times, [(a, b)]))[0]
             if len(frames):
                 heights = ref_pos[np.ix_(frames, point_idx[f])][:, :, 1].mean(axis=0)
                 contact_point[f][frames] = point_idx[f][int(np.argmin(heights))]
+                if planted and (f, i) in planted:
+                    contact_point[f][frames] = planted[(f, i)][0]
 
     # 1. Anchors: per contact interval, where the contact point should stay: its mean
     # horizontal position in the motion so far, at the reference's height for it.
@@ -149,11 +154,14 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     anchors: dict[str, np.ndarray] = {}
     for f in feet:
         target = np.full((n, 3), np.nan)
-        for a, b in contacts.get(f, []):
+        for i, (a, b) in enumerate(contacts.get(f, [])):
             m = _in(times, [(a, b)])
             if not np.any(m):
                 continue
             frames = np.nonzero(m)[0]
+            if planted and (f, i) in planted:
+                target[frames] = planted[(f, i)][1]
+                continue
             p = pos[frames, contact_point[f][frames]]
             q = ref_pos[frames, contact_point[f][frames]]
             target[frames] = [p[:, 0].mean(), q[:, 1].mean(), p[:, 2].mean()]
@@ -227,6 +235,20 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         ends = {s.num_joints + e for e, parent in enumerate(s.end_site_parents) if int(parent) in foot_joints}
         every_foot = sorted(foot_joints | ends)
         depth = np.maximum(0.0, -kin.forward(roots, rotations)[:, every_foot, 1].min(axis=1))
+        # While some foot is on the ground (overlapping contacts of any feet, merged), the lift
+        # is that stretch's deepest: raising the root for one foot must not bounce the other,
+        # planted one.
+        spans = sorted((a, b) for f in feet for a, b in contacts.get(f, []))
+        merged: list[list[float]] = []
+        for a, b in spans:
+            if merged and a <= merged[-1][1] + 1e-9:
+                merged[-1][1] = max(merged[-1][1], b)
+            else:
+                merged.append([a, b])
+        for a, b in merged:
+            frames = np.nonzero(_in(times, [(a, b)]))[0]
+            if len(frames) and np.any(depth[frames] > 0.0):
+                depth[frames] = depth[frames].max()
         if np.any(depth > 0.0):
             lift = np.zeros(n)
             for i in np.nonzero(depth > 0.0)[0]:
