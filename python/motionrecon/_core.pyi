@@ -192,6 +192,44 @@ def solve_poses(
     confidences: ArrayLike,
     points: Sequence[int],
     options: SolverOptions,
+    initial_cameras: ArrayLike | None = ...,
+) -> dict[str, object]: ...
+
+class ClipSolverOptions:
+    backend: str
+    prior_weight: float
+    prior_robust_angle: float
+    loss: str
+    loss_scale: float
+    feature_sigma: float
+    pose_accel_sigma: float
+    camera_accel_sigma: float
+    camera_roll_sigma: float
+    distance_accel_sigma: float
+    root_image_accel_sigma: float
+    root_accel_sigma: float
+    contact_sigma: float
+    contact_height_sigma: float
+    max_iterations: int
+    linear_iterations: int
+    function_tolerance: float
+    def __init__(self, **kwargs: object) -> None: ...
+    def __copy__(self) -> ClipSolverOptions: ...
+    def validate(self) -> str: ...
+
+def solve_clip(
+    skeleton: Skeleton,
+    reference_rotations: ArrayLike,
+    features: ArrayLike,
+    confidences: ArrayLike,
+    points: Sequence[int],
+    theta: ArrayLike,
+    cameras: ArrayLike,
+    root_positions: ArrayLike,
+    contacts: Sequence[tuple[int, int, int, float]],
+    frame_time: float,
+    focal_length: float,
+    options: ClipSolverOptions,
 ) -> dict[str, object]: ...
 def project(
     points: ArrayLike, rotation: ArrayLike, gamma: float, root_image: ArrayLike, focal_length: float = ...
