@@ -63,6 +63,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       .def_readwrite("contact_height_sigma", &ClipSolverOptions::contact_height_sigma,
                      "m an anchor may sit from the reference's height for its point")
       .def_readwrite("max_iterations", &ClipSolverOptions::max_iterations)
+      .def_readwrite("linear_tolerance", &ClipSolverOptions::linear_tolerance,
+                     "structured backend: conjugate gradients stop at this relative residual")
       .def_readwrite("linear_iterations", &ClipSolverOptions::linear_iterations,
                      "structured backend: conjugate-gradient iterations per step")
       .def_readwrite("function_tolerance", &ClipSolverOptions::function_tolerance)

@@ -660,7 +660,7 @@ ClipResult Solver::Run() {
       apply_m_inverse(r, &z);
       pdir = z;
       double rz = r.dot(z);
-      const double tol = 1e-3 * bvec.norm();
+      const double tol = o_.linear_tolerance * bvec.norm();
       for (int it = 0; it < o_.linear_iterations && r.norm() > tol; ++it) {
         apply_k(pdir, &kp);
         const double pk = pdir.dot(kp);

@@ -47,6 +47,9 @@ std::string ClipSolverOptions::Validate() const {
   }
   if (max_iterations < 0) return "ClipSolverOptions.max_iterations: must be >= 0";
   if (linear_iterations < 0) return "ClipSolverOptions.linear_iterations: must be >= 0";
+  if (!(linear_tolerance > 0.0 && linear_tolerance < 1.0)) {
+    return "ClipSolverOptions.linear_tolerance: must be in (0, 1)";
+  }
   if (!(function_tolerance >= 0.0) || !std::isfinite(function_tolerance)) {
     return "ClipSolverOptions.function_tolerance: must be a finite number >= 0";
   }

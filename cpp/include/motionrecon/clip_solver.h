@@ -76,6 +76,7 @@ struct ClipSolverOptions {
   // Structured backend: conjugate-gradient iterations per step on the exact step equations
   // (theta's smoothness couples frames; the per-frame elimination is their preconditioner).
   int linear_iterations = 10;
+  double linear_tolerance = 0.03;  // stop the conjugate gradients at this residual relative to the gradient
   double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
   // "" if valid, else a message naming the field.
   std::string Validate() const;
