@@ -64,6 +64,9 @@ class ReconstructOptions:
     repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
         features a detector confused and drop outlier features (clip.find_faults), then solve
         again; what was mended is in ``Reconstruction.faults``.
+    clip_max_fps: above this video rate the whole-clip solve takes every stride-th frame
+        (stride = ceil(fps / clip_max_fps)); the others get their correction from the
+        smoothing and their camera interpolated.
     prior_sigma: radians; how far (per DOF, full angle) the whole-clip solve believes the
         actor's pose to be from the reference's: its prior weight is (feature sigma /
         prior_sigma)^2 (with adapt_to_noise).
@@ -94,6 +97,7 @@ class ReconstructOptions:
     clip: _core.ClipSolverOptions | None = None
     turn_sigma: float = 0.15
     repair_faults: bool = True
+    clip_max_fps: float = 60.0
     prior_sigma: float = 0.087
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
@@ -118,6 +122,8 @@ class ReconstructOptions:
             raise bad("strategy", f"must be 'joint' or 'alternating', got {self.strategy!r}")
         if self.solve not in ("clip", "frames"):
             raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
+        if not (self.clip_max_fps > 0):
+            raise bad("clip_max_fps", f"must be > 0 frames per second, got {self.clip_max_fps}")
         if not (self.prior_sigma > 0 and math.isfinite(self.prior_sigma)):
             raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
@@ -140,7 +146,8 @@ class Reconstruction:
         video's duration), "timewarped" and "reconstructed", each with its best camera;
         NaN at frames without any feature.
     solution: the per-frame solve. timings: seconds per stage. root_info: see estimate_root.
-    clip: the whole-clip solve (None with solve="frames"); branches: the branch choice's summary.
+    clip: the whole-clip solve (None with solve="frames") at the video frames ``clip_frames``
+        (every one up to clip_max_fps, then every stride-th); branches: the branch choice's summary.
     physics: the plausibility checks of motionrecon.physics (camera turn, root speed, stance
         feet, 2D fit) with their flags.
     """
@@ -158,6 +165,7 @@ class Reconstruction:
     branches: dict | None = None
     physics: PhysicsReport | None = None
     faults: Faults | None = None
+    clip_frames: np.ndarray | None = None  # the video frames the whole-clip solve took
 
     def contact_points(self) -> dict:
         """(foot, contact interval index) -> the point the whole-clip solve planted."""
@@ -283,15 +291,26 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     dof_vectors = sol.dof_vectors()
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
     contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
+    clip_frames = np.arange(features.num_frames)
     if options.solve == "clip":
         t = time.perf_counter()
-        clip, branches, faults = _clip_solve(solve_skeleton, warped_video, features, sol, contacts, options)
+        # Above clip_max_fps the whole-clip solve takes every stride-th video frame: neighbouring
+        # frames add little, and at high rates the correction's smoothness is stiff and slow.
+        stride = max(1, int(math.ceil(features.fps / options.clip_max_fps - 1e-9)))
+        clip_frames = np.arange(0, features.num_frames, stride)
+        sub = replace(features, fps=features.fps / stride, points=features.points[clip_frames],
+                      confidences=features.confidences[clip_frames])
+        sub_warped = _core.Motion(warped_video.skeleton, stride / features.fps,
+                                  warped_video.root_positions[clip_frames], warped_video.rotations[clip_frames])
+        clip, branches, faults = _clip_solve(solve_skeleton, sub_warped, sub, _take_frames(sol, clip_frames),
+                                             contacts, options)
         dof_vectors = _dof_vectors(solve_skeleton, clip.theta)
         timings["clip"] = time.perf_counter() - t
+    solved_times = video_times[clip_frames]
 
     t = time.perf_counter()
     try:
-        smoothed = _core.smooth_dof_displacement(warped_dense, video_times, dof_vectors,
+        smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
                                                  options.knot_spacing / features.fps)
     except InvalidArgumentError as e:
         raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames at "
@@ -299,8 +318,9 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     if clip is not None and clip.contacts:
         # The root's world path of the clip solve, as a displacement of the timewarped
         # reference's path (its detail between video frames stays), carried to the output rate.
-        shift = clip.root_positions - warped_video.root_positions
-        spline = _core.MultilevelBSpline.fit(video_times, shift, 1.0 / features.fps, domain=(0.0, max(tv, end)))
+        shift = clip.root_positions - warped_video.root_positions[clip_frames]
+        spacing = float(solved_times[1] - solved_times[0]) if len(solved_times) > 1 else 1.0 / features.fps
+        spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
         roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
         smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
     timings["smooth"] = time.perf_counter() - t
@@ -331,7 +351,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
     # the reconstructed one from the solved cameras; the original row needs its own start.
-    solved = (clip.cameras if clip is not None
+    clip_cameras = None if clip is None else _every_frame_cameras(clip.cameras, clip_frames, features.num_frames)
+    solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
     rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
                                 "reconstructed": recon_video}, features, sol.focal_length, options.num_threads,
@@ -341,7 +362,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
     # The cameras of the output: the whole-clip solve's (continuous by construction; the
     # per-frame camera-only fits behind e(t) may jump where a detector's features do).
-    cameras = clip.cameras if clip is not None else rows["reconstructed"][1]
+    cameras = clip_cameras if clip is not None else rows["reconstructed"][1]
     timings["errors"] = time.perf_counter() - t
     present = int(np.count_nonzero(features.confidences > 0))
     rms_px = math.sqrt(float(np.nansum(errors["reconstructed"])) / max(present, 1)) * features.scale
@@ -352,7 +373,40 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                             contact_points=planted)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
-                          features.fps, clip, branches, physics, faults)
+                          features.fps, clip, branches, physics, faults, clip_frames)
+
+
+def _take_frames(sol: FrameSolution, frames: np.ndarray) -> FrameSolution:
+    """The per-frame solution at some of its frames."""
+    if len(frames) == sol.num_frames:
+        return sol
+    f = sol.num_frames
+    changes = {}
+    for name in sol.__dataclass_fields__:
+        v = getattr(sol, name)
+        if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == f:
+            changes[name] = v[frames]
+        elif isinstance(v, list) and len(v) == f:
+            changes[name] = [v[i] for i in frames]
+    return replace(sol, **changes)
+
+
+def _every_frame_cameras(cameras: np.ndarray, frames: np.ndarray, count: int) -> np.ndarray:
+    """(count, 6) cameras at every video frame from those at ``frames``: rotations by slerp,
+    distance and root image linearly, held beyond the last."""
+    if len(frames) == count:
+        return cameras
+    out = np.empty((count, 6))
+    q = np.stack([_core.quat_exp(r) for r in cameras[:, :3]])
+    for k in range(count):
+        j = min(int(np.searchsorted(frames, k, side="right")) - 1, len(frames) - 1)
+        if frames[j] == k or j == len(frames) - 1:
+            out[k] = cameras[j]
+            continue
+        u = (k - frames[j]) / (frames[j + 1] - frames[j])
+        out[k, :3] = _core.quat_log(_core.slerp(q[j], q[j + 1], u))
+        out[k, 3:] = (1 - u) * cameras[j, 3:] + u * cameras[j + 1, 3:]
+    return out
 
 
 def _dof_vectors(skeleton: _core.Skeleton, theta: np.ndarray) -> np.ndarray:
