@@ -6,7 +6,8 @@ truth's own contacts, the root path and the camera's continuity.
 
 Pairings: every subject-10 kick against every other (both directions), hops of CMU 01_01
 against each other, and steps of the CMU walk against other steps. Conditions: ``hard``
-(motionrecon.accuracy.HARD) and, as a row for comparison, the classic protocol's default.
+(motionrecon.accuracy.HARD), the same view and rate with 2.5 px white noise and 15% missing,
+and, as a row for comparison, the classic protocol's default.
 Rows per pairing: the timewarped reference, each frame's own solve, the per-frame pipeline
 (solve="frames"), and the whole-clip pipeline (the default) at knot spacing 1 and 4.
 Writes benchmarks/results/accuracy_hard.{json,md} (--quick: accuracy_hard_quick.*, three
@@ -37,7 +38,10 @@ WALK = "cmu_10_04_walk"
 HOPS = [(0, 2), (2, 0), (2, 4), (4, 2)]
 STEPS = [(0, 2), (2, 0), (3, 5)]  # foot strikes of the walk (windows with the same events)
 ROWS = ["timewarped", "per-frame solve", "frames pipeline", "spacing 1", "spacing 4"]
-CONDITIONS = {"hard": HARD, "classic default": Condition()}
+CONDITIONS = {"hard": HARD,
+              # The measurement condition without a detector's faults: 2.5 px, 15% missing.
+              "60 pitched, 25 Hz, 2.5 px": Condition(view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0),
+              "classic default": Condition()}
 
 
 def pairings(quick: bool) -> list[tuple]:
