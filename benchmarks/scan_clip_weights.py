@@ -65,7 +65,7 @@ def prepared(condition=HARD):
 
 
 def score(cases, clip: mr.ClipSolverOptions, **options) -> dict:
-    m, pa, skate, turn = [], [], [], []
+    m, pa, skate, turn, root = [], [], [], [], []
     for reference, feats, rk, vk, truth, v0, contacts in cases:
         r = reconstruct(reference, feats, rk, vk, ReconstructOptions(clip=clip, **options))
         e = evaluate(r.motion, truth, v0, [n for n in feats.point_names if n in truth.skeleton.point_names], vk,
@@ -74,8 +74,9 @@ def score(cases, clip: mr.ClipSolverOptions, **options) -> dict:
         pa.append(e.pa_mpjpe_features_mm)
         skate.append(e.foot_skating_truth_mm)
         turn.append(float(r.physics.camera_turn_deg.max()))
+        root.append(e.root_error_mm)
     return {"mpjpe": float(np.mean(m)), "pa_mpjpe": float(np.mean(pa)), "skating": float(np.nanmean(skate)),
-            "turn_max": float(np.max(turn)), "mpjpe_per_pairing": m}
+            "turn_max": float(np.max(turn)), "root_error": float(np.mean(root)), "mpjpe_per_pairing": m}
 
 
 def main() -> int:
@@ -106,12 +107,13 @@ def main() -> int:
                   f"turn {s['turn_max']:.1f}", flush=True)
         rows.append(row)
     head = "| weight (default) | " + " | ".join(f"×{k:g}" for k in factors) + " |"
-    lines = ["Mean MPJPE / PA-MPJPE over the feature points (mm) of all harder-protocol pairings, one weight "
-             "scaled at a time:", "", head, "|---|" + "---:|" * len(factors)]
+    lines = ["Mean MPJPE / PA-MPJPE over the feature points / root path error (mm) of all harder-protocol "
+             "pairings, one weight scaled at a time (bold: the lowest MPJPE of the row):", "", head,
+             "|---|" + "---:|" * len(factors)]
     for row in rows:
         best = int(np.argmin([r["mpjpe"] for r in row["runs"]]))
-        cells = [(f"**{r['mpjpe']:.1f}** / {r['pa_mpjpe']:.1f}" if i == best else f"{r['mpjpe']:.1f} / {r['pa_mpjpe']:.1f}")
-                 for i, r in enumerate(row["runs"])]
+        cells = [(f"**{r['mpjpe']:.1f}**" if i == best else f"{r['mpjpe']:.1f}") + f" / {r['pa_mpjpe']:.1f} / "
+                 f"{r['root_error']:.0f}" for i, r in enumerate(row["runs"])]
         lines.append(f"| {row['param']} ({row['default']:g}) | " + " | ".join(cells) + " |")
     text = "\n".join(lines)
     RESULTS.mkdir(parents=True, exist_ok=True)

@@ -65,7 +65,7 @@ struct ClipSolverOptions {
   double camera_roll_sigma = 0.05;        // rad (sine of): how far from level the camera may roll
   double distance_accel_sigma = 3.0;      // 1/s^2, of gamma relative to its clip mean
   double root_image_accel_sigma = 20.0;   // normalised image units / s^2
-  double root_accel_sigma = 3.0;          // m/s^2, the root's world acceleration
+  double root_accel_sigma = 10.0;         // m/s^2, the root's world acceleration
   // m: how far a contact's anchor may sit from the reference's height for its point (the
   // reference's foot heights are another person's; held hard, they tilt the whole body).
   double contact_height_sigma = 0.03;
