@@ -71,8 +71,8 @@ struct ClipSolverOptions {
   double contact_height_sigma = 0.03;
   double contact_sigma = 0.003;           // m, how far a stance foot's contact point may leave its anchor
   // From the branch choice's start the solve settles in a few iterations: on the harder
-  // accuracy pairings 3, 10 and 50 iterations give the same MPJPE to 1 mm.
-  int max_iterations = 10;
+  // accuracy pairings 3, 6, 10 and 50 iterations give the same MPJPE to 1 mm.
+  int max_iterations = 6;
   // Structured backend: conjugate-gradient iterations per step on the exact step equations
   // (theta's smoothness couples frames; the per-frame elimination is their preconditioner).
   int linear_iterations = 10;
