@@ -8,7 +8,8 @@ is wrong", gives the formulas and the thresholds):
 * ``camera_turn_deg``: per pair of neighbouring video frames, the angle between the two
   cameras' viewing directions in the world (R^T (0, 0, -1) with R = exp(r)).
 * ``root_speed``: the root's speed (m/s) at the output rate, from central differences over
-  one video frame time (so that it does not amplify the output rate's interpolation).
+  one video frame time or 1/30 s, whichever is longer (so that it measures motion, not the
+  jitter of a high output or video rate).
 * per foot contact: the contact point (the foot point lowest on average during the
   contact) and how far it moves up and down (``lift``: max - min height) and sideways
   (``slide``: the norm of its horizontal extent) between the contact's first and last frame.
@@ -107,7 +108,7 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
 
     n = motion.num_frames
     roots = motion.root_positions
-    step = max(1, int(round(motion.fps / video_fps)))
+    step = max(1, int(round(motion.fps / min(video_fps, 30.0))))
     speed = np.zeros(n)
     if n > 1:
         idx = np.arange(n)
