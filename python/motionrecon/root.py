@@ -228,7 +228,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     # depth, spread over ``ground_blend`` seconds on each side by a tent so that the root stays
     # continuous. This also lifts contact frames where the pose puts another point of the
     # stance foot (e.g. the heel) below the ground, and with them that contact's anchor.
-    if options.ground:
+    if options.ground and feet:
         if not options.ground_blend > 0.0:
             raise InvalidArgumentError(f"RootOptions.ground_blend must be > 0 seconds, got {options.ground_blend}")
         foot_joints = {i for idx in point_idx.values() for i in idx}

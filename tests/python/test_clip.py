@@ -101,3 +101,18 @@ def test_options_are_checked() -> None:
     bad = mr.ClipSolverOptions(contact_sigma=-1.0)
     with pytest.raises(mr.InvalidArgumentError, match="contact_sigma"):
         replace(mr.ReconstructOptions(), clip=bad).validate()
+
+
+@pytest.mark.parametrize("frames, max_fps", [(2, 60.0), (3, 10.0), (4, 10.0)])
+def test_tiny_clips_and_strides_reconstruct(kick_video, frames: int, max_fps: float) -> None:
+    # Two to four video frames, no keytimes (so no feet and no root stage contacts), and a
+    # stride that leaves the clip solve one or two frames: a motion, not a traceback.
+    actor, _ = kick_video
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    reference = ref.slice(round(4.2 * ref.fps), round(4.4 * ref.fps) + 1)
+    empty = mr.Keytimes.from_dict({"groups": {}})
+    f = synthesize_features(actor, fps=30.0, start=2.25, end=2.25 + (frames - 1) / 30.0 + 1e-6, noise_px=1.0)
+    r = mr.reconstruct(reference, f, empty, empty, mr.ReconstructOptions(clip_max_fps=max_fps))
+    assert r.motion.num_frames >= frames
+    assert np.all(np.isfinite(r.motion.root_positions)) and np.all(np.isfinite(r.cameras))
+    assert len(r.clip_frames) == len(range(0, frames, int(np.ceil(30.0 / max_fps - 1e-9))))
