@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <limits>
@@ -92,7 +93,6 @@ class Solver {
     nd_ = skel_->dof_map().num_dofs();
     m_ = nd_ + kY;
     nc_ = static_cast<int>(p.contacts.size());
-    with_root_ = nc_ > 0;
     threads_ = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
     const DofMap& dm = skel_->dof_map();
     for (int j = 0; j < nj_; ++j) {
@@ -173,13 +173,17 @@ class Solver {
       const double count = k.last_frame - k.first_frame + 1;
       anchors_[kA * c] = sx / count, anchors_[kA * c + 1] = k.height, anchors_[kA * c + 2] = sz / count;
     }
-    // Fixed unknowns: the root path without contacts, and the first frame's horizontal
-    // root position (the gauge: shifting every root and anchor sideways changes nothing).
+    // Fixed unknowns: the root path without a contact of two frames or more (one-frame
+    // contacts leave a slope of the whole path free), and the first frame's horizontal root
+    // position (the gauge: shifting every root and anchor sideways changes nothing).
+    for (const ClipContact& k : p.contacts) {
+      if (k.last_frame > k.first_frame) root_free_ = true;
+    }
     fixed_.assign(static_cast<size_t>(nf_) * kY, 0);
     for (int f = 0; f < nf_; ++f) {
-      for (int j = 6; j < 9; ++j) fixed_[f * kY + j] = with_root_ ? 0 : 1;
+      for (int j = 6; j < 9; ++j) fixed_[f * kY + j] = root_free_ ? 0 : 1;
     }
-    if (with_root_) fixed_[6] = fixed_[8] = 1;
+    if (root_free_) fixed_[6] = fixed_[8] = 1;
   }
 
   ClipResult Run();
@@ -201,7 +205,7 @@ class Solver {
   const ClipSolverOptions& o_;
   const ClipProblem& p_;
   int nf_, np_, nj_, nd_, m_, nc_, threads_;
-  bool with_root_;
+  bool root_free_ = false;  // some contact spans two frames or more
   SkeletonPtr skel_;
   std::vector<std::pair<int, int>> blocks_;
   std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
@@ -362,7 +366,7 @@ double Solver::CrossTerms(const std::vector<double>& theta, const std::vector<do
   linear(theta, nd_, 0, nd_, s_pose_, g_theta, false, h_theta_diag);
   linear(y, kY, 3, 1, s_gamma_, g_y, true, nullptr);
   linear(y, kY, 4, 2, s_image_, g_y, true, nullptr);
-  if (with_root_) linear(y, kY, 6, 3, s_root_, g_y, true, nullptr);
+  if (root_free_) linear(y, kY, 6, 3, s_root_, g_y, true, nullptr);
   // The camera's angular acceleration (clip_costs.h).
   RotationSecondDifferenceCost rot(s_cam_);
   for (int k = 1; k + 1 < nf_; ++k) {
@@ -473,7 +477,7 @@ ClipResult Solver::Run() {
     }
     // Eliminate theta per frame: the factors of M, the step's matrix with theta's
     // smoothness majorised by a diagonal.
-    bool ok = true;
+    std::atomic<bool> ok{true};
     ParallelFor(nf_, threads_, [&](int b, int e) {
       for (int f = b; f < e; ++f) {
         FrameStep& s = steps[f];
@@ -512,7 +516,9 @@ ClipResult Solver::Run() {
             if (d == 0) v += s.s_yy(a, b);
             const int ia = f * kY + a, ib = (f + d) * kY + b;
             if (fixed_[ia] || fixed_[ib]) continue;
-            if (v != 0.0) add(ib, ia, v);  // H((f + d, b), (f, a)): the lower half
+            // Every entry of the band, zeros too: the pattern is analysed once, and a block
+            // that is zero at the start (cameras turned about one axis) fills in later.
+            add(ib, ia, v);  // H((f + d, b), (f, a)): the lower half
           }
         }
       }

@@ -255,6 +255,10 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   // The root's world path and the contacts (only with contacts: without one
   // nothing but the path's smoothness would speak for it).
   double* root = out.root_positions.data();
+  // Only a contact of two frames or more fixes the root path's slope (one-frame contacts
+  // leave it free: the path stays where it started, as without contacts).
+  bool root_free = false;
+  for (const ClipContact& k : problem.contacts) root_free = root_free || k.last_frame > k.first_frame;
   if (!problem.contacts.empty()) {
     // Anchors start at the contact point's mean horizontal position.
     for (size_t c = 0; c < problem.contacts.size(); ++c) {
@@ -287,15 +291,19 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
         pr.AddResidualBlock(new ContactCost(kin[f].get(), jb, slot, s_contact), nullptr, params);
       }
     }
-    if (nf >= 3) {
+    if (nf >= 3 && root_free) {
       for (int k = 1; k + 1 < nf; ++k) {
         pr.AddResidualBlock(new SecondDifferenceCost(3, sf / (options.root_accel_sigma * dt2)), nullptr,
                             root + 3 * (k - 1), root + 3 * k, root + 3 * (k + 1));
       }
     }
-    // Gauge: shifting every root position and anchor sideways changes nothing;
-    // the first frame keeps its horizontal position.
-    pr.SetManifold(root, new ceres::SubsetManifold(3, {0, 2}));
+    if (root_free) {
+      // Gauge: shifting every root position and anchor sideways changes nothing;
+      // the first frame keeps its horizontal position.
+      pr.SetManifold(root, new ceres::SubsetManifold(3, {0, 2}));
+    } else {
+      for (int f = 0; f < nf; ++f) pr.SetParameterBlockConstant(root + 3 * f);
+    }
   }
 
   ceres::Solver::Options so;

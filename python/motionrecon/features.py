@@ -286,6 +286,22 @@ class DetectorNoise:
     outlier_fraction: float = 0.02
     outlier_px: tuple[float, float] = (150.0, 300.0)
 
+    def __post_init__(self) -> None:
+        def bad(name: str, what: str) -> InvalidArgumentError:
+            return InvalidArgumentError(f"DetectorNoise.{name}: {what}, got {getattr(self, name)!r}")
+
+        for name in ("sigma_px", "offset_px"):
+            if not (getattr(self, name) >= 0.0 and math.isfinite(getattr(self, name))):
+                raise bad(name, "must be a finite number of pixels >= 0")
+        if not (-1.0 < self.rho < 1.0):
+            raise bad("rho", "must be a correlation in (-1, 1)")
+        for name in ("swap_fraction", "outlier_fraction"):
+            if not (0.0 <= getattr(self, name) <= 1.0):
+                raise bad(name, "must be a fraction in [0, 1]")
+        lo, hi = self.outlier_px
+        if not (0.0 <= lo <= hi and math.isfinite(hi)):
+            raise bad("outlier_px", "must be (low, high) pixels with 0 <= low <= high")
+
 
 #: Points whose left and right features a leg swap exchanges.
 _LEG_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),

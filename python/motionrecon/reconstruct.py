@@ -124,6 +124,8 @@ class ReconstructOptions:
             raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
         if not (self.clip_max_fps > 0):
             raise bad("clip_max_fps", f"must be > 0 frames per second, got {self.clip_max_fps}")
+        if not (self.prior_robust_angle >= 0 and math.isfinite(self.prior_robust_angle)):
+            raise bad("prior_robust_angle", f"must be a finite angle >= 0 (0: quadratic), got {self.prior_robust_angle}")
         if not (self.prior_sigma > 0 and math.isfinite(self.prior_sigma)):
             raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):

@@ -279,6 +279,37 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   for (size_t i = 0; i < a.root_positions.size(); ++i) EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
 }
 
+TEST_F(ClipSolverTest, CamerasStartingAboutOneAxisOrAtZero) {
+  // Blocks of the reduced system that are zero at the start fill in later: the structured
+  // backend once factorised them into a pattern analysed without them (heap corruption).
+  for (const Vec3& start : {Vec3(0.0), Vec3(0.0, 0.5, 0.0)}) {
+    ClipProblem p = WalkProblem(*clip_, solver_, Points(), 12);
+    for (Camera& c : p.cameras) c.rotation = start;
+    p.contacts.push_back({solver_->PointIndex("RightToeBase"), 2, 7, 0.04});
+    ClipSolverOptions o;
+    o.max_iterations = 30;
+    ClipSolverOptions oc = o;
+    oc.backend = ClipBackend::kCeres;
+    const ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
+    EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
+    EXPECT_NEAR(a.final_cost, b.final_cost, 1e-2 * b.final_cost);
+  }
+}
+
+TEST_F(ClipSolverTest, OneFrameContactsLeaveTheRootPathWhereItStarts) {
+  // A contact of one frame cannot fix the root path's slope: the path is held, as without
+  // contacts, instead of ending wherever the start happened to tilt it.
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 10);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 2, 2, 0.04});
+  p.contacts.push_back({solver_->PointIndex("LeftToeBase"), 7, 7, 0.04});
+  for (ClipBackend backend : {ClipBackend::kStructured, ClipBackend::kCeres}) {
+    ClipSolverOptions o;
+    o.backend = backend;
+    const ClipResult r = SolveClip(o, p);
+    for (size_t i = 0; i < r.root_positions.size(); ++i) EXPECT_EQ(r.root_positions[i], p.root_positions[i]);
+  }
+}
+
 TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {
   ClipProblem p = WalkProblem(*clip_, solver_, Points(), 5);
   ClipSolverOptions o;

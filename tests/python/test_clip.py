@@ -116,3 +116,15 @@ def test_tiny_clips_and_strides_reconstruct(kick_video, frames: int, max_fps: fl
     assert r.motion.num_frames >= frames
     assert np.all(np.isfinite(r.motion.root_positions)) and np.all(np.isfinite(r.cameras))
     assert len(r.clip_frames) == len(range(0, frames, int(np.ceil(30.0 / max_fps - 1e-9))))
+
+
+@pytest.mark.parametrize("field, value", [("swap_fraction", 1.5), ("outlier_fraction", -0.1), ("rho", 1.0),
+                                          ("sigma_px", -1.0), ("outlier_px", (300.0, 150.0))])
+def test_detector_noise_is_checked(field: str, value: object) -> None:
+    with pytest.raises(mr.InvalidArgumentError, match=f"DetectorNoise.{field}"):
+        DetectorNoise(**{field: value})
+
+
+def test_prior_robust_angle_is_checked() -> None:
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_robust_angle"):
+        mr.ReconstructOptions(prior_robust_angle=-0.1).validate()
