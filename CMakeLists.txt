@@ -25,7 +25,7 @@ find_package(glm REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
 # Debian's Ceres package points its target at the static libceres.a, so every
 # binary would carry its own 3.5 MB copy; link the shared library instead
-# when it is there (TOOLCHAIN.md).
+# when it is there (docs/building.md).
 foreach(_cfg RELEASE NOCONFIG)
   get_target_property(_ceres_location Ceres::ceres IMPORTED_LOCATION_${_cfg})
   if(_ceres_location AND _ceres_location MATCHES "\\.a$")

@@ -1,4 +1,4 @@
-"""The accuracy suite (issue 6, DESIGN.md's evaluation protocol): reconstruct real motion capture
+"""The classic accuracy suite (docs/evaluation.md): reconstruct real motion capture
 from synthetic views and measure against the truth, with the baselines, side by side.
 
     .venv/bin/python benchmarks/accuracy.py [--quick]

@@ -28,7 +28,7 @@ target_include_directories(motionrecon_core PUBLIC
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(motionrecon_core PUBLIC cxx_std_17)
 # Every translation unit, ours and our users', must agree on GLM's options
-# (TOOLCHAIN.md): identity-initialised quaternions, gtx headers allowed.
+# (docs/building.md): identity-initialised quaternions, gtx headers allowed.
 target_compile_definitions(motionrecon_core PUBLIC GLM_FORCE_CTOR_INIT GLM_ENABLE_EXPERIMENTAL)
 target_link_libraries(motionrecon_core PUBLIC glm::glm Ceres::ceres)
 target_compile_options(motionrecon_core PRIVATE -Wall -Wextra -Wpedantic)

@@ -1,5 +1,5 @@
-"""The accuracy protocol of DESIGN.md: reconstruct real motion capture from synthetic views of it
-and measure against the truth (issue 6; docs/evaluation.md).
+"""The accuracy protocols (docs/evaluation.md): reconstruct real motion capture from synthetic
+views of it and measure against the truth.
 
 A *pairing* is a reference clip and a target clip of the same action, each cut to a window
 around an anchor event (a kick's impact, a jump's take-off) with the same keytimes on both

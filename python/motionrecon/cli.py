@@ -335,7 +335,7 @@ def main(argv: list[str] | None = None) -> int:
         prog="motionrecon",
         description="Reconstruct a person's 3D motion from one uncalibrated video's 2D joint features and a "
                     "similar motion-capture clip (Park, Choi & Shin 2002).",
-        epilog="Start with 'motionrecon demo'. Files and conventions: docs/cli.md and DESIGN.md.")
+        epilog="Start with 'motionrecon demo'. Files and conventions: docs/cli.md and docs/conventions.md.")
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="reconstruct a shipped kick from another kick's synthetic features",

@@ -1,4 +1,4 @@
-"""2D joint features of a video: the JSON file of DESIGN.md, normalisation, and synthetic features.
+"""2D joint features of a video: the features JSON file (docs/cli.md), normalisation, and synthetic features.
 
 A features file::
 
@@ -6,7 +6,7 @@ A features file::
      "frames": [[[x, y, confidence] or null per joint] per frame]}
 
 holds pixel positions (x right, y down, origin at the top-left corner). On load they become
-the paper's normalised coordinates (DESIGN.md): ``u = (x - W/2) / s``, ``v = (H/2 - y) / s``,
+the paper's normalised coordinates (docs/conventions.md): ``u = (x - W/2) / s``, ``v = (H/2 - y) / s``,
 ``s = max(W, H) / 2``. ``null`` (or confidence 0) marks a missing feature. The joint names
 are mapped to skeleton points (joints or End Sites) by a joint map; by default a name maps
 to the skeleton point of the same name.

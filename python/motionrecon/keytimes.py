@@ -1,6 +1,6 @@
 """Keytimes (paper section 4): the moments of contact marked in a clip, and a detector for them.
 
-A keytime file (DESIGN.md) is JSON::
+A keytime file (docs/keytimes.md) is JSON::
 
     {"groups": {"left_foot": {"joints": ["LHipJoint", "LeftUpLeg", ...],
                               "times": [0.42, 1.10], "events": ["off", "strike"]}, ...}}

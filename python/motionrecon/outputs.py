@@ -33,8 +33,8 @@ def _cameras_json(result: Reconstruction, features: Features) -> dict:
         frames.append({"time": round(k / features.fps, 9), "rotation": [float(v) for v in c[:3]],
                        "gamma": float(c[3]), "root_image": [float(c[4]), float(c[5])]})
     f = result.focal_length
-    return {"convention": "DESIGN.md reduced camera: R = exp(rotation) maps world to camera (x right, y up, "
-                          "looking along -z); u = root_image + (R p)_xy / (gamma - (R p)_z / focal_length) for a "
+    return {"convention": "motionrecon reduced camera (docs/conventions.md): R = exp(rotation) maps world to "
+                          "camera (x right, y up, looking along -z); u = root_image + (R p)_xy / (gamma - (R p)_z / focal_length) for a "
                           "root-relative point p; normalised image units",
             "focal_length": None if math.isinf(f) else f, "weak_perspective": math.isinf(f), "frames": frames}
 

@@ -101,7 +101,7 @@ def solve_frames(
         skeleton: the (actor-scaled) skeleton; its DOF map gives the unknowns.
         reference_rotations: (F, J, 4) the timewarped reference pose of every video
             frame, local rotations (w, x, y, z).
-        features: (F, P, 2) normalised image coordinates (DESIGN.md: origin at the image
+        features: (F, P, 2) normalised image coordinates (docs/conventions.md: origin at the image
             centre, v up, the longer side spans [-1, 1]); NaN where a feature is missing.
         points: the P skeleton points (names or indices) the features belong to.
         confidences: (F, P) weights w_i >= 0, 0 = missing. Default: 1 where the feature is

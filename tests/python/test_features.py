@@ -1,4 +1,4 @@
-"""Feature files and synthetic features (DESIGN.md: normalised image coordinates)."""
+"""Feature files and synthetic features (docs/conventions.md: normalised image coordinates)."""
 
 from __future__ import annotations
 

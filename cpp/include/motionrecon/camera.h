@@ -8,7 +8,7 @@
 // feature, or two extra unknowns when that feature is missing). A point at
 // root-relative world position p (metres) projects to
 //   c = R p,   s = gamma - c_z / f,   u = root_image + c_xy / s,
-// with a clip-wide focal length f in normalised image units (DESIGN.md: the
+// with a clip-wide focal length f in normalised image units (docs/conventions.md: the
 // longer image side spans [-1, 1]). f = infinity is weak perspective,
 // u = root_image + c_xy / gamma. A point is in front of the camera iff s > 0.
 #pragma once

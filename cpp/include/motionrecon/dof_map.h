@@ -4,7 +4,7 @@
 // The DOF vector theta is laid out as
 //   [ root translation (3, metres, world frame) if root_translation() ]
 //   [ theta_j (k_j values, radians) for every joint j with k_j > 0, in joint order ]
-// and a pose is an increment on a base pose (DESIGN.md):
+// and a pose is an increment on a base pose (docs/conventions.md):
 //   root = root_base + t,     q_j = q_j_base * exp(B_j theta_j),
 // where B_j is the 3 x k_j matrix whose columns are the joint's unit axes,
 // expressed in the joint's own (child-side) local frame. Joints with k_j = 0
