@@ -183,17 +183,7 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
     foot_idx = [s.point_index(x) for spec in feet.values() for x in spec["points"]]
     if video_keytimes is not None:
         contacts = contact_intervals(video_keytimes, float(times[-1]))
-        for foot, intervals in contacts.items():
-            if foot not in feet:
-                continue
-            idx = [s.point_index(x) for x in feet[foot]["points"]]
-            for a, b in intervals:
-                frames = np.nonzero((times >= a - 1e-9) & (times <= b + 1e-9))[0]
-                if len(frames) < 2:
-                    continue
-                lowest = idx[int(np.argmin(p[np.ix_(frames, idx)][:, :, 1].mean(axis=0)))]
-                step = np.linalg.norm(np.diff(p[frames, lowest][:, [0, 2]], axis=0), axis=1)
-                slides.extend((step * 1000).tolist())
+        slides = slides_in(contacts)
         # Flights need every foot marked: an unmarked foot may be on the ground.
         flights = flight_intervals(contacts, float(times[-1])) if all(f in contacts for f in feet) else []
     else:
