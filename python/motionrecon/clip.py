@@ -61,25 +61,11 @@ class ClipSolution:
     report: str
 
 
-def _quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    aw, ax, ay, az = np.moveaxis(a, -1, 0)
-    bw, bx, by, bz = np.moveaxis(b, -1, 0)
-    return np.stack([aw * bw - ax * bx - ay * by - az * bz, aw * bx + ax * bw + ay * bz - az * by,
-                     aw * by - ax * bz + ay * bw + az * bx, aw * bz + ax * by - ay * bx + az * bw], axis=-1)
-
-
-def _quat_exp(v: np.ndarray) -> np.ndarray:
-    v = np.asarray(v, dtype=float)
-    angle = np.linalg.norm(v, axis=-1, keepdims=True)
-    half = 0.5 * angle
-    scale = np.where(angle > 1e-12, np.sin(half) / np.maximum(angle, 1e-300), 0.5)
-    return np.concatenate([np.cos(half), v * scale], axis=-1)
-
-
 def gauge_free_orientations(camera_rotations: np.ndarray, root_rotations: np.ndarray) -> np.ndarray:
     """(F, 4) exp(r) * q_root: the root's orientation as the camera sees it. Rotating the root by
     Q and the camera by Q^-1 changes nothing in the image; this product does not change either."""
-    return _quat_mul(_quat_exp(camera_rotations), np.asarray(root_rotations, dtype=float))
+    return _core.quat_multiply(_core.quat_exp(np.asarray(camera_rotations, dtype=float)),
+                               np.asarray(root_rotations, dtype=float))
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:

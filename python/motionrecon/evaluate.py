@@ -15,7 +15,7 @@ import numpy as np
 from . import _core
 from .errors import InvalidArgumentError
 from .keytimes import CMU_FEET, Keytimes
-from .root import contact_intervals, flight_intervals
+from .root import contact_intervals, flight_intervals, in_intervals
 
 __all__ = ["Evaluation", "align_rotation", "evaluate", "similarity_align", "eq13_summary", "truth_contact_intervals"]
 
@@ -170,7 +170,7 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
                 continue
             idx = [s.point_index(x) for x in feet[foot]["points"]]
             for a, b in intervals:
-                frames = np.nonzero((times >= a - 1e-9) & (times <= b + 1e-9))[0]
+                frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
                 if len(frames) < 2:
                     continue
                 lowest = idx[int(np.argmin(p[np.ix_(frames, idx)][:, :, 1].mean(axis=0)))]

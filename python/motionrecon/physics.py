@@ -23,6 +23,7 @@ from typing import Mapping, Sequence
 import numpy as np
 
 from . import _core
+from .root import in_intervals
 
 __all__ = ["PhysicsLimits", "PhysicsReport", "check_physics", "camera_view_directions"]
 
@@ -72,24 +73,13 @@ class PhysicsReport:
 
 
 def camera_view_directions(rotation_vectors: np.ndarray) -> np.ndarray:
-    """(F, 3) world viewing direction R^T (0, 0, -1) of each camera r (F, 3)."""
-    r = np.asarray(rotation_vectors, dtype=float)
-    out = np.empty_like(r)
-    for k, v in enumerate(r):
-        # R^T e = exp(-r) e: rotate (0, 0, -1) by -r (Rodrigues).
-        angle = float(np.linalg.norm(v))
-        e = np.array([0.0, 0.0, -1.0])
-        if angle < 1e-12:
-            out[k] = e
-            continue
-        axis = -v / angle
-        out[k] = (e * np.cos(angle) + np.cross(axis, e) * np.sin(angle)
-                  + axis * np.dot(axis, e) * (1.0 - np.cos(angle)))
-    return out
-
-
-def _in(times: np.ndarray, a: float, b: float) -> np.ndarray:
-    return (times >= a - 1e-9) & (times <= b + 1e-9)
+    """(F, 3) world viewing direction R^T (0, 0, -1) of each camera r (F, 3): the direction
+    (0, 0, -1) rotated by exp(-r)."""
+    q = _core.quat_exp(-np.asarray(rotation_vectors, dtype=float))
+    w, v = q[:, :1], q[:, 1:]
+    e = np.array([0.0, 0.0, -1.0])
+    t = 2.0 * np.cross(v, e)
+    return e + w * t + np.cross(v, t)
 
 
 def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
@@ -123,7 +113,7 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
             continue
         idx_pts = [s.point_index(p) for p in feet[foot]]
         for i, (a, b) in enumerate(intervals):
-            frames = np.nonzero(_in(times, a, b))[0]
+            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
             if len(frames) < 2:
                 continue
             heights = pos[np.ix_(frames, idx_pts)][:, :, 1].mean(axis=0)

@@ -23,7 +23,7 @@ from .keytimes import CMU_FEET, Keytimes
 from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faults, predicted_features, solve_clip,
                    swap_legs)
 from .physics import PhysicsReport, check_physics
-from .root import RootOptions, contact_intervals, estimate_root
+from .root import RootOptions, contact_intervals, estimate_root, in_intervals
 from .solver import FrameSolution, solve_frames
 from .timewarp import Timewarp, build_timewarp
 
@@ -429,7 +429,7 @@ def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: 
             continue
         idx = [skeleton.point_index(p) for p in feet[foot]["points"]]
         for i, (a, b) in enumerate(intervals):
-            frames = np.nonzero((times >= a - 1e-9) & (times <= b + 1e-9))[0]
+            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
             if len(frames) == 0:
                 continue
             heights = pos[np.ix_(frames, idx)][:, :, 1].mean(axis=0)

@@ -33,7 +33,7 @@ from . import _core
 from .errors import InvalidArgumentError
 from .keytimes import Keytimes
 
-__all__ = ["GRAVITY", "RootOptions", "contact_intervals", "flight_intervals", "estimate_root"]
+__all__ = ["GRAVITY", "RootOptions", "contact_intervals", "flight_intervals", "estimate_root", "in_intervals"]
 
 GRAVITY = 9.81  # m/s^2, along -y
 
@@ -88,7 +88,8 @@ def flight_intervals(contacts: Mapping[str, Sequence[tuple[float, float]]], dura
     return [(a, b) for a, b in out if a > 0.0 and b < duration]
 
 
-def _in(times: np.ndarray, intervals: Sequence[tuple[float, float]]) -> np.ndarray:
+def in_intervals(times: np.ndarray, intervals: Sequence[tuple[float, float]]) -> np.ndarray:
+    """Which of ``times`` lie in any of the closed intervals (1e-9 s of slack)."""
     mask = np.zeros(len(times), dtype=bool)
     for a, b in intervals:
         mask |= (times >= a - 1e-9) & (times <= b + 1e-9)
@@ -134,14 +135,14 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     rotations = motion.rotations.copy()
     ref_pos = kin.forward(reference.root_positions, reference.rotations)
     point_idx = {f: [s.point_index(p) for p in pts] for f, pts in feet.items()}
-    masks = {f: _in(times, contacts.get(f, [])) for f in feet}
+    masks = {f: in_intervals(times, contacts.get(f, [])) for f in feet}
 
     # The contact point of a foot in each contact: its point lowest on average in the
     # reference during that contact (one point per contact, so that "stays put" is one point).
     contact_point = {f: np.full(n, point_idx[f][0]) for f in feet}
     for f in feet:
         for i, (a, b) in enumerate(contacts.get(f, [])):
-            frames = np.nonzero(_in(times, [(a, b)]))[0]
+            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
             if len(frames):
                 heights = ref_pos[np.ix_(frames, point_idx[f])][:, :, 1].mean(axis=0)
                 contact_point[f][frames] = point_idx[f][int(np.argmin(heights))]
@@ -155,7 +156,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     for f in feet:
         target = np.full((n, 3), np.nan)
         for i, (a, b) in enumerate(contacts.get(f, [])):
-            m = _in(times, [(a, b)])
+            m = in_intervals(times, [(a, b)])
             if not np.any(m):
                 continue
             frames = np.nonzero(m)[0]
@@ -246,7 +247,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
             else:
                 merged.append([a, b])
         for a, b in merged:
-            frames = np.nonzero(_in(times, [(a, b)]))[0]
+            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
             if len(frames) and np.any(depth[frames] > 0.0):
                 depth[frames] = depth[frames].max()
         if np.any(depth > 0.0):
@@ -262,7 +263,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     for f in feet:
         slides, depth = [], 0.0
         for a, b in contacts.get(f, []):
-            frames = np.nonzero(_in(times, [(a, b)]))[0]
+            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
             if len(frames) == 0:
                 continue
             p = final[frames, contact_point[f][frames]]
