@@ -71,13 +71,12 @@ struct Contact {
 struct FrameStep {
   Matrix h;   // m x m (theta then y)
   Vector g;   // m
-  Matrix e;   // m x 2 nc: couplings with the frame's contacts' anchors
-  Matrix haa; // 2 nc x 2 nc
-  Vector ga;  // 2 nc
+  Matrix e;   // m x 3 nc: couplings with the frame's contacts' anchors
+  Matrix haa; // 3 nc x 3 nc
+  Vector ga;  // 3 nc
   // After elimination:
-  Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 2nc, 2nc x 2nc
-  Vector r_y, r_a;          // 9, 2nc
-  Matrix xb, xe;            // N x 9, N x 2nc
+  Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 3nc, 3nc x 3nc
+  Matrix xb, xe;            // N x 9, N x 3nc
   Eigen::LLT<Matrix> chol;  // of the theta block (damped)
   Vector dtheta_diag;       // the theta part of diag(H), for the damping and the model decrease
   double cost = 0.0;

@@ -53,7 +53,6 @@ class RootOptions:
     flight: apply the ballistic correction to flights between two contacts.
     ground / ground_blend: lift the root where a foot point would go below y = 0, blended over
         ground_blend seconds on each side.
-    retarget: plant the stance feet here (steps 1-3 below: root shift and stance-leg IK).
 
     """
 
@@ -64,7 +63,6 @@ class RootOptions:
     flight: bool = True
     ground: bool = True
     ground_blend: float = 0.1
-    retarget: bool = True
 
 
 def contact_intervals(keytimes: Keytimes, duration: float) -> dict[str, list[tuple[float, float]]]:
@@ -172,7 +170,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     # feet on the ground, smoothed over time (samples at contact frames only).
     shift = np.zeros((n, 3))
     count = np.zeros(n)
-    for f in anchors if options.retarget else ():
+    for f in anchors:
         m = masks[f] & np.all(np.isfinite(anchors[f]), axis=1)
         frames = np.nonzero(m)[0]
         shift[frames] += anchors[f][frames] - pos[frames, contact_point[f][frames]]
@@ -187,7 +185,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     offsets, counts = dm.joint_offsets, dm.joint_dofs
     total_change = np.zeros((n, dm.num_dofs))
     shifted = _core.Motion(s, motion.frame_time, roots, rotations)
-    for f, joints in leg_joints.items() if options.retarget else ():
+    for f, joints in leg_joints.items():
         cols = [int(offsets[s.joint_index(j)]) + k for j in joints for k in range(int(counts[s.joint_index(j)]))]
         frames = np.nonzero(masks[f] & np.all(np.isfinite(anchors[f]), axis=1))[0]
         if not cols or len(frames) == 0 or options.ik_iterations == 0:
