@@ -2,7 +2,6 @@
 // of its costs (clip_costs.h), and the solver's validation and behaviour.
 #include "motionrecon/clip_solver.h"
 
-#include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
 #include <random>
@@ -11,29 +10,13 @@
 #include "motionrecon/clip_costs.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
+#include "gradient_check.h"
 #include "test_util.h"
 
 namespace motionrecon {
 namespace {
 
-// Analytic vs numeric (Ceres gradient checker) Jacobians of every block; absolute and
-// relative tolerance (the checker's relative test alone flags structural zeros).
-void ExpectGradientsMatch(const ceres::CostFunction& cost, const std::vector<const double*>& params,
-                          const std::string& label, double tolerance = 1e-6) {
-  ceres::NumericDiffOptions nd;
-  nd.relative_step_size = 1e-7;
-  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-  ceres::GradientChecker checker(&cost, no_manifolds, nd);
-  ceres::GradientChecker::ProbeResults results;
-  checker.Probe(params.data(), 1e-5, &results);
-  ASSERT_EQ(results.jacobians.size(), params.size()) << label;
-  for (size_t b = 0; b < params.size(); ++b) {
-    const auto& a = results.jacobians[b];
-    const auto& n = results.numeric_jacobians[b];
-    const double worst = (a - n).cwiseAbs().maxCoeff();
-    EXPECT_LT(worst, tolerance * std::max(1.0, n.cwiseAbs().maxCoeff())) << label << " block " << b;
-  }
-}
+using testing::ExpectGradientsMatch;
 
 TEST(ClipCosts, InverseRightJacobianInvertsTheRightJacobian) {
   std::mt19937 rng(1);

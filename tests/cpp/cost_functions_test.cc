@@ -1,10 +1,10 @@
 #include "motionrecon/cost_functions.h"
 
-#include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
 #include "motionrecon/bvh.h"
 #include "motionrecon/status.h"
+#include "gradient_check.h"
 #include "test_util.h"
 
 namespace motionrecon {
@@ -31,24 +31,7 @@ class CostTest : public ::testing::Test {
 Motion* CostTest::clip_ = nullptr;
 SkeletonPtr CostTest::solver_;
 
-// Analytic vs numeric Jacobians of every parameter block; absolute and
-// relative tolerance (the checker's relative test alone flags structural zeros).
-void ExpectGradientsMatch(const ceres::CostFunction& cost, const std::vector<const double*>& params,
-                          const std::string& label) {
-  ceres::NumericDiffOptions nd;
-  nd.relative_step_size = 1e-7;
-  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-  ceres::GradientChecker checker(&cost, no_manifolds, nd);
-  ceres::GradientChecker::ProbeResults results;
-  checker.Probe(params.data(), 1e-5, &results);
-  ASSERT_EQ(results.jacobians.size(), params.size()) << label;
-  for (size_t b = 0; b < params.size(); ++b) {
-    const auto& a = results.jacobians[b];
-    const auto& n = results.numeric_jacobians[b];
-    const double worst = (a - n).cwiseAbs().maxCoeff();
-    EXPECT_LT(worst, 1e-6 * std::max(1.0, n.cwiseAbs().maxCoeff())) << label << " block " << b;
-  }
-}
+using testing::ExpectGradientsMatch;
 
 TEST_F(CostTest, FeatureCostGradientWithRootFeature) {
   const int frame = 120;
