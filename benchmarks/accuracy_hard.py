@@ -28,12 +28,9 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from motionrecon.accuracy import HARD, Condition, run_pairing  # noqa: E402
+from accuracy import DATA, JUMP, KICKS, RESULTS  # noqa: E402  (the classic suite's clips)
 from run_fk_benchmarks import machine  # noqa: E402
 
-DATA = ROOT / "data" / "mocap"
-RESULTS = ROOT / "benchmarks" / "results"
-KICKS = ["cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "cmu_10_05_soccer_kick"]
-JUMP = "cmu_01_01_forward_jumps"
 WALK = "cmu_10_04_walk"
 HOPS = [(0, 2), (2, 0), (2, 4), (4, 2)]
 STEPS = [(0, 2), (2, 0), (3, 5)]  # foot strikes of the walk (windows with the same events)

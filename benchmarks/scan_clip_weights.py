@@ -18,7 +18,6 @@ import argparse
 import json
 import sys
 import time
-from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -27,10 +26,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import motionrecon as mr  # noqa: E402
-from motionrecon.accuracy import HARD, matching_windows, _anchor  # noqa: E402
+from motionrecon.accuracy import HARD, pairing_inputs  # noqa: E402
 from motionrecon.evaluate import evaluate, truth_contact_intervals  # noqa: E402
-from motionrecon.features import synthesize_features  # noqa: E402
-from motionrecon.keytimes import load_keytimes  # noqa: E402
 from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
 from accuracy_hard import DATA, pairings  # noqa: E402
 from run_fk_benchmarks import machine  # noqa: E402
@@ -43,24 +40,13 @@ PARAMS = OPTION_PARAMS + CLIP_PARAMS
 
 
 def prepared(condition=HARD):
-    """Every pairing's inputs, made once."""
+    """Every pairing's inputs, made once: (reference, features, reference keytimes, video
+    keytimes, truth, truth start, the truth's contacts)."""
     out = []
-    for ref_name, vid_name, event, i, j in pairings(False):
-        ref = mr._core.read_bvh(str(DATA / f"{ref_name}.bvh"), 0.0)
-        vid = mr._core.read_bvh(str(DATA / f"{vid_name}.bvh"), 0.0)
-        rk = load_keytimes(DATA / f"{ref_name}.keytimes.json")
-        vk = load_keytimes(DATA / f"{vid_name}.keytimes.json")
-        (r0, r1), (v0, v1) = matching_windows(rk, vk, _anchor(rk, event, i), _anchor(vk, event, j),
-                                              ref.duration, vid.duration)
-        i0, i1 = round(r0 * ref.fps), min(ref.num_frames, round(r1 * ref.fps) + 1)
-        reference = ref.slice(i0, i1)
-        ref_keys = rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9)
-        feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
-                                    occlusion=condition.occlusion, seed=condition.seed,
-                                    image_size=condition.image_size, start=v0, end=v1, style=condition.style,
-                                    detector=condition.detector)
-        vid_keys = vk.window(v0, v0 + feats.duration)
-        out.append((reference, feats, ref_keys, vid_keys, vid, v0, truth_contact_intervals(vid, v0, feats.duration)))
+    for pairing in pairings(False):
+        x = pairing_inputs(DATA, *pairing, condition)
+        out.append((x.reference, x.features, x.reference_keytimes, x.video_keytimes, x.truth, x.truth_start,
+                    truth_contact_intervals(x.truth, x.truth_start, x.features.duration)))
     return out
 
 

@@ -23,7 +23,7 @@ from .features import DetectorNoise, TrackingCamera, synthesize_features
 from .keytimes import Keytimes, load_keytimes
 from .reconstruct import ReconstructOptions, reconstruct
 
-__all__ = ["Condition", "HARD", "VIEWS", "matching_windows", "run_pairing"]
+__all__ = ["Condition", "HARD", "PairingInputs", "VIEWS", "matching_windows", "pairing_inputs", "run_pairing"]
 
 #: Camera views of the protocol: azimuth (degrees around the actor: 90 = the actor's side in
 #: the CMU clips), elevation (degrees) and distance (m).
@@ -117,6 +117,38 @@ def _anchor(keys: Keytimes, event: str, index: int = 0) -> float:
     return times[index]
 
 
+@dataclass(frozen=True)
+class PairingInputs:
+    """What one pairing reconstructs from and is measured against (:func:`pairing_inputs`)."""
+
+    reference: _core.Motion  # the reference's window
+    reference_keytimes: Keytimes
+    features: object  # the target's synthetic video (Features)
+    video_keytimes: Keytimes
+    truth: _core.Motion  # the whole target clip
+    truth_start: float  # video time 0 in the truth, s
+    windows: dict  # {"reference": [start, end], "target": [start, end]} in seconds
+
+
+def pairing_inputs(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0,
+                   vid_index: int = 0, condition: Condition = Condition()) -> PairingInputs:
+    """The two clips cut to matching windows around their anchors, and the target filmed as
+    ``condition`` says."""
+    ref = _core.read_bvh(str(data / f"{ref_name}.bvh"), 0.0)
+    vid = _core.read_bvh(str(data / f"{vid_name}.bvh"), 0.0)
+    rk = load_keytimes(data / f"{ref_name}.keytimes.json")
+    vk = load_keytimes(data / f"{vid_name}.keytimes.json")
+    (r0, r1), (v0, v1) = matching_windows(rk, vk, _anchor(rk, anchor_event, ref_index),
+                                          _anchor(vk, anchor_event, vid_index), ref.duration, vid.duration)
+    i0, i1 = round(r0 * ref.fps), min(ref.num_frames, round(r1 * ref.fps) + 1)
+    feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
+                                occlusion=condition.occlusion, seed=condition.seed, image_size=condition.image_size,
+                                start=v0, end=v1, style=condition.style, detector=condition.detector)
+    return PairingInputs(ref.slice(i0, i1), rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9),
+                         feats, vk.window(v0, v0 + feats.duration), vid, v0,
+                         {"reference": [i0 * ref.frame_time, (i1 - 1) * ref.frame_time], "target": [v0, v1]})
+
+
 def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0, vid_index: int = 0,
                 condition: Condition = Condition(), baselines: bool = True, keep: bool = False,
                 suite: str = "classic") -> dict:
@@ -136,19 +168,10 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     """
     import time
 
-    ref = _core.read_bvh(str(data / f"{ref_name}.bvh"), 0.0)
-    vid = _core.read_bvh(str(data / f"{vid_name}.bvh"), 0.0)
-    rk = load_keytimes(data / f"{ref_name}.keytimes.json")
-    vk = load_keytimes(data / f"{vid_name}.keytimes.json")
-    (r0, r1), (v0, v1) = matching_windows(rk, vk, _anchor(rk, anchor_event, ref_index),
-                                          _anchor(vk, anchor_event, vid_index), ref.duration, vid.duration)
-    i0, i1 = round(r0 * ref.fps), min(ref.num_frames, round(r1 * ref.fps) + 1)
-    reference = ref.slice(i0, i1)
-    ref_keys = rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9)
-    feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
-                                occlusion=condition.occlusion, seed=condition.seed, image_size=condition.image_size,
-                                start=v0, end=v1, style=condition.style, detector=condition.detector)
-    vid_keys = vk.window(v0, v0 + feats.duration)
+    inputs = pairing_inputs(data, ref_name, vid_name, anchor_event, ref_index, vid_index, condition)
+    reference, ref_keys, feats, vid_keys = (inputs.reference, inputs.reference_keytimes, inputs.features,
+                                            inputs.video_keytimes)
+    vid, v0 = inputs.truth, inputs.truth_start
     base = ReconstructOptions(focal_length=condition.focal_length if condition.focal_known else None)
     rows: dict[str, dict] = {}
     kept: dict[str, tuple] = {}
@@ -183,7 +206,7 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
         r4 = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=4.0))
         measure("spacing 4", r4.motion, r4.errors["reconstructed"], 0.0, r4)
         return {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
-                "windows": {"reference": [i0 * ref.frame_time, (i1 - 1) * ref.frame_time], "target": [v0, v1]},
+                "windows": inputs.windows,
                 "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "rows": rows,
                 "truth_contacts": truth_contacts}
 
@@ -212,7 +235,7 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     noise_floor = 2.0 * (condition.noise_px / (max(condition.image_size) / 2.0)) ** 2 * float(
         (feats.confidences > 0).sum(axis=1).mean())
     out = {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
-            "windows": {"reference": [i0 * ref.frame_time, (i1 - 1) * ref.frame_time], "target": [v0, v1]},
+            "windows": inputs.windows,
             "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "noise_floor": noise_floor,
             "rows": rows}
     if keep:

@@ -12,11 +12,10 @@ terms of docs/reconstruct.md.
 
 from __future__ import annotations
 
-import copy
 import warnings
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass, replace
-from typing import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Sequence
 
 import numpy as np
 
