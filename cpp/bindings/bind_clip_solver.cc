@@ -6,47 +6,31 @@
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
+namespace {
+
+const Names<RobustLoss> kLoss{"ClipSolverOptions",
+                              {{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
+const Names<ClipBackend> kBackend{"ClipSolverOptions",
+                                  {{"structured", ClipBackend::kStructured}, {"ceres", ClipBackend::kCeres}}};
+
+}  // namespace
 
 void BindClipSolver(py::module_& m) {
   py::class_<ClipSolverOptions>(m, "ClipSolverOptions", R"doc(
 Options of the whole-clip solve (docs/reconstruct.md): eq. 5's weights, and the
 physical scales of the temporal and contact terms. Keyword arguments set fields by name.)doc")
       .def(py::init([](const py::kwargs& kwargs) {
-             auto o = std::make_unique<ClipSolverOptions>();
-             py::object self = py::cast(o.get(), py::return_value_policy::reference);
-             for (const auto& [key, value] : kwargs) {
-               const std::string k = py::str(key);
-               if (!py::hasattr(self, k.c_str()) || k.rfind("_", 0) == 0) {
-                 throw py::type_error("ClipSolverOptions: unknown option '" + k + "'");
-               }
-               self.attr(k.c_str()) = value;
-             }
-             return o;
-           }))
-      .def_property(
-          "backend",
-          [](const ClipSolverOptions& o) { return o.backend == ClipBackend::kCeres ? "ceres" : "structured"; },
-          [](ClipSolverOptions& o, const std::string& v) {
-            if (v == "structured") o.backend = ClipBackend::kStructured;
-            else if (v == "ceres") o.backend = ClipBackend::kCeres;
-            else throw py::value_error("ClipSolverOptions.backend: '" + v + "' is not one of 'structured', 'ceres'");
-          },
-          "'structured' (our Levenberg-Marquardt, default) or 'ceres' (ceres::Solve, the reference)")
+        return OptionsFromKwargs<ClipSolverOptions>(kwargs, "ClipSolverOptions");
+      }))
+      .def_property("backend", [](const ClipSolverOptions& o) { return kBackend.Name(o.backend); },
+                    [](ClipSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
+                    "'structured' (our Levenberg-Marquardt, default) or 'ceres' (ceres::Solve, the reference)")
       .def_readwrite("prior_weight", &ClipSolverOptions::prior_weight, "omega of eq. 5")
       .def_readwrite("prior_robust_angle", &ClipSolverOptions::prior_robust_angle,
                      "radians beyond which a joint's prior grows linearly (0: quadratic)")
-      .def_property(
-          "loss",
-          [](const ClipSolverOptions& o) {
-            return o.loss == RobustLoss::kHuber ? "huber" : o.loss == RobustLoss::kCauchy ? "cauchy" : "none";
-          },
-          [](ClipSolverOptions& o, const std::string& v) {
-            if (v == "none") o.loss = RobustLoss::kNone;
-            else if (v == "huber") o.loss = RobustLoss::kHuber;
-            else if (v == "cauchy") o.loss = RobustLoss::kCauchy;
-            else throw py::value_error("ClipSolverOptions.loss: '" + v + "' is not one of 'none', 'huber', 'cauchy'");
-          },
-          "'none', 'huber' or 'cauchy'")
+      .def_property("loss", [](const ClipSolverOptions& o) { return kLoss.Name(o.loss); },
+                    [](ClipSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
+                    "'none', 'huber' or 'cauchy'")
       .def_readwrite("loss_scale", &ClipSolverOptions::loss_scale, "normalised image units")
       .def_readwrite("feature_sigma", &ClipSolverOptions::feature_sigma,
                      "normalised image units: a quantity one sigma off costs as much as a feature this far off")

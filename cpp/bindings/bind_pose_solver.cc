@@ -11,30 +11,12 @@
 namespace motionrecon::bindings {
 namespace {
 
-template <typename E>
-struct Names {
-  std::vector<std::pair<const char*, E>> items;
-  E Parse(const std::string& field, const std::string& value) const {
-    std::string allowed;
-    for (const auto& [n, e] : items) {
-      if (value == n) return e;
-      allowed += (allowed.empty() ? "" : ", ") + std::string("'") + n + "'";
-    }
-    throw py::value_error("SolverOptions." + field + ": '" + value + "' is not one of " + allowed);
-  }
-  std::string Name(E e) const {
-    for (const auto& [n, v] : items) {
-      if (v == e) return n;
-    }
-    return "?";
-  }
-};
 
-const Names<RobustLoss> kLoss{{{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
-const Names<SolveStrategy> kStrategy{{{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}, {"camera_only", SolveStrategy::kCameraOnly}}};
+const Names<RobustLoss> kLoss{"SolverOptions", {{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
+const Names<SolveStrategy> kStrategy{"SolverOptions", {{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}, {"camera_only", SolveStrategy::kCameraOnly}}};
 const Names<SolverBackend> kBackend{
-    {{"auto", SolverBackend::kAuto}, {"lm", SolverBackend::kDenseLm}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
-const Names<DenseSolver> kDense{{{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
+    "SolverOptions", {{"auto", SolverBackend::kAuto}, {"lm", SolverBackend::kDenseLm}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
+const Names<DenseSolver> kDense{"SolverOptions", {{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
 
 const char* InitialCameraName(InitialCamera c) {
   switch (c) {
@@ -52,18 +34,7 @@ void BindPoseSolver(py::module_& m) {
   py::class_<PoseSolverOptions>(m, "SolverOptions", R"doc(
 Options of the per-frame pose + camera solver (paper eq. 5). Keyword arguments
 set fields by name; see docs/solver.md for what each does.)doc")
-      .def(py::init([](const py::kwargs& kwargs) {
-             auto o = std::make_unique<PoseSolverOptions>();
-             py::object self = py::cast(o.get(), py::return_value_policy::reference);
-             for (const auto& [key, value] : kwargs) {
-               const std::string k = py::str(key);
-               if (!py::hasattr(self, k.c_str()) || k.rfind("_", 0) == 0) {
-                 throw py::type_error("SolverOptions: unknown option '" + k + "'");
-               }
-               self.attr(k.c_str()) = value;
-             }
-             return o;
-           }))
+      .def(py::init([](const py::kwargs& kwargs) { return OptionsFromKwargs<PoseSolverOptions>(kwargs, "SolverOptions"); }))
       .def_readwrite("prior_weight", &PoseSolverOptions::prior_weight, "omega of eq. 5 (per rad^2, normalised units^2)")
       .def_property("loss", [](const PoseSolverOptions& o) { return kLoss.Name(o.loss); },
                     [](PoseSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },

@@ -1,4 +1,5 @@
-// Shared helpers of the bindings: numpy arrays in and out with named errors.
+// Shared helpers of the bindings: numpy arrays in and out with named errors,
+// enum options as strings, options objects built from keyword arguments.
 #pragma once
 
 #include <pybind11/numpy.h>
@@ -6,7 +7,9 @@
 
 #include <cmath>
 #include <initializer_list>
+#include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "motionrecon/rotation.h"
@@ -18,6 +21,43 @@ namespace py = pybind11;
 // C-contiguous float64: any numeric dtype and any strides are converted
 // (copied) first, so a strided view can never be read as if it were dense.
 using Array = py::array_t<double, py::array::c_style | py::array::forcecast>;
+
+// An enum option's names. Parse throws ValueError "<owner>.<field>: '<value>' is not one of ...".
+template <typename E>
+struct Names {
+  const char* owner;
+  std::vector<std::pair<const char*, E>> items;
+  E Parse(const std::string& field, const std::string& value) const {
+    std::string allowed;
+    for (const auto& [n, e] : items) {
+      if (value == n) return e;
+      allowed += (allowed.empty() ? "" : ", ") + std::string("'") + n + "'";
+    }
+    throw py::value_error(std::string(owner) + "." + field + ": '" + value + "' is not one of " + allowed);
+  }
+  std::string Name(E e) const {
+    for (const auto& [n, v] : items) {
+      if (v == e) return n;
+    }
+    return "?";
+  }
+};
+
+// A default options object with the fields named by `kwargs` set through its Python
+// attributes (so each field's own checks apply); TypeError for an unknown name.
+template <typename T>
+std::unique_ptr<T> OptionsFromKwargs(const py::kwargs& kwargs, const char* type_name) {
+  auto o = std::make_unique<T>();
+  py::object self = py::cast(o.get(), py::return_value_policy::reference);
+  for (const auto& [key, value] : kwargs) {
+    const std::string k = py::str(key);
+    if (!py::hasattr(self, k.c_str()) || k.rfind("_", 0) == 0) {
+      throw py::type_error(std::string(type_name) + ": unknown option '" + k + "'");
+    }
+    self.attr(k.c_str()) = value;
+  }
+  return o;
+}
 
 std::string ShapeText(const py::array& a);
 
