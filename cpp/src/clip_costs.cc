@@ -125,6 +125,13 @@ void ChainColumns(const double (*m)[3], int rows, const double* jp, int n, int o
 
 }  // namespace
 
+void JointBlocks::Update(double const* const* parameters, FrameKinematics* kinematics) const {
+  const int n = kinematics->num_dofs();
+  double* full = Scratch(n);
+  Gather(parameters, n, full);
+  kinematics->Update(full);
+}
+
 JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point,
                                              const Vec2& observed, double focal)
     : kin_(kinematics), blocks_(std::move(blocks)), point_(point), observed_(observed), focal_(focal) {
@@ -140,9 +147,7 @@ JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointB
 bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const int n = kin_->num_dofs();
   const int nb = static_cast<int>(blocks_.sizes.size());
-  double* full = Scratch(n);
-  blocks_.Gather(parameters, n, full);
-  kin_->Update(full);
+  blocks_.Update(parameters, kin_);
   const double* r = parameters[nb];
   Camera cam;
   cam.rotation = Vec3(r[0], r[1], r[2]);
@@ -193,9 +198,7 @@ ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int po
 bool ContactCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const int n = kin_->num_dofs();
   const int nb = static_cast<int>(blocks_.sizes.size());
-  double* full = Scratch(n);
-  blocks_.Gather(parameters, n, full);
-  kin_->Update(full);
+  blocks_.Update(parameters, kin_);
   const Vec3& p = kin_->position(point_);
   const double* root = parameters[nb];
   const double* anchor = parameters[nb + 1];

@@ -68,6 +68,8 @@ struct JointBlocks {
   static JointBlocks Above(const Skeleton& skeleton, int point, const double* theta);
   // theta (N values) with the blocks replaced by parameters[0 .. sizes.size()).
   void Gather(double const* const* parameters, int num_dofs, double* full) const;
+  // Brings `kinematics` to that theta (a no-op when it is already there).
+  void Update(double const* const* parameters, FrameKinematics* kinematics) const;
 };
 
 // One feature of a frame with theta in joint blocks and the root image an
