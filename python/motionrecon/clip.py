@@ -21,7 +21,7 @@ import numpy as np
 
 from . import _core
 from ._core import ClipSolverOptions
-from .solver import FrameSolution, solve_frames
+from .solver import FrameSolution, solve_frames, solved_rotations
 
 __all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose_branches", "find_faults",
            "gauge_free_orientations", "predicted_features", "solve_clip"]
@@ -189,13 +189,9 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],
                        theta: np.ndarray, cameras: np.ndarray, focal_length: float) -> np.ndarray:
     """(F, P, 2) where the solved poses and cameras put the feature points in the image."""
-    kin = _core.Kinematics(skeleton)
     f = theta.shape[0]
-    lead = np.zeros((f, 3)) if skeleton.dof_map.root_translation else np.zeros((f, 0))
-    dofs = np.concatenate([lead, theta], axis=1)
-    zero = np.zeros(3)
-    rotations = np.stack([kin.apply_dofs(zero, reference_rotations[k], dofs[k])[1] for k in range(f)])
-    pos = kin.forward(np.zeros((f, 3)), rotations)[:, list(points)]
+    rotations = solved_rotations(skeleton, reference_rotations, theta)
+    pos = _core.Kinematics(skeleton).forward(np.zeros((f, 3)), rotations)[:, list(points)]
     out = np.empty((f, len(points), 2))
     for k in range(f):
         c = cameras[k]

@@ -25,6 +25,7 @@ from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faul
 from .physics import PhysicsReport, check_physics
 from .root import RootOptions, contact_intervals, estimate_root, in_intervals
 from .solver import FrameSolution, solve_frames
+from .solver import dof_vectors as solver_dof_vectors
 from .timewarp import Timewarp, build_timewarp
 
 __all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
@@ -306,7 +307,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                   warped_video.root_positions[clip_frames], warped_video.rotations[clip_frames])
         clip, branches, faults = _clip_solve(solve_skeleton, sub_warped, sub, _take_frames(sol, clip_frames),
                                              contacts, options)
-        dof_vectors = _dof_vectors(solve_skeleton, clip.theta)
+        dof_vectors = solver_dof_vectors(solve_skeleton, clip.theta)
         timings["clip"] = time.perf_counter() - t
     solved_times = video_times[clip_frames]
 
@@ -409,12 +410,6 @@ def _every_frame_cameras(cameras: np.ndarray, frames: np.ndarray, count: int) ->
         out[k, :3] = _core.quat_log(_core.slerp(q[j], q[j + 1], u))
         out[k, 3:] = (1 - u) * cameras[j, 3:] + u * cameras[j + 1, 3:]
     return out
-
-
-def _dof_vectors(skeleton: _core.Skeleton, theta: np.ndarray) -> np.ndarray:
-    if skeleton.dof_map.root_translation:
-        return np.concatenate([np.zeros((theta.shape[0], 3)), theta], axis=1)
-    return np.array(theta)
 
 
 def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: np.ndarray,

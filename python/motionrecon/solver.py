@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
-from ._core import Kinematics, Skeleton, SolverOptions
+from ._core import Skeleton, SolverOptions
 
 __all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"]
 
@@ -70,19 +70,30 @@ class FrameSolution:
 
     def dof_vectors(self) -> np.ndarray:
         """(F, skeleton.dof_map.num_dofs): theta with zero root translation in front when the map has it."""
-        if self.skeleton.dof_map.root_translation:
-            return np.concatenate([np.zeros((self.num_frames, 3)), self.theta], axis=1)
-        return self.theta.copy()
+        return dof_vectors(self.skeleton, self.theta)
 
     def rotations(self) -> np.ndarray:
         """(F, J, 4) local joint rotations of the solved poses, reference (+) theta."""
-        k = Kinematics(self.skeleton)
-        dofs = self.dof_vectors()
-        zero = np.zeros(3)
-        return np.stack([k.apply_dofs(zero, self.reference_rotations[f], dofs[f])[1] for f in range(self.num_frames)])
+        return solved_rotations(self.skeleton, self.reference_rotations, self.theta)
 
     def flag_names(self, frame: int) -> list[str]:
         return [f.name for f in FrameFlag if f & int(self.flags[frame])]  # type: ignore[misc]
+
+
+def dof_vectors(skeleton: Skeleton, theta: np.ndarray) -> np.ndarray:
+    """(F, skeleton.dof_map.num_dofs): solver DOF vectors theta (F, N) with zero root
+    translation in front when the map has it."""
+    theta = np.asarray(theta, dtype=np.float64)
+    if skeleton.dof_map.root_translation:
+        return np.concatenate([np.zeros((theta.shape[0], 3)), theta], axis=1)
+    return theta.copy()
+
+
+def solved_rotations(skeleton: Skeleton, reference_rotations: np.ndarray, theta: np.ndarray) -> np.ndarray:
+    """(F, J, 4) local rotations of reference (+) theta, frame by frame (eq. 7)."""
+    f = len(theta)
+    base = _core.Motion(skeleton, 1.0, np.zeros((f, 3)), np.asarray(reference_rotations, dtype=np.float64))
+    return _core.add_dof_displacement(base, dof_vectors(skeleton, theta)).rotations
 
 
 def solve_frames(
