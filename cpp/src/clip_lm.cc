@@ -515,8 +515,11 @@ ClipResult Solver::Run() {
             if (d == 0) v += s.s_yy(a, b);
             const int ia = f * kY + a, ib = (f + d) * kY + b;
             if (fixed_[ia] || fixed_[ib]) continue;
-            // Every entry of the band, zeros too: the pattern is analysed once, and a block
-            // that is zero at the start (cameras turned about one axis) fills in later.
+            // The pattern is analysed once, so every entry that can ever be nonzero goes in,
+            // zeros too (a block that is zero at the start — cameras turned about one axis —
+            // fills in later): a frame's own block is dense; between frames only the camera
+            // rotations couple with each other, the other unknowns each with itself.
+            if (d > 0 && !(a < 3 && b < 3) && a != b) continue;
             add(ib, ia, v);  // H((f + d, b), (f, a)): the lower half
           }
         }
