@@ -115,6 +115,13 @@ struct ClipResult {
   std::vector<double> root_positions;  // F x 3
   std::vector<double> anchors;         // contacts x 3 (x, y, z)
   std::vector<double> errors;          // eq. 13 per frame (0 where no feature)
+  // F x N, rad^2: the posterior variance of each theta at the solution, reading the
+  // objective as feature_sigma^2 times a negative log-likelihood (every weight above is a
+  // sigma relative to feature_sigma): feature_sigma^2 times the diagonal of the inverse of
+  // theta_k's block of the Gauss-Newton Hessian, i.e. theta_k's variance with every other
+  // unknown held (the other frames, the cameras, the root path; Laplace's approximation,
+  // robust losses by their weights rho'). reconstruct() learns the prior's sigma from it.
+  std::vector<double> theta_variance;
   double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
   int iterations = 0;
   bool converged = false;
