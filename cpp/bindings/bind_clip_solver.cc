@@ -100,10 +100,9 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
           py::gil_scoped_release release;
           r = SolveClip(options, p);
         }
-        Array theta_out({nf, nd}), variance({nf, nd}), cams({nf, py::ssize_t{6}}), roots({nf, py::ssize_t{3}}), errors({nf}),
+        Array theta_out({nf, nd}), cams({nf, py::ssize_t{6}}), roots({nf, py::ssize_t{3}}), errors({nf}),
             anchors({static_cast<py::ssize_t>(p.contacts.size()), py::ssize_t{3}});
         std::copy(r.theta.begin(), r.theta.end(), theta_out.mutable_data());
-        std::copy(r.theta_variance.begin(), r.theta_variance.end(), variance.mutable_data());
         for (py::ssize_t f = 0; f < nf; ++f) {
           const Camera& c = r.cameras[f];
           const double row[6] = {c.rotation.x, c.rotation.y, c.rotation.z, c.gamma, c.root_image.x, c.root_image.y};
@@ -114,7 +113,6 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
         std::copy(r.anchors.begin(), r.anchors.end(), anchors.mutable_data());
         py::dict out;
         out["theta"] = theta_out;
-        out["theta_variance"] = variance;
         out["cameras"] = cams;
         out["root_positions"] = roots;
         out["errors"] = errors;

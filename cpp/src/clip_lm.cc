@@ -186,8 +186,6 @@ class Solver {
   }
 
   ClipResult Run();
-  // ClipResult::theta_variance at the current unknowns.
-  std::vector<double> ThetaVariance();
 
  private:
   double* th(std::vector<double>& t, int f) const { return &t[static_cast<size_t>(f) * nd_]; }
@@ -752,7 +750,6 @@ ClipResult Solver::Run() {
       out.errors[f] += (obs[0] - u.x) * (obs[0] - u.x) + (obs[1] - u.y) * (obs[1] - u.y);
     }
   }
-  out.theta_variance = ThetaVariance();
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   std::ostringstream rep;
   rep << "structured LM: " << iterations << " iterations (" << successful << " successful), cost "
@@ -761,46 +758,7 @@ ClipResult Solver::Run() {
   return out;
 }
 
-std::vector<double> Solver::ThetaVariance() {
-  // The exact diagonal of theta's smoothness Hessian (s^2 sum of c_a^2 over the second
-  // differences a frame is in), not the step's majoriser.
-  std::vector<double> smooth(nf_, 0.0);
-  if (nf_ >= 3) {
-    const double c2[3] = {1.0, 4.0, 1.0};
-    for (int k = 1; k + 1 < nf_; ++k) {
-      for (int a = 0; a < 3; ++a) smooth[k - 1 + a] += s_pose_ * s_pose_ * c2[a];
-    }
-  }
-  const double sf2 = o_.feature_sigma * o_.feature_sigma;
-  std::vector<double> out(static_cast<size_t>(nf_) * nd_, 0.0);
-  ParallelFor(nf_, threads_, [&](int b, int e) {
-    FrameStep step;
-    for (int f = b; f < e; ++f) {
-      double* v = &out[static_cast<size_t>(f) * nd_];
-      if (!std::isfinite(FrameTerms(f, theta_, y_, anchors_, &step))) {
-        std::fill(v, v + nd_, kInf);
-        continue;
-      }
-      Matrix a = step.h.topLeftCorner(nd_, nd_);
-      a.diagonal().array() += smooth[f];
-      Eigen::LDLT<Matrix> ldlt(a);
-      const Matrix inv = ldlt.solve(Matrix::Identity(nd_, nd_));
-      for (int k = 0; k < nd_; ++k) {
-        // A DOF nothing holds (no prior, no feature) has no finite variance.
-        const double d = inv(k, k);
-        v[k] = (ldlt.info() == Eigen::Success && std::isfinite(d) && d > 0.0) ? sf2 * d : kInf;
-      }
-    }
-  });
-  return out;
-}
-
 }  // namespace
-
-std::vector<double> ClipThetaVariance(const ClipSolverOptions& options, const ClipProblem& problem) {
-  Solver s(options, problem);
-  return s.ThetaVariance();
-}
 
 ClipResult SolveClipStructured(const ClipSolverOptions& options, const ClipProblem& problem) {
   Solver s(options, problem);

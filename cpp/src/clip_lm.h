@@ -31,8 +31,4 @@ namespace motionrecon::internal {
 
 ClipResult SolveClipStructured(const ClipSolverOptions& options, const ClipProblem& problem);
 
-// ClipResult::theta_variance at the problem's start (theta, cameras and root positions; the
-// contacts' anchors do not enter it): the Ceres backend's.
-std::vector<double> ClipThetaVariance(const ClipSolverOptions& options, const ClipProblem& problem);
-
 }  // namespace motionrecon::internal

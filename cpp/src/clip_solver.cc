@@ -350,11 +350,6 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       }
     }
   }
-  ClipProblem at = problem;
-  at.theta = out.theta;
-  at.cameras = out.cameras;
-  at.root_positions = out.root_positions;
-  out.theta_variance = internal::ClipThetaVariance(options, at);
   out.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }

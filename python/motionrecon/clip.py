@@ -12,7 +12,6 @@ terms of docs/reconstruct.md.
 
 from __future__ import annotations
 
-import math
 import warnings
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
@@ -59,7 +58,6 @@ class ClipSolution:
     converged: bool
     seconds: float
     report: str
-    theta_variance: np.ndarray | None = None  # (F, N) rad^2: theta's posterior variance (C++ ClipResult)
 
 
 def gauge_free_orientations(camera_rotations: np.ndarray, root_rotations: np.ndarray) -> np.ndarray:
@@ -185,8 +183,7 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
     return ClipSolution(theta=raw["theta"], cameras=raw["cameras"], root_positions=raw["root_positions"],
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"], iterations=raw["iterations"],
-                        converged=raw["converged"], seconds=raw["seconds"], report=raw["report"],
-                        theta_variance=raw["theta_variance"])
+                        converged=raw["converged"], seconds=raw["seconds"], report=raw["report"])
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],
@@ -286,26 +283,3 @@ def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: n
         conf[k, i] = 0.0
         outliers.append((int(k), names[i]))
     return feats, conf, Faults(tuple(swapped), tuple(outliers))
-
-
-
-def evidence_prior_sigma(theta: np.ndarray, variance: np.ndarray, sigma: float,
-                         bounds: tuple[float, float]) -> tuple[float, float]:
-    """How far the actor's pose is from the reference's, learnt from the clip itself.
-
-    The whole-clip solve's prior says every correction theta ~ N(0, sigma^2). Given a solve at
-    ``sigma``, its theta (F, N) and their posterior variance (ClipSolution.theta_variance), one
-    step of MacKay's evidence update (towards the sigma of largest marginal likelihood) is
-
-        gamma   = sum over frames and DOF of (1 - var / sigma^2)   the numbers the features decided,
-        sigma^2 = sum theta^2 / gamma,
-
-    so a reference close to the actor's motion (whose corrections are noise) is believed more,
-    one far from it less. The result is held to ``bounds`` (radians). Returns (sigma, gamma).
-    """
-    theta = np.asarray(theta, dtype=float)
-    variance = np.asarray(variance, dtype=float)
-    ok = np.isfinite(variance) & np.isfinite(theta)
-    gamma = float(np.sum(np.clip(1.0 - variance[ok] / sigma ** 2, 0.0, 1.0)))
-    s = math.sqrt(float(np.sum(theta[ok] ** 2)) / max(gamma, 1.0))
-    return float(np.clip(s, *bounds)), gamma

@@ -20,8 +20,7 @@ from . import _core
 from .errors import InvalidArgumentError
 from .features import Features
 from .keytimes import CMU_FEET, Keytimes
-from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faults, evidence_prior_sigma,
-                   predicted_features, solve_clip,
+from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faults, predicted_features, solve_clip,
                    swap_legs)
 from .physics import PhysicsReport, check_physics
 from .root import RootOptions, contact_intervals, estimate_root, in_intervals
@@ -33,13 +32,6 @@ __all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "fit_err
 
 #: (Levenberg-Marquardt, conjugate-gradient) iterations of the first whole-clip solve.
 FIRST_PASS_ITERATIONS = (4, 3)
-
-#: Levenberg-Marquardt iterations of each round of the solve proper when the prior is learnt
-#: (ReconstructOptions.prior_rounds).
-PRIOR_ROUND_ITERATIONS = 3
-
-#: Radians: the least prior sigma the clip may teach (ReconstructOptions.prior_rounds).
-PRIOR_SIGMA_FLOOR = 0.01
 
 #: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
 MAX_OUTPUT_FRAMES = 1_000_000
@@ -78,13 +70,7 @@ class ReconstructOptions:
         smoothing and their camera interpolated.
     prior_sigma: radians; how far (per DOF, full angle) the whole-clip solve believes the
         actor's pose to be from the reference's: its prior weight is (feature sigma /
-        prior_sigma)^2 (with adapt_to_noise). With prior_rounds it is where the learning
-        starts and the most it may reach.
-    prior_rounds: with adapt_to_noise, learn the prior's sigma from the clip itself (MacKay's
-        evidence update, clip.evidence_prior_sigma) once after the first solve and then this
-        many times between rounds of the solve proper, within [PRIOR_SIGMA_FLOOR,
-        prior_sigma]: a reference close to the actor's motion is then believed more, and the
-        features' noise is not fitted. 0: prior_sigma as given.
+        prior_sigma)^2 (with adapt_to_noise).
     prior_robust_angle: radians; with adapt_to_noise, a joint's prior grows only linearly
         beyond this correction (ClipSolverOptions.prior_robust_angle): the reference pulls
         hard on small corrections and gives way where the actor clearly differs.
@@ -116,7 +102,6 @@ class ReconstructOptions:
     prior_sigma: float = 0.087
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
-    prior_rounds: int = 2
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -146,8 +131,6 @@ class ReconstructOptions:
             raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
             raise bad("turn_sigma", f"must be > 0 radians, got {self.turn_sigma}")
-        if not (isinstance(self.prior_rounds, int) and 0 <= self.prior_rounds <= 10):
-            raise bad("prior_rounds", f"must be a whole number of rounds from 0 to 10, got {self.prior_rounds!r}")
         if self.clip is not None:
             problem = self.clip.validate()
             if problem:
@@ -493,48 +476,21 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         again = bool(faults.swapped_frames or faults.outliers)
         faults = Faults(tuple(once), faults.outliers)
         mended = np.where(conf[..., None] > 0, mended, 0.0)
-    rounds = options.prior_rounds if adapt else 0
     if adapt:
         # The features' noise, measured on the first solve's residuals (a robust standard
-        # deviation per coordinate), sets the feature yardstick and with it every weight.
+        # deviation per coordinate), sets the feature yardstick and with it every weight:
+        # the prior believes the reference to prior_sigma radians per DOF, whatever the noise.
         residual = (mended - predicted)[(conf > 0) & np.all(np.isfinite(predicted), axis=2)]
-        sigma = clip_options.feature_sigma
         if residual.size:
             sigma = 1.4826 * float(np.median(np.abs(residual)))
             sigma = float(np.clip(sigma, 0.2 * clip_options.feature_sigma, 2.0 * clip_options.feature_sigma))
-        prior = options.prior_sigma
-        if rounds:
-            # How far the actor's pose is from the reference's, from this first solve: its
-            # variances were at the default feature sigma; per DOF, the data's share of the
-            # precision (a = sigma_0^2 / var - omega_0) is carried over to the measured one.
-            a = np.maximum(first.feature_sigma ** 2 / clip.theta_variance - first.prior_weight, 0.0)
-            var = sigma ** 2 / (a + (sigma / prior) ** 2)
-            prior, _ = evidence_prior_sigma(clip.theta, var, prior, (PRIOR_SIGMA_FLOOR, options.prior_sigma))
-        clip_options = copy.copy(clip_options)
-        clip_options.feature_sigma = sigma
-        clip_options.loss_scale = 2.0 * sigma
-        clip_options.prior_weight = (sigma / prior) ** 2
-        branches["feature_sigma"] = sigma
-        again = True
+            clip_options = copy.copy(clip_options)
+            clip_options.feature_sigma = sigma
+            clip_options.loss_scale = 2.0 * sigma
+            clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
+            branches["feature_sigma"] = sigma
+            again = True
     if again:
-        # Then the solve proper, in rounds: after each, the prior's sigma is learnt again
-        # from the clip (MacKay's evidence update, clip.evidence_prior_sigma), within
-        # [PRIOR_SIGMA_FLOOR, prior_sigma].
-        sigmas = []
-        for r in range(rounds + 1):
-            if r > 0:
-                prior = math.sqrt(clip_options.feature_sigma ** 2 / clip_options.prior_weight)
-                prior, _ = evidence_prior_sigma(clip.theta, clip.theta_variance, prior,
-                                                (PRIOR_SIGMA_FLOOR, options.prior_sigma))
-                clip_options = copy.copy(clip_options)
-                clip_options.prior_weight = (clip_options.feature_sigma / prior) ** 2
-            sigmas.append(math.sqrt(clip_options.feature_sigma ** 2 / clip_options.prior_weight))
-            step = clip_options
-            if rounds:
-                step = copy.copy(clip_options)
-                step.max_iterations = min(step.max_iterations, PRIOR_ROUND_ITERATIONS)
-            clip = solve_clip(skeleton, warped_video.rotations, mended, points, conf, clip.theta, clip.cameras,
-                              clip.root_positions, clip_contacts, 1.0 / features.fps, focal, step)
-        if adapt:
-            branches["prior_sigmas"] = sigmas
+        clip = solve_clip(skeleton, warped_video.rotations, mended, points, conf, clip.theta, clip.cameras,
+                          clip.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
     return clip, branches, faults

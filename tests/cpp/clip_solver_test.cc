@@ -293,52 +293,6 @@ TEST_F(ClipSolverTest, OneFrameContactsLeaveTheRootPathWhereItStarts) {
   }
 }
 
-TEST_F(ClipSolverTest, ThetaVarianceIsTheInverseHessianOfTheObjective) {
-  // At a point where every residual is zero (exact features, the exact cameras, theta = 0)
-  // the Gauss-Newton Hessian is the objective's own. Its theta block of one frame, by finite
-  // differences of the cost, inverted, gives the variance the solve reports; both backends.
-  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 6);
-  for (int f = 0; f < p.num_frames; ++f) {
-    p.cameras[f].rotation = Vec3(0.0, 0.3 + 0.01 * f, 0.0);
-    p.cameras[f].root_image = Vec2(0.0);
-  }
-  ClipSolverOptions o;
-  o.loss = RobustLoss::kNone;
-  o.max_iterations = 0;
-  o.prior_weight = 2e-3;
-  const int nd = SolverDofCount(*p.skeleton), k = 2;
-  auto cost = [&](int i, double di, int j, double dj) {
-    ClipProblem q = p;
-    q.theta[static_cast<size_t>(k) * nd + i] += di;
-    q.theta[static_cast<size_t>(k) * nd + j] += dj;
-    return SolveClip(o, q).initial_cost;
-  };
-  ASSERT_NEAR(cost(0, 0.0, 0, 0.0), 0.0, 1e-20);
-  const double h = 1e-4;
-  Eigen::MatrixXd hess(nd, nd);
-  for (int i = 0; i < nd; ++i) {
-    for (int j = 0; j <= i; ++j) {
-      hess(i, j) = hess(j, i) =
-          (cost(i, h, j, h) - cost(i, h, j, -h) - cost(i, -h, j, h) + cost(i, -h, j, -h)) / (4.0 * h * h);
-    }
-  }
-  const Eigen::MatrixXd inv = hess.inverse();
-  for (ClipBackend backend : {ClipBackend::kStructured, ClipBackend::kCeres}) {
-    ClipSolverOptions ob = o;
-    ob.backend = backend;
-    ob.max_iterations = backend == ClipBackend::kCeres ? 1 : 0;  // Ceres: one step from the minimum
-    const ClipResult r = SolveClip(ob, p);
-    ASSERT_EQ(r.theta_variance.size(), static_cast<size_t>(p.num_frames) * nd);
-    for (int i = 0; i < nd; ++i) {
-      const double want = o.feature_sigma * o.feature_sigma * inv(i, i);
-      EXPECT_NEAR(r.theta_variance[static_cast<size_t>(k) * nd + i], want, 1e-3 * want) << i;
-      // Never more than the prior alone allows.
-      EXPECT_LE(r.theta_variance[static_cast<size_t>(k) * nd + i],
-                o.feature_sigma * o.feature_sigma / o.prior_weight * (1.0 + 1e-9));
-    }
-  }
-}
-
 TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {
   ClipProblem p = WalkProblem(*clip_, solver_, Points(), 5);
   ClipSolverOptions o;

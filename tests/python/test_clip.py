@@ -9,9 +9,8 @@ import numpy as np
 import pytest
 
 import motionrecon as mr
-from motionrecon.accuracy import HARD, pairing_inputs, run_pairing
-from motionrecon.evaluate import evaluate
-from motionrecon.clip import LEFT_RIGHT_PAIRS, evidence_prior_sigma, find_faults, swap_legs
+from motionrecon.accuracy import HARD, run_pairing
+from motionrecon.clip import LEFT_RIGHT_PAIRS, find_faults, swap_legs
 from motionrecon.features import DetectorNoise, synthesize_features
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
@@ -129,48 +128,3 @@ def test_detector_noise_is_checked(field: str, value: object) -> None:
 def test_prior_robust_angle_is_checked() -> None:
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_robust_angle"):
         mr.ReconstructOptions(prior_robust_angle=-0.1).validate()
-
-
-def test_evidence_update_of_the_prior_sigma() -> None:
-    rng = np.random.default_rng(4)
-    theta = rng.normal(scale=0.05, size=(400, 30))
-    # Every number decided by the features (variance ~ 0): sigma is their spread.
-    sigma, gamma = evidence_prior_sigma(theta, np.full(theta.shape, 1e-12), 0.2, (0.001, 1.0))
-    assert sigma == pytest.approx(0.05, rel=0.02) and gamma == pytest.approx(theta.size, rel=1e-6)
-    # Half the DOF undecided (their variance the prior's own, their theta 0): only the decided
-    # ones count, sigma stays the decided ones' spread.
-    var = np.full(theta.shape, 1e-12)
-    var[:, 15:] = 0.2 ** 2
-    t = theta.copy()
-    t[:, 15:] = 0.0
-    sigma2, gamma2 = evidence_prior_sigma(t, var, 0.2, (0.001, 1.0))
-    assert gamma2 == pytest.approx(theta.size / 2, rel=1e-6)
-    assert sigma2 == pytest.approx(np.sqrt(np.mean(t[:, :15] ** 2)), rel=1e-6)
-    # Corrections that are the features' noise fitted (small, the variance near the prior's):
-    # the update shrinks sigma, to its floor at most.
-    sigma3, _ = evidence_prior_sigma(0.01 * theta, np.full(theta.shape, 0.9 * 0.087 ** 2), 0.087, (0.01, 0.087))
-    assert 0.01 <= sigma3 < 0.087 / 2
-    assert evidence_prior_sigma(10 * theta, np.zeros(theta.shape), 0.087, (0.01, 0.087))[0] == 0.087
-
-
-def test_a_reference_close_to_the_actor_is_believed_more() -> None:
-    # Two takes of one walk, nearly the same motion (the harder protocol's 10_04 #3 -> #5):
-    # with the prior's sigma learnt from the clip, the reconstruction stays near the close
-    # reference instead of fitting the detector's noise; the learnt sigma is well below the
-    # default. (A pairing of different kicks keeps its sigma near the default; see
-    # benchmarks/results/accuracy_hard.md.)
-    x = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 3, 5, HARD)
-    names = [n for n in x.features.point_names if n in x.truth.skeleton.point_names]
-    err = {}
-    for rounds in (0, 2):
-        r = mr.reconstruct(x.reference, x.features, x.reference_keytimes, x.video_keytimes,
-                           mr.ReconstructOptions(prior_rounds=rounds))
-        err[rounds] = evaluate(r.motion, x.truth, x.truth_start, names, x.video_keytimes).mpjpe_features_mm
-        if rounds:
-            assert r.branches["prior_sigmas"][-1] < 0.5 * mr.ReconstructOptions().prior_sigma
-    assert err[2] < 0.6 * err[0]
-
-
-def test_prior_rounds_are_checked() -> None:
-    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_rounds"):
-        mr.ReconstructOptions(prior_rounds=-1).validate()

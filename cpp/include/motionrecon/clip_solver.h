@@ -75,7 +75,8 @@ struct ClipSolverOptions {
   int max_iterations = 6;
   // Structured backend: conjugate-gradient iterations per step on the exact step equations
   // (theta's smoothness couples frames; the per-frame elimination is their preconditioner).
-  int linear_iterations = 10;
+  // On the harder and the classic accuracy pairings 5 and 10 give the same MPJPE to 0.1 mm.
+  int linear_iterations = 5;
   double linear_tolerance = 0.03;  // stop the conjugate gradients at this residual relative to the gradient
   double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
   // "" if valid, else a message naming the field.
@@ -115,13 +116,6 @@ struct ClipResult {
   std::vector<double> root_positions;  // F x 3
   std::vector<double> anchors;         // contacts x 3 (x, y, z)
   std::vector<double> errors;          // eq. 13 per frame (0 where no feature)
-  // F x N, rad^2: the posterior variance of each theta at the solution, reading the
-  // objective as feature_sigma^2 times a negative log-likelihood (every weight above is a
-  // sigma relative to feature_sigma): feature_sigma^2 times the diagonal of the inverse of
-  // theta_k's block of the Gauss-Newton Hessian, i.e. theta_k's variance with every other
-  // unknown held (the other frames, the cameras, the root path; Laplace's approximation,
-  // robust losses by their weights rho'). reconstruct() learns the prior's sigma from it.
-  std::vector<double> theta_variance;
   double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
   int iterations = 0;
   bool converged = false;
