@@ -39,11 +39,14 @@ from .solver import FrameFlag, FrameSolution, SolverOptions, solve_frames
 from ._core import ClipSolverOptions
 from .timewarp import Timewarp, build_timewarp
 from .reconstruct import ReconstructOptions, Reconstruction, reconstruct
+from .align import Alignment, align_reference
+from .library import MotionLibrary
 
 __version__ = "0.1.0"
 
 __all__ = [
     "add_displacement",
+    "align_reference",
     "add_dof_displacement",
     "build_timewarp",
     "ClipSolverOptions",
@@ -76,6 +79,7 @@ __all__ = [
     "smooth_dof_displacement",
     "solve_frames",
     "synthesize_features",
+    "Alignment",
     "DofMap",
     "Features",
     "FileFormatError",
@@ -86,6 +90,7 @@ __all__ = [
     "Keytimes",
     "Kinematics",
     "Motion",
+    "MotionLibrary",
     "MotionreconError",
     "MultilevelBSpline",
     "Reconstruction",

@@ -1,0 +1,210 @@
+"""Where in a reference clip the video's motion is, and the video's keytimes from it.
+
+The paper picks the reference and marks the keytimes of both sides by hand. With a clip
+whose keytimes are known (its side-car file, or :func:`motionrecon.keytimes.detect_keytimes`
+on the mocap), the video's part of it and the video's keytimes can be found from the 2D
+features alone:
+
+1. **Cost of each pairing of a video frame k and a reference time tau_j** (the reference
+   sampled at the video's rate, both at most ``max_fps``): eq. 13 of the reference pose at
+   tau_j against frame k's features, each pair with its own best camera (the solver's
+   camera-only fit, weak perspective), per present feature. A camera fit per pair makes the
+   cost blind to where the camera is and how it moves, not to the pose.
+2. **Dynamic time warping with open ends** on the reference axis: a monotone path j(k) that
+   starts and ends anywhere in the reference (the video is a part of it), advancing 0, 1 or 2
+   reference samples per video frame (the video's motion at 0-2x the reference's speed), each
+   step off the diagonal costing ``slope_penalty`` times the median pair cost (so that the
+   path does not wander where the poses match equally well). The path's mean cost is the
+   pairing's score (lower is better: :class:`MotionLibrary` ranks by it).
+3. **The video's keytimes**: every reference event inside the matched part, carried over to
+   the video by the path (linearly between samples), keeping the groups whose events all
+   land inside the video.
+
+The path is at the sampling's resolution: an event lands within about one video frame of
+where the path puts it; docs/align.md has what was measured.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from .errors import InvalidArgumentError
+from .features import Features
+from .keytimes import KeytimeGroup, Keytimes
+
+__all__ = ["Alignment", "align_reference", "pair_costs", "warp_path"]
+
+#: Most (video frame, reference sample) pairs one alignment fits (about 10 s of solver time).
+MAX_PAIRS = 400_000
+
+
+@dataclass(frozen=True)
+class Alignment:
+    """The video matched to a part of a reference clip.
+
+    reference_times: (F,) the reference time (s) matched to each video frame.
+    start, end: the matched part of the reference (s), ``reference_times[0]`` and ``[-1]``.
+    score: the path's mean pair cost (normalised units^2 per feature; lower is better).
+    keytimes: the video's keytimes (seconds into the video) carried over from the reference's.
+    reference_keytimes: the reference's keytimes inside [start, end], seconds into that part
+        (what ``reconstruct`` takes with the reference sliced to [start, end]).
+    dropped: groups left out, with why (an event of theirs fell outside the video).
+    """
+
+    reference_times: np.ndarray
+    start: float
+    end: float
+    score: float
+    keytimes: Keytimes
+    reference_keytimes: Keytimes
+    dropped: tuple[str, ...] = ()
+
+    def reference_part(self, reference: _core.Motion) -> tuple[_core.Motion, Keytimes]:
+        """The matched part of ``reference`` (whole frames, at least two) and its keytimes in
+        its own time: with :attr:`keytimes` what ``reconstruct`` takes."""
+        i0 = int(math.floor(self.start * reference.fps + 1e-6))
+        i1 = min(reference.num_frames, int(math.ceil(self.end * reference.fps - 1e-6)) + 1)
+        i1 = max(i1, min(reference.num_frames, i0 + 2))
+        part = reference.slice(i0, i1)
+        shift = self.start - i0 * reference.frame_time
+        groups = {n: KeytimeGroup(g.joints, tuple(min(t + shift, part.duration) for t in g.times), g.events)
+                  for n, g in self.reference_keytimes.groups.items()}
+        return part, Keytimes(groups)
+
+
+def pair_costs(reference: _core.Motion, features: Features, reference_times: np.ndarray, frames: np.ndarray,
+               num_threads: int = 0) -> np.ndarray:
+    """(len(frames), len(reference_times)) eq. 13 per present feature of the reference pose at
+    each time against each video frame, each pair with its best weak-perspective camera."""
+    from .detectors import with_virtual_points
+    from .solver import solve_frames
+
+    n_pairs = len(frames) * len(reference_times)
+    if n_pairs > MAX_PAIRS:
+        raise InvalidArgumentError(
+            f"align: {len(frames)} video frames x {len(reference_times)} reference samples = {n_pairs} pose fits, "
+            f"more than {MAX_PAIRS}; align a shorter part of the video or lower max_fps")
+    skeleton = reference.skeleton
+    virtual = [n for n in features.point_names if n not in skeleton.point_names]
+    if virtual:
+        skeleton = with_virtual_points(skeleton, reference, virtual)
+    poses = reference.sample(np.clip(reference_times, 0.0, reference.duration))[1]  # (M, J, 4)
+    f, m = len(frames), len(reference_times)
+    rot = np.repeat(poses[None], f, axis=0).reshape(f * m, *poses.shape[1:])
+    pts = np.repeat(features.points[frames], m, axis=0)
+    conf = np.repeat(features.confidences[frames], m, axis=0)
+    pts = np.where(conf[..., None] > 0, pts, 0.0)
+    sol = solve_frames(skeleton, rot, pts, features.point_names, conf, strategy="camera_only",
+                       focal_length=math.inf, num_threads=num_threads)
+    present = np.maximum((conf > 0).sum(axis=1), 1)
+    cost = (np.asarray(sol.errors) / present).reshape(f, m)
+    empty = ~np.any(features.confidences[frames] > 0, axis=1)
+    cost[empty] = 0.0  # a frame without features says nothing
+    return np.where(np.isfinite(cost), cost, np.nanmax(np.where(np.isfinite(cost), cost, 0.0)) * 10 + 1.0)
+
+
+def warp_path(cost: np.ndarray, slope_penalty: float = 0.5) -> tuple[np.ndarray, float]:
+    """The monotone path j(k) through ``cost`` (F, M) with open ends on the j axis, steps
+    j(k) - j(k-1) in {0, 1, 2}; steps 0 and 2 cost ``slope_penalty`` x the median cost more.
+    Returns (j (F,) ints, the path's mean cost without penalties)."""
+    f, m = cost.shape
+    if f == 0 or m == 0:
+        raise InvalidArgumentError("align: nothing to align (no video frames or no reference samples)")
+    finite = cost[np.isfinite(cost)]
+    pen = slope_penalty * float(np.median(finite)) if finite.size else 0.0
+    d = np.full((f, m), np.inf)
+    back = np.zeros((f, m), dtype=np.int8)
+    d[0] = cost[0]
+    for k in range(1, f):
+        prev = d[k - 1]
+        stay = prev + pen                                   # step 0
+        one = np.concatenate([[np.inf], prev[:-1]])          # step 1
+        two = np.concatenate([[np.inf, np.inf], prev[:-2]]) + pen if m > 2 else np.full(m, np.inf)
+        options = np.stack([stay, one, two])
+        back[k] = np.argmin(options, axis=0)
+        d[k] = options[back[k], np.arange(m)] + cost[k]
+    j = np.empty(f, dtype=int)
+    j[-1] = int(np.argmin(d[-1]))
+    for k in range(f - 1, 0, -1):
+        j[k - 1] = j[k] - int(back[k, j[k]])
+    return j, float(np.mean(cost[np.arange(f), j]))
+
+
+def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndarray, start: float, end: float,
+                  slack: float) -> tuple[Keytimes, Keytimes, tuple[str, ...]]:
+    """The reference's events in [start - slack, end + slack] as video keytimes (through the
+    monotone map video time -> reference time; those in the slack at the video's first or last
+    instant), and the reference's own keytimes of that part."""
+    groups, ref_groups, dropped = {}, {}, []
+    # The inverse map reference time -> video time: ref_of_video is non-decreasing; where it
+    # stays flat (the video pausing), the middle of the flat stretch.
+    r, idx = np.unique(ref_of_video, return_index=True)
+    last = np.array([np.nonzero(ref_of_video == v)[0][-1] for v in r])
+    t_mid = 0.5 * (video_times[idx] + video_times[last])
+    for name, g in keys.groups.items():
+        inside = [(t, e) for t, e in zip(g.times, g.events) if start - slack <= t <= end + slack]
+        if not inside:
+            groups[name] = KeytimeGroup(g.joints, (), ())
+            ref_groups[name] = KeytimeGroup(g.joints, (), ())
+            continue
+        tv = [float(np.interp(t, r, t_mid)) if len(r) > 1 else float(t_mid[0]) for t, _ in inside]
+        if any(b <= a for a, b in zip(tv, tv[1:])):
+            dropped.append(f"{name}: two of its events map to the same video time")
+            continue
+        groups[name] = KeytimeGroup(g.joints, tuple(tv), tuple(e for _, e in inside))
+        ref_groups[name] = KeytimeGroup(g.joints, tuple(min(max(t, start), end) - start for t, _ in inside),
+                                        tuple(e for _, e in inside))
+    return Keytimes(groups), Keytimes(ref_groups), tuple(dropped)
+
+
+def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, features: Features, *,
+                    max_fps: float = 30.0, slope_penalty: float = 0.5, num_threads: int = 0,
+                    exclude: tuple[float, float] | None = None) -> Alignment:
+    """Find the part of ``reference`` the video shows and carry its keytimes over (module doc).
+
+    Args:
+        reference: a clip of the same kind of motion (its skeleton's points must include the
+            features' points, as for ``reconstruct``).
+        reference_keytimes: the clip's keytimes (seconds into the clip).
+        features: the video's features.
+        max_fps: the rate both sides are sampled at for the alignment (at most the video's).
+        slope_penalty: the cost of a step off the diagonal (see :func:`warp_path`).
+        exclude: (start, end) seconds of the reference the path must not use (e.g. the
+            video's own take when the video was made from the same clip: leave-one-out).
+    """
+    if not (max_fps > 0 and math.isfinite(max_fps)):
+        raise InvalidArgumentError(f"align: max_fps must be > 0 frames per second, got {max_fps}")
+    if not (slope_penalty >= 0 and math.isfinite(slope_penalty)):
+        raise InvalidArgumentError(f"align: slope_penalty must be a finite number >= 0, got {slope_penalty}")
+    for name in features.point_names:
+        from .detectors import VIRTUAL_POINTS
+
+        if name not in VIRTUAL_POINTS:
+            reference.skeleton.point_index(name)  # raises naming the point
+    stride = max(1, int(math.ceil(features.fps / max_fps - 1e-9)))
+    frames = np.arange(0, features.num_frames, stride)
+    dt = stride / features.fps
+    samples = np.arange(0.0, reference.duration + 1e-9, dt)
+    if len(frames) > 2 * len(samples):
+        raise InvalidArgumentError(
+            f"align: the video ({features.duration:.2f} s) is more than twice as long as the reference "
+            f"({reference.duration:.2f} s); the video's motion must be a part of the clip at up to twice its speed")
+    cost = pair_costs(reference, features, samples, frames, num_threads)
+    if exclude is not None:
+        cost[:, (samples >= exclude[0]) & (samples <= exclude[1])] = np.inf
+    j, score = warp_path(cost, slope_penalty)
+    if not math.isfinite(score):
+        raise InvalidArgumentError("align: no part of the reference outside the excluded span fits the video")
+    coarse = samples[j]
+    # Every video frame: the path between the sampled frames, linearly.
+    video_times = features.times
+    ref_of_video = np.interp(video_times, video_times[frames], coarse)
+    start, end = float(ref_of_video[0]), float(ref_of_video[-1])
+    # An event up to half a sample beyond the matched part is at its end: the path's ends lie on
+    # the sampling grid.
+    keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end, 0.5 * dt)
+    return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped)

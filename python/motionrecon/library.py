@@ -1,0 +1,136 @@
+"""A motion library: clips with keytimes, ranked against a video (the paper's reference
+selection, made automatic).
+
+A library is a folder of BVH clips, each with its side-car keytimes ``NAME.keytimes.json``
+(made by :func:`motionrecon.keytimes.detect_keytimes` — foot strikes and offs, take-offs and
+landings — where a clip has none; ``motionrecon library index`` writes them). Ranking aligns
+every clip to the video (:func:`motionrecon.align.align_reference`: camera-only fits of every
+pairing of a video frame and a clip time, then dynamic time warping) and orders the clips by
+the alignment's mean pair cost. The best clip's matched part and the video keytimes carried
+over from it are what ``reconstruct`` needs; docs/align.md says how well that works.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Mapping, Sequence
+
+from ._core import Motion
+from ._io import atomic_write_text
+from .align import Alignment, align_reference
+from .bvh import load_bvh
+from .errors import InvalidArgumentError, MotionreconError
+from .features import Features
+from .keytimes import Keytimes, detect_keytimes, load_keytimes, save_keytimes
+
+__all__ = ["INDEX_NAME", "LibraryClip", "MotionLibrary", "Ranked"]
+
+#: The index file ``motionrecon library index`` writes into the library's folder.
+INDEX_NAME = "library.json"
+
+
+@dataclass(frozen=True)
+class LibraryClip:
+    """One clip: its name (the file's stem), file, motion and keytimes; ``detected`` when the
+    keytimes were made by the contact detector rather than read from a side-car."""
+
+    name: str
+    path: str
+    motion: Motion
+    keytimes: Keytimes
+    detected: bool = False
+
+
+@dataclass(frozen=True)
+class Ranked:
+    """A clip's alignment to the video (None with ``reason`` when it cannot be aligned)."""
+
+    clip: LibraryClip
+    alignment: Alignment | None
+    reason: str = ""
+
+    @property
+    def score(self) -> float:
+        return self.alignment.score if self.alignment is not None else math.inf
+
+
+class MotionLibrary:
+    """Clips to choose a reference from (:meth:`from_directory`, :meth:`rank`)."""
+
+    def __init__(self, clips: Sequence[LibraryClip]) -> None:
+        if not clips:
+            raise InvalidArgumentError("MotionLibrary: no clips")
+        names = [c.name for c in clips]
+        if len(set(names)) != len(names):
+            raise InvalidArgumentError(f"MotionLibrary: clip names repeat: {sorted(names)}")
+        self.clips = tuple(clips)
+
+    def __len__(self) -> int:
+        return len(self.clips)
+
+    def clip(self, name: str) -> LibraryClip:
+        for c in self.clips:
+            if c.name == name:
+                return c
+        raise InvalidArgumentError(f"the library has no clip {name!r} (clips: {', '.join(c.name for c in self.clips)})")
+
+    @classmethod
+    def from_directory(cls, path: str | os.PathLike[str], scale: float | str = "auto",
+                       detect_missing: bool = True) -> "MotionLibrary":
+        """Every ``*.bvh`` in the folder (not its subfolders), in name order, with its side-car
+        keytimes; a clip without one gets detected keytimes (``detect_missing``) or is an error."""
+        folder = Path(path)
+        if not folder.is_dir():
+            raise InvalidArgumentError(f"{folder}: not a folder (a motion library is a folder of BVH clips)")
+        files = sorted(folder.glob("*.bvh"))
+        if not files:
+            raise InvalidArgumentError(f"{folder}: no .bvh files; a motion library is a folder of BVH clips")
+        clips = []
+        for f in files:
+            motion = load_bvh(f, scale=scale)
+            side_car = f.with_suffix(".keytimes.json")
+            if side_car.exists():
+                keys, detected = load_keytimes(side_car, motion.skeleton, motion.duration), False
+            elif detect_missing:
+                keys, detected = detect_keytimes(motion, flights=True), True
+            else:
+                raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}; run 'motionrecon library index'")
+            clips.append(LibraryClip(f.stem, str(f), motion, keys, detected))
+        return cls(clips)
+
+    def index(self, folder: str | os.PathLike[str]) -> dict:
+        """Write the detected side-cars and ``library.json`` (each clip's file, frames, rate,
+        duration, skeleton size, keytime groups and events) into ``folder``; returns the index."""
+        entries = []
+        for c in self.clips:
+            if c.detected:
+                save_keytimes(c.keytimes, Path(c.path).with_suffix(".keytimes.json"))
+            entries.append({
+                "name": c.name, "file": os.path.basename(c.path), "frames": c.motion.num_frames,
+                "fps": c.motion.fps, "duration_s": c.motion.duration, "joints": c.motion.num_joints,
+                "keytimes": os.path.basename(str(Path(c.path).with_suffix(".keytimes.json"))),
+                "keytimes_detected": c.detected,
+                "events": {g: list(grp.events) for g, grp in c.keytimes.groups.items()}})
+        index = {"format": "motionrecon-library-1", "clips": entries}
+        atomic_write_text(str(Path(folder) / INDEX_NAME), json.dumps(index, indent=2) + "\n")
+        return index
+
+    def rank(self, features: Features, *, max_fps: float = 30.0, num_threads: int = 0,
+             exclude: Mapping[str, tuple[float, float]] | None = None) -> list[Ranked]:
+        """Every clip aligned to the video, best (lowest score) first; clips that cannot be
+        aligned (a skeleton without the features' points, too short) last, with the reason.
+        ``exclude`` maps a clip name to a (start, end) span it must not use (leave-one-out)."""
+        exclude = exclude or {}
+        out = []
+        for c in self.clips:
+            try:
+                a = align_reference(c.motion, c.keytimes, features, max_fps=max_fps, num_threads=num_threads,
+                                    exclude=exclude.get(c.name))
+                out.append(Ranked(c, a))
+            except MotionreconError as e:
+                out.append(Ranked(c, None, str(e)))
+        return sorted(out, key=lambda r: r.score)
