@@ -134,30 +134,34 @@ def warp_path(cost: np.ndarray, slope_penalty: float = 0.5) -> tuple[np.ndarray,
     return j, float(np.mean(cost[np.arange(f), j]))
 
 
-def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndarray, start: float, end: float,
-                  slack: float) -> tuple[Keytimes, Keytimes, tuple[str, ...]]:
-    """The reference's events in [start - slack, end + slack] as video keytimes (through the
-    monotone map video time -> reference time; those in the slack at the video's first or last
-    instant), and the reference's own keytimes of that part."""
+def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndarray, start: float, end: float
+                  ) -> tuple[Keytimes, Keytimes, tuple[str, ...]]:
+    """The reference's events inside (start, end) as video keytimes (through the monotone map
+    video time -> reference time), and the reference's own keytimes of that part."""
     groups, ref_groups, dropped = {}, {}, []
+    edge = 0.5 * (video_times[1] - video_times[0]) if len(video_times) > 1 else 0.0
     # The inverse map reference time -> video time: ref_of_video is non-decreasing; where it
     # stays flat (the video pausing), the middle of the flat stretch.
     r, idx = np.unique(ref_of_video, return_index=True)
     last = np.array([np.nonzero(ref_of_video == v)[0][-1] for v in r])
     t_mid = 0.5 * (video_times[idx] + video_times[last])
     for name, g in keys.groups.items():
-        inside = [(t, e) for t, e in zip(g.times, g.events) if start - slack <= t <= end + slack]
+        inside = [(t, e) for t, e in zip(g.times, g.events) if start < t < end]
+        tv = [float(np.interp(t, r, t_mid)) if len(r) > 1 else float(t_mid[0]) for t, _ in inside]
+        # An event at either end of the video or of the part (within half a frame) says no more
+        # than the end itself, which the timewarp holds already: left out.
+        keep = [i for i, (t, _) in enumerate(inside)
+                if edge < tv[i] < video_times[-1] - edge and start + edge < t < end - edge]
+        inside, tv = [inside[i] for i in keep], [tv[i] for i in keep]
         if not inside:
             groups[name] = KeytimeGroup(g.joints, (), ())
             ref_groups[name] = KeytimeGroup(g.joints, (), ())
             continue
-        tv = [float(np.interp(t, r, t_mid)) if len(r) > 1 else float(t_mid[0]) for t, _ in inside]
         if any(b <= a for a, b in zip(tv, tv[1:])):
             dropped.append(f"{name}: two of its events map to the same video time")
             continue
         groups[name] = KeytimeGroup(g.joints, tuple(tv), tuple(e for _, e in inside))
-        ref_groups[name] = KeytimeGroup(g.joints, tuple(min(max(t, start), end) - start for t, _ in inside),
-                                        tuple(e for _, e in inside))
+        ref_groups[name] = KeytimeGroup(g.joints, tuple(t - start for t, _ in inside), tuple(e for _, e in inside))
     return Keytimes(groups), Keytimes(ref_groups), tuple(dropped)
 
 
@@ -204,7 +208,5 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     video_times = features.times
     ref_of_video = np.interp(video_times, video_times[frames], coarse)
     start, end = float(ref_of_video[0]), float(ref_of_video[-1])
-    # An event up to half a sample beyond the matched part is at its end: the path's ends lie on
-    # the sampling grid.
-    keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end, 0.5 * dt)
+    keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end)
     return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped)

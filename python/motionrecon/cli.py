@@ -13,6 +13,7 @@ naming the file, the place and the fix, and exits with status 1 (docs/cli.md).
 from __future__ import annotations
 
 import argparse
+import json
 import math
 import os
 import sys
@@ -129,57 +130,190 @@ def _options(args: argparse.Namespace):
     return options
 
 
-def _run_reconstruct(reference_path: str, features_path: str, keytimes_path: str, out: str,
+def _choice(name: str, path: str, alignment, ranked=None) -> dict:
+    """What the automatic choice of the reference part and the keytimes picked, for the report."""
+    out = {"clip": name, "file": os.path.abspath(path), "window_s": [alignment.start, alignment.end],
+           "score": alignment.score, "keytimes": "estimated" if alignment is not None else "given",
+           "dropped_groups": list(alignment.dropped)}
+    if ranked is not None:
+        out["ranking"] = [{"clip": r.clip.name, "score": None if r.alignment is None else r.score,
+                           "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
+                           "reason": r.reason or None} for r in ranked]
+    return out
+
+
+def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
                      args: argparse.Namespace) -> int:
+    from .align import align_reference
     from .features import load_features, load_joint_map
     from .keytimes import load_keytimes
     from .outputs import check_output_dir, write_outputs
     from .reconstruct import reconstruct
 
+    library_path = getattr(args, "library", None)
+    if library_path and reference_path:
+        raise MotionreconError("give --reference (one clip) or --library (a folder of clips), not both")
+    if not library_path and not reference_path:
+        raise MotionreconError("give --reference (a BVH clip) or --library (a folder of BVH clips with keytimes)")
+    if library_path and args.reference_range:
+        raise MotionreconError("--reference-range chooses a part of --reference; with --library the part is found")
     progress = _Progress(4, args.quiet)
     check_output_dir(out)
     options = _options(args)
-    reference = load_bvh(reference_path, scale="auto" if args.scale is None else args.scale)
-    if args.reference_range:
-        a, b = _parse_range(args.reference_range)
-        # Half a frame of slack at the end: a clip's printed duration is rounded.
-        if b > reference.duration + 0.5 * reference.frame_time:
-            raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path} lasts only "
-                                   f"{reference.duration:.6g} s")
-        i0 = round(a * reference.fps)
-        i1 = min(reference.num_frames, round(b * reference.fps) + 1)
-        if i1 - i0 < 2:
-            raise MotionreconError(f"--reference-range {args.reference_range}: fewer than 2 frames of {reference_path}")
-        # The keytimes follow the frames actually kept (the range rounds to whole frames).
-        a, b = i0 * reference.frame_time, (i1 - 1) * reference.frame_time
-        reference = reference.slice(i0, i1)
-    else:
-        a, b = 0.0, reference.duration
-    if args.reference_keytimes:
-        side_car = args.reference_keytimes
-    else:
-        side_car = str(Path(reference_path).with_suffix(".keytimes.json"))
-        if not os.path.exists(side_car):
-            raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
-    ref_keys = load_keytimes(side_car, reference.skeleton)
-    if args.reference_range:
-        ref_keys = ref_keys.window(a, b + 1e-9)
-    ref_keys.validate(reference.skeleton, reference.duration)
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
-    features = load_features(features_path, reference.skeleton, joint_map)
-    video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
+    choice = None
+    scale = "auto" if args.scale is None else args.scale
+    if library_path:
+        from .library import MotionLibrary
+
+        library = MotionLibrary.from_directory(library_path, scale=scale)
+        features = load_features(features_path, library.clips[0].motion.skeleton, joint_map)
+        ranked = library.rank(features, num_threads=options.num_threads)
+        best = ranked[0]
+        if best.alignment is None:
+            raise MotionreconError(f"{library_path}: no clip fits the video: " + "; ".join(
+                f"{r.clip.name}: {r.reason}" for r in ranked))
+        reference, ref_keys = best.alignment.reference_part(best.clip.motion)
+        reference_path, side_car = best.clip.path, str(Path(best.clip.path).with_suffix(".keytimes.json"))
+        a, b = best.alignment.start, best.alignment.start + reference.duration
+        video_keys = best.alignment.keytimes
+        choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
+    else:
+        reference = load_bvh(reference_path, scale=scale)
+        if args.reference_range:
+            a, b = _parse_range(args.reference_range)
+            # Half a frame of slack at the end: a clip's printed duration is rounded.
+            if b > reference.duration + 0.5 * reference.frame_time:
+                raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path} lasts only "
+                                       f"{reference.duration:.6g} s")
+            i0 = round(a * reference.fps)
+            i1 = min(reference.num_frames, round(b * reference.fps) + 1)
+            if i1 - i0 < 2:
+                raise MotionreconError(f"--reference-range {args.reference_range}: fewer than 2 frames of {reference_path}")
+            # The keytimes follow the frames actually kept (the range rounds to whole frames).
+            a, b = i0 * reference.frame_time, (i1 - 1) * reference.frame_time
+            reference = reference.slice(i0, i1)
+        else:
+            a, b = 0.0, reference.duration
+        if args.reference_keytimes:
+            side_car = args.reference_keytimes
+        else:
+            side_car = str(Path(reference_path).with_suffix(".keytimes.json"))
+            if not os.path.exists(side_car):
+                raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
+        ref_keys = load_keytimes(side_car, reference.skeleton)
+        if args.reference_range:
+            ref_keys = ref_keys.window(a, b + 1e-9)
+        ref_keys.validate(reference.skeleton, reference.duration)
+        features = load_features(features_path, reference.skeleton, joint_map)
+        if keytimes_path is None:
+            # No video keytimes: the video's part of the reference and its keytimes, found.
+            alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads)
+            whole = reference
+            reference, ref_keys = alignment.reference_part(whole)
+            a, b = a + alignment.start, a + alignment.start + reference.duration
+            video_keys = alignment.keytimes
+            choice = _choice(Path(reference_path).stem, reference_path, alignment)
+    if keytimes_path is not None:
+        video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
+        if choice is not None:
+            choice["keytimes"] = "given"
     progress.step("inputs checked")
     result = reconstruct(reference, features, ref_keys, video_keys, options)
     progress.step("reconstructed")
     absolute = os.path.abspath
     inputs = {"reference": absolute(reference_path), "reference_range": [a, b], "reference_keytimes": absolute(side_car),
-              "features": absolute(features_path), "keytimes": absolute(keytimes_path), "knot_spacing": args.knot_spacing,
-              "focal": args.focal, "actor": args.actor, "actor_scale": args.actor_scale}
+              "features": absolute(features_path),
+              "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
+              "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
+              "actor_scale": args.actor_scale}
+    if choice is not None:
+        inputs["reference_choice"] = choice
+        inputs["video_keytimes"] = video_keys.to_dict()
     paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit)
     progress.step("outputs written")
     progress.step("done")
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
+    if choice is not None:
+        print(f"reference: {choice['clip']} {choice['window_s'][0]:.3f}-{choice['window_s'][1]:.3f} s "
+              f"(alignment score {choice['score']:.3g}); video keytimes {choice['keytimes']}")
     print(result.report())
+    return 0
+
+
+def _library(args: argparse.Namespace) -> int:
+    from .features import load_features, load_joint_map
+    from .library import MotionLibrary
+
+    folder = args.dir if args.library_command == "index" else args.library
+    library = MotionLibrary.from_directory(folder, scale="auto" if args.scale is None else args.scale)
+    if args.library_command == "index":
+        index = library.index(folder)
+        print(f"wrote {Path(folder) / 'library.json'}: {len(index['clips'])} clips")
+        for e in index["clips"]:
+            events = sum(len(v) for v in e["events"].values())
+            made = " (keytimes detected and written)" if e["keytimes_detected"] else ""
+            print(f"  {e['name']}: {e['duration_s']:.2f} s at {e['fps']:.0f} fps, {events} events{made}")
+        return 0
+    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
+    features = load_features(args.features, library.clips[0].motion.skeleton, joint_map)
+    ranked = library.rank(features, num_threads=args.threads)
+    print(f"{len(ranked)} clips against {args.features} ({features.num_frames} frames, {features.duration:.2f} s); "
+          "score = mean eq. 13 per feature along the alignment (lower is better)")
+    for i, r in enumerate(ranked[:args.top], 1):
+        if r.alignment is None:
+            print(f"{i:3d}. {r.clip.name}: not aligned: {r.reason}")
+            continue
+        events = sum(len(g.times) for g in r.alignment.keytimes.groups.values())
+        print(f"{i:3d}. {r.clip.name}: score {r.score:.3g}, part {r.alignment.start:.3f}-{r.alignment.end:.3f} s, "
+              f"{events} events carried over")
+    if args.out:
+        from ._io import atomic_write_text
+
+        rows = [{"clip": r.clip.name, "file": r.clip.path, "score": None if r.alignment is None else r.score,
+                 "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
+                 "keytimes": None if r.alignment is None else r.alignment.keytimes.to_dict(),
+                 "reason": r.reason or None} for r in ranked]
+        atomic_write_text(args.out, json.dumps({"features": os.path.abspath(args.features), "ranking": rows},
+                                               indent=1) + "\n")
+        print(f"wrote {args.out}")
+    return 0
+
+
+def _keytimes(args: argparse.Namespace) -> int:
+    from .align import align_reference
+    from .features import load_features, load_joint_map
+    from .keytimes import load_keytimes, save_keytimes
+
+    if bool(args.library) == bool(args.reference):
+        raise MotionreconError("give --reference (a BVH clip) or --library (a folder of clips), one of them")
+    joint_map = load_joint_map(args.joint_map) if args.joint_map else None
+    scale = "auto" if args.scale is None else args.scale
+    if args.library:
+        from .library import MotionLibrary
+
+        library = MotionLibrary.from_directory(args.library, scale=scale)
+        features = load_features(args.features, library.clips[0].motion.skeleton, joint_map)
+        best = library.rank(features, num_threads=args.threads)[0]
+        if best.alignment is None:
+            raise MotionreconError(f"{args.library}: no clip fits the video ({best.clip.name}: {best.reason})")
+        name, alignment = best.clip.name, best.alignment
+    else:
+        reference = load_bvh(args.reference, scale=scale)
+        side_car = args.reference_keytimes or str(Path(args.reference).with_suffix(".keytimes.json"))
+        if not os.path.exists(side_car):
+            raise MotionreconError(f"{args.reference}: no keytime side-car {side_car}; give --reference-keytimes")
+        keys = load_keytimes(side_car, reference.skeleton, reference.duration)
+        features = load_features(args.features, reference.skeleton, joint_map)
+        name, alignment = Path(args.reference).stem, align_reference(reference, keys, features,
+                                                                     num_threads=args.threads)
+    save_keytimes(alignment.keytimes, args.out)
+    print(f"wrote {args.out}: the events of {name} {alignment.start:.3f}-{alignment.end:.3f} s carried over "
+          f"(alignment score {alignment.score:.3g}); review them before use")
+    for g, grp in alignment.keytimes.groups.items():
+        print(f"  {g}: " + (", ".join(f"{e} {t:.3f} s" for t, e in zip(grp.times, grp.events)) or "no events"))
+    for d in alignment.dropped:
+        print(f"  left out: {d}")
     return 0
 
 
@@ -351,9 +485,14 @@ def main(argv: list[str] | None = None) -> int:
                                      "DIR/overlay.png. Nothing is written when an input is bad. Example: motionrecon "
                                      "reconstruct --reference kick.bvh --reference-range 4.2:5.7 --features "
                                      "features.json --keytimes keytimes.json --out result/")
-    rec.add_argument("--reference", required=True, help="the reference clip (BVH)")
+    rec.add_argument("--reference", default=None, help="the reference clip (BVH)")
+    rec.add_argument("--library", default=None,
+                     help="instead of --reference: a folder of BVH clips with keytimes; the clip and the part of "
+                          "it that fit the video best are chosen (docs/align.md)")
     rec.add_argument("--features", required=True, help="the video's 2D features (JSON, pixels; see docs/cli.md)")
-    rec.add_argument("--keytimes", required=True, help="the video's keytimes (JSON, seconds into the video)")
+    rec.add_argument("--keytimes", default=None,
+                     help="the video's keytimes (JSON, seconds into the video; default: carried over from the "
+                          "reference by aligning it to the features)")
     rec.add_argument("--out", required=True, help="output folder (created if needed)")
     rec.add_argument("--reference-keytimes", default=None,
                      help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
@@ -365,6 +504,39 @@ def main(argv: list[str] | None = None) -> int:
                      help="'cmu' (the shipped map of generic names such as left_knee) or a JSON file "
                           "{feature name: skeleton point}, for feature names that are not skeleton points")
     _add_reconstruct_options(rec)
+
+    lib = sub.add_parser("library", help="a folder of BVH clips: index it, rank its clips against a video",
+                         description="A motion library is a folder of BVH clips with side-car keytimes "
+                                     "(NAME.keytimes.json). 'index' writes the missing side-cars (from the contact "
+                                     "detector) and DIR/library.json; 'rank' aligns every clip to a video's "
+                                     "features and lists them best first (docs/align.md). Example: motionrecon "
+                                     "library rank --library data/mocap --features features.json")
+    lsub = lib.add_subparsers(dest="library_command", required=True)
+    lidx = lsub.add_parser("index", help="write missing keytime side-cars and DIR/library.json")
+    lidx.add_argument("dir", help="the library folder")
+    lidx.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+    lrank = lsub.add_parser("rank", help="align every clip to the video's features, best first")
+    lrank.add_argument("--library", required=True, help="the library folder")
+    lrank.add_argument("--features", required=True, help="the video's 2D features (JSON)")
+    lrank.add_argument("--joint-map", default=None, help="as for reconstruct")
+    lrank.add_argument("--top", type=int, default=10, help="how many clips to list (default 10)")
+    lrank.add_argument("--out", default=None, help="also write the ranking (JSON)")
+    lrank.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
+    lrank.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+
+    kt = sub.add_parser("keytimes", help="the video's keytimes, carried over from a reference clip or a library",
+                        description="Aligns the reference (or every clip of a library, taking the best) to the "
+                                    "video's features and writes the reference's events, carried over to the video, "
+                                    "as a keytime file to review (docs/align.md). Example: motionrecon keytimes "
+                                    "--library data/mocap --features features.json --out keytimes.json")
+    kt.add_argument("--features", required=True, help="the video's 2D features (JSON)")
+    kt.add_argument("--reference", default=None, help="the reference clip (BVH)")
+    kt.add_argument("--reference-keytimes", default=None, help="its keytimes (default: its side-car)")
+    kt.add_argument("--library", default=None, help="instead of --reference: a folder of clips")
+    kt.add_argument("--out", required=True, help="the keytime file to write")
+    kt.add_argument("--joint-map", default=None, help="as for reconstruct")
+    kt.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
+    kt.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
 
     syn = sub.add_parser("synth", help="features and keytimes of a synthetic video of a BVH clip",
                          description="Projects a clip through a camera that tracks its root, at a video rate, with "
@@ -433,7 +605,7 @@ def main(argv: list[str] | None = None) -> int:
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
     handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import,
-                "overlay": _overlay, "view": _view, "info": _info}
+                "overlay": _overlay, "view": _view, "info": _info, "library": _library, "keytimes": _keytimes}
     try:
         return handlers[args.command](args)
     except (MotionreconError, OSError) as e:

@@ -177,3 +177,67 @@ def test_overlay_refuses_a_broken_result_and_writes_nothing(tmp_path: Path, caps
     assert not (tmp_path / "o.avi").exists() and not any(p.name.startswith(".") for p in tmp_path.iterdir())
     assert main(["view", str(moved), "--out", str(tmp_path / "v.png")]) == 1
     assert ".gif, .mp4 or .avi" in capsys.readouterr().err
+
+
+@pytest.fixture(scope="module")
+def small_library(tmp_path_factory) -> Path:
+    """Two clips: the kick of the reference (side-car) and the walk (no side-car: detected)."""
+    import shutil
+
+    lib = tmp_path_factory.mktemp("library")
+    shutil.copy(REF, lib)
+    shutil.copy(DATA / "cmu_10_01_soccer_kick.keytimes.json", lib)
+    shutil.copy(DATA / "cmu_10_04_walk.bvh", lib)
+    return lib
+
+
+def test_keytimes_are_carried_over_from_a_reference(video: Path, tmp_path: Path, capsys) -> None:
+    out = tmp_path / "k.json"
+    assert main(["keytimes", "--reference", REF, "--features", str(video / "features.json"), "--out", str(out)]) == 0
+    est = mr.load_keytimes(out)
+    truth = mr.load_keytimes(video / "keytimes.json")
+    found = 0
+    for name, g in truth.groups.items():
+        true = dict(zip(g.events, g.times))
+        for t, e in zip(est.groups[name].times, est.groups[name].events):
+            assert abs(t - true[e]) <= 2.0 / 30.0, (name, e)  # every carried event within 2 frames
+            found += 1
+    # The kicking foot's strike after the impact is missed: the two performances differ there
+    # (the carried part ends a few frames before the reference's strike; docs/align.md).
+    assert found >= sum(len(g.events) for g in truth.groups.values()) - 1
+    assert "carried over" in capsys.readouterr().out
+
+
+def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library: Path, tmp_path: Path,
+                                                     capsys) -> None:
+    assert main(["library", "index", str(small_library)]) == 0
+    assert (small_library / "cmu_10_04_walk.keytimes.json").exists()
+    assert "detected" in capsys.readouterr().out
+    assert main(["library", "rank", "--library", str(small_library), "--features", str(video / "features.json"),
+                 "--out", str(tmp_path / "rank.json")]) == 0
+    ranking = json.loads((tmp_path / "rank.json").read_text())["ranking"]
+    assert ranking[0]["clip"] == "cmu_10_01_soccer_kick" and ranking[0]["score"] < ranking[1]["score"]
+    out = tmp_path / "rec"
+    assert main(["reconstruct", "--quiet", "--library", str(small_library), "--features",
+                 str(video / "features.json"), "--out", str(out), "--threads", "1"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    choice = report["inputs"]["reference_choice"]
+    assert choice["clip"] == "cmu_10_01_soccer_kick" and choice["keytimes"] == "estimated"
+    a, b = choice["window_s"]
+    assert a < 5.2 and b > 4.6  # the kick (4.2-5.7 s is the hand-chosen part)
+    assert [r["clip"] for r in choice["ranking"]] == ["cmu_10_01_soccer_kick", "cmu_10_04_walk"]
+    assert (out / "motion.bvh").exists() and report["table2"]
+
+
+@pytest.mark.parametrize("argv, message", [
+    (["--reference", REF, "--library", "LIB"], "not both"),
+    ([], "give --reference"),
+    (["--library", "LIB", "--reference-range", "1:2"], "--reference-range"),
+])
+def test_reference_or_library_is_checked(video: Path, small_library: Path, tmp_path: Path, capsys, argv: list,
+                                         message: str) -> None:
+    argv = [str(small_library) if a == "LIB" else a for a in argv]
+    assert main(["reconstruct", "--quiet", "--features", str(video / "features.json"), "--out",
+                 str(tmp_path / "o")] + argv) == 1
+    assert message in capsys.readouterr().err
+    assert not (tmp_path / "o").exists()
