@@ -8,7 +8,8 @@ features alone:
 1. **Cost of each pairing of a video frame k and a reference time tau_j** (the reference
    sampled at the video's rate, both at most ``max_fps``): eq. 13 of the reference pose at
    tau_j against frame k's features, each pair with its own best camera (the solver's
-   camera-only fit, weak perspective), per present feature. A camera fit per pair makes the
+   camera-only fit, weak perspective), per present feature, Huber's beyond
+   ``ALIGN_LOSS_SCALE``. A camera fit per pair makes the
    cost blind to where the camera is and how it moves, not to the pose.
 2. **Dynamic time warping with open ends** on the reference axis: a monotone path j(k) that
    starts and ends anywhere in the reference (the video is a part of it), advancing 0, 1 or 2
@@ -40,6 +41,11 @@ __all__ = ["Alignment", "align_reference", "pair_costs", "warp_path"]
 
 #: Most (video frame, reference sample) pairs one alignment fits (about 10 s of solver time).
 MAX_PAIRS = 400_000
+
+#: Normalised image units (19 px at 1920 wide): the pair costs are Huber's beyond this, so that
+#: a few points that do not follow any clip (a real actor's arms holding something) do not
+#: decide the choice.
+ALIGN_LOSS_SCALE = 0.02
 
 
 @dataclass(frozen=True)
@@ -77,9 +83,10 @@ class Alignment:
 
 
 def pair_costs(reference: _core.Motion, features: Features, reference_times: np.ndarray, frames: np.ndarray,
-               num_threads: int = 0) -> np.ndarray:
+               num_threads: int = 0, loss_scale: float = ALIGN_LOSS_SCALE) -> np.ndarray:
     """(len(frames), len(reference_times)) eq. 13 per present feature of the reference pose at
-    each time against each video frame, each pair with its best weak-perspective camera."""
+    each time against each video frame, each pair with its best weak-perspective camera;
+    with ``loss_scale`` > 0 the fit and the cost are Huber's at that scale (normalised units)."""
     from .detectors import with_virtual_points
     from .solver import solve_frames
 
@@ -98,10 +105,16 @@ def pair_costs(reference: _core.Motion, features: Features, reference_times: np.
     pts = np.repeat(features.points[frames], m, axis=0)
     conf = np.repeat(features.confidences[frames], m, axis=0)
     pts = np.where(conf[..., None] > 0, pts, 0.0)
-    sol = solve_frames(skeleton, rot, pts, features.point_names, conf, strategy="camera_only",
-                       focal_length=math.inf, num_threads=num_threads)
+    if loss_scale > 0.0:
+        sol = solve_frames(skeleton, rot, pts, features.point_names, conf, strategy="camera_only",
+                           focal_length=math.inf, num_threads=num_threads, loss="huber", loss_scale=loss_scale)
+        raw = np.asarray(sol.objectives)  # the Huber cost at the fit
+    else:
+        sol = solve_frames(skeleton, rot, pts, features.point_names, conf, strategy="camera_only",
+                           focal_length=math.inf, num_threads=num_threads)
+        raw = np.asarray(sol.errors)
     present = np.maximum((conf > 0).sum(axis=1), 1)
-    cost = (np.asarray(sol.errors) / present).reshape(f, m)
+    cost = (raw / present).reshape(f, m)
     empty = ~np.any(features.confidences[frames] > 0, axis=1)
     cost[empty] = 0.0  # a frame without features says nothing
     return np.where(np.isfinite(cost), cost, np.nanmax(np.where(np.isfinite(cost), cost, 0.0)) * 10 + 1.0)
@@ -167,7 +180,7 @@ def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndar
 
 def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, features: Features, *,
                     max_fps: float = 30.0, slope_penalty: float = 0.5, num_threads: int = 0,
-                    exclude: tuple[float, float] | None = None) -> Alignment:
+                    exclude: tuple[float, float] | None = None, loss_scale: float = ALIGN_LOSS_SCALE) -> Alignment:
     """Find the part of ``reference`` the video shows and carry its keytimes over (module doc).
 
     Args:
@@ -179,9 +192,12 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         slope_penalty: the cost of a step off the diagonal (see :func:`warp_path`).
         exclude: (start, end) seconds of the reference the path must not use (e.g. the
             video's own take when the video was made from the same clip: leave-one-out).
+        loss_scale: the pair costs' Huber scale (normalised units; 0: plain least squares).
     """
     if not (max_fps > 0 and math.isfinite(max_fps)):
         raise InvalidArgumentError(f"align: max_fps must be > 0 frames per second, got {max_fps}")
+    if not (loss_scale >= 0 and math.isfinite(loss_scale)):
+        raise InvalidArgumentError(f"align: loss_scale must be a finite number >= 0, got {loss_scale}")
     if not (slope_penalty >= 0 and math.isfinite(slope_penalty)):
         raise InvalidArgumentError(f"align: slope_penalty must be a finite number >= 0, got {slope_penalty}")
     for name in features.point_names:
@@ -197,7 +213,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         raise InvalidArgumentError(
             f"align: the video ({features.duration:.2f} s) is more than twice as long as the reference "
             f"({reference.duration:.2f} s); the video's motion must be a part of the clip at up to twice its speed")
-    cost = pair_costs(reference, features, samples, frames, num_threads)
+    cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale)
     if exclude is not None:
         cost[:, (samples >= exclude[0]) & (samples <= exclude[1])] = np.inf
     j, score = warp_path(cost, slope_penalty)

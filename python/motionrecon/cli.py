@@ -398,6 +398,8 @@ def _import(args: argparse.Namespace) -> int:
         if args.person is not None:
             raise MotionreconError("--person: MediaPipe Pose tracks one person; leave it out")
         feats = load_mediapipe(args.input, args.fps, (w, h), mapping)
+    if args.start is not None or args.end is not None:
+        feats = feats.window(args.start or 0.0, args.end)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_features(feats, out)
     for note in feats.notes:
@@ -574,6 +576,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="your own detector map: JSON {skeleton or virtual point: keypoint or [a, b]} "
                           "(default: the shipped CMU map, docs/detectors.md)")
     imp.add_argument("--out", required=True, help="the features JSON to write")
+    imp.add_argument("--start", type=float, default=None,
+                     help="keep the video from this time (s, to the nearest frame); the features then start at 0 s")
+    imp.add_argument("--end", type=float, default=None, help="keep the video up to this time (s, inclusive)")
 
     ov = sub.add_parser("overlay", help="draw the features and the projected reconstruction on the video",
                         description="Draws the 2D features (red) and the reconstruction projected with its camera "

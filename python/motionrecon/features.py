@@ -21,7 +21,7 @@ from __future__ import annotations
 import json
 import math
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Mapping, Sequence, Union
 
 import numpy as np
@@ -71,6 +71,26 @@ class Features:
     @property
     def times(self) -> np.ndarray:
         return np.arange(self.num_frames) / self.fps
+
+    def window(self, start: float = 0.0, end: float | None = None) -> "Features":
+        """The frames from ``start`` to ``end`` seconds (inclusive, to the nearest frame; ``end``
+        None: the last), as features of their own whose first frame is at 0 s."""
+        if not (math.isfinite(start) and start >= 0.0):
+            raise InvalidArgumentError(f"features window: start {start} s must be a time >= 0 s")
+        i0 = int(round(start * self.fps))
+        if i0 > self.num_frames - 1:
+            raise InvalidArgumentError(
+                f"features window: start {start} s is after the video's last frame ({self.duration:.3f} s, "
+                f"{self.num_frames} frames at {self.fps:g} fps)")
+        last = self.duration if end is None else end
+        if not math.isfinite(last) or last < start:
+            raise InvalidArgumentError(f"features window: end {end} s must not come before start {start} s")
+        i1 = min(self.num_frames - 1, int(round(last * self.fps)))
+        if i1 - i0 < 1:
+            raise InvalidArgumentError(f"features window {start}-{last} s: fewer than 2 frames at {self.fps:g} fps")
+        note = f"frames {i0}-{i1} of the original ({i0 / self.fps:.3f}-{i1 / self.fps:.3f} s)"
+        return replace(self, points=self.points[i0:i1 + 1].copy(), confidences=self.confidences[i0:i1 + 1].copy(),
+                       notes=tuple(self.notes) + (note,))
 
     @property
     def scale(self) -> float:

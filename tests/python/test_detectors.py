@@ -243,3 +243,28 @@ def test_virtual_points_need_their_joints_and_import_needs_a_file_name(tmp_path:
     assert main(["import", "--format", "coco", str(p), "--fps", "30", "--image-size", "10x10",
                  "--out", str(tmp_path) + "/"]) == 1
     assert "not a folder" in capsys.readouterr().err
+
+
+def test_import_keeps_a_part_of_the_video(tmp_path: Path, capsys) -> None:
+    # The street video's MediaPipe landmarks from 3.12 s (frame 156) to 4.08 s (frame 204).
+    from motionrecon.cli import main
+    from motionrecon.detectors import load_mediapipe
+    from motionrecon.features import load_features
+
+    src = Path(__file__).resolve().parents[2] / "data" / "video" / "street_walk.mediapipe.json"
+    out = tmp_path / "walk.json"
+    assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
+                 "--start", "3.12", "--end", "4.08", "--out", str(out)]) == 0
+    assert "frames 156-204" in capsys.readouterr().err
+    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    part, whole = load_features(out, skeleton), load_mediapipe(src, 50.0, (1280, 720))
+    assert part.num_frames == 49
+    present = part.confidences > 0
+    assert np.allclose(part.points[present], whole.points[156:205][present], atol=1e-6)
+    for start, end, message in [(9.0, None, "after the video's last frame"), (2.0, 1.0, "must not come before"),
+                                (-1.0, None, ">= 0")]:
+        with pytest.raises(mr.InvalidArgumentError, match=message):
+            whole.window(start, end)
+    assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
+                 "--start", "99", "--out", str(tmp_path / "none.json")]) == 1
+    assert not (tmp_path / "none.json").exists()

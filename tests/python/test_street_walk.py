@@ -76,3 +76,25 @@ def test_the_report_carries_the_checks(walk, tmp_path: Path) -> None:
     md = (tmp_path / "out" / "report.md").read_text()
     assert "Physical checks" in md and "nothing flagged" in md
     assert np.isfinite(report["physics"]["fit_rms_px"])
+
+
+def test_the_library_picks_the_walk_and_its_keytimes() -> None:
+    # No keytimes and no reference given: the shipped clips ranked against the video (the
+    # walker's arms hold a sign, which no clip does), the walk first; the carried keytimes
+    # near the hand-marked ones; the reconstruction passes the physical checks.
+    from motionrecon.library import MotionLibrary
+
+    _, feats, _, truth = _inputs()
+    ranked = MotionLibrary.from_directory(ROOT / "mocap").rank(feats)
+    best = ranked[0]
+    assert best.clip.name == "cmu_10_04_walk"
+    near = 0
+    for name, g in best.alignment.keytimes.groups.items():
+        marked = truth.groups[name]
+        for t, e in zip(g.times, g.events):
+            gap = min((abs(t - tm) for tm, em in zip(marked.times, marked.events) if em == e), default=np.inf)
+            near += gap * feats.fps <= 3.0
+    assert near >= 2  # of the 5 marked events (docs/align.md: the ends are where it misses)
+    part, part_keys = best.alignment.reference_part(best.clip.motion)
+    r = reconstruct(part, feats, part_keys, best.alignment.keytimes)
+    assert not r.physics.flags, r.physics.flags
