@@ -13,6 +13,8 @@ slerp, the root position linearly): :meth:`Timewarp.apply`.
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -99,6 +101,32 @@ def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: floa
     return np.array(keep_r), np.array(keep_v)
 
 
+#: Beyond the first and last keytimes the timewarp maps the rest of each side linearly; a
+#: stretch whose speed there differs from the marked part's by more than this factor, and that
+#: lasts COVERAGE_MIN_S or more on one side, is not the same motion (keytimes for a part of the
+#: features only): an error.
+COVERAGE_SPEED_FACTOR = 4.0
+COVERAGE_MIN_S = 0.5
+
+
+def _check_coverage(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float, where: str) -> None:
+    if len(ref) < 2 or not (ref[-1] - ref[0] > 1e-6 and vid[-1] - vid[0] > 1e-6):
+        return
+    speed = (ref[-1] - ref[0]) / (vid[-1] - vid[0])  # reference seconds per video second, marked part
+    for what, dr, dv in (("before the first keytime", ref[0], vid[0]), ("after the last keytime", tr - ref[-1],
+                                                                          tv - vid[-1])):
+        if max(dr, dv) < COVERAGE_MIN_S:
+            continue
+        ratio = (dr / dv) / speed if dv > 1e-9 else math.inf
+        if not (1.0 / COVERAGE_SPEED_FACTOR <= ratio <= COVERAGE_SPEED_FACTOR):
+            raise InvalidArgumentError(
+                f"{where}: the keytimes cover only part of the clips: the video's keytimes span "
+                f"{vid[0]:.3f}-{vid[-1]:.3f} s of its 0-{tv:.3f} s, the reference's {ref[0]:.3f}-{ref[-1]:.3f} s of "
+                f"its 0-{tr:.3f} s; {what} the video runs {dv:.3f} s and the reference {dr:.3f} s, not the same "
+                "motion. Mark the video's events over all of it, or cut the features (motionrecon import "
+                "--start/--end) or the reference (--reference-range) to the marked part")
+
+
 def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, reference_duration: float,
                    video_duration: float, skeleton: _core.Skeleton) -> Timewarp:
     """The timewarp of eq. 1 from the keytimes of both sides.
@@ -141,6 +169,7 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
             clusters.append([pr])
     merged_r = [float(np.mean([p[0] for p in c])) for c in clusters]
     merged_v = [float(np.mean([p[1] for p in c])) for c in clusters]
+    _check_coverage(merged_r, merged_v, reference_duration, video_duration, where)
     try:
         knots[None] = _group_knots("all groups together (the map of joints in no group)", merged_r, merged_v,
                                    reference_duration, video_duration, where)

@@ -119,3 +119,18 @@ def test_shipped_side_cars_warp_a_clip_onto_itself_as_the_identity(kick: mr.Moti
     assert np.allclose(tw.joint_times(t), t[:, None], atol=1e-12)
     warped = tw.apply(kick, t, kick.frame_time)
     assert angle(warped.rotations, kick.rotations[::7]).max() < 1e-9
+
+
+def test_keytimes_for_a_part_of_the_video_only_are_an_error(kick: mr.Motion) -> None:
+    # The video's events marked in its first 1.2 s of 4 s, the reference's the same events with
+    # 0.3 s after the last: the rest of the video (2.6 s) cannot be the rest of the reference.
+    j = ("LeftUpLeg", "LeftLeg")
+    ref = Keytimes({"left": KeytimeGroup(j, (0.3, 0.8, 1.3), ("off", "strike", "off"))})
+    vid = Keytimes({"left": KeytimeGroup(j, (0.2, 0.7, 1.4), ("off", "strike", "off"))})
+    with pytest.raises(mr.InvalidArgumentError, match=r"cover only part.*0.200-1.400 s of its 0-4.000 s"):
+        build_timewarp(ref, vid, 1.6, 4.0, kick.skeleton)
+    # The same keytimes over a video whose rest matches the reference's (0.6 s against 0.3 s,
+    # half the marked part's speed): fine.
+    build_timewarp(ref, vid, 1.6, 2.0, kick.skeleton)
+    # A short stretch (under COVERAGE_MIN_S on both sides) is never checked.
+    build_timewarp(ref, vid, 1.6, 1.75, kick.skeleton)
