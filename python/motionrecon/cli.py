@@ -426,7 +426,10 @@ def _overlay(args: argparse.Namespace) -> int:
     from .render import overlay_video
 
     out = Path(args.out) if args.out else Path(args.result) / "overlay.mp4"
-    n = overlay_video(args.result, out, args.video, progress=None if args.quiet else _frame_progress)
+    if args.start is not None and args.video is None:
+        raise MotionreconError("--start says where the result begins in --video; give the video too")
+    n = overlay_video(args.result, out, args.video, progress=None if args.quiet else _frame_progress,
+                      start=args.start)
     print(f"wrote {out} ({n} frames)")
     return 0
 
@@ -587,6 +590,8 @@ def main(argv: list[str] | None = None) -> int:
     ov.add_argument("--result", required=True, help="a folder written by 'motionrecon reconstruct'")
     ov.add_argument("--video", default=None, help="the video the features came from (default: a blank canvas)")
     ov.add_argument("--out", default=None, help="the video to write, .mp4 or .avi (default RESULT/overlay.mp4)")
+    ov.add_argument("--start", type=float, default=None,
+                    help="seconds into --video where the result begins (when the video is longer than it)")
     ov.add_argument("--quiet", action="store_true", help="no progress")
 
     vw = sub.add_parser("view", help="a 3D stick-figure animation of a reconstruction",

@@ -102,9 +102,11 @@ def draw_skeleton(img, pts: dict[str, np.ndarray], color, thickness: int = 2) ->
 
 
 def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: str | os.PathLike | None = None,
-                  progress=None) -> int:
+                  progress=None, start: float | None = None) -> int:
     """Draw the features (red dots) and the projected reconstruction (blue) on each video frame
-    (or on a blank canvas of the image size) and write ``out`` (.mp4 / .avi). Returns frames written."""
+    (or on a blank canvas of the image size) and write ``out`` (.mp4 / .avi). ``start``: seconds
+    into ``video`` where the result's first frame is (needed when the video is longer than the
+    result, e.g. features imported with --start). Returns frames written."""
     import cv2
 
     motion, cam_frames, focal, feats = _load_result(result_dir)
@@ -122,11 +124,20 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
             problem = f"is {vw}x{vh}, the features' image {w}x{h}"
         elif vfps > 0 and abs(vfps - feats.fps) > 0.01 * feats.fps:
             problem = f"runs at {vfps:g} fps, the features at {feats.fps:g}"
-        elif 0 < vcount < frames:
-            problem = f"has {vcount} frames, the features {frames}"
+        first = 0 if start is None else int(round(start * feats.fps))
+        if start is not None and not (math.isfinite(start) and start >= 0.0):
+            problem = f"cannot start at {start} s"
+        elif 0 < vcount < first + frames:
+            problem = (f"has {vcount} frames, the result {frames}" +
+                       (f" from frame {first} (--start {start:g} s)" if start is not None else ""))
+        elif start is None and vcount > frames + 1:
+            problem = (f"has {vcount} frames, the result {frames}: give --start, the time in the video where "
+                       "the result begins (e.g. the features' import --start)")
         if problem:
             cap.release()
             raise InvalidArgumentError(f"{video}: the video {problem}; give the video the features came from")
+        if first:
+            cap.set(cv2.CAP_PROP_POS_FRAMES, first)
     out_path = Path(out)
     partial = _temporary(out_path)
     writer = _writer(partial, feats.fps, (w, h))

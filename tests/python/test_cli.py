@@ -241,3 +241,29 @@ def test_reference_or_library_is_checked(video: Path, small_library: Path, tmp_p
                  str(tmp_path / "o")] + argv) == 1
     assert message in capsys.readouterr().err
     assert not (tmp_path / "o").exists()
+
+
+def test_overlay_needs_start_on_a_longer_video(tmp_path: Path, capsys) -> None:
+    import cv2
+
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet"]) == 0
+    frames = json.loads((out / "report.json").read_text())["video"]["frames"]
+    video = tmp_path / "long.avi"
+    writer = cv2.VideoWriter(str(video), cv2.VideoWriter_fourcc(*"MJPG"), 30.0, (480, 270))
+    for k in range(frames + 25):
+        writer.write(np.full((270, 480, 3), k % 255, np.uint8))
+    writer.release()
+    o = tmp_path / "o.avi"
+    assert main(["overlay", "--quiet", "--result", str(out), "--video", str(video), "--out", str(o)]) == 1
+    assert "give --start" in capsys.readouterr().err and not o.exists()
+    assert main(["overlay", "--quiet", "--result", str(out), "--video", str(video), "--start", "2.0",
+                 "--out", str(o)]) == 1
+    assert "from frame 60" in capsys.readouterr().err and not o.exists()
+    assert main(["overlay", "--quiet", "--result", str(out), "--video", str(video), "--start", "0.5",
+                 "--out", str(o)]) == 0
+    cap = cv2.VideoCapture(str(o))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == frames
+    cap.release()
+    assert main(["overlay", "--quiet", "--result", str(out), "--start", "0.5", "--out", str(o)]) == 1
+    assert "give the video too" in capsys.readouterr().err
