@@ -142,6 +142,15 @@ def _choice(name: str, path: str, alignment, ranked=None) -> dict:
     return out
 
 
+def _cut(features, args: argparse.Namespace):
+    """The features' --start/--end part (seconds into the features file) and its start time."""
+    start, end = getattr(args, "start", None), getattr(args, "end", None)
+    if start is None and end is None:
+        return features, 0.0
+    part = features.window(start or 0.0, end)
+    return part, round((start or 0.0) * features.fps) / features.fps
+
+
 def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
                      args: argparse.Namespace) -> int:
     from .align import align_reference
@@ -167,7 +176,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         from .library import MotionLibrary
 
         library = MotionLibrary.from_directory(library_path, scale=scale)
-        features = load_features(features_path, library.clips[0].motion.skeleton, joint_map)
+        features, cut = _cut(load_features(features_path, library.clips[0].motion.skeleton, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
         if best.alignment is None:
@@ -205,7 +214,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         if args.reference_range:
             ref_keys = ref_keys.window(a, b + 1e-9)
         ref_keys.validate(reference.skeleton, reference.duration)
-        features = load_features(features_path, reference.skeleton, joint_map)
+        features, cut = _cut(load_features(features_path, reference.skeleton, joint_map), args)
         if keytimes_path is None:
             # No video keytimes: the video's part of the reference and its keytimes, found.
             alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads)
@@ -215,7 +224,11 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment)
     if keytimes_path is not None:
-        video_keys = load_keytimes(keytimes_path, reference.skeleton, features.duration)
+        video_keys = load_keytimes(keytimes_path, reference.skeleton)
+        if cut or getattr(args, "end", None) is not None:
+            # The keytimes are seconds into the features file, as the features: cut them the same.
+            video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
+        video_keys.validate(reference.skeleton, features.duration)
         if choice is not None:
             choice["keytimes"] = "given"
     progress.step("inputs checked")
@@ -225,6 +238,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     inputs = {"reference": absolute(reference_path), "reference_range": [a, b], "reference_keytimes": absolute(side_car),
               "features": absolute(features_path),
               "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
+              "features_window_s": [cut, cut + features.duration],
               "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
               "actor_scale": args.actor_scale}
     if choice is not None:
@@ -499,6 +513,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="the video's keytimes (JSON, seconds into the video; default: carried over from the "
                           "reference by aligning it to the features)")
     rec.add_argument("--out", required=True, help="output folder (created if needed)")
+    rec.add_argument("--start", type=float, default=None,
+                     help="use the features (and --keytimes) from this time, s into the features file")
+    rec.add_argument("--end", type=float, default=None, help="... up to this time (s, inclusive)")
     rec.add_argument("--reference-keytimes", default=None,
                      help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
     rec.add_argument("--reference-range", default=None,

@@ -98,3 +98,33 @@ def test_the_library_picks_the_walk_and_its_keytimes() -> None:
     part, part_keys = best.alignment.reference_part(best.clip.motion)
     r = reconstruct(part, feats, part_keys, best.alignment.keytimes)
     assert not r.physics.flags, r.physics.flags
+
+
+def test_the_command_line_from_the_whole_video(tmp_path: Path, capsys) -> None:
+    # The workflow: import the whole detection, reconstruct its walk (3.12-4.08 s) with
+    # the library choosing the clip, its part and the keytimes; then the same with hand-marked
+    # keytimes given in the whole video's time.
+    import json
+
+    from motionrecon.cli import main
+
+    src = ROOT / "video" / "street_walk.mediapipe.json"
+    feats = tmp_path / "all.json"
+    assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
+                 "--out", str(feats)]) == 0
+    out = tmp_path / "auto"
+    assert main(["reconstruct", "--quiet", "--library", str(ROOT / "mocap"), "--features", str(feats),
+                 "--start", "3.12", "--end", "4.08", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["inputs"]["reference_choice"]["clip"] == "cmu_10_04_walk"
+    assert report["inputs"]["features_window_s"] == pytest.approx([3.12, 4.08])
+    assert report["video"]["frames"] == LAST - FIRST + 1
+    assert report["physics"]["flags"] == []
+    marked = mr.load_keytimes(ROOT / "video" / "street_walk_156-204.keytimes.json")
+    shifted = mr.Keytimes({n: mr.KeytimeGroup(g.joints, tuple(t + 3.12 for t in g.times), g.events)
+                           for n, g in marked.groups.items()})
+    mr.save_keytimes(shifted, tmp_path / "k.json")
+    assert main(["reconstruct", "--quiet", "--reference", str(ROOT / "mocap" / "cmu_10_04_walk.bvh"),
+                 "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes", str(tmp_path / "k.json"),
+                 "--start", "3.12", "--end", "4.08", "--out", str(tmp_path / "hand")]) == 0
+    assert json.loads((tmp_path / "hand" / "report.json").read_text())["physics"]["flags"] == []
