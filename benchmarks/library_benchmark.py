@@ -73,7 +73,7 @@ def run(quick: bool) -> list[dict]:
             chosen = ranked[0]
             own = next(r for r in ranked if r.clip.name == ref_name)
             errors = event_errors(own.alignment.keytimes, x.video_keytimes, x.features.fps)
-            part, part_keys = chosen.alignment.reference_part(chosen.clip.motion)
+            part, part_keys, _ = chosen.alignment.reference_part(chosen.clip.motion)
             auto = mpjpe(x, part, part_keys, chosen.alignment.keytimes)
             hand = mpjpe(x, x.reference, x.reference_keytimes, x.video_keytimes)
             row = {"condition": cname, "pairing": short(ref_name, vid_name, i, j), "video_kind": kind(vid_name),

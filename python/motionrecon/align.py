@@ -69,17 +69,18 @@ class Alignment:
     reference_keytimes: Keytimes
     dropped: tuple[str, ...] = ()
 
-    def reference_part(self, reference: _core.Motion) -> tuple[_core.Motion, Keytimes]:
-        """The matched part of ``reference`` (whole frames, at least two) and its keytimes in
-        its own time: with :attr:`keytimes` what ``reconstruct`` takes."""
-        i0 = int(math.floor(self.start * reference.fps + 1e-6))
+    def reference_part(self, reference: _core.Motion) -> tuple[_core.Motion, Keytimes, float]:
+        """The matched part of ``reference`` (whole frames, at least two), its keytimes in its
+        own time (with :attr:`keytimes`, what ``reconstruct`` takes) and the time of its first
+        frame in ``reference`` (s)."""
+        i0 = min(int(math.floor(self.start * reference.fps + 1e-6)), max(reference.num_frames - 2, 0))
         i1 = min(reference.num_frames, int(math.ceil(self.end * reference.fps - 1e-6)) + 1)
         i1 = max(i1, min(reference.num_frames, i0 + 2))
         part = reference.slice(i0, i1)
         shift = self.start - i0 * reference.frame_time
         groups = {n: KeytimeGroup(g.joints, tuple(min(t + shift, part.duration) for t in g.times), g.events)
                   for n, g in self.reference_keytimes.groups.items()}
-        return part, Keytimes(groups)
+        return part, Keytimes(groups), i0 * reference.frame_time
 
 
 def pair_costs(reference: _core.Motion, features: Features, reference_times: np.ndarray, frames: np.ndarray,
@@ -94,7 +95,8 @@ def pair_costs(reference: _core.Motion, features: Features, reference_times: np.
     if n_pairs > MAX_PAIRS:
         raise InvalidArgumentError(
             f"align: {len(frames)} video frames x {len(reference_times)} reference samples = {n_pairs} pose fits, "
-            f"more than {MAX_PAIRS}; align a shorter part of the video or lower max_fps")
+            f"more than {MAX_PAIRS}; align a shorter part of the video (import or reconstruct --start/--end) or a "
+            "shorter clip")
     skeleton = reference.skeleton
     virtual = [n for n in features.point_names if n not in skeleton.point_names]
     if virtual:
@@ -220,9 +222,25 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     if not math.isfinite(score):
         raise InvalidArgumentError("align: no part of the reference outside the excluded span fits the video")
     coarse = samples[j]
-    # Every video frame: the path between the sampled frames, linearly.
+    # A path that holds one instant of the clip at either end of the video for COVERAGE_MIN_S or
+    # more: that stretch of the video matches no part of the clip.
+    from .timewarp import COVERAGE_MIN_S
+
+    for what, held in (("first", int(np.argmax(j != j[0])) if np.any(j != j[0]) else len(j)),
+                       ("last", int(np.argmax(j[::-1] != j[-1])) if np.any(j != j[-1]) else len(j))):
+        if held * dt >= COVERAGE_MIN_S:
+            raise InvalidArgumentError(
+                f"align: the video's {what} {held * dt:.2f} s match no part of the clip (the alignment holds one "
+                f"instant of it); cut the features to the clip's motion (--start/--end) or use a longer clip")
+    # Every video frame: the path between the sampled frames, linearly; frames after the last
+    # sampled one (a stride that does not divide the clip) at the path's last slope.
     video_times = features.times
     ref_of_video = np.interp(video_times, video_times[frames], coarse)
+    tail = video_times > video_times[frames[-1]]
+    if np.any(tail) and len(frames) > 1:
+        slope = (coarse[-1] - coarse[-2]) / dt
+        ref_of_video[tail] = np.minimum(coarse[-1] + slope * (video_times[tail] - video_times[frames[-1]]),
+                                        reference.duration)
     start, end = float(ref_of_video[0]), float(ref_of_video[-1])
     keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end)
     return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped)

@@ -147,8 +147,25 @@ def _cut(features, args: argparse.Namespace):
     start, end = getattr(args, "start", None), getattr(args, "end", None)
     if start is None and end is None:
         return features, 0.0
-    part = features.window(start or 0.0, end)
+    try:
+        part = features.window(start or 0.0, end)
+    except MotionreconError as e:
+        raise MotionreconError(f"--start/--end of {features.source or 'the features'}: {e}") from None
     return part, round((start or 0.0) * features.fps) / features.fps
+
+
+def _library_features(library, path: str, joint_map):
+    """The features file, its points checked against the first clip whose skeleton has them
+    (a clip without them is ranked last with the reason)."""
+    from .features import load_features
+
+    first_error = None
+    for clip in library.clips:
+        try:
+            return load_features(path, clip.motion.skeleton, joint_map)
+        except MotionreconError as e:
+            first_error = first_error or e
+    raise first_error
 
 
 def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
@@ -166,6 +183,10 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         raise MotionreconError("give --reference (a BVH clip) or --library (a folder of BVH clips with keytimes)")
     if library_path and args.reference_range:
         raise MotionreconError("--reference-range chooses a part of --reference; with --library the part is found")
+    if library_path and keytimes_path:
+        raise MotionreconError("--keytimes with --library: the library chooses the clip, its part and the keytimes "
+                               "together; to use your own keytimes give --reference (and --reference-range), or "
+                               "leave --keytimes out")
     progress = _Progress(4, args.quiet)
     check_output_dir(out)
     options = _options(args)
@@ -176,15 +197,17 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         from .library import MotionLibrary
 
         library = MotionLibrary.from_directory(library_path, scale=scale)
-        features, cut = _cut(load_features(features_path, library.clips[0].motion.skeleton, joint_map), args)
+        features, cut = _cut(_library_features(library, features_path, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
         if best.alignment is None:
             raise MotionreconError(f"{library_path}: no clip fits the video: " + "; ".join(
                 f"{r.clip.name}: {r.reason}" for r in ranked))
-        reference, ref_keys = best.alignment.reference_part(best.clip.motion)
-        reference_path, side_car = best.clip.path, str(Path(best.clip.path).with_suffix(".keytimes.json"))
-        a, b = best.alignment.start, best.alignment.start + reference.duration
+        reference, ref_keys, a = best.alignment.reference_part(best.clip.motion)
+        reference_path = best.clip.path
+        side_car = ("detected (no side-car; 'motionrecon library index' writes it)" if best.clip.detected
+                    else str(Path(best.clip.path).with_suffix(".keytimes.json")))
+        b = a + reference.duration
         video_keys = best.alignment.keytimes
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
     else:
@@ -219,8 +242,8 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
             # No video keytimes: the video's part of the reference and its keytimes, found.
             alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads)
             whole = reference
-            reference, ref_keys = alignment.reference_part(whole)
-            a, b = a + alignment.start, a + alignment.start + reference.duration
+            reference, ref_keys, first = alignment.reference_part(whole)
+            a, b = a + first, a + first + reference.duration
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment)
     if keytimes_path is not None:
@@ -235,7 +258,8 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     result = reconstruct(reference, features, ref_keys, video_keys, options)
     progress.step("reconstructed")
     absolute = os.path.abspath
-    inputs = {"reference": absolute(reference_path), "reference_range": [a, b], "reference_keytimes": absolute(side_car),
+    inputs = {"reference": absolute(reference_path), "reference_range": [a, b],
+              "reference_keytimes": side_car if side_car.startswith("detected") else absolute(side_car),
               "features": absolute(features_path),
               "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
               "features_window_s": [cut, cut + features.duration],
@@ -256,7 +280,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
 
 
 def _library(args: argparse.Namespace) -> int:
-    from .features import load_features, load_joint_map
+    from .features import load_joint_map
     from .library import MotionLibrary
 
     folder = args.dir if args.library_command == "index" else args.library
@@ -269,8 +293,10 @@ def _library(args: argparse.Namespace) -> int:
             made = " (keytimes detected and written)" if e["keytimes_detected"] else ""
             print(f"  {e['name']}: {e['duration_s']:.2f} s at {e['fps']:.0f} fps, {events} events{made}")
         return 0
+    if args.top < 1:
+        raise MotionreconError(f"--top {args.top}: list at least 1 clip")
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
-    features = load_features(args.features, library.clips[0].motion.skeleton, joint_map)
+    features = _library_features(library, args.features, joint_map)
     ranked = library.rank(features, num_threads=args.threads)
     print(f"{len(ranked)} clips against {args.features} ({features.num_frames} frames, {features.duration:.2f} s); "
           "score = mean eq. 13 per feature along the alignment (lower is better)")
@@ -307,7 +333,7 @@ def _keytimes(args: argparse.Namespace) -> int:
         from .library import MotionLibrary
 
         library = MotionLibrary.from_directory(args.library, scale=scale)
-        features = load_features(args.features, library.clips[0].motion.skeleton, joint_map)
+        features = _library_features(library, args.features, joint_map)
         best = library.rank(features, num_threads=args.threads)[0]
         if best.alignment is None:
             raise MotionreconError(f"{args.library}: no clip fits the video ({best.clip.name}: {best.reason})")
@@ -322,6 +348,12 @@ def _keytimes(args: argparse.Namespace) -> int:
         name, alignment = Path(args.reference).stem, align_reference(reference, keys, features,
                                                                      num_threads=args.threads)
     save_keytimes(alignment.keytimes, args.out)
+    if args.plot:
+        from .render import plot_alignment
+
+        plot_alignment(alignment, features, args.plot, f"{name}: part {alignment.start:.3f}-{alignment.end:.3f} s, "
+                                                      f"score {alignment.score:.3g}")
+        print(f"wrote {args.plot}")
     print(f"wrote {args.out}: the events of {name} {alignment.start:.3f}-{alignment.end:.3f} s carried over "
           f"(alignment score {alignment.score:.3g}); review them before use")
     for g, grp in alignment.keytimes.groups.items():
@@ -556,6 +588,8 @@ def main(argv: list[str] | None = None) -> int:
     kt.add_argument("--reference-keytimes", default=None, help="its keytimes (default: its side-car)")
     kt.add_argument("--library", default=None, help="instead of --reference: a folder of clips")
     kt.add_argument("--out", required=True, help="the keytime file to write")
+    kt.add_argument("--plot", default=None,
+                    help="also draw the alignment and the feet's image heights with the events (PNG) to review them")
     kt.add_argument("--joint-map", default=None, help="as for reconstruct")
     kt.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
     kt.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")

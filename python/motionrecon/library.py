@@ -96,7 +96,11 @@ class MotionLibrary:
             if side_car.exists():
                 keys, detected = load_keytimes(side_car, motion.skeleton, motion.duration), False
             elif detect_missing:
-                keys, detected = detect_keytimes(motion, flights=True), True
+                try:
+                    keys, detected = detect_keytimes(motion, flights=True), True
+                except MotionreconError as e:
+                    raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}, and the contact detector "
+                                               f"cannot make one ({e}); write the side-car by hand") from None
             else:
                 raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}; run 'motionrecon library index'")
             clips.append(LibraryClip(f.stem, str(f), motion, keys, detected))

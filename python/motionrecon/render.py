@@ -71,7 +71,14 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     if found is None:
         raise InvalidArgumentError(f"{d}/report.json names the features file {feats_path!r}, which is not there "
                                    f"(nor is {d / 'features.json'}); copy the features next to the result")
-    return motion, frames, focal, load_features(found, motion.skeleton)
+    feats = load_features(found, motion.skeleton)
+    window = inputs.get("features_window_s") if isinstance(inputs, dict) else None
+    if isinstance(window, list) and len(window) == 2 and all(isinstance(v, (int, float)) for v in window):
+        # reconstruct --start/--end used a part of the file: the same part here.
+        a, b = float(window[0]), float(window[1])
+        if a > 0.0 or b < feats.duration - 0.5 / feats.fps:
+            feats = feats.window(a, b)
+    return motion, frames, focal, feats
 
 
 def _temporary(out: Path) -> Path:
@@ -109,6 +116,8 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
     result, e.g. features imported with --start). Returns frames written."""
     import cv2
 
+    if start is not None and not (math.isfinite(start) and start >= 0.0):
+        raise InvalidArgumentError(f"--start {start}: must be a time >= 0 s into the video")
     motion, cam_frames, focal, feats = _load_result(result_dir)
     w, h = feats.image_size
     frames = min(feats.num_frames, len(cam_frames))
@@ -125,9 +134,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
         elif vfps > 0 and abs(vfps - feats.fps) > 0.01 * feats.fps:
             problem = f"runs at {vfps:g} fps, the features at {feats.fps:g}"
         first = 0 if start is None else int(round(start * feats.fps))
-        if start is not None and not (math.isfinite(start) and start >= 0.0):
-            problem = f"cannot start at {start} s"
-        elif 0 < vcount < first + frames:
+        if 0 < vcount < first + frames:
             problem = (f"has {vcount} frames, the result {frames}" +
                        (f" from frame {first} (--start {start:g} s)" if start is not None else ""))
         elif start is None and vcount > frames + 1:
@@ -245,3 +252,45 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
         if partial.exists():
             partial.unlink()
     return len(frames_out)
+
+
+def plot_alignment(alignment, features: Features, out: str | os.PathLike, title: str = "") -> None:
+    """A picture to review carried keytimes by (``motionrecon keytimes --plot``): above, the
+    reference time matched to each video frame (the alignment's path); below, the image height
+    of each foot's features over the video, with every carried event as a vertical line
+    (strikes solid, offs dashed, others dotted) in its foot's colour."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    t = features.times
+    fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
+    a.plot(t, alignment.reference_times, color="k")
+    a.set_ylabel("reference time (s)")
+    a.set_title(title or f"alignment score {alignment.score:.3g}; part {alignment.start:.3f}-{alignment.end:.3f} s")
+    names = list(features.point_names)
+    colours = {"left": "tab:blue", "right": "tab:red"}
+    for side, colour in colours.items():
+        for point, style in ((f"{side.title()}Foot", "-"), (f"{side.title()}ToeBase", ":")):
+            if point in names:
+                i = names.index(point)
+                y = np.where(features.confidences[:, i] > 0, features.points[:, i, 1], np.nan)
+                b.plot(t, y, style, color=colour, label=point)
+    for name, g in alignment.keytimes.groups.items():
+        colour = next((c for s, c in colours.items() if s in name), "tab:green")
+        for tv, e in zip(g.times, g.events):
+            ls = "-" if e == "strike" else "--" if e == "off" else ":"
+            for ax in (a, b):
+                ax.axvline(tv, color=colour, ls=ls, lw=1)
+            b.text(tv, 1.0, f" {e}", transform=b.get_xaxis_transform(), color=colour, fontsize=7, va="top",
+                   rotation=90)
+    b.set_xlabel("video time (s)")
+    b.set_ylabel("image height (normalised)")
+    b.legend(fontsize=7, loc="lower right")
+    fig.tight_layout()
+    path = Path(out)
+    partial = path.with_name(f".{path.stem}.partial{path.suffix}")
+    fig.savefig(partial, dpi=100)
+    plt.close(fig)
+    os.replace(partial, path)

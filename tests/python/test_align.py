@@ -111,3 +111,13 @@ def test_an_empty_or_missing_library_is_named(tmp_path: Path) -> None:
         MotionLibrary.from_directory(tmp_path)
     with pytest.raises(mr.InvalidArgumentError, match="not a folder"):
         MotionLibrary.from_directory(tmp_path / "nothing")
+
+
+def test_a_reference_part_has_two_frames_at_least() -> None:
+    from motionrecon.align import Alignment
+
+    ref, keys = _clip("cmu_10_04_walk")
+    empty = mr.Keytimes({})
+    at_end = Alignment(np.full(5, ref.duration), ref.duration, ref.duration, 1.0, empty, empty)
+    part, _, first = at_end.reference_part(ref)
+    assert part.num_frames == 2 and first == pytest.approx((ref.num_frames - 2) * ref.frame_time)

@@ -193,7 +193,9 @@ def small_library(tmp_path_factory) -> Path:
 
 def test_keytimes_are_carried_over_from_a_reference(video: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "k.json"
-    assert main(["keytimes", "--reference", REF, "--features", str(video / "features.json"), "--out", str(out)]) == 0
+    assert main(["keytimes", "--reference", REF, "--features", str(video / "features.json"), "--out", str(out),
+                 "--plot", str(tmp_path / "k.png")]) == 0
+    assert (tmp_path / "k.png").stat().st_size > 10_000
     est = mr.load_keytimes(out)
     truth = mr.load_keytimes(video / "keytimes.json")
     found = 0
@@ -267,3 +269,33 @@ def test_overlay_needs_start_on_a_longer_video(tmp_path: Path, capsys) -> None:
     cap.release()
     assert main(["overlay", "--quiet", "--result", str(out), "--start", "0.5", "--out", str(o)]) == 1
     assert "give the video too" in capsys.readouterr().err
+
+
+def test_overlay_after_reconstruct_start_uses_the_same_part(tmp_path: Path, capsys) -> None:
+    # reconstruct --start/--end on a longer features file: the overlay must draw that part's
+    # features, not the file's first frames.
+    from motionrecon.render import _load_result
+
+    long = tmp_path / "long"
+    assert main(["synth", "--motion", ACTOR, "--start", "1.5", "--end", "4.0", "--out", str(long), "--seed", "3"]) == 0
+    out = tmp_path / "rec"
+    assert main(["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
+                 str(long / "features.json"), "--keytimes", str(long / "keytimes.json"), "--start", "0.75",
+                 "--end", "1.95", "--out", str(out), "--threads", "1"]) == 0
+    report = json.loads((out / "report.json").read_text())
+    feats = _load_result(out)[3]
+    whole = mr.load_features(long / "features.json", mr.load_bvh(REF).skeleton)
+    assert feats.num_frames == report["video"]["frames"] == 37
+    assert np.array_equal(feats.confidences, whole.confidences[22:59])
+    assert main(["overlay", "--quiet", "--result", str(out), "--video", str(tmp_path / "none.avi"), "--start",
+                 "nan"]) == 1
+    assert "--start nan" in capsys.readouterr().err
+
+
+def test_library_with_keytimes_is_refused(video: Path, small_library: Path, tmp_path: Path, capsys) -> None:
+    assert main(["reconstruct", "--quiet", "--library", str(small_library), "--features", str(video / "features.json"),
+                 "--keytimes", str(video / "keytimes.json"), "--out", str(tmp_path / "o")]) == 1
+    assert "--keytimes with --library" in capsys.readouterr().err and not (tmp_path / "o").exists()
+    assert main(["library", "rank", "--library", str(small_library), "--features", str(video / "features.json"),
+                 "--top", "0"]) == 1
+    assert "--top 0" in capsys.readouterr().err
