@@ -31,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from motionrecon.accuracy import HARD, Condition, pairing_inputs  # noqa: E402
 from motionrecon.evaluate import evaluate  # noqa: E402
 from motionrecon.library import MotionLibrary  # noqa: E402
-from motionrecon.reconstruct import reconstruct  # noqa: E402
+from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
 from accuracy_hard import DATA, pairings, short  # noqa: E402
 from run_fk_benchmarks import machine  # noqa: E402
 
@@ -53,8 +53,8 @@ def event_errors(estimated, truth, fps: float) -> list[float]:
     return out
 
 
-def mpjpe(x, reference, ref_keys, video_keys) -> float:
-    r = reconstruct(reference, x.features, ref_keys, video_keys)
+def mpjpe(x, reference, ref_keys, video_keys, carried: bool) -> float:
+    r = reconstruct(reference, x.features, ref_keys, video_keys, ReconstructOptions(check_coverage=not carried))
     names = [n for n in x.features.point_names if n in x.truth.skeleton.point_names]
     return evaluate(r.motion, x.truth, x.truth_start, names, x.video_keytimes).mpjpe_features_mm
 
@@ -72,10 +72,12 @@ def run(quick: bool) -> list[dict]:
             seconds = time.perf_counter() - t
             chosen = ranked[0]
             own = next(r for r in ranked if r.clip.name == ref_name)
-            errors = event_errors(own.alignment.keytimes, x.video_keytimes, x.features.fps)
+            # A clip that cannot be aligned (its reason in the ranking) places no event.
+            errors = (event_errors(own.alignment.keytimes, x.video_keytimes, x.features.fps) if own.alignment
+                      else [float("inf")] * sum(len(g.times) for g in x.video_keytimes.groups.values()))
             part, part_keys, _ = chosen.alignment.reference_part(chosen.clip.motion)
-            auto = mpjpe(x, part, part_keys, chosen.alignment.keytimes)
-            hand = mpjpe(x, x.reference, x.reference_keytimes, x.video_keytimes)
+            auto = mpjpe(x, part, part_keys, chosen.alignment.keytimes, True)
+            hand = mpjpe(x, x.reference, x.reference_keytimes, x.video_keytimes, False)
             row = {"condition": cname, "pairing": short(ref_name, vid_name, i, j), "video_kind": kind(vid_name),
                    "ranking": [(r.clip.name, r.score) for r in ranked], "chosen": chosen.clip.name,
                    "chosen_right_kind": kind(chosen.clip.name) == kind(vid_name),

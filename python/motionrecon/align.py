@@ -56,6 +56,9 @@ class Alignment:
     start, end: the matched part of the reference (s), ``reference_times[0]`` and ``[-1]``.
     score: the path's mean pair cost (normalised units^2 per feature; lower is better).
     keytimes: the video's keytimes (seconds into the video) carried over from the reference's.
+        They follow the path, ends included, so reconstruct them with
+        ``ReconstructOptions(check_coverage=False)``: the timewarp's rule against keytimes that
+        mark only part of the clips (docs/keytimes.md) is for keytimes marked by hand.
     reference_keytimes: the reference's keytimes inside [start, end], seconds into that part
         (what ``reconstruct`` takes with the reference sliced to [start, end]).
     dropped: groups left out, with why (an event of theirs fell outside the video).

@@ -255,6 +255,12 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         if choice is not None:
             choice["keytimes"] = "given"
     progress.step("inputs checked")
+    if choice is not None and keytimes_path is None:
+        # Carried keytimes follow the alignment's path to both ends: the rule against keytimes
+        # that mark only part of the clips is for keytimes marked by hand.
+        from dataclasses import replace
+
+        options = replace(options, check_coverage=False)
     result = reconstruct(reference, features, ref_keys, video_keys, options)
     progress.step("reconstructed")
     absolute = os.path.abspath

@@ -79,6 +79,8 @@ class ReconstructOptions:
         feature sigma of every weight.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
+    check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
+        for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
     """
 
     prior_weight: float = 1e-3
@@ -102,6 +104,7 @@ class ReconstructOptions:
     prior_sigma: float = 0.087
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
+    check_coverage: bool = True
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -270,7 +273,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
             f"ReconstructOptions.output_fps: {fps_out:g} fps over the video's {tv:.3f} s gives {n_out} output "
             f"frames, more than {MAX_OUTPUT_FRAMES}; choose a lower rate")
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
-    warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton)
+    warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton, options.check_coverage)
     warped_video = warp.apply(ref, video_times, 1.0 / features.fps)
     warped_dense = warp.apply(ref, dense_times, 1.0 / fps_out)
 

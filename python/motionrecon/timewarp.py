@@ -109,9 +109,11 @@ COVERAGE_SPEED_FACTOR = 4.0
 COVERAGE_MIN_S = 0.5
 
 
-def _check_coverage(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float, where: str) -> None:
+def coverage_problem(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float) -> str | None:
+    """Why keytimes at reference times ``ref`` and video times ``vid`` (sorted) do not cover
+    a reference of ``tr`` s and a video of ``tv`` s (COVERAGE_SPEED_FACTOR), or None."""
     if len(ref) < 2 or not (ref[-1] - ref[0] > 1e-6 and vid[-1] - vid[0] > 1e-6):
-        return
+        return None
     speed = (ref[-1] - ref[0]) / (vid[-1] - vid[0])  # reference seconds per video second, marked part
     for what, dr, dv in (("before the first keytime", ref[0], vid[0]), ("after the last keytime", tr - ref[-1],
                                                                           tv - vid[-1])):
@@ -119,16 +121,22 @@ def _check_coverage(ref: Sequence[float], vid: Sequence[float], tr: float, tv: f
             continue
         ratio = (dr / dv) / speed if dv > 1e-9 else math.inf
         if not (1.0 / COVERAGE_SPEED_FACTOR <= ratio <= COVERAGE_SPEED_FACTOR):
-            raise InvalidArgumentError(
-                f"{where}: the keytimes cover only part of the clips: the video's keytimes span "
-                f"{vid[0]:.3f}-{vid[-1]:.3f} s of its 0-{tv:.3f} s, the reference's {ref[0]:.3f}-{ref[-1]:.3f} s of "
-                f"its 0-{tr:.3f} s; {what} the video runs {dv:.3f} s and the reference {dr:.3f} s, not the same "
-                "motion. Mark the video's events over all of it, or cut the features (motionrecon import "
-                "--start/--end) or the reference (--reference-range) to the marked part")
+            return (f"the keytimes cover only part of the clips: the video's keytimes span {vid[0]:.3f}-{vid[-1]:.3f} "
+                    f"s of its 0-{tv:.3f} s, the reference's {ref[0]:.3f}-{ref[-1]:.3f} s of its 0-{tr:.3f} s; {what} "
+                    f"the video runs {dv:.3f} s and the reference {dr:.3f} s, not the same motion")
+    return None
+
+
+def _check_coverage(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float, where: str) -> None:
+    problem = coverage_problem(ref, vid, tr, tv)
+    if problem:
+        raise InvalidArgumentError(
+            f"{where}: {problem}. Mark the video's events over all of it, or cut the features (motionrecon import "
+            "--start/--end) or the reference (--reference-range) to the marked part")
 
 
 def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, reference_duration: float,
-                   video_duration: float, skeleton: _core.Skeleton) -> Timewarp:
+                   video_duration: float, skeleton: _core.Skeleton, check_coverage: bool = True) -> Timewarp:
     """The timewarp of eq. 1 from the keytimes of both sides.
 
     Args:
@@ -137,6 +145,8 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
         reference_duration: the reference's span, s (its last frame's time).
         video_duration: the video's span, s (``(frames - 1) / fps``).
         skeleton: the reference's skeleton (joint names for the groups).
+        check_coverage: refuse keytimes that mark only part of the clips (COVERAGE_SPEED_FACTOR);
+            off for keytimes an alignment carried over, whose ends are the alignment's own.
 
     Raises:
         InvalidArgumentError: groups or events that do not pair up, unknown joints, keytimes
@@ -169,7 +179,8 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
             clusters.append([pr])
     merged_r = [float(np.mean([p[0] for p in c])) for c in clusters]
     merged_v = [float(np.mean([p[1] for p in c])) for c in clusters]
-    _check_coverage(merged_r, merged_v, reference_duration, video_duration, where)
+    if check_coverage:
+        _check_coverage(merged_r, merged_v, reference_duration, video_duration, where)
     try:
         knots[None] = _group_knots("all groups together (the map of joints in no group)", merged_r, merged_v,
                                    reference_duration, video_duration, where)

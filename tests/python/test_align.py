@@ -95,7 +95,10 @@ def test_the_library_ranks_the_walk_first_for_a_walk(tmp_path: Path) -> None:
     lib = MotionLibrary.from_directory(tmp_path)
     assert [c.name for c in lib.clips] == ["cmu_01_01_forward_jumps", "cmu_10_01_soccer_kick", "cmu_10_04_walk"]
     assert lib.clip("cmu_10_01_soccer_kick").detected and not lib.clip("cmu_10_04_walk").detected
-    x = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 0, 2, Condition())
+    # (The walk's steps 3 -> 5: the take has another step like it once the video's is excluded;
+    # for step 2 it has none, and its alignment fails with the reason "leaves part of the video
+    # unmatched".)
+    x = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 3, 5, Condition())
     t0, t1 = x.windows["target"]
     ranked = lib.rank(x.features, exclude={"cmu_10_04_walk": (t0 - 0.1, t1 + 0.1)})
     assert ranked[0].clip.name == "cmu_10_04_walk"
@@ -121,3 +124,19 @@ def test_a_reference_part_has_two_frames_at_least() -> None:
     at_end = Alignment(np.full(5, ref.duration), ref.duration, ref.duration, 1.0, empty, empty)
     part, _, first = at_end.reference_part(ref)
     assert part.num_frames == 2 and first == pytest.approx((ref.num_frames - 2) * ref.frame_time)
+
+
+def test_carried_keytimes_skip_the_coverage_rule_marked_ones_meet() -> None:
+    # The walk's step 2 with its own take excluded: what is left of the take has no step that
+    # starts like it, and the best path covers the video's start at a fifth of the rest's speed.
+    # Marked by hand, such keytimes would be refused (they mark only part of the clips); carried
+    # over, they are the alignment's own, and reconstruct with check_coverage=False.
+    x = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 0, 2, Condition())
+    ref, keys = _clip("cmu_10_04_walk")
+    t0, t1 = x.windows["target"]
+    a = align_reference(ref, keys, x.features, exclude=(t0 - 0.1, t1 + 0.1))
+    part, part_keys, _ = a.reference_part(ref)
+    with pytest.raises(mr.InvalidArgumentError, match="cover only part"):
+        mr.reconstruct(part, x.features, part_keys, a.keytimes)
+    r = mr.reconstruct(part, x.features, part_keys, a.keytimes, mr.ReconstructOptions(check_coverage=False))
+    assert r.motion.num_frames > 1
