@@ -497,7 +497,7 @@ def _view(args: argparse.Namespace) -> int:
         others.append(("truth", load_bvh(args.truth), args.truth_start))
     out = Path(args.out) if args.out else Path(args.result) / "view.gif"
     n = stick_video(args.result, out, args.azimuth, args.elevation, others,
-                    progress=None if args.quiet else _frame_progress)
+                    progress=None if args.quiet else _frame_progress, start=args.start or 0.0, end=args.end)
     print(f"wrote {out} ({n} frames)")
     return 0
 
@@ -663,6 +663,8 @@ def main(argv: list[str] | None = None) -> int:
     vw.add_argument("--truth", default=None, help="also show this BVH (e.g. the truth of a synthetic video)")
     vw.add_argument("--truth-start", type=float, default=0.0, help="its time at the video's start, s")
     vw.add_argument("--out", default=None, help=".gif, .mp4 or .avi (default RESULT/view.gif)")
+    vw.add_argument("--start", type=float, default=None, help="show the result from this time (s into it)")
+    vw.add_argument("--end", type=float, default=None, help="... up to this time (s)")
     vw.add_argument("--quiet", action="store_true", help="no progress")
 
     info = sub.add_parser("info", help="print a BVH clip's skeleton and forward-kinematics numbers",

@@ -191,16 +191,22 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
 
 
 def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: float = 0.0, elevation: float = 15.0,
-                others: Sequence[tuple[str, _core.Motion, float]] = (), size: int = 480, progress=None) -> int:
+                others: Sequence[tuple[str, _core.Motion, float]] = (), size: int = 480, progress=None,
+                start: float = 0.0, end: float | None = None) -> int:
     """A 3D stick-figure animation of the reconstruction (blue), optionally beside other motions
     (name, motion, start time in it), seen from ``azimuth`` / ``elevation`` degrees (orthographic,
-    root-relative, the ground line drawn), written to ``out`` (.mp4 / .avi / .gif)."""
+    root-relative, the ground line drawn), written to ``out`` (.mp4 / .avi / .gif); only the
+    result's ``start``..``end`` seconds (default: all of it)."""
     import cv2
 
     out_path = Path(out)
     if out_path.suffix.lower() not in (".gif", ".mp4", ".avi"):
         raise InvalidArgumentError(f"{out_path}: a view is written as .gif, .mp4 or .avi")
     motion, _, _, _ = _load_result(result_dir, with_features=False)
+    last = motion.duration if end is None else end
+    if not (math.isfinite(start) and start >= 0.0 and math.isfinite(last) and start <= last <= motion.duration + 1e-9
+            and start < motion.duration):
+        raise InvalidArgumentError(f"--start {start} / --end {end}: choose a part of the result's 0-{motion.duration:.3f} s")
     panels = [("reconstruction", motion, 0.0)] + list(others)
     az, el = math.radians(azimuth), math.radians(elevation)
     right = np.array([math.cos(az), 0.0, -math.sin(az)])
@@ -212,7 +218,8 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
     kin = {}
     for _, m, _ in panels:
         kin[id(m)] = _core.Kinematics(m.skeleton)
-    for f in range(0, n, step):
+    first, stop = int(round(start * fps)), min(n, int(round(last * fps)) + 1)
+    for f in range(first, stop, step):
         canvas = np.full((size, size * len(panels), 3), 255, np.uint8)
         for k, (name, m, start) in enumerate(panels):
             t = min(start + f / fps, m.duration)
@@ -231,7 +238,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             cv2.putText(canvas, name, (k * size + 10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
         frames_out.append(canvas)
         if progress:
-            progress(len(frames_out), (n + step - 1) // step)
+            progress(len(frames_out), (stop - first + step - 1) // step)
     partial = _temporary(out_path)
     try:
         if out_path.suffix.lower() == ".gif":

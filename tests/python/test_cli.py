@@ -156,6 +156,12 @@ def test_overlay_and_view_videos(tmp_path: Path, capsys) -> None:
 
     with Image.open(tmp_path / "v.gif") as gif:
         assert gif.n_frames > 10 and gif.size == (960, 480)
+        whole = gif.n_frames
+    assert main(["view", str(out), "--quiet", "--start", "0.4", "--end", "0.8", "--out", str(tmp_path / "p.gif")]) == 0
+    with Image.open(tmp_path / "p.gif") as gif:
+        assert 0 < gif.n_frames < whole / 2
+    assert main(["view", str(out), "--quiet", "--start", "9", "--out", str(tmp_path / "q.gif")]) == 1
+    assert "choose a part" in capsys.readouterr().err and not (tmp_path / "q.gif").exists()
     assert main(["overlay", "--result", str(tmp_path / "nothing")]) == 1
     assert "no motion.bvh" in capsys.readouterr().err
 
