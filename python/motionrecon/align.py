@@ -42,6 +42,12 @@ __all__ = ["Alignment", "align_reference", "pair_costs", "warp_path"]
 #: Most (video frame, reference sample) pairs one alignment fits (about 10 s of solver time).
 MAX_PAIRS = 400_000
 
+#: Up to this many (video frame, reference sample) pairs are all fitted; beyond, coarse to fine:
+#: the path at every COARSE_STRIDE-th frame and sample, then the pairs within BAND samples of it.
+DIRECT_PAIRS = 20_000
+COARSE_STRIDE = 3
+BAND = 8
+
 #: Normalised image units (19 px at 1920 wide): the pair costs are Huber's beyond this, so that
 #: a few points that do not follow any clip (a real actor's arms holding something) do not
 #: decide the choice.
@@ -86,43 +92,59 @@ class Alignment:
         return part, Keytimes(groups), i0 * reference.frame_time
 
 
-def pair_costs(reference: _core.Motion, features: Features, reference_times: np.ndarray, frames: np.ndarray,
-               num_threads: int = 0, loss_scale: float = ALIGN_LOSS_SCALE) -> np.ndarray:
-    """(len(frames), len(reference_times)) eq. 13 per present feature of the reference pose at
-    each time against each video frame, each pair with its best weak-perspective camera;
-    with ``loss_scale`` > 0 the fit and the cost are Huber's at that scale (normalised units)."""
-    from .detectors import with_virtual_points
+def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, point_names, num_threads: int,
+               loss_scale: float) -> np.ndarray:
+    """(N,) the cost per present feature of pose n fitted to features n with its own camera."""
     from .solver import solve_frames
 
-    n_pairs = len(frames) * len(reference_times)
-    if n_pairs > MAX_PAIRS:
-        raise InvalidArgumentError(
-            f"align: {len(frames)} video frames x {len(reference_times)} reference samples = {n_pairs} pose fits, "
-            f"more than {MAX_PAIRS}; align a shorter part of the video (import or reconstruct --start/--end) or a "
-            "shorter clip")
-    skeleton = reference.skeleton
-    virtual = [n for n in features.point_names if n not in skeleton.point_names]
-    if virtual:
-        skeleton = with_virtual_points(skeleton, reference, virtual)
-    poses = reference.sample(np.clip(reference_times, 0.0, reference.duration))[1]  # (M, J, 4)
-    f, m = len(frames), len(reference_times)
-    rot = np.repeat(poses[None], f, axis=0).reshape(f * m, *poses.shape[1:])
-    pts = np.repeat(features.points[frames], m, axis=0)
-    conf = np.repeat(features.confidences[frames], m, axis=0)
     pts = np.where(conf[..., None] > 0, pts, 0.0)
     if loss_scale > 0.0:
-        sol = solve_frames(skeleton, rot, pts, features.point_names, conf, strategy="camera_only",
+        sol = solve_frames(skeleton, poses, pts, point_names, conf, strategy="camera_only",
                            focal_length=math.inf, num_threads=num_threads, loss="huber", loss_scale=loss_scale)
         raw = np.asarray(sol.objectives)  # the Huber cost at the fit
     else:
-        sol = solve_frames(skeleton, rot, pts, features.point_names, conf, strategy="camera_only",
+        sol = solve_frames(skeleton, poses, pts, point_names, conf, strategy="camera_only",
                            focal_length=math.inf, num_threads=num_threads)
         raw = np.asarray(sol.errors)
-    present = np.maximum((conf > 0).sum(axis=1), 1)
-    cost = (raw / present).reshape(f, m)
-    empty = ~np.any(features.confidences[frames] > 0, axis=1)
-    cost[empty] = 0.0  # a frame without features says nothing
-    return np.where(np.isfinite(cost), cost, np.nanmax(np.where(np.isfinite(cost), cost, 0.0)) * 10 + 1.0)
+    cost = raw / np.maximum((conf > 0).sum(axis=1), 1)
+    cost[~np.any(conf > 0, axis=1)] = 0.0  # a frame without features says nothing
+    return cost
+
+
+def _solve_skeleton(reference: _core.Motion, features: Features):
+    from .detectors import with_virtual_points
+
+    virtual = [n for n in features.point_names if n not in reference.skeleton.point_names]
+    return with_virtual_points(reference.skeleton, reference, virtual) if virtual else reference.skeleton
+
+
+def _finite(cost: np.ndarray) -> np.ndarray:
+    bad = ~np.isfinite(cost)
+    if np.any(bad):
+        cost = cost.copy()
+        cost[bad] = np.max(cost[~bad]) * 10 + 1.0 if np.any(~bad) else 1.0
+    return cost
+
+
+def pair_costs(reference: _core.Motion, features: Features, reference_times: np.ndarray, frames: np.ndarray,
+               num_threads: int = 0, loss_scale: float = ALIGN_LOSS_SCALE,
+               pairs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """(len(frames), len(reference_times)) eq. 13 per present feature of the reference pose at
+    each time against each video frame, each pair with its best weak-perspective camera;
+    with ``loss_scale`` > 0 the fit and the cost are Huber's at that scale (normalised units).
+    With ``pairs`` (row and column indices) only those entries are fitted, the rest are inf."""
+    f, m = len(frames), len(reference_times)
+    rows, cols = pairs if pairs is not None else (np.repeat(np.arange(f), m), np.tile(np.arange(m), f))
+    if len(rows) > MAX_PAIRS:
+        raise InvalidArgumentError(
+            f"align: {len(rows)} pose fits (video frames x reference samples), more than {MAX_PAIRS}; align a "
+            "shorter part of the video (import or reconstruct --start/--end) or a shorter clip")
+    poses = reference.sample(np.clip(reference_times, 0.0, reference.duration))[1]  # (M, J, 4)
+    c = _fit_costs(_solve_skeleton(reference, features), poses[cols], features.points[frames][rows],
+                   features.confidences[frames][rows], features.point_names, num_threads, loss_scale)
+    cost = np.full((f, m), np.inf)
+    cost[rows, cols] = _finite(c)
+    return cost
 
 
 def warp_path(cost: np.ndarray, slope_penalty: float = 0.5) -> tuple[np.ndarray, float]:
@@ -218,9 +240,27 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         raise InvalidArgumentError(
             f"align: the video ({features.duration:.2f} s) is more than twice as long as the reference "
             f"({reference.duration:.2f} s); the video's motion must be a part of the clip at up to twice its speed")
-    cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale)
+    excluded = np.zeros(len(samples), dtype=bool)
     if exclude is not None:
-        cost[:, (samples >= exclude[0]) & (samples <= exclude[1])] = np.inf
+        excluded = (samples >= exclude[0]) & (samples <= exclude[1])
+    if len(frames) * len(samples) <= DIRECT_PAIRS:
+        cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale)
+    else:
+        # Coarse to fine: the path at a third of the rate on both sides, then every pair within
+        # BAND samples of it (about a tenth of the pairs of a 20 s clip).
+        c = COARSE_STRIDE
+        coarse = pair_costs(reference, features, samples[::c], frames[::c], num_threads, loss_scale)
+        coarse[:, excluded[::c]] = np.inf
+        jc, _ = warp_path(coarse, slope_penalty)
+        centre = np.interp(np.arange(len(frames)), np.arange(len(jc)) * c, jc * c)
+        rows, cols = [], []
+        for k, centre_k in enumerate(centre):
+            lo, hi = max(0, int(centre_k) - BAND), min(len(samples), int(centre_k) + BAND + 1)
+            rows.append(np.full(hi - lo, k))
+            cols.append(np.arange(lo, hi))
+        cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale,
+                          (np.concatenate(rows), np.concatenate(cols)))
+    cost[:, excluded] = np.inf
     j, score = warp_path(cost, slope_penalty)
     if not math.isfinite(score):
         raise InvalidArgumentError("align: no part of the reference outside the excluded span fits the video")
