@@ -13,9 +13,9 @@ features alone:
    cost blind to where the camera is and how it moves, not to the pose.
 2. **Dynamic time warping with open ends** on the reference axis: a monotone path j(k) that
    starts and ends anywhere in the reference (the video is a part of it), advancing 0, 1 or 2
-   reference samples per video frame (the video's motion at 0-2x the reference's speed), each
-   step off the diagonal costing ``slope_penalty`` times the median pair cost (so that the
-   path does not wander where the poses match equally well). The path's mean cost is the
+   reference samples per video frame (the video's motion at 0-2x the clip's speed), each step
+   off the diagonal costing ``slope_penalty`` times the median pair cost (so that the path
+   does not wander where the poses match equally well). The path's mean cost is the
    pairing's score (lower is better: :class:`MotionLibrary` ranks by it).
 3. **The video's keytimes**: every reference event inside the matched part, carried over to
    the video by the path (linearly between samples), keeping the groups whose events all
@@ -41,6 +41,12 @@ __all__ = ["Alignment", "align_reference", "pair_costs", "warp_path"]
 
 #: Most (video frame, reference sample) pairs one alignment fits (about 10 s of solver time).
 MAX_PAIRS = 400_000
+
+#: A step off the diagonal of the time warping costs this times the median pair cost. 0.15
+#: places 92 % / 93 % of the true events within 2 video frames on the library benchmark's
+#: harder / classic videos (0.5: 90 % / 88 %) and follows a kick played at twice its speed
+#: (mean 0.03 s off; 0.5: up to 1.2 s off).
+SLOPE_PENALTY = 0.15
 
 #: Up to this many (video frame, reference sample) pairs are all fitted; beyond, coarse to fine:
 #: the path at every COARSE_STRIDE-th frame and sample, then the pairs within BAND samples of it.
@@ -147,15 +153,18 @@ def pair_costs(reference: _core.Motion, features: Features, reference_times: np.
     return cost
 
 
-def warp_path(cost: np.ndarray, slope_penalty: float = 0.5) -> tuple[np.ndarray, float]:
+def warp_path(cost: np.ndarray, slope_penalty: float = SLOPE_PENALTY, penalty: float | None = None) -> tuple[np.ndarray, float]:
     """The monotone path j(k) through ``cost`` (F, M) with open ends on the j axis, steps
-    j(k) - j(k-1) in {0, 1, 2}; steps 0 and 2 cost ``slope_penalty`` x the median cost more.
-    Returns (j (F,) ints, the path's mean cost without penalties)."""
+    j(k) - j(k-1) in {0, 1, 2}; steps 0 and 2 cost ``penalty`` more (default ``slope_penalty``
+    x the median of the finite costs). Returns (j (F,) ints, the path's mean cost without
+    penalties)."""
     f, m = cost.shape
     if f == 0 or m == 0:
         raise InvalidArgumentError("align: nothing to align (no video frames or no reference samples)")
-    finite = cost[np.isfinite(cost)]
-    pen = slope_penalty * float(np.median(finite)) if finite.size else 0.0
+    if penalty is None:
+        finite = cost[np.isfinite(cost)]
+        penalty = slope_penalty * float(np.median(finite)) if finite.size else 0.0
+    pen = penalty
     d = np.full((f, m), np.inf)
     back = np.zeros((f, m), dtype=np.int8)
     d[0] = cost[0]
@@ -206,7 +215,7 @@ def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndar
 
 
 def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, features: Features, *,
-                    max_fps: float = 30.0, slope_penalty: float = 0.5, num_threads: int = 0,
+                    max_fps: float = 30.0, slope_penalty: float = SLOPE_PENALTY, num_threads: int = 0,
                     exclude: tuple[float, float] | None = None, loss_scale: float = ALIGN_LOSS_SCALE) -> Alignment:
     """Find the part of ``reference`` the video shows and carry its keytimes over (module doc).
 
@@ -243,6 +252,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     excluded = np.zeros(len(samples), dtype=bool)
     if exclude is not None:
         excluded = (samples >= exclude[0]) & (samples <= exclude[1])
+    penalty = None
     if len(frames) * len(samples) <= DIRECT_PAIRS:
         cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale)
     else:
@@ -250,8 +260,11 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         # BAND samples of it (about a tenth of the pairs of a 20 s clip).
         c = COARSE_STRIDE
         coarse = pair_costs(reference, features, samples[::c], frames[::c], num_threads, loss_scale)
+        # The step penalty from all pairs (the coarse ones), not from the band's, which all lie
+        # near the path: the same penalty as fitting every pair.
+        penalty = slope_penalty * float(np.median(coarse[np.isfinite(coarse)]))
         coarse[:, excluded[::c]] = np.inf
-        jc, _ = warp_path(coarse, slope_penalty)
+        jc, _ = warp_path(coarse, slope_penalty, penalty)
         centre = np.interp(np.arange(len(frames)), np.arange(len(jc)) * c, jc * c)
         rows, cols = [], []
         for k, centre_k in enumerate(centre):
@@ -260,8 +273,10 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
             cols.append(np.arange(lo, hi))
         cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale,
                           (np.concatenate(rows), np.concatenate(cols)))
+    if penalty is None:
+        penalty = slope_penalty * float(np.median(cost[np.isfinite(cost)]))
     cost[:, excluded] = np.inf
-    j, score = warp_path(cost, slope_penalty)
+    j, score = warp_path(cost, slope_penalty, penalty)
     if not math.isfinite(score):
         raise InvalidArgumentError("align: no part of the reference outside the excluded span fits the video")
     coarse = samples[j]
@@ -271,9 +286,9 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
 
     for what, held in (("first", int(np.argmax(j != j[0])) if np.any(j != j[0]) else len(j)),
                        ("last", int(np.argmax(j[::-1] != j[-1])) if np.any(j != j[-1]) else len(j))):
-        if held * dt >= COVERAGE_MIN_S:
+        if (held - 1) * dt >= COVERAGE_MIN_S:
             raise InvalidArgumentError(
-                f"align: the video's {what} {held * dt:.2f} s match no part of the clip (the alignment holds one "
+                f"align: the video's {what} {(held - 1) * dt:.2f} s match no part of the clip (the alignment holds one "
                 f"instant of it); cut the features to the clip's motion (--start/--end) or use a longer clip")
     # Every video frame: the path between the sampled frames, linearly; frames after the last
     # sampled one (a stride that does not divide the clip) at the path's last slope.

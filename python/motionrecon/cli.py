@@ -333,6 +333,12 @@ def _keytimes(args: argparse.Namespace) -> int:
 
     if bool(args.library) == bool(args.reference):
         raise MotionreconError("give --reference (a BVH clip) or --library (a folder of clips), one of them")
+    if args.plot is not None:
+        plot = Path(args.plot)
+        if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
+            raise MotionreconError(f"--plot {args.plot}: give a .png, .pdf or .svg file name")
+        if not plot.parent.is_dir():
+            raise MotionreconError(f"--plot {args.plot}: the folder {plot.parent} does not exist")
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
     scale = "auto" if args.scale is None else args.scale
     if args.library:

@@ -298,6 +298,6 @@ def plot_alignment(alignment, features: Features, out: str | os.PathLike, title:
     fig.tight_layout()
     path = Path(out)
     partial = path.with_name(f".{path.stem}.partial{path.suffix}")
-    fig.savefig(partial, dpi=100)
+    fig.savefig(partial, dpi=100, format=path.suffix.lstrip(".").lower() or "png")
     plt.close(fig)
     os.replace(partial, path)

@@ -96,8 +96,7 @@ def test_the_library_ranks_the_walk_first_for_a_walk(tmp_path: Path) -> None:
     assert [c.name for c in lib.clips] == ["cmu_01_01_forward_jumps", "cmu_10_01_soccer_kick", "cmu_10_04_walk"]
     assert lib.clip("cmu_10_01_soccer_kick").detected and not lib.clip("cmu_10_04_walk").detected
     # (The walk's steps 3 -> 5: the take has another step like it once the video's is excluded;
-    # for step 2 it has none, and its alignment fails with the reason "leaves part of the video
-    # unmatched".)
+    # for step 2 it has no complete one, see the next test.)
     x = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 3, 5, Condition())
     t0, t1 = x.windows["target"]
     ranked = lib.rank(x.features, exclude={"cmu_10_04_walk": (t0 - 0.1, t1 + 0.1)})

@@ -204,16 +204,21 @@ def test_keytimes_are_carried_over_from_a_reference(video: Path, tmp_path: Path,
     assert (tmp_path / "k.png").stat().st_size > 10_000
     est = mr.load_keytimes(out)
     truth = mr.load_keytimes(video / "keytimes.json")
-    found = 0
+    gaps = {}
     for name, g in truth.groups.items():
         true = dict(zip(g.events, g.times))
         for t, e in zip(est.groups[name].times, est.groups[name].events):
-            assert abs(t - true[e]) <= 2.0 / 30.0, (name, e)  # every carried event within 2 frames
-            found += 1
-    # The kicking foot's strike after the impact is missed: the two performances differ there
-    # (the carried part ends a few frames before the reference's strike; docs/align.md).
-    assert found >= sum(len(g.events) for g in truth.groups.values()) - 1
+            gaps[(name, e)] = abs(t - true[e]) * 30.0  # video frames
+    assert len(gaps) == sum(len(g.events) for g in truth.groups.values())  # every event carried
+    # Within 2 frames, but the kicking foot's strike after the impact, where the two
+    # performances differ most: 3 frames.
+    late = gaps.pop(("right_foot", "strike"))
+    assert max(gaps.values()) <= 2.0 and late <= 4.0, (gaps, late)
     assert "carried over" in capsys.readouterr().out
+    for bad, message in (("k2", ".png, .pdf or .svg"), ("none/k.png", "does not exist")):
+        assert main(["keytimes", "--reference", REF, "--features", str(video / "features.json"), "--out",
+                     str(tmp_path / "k2.json"), "--plot", str(tmp_path / bad)]) == 1
+        assert message in capsys.readouterr().err and not (tmp_path / "k2.json").exists()
 
 
 def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library: Path, tmp_path: Path,
