@@ -457,7 +457,7 @@ def _import(args: argparse.Namespace) -> int:
             raise MotionreconError("--person: MediaPipe Pose tracks one person; leave it out")
         feats = load_mediapipe(args.input, args.fps, (w, h), mapping)
     if args.start is not None or args.end is not None:
-        feats = feats.window(args.start or 0.0, args.end)
+        feats, _ = _cut(feats, args)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_features(feats, out)
     for note in feats.notes:

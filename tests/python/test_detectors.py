@@ -267,4 +267,4 @@ def test_import_keeps_a_part_of_the_video(tmp_path: Path, capsys) -> None:
             whole.window(start, end)
     assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
                  "--start", "99", "--out", str(tmp_path / "none.json")]) == 1
-    assert not (tmp_path / "none.json").exists()
+    assert "--start/--end of" in capsys.readouterr().err and not (tmp_path / "none.json").exists()
