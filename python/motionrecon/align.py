@@ -35,7 +35,10 @@ import numpy as np
 from . import _core
 from .errors import InvalidArgumentError
 from .features import Features
+from .detectors import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import KeytimeGroup, Keytimes
+from .solver import solve_frames
+from .timewarp import COVERAGE_MIN_S
 
 __all__ = ["Alignment", "align_reference", "pair_costs", "warp_path"]
 
@@ -101,8 +104,6 @@ class Alignment:
 def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, point_names, num_threads: int,
                loss_scale: float) -> np.ndarray:
     """(N,) the cost per present feature of pose n fitted to features n with its own camera."""
-    from .solver import solve_frames
-
     pts = np.where(conf[..., None] > 0, pts, 0.0)
     if loss_scale > 0.0:
         sol = solve_frames(skeleton, poses, pts, point_names, conf, strategy="camera_only",
@@ -118,8 +119,6 @@ def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, p
 
 
 def _solve_skeleton(reference: _core.Motion, features: Features):
-    from .detectors import with_virtual_points
-
     virtual = [n for n in features.point_names if n not in reference.skeleton.point_names]
     return with_virtual_points(reference.skeleton, reference, virtual) if virtual else reference.skeleton
 
@@ -191,9 +190,8 @@ def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndar
     edge = 0.5 * (video_times[1] - video_times[0]) if len(video_times) > 1 else 0.0
     # The inverse map reference time -> video time: ref_of_video is non-decreasing; where it
     # stays flat (the video pausing), the middle of the flat stretch.
-    r, idx = np.unique(ref_of_video, return_index=True)
-    last = np.array([np.nonzero(ref_of_video == v)[0][-1] for v in r])
-    t_mid = 0.5 * (video_times[idx] + video_times[last])
+    r, idx, counts = np.unique(ref_of_video, return_index=True, return_counts=True)
+    t_mid = 0.5 * (video_times[idx] + video_times[idx + counts - 1])  # equal values are contiguous
     for name, g in keys.groups.items():
         inside = [(t, e) for t, e in zip(g.times, g.events) if start < t < end]
         tv = [float(np.interp(t, r, t_mid)) if len(r) > 1 else float(t_mid[0]) for t, _ in inside]
@@ -237,8 +235,6 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     if not (slope_penalty >= 0 and math.isfinite(slope_penalty)):
         raise InvalidArgumentError(f"align: slope_penalty must be a finite number >= 0, got {slope_penalty}")
     for name in features.point_names:
-        from .detectors import VIRTUAL_POINTS
-
         if name not in VIRTUAL_POINTS:
             reference.skeleton.point_index(name)  # raises naming the point
     stride = max(1, int(math.ceil(features.fps / max_fps - 1e-9)))
@@ -257,7 +253,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale)
     else:
         # Coarse to fine: the path at a third of the rate on both sides, then every pair within
-        # BAND samples of it (about a tenth of the pairs of a 20 s clip).
+        # BAND samples of it (about a seventh of the pairs of a 20 s clip).
         c = COARSE_STRIDE
         coarse = pair_costs(reference, features, samples[::c], frames[::c], num_threads, loss_scale)
         # The step penalty from all pairs (the coarse ones), not from the band's, which all lie
@@ -279,11 +275,9 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     j, score = warp_path(cost, slope_penalty, penalty)
     if not math.isfinite(score):
         raise InvalidArgumentError("align: no part of the reference outside the excluded span fits the video")
-    coarse = samples[j]
+    path_times = samples[j]
     # A path that holds one instant of the clip at either end of the video for COVERAGE_MIN_S or
     # more: that stretch of the video matches no part of the clip.
-    from .timewarp import COVERAGE_MIN_S
-
     for what, held in (("first", int(np.argmax(j != j[0])) if np.any(j != j[0]) else len(j)),
                        ("last", int(np.argmax(j[::-1] != j[-1])) if np.any(j != j[-1]) else len(j))):
         if (held - 1) * dt >= COVERAGE_MIN_S:
@@ -293,11 +287,11 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     # Every video frame: the path between the sampled frames, linearly; frames after the last
     # sampled one (a stride that does not divide the clip) at the path's last slope.
     video_times = features.times
-    ref_of_video = np.interp(video_times, video_times[frames], coarse)
+    ref_of_video = np.interp(video_times, video_times[frames], path_times)
     tail = video_times > video_times[frames[-1]]
     if np.any(tail) and len(frames) > 1:
-        slope = (coarse[-1] - coarse[-2]) / dt
-        ref_of_video[tail] = np.minimum(coarse[-1] + slope * (video_times[tail] - video_times[frames[-1]]),
+        slope = (path_times[-1] - path_times[-2]) / dt
+        ref_of_video[tail] = np.minimum(path_times[-1] + slope * (video_times[tail] - video_times[frames[-1]]),
                                         reference.duration)
     start, end = float(ref_of_video[0]), float(ref_of_video[-1])
     keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end)

@@ -133,13 +133,22 @@ def _options(args: argparse.Namespace):
 def _choice(name: str, path: str, alignment, ranked=None) -> dict:
     """What the automatic choice of the reference part and the keytimes picked, for the report."""
     out = {"clip": name, "file": os.path.abspath(path), "window_s": [alignment.start, alignment.end],
-           "score": alignment.score, "keytimes": "estimated" if alignment is not None else "given",
-           "dropped_groups": list(alignment.dropped)}
+           "score": alignment.score, "keytimes": "estimated", "dropped_groups": list(alignment.dropped)}
     if ranked is not None:
         out["ranking"] = [{"clip": r.clip.name, "score": None if r.alignment is None else r.score,
                            "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
                            "reason": r.reason or None} for r in ranked]
     return out
+
+
+def _side_car(reference_path: str, given: str | None) -> str:
+    """The reference's keytime file: ``given`` (--reference-keytimes) or its side-car."""
+    if given:
+        return given
+    side_car = str(Path(reference_path).with_suffix(".keytimes.json"))
+    if not os.path.exists(side_car):
+        raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
+    return side_car
 
 
 def _cut(features, args: argparse.Namespace):
@@ -206,7 +215,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         reference, ref_keys, a = best.alignment.reference_part(best.clip.motion)
         reference_path = best.clip.path
         side_car = ("detected (no side-car; 'motionrecon library index' writes it)" if best.clip.detected
-                    else str(Path(best.clip.path).with_suffix(".keytimes.json")))
+                    else os.path.abspath(Path(best.clip.path).with_suffix(".keytimes.json")))
         b = a + reference.duration
         video_keys = best.alignment.keytimes
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
@@ -227,12 +236,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
             reference = reference.slice(i0, i1)
         else:
             a, b = 0.0, reference.duration
-        if args.reference_keytimes:
-            side_car = args.reference_keytimes
-        else:
-            side_car = str(Path(reference_path).with_suffix(".keytimes.json"))
-            if not os.path.exists(side_car):
-                raise MotionreconError(f"{reference_path}: no keytime side-car {side_car}; give --reference-keytimes")
+        side_car = os.path.abspath(_side_car(reference_path, args.reference_keytimes))
         ref_keys = load_keytimes(side_car, reference.skeleton)
         if args.reference_range:
             ref_keys = ref_keys.window(a, b + 1e-9)
@@ -241,8 +245,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         if keytimes_path is None:
             # No video keytimes: the video's part of the reference and its keytimes, found.
             alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads)
-            whole = reference
-            reference, ref_keys, first = alignment.reference_part(whole)
+            reference, ref_keys, first = alignment.reference_part(reference)
             a, b = a + first, a + first + reference.duration
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment)
@@ -252,10 +255,8 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
             # The keytimes are seconds into the features file, as the features: cut them the same.
             video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
         video_keys.validate(reference.skeleton, features.duration)
-        if choice is not None:
-            choice["keytimes"] = "given"
     progress.step("inputs checked")
-    if choice is not None and keytimes_path is None:
+    if choice is not None:
         # Carried keytimes follow the alignment's path to both ends: the rule against keytimes
         # that mark only part of the clips is for keytimes marked by hand.
         from dataclasses import replace
@@ -265,7 +266,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     progress.step("reconstructed")
     absolute = os.path.abspath
     inputs = {"reference": absolute(reference_path), "reference_range": [a, b],
-              "reference_keytimes": side_car if side_car.startswith("detected") else absolute(side_car),
+              "reference_keytimes": side_car,
               "features": absolute(features_path),
               "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
               "features_window_s": [cut, cut + features.duration],
@@ -352,10 +353,8 @@ def _keytimes(args: argparse.Namespace) -> int:
         name, alignment = best.clip.name, best.alignment
     else:
         reference = load_bvh(args.reference, scale=scale)
-        side_car = args.reference_keytimes or str(Path(args.reference).with_suffix(".keytimes.json"))
-        if not os.path.exists(side_car):
-            raise MotionreconError(f"{args.reference}: no keytime side-car {side_car}; give --reference-keytimes")
-        keys = load_keytimes(side_car, reference.skeleton, reference.duration)
+        keys = load_keytimes(_side_car(args.reference, args.reference_keytimes), reference.skeleton,
+                             reference.duration)
         features = load_features(args.features, reference.skeleton, joint_map)
         name, alignment = Path(args.reference).stem, align_reference(reference, keys, features,
                                                                      num_threads=args.threads)
@@ -508,6 +507,13 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+def _add_alignment_options(p: argparse.ArgumentParser) -> None:
+    """The options of the commands that align clips to a video (library rank, keytimes)."""
+    p.add_argument("--joint-map", default=None, help="as for reconstruct")
+    p.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
+    p.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+
+
 def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--knot-spacing", type=float, default=1.0,
                    help="finest knot spacing of the smoothing, in video frames (1 follows the features, 4 smooths)")
@@ -584,11 +590,9 @@ def main(argv: list[str] | None = None) -> int:
     lrank = lsub.add_parser("rank", help="align every clip to the video's features, best first")
     lrank.add_argument("--library", required=True, help="the library folder")
     lrank.add_argument("--features", required=True, help="the video's 2D features (JSON)")
-    lrank.add_argument("--joint-map", default=None, help="as for reconstruct")
     lrank.add_argument("--top", type=int, default=10, help="how many clips to list (default 10)")
     lrank.add_argument("--out", default=None, help="also write the ranking (JSON)")
-    lrank.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
-    lrank.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+    _add_alignment_options(lrank)
 
     kt = sub.add_parser("keytimes", help="the video's keytimes, carried over from a reference clip or a library",
                         description="Aligns the reference (or every clip of a library, taking the best) to the "
@@ -602,9 +606,7 @@ def main(argv: list[str] | None = None) -> int:
     kt.add_argument("--out", required=True, help="the keytime file to write")
     kt.add_argument("--plot", default=None,
                     help="also draw the alignment and the feet's image heights with the events (PNG) to review them")
-    kt.add_argument("--joint-map", default=None, help="as for reconstruct")
-    kt.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
-    kt.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+    _add_alignment_options(kt)
 
     syn = sub.add_parser("synth", help="features and keytimes of a synthetic video of a BVH clip",
                          description="Projects a clip through a camera that tracks its root, at a video rate, with "

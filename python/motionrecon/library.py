@@ -69,9 +69,6 @@ class MotionLibrary:
             raise InvalidArgumentError(f"MotionLibrary: clip names repeat: {sorted(names)}")
         self.clips = tuple(clips)
 
-    def __len__(self) -> int:
-        return len(self.clips)
-
     def clip(self, name: str) -> LibraryClip:
         for c in self.clips:
             if c.name == name:
