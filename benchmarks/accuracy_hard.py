@@ -17,7 +17,6 @@ pairings).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
@@ -28,8 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from motionrecon.accuracy import HARD, Condition, run_pairing  # noqa: E402
-from accuracy import DATA, JUMP, KICKS, RESULTS  # noqa: E402  (the classic suite's clips)
-from run_fk_benchmarks import machine  # noqa: E402
+from accuracy import DATA, JUMP, KICKS  # noqa: E402  (the classic suite's clips)
+from run_fk_benchmarks import write_results  # noqa: E402
 
 WALK = "cmu_10_04_walk"
 HOPS = [(0, 2), (2, 0), (2, 4), (4, 2)]
@@ -126,13 +125,10 @@ def main() -> int:
     t = time.perf_counter()
     results = run(args.quick)
     text = "\n\n".join([means_table(results)] + [per_pairing_table(results, c) for c in CONDITIONS])
-    stem = "accuracy_hard_quick" if args.quick else "accuracy_hard"
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": machine(), "results": results}, indent=1,
-                                                     default=float) + "\n")
-    (RESULTS / f"{stem}.md").write_text(
-        f"# Accuracy, the harder protocol{' (quick)' if args.quick else ''}\n\n{json.dumps(machine())}\n\n"
-        f"{__doc__.split(chr(10) + chr(10), 1)[0]}\n\n{time.perf_counter() - t:.0f} s in all.\n\n{text}\n")
+    write_results("accuracy_hard_quick" if args.quick else "accuracy_hard", {"results": results},
+                  f"Accuracy, the harder protocol{' (quick)' if args.quick else ''}",
+                  f"{__doc__.split(chr(10) + chr(10), 1)[0]}\n\n{time.perf_counter() - t:.0f} s in all.\n\n{text}",
+                  default=float)
     print(text)
     return 0
 

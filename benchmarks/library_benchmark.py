@@ -18,14 +18,12 @@ Writes benchmarks/results/library.{json,md} and prints the table.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from motionrecon.accuracy import HARD, Condition, pairing_inputs  # noqa: E402
@@ -33,9 +31,8 @@ from motionrecon.evaluate import evaluate  # noqa: E402
 from motionrecon.library import MotionLibrary  # noqa: E402
 from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
 from accuracy_hard import DATA, pairings, short  # noqa: E402
-from run_fk_benchmarks import machine  # noqa: E402
+from run_fk_benchmarks import write_results  # noqa: E402
 
-RESULTS = ROOT / "benchmarks" / "results"
 CONDITIONS = {"hard": HARD, "classic default": Condition()}
 
 
@@ -112,9 +109,6 @@ def main() -> None:
     args = parser.parse_args()
     t = time.perf_counter()
     rows = run(args.quick)
-    stem = "library_quick" if args.quick else "library"
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1) + "\n")
     summary = []
     for cname in CONDITIONS:
         rs = [r for r in rows if r["condition"] == cname]
@@ -124,14 +118,14 @@ def main() -> None:
                        f"{np.mean(e <= 2.0):.0%} ({int(np.sum(e <= 2.0))}/{len(e)}) | "
                        f"{np.mean([r['mpjpe_auto_mm'] for r in rs]):.1f} / {np.mean([r['mpjpe_hand_mm'] for r in rs]):.1f} | "
                        f"{min(ratios):.2f} / {np.median(ratios):.2f} / {max(ratios):.2f} |")
-    md = "\n".join([
-        "# Motion library and automatic keytimes", "", json.dumps(machine()), "",
+    body = "\n".join([
         __doc__.split("\n\n", 1)[1].strip(), "", f"{time.perf_counter() - t:.0f} s in all.", "",
         "| condition | videos | same kind ranked first | true events within 2 video frames | "
         "mean MPJPE auto / hand (mm) | MPJPE auto ÷ hand (min / median / max) |",
-        "|---|---:|---:|---:|---|---|", *summary, "", table(rows), ""])
-    (RESULTS / f"{stem}.md").write_text(md)
-    print(md)
+        "|---|---:|---:|---:|---|---|", *summary, "", table(rows)])
+    write_results("library_quick" if args.quick else "library", {"rows": rows},
+                  "Motion library and automatic keytimes", body)
+    print(body)
 
 
 if __name__ == "__main__":

@@ -52,6 +52,15 @@ def machine() -> dict:
     }
 
 
+def write_results(stem: str, data: dict, title: str, body: str, **json_options) -> None:
+    """benchmarks/results/STEM.json ({"machine": machine(), **data}) and STEM.md (the title, the
+    machine, then ``body``)."""
+    info = machine()
+    RESULTS.mkdir(parents=True, exist_ok=True)
+    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": info, **data}, **{"indent": 1, **json_options}) + "\n")
+    (RESULTS / f"{stem}.md").write_text(f"# {title}\n\n{json.dumps(info)}\n\n{body}\n")
+
+
 def run_google_benchmark(binary: Path, env: dict | None = None) -> dict[str, float]:
     """{benchmark name: median ns per call} over 5 repetitions."""
     out = subprocess.run(

@@ -16,21 +16,19 @@ and prints the table, with min / median / max of the clip / frames ratio of the 
 
 from __future__ import annotations
 
-import json
 import statistics
 import sys
 from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import motionrecon as mr  # noqa: E402
 from motionrecon.features import TrackingCamera, synthesize_features  # noqa: E402
 from motionrecon.keytimes import load_keytimes  # noqa: E402
 from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
-from run_fk_benchmarks import machine  # noqa: E402
+from run_fk_benchmarks import write_results  # noqa: E402
 
 DATA = ROOT / "data" / "mocap"
 STAGES = ("timewarp", "solve", "clip", "smooth", "root", "errors", "total")
@@ -110,12 +108,9 @@ def main() -> int:
                      + f" | {t['total']:.1f} | {t['total'] * 1e3 / t['frames']:.0f} | "
                        f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | {ratio_text} |")
     text = "\n".join(lines)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "pipeline_benchmarks.json").write_text(json.dumps({"machine": machine(), "runs": results},
-                                                                 indent=2) + "\n")
-    (RESULTS / "pipeline_benchmarks.md").write_text(
-        f"# Pipeline benchmarks\n\n{json.dumps(machine())}\n\nMedians (ms) of `Reconstruction.timings` from "
-        f"Python; the paper took 19.34 s for its 51-frame reconstruction.\n\n{text}\n")
+    write_results("pipeline_benchmarks", {"runs": results}, "Pipeline benchmarks",
+                  "Medians (ms) of `Reconstruction.timings` from Python; the paper took 19.34 s for its 51-frame "
+                  f"reconstruction.\n\n{text}", indent=2)
     print(text)
     return 0
 

@@ -15,14 +15,12 @@ benchmarks/results/clip_weight_scan.{json,md}.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from pathlib import Path
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import motionrecon as mr  # noqa: E402
@@ -30,9 +28,8 @@ from motionrecon.accuracy import HARD, pairing_inputs  # noqa: E402
 from motionrecon.evaluate import evaluate, truth_contact_intervals  # noqa: E402
 from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
 from accuracy_hard import DATA, pairings  # noqa: E402
-from run_fk_benchmarks import machine  # noqa: E402
+from run_fk_benchmarks import write_results  # noqa: E402
 
-RESULTS = ROOT / "benchmarks" / "results"
 CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "camera_roll_sigma", "distance_accel_sigma",
                "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "contact_height_sigma"]
 OPTION_PARAMS = ["prior_sigma", "prior_robust_angle", "turn_sigma"]
@@ -102,11 +99,8 @@ def main() -> int:
                  f"{r['root_error']:.0f}" for i, r in enumerate(row["runs"])]
         lines.append(f"| {row['param']} ({row['default']:g}) | " + " | ".join(cells) + " |")
     text = "\n".join(lines)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "clip_weight_scan.json").write_text(json.dumps({"machine": machine(), "rows": rows}, indent=1) + "\n")
-    (RESULTS / "clip_weight_scan.md").write_text(
-        f"# Whole-clip solve: weight scan\n\n{json.dumps(machine())}\n\n{__doc__.split(chr(10) + chr(10))[2]}\n\n"
-        f"{time.perf_counter() - t:.0f} s in all.\n\n{text}\n")
+    write_results("clip_weight_scan", {"rows": rows}, "Whole-clip solve: weight scan",
+                  f"{__doc__.split(chr(10) + chr(10))[2]}\n\n{time.perf_counter() - t:.0f} s in all.\n\n{text}")
     print(text)
     return 0
 
