@@ -5,7 +5,8 @@
 # already there it only checks, in about a second.
 #
 #   scripts/setup.sh          build requirements (make demo)
-#   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into (make test)
+#   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into, and the
+#                             detect extra, MediaPipe Pose (requirements-detect.txt) (make test)
 #   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -46,11 +47,21 @@ install_requirements() {  # $1 = requirements file; reinstalls only when it chan
     echo "setup: pip install -r $1"
     .venv/bin/python -m pip install -q --upgrade pip
     .venv/bin/python -m pip install -q -r "$1"
+    if [ "${2:-}" = "headless-opencv" ]; then
+      # mediapipe brings opencv-contrib-python, whose cv2 (built with Qt: libGL, X11) shares the
+      # folder of the headless one; reinstalled last, the headless cv2 is the one imported.
+      local v
+      v=$(.venv/bin/python -m pip show opencv-python-headless | sed -n 's/^Version: //p')
+      .venv/bin/python -m pip install -q --force-reinstall --no-deps "opencv-python-headless==$v"
+    fi
     rm -f .venv/.stamp-"$(basename "$1")"-*
     touch "$stamp"
   fi
 }
 install_requirements requirements-dev.txt
+if [ "${1:-}" = "test" ]; then
+  install_requirements requirements-detect.txt headless-opencv
+fi
 if [ "${1:-}" = "bench" ]; then
   install_requirements requirements-bench.txt
 fi

@@ -435,6 +435,14 @@ def _demo(args: argparse.Namespace) -> int:
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
 
+def _features_out(arg: str) -> Path:
+    """--out of the commands that write a features JSON: a file, not a folder."""
+    out = Path(arg)
+    if arg.endswith(("/", os.sep)) or (out.exists() and not out.is_file()):
+        raise MotionreconError(f"--out {arg}: give a file name for the features JSON, not a folder")
+    return out
+
+
 def _import(args: argparse.Namespace) -> int:
     from .detectors import load_coco, load_detector_map, load_mediapipe, load_openpose
     from .features import save_features
@@ -443,9 +451,7 @@ def _import(args: argparse.Namespace) -> int:
         w, h = (int(v) for v in args.image_size.lower().split("x"))
     except ValueError:
         raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
-    out = Path(args.out)
-    if args.out.endswith(("/", os.sep)) or (out.exists() and not out.is_file()):
-        raise MotionreconError(f"--out {args.out}: give a file name for the features JSON, not a folder")
+    out = _features_out(args.out)
     mapping = load_detector_map(args.map) if args.map else None
     if args.format == "openpose":
         feats = load_openpose(args.input, args.fps, (w, h), args.person, mapping)
@@ -477,6 +483,34 @@ def _frame_progress(done: int, total: int) -> None:
     end = "\n" if done == total or not sys.stderr.isatty() else ""
     sys.stderr.write(("\r" if sys.stderr.isatty() else "") + f"[{bar:<20}] frame {done}/{total}" + end)
     sys.stderr.flush()
+
+
+def _detect(args: argparse.Namespace) -> int:
+    from .detect import detect_video
+    from .detectors import load_detector_map
+    from .features import save_features
+
+    out = _features_out(args.out)
+    person = None
+    if args.person is not None:
+        try:
+            person = [float(v) for v in args.person.split(",")]
+        except ValueError:
+            person = None
+        if person is None or len(person) != 4:
+            raise MotionreconError(f"--person {args.person!r}: expected X0,Y0,X1,Y1, a box in pixels of the first "
+                                   "frame, e.g. 600,200,900,1000")
+    mapping = load_detector_map(args.map) if args.map else None
+    feats = detect_video(args.video, start=args.start, end=args.end, person=person, fps=args.fps, mapping=mapping,
+                         progress=None if args.quiet else _frame_progress)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    save_features(feats, out)
+    for note in feats.notes:
+        print(f"note: {note}", file=sys.stderr)
+    found = float(np.mean(np.any(feats.confidences > 0, axis=1)))
+    print(f"wrote {out}: {feats.num_frames} frames at {feats.fps:g} fps, {feats.image_size[0]}x{feats.image_size[1]}, "
+          f"person found in {found:.0%} of the frames")
+    return 0
 
 
 def _overlay(args: argparse.Namespace) -> int:
@@ -648,6 +682,23 @@ def main(argv: list[str] | None = None) -> int:
                      help="keep the video from this time (s, to the nearest frame); the features then start at 0 s")
     imp.add_argument("--end", type=float, default=None, help="keep the video up to this time (s, inclusive)")
 
+    det = sub.add_parser("detect", help="a video -> the features JSON, by MediaPipe Pose (pip install "
+                                        "'motionrecon[detect]')",
+                         description="Runs MediaPipe Pose on every frame of a video and writes the features JSON that "
+                                     "'reconstruct' reads (CMU point names; the frame rate and the image size are the "
+                                     "video's). One person is followed: the one MediaPipe finds first, or the one "
+                                     "inside --person. Example: motionrecon detect clip.mp4 --out features.json")
+    det.add_argument("video", help="the video file (anything OpenCV reads)")
+    det.add_argument("--out", required=True, help="the features JSON to write")
+    det.add_argument("--start", type=float, default=None,
+                     help="detect from this time (s, to the nearest frame); the features then start at 0 s")
+    det.add_argument("--end", type=float, default=None, help="detect up to this time (s, inclusive)")
+    det.add_argument("--person", default=None,
+                     help="X0,Y0,X1,Y1: a box (pixels) around the person to follow in the first frame detected")
+    det.add_argument("--fps", type=float, default=None, help="the frame rate, when the video file does not say it")
+    det.add_argument("--map", default=None, help="your own detector map, as for import")
+    det.add_argument("--quiet", action="store_true", help="no progress")
+
     ov = sub.add_parser("overlay", help="draw the features and the projected reconstruction on the video",
                         description="Draws the 2D features (red) and the reconstruction projected with its camera "
                                     "(blue) on every frame of the video, or on a blank canvas of the image size, and "
@@ -682,7 +733,8 @@ def main(argv: list[str] | None = None) -> int:
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
     handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import,
-                "overlay": _overlay, "view": _view, "info": _info, "library": _library, "keytimes": _keytimes}
+                "overlay": _overlay, "view": _view, "info": _info, "library": _library, "keytimes": _keytimes,
+                "detect": _detect}
     try:
         return handlers[args.command](args)
     except (MotionreconError, OSError) as e:

@@ -23,8 +23,8 @@ from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
 __all__ = ["BODY_25", "COCO_17", "DETECTOR_STYLES", "MEDIAPIPE_33", "VIRTUAL_POINTS", "detector_style_points",
-           "load_coco", "load_detector_map", "load_mediapipe", "load_openpose", "virtual_point_positions",
-           "with_virtual_points"]
+           "load_coco", "load_detector_map", "load_mediapipe", "load_openpose", "mediapipe_features",
+           "virtual_point_positions", "with_virtual_points"]
 
 BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
            "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe", "LSmallToe",
@@ -356,7 +356,14 @@ def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int
     if xy.size and np.median(np.abs(xy)) > 2.0:
         raise FileFormatError(f"{where}: landmarks look like pixels (median {np.median(np.abs(xy)):.0f}); MediaPipe's "
                               "x and y are normalised to the image's width and height (0..1)", path=where)
-    notes: list[str] = []
-    px, conf = _finish(frames, 33, {}, None, where, notes)
-    return _features(px, conf, MEDIAPIPE_33, _checked(mapping, MEDIAPIPE_33, where) or _MEDIAPIPE_TO_CMU, fps,
-                     image_size, where, notes)
+    return mediapipe_features(frames, fps, image_size, where, mapping)
+
+
+def mediapipe_features(frames: Sequence[np.ndarray | None], fps: float, image_size: Sequence[int], source: str,
+                       mapping: dict | None = None, notes: Sequence[str] = ()) -> Features:
+    """Features from MediaPipe Pose's 33 landmarks per frame: each frame None (no person) or a
+    (33, 3) array of pixel x, y (from the top-left corner) and the visibility (the confidence)."""
+    notes = list(notes)
+    px, conf = _finish(list(frames), 33, {}, None, source, notes)
+    return _features(px, conf, MEDIAPIPE_33, _checked(mapping, MEDIAPIPE_33, source) or _MEDIAPIPE_TO_CMU, fps,
+                     image_size, source, notes)
