@@ -7,7 +7,9 @@
     motionrecon info CLIP.bvh             a clip's skeleton, DOF map and forward-kinematics numbers
 
 Every command checks its inputs before it writes anything; on bad input it prints one line
-naming the file, the place and the fix, and exits with status 1 (docs/cli.md).
+naming the file, the place and the fix, and exits with status 1 (docs/cli.md). SIGINT and
+SIGTERM end it with 130 and 143 after removing its temporary files; anything else that goes
+wrong is one line saying it is an internal error and where its traceback was saved (70).
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ import argparse
 import json
 import math
 import os
+import signal
 import sys
 import time
 from importlib import resources
@@ -735,11 +738,107 @@ def main(argv: list[str] | None = None) -> int:
     handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import,
                 "overlay": _overlay, "view": _view, "info": _info, "library": _library, "keytimes": _keytimes,
                 "detect": _detect}
+    previous = _terminate_as_exception()
     try:
         return handlers[args.command](args)
     except (MotionreconError, OSError) as e:
-        print(f"motionrecon: error: {str(e).splitlines()[0]}", file=sys.stderr)
+        print(f"motionrecon: error: {_one_line(e)}", file=sys.stderr)
         return 1
+    except KeyboardInterrupt:
+        print("motionrecon: interrupted; nothing half-written was left", file=sys.stderr)
+        return EXIT_INTERRUPTED
+    except Terminated:
+        print("motionrecon: terminated; nothing half-written was left", file=sys.stderr)
+        return EXIT_TERMINATED
+    except MemoryError:
+        print("motionrecon: error: out of memory; give a shorter clip or video (--start/--end)", file=sys.stderr)
+        return 1
+    except Exception as e:  # a bug of ours: one line on the terminal, the traceback in a file
+        if _signalled:  # the signal's exception turned into another one on its way up
+            print("motionrecon: interrupted; nothing half-written was left", file=sys.stderr)
+            return EXIT_INTERRUPTED if _signalled[0] == signal.SIGINT else EXIT_TERMINATED
+        print(f"motionrecon: internal error ({type(e).__name__}: {_one_line(e)}); the traceback is in "
+              f"{_save_traceback()} — please report it", file=sys.stderr)
+        return EXIT_INTERNAL
+    finally:
+        if previous is not None:
+            # Called from Python the caller's handlers come back. Called as a program (argv
+            # None), everything is cleaned up by now: a signal while the interpreter shuts down
+            # ends it at once with its status.
+            for sig, handler in previous.items():
+                signal.signal(sig, handler if argv is not None else _exit_at_once)
+
+
+def _exit_at_once(signum, frame):
+    os._exit(EXIT_INTERRUPTED if signum == signal.SIGINT else EXIT_TERMINATED)
+
+
+#: Exit statuses besides 0 (done) and 1 (bad input, named on stderr): the shell's 128 + signal
+#: for SIGINT and SIGTERM, and sysexits' EX_SOFTWARE for an internal error.
+EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_INTERNAL = 130, 143, 70
+
+
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like KeyboardInterrupt so that every ``finally``
+    (the temporary files and folders) runs before the process ends."""
+
+
+#: The signal that ended the run, if any: an exception an import turns a signal's into (an
+#: extension's import reports any error as ImportError) still ends as that signal.
+_signalled: list[int] = []
+
+
+def _in_import(frame) -> bool:
+    while frame is not None:
+        if frame.f_code.co_filename.startswith("<frozen importlib"):
+            return True
+        frame = frame.f_back
+    return False
+
+
+def _on_signal(signum, frame):
+    """SIGINT raises KeyboardInterrupt, SIGTERM :class:`Terminated` — but not inside an import
+    (a half-imported extension prints its own traceback) nor while a result folder is switched
+    in (``_swap.holding``): there the signal comes again 20 ms later."""
+    from ._swap import holding
+
+    if holding() or _in_import(frame):
+        import threading
+
+        again = threading.Timer(0.02, os.kill, (os.getpid(), signum))
+        again.daemon = True
+        again.start()
+        return
+    _signalled.append(signum)
+    raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
+
+
+def _terminate_as_exception():
+    """Install :func:`_on_signal` for SIGINT and SIGTERM; returns the previous handlers (None
+    when signals cannot be set here, e.g. outside the main thread)."""
+    try:
+        return {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+    except ValueError:
+        return None
+
+
+def _one_line(e: BaseException) -> str:
+    text = str(e)
+    return text.splitlines()[0] if text else type(e).__name__
+
+
+def _save_traceback() -> str:
+    import tempfile
+    import traceback
+
+    try:
+        fd, path = tempfile.mkstemp(prefix="motionrecon-internal-error-", suffix=".txt")
+        with os.fdopen(fd, "w", encoding="utf-8") as f:
+            f.write(f"motionrecon {' '.join(sys.argv[1:])}\n\n")
+            traceback.print_exc(file=f)
+        return path
+    except OSError:
+        return "(not saved: the temporary folder is not writable)"
 
 
 if __name__ == "__main__":

@@ -1,8 +1,8 @@
 """What ``motionrecon reconstruct`` writes: motion.bvh, cameras.json, report.json, report.md,
 errors.png and overlay.png (docs/cli.md describes each file).
 
-Everything is rendered in memory or in a temporary folder first and then moved into the
-output folder, so a failure leaves no partial output behind.
+The result is built in a staging folder beside the output folder and switched in whole
+(``_swap``), so a failure or a kill leaves the previous result or the new one, never a mix.
 """
 
 from __future__ import annotations
@@ -10,21 +10,23 @@ from __future__ import annotations
 import json
 import math
 import os
-import tempfile
 from pathlib import Path
 from typing import Mapping, Sequence
 
 import numpy as np
 
 from . import _core
+from ._swap import check_target, result_folder
 from .bvh import save_bvh
-from .errors import InvalidArgumentError
 from .features import Features
 from .reconstruct import Reconstruction
 
-__all__ = ["OUTPUT_FILES", "check_output_dir", "write_outputs"]
+__all__ = ["DERIVED_FILES", "OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
 OUTPUT_FILES = ("motion.bvh", "cameras.json", "report.json", "report.md", "errors.png", "overlay.png")
+#: What ``overlay`` and ``view`` write into a result folder by default: made from that result,
+#: they do not survive a new one.
+DERIVED_FILES = ("overlay.mp4", "view.gif")
 
 def _cameras_json(result: Reconstruction, features: Features) -> dict:
     frames = []
@@ -159,44 +161,34 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
 
 
 def check_output_dir(out_dir: str | os.PathLike, names: Sequence[str] = OUTPUT_FILES) -> None:
-    """Raise (before any work) unless ``out_dir`` can take the output files: it is a folder
-    or does not exist yet, and each output name in it is a regular file or absent."""
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise InvalidArgumentError(f"--out {out}: exists and is not a folder; give a folder (it is created if needed)")
-    for name in names:
-        target = out / name
-        if target.exists() and not target.is_file():
-            raise InvalidArgumentError(f"--out {out}: {target} exists and is not a regular file; remove it or "
-                                       "choose another folder")
-    parent = out.parent if not out.exists() else out
-    while not parent.exists():
-        parent = parent.parent
-    if not os.access(parent, os.W_OK):
-        raise InvalidArgumentError(f"--out {out}: {parent} is not writable")
+    """Raise (before any work) unless a result folder can be switched in at ``out_dir``
+    (``_swap.check_target``): it is a folder or does not exist yet, not a mount point, holds
+    files only (``names`` as regular files), and its parent is writable."""
+    check_target(Path(out_dir), tuple(names))
 
 
 def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.PathLike,
-                  inputs: Mapping[str, object], bvh_unit: str | float = "file") -> dict[str, Path]:
-    """Write the six output files into ``out_dir`` (created if needed); returns their paths.
-    Everything is rendered first; the folder is checked again before the files move in."""
+                  inputs: Mapping[str, object], bvh_unit: str | float = "file",
+                  extra: Mapping[str, str] | None = None) -> dict[str, Path]:
+    """Write the six output files as the folder ``out_dir``, whole (``_swap``: built beside it,
+    switched in by renames; the previous result stays until the new one is complete; files
+    derived from it, DERIVED_FILES, do not survive). ``extra``: more files (name -> text) of
+    the result, e.g. the demo's inputs. Returns the paths of the six."""
     out = Path(out_dir)
-    check_output_dir(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryDirectory(prefix=".motionrecon-", dir=out.parent) as tmp:
-        t = Path(tmp)
-        save_bvh(result.motion, t / "motion.bvh", unit=bvh_unit)
-        (t / "cameras.json").write_text(json.dumps(_cameras_json(result, features), indent=1) + "\n")
-        report = _report(result, features, inputs)
-        (t / "report.json").write_text(json.dumps(report, indent=1) + "\n")
-        (t / "report.md").write_text(_report_md(report, result))
-        _errors_png(result, features, t / "errors.png")
-        _overlay_png(result, features, t / "overlay.png")
-        check_output_dir(out)
-        out.mkdir(exist_ok=True)
-        paths = {}
-        for name in OUTPUT_FILES:
-            os.replace(t / name, out / name)
-            paths[name] = out / name
-    return paths
+    own = OUTPUT_FILES + tuple(extra or ())
+    try:
+        with result_folder(out, own, DERIVED_FILES) as t:
+            save_bvh(result.motion, t / "motion.bvh", unit=bvh_unit)
+            (t / "cameras.json").write_text(json.dumps(_cameras_json(result, features), indent=1) + "\n")
+            report = _report(result, features, inputs)
+            (t / "report.json").write_text(json.dumps(report, indent=1) + "\n")
+            (t / "report.md").write_text(_report_md(report, result))
+            _errors_png(result, features, t / "errors.png")
+            _overlay_png(result, features, t / "overlay.png")
+            for name, text in (extra or {}).items():
+                (t / name).write_text(text)
+    except OSError as e:  # e.g. the disk full: the staging folder is gone, the previous result stays
+        raise OSError(e.errno, f"--out {out}: could not write the result ({e.strerror or e}); any previous result "
+                               "there is unchanged") from None
+    return {name: out / name for name in OUTPUT_FILES}
 

@@ -1,0 +1,193 @@
+"""A result folder appears whole or not at all (motionrecon._swap): the previous result stays
+until the new one is complete, signals and kills at random moments leave one of the two whole,
+and nothing temporary is left beside it."""
+
+from __future__ import annotations
+
+import errno
+import json
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+import motionrecon as mr
+from motionrecon import outputs
+from motionrecon._swap import clean_stale, staging_name
+from motionrecon.cli import main
+from motionrecon.outputs import OUTPUT_FILES
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+REF = str(DATA / "cmu_10_01_soccer_kick.bvh")
+ACTOR = str(DATA / "cmu_10_02_soccer_kick.bvh")
+
+
+@pytest.fixture(scope="module")
+def video(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("video")
+    assert main(["synth", "--motion", ACTOR, "--start", "2.25", "--end", "3.45", "--out", str(out), "--seed", "3"]) == 0
+    return out
+
+
+def _args(video: Path, out: Path, *extra: str) -> list[str]:
+    return ["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
+            str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out), "--focal",
+            "2", *extra]
+
+
+def _stray(parent: Path) -> list[str]:
+    return sorted(p.name for p in parent.iterdir() if p.name.startswith(".motionrecon-"))
+
+
+def _whole(out: Path) -> str:
+    """'old' or 'new' when ``out`` is one whole result (``_old_result``'s or a real one)."""
+    names = {p.name for p in out.iterdir()} - {"notes.txt"}
+    if (out / "motion.bvh").read_text() == "old":
+        assert names == set(OUTPUT_FILES) | {"overlay.mp4"}, names
+        assert all((out / n).read_text() == "old" for n in OUTPUT_FILES)
+        return "old"
+    assert names == set(OUTPUT_FILES), names
+    mr.load_bvh(out / "motion.bvh")
+    json.loads((out / "report.json").read_text())
+    return "new"
+
+
+def _old_result(out: Path) -> None:
+    out.mkdir(parents=True)
+    for n in OUTPUT_FILES:
+        (out / n).write_text("old")
+    (out / "notes.txt").write_text("mine")  # the user's own file
+    (out / "overlay.mp4").write_text("made from the old result")
+
+
+def test_a_new_result_replaces_the_old_whole_and_keeps_the_users_files(video, tmp_path):
+    out = tmp_path / "out"
+    _old_result(out)
+    assert main(_args(video, out)) == 0
+    assert _whole(out) == "new"
+    assert (out / "notes.txt").read_text() == "mine"
+    assert not (out / "overlay.mp4").exists()  # derived from the old result: gone with it
+    assert _stray(tmp_path) == []
+
+
+def test_a_failure_while_writing_leaves_the_previous_result(video, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    _old_result(out)
+
+    def disk_full(*a, **k):
+        raise OSError(errno.ENOSPC, "No space left on device")
+
+    monkeypatch.setattr(outputs, "_overlay_png", disk_full)
+    assert main(_args(video, out)) == 1
+    err = capsys.readouterr().err
+    assert f"--out {out}: could not write the result (No space left on device)" in err
+    assert _whole(out) == "old" and (out / "overlay.mp4").exists()
+    assert _stray(tmp_path) == []
+
+
+def test_a_symlinked_output_folder_is_switched_at_its_target(video, tmp_path):
+    real = tmp_path / "real"
+    _old_result(real)
+    link = tmp_path / "link"
+    link.symlink_to(real, target_is_directory=True)
+    assert main(_args(video, link)) == 0
+    assert link.is_symlink() and _whole(real) == "new"
+    assert _stray(tmp_path) == []
+
+
+def test_unfit_folders_are_refused_before_the_work(video, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    (out / "sub").mkdir(parents=True)
+    assert main(_args(video, out)) == 1
+    assert "is not a file; a result folder is replaced whole" in capsys.readouterr().err
+    (out / "sub").rmdir()
+    monkeypatch.setattr(os.path, "ismount", lambda p: Path(p) == out)
+    assert main(_args(video, out)) == 1
+    assert "is a mount point" in capsys.readouterr().err
+    monkeypatch.undo()
+    real_access = os.access
+    monkeypatch.setattr(os, "access", lambda p, m: False if Path(p) == tmp_path else real_access(p, m))
+    assert main(_args(video, out)) == 1
+    err = capsys.readouterr().err
+    assert f"--out {out}: the result is built beside it" in err and f"{tmp_path} is not writable" in err
+
+
+def test_what_dead_runs_left_is_cleaned_and_a_moved_aside_result_put_back(tmp_path):
+    dead = 2 ** 22 + 12345  # above the default pid_max: no such process
+    assert not Path(f"/proc/{dead}").exists()
+    (tmp_path / f".motionrecon-out.{dead}.new.abc").mkdir()
+    aside = tmp_path / f".motionrecon-out.{dead}.old.def"
+    aside.mkdir()
+    (aside / "motion.bvh").write_text("previous")
+    (tmp_path / f".motionrecon-f.json.{dead}.tmp.ghi").write_text("partial")
+    mine = tmp_path / (staging_name("out", "new") + "live")
+    mine.mkdir()  # a live run's (this process'): kept
+    clean_stale(tmp_path)
+    assert (tmp_path / "out" / "motion.bvh").read_text() == "previous"
+    assert _stray(tmp_path) == [mine.name]
+
+
+def _reconstruct_killed(video: Path, out: Path, sig: int, delay: float) -> int:
+    proc = subprocess.Popen([sys.executable, "-m", "motionrecon", *_args(video, out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True)
+    time.sleep(delay)
+    proc.send_signal(sig)
+    _, err = proc.communicate(timeout=60)
+    assert "Traceback" not in err, err
+    return proc.returncode
+
+
+@pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+def test_interrupted_at_random_moments_one_whole_result_and_nothing_left(video, tmp_path, sig, code):
+    rng = random.Random(sig)
+    seen = set()
+    codes = []
+    for i in range(6):
+        out = tmp_path / f"out{i}"
+        _old_result(out)
+        # The run takes ~0.6 s. A signal in its first ~0.2 s (Python and the package still
+        # importing, the CLI's handlers not in yet) or after the result is in (the interpreter
+        # shutting down) ends it the default way (-sig), with nothing half-written either.
+        rc = _reconstruct_killed(video, out, sig, rng.uniform(0.25, 0.8))
+        assert rc in (0, code, -sig), rc
+        codes.append(rc)
+        seen.add(_whole(out))
+        assert (out / "notes.txt").read_text() == "mine"
+        assert _stray(tmp_path) == []
+    assert code in codes, codes  # most moments fall inside the work
+
+
+def test_killed_at_random_moments_the_next_run_cleans_up(video, tmp_path):
+    rng = random.Random(9)
+    out = tmp_path / "out"
+    _old_result(out)
+    for _ in range(4):
+        rc = _reconstruct_killed(video, out, signal.SIGKILL, rng.uniform(0.25, 0.8))
+        assert rc in (0, -signal.SIGKILL)
+        clean_stale(tmp_path)  # what the next run beside it does first
+        _whole(out)
+        assert _stray(tmp_path) == []
+    assert main(_args(video, out)) == 0
+    assert _whole(out) == "new" and _stray(tmp_path) == []
+
+
+def test_an_internal_error_is_one_line_and_its_traceback_a_file(video, tmp_path, monkeypatch, capsys):
+    from motionrecon import cli
+
+    def bug(*a, **k):
+        raise RuntimeError("a bug of ours")
+
+    monkeypatch.setattr(cli, "_run_reconstruct", bug)
+    assert main(_args(video, tmp_path / "out")) == cli.EXIT_INTERNAL
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and "internal error (RuntimeError: a bug of ours)" in err
+    saved = Path(err.split("the traceback is in ")[1].split(" — ")[0])
+    text = saved.read_text()
+    saved.unlink()
+    assert "Traceback" in text and "a bug of ours" in text and "reconstruct" in text
+    assert not (tmp_path / "out").exists()
