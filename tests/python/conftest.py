@@ -27,3 +27,15 @@ def raw_rows(path: Path) -> list[list[float]]:
     text = path.read_text()
     lines = text.split("Frame Time:")[1].splitlines()[1:]
     return [[float(x) for x in line.split()] for line in lines if line.strip()]
+
+
+@pytest.fixture(scope="session")
+def kick_video(tmp_path_factory) -> Path:
+    """``motionrecon synth`` of CMU 10_02's kick (2.25-3.45 s, seed 3): features.json and
+    keytimes.json, the video the CLI tests reconstruct with 10_01's kick."""
+    from motionrecon.cli import main
+
+    out = tmp_path_factory.mktemp("video")
+    assert main(["synth", "--motion", str(MOCAP / "cmu_10_02_soccer_kick.bvh"), "--start", "2.25", "--end", "3.45",
+                 "--out", str(out), "--seed", "3"]) == 0
+    return out

@@ -18,11 +18,8 @@ ACTOR = str(DATA / "cmu_10_02_soccer_kick.bvh")
 
 
 @pytest.fixture(scope="module")
-def video(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("video")
-    assert main(["synth", "--motion", ACTOR, "--start", "2.25", "--end", "3.45", "--out", str(out),
-                 "--seed", "3"]) == 0
-    return out
+def video(kick_video) -> Path:
+    return kick_video
 
 
 def test_demo_writes_every_output_and_prints_the_table(tmp_path: Path, capsys) -> None:

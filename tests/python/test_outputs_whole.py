@@ -24,14 +24,11 @@ from motionrecon.outputs import OUTPUT_FILES
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 REF = str(DATA / "cmu_10_01_soccer_kick.bvh")
-ACTOR = str(DATA / "cmu_10_02_soccer_kick.bvh")
 
 
 @pytest.fixture(scope="module")
-def video(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("video")
-    assert main(["synth", "--motion", ACTOR, "--start", "2.25", "--end", "3.45", "--out", str(out), "--seed", "3"]) == 0
-    return out
+def video(kick_video) -> Path:
+    return kick_video
 
 
 def _args(video: Path, out: Path, *extra: str) -> list[str]:
