@@ -41,16 +41,83 @@ def is_json_number(v: object) -> bool:
         return False
 
 
+#: Limits of the JSON motionrecon reads (every file it reads is a list of frames or a flat
+#: object of them): nesting, the digits of one integer, and the file's size.
+MAX_JSON_DEPTH = 64
+MAX_INT_DIGITS = 20
+MAX_JSON_BYTES = 2 << 30
+
+
+class _JsonLimit(Exception):
+    pass
+
+
+def _int(text: str) -> int:
+    if len(text.lstrip("-")) > MAX_INT_DIGITS:
+        raise _JsonLimit(f"an integer of {len(text.lstrip('-'))} digits (at most {MAX_INT_DIGITS})")
+    return int(text)
+
+
+def _constant(name: str) -> float:
+    raise _JsonLimit(f"{name} is not a number JSON allows (write a finite number, or null where a value is missing)")
+
+
+def _depth(text: str) -> int:
+    """The deepest nesting of brackets outside strings (linear; before the recursive parser)."""
+    depth = deepest = 0
+    in_string = escaped = False
+    for ch in text:
+        if in_string:
+            if escaped:
+                escaped = False
+            elif ch == "\\":
+                escaped = True
+            elif ch == '"':
+                in_string = False
+        elif ch == '"':
+            in_string = True
+        elif ch in "[{":
+            depth += 1
+            if depth > deepest:
+                deepest = depth
+                if deepest > MAX_JSON_DEPTH:
+                    return deepest
+        elif ch in "]}":
+            depth -= 1
+    return deepest
+
+
+def parse_json(text: str, where: str, what: str) -> object:
+    """Parse JSON text of ``where`` (a file or a description): errors name it and the line, and
+    the limits above hold (NaN and Infinity are refused: every value must be finite)."""
+    from .errors import FileFormatError
+
+    if _depth(text) > MAX_JSON_DEPTH:
+        raise FileFormatError(f"{where}: nested more than {MAX_JSON_DEPTH} deep; a {what} is a flat JSON object or "
+                              "list", path=where)
+    try:
+        return json.loads(text, parse_int=_int, parse_constant=_constant)
+    except json.JSONDecodeError as e:
+        raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where, line=e.lineno) from None
+    except _JsonLimit as e:
+        raise FileFormatError(f"{where}: {e}", path=where) from None
+    except RecursionError:  # cannot happen below MAX_JSON_DEPTH; kept as a clean error
+        raise FileFormatError(f"{where}: nested too deep for a {what}", path=where) from None
+
+
 def read_json(path: str, what: str) -> object:
     """Parse a JSON file; errors name the file (and the line) and say what it should be."""
     from .errors import FileFormatError
 
     try:
+        size = os.path.getsize(path)
+        if size > MAX_JSON_BYTES:
+            raise FileFormatError(f"{path}: {size / 2**30:.1f} GiB, more than a {what} can be ({MAX_JSON_BYTES >> 30} GiB "
+                                  "at most); cut it into parts", path=path)
         with open(path, encoding="utf-8") as f:
-            return json.load(f)
+            text = f.read()
     except OSError as e:
         raise FileFormatError(f"{path}: cannot read the {what} ({e.strerror})", path=path) from None
     except UnicodeDecodeError:
         raise FileFormatError(f"{path}: not UTF-8 text; a {what} is JSON", path=path) from None
-    except json.JSONDecodeError as e:
-        raise FileFormatError(f"{path}:{e.lineno}: not valid JSON ({e.msg})", path=path, line=e.lineno) from None
+    return parse_json(text, path, what)

@@ -20,6 +20,7 @@ from typing import Any
 import numpy as np
 
 from ._core import DofMap, Skeleton
+from ._io import read_json
 from .errors import FileFormatError
 
 __all__ = ["dof_map_from_dict", "dof_map_to_dict", "load_dof_map", "save_dof_map"]
@@ -82,14 +83,7 @@ def dof_map_to_dict(skeleton: Skeleton, dof_map: DofMap | None = None) -> dict[s
 def load_dof_map(path: str | os.PathLike[str], skeleton: Skeleton) -> DofMap:
     """Read a DOF map JSON file for ``skeleton``; errors name the file."""
     p = os.fspath(path)
-    try:
-        with open(p, encoding="utf-8") as f:
-            spec = json.load(f)
-    except OSError as e:
-        raise FileFormatError(f"{p}:0: cannot open the file ({e.strerror}); check the path", p, 0) from e
-    except json.JSONDecodeError as e:
-        raise FileFormatError(f"{p}:{e.lineno}: not valid JSON ({e.msg})", p, e.lineno) from e
-    return dof_map_from_dict(skeleton, spec, p)
+    return dof_map_from_dict(skeleton, read_json(p, "DOF map"), p)
 
 
 def save_dof_map(path: str | os.PathLike[str], skeleton: Skeleton, dof_map: DofMap | None = None) -> None:

@@ -27,7 +27,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text, is_json_number, read_json
+from ._io import atomic_write_text, is_json_number, parse_json, read_json
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
@@ -216,10 +216,7 @@ def load_joint_map(name_or_path: str | os.PathLike) -> dict[str, str]:
             raise FileFormatError(f"{where}: cannot read the joint map ({e.strerror})", path=where) from None
         except UnicodeDecodeError:
             raise FileFormatError(f"{where}: not UTF-8 text; a joint map is JSON", path=where) from None
-    try:
-        data = json.loads(text)
-    except json.JSONDecodeError as e:
-        raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where, line=e.lineno) from None
+    data = parse_json(text, where, "joint map")
     if isinstance(data, dict) and isinstance(data.get("map"), dict):
         data = data["map"]
     if not isinstance(data, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):

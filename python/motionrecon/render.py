@@ -6,7 +6,6 @@ whose inputs name the features file). docs/cli.md describes the commands.
 
 from __future__ import annotations
 
-import json
 import math
 import os
 from pathlib import Path
@@ -15,6 +14,7 @@ from typing import Sequence
 import numpy as np
 
 from . import _core
+from ._io import read_json
 from .bvh import load_bvh
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features, load_features
@@ -39,11 +39,8 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     motion = load_bvh(d / "motion.bvh")
     bad = lambda what: FileFormatError(f"{d}/{what}; rerun 'motionrecon reconstruct' for this folder",  # noqa: E731
                                        path=str(d / what.split(":")[0]))
-    try:
-        cameras = json.loads((d / "cameras.json").read_text())
-        report = json.loads((d / "report.json").read_text())
-    except (ValueError, UnicodeDecodeError) as e:
-        raise bad(f"cameras.json or report.json: not valid JSON ({e})") from None
+    cameras = read_json(str(d / "cameras.json"), "result's cameras.json")
+    report = read_json(str(d / "report.json"), "result's report.json")
     frames = cameras.get("frames") if isinstance(cameras, dict) else None
     if not isinstance(frames, list) or not frames:
         raise bad("cameras.json: no 'frames' list")
@@ -51,7 +48,7 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
         try:
             ok = (len(c["rotation"]) == 3 and len(c["root_image"]) == 2 and float(c["gamma"]) > 0 and
                   all(np.isfinite([*map(float, c["rotation"]), *map(float, c["root_image"]), float(c["gamma"])])))
-        except (TypeError, KeyError, ValueError):
+        except (TypeError, KeyError, ValueError, OverflowError):
             ok = False
         if not ok:
             raise bad(f"cameras.json: frames[{k}] needs a rotation (3), a gamma > 0 and a root_image (2)")

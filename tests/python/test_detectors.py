@@ -220,7 +220,7 @@ def test_coco_frame_ids_keep_the_timing_and_bad_values_are_errors(tmp_path: Path
     knee = named.point_names.index("LeftLeg")
     k = COCO_17.index("left_knee")
     assert [round(named.to_pixels(named.points[f, knee])[0]) for f in range(3)] == [201 + 8 * k, 202 + 8 * k, 210 + 8 * k]
-    for bad, says in (([1, 2], "image_id"), (1, "finite numbers")):
+    for bad, says in (([1, 2], "image_id"), (1, "an integer of 401 digits")):
         entry = {"image_id": bad, "keypoints": coco_kp(0)} if says == "image_id" else \
             {"image_id": 1, "keypoints": [10 ** 400] + coco_kp(0)[1:]}
         p.write_text(json.dumps([entry, {"image_id": 2, "keypoints": coco_kp(0)}]))

@@ -149,7 +149,7 @@ def test_reference_and_video_must_mark_the_same_events() -> None:
 
 def test_huge_numbers_and_clips_without_motion_are_errors(tmp_path: Path) -> None:
     p = write(tmp_path, '{"groups": {"l": {"joints": ["LeftFoot"], "times": [1' + "0" * 400 + '], "events": ["off"]}}}')
-    with pytest.raises(mr.FileFormatError, match="finite numbers"):
+    with pytest.raises(mr.FileFormatError, match=r"an integer of 401 digits \(at most 20\)"):
         load_keytimes(p)
     walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
     with pytest.raises(mr.InvalidArgumentError, match="fewer than 2 frames"):
