@@ -20,6 +20,11 @@ namespace {
 
 constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
 constexpr int kMaxDepth = 1000;  // deeper hierarchies are rejected (no skeleton is that deep)
+// An offset, a root position or an angle (file units, degrees) beyond this is no motion capture.
+constexpr double kMaxValue = 1e7;
+// A clip holds at most this many joint rotations (frames x joints): 20 M is 1.5 h of the
+// 31-joint CMU skeleton at 120 Hz, about 0.7 GB in memory.
+constexpr long kMaxSamples = 20'000'000;
 
 // File text quoted in a message: printable ASCII only, at most 40 characters.
 std::string Quote(std::string_view s) {
@@ -27,20 +32,6 @@ std::string Quote(std::string_view s) {
   for (char c : s.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
   if (s.size() > 40) out += "...";
   return out;
-}
-
-bool ValidUtf8(std::string_view s) {
-  size_t i = 0;
-  while (i < s.size()) {
-    const unsigned char c = static_cast<unsigned char>(s[i]);
-    int extra = c < 0x80 ? 0 : (c >> 5) == 0x6 ? 1 : (c >> 4) == 0xE ? 2 : (c >> 3) == 0x1E ? 3 : -1;
-    if (extra < 0 || i + extra >= s.size() + (extra == 0 ? 1 : 0)) return false;
-    for (int k = 1; k <= extra; ++k) {
-      if ((static_cast<unsigned char>(s[i + k]) >> 6) != 0x2) return false;
-    }
-    i += extra + 1;
-  }
-  return true;
 }
 
 struct Token {
@@ -92,6 +83,9 @@ class Tokenizer {
     if (!ParseDouble(t.text, &v)) {
       Fail(t.line, std::string(what) + " must be a finite number, found '" + Quote(t.text) + "'");
     }
+    if (std::abs(v) > kMaxValue) {
+      Fail(t.line, std::string(what) + " is " + Quote(t.text) + "; an offset is at most 1e7 file units from its parent");
+    }
     return v;
   }
 
@@ -121,6 +115,7 @@ struct Hierarchy {
   std::vector<JointSpec> joints;
   std::vector<EndSite> end_sites;
   std::vector<int> channel_lines;
+  std::vector<int> end_site_count;  // per joint, its End Sites so far
 };
 
 void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int depth) {
@@ -128,12 +123,20 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
     tok.Fail(name.line, "the hierarchy is nested deeper than " + std::to_string(kMaxDepth) +
                             " joints; is a closing '}' missing?");
   }
-  if (name.text == "{" || name.text == "}" || !ValidUtf8(name.text)) {
-    tok.Fail(name.line, "'" + Quote(name.text) + "' is not a joint name (names are UTF-8 words)");
+  if (name.text == "{" || name.text == "}") {
+    tok.Fail(name.line, "'" + Quote(name.text) + "' is not a joint name; a name is expected here");
+  }
+  if (const std::string problem = NameProblem(std::string(name.text)); !problem.empty()) {
+    tok.Fail(name.line, "joint '" + Quote(name.text) + "': " + problem);
+  }
+  if (h.joints.size() >= static_cast<size_t>(kMaxSkeletonJoints)) {
+    tok.Fail(name.line, "more than " + std::to_string(kMaxSkeletonJoints) +
+                            " joints; no skeleton has that many (is the hierarchy generated wrongly?)");
   }
   const int index = static_cast<int>(h.joints.size());
   h.joints.push_back({std::string(name.text), parent, Vec3(0.0), {}});
   h.channel_lines.push_back(name.line);
+  h.end_site_count.push_back(0);
   tok.ExpectWord("{");
   bool has_offset = false, has_channels = false, has_children = false;
   for (;;) {
@@ -197,9 +200,11 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       o.y = tok.Number("OFFSET y");
       o.z = tok.Number("OFFSET z");
       tok.ExpectWord("}");
+      if (h.end_sites.size() >= static_cast<size_t>(kMaxSkeletonJoints)) {
+        tok.Fail(t.line, "more than " + std::to_string(kMaxSkeletonJoints) + " End Sites; no skeleton has that many");
+      }
       std::string site = h.joints[index].name + "_End";
-      int count = 0;
-      for (const auto& e : h.end_sites) count += (e.parent == index);
+      const int count = h.end_site_count[index]++;
       if (count > 0) site += std::to_string(count + 1);
       h.end_sites.push_back({site, index, o});
     } else if (t.text == "}") {
@@ -376,6 +381,22 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     for (Channel c : skeleton->joint(j).channels) columns.push_back({j, c});
   }
   const size_t width = columns.size();
+  if (frames > kMaxSamples / nj) {
+    tok.Fail(frames_token.line, "'Frames: " + std::to_string(frames) + "' with " + std::to_string(nj) +
+                                    " joints is more than a clip may hold (" + std::to_string(kMaxSamples) +
+                                    " joint rotations); cut the file into parts");
+  }
+  if (width == 0) {
+    // No channels: the rows are empty, but each still ends a line; a count the file's lines
+    // cannot hold is wrong (and must not cost memory).
+    const size_t eol = text.find('\n', tok.pos());  // the end of the Frame Time line
+    const size_t from = eol == std::string_view::npos ? text.size() : eol + 1;
+    const long line_ends = static_cast<long>(std::count(text.begin() + from, text.end(), '\n'));
+    if (frames > line_ends + 1) {
+      tok.Fail(frames_token.line, "'Frames: " + std::to_string(frames) + "' but the hierarchy has no channels and " +
+                                      std::to_string(line_ends) + " lines follow; fix the frame count");
+    }
+  }
 
   // Grown row by row: a header claiming many frames costs nothing until they are there.
   std::vector<Vec3> roots;
@@ -416,13 +437,13 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
       while (q < row.size() && row[q] != ' ' && row[q] != '\t' && row[q] != '\r') ++q;
       const std::string_view item = row.substr(p, q - p);
       if (count < width) {
-        if (!Tokenizer::ParseDouble(item, &values[count])) {
+        if (!Tokenizer::ParseDouble(item, &values[count]) || std::abs(values[count]) > kMaxValue) {
           const Column& c = columns[count];
           throw FileFormatError(path, number,
                                 "frame " + std::to_string(f) + ", value " + std::to_string(count + 1) +
                                     " (" + skeleton->joint_name(c.joint) + " " +
                                     ChannelName(c.channel) + ") is '" + Quote(item) +
-                                    "', not a finite number; fix or remove this frame");
+                                    "', not a finite number of at most 1e7 (file units or degrees); fix or remove this frame");
         }
       }
       ++count;

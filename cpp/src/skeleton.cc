@@ -46,6 +46,14 @@ bool ParseChannelName(const std::string& name, Channel* out) {
 Skeleton::Skeleton(std::vector<JointSpec> joints, std::vector<EndSite> end_sites,
                    double file_unit)
     : joints_(std::move(joints)), end_sites_(std::move(end_sites)), file_unit_(file_unit) {
+  if (joints_.size() > static_cast<size_t>(kMaxSkeletonJoints) ||
+      end_sites_.size() > static_cast<size_t>(kMaxSkeletonJoints)) {
+    throw InvalidArgument("Skeleton: " + std::to_string(joints_.size()) + " joints and " +
+                          std::to_string(end_sites_.size()) + " End Sites; at most " +
+                          std::to_string(kMaxSkeletonJoints) + " of each");
+  }
+  point_index_.reserve(joints_.size() + end_sites_.size());
+  for (int p = 0; p < num_points(); ++p) point_index_.emplace(point_name(p), p);  // the first of a name
   Validate();
   dof_map_ = DefaultDofMap(*this);
   masses_ = DeLevaSegmentMasses(*this);
@@ -59,19 +67,22 @@ void Skeleton::Validate() const {
   auto finite = [](const Vec3& v) {
     return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
   };
+  std::vector<int> depths(joints_.size(), 0);
   for (int j = 0; j < num_joints(); ++j) {
     const JointSpec& s = joints_[j];
+    const std::string problem = NameProblem(s.name);
+    if (!problem.empty()) {
+      throw InvalidArgument("Skeleton: joint " + std::to_string(j) + " '" + QuotedName(s.name) + "': " + problem);
+    }
     const std::string where = "Skeleton: joint " + std::to_string(j) + " '" + s.name + "'";
-    if (s.name.empty()) throw InvalidArgument("Skeleton: joint " + std::to_string(j) + " has no name");
     if (j == 0 && s.parent != -1) throw InvalidArgument(where + ": the root must have parent -1");
     if (j > 0 && (s.parent < 0 || s.parent >= j)) {
       throw InvalidArgument(where + " has parent " + std::to_string(s.parent) +
                             "; a parent must come before its child");
     }
     if (!finite(s.offset)) throw InvalidArgument(where + " has a non-finite offset");
-    int depth = 0;
-    for (int a = s.parent; a >= 0 && depth <= 1000; a = joints_[a].parent) ++depth;
-    if (depth > 1000) throw InvalidArgument(where + " is more than 1000 joints deep");
+    depths[j] = j == 0 ? 0 : depths[s.parent] + 1;
+    if (depths[j] > 1000) throw InvalidArgument(where + " is more than 1000 joints deep");
     bool seen[6] = {false, false, false, false, false, false};
     for (Channel c : s.channels) {
       if (seen[static_cast<int>(c)]) {
@@ -82,12 +93,14 @@ void Skeleton::Validate() const {
         throw InvalidArgument(where + " has a position channel; only the root may translate");
       }
     }
-    for (int k = 0; k < j; ++k) {
-      if (joints_[k].name == s.name) throw InvalidArgument(where + ": the name is used twice");
-    }
+    if (FindPoint(s.name) != j) throw InvalidArgument(where + ": the name is used twice");
   }
   for (int e = 0; e < num_end_sites(); ++e) {
     const EndSite& s = end_sites_[e];
+    const std::string problem = NameProblem(s.name);
+    if (!problem.empty()) {
+      throw InvalidArgument("Skeleton: End Site " + std::to_string(e) + " '" + QuotedName(s.name) + "': " + problem);
+    }
     const std::string where = "Skeleton: End Site " + std::to_string(e) + " '" + s.name + "'";
     if (s.parent < 0 || s.parent >= num_joints()) throw InvalidArgument(where + " has no valid parent");
     if (!finite(s.offset)) throw InvalidArgument(where + " has a non-finite offset");
@@ -104,17 +117,57 @@ int Skeleton::point_joint(int p) const {
 }
 
 int Skeleton::FindJoint(const std::string& name) const {
-  for (int j = 0; j < num_joints(); ++j) {
-    if (joints_[j].name == name) return j;
-  }
-  return -1;
+  const int p = FindPoint(name);
+  return p < num_joints() ? p : -1;
 }
 
 int Skeleton::FindPoint(const std::string& name) const {
-  for (int p = 0; p < num_points(); ++p) {
-    if (point_name(p) == name) return p;
+  const auto it = point_index_.find(name);
+  return it == point_index_.end() ? -1 : it->second;
+}
+
+std::string NameProblem(const std::string& name) {
+  if (name.empty()) return "a name must not be empty";
+  if (name.size() > static_cast<size_t>(kMaxNameBytes)) {
+    return "a name of " + std::to_string(name.size()) + " bytes; at most " + std::to_string(kMaxNameBytes);
   }
-  return -1;
+  const auto* s = reinterpret_cast<const unsigned char*>(name.data());
+  const size_t n = name.size();
+  for (size_t i = 0; i < n;) {
+    const unsigned c = s[i];
+    if (c < 0x20 || c == 0x7F) return "a name must not hold control characters (NUL, tabs, line ends)";
+    size_t extra;
+    unsigned code, least;
+    if (c < 0x80) {
+      ++i;
+      continue;
+    } else if ((c & 0xE0) == 0xC0) {
+      extra = 1, code = c & 0x1F, least = 0x80;
+    } else if ((c & 0xF0) == 0xE0) {
+      extra = 2, code = c & 0x0F, least = 0x800;
+    } else if ((c & 0xF8) == 0xF0) {
+      extra = 3, code = c & 0x07, least = 0x10000;
+    } else {
+      return "a name must be UTF-8 text (byte " + std::to_string(i) + " starts no character)";
+    }
+    if (i + extra >= n) return "a name must be UTF-8 text (it ends inside a character)";
+    for (size_t k = 1; k <= extra; ++k) {
+      if ((s[i + k] & 0xC0) != 0x80) return "a name must be UTF-8 text (byte " + std::to_string(i + k) + ")";
+      code = (code << 6) | (s[i + k] & 0x3F);
+    }
+    if (code < least || code > 0x10FFFF || (code >= 0xD800 && code <= 0xDFFF)) {
+      return "a name must be UTF-8 text (an overlong or invalid character at byte " + std::to_string(i) + ")";
+    }
+    i += extra + 1;
+  }
+  return "";
+}
+
+std::string QuotedName(std::string_view name) {
+  std::string out;
+  for (char c : name.substr(0, 40)) out += (c >= 32 && c < 127) ? c : '?';
+  if (name.size() > 40) out += "...";
+  return out;
 }
 
 namespace {

@@ -310,7 +310,12 @@ TEST(Bvh, RejectsStructuralMistakes) {
       {"between 1e-9 and 1e6", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "0.01\n", "1e-320\n")},
       {"not a finite number", Hierarchy(kLeg, "0 0 0 0 0 0 +-1 0\n")},
       {"count from 0 to 6", Replace(Hierarchy(kLeg, "0 0 0 0 0 0\n"), "CHANNELS 2 Xrotation Yrotation", "CHANNELS -0")},
-      {"not a joint name", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xe9g")},
+      {"must be UTF-8 text", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xe9g")},
+      {"overlong or invalid", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xc0\x80g")},
+      {"overlong or invalid", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xed\xa0\x80g")},
+      {"starts no character", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xf8g")},
+      {"control characters", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\x01g")},
+      {"at most 1e7 file units", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "OFFSET 0 -1 0", "OFFSET 0 -1e8 0")},
   };
   for (const auto& [says, text] : cases) {
     try {
@@ -330,11 +335,76 @@ TEST(Bvh, DeepHierarchyIsAnErrorNotACrash) {
 
 TEST(Bvh, HugeFrameCountWithFewRowsIsTruncatedNotAnAllocation) {
   try {
-    ParseBvh(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n", "2000000000"), "short.bvh", 1.0);
+    ParseBvh(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n", "2000000"), "short.bvh", 1.0);
     FAIL();
   } catch (const FileFormatError& e) {
-    EXPECT_NE(std::string(e.what()).find("ends after 1 of 2000000000"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ends after 1 of 2000000"), std::string::npos) << e.what();
   }
+  try {  // beyond what a clip may hold: refused before any row is read
+    ParseBvh(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n", "2000000000"), "long.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than a clip may hold (20000000 joint rotations)"), std::string::npos)
+        << e.what();
+  }
+}
+
+// The fuzzer's 116-byte file: no channels anywhere and 'Frames: 1000000000' allocated 2.6 GB.
+TEST(Bvh, NoChannelsAndAHugeFrameCountIsAnErrorNotAnAllocation) {
+  const std::string text = "HIERARCHY\nROOT A\n{\n OFFSET 0 1 0\n CHANNELS 0\n End Site\n {\n OFFSET 0 1 0\n }\n}\n"
+                           "MOTION\nFrames: 1000000000\nFrame Time: 0.5\n\n";
+  try {
+    ParseBvh(text, "empty.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than a clip may hold"), std::string::npos) << e.what();
+  }
+  try {
+    ParseBvh(Replace(text, "1000000000", "1000"), "empty.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("no channels and 1 lines follow"), std::string::npos) << e.what();
+  }
+}
+
+// 100k End Sites took 60 s (each named by counting its siblings again); now a limit, and
+// the count kept per joint.
+TEST(Bvh, TooManyJointsOrEndSitesAreNamedLimits) {
+  std::string sites;
+  for (int i = 0; i < kMaxSkeletonJoints + 1; ++i) sites += "End Site { OFFSET 0 1 0 }\n";
+  try {
+    ParseBvh(Hierarchy(sites, "0 0 0 0 0 0\n"), "sites.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 10000 End Sites"), std::string::npos) << e.what();
+  }
+  std::string joints;
+  for (int i = 0; i < kMaxSkeletonJoints + 1; ++i) joints += "JOINT j" + std::to_string(i) + " { OFFSET 0 1 0 }\n";
+  try {
+    ParseBvh(Hierarchy(joints, "0 0 0 0 0 0\n"), "joints.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("more than 10000 joints"), std::string::npos) << e.what();
+  }
+  const Motion m = ParseBvh(Hierarchy(Replace(sites, "End Site { OFFSET 0 1 0 }\n", ""), "0 0 0 0 0 0\n"),
+                            "none.bvh", 1.0);  // (the Replace removes the first only)
+  EXPECT_EQ(m.skeleton().num_end_sites(), kMaxSkeletonJoints);
+  EXPECT_EQ(m.skeleton().end_site(kMaxSkeletonJoints - 1).name, "Hips_End" + std::to_string(kMaxSkeletonJoints));
+}
+
+TEST(Skeleton, NamesMustBeUtf8WithoutControlCharacters) {
+  for (const std::string bad : {std::string("a\0b", 3), std::string("tab\there"), std::string("\xff"),
+                                std::string(300, 'x')}) {
+    try {
+      Skeleton({{bad, -1, Vec3(0.0), {}}}, {});
+      ADD_FAILURE() << "accepted";
+    } catch (const InvalidArgument& e) {
+      const std::string what = e.what();
+      EXPECT_NE(what.find("joint 0"), std::string::npos) << what;
+      for (unsigned char c : what) EXPECT_TRUE(c >= 32 && c < 127) << what;  // the message itself is clean
+    }
+  }
+  EXPECT_NO_THROW(Skeleton({{"Hüfte", -1, Vec3(0.0), {}}}, {}));
 }
 
 TEST(Bvh, TwoChannelJointsRoundTripOnBothBranches) {
@@ -382,8 +452,13 @@ TEST(Bvh, HugeValuesAreWrittenInFullAndOverflowIsAnError) {
   const std::string text = FormatBvh(far);
   EXPECT_EQ(text.find('\0'), std::string::npos);
   const std::string big = Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3");
-  EXPECT_NO_THROW(ParseBvh(big, "big.bvh", 1.0));
-  EXPECT_THROW(ParseBvh(big, "big.bvh", 10.0), FileFormatError);
+  try {  // the fuzzer's 1e307 m roots: no motion capture is that far out
+    ParseBvh(big, "big.bvh", 1.0);
+    FAIL();
+  } catch (const FileFormatError& e) {
+    EXPECT_NE(std::string(e.what()).find("of at most 1e7"), std::string::npos) << e.what();
+  }
+  EXPECT_NO_THROW(ParseBvh(Replace(big, "1e308", "9e6"), "big.bvh", 1.0));
 }
 
 }  // namespace

@@ -13,6 +13,8 @@
 
 #include <memory>
 #include <string>
+#include <string_view>
+#include <unordered_map>
 #include <vector>
 
 #include "motionrecon/dof_map.h"
@@ -124,10 +126,21 @@ class Skeleton {
 
   std::vector<JointSpec> joints_;
   std::vector<EndSite> end_sites_;
+  std::unordered_map<std::string, int> point_index_;  // point name -> point index (names are unique)
   DofMap dof_map_;
   std::vector<SegmentMass> masses_;
   double file_unit_ = 1.0;
 };
+
+// Limits of a skeleton: joints and End Sites (each), and the bytes of a name.
+inline constexpr int kMaxSkeletonJoints = 10000;
+inline constexpr int kMaxNameBytes = 256;
+
+// "" when `name` can name a joint or an End Site: 1 to kMaxNameBytes bytes of valid UTF-8
+// (no overlong forms, no surrogates) without control characters; else what is wrong.
+std::string NameProblem(const std::string& name);
+// `name` for a message: printable ASCII kept, other bytes as '?', at most 40 characters.
+std::string QuotedName(std::string_view name);
 
 using SkeletonPtr = std::shared_ptr<const Skeleton>;
 
