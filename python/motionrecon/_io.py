@@ -31,6 +31,41 @@ def atomic_write_text(path: str, text: str) -> None:
         raise
 
 
+#: The frame rates a video may have (frames per second).
+MIN_FPS, MAX_FPS = 0.1, 10000.0
+#: A feature this many image sizes outside the image, or with a confidence above MAX_CONFIDENCE
+#: (confidences are weights, usually 0 to 1), is no detection.
+MAX_OUTSIDE_SIZES = 10.0
+MAX_CONFIDENCE = 100.0
+#: Most points a features file may name (a detector has a few dozen), and the length of a name.
+MAX_FEATURE_POINTS = 1000
+MAX_NAME_CHARS = 256
+
+
+def name_problem(name: str) -> str | None:
+    """What is wrong with ``name`` as a joint, point or group name, or None: 1 to MAX_NAME_CHARS
+    characters, no control characters, no lone surrogates (JSON's \\ud800 escapes)."""
+    if not name:
+        return "a name must not be empty"
+    if len(name) > MAX_NAME_CHARS:
+        return f"a name of {len(name)} characters; at most {MAX_NAME_CHARS}"
+    for ch in name:
+        o = ord(ch)
+        if o < 32 or o == 127:
+            return "a name must not hold control characters (NUL, tabs, line ends)"
+        if 0xD800 <= o <= 0xDFFF:
+            return "a name must be text (a lone surrogate escape \\ud800-\\udfff is none)"
+    return None
+
+
+def safe_text(text: str, limit: int = 60) -> str:
+    """``text`` fit for a one-line message on any terminal: control characters and lone
+    surrogates escaped, at most ``limit`` characters."""
+    out = text.encode("utf-8", "backslashreplace").decode("utf-8")
+    out = "".join(c if 32 <= ord(c) != 127 else f"\\x{ord(c):02x}" for c in out)
+    return out if len(out) <= limit else out[:limit] + "..."
+
+
 def is_json_number(v: object) -> bool:
     """A JSON number that is a finite float (not a bool, not an integer too large for a float)."""
     if isinstance(v, bool) or not isinstance(v, (int, float)):

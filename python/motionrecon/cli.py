@@ -823,8 +823,11 @@ def _terminate_as_exception():
 
 
 def _one_line(e: BaseException) -> str:
+    """The error's first line, fit for any terminal (a name from a file may hold anything)."""
+    from ._io import safe_text
+
     text = str(e)
-    return text.splitlines()[0] if text else type(e).__name__
+    return safe_text(text.splitlines()[0], 1000) if text else type(e).__name__
 
 
 def _save_traceback() -> str:

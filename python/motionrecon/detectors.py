@@ -18,7 +18,7 @@ from typing import Sequence
 
 import numpy as np
 
-from ._io import is_json_number, read_json
+from ._io import MAX_CONFIDENCE, MAX_FPS, MAX_OUTSIDE_SIZES, MIN_FPS, is_json_number, read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
 
@@ -184,13 +184,18 @@ def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: di
 
 def _features(px: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict, fps: float,
               image_size: Sequence[int], source: str, notes: list[str]) -> Features:
-    if not (0 < fps <= 10000):
-        raise InvalidArgumentError(f"{source}: fps must be in (0, 10000] (the detector's files do not say; give --fps)")
+    if not (MIN_FPS <= fps <= MAX_FPS):
+        raise InvalidArgumentError(f"{source}: fps must be in [{MIN_FPS:g}, {MAX_FPS:g}] (the detector's files do not "
+                                   "say; give --fps)")
     w, h = (int(v) for v in image_size)
     if not (0 < w <= 1_000_000 and 0 < h <= 1_000_000):
         raise InvalidArgumentError(f"{source}: image_size must be (width, height), 1 to 1000000 pixels")
     if px.shape[0] < 2:
         raise FileFormatError(f"{source}: fewer than 2 frames", path=source)
+    problem = pixel_problem(px, conf, (w, h))
+    if problem:
+        f, i, what = problem
+        raise FileFormatError(f"{source}: frame {f}, keypoint {i} ({names[i]}): {what}", path=source)
     p, c = _map(px, conf, names, mapping)
     if not np.any(c > 0):
         raise FileFormatError(f"{source}: no frame has any usable keypoint", path=source)
@@ -206,6 +211,28 @@ def _features(px: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: d
     norm = np.stack([(p[..., 0] - w / 2.0) / s, (h / 2.0 - p[..., 1]) / s], axis=-1)
     cmu = tuple(mapping)
     return Features(float(fps), (w, h), cmu, cmu, norm, c, source, tuple(notes))
+
+
+#: Most frames a detector's file may span (e.g. COCO's integer image ids): 5.5 h at 50 Hz.
+MAX_DETECTOR_FRAMES = 1_000_000
+
+
+def pixel_problem(px: np.ndarray, conf: np.ndarray, image_size: Sequence[int]) -> tuple[int, int, str] | None:
+    """(frame, point, what) of the first present keypoint that is not finite, lies more than
+    MAX_OUTSIDE_SIZES image sizes out, or has a confidence that is not finite or above
+    MAX_CONFIDENCE; None when all are fine. ``px`` (F, P, 2) pixels, ``conf`` (F, P)."""
+    w, h = image_size
+    limit = MAX_OUTSIDE_SIZES * max(w, h)
+    bad_conf = ~np.isfinite(conf) | (conf > MAX_CONFIDENCE) | (conf < 0)
+    present = np.where(np.isfinite(conf), conf, 1.0) > 0
+    with np.errstate(invalid="ignore"):
+        bad_px = present & (~np.all(np.isfinite(px), axis=-1) | np.any(np.abs(px - [w / 2, h / 2]) > limit, axis=-1))
+    for bad, what in ((bad_conf, f"confidence not in [0, {MAX_CONFIDENCE:g}]"),
+                      (bad_px, f"a position not finite or more than {MAX_OUTSIDE_SIZES:g} image sizes out")):
+        if np.any(bad):
+            f, i = (int(v) for v in np.argwhere(bad)[0])
+            return f, i, what
+    return None
 
 
 def _pick(people: list[tuple[object, np.ndarray]], person: object, counts: dict) -> np.ndarray | None:
@@ -302,6 +329,10 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
     notes: list[str] = []
     if all(isinstance(i, int) for i in by_image):
         # Integer ids are frame numbers: an image without any detection is a frame without features.
+        span = max(by_image) - min(by_image) + 1
+        if span > MAX_DETECTOR_FRAMES:
+            raise FileFormatError(f"{where}: the image ids run from {min(by_image)} to {max(by_image)}, {span} frames; "
+                                  f"at most {MAX_DETECTOR_FRAMES} (number the frames of the video from 0)", path=where)
         ids = list(range(min(by_image), max(by_image) + 1))
         gaps = len(ids) - len(by_image)
         if gaps:
@@ -309,7 +340,8 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
                          "those frames have no features")
     elif all(isinstance(i, str) for i in by_image):
         # File names: in natural order (frame_2 before frame_10); a missing image cannot be seen.
-        ids = sorted(by_image, key=lambda t: [int(c) if c.isdigit() else c for c in re.split(r"(\d+)", t)])
+        ids = sorted(by_image, key=lambda t: [(0, int(c), "") if c.isascii() and c.isdigit() else (1, 0, c)
+                                              for c in re.split(r"([0-9]+)", t) if c])
         notes.append(f"{where}: image ids are names; frames follow their natural order, and images without "
                      "detections are not in the file (use integer frame ids to keep the timing)")
     else:
@@ -342,15 +374,12 @@ def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int
             raise FileFormatError(f"{where}: frame {f} must hold 33 landmarks or null", path=where)
         arr = np.zeros((33, 3))
         for i, p in enumerate(lm):
-            try:
-                x, y = float(p["x"]), float(p["y"])
-                v = float(p.get("visibility", 1.0))
-            except (TypeError, KeyError, ValueError, OverflowError):
-                raise FileFormatError(f"{where}: frame {f} landmark {i} ({MEDIAPIPE_33[i]}) needs numbers x, y "
-                                      "(and visibility)", path=where) from None
-            if not np.isfinite([x, y, v]).all():
-                raise FileFormatError(f"{where}: frame {f} landmark {i} is not finite", path=where)
-            arr[i] = x * w, y * h, v
+            values = (p.get("x"), p.get("y"), p.get("visibility", 1.0)) if isinstance(p, dict) else ()
+            if len(values) != 3 or not all(is_json_number(v) for v in values):
+                raise FileFormatError(f"{where}: frame {f} landmark {i} ({MEDIAPIPE_33[i]}) needs finite numbers x, y "
+                                      "(and visibility)", path=where)
+            x, y, v = (float(v) for v in values)
+            arr[i] = x * w, y * h, v  # (pixel_problem checks them after the scaling)
         frames.append(arr)
     xy = np.array([a[:, :2] / (w, h) for a in frames if a is not None])
     if xy.size and np.median(np.abs(xy)) > 2.0:

@@ -21,13 +21,15 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections import Counter
 from dataclasses import dataclass, replace
 from typing import Mapping, Sequence, Union
 
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text, is_json_number, parse_json, read_json
+from ._io import (MAX_CONFIDENCE, MAX_FEATURE_POINTS, MAX_FPS, MAX_OUTSIDE_SIZES, MIN_FPS, atomic_write_text,
+                  is_json_number, name_problem, parse_json, read_json, safe_text)
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
@@ -129,8 +131,8 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     if missing:
         raise fail(f"lacks {sorted(missing)}")
     fps = data["fps"]
-    if not is_json_number(fps) or not float(fps) > 0:
-        raise fail(f"fps must be a number > 0 (frames per second), got {str(fps)[:40]}")
+    if not is_json_number(fps) or not MIN_FPS <= float(fps) <= MAX_FPS:
+        raise fail(f"fps must be a number of frames per second in [{MIN_FPS:g}, {MAX_FPS:g}], got {str(fps)[:40]}")
     size = data["image_size"]
     if (not isinstance(size, list) or len(size) != 2 or
             not all(isinstance(v, int) and not isinstance(v, bool) and 0 < v <= 1_000_000 for v in size)):
@@ -138,9 +140,16 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     names = data["joints"]
     if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
         raise fail("joints must be a non-empty list of joint names")
-    if len(set(names)) != len(names):
-        dup = sorted({n for n in names if names.count(n) > 1})
-        raise fail(f"joints lists {dup} more than once")
+    if len(names) > MAX_FEATURE_POINTS:
+        raise fail(f"{len(names)} joints; at most {MAX_FEATURE_POINTS} (a detector has a few dozen keypoints)")
+    for k, n in enumerate(names):
+        problem = name_problem(n)
+        if problem:
+            raise fail(f"joints[{k}] ({safe_text(n)!r}): {problem}")
+    counts = Counter(names)
+    if len(counts) != len(names):
+        dup = sorted(n for n, c in counts.items() if c > 1)
+        raise fail(f"joints lists {dup[:10]} more than once")
     frames = data["frames"]
     if not isinstance(frames, list) or len(frames) < 2:
         raise fail("frames must be a list of at least 2 frames (one list of joints per frame)")
@@ -159,8 +168,12 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
             if not all(is_json_number(v) for v in e):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing feature")
             c = float(e[2]) if len(e) == 3 else 1.0
-            if c < 0.0:
-                raise fail(f"frames[{f}][{i}] ({names[i]}) has confidence {c} < 0; confidences are >= 0")
+            if not 0.0 <= c <= MAX_CONFIDENCE:
+                raise fail(f"frames[{f}][{i}] ({names[i]}) has confidence {c:g}; confidences are in [0, "
+                           f"{MAX_CONFIDENCE:g}] (weights, usually 0 to 1)")
+            if max(abs(float(e[0]) - size[0] / 2), abs(float(e[1]) - size[1] / 2)) > MAX_OUTSIDE_SIZES * max(size):
+                raise fail(f"frames[{f}][{i}] ({names[i]}) lies at ({float(e[0]):g}, {float(e[1]):g}) px, more than "
+                           f"{MAX_OUTSIDE_SIZES:g} image sizes outside the {size[0]}x{size[1]} image; check the file")
             if c == 0.0:
                 continue
             pts[f, i] = e[0], e[1]
@@ -170,18 +183,21 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     norm = np.stack([(pts[..., 0] - w / 2.0) / s, (h / 2.0 - pts[..., 1]) / s], axis=-1)
     mapping = dict(joint_map or {})
     point_names = tuple(mapping.get(n, n) for n in names)
+    first: dict[str, int] = {}
     for k, target in enumerate(point_names):
-        if point_names.index(target) != k:
-            raise fail(f"joints {names[point_names.index(target)]!r} and {names[k]!r} both map to the point "
-                       f"{target!r}; a point takes one feature")
+        j = first.setdefault(target, k)
+        if j != k:
+            raise fail(f"joints {names[j]!r} and {names[k]!r} both map to the point {target!r}; a point takes one "
+                       "feature")
     if skeleton is not None:
         from .detectors import VIRTUAL_POINTS
 
+        skeleton_points = set(skeleton.point_names)
         for n, target in zip(names, point_names):
-            if target in VIRTUAL_POINTS and target not in skeleton.point_names:
+            if target in VIRTUAL_POINTS and target not in skeleton_points:
                 # Defined on the skeleton and added for the solve (detectors.with_virtual_points).
                 parent, recipe = VIRTUAL_POINTS[target]
-                missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton.point_names]
+                missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton_points]
                 if missing:
                     raise InvalidArgumentError(
                         f"{where}: joint {n!r} is the virtual point {target!r}, defined on {missing} which this "

@@ -29,7 +29,7 @@ from typing import Mapping, Sequence, Union
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text, is_json_number, read_json
+from ._io import MAX_FEATURE_POINTS, atomic_write_text, is_json_number, name_problem, read_json, safe_text
 from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = [
@@ -59,6 +59,8 @@ CMU_FEET: dict[str, dict[str, tuple[str, ...]]] = {
 }
 
 FOOT_EVENTS = ("strike", "off")
+#: A keytime beyond this (s, about 11.6 days) is no time in a clip.
+MAX_SECONDS = 1e6
 
 
 @dataclass(frozen=True)
@@ -118,7 +120,12 @@ class Keytimes:
         if unknown:
             raise fail(f"unknown key(s) {sorted(unknown)}; allowed: groups, comment, source")
         groups: dict[str, KeytimeGroup] = {}
+        if len(data["groups"]) > MAX_FEATURE_POINTS:
+            raise fail(f"{len(data['groups'])} groups; at most {MAX_FEATURE_POINTS}")
         for name, g in data["groups"].items():
+            problem = name_problem(name)
+            if problem:
+                raise fail(f"group {safe_text(name)!r}: {problem}")
             at = f"groups.{name}"
             if not isinstance(g, dict):
                 raise fail(f"{at} must be an object with joints, times and events")
@@ -128,13 +135,21 @@ class Keytimes:
             joints, times, events = g["joints"], g["times"], g["events"]
             if not isinstance(joints, list) or not all(isinstance(j, str) for j in joints) or not joints:
                 raise fail(f"{at}.joints must be a non-empty list of joint names")
+            for k, j in enumerate(joints):
+                problem = name_problem(j)
+                if problem:
+                    raise fail(f"{at}.joints[{k}] ({safe_text(j)!r}): {problem}")
             if len(set(joints)) != len(joints):
                 raise fail(f"{at}.joints lists a joint twice")
-            if not isinstance(times, list) or not all(is_json_number(t) for t in times):
-                raise fail(f"{at}.times must be a list of finite numbers (seconds)")
+            if not isinstance(times, list) or not all(is_json_number(t) and abs(t) <= MAX_SECONDS for t in times):
+                raise fail(f"{at}.times must be a list of finite numbers of seconds (at most {MAX_SECONDS:g})")
             times = [float(t) for t in times]
             if not isinstance(events, list) or not all(isinstance(e, str) and e for e in events):
                 raise fail(f"{at}.events must be a list of event names")
+            for k, e in enumerate(events):
+                problem = name_problem(e)
+                if problem:
+                    raise fail(f"{at}.events[{k}] ({safe_text(e)!r}): {problem}")
             if len(times) != len(events):
                 raise fail(f"{at} has {len(times)} times but {len(events)} events; give one event per time")
             for k, t in enumerate(times):
