@@ -1,18 +1,19 @@
 # The two set-up commands of README.md:
 #   make demo   install what is missing, then run the main job on shipped data
 #   make test   install what is missing, then run every test (ctest + pytest)
-# Other targets: make bench (benchmarks, side by side with peers), make clean.
+# Other targets: make fuzz [FUZZ_SECONDS=60] (every fuzz target), make bench (benchmarks, side
+# by side with peers), make clean.
 
 PY      := .venv/bin/python
 CPP_BUILD := build/cpp
 PY_BUILD  := build/python
 
-.PHONY: demo test setup setup-test setup-bench cpp-build cpp-test py-install py-test bench clean
+.PHONY: demo test setup setup-test setup-bench cpp-build cpp-test py-install py-test fuzz fuzz-smoke bench clean
 
 demo: setup py-install
 	$(PY) -m motionrecon demo --out build/demo
 
-test: setup-test cpp-test py-test
+test: setup-test cpp-test py-test fuzz-smoke
 
 setup:
 	@scripts/setup.sh
@@ -39,6 +40,14 @@ py-install:
 
 py-test: py-install
 	$(PY) -m pytest
+
+# Every fuzz target for FUZZ_SECONDS each (docs/fuzzing.md); fuzz-smoke: the short run of make test.
+FUZZ_SECONDS ?= 60
+fuzz: setup-test py-install
+	scripts/fuzz.sh $(FUZZ_SECONDS)
+
+fuzz-smoke: py-install
+	scripts/fuzz.sh --smoke
 
 bench: setup-bench cpp-build py-install
 	$(PY) benchmarks/run_fk_benchmarks.py --build-dir $(CPP_BUILD)

@@ -5,14 +5,16 @@
 # already there it only checks, in about a second.
 #
 #   scripts/setup.sh          build requirements (make demo)
-#   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into, and the
-#                             detect extra, MediaPipe Pose (requirements-detect.txt) (make test)
+#   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into, the
+#                             detect extra, MediaPipe Pose (requirements-detect.txt), and Clang
+#                             and Atheris for the fuzz targets (requirements-fuzz.txt) (make test)
 #   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
 apt_packages=(cmake ninja-build g++ make libglm-dev libceres-dev libgtest-dev libbenchmark-dev)
-[ "${1:-}" = "test" ] && apt_packages+=(blender)
+# make test also runs the fuzz targets briefly: Clang with libFuzzer and the sanitizers.
+[ "${1:-}" = "test" ] && apt_packages+=(blender clang-14 libclang-rt-14-dev)
 python=${PYTHON:-python3}
 
 missing=()
@@ -61,6 +63,7 @@ install_requirements() {  # $1 = requirements file; reinstalls only when it chan
 install_requirements requirements-dev.txt
 if [ "${1:-}" = "test" ]; then
   install_requirements requirements-detect.txt headless-opencv
+  install_requirements requirements-fuzz.txt
 fi
 if [ "${1:-}" = "bench" ]; then
   install_requirements requirements-bench.txt

@@ -490,10 +490,18 @@ ClipResult Solver::Run() {
         }
         const auto bm = s.h.topRightCorner(nd_, kY);
         s.xb = s.chol.solve(Matrix(bm));
-        s.xe = s.chol.solve(Matrix(s.e.topRows(nd_)));
         s.s_yy = s.h.bottomRightCorner(kY, kY) - bm.transpose() * s.xb;
-        s.s_ya = s.e.bottomRows(kY) - bm.transpose() * s.xe;
-        s.s_aa = s.haa - s.e.topRows(nd_).transpose() * s.xe;
+        // A frame without contacts has no anchor columns: Eigen must not take blocks of, or
+        // solve for, an empty matrix (its data pointer is null).
+        if (s.e.cols() > 0) {
+          s.xe = s.chol.solve(Matrix(s.e.topRows(nd_)));
+          s.s_ya = s.e.bottomRows(kY) - bm.transpose() * s.xe;
+          s.s_aa = s.haa - s.e.topRows(nd_).transpose() * s.xe;
+        } else {
+          s.xe.resize(nd_, 0);
+          s.s_ya.resize(kY, 0);
+          s.s_aa.resize(0, 0);
+        }
       }
     });
     if (!ok) {

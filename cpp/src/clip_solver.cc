@@ -82,8 +82,8 @@ std::string ClipProblem::Validate() const {
     return "ClipProblem.root_positions: expected frames x 3 values";
   }
   for (size_t i = 0; i < root_positions.size(); ++i) {
-    if (!std::isfinite(root_positions[i])) {
-      return "ClipProblem.root_positions[frame " + std::to_string(i / 3) + "]: not finite";
+    if (!std::isfinite(root_positions[i]) || std::abs(root_positions[i]) > 1e6) {
+      return "ClipProblem.root_positions[frame " + std::to_string(i / 3) + "]: not finite or beyond 1e6 m";
     }
   }
   for (size_t c = 0; c < contacts.size(); ++c) {
@@ -94,7 +94,7 @@ std::string ClipProblem::Validate() const {
       return where + ": frames " + std::to_string(k.first_frame) + ".." + std::to_string(k.last_frame) +
              " are not an interval of 0.." + std::to_string(num_frames - 1);
     }
-    if (!std::isfinite(k.height)) return where + ".height: not finite";
+    if (!std::isfinite(k.height) || std::abs(k.height) > 1e3) return where + ".height: not a finite height within 1000 m";
   }
   return "";
 }

@@ -788,6 +788,9 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   return "";
 }
 
+// A starting correction beyond this (rad per DOF) is no pose: a rotation vector repeats every 2 pi.
+constexpr double kMaxThetaRadians = 100.0;
+
 std::string PoseProblem::Validate() const {
   if (!skeleton) return "PoseProblem.skeleton: is null";
   const int nj = skeleton->num_joints();
@@ -817,8 +820,9 @@ std::string PoseProblem::Validate() const {
              " x " + std::to_string(n) + " values";
     }
     for (size_t i = 0; i < initial_theta.size(); ++i) {
-      if (!std::isfinite(initial_theta[i])) {
-        return "PoseProblem.initial_theta[frame " + std::to_string(i / n) + "]: not finite";
+      if (!std::isfinite(initial_theta[i]) || std::abs(initial_theta[i]) > kMaxThetaRadians) {
+        return "PoseProblem.initial_theta[frame " + std::to_string(i / n) + "]: not a finite angle of at most " +
+               std::to_string(static_cast<int>(kMaxThetaRadians)) + " rad";
       }
     }
   }
@@ -830,7 +834,8 @@ std::string PoseProblem::Validate() const {
       const Camera& c = initial_cameras[f];
       if (!std::isfinite(c.rotation.x) || !std::isfinite(c.rotation.y) || !std::isfinite(c.rotation.z) ||
           !std::isfinite(c.root_image.x) || !std::isfinite(c.root_image.y) || !(c.gamma > 0.0) ||
-          !std::isfinite(c.gamma)) {
+          !std::isfinite(c.gamma) || c.gamma > 1e6 || std::abs(c.root_image.x) > 1e3 ||
+          std::abs(c.root_image.y) > 1e3 || glm::length(c.rotation) > 1e3) {
         return "PoseProblem.initial_cameras[frame " + std::to_string(f) +
                "]: needs a finite rotation and root image and a finite gamma > 0";
       }
@@ -849,7 +854,7 @@ std::string PoseProblem::Validate() const {
     for (size_t s = 0; s < np; ++s) {
       const double w = weights[f * np + s];
       const std::string where = "[frame " + std::to_string(f) + ", point '" + skeleton->point_name(points[s]) + "']";
-      if (!(w >= 0.0) || !std::isfinite(w)) return "PoseProblem.weights" + where + ": must be finite and >= 0";
+      if (!(w >= 0.0) || !(w <= 1e6)) return "PoseProblem.weights" + where + ": must be in [0, 1e6]";
       if (w > 0.0) {
         any = true;
         const double u = features[(f * np + s) * 2], v = features[(f * np + s) * 2 + 1];
