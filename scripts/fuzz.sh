@@ -2,7 +2,8 @@
 # Runs every fuzz target (docs/fuzzing.md): the C++ libFuzzer targets (built with Clang, ASan
 # and UBSan in build/fuzz) and the Atheris target of each Python loader.
 #
-#   scripts/fuzz.sh [SECONDS]     each target for SECONDS (default 60); make fuzz FUZZ_SECONDS=...
+#   scripts/fuzz.sh [SECONDS [TARGET...]]   each target (or those named) for SECONDS (default 60);
+#                                           make fuzz FUZZ_SECONDS=...
 #   scripts/fuzz.sh --smoke       from a fixed seed, C++ targets 30 s and Python loaders 15 s each (make test)
 #
 # The corpus grows in build/fuzz/corpus/<target> (seeded from fuzz/corpus and, for the BVH
@@ -17,6 +18,10 @@ cd "$(dirname "$0")/.."
 smoke=0
 seconds=60
 if [ "${1:-}" = "--smoke" ]; then smoke=1; else seconds=${1:-60}; fi
+shift || true
+only=" $* "  # the targets to run (names as in fuzz/results.md); none: all
+
+wanted() { [ "$only" = "  " ] || [[ "$only" == *" $1 "* ]]; }
 out=build/fuzz
 clangxx=${CLANGXX:-clang++-14}
 py=.venv/bin/python
@@ -43,6 +48,7 @@ fi
 run() {  # name, then the command; records the executions and the wall time
   local name=$1 log=$out/logs/$1.log start end
   shift
+  wanted "$name" || return 0
   mkdir -p $out/logs "$out/corpus/$name"
   start=$(date +%s)
   if ! "$@" >"$log" 2>&1; then
