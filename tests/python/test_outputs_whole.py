@@ -188,3 +188,14 @@ def test_an_internal_error_is_one_line_and_its_traceback_a_file(video, tmp_path,
     saved.unlink()
     assert "Traceback" in text and "a bug of ours" in text and "reconstruct" in text
     assert not (tmp_path / "out").exists()
+
+
+def test_outputs_are_byte_identical_for_any_thread_count(video, tmp_path):
+    outs = []
+    for threads in ("1", "2", "0"):
+        out = tmp_path / f"t{threads}"
+        assert main(_args(video, out, "--threads", threads)) == 0
+        outs.append(out)
+    for name in ("motion.bvh", "cameras.json"):
+        first = (outs[0] / name).read_bytes()
+        assert all((o / name).read_bytes() == first for o in outs[1:]), name
