@@ -10,8 +10,10 @@ tests/python/test_fuzz_replay.py runs on the corpus and on past crashes without 
 
 from __future__ import annotations
 
+import atexit
 import math
 import os
+import shutil
 import sys
 import tempfile
 from pathlib import Path
@@ -19,7 +21,15 @@ from pathlib import Path
 import numpy as np
 
 LOADERS = ("bvh", "features", "keytimes", "openpose", "coco", "mediapipe", "detector_map", "joint_map")
-_WORK = Path(tempfile.mkdtemp(prefix="motionrecon-fuzz-"))
+_work: list[Path] = []
+
+
+def _folder() -> Path:
+    """The folder the inputs are written to: made on first use, removed at exit."""
+    if not _work:
+        _work.append(Path(tempfile.mkdtemp(prefix="motionrecon-fuzz-")))
+        atexit.register(shutil.rmtree, _work[0], True)
+    return _work[0]
 
 
 def _finite_features(f) -> None:
@@ -33,9 +43,9 @@ def _load(loader: str, data: bytes):
     from motionrecon import detectors
     from motionrecon.features import load_joint_map
 
-    path = _WORK / ("input.bvh" if loader == "bvh" else "input.json")
+    path = _folder() / ("input.bvh" if loader == "bvh" else "input.json")
     if loader == "openpose":
-        folder = _WORK / "openpose"
+        folder = _folder() / "openpose"
         folder.mkdir(exist_ok=True)
         half = len(data) // 2
         (folder / "v_000000000000_keypoints.json").write_bytes(data[:half])
@@ -88,8 +98,10 @@ def main() -> None:
         sys.exit(f"usage: {sys.argv[0]} LOADER [libFuzzer flags] [corpus]; LOADER one of {', '.join(LOADERS)}")
     loader = sys.argv.pop(1)
     with atheris.instrument_imports(include=["motionrecon"]):
-        import motionrecon  # noqa: F401
-        import motionrecon.detectors  # noqa: F401
+        import importlib
+
+        for module in ("motionrecon", "motionrecon.detectors", "motionrecon.features", "motionrecon.keytimes"):
+            importlib.import_module(module)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     atheris.Setup(sys.argv, lambda data: check(loader, data))
     atheris.Fuzz()

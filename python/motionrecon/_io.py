@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import re
 import tempfile
 from pathlib import Path
 
@@ -42,6 +43,10 @@ MAX_FEATURE_POINTS = 1000
 MAX_NAME_CHARS = 256
 
 
+#: Unicode's direction overrides and isolates: they reorder how a terminal shows a line.
+_BIDI = frozenset(range(0x202A, 0x202F)) | frozenset(range(0x2066, 0x206A))
+
+
 def name_problem(name: str) -> str | None:
     """What is wrong with ``name`` as a joint, point or group name, or None: 1 to MAX_NAME_CHARS
     characters, no control characters, no lone surrogates (JSON's \\ud800 escapes)."""
@@ -51,8 +56,8 @@ def name_problem(name: str) -> str | None:
         return f"a name of {len(name)} characters; at most {MAX_NAME_CHARS}"
     for ch in name:
         o = ord(ch)
-        if o < 32 or o == 127:
-            return "a name must not hold control characters (NUL, tabs, line ends)"
+        if o < 32 or 127 <= o < 160 or o in _BIDI:
+            return "a name must not hold control characters (NUL, tabs, line ends, direction overrides)"
         if 0xD800 <= o <= 0xDFFF:
             return "a name must be text (a lone surrogate escape \\ud800-\\udfff is none)"
     return None
@@ -62,7 +67,8 @@ def safe_text(text: str, limit: int = 60) -> str:
     """``text`` fit for a one-line message on any terminal: control characters and lone
     surrogates escaped, at most ``limit`` characters."""
     out = text.encode("utf-8", "backslashreplace").decode("utf-8")
-    out = "".join(c if 32 <= ord(c) != 127 else f"\\x{ord(c):02x}" for c in out)
+    out = "".join(c if 32 <= ord(c) and not 127 <= ord(c) < 160 and ord(c) not in _BIDI else f"\\u{ord(c):04x}"
+                  for c in out)
     return out if len(out) <= limit else out[:limit] + "..."
 
 
@@ -97,21 +103,16 @@ def _constant(name: str) -> float:
     raise _JsonLimit(f"{name} is not a number JSON allows (write a finite number, or null where a value is missing)")
 
 
+_BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]')
+
+
 def _depth(text: str) -> int:
-    """The deepest nesting of brackets outside strings (linear; before the recursive parser)."""
+    """The deepest nesting of brackets outside strings (linear; before the recursive parser).
+    The regular expression skips whole strings, so only brackets and strings are visited."""
     depth = deepest = 0
-    in_string = escaped = False
-    for ch in text:
-        if in_string:
-            if escaped:
-                escaped = False
-            elif ch == "\\":
-                escaped = True
-            elif ch == '"':
-                in_string = False
-        elif ch == '"':
-            in_string = True
-        elif ch in "[{":
+    for m in _BRACKETS.finditer(text):
+        ch = m.group()[0]
+        if ch in "[{":
             depth += 1
             if depth > deepest:
                 deepest = depth
@@ -120,6 +121,13 @@ def _depth(text: str) -> int:
         elif ch in "]}":
             depth -= 1
     return deepest
+
+
+def _float(text: str) -> float:
+    v = float(text)
+    if not math.isfinite(v):
+        raise _JsonLimit(f"the number {text[:30]} is beyond a double's range (at most about 1.8e308)")
+    return v
 
 
 def parse_json(text: str, where: str, what: str) -> object:
@@ -131,7 +139,7 @@ def parse_json(text: str, where: str, what: str) -> object:
         raise FileFormatError(f"{where}: nested more than {MAX_JSON_DEPTH} deep; a {what} is a flat JSON object or "
                               "list", path=where)
     try:
-        return json.loads(text, parse_int=_int, parse_constant=_constant)
+        return json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
     except json.JSONDecodeError as e:
         raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where, line=e.lineno) from None
     except _JsonLimit as e:
@@ -145,12 +153,11 @@ def read_json(path: str, what: str) -> object:
     from .errors import FileFormatError
 
     try:
-        size = os.path.getsize(path)
-        if size > MAX_JSON_BYTES:
-            raise FileFormatError(f"{path}: {size / 2**30:.1f} GiB, more than a {what} can be ({MAX_JSON_BYTES >> 30} GiB "
-                                  "at most); cut it into parts", path=path)
         with open(path, encoding="utf-8") as f:
-            text = f.read()
+            text = f.read(MAX_JSON_BYTES + 1)  # (a pipe or a device says no size: read at most this)
+        if len(text) > MAX_JSON_BYTES:
+            raise FileFormatError(f"{path}: more than a {what} can be ({MAX_JSON_BYTES >> 30} GiB at most); cut it "
+                                  "into parts", path=path)
     except OSError as e:
         raise FileFormatError(f"{path}: cannot read the {what} ({e.strerror})", path=path) from None
     except UnicodeDecodeError:

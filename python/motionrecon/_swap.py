@@ -9,8 +9,12 @@ beside it puts it back before anything else. Staging folders and temporary files
 are gone (their process id is in the name) are removed by the next run in the same folder.
 
 Files in the previous folder that no motionrecon command wrote (the user's own) are carried
-into the new one by hard links (a copy where the filesystem has none); files derived from the
-previous result (an overlay video, a 3D view) are not: they would not belong to the new one.
+into the new one by hard links (a copy where the filesystem has none), and one saved while the
+switch runs is moved across after it; files derived from the previous result (an overlay
+video, a 3D view) are not: they would not belong to the new one. The new folder gets the
+previous one's mode and group. The current folder (or one holding it) cannot be the target.
+*Left out*: liveness is judged by process id alone (a reused id keeps a stale entry until that
+process ends; runs in other pid namespaces sharing the folder are not told apart).
 """
 
 from __future__ import annotations
@@ -45,7 +49,7 @@ def _alive(pid: int) -> bool:
         return True
     try:
         os.kill(pid, 0)
-    except ProcessLookupError:
+    except (ProcessLookupError, OverflowError, ValueError):  # gone, or no pid at all
         return False
     except PermissionError:  # another user's process: alive
         return True
@@ -68,6 +72,8 @@ def clean_stale(parent: Path, target: str | None = None) -> None:
         with contextlib.suppress(OSError):
             if m["kind"] == "old" and not dest.exists() and not dest.is_symlink():
                 os.rename(path, dest)  # the killed run's previous result, back where it was
+            elif m["kind"] == "old" and e.is_dir(follow_symlinks=False):
+                _merge_aside(path, dest, ())  # the target came back meanwhile: lose nothing of the user's
             elif e.is_dir(follow_symlinks=False):
                 shutil.rmtree(path)
             else:
@@ -106,6 +112,40 @@ def check_target(out: Path, own: Sequence[str]) -> None:
                                    f"{parent} is not writable; choose a folder in a writable place")
 
 
+def _merge_aside(aside: Path, target: Path, drop: Sequence[str]) -> None:
+    """Empty the previous result's folder ``aside`` after the switch: the names in ``drop``
+    (the new result's and those derived from the old one) and entries the new folder already
+    has (carried by hard link, or newer) go; anything else (a file the user saved meanwhile)
+    moves into ``target``. ``aside`` is removed when empty."""
+    for e in _entries(aside):
+        here = target / e.name
+        if e.name in drop or here.exists() or here.is_symlink():
+            if e.is_dir(follow_symlinks=False):
+                shutil.rmtree(e.path, ignore_errors=True)
+            else:
+                with contextlib.suppress(OSError):
+                    os.unlink(e.path)
+        else:
+            with contextlib.suppress(OSError):
+                os.rename(e.path, here)
+    with contextlib.suppress(OSError):
+        os.rmdir(aside)
+
+
+def _copy_mode(source: Path, dest: Path) -> None:
+    """``dest`` (a mkdtemp folder, mode 0700) with the previous folder's mode and group, or the
+    umask's mode for a new folder."""
+    try:
+        st = os.stat(source)
+        os.chmod(dest, st.st_mode & 0o7777)
+        with contextlib.suppress(OSError):
+            os.chown(dest, -1, st.st_gid)
+    except FileNotFoundError:
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(dest, 0o777 & ~umask)
+
+
 _holding: list[bool] = []
 
 
@@ -131,6 +171,10 @@ def result_folder(out: Path, own: Sequence[str], derived: Sequence[str]) -> Iter
     ``own``: the names the block writes; ``derived``: names made from a previous result, dropped."""
     check_target(out, own)
     target = real_target(out)
+    here = Path(os.path.abspath(os.getcwd()))
+    if here == target or target in here.parents:
+        raise InvalidArgumentError(f"--out {out}: is the current folder or holds it, and a result folder is "
+                                   "replaced whole; give a folder of its own (e.g. result/)")
     parent = target.parent
     parent.mkdir(parents=True, exist_ok=True)
     clean_stale(parent, target.name)
@@ -150,6 +194,7 @@ def result_folder(out: Path, own: Sequence[str], derived: Sequence[str]) -> Iter
                         os.link(e.path, dest)
                     except OSError:
                         shutil.copy2(e.path, dest)
+        _copy_mode(target, staging)
         with _held():
             if target.exists():
                 aside = Path(tempfile.mkdtemp(prefix=staging_name(target.name, "old"), dir=parent))
@@ -162,7 +207,7 @@ def result_folder(out: Path, own: Sequence[str], derived: Sequence[str]) -> Iter
                     raise
                 finally:
                     if target.exists():
-                        shutil.rmtree(aside, ignore_errors=True)
+                        _merge_aside(aside, target, tuple(own) + tuple(derived))
             else:
                 os.rename(staging, target)
     except BaseException:

@@ -20,12 +20,14 @@ import math
 import os
 import signal
 import sys
+import threading
 import time
 from importlib import resources
 from pathlib import Path
 
 import numpy as np
 
+from . import _swap
 from .bvh import load_bvh
 from .errors import MotionreconError
 from .kinematics import centre_of_mass, forward_kinematics
@@ -738,10 +740,14 @@ def main(argv: list[str] | None = None) -> int:
     handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import,
                 "overlay": _overlay, "view": _view, "info": _info, "library": _library, "keytimes": _keytimes,
                 "detect": _detect}
+    _signalled.clear()
+    _active.append(True)
     previous = _terminate_as_exception()
     try:
         return handlers[args.command](args)
     except (MotionreconError, OSError) as e:
+        if _signalled:  # the signal's exception turned into this one on its way up
+            return _interrupted()
         print(f"motionrecon: error: {_one_line(e)}", file=sys.stderr)
         return 1
     except KeyboardInterrupt:
@@ -755,12 +761,12 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except Exception as e:  # a bug of ours: one line on the terminal, the traceback in a file
         if _signalled:  # the signal's exception turned into another one on its way up
-            print("motionrecon: interrupted; nothing half-written was left", file=sys.stderr)
-            return EXIT_INTERRUPTED if _signalled[0] == signal.SIGINT else EXIT_TERMINATED
+            return _interrupted()
         print(f"motionrecon: internal error ({type(e).__name__}: {_one_line(e)}); the traceback is in "
               f"{_save_traceback()} — please report it", file=sys.stderr)
         return EXIT_INTERNAL
     finally:
+        _active.clear()
         if previous is not None:
             # Called from Python the caller's handlers come back. Called as a program (argv
             # None), everything is cleaned up by now: a signal while the interpreter shuts down
@@ -786,6 +792,21 @@ class Terminated(BaseException):
 #: The signal that ended the run, if any: an exception an import turns a signal's into (an
 #: extension's import reports any error as ImportError) still ends as that signal.
 _signalled: list[int] = []
+_active: list[bool] = []  # a command is running (its deferred signals still matter)
+_deferred: list[int] = []  # a signal waiting for the end of an import or of a folder switch
+
+
+def _interrupted() -> int:
+    sig = _signalled[0]
+    print(f"motionrecon: {'interrupted' if sig == signal.SIGINT else 'terminated'}; nothing half-written was left",
+          file=sys.stderr)
+    return EXIT_INTERRUPTED if sig == signal.SIGINT else EXIT_TERMINATED
+
+
+def _resend(signum: int) -> None:
+    _deferred.clear()
+    if _active:  # main() still running: the signal again, now outside the import or the switch
+        os.kill(os.getpid(), signum)
 
 
 def _in_import(frame) -> bool:
@@ -800,14 +821,12 @@ def _on_signal(signum, frame):
     """SIGINT raises KeyboardInterrupt, SIGTERM :class:`Terminated` — but not inside an import
     (a half-imported extension prints its own traceback) nor while a result folder is switched
     in (``_swap.holding``): there the signal comes again 20 ms later."""
-    from ._swap import holding
-
-    if holding() or _in_import(frame):
-        import threading
-
-        again = threading.Timer(0.02, os.kill, (os.getpid(), signum))
-        again.daemon = True
-        again.start()
+    if _swap.holding() or _in_import(frame):
+        if not _deferred:  # one waiting signal at a time
+            _deferred.append(signum)
+            again = threading.Timer(0.02, _resend, (signum,))
+            again.daemon = True
+            again.start()
         return
     _signalled.append(signum)
     raise KeyboardInterrupt() if signum == signal.SIGINT else Terminated()
@@ -817,7 +836,11 @@ def _terminate_as_exception():
     """Install :func:`_on_signal` for SIGINT and SIGTERM; returns the previous handlers (None
     when signals cannot be set here, e.g. outside the main thread)."""
     try:
-        return {s: signal.signal(s, _on_signal) for s in (signal.SIGINT, signal.SIGTERM)}
+        previous = {}
+        for s in (signal.SIGINT, signal.SIGTERM):
+            if signal.getsignal(s) is not signal.SIG_IGN:  # an ignored signal (a background job's) stays so
+                previous[s] = signal.signal(s, _on_signal)
+        return previous
     except ValueError:
         return None
 
@@ -836,11 +859,11 @@ def _save_traceback() -> str:
 
     try:
         fd, path = tempfile.mkstemp(prefix="motionrecon-internal-error-", suffix=".txt")
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
+        with os.fdopen(fd, "w", encoding="utf-8", errors="backslashreplace") as f:
             f.write(f"motionrecon {' '.join(sys.argv[1:])}\n\n")
             traceback.print_exc(file=f)
         return path
-    except OSError:
+    except Exception:
         return "(not saved: the temporary folder is not writable)"
 
 

@@ -38,8 +38,10 @@ MEDIAPIPE_VERSION = "0.10.14"
 
 #: The person box grows by this fraction of the landmarks' extent on every side.
 BOX_MARGIN = 0.5
-#: A frame where the person is lost grows the box by this fraction on every side.
-BOX_GROWTH = 0.1
+#: A frame where the person is lost grows the box by this fraction of the image on every side.
+BOX_GROWTH = 0.05
+#: The box is at least this fraction of the image's width and height.
+BOX_MIN = 0.2
 #: Landmarks at least this visible bound the person box.
 BOX_VISIBILITY = 0.5
 
@@ -83,7 +85,9 @@ def _check_box(person: Sequence[float] | None, size: tuple[int, int], where: str
 
 def _follow(box: np.ndarray, landmarks: np.ndarray | None, size: tuple[int, int]) -> np.ndarray:
     """The next frame's person box: the visible landmarks' bounds grown by BOX_MARGIN, or,
-    when the person was lost, the box grown by BOX_GROWTH."""
+    when the person was lost, the box grown by BOX_GROWTH of the image's size on every side
+    (so that a box squeezed against an edge opens again). Never smaller than BOX_MIN of the
+    image's size."""
     w, h = size
     seen = None if landmarks is None else landmarks[landmarks[:, 2] >= BOX_VISIBILITY, :2]
     if seen is not None and len(seen) >= 4:
@@ -91,9 +95,13 @@ def _follow(box: np.ndarray, landmarks: np.ndarray | None, size: tuple[int, int]
         pad = BOX_MARGIN * (hi - lo)
         new = np.concatenate([lo - pad, hi + pad])
     else:
-        pad = BOX_GROWTH * (box[2:] - box[:2])
+        pad = BOX_GROWTH * np.array([w, h], dtype=float)
         new = np.concatenate([box[:2] - pad, box[2:] + pad])
-    return np.clip(new, 0.0, [w, h, w, h])
+    centre, half = 0.5 * (new[:2] + new[2:]), 0.5 * (new[2:] - new[:2])
+    dims = np.array([w, h], dtype=float)
+    half = np.minimum(np.maximum(half, 0.5 * BOX_MIN * dims), 0.5 * dims)
+    centre = np.clip(centre, half, dims - half)  # slid inside the image, not cut at its edge
+    return np.concatenate([centre - half, centre + half])
 
 
 def _masked(image: np.ndarray, box: np.ndarray) -> np.ndarray:
@@ -148,8 +156,9 @@ def _native_noise_filtered():
         sys.stderr = python_stderr
         os.dup2(saved, 2)  # closes the pipe's write end: the thread reads to its end
         thread.join(timeout=5.0)
-        os.close(read_end)
-        os.close(saved)
+        if not thread.is_alive():  # (else another copy of the write end lives on: leave the thread its files)
+            os.close(read_end)
+            os.close(saved)
 
 
 def detect_video(video: str | os.PathLike, *, start: float | None = None, end: float | None = None,

@@ -184,3 +184,17 @@ def test_detect_reconstruct_overlay_from_the_command_line(walker, tmp_path):
                        capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert (out / "overlay.mp4").stat().st_size > 0
+
+
+def test_the_person_box_never_collapses_at_an_edge():
+    from motionrecon.detect import BOX_MIN, _follow
+
+    box = np.array([600.0, 100.0, 640.0, 400.0])
+    edge = np.zeros((33, 3))
+    edge[:, 0], edge[:, 1], edge[:, 2] = 640.0, np.linspace(100, 400, 33), 1.0  # every landmark on the edge
+    squeezed = _follow(box, edge, (W, H))
+    assert squeezed[2] - squeezed[0] >= BOX_MIN * W - 1e-9
+    lost = squeezed
+    for _ in range(20):  # the person gone: the box opens up
+        lost = _follow(lost, None, (W, H))
+    assert lost[0] == 0.0 and lost[2] == W

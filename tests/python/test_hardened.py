@@ -140,3 +140,17 @@ def test_keytime_names_must_be_text(tmp_path):
     p.write_text(json.dumps({"groups": {"l\u0007": {"joints": ["LeftFoot"], "times": [0.5], "events": ["off"]}}}))
     with pytest.raises(mr.FileFormatError, match="control characters"):
         mr.load_keytimes(p)
+
+
+def test_a_number_beyond_a_double_is_an_error_not_infinity(tmp_path):
+    p = tmp_path / "k.json"
+    p.write_text('{"groups": {"l": {"joints": ["LeftFoot"], "times": [1e999], "events": ["off"]}}}')
+    with pytest.raises(mr.FileFormatError, match="beyond a double's range"):
+        mr.load_keytimes(p)
+
+
+def test_direction_overrides_are_not_names(tmp_path):
+    p = tmp_path / "k.json"
+    p.write_text(json.dumps({"groups": {"l\u202e": {"joints": ["LeftFoot"], "times": [0.5], "events": ["off"]}}}))
+    with pytest.raises(mr.FileFormatError, match="direction overrides"):
+        mr.load_keytimes(p)

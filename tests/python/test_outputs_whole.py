@@ -199,3 +199,45 @@ def test_outputs_are_byte_identical_for_any_thread_count(video, tmp_path):
     for name in ("motion.bvh", "cameras.json"):
         first = (outs[0] / name).read_bytes()
         assert all((o / name).read_bytes() == first for o in outs[1:]), name
+
+
+def test_the_folder_keeps_its_mode_and_the_current_folder_is_refused(video, tmp_path, monkeypatch, capsys):
+    out = tmp_path / "out"
+    _old_result(out)
+    out.chmod(0o750)
+    assert main(_args(video, out)) == 0
+    assert (out.stat().st_mode & 0o777) == 0o750
+    monkeypatch.chdir(out)
+    assert main(_args(video, Path("."))) == 1
+    assert "is the current folder or holds it" in capsys.readouterr().err
+    assert _whole(out) == "new"
+
+
+def test_a_file_saved_during_the_switch_is_moved_across_not_lost(tmp_path):
+    from motionrecon._swap import _merge_aside
+
+    aside, target = tmp_path / "aside", tmp_path / "target"
+    aside.mkdir()
+    target.mkdir()
+    (aside / "motion.bvh").write_text("old result")
+    (aside / "notes.txt").write_text("carried")
+    (target / "notes.txt").write_text("carried")  # (the hard link)
+    (aside / "draft.txt").write_text("saved meanwhile")
+    _merge_aside(aside, target, ("motion.bvh",))
+    assert not aside.exists()
+    assert (target / "draft.txt").read_text() == "saved meanwhile" and not (target / "motion.bvh").exists()
+
+
+def test_a_stray_entry_with_an_absurd_pid_is_cleaned_not_a_crash(tmp_path):
+    (tmp_path / ".motionrecon-out.99999999999999999999.new.x").mkdir()
+    clean_stale(tmp_path)
+    assert _stray(tmp_path) == []
+
+
+def test_an_ignored_sigint_stays_ignored(video, tmp_path):
+    previous = signal.signal(signal.SIGINT, signal.SIG_IGN)
+    try:
+        assert main(_args(video, tmp_path / "out")) == 0
+        assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGINT, previous)
