@@ -6,7 +6,8 @@
 #                                           make fuzz FUZZ_SECONDS=...
 #   scripts/fuzz.sh --smoke       from a fixed seed, C++ targets 30 s and Python loaders 15 s each (make test)
 #
-# The corpus grows in build/fuzz/corpus/<target> (seeded from fuzz/corpus and, for the BVH
+# The corpus grows in build/fuzz/corpus/<target> (the smoke run's in build/fuzz/smoke-corpus,
+# emptied first) (seeded from fuzz/corpus and, for the BVH
 # parser, the shipped clips); a crash, hang (10 s), memory blow-up (2 GB) or sanitizer report
 # stops the run with the input saved as build/fuzz/crash-*; copy it into fuzz/crashes/<target>/
 # with its fix, so that every test run replays it. The executions per target are appended to
@@ -18,6 +19,10 @@ cd "$(dirname "$0")/.."
 smoke=0
 seconds=60
 if [ "${1:-}" = "--smoke" ]; then smoke=1; else seconds=${1:-60}; fi
+if ! [[ "$seconds" =~ ^[0-9]+$ ]]; then
+  echo "fuzz: the first argument is the seconds per target (or --smoke), got '$seconds'" >&2
+  exit 2
+fi
 shift || true
 only=" $* "  # the targets to run (names as in fuzz/results.md); none: all
 
@@ -26,7 +31,13 @@ out=build/fuzz
 clangxx=${CLANGXX:-clang++-14}
 py=.venv/bin/python
 record=fuzz/runs.tsv
-[ $smoke = 1 ] && record=$out/runs.tsv
+corpus=$out/corpus
+if [ $smoke = 1 ]; then
+  # The smoke run starts from the seeds alone, so that its fixed seed replays the same inputs.
+  record=$out/runs.tsv
+  corpus=$out/smoke-corpus
+  rm -rf "$corpus"
+fi
 
 if [ ! -f $out/build.ninja ]; then
   cmake -S . -B $out -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_CXX_COMPILER="$clangxx" \
@@ -49,7 +60,7 @@ run() {  # name, then the command; records the executions and the wall time
   local name=$1 log=$out/logs/$1.log start end
   shift
   wanted "$name" || return 0
-  mkdir -p $out/logs "$out/corpus/$name"
+  mkdir -p $out/logs "$corpus/$name"
   start=$(date +%s)
   if ! "$@" >"$log" 2>&1; then
     tail -n 40 "$log"
@@ -78,14 +89,20 @@ EOF
 
 art=(-artifact_prefix=$out/)
 run fuzz_bvh $out/fuzz/fuzz_bvh "${limits[@]}" "${budget[@]}" "${art[@]}" -max_len=65536 \
-  $out/corpus/fuzz_bvh $out/seeds/fuzz_bvh
+  "$corpus/fuzz_bvh" $out/seeds/fuzz_bvh
 run fuzz_solvers $out/fuzz/fuzz_solvers "${limits[@]}" "${budget[@]}" "${art[@]}" \
-  $out/corpus/fuzz_solvers fuzz/corpus/fuzz_solvers
+  "$corpus/fuzz_solvers" fuzz/corpus/fuzz_solvers
 if ! $py -c "import atheris" 2>/dev/null; then
-  echo "fuzz: the Python targets need Atheris (requirements-fuzz.txt, Python <= 3.11): skipped" >&2
-  exit 0
+  if $py -c "import sys; sys.exit(sys.version_info < (3, 12))"; then
+    echo "fuzz: Atheris has no wheel for this Python (> 3.11): the Python targets are skipped" >&2
+    exit 0
+  fi
+  echo "fuzz: Atheris is missing (scripts/setup.sh test installs requirements-fuzz.txt)" >&2
+  exit 1
 fi
-for loader in $($py -c "import runpy; print(' '.join(runpy.run_path('fuzz/fuzz_loaders.py')['LOADERS']))"); do
+loaders=$($py -c "import runpy; print(' '.join(runpy.run_path('fuzz/fuzz_loaders.py')['LOADERS']))")
+[ -n "$loaders" ] || { echo "fuzz: fuzz/fuzz_loaders.py lists no loaders" >&2; exit 1; }
+for loader in $loaders; do
   run "py_$loader" $py fuzz/fuzz_loaders.py "$loader" "${limits[@]}" "${pybudget[@]}" "${art[@]}" -max_len=65536 \
-    "$out/corpus/py_$loader" "fuzz/corpus/python/$loader"
+    "$corpus/py_$loader" "fuzz/corpus/python/$loader"
 done
