@@ -22,8 +22,19 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
         if (!std::isfinite(q.w) || !std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z)) std::abort();
       }
     }
-    // What was read writes and reads back.
-    ParseBvh(FormatBvh(m), "again.bvh", m.skeleton().file_unit());
+    // What was read writes and reads back, to the same shape (the writer and the reader agree).
+    std::string again;
+    try {
+      again = FormatBvh(m);
+    } catch (const InvalidArgument&) {
+      return 0;  // a value the text format cannot hold (said so by name)
+    }
+    try {
+      const Motion back = ParseBvh(again, "again.bvh", m.skeleton().file_unit());
+      if (back.num_frames() != m.num_frames() || back.num_joints() != m.num_joints()) std::abort();
+    } catch (const Error&) {
+      std::abort();  // our own output refused by our reader
+    }
   } catch (const FileFormatError&) {
   } catch (const InvalidArgument&) {
   }

@@ -3,7 +3,9 @@
 // comes from the fuzzer (NaN, infinities and absurd magnitudes included). Each must return
 // or throw InvalidArgument before Ceres sees the data; a crash, a Ceres CHECK, another
 // exception or a sanitizer report is a bug.
+#include <cmath>
 #include <cstdint>
+#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -31,6 +33,11 @@ SkeletonPtr TestSkeleton() {
     return std::make_shared<const Skeleton>(joints, ends);
   }();
   return s;
+}
+
+// A solve that returns must return numbers: a NaN or infinity let through is a bug.
+void Finite(double v) {
+  if (!std::isfinite(v)) std::abort();
 }
 
 Quat AnyQuat(fuzz::Input& in) {
@@ -75,7 +82,10 @@ void PoseSolve(fuzz::Input& in) {
   o.warm_start_chunk = in.Int(-1, 4);
   try {
     PoseSolverSummary summary;
-    SolvePoses(o, prob, &summary);
+    for (const FrameResult& r : SolvePoses(o, prob, &summary)) {
+      for (double v : r.theta) Finite(v);
+      Finite(r.camera.gamma), Finite(r.camera.rotation.x), Finite(r.camera.root_image.x), Finite(r.error);
+    }
   } catch (const InvalidArgument&) {
   }
 }
@@ -115,7 +125,11 @@ void ClipSolve(fuzz::Input& in) {
   if (in.Byte() > 200) o.contact_sigma = in.Double(0.1);
   if (in.Byte() > 200) o.loss_scale = in.Double(0.1);
   try {
-    SolveClip(o, prob);
+    const ClipResult r = SolveClip(o, prob);
+    for (double v : r.theta) Finite(v);
+    for (double v : r.root_positions) Finite(v);
+    for (double v : r.anchors) Finite(v);
+    for (const Camera& c : r.cameras) Finite(c.gamma), Finite(c.rotation.y), Finite(c.root_image.y);
   } catch (const InvalidArgument&) {
   } catch (const Error&) {  // the solve failing cleanly on valid data (MotionreconError in Python)
   }
@@ -143,6 +157,7 @@ void SplineFit(fuzz::Input& in) {
     std::vector<double> at = {s.start(), 0.5 * (s.start() + s.end()), s.end(), in.Double(3.0)};
     std::vector<double> out(at.size() * static_cast<size_t>(s.num_channels()));
     s.Evaluate(at.data(), static_cast<int>(at.size()), out.data());
+    for (double v : out) Finite(v);
   } catch (const InvalidArgument&) {
   }
 }

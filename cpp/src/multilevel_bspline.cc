@@ -11,6 +11,9 @@
 namespace motionrecon {
 namespace {
 
+// Values, weights and times beyond this make the least-squares sums overflow to NaN.
+constexpr double kMaxMagnitude = 1e15;
+
 // The channel loops below vectorise; MR_VECTOR_CLONES (simd.h) compiles them
 // for AVX2 + FMA as well as the baseline.
 
@@ -391,8 +394,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
                                          int num_channels, const double* weights, const Options& options) {
   if (num_samples < 1) throw InvalidArgument("MultilevelBSpline::Fit: no samples");
   if (num_channels < 1) throw InvalidArgument("MultilevelBSpline::Fit: num_channels must be >= 1");
-  if (!(options.knot_spacing > 0.0) || !std::isfinite(options.knot_spacing)) {
-    throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing must be a finite number > 0, got " +
+  if (!(options.knot_spacing > 0.0) || !(options.knot_spacing <= kMaxMagnitude)) {
+    throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing must be a number in (0, 1e15], got " +
                           std::to_string(options.knot_spacing));
   }
   for (int k = 0; k < num_samples; ++k) {
@@ -401,8 +404,11 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       throw InvalidArgument("MultilevelBSpline::Fit: times must be sorted; times[" + std::to_string(k) + "] = " +
                             std::to_string(times[k]) + " < times[" + std::to_string(k - 1) + "]");
     }
-    if (weights && (!(weights[k] >= 0.0) || !std::isfinite(weights[k]))) {
-      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) + "] must be finite and >= 0");
+    if (weights && (!(weights[k] >= 0.0) || !(weights[k] <= kMaxMagnitude))) {
+      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) + "] must be in [0, 1e15]");
+    }
+    if (std::abs(times[k]) > kMaxMagnitude) {
+      throw InvalidArgument("MultilevelBSpline::Fit: times[" + std::to_string(k) + "] is beyond 1e15");
     }
   }
   MultilevelBSpline s;
@@ -410,9 +416,10 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   s.spacing_ = options.knot_spacing;
   s.start_ = std::isnan(options.start) ? times[0] : options.start;
   s.end_ = std::isnan(options.end) ? times[num_samples - 1] : options.end;
-  if (!std::isfinite(s.start_) || !std::isfinite(s.end_) || s.end_ < s.start_ || times[0] < s.start_ ||
-      times[num_samples - 1] > s.end_) {
-    throw InvalidArgument("MultilevelBSpline::Fit: the domain [start, end] must be finite and contain every sample");
+  if (!(std::abs(s.start_) <= kMaxMagnitude) || !(std::abs(s.end_) <= kMaxMagnitude) || s.end_ < s.start_ ||
+      times[0] < s.start_ || times[num_samples - 1] > s.end_) {
+    throw InvalidArgument("MultilevelBSpline::Fit: the domain [start, end] must lie within 1e15 and contain every "
+                          "sample");
   }
   // Samples, with NaN values as missing entries.
   std::vector<double> t(times, times + num_samples);
@@ -430,13 +437,13 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
     double* row = &residual[static_cast<size_t>(k) * num_channels];
     char* mark = &present[static_cast<size_t>(k) * num_channels];
     for (int c = 0; c < num_channels; ++c) {
-      if (std::isfinite(row[c])) {
+      if (std::isfinite(row[c]) && std::abs(row[c]) <= kMaxMagnitude) {
         mark[c] = used;
         continue;
       }
       if (!std::isnan(row[c])) {
         throw InvalidArgument("MultilevelBSpline::Fit: values[" + std::to_string(k) + ", " + std::to_string(c) +
-                              "] is infinite (NaN marks a missing value)");
+                              "] is infinite or beyond 1e15 (NaN marks a missing value)");
       }
       mark[c] = 0;
       per_channel = true;

@@ -597,6 +597,9 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
     spread2 += glm::dot(d, d);
   }
   double gamma0 = spread2 > 1e-12 ? std::sqrt(spread3 / spread2) : 1.0;
+  // Points that all sit on the root in the reference pose (spread3 = 0) give no scale: a start
+  // at gamma 0 would project to infinity. Keep it to a range a real camera can have.
+  gamma0 = std::isfinite(gamma0) ? std::clamp(gamma0, 1e-3, 1e6) : 1.0;
   if (std::isfinite(sh.options.focal_length)) {
     // Perspective: start with every point well in front (s = gamma - c_z / f > 0).
     double reach = 0.0;
@@ -834,10 +837,10 @@ std::string PoseProblem::Validate() const {
       const Camera& c = initial_cameras[f];
       if (!std::isfinite(c.rotation.x) || !std::isfinite(c.rotation.y) || !std::isfinite(c.rotation.z) ||
           !std::isfinite(c.root_image.x) || !std::isfinite(c.root_image.y) || !(c.gamma > 0.0) ||
-          !std::isfinite(c.gamma) || c.gamma > 1e6 || std::abs(c.root_image.x) > 1e3 ||
+          !std::isfinite(c.gamma) || c.gamma < 1e-6 || c.gamma > 1e6 || std::abs(c.root_image.x) > 1e3 ||
           std::abs(c.root_image.y) > 1e3 || glm::length(c.rotation) > 1e3) {
         return "PoseProblem.initial_cameras[frame " + std::to_string(f) +
-               "]: needs a finite rotation and root image and a finite gamma > 0";
+               "]: needs a rotation and a root image within 1000 and a gamma in [1e-6, 1e6]";
       }
     }
   }
