@@ -11,7 +11,7 @@
 namespace motionrecon {
 namespace {
 
-// Values, weights and times beyond this make the least-squares sums overflow to NaN.
+// Values, times, spacings and domains beyond this make the least-squares sums overflow to NaN.
 constexpr double kMaxMagnitude = 1e15;
 
 // The channel loops below vectorise; MR_VECTOR_CLONES (simd.h) compiles them
@@ -404,8 +404,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       throw InvalidArgument("MultilevelBSpline::Fit: times must be sorted; times[" + std::to_string(k) + "] = " +
                             std::to_string(times[k]) + " < times[" + std::to_string(k - 1) + "]");
     }
-    if (weights && (!(weights[k] >= 0.0) || !(weights[k] <= kMaxMagnitude))) {
-      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) + "] must be in [0, 1e15]");
+    if (weights && (!(weights[k] >= 0.0) || !std::isfinite(weights[k]))) {  // (scaled inside: any size will do)
+      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) + "] must be finite and >= 0");
     }
     if (std::abs(times[k]) > kMaxMagnitude) {
       throw InvalidArgument("MultilevelBSpline::Fit: times[" + std::to_string(k) + "] is beyond 1e15");
