@@ -270,22 +270,25 @@ void AppendFixed(std::string* out, double v, int decimals) {
 }  // namespace
 
 double InferBvhScale(const Skeleton& s) {
-  if (IsCmuSkeleton(s)) return kCmuUnitMetres;
+  // The unit in which the rest pose is a person's height, 1.0 .. 2.5 m: what the file is, not
+  // what its joint names suggest (a CMU skeleton written in cm or m reads back in cm or m).
   const std::vector<Vec3> rest = s.RestPositions();
   double lo = rest[0].y, hi = rest[0].y;
   for (const Vec3& p : rest) lo = std::min(lo, p.y), hi = std::max(hi, p.y);
   const double h = hi - lo;
+  const double tall_lo = 1.0, tall_hi = 2.5;  // metres
+  // CMU's own unit first for CMU joint names (its range overlaps the inches' for 1.0-1.1 m).
+  if (IsCmuSkeleton(s) && h >= tall_lo / kCmuUnitMetres && h <= tall_hi / kCmuUnitMetres) return kCmuUnitMetres;
   struct Unit {
-    double lo, hi, metres;
+    double metres;
   };
-  // Adult heights 1.0 .. 2.5 m in each unit (mm, cm, inches, m).
-  static const Unit kUnits[] = {{1000, 2500, 0.001}, {100, 250, 0.01}, {40, 99, 0.0254}, {1.0, 2.5, 1.0}};
+  static const Unit kUnits[] = {{0.001}, {0.01}, {0.0254}, {1.0}};  // mm, cm, inches, m
   for (const Unit& u : kUnits) {
-    if (h >= u.lo && h <= u.hi) return u.metres;
+    if (h >= tall_lo / u.metres && h <= tall_hi / u.metres) return u.metres;
   }
   throw InvalidArgument("cannot infer the length unit: the rest pose is " + Shortest(h) +
-                        " file units tall, which fits none of m, cm, mm or inches for an adult; "
-                        "pass scale= (metres per file unit) explicitly");
+                        " file units tall, which fits none of m, cm, mm, inches or CMU units for an adult; "
+                        "give the scale (metres per file unit: --scale on the command line, scale= in Python)");
 }
 
 Motion ParseBvh(std::string_view text_in, const std::string& path, double scale) {

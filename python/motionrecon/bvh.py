@@ -45,13 +45,15 @@ def save_bvh(
     *,
     decimals: int = 6,
     euler: Literal["continuous_root", "continuous", "principal"] = "continuous_root",
-    unit: Union[Literal["file", "m", "cm"], float] = "file",
+    unit: Union[Literal["file", "m", "cm", "mm", "inch"], float] = "file",
 ) -> None:
     """Write a motion as BVH in its skeleton's channel orders.
 
     ``unit``: ``"file"`` (default) writes in the skeleton's file unit (the reference's, e.g. CMU's
     0.056444 m), ``"m"`` in metres, ``"cm"`` in centimetres (Blender's BVH importer scales by
-    its own setting), or a number of metres per unit.
+    its own setting), ``"mm"``, ``"inch"``, or a number of metres per unit. ``load_bvh`` reads
+    every one of them back in its unit (it takes the unit in which the rest pose is a person's
+    height).
 
     The file is replaced atomically (a temporary file in the same folder, then a
     rename), so a failure never leaves a partial file. ``euler`` picks which of
@@ -60,10 +62,10 @@ def save_bvh(
     angles for the other joints; ``"continuous"`` does so for every joint;
     ``"principal"`` writes the middle angle in [-90, 90] deg everywhere.
     """
-    units = {"file": 0.0, "m": 1.0, "cm": 0.01}
+    units = {"file": 0.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
     if isinstance(unit, str):
         if unit not in units:
-            raise ValueError(f"unit must be 'file', 'm', 'cm' or metres per unit, got {unit!r}")
+            raise ValueError(f"unit must be 'file', 'm', 'cm', 'mm', 'inch' or metres per unit, got {unit!r}")
         value = units[unit]
     else:
         value = float(unit)

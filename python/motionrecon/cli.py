@@ -567,8 +567,8 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor", default=None, help="a BVH whose skeleton has the actor's proportions")
     p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
                    help="root path: from contacts and flights (default) or the timewarped reference's")
-    p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm"],
-                   help="unit of motion.bvh: the reference file's (default), metres or centimetres")
+    p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm", "mm", "inch"],
+                   help="unit of motion.bvh: the reference file's (default), metres, centimetres, millimetres or inches")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

@@ -121,4 +121,19 @@ def test_written_unit_is_the_callers_choice(tmp_path) -> None:
     hips_offset = text.split("OFFSET", 1)[1].split("\n")[0]
     assert abs(float(hips_offset.split()[1]) - short.skeleton.offsets[0][1] * 100) < 1e-3
     with pytest.raises(ValueError, match="unit"):
-        mr.save_bvh(short, tmp_path / "x.bvh", unit="inch")
+        mr.save_bvh(short, tmp_path / "x.bvh", unit="furlong")
+
+
+@pytest.mark.parametrize("unit, metres", [("file", None), ("m", 1.0), ("cm", 0.01), ("mm", 0.001), ("inch", 0.0254)])
+def test_every_unit_written_reads_back_in_its_unit(unit, metres, tmp_path):
+    """A CMU skeleton written in cm (or m, mm, inches) is read in that unit, not in CMU's
+    (the unit is the one in which the rest pose is a person's height)."""
+    for clip in ("cmu_10_04_walk", "cmu_01_01_forward_jumps"):
+        m = mr.load_bvh(MOCAP / f"{clip}.bvh")
+        p = tmp_path / f"{clip}_{unit}.bvh"
+        mr.save_bvh(m, p, unit=unit)
+        back = mr.load_bvh(p)
+        assert back.skeleton.file_unit == pytest.approx(metres or m.skeleton.file_unit)
+        np.testing.assert_allclose(back.root_positions, m.root_positions, atol=1e-5)
+        np.testing.assert_allclose(mr.Kinematics(back.skeleton).forward(back.root_positions[:3], back.rotations[:3]),
+                                   mr.Kinematics(m.skeleton).forward(m.root_positions[:3], m.rotations[:3]), atol=1e-5)
