@@ -3,7 +3,7 @@
 namespace motionrecon {
 
 FileFormatError::FileFormatError(std::string path, int line, const std::string& message)
-    : Error(path + ":" + std::to_string(line) + ": " + message), path_(std::move(path)),
+    : Error(path + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + message), path_(std::move(path)),
       line_(line) {}
 
 }  // namespace motionrecon

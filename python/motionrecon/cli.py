@@ -15,6 +15,7 @@ wrong is one line saying it is an internal error and where its traceback was sav
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import os
@@ -34,6 +35,9 @@ from .kinematics import centre_of_mass, forward_kinematics
 
 def _info(args: argparse.Namespace) -> int:
     motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
+    frame = args.frame if args.frame is not None else min(1, motion.num_frames - 1)
+    if not 0 <= frame < motion.num_frames:  # before anything is printed
+        raise MotionreconError(f"--frame {frame} is outside 0..{motion.num_frames - 1}")
     s = motion.skeleton
     out = sys.stdout
     out.write(f"clip      {args.clip}\n")
@@ -56,9 +60,6 @@ def _info(args: argparse.Namespace) -> int:
         out.write(f"  {'  ' * depth[j]}{name:<{24 - 2 * depth[j]}} offset {length:6.3f} m  {dof}\n")
     out.write(f"DOF map   {dm.num_dofs} DOF in all\n")
 
-    frame = args.frame if args.frame is not None else min(1, motion.num_frames - 1)
-    if not 0 <= frame < motion.num_frames:
-        raise MotionreconError(f"--frame {frame} is outside 0..{motion.num_frames - 1}")
     positions = forward_kinematics(motion)
     names = s.point_names
     p = positions[frame]
@@ -578,6 +579,9 @@ def main(argv: list[str] | None = None) -> int:
         description="Reconstruct a person's 3D motion from one uncalibrated video's 2D joint features and a "
                     "similar motion-capture clip (Park, Choi & Shin 2002).",
         epilog="Start with 'motionrecon demo'. Files and conventions: docs/cli.md and docs/conventions.md.")
+    from . import __version__
+
+    parser.add_argument("--version", action="version", version=f"motionrecon {__version__}")
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="reconstruct a shipped kick from another kick's synthetic features",
@@ -745,6 +749,10 @@ def main(argv: list[str] | None = None) -> int:
     previous = _terminate_as_exception()
     try:
         return handlers[args.command](args)
+    except BrokenPipeError:  # the reader went away (motionrecon info ... | head): stop quietly
+        with contextlib.suppress(OSError):
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
     except (MotionreconError, OSError) as e:
         if _signalled:  # the signal's exception turned into this one on its way up
             return _interrupted()
@@ -780,8 +788,9 @@ def _exit_at_once(signum, frame):
 
 
 #: Exit statuses besides 0 (done) and 1 (bad input, named on stderr): the shell's 128 + signal
-#: for SIGINT and SIGTERM, and sysexits' EX_SOFTWARE for an internal error.
-EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_INTERNAL = 130, 143, 70
+#: for SIGINT, SIGTERM and a closed output pipe (SIGPIPE), and sysexits' EX_SOFTWARE for an
+#: internal error.
+EXIT_INTERRUPTED, EXIT_TERMINATED, EXIT_INTERNAL, EXIT_BROKEN_PIPE = 130, 143, 70, 141
 
 
 class Terminated(BaseException):

@@ -208,7 +208,8 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
             except Exception:
                 raise InvalidArgumentError(
                     f"{where}: joint {n!r} maps to {target!r}, which is not a joint or End Site of the skeleton; "
-                    "give a joint map ({feature name: skeleton point})") from None
+                    "give a joint map: --joint-map cmu for generic names such as left_knee, or your own JSON "
+                    "{feature name: skeleton point}") from None
     if not np.any(conf > 0.0):
         raise fail("no frame has any feature")
     return Features(float(fps), (int(w), int(h)), tuple(names), point_names, norm, conf, where)

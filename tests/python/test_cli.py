@@ -307,3 +307,21 @@ def test_library_with_keytimes_is_refused(video: Path, small_library: Path, tmp_
     assert main(["library", "rank", "--library", str(small_library), "--features", str(video / "features.json"),
                  "--top", "0"]) == 1
     assert "--top 0" in capsys.readouterr().err
+
+
+def test_version_broken_pipe_and_errors_before_output(tmp_path, capsys):
+    import subprocess
+    import sys
+
+    with pytest.raises(SystemExit) as e:
+        main(["--version"])
+    assert e.value.code == 0 and capsys.readouterr().out.strip() == f"motionrecon {mr.__version__}"
+    # `motionrecon info ... | head -1`: the reader goes away; no message, the shell's SIGPIPE status.
+    p = subprocess.run(f"{sys.executable} -m motionrecon info {REF} | head -n 1; exit ${{PIPESTATUS[0]}}",
+                       shell=True, executable="/bin/bash", capture_output=True, text=True)
+    assert p.returncode == 141 and p.stderr == "" and p.stdout.startswith("clip")
+    assert main(["info", REF, "--frame", "100000"]) == 1
+    out = capsys.readouterr()
+    assert out.out == "" and "--frame 100000 is outside" in out.err  # nothing printed before the error
+    assert main(["info", str(tmp_path / "none.bvh")]) == 1
+    assert f"{tmp_path / 'none.bvh'}: cannot open the file" in capsys.readouterr().err  # no ':0:'

@@ -28,7 +28,7 @@ class InvalidArgument : public Error {
 // A file could not be read or parsed. `path()` is the file as given by the
 // caller; `line()` is the 1-based line of the problem, or 0 when the problem
 // concerns the whole file (e.g. it cannot be opened). `what()` reads
-// "<path>:<line>: <problem>. <how to fix it>".
+// "<path>:<line>: <problem>. <how to fix it>" ("<path>: ..." when line is 0).
 class FileFormatError : public Error {
  public:
   FileFormatError(std::string path, int line, const std::string& message);
