@@ -36,6 +36,7 @@ cpp-test: cpp-build
 # No build isolation: the build uses .venv's pybind11 and scikit-build-core,
 # and an unchanged tree reinstalls in about a second.
 py-install:
+	@echo "py-install: building the C++ core and the Python module into .venv (about a minute the first time)"
 	$(PY) -m pip install -q --no-build-isolation -Cbuild-dir=$(PY_BUILD) .
 
 py-test: py-install
