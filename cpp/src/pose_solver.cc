@@ -1175,11 +1175,20 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
                           "solve for; give joints axes (DofMap)");
   }
   if (std::string e = options.Validate(num_dofs); !e.empty()) throw InvalidArgument(e);
-  if (!options.estimate_focal_length) return SolveAll(options, problem, summary);
+  // The cameras' rotation vectors on the short arc, |r| <= pi (the solver's parameters may
+  // wind round: the same rotation, another vector).
+  auto short_arc = [](std::vector<FrameResult> results) {
+    for (FrameResult& r : results) {
+      r.camera.rotation = QuatLog(QuatExp(r.camera.rotation));
+      r.initial_camera_value.rotation = QuatLog(QuatExp(r.initial_camera_value.rotation));
+    }
+    return results;
+  };
+  if (!options.estimate_focal_length) return short_arc(SolveAll(options, problem, summary));
   const auto start = Clock::now();
   PoseSolverOptions used = options;
   used.focal_length = EstimateFocalLength(options, problem);
-  auto results = SolveAll(used, problem, summary);
+  auto results = short_arc(SolveAll(used, problem, summary));
   if (summary) summary->total_seconds = Seconds(start, Clock::now());
   return results;
 }

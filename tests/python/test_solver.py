@@ -155,10 +155,11 @@ def test_review_regressions(kick: mr.Motion) -> None:
 def test_given_initial_cameras_replace_the_initial_camera_fit(kick: mr.Motion) -> None:
     ref, feats = synthetic(kick, noise=0.002, seed=4)
     first = mr.solve_frames(kick.skeleton, ref, feats, FEATURES)
-    # Starting where the first solve started gives the same solve.
+    # Starting where the first solve started gives the same solve (to the solver's tolerance:
+    # the start comes back on the short arc, the same rotation as another vector).
     again = mr.solve_frames(kick.skeleton, ref, feats, FEATURES, initial_cameras=first.initial_cameras)
     assert all(c == "given" for c in again.initial_camera)
-    assert np.allclose(again.errors, first.errors, rtol=1e-9, atol=1e-15)
+    assert np.allclose(again.errors, first.errors, rtol=1e-5, atol=1e-15)
     # Camera-only from the solved cameras keeps the solved pose's fit for theta = 0 frames.
     cams = np.concatenate([first.camera_rotations, first.gammas[:, None], first.root_images], axis=1)
     fit = mr.solve_frames(kick.skeleton, first.rotations(), feats, FEATURES, strategy="camera_only",
@@ -170,3 +171,10 @@ def test_given_initial_cameras_replace_the_initial_camera_fit(kick: mr.Motion) -
     bad[1, 3] = -1.0
     with pytest.raises(ValueError, match="initial_cameras"):
         mr.solve_frames(kick.skeleton, ref, feats, FEATURES, initial_cameras=bad)
+
+
+def test_camera_rotation_vectors_are_on_the_short_arc(kick: mr.Motion) -> None:
+    ref, feats = synthetic(kick, noise=0.002, seed=4)
+    sol = mr.solve_frames(kick.skeleton, ref, feats, FEATURES)
+    for r in (sol.camera_rotations, sol.initial_cameras[:, :3]):
+        assert np.all(np.linalg.norm(r, axis=1) <= np.pi + 1e-9)

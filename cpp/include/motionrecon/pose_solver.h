@@ -113,7 +113,7 @@ enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kGiven
 struct FrameResult {
   std::vector<double> theta;  // the displacement d(i) of eq. 6 in the solver DOF vector (no root translation)
   Quat root_rotation;         // the solved root rotation (world)
-  Camera camera;
+  Camera camera;              // rotation vector on the short arc, |r| <= pi
   Camera initial_camera_value;  // where the solve started (paper 5.3, or the fallback)
   double error = 0.0;          // eq. 13: sum over present features of |pbar - P_c f(x)|^2
   double objective = 0.0;      // eq. 5 at the solution (weights, robust loss and prior included)
