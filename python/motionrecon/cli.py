@@ -1,7 +1,13 @@
 """The ``motionrecon`` command-line tool.
 
     motionrecon demo                      reconstruct a shipped kick from another kick's features
+    motionrecon detect VIDEO --out F.json MediaPipe Pose on a video (the detect extra)
+    motionrecon reconstruct --library DIR --features F.json --out DIR [--bvh-unit cm]
     motionrecon reconstruct --reference R.bvh --features F.json --keytimes K.json --out DIR
+    motionrecon overlay --result DIR --video V.mp4    the result drawn on the video
+    motionrecon view DIR                  a 3D stick figure of the result
+    motionrecon keytimes --features F.json --library DIR --out K.json    the video's keytimes, for review
+    motionrecon library index DIR | rank --library DIR --features F.json
     motionrecon synth --motion B.bvh --out DIR   features + keytimes of a synthetic video of a clip
     motionrecon import --format openpose DIR --fps 30 --image-size 1920x1080 --out F.json
     motionrecon info CLIP.bvh             a clip's skeleton, DOF map and forward-kinematics numbers
@@ -410,6 +416,7 @@ def _synth(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     save_features(features, out / "features.json")
     save_keytimes(keys, out / "keytimes.json")
+    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and keytimes)")
     print(f"wrote {out / 'features.json'} ({features.num_frames} frames at {features.fps:g} fps) and "
           f"{out / 'keytimes.json'}")
     return 0
@@ -437,6 +444,7 @@ def _demo(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     save_features(features, out / "features.json")
     save_keytimes(keys, out / "keytimes.json")
+    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and keytimes)")
     args.reference_range, args.reference_keytimes, args.joint_map, args.scale = "4.2:5.7", None, None, None
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
@@ -663,8 +671,8 @@ def main(argv: list[str] | None = None) -> int:
     syn.add_argument("--fps", type=float, default=30.0, help="video rate (default 30)")
     syn.add_argument("--noise-px", type=float, default=2.0, help="Gaussian pixel noise per coordinate (default 2)")
     syn.add_argument("--occlusion", type=float, default=0.1, help="fraction of features dropped (default 0.1)")
-    syn.add_argument("--seed", type=int, default=0)
-    syn.add_argument("--image-size", default="1920x1080")
+    syn.add_argument("--seed", type=int, default=0, help="random seed of the noise and the missing features (default 0)")
+    syn.add_argument("--image-size", default="1920x1080", help="the video's WIDTHxHEIGHT in pixels (default 1920x1080)")
     syn.add_argument("--azimuth", type=float, default=60.0, help="camera position around the actor, degrees")
     syn.add_argument("--elevation", type=float, default=8.0, help="camera elevation, degrees")
     syn.add_argument("--distance", type=float, default=6.0, help="camera distance, metres")

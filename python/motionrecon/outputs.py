@@ -90,7 +90,8 @@ def _report_md(report: dict, result: Reconstruction) -> str:
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: " + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),
-              "", f"Solver: {report['solver']}", ""]
+              "", "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing; the table's "
+              f"'reconstructed' row is after both, hence another maximum): {report['solver']}", ""]
     return "\n".join(lines)
 
 

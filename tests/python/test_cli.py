@@ -325,3 +325,13 @@ def test_version_broken_pipe_and_errors_before_output(tmp_path, capsys):
     assert out.out == "" and "--frame 100000 is outside" in out.err  # nothing printed before the error
     assert main(["info", str(tmp_path / "none.bvh")]) == 1
     assert f"{tmp_path / 'none.bvh'}: cannot open the file" in capsys.readouterr().err  # no ':0:'
+
+
+def test_demo_names_every_file_it_wrote_and_the_report_says_which_solve_is_which(tmp_path, capsys):
+    out = tmp_path / "demo"
+    assert main(["demo", "--out", str(out), "--quiet", "--focal", "2"]) == 0
+    printed = capsys.readouterr().out
+    for name in ("features.json", "keytimes.json", "motion.bvh", "report.md"):
+        assert str(out / name) in printed
+    report = (out / "report.md").read_text()
+    assert "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing" in report
