@@ -8,41 +8,65 @@ rotation vectors are axis * full angle in radians.
 
 from __future__ import annotations
 
-from . import errors
-from ._core import (
-    DofMap,
-    MultilevelBSpline,
-    add_displacement,
-    add_dof_displacement,
-    displacement,
-    dof_displacement,
-    project,
-    smooth_dof_displacement,
-    Kinematics,
-    Motion,
-    SegmentMass,
-    Skeleton,
-    quat_angle,
-    quat_exp,
-    quat_log,
-    quat_multiply,
-    slerp,
-)
-from .bvh import CMU_UNIT_METRES, load_bvh, save_bvh
-from .dof_maps import dof_map_from_dict, dof_map_to_dict, load_dof_map, save_dof_map
-from . import evaluate  # the metrics module: motionrecon.evaluate.evaluate(...)
-from .errors import FileFormatError, InvalidArgumentError, MotionreconError
-from .features import Features, TrackingCamera, load_features, save_features, synthesize_features
-from .keytimes import KeytimeGroup, Keytimes, detect_foot_contacts, detect_keytimes, load_keytimes, save_keytimes
-from .kinematics import centre_of_mass, dof_jacobian, forward_kinematics
-from .solver import FrameFlag, FrameSolution, SolverOptions, solve_frames
-from ._core import ClipSolverOptions
-from .timewarp import Timewarp, build_timewarp
-from .reconstruct import ReconstructOptions, Reconstruction, reconstruct
-from .align import Alignment, align_reference
-from .library import MotionLibrary
+import importlib
+import sys
+import types
 
 __version__ = "0.1.0"
+
+# The package's names, imported on first use (PEP 562): `import motionrecon` and the command
+# line's start-up (`motionrecon --help`) do not pay for numpy, the C++ core and every module.
+_LAZY = {
+    "._core": ("DofMap", "MultilevelBSpline", "add_displacement", "add_dof_displacement", "displacement",
+               "dof_displacement", "project", "smooth_dof_displacement", "Kinematics", "Motion", "SegmentMass",
+               "Skeleton", "quat_angle", "quat_exp", "quat_log", "quat_multiply", "slerp", "ClipSolverOptions"),
+    ".bvh": ("CMU_UNIT_METRES", "load_bvh", "save_bvh"),
+    ".dof_maps": ("dof_map_from_dict", "dof_map_to_dict", "load_dof_map", "save_dof_map"),
+    ".errors": ("FileFormatError", "InvalidArgumentError", "MotionreconError"),
+    ".features": ("Features", "TrackingCamera", "load_features", "save_features", "synthesize_features"),
+    ".keytimes": ("KeytimeGroup", "Keytimes", "detect_foot_contacts", "detect_keytimes", "load_keytimes",
+                  "save_keytimes"),
+    ".kinematics": ("centre_of_mass", "dof_jacobian", "forward_kinematics"),
+    ".solver": ("FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"),
+    ".timewarp": ("Timewarp", "build_timewarp"),
+    ".reconstruct": ("ReconstructOptions", "Reconstruction", "reconstruct"),
+    ".align": ("Alignment", "align_reference"),
+    ".library": ("MotionLibrary",),
+}
+_WHERE = {name: module for module, names in _LAZY.items() for name in names}
+_MODULES = ("errors", "evaluate")  # submodules that are package attributes by name
+
+
+def __getattr__(name: str):
+    if name in _WHERE:
+        value = getattr(importlib.import_module(_WHERE[name], __name__), name)
+    elif name in _MODULES:
+        value = importlib.import_module("." + name, __name__)
+    else:
+        raise AttributeError(f"module 'motionrecon' has no attribute {name!r}")
+    if name != "reconstruct":  # (kept by the class below)
+        globals()[name] = value
+    return value
+
+
+def __dir__():
+    return sorted(set(globals()) | set(_WHERE) | set(_MODULES))
+
+
+class _Package(types.ModuleType):
+    """``motionrecon.reconstruct`` is the function, also once the submodule of that name is
+    imported (which would otherwise bind the module to the package's attribute)."""
+
+    @property
+    def reconstruct(self):
+        return importlib.import_module(".reconstruct", __name__).reconstruct
+
+    @reconstruct.setter
+    def reconstruct(self, value) -> None:
+        pass  # the import system binding the submodule: the function stays
+
+
+sys.modules[__name__].__class__ = _Package
 
 __all__ = [
     "add_displacement",

@@ -32,14 +32,18 @@ import time
 from importlib import resources
 from pathlib import Path
 
-import numpy as np
-
 from . import _swap
-from .bvh import load_bvh
 from .errors import MotionreconError
-from .kinematics import centre_of_mass, forward_kinematics
+
+# numpy, the C++ core and the drawing libraries are imported by the commands that need them:
+# `motionrecon --help` and argument errors come back at Python's start-up speed.
 
 def _info(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from .bvh import load_bvh
+    from .kinematics import centre_of_mass, forward_kinematics
+
     motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
     frame = args.frame if args.frame is not None else min(1, motion.num_frames - 1)
     if not 0 <= frame < motion.num_frames:  # before anything is printed
@@ -131,6 +135,7 @@ class _Progress:
 
 def _options(args: argparse.Namespace):
     """The ReconstructOptions of the command line, checked (before anything is read or written)."""
+    from .bvh import load_bvh
     from .reconstruct import ReconstructOptions
 
     actor = load_bvh(args.actor).skeleton if args.actor else None
@@ -191,6 +196,7 @@ def _library_features(library, path: str, joint_map):
 
 def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
                      args: argparse.Namespace) -> int:
+    from .bvh import load_bvh
     from .align import align_reference
     from .features import load_features, load_joint_map
     from .keytimes import load_keytimes
@@ -340,6 +346,7 @@ def _library(args: argparse.Namespace) -> int:
 
 
 def _keytimes(args: argparse.Namespace) -> int:
+    from .bvh import load_bvh
     from .align import align_reference
     from .features import load_features, load_joint_map
     from .keytimes import load_keytimes, save_keytimes
@@ -391,6 +398,7 @@ def _reconstruct(args: argparse.Namespace) -> int:
 
 
 def _synth(args: argparse.Namespace) -> int:
+    from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import detect_keytimes, load_keytimes, save_keytimes
 
@@ -423,6 +431,7 @@ def _synth(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import load_keytimes, save_keytimes
 
@@ -500,6 +509,8 @@ def _frame_progress(done: int, total: int) -> None:
 
 
 def _detect(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from .detect import detect_video
     from .detectors import load_detector_map
     from .features import save_features
@@ -540,6 +551,7 @@ def _overlay(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
+    from .bvh import load_bvh
     from .render import stick_video
 
     others = []

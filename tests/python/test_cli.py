@@ -335,3 +335,27 @@ def test_demo_names_every_file_it_wrote_and_the_report_says_which_solve_is_which
         assert str(out / name) in printed
     report = (out / "report.md").read_text()
     assert "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing" in report
+
+
+def test_the_command_line_starts_without_numpy_or_the_core():
+    import subprocess
+    import sys
+
+    code = ("import sys, motionrecon, motionrecon.cli; "
+            "from motionrecon.cli import main\n"
+            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
+            "print(sorted(m for m in ('numpy', 'motionrecon._core', 'matplotlib', 'cv2') if m in sys.modules))")
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().splitlines()[-1] == "[]"
+
+
+def test_package_names_load_on_first_use_and_reconstruct_stays_the_function():
+    import importlib
+
+    assert callable(mr.reconstruct) and callable(mr.load_bvh) and mr.Skeleton.__name__ == "Skeleton"
+    importlib.import_module("motionrecon.reconstruct")  # binding the submodule must not replace the function
+    assert callable(mr.reconstruct) and mr.reconstruct.__module__ == "motionrecon.reconstruct"
+    assert set(mr.__all__) <= set(dir(mr))
+    with pytest.raises(AttributeError, match="no attribute 'nope'"):
+        mr.nope
