@@ -293,7 +293,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     if choice is not None:
         inputs["reference_choice"] = choice
         inputs["video_keytimes"] = video_keys.to_dict()
-    paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit)
+    paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit, figures=not args.no_figures)
     progress.step("outputs written")
     progress.step("done")
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
@@ -590,6 +590,8 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
                    help="root path: from contacts and flights (default) or the timewarped reference's")
     p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm", "mm", "inch"],
                    help="unit of motion.bvh: the reference file's (default), metres, centimetres, millimetres or inches")
+    p.add_argument("--no-figures", action="store_true",
+                   help="leave out errors.png and overlay.png (the rest of the result is the same)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 

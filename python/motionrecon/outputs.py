@@ -24,6 +24,8 @@ from .reconstruct import Reconstruction
 __all__ = ["DERIVED_FILES", "OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
 OUTPUT_FILES = ("motion.bvh", "cameras.json", "report.json", "report.md", "errors.png", "overlay.png")
+#: The figures among them (``figures=False`` / ``--no-figures`` leaves them out).
+FIGURE_FILES = ("errors.png", "overlay.png")
 #: What ``overlay`` and ``view`` write into a result folder by default: made from that result,
 #: they do not survive a new one.
 DERIVED_FILES = ("overlay.mp4", "view.gif")
@@ -95,23 +97,59 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     return "\n".join(lines)
 
 
-def _errors_png(result: Reconstruction, features: Features, path: Path) -> None:
-    import matplotlib
+#: errors.png's colours (BGR) per row of the table, and the other rows'.
+_ROW_COLOURS = {"original": (160, 160, 160), "timewarped": (40, 140, 240), "reconstructed": (180, 90, 20)}
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(8, 4), dpi=100)
-    for name, e in result.errors.items():
-        ax.semilogy(features.times, np.maximum(e, 1e-12), label=name)
-    ax.set_xlabel("video time (s)")
-    ax.set_ylabel("e(t), eq. 13 (normalised units²)")
-    ax.set_title("Fit to the 2D features per video frame")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend()
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
+def _errors_png(result: Reconstruction, features: Features, path: Path, size: tuple[int, int] = (800, 400)) -> None:
+    """e(t) per video frame on a log axis, one line per row of the table, drawn with OpenCV
+    (matplotlib's import and layout took most of a reconstruct process's time)."""
+    import cv2
+
+    w, h = size
+    left, right, top, bottom = 78, 16, 36, 46
+    img = np.full((h, w, 3), 255, np.uint8)
+    t = np.asarray(features.times, dtype=float)
+    rows = {name: np.log10(np.maximum(np.asarray(e, dtype=float), 1e-12)) for name, e in result.errors.items()}
+    values = np.concatenate([v[np.isfinite(v)] for v in rows.values()]) if rows else np.zeros(1)
+    lo, hi = np.floor(values.min()), np.ceil(values.max())
+    hi = hi if hi > lo else lo + 1.0
+    t0, t1 = (float(t[0]), float(t[-1])) if len(t) > 1 and t[-1] > t[0] else (0.0, 1.0)
+
+    def xy(tt, v):
+        x = left + (np.asarray(tt) - t0) / (t1 - t0) * (w - left - right)
+        y = top + (hi - np.asarray(v)) / (hi - lo) * (h - top - bottom)
+        return np.stack([x, y], axis=-1)
+
+    font, grey, black = cv2.FONT_HERSHEY_SIMPLEX, (225, 225, 225), (0, 0, 0)
+    for d in range(int(lo), int(hi) + 1):  # decades, with their minor lines
+        (x0, y0), (x1, _) = xy([t0, t1], [d, d])
+        cv2.line(img, (int(x0), int(y0)), (int(x1), int(y0)), (200, 200, 200), 1)
+        cv2.putText(img, f"1e{d}", (8, int(y0) + 4), font, 0.4, black, 1, cv2.LINE_AA)
+        for m in range(2, 10):
+            if d + np.log10(m) < hi:
+                ym = int(xy([t0], [d + np.log10(m)])[0, 1])
+                cv2.line(img, (left, ym), (w - right, ym), grey, 1)
+    for k in range(6):  # time ticks
+        tk = t0 + k * (t1 - t0) / 5
+        x = int(xy([tk], [lo])[0, 0])
+        cv2.line(img, (x, h - bottom), (x, h - bottom + 4), black, 1)
+        cv2.putText(img, f"{tk:.2f}", (x - 14, h - bottom + 18), font, 0.4, black, 1, cv2.LINE_AA)
+    cv2.rectangle(img, (left, top), (w - right, h - bottom), black, 1)
+    for n, (name, v) in enumerate(rows.items()):
+        colour = _ROW_COLOURS.get(name, (60, 160, 60))
+        pts = xy(t[: len(v)], v)
+        pts = pts[np.all(np.isfinite(pts), axis=1)]
+        if len(pts) > 1:
+            cv2.polylines(img, [np.round(pts).astype(np.int32)], False, colour, 2, cv2.LINE_AA)
+        ly = top + 16 + 16 * n  # the legend, top right
+        cv2.line(img, (w - right - 150, ly), (w - right - 126, ly), colour, 2, cv2.LINE_AA)
+        cv2.putText(img, name, (w - right - 120, ly + 4), font, 0.42, black, 1, cv2.LINE_AA)
+    cv2.putText(img, "Fit to the 2D features per video frame: e(t), eq. 13 (normalised units^2)", (left, 22), font,
+                0.5, black, 1, cv2.LINE_AA)
+    cv2.putText(img, "video time (s)", (w // 2 - 50, h - 8), font, 0.45, black, 1, cv2.LINE_AA)
+    if not cv2.imwrite(str(path), img):
+        raise OSError(f"could not write {path}")
 
 
 def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: int = 6) -> None:
@@ -170,11 +208,12 @@ def check_output_dir(out_dir: str | os.PathLike, names: Sequence[str] = OUTPUT_F
 
 def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.PathLike,
                   inputs: Mapping[str, object], bvh_unit: str | float = "file",
-                  extra: Mapping[str, str] | None = None) -> dict[str, Path]:
+                  extra: Mapping[str, str] | None = None, figures: bool = True) -> dict[str, Path]:
     """Write the six output files as the folder ``out_dir``, whole (``_swap``: built beside it,
     switched in by renames; the previous result stays until the new one is complete; files
     derived from it, DERIVED_FILES, do not survive). ``extra``: more files (name -> text) of
-    the result, e.g. the demo's inputs. Returns the paths of the six."""
+    the result, e.g. the demo's inputs. ``figures``: False leaves out FIGURE_FILES (an old
+    result's do not survive either). Returns the paths written."""
     out = Path(out_dir)
     own = OUTPUT_FILES + tuple(extra or ())
     try:
@@ -184,12 +223,13 @@ def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.
             report = _report(result, features, inputs)
             (t / "report.json").write_text(json.dumps(report, indent=1) + "\n")
             (t / "report.md").write_text(_report_md(report, result))
-            _errors_png(result, features, t / "errors.png")
-            _overlay_png(result, features, t / "overlay.png")
+            if figures:
+                _errors_png(result, features, t / "errors.png")
+                _overlay_png(result, features, t / "overlay.png")
             for name, text in (extra or {}).items():
                 (t / name).write_text(text)
     except OSError as e:  # e.g. the disk full: the staging folder is gone, the previous result stays
         raise OSError(e.errno, f"--out {out}: could not write the result ({e.strerror or e}); any previous result "
                                "there is unchanged") from None
-    return {name: out / name for name in OUTPUT_FILES}
+    return {name: out / name for name in OUTPUT_FILES if figures or name not in FIGURE_FILES}
 

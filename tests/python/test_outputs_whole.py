@@ -139,18 +139,26 @@ def _reconstruct_killed(video: Path, out: Path, sig: int, delay: float) -> int:
     return proc.returncode
 
 
+def _run_time(video: Path, out: Path) -> float:
+    """Seconds a whole reconstruct process takes here (the signals' moments are drawn within it)."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-m", "motionrecon", *_args(video, out)], check=True, capture_output=True)
+    return time.perf_counter() - start
+
+
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
 def test_interrupted_at_random_moments_one_whole_result_and_nothing_left(video, tmp_path, sig, code):
     rng = random.Random(sig)
     seen = set()
     codes = []
+    took = _run_time(video, tmp_path / "timed")
     for i in range(6):
         out = tmp_path / f"out{i}"
         _old_result(out)
-        # The run takes ~0.6 s. A signal in its first ~0.2 s (Python and the package still
-        # importing, the CLI's handlers not in yet) or after the result is in (the interpreter
-        # shutting down) ends it the default way (-sig), with nothing half-written either.
-        rc = _reconstruct_killed(video, out, sig, rng.uniform(0.25, 0.8))
+        # A signal in the run's first moments (Python still starting, the CLI's handlers not in
+        # yet) or after the result is in (the interpreter shutting down) ends it the default
+        # way (-sig), with nothing half-written either; most moments fall inside the work.
+        rc = _reconstruct_killed(video, out, sig, rng.uniform(0.3, 0.9) * took)
         assert rc in (0, code, -sig), rc
         codes.append(rc)
         seen.add(_whole(out))
@@ -161,10 +169,11 @@ def test_interrupted_at_random_moments_one_whole_result_and_nothing_left(video, 
 
 def test_killed_at_random_moments_the_next_run_cleans_up(video, tmp_path):
     rng = random.Random(9)
+    took = _run_time(video, tmp_path / "timed")
     out = tmp_path / "out"
     _old_result(out)
     for _ in range(4):
-        rc = _reconstruct_killed(video, out, signal.SIGKILL, rng.uniform(0.25, 0.8))
+        rc = _reconstruct_killed(video, out, signal.SIGKILL, rng.uniform(0.1, 1.0) * took)
         assert rc in (0, -signal.SIGKILL)
         clean_stale(tmp_path)  # what the next run beside it does first
         _whole(out)
@@ -241,3 +250,15 @@ def test_an_ignored_sigint_stays_ignored(video, tmp_path):
         assert signal.getsignal(signal.SIGINT) is signal.SIG_IGN
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def test_no_figures_leaves_them_out_and_an_old_results_do_not_survive(video, tmp_path):
+    import cv2
+
+    out = tmp_path / "out"
+    assert main(_args(video, out)) == 0
+    img = cv2.imread(str(out / "errors.png"))
+    assert img is not None and img.shape[:2] == (400, 800) and img.std() > 5  # a drawn figure, not a blank
+    assert main(_args(video, out, "--no-figures")) == 0
+    assert not (out / "errors.png").exists() and not (out / "overlay.png").exists()
+    assert (out / "motion.bvh").exists() and (out / "report.json").exists()
