@@ -59,7 +59,9 @@ std::string ClipSolverOptions::Validate() const {
 std::string ClipProblem::Validate() const {
   if (!skeleton) return "ClipProblem.skeleton: is null";
   if (!(frame_time > 0.0) || !std::isfinite(frame_time)) return "ClipProblem.frame_time: must be a finite time > 0 s";
-  if (!(focal_length > 0.0)) return "ClipProblem.focal_length: must be > 0 (or infinity: weak perspective)";
+  if (!(focal_length >= 1e-3) || (std::isfinite(focal_length) && focal_length > 1e6)) {
+    return "ClipProblem.focal_length: must be in [1e-3, 1e6] (normalised units) or infinity (weak perspective)";
+  }
   // The per-frame data have the per-frame solver's rules.
   PoseProblem p;
   p.skeleton = skeleton;

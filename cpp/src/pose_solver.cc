@@ -758,7 +758,9 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   if (loss != RobustLoss::kNone && (!(loss_scale > 0.0) || !std::isfinite(loss_scale))) {
     return bad("loss_scale", "must be > 0 (normalised image units) for a robust loss");
   }
-  if (!(focal_length > 0.0)) return bad("focal_length", "must be > 0 (normalised units) or infinity (weak perspective)");
+  if (!(focal_length >= 1e-3) || (std::isfinite(focal_length) && focal_length > 1e6)) {
+    return bad("focal_length", "must be in [1e-3, 1e6] (normalised units) or infinity (weak perspective)");
+  }
   if (max_rounds < 1) return bad("max_rounds", "must be >= 1");
   if (max_iterations < 1) return bad("max_iterations", "must be >= 1");
   if (!(round_tolerance >= 0.0)) return bad("round_tolerance", "must be >= 0");
@@ -767,8 +769,8 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   }
   if (num_threads < 0) return bad("num_threads", "must be >= 0 (0 = all cores)");
   if (warm_start_chunk < 1) return bad("warm_start_chunk", "must be >= 1");
-  if (estimate_focal_length && (!(focal_search_min > 0.0) || !std::isfinite(focal_search_min))) {
-    return bad("focal_search_min", "must be a finite number > 0 (normalised units)");
+  if (estimate_focal_length && (!(focal_search_min >= 1e-3) || !(focal_search_min <= 1e6))) {
+    return bad("focal_search_min", "must be a number in [1e-3, 1e6] (normalised units)");
   }
   for (const auto* b : {&lower_bounds, &upper_bounds}) {
     if (!b->empty() && static_cast<int>(b->size()) != num_dofs) {

@@ -107,9 +107,17 @@ def check_target(out: Path, own: Sequence[str]) -> None:
     parent = target.parent
     while not parent.exists():
         parent = parent.parent
+    problem = None
     if not os.access(parent, os.W_OK | os.X_OK):
+        problem = "is not writable"
+    else:
+        try:  # what access() cannot tell: /proc, a read-only mount, a full disk's inodes
+            os.rmdir(tempfile.mkdtemp(prefix=staging_name(target.name, "tmp"), dir=parent))
+        except OSError as e:
+            problem = f"cannot hold a new folder ({e.strerror})"
+    if problem:
         raise InvalidArgumentError(f"--out {out}: the result is built beside it and renamed into place, and "
-                                   f"{parent} is not writable; choose a folder in a writable place")
+                                   f"{parent} {problem}; choose a folder in a writable place")
 
 
 def _merge_aside(aside: Path, target: Path, drop: Sequence[str]) -> None:

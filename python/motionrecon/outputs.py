@@ -18,6 +18,7 @@ import numpy as np
 from . import _core
 from ._swap import check_target, result_folder
 from .bvh import save_bvh
+from .errors import MotionreconError
 from .features import Features
 from .reconstruct import Reconstruction
 
@@ -229,7 +230,7 @@ def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.
             for name, text in (extra or {}).items():
                 (t / name).write_text(text)
     except OSError as e:  # e.g. the disk full: the staging folder is gone, the previous result stays
-        raise OSError(e.errno, f"--out {out}: could not write the result ({e.strerror or e}); any previous result "
+        raise MotionreconError(f"--out {out}: could not write the result ({e.strerror or e}); any previous result "
                                "there is unchanged") from None
     return {name: out / name for name in OUTPUT_FILES if figures or name not in FIGURE_FILES}
 

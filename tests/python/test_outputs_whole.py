@@ -262,3 +262,10 @@ def test_no_figures_leaves_them_out_and_an_old_results_do_not_survive(video, tmp
     assert main(_args(video, out, "--no-figures")) == 0
     assert not (out / "errors.png").exists() and not (out / "overlay.png").exists()
     assert (out / "motion.bvh").exists() and (out / "report.json").exists()
+
+
+def test_a_parent_that_cannot_hold_a_folder_is_refused_before_the_work(video, tmp_path, capsys):
+    assert main(_args(video, Path("/proc/motionrecon-nope"))) == 1
+    err = capsys.readouterr().err
+    assert "--out /proc/motionrecon-nope: the result is built beside it" in err and "/proc cannot hold" in err
+    assert "[Errno" not in err
