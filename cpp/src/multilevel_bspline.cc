@@ -43,8 +43,9 @@ inline void Basis2(double u, double b[4]) {
 // Interval index and local parameter of time t on a lattice of n intervals.
 inline int Locate(double t, double start, double h, int n, double* u) {
   const double s = (t - start) / h;
-  int i = static_cast<int>(std::floor(s));
-  i = std::min(std::max(i, 0), n - 1);
+  const double f = std::floor(s);
+  // Clamped as a double: a time far outside (or a NaN) must not reach the int conversion.
+  const int i = f >= n - 1 ? n - 1 : (f >= 0.0 ? static_cast<int>(f) : 0);
   *u = s - i;
   return i;
 }
@@ -394,8 +395,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
                                          int num_channels, const double* weights, const Options& options) {
   if (num_samples < 1) throw InvalidArgument("MultilevelBSpline::Fit: no samples");
   if (num_channels < 1) throw InvalidArgument("MultilevelBSpline::Fit: num_channels must be >= 1");
-  if (!(options.knot_spacing > 0.0) || !(options.knot_spacing <= kMaxMagnitude)) {
-    throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing must be a number in (0, 1e15], got " +
+  if (!(options.knot_spacing >= 1e-9) || !(options.knot_spacing <= kMaxMagnitude)) {
+    throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing must be a number in [1e-9, 1e15], got " +
                           std::to_string(options.knot_spacing));
   }
   for (int k = 0; k < num_samples; ++k) {
