@@ -13,12 +13,13 @@ from pathlib import Path
 def atomic_write_text(path: str, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder and a rename,
     so that readers see the old file or the whole new one; permissions follow the umask."""
-    from ._swap import clean_stale, staging_name
+    from ._swap import _held, clean_stale, staging_name
 
     folder = os.path.dirname(os.path.abspath(path))
     name = os.path.basename(path)
     clean_stale(Path(folder), name)  # what a killed run left for this file
-    fd, tmp = tempfile.mkstemp(prefix=staging_name(name, "tmp"), dir=folder)
+    with _held():  # (a signal between the creation and the try would leave it)
+        fd, tmp = tempfile.mkstemp(prefix=staging_name(name, "tmp"), dir=folder)
     try:
         with os.fdopen(fd, "w", encoding="utf-8") as f:
             f.write(text)

@@ -112,7 +112,8 @@ def check_target(out: Path, own: Sequence[str]) -> None:
         problem = "is not writable"
     else:
         try:  # what access() cannot tell: /proc, a read-only mount, a full disk's inodes
-            os.rmdir(tempfile.mkdtemp(prefix=staging_name(target.name, "tmp"), dir=parent))
+            with _held():  # (a signal between the two calls would leave the probe)
+                os.rmdir(tempfile.mkdtemp(prefix=staging_name(target.name, "tmp"), dir=parent))
         except OSError as e:
             problem = f"cannot hold a new folder ({e.strerror})"
     if problem:
@@ -186,7 +187,8 @@ def result_folder(out: Path, own: Sequence[str], derived: Sequence[str]) -> Iter
     parent = target.parent
     parent.mkdir(parents=True, exist_ok=True)
     clean_stale(parent, target.name)
-    staging = Path(tempfile.mkdtemp(prefix=staging_name(target.name, "new"), dir=parent))
+    with _held():  # (a signal between the creation and the try would leave it)
+        staging = Path(tempfile.mkdtemp(prefix=staging_name(target.name, "new"), dir=parent))
     try:
         yield staging
         check_target(out, own)  # the folder may have changed while the result was computed
