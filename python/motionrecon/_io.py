@@ -48,6 +48,11 @@ MAX_NAME_CHARS = 256
 _BIDI = frozenset(range(0x202A, 0x202F)) | frozenset(range(0x2066, 0x206A))
 
 
+def _garbles_a_line(code: int) -> bool:
+    """A control character (C0, DEL, C1) or a direction override: no part of a name or a message."""
+    return code < 32 or 127 <= code < 160 or code in _BIDI
+
+
 def name_problem(name: str) -> str | None:
     """What is wrong with ``name`` as a joint, point or group name, or None: 1 to MAX_NAME_CHARS
     characters, no control characters, no lone surrogates (JSON's \\ud800 escapes)."""
@@ -57,7 +62,7 @@ def name_problem(name: str) -> str | None:
         return f"a name of {len(name)} characters; at most {MAX_NAME_CHARS}"
     for ch in name:
         o = ord(ch)
-        if o < 32 or 127 <= o < 160 or o in _BIDI:
+        if _garbles_a_line(o):
             return "a name must not hold control characters (NUL, tabs, line ends, direction overrides)"
         if 0xD800 <= o <= 0xDFFF:
             return "a name must be text (a lone surrogate escape \\ud800-\\udfff is none)"
@@ -68,8 +73,7 @@ def safe_text(text: str, limit: int = 60) -> str:
     """``text`` fit for a one-line message on any terminal: control characters and lone
     surrogates escaped, at most ``limit`` characters."""
     out = text.encode("utf-8", "backslashreplace").decode("utf-8")
-    out = "".join(c if 32 <= ord(c) and not 127 <= ord(c) < 160 and ord(c) not in _BIDI else f"\\u{ord(c):04x}"
-                  for c in out)
+    out = "".join(f"\\u{ord(c):04x}" if _garbles_a_line(ord(c)) else c for c in out)
     return out if len(out) <= limit else out[:limit] + "..."
 
 

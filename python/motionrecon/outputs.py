@@ -98,7 +98,7 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     return "\n".join(lines)
 
 
-#: errors.png's colours (BGR) per row of the table, and the other rows'.
+#: errors.png's colours (BGR) per row of the table (any other row is drawn green).
 _ROW_COLOURS = {"original": (160, 160, 160), "timewarped": (40, 140, 240), "reconstructed": (180, 90, 20)}
 
 
