@@ -317,9 +317,17 @@ def test_version_broken_pipe_and_errors_before_output(tmp_path, capsys):
         main(["--version"])
     assert e.value.code == 0 and capsys.readouterr().out.strip() == f"motionrecon {mr.__version__}"
     # `motionrecon info ... | head -1`: the reader goes away; no message, the shell's SIGPIPE status.
-    p = subprocess.run(f"{sys.executable} -m motionrecon info {REF} | head -n 1; exit ${{PIPESTATUS[0]}}",
-                       shell=True, executable="/bin/bash", capture_output=True, text=True)
-    assert p.returncode == 141 and p.stderr == "" and p.stdout.startswith("clip")
+    # (The reader is gone before the first write, so the outcome does not depend on timing.)
+    import os
+
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        p = subprocess.run([sys.executable, "-m", "motionrecon", "info", REF], stdout=write_end,
+                           stderr=subprocess.PIPE, text=True)
+    finally:
+        os.close(write_end)
+    assert p.returncode == 141 and p.stderr == ""
     assert main(["info", REF, "--frame", "100000"]) == 1
     out = capsys.readouterr()
     assert out.out == "" and "--frame 100000 is outside" in out.err  # nothing printed before the error
