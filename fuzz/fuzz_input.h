@@ -4,7 +4,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
-#include <string>
 
 namespace motionrecon::fuzz {
 
@@ -32,11 +31,6 @@ class Input {
     const uint8_t kind = Byte();
     if (kind < 16) return RawDouble();
     return scale * (static_cast<double>(Int(-1000000, 1000000)) / 1000000.0);
-  }
-  std::string Rest() {
-    std::string out(reinterpret_cast<const char*>(data_ + pos_), size_ - pos_);
-    pos_ = size_;
-    return out;
   }
 
  private:
