@@ -15,6 +15,7 @@ add_library(motionrecon_core
   src/clip_costs.cc
   src/clip_solver.cc
   src/clip_lm.cc
+  src/parallel_for.cc
   src/multilevel_bspline.cc
   src/displacement_map.cc
 )

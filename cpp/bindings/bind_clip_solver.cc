@@ -52,6 +52,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       .def_readwrite("linear_iterations", &ClipSolverOptions::linear_iterations,
                      "structured backend: conjugate-gradient iterations per step")
       .def_readwrite("function_tolerance", &ClipSolverOptions::function_tolerance)
+      .def_readwrite("num_threads", &ClipSolverOptions::num_threads,
+                     "structured backend: threads for the per-frame work (0: all cores)")
       .def("__copy__", [](const ClipSolverOptions& o) { return o; })
       .def("validate", [](const ClipSolverOptions& o) { return o.Validate(); });
 

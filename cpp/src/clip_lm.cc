@@ -12,11 +12,10 @@
 #include <limits>
 #include <memory>
 #include <sstream>
-#include <thread>
-
 #include "motionrecon/clip_costs.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
+#include "parallel_for.h"
 
 namespace motionrecon::internal {
 namespace {
@@ -43,22 +42,16 @@ void Loss(RobustLoss type, double a, double w, double s, double* rho, double* d1
   }
 }
 
-// Runs fn(begin, end) over [0, n) on up to `threads` threads.
+// Runs fn(begin, end) over [0, n) in contiguous ranges on the process's pool: at most
+// one thread per 16 frames (below that a section is too short to share).
 template <typename Fn>
-void ParallelFor(int n, int threads, Fn fn) {
+void FrameRanges(int n, int threads, Fn fn) {
   threads = std::max(1, std::min(threads, n / 16));
   if (threads <= 1) {
     fn(0, n);
     return;
   }
-  std::vector<std::thread> pool;
-  const int chunk = (n + threads - 1) / threads;
-  for (int t = 1; t < threads; ++t) {
-    const int b = t * chunk, e = std::min(n, b + chunk);
-    if (b < e) pool.emplace_back([&fn, b, e] { fn(b, e); });
-  }
-  fn(0, std::min(n, chunk));
-  for (auto& th : pool) th.join();
+  ParallelForRanges(n, threads, fn);
 }
 
 struct Contact {
@@ -92,7 +85,7 @@ class Solver {
     nd_ = skel_->dof_map().num_dofs();
     m_ = nd_ + kY;
     nc_ = static_cast<int>(p.contacts.size());
-    threads_ = std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
+    threads_ = ResolveThreads(o.num_threads);
     const DofMap& dm = skel_->dof_map();
     for (int j = 0; j < nj_; ++j) {
       if (dm.joint_dofs(j) > 0) blocks_.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
@@ -390,7 +383,7 @@ double Solver::CrossTerms(const std::vector<double>& theta, const std::vector<do
 double Solver::Cost(const std::vector<double>& theta, const std::vector<double>& y,
                     const std::vector<double>& anchors) {
   std::vector<double> costs(nf_, 0.0);
-  ParallelFor(nf_, threads_, [&](int b, int e) {
+  FrameRanges(nf_, threads_, [&](int b, int e) {
     for (int f = b; f < e; ++f) costs[f] = FrameTerms(f, theta, y, anchors, nullptr);
   });
   double c = CrossTerms(theta, y, nullptr, nullptr, nullptr, nullptr);
@@ -420,7 +413,7 @@ ClipResult Solver::Run() {
   bool need_assembly = true;
   for (; iterations < o_.max_iterations; ++iterations) {
     if (need_assembly) {
-      ParallelFor(nf_, threads_, [&](int b, int e) {
+      FrameRanges(nf_, threads_, [&](int b, int e) {
         for (int f = b; f < e; ++f) steps[f].cost = FrameTerms(f, theta_, y_, anchors_, &steps[f]);
       });
       g_theta.assign(theta_.size(), 0.0);
@@ -477,7 +470,7 @@ ClipResult Solver::Run() {
     // Eliminate theta per frame: the factors of M, the step's matrix with theta's
     // smoothness majorised by a diagonal.
     std::atomic<bool> ok{true};
-    ParallelFor(nf_, threads_, [&](int b, int e) {
+    FrameRanges(nf_, threads_, [&](int b, int e) {
       for (int f = b; f < e; ++f) {
         FrameStep& s = steps[f];
         Matrix a = s.h.topLeftCorner(nd_, nd_);
@@ -579,7 +572,7 @@ ClipResult Solver::Run() {
       z->setZero(n_all);
       rhs.setZero();
       rhs.tail(kA * nc_) = bvec.tail(kA * nc_);
-      ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
+      FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
         for (int f = b0; f < e0; ++f) {
           const FrameStep& s = steps[f];
           xg[f] = s.chol.solve(bvec.segment(static_cast<size_t>(f) * nd_, nd_));
@@ -596,7 +589,7 @@ ClipResult Solver::Run() {
       }
       const Vector zr = llt.solve(rhs);
       z->segment(n_theta, n_y + kA * nc_) = zr;
-      ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
+      FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
         for (int f = b0; f < e0; ++f) {
           const FrameStep& s = steps[f];
           const int nct = static_cast<int>(contacts_[f].size());
@@ -617,7 +610,7 @@ ClipResult Solver::Run() {
     const double s2 = s_pose_ * s_pose_;
     auto apply_k = [&](const Vector& v, Vector* out) {
       out->setZero(n_all);
-      ParallelFor(nf_, pcg_threads, [&](int b0, int e0) {
+      FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
         Vector vf(m_), of(m_);
         for (int f = b0; f < e0; ++f) {
           const FrameStep& s = steps[f];

@@ -46,6 +46,7 @@ std::string ClipSolverOptions::Validate() const {
     return "ClipSolverOptions.prior_robust_angle: must be a finite angle >= 0 (0: quadratic prior)";
   }
   if (max_iterations < 0) return "ClipSolverOptions.max_iterations: must be >= 0";
+  if (num_threads < 0) return "ClipSolverOptions.num_threads: must be >= 0 (0 = all cores)";
   if (linear_iterations < 0) return "ClipSolverOptions.linear_iterations: must be >= 0";
   if (!(linear_tolerance > 0.0 && linear_tolerance < 1.0)) {
     return "ClipSolverOptions.linear_tolerance: must be in (0, 1)";

@@ -6,19 +6,17 @@
 #include <ceres/tiny_solver.h>
 
 #include <algorithm>
-#include <atomic>
 #include <chrono>
 #include <limits>
-#include <mutex>
 #include <cmath>
 #include <cstdlib>
+#include <functional>
 #include <sstream>
-#include <system_error>
-#include <thread>
 
 #include "damped_least_squares.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
+#include "parallel_for.h"
 
 namespace motionrecon {
 namespace {
@@ -930,34 +928,9 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   }
 
   const int nf = problem.num_frames;
-  int threads = options.num_threads > 0 ? options.num_threads
-                                        : std::max(1, static_cast<int>(std::thread::hardware_concurrency()));
-  threads = std::min({threads, nf, 256});
-  auto parallel = [&](int count, auto&& body) {
-    std::atomic<int> next{0};
-    std::exception_ptr error;
-    std::mutex error_mutex;
-    auto worker = [&] {
-      for (int i = next++; i < count; i = next++) {
-        try {
-          body(i);
-        } catch (...) {
-          std::lock_guard<std::mutex> lock(error_mutex);
-          if (!error) error = std::current_exception();
-        }
-      }
-    };
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) {
-      try {
-        pool.emplace_back(worker);
-      } catch (const std::system_error&) {
-        break;  // no more threads to be had: the ones started (and this one) do the work
-      }
-    }
-    worker();
-    for (auto& t : pool) t.join();
-    if (error) std::rethrow_exception(error);
+  const int threads = std::min(internal::ResolveThreads(options.num_threads), nf);
+  auto parallel = [&](int count, const std::function<void(int)>& body) {
+    internal::ParallelFor(count, threads, body);
   };
 
   // 1. Initial cameras (paper 5.3), then fallbacks from the nearest frames.

@@ -440,6 +440,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
     adapt = options.adapt_to_noise
     clip_options = copy.copy(options.clip) if options.clip is not None else _core.ClipSolverOptions()
+    if clip_options.num_threads == 0:  # unset: the pipeline's thread count
+        clip_options.num_threads = options.num_threads
     if adapt:
         clip_options.prior_weight = (clip_options.feature_sigma / options.prior_sigma) ** 2
         clip_options.prior_robust_angle = options.prior_robust_angle

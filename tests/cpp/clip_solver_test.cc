@@ -262,6 +262,23 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   for (size_t i = 0; i < a.root_positions.size(); ++i) EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
 }
 
+TEST_F(ClipSolverTest, ResultDoesNotDependOnTheThreads) {
+  // 40 frames: long enough for two threads (one per 16 frames), each frame's terms are
+  // computed alone and summed in frame order, so the solves agree to the bit.
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 40);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 3, 9, 0.04});
+  ClipSolverOptions one, two;
+  one.num_threads = 1;
+  two.num_threads = 2;
+  const ClipResult a = SolveClip(one, p), b = SolveClip(two, p);
+  EXPECT_LT(a.final_cost, a.initial_cost);
+  EXPECT_EQ(a.final_cost, b.final_cost);
+  EXPECT_EQ(a.theta, b.theta);
+  EXPECT_EQ(a.root_positions, b.root_positions);
+  one.num_threads = -1;
+  EXPECT_NE(one.Validate().find("num_threads"), std::string::npos);
+}
+
 TEST_F(ClipSolverTest, CamerasStartingAboutOneAxisOrAtZero) {
   // Blocks of the reduced system that are zero at the start fill in later: the structured
   // backend once factorised them into a pattern analysed without them (heap corruption).

@@ -79,6 +79,9 @@ struct ClipSolverOptions {
   int linear_iterations = 5;
   double linear_tolerance = 0.03;  // stop the conjugate gradients at this residual relative to the gradient
   double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
+  // Structured backend: threads for the per-frame work (0: all cores; the process's pool,
+  // at most one thread per 16 frames). The result does not depend on it.
+  int num_threads = 0;
   // "" if valid, else a message naming the field.
   std::string Validate() const;
 };

@@ -1,0 +1,162 @@
+#include "parallel_for.h"
+
+#include <algorithm>
+#include <atomic>
+#include <condition_variable>
+#include <deque>
+#include <exception>
+#include <memory>
+#include <mutex>
+#include <system_error>
+#include <thread>
+#include <vector>
+
+#if defined(__unix__) || defined(__APPLE__)
+#include <pthread.h>
+#endif
+
+namespace motionrecon::internal {
+namespace {
+
+constexpr int kMaxThreads = 256;
+
+// One loop: its indices, how many calls have finished, and the first error. Shared
+// between the caller and the workers that join it; a worker that starts after the
+// caller has returned finds no index left and touches nothing else.
+struct Loop {
+  const std::function<void(int)>* body = nullptr;
+  int count = 0;
+  std::atomic<int> next{0};
+  std::atomic<int> finished{0};
+  std::atomic<bool> failed{false};
+  std::exception_ptr error;
+  std::mutex mutex;  // guards error and the wake-up of the caller
+  std::condition_variable done;
+
+  // Claims and runs indices until none are left; true if this thread finished the last.
+  bool Work() {
+    int ran = 0;
+    for (int i = next.fetch_add(1); i < count; i = next.fetch_add(1)) {
+      if (!failed.load(std::memory_order_relaxed)) {
+        try {
+          (*body)(i);
+        } catch (...) {
+          std::lock_guard<std::mutex> lock(mutex);
+          if (!error) error = std::current_exception();
+          failed = true;
+        }
+      }
+      ++ran;
+    }
+    return ran > 0 && finished.fetch_add(ran) + ran == count;
+  }
+};
+
+class Pool {
+ public:
+  // Makes sure at least `helpers` workers exist (as many as can be started).
+  void Reserve(int helpers) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    while (static_cast<int>(workers_.size()) < helpers) {
+      try {
+        workers_.emplace_back([this] { Run(); });
+      } catch (const std::system_error&) {
+        break;  // no more threads to be had: fewer helpers, same result
+      }
+    }
+  }
+
+  void Submit(const std::shared_ptr<Loop>& loop, int helpers) {
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      for (int k = 0; k < helpers; ++k) queue_.push_back(loop);
+    }
+    if (helpers == 1) {
+      wake_.notify_one();
+    } else {
+      wake_.notify_all();
+    }
+  }
+
+  int Workers() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return static_cast<int>(workers_.size());
+  }
+
+  // The process's pool. It is never destroyed: its workers wait for work until the
+  // process exits, so no static destructor joins threads during interpreter shutdown.
+  static Pool& Get() {
+    static std::once_flag once;
+    std::call_once(once, [] {
+#if defined(__unix__) || defined(__APPLE__)
+      // A forked child has the pool's memory but not its threads (and maybe a mutex
+      // held by one of them): it starts a pool of its own, leaving the old one unused.
+      pthread_atfork(nullptr, nullptr, [] { instance_ = new Pool; });
+#endif
+      instance_ = new Pool;
+    });
+    return *instance_;
+  }
+
+ private:
+  void Run() {
+    for (;;) {
+      std::shared_ptr<Loop> loop;
+      {
+        std::unique_lock<std::mutex> lock(mutex_);
+        wake_.wait(lock, [this] { return !queue_.empty(); });
+        loop = std::move(queue_.front());
+        queue_.pop_front();
+      }
+      if (loop->Work()) {
+        std::lock_guard<std::mutex> lock(loop->mutex);
+        loop->done.notify_all();
+      }
+    }
+  }
+
+  static inline Pool* instance_ = nullptr;
+  std::mutex mutex_;
+  std::condition_variable wake_;
+  std::deque<std::shared_ptr<Loop>> queue_;
+  std::vector<std::thread> workers_;
+};
+
+}  // namespace
+
+int ResolveThreads(int num_threads) {
+  if (num_threads <= 0) num_threads = static_cast<int>(std::thread::hardware_concurrency());
+  return std::clamp(num_threads, 1, kMaxThreads);
+}
+
+void ParallelFor(int count, int num_threads, const std::function<void(int)>& body) {
+  if (count <= 0) return;
+  const int threads = std::min(ResolveThreads(num_threads), count);
+  if (threads == 1) {
+    for (int i = 0; i < count; ++i) body(i);
+    return;
+  }
+  auto loop = std::make_shared<Loop>();
+  loop->body = &body;
+  loop->count = count;
+  Pool& pool = Pool::Get();
+  pool.Reserve(threads - 1);
+  pool.Submit(loop, threads - 1);
+  if (!loop->Work()) {
+    std::unique_lock<std::mutex> lock(loop->mutex);
+    loop->done.wait(lock, [&] { return loop->finished.load() == count; });
+  }
+  if (loop->error) std::rethrow_exception(loop->error);
+}
+
+void ParallelForRanges(int count, int num_threads, const std::function<void(int, int)>& body) {
+  if (count <= 0) return;
+  const int ranges = std::min(ResolveThreads(num_threads), count);
+  const int length = (count + ranges - 1) / ranges;
+  const int used = (count + length - 1) / length;
+  ParallelFor(used, used, [&](int r) { body(r * length, std::min(count, (r + 1) * length)); });
+}
+
+int PoolWorkers() { return Pool::Get().Workers(); }
+
+}  // namespace motionrecon::internal
