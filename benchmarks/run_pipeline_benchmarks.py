@@ -4,21 +4,22 @@
 
 Cases (all inputs made by motionrecon.synthesize_features from shipped CMU clips):
 * 51 frames: reference CMU 10_01's kick (4.2-5.7 s), video CMU 10_02's kick (2.25-3.45 s) at
-  42.5 Hz (51 frames over the 1.2 s between the two kicks' matching keytimes), 2 px noise,
-  10% missing; focal length given (2.0) and estimated.
+  41.7 Hz (51 frames over the 1.2 s between the two kicks' matching keytimes, both ends
+  included), 2 px noise, 10% missing; focal length given (2.0) and estimated.
 * 3000 frames: reference CMU 01_01 (forward jumps, 22.9 s), video the same clip seen from
   another side at 131 Hz (3000 frames), 1 px noise, 5% missing; focal length given.
-Every setting runs both pipelines, interleaved (ABBA: frames, clip, clip, frames, ...): "frames"
-solves each video frame alone (the paper's pipeline), "clip" adds the branch choice and the
-whole-clip solve (docs/reconstruct.md). Writes benchmarks/results/pipeline_benchmarks.{json,md}
-and prints the table, with min / median / max of the clip / frames ratio of the totals.
+Each case runs both pipelines ("frames" solves each video frame alone, the paper's pipeline;
+"clip" adds the branch choice and the whole-clip solve, docs/reconstruct.md) on 1 and 2 threads,
+every setting once per round in a random order. Writes
+benchmarks/results/pipeline_benchmarks.{json,md} and prints the table, with min / median / max
+over the rounds of the paired ratios clip / frames and 1 thread / 2 threads.
 """
 
 from __future__ import annotations
 
+import random
 import statistics
 import sys
-from dataclasses import replace
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -32,6 +33,7 @@ from run_fk_benchmarks import write_results  # noqa: E402
 
 DATA = ROOT / "data" / "mocap"
 STAGES = ("timewarp", "solve", "clip", "smooth", "root", "errors", "total")
+KICK_FPS = 50 / 1.2  # 51 frames from 2.25 s to 3.45 s, both ends included
 
 
 def kick_case(fps: float):
@@ -63,54 +65,75 @@ def summarise(case, runs: list, last) -> dict:
     return out
 
 
-def interleaved(case, options: ReconstructOptions, repeats: int) -> tuple[dict, dict, list[float]]:
-    """ABBA over the two pipelines; returns the summaries and the per-pair ratios clip / frames."""
-    reference, feats, rk, vk = case
-    runs = {"frames": [], "clip": []}
+def paired(case, settings: list[tuple[str, int]], focal, repeats: int, seed: int = 0) -> dict:
+    """Every setting (pipeline, threads) once per round, in a new random order each round.
+
+    Returns {setting: (summary, [total seconds per round])}: the totals of one round were
+    measured side by side, so their ratios pair like for like on a busy machine.
+    """
+    rng = random.Random(seed)
+    runs = {k: [] for k in settings}
     last = {}
-    order = [("frames", "clip"), ("clip", "frames")]
-    for i in range(repeats):
-        for solve in order[i % 2]:
-            r = reconstruct(reference, feats, rk, vk, replace(options, solve=solve))
-            runs[solve].append(r.timings)
-            last[solve] = r
-    ratios = [c["total"] / f["total"] for f, c in zip(runs["frames"], runs["clip"])]
-    return summarise(case, runs["frames"], last["frames"]), summarise(case, runs["clip"], last["clip"]), ratios
+    for _ in range(repeats):
+        order = list(settings)
+        rng.shuffle(order)
+        for solve, threads in order:
+            r = reconstruct(*case, ReconstructOptions(focal_length=focal, num_threads=threads, solve=solve))
+            runs[(solve, threads)].append(r.timings)
+            last[(solve, threads)] = r
+    return {k: (summarise(case, runs[k], last[k]), [t["total"] for t in runs[k]]) for k in settings}
+
+
+def spread(a: list[float], b: list[float]) -> dict:
+    """min / median / max of the paired ratios a / b."""
+    ratios = [x / y for x, y in zip(a, b)]
+    return {"min": min(ratios), "median": statistics.median(ratios), "max": max(ratios), "pairs": len(ratios)}
+
+
+def fmt(r: dict | None) -> str:
+    return f"{r['min']:.2f} / {r['median']:.2f} / {r['max']:.2f}" if r else ""
 
 
 def main() -> int:
-    cases = {"51 frames": kick_case(51 / 1.2), "3000 frames": long_case()}
+    kick = kick_case(KICK_FPS)
+    if kick[1].num_frames != 51:
+        raise SystemExit(f"the 51-frame case has {kick[1].num_frames} frames")
+    cases = {"51 frames": kick, "3000 frames": long_case()}
     results = []
     for name, case in cases.items():
-        focal_options = [("given", 2.0), ("estimated", None)] if name == "51 frames" else [("given", 2.0)]
+        short = name == "51 frames"
+        focal_options = [("given", 2.0), ("estimated", None)] if short else [("given", 2.0)]
         for focal_name, focal in focal_options:
-            for threads in ((1, 2) if name == "51 frames" else (2,)):
-                repeats = 20 if name == "51 frames" else 2
-                options = ReconstructOptions(focal_length=focal, num_threads=threads)
-                reconstruct(*case, options)  # warm-up
-                frames, clip, ratios = interleaved(case, options, repeats)
-                for solve, t in (("frames", frames), ("clip", clip)):
-                    t.update(case=name, focal_mode=focal_name, threads=threads, pipeline=solve)
-                    results.append(t)
-                results[-1]["ratio_clip_over_frames"] = {"min": min(ratios), "median": statistics.median(ratios),
-                                                         "max": max(ratios), "pairs": len(ratios)}
-                print(f"{name}, focal {focal_name}, {threads} thread(s): frames {frames['total']:.1f} ms, "
-                      f"clip {clip['total']:.1f} ms", flush=True)
+            threads_list = (1, 2) if short else (2,)
+            settings = [(solve, t) for solve in ("frames", "clip") for t in threads_list]
+            for solve, t in settings:  # warm-up: the pool's threads, caches
+                reconstruct(*case, ReconstructOptions(focal_length=focal, num_threads=t, solve=solve))
+            got = paired(case, settings, focal, 21 if short else 3)
+            for (solve, t), (summary, totals) in got.items():
+                summary.update(case=name, focal_mode=focal_name, threads=t, pipeline=solve)
+                summary["ratio_clip_over_frames"] = spread(totals, got[("frames", t)][1]) if solve == "clip" else None
+                summary["speedup_2_over_1_thread"] = (spread(got[(solve, 1)][1], totals)
+                                                      if t == 2 and (solve, 1) in got else None)
+                results.append(summary)
+                print(f"{name}, focal {focal_name}, {solve}, {t} thread(s): {summary['total']:.1f} ms", flush=True)
     lines = ["| case | focal | threads | pipeline | timewarp | solve | clip | smooth | root | errors (Table 2 rows) | "
-             "total ms | per video frame µs | mean e(t) timewarped / reconstructed | clip / frames (min / median / max) |",
-             "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|"]
+             "total ms | per video frame µs | mean e(t) timewarped / reconstructed | clip / frames | "
+             "1 thread / 2 threads |",
+             "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|"]
     for t in results:
-        ratio = t.get("ratio_clip_over_frames")
-        ratio_text = f"{ratio['min']:.1f} / {ratio['median']:.1f} / {ratio['max']:.1f}" if ratio else ""
         lines.append(f"| {t['case']} ({t['output_frames']} output frames) | {t['focal_mode']} | {t['threads']} | "
                      f"{t['pipeline']} | "
                      + " | ".join(f"{t[s]:.1f}" for s in STAGES[:-1])
                      + f" | {t['total']:.1f} | {t['total'] * 1e3 / t['frames']:.0f} | "
-                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | {ratio_text} |")
+                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | {fmt(t['ratio_clip_over_frames'])} | "
+                       f"{fmt(t['speedup_2_over_1_thread'])} |")
     text = "\n".join(lines)
     write_results("pipeline_benchmarks", {"runs": results}, "Pipeline benchmarks",
-                  "Medians (ms) of `Reconstruction.timings` from Python; the paper took 19.34 s for its 51-frame "
-                  f"reconstruction.\n\n{text}", indent=2)
+                  "Medians (ms) of `Reconstruction.timings` from Python over rounds in which every setting of a "
+                  "case runs once, in random order; the ratio columns are min / median / max over the rounds of "
+                  "the paired totals (clip / frames: the same threads; 1 thread / 2 threads: the same pipeline, "
+                  "> 1 means 2 threads are faster). The paper took 19.34 s for its 51-frame reconstruction.\n\n"
+                  f"Command: `.venv/bin/python benchmarks/run_pipeline_benchmarks.py`\n\n{text}", indent=2)
     print(text)
     return 0
 
