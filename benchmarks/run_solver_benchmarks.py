@@ -6,6 +6,7 @@ Run by ``make bench``. In one run it
   2. solves the same kind of clip from Python with motionrecon.solve_frames and with
      scipy.optimize.least_squares on the same objective (eq. 5: the same features,
      prior weight, start camera and analytic Jacobian from our FK), frame by frame,
+     paired: each frame by both, alternating which goes first, three rounds,
 and writes benchmarks/results/solver_benchmarks.{json,md}.
 The data: CMU 10_01 (a kick) seen from the side at 24 Hz around the ball impact, 17
 joint features with 0.002 normalised-units noise; reference: CMU 10_02, aligned on its
@@ -31,6 +32,7 @@ sys.path.insert(0, str(Path(__file__).parent))
 import motionrecon as mr  # noqa: E402
 from run_fk_benchmarks import machine, run_google_benchmark  # noqa: E402
 
+ROUNDS = 3  # of the paired scipy comparison, over the 51 frames
 FEATURES = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
             "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm",
             "RightHand"]
@@ -136,14 +138,35 @@ def python_side_by_side() -> dict:
     one = mr.solve_frames(s, ref, feats, FEATURES, num_threads=1)
     k = mr.Kinematics(s)
     idx = [s.point_index(n) for n in FEATURES]
-    scipy_times, scipy_errors, scipy_nfev = [], [], []
-    for f in range(51):
-        sec, err, nfev = scipy_frame(k, idx, ref[f], feats[f], one.initial_cameras[f], omega)
-        scipy_times.append(sec)
-        scipy_errors.append(err)
-        scipy_nfev.append(nfev)
+    # Paired: each frame solved by both, alternating which goes first (ABBA), for
+    # ROUNDS rounds; ours timed inside C++ around the solve (sol.times), scipy around
+    # least_squares, both from the same start camera.
+    ours_times, scipy_times, scipy_errors, scipy_nfev, ratios = [], [], [], [], []
+    turn = 0
+    for _ in range(ROUNDS):
+        for f in range(51):
+            def ours() -> float:
+                return float(mr.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES, num_threads=1).times[0])
+
+            def theirs() -> tuple[float, float, int]:
+                return scipy_frame(k, idx, ref[f], feats[f], one.initial_cameras[f], omega)
+
+            if turn % 2 == 0:
+                mine = ours()
+                sec, err, nfev = theirs()
+            else:
+                sec, err, nfev = theirs()
+                mine = ours()
+            turn += 1
+            ours_times.append(mine)
+            scipy_times.append(sec)
+            scipy_errors.append(err)
+            scipy_nfev.append(nfev)
+            ratios.append(sec / mine)
     return {
-        "ours_solve_median_us": float(np.median(one.times) * 1e6),
+        "ours_solve_median_us": float(np.median(ours_times) * 1e6),
+        "ratio_scipy_over_ours": {"min": float(np.min(ratios)), "median": float(np.median(ratios)),
+                                  "max": float(np.max(ratios)), "pairs": len(ratios)},
         "ours_python_call_per_frame_median_us": float(np.median(per_call) * 1e6),
         "ours_clip51_2threads_ms": whole_seconds * 1e3,
         "ours_eq13_mean": float(one.errors.mean()),
@@ -219,6 +242,7 @@ def table(cpp: dict[str, float], py: dict) -> str:
         return f"{cpp[name] / 1e3:.0f}"
 
     one = "BM_SolveOneFrame/alternating:{a}/backend:{b}/qr:{c}"
+    rs = py["ratio_scipy_over_ours"]
     lines = [
         "| per-frame solve (initial camera + solve), C++, 1 thread | mean µs |",
         "|---|---:|",
@@ -236,10 +260,11 @@ def table(cpp: dict[str, float], py: dict) -> str:
         f"| 1 thread | {cpp['BM_SolveClip51/threads:1/real_time'] / 1e6:.1f} |",
         f"| 2 threads | {cpp['BM_SolveClip51/threads:2/real_time'] / 1e6:.1f} |",
         "",
-        "| side by side with scipy.optimize.least_squares (same objective, start, analytic Jacobian) | motionrecon | scipy | ratio |",
-        "|---|---:|---:|---:|",
+        "| side by side with scipy.optimize.least_squares (same objective, start, analytic Jacobian) | motionrecon | scipy | "
+        "scipy / ours, paired per frame: min / median / max |",
+        "|---|---:|---:|---|",
         f"| median per-frame solve (µs) | {py['ours_solve_median_us']:.0f} | {py['scipy_median_us']:.0f} | "
-        f"{py['scipy_median_us'] / py['ours_solve_median_us']:.0f}x |",
+        f"{rs['min']:.1f} / {rs['median']:.1f} / {rs['max']:.1f} ({rs['pairs']} pairs) |",
         f"| mean eq. 13 error after the solve | {py['ours_eq13_mean']:.3g} | {py['scipy_eq13_mean']:.3g} | |",
         "",
         f"From Python: one solve_frames call per frame {py['ours_python_call_per_frame_median_us']:.0f} µs median "
