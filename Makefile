@@ -55,6 +55,7 @@ bench: setup-bench cpp-build py-install
 	$(PY) benchmarks/run_solver_benchmarks.py --build-dir $(CPP_BUILD)
 	$(PY) benchmarks/run_mba_benchmarks.py --build-dir $(CPP_BUILD)
 	$(PY) benchmarks/run_pipeline_benchmarks.py
+	$(PY) benchmarks/run_cli_benchmarks.py
 
 clean:
 	rm -rf build
