@@ -29,7 +29,6 @@ import signal
 import sys
 import threading
 import time
-from importlib import resources
 from pathlib import Path
 
 from . import _swap
@@ -431,6 +430,8 @@ def _synth(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from importlib import resources  # here, not at the top: it costs every other command ~10 ms
+
     from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import load_keytimes, save_keytimes

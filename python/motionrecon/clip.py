@@ -12,8 +12,8 @@ terms of docs/reconstruct.md.
 
 from __future__ import annotations
 
+import threading
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Sequence
 
@@ -133,8 +133,23 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
         back = np.argsort(order)
         passes[direction] = {k: v[back] for k, v in c.items()}
 
-    with ThreadPoolExecutor(max_workers=2) as pool:
-        list(pool.map(run_pass, (1, -1)))
+    # (A plain thread: concurrent.futures would cost every command-line run ~5 ms of imports.)
+    errors: list[BaseException] = []
+
+    def backward() -> None:
+        try:
+            run_pass(-1)
+        except BaseException as e:  # re-raised in the caller's thread below
+            errors.append(e)
+
+    other = threading.Thread(target=backward, name="motionrecon-backward-pass")
+    other.start()
+    try:
+        run_pass(1)
+    finally:
+        other.join()
+    if errors:
+        raise errors[0]
     cands += [passes[1], passes[-1]]
     names += ["forward", "backward"]
     for c in cands:
