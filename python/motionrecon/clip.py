@@ -12,6 +12,7 @@ terms of docs/reconstruct.md.
 
 from __future__ import annotations
 
+import os
 import threading
 import warnings
 from dataclasses import dataclass
@@ -93,6 +94,32 @@ def swap_legs(point_names: Sequence[str], features: np.ndarray, confidences: np.
     return f, c
 
 
+def _resolved_threads(num_threads: object) -> int:
+    """The threads a num_threads option means (0: every core), as the core resolves it."""
+    n = int(num_threads) if isinstance(num_threads, (int, np.integer)) else 0
+    return n if n > 0 else (os.cpu_count() or 1)
+
+
+def _side_by_side(first, second) -> None:
+    """first() here and second() on another thread; the first error of either is raised."""
+    errors: list[BaseException] = []
+
+    def run_second() -> None:
+        try:
+            second()
+        except BaseException as e:  # re-raised in the caller's thread below
+            errors.append(e)
+
+    other = threading.Thread(target=run_second, name="motionrecon-second-pass")
+    other.start()
+    try:
+        first()
+    finally:
+        other.join()
+    if errors:
+        raise errors[0]
+
+
 def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
                     points: Sequence[int], confidences: np.ndarray, first: FrameSolution,
                     turn_sigma: float, feature_sigma: float, point_names: Sequence[str] | None = None,
@@ -134,22 +161,12 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
         passes[direction] = {k: v[back] for k, v in c.items()}
 
     # (A plain thread: concurrent.futures would cost every command-line run ~5 ms of imports.)
-    errors: list[BaseException] = []
-
-    def backward() -> None:
-        try:
-            run_pass(-1)
-        except BaseException as e:  # re-raised in the caller's thread below
-            errors.append(e)
-
-    other = threading.Thread(target=backward, name="motionrecon-backward-pass")
-    other.start()
-    try:
+    # On one thread (num_threads=1) the passes run one after the other: no more cores than asked.
+    if _resolved_threads(opts.get("num_threads", 0)) == 1:
         run_pass(1)
-    finally:
-        other.join()
-    if errors:
-        raise errors[0]
+        run_pass(-1)
+    else:
+        _side_by_side(lambda: run_pass(1), lambda: run_pass(-1))
     cands += [passes[1], passes[-1]]
     names += ["forward", "backward"]
     for c in cands:

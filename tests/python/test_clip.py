@@ -128,3 +128,31 @@ def test_detector_noise_is_checked(field: str, value: object) -> None:
 def test_prior_robust_angle_is_checked() -> None:
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_robust_angle"):
         mr.ReconstructOptions(prior_robust_angle=-0.1).validate()
+
+
+def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video, monkeypatch) -> None:
+    # num_threads=1 runs the branch choice's two passes one after the other (no Python
+    # thread started); 2 threads run them side by side; the reconstruction is the same.
+    import threading
+
+    import motionrecon.clip as clip_module
+
+    actor, feats = kick_video
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    rk = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = mr.load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    started = []
+
+    class Counting(threading.Thread):
+        def start(self) -> None:
+            started.append(self.name)
+            super().start()
+
+    monkeypatch.setattr(clip_module.threading, "Thread", Counting)
+    one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
+    assert started == []
+    two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
+    assert started == ["motionrecon-second-pass"]
+    np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
+    np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
