@@ -12,7 +12,7 @@ EulerBranch ParseBranch(const std::string& s) {
   if (s == "continuous_root") return EulerBranch::kContinuousRoot;
   if (s == "continuous") return EulerBranch::kContinuous;
   if (s == "principal") return EulerBranch::kPrincipal;
-  throw py::value_error("euler must be 'continuous_root', 'continuous' or 'principal', got '" + s + "'");
+  throw InvalidArgument("euler must be 'continuous_root', 'continuous' or 'principal', got '" + s + "'");
 }
 
 }  // namespace

@@ -64,7 +64,7 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
          const py::object& cameras, const py::object& root_positions,
          const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time, double focal_length,
          const ClipSolverOptions& options) {
-        if (!skeleton) throw py::value_error("skeleton must not be None");
+        if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
         const py::ssize_t nd = SolverDofCount(*skeleton);

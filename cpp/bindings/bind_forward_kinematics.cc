@@ -28,7 +28,7 @@ class Kinematics {
     Array r = AsMaybeBatched(roots_obj, "root_positions", {3}, "root positions in metres", &batched_r);
     Array q = AsMaybeBatched(rots_obj, "rotations", {nj, 4}, "unit quaternions (w, x, y, z)", &batched_q);
     if (batched_r != batched_q || (batched_r && r.shape(0) != q.shape(0))) {
-      throw py::value_error("root_positions " + ShapeText(r) + " and rotations " + ShapeText(q) +
+      throw InvalidArgument("root_positions " + ShapeText(r) + " and rotations " + ShapeText(q) +
                             " must both be one pose ((3,), (J, 4)) or the same number of frames ((F, 3), (F, J, 4))");
     }
     const py::ssize_t nf = batched_r ? r.shape(0) : 1;
@@ -66,7 +66,7 @@ class Kinematics {
     } else {
       bad = run(ws_);
     }
-    if (!bad.empty()) throw py::value_error(bad);
+    if (!bad.empty()) throw InvalidArgument(bad);
     if (orientations) return py::make_tuple(out, rot_out);
     return std::move(out);
   }
@@ -123,7 +123,7 @@ class Kinematics {
     rots_.resize(nj);
     for (py::ssize_t j = 0; j < nj; ++j) rots_[j] = QuatFromWxyz(q.data() + 4 * j);
     const std::string bad = NormaliseOrExplain(rots_);
-    if (!bad.empty()) throw py::value_error(bad);
+    if (!bad.empty()) throw InvalidArgument(bad);
     theta_.clear();
     if (!theta_obj.is_none()) {
       Array t = AsArray(theta_obj, "theta", {skeleton_->dof_map().num_dofs()}, "the DOF vector");
@@ -132,15 +132,15 @@ class Kinematics {
   }
 
   static std::shared_ptr<Skeleton> Checked(std::shared_ptr<Skeleton> s) {
-    if (!s) throw py::value_error("Kinematics: skeleton must not be None");
+    if (!s) throw InvalidArgument("Kinematics: skeleton must not be None");
     return s;
   }
 
   std::vector<int> Points(const py::object& obj) const {
     std::vector<int> points;
     if (py::isinstance<py::str>(obj) || py::isinstance<py::bytes>(obj)) {
-      throw py::type_error("points: expected a list of point names or indices, got a single string; "
-                           "wrap it in a list");
+      throw ArgumentTypeError("points: expected a list of point names or indices, got a single string; "
+                              "wrap it in a list");
     }
     if (obj.is_none()) {
       for (int p = 0; p < skeleton_->num_points(); ++p) points.push_back(p);
@@ -243,7 +243,7 @@ its End Sites (Skeleton.point_names).)doc")
         std::vector<PointTarget> targets(f.shape(0));
         for (py::ssize_t t = 0; t < f.shape(0); ++t) {
           const double fr = f.data()[t], pt = p.data()[t];
-          if (fr != std::floor(fr) || pt != std::floor(pt)) throw py::value_error("frames and points must be integers");
+          if (fr != std::floor(fr) || pt != std::floor(pt)) throw InvalidArgument("frames and points must be integers");
           targets[t].frame = static_cast<int>(fr);
           targets[t].point = static_cast<int>(pt);
           targets[t].target = Vec3(x.data()[3 * t], x.data()[3 * t + 1], x.data()[3 * t + 2]);

@@ -20,7 +20,7 @@ root_positions (F, 3) are metres in the world frame (Y up); rotations
 A Motion is immutable: the array properties return copies.)doc")
       .def(py::init([](std::shared_ptr<Skeleton> skeleton, double frame_time, const py::object& roots,
                        const py::object& rotations) {
-             if (!skeleton) throw py::value_error("skeleton must not be None");
+             if (!skeleton) throw InvalidArgument("skeleton must not be None");
              const py::ssize_t j = skeleton->num_joints();
              Array r = AsArray(roots, "root_positions", {-1, 3}, "root positions in metres");
              Array q = AsArray(rotations, "rotations", {r.shape(0), j, 4},

@@ -14,7 +14,7 @@ namespace {
 MultilevelBSpline::Method ParseMethod(const std::string& m) {
   if (m == "least_squares") return MultilevelBSpline::Method::kLeastSquares;
   if (m == "ba") return MultilevelBSpline::Method::kBsplineApproximation;
-  throw py::value_error("method must be 'least_squares' or 'ba', got '" + m + "'");
+  throw InvalidArgument("method must be 'least_squares' or 'ba', got '" + m + "'");
 }
 
 }  // namespace
@@ -70,7 +70,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
           "evaluate",
           [](const MultilevelBSpline& s, const py::object& times_obj, int derivatives) {
             Array t = AsArray(times_obj, "times", {-1}, "times inside [start, end]");
-            if (derivatives < 0 || derivatives > 2) throw py::value_error("derivatives must be 0, 1 or 2");
+            if (derivatives < 0 || derivatives > 2) throw InvalidArgument("derivatives must be 0, 1 or 2");
             const py::ssize_t n = t.shape(0), c = s.num_channels();
             Array v({n, c}), d1({derivatives >= 1 ? n : 0, c}), d2({derivatives >= 2 ? n : 0, c});
             {

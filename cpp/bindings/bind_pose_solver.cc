@@ -78,7 +78,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
       [](std::shared_ptr<Skeleton> skeleton, const py::object& reference, const py::object& features,
          const py::object& weights, const std::vector<int>& points, const PoseSolverOptions& options,
          const py::object& initial_cameras) {
-        if (!skeleton) throw py::value_error("skeleton must not be None");
+        if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
         Array ref = AsArray(reference, "reference_rotations", {-1, nj, 4}, "unit quaternions (w, x, y, z)");
@@ -185,7 +185,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
           Vec2 u;
           const double* p = pts.data() + 3 * i;
           if (!Project(c, focal, Vec3(p[0], p[1], p[2]), &u)) {
-            throw py::value_error("project: point " + std::to_string(i) + " is not in front of the camera");
+            throw InvalidArgument("project: point " + std::to_string(i) + " is not in front of the camera");
           }
           out.mutable_data()[2 * i] = u.x;
           out.mutable_data()[2 * i + 1] = u.y;

@@ -9,7 +9,7 @@ namespace {
 // Leading shape of an (..., k) array after checking its last axis.
 std::vector<py::ssize_t> Leading(const Array& a, py::ssize_t k, const char* name) {
   if (a.ndim() < 1 || a.shape(a.ndim() - 1) != k) {
-    throw py::value_error(std::string(name) + ": expected shape (..., " + std::to_string(k) +
+    throw InvalidArgument(std::string(name) + ": expected shape (..., " + std::to_string(k) +
                           "), got " + ShapeText(a));
   }
   return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim() - 1);
@@ -23,7 +23,7 @@ std::vector<py::ssize_t> With(std::vector<py::ssize_t> s, py::ssize_t k) {
 void CheckUnit(const Quat& q, size_t i, const char* name) {
   double n;
   if (!NearUnit(q, &n)) {
-    throw py::value_error(std::string(name) + ": quaternion " + std::to_string(i) + " has norm " +
+    throw InvalidArgument(std::string(name) + ": quaternion " + std::to_string(i) + " has norm " +
                           std::to_string(n) + "; pass unit quaternions (w, x, y, z)");
   }
 }
@@ -69,7 +69,7 @@ void BindRotation(py::module_& m) {
       [](const py::object& a_obj, const py::object& b_obj) {
         Array a = AsAnyArray(a_obj, "a"), b = AsAnyArray(b_obj, "b");
         auto lead = Leading(a, 4, "a");
-        if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
+        if (Leading(b, 4, "b") != lead) throw InvalidArgument("a and b must have the same shape (..., 4)");
         Array out(With(lead, 4));
         for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
           const Quat qa = QuatFromWxyz(a.data() + 4 * i), qb = QuatFromWxyz(b.data() + 4 * i);
@@ -85,8 +85,8 @@ void BindRotation(py::module_& m) {
       [](const py::object& a_obj, const py::object& b_obj, double t) {
         Array a = AsAnyArray(a_obj, "a"), b = AsAnyArray(b_obj, "b");
         auto lead = Leading(a, 4, "a");
-        if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
-        if (!std::isfinite(t)) throw py::value_error("t must be finite");
+        if (Leading(b, 4, "b") != lead) throw InvalidArgument("a and b must have the same shape (..., 4)");
+        if (!std::isfinite(t)) throw InvalidArgument("t must be finite");
         Array out(With(lead, 4));
         for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
           const Quat qa = QuatFromWxyz(a.data() + 4 * i), qb = QuatFromWxyz(b.data() + 4 * i);
@@ -103,7 +103,7 @@ void BindRotation(py::module_& m) {
       [](const py::object& a_obj, const py::object& b_obj) {
         Array a = AsAnyArray(a_obj, "a"), b = AsAnyArray(b_obj, "b");
         auto lead = Leading(a, 4, "a");
-        if (Leading(b, 4, "b") != lead) throw py::value_error("a and b must have the same shape (..., 4)");
+        if (Leading(b, 4, "b") != lead) throw InvalidArgument("a and b must have the same shape (..., 4)");
         py::array_t<double> out(lead);
         for (py::ssize_t i = 0; i < a.size() / 4; ++i) {
           const Quat qa = QuatFromWxyz(a.data() + 4 * i), qb = QuatFromWxyz(b.data() + 4 * i);

@@ -87,11 +87,11 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
                        const py::object& end_site_offsets) {
              const auto n = static_cast<py::ssize_t>(names.size());
              if (parents.size() != names.size() || (!channels.empty() && channels.size() != names.size())) {
-               throw py::value_error("names, parents and channels must have one entry per joint");
+               throw InvalidArgument("names, parents and channels must have one entry per joint");
              }
              const auto ne = static_cast<py::ssize_t>(end_site_names.size());
              if (end_site_parents.size() != end_site_names.size()) {
-               throw py::value_error("end_site_names and end_site_parents must have the same length");
+               throw InvalidArgument("end_site_names and end_site_parents must have the same length");
              }
              const auto off = Offsets(offsets, "offsets", n);
              std::vector<Vec3> eoff;
@@ -103,7 +103,7 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
                  for (const auto& c : channels[j]) {
                    Channel ch;
                    if (!ParseChannelName(c, &ch)) {
-                     throw py::value_error("channels[" + std::to_string(j) + "]: unknown channel '" + c +
+                     throw InvalidArgument("channels[" + std::to_string(j) + "]: unknown channel '" + c +
                                            "'; use Xposition Yposition Zposition Xrotation Yrotation Zrotation");
                    }
                    joints[j].channels.push_back(ch);

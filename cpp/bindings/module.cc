@@ -2,6 +2,7 @@
 #include <pybind11/pybind11.h>
 
 #include "motionrecon/status.h"
+#include "numpy_util.h"
 
 namespace py = pybind11;
 
@@ -19,7 +20,8 @@ void BindMultilevelBSpline(py::module_& m);
 PYBIND11_MODULE(_core, m) {
   m.doc() = "motionrecon C++ core (use the motionrecon package, not this module directly)";
   // Library errors become the Python exceptions of motionrecon.errors (all
-  // ValueError subclasses); FileFormatError keeps the path and line.
+  // ValueError subclasses; ArgumentTypeError is a TypeError too); FileFormatError
+  // keeps the path and line.
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -27,6 +29,9 @@ PYBIND11_MODULE(_core, m) {
       py::object cls = py::module_::import("motionrecon.errors").attr("FileFormatError");
       py::object exc = cls(e.what(), e.path(), e.line());
       PyErr_SetObject(cls.ptr(), exc.ptr());
+    } catch (const motionrecon::bindings::ArgumentTypeError& e) {
+      py::object cls = py::module_::import("motionrecon.errors").attr("ArgumentTypeError");
+      PyErr_SetString(cls.ptr(), e.what());
     } catch (const motionrecon::Error& e) {
       py::object cls = py::module_::import("motionrecon.errors").attr("InvalidArgumentError");
       PyErr_SetString(cls.ptr(), e.what());

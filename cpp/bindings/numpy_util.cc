@@ -44,9 +44,9 @@ Array Convert(const py::handle& obj, const char* name, Expect expect) {
   auto a = Array::ensure(obj);
   if (!a) {
     PyErr_Clear();
-    throw py::type_error(std::string(name) + ": expected a float64 array " + expect() +
-                         ", got an object of type " + std::string(py::str(obj.get_type().attr("__name__"))) +
-                         " that numpy cannot convert to numbers");
+    throw ArgumentTypeError(std::string(name) + ": expected a float64 array " + expect() +
+                            ", got an object of type " + std::string(py::str(obj.get_type().attr("__name__"))) +
+                            " that numpy cannot convert to numbers");
   }
   return a;
 }
@@ -55,7 +55,7 @@ void CheckFinite(const Array& a, const char* name) {
   const double* p = a.data();
   for (py::ssize_t i = 0; i < a.size(); ++i) {
     if (!std::isfinite(p[i])) {
-      throw py::value_error(std::string(name) + ": element " + std::to_string(i) +
+      throw InvalidArgument(std::string(name) + ": element " + std::to_string(i) +
                             " (flat index) is not finite; remove NaN/inf values");
     }
   }
@@ -67,7 +67,7 @@ Array AsArray(const py::handle& obj, const char* name, std::initializer_list<py:
               const char* what, bool finite) {
   Array a = Convert(obj, name, [&] { return "of " + std::string(what) + " with shape " + Expected(shape, false); });
   if (!Matches(a, shape, 0)) {
-    throw py::value_error(std::string(name) + ": expected " + std::string(what) + " with shape " +
+    throw InvalidArgument(std::string(name) + ": expected " + std::string(what) + " with shape " +
                           Expected(shape, false) + ", got shape " + ShapeText(a));
   }
   if (finite) CheckFinite(a, name);
@@ -90,7 +90,7 @@ Array AsMaybeBatched(const py::handle& obj, const char* name,
   } else if (Matches(a, shape, 1)) {
     *batched = true;
   } else {
-    throw py::value_error(std::string(name) + ": expected " + std::string(what) + " with shape " +
+    throw InvalidArgument(std::string(name) + ": expected " + std::string(what) + " with shape " +
                           Expected(shape, false) + " or " + Expected(shape, true) + ", got shape " +
                           ShapeText(a));
   }

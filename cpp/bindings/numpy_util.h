@@ -13,10 +13,20 @@
 #include <vector>
 
 #include "motionrecon/rotation.h"
+#include "motionrecon/status.h"
 
 namespace motionrecon::bindings {
 
 namespace py = pybind11;
+
+// An argument of the wrong Python type. The module turns it into
+// motionrecon.errors.ArgumentTypeError, an InvalidArgumentError that is also a
+// TypeError; every other error of the bindings is an InvalidArgument, so that
+// Python sees only motionrecon's own errors.
+class ArgumentTypeError : public InvalidArgument {
+ public:
+  using InvalidArgument::InvalidArgument;
+};
 
 // C-contiguous float64: any numeric dtype and any strides are converted
 // (copied) first, so a strided view can never be read as if it were dense.
@@ -33,7 +43,7 @@ struct Names {
       if (value == n) return e;
       allowed += (allowed.empty() ? "" : ", ") + std::string("'") + n + "'";
     }
-    throw py::value_error(std::string(owner) + "." + field + ": '" + value + "' is not one of " + allowed);
+    throw InvalidArgument(std::string(owner) + "." + field + ": '" + value + "' is not one of " + allowed);
   }
   std::string Name(E e) const {
     for (const auto& [n, v] : items) {
@@ -52,7 +62,7 @@ std::unique_ptr<T> OptionsFromKwargs(const py::kwargs& kwargs, const char* type_
   for (const auto& [key, value] : kwargs) {
     const std::string k = py::str(key);
     if (!py::hasattr(self, k.c_str()) || k.rfind("_", 0) == 0) {
-      throw py::type_error(std::string(type_name) + ": unknown option '" + k + "'");
+      throw ArgumentTypeError(std::string(type_name) + ": unknown option '" + k + "'");
     }
     self.attr(k.c_str()) = value;
   }

@@ -6,6 +6,7 @@ import os
 from typing import Literal, Union
 
 from . import _core
+from .errors import InvalidArgumentError
 from ._core import Motion
 
 __all__ = ["load_bvh", "save_bvh", "CMU_UNIT_METRES"]
@@ -30,12 +31,12 @@ def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto") -> Motion:
     """
     if isinstance(scale, str):
         if scale != "auto":
-            raise ValueError(f"scale must be a number of metres per file unit or 'auto', got {scale!r}")
+            raise InvalidArgumentError(f"scale must be a number of metres per file unit or 'auto', got {scale!r}")
         value = 0.0
     else:
         value = float(scale)
         if not value > 0.0:
-            raise ValueError(f"scale must be > 0 metres per file unit, got {scale!r}")
+            raise InvalidArgumentError(f"scale must be > 0 metres per file unit, got {scale!r}")
     return _core.read_bvh(os.fspath(path), value)
 
 
@@ -65,10 +66,10 @@ def save_bvh(
     units = {"file": 0.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
     if isinstance(unit, str):
         if unit not in units:
-            raise ValueError(f"unit must be 'file', 'm', 'cm', 'mm', 'inch' or metres per unit, got {unit!r}")
+            raise InvalidArgumentError(f"unit must be 'file', 'm', 'cm', 'mm', 'inch' or metres per unit, got {unit!r}")
         value = units[unit]
     else:
         value = float(unit)
         if not value > 0.0:
-            raise ValueError(f"unit must be > 0 metres per file unit, got {unit!r}")
+            raise InvalidArgumentError(f"unit must be > 0 metres per file unit, got {unit!r}")
     _core.write_bvh(motion, os.fspath(path), int(decimals), euler, value)

@@ -7,6 +7,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import _core
+from .errors import ArgumentTypeError, InvalidArgumentError
 from ._core import Kinematics, Motion, Skeleton
 
 __all__ = ["forward_kinematics", "dof_jacobian", "centre_of_mass", "Kinematics"]
@@ -26,12 +27,12 @@ def forward_kinematics(
     """
     if isinstance(motion_or_skeleton, Motion):
         if root_positions is not None or rotations is not None:
-            raise ValueError("pass either a Motion, or a Skeleton with root_positions and rotations")
+            raise InvalidArgumentError("pass either a Motion, or a Skeleton with root_positions and rotations")
         return _core.forward_kinematics_motion(motion_or_skeleton)
     if not isinstance(motion_or_skeleton, Skeleton):
-        raise TypeError(f"expected a Motion or a Skeleton, got {type(motion_or_skeleton).__name__}")
+        raise ArgumentTypeError(f"expected a Motion or a Skeleton, got {type(motion_or_skeleton).__name__}")
     if root_positions is None or rotations is None:
-        raise ValueError("forward_kinematics(skeleton, ...) needs root_positions and rotations")
+        raise InvalidArgumentError("forward_kinematics(skeleton, ...) needs root_positions and rotations")
     return Kinematics(motion_or_skeleton).forward(root_positions, rotations)
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
+from .errors import ArgumentTypeError, InvalidArgumentError
 from ._core import Skeleton, SolverOptions
 
 __all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"]
@@ -132,11 +133,11 @@ def solve_frames(
         merged = copy.copy(opts)  # the caller's options stay as they are
         for name, value in option_values.items():
             if name.startswith("_") or not hasattr(merged, name):
-                raise TypeError(f"solve_frames: unknown option {name!r}")
+                raise ArgumentTypeError(f"solve_frames: unknown option {name!r}")
             setattr(merged, name, value)
         opts = merged
     if isinstance(points, (str, bytes)):
-        raise TypeError("points: expected a list of point names or indices, got a single string")
+        raise ArgumentTypeError("points: expected a list of point names or indices, got a single string")
     idx = []
     for p in points:
         if isinstance(p, str):
@@ -144,15 +145,15 @@ def solve_frames(
         else:
             i = int(p)
             if not 0 <= i < skeleton.num_points:
-                raise ValueError(f"points: index {i} is outside 0..{skeleton.num_points - 1}")
+                raise InvalidArgumentError(f"points: index {i} is outside 0..{skeleton.num_points - 1}")
             idx.append(i)
     try:
         feats = np.asarray(features, dtype=np.float64)
     except (TypeError, ValueError) as e:
-        raise TypeError(f"features: expected a float array of shape (F, {len(idx)}, 2): {e}") from None
+        raise ArgumentTypeError(f"features: expected a float array of shape (F, {len(idx)}, 2): {e}") from None
     if confidences is None:
         if feats.ndim != 3 or feats.shape[-1] != 2:
-            raise ValueError(f"features: expected shape (F, {len(idx)}, 2), got {feats.shape}")
+            raise InvalidArgumentError(f"features: expected shape (F, {len(idx)}, 2), got {feats.shape}")
         conf = np.all(np.isfinite(feats), axis=-1).astype(np.float64)
     else:
         conf = np.asarray(confidences, dtype=np.float64)
