@@ -197,8 +197,9 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
                      args: argparse.Namespace) -> int:
     from .bvh import load_bvh
     from .align import align_reference
+    from .errors import InvalidArgumentError
     from .features import load_features, load_joint_map
-    from .keytimes import load_keytimes
+    from .keytimes import clip_part, load_keytimes
     from .outputs import check_output_dir, write_outputs
     from .reconstruct import reconstruct
 
@@ -238,25 +239,15 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
     else:
         reference = load_bvh(reference_path, scale=scale)
-        if args.reference_range:
-            a, b = _parse_range(args.reference_range)
-            # Half a frame of slack at the end: a clip's printed duration is rounded.
-            if b > reference.duration + 0.5 * reference.frame_time:
-                raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path} lasts only "
-                                       f"{reference.duration:.6g} s")
-            i0 = round(a * reference.fps)
-            i1 = min(reference.num_frames, round(b * reference.fps) + 1)
-            if i1 - i0 < 2:
-                raise MotionreconError(f"--reference-range {args.reference_range}: fewer than 2 frames of {reference_path}")
-            # The keytimes follow the frames actually kept (the range rounds to whole frames).
-            a, b = i0 * reference.frame_time, (i1 - 1) * reference.frame_time
-            reference = reference.slice(i0, i1)
-        else:
-            a, b = 0.0, reference.duration
         side_car = os.path.abspath(_side_car(reference_path, args.reference_keytimes))
         ref_keys = load_keytimes(side_car, reference.skeleton)
+        a, b = 0.0, reference.duration
         if args.reference_range:
-            ref_keys = ref_keys.window(a, b + 1e-9)
+            try:
+                part = clip_part(reference, ref_keys, *_parse_range(args.reference_range))
+            except InvalidArgumentError as e:
+                raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path}: {e}") from None
+            reference, ref_keys, a, b = part.motion, part.keytimes, part.start, part.end
         ref_keys.validate(reference.skeleton, reference.duration)
         features, cut = _cut(load_features(features_path, reference.skeleton, joint_map), args)
         if keytimes_path is None:

@@ -34,9 +34,11 @@ from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = [
     "CMU_FEET",
+    "ClipPart",
     "KeytimeGroup",
     "Keytimes",
     "check_keytime_pair",
+    "clip_part",
     "detect_foot_contacts",
     "detect_keytimes",
     "load_keytimes",
@@ -200,6 +202,39 @@ class Keytimes:
             keep = [(t - start, e) for t, e in zip(g.times, g.events) if start <= t <= end]
             groups[name] = KeytimeGroup(g.joints, tuple(t for t, _ in keep), tuple(e for _, e in keep))
         return Keytimes(groups, self.source)
+
+
+@dataclass(frozen=True)
+class ClipPart:
+    """A part of a clip with its keytimes, as :func:`clip_part` cuts it."""
+
+    motion: _core.Motion  # the kept frames
+    keytimes: Keytimes  # the events inside them, in the part's own time (0 = its first frame)
+    start: float  # s, where the part's first frame is in the clip
+    end: float  # s, where its last frame is
+
+
+def clip_part(motion: _core.Motion, keytimes: Keytimes, start: float, end: float) -> ClipPart:
+    """The part of a reference clip from ``start`` to ``end`` (s) with its keytimes.
+
+    The range is rounded to whole frames (``end`` may exceed the clip's last frame by half a
+    frame: printed durations are rounded), and the keytimes follow the frames actually kept:
+    the events inside them, shifted so that the part starts at 0. This is what
+    ``motionrecon reconstruct --reference-range START:END`` does; give the result's motion
+    and keytimes to :func:`motionrecon.reconstruct`.
+    """
+    if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
+        raise InvalidArgumentError(f"clip part {start}:{end} s: expected 0 <= start < end, in seconds")
+    if end > motion.duration + 0.5 * motion.frame_time:
+        raise InvalidArgumentError(f"clip part {start:g}:{end:g} s: the clip lasts only {motion.duration:.6g} s")
+    i0 = round(start * motion.fps)
+    i1 = min(motion.num_frames, round(end * motion.fps) + 1)
+    if i1 - i0 < 2:
+        raise InvalidArgumentError(f"clip part {start:g}:{end:g} s: fewer than 2 frames of the clip "
+                                   f"at {motion.fps:g} fps")
+    a, b = i0 * motion.frame_time, (i1 - 1) * motion.frame_time
+    # A tolerance of 1e-9 s at the end: the last kept frame's time is a product of rounding.
+    return ClipPart(motion.slice(i0, i1), keytimes.window(a, b + 1e-9), a, b)
 
 
 def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:

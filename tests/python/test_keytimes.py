@@ -157,3 +157,24 @@ def test_huge_numbers_and_clips_without_motion_are_errors(tmp_path: Path) -> Non
     # Standing still (the first 0.5 s of the walk): no swing, so no impact.
     k = detect_keytimes(walk.slice(0, 60), impact=True)
     assert all("impact" not in g.events for g in k.groups.values())
+
+
+def test_clip_part_keeps_whole_frames_and_the_events_inside_them() -> None:
+    from motionrecon.keytimes import clip_part
+
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    keys = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json")
+    part = clip_part(ref, keys, 4.2, 5.7)
+    i0 = round(4.2 * ref.fps)
+    assert part.start == pytest.approx(i0 * ref.frame_time)
+    assert part.motion.num_frames == round(5.7 * ref.fps) + 1 - i0
+    np.testing.assert_array_equal(part.motion.rotations[0], ref.rotations[i0])
+    for name, g in keys.groups.items():
+        inside = [t - part.start for t in g.times if part.start <= t <= part.end + 1e-9]
+        assert list(part.keytimes.groups[name].times) == pytest.approx(inside)
+    with pytest.raises(mr.InvalidArgumentError, match="lasts only"):
+        clip_part(ref, keys, 4.2, 99.0)
+    with pytest.raises(mr.InvalidArgumentError, match="fewer than 2 frames"):
+        clip_part(ref, keys, 4.2, 4.2 + 0.4 * ref.frame_time)
+    with pytest.raises(mr.InvalidArgumentError, match="start < end"):
+        clip_part(ref, keys, 5.0, 4.0)
