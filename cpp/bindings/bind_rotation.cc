@@ -1,6 +1,9 @@
 // Bindings of rotation.h: vectorised over any leading axes.
 #include "motionrecon/rotation.h"
 
+#include <algorithm>
+#include <cmath>
+
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -114,6 +117,55 @@ void BindRotation(py::module_& m) {
         return out;
       },
       py::arg("a"), py::arg("b"), "Geodesic angle (radians, [0, pi]) between rotations a and b, shapes (..., 4).");
+  m.def(
+      "quat_rotate",
+      [](const py::object& q_obj, const py::object& v_obj) {
+        Array q = AsAnyArray(q_obj, "q"), v = AsAnyArray(v_obj, "v");
+        auto lead = Leading(q, 4, "q");
+        if (Leading(v, 3, "v") != lead) {
+          throw InvalidArgument("q (..., 4) and v (..., 3) must have the same leading shape");
+        }
+        Array out(With(lead, 3));
+        for (py::ssize_t i = 0; i < q.size() / 4; ++i) {
+          const Quat qi = QuatFromWxyz(q.data() + 4 * i);
+          CheckUnit(qi, i, "q");
+          const Vec3 r = qi * Vec3(v.data()[3 * i], v.data()[3 * i + 1], v.data()[3 * i + 2]);
+          for (int k = 0; k < 3; ++k) out.mutable_data()[3 * i + k] = r[k];
+        }
+        return out;
+      },
+      py::arg("q"), py::arg("v"), "Vectors v (..., 3) rotated by unit quaternions q (..., 4) (w, x, y, z).");
+  m.def(
+      "quat_from_matrix",
+      [](const py::object& m_obj) {
+        Array a = AsAnyArray(m_obj, "m");
+        if (a.ndim() < 2 || a.shape(a.ndim() - 1) != 3 || a.shape(a.ndim() - 2) != 3) {
+          throw InvalidArgument("m: expected rotation matrices of shape (..., 3, 3), got " + ShapeText(a));
+        }
+        std::vector<py::ssize_t> lead(a.shape(), a.shape() + a.ndim() - 2);
+        Array out(With(lead, 4));
+        for (py::ssize_t i = 0; i < a.size() / 9; ++i) {
+          const double* e = a.data() + 9 * i;  // row-major: e[3 * row + col]
+          Mat3 r;
+          for (int row = 0; row < 3; ++row) {
+            for (int col = 0; col < 3; ++col) r[col][row] = e[3 * row + col];  // GLM: [column][row]
+          }
+          const Mat3 off = glm::transpose(r) * r - Mat3(1.0);
+          double worst = std::abs(glm::determinant(r) - 1.0);
+          for (int c = 0; c < 3; ++c) {
+            for (int k = 0; k < 3; ++k) worst = std::max(worst, std::abs(off[c][k]));
+          }
+          if (!(worst < 1e-6)) {
+            throw InvalidArgument("m: matrix " + std::to_string(i) +
+                                  " is not a rotation (orthonormal, determinant 1)");
+          }
+          const Quat q = ShortArc(glm::normalize(glm::quat_cast(r)));
+          const double wxyz[4] = {q.w, q.x, q.y, q.z};
+          std::copy(wxyz, wxyz + 4, out.mutable_data() + 4 * i);
+        }
+        return out;
+      },
+      py::arg("m"), "Unit quaternions (..., 4) (w, x, y, z), w >= 0, of rotation matrices m (..., 3, 3).");
 }
 
 }  // namespace motionrecon::bindings

@@ -35,7 +35,7 @@ import numpy as np
 from . import _core
 from .errors import InvalidArgumentError
 from .features import Features
-from .detectors import VIRTUAL_POINTS, with_virtual_points
+from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import KeytimeGroup, Keytimes
 from .solver import solve_frames
 from .timewarp import COVERAGE_MIN_S

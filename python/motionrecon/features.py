@@ -31,6 +31,7 @@ from . import _core
 from ._io import (MAX_CONFIDENCE, MAX_FEATURE_POINTS, MAX_FPS, MAX_OUTSIDE_SIZES, MIN_FPS, atomic_write_text,
                   is_json_number, name_problem, parse_json, read_json, safe_text)
 from .errors import FileFormatError, InvalidArgumentError
+from .keypoints import VIRTUAL_POINTS, detector_style_points, virtual_point_positions
 
 __all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
            "synthesize_features"]
@@ -190,12 +191,10 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
             raise fail(f"joints {names[j]!r} and {names[k]!r} both map to the point {target!r}; a point takes one "
                        "feature")
     if skeleton is not None:
-        from .detectors import VIRTUAL_POINTS
-
         skeleton_points = set(skeleton.point_names)
         for n, target in zip(names, point_names):
             if target in VIRTUAL_POINTS and target not in skeleton_points:
-                # Defined on the skeleton and added for the solve (detectors.with_virtual_points).
+                # Defined on the skeleton and added for the solve (keypoints.with_virtual_points).
                 parent, recipe = VIRTUAL_POINTS[target]
                 missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton_points]
                 if missing:
@@ -290,12 +289,14 @@ class TrackingCamera:
 
     def project(self, points: np.ndarray, root: np.ndarray, t: float) -> np.ndarray:
         """Normalised image positions of world points (N, 3) with the root at the centre."""
-        c = (np.asarray(points) - root) @ self.rotation(t).T
-        gamma = self.distance / self.focal_length
-        s = gamma - c[:, 2] / self.focal_length if math.isfinite(self.focal_length) else np.full(len(c), gamma)
-        if np.any(s <= 0.0):
-            raise InvalidArgumentError("the camera is too close: a point is behind it; increase distance")
-        return c[:, :2] / s[:, None]
+        # The core's camera model (camera.h): rotation vector r, gamma = distance / focal
+        # length, the root at the image centre.
+        r = _core.quat_log(_core.quat_from_matrix(self.rotation(t)))
+        try:
+            return _core.project(np.asarray(points, dtype=float) - root, r, self.distance / self.focal_length,
+                                 np.zeros(2), self.focal_length)
+        except InvalidArgumentError:
+            raise InvalidArgumentError("the camera is too close: a point is behind it; increase distance") from None
 
 
 @dataclass(frozen=True)
@@ -377,7 +378,7 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     all of them). Deterministic for a ``seed``. The clip's own keytimes in the same window
     are ``Keytimes.window(start, end)`` of its side-car. ``style`` "coco", "body25" or
     "mediapipe" gives the points such a detector's importer fills instead of ``points``
-    (detectors.DETECTOR_STYLES). ``detector`` adds a real detector's kinds of error
+    (keypoints.DETECTOR_STYLES). ``detector`` adds a real detector's kinds of error
     (:class:`DetectorNoise`: correlated noise, per-point offsets, left/right leg swaps,
     outliers); its swapped and outlier frames are listed in the result's ``notes``.
     """
@@ -401,14 +402,10 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     s = motion.skeleton
     kin = _core.Kinematics(s)
     if style != "cmu":
-        # The points a 2D detector's importer fills (detectors.DETECTOR_STYLES); ``points``
+        # The points a 2D detector's importer fills (keypoints.DETECTOR_STYLES); ``points``
         # is ignored.
-        from .detectors import detector_style_points
-
         points = detector_style_points(style)
     points = tuple(points)
-    from .detectors import VIRTUAL_POINTS, virtual_point_positions
-
     idx = [s.point_index(p) if p not in VIRTUAL_POINTS or p in s.point_names else -1 for p in points]
     root_slot = points.index(s.joint_names[0]) if s.joint_names[0] in points else -1
     rng = np.random.default_rng(seed)

@@ -19,6 +19,7 @@ import numpy as np
 from . import _core
 from .errors import InvalidArgumentError
 from .features import Features
+from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import CMU_FEET, Keytimes
 from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faults, predicted_features, solve_clip,
                    swap_legs)
@@ -254,8 +255,6 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     skeleton, scale = _actor_skeleton(reference, options)
-    from .detectors import VIRTUAL_POINTS
-
     for name in features.point_names:
         if name not in VIRTUAL_POINTS:
             skeleton.point_index(name)  # raises naming the point
@@ -279,8 +278,6 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
 
     # Virtual feature points (a detector's mid-hip, mid-shoulder, mid-ears) become End Sites of
     # the skeleton the solve uses; smoothing, root and output keep the reference's skeleton.
-    from .detectors import with_virtual_points
-
     virtual = [n for n in features.point_names if n not in skeleton.point_names]
     solve_skeleton = with_virtual_points(skeleton, ref, virtual) if virtual else skeleton
     timings["timewarp"] = time.perf_counter() - t0

@@ -184,13 +184,13 @@ def test_imported_detections_reconstruct_end_to_end(tmp_path: Path) -> None:
     feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=30.0, noise_px=1.0, start=2.25, end=3.45,
                                 style="body25")
     px = feats.to_pixels(feats.points)
-    from motionrecon.detectors import _OPENPOSE_TO_CMU
+    from motionrecon.keypoints import OPENPOSE_TO_CMU
 
     folder = tmp_path / "op"
     folder.mkdir()
     for f in range(feats.num_frames):
         kp = np.zeros((25, 3))
-        for k, (point, source) in enumerate(_OPENPOSE_TO_CMU.items()):
+        for k, (point, source) in enumerate(OPENPOSE_TO_CMU.items()):
             names = source if isinstance(source, tuple) else (source,)
             for n in names:  # a mid-point's two ears both at the mid-point
                 kp[BODY_25.index(n)] = [px[f, k, 0], px[f, k, 1], 0.9]

@@ -7,6 +7,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import motionrecon as mr
+from motionrecon import _core
 
 
 def to_scipy(q: np.ndarray) -> Rotation:
@@ -96,3 +97,31 @@ def test_zero_quaternions_are_rejected() -> None:
         mr.quat_angle(np.zeros(4), np.array([1.0, 0, 0, 0]))
     with pytest.raises(ValueError, match="norm"):
         mr.quat_multiply(np.zeros(4), np.array([1.0, 0, 0, 0]))
+
+
+def test_quat_rotate_matches_the_rotation_matrix() -> None:
+    rng = np.random.default_rng(3)
+    q = rng.normal(size=(6, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    v = rng.normal(size=(6, 3))
+    m = to_scipy(q).as_matrix()
+    np.testing.assert_allclose(_core.quat_rotate(q, v), np.einsum("fij,fj->fi", m, v), atol=1e-14)
+    with pytest.raises(mr.InvalidArgumentError, match="leading shape"):
+        _core.quat_rotate(q, v[:5])
+    with pytest.raises(mr.InvalidArgumentError, match="unit quaternions"):
+        _core.quat_rotate(2.0 * q, v)
+
+
+def test_quat_from_matrix_inverts_the_matrix_on_the_short_arc() -> None:
+    rng = np.random.default_rng(4)
+    q = rng.normal(size=(50, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    q[:3] = [[0.0, 1.0, 0.0, 0.0], [0.0, 0.0, 0.0, 1.0], [1.0, 0.0, 0.0, 0.0]]  # half turns and identity
+    back = _core.quat_from_matrix(to_scipy(q).as_matrix())
+    assert np.all(back[:, 0] >= 0.0)
+    np.testing.assert_allclose(np.abs(np.sum(back * q, axis=1)), 1.0, atol=1e-12)  # the same rotation
+    with pytest.raises(mr.InvalidArgumentError, match="not a rotation"):
+        _core.quat_from_matrix(np.diag([1.0, 1.0, -1.0]))  # a mirror
+    with pytest.raises(mr.InvalidArgumentError, match="3, 3"):
+        _core.quat_from_matrix(np.eye(4))
+
