@@ -12,6 +12,7 @@ add_library(motionrecon_core
   src/damped_least_squares.cc
   src/point_targets.cc
   src/pose_solver.cc
+  src/robust_residual.cc
   src/clip_costs.cc
   src/clip_solver.cc
   src/clip_lm.cc

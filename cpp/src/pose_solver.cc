@@ -1,6 +1,5 @@
 #include "motionrecon/pose_solver.h"
 
-#include <ceres/loss_function.h>
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <ceres/tiny_solver.h>
@@ -17,6 +16,7 @@
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
 #include "parallel_for.h"
+#include "robust_residual.h"
 
 namespace motionrecon {
 namespace {
@@ -64,14 +64,6 @@ bool EnoughFeatures(const Shared& sh, int frame) {
   }
   const bool root_present = sh.root_slot >= 0 && Weight(sh.problem, frame, sh.root_slot) > 0.0;
   return root_present ? present >= 2 : present >= 3;
-}
-
-std::unique_ptr<ceres::LossFunction> MakeLoss(const PoseSolverOptions& o, double weight) {
-  ceres::LossFunction* rho = nullptr;
-  if (o.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(o.loss_scale);
-  if (o.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(o.loss_scale);
-  if (rho == nullptr && weight == 1.0) return nullptr;
-  return std::make_unique<ceres::ScaledLoss>(rho, weight, ceres::TAKE_OWNERSHIP);
 }
 
 // The per-frame least-squares problem of eq. 5 over (theta, r, gamma[, root image]).
@@ -131,7 +123,7 @@ class FrameProblem {
     po.loss_function_ownership = ceres::TAKE_OWNERSHIP;
     problem_ = std::make_unique<ceres::Problem>(po);
     for (size_t t = 0; t < costs_.size(); ++t) {
-      auto loss = MakeLoss(sh_.options, weights_[t]);
+      auto loss = internal::MakeLoss(sh_.options, weights_[t]);
       if (root_present_) {
         problem_->AddResidualBlock(costs_[t].get(), loss.release(), theta.data(), rotation, &gamma);
       } else {
@@ -248,27 +240,11 @@ class FrameProblem {
   std::unique_ptr<ceres::Problem> problem_;  // last: destroyed first, it refers to the costs
 };
 
-// w * rho(s) for s = |r|^2 of one feature term, with its first two
-// derivatives (rho = identity without a robust loss).
-void WeightedLoss(const PoseSolverOptions& o, double w, double s, double out[3]) {
-  if (o.loss == RobustLoss::kNone) {
-    out[0] = w * s, out[1] = w, out[2] = 0.0;
-    return;
-  }
-  if (o.loss == RobustLoss::kHuber) {
-    ceres::HuberLoss(o.loss_scale).Evaluate(s, out);
-  } else {
-    ceres::CauchyLoss(o.loss_scale).Evaluate(s, out);
-  }
-  out[0] *= w, out[1] *= w, out[2] *= w;
-}
-
 // The frame's feature terms as one residual vector: x = [theta (if the body
 // is free) | r, gamma, root image if unknown (if the camera is free)]. A
-// feature term w rho(|r|^2) becomes the residual g(s) r with
-// g = sqrt(w rho(s) / s), whose squared norm is exactly the term; its
-// Jacobian is differentiated exactly (g' from rho and rho'). The prior of
-// eq. 5 is not a residual here: the solvers take it as a diagonal.
+// feature term w rho(|r|^2) becomes the residual g(s) r of robust_residual.h,
+// whose squared norm is exactly the term and whose Jacobian is exact. The
+// prior of eq. 5 is not a residual here: the solvers take it as a diagonal.
 class PackedFunction : public internal::LeastSquaresFunction {
  public:
   PackedFunction(FrameProblem* fp, bool body, bool camera)
@@ -357,29 +333,13 @@ class PackedFunction : public internal::LeastSquaresFunction {
     for (size_t t = 0; t < fp_->costs().size(); ++t) {
       double r[2];
       if (!fp_->costs()[t]->Evaluate(params, r, jacobian ? blocks : nullptr)) return false;
-      const double sq = r[0] * r[0] + r[1] * r[1];
-      double rho[3];
-      WeightedLoss(o, fp_->weights()[t], sq, rho);
-      double g, dg;  // residual scale and d g / d s
-      if (sq > 1e-300) {
-        g = std::sqrt(rho[0] / sq);
-        dg = (rho[1] * sq - rho[0]) / (2.0 * g * sq * sq);
-        if (!(g > 0.0) || !std::isfinite(dg)) dg = 0.0;
-      } else {
-        g = std::sqrt(rho[1]);
-        dg = g > 0.0 ? rho[2] / (4.0 * g) : 0.0;
-      }
-      residuals[2 * t] = g * r[0];
-      residuals[2 * t + 1] = g * r[1];
+      const internal::RobustResidual term(o, fp_->weights()[t], r);
+      residuals[2 * t] = term.residual(0);
+      residuals[2 * t + 1] = term.residual(1);
       if (!jacobian) continue;
-      // d(g r)/dx = g J + r (dg * 2 r^T J)
       double* row0 = jacobian + 2 * t * static_cast<size_t>(np);
       double* row1 = row0 + np;
-      auto put = [&](int col, double j0, double j1) {
-        const double common = 2.0 * dg * (r[0] * j0 + r[1] * j1);
-        row0[col] = g * j0 + r[0] * common;
-        row1[col] = g * j1 + r[1] * common;
-      };
+      auto put = [&](int col, double j0, double j1) { term.Column(j0, j1, &row0[col], &row1[col]); };
       for (int i = 0; i < na_; ++i) put(i, jt_[active_[i]], jt_[n_ + active_[i]]);
       if (camera_) {
         for (int k = 0; k < 3; ++k) put(cam_col + k, jr[k], jr[3 + k]);

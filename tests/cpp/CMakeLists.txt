@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functions pose_solver multilevel_bspline displacement_map damped_least_squares point_targets clip_solver parallel_for)
+foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functions pose_solver multilevel_bspline displacement_map damped_least_squares point_targets clip_solver parallel_for robust_residual)
   add_executable(${name}_test ${name}_test.cc)
   target_link_libraries(${name}_test PRIVATE motionrecon::core GTest::gtest_main)
   target_compile_definitions(${name}_test PRIVATE
@@ -10,9 +10,11 @@ foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functio
     MOTIONRECON_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}")
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()
-# The solver's Levenberg-Marquardt and the thread pool are private: their tests read the source tree.
+# The solver's Levenberg-Marquardt, the thread pool and the robust residual are private: their
+# tests read the source tree.
 target_include_directories(damped_least_squares_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
 target_include_directories(parallel_for_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
+target_include_directories(robust_residual_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
 
 # A C++ application builds against the installed package (find_package).
 add_test(NAME install_and_build_example
