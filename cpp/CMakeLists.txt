@@ -13,6 +13,8 @@ add_library(motionrecon_core
   src/point_targets.cc
   src/pose_solver.cc
   src/robust_residual.cc
+  src/frame_problem.cc
+  src/packed_function.cc
   src/focal_length_search.cc
   src/clip_costs.cc
   src/clip_solver.cc
