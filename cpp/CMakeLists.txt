@@ -15,6 +15,7 @@ add_library(motionrecon_core
   src/robust_residual.cc
   src/frame_problem.cc
   src/packed_function.cc
+  src/initial_camera.cc
   src/focal_length_search.cc
   src/clip_costs.cc
   src/clip_solver.cc

@@ -12,6 +12,7 @@
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdlib>
 #include <memory>
@@ -40,6 +41,12 @@ struct Shared {
   // MOTIONRECON_CHECK_ENVELOPE set: check every Jacobian against its envelope (tests).
   bool check_envelope = std::getenv("MOTIONRECON_CHECK_ENVELOPE") != nullptr;
 };
+
+// The slot (index in `points`) of skeleton point `point`, or -1.
+inline int SlotOf(const std::vector<int>& points, int point) {
+  auto it = std::find(points.begin(), points.end(), point);
+  return it == points.end() ? -1 : static_cast<int>(it - points.begin());
+}
 
 // The feature (u, v) and the weight of a slot in a frame.
 inline const double* Feature(const PoseProblem& p, int frame, int slot) {

@@ -1,7 +1,7 @@
 // The per-frame pose and camera solver of pose_solver.h: input checks, then the
 // solve of a whole problem, read top to bottom:
-//   1. every frame's initial camera (paper 5.3), frames without one taking their
-//      neighbours';
+//   1. every frame's initial camera (paper 5.3, initial_camera.h), frames without one
+//      taking their neighbours';
 //   2. every frame's eq. 5 solve (frame_problem.h; the dense backends in
 //      packed_function.h, the robust loss in robust_residual.h), in parallel;
 //   3. frames with too few features: the reference pose and an interpolated camera;
@@ -14,9 +14,11 @@
 #include <functional>
 #include <memory>
 #include <sstream>
+#include <utility>
 
 #include "focal_length_search.h"
 #include "frame_problem.h"
+#include "initial_camera.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/rotation.h"
 #include "motionrecon/status.h"
@@ -159,15 +161,9 @@ std::string PoseProblem::Validate() const {
 namespace {
 
 using internal::Clock;
-using internal::Feature;
-using internal::FrameProblem;
 using internal::Seconds;
 using internal::Shared;
 using internal::Weight;
-
-constexpr double kPi = 3.14159265358979323846;
-// Starting headings of the initial-camera fit, evenly around the vertical.
-constexpr int kCameraStarts = 4;
 
 // Camera-relevant feature count: the root feature carries no information
 // once it fixes the root image, and costs two unknowns when missing.
@@ -180,111 +176,6 @@ bool EnoughFeatures(const Shared& sh, int frame) {
   return root_present ? present >= 2 : present >= 3;
 }
 
-// Paper 5.3: the camera from the pelvis and both hips of the reference pose,
-// by least squares, from several starting orientations; among the local
-// minima (a weak-perspective view of three points has a mirror ambiguity),
-// the one that best explains all the frame's features. Falls back to other
-// torso points. Returns false if the frame has too few of them.
-bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* source) {
-  const PoseProblem& p = sh.problem;
-  const bool root_present = sh.root_slot >= 0 && Weight(p, frame, sh.root_slot) > 0.0;
-  auto present = [&](const std::vector<int>& slots) {
-    std::vector<int> out_slots;
-    for (int s : slots) {
-      if (Weight(p, frame, s) > 0.0 && s != sh.root_slot) out_slots.push_back(s);
-    }
-    return out_slots;
-  };
-  std::vector<int> use = present(sh.torso_slots);
-  *source = InitialCamera::kPelvisAndHips;
-  const size_t needed = root_present ? 2 : 3;
-  if (!root_present || use.size() < 2) {
-    *source = InitialCamera::kTorsoPoints;
-    std::vector<int> all = sh.torso_slots;
-    all.insert(all.end(), sh.fallback_slots.begin(), sh.fallback_slots.end());
-    use = present(all);
-  }
-  if (use.size() < needed) return false;
-  FrameProblem fit(sh, frame, use, false);
-  // Scale guess: root-relative spread in 3D (reference pose) over its spread in 2D.
-  fit.kinematics().Update(fit.theta.data());
-  Vec2 centre = root_present ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1]) : Vec2(0.0);
-  if (!root_present) {
-    for (int s : use) centre += Vec2(Feature(p, frame, s)[0], Feature(p, frame, s)[1]) / double(use.size());
-  }
-  double spread3 = 0.0, spread2 = 0.0;
-  for (size_t i = 0; i < use.size(); ++i) {
-    spread3 += glm::dot(fit.kinematics().position(i), fit.kinematics().position(i));
-    const Vec2 d = Vec2(Feature(p, frame, use[i])[0], Feature(p, frame, use[i])[1]) - centre;
-    spread2 += glm::dot(d, d);
-  }
-  double gamma0 = spread2 > 1e-12 ? std::sqrt(spread3 / spread2) : 1.0;
-  // Points that all sit on the root in the reference pose (spread3 = 0) give no scale: a start
-  // at gamma 0 would project to infinity. Keep it to a range a real camera can have.
-  gamma0 = std::isfinite(gamma0) ? std::clamp(gamma0, 1e-3, 1e6) : 1.0;
-  if (std::isfinite(sh.options.focal_length)) {
-    // Perspective: start with every point well in front (s = gamma - c_z / f > 0).
-    double reach = 0.0;
-    for (size_t i = 0; i < use.size(); ++i) reach = std::max(reach, glm::length(fit.kinematics().position(i)));
-    gamma0 = std::max(gamma0, 2.0 * reach / sh.options.focal_length);
-  }
-  // All features at the reference pose, to choose between the candidates.
-  std::vector<int> everything(p.points.size());
-  for (size_t s = 0; s < everything.size(); ++s) everything[s] = static_cast<int>(s);
-  FrameProblem judge(sh, frame, everything, false);
-  double best = INFINITY;
-  for (int yaw = 0; yaw < kCameraStarts; ++yaw) {
-    Camera start;
-    start.rotation = Vec3(0.0, yaw * 2.0 * kPi / kCameraStarts, 0.0);
-    start.gamma = gamma0;
-    start.root_image = centre;
-    fit.SetCamera(start);
-    int iterations = 0;
-    bool converged = false;
-    if (!fit.DenseSolve(false, true, &iterations, &converged)) continue;
-    judge.SetCamera(fit.GetCamera());
-    if (!judge.AllInFront()) continue;  // a camera that sees a feature from behind is no start
-    const double value = judge.PackedObjective(false);
-    if (value < best) {
-      best = value;
-      *out = fit.GetCamera();
-    }
-  }
-  return std::isfinite(best);
-}
-
-// Camera halfway (by fraction t) between two cameras.
-Camera Interpolate(const Camera& a, const Camera& b, double t) {
-  Camera c;
-  c.rotation = QuatLog(Slerp(QuatExp(a.rotation), QuatExp(b.rotation), t));
-  c.gamma = (1.0 - t) * a.gamma + t * b.gamma;
-  c.root_image = (1.0 - t) * a.root_image + t * b.root_image;
-  return c;
-}
-
-// Fills the frames without a value (has[f] false) from the nearest frames
-// that have one (interpolating between two, copying at the ends).
-void FillCameras(std::vector<Camera>* cams, std::vector<char>* has) {
-  const int n = static_cast<int>(cams->size());
-  std::vector<int> known;
-  for (int f = 0; f < n; ++f) {
-    if ((*has)[f]) known.push_back(f);
-  }
-  if (known.empty()) return;
-  for (int f = 0; f < n; ++f) {
-    if ((*has)[f]) continue;
-    auto it = std::lower_bound(known.begin(), known.end(), f);
-    if (it == known.begin()) {
-      (*cams)[f] = (*cams)[*it];
-    } else if (it == known.end()) {
-      (*cams)[f] = (*cams)[known.back()];
-    } else {
-      const int b = *it, a = *(it - 1);
-      (*cams)[f] = Interpolate((*cams)[a], (*cams)[b], double(f - a) / double(b - a));
-    }
-  }
-}
-
 // Solves all frames with options.focal_length (inputs already validated).
 std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PoseProblem& problem,
                                   PoseSolverSummary* summary) {
@@ -293,38 +184,11 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   Shared sh{options, problem, std::make_shared<const Skeleton>(WithoutRootTranslation(*problem.skeleton)),
             num_dofs, -1, {}, {}};
   const Skeleton& skel = *problem.skeleton;
-  auto slot_of = [&](int point) {
-    auto it = std::find(problem.points.begin(), problem.points.end(), point);
-    return it == problem.points.end() ? -1 : static_cast<int>(it - problem.points.begin());
-  };
-  sh.root_slot = slot_of(0);
-  auto slot_named = [&](const char* name) {
-    const int p = skel.FindPoint(name);
-    return p < 0 ? -1 : slot_of(p);
-  };
-  if (sh.root_slot >= 0) sh.torso_slots.push_back(sh.root_slot);
-  for (const char* hip : {"LeftUpLeg", "RightUpLeg"}) {
-    if (int s = slot_named(hip); s >= 0) sh.torso_slots.push_back(s);
-  }
-  for (const char* t : {"Spine", "Spine1", "Neck", "LeftArm", "RightArm", "LeftShoulder", "RightShoulder", "Neck1",
-                        "Head"}) {
-    if (int s = slot_named(t); s >= 0) sh.fallback_slots.push_back(s);
-  }
-  if (sh.torso_slots.size() < 3 && sh.fallback_slots.empty()) {
-    // Not a CMU-named skeleton: the torso is the feature points nearest the root in the rest pose.
-    const auto rest = skel.RestPositions();
-    std::vector<std::pair<double, int>> by_distance;
-    for (size_t s = 0; s < problem.points.size(); ++s) {
-      if (static_cast<int>(s) == sh.root_slot) continue;
-      by_distance.push_back({glm::length(rest[problem.points[s]] - rest[0]), static_cast<int>(s)});
-    }
-    std::sort(by_distance.begin(), by_distance.end());
-    for (const auto& [d, s] : by_distance) {
-      if (d < 0.01) continue;
-      (sh.torso_slots.size() < 3 ? sh.torso_slots : sh.fallback_slots).push_back(s);
-      if (sh.fallback_slots.size() >= 4) break;
-    }
-  }
+  sh.root_slot = internal::SlotOf(problem.points, 0);
+  // The points the initial cameras are fitted to: for now always the CMU-named default.
+  internal::TorsoPoints torso = internal::DefaultTorsoPoints(skel, problem.points);
+  sh.torso_slots = std::move(torso.torso);
+  sh.fallback_slots = std::move(torso.fallback);
 
   const int nf = problem.num_frames;
   const int threads = std::min(internal::ResolveThreads(options.num_threads), nf);
@@ -347,13 +211,13 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
       return;
     }
     InitialCamera source;
-    if (InitialCameraOf(sh, f, &cameras[f], &source)) {
+    if (internal::InitialCameraOf(sh, f, &cameras[f], &source)) {
       has_camera[f] = 1;
       results[f].initial_camera = source;
     }
   });
   std::vector<char> has_initial = has_camera;
-  FillCameras(&cameras, &has_initial);
+  internal::FillCameras(&cameras, &has_initial);
   for (int f = 0; f < nf; ++f) {
     if (enough[f] && !has_camera[f]) {
       results[f].initial_camera = InitialCamera::kNeighbourFrame;
@@ -402,7 +266,7 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   for (int f = 0; f < nf; ++f) {
     if (enough[f]) solved[f] = results[f].camera, has_solved[f] = 1;
   }
-  FillCameras(&solved, &has_solved);
+  internal::FillCameras(&solved, &has_solved);
   const int nj = skel.num_joints();
   for (int f = 0; f < nf; ++f) {
     FrameResult& r = results[f];
