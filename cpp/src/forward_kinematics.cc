@@ -20,11 +20,15 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
       jr_b(skeleton.num_joints(), 1.0 / 6.0) {
   const DofMap& map = skeleton.dof_map();
   zero_offset.reserve(num_joints);
+  unit_axes.reserve(num_joints);
   dof_joints.reserve(num_joints);
   for (int j = 0; j < num_joints; ++j) {
     for (int k = 0; k < map.joint_dofs(j); ++k) dof_joint[map.joint_offset(j) + k] = j;
     if (map.joint_dofs(j) > 0) dof_joints.push_back(j);
     zero_offset.push_back(j > 0 && skeleton.offset(j) == Vec3(0.0));
+    const auto& axes = map.axes(j);
+    unit_axes.push_back(axes.size() == 3 && axes[0] == Vec3(1, 0, 0) && axes[1] == Vec3(0, 1, 0) &&
+                        axes[2] == Vec3(0, 0, 1));
   }
   // A joint's own rotation does not move its origin: the chain of a joint
   // starts at its parent; the chain of an End Site starts at its parent joint.
@@ -45,6 +49,16 @@ void CheckWorkspace(const Skeleton& skeleton, const FkWorkspace& ws) {
   if (ws.owner != &skeleton) {
     throw InvalidArgument("FkWorkspace was built for another Skeleton object; build one per skeleton");
   }
+}
+
+// B_j theta_j. For the axes x, y, z it is the joint's three DOF values, the
+// same numbers DofMap::JointIncrement gives (products by 1 and sums with 0).
+Vec3 Increment(const DofMap& map, const FkWorkspace& ws, int j, const double* theta) {
+  if (ws.unit_axes[j]) {
+    const double* t = theta + map.joint_offset(j);
+    return Vec3(t[0], t[1], t[2]);
+  }
+  return map.JointIncrement(j, theta);
 }
 }  // namespace
 
@@ -124,7 +138,7 @@ void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* b
   if (theta) {
     for (int j : ws->dof_joints) {
       ws->local_rotations[j] =
-          base_rotations[j] * QuatExp(map.JointIncrement(j, theta), &ws->jr_a[j], &ws->jr_b[j]);
+          base_rotations[j] * QuatExp(Increment(map, *ws, j, theta), &ws->jr_a[j], &ws->jr_b[j]);
     }
   }
   if (theta && map.root_translation()) root += Vec3(theta[0], theta[1], theta[2]);
@@ -144,8 +158,15 @@ void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
     const auto& axes = map.axes(j);
     Mat3 r = glm::mat3_cast(ws->global_rotations[j]);
     // Jr(phi) b = b when phi is zero or parallel to b (a hinge).
-    if (theta && k > 1) r = r * RightJacobian(map.JointIncrement(j, theta), ws->jr_a[j], ws->jr_b[j]);
+    if (theta && k > 1) r = r * RightJacobian(Increment(map, *ws, j, theta), ws->jr_a[j], ws->jr_b[j]);
     Vec3* out = &ws->dof_axes[map.joint_offset(j)];
+    if (ws->unit_axes[j]) {
+      // r times x, y, z: its columns.
+      out[0] = r[0];
+      out[1] = r[1];
+      out[2] = r[2];
+      continue;
+    }
     for (int i = 0; i < k; ++i) out[i] = r * axes[i];
   }
 }

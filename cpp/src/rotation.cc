@@ -72,32 +72,6 @@ Mat3 Skew(const Vec3& v) {
   return Mat3(Vec3(0.0, v.z, -v.y), Vec3(-v.z, 0.0, v.x), Vec3(v.y, -v.x, 0.0));
 }
 
-Quat QuatExp(const Vec3& v, double* jr_a, double* jr_b) {
-  const double theta2 = glm::dot(v, v);
-  if (theta2 < 1e-6) {
-    *jr_a = 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0;
-    *jr_b = 1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0;
-    return QuatExp(v);
-  }
-  const double theta = std::sqrt(theta2);
-  const double s = std::sin(0.5 * theta), c = std::cos(0.5 * theta);
-  // 1 - cos t = 2 s^2, sin t = 2 s c.
-  *jr_a = 2.0 * s * s / theta2;
-  *jr_b = (theta - 2.0 * s * c) / (theta2 * theta);
-  const double k = s / theta;
-  return Quat(c, k * v.x, k * v.y, k * v.z);
-}
-
-Mat3 RightJacobian(const Vec3& phi, double a, double b) {
-  // I - a [phi]x + b [phi]x^2, with [phi]x^2 = phi phi^T - |phi|^2 I.
-  const double d = 1.0 - b * glm::dot(phi, phi);
-  const double x = phi.x, y = phi.y, z = phi.z;
-  // Columns (GLM is column-major).
-  return Mat3(Vec3(d + b * x * x, b * x * y - a * z, b * x * z + a * y),
-              Vec3(b * x * y + a * z, d + b * y * y, b * y * z - a * x),
-              Vec3(b * x * z - a * y, b * y * z + a * x, d + b * z * z));
-}
-
 Mat3 RightJacobian(const Vec3& phi) {
   double a, b;
   QuatExp(phi, &a, &b);

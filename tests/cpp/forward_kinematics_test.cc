@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <algorithm>
+
 #include "motionrecon/bvh.h"
 #include "motionrecon/status.h"
 #include "test_util.h"
@@ -109,6 +111,50 @@ TEST(Fk, JacobianOfGenericSkeletonWithPartialAxes) {
   const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
   const Skeleton s = m.skeleton().WithDofMap(DofMap(false, {{Vec3(0, 1, 0), Vec3(1, 0, 1)}, {Vec3(1, 1, 0)}}));
   ExpectJacobianMatches(s, m.root_position(1), m.frame_rotations(1), {0.4, -0.7, 1.1}, "partial");
+}
+
+// Ball joints with the axes x, y, z take a shorter path (increment = their
+// DOF values, axes = columns of R Jr); the same axes listed as y, z, x take
+// the general one. Both must give the same pose and axes, with and without
+// theta.
+TEST_F(FkTest, BallJointsWithXyzAxesMatchTheGeneralPath) {
+  const Skeleton& s = clip_->skeleton();
+  const DofMap& map = s.dof_map();
+  std::vector<std::vector<Vec3>> rotated;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    std::vector<Vec3> axes = map.axes(j);
+    if (axes.size() == 3) {
+      ASSERT_EQ(axes[0], Vec3(1, 0, 0));
+      std::rotate(axes.begin(), axes.begin() + 1, axes.end());
+    }
+    rotated.push_back(axes);
+  }
+  const Skeleton r = s.WithDofMap(DofMap(map.root_translation(), rotated));
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  std::vector<double> theta(map.num_dofs()), theta_r(map.num_dofs());
+  for (double& t : theta) t = u(rng);
+  // DOF i of a ball joint in `r` is DOF (i + 1) % 3 in `s`.
+  std::vector<int> same(map.num_dofs());
+  for (int k = 0; k < map.num_dofs(); ++k) same[k] = k;
+  for (int j = 0; j < s.num_joints(); ++j) {
+    if (map.joint_dofs(j) != 3) continue;
+    const int o = map.joint_offset(j);
+    for (int i = 0; i < 3; ++i) same[o + i] = o + (i + 1) % 3;
+  }
+  for (int k = 0; k < map.num_dofs(); ++k) theta_r[k] = theta[same[k]];
+  FkWorkspace a(s), b(r);
+  const int f = 300;
+  for (const bool with_theta : {true, false}) {
+    PoseWithDofs(s, clip_->root_position(f), clip_->frame_rotations(f), with_theta ? theta.data() : nullptr, &a);
+    DofAxes(s, with_theta ? theta.data() : nullptr, &a);
+    PoseWithDofs(r, clip_->root_position(f), clip_->frame_rotations(f), with_theta ? theta_r.data() : nullptr, &b);
+    DofAxes(r, with_theta ? theta_r.data() : nullptr, &b);
+    for (int p = 0; p < s.num_points(); ++p) EXPECT_LT(glm::length(a.positions[p] - b.positions[p]), 1e-15) << p;
+    for (int k = 0; k < map.num_dofs(); ++k) {
+      EXPECT_LT(glm::length(a.dof_axes[same[k]] - b.dof_axes[k]), 1e-15) << "DOF " << k << " theta " << with_theta;
+    }
+  }
 }
 
 TEST_F(FkTest, ZeroIncrementGivesTheBasePose) {

@@ -48,10 +48,13 @@ class FkWorkspace {
   // p, the chain of ancestor joints (nearest first) that carry DOF, at
   // ancestors[ancestor_begin[p] .. ancestor_begin[p + 1]) (one array: a
   // workspace costs a handful of allocations); the joints that carry DOF;
-  // which joints sit on their parent (zero offset).
+  // which joints sit on their parent (zero offset); which joints have the
+  // axes x, y, z in that order (their increment is their three DOF values,
+  // their DOF axes the columns of R_j Jr).
   std::vector<int> ancestors, ancestor_begin;
   std::vector<int> dof_joints;
   std::vector<char> zero_offset;
+  std::vector<char> unit_axes;
   int num_joints = 0;
   int num_points = 0;
   int num_dofs = 0;

@@ -14,6 +14,8 @@
 //    `Compose(a, b) = a * b` applies b first, then a.
 #pragma once
 
+#include <cmath>
+
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 
@@ -70,11 +72,12 @@ Mat3 RightJacobian(const Vec3& phi);
 
 // exp(v) together with the coefficients a = (1 - cos t) / t^2 and
 // b = (t - sin t) / t^3 (t = |v|) of Jr(v) = I - a [v]x + b [v]x^2, from a
-// single sine/cosine evaluation (series near t = 0).
-Quat QuatExp(const Vec3& v, double* jr_a, double* jr_b);
+// single sine/cosine evaluation (series near t = 0). Inline (below): the
+// forward kinematics runs it once per joint in its inner loop.
+inline Quat QuatExp(const Vec3& v, double* jr_a, double* jr_b);
 
-// Jr(phi) from its coefficients (see above).
-Mat3 RightJacobian(const Vec3& phi, double jr_a, double jr_b);
+// Jr(phi) from its coefficients (see above); inline as well.
+inline Mat3 RightJacobian(const Vec3& phi, double jr_a, double jr_b);
 
 // The skew matrix [v]x with [v]x w = cross(v, w).
 Mat3 Skew(const Vec3& v);
@@ -97,5 +100,33 @@ Quat QuatFromAxisAngles(const int* axes, const double* angles, int n);
 // `tolerance` radians.
 bool AxisAnglesFromQuat(const Quat& q, const int* axes, int n, const double* previous,
                         double* angles, double tolerance = 1e-9);
+
+// ---- inline definitions ----------------------------------------------------
+
+inline Quat QuatExp(const Vec3& v, double* jr_a, double* jr_b) {
+  const double theta2 = glm::dot(v, v);
+  if (theta2 < 1e-6) {
+    *jr_a = 0.5 - theta2 / 24.0 + theta2 * theta2 / 720.0;
+    *jr_b = 1.0 / 6.0 - theta2 / 120.0 + theta2 * theta2 / 5040.0;
+    return QuatExp(v);
+  }
+  const double theta = std::sqrt(theta2);
+  const double s = std::sin(0.5 * theta), c = std::cos(0.5 * theta);
+  // 1 - cos t = 2 s^2, sin t = 2 s c.
+  *jr_a = 2.0 * s * s / theta2;
+  *jr_b = (theta - 2.0 * s * c) / (theta2 * theta);
+  const double k = s / theta;
+  return Quat(c, k * v.x, k * v.y, k * v.z);
+}
+
+inline Mat3 RightJacobian(const Vec3& phi, double a, double b) {
+  // I - a [phi]x + b [phi]x^2, with [phi]x^2 = phi phi^T - |phi|^2 I.
+  const double d = 1.0 - b * glm::dot(phi, phi);
+  const double x = phi.x, y = phi.y, z = phi.z;
+  // Columns (GLM is column-major).
+  return Mat3(Vec3(d + b * x * x, b * x * y - a * z, b * x * z + a * y),
+              Vec3(b * x * y + a * z, d + b * y * y, b * y * z - a * x),
+              Vec3(b * x * z - a * y, b * y * z + a * x, d + b * z * z));
+}
 
 }  // namespace motionrecon
