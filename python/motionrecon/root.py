@@ -24,6 +24,7 @@ docs/reconstruct.md states the choices and what is left out.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
@@ -63,6 +64,24 @@ class RootOptions:
     flight: bool = True
     ground: bool = True
     ground_blend: float = 0.1
+
+    def validate(self) -> None:
+        """Raise InvalidArgumentError naming the first field out of range."""
+        def bad(name: str, rule: str) -> InvalidArgumentError:
+            return InvalidArgumentError(f"RootOptions.{name} must be {rule}, got {getattr(self, name)!r}")
+
+        spacing = self.knot_spacing
+        if spacing is not None and not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0):
+            raise bad("knot_spacing", "None or > 0 seconds")
+        if not (isinstance(self.ik_iterations, int) and 0 <= self.ik_iterations <= 1000):
+            raise bad("ik_iterations", "an integer from 0 to 1000")
+        for name in ("ik_damping", "ik_blend"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+                raise bad(name, "a finite number >= 0")
+        if not (isinstance(self.ground_blend, (int, float)) and math.isfinite(self.ground_blend)
+                and self.ground_blend > 0):
+            raise bad("ground_blend", "> 0 seconds")
 
 
 def contact_intervals(keytimes: Keytimes, duration: float) -> dict[str, list[tuple[float, float]]]:
@@ -124,6 +143,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         (motion, info): info has the flights and, per foot, the largest slide of a contact point
         during a contact and the deepest it goes below its anchor height.
     """
+    options.validate()
     s = motion.skeleton
     n = motion.num_frames
     times = np.arange(n) * motion.frame_time
@@ -134,30 +154,51 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     ref_pos = kin.forward(reference.root_positions, reference.rotations)
     point_idx = {f: [s.point_index(p) for p in pts] for f, pts in feet.items()}
     masks = {f: in_intervals(times, contacts.get(f, [])) for f in feet}
+    contact_point = _contact_points(times, ref_pos, point_idx, contacts, planted)
+    pos = kin.forward(roots, rotations)
+    anchors = _anchors(times, pos, ref_pos, contact_point, contacts, planted)
+    roots = roots + _root_shift(times, pos, contact_point, anchors, masks, spacing)
+    shifted = _core.Motion(s, motion.frame_time, roots, rotations)
+    rotations = _stance_legs(shifted, rotations, times, contact_point, anchors, masks, leg_joints, options, spacing)
+    flights = flight_intervals(contacts, float(times[-1])) if options.flight else []
+    if flights:
+        with_legs = _core.Motion(s, motion.frame_time, roots, rotations)
+        roots = _ballistic_flights(with_legs, roots, times, flights)
+    if options.ground and feet:
+        roots = _above_ground(kin, times, roots, rotations, point_idx, contacts, options.ground_blend)
+    out = _core.Motion(s, motion.frame_time, roots, rotations)
+    report = _contact_report(times, kin.forward(roots, rotations), contact_point, anchors, contacts)
+    return out, {"flights": flights, "feet": report}
 
-    # The contact point of a foot in each contact: its point lowest on average in the
-    # reference during that contact (one point per contact, so that "stays put" is one point).
-    contact_point = {f: np.full(n, point_idx[f][0]) for f in feet}
-    for f in feet:
+
+def _contact_points(times, ref_pos, point_idx, contacts, planted) -> dict[str, np.ndarray]:
+    """Per foot and output frame, the skeleton point that is its contact point: in each contact
+    the foot point lowest on average in the reference during it (one point per contact, so
+    that "stays put" is one point), or the point an earlier stage planted."""
+    n = len(times)
+    contact_point = {f: np.full(n, idx[0]) for f, idx in point_idx.items()}
+    for f, idx in point_idx.items():
         for i, (a, b) in enumerate(contacts.get(f, [])):
             frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
             if len(frames):
-                heights = ref_pos[np.ix_(frames, point_idx[f])][:, :, 1].mean(axis=0)
-                contact_point[f][frames] = point_idx[f][int(np.argmin(heights))]
+                heights = ref_pos[np.ix_(frames, idx)][:, :, 1].mean(axis=0)
+                contact_point[f][frames] = idx[int(np.argmin(heights))]
                 if planted and (f, i) in planted:
                     contact_point[f][frames] = planted[(f, i)][0]
+    return contact_point
 
-    # 1. Anchors: per contact interval, where the contact point should stay: its mean
-    # horizontal position in the motion so far, at the reference's height for it.
-    pos = kin.forward(roots, rotations)
+
+def _anchors(times, pos, ref_pos, contact_point, contacts, planted) -> dict[str, np.ndarray]:
+    """Stage 1, per foot (n, 3), NaN outside contacts: where each contact's point should stay,
+    its mean horizontal position in the motion so far at the reference's height for it (or
+    where an earlier stage planted it)."""
     anchors: dict[str, np.ndarray] = {}
-    for f in feet:
-        target = np.full((n, 3), np.nan)
+    for f in contact_point:
+        target = np.full((len(times), 3), np.nan)
         for i, (a, b) in enumerate(contacts.get(f, [])):
-            m = in_intervals(times, [(a, b)])
-            if not np.any(m):
+            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
+            if len(frames) == 0:
                 continue
-            frames = np.nonzero(m)[0]
             if planted and (f, i) in planted:
                 target[frames] = planted[(f, i)][1]
                 continue
@@ -165,26 +206,34 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
             q = ref_pos[frames, contact_point[f][frames]]
             target[frames] = [p[:, 0].mean(), q[:, 1].mean(), p[:, 2].mean()]
         anchors[f] = target
+    return anchors
 
-    # 2. The root shift that puts the contact points on their anchors, averaged over the
-    # feet on the ground, smoothed over time (samples at contact frames only).
+
+def _root_shift(times, pos, contact_point, anchors, masks, spacing) -> np.ndarray:
+    """Stage 2, (n, 3): the root shift that puts the contact points on their anchors, averaged
+    over the feet on the ground, smoothed over time (samples at contact frames only)."""
+    n = len(times)
     shift = np.zeros((n, 3))
     count = np.zeros(n)
     for f in anchors:
-        m = masks[f] & np.all(np.isfinite(anchors[f]), axis=1)
-        frames = np.nonzero(m)[0]
+        frames = np.nonzero(masks[f] & np.all(np.isfinite(anchors[f]), axis=1))[0]
         shift[frames] += anchors[f][frames] - pos[frames, contact_point[f][frames]]
         count[frames] += 1
     constrained = count > 0
     shift[constrained] /= count[constrained, None]
-    roots += _smooth(times, constrained, shift, spacing)
+    return _smooth(times, constrained, shift, spacing)
 
-    # 3. Stance-leg IK for what the shared shift leaves (C++ point_targets.h), smoothed as a
-    # DOF change (each leg with samples at its own contact frames).
+
+def _stance_legs(shifted: _core.Motion, rotations: np.ndarray, times, contact_point, anchors, masks,
+                 leg_joints, options: RootOptions, spacing) -> np.ndarray:
+    """Stage 3, the rotations (``rotations``, those of ``shifted``, when nothing changes): a
+    stance-leg IK for what the shared shift leaves (C++ point_targets.h), smoothed as a DOF
+    change, each leg with samples at its own contact frames."""
+    s = shifted.skeleton
+    n = len(times)
     dm = s.dof_map
     offsets, counts = dm.joint_offsets, dm.joint_dofs
     total_change = np.zeros((n, dm.num_dofs))
-    shifted = _core.Motion(s, motion.frame_time, roots, rotations)
     for f, joints in leg_joints.items():
         cols = [int(offsets[s.joint_index(j)]) + k for j in joints for k in range(int(counts[s.joint_index(j)]))]
         frames = np.nonzero(masks[f] & np.all(np.isfinite(anchors[f]), axis=1))[0]
@@ -201,64 +250,71 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
         contact_times = times[frames]
         k = np.clip(np.searchsorted(contact_times, times), 1, len(contact_times) - 1) if len(frames) > 1 else 0
         nearest = np.minimum(np.abs(times - contact_times[k]), np.abs(times - contact_times[np.maximum(k - 1, 0)]))
-        near = nearest <= options.ik_blend
-        mask |= ~near
+        mask |= ~(nearest <= options.ik_blend)
         total_change[:, cols] += _smooth(times, mask, change, spacing)
     if np.any(total_change != 0.0):
-        rotations = _core.add_dof_displacement(shifted, total_change).rotations
+        return _core.add_dof_displacement(shifted, total_change).rotations
+    return rotations
 
-    # 4. Flights: the centre of gravity on a parabola through its take-off and landing positions.
-    flights = flight_intervals(contacts, float(times[-1])) if options.flight else []
-    if flights:
-        cog = _core.centre_of_mass_motion(_core.Motion(s, motion.frame_time, roots, rotations))
-        for a, b in flights:
-            frames = np.nonzero((times > a) & (times < b))[0]
-            if len(frames) == 0:
-                continue
-            ia, ib = int(frames[0]) - 1, int(frames[-1]) + 1
-            ta, tb = times[ia], times[ib]
-            u = (times[frames] - ta) / (tb - ta)
-            line = cog[ia] + np.outer(u, cog[ib] - cog[ia])
-            # y(t) = linear + g/2 (t - ta)(tb - t): the parabola with -g through both ends.
-            line[:, 1] += 0.5 * GRAVITY * (times[frames] - ta) * (tb - times[frames])
-            roots[frames] += line - cog[frames]
 
-    # 5. The ground (y = 0): a foot point (or its toe's End Site) below it lifts the root by the
-    # depth, spread over ``ground_blend`` seconds on each side by a tent so that the root stays
-    # continuous. This also lifts contact frames where the pose puts another point of the
-    # stance foot (e.g. the heel) below the ground, and with them that contact's anchor.
-    if options.ground and feet:
-        if not options.ground_blend > 0.0:
-            raise InvalidArgumentError(f"RootOptions.ground_blend must be > 0 seconds, got {options.ground_blend}")
-        foot_joints = {i for idx in point_idx.values() for i in idx}
-        ends = {s.num_joints + e for e, parent in enumerate(s.end_site_parents) if int(parent) in foot_joints}
-        every_foot = sorted(foot_joints | ends)
-        depth = np.maximum(0.0, -kin.forward(roots, rotations)[:, every_foot, 1].min(axis=1))
-        # While some foot is on the ground (overlapping contacts of any feet, merged), the lift
-        # is that stretch's deepest: raising the root for one foot must not bounce the other,
-        # planted one.
-        spans = sorted((a, b) for f in feet for a, b in contacts.get(f, []))
-        merged: list[list[float]] = []
-        for a, b in spans:
-            if merged and a <= merged[-1][1] + 1e-9:
-                merged[-1][1] = max(merged[-1][1], b)
-            else:
-                merged.append([a, b])
-        for a, b in merged:
-            frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
-            if len(frames) and np.any(depth[frames] > 0.0):
-                depth[frames] = depth[frames].max()
-        if np.any(depth > 0.0):
-            lift = np.zeros(n)
-            for i in np.nonzero(depth > 0.0)[0]:
-                tent = depth[i] * np.maximum(0.0, 1.0 - np.abs(times - times[i]) / options.ground_blend)
-                lift = np.maximum(lift, tent)
-            roots[:, 1] += lift
+def _ballistic_flights(motion: _core.Motion, roots: np.ndarray, times, flights) -> np.ndarray:
+    """Stage 4, the root positions (``roots``, those of ``motion``, corrected): in each flight
+    the centre of gravity on a parabola through its take-off and landing positions."""
+    roots = roots.copy()
+    cog = _core.centre_of_mass_motion(motion)
+    for a, b in flights:
+        frames = np.nonzero((times > a) & (times < b))[0]
+        if len(frames) == 0:
+            continue
+        ia, ib = int(frames[0]) - 1, int(frames[-1]) + 1
+        ta, tb = times[ia], times[ib]
+        u = (times[frames] - ta) / (tb - ta)
+        line = cog[ia] + np.outer(u, cog[ib] - cog[ia])
+        # y(t) = linear + g/2 (t - ta)(tb - t): the parabola with -g through both ends.
+        line[:, 1] += 0.5 * GRAVITY * (times[frames] - ta) * (tb - times[frames])
+        roots[frames] += line - cog[frames]
+    return roots
 
-    out = _core.Motion(s, motion.frame_time, roots, rotations)
-    final = kin.forward(roots, rotations)
-    info: dict = {"flights": flights, "feet": {}}
-    for f in feet:
+
+def _above_ground(kin, times, roots, rotations, point_idx, contacts, blend: float) -> np.ndarray:
+    """Stage 5, the root positions: a foot point (or its toe's End Site) below the ground
+    (y = 0) lifts the root by the depth, spread over ``blend`` seconds on each side by a tent
+    so that the root stays continuous. This also lifts contact frames where the pose puts
+    another point of the stance foot (e.g. the heel) below the ground, and with them that
+    contact's anchor."""
+    s = kin.skeleton
+    foot_joints = {i for idx in point_idx.values() for i in idx}
+    ends = {s.num_joints + e for e, parent in enumerate(s.end_site_parents) if int(parent) in foot_joints}
+    every_foot = sorted(foot_joints | ends)
+    depth = np.maximum(0.0, -kin.forward(roots, rotations)[:, every_foot, 1].min(axis=1))
+    # While some foot is on the ground (overlapping contacts of any feet, merged), the lift
+    # is that stretch's deepest: raising the root for one foot must not bounce the other,
+    # planted one.
+    spans = sorted((a, b) for f in point_idx for a, b in contacts.get(f, []))
+    merged: list[list[float]] = []
+    for a, b in spans:
+        if merged and a <= merged[-1][1] + 1e-9:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    for a, b in merged:
+        frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
+        if len(frames) and np.any(depth[frames] > 0.0):
+            depth[frames] = depth[frames].max()
+    roots = roots.copy()
+    if np.any(depth > 0.0):
+        lift = np.zeros(len(times))
+        for i in np.nonzero(depth > 0.0)[0]:
+            lift = np.maximum(lift, depth[i] * np.maximum(0.0, 1.0 - np.abs(times - times[i]) / blend))
+        roots[:, 1] += lift
+    return roots
+
+
+def _contact_report(times, final, contact_point, anchors, contacts) -> dict[str, dict[str, float]]:
+    """Per foot, the largest slide of a contact point during a contact and the deepest it goes
+    below its anchor height."""
+    out = {}
+    for f in contact_point:
         slides, depth = [], 0.0
         for a, b in contacts.get(f, []):
             frames = np.nonzero(in_intervals(times, [(a, b)]))[0]
@@ -267,5 +323,5 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
             p = final[frames, contact_point[f][frames]]
             slides.append(float(np.linalg.norm(p[:, [0, 2]].max(0) - p[:, [0, 2]].min(0))))
             depth = max(depth, float(np.max(anchors[f][frames, 1] - p[:, 1])))
-        info["feet"][f] = {"max_slide_m": max(slides) if slides else 0.0, "max_below_m": depth}
-    return out, info
+        out[f] = {"max_slide_m": max(slides) if slides else 0.0, "max_below_m": depth}
+    return out
