@@ -10,11 +10,10 @@
 //   d(g r)/dx = g J + r g'(s) 2 r^T J,   g'(s) = (w rho'(s) s - w rho(s)) / (2 g s^2),
 // and at s = 0 the limits g = sqrt(w rho'(0)), g' = w rho''(0) / (4 g).
 //
-// Accuracy near s = 0 with the Cauchy loss: Ceres evaluates its rho as b log(1 + s / b)
-// (b = scale^2), with a relative error of about eps b / s. So g and g' are inexact once
-// s is below ~1e-9 b (|r| ~ 6e-7 at the default scale 0.02), and below ~1e-16 b,
-// where 1 + s / b rounds to 1, g is 0 and the term drops out. Only near-exact fits get
-// there; Huber and no loss are exact near 0.
+// With the Cauchy loss (rho = b log(1 + s / b), b = scale^2) g and g' are computed in
+// closed form, g^2 = w log1p(x) / x with x = s / b, exact down to s = 0 (Ceres' own
+// CauchyLoss, used by the ceres::Problem backend, evaluates log(1 + x), whose relative
+// error eps / x made g inexact below s ~ 1e-9 b and 0 below ~1e-16 b).
 #pragma once
 
 #include <ceres/loss_function.h>

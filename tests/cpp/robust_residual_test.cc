@@ -114,7 +114,7 @@ void ExpectJacobianMatches(const PoseSolverOptions& o, const std::vector<double>
   term.Column(1.0, 0.0, &exact[0][0], &exact[1][0]);
   term.Column(0.0, 1.0, &exact[0][1], &exact[1][1]);
   // Small enough not to step over the Huber kink from the points below (1e-3 kKink away
-  // in s, 2.5e-5 in |r|), large enough for the Cauchy loss's accuracy near s = 0 (below).
+  // in s, 2.5e-5 in |r|).
   const double h = 1e-5 * (1.0 + std::hypot(r[0], r[1]));
   for (int k = 0; k < 2; ++k) {
     std::vector<double> plus = r, minus = r;
@@ -131,14 +131,13 @@ TEST(RobustResidual, JacobianMatchesFiniteDifferences) {
   for (RobustLoss loss : kLosses) {
     const PoseSolverOptions o = WithLoss(loss);
     SCOPED_TRACE(Name(loss));
-    // s = 0 exactly, s below 1e-300 (the limit branch) and a small s above it. Not smaller
-    // for Cauchy: Ceres evaluates its rho as b log(1 + s / b) (b = scale^2), whose
-    // relative error eps b / s makes g and g' inexact once s < ~1e-9 b (see
-    // robust_residual.h).
+    // s = 0 exactly, s below 1e-300 (the limit branch) and small s above it (the Cauchy
+    // loss's closed form and its series, robust_residual.h).
     ExpectJacobianMatches(o, {0.0, 0.0}, 1e-7);
     ExpectJacobianMatches(o, {3e-160, -4e-160}, 1e-7);
-    const double small = loss == RobustLoss::kCauchy ? 1e-6 * kKink : 1e-16;
-    ExpectJacobianMatches(o, ResidualWithSquaredNorm(small), 1e-7);
+    for (double small : {1e-16, 1e-12 * kKink, 1e-6 * kKink, 0.9e-3 * kKink, 1.1e-3 * kKink}) {
+      ExpectJacobianMatches(o, ResidualWithSquaredNorm(small), 1e-7);
+    }
     for (double s : {0.5 * kKink, kKink * (1.0 - 1e-3), kKink * (1.0 + 1e-3), 4.0 * kKink, 400.0 * kKink}) {
       SCOPED_TRACE("s = " + std::to_string(s / kKink) + " kink");
       ExpectJacobianMatches(o, ResidualWithSquaredNorm(s), 1e-7);
@@ -150,6 +149,27 @@ TEST(RobustResidual, JacobianMatchesFiniteDifferences) {
 }
 
 // Column applies the chain rule to any column of dr/dx: a nonlinear r(x) of three unknowns.
+// The Cauchy term stays exact where 1 + s / b rounds to 1: g^2 s is the loss to full
+// precision, and g is sqrt(w (1 - x / 2)) to first order, not 0.
+TEST(RobustResidual, CauchyIsExactNearZero) {
+  const PoseSolverOptions o = WithLoss(RobustLoss::kCauchy);
+  for (double x : {1e-20, 1e-17, 1e-12, 1e-8}) {
+    const double s = x * kKink;
+    const RobustResidual term(o, kWeight, ResidualWithSquaredNorm(s).data());
+    const double series_g = std::sqrt(kWeight * (1.0 - x / 2.0 + x * x / 3.0));
+    EXPECT_NEAR(term.scale(), series_g, 1e-15) << "x " << x;
+    const double series_dg = kWeight * (-0.5 + 2.0 * x / 3.0) / (2.0 * series_g * kKink);
+    EXPECT_NEAR(term.scale_derivative(), series_dg, 1e-12 * std::abs(series_dg)) << "x " << x;
+  }
+  // g' is continuous where its series hands over to the closed form (x = 1e-3): across
+  // 2e-12 in x it moves by ~3e-12 of itself, a truncated series or a cancelling closed
+  // form by far more.
+  auto dg = [&](double x) {
+    return RobustResidual(o, kWeight, ResidualWithSquaredNorm(x * kKink).data()).scale_derivative();
+  };
+  EXPECT_NEAR(dg(1e-3 * (1.0 - 1e-9)), dg(1e-3 * (1.0 + 1e-9)), 1e-10 * std::abs(dg(1e-3)));
+}
+
 TEST(RobustResidual, ColumnsFollowTheChainRule) {
   auto r_of = [](const double* x, double* r) {
     r[0] = 0.04 * std::sin(x[0]) + 0.02 * x[1] * x[2];
