@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import json
 import os
+import re
 from typing import Any
 
 import numpy as np
 
 from ._core import DofMap, Skeleton
-from ._io import read_json
+from ._io import atomic_write_text, read_json
 from .errors import FileFormatError
 
 __all__ = ["dof_map_from_dict", "dof_map_to_dict", "load_dof_map", "save_dof_map"]
@@ -64,7 +65,8 @@ def dof_map_from_dict(skeleton: Skeleton, spec: dict[str, Any], source: str = "<
     try:
         return DofMap(root_translation, axes)
     except ValueError as e:
-        fail(str(e))
+        # The core names joints by index: name them as the file does.
+        fail(re.sub(r"joint (\d+)", lambda m: f"joint {names[int(m.group(1))]!r}", str(e)))
     raise AssertionError("unreachable")
 
 
@@ -88,13 +90,5 @@ def load_dof_map(path: str | os.PathLike[str], skeleton: Skeleton) -> DofMap:
 
 def save_dof_map(path: str | os.PathLike[str], skeleton: Skeleton, dof_map: DofMap | None = None) -> None:
     """Write a DOF map declaration as JSON (atomically: a temporary file, then a rename)."""
-    p = os.fspath(path)
     text = json.dumps(dof_map_to_dict(skeleton, dof_map), indent=2) + "\n"
-    tmp = f"{p}.tmp.{os.getpid()}"
-    try:
-        with open(tmp, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.replace(tmp, p)
-    finally:
-        if os.path.exists(tmp):
-            os.remove(tmp)
+    atomic_write_text(os.fspath(path), text)
