@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functions pose_solver multilevel_bspline displacement_map damped_least_squares point_targets clip_solver parallel_for robust_residual)
+foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functions pose_solver multilevel_bspline displacement_map damped_least_squares point_targets clip_solver parallel_for robust_residual dof_map)
   add_executable(${name}_test ${name}_test.cc)
   target_link_libraries(${name}_test PRIVATE motionrecon::core GTest::gtest_main)
   target_compile_definitions(${name}_test PRIVATE
