@@ -69,9 +69,9 @@ void BM_FkPlusPointJacobian(benchmark::State& state) {
     points.resize(s.num_points());
     std::iota(points.begin(), points.end(), 0);
   } else {
-    for (const char* n : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg",
-                          "RightLeg", "RightFoot", "RightToeBase", "Neck", "Head", "LeftArm",
-                          "LeftForeArm", "LeftHand", "RightArm", "RightForeArm", "RightHand"}) {
+    for (const char* n : {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg",
+                          "RightFoot", "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand",
+                          "RightArm", "RightForeArm", "RightHand"}) {
       points.push_back(s.PointIndex(n));
     }
   }

@@ -26,7 +26,8 @@ Data MakeData(int samples, int channels) {
   for (int k = 0; k < samples; ++k) {
     const double t = k / 24.0;
     d.times.push_back(t);
-    for (int c = 0; c < channels; ++c) d.values.push_back(0.3 * std::sin(2.0 * t + c) + 0.1 * std::cos(5.0 * t * (1 + c % 3)) + noise(rng));
+    for (int c = 0; c < channels; ++c)
+      d.values.push_back(0.3 * std::sin(2.0 * t + c) + 0.1 * std::cos(5.0 * t * (1 + c % 3)) + noise(rng));
   }
   const int n = (samples - 1) * 5 + 1;  // 120 Hz over the same span
   for (int i = 0; i < n; ++i) d.dense.push_back(std::min(i / 120.0, d.times.back()));
@@ -46,7 +47,13 @@ void BM_FitEvaluate(benchmark::State& state) {
     benchmark::DoNotOptimize(out.data());
   }
 }
-BENCHMARK(BM_FitEvaluate)->ArgNames({"samples", "spacing"})->Args({51, 1})->Args({51, 4})->Args({3000, 1})->Args({3000, 4})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FitEvaluate)
+    ->ArgNames({"samples", "spacing"})
+    ->Args({51, 1})
+    ->Args({51, 4})
+    ->Args({3000, 1})
+    ->Args({3000, 4})
+    ->Unit(benchmark::kMicrosecond);
 
 void BM_FitOnly(benchmark::State& state) {
   const int samples = static_cast<int>(state.range(0));
@@ -58,7 +65,13 @@ void BM_FitOnly(benchmark::State& state) {
     benchmark::DoNotOptimize(s.control_points().data());
   }
 }
-BENCHMARK(BM_FitOnly)->ArgNames({"samples", "spacing"})->Args({51, 1})->Args({51, 4})->Args({3000, 1})->Args({3000, 4})->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FitOnly)
+    ->ArgNames({"samples", "spacing"})
+    ->Args({51, 1})
+    ->Args({51, 4})
+    ->Args({3000, 1})
+    ->Args({3000, 4})
+    ->Unit(benchmark::kMicrosecond);
 
 }  // namespace
 

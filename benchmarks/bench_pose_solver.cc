@@ -19,9 +19,10 @@ namespace {
 
 using namespace motionrecon;
 
-const char* const kFeatures[] = {"Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg",
-                                 "RightLeg", "RightFoot", "RightToeBase", "Neck", "Head", "LeftArm",
-                                 "LeftForeArm", "LeftHand", "RightArm", "RightForeArm", "RightHand"};
+const char* const kFeatures[] = {"Hips",         "LeftUpLeg", "LeftLeg",     "LeftFoot",     "LeftToeBase",
+                                 "RightUpLeg",   "RightLeg",  "RightFoot",   "RightToeBase", "Neck",
+                                 "Head",         "LeftArm",   "LeftForeArm", "LeftHand",     "RightArm",
+                                 "RightForeArm", "RightHand"};
 
 const PoseProblem& Clip() {
   static const PoseProblem problem = [] {
@@ -74,8 +75,9 @@ PoseProblem OneFrame(int i) {
 PoseSolverOptions Options(int strategy, int backend, int dense) {
   PoseSolverOptions o;
   o.strategy = strategy == 0 ? SolveStrategy::kJoint : SolveStrategy::kAlternating;
-  o.backend = backend == 0 ? SolverBackend::kDenseLm : backend == 1 ? SolverBackend::kCeresProblem
-                                                                  : SolverBackend::kTinySolver;
+  o.backend = backend == 0   ? SolverBackend::kDenseLm
+              : backend == 1 ? SolverBackend::kCeresProblem
+                             : SolverBackend::kTinySolver;
   o.dense_solver = dense == 0 ? DenseSolver::kNormalCholesky : DenseSolver::kQr;
   o.num_threads = 1;
   return o;

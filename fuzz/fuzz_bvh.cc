@@ -19,7 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
       if (!std::isfinite(r.x) || !std::isfinite(r.y) || !std::isfinite(r.z)) std::abort();
       for (int j = 0; j < m.num_joints(); ++j) {
         const Quat q = m.rotation(f, j);
-        if (!std::isfinite(q.w) || !std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z)) std::abort();
+        if (!std::isfinite(q.w) || !std::isfinite(q.x) || !std::isfinite(q.y) || !std::isfinite(q.z))
+          std::abort();
       }
     }
     // What was read writes and reads back, to the same shape (the writer and the reader agree).

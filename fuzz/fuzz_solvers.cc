@@ -29,7 +29,8 @@ SkeletonPtr TestSkeleton() {
                                      {"LeftLeg", 1, Vec3(0.0, -0.4, 0.0), ball},
                                      {"RightUpLeg", 0, Vec3(-0.1, 0.0, 0.0), ball},
                                      {"Spine", 0, Vec3(0.0, 0.3, 0.0), ball}};
-    std::vector<EndSite> ends = {{"LeftLeg_End", 2, Vec3(0.0, -0.4, 0.0)}, {"Spine_End", 4, Vec3(0.0, 0.3, 0.0)}};
+    std::vector<EndSite> ends = {{"LeftLeg_End", 2, Vec3(0.0, -0.4, 0.0)},
+                                 {"Spine_End", 4, Vec3(0.0, 0.3, 0.0)}};
     return std::make_shared<const Skeleton>(joints, ends);
   }();
   return s;
@@ -65,8 +66,9 @@ void PoseSolve(fuzz::Input& in) {
   for (int i = 0; i < f * p * 2; ++i) prob.features.push_back(in.Double(1.5));
   for (int i = 0; i < f * p; ++i) prob.weights.push_back(in.Byte() < 230 ? 1.0 : in.Double(2.0));
   if (in.Byte() > 200) {
-    for (int i = 0; i < f; ++i) prob.initial_cameras.push_back({Vec3(in.Double(4), in.Double(4), in.Double(4)),
-                                                                in.Double(10), Vec2(in.Double(1), in.Double(1))});
+    for (int i = 0; i < f; ++i)
+      prob.initial_cameras.push_back(
+          {Vec3(in.Double(4), in.Double(4), in.Double(4)), in.Double(10), Vec2(in.Double(1), in.Double(1))});
   }
   PoseSolverOptions o;
   o.prior_weight = in.Byte() < 200 ? 1e-3 : in.Double(1.0);

@@ -1,8 +1,7 @@
 // Bindings of bvh.h.
-#include "motionrecon/bvh.h"
-
 #include <pybind11/stl.h>
 
+#include "motionrecon/bvh.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -42,7 +41,8 @@ void BindBvh(py::module_& m) {
         py::gil_scoped_release release;
         return FormatBvh(motion, decimals, b, unit);
       },
-      py::arg("motion"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root", py::arg("unit") = 0.0);
+      py::arg("motion"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root",
+      py::arg("unit") = 0.0);
   m.def(
       "write_bvh",
       [](const Motion& motion, const std::string& path, int decimals, const std::string& euler, double unit) {
@@ -51,8 +51,7 @@ void BindBvh(py::module_& m) {
         WriteBvh(motion, path, decimals, b, unit);
       },
       py::arg("motion"), py::arg("path"), py::arg("decimals") = 6, py::arg("euler") = "continuous_root",
-      py::arg("unit") = 0.0,
-      "Write a BVH file atomically (a temporary file, then a rename).");
+      py::arg("unit") = 0.0, "Write a BVH file atomically (a temporary file, then a rename).");
 }
 
 }  // namespace motionrecon::bindings

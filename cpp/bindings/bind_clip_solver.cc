@@ -1,15 +1,15 @@
 // Bindings of clip_solver.h (the whole-clip solve).
-#include "motionrecon/clip_solver.h"
-
 #include <pybind11/stl.h>
 
+#include "motionrecon/clip_solver.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
 namespace {
 
-const Names<RobustLoss> kLoss{"ClipSolverOptions",
-                              {{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
+const Names<RobustLoss> kLoss{
+    "ClipSolverOptions",
+    {{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
 const Names<ClipBackend> kBackend{"ClipSolverOptions",
                                   {{"structured", ClipBackend::kStructured}, {"ceres", ClipBackend::kCeres}}};
 
@@ -22,19 +22,23 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       .def(py::init([](const py::kwargs& kwargs) {
         return OptionsFromKwargs<ClipSolverOptions>(kwargs, "ClipSolverOptions");
       }))
-      .def_property("backend", [](const ClipSolverOptions& o) { return kBackend.Name(o.backend); },
-                    [](ClipSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
-                    "'structured' (our Levenberg-Marquardt, default) or 'ceres' (ceres::Solve, the reference)")
+      .def_property(
+          "backend", [](const ClipSolverOptions& o) { return kBackend.Name(o.backend); },
+          [](ClipSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
+          "'structured' (our Levenberg-Marquardt, default) or 'ceres' (ceres::Solve, the reference)")
       .def_readwrite("prior_weight", &ClipSolverOptions::prior_weight, "omega of eq. 5")
       .def_readwrite("prior_robust_angle", &ClipSolverOptions::prior_robust_angle,
                      "radians beyond which a joint's prior grows linearly (0: quadratic)")
-      .def_property("loss", [](const ClipSolverOptions& o) { return kLoss.Name(o.loss); },
-                    [](ClipSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
-                    "'none', 'huber' or 'cauchy'")
+      .def_property(
+          "loss", [](const ClipSolverOptions& o) { return kLoss.Name(o.loss); },
+          [](ClipSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
+          "'none', 'huber' or 'cauchy'")
       .def_readwrite("loss_scale", &ClipSolverOptions::loss_scale, "normalised image units")
-      .def_readwrite("feature_sigma", &ClipSolverOptions::feature_sigma,
-                     "normalised image units: a quantity one sigma off costs as much as a feature this far off")
-      .def_readwrite("pose_accel_sigma", &ClipSolverOptions::pose_accel_sigma, "rad/s^2 of the correction theta")
+      .def_readwrite(
+          "feature_sigma", &ClipSolverOptions::feature_sigma,
+          "normalised image units: a quantity one sigma off costs as much as a feature this far off")
+      .def_readwrite("pose_accel_sigma", &ClipSolverOptions::pose_accel_sigma,
+                     "rad/s^2 of the correction theta")
       .def_readwrite("camera_accel_sigma", &ClipSolverOptions::camera_accel_sigma, "rad/s^2 of the camera")
       .def_readwrite("camera_roll_sigma", &ClipSolverOptions::camera_roll_sigma,
                      "rad: how far from level the camera may roll")
@@ -42,8 +46,10 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
                      "1/s^2 of gamma relative to its mean")
       .def_readwrite("root_image_accel_sigma", &ClipSolverOptions::root_image_accel_sigma,
                      "normalised image units / s^2")
-      .def_readwrite("root_accel_sigma", &ClipSolverOptions::root_accel_sigma, "m/s^2 of the root's world path")
-      .def_readwrite("contact_sigma", &ClipSolverOptions::contact_sigma, "m a contact point may leave its anchor")
+      .def_readwrite("root_accel_sigma", &ClipSolverOptions::root_accel_sigma,
+                     "m/s^2 of the root's world path")
+      .def_readwrite("contact_sigma", &ClipSolverOptions::contact_sigma,
+                     "m a contact point may leave its anchor")
       .def_readwrite("contact_height_sigma", &ClipSolverOptions::contact_height_sigma,
                      "m an anchor may sit from the reference's height for its point")
       .def_readwrite("max_iterations", &ClipSolverOptions::max_iterations)
@@ -62,8 +68,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       [](std::shared_ptr<Skeleton> skeleton, const py::object& reference, const py::object& features,
          const py::object& weights, const std::vector<int>& points, const py::object& theta,
          const py::object& cameras, const py::object& root_positions,
-         const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time, double focal_length,
-         const ClipSolverOptions& options) {
+         const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time,
+         double focal_length, const ClipSolverOptions& options) {
         if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
@@ -96,7 +102,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
           p.cameras[f].root_image = Vec2(v[4], v[5]);
         }
         p.root_positions.assign(root.data(), root.data() + root.size());
-        for (const auto& [point, first, last, height] : contacts) p.contacts.push_back({point, first, last, height});
+        for (const auto& [point, first, last, height] : contacts)
+          p.contacts.push_back({point, first, last, height});
         ClipResult r;
         {
           py::gil_scoped_release release;
@@ -107,7 +114,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
         std::copy(r.theta.begin(), r.theta.end(), theta_out.mutable_data());
         for (py::ssize_t f = 0; f < nf; ++f) {
           const Camera& c = r.cameras[f];
-          const double row[6] = {c.rotation.x, c.rotation.y, c.rotation.z, c.gamma, c.root_image.x, c.root_image.y};
+          const double row[6] = {c.rotation.x, c.rotation.y,   c.rotation.z,
+                                 c.gamma,      c.root_image.x, c.root_image.y};
           std::copy(row, row + 6, cams.mutable_data() + 6 * f);
         }
         std::copy(r.root_positions.begin(), r.root_positions.end(), roots.mutable_data());
@@ -130,7 +138,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       py::arg("skeleton"), py::arg("reference_rotations"), py::arg("features"), py::arg("confidences"),
       py::arg("points"), py::arg("theta"), py::arg("cameras"), py::arg("root_positions"), py::arg("contacts"),
       py::arg("frame_time"), py::arg("focal_length"), py::arg("options"),
-      "Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, height).");
+      "Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, "
+      "height).");
 }
 
 }  // namespace motionrecon::bindings

@@ -1,12 +1,11 @@
 // Bindings of forward_kinematics.h.
-#include "motionrecon/forward_kinematics.h"
-#include "motionrecon/point_targets.h"
-
 #include <pybind11/stl.h>
 
 #include <cmath>
 #include <cstring>
 
+#include "motionrecon/forward_kinematics.h"
+#include "motionrecon/point_targets.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -28,14 +27,16 @@ class Kinematics {
     Array r = AsMaybeBatched(roots_obj, "root_positions", {3}, "root positions in metres", &batched_r);
     Array q = AsMaybeBatched(rots_obj, "rotations", {nj, 4}, "unit quaternions (w, x, y, z)", &batched_q);
     if (batched_r != batched_q || (batched_r && r.shape(0) != q.shape(0))) {
-      throw InvalidArgument("root_positions " + ShapeText(r) + " and rotations " + ShapeText(q) +
-                            " must both be one pose ((3,), (J, 4)) or the same number of frames ((F, 3), (F, J, 4))");
+      throw InvalidArgument(
+          "root_positions " + ShapeText(r) + " and rotations " + ShapeText(q) +
+          " must both be one pose ((3,), (J, 4)) or the same number of frames ((F, 3), (F, J, 4))");
     }
     const py::ssize_t nf = batched_r ? r.shape(0) : 1;
     Array out(batched_r ? std::vector<py::ssize_t>{nf, np, 3} : std::vector<py::ssize_t>{np, 3});
     double* o = out.mutable_data();
-    Array rot_out(orientations ? (batched_r ? std::vector<py::ssize_t>{nf, np, 4} : std::vector<py::ssize_t>{np, 4})
-                               : std::vector<py::ssize_t>{0});
+    Array rot_out(orientations
+                      ? (batched_r ? std::vector<py::ssize_t>{nf, np, 4} : std::vector<py::ssize_t>{np, 4})
+                      : std::vector<py::ssize_t>{0});
     double* ro = rot_out.mutable_data();
     const double* rp = r.data();
     const double* qp = q.data();
@@ -45,7 +46,8 @@ class Kinematics {
         for (py::ssize_t j = 0; j < nj; ++j) ws.local_rotations[j] = QuatFromWxyz(qp + 4 * (f * nj + j));
         const std::string bad = NormaliseOrExplain(ws.local_rotations, f);
         if (!bad.empty()) return bad;
-        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]), ws.local_rotations.data(), &ws);
+        ForwardKinematics(*skeleton_, Vec3(rp[3 * f], rp[3 * f + 1], rp[3 * f + 2]),
+                          ws.local_rotations.data(), &ws);
         for (py::ssize_t p = 0; p < np; ++p) {
           o[(f * np + p) * 3] = ws.positions[p].x;
           o[(f * np + p) * 3 + 1] = ws.positions[p].y;
@@ -99,7 +101,8 @@ class Kinematics {
     const double* t = theta_.empty() ? nullptr : theta_.data();
     PoseWithDofs(*skeleton_, root_, rots_.data(), t, &ws_);
     DofAxes(*skeleton_, t, &ws_);
-    return Vec3sToArray(ws_.dof_axes.data(), ws_.dof_axes.size(), {static_cast<py::ssize_t>(ws_.dof_axes.size()), 3});
+    return Vec3sToArray(ws_.dof_axes.data(), ws_.dof_axes.size(),
+                        {static_cast<py::ssize_t>(ws_.dof_axes.size()), 3});
   }
 
   // (root (3,), rotations (J, 4)) of base (+) theta.
@@ -109,9 +112,9 @@ class Kinematics {
     const auto& dm = skeleton_->dof_map();
     Vec3 root = root_;
     if (!theta_.empty() && dm.root_translation()) root += Vec3(theta_[0], theta_[1], theta_[2]);
-    return py::make_tuple(Vec3sToArray(&root, 1, {3}),
-                          QuatsToArray(ws_.local_rotations.data(), ws_.local_rotations.size(),
-                                       {skeleton_->num_joints(), 4}));
+    return py::make_tuple(
+        Vec3sToArray(&root, 1, {3}),
+        QuatsToArray(ws_.local_rotations.data(), ws_.local_rotations.size(), {skeleton_->num_joints(), 4}));
   }
 
  private:
@@ -139,8 +142,9 @@ class Kinematics {
   std::vector<int> Points(const py::object& obj) const {
     std::vector<int> points;
     if (py::isinstance<py::str>(obj) || py::isinstance<py::bytes>(obj)) {
-      throw ArgumentTypeError("points: expected a list of point names or indices, got a single string; "
-                              "wrap it in a list");
+      throw ArgumentTypeError(
+          "points: expected a list of point names or indices, got a single string; "
+          "wrap it in a list");
     }
     if (obj.is_none()) {
       for (int p = 0; p < skeleton_->num_points(); ++p) points.push_back(p);
@@ -167,8 +171,9 @@ class Kinematics {
     for (size_t j = 0; j < q.size(); ++j) {
       double n;
       if (!NearUnit(q[j], &n)) {
-        return "rotations: quaternion of frame " + std::to_string(frame) + ", joint '" + skeleton_->joint_name(j) +
-               "' has norm " + std::to_string(n) + "; pass unit quaternions (w, x, y, z)";
+        return "rotations: quaternion of frame " + std::to_string(frame) + ", joint '" +
+               skeleton_->joint_name(j) + "' has norm " + std::to_string(n) +
+               "; pass unit quaternions (w, x, y, z)";
       }
       q[j] /= n;
     }
@@ -243,7 +248,8 @@ its End Sites (Skeleton.point_names).)doc")
         std::vector<PointTarget> targets(f.shape(0));
         for (py::ssize_t t = 0; t < f.shape(0); ++t) {
           const double fr = f.data()[t], pt = p.data()[t];
-          if (fr != std::floor(fr) || pt != std::floor(pt)) throw InvalidArgument("frames and points must be integers");
+          if (fr != std::floor(fr) || pt != std::floor(pt))
+            throw InvalidArgument("frames and points must be integers");
           targets[t].frame = static_cast<int>(fr);
           targets[t].point = static_cast<int>(pt);
           targets[t].target = Vec3(x.data()[3 * t], x.data()[3 * t + 1], x.data()[3 * t + 2]);

@@ -1,8 +1,7 @@
 // Bindings of motion.h.
-#include "motionrecon/motion.h"
-
 #include <pybind11/stl.h>
 
+#include "motionrecon/motion.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -34,54 +33,61 @@ A Motion is immutable: the array properties return copies.)doc")
       .def_property_readonly("num_frames", &Motion::num_frames)
       .def_property_readonly("num_joints", &Motion::num_joints)
       .def_property_readonly("duration", &Motion::duration, "Time of the last frame, seconds.")
-      .def_property_readonly("root_positions",
-                             [](const Motion& mo) {
-                               return Vec3sToArray(mo.root_positions().data(), mo.num_frames(), {mo.num_frames(), 3});
-                             },
-                             "(F, 3) root positions, metres (a copy).")
-      .def_property_readonly("rotations",
-                             [](const Motion& mo) {
-                               return QuatsToArray(mo.rotations().data(), mo.rotations().size(),
-                                                   {mo.num_frames(), mo.num_joints(), 4});
-                             },
-                             "(F, J, 4) local rotations (w, x, y, z) (a copy).")
+      .def_property_readonly(
+          "root_positions",
+          [](const Motion& mo) {
+            return Vec3sToArray(mo.root_positions().data(), mo.num_frames(), {mo.num_frames(), 3});
+          },
+          "(F, 3) root positions, metres (a copy).")
+      .def_property_readonly(
+          "rotations",
+          [](const Motion& mo) {
+            return QuatsToArray(mo.rotations().data(), mo.rotations().size(),
+                                {mo.num_frames(), mo.num_joints(), 4});
+          },
+          "(F, J, 4) local rotations (w, x, y, z) (a copy).")
       .def("slice", &Motion::Slice, py::arg("begin"), py::arg("end"),
            "Frames [begin, end) as a new motion with the same frame time.")
-      .def("sample",
-           [](const Motion& mo, const py::object& times_obj) {
-             Array t = AsArray(times_obj, "times", {-1}, "times in seconds");
-             std::vector<double> times(t.data(), t.data() + t.size());
-             Motion s = [&] {
-               py::gil_scoped_release release;
-               return mo.SampleAt(times, mo.frame_time());
-             }();
-             const py::ssize_t n = s.num_frames();
-             return py::make_tuple(Vec3sToArray(s.root_positions().data(), n, {n, 3}),
-                                   QuatsToArray(s.rotations().data(), s.rotations().size(), {n, s.num_joints(), 4}));
-           },
-           py::arg("times"),
-           "Poses at arbitrary times in [0, duration] (seconds): returns (root_positions (T, 3), "
-           "rotations (T, J, 4)); rotations by short-arc slerp, positions linearly.")
-      .def("sample_per_joint",
-           [](const Motion& mo, const py::object& times_obj, double frame_time) {
-             Array t = AsArray(times_obj, "times", {-1, mo.num_joints()}, "seconds per output frame and joint");
-             std::vector<double> times(t.data(), t.data() + t.size());
-             py::gil_scoped_release release;
-             return mo.SamplePerJoint(times, frame_time);
-           },
-           py::arg("times"), py::arg("frame_time"),
-           "Poses where every joint has its own time (a timewarp): times (N, J) in seconds; joint j of "
-           "frame i at times[i, j] (short-arc slerp), the root position at the root joint's time. "
-           "Returns a Motion with the given frame time.")
-      .def("resample",
-           [](const Motion& mo, double fps) {
-             py::gil_scoped_release release;
-             return mo.Resample(fps);
-           },
-           py::arg("fps"), "The motion at another frame rate over [0, duration].")
-      .def("with_skeleton",
-           [](const Motion& mo, std::shared_ptr<Skeleton> s) { return mo.WithSkeleton(s); },
-           py::arg("skeleton"), "The same frames on a skeleton of the same topology.")
+      .def(
+          "sample",
+          [](const Motion& mo, const py::object& times_obj) {
+            Array t = AsArray(times_obj, "times", {-1}, "times in seconds");
+            std::vector<double> times(t.data(), t.data() + t.size());
+            Motion s = [&] {
+              py::gil_scoped_release release;
+              return mo.SampleAt(times, mo.frame_time());
+            }();
+            const py::ssize_t n = s.num_frames();
+            return py::make_tuple(
+                Vec3sToArray(s.root_positions().data(), n, {n, 3}),
+                QuatsToArray(s.rotations().data(), s.rotations().size(), {n, s.num_joints(), 4}));
+          },
+          py::arg("times"),
+          "Poses at arbitrary times in [0, duration] (seconds): returns (root_positions (T, 3), "
+          "rotations (T, J, 4)); rotations by short-arc slerp, positions linearly.")
+      .def(
+          "sample_per_joint",
+          [](const Motion& mo, const py::object& times_obj, double frame_time) {
+            Array t =
+                AsArray(times_obj, "times", {-1, mo.num_joints()}, "seconds per output frame and joint");
+            std::vector<double> times(t.data(), t.data() + t.size());
+            py::gil_scoped_release release;
+            return mo.SamplePerJoint(times, frame_time);
+          },
+          py::arg("times"), py::arg("frame_time"),
+          "Poses where every joint has its own time (a timewarp): times (N, J) in seconds; joint j of "
+          "frame i at times[i, j] (short-arc slerp), the root position at the root joint's time. "
+          "Returns a Motion with the given frame time.")
+      .def(
+          "resample",
+          [](const Motion& mo, double fps) {
+            py::gil_scoped_release release;
+            return mo.Resample(fps);
+          },
+          py::arg("fps"), "The motion at another frame rate over [0, duration].")
+      .def(
+          "with_skeleton", [](const Motion& mo, std::shared_ptr<Skeleton> s) { return mo.WithSkeleton(s); },
+          py::arg("skeleton"), "The same frames on a skeleton of the same topology.")
       .def("__len__", &Motion::num_frames)
       .def("__repr__", [](const Motion& mo) {
         return "<motionrecon.Motion " + std::to_string(mo.num_frames()) + " frames at " +

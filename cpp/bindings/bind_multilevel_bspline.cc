@@ -1,11 +1,10 @@
 // Bindings of multilevel_bspline.h and displacement_map.h.
-#include "motionrecon/multilevel_bspline.h"
-
 #include <pybind11/stl.h>
 
 #include <cmath>
 
 #include "motionrecon/displacement_map.h"
+#include "motionrecon/multilevel_bspline.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -25,8 +24,9 @@ Multilevel B-spline approximation of vector-valued samples over time (paper 5.4;
 Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
       .def_static(
           "fit",
-          [](const py::object& times_obj, const py::object& values_obj, double knot_spacing, const py::object& weights_obj,
-             const std::string& method, const py::object& domain, bool keep_levels) {
+          [](const py::object& times_obj, const py::object& values_obj, double knot_spacing,
+             const py::object& weights_obj, const std::string& method, const py::object& domain,
+             bool keep_levels) {
             Array t = AsArray(times_obj, "times", {-1}, "sample times");
             const py::ssize_t k = t.shape(0);
             Array v = AsArray(values_obj, "values", {k, -1}, "sample values (NaN = missing)", false);
@@ -46,7 +46,8 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
             }
             const int channels = static_cast<int>(v.shape(1));
             py::gil_scoped_release release;
-            return MultilevelBSpline::Fit(t.data(), static_cast<int>(k), v.data(), channels, w.empty() ? nullptr : w.data(), o);
+            return MultilevelBSpline::Fit(t.data(), static_cast<int>(k), v.data(), channels,
+                                          w.empty() ? nullptr : w.data(), o);
           },
           py::arg("times"), py::arg("values"), py::arg("knot_spacing"), py::arg("weights") = py::none(),
           py::arg("method") = "least_squares", py::arg("domain") = py::none(), py::arg("keep_levels") = false,
@@ -58,14 +59,15 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
       .def_property_readonly("end", &MultilevelBSpline::end)
       .def_property_readonly("knot_spacing", &MultilevelBSpline::knot_spacing)
       .def_property_readonly("num_levels", &MultilevelBSpline::num_levels)
-      .def_property_readonly("control_points",
-                             [](const MultilevelBSpline& s) {
-                               Array out({static_cast<py::ssize_t>(s.num_control_points()),
-                                          static_cast<py::ssize_t>(s.num_channels())});
-                               std::copy(s.control_points().begin(), s.control_points().end(), out.mutable_data());
-                               return out;
-                             },
-                             "(intervals + 3, C); control point i sits at start + (i - 1) * knot_spacing")
+      .def_property_readonly(
+          "control_points",
+          [](const MultilevelBSpline& s) {
+            Array out({static_cast<py::ssize_t>(s.num_control_points()),
+                       static_cast<py::ssize_t>(s.num_channels())});
+            std::copy(s.control_points().begin(), s.control_points().end(), out.mutable_data());
+            return out;
+          },
+          "(intervals + 3, C); control point i sits at start + (i - 1) * knot_spacing")
       .def(
           "evaluate",
           [](const MultilevelBSpline& s, const py::object& times_obj, int derivatives) {
@@ -75,7 +77,8 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
             Array v({n, c}), d1({derivatives >= 1 ? n : 0, c}), d2({derivatives >= 2 ? n : 0, c});
             {
               py::gil_scoped_release release;
-              s.Evaluate(t.data(), static_cast<int>(n), v.mutable_data(), derivatives >= 1 ? d1.mutable_data() : nullptr,
+              s.Evaluate(t.data(), static_cast<int>(n), v.mutable_data(),
+                         derivatives >= 1 ? d1.mutable_data() : nullptr,
                          derivatives >= 2 ? d2.mutable_data() : nullptr);
             }
             if (derivatives == 0) return py::object(v);
@@ -98,8 +101,9 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
       "displacement",
       [](const Motion& x, const Motion& reference) {
         const Displacement d = Difference(x, reference);
-        return py::make_tuple(Vec3sToArray(d.root.data(), d.root.size(), {d.num_frames, 3}),
-                              Vec3sToArray(d.rotations.data(), d.rotations.size(), {d.num_frames, d.num_joints, 3}));
+        return py::make_tuple(
+            Vec3sToArray(d.root.data(), d.root.size(), {d.num_frames, 3}),
+            Vec3sToArray(d.rotations.data(), d.rotations.size(), {d.num_frames, d.num_joints, 3}));
       },
       py::arg("motion"), py::arg("reference"),
       "motion (-) reference (eq. 6): (root (F, 3) metres, rotations (F, J, 3) full-angle rotation vectors).");
@@ -114,7 +118,8 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
         d.rotations = ToVec3s(AsArray(rot_obj, "rotations", {nf, nj, 3}, "rotation vectors (radians)"));
         return Add(reference, d);
       },
-      py::arg("reference"), py::arg("root"), py::arg("rotations"), "reference (+) d (eq. 7) as a new Motion.");
+      py::arg("reference"), py::arg("root"), py::arg("rotations"),
+      "reference (+) d (eq. 7) as a new Motion.");
   m.def(
       "dof_displacement",
       [](const Motion& x, const Motion& reference) {
@@ -124,22 +129,25 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
         std::copy(theta.begin(), theta.end(), out.mutable_data());
         return out;
       },
-      py::arg("motion"), py::arg("reference"), "motion (-) reference in the DOF coordinates of the reference's DOF map: (F, N).");
+      py::arg("motion"), py::arg("reference"),
+      "motion (-) reference in the DOF coordinates of the reference's DOF map: (F, N).");
   m.def(
       "add_dof_displacement",
       [](const Motion& reference, const py::object& theta_obj) {
         const py::ssize_t n = reference.skeleton().dof_map().num_dofs();
-        Array t = AsArray(theta_obj, "theta", {static_cast<py::ssize_t>(reference.num_frames()), n}, "DOF displacements");
+        Array t = AsArray(theta_obj, "theta", {static_cast<py::ssize_t>(reference.num_frames()), n},
+                          "DOF displacements");
         return AddDofs(reference, std::vector<double>(t.data(), t.data() + t.size()));
       },
       py::arg("reference"), py::arg("theta"), "reference (+) theta (F, N) as a new Motion.");
   m.def(
       "smooth_dof_displacement",
-      [](const Motion& reference, const py::object& times_obj, const py::object& theta_obj, double knot_spacing,
-         const py::object& weights_obj, const std::string& method) {
+      [](const Motion& reference, const py::object& times_obj, const py::object& theta_obj,
+         double knot_spacing, const py::object& weights_obj, const std::string& method) {
         Array t = AsArray(times_obj, "sample_times", {-1}, "sample times in seconds");
         const py::ssize_t n = reference.skeleton().dof_map().num_dofs();
-        Array th = AsArray(theta_obj, "theta", {t.shape(0), n}, "DOF displacement samples (NaN = missing)", false);
+        Array th =
+            AsArray(theta_obj, "theta", {t.shape(0), n}, "DOF displacement samples (NaN = missing)", false);
         std::vector<double> w;
         if (!weights_obj.is_none()) {
           Array wa = AsArray(weights_obj, "weights", {t.shape(0)}, "sample weights >= 0");

@@ -1,30 +1,42 @@
 // Bindings of pose_solver.h (and the camera of camera.h).
-#include "motionrecon/pose_solver.h"
-
 #include <pybind11/stl.h>
 
 #include <cmath>
 
 #include "motionrecon/camera.h"
+#include "motionrecon/pose_solver.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
 namespace {
 
-
-const Names<RobustLoss> kLoss{"SolverOptions", {{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
-const Names<SolveStrategy> kStrategy{"SolverOptions", {{"joint", SolveStrategy::kJoint}, {"alternating", SolveStrategy::kAlternating}, {"camera_only", SolveStrategy::kCameraOnly}}};
-const Names<SolverBackend> kBackend{
-    "SolverOptions", {{"auto", SolverBackend::kAuto}, {"lm", SolverBackend::kDenseLm}, {"tiny", SolverBackend::kTinySolver}, {"ceres", SolverBackend::kCeresProblem}}};
-const Names<DenseSolver> kDense{"SolverOptions", {{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
+const Names<RobustLoss> kLoss{
+    "SolverOptions",
+    {{"none", RobustLoss::kNone}, {"huber", RobustLoss::kHuber}, {"cauchy", RobustLoss::kCauchy}}};
+const Names<SolveStrategy> kStrategy{"SolverOptions",
+                                     {{"joint", SolveStrategy::kJoint},
+                                      {"alternating", SolveStrategy::kAlternating},
+                                      {"camera_only", SolveStrategy::kCameraOnly}}};
+const Names<SolverBackend> kBackend{"SolverOptions",
+                                    {{"auto", SolverBackend::kAuto},
+                                     {"lm", SolverBackend::kDenseLm},
+                                     {"tiny", SolverBackend::kTinySolver},
+                                     {"ceres", SolverBackend::kCeresProblem}}};
+const Names<DenseSolver> kDense{
+    "SolverOptions", {{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
 
 const char* InitialCameraName(InitialCamera c) {
   switch (c) {
-    case InitialCamera::kPelvisAndHips: return "pelvis_and_hips";
-    case InitialCamera::kTorsoPoints: return "torso_points";
-    case InitialCamera::kNeighbourFrame: return "neighbour_frame";
-    case InitialCamera::kGiven: return "given";
-    default: return "none";
+    case InitialCamera::kPelvisAndHips:
+      return "pelvis_and_hips";
+    case InitialCamera::kTorsoPoints:
+      return "torso_points";
+    case InitialCamera::kNeighbourFrame:
+      return "neighbour_frame";
+    case InitialCamera::kGiven:
+      return "given";
+    default:
+      return "none";
   }
 }
 
@@ -34,27 +46,39 @@ void BindPoseSolver(py::module_& m) {
   py::class_<PoseSolverOptions>(m, "SolverOptions", R"doc(
 Options of the per-frame pose + camera solver (paper eq. 5). Keyword arguments
 set fields by name; see docs/solver.md for what each does.)doc")
-      .def(py::init([](const py::kwargs& kwargs) { return OptionsFromKwargs<PoseSolverOptions>(kwargs, "SolverOptions"); }))
-      .def_readwrite("prior_weight", &PoseSolverOptions::prior_weight, "omega of eq. 5 (per rad^2, normalised units^2)")
-      .def_property("loss", [](const PoseSolverOptions& o) { return kLoss.Name(o.loss); },
-                    [](PoseSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
-                    "'none', 'huber' or 'cauchy'")
-      .def_readwrite("loss_scale", &PoseSolverOptions::loss_scale, "robust loss scale, normalised image units")
+      .def(py::init([](const py::kwargs& kwargs) {
+        return OptionsFromKwargs<PoseSolverOptions>(kwargs, "SolverOptions");
+      }))
+      .def_readwrite("prior_weight", &PoseSolverOptions::prior_weight,
+                     "omega of eq. 5 (per rad^2, normalised units^2)")
+      .def_property(
+          "loss", [](const PoseSolverOptions& o) { return kLoss.Name(o.loss); },
+          [](PoseSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
+          "'none', 'huber' or 'cauchy'")
+      .def_readwrite("loss_scale", &PoseSolverOptions::loss_scale,
+                     "robust loss scale, normalised image units")
       .def_readwrite("focal_length", &PoseSolverOptions::focal_length,
                      "clip-wide focal length in normalised units; math.inf = weak perspective")
       .def_readwrite("estimate_focal_length", &PoseSolverOptions::estimate_focal_length,
                      "estimate the clip-wide focal length (focal_length is then ignored)")
       .def_readwrite("focal_search_min", &PoseSolverOptions::focal_search_min,
                      "shortest focal length the estimate considers, normalised units")
-      .def_property("strategy", [](const PoseSolverOptions& o) { return kStrategy.Name(o.strategy); },
-                    [](PoseSolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
-                    "'joint' (camera and body together, default), 'alternating' (Fig. 4) or 'camera_only' (the body stays at the reference pose)")
-      .def_property("backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
-                    [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
-                    "'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)")
-      .def_property("dense_solver", [](const PoseSolverOptions& o) { return kDense.Name(o.dense_solver); },
-                    [](PoseSolverOptions& o, const std::string& v) { o.dense_solver = kDense.Parse("dense_solver", v); },
-                    "'normal_cholesky' or 'qr' (Ceres Problem backend)")
+      .def_property(
+          "strategy", [](const PoseSolverOptions& o) { return kStrategy.Name(o.strategy); },
+          [](PoseSolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
+          "'joint' (camera and body together, default), 'alternating' (Fig. 4) or 'camera_only' (the body "
+          "stays at the reference pose)")
+      .def_property(
+          "backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
+          [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
+          "'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' "
+          "(ceres::Problem)")
+      .def_property(
+          "dense_solver", [](const PoseSolverOptions& o) { return kDense.Name(o.dense_solver); },
+          [](PoseSolverOptions& o, const std::string& v) {
+            o.dense_solver = kDense.Parse("dense_solver", v);
+          },
+          "'normal_cholesky' or 'qr' (Ceres Problem backend)")
       .def_readwrite("max_rounds", &PoseSolverOptions::max_rounds)
       .def_readwrite("round_tolerance", &PoseSolverOptions::round_tolerance)
       .def_readwrite("max_iterations", &PoseSolverOptions::max_iterations)
@@ -67,11 +91,13 @@ set fields by name; see docs/solver.md for what each does.)doc")
       .def_readwrite("lower_bounds", &PoseSolverOptions::lower_bounds, "per solver DOF (radians) or empty")
       .def_readwrite("upper_bounds", &PoseSolverOptions::upper_bounds, "per solver DOF (radians) or empty")
       .def("__copy__", [](const PoseSolverOptions& o) { return o; })
-      .def("validate", [](const PoseSolverOptions& o, int n) { return o.Validate(n); }, py::arg("num_dofs"),
-           "'' if valid for a solver DOF vector of num_dofs values, else the problem");
+      .def(
+          "validate", [](const PoseSolverOptions& o, int n) { return o.Validate(n); }, py::arg("num_dofs"),
+          "'' if valid for a solver DOF vector of num_dofs values, else the problem");
 
-  m.def("solver_dof_count", [](const Skeleton& s) { return SolverDofCount(s); }, py::arg("skeleton"),
-        "Length of the solver's DOF vector: the skeleton's DOF map without root translation.");
+  m.def(
+      "solver_dof_count", [](const Skeleton& s) { return SolverDofCount(s); }, py::arg("skeleton"),
+      "Length of the solver's DOF vector: the skeleton's DOF map without root translation.");
 
   m.def(
       "solve_poses",
@@ -93,7 +119,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
         p.features.assign(feat.data(), feat.data() + feat.size());
         p.weights.assign(w.data(), w.data() + w.size());
         if (!initial_cameras.is_none()) {
-          Array c = AsArray(initial_cameras, "initial_cameras", {nf, 6}, "per frame r (3), gamma, root image (2)");
+          Array c =
+              AsArray(initial_cameras, "initial_cameras", {nf, 6}, "per frame r (3), gamma, root image (2)");
           p.initial_cameras.resize(nf);
           for (py::ssize_t f = 0; f < nf; ++f) {
             const double* v = c.data() + 6 * f;
@@ -130,8 +157,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
           root_image.mutable_data()[2 * f] = r.camera.root_image.x;
           root_image.mutable_data()[2 * f + 1] = r.camera.root_image.y;
           const Camera& c0 = r.initial_camera_value;
-          const double start_row[6] = {c0.rotation.x, c0.rotation.y, c0.rotation.z, c0.gamma, c0.root_image.x,
-                                       c0.root_image.y};
+          const double start_row[6] = {c0.rotation.x, c0.rotation.y,   c0.rotation.z,
+                                       c0.gamma,      c0.root_image.x, c0.root_image.y};
           std::copy(start_row, start_row + 6, start.mutable_data() + 6 * f);
           error.mutable_data()[f] = r.error;
           objective.mutable_data()[f] = r.objective;
@@ -169,8 +196,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
 
   m.def(
       "project",
-      [](const py::object& points_obj, const py::object& rotation_obj, double gamma, const py::object& root_obj,
-         double focal) {
+      [](const py::object& points_obj, const py::object& rotation_obj, double gamma,
+         const py::object& root_obj, double focal) {
         bool batched = false;
         Array pts = AsMaybeBatched(points_obj, "points", {3}, "root-relative positions in metres", &batched);
         Array r = AsArray(rotation_obj, "rotation", {3}, "a camera rotation vector");

@@ -1,9 +1,8 @@
 // Bindings of rotation.h: vectorised over any leading axes.
-#include "motionrecon/rotation.h"
-
 #include <algorithm>
 #include <cmath>
 
+#include "motionrecon/rotation.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -12,8 +11,8 @@ namespace {
 // Leading shape of an (..., k) array after checking its last axis.
 std::vector<py::ssize_t> Leading(const Array& a, py::ssize_t k, const char* name) {
   if (a.ndim() < 1 || a.shape(a.ndim() - 1) != k) {
-    throw InvalidArgument(std::string(name) + ": expected shape (..., " + std::to_string(k) +
-                          "), got " + ShapeText(a));
+    throw InvalidArgument(std::string(name) + ": expected shape (..., " + std::to_string(k) + "), got " +
+                          ShapeText(a));
   }
   return std::vector<py::ssize_t>(a.shape(), a.shape() + a.ndim() - 1);
 }
@@ -116,7 +115,8 @@ void BindRotation(py::module_& m) {
         }
         return out;
       },
-      py::arg("a"), py::arg("b"), "Geodesic angle (radians, [0, pi]) between rotations a and b, shapes (..., 4).");
+      py::arg("a"), py::arg("b"),
+      "Geodesic angle (radians, [0, pi]) between rotations a and b, shapes (..., 4).");
   m.def(
       "quat_rotate",
       [](const py::object& q_obj, const py::object& v_obj) {

@@ -1,8 +1,7 @@
 // Bindings of skeleton.h and dof_map.h.
-#include "motionrecon/skeleton.h"
-
 #include <pybind11/stl.h>
 
+#include "motionrecon/skeleton.h"
 #include "numpy_util.h"
 
 namespace motionrecon::bindings {
@@ -44,37 +43,40 @@ the joint's own local frame.)doc")
       .def_property_readonly("root_translation", &DofMap::root_translation)
       .def_property_readonly("num_dofs", &DofMap::num_dofs)
       .def_property_readonly("num_joints", &DofMap::num_joints)
-      .def_property_readonly("joint_dofs",
-                             [](const DofMap& d) {
-                               py::array_t<int> out(d.num_joints());
-                               for (int j = 0; j < d.num_joints(); ++j) out.mutable_data()[j] = d.joint_dofs(j);
-                               return out;
-                             },
-                             "(J,) number of rotational DOF per joint.")
-      .def_property_readonly("joint_offsets",
-                             [](const DofMap& d) {
-                               py::array_t<int> out(d.num_joints());
-                               for (int j = 0; j < d.num_joints(); ++j) {
-                                 out.mutable_data()[j] = d.joint_dofs(j) ? d.joint_offset(j) : -1;
-                               }
-                               return out;
-                             },
-                             "(J,) index of each joint's first DOF in the DOF vector (-1 if none).")
-      .def("axes",
-           [](const DofMap& d, int j) {
-             if (j < 0 || j >= d.num_joints()) throw py::index_error("joint index out of range");
-             const auto& a = d.axes(j);
-             return Vec3sToArray(a.data(), a.size(), {static_cast<py::ssize_t>(a.size()), 3});
-           },
-           py::arg("joint"), "(k, 3) unit axes of a joint, in its local frame.")
+      .def_property_readonly(
+          "joint_dofs",
+          [](const DofMap& d) {
+            py::array_t<int> out(d.num_joints());
+            for (int j = 0; j < d.num_joints(); ++j) out.mutable_data()[j] = d.joint_dofs(j);
+            return out;
+          },
+          "(J,) number of rotational DOF per joint.")
+      .def_property_readonly(
+          "joint_offsets",
+          [](const DofMap& d) {
+            py::array_t<int> out(d.num_joints());
+            for (int j = 0; j < d.num_joints(); ++j) {
+              out.mutable_data()[j] = d.joint_dofs(j) ? d.joint_offset(j) : -1;
+            }
+            return out;
+          },
+          "(J,) index of each joint's first DOF in the DOF vector (-1 if none).")
+      .def(
+          "axes",
+          [](const DofMap& d, int j) {
+            if (j < 0 || j >= d.num_joints()) throw py::index_error("joint index out of range");
+            const auto& a = d.axes(j);
+            return Vec3sToArray(a.data(), a.size(), {static_cast<py::ssize_t>(a.size()), 3});
+          },
+          py::arg("joint"), "(k, 3) unit axes of a joint, in its local frame.")
       .def("describe", &DofMap::Describe, py::arg("joint_names"));
 
   py::class_<SegmentMass>(m, "SegmentMass", "A body segment's mass lumped at its centre of mass.")
       .def_readonly("name", &SegmentMass::name)
       .def_readonly("joint", &SegmentMass::joint, "Joint whose frame the centre moves with.")
-      .def_property_readonly("local_com",
-                             [](const SegmentMass& s) { return Vec3sToArray(&s.local_com, 1, {3}); },
-                             "(3,) centre of mass in the joint's frame, metres.")
+      .def_property_readonly(
+          "local_com", [](const SegmentMass& s) { return Vec3sToArray(&s.local_com, 1, {3}); },
+          "(3,) centre of mass in the joint's frame, metres.")
       .def_readonly("fraction", &SegmentMass::fraction, "Share of the whole body mass.");
 
   py::class_<Skeleton, SkeletonHolder>(m, "Skeleton", R"doc(
@@ -83,8 +85,8 @@ offsets in metres in the parent's frame, BVH channels, End Sites, the DOF map
 and segment masses. Points are the joints followed by the End Sites.)doc")
       .def(py::init([](const std::vector<std::string>& names, const std::vector<int>& parents,
                        const py::object& offsets, const std::vector<std::vector<std::string>>& channels,
-                       const std::vector<std::string>& end_site_names, const std::vector<int>& end_site_parents,
-                       const py::object& end_site_offsets) {
+                       const std::vector<std::string>& end_site_names,
+                       const std::vector<int>& end_site_parents, const py::object& end_site_offsets) {
              const auto n = static_cast<py::ssize_t>(names.size());
              if (parents.size() != names.size() || (!channels.empty() && channels.size() != names.size())) {
                throw InvalidArgument("names, parents and channels must have one entry per joint");
@@ -103,8 +105,9 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
                  for (const auto& c : channels[j]) {
                    Channel ch;
                    if (!ParseChannelName(c, &ch)) {
-                     throw InvalidArgument("channels[" + std::to_string(j) + "]: unknown channel '" + c +
-                                           "'; use Xposition Yposition Zposition Xrotation Yrotation Zrotation");
+                     throw InvalidArgument(
+                         "channels[" + std::to_string(j) + "]: unknown channel '" + c +
+                         "'; use Xposition Yposition Zposition Xrotation Yrotation Zrotation");
                    }
                    joints[j].channels.push_back(ch);
                  }
@@ -134,37 +137,41 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
                                for (const auto& j : s.joints()) out.push_back(j.name);
                                return out;
                              })
-      .def_property_readonly("point_names",
-                             [](const Skeleton& s) {
-                               std::vector<std::string> out;
-                               for (int p = 0; p < s.num_points(); ++p) out.push_back(s.point_name(p));
-                               return out;
-                             },
-                             "Names of the joints, then of the End Sites ('<parent>_End').")
-      .def_property_readonly("parents",
-                             [](const Skeleton& s) {
-                               py::array_t<int> out(s.num_joints());
-                               for (int j = 0; j < s.num_joints(); ++j) out.mutable_data()[j] = s.parent(j);
-                               return out;
-                             },
-                             "(J,) parent index of each joint, -1 for the root.")
-      .def_property_readonly("offsets",
-                             [](const Skeleton& s) {
-                               std::vector<Vec3> o;
-                               for (const auto& j : s.joints()) o.push_back(j.offset);
-                               return Vec3sToArray(o.data(), o.size(), {s.num_joints(), 3});
-                             },
-                             "(J, 3) rest offsets, metres, in the parent's frame.")
-      .def_property_readonly("channels",
-                             [](const Skeleton& s) {
-                               std::vector<std::vector<std::string>> out;
-                               for (const auto& j : s.joints()) {
-                                 out.emplace_back();
-                                 for (Channel c : j.channels) out.back().push_back(ChannelName(c));
-                               }
-                               return out;
-                             },
-                             "BVH channel names of each joint, in file order.")
+      .def_property_readonly(
+          "point_names",
+          [](const Skeleton& s) {
+            std::vector<std::string> out;
+            for (int p = 0; p < s.num_points(); ++p) out.push_back(s.point_name(p));
+            return out;
+          },
+          "Names of the joints, then of the End Sites ('<parent>_End').")
+      .def_property_readonly(
+          "parents",
+          [](const Skeleton& s) {
+            py::array_t<int> out(s.num_joints());
+            for (int j = 0; j < s.num_joints(); ++j) out.mutable_data()[j] = s.parent(j);
+            return out;
+          },
+          "(J,) parent index of each joint, -1 for the root.")
+      .def_property_readonly(
+          "offsets",
+          [](const Skeleton& s) {
+            std::vector<Vec3> o;
+            for (const auto& j : s.joints()) o.push_back(j.offset);
+            return Vec3sToArray(o.data(), o.size(), {s.num_joints(), 3});
+          },
+          "(J, 3) rest offsets, metres, in the parent's frame.")
+      .def_property_readonly(
+          "channels",
+          [](const Skeleton& s) {
+            std::vector<std::vector<std::string>> out;
+            for (const auto& j : s.joints()) {
+              out.emplace_back();
+              for (Channel c : j.channels) out.back().push_back(ChannelName(c));
+            }
+            return out;
+          },
+          "BVH channel names of each joint, in file order.")
       .def_property_readonly("end_site_names",
                              [](const Skeleton& s) {
                                std::vector<std::string> out;
@@ -174,45 +181,51 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
       .def_property_readonly("end_site_parents",
                              [](const Skeleton& s) {
                                py::array_t<int> out(s.num_end_sites());
-                               for (int e = 0; e < s.num_end_sites(); ++e) out.mutable_data()[e] = s.end_site(e).parent;
+                               for (int e = 0; e < s.num_end_sites(); ++e)
+                                 out.mutable_data()[e] = s.end_site(e).parent;
                                return out;
                              })
-      .def_property_readonly("end_site_offsets",
-                             [](const Skeleton& s) {
-                               std::vector<Vec3> o;
-                               for (const auto& e : s.end_sites()) o.push_back(e.offset);
-                               return Vec3sToArray(o.data(), o.size(), {s.num_end_sites(), 3});
-                             },
-                             "(E, 3) End Site offsets, metres, in the parent joint's frame.")
+      .def_property_readonly(
+          "end_site_offsets",
+          [](const Skeleton& s) {
+            std::vector<Vec3> o;
+            for (const auto& e : s.end_sites()) o.push_back(e.offset);
+            return Vec3sToArray(o.data(), o.size(), {s.num_end_sites(), 3});
+          },
+          "(E, 3) End Site offsets, metres, in the parent joint's frame.")
       .def_property_readonly("dof_map", &Skeleton::dof_map)
       .def_property_readonly("segment_masses", &Skeleton::segment_masses)
       .def_property_readonly("file_unit", &Skeleton::file_unit, "Metres per unit of the source file.")
       .def_property_readonly("is_cmu", [](const Skeleton& s) { return IsCmuSkeleton(s); })
       .def("joint_index", &Skeleton::JointIndex, py::arg("name"))
       .def("point_index", &Skeleton::PointIndex, py::arg("name"))
-      .def("rest_positions",
-           [](const Skeleton& s) {
-             const auto p = s.RestPositions();
-             return Vec3sToArray(p.data(), p.size(), {s.num_points(), 3});
-           },
-           "(P, 3) positions of all points in the rest pose (identity rotations, root at the origin).")
-      .def("with_dof_map", [](const Skeleton& s, const DofMap& d) { return Share(s.WithDofMap(d)); },
-           py::arg("dof_map"), "A new skeleton with another DOF map.")
-      .def("scaled", [](const Skeleton& s, double f) { return Share(s.Scaled(f)); }, py::arg("factor"),
-           "A new skeleton with every length multiplied by factor.")
-      .def("with_offsets",
-           [](const Skeleton& s, const py::object& jo, const py::object& eo) {
-             return Share(s.WithOffsets(Offsets(jo, "joint_offsets", s.num_joints()),
-                                        s.num_end_sites() ? Offsets(eo, "end_site_offsets", s.num_end_sites())
-                                                          : std::vector<Vec3>{}));
-           },
-           py::arg("joint_offsets"), py::arg("end_site_offsets"),
-           "A new skeleton of the same topology with other rest offsets (metres).")
+      .def(
+          "rest_positions",
+          [](const Skeleton& s) {
+            const auto p = s.RestPositions();
+            return Vec3sToArray(p.data(), p.size(), {s.num_points(), 3});
+          },
+          "(P, 3) positions of all points in the rest pose (identity rotations, root at the origin).")
+      .def(
+          "with_dof_map", [](const Skeleton& s, const DofMap& d) { return Share(s.WithDofMap(d)); },
+          py::arg("dof_map"), "A new skeleton with another DOF map.")
+      .def(
+          "scaled", [](const Skeleton& s, double f) { return Share(s.Scaled(f)); }, py::arg("factor"),
+          "A new skeleton with every length multiplied by factor.")
+      .def(
+          "with_offsets",
+          [](const Skeleton& s, const py::object& jo, const py::object& eo) {
+            return Share(s.WithOffsets(Offsets(jo, "joint_offsets", s.num_joints()),
+                                       s.num_end_sites() ? Offsets(eo, "end_site_offsets", s.num_end_sites())
+                                                         : std::vector<Vec3>{}));
+          },
+          py::arg("joint_offsets"), py::arg("end_site_offsets"),
+          "A new skeleton of the same topology with other rest offsets (metres).")
       .def("same_topology", &Skeleton::SameTopology, py::arg("other"))
       .def("__repr__", [](const Skeleton& s) {
         return "<motionrecon.Skeleton " + std::to_string(s.num_joints()) + " joints, " +
-               std::to_string(s.num_end_sites()) + " End Sites, " +
-               std::to_string(s.dof_map().num_dofs()) + " DOF>";
+               std::to_string(s.num_end_sites()) + " End Sites, " + std::to_string(s.dof_map().num_dofs()) +
+               " DOF>";
       });
 }
 

@@ -21,7 +21,10 @@ std::string Expected(std::initializer_list<py::ssize_t> shape, bool batch) {
   if (batch) s << "N", first = false;
   for (py::ssize_t d : shape) {
     s << (first ? "" : ", ");
-    if (d < 0) s << "any"; else s << d;
+    if (d < 0)
+      s << "any";
+    else
+      s << d;
     first = false;
   }
   s << (shape.size() + batch == 1 ? ",)" : ")");
@@ -44,9 +47,9 @@ Array Convert(const py::handle& obj, const char* name, Expect expect) {
   auto a = Array::ensure(obj);
   if (!a) {
     PyErr_Clear();
-    throw ArgumentTypeError(std::string(name) + ": expected a float64 array " + expect() +
-                            ", got an object of type " + std::string(py::str(obj.get_type().attr("__name__"))) +
-                            " that numpy cannot convert to numbers");
+    throw ArgumentTypeError(
+        std::string(name) + ": expected a float64 array " + expect() + ", got an object of type " +
+        std::string(py::str(obj.get_type().attr("__name__"))) + " that numpy cannot convert to numbers");
   }
   return a;
 }
@@ -65,7 +68,8 @@ void CheckFinite(const Array& a, const char* name) {
 
 Array AsArray(const py::handle& obj, const char* name, std::initializer_list<py::ssize_t> shape,
               const char* what, bool finite) {
-  Array a = Convert(obj, name, [&] { return "of " + std::string(what) + " with shape " + Expected(shape, false); });
+  Array a =
+      Convert(obj, name, [&] { return "of " + std::string(what) + " with shape " + Expected(shape, false); });
   if (!Matches(a, shape, 0)) {
     throw InvalidArgument(std::string(name) + ": expected " + std::string(what) + " with shape " +
                           Expected(shape, false) + ", got shape " + ShapeText(a));
@@ -80,10 +84,11 @@ Array AsAnyArray(const py::handle& obj, const char* name) {
   return a;
 }
 
-Array AsMaybeBatched(const py::handle& obj, const char* name,
-                     std::initializer_list<py::ssize_t> shape, const char* what, bool* batched) {
+Array AsMaybeBatched(const py::handle& obj, const char* name, std::initializer_list<py::ssize_t> shape,
+                     const char* what, bool* batched) {
   Array a = Convert(obj, name, [&] {
-    return "of " + std::string(what) + " with shape " + Expected(shape, false) + " or " + Expected(shape, true);
+    return "of " + std::string(what) + " with shape " + Expected(shape, false) + " or " +
+           Expected(shape, true);
   });
   if (Matches(a, shape, 0)) {
     *batched = false;

@@ -89,8 +89,8 @@ inline bool NearUnit(const Quat& q, double* norm) {
 
 // Like AsArray but accepts either `shape` or `shape` with one leading batch
 // axis; `batched` tells which was given.
-Array AsMaybeBatched(const py::handle& obj, const char* name,
-                     std::initializer_list<py::ssize_t> shape, const char* what, bool* batched);
+Array AsMaybeBatched(const py::handle& obj, const char* name, std::initializer_list<py::ssize_t> shape,
+                     const char* what, bool* batched);
 
 // Unit quaternions from a (..., 4) array stored (w, x, y, z).
 std::vector<Quat> ToQuats(const Array& a);

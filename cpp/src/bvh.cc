@@ -66,7 +66,8 @@ class Tokenizer {
 
   Token Expect(const char* what) {
     Token t;
-    if (!Next(&t)) Fail(line_, std::string("the file ends where ") + what + " was expected; the file is truncated");
+    if (!Next(&t))
+      Fail(line_, std::string("the file ends where ") + what + " was expected; the file is truncated");
     return t;
   }
 
@@ -84,7 +85,8 @@ class Tokenizer {
       Fail(t.line, std::string(what) + " must be a finite number, found '" + Quote(t.text) + "'");
     }
     if (std::abs(v) > kMaxValue) {
-      Fail(t.line, std::string(what) + " is " + Quote(t.text) + "; an offset is at most 1e7 file units from its parent");
+      Fail(t.line, std::string(what) + " is " + Quote(t.text) +
+                       "; an offset is at most 1e7 file units from its parent");
     }
     return v;
   }
@@ -161,8 +163,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       auto [p, ec] = std::from_chars(n.text.data(), n.text.data() + n.text.size(), count);
       if (ec != std::errc() || p != n.text.data() + n.text.size() || count < 0 || count > 6 ||
           n.text[0] == '-') {
-        tok.Fail(n.line, "CHANNELS must be followed by a count from 0 to 6, found '" +
-                             Quote(n.text) + "'");
+        tok.Fail(n.line, "CHANNELS must be followed by a count from 0 to 6, found '" + Quote(n.text) + "'");
       }
       auto& channels = h.joints[index].channels;
       channels.clear();
@@ -170,8 +171,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
         Token c = tok.Expect("a channel name");
         Channel ch;
         if (!ParseChannelName(std::string(c.text), &ch)) {
-          tok.Fail(c.line, "unknown channel '" + Quote(c.text) + "' of joint '" +
-                               h.joints[index].name +
+          tok.Fail(c.line, "unknown channel '" + Quote(c.text) + "' of joint '" + h.joints[index].name +
                                "'; channels are Xposition Yposition Zposition Xrotation "
                                "Yrotation Zrotation (is the CHANNELS count right?)");
         }
@@ -201,7 +201,8 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       o.z = tok.Number("OFFSET z");
       tok.ExpectWord("}");
       if (h.end_sites.size() >= static_cast<size_t>(kMaxSkeletonJoints)) {
-        tok.Fail(t.line, "more than " + std::to_string(kMaxSkeletonJoints) + " End Sites; no skeleton has that many");
+        tok.Fail(t.line,
+                 "more than " + std::to_string(kMaxSkeletonJoints) + " End Sites; no skeleton has that many");
       }
       std::string site = h.joints[index].name + "_End";
       const int count = h.end_site_count[index]++;
@@ -211,8 +212,8 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       if (!has_offset) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has no OFFSET");
       return;
     } else {
-      tok.Fail(t.line, "unexpected '" + Quote(t.text) +
-                           "'; expected OFFSET, CHANNELS, JOINT, End Site or '}'");
+      tok.Fail(t.line,
+               "unexpected '" + Quote(t.text) + "'; expected OFFSET, CHANNELS, JOINT, End Site or '}'");
     }
   }
 }
@@ -243,8 +244,8 @@ struct LineCursor {
 std::string ReadFile(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) {
-    throw FileFormatError(path, 0, std::string("cannot open the file (") + std::strerror(errno) +
-                                       "); check the path");
+    throw FileFormatError(path, 0,
+                          std::string("cannot open the file (") + std::strerror(errno) + "); check the path");
   }
   std::ostringstream s;
   s << in.rdbuf();
@@ -263,7 +264,8 @@ std::string Shortest(double v) {
 void AppendFixed(std::string* out, double v, int decimals) {
   char buf[400];  // 309 digits + sign + point + 17 decimals fit
   auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
-  if (r.ec != std::errc()) throw InvalidArgument("FormatBvh: the value " + Shortest(v) + " cannot be written");
+  if (r.ec != std::errc())
+    throw InvalidArgument("FormatBvh: the value " + Shortest(v) + " cannot be written");
   out->append(buf, r.ptr);
 }
 
@@ -278,7 +280,8 @@ double InferBvhScale(const Skeleton& s) {
   const double h = hi - lo;
   const double tall_lo = 1.0, tall_hi = 2.5;  // metres
   // CMU's own unit first for CMU joint names (its range overlaps the inches' for 1.0-1.1 m).
-  if (IsCmuSkeleton(s) && h >= tall_lo / kCmuUnitMetres && h <= tall_hi / kCmuUnitMetres) return kCmuUnitMetres;
+  if (IsCmuSkeleton(s) && h >= tall_lo / kCmuUnitMetres && h <= tall_hi / kCmuUnitMetres)
+    return kCmuUnitMetres;
   struct Unit {
     double metres;
   };
@@ -286,15 +289,18 @@ double InferBvhScale(const Skeleton& s) {
   for (const Unit& u : kUnits) {
     if (h >= tall_lo / u.metres && h <= tall_hi / u.metres) return u.metres;
   }
-  throw InvalidArgument("cannot infer the length unit: the rest pose is " + Shortest(h) +
-                        " file units tall, which fits none of m, cm, mm, inches or CMU units for an adult; "
-                        "give the scale (metres per file unit: --scale on the command line, scale= in Python)");
+  throw InvalidArgument(
+      "cannot infer the length unit: the rest pose is " + Shortest(h) +
+      " file units tall, which fits none of m, cm, mm, inches or CMU units for an adult; "
+      "give the scale (metres per file unit: --scale on the command line, scale= in Python)");
 }
 
 Motion ParseBvh(std::string_view text_in, const std::string& path, double scale) {
   if (!(scale >= 0.0) || !std::isfinite(scale)) {
-    throw InvalidArgument("BVH scale must be a positive number of metres per file unit "
-                          "(or 0 to infer it), got " + Shortest(scale));
+    throw InvalidArgument(
+        "BVH scale must be a positive number of metres per file unit "
+        "(or 0 to infer it), got " +
+        Shortest(scale));
   }
   // Old Mac files end lines with CR alone: read them as LF.
   std::string cr_text;
@@ -317,8 +323,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     tok.Fail(tok.line(), "the file has no MOTION section after the hierarchy; it is truncated");
   }
   if (motion_word.text != "MOTION") {
-    tok.Fail(motion_word.line, "expected 'MOTION' after the hierarchy but found '" +
-                                   Quote(motion_word.text) + "'");
+    tok.Fail(motion_word.line,
+             "expected 'MOTION' after the hierarchy but found '" + Quote(motion_word.text) + "'");
   }
   tok.ExpectWord("Frames:");
   const Token frames_token = tok.Expect("the frame count");
@@ -327,8 +333,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     auto [p, ec] = std::from_chars(frames_token.text.data(),
                                    frames_token.text.data() + frames_token.text.size(), frames);
     if (ec != std::errc() || p != frames_token.text.data() + frames_token.text.size() || frames < 1) {
-      tok.Fail(frames_token.line, "'Frames:' must be followed by a frame count >= 1, found '" +
-                                      Quote(frames_token.text) + "'");
+      tok.Fail(frames_token.line,
+               "'Frames:' must be followed by a frame count >= 1, found '" + Quote(frames_token.text) + "'");
     }
   }
   tok.ExpectWord("Frame");
@@ -342,8 +348,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
   {
     // Nothing else may follow on the Frame Time line.
     const size_t end = text.find('\n', tok.pos());
-    const std::string_view rest = text.substr(tok.pos(), end == std::string_view::npos ? std::string_view::npos
-                                                                                        : end - tok.pos());
+    const std::string_view rest =
+        text.substr(tok.pos(), end == std::string_view::npos ? std::string_view::npos : end - tok.pos());
     if (rest.find_first_not_of(" \t\r") != std::string_view::npos) {
       tok.Fail(ft.line, "unexpected text after the frame time: '" + Quote(rest) + "'");
     }
@@ -369,8 +375,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     skeleton = std::make_shared<const Skeleton>(file_skeleton.Scaled(scale).joints(),
                                                 file_skeleton.Scaled(scale).end_sites(), scale);
   } catch (const InvalidArgument& e) {
-    throw FileFormatError(path, 1, std::string("the hierarchy in metres is invalid (") + e.what() +
-                                       "); check the scale");
+    throw FileFormatError(
+        path, 1, std::string("the hierarchy in metres is invalid (") + e.what() + "); check the scale");
   }
 
   // Column layout of a row.
@@ -396,8 +402,9 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     const size_t from = eol == std::string_view::npos ? text.size() : eol + 1;
     const long line_ends = static_cast<long>(std::count(text.begin() + from, text.end(), '\n'));
     if (frames > line_ends + 1) {
-      tok.Fail(frames_token.line, "'Frames: " + std::to_string(frames) + "' but the hierarchy has no channels and " +
-                                      std::to_string(line_ends) + " lines follow; fix the frame count");
+      tok.Fail(frames_token.line, "'Frames: " + std::to_string(frames) +
+                                      "' but the hierarchy has no channels and " + std::to_string(line_ends) +
+                                      " lines follow; fix the frame count");
     }
   }
 
@@ -425,9 +432,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     }
     if (!lines.Next(&row, &number)) {
       throw FileFormatError(path, last_line,
-                            "the file ends after " + std::to_string(f) + " of " +
-                                std::to_string(frames) + " frames ('Frames:' at line " +
-                                std::to_string(frames_token.line) +
+                            "the file ends after " + std::to_string(f) + " of " + std::to_string(frames) +
+                                " frames ('Frames:' at line " + std::to_string(frames_token.line) +
                                 "); the file is truncated or 'Frames:' is wrong");
     }
     last_line = number;
@@ -442,11 +448,11 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
       if (count < width) {
         if (!Tokenizer::ParseDouble(item, &values[count]) || std::abs(values[count]) > kMaxValue) {
           const Column& c = columns[count];
-          throw FileFormatError(path, number,
-                                "frame " + std::to_string(f) + ", value " + std::to_string(count + 1) +
-                                    " (" + skeleton->joint_name(c.joint) + " " +
-                                    ChannelName(c.channel) + ") is '" + Quote(item) +
-                                    "', not a finite number of at most 1e7 (file units or degrees); fix or remove this frame");
+          throw FileFormatError(
+              path, number,
+              "frame " + std::to_string(f) + ", value " + std::to_string(count + 1) + " (" +
+                  skeleton->joint_name(c.joint) + " " + ChannelName(c.channel) + ") is '" + Quote(item) +
+                  "', not a finite number of at most 1e7 (file units or degrees); fix or remove this frame");
         }
       }
       ++count;
@@ -476,8 +482,9 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
       rots.push_back(QuatFromAxisAngles(axes, angles, n));
     }
     if (!std::isfinite(root.x) || !std::isfinite(root.y) || !std::isfinite(root.z)) {
-      throw FileFormatError(path, number, "frame " + std::to_string(f) +
-                                              ": the root position overflows in metres; check the scale");
+      throw FileFormatError(
+          path, number,
+          "frame " + std::to_string(f) + ": the root position overflows in metres; check the scale");
     }
     roots.push_back(root);
   }
@@ -485,8 +492,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
   int extra_line;
   if (lines.Next(&extra, &extra_line)) {
     throw FileFormatError(path, extra_line,
-                          "the file has more rows than 'Frames: " + std::to_string(frames) +
-                              "' (line " + std::to_string(frames_token.line) +
+                          "the file has more rows than 'Frames: " + std::to_string(frames) + "' (line " +
+                              std::to_string(frames_token.line) +
                               "); fix the frame count or remove the extra rows");
   }
   try {
@@ -555,7 +562,8 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
   for (int j = 0; j < s.num_joints(); ++j) {
     for (Channel c : s.joint(j).channels) {
       if (!IsRotation(c)) continue;
-      if (jc[j].n == 3) throw InvalidArgument("FormatBvh: joint '" + s.joint_name(j) + "' has more than 3 rotation channels");
+      if (jc[j].n == 3)
+        throw InvalidArgument("FormatBvh: joint '" + s.joint_name(j) + "' has more than 3 rotation channels");
       jc[j].axes[jc[j].n++] = ChannelAxis(c);
     }
   }
@@ -576,13 +584,13 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
     for (int j : order) {
       JointChannels& c = jc[j];
       double angles[3];
-      const bool continuous = branch == EulerBranch::kContinuous ||
-                              (branch == EulerBranch::kContinuousRoot && j == 0);
+      const bool continuous =
+          branch == EulerBranch::kContinuous || (branch == EulerBranch::kContinuousRoot && j == 0);
       const double* previous = (f > 0 && continuous) ? c.previous : nullptr;
       if (!AxisAnglesFromQuat(motion.rotation(f, j), c.axes, c.n, previous, angles)) {
         throw InvalidArgument("FormatBvh: frame " + std::to_string(f) + ": the rotation of joint '" +
-                              s.joint_name(j) + "' cannot be written with its " +
-                              std::to_string(c.n) + " rotation channels");
+                              s.joint_name(j) + "' cannot be written with its " + std::to_string(c.n) +
+                              " rotation channels");
       }
       int r = 0;
       for (Channel ch : s.joint(j).channels) {
@@ -611,8 +619,9 @@ void WriteBvh(const Motion& motion, const std::string& path, int decimals, Euler
   name.push_back('\0');
   const int fd = mkstemp(name.data());
   if (fd < 0) {
-    throw FileFormatError(path, 0, std::string("cannot create a file next to it (") +
-                                       std::strerror(errno) + "); check that the folder exists and is writable");
+    throw FileFormatError(path, 0,
+                          std::string("cannot create a file next to it (") + std::strerror(errno) +
+                              "); check that the folder exists and is writable");
   }
   size_t done = 0;
   while (done < text.size()) {
@@ -621,7 +630,8 @@ void WriteBvh(const Motion& motion, const std::string& path, int decimals, Euler
       const int err = errno;
       close(fd);
       std::remove(name.data());
-      throw FileFormatError(path, 0, std::string("writing failed (") + std::strerror(err) + "); check the free space");
+      throw FileFormatError(path, 0,
+                            std::string("writing failed (") + std::strerror(err) + "); check the free space");
     }
     done += static_cast<size_t>(n);
   }

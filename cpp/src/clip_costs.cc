@@ -38,12 +38,14 @@ Mat3 InverseRightJacobian(const Vec3& phi) {
 
 SecondDifferenceCost::SecondDifferenceCost(int dim, double scale) : dim_(dim), scale_(scale) {
   if (dim < 1) throw InvalidArgument("SecondDifferenceCost: dim must be >= 1");
-  if (!(scale >= 0.0) || !std::isfinite(scale)) throw InvalidArgument("SecondDifferenceCost: scale must be >= 0");
+  if (!(scale >= 0.0) || !std::isfinite(scale))
+    throw InvalidArgument("SecondDifferenceCost: scale must be >= 0");
   set_num_residuals(dim);
   for (int i = 0; i < 3; ++i) mutable_parameter_block_sizes()->push_back(dim);
 }
 
-bool SecondDifferenceCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+bool SecondDifferenceCost::Evaluate(double const* const* parameters, double* residuals,
+                                    double** jacobians) const {
   for (int i = 0; i < dim_; ++i) {
     residuals[i] = scale_ * (parameters[2][i] - 2.0 * parameters[1][i] + parameters[0][i]);
   }
@@ -78,7 +80,8 @@ bool RotationSecondDifferenceCost::Evaluate(double const* const* parameters, dou
   //   dv/drb = Jl^-1(v) Jl(rb),   dv/dra = -Jr^-1(v) Jl(ra).
   auto jl = [&](int b) { return LeftJacobian(Vec3(parameters[b][0], parameters[b][1], parameters[b][2])); };
   if (jacobians[0]) Store(InverseRightJacobian(v1) * jl(0), scale_, jacobians[0]);
-  if (jacobians[1]) Store(-(InverseRightJacobian(v2) + InverseLeftJacobian(v1)) * jl(1), scale_, jacobians[1]);
+  if (jacobians[1])
+    Store(-(InverseRightJacobian(v2) + InverseLeftJacobian(v1)) * jl(1), scale_, jacobians[1]);
   if (jacobians[2]) Store(InverseLeftJacobian(v2) * jl(2), scale_, jacobians[2]);
   return true;
 }
@@ -99,7 +102,8 @@ JointBlocks JointBlocks::Above(const Skeleton& skeleton, int point, const double
 
 void JointBlocks::Gather(double const* const* parameters, int num_dofs, double* full) const {
   std::copy(theta, theta + num_dofs, full);
-  for (size_t b = 0; b < offsets.size(); ++b) std::copy(parameters[b], parameters[b] + sizes[b], full + offsets[b]);
+  for (size_t b = 0; b < offsets.size(); ++b)
+    std::copy(parameters[b], parameters[b] + sizes[b], full + offsets[b]);
 }
 
 namespace {
@@ -135,7 +139,8 @@ void JointBlocks::Update(double const* const* parameters, FrameKinematics* kinem
 JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point,
                                              const Vec2& observed, double focal)
     : kin_(kinematics), blocks_(std::move(blocks)), point_(point), observed_(observed), focal_(focal) {
-  if (point < 0 || point >= kinematics->num_points()) throw InvalidArgument("JointBlockFeatureCost: point out of range");
+  if (point < 0 || point >= kinematics->num_points())
+    throw InvalidArgument("JointBlockFeatureCost: point out of range");
   set_num_residuals(2);
   auto* sizes = mutable_parameter_block_sizes();
   for (int s : blocks_.sizes) sizes->push_back(s);
@@ -144,7 +149,8 @@ JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointB
   sizes->push_back(2);
 }
 
-bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* residuals,
+                                     double** jacobians) const {
   const int n = kin_->num_dofs();
   const int nb = static_cast<int>(blocks_.sizes.size());
   blocks_.Update(parameters, kin_);
@@ -164,7 +170,8 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
   if (!want) return true;
   const double* jp = kin_->jacobian(point_);
   for (int b = 0; b < nb; ++b) {
-    if (jacobians[b]) ChainColumns(pj.d_point, 2, jp, n, blocks_.offsets[b], blocks_.sizes[b], -1.0, jacobians[b]);
+    if (jacobians[b])
+      ChainColumns(pj.d_point, 2, jp, n, blocks_.offsets[b], blocks_.sizes[b], -1.0, jacobians[b]);
   }
   if (jacobians[nb]) {
     for (int row = 0; row < 2; ++row) {
@@ -186,7 +193,8 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
 
 ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale)
     : kin_(kinematics), blocks_(std::move(blocks)), point_(point), scale_(scale) {
-  if (point < 0 || point >= kinematics->num_points()) throw InvalidArgument("ContactCost: point out of range");
+  if (point < 0 || point >= kinematics->num_points())
+    throw InvalidArgument("ContactCost: point out of range");
   if (!(scale >= 0.0) || !std::isfinite(scale)) throw InvalidArgument("ContactCost: scale must be >= 0");
   set_num_residuals(3);
   auto* sizes = mutable_parameter_block_sizes();
@@ -209,7 +217,8 @@ bool ContactCost::Evaluate(double const* const* parameters, double* residuals, d
   static constexpr double kIdentity[3][3] = {{1.0, 0.0, 0.0}, {0.0, 1.0, 0.0}, {0.0, 0.0, 1.0}};
   const double* jp = kin_->jacobian(point_);
   for (int b = 0; b < nb; ++b) {
-    if (jacobians[b]) ChainColumns(kIdentity, 3, jp, n, blocks_.offsets[b], blocks_.sizes[b], scale_, jacobians[b]);
+    if (jacobians[b])
+      ChainColumns(kIdentity, 3, jp, n, blocks_.offsets[b], blocks_.sizes[b], scale_, jacobians[b]);
   }
   if (jacobians[nb]) {
     std::fill(jacobians[nb], jacobians[nb] + 9, 0.0);
@@ -245,7 +254,8 @@ bool CameraRollCost::Evaluate(double const* const* parameters, double* residuals
   return true;
 }
 
-bool AnchorHeightCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+bool AnchorHeightCost::Evaluate(double const* const* parameters, double* residuals,
+                                double** jacobians) const {
   residuals[0] = scale_ * (parameters[0][1] - height_);
   if (jacobians && jacobians[0]) {
     jacobians[0][0] = 0.0;

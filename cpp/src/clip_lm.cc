@@ -3,7 +3,6 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Dense>
 #include <Eigen/SparseCholesky>
-
 #include <algorithm>
 #include <array>
 #include <atomic>
@@ -12,6 +11,7 @@
 #include <limits>
 #include <memory>
 #include <sstream>
+
 #include "motionrecon/clip_costs.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
@@ -62,11 +62,11 @@ struct Contact {
 
 // What one frame contributes to a step.
 struct FrameStep {
-  Matrix h;   // m x m (theta then y)
-  Vector g;   // m
-  Matrix e;   // m x 3 nc: couplings with the frame's contacts' anchors
-  Matrix haa; // 3 nc x 3 nc
-  Vector ga;  // 3 nc
+  Matrix h;    // m x m (theta then y)
+  Vector g;    // m
+  Matrix e;    // m x 3 nc: couplings with the frame's contacts' anchors
+  Matrix haa;  // 3 nc x 3 nc
+  Vector ga;   // 3 nc
   // After elimination:
   Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 3nc, 3nc x 3nc
   Matrix xb, xe;            // N x 9, N x 3nc
@@ -189,10 +189,11 @@ class Solver {
                     const std::vector<double>& anchors, FrameStep* step);
   // The cross-frame terms; with `grad` their gradient (theta, y, anchors laid out as the
   // unknowns) and the diagonal of theta's part, with `yy` the y-y blocks (k, k + d).
-  double CrossTerms(const std::vector<double>& theta, const std::vector<double>& y, std::vector<double>* g_theta,
-                    std::vector<double>* g_y, std::vector<double>* h_theta_diag,
+  double CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
+                    std::vector<double>* g_theta, std::vector<double>* g_y, std::vector<double>* h_theta_diag,
                     std::vector<std::array<Eigen::Matrix<double, kY, kY>, 3>>* yy);
-  double Cost(const std::vector<double>& theta, const std::vector<double>& y, const std::vector<double>& anchors);
+  double Cost(const std::vector<double>& theta, const std::vector<double>& y,
+              const std::vector<double>& anchors);
 
   const ClipSolverOptions& o_;
   const ClipProblem& p_;
@@ -288,8 +289,8 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
     for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k];
     s *= o_.prior_weight;
     double rho, d1;
-    Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone, sw * o_.prior_robust_angle, 1.0, s,
-         &rho, &d1);
+    Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone, sw * o_.prior_robust_angle,
+         1.0, s, &rho, &d1);
     cost += 0.5 * rho;
     if (!step) continue;
     for (int k = 0; k < n; ++k) {
@@ -325,7 +326,8 @@ double Solver::FrameTerms(int f, const std::vector<double>& theta, const std::ve
 }
 
 double Solver::CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
-                          std::vector<double>* g_theta, std::vector<double>* g_y, std::vector<double>* h_theta_diag,
+                          std::vector<double>* g_theta, std::vector<double>* g_y,
+                          std::vector<double>* h_theta_diag,
                           std::vector<std::array<Eigen::Matrix<double, kY, kY>, 3>>* yy) {
   if (nf_ < 3) return 0.0;
   double cost = 0.0;
@@ -349,7 +351,8 @@ double Solver::CrossTerms(const std::vector<double>& theta, const std::vector<do
         }
         if (into_yy && yy) {
           for (int a = 0; a < 3; ++a) {
-            for (int b = a; b < 3; ++b) (*yy)[k - 1 + a][b - a](offset + d, offset + d) += scale * scale * c3[a] * c3[b];
+            for (int b = a; b < 3; ++b)
+              (*yy)[k - 1 + a][b - a](offset + d, offset + d) += scale * scale * c3[a] * c3[b];
           }
         }
       }
@@ -403,7 +406,8 @@ ClipResult Solver::Run() {
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt;
   bool analysed = false;
   double cost = Cost(theta_, y_, anchors_);
-  if (!std::isfinite(cost)) throw InvalidArgument("the whole-clip solve cannot start: a feature point is behind its camera");
+  if (!std::isfinite(cost))
+    throw InvalidArgument("the whole-clip solve cannot start: a feature point is behind its camera");
   out.initial_cost = cost;
   double lambda = 1e-4, nu = 2.0;
   int iterations = 0, successful = 0;
@@ -538,7 +542,8 @@ ClipResult Solver::Run() {
           }
           for (size_t cj = 0; cj < contacts_[f].size(); ++cj) {
             const int c2 = contacts_[f][cj].index;
-            for (int q2 = 0; q2 < kA; ++q2) add(iq, nf_ * kY + kA * c2 + q2, s.s_aa(kA * ci + q, kA * cj + q2));
+            for (int q2 = 0; q2 < kA; ++q2)
+              add(iq, nf_ * kY + kA * c2 + q2, s.s_aa(kA * ci + q, kA * cj + q2));
           }
         }
       }
@@ -561,7 +566,8 @@ ClipResult Solver::Run() {
     std::vector<double> lam(n_all);  // the damping, diagonal
     for (int f = 0; f < nf_; ++f) {
       for (int k = 0; k < nd_; ++k) lam[static_cast<size_t>(f) * nd_ + k] = steps[f].dtheta_diag(k);
-      for (int k = 0; k < kY; ++k) lam[n_theta + f * kY + k] = fixed_[f * kY + k] ? 0.0 : damp(d_y[f * kY + k]);
+      for (int k = 0; k < kY; ++k)
+        lam[n_theta + f * kY + k] = fixed_[f * kY + k] ? 0.0 : damp(d_y[f * kY + k]);
     }
     for (int c = 0; c < kA * nc_; ++c) lam[n_theta + n_y + c] = damp(d_a[c]);
     // z = M^-1 b by the elimination (frames in parallel on long clips).
@@ -576,7 +582,8 @@ ClipResult Solver::Run() {
         for (int f = b0; f < e0; ++f) {
           const FrameStep& s = steps[f];
           xg[f] = s.chol.solve(bvec.segment(static_cast<size_t>(f) * nd_, nd_));
-          const Vector ry = bvec.segment(n_theta + f * kY, kY) - s.h.topRightCorner(nd_, kY).transpose() * xg[f];
+          const Vector ry =
+              bvec.segment(n_theta + f * kY, kY) - s.h.topRightCorner(nd_, kY).transpose() * xg[f];
           for (int k = 0; k < kY; ++k) rhs(f * kY + k) = fixed_[f * kY + k] ? 0.0 : ry(k);
           if (!contacts_[f].empty()) ra[f] = s.e.topRows(nd_).transpose() * xg[f];
         }
@@ -601,7 +608,8 @@ ClipResult Solver::Run() {
           dt = xg[f];
           dt.noalias() -= s.xb * dy;
           for (int ci = 0; ci < nct; ++ci) {
-            for (int q = 0; q < kA; ++q) dt.noalias() -= s.xe.col(kA * ci + q) * zr(nf_ * kY + kA * contacts_[f][ci].index + q);
+            for (int q = 0; q < kA; ++q)
+              dt.noalias() -= s.xe.col(kA * ci + q) * zr(nf_ * kY + kA * contacts_[f][ci].index + q);
           }
         }
       });
@@ -645,7 +653,8 @@ ClipResult Solver::Run() {
       });
       for (int f = 0; f < nf_; ++f) {
         for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-          for (int q = 0; q < kA; ++q) (*out)(n_theta + n_y + kA * contacts_[f][ci].index + q) += oa[f](kA * ci + q);
+          for (int q = 0; q < kA; ++q)
+            (*out)(n_theta + n_y + kA * contacts_[f][ci].index + q) += oa[f](kA * ci + q);
         }
       }
       for (size_t i = 0; i < n_all; ++i) (*out)(i) += lam[i] * v(i);
@@ -686,7 +695,8 @@ ClipResult Solver::Run() {
     // The model's decrease: -g.d - 1/2 d.(K - damping).d.
     apply_k(delta, &kp);
     double model = 0.0;
-    for (size_t i = 0; i < n_all; ++i) model += bvec(i) * delta(i) - 0.5 * delta(i) * (kp(i) - lam[i] * delta(i));
+    for (size_t i = 0; i < n_all; ++i)
+      model += bvec(i) * delta(i) - 0.5 * delta(i) * (kp(i) - lam[i] * delta(i));
     std::vector<double> theta2 = theta_, y2 = y_, anchors2 = anchors_;
     for (size_t i = 0; i < n_theta; ++i) theta2[i] += delta(i);
     for (size_t i = 0; i < n_y; ++i) y2[i] += fixed_[i] ? 0.0 : delta(n_theta + i);

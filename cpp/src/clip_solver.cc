@@ -3,8 +3,8 @@
 #include <ceres/ceres.h>
 
 #include <chrono>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <memory>
 
 #include "clip_lm.h"
@@ -59,9 +59,11 @@ std::string ClipSolverOptions::Validate() const {
 
 std::string ClipProblem::Validate() const {
   if (!skeleton) return "ClipProblem.skeleton: is null";
-  if (!(frame_time > 0.0) || !std::isfinite(frame_time)) return "ClipProblem.frame_time: must be a finite time > 0 s";
+  if (!(frame_time > 0.0) || !std::isfinite(frame_time))
+    return "ClipProblem.frame_time: must be a finite time > 0 s";
   if (!(focal_length >= 1e-3) || (std::isfinite(focal_length) && focal_length > 1e6)) {
-    return "ClipProblem.focal_length: must be in [1e-3, 1e6] (normalised units) or infinity (weak perspective)";
+    return "ClipProblem.focal_length: must be in [1e-3, 1e6] (normalised units) or infinity (weak "
+           "perspective)";
   }
   // The per-frame data have the per-frame solver's rules.
   PoseProblem p;
@@ -92,12 +94,14 @@ std::string ClipProblem::Validate() const {
   for (size_t c = 0; c < contacts.size(); ++c) {
     const ClipContact& k = contacts[c];
     const std::string where = "ClipProblem.contacts[" + std::to_string(c) + "]";
-    if (k.point < 0 || k.point >= skeleton->num_points()) return where + ".point: not a point of the skeleton";
+    if (k.point < 0 || k.point >= skeleton->num_points())
+      return where + ".point: not a point of the skeleton";
     if (k.first_frame < 0 || k.last_frame >= num_frames || k.first_frame > k.last_frame) {
       return where + ": frames " + std::to_string(k.first_frame) + ".." + std::to_string(k.last_frame) +
              " are not an interval of 0.." + std::to_string(num_frames - 1);
     }
-    if (!std::isfinite(k.height) || std::abs(k.height) > 1e3) return where + ".height: not a finite height within 1000 m";
+    if (!std::isfinite(k.height) || std::abs(k.height) > 1e3)
+      return where + ".height: not a finite height within 1000 m";
   }
   return "";
 }
@@ -212,8 +216,8 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       ceres::LossFunction* rho = nullptr;
       if (options.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(options.loss_scale);
       if (options.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(options.loss_scale);
-      ceres::LossFunction* loss = (rho == nullptr && w == 1.0) ? nullptr
-                                      : new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP);
+      ceres::LossFunction* loss =
+          (rho == nullptr && w == 1.0) ? nullptr : new ceres::ScaledLoss(rho, w, ceres::TAKE_OWNERSHIP);
       params.push_back(&rotation[3 * f]);
       params.push_back(&gamma[f]);
       params.push_back(&root_image[2 * f]);
@@ -282,8 +286,8 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     }
     const double s_contact = sf / options.contact_sigma;
     for (size_t c = 0; c < problem.contacts.size(); ++c) {
-      pr.AddResidualBlock(new AnchorHeightCost(problem.contacts[c].height, sf / options.contact_height_sigma), nullptr,
-                          &anchor[3 * c]);
+      pr.AddResidualBlock(new AnchorHeightCost(problem.contacts[c].height, sf / options.contact_height_sigma),
+                          nullptr, &anchor[3 * c]);
     }
     for (int f = 0; f < nf; ++f) {
       pr.AddParameterBlock(root + 3 * f, 3);
@@ -313,8 +317,9 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   so.linear_solver_type = ceres::SPARSE_NORMAL_CHOLESKY;
   // Measured on a 49-frame clip (2262 unknowns): CXSparse 8 ms per iteration,
   // Eigen 9 ms, SuiteSparse (CHOLMOD) 22 ms; CGNR and Schur solvers slower still.
-  so.sparse_linear_algebra_library_type =
-      ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::CX_SPARSE) ? ceres::CX_SPARSE : ceres::EIGEN_SPARSE;
+  so.sparse_linear_algebra_library_type = ceres::IsSparseLinearAlgebraLibraryTypeAvailable(ceres::CX_SPARSE)
+                                              ? ceres::CX_SPARSE
+                                              : ceres::EIGEN_SPARSE;
   so.max_num_iterations = options.max_iterations;
   so.function_tolerance = options.function_tolerance;
   so.gradient_tolerance = 1e-10;

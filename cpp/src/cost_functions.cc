@@ -17,9 +17,14 @@ Skeleton WithoutRootTranslation(const Skeleton& skeleton) {
 
 FrameKinematics::FrameKinematics(SkeletonPtr skeleton, std::vector<Quat> base_rotations,
                                  std::vector<int> points)
-    : skeleton_(std::move(skeleton)), base_(std::move(base_rotations)), points_(std::move(points)),
-      num_dofs_(skeleton_->dof_map().num_dofs()), ws_(*skeleton_), theta_(num_dofs_, 0.0),
-      positions_(points_.size()), jacobian_(points_.size() * 3 * num_dofs_),
+    : skeleton_(std::move(skeleton)),
+      base_(std::move(base_rotations)),
+      points_(std::move(points)),
+      num_dofs_(skeleton_->dof_map().num_dofs()),
+      ws_(*skeleton_),
+      theta_(num_dofs_, 0.0),
+      positions_(points_.size()),
+      jacobian_(points_.size() * 3 * num_dofs_),
       scratch_positions_(points_.size() * 3) {
   if (skeleton_->dof_map().root_translation()) {
     throw InvalidArgument("FrameKinematics: the solver's DOF map must not translate the root");
@@ -28,7 +33,8 @@ FrameKinematics::FrameKinematics(SkeletonPtr skeleton, std::vector<Quat> base_ro
     throw InvalidArgument("FrameKinematics: base_rotations must have one quaternion per joint");
   }
   for (int p : points_) {
-    if (p < 0 || p >= skeleton_->num_points()) throw InvalidArgument("FrameKinematics: point index out of range");
+    if (p < 0 || p >= skeleton_->num_points())
+      throw InvalidArgument("FrameKinematics: point index out of range");
   }
 }
 
@@ -37,7 +43,8 @@ void FrameKinematics::Update(const double* theta) {
   PointJacobian(*skeleton_, Vec3(0.0), base_.data(), theta, points_.data(), num_points(), &ws_,
                 scratch_positions_.data(), jacobian_.data());
   for (int i = 0; i < num_points(); ++i) {
-    positions_[i] = Vec3(scratch_positions_[3 * i], scratch_positions_[3 * i + 1], scratch_positions_[3 * i + 2]);
+    positions_[i] =
+        Vec3(scratch_positions_[3 * i], scratch_positions_[3 * i + 1], scratch_positions_[3 * i + 2]);
   }
   std::copy(theta, theta + num_dofs_, theta_.begin());
   valid_ = true;
@@ -59,7 +66,11 @@ void FrameKinematics::CameraRotation(const double* r, const Mat3** rotation, con
 
 FeatureCost::FeatureCost(FrameKinematics* kinematics, int point, const Vec2& observed, double focal,
                          bool root_is_unknown, const Vec2& root_image)
-    : kin_(kinematics), point_(point), observed_(observed), focal_(focal), root_unknown_(root_is_unknown),
+    : kin_(kinematics),
+      point_(point),
+      observed_(observed),
+      focal_(focal),
+      root_unknown_(root_is_unknown),
       root_image_(root_image) {
   set_num_residuals(2);
   auto* sizes = mutable_parameter_block_sizes();

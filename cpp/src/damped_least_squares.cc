@@ -14,8 +14,8 @@ namespace {
 // Lower triangle (env[i] <= j <= i) of J^T J for the m x n row-major J, into
 // the n x n row-major `jtj`, plus the column sums of squares and J^T f. Zeros
 // of J are skipped; the inner loops run over contiguous j and vectorise.
-MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m, int n, const int* env, double* jtj,
-                                      double* jtf, double* column_sq, const double* zeros) {
+MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m, int n, const int* env,
+                                      double* jtj, double* jtf, double* column_sq, const double* zeros) {
   std::fill(jtj, jtj + static_cast<size_t>(n) * n, 0.0);
   std::fill(jtf, jtf + n, 0.0);
   std::fill(column_sq, column_sq + n, 0.0);
@@ -102,9 +102,9 @@ void CheckEnvelope(const double* jac, int m, int n, const int* env) {
       if (row[i] == 0.0) continue;
       if (first < 0) first = i;
       if (first < env[i]) {
-        throw std::logic_error("damped least squares: Jacobian row " + std::to_string(r) + " couples unknowns " +
-                               std::to_string(first) + " and " + std::to_string(i) + " outside the envelope (" +
-                               std::to_string(env[i]) + ")");
+        throw std::logic_error("damped least squares: Jacobian row " + std::to_string(r) +
+                               " couples unknowns " + std::to_string(first) + " and " + std::to_string(i) +
+                               " outside the envelope (" + std::to_string(env[i]) + ")");
       }
     }
   }

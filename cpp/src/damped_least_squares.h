@@ -69,7 +69,8 @@ struct DampedLeastSquaresSummary {
 
 // Buffers kept between solves (one per thread).
 struct DampedLeastSquaresWorkspace {
-  std::vector<double> residuals, trial_residuals, jacobian, jtj, factor, g, scaling, step, dx, trial_x, column, zeros;
+  std::vector<double> residuals, trial_residuals, jacobian, jtj, factor, g, scaling, step, dx, trial_x,
+      column, zeros;
   std::vector<int> envelope;
 };
 
@@ -78,7 +79,8 @@ struct DampedLeastSquaresWorkspace {
 // smallest j <= i such that some residual depends on both x_i and x_j;
 // derivatives outside that pattern must be zero.
 DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f, const double* prior,
-                                                  const int* envelope, const DampedLeastSquaresOptions& options,
-                                                  double* x, DampedLeastSquaresWorkspace* workspace);
+                                                  const int* envelope,
+                                                  const DampedLeastSquaresOptions& options, double* x,
+                                                  DampedLeastSquaresWorkspace* workspace);
 
 }  // namespace motionrecon::internal

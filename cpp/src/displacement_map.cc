@@ -46,7 +46,8 @@ Displacement Difference(const Motion& x, const Motion& reference) {
   for (int f = 0; f < d.num_frames; ++f) {
     d.root[f] = x.root_position(f) - reference.root_position(f);
     for (int j = 0; j < d.num_joints; ++j) {
-      d.rotations[f * d.num_joints + j] = QuatLog(glm::conjugate(reference.rotation(f, j)) * x.rotation(f, j));
+      d.rotations[f * d.num_joints + j] =
+          QuatLog(glm::conjugate(reference.rotation(f, j)) * x.rotation(f, j));
     }
   }
   return d;
@@ -58,7 +59,8 @@ Motion Add(const Motion& reference, const Displacement& d) {
       d.rotations.size() != static_cast<size_t>(d.num_frames) * d.num_joints) {
     throw InvalidArgument("Add: the displacement has " + std::to_string(d.num_frames) + " frames x " +
                           std::to_string(d.num_joints) + " joints, the reference " +
-                          std::to_string(reference.num_frames()) + " x " + std::to_string(reference.num_joints()));
+                          std::to_string(reference.num_frames()) + " x " +
+                          std::to_string(reference.num_joints()));
   }
   std::vector<Vec3> roots(d.num_frames);
   std::vector<Quat> rots(d.rotations.size());
@@ -80,7 +82,8 @@ std::vector<double> DofDifference(const Motion& x, const Motion& reference) {
     double* row = &theta[static_cast<size_t>(f) * n];
     if (map.root_translation()) row[0] = d.root[f].x, row[1] = d.root[f].y, row[2] = d.root[f].z;
     for (int j = 0; j < d.num_joints; ++j) {
-      if (map.joint_dofs(j) > 0) Project(map.axes(j), d.rotations[f * d.num_joints + j], row + map.joint_offset(j));
+      if (map.joint_dofs(j) > 0)
+        Project(map.axes(j), d.rotations[f * d.num_joints + j], row + map.joint_offset(j));
     }
   }
   return theta;
@@ -91,12 +94,13 @@ Motion AddDofs(const Motion& reference, const std::vector<double>& theta) {
   const int n = s.dof_map().num_dofs();
   const int nf = reference.num_frames();
   if (theta.size() != static_cast<size_t>(nf) * n) {
-    throw InvalidArgument("AddDofs: expected frames x DOF = " + std::to_string(nf) + " x " + std::to_string(n) +
-                          " values, got " + std::to_string(theta.size()));
+    throw InvalidArgument("AddDofs: expected frames x DOF = " + std::to_string(nf) + " x " +
+                          std::to_string(n) + " values, got " + std::to_string(theta.size()));
   }
   for (size_t i = 0; i < theta.size(); ++i) {
     if (!std::isfinite(theta[i])) {
-      throw InvalidArgument("AddDofs: theta[" + std::to_string(i / n) + ", " + std::to_string(i % n) + "] is not finite");
+      throw InvalidArgument("AddDofs: theta[" + std::to_string(i / n) + ", " + std::to_string(i % n) +
+                            "] is not finite");
     }
   }
   FkWorkspace ws(s);
@@ -106,7 +110,8 @@ Motion AddDofs(const Motion& reference, const std::vector<double>& theta) {
     const double* t = &theta[static_cast<size_t>(f) * n];
     PoseWithDofs(s, reference.root_position(f), reference.frame_rotations(f), t, &ws);
     roots[f] = ws.positions[0];
-    std::copy(ws.local_rotations.begin(), ws.local_rotations.end(), rots.begin() + static_cast<size_t>(f) * s.num_joints());
+    std::copy(ws.local_rotations.begin(), ws.local_rotations.end(),
+              rots.begin() + static_cast<size_t>(f) * s.num_joints());
   }
   return Motion(reference.skeleton_ptr(), reference.frame_time(), std::move(roots), std::move(rots));
 }
@@ -117,8 +122,8 @@ Motion SmoothDofDisplacement(const Motion& reference, const std::vector<double>&
   const int n = reference.skeleton().dof_map().num_dofs();
   const int k = static_cast<int>(sample_times.size());
   if (theta.size() != static_cast<size_t>(k) * n) {
-    throw InvalidArgument("SmoothDofDisplacement: theta must hold samples x DOF = " + std::to_string(k) + " x " +
-                          std::to_string(n) + " values");
+    throw InvalidArgument("SmoothDofDisplacement: theta must hold samples x DOF = " + std::to_string(k) +
+                          " x " + std::to_string(n) + " values");
   }
   if (!weights.empty() && weights.size() != sample_times.size()) {
     throw InvalidArgument("SmoothDofDisplacement: weights must be empty or one per sample");
@@ -129,10 +134,11 @@ Motion SmoothDofDisplacement(const Motion& reference, const std::vector<double>&
     throw InvalidArgument("SmoothDofDisplacement: the domain must cover the reference clip [0, " +
                           std::to_string(reference.duration()) + "] s");
   }
-  const MultilevelBSpline spline = MultilevelBSpline::Fit(sample_times.data(), k, theta.data(), n,
-                                                          weights.empty() ? nullptr : weights.data(), options);
+  const MultilevelBSpline spline = MultilevelBSpline::Fit(
+      sample_times.data(), k, theta.data(), n, weights.empty() ? nullptr : weights.data(), options);
   std::vector<double> times(reference.num_frames());
-  for (int f = 0; f < reference.num_frames(); ++f) times[f] = std::min(f * reference.frame_time(), options.end);
+  for (int f = 0; f < reference.num_frames(); ++f)
+    times[f] = std::min(f * reference.frame_time(), options.end);
   std::vector<double> dense(static_cast<size_t>(reference.num_frames()) * n);
   spline.Evaluate(times.data(), reference.num_frames(), dense.data());
   return AddDofs(reference, dense);

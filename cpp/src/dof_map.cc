@@ -53,8 +53,7 @@ std::string DofMap::Describe(const std::vector<std::string>& joint_names) const 
   if (root_translation_) out << "\n  root translation: 3";
   for (size_t j = 0; j < axes_.size(); ++j) {
     if (axes_[j].empty()) continue;
-    out << "\n  " << (j < joint_names.size() ? joint_names[j] : std::to_string(j)) << ": "
-        << axes_[j].size();
+    out << "\n  " << (j < joint_names.size() ? joint_names[j] : std::to_string(j)) << ": " << axes_[j].size();
     if (axes_[j].size() == 1) {
       const Vec3& a = axes_[j][0];
       out << " (hinge about " << a.x << " " << a.y << " " << a.z << ")";

@@ -24,7 +24,8 @@ PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
   const size_t nj = p.skeleton->num_joints(), np = p.points.size();
   for (int f : frames) {
     q.reference.insert(q.reference.end(), p.reference.begin() + f * nj, p.reference.begin() + (f + 1) * nj);
-    q.features.insert(q.features.end(), p.features.begin() + f * np * 2, p.features.begin() + (f + 1) * np * 2);
+    q.features.insert(q.features.end(), p.features.begin() + f * np * 2,
+                      p.features.begin() + (f + 1) * np * 2);
     q.weights.insert(q.weights.end(), p.weights.begin() + f * np, p.weights.begin() + (f + 1) * np);
   }
   return q;

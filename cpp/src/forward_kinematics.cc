@@ -62,8 +62,8 @@ Vec3 Increment(const DofMap& map, const FkWorkspace& ws, int j, const double* th
 }
 }  // namespace
 
-void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
-                       const Quat* local_rotations, FkWorkspace* ws) {
+void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position, const Quat* local_rotations,
+                       FkWorkspace* ws) {
   CheckWorkspace(skeleton, *ws);
   const int nj = ws->num_joints;
   if (ws->local_rotations.data() != local_rotations) {
@@ -76,8 +76,8 @@ void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
     const int p = joints[j].parent;
     ws->global_rotations[j] = ws->global_rotations[p] * ws->local_rotations[j];
     // Joints that sit on their parent (zero offset) need no rotation.
-    ws->positions[j] = ws->zero_offset[j] ? ws->positions[p]
-                                          : ws->positions[p] + ws->global_rotations[p] * joints[j].offset;
+    ws->positions[j] =
+        ws->zero_offset[j] ? ws->positions[p] : ws->positions[p] + ws->global_rotations[p] * joints[j].offset;
   }
   const auto& ends = skeleton.end_sites();
   for (size_t e = 0; e < ends.size(); ++e) {
@@ -172,8 +172,8 @@ void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
 }
 
 void PointJacobian(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
-                   const double* theta, const int* points, int n, FkWorkspace* ws,
-                   double* positions, double* jacobian) {
+                   const double* theta, const int* points, int n, FkWorkspace* ws, double* positions,
+                   double* jacobian) {
   PoseWithDofs(skeleton, base_root, base_rotations, theta, ws);
   DofAxes(skeleton, theta, ws);
   const DofMap& map = skeleton.dof_map();

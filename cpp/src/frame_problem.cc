@@ -19,8 +19,9 @@ FrameProblem::FrameProblem(const Shared& sh, int frame, const std::vector<int>& 
   kin_ = std::make_unique<FrameKinematics>(sh.solver_skeleton, std::move(base), points);
   points_ = points;
   root_present_ = sh.root_slot >= 0 && Weight(p, frame, sh.root_slot) > 0.0;
-  const Vec2 root_image = root_present_ ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1])
-                                        : Vec2(0.0);
+  const Vec2 root_image = root_present_
+                              ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1])
+                              : Vec2(0.0);
   theta.assign(sh.num_dofs, 0.0);
   with_prior_ = with_prior;
   for (size_t i = 0; i < slots.size(); ++i) {
@@ -63,7 +64,8 @@ ceres::Problem& FrameProblem::problem() {
     if (root_present_) {
       problem_->AddResidualBlock(costs_[t].get(), loss.release(), theta.data(), rotation, &gamma);
     } else {
-      problem_->AddResidualBlock(costs_[t].get(), loss.release(), theta.data(), rotation, &gamma, root_image_param);
+      problem_->AddResidualBlock(costs_[t].get(), loss.release(), theta.data(), rotation, &gamma,
+                                 root_image_param);
     }
   }
   if (with_prior_ && sh_.num_dofs > 0) {
@@ -100,16 +102,18 @@ ceres::Solver::Summary FrameProblem::Solve(bool body, bool camera) {
   ceres::Problem& pr = problem();
   auto set = [&](double* block, bool variable) {
     if (!pr.HasParameterBlock(block)) return;
-    if (variable) pr.SetParameterBlockVariable(block);
-    else pr.SetParameterBlockConstant(block);
+    if (variable)
+      pr.SetParameterBlockVariable(block);
+    else
+      pr.SetParameterBlockConstant(block);
   };
   set(theta.data(), body);
   set(rotation, camera);
   set(&gamma, camera);
   if (!root_present_) set(root_image_param, camera);
   ceres::Solver::Options so;
-  so.linear_solver_type = sh_.options.dense_solver == DenseSolver::kQr ? ceres::DENSE_QR
-                                                                      : ceres::DENSE_NORMAL_CHOLESKY;
+  so.linear_solver_type =
+      sh_.options.dense_solver == DenseSolver::kQr ? ceres::DENSE_QR : ceres::DENSE_NORMAL_CHOLESKY;
   so.max_num_iterations = sh_.options.max_iterations;
   so.function_tolerance = sh_.options.function_tolerance;
   so.gradient_tolerance = sh_.options.gradient_tolerance;

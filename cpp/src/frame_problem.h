@@ -35,8 +35,8 @@ struct Shared {
   const PoseProblem& problem;
   SkeletonPtr solver_skeleton;  // DOF map without root translation
   int num_dofs;
-  int root_slot;                 // index in problem.points of the root joint, or -1
-  std::vector<int> torso_slots;  // slots of pelvis + hips (the paper's 3 points), may be partial
+  int root_slot;                    // index in problem.points of the root joint, or -1
+  std::vector<int> torso_slots;     // slots of pelvis + hips (the paper's 3 points), may be partial
   std::vector<int> fallback_slots;  // other torso points for the initial camera
   // MOTIONRECON_CHECK_ENVELOPE set: check every Jacobian against its envelope (tests).
   bool check_envelope = std::getenv("MOTIONRECON_CHECK_ENVELOPE") != nullptr;

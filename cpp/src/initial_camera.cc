@@ -80,7 +80,8 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   FrameProblem fit(sh, frame, use, false);
   // Scale guess: root-relative spread in 3D (reference pose) over its spread in 2D.
   fit.kinematics().Update(fit.theta.data());
-  Vec2 centre = root_present ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1]) : Vec2(0.0);
+  Vec2 centre =
+      root_present ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1]) : Vec2(0.0);
   if (!root_present) {
     for (int s : use) centre += Vec2(Feature(p, frame, s)[0], Feature(p, frame, s)[1]) / double(use.size());
   }
@@ -97,7 +98,8 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   if (std::isfinite(sh.options.focal_length)) {
     // Perspective: start with every point well in front (s = gamma - c_z / f > 0).
     double reach = 0.0;
-    for (size_t i = 0; i < use.size(); ++i) reach = std::max(reach, glm::length(fit.kinematics().position(i)));
+    for (size_t i = 0; i < use.size(); ++i)
+      reach = std::max(reach, glm::length(fit.kinematics().position(i)));
     gamma0 = std::max(gamma0, 2.0 * reach / sh.options.focal_length);
   }
   // All features at the reference pose, to choose between the candidates.

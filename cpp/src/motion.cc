@@ -9,8 +9,10 @@ namespace motionrecon {
 
 Motion::Motion(SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_positions,
                std::vector<Quat> rotations)
-    : skeleton_(std::move(skeleton)), frame_time_(frame_time),
-      root_positions_(std::move(root_positions)), rotations_(std::move(rotations)) {
+    : skeleton_(std::move(skeleton)),
+      frame_time_(frame_time),
+      root_positions_(std::move(root_positions)),
+      rotations_(std::move(rotations)) {
   if (!skeleton_) throw InvalidArgument("Motion: skeleton is null");
   if (!(frame_time_ > 0.0) || !std::isfinite(frame_time_)) {
     throw InvalidArgument("Motion: frame_time must be a positive number of seconds, got " +
@@ -21,8 +23,8 @@ Motion::Motion(SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_p
   if (f == 0) throw InvalidArgument("Motion: needs at least one frame");
   if (rotations_.size() != f * j) {
     throw InvalidArgument("Motion: rotations hold " + std::to_string(rotations_.size()) +
-                          " quaternions, expected frames x joints = " + std::to_string(f) +
-                          " x " + std::to_string(j));
+                          " quaternions, expected frames x joints = " + std::to_string(f) + " x " +
+                          std::to_string(j));
   }
   for (size_t i = 0; i < f; ++i) {
     const Vec3& p = root_positions_[i];
@@ -34,9 +36,8 @@ Motion::Motion(SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_p
     Quat& q = rotations_[i];
     const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
     if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-4) {
-      throw InvalidArgument("Motion: rotations[" + std::to_string(i / j) + ", " +
-                            std::to_string(i % j) + "] (joint '" + skeleton_->joint_name(i % j) +
-                            "') has norm " + std::to_string(n) +
+      throw InvalidArgument("Motion: rotations[" + std::to_string(i / j) + ", " + std::to_string(i % j) +
+                            "] (joint '" + skeleton_->joint_name(i % j) + "') has norm " + std::to_string(n) +
                             "; pass unit quaternions in (w, x, y, z) order");
     }
     q /= n;
@@ -45,14 +46,15 @@ Motion::Motion(SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_p
 
 Motion::Motion(Trusted, SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_positions,
                std::vector<Quat> rotations)
-    : skeleton_(std::move(skeleton)), frame_time_(frame_time),
-      root_positions_(std::move(root_positions)), rotations_(std::move(rotations)) {}
+    : skeleton_(std::move(skeleton)),
+      frame_time_(frame_time),
+      root_positions_(std::move(root_positions)),
+      rotations_(std::move(rotations)) {}
 
 Motion Motion::Slice(int begin, int end) const {
   if (begin < 0 || end > num_frames() || begin >= end) {
-    throw InvalidArgument("Motion::Slice: range [" + std::to_string(begin) + ", " +
-                          std::to_string(end) + ") is empty or outside [0, " +
-                          std::to_string(num_frames()) + ")");
+    throw InvalidArgument("Motion::Slice: range [" + std::to_string(begin) + ", " + std::to_string(end) +
+                          ") is empty or outside [0, " + std::to_string(num_frames()) + ")");
   }
   const int j = num_joints();
   return Motion(Trusted{}, skeleton_, frame_time_,
@@ -64,8 +66,8 @@ Motion Motion::Slice(int begin, int end) const {
 namespace {
 
 // Frame pair and fraction of time t (seconds) in a clip; throws outside it.
-void Bracket(const char* who, size_t index, double t, double frame_time, int last, double duration, int* f0, int* f1,
-             double* u) {
+void Bracket(const char* who, size_t index, double t, double frame_time, int last, double duration, int* f0,
+             int* f1, double* u) {
   const double tol = 1e-9;
   if (!std::isfinite(t) || t < -tol || t > duration + tol) {
     throw InvalidArgument(std::string(who) + ": times[" + std::to_string(index) + "] = " + std::to_string(t) +
@@ -109,7 +111,8 @@ Motion Motion::SamplePerJoint(const std::vector<double>& times, double frame_tim
   const size_t j = num_joints();
   if (times.empty() || times.size() % j != 0) {
     throw InvalidArgument("Motion::SamplePerJoint: times must hold N x " + std::to_string(j) +
-                          " values (one per joint per output frame), N >= 1; got " + std::to_string(times.size()));
+                          " values (one per joint per output frame), N >= 1; got " +
+                          std::to_string(times.size()));
   }
   CheckFrameTime(who, frame_time);
   const size_t n = times.size() / j;
@@ -133,7 +136,8 @@ Motion Motion::Resample(double fps) const {
   }
   const double count = std::floor(duration() * fps + 1e-9) + 1.0;
   if (count > 1e8) {
-    throw InvalidArgument("Motion::Resample: " + std::to_string(fps) + " fps would give more than 1e8 frames");
+    throw InvalidArgument("Motion::Resample: " + std::to_string(fps) +
+                          " fps would give more than 1e8 frames");
   }
   const int n = static_cast<int>(count);
   std::vector<double> times(n);
@@ -143,8 +147,9 @@ Motion Motion::Resample(double fps) const {
 
 Motion Motion::WithSkeleton(SkeletonPtr skeleton) const {
   if (!skeleton || !skeleton->SameTopology(*skeleton_)) {
-    throw InvalidArgument("Motion::WithSkeleton: the new skeleton must have the same joints, "
-                          "parents and End Sites");
+    throw InvalidArgument(
+        "Motion::WithSkeleton: the new skeleton must have the same joints, "
+        "parents and End Sites");
   }
   return Motion(Trusted{}, std::move(skeleton), frame_time_, root_positions_, rotations_);
 }

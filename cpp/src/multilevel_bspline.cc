@@ -53,14 +53,15 @@ inline int Locate(double t, double start, double h, int n, double* u) {
 // Solves the symmetric positive definite banded system A x = b in place
 // (A: m rows, band[j * 4 + d] = A(j, j + d), d = 0..3; b: m x C row-major,
 // column `channel` only when channel >= 0, all columns otherwise).
-MR_VECTOR_CLONES void BandCholeskySolve(const std::vector<double>& band, int m, double* b, int channels, int channel) {
+MR_VECTOR_CLONES void BandCholeskySolve(const std::vector<double>& band, int m, double* b, int channels,
+                                        int channel) {
   // L L^T with L(j, j - d) stored at band[j * 4 + d] (d = 0 diagonal).
   std::vector<double> l(static_cast<size_t>(m) * 4, 0.0);
   for (int j = 0; j < m; ++j) {
     for (int d = 3; d >= 1; --d) {  // L(j, j-d)
       const int i = j - d;
       if (i < 0) continue;
-      double s = band[i * 4 + d];  // A(i, j) = A(j, i)
+      double s = band[i * 4 + d];         // A(i, j) = A(j, i)
       for (int e = 1; e + d <= 3; ++e) {  // sum_k L(j,k) L(i,k), k = i - e
         const int k = i - e;
         if (k < 0) break;
@@ -119,9 +120,12 @@ double AddRidge(std::vector<double>* band, int m) {
 // polynomial of degree <= 3 (lower when there are fewer distinct times) on
 // a lattice of n intervals: for a cubic p on uniform knots,
 // c_i = p(tau_i) - h^2 p''(tau_i) / 6 at the control point's knot tau_i.
-MR_VECTOR_CLONES std::vector<double> PolynomialTarget(const std::vector<double>& times, const std::vector<double>& weights,
-                                     const std::vector<double>& values, const std::vector<char>& present,
-                                     bool per_channel, int channels, double start, double length, double h, int n) {
+MR_VECTOR_CLONES std::vector<double> PolynomialTarget(const std::vector<double>& times,
+                                                      const std::vector<double>& weights,
+                                                      const std::vector<double>& values,
+                                                      const std::vector<char>& present, bool per_channel,
+                                                      int channels, double start, double length, double h,
+                                                      int n) {
   std::vector<double> out(static_cast<size_t>(n + 3) * channels, 0.0);
   const double scale = length > 0.0 ? length : 1.0;
   // Normal equations in s = (t - start) / length, monomials 1, s, s^2, s^3:
@@ -182,12 +186,11 @@ MR_VECTOR_CLONES std::vector<double> PolynomialTarget(const std::vector<double>&
   return out;
 }
 
-
 // Normal matrix B^T W B of a lattice of n intervals (band[j * 4 + d] =
 // A(j, j + d)); with `channel` >= 0 only the samples present in that channel.
-std::vector<double> NormalBand(const std::vector<double>& times, const std::vector<double>& weights, double start,
-                               double h, int n, const std::vector<char>* present = nullptr, int channels = 0,
-                               int channel = -1) {
+std::vector<double> NormalBand(const std::vector<double>& times, const std::vector<double>& weights,
+                               double start, double h, int n, const std::vector<char>* present = nullptr,
+                               int channels = 0, int channel = -1) {
   std::vector<double> band(static_cast<size_t>(n + 3) * 4, 0.0);
   for (size_t k = 0; k < times.size(); ++k) {
     if (channel >= 0 && !(*present)[k * channels + channel]) continue;
@@ -204,7 +207,8 @@ std::vector<double> NormalBand(const std::vector<double>& times, const std::vect
 // out (n + 3 x C, zeroed by the caller) += B^T W z for the samples z (K x C;
 // missing values set to 0 add nothing).
 MR_VECTOR_CLONES void AccumulateRhs(const std::vector<double>& times, const std::vector<double>& weights,
-                                    const double* z, int channels, double start, double h, int n, double* out) {
+                                    const double* z, int channels, double start, double h, int n,
+                                    double* out) {
   for (size_t k = 0; k < times.size(); ++k) {
     double u, b[4];
     const int i = Locate(times[k], start, h, n, &u);
@@ -220,10 +224,10 @@ MR_VECTOR_CLONES void AccumulateRhs(const std::vector<double>& times, const std:
 
 // One level's lattice (n + 3 control points) fitted to `residual`.
 // `target` (m x C, or nullptr = 0) is what the ridge pulls towards.
-MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, const std::vector<double>& residual,
-                             const std::vector<double>& weights, const std::vector<char>& present, int channels,
-                             bool per_channel, double start, double h, int n, MultilevelBSpline::Method method,
-                             const std::vector<double>* target) {
+MR_VECTOR_CLONES std::vector<double> FitLevel(
+    const std::vector<double>& times, const std::vector<double>& residual, const std::vector<double>& weights,
+    const std::vector<char>& present, int channels, bool per_channel, double start, double h, int n,
+    MultilevelBSpline::Method method, const std::vector<double>* target) {
   const int m = n + 3;
   const size_t k_count = times.size();
   std::vector<double> phi(static_cast<size_t>(m) * channels, 0.0);
@@ -256,7 +260,8 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
     if (!target) return;
     for (int j = 0; j < m; ++j) {
       for (int c = channel >= 0 ? channel : 0; c < (channel >= 0 ? channel + 1 : channels); ++c) {
-        phi[static_cast<size_t>(j) * channels + c] += lambda * (*target)[static_cast<size_t>(j) * channels + c];
+        phi[static_cast<size_t>(j) * channels + c] +=
+            lambda * (*target)[static_cast<size_t>(j) * channels + c];
       }
     }
   };
@@ -274,12 +279,9 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(const std::vector<double>& times, 
   return phi;
 }
 
-
-
-
 // residual -= (lattice at every sample); missing entries stay 0.
-MR_VECTOR_CLONES void SubtractLevel(const std::vector<double>& lattice, int channels, double start, double h, int n,
-                                    const std::vector<double>& times, const std::vector<char>& present,
+MR_VECTOR_CLONES void SubtractLevel(const std::vector<double>& lattice, int channels, double start, double h,
+                                    int n, const std::vector<double>& times, const std::vector<char>& present,
                                     bool per_channel, std::vector<double>* residual) {
   std::vector<double> v(channels);
   for (size_t k = 0; k < times.size(); ++k) {
@@ -306,7 +308,8 @@ MR_VECTOR_CLONES std::vector<double> RefineTranspose(const std::vector<double>& 
     for (int c = 0; c < channels; ++c) out[c] += w * in[c];
   };
   for (int i = 0; i <= n + 1; ++i) add(i, 2 * i, 0.5), add(i + 1, 2 * i, 0.5);
-  for (int i = 1; i <= n + 1; ++i) add(i - 1, 2 * i - 1, 0.125), add(i, 2 * i - 1, 0.75), add(i + 1, 2 * i - 1, 0.125);
+  for (int i = 1; i <= n + 1; ++i)
+    add(i - 1, 2 * i - 1, 0.125), add(i, 2 * i - 1, 0.75), add(i + 1, 2 * i - 1, 0.125);
   return coarse;
 }
 
@@ -344,7 +347,8 @@ std::vector<double> CoarsenBand(const std::vector<double>& fine, int n) {
 
 // The same spline on a lattice of half the spacing (2n intervals). Rows
 // outermost, channels innermost (contiguous: the channel loops vectorise).
-MR_VECTOR_CLONES void RefineInto(const std::vector<double>& coarse, int n, int channels, std::vector<double>* out) {
+MR_VECTOR_CLONES void RefineInto(const std::vector<double>& coarse, int n, int channels,
+                                 std::vector<double>* out) {
   std::vector<double>& fine = *out;
   fine.resize(static_cast<size_t>(2 * n + 3) * channels);
   const size_t C = channels;
@@ -365,8 +369,8 @@ MR_VECTOR_CLONES void Axpy(double alpha, const double* x, size_t n, double* y) {
   for (size_t j = 0; j < n; ++j) y[j] += alpha * x[j];
 }
 
-inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n, double t,
-                     double* value, double* first, double* second, bool accumulate) {
+inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n,
+                            double t, double* value, double* first, double* second, bool accumulate) {
   double u, b[4];
   const int i = Locate(t, start, h, n, &u);
   const double* rows = &lattice[static_cast<size_t>(i) * channels];
@@ -400,13 +404,16 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
                           std::to_string(options.knot_spacing));
   }
   for (int k = 0; k < num_samples; ++k) {
-    if (!std::isfinite(times[k])) throw InvalidArgument("MultilevelBSpline::Fit: times[" + std::to_string(k) + "] is not finite");
+    if (!std::isfinite(times[k]))
+      throw InvalidArgument("MultilevelBSpline::Fit: times[" + std::to_string(k) + "] is not finite");
     if (k > 0 && times[k] < times[k - 1]) {
-      throw InvalidArgument("MultilevelBSpline::Fit: times must be sorted; times[" + std::to_string(k) + "] = " +
-                            std::to_string(times[k]) + " < times[" + std::to_string(k - 1) + "]");
+      throw InvalidArgument("MultilevelBSpline::Fit: times must be sorted; times[" + std::to_string(k) +
+                            "] = " + std::to_string(times[k]) + " < times[" + std::to_string(k - 1) + "]");
     }
-    if (weights && (!(weights[k] >= 0.0) || !std::isfinite(weights[k]))) {  // (scaled inside: any size will do)
-      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) + "] must be finite and >= 0");
+    if (weights &&
+        (!(weights[k] >= 0.0) || !std::isfinite(weights[k]))) {  // (scaled inside: any size will do)
+      throw InvalidArgument("MultilevelBSpline::Fit: weights[" + std::to_string(k) +
+                            "] must be finite and >= 0");
     }
     if (std::abs(times[k]) > kMaxMagnitude) {
       throw InvalidArgument("MultilevelBSpline::Fit: times[" + std::to_string(k) + "] is beyond 1e15");
@@ -419,8 +426,9 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   s.end_ = std::isnan(options.end) ? times[num_samples - 1] : options.end;
   if (!(std::abs(s.start_) <= kMaxMagnitude) || !(std::abs(s.end_) <= kMaxMagnitude) || s.end_ < s.start_ ||
       times[0] < s.start_ || times[num_samples - 1] > s.end_) {
-    throw InvalidArgument("MultilevelBSpline::Fit: the domain [start, end] must lie within 1e15 and contain every "
-                          "sample");
+    throw InvalidArgument(
+        "MultilevelBSpline::Fit: the domain [start, end] must lie within 1e15 and contain every "
+        "sample");
   }
   // Samples, with NaN values as missing entries.
   std::vector<double> t(times, times + num_samples);
@@ -443,8 +451,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
         continue;
       }
       if (!std::isnan(row[c])) {
-        throw InvalidArgument("MultilevelBSpline::Fit: values[" + std::to_string(k) + ", " + std::to_string(c) +
-                              "] is infinite or beyond 1e15 (NaN marks a missing value)");
+        throw InvalidArgument("MultilevelBSpline::Fit: values[" + std::to_string(k) + ", " +
+                              std::to_string(c) + "] is infinite or beyond 1e15 (NaN marks a missing value)");
       }
       mark[c] = 0;
       per_channel = true;
@@ -472,7 +480,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
     throw InvalidArgument("MultilevelBSpline::Fit: knot_spacing " + std::to_string(options.knot_spacing) +
                           " is too small for the domain (more than 2^20 intervals)");
   }
-  const int k_levels = target <= 3.0 ? 0 : std::max(0, static_cast<int>(std::floor(std::log2(target / 2.0) + 1e-12)));
+  const int k_levels =
+      target <= 3.0 ? 0 : std::max(0, static_cast<int>(std::floor(std::log2(target / 2.0) + 1e-12)));
   const int n0 = std::max(1, static_cast<int>(std::ceil(target / std::ldexp(1.0, k_levels) - 1e-9)));
   // The coarsest interval is the domain itself, so every lattice ends at the
   // domain's end; the finest spacing is length / 2^k <= knot_spacing.
@@ -521,7 +530,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       if (level > 0) {
         RefineInto(folded, n / 2, num_channels, &scratch);  // psi
       } else {
-        scratch = PolynomialTarget(t, w, residual, present, per_channel, num_channels, s.start_, length, h, n);
+        scratch =
+            PolynomialTarget(t, w, residual, present, per_channel, num_channels, s.start_, length, h, n);
       }
       Axpy(lambda, scratch.data(), x.size(), x.data());
       BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
@@ -549,7 +559,8 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
     }
     std::vector<double> phi = FitLevel(t, residual, w, present, num_channels, per_channel, s.start_, h, n,
                                        options.method, target.empty() ? nullptr : &target);
-    if (level < k_levels) SubtractLevel(phi, num_channels, s.start_, h, n, t, present, per_channel, &residual);
+    if (level < k_levels)
+      SubtractLevel(phi, num_channels, s.start_, h, n, t, present, per_channel, &residual);
     if (folded.empty()) {
       folded = phi;
     } else {
@@ -570,9 +581,9 @@ void MultilevelBSpline::CheckTimes(const double* times, int n) const {
   const double tol = 1e-9 * std::max(1.0, end_ - start_);
   for (int i = 0; i < n; ++i) {
     if (!std::isfinite(times[i]) || times[i] < start_ - tol || times[i] > end_ + tol) {
-      throw InvalidArgument("MultilevelBSpline::Evaluate: times[" + std::to_string(i) + "] = " +
-                            std::to_string(times[i]) + " is outside the domain [" + std::to_string(start_) + ", " +
-                            std::to_string(end_) + "]");
+      throw InvalidArgument("MultilevelBSpline::Evaluate: times[" + std::to_string(i) +
+                            "] = " + std::to_string(times[i]) + " is outside the domain [" +
+                            std::to_string(start_) + ", " + std::to_string(end_) + "]");
     }
   }
 }
@@ -596,27 +607,31 @@ MR_VECTOR_CLONES void EvaluateMany(const std::vector<double>& lattice, int chann
     return;
   }
   for (int i = 0; i < n; ++i) {
-    EvaluateLattice(lattice, channels, start, h, intervals, times[i], values + static_cast<size_t>(i) * channels,
+    EvaluateLattice(lattice, channels, start, h, intervals, times[i],
+                    values + static_cast<size_t>(i) * channels,
                     first ? first + static_cast<size_t>(i) * channels : nullptr,
                     second ? second + static_cast<size_t>(i) * channels : nullptr, false);
   }
 }
 }  // namespace
 
-void MultilevelBSpline::Evaluate(const double* times, int n, double* values, double* first, double* second) const {
+void MultilevelBSpline::Evaluate(const double* times, int n, double* values, double* first,
+                                 double* second) const {
   CheckTimes(times, n);
-  EvaluateMany(control_, channels_, start_, spacing_, num_control_points() - 3, times, n, values, first, second);
+  EvaluateMany(control_, channels_, start_, spacing_, num_control_points() - 3, times, n, values, first,
+               second);
 }
 
 void MultilevelBSpline::EvaluateLevels(const double* times, int n, double* values) const {
-  if (levels_.empty()) throw InvalidArgument("MultilevelBSpline::EvaluateLevels: fit with keep_levels = true");
+  if (levels_.empty())
+    throw InvalidArgument("MultilevelBSpline::EvaluateLevels: fit with keep_levels = true");
   CheckTimes(times, n);
   std::fill(values, values + static_cast<size_t>(n) * channels_, 0.0);
   for (size_t l = 0; l < levels_.size(); ++l) {
     const int intervals = static_cast<int>(levels_[l].size()) / channels_ - 3;
     for (int i = 0; i < n; ++i) {
-      EvaluateLattice(levels_[l], channels_, start_, level_spacing_[l], intervals, times[i], values + i * channels_,
-                      nullptr, nullptr, true);
+      EvaluateLattice(levels_[l], channels_, start_, level_spacing_[l], intervals, times[i],
+                      values + i * channels_, nullptr, nullptr, true);
     }
   }
 }

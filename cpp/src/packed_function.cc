@@ -10,7 +10,11 @@
 namespace motionrecon::internal {
 
 PackedFunction::PackedFunction(FrameProblem* fp, bool body, bool camera)
-    : fp_(fp), body_(body), camera_(camera), n_(fp->shared().num_dofs), cam_size_(fp->root_present() ? 4 : 6) {
+    : fp_(fp),
+      body_(body),
+      camera_(camera),
+      n_(fp->shared().num_dofs),
+      cam_size_(fp->root_present() ? 4 : 6) {
   // Children before parents (DOF of later joints first; the DOF map
   // numbers joints parents first), the camera last: the envelope of the
   // normal equations is then small (damped_least_squares.h).
@@ -139,9 +143,11 @@ class StackedFunction {
     if (jacobian) {
       std::fill(jacobian, jacobian + static_cast<size_t>(total) * n_, 0.0);
       for (int r = 0; r < m_; ++r) {
-        for (int c = 0; c < n_; ++c) jacobian[static_cast<size_t>(c) * total + r] = row_major_[static_cast<size_t>(r) * n_ + c];
+        for (int c = 0; c < n_; ++c)
+          jacobian[static_cast<size_t>(c) * total + r] = row_major_[static_cast<size_t>(r) * n_ + c];
       }
-      for (size_t i = 0; i < rows_.size(); ++i) jacobian[static_cast<size_t>(rows_[i]) * total + m_ + i] = sqrt_prior_[i];
+      for (size_t i = 0; i < rows_.size(); ++i)
+        jacobian[static_cast<size_t>(rows_[i]) * total + m_ + i] = sqrt_prior_[i];
     }
     return true;
   }

@@ -1,7 +1,6 @@
 #include "motionrecon/point_targets.h"
 
 #include <Eigen/Dense>
-
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -21,8 +20,9 @@ std::vector<double> SolvePointTargets(const Motion& motion, const std::vector<Po
   }
   for (size_t k = 0; k < dofs.size(); ++k) {
     if (dofs[k] < 0 || dofs[k] >= n) {
-      throw InvalidArgument("SolvePointTargets: dofs[" + std::to_string(k) + "] = " + std::to_string(dofs[k]) +
-                            " is not a DOF of the map (0.." + std::to_string(n - 1) + ")");
+      throw InvalidArgument("SolvePointTargets: dofs[" + std::to_string(k) +
+                            "] = " + std::to_string(dofs[k]) + " is not a DOF of the map (0.." +
+                            std::to_string(n - 1) + ")");
     }
   }
   for (size_t t = 0; t < targets.size(); ++t) {
@@ -57,8 +57,8 @@ std::vector<double> SolvePointTargets(const Motion& motion, const std::vector<Po
     Eigen::VectorXd r(3 * m);
     std::fill(theta.begin(), theta.end(), 0.0);
     for (int it = 0; it < iterations; ++it) {
-      PointJacobian(s, motion.root_position(frame), motion.frame_rotations(frame), theta.data(), points.data(), m,
-                    &ws, pos.data(), jac.data());
+      PointJacobian(s, motion.root_position(frame), motion.frame_rotations(frame), theta.data(),
+                    points.data(), m, &ws, pos.data(), jac.data());
       for (int i = 0; i < m; ++i) {
         const Vec3& x = targets[order[g0 + i]].target;
         r[3 * i] = x.x - pos[3 * i], r[3 * i + 1] = x.y - pos[3 * i + 1], r[3 * i + 2] = x.z - pos[3 * i + 2];

@@ -35,7 +35,8 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   auto bad = [](const char* field, const std::string& what) {
     return std::string("PoseSolverOptions.") + field + ": " + what;
   };
-  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight)) return bad("prior_weight", "must be a finite number >= 0");
+  if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight))
+    return bad("prior_weight", "must be a finite number >= 0");
   if (loss != RobustLoss::kNone && (!(loss_scale > 0.0) || !std::isfinite(loss_scale))) {
     return bad("loss_scale", "must be > 0 (normalised image units) for a robust loss");
   }
@@ -62,13 +63,15 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   if (lower_bounds.empty() != upper_bounds.empty()) return bad("lower_bounds", "give both bounds or neither");
   if ((backend == SolverBackend::kTinySolver || backend == SolverBackend::kDenseLm) &&
       (!lower_bounds.empty() || !upper_bounds.empty())) {
-    return bad("backend", "the dense backends ('lm', 'tiny') have no bounds; use kAuto or kCeresProblem with bounds");
+    return bad("backend",
+               "the dense backends ('lm', 'tiny') have no bounds; use kAuto or kCeresProblem with bounds");
   }
   for (size_t k = 0; k < lower_bounds.size(); ++k) {
     if (std::isnan(lower_bounds[k]) || std::isnan(upper_bounds[k]) || !(lower_bounds[k] <= 0.0) ||
         !(upper_bounds[k] >= 0.0)) {
-      return bad("lower_bounds", "DOF " + std::to_string(k) +
-                                     ": bounds must satisfy lower <= 0 <= upper (the reference pose is feasible)");
+      return bad("lower_bounds",
+                 "DOF " + std::to_string(k) +
+                     ": bounds must satisfy lower <= 0 <= upper (the reference pose is feasible)");
     }
   }
   return "";
@@ -88,7 +91,8 @@ std::string PoseProblem::Validate() const {
       return "PoseProblem.points[" + std::to_string(i) + "]: not a point of the skeleton";
     }
     for (size_t k = 0; k < i; ++k) {
-      if (points[k] == points[i]) return "PoseProblem.points: '" + skeleton->point_name(points[i]) + "' is listed twice";
+      if (points[k] == points[i])
+        return "PoseProblem.points: '" + skeleton->point_name(points[i]) + "' is listed twice";
     }
   }
   if (reference.size() != static_cast<size_t>(num_frames) * nj) {
@@ -98,23 +102,26 @@ std::string PoseProblem::Validate() const {
   if (features.size() != static_cast<size_t>(num_frames) * np * 2) {
     return "PoseProblem.features: expected frames x points x 2 values";
   }
-  if (weights.size() != static_cast<size_t>(num_frames) * np) return "PoseProblem.weights: expected frames x points values";
+  if (weights.size() != static_cast<size_t>(num_frames) * np)
+    return "PoseProblem.weights: expected frames x points values";
   if (!initial_theta.empty()) {
     const size_t n = static_cast<size_t>(SolverDofCount(*skeleton));
     if (initial_theta.size() != static_cast<size_t>(num_frames) * n) {
-      return "PoseProblem.initial_theta: expected none or frames x solver DOF = " + std::to_string(num_frames) +
-             " x " + std::to_string(n) + " values";
+      return "PoseProblem.initial_theta: expected none or frames x solver DOF = " +
+             std::to_string(num_frames) + " x " + std::to_string(n) + " values";
     }
     for (size_t i = 0; i < initial_theta.size(); ++i) {
       if (!std::isfinite(initial_theta[i]) || std::abs(initial_theta[i]) > kMaxThetaRadians) {
-        return "PoseProblem.initial_theta[frame " + std::to_string(i / n) + "]: not a finite angle of at most " +
-               std::to_string(static_cast<int>(kMaxThetaRadians)) + " rad";
+        return "PoseProblem.initial_theta[frame " + std::to_string(i / n) +
+               "]: not a finite angle of at most " + std::to_string(static_cast<int>(kMaxThetaRadians)) +
+               " rad";
       }
     }
   }
   if (!initial_cameras.empty()) {
     if (initial_cameras.size() != static_cast<size_t>(num_frames)) {
-      return "PoseProblem.initial_cameras: expected none or one per frame (" + std::to_string(num_frames) + ")";
+      return "PoseProblem.initial_cameras: expected none or one per frame (" + std::to_string(num_frames) +
+             ")";
     }
     for (int f = 0; f < num_frames; ++f) {
       const Camera& c = initial_cameras[f];
@@ -131,15 +138,16 @@ std::string PoseProblem::Validate() const {
     const Quat& q = reference[i];
     const double n = std::sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
     if (!std::isfinite(n) || std::abs(n - 1.0) > 1e-6) {
-      return "PoseProblem.reference[frame " + std::to_string(i / nj) + ", joint '" + skeleton->joint_name(i % nj) +
-             "']: not a unit quaternion";
+      return "PoseProblem.reference[frame " + std::to_string(i / nj) + ", joint '" +
+             skeleton->joint_name(i % nj) + "']: not a unit quaternion";
     }
   }
   bool any = false;
   for (int f = 0; f < num_frames; ++f) {
     for (size_t s = 0; s < np; ++s) {
       const double w = weights[f * np + s];
-      const std::string where = "[frame " + std::to_string(f) + ", point '" + skeleton->point_name(points[s]) + "']";
+      const std::string where =
+          "[frame " + std::to_string(f) + ", point '" + skeleton->point_name(points[s]) + "']";
       if (!(w >= 0.0) || !(w <= 1e6)) return "PoseProblem.weights" + where + ": must be in [0, 1e6]";
       if (w > 0.0) {
         any = true;
@@ -148,7 +156,8 @@ std::string PoseProblem::Validate() const {
           return "PoseProblem.features" + where + ": not finite (give weight 0 for a missing feature)";
         }
         if (std::abs(u) > 1e3 || std::abs(v) > 1e3) {
-          return "PoseProblem.features" + where + ": |u| or |v| > 1000; features are normalised image "
+          return "PoseProblem.features" + where +
+                 ": |u| or |v| > 1000; features are normalised image "
                  "coordinates (the longer side spans [-1, 1]), not pixels";
         }
       }
@@ -181,8 +190,9 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
                                   PoseSolverSummary* summary) {
   const int num_dofs = SolverDofCount(*problem.skeleton);
   const auto start = Clock::now();
-  Shared sh{options, problem, std::make_shared<const Skeleton>(WithoutRootTranslation(*problem.skeleton)),
-            num_dofs, -1, {}, {}};
+  Shared sh{options,  problem, std::make_shared<const Skeleton>(WithoutRootTranslation(*problem.skeleton)),
+            num_dofs, -1,      {},
+            {}};
   const Skeleton& skel = *problem.skeleton;
   sh.root_slot = internal::SlotOf(problem.points, 0);
   // The points the initial cameras are fitted to: for now always the CMU-named default.
@@ -228,9 +238,10 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   }
   const bool any_camera = std::any_of(has_camera.begin(), has_camera.end(), [](char c) { return c != 0; });
   if (!any_camera) {
-    throw InvalidArgument("PoseProblem: no frame could initialise the camera: each lacks the torso features "
-                          "(pelvis and hips, or three torso points) or has no camera that sees every feature "
-                          "from the front (check focal_length)");
+    throw InvalidArgument(
+        "PoseProblem: no frame could initialise the camera: each lacks the torso features "
+        "(pelvis and hips, or three torso points) or has no camera that sees every feature "
+        "from the front (check focal_length)");
   }
 
   // 2. Solve the frames: independently, or in fixed chunks when warm-starting
@@ -312,8 +323,9 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
   if (std::string e = problem.Validate(); !e.empty()) throw InvalidArgument(e);
   const int num_dofs = SolverDofCount(*problem.skeleton);
   if (num_dofs == 0) {
-    throw InvalidArgument("PoseProblem.skeleton: its DOF map has no rotational DOF, so there is no pose to "
-                          "solve for; give joints axes (DofMap)");
+    throw InvalidArgument(
+        "PoseProblem.skeleton: its DOF map has no rotational DOF, so there is no pose to "
+        "solve for; give joints axes (DofMap)");
   }
   if (std::string e = options.Validate(num_dofs); !e.empty()) throw InvalidArgument(e);
   // The cameras' rotation vectors on the short arc, |r| <= pi (the solver's parameters may
@@ -342,7 +354,8 @@ std::string PoseSolverSummary::BriefReport() const {
   s << "PoseSolver: " << num_frames << " frames, " << num_converged << " converged, " << num_flagged
     << " flagged; eq. 13 error min " << error_min << " max " << error_max << " mean " << error_mean << "; "
     << total_seconds * 1e3 << " ms on " << num_threads << " thread" << (num_threads == 1 ? "" : "s")
-    << "; focal length " << (std::isinf(focal_length) ? std::string("inf (weak perspective)") : std::to_string(focal_length));
+    << "; focal length "
+    << (std::isinf(focal_length) ? std::string("inf (weak perspective)") : std::to_string(focal_length));
   return s.str();
 }
 

@@ -17,9 +17,7 @@ Quat AxisQuat(int axis, double angle) {
 }
 
 // a + 2 pi k closest to `target`.
-double Unwrap(double a, double target) {
-  return a + 2.0 * kPi * std::round((target - a) / (2.0 * kPi));
-}
+double Unwrap(double a, double target) { return a + 2.0 * kPi * std::round((target - a) / (2.0 * kPi)); }
 
 }  // namespace
 
@@ -63,9 +61,7 @@ Quat Slerp(const Quat& a, const Quat& b, double t) {
   return glm::normalize(a * step);
 }
 
-double AngleBetween(const Quat& a, const Quat& b) {
-  return glm::length(QuatLog(glm::conjugate(a) * b));
-}
+double AngleBetween(const Quat& a, const Quat& b) { return glm::length(QuatLog(glm::conjugate(a) * b)); }
 
 Mat3 Skew(const Vec3& v) {
   // GLM matrices are column-major: each Vec3 below is a column.
@@ -84,8 +80,8 @@ Quat QuatFromAxisAngles(const int* axes, const double* angles, int n) {
   return q;
 }
 
-bool AxisAnglesFromQuat(const Quat& q_in, const int* axes, int n, const double* previous,
-                        double* angles, double tolerance) {
+bool AxisAnglesFromQuat(const Quat& q_in, const int* axes, int n, const double* previous, double* angles,
+                        double tolerance) {
   const Quat q = glm::normalize(q_in);
   if (n == 0) return AngleBetween(q, IdentityQuat()) <= tolerance;
   if (n == 1) {
@@ -133,8 +129,8 @@ bool AxisAnglesFromQuat(const Quat& q_in, const int* axes, int n, const double* 
   }
   // The first angle from what remains, so that the three reproduce q to
   // round-off even where the outer angles are ill-conditioned.
-  const Quat rest = ShortArc(q * glm::conjugate(AxisQuat(k, cand[0][2])) *
-                             glm::conjugate(AxisQuat(j, cand[0][1])));
+  const Quat rest =
+      ShortArc(q * glm::conjugate(AxisQuat(k, cand[0][2])) * glm::conjugate(AxisQuat(j, cand[0][1])));
   cand[0][0] = 2.0 * std::atan2(Component(rest, i), rest.w);
   if (!previous) {
     for (int c = 0; c < 3; ++c) angles[c] = cand[0][c];

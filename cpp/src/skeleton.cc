@@ -14,12 +14,12 @@ const char* const kChannelNames[] = {"Xposition", "Yposition", "Zposition",
 // Joint names of the CMU cgspeed conversion, file order. The 2008 release
 // calls the finger joints LFingers / RFingers.
 const char* const kCmuJoints[] = {
-    "Hips",         "LHipJoint",      "LeftUpLeg",     "LeftLeg",        "LeftFoot",
-    "LeftToeBase",  "RHipJoint",      "RightUpLeg",    "RightLeg",       "RightFoot",
-    "RightToeBase", "LowerBack",      "Spine",         "Spine1",         "Neck",
-    "Neck1",        "Head",           "LeftShoulder",  "LeftArm",        "LeftForeArm",
-    "LeftHand",     "LeftFingerBase", "LeftHandIndex1", "LThumb",        "RightShoulder",
-    "RightArm",     "RightForeArm",   "RightHand",     "RightFingerBase", "RightHandIndex1",
+    "Hips",         "LHipJoint",      "LeftUpLeg",      "LeftLeg",         "LeftFoot",
+    "LeftToeBase",  "RHipJoint",      "RightUpLeg",     "RightLeg",        "RightFoot",
+    "RightToeBase", "LowerBack",      "Spine",          "Spine1",          "Neck",
+    "Neck1",        "Head",           "LeftShoulder",   "LeftArm",         "LeftForeArm",
+    "LeftHand",     "LeftFingerBase", "LeftHandIndex1", "LThumb",          "RightShoulder",
+    "RightArm",     "RightForeArm",   "RightHand",      "RightFingerBase", "RightHandIndex1",
     "RThumb"};
 
 bool SameName(const std::string& name, const char* cmu) {
@@ -43,8 +43,7 @@ bool ParseChannelName(const std::string& name, Channel* out) {
   return false;
 }
 
-Skeleton::Skeleton(std::vector<JointSpec> joints, std::vector<EndSite> end_sites,
-                   double file_unit)
+Skeleton::Skeleton(std::vector<JointSpec> joints, std::vector<EndSite> end_sites, double file_unit)
     : joints_(std::move(joints)), end_sites_(std::move(end_sites)), file_unit_(file_unit) {
   if (joints_.size() > static_cast<size_t>(kMaxSkeletonJoints) ||
       end_sites_.size() > static_cast<size_t>(kMaxSkeletonJoints)) {
@@ -64,15 +63,14 @@ void Skeleton::Validate() const {
   if (!(file_unit_ > 0.0) || !std::isfinite(file_unit_)) {
     throw InvalidArgument("Skeleton: file_unit must be a positive number of metres");
   }
-  auto finite = [](const Vec3& v) {
-    return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z);
-  };
+  auto finite = [](const Vec3& v) { return std::isfinite(v.x) && std::isfinite(v.y) && std::isfinite(v.z); };
   std::vector<int> depths(joints_.size(), 0);
   for (int j = 0; j < num_joints(); ++j) {
     const JointSpec& s = joints_[j];
     const std::string problem = NameProblem(s.name);
     if (!problem.empty()) {
-      throw InvalidArgument("Skeleton: joint " + std::to_string(j) + " '" + QuotedName(s.name) + "': " + problem);
+      throw InvalidArgument("Skeleton: joint " + std::to_string(j) + " '" + QuotedName(s.name) +
+                            "': " + problem);
     }
     const std::string where = "Skeleton: joint " + std::to_string(j) + " '" + s.name + "'";
     if (j == 0 && s.parent != -1) throw InvalidArgument(where + ": the root must have parent -1");
@@ -99,7 +97,8 @@ void Skeleton::Validate() const {
     const EndSite& s = end_sites_[e];
     const std::string problem = NameProblem(s.name);
     if (!problem.empty()) {
-      throw InvalidArgument("Skeleton: End Site " + std::to_string(e) + " '" + QuotedName(s.name) + "': " + problem);
+      throw InvalidArgument("Skeleton: End Site " + std::to_string(e) + " '" + QuotedName(s.name) +
+                            "': " + problem);
     }
     const std::string where = "Skeleton: End Site " + std::to_string(e) + " '" + s.name + "'";
     if (s.parent < 0 || s.parent >= num_joints()) throw InvalidArgument(where + " has no valid parent");
@@ -181,8 +180,8 @@ std::string KnownNames(const Skeleton& s, int count) {
 int Skeleton::JointIndex(const std::string& name) const {
   const int j = FindJoint(name);
   if (j < 0) {
-    throw InvalidArgument("unknown joint '" + name + "'; the skeleton's joints are: " +
-                          KnownNames(*this, num_joints()));
+    throw InvalidArgument("unknown joint '" + name +
+                          "'; the skeleton's joints are: " + KnownNames(*this, num_joints()));
   }
   return j;
 }
@@ -190,8 +189,8 @@ int Skeleton::JointIndex(const std::string& name) const {
 int Skeleton::PointIndex(const std::string& name) const {
   const int p = FindPoint(name);
   if (p < 0) {
-    throw InvalidArgument("unknown point '" + name + "'; the skeleton's joints and End Sites are: " +
-                          KnownNames(*this, num_points()));
+    throw InvalidArgument("unknown point '" + name +
+                          "'; the skeleton's joints and End Sites are: " + KnownNames(*this, num_points()));
   }
   return p;
 }
@@ -209,8 +208,8 @@ std::vector<Vec3> Skeleton::RestPositions() const {
 
 Skeleton Skeleton::WithDofMap(DofMap map) const {
   if (map.num_joints() != num_joints()) {
-    throw InvalidArgument("DofMap has " + std::to_string(map.num_joints()) +
-                          " joints but the skeleton has " + std::to_string(num_joints()));
+    throw InvalidArgument("DofMap has " + std::to_string(map.num_joints()) + " joints but the skeleton has " +
+                          std::to_string(num_joints()));
   }
   Skeleton s = *this;
   s.dof_map_ = std::move(map);
@@ -220,8 +219,8 @@ Skeleton Skeleton::WithDofMap(DofMap map) const {
 Skeleton Skeleton::WithSegmentMasses(std::vector<SegmentMass> masses) const {
   for (size_t i = 0; i < masses.size(); ++i) {
     const SegmentMass& m = masses[i];
-    if (m.joint < 0 || m.joint >= num_joints() || !(m.fraction >= 0.0) ||
-        !std::isfinite(m.fraction) || !std::isfinite(glm::length(m.local_com))) {
+    if (m.joint < 0 || m.joint >= num_joints() || !(m.fraction >= 0.0) || !std::isfinite(m.fraction) ||
+        !std::isfinite(glm::length(m.local_com))) {
       throw InvalidArgument("segment mass " + std::to_string(i) + " '" + m.name +
                             "': needs a valid joint, a finite centre and a fraction >= 0");
     }
@@ -247,8 +246,7 @@ Skeleton Skeleton::WithOffsets(const std::vector<Vec3>& joint_offsets,
   if (static_cast<int>(joint_offsets.size()) != num_joints() ||
       static_cast<int>(end_site_offsets.size()) != num_end_sites()) {
     throw InvalidArgument("Skeleton::WithOffsets: expected " + std::to_string(num_joints()) +
-                          " joint offsets and " + std::to_string(num_end_sites()) +
-                          " End Site offsets");
+                          " joint offsets and " + std::to_string(num_end_sites()) + " End Site offsets");
   }
   Skeleton s = *this;
   for (int j = 0; j < num_joints(); ++j) s.joints_[j].offset = joint_offsets[j];
@@ -292,11 +290,9 @@ DofMap Cmu40DofMap(const Skeleton& skeleton) {
   const double c30 = std::cos(30.0 * M_PI / 180.0), s30 = std::sin(30.0 * M_PI / 180.0);
   const std::vector<Vec3> ball = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
   std::vector<std::vector<Vec3>> axes(skeleton.num_joints());
-  auto set = [&](const char* name, std::vector<Vec3> a) {
-    axes[skeleton.JointIndex(name)] = std::move(a);
-  };
-  for (const char* name : {"Hips", "LowerBack", "Neck", "LeftUpLeg", "LeftFoot", "RightUpLeg",
-                           "RightFoot", "LeftArm", "LeftHand", "RightArm", "RightHand"}) {
+  auto set = [&](const char* name, std::vector<Vec3> a) { axes[skeleton.JointIndex(name)] = std::move(a); };
+  for (const char* name : {"Hips", "LowerBack", "Neck", "LeftUpLeg", "LeftFoot", "RightUpLeg", "RightFoot",
+                           "LeftArm", "LeftHand", "RightArm", "RightHand"}) {
     set(name, ball);
   }
   // ASF tibia axis Rz(+-20 deg) * x; radius axis Rx(-30 deg) * y. Signs make

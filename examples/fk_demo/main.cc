@@ -14,9 +14,8 @@ int main(int argc, char** argv) {
   try {
     const motionrecon::Motion motion = motionrecon::ReadBvh(argv[1]);
     const motionrecon::Skeleton& s = motion.skeleton();
-    std::printf("joints: %d  end sites: %d  points: %d  dof: %d  frames: %d  fps: %.3f\n",
-                s.num_joints(), s.num_end_sites(), s.num_points(), s.dof_map().num_dofs(),
-                motion.num_frames(), motion.fps());
+    std::printf("joints: %d  end sites: %d  points: %d  dof: %d  frames: %d  fps: %.3f\n", s.num_joints(),
+                s.num_end_sites(), s.num_points(), s.dof_map().num_dofs(), motion.num_frames(), motion.fps());
     motionrecon::FkWorkspace ws(s);
     const int f = motion.num_frames() / 2;
     motionrecon::ForwardKinematics(s, motion.root_position(f), motion.frame_rotations(f), &ws);

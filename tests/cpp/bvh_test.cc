@@ -109,7 +109,8 @@ TEST(Bvh, RoundTripReproducesEveryChannelOfEveryShippedClip) {
       EXPECT_NEAR(glm::length(back.skeleton().offset(j) - m.skeleton().offset(j)), 0.0, 1e-8);
     }
     for (int e = 0; e < m.skeleton().num_end_sites(); ++e) {
-      EXPECT_NEAR(glm::length(back.skeleton().end_site(e).offset - m.skeleton().end_site(e).offset), 0.0, 1e-8);
+      EXPECT_NEAR(glm::length(back.skeleton().end_site(e).offset - m.skeleton().end_site(e).offset), 0.0,
+                  1e-8);
     }
   }
 }
@@ -174,7 +175,8 @@ TEST(Bvh, MalformedFilesNameFileAndLine) {
       {"truncated hierarchy", good.substr(0, good.find("End Site")), 10, "truncated"},
       {"short row", Replace(good, "90 90 0 0", "90 90 0"), 20, "has 8 values"},
       {"long row", Replace(good, "90 90 0 0", "90 90 0 0 1"), 20, "has 10 values"},
-      {"unknown channel", Replace(good, "Xrotation Yrotation", "Xrotation Wrotation"), 5, "unknown channel 'Wrotation'"},
+      {"unknown channel", Replace(good, "Xrotation Yrotation", "Xrotation Wrotation"), 5,
+       "unknown channel 'Wrotation'"},
       {"nan", Replace(good, "90 90 0 0", "90 nan 0 0"), 20, "not a finite number"},
       {"inf", Replace(good, "0 0 0 0 0 0 0 0 0", "0 0 0 0 0 0 0 inf 0"), 19, "not a finite number"},
       {"missing MOTION", good.substr(0, good.find("MOTION")), 16, "no MOTION"},
@@ -192,7 +194,8 @@ TEST(Bvh, MalformedFilesNameFileAndLine) {
       EXPECT_EQ(e.path(), "broken.bvh") << c.name;
       EXPECT_EQ(e.line(), c.line) << c.name << ": " << e.what();
       EXPECT_NE(std::string(e.what()).find(c.says), std::string::npos) << c.name << ": " << e.what();
-      EXPECT_EQ(std::string(e.what()).rfind("broken.bvh:" + std::to_string(c.line) + ": ", 0), 0u) << e.what();
+      EXPECT_EQ(std::string(e.what()).rfind("broken.bvh:" + std::to_string(c.line) + ": ", 0), 0u)
+          << e.what();
     }
   }
 }
@@ -226,7 +229,8 @@ TEST(Bvh, WriteFailureLeavesNoFile) {
   const Motion bad(one, 0.04, m.root_positions(), m.rotations());
   const std::string path = TmpPath("must_not_exist.bvh");
   std::remove(path.c_str());
-  EXPECT_NO_THROW(WriteBvh(Motion(one, 0.04, {m.root_position(0)}, {m.rotation(0, 0), m.rotation(0, 1)}), path));
+  EXPECT_NO_THROW(
+      WriteBvh(Motion(one, 0.04, {m.root_position(0)}, {m.rotation(0, 0), m.rotation(0, 1)}), path));
   std::remove(path.c_str());
   std::vector<Quat> rots = m.rotations();
   rots[3] = QuatExp(Vec3(0.3, 0.0, 0.0));  // frame 1, Arm: about x, but Arm only has Zrotation
@@ -243,7 +247,8 @@ TEST(Bvh, OtherChannelOrdersRoundTrip) {
     }
   }
   EXPECT_NE(FormatBvh(m).find("CHANNELS 3 Zrotation Xrotation Yrotation"), std::string::npos);
-  EXPECT_NE(FormatBvh(m).find("1.000000 2.000000 3.000000 0.000000 0.000000 90.000000 90.000000"), std::string::npos);
+  EXPECT_NE(FormatBvh(m).find("1.000000 2.000000 3.000000 0.000000 0.000000 90.000000 90.000000"),
+            std::string::npos);
 }
 
 }  // namespace
@@ -265,7 +270,8 @@ TEST(Bvh, EulerBranchRules) {
   auto max_jump = [](const std::string& text, int column) {
     const auto rows = testing::RawRows(text);
     double worst = 0.0;
-    for (size_t f = 2; f < rows.size(); ++f) worst = std::max(worst, std::abs(rows[f][column] - rows[f - 1][column]));
+    for (size_t f = 2; f < rows.size(); ++f)
+      worst = std::max(worst, std::abs(rows[f][column] - rows[f - 1][column]));
     return worst;
   };
   const std::string principal = FormatBvh(m, 4, EulerBranch::kPrincipal);
@@ -292,11 +298,15 @@ TEST(Bvh, EulerBranchRules) {
 namespace motionrecon {
 namespace {
 
-std::string Hierarchy(const std::string& joint_body, const std::string& rows, const std::string& frames = "1") {
-  return "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation\n" +
+std::string Hierarchy(const std::string& joint_body, const std::string& rows,
+                      const std::string& frames = "1") {
+  return "HIERARCHY\nROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation "
+         "Yrotation Xrotation\n" +
          joint_body + "}\nMOTION\nFrames: " + frames + "\nFrame Time: 0.01\n" + rows;
 }
-const char* kLeg = "  JOINT Leg\n  {\n    OFFSET 0 -1 0\n    CHANNELS 2 Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -1 0\n    }\n  }\n";
+const char* kLeg =
+    "  JOINT Leg\n  {\n    OFFSET 0 -1 0\n    CHANNELS 2 Xrotation Yrotation\n    End Site\n    {\n      "
+    "OFFSET 0 -1 0\n    }\n  }\n";
 
 TEST(Bvh, RejectsStructuralMistakes) {
   const std::vector<std::pair<std::string, std::string>> cases = {
@@ -309,13 +319,16 @@ TEST(Bvh, RejectsStructuralMistakes) {
       {"after the frame time", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "0.01\n", "0.01 garbage\n")},
       {"between 1e-9 and 1e6", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "0.01\n", "1e-320\n")},
       {"not a finite number", Hierarchy(kLeg, "0 0 0 0 0 0 +-1 0\n")},
-      {"count from 0 to 6", Replace(Hierarchy(kLeg, "0 0 0 0 0 0\n"), "CHANNELS 2 Xrotation Yrotation", "CHANNELS -0")},
+      {"count from 0 to 6",
+       Replace(Hierarchy(kLeg, "0 0 0 0 0 0\n"), "CHANNELS 2 Xrotation Yrotation", "CHANNELS -0")},
       {"must be UTF-8 text", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xe9g")},
       {"overlong or invalid", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xc0\x80g")},
-      {"overlong or invalid", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xed\xa0\x80g")},
+      {"overlong or invalid",
+       Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xed\xa0\x80g")},
       {"starts no character", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\xf8g")},
       {"control characters", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "JOINT Leg", "JOINT L\x01g")},
-      {"at most 1e7 file units", Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "OFFSET 0 -1 0", "OFFSET 0 -1e8 0")},
+      {"at most 1e7 file units",
+       Replace(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n"), "OFFSET 0 -1 0", "OFFSET 0 -1e8 0")},
   };
   for (const auto& [says, text] : cases) {
     try {
@@ -344,15 +357,17 @@ TEST(Bvh, HugeFrameCountWithFewRowsIsTruncatedNotAnAllocation) {
     ParseBvh(Hierarchy(kLeg, "0 0 0 0 0 0 0 0\n", "2000000000"), "long.bvh", 1.0);
     FAIL();
   } catch (const FileFormatError& e) {
-    EXPECT_NE(std::string(e.what()).find("more than a clip may hold (20000000 joint rotations)"), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find("more than a clip may hold (20000000 joint rotations)"),
+              std::string::npos)
         << e.what();
   }
 }
 
 // The fuzzer's 116-byte file: no channels anywhere and 'Frames: 1000000000' allocated 2.6 GB.
 TEST(Bvh, NoChannelsAndAHugeFrameCountIsAnErrorNotAnAllocation) {
-  const std::string text = "HIERARCHY\nROOT A\n{\n OFFSET 0 1 0\n CHANNELS 0\n End Site\n {\n OFFSET 0 1 0\n }\n}\n"
-                           "MOTION\nFrames: 1000000000\nFrame Time: 0.5\n\n";
+  const std::string text =
+      "HIERARCHY\nROOT A\n{\n OFFSET 0 1 0\n CHANNELS 0\n End Site\n {\n OFFSET 0 1 0\n }\n}\n"
+      "MOTION\nFrames: 1000000000\nFrame Time: 0.5\n\n";
   try {
     ParseBvh(text, "empty.bvh", 1.0);
     FAIL();
@@ -379,7 +394,8 @@ TEST(Bvh, TooManyJointsOrEndSitesAreNamedLimits) {
     EXPECT_NE(std::string(e.what()).find("more than 10000 End Sites"), std::string::npos) << e.what();
   }
   std::string joints;
-  for (int i = 0; i < kMaxSkeletonJoints + 1; ++i) joints += "JOINT j" + std::to_string(i) + " { OFFSET 0 1 0 }\n";
+  for (int i = 0; i < kMaxSkeletonJoints + 1; ++i)
+    joints += "JOINT j" + std::to_string(i) + " { OFFSET 0 1 0 }\n";
   try {
     ParseBvh(Hierarchy(joints, "0 0 0 0 0 0\n"), "joints.bvh", 1.0);
     FAIL();
@@ -389,12 +405,13 @@ TEST(Bvh, TooManyJointsOrEndSitesAreNamedLimits) {
   const Motion m = ParseBvh(Hierarchy(Replace(sites, "End Site { OFFSET 0 1 0 }\n", ""), "0 0 0 0 0 0\n"),
                             "none.bvh", 1.0);  // (the Replace removes the first only)
   EXPECT_EQ(m.skeleton().num_end_sites(), kMaxSkeletonJoints);
-  EXPECT_EQ(m.skeleton().end_site(kMaxSkeletonJoints - 1).name, "Hips_End" + std::to_string(kMaxSkeletonJoints));
+  EXPECT_EQ(m.skeleton().end_site(kMaxSkeletonJoints - 1).name,
+            "Hips_End" + std::to_string(kMaxSkeletonJoints));
 }
 
 TEST(Skeleton, NamesMustBeUtf8WithoutControlCharacters) {
-  for (const std::string bad : {std::string("a\0b", 3), std::string("tab\there"), std::string("\xff"),
-                                std::string(300, 'x')}) {
+  for (const std::string bad :
+       {std::string("a\0b", 3), std::string("tab\there"), std::string("\xff"), std::string(300, 'x')}) {
     try {
       Skeleton({{bad, -1, Vec3(0.0), {}}}, {});
       ADD_FAILURE() << "accepted";
@@ -418,8 +435,9 @@ TEST(Bvh, TwoChannelJointsRoundTripOnBothBranches) {
 }
 
 TEST(Bvh, RootMotionWithoutAChannelIsAnError) {
-  const std::string text = Replace(Hierarchy("", "2\n"), "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation",
-                                   "CHANNELS 1 Yposition");
+  const std::string text =
+      Replace(Hierarchy("", "2\n"), "CHANNELS 6 Xposition Yposition Zposition Zrotation Yrotation Xrotation",
+              "CHANNELS 1 Yposition");
   const Motion m = ParseBvh(text, "y.bvh", 1.0);
   EXPECT_EQ(m.root_position(0), Vec3(0, 2, 0));
   const Motion moved(m.skeleton_ptr(), 0.01, {Vec3(5, 2, -3)}, {IdentityQuat()});
@@ -428,7 +446,9 @@ TEST(Bvh, RootMotionWithoutAChannelIsAnError) {
 }
 
 TEST(Bvh, FileWithoutChannelsRoundTrips) {
-  const std::string text = "HIERARCHY\nROOT A\n{\n  OFFSET 0 1 0\n  CHANNELS 0\n  End Site\n  {\n    OFFSET 0 1 0\n  }\n}\nMOTION\nFrames: 3\nFrame Time: 0.5\n\n\n\n";
+  const std::string text =
+      "HIERARCHY\nROOT A\n{\n  OFFSET 0 1 0\n  CHANNELS 0\n  End Site\n  {\n    OFFSET 0 1 0\n  "
+      "}\n}\nMOTION\nFrames: 3\nFrame Time: 0.5\n\n\n\n";
   const Motion m = ParseBvh(text, "still.bvh", 1.0);
   ASSERT_EQ(m.num_frames(), 3);
   const Motion back = ParseBvh(FormatBvh(m), "again.bvh", 1.0);
@@ -451,7 +471,8 @@ TEST(Bvh, HugeValuesAreWrittenInFullAndOverflowIsAnError) {
   EXPECT_NO_THROW(FormatBvh(far));  // 1e300 has 301 digits: still written exactly
   const std::string text = FormatBvh(far);
   EXPECT_EQ(text.find('\0'), std::string::npos);
-  const std::string big = Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3");
+  const std::string big =
+      Replace(testing::ReadText(testing::FixturePath("two_joints.bvh")), "1 2 3", "1e308 2 3");
   try {  // the fuzzer's 1e307 m roots: no motion capture is that far out
     ParseBvh(big, "big.bvh", 1.0);
     FAIL();

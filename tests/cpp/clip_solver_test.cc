@@ -6,11 +6,11 @@
 
 #include <random>
 
+#include "gradient_check.h"
 #include "motionrecon/bvh.h"
 #include "motionrecon/clip_costs.h"
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
-#include "gradient_check.h"
 #include "test_util.h"
 
 namespace motionrecon {
@@ -40,8 +40,8 @@ TEST(ClipCosts, CameraRollGradientAndValue) {
   }
   // A camera rolled by 0.1 rad about its viewing axis (z) has roll sin(0.1); a pan (about
   // y) and a tilt (about x) have none.
-  for (const auto& [axis, expected] : {std::pair<Vec3, double>{Vec3(0, 0, 1), std::sin(0.1)},
-                                       {Vec3(0, 1, 0), 0.0}, {Vec3(1, 0, 0), 0.0}}) {
+  for (const auto& [axis, expected] :
+       {std::pair<Vec3, double>{Vec3(0, 0, 1), std::sin(0.1)}, {Vec3(0, 1, 0), 0.0}, {Vec3(1, 0, 0), 0.0}}) {
     const Vec3 v = 0.1 * axis;
     const double r[3] = {v.x, v.y, v.z};
     const double* p[1] = {r};
@@ -120,7 +120,8 @@ class ClipSolverTest : public ::testing::Test {
     return p;
   }
   static std::vector<Quat> Pose(int frame) {
-    return std::vector<Quat>(clip_->frame_rotations(frame), clip_->frame_rotations(frame) + clip_->num_joints());
+    return std::vector<Quat>(clip_->frame_rotations(frame),
+                             clip_->frame_rotations(frame) + clip_->num_joints());
   }
   static Motion* clip_;
   static SkeletonPtr solver_;
@@ -180,7 +181,8 @@ TEST_F(ClipSolverTest, JointBlockFeatureCostMatchesThePerFrameCost) {
 
 // A small clip: the walk's frames seen by a camera that turns slowly, one frame's
 // start camera thrown far off; contacts of the right toe.
-ClipProblem WalkProblem(const Motion& clip, const SkeletonPtr& solver, const std::vector<int>& points, int frames) {
+ClipProblem WalkProblem(const Motion& clip, const SkeletonPtr& solver, const std::vector<int>& points,
+                        int frames) {
   ClipProblem p;
   p.skeleton = std::make_shared<const Skeleton>(clip.skeleton());
   p.points = points;
@@ -233,8 +235,8 @@ TEST_F(ClipSolverTest, SolvesAClipAndHoldsItsContacts) {
     std::vector<Quat> pose(p.reference.begin() + f * clip_->num_joints(),
                            p.reference.begin() + (f + 1) * clip_->num_joints());
     PoseWithDofs(*solver_, Vec3(0.0), pose.data(), r.theta.data() + f * nd, &ws);
-    const Vec3 pt = ws.positions[c.point] + Vec3(r.root_positions[3 * f], r.root_positions[3 * f + 1],
-                                                 r.root_positions[3 * f + 2]);
+    const Vec3 pt = ws.positions[c.point] +
+                    Vec3(r.root_positions[3 * f], r.root_positions[3 * f + 1], r.root_positions[3 * f + 2]);
     EXPECT_LT(glm::length(pt - Vec3(r.anchors[0], r.anchors[1], r.anchors[2])), 5 * o.contact_sigma) << f;
   }
   for (const Camera& cam : r.cameras) EXPECT_LE(glm::length(cam.rotation), 3.14159265358979323846 + 1e-12);
@@ -259,7 +261,8 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
   EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
   for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
-  for (size_t i = 0; i < a.root_positions.size(); ++i) EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
+  for (size_t i = 0; i < a.root_positions.size(); ++i)
+    EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
 }
 
 TEST_F(ClipSolverTest, ResultDoesNotDependOnTheThreads) {

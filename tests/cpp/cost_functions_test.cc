@@ -2,9 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include "gradient_check.h"
 #include "motionrecon/bvh.h"
 #include "motionrecon/status.h"
-#include "gradient_check.h"
 #include "test_util.h"
 
 namespace motionrecon {

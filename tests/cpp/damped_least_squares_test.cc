@@ -75,7 +75,8 @@ struct Stacked {
     for (int k = 0; k < n; ++k) r[m + k] = std::sqrt(prior[k]) * x[k];
     if (jac) {
       for (int c = 0; c < n; ++c) {
-        for (int i = 0; i < total; ++i) jac[c * total + i] = i < m ? rm[i * n + c] : (i - m == c ? std::sqrt(prior[c]) : 0.0);
+        for (int i = 0; i < total; ++i)
+          jac[c * total + i] = i < m ? rm[i * n + c] : (i - m == c ? std::sqrt(prior[c]) : 0.0);
       }
     }
     return true;
@@ -110,7 +111,8 @@ TEST(DampedLeastSquares, TakesTinySolversStepsWithThePriorAsADiagonal) {
     const auto tiny_summary = tiny.Solve(stacked, &xt);
     EXPECT_EQ(summary.iterations, tiny_summary.iterations);
     EXPECT_NEAR(summary.final_cost, tiny_summary.final_cost, 1e-12 * tiny_summary.final_cost);
-    for (int k = 0; k < BlockProblem::kN; ++k) EXPECT_NEAR(x[k], xt[k], 1e-10) << "after " << iterations << ", x" << k;
+    for (int k = 0; k < BlockProblem::kN; ++k)
+      EXPECT_NEAR(x[k], xt[k], 1e-10) << "after " << iterations << ", x" << k;
   }
 }
 
@@ -186,7 +188,8 @@ TEST(DampedLeastSquares, LinearProblemReachesTheClosedFormMinimum) {
   for (int i = 0; i < a.size(); ++i) a.data()[i] = n01(rng);
   for (int i = 0; i < b.size(); ++i) b[i] = n01(rng);
   p << 0.5, 0.5, 0.0, 2.0, 0.0, 1e-3;
-  const Eigen::VectorXd expected = (a.transpose() * a + Eigen::MatrixXd(p.asDiagonal())).ldlt().solve(a.transpose() * b);
+  const Eigen::VectorXd expected =
+      (a.transpose() * a + Eigen::MatrixXd(p.asDiagonal())).ldlt().solve(a.transpose() * b);
   const Linear f(a, b);
   std::vector<double> x(6, 0.0);
   DampedLeastSquaresOptions o;
@@ -209,7 +212,8 @@ TEST(DampedLeastSquares, AnOddNumberOfResidualsWorksToo) {
   for (int i = 0; i < a.size(); ++i) a.data()[i] = n01(rng);
   for (int i = 0; i < b.size(); ++i) b[i] = n01(rng);
   p << 0.2, 0.0, 1.0;
-  const Eigen::VectorXd expected = (a.transpose() * a + Eigen::MatrixXd(p.asDiagonal())).ldlt().solve(a.transpose() * b);
+  const Eigen::VectorXd expected =
+      (a.transpose() * a + Eigen::MatrixXd(p.asDiagonal())).ldlt().solve(a.transpose() * b);
   const Linear f(a, b);
   std::vector<double> x(3, 0.0);
   DampedLeastSquaresOptions o;

@@ -52,7 +52,8 @@ TEST_F(DisplacementTest, ZeroMapIsTheIdentity) {
   const Motion same = Add(*b_, zero);
   for (int f = 0; f < b_->num_frames(); f += 17) {
     EXPECT_EQ(same.root_position(f), b_->root_position(f));
-    for (int j = 0; j < b_->num_joints(); ++j) EXPECT_LT(RotationDistance(same.rotation(f, j), b_->rotation(f, j)), 1e-15);
+    for (int j = 0; j < b_->num_joints(); ++j)
+      EXPECT_LT(RotationDistance(same.rotation(f, j), b_->rotation(f, j)), 1e-15);
   }
   const std::vector<double> zeros(static_cast<size_t>(b_->num_frames()) * 40, 0.0);
   const Motion same_dofs = AddDofs(*b_, zeros);
@@ -89,7 +90,8 @@ TEST_F(DisplacementTest, SmoothedMapAppliedAtOtherTimes) {
   const Motion direct = AddDofs(*b_, expect);
   for (int f = 0; f < b_->num_frames(); f += 7) {
     EXPECT_NEAR(glm::length(smooth.root_position(f) - direct.root_position(f)), 0.0, 1e-7);
-    for (int j = 0; j < b_->num_joints(); ++j) EXPECT_LT(RotationDistance(smooth.rotation(f, j), direct.rotation(f, j)), 1e-7);
+    for (int j = 0; j < b_->num_joints(); ++j)
+      EXPECT_LT(RotationDistance(smooth.rotation(f, j), direct.rotation(f, j)), 1e-7);
   }
   EXPECT_THROW(SmoothDofDisplacement(*b_, times, std::vector<double>(3), {}, o), InvalidArgument);
   MultilevelBSpline::Options short_domain = o;

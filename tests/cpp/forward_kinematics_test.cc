@@ -44,8 +44,8 @@ void ExpectJacobianMatches(const Skeleton& s, const Vec3& root, const Quat* base
   const int nd = s.dof_map().num_dofs();
   std::vector<double> jac(3 * points.size() * nd), pos(3 * points.size());
   FkWorkspace ws(s);
-  PointJacobian(s, root, base, theta.data(), points.data(), static_cast<int>(points.size()), &ws,
-                pos.data(), jac.data());
+  PointJacobian(s, root, base, theta.data(), points.data(), static_cast<int>(points.size()), &ws, pos.data(),
+                jac.data());
   const auto num = NumericJacobian(s, root, base, theta, points);
   double worst = 0.0;
   for (size_t i = 0; i < jac.size(); ++i) worst = std::max(worst, std::abs(jac[i] - num[i]));
@@ -55,7 +55,9 @@ void ExpectJacobianMatches(const Skeleton& s, const Vec3& root, const Quat* base
 
 class FkTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_01_soccer_kick.bvh"))); }
+  static void SetUpTestSuite() {
+    clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_01_soccer_kick.bvh")));
+  }
   static void TearDownTestSuite() { delete clip_; }
   static Motion* clip_;
 };
@@ -109,7 +111,8 @@ TEST_F(FkTest, JacobianAtStraightHinges) {
 
 TEST(Fk, JacobianOfGenericSkeletonWithPartialAxes) {
   const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
-  const Skeleton s = m.skeleton().WithDofMap(DofMap(false, {{Vec3(0, 1, 0), Vec3(1, 0, 1)}, {Vec3(1, 1, 0)}}));
+  const Skeleton s =
+      m.skeleton().WithDofMap(DofMap(false, {{Vec3(0, 1, 0), Vec3(1, 0, 1)}, {Vec3(1, 1, 0)}}));
   ExpectJacobianMatches(s, m.root_position(1), m.frame_rotations(1), {0.4, -0.7, 1.1}, "partial");
 }
 
@@ -146,13 +149,17 @@ TEST_F(FkTest, BallJointsWithXyzAxesMatchTheGeneralPath) {
   FkWorkspace a(s), b(r);
   const int f = 300;
   for (const bool with_theta : {true, false}) {
-    PoseWithDofs(s, clip_->root_position(f), clip_->frame_rotations(f), with_theta ? theta.data() : nullptr, &a);
+    PoseWithDofs(s, clip_->root_position(f), clip_->frame_rotations(f), with_theta ? theta.data() : nullptr,
+                 &a);
     DofAxes(s, with_theta ? theta.data() : nullptr, &a);
-    PoseWithDofs(r, clip_->root_position(f), clip_->frame_rotations(f), with_theta ? theta_r.data() : nullptr, &b);
+    PoseWithDofs(r, clip_->root_position(f), clip_->frame_rotations(f), with_theta ? theta_r.data() : nullptr,
+                 &b);
     DofAxes(r, with_theta ? theta_r.data() : nullptr, &b);
-    for (int p = 0; p < s.num_points(); ++p) EXPECT_LT(glm::length(a.positions[p] - b.positions[p]), 1e-15) << p;
+    for (int p = 0; p < s.num_points(); ++p)
+      EXPECT_LT(glm::length(a.positions[p] - b.positions[p]), 1e-15) << p;
     for (int k = 0; k < map.num_dofs(); ++k) {
-      EXPECT_LT(glm::length(a.dof_axes[same[k]] - b.dof_axes[k]), 1e-15) << "DOF " << k << " theta " << with_theta;
+      EXPECT_LT(glm::length(a.dof_axes[same[k]] - b.dof_axes[k]), 1e-15)
+          << "DOF " << k << " theta " << with_theta;
     }
   }
 }

@@ -13,7 +13,9 @@ using testing::RotationDistance;
 
 class MotionTest : public ::testing::Test {
  protected:
-  static void SetUpTestSuite() { clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_05_soccer_kick.bvh"))); }
+  static void SetUpTestSuite() {
+    clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_05_soccer_kick.bvh")));
+  }
   static void TearDownTestSuite() { delete clip_; }
   static Motion* clip_;
 };

@@ -2,8 +2,8 @@
 
 #include <gtest/gtest.h>
 
-#include <cmath>
 #include <algorithm>
+#include <cmath>
 #include <random>
 
 #include "motionrecon/status.h"
@@ -66,7 +66,8 @@ TEST(MultilevelBSpline, ReproducesACubicFromNonUniformTimes) {
   for (int i = 0; i < 200; ++i) EXPECT_NEAR(v[i], Cubic(dense[i], 0), 1e-7);
 }
 
-double FitError(double h, double noise, unsigned seed, MultilevelBSpline::Method method = MultilevelBSpline::Method::kLeastSquares) {
+double FitError(double h, double noise, unsigned seed,
+                MultilevelBSpline::Method method = MultilevelBSpline::Method::kLeastSquares) {
   const int n = 101;
   const auto t = Range(0.0, 100.0, n);
   std::mt19937 rng(seed);
@@ -103,7 +104,8 @@ TEST(MultilevelBSpline, NoiseIsAttenuatedMoreAtSpacingFourThanOne) {
   // biased (0.11 RMS at spacing 4 without noise, against 0.008 for least
   // squares), which is why least squares is the default.
   EXPECT_LT(FitError(2.0, 0.05, 3, MultilevelBSpline::Method::kBsplineApproximation), 0.05);
-  EXPECT_GT(FitError(4.0, 0.0, 3, MultilevelBSpline::Method::kBsplineApproximation), 5.0 * FitError(4.0, 0.0, 3));
+  EXPECT_GT(FitError(4.0, 0.0, 3, MultilevelBSpline::Method::kBsplineApproximation),
+            5.0 * FitError(4.0, 0.0, 3));
 }
 
 TEST(MultilevelBSpline, RefinementEqualsTheSumOfTheLevels) {
@@ -112,7 +114,8 @@ TEST(MultilevelBSpline, RefinementEqualsTheSumOfTheLevels) {
   std::normal_distribution<double> g;
   std::vector<double> z(60 * 2);
   for (double& x : z) x = g(rng);
-  for (auto method : {MultilevelBSpline::Method::kLeastSquares, MultilevelBSpline::Method::kBsplineApproximation}) {
+  for (auto method :
+       {MultilevelBSpline::Method::kLeastSquares, MultilevelBSpline::Method::kBsplineApproximation}) {
     Options o = Spacing(1.0);
     o.keep_levels = true;
     o.method = method;
@@ -160,7 +163,8 @@ TEST(MultilevelBSpline, WeightsAndMissingSamples) {
     EXPECT_NEAR(a[i * 2 + 1], b[i * 2 + 1], 1e-12);
   }
   with_zero.Evaluate(dense.data(), 81, b.data());
-  for (int i = 0; i < 81; ++i) EXPECT_NEAR(a[i * 2], b[i * 2], 1e-12);  // channel 0 as if sample 7 were dropped
+  for (int i = 0; i < 81; ++i)
+    EXPECT_NEAR(a[i * 2], b[i * 2], 1e-12);  // channel 0 as if sample 7 were dropped
   // A heavy sample pulls the fit towards itself.
   std::vector<double> heavy(21, 1.0);
   heavy[10] = 100.0;
@@ -180,7 +184,8 @@ TEST(MultilevelBSpline, GapsAreBridgedByCoarseLevels) {
     t.push_back(i);
     z.push_back(0.5 * i - 3.0);
   }
-  const auto s = MultilevelBSpline::Fit(t.data(), static_cast<int>(t.size()), z.data(), 1, nullptr, Spacing(1.0));
+  const auto s =
+      MultilevelBSpline::Fit(t.data(), static_cast<int>(t.size()), z.data(), 1, nullptr, Spacing(1.0));
   double v;
   const double mid = 20.0;
   s.Evaluate(&mid, 1, &v);
@@ -231,19 +236,22 @@ TEST(MultilevelBSpline, BadInputIsRejected) {
       EXPECT_NE(std::string(e.what()).find(text), std::string::npos) << e.what();
     }
   };
-  says([&] { MultilevelBSpline::Fit(t.data(), 3, z.data(), 1, nullptr, Spacing(1.0)); }, "times must be sorted");
+  says([&] { MultilevelBSpline::Fit(t.data(), 3, z.data(), 1, nullptr, Spacing(1.0)); },
+       "times must be sorted");
   const std::vector<double> ts = {0.0, 1.0, 2.0};
   says([&] { MultilevelBSpline::Fit(ts.data(), 0, z.data(), 1, nullptr, Spacing(1.0)); }, "no samples");
   says([&] { MultilevelBSpline::Fit(ts.data(), 3, z.data(), 1, nullptr, Spacing(0.0)); }, "knot_spacing");
   says([&] { MultilevelBSpline::Fit(ts.data(), 3, z.data(), 1, nullptr, Spacing(-1.0)); }, "knot_spacing");
   const std::vector<double> tn = {0.0, NAN, 2.0};
-  says([&] { MultilevelBSpline::Fit(tn.data(), 3, z.data(), 1, nullptr, Spacing(1.0)); }, "times[1] is not finite");
+  says([&] { MultilevelBSpline::Fit(tn.data(), 3, z.data(), 1, nullptr, Spacing(1.0)); },
+       "times[1] is not finite");
   const std::vector<double> zi = {1.0, INFINITY, 3.0};
   says([&] { MultilevelBSpline::Fit(ts.data(), 3, zi.data(), 1, nullptr, Spacing(1.0)); }, "infinite");
   const std::vector<double> wn = {1.0, -1.0, 1.0};
   says([&] { MultilevelBSpline::Fit(ts.data(), 3, z.data(), 1, wn.data(), Spacing(1.0)); }, "weights[1]");
   const std::vector<double> allnan = {NAN, NAN, NAN};
-  says([&] { MultilevelBSpline::Fit(ts.data(), 3, allnan.data(), 1, nullptr, Spacing(1.0)); }, "channel 0 has no sample");
+  says([&] { MultilevelBSpline::Fit(ts.data(), 3, allnan.data(), 1, nullptr, Spacing(1.0)); },
+       "channel 0 has no sample");
   const auto s = MultilevelBSpline::Fit(ts.data(), 3, z.data(), 1, nullptr, Spacing(1.0));
   double v;
   const double outside = 2.5;

@@ -23,7 +23,8 @@ TEST(ParallelFor, CallsEveryIndexOnce) {
     for (int count : {0, 1, 2, 7, 1000}) {
       std::vector<std::atomic<int>> calls(count);
       ParallelFor(count, threads, [&](int i) { ++calls[i]; });
-      for (int i = 0; i < count; ++i) EXPECT_EQ(calls[i].load(), 1) << "threads " << threads << " index " << i;
+      for (int i = 0; i < count; ++i)
+        EXPECT_EQ(calls[i].load(), 1) << "threads " << threads << " index " << i;
     }
   }
 }
@@ -64,9 +65,7 @@ TEST(ParallelFor, NestedLoopsAndConcurrentCallersFinish) {
   // works on its own loop, so none waits for a worker that is busy elsewhere.
   auto work = [](long* total) {
     std::atomic<long> sum{0};
-    ParallelFor(20, 2, [&](int i) {
-      ParallelFor(10, 2, [&](int j) { sum += i * 10 + j; });
-    });
+    ParallelFor(20, 2, [&](int i) { ParallelFor(10, 2, [&](int j) { sum += i * 10 + j; }); });
     *total = sum.load();
   };
   long a = 0, b = 0;
@@ -115,7 +114,8 @@ TEST(ParallelFor, WorksInAForkedChild) {
   }
   int status = 0;
   ASSERT_EQ(waitpid(pid, &status, 0), pid);
-  ASSERT_TRUE(WIFEXITED(status)) << "the child ended by signal " << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
+  ASSERT_TRUE(WIFEXITED(status)) << "the child ended by signal "
+                                 << (WIFSIGNALED(status) ? WTERMSIG(status) : 0);
   EXPECT_EQ(WEXITSTATUS(status), 0);
 }
 

@@ -37,12 +37,14 @@ TEST(PointTargets, PutsTheToeOnItsTargetWithTheLegAlone) {
   for (size_t t = 0; t < targets.size(); ++t) {
     std::vector<double> theta(n, 0.0);
     for (size_t k = 0; k < dofs.size(); ++k) theta[dofs[k]] = change[t * dofs.size() + k];
-    PoseWithDofs(s, m.root_position(targets[t].frame), m.frame_rotations(targets[t].frame), theta.data(), &ws);
+    PoseWithDofs(s, m.root_position(targets[t].frame), m.frame_rotations(targets[t].frame), theta.data(),
+                 &ws);
     EXPECT_LT(glm::length(ws.positions[toe] - targets[t].target), 1e-6) << t;
     // The other leg and the trunk did not move.
     ForwardKinematics(s, m.root_position(targets[t].frame), m.frame_rotations(targets[t].frame), &ws);
     const Vec3 other = ws.positions[s.PointIndex("RightToeBase")];
-    PoseWithDofs(s, m.root_position(targets[t].frame), m.frame_rotations(targets[t].frame), theta.data(), &ws);
+    PoseWithDofs(s, m.root_position(targets[t].frame), m.frame_rotations(targets[t].frame), theta.data(),
+                 &ws);
     EXPECT_LT(glm::length(ws.positions[s.PointIndex("RightToeBase")] - other), 1e-12);
   }
   // More damping, smaller change.

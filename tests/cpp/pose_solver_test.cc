@@ -15,10 +15,10 @@
 namespace motionrecon {
 namespace {
 
-const char* const kFeatureNames[] = {"Hips",      "LeftUpLeg",    "LeftLeg",      "LeftFoot",     "LeftToeBase",
-                                     "RightUpLeg", "RightLeg",    "RightFoot",    "RightToeBase", "Neck",
-                                     "Head",       "LeftArm",     "LeftForeArm",  "LeftHand",     "RightArm",
-                                     "RightForeArm", "RightHand", "Head_End"};
+const char* const kFeatureNames[] = {
+    "Hips",        "LeftUpLeg", "LeftLeg",      "LeftFoot",     "LeftToeBase", "RightUpLeg",
+    "RightLeg",    "RightFoot", "RightToeBase", "Neck",         "Head",        "LeftArm",
+    "LeftForeArm", "LeftHand",  "RightArm",     "RightForeArm", "RightHand",   "Head_End"};
 
 // A synthetic video of a real clip: the truth is the reference with random
 // increments, seen through a known camera.
@@ -86,7 +86,8 @@ TEST(PoseSolver, ZeroNoiseReachesExactFitAndRecoversTheCamera) {
     const FrameResult& r = results[f];
     EXPECT_LT(r.error, 1e-10) << "frame " << f << " initial " << r.initial_error;
     EXPECT_GT(r.initial_error, 1e-3) << f;  // the reference alone does not fit
-    EXPECT_LT(AngleBetween(SeenRoot(r.camera, r.root_rotation), SeenRoot(s.cameras[f], s.truth_root[f])), 0.1) << f;
+    EXPECT_LT(AngleBetween(SeenRoot(r.camera, r.root_rotation), SeenRoot(s.cameras[f], s.truth_root[f])), 0.1)
+        << f;
     EXPECT_NEAR(r.camera.gamma / s.cameras[f].gamma, 1.0, 0.1) << f;
     EXPECT_EQ(r.initial_camera, InitialCamera::kPelvisAndHips);
   }
@@ -328,14 +329,15 @@ TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
       for (double t : r[f].theta) EXPECT_EQ(t, 0.0);
       EXPECT_TRUE(r[f].flags & kConverged);
       EXPECT_LE(r[f].error, r[f].initial_error + 1e-15);  // the camera fit can only help
-      EXPECT_GT(r[f].error, full[f].error);              // but the perturbed body is not fitted
+      EXPECT_GT(r[f].error, full[f].error);               // but the perturbed body is not fitted
     }
   }
 }
 
 TEST(PoseSolver, AllBackendsAgree) {
   Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
-  const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kTinySolver, SolverBackend::kCeresProblem};
+  const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kTinySolver,
+                                    SolverBackend::kCeresProblem};
   for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber}) {
     std::vector<std::vector<FrameResult>> results;
     for (SolverBackend backend : backends) {

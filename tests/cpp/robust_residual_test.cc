@@ -176,9 +176,8 @@ TEST(RobustResidual, ColumnsFollowTheChainRule) {
     r[1] = 0.03 * x[1] - 0.01 * x[0] * x[0] + 0.05 * std::cos(x[2]) - 0.04;
   };
   auto dr_dx = [](const double* x, int k, double* j) {
-    const double col[3][2] = {{0.04 * std::cos(x[0]), -0.02 * x[0]},
-                              {0.02 * x[2], 0.03},
-                              {0.02 * x[1], -0.05 * std::sin(x[2])}};
+    const double col[3][2] = {
+        {0.04 * std::cos(x[0]), -0.02 * x[0]}, {0.02 * x[2], 0.03}, {0.02 * x[1], -0.05 * std::sin(x[2])}};
     j[0] = col[k][0], j[1] = col[k][1];
   };
   for (RobustLoss loss : kLosses) {

@@ -14,7 +14,10 @@ namespace {
 using C = Channel;
 
 std::vector<JointSpec> Chain() {
-  return {{"root", -1, Vec3(0.0), {C::kXposition, C::kYposition, C::kZposition, C::kZrotation, C::kYrotation, C::kXrotation}},
+  return {{"root",
+           -1,
+           Vec3(0.0),
+           {C::kXposition, C::kYposition, C::kZposition, C::kZrotation, C::kYrotation, C::kXrotation}},
           {"a", 0, Vec3(0, 1, 0), {C::kZrotation, C::kXrotation}},
           {"b", 1, Vec3(0, 1, 0), {}}};
 }
@@ -85,7 +88,9 @@ TEST(DofMap, ValidatesAxes) {
 
 class CmuSkeleton : public ::testing::Test {
  protected:
-  void SetUp() override { motion_ = std::make_unique<Motion>(ReadBvh(testing::DataPath("cmu_10_04_walk.bvh"))); }
+  void SetUp() override {
+    motion_ = std::make_unique<Motion>(ReadBvh(testing::DataPath("cmu_10_04_walk.bvh")));
+  }
   const Skeleton& skel() const { return motion_->skeleton(); }
   std::unique_ptr<Motion> motion_;
 };
@@ -131,8 +136,10 @@ TEST_F(CmuSkeleton, HingeAxesMatchEveryShippedClip) {
 
 TEST_F(CmuSkeleton, HingeAxesArePerpendicularToTheirBones) {
   const Skeleton& s = skel();
-  for (auto [joint, child] : {std::pair{"LeftLeg", "LeftFoot"}, {"RightLeg", "RightFoot"},
-                              {"LeftForeArm", "LeftHand"}, {"RightForeArm", "RightHand"}}) {
+  for (auto [joint, child] : {std::pair{"LeftLeg", "LeftFoot"},
+                              {"RightLeg", "RightFoot"},
+                              {"LeftForeArm", "LeftHand"},
+                              {"RightForeArm", "RightHand"}}) {
     const Vec3 axis = s.dof_map().axes(s.JointIndex(joint))[0];
     const Vec3 bone = glm::normalize(s.offset(s.JointIndex(child)));
     EXPECT_NEAR(glm::dot(axis, bone), 0.0, 1e-3) << joint;
@@ -172,7 +179,8 @@ TEST_F(CmuSkeleton, ScaledAndNewOffsetsGiveNewSkeletons) {
   for (const auto& e : s.end_sites()) eo.push_back(1.1 * e.offset);
   const Skeleton actor = s.WithOffsets(jo, eo);
   EXPECT_EQ(actor.offset(5), jo[5]);
-  EXPECT_NEAR(glm::length(actor.segment_masses()[8].local_com - 1.1 * s.segment_masses()[8].local_com), 0.0, 1e-12);
+  EXPECT_NEAR(glm::length(actor.segment_masses()[8].local_com - 1.1 * s.segment_masses()[8].local_com), 0.0,
+              1e-12);
   EXPECT_EQ(actor.dof_map().num_dofs(), 40);
   jo.pop_back();
   EXPECT_THROW(s.WithOffsets(jo, eo), InvalidArgument);

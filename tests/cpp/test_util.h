@@ -17,14 +17,12 @@ inline std::string DataPath(const std::string& name) {
 inline std::string FixturePath(const std::string& name) {
   return std::string(MOTIONRECON_FIXTURE_DIR) + "/" + name;
 }
-inline std::string TmpPath(const std::string& name) {
-  return std::string(MOTIONRECON_TMP_DIR) + "/" + name;
-}
+inline std::string TmpPath(const std::string& name) { return std::string(MOTIONRECON_TMP_DIR) + "/" + name; }
 
 inline const std::vector<std::string>& ShippedClips() {
-  static const std::vector<std::string> clips = {
-      "cmu_01_01_forward_jumps.bvh", "cmu_10_01_soccer_kick.bvh", "cmu_10_02_soccer_kick.bvh",
-      "cmu_10_04_walk.bvh", "cmu_10_05_soccer_kick.bvh"};
+  static const std::vector<std::string> clips = {"cmu_01_01_forward_jumps.bvh", "cmu_10_01_soccer_kick.bvh",
+                                                 "cmu_10_02_soccer_kick.bvh", "cmu_10_04_walk.bvh",
+                                                 "cmu_10_05_soccer_kick.bvh"};
   return clips;
 }
 

@@ -22,7 +22,6 @@
 #include <cstdio>
 #include <cstdlib>
 #include <numeric>
-
 #include <pinocchio/algorithm/frames.hpp>
 #include <pinocchio/algorithm/jacobian.hpp>
 #include <pinocchio/algorithm/joint-configuration.hpp>
@@ -157,8 +156,8 @@ struct Fixture {
       if (xyz) {
         id = built.addJoint(pid, pin::JointModelSpherical(), frame_j, s.joint_name(j));
       } else if (k == 1) {
-        id = built.addJoint(pid, pin::JointModelRevoluteUnaligned(ToEigen(axes[0])), frame_j,
-                            s.joint_name(j));
+        id =
+            built.addJoint(pid, pin::JointModelRevoluteUnaligned(ToEigen(axes[0])), frame_j, s.joint_name(j));
       } else {
         std::fprintf(stderr, "joint %s: only ball joints (x, y, z) and hinges are mapped\n",
                      s.joint_name(j).c_str());

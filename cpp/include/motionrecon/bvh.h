@@ -36,8 +36,7 @@ constexpr double kAutoScale = 0.0;
 Motion ReadBvh(const std::string& path, double scale = kAutoScale);
 
 // Parses BVH text; `source_name` is used in error messages.
-Motion ParseBvh(std::string_view text, const std::string& source_name,
-                double scale = kAutoScale);
+Motion ParseBvh(std::string_view text, const std::string& source_name, double scale = kAutoScale);
 
 // The unit (metres per file unit) kAutoScale picks for a skeleton whose
 // offsets are still in file units; throws InvalidArgument if none fits.

@@ -25,8 +25,8 @@ using Vec2 = glm::dvec2;
 constexpr double kWeakPerspective = std::numeric_limits<double>::infinity();
 
 struct Camera {
-  Vec3 rotation{0.0};  // r: world -> camera, rotation vector (radians)
-  double gamma = 1.0;  // distance / focal length (> 0)
+  Vec3 rotation{0.0};    // r: world -> camera, rotation vector (radians)
+  double gamma = 1.0;    // distance / focal length (> 0)
   Vec2 root_image{0.0};  // image position of the root (normalised units)
 };
 

@@ -12,10 +12,10 @@
 #include <ceres/cost_function.h>
 #include <ceres/sized_cost_function.h>
 
+#include <vector>
+
 #include "motionrecon/cost_functions.h"
 #include "motionrecon/rotation.h"
-
-#include <vector>
 
 namespace motionrecon {
 

@@ -9,7 +9,8 @@
 //   sum_k [ sum_i w_ki rho(|pbar_ki - P_c_k f_i(x^r_k (+) theta_k)|^2)      eq. 5's features
 //           + omega |theta_k|^2 ]                                          eq. 5's prior (eq. 4)
 //   + sum_k s_pose^2     |theta_{k+1} - 2 theta_k + theta_{k-1}|^2          the correction changes smoothly
-//   + sum_k s_cam^2      |log(R_{k+1} R_k^T) - log(R_k R_{k-1}^T)|^2        a camera is a smoothly moving body
+//   + sum_k s_cam^2      |log(R_{k+1} R_k^T) - log(R_k R_{k-1}^T)|^2        a camera is a smoothly moving
+//   body
 //   + sum_k s_dist^2     (gamma_{k+1} - 2 gamma_k + gamma_{k-1})^2 / gbar^2
 //   + sum_k s_image^2    |u0_{k+1} - 2 u0_k + u0_{k-1}|^2                    the root's image
 //   + sum_k s_roll^2     ((R_k^T e_x)_y)^2                                    a level camera
@@ -51,25 +52,25 @@ enum class ClipBackend { kStructured, kCeres };
 
 struct ClipSolverOptions {
   ClipBackend backend = ClipBackend::kStructured;
-  double prior_weight = 1e-3;             // omega of eq. 5
+  double prior_weight = 1e-3;  // omega of eq. 5
   // A joint whose correction exceeds this angle (radians) meets a prior that grows only
   // linearly beyond it (a Huber loss on the joint's |theta_j|): the reference pulls hard on
   // small corrections, and the features win where the actor clearly does something else
   // (arms holding a sign in a walk). 0: eq. 5's quadratic prior.
   double prior_robust_angle = 0.0;
-  RobustLoss loss = RobustLoss::kHuber;   // on each feature term: a detector's faults are the rule
-  double loss_scale = 0.01;               // normalised image units (2 feature_sigma)
-  double feature_sigma = 0.005;           // normalised image units: the yardstick of the weights below
-  double pose_accel_sigma = 40.0;        // rad/s^2, second derivative of theta (the correction, not the motion)
-  double camera_accel_sigma = 3.0;        // rad/s^2, the camera's angular acceleration
-  double camera_roll_sigma = 0.05;        // rad (sine of): how far from level the camera may roll
-  double distance_accel_sigma = 3.0;      // 1/s^2, of gamma relative to its clip mean
-  double root_image_accel_sigma = 20.0;   // normalised image units / s^2
-  double root_accel_sigma = 10.0;         // m/s^2, the root's world acceleration
+  RobustLoss loss = RobustLoss::kHuber;  // on each feature term: a detector's faults are the rule
+  double loss_scale = 0.01;              // normalised image units (2 feature_sigma)
+  double feature_sigma = 0.005;          // normalised image units: the yardstick of the weights below
+  double pose_accel_sigma = 40.0;     // rad/s^2, second derivative of theta (the correction, not the motion)
+  double camera_accel_sigma = 3.0;    // rad/s^2, the camera's angular acceleration
+  double camera_roll_sigma = 0.05;    // rad (sine of): how far from level the camera may roll
+  double distance_accel_sigma = 3.0;  // 1/s^2, of gamma relative to its clip mean
+  double root_image_accel_sigma = 20.0;  // normalised image units / s^2
+  double root_accel_sigma = 10.0;        // m/s^2, the root's world acceleration
   // m: how far a contact's anchor may sit from the reference's height for its point (the
   // reference's foot heights are another person's; held hard, they tilt the whole body).
   double contact_height_sigma = 0.03;
-  double contact_sigma = 0.003;           // m, how far a stance foot's contact point may leave its anchor
+  double contact_sigma = 0.003;  // m, how far a stance foot's contact point may leave its anchor
   // From the branch choice's start the solve settles in a few iterations: on the harder
   // accuracy pairings 3, 6, 10 and 50 iterations give the same MPJPE to 1 mm.
   int max_iterations = 6;
@@ -77,8 +78,8 @@ struct ClipSolverOptions {
   // (theta's smoothness couples frames; the per-frame elimination is their preconditioner).
   // On the harder and the classic accuracy pairings 5 and 10 give the same MPJPE to 0.1 mm.
   int linear_iterations = 5;
-  double linear_tolerance = 0.03;  // stop the conjugate gradients at this residual relative to the gradient
-  double function_tolerance = 1e-6;       // relative change of the cost (ceres::Solve's rule)
+  double linear_tolerance = 0.03;    // stop the conjugate gradients at this residual relative to the gradient
+  double function_tolerance = 1e-6;  // relative change of the cost (ceres::Solve's rule)
   // Structured backend: threads for the per-frame work (0: all cores; the process's pool,
   // at most one thread per 16 frames). The result does not depend on it.
   int num_threads = 0;
@@ -97,10 +98,10 @@ struct ClipContact {
 };
 
 struct ClipProblem {
-  SkeletonPtr skeleton;       // its DOF map gives the unknowns (root translation ignored)
-  std::vector<int> points;    // P feature points (skeleton point indices, distinct)
+  SkeletonPtr skeleton;     // its DOF map gives the unknowns (root translation ignored)
+  std::vector<int> points;  // P feature points (skeleton point indices, distinct)
   int num_frames = 0;
-  double frame_time = 0.0;    // s between video frames
+  double frame_time = 0.0;  // s between video frames
   double focal_length = kWeakPerspective;
   std::vector<Quat> reference;   // F x J (timewarped reference)
   std::vector<double> features;  // F x P x 2 normalised image coordinates
@@ -114,11 +115,11 @@ struct ClipProblem {
 };
 
 struct ClipResult {
-  std::vector<double> theta;           // F x N
-  std::vector<Camera> cameras;         // F (rotation vectors on the short arc, |r| <= pi)
-  std::vector<double> root_positions;  // F x 3
-  std::vector<double> anchors;         // contacts x 3 (x, y, z)
-  std::vector<double> errors;          // eq. 13 per frame (0 where no feature)
+  std::vector<double> theta;                    // F x N
+  std::vector<Camera> cameras;                  // F (rotation vectors on the short arc, |r| <= pi)
+  std::vector<double> root_positions;           // F x 3
+  std::vector<double> anchors;                  // contacts x 3 (x, y, z)
+  std::vector<double> errors;                   // eq. 13 per frame (0 where no feature)
   double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
   int iterations = 0;
   bool converged = false;

@@ -41,8 +41,8 @@ class FkWorkspace {
   std::vector<Quat> global_rotations;  // J, joint frame -> world
   std::vector<Vec3> positions;         // J + E points, metres, world frame
   // Results of the last DofAxes call, one per DOF (size num_dofs).
-  std::vector<Vec3> dof_axes;     // w_k (unit vectors for hinge/ball at 0)
-  std::vector<int> dof_joint;     // joint moved by DOF k (-1 for root translation)
+  std::vector<Vec3> dof_axes;  // w_k (unit vectors for hinge/ball at 0)
+  std::vector<int> dof_joint;  // joint moved by DOF k (-1 for root translation)
 
   // Private plan, derived from the skeleton at construction: for each point
   // p, the chain of ancestor joints (nearest first) that carry DOF, at
@@ -65,8 +65,8 @@ class FkWorkspace {
 };
 
 // FK of one pose. `local_rotations` has J unit quaternions.
-void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position,
-                       const Quat* local_rotations, FkWorkspace* workspace);
+void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position, const Quat* local_rotations,
+                       FkWorkspace* workspace);
 
 // FK of every frame of a motion: writes F x (J + E) x 3 doubles (metres,
 // frame-major, point order of Skeleton::point_name) to `positions`.
@@ -98,7 +98,7 @@ void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* workspa
 //              point are set to zero.
 // Runs PoseWithDofs and DofAxes internally.
 void PointJacobian(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
-                   const double* theta, const int* points, int n, FkWorkspace* workspace,
-                   double* positions, double* jacobian);
+                   const double* theta, const int* points, int n, FkWorkspace* workspace, double* positions,
+                   double* jacobian);
 
 }  // namespace motionrecon

@@ -84,8 +84,8 @@ class MultilevelBSpline {
 
   int channels_ = 0;
   double start_ = 0.0, end_ = 0.0, spacing_ = 1.0;
-  std::vector<double> control_;        // folded spline on the finest lattice
-  std::vector<double> level_spacing_;  // coarsest first
+  std::vector<double> control_;              // folded spline on the finest lattice
+  std::vector<double> level_spacing_;        // coarsest first
   std::vector<std::vector<double>> levels_;  // per level lattice (keep_levels)
 };
 

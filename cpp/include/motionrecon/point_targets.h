@@ -16,15 +16,15 @@
 namespace motionrecon {
 
 struct PointTarget {
-  int frame = 0;   // motion frame
-  int point = 0;   // skeleton point (joint or End Site)
+  int frame = 0;     // motion frame
+  int point = 0;     // skeleton point (joint or End Site)
   Vec3 target{0.0};  // world position, metres
 };
 
 // Returns targets.size() x dofs.size() DOF changes (row-major; the targets of
-// one frame share their frame's change), in the order of `dofs` (indices into the DOF vector; the root translation may be among
-// them). Throws InvalidArgument for an out-of-range frame, point or DOF, a
-// negative damping or fewer than 1 iteration.
+// one frame share their frame's change), in the order of `dofs` (indices into the DOF vector; the root
+// translation may be among them). Throws InvalidArgument for an out-of-range frame, point or DOF, a negative
+// damping or fewer than 1 iteration.
 std::vector<double> SolvePointTargets(const Motion& motion, const std::vector<PointTarget>& targets,
                                       const std::vector<int>& dofs, int iterations, double damping);
 

@@ -31,16 +31,16 @@ enum class SolveStrategy {
 };
 enum class DenseSolver { kNormalCholesky, kQr };  // for the Ceres Problem backend
 enum class SolverBackend {
-  kAuto,          // kDenseLm unless bounds are set (then the Ceres Problem)
-  kDenseLm,       // our Levenberg-Marquardt on the structured normal equations (prior as a diagonal); no bounds
-  kTinySolver,    // ceres::TinySolver on the stacked residuals (same steps, dense J^T J); no bounds
+  kAuto,        // kDenseLm unless bounds are set (then the Ceres Problem)
+  kDenseLm,     // our Levenberg-Marquardt on the structured normal equations (prior as a diagonal); no bounds
+  kTinySolver,  // ceres::TinySolver on the stacked residuals (same steps, dense J^T J); no bounds
   kCeresProblem,  // ceres::Problem + ceres::Solve with the CostFunctions of cost_functions.h
 };
 
 struct PoseSolverOptions {
   double prior_weight = 1e-3;  // omega (normalised units^2 per rad^2)
   RobustLoss loss = RobustLoss::kNone;
-  double loss_scale = 0.02;  // normalised image units (Huber / Cauchy)
+  double loss_scale = 0.02;                // normalised image units (Huber / Cauchy)
   double focal_length = kWeakPerspective;  // f, normalised units, or kWeakPerspective
   // Estimate f for the whole clip instead (focal_length is then ignored):
   // the f in [focal_search_min, infinity] that minimises the summed eq. 5
@@ -54,9 +54,9 @@ struct PoseSolverOptions {
   SolveStrategy strategy = SolveStrategy::kJoint;
   SolverBackend backend = SolverBackend::kAuto;
   DenseSolver dense_solver = DenseSolver::kNormalCholesky;
-  int max_rounds = 30;              // alternation rounds
-  double round_tolerance = 1e-10;   // stop alternating when the objective falls by less (relative)
-  int max_iterations = 100;         // Levenberg-Marquardt iterations per (sub)solve
+  int max_rounds = 30;             // alternation rounds
+  double round_tolerance = 1e-10;  // stop alternating when the objective falls by less (relative)
+  int max_iterations = 100;        // Levenberg-Marquardt iterations per (sub)solve
   // Stop when a step changes the objective by less than this fraction of its
   // current value (ceres::Solve's rule; the TinySolver backend: of its value at
   // the start, as TinySolver's absolute threshold allows), the step is this
@@ -66,9 +66,9 @@ struct PoseSolverOptions {
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
-  int num_threads = 0;              // 0: all cores (at most 256 and the frame count are used)
-  bool warm_start = false;          // start frame t from frame t-1's solution (within chunks)
-  int warm_start_chunk = 8;         // frames per sequential chunk when warm-starting
+  int num_threads = 0;       // 0: all cores (at most 256 and the frame count are used)
+  bool warm_start = false;   // start frame t from frame t-1's solution (within chunks)
+  int warm_start_chunk = 8;  // frames per sequential chunk when warm-starting
   // Optional bounds on theta (the solver DOF vector, no root translation);
   // empty, or one value per DOF (use +-infinity for none). Radians.
   std::vector<double> lower_bounds, upper_bounds;
@@ -79,8 +79,8 @@ struct PoseSolverOptions {
 
 // The data of a clip: per frame the base pose and the 2D features.
 struct PoseProblem {
-  SkeletonPtr skeleton;       // its DOF map gives the unknowns (root translation is ignored)
-  std::vector<int> points;    // P feature points (skeleton point indices, distinct)
+  SkeletonPtr skeleton;     // its DOF map gives the unknowns (root translation is ignored)
+  std::vector<int> points;  // P feature points (skeleton point indices, distinct)
   int num_frames = 0;
   std::vector<Quat> reference;   // F x J local rotations of the (timewarped) reference
   std::vector<double> features;  // F x P x 2 normalised image coordinates
@@ -99,12 +99,12 @@ struct PoseProblem {
 
 // Flags of a frame's result (bit mask).
 enum FrameFlag : uint32_t {
-  kConverged = 1u << 0,          // the last solve reported convergence
-  kTooFewFeatures = 1u << 1,     // kept the reference pose and an interpolated camera
-  kCameraFallback = 1u << 2,     // initial camera not from pelvis + both hips
-  kRootImageEstimated = 1u << 3, // the root feature was missing: its image was solved for
-  kIterationLimit = 1u << 4,     // stopped by max_iterations or max_rounds
-  kSolverFailure = 1u << 5,      // the solve could not start or failed (kept the initial values)
+  kConverged = 1u << 0,           // the last solve reported convergence
+  kTooFewFeatures = 1u << 1,      // kept the reference pose and an interpolated camera
+  kCameraFallback = 1u << 2,      // initial camera not from pelvis + both hips
+  kRootImageEstimated = 1u << 3,  // the root feature was missing: its image was solved for
+  kIterationLimit = 1u << 4,      // stopped by max_iterations or max_rounds
+  kSolverFailure = 1u << 5,       // the solve could not start or failed (kept the initial values)
 };
 
 // How the initial camera was found (paper 5.3).
@@ -115,11 +115,11 @@ struct FrameResult {
   Quat root_rotation;         // the solved root rotation (world)
   Camera camera;              // rotation vector on the short arc, |r| <= pi
   Camera initial_camera_value;  // where the solve started (paper 5.3, or the fallback)
-  double error = 0.0;          // eq. 13: sum over present features of |pbar - P_c f(x)|^2
-  double objective = 0.0;      // eq. 5 at the solution (weights, robust loss and prior included)
-  double initial_error = 0.0;  // eq. 13 at the reference pose and the initial camera
-  int iterations = 0;          // Levenberg-Marquardt iterations over all sub-solves
-  int rounds = 0;              // alternation rounds (1 for the joint solve)
+  double error = 0.0;           // eq. 13: sum over present features of |pbar - P_c f(x)|^2
+  double objective = 0.0;       // eq. 5 at the solution (weights, robust loss and prior included)
+  double initial_error = 0.0;   // eq. 13 at the reference pose and the initial camera
+  int iterations = 0;           // Levenberg-Marquardt iterations over all sub-solves
+  int rounds = 0;               // alternation rounds (1 for the joint solve)
   double time_seconds = 0.0;
   uint32_t flags = 0;
   InitialCamera initial_camera = InitialCamera::kNone;
@@ -128,12 +128,12 @@ struct FrameResult {
 struct PoseSolverSummary {
   int num_frames = 0;
   int num_converged = 0;
-  int num_flagged = 0;  // too few features or solver failure
+  int num_flagged = 0;                                        // too few features or solver failure
   double error_min = 0.0, error_max = 0.0, error_mean = 0.0;  // eq. 13 over solved frames
-  double total_seconds = 0.0;  // wall clock
+  double total_seconds = 0.0;                                 // wall clock
   int num_threads = 1;
   double focal_length = kWeakPerspective;  // the one used (given or estimated)
-  std::string BriefReport() const;  // one line
+  std::string BriefReport() const;         // one line
 };
 
 // The solver DOF vector layout: `skeleton`'s DOF map without root

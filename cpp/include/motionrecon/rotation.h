@@ -15,7 +15,6 @@
 #pragma once
 
 #include <cmath>
-
 #include <glm/glm.hpp>
 #include <glm/gtc/quaternion.hpp>
 
@@ -26,9 +25,7 @@ using Mat3 = glm::dmat3;
 using Quat = glm::dquat;
 
 // Unit quaternion from four doubles stored (w, x, y, z).
-inline Quat QuatFromWxyz(const double* wxyz) {
-  return Quat(wxyz[0], wxyz[1], wxyz[2], wxyz[3]);
-}
+inline Quat QuatFromWxyz(const double* wxyz) { return Quat(wxyz[0], wxyz[1], wxyz[2], wxyz[3]); }
 // Writes q as (w, x, y, z).
 inline void QuatToWxyz(const Quat& q, double* wxyz) {
   wxyz[0] = q.w;
@@ -98,8 +95,8 @@ Quat QuatFromAxisAngles(const int* axes, const double* angles, int n);
 // For n < 3 the rotation must be representable by those axes: returns false
 // (and leaves `angles` unspecified) if the residual rotation exceeds
 // `tolerance` radians.
-bool AxisAnglesFromQuat(const Quat& q, const int* axes, int n, const double* previous,
-                        double* angles, double tolerance = 1e-9);
+bool AxisAnglesFromQuat(const Quat& q, const int* axes, int n, const double* previous, double* angles,
+                        double tolerance = 1e-9);
 
 // ---- inline definitions ----------------------------------------------------
 

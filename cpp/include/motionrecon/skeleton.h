@@ -35,8 +35,8 @@ inline int ChannelAxis(Channel c) { return static_cast<int>(c) % 3; }
 
 struct JointSpec {
   std::string name;
-  int parent = -1;            // -1 for the root (joint 0) only.
-  Vec3 offset{0.0};           // metres, in the parent's frame.
+  int parent = -1;                // -1 for the root (joint 0) only.
+  Vec3 offset{0.0};               // metres, in the parent's frame.
   std::vector<Channel> channels;  // BVH order. Position channels only on the root.
 };
 
@@ -66,8 +66,7 @@ class Skeleton {
   // DeLevaSegmentMasses(*this) (empty if the joint names are not recognised).
   // `file_unit` is the number of metres per unit of the file the skeleton was
   // read from (1 if it was built in code); writers use it to restore units.
-  Skeleton(std::vector<JointSpec> joints, std::vector<EndSite> end_sites,
-           double file_unit = 1.0);
+  Skeleton(std::vector<JointSpec> joints, std::vector<EndSite> end_sites, double file_unit = 1.0);
   Skeleton(const Skeleton&) = default;
   Skeleton(Skeleton&&) = default;
   // Immutable: no assignment (workspaces refer to the object they were built for).
