@@ -92,10 +92,10 @@ def summary_table(results: list[dict], kind: str) -> str:
         if r["kind"] == kind:
             by_condition.setdefault(r["condition_name"], []).append(r)
     for cname, rs in by_condition.items():
-        m = lambda row, key: float(np.mean([r["rows"][row][key] for r in rs]))  # noqa: E731
+        m = lambda row, key, rs=rs: float(np.mean([r["rows"][row][key] for r in rs]))  # noqa: E731
         floor = [r["noise_floor"] for r in rs]
 
-        def ratio(row: str) -> str:
+        def ratio(row: str, rs: list = rs, floor: list = floor) -> str:
             if min(floor) <= 0:
                 return "—"
             return f"{np.mean([r['rows'][row]['eq13']['mean'] / f for r, f in zip(rs, floor)]):.2f}"

@@ -26,8 +26,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from motionrecon.accuracy import HARD, Condition, run_pairing  # noqa: E402
 from accuracy import DATA, JUMP, KICKS  # noqa: E402  (the classic suite's clips)
+from motionrecon.accuracy import HARD, Condition, run_pairing  # noqa: E402
 from run_fk_benchmarks import write_results  # noqa: E402
 
 WALK = "cmu_10_04_walk"
@@ -108,7 +108,7 @@ def means_table(results: list[dict]) -> str:
         groups.setdefault((r["condition_name"], r["kind"]), []).append(r)
         groups.setdefault((r["condition_name"], "all"), []).append(r)
     for (cname, kind), rs in groups.items():
-        m = lambda row, key: float(np.nanmean([r["rows"][row][key] for r in rs]))  # noqa: E731
+        m = lambda row, key, rs=rs: float(np.nanmean([r["rows"][row][key] for r in rs]))  # noqa: E731
         worst = max(r["rows"]["spacing 1"]["mpjpe_features_mm"] / r["rows"]["timewarped"]["mpjpe_features_mm"]
                     for r in rs)
         lines.append(f"| {cname} | {kind} | {len(rs)} | " + " / ".join(f"{m(k, 'mpjpe_features_mm'):.0f}" for k in ROWS)

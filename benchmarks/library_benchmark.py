@@ -26,12 +26,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from motionrecon.accuracy import HARD, Condition, pairing_inputs  # noqa: E402
-from motionrecon.evaluate import evaluate  # noqa: E402
-from motionrecon.library import MotionLibrary  # noqa: E402
-from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
-from accuracy_hard import DATA, pairings, short  # noqa: E402
-from run_fk_benchmarks import write_results  # noqa: E402
+from accuracy_hard import DATA, pairings, short
+from motionrecon.accuracy import HARD, Condition, pairing_inputs
+from motionrecon.evaluate import evaluate
+from motionrecon.library import MotionLibrary
+from motionrecon.reconstruct import ReconstructOptions, reconstruct
+from run_fk_benchmarks import write_results
 
 CONDITIONS = {"hard": HARD, "classic default": Condition()}
 

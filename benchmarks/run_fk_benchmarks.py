@@ -175,9 +175,9 @@ def check_close(what: str, a: np.ndarray, b: np.ndarray, tolerance: float) -> No
 
 def python_side_by_side(blocks: int, block_seconds: float) -> dict[str, dict]:
     import pinocchio as pin
-    from pinocchio_model import PinocchioSkeleton
 
     import motionrecon as mr
+    from pinocchio_model import PinocchioSkeleton
 
     motion = mr.load_bvh(ROOT / "data" / "mocap" / "cmu_10_01_soccer_kick.bvh")
     s = motion.skeleton

@@ -64,9 +64,9 @@ def python_side_by_side() -> list[dict]:
         number = 200 if samples == 51 else 5
         for spacing in (1, 4):
             h = spacing / 24.0
-            ours = lambda: mr.MultilevelBSpline.fit(t, z, h).evaluate(dense)  # noqa: E731
+            ours = lambda t=t, z=z, h=h, dense=dense: mr.MultilevelBSpline.fit(t, z, h).evaluate(dense)  # noqa: E731
             knots = lsq_knots(t, h)
-            lsq = lambda: make_lsq_spline(t, z, knots, k=3)(dense)  # noqa: E731
+            lsq = lambda t=t, z=z, knots=knots, dense=dense: make_lsq_spline(t, z, knots, k=3)(dense)  # noqa: E731
             row = {
                 "samples": samples,
                 "spacing": spacing,
@@ -76,7 +76,7 @@ def python_side_by_side() -> list[dict]:
                 "lsq_rms": float(np.sqrt(np.mean((lsq() - truth) ** 2))),
             }
             if spacing == 1:  # the smoothing spline has no knot spacing: once per size
-                smooth = lambda: make_smoothing_spline(t, z)(dense)  # noqa: E731
+                smooth = lambda t=t, z=z, dense=dense: make_smoothing_spline(t, z)(dense)  # noqa: E731
                 t0 = timeit.default_timer()
                 result = smooth()  # one call: its GCV takes seconds on 3000 samples
                 row["smoothing_us"] = (timeit.default_timer() - t0) * 1e6

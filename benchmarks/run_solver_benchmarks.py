@@ -145,10 +145,10 @@ def python_side_by_side() -> dict:
     turn = 0
     for _ in range(ROUNDS):
         for f in range(51):
-            def ours() -> float:
+            def ours(f: int = f) -> float:
                 return float(mr.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES, num_threads=1).times[0])
 
-            def theirs() -> tuple[float, float, int]:
+            def theirs(f: int = f) -> tuple[float, float, int]:
                 return scipy_frame(k, idx, ref[f], feats[f], one.initial_cameras[f], omega)
 
             if turn % 2 == 0:

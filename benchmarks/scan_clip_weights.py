@@ -23,12 +23,12 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-import motionrecon as mr  # noqa: E402
-from motionrecon.accuracy import HARD, pairing_inputs  # noqa: E402
-from motionrecon.evaluate import evaluate, truth_contact_intervals  # noqa: E402
-from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
-from accuracy_hard import DATA, pairings  # noqa: E402
-from run_fk_benchmarks import write_results  # noqa: E402
+import motionrecon as mr
+from accuracy_hard import DATA, pairings
+from motionrecon.accuracy import HARD, pairing_inputs
+from motionrecon.evaluate import evaluate, truth_contact_intervals
+from motionrecon.reconstruct import ReconstructOptions, reconstruct
+from run_fk_benchmarks import write_results
 
 CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "camera_roll_sigma", "distance_accel_sigma",
                "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "contact_height_sigma"]

@@ -12,11 +12,11 @@ from pathlib import Path
 import matplotlib
 
 matplotlib.use("Agg")
-import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
+import matplotlib.pyplot as plt
+import numpy as np
 
-import motionrecon as mr  # noqa: E402
-from motionrecon.keytimes import CMU_FEET, load_keytimes  # noqa: E402
+import motionrecon as mr
+from motionrecon.keytimes import CMU_FEET, load_keytimes
 
 ROOT = Path(__file__).resolve().parents[1]
 

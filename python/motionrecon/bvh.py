@@ -6,8 +6,8 @@ import os
 from typing import Literal, Union
 
 from . import _core
-from .errors import InvalidArgumentError
 from ._core import Motion
+from .errors import InvalidArgumentError
 
 __all__ = ["load_bvh", "save_bvh", "CMU_UNIT_METRES"]
 
@@ -46,7 +46,7 @@ def save_bvh(
     *,
     decimals: int = 6,
     euler: Literal["continuous_root", "continuous", "principal"] = "continuous_root",
-    unit: Union[Literal["file", "m", "cm", "mm", "inch"], float] = "file",
+    unit: Literal["file", "m", "cm", "mm", "inch"] | float = "file",
 ) -> None:
     """Write a motion as BVH in its skeleton's channel orders.
 

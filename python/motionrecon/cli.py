@@ -195,8 +195,8 @@ def _library_features(library, path: str, joint_map):
 
 def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
                      args: argparse.Namespace) -> int:
-    from .bvh import load_bvh
     from .align import align_reference
+    from .bvh import load_bvh
     from .errors import InvalidArgumentError
     from .features import load_features, load_joint_map
     from .keytimes import clip_part, load_keytimes
@@ -336,8 +336,8 @@ def _library(args: argparse.Namespace) -> int:
 
 
 def _keytimes(args: argparse.Namespace) -> int:
-    from .bvh import load_bvh
     from .align import align_reference
+    from .bvh import load_bvh
     from .features import load_features, load_joint_map
     from .keytimes import load_keytimes, save_keytimes
 
@@ -426,7 +426,6 @@ def _demo(args: argparse.Namespace) -> int:
     from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import load_keytimes, save_keytimes
-
     from .outputs import OUTPUT_FILES, check_output_dir
 
     check_output_dir(args.out, OUTPUT_FILES + ("features.json", "keytimes.json"))

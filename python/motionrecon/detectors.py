@@ -14,18 +14,29 @@ from __future__ import annotations
 import glob
 import os
 import re
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 
 from ._io import MAX_CONFIDENCE, MAX_FPS, MAX_OUTSIDE_SIZES, MIN_FPS, is_json_number, read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features
+
 # The keypoint layouts and virtual points live in keypoints.py; they are re-exported here,
 # where the importers that use them are.
-from .keypoints import (BODY_25, COCO_17, COCO_TO_CMU, DETECTOR_STYLES, MEDIAPIPE_33, MEDIAPIPE_TO_CMU,
-                        OPENPOSE_TO_CMU, VIRTUAL_POINTS, detector_style_points, virtual_point_positions,
-                        with_virtual_points)
+from .keypoints import (
+    BODY_25,
+    COCO_17,
+    COCO_TO_CMU,
+    DETECTOR_STYLES,
+    MEDIAPIPE_33,
+    MEDIAPIPE_TO_CMU,
+    OPENPOSE_TO_CMU,
+    VIRTUAL_POINTS,
+    detector_style_points,
+    virtual_point_positions,
+    with_virtual_points,
+)
 
 __all__ = ["BODY_25", "COCO_17", "DETECTOR_STYLES", "MEDIAPIPE_33", "VIRTUAL_POINTS", "detector_style_points",
            "load_coco", "load_detector_map", "load_mediapipe", "load_openpose", "mediapipe_features",

@@ -7,8 +7,8 @@ truth clip). Positions are in metres inside; reports give millimetres.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -159,8 +159,12 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
     acc_p = np.diff(rel_p[:, all_pts], n=2, axis=0) / dt ** 2
     acc_q = np.diff(rel_q[:, all_pts], n=2, axis=0) / dt ** 2
     acc_err = float(np.linalg.norm(acc_p - acc_q, axis=2).mean() * 1000) if n > 2 else 0.0
-    jit = (lambda x: float(np.linalg.norm(np.diff(x[:, all_pts], n=3, axis=0) / dt ** 3, axis=2).mean() * 1000)
-           if n > 3 else 0.0)
+
+    def jit(x: np.ndarray) -> float:
+        if n <= 3:
+            return 0.0
+        return float(np.linalg.norm(np.diff(x[:, all_pts], n=3, axis=0) / dt ** 3, axis=2).mean() * 1000)
+
     # Feet: slide per contact frame of the contact point (the foot point lowest on average
     # in that contact), penetration below y = 0.
     def slides_in(contacts: Mapping[str, Sequence[tuple[float, float]]]) -> list[float]:

@@ -22,14 +22,26 @@ import json
 import math
 import os
 from collections import Counter
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Mapping, Sequence, Union
+from typing import Union
 
 import numpy as np
 
 from . import _core
-from ._io import (MAX_CONFIDENCE, MAX_FEATURE_POINTS, MAX_FPS, MAX_OUTSIDE_SIZES, MIN_FPS, atomic_write_text,
-                  is_json_number, name_problem, parse_json, read_json, safe_text)
+from ._io import (
+    MAX_CONFIDENCE,
+    MAX_FEATURE_POINTS,
+    MAX_FPS,
+    MAX_OUTSIDE_SIZES,
+    MIN_FPS,
+    atomic_write_text,
+    is_json_number,
+    name_problem,
+    parse_json,
+    read_json,
+    safe_text,
+)
 from .errors import FileFormatError, InvalidArgumentError
 from .keypoints import VIRTUAL_POINTS, detector_style_points, virtual_point_positions
 
@@ -75,7 +87,7 @@ class Features:
     def times(self) -> np.ndarray:
         return np.arange(self.num_frames) / self.fps
 
-    def window(self, start: float = 0.0, end: float | None = None) -> "Features":
+    def window(self, start: float = 0.0, end: float | None = None) -> Features:
         """The frames from ``start`` to ``end`` seconds (inclusive, to the nearest frame; ``end``
         None: the last), as features of their own whose first frame is at 0 s."""
         if not (math.isfinite(start) and start >= 0.0):

@@ -9,7 +9,7 @@ joint is, defined on the skeleton and added to it for the solve.
 
 from __future__ import annotations
 
-from typing import Sequence
+from collections.abc import Sequence
 
 import numpy as np
 

@@ -23,8 +23,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence, Union
+from typing import Union
 
 import numpy as np
 
@@ -109,7 +110,7 @@ class Keytimes:
     source: str | None = None  # the file it was read from, for messages
 
     @staticmethod
-    def from_dict(data: object, source: str | None = None) -> "Keytimes":
+    def from_dict(data: object, source: str | None = None) -> Keytimes:
         """Parse and check the structure of a keytime document (see the module doc)."""
         where = source or "keytimes"
 
@@ -195,7 +196,7 @@ class Keytimes:
                         raise InvalidArgumentError(
                             f"{where}: groups.{name}.times[{k}] = {t} s is outside the clip [0, {duration:.6g}] s")
 
-    def window(self, start: float, end: float) -> "Keytimes":
+    def window(self, start: float, end: float) -> Keytimes:
         """The keytimes inside ``[start, end]`` (s), shifted to start at 0 (a part of the clip)."""
         groups = {}
         for name, g in self.groups.items():

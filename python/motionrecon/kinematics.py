@@ -7,8 +7,8 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import _core
-from .errors import ArgumentTypeError, InvalidArgumentError
 from ._core import Kinematics, Motion, Skeleton
+from .errors import ArgumentTypeError, InvalidArgumentError
 
 __all__ = ["forward_kinematics", "dof_jacobian", "centre_of_mass", "Kinematics"]
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 import json
 import math
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Mapping, Sequence
 
 from ._core import Motion
 from ._io import atomic_write_text
@@ -77,7 +77,7 @@ class MotionLibrary:
 
     @classmethod
     def from_directory(cls, path: str | os.PathLike[str], scale: float | str = "auto",
-                       detect_missing: bool = True) -> "MotionLibrary":
+                       detect_missing: bool = True) -> MotionLibrary:
         """Every ``*.bvh`` in the folder (not its subfolders), in name order, with its side-car
         keytimes; a clip without one gets detected keytimes (``detect_missing``) or is an error."""
         folder = Path(path)

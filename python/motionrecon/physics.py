@@ -17,8 +17,8 @@ is wrong", gives the formulas and the thresholds):
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from typing import Mapping, Sequence
 
 import numpy as np
 

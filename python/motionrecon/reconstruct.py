@@ -11,18 +11,26 @@ from __future__ import annotations
 import copy
 import math
 import time
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
-from typing import Mapping, Sequence
 
 import numpy as np
 
 from . import _core
+from .clip import (
+    ClipContact,
+    ClipSolution,
+    Faults,
+    choose_branches,
+    find_faults,
+    predicted_features,
+    solve_clip,
+    swap_legs,
+)
 from .errors import InvalidArgumentError
 from .features import Features
 from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import CMU_FEET, Keytimes
-from .clip import (ClipContact, ClipSolution, Faults, choose_branches, find_faults, predicted_features, solve_clip,
-                   swap_legs)
 from .physics import PhysicsReport, check_physics
 from .root import RootOptions, contact_intervals, estimate_root, in_intervals
 from .solver import FrameSolution, solve_frames

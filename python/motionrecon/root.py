@@ -25,8 +25,8 @@ docs/reconstruct.md states the choices and what is left out.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
-from typing import Mapping, Sequence
 
 import numpy as np
 

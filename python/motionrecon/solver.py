@@ -14,8 +14,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
-from .errors import ArgumentTypeError, InvalidArgumentError
 from ._core import Skeleton, SolverOptions
+from .errors import ArgumentTypeError, InvalidArgumentError
 
 __all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"]
 

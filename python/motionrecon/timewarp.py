@@ -14,9 +14,8 @@ slerp, the root position linearly): :meth:`Timewarp.apply`.
 from __future__ import annotations
 
 import math
-
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 

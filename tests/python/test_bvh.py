@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 import motionrecon as mr
-
 from conftest import CLIPS, FIXTURES, MOCAP, raw_rows
 
 

@@ -366,4 +366,4 @@ def test_package_names_load_on_first_use_and_reconstruct_stays_the_function():
     assert callable(mr.reconstruct) and mr.reconstruct.__module__ == "motionrecon.reconstruct"
     assert set(mr.__all__) <= set(dir(mr))
     with pytest.raises(AttributeError, match="no attribute 'nope'"):
-        mr.nope
+        _ = mr.nope

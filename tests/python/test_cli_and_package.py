@@ -7,7 +7,6 @@ import sys
 from pathlib import Path
 
 import motionrecon as mr
-
 from conftest import MOCAP
 
 

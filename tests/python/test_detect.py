@@ -52,7 +52,7 @@ def _draw(img: np.ndarray, p: dict[str, np.ndarray], k: int, shirt: tuple[int, i
 
     skin, trousers, shoe = (150, 180, 225), (90, 50, 40), (30, 30, 30)
     for side, shade in (("Right", 0.75), ("Left", 1.0)):  # the far side darker
-        def c(col):
+        def c(col, shade=shade):
             return tuple(int(v * shade) for v in col)
         seg(side + "UpLeg", side + "Leg", c(trousers), 22)
         seg(side + "Leg", side + "Foot", c(trousers), 18)

@@ -190,7 +190,7 @@ def test_imported_detections_reconstruct_end_to_end(tmp_path: Path) -> None:
     folder.mkdir()
     for f in range(feats.num_frames):
         kp = np.zeros((25, 3))
-        for k, (point, source) in enumerate(OPENPOSE_TO_CMU.items()):
+        for k, (_point, source) in enumerate(OPENPOSE_TO_CMU.items()):
             names = source if isinstance(source, tuple) else (source,)
             for n in names:  # a mid-point's two ears both at the mid-point
                 kp[BODY_25.index(n)] = [px[f, k, 0], px[f, k, 1], 0.9]

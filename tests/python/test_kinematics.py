@@ -7,7 +7,6 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import motionrecon as mr
-
 from conftest import CLIPS, MOCAP, raw_rows
 
 

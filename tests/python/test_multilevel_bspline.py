@@ -6,7 +6,6 @@ import numpy as np
 import pytest
 
 import motionrecon as mr
-
 from conftest import MOCAP
 
 

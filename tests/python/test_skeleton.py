@@ -9,7 +9,6 @@ import numpy as np
 import pytest
 
 import motionrecon as mr
-
 from conftest import FIXTURES, ROOT
 
 
