@@ -73,7 +73,8 @@ def run(quick: bool) -> list[dict]:
             t = time.perf_counter()
             r = run_pairing(DATA, ref, vid, anchor, i, j, cond)
             r["condition_name"] = cname
-            r["pairing"] = f"{short(ref)}#{i} -> {short(vid)}#{j}" if ref == vid else f"{short(ref)} -> {short(vid)}"
+            r["pairing"] = (f"{short(ref)}#{i} -> {short(vid)}#{j}" if ref == vid
+                            else f"{short(ref)} -> {short(vid)}")
             r["kind"] = "kick" if anchor == "impact" else "jump"
             results.append(r)
             print(f"{cname:>16}  {r['pairing']:<24} {time.perf_counter() - t:5.1f} s  MPJPE spacing 1 "
@@ -83,9 +84,9 @@ def run(quick: bool) -> list[dict]:
 
 def summary_table(results: list[dict], kind: str) -> str:
     lines = [f"Means over the {kind} pairings (mm unless stated; e(t) as a multiple of the noise floor):", "",
-             "| condition | MPJPE: reference / timewarped / no prior / no smoothing / spacing 1 / spacing 4 / "
-             "alternating | MPJPE feature points (1) | PA-MPJPE spacing 1 / 4 | joint angle ° (1) | skating (1) | "
-             "penetration (1) | root path (1) | e(t) mean / floor (1 / 4) |",
+             "| condition | MPJPE: reference / timewarped / no prior / no smoothing / spacing 1 / spacing 4 "
+             "/ alternating | MPJPE feature points (1) | PA-MPJPE spacing 1 / 4 | joint angle ° (1) | "
+             "skating (1) | penetration (1) | root path (1) | e(t) mean / floor (1 / 4) |",
              "|---|---|---:|---|---:|---:|---:|---:|---|"]
     by_condition: dict[str, list] = {}
     for r in results:
@@ -113,21 +114,23 @@ def table2(results: list[dict], kind: str) -> str:
     r = next(x for x in results if x["kind"] == kind and x["condition_name"] == "default")
     lines = [f"Table 2 for {r['pairing']} ({r['video_frames']} video frames, default condition): e(t) in "
              "normalised units² as the paper, 3D metrics added", "",
-             "| row | min e(t) | max e(t) | mean e(t) | MPJPE mm | PA-MPJPE mm | joint angle ° | acceleration error m/s² |",
+             "| row | min e(t) | max e(t) | mean e(t) | MPJPE mm | PA-MPJPE mm | joint angle ° | "
+             "acceleration error m/s² |",
              "|---|---:|---:|---:|---:|---:|---:|---:|"]
     names = {"reference": "original", "timewarped": "timewarped", "spacing 1": "reconstructed (spacing 1)",
              "spacing 4": "reconstructed (spacing 4)"}
     for key, label in names.items():
         row = r["rows"][key]
         e = row["eq13"]
-        lines.append(f"| {label} | {e['min']:.3g} | {e['max']:.3g} | {e['mean']:.3g} | {row['mpjpe_mm']:.0f} | "
-                     f"{row['pa_mpjpe_mm']:.0f} | {row['joint_angle_deg']:.1f} | "
+        lines.append(f"| {label} | {e['min']:.3g} | {e['max']:.3g} | {e['mean']:.3g} | {row['mpjpe_mm']:.0f} "
+                     f"| {row['pa_mpjpe_mm']:.0f} | {row['joint_angle_deg']:.1f} | "
                      f"{row['acceleration_error_mm_s2'] / 1000:.1f} |")
     if kind == "jump":
         g = r["rows"]["spacing 1"]["flight_gravity"]
         lines += ["", "Fitted gravity of the centre of gravity per flight (m/s²): "
                   + ", ".join(f"{v:.2f}" for v in g) + " (reconstructed); "
-                  + ", ".join(f"{v:.2f}" for v in r["rows"]["timewarped"]["flight_gravity"]) + " (timewarped)."]
+                  + ", ".join(f"{v:.2f}" for v in r["rows"]["timewarped"]["flight_gravity"])
+                  + " (timewarped)."]
     return "\n".join(lines)
 
 
@@ -151,21 +154,23 @@ def plots(quick: bool) -> list[Path]:
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--quick", action="store_true", help="one kick and one hop pairing, default condition")
+    parser.add_argument("--quick", action="store_true",
+                        help="one kick and one hop pairing, default condition")
     args = parser.parse_args()
     t = time.perf_counter()
     results = run(args.quick)
     figures = plots(args.quick)
-    text = "\n\n".join([summary_table(results, "kick"), summary_table(results, "jump"), table2(results, "kick"),
-                        table2(results, "jump")])
+    text = "\n\n".join([summary_table(results, "kick"), summary_table(results, "jump"),
+                        table2(results, "kick"), table2(results, "jump")])
     stem = "accuracy_quick" if args.quick else "accuracy"
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": machine(), "results": results}, indent=1) + "\n")
+    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": machine(), "results": results}, indent=1)
+                                          + "\n")
     (RESULTS / f"{stem}.md").write_text(
-        f"# Accuracy suite{' (quick)' if args.quick else ''}\n\n{json.dumps(machine())}\n\n"
-        f"Rows: the reference as is and timewarped (cameras fitted, bodies fixed), the per-frame solve "
-        f"without the prior (omega = 1e-9), without smoothing (knot spacing 0.25), our reconstruction at "
-        f"knot spacing 1 and 4, and the paper's alternating solve. {time.perf_counter() - t:.0f} s in all.\n\n"
+        f"# Accuracy suite{' (quick)' if args.quick else ''}\n\n{json.dumps(machine())}\n\nRows: the "
+        "reference as is and timewarped (cameras fitted, bodies fixed), the per-frame solve without the "
+        "prior (omega = 1e-9), without smoothing (knot spacing 0.25), our reconstruction at knot spacing 1 "
+        f"and 4, and the paper's alternating solve. {time.perf_counter() - t:.0f} s in all.\n\n"
         f"{text}\n\nFigures: " + ", ".join(f"`{p.name}`" for p in figures) + "\n")
     print(text)
     return 0

@@ -36,7 +36,8 @@ STEPS = [(0, 2), (2, 0), (3, 5)]  # foot strikes of the walk (windows with the s
 ROWS = ["timewarped", "per-frame solve", "frames pipeline", "spacing 1", "spacing 4"]
 CONDITIONS = {"hard": HARD,
               # The measurement condition without a detector's faults: 2.5 px, 15% missing.
-              "60 pitched, 25 Hz, 2.5 px": Condition(view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0),
+              "60 pitched, 25 Hz, 2.5 px": Condition(view="60 pitched", noise_px=2.5, occlusion=0.15,
+                                                     fps=25.0),
               "classic default": Condition()}
 
 
@@ -75,11 +76,11 @@ def run(quick: bool) -> list[dict]:
 
 def per_pairing_table(results: list[dict], cname: str) -> str:
     lines = [f"Condition `{cname}`: per pairing. MPJPE and PA-MPJPE over the feature points (mm); skating = "
-             "slide per 120 Hz output frame during the truth's contacts (mm); root = root path error (mm); turn = "
-             "largest camera turn between video frames (deg); speed = largest root speed (m/s).", "",
+             "slide per 120 Hz output frame during the truth's contacts (mm); root = root path error (mm); "
+             "turn = largest camera turn between video frames (deg); speed = largest root speed (m/s).", "",
              "| pairing | frames | MPJPE timewarped / per-frame solve / frames pipeline / clip 1 / clip 4 | "
-             "clip 1 ÷ timewarped | PA-MPJPE frames / clip 1 | skating frames / clip 1 | penetration clip 1 | "
-             "root frames / clip 1 | turn frames / clip 1 | speed frames / clip 1 |",
+             "clip 1 ÷ timewarped | PA-MPJPE frames / clip 1 | skating frames / clip 1 | penetration clip 1 "
+             "| root frames / clip 1 | turn frames / clip 1 | speed frames / clip 1 |",
              "|---|---:|---|---:|---|---|---:|---|---|---|"]
     for r in results:
         if r["condition_name"] != cname:
@@ -87,10 +88,12 @@ def per_pairing_table(results: list[dict], cname: str) -> str:
         x = r["rows"]
         f, c = x["frames pipeline"], x["spacing 1"]
         lines.append(
-            f"| {r['pairing']} | {r['video_frames']} | " + " / ".join(f"{x[k]['mpjpe_features_mm']:.0f}" for k in ROWS)
+            f"| {r['pairing']} | {r['video_frames']} | " + " / ".join(f"{x[k]['mpjpe_features_mm']:.0f}"
+                                                                      for k in ROWS)
             + f" | {c['mpjpe_features_mm'] / x['timewarped']['mpjpe_features_mm']:.2f}"
             + f" | {f['pa_mpjpe_features_mm']:.0f} / {c['pa_mpjpe_features_mm']:.0f}"
-            + f" | {f['foot_skating_truth_mm']:.2f} / {c['foot_skating_truth_mm']:.2f} | {c['penetration_mm']:.1f}"
+            + f" | {f['foot_skating_truth_mm']:.2f} / {c['foot_skating_truth_mm']:.2f} | "
+              f"{c['penetration_mm']:.1f}"
             + f" | {f['root_error_mm']:.0f} / {c['root_error_mm']:.0f}"
             + f" | {f['camera_turn_max_deg']:.0f} / {c['camera_turn_max_deg']:.1f}"
             + f" | {f['root_speed_max_m_s']:.1f} / {c['root_speed_max_m_s']:.1f} |")
@@ -99,9 +102,9 @@ def per_pairing_table(results: list[dict], cname: str) -> str:
 
 def means_table(results: list[dict]) -> str:
     lines = ["Means per condition and kind (feature points; mm unless stated):", "",
-             "| condition | kind | pairings | MPJPE timewarped / per-frame solve / frames pipeline / clip 1 / clip 4 | "
-             "worst clip 1 ÷ timewarped | PA-MPJPE clip 1 | skating (truth contacts) clip 1 | root path clip 1 | "
-             "max turn clip 1 (deg) |",
+             "| condition | kind | pairings | MPJPE timewarped / per-frame solve / frames pipeline / clip 1 "
+             "/ clip 4 | worst clip 1 ÷ timewarped | PA-MPJPE clip 1 | skating (truth contacts) clip 1 | "
+             "root path clip 1 | max turn clip 1 (deg) |",
              "|---|---|---:|---|---:|---:|---:|---:|---:|"]
     groups: dict[tuple, list] = {}
     for r in results:
@@ -111,9 +114,11 @@ def means_table(results: list[dict]) -> str:
         m = lambda row, key, rs=rs: float(np.nanmean([r["rows"][row][key] for r in rs]))  # noqa: E731
         worst = max(r["rows"]["spacing 1"]["mpjpe_features_mm"] / r["rows"]["timewarped"]["mpjpe_features_mm"]
                     for r in rs)
-        lines.append(f"| {cname} | {kind} | {len(rs)} | " + " / ".join(f"{m(k, 'mpjpe_features_mm'):.0f}" for k in ROWS)
+        lines.append(f"| {cname} | {kind} | {len(rs)} | " + " / ".join(f"{m(k, 'mpjpe_features_mm'):.0f}"
+                                                                       for k in ROWS)
                      + f" | {worst:.2f} | {m('spacing 1', 'pa_mpjpe_features_mm'):.0f}"
-                     + f" | {m('spacing 1', 'foot_skating_truth_mm'):.2f} | {m('spacing 1', 'root_error_mm'):.0f}"
+                     + f" | {m('spacing 1', 'foot_skating_truth_mm'):.2f} | "
+                       f"{m('spacing 1', 'root_error_mm'):.0f}"
                      + f" | {max(r['rows']['spacing 1']['camera_turn_max_deg'] for r in rs):.1f} |")
     return "\n".join(lines)
 
@@ -127,7 +132,8 @@ def main() -> int:
     text = "\n\n".join([means_table(results)] + [per_pairing_table(results, c) for c in CONDITIONS])
     write_results("accuracy_hard_quick" if args.quick else "accuracy_hard", {"results": results},
                   f"Accuracy, the harder protocol{' (quick)' if args.quick else ''}",
-                  f"{__doc__.split(chr(10) + chr(10), 1)[0]}\n\n{time.perf_counter() - t:.0f} s in all.\n\n{text}",
+                  f"{__doc__.split(chr(10) + chr(10), 1)[0]}\n\n{time.perf_counter() - t:.0f} s in "
+                  f"all.\n\n{text}",
                   default=float)
     print(text)
     return 0

@@ -14,10 +14,12 @@ import numpy as np
 import motionrecon as mr
 from motionrecon.evaluate import align_rotation
 
-BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"), ("LeftFoot", "LeftToeBase"),
-         ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"), ("RightLeg", "RightFoot"), ("RightFoot", "RightToeBase"),
-         ("Hips", "LowerBack"), ("LowerBack", "Neck"), ("Neck", "Head"), ("Neck", "LeftArm"), ("LeftArm", "LeftForeArm"),
-         ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"), ("RightArm", "RightForeArm"), ("RightForeArm", "RightHand")]
+BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"),
+         ("LeftFoot", "LeftToeBase"), ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"),
+         ("RightLeg", "RightFoot"), ("RightFoot", "RightToeBase"), ("Hips", "LowerBack"),
+         ("LowerBack", "Neck"), ("Neck", "Head"), ("Neck", "LeftArm"), ("LeftArm", "LeftForeArm"),
+         ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"), ("RightArm", "RightForeArm"),
+         ("RightForeArm", "RightHand")]
 
 
 def _truth_at(kept: dict, motion: mr.Motion) -> mr.Motion:
@@ -42,7 +44,8 @@ def errors_plot(kept: dict, title: str, path: Path) -> None:
     plt.close(fig)
 
 
-def joints_plot(kept: dict, title: str, path: Path, joints=("RightUpLeg", "RightLeg", "LeftLeg", "LowerBack")) -> None:
+def joints_plot(kept: dict, title: str, path: Path,
+                joints=("RightUpLeg", "RightLeg", "LeftLeg", "LowerBack")) -> None:
     rec = kept["rows"]["spacing 1"][0]
     ref = kept["rows"]["timewarped"][0]
     truth = _truth_at(kept, rec)
@@ -51,7 +54,8 @@ def joints_plot(kept: dict, title: str, path: Path, joints=("RightUpLeg", "Right
     fig, axes = plt.subplots(len(joints), 1, figsize=(8, 2.0 * len(joints)), dpi=90, sharex=True)
     for ax, j in zip(axes, joints):
         k = s.joint_index(j)
-        for motion, label, style in ((truth, "truth", "k-"), (rec, "reconstruction", "C0-"), (ref, "timewarped reference", "C1--")):
+        for motion, label, style in ((truth, "truth", "k-"), (rec, "reconstruction", "C0-"),
+                                     (ref, "timewarped reference", "C1--")):
             angle = np.degrees(np.linalg.norm(mr.quat_log(motion.rotations[:, k]), axis=1))
             ax.plot(t, angle, style, label=label)
         ax.set_ylabel(f"{j} (°)")
@@ -81,7 +85,8 @@ def sticks_plot(kept: dict, title: str, path: Path, count: int = 6) -> None:
     fig, axes = plt.subplots(2, count, figsize=(2.2 * count, 5.0), dpi=90)
     for c, f in enumerate(frames):
         for row, (hx, hy, label) in enumerate(((side, np.array([0.0, 1.0, 0.0]), "turned 90°"),
-                                               (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]), "from above"))):
+                                               (np.array([1.0, 0.0, 0.0]), np.array([0.0, 0.0, 1.0]),
+                                                "from above"))):
             ax = axes[row, c]
             for pts, color in ((q[f], "0.5"), (p[f], "C0")):
                 for a, b in BONES:

@@ -51,7 +51,8 @@ def event_errors(estimated, truth, fps: float) -> list[float]:
 
 
 def mpjpe(x, reference, ref_keys, video_keys, carried: bool) -> float:
-    r = reconstruct(reference, x.features, ref_keys, video_keys, ReconstructOptions(check_coverage=not carried))
+    r = reconstruct(reference, x.features, ref_keys, video_keys,
+                    ReconstructOptions(check_coverage=not carried))
     names = [n for n in x.features.point_names if n in x.truth.skeleton.point_names]
     return evaluate(r.motion, x.truth, x.truth_start, names, x.video_keytimes).mpjpe_features_mm
 
@@ -75,9 +76,9 @@ def run(quick: bool) -> list[dict]:
             part, part_keys, _ = chosen.alignment.reference_part(chosen.clip.motion)
             auto = mpjpe(x, part, part_keys, chosen.alignment.keytimes, True)
             hand = mpjpe(x, x.reference, x.reference_keytimes, x.video_keytimes, False)
-            row = {"condition": cname, "pairing": short(ref_name, vid_name, i, j), "video_kind": kind(vid_name),
-                   "ranking": [(r.clip.name, r.score) for r in ranked], "chosen": chosen.clip.name,
-                   "chosen_right_kind": kind(chosen.clip.name) == kind(vid_name),
+            row = {"condition": cname, "pairing": short(ref_name, vid_name, i, j),
+                   "video_kind": kind(vid_name), "ranking": [(r.clip.name, r.score) for r in ranked],
+                   "chosen": chosen.clip.name, "chosen_right_kind": kind(chosen.clip.name) == kind(vid_name),
                    "chosen_window": [chosen.alignment.start, chosen.alignment.end],
                    "event_errors_frames": errors, "rank_seconds": seconds,
                    "mpjpe_auto_mm": auto, "mpjpe_hand_mm": hand}
@@ -90,8 +91,8 @@ def run(quick: bool) -> list[dict]:
 
 
 def table(rows: list[dict]) -> str:
-    lines = ["| condition | pairing | chosen clip (score) | next (score) | right kind | events within 2 frames | "
-             "worst event (frames) | MPJPE auto / hand (mm) | ratio | rank s |",
+    lines = ["| condition | pairing | chosen clip (score) | next (score) | right kind | events within 2 "
+             "frames | worst event (frames) | MPJPE auto / hand (mm) | ratio | rank s |",
              "|---|---|---|---|---|---:|---:|---|---:|---:|"]
     for r in rows:
         e = np.array(r["event_errors_frames"])
@@ -116,8 +117,9 @@ def main() -> None:
         ratios = [r["mpjpe_auto_mm"] / r["mpjpe_hand_mm"] for r in rs]
         summary.append(f"| {cname} | {len(rs)} | {sum(r['chosen_right_kind'] for r in rs)}/{len(rs)} | "
                        f"{np.mean(e <= 2.0):.0%} ({int(np.sum(e <= 2.0))}/{len(e)}) | "
-                       f"{np.mean([r['mpjpe_auto_mm'] for r in rs]):.1f} / {np.mean([r['mpjpe_hand_mm'] for r in rs]):.1f} | "
-                       f"{min(ratios):.2f} / {np.median(ratios):.2f} / {max(ratios):.2f} |")
+                       f"{np.mean([r['mpjpe_auto_mm'] for r in rs]):.1f} / "
+                       f"{np.mean([r['mpjpe_hand_mm'] for r in rs]):.1f} | {min(ratios):.2f} / "
+                       f"{np.median(ratios):.2f} / {max(ratios):.2f} |")
     body = "\n".join([
         __doc__.split("\n\n", 1)[1].strip(), "", f"{time.perf_counter() - t:.0f} s in all.", "",
         "| condition | videos | same kind ranked first | true events within 2 video frames | "

@@ -46,7 +46,8 @@ class PinocchioSkeleton:
         for j, parent in enumerate(skeleton.parents):
             k = dm.joint_dofs[j]
             if parent < 0 and free_flyer:
-                jid = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(), skeleton.joint_names[j])
+                jid = model.addJoint(0, pin.JointModelFreeFlyer(), pin.SE3.Identity(),
+                                     skeleton.joint_names[j])
                 attach.append((jid, pin.SE3.Identity()))
                 self.kinds.append((j, "free"))
                 continue

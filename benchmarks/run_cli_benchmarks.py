@@ -42,9 +42,11 @@ def inputs(work: Path) -> dict[str, tuple[Path, Path]]:
     from motionrecon.features import TrackingCamera, save_features, synthesize_features
 
     demo = work / "demo"
-    subprocess.run([CLI, "demo", "--out", str(demo), "--no-figures", "--quiet"], check=True, capture_output=True)
+    subprocess.run([CLI, "demo", "--out", str(demo), "--no-figures", "--quiet"], check=True,
+                   capture_output=True)
     actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
-    f51 = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+    f51 = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0,
+                                                    focal_length=2.0),
                               fps=50 / 1.2, noise_px=2.0, occlusion=0.1, seed=1, start=2.25, end=3.45)
     if f51.num_frames != 51:
         raise SystemExit(f"the 51-frame video has {f51.num_frames} frames")
@@ -56,8 +58,9 @@ def inputs(work: Path) -> dict[str, tuple[Path, Path]]:
 def commands(work: Path) -> dict[str, list[str]]:
     out = {"bare Python": [PY, "-c", "pass"], "motionrecon --help": [CLI, "--help"]}
     for name, (features, keytimes) in inputs(work).items():
-        base = [CLI, "reconstruct", "--reference", str(DATA / "cmu_10_01_soccer_kick.bvh"), "--reference-range",
-                "4.2:5.7", "--features", str(features), "--keytimes", str(keytimes), "--quiet"]
+        base = [CLI, "reconstruct", "--reference", str(DATA / "cmu_10_01_soccer_kick.bvh"),
+                "--reference-range", "4.2:5.7", "--features", str(features), "--keytimes", str(keytimes),
+                "--quiet"]
         out[f"reconstruct, {name}, figures"] = base + ["--out", str(work / "out-figures")]
         out[f"reconstruct, {name}, --no-figures"] = base + ["--out", str(work / "out-plain"), "--no-figures"]
     return out
@@ -104,7 +107,8 @@ def main() -> int:
     text = "\n".join(lines)
     write_results("cli_benchmarks", {"rows": rows}, "Command-line benchmarks",
                   f"Whole processes, {args.rounds} rounds, every command once per round in random order.\n\n"
-                  f"Command: `.venv/bin/python benchmarks/run_cli_benchmarks.py --rounds {args.rounds}`\n\n{text}",
+                  "Command: `.venv/bin/python benchmarks/run_cli_benchmarks.py --rounds "
+                  f"{args.rounds}`\n\n{text}",
                   indent=2)
     print(text)
     return 0

@@ -64,7 +64,8 @@ def write_results(stem: str, data: dict, title: str, body: str, **json_options) 
     machine, then ``body``)."""
     info = machine()
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": info, **data}, **{"indent": 1, **json_options}) + "\n")
+    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": info, **data},
+                                                     **{"indent": 1, **json_options}) + "\n")
     (RESULTS / f"{stem}.md").write_text(f"# {title}\n\n{json.dumps(info)}\n\n{body}\n")
 
 
@@ -111,11 +112,12 @@ def run_interleaved(binary: Path, env: dict, repetitions: int,
 
 def build_peer(build_dir: Path) -> Path:
     prefix = ROOT / "build" / "bench-prefix"
-    subprocess.run(["cmake", "--install", str(build_dir), "--prefix", str(prefix)], check=True, capture_output=True)
+    subprocess.run(["cmake", "--install", str(build_dir), "--prefix", str(prefix)], check=True,
+                   capture_output=True)
     peer_build = ROOT / "build" / "bench-peers"
     subprocess.run(
-        ["cmake", "-S", str(ROOT / "benchmarks" / "peers" / "pinocchio"), "-B", str(peer_build), "-G", "Ninja",
-         "-DCMAKE_BUILD_TYPE=Release", f"-DCMAKE_PREFIX_PATH={prefix};{cmeel_prefix()}",
+        ["cmake", "-S", str(ROOT / "benchmarks" / "peers" / "pinocchio"), "-B", str(peer_build), "-G",
+         "Ninja", "-DCMAKE_BUILD_TYPE=Release", f"-DCMAKE_PREFIX_PATH={prefix};{cmeel_prefix()}",
          f"-DMOTIONRECON_DATA_DIR={ROOT / 'data'}"],
         check=True, capture_output=True,
     )
@@ -191,9 +193,9 @@ def python_side_by_side(blocks: int, block_seconds: float) -> dict[str, dict]:
     q_posed = posed.configuration(theta)
     k = mr.Kinematics(s)
     pose_root, pose_rots = k.apply_dofs(root, rots, theta)
-    names17 = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
-               "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm",
-               "RightHand"]
+    names17 = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg",
+               "RightFoot", "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm",
+               "RightForeArm", "RightHand"]
     idx17 = [s.point_index(n) for n in names17]
     frames17 = [ps.frame_ids[i] for i in idx17]
     lwa, arg1 = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED, pin.ArgumentPosition.ARG1
@@ -241,7 +243,8 @@ def python_side_by_side(blocks: int, block_seconds: float) -> dict[str, dict]:
     tangent = pin.computeJointJacobians(model, data, q).copy()
     check_close("the tangent-space joint Jacobian", axes_of(tangent), tangent_axes, 1e-9)
     # A free flyer's translation is along its own axes: its rotation columns only.
-    check_close("the tangent-space joint Jacobian, free flyer", pin_tangent()[3:, 3:].T, tangent_axes[3:], 1e-9)
+    check_close("the tangent-space joint Jacobian, free flyer", pin_tangent()[3:, 3:].T, tangent_axes[3:],
+                1e-9)
     exact = pin_exact()
     check_close("dIntegrateTransport vs J * dIntegrate", exact,
                 tangent @ pin.dIntegrate(model, q0, theta, arg1), 1e-12)
@@ -265,33 +268,34 @@ def python_side_by_side(blocks: int, block_seconds: float) -> dict[str, dict]:
 # (key, label, C++ ours, C++ Pinocchio, what the row compares)
 ROWS = [
     ("fk_pose", "FK, one pose (38 points)", "BM_Ours_FkPose", "BM_Pinocchio_FkPose",
-     "ours: ForwardKinematics from the pose's local rotations; Pinocchio (free-flyer model): forwardKinematics + "
-     "updateFramePlacements from the pose's configuration"),
+     "ours: ForwardKinematics from the pose's local rotations; Pinocchio (free-flyer model): "
+     "forwardKinematics + updateFramePlacements from the pose's configuration"),
     ("fk_dofs", "FK from base pose + DOF vector", "BM_Ours_FkDofs", "BM_Pinocchio_FkDofs",
      "ours: PoseWithDofs (one exp per DOF joint, then FK); Pinocchio: q = integrate(q0, theta), then "
-     "forwardKinematics + updateFramePlacements. Python: ours apply_dofs + forward (2 calls), Pinocchio 3 calls"),
+     "forwardKinematics + updateFramePlacements. Python: ours apply_dofs + forward (2 calls), Pinocchio 3 "
+     "calls"),
     ("joint_jacobian_tangent", "FK + joint Jacobian, tangent space", "BM_Ours_JointJacobianTangent",
      "BM_Pinocchio_JointJacobianTangent",
      "the world axis of every DOF at the evaluated pose; ours: ForwardKinematics + DofAxes(theta = nullptr); "
      "Pinocchio (free-flyer model): computeJointJacobians from the pose's configuration"),
     ("joint_jacobian_exact", "FK + joint Jacobian, exact d/dtheta", "BM_Ours_JointJacobianExact",
      "BM_Pinocchio_JointJacobianExact",
-     "the derivative with respect to the solver's parameters theta; ours: PoseWithDofs + DofAxes(theta) (right "
-     "Jacobian Jr of every increment); Pinocchio: integrate(q0, theta), computeJointJacobians, then "
+     "the derivative with respect to the solver's parameters theta; ours: PoseWithDofs + DofAxes(theta) "
+     "(right Jacobian Jr of every increment); Pinocchio: integrate(q0, theta), computeJointJacobians, then "
      "dIntegrateTransport (the product with dIntegrate/dv)"),
     ("point_jacobian_38", "FK + point Jacobian d/dtheta, 38 points", "BM_Ours_PointJacobianExact/0",
      "BM_Pinocchio_PointJacobianExact/0",
      "ours: PointJacobian (positions and a dense 3 x 40 Jacobian per point); Pinocchio C++: the exact joint "
-     "Jacobian as above + getFrameJacobian (6 x 40, LOCAL_WORLD_ALIGNED; it also places the frame) per point. "
-     "Python, kernel to kernel: Pinocchio's exact joint Jacobian + updateFramePlacements (4 calls and a "
-     "negation; no point Jacobian is read out)"),
+     "Jacobian as above + getFrameJacobian (6 x 40, LOCAL_WORLD_ALIGNED; it also places the frame) per "
+     "point. Python, kernel to kernel: Pinocchio's exact joint Jacobian + updateFramePlacements (4 calls and "
+     "a negation; no point Jacobian is read out)"),
     ("point_jacobian_17", "FK + point Jacobian d/dtheta, 17 points", "BM_Ours_PointJacobianExact/1",
      "BM_Pinocchio_PointJacobianExact/1",
      "the 17 joints a 2D detector gives; Python: the same Pinocchio kernel as for 38 points"),
-    ("point_jacobian_38_per_point", "Python only: 38 points, Pinocchio + getFrameJacobian per point", None, None,
-     "Pinocchio's exact joint Jacobian written back to data.J, then 38 getFrameJacobian calls"),
-    ("point_jacobian_17_per_point", "Python only: 17 points, Pinocchio + getFrameJacobian per point", None, None,
-     "as above with 17 getFrameJacobian calls"),
+    ("point_jacobian_38_per_point", "Python only: 38 points, Pinocchio + getFrameJacobian per point", None,
+     None, "Pinocchio's exact joint Jacobian written back to data.J, then 38 getFrameJacobian calls"),
+    ("point_jacobian_17_per_point", "Python only: 17 points, Pinocchio + getFrameJacobian per point", None,
+     None, "as above with 17 getFrameJacobian calls"),
 ]
 
 
@@ -305,23 +309,24 @@ def ratio_text(r: dict) -> str:
 
 def table(cpp: dict[str, dict], py: dict[str, dict], own: dict[str, float], settings: dict) -> str:
     lines = [
-        "| kernel (CMU skeleton, 40 DOF) | C++ ours (ns) | C++ Pinocchio (ns) | C++ ratio | Python ours (ns) | "
-        "Python Pinocchio (ns) | Python ratio |",
+        "| kernel (CMU skeleton, 40 DOF) | C++ ours (ns) | C++ Pinocchio (ns) | C++ ratio | Python ours (ns) "
+        "| Python Pinocchio (ns) | Python ratio |",
         "|---|---:|---:|---:|---:|---:|---:|",
     ]
     for key, label, *_ in ROWS:
         c, p = cpp.get(key), py[key]
         cpp_cells = (f"{c['ours_median_ns']:.0f} | {c['pinocchio_median_ns']:.0f} | {ratio_text(c['ratio'])}"
                      if c else "— | — | —")
-        lines.append(f"| {label} | {cpp_cells} | {p['ours_median_ns']:.0f} | {p['pinocchio_median_ns']:.0f} | "
-                     f"{ratio_text(p['ratio'])} |")
+        lines.append(f"| {label} | {cpp_cells} | {p['ours_median_ns']:.0f} | {p['pinocchio_median_ns']:.0f} "
+                     f"| {ratio_text(p['ratio'])} |")
     lines += [
         "",
-        "Ratio = Pinocchio time / motionrecon time (> 1: motionrecon is faster), one per pair: median (min–max). "
-        f"C++: {settings['repetitions']} repetitions of {settings['min_time']} s each, randomly interleaved by "
-        "Google Benchmark, ours and Pinocchio's paired by repetition index; CPU time per call, the times "
-        f"given are the medians. Python: {settings['blocks']} blocks of about {settings['block_seconds']} s per "
-        "library in one process, alternating which goes first (ABBA), one ratio per block; CPU time per call.",
+        "Ratio = Pinocchio time / motionrecon time (> 1: motionrecon is faster), one per pair: median "
+        f"(min–max). C++: {settings['repetitions']} repetitions of {settings['min_time']} s each, randomly "
+        "interleaved by Google Benchmark, ours and Pinocchio's paired by repetition index; CPU time per "
+        f"call, the times given are the medians. Python: {settings['blocks']} blocks of about "
+        f"{settings['block_seconds']} s per library in one process, alternating which goes first (ABBA), one "
+        "ratio per block; CPU time per call.",
         "",
         "| our kernel (bench_forward_kinematics) | median |",
         "|---|---:|",
@@ -339,10 +344,12 @@ def table(cpp: dict[str, dict], py: dict[str, dict], own: dict[str, float], sett
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--build-dir", default=str(ROOT / "build" / "cpp"), help="the CMake build of the C++ core")
+    parser.add_argument("--build-dir", default=str(ROOT / "build" / "cpp"),
+                        help="the CMake build of the C++ core")
     parser.add_argument("--repetitions", type=int, default=DEFAULTS["repetitions"],
                         help="C++: repetitions of every benchmark")
-    parser.add_argument("--min-time", type=float, default=DEFAULTS["min_time"], help="C++: seconds per repetition")
+    parser.add_argument("--min-time", type=float, default=DEFAULTS["min_time"],
+                        help="C++: seconds per repetition")
     parser.add_argument("--blocks", type=int, default=DEFAULTS["blocks"],
                         help="Python: timed blocks per library and row")
     parser.add_argument("--block-seconds", type=float, default=DEFAULTS["block_seconds"],

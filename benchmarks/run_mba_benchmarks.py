@@ -64,9 +64,15 @@ def python_side_by_side() -> list[dict]:
         number = 200 if samples == 51 else 5
         for spacing in (1, 4):
             h = spacing / 24.0
-            ours = lambda t=t, z=z, h=h, dense=dense: mr.MultilevelBSpline.fit(t, z, h).evaluate(dense)  # noqa: E731
+
+            def ours(t=t, z=z, h=h, dense=dense):
+                return mr.MultilevelBSpline.fit(t, z, h).evaluate(dense)
+
             knots = lsq_knots(t, h)
-            lsq = lambda t=t, z=z, knots=knots, dense=dense: make_lsq_spline(t, z, knots, k=3)(dense)  # noqa: E731
+
+            def lsq(t=t, z=z, knots=knots, dense=dense):
+                return make_lsq_spline(t, z, knots, k=3)(dense)
+
             row = {
                 "samples": samples,
                 "spacing": spacing,
@@ -87,8 +93,8 @@ def python_side_by_side() -> list[dict]:
 
 def table(cpp: dict[str, float], rows: list[dict]) -> str:
     lines = [
-        "| samples x 40 ch, spacing | C++ fit+eval (µs) | Python ours (µs) | scipy make_lsq_spline (µs) | ratio lsq/ours | "
-        "scipy make_smoothing_spline (µs) | RMS error: ours / lsq / smoothing |",
+        "| samples x 40 ch, spacing | C++ fit+eval (µs) | Python ours (µs) | scipy make_lsq_spline (µs) | "
+        "ratio lsq/ours | scipy make_smoothing_spline (µs) | RMS error: ours / lsq / smoothing |",
         "|---|---:|---:|---:|---:|---:|---|",
     ]
     for r in rows:
@@ -96,9 +102,11 @@ def table(cpp: dict[str, float], rows: list[dict]) -> str:
         smooth_t = f"{r['smoothing_us']:.0f}" if "smoothing_us" in r else "—"
         smooth_e = f"{r['smoothing_rms']:.4f}" if "smoothing_rms" in r else "—"
         lines.append(
-            f"| {r['samples']}, {r['spacing']} | {cpp[key] / 1e3:.1f} | {r['ours_us']:.1f} | {r['lsq_us']:.1f} | "
-            f"{r['lsq_us'] / r['ours_us']:.2f} | {smooth_t} | {r['ours_rms']:.4f} / {r['lsq_rms']:.4f} / {smooth_e} |")
-    lines += ["", "Noise on the samples: 0.01 RMS. Errors against the noise-free signals at 120 Hz. Ratio > 1: we are faster."]
+            f"| {r['samples']}, {r['spacing']} | {cpp[key] / 1e3:.1f} | {r['ours_us']:.1f} | "
+            f"{r['lsq_us']:.1f} | {r['lsq_us'] / r['ours_us']:.2f} | {smooth_t} | {r['ours_rms']:.4f} / "
+            f"{r['lsq_rms']:.4f} / {smooth_e} |")
+    lines += ["", "Noise on the samples: 0.01 RMS. Errors against the noise-free signals at 120 Hz. "
+                  "Ratio > 1: we are faster."]
     return "\n".join(lines)
 
 
@@ -110,8 +118,10 @@ def main() -> int:
     rows = python_side_by_side()
     text = table(cpp, rows)
     RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "mba_benchmarks.json").write_text(json.dumps({"machine": machine(), "cpp_ns": cpp, "python": rows}, indent=2) + "\n")
-    (RESULTS / "mba_benchmarks.md").write_text(f"# Multilevel B-spline benchmarks\n\n{json.dumps(machine())}\n\n{text}\n")
+    (RESULTS / "mba_benchmarks.json").write_text(json.dumps({"machine": machine(), "cpp_ns": cpp,
+                                                             "python": rows}, indent=2) + "\n")
+    (RESULTS / "mba_benchmarks.md").write_text("# Multilevel B-spline "
+                                               f"benchmarks\n\n{json.dumps(machine())}\n\n{text}\n")
     print(text)
     return 0
 

@@ -41,7 +41,8 @@ def kick_case(fps: float):
     actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
     rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
-    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0,
+                                                      focal_length=2.0),
                                 fps=fps, noise_px=2.0, occlusion=0.1, seed=1, start=2.25, end=3.45)
     reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
     return reference, feats, rk, vk
@@ -111,29 +112,32 @@ def main() -> int:
             got = paired(case, settings, focal, 21 if short else 3)
             for (solve, t), (summary, totals) in got.items():
                 summary.update(case=name, focal_mode=focal_name, threads=t, pipeline=solve)
-                summary["ratio_clip_over_frames"] = spread(totals, got[("frames", t)][1]) if solve == "clip" else None
+                summary["ratio_clip_over_frames"] = spread(totals,
+                                                           got[("frames", t)][1]) if solve == "clip" else None
                 summary["speedup_2_over_1_thread"] = (spread(got[(solve, 1)][1], totals)
                                                       if t == 2 and (solve, 1) in got else None)
                 results.append(summary)
-                print(f"{name}, focal {focal_name}, {solve}, {t} thread(s): {summary['total']:.1f} ms", flush=True)
-    lines = ["| case | focal | threads | pipeline | timewarp | solve | clip | smooth | root | errors (Table 2 rows) | "
-             "total ms | per video frame µs | mean e(t) timewarped / reconstructed | clip / frames | "
-             "1 thread / 2 threads |",
+                print(f"{name}, focal {focal_name}, {solve}, {t} thread(s): {summary['total']:.1f} ms",
+                      flush=True)
+    lines = ["| case | focal | threads | pipeline | timewarp | solve | clip | smooth | root | "
+             "errors (Table 2 rows) | total ms | per video frame µs | mean e(t) timewarped / reconstructed | "
+             "clip / frames | 1 thread / 2 threads |",
              "|---|---|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---|---|---|"]
     for t in results:
-        lines.append(f"| {t['case']} ({t['output_frames']} output frames) | {t['focal_mode']} | {t['threads']} | "
-                     f"{t['pipeline']} | "
+        lines.append(f"| {t['case']} ({t['output_frames']} output frames) | {t['focal_mode']} | "
+                     f"{t['threads']} | {t['pipeline']} | "
                      + " | ".join(f"{t[s]:.1f}" for s in STAGES[:-1])
                      + f" | {t['total']:.1f} | {t['total'] * 1e3 / t['frames']:.0f} | "
-                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | {fmt(t['ratio_clip_over_frames'])} | "
-                       f"{fmt(t['speedup_2_over_1_thread'])} |")
+                       f"{t['e_timewarped']:.3g} / {t['e_reconstructed']:.3g} | "
+                       f"{fmt(t['ratio_clip_over_frames'])} | {fmt(t['speedup_2_over_1_thread'])} |")
     text = "\n".join(lines)
     write_results("pipeline_benchmarks", {"runs": results}, "Pipeline benchmarks",
-                  "Medians (ms) of `Reconstruction.timings` from Python over rounds in which every setting of a "
-                  "case runs once, in random order; the ratio columns are min / median / max over the rounds of "
-                  "the paired totals (clip / frames: the same threads; 1 thread / 2 threads: the same pipeline, "
-                  "> 1 means 2 threads are faster). The paper took 19.34 s for its 51-frame reconstruction.\n\n"
-                  f"Command: `.venv/bin/python benchmarks/run_pipeline_benchmarks.py`\n\n{text}", indent=2)
+                  "Medians (ms) of `Reconstruction.timings` from Python over rounds in which every setting "
+                  "of a case runs once, in random order; the ratio columns are min / median / max over the "
+                  "rounds of the paired totals (clip / frames: the same threads; 1 thread / 2 threads: the "
+                  "same pipeline, > 1 means 2 threads are faster). The paper took 19.34 s for its 51-frame "
+                  "reconstruction.\n\nCommand: `.venv/bin/python "
+                  f"benchmarks/run_pipeline_benchmarks.py`\n\n{text}", indent=2)
     print(text)
     return 0
 

@@ -69,7 +69,9 @@ def right_jacobian(phi: np.ndarray) -> np.ndarray:
 
 def scipy_frame(k: mr.Kinematics, idx: list[int], ref: np.ndarray, feats: np.ndarray, start: np.ndarray,
                 omega: float) -> tuple[float, float, int]:
-    """eq. 5 of one frame with scipy (weak perspective, root feature present). Returns (seconds, eq13, nfev)."""
+    """eq. 5 of one frame with scipy (weak perspective, root feature present).
+
+    Returns (seconds, eq13, nfev)."""
     n = mr._core.solver_dof_count(k.skeleton)
     root_img = feats[0]
     obs = feats[1:]
@@ -146,7 +148,8 @@ def python_side_by_side() -> dict:
     for _ in range(ROUNDS):
         for f in range(51):
             def ours(f: int = f) -> float:
-                return float(mr.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES, num_threads=1).times[0])
+                return float(mr.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES,
+                                             num_threads=1).times[0])
 
             def theirs(f: int = f) -> tuple[float, float, int]:
                 return scipy_frame(k, idx, ref[f], feats[f], one.initial_cameras[f], omega)
@@ -203,8 +206,8 @@ def strategies_on_shipped_clips() -> list[dict]:
         rng = np.random.default_rng(7)
         vf = [vc + 5 * (i - 25) for i in range(51)]
         rf = [rc + 5 * (i - 25) for i in range(51)]
-        feats = np.stack([mr.project(k.forward(np.zeros(3), truth.rotations[f])[idx], np.array([0.05, 1.45, 0.0]),
-                                     2.4, np.zeros(2)) for f in vf])
+        feats = np.stack([mr.project(k.forward(np.zeros(3), truth.rotations[f])[idx],
+                                     np.array([0.05, 1.45, 0.0]), 2.4, np.zeros(2)) for f in vf])
         feats += rng.normal(scale=0.002, size=feats.shape)
         row = {"video": video, "reference": reference}
         for strategy in ("joint", "alternating"):
@@ -224,16 +227,18 @@ def strategies_on_shipped_clips() -> list[dict]:
 
 def strategy_table(rows: list[dict]) -> str:
     lines = [
-        "| video / reference | eq. 13 at reference | joint: eq. 5, eq. 13, iterations, µs | alternating: eq. 5, eq. 13, iterations, µs |",
+        "| video / reference | eq. 13 at reference | joint: eq. 5, eq. 13, iterations, µs | alternating: eq. "
+        "5, eq. 13, iterations, µs |",
         "|---|---:|---|---|",
     ]
     for r in rows:
         j, a = r["joint"], r["alternating"]
         lines.append(
-            f"| {r['video'].removeprefix('cmu_').removesuffix('.bvh')} / {r['reference'].removeprefix('cmu_').removesuffix('.bvh')} "
-            f"| {r['reference_eq13_mean']:.3g} "
-            f"| {j['objective_mean']:.3g}, {j['eq13_mean']:.3g}, {j['iterations_mean']:.1f}, {j['solve_us_median']:.0f} "
-            f"| {a['objective_mean']:.3g}, {a['eq13_mean']:.3g}, {a['iterations_mean']:.1f}, {a['solve_us_median']:.0f} |")
+            f"| {r['video'].removeprefix('cmu_').removesuffix('.bvh')} / "
+            f"{r['reference'].removeprefix('cmu_').removesuffix('.bvh')} | {r['reference_eq13_mean']:.3g} | "
+            f"{j['objective_mean']:.3g}, {j['eq13_mean']:.3g}, {j['iterations_mean']:.1f}, "
+            f"{j['solve_us_median']:.0f} | {a['objective_mean']:.3g}, {a['eq13_mean']:.3g}, "
+            f"{a['iterations_mean']:.1f}, {a['solve_us_median']:.0f} |")
     return "\n".join(lines)
 
 
@@ -260,15 +265,15 @@ def table(cpp: dict[str, float], py: dict) -> str:
         f"| 1 thread | {cpp['BM_SolveClip51/threads:1/real_time'] / 1e6:.1f} |",
         f"| 2 threads | {cpp['BM_SolveClip51/threads:2/real_time'] / 1e6:.1f} |",
         "",
-        "| side by side with scipy.optimize.least_squares (same objective, start, analytic Jacobian) | motionrecon | scipy | "
-        "scipy / ours, paired per frame: min / median / max |",
+        "| side by side with scipy.optimize.least_squares (same objective, start, analytic Jacobian) | "
+        "motionrecon | scipy | scipy / ours, paired per frame: min / median / max |",
         "|---|---:|---:|---|",
         f"| median per-frame solve (µs) | {py['ours_solve_median_us']:.0f} | {py['scipy_median_us']:.0f} | "
         f"{rs['min']:.1f} / {rs['median']:.1f} / {rs['max']:.1f} ({rs['pairs']} pairs) |",
         f"| mean eq. 13 error after the solve | {py['ours_eq13_mean']:.3g} | {py['scipy_eq13_mean']:.3g} | |",
         "",
-        f"From Python: one solve_frames call per frame {py['ours_python_call_per_frame_median_us']:.0f} µs median "
-        f"(initial camera, solve and conversion); the whole clip in one call on 2 threads "
+        f"From Python: one solve_frames call per frame {py['ours_python_call_per_frame_median_us']:.0f} µs "
+        "median (initial camera, solve and conversion); the whole clip in one call on 2 threads "
         f"{py['ours_clip51_2threads_ms']:.1f} ms. Mean eq. 13 at the reference pose and initial camera: "
         f"{py['reference_eq13_mean']:.3g}; mean iterations {py['ours_iterations_mean']:.1f}; scipy mean "
         f"function evaluations {py['scipy_nfev_mean']:.1f}.",
@@ -285,12 +290,13 @@ def main() -> int:
     cpp = run_google_benchmark(Path(args.build_dir) / "benchmarks" / "bench_pose_solver")
     py = python_side_by_side()
     py["strategies"] = strategies_on_shipped_clips()
-    text = table(cpp, py) + "\n\nAlternating vs joint on every shipped clip (means over 51 frames; µs = median solve):\n\n" + \
-        strategy_table(py["strategies"])
+    text = (table(cpp, py) + "\n\nAlternating vs joint on every shipped clip (means over 51 frames; "
+            "µs = median solve):\n\n" + strategy_table(py["strategies"]))
     RESULTS.mkdir(parents=True, exist_ok=True)
     (RESULTS / "solver_benchmarks.json").write_text(
         json.dumps({"machine": machine(), "cpp_ns": cpp, "python": py}, indent=2) + "\n")
-    (RESULTS / "solver_benchmarks.md").write_text(f"# Pose solver benchmarks\n\n{json.dumps(machine())}\n\n{text}\n")
+    (RESULTS / "solver_benchmarks.md").write_text("# Pose solver "
+                                                  f"benchmarks\n\n{json.dumps(machine())}\n\n{text}\n")
     print(text)
     return 0
 

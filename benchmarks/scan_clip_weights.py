@@ -51,8 +51,8 @@ def score(cases, clip: mr.ClipSolverOptions, **options) -> dict:
     m, pa, skate, turn, root = [], [], [], [], []
     for reference, feats, rk, vk, truth, v0, contacts in cases:
         r = reconstruct(reference, feats, rk, vk, ReconstructOptions(clip=clip, **options))
-        e = evaluate(r.motion, truth, v0, [n for n in feats.point_names if n in truth.skeleton.point_names], vk,
-                     truth_contacts=contacts)
+        e = evaluate(r.motion, truth, v0, [n for n in feats.point_names if n in truth.skeleton.point_names],
+                     vk, truth_contacts=contacts)
         m.append(e.mpjpe_features_mm)
         pa.append(e.pa_mpjpe_features_mm)
         skate.append(e.foot_skating_truth_mm)
@@ -86,8 +86,8 @@ def main() -> int:
             s = score(cases, o, **extra)
             s["factor"] = k
             row["runs"].append(s)
-            print(f"{name:>24} x{k:<5g} MPJPE {s['mpjpe']:.1f} PA {s['pa_mpjpe']:.1f} skating {s['skating']:.2f} "
-                  f"turn {s['turn_max']:.1f}", flush=True)
+            print(f"{name:>24} x{k:<5g} MPJPE {s['mpjpe']:.1f} PA {s['pa_mpjpe']:.1f} skating "
+                  f"{s['skating']:.2f} turn {s['turn_max']:.1f}", flush=True)
         rows.append(row)
     head = "| weight (default) | " + " | ".join(f"×{k:g}" for k in factors) + " |"
     lines = ["Mean MPJPE / PA-MPJPE over the feature points / root path error (mm) of all harder-protocol "
@@ -95,12 +95,13 @@ def main() -> int:
              "|---|" + "---:|" * len(factors)]
     for row in rows:
         best = int(np.argmin([r["mpjpe"] for r in row["runs"]]))
-        cells = [(f"**{r['mpjpe']:.1f}**" if i == best else f"{r['mpjpe']:.1f}") + f" / {r['pa_mpjpe']:.1f} / "
-                 f"{r['root_error']:.0f}" for i, r in enumerate(row["runs"])]
+        cells = [(f"**{r['mpjpe']:.1f}**" if i == best else f"{r['mpjpe']:.1f}")
+                 + f" / {r['pa_mpjpe']:.1f} / {r['root_error']:.0f}" for i, r in enumerate(row["runs"])]
         lines.append(f"| {row['param']} ({row['default']:g}) | " + " | ".join(cells) + " |")
     text = "\n".join(lines)
     write_results("clip_weight_scan", {"rows": rows}, "Whole-clip solve: weight scan",
-                  f"{__doc__.split(chr(10) + chr(10))[2]}\n\n{time.perf_counter() - t:.0f} s in all.\n\n{text}")
+                  f"{__doc__.split(chr(10) + chr(10))[2]}\n\n{time.perf_counter() - t:.0f} s in "
+                  f"all.\n\n{text}")
     print(text)
     return 0
 

@@ -34,7 +34,8 @@ def _folder() -> Path:
 
 def _finite_features(f) -> None:
     present = f.confidences > 0
-    if not (math.isfinite(f.fps) and np.all(np.isfinite(f.confidences)) and np.all(np.isfinite(f.points[present]))):
+    if not (math.isfinite(f.fps) and np.all(np.isfinite(f.confidences))
+            and np.all(np.isfinite(f.points[present]))):
         raise AssertionError("a loader accepted a non-finite value")
 
 
@@ -95,12 +96,14 @@ def main() -> None:
     import atheris
 
     if len(sys.argv) < 2 or sys.argv[1] not in LOADERS:
-        sys.exit(f"usage: {sys.argv[0]} LOADER [libFuzzer flags] [corpus]; LOADER one of {', '.join(LOADERS)}")
+        sys.exit(f"usage: {sys.argv[0]} LOADER [libFuzzer flags] [corpus]; LOADER one of "
+                 f"{', '.join(LOADERS)}")
     loader = sys.argv.pop(1)
     with atheris.instrument_imports(include=["motionrecon"]):
         import importlib
 
-        for module in ("motionrecon", "motionrecon.detectors", "motionrecon.features", "motionrecon.keytimes"):
+        for module in ("motionrecon", "motionrecon.detectors", "motionrecon.features",
+                       "motionrecon.keytimes"):
             importlib.import_module(module)
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     atheris.Setup(sys.argv, lambda data: check(loader, data))

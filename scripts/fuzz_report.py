@@ -20,8 +20,9 @@ def main() -> None:
             r[0] += int(row["executions"])
             r[1] += int(row["seconds"])
             r[2] += 1
-    lines = ["# Fuzzing: what has run (scripts/fuzz.sh; summed from fuzz/runs.tsv by scripts/fuzz_report.py)", "",
-             "Each row: one target, every run of it so far, on the 2-core machines (one target per core);",
+    lines = ["# Fuzzing: what has run (scripts/fuzz.sh; summed from fuzz/runs.tsv by scripts/fuzz_report.py)",
+             "", "Each row: one target, every run of it so far, on the 2-core machines (one target per "
+                 "core);",
              "a run stops at its first crash, hang or memory blow-up, so a run listed here found none.", "",
              "| target | runs | executions | hours | executions / s |", "|---|---:|---:|---:|---:|"]
     for name in sorted(runs):

@@ -18,8 +18,9 @@ __version__ = "0.1.0"
 # line's start-up (`motionrecon --help`) do not pay for numpy, the C++ core and every module.
 _LAZY = {
     "._core": ("DofMap", "MultilevelBSpline", "add_displacement", "add_dof_displacement", "displacement",
-               "dof_displacement", "project", "smooth_dof_displacement", "Kinematics", "Motion", "SegmentMass",
-               "Skeleton", "quat_angle", "quat_exp", "quat_log", "quat_multiply", "slerp", "ClipSolverOptions"),
+               "dof_displacement", "project", "smooth_dof_displacement", "Kinematics", "Motion",
+               "SegmentMass", "Skeleton", "quat_angle", "quat_exp", "quat_log", "quat_multiply", "slerp",
+               "ClipSolverOptions"),
     ".bvh": ("CMU_UNIT_METRES", "load_bvh", "save_bvh"),
     ".dof_maps": ("dof_map_from_dict", "dof_map_to_dict", "load_dof_map", "save_dof_map"),
     ".errors": ("FileFormatError", "InvalidArgumentError", "MotionreconError"),

@@ -105,7 +105,8 @@ def _int(text: str) -> int:
 
 
 def _constant(name: str) -> float:
-    raise _JsonLimit(f"{name} is not a number JSON allows (write a finite number, or null where a value is missing)")
+    raise _JsonLimit(f"{name} is not a number JSON allows (write a finite number, or null where a value is "
+                     "missing)")
 
 
 _BRACKETS = re.compile(r'"(?:[^"\\]|\\.)*"?|[\[\]{}]')
@@ -141,12 +142,13 @@ def parse_json(text: str, where: str, what: str) -> object:
     from .errors import FileFormatError
 
     if _depth(text) > MAX_JSON_DEPTH:
-        raise FileFormatError(f"{where}: nested more than {MAX_JSON_DEPTH} deep; a {what} is a flat JSON object or "
-                              "list", path=where)
+        raise FileFormatError(f"{where}: nested more than {MAX_JSON_DEPTH} deep; a {what} is a flat JSON "
+                              "object or list", path=where)
     try:
         return json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
     except json.JSONDecodeError as e:
-        raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where, line=e.lineno) from None
+        raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where,
+                              line=e.lineno) from None
     except _JsonLimit as e:
         raise FileFormatError(f"{where}: {e}", path=where) from None
     except RecursionError:  # cannot happen below MAX_JSON_DEPTH; kept as a clean error
@@ -161,8 +163,8 @@ def read_json(path: str, what: str) -> object:
         with open(path, encoding="utf-8") as f:
             text = f.read(MAX_JSON_BYTES + 1)  # (a pipe or a device says no size: read at most this)
         if len(text) > MAX_JSON_BYTES:
-            raise FileFormatError(f"{path}: more than a {what} can be ({MAX_JSON_BYTES >> 30} GiB at most); cut it "
-                                  "into parts", path=path)
+            raise FileFormatError(f"{path}: more than a {what} can be ({MAX_JSON_BYTES >> 30} GiB at most); "
+                                  "cut it into parts", path=path)
     except OSError as e:
         raise FileFormatError(f"{path}: cannot read the {what} ({e.strerror})", path=path) from None
     except UnicodeDecodeError:

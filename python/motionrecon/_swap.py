@@ -4,9 +4,10 @@ The new result is built in a staging folder beside the target (same parent, so t
 filesystem) and switched in by two renames of folders: the previous result out of the way,
 the new one in; then the previous one is removed. SIGINT and SIGTERM are held off during the
 two renames (``holding``), so an interrupted run leaves the previous result or the new one; a
-SIGKILL between them (a window of microseconds) leaves the previous result under its staging name, and the next run
-beside it puts it back before anything else. Staging folders and temporary files of runs that
-are gone (their process id is in the name) are removed by the next run in the same folder.
+SIGKILL between them (a window of microseconds) leaves the previous result under its staging
+name, and the next run beside it puts it back before anything else. Staging folders and
+temporary files of runs that are gone (their process id is in the name) are removed by the
+next run in the same folder.
 
 Files in the previous folder that no motionrecon command wrote (the user's own) are carried
 into the new one by hard links (a copy where the filesystem has none), and one saved while the
@@ -91,19 +92,20 @@ def check_target(out: Path, own: Sequence[str]) -> None:
     target = real_target(out)
     if target.exists():
         if not target.is_dir():
-            raise InvalidArgumentError(f"--out {out}: exists and is not a folder; give a folder (it is created if "
-                                       "needed)")
+            raise InvalidArgumentError(f"--out {out}: exists and is not a folder; give a folder (it is "
+                                       "created if needed)")
         if os.path.ismount(target):
-            raise InvalidArgumentError(f"--out {out}: is a mount point, and a result folder is switched in whole by "
-                                       f"renaming; give a folder inside it (e.g. {out / 'result'})")
+            raise InvalidArgumentError(f"--out {out}: is a mount point, and a result folder is switched in "
+                                       f"whole by renaming; give a folder inside it (e.g. {out / 'result'})")
         for e in _entries(target):
             if e.name in own:
                 if not e.is_file(follow_symlinks=False):
-                    raise InvalidArgumentError(f"--out {out}: {e.path} exists and is not a regular file; remove it "
-                                               "or choose another folder")
+                    raise InvalidArgumentError(f"--out {out}: {e.path} exists and is not a regular file; "
+                                               "remove it or choose another folder")
             elif not (e.is_file(follow_symlinks=False) or e.is_symlink()):
-                raise InvalidArgumentError(f"--out {out}: holds {e.path}, which is not a file; a result folder is "
-                                           "replaced whole, so give a folder of files only, or another folder")
+                raise InvalidArgumentError(f"--out {out}: holds {e.path}, which is not a file; a result "
+                                           "folder is replaced whole, so give a folder of files only, or "
+                                           "another folder")
     parent = target.parent
     while not parent.exists():
         parent = parent.parent

@@ -43,7 +43,9 @@ class Condition:
     focal_length: float = 2.0  # the true one (normalised units)
     image_size: tuple = (1920, 1080)
     seed: int = 1
-    style: str = "cmu"  # features at the skeleton's points, or where a "coco" / "body25" / "mediapipe" detector sees them
+    # Features at the skeleton's points ("cmu"), or where a "coco" / "body25" / "mediapipe" detector
+    # sees them.
+    style: str = "cmu"
     detector: DetectorNoise | None = None  # a real detector's kinds of error on top of noise_px
 
     def camera(self) -> TrackingCamera:
@@ -142,23 +144,25 @@ def pairing_inputs(data: Path, ref_name: str, vid_name: str, anchor_event: str, 
                                           _anchor(vk, anchor_event, vid_index), ref.duration, vid.duration)
     i0, i1 = round(r0 * ref.fps), min(ref.num_frames, round(r1 * ref.fps) + 1)
     feats = synthesize_features(vid, condition.camera(), fps=condition.fps, noise_px=condition.noise_px,
-                                occlusion=condition.occlusion, seed=condition.seed, image_size=condition.image_size,
-                                start=v0, end=v1, style=condition.style, detector=condition.detector)
+                                occlusion=condition.occlusion, seed=condition.seed,
+                                image_size=condition.image_size, start=v0, end=v1, style=condition.style,
+                                detector=condition.detector)
     return PairingInputs(ref.slice(i0, i1), rk.window(i0 * ref.frame_time, (i1 - 1) * ref.frame_time + 1e-9),
                          feats, vk.window(v0, v0 + feats.duration), vid, v0,
                          {"reference": [i0 * ref.frame_time, (i1 - 1) * ref.frame_time], "target": [v0, v1]})
 
 
-def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0, vid_index: int = 0,
-                condition: Condition = Condition(), baselines: bool = True, keep: bool = False,
-                suite: str = "classic") -> dict:
+def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0,
+                vid_index: int = 0, condition: Condition = Condition(), baselines: bool = True,
+                keep: bool = False, suite: str = "classic") -> dict:
     """Reconstruct ``vid_name`` (the truth) from ``ref_name`` and measure every row.
 
     Rows: "reference" (as is, scaled to the video's duration), "timewarped", "no prior"
     (the per-frame pipeline with omega = 1e-9, knot spacing 1), "no smoothing" (knot spacing
     0.25 video frames), "spacing 1", "spacing 4" (the default whole-clip pipeline),
-    "alternating" (the per-frame pipeline with the paper's Fig. 4 solve, spacing 1). Each row has eq. 13 (Table 2's
-    min / max / mean), the 3D metrics of evaluate(), and the seconds it took. ``suite="hard"``
+    "alternating" (the per-frame pipeline with the paper's Fig. 4 solve, spacing 1). Each row has
+    eq. 13 (Table 2's min / max / mean), the 3D metrics of evaluate(), and the seconds it took.
+    ``suite="hard"``
     gives the rows "timewarped", "per-frame solve" (each frame's own solution, no smoothing
     or root stage), "frames pipeline" (solve="frames", spacing 1), "spacing 1" and "spacing 4"
     (the default whole-clip pipeline), foot skating against the truth's contacts and the
@@ -181,9 +185,10 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     def measure(name: str, motion: _core.Motion, errors: np.ndarray, seconds: float, result=None) -> None:
         if keep:
             kept[name] = (motion, errors)
-        e = evaluate(motion, vid, v0, [n for n in feats.point_names if n in vid.skeleton.point_names], vid_keys,
-                     truth_contacts=truth_contacts)
-        rows[name] = {"eq13": eq13_summary(np.nan_to_num(errors, nan=0.0), feats.confidences, feats.image_size),
+        e = evaluate(motion, vid, v0, [n for n in feats.point_names if n in vid.skeleton.point_names],
+                     vid_keys, truth_contacts=truth_contacts)
+        rows[name] = {"eq13": eq13_summary(np.nan_to_num(errors, nan=0.0), feats.confidences,
+                                           feats.image_size),
                       **e.as_dict(), "seconds": seconds}
         if result is not None and result.physics is not None:
             rows[name]["camera_turn_max_deg"] = float(result.physics.camera_turn_deg.max())
@@ -197,16 +202,19 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
         warped = main.timewarp.apply(reference, dense, main.motion.frame_time)
         measure("timewarped", warped, main.errors["timewarped"], 0.0)
         t = time.perf_counter()
-        frames = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=1.0, solve="frames"))
-        measure("frames pipeline", frames.motion, frames.errors["reconstructed"], time.perf_counter() - t, frames)
+        frames = reconstruct(reference, feats, ref_keys, vid_keys,
+                             replace(base, knot_spacing=1.0, solve="frames"))
+        measure("frames pipeline", frames.motion, frames.errors["reconstructed"], time.perf_counter() - t,
+                frames)
         sol = frames.solution
         warped_video = main.timewarp.apply(reference, feats.times, 1.0 / feats.fps)
-        per_frame = _core.Motion(reference.skeleton, 1.0 / feats.fps, warped_video.root_positions, sol.rotations())
+        per_frame = _core.Motion(reference.skeleton, 1.0 / feats.fps, warped_video.root_positions,
+                                 sol.rotations())
         measure("per-frame solve", per_frame, sol.errors, 0.0)
         r4 = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=4.0))
         measure("spacing 4", r4.motion, r4.errors["reconstructed"], 0.0, r4)
-        return {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
-                "windows": inputs.windows,
+        return {"reference": ref_name, "target": vid_name, "anchor": anchor_event,
+                "condition": asdict(condition), "windows": inputs.windows,
                 "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "rows": rows,
                 "truth_contacts": truth_contacts}
 
@@ -226,7 +234,8 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     if baselines:
         # The paper's baselines are per-frame pipelines (solve="frames"): without the prior, and
         # with Fig. 4's alternation.
-        variants.update({"no prior": {"prior_weight": 1e-9, "solve": "frames"}, "no smoothing": {"knot_spacing": 0.25},
+        variants.update({"no prior": {"prior_weight": 1e-9, "solve": "frames"},
+                         "no smoothing": {"knot_spacing": 0.25},
                          "alternating": {"strategy": "alternating", "solve": "frames"}})
     for name, change in variants.items():
         t = time.perf_counter()
@@ -236,7 +245,8 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
         (feats.confidences > 0).sum(axis=1).mean())
     out = {"reference": ref_name, "target": vid_name, "anchor": anchor_event, "condition": asdict(condition),
             "windows": inputs.windows,
-            "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "noise_floor": noise_floor,
+            "video_frames": feats.num_frames, "focal_estimated": main.focal_length,
+           "noise_floor": noise_floor,
             "rows": rows}
     if keep:
         out["kept"] = {"rows": kept, "truth": vid, "truth_start": v0, "video_times": feats.times,

@@ -107,7 +107,8 @@ def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, p
     pts = np.where(conf[..., None] > 0, pts, 0.0)
     if loss_scale > 0.0:
         sol = solve_frames(skeleton, poses, pts, point_names, conf, strategy="camera_only",
-                           focal_length=math.inf, num_threads=num_threads, loss="huber", loss_scale=loss_scale)
+                           focal_length=math.inf, num_threads=num_threads, loss="huber",
+                           loss_scale=loss_scale)
         raw = np.asarray(sol.objectives)  # the Huber cost at the fit
     else:
         sol = solve_frames(skeleton, poses, pts, point_names, conf, strategy="camera_only",
@@ -142,8 +143,8 @@ def pair_costs(reference: _core.Motion, features: Features, reference_times: np.
     rows, cols = pairs if pairs is not None else (np.repeat(np.arange(f), m), np.tile(np.arange(m), f))
     if len(rows) > MAX_PAIRS:
         raise InvalidArgumentError(
-            f"align: {len(rows)} pose fits (video frames x reference samples), more than {MAX_PAIRS}; align a "
-            "shorter part of the video (import or reconstruct --start/--end) or a shorter clip")
+            f"align: {len(rows)} pose fits (video frames x reference samples), more than {MAX_PAIRS}; align "
+            "a shorter part of the video (import or reconstruct --start/--end) or a shorter clip")
     poses = reference.sample(np.clip(reference_times, 0.0, reference.duration))[1]  # (M, J, 4)
     c = _fit_costs(_solve_skeleton(reference, features), poses[cols], features.points[frames][rows],
                    features.confidences[frames][rows], features.point_names, num_threads, loss_scale)
@@ -152,7 +153,8 @@ def pair_costs(reference: _core.Motion, features: Features, reference_times: np.
     return cost
 
 
-def warp_path(cost: np.ndarray, slope_penalty: float = SLOPE_PENALTY, penalty: float | None = None) -> tuple[np.ndarray, float]:
+def warp_path(cost: np.ndarray, slope_penalty: float = SLOPE_PENALTY,
+              penalty: float | None = None) -> tuple[np.ndarray, float]:
     """The monotone path j(k) through ``cost`` (F, M) with open ends on the j axis, steps
     j(k) - j(k-1) in {0, 1, 2}; steps 0 and 2 cost ``penalty`` more (default ``slope_penalty``
     x the median of the finite costs). Returns (j (F,) ints, the path's mean cost without
@@ -208,13 +210,15 @@ def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndar
             dropped.append(f"{name}: two of its events map to the same video time")
             continue
         groups[name] = KeytimeGroup(g.joints, tuple(tv), tuple(e for _, e in inside))
-        ref_groups[name] = KeytimeGroup(g.joints, tuple(t - start for t, _ in inside), tuple(e for _, e in inside))
+        ref_groups[name] = KeytimeGroup(g.joints, tuple(t - start for t, _ in inside),
+                                        tuple(e for _, e in inside))
     return Keytimes(groups), Keytimes(ref_groups), tuple(dropped)
 
 
 def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, features: Features, *,
                     max_fps: float = 30.0, slope_penalty: float = SLOPE_PENALTY, num_threads: int = 0,
-                    exclude: tuple[float, float] | None = None, loss_scale: float = ALIGN_LOSS_SCALE) -> Alignment:
+                    exclude: tuple[float, float] | None = None,
+                    loss_scale: float = ALIGN_LOSS_SCALE) -> Alignment:
     """Find the part of ``reference`` the video shows and carry its keytimes over (module doc).
 
     Args:
@@ -244,7 +248,8 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     if len(frames) > 2 * len(samples):
         raise InvalidArgumentError(
             f"align: the video ({features.duration:.2f} s) is more than twice as long as the reference "
-            f"({reference.duration:.2f} s); the video's motion must be a part of the clip at up to twice its speed")
+            f"({reference.duration:.2f} s); the video's motion must be a part of the clip at up to twice its "
+            "speed")
     excluded = np.zeros(len(samples), dtype=bool)
     if exclude is not None:
         excluded = (samples >= exclude[0]) & (samples <= exclude[1])
@@ -282,8 +287,9 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
                        ("last", int(np.argmax(j[::-1] != j[-1])) if np.any(j != j[-1]) else len(j))):
         if (held - 1) * dt >= COVERAGE_MIN_S:
             raise InvalidArgumentError(
-                f"align: the video's {what} {(held - 1) * dt:.2f} s match no part of the clip (the alignment holds one "
-                f"instant of it); cut the features to the clip's motion (--start/--end) or use a longer clip")
+                f"align: the video's {what} {(held - 1) * dt:.2f} s match no part of the clip (the alignment "
+                "holds one instant of it); cut the features to the clip's motion (--start/--end) or use a "
+                "longer clip")
     # Every video frame: the path between the sampled frames, linearly; frames after the last
     # sampled one (a stride that does not divide the clip) at the path's last slope.
     video_times = features.times
@@ -291,8 +297,8 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     tail = video_times > video_times[frames[-1]]
     if np.any(tail) and len(frames) > 1:
         slope = (path_times[-1] - path_times[-2]) / dt
-        ref_of_video[tail] = np.minimum(path_times[-1] + slope * (video_times[tail] - video_times[frames[-1]]),
-                                        reference.duration)
+        ahead = video_times[tail] - video_times[frames[-1]]
+        ref_of_video[tail] = np.minimum(path_times[-1] + slope * ahead, reference.duration)
     start, end = float(ref_of_video[0]), float(ref_of_video[-1])
     keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end)
     return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped)

@@ -31,7 +31,8 @@ def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto") -> Motion:
     """
     if isinstance(scale, str):
         if scale != "auto":
-            raise InvalidArgumentError(f"scale must be a number of metres per file unit or 'auto', got {scale!r}")
+            raise InvalidArgumentError("scale must be a number of metres per file unit or 'auto', got "
+                                       f"{scale!r}")
         value = 0.0
     else:
         value = float(scale)
@@ -66,7 +67,8 @@ def save_bvh(
     units = {"file": 0.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
     if isinstance(unit, str):
         if unit not in units:
-            raise InvalidArgumentError(f"unit must be 'file', 'm', 'cm', 'mm', 'inch' or metres per unit, got {unit!r}")
+            raise InvalidArgumentError("unit must be 'file', 'm', 'cm', 'mm', 'inch' or metres per unit, got "
+                                       f"{unit!r}")
         value = units[unit]
     else:
         value = float(unit)

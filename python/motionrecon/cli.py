@@ -91,7 +91,8 @@ def _parse_range(text: str) -> tuple[float, float]:
     try:
         a, b = (float(v) for v in text.split(":"))
     except ValueError:
-        raise MotionreconError(f"--reference-range {text!r}: expected START:END in seconds, e.g. 4.2:5.7") from None
+        raise MotionreconError(f"--reference-range {text!r}: expected START:END in seconds, e.g. "
+                               "4.2:5.7") from None
     if not (0.0 <= a < b):
         raise MotionreconError(f"--reference-range {text!r}: need 0 <= START < END")
     return a, b
@@ -105,7 +106,8 @@ def _parse_focal(text: str) -> float | None:
     try:
         f = float(text)
     except ValueError:
-        raise MotionreconError(f"--focal {text!r}: expected a number > 0 (normalised units), 'inf' or 'auto'") from None
+        raise MotionreconError(f"--focal {text!r}: expected a number > 0 (normalised units), 'inf' or "
+                               "'auto'") from None
     if not f > 0:
         raise MotionreconError(f"--focal {text!r}: must be > 0")
     return f
@@ -207,13 +209,15 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     if library_path and reference_path:
         raise MotionreconError("give --reference (one clip) or --library (a folder of clips), not both")
     if not library_path and not reference_path:
-        raise MotionreconError("give --reference (a BVH clip) or --library (a folder of BVH clips with keytimes)")
+        raise MotionreconError("give --reference (a BVH clip) or --library (a folder of BVH clips with "
+                               "keytimes)")
     if library_path and args.reference_range:
-        raise MotionreconError("--reference-range chooses a part of --reference; with --library the part is found")
+        raise MotionreconError("--reference-range chooses a part of --reference; with --library the part is "
+                               "found")
     if library_path and keytimes_path:
-        raise MotionreconError("--keytimes with --library: the library chooses the clip, its part and the keytimes "
-                               "together; to use your own keytimes give --reference (and --reference-range), or "
-                               "leave --keytimes out")
+        raise MotionreconError("--keytimes with --library: the library chooses the clip, its part and the "
+                               "keytimes together; to use your own keytimes give --reference (and "
+                               "--reference-range), or leave --keytimes out")
     progress = _Progress(4, args.quiet)
     check_output_dir(out)
     options = _options(args)
@@ -246,7 +250,8 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
             try:
                 part = clip_part(reference, ref_keys, *_parse_range(args.reference_range))
             except InvalidArgumentError as e:
-                raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path}: {e}") from None
+                raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path}: "
+                                       f"{e}") from None
             reference, ref_keys, a, b = part.motion, part.keytimes, part.start, part.end
         ref_keys.validate(reference.skeleton, reference.duration)
         features, cut = _cut(load_features(features_path, reference.skeleton, joint_map), args)
@@ -313,15 +318,16 @@ def _library(args: argparse.Namespace) -> int:
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
     features = _library_features(library, args.features, joint_map)
     ranked = library.rank(features, num_threads=args.threads)
-    print(f"{len(ranked)} clips against {args.features} ({features.num_frames} frames, {features.duration:.2f} s); "
-          "score = mean eq. 13 per feature along the alignment (lower is better)")
+    print(f"{len(ranked)} clips against {args.features} ({features.num_frames} frames, "
+          f"{features.duration:.2f} s); score = mean eq. 13 per feature along the alignment (lower is "
+          "better)")
     for i, r in enumerate(ranked[:args.top], 1):
         if r.alignment is None:
             print(f"{i:3d}. {r.clip.name}: not aligned: {r.reason}")
             continue
         events = sum(len(g.times) for g in r.alignment.keytimes.groups.values())
-        print(f"{i:3d}. {r.clip.name}: score {r.score:.3g}, part {r.alignment.start:.3f}-{r.alignment.end:.3f} s, "
-              f"{events} events carried over")
+        print(f"{i:3d}. {r.clip.name}: score {r.score:.3g}, part "
+              f"{r.alignment.start:.3f}-{r.alignment.end:.3f} s, {events} events carried over")
     if args.out:
         from ._io import atomic_write_text
 
@@ -358,7 +364,8 @@ def _keytimes(args: argparse.Namespace) -> int:
         features = _library_features(library, args.features, joint_map)
         best = library.rank(features, num_threads=args.threads)[0]
         if best.alignment is None:
-            raise MotionreconError(f"{args.library}: no clip fits the video ({best.clip.name}: {best.reason})")
+            raise MotionreconError(f"{args.library}: no clip fits the video ({best.clip.name}: "
+                                   f"{best.reason})")
         name, alignment = best.clip.name, best.alignment
     else:
         reference = load_bvh(args.reference, scale=scale)
@@ -371,13 +378,15 @@ def _keytimes(args: argparse.Namespace) -> int:
     if args.plot:
         from .render import plot_alignment
 
-        plot_alignment(alignment, features, args.plot, f"{name}: part {alignment.start:.3f}-{alignment.end:.3f} s, "
-                                                      f"score {alignment.score:.3g}")
+        plot_alignment(alignment, features, args.plot, f"{name}: part "
+                                                       f"{alignment.start:.3f}-{alignment.end:.3f} s, score "
+                                                       f"{alignment.score:.3g}")
         print(f"wrote {args.plot}")
     print(f"wrote {args.out}: the events of {name} {alignment.start:.3f}-{alignment.end:.3f} s carried over "
           f"(alignment score {alignment.score:.3g}); review them before use")
     for g, grp in alignment.keytimes.groups.items():
-        print(f"  {g}: " + (", ".join(f"{e} {t:.3f} s" for t, e in zip(grp.times, grp.events)) or "no events"))
+        print(f"  {g}: " + (", ".join(f"{e} {t:.3f} s" for t, e in zip(grp.times, grp.events))
+                            or "no events"))
     for d in alignment.dropped:
         print(f"  left out: {d}")
     return 0
@@ -397,7 +406,8 @@ def _synth(args: argparse.Namespace) -> int:
     try:
         w, h = (int(v) for v in args.image_size.lower().split("x"))
     except ValueError:
-        raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
+        raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. "
+                               "1920x1080") from None
     focal = _parse_focal(args.focal)
     if focal is None:
         raise MotionreconError("--focal auto: synth needs the camera's focal length (a number > 0 or 'inf')")
@@ -405,8 +415,9 @@ def _synth(args: argparse.Namespace) -> int:
         raise MotionreconError(f"--image-size {args.image_size}: width and height must be > 0 pixels")
     camera = TrackingCamera(azimuth=args.azimuth, elevation=args.elevation, distance=args.distance,
                             focal_length=focal, pan=args.pan)
-    features = synthesize_features(motion, camera, fps=args.fps, noise_px=args.noise_px, occlusion=args.occlusion,
-                                   seed=args.seed, image_size=(w, h), start=args.start, end=end)
+    features = synthesize_features(motion, camera, fps=args.fps, noise_px=args.noise_px,
+                                   occlusion=args.occlusion, seed=args.seed, image_size=(w, h),
+                                   start=args.start, end=end)
     side_car = Path(args.motion).with_suffix(".keytimes.json")
     keys = load_keytimes(side_car) if side_car.exists() else detect_keytimes(motion)
     keys = keys.window(args.start, args.start + features.duration)
@@ -414,7 +425,8 @@ def _synth(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     save_features(features, out / "features.json")
     save_keytimes(keys, out / "keytimes.json")
-    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and keytimes)")
+    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and "
+          "keytimes)")
     print(f"wrote {out / 'features.json'} ({features.num_frames} frames at {features.fps:g} fps) and "
           f"{out / 'keytimes.json'}")
     return 0
@@ -438,13 +450,15 @@ def _demo(args: argparse.Namespace) -> int:
     print("30 Hz, 1920x1080 view of another kick, CMU 10_02 (2.25-3.45 s), with 2 px noise, 10% of the")
     print("features missing and an unknown focal length.")
     actor = load_bvh(actor_path)
-    features = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+    features = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0,
+                                                         focal_length=2.0),
                                    fps=30.0, noise_px=2.0, occlusion=0.1, seed=1, start=2.25, end=3.45)
     keys = load_keytimes(str(data / "cmu_10_02_soccer_kick.keytimes.json")).window(2.25, 3.45)
     out.mkdir(parents=True, exist_ok=True)
     save_features(features, out / "features.json")
     save_keytimes(keys, out / "keytimes.json")
-    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and keytimes)")
+    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and "
+          "keytimes)")
     args.reference_range, args.reference_keytimes, args.joint_map, args.scale = "4.2:5.7", None, None, None
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
@@ -464,7 +478,8 @@ def _import(args: argparse.Namespace) -> int:
     try:
         w, h = (int(v) for v in args.image_size.lower().split("x"))
     except ValueError:
-        raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. 1920x1080") from None
+        raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. "
+                               "1920x1080") from None
     out = _features_out(args.out)
     mapping = load_detector_map(args.map) if args.map else None
     if args.format == "openpose":
@@ -514,18 +529,18 @@ def _detect(args: argparse.Namespace) -> int:
         except ValueError:
             person = None
         if person is None or len(person) != 4:
-            raise MotionreconError(f"--person {args.person!r}: expected X0,Y0,X1,Y1, a box in pixels of the first "
-                                   "frame, e.g. 600,200,900,1000")
+            raise MotionreconError(f"--person {args.person!r}: expected X0,Y0,X1,Y1, a box in pixels of the "
+                                   "first frame, e.g. 600,200,900,1000")
     mapping = load_detector_map(args.map) if args.map else None
-    feats = detect_video(args.video, start=args.start, end=args.end, person=person, fps=args.fps, mapping=mapping,
-                         progress=None if args.quiet else _frame_progress)
+    feats = detect_video(args.video, start=args.start, end=args.end, person=person, fps=args.fps,
+                         mapping=mapping, progress=None if args.quiet else _frame_progress)
     out.parent.mkdir(parents=True, exist_ok=True)
     save_features(feats, out)
     for note in feats.notes:
         print(f"note: {note}", file=sys.stderr)
     found = float(np.mean(np.any(feats.confidences > 0, axis=1)))
-    print(f"wrote {out}: {feats.num_frames} frames at {feats.fps:g} fps, {feats.image_size[0]}x{feats.image_size[1]}, "
-          f"person found in {found:.0%} of the frames")
+    print(f"wrote {out}: {feats.num_frames} frames at {feats.fps:g} fps, "
+          f"{feats.image_size[0]}x{feats.image_size[1]}, person found in {found:.0%} of the frames")
     return 0
 
 
@@ -567,20 +582,25 @@ def _add_alignment_options(p: argparse.ArgumentParser) -> None:
 
 def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--knot-spacing", type=float, default=1.0,
-                   help="finest knot spacing of the smoothing, in video frames (1 follows the features, 4 smooths)")
+                   help="finest knot spacing of the smoothing, in video frames (1 follows the features, 4 "
+                        "smooths)")
     p.add_argument("--focal", default="auto",
                    help="focal length in normalised units (the longer image side spans 2), 'inf' for weak "
                         "perspective, or 'auto' to estimate it (default)")
     p.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
     p.add_argument("--prior-weight", type=float, default=1e-3, help="omega of eq. 5 (default 1e-3)")
-    p.add_argument("--loss", default="none", choices=["none", "huber", "cauchy"], help="robust loss of the features")
-    p.add_argument("--output-fps", type=float, default=None, help="frame rate of motion.bvh (default: the reference's)")
-    p.add_argument("--actor-scale", type=float, default=1.0, help="the actor's size relative to the reference")
+    p.add_argument("--loss", default="none", choices=["none", "huber", "cauchy"],
+                   help="robust loss of the features")
+    p.add_argument("--output-fps", type=float, default=None,
+                   help="frame rate of motion.bvh (default: the reference's)")
+    p.add_argument("--actor-scale", type=float, default=1.0,
+                   help="the actor's size relative to the reference")
     p.add_argument("--actor", default=None, help="a BVH whose skeleton has the actor's proportions")
     p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
                    help="root path: from contacts and flights (default) or the timewarped reference's")
     p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm", "mm", "inch"],
-                   help="unit of motion.bvh: the reference file's (default), metres, centimetres, millimetres or inches")
+                   help="unit of motion.bvh: the reference file's (default), metres, centimetres, "
+                        "millimetres or inches")
     p.add_argument("--no-figures", action="store_true",
                    help="leave out errors.png and overlay.png (the rest of the result is the same)")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
@@ -598,26 +618,29 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="command", required=True)
 
     demo = sub.add_parser("demo", help="reconstruct a shipped kick from another kick's synthetic features",
-                          description="Reconstructs CMU 10_01's kick from a synthetic video of CMU 10_02's kick and "
-                                      "prints where the outputs are and the fit (the paper's Table 2 rows). "
-                                      "Example: motionrecon demo --out demo/")
+                          description="Reconstructs CMU 10_01's kick from a synthetic video of CMU 10_02's "
+                                      "kick and prints where the outputs are and the fit (the paper's Table "
+                                      "2 rows). Example: motionrecon demo --out demo/")
     demo.add_argument("--out", default="motionrecon-demo", help="output folder (default ./motionrecon-demo)")
     _add_reconstruct_options(demo)
 
-    rec = sub.add_parser("reconstruct", help="reference BVH + 2D features + keytimes -> motion.bvh and a report",
-                         description="Writes DIR/motion.bvh (the reconstructed motion at the reference's rate), "
-                                     "DIR/cameras.json, DIR/report.json, DIR/report.md, DIR/errors.png and "
-                                     "DIR/overlay.png. Nothing is written when an input is bad. Example: motionrecon "
-                                     "reconstruct --reference kick.bvh --reference-range 4.2:5.7 --features "
-                                     "features.json --keytimes keytimes.json --out result/")
+    rec = sub.add_parser("reconstruct",
+                         help="reference BVH + 2D features + keytimes -> motion.bvh and a report",
+                         description="Writes DIR/motion.bvh (the reconstructed motion at the reference's "
+                                     "rate), DIR/cameras.json, DIR/report.json, DIR/report.md, "
+                                     "DIR/errors.png and DIR/overlay.png. Nothing is written when an input "
+                                     "is bad. Example: motionrecon reconstruct --reference kick.bvh "
+                                     "--reference-range 4.2:5.7 --features features.json --keytimes "
+                                     "keytimes.json --out result/")
     rec.add_argument("--reference", default=None, help="the reference clip (BVH)")
     rec.add_argument("--library", default=None,
-                     help="instead of --reference: a folder of BVH clips with keytimes; the clip and the part of "
-                          "it that fit the video best are chosen (docs/align.md)")
-    rec.add_argument("--features", required=True, help="the video's 2D features (JSON, pixels; see docs/cli.md)")
+                     help="instead of --reference: a folder of BVH clips with keytimes; the clip and the "
+                          "part of it that fit the video best are chosen (docs/align.md)")
+    rec.add_argument("--features", required=True,
+                     help="the video's 2D features (JSON, pixels; see docs/cli.md)")
     rec.add_argument("--keytimes", default=None,
-                     help="the video's keytimes (JSON, seconds into the video; default: carried over from the "
-                          "reference by aligning it to the features)")
+                     help="the video's keytimes (JSON, seconds into the video; default: carried over from "
+                          "the reference by aligning it to the features)")
     rec.add_argument("--out", required=True, help="output folder (created if needed)")
     rec.add_argument("--start", type=float, default=None,
                      help="use the features (and --keytimes) from this time, s into the features file")
@@ -625,9 +648,11 @@ def main(argv: list[str] | None = None) -> int:
     rec.add_argument("--reference-keytimes", default=None,
                      help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
     rec.add_argument("--reference-range", default=None,
-                     help="START:END seconds: use this part of the reference (its keytimes are shifted to match)")
+                     help="START:END seconds: use this part of the reference (its keytimes are shifted to "
+                          "match)")
     rec.add_argument("--scale", type=float, default=None,
-                     help="metres per unit of the reference BVH (default: inferred; CMU files are recognised)")
+                     help="metres per unit of the reference BVH (default: inferred; CMU files are "
+                          "recognised)")
     rec.add_argument("--joint-map", default=None,
                      help="'cmu' (the shipped map of generic names such as left_knee) or a JSON file "
                           "{feature name: skeleton point}, for feature names that are not skeleton points")
@@ -635,10 +660,10 @@ def main(argv: list[str] | None = None) -> int:
 
     lib = sub.add_parser("library", help="a folder of BVH clips: index it, rank its clips against a video",
                          description="A motion library is a folder of BVH clips with side-car keytimes "
-                                     "(NAME.keytimes.json). 'index' writes the missing side-cars (from the contact "
-                                     "detector) and DIR/library.json; 'rank' aligns every clip to a video's "
-                                     "features and lists them best first (docs/align.md). Example: motionrecon "
-                                     "library rank --library data/mocap --features features.json")
+                                     "(NAME.keytimes.json). 'index' writes the missing side-cars (from the "
+                                     "contact detector) and DIR/library.json; 'rank' aligns every clip to a "
+                                     "video's features and lists them best first (docs/align.md). Example: "
+                                     "motionrecon library rank --library data/mocap --features features.json")
     lsub = lib.add_subparsers(dest="library_command", required=True)
     lidx = lsub.add_parser("index", help="write missing keytime side-cars and DIR/library.json")
     lidx.add_argument("dir", help="the library folder")
@@ -650,34 +675,42 @@ def main(argv: list[str] | None = None) -> int:
     lrank.add_argument("--out", default=None, help="also write the ranking (JSON)")
     _add_alignment_options(lrank)
 
-    kt = sub.add_parser("keytimes", help="the video's keytimes, carried over from a reference clip or a library",
-                        description="Aligns the reference (or every clip of a library, taking the best) to the "
-                                    "video's features and writes the reference's events, carried over to the video, "
-                                    "as a keytime file to review (docs/align.md). Example: motionrecon keytimes "
-                                    "--library data/mocap --features features.json --out keytimes.json")
+    kt = sub.add_parser("keytimes",
+                        help="the video's keytimes, carried over from a reference clip or a library",
+                        description="Aligns the reference (or every clip of a library, taking the best) to "
+                                    "the video's features and writes the reference's events, carried over to "
+                                    "the video, as a keytime file to review (docs/align.md). Example: "
+                                    "motionrecon keytimes --library data/mocap --features features.json "
+                                    "--out keytimes.json")
     kt.add_argument("--features", required=True, help="the video's 2D features (JSON)")
     kt.add_argument("--reference", default=None, help="the reference clip (BVH)")
     kt.add_argument("--reference-keytimes", default=None, help="its keytimes (default: its side-car)")
     kt.add_argument("--library", default=None, help="instead of --reference: a folder of clips")
     kt.add_argument("--out", required=True, help="the keytime file to write")
     kt.add_argument("--plot", default=None,
-                    help="also draw the alignment and the feet's image heights with the events (PNG) to review them")
+                    help="also draw the alignment and the feet's image heights with the events (PNG) to "
+                         "review them")
     _add_alignment_options(kt)
 
     syn = sub.add_parser("synth", help="features and keytimes of a synthetic video of a BVH clip",
-                         description="Projects a clip through a camera that tracks its root, at a video rate, with "
-                                     "pixel noise and missing features: DIR/features.json and DIR/keytimes.json "
-                                     "(the clip's own keytimes in the window, from its side-car or the detector). "
-                                     "Example: motionrecon synth --motion kick.bvh --start 2.25 --end 3.45 --out video/")
+                         description="Projects a clip through a camera that tracks its root, at a video "
+                                     "rate, with pixel noise and missing features: DIR/features.json and "
+                                     "DIR/keytimes.json (the clip's own keytimes in the window, from its "
+                                     "side-car or the detector). Example: motionrecon synth --motion "
+                                     "kick.bvh --start 2.25 --end 3.45 --out video/")
     syn.add_argument("--motion", required=True, help="the clip (BVH)")
     syn.add_argument("--out", required=True, help="output folder")
     syn.add_argument("--start", type=float, default=0.0, help="window start in the clip, s")
     syn.add_argument("--end", type=float, default=None, help="window end in the clip, s (default: its end)")
     syn.add_argument("--fps", type=float, default=30.0, help="video rate (default 30)")
-    syn.add_argument("--noise-px", type=float, default=2.0, help="Gaussian pixel noise per coordinate (default 2)")
-    syn.add_argument("--occlusion", type=float, default=0.1, help="fraction of features dropped (default 0.1)")
-    syn.add_argument("--seed", type=int, default=0, help="random seed of the noise and the missing features (default 0)")
-    syn.add_argument("--image-size", default="1920x1080", help="the video's WIDTHxHEIGHT in pixels (default 1920x1080)")
+    syn.add_argument("--noise-px", type=float, default=2.0,
+                     help="Gaussian pixel noise per coordinate (default 2)")
+    syn.add_argument("--occlusion", type=float, default=0.1,
+                     help="fraction of features dropped (default 0.1)")
+    syn.add_argument("--seed", type=int, default=0,
+                     help="random seed of the noise and the missing features (default 0)")
+    syn.add_argument("--image-size", default="1920x1080",
+                     help="the video's WIDTHxHEIGHT in pixels (default 1920x1080)")
     syn.add_argument("--azimuth", type=float, default=60.0, help="camera position around the actor, degrees")
     syn.add_argument("--elevation", type=float, default=8.0, help="camera elevation, degrees")
     syn.add_argument("--distance", type=float, default=6.0, help="camera distance, metres")
@@ -685,57 +718,68 @@ def main(argv: list[str] | None = None) -> int:
     syn.add_argument("--pan", type=float, default=0.0, help="degrees per second the camera circles the actor")
 
     imp = sub.add_parser("import", help="a 2D detector's output -> the features JSON (CMU point names)",
-                         description="Reads OpenPose BODY_25 (a folder of *_keypoints.json), COCO-17 keypoint "
-                                     "results (one JSON list) or MediaPipe Pose landmarks (one JSON list of frames) "
-                                     "and writes the features JSON that 'reconstruct' reads, with the points named "
-                                     "by the CMU skeleton (docs/detectors.md). Example: motionrecon import --format "
-                                     "openpose openpose_json/ --fps 30 --image-size 1920x1080 --out features.json")
-    imp.add_argument("input", help="the detector's output: a folder (openpose) or a JSON file (coco, mediapipe)")
+                         description="Reads OpenPose BODY_25 (a folder of *_keypoints.json), COCO-17 "
+                                     "keypoint results (one JSON list) or MediaPipe Pose landmarks (one JSON "
+                                     "list of frames) and writes the features JSON that 'reconstruct' reads, "
+                                     "with the points named by the CMU skeleton (docs/detectors.md). "
+                                     "Example: motionrecon import --format openpose openpose_json/ --fps 30 "
+                                     "--image-size 1920x1080 --out features.json")
+    imp.add_argument("input",
+                     help="the detector's output: a folder (openpose) or a JSON file (coco, mediapipe)")
     imp.add_argument("--format", required=True, choices=["openpose", "coco", "mediapipe"])
     imp.add_argument("--fps", type=float, required=True, help="the video's frame rate")
     imp.add_argument("--image-size", required=True, help="the video's WIDTHxHEIGHT in pixels")
     imp.add_argument("--person", type=int, default=None,
-                     help="person_id (openpose) or track_id (coco) to follow; default: the most confident person")
+                     help="person_id (openpose) or track_id (coco) to follow; default: the most confident "
+                          "person")
     imp.add_argument("--map", default=None,
                      help="your own detector map: JSON {skeleton or virtual point: keypoint or [a, b]} "
                           "(default: the shipped CMU map, docs/detectors.md)")
     imp.add_argument("--out", required=True, help="the features JSON to write")
     imp.add_argument("--start", type=float, default=None,
-                     help="keep the video from this time (s, to the nearest frame); the features then start at 0 s")
+                     help="keep the video from this time (s, to the nearest frame); the features then start "
+                          "at 0 s")
     imp.add_argument("--end", type=float, default=None, help="keep the video up to this time (s, inclusive)")
 
     det = sub.add_parser("detect", help="a video -> the features JSON, by MediaPipe Pose (pip install "
                                         "'motionrecon[detect]')",
-                         description="Runs MediaPipe Pose on every frame of a video and writes the features JSON that "
-                                     "'reconstruct' reads (CMU point names; the frame rate and the image size are the "
-                                     "video's). One person is followed: the one MediaPipe finds first, or the one "
-                                     "inside --person. Example: motionrecon detect clip.mp4 --out features.json")
+                         description="Runs MediaPipe Pose on every frame of a video and writes the features "
+                                     "JSON that 'reconstruct' reads (CMU point names; the frame rate and the "
+                                     "image size are the video's). One person is followed: the one MediaPipe "
+                                     "finds first, or the one inside --person. Example: motionrecon detect "
+                                     "clip.mp4 --out features.json")
     det.add_argument("video", help="the video file (anything OpenCV reads)")
     det.add_argument("--out", required=True, help="the features JSON to write")
     det.add_argument("--start", type=float, default=None,
                      help="detect from this time (s, to the nearest frame); the features then start at 0 s")
     det.add_argument("--end", type=float, default=None, help="detect up to this time (s, inclusive)")
     det.add_argument("--person", default=None,
-                     help="X0,Y0,X1,Y1: a box (pixels) around the person to follow in the first frame detected")
-    det.add_argument("--fps", type=float, default=None, help="the frame rate, when the video file does not say it")
+                     help="X0,Y0,X1,Y1: a box (pixels) around the person to follow in the first frame "
+                          "detected")
+    det.add_argument("--fps", type=float, default=None,
+                     help="the frame rate, when the video file does not say it")
     det.add_argument("--map", default=None, help="your own detector map, as for import")
     det.add_argument("--quiet", action="store_true", help="no progress")
 
     ov = sub.add_parser("overlay", help="draw the features and the projected reconstruction on the video",
-                        description="Draws the 2D features (red) and the reconstruction projected with its camera "
-                                    "(blue) on every frame of the video, or on a blank canvas of the image size, and "
-                                    "writes a video. Example: motionrecon overlay --result out/ --video clip.mp4")
+                        description="Draws the 2D features (red) and the reconstruction projected with its "
+                                    "camera (blue) on every frame of the video, or on a blank canvas of the "
+                                    "image size, and writes a video. Example: motionrecon overlay --result "
+                                    "out/ --video clip.mp4")
     ov.add_argument("--result", required=True, help="a folder written by 'motionrecon reconstruct'")
-    ov.add_argument("--video", default=None, help="the video the features came from (default: a blank canvas)")
-    ov.add_argument("--out", default=None, help="the video to write, .mp4 or .avi (default RESULT/overlay.mp4)")
+    ov.add_argument("--video", default=None,
+                    help="the video the features came from (default: a blank canvas)")
+    ov.add_argument("--out", default=None,
+                    help="the video to write, .mp4 or .avi (default RESULT/overlay.mp4)")
     ov.add_argument("--start", type=float, default=None,
                     help="seconds into --video where the result begins (when the video is longer than it)")
     ov.add_argument("--quiet", action="store_true", help="no progress")
 
     vw = sub.add_parser("view", help="a 3D stick-figure animation of a reconstruction",
                         description="Writes the reconstruction as a stick figure seen from a chosen view "
-                                    "(orthographic, following the root), optionally beside the reference and the "
-                                    "truth. Example: motionrecon view out/ --azimuth 0 --out out/front.gif")
+                                    "(orthographic, following the root), optionally beside the reference and "
+                                    "the truth. Example: motionrecon view out/ --azimuth 0 --out "
+                                    "out/front.gif")
     vw.add_argument("result", help="a folder written by 'motionrecon reconstruct'")
     vw.add_argument("--azimuth", type=float, default=0.0, help="view direction around the vertical, degrees")
     vw.add_argument("--elevation", type=float, default=15.0, help="view elevation, degrees")
@@ -778,7 +822,8 @@ def main(argv: list[str] | None = None) -> int:
         print("motionrecon: terminated; nothing half-written was left", file=sys.stderr)
         return EXIT_TERMINATED
     except MemoryError:
-        print("motionrecon: error: out of memory; give a shorter clip or video (--start/--end)", file=sys.stderr)
+        print("motionrecon: error: out of memory; give a shorter clip or video (--start/--end)",
+              file=sys.stderr)
         return 1
     except Exception as e:  # a bug of ours: one line on the terminal, the traceback in a file
         if _signalled:  # the signal's exception turned into another one on its way up
@@ -820,7 +865,8 @@ _deferred: list[int] = []  # a signal waiting for the end of an import or of a f
 
 def _interrupted() -> int:
     sig = _signalled[0]
-    print(f"motionrecon: {'interrupted' if sig == signal.SIGINT else 'terminated'}; nothing half-written was left",
+    print(f"motionrecon: {'interrupted' if sig == signal.SIGINT else 'terminated'}; nothing half-written was "
+          "left",
           file=sys.stderr)
     return EXIT_INTERRUPTED if sig == signal.SIGINT else EXIT_TERMINATED
 

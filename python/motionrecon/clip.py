@@ -74,8 +74,10 @@ def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 
 def _candidate(sol: FrameSolution) -> dict:
-    return {"theta": sol.theta, "cams": np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], 1),
-            "objective": sol.objectives, "orientation": gauge_free_orientations(sol.camera_rotations, sol.root_rotations),
+    return {"theta": sol.theta,
+            "cams": np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], 1),
+            "objective": sol.objectives, "orientation": gauge_free_orientations(sol.camera_rotations,
+                                                                                sol.root_rotations),
             "errors": sol.errors, "root_rotations": sol.root_rotations}
 
 
@@ -205,17 +207,18 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
 
 def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
                points: Sequence[int], confidences: np.ndarray, theta: np.ndarray, cameras: np.ndarray,
-               root_positions: np.ndarray, contacts: Sequence[ClipContact], frame_time: float, focal_length: float,
-               options: ClipSolverOptions | None = None) -> ClipSolution:
+               root_positions: np.ndarray, contacts: Sequence[ClipContact], frame_time: float,
+               focal_length: float, options: ClipSolverOptions | None = None) -> ClipSolution:
     """All video frames together (C++ ``SolveClip``): see docs/reconstruct.md for the terms."""
     opts = ClipSolverOptions() if options is None else options
     raw = _core.solve_clip(skeleton, reference_rotations, features, confidences, list(points), theta, cameras,
-                           root_positions, [(c.point, c.first, c.last, c.height) for c in contacts], frame_time,
-                           focal_length, opts)
+                           root_positions, [(c.point, c.first, c.last, c.height) for c in contacts],
+                           frame_time, focal_length, opts)
     return ClipSolution(theta=raw["theta"], cameras=raw["cameras"], root_positions=raw["root_positions"],
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
-                        initial_cost=raw["initial_cost"], final_cost=raw["final_cost"], iterations=raw["iterations"],
-                        converged=raw["converged"], seconds=raw["seconds"], report=raw["report"])
+                        initial_cost=raw["initial_cost"], final_cost=raw["final_cost"],
+                        iterations=raw["iterations"], converged=raw["converged"], seconds=raw["seconds"],
+                        report=raw["report"])
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],
@@ -247,9 +250,9 @@ class Faults:
                 "outliers": [{"frame": f, "point": p} for f, p in self.outliers]}
 
 
-def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: np.ndarray, predicted: np.ndarray,
-                feature_sigma: float, swap_ratio: float = 0.5, outlier_sigmas: float = 8.0,
-                window: int = 3) -> tuple[np.ndarray, np.ndarray, Faults]:
+def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: np.ndarray,
+                predicted: np.ndarray, feature_sigma: float, swap_ratio: float = 0.5,
+                outlier_sigmas: float = 8.0, window: int = 3) -> tuple[np.ndarray, np.ndarray, Faults]:
     """A detector's left/right swaps and outliers, against a robust whole-clip solution.
 
     ``predicted`` is where a solution that every frame's neighbours constrain puts the points
@@ -289,7 +292,8 @@ def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: n
         # the others kept.
         subsets = [np.arange(len(pairs)), np.arange(1, len(pairs)), np.arange(2, len(pairs))] \
             if len(pairs) >= 3 else [np.arange(len(pairs))]
-        costs = np.stack([given - keep[:, sub].sum(axis=1) + swap[:, sub].sum(axis=1) for sub in subsets], axis=1)
+        costs = np.stack([given - keep[:, sub].sum(axis=1) + swap[:, sub].sum(axis=1) for sub in subsets],
+                         axis=1)
         best = np.argmin(costs, axis=1)
         best_cost = costs[np.arange(n), best]
         mend = (used >= 2) & (given > 2 * used * feature_sigma ** 2) & (best_cost < swap_ratio * given) & \
@@ -305,7 +309,8 @@ def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: n
     resid = np.where((conf > 0) & np.isfinite(resid), resid, np.nan)
     # The same point's usual residual in the frames around (window on each side, itself out).
     padded = np.pad(resid, ((window, window), (0, 0)), constant_values=np.nan)
-    around = np.stack([padded[window + o:window + o + n] for o in range(-window, window + 1) if o != 0], axis=0)
+    around = np.stack([padded[window + o:window + o + n] for o in range(-window, window + 1) if o != 0],
+                      axis=0)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)  # a point missing in every frame around
         usual = np.nanmedian(around, axis=0)

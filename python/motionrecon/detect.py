@@ -57,7 +57,8 @@ def _pose_module():
             pose = mediapipe.solutions.pose
     except (ImportError, AttributeError) as e:  # AttributeError: mediapipe 0.10.14 under numpy 2
         raise MotionreconError(f"detect needs MediaPipe Pose, an optional extra: {INSTALL_HINT} "
-                               f"({type(e).__name__}: {str(e).splitlines()[0] if str(e) else 'no message'})") from None
+                               f"({type(e).__name__}: "
+                               f"{str(e).splitlines()[0] if str(e) else 'no message'})") from None
     return pose
 
 
@@ -71,12 +72,13 @@ def _check_box(person: Sequence[float] | None, size: tuple[int, int], where: str
         return None
     box = np.asarray(person, dtype=float)
     if box.shape != (4,) or not np.all(np.isfinite(box)):
-        raise InvalidArgumentError(f"--person {person}: expected four numbers X0,Y0,X1,Y1 (pixels of the first frame)")
+        raise InvalidArgumentError(f"--person {person}: expected four numbers X0,Y0,X1,Y1 (pixels of the "
+                                   "first frame)")
     x0, y0, x1, y1 = box
     w, h = size
     if not (x0 < x1 and y0 < y1):
-        raise InvalidArgumentError(f"--person {x0:g},{y0:g},{x1:g},{y1:g}: expected X0 < X1 and Y0 < Y1 (the box's "
-                                   "top-left and bottom-right corners, pixels)")
+        raise InvalidArgumentError(f"--person {x0:g},{y0:g},{x1:g},{y1:g}: expected X0 < X1 and Y0 < Y1 (the "
+                                   "box's top-left and bottom-right corners, pixels)")
     if x1 <= 0 or y1 <= 0 or x0 >= w or y0 >= h:
         raise InvalidArgumentError(f"--person {x0:g},{y0:g},{x1:g},{y1:g}: the box lies outside {where}'s "
                                    f"{w}x{h} image")
@@ -201,11 +203,13 @@ def detect_video(video: str | os.PathLike, *, start: float | None = None, end: f
     cap = cv2.VideoCapture(where)
     try:
         if not cap.isOpened():
-            raise InvalidArgumentError(f"{where}: OpenCV cannot open this video; convert it to .mp4 (H.264) first")
+            raise InvalidArgumentError(f"{where}: OpenCV cannot open this video; convert it to .mp4 (H.264) "
+                                       "first")
         rate = cap.get(cv2.CAP_PROP_FPS)
         if fps is None:
             if not (math.isfinite(rate) and rate > 0):
-                raise InvalidArgumentError(f"{where}: the video does not say its frame rate; give it with --fps")
+                raise InvalidArgumentError(f"{where}: the video does not say its frame rate; give it with "
+                                           "--fps")
             fps = float(rate)
         size = (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT)))
         count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
@@ -214,8 +218,8 @@ def detect_video(video: str | os.PathLike, *, start: float | None = None, end: f
         if count <= 0:
             raise InvalidArgumentError(f"{where}: the video has no frames OpenCV can count")
         if first > last:
-            raise InvalidArgumentError(f"{where}: --start {start:g} s is frame {first}, past the video's last frame "
-                                       f"{count - 1} ({(count - 1) / fps:.2f} s)")
+            raise InvalidArgumentError(f"{where}: --start {start:g} s is frame {first}, past the video's "
+                                       f"last frame {count - 1} ({(count - 1) / fps:.2f} s)")
         box = _check_box(person, size, where)
         if first:
             cap.set(cv2.CAP_PROP_POS_FRAMES, first)
@@ -248,11 +252,11 @@ def detect_video(video: str | os.PathLike, *, start: float | None = None, end: f
     finally:
         cap.release()
     if len(frames) < 2:
-        raise InvalidArgumentError(f"{where}: OpenCV read {len(frames)} frame(s) from frame {first}; a video of at "
-                                   "least 2 frames is needed")
+        raise InvalidArgumentError(f"{where}: OpenCV read {len(frames)} frame(s) from frame {first}; a video "
+                                   "of at least 2 frames is needed")
     if all(f is None for f in frames):
-        raise InvalidArgumentError(f"{where}: MediaPipe Pose found nobody in any of its {len(frames)} frames" +
-                                   (" inside the --person box" if person is not None else "") +
+        raise InvalidArgumentError(f"{where}: MediaPipe Pose found nobody in any of its {len(frames)} frames"
+                                   + (" inside the --person box" if person is not None else "") +
                                    "; check the video shows a whole person")
     notes = []
     if len(frames) < total:

@@ -51,7 +51,8 @@ def load_detector_map(path: str | os.PathLike) -> dict:
     if isinstance(data, dict) and isinstance(data.get("map"), dict):
         data = data["map"]
     if not isinstance(data, dict) or not data:
-        raise FileFormatError(f"{where}: a detector map is a JSON object {{point: keypoint or [a, b]}}", path=where)
+        raise FileFormatError(f"{where}: a detector map is a JSON object {{point: keypoint or [a, b]}}",
+                              path=where)
     out = {}
     for k, v in data.items():
         if isinstance(v, str):
@@ -70,8 +71,8 @@ def _checked(mapping: dict | None, names: Sequence[str], where: str) -> dict | N
     for point, source in mapping.items():
         for key in source if isinstance(source, tuple) else (source,):
             if key not in names:
-                raise InvalidArgumentError(f"{where}: the detector map sends {point!r} to {key!r}, which is not a "
-                                           f"keypoint of this format ({', '.join(names)})")
+                raise InvalidArgumentError(f"{where}: the detector map sends {point!r} to {key!r}, which is "
+                                           f"not a keypoint of this format ({', '.join(names)})")
     return dict(mapping)
 
 
@@ -96,8 +97,8 @@ def _map(points: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: di
 def _features(px: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: dict, fps: float,
               image_size: Sequence[int], source: str, notes: list[str]) -> Features:
     if not (MIN_FPS <= fps <= MAX_FPS):
-        raise InvalidArgumentError(f"{source}: fps must be in [{MIN_FPS:g}, {MAX_FPS:g}] (the detector's files do not "
-                                   "say; give --fps)")
+        raise InvalidArgumentError(f"{source}: fps must be in [{MIN_FPS:g}, {MAX_FPS:g}] (the detector's "
+                                   "files do not say; give --fps)")
     w, h = (int(v) for v in image_size)
     if not (0 < w <= 1_000_000 and 0 < h <= 1_000_000):
         raise InvalidArgumentError(f"{source}: image_size must be (width, height), 1 to 1000000 pixels")
@@ -112,12 +113,13 @@ def _features(px: np.ndarray, conf: np.ndarray, names: Sequence[str], mapping: d
         raise FileFormatError(f"{source}: no frame has any usable keypoint", path=source)
     seen = p[c > 0]
     if np.all(np.abs(seen) <= 1.0):
-        raise FileFormatError(f"{source}: every keypoint lies within 1 pixel of the corner: they look normalised "
-                              "(e.g. OpenPose's --keypoint_scale); write pixels", path=source)
-    outside = np.mean((seen[:, 0] < -0.5 * w) | (seen[:, 0] > 1.5 * w) | (seen[:, 1] < -0.5 * h) | (seen[:, 1] > 1.5 * h))
+        raise FileFormatError(f"{source}: every keypoint lies within 1 pixel of the corner: they look "
+                              "normalised (e.g. OpenPose's --keypoint_scale); write pixels", path=source)
+    outside = np.mean((seen[:, 0] < -0.5 * w) | (seen[:, 0] > 1.5 * w)
+                      | (seen[:, 1] < -0.5 * h) | (seen[:, 1] > 1.5 * h))
     if outside > 0.5:
-        raise FileFormatError(f"{source}: {outside:.0%} of the keypoints lie far outside a {w}x{h} image; check "
-                              "--image-size", path=source)
+        raise FileFormatError(f"{source}: {outside:.0%} of the keypoints lie far outside a {w}x{h} image; "
+                              "check --image-size", path=source)
     s = max(w, h) / 2.0
     norm = np.stack([(p[..., 0] - w / 2.0) / s, (h / 2.0 - p[..., 1]) / s], axis=-1)
     cmu = tuple(mapping)
@@ -137,7 +139,8 @@ def pixel_problem(px: np.ndarray, conf: np.ndarray, image_size: Sequence[int]) -
     bad_conf = ~np.isfinite(conf) | (conf > MAX_CONFIDENCE) | (conf < 0)
     present = np.where(np.isfinite(conf), conf, 1.0) > 0
     with np.errstate(invalid="ignore"):
-        bad_px = present & (~np.all(np.isfinite(px), axis=-1) | np.any(np.abs(px - [w / 2, h / 2]) > limit, axis=-1))
+        bad_px = present & (~np.all(np.isfinite(px), axis=-1)
+                            | np.any(np.abs(px - [w / 2, h / 2]) > limit, axis=-1))
     for bad, what in ((bad_conf, f"confidence not in [0, {MAX_CONFIDENCE:g}]"),
                       (bad_px, f"a position not finite or more than {MAX_OUTSIDE_SIZES:g} image sizes out")):
         if np.any(bad):
@@ -162,7 +165,8 @@ def _pick(people: list[tuple[object, np.ndarray]], person: object, counts: dict)
 
 def _keypoints(values: object, count: int, where: str) -> np.ndarray:
     if not isinstance(values, list) or len(values) != 3 * count or not all(is_json_number(v) for v in values):
-        raise FileFormatError(f"{where}: expected {3 * count} finite numbers (x, y, confidence for {count} keypoints)",
+        raise FileFormatError(f"{where}: expected {3 * count} finite numbers (x, y, confidence for {count} "
+                              "keypoints)",
                               path=where.split(":")[0])
     arr = np.asarray(values, dtype=float).reshape(count, 3)
     if not np.all(np.isfinite(arr)):
@@ -177,8 +181,8 @@ def _finish(frames: list[np.ndarray | None], count: int, counts: dict, person: o
         if a is not None:
             arr[f] = a
     if counts.get("multi"):
-        notes.append(f"{where}: {counts['multi']} frame(s) show several people; took the most confident in each "
-                     "(choose one with person=/--person)")
+        notes.append(f"{where}: {counts['multi']} frame(s) show several people; took the most confident in "
+                     "each (choose one with person=/--person)")
     if person is not None and all(a is None for a in frames):
         raise InvalidArgumentError(f"{where}: no frame has person {person!r}")
     missing = sum(a is None for a in frames)
@@ -196,7 +200,8 @@ def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[in
     where = os.fspath(folder)
     files = sorted(glob.glob(os.path.join(where, "*_keypoints.json")))
     if not files:
-        raise FileFormatError(f"{where}: no *_keypoints.json files (OpenPose's --write_json output)", path=where)
+        raise FileFormatError(f"{where}: no *_keypoints.json files (OpenPose's --write_json output)",
+                              path=where)
     frames, notes, counts = [], [], {}
     for path in files:
         data = read_json(path, "detector output")
@@ -208,7 +213,8 @@ def load_openpose(folder: str | os.PathLike, fps: float, image_size: Sequence[in
                 raise FileFormatError(f"{path}: people[{k}] has no pose_keypoints_2d", path=path)
             pid = p.get("person_id", [-1])
             pid = pid[0] if isinstance(pid, list) and pid else pid
-            people.append((pid, _keypoints(p["pose_keypoints_2d"], 25, f"{path}: people[{k}].pose_keypoints_2d")))
+            people.append((pid, _keypoints(p["pose_keypoints_2d"], 25,
+                                           f"{path}: people[{k}].pose_keypoints_2d")))
         frames.append(_pick(people, person, counts))
     px, conf = _finish(frames, 25, counts, person, where, notes)
     return _features(px, conf, BODY_25, _checked(mapping, BODY_25, where) or OPENPOSE_TO_CMU, fps, image_size,
@@ -242,8 +248,9 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
         # Integer ids are frame numbers: an image without any detection is a frame without features.
         span = max(by_image) - min(by_image) + 1
         if span > MAX_DETECTOR_FRAMES:
-            raise FileFormatError(f"{where}: the image ids run from {min(by_image)} to {max(by_image)}, {span} frames; "
-                                  f"at most {MAX_DETECTOR_FRAMES} (number the frames of the video from 0)", path=where)
+            raise FileFormatError(f"{where}: the image ids run from {min(by_image)} to {max(by_image)}, "
+                                  f"{span} frames; at most {MAX_DETECTOR_FRAMES} (number the frames of the "
+                                  "video from 0)", path=where)
         ids = list(range(min(by_image), max(by_image) + 1))
         gaps = len(ids) - len(by_image)
         if gaps:
@@ -260,11 +267,12 @@ def load_coco(path: str | os.PathLike, fps: float, image_size: Sequence[int], pe
     counts: dict = {}
     frames = [_pick(by_image.get(i, []), person, counts) for i in ids]
     px, conf = _finish(frames, 17, counts, person, where, notes)
-    return _features(px, conf, COCO_17, _checked(mapping, COCO_17, where) or COCO_TO_CMU, fps, image_size, where,
-                     notes)
+    return _features(px, conf, COCO_17, _checked(mapping, COCO_17, where) or COCO_TO_CMU, fps, image_size,
+                     where, notes)
 
 
-def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int], mapping: dict | None = None) -> Features:
+def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int],
+                   mapping: dict | None = None) -> Features:
     """MediaPipe Pose landmarks: a JSON list (or ``{"frames": [...]}``) with one entry per frame,
     each null (no person) or a list of 33 ``{"x", "y", "z", "visibility"}`` with x and y
     normalised to the image's width and height (MediaPipe's NormalizedLandmark). The
@@ -287,20 +295,21 @@ def load_mediapipe(path: str | os.PathLike, fps: float, image_size: Sequence[int
         for i, p in enumerate(lm):
             values = (p.get("x"), p.get("y"), p.get("visibility", 1.0)) if isinstance(p, dict) else ()
             if len(values) != 3 or not all(is_json_number(v) for v in values):
-                raise FileFormatError(f"{where}: frame {f} landmark {i} ({MEDIAPIPE_33[i]}) needs finite numbers x, y "
-                                      "(and visibility)", path=where)
+                raise FileFormatError(f"{where}: frame {f} landmark {i} ({MEDIAPIPE_33[i]}) needs finite "
+                                      "numbers x, y (and visibility)", path=where)
             x, y, v = (float(v) for v in values)
             arr[i] = x * w, y * h, v  # (pixel_problem checks them after the scaling)
         frames.append(arr)
     xy = np.array([a[:, :2] / (w, h) for a in frames if a is not None])
     if xy.size and np.median(np.abs(xy)) > 2.0:
-        raise FileFormatError(f"{where}: landmarks look like pixels (median {np.median(np.abs(xy)):.0f}); MediaPipe's "
-                              "x and y are normalised to the image's width and height (0..1)", path=where)
+        raise FileFormatError(f"{where}: landmarks look like pixels (median {np.median(np.abs(xy)):.0f}); "
+                              "MediaPipe's x and y are normalised to the image's width and height "
+                              "(0..1)", path=where)
     return mediapipe_features(frames, fps, image_size, where, mapping)
 
 
-def mediapipe_features(frames: Sequence[np.ndarray | None], fps: float, image_size: Sequence[int], source: str,
-                       mapping: dict | None = None, notes: Sequence[str] = ()) -> Features:
+def mediapipe_features(frames: Sequence[np.ndarray | None], fps: float, image_size: Sequence[int],
+                       source: str, mapping: dict | None = None, notes: Sequence[str] = ()) -> Features:
     """Features from MediaPipe Pose's 33 landmarks per frame: each frame None (no person) or a
     (33, 3) array of pixel x, y (from the top-left corner) and the visibility (the confidence)."""
     notes = list(notes)

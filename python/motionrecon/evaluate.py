@@ -17,7 +17,8 @@ from .errors import InvalidArgumentError
 from .keytimes import CMU_FEET, Keytimes
 from .root import contact_intervals, flight_intervals, in_intervals
 
-__all__ = ["Evaluation", "align_rotation", "evaluate", "similarity_align", "eq13_summary", "truth_contact_intervals"]
+__all__ = ["Evaluation", "align_rotation", "evaluate", "similarity_align", "eq13_summary",
+           "truth_contact_intervals"]
 
 
 def align_rotation(x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -125,7 +126,8 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
     """
     s = motion.skeleton
     if not s.same_topology(truth.skeleton):
-        raise InvalidArgumentError("evaluate: the truth must have the reconstruction's joints in the same tree")
+        raise InvalidArgumentError("evaluate: the truth must have the reconstruction's joints in the same "
+                                   "tree")
     n = motion.num_frames
     times = np.arange(n) * motion.frame_time
     t_truth = truth_start + times
@@ -147,7 +149,8 @@ def evaluate(motion: _core.Motion, truth: _core.Motion, truth_start: float = 0.0
         return float(np.linalg.norm(rel_p[:, idx] @ r.T - rel_q[:, idx], axis=2).mean() * 1000)
 
     def pa_mpjpe(idx: list[int]) -> float:
-        errs = [np.linalg.norm(similarity_align(p[f, idx], q[f, idx]) - q[f, idx], axis=1).mean() for f in range(n)]
+        errs = [np.linalg.norm(similarity_align(p[f, idx], q[f, idx]) - q[f, idx], axis=1).mean()
+                for f in range(n)]
         return float(np.mean(errs) * 1000)
 
     # Joint angles: local rotations of the joints that carry DOF.

@@ -45,15 +45,16 @@ from ._io import (
 from .errors import FileFormatError, InvalidArgumentError
 from .keypoints import VIRTUAL_POINTS, detector_style_points, virtual_point_positions
 
-__all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features", "load_joint_map", "save_features",
-           "synthesize_features"]
+__all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features",
+           "load_joint_map", "save_features", "synthesize_features"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 
 #: The 17 CMU skeleton points a 2D detector or an annotator typically marks.
 CMU_FEATURE_POINTS: tuple[str, ...] = (
     "Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
-    "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm", "RightHand")
+    "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm", "RightForeArm",
+    "RightHand")
 
 
 @dataclass(frozen=True)
@@ -102,10 +103,11 @@ class Features:
             raise InvalidArgumentError(f"features window: end {end} s must not come before start {start} s")
         i1 = min(self.num_frames - 1, int(round(last * self.fps)))
         if i1 - i0 < 1:
-            raise InvalidArgumentError(f"features window {start}-{last} s: fewer than 2 frames at {self.fps:g} fps")
+            raise InvalidArgumentError(f"features window {start}-{last} s: fewer than 2 frames at "
+                                       f"{self.fps:g} fps")
         note = f"frames {i0}-{i1} of the original ({i0 / self.fps:.3f}-{i1 / self.fps:.3f} s)"
-        return replace(self, points=self.points[i0:i1 + 1].copy(), confidences=self.confidences[i0:i1 + 1].copy(),
-                       notes=tuple(self.notes) + (note,))
+        return replace(self, points=self.points[i0:i1 + 1].copy(),
+                       confidences=self.confidences[i0:i1 + 1].copy(), notes=tuple(self.notes) + (note,))
 
     @property
     def scale(self) -> float:
@@ -130,7 +132,8 @@ class Features:
                 else:
                     row.append(None)
             frames.append(row)
-        return {"fps": self.fps, "image_size": list(self.image_size), "joints": list(self.names), "frames": frames}
+        return {"fps": self.fps, "image_size": list(self.image_size), "joints": list(self.names),
+                "frames": frames}
 
 
 def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
@@ -145,7 +148,8 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
         raise fail(f"lacks {sorted(missing)}")
     fps = data["fps"]
     if not is_json_number(fps) or not MIN_FPS <= float(fps) <= MAX_FPS:
-        raise fail(f"fps must be a number of frames per second in [{MIN_FPS:g}, {MAX_FPS:g}], got {str(fps)[:40]}")
+        raise fail(f"fps must be a number of frames per second in [{MIN_FPS:g}, {MAX_FPS:g}], got "
+                   f"{str(fps)[:40]}")
     size = data["image_size"]
     if (not isinstance(size, list) or len(size) != 2 or
             not all(isinstance(v, int) and not isinstance(v, bool) and 0 < v <= 1_000_000 for v in size)):
@@ -154,7 +158,8 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     if not isinstance(names, list) or not names or not all(isinstance(n, str) and n for n in names):
         raise fail("joints must be a non-empty list of joint names")
     if len(names) > MAX_FEATURE_POINTS:
-        raise fail(f"{len(names)} joints; at most {MAX_FEATURE_POINTS} (a detector has a few dozen keypoints)")
+        raise fail(f"{len(names)} joints; at most {MAX_FEATURE_POINTS} (a detector has a few dozen "
+                   "keypoints)")
     for k, n in enumerate(names):
         problem = name_problem(n)
         if problem:
@@ -179,14 +184,17 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
                     not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in e)):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) must be [x, y, confidence], [x, y] or null")
             if not all(is_json_number(v) for v in e):
-                raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing feature")
+                raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing "
+                           "feature")
             c = float(e[2]) if len(e) == 3 else 1.0
             if not 0.0 <= c <= MAX_CONFIDENCE:
                 raise fail(f"frames[{f}][{i}] ({names[i]}) has confidence {c:g}; confidences are in [0, "
                            f"{MAX_CONFIDENCE:g}] (weights, usually 0 to 1)")
-            if max(abs(float(e[0]) - size[0] / 2), abs(float(e[1]) - size[1] / 2)) > MAX_OUTSIDE_SIZES * max(size):
-                raise fail(f"frames[{f}][{i}] ({names[i]}) lies at ({float(e[0]):g}, {float(e[1]):g}) px, more than "
-                           f"{MAX_OUTSIDE_SIZES:g} image sizes outside the {size[0]}x{size[1]} image; check the file")
+            if max(abs(float(e[0]) - size[0] / 2),
+                   abs(float(e[1]) - size[1] / 2)) > MAX_OUTSIDE_SIZES * max(size):
+                raise fail(f"frames[{f}][{i}] ({names[i]}) lies at ({float(e[0]):g}, {float(e[1]):g}) px, "
+                           f"more than {MAX_OUTSIDE_SIZES:g} image sizes outside the {size[0]}x{size[1]} "
+                           "image; check the file")
             if c == 0.0:
                 continue
             pts[f, i] = e[0], e[1]
@@ -200,8 +208,8 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     for k, target in enumerate(point_names):
         j = first.setdefault(target, k)
         if j != k:
-            raise fail(f"joints {names[j]!r} and {names[k]!r} both map to the point {target!r}; a point takes one "
-                       "feature")
+            raise fail(f"joints {names[j]!r} and {names[k]!r} both map to the point {target!r}; a point "
+                       "takes one feature")
     if skeleton is not None:
         skeleton_points = set(skeleton.point_names)
         for n, target in zip(names, point_names):
@@ -211,16 +219,16 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
                 missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton_points]
                 if missing:
                     raise InvalidArgumentError(
-                        f"{where}: joint {n!r} is the virtual point {target!r}, defined on {missing} which this "
-                        "skeleton lacks; map it to one of the skeleton's points with a joint map")
+                        f"{where}: joint {n!r} is the virtual point {target!r}, defined on {missing} which "
+                        "this skeleton lacks; map it to one of the skeleton's points with a joint map")
                 continue
             try:
                 skeleton.point_index(target)
             except Exception:
                 raise InvalidArgumentError(
-                    f"{where}: joint {n!r} maps to {target!r}, which is not a joint or End Site of the skeleton; "
-                    "give a joint map: --joint-map cmu for generic names such as left_knee, or your own JSON "
-                    "{feature name: skeleton point}") from None
+                    f"{where}: joint {n!r} maps to {target!r}, which is not a joint or End Site of the "
+                    "skeleton; give a joint map: --joint-map cmu for generic names such as left_knee, or "
+                    "your own JSON {feature name: skeleton point}") from None
     if not np.any(conf > 0.0):
         raise fail("no frame has any feature")
     return Features(float(fps), (int(w), int(h)), tuple(names), point_names, norm, conf, where)
@@ -247,8 +255,10 @@ def load_joint_map(name_or_path: str | os.PathLike) -> dict[str, str]:
     data = parse_json(text, where, "joint map")
     if isinstance(data, dict) and isinstance(data.get("map"), dict):
         data = data["map"]
-    if not isinstance(data, dict) or not all(isinstance(k, str) and isinstance(v, str) for k, v in data.items()):
-        raise FileFormatError(f"{where}: a joint map is a JSON object {{feature name: skeleton point}}", path=where)
+    if not isinstance(data, dict) or not all(isinstance(k, str) and isinstance(v, str)
+                                             for k, v in data.items()):
+        raise FileFormatError(f"{where}: a joint map is a JSON object {{feature name: skeleton point}}",
+                              path=where)
     return dict(data)
 
 
@@ -293,7 +303,8 @@ class TrackingCamera:
         """3x3 world -> camera rotation at time t (camera x right, y up, looking along -z)."""
         az = math.radians(self.azimuth + self.pan * t)
         el = math.radians(self.elevation)
-        back = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])  # root -> camera
+        back = np.array([math.sin(az) * math.cos(el), math.sin(el),
+                         math.cos(az) * math.cos(el)])  # root -> camera
         right = np.cross([0.0, 1.0, 0.0], back)
         right /= np.linalg.norm(right)
         up = np.cross(back, right)
@@ -308,7 +319,8 @@ class TrackingCamera:
             return _core.project(np.asarray(points, dtype=float) - root, r, self.distance / self.focal_length,
                                  np.zeros(2), self.focal_length)
         except InvalidArgumentError:
-            raise InvalidArgumentError("the camera is too close: a point is behind it; increase distance") from None
+            raise InvalidArgumentError("the camera is too close: a point is behind it; increase "
+                                       "distance") from None
 
 
 @dataclass(frozen=True)
@@ -405,7 +417,8 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     if not (noise_px >= 0.0):
         raise InvalidArgumentError(f"noise_px must be >= 0, got {noise_px}")
     if len(image_size) != 2 or not all(int(v) == v and v > 0 for v in image_size):
-        raise InvalidArgumentError(f"image_size must be (width, height) in whole pixels > 0, got {image_size}")
+        raise InvalidArgumentError("image_size must be (width, height) in whole pixels > 0, got "
+                                   f"{image_size}")
     n = int(math.floor((end - start) * fps + 1e-9)) + 1
     if n < 2:
         raise InvalidArgumentError("the video window holds fewer than 2 frames")
@@ -424,14 +437,16 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     scale = max(image_size) / 2.0
     uv = np.empty((n, len(points), 2))
     every = kin.forward(roots, rotations)  # (n, P, 3), one batched call
-    world = np.stack([every[:, i] if i >= 0 else virtual_point_positions(s, every, p) for i, p in zip(idx, points)],
+    world = np.stack([every[:, i] if i >= 0 else virtual_point_positions(s, every, p)
+                      for i, p in zip(idx, points)],
                      axis=1)
     for k in range(n):
         uv[k] = camera.project(world[k], roots[k], times[k] - start)
     uv += rng.normal(scale=noise_px / scale, size=uv.shape)
     notes: tuple = ()
     if detector is not None:
-        err, swapped, outliers = _detector_errors(n, points, detector, scale, np.random.default_rng(seed + 7919))
+        err, swapped, outliers = _detector_errors(n, points, detector, scale,
+                                                  np.random.default_rng(seed + 7919))
         uv += err
         pairs = [(points.index(a), points.index(b)) for a, b in _LEG_PAIRS if a in points and b in points]
         for k in np.nonzero(swapped)[0]:

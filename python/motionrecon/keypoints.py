@@ -21,17 +21,17 @@ __all__ = ["BODY_25", "COCO_17", "COCO_TO_CMU", "DETECTOR_STYLES", "MEDIAPIPE_33
            "with_virtual_points"]
 
 BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
-           "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe", "LSmallToe",
-           "LHeel", "RBigToe", "RSmallToe", "RHeel")
+           "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe",
+           "LSmallToe", "LHeel", "RBigToe", "RSmallToe", "RHeel")
 COCO_17 = ("nose", "left_eye", "right_eye", "left_ear", "right_ear", "left_shoulder", "right_shoulder",
            "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_hip", "right_hip", "left_knee",
            "right_knee", "left_ankle", "right_ankle")
 MEDIAPIPE_33 = ("nose", "left_eye_inner", "left_eye", "left_eye_outer", "right_eye_inner", "right_eye",
                 "right_eye_outer", "left_ear", "right_ear", "mouth_left", "mouth_right", "left_shoulder",
                 "right_shoulder", "left_elbow", "right_elbow", "left_wrist", "right_wrist", "left_pinky",
-                "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip", "right_hip",
-                "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel", "right_heel",
-                "left_foot_index", "right_foot_index")
+                "right_pinky", "left_index", "right_index", "left_thumb", "right_thumb", "left_hip",
+                "right_hip", "left_knee", "right_knee", "left_ankle", "right_ankle", "left_heel",
+                "right_heel", "left_foot_index", "right_foot_index")
 
 #: Virtual points: places a detector reports that are no skeleton point, defined on the
 #: skeleton and added to it as End Sites of ``parent`` for the solve (with_virtual_points).
@@ -62,7 +62,8 @@ def with_virtual_points(skeleton, reference, names: Sequence[str]):
     kin = _core.Kinematics(skeleton)
     pos, glob_rot = kin.forward(reference.root_positions, reference.rotations, True)
     names = [n for n in names if n not in skeleton.point_names]
-    e_names, e_parents, e_offsets = list(skeleton.end_site_names), list(skeleton.end_site_parents), list(skeleton.end_site_offsets)
+    e_names, e_parents = list(skeleton.end_site_names), list(skeleton.end_site_parents)
+    e_offsets = list(skeleton.end_site_offsets)
     for n in names:
         if n not in VIRTUAL_POINTS:
             raise InvalidArgumentError(f"{n!r} is neither a skeleton point nor a known virtual point "
@@ -87,14 +88,15 @@ def with_virtual_points(skeleton, reference, names: Sequence[str]):
 # detector's pelvis given as the mocap root instead (which sits ~10 cm above the hip joints)
 # tripled the suite's MPJPE (docs/detectors.md).
 OPENPOSE_TO_CMU = {
-    "MidHip": "MidHip", "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle", "LeftToeBase_End": "LBigToe",
-    "RightUpLeg": "RHip", "RightLeg": "RKnee", "RightFoot": "RAnkle", "RightToeBase_End": "RBigToe",
-    "MidShoulder": "Neck", "MidEars": ("LEar", "REar"), "LeftArm": "LShoulder", "LeftForeArm": "LElbow",
-    "LeftHand": "LWrist", "RightArm": "RShoulder", "RightForeArm": "RElbow", "RightHand": "RWrist",
+    "MidHip": "MidHip", "LeftUpLeg": "LHip", "LeftLeg": "LKnee", "LeftFoot": "LAnkle",
+    "LeftToeBase_End": "LBigToe", "RightUpLeg": "RHip", "RightLeg": "RKnee", "RightFoot": "RAnkle",
+    "RightToeBase_End": "RBigToe", "MidShoulder": "Neck", "MidEars": ("LEar", "REar"), "LeftArm": "LShoulder",
+    "LeftForeArm": "LElbow", "LeftHand": "LWrist", "RightArm": "RShoulder", "RightForeArm": "RElbow",
+    "RightHand": "RWrist",
 }
 COCO_TO_CMU = {
-    "MidHip": ("left_hip", "right_hip"), "LeftUpLeg": "left_hip", "LeftLeg": "left_knee", "LeftFoot": "left_ankle",
-    "RightUpLeg": "right_hip", "RightLeg": "right_knee", "RightFoot": "right_ankle",
+    "MidHip": ("left_hip", "right_hip"), "LeftUpLeg": "left_hip", "LeftLeg": "left_knee",
+    "LeftFoot": "left_ankle", "RightUpLeg": "right_hip", "RightLeg": "right_knee", "RightFoot": "right_ankle",
     "MidShoulder": ("left_shoulder", "right_shoulder"), "MidEars": ("left_ear", "right_ear"),
     "LeftArm": "left_shoulder", "LeftForeArm": "left_elbow", "LeftHand": "left_wrist",
     "RightArm": "right_shoulder", "RightForeArm": "right_elbow", "RightHand": "right_wrist",

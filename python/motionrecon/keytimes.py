@@ -144,8 +144,10 @@ class Keytimes:
                     raise fail(f"{at}.joints[{k}] ({safe_text(j)!r}): {problem}")
             if len(set(joints)) != len(joints):
                 raise fail(f"{at}.joints lists a joint twice")
-            if not isinstance(times, list) or not all(is_json_number(t) and abs(t) <= MAX_SECONDS for t in times):
-                raise fail(f"{at}.times must be a list of finite numbers of seconds (at most {MAX_SECONDS:g})")
+            if not isinstance(times, list) or not all(is_json_number(t) and abs(t) <= MAX_SECONDS
+                                                      for t in times):
+                raise fail(f"{at}.times must be a list of finite numbers of seconds (at most "
+                           f"{MAX_SECONDS:g})")
             times = [float(t) for t in times]
             if not isinstance(events, list) or not all(isinstance(e, str) and e for e in events):
                 raise fail(f"{at}.events must be a list of event names")
@@ -164,7 +166,8 @@ class Keytimes:
             contacts = [(k, e) for k, e in enumerate(events) if e in FOOT_EVENTS]
             for (_, a), (k, b) in zip(contacts, contacts[1:]):
                 if a == b:
-                    raise fail(f"{at}.events[{k}] is a second '{b}' in a row; a foot alternates strike and off")
+                    raise fail(f"{at}.events[{k}] is a second '{b}' in a row; a foot alternates strike and "
+                               "off")
             groups[name] = KeytimeGroup(tuple(joints), tuple(float(t) for t in times), tuple(events))
         joint_owner: dict[str, str] = {}
         for name, g in groups.items():
@@ -188,13 +191,14 @@ class Keytimes:
                 for j in g.joints:
                     if j not in names:
                         raise InvalidArgumentError(
-                            f"{where}: groups.{name}.joints names {j!r}, which is not a joint of the skeleton "
-                            f"(joints: {', '.join(skeleton.joint_names)})")
+                            f"{where}: groups.{name}.joints names {j!r}, which is not a joint of the "
+                            f"skeleton (joints: {', '.join(skeleton.joint_names)})")
             if duration is not None:
                 for k, t in enumerate(g.times):
                     if t < 0.0 or t > duration + 1e-9:
                         raise InvalidArgumentError(
-                            f"{where}: groups.{name}.times[{k}] = {t} s is outside the clip [0, {duration:.6g}] s")
+                            f"{where}: groups.{name}.times[{k}] = {t} s is outside the clip [0, "
+                            f"{duration:.6g}] s")
 
     def window(self, start: float, end: float) -> Keytimes:
         """The keytimes inside ``[start, end]`` (s), shifted to start at 0 (a part of the clip)."""
@@ -227,7 +231,8 @@ def clip_part(motion: _core.Motion, keytimes: Keytimes, start: float, end: float
     if not (math.isfinite(start) and math.isfinite(end) and 0.0 <= start < end):
         raise InvalidArgumentError(f"clip part {start}:{end} s: expected 0 <= start < end, in seconds")
     if end > motion.duration + 0.5 * motion.frame_time:
-        raise InvalidArgumentError(f"clip part {start:g}:{end:g} s: the clip lasts only {motion.duration:.6g} s")
+        raise InvalidArgumentError(f"clip part {start:g}:{end:g} s: the clip lasts only "
+                                   f"{motion.duration:.6g} s")
     i0 = round(start * motion.fps)
     i1 = min(motion.num_frames, round(end * motion.fps) + 1)
     if i1 - i0 < 2:
@@ -308,7 +313,8 @@ def detect_foot_contacts(motion: _core.Motion, feet: Mapping[str, Mapping[str, S
 
     Returns ``{group: bool array (F,)}``.
     """
-    return _contacts(motion, _core.forward_kinematics_motion(motion), feet, height, speed, min_contact, min_gap)
+    return _contacts(motion, _core.forward_kinematics_motion(motion), feet, height, speed, min_contact,
+                     min_gap)
 
 
 def _contacts(motion: _core.Motion, positions: np.ndarray, feet: Mapping[str, Mapping[str, Sequence[str]]],
@@ -321,7 +327,8 @@ def _contacts(motion: _core.Motion, positions: np.ndarray, feet: Mapping[str, Ma
     pos = positions[:, every]
     where = {i: k for k, i in enumerate(every)}
     dt = motion.frame_time
-    vel = np.gradient(pos[:, :, [0, 2]], dt, axis=0) if motion.num_frames > 1 else np.zeros_like(pos[:, :, :2])
+    vel = (np.gradient(pos[:, :, [0, 2]], dt, axis=0) if motion.num_frames > 1
+           else np.zeros_like(pos[:, :, :2]))
     horizontal_speed = np.linalg.norm(vel, axis=2)
     out: dict[str, np.ndarray] = {}
     for name, idx in points.items():

@@ -27,7 +27,8 @@ def forward_kinematics(
     """
     if isinstance(motion_or_skeleton, Motion):
         if root_positions is not None or rotations is not None:
-            raise InvalidArgumentError("pass either a Motion, or a Skeleton with root_positions and rotations")
+            raise InvalidArgumentError("pass either a Motion, or a Skeleton with root_positions and "
+                                       "rotations")
         return _core.forward_kinematics_motion(motion_or_skeleton)
     if not isinstance(motion_or_skeleton, Skeleton):
         raise ArgumentTypeError(f"expected a Motion or a Skeleton, got {type(motion_or_skeleton).__name__}")

@@ -73,7 +73,8 @@ class MotionLibrary:
         for c in self.clips:
             if c.name == name:
                 return c
-        raise InvalidArgumentError(f"the library has no clip {name!r} (clips: {', '.join(c.name for c in self.clips)})")
+        raise InvalidArgumentError(f"the library has no clip {name!r} (clips: "
+                                   f"{', '.join(c.name for c in self.clips)})")
 
     @classmethod
     def from_directory(cls, path: str | os.PathLike[str], scale: float | str = "auto",
@@ -96,10 +97,12 @@ class MotionLibrary:
                 try:
                     keys, detected = detect_keytimes(motion, flights=True), True
                 except MotionreconError as e:
-                    raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}, and the contact detector "
-                                               f"cannot make one ({e}); write the side-car by hand") from None
+                    raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}, and the contact "
+                                               f"detector cannot make one ({e}); write the side-car by "
+                                               "hand") from None
             else:
-                raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}; run 'motionrecon library index'")
+                raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}; run 'motionrecon "
+                                           "library index'")
             clips.append(LibraryClip(f.stem, str(f), motion, keys, detected))
         return cls(clips)
 

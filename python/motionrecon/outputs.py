@@ -39,8 +39,8 @@ def _cameras_json(result: Reconstruction, features: Features) -> dict:
                        "gamma": float(c[3]), "root_image": [float(c[4]), float(c[5])]})
     f = result.focal_length
     return {"convention": "motionrecon reduced camera (docs/conventions.md): R = exp(rotation) maps world to "
-                          "camera (x right, y up, looking along -z); u = root_image + (R p)_xy / (gamma - (R p)_z / focal_length) for a "
-                          "root-relative point p; normalised image units",
+                          "camera (x right, y up, looking along -z); u = root_image + (R p)_xy / (gamma - (R "
+                          "p)_z / focal_length) for a root-relative point p; normalised image units",
             "focal_length": None if math.isinf(f) else f, "weak_perspective": math.isinf(f), "frames": frames}
 
 
@@ -52,7 +52,8 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
         "output": {"frames": result.motion.num_frames, "fps": result.motion.fps},
         "focal_length": None if math.isinf(result.focal_length) else result.focal_length,
         "table2": result.table(),
-        "errors": {name: [float(v) if np.isfinite(v) else None for v in e] for name, e in result.errors.items()},
+        "errors": {name: [float(v) if np.isfinite(v) else None for v in e]
+                   for name, e in result.errors.items()},
         "timings_s": result.timings,
         "root": {"flights": [list(f) for f in result.root_info.get("flights", [])],
                  "feet": result.root_info.get("feet", {})},
@@ -62,7 +63,8 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "initial_cost": result.clip.initial_cost, "final_cost": result.clip.final_cost,
             "branch_changes": (result.branches or {}).get("changed", 0),
             "feature_sigma": (result.branches or {}).get("feature_sigma"),
-            "faults": None if result.faults is None else result.faults.as_dict(), "report": result.clip.report},
+            "faults": None if result.faults is None else result.faults.as_dict(),
+            "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }
 
@@ -74,13 +76,14 @@ def _report_md(report: dict, result: Reconstruction) -> str:
              f"{report['output']['fps']:.6g} fps.",
              "Focal length: " + ("weak perspective" if report["focal_length"] is None
                                  else f"{report['focal_length']:.4g} (normalised units)"),
-             "", "Eq. 13 error e(t) per video frame (normalised image units squared), as the paper's Table 2:", "",
+             "", "Eq. 13 error e(t) per video frame (normalised image units squared), as the paper's Table "
+                 "2:", "",
              result.report(), ""]
     feet = report["root"]["feet"]
     if feet:
         lines.append("Stance feet (contact point during each contact): " + "; ".join(
-            f"{name} slides at most {v['max_slide_m'] * 1000:.1f} mm, at most {v['max_below_m'] * 1000:.1f} mm "
-            "below its ground height" for name, v in feet.items()))
+            f"{name} slides at most {v['max_slide_m'] * 1000:.1f} mm, at most {v['max_below_m'] * 1000:.1f} "
+            "mm below its ground height" for name, v in feet.items()))
     if report["root"]["flights"]:
         lines.append("Flights (ballistic centre of gravity): " + ", ".join(
             f"{a:.3f}-{b:.3f} s" for a, b in report["root"]["flights"]))
@@ -88,13 +91,16 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     if phys:
         faults = (report.get("clip_solve") or {}).get("faults")
         if faults:
-            lines += ["", f"Detector faults mended: legs swapped back in video frames {faults['swapped_frames'] or 'none'}; "
-                      f"{len(faults['outliers'])} outlier features dropped."]
+            lines += ["", "Detector faults mended: legs swapped back in video frames "
+                          f"{faults['swapped_frames'] or 'none'}; {len(faults['outliers'])} outlier features "
+                          "dropped."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
-    lines += ["", "Time per stage: " + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),
-              "", "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing; the table's "
-              f"'reconstructed' row is after both, hence another maximum): {report['solver']}", ""]
+    lines += ["", "Time per stage: "
+                  + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),
+              "", "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing; the "
+                  "table's 'reconstructed' row is after both, hence another maximum): "
+                  f"{report['solver']}", ""]
     return "\n".join(lines)
 
 
@@ -102,7 +108,8 @@ def _report_md(report: dict, result: Reconstruction) -> str:
 _ROW_COLOURS = {"original": (160, 160, 160), "timewarped": (40, 140, 240), "reconstructed": (180, 90, 20)}
 
 
-def _errors_png(result: Reconstruction, features: Features, path: Path, size: tuple[int, int] = (800, 400)) -> None:
+def _errors_png(result: Reconstruction, features: Features, path: Path,
+                size: tuple[int, int] = (800, 400)) -> None:
     """e(t) per video frame on a log axis, one line per row of the table, drawn with OpenCV
     (matplotlib's import and layout took most of a reconstruct process's time)."""
     import cv2
@@ -111,7 +118,8 @@ def _errors_png(result: Reconstruction, features: Features, path: Path, size: tu
     left, right, top, bottom = 78, 16, 36, 46
     img = np.full((h, w, 3), 255, np.uint8)
     t = np.asarray(features.times, dtype=float)
-    rows = {name: np.log10(np.maximum(np.asarray(e, dtype=float), 1e-12)) for name, e in result.errors.items()}
+    rows = {name: np.log10(np.maximum(np.asarray(e, dtype=float), 1e-12))
+            for name, e in result.errors.items()}
     values = np.concatenate([v[np.isfinite(v)] for v in rows.values()]) if rows else np.zeros(1)
     lo, hi = np.floor(values.min()), np.ceil(values.max())
     hi = hi if hi > lo else lo + 1.0
@@ -146,8 +154,8 @@ def _errors_png(result: Reconstruction, features: Features, path: Path, size: tu
         ly = top + 16 + 16 * n  # the legend, top right
         cv2.line(img, (w - right - 150, ly), (w - right - 126, ly), colour, 2, cv2.LINE_AA)
         cv2.putText(img, name, (w - right - 120, ly + 4), font, 0.42, black, 1, cv2.LINE_AA)
-    cv2.putText(img, "Fit to the 2D features per video frame: e(t), eq. 13 (normalised units^2)", (left, 22), font,
-                0.5, black, 1, cv2.LINE_AA)
+    cv2.putText(img, "Fit to the 2D features per video frame: e(t), eq. 13 (normalised units^2)", (left, 22),
+                font, 0.5, black, 1, cv2.LINE_AA)
     cv2.putText(img, "video time (s)", (w // 2 - 50, h - 8), font, 0.45, black, 1, cv2.LINE_AA)
     if not cv2.imwrite(str(path), img):
         raise OSError(f"could not write {path}")
@@ -189,8 +197,8 @@ def _overlay_png(result: Reconstruction, features: Features, path: Path, tiles: 
         for i in range(len(names)):
             if features.confidences[k, i] > 0 and np.all(np.isfinite(feat_px[i])):
                 cv2.circle(tile, tuple(int(v) for v in feat_px[i]), 4, (30, 30, 220), -1, cv2.LINE_AA)
-        cv2.putText(tile, f"frame {k}  t={k / features.fps:.2f}s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1,
-                    cv2.LINE_AA)
+        cv2.putText(tile, f"frame {k}  t={k / features.fps:.2f}s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5,
+                    (0, 0, 0), 1, cv2.LINE_AA)
         cv2.rectangle(tile, (0, 0), (tile_w - 1, tile_h - 1), (180, 180, 180), 1)
         r, col = divmod(n, 3)
         sheet[r * tile_h:(r + 1) * tile_h, col * tile_w:(col + 1) * tile_w] = tile
@@ -230,7 +238,7 @@ def write_outputs(result: Reconstruction, features: Features, out_dir: str | os.
             for name, text in (extra or {}).items():
                 (t / name).write_text(text)
     except OSError as e:  # e.g. the disk full: the staging folder is gone, the previous result stays
-        raise MotionreconError(f"--out {out}: could not write the result ({e.strerror or e}); any previous result "
-                               "there is unchanged") from None
+        raise MotionreconError(f"--out {out}: could not write the result ({e.strerror or e}); any previous "
+                               "result there is unchanged") from None
     return {name: out / name for name in OUTPUT_FILES if figures or name not in FIGURE_FILES}
 

@@ -124,7 +124,8 @@ class ReconstructOptions:
         if not (self.knot_spacing > 0 and math.isfinite(self.knot_spacing)):
             raise bad("knot_spacing", f"must be > 0 video frames, got {self.knot_spacing}")
         if self.focal_length is not None and not self.focal_length > 0:
-            raise bad("focal_length", f"must be > 0 (normalised units), inf, or None to estimate; got {self.focal_length}")
+            raise bad("focal_length",
+                      f"must be > 0 (normalised units), inf, or None to estimate; got {self.focal_length}")
         if self.output_fps is not None and not (self.output_fps > 0 and math.isfinite(self.output_fps)):
             raise bad("output_fps", f"must be > 0 frames per second, got {self.output_fps}")
         if not (self.actor_scale > 0 and math.isfinite(self.actor_scale)):
@@ -138,7 +139,8 @@ class ReconstructOptions:
         if not (self.clip_max_fps > 0):
             raise bad("clip_max_fps", f"must be > 0 frames per second, got {self.clip_max_fps}")
         if not (self.prior_robust_angle >= 0 and math.isfinite(self.prior_robust_angle)):
-            raise bad("prior_robust_angle", f"must be a finite angle >= 0 (0: quadratic), got {self.prior_robust_angle}")
+            raise bad("prior_robust_angle",
+                      f"must be a finite angle >= 0 (0: quadratic), got {self.prior_robust_angle}")
         if not (self.prior_sigma > 0 and math.isfinite(self.prior_sigma)):
             raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
@@ -192,8 +194,8 @@ class Reconstruction:
     def table(self) -> list[dict]:
         """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames
         without any are NaN in ``errors`` and left out; ``frames`` counts those used)."""
-        return [{"row": name, "min": float(np.nanmin(e)), "max": float(np.nanmax(e)), "mean": float(np.nanmean(e)),
-                 "frames": int(np.count_nonzero(np.isfinite(e)))}
+        return [{"row": name, "min": float(np.nanmin(e)), "max": float(np.nanmax(e)),
+                 "mean": float(np.nanmean(e)), "frames": int(np.count_nonzero(np.isfinite(e)))}
                 for name, e in self.errors.items()]
 
     def report(self) -> str:
@@ -239,14 +241,16 @@ def _actor_skeleton(reference: _core.Motion, options: ReconstructOptions) -> tup
         if not options.actor.same_topology(ref):
             raise InvalidArgumentError("the actor skeleton must have the reference's joints in the same tree")
         a = options.actor.with_dof_map(ref.dof_map)
-        scale = float(np.linalg.norm(a.offsets, axis=1).sum() / max(np.linalg.norm(ref.offsets, axis=1).sum(), 1e-12))
+        scale = float(np.linalg.norm(a.offsets, axis=1).sum()
+                      / max(np.linalg.norm(ref.offsets, axis=1).sum(), 1e-12))
         return a, scale
     if options.actor_scale == 1.0:
         return ref, 1.0
     return ref.scaled(options.actor_scale), options.actor_scale
 
 
-def reconstruct(reference: _core.Motion, features: Features, reference_keytimes: Keytimes, video_keytimes: Keytimes,
+def reconstruct(reference: _core.Motion, features: Features, reference_keytimes: Keytimes,
+                video_keytimes: Keytimes,
                 options: ReconstructOptions = ReconstructOptions()) -> Reconstruction:
     """Reconstruct the actor's motion from the reference and the video's features.
 
@@ -277,10 +281,11 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     n_out = int(math.ceil(tv * fps_out - 1e-9)) + 1
     if n_out > MAX_OUTPUT_FRAMES:
         raise InvalidArgumentError(
-            f"ReconstructOptions.output_fps: {fps_out:g} fps over the video's {tv:.3f} s gives {n_out} output "
-            f"frames, more than {MAX_OUTPUT_FRAMES}; choose a lower rate")
+            f"ReconstructOptions.output_fps: {fps_out:g} fps over the video's {tv:.3f} s gives {n_out} "
+            f"output frames, more than {MAX_OUTPUT_FRAMES}; choose a lower rate")
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
-    warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton, options.check_coverage)
+    warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
+                          options.check_coverage)
     warped_video = warp.apply(ref, video_times, 1.0 / features.fps)
     warped_dense = warp.apply(ref, dense_times, 1.0 / fps_out)
 
@@ -292,10 +297,11 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
 
     t = time.perf_counter()
     focal = math.inf if options.focal_length is None else options.focal_length
-    sol = solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names, features.confidences,
-                       prior_weight=options.prior_weight, loss=options.loss, loss_scale=options.loss_scale,
-                       focal_length=focal, estimate_focal_length=options.focal_length is None,
-                       num_threads=options.num_threads, strategy=options.strategy)
+    sol = solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names,
+                       features.confidences, prior_weight=options.prior_weight, loss=options.loss,
+                       loss_scale=options.loss_scale, focal_length=focal,
+                       estimate_focal_length=options.focal_length is None, num_threads=options.num_threads,
+                       strategy=options.strategy)
     timings["solve"] = time.perf_counter() - t
 
     clip = branches = faults = None
@@ -312,7 +318,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         sub = replace(features, fps=features.fps / stride, points=features.points[clip_frames],
                       confidences=features.confidences[clip_frames])
         sub_warped = _core.Motion(warped_video.skeleton, stride / features.fps,
-                                  warped_video.root_positions[clip_frames], warped_video.rotations[clip_frames])
+                                  warped_video.root_positions[clip_frames],
+                                  warped_video.rotations[clip_frames])
         clip, branches, faults = _clip_solve(solve_skeleton, sub_warped, sub, _take_frames(sol, clip_frames),
                                              contacts, options)
         dof_vectors = solver_dof_vectors(solve_skeleton, clip.theta)
@@ -324,8 +331,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
                                                  options.knot_spacing / features.fps)
     except InvalidArgumentError as e:
-        raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames at "
-                                   f"{features.fps:g} fps: {e}") from None
+        raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames "
+                                   f"at {features.fps:g} fps: {e}") from None
     if clip is not None and clip.contacts:
         # The root's world path of the clip solve, as a displacement of the timewarped
         # reference's path (its detail between video frames stays), carried to the output rate.
@@ -362,12 +369,13 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
     # the reconstructed one from the solved cameras; the original row needs its own start.
-    clip_cameras = None if clip is None else _every_frame_cameras(clip.cameras, clip_frames, features.num_frames)
+    clip_cameras = None if clip is None else _every_frame_cameras(clip.cameras, clip_frames,
+                                                                  features.num_frames)
     solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
     rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
-                                "reconstructed": recon_video}, features, sol.focal_length, options.num_threads,
-                     starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
+                                "reconstructed": recon_video}, features, sol.focal_length,
+                     options.num_threads, starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
     # A frame without features has nothing to fit: NaN, not a perfect 0.
     empty = ~np.any(features.confidences > 0, axis=1)
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
@@ -377,7 +385,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings["errors"] = time.perf_counter() - t
     present = int(np.count_nonzero(features.confidences > 0))
     rms_px = math.sqrt(float(np.nansum(errors["reconstructed"])) / max(present, 1)) * features.scale
-    planted = {} if clip is None else {(c.foot, c.interval): skeleton.point_names[c.point] for c in clip.contacts
+    planted = {} if clip is None else {(c.foot, c.interval): skeleton.point_names[c.point]
+                                       for c in clip.contacts
                                         if c.point < skeleton.num_points}
     physics = check_physics(motion, cameras, features.fps, contacts,
                             {f: spec["points"] for f, spec in options.feet.items()}, rms_px,
@@ -452,8 +461,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         clip_options.prior_robust_angle = options.prior_robust_angle
     points = [skeleton.point_index(n) for n in features.point_names]
     feats = np.where(features.confidences[..., None] > 0, features.points, 0.0)
-    start, branches = choose_branches(skeleton, warped_video.rotations, feats, points, features.confidences, sol,
-                                      options.turn_sigma, clip_options.feature_sigma,
+    start, branches = choose_branches(skeleton, warped_video.rotations, feats, points, features.confidences,
+                                      sol, options.turn_sigma, clip_options.feature_sigma,
                                       point_names=features.point_names if options.repair_faults else None,
                                       prior_weight=options.prior_weight, loss=options.loss,
                                       loss_scale=options.loss_scale, num_threads=options.num_threads,
@@ -471,12 +480,14 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         first.max_iterations = min(first.max_iterations, FIRST_PASS_ITERATIONS[0])
         first.linear_iterations = min(first.linear_iterations, FIRST_PASS_ITERATIONS[1])
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
-                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal, first)
+                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
+                      first)
     faults = None
     mended, conf = feats, confidences
     again = False
     if options.repair_faults or adapt:
-        predicted = predicted_features(skeleton, warped_video.rotations, points, clip.theta, clip.cameras, focal)
+        predicted = predicted_features(skeleton, warped_video.rotations, points, clip.theta, clip.cameras,
+                                       focal)
     if options.repair_faults:
         mended, conf, faults = find_faults(features.point_names, feats, confidences, predicted,
                                            clip_options.feature_sigma)

@@ -22,14 +22,16 @@ from .features import Features, load_features
 __all__ = ["BONES", "draw_skeleton", "overlay_video", "stick_video"]
 
 #: Bones drawn between CMU points (both ends must be present to draw one).
-BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"), ("LeftFoot", "LeftToeBase"),
-         ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"), ("RightLeg", "RightFoot"),
-         ("RightFoot", "RightToeBase"), ("Hips", "LowerBack"), ("LowerBack", "Neck"), ("Neck", "Head"),
-         ("Neck", "LeftArm"), ("LeftArm", "LeftForeArm"), ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"),
-         ("RightArm", "RightForeArm"), ("RightForeArm", "RightHand")]
+BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"),
+         ("LeftFoot", "LeftToeBase"), ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"),
+         ("RightLeg", "RightFoot"), ("RightFoot", "RightToeBase"), ("Hips", "LowerBack"),
+         ("LowerBack", "Neck"), ("Neck", "Head"), ("Neck", "LeftArm"), ("LeftArm", "LeftForeArm"),
+         ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"), ("RightArm", "RightForeArm"),
+         ("RightForeArm", "RightHand")]
 
 
-def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> tuple[_core.Motion, list, float, Features | None]:
+def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> tuple[_core.Motion, list,
+                                                                                     float, Features | None]:
     """motion.bvh, the checked cameras (one dict per video frame), the focal length, and the
     features (the file report.json names, or RESULT/features.json when that path is gone)."""
     d = Path(result_dir)
@@ -37,8 +39,8 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
         if not (d / name).is_file():
             raise InvalidArgumentError(f"{d}: no {name}; give a folder written by 'motionrecon reconstruct'")
     motion = load_bvh(d / "motion.bvh")
-    bad = lambda what: FileFormatError(f"{d}/{what}; rerun 'motionrecon reconstruct' for this folder",  # noqa: E731
-                                       path=str(d / what.split(":")[0]))
+    bad = lambda what: FileFormatError(  # noqa: E731
+        f"{d}/{what}; rerun 'motionrecon reconstruct' for this folder", path=str(d / what.split(":")[0]))
     cameras = read_json(str(d / "cameras.json"), "result's cameras.json")
     report = read_json(str(d / "report.json"), "result's report.json")
     frames = cameras.get("frames") if isinstance(cameras, dict) else None
@@ -47,7 +49,8 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     for k, c in enumerate(frames):
         try:
             ok = (len(c["rotation"]) == 3 and len(c["root_image"]) == 2 and float(c["gamma"]) > 0 and
-                  all(np.isfinite([*map(float, c["rotation"]), *map(float, c["root_image"]), float(c["gamma"])])))
+                  all(np.isfinite([*map(float, c["rotation"]), *map(float, c["root_image"]),
+                                   float(c["gamma"])])))
         except (TypeError, KeyError, ValueError, OverflowError):
             ok = False
         if not ok:
@@ -66,8 +69,9 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     candidates.append(d / "features.json")
     found = next((c for c in candidates if c.is_file()), None)
     if found is None:
-        raise InvalidArgumentError(f"{d}/report.json names the features file {feats_path!r}, which is not there "
-                                   f"(nor is {d / 'features.json'}); copy the features next to the result")
+        raise InvalidArgumentError(f"{d}/report.json names the features file {feats_path!r}, which is not "
+                                   f"there (nor is {d / 'features.json'}); copy the features next to the "
+                                   "result")
     feats = load_features(found, motion.skeleton)
     window = inputs.get("features_window_s") if isinstance(inputs, dict) else None
     if isinstance(window, list) and len(window) == 2 and all(isinstance(v, (int, float)) for v in window):
@@ -102,11 +106,12 @@ def draw_skeleton(img, pts: dict[str, np.ndarray], color, thickness: int = 2) ->
 
     for a, b in BONES:
         if a in pts and b in pts and np.all(np.isfinite(pts[a])) and np.all(np.isfinite(pts[b])):
-            cv2.line(img, tuple(int(v) for v in pts[a]), tuple(int(v) for v in pts[b]), color, thickness, cv2.LINE_AA)
+            cv2.line(img, tuple(int(v) for v in pts[a]), tuple(int(v) for v in pts[b]), color, thickness,
+                     cv2.LINE_AA)
 
 
-def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: str | os.PathLike | None = None,
-                  progress=None, start: float | None = None) -> int:
+def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
+                  video: str | os.PathLike | None = None, progress=None, start: float | None = None) -> int:
     """Draw the features (red dots) and the projected reconstruction (blue) on each video frame
     (or on a blank canvas of the image size) and write ``out`` (.mp4 / .avi). ``start``: seconds
     into ``video`` where the result's first frame is (needed when the video is longer than the
@@ -163,13 +168,15 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
             t = min(k / feats.fps, motion.duration)
             _, rot = motion.sample(np.array([t]))
             p = kin.forward(np.zeros(3), rot[0])  # every skeleton point, root-relative
-            uv = _core.project(p, np.array(c["rotation"]), float(c["gamma"]), np.array(c["root_image"]), focal)
+            uv = _core.project(p, np.array(c["rotation"]), float(c["gamma"]), np.array(c["root_image"]),
+                               focal)
             px = feats.to_pixels(uv)
             draw_skeleton(img, dict(zip(motion.skeleton.point_names, px)), (200, 90, 30), max(2, w // 480))
             fpx = feats.to_pixels(feats.points[k])
             for i in range(len(names)):
                 if feats.confidences[k, i] > 0:
-                    cv2.circle(img, tuple(int(v) for v in fpx[i]), max(3, w // 320), (30, 30, 220), -1, cv2.LINE_AA)
+                    cv2.circle(img, tuple(int(v) for v in fpx[i]), max(3, w // 320), (30, 30, 220), -1,
+                               cv2.LINE_AA)
             cv2.putText(img, f"{k / feats.fps:6.2f} s", (10, 30), cv2.FONT_HERSHEY_SIMPLEX, 0.8, (0, 0, 0), 2)
             writer.write(img)
             written += 1
@@ -187,9 +194,9 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike, video: 
     return written
 
 
-def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: float = 0.0, elevation: float = 15.0,
-                others: Sequence[tuple[str, _core.Motion, float]] = (), size: int = 480, progress=None,
-                start: float = 0.0, end: float | None = None) -> int:
+def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: float = 0.0,
+                elevation: float = 15.0, others: Sequence[tuple[str, _core.Motion, float]] = (),
+                size: int = 480, progress=None, start: float = 0.0, end: float | None = None) -> int:
     """A 3D stick-figure animation of the reconstruction (blue), optionally beside other motions
     (name, motion, start time in it), seen from ``azimuth`` / ``elevation`` degrees (orthographic,
     root-relative, the ground line drawn), written to ``out`` (.mp4 / .avi / .gif); only the
@@ -201,9 +208,11 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
         raise InvalidArgumentError(f"{out_path}: a view is written as .gif, .mp4 or .avi")
     motion, _, _, _ = _load_result(result_dir, with_features=False)
     last = motion.duration if end is None else end
-    if not (math.isfinite(start) and start >= 0.0 and math.isfinite(last) and start <= last <= motion.duration + 1e-9
+    if not (math.isfinite(start) and start >= 0.0 and math.isfinite(last) and start <= last
+            <= motion.duration + 1e-9
             and start < motion.duration):
-        raise InvalidArgumentError(f"--start {start} / --end {end}: choose a part of the result's 0-{motion.duration:.3f} s")
+        raise InvalidArgumentError(f"--start {start} / --end {end}: choose a part of the result's "
+                                   f"0-{motion.duration:.3f} s")
     panels = [("reconstruction", motion, 0.0)] + list(others)
     az, el = math.radians(azimuth), math.radians(elevation)
     right = np.array([math.cos(az), 0.0, -math.sin(az)])
@@ -232,7 +241,8 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             g0 = (int(k * size + 10), int(size * 0.85))
             cv2.line(canvas, g0, (int((k + 1) * size - 10), int(size * 0.85)), (160, 160, 160), 1)
             draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))
-            cv2.putText(canvas, name, (k * size + 10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1, cv2.LINE_AA)
+            cv2.putText(canvas, name, (k * size + 10, 24), cv2.FONT_HERSHEY_SIMPLEX, 0.6, (0, 0, 0), 1,
+                        cv2.LINE_AA)
         frames_out.append(canvas)
         if progress:
             progress(len(frames_out), (stop - first + step - 1) // step)
@@ -272,7 +282,8 @@ def plot_alignment(alignment, features: Features, out: str | os.PathLike, title:
     fig, (a, b) = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
     a.plot(t, alignment.reference_times, color="k")
     a.set_ylabel("reference time (s)")
-    a.set_title(title or f"alignment score {alignment.score:.3g}; part {alignment.start:.3f}-{alignment.end:.3f} s")
+    a.set_title(title or f"alignment score {alignment.score:.3g}; part "
+                         f"{alignment.start:.3f}-{alignment.end:.3f} s")
     names = list(features.point_names)
     colours = {"left": "tab:blue", "right": "tab:red"}
     for side, colour in colours.items():

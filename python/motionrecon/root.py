@@ -71,7 +71,8 @@ class RootOptions:
             return InvalidArgumentError(f"RootOptions.{name} must be {rule}, got {getattr(self, name)!r}")
 
         spacing = self.knot_spacing
-        if spacing is not None and not (isinstance(spacing, (int, float)) and math.isfinite(spacing) and spacing > 0):
+        if spacing is not None and not (isinstance(spacing, (int, float)) and math.isfinite(spacing)
+                                        and spacing > 0):
             raise bad("knot_spacing", "None or > 0 seconds")
         if not (isinstance(self.ik_iterations, int) and 0 <= self.ik_iterations <= 1000):
             raise bad("ik_iterations", "an integer from 0 to 1000")
@@ -89,10 +90,12 @@ def contact_intervals(keytimes: Keytimes, duration: float) -> dict[str, list[tup
     return {name: g.contact_intervals(duration) for name, g in keytimes.groups.items() if g.is_foot}
 
 
-def flight_intervals(contacts: Mapping[str, Sequence[tuple[float, float]]], duration: float) -> list[tuple[float, float]]:
+def flight_intervals(contacts: Mapping[str, Sequence[tuple[float, float]]],
+                     duration: float) -> list[tuple[float, float]]:
     """Intervals with no foot on the ground that begin and end at a contact (interior flights)."""
     # Contact starts (+1) and ends (-1) in time order, starts first at equal times.
-    events = [(a, 1) for iv in contacts.values() for a, _ in iv] + [(b, -1) for iv in contacts.values() for _, b in iv]
+    events = [(a, 1) for iv in contacts.values() for a, _ in iv] + [(b, -1) for iv in contacts.values()
+                                                                    for _, b in iv]
     out, depth, start = [], 0, None
     for t, step in sorted(events, key=lambda e: (e[0], -e[1])):
         depth += step
@@ -123,9 +126,10 @@ def _smooth(times: np.ndarray, sample_mask: np.ndarray, values: np.ndarray, spac
 
 
 def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[str, Sequence[str]],
-                  contacts: Mapping[str, Sequence[tuple[float, float]]], leg_joints: Mapping[str, Sequence[str]],
-                  options: RootOptions = RootOptions(),
-                  planted: Mapping[tuple[str, int], tuple[int, np.ndarray]] | None = None) -> tuple[_core.Motion, dict]:
+                  contacts: Mapping[str, Sequence[tuple[float, float]]],
+                  leg_joints: Mapping[str, Sequence[str]], options: RootOptions = RootOptions(),
+                  planted: Mapping[tuple[str, int],
+                                   tuple[int, np.ndarray]] | None = None) -> tuple[_core.Motion, dict]:
     """The motion with its root trajectory (and stance legs) made consistent with the contacts.
 
     Args:
@@ -159,7 +163,8 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     anchors = _anchors(times, pos, ref_pos, contact_point, contacts, planted)
     roots = roots + _root_shift(times, pos, contact_point, anchors, masks, spacing)
     shifted = _core.Motion(s, motion.frame_time, roots, rotations)
-    rotations = _stance_legs(shifted, rotations, times, contact_point, anchors, masks, leg_joints, options, spacing)
+    rotations = _stance_legs(shifted, rotations, times, contact_point, anchors, masks, leg_joints, options,
+                             spacing)
     flights = flight_intervals(contacts, float(times[-1])) if options.flight else []
     if flights:
         with_legs = _core.Motion(s, motion.frame_time, roots, rotations)
@@ -235,21 +240,25 @@ def _stance_legs(shifted: _core.Motion, rotations: np.ndarray, times, contact_po
     offsets, counts = dm.joint_offsets, dm.joint_dofs
     total_change = np.zeros((n, dm.num_dofs))
     for f, joints in leg_joints.items():
-        cols = [int(offsets[s.joint_index(j)]) + k for j in joints for k in range(int(counts[s.joint_index(j)]))]
+        cols = [int(offsets[s.joint_index(j)]) + k for j in joints
+                for k in range(int(counts[s.joint_index(j)]))]
         frames = np.nonzero(masks[f] & np.all(np.isfinite(anchors[f]), axis=1))[0]
         if not cols or len(frames) == 0 or options.ik_iterations == 0:
             continue
         change = np.zeros((n, len(cols)))
-        change[frames] = _core.solve_point_targets(shifted, frames, contact_point[f][frames], anchors[f][frames],
-                                                   np.array(cols), options.ik_iterations, options.ik_damping)
+        change[frames] = _core.solve_point_targets(shifted, frames, contact_point[f][frames],
+                                                   anchors[f][frames], np.array(cols), options.ik_iterations,
+                                                   options.ik_damping)
         # Samples: the IK change at the contact frames, and no change at swing frames more
         # than ik_blend from a contact; in between the spline blends.
         mask = np.zeros(n, dtype=bool)
         mask[frames] = True
         # Distance to the nearest contact frame (frames are sorted): O(n log m), no n x m array.
         contact_times = times[frames]
-        k = np.clip(np.searchsorted(contact_times, times), 1, len(contact_times) - 1) if len(frames) > 1 else 0
-        nearest = np.minimum(np.abs(times - contact_times[k]), np.abs(times - contact_times[np.maximum(k - 1, 0)]))
+        k = np.clip(np.searchsorted(contact_times, times), 1,
+                    len(contact_times) - 1) if len(frames) > 1 else 0
+        nearest = np.minimum(np.abs(times - contact_times[k]),
+                             np.abs(times - contact_times[np.maximum(k - 1, 0)]))
         mask |= ~(nearest <= options.ik_blend)
         total_change[:, cols] += _smooth(times, mask, change, spacing)
     if np.any(total_change != 0.0):

@@ -150,7 +150,8 @@ def solve_frames(
     try:
         feats = np.asarray(features, dtype=np.float64)
     except (TypeError, ValueError) as e:
-        raise ArgumentTypeError(f"features: expected a float array of shape (F, {len(idx)}, 2): {e}") from None
+        raise ArgumentTypeError(f"features: expected a float array of shape (F, {len(idx)}, 2): "
+                                f"{e}") from None
     if confidences is None:
         if feats.ndim != 3 or feats.shape[-1] != 2:
             raise InvalidArgumentError(f"features: expected shape (F, {len(idx)}, 2), got {feats.shape}")
@@ -158,4 +159,5 @@ def solve_frames(
     else:
         conf = np.asarray(confidences, dtype=np.float64)
     raw = _core.solve_poses(skeleton, reference_rotations, feats, conf, idx, opts, initial_cameras)
-    return FrameSolution(skeleton=skeleton, reference_rotations=np.array(reference_rotations, dtype=np.float64), **raw)
+    return FrameSolution(skeleton=skeleton, reference_rotations=np.array(reference_rotations,
+                                                                         dtype=np.float64), **raw)

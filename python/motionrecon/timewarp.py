@@ -114,15 +114,17 @@ def coverage_problem(ref: Sequence[float], vid: Sequence[float], tr: float, tv: 
     if len(ref) < 2 or not (ref[-1] - ref[0] > 1e-6 and vid[-1] - vid[0] > 1e-6):
         return None
     speed = (ref[-1] - ref[0]) / (vid[-1] - vid[0])  # reference seconds per video second, marked part
-    for what, dr, dv in (("before the first keytime", ref[0], vid[0]), ("after the last keytime", tr - ref[-1],
+    for what, dr, dv in (("before the first keytime", ref[0], vid[0]),
+                         ("after the last keytime", tr - ref[-1],
                                                                           tv - vid[-1])):
         if max(dr, dv) < COVERAGE_MIN_S:
             continue
         ratio = (dr / dv) / speed if dv > 1e-9 else math.inf
         if not (1.0 / COVERAGE_SPEED_FACTOR <= ratio <= COVERAGE_SPEED_FACTOR):
-            return (f"the keytimes cover only part of the clips: the video's keytimes span {vid[0]:.3f}-{vid[-1]:.3f} "
-                    f"s of its 0-{tv:.3f} s, the reference's {ref[0]:.3f}-{ref[-1]:.3f} s of its 0-{tr:.3f} s; {what} "
-                    f"the video runs {dv:.3f} s and the reference {dr:.3f} s, not the same motion")
+            return ("the keytimes cover only part of the clips: the video's keytimes span "
+                    f"{vid[0]:.3f}-{vid[-1]:.3f} s of its 0-{tv:.3f} s, the reference's "
+                    f"{ref[0]:.3f}-{ref[-1]:.3f} s of its 0-{tr:.3f} s; {what} the video runs {dv:.3f} s and "
+                    f"the reference {dr:.3f} s, not the same motion")
     return None
 
 
@@ -130,8 +132,8 @@ def _check_coverage(ref: Sequence[float], vid: Sequence[float], tr: float, tv: f
     problem = coverage_problem(ref, vid, tr, tv)
     if problem:
         raise InvalidArgumentError(
-            f"{where}: {problem}. Mark the video's events over all of it, or cut the features (motionrecon import "
-            "--start/--end) or the reference (--reference-range) to the marked part")
+            f"{where}: {problem}. Mark the video's events over all of it, or cut the features (motionrecon "
+            "import --start/--end) or the reference (--reference-range) to the marked part")
 
 
 def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, reference_duration: float,
@@ -158,7 +160,8 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
     check_keytime_pair(reference_keytimes, video_keytimes)
     reference_keytimes.validate(skeleton, reference_duration)
     video_keytimes.validate(skeleton, video_duration)
-    where = f"{reference_keytimes.source or 'reference keytimes'} / {video_keytimes.source or 'video keytimes'}"
+    where = (f"{reference_keytimes.source or 'reference keytimes'} / "
+             f"{video_keytimes.source or 'video keytimes'}")
     knots: dict = {}
     for name, g in reference_keytimes.groups.items():
         knots[name] = _group_knots(f"group {name!r}", g.times, video_keytimes.groups[name].times,

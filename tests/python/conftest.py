@@ -36,6 +36,6 @@ def kick_video(tmp_path_factory) -> Path:
     from motionrecon.cli import main
 
     out = tmp_path_factory.mktemp("video")
-    assert main(["synth", "--motion", str(MOCAP / "cmu_10_02_soccer_kick.bvh"), "--start", "2.25", "--end", "3.45",
-                 "--out", str(out), "--seed", "3"]) == 0
+    assert main(["synth", "--motion", str(MOCAP / "cmu_10_02_soccer_kick.bvh"), "--start", "2.25", "--end",
+                 "3.45", "--out", str(out), "--seed", "3"]) == 0
     return out

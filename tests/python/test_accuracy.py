@@ -15,7 +15,8 @@ DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 def test_matching_windows_hold_the_same_events() -> None:
     a = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json")
     b = load_keytimes(DATA / "cmu_10_05_soccer_kick.keytimes.json")
-    impact = lambda k: next(t for g in k.groups.values() for t, e in zip(g.times, g.events) if e == "impact")  # noqa: E731
+    impact = lambda k: next(t for g in k.groups.values()  # noqa: E731
+                            for t, e in zip(g.times, g.events) if e == "impact")
     (a0, a1), (b0, b1) = matching_windows(a, b, impact(a), impact(b), 6.67, 3.63)
     wa, wb = a.window(a0, a1), b.window(b0, b1)
     assert [c[2] for c in _clusters(wa)] == [c[2] for c in _clusters(wb)]
@@ -43,8 +44,8 @@ def test_quick_suite_numbers_land_in_their_ranges(pairing) -> None:
 
 
 def test_detector_style_features_with_virtual_points_reconstruct_as_well() -> None:
-    r = run_pairing(DATA, "cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "impact", condition=Condition(style="body25"),
-                    baselines=False)
+    r = run_pairing(DATA, "cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "impact",
+                    condition=Condition(style="body25"), baselines=False)
     ours = r["rows"]["spacing 1"]
     assert ours["mpjpe_mm"] < 60.0 and ours["eq13"]["mean"] < 3.0 * r["noise_floor"]
 

@@ -64,7 +64,8 @@ def test_a_kick_finds_its_part_of_another_kick_and_its_keytimes() -> None:
 def test_a_hop_found_in_the_rest_of_its_own_take() -> None:
     # Leave-one-out: the video's own hops of CMU 01_01 are excluded; other hops are found and
     # every take-off, landing, strike and off lands within 2 video frames of the truth's.
-    x = pairing_inputs(DATA, "cmu_01_01_forward_jumps", "cmu_01_01_forward_jumps", "takeoff", 0, 2, Condition())
+    x = pairing_inputs(DATA, "cmu_01_01_forward_jumps", "cmu_01_01_forward_jumps", "takeoff", 0, 2,
+                       Condition())
     ref, keys = _clip("cmu_01_01_forward_jumps")
     t0, t1 = x.windows["target"]
     a = align_reference(ref, keys, x.features, exclude=(t0 - 0.1, t1 + 0.1))
@@ -93,7 +94,8 @@ def test_the_library_ranks_the_walk_first_for_a_walk(tmp_path: Path) -> None:
         if name != "cmu_10_01_soccer_kick":
             shutil.copy(DATA / f"{name}.keytimes.json", tmp_path)
     lib = MotionLibrary.from_directory(tmp_path)
-    assert [c.name for c in lib.clips] == ["cmu_01_01_forward_jumps", "cmu_10_01_soccer_kick", "cmu_10_04_walk"]
+    assert [c.name for c in lib.clips] == ["cmu_01_01_forward_jumps", "cmu_10_01_soccer_kick",
+                                           "cmu_10_04_walk"]
     assert lib.clip("cmu_10_01_soccer_kick").detected and not lib.clip("cmu_10_04_walk").detected
     # (The walk's steps 3 -> 5: the take has another step like it once the video's is excluded;
     # for step 2 it has no complete one, see the next test.)

@@ -26,7 +26,8 @@ import bpy
 bpy.ops.wm.read_factory_settings(use_empty=True)
 path, frame = sys.argv[sys.argv.index("--") + 1], int(sys.argv[sys.argv.index("--") + 2])
 bpy.ops.import_anim.bvh(filepath=path, axis_forward="Y", axis_up="Z", global_scale=1.0, frame_start=1,
-                        use_fps_scale=False, update_scene_fps=True, update_scene_duration=True, rotate_mode="NATIVE")
+                        use_fps_scale=False, update_scene_fps=True, update_scene_duration=True,
+                        rotate_mode="NATIVE")
 obj = [o for o in bpy.context.scene.objects if o.type == "ARMATURE"][0]
 scene = bpy.context.scene
 scene.frame_set(frame)
@@ -44,7 +45,8 @@ def test_blender_imports_our_bvh_with_the_same_skeleton_timing_and_positions(tmp
     path = tmp_path / "kick.bvh"
     mr.save_bvh(clip, path, unit="m")
     frame = 31  # Blender frame 31 = our frame 30
-    run = subprocess.run(["blender", "-b", "--factory-startup", "--python-expr", SCRIPT, "--", str(path), str(frame)],
+    run = subprocess.run(["blender", "-b", "--factory-startup", "--python-expr", SCRIPT, "--", str(path),
+                          str(frame)],
                          capture_output=True, text=True, timeout=300)
     line = next((ln for ln in run.stdout.splitlines() if ln.startswith("MOTIONRECON")), None)
     assert line is not None, run.stdout[-2000:] + run.stderr[-2000:]

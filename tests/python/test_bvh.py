@@ -56,7 +56,8 @@ def test_explicit_scale(tmp_path: Path) -> None:
 BAD = {
     "truncated": (lambda t: t[: t.rfind("1 2 3")], 19, "truncated"),
     "short row": (lambda t: t.replace("90 90 0 0", "90 90 0"), 20, "has 8 values"),
-    "unknown channel": (lambda t: t.replace("Xrotation Yrotation", "Xrotation Qrotation"), 5, "unknown channel"),
+    "unknown channel": (lambda t: t.replace("Xrotation Yrotation", "Xrotation Qrotation"), 5,
+                        "unknown channel"),
     "nan": (lambda t: t.replace("90 90 0 0", "90 NaN 0 0"), 20, "not a finite number"),
     "missing MOTION": (lambda t: t[: t.find("MOTION")], 16, "no MOTION"),
 }
@@ -123,7 +124,8 @@ def test_written_unit_is_the_callers_choice(tmp_path) -> None:
         mr.save_bvh(short, tmp_path / "x.bvh", unit="furlong")
 
 
-@pytest.mark.parametrize("unit, metres", [("file", None), ("m", 1.0), ("cm", 0.01), ("mm", 0.001), ("inch", 0.0254)])
+@pytest.mark.parametrize("unit, metres", [("file", None), ("m", 1.0), ("cm", 0.01), ("mm", 0.001),
+                                          ("inch", 0.0254)])
 def test_every_unit_written_reads_back_in_its_unit(unit, metres, tmp_path):
     """A CMU skeleton written in cm (or m, mm, inches) is read in that unit, not in CMU's
     (the unit is the one in which the rest pose is a person's height)."""
@@ -134,5 +136,7 @@ def test_every_unit_written_reads_back_in_its_unit(unit, metres, tmp_path):
         back = mr.load_bvh(p)
         assert back.skeleton.file_unit == pytest.approx(metres or m.skeleton.file_unit)
         np.testing.assert_allclose(back.root_positions, m.root_positions, atol=1e-5)
-        np.testing.assert_allclose(mr.Kinematics(back.skeleton).forward(back.root_positions[:3], back.rotations[:3]),
-                                   mr.Kinematics(m.skeleton).forward(m.root_positions[:3], m.rotations[:3]), atol=1e-5)
+        np.testing.assert_allclose(mr.Kinematics(back.skeleton).forward(back.root_positions[:3],
+                                                                        back.rotations[:3]),
+                                   mr.Kinematics(m.skeleton).forward(m.root_positions[:3], m.rotations[:3]),
+                                   atol=1e-5)

@@ -94,10 +94,12 @@ def test_help_explains_the_commands(capsys) -> None:
 
 def _rec_args(video: Path, out: Path, *extra: str) -> list[str]:
     return ["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
-            str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out), *extra]
+            str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out),
+            *extra]
 
 
-def test_an_output_folder_that_cannot_take_the_files_is_refused_first(video: Path, tmp_path: Path, capsys) -> None:
+def test_an_output_folder_that_cannot_take_the_files_is_refused_first(video: Path, tmp_path: Path,
+                                                                      capsys) -> None:
     f = tmp_path / "afile"
     f.write_text("x")
     assert main(_rec_args(video, f)) == 1
@@ -111,9 +113,9 @@ def test_an_output_folder_that_cannot_take_the_files_is_refused_first(video: Pat
 
 
 def test_reference_ranges_round_to_frames_and_reach_the_clips_end(video: Path, tmp_path: Path) -> None:
-    assert main(["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2049:5.6003", "--features",
-                 str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out",
-                 str(tmp_path / "a"), "--focal", "2"]) == 0
+    assert main(["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2049:5.6003",
+                 "--features", str(video / "features.json"), "--keytimes", str(video / "keytimes.json"),
+                 "--out", str(tmp_path / "a"), "--focal", "2"]) == 0
     ref = mr.load_bvh(REF)
     text = f"6.0:{ref.duration:.3f}"  # the printed duration, rounded up past the last frame
     code = main(["synth", "--motion", REF, "--start", "6.0", "--out", str(tmp_path / "v")])
@@ -148,13 +150,15 @@ def test_overlay_and_view_videos(tmp_path: Path, capsys) -> None:
     cap.release()
     report = json.loads((out / "report.json").read_text())
     assert ok and frames == report["video"]["frames"] and img.shape[:2] == (1080, 1920)
-    assert main(["view", str(out), "--truth", ACTOR, "--truth-start", "2.25", "--out", str(tmp_path / "v.gif")]) == 0
+    assert main(["view", str(out), "--truth", ACTOR, "--truth-start", "2.25", "--out",
+                 str(tmp_path / "v.gif")]) == 0
     from PIL import Image
 
     with Image.open(tmp_path / "v.gif") as gif:
         assert gif.n_frames > 10 and gif.size == (960, 480)
         whole = gif.n_frames
-    assert main(["view", str(out), "--quiet", "--start", "0.4", "--end", "0.8", "--out", str(tmp_path / "p.gif")]) == 0
+    assert main(["view", str(out), "--quiet", "--start", "0.4", "--end", "0.8", "--out",
+                 str(tmp_path / "p.gif")]) == 0
     with Image.open(tmp_path / "p.gif") as gif:
         assert 0 < gif.n_frames < whole / 2
     assert main(["view", str(out), "--quiet", "--start", "9", "--out", str(tmp_path / "q.gif")]) == 1
@@ -196,8 +200,8 @@ def small_library(tmp_path_factory) -> Path:
 
 def test_keytimes_are_carried_over_from_a_reference(video: Path, tmp_path: Path, capsys) -> None:
     out = tmp_path / "k.json"
-    assert main(["keytimes", "--reference", REF, "--features", str(video / "features.json"), "--out", str(out),
-                 "--plot", str(tmp_path / "k.png")]) == 0
+    assert main(["keytimes", "--reference", REF, "--features", str(video / "features.json"), "--out",
+                 str(out), "--plot", str(tmp_path / "k.png")]) == 0
     assert (tmp_path / "k.png").stat().st_size > 10_000
     est = mr.load_keytimes(out)
     truth = mr.load_keytimes(video / "keytimes.json")
@@ -223,8 +227,8 @@ def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library:
     assert main(["library", "index", str(small_library)]) == 0
     assert (small_library / "cmu_10_04_walk.keytimes.json").exists()
     assert "detected" in capsys.readouterr().out
-    assert main(["library", "rank", "--library", str(small_library), "--features", str(video / "features.json"),
-                 "--out", str(tmp_path / "rank.json")]) == 0
+    assert main(["library", "rank", "--library", str(small_library), "--features",
+                 str(video / "features.json"), "--out", str(tmp_path / "rank.json")]) == 0
     ranking = json.loads((tmp_path / "rank.json").read_text())["ranking"]
     assert ranking[0]["clip"] == "cmu_10_01_soccer_kick" and ranking[0]["score"] < ranking[1]["score"]
     out = tmp_path / "rec"
@@ -285,7 +289,8 @@ def test_overlay_after_reconstruct_start_uses_the_same_part(tmp_path: Path, caps
     from motionrecon.render import _load_result
 
     long = tmp_path / "long"
-    assert main(["synth", "--motion", ACTOR, "--start", "1.5", "--end", "4.0", "--out", str(long), "--seed", "3"]) == 0
+    assert main(["synth", "--motion", ACTOR, "--start", "1.5", "--end", "4.0", "--out", str(long), "--seed",
+                 "3"]) == 0
     out = tmp_path / "rec"
     assert main(["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
                  str(long / "features.json"), "--keytimes", str(long / "keytimes.json"), "--start", "0.75",
@@ -301,11 +306,12 @@ def test_overlay_after_reconstruct_start_uses_the_same_part(tmp_path: Path, caps
 
 
 def test_library_with_keytimes_is_refused(video: Path, small_library: Path, tmp_path: Path, capsys) -> None:
-    assert main(["reconstruct", "--quiet", "--library", str(small_library), "--features", str(video / "features.json"),
-                 "--keytimes", str(video / "keytimes.json"), "--out", str(tmp_path / "o")]) == 1
+    assert main(["reconstruct", "--quiet", "--library", str(small_library), "--features",
+                 str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out",
+                 str(tmp_path / "o")]) == 1
     assert "--keytimes with --library" in capsys.readouterr().err and not (tmp_path / "o").exists()
-    assert main(["library", "rank", "--library", str(small_library), "--features", str(video / "features.json"),
-                 "--top", "0"]) == 1
+    assert main(["library", "rank", "--library", str(small_library), "--features",
+                 str(video / "features.json"), "--top", "0"]) == 1
     assert "--top 0" in capsys.readouterr().err
 
 
@@ -349,10 +355,9 @@ def test_the_command_line_starts_without_numpy_or_the_core():
     import subprocess
     import sys
 
-    code = ("import sys, motionrecon, motionrecon.cli; "
-            "from motionrecon.cli import main\n"
-            "try:\n    main(['--help'])\nexcept SystemExit:\n    pass\n"
-            "print(sorted(m for m in ('numpy', 'motionrecon._core', 'matplotlib', 'cv2') if m in sys.modules))")
+    code = ("import sys, motionrecon, motionrecon.cli; from motionrecon.cli import main\ntry:\n    "
+            "main(['--help'])\nexcept SystemExit:\n    pass\nprint(sorted(m for m in ('numpy', "
+            "'motionrecon._core', 'matplotlib', 'cv2') if m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == "[]"

@@ -24,7 +24,8 @@ def test_info_prints_skeleton_and_fk(capsys) -> None:
 def test_info_reports_errors_without_traceback(tmp_path: Path) -> None:
     bad = tmp_path / "bad.bvh"
     bad.write_text("HIERARCHY\nROOT Hips\n{\n")
-    proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", str(bad)], capture_output=True, text=True)
+    proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", str(bad)], capture_output=True,
+                          text=True)
     assert proc.returncode == 1
     assert f"{bad}:4:" in proc.stderr or f"{bad}:3:" in proc.stderr
     assert "Traceback" not in proc.stderr

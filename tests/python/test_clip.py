@@ -41,7 +41,8 @@ def test_find_faults_swaps_back_and_drops_jumps(kick_video) -> None:
 def test_find_faults_leaves_a_clean_clip_alone(kick_video) -> None:
     _, clean = kick_video
     noisy = clean.points + np.random.default_rng(0).normal(scale=0.002, size=clean.points.shape)
-    _, conf, faults = find_faults(clean.point_names, noisy, clean.confidences, clean.points, feature_sigma=0.005)
+    _, conf, faults = find_faults(clean.point_names, noisy, clean.confidences, clean.points,
+                                  feature_sigma=0.005)
     assert faults.swapped_frames == () and faults.outliers == ()
     assert np.array_equal(conf, clean.confidences)
 
@@ -65,7 +66,8 @@ def test_the_clip_solve_beats_each_frame_alone_under_a_detectors_faults() -> Non
     # One pairing of the harder protocol: a detector's errors (swaps and outliers included),
     # a pitched view, 25 Hz. The whole-clip pipeline must beat the per-frame one and the
     # timewarped reference, keep the camera continuous and find the swapped frames.
-    r = run_pairing(DATA, "cmu_10_05_soccer_kick", "cmu_10_01_soccer_kick", "impact", 0, 0, HARD, suite="hard")
+    r = run_pairing(DATA, "cmu_10_05_soccer_kick", "cmu_10_01_soccer_kick", "impact", 0, 0, HARD,
+                    suite="hard")
     rows = r["rows"]
     clip, frames = rows["spacing 1"], rows["frames pipeline"]
     assert clip["mpjpe_features_mm"] < 0.75 * frames["mpjpe_features_mm"]
@@ -83,8 +85,10 @@ def test_structured_and_ceres_backends_agree(kick_video) -> None:
     reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
     out = {}
     for backend in ("structured", "ceres"):
-        clip = mr.ClipSolverOptions(backend=backend, max_iterations=60, linear_iterations=40, function_tolerance=1e-10)
-        out[backend] = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(clip=clip, repair_faults=False,
+        clip = mr.ClipSolverOptions(backend=backend, max_iterations=60, linear_iterations=40,
+                                    function_tolerance=1e-10)
+        out[backend] = mr.reconstruct(reference, feats, rk, vk,
+                                      mr.ReconstructOptions(clip=clip, repair_faults=False,
                                                                                 adapt_to_noise=False))
     a, b = out["structured"].clip, out["ceres"].clip
     assert a.final_cost == pytest.approx(b.final_cost, rel=2e-3)
@@ -130,7 +134,8 @@ def test_prior_robust_angle_is_checked() -> None:
         mr.ReconstructOptions(prior_robust_angle=-0.1).validate()
 
 
-def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video, monkeypatch) -> None:
+def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
+                                                                               monkeypatch) -> None:
     # num_threads=1 runs the branch choice's two passes one after the other (no Python
     # thread started); 2 threads run them side by side; the reconstruction is the same.
     import threading

@@ -33,14 +33,16 @@ try:
     MISSING = None
 except MotionreconError as e:
     MISSING = str(e)
-needs_mediapipe = pytest.mark.skipif(MISSING is not None, reason=f"the detect extra is not installed: {MISSING}")
+needs_mediapipe = pytest.mark.skipif(MISSING is not None,
+                                     reason=f"the detect extra is not installed: {MISSING}")
 
 
 def _person_tracks(start: float, shift_px: float) -> dict[str, np.ndarray]:
     """Pixel tracks (F, 2) of every skeleton point of the walk from ``start`` s, 41 frames."""
     walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
     names = list(walk.skeleton.point_names)
-    feats = synthesize_features(walk, TrackingCamera(azimuth=60.0, elevation=5.0, distance=4.5, focal_length=2.0),
+    feats = synthesize_features(walk, TrackingCamera(azimuth=60.0, elevation=5.0, distance=4.5,
+                                                     focal_length=2.0),
                                 fps=FPS, start=start, end=start + 40 / FPS, image_size=(W, H), points=names)
     px = feats.to_pixels(feats.points)
     return {n: px[:, i] + [shift_px, 0.0] for i, n in enumerate(names)}
@@ -169,14 +171,15 @@ def test_detect_reconstruct_overlay_from_the_command_line(walker, tmp_path):
     video, _ = walker
     run = [sys.executable, "-m", "motionrecon"]
     feats = tmp_path / "features.json"
-    p = subprocess.run(run + ["detect", str(video), "--out", str(feats), "--quiet"], capture_output=True, text=True)
+    p = subprocess.run(run + ["detect", str(video), "--out", str(feats), "--quiet"], capture_output=True,
+                       text=True)
     assert p.returncode == 0, p.stderr
     assert "person found in 100% of the frames" in p.stdout
     assert "XNNPACK" not in p.stderr and "W0000" not in p.stderr  # MediaPipe's start-up noise is silenced
     assert json.loads(feats.read_text())["fps"] == pytest.approx(FPS)
     out = tmp_path / "out"
-    p = subprocess.run(run + ["reconstruct", "--library", str(DATA), "--features", str(feats), "--out", str(out),
-                              "--quiet"], capture_output=True, text=True)
+    p = subprocess.run(run + ["reconstruct", "--library", str(DATA), "--features", str(feats), "--out",
+                              str(out), "--quiet"], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     report = json.loads((out / "report.json").read_text())
     assert report["inputs"]["reference_choice"]["clip"] == "cmu_10_04_walk"

@@ -31,7 +31,8 @@ def test_openpose_folder(tmp_path: Path) -> None:
             kp = body25(f)
             kp[3 * BODY_25.index("LKnee") + 2] = 0.0
             people = [{"person_id": [-1], "pose_keypoints_2d": kp}]
-        (tmp_path / f"clip_{f:012d}_keypoints.json").write_text(json.dumps({"version": 1.3, "people": people}))
+        (tmp_path / f"clip_{f:012d}_keypoints.json").write_text(json.dumps({"version": 1.3,
+                                                                            "people": people}))
     feats = load_openpose(tmp_path, fps=25, image_size=(W, H))
     assert feats.num_frames == 3 and feats.fps == 25
     # The pelvis, neck and head are virtual points, not the mocap root, Neck and Head joints.
@@ -52,7 +53,8 @@ def test_openpose_folder(tmp_path: Path) -> None:
     knee = feats.point_names.index("LeftLeg")
     assert feats.confidences[2, knee] == 0.0 and np.isnan(feats.points[2, knee]).all()
     assert any("several people" in n for n in feats.notes)
-    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap"
+                           / "cmu_10_04_walk.bvh").skeleton
     from motionrecon.detectors import VIRTUAL_POINTS
 
     for n in feats.point_names:
@@ -62,7 +64,8 @@ def test_openpose_folder(tmp_path: Path) -> None:
 
 def test_openpose_person_id_and_errors(tmp_path: Path) -> None:
     for f in range(2):
-        people = [{"person_id": [7], "pose_keypoints_2d": body25(0)}, {"person_id": [3], "pose_keypoints_2d": body25(50)}]
+        people = [{"person_id": [7], "pose_keypoints_2d": body25(0)},
+                  {"person_id": [3], "pose_keypoints_2d": body25(50)}]
         (tmp_path / f"v_{f:012d}_keypoints.json").write_text(json.dumps({"people": people}))
     feats = load_openpose(tmp_path, fps=30, image_size=(W, H), person=3)
     i = feats.point_names.index("LeftUpLeg")
@@ -70,7 +73,8 @@ def test_openpose_person_id_and_errors(tmp_path: Path) -> None:
     assert feats.points[0, i] == pytest.approx(norm(150 + 10 * k, 50 + 5 * k))
     with pytest.raises(mr.InvalidArgumentError, match="no frame has person 9"):
         load_openpose(tmp_path, fps=30, image_size=(W, H), person=9)
-    (tmp_path / f"v_{5:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": [1, 2, 3]}]}))
+    people = [{"pose_keypoints_2d": [1, 2, 3]}]
+    (tmp_path / f"v_{5:012d}_keypoints.json").write_text(json.dumps({"people": people}))
     with pytest.raises(mr.FileFormatError, match="75 finite numbers"):
         load_openpose(tmp_path, fps=30, image_size=(W, H))
     with pytest.raises(mr.FileFormatError, match="no \\*_keypoints.json"):
@@ -84,7 +88,8 @@ def coco_kp(offset: float, vis: float = 2.0) -> list[float]:
 def test_coco_results(tmp_path: Path) -> None:
     results = [{"image_id": 2, "category_id": 1, "keypoints": coco_kp(2), "score": 0.9, "track_id": 1},
                {"image_id": 1, "category_id": 1, "keypoints": coco_kp(1), "score": 0.9, "track_id": 1},
-               {"image_id": 1, "category_id": 1, "keypoints": coco_kp(90, vis=0.3), "score": 0.4, "track_id": 2}]
+               {"image_id": 1, "category_id": 1, "keypoints": coco_kp(90, vis=0.3), "score": 0.4,
+                "track_id": 2}]
     p = tmp_path / "results.json"
     p.write_text(json.dumps(results))
     feats = load_coco(p, fps=30, image_size=(W, H))
@@ -135,18 +140,20 @@ def test_import_command_writes_features_reconstruct_reads(tmp_path: Path, capsys
                  "--out", str(out)]) == 0
     captured = capsys.readouterr()
     assert "several people" in captured.err and "2 frames" in captured.out
-    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap"
+                           / "cmu_10_04_walk.bvh").skeleton
     f = load_features(out, skeleton)
     assert f.num_frames == 2 and "LeftUpLeg" in f.point_names
-    assert main(["import", "--format", "coco", str(tmp_path / "none.json"), "--fps", "30", "--image-size", "10x10",
-                 "--out", str(tmp_path / "g.json")]) == 1
+    assert main(["import", "--format", "coco", str(tmp_path / "none.json"), "--fps", "30", "--image-size",
+                 "10x10", "--out", str(tmp_path / "g.json")]) == 1
     assert "cannot read" in capsys.readouterr().err and not (tmp_path / "g.json").exists()
 
 
 def test_virtual_points_join_the_skeleton_for_the_solve() -> None:
     from motionrecon.detectors import virtual_point_positions, with_virtual_points
 
-    clip = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_01_soccer_kick.bvh").slice(500, 560)
+    clip = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap"
+                       / "cmu_10_01_soccer_kick.bvh").slice(500, 560)
     s2 = with_virtual_points(clip.skeleton, clip, ["MidHip", "MidShoulder", "MidEars"])
     assert s2.num_joints == clip.skeleton.num_joints and s2.dof_map.num_dofs == clip.skeleton.dof_map.num_dofs
     aug = mr.Motion(s2, clip.frame_time, clip.root_positions, clip.rotations)
@@ -162,12 +169,15 @@ def test_a_users_detector_map(tmp_path: Path) -> None:
 
     results = [{"image_id": i, "keypoints": coco_kp(i), "score": 0.9} for i in range(2)]
     (tmp_path / "r.json").write_text(json.dumps(results))
-    (tmp_path / "map.json").write_text(json.dumps({"map": {"LeftLeg": "left_knee", "MidHip": ["left_hip", "right_hip"]}}))
-    feats = load_coco(tmp_path / "r.json", fps=30, image_size=(W, H), mapping=load_detector_map(tmp_path / "map.json"))
+    (tmp_path / "map.json").write_text(json.dumps({"map": {"LeftLeg": "left_knee",
+                                                           "MidHip": ["left_hip", "right_hip"]}}))
+    feats = load_coco(tmp_path / "r.json", fps=30, image_size=(W, H),
+                      mapping=load_detector_map(tmp_path / "map.json"))
     assert feats.point_names == ("LeftLeg", "MidHip")
     (tmp_path / "bad.json").write_text(json.dumps({"LeftLeg": "left_kneecap"}))
     with pytest.raises(mr.InvalidArgumentError, match="left_kneecap"):
-        load_coco(tmp_path / "r.json", fps=30, image_size=(W, H), mapping=load_detector_map(tmp_path / "bad.json"))
+        load_coco(tmp_path / "r.json", fps=30, image_size=(W, H),
+                  mapping=load_detector_map(tmp_path / "bad.json"))
     (tmp_path / "bad2.json").write_text(json.dumps({"LeftLeg": 3}))
     with pytest.raises(mr.FileFormatError, match="keypoint name"):
         load_detector_map(tmp_path / "bad2.json")
@@ -181,8 +191,8 @@ def test_imported_detections_reconstruct_end_to_end(tmp_path: Path) -> None:
 
     data = Path(__file__).resolve().parents[2] / "data" / "mocap"
     actor = mr.load_bvh(data / "cmu_10_02_soccer_kick.bvh")
-    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=30.0, noise_px=1.0, start=2.25, end=3.45,
-                                style="body25")
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=30.0, noise_px=1.0, start=2.25,
+                                end=3.45, style="body25")
     px = feats.to_pixels(feats.points)
     from motionrecon.keypoints import OPENPOSE_TO_CMU
 
@@ -194,15 +204,16 @@ def test_imported_detections_reconstruct_end_to_end(tmp_path: Path) -> None:
             names = source if isinstance(source, tuple) else (source,)
             for n in names:  # a mid-point's two ears both at the mid-point
                 kp[BODY_25.index(n)] = [px[f, k, 0], px[f, k, 1], 0.9]
-        (folder / f"v_{f:012d}_keypoints.json").write_text(json.dumps({"people": [{"pose_keypoints_2d": kp.ravel().tolist()}]}))
-    (tmp_path / "keys.json").write_text(json.dumps(
-        mr.load_keytimes(data / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 2.25 + feats.duration).to_dict()))
+        people = [{"pose_keypoints_2d": kp.ravel().tolist()}]
+        (folder / f"v_{f:012d}_keypoints.json").write_text(json.dumps({"people": people}))
+    keys = mr.load_keytimes(data / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 2.25 + feats.duration)
+    (tmp_path / "keys.json").write_text(json.dumps(keys.to_dict()))
     assert main(["import", "--format", "openpose", str(folder), "--fps", "30", "--image-size", "1920x1080",
                  "--out", str(tmp_path / "f.json")]) == 0
     out = tmp_path / "rec"
-    assert main(["reconstruct", "--quiet", "--reference", str(data / "cmu_10_01_soccer_kick.bvh"), "--reference-range",
-                 "4.2:5.7", "--features", str(tmp_path / "f.json"), "--keytimes", str(tmp_path / "keys.json"),
-                 "--out", str(out)]) == 0
+    assert main(["reconstruct", "--quiet", "--reference", str(data / "cmu_10_01_soccer_kick.bvh"),
+                 "--reference-range", "4.2:5.7", "--features", str(tmp_path / "f.json"), "--keytimes",
+                 str(tmp_path / "keys.json"), "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
     rows = {r["row"]: r["mean"] for r in report["table2"]}
     assert rows["reconstructed"] * 10 < rows["timewarped"]
@@ -219,7 +230,8 @@ def test_coco_frame_ids_keep_the_timing_and_bad_values_are_errors(tmp_path: Path
     named = load_coco(p, fps=30, image_size=(W, H))
     knee = named.point_names.index("LeftLeg")
     k = COCO_17.index("left_knee")
-    assert [round(named.to_pixels(named.points[f, knee])[0]) for f in range(3)] == [201 + 8 * k, 202 + 8 * k, 210 + 8 * k]
+    assert [round(named.to_pixels(named.points[f, knee])[0]) for f in range(3)] == [201 + 8 * k, 202 + 8 * k,
+                                                                                    210 + 8 * k]
     for bad, says in (([1, 2], "image_id"), (1, "an integer of 401 digits")):
         entry = {"image_id": bad, "keypoints": coco_kp(0)} if says == "image_id" else \
             {"image_id": 1, "keypoints": [10 ** 400] + coco_kp(0)[1:]}
@@ -235,9 +247,11 @@ def test_virtual_points_need_their_joints_and_import_needs_a_file_name(tmp_path:
     from motionrecon.cli import main
     from motionrecon.features import load_features
 
-    other = mr.load_bvh(Path(__file__).resolve().parents[1] / "fixtures" / "two_joints.bvh", scale=1.0).skeleton
+    other = mr.load_bvh(Path(__file__).resolve().parents[1] / "fixtures" / "two_joints.bvh",
+                        scale=1.0).skeleton
     p = tmp_path / "f.json"
-    p.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["MidHip"], "frames": [[[1, 2]], [[1, 2]]]}))
+    p.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["MidHip"],
+                             "frames": [[[1, 2]], [[1, 2]]]}))
     with pytest.raises(mr.InvalidArgumentError, match="virtual point 'MidHip'"):
         load_features(p, other)
     assert main(["import", "--format", "coco", str(p), "--fps", "30", "--image-size", "10x10",
@@ -256,13 +270,14 @@ def test_import_keeps_a_part_of_the_video(tmp_path: Path, capsys) -> None:
     assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
                  "--start", "3.12", "--end", "4.08", "--out", str(out)]) == 0
     assert "frames 156-204" in capsys.readouterr().err
-    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap" / "cmu_10_04_walk.bvh").skeleton
+    skeleton = mr.load_bvh(Path(__file__).resolve().parents[2] / "data" / "mocap"
+                           / "cmu_10_04_walk.bvh").skeleton
     part, whole = load_features(out, skeleton), load_mediapipe(src, 50.0, (1280, 720))
     assert part.num_frames == 49
     present = part.confidences > 0
     assert np.allclose(part.points[present], whole.points[156:205][present], atol=1e-6)
-    for start, end, message in [(9.0, None, "after the video's last frame"), (2.0, 1.0, "must not come before"),
-                                (-1.0, None, ">= 0")]:
+    for start, end, message in [(9.0, None, "after the video's last frame"),
+                                (2.0, 1.0, "must not come before"), (-1.0, None, ">= 0")]:
         with pytest.raises(mr.InvalidArgumentError, match=message):
             whole.window(start, end)
     assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",

@@ -35,7 +35,8 @@ def test_the_shipped_file_is_the_built_in_cmu_map(skeleton) -> None:
 def test_a_map_round_trips_through_its_file(skeleton, tmp_path: Path) -> None:
     knee = [[1.0, 0.0, 0.0]]
     dm = mr.dof_map_from_dict(skeleton, {"root_translation": False,
-                                         "joints": {"Hips": "ball", "LeftLeg": knee, "RightUpLeg": [[0, 1, 0], [0, 0, 1]]}})
+                                         "joints": {"Hips": "ball", "LeftLeg": knee,
+                                                    "RightUpLeg": [[0, 1, 0], [0, 0, 1]]}})
     assert not dm.root_translation
     assert dm.num_dofs == 3 + 1 + 2
     assert dm.joint_dofs[skeleton.joint_index("Head")] == 0  # not listed: no DOF

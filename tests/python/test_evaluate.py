@@ -27,7 +27,8 @@ def rot_y(deg: float) -> np.ndarray:
 
 def quat_of(r: np.ndarray) -> np.ndarray:
     w = np.sqrt(max(1e-12, 1 + np.trace(r))) / 2
-    return np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w), (r[1, 0] - r[0, 1]) / (4 * w)])
+    return np.array([w, (r[2, 1] - r[1, 2]) / (4 * w), (r[0, 2] - r[2, 0]) / (4 * w),
+                     (r[1, 0] - r[0, 1]) / (4 * w)])
 
 
 def moved(m: mr.Motion, roots: np.ndarray | None = None, rotations: np.ndarray | None = None) -> mr.Motion:
@@ -37,8 +38,8 @@ def moved(m: mr.Motion, roots: np.ndarray | None = None, rotations: np.ndarray |
 
 def test_a_motion_against_itself_scores_zero(walk: mr.Motion) -> None:
     e = evaluate(walk, walk)
-    for name in ("mpjpe_mm", "mpjpe_features_mm", "pa_mpjpe_mm", "joint_angle_deg", "acceleration_error_mm_s2",
-                 "root_error_mm"):
+    for name in ("mpjpe_mm", "mpjpe_features_mm", "pa_mpjpe_mm", "joint_angle_deg",
+                 "acceleration_error_mm_s2", "root_error_mm"):
         assert getattr(e, name) == pytest.approx(0.0, abs=1e-6), name
     assert e.jitter_mm_s3 == pytest.approx(e.jitter_truth_mm_s3)
 
@@ -53,7 +54,8 @@ def test_one_rotation_and_a_shift_of_the_whole_clip_are_forgiven(walk: mr.Motion
     assert e.mpjpe_mm == pytest.approx(0.0, abs=1e-6)
     assert e.pa_mpjpe_mm == pytest.approx(0.0, abs=1e-6)
     assert e.root_error_mm == pytest.approx(0.0, abs=1e-6)
-    assert e.joint_angle_deg == pytest.approx(0.0, abs=1e-6)  # the root's own rotation is not a DOF joint angle
+    # The root's own rotation is not a DOF joint angle.
+    assert e.joint_angle_deg == pytest.approx(0.0, abs=1e-6)
 
 
 def test_a_bent_joint_gives_its_angle(walk: mr.Motion) -> None:

@@ -22,7 +22,8 @@ def test_every_loader_has_a_seed():
     assert {loader for loader, _ in CASES} == set(fuzz_loaders.LOADERS)
 
 
-@pytest.mark.parametrize("loader, path", CASES, ids=[f"{loader}/{p.parent.parent.name}/{p.name}" for loader, p in CASES])
+@pytest.mark.parametrize("loader, path", CASES,
+                         ids=[f"{loader}/{p.parent.parent.name}/{p.name}" for loader, p in CASES])
 def test_replay(loader, path):
     fuzz_loaders.check(loader, path.read_bytes())
 

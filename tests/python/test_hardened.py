@@ -105,8 +105,8 @@ def test_coco_string_ids_with_other_digits_sort_without_a_bare_error(tmp_path):
     assert feats.num_frames == 3
 
 
-@pytest.mark.parametrize("x, says", [(-1e308, "not finite or more than 10 image sizes out"), ("0.5", "finite numbers x, y"),
-                                     (True, "finite numbers x, y")])
+@pytest.mark.parametrize("x, says", [(-1e308, "not finite or more than 10 image sizes out"),
+                                     ("0.5", "finite numbers x, y"), (True, "finite numbers x, y")])
 def test_mediapipe_values_are_checked_after_the_scaling(x, says, tmp_path):
     frame = [{"x": 0.5, "y": 0.5, "visibility": 0.9} for _ in range(33)]
     bad = [dict(p) for p in frame]
@@ -117,8 +117,8 @@ def test_mediapipe_values_are_checked_after_the_scaling(x, says, tmp_path):
         load_mediapipe(p, 30, (640, 480))
 
 
-BVH = ("HIERARCHY\nROOT {root}\n{{\n OFFSET 0 {offset} 0\n CHANNELS 3 Xposition Yposition Zposition\n End Site\n {{\n"
-       "  OFFSET 0 1 0\n }}\n}}\nMOTION\nFrames: 2\nFrame Time: 0.1\n{x} 0 0\n0 0 0\n")
+BVH = ("HIERARCHY\nROOT {root}\n{{\n OFFSET 0 {offset} 0\n CHANNELS 3 Xposition Yposition Zposition\n End "
+       "Site\n {{\n  OFFSET 0 1 0\n }}\n}}\nMOTION\nFrames: 2\nFrame Time: 0.1\n{x} 0 0\n0 0 0\n")
 
 
 @pytest.mark.parametrize("root, offset, x, says", [
@@ -137,7 +137,8 @@ def test_bvh_names_and_values_are_checked_in_the_core(root, offset, x, says, tmp
 
 def test_keytime_names_must_be_text(tmp_path):
     p = tmp_path / "k.json"
-    p.write_text(json.dumps({"groups": {"l\u0007": {"joints": ["LeftFoot"], "times": [0.5], "events": ["off"]}}}))
+    p.write_text(json.dumps({"groups": {"l\u0007": {"joints": ["LeftFoot"], "times": [0.5],
+                                                    "events": ["off"]}}}))
     with pytest.raises(mr.FileFormatError, match="control characters"):
         mr.load_keytimes(p)
 
@@ -151,6 +152,7 @@ def test_a_number_beyond_a_double_is_an_error_not_infinity(tmp_path):
 
 def test_direction_overrides_are_not_names(tmp_path):
     p = tmp_path / "k.json"
-    p.write_text(json.dumps({"groups": {"l\u202e": {"joints": ["LeftFoot"], "times": [0.5], "events": ["off"]}}}))
+    p.write_text(json.dumps({"groups": {"l\u202e": {"joints": ["LeftFoot"], "times": [0.5],
+                                                    "events": ["off"]}}}))
     with pytest.raises(mr.FileFormatError, match="direction overrides"):
         mr.load_keytimes(p)

@@ -68,7 +68,8 @@ def test_detected_walk_contacts_alternate_and_hold_the_foot_still() -> None:
     # During each complete detected contact (strike to off) the toe slides less than 10 cm.
     kin = mr.Kinematics(motion.skeleton)
     toe = motion.skeleton.point_index("LeftToeBase")
-    pos = np.array([kin.forward(motion.root_positions[f], motion.rotations[f])[toe] for f in range(len(motion))])
+    pos = np.array([kin.forward(motion.root_positions[f], motion.rotations[f])[toe]
+                    for f in range(len(motion))])
     complete = [(a, b) for a, b in k.groups["left_foot"].contact_intervals(motion.duration)
                 if a > 0.0 and b < motion.duration]
     assert len(complete) >= 2
@@ -101,7 +102,8 @@ def test_round_trip_and_contact_intervals(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize("data, message", [
     ({"group": {}}, "expected an object"),
-    ({"groups": {"l": {"joints": LEG, "times": [1.0, 0.5], "events": ["off", "strike"]}}}, "strictly increasing"),
+    ({"groups": {"l": {"joints": LEG, "times": [1.0, 0.5], "events": ["off", "strike"]}}},
+     "strictly increasing"),
     ({"groups": {"l": {"joints": LEG, "times": [0.5], "events": ["off", "strike"]}}}, "1 times but 2 events"),
     ({"groups": {"l": {"joints": LEG, "times": [0.5, 0.7], "events": ["off", "off"]}}}, "alternates"),
     ({"groups": {"l": {"joints": LEG, "times": [0.5, 0.7]}}}, "lacks"),
@@ -148,7 +150,8 @@ def test_reference_and_video_must_mark_the_same_events() -> None:
 
 
 def test_huge_numbers_and_clips_without_motion_are_errors(tmp_path: Path) -> None:
-    p = write(tmp_path, '{"groups": {"l": {"joints": ["LeftFoot"], "times": [1' + "0" * 400 + '], "events": ["off"]}}}')
+    p = write(tmp_path, '{"groups": {"l": {"joints": ["LeftFoot"], "times": [1' + "0" * 400
+              + '], "events": ["off"]}}}')
     with pytest.raises(mr.FileFormatError, match=r"an integer of 401 digits \(at most 20\)"):
         load_keytimes(p)
     walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")

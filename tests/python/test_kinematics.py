@@ -1,4 +1,5 @@
-"""Forward kinematics against an independent scipy computation, and the Jacobian against finite differences."""
+"""Forward kinematics against an independent scipy computation, and the Jacobian against finite
+differences."""
 
 from __future__ import annotations
 
@@ -113,7 +114,8 @@ def test_jacobian_matches_finite_differences(kick: mr.Motion, frame: int) -> Non
         assert jac.shape == (5, 3, 40)
         num = numeric_jacobian(k, kick.root_positions[frame], kick.rotations[frame], theta, points)
         np.testing.assert_allclose(jac, num, atol=1e-8)
-        np.testing.assert_allclose(pos, k.forward(*k.apply_dofs(kick.root_positions[frame], kick.rotations[frame], theta))[points])
+        np.testing.assert_allclose(pos, k.forward(*k.apply_dofs(kick.root_positions[frame],
+                                                                kick.rotations[frame], theta))[points])
 
 
 def test_jacobian_structure(kick: mr.Motion) -> None:

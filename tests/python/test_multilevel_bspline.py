@@ -112,7 +112,8 @@ def test_review_regressions() -> None:
     b = mr.MultilevelBSpline.fit(t3, z2, 1 / 24).evaluate(t3)
     np.testing.assert_allclose(a[:, 1:], b[:, 1:], atol=1e-12)
     # Huge weights and absurdly fine spacings.
-    r = mr.MultilevelBSpline.fit(np.arange(50.0), np.sin(np.arange(50.0))[:, None], 1.0, weights=np.full(50, 1e308))
+    r = mr.MultilevelBSpline.fit(np.arange(50.0), np.sin(np.arange(50.0))[:, None], 1.0,
+                                 weights=np.full(50, 1e308))
     assert np.all(np.isfinite(r.evaluate([10.0])))
     with pytest.raises(ValueError, match="too small"):
         mr.MultilevelBSpline.fit(np.arange(10.0), np.arange(10.0)[:, None], 3e-6)

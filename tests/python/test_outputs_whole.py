@@ -33,8 +33,8 @@ def video(kick_video) -> Path:
 
 def _args(video: Path, out: Path, *extra: str) -> list[str]:
     return ["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
-            str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out), "--focal",
-            "2", *extra]
+            str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out),
+            "--focal", "2", *extra]
 
 
 def _stray(parent: Path) -> list[str]:

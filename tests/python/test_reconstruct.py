@@ -28,7 +28,8 @@ def kick():
     actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
     rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
-    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0,
+                                                      focal_length=2.0),
                                 fps=30.0, noise_px=NOISE_PX, occlusion=0.1, seed=1, start=2.25, end=3.45)
     result = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(knot_spacing=1.0))
     return ref, feats, vk, result
@@ -51,7 +52,8 @@ def test_the_fit_reaches_the_noise_floor(kick, solve: str, floors: float) -> Non
     ref, feats, vk, r = kick
     if solve == "frames":
         rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
-        r = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(knot_spacing=1.0, solve="frames"))
+        r = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk,
+                        ReconstructOptions(knot_spacing=1.0, solve="frames"))
     noise_floor = 2.0 * (NOISE_PX / 960.0) ** 2 * (feats.confidences > 0).sum(axis=1).mean()
     rows = {row["row"]: row["mean"] for row in r.table()}
     assert rows["reconstructed"] * 10.0 <= rows["timewarped"]
@@ -117,7 +119,8 @@ def test_bad_options_are_named() -> None:
 def test_actor_scale_scales_the_skeleton_and_the_root_path(kick) -> None:
     ref, feats, vk, r = kick
     rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
-    big = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(actor_scale=1.1, root="reference"))
+    big = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk,
+                      ReconstructOptions(actor_scale=1.1, root="reference"))
     base = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(root="reference"))
     assert np.allclose(big.motion.skeleton.offsets, 1.1 * base.motion.skeleton.offsets)
     assert np.allclose(big.motion.root_positions, 1.1 * base.motion.root_positions)

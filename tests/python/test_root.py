@@ -17,8 +17,9 @@ DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 
 
 @pytest.mark.parametrize("field, value", [("knot_spacing", 0.0), ("knot_spacing", float("nan")),
-                                          ("ik_iterations", -1), ("ik_iterations", 2.5), ("ik_damping", -1e-3),
-                                          ("ik_blend", float("inf")), ("ground_blend", 0.0)])
+                                          ("ik_iterations", -1), ("ik_iterations", 2.5),
+                                          ("ik_damping", -1e-3), ("ik_blend", float("inf")),
+                                          ("ground_blend", 0.0)])
 def test_root_options_are_checked(field: str, value: object) -> None:
     with pytest.raises(mr.InvalidArgumentError, match=f"RootOptions.{field}"):
         replace(RootOptions(), **{field: value}).validate()
@@ -56,7 +57,8 @@ def test_the_stance_feet_stay_put_and_above_the_ground() -> None:
     walk, drifted, intervals = _walk_with_a_drifting_root()
     feet = {f: spec["points"] for f, spec in CMU_FEET.items()}
     legs = {f: spec["joints"] for f, spec in CMU_FEET.items()}
-    _, before = estimate_root(drifted, walk, feet, intervals, legs, RootOptions(ik_iterations=0, ground=False))
+    _, before = estimate_root(drifted, walk, feet, intervals, legs,
+                              RootOptions(ik_iterations=0, ground=False))
     out, info = estimate_root(drifted, walk, feet, intervals, legs)
     assert info["flights"] == []
     for foot in feet:

@@ -36,7 +36,8 @@ def test_shipped_dof_map_file_is_the_builtin_map(kick: mr.Motion) -> None:
 
 def test_declare_another_dof_map(kick: mr.Motion, tmp_path: Path) -> None:
     s = kick.skeleton
-    spec = {"root_translation": False, "joints": {"Hips": "ball", "LeftLeg": [[1, 0, 0]], "Neck": [[1, 0, 0], [0, 0, 1]]}}
+    spec = {"root_translation": False, "joints": {"Hips": "ball", "LeftLeg": [[1, 0, 0]],
+                                                  "Neck": [[1, 0, 0], [0, 0, 1]]}}
     dm = mr.dof_map_from_dict(s, spec)
     assert dm.num_dofs == 6 and not dm.root_translation
     s2 = s.with_dof_map(dm)
@@ -114,7 +115,8 @@ def test_motion_construction_slicing_and_sampling(kick: mr.Motion) -> None:
     part = kick.slice(10, 20)
     np.testing.assert_array_equal(part.rotations, kick.rotations[10:20])
     roots, rots = kick.sample(np.array([10.5 * kick.frame_time]))
-    np.testing.assert_allclose(roots[0], 0.5 * (kick.root_positions[10] + kick.root_positions[11]), atol=1e-12)
+    np.testing.assert_allclose(roots[0], 0.5 * (kick.root_positions[10] + kick.root_positions[11]),
+                               atol=1e-12)
     assert rots.shape == (1, 31, 4)
     low = kick.resample(24.0)
     assert low.fps == pytest.approx(24.0)

@@ -1,4 +1,5 @@
-"""The per-frame pose + camera solver from Python: accuracy on synthetic views of real mocap, and bad input."""
+"""The per-frame pose + camera solver from Python: accuracy on synthetic views of real mocap, and bad
+input."""
 
 from __future__ import annotations
 
@@ -14,8 +15,8 @@ FEATURES = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpL
             "RightHand"]
 
 
-def synthetic(kick: mr.Motion, frames: int = 5, perturb: float = 0.15, noise: float = 0.0, focal: float = math.inf,
-              seed: int = 0):
+def synthetic(kick: mr.Motion, frames: int = 5, perturb: float = 0.15, noise: float = 0.0,
+              focal: float = math.inf, seed: int = 0):
     """Truth = reference (+) random theta, seen by a known tracking camera."""
     s = kick.skeleton
     rng = np.random.default_rng(seed)
@@ -139,7 +140,8 @@ def test_review_regressions(kick: mr.Motion) -> None:
     none = s.with_dof_map(mr.DofMap(True, [None] * s.num_joints))
     feats = np.array([[[0, 0], [0.1, 0], [-0.1, 0], [0, 0.5]]], dtype=float)
     with pytest.raises(ValueError, match="no rotational DOF"):
-        mr.solve_frames(none, kick.rotations[:1], feats, ["Hips", "LeftUpLeg", "RightUpLeg", "Head"], backend="ceres")
+        mr.solve_frames(none, kick.rotations[:1], feats, ["Hips", "LeftUpLeg", "RightUpLeg", "Head"],
+                        backend="ceres")
     # Pixels instead of normalised coordinates are named as such.
     ref, good = synthetic(kick, frames=1)
     with pytest.raises(ValueError, match="not pixels"):

@@ -37,7 +37,8 @@ def _inputs():
 @pytest.fixture(scope="module")
 def walk():
     ref, feats, rk, vk = _inputs()
-    return {solve: reconstruct(ref, feats, rk, vk, ReconstructOptions(solve=solve)) for solve in ("clip", "frames")}
+    return {solve: reconstruct(ref, feats, rk, vk, ReconstructOptions(solve=solve))
+            for solve in ("clip", "frames")}
 
 
 def test_the_whole_clip_solve_walks(walk) -> None:
@@ -68,7 +69,8 @@ def test_the_report_carries_the_checks(walk, tmp_path: Path) -> None:
     import json
 
     report = json.loads((tmp_path / "out" / "report.json").read_text())
-    assert report["physics"]["camera_turn_deg"]["max"] == pytest.approx(walk["clip"].physics.camera_turn_deg.max())
+    turn = walk["clip"].physics.camera_turn_deg.max()
+    assert report["physics"]["camera_turn_deg"]["max"] == pytest.approx(turn)
     assert report["physics"]["flags"] == []
     assert report["clip_solve"]["iterations"] >= 1
     faults = report["clip_solve"]["faults"]
@@ -125,6 +127,7 @@ def test_the_command_line_from_the_whole_video(tmp_path: Path, capsys) -> None:
                            for n, g in marked.groups.items()})
     mr.save_keytimes(shifted, tmp_path / "k.json")
     assert main(["reconstruct", "--quiet", "--reference", str(ROOT / "mocap" / "cmu_10_04_walk.bvh"),
-                 "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes", str(tmp_path / "k.json"),
-                 "--start", "3.12", "--end", "4.08", "--out", str(tmp_path / "hand")]) == 0
+                 "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes",
+                 str(tmp_path / "k.json"), "--start", "3.12", "--end", "4.08", "--out",
+                 str(tmp_path / "hand")]) == 0
     assert json.loads((tmp_path / "hand" / "report.json").read_text())["physics"]["flags"] == []

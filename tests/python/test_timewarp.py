@@ -104,7 +104,8 @@ def test_keytimes_out_of_order_are_an_error(kick: mr.Motion) -> None:
     with pytest.raises(mr.InvalidArgumentError, match="outside the clip"):
         build_timewarp(ref, late, kick.duration, 2.0, kick.skeleton)
     with pytest.raises(mr.InvalidArgumentError, match="groups differ"):
-        build_timewarp(ref, Keytimes({"left_foot": vid.groups["left_foot"]}), kick.duration, 2.0, kick.skeleton)
+        build_timewarp(ref, Keytimes({"left_foot": vid.groups["left_foot"]}), kick.duration, 2.0,
+                       kick.skeleton)
     with pytest.raises(mr.InvalidArgumentError, match="at least two frames"):
         build_timewarp(ref, vid, kick.duration, 0.0, kick.skeleton)
     tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
