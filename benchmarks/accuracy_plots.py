@@ -13,13 +13,7 @@ import numpy as np
 
 import motionrecon as mr
 from motionrecon.evaluate import align_rotation
-
-BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"),
-         ("LeftFoot", "LeftToeBase"), ("Hips", "RightUpLeg"), ("RightUpLeg", "RightLeg"),
-         ("RightLeg", "RightFoot"), ("RightFoot", "RightToeBase"), ("Hips", "LowerBack"),
-         ("LowerBack", "Neck"), ("Neck", "Head"), ("Neck", "LeftArm"), ("LeftArm", "LeftForeArm"),
-         ("LeftForeArm", "LeftHand"), ("Neck", "RightArm"), ("RightArm", "RightForeArm"),
-         ("RightForeArm", "RightHand")]
+from motionrecon.render import BONES
 
 
 def _truth_at(kept: dict, motion: mr.Motion) -> mr.Motion:
