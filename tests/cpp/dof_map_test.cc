@@ -45,11 +45,11 @@ TEST(DofMap, JointIncrementIsTheAxesTimesTheJointsValues) {
 TEST(DofMap, RefusesAxesThatAreNoBasis) {
   const double nan = std::numeric_limits<double>::quiet_NaN();
   const std::vector<std::vector<std::vector<Vec3>>> bad = {
-      {{Vec3(0.0)}},                                                      // zero
-      {{Vec3(nan, 0, 0)}},                                                // not finite
-      {{}, {Vec3(1, 0, 0), Vec3(-2, 0, 0)}},                              // parallel
-      {{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(1, 1, 0)}},                    // in one plane
-      {{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(1, 1, 1)}},     // four
+      {{Vec3(0.0)}},                                                   // zero
+      {{Vec3(nan, 0, 0)}},                                             // not finite
+      {{}, {Vec3(1, 0, 0), Vec3(-2, 0, 0)}},                           // parallel
+      {{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(1, 1, 0)}},                 // in one plane
+      {{Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1), Vec3(1, 1, 1)}},  // four
   };
   for (const auto& axes : bad) {
     try {
