@@ -1,19 +1,25 @@
 # The two set-up commands of README.md:
 #   make demo   install what is missing, then run the main job on shipped data
 #   make test   install what is missing, then run every test (ctest + pytest)
-# Other targets: make fuzz [FUZZ_SECONDS=60] (every fuzz target), make bench (benchmarks, side
-# by side with peers), make clean.
+# Other targets: make lint (ruff and clang-format check the tracked files; make test runs it
+# first), make format (fixes what they can), make fuzz [FUZZ_SECONDS=60] (every fuzz target),
+# make bench (benchmarks, side by side with peers), make clean.
 
 PY      := .venv/bin/python
 CPP_BUILD := build/cpp
 PY_BUILD  := build/python
+# The pinned linters (requirements-lint.txt) and what they check: every tracked file of theirs.
+RUFF         := .venv/bin/ruff
+CLANG_FORMAT := .venv/bin/clang-format
+PY_FILES     = git ls-files -z '*.py' '*.pyi'
+CXX_FILES    = git ls-files -z '*.h' '*.cc'
 
-.PHONY: demo test setup setup-test setup-bench cpp-build cpp-test py-install py-test fuzz fuzz-smoke bench clean
+.PHONY: demo test setup setup-test setup-lint setup-bench lint lint-check format cpp-build cpp-test py-install py-test fuzz fuzz-smoke bench clean
 
 demo: setup py-install
 	$(PY) -m motionrecon demo --out build/demo
 
-test: setup-test cpp-test py-test fuzz-smoke
+test: setup-test lint-check cpp-test py-test fuzz-smoke
 
 setup:
 	@scripts/setup.sh
@@ -21,8 +27,24 @@ setup:
 setup-test:
 	@scripts/setup.sh test
 
+setup-lint:
+	@scripts/setup.sh lint
+
 setup-bench:
 	@scripts/setup.sh bench
+
+# ruff check with the rules of pyproject.toml (no ruff format: CONTRIBUTING.md) and clang-format
+# with .clang-format, changing nothing; make format applies their fixes.
+lint: setup-lint lint-check
+
+lint-check:
+	$(PY_FILES) | xargs -0 $(RUFF) check --force-exclude --no-cache
+	$(CXX_FILES) | xargs -0 $(CLANG_FORMAT) --dry-run --Werror
+	@echo "lint: ruff and clang-format found nothing"
+
+format: setup-lint
+	$(PY_FILES) | xargs -0 $(RUFF) check --force-exclude --no-cache --fix
+	$(CXX_FILES) | xargs -0 $(CLANG_FORMAT) -i
 
 $(CPP_BUILD)/build.ninja:
 	cmake -S . -B $(CPP_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=Release

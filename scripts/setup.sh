@@ -6,8 +6,10 @@
 #
 #   scripts/setup.sh          build requirements (make demo)
 #   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into, the
-#                             detect extra, MediaPipe Pose (requirements-detect.txt), and Clang
-#                             and Atheris for the fuzz targets (requirements-fuzz.txt) (make test)
+#                             detect extra, MediaPipe Pose (requirements-detect.txt), Clang
+#                             and Atheris for the fuzz targets (requirements-fuzz.txt) and the
+#                             linters, ruff and clang-format (requirements-lint.txt) (make test)
+#   scripts/setup.sh lint     only .venv and the linters (make lint)
 #   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt)
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -15,6 +17,8 @@ cd "$(dirname "$0")/.."
 apt_packages=(cmake ninja-build g++ make libglm-dev libceres-dev libgtest-dev libbenchmark-dev)
 # make test also runs the fuzz targets briefly: Clang with libFuzzer and the sanitizers.
 [ "${1:-}" = "test" ] && apt_packages+=(blender clang-14 libclang-rt-14-dev)
+# make lint builds nothing: the linters come from PyPI into .venv.
+[ "${1:-}" = "lint" ] && apt_packages=()
 python=${PYTHON:-python3}
 
 missing=()
@@ -60,10 +64,15 @@ install_requirements() {  # $1 = requirements file; reinstalls only when it chan
     touch "$stamp"
   fi
 }
+if [ "${1:-}" = "lint" ]; then
+  install_requirements requirements-lint.txt
+  exit 0
+fi
 install_requirements requirements-dev.txt
 if [ "${1:-}" = "test" ]; then
   install_requirements requirements-detect.txt headless-opencv
   install_requirements requirements-fuzz.txt
+  install_requirements requirements-lint.txt
 fi
 if [ "${1:-}" = "bench" ]; then
   install_requirements requirements-bench.txt
