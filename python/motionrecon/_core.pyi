@@ -1,278 +1,698 @@
-"""Type stubs of the C++ core module (motionrecon._core)."""
-
-from collections.abc import Sequence
-from typing import Any, Literal, overload
-
-import numpy as np
-from numpy.typing import ArrayLike, NDArray
-
-CMU_UNIT_METRES: float
-
+"""
+motionrecon C++ core (use the motionrecon package, not this module directly)
+"""
+from __future__ import annotations
+import collections.abc
+import numpy
+import numpy.typing
+import typing
+__all__: list[str] = ['CMU_UNIT_METRES', 'ClipSolverOptions', 'DofMap', 'Kinematics', 'Motion', 'MultilevelBSpline', 'SegmentMass', 'Skeleton', 'SolverOptions', 'add_displacement', 'add_dof_displacement', 'centre_of_mass_motion', 'displacement', 'dof_displacement', 'format_bvh', 'forward_kinematics_motion', 'parse_bvh', 'project', 'quat_angle', 'quat_exp', 'quat_from_matrix', 'quat_log', 'quat_multiply', 'quat_rotate', 'read_bvh', 'slerp', 'smooth_dof_displacement', 'solve_clip', 'solve_point_targets', 'solve_poses', 'solver_dof_count', 'write_bvh']
 class DofMap:
-    def __init__(self, root_translation: bool, axes: Sequence[ArrayLike | None]) -> None: ...
+    """
+    Which rotations (and whether the root translation) are solver unknowns.
+    
+    The DOF vector is [root translation (3, if root_translation)] followed by
+    theta_j for every joint with axes, in joint order; a pose is
+    q_j = q_j_base * exp(B_j theta_j), root = root_base + t, with the axes B_j in
+    the joint's own local frame.
+    """
+    def __init__(self, root_translation: bool, axes: collections.abc.Sequence[typing.Any]) -> None:
+        """
+        axes[j]: (k_j, 3) array of joint j's axes (k_j = 0..3) or None for a fixed joint.
+        """
+    def axes(self, joint: typing.SupportsInt | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (k, 3) unit axes of a joint, in its local frame.
+        """
+    def describe(self, joint_names: collections.abc.Sequence[str]) -> str:
+        ...
     @property
-    def root_translation(self) -> bool: ...
+    def joint_dofs(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        (J,) number of rotational DOF per joint.
+        """
     @property
-    def num_dofs(self) -> int: ...
+    def joint_offsets(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        (J,) index of each joint's first DOF in the DOF vector (-1 if none).
+        """
     @property
-    def num_joints(self) -> int: ...
+    def num_dofs(self) -> int:
+        ...
     @property
-    def joint_dofs(self) -> NDArray[np.int32]: ...
+    def num_joints(self) -> int:
+        ...
     @property
-    def joint_offsets(self) -> NDArray[np.int32]: ...
-    def axes(self, joint: int) -> NDArray[np.float64]: ...
-    def describe(self, joint_names: Sequence[str]) -> str: ...
-
+    def root_translation(self) -> bool:
+        ...
 class SegmentMass:
+    """
+    A body segment's mass lumped at its centre of mass.
+    """
     @property
-    def name(self) -> str: ...
+    def fraction(self) -> float:
+        """
+        Share of the whole body mass.
+        """
     @property
-    def joint(self) -> int: ...
+    def joint(self) -> int:
+        """
+        Joint whose frame the centre moves with.
+        """
     @property
-    def local_com(self) -> NDArray[np.float64]: ...
+    def local_com(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (3,) centre of mass in the joint's frame, metres.
+        """
     @property
-    def fraction(self) -> float: ...
-
+    def name(self) -> str:
+        ...
 class Skeleton:
-    def __init__(
-        self,
-        names: Sequence[str],
-        parents: Sequence[int],
-        offsets: ArrayLike,
-        channels: Sequence[Sequence[str]] = ...,
-        end_site_names: Sequence[str] = ...,
-        end_site_parents: Sequence[int] = ...,
-        end_site_offsets: ArrayLike | None = None,
-    ) -> None: ...
+    """
+    An immutable articulated skeleton: joints (0 = root, parents first), rest
+    offsets in metres in the parent's frame, BVH channels, End Sites, the DOF map
+    and segment masses. Points are the joints followed by the End Sites.
+    """
+    def __init__(self, names: collections.abc.Sequence[str], parents: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], offsets: typing.Any, channels: collections.abc.Sequence[collections.abc.Sequence[str]] = [], end_site_names: collections.abc.Sequence[str] = [], end_site_parents: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], end_site_offsets: typing.Any = None) -> None:
+        """
+        Build a skeleton; channels default to the CMU layout (root XYZ position + ZYX rotation).
+        """
+    def __repr__(self) -> str:
+        ...
+    def joint_index(self, name: str) -> int:
+        ...
+    def point_index(self, name: str) -> int:
+        ...
+    def rest_positions(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (P, 3) positions of all points in the rest pose (identity rotations, root at the origin).
+        """
+    def same_topology(self, other: Skeleton) -> bool:
+        ...
+    def scaled(self, factor: typing.SupportsFloat | typing.SupportsIndex) -> Skeleton:
+        """
+        A new skeleton with every length multiplied by factor.
+        """
+    def with_dof_map(self, dof_map: DofMap) -> Skeleton:
+        """
+        A new skeleton with another DOF map.
+        """
+    def with_offsets(self, joint_offsets: typing.Any, end_site_offsets: typing.Any) -> Skeleton:
+        """
+        A new skeleton of the same topology with other rest offsets (metres).
+        """
     @property
-    def num_joints(self) -> int: ...
+    def channels(self) -> list[list[str]]:
+        """
+        BVH channel names of each joint, in file order.
+        """
     @property
-    def num_end_sites(self) -> int: ...
+    def dof_map(self) -> DofMap:
+        ...
     @property
-    def num_points(self) -> int: ...
+    def end_site_names(self) -> list[str]:
+        ...
     @property
-    def joint_names(self) -> list[str]: ...
+    def end_site_offsets(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (E, 3) End Site offsets, metres, in the parent joint's frame.
+        """
     @property
-    def point_names(self) -> list[str]: ...
+    def end_site_parents(self) -> numpy.typing.NDArray[numpy.int32]:
+        ...
     @property
-    def parents(self) -> NDArray[np.int32]: ...
+    def file_unit(self) -> float:
+        """
+        Metres per unit of the source file.
+        """
     @property
-    def offsets(self) -> NDArray[np.float64]: ...
+    def is_cmu(self) -> bool:
+        ...
     @property
-    def channels(self) -> list[list[str]]: ...
+    def joint_names(self) -> list[str]:
+        ...
     @property
-    def end_site_names(self) -> list[str]: ...
+    def num_end_sites(self) -> int:
+        ...
     @property
-    def end_site_parents(self) -> NDArray[np.int32]: ...
+    def num_joints(self) -> int:
+        ...
     @property
-    def end_site_offsets(self) -> NDArray[np.float64]: ...
+    def num_points(self) -> int:
+        ...
     @property
-    def dof_map(self) -> DofMap: ...
+    def offsets(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (J, 3) rest offsets, metres, in the parent's frame.
+        """
     @property
-    def segment_masses(self) -> list[SegmentMass]: ...
+    def parents(self) -> numpy.typing.NDArray[numpy.int32]:
+        """
+        (J,) parent index of each joint, -1 for the root.
+        """
     @property
-    def file_unit(self) -> float: ...
+    def point_names(self) -> list[str]:
+        """
+        Names of the joints, then of the End Sites ('<parent>_End').
+        """
     @property
-    def is_cmu(self) -> bool: ...
-    def joint_index(self, name: str) -> int: ...
-    def point_index(self, name: str) -> int: ...
-    def rest_positions(self) -> NDArray[np.float64]: ...
-    def with_dof_map(self, dof_map: DofMap) -> Skeleton: ...
-    def scaled(self, factor: float) -> Skeleton: ...
-    def with_offsets(self, joint_offsets: ArrayLike, end_site_offsets: ArrayLike) -> Skeleton: ...
-    def same_topology(self, other: Skeleton) -> bool: ...
-
+    def segment_masses(self) -> list[SegmentMass]:
+        ...
 class Motion:
-    def __init__(
-        self, skeleton: Skeleton, frame_time: float, root_positions: ArrayLike, rotations: ArrayLike
-    ) -> None: ...
+    """
+    A skeleton sampled at a uniform rate: frame f is at f * frame_time seconds.
+    root_positions (F, 3) are metres in the world frame (Y up); rotations
+    (F, J, 4) are local joint rotations, unit quaternions (w, x, y, z).
+    A Motion is immutable: the array properties return copies.
+    """
+    def __init__(self, skeleton: Skeleton, frame_time: typing.SupportsFloat | typing.SupportsIndex, root_positions: typing.Any, rotations: typing.Any) -> None:
+        ...
+    def __len__(self) -> int:
+        ...
+    def __repr__(self) -> str:
+        ...
+    def resample(self, fps: typing.SupportsFloat | typing.SupportsIndex) -> Motion:
+        """
+        The motion at another frame rate over [0, duration].
+        """
+    def sample(self, times: typing.Any) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+        """
+        Poses at arbitrary times in [0, duration] (seconds): returns (root_positions (T, 3), rotations (T, J, 4)); rotations by short-arc slerp, positions linearly.
+        """
+    def sample_per_joint(self, times: typing.Any, frame_time: typing.SupportsFloat | typing.SupportsIndex) -> Motion:
+        """
+        Poses where every joint has its own time (a timewarp): times (N, J) in seconds; joint j of frame i at times[i, j] (short-arc slerp), the root position at the root joint's time. Returns a Motion with the given frame time.
+        """
+    def slice(self, begin: typing.SupportsInt | typing.SupportsIndex, end: typing.SupportsInt | typing.SupportsIndex) -> Motion:
+        """
+        Frames [begin, end) as a new motion with the same frame time.
+        """
+    def with_skeleton(self, skeleton: Skeleton) -> Motion:
+        """
+        The same frames on a skeleton of the same topology.
+        """
     @property
-    def skeleton(self) -> Skeleton: ...
+    def duration(self) -> float:
+        """
+        Time of the last frame, seconds.
+        """
     @property
-    def frame_time(self) -> float: ...
+    def fps(self) -> float:
+        """
+        1 / frame_time.
+        """
     @property
-    def fps(self) -> float: ...
+    def frame_time(self) -> float:
+        """
+        Seconds between frames (exactly as read).
+        """
     @property
-    def num_frames(self) -> int: ...
+    def num_frames(self) -> int:
+        ...
     @property
-    def num_joints(self) -> int: ...
+    def num_joints(self) -> int:
+        ...
     @property
-    def duration(self) -> float: ...
+    def root_positions(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (F, 3) root positions, metres (a copy).
+        """
     @property
-    def root_positions(self) -> NDArray[np.float64]: ...
+    def rotations(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (F, J, 4) local rotations (w, x, y, z) (a copy).
+        """
     @property
-    def rotations(self) -> NDArray[np.float64]: ...
-    def slice(self, begin: int, end: int) -> Motion: ...
-    def sample(self, times: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-    def sample_per_joint(self, times: ArrayLike, frame_time: float) -> Motion: ...
-    def resample(self, fps: float) -> Motion: ...
-    def with_skeleton(self, skeleton: Skeleton) -> Motion: ...
-    def __len__(self) -> int: ...
-
+    def skeleton(self) -> Skeleton:
+        ...
 class Kinematics:
-    def __init__(self, skeleton: Skeleton) -> None: ...
+    """
+    Forward kinematics and its analytic Jacobian for one skeleton, with a reusable
+    workspace (create one per thread). Points are the skeleton's joints followed by
+    its End Sites (Skeleton.point_names).
+    """
+    def __init__(self, skeleton: Skeleton) -> None:
+        ...
+    def apply_dofs(self, base_root: typing.Any, base_rotations: typing.Any, theta: typing.Any) -> tuple:
+        """
+        The pose base (+) theta: (root (3,), rotations (J, 4)).
+        """
+    def centre_of_mass(self, root_position: typing.Any, rotations: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (3,) centre of mass (metres) of one pose from the skeleton's segment masses.
+        """
+    def dof_axes(self, base_root: typing.Any, base_rotations: typing.Any, theta: typing.Any = None) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        World axis of every DOF (N, 3) at base (+) theta.
+        """
+    def forward(self, root_positions: typing.Any, rotations: typing.Any, orientations: bool = False) -> typing.Any:
+        """
+        World positions (metres) of all points: (P, 3) for one pose (root (3,), rotations (J, 4)) or (F, P, 3) for F poses. With orientations=True returns (positions, world rotations (P, 4) or (F, P, 4), (w, x, y, z)); an End Site has its parent joint's rotation.
+        """
+    def jacobian(self, base_root: typing.Any, base_rotations: typing.Any, theta: typing.Any = None, points: typing.Any = None) -> tuple:
+        """
+        Positions (n, 3) and Jacobian (n, 3, N) of the points (names or indices; all if None) at base (+) theta with respect to the DOF vector theta (None = zeros).
+        """
     @property
-    def skeleton(self) -> Skeleton: ...
-    @overload
-    def forward(
-        self, root_positions: ArrayLike, rotations: ArrayLike, orientations: Literal[False] = False
-    ) -> NDArray[np.float64]: ...
-    @overload
-    def forward(
-        self, root_positions: ArrayLike, rotations: ArrayLike, orientations: Literal[True]
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-    def jacobian(
-        self,
-        base_root: ArrayLike,
-        base_rotations: ArrayLike,
-        theta: ArrayLike | None = None,
-        points: Sequence[str | int] | None = None,
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-    def dof_axes(
-        self, base_root: ArrayLike, base_rotations: ArrayLike, theta: ArrayLike | None = None
-    ) -> NDArray[np.float64]: ...
-    def centre_of_mass(self, root_position: ArrayLike, rotations: ArrayLike) -> NDArray[np.float64]: ...
-    def apply_dofs(
-        self, base_root: ArrayLike, base_rotations: ArrayLike, theta: ArrayLike
-    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-
-def quat_exp(v: ArrayLike) -> NDArray[np.float64]: ...
-def quat_log(q: ArrayLike) -> NDArray[np.float64]: ...
-def quat_multiply(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]: ...
-def slerp(a: ArrayLike, b: ArrayLike, t: float) -> NDArray[np.float64]: ...
-def quat_angle(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]: ...
-def quat_rotate(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]: ...
-def quat_from_matrix(m: ArrayLike) -> NDArray[np.float64]: ...
-def read_bvh(path: str, scale: float = 0.0) -> Motion: ...
-def parse_bvh(text: str, name: str = "<string>", scale: float = 0.0) -> Motion: ...
-def format_bvh(motion: Motion, decimals: int = 6, euler: str = "continuous_root", unit: float = 0.0) -> str: ...
-def write_bvh(
-    motion: Motion, path: str, decimals: int = 6, euler: str = "continuous_root", unit: float = 0.0
-) -> None: ...
-def forward_kinematics_motion(motion: Motion) -> NDArray[np.float64]: ...
-def centre_of_mass_motion(motion: Motion) -> NDArray[np.float64]: ...
-def solve_point_targets(
-    motion: Motion,
-    frames: ArrayLike,
-    points: ArrayLike,
-    targets: ArrayLike,
-    dofs: ArrayLike,
-    iterations: int = 3,
-    damping: float = 1e-4,
-) -> NDArray[np.float64]: ...
-
+    def skeleton(self) -> Skeleton:
+        ...
 class SolverOptions:
-    prior_weight: float
-    loss: str
-    loss_scale: float
-    focal_length: float
-    estimate_focal_length: bool
-    focal_search_min: float
-    strategy: str
-    backend: str
-    dense_solver: str
-    max_rounds: int
-    round_tolerance: float
-    max_iterations: int
-    function_tolerance: float
-    gradient_tolerance: float
-    parameter_tolerance: float
-    num_threads: int
+    """
+    Options of the per-frame pose + camera solver (paper eq. 5). Keyword arguments
+    set fields by name; see docs/solver.md for what each does.
+    """
     warm_start: bool
-    warm_start_chunk: int
-    lower_bounds: list[float]
-    upper_bounds: list[float]
-    def __init__(self, **kwargs: object) -> None: ...
-    def __copy__(self) -> SolverOptions: ...
-    def validate(self, num_dofs: int) -> str: ...
-
-def solver_dof_count(skeleton: Skeleton) -> int: ...
-def solve_poses(
-    skeleton: Skeleton,
-    reference_rotations: ArrayLike,
-    features: ArrayLike,
-    confidences: ArrayLike,
-    points: Sequence[int],
-    options: SolverOptions,
-    initial_cameras: ArrayLike | None = ...,
-) -> dict[str, object]: ...
-
+    def __copy__(self) -> SolverOptions:
+        ...
+    def __init__(self, **kwargs) -> None:
+        ...
+    def validate(self, num_dofs: typing.SupportsInt | typing.SupportsIndex) -> str:
+        """
+        '' if valid for a solver DOF vector of num_dofs values, else the problem
+        """
+    @property
+    def backend(self) -> str:
+        """
+        'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)
+        """
+    @backend.setter
+    def backend(self, arg1: str) -> None:
+        ...
+    @property
+    def dense_solver(self) -> str:
+        """
+        'normal_cholesky' or 'qr' (Ceres Problem backend)
+        """
+    @dense_solver.setter
+    def dense_solver(self, arg1: str) -> None:
+        ...
+    @property
+    def estimate_focal_length(self) -> bool:
+        """
+        estimate the clip-wide focal length (focal_length is then ignored)
+        """
+    @estimate_focal_length.setter
+    def estimate_focal_length(self, arg0: bool) -> None:
+        ...
+    @property
+    def focal_length(self) -> float:
+        """
+        clip-wide focal length in normalised units; math.inf = weak perspective
+        """
+    @focal_length.setter
+    def focal_length(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def focal_search_min(self) -> float:
+        """
+        shortest focal length the estimate considers, normalised units
+        """
+    @focal_search_min.setter
+    def focal_search_min(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def function_tolerance(self) -> float:
+        ...
+    @function_tolerance.setter
+    def function_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def gradient_tolerance(self) -> float:
+        ...
+    @gradient_tolerance.setter
+    def gradient_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def loss(self) -> str:
+        """
+        'none', 'huber' or 'cauchy'
+        """
+    @loss.setter
+    def loss(self, arg1: str) -> None:
+        ...
+    @property
+    def loss_scale(self) -> float:
+        """
+        robust loss scale, normalised image units
+        """
+    @loss_scale.setter
+    def loss_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def lower_bounds(self) -> list[float]:
+        """
+        per solver DOF (radians) or empty
+        """
+    @lower_bounds.setter
+    def lower_bounds(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        ...
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_rounds(self) -> int:
+        ...
+    @max_rounds.setter
+    def max_rounds(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def num_threads(self) -> int:
+        """
+        0 = all cores
+        """
+    @num_threads.setter
+    def num_threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def parameter_tolerance(self) -> float:
+        ...
+    @parameter_tolerance.setter
+    def parameter_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def prior_weight(self) -> float:
+        """
+        omega of eq. 5 (per rad^2, normalised units^2)
+        """
+    @prior_weight.setter
+    def prior_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def round_tolerance(self) -> float:
+        ...
+    @round_tolerance.setter
+    def round_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def strategy(self) -> str:
+        """
+        'joint' (camera and body together, default), 'alternating' (Fig. 4) or 'camera_only' (the body stays at the reference pose)
+        """
+    @strategy.setter
+    def strategy(self, arg1: str) -> None:
+        ...
+    @property
+    def upper_bounds(self) -> list[float]:
+        """
+        per solver DOF (radians) or empty
+        """
+    @upper_bounds.setter
+    def upper_bounds(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
+        ...
+    @property
+    def warm_start_chunk(self) -> int:
+        ...
+    @warm_start_chunk.setter
+    def warm_start_chunk(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
 class ClipSolverOptions:
-    backend: str
-    prior_weight: float
-    prior_robust_angle: float
-    loss: str
-    loss_scale: float
-    feature_sigma: float
-    pose_accel_sigma: float
-    camera_accel_sigma: float
-    camera_roll_sigma: float
-    distance_accel_sigma: float
-    root_image_accel_sigma: float
-    root_accel_sigma: float
-    contact_sigma: float
-    contact_height_sigma: float
-    max_iterations: int
-    linear_iterations: int
-    function_tolerance: float
-    num_threads: int
-    def __init__(self, **kwargs: object) -> None: ...
-    def __copy__(self) -> ClipSolverOptions: ...
-    def validate(self) -> str: ...
-
-def solve_clip(
-    skeleton: Skeleton,
-    reference_rotations: ArrayLike,
-    features: ArrayLike,
-    confidences: ArrayLike,
-    points: Sequence[int],
-    theta: ArrayLike,
-    cameras: ArrayLike,
-    root_positions: ArrayLike,
-    contacts: Sequence[tuple[int, int, int, float]],
-    frame_time: float,
-    focal_length: float,
-    options: ClipSolverOptions,
-) -> dict[str, object]: ...
-def project(
-    points: ArrayLike, rotation: ArrayLike, gamma: float, root_image: ArrayLike, focal_length: float = ...
-) -> NDArray[np.float64]: ...
-
+    """
+    Options of the whole-clip solve (docs/reconstruct.md): eq. 5's weights, and the
+    physical scales of the temporal and contact terms. Keyword arguments set fields by name.
+    """
+    def __copy__(self) -> ClipSolverOptions:
+        ...
+    def __init__(self, **kwargs) -> None:
+        ...
+    def validate(self) -> str:
+        ...
+    @property
+    def backend(self) -> str:
+        """
+        'structured' (our Levenberg-Marquardt, default) or 'ceres' (ceres::Solve, the reference)
+        """
+    @backend.setter
+    def backend(self, arg1: str) -> None:
+        ...
+    @property
+    def camera_accel_sigma(self) -> float:
+        """
+        rad/s^2 of the camera
+        """
+    @camera_accel_sigma.setter
+    def camera_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def camera_roll_sigma(self) -> float:
+        """
+        rad: how far from level the camera may roll
+        """
+    @camera_roll_sigma.setter
+    def camera_roll_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def contact_height_sigma(self) -> float:
+        """
+        m an anchor may sit from the reference's height for its point
+        """
+    @contact_height_sigma.setter
+    def contact_height_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def contact_sigma(self) -> float:
+        """
+        m a contact point may leave its anchor
+        """
+    @contact_sigma.setter
+    def contact_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def distance_accel_sigma(self) -> float:
+        """
+        1/s^2 of gamma relative to its mean
+        """
+    @distance_accel_sigma.setter
+    def distance_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def feature_sigma(self) -> float:
+        """
+        normalised image units: a quantity one sigma off costs as much as a feature this far off
+        """
+    @feature_sigma.setter
+    def feature_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def function_tolerance(self) -> float:
+        ...
+    @function_tolerance.setter
+    def function_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def linear_iterations(self) -> int:
+        """
+        structured backend: conjugate-gradient iterations per step
+        """
+    @linear_iterations.setter
+    def linear_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def linear_tolerance(self) -> float:
+        """
+        structured backend: conjugate gradients stop at this relative residual
+        """
+    @linear_tolerance.setter
+    def linear_tolerance(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def loss(self) -> str:
+        """
+        'none', 'huber' or 'cauchy'
+        """
+    @loss.setter
+    def loss(self, arg1: str) -> None:
+        ...
+    @property
+    def loss_scale(self) -> float:
+        """
+        normalised image units
+        """
+    @loss_scale.setter
+    def loss_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def max_iterations(self) -> int:
+        ...
+    @max_iterations.setter
+    def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def num_threads(self) -> int:
+        """
+        structured backend: threads for the per-frame work (0: all cores)
+        """
+    @num_threads.setter
+    def num_threads(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def pose_accel_sigma(self) -> float:
+        """
+        rad/s^2 of the correction theta
+        """
+    @pose_accel_sigma.setter
+    def pose_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def prior_robust_angle(self) -> float:
+        """
+        radians beyond which a joint's prior grows linearly (0: quadratic)
+        """
+    @prior_robust_angle.setter
+    def prior_robust_angle(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def prior_weight(self) -> float:
+        """
+        omega of eq. 5
+        """
+    @prior_weight.setter
+    def prior_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def root_accel_sigma(self) -> float:
+        """
+        m/s^2 of the root's world path
+        """
+    @root_accel_sigma.setter
+    def root_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def root_image_accel_sigma(self) -> float:
+        """
+        normalised image units / s^2
+        """
+    @root_image_accel_sigma.setter
+    def root_image_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
 class MultilevelBSpline:
+    """
+    Multilevel B-spline approximation of vector-valued samples over time (paper 5.4;
+    Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).
+    """
     @staticmethod
-    def fit(
-        times: ArrayLike,
-        values: ArrayLike,
-        knot_spacing: float,
-        weights: ArrayLike | None = None,
-        method: str = "least_squares",
-        domain: tuple[float, float] | None = None,
-        keep_levels: bool = False,
-    ) -> MultilevelBSpline: ...
+    def fit(times: typing.Any, values: typing.Any, knot_spacing: typing.SupportsFloat | typing.SupportsIndex, weights: typing.Any = None, method: str = 'least_squares', domain: typing.Any = None, keep_levels: bool = False) -> MultilevelBSpline:
+        """
+        Fit samples: times (K,) sorted, values (K, C) (NaN = missing), knot_spacing in the unit of the times, weights (K,) >= 0, method 'least_squares' or 'ba' (Lee-Wolberg-Shin), domain (start, end) defaulting to the sample range.
+        """
+    def evaluate(self, times: typing.Any, derivatives: typing.SupportsInt | typing.SupportsIndex = 0) -> typing.Any:
+        """
+        Values (n, C); with derivatives=1 or 2 also the first (and second) time derivatives.
+        """
+    def evaluate_levels(self, times: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        The sum of the separate levels (fit with keep_levels=True); equals evaluate().
+        """
     @property
-    def num_channels(self) -> int: ...
+    def control_points(self) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (intervals + 3, C); control point i sits at start + (i - 1) * knot_spacing
+        """
     @property
-    def start(self) -> float: ...
+    def end(self) -> float:
+        ...
     @property
-    def end(self) -> float: ...
+    def knot_spacing(self) -> float:
+        ...
     @property
-    def knot_spacing(self) -> float: ...
+    def num_channels(self) -> int:
+        ...
     @property
-    def num_levels(self) -> int: ...
+    def num_levels(self) -> int:
+        ...
     @property
-    def control_points(self) -> NDArray[np.float64]: ...
-    def evaluate(self, times: ArrayLike, derivatives: int = 0) -> Any: ...
-    def evaluate_levels(self, times: ArrayLike) -> NDArray[np.float64]: ...
-
-def displacement(motion: Motion, reference: Motion) -> tuple[NDArray[np.float64], NDArray[np.float64]]: ...
-def add_displacement(reference: Motion, root: ArrayLike, rotations: ArrayLike) -> Motion: ...
-def dof_displacement(motion: Motion, reference: Motion) -> NDArray[np.float64]: ...
-def add_dof_displacement(reference: Motion, theta: ArrayLike) -> Motion: ...
-def smooth_dof_displacement(
-    reference: Motion,
-    sample_times: ArrayLike,
-    theta: ArrayLike,
-    knot_spacing: float,
-    weights: ArrayLike | None = None,
-    method: str = "least_squares",
-) -> Motion: ...
+    def start(self) -> float:
+        ...
+def add_displacement(reference: Motion, root: typing.Any, rotations: typing.Any) -> Motion:
+    """
+    reference (+) d (eq. 7) as a new Motion.
+    """
+def add_dof_displacement(reference: Motion, theta: typing.Any) -> Motion:
+    """
+    reference (+) theta (F, N) as a new Motion.
+    """
+def centre_of_mass_motion(motion: Motion) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    (F, 3) centre of mass of every frame, metres (needs segment masses).
+    """
+def displacement(motion: Motion, reference: Motion) -> tuple[numpy.typing.NDArray[numpy.float64], numpy.typing.NDArray[numpy.float64]]:
+    """
+    motion (-) reference (eq. 6): (root (F, 3) metres, rotations (F, J, 3) full-angle rotation vectors).
+    """
+def dof_displacement(motion: Motion, reference: Motion) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    motion (-) reference in the DOF coordinates of the reference's DOF map: (F, N).
+    """
+def format_bvh(motion: Motion, decimals: typing.SupportsInt | typing.SupportsIndex = 6, euler: str = 'continuous_root', unit: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> str:
+    ...
+def forward_kinematics_motion(motion: Motion) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    (F, P, 3) world positions of all points of every frame, metres.
+    """
+def parse_bvh(text: str, name: str = '<string>', scale: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> Motion:
+    """
+    Parse BVH text; name is used in error messages.
+    """
+def project(points: typing.Any, rotation: typing.Any, gamma: typing.SupportsFloat | typing.SupportsIndex, root_image: typing.Any, focal_length: typing.SupportsFloat | typing.SupportsIndex = ...) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Project root-relative points (3,) or (N, 3) with the reduced camera (camera.h): (2,) or (N, 2).
+    """
+def quat_angle(a: typing.Any, b: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Geodesic angle (radians, [0, pi]) between rotations a and b, shapes (..., 4).
+    """
+def quat_exp(v: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Rotation vectors (..., 3) (axis * full angle, radians) -> unit quaternions (..., 4) (w, x, y, z).
+    """
+def quat_from_matrix(m: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Unit quaternions (..., 4) (w, x, y, z), w >= 0, of rotation matrices m (..., 3, 3).
+    """
+def quat_log(q: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Unit quaternions (..., 4) (w, x, y, z) -> rotation vectors (..., 3) on the short arc (|v| <= pi).
+    """
+def quat_multiply(a: typing.Any, b: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Hamilton products a * b (apply b, then a), shapes (..., 4).
+    """
+def quat_rotate(q: typing.Any, v: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Vectors v (..., 3) rotated by unit quaternions q (..., 4) (w, x, y, z).
+    """
+def read_bvh(path: str, scale: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> Motion:
+    """
+    Read a BVH file; scale = metres per file unit, 0 to infer it.
+    """
+def slerp(a: typing.Any, b: typing.Any, t: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Short-arc spherical interpolation from a (t = 0) to b (t = 1), shapes (..., 4) (w, x, y, z).
+    """
+def smooth_dof_displacement(reference: Motion, sample_times: typing.Any, theta: typing.Any, knot_spacing: typing.SupportsFloat | typing.SupportsIndex, weights: typing.Any = None, method: str = 'least_squares') -> Motion:
+    """
+    Eq. 8: fit the DOF displacement samples (K, N) at sample_times (seconds) with multilevel B-splines (knot_spacing in seconds) and return reference (+) d(t) at every reference frame.
+    """
+def solve_clip(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], theta: typing.Any, cameras: typing.Any, root_positions: typing.Any, contacts: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex]], frame_time: typing.SupportsFloat | typing.SupportsIndex, focal_length: typing.SupportsFloat | typing.SupportsIndex, options: ClipSolverOptions) -> dict:
+    """
+    Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, height).
+    """
+def solve_point_targets(motion: Motion, frames: typing.Any, points: typing.Any, targets: typing.Any, dofs: typing.Any, iterations: typing.SupportsInt | typing.SupportsIndex = 3, damping: typing.SupportsFloat | typing.SupportsIndex = 0.0001) -> numpy.typing.NDArray[numpy.float64]:
+    """
+    Damped least-squares IK per target (frame, point, world position): the change (T, len(dofs)) of the given DOF that puts each point on its target (point_targets.h).
+    """
+def solve_poses(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], options: SolverOptions, initial_cameras: typing.Any = None) -> dict:
+    """
+    Low-level entry of motionrecon.solve_frames (use that).
+    """
+def solver_dof_count(skeleton: Skeleton) -> int:
+    """
+    Length of the solver's DOF vector: the skeleton's DOF map without root translation.
+    """
+def write_bvh(motion: Motion, path: str, decimals: typing.SupportsInt | typing.SupportsIndex = 6, euler: str = 'continuous_root', unit: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> None:
+    """
+    Write a BVH file atomically (a temporary file, then a rename).
+    """
+CMU_UNIT_METRES: float = 0.056444
