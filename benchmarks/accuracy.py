@@ -17,7 +17,6 @@ hop pairing at the default condition).
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import time
 from dataclasses import replace
@@ -28,8 +27,8 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
+from bench_results import write_results  # noqa: E402
 from motionrecon.accuracy import Condition, run_pairing  # noqa: E402
-from run_fk_benchmarks import machine  # noqa: E402
 
 DATA = ROOT / "data" / "mocap"
 RESULTS = ROOT / "benchmarks" / "results"
@@ -163,15 +162,12 @@ def main() -> int:
     text = "\n\n".join([summary_table(results, "kick"), summary_table(results, "jump"),
                         table2(results, "kick"), table2(results, "jump")])
     stem = "accuracy_quick" if args.quick else "accuracy"
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": machine(), "results": results}, indent=1)
-                                          + "\n")
-    (RESULTS / f"{stem}.md").write_text(
-        f"# Accuracy suite{' (quick)' if args.quick else ''}\n\n{json.dumps(machine())}\n\nRows: the "
-        "reference as is and timewarped (cameras fitted, bodies fixed), the per-frame solve without the "
-        "prior (omega = 1e-9), without smoothing (knot spacing 0.25), our reconstruction at knot spacing 1 "
-        f"and 4, and the paper's alternating solve. {time.perf_counter() - t:.0f} s in all.\n\n"
-        f"{text}\n\nFigures: " + ", ".join(f"`{p.name}`" for p in figures) + "\n")
+    write_results(stem, {"results": results}, f"Accuracy suite{' (quick)' if args.quick else ''}",
+                  "Rows: the reference as is and timewarped (cameras fitted, bodies fixed), the per-frame "
+                  "solve without the prior (omega = 1e-9), without smoothing (knot spacing 0.25), our "
+                  "reconstruction at knot spacing 1 and 4, and the paper's alternating solve. "
+                  f"{time.perf_counter() - t:.0f} s in all."
+                  f"\n\n{text}\n\nFigures: " + ", ".join(f"`{p.name}`" for p in figures))
     print(text)
     return 0
 

@@ -27,8 +27,8 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from accuracy import DATA, JUMP, KICKS  # noqa: E402  (the classic suite's clips)
+from bench_results import write_results  # noqa: E402
 from motionrecon.accuracy import HARD, Condition, run_pairing  # noqa: E402
-from run_fk_benchmarks import write_results  # noqa: E402
 
 WALK = "cmu_10_04_walk"
 HOPS = [(0, 2), (2, 0), (2, 4), (4, 2)]

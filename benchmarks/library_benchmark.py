@@ -27,11 +27,11 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from accuracy_hard import DATA, pairings, short
+from bench_results import write_results
 from motionrecon.accuracy import HARD, Condition, pairing_inputs
 from motionrecon.evaluate import evaluate
 from motionrecon.library import MotionLibrary
 from motionrecon.reconstruct import ReconstructOptions, reconstruct
-from run_fk_benchmarks import write_results
 
 CONDITIONS = {"hard": HARD, "classic default": Condition()}
 

@@ -29,7 +29,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from run_fk_benchmarks import write_results  # noqa: E402
+from bench_results import write_results  # noqa: E402
 
 PY = sys.executable
 CLI = str(Path(sys.executable).with_name("motionrecon"))

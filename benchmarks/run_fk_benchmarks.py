@@ -17,10 +17,8 @@ command) and fk_benchmarks.md, and prints the table. Ratios are Pinocchio time /
 from __future__ import annotations
 
 import argparse
-import datetime as dt
 import json
 import os
-import platform
 import shlex
 import subprocess
 import sys
@@ -34,39 +32,7 @@ ROOT = Path(__file__).resolve().parents[1]
 RESULTS = ROOT / "benchmarks" / "results"
 sys.path.insert(0, str(Path(__file__).parent))
 
-
-def machine() -> dict:
-    cpu = "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                cpu = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
-    import pinocchio
-
-    import motionrecon
-
-    return {
-        "date": dt.datetime.now(dt.timezone.utc).isoformat(timespec="seconds"),
-        "cpu": cpu,
-        "cores": os.cpu_count(),
-        "python": platform.python_version(),
-        "numpy": np.__version__,
-        "motionrecon": motionrecon.__version__,
-        "pinocchio": pinocchio.__version__,
-    }
-
-
-def write_results(stem: str, data: dict, title: str, body: str, **json_options) -> None:
-    """benchmarks/results/STEM.json ({"machine": machine(), **data}) and STEM.md (the title, the
-    machine, then ``body``)."""
-    info = machine()
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / f"{stem}.json").write_text(json.dumps({"machine": info, **data},
-                                                     **{"indent": 1, **json_options}) + "\n")
-    (RESULTS / f"{stem}.md").write_text(f"# {title}\n\n{json.dumps(info)}\n\n{body}\n")
+from bench_results import write_results  # noqa: E402  (re-exported for the other scripts)
 
 
 def run_google_benchmark(binary: Path, env: dict | None = None, repetitions: int = 5,

@@ -14,7 +14,6 @@ Writes benchmarks/results/mba_benchmarks.{json,md}.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 import timeit
 from pathlib import Path
@@ -23,11 +22,11 @@ import numpy as np
 from scipy.interpolate import make_lsq_spline, make_smoothing_spline
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 sys.path.insert(0, str(Path(__file__).parent))
 
 import motionrecon as mr  # noqa: E402
-from run_fk_benchmarks import machine, run_google_benchmark  # noqa: E402
+from bench_results import write_results  # noqa: E402
+from run_fk_benchmarks import run_google_benchmark  # noqa: E402
 
 
 def signals(t: np.ndarray) -> np.ndarray:
@@ -117,11 +116,8 @@ def main() -> int:
     cpp = run_google_benchmark(Path(args.build_dir) / "benchmarks" / "bench_multilevel_bspline")
     rows = python_side_by_side()
     text = table(cpp, rows)
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "mba_benchmarks.json").write_text(json.dumps({"machine": machine(), "cpp_ns": cpp,
-                                                             "python": rows}, indent=2) + "\n")
-    (RESULTS / "mba_benchmarks.md").write_text("# Multilevel B-spline "
-                                               f"benchmarks\n\n{json.dumps(machine())}\n\n{text}\n")
+    write_results("mba_benchmarks", {"cpp_ns": cpp, "python": rows}, "Multilevel B-spline benchmarks", text,
+                  indent=2)
     print(text)
     return 0
 

@@ -26,10 +26,10 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import motionrecon as mr  # noqa: E402
+from bench_results import write_results  # noqa: E402
 from motionrecon.features import TrackingCamera, synthesize_features  # noqa: E402
 from motionrecon.keytimes import load_keytimes  # noqa: E402
 from motionrecon.reconstruct import ReconstructOptions, reconstruct  # noqa: E402
-from run_fk_benchmarks import write_results  # noqa: E402
 
 DATA = ROOT / "data" / "mocap"
 STAGES = ("timewarp", "solve", "clip", "smooth", "root", "errors", "total")

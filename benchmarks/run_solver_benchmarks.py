@@ -16,7 +16,6 @@ impact; 51 frames; the 40-DOF map.
 from __future__ import annotations
 
 import argparse
-import json
 import math
 import sys
 import time
@@ -26,11 +25,11 @@ import numpy as np
 from scipy.optimize import least_squares
 
 ROOT = Path(__file__).resolve().parents[1]
-RESULTS = ROOT / "benchmarks" / "results"
 sys.path.insert(0, str(Path(__file__).parent))
 
 import motionrecon as mr  # noqa: E402
-from run_fk_benchmarks import machine, run_google_benchmark  # noqa: E402
+from bench_results import write_results  # noqa: E402
+from run_fk_benchmarks import run_google_benchmark  # noqa: E402
 
 ROUNDS = 3  # of the paired scipy comparison, over the 51 frames
 FEATURES = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg", "RightFoot",
@@ -292,11 +291,8 @@ def main() -> int:
     py["strategies"] = strategies_on_shipped_clips()
     text = (table(cpp, py) + "\n\nAlternating vs joint on every shipped clip (means over 51 frames; "
             "µs = median solve):\n\n" + strategy_table(py["strategies"]))
-    RESULTS.mkdir(parents=True, exist_ok=True)
-    (RESULTS / "solver_benchmarks.json").write_text(
-        json.dumps({"machine": machine(), "cpp_ns": cpp, "python": py}, indent=2) + "\n")
-    (RESULTS / "solver_benchmarks.md").write_text("# Pose solver "
-                                                  f"benchmarks\n\n{json.dumps(machine())}\n\n{text}\n")
+    write_results("solver_benchmarks", {"cpp_ns": cpp, "python": py}, "Pose solver benchmarks", text,
+                  indent=2)
     print(text)
     return 0
 

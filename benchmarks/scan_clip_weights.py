@@ -25,10 +25,10 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import motionrecon as mr
 from accuracy_hard import DATA, pairings
+from bench_results import write_results
 from motionrecon.accuracy import HARD, pairing_inputs
 from motionrecon.evaluate import evaluate, truth_contact_intervals
 from motionrecon.reconstruct import ReconstructOptions, reconstruct
-from run_fk_benchmarks import write_results
 
 CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "camera_roll_sigma", "distance_accel_sigma",
                "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "contact_height_sigma"]
