@@ -22,6 +22,8 @@ add_library(motionrecon_core
   src/clip_lm.cc
   src/parallel_for.cc
   src/multilevel_bspline.cc
+  src/multilevel_bspline_evaluate.cc
+  src/multilevel_bspline_lattice.cc
   src/displacement_map.cc
 )
 add_library(motionrecon::core ALIAS motionrecon_core)

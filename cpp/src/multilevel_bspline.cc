@@ -1,3 +1,8 @@
+// The fit of a multilevel B-spline (Lee, Wolberg & Shin 1997, in one
+// dimension): the lattices from the coarsest to the finest, each fitted to what
+// the coarser ones leave (weighted least squares with a ridge, or the paper's BA
+// rule), folded into one spline on the finest lattice. Evaluation is in
+// multilevel_bspline_evaluate.cc, the lattice operations in multilevel_bspline_lattice.cc.
 #include "motionrecon/multilevel_bspline.h"
 
 #include <algorithm>
@@ -5,98 +10,25 @@
 #include <string>
 
 #include "motionrecon/status.h"
+#include "multilevel_bspline_lattice.h"
 #include "simd.h"
-#include "small_solve.h"
 
 namespace motionrecon {
 namespace {
 
+using internal::AccumulateRhs;
+using internal::Axpy;
+using internal::BandCholeskySolve;
+using internal::Basis;
+using internal::CoarsenBand;
+using internal::Locate;
+using internal::PolynomialTarget;
+using internal::RefineInto;
+using internal::RefineTranspose;
+using internal::SubtractLevel;
+
 // Values, times, spacings and domains beyond this make the least-squares sums overflow to NaN.
 constexpr double kMaxMagnitude = 1e15;
-
-// The channel loops below vectorise; MR_VECTOR_CLONES (simd.h) compiles them
-// for AVX2 + FMA as well as the baseline.
-
-// Uniform cubic B-spline basis at u in [0, 1] and its derivatives in u.
-inline void Basis(double u, double b[4]) {
-  constexpr double k6 = 1.0 / 6.0;
-  const double v = 1.0 - u, u2 = u * u, u3 = u2 * u;
-  b[0] = v * v * v * k6;
-  b[1] = (3.0 * u3 - 6.0 * u2 + 4.0) * k6;
-  b[2] = (-3.0 * u3 + 3.0 * u2 + 3.0 * u + 1.0) * k6;
-  b[3] = u3 * k6;
-}
-inline void Basis1(double u, double b[4]) {
-  const double v = 1.0 - u;
-  b[0] = -0.5 * v * v;
-  b[1] = 1.5 * u * u - 2.0 * u;
-  b[2] = -1.5 * u * u + u + 0.5;
-  b[3] = 0.5 * u * u;
-}
-inline void Basis2(double u, double b[4]) {
-  b[0] = 1.0 - u;
-  b[1] = 3.0 * u - 2.0;
-  b[2] = -3.0 * u + 1.0;
-  b[3] = u;
-}
-
-// Interval index and local parameter of time t on a lattice of n intervals.
-inline int Locate(double t, double start, double h, int n, double* u) {
-  const double s = (t - start) / h;
-  const double f = std::floor(s);
-  // Clamped as a double: a time far outside (or a NaN) must not reach the int conversion.
-  const int i = f >= n - 1 ? n - 1 : (f >= 0.0 ? static_cast<int>(f) : 0);
-  *u = s - i;
-  return i;
-}
-
-// Solves the symmetric positive definite banded system A x = b in place
-// (A: m rows, band[j * 4 + d] = A(j, j + d), d = 0..3; b: m x C row-major,
-// column `channel` only when channel >= 0, all columns otherwise).
-MR_VECTOR_CLONES void BandCholeskySolve(const std::vector<double>& band, int m, double* b, int channels,
-                                        int channel) {
-  // L L^T with L(j, j - d) stored at band[j * 4 + d] (d = 0 diagonal).
-  std::vector<double> l(static_cast<size_t>(m) * 4, 0.0);
-  for (int j = 0; j < m; ++j) {
-    for (int d = 3; d >= 1; --d) {  // L(j, j-d)
-      const int i = j - d;
-      if (i < 0) continue;
-      double s = band[i * 4 + d];         // A(i, j) = A(j, i)
-      for (int e = 1; e + d <= 3; ++e) {  // sum_k L(j,k) L(i,k), k = i - e
-        const int k = i - e;
-        if (k < 0) break;
-        s -= l[j * 4 + d + e] * l[i * 4 + e];
-      }
-      l[j * 4 + d] = s / l[i * 4];
-    }
-    double s = band[j * 4];
-    for (int d = 1; d <= 3 && j - d >= 0; ++d) s -= l[j * 4 + d] * l[j * 4 + d];
-    l[j * 4] = std::sqrt(std::max(s, 1e-300));
-  }
-  std::vector<double> inv(m);
-  for (int j = 0; j < m; ++j) inv[j] = 1.0 / l[j * 4];
-  // Channels innermost: their substitutions are independent, so they run
-  // side by side instead of waiting on one long dependency chain.
-  const int c0 = channel >= 0 ? channel : 0, c1 = channel >= 0 ? channel + 1 : channels;
-  for (int j = 0; j < m; ++j) {  // forward: L y = b
-    double* bj = b + static_cast<size_t>(j) * channels;
-    for (int d = 1; d <= 3 && j - d >= 0; ++d) {
-      const double ljd = l[j * 4 + d];
-      const double* bk = b + static_cast<size_t>(j - d) * channels;
-      for (int c = c0; c < c1; ++c) bj[c] -= ljd * bk[c];
-    }
-    for (int c = c0; c < c1; ++c) bj[c] *= inv[j];
-  }
-  for (int j = m - 1; j >= 0; --j) {  // backward: L^T x = y
-    double* bj = b + static_cast<size_t>(j) * channels;
-    for (int d = 1; d <= 3 && j + d < m; ++d) {
-      const double ljd = l[(j + d) * 4 + d];
-      const double* bk = b + static_cast<size_t>(j + d) * channels;
-      for (int c = c0; c < c1; ++c) bj[c] -= ljd * bk[c];
-    }
-    for (int c = c0; c < c1; ++c) bj[c] *= inv[j];
-  }
-}
 
 // The ridge: each level's fit is pulled towards what the coarser levels
 // give (the coarsest towards the best cubic polynomial) with this weight
@@ -116,76 +48,6 @@ double AddRidge(std::vector<double>* band, int m) {
   return ridge;
 }
 
-// Control points (n + 3 x C) of each channel's weighted least-squares
-// polynomial of degree <= 3 (lower when there are fewer distinct times) on
-// a lattice of n intervals: for a cubic p on uniform knots,
-// c_i = p(tau_i) - h^2 p''(tau_i) / 6 at the control point's knot tau_i.
-MR_VECTOR_CLONES std::vector<double> PolynomialTarget(const std::vector<double>& times,
-                                                      const std::vector<double>& weights,
-                                                      const std::vector<double>& values,
-                                                      const std::vector<char>& present, bool per_channel,
-                                                      int channels, double start, double length, double h,
-                                                      int n) {
-  std::vector<double> out(static_cast<size_t>(n + 3) * channels, 0.0);
-  const double scale = length > 0.0 ? length : 1.0;
-  // Normal equations in s = (t - start) / length, monomials 1, s, s^2, s^3:
-  // one Gram matrix for all channels unless some values are missing.
-  std::vector<double> rhs(4 * static_cast<size_t>(channels), 0.0);
-  auto solve = [&](int c0, int c1, double g_in[4][4], int distinct) {
-    const int degree = std::min(3, distinct - 1);
-    if (degree < 0) return;
-    const int d1 = degree + 1;
-    for (int c = c0; c < c1; ++c) {
-      double g[4][4], r[4], coef[4] = {0.0, 0.0, 0.0, 0.0};
-      for (int a = 0; a < 4; ++a) {
-        r[a] = rhs[a * channels + c];
-        for (int b2 = 0; b2 < 4; ++b2) g[a][b2] = g_in[a][b2];
-      }
-      internal::SolveSmall(g, r, d1, coef);
-      for (int i = 0; i < n + 3; ++i) {
-        const double x = (i - 1) * h / scale;
-        const double p = coef[0] + x * (coef[1] + x * (coef[2] + x * coef[3]));
-        const double p2 = (2.0 * coef[2] + 6.0 * coef[3] * x) / (scale * scale);
-        out[static_cast<size_t>(i) * channels + c] = p - h * h * p2 / 6.0;
-      }
-    }
-  };
-  auto accumulate = [&](int channel, double g[4][4], int* distinct) {
-    double last = NAN;
-    for (size_t k = 0; k < times.size(); ++k) {
-      if (channel >= 0 && !present[k * channels + channel]) continue;
-      if (weights[k] <= 0.0) continue;
-      if (!(times[k] == last)) ++*distinct, last = times[k];
-      const double x = (times[k] - start) / scale;
-      const double p[4] = {1.0, x, x * x, x * x * x};
-      for (int a = 0; a < 4; ++a) {
-        for (int b2 = 0; b2 < 4; ++b2) g[a][b2] += weights[k] * p[a] * p[b2];
-        const double wp = weights[k] * p[a];
-        const double* z = &values[k * channels];
-        if (channel >= 0) {
-          rhs[a * channels + channel] += wp * z[channel];
-        } else {
-          for (int c = 0; c < channels; ++c) rhs[a * channels + c] += wp * z[c];
-        }
-      }
-    }
-  };
-  if (!per_channel) {
-    double g[4][4] = {};
-    int distinct = 0;
-    accumulate(-1, g, &distinct);
-    solve(0, channels, g, distinct);
-  } else {
-    for (int c = 0; c < channels; ++c) {
-      double g[4][4] = {};
-      int distinct = 0;
-      accumulate(c, g, &distinct);
-      solve(c, c + 1, g, distinct);
-    }
-  }
-  return out;
-}
-
 // Normal matrix B^T W B of a lattice of n intervals (band[j * 4 + d] =
 // A(j, j + d)); with `channel` >= 0 only the samples present in that channel.
 std::vector<double> NormalBand(const std::vector<double>& times, const std::vector<double>& weights,
@@ -202,24 +64,6 @@ std::vector<double> NormalBand(const std::vector<double>& times, const std::vect
     }
   }
   return band;
-}
-
-// out (n + 3 x C, zeroed by the caller) += B^T W z for the samples z (K x C;
-// missing values set to 0 add nothing).
-MR_VECTOR_CLONES void AccumulateRhs(const std::vector<double>& times, const std::vector<double>& weights,
-                                    const double* z, int channels, double start, double h, int n,
-                                    double* out) {
-  for (size_t k = 0; k < times.size(); ++k) {
-    double u, b[4];
-    const int i = Locate(times[k], start, h, n, &u);
-    Basis(u, b);
-    const double* zk = z + k * channels;
-    for (int a = 0; a < 4; ++a) {
-      const double wb = weights[k] * b[a];
-      double* row = out + static_cast<size_t>(i + a) * channels;
-      for (int c = 0; c < channels; ++c) row[c] += wb * zk[c];
-    }
-  }
 }
 
 // One level's lattice (n + 3 control points) fitted to `residual`.
@@ -277,120 +121,6 @@ MR_VECTOR_CLONES std::vector<double> FitLevel(
     }
   }
   return phi;
-}
-
-// residual -= (lattice at every sample); missing entries stay 0.
-MR_VECTOR_CLONES void SubtractLevel(const std::vector<double>& lattice, int channels, double start, double h,
-                                    int n, const std::vector<double>& times, const std::vector<char>& present,
-                                    bool per_channel, std::vector<double>* residual) {
-  std::vector<double> v(channels);
-  for (size_t k = 0; k < times.size(); ++k) {
-    double u, b[4];
-    const int i = Locate(times[k], start, h, n, &u);
-    Basis(u, b);
-    const double* rows = &lattice[static_cast<size_t>(i) * channels];
-    double* r = &(*residual)[k * channels];
-    for (int c = 0; c < channels; ++c) {
-      const double f = b[0] * rows[c] + b[1] * rows[channels + c] + b[2] * rows[2 * channels + c] +
-                       b[3] * rows[3 * channels + c];
-      r[c] = (per_channel && !present[k * channels + c]) ? 0.0 : r[c] - f;
-    }
-  }
-}
-
-// S^T y for the refinement S of a lattice of n intervals (Refine below): the
-// right-hand side B^T W z of the coarse lattice from the fine one's.
-MR_VECTOR_CLONES std::vector<double> RefineTranspose(const std::vector<double>& fine, int n, int channels) {
-  std::vector<double> coarse(static_cast<size_t>(n + 3) * channels, 0.0);
-  auto add = [&](int i, int f, double w) {
-    double* out = &coarse[static_cast<size_t>(i) * channels];
-    const double* in = &fine[static_cast<size_t>(f) * channels];
-    for (int c = 0; c < channels; ++c) out[c] += w * in[c];
-  };
-  for (int i = 0; i <= n + 1; ++i) add(i, 2 * i, 0.5), add(i + 1, 2 * i, 0.5);
-  for (int i = 1; i <= n + 1; ++i)
-    add(i - 1, 2 * i - 1, 0.125), add(i, 2 * i - 1, 0.75), add(i + 1, 2 * i - 1, 0.125);
-  return coarse;
-}
-
-// S^T A S for the banded symmetric A of a lattice of 2n intervals (band[j *
-// 4 + d] = A(j, j + d)) and the refinement S from n intervals: the normal
-// matrix of the coarse lattice, in the same band form. Coarse control point
-// i enters fine points 2i - 3 .. 2i + 1 with weights 1/8, 1/2, 3/4, 1/2, 1/8
-// (RefineInto).
-std::vector<double> CoarsenBand(const std::vector<double>& fine, int n) {
-  const int mf = 2 * n + 3, mc = n + 3;
-  constexpr double kS[5] = {0.125, 0.5, 0.75, 0.5, 0.125};
-  auto a = [&](int p, int q) {
-    if (p > q) std::swap(p, q);
-    return q - p > 3 ? 0.0 : fine[static_cast<size_t>(p) * 4 + (q - p)];
-  };
-  std::vector<double> coarse(static_cast<size_t>(mc) * 4, 0.0);
-  for (int i = 0; i < mc; ++i) {
-    for (int d = 0; d <= 3 && i + d < mc; ++d) {
-      const int j = i + d;
-      double sum = 0.0;
-      for (int u = 0; u < 5; ++u) {
-        const int p = 2 * i - 3 + u;
-        if (p < 0 || p >= mf) continue;
-        for (int v = 0; v < 5; ++v) {
-          const int q = 2 * j - 3 + v;
-          if (q < 0 || q >= mf || std::abs(p - q) > 3) continue;
-          sum += kS[u] * a(p, q) * kS[v];
-        }
-      }
-      coarse[static_cast<size_t>(i) * 4 + d] = sum;
-    }
-  }
-  return coarse;
-}
-
-// The same spline on a lattice of half the spacing (2n intervals). Rows
-// outermost, channels innermost (contiguous: the channel loops vectorise).
-MR_VECTOR_CLONES void RefineInto(const std::vector<double>& coarse, int n, int channels,
-                                 std::vector<double>* out) {
-  std::vector<double>& fine = *out;
-  fine.resize(static_cast<size_t>(2 * n + 3) * channels);
-  const size_t C = channels;
-  for (int i = 0; i <= n + 1; ++i) {
-    const double* a = &coarse[i * C];
-    const double* b = a + C;
-    double* even = &fine[2 * i * C];
-    for (size_t c = 0; c < C; ++c) even[c] = 0.5 * (a[c] + b[c]);
-    if (i == 0) continue;
-    const double* z = a - C;
-    double* odd = even - C;
-    for (size_t c = 0; c < C; ++c) odd[c] = (z[c] + 6.0 * a[c] + b[c]) * 0.125;
-  }
-}
-
-// y += alpha x.
-MR_VECTOR_CLONES void Axpy(double alpha, const double* x, size_t n, double* y) {
-  for (size_t j = 0; j < n; ++j) y[j] += alpha * x[j];
-}
-
-inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n,
-                            double t, double* value, double* first, double* second, bool accumulate) {
-  double u, b[4];
-  const int i = Locate(t, start, h, n, &u);
-  const double* rows = &lattice[static_cast<size_t>(i) * channels];
-  auto combine = [&](const double w[4], double scale, double* out, bool add) {
-    for (int c = 0; c < channels; ++c) {
-      const double v = w[0] * rows[c] + w[1] * rows[channels + c] + w[2] * rows[2 * channels + c] +
-                       w[3] * rows[3 * channels + c];
-      out[c] = add ? out[c] + scale * v : scale * v;
-    }
-  };
-  Basis(u, b);
-  combine(b, 1.0, value, accumulate);
-  if (first) {
-    Basis1(u, b);
-    combine(b, 1.0 / h, first, false);
-  }
-  if (second) {
-    Basis2(u, b);
-    combine(b, 1.0 / (h * h), second, false);
-  }
 }
 
 }  // namespace
@@ -575,65 +305,6 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
   s.control_ = std::move(folded);
   s.spacing_ = h0 / (1 << k_levels);
   return s;
-}
-
-void MultilevelBSpline::CheckTimes(const double* times, int n) const {
-  const double tol = 1e-9 * std::max(1.0, end_ - start_);
-  for (int i = 0; i < n; ++i) {
-    if (!std::isfinite(times[i]) || times[i] < start_ - tol || times[i] > end_ + tol) {
-      throw InvalidArgument("MultilevelBSpline::Evaluate: times[" + std::to_string(i) +
-                            "] = " + std::to_string(times[i]) + " is outside the domain [" +
-                            std::to_string(start_) + ", " + std::to_string(end_) + "]");
-    }
-  }
-}
-
-namespace {
-MR_VECTOR_CLONES void EvaluateMany(const std::vector<double>& lattice, int channels, double start, double h,
-                                   int intervals, const double* times, int n, double* values, double* first,
-                                   double* second) {
-  if (!first && !second) {  // the common case, as one tight loop
-    for (int i = 0; i < n; ++i) {
-      double u, b[4];
-      const int k = Locate(times[i], start, h, intervals, &u);
-      Basis(u, b);
-      const double* r0 = &lattice[static_cast<size_t>(k) * channels];
-      const double* r1 = r0 + channels;
-      const double* r2 = r1 + channels;
-      const double* r3 = r2 + channels;
-      double* out = values + static_cast<size_t>(i) * channels;
-      for (int c = 0; c < channels; ++c) out[c] = b[0] * r0[c] + b[1] * r1[c] + b[2] * r2[c] + b[3] * r3[c];
-    }
-    return;
-  }
-  for (int i = 0; i < n; ++i) {
-    EvaluateLattice(lattice, channels, start, h, intervals, times[i],
-                    values + static_cast<size_t>(i) * channels,
-                    first ? first + static_cast<size_t>(i) * channels : nullptr,
-                    second ? second + static_cast<size_t>(i) * channels : nullptr, false);
-  }
-}
-}  // namespace
-
-void MultilevelBSpline::Evaluate(const double* times, int n, double* values, double* first,
-                                 double* second) const {
-  CheckTimes(times, n);
-  EvaluateMany(control_, channels_, start_, spacing_, num_control_points() - 3, times, n, values, first,
-               second);
-}
-
-void MultilevelBSpline::EvaluateLevels(const double* times, int n, double* values) const {
-  if (levels_.empty())
-    throw InvalidArgument("MultilevelBSpline::EvaluateLevels: fit with keep_levels = true");
-  CheckTimes(times, n);
-  std::fill(values, values + static_cast<size_t>(n) * channels_, 0.0);
-  for (size_t l = 0; l < levels_.size(); ++l) {
-    const int intervals = static_cast<int>(levels_[l].size()) / channels_ - 3;
-    for (int i = 0; i < n; ++i) {
-      EvaluateLattice(levels_[l], channels_, start_, level_spacing_[l], intervals, times[i],
-                      values + i * channels_, nullptr, nullptr, true);
-    }
-  }
 }
 
 }  // namespace motionrecon

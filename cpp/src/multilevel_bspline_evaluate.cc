@@ -1,0 +1,106 @@
+// Evaluation of a fitted multilevel B-spline: the folded spline, or its levels apart.
+#include <algorithm>
+#include <cmath>
+#include <string>
+
+#include "motionrecon/multilevel_bspline.h"
+#include "motionrecon/status.h"
+#include "multilevel_bspline_lattice.h"
+#include "simd.h"
+
+namespace motionrecon {
+namespace {
+
+using internal::Basis;
+using internal::Basis1;
+using internal::Basis2;
+using internal::Locate;
+
+// A lattice's value at t and, where asked, its first and second derivatives in
+// time; with `accumulate` the value is added to *value.
+inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n,
+                            double t, double* value, double* first, double* second, bool accumulate) {
+  double u, b[4];
+  const int i = Locate(t, start, h, n, &u);
+  const double* rows = &lattice[static_cast<size_t>(i) * channels];
+  auto combine = [&](const double w[4], double scale, double* out, bool add) {
+    for (int c = 0; c < channels; ++c) {
+      const double v = w[0] * rows[c] + w[1] * rows[channels + c] + w[2] * rows[2 * channels + c] +
+                       w[3] * rows[3 * channels + c];
+      out[c] = add ? out[c] + scale * v : scale * v;
+    }
+  };
+  Basis(u, b);
+  combine(b, 1.0, value, accumulate);
+  if (first) {
+    Basis1(u, b);
+    combine(b, 1.0 / h, first, false);
+  }
+  if (second) {
+    Basis2(u, b);
+    combine(b, 1.0 / (h * h), second, false);
+  }
+}
+
+}  // namespace
+
+void MultilevelBSpline::CheckTimes(const double* times, int n) const {
+  const double tol = 1e-9 * std::max(1.0, end_ - start_);
+  for (int i = 0; i < n; ++i) {
+    if (!std::isfinite(times[i]) || times[i] < start_ - tol || times[i] > end_ + tol) {
+      throw InvalidArgument("MultilevelBSpline::Evaluate: times[" + std::to_string(i) +
+                            "] = " + std::to_string(times[i]) + " is outside the domain [" +
+                            std::to_string(start_) + ", " + std::to_string(end_) + "]");
+    }
+  }
+}
+
+namespace {
+MR_VECTOR_CLONES void EvaluateMany(const std::vector<double>& lattice, int channels, double start, double h,
+                                   int intervals, const double* times, int n, double* values, double* first,
+                                   double* second) {
+  if (!first && !second) {  // the common case, as one tight loop
+    for (int i = 0; i < n; ++i) {
+      double u, b[4];
+      const int k = Locate(times[i], start, h, intervals, &u);
+      Basis(u, b);
+      const double* r0 = &lattice[static_cast<size_t>(k) * channels];
+      const double* r1 = r0 + channels;
+      const double* r2 = r1 + channels;
+      const double* r3 = r2 + channels;
+      double* out = values + static_cast<size_t>(i) * channels;
+      for (int c = 0; c < channels; ++c) out[c] = b[0] * r0[c] + b[1] * r1[c] + b[2] * r2[c] + b[3] * r3[c];
+    }
+    return;
+  }
+  for (int i = 0; i < n; ++i) {
+    EvaluateLattice(lattice, channels, start, h, intervals, times[i],
+                    values + static_cast<size_t>(i) * channels,
+                    first ? first + static_cast<size_t>(i) * channels : nullptr,
+                    second ? second + static_cast<size_t>(i) * channels : nullptr, false);
+  }
+}
+}  // namespace
+
+void MultilevelBSpline::Evaluate(const double* times, int n, double* values, double* first,
+                                 double* second) const {
+  CheckTimes(times, n);
+  EvaluateMany(control_, channels_, start_, spacing_, num_control_points() - 3, times, n, values, first,
+               second);
+}
+
+void MultilevelBSpline::EvaluateLevels(const double* times, int n, double* values) const {
+  if (levels_.empty())
+    throw InvalidArgument("MultilevelBSpline::EvaluateLevels: fit with keep_levels = true");
+  CheckTimes(times, n);
+  std::fill(values, values + static_cast<size_t>(n) * channels_, 0.0);
+  for (size_t l = 0; l < levels_.size(); ++l) {
+    const int intervals = static_cast<int>(levels_[l].size()) / channels_ - 3;
+    for (int i = 0; i < n; ++i) {
+      EvaluateLattice(levels_[l], channels_, start_, level_spacing_[l], intervals, times[i],
+                      values + i * channels_, nullptr, nullptr, true);
+    }
+  }
+}
+
+}  // namespace motionrecon
