@@ -6,6 +6,8 @@ add_library(motionrecon_core
   src/skeleton.cc
   src/motion.cc
   src/bvh.cc
+  src/bvh_hierarchy.cc
+  src/bvh_write.cc
   src/forward_kinematics.cc
   src/camera.cc
   src/cost_functions.cc
