@@ -195,16 +195,9 @@ def _library_features(library, path: str, joint_map):
     raise first_error
 
 
-def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
-                     args: argparse.Namespace) -> int:
-    from .align import align_reference
-    from .bvh import load_bvh
-    from .errors import InvalidArgumentError
-    from .features import load_features, load_joint_map
-    from .keytimes import clip_part, load_keytimes
-    from .outputs import check_output_dir, write_outputs
-    from .reconstruct import reconstruct
-
+def check_sources(reference_path: str | None, keytimes_path: str | None, args: argparse.Namespace) -> None:
+    """The checks of reconstruct's inputs that need no file: one of --reference and --library,
+    and what each of them excludes."""
     library_path = getattr(args, "library", None)
     if library_path and reference_path:
         raise MotionreconError("give --reference (one clip) or --library (a folder of clips), not both")
@@ -218,8 +211,30 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         raise MotionreconError("--keytimes with --library: the library chooses the clip, its part and the "
                                "keytimes together; to use your own keytimes give --reference (and "
                                "--reference-range), or leave --keytimes out")
-    progress = _Progress(4, args.quiet)
-    check_output_dir(out)
+
+
+def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
+                       args: argparse.Namespace, progress: _Progress | None = None,
+                       extra: dict[str, str] | None = None, shown: dict[str, str] | None = None):
+    """What ``motionrecon reconstruct`` does, without printing: check the inputs, reconstruct and
+    switch the result folder ``out`` in. ``args``: the reconstruct command's options (a
+    Namespace as its parser makes); ``progress``: the stage lines (None: silent); ``extra``:
+    more files of the result (name -> text, written in the same switch); ``shown``: input
+    paths to record in report.json instead of the ones read (real path -> path to show, a
+    folder's entries included). Returns (the Reconstruction, the paths written, the
+    automatic choice of the reference or None)."""
+    from .align import align_reference
+    from .bvh import load_bvh
+    from .errors import InvalidArgumentError
+    from .features import load_features, load_joint_map
+    from .keytimes import clip_part, load_keytimes
+    from .outputs import check_output_dir, write_outputs
+    from .reconstruct import reconstruct
+
+    library_path = getattr(args, "library", None)
+    check_sources(reference_path, keytimes_path, args)
+    progress = progress or _Progress(4, True)
+    check_output_dir(out, _output_names(extra))
     options = _options(args)
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
     choice = None
@@ -288,9 +303,40 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     if choice is not None:
         inputs["reference_choice"] = choice
         inputs["video_keytimes"] = video_keys.to_dict()
-    paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit, figures=not args.no_figures)
+    if shown:
+        inputs = _shown(inputs, shown)
+    paths = write_outputs(result, features, out, inputs, bvh_unit=args.bvh_unit, extra=extra,
+                          figures=not args.no_figures)
     progress.step("outputs written")
     progress.step("done")
+    return result, paths, (_shown(choice, shown) if shown and choice else choice)
+
+
+def _output_names(extra: dict[str, str] | None) -> tuple[str, ...]:
+    from .outputs import OUTPUT_FILES
+
+    return OUTPUT_FILES + tuple(extra or ())
+
+
+def _shown(value, shown: dict[str, str]):
+    """``value`` (report.json's inputs) with every path under a key of ``shown`` replaced."""
+    if isinstance(value, dict):
+        return {k: _shown(v, shown) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_shown(v, shown) for v in value]
+    if isinstance(value, str):
+        for real, show in shown.items():
+            if value == real:
+                return show
+            if value.startswith(real + os.sep):
+                return show + value[len(real):]
+    return value
+
+
+def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
+                     args: argparse.Namespace) -> int:
+    result, paths, choice = reconstruct_folder(reference_path, features_path, keytimes_path, out, args,
+                                               _Progress(4, args.quiet))
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     if choice is not None:
         print(f"reference: {choice['clip']} {choice['window_s'][0]:.3f}-{choice['window_s'][1]:.3f} s "
@@ -606,6 +652,35 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress lines")
 
 
+def add_reconstruct_arguments(p: argparse.ArgumentParser) -> None:
+    """Every argument of ``motionrecon reconstruct`` (its parser, and the batch manifest's rows)."""
+    p.add_argument("--reference", default=None, help="the reference clip (BVH)")
+    p.add_argument("--library", default=None,
+                   help="instead of --reference: a folder of BVH clips with keytimes; the clip and the "
+                        "part of it that fit the video best are chosen (docs/align.md)")
+    p.add_argument("--features", required=True,
+                   help="the video's 2D features (JSON, pixels; see docs/cli.md)")
+    p.add_argument("--keytimes", default=None,
+                   help="the video's keytimes (JSON, seconds into the video; default: carried over from "
+                        "the reference by aligning it to the features)")
+    p.add_argument("--out", required=True, help="output folder (created if needed)")
+    p.add_argument("--start", type=float, default=None,
+                   help="use the features (and --keytimes) from this time, s into the features file")
+    p.add_argument("--end", type=float, default=None, help="... up to this time (s, inclusive)")
+    p.add_argument("--reference-keytimes", default=None,
+                   help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
+    p.add_argument("--reference-range", default=None,
+                   help="START:END seconds: use this part of the reference (its keytimes are shifted to "
+                        "match)")
+    p.add_argument("--scale", type=float, default=None,
+                   help="metres per unit of the reference BVH (default: inferred; CMU files are "
+                        "recognised)")
+    p.add_argument("--joint-map", default=None,
+                   help="'cmu' (the shipped map of generic names such as left_knee) or a JSON file "
+                        "{feature name: skeleton point}, for feature names that are not skeleton points")
+    _add_reconstruct_options(p)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="motionrecon",
@@ -632,31 +707,7 @@ def main(argv: list[str] | None = None) -> int:
                                      "is bad. Example: motionrecon reconstruct --reference kick.bvh "
                                      "--reference-range 4.2:5.7 --features features.json --keytimes "
                                      "keytimes.json --out result/")
-    rec.add_argument("--reference", default=None, help="the reference clip (BVH)")
-    rec.add_argument("--library", default=None,
-                     help="instead of --reference: a folder of BVH clips with keytimes; the clip and the "
-                          "part of it that fit the video best are chosen (docs/align.md)")
-    rec.add_argument("--features", required=True,
-                     help="the video's 2D features (JSON, pixels; see docs/cli.md)")
-    rec.add_argument("--keytimes", default=None,
-                     help="the video's keytimes (JSON, seconds into the video; default: carried over from "
-                          "the reference by aligning it to the features)")
-    rec.add_argument("--out", required=True, help="output folder (created if needed)")
-    rec.add_argument("--start", type=float, default=None,
-                     help="use the features (and --keytimes) from this time, s into the features file")
-    rec.add_argument("--end", type=float, default=None, help="... up to this time (s, inclusive)")
-    rec.add_argument("--reference-keytimes", default=None,
-                     help="the reference's keytimes (default: the side-car REFERENCE.keytimes.json)")
-    rec.add_argument("--reference-range", default=None,
-                     help="START:END seconds: use this part of the reference (its keytimes are shifted to "
-                          "match)")
-    rec.add_argument("--scale", type=float, default=None,
-                     help="metres per unit of the reference BVH (default: inferred; CMU files are "
-                          "recognised)")
-    rec.add_argument("--joint-map", default=None,
-                     help="'cmu' (the shipped map of generic names such as left_knee) or a JSON file "
-                          "{feature name: skeleton point}, for feature names that are not skeleton points")
-    _add_reconstruct_options(rec)
+    add_reconstruct_arguments(rec)
 
     lib = sub.add_parser("library", help="a folder of BVH clips: index it, rank its clips against a video",
                          description="A motion library is a folder of BVH clips with side-car keytimes "
