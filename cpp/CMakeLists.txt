@@ -22,6 +22,8 @@ add_library(motionrecon_core
   src/clip_costs.cc
   src/clip_solver.cc
   src/clip_lm.cc
+  src/clip_lm_step.cc
+  src/clip_lm_terms.cc
   src/parallel_for.cc
   src/multilevel_bspline.cc
   src/multilevel_bspline_evaluate.cc

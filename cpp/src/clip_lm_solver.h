@@ -1,0 +1,130 @@
+// Private: the state and the pieces of the structured Levenberg-Marquardt of
+// the whole-clip solve (clip_lm.h describes the method). Its work is in three
+// files: the set-up and the iterations (clip_lm.cc), the objective's terms and
+// their assembly into per-frame blocks (clip_lm_terms.cc), and the step from
+// those blocks: theta eliminated per frame, the reduced system in the y's and
+// anchors, conjugate gradients on the exact step equations (clip_lm_step.cc).
+#pragma once
+
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <array>
+#include <limits>
+#include <memory>
+#include <utility>
+#include <vector>
+
+#include "motionrecon/clip_solver.h"
+#include "motionrecon/cost_functions.h"
+#include "parallel_for.h"
+
+namespace motionrecon::internal {
+
+class ClipLmSolver {
+ public:
+  ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p);
+
+  ClipResult Run();
+
+ private:
+  using Matrix = Eigen::MatrixXd;
+  using Vector = Eigen::VectorXd;
+  static constexpr int kY = 9;  // r (3), gamma, root image (2), root position (3)
+  static constexpr int kA = 3;  // a contact's anchor (x, y, z)
+  static constexpr double kInf = std::numeric_limits<double>::infinity();
+  // The y-y blocks of the cross-frame terms: frame k with frames k, k + 1, k + 2.
+  using YyBlocks = std::array<Eigen::Matrix<double, kY, kY>, 3>;
+
+  struct Contact {
+    int frame_slot;  // slot in the frame's kinematics
+    int index;       // contact index (anchor kA index .. kA index + 2)
+    double height;
+  };
+
+  // What one frame contributes to a step.
+  struct FrameStep {
+    Matrix h;    // m x m (theta then y)
+    Vector g;    // m
+    Matrix e;    // m x 3 nc: couplings with the frame's contacts' anchors
+    Matrix haa;  // 3 nc x 3 nc
+    Vector ga;   // 3 nc
+    // After elimination:
+    Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 3nc, 3nc x 3nc
+    Matrix xb, xe;            // N x 9, N x 3nc
+    Eigen::LLT<Matrix> chol;  // of the theta block (damped)
+    Vector dtheta_diag;       // the theta part of diag(H), for the damping and the model decrease
+    double cost = 0.0;
+  };
+
+  // Runs fn(begin, end) over [0, n) in contiguous ranges on the process's pool: at most
+  // one thread per 16 frames (below that a section is too short to share).
+  template <typename Fn>
+  static void FrameRanges(int n, int threads, Fn fn) {
+    threads = std::max(1, std::min(threads, n / 16));
+    if (threads <= 1) {
+      fn(0, n);
+      return;
+    }
+    ParallelForRanges(n, threads, fn);
+  }
+
+  // --- the objective (clip_lm_terms.cc)
+  // The frame's own terms (features, prior, contacts) at (theta, y, anchors); with `step`
+  // also their gradient and IRLS Hessian. Returns 1/2 the frame's objective (inf if invalid).
+  double FrameTerms(int f, const std::vector<double>& theta, const std::vector<double>& y,
+                    const std::vector<double>& anchors, FrameStep* step);
+  // The cross-frame terms; with `grad` their gradient (theta, y, anchors laid out as the
+  // unknowns) and the diagonal of theta's part, with `yy` the y-y blocks (k, k + d).
+  double CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
+                    std::vector<double>* g_theta, std::vector<double>* g_y, std::vector<double>* h_theta_diag,
+                    std::vector<YyBlocks>* yy);
+  double Cost(const std::vector<double>& theta, const std::vector<double>& y,
+              const std::vector<double>& anchors);
+  // Every term's gradient and (IRLS, theta's smoothness majorised) Hessian at the current
+  // unknowns, gathered per frame into steps_, with the anchors' gradient g_a_, the
+  // cross-frame y-y blocks yy_ and the height prior h_anchor_. Returns max |gradient|.
+  double Assemble();
+
+  // --- the step (clip_lm_step.cc), from what Assemble gathered
+  // The Levenberg-Marquardt step at damping lambda and its model decrease; false when a
+  // factorisation fails (the caller damps more).
+  bool Step(double lambda, Vector* delta, double* model);
+  // theta eliminated per frame: the damped Cholesky factor of each frame's theta block and
+  // the Schur complements in y and the anchors.
+  bool Eliminate(double lambda);
+  // The reduced matrix in the y's and the anchors, factorised (sparse Cholesky).
+  bool FactorReduced(double lambda, const std::vector<double>& d_y, const std::vector<double>& d_a);
+  // z = M^-1 bvec by the elimination (frames in parallel on long clips).
+  void ApplyMInverse(const Vector& bvec, Vector* z);
+  // out = (H + damping) v with theta's smoothness exact (for the conjugate gradients).
+  void ApplyK(const Vector& v, Vector* out);
+
+  const ClipSolverOptions& o_;
+  const ClipProblem& p_;
+  int nf_, np_, nj_, nd_, m_, nc_, threads_;
+  bool root_free_ = false;  // some contact spans two frames or more
+  SkeletonPtr skel_;
+  std::vector<std::pair<int, int>> blocks_;
+  std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
+  std::vector<std::vector<Contact>> contacts_;
+  std::vector<std::unique_ptr<FrameKinematics>> kin_;
+  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_;
+  std::vector<double> h_anchor_;  // the height prior's Hessian, diagonal
+  std::vector<double> theta_, y_, anchors_;
+  std::vector<char> fixed_;
+  size_t n_theta_, n_y_, n_all_;  // the unknowns laid out flat: theta (F N), y (F 9), anchors (3 C)
+  // Assembled at the current unknowns (Assemble):
+  std::vector<FrameStep> steps_;
+  std::vector<double> g_theta_, g_y_, h_theta_diag_, g_a_;
+  std::vector<YyBlocks> yy_;
+  // The step's (Step):
+  Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt_;
+  bool analysed_ = false;             // llt_'s pattern (the same in every step)
+  std::vector<double> lam_;           // the damping, diagonal, over all unknowns
+  std::vector<Vector> xg_, ra_, oa_;  // per frame scratch of ApplyMInverse and ApplyK
+  Vector rhs_;
+};
+
+}  // namespace motionrecon::internal

@@ -1,0 +1,267 @@
+// The step of the structured Levenberg-Marquardt (clip_lm.h): theta eliminated
+// frame by frame, the reduced system in the y's and the anchors (a sparse
+// Cholesky), and conjugate gradients on the exact step equations with that
+// elimination as the preconditioner.
+#include <Eigen/Cholesky>
+#include <Eigen/Dense>
+#include <Eigen/SparseCholesky>
+#include <algorithm>
+#include <atomic>
+#include <vector>
+
+#include "clip_lm_solver.h"
+
+namespace motionrecon::internal {
+namespace {
+
+// Damping: lambda diag(H), the diagonal clamped to [1e-6, 1e32] (Ceres' rule).
+double Damp(double lambda, double d) { return lambda * std::clamp(d, 1e-6, 1e32); }
+
+}  // namespace
+
+bool ClipLmSolver::Eliminate(double lambda) {
+  // Eliminate theta per frame: the factors of M, the step's matrix with theta's
+  // smoothness majorised by a diagonal.
+  std::atomic<bool> ok{true};
+  FrameRanges(nf_, threads_, [&](int b, int e) {
+    for (int f = b; f < e; ++f) {
+      FrameStep& s = steps_[f];
+      Matrix a = s.h.topLeftCorner(nd_, nd_);
+      s.dtheta_diag = a.diagonal().unaryExpr([lambda](double d) { return Damp(lambda, d); });
+      a.diagonal() += s.dtheta_diag;
+      s.chol.compute(a);
+      if (s.chol.info() != Eigen::Success) {
+        ok = false;
+        continue;
+      }
+      const auto bm = s.h.topRightCorner(nd_, kY);
+      s.xb = s.chol.solve(Matrix(bm));
+      s.s_yy = s.h.bottomRightCorner(kY, kY) - bm.transpose() * s.xb;
+      // A frame without contacts has no anchor columns: Eigen must not take blocks of, or
+      // solve for, an empty matrix (its data pointer is null).
+      if (s.e.cols() > 0) {
+        s.xe = s.chol.solve(Matrix(s.e.topRows(nd_)));
+        s.s_ya = s.e.bottomRows(kY) - bm.transpose() * s.xe;
+        s.s_aa = s.haa - s.e.topRows(nd_).transpose() * s.xe;
+      } else {
+        s.xe.resize(nd_, 0);
+        s.s_ya.resize(kY, 0);
+        s.s_aa.resize(0, 0);
+      }
+    }
+  });
+  return ok;
+}
+
+bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
+                                 const std::vector<double>& d_a) {
+  const int nred = nf_ * kY + kA * nc_;
+  std::vector<Eigen::Triplet<double>> trip;
+  trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
+  auto add = [&](int i, int j, double v) {
+    if (i >= j) trip.emplace_back(i, j, v);  // lower triangle
+  };
+  for (int f = 0; f < nf_; ++f) {
+    const FrameStep& s = steps_[f];
+    for (int d = 0; d < 3 && f + d < nf_; ++d) {
+      for (int a = 0; a < kY; ++a) {
+        for (int b = 0; b < kY; ++b) {
+          double v = yy_[f][d](a, b);
+          if (d == 0) v += s.s_yy(a, b);
+          const int ia = f * kY + a, ib = (f + d) * kY + b;
+          if (fixed_[ia] || fixed_[ib]) continue;
+          // The pattern is analysed once, so every entry that can ever be nonzero goes in,
+          // zeros too (a block that is zero at the start — cameras turned about one axis —
+          // fills in later): a frame's own block is dense; between frames only the camera
+          // rotations couple with each other, the other unknowns each with itself.
+          if (d > 0 && !(a < 3 && b < 3) && a != b) continue;
+          add(ib, ia, v);  // H((f + d, b), (f, a)): the lower half
+        }
+      }
+    }
+    for (int a = 0; a < kY; ++a) {
+      const int ia = f * kY + a;
+      add(ia, ia, fixed_[ia] ? 1.0 : Damp(lambda, d_y[ia]));
+    }
+    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+      const int c = contacts_[f][ci].index;
+      for (int q = 0; q < kA; ++q) {
+        const int iq = nf_ * kY + kA * c + q;
+        for (int a = 0; a < kY; ++a) {
+          if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, kA * ci + q));
+        }
+        for (size_t cj = 0; cj < contacts_[f].size(); ++cj) {
+          const int c2 = contacts_[f][cj].index;
+          for (int q2 = 0; q2 < kA; ++q2) add(iq, nf_ * kY + kA * c2 + q2, s.s_aa(kA * ci + q, kA * cj + q2));
+        }
+      }
+    }
+  }
+  for (int c = 0; c < kA * nc_; ++c) add(nf_ * kY + c, nf_ * kY + c, h_anchor_[c] + Damp(lambda, d_a[c]));
+  Eigen::SparseMatrix<double> sm(nred, nred);
+  sm.setFromTriplets(trip.begin(), trip.end());
+  if (!analysed_) {
+    llt_.analyzePattern(sm);
+    analysed_ = true;
+  }
+  llt_.factorize(sm);
+  return llt_.info() == Eigen::Success;
+}
+
+void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
+  const int pcg_threads = nf_ >= 256 ? threads_ : 1;
+  z->setZero(n_all_);
+  rhs_.setZero();
+  rhs_.tail(kA * nc_) = bvec.tail(kA * nc_);
+  FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
+    for (int f = b0; f < e0; ++f) {
+      const FrameStep& s = steps_[f];
+      xg_[f] = s.chol.solve(bvec.segment(static_cast<size_t>(f) * nd_, nd_));
+      const Vector ry =
+          bvec.segment(n_theta_ + f * kY, kY) - s.h.topRightCorner(nd_, kY).transpose() * xg_[f];
+      for (int k = 0; k < kY; ++k) rhs_(f * kY + k) = fixed_[f * kY + k] ? 0.0 : ry(k);
+      if (!contacts_[f].empty()) ra_[f] = s.e.topRows(nd_).transpose() * xg_[f];
+    }
+  });
+  for (int f = 0; f < nf_; ++f) {
+    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+      const int c = contacts_[f][ci].index;
+      for (int q = 0; q < kA; ++q) rhs_(nf_ * kY + kA * c + q) -= ra_[f](kA * ci + q);
+    }
+  }
+  const Vector zr = llt_.solve(rhs_);
+  z->segment(n_theta_, n_y_ + kA * nc_) = zr;
+  FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
+    for (int f = b0; f < e0; ++f) {
+      const FrameStep& s = steps_[f];
+      const int nct = static_cast<int>(contacts_[f].size());
+      Eigen::Matrix<double, kY, 1> dy = zr.segment<kY>(f * kY);
+      for (int k = 0; k < kY; ++k) {
+        if (fixed_[f * kY + k]) dy(k) = 0.0, (*z)(n_theta_ + f * kY + k) = 0.0;
+      }
+      auto dt = z->segment(static_cast<size_t>(f) * nd_, nd_);
+      dt = xg_[f];
+      dt.noalias() -= s.xb * dy;
+      for (int ci = 0; ci < nct; ++ci) {
+        for (int q = 0; q < kA; ++q)
+          dt.noalias() -= s.xe.col(kA * ci + q) * zr(nf_ * kY + kA * contacts_[f][ci].index + q);
+      }
+    }
+  });
+}
+
+void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
+  const int pcg_threads = nf_ >= 256 ? threads_ : 1;
+  const double s2 = s_pose_ * s_pose_;
+  out->setZero(n_all_);
+  FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
+    Vector vf(m_), of(m_);
+    for (int f = b0; f < e0; ++f) {
+      const FrameStep& s = steps_[f];
+      vf.head(nd_) = v.segment(static_cast<size_t>(f) * nd_, nd_);
+      vf.tail(kY) = v.segment(n_theta_ + f * kY, kY);
+      const int nct = static_cast<int>(contacts_[f].size());
+      Vector va(kA * nct);
+      for (int ci = 0; ci < nct; ++ci) {
+        for (int q = 0; q < kA; ++q) va(kA * ci + q) = v(n_theta_ + n_y_ + kA * contacts_[f][ci].index + q);
+      }
+      of.noalias() = s.h * vf;
+      if (nct) of.noalias() += s.e * va;
+      auto ot = out->segment(static_cast<size_t>(f) * nd_, nd_);
+      ot = of.head(nd_) - Eigen::Map<const Vector>(&h_theta_diag_[static_cast<size_t>(f) * nd_], nd_)
+                              .cwiseProduct(vf.head(nd_));  // the majoriser out, the exact term in
+      // theta's smoothness, gathered: out_k = s^2 sum_j c_(k - j + 1) r_j over the interior j
+      // next to k, with r_j = v_(j+1) - 2 v_j + v_(j-1).
+      for (int j = std::max(1, f - 1); j <= std::min(nf_ - 2, f + 1); ++j) {
+        const double c = (j == f) ? -2.0 : 1.0;
+        ot += (s2 * c) * (v.segment(static_cast<size_t>(j + 1) * nd_, nd_) -
+                          2.0 * v.segment(static_cast<size_t>(j) * nd_, nd_) +
+                          v.segment(static_cast<size_t>(j - 1) * nd_, nd_));
+      }
+      auto oy = out->segment(n_theta_ + f * kY, kY);
+      oy = of.tail(kY);
+      for (int d = 0; d < 3; ++d) {
+        if (f + d < nf_) oy += yy_[f][d] * v.segment(n_theta_ + (f + d) * kY, kY);
+        if (d > 0 && f - d >= 0) oy += yy_[f - d][d].transpose() * v.segment(n_theta_ + (f - d) * kY, kY);
+      }
+      if (nct) oa_[f] = s.e.transpose() * vf + s.haa * va;
+    }
+  });
+  for (int f = 0; f < nf_; ++f) {
+    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+      for (int q = 0; q < kA; ++q)
+        (*out)(n_theta_ + n_y_ + kA * contacts_[f][ci].index + q) += oa_[f](kA * ci + q);
+    }
+  }
+  for (size_t i = 0; i < n_all_; ++i) (*out)(i) += lam_[i] * v(i);
+  for (int c = 0; c < kA * nc_; ++c) (*out)(n_theta_ + n_y_ + c) += h_anchor_[c] * v(n_theta_ + n_y_ + c);
+  for (size_t i = n_theta_; i < n_theta_ + n_y_; ++i) {
+    if (fixed_[i - n_theta_]) (*out)(i) = v(i);
+  }
+}
+
+bool ClipLmSolver::Step(double lambda, Vector* delta_out, double* model_out) {
+  // The diagonal of H in the y's and the anchors: what the damping scales.
+  std::vector<double> d_y(y_.size()), d_a(kA * nc_, 0.0);
+  for (int f = 0; f < nf_; ++f) {
+    for (int k = 0; k < kY; ++k) d_y[f * kY + k] = steps_[f].h(nd_ + k, nd_ + k) + yy_[f][0](k, k);
+  }
+  for (int f = 0; f < nf_; ++f) {
+    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+      const int c = contacts_[f][ci].index;
+      for (int q = 0; q < kA; ++q) d_a[kA * c + q] += steps_[f].haa(kA * ci + q, kA * ci + q);
+    }
+  }
+  if (!Eliminate(lambda) || !FactorReduced(lambda, d_y, d_a)) return false;
+  lam_.assign(n_all_, 0.0);  // the damping, diagonal
+  for (int f = 0; f < nf_; ++f) {
+    for (int k = 0; k < nd_; ++k) lam_[static_cast<size_t>(f) * nd_ + k] = steps_[f].dtheta_diag(k);
+    for (int k = 0; k < kY; ++k)
+      lam_[n_theta_ + f * kY + k] = fixed_[f * kY + k] ? 0.0 : Damp(lambda, d_y[f * kY + k]);
+  }
+  for (int c = 0; c < kA * nc_; ++c) lam_[n_theta_ + n_y_ + c] = Damp(lambda, d_a[c]);
+  // Scratch of ApplyMInverse and ApplyK.
+  xg_.assign(nf_, Vector());
+  ra_.assign(nf_, Vector());
+  oa_.assign(nf_, Vector());
+  rhs_.resize(nf_ * kY + kA * nc_);
+  Vector bvec(n_all_);
+  for (int f = 0; f < nf_; ++f) {
+    bvec.segment(static_cast<size_t>(f) * nd_, nd_) = -steps_[f].g.head(nd_);
+    bvec.segment(n_theta_ + f * kY, kY) = -steps_[f].g.tail(kY);
+  }
+  for (int c = 0; c < kA * nc_; ++c) bvec(n_theta_ + n_y_ + c) = -g_a_[c];
+  // Preconditioned conjugate gradients on K d = -g, started from M^-1 (-g).
+  Vector delta, r(n_all_), z, pdir, kp;
+  ApplyMInverse(bvec, &delta);
+  if (s_pose_ > 0.0 && nf_ >= 3 && o_.linear_iterations > 0) {
+    ApplyK(delta, &kp);
+    r = bvec - kp;
+    ApplyMInverse(r, &z);
+    pdir = z;
+    double rz = r.dot(z);
+    const double tol = o_.linear_tolerance * bvec.norm();
+    for (int it = 0; it < o_.linear_iterations && r.norm() > tol; ++it) {
+      ApplyK(pdir, &kp);
+      const double pk = pdir.dot(kp);
+      if (!(pk > 0.0)) break;
+      const double alpha = rz / pk;
+      delta += alpha * pdir;
+      r -= alpha * kp;
+      ApplyMInverse(r, &z);
+      const double rz2 = r.dot(z);
+      pdir = z + (rz2 / rz) * pdir;
+      rz = rz2;
+    }
+  }
+  // The model's decrease: -g.d - 1/2 d.(K - damping).d.
+  ApplyK(delta, &kp);
+  double model = 0.0;
+  for (size_t i = 0; i < n_all_; ++i)
+    model += bvec(i) * delta(i) - 0.5 * delta(i) * (kp(i) - lam_[i] * delta(i));
+  delta_out->swap(delta);
+  *model_out = model;
+  return true;
+}
+
+}  // namespace motionrecon::internal

@@ -1,0 +1,258 @@
+// The whole-clip objective (clip_solver.h) for the structured Levenberg-Marquardt:
+// its value, and its gradient and Hessian gathered into per-frame blocks for the step.
+#include <Eigen/Dense>
+#include <algorithm>
+#include <array>
+#include <cmath>
+
+#include "clip_lm_solver.h"
+#include "motionrecon/clip_costs.h"
+#include "motionrecon/cost_functions.h"
+
+namespace motionrecon::internal {
+namespace {
+
+// w rho(s) and w rho'(s) of a loss (Ceres' HuberLoss / CauchyLoss conventions).
+void Loss(RobustLoss type, double a, double w, double s, double* rho, double* d1) {
+  if (type == RobustLoss::kHuber && s > a * a) {
+    const double r = std::sqrt(s);
+    *rho = w * (2.0 * a * r - a * a);
+    *d1 = w * a / r;
+  } else if (type == RobustLoss::kCauchy) {
+    *rho = w * a * a * std::log1p(s / (a * a));
+    *d1 = w / (1.0 + s / (a * a));
+  } else {
+    *rho = w * s;
+    *d1 = w;
+  }
+}
+
+}  // namespace
+
+double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const std::vector<double>& y,
+                                const std::vector<double>& anchors, FrameStep* step) {
+  FrameKinematics& kin = *kin_[f];
+  const double* t = &theta[static_cast<size_t>(f) * nd_];
+  const double* yf = &y[static_cast<size_t>(f) * kY];
+  kin.Update(t);
+  Camera cam;
+  cam.rotation = Vec3(yf[0], yf[1], yf[2]);
+  cam.gamma = yf[3];
+  cam.root_image = Vec2(yf[4], yf[5]);
+  if (!(cam.gamma > 0.0)) return kInf;
+  const Mat3 *rot, *jl;
+  kin.CameraRotation(yf, &rot, &jl);
+  const std::vector<Contact>& cts = contacts_[f];
+  const int na = kA * static_cast<int>(cts.size());
+  if (step) {
+    step->h.setZero(m_, m_);
+    step->g.setZero(m_);
+    step->e.setZero(m_, na);
+    step->haa.setZero(na, na);
+    step->ga.setZero(na);
+  }
+  double cost = 0.0;
+  double jrow[2][64];
+  for (int s = 0; s < np_; ++s) {
+    const double w = p_.weights[static_cast<size_t>(f) * np_ + s];
+    if (w <= 0.0) continue;
+    const double* obs = &p_.features[(static_cast<size_t>(f) * np_ + s) * 2];
+    Vec2 u;
+    ProjectionJacobians pj;
+    if (!ProjectWith(*rot, *jl, cam, p_.focal_length, kin.position(s), &u, step ? &pj : nullptr)) return kInf;
+    const double r0 = obs[0] - u.x, r1 = obs[1] - u.y;
+    double rho, d1;
+    Loss(o_.loss, o_.loss_scale, w, r0 * r0 + r1 * r1, &rho, &d1);
+    cost += 0.5 * rho;
+    if (!step) continue;
+    // The feature moves with the DOF above its point and the camera (r, gamma, root
+    // image) only: its Jacobian and Hessian update touch those columns alone.
+    const std::vector<int>& cols = columns_[s];
+    const int nc = static_cast<int>(cols.size());
+    const double* jp = kin.jacobian(s);
+    for (int row = 0; row < 2; ++row) {
+      const double a = pj.d_point[row][0], b = pj.d_point[row][1], c = pj.d_point[row][2];
+      for (int i = 0; i < nc - 6; ++i) {
+        const int k = cols[i];
+        jrow[row][i] = -(a * jp[k] + b * jp[nd_ + k] + c * jp[2 * nd_ + k]);
+      }
+      for (int k = 0; k < 3; ++k) jrow[row][nc - 6 + k] = -pj.d_rotation[row][k];
+      jrow[row][nc - 3] = -pj.d_gamma[row];
+      jrow[row][nc - 2] = row == 0 ? -1.0 : 0.0;
+      jrow[row][nc - 1] = row == 1 ? -1.0 : 0.0;
+    }
+    double* h = step->h.data();  // column-major m x m; the lower triangle is filled
+    for (int b = 0; b < nc; ++b) {
+      const double w0 = d1 * jrow[0][b], w1 = d1 * jrow[1][b];
+      double* col = h + static_cast<size_t>(cols[b]) * m_;
+      for (int a = b; a < nc; ++a) col[cols[a]] += w0 * jrow[0][a] + w1 * jrow[1][a];
+      step->g(cols[b]) += w0 * r0 + w1 * r1;
+    }
+  }
+  // A level camera (clip_costs.h: CameraRollCost).
+  {
+    double grad[3];
+    const double r = s_roll_ * CameraRollCost::Roll(*rot, *jl, step ? grad : nullptr);
+    cost += 0.5 * r * r;
+    if (step) {
+      for (int a = 0; a < 3; ++a) {
+        step->g(nd_ + a) += s_roll_ * grad[a] * r;
+        for (int b = 0; b <= a; ++b) step->h(nd_ + a, nd_ + b) += s_roll_ * s_roll_ * grad[a] * grad[b];
+      }
+    }
+  }
+  // The prior, per joint (Huber beyond prior_robust_angle).
+  const double sw = std::sqrt(o_.prior_weight);
+  for (const auto& [off, n] : blocks_) {
+    double s = 0.0;
+    for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k];
+    s *= o_.prior_weight;
+    double rho, d1;
+    Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone, sw * o_.prior_robust_angle,
+         1.0, s, &rho, &d1);
+    cost += 0.5 * rho;
+    if (!step) continue;
+    for (int k = 0; k < n; ++k) {
+      step->h(off + k, off + k) += d1 * o_.prior_weight;
+      step->g(off + k) += d1 * o_.prior_weight * t[off + k];
+    }
+  }
+  // Contacts.
+  for (size_t ci = 0; ci < cts.size(); ++ci) {
+    const Contact& ct = cts[ci];
+    const Vec3 q = kin.position(ct.frame_slot);
+    const double* a = &anchors[kA * ct.index];
+    const double res[3] = {s_contact_ * (yf[6] + q.x - a[0]), s_contact_ * (yf[7] + q.y - a[1]),
+                           s_contact_ * (yf[8] + q.z - a[2])};
+    cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
+    if (!step) continue;
+    const double* jp = kin.jacobian(ct.frame_slot);
+    Eigen::Matrix<double, 3, Eigen::Dynamic> jc = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, m_);
+    for (int row = 0; row < 3; ++row) {
+      for (int k = 0; k < nd_; ++k) jc(row, k) = s_contact_ * jp[row * nd_ + k];
+      jc(row, nd_ + 6 + row) = s_contact_;
+    }
+    const Eigen::Matrix3d ja = -s_contact_ * Eigen::Matrix3d::Identity();
+    const Eigen::Vector3d rv(res[0], res[1], res[2]);
+    step->h.selfadjointView<Eigen::Lower>().rankUpdate(jc.transpose(), 1.0);
+    step->g.noalias() += jc.transpose() * rv;
+    step->e.middleCols(kA * ci, kA).noalias() += jc.transpose() * ja;
+    step->haa.block(kA * ci, kA * ci, kA, kA).noalias() += ja.transpose() * ja;
+    step->ga.segment(kA * ci, kA).noalias() += ja.transpose() * rv;
+  }
+  if (step) step->h.triangularView<Eigen::StrictlyUpper>() = step->h.transpose();
+  return cost;
+}
+
+double ClipLmSolver::CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
+                                std::vector<double>* g_theta, std::vector<double>* g_y,
+                                std::vector<double>* h_theta_diag, std::vector<YyBlocks>* yy) {
+  if (nf_ < 3) return 0.0;
+  double cost = 0.0;
+  const double c3[3] = {1.0, -2.0, 1.0};
+  // Linear second differences: theta (all DOF), gamma, root image, root position.
+  auto linear = [&](const std::vector<double>& x, int stride, int offset, int dim, double scale,
+                    std::vector<double>* grad, bool into_yy, std::vector<double>* diag) {
+    for (int k = 1; k + 1 < nf_; ++k) {
+      for (int d = 0; d < dim; ++d) {
+        const size_t i0 = static_cast<size_t>(k - 1) * stride + offset + d;
+        const double r = scale * (x[i0 + 2 * stride] - 2.0 * x[i0 + stride] + x[i0]);
+        cost += 0.5 * r * r;
+        if (grad) {
+          for (int a = 0; a < 3; ++a) (*grad)[i0 + a * stride] += scale * c3[a] * r;
+        }
+        if (diag) {
+          // A diagonal that majorises this residual's Hessian s^2 c c^T (Gershgorin: row a
+          // sums to s^2 |c_a| (|1| + |-2| + |1|)), so that leaving the cross-frame blocks out
+          // never makes a step overshoot: 16 s^2 in the interior instead of the exact 6 s^2.
+          for (int a = 0; a < 3; ++a) (*diag)[i0 + a * stride] += 4.0 * scale * scale * std::abs(c3[a]);
+        }
+        if (into_yy && yy) {
+          for (int a = 0; a < 3; ++a) {
+            for (int b = a; b < 3; ++b)
+              (*yy)[k - 1 + a][b - a](offset + d, offset + d) += scale * scale * c3[a] * c3[b];
+          }
+        }
+      }
+    }
+  };
+  linear(theta, nd_, 0, nd_, s_pose_, g_theta, false, h_theta_diag);
+  linear(y, kY, 3, 1, s_gamma_, g_y, true, nullptr);
+  linear(y, kY, 4, 2, s_image_, g_y, true, nullptr);
+  if (root_free_) linear(y, kY, 6, 3, s_root_, g_y, true, nullptr);
+  // The camera's angular acceleration (clip_costs.h).
+  RotationSecondDifferenceCost rot(s_cam_);
+  for (int k = 1; k + 1 < nf_; ++k) {
+    const double* params[3] = {&y[(k - 1) * kY], &y[k * kY], &y[(k + 1) * kY]};
+    double res[3], jac[3][9];
+    double* jacs[3] = {jac[0], jac[1], jac[2]};
+    rot.Evaluate(params, res, g_y ? jacs : nullptr);
+    cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
+    if (!g_y) continue;
+    const Eigen::Vector3d rv(res[0], res[1], res[2]);
+    Eigen::Matrix3d j[3];
+    for (int a = 0; a < 3; ++a) j[a] = Eigen::Map<const Eigen::Matrix<double, 3, 3, Eigen::RowMajor>>(jac[a]);
+    for (int a = 0; a < 3; ++a) {
+      Eigen::Map<Eigen::Vector3d>(&(*g_y)[(k - 1 + a) * kY]) += j[a].transpose() * rv;
+      if (!yy) continue;
+      for (int b = a; b < 3; ++b) (*yy)[k - 1 + a][b - a].block<3, 3>(0, 0) += j[a].transpose() * j[b];
+    }
+  }
+  return cost;
+}
+
+double ClipLmSolver::Cost(const std::vector<double>& theta, const std::vector<double>& y,
+                          const std::vector<double>& anchors) {
+  std::vector<double> costs(nf_, 0.0);
+  FrameRanges(nf_, threads_, [&](int b, int e) {
+    for (int f = b; f < e; ++f) costs[f] = FrameTerms(f, theta, y, anchors, nullptr);
+  });
+  double c = CrossTerms(theta, y, nullptr, nullptr, nullptr, nullptr);
+  for (double v : costs) c += v;
+  for (int k = 0; k < nc_; ++k) {
+    const double r = s_height_ * (anchors[kA * k + 1] - p_.contacts[k].height);
+    c += 0.5 * r * r;
+  }
+  return c;
+}
+
+double ClipLmSolver::Assemble() {
+  FrameRanges(nf_, threads_, [&](int b, int e) {
+    for (int f = b; f < e; ++f) steps_[f].cost = FrameTerms(f, theta_, y_, anchors_, &steps_[f]);
+  });
+  g_theta_.assign(theta_.size(), 0.0);
+  g_y_.assign(y_.size(), 0.0);
+  h_theta_diag_.assign(theta_.size(), 0.0);
+  for (auto& b : yy_) {
+    for (auto& m : b) m.setZero();
+  }
+  CrossTerms(theta_, y_, &g_theta_, &g_y_, &h_theta_diag_, &yy_);
+  g_a_.assign(kA * nc_, 0.0);
+  for (int f = 0; f < nf_; ++f) {
+    FrameStep& s = steps_[f];
+    for (int k = 0; k < nd_; ++k) {
+      s.g(k) += g_theta_[static_cast<size_t>(f) * nd_ + k];
+      s.h(k, k) += h_theta_diag_[static_cast<size_t>(f) * nd_ + k];
+    }
+    for (int k = 0; k < kY; ++k) s.g(nd_ + k) += g_y_[static_cast<size_t>(f) * kY + k];
+    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
+      const int c = contacts_[f][ci].index;
+      for (int q = 0; q < kA; ++q) g_a_[kA * c + q] += s.ga(kA * ci + q);
+    }
+    for (int k = 0; k < kY; ++k) {
+      if (fixed_[f * kY + k]) s.g(nd_ + k) = 0.0;
+    }
+  }
+  // Each anchor's height near the reference's height for its point (a soft prior).
+  h_anchor_.assign(kA * nc_, 0.0);
+  for (int c = 0; c < nc_; ++c) {
+    g_a_[kA * c + 1] += s_height_ * s_height_ * (anchors_[kA * c + 1] - p_.contacts[c].height);
+    h_anchor_[kA * c + 1] = s_height_ * s_height_;
+  }
+  double gmax = 0.0;
+  for (int f = 0; f < nf_; ++f) gmax = std::max(gmax, steps_[f].g.cwiseAbs().maxCoeff());
+  for (double v : g_a_) gmax = std::max(gmax, std::abs(v));
+  return gmax;
+}
+
+}  // namespace motionrecon::internal
