@@ -6,11 +6,13 @@
 #
 #   scripts/setup.sh          build requirements (make demo)
 #   scripts/setup.sh test     also Blender, the real BVH consumer one test imports into, the
-#                             detect extra, MediaPipe Pose (requirements-detect.txt), Clang
-#                             and Atheris for the fuzz targets (requirements-fuzz.txt) and the
-#                             linters, ruff and clang-format (requirements-lint.txt) (make test)
+#                             detect extra, MediaPipe Pose (requirements-detect.txt), the batch
+#                             extra, Dask distributed (requirements-batch.txt), Clang and Atheris
+#                             for the fuzz targets (requirements-fuzz.txt) and the linters, ruff
+#                             and clang-format (requirements-lint.txt) (make test)
 #   scripts/setup.sh lint     only .venv and the linters (make lint)
-#   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt)
+#   scripts/setup.sh bench    also the benchmark peers (requirements-bench.txt) and the batch
+#                             extra (benchmarks/run_batch_benchmarks.py)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -71,9 +73,11 @@ fi
 install_requirements requirements-dev.txt
 if [ "${1:-}" = "test" ]; then
   install_requirements requirements-detect.txt headless-opencv
+  install_requirements requirements-batch.txt
   install_requirements requirements-fuzz.txt
   install_requirements requirements-lint.txt
 fi
 if [ "${1:-}" = "bench" ]; then
   install_requirements requirements-bench.txt
+  install_requirements requirements-batch.txt
 fi

@@ -35,7 +35,7 @@ _LAZY = {
     ".library": ("MotionLibrary",),
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
-_MODULES = ("errors", "evaluate")  # submodules that are package attributes by name
+_MODULES = ("batch", "errors", "evaluate")  # submodules that are package attributes by name
 
 
 def __getattr__(name: str):
@@ -73,6 +73,7 @@ __all__ = [
     "add_displacement",
     "align_reference",
     "add_dof_displacement",
+    "batch",
     "build_timewarp",
     "ClipSolverOptions",
     "centre_of_mass",

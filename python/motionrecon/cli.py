@@ -4,6 +4,7 @@
     motionrecon detect VIDEO --out F.json MediaPipe Pose on a video (the detect extra)
     motionrecon reconstruct --library DIR --features F.json --out DIR [--bvh-unit cm]
     motionrecon reconstruct --reference R.bvh --features F.json --keytimes K.json --out DIR
+    motionrecon batch JOBS.csv --out DIR  many reconstructions on Dask (the batch extra; docs/batch.md)
     motionrecon overlay --result DIR --video V.mp4    the result drawn on the video
     motionrecon view DIR                  a 3D stick figure of the result
     motionrecon keytimes --features F.json --library DIR --out K.json    the video's keytimes, for review
@@ -442,6 +443,21 @@ def _reconstruct(args: argparse.Namespace) -> int:
     return _run_reconstruct(args.reference, args.features, args.keytimes, args.out, args)
 
 
+def _batch(args: argparse.Namespace) -> int:
+    from .batch import SUMMARY_FILES, run
+
+    results = run(args.manifest, args.out, scheduler=args.scheduler, workers=args.workers,
+                  threads_per_worker=args.threads_per_worker, force=args.force, ship_inputs=args.ship_inputs,
+                  retries=args.retries, quiet=args.quiet)
+    counts = {s: sum(r.status == s for r in results) for s in ("done", "skipped", "failed")}
+    print(f"{len(results)} jobs: {counts['done']} done, {counts['skipped']} skipped (finished before), "
+          f"{counts['failed']} failed; wrote {', '.join(str(Path(args.out) / n) for n in SUMMARY_FILES)}")
+    for r in results:
+        if not r.ok:
+            print(f"  failed: {r.name}: {r.error}")
+    return 0 if all(r.ok for r in results) else 1
+
+
 def _synth(args: argparse.Namespace) -> int:
     from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
@@ -709,6 +725,31 @@ def main(argv: list[str] | None = None) -> int:
                                      "keytimes.json --out result/")
     add_reconstruct_arguments(rec)
 
+    bat = sub.add_parser("batch", help="many reconstructions from a manifest, on Dask (pip install "
+                                       "'motionrecon[batch]')",
+                         description="Runs every job of a manifest (JSON or CSV: features, keytimes, "
+                                     "reference or library, options, name; docs/batch.md) on a Dask "
+                                     "cluster: each writes OUT/NAME/ as 'reconstruct' does; "
+                                     "OUT/batch_summary.{csv,json,md} list them. A rerun skips the jobs "
+                                     "already done. Exit status 0 when every job succeeded, 1 otherwise. "
+                                     "Example: motionrecon batch jobs.csv --out results/ --workers 2")
+    bat.add_argument("manifest", help="the jobs: a .json or .csv file (docs/batch.md)")
+    bat.add_argument("--out", required=True, help="the folder of the result folders (created if needed)")
+    bat.add_argument("--scheduler", default=None,
+                     help="a running Dask scheduler's address (e.g. tcp://10.0.0.5:8786); default: a local "
+                          "cluster of processes")
+    bat.add_argument("--workers", type=int, default=None,
+                     help="worker processes of the local cluster (default: one per core)")
+    bat.add_argument("--threads-per-worker", type=int, default=1,
+                     help="threads of each local worker, and the solver threads of each job (default 1)")
+    bat.add_argument("--retries", type=int, default=2,
+                     help="how often a job whose worker was lost runs again (default 2)")
+    bat.add_argument("--force", action="store_true", help="redo the jobs whose result is already there")
+    bat.add_argument("--ship-inputs", action="store_true",
+                     help="send the input files to the workers and the results back (workers that do not "
+                          "share this machine's filesystem)")
+    bat.add_argument("--quiet", action="store_true", help="no progress")
+
     lib = sub.add_parser("library", help="a folder of BVH clips: index it, rank its clips against a video",
                          description="A motion library is a folder of BVH clips with side-car keytimes "
                                      "(NAME.keytimes.json). 'index' writes the missing side-cars (from the "
@@ -849,9 +890,9 @@ def main(argv: list[str] | None = None) -> int:
     info.add_argument("--frame", type=int, default=None, help="frame for the FK numbers (default 1)")
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
-    handlers = {"demo": _demo, "reconstruct": _reconstruct, "synth": _synth, "import": _import,
-                "overlay": _overlay, "view": _view, "info": _info, "library": _library, "keytimes": _keytimes,
-                "detect": _detect}
+    handlers = {"demo": _demo, "reconstruct": _reconstruct, "batch": _batch, "synth": _synth,
+                "import": _import, "overlay": _overlay, "view": _view, "info": _info, "library": _library,
+                "keytimes": _keytimes, "detect": _detect}
     _signalled.clear()
     _active.append(True)
     previous = _terminate_as_exception()
