@@ -78,6 +78,7 @@ bench: setup-bench cpp-build py-install
 	$(PY) benchmarks/run_mba_benchmarks.py --build-dir $(CPP_BUILD)
 	$(PY) benchmarks/run_pipeline_benchmarks.py
 	$(PY) benchmarks/run_cli_benchmarks.py
+	$(PY) benchmarks/run_batch_benchmarks.py
 
 clean:
 	rm -rf build
