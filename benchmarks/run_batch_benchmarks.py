@@ -21,8 +21,8 @@ Both clusters are warmed up first (each worker imports motionrecon). Writes
 benchmarks/results/batch_benchmarks.{json,md} (with fewer than 100 clips, a smoke run:
 batch_benchmarks_quick.{json,md}): per setting min / median / max clips per second, per round the
 ratio of 2 workers' rate to 1 worker's (min / median / max), and the per-clip overhead of the
-batch machinery: a 1-worker batch's seconds per clip less the in-process job's, and less the
-bare reconstruct().
+batch machinery: a 1-worker batch's seconds per clip less its jobs' mean time on the worker (paired
+per batch), less the in-process job's, and less the bare reconstruct().
 """
 
 from __future__ import annotations
@@ -137,7 +137,7 @@ def main() -> int:
             started[n] = time.perf_counter() - t
         rng = random.Random(1)
         walls: dict[int, list[float]] = {1: [], 2: []}
-        job_seconds: list[float] = []
+        job_seconds: list[float] = []  # per 1-worker batch: the mean of its jobs' times on the worker
         for r in range(args.rounds):
             order = [1, 2] if rng.random() < 0.5 else [2, 1]
             for n in order:
@@ -148,7 +148,7 @@ def main() -> int:
                 if failed:
                     raise SystemExit(f"{failed[0].name}: {failed[0].error}")
                 if n == 1:
-                    job_seconds += [x.seconds for x in results]
+                    job_seconds.append(statistics.mean(x.seconds for x in results))
             print(f"round {r + 1}: 1 worker {args.clips / walls[1][-1]:.2f} clips/s, 2 workers "
                   f"{args.clips / walls[2][-1]:.2f} clips/s", flush=True)
     finally:
@@ -163,7 +163,7 @@ def main() -> int:
     per_clip_1 = [w / n for w in walls[1]]
     bare_mean = statistics.mean(bare)
     job_mean = statistics.mean(in_process)
-    worker_mean = statistics.mean(job_seconds)
+    worker_mean = statistics.mean(job_seconds)  # (the overhead against it is paired per batch)
     data = {
         "clips": n, "rounds": args.rounds, "video_frames": 37, "threads_per_worker": 1,
         "bare_reconstruct_s": {**summary(bare), "mean": bare_mean},
@@ -176,7 +176,7 @@ def main() -> int:
         "overhead_per_clip_s": {
             "over_in_process_job": summary([p - job_mean for p in per_clip_1]),
             "over_bare_reconstruct": summary([p - bare_mean for p in per_clip_1]),
-            "over_worker_job_time": summary([p - worker_mean for p in per_clip_1]),
+            "over_worker_job_time": summary([p - w for p, w in zip(per_clip_1, job_seconds)]),
         },
     }
     o = data["overhead_per_clip_s"]
