@@ -457,6 +457,10 @@ def _run_job(spec: dict, payload: dict | None = None) -> dict:
     finally:
         if tmp is not None:
             shutil.rmtree(tmp, ignore_errors=True)
+    for key in ("error", "traceback"):  # the files as the manifest names them, not the copies here
+        for real, show in shown.items():
+            if record.get(key):
+                record[key] = record[key].replace(real, show)
     record["seconds"] = time.perf_counter() - t0
     return record
 
@@ -575,7 +579,6 @@ def run(jobs, out: str | os.PathLike, client=None, *, scheduler: str | None = No
             results[i] = JobResult(job.name, "skipped", means=means, flags=flags, folder=str(folder))
         else:
             todo.append(i)
-    out.mkdir(parents=True, exist_ok=True)
     if todo:
         _submit_all(distributed, jobs, digests, todo, results, out, client, scheduler, workers,
                     threads_per_worker, ship_inputs, retries, quiet, cluster_options)
@@ -606,6 +609,7 @@ def _submit_all(distributed, jobs, digests, todo, results, out, client, schedule
             with dask.config.set({"distributed.scheduler.allowed-failures": retries}), _sigint_blocked():
                 cluster = stack.enter_context(distributed.LocalCluster(**options))
             client = stack.enter_context(distributed.Client(cluster))
+        out.mkdir(parents=True, exist_ok=True)  # (not before the cluster is there)
         info = client.scheduler_info()
         members = info.get("workers", {}).values()
         slots = sum(w.get("nthreads", 1) for w in members) or 1
