@@ -201,7 +201,7 @@ def test_batch_equals_one_off_runs_reports_the_bad_job_and_skips_on_a_rerun(vide
 
 
 def test_shipped_inputs_give_the_same_result_and_report_the_real_paths(videos, client, tmp_path):
-    rows = [r for r in _rows(videos) if r["name"] in ("side", "weak")]
+    rows = [r for r in _rows(videos) if r["name"] in ("side", "broken", "weak")]
     library = tmp_path / "library"
     library.mkdir()
     for f in ("cmu_10_01_soccer_kick.bvh", "cmu_10_01_soccer_kick.keytimes.json", "cmu_10_04_walk.bvh",
@@ -213,8 +213,11 @@ def test_shipped_inputs_give_the_same_result_and_report_the_real_paths(videos, c
     path.write_text(json.dumps(rows))
     by_path = batch.run(path, tmp_path / "by_path", client=client)
     shipped = batch.run(path, tmp_path / "shipped", client=client, ship_inputs=True)
-    assert [r.status for r in by_path] == [r.status for r in shipped] == ["done"] * 3, shipped
+    assert [r.status for r in by_path] == [r.status for r in shipped] == ["done", "failed", "done", "done"]
+    assert shipped[1].error == by_path[1].error  # naming the manifest's file, not the worker's copy
     for r in rows:
+        if r["name"] == "broken":
+            continue
         a, b = tmp_path / "by_path" / r["name"], tmp_path / "shipped" / r["name"]
         assert (a / "motion.bvh").read_bytes() == (b / "motion.bvh").read_bytes()
         assert (a / "cameras.json").read_bytes() == (b / "cameras.json").read_bytes()
@@ -223,7 +226,7 @@ def test_shipped_inputs_give_the_same_result_and_report_the_real_paths(videos, c
     assert choice["reference_choice"]["file"] == str(library / "cmu_10_01_soccer_kick.bvh")
     assert choice["features"] == str(videos / "features_front.json")
     again = batch.run(path, tmp_path / "shipped", client=client, ship_inputs=True)
-    assert [r.status for r in again] == ["skipped"] * 3
+    assert [r.status for r in again] == ["skipped", "failed", "skipped", "skipped"]
 
 
 def test_a_killed_batch_resumes_with_the_rest(videos, client, tmp_path):
@@ -374,3 +377,26 @@ def test_a_lost_worker_is_retried(videos, client, tmp_path):
     assert not thread.is_alive()
     assert [r.status for r in box["r"]] == ["done"] * len(rows), [(r.name, r.error) for r in box["r"]]
     client.wait_for_workers(2, timeout=60)
+
+
+def test_the_command_line_on_an_existing_scheduler(videos, client, tmp_path, capsys):
+    """--scheduler: the jobs run on that cluster, which stays up; exit status 1 for the broken job."""
+    rows = [r for r in _rows(videos) if r["name"] in ("side", "broken")]
+    manifest = videos / "on_scheduler.csv"
+    with open(manifest, "w", newline="") as f:
+        w = csv.writer(f)
+        w.writerow(["name", "features", "keytimes", "reference", "reference_range"])
+        for r in rows:
+            w.writerow([r["name"], r["features"], r["keytimes"], r["reference"], "4.2:5.7"])
+    out = tmp_path / "out"
+    assert main(["batch", str(manifest), "--out", str(out), "--scheduler", client.scheduler.address]) == 1
+    captured = capsys.readouterr()
+    assert "2 jobs: 1 done, 0 skipped (finished before), 1 failed" in captured.out
+    assert "failed: broken: " + str(videos / "features_broken.json") in captured.out
+    assert "batch: 2 jobs on 2 workers" in captured.err
+    assert (out / "side" / "motion.bvh").is_file() and (out / "batch_summary.md").is_file()
+    assert len(client.scheduler_info()["workers"]) == 2  # still there
+    assert main(["batch", str(manifest), "--out", str(out), "--scheduler", client.scheduler.address,
+                 "--quiet"]) == 1
+    captured = capsys.readouterr()
+    assert captured.err == "" and "1 skipped" in captured.out
