@@ -1,9 +1,9 @@
 """motionrecon batch: a manifest of jobs on a Dask LocalCluster of two worker processes.
 
-The jobs are synthetic videos of the shipped kicks (about 1.2 s, 30 Hz) reconstructed with
-CMU 10_01's kick; one job's features file is broken. The good jobs' results must be the bytes
-a one-off `motionrecon reconstruct` writes, the bad one is reported, a rerun skips everything,
-and a batch killed half-way resumes with the rest only.
+The jobs are synthetic videos of CMU 10_02's kick (1.2 s, 30 Hz, each its own camera, noise and
+reconstruct options) reconstructed with CMU 10_01's kick; one job's features file is broken. The
+good jobs' results must be the bytes a one-off `motionrecon reconstruct` writes, the bad one is
+reported, a rerun skips everything, and a batch killed half-way resumes with the rest only.
 """
 
 from __future__ import annotations
