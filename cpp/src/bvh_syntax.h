@@ -15,7 +15,7 @@
 
 namespace motionrecon::internal {
 
-constexpr double kDegToRad = 3.14159265358979323846 / 180.0;
+constexpr double kDegToRad = kPi / 180.0;
 // An offset, a root position or an angle (file units, degrees) beyond this is no motion capture.
 constexpr double kMaxValue = 1e7;
 

@@ -90,9 +90,7 @@ JointBlocks JointBlocks::Above(const Skeleton& skeleton, int point, const double
   JointBlocks b;
   b.theta = theta;
   const DofMap& dm = skeleton.dof_map();
-  // A joint's own position hangs off its parent; an End Site's off its joint.
-  int a = point < skeleton.num_joints() ? skeleton.parent(point) : skeleton.point_joint(point);
-  for (; a >= 0; a = skeleton.parent(a)) {
+  for (int a = skeleton.FirstMovingJoint(point); a >= 0; a = skeleton.parent(a)) {
     if (dm.joint_dofs(a) == 0) continue;
     b.offsets.push_back(dm.joint_offset(a));
     b.sizes.push_back(dm.joint_dofs(a));

@@ -30,14 +30,12 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
     unit_axes.push_back(axes.size() == 3 && axes[0] == Vec3(1, 0, 0) && axes[1] == Vec3(0, 1, 0) &&
                         axes[2] == Vec3(0, 0, 1));
   }
-  // A joint's own rotation does not move its origin: the chain of a joint
-  // starts at its parent; the chain of an End Site starts at its parent joint.
+  // Per point, the joints with DOF that move it (Skeleton::FirstMovingJoint and up).
   ancestor_begin.reserve(num_points + 1);
   ancestors.reserve(static_cast<size_t>(num_points) * 4);
   for (int p = 0; p < num_points; ++p) {
     ancestor_begin.push_back(static_cast<int>(ancestors.size()));
-    int a = p < num_joints ? skeleton.parent(p) : skeleton.point_joint(p);
-    for (; a >= 0; a = skeleton.parent(a)) {
+    for (int a = skeleton.FirstMovingJoint(p); a >= 0; a = skeleton.parent(a)) {
       if (map.joint_dofs(a) > 0) ancestors.push_back(a);
     }
   }

@@ -44,7 +44,7 @@ FrameProblem::FrameProblem(const Shared& sh, int frame, const std::vector<int>& 
   for (size_t i = 0; i < slots.size(); ++i) {
     if (slots[i] == sh.root_slot || Weight(p, frame, slots[i]) <= 0.0) continue;
     const int pt = points[i];
-    for (int a = pt < sk.num_joints() ? sk.parent(pt) : sk.point_joint(pt); a >= 0; a = sk.parent(a)) {
+    for (int a = sk.FirstMovingJoint(pt); a >= 0; a = sk.parent(a)) {
       for (int k = 0; k < dm.joint_dofs(a); ++k) moves[dm.joint_offset(a) + k] = 1;
     }
   }

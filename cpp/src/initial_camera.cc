@@ -9,7 +9,6 @@
 namespace motionrecon::internal {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 // Starting headings of the initial-camera fit, evenly around the vertical.
 constexpr int kCameraStarts = 4;
 

@@ -36,7 +36,7 @@ std::vector<int> PackedFunction::Envelope() const {
   std::vector<int> deps;
   for (int pt : fp_->feature_points()) {
     deps.clear();
-    for (int a = pt < sk.num_joints() ? sk.parent(pt) : sk.point_joint(pt); a >= 0; a = sk.parent(a)) {
+    for (int a = sk.FirstMovingJoint(pt); a >= 0; a = sk.parent(a)) {
       for (int k = 0; k < dm.joint_dofs(a); ++k) {
         const int i = packed_of[dm.joint_offset(a) + k];
         if (i >= 0) deps.push_back(i);

@@ -5,8 +5,6 @@
 namespace motionrecon {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 double& Component(Quat& q, int axis) { return axis == 0 ? q.x : (axis == 1 ? q.y : q.z); }
 double Component(const Quat& q, int axis) { return axis == 0 ? q.x : (axis == 1 ? q.y : q.z); }
 

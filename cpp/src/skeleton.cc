@@ -286,8 +286,8 @@ DofMap Cmu40DofMap(const Skeleton& skeleton) {
   if (!IsCmuSkeleton(skeleton)) {
     throw InvalidArgument("Cmu40DofMap: the skeleton does not have the CMU joint names");
   }
-  const double c20 = std::cos(20.0 * M_PI / 180.0), s20 = std::sin(20.0 * M_PI / 180.0);
-  const double c30 = std::cos(30.0 * M_PI / 180.0), s30 = std::sin(30.0 * M_PI / 180.0);
+  const double c20 = std::cos(20.0 * kPi / 180.0), s20 = std::sin(20.0 * kPi / 180.0);
+  const double c30 = std::cos(30.0 * kPi / 180.0), s30 = std::sin(30.0 * kPi / 180.0);
   const std::vector<Vec3> ball = {Vec3(1, 0, 0), Vec3(0, 1, 0), Vec3(0, 0, 1)};
   std::vector<std::vector<Vec3>> axes(skeleton.num_joints());
   auto set = [&](const char* name, std::vector<Vec3> a) { axes[skeleton.JointIndex(name)] = std::move(a); };

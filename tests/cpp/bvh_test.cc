@@ -57,7 +57,7 @@ TEST(Bvh, BranchesFixture) {
   const Vec3 knee = ws.positions[s.PointIndex("Knee")];
   const Vec3 foot = ws.positions[s.PointIndex("Knee_End")];
   EXPECT_NEAR(glm::length(knee - Vec3(1.0, 0.45, 0.5)), 0.0, 1e-12);
-  const Vec3 shin = Rotate(QuatExp(Vec3(0, M_PI / 2, 0)) * QuatExp(Vec3(-M_PI / 4, 0, 0)), Vec3(0, -0.45, 0));
+  const Vec3 shin = Rotate(QuatExp(Vec3(0, kPi / 2, 0)) * QuatExp(Vec3(-kPi / 4, 0, 0)), Vec3(0, -0.45, 0));
   EXPECT_NEAR(glm::length(foot - (knee + shin)), 0.0, 1e-12);
   const Motion back = ParseBvh(FormatBvh(m), "again");
   for (int f = 0; f < m.num_frames(); ++f) {
@@ -123,7 +123,7 @@ TEST(Bvh, ForwardKinematicsMatchesIndependentMatrixComputation) {
   const Motion m = ParseBvh(text, "kick");
   const Skeleton& s = m.skeleton();
   const auto rows = RawRows(text);
-  const double u = kCmuUnitMetres, d2r = M_PI / 180.0;
+  const double u = kCmuUnitMetres, d2r = kPi / 180.0;
   auto rz = [](double t) { return Mat3(Vec3(cos(t), sin(t), 0), Vec3(-sin(t), cos(t), 0), Vec3(0, 0, 1)); };
   auto ry = [](double t) { return Mat3(Vec3(cos(t), 0, -sin(t)), Vec3(0, 1, 0), Vec3(sin(t), 0, cos(t))); };
   auto rx = [](double t) { return Mat3(Vec3(1, 0, 0), Vec3(0, cos(t), sin(t)), Vec3(0, -sin(t), cos(t))); };

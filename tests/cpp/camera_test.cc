@@ -7,8 +7,6 @@
 namespace motionrecon {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-
 // Central differences of Project with respect to p, r, gamma and root_image.
 void CheckJacobians(const Camera& cam, double f, const Vec3& p, const std::string& label) {
   Vec2 u;

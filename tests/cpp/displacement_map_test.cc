@@ -40,7 +40,7 @@ TEST_F(DisplacementTest, AddingTheDifferenceGivesTheMotionBackOnRealClips) {
     }
   }
   // Full-angle, short-arc rotation vectors.
-  for (const Vec3& v : d.rotations) EXPECT_LE(glm::length(v), M_PI + 1e-12);
+  for (const Vec3& v : d.rotations) EXPECT_LE(glm::length(v), kPi + 1e-12);
 }
 
 TEST_F(DisplacementTest, ZeroMapIsTheIdentity) {

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <random>
 
+#include "motionrecon/rotation.h"
 #include "motionrecon/status.h"
 
 namespace motionrecon {
@@ -72,7 +73,7 @@ double FitError(double h, double noise, unsigned seed,
   const auto t = Range(0.0, 100.0, n);
   std::mt19937 rng(seed);
   std::normal_distribution<double> g(0.0, noise);
-  auto f = [](double x) { return std::sin(2.0 * M_PI * x / 40.0) + 0.3 * std::cos(2.0 * M_PI * x / 13.0); };
+  auto f = [](double x) { return std::sin(2.0 * kPi * x / 40.0) + 0.3 * std::cos(2.0 * kPi * x / 13.0); };
   std::vector<double> z(n);
   for (int i = 0; i < n; ++i) z[i] = f(t[i]) + g(rng);
   Options o = Spacing(h);

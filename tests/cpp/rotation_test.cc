@@ -12,7 +12,6 @@ namespace {
 using testing::RandomQuat;
 using testing::RandomVector;
 using testing::RotationDistance;
-constexpr double kPi = 3.14159265358979323846;
 
 TEST(Rotation, ExpLogRoundTripRandom) {
   std::mt19937 rng(1);

@@ -24,6 +24,9 @@ using Vec3 = glm::dvec3;
 using Mat3 = glm::dmat3;
 using Quat = glm::dquat;
 
+// pi, the library's one definition.
+inline constexpr double kPi = 3.14159265358979323846;
+
 // Unit quaternion from four doubles stored (w, x, y, z).
 inline Quat QuatFromWxyz(const double* wxyz) { return Quat(wxyz[0], wxyz[1], wxyz[2], wxyz[3]); }
 // Writes q as (w, x, y, z).

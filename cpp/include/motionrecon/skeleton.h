@@ -90,6 +90,11 @@ class Skeleton {
   const std::string& point_name(int p) const;
   // The joint a point moves with: p itself for a joint, the parent for an End Site.
   int point_joint(int p) const;
+  // The nearest joint whose rotation moves point p: a joint's parent (its own rotation
+  // does not move its origin; -1 for the root), an End Site's joint. The joints that
+  // move p are this one and its ancestors:
+  //   for (int a = s.FirstMovingJoint(p); a >= 0; a = s.parent(a)) ...
+  int FirstMovingJoint(int p) const { return p < num_joints() ? parent(p) : point_joint(p); }
   // Index of a joint by name, or -1.
   int FindJoint(const std::string& name) const;
   // Index of a point (joint or End Site) by name, or -1.
