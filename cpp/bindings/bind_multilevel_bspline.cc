@@ -100,7 +100,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
   m.def(
       "displacement",
       [](const Motion& x, const Motion& reference) {
-        const Displacement d = Difference(x, reference);
+        const Displacement d = DisplacementOf(x, reference);
         return py::make_tuple(
             Vec3sToArray(d.root.data(), d.root.size(), {d.num_frames, 3}),
             Vec3sToArray(d.rotations.data(), d.rotations.size(), {d.num_frames, d.num_joints, 3}));
@@ -116,14 +116,14 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
         d.num_joints = static_cast<int>(nj);
         d.root = ToVec3s(AsArray(root_obj, "root", {nf, 3}, "root displacements in metres"));
         d.rotations = ToVec3s(AsArray(rot_obj, "rotations", {nf, nj, 3}, "rotation vectors (radians)"));
-        return Add(reference, d);
+        return AddDisplacement(reference, d);
       },
       py::arg("reference"), py::arg("root"), py::arg("rotations"),
       "reference (+) d (eq. 7) as a new Motion.");
   m.def(
       "dof_displacement",
       [](const Motion& x, const Motion& reference) {
-        const auto theta = DofDifference(x, reference);
+        const auto theta = DofDisplacementOf(x, reference);
         const py::ssize_t n = reference.skeleton().dof_map().num_dofs();
         Array out({static_cast<py::ssize_t>(reference.num_frames()), n});
         std::copy(theta.begin(), theta.end(), out.mutable_data());
@@ -137,7 +137,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
         const py::ssize_t n = reference.skeleton().dof_map().num_dofs();
         Array t = AsArray(theta_obj, "theta", {static_cast<py::ssize_t>(reference.num_frames()), n},
                           "DOF displacements");
-        return AddDofs(reference, std::vector<double>(t.data(), t.data() + t.size()));
+        return AddDofDisplacement(reference, std::vector<double>(t.data(), t.data() + t.size()));
       },
       py::arg("reference"), py::arg("theta"), "reference (+) theta (F, N) as a new Motion.");
   m.def(

@@ -36,7 +36,7 @@ void Project(const std::vector<Vec3>& axes, const Vec3& v, double* out) {
 
 }  // namespace
 
-Displacement Difference(const Motion& x, const Motion& reference) {
+Displacement DisplacementOf(const Motion& x, const Motion& reference) {
   CheckPair(x, reference);
   Displacement d;
   d.num_frames = x.num_frames();
@@ -53,7 +53,7 @@ Displacement Difference(const Motion& x, const Motion& reference) {
   return d;
 }
 
-Motion Add(const Motion& reference, const Displacement& d) {
+Motion AddDisplacement(const Motion& reference, const Displacement& d) {
   if (d.num_frames != reference.num_frames() || d.num_joints != reference.num_joints() ||
       d.root.size() != static_cast<size_t>(d.num_frames) ||
       d.rotations.size() != static_cast<size_t>(d.num_frames) * d.num_joints) {
@@ -73,8 +73,8 @@ Motion Add(const Motion& reference, const Displacement& d) {
   return Motion(reference.skeleton_ptr(), reference.frame_time(), std::move(roots), std::move(rots));
 }
 
-std::vector<double> DofDifference(const Motion& x, const Motion& reference) {
-  const Displacement d = Difference(x, reference);
+std::vector<double> DofDisplacementOf(const Motion& x, const Motion& reference) {
+  const Displacement d = DisplacementOf(x, reference);
   const DofMap& map = reference.skeleton().dof_map();
   const int n = map.num_dofs();
   std::vector<double> theta(static_cast<size_t>(d.num_frames) * n, 0.0);
@@ -89,7 +89,7 @@ std::vector<double> DofDifference(const Motion& x, const Motion& reference) {
   return theta;
 }
 
-Motion AddDofs(const Motion& reference, const std::vector<double>& theta) {
+Motion AddDofDisplacement(const Motion& reference, const std::vector<double>& theta) {
   const Skeleton& s = reference.skeleton();
   const int n = s.dof_map().num_dofs();
   const int nf = reference.num_frames();
@@ -141,7 +141,7 @@ Motion SmoothDofDisplacement(const Motion& reference, const std::vector<double>&
     times[f] = std::min(f * reference.frame_time(), options.end);
   std::vector<double> dense(static_cast<size_t>(reference.num_frames()) * n);
   spline.Evaluate(times.data(), reference.num_frames(), dense.data());
-  return AddDofs(reference, dense);
+  return AddDofDisplacement(reference, dense);
 }
 
 }  // namespace motionrecon

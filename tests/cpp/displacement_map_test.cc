@@ -31,8 +31,8 @@ Motion* DisplacementTest::a_ = nullptr;
 Motion* DisplacementTest::b_ = nullptr;
 
 TEST_F(DisplacementTest, AddingTheDifferenceGivesTheMotionBackOnRealClips) {
-  const Displacement d = Difference(*a_, *b_);
-  const Motion back = Add(*b_, d);
+  const Displacement d = DisplacementOf(*a_, *b_);
+  const Motion back = AddDisplacement(*b_, d);
   for (int f = 0; f < a_->num_frames(); ++f) {
     EXPECT_NEAR(glm::length(back.root_position(f) - a_->root_position(f)), 0.0, 1e-12);
     for (int j = 0; j < a_->num_joints(); ++j) {
@@ -49,24 +49,24 @@ TEST_F(DisplacementTest, ZeroMapIsTheIdentity) {
   zero.num_joints = b_->num_joints();
   zero.root.assign(zero.num_frames, Vec3(0.0));
   zero.rotations.assign(static_cast<size_t>(zero.num_frames) * zero.num_joints, Vec3(0.0));
-  const Motion same = Add(*b_, zero);
+  const Motion same = AddDisplacement(*b_, zero);
   for (int f = 0; f < b_->num_frames(); f += 17) {
     EXPECT_EQ(same.root_position(f), b_->root_position(f));
     for (int j = 0; j < b_->num_joints(); ++j)
       EXPECT_LT(RotationDistance(same.rotation(f, j), b_->rotation(f, j)), 1e-15);
   }
   const std::vector<double> zeros(static_cast<size_t>(b_->num_frames()) * 40, 0.0);
-  const Motion same_dofs = AddDofs(*b_, zeros);
+  const Motion same_dofs = AddDofDisplacement(*b_, zeros);
   EXPECT_LT(RotationDistance(same_dofs.rotation(100, 3), b_->rotation(100, 3)), 1e-15);
 }
 
-TEST_F(DisplacementTest, DofDifferenceInvertsAddDofs) {
+TEST_F(DisplacementTest, DofDisplacementOfInvertsAddDofDisplacement) {
   std::mt19937 rng(4);
   std::uniform_real_distribution<double> u(-0.5, 0.5);
   std::vector<double> theta(static_cast<size_t>(b_->num_frames()) * 40);
   for (double& t : theta) t = u(rng);
-  const Motion x = AddDofs(*b_, theta);
-  const std::vector<double> back = DofDifference(x, *b_);
+  const Motion x = AddDofDisplacement(*b_, theta);
+  const std::vector<double> back = DofDisplacementOf(x, *b_);
   for (size_t i = 0; i < theta.size(); ++i) ASSERT_NEAR(back[i], theta[i], 1e-12) << i;
 }
 
@@ -87,7 +87,7 @@ TEST_F(DisplacementTest, SmoothedMapAppliedAtOtherTimes) {
   for (int f = 0; f < b_->num_frames(); ++f) {
     for (int k = 0; k < n; ++k) expect[f * n + k] = 0.01 * k * (f * b_->frame_time()) - 0.02;
   }
-  const Motion direct = AddDofs(*b_, expect);
+  const Motion direct = AddDofDisplacement(*b_, expect);
   for (int f = 0; f < b_->num_frames(); f += 7) {
     EXPECT_NEAR(glm::length(smooth.root_position(f) - direct.root_position(f)), 0.0, 1e-7);
     for (int j = 0; j < b_->num_joints(); ++j)
@@ -100,10 +100,10 @@ TEST_F(DisplacementTest, SmoothedMapAppliedAtOtherTimes) {
 }
 
 TEST_F(DisplacementTest, MismatchedMotionsAreRejected) {
-  EXPECT_THROW(Difference(*a_, b_->Slice(0, 10)), InvalidArgument);
+  EXPECT_THROW(DisplacementOf(*a_, b_->Slice(0, 10)), InvalidArgument);
   const Motion other = ReadBvh(testing::FixturePath("two_joints.bvh"));
-  EXPECT_THROW(Difference(other, other.Slice(0, 1)), InvalidArgument);
-  EXPECT_THROW(AddDofs(*b_, std::vector<double>(5)), InvalidArgument);
+  EXPECT_THROW(DisplacementOf(other, other.Slice(0, 1)), InvalidArgument);
+  EXPECT_THROW(AddDofDisplacement(*b_, std::vector<double>(5)), InvalidArgument);
 }
 
 }  // namespace

@@ -31,17 +31,17 @@ struct Displacement {
 
 // x (-) reference. Throws InvalidArgument unless both motions have the same
 // topology and frame count.
-Displacement Difference(const Motion& x, const Motion& reference);
+Displacement DisplacementOf(const Motion& x, const Motion& reference);
 
 // reference (+) d (the reference's skeleton and frame time).
-Motion Add(const Motion& reference, const Displacement& d);
+Motion AddDisplacement(const Motion& reference, const Displacement& d);
 
 // x (-) reference in DOF coordinates: F x N row-major (N = the reference
 // skeleton's DOF count; the root translation first when the map has it).
-std::vector<double> DofDifference(const Motion& x, const Motion& reference);
+std::vector<double> DofDisplacementOf(const Motion& x, const Motion& reference);
 
 // reference (+) theta for F x N DOF values.
-Motion AddDofs(const Motion& reference, const std::vector<double>& theta);
+Motion AddDofDisplacement(const Motion& reference, const std::vector<double>& theta);
 
 // Fits the K x N DOF displacement samples `theta` at `sample_times`
 // (seconds on the reference's clock, inside [0, duration]) with `options`
