@@ -7,6 +7,7 @@
 #include <exception>
 #include <memory>
 #include <mutex>
+#include <new>
 #include <system_error>
 #include <thread>
 #include <vector>
@@ -66,11 +67,21 @@ class Pool {
     }
   }
 
+  // Queues the loop for up to `helpers` workers (no more than there are, so that a pool
+  // that could start no thread keeps no entries). A failure to queue (memory) leaves
+  // the entries queued so far, which only ever take indices the caller would otherwise
+  // run itself: the caller's loop stays correct.
   void Submit(const std::shared_ptr<Loop>& loop, int helpers) {
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      for (int k = 0; k < helpers; ++k) queue_.push_back(loop);
+      helpers = std::min(helpers, static_cast<int>(workers_.size()));
+      try {
+        for (int k = 0; k < helpers; ++k) queue_.push_back(loop);
+      } catch (const std::bad_alloc&) {
+        // fewer helpers; the caller works through the rest
+      }
     }
+    if (helpers <= 0) return;
     if (helpers == 1) {
       wake_.notify_one();
     } else {

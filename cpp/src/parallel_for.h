@@ -8,8 +8,8 @@
 // condition variable between sections.
 //
 // Why not OpenMP or TBB: libgomp's pool does not survive fork() (a child that uses
-// it hangs), and Python users fork (multiprocessing's default on Linux, Dask's
-// process workers); TBB would be a new dependency for every find_package(motionrecon)
+// it hangs), and Python users fork (multiprocessing's default start method on Linux
+// before Python 3.14); TBB would be a new dependency for every find_package(motionrecon)
 // user. This pool re-creates itself in a forked child (pthread_atfork).
 //
 // The calling thread always works on its own loop, so a loop finishes even when every
