@@ -142,7 +142,7 @@ def load_manifest(path: str | os.PathLike) -> list[Job]:
             raise MotionreconError(f"{path}: a JSON manifest is a list of jobs or {{\"jobs\": [...]}}")
     elif suffix == ".csv":
         try:
-            with open(path, encoding="utf-8", newline="") as f:
+            with open(path, encoding="utf-8-sig", newline="") as f:  # (-sig: a spreadsheet's BOM)
                 text = f.read()
         except OSError as e:
             raise MotionreconError(f"{path}: cannot read the manifest ({e.strerror})") from None
@@ -539,7 +539,9 @@ def run(jobs, out: str | os.PathLike, client=None, *, scheduler: str | None = No
     arguments). Each job's solver uses ``threads_per_worker`` threads. ``force``: rerun the jobs
     whose folder is already complete. ``ship_inputs``: send the input files' bytes to the
     workers and their results back (workers without the client's filesystem). ``retries``: how
-    often a job whose worker was lost runs again. Returns a JobResult per job, in order."""
+    often a job whose worker was lost runs again, on the batch's own LocalCluster (an existing
+    cluster keeps its scheduler's ``distributed.scheduler.allowed-failures``). Returns a
+    JobResult per job, in order."""
     t0 = time.perf_counter()
     distributed = _dask()
     if threads_per_worker < 1:
@@ -551,7 +553,8 @@ def run(jobs, out: str | os.PathLike, client=None, *, scheduler: str | None = No
     if workers is not None and (client is not None or scheduler):
         raise MotionreconError("--workers: an existing cluster has its own workers; leave it out with "
                                "--scheduler")
-    out = Path(out)
+    # Absolute: the workers resolve the result folders, and their working folder is not ours.
+    out = Path(os.path.abspath(out))
     if out.exists() and not out.is_dir():
         raise MotionreconError(f"--out {out}: exists and is not a folder; give a folder (it is created if "
                                "needed)")

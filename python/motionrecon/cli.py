@@ -743,7 +743,8 @@ def main(argv: list[str] | None = None) -> int:
     bat.add_argument("--threads-per-worker", type=int, default=1,
                      help="threads of each local worker, and the solver threads of each job (default 1)")
     bat.add_argument("--retries", type=int, default=2,
-                     help="how often a job whose worker was lost runs again (default 2)")
+                     help="how often a job whose worker was lost runs again (default 2; the local "
+                          "cluster only: an existing scheduler keeps its own setting)")
     bat.add_argument("--force", action="store_true", help="redo the jobs whose result is already there")
     bat.add_argument("--ship-inputs", action="store_true",
                      help="send the input files to the workers and the results back (workers that do not "

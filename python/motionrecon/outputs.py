@@ -27,9 +27,10 @@ __all__ = ["DERIVED_FILES", "OUTPUT_FILES", "check_output_dir", "write_outputs"]
 OUTPUT_FILES = ("motion.bvh", "cameras.json", "report.json", "report.md", "errors.png", "overlay.png")
 #: The figures among them (``figures=False`` / ``--no-figures`` leaves them out).
 FIGURE_FILES = ("errors.png", "overlay.png")
-#: What ``overlay`` and ``view`` write into a result folder by default: made from that result,
-#: they do not survive a new one.
-DERIVED_FILES = ("overlay.mp4", "view.gif")
+#: What ``overlay`` and ``view`` write into a result folder by default, and the mark
+#: ``motionrecon batch`` leaves (batch.MARK_FILE): made from that result, they do not survive
+#: a new one (a batch writes its mark anew with its own result).
+DERIVED_FILES = ("overlay.mp4", "view.gif", "batch.json")
 
 def _cameras_json(result: Reconstruction, features: Features) -> dict:
     frames = []

@@ -199,6 +199,14 @@ def test_batch_equals_one_off_runs_reports_the_bad_job_and_skips_on_a_rerun(vide
     assert all(r.status == "done" for r in forced)
     assert all(_inode(out / n) != inodes[n] for n in status if n != "side")
 
+    # A plain reconstruct into a batch's folder makes it that run's result: the batch's mark
+    # goes with the old result, and the next batch redoes the job instead of skipping it.
+    _one_off(videos, "front", {"no_figures": True, "knot_spacing": 3}, out / "front")
+    assert not (out / "front" / batch.MARK_FILE).exists()
+    fourth = batch.run(moved, out, client=client)
+    assert {r.name: r.status for r in fourth} == {"front": "done",
+                                                  **{n: "skipped" for n in status if n != "front"}}
+
 
 def test_shipped_inputs_give_the_same_result_and_report_the_real_paths(videos, client, tmp_path):
     rows = [r for r in _rows(videos) if r["name"] in ("side", "broken", "weak")]
