@@ -154,12 +154,20 @@ class Kinematics {
       if (py::isinstance<py::str>(item)) {
         points.push_back(skeleton_->PointIndex(item.cast<std::string>()));
       } else {
-        const int p = item.cast<int>();
+        if (!PyIndex_Check(item.ptr())) {
+          throw ArgumentTypeError("points: expected point names or integer indices, got a " +
+                                  std::string(py::str(item.get_type().attr("__name__"))));
+        }
+        const Py_ssize_t p = PyNumber_AsSsize_t(item.ptr(), nullptr);  // (huge values clamp)
+        if (p == -1 && PyErr_Occurred()) {
+          PyErr_Clear();
+          throw ArgumentTypeError("points: an index that is no integer");
+        }
         if (p < 0 || p >= skeleton_->num_points()) {
-          throw py::index_error("point index " + std::to_string(p) + " is outside 0.." +
+          throw InvalidArgument("points: index " + std::to_string(p) + " is outside 0.." +
                                 std::to_string(skeleton_->num_points() - 1));
         }
-        points.push_back(p);
+        points.push_back(static_cast<int>(p));
       }
     }
     return points;

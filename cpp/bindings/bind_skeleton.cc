@@ -64,7 +64,10 @@ the joint's own local frame.)doc")
       .def(
           "axes",
           [](const DofMap& d, int j) {
-            if (j < 0 || j >= d.num_joints()) throw py::index_error("joint index out of range");
+            if (j < 0 || j >= d.num_joints()) {
+              throw InvalidArgument("DofMap.axes: joint " + std::to_string(j) + " is outside 0.." +
+                                    std::to_string(d.num_joints() - 1));
+            }
             const auto& a = d.axes(j);
             return Vec3sToArray(a.data(), a.size(), {static_cast<py::ssize_t>(a.size()), 3});
           },

@@ -86,8 +86,13 @@ def test_bad_shapes_and_values_are_rejected(kick: mr.Motion) -> None:
         k.jacobian(r, q, np.zeros(39))
     with pytest.raises(ValueError, match="unknown point 'Nose'"):
         k.jacobian(r, q, None, ["Nose"])
-    with pytest.raises(IndexError):
+    with pytest.raises(mr.InvalidArgumentError, match="index 38 is outside 0..37"):
         k.jacobian(r, q, None, [38])
+    with pytest.raises(mr.ArgumentTypeError, match="integer indices, got a float"):
+        k.jacobian(r, q, None, [1.5])
+    with pytest.raises(mr.ArgumentTypeError, match="NoneType"):
+        k.jacobian(r, q, None, [None])
+    np.testing.assert_array_equal(k.jacobian(r, q, None, [np.int64(3)])[0], k.jacobian(r, q, None, [3])[0])
     with pytest.raises(ValueError, match="either a Motion"):
         mr.forward_kinematics(kick, r, q)
 

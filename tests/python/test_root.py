@@ -25,6 +25,7 @@ def test_root_options_are_checked(field: str, value: object) -> None:
         replace(RootOptions(), **{field: value}).validate()
     RootOptions().validate()
     RootOptions(knot_spacing=0.05).validate()
+    RootOptions(knot_spacing=np.float32(0.05), ik_iterations=np.int64(2)).validate()  # numpy scalars
 
 
 def test_flights_are_the_interior_gaps_with_no_foot_down() -> None:
