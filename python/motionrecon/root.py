@@ -25,6 +25,7 @@ docs/reconstruct.md states the choices and what is left out.
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -70,18 +71,18 @@ class RootOptions:
         def bad(name: str, rule: str) -> InvalidArgumentError:
             return InvalidArgumentError(f"RootOptions.{name} must be {rule}, got {getattr(self, name)!r}")
 
+        def real(value) -> bool:  # numbers.Real takes numpy's scalars too
+            return isinstance(value, numbers.Real) and math.isfinite(value)
+
         spacing = self.knot_spacing
-        if spacing is not None and not (isinstance(spacing, (int, float)) and math.isfinite(spacing)
-                                        and spacing > 0):
+        if spacing is not None and not (real(spacing) and spacing > 0):
             raise bad("knot_spacing", "None or > 0 seconds")
-        if not (isinstance(self.ik_iterations, int) and 0 <= self.ik_iterations <= 1000):
+        if not (isinstance(self.ik_iterations, numbers.Integral) and 0 <= self.ik_iterations <= 1000):
             raise bad("ik_iterations", "an integer from 0 to 1000")
         for name in ("ik_damping", "ik_blend"):
-            value = getattr(self, name)
-            if not (isinstance(value, (int, float)) and math.isfinite(value) and value >= 0):
+            if not (real(getattr(self, name)) and getattr(self, name) >= 0):
                 raise bad(name, "a finite number >= 0")
-        if not (isinstance(self.ground_blend, (int, float)) and math.isfinite(self.ground_blend)
-                and self.ground_blend > 0):
+        if not (real(self.ground_blend) and self.ground_blend > 0):
             raise bad("ground_blend", "> 0 seconds")
 
 
