@@ -609,7 +609,13 @@ def _submit_all(distributed, jobs, digests, todo, results, out, client, schedule
             # silence_logs: the workers' notes of jobs cancelled when a batch is interrupted.
             options = {"n_workers": n, "threads_per_worker": threads, "processes": True,
                        "resources": {RESOURCE: 1}, "silence_logs": logging.ERROR, **(cluster_options or {})}
-            with dask.config.set({"distributed.scheduler.allowed-failures": retries}), _sigint_blocked():
+            from ._swap import _held
+
+            # The command line's SIGINT / SIGTERM wait (_held) until the cluster is in the
+            # ExitStack, which closes it: a signal that other threads catch while it starts
+            # would otherwise interrupt its construction and leave its workers running.
+            with dask.config.set({"distributed.scheduler.allowed-failures": retries}), _sigint_blocked(), \
+                    _held():
                 cluster = stack.enter_context(distributed.LocalCluster(**options))
             client = stack.enter_context(distributed.Client(cluster))
         out.mkdir(parents=True, exist_ok=True)  # (not before the cluster is there)
