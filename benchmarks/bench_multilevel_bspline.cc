@@ -35,6 +35,16 @@ Data MakeData(int samples, int channels) {
 }
 
 // Args: samples, spacing in samples.
+// 51 and 3000 samples, knot spacing 1 and 4 samples at 24 Hz, for every benchmark here.
+void Cases(benchmark::internal::Benchmark* b) {
+  b->ArgNames({"samples", "spacing"})
+      ->Args({51, 1})
+      ->Args({51, 4})
+      ->Args({3000, 1})
+      ->Args({3000, 4})
+      ->Unit(benchmark::kMicrosecond);
+}
+
 void BM_FitEvaluate(benchmark::State& state) {
   const int samples = static_cast<int>(state.range(0));
   const Data d = MakeData(samples, 40);
@@ -47,13 +57,7 @@ void BM_FitEvaluate(benchmark::State& state) {
     benchmark::DoNotOptimize(out.data());
   }
 }
-BENCHMARK(BM_FitEvaluate)
-    ->ArgNames({"samples", "spacing"})
-    ->Args({51, 1})
-    ->Args({51, 4})
-    ->Args({3000, 1})
-    ->Args({3000, 4})
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FitEvaluate)->Apply(Cases);
 
 void BM_FitOnly(benchmark::State& state) {
   const int samples = static_cast<int>(state.range(0));
@@ -65,13 +69,7 @@ void BM_FitOnly(benchmark::State& state) {
     benchmark::DoNotOptimize(s.control_points().data());
   }
 }
-BENCHMARK(BM_FitOnly)
-    ->ArgNames({"samples", "spacing"})
-    ->Args({51, 1})
-    ->Args({51, 4})
-    ->Args({3000, 1})
-    ->Args({3000, 4})
-    ->Unit(benchmark::kMicrosecond);
+BENCHMARK(BM_FitOnly)->Apply(Cases);
 
 }  // namespace
 

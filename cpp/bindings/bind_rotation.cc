@@ -129,7 +129,7 @@ void BindRotation(py::module_& m) {
         for (py::ssize_t i = 0; i < q.size() / 4; ++i) {
           const Quat qi = QuatFromWxyz(q.data() + 4 * i);
           CheckUnit(qi, i, "q");
-          const Vec3 r = qi * Vec3(v.data()[3 * i], v.data()[3 * i + 1], v.data()[3 * i + 2]);
+          const Vec3 r = Rotate(qi, Vec3(v.data()[3 * i], v.data()[3 * i + 1], v.data()[3 * i + 2]));
           for (int k = 0; k < 3; ++k) out.mutable_data()[3 * i + k] = r[k];
         }
         return out;

@@ -11,7 +11,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <functional>
 #include <memory>
 #include <sstream>
 #include <utility>
@@ -202,16 +201,12 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
 
   const int nf = problem.num_frames;
   const int threads = std::min(internal::ResolveThreads(options.num_threads), nf);
-  auto parallel = [&](int count, const std::function<void(int)>& body) {
-    internal::ParallelFor(count, threads, body);
-  };
-
   // 1. Initial cameras (paper 5.3), then fallbacks from the nearest frames.
   std::vector<FrameResult> results(nf);
   std::vector<Camera> cameras(nf);
   std::vector<char> has_camera(nf, 0), enough(nf, 0);
   const bool given = !problem.initial_cameras.empty();
-  parallel(nf, [&](int f) {
+  internal::ParallelFor(nf, threads, [&](int f) {
     enough[f] = EnoughFeatures(sh, f);
     if (!enough[f]) return;
     if (given) {
@@ -248,7 +243,7 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   // (the result never depends on the number of threads).
   const int chunk = options.warm_start ? options.warm_start_chunk : 1;
   const int num_chunks = (nf + chunk - 1) / chunk;
-  parallel(num_chunks, [&](int c) {
+  internal::ParallelFor(num_chunks, threads, [&](int c) {
     const std::vector<double>* warm = nullptr;
     Camera previous_camera;
     bool have_previous = false;

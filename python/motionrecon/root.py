@@ -169,7 +169,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     flights = flight_intervals(contacts, float(times[-1])) if options.flight else []
     if flights:
         with_legs = _core.Motion(s, motion.frame_time, roots, rotations)
-        roots = _ballistic_flights(with_legs, roots, times, flights)
+        roots = _ballistic_flights(with_legs, times, flights)
     if options.ground and feet:
         roots = _above_ground(kin, times, roots, rotations, point_idx, contacts, options.ground_blend)
     out = _core.Motion(s, motion.frame_time, roots, rotations)
@@ -267,10 +267,10 @@ def _stance_legs(shifted: _core.Motion, rotations: np.ndarray, times, contact_po
     return rotations
 
 
-def _ballistic_flights(motion: _core.Motion, roots: np.ndarray, times, flights) -> np.ndarray:
-    """Stage 4, the root positions (``roots``, those of ``motion``, corrected): in each flight
-    the centre of gravity on a parabola through its take-off and landing positions."""
-    roots = roots.copy()
+def _ballistic_flights(motion: _core.Motion, times, flights) -> np.ndarray:
+    """Stage 4, the root positions (``motion``'s, corrected): in each flight the centre of gravity
+    on a parabola through its take-off and landing positions."""
+    roots = motion.root_positions.copy()
     cog = _core.centre_of_mass_motion(motion)
     for a, b in flights:
         frames = np.nonzero((times > a) & (times < b))[0]
