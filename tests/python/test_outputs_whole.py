@@ -140,10 +140,16 @@ def _reconstruct_killed(video: Path, out: Path, sig: int, delay: float) -> int:
 
 
 def _run_time(video: Path, out: Path) -> float:
-    """Seconds a whole reconstruct process takes here (the signals' moments are drawn within it)."""
-    start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "motionrecon", *_args(video, out)], check=True, capture_output=True)
-    return time.perf_counter() - start
+    """Seconds a whole reconstruct process takes here (the signals' moments are drawn within it):
+    the fastest of three runs, since the first in a fresh tree (cold caches, bytecode compiled)
+    can take long enough that every later, warm run ends before its drawn moment."""
+    times = []
+    for _ in range(3):
+        start = time.perf_counter()
+        subprocess.run([sys.executable, "-m", "motionrecon", *_args(video, out)], check=True,
+                       capture_output=True)
+        times.append(time.perf_counter() - start)
+    return min(times)
 
 
 @pytest.mark.parametrize("sig, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
