@@ -13,9 +13,14 @@ def run() -> int:
     for s in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(s) is not signal.SIG_IGN:
             signal.signal(s, _early)
-    from .cli import main
+    from .cli import Terminated, main
 
-    return main()
+    try:
+        return main()
+    except KeyboardInterrupt:  # a signal while main() put the handlers back, after its work
+        return 130
+    except Terminated:
+        return 143
 
 
 if __name__ == "__main__":
