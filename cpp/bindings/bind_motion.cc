@@ -1,6 +1,8 @@
 // Bindings of motion.h.
 #include <pybind11/stl.h>
 
+#include <algorithm>
+
 #include "motionrecon/motion.h"
 #include "numpy_util.h"
 
@@ -78,6 +80,30 @@ A Motion is immutable: the array properties return copies.)doc")
           "Poses where every joint has its own time (a timewarp): times (N, J) in seconds; joint j of "
           "frame i at times[i, j] (short-arc slerp), the root position at the root joint's time. "
           "Returns a Motion with the given frame time.")
+      .def(
+          "shifted_angles",
+          [](const Motion& mo, const Motion& poses, const py::object& times_obj, int max_shift) {
+            if (poses.num_joints() != mo.num_joints()) {
+              throw InvalidArgument("shifted_angles: poses have " + std::to_string(poses.num_joints()) +
+                                    " joints, the motion " + std::to_string(mo.num_joints()));
+            }
+            Array t = AsArray(times_obj, "times", {poses.num_frames(), mo.num_joints()},
+                              "seconds per pose frame and joint");
+            std::vector<double> times(t.data(), t.data() + t.size());
+            std::vector<double> angles = [&] {
+              py::gil_scoped_release release;
+              return mo.ShiftedAngles(poses.rotations(), times, max_shift);
+            }();
+            Array out({static_cast<py::ssize_t>(2 * max_shift + 1),
+                       static_cast<py::ssize_t>(poses.num_frames()),
+                       static_cast<py::ssize_t>(mo.num_joints())});
+            std::copy(angles.begin(), angles.end(), out.mutable_data());
+            return out;
+          },
+          py::arg("poses"), py::arg("times"), py::arg("max_shift"),
+          "(2 max_shift + 1, N, J): the full angle (radians) between joint j of poses' frame i and this "
+          "motion's joint j at times[i, j] + s * frame_time (clamped to the clip, sampled as "
+          "sample_per_joint), s = -max_shift .. max_shift.")
       .def(
           "resample",
           [](const Motion& mo, double fps) {

@@ -130,6 +130,58 @@ Motion Motion::SamplePerJoint(const std::vector<double>& times, double frame_tim
   return Motion(Trusted{}, skeleton_, frame_time, std::move(roots), std::move(rots));
 }
 
+std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
+                                          int max_shift) const {
+  const char* who = "Motion::ShiftedAngles";
+  const size_t j = num_joints();
+  if (times.empty() || times.size() % j != 0 || poses.size() != times.size()) {
+    throw InvalidArgument(std::string(who) + ": poses and times must both hold N x " + std::to_string(j) +
+                          " values (one per joint per frame), N >= 1; got " + std::to_string(poses.size()) +
+                          " and " + std::to_string(times.size()));
+  }
+  if (max_shift < 0) throw InvalidArgument(std::string(who) + ": max_shift must be >= 0 frames");
+  const int last = num_frames() - 1;
+  // Per pair of neighbouring frames (f, f + 1) and joint: the short arc's angle
+  // Omega (half the rotation angle) and the sign that puts f + 1 on it.
+  std::vector<double> omega(static_cast<size_t>(std::max(last, 0)) * j), flip(omega.size());
+  for (int f = 0; f < last; ++f) {
+    for (size_t k = 0; k < j; ++k) {
+      const double c = glm::dot(rotation(f, k), rotation(f + 1, k));
+      flip[f * j + k] = c < 0.0 ? -1.0 : 1.0;
+      omega[f * j + k] = std::acos(std::min(std::abs(c), 1.0));
+    }
+  }
+  const size_t n = times.size(), shifts = 2 * static_cast<size_t>(max_shift) + 1;
+  std::vector<double> out(shifts * n);
+  for (size_t e = 0; e < n; ++e) {
+    const size_t k = e % j;
+    int f0, f1;
+    double u;
+    Bracket(who, e, times[e], frame_time_, last, duration(), &f0, &f1, &u);
+    const Quat& p = poses[e];
+    for (size_t s = 0; s < shifts; ++s) {
+      // The shifted time's frames: whole-frame shifts keep the fraction u.
+      const long g = static_cast<long>(f0) + static_cast<long>(s) - max_shift;
+      double c;
+      if (g < 0) {
+        c = glm::dot(p, rotation(0, k));
+      } else if (g >= last || (u == 0.0)) {
+        c = glm::dot(p, rotation(static_cast<int>(std::min<long>(g, last)), k));
+      } else {
+        // <p, slerp(a, b, u)> = (sin((1 - u) W) <p, a> + sin(u W) <p, +-b>) / sin W.
+        const size_t pair = static_cast<size_t>(g) * j + k;
+        const double w = omega[pair];
+        const double da = glm::dot(p, rotation(static_cast<int>(g), k));
+        const double db = flip[pair] * glm::dot(p, rotation(static_cast<int>(g) + 1, k));
+        c = w < 1e-9 ? (1.0 - u) * da + u * db
+                     : (std::sin((1.0 - u) * w) * da + std::sin(u * w) * db) / std::sin(w);
+      }
+      out[s * n + e] = 2.0 * std::acos(std::min(std::abs(c), 1.0));
+    }
+  }
+  return out;
+}
+
 Motion Motion::Resample(double fps) const {
   if (!(fps > 0.0) || !std::isfinite(fps)) {
     throw InvalidArgument("Motion::Resample: fps must be a positive number");

@@ -65,6 +65,8 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "branch_changes": (result.branches or {}).get("changed", 0),
             "feature_sigma": (result.branches or {}).get("feature_sigma"),
             "faults": None if result.faults is None else result.faults.as_dict(),
+            "retime_max_shift_s": {name: float(np.abs(v).max())
+                                   for name, v in result.retime_shifts().items()},
             "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }
@@ -95,6 +97,11 @@ def _report_md(report: dict, result: Reconstruction) -> str:
             lines += ["", "Detector faults mended: legs swapped back in video frames "
                           f"{faults['swapped_frames'] or 'none'}; {len(faults['outliers'])} outlier features "
                           "dropped."]
+        shifts = (report.get("clip_solve") or {}).get("retime_max_shift_s")
+        if shifts:
+            lines += ["", "Timewarp refined by the whole-clip solve (largest shift of the reference per "
+                          "keytime group): " + ", ".join(f"{name or 'joints of no group'} {v * 1000:.0f} ms"
+                                                 for name, v in shifts.items()) + "."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

@@ -32,14 +32,15 @@ from .features import Features
 from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import CMU_FEET, Keytimes
 from .physics import PhysicsReport, check_physics
+from .retime import RetimeOptions, refine_timewarp, retimed_start
 from .root import RootOptions, contact_intervals, estimate_root, in_intervals
-from .solver import FrameSolution, solve_frames
+from .solver import FrameSolution, solve_frames, solved_rotations
 from .solver import dof_vectors as solver_dof_vectors
 from .timewarp import Timewarp, build_timewarp
 
 __all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
 
-#: (Levenberg-Marquardt, conjugate-gradient) iterations of the first whole-clip solve.
+#: (Levenberg-Marquardt, conjugate-gradient) iterations of the whole-clip solves before the last.
 FIRST_PASS_ITERATIONS = (4, 3)
 
 #: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
@@ -90,6 +91,9 @@ class ReconstructOptions:
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
         for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
+    retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
+        another whole-clip solve (motionrecon.retime; ``RetimeOptions(rounds=0)``: eq. 1's warp
+        as it is). The refined warp is ``Reconstruction.retimed``.
     """
 
     prior_weight: float = 1e-3
@@ -114,6 +118,7 @@ class ReconstructOptions:
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
     check_coverage: bool = True
+    retime: RetimeOptions = RetimeOptions()
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -151,6 +156,12 @@ class ReconstructOptions:
                 raise InvalidArgumentError(f"ReconstructOptions.clip: {problem}")
         if self.num_threads < 0:
             raise bad("num_threads", f"must be >= 0 (0: all cores), got {self.num_threads}")
+        if not isinstance(self.retime, RetimeOptions):
+            raise bad("retime", f"must be a RetimeOptions, got {type(self.retime).__name__}")
+        try:
+            self.retime.validate()
+        except InvalidArgumentError as e:
+            raise bad("retime", str(e)) from None
 
 
 @dataclass(frozen=True)
@@ -167,6 +178,9 @@ class Reconstruction:
         (every one up to clip_max_fps, then every stride-th); branches: the branch choice's summary.
     physics: the plausibility checks of motionrecon.physics (camera turn, root speed, stance
         feet, 2D fit) with their flags.
+    timewarp: eq. 1's keytime warp (the "timewarped" row); retimed: that warp refined by the
+        whole-clip solve (motionrecon.retime), which the smoothing and the output follow (None
+        without it).
     """
 
     motion: _core.Motion
@@ -183,6 +197,7 @@ class Reconstruction:
     physics: PhysicsReport | None = None
     faults: Faults | None = None
     clip_frames: np.ndarray | None = None  # the video frames the whole-clip solve took
+    retimed: Timewarp | None = None
 
     def contact_points(self) -> dict:
         """(foot, contact interval index) -> the point the whole-clip solve planted."""
@@ -190,6 +205,16 @@ class Reconstruction:
             return {}
         names = self.motion.skeleton.point_names
         return {(c.foot, c.interval): names[c.point] for c in self.clip.contacts if c.point < len(names)}
+
+    def retime_shifts(self) -> dict:
+        """Keytime group ("" for the joints of no group) -> (F,) seconds the refined warp moves
+        the reference at each video frame, against eq. 1's (empty without a refinement)."""
+        if self.retimed is None:
+            return {}
+        t = np.arange(len(self.errors["reconstructed"])) / self.video_fps
+        t = np.minimum(t, self.timewarp.video_duration)
+        return {name or "": self.retimed.to_reference(t, name) - self.timewarp.to_reference(t, name)
+                for name in self.timewarp.knots}
 
     def table(self) -> list[dict]:
         """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames
@@ -304,8 +329,9 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                        strategy=options.strategy)
     timings["solve"] = time.perf_counter() - t
 
-    clip = branches = faults = None
+    clip = branches = faults = retimed = None
     dof_vectors = sol.dof_vectors()
+    follow_video, follow_dense = warped_video, warped_dense
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
     contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
     clip_frames = np.arange(features.num_frames)
@@ -320,15 +346,20 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         sub_warped = _core.Motion(warped_video.skeleton, stride / features.fps,
                                   warped_video.root_positions[clip_frames],
                                   warped_video.rotations[clip_frames])
-        clip, branches, faults = _clip_solve(solve_skeleton, sub_warped, sub, _take_frames(sol, clip_frames),
-                                             contacts, options)
+        clip, branches, faults, retimed = _clip_solve(solve_skeleton, sub_warped, sub,
+                                                      _take_frames(sol, clip_frames), contacts, options,
+                                                      (ref, warp))
+        if retimed is not None:
+            # The smoothing, the root path and the output follow the refined warp.
+            follow_video = retimed.apply(ref, video_times, 1.0 / features.fps)
+            follow_dense = retimed.apply(ref, dense_times, 1.0 / fps_out)
         dof_vectors = solver_dof_vectors(solve_skeleton, clip.theta)
         timings["clip"] = time.perf_counter() - t
     solved_times = video_times[clip_frames]
 
     t = time.perf_counter()
     try:
-        smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
+        smoothed = _core.smooth_dof_displacement(follow_dense, solved_times, dof_vectors,
                                                  options.knot_spacing / features.fps)
     except InvalidArgumentError as e:
         raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames "
@@ -336,10 +367,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     if clip is not None and clip.contacts:
         # The root's world path of the clip solve, as a displacement of the timewarped
         # reference's path (its detail between video frames stays), carried to the output rate.
-        shift = clip.root_positions - warped_video.root_positions[clip_frames]
+        shift = clip.root_positions - follow_video.root_positions[clip_frames]
         spacing = float(solved_times[1] - solved_times[0]) if len(solved_times) > 1 else 1.0 / features.fps
         spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
-        roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
+        roots = follow_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
         smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
     timings["smooth"] = time.perf_counter() - t
 
@@ -360,7 +391,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         planted = None
         if clip is not None and clip.contacts:
             planted = {(c.foot, c.interval): (c.point, clip.anchors[i]) for i, c in enumerate(clip.contacts)}
-        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options, planted)
+        motion, root_info = estimate_root(smoothed, follow_dense, feet, contacts, legs, root_options, planted)
     timings["root"] = time.perf_counter() - t
 
     t = time.perf_counter()
@@ -393,7 +424,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                             contact_points=planted)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
-                          features.fps, clip, branches, physics, faults, clip_frames)
+                          features.fps, clip, branches, physics, faults, clip_frames, retimed)
 
 
 def _take_frames(sol: FrameSolution, frames: np.ndarray) -> FrameSolution:
@@ -450,8 +481,20 @@ def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: 
     return out
 
 
+def _rough(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
+    """``options`` with at most FIRST_PASS_ITERATIONS."""
+    rough = copy.copy(options)
+    rough.max_iterations = min(rough.max_iterations, FIRST_PASS_ITERATIONS[0])
+    rough.linear_iterations = min(rough.linear_iterations, FIRST_PASS_ITERATIONS[1])
+    return rough
+
+
 def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
-                contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions):
+                contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions,
+                keytime_warp: tuple[_core.Motion, Timewarp]):
+    """The branch choice, a first whole-clip solve, the faults and the noise it shows, then the
+    final solve (after each of ``options.retime.rounds`` refinements of the timewarp). Returns
+    (clip solution, branches, faults, the refined warp or None)."""
     adapt = options.adapt_to_noise
     clip_options = copy.copy(options.clip) if options.clip is not None else _core.ClipSolverOptions()
     if clip_options.num_threads == 0:  # unset: the pipeline's thread count
@@ -472,13 +515,11 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     confidences = features.confidences
     if np.any(start["swapped"]):
         feats, confidences = swap_legs(features.point_names, feats, confidences, start["swapped"])
-    first = clip_options
-    if adapt or options.repair_faults:
-        # A first, rough solve: what it is for (the faults, the noise) does not need the
-        # last millimetre, the second solve starts from it.
-        first = copy.copy(clip_options)
-        first.max_iterations = min(first.max_iterations, FIRST_PASS_ITERATIONS[0])
-        first.linear_iterations = min(first.linear_iterations, FIRST_PASS_ITERATIONS[1])
+    # A first, rough solve: what it is for (the faults, the noise, the timewarp's refinement)
+    # does not need the last millimetre, the next solve starts from it.
+    # (Without a prior there is nothing to refine the timewarp for.)
+    rounds = options.retime.rounds if clip_options.prior_weight > 0 else 0
+    first = _rough(clip_options) if adapt or options.repair_faults or rounds else clip_options
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
                       first)
@@ -511,7 +552,22 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
             branches["feature_sigma"] = sigma
             again = True
-    if again:
-        clip = solve_clip(skeleton, warped_video.rotations, mended, points, conf, clip.theta, clip.cameras,
-                          clip.root_positions, clip_contacts, 1.0 / features.fps, focal, clip_options)
-    return clip, branches, faults
+    reference, warp = keytime_warp
+    ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
+    # A rough first solve is always followed by a full one.
+    solves = max(rounds, int(again or first is not clip_options))
+    for i in range(solves):
+        if i < rounds:
+            # Coordinate descent on the clip's objective with the warp's shifts as unknowns: the
+            # prior's cost against a shifted reference (motionrecon.retime), same poses.
+            poses = solved_rotations(skeleton, ref_rotations, clip.theta)
+            retimed, _ = refine_timewarp(reference, warp, poses, features.times,
+                                         clip_options.feature_sigma / math.sqrt(clip_options.prior_weight),
+                                         clip_options.prior_robust_angle, options.retime)
+            ref_rotations, theta = retimed_start(skeleton, reference, retimed, poses, features.times)
+        # Only the last solve needs the last millimetre: the ones between refinements are rough.
+        final = i == solves - 1
+        clip = solve_clip(skeleton, ref_rotations, mended, points, conf, theta, clip.cameras,
+                          clip.root_positions, clip_contacts, 1.0 / features.fps, focal,
+                          clip_options if final else _rough(clip_options))
+    return clip, branches, faults, retimed

@@ -94,6 +94,43 @@ TEST_F(MotionTest, SamplePerJointTakesEachJointAtItsOwnTime) {
   EXPECT_THROW(clip_->SamplePerJoint(same, 0.0), InvalidArgument);
 }
 
+TEST_F(MotionTest, ShiftedAnglesAreTheAnglesToTheShiftedSamples) {
+  const int nj = clip_->num_joints();
+  const double dt = clip_->frame_time();
+  const int last = clip_->num_frames() - 1;
+  // Poses from other frames of the clip; times near both ends so that shifts clamp, one on
+  // a frame exactly (u = 0) and the rest between frames.
+  std::vector<Quat> poses;
+  std::vector<double> times;
+  const double at[] = {0.3, 2.0, 40.25, 41.0, last - 1.6, static_cast<double>(last)};
+  for (int i = 0; i < 6; ++i) {
+    for (int j = 0; j < nj; ++j) {
+      poses.push_back(clip_->rotation((7 * i + 3) % (last + 1), j));
+      times.push_back(std::min((at[i] + j / 11.0) * dt, clip_->duration()));
+    }
+  }
+  const int n = 4;
+  const std::vector<double> got = clip_->ShiftedAngles(poses, times, n);
+  ASSERT_EQ(got.size(), (2 * n + 1) * poses.size());
+  double largest = 0.0;
+  for (int s = -n; s <= n; ++s) {
+    std::vector<double> shifted(times);
+    for (double& t : shifted) t = std::min(std::max(t + s * dt, 0.0), clip_->duration());
+    const Motion m = clip_->SamplePerJoint(shifted, dt);
+    for (size_t e = 0; e < poses.size(); ++e) {
+      const double want = AngleBetween(poses[e], m.rotations()[e]);
+      largest = std::max(largest, want);
+      EXPECT_NEAR(got[(s + n) * poses.size() + e], want, 1e-7) << s << " " << e;
+    }
+  }
+  EXPECT_GT(largest, 0.1);  // the poses are not the samples themselves
+  EXPECT_THROW(clip_->ShiftedAngles(poses, std::vector<double>(times.size() - 1, 0.0), n), InvalidArgument);
+  EXPECT_THROW(clip_->ShiftedAngles(poses, times, -1), InvalidArgument);
+  std::vector<double> outside(times);
+  outside[5] = clip_->duration() + 1.0;
+  EXPECT_THROW(clip_->ShiftedAngles(poses, outside, n), InvalidArgument);
+}
+
 TEST_F(MotionTest, ResampleCountsFramesOverTheDuration) {
   const Motion r = clip_->Resample(30.0);
   EXPECT_EQ(r.num_frames(), static_cast<int>(std::floor(clip_->duration() * 30.0 + 1e-9)) + 1);

@@ -87,9 +87,9 @@ def test_structured_and_ceres_backends_agree(kick_video) -> None:
     for backend in ("structured", "ceres"):
         clip = mr.ClipSolverOptions(backend=backend, max_iterations=60, linear_iterations=40,
                                     function_tolerance=1e-10)
-        out[backend] = mr.reconstruct(reference, feats, rk, vk,
-                                      mr.ReconstructOptions(clip=clip, repair_faults=False,
-                                                                                adapt_to_noise=False))
+        options = mr.ReconstructOptions(clip=clip, repair_faults=False, adapt_to_noise=False,
+                                        retime=mr.RetimeOptions(rounds=0))
+        out[backend] = mr.reconstruct(reference, feats, rk, vk, options)
     a, b = out["structured"].clip, out["ceres"].clip
     assert a.final_cost == pytest.approx(b.final_cost, rel=2e-3)
     assert np.max(np.abs(a.theta - b.theta)) < 5e-3

@@ -1,0 +1,164 @@
+"""The keytime timewarp refined by the solved motion (our extension of paper section 4).
+
+Eq. 1's map is piecewise linear between keytimes: between two events it assumes the actor
+moves at the reference's pace. A different performance does not (a kick's leg swings late, a
+hop's arms lead), and the prior of eq. 5 then pulls each frame toward a reference pose from
+the wrong moment. After a whole-clip solve we keep the solved poses and move each keytime
+group's reference time by a shift delta_k per video frame, chosen by dynamic programming to
+minimise the prior's own cost against the shifted reference plus a cost on how fast the
+shift changes:
+
+    sum_k sum_j rho(|pose_kj (-) ref_j(t_k + delta_gk)|) / prior_sigma^2
+      + sum_k ((delta_k - delta_(k-1)) / dt / rate_sigma)^2
+
+(rho: the clip solve's prior Huber at ``robust_angle``; j over the group's joints, the root
+joint left out: its orientation is the camera's gauge). The features do not depend on the
+shift for fixed poses, so this is a coordinate-descent step on the whole-clip objective with
+the shifts as extra unknowns; the clip solve then runs again against the shifted reference
+from the same poses. The shifts are bounded (``max_shift``), change by at most ``max_rate``
+seconds per second, and keep reference time increasing and inside the reference.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from .errors import InvalidArgumentError
+from .timewarp import Timewarp
+
+__all__ = ["RetimeOptions", "refine_timewarp", "retimed_start"]
+
+
+@dataclass(frozen=True)
+class RetimeOptions:
+    """Options of the timewarp refinement (:func:`refine_timewarp`).
+
+    rounds: how many times the whole-clip solve is followed by a refinement and solved again
+        (0: eq. 1's keytime warp only).
+    max_shift: seconds of reference time a group's moment may move either way.
+    rate_sigma: seconds per second; how much a change of the shift costs (a change of
+        rate_sigma per second of video costs as much as one feature sigma).
+    max_rate: seconds per second; the fastest the shift may change.
+
+    Each keytime group (a leg; the joints of no group) gets its own shift: a kick's legs keep
+    their own pace.
+    """
+
+    rounds: int = 3
+    max_shift: float = 0.3
+    rate_sigma: float = 0.5
+    max_rate: float = 0.6
+
+    def validate(self) -> None:
+        def bad(name: str, what: str) -> InvalidArgumentError:
+            return InvalidArgumentError(f"RetimeOptions.{name}: {what}, got {getattr(self, name)!r}")
+
+        if not (isinstance(self.rounds, int) and self.rounds >= 0):
+            raise bad("rounds", "must be a whole number >= 0 (0: no refinement)")
+        for name in ("max_shift", "rate_sigma", "max_rate"):
+            v = getattr(self, name)
+            if not (v > 0 and math.isfinite(v)):
+                raise bad(name, "must be a finite number of seconds (per second) > 0")
+
+
+def _huber(a: np.ndarray, c: float) -> np.ndarray:
+    return np.where(a <= c, a * a, 2.0 * c * a - c * c) if c > 0 else a * a
+
+
+def _best_path(cost: np.ndarray, allowed: np.ndarray, steps: np.ndarray, trans: np.ndarray) -> np.ndarray:
+    """Viterbi over states (S, F) with transitions by ``steps`` (state index changes, -h..h);
+    ``allowed`` (F, 2h + 1) masks the steps each frame may take from frame k - 1 to k, ``trans``
+    their costs. The best state per frame."""
+    s, f = cost.shape
+    half = (len(steps) - 1) // 2
+    padded = np.full(s + 2 * half, np.inf)
+    # source[i, t]: the state that step steps[t] leads from into state i.
+    source = np.arange(s)[:, None] - steps[None, :] + half
+    step_cost = np.where(allowed, trans[None, :], np.inf)  # (F, T)
+    rows = np.arange(s)
+    back = np.zeros((f, s), dtype=np.int64)
+    padded[half:half + s] = cost[:, 0]
+    for k in range(1, f):
+        total = padded[source] + step_cost[k]
+        t = np.argmin(total, axis=1)
+        back[k] = source[rows, t] - half
+        padded[half:half + s] = total[rows, t] + cost[:, k]
+    path = np.empty(f, dtype=np.int64)
+    path[-1] = int(np.argmin(padded[half:half + s]))
+    for k in range(f - 1, 0, -1):
+        path[k - 1] = back[k, path[k]]
+    return path
+
+
+def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarray, times: np.ndarray,
+                    prior_sigma: float, robust_angle: float,
+                    options: RetimeOptions = RetimeOptions()) -> tuple[Timewarp, np.ndarray]:
+    """The keytime warp ``warp`` refined so that the reference follows the solved poses.
+
+    Args:
+        reference: the reference clip the warp was built for.
+        warp: eq. 1's keytime warp (the shifts are measured from it).
+        rotations: (F, J, 4) the solved poses at the video ``times`` (s, evenly spaced).
+        prior_sigma, robust_angle: the whole-clip prior's (radians).
+
+    Returns:
+        (the refined warp, (F, G) shifts in seconds per group, in the order of ``warp.knots``).
+    """
+    f = len(times)
+    if f < 2:
+        return warp, np.zeros((f, len(warp.knots)))
+    dt = float(times[1] - times[0])
+    h = reference.frame_time
+    n = int(round(options.max_shift / h))
+    shifts = np.arange(-n, n + 1) * h
+    joint_times = warp.joint_times(times)  # (F, J)
+    names = list(warp.knots)
+    member = [np.array([g == name for g in warp.joint_map]) for name in names]
+    for m in member:
+        m[0] = False  # the root's orientation: the camera's gauge
+    poses = _core.Motion(reference.skeleton, dt, np.zeros((f, 3)), np.asarray(rotations, dtype=np.float64))
+    angles = reference.shifted_angles(poses, joint_times, n)  # (S, F, J)
+    per_joint = _huber(angles, robust_angle) / prior_sigma ** 2  # (S, F, J)
+    costs = np.stack([per_joint[:, :, m].sum(axis=2) for m in member])  # (G, S, F)
+    half = int(math.floor(options.max_rate * dt / h + 1e-9))
+    steps = np.arange(-half, half + 1)
+    trans = (steps * h / dt / options.rate_sigma) ** 2
+    out = np.zeros((f, len(warp.knots)))
+    knots = {}
+    for g, name in enumerate(warp.knots):
+        base = warp.to_reference(times, name)
+        # States outside the reference, and steps that would turn its time back, are out.
+        inside = (base[:, None] + shifts[None, :] >= -1e-9) & (base[:, None] + shifts[None, :]
+                                                              <= reference.duration + 1e-9)
+        # A tie-break toward the keytimes' own moment (a group with no joints to decide).
+        cost = np.where(inside.T, costs[g] + 1e-6 * (shifts[:, None] / options.max_shift) ** 2, np.inf)
+        allowed = np.diff(base, prepend=base[0])[:, None] + steps[None, :] * h > 1e-9
+        allowed[0] = True
+        delta = shifts[_best_path(cost, allowed, steps, trans)]
+        out[:, g] = delta
+        video = np.asarray(times, dtype=np.float64)
+        ref = base + delta
+        if video[-1] < warp.video_duration - 1e-9:  # held beyond the last solved frame
+            video = np.append(video, warp.video_duration)
+            ref = np.append(ref, min(float(warp.to_reference(np.array([warp.video_duration]), name)[0])
+                                     + delta[-1], reference.duration))
+        knots[name] = (ref, video)
+    return Timewarp(warp.reference_duration, warp.video_duration, knots, warp.joint_map), out
+
+
+def retimed_start(skeleton: _core.Skeleton, reference: _core.Motion, refined: Timewarp, rotations: np.ndarray,
+                  times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The refined reference at the video ``times`` ((F, J, 4)) and the solver correction
+    (F, N) from it to the solved poses ``rotations``: the next solve's start. A joint with fewer
+    DOFs than three keeps what its DOFs can reach; the rest of it is the refined reference's."""
+    dt = float(times[1] - times[0]) if len(times) > 1 else 1.0
+    ref_rotations = refined.apply(reference, times, dt).rotations
+    zeros = np.zeros((len(times), 3))
+    full = _core.dof_displacement(_core.Motion(skeleton, dt, zeros, np.asarray(rotations, dtype=np.float64)),
+                                  _core.Motion(skeleton, dt, zeros, ref_rotations))
+    return ref_rotations, (full[:, 3:] if skeleton.dof_map.root_translation else full)
+

@@ -1,0 +1,140 @@
+"""The timewarp refined by the solved poses (motionrecon.retime)."""
+
+from __future__ import annotations
+
+import itertools
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon import _core
+from motionrecon.features import synthesize_features
+from motionrecon.retime import _best_path, refine_timewarp, retimed_start
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+
+
+@pytest.fixture(scope="module")
+def kick():
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    rk = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    vk = mr.load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    warp = mr.build_timewarp(rk, vk, reference.duration, 1.2, reference.skeleton)
+    return reference, rk, vk, warp
+
+
+def test_best_path_is_the_cheapest_path() -> None:
+    rng = np.random.default_rng(4)
+    steps = np.array([-1, 0, 1])
+    trans = np.array([0.7, 0.0, 0.7])
+    for _ in range(5):
+        cost = rng.uniform(0.0, 3.0, size=(4, 5))
+        allowed = rng.uniform(size=(5, 3)) > 0.2
+        allowed[:, 1] = True  # staying put is always possible: some path exists
+        best, best_path = np.inf, None
+        for path in itertools.product(range(4), repeat=5):
+            total = cost[path[0], 0]
+            for k in range(1, 5):
+                t = path[k] - path[k - 1] + 1
+                if not (0 <= t < 3 and allowed[k, t]):
+                    total = np.inf
+                    break
+                total += trans[t] + cost[path[k], k]
+            if total < best:
+                best, best_path = total, path
+        got = _best_path(cost, allowed, steps, trans)
+        assert tuple(got) == best_path
+
+
+def _poses_at(reference, warp, times, shift):
+    """The reference under ``warp`` with every group's time moved by shift(t)."""
+    jt = warp.joint_times(times) + shift(times)[:, None]
+    return reference.sample_per_joint(np.clip(jt, 0.0, reference.duration), times[1] - times[0]).rotations
+
+
+def test_a_known_shift_is_found(kick) -> None:
+    reference, _, _, warp = kick
+    times = np.arange(31) / 25.0
+    # The actor is late by up to 80 ms in the middle of the clip: a smooth bump.
+    def late(t):
+        return 0.08 * np.sin(np.pi * t / 1.2) ** 2
+    poses = _poses_at(reference, warp, times, late)
+    refined, shifts = refine_timewarp(reference, warp, poses, times, prior_sigma=0.087, robust_angle=0.1)
+    for g, name in enumerate(warp.knots):
+        moving = [j for j, m in enumerate(warp.joint_map) if m == name and j > 0]
+        if moving:
+            assert np.max(np.abs(shifts[:, g] - late(times))) <= 2.5 * reference.frame_time, name
+    # The refined warp puts the reference on the poses (to within a frame of the reference:
+    # CMU's finger joints jitter by up to 0.15 rad from one frame to the next).
+    after = _core.quat_angle(refined.apply(reference, times, 1.0 / 25.0).rotations, poses)[:, 1:]
+    before = _core.quat_angle(warp.apply(reference, times, 1.0 / 25.0).rotations, poses)[:, 1:]
+    assert after.mean() < 0.2 * before.mean()
+    # Reference time still runs forward and stays inside the reference.
+    for name in refined.knots:
+        r, v = refined.knots[name]
+        assert np.all(np.diff(r) > 0) and r[0] >= 0.0 and r[-1] <= reference.duration + 1e-9
+        assert v[-1] == pytest.approx(warp.video_duration)
+
+
+def test_poses_on_the_warp_keep_it(kick) -> None:
+    reference, _, _, warp = kick
+    times = np.arange(31) / 25.0
+    poses = _poses_at(reference, warp, times, lambda t: 0.0 * t)
+    _, shifts = refine_timewarp(reference, warp, poses, times, prior_sigma=0.087, robust_angle=0.1)
+    assert np.max(np.abs(shifts)) <= reference.frame_time + 1e-12
+
+
+def test_the_shift_rate_is_limited(kick) -> None:
+    reference, _, _, warp = kick
+    times = np.arange(31) / 25.0
+    # A jump of 0.2 s from one frame to the next: faster than max_rate allows.
+    poses = _poses_at(reference, warp, times, lambda t: np.where(t > 0.6, 0.2, 0.0))
+    options = mr.RetimeOptions(max_rate=0.5)
+    _, shifts = refine_timewarp(reference, warp, poses, times, 0.087, 0.1, options)
+    step = np.abs(np.diff(shifts, axis=0))
+    assert np.max(step) <= 0.5 / 25.0 + 1e-9
+    assert np.max(np.abs(shifts)) > 0.1  # it still follows, as fast as it may
+
+
+def test_retimed_start_keeps_the_poses(kick) -> None:
+    reference, _, _, warp = kick
+    times = np.arange(31) / 25.0
+    poses = _poses_at(reference, warp, times, lambda t: 0.05 * t)
+    refined, _ = refine_timewarp(reference, warp, poses, times, 0.087, 0.1)
+    ref_rotations, theta = retimed_start(reference.skeleton, reference, refined, poses, times)
+    from motionrecon.solver import solved_rotations
+    back = _core.quat_angle(solved_rotations(reference.skeleton, ref_rotations, theta), poses)
+    # Joints with every rotation DOF get their poses back; the others keep the part of their
+    # pose that the DOF map can move (the rest is the refined reference's).
+    full = reference.skeleton.dof_map.joint_dofs == 3
+    assert not full.all() and full[1:].any()
+    assert np.max(back[:, full]) < 1e-9
+
+
+def test_reconstruct_refines_and_keeps_the_keytime_row(kick) -> None:
+    reference, rk, vk, _ = kick
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    feats = synthesize_features(actor, fps=25.0, noise_px=2.0, start=2.25, end=3.45, seed=3)
+    off = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(retime=mr.RetimeOptions(rounds=0)))
+    on = mr.reconstruct(reference, feats, rk, vk)
+    assert off.retimed is None and off.retime_shifts() == {}
+    assert on.retimed is not None
+    shifts = on.retime_shifts()
+    assert set(shifts) == {name or "" for name in on.timewarp.knots}
+    assert max(np.abs(v).max() for v in shifts.values()) > 0.0
+    # The "timewarped" row is eq. 1's warp either way.
+    np.testing.assert_allclose(on.errors["timewarped"], off.errors["timewarped"], rtol=1e-9, atol=1e-15)
+
+
+def test_options_are_checked() -> None:
+    with pytest.raises(mr.InvalidArgumentError, match="RetimeOptions.rounds"):
+        mr.RetimeOptions(rounds=-1).validate()
+    with pytest.raises(mr.InvalidArgumentError, match="RetimeOptions.max_rate"):
+        mr.RetimeOptions(max_rate=0.0).validate()
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.retime"):
+        mr.ReconstructOptions(retime=mr.RetimeOptions(rate_sigma=float("nan"))).validate()
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.retime"):
+        mr.ReconstructOptions(retime=3).validate()
