@@ -12,10 +12,11 @@ terms of docs/reconstruct.md.
 
 from __future__ import annotations
 
+import math
 import os
 import threading
 import warnings
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -219,6 +220,46 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"],
                         iterations=raw["iterations"], converged=raw["converged"], seconds=raw["seconds"],
                         report=raw["report"])
+
+
+#: Golden section's ratio: each step keeps this fraction of the bracket.
+_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
+
+
+def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float,
+                      tolerance: float = 0.15) -> tuple[float, ClipSolution]:
+    """The clip-wide focal length whose whole-clip solve costs least, and that solve.
+
+    ``solve(f)`` is the whole-clip solve at focal length f (math.inf: weak perspective), all
+    from the same start and with the same weights, so that their final costs compare. A
+    golden-section search over u = 1 / f in [0, inverse_max] to ``tolerance`` in u (8 solves
+    over [0, 2]; the cost is smooth with one minimum in u on the accuracy suite's pairings, and
+    0.05 gave the same accuracy, docs/reconstruct.md); weak perspective (u = 0) when it costs no
+    more than the search's best.
+    """
+    def focal(u: float) -> float:
+        return math.inf if u <= 0.0 else 1.0 / u
+
+    tried: dict[float, ClipSolution] = {}
+
+    def cost(u: float) -> float:
+        if u not in tried:
+            tried[u] = solve(focal(u))
+        return tried[u].final_cost
+
+    lo, hi = 0.0, float(inverse_max)
+    a, b = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
+    while hi - lo > tolerance:
+        if cost(a) <= cost(b):
+            hi, b = b, a
+            a = hi - _GOLDEN * (hi - lo)
+        else:
+            lo, a = a, b
+            b = lo + _GOLDEN * (hi - lo)
+    best = min(tried, key=lambda u: tried[u].final_cost)
+    if cost(0.0) <= tried[best].final_cost:
+        best = 0.0
+    return focal(best), tried[best]
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],

@@ -22,6 +22,7 @@ from .clip import (
     ClipSolution,
     Faults,
     choose_branches,
+    clip_focal_length,
     find_faults,
     predicted_features,
     solve_clip,
@@ -91,6 +92,9 @@ class ReconstructOptions:
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
         for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
+    clip_focal: with the focal length estimated, estimate it again with the whole-clip solve
+        (clip.clip_focal_length): the per-frame solves' estimate is a start; the clip's poses,
+        cameras and contacts together decide it better.
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
         another whole-clip solve (motionrecon.retime; ``RetimeOptions(rounds=0)``: eq. 1's warp
         as it is). The refined warp is ``Reconstruction.retimed``.
@@ -118,6 +122,7 @@ class ReconstructOptions:
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
     check_coverage: bool = True
+    clip_focal: bool = True
     retime: RetimeOptions = RetimeOptions()
 
     def validate(self) -> None:
@@ -330,6 +335,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings["solve"] = time.perf_counter() - t
 
     clip = branches = faults = retimed = None
+    focal = float(sol.focal_length)
     dof_vectors = sol.dof_vectors()
     follow_video, follow_dense = warped_video, warped_dense
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
@@ -346,7 +352,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         sub_warped = _core.Motion(warped_video.skeleton, stride / features.fps,
                                   warped_video.root_positions[clip_frames],
                                   warped_video.rotations[clip_frames])
-        clip, branches, faults, retimed = _clip_solve(solve_skeleton, sub_warped, sub,
+        clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub,
                                                       _take_frames(sol, clip_frames), contacts, options,
                                                       (ref, warp))
         if retimed is not None:
@@ -405,7 +411,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
     rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
-                                "reconstructed": recon_video}, features, sol.focal_length,
+                                "reconstructed": recon_video}, features, focal,
                      options.num_threads, starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
     # A frame without features has nothing to fit: NaN, not a perfect 0.
     empty = ~np.any(features.confidences > 0, axis=1)
@@ -423,7 +429,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                             {f: spec["points"] for f, spec in options.feet.items()}, rms_px,
                             contact_points=planted)
     timings["total"] = time.perf_counter() - t0
-    return Reconstruction(motion, cameras, float(sol.focal_length), errors, sol, warp, timings, root_info,
+    return Reconstruction(motion, cameras, focal, errors, sol, warp, timings, root_info,
                           features.fps, clip, branches, physics, faults, clip_frames, retimed)
 
 
@@ -494,7 +500,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 keytime_warp: tuple[_core.Motion, Timewarp]):
     """The branch choice, a first whole-clip solve, the faults and the noise it shows, then the
     final solve (after each of ``options.retime.rounds`` refinements of the timewarp). Returns
-    (clip solution, branches, faults, the refined warp or None)."""
+    (clip solution, branches, faults, the refined warp or None, the focal length)."""
     adapt = options.adapt_to_noise
     clip_options = copy.copy(options.clip) if options.clip is not None else _core.ClipSolverOptions()
     if clip_options.num_threads == 0:  # unset: the pipeline's thread count
@@ -552,6 +558,18 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
             branches["feature_sigma"] = sigma
             again = True
+    if options.focal_length is None and options.clip_focal:
+        # Every candidate from the same start, with the same weights: their costs compare.
+        rough, start_clip = _rough(clip_options), clip
+
+        def at(focal_length: float) -> ClipSolution:
+            return solve_clip(skeleton, warped_video.rotations, mended, points, conf, start_clip.theta,
+                              start_clip.cameras, start_clip.root_positions, clip_contacts, 1.0 / features.fps,
+                              focal_length, rough)
+
+        focal, clip = clip_focal_length(at, 1.0 / _core.SolverOptions().focal_search_min)
+        branches["focal_length_frames"] = float(sol.focal_length)
+        again = True
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.
@@ -570,4 +588,4 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         clip = solve_clip(skeleton, ref_rotations, mended, points, conf, theta, clip.cameras,
                           clip.root_positions, clip_contacts, 1.0 / features.fps, focal,
                           clip_options if final else _rough(clip_options))
-    return clip, branches, faults, retimed
+    return clip, branches, faults, retimed, focal

@@ -161,3 +161,28 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     assert started == ["motionrecon-second-pass"]
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
+
+
+class _Cost:
+    def __init__(self, final_cost: float) -> None:
+        self.final_cost = final_cost
+
+
+def test_clip_focal_length_finds_the_cheapest() -> None:
+    from motionrecon.clip import clip_focal_length
+
+    calls = []
+
+    def solve(f):
+        u = 0.0 if np.isinf(f) else 1.0 / f
+        calls.append(u)
+        return _Cost((u - 0.55) ** 2)
+
+    f, best = clip_focal_length(solve, 2.0)
+    assert abs(1.0 / f - 0.55) <= 0.15 and best.final_cost == min((u - 0.55) ** 2 for u in calls)
+    assert 0.0 in calls and len(calls) <= 9
+    # Weak perspective when it does at least as well.
+    f, _ = clip_focal_length(lambda f: _Cost(0.0 if np.isinf(f) else 1.0 / f), 2.0)
+    assert np.isinf(f)
+    f, _ = clip_focal_length(lambda f: _Cost(1.0 if np.isinf(f) else abs(1.0 / f - 1.9)), 2.0)
+    assert 1.0 / f > 1.7
