@@ -564,8 +564,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
 
         def at(focal_length: float) -> ClipSolution:
             return solve_clip(skeleton, warped_video.rotations, mended, points, conf, start_clip.theta,
-                              start_clip.cameras, start_clip.root_positions, clip_contacts, 1.0 / features.fps,
-                              focal_length, rough)
+                              start_clip.cameras, start_clip.root_positions, clip_contacts,
+                              1.0 / features.fps, focal_length, rough)
 
         focal, clip = clip_focal_length(at, 1.0 / _core.SolverOptions().focal_search_min)
         branches["focal_length_frames"] = float(sol.focal_length)
