@@ -4,6 +4,7 @@
 #include <cmath>
 
 #include "motionrecon/status.h"
+#include "parallel_for.h"
 
 namespace motionrecon {
 
@@ -131,7 +132,7 @@ Motion Motion::SamplePerJoint(const std::vector<double>& times, double frame_tim
 }
 
 std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
-                                          int max_shift) const {
+                                          int max_shift, int num_threads) const {
   const char* who = "Motion::ShiftedAngles";
   const size_t j = num_joints();
   if (times.empty() || times.size() % j != 0 || poses.size() != times.size()) {
@@ -153,32 +154,35 @@ std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const 
   }
   const size_t n = times.size(), shifts = 2 * static_cast<size_t>(max_shift) + 1;
   std::vector<double> out(shifts * n);
-  for (size_t e = 0; e < n; ++e) {
-    const size_t k = e % j;
-    int f0, f1;
-    double u;
-    Bracket(who, e, times[e], frame_time_, last, duration(), &f0, &f1, &u);
-    const Quat& p = poses[e];
-    for (size_t s = 0; s < shifts; ++s) {
-      // The shifted time's frames: whole-frame shifts keep the fraction u.
-      const long g = static_cast<long>(f0) + static_cast<long>(s) - max_shift;
-      double c;
-      if (g < 0) {
-        c = glm::dot(p, rotation(0, k));
-      } else if (g >= last || (u == 0.0)) {
-        c = glm::dot(p, rotation(static_cast<int>(std::min<long>(g, last)), k));
-      } else {
-        // <p, slerp(a, b, u)> = (sin((1 - u) W) <p, a> + sin(u W) <p, +-b>) / sin W.
-        const size_t pair = static_cast<size_t>(g) * j + k;
-        const double w = omega[pair];
-        const double da = glm::dot(p, rotation(static_cast<int>(g), k));
-        const double db = flip[pair] * glm::dot(p, rotation(static_cast<int>(g) + 1, k));
-        c = w < 1e-9 ? (1.0 - u) * da + u * db
-                     : (std::sin((1.0 - u) * w) * da + std::sin(u * w) * db) / std::sin(w);
+  const int frames = static_cast<int>(n / j);
+  internal::ParallelForRanges(frames, num_threads, [&](int begin, int end) {
+    for (size_t e = static_cast<size_t>(begin) * j; e < static_cast<size_t>(end) * j; ++e) {
+      const size_t k = e % j;
+      int f0, f1;
+      double u;
+      Bracket(who, e, times[e], frame_time_, last, duration(), &f0, &f1, &u);
+      const Quat& p = poses[e];
+      for (size_t s = 0; s < shifts; ++s) {
+        // The shifted time's frames: whole-frame shifts keep the fraction u.
+        const long g = static_cast<long>(f0) + static_cast<long>(s) - max_shift;
+        double c;
+        if (g < 0) {
+          c = glm::dot(p, rotation(0, k));
+        } else if (g >= last || (u == 0.0)) {
+          c = glm::dot(p, rotation(static_cast<int>(std::min<long>(g, last)), k));
+        } else {
+          // <p, slerp(a, b, u)> = (sin((1 - u) W) <p, a> + sin(u W) <p, +-b>) / sin W.
+          const size_t pair = static_cast<size_t>(g) * j + k;
+          const double w = omega[pair];
+          const double da = glm::dot(p, rotation(static_cast<int>(g), k));
+          const double db = flip[pair] * glm::dot(p, rotation(static_cast<int>(g) + 1, k));
+          c = w < 1e-9 ? (1.0 - u) * da + u * db
+                       : (std::sin((1.0 - u) * w) * da + std::sin(u * w) * db) / std::sin(w);
+        }
+        out[s * n + e] = 2.0 * std::acos(std::min(std::abs(c), 1.0));
       }
-      out[s * n + e] = 2.0 * std::acos(std::min(std::abs(c), 1.0));
     }
-  }
+  });
   return out;
 }
 

@@ -227,15 +227,15 @@ _GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float,
-                      tolerance: float = 0.15) -> tuple[float, ClipSolution]:
+                      tolerance: float = 0.3) -> tuple[float, ClipSolution]:
     """The clip-wide focal length whose whole-clip solve costs least, and that solve.
 
     ``solve(f)`` is the whole-clip solve at focal length f (math.inf: weak perspective), all
     from the same start and with the same weights, so that their final costs compare. A
-    golden-section search over u = 1 / f in [0, inverse_max] to ``tolerance`` in u (8 solves
+    golden-section search over u = 1 / f in [0, inverse_max] to ``tolerance`` in u (6 solves
     over [0, 2]; the cost is smooth with one minimum in u on the accuracy suite's pairings, and
-    0.05 gave the same accuracy, docs/reconstruct.md); weak perspective (u = 0) when it costs no
-    more than the search's best.
+    0.15 or 0.05 gave the same accuracy, docs/reconstruct.md); weak perspective (u = 0) when it
+    costs no more than the search's best.
     """
     def focal(u: float) -> float:
         return math.inf if u <= 0.0 else 1.0 / u

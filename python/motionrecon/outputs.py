@@ -45,10 +45,6 @@ def _cameras_json(result: Reconstruction, features: Features) -> dict:
             "focal_length": None if math.isinf(f) else f, "weak_perspective": math.isinf(f), "frames": frames}
 
 
-def _finite_or_none(value: float | None) -> float | None:
-    return None if value is None or math.isinf(value) else float(value)
-
-
 def _report(result: Reconstruction, features: Features, inputs: Mapping[str, object]) -> dict:
     return {
         "inputs": dict(inputs),
@@ -68,8 +64,6 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "initial_cost": result.clip.initial_cost, "final_cost": result.clip.final_cost,
             "branch_changes": (result.branches or {}).get("changed", 0),
             "feature_sigma": (result.branches or {}).get("feature_sigma"),
-            # The per-frame solves' estimate, before the whole-clip solve's (focal_length above).
-            "focal_length_frames": _finite_or_none((result.branches or {}).get("focal_length_frames")),
             "faults": None if result.faults is None else result.faults.as_dict(),
             "retime_max_shift_s": {name: float(np.abs(v).max())
                                    for name, v in result.retime_shifts().items()},

@@ -92,9 +92,11 @@ class ReconstructOptions:
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
         for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
-    clip_focal: with the focal length estimated, estimate it again with the whole-clip solve
-        (clip.clip_focal_length): the per-frame solves' estimate is a start; the clip's poses,
-        cameras and contacts together decide it better.
+    clip_focal: with the focal length estimated and solve="clip", the whole-clip solve
+        estimates it (clip.clip_focal_length); the per-frame solves, a start, then use
+        ``focal_start`` instead of their own search (which the noise of single frames misled).
+    focal_start: normalised units; see clip_focal. 1.73 is a 60 degree field of view across
+        the image's long side; 1.4 and 3.0 gave the harder suite's accuracy to 0.2 mm.
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
         another whole-clip solve (motionrecon.retime; ``RetimeOptions(rounds=0)``: eq. 1's warp
         as it is). The refined warp is ``Reconstruction.retimed``.
@@ -123,6 +125,7 @@ class ReconstructOptions:
     adapt_to_noise: bool = True
     check_coverage: bool = True
     clip_focal: bool = True
+    focal_start: float = 1.73
     retime: RetimeOptions = RetimeOptions()
 
     def validate(self) -> None:
@@ -153,6 +156,8 @@ class ReconstructOptions:
                       f"must be a finite angle >= 0 (0: quadratic), got {self.prior_robust_angle}")
         if not (self.prior_sigma > 0 and math.isfinite(self.prior_sigma)):
             raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
+        if not (self.focal_start > 0):
+            raise bad("focal_start", f"must be > 0 (normalised units) or inf, got {self.focal_start}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
             raise bad("turn_sigma", f"must be > 0 radians, got {self.turn_sigma}")
         if self.clip is not None:
@@ -327,10 +332,13 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
 
     t = time.perf_counter()
     focal = math.inf if options.focal_length is None else options.focal_length
+    search = options.focal_length is None
+    if search and options.solve == "clip" and options.clip_focal:
+        focal, search = options.focal_start, False  # the whole-clip solve estimates it
     sol = solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names,
                        features.confidences, prior_weight=options.prior_weight, loss=options.loss,
                        loss_scale=options.loss_scale, focal_length=focal,
-                       estimate_focal_length=options.focal_length is None, num_threads=options.num_threads,
+                       estimate_focal_length=search, num_threads=options.num_threads,
                        strategy=options.strategy)
     timings["solve"] = time.perf_counter() - t
 
@@ -568,7 +576,6 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                               1.0 / features.fps, focal_length, rough)
 
         focal, clip = clip_focal_length(at, 1.0 / _core.SolverOptions().focal_search_min)
-        branches["focal_length_frames"] = float(sol.focal_length)
         again = True
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
@@ -581,7 +588,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             poses = solved_rotations(skeleton, ref_rotations, clip.theta)
             retimed, _ = refine_timewarp(reference, warp, poses, features.times,
                                          clip_options.feature_sigma / math.sqrt(clip_options.prior_weight),
-                                         clip_options.prior_robust_angle, options.retime)
+                                         clip_options.prior_robust_angle, options.retime, options.num_threads)
             ref_rotations, theta = retimed_start(skeleton, reference, retimed, poses, features.times)
         # Only the last solve needs the last millimetre: the ones between refinements are rough.
         final = i == solves - 1

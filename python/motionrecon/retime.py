@@ -48,7 +48,7 @@ class RetimeOptions:
     their own pace.
     """
 
-    rounds: int = 3
+    rounds: int = 2
     max_shift: float = 0.3
     rate_sigma: float = 0.5
     max_rate: float = 0.6
@@ -66,7 +66,15 @@ class RetimeOptions:
 
 
 def _huber(a: np.ndarray, c: float) -> np.ndarray:
-    return np.where(a <= c, a * a, 2.0 * c * a - c * c) if c > 0 else a * a
+    """a^2 up to c, 2 c a - c^2 beyond (the clip solve's prior); in place on ``a``. With
+    m = min(a, c) both are m (2 a - m)."""
+    if not c > 0:
+        return np.square(a, out=a)
+    m = np.minimum(a, c)
+    a *= 2.0
+    a -= m
+    a *= m
+    return a
 
 
 def _best_path(cost: np.ndarray, allowed: np.ndarray, steps: np.ndarray, trans: np.ndarray) -> np.ndarray:
@@ -95,8 +103,8 @@ def _best_path(cost: np.ndarray, allowed: np.ndarray, steps: np.ndarray, trans: 
 
 
 def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarray, times: np.ndarray,
-                    prior_sigma: float, robust_angle: float,
-                    options: RetimeOptions = RetimeOptions()) -> tuple[Timewarp, np.ndarray]:
+                    prior_sigma: float, robust_angle: float, options: RetimeOptions = RetimeOptions(),
+                    num_threads: int = 0) -> tuple[Timewarp, np.ndarray]:
     """The keytime warp ``warp`` refined so that the reference follows the solved poses.
 
     Args:
@@ -104,6 +112,7 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
         warp: eq. 1's keytime warp (the shifts are measured from it).
         rotations: (F, J, 4) the solved poses at the video ``times`` (s, evenly spaced).
         prior_sigma, robust_angle: the whole-clip prior's (radians).
+        num_threads: for the shifts' costs (0: every core).
 
     Returns:
         (the refined warp, (F, G) shifts in seconds per group, in the order of ``warp.knots``).
@@ -117,13 +126,12 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     shifts = np.arange(-n, n + 1) * h
     joint_times = warp.joint_times(times)  # (F, J)
     names = list(warp.knots)
-    member = [np.array([g == name for g in warp.joint_map]) for name in names]
-    for m in member:
-        m[0] = False  # the root's orientation: the camera's gauge
+    # (J, G): which group's cost a joint adds to; the root's orientation is the camera's gauge.
+    member = np.array([[g == name for name in names] for g in warp.joint_map], dtype=np.float64)
+    member[0] = 0.0
     poses = _core.Motion(reference.skeleton, dt, np.zeros((f, 3)), np.asarray(rotations, dtype=np.float64))
-    angles = reference.shifted_angles(poses, joint_times, n)  # (S, F, J)
-    per_joint = _huber(angles, robust_angle) / prior_sigma ** 2  # (S, F, J)
-    costs = np.stack([per_joint[:, :, m].sum(axis=2) for m in member])  # (G, S, F)
+    angles = reference.shifted_angles(poses, joint_times, n, num_threads)  # (S, F, J)
+    costs = np.moveaxis(_huber(angles, robust_angle) @ member, 2, 0) / prior_sigma ** 2  # (G, S, F)
     half = int(math.floor(options.max_rate * dt / h + 1e-9))
     steps = np.arange(-half, half + 1)
     trans = (steps * h / dt / options.rate_sigma) ** 2

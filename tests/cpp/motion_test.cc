@@ -123,7 +123,8 @@ TEST_F(MotionTest, ShiftedAnglesAreTheAnglesToTheShiftedSamples) {
       EXPECT_NEAR(got[(s + n) * poses.size() + e], want, 1e-7) << s << " " << e;
     }
   }
-  EXPECT_GT(largest, 0.1);  // the poses are not the samples themselves
+  EXPECT_GT(largest, 0.1);                                   // the poses are not the samples themselves
+  EXPECT_EQ(clip_->ShiftedAngles(poses, times, n, 2), got);  // threads change nothing
   EXPECT_THROW(clip_->ShiftedAngles(poses, std::vector<double>(times.size() - 1, 0.0), n), InvalidArgument);
   EXPECT_THROW(clip_->ShiftedAngles(poses, times, -1), InvalidArgument);
   std::vector<double> outside(times);

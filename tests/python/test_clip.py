@@ -179,8 +179,8 @@ def test_clip_focal_length_finds_the_cheapest() -> None:
         return _Cost((u - 0.55) ** 2)
 
     f, best = clip_focal_length(solve, 2.0)
-    assert abs(1.0 / f - 0.55) <= 0.15 and best.final_cost == min((u - 0.55) ** 2 for u in calls)
-    assert 0.0 in calls and len(calls) <= 9
+    assert abs(1.0 / f - 0.55) <= 0.3 and best.final_cost == min((u - 0.55) ** 2 for u in calls)
+    assert 0.0 in calls and len(calls) <= 7
     # Weak perspective when it does at least as well.
     f, _ = clip_focal_length(lambda f: _Cost(0.0 if np.isinf(f) else 1.0 / f), 2.0)
     assert np.isinf(f)

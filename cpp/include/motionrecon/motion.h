@@ -63,9 +63,10 @@ class Motion {
   // s = -max_shift .. max_shift. The cost of every shift of a timewarp at once
   // (python/motionrecon/retime.py). Angles below ~1e-8 rad read as 0 (an acos
   // of the quaternions' dot product). Throws for a size mismatch, a time
-  // outside the clip or max_shift < 0.
+  // outside the clip or max_shift < 0. num_threads as the solvers' (0: every
+  // core); the result does not depend on it.
   std::vector<double> ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
-                                    int max_shift) const;
+                                    int max_shift, int num_threads = 1) const;
 
   // The motion resampled at `fps` frames per second over [0, duration()]:
   // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9); at most 1e8 frames.
