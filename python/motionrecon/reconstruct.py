@@ -98,8 +98,8 @@ class ReconstructOptions:
     focal_start: normalised units; see clip_focal. 1.73 is a 60 degree field of view across
         the image's long side; 1.4 and 3.0 gave the harder suite's accuracy to 0.2 mm.
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
-        another whole-clip solve (motionrecon.retime; ``RetimeOptions(rounds=0)``: eq. 1's warp
-        as it is). The refined warp is ``Reconstruction.retimed``.
+        another whole-clip solve against it (motionrecon.retime; ``RetimeOptions(rounds=0)``:
+        eq. 1's warp as it is). The refined warp is ``Reconstruction.retimed``.
     """
 
     prior_weight: float = 1e-3
@@ -188,9 +188,9 @@ class Reconstruction:
         (every one up to clip_max_fps, then every stride-th); branches: the branch choice's summary.
     physics: the plausibility checks of motionrecon.physics (camera turn, root speed, stance
         feet, 2D fit) with their flags.
-    timewarp: eq. 1's keytime warp (the "timewarped" row); retimed: that warp refined by the
-        whole-clip solve (motionrecon.retime), which the smoothing and the output follow (None
-        without it).
+    timewarp: eq. 1's keytime warp (the "timewarped" row, and the reference the output's
+        displacements are of); retimed: that warp refined by the whole-clip solve
+        (motionrecon.retime), the reference its prior pulled toward (None without it).
     """
 
     motion: _core.Motion
@@ -345,7 +345,6 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     clip = branches = faults = retimed = None
     focal = float(sol.focal_length)
     dof_vectors = sol.dof_vectors()
-    follow_video, follow_dense = warped_video, warped_dense
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
     contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
     clip_frames = np.arange(features.num_frames)
@@ -363,17 +362,24 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub,
                                                       _take_frames(sol, clip_frames), contacts, options,
                                                       (ref, warp))
-        if retimed is not None:
-            # The smoothing, the root path and the output follow the refined warp.
-            follow_video = retimed.apply(ref, video_times, 1.0 / features.fps)
-            follow_dense = retimed.apply(ref, dense_times, 1.0 / fps_out)
         dof_vectors = solver_dof_vectors(solve_skeleton, clip.theta)
+        if retimed is not None:
+            # The output carries the solved poses at the video frames, as displacements of eq. 1's
+            # reference: between video frames it keeps that reference's smooth pace (the shifts,
+            # found from noisy poses, hold at the video frames only; following the refined warp
+            # there raised the acceleration error by 8% for 0.1 mm of MPJPE, docs/reconstruct.md).
+            on_refined = retimed.apply(ref, video_times[clip_frames], stride / features.fps).rotations
+            poses = solved_rotations(solve_skeleton, on_refined, clip.theta)
+            zeros = np.zeros((len(clip_frames), 3))
+            dof_vectors = _core.dof_displacement(
+                _core.Motion(solve_skeleton, 1.0, zeros, poses),
+                _core.Motion(solve_skeleton, 1.0, zeros, warped_video.rotations[clip_frames]))
         timings["clip"] = time.perf_counter() - t
     solved_times = video_times[clip_frames]
 
     t = time.perf_counter()
     try:
-        smoothed = _core.smooth_dof_displacement(follow_dense, solved_times, dof_vectors,
+        smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
                                                  options.knot_spacing / features.fps)
     except InvalidArgumentError as e:
         raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames "
@@ -381,10 +387,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     if clip is not None and clip.contacts:
         # The root's world path of the clip solve, as a displacement of the timewarped
         # reference's path (its detail between video frames stays), carried to the output rate.
-        shift = clip.root_positions - follow_video.root_positions[clip_frames]
+        shift = clip.root_positions - warped_video.root_positions[clip_frames]
         spacing = float(solved_times[1] - solved_times[0]) if len(solved_times) > 1 else 1.0 / features.fps
         spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
-        roots = follow_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
+        roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
         smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
     timings["smooth"] = time.perf_counter() - t
 
@@ -405,7 +411,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         planted = None
         if clip is not None and clip.contacts:
             planted = {(c.foot, c.interval): (c.point, clip.anchors[i]) for i, c in enumerate(clip.contacts)}
-        motion, root_info = estimate_root(smoothed, follow_dense, feet, contacts, legs, root_options, planted)
+        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options, planted)
     timings["root"] = time.perf_counter() - t
 
     t = time.perf_counter()

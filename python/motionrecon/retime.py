@@ -43,6 +43,8 @@ class RetimeOptions:
     rate_sigma: seconds per second; how much a change of the shift costs (a change of
         rate_sigma per second of video costs as much as one feature sigma).
     max_rate: seconds per second; the fastest the shift may change.
+    smoothing: video frames; knot spacing of the cubic B-spline that carries the shifts found
+        at the video frames to every time (so that the reference's pace changes smoothly).
 
     Each keytime group (a leg; the joints of no group) gets its own shift: a kick's legs keep
     their own pace.
@@ -52,6 +54,7 @@ class RetimeOptions:
     max_shift: float = 0.3
     rate_sigma: float = 0.5
     max_rate: float = 0.6
+    smoothing: float = 2.0
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -59,7 +62,7 @@ class RetimeOptions:
 
         if not (isinstance(self.rounds, int) and self.rounds >= 0):
             raise bad("rounds", "must be a whole number >= 0 (0: no refinement)")
-        for name in ("max_shift", "rate_sigma", "max_rate"):
+        for name in ("max_shift", "rate_sigma", "max_rate", "smoothing"):
             v = getattr(self, name)
             if not (v > 0 and math.isfinite(v)):
                 raise bad(name, "must be a finite number of seconds (per second) > 0")
@@ -115,7 +118,8 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
         num_threads: for the shifts' costs (0: every core).
 
     Returns:
-        (the refined warp, (F, G) shifts in seconds per group, in the order of ``warp.knots``).
+        (the refined warp, (F, G) the shifts found at the video frames, seconds per group in the
+        order of ``warp.knots``; the warp carries them smoothed, see RetimeOptions.smoothing).
     """
     f = len(times)
     if f < 2:
@@ -146,15 +150,19 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
         cost = np.where(inside.T, costs[g] + 1e-6 * (shifts[:, None] / options.max_shift) ** 2, np.inf)
         allowed = np.diff(base, prepend=base[0])[:, None] + steps[None, :] * h > 1e-9
         allowed[0] = True
-        delta = shifts[_best_path(cost, allowed, steps, trans)]
-        out[:, g] = delta
-        video = np.asarray(times, dtype=np.float64)
-        ref = base + delta
-        if video[-1] < warp.video_duration - 1e-9:  # held beyond the last solved frame
-            video = np.append(video, warp.video_duration)
-            ref = np.append(ref, min(float(warp.to_reference(np.array([warp.video_duration]), name)[0])
-                                     + delta[-1], reference.duration))
-        knots[name] = (ref, video)
+        out[:, g] = shifts[_best_path(cost, allowed, steps, trans)]
+    # The shifts are whole reference frames at the video frames: a cubic B-spline through them
+    # (knot spacing `smoothing` video frames), sampled at the reference's rate, keeps the
+    # refined reference's pace from jumping at every video frame.
+    end = warp.video_duration
+    spline = _core.MultilevelBSpline.fit(times, out, options.smoothing * dt, domain=(0.0, end))
+    dense = np.linspace(0.0, end, int(math.ceil(end / min(h, dt) - 1e-9)) + 1)
+    smooth = spline.evaluate(np.minimum(dense, times[-1]))  # held beyond the last solved frame
+    knots = {}
+    for g, name in enumerate(warp.knots):
+        # (Never back in time; a shift that runs past the reference's end holds its last frame.)
+        ref = np.clip(warp.to_reference(dense, name) + smooth[:, g], 0.0, reference.duration)
+        knots[name] = (np.maximum.accumulate(ref), dense)
     return Timewarp(warp.reference_duration, warp.video_duration, knots, warp.joint_map), out
 
 

@@ -35,7 +35,9 @@ class Timewarp:
     """Piecewise-linear maps from reference time to video time, one per group plus the all-groups map.
 
     ``knots[name] = (reference_knots, video_knots)``, both strictly increasing, from
-    ``(0, 0)`` to ``(reference_duration, video_duration)``; ``None`` names the all-groups map
+    ``(0, 0)`` to ``(reference_duration, video_duration)`` (a warp refined by
+    motionrecon.retime: video knots strictly increasing over ``[0, video_duration]``, reference
+    knots non-decreasing inside ``[0, reference_duration]``); ``None`` names the all-groups map
     (absent when every joint follows a group and the groups' keytimes admit none).
     ``joint_map[j]`` is the name of the map joint ``j`` follows (``None``: the all-groups map).
     """

@@ -75,8 +75,8 @@ def test_a_known_shift_is_found(kick) -> None:
     # Reference time still runs forward and stays inside the reference.
     for name in refined.knots:
         r, v = refined.knots[name]
-        assert np.all(np.diff(r) > 0) and r[0] >= 0.0 and r[-1] <= reference.duration + 1e-9
-        assert v[-1] == pytest.approx(warp.video_duration)
+        assert np.all(np.diff(r) >= 0) and r[0] >= 0.0 and r[-1] <= reference.duration + 1e-9
+        assert np.all(np.diff(v) > 0) and v[0] == 0.0 and v[-1] == pytest.approx(warp.video_duration)
 
 
 def test_poses_on_the_warp_keep_it(kick) -> None:
