@@ -3,8 +3,9 @@
     .venv/bin/python benchmarks/scan_clip_weights.py [--params NAME ...] [--factors 0.25,0.5,1,2,4]
 
 One weight at a time is multiplied by each factor, the others at their defaults (the
-temporal and contact sigmas of ClipSolverOptions, and prior_sigma / prior_robust_angle /
-turn_sigma of ReconstructOptions; the feature sigma is measured by the pipeline); every
+temporal and contact sigmas of ClipSolverOptions, prior_sigma / prior_robust_angle /
+turn_sigma / focal_start of ReconstructOptions and the timewarp refinement's rate_sigma /
+max_rate / smoothing; the feature sigma is measured by the pipeline); every
 setting reconstructs all pairings of benchmarks/accuracy_hard.py under motionrecon.accuracy.HARD
 with the default (whole-clip) pipeline at knot spacing 1 and reports the means of MPJPE and
 PA-MPJPE over the feature points, foot skating on the truth's contacts and the largest camera
@@ -17,6 +18,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -32,8 +34,9 @@ from motionrecon.reconstruct import ReconstructOptions, reconstruct
 
 CLIP_PARAMS = ["pose_accel_sigma", "camera_accel_sigma", "camera_roll_sigma", "distance_accel_sigma",
                "root_image_accel_sigma", "root_accel_sigma", "contact_sigma", "contact_height_sigma"]
-OPTION_PARAMS = ["prior_sigma", "prior_robust_angle", "turn_sigma"]
-PARAMS = OPTION_PARAMS + CLIP_PARAMS
+OPTION_PARAMS = ["prior_sigma", "prior_robust_angle", "turn_sigma", "focal_start"]
+RETIME_PARAMS = ["retime.rate_sigma", "retime.max_rate", "retime.smoothing"]  # RetimeOptions'
+PARAMS = OPTION_PARAMS + RETIME_PARAMS + CLIP_PARAMS
 
 
 def prepared(condition=HARD):
@@ -74,13 +77,18 @@ def main() -> int:
     base_options = ReconstructOptions()
     rows = []
     for name in args.params:
-        default = getattr(base_options if name in OPTION_PARAMS else base, name)
+        if name in RETIME_PARAMS:
+            default = getattr(base_options.retime, name.split(".")[1])
+        else:
+            default = getattr(base_options if name in OPTION_PARAMS else base, name)
         row = {"param": name, "default": default, "runs": []}
         for k in factors:
             o = mr.ClipSolverOptions()
             extra = {}
             if name in OPTION_PARAMS:
                 extra[name] = default * k
+            elif name in RETIME_PARAMS:
+                extra["retime"] = replace(base_options.retime, **{name.split(".")[1]: default * k})
             else:
                 setattr(o, name, default * k)
             s = score(cases, o, **extra)
