@@ -81,27 +81,27 @@ def _huber(a: np.ndarray, c: float) -> np.ndarray:
 
 
 def _best_path(cost: np.ndarray, allowed: np.ndarray, steps: np.ndarray, trans: np.ndarray) -> np.ndarray:
-    """Viterbi over states (S, F) with transitions by ``steps`` (state index changes, -h..h);
-    ``allowed`` (F, 2h + 1) masks the steps each frame may take from frame k - 1 to k, ``trans``
-    their costs. The best state per frame."""
-    s, f = cost.shape
+    """Viterbi over states, for G problems at once: cost (G, S, F); transitions by ``steps``
+    (state index changes, -h..h) costing ``trans``; ``allowed`` (G, F, 2h + 1) masks the steps
+    each frame may take from frame k - 1 to k. The best state per problem and frame (G, F)."""
+    g, s, f = cost.shape
     half = (len(steps) - 1) // 2
-    padded = np.full(s + 2 * half, np.inf)
+    padded = np.full((g, s + 2 * half), np.inf)
     # source[i, t]: the state that step steps[t] leads from into state i.
     source = np.arange(s)[:, None] - steps[None, :] + half
-    step_cost = np.where(allowed, trans[None, :], np.inf)  # (F, T)
-    rows = np.arange(s)
-    back = np.zeros((f, s), dtype=np.int64)
-    padded[half:half + s] = cost[:, 0]
+    step_cost = np.where(allowed, trans, np.inf)[:, :, None, :]  # (G, F, 1, T)
+    problems, rows = np.arange(g)[:, None], np.arange(s)[None, :]
+    back = np.zeros((f, g, s), dtype=np.int64)
+    padded[:, half:half + s] = cost[:, :, 0]
     for k in range(1, f):
-        total = padded[source] + step_cost[k]
-        t = np.argmin(total, axis=1)
+        total = padded[:, source] + step_cost[:, k]  # (G, S, T)
+        t = np.argmin(total, axis=2)
         back[k] = source[rows, t] - half
-        padded[half:half + s] = total[rows, t] + cost[:, k]
-    path = np.empty(f, dtype=np.int64)
-    path[-1] = int(np.argmin(padded[half:half + s]))
+        padded[:, half:half + s] = total[problems, rows, t] + cost[:, :, k]
+    path = np.empty((g, f), dtype=np.int64)
+    path[:, -1] = np.argmin(padded[:, half:half + s], axis=1)
     for k in range(f - 1, 0, -1):
-        path[k - 1] = back[k, path[k]]
+        path[:, k - 1] = back[k, np.arange(g), path[:, k]]
     return path
 
 
@@ -139,18 +139,15 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     half = int(math.floor(options.max_rate * dt / h + 1e-9))
     steps = np.arange(-half, half + 1)
     trans = (steps * h / dt / options.rate_sigma) ** 2
-    out = np.zeros((f, len(warp.knots)))
-    knots = {}
-    for g, name in enumerate(warp.knots):
-        base = warp.to_reference(times, name)
-        # States outside the reference, and steps that would turn its time back, are out.
-        inside = (base[:, None] + shifts[None, :] >= -1e-9) & (base[:, None] + shifts[None, :]
-                                                              <= reference.duration + 1e-9)
-        # A tie-break toward the keytimes' own moment (a group with no joints to decide).
-        cost = np.where(inside.T, costs[g] + 1e-6 * (shifts[:, None] / options.max_shift) ** 2, np.inf)
-        allowed = np.diff(base, prepend=base[0])[:, None] + steps[None, :] * h > 1e-9
-        allowed[0] = True
-        out[:, g] = shifts[_best_path(cost, allowed, steps, trans)]
+    bases = np.stack([warp.to_reference(times, name) for name in names])  # (G, F)
+    # States outside the reference, and steps that would turn its time back, are out; a
+    # tie-break toward the keytimes' own moment (a group with no joints to decide).
+    moved = bases[:, None, :] + shifts[None, :, None]  # (G, S, F)
+    inside = (moved >= -1e-9) & (moved <= reference.duration + 1e-9)
+    cost = np.where(inside, costs + 1e-6 * (shifts[None, :, None] / options.max_shift) ** 2, np.inf)
+    allowed = np.diff(bases, axis=1, prepend=bases[:, :1])[:, :, None] + steps * h > 1e-9  # (G, F, T)
+    allowed[:, 0] = True
+    out = shifts[_best_path(cost, allowed, steps, trans)].T  # (F, G)
     # The shifts are whole reference frames at the video frames: a cubic B-spline through them
     # (knot spacing `smoothing` video frames), sampled at the reference's rate, keeps the
     # refined reference's pace from jumping at every video frame.

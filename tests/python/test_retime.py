@@ -30,23 +30,23 @@ def test_best_path_is_the_cheapest_path() -> None:
     rng = np.random.default_rng(4)
     steps = np.array([-1, 0, 1])
     trans = np.array([0.7, 0.0, 0.7])
-    for _ in range(5):
-        cost = rng.uniform(0.0, 3.0, size=(4, 5))
-        allowed = rng.uniform(size=(5, 3)) > 0.2
-        allowed[:, 1] = True  # staying put is always possible: some path exists
+    costs = rng.uniform(0.0, 3.0, size=(5, 4, 5))  # five problems, solved together
+    allowed = rng.uniform(size=(5, 5, 3)) > 0.2
+    allowed[:, :, 1] = True  # staying put is always possible: some path exists
+    got = _best_path(costs, allowed, steps, trans)
+    for cost, ok, path_got in zip(costs, allowed, got):
         best, best_path = np.inf, None
         for path in itertools.product(range(4), repeat=5):
             total = cost[path[0], 0]
             for k in range(1, 5):
                 t = path[k] - path[k - 1] + 1
-                if not (0 <= t < 3 and allowed[k, t]):
+                if not (0 <= t < 3 and ok[k, t]):
                     total = np.inf
                     break
                 total += trans[t] + cost[path[k], k]
             if total < best:
                 best, best_path = total, path
-        got = _best_path(cost, allowed, steps, trans)
-        assert tuple(got) == best_path
+        assert tuple(path_got) == best_path
 
 
 def _poses_at(reference, warp, times, shift):
