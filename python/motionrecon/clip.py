@@ -103,8 +103,9 @@ def _resolved_threads(num_threads: object) -> int:
     return n if n > 0 else (os.cpu_count() or 1)
 
 
-def _side_by_side(first, second) -> None:
-    """first() here and second() on another thread; the first error of either is raised."""
+def _side_by_side(first, second, name: str = "motionrecon-second-pass") -> None:
+    """first() here and second() on another thread (called ``name``); the first error of either
+    is raised."""
     errors: list[BaseException] = []
 
     def run_second() -> None:
@@ -113,7 +114,7 @@ def _side_by_side(first, second) -> None:
         except BaseException as e:  # re-raised in the caller's thread below
             errors.append(e)
 
-    other = threading.Thread(target=run_second, name="motionrecon-second-pass")
+    other = threading.Thread(target=run_second, name=name)
     other.start()
     try:
         first()
@@ -222,43 +223,46 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                         report=raw["report"])
 
 
-#: Golden section's ratio: each step keeps this fraction of the bracket.
-_GOLDEN = (math.sqrt(5.0) - 1.0) / 2.0
-
-
-def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float,
-                      tolerance: float = 0.3) -> tuple[float, ClipSolution]:
+def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float, tolerance: float = 0.3,
+                      parallel: bool = False) -> tuple[float, ClipSolution]:
     """The clip-wide focal length whose whole-clip solve costs least, and that solve.
 
     ``solve(f)`` is the whole-clip solve at focal length f (math.inf: weak perspective), all
-    from the same start and with the same weights, so that their final costs compare. A
-    golden-section search over u = 1 / f in [0, inverse_max] to ``tolerance`` in u (6 solves
-    over [0, 2]; the cost is smooth with one minimum in u on the accuracy suite's pairings, and
-    0.15 or 0.05 gave the same accuracy, docs/reconstruct.md); weak perspective (u = 0) when it
-    costs no more than the search's best.
+    from the same start and with the same weights, so that their final costs compare. A search
+    over u = 1 / f in [0, inverse_max]: weak perspective (u = 0) and the middle first, then in
+    each round the two points a quarter of the bracket either side of the best so far, the
+    bracket halving around the best of the three, until it is at most 2 ``tolerance`` wide (6
+    solves over [0, 2]; the cost is smooth with one minimum in u on the accuracy suite's
+    pairings, docs/reconstruct.md). Each round's two solves are independent: with ``parallel``
+    they run side by side (a whole-clip solve of a short clip keeps one core busy), and the
+    result is the same.
     """
     def focal(u: float) -> float:
         return math.inf if u <= 0.0 else 1.0 / u
 
     tried: dict[float, ClipSolution] = {}
 
-    def cost(u: float) -> float:
-        if u not in tried:
-            tried[u] = solve(focal(u))
-        return tried[u].final_cost
-
-    lo, hi = 0.0, float(inverse_max)
-    a, b = hi - _GOLDEN * (hi - lo), lo + _GOLDEN * (hi - lo)
-    while hi - lo > tolerance:
-        if cost(a) <= cost(b):
-            hi, b = b, a
-            a = hi - _GOLDEN * (hi - lo)
+    def evaluate(us: list[float]) -> None:
+        new = [u for u in us if u not in tried]
+        if parallel and len(new) == 2:
+            done: dict[float, ClipSolution] = {}
+            _side_by_side(lambda: done.__setitem__(new[0], solve(focal(new[0]))),
+                          lambda: done.__setitem__(new[1], solve(focal(new[1]))),
+                          "motionrecon-focal-candidate")
+            tried.update(done)
         else:
-            lo, a = a, b
-            b = lo + _GOLDEN * (hi - lo)
-    best = min(tried, key=lambda u: tried[u].final_cost)
-    if cost(0.0) <= tried[best].final_cost:
-        best = 0.0
+            for u in new:
+                tried[u] = solve(focal(u))
+
+    width = float(inverse_max)
+    centre = width / 2.0
+    evaluate([0.0, centre])
+    while width > 2.0 * tolerance:
+        quarter = width / 4.0
+        evaluate([centre - quarter, centre + quarter])
+        centre = min((centre - quarter, centre, centre + quarter), key=lambda u: tried[u].final_cost)
+        width /= 2.0
+    best = min(tried, key=lambda u: (tried[u].final_cost, u))  # a tie: the weaker perspective
     return focal(best), tried[best]
 
 

@@ -21,6 +21,7 @@ from .clip import (
     ClipContact,
     ClipSolution,
     Faults,
+    _resolved_threads,
     choose_branches,
     clip_focal_length,
     find_faults,
@@ -573,15 +574,19 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             branches["feature_sigma"] = sigma
             again = True
     if options.focal_length is None and options.clip_focal:
-        # Every candidate from the same start, with the same weights: their costs compare.
+        # Every candidate from the same start, with the same weights: their costs compare. Two
+        # candidates at a time on two threads, one each.
         rough, start_clip = _rough(clip_options), clip
+        parallel = _resolved_threads(clip_options.num_threads) > 1
+        if parallel:
+            rough.num_threads = 1
 
         def at(focal_length: float) -> ClipSolution:
             return solve_clip(skeleton, warped_video.rotations, mended, points, conf, start_clip.theta,
                               start_clip.cameras, start_clip.root_positions, clip_contacts,
                               1.0 / features.fps, focal_length, rough)
 
-        focal, clip = clip_focal_length(at, 1.0 / _core.SolverOptions().focal_search_min)
+        focal, clip = clip_focal_length(at, 1.0 / _core.SolverOptions().focal_search_min, parallel=parallel)
         again = True
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None

@@ -136,8 +136,9 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes one after the other (no Python
-    # thread started); 2 threads run them side by side; the reconstruction is the same.
+    # num_threads=1 runs the branch choice's two passes and the focal candidates one after the
+    # other (no Python thread started); 2 threads run them side by side; the reconstruction is
+    # the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -158,7 +159,8 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    assert started == ["motionrecon-second-pass"]
+    # The branch choice's second pass; the focal search's rounds, two candidates each.
+    assert started == ["motionrecon-second-pass"] + ["motionrecon-focal-candidate"] * 3
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
 
@@ -180,7 +182,7 @@ def test_clip_focal_length_finds_the_cheapest() -> None:
 
     f, best = clip_focal_length(solve, 2.0)
     assert abs(1.0 / f - 0.55) <= 0.3 and best.final_cost == min((u - 0.55) ** 2 for u in calls)
-    assert 0.0 in calls and len(calls) <= 7
+    assert 0.0 in calls and len(calls) <= 6
     # Weak perspective when it does at least as well.
     f, _ = clip_focal_length(lambda f: _Cost(0.0 if np.isinf(f) else 1.0 / f), 2.0)
     assert np.isinf(f)
