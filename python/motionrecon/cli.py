@@ -67,7 +67,8 @@ def _info(args: argparse.Namespace) -> int:
         dof = f"{dofs[j]} DOF" if dofs[j] else ""
         if j == 0 and dm.root_translation:
             dof = f"{dofs[j]} + 3 translation DOF"
-        out.write(f"  {'  ' * depth[j]}{name:<{24 - 2 * depth[j]}} offset {length:6.3f} m  {dof}\n")
+        # (Names indent by depth; a deep chain's names only shift the columns right.)
+        out.write(f"  {'  ' * depth[j]}{name:<{max(24 - 2 * depth[j], 1)}} offset {length:6.3f} m  {dof}\n")
     out.write(f"DOF map   {dm.num_dofs} DOF in all\n")
 
     positions = forward_kinematics(motion)

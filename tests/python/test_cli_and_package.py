@@ -21,6 +21,24 @@ def test_info_prints_skeleton_and_fk(capsys) -> None:
     assert "Head_End" in out and "centre of mass" in out
 
 
+def test_info_prints_a_deep_hierarchy(tmp_path: Path, capsys) -> None:
+    from motionrecon import cli
+
+    # A 16-joint chain (finger chains of game rigs run 13+ deep).
+    depth = 16
+    lines = ["HIERARCHY", "ROOT J0", "{", "  OFFSET 0 0 0",
+             "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for j in range(1, depth):
+        lines += [f"JOINT J{j}", "{", "  OFFSET 0 10 0", "  CHANNELS 3 Zrotation Xrotation Yrotation"]
+    lines += ["End Site", "{", "  OFFSET 0 10 0", "}"] + ["}"] * depth
+    lines += ["MOTION", "Frames: 1", "Frame Time: 0.0333333", " ".join(["0"] * (6 + 3 * (depth - 1)))]
+    deep = tmp_path / "deep.bvh"
+    deep.write_text("\n".join(lines) + "\n")
+    assert cli.main(["info", str(deep)]) == 0
+    out = capsys.readouterr().out
+    assert f"{depth} joints" in out and "J15" in out
+
+
 def test_info_reports_errors_without_traceback(tmp_path: Path) -> None:
     bad = tmp_path / "bad.bvh"
     bad.write_text("HIERARCHY\nROOT Hips\n{\n")
