@@ -231,7 +231,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     from .features import load_features, load_joint_map
     from .keytimes import clip_part, load_keytimes
     from .outputs import check_output_dir, write_outputs
-    from .reconstruct import reconstruct
+    from .reconstruct import check_feet, reconstruct
 
     library_path = getattr(args, "library", None)
     check_sources(reference_path, keytimes_path, args)
@@ -285,6 +285,11 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             # The keytimes are seconds into the features file, as the features: cut them the same.
             video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
         video_keys.validate(reference.skeleton, features.duration)
+    if options.root == "contacts":
+        try:
+            check_feet(reference.skeleton, options.feet, video_keys)
+        except InvalidArgumentError as e:
+            raise MotionreconError(f"{reference_path}: {e}") from None
     progress.step("inputs checked")
     if choice is not None:
         # Carried keytimes follow the alignment's path to both ends: the rule against keytimes

@@ -40,7 +40,8 @@ from .solver import FrameSolution, solve_frames, solved_rotations
 from .solver import dof_vectors as solver_dof_vectors
 from .timewarp import Timewarp, build_timewarp
 
-__all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "fit_error", "reconstruct"]
+__all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "check_feet", "fit_error",
+           "reconstruct"]
 
 #: (Levenberg-Marquardt, conjugate-gradient) iterations of the whole-clip solves before the last.
 FIRST_PASS_ITERATIONS = (4, 3)
@@ -259,6 +260,25 @@ def fit_error(skeleton: _core.Skeleton, rotations: Mapping[str, np.ndarray], fea
     return {n: out[n] for n in rotations}
 
 
+def check_feet(skeleton: _core.Skeleton, feet: Mapping[str, Mapping[str, Sequence[str]]],
+                video_keytimes: Keytimes) -> None:
+    """Raise InvalidArgumentError, naming the name and the fix, when a foot that the video's
+    keytimes mark names a point or joint the skeleton lacks (the default feet are CMU's)."""
+    for foot, spec in feet.items():
+        if foot not in video_keytimes.groups:
+            continue
+        for kind, names, have in (("point", spec.get("points", ()), skeleton.point_names),
+                                  ("joint", spec.get("joints", ()), skeleton.joint_names)):
+            for name in names:
+                if name not in have:
+                    default = " (the default feet are the CMU skeleton's)" if feet is CMU_FEET else ""
+                    raise InvalidArgumentError(
+                        f"foot {foot!r} names the {kind} {name!r}, which the skeleton lacks{default}; its "
+                        f"{kind}s are {', '.join(have[:12])}{', ...' if len(have) > 12 else ''}. Give "
+                        f"ReconstructOptions.feet with your rig's foot points and leg joints, or root="
+                        f"'reference' (--root reference) to keep the reference's root path")
+
+
 def _camera_fits(skeleton, rotations, features, focal_length, num_threads, names, starts):
     f = features.num_frames
     stacked = np.concatenate([rotations[n] for n in names], axis=0)
@@ -306,6 +326,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     for name in features.point_names:
         if name not in VIRTUAL_POINTS:
             skeleton.point_index(name)  # raises naming the point
+    if options.root == "contacts":
+        check_feet(skeleton, options.feet, video_keytimes)
     ref = reference.with_skeleton(skeleton)
     if scale != 1.0:
         ref = _core.Motion(skeleton, ref.frame_time, ref.root_positions * scale, ref.rotations)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -152,3 +154,50 @@ def test_too_many_output_frames_are_refused(kick) -> None:
     rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     with pytest.raises(mr.InvalidArgumentError, match="output_fps"):
         reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(output_fps=1e9))
+
+
+def _renamed_rig(tmp_path: Path):
+    """The CMU walk with every joint renamed as a Mixamo rig's (``mixamorig:Hips``...), its
+    keytimes and synthetic features on those names: the default (CMU) feet do not fit."""
+    import json
+    import re
+
+    text = (DATA / "cmu_10_04_walk.bvh").read_text()
+    bvh = tmp_path / "rig.bvh"
+    bvh.write_text(re.sub(r"^(\s*(?:ROOT|JOINT)\s+)(\S+)", r"\1mixamorig:\2", text, flags=re.M))
+    keys = json.loads((DATA / "cmu_10_04_walk.keytimes.json").read_text())
+    for g in keys["groups"].values():
+        g["joints"] = ["mixamorig:" + j for j in g["joints"]]
+    (tmp_path / "rig.keytimes.json").write_text(json.dumps(keys))
+    motion = mr.load_bvh(bvh, scale=mr.CMU_UNIT_METRES)  # (CMU units: inferred from CMU names only)
+    names = [n for n in motion.skeleton.point_names if not n.endswith("_End")][:17]
+    feats = synthesize_features(motion, fps=25.0, start=1.0, end=2.0, points=names)
+    return bvh, motion, mr.load_keytimes(tmp_path / "rig.keytimes.json", motion.skeleton), feats
+
+
+def test_a_rig_without_the_default_feet_is_told_how_to_fix_it(tmp_path: Path) -> None:
+    bvh, motion, keys, feats = _renamed_rig(tmp_path)
+    with pytest.raises(mr.InvalidArgumentError, match=r"'LeftFoot'.*CMU.*ReconstructOptions.feet"):
+        mr.reconstruct(motion, feats, keys, keys.window(1.0, 2.0))
+    # The fix it names works: the rig's own feet, or the reference's root path.
+    feet = {side: {"points": tuple("mixamorig:" + p for p in spec["points"]),
+                   "joints": tuple("mixamorig:" + j for j in spec["joints"])}
+            for side, spec in mr.keytimes.CMU_FEET.items()}
+    part = mr.keytimes.clip_part(motion, keys, 1.0, 2.0)
+    r = mr.reconstruct(part.motion, feats, part.keytimes, part.keytimes,
+                       mr.ReconstructOptions(feet=feet, focal_length=2.0))
+    assert r.motion.num_frames > 1
+    # The command line says it before any work, naming the reference file.
+    feats_path, video_keys = tmp_path / "features.json", tmp_path / "video.keytimes.json"
+    mr.save_features(feats, feats_path)
+    mr.save_keytimes(keys.window(1.0, 2.0), video_keys)
+    out = tmp_path / "out"
+    proc = subprocess.run([sys.executable, "-m", "motionrecon", "reconstruct", "--reference", str(bvh),
+                           "--features", str(feats_path), "--keytimes", str(video_keys),
+                           "--reference-range", "1.0:2.0", "--scale", str(mr.CMU_UNIT_METRES),
+                           "--out", str(out)],
+                          capture_output=True, text=True)
+    assert proc.returncode == 1, proc.stderr
+    assert str(bvh) in proc.stderr and "'LeftFoot'" in proc.stderr and "--root reference" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not out.exists() or not any(out.iterdir())
