@@ -167,16 +167,21 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
         path, 1, std::string("the hierarchy in metres is invalid (") + e.what() + "); check the scale");
   }
 
-  // Column layout of a row.
+  // Column layout of a row (the file's channels: a non-root joint's position channels too).
   const int nj = skeleton->num_joints();
   struct Column {
     int joint;
     Channel channel;
+    bool held;  // a non-root joint's position channel: must hold the OFFSET
   };
   std::vector<Column> columns;
+  double largest_offset = 0.0;
   for (int j = 0; j < nj; ++j) {
-    for (Channel c : skeleton->joint(j).channels) columns.push_back({j, c});
+    for (Channel c : h.file_channels[j]) columns.push_back({j, c, j > 0 && !IsRotation(c)});
+    for (int a = 0; a < 3; ++a) largest_offset = std::max(largest_offset, std::abs(h.joints[j].offset[a]));
   }
+  // A held channel may differ from its OFFSET by float printing, not by a motion.
+  const double held_tolerance = 1e-4 * std::max(largest_offset, 1e-12);
   const size_t width = columns.size();
   if (frames > kMaxSamples / nj) {
     tok.Fail(frames_token.line, "'Frames: " + std::to_string(frames) + "' with " + std::to_string(nj) +
@@ -258,9 +263,20 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
       int axes[6];
       double angles[6];
       int n = 0;
-      for (Channel ch : skeleton->joint(j).channels) {
+      for (Channel ch : h.file_channels[j]) {
         const double v = values[c++];
-        if (IsRotation(ch)) {
+        if (columns[c - 1].held) {
+          const double offset = h.joints[j].offset[ChannelAxis(ch)];
+          if (std::abs(v - offset) > held_tolerance) {
+            throw FileFormatError(
+                path, number,
+                "frame " + std::to_string(f) + ": joint '" + skeleton->joint_name(j) + "' " +
+                    ChannelName(ch) + " is " + Quote(std::to_string(v)) + ", not its OFFSET " +
+                    std::to_string(offset) +
+                    ": the file moves a joint other than the root, which motionrecon's skeletons (rotations "
+                    "below the root) cannot hold; export the clip with rotation channels below the root");
+          }
+        } else if (IsRotation(ch)) {
           axes[n] = ChannelAxis(ch);
           angles[n++] = v * kDegToRad;
         } else {

@@ -26,6 +26,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
   }
   const int index = static_cast<int>(h.joints.size());
   h.joints.push_back({std::string(name.text), parent, Vec3(0.0), {}});
+  h.file_channels.emplace_back();
   h.channel_lines.push_back(name.line);
   h.end_site_count.push_back(0);
   tok.ExpectWord("{");
@@ -54,7 +55,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
           n.text[0] == '-') {
         tok.Fail(n.line, "CHANNELS must be followed by a count from 0 to 6, found '" + Quote(n.text) + "'");
       }
-      auto& channels = h.joints[index].channels;
+      auto& channels = h.file_channels[index];
       channels.clear();
       for (int i = 0; i < count; ++i) {
         Token c = tok.Expect("a channel name");
@@ -67,12 +68,10 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
         for (Channel other : channels) {
           if (other == ch) tok.Fail(c.line, "channel " + Quote(c.text) + " is listed twice");
         }
-        if (!IsRotation(ch) && parent != -1) {
-          tok.Fail(c.line, "joint '" + h.joints[index].name +
-                               "' has a position channel; motionrecon supports position "
-                               "channels on the root only");
-        }
         channels.push_back(ch);
+        // A non-root joint's position channel is not the skeleton's: the rows must hold
+        // the joint's OFFSET in it (Bandai-Namco's files), checked while they are read.
+        if (IsRotation(ch) || parent == -1) h.joints[index].channels.push_back(ch);
       }
       h.channel_lines[index] = n.line;
     } else if (t.text == "JOINT") {

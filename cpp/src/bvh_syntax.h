@@ -112,8 +112,11 @@ class Tokenizer {
 
 // What the HIERARCHY section declares.
 struct Hierarchy {
-  std::vector<JointSpec> joints;
+  std::vector<JointSpec> joints;  // a non-root joint's position channels left out (below)
   std::vector<EndSite> end_sites;
+  // Per joint, every channel in the file's order: a row's columns. A non-root joint's
+  // position channels are here only; the reader accepts them when they hold the OFFSET.
+  std::vector<std::vector<Channel>> file_channels;
   std::vector<int> channel_lines;
   std::vector<int> end_site_count;  // per joint, its End Sites so far
 };

@@ -183,7 +183,9 @@ TEST(Bvh, MalformedFilesNameFileAndLine) {
       {"bad frame count", Replace(good, "Frames: 2", "Frames: two"), 17, "frame count"},
       {"extra rows", good + "0 0 0 0 0 0 0 0 0\n", 21, "more rows"},
       {"bad frame time", Replace(good, "0.04", "-0.04"), 18, "Frame Time"},
-      {"position on a joint", Replace(good, "CHANNELS 3 Zrotation", "CHANNELS 3 Zposition"), 9, "root only"},
+      // (Row 19 holds the Arm's OFFSET z, 0, in the new position channel; row 20 moves it.)
+      {"a joint's position moving", Replace(good, "CHANNELS 3 Zrotation", "CHANNELS 3 Zposition"), 20,
+       "other than the root"},
       {"not BVH", "hello", 1, "HIERARCHY"},
   };
   for (const Bad& c : cases) {
@@ -337,6 +339,41 @@ TEST(Bvh, RejectsStructuralMistakes) {
     } catch (const FileFormatError& e) {
       EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << says << ": " << e.what();
     }
+  }
+}
+
+TEST(Bvh, NonRootPositionChannelsHoldingTheOffsetAreDropped) {
+  // Bandai-Namco's files give every joint position channels that repeat its OFFSET.
+  const std::string held =
+      "  JOINT Leg\n  {\n    OFFSET 0.5 -40 2\n    CHANNELS 6 Xposition Yposition Zposition Zrotation "
+      "Xrotation Yrotation\n    End Site\n    {\n      OFFSET 0 -40 0\n    }\n  }\n";
+  const std::string plain =
+      "  JOINT Leg\n  {\n    OFFSET 0.5 -40 2\n    CHANNELS 3 Zrotation Xrotation Yrotation\n    End Site\n"
+      "    {\n      OFFSET 0 -40 0\n    }\n  }\n";
+  const Motion a = ParseBvh(Hierarchy(held,
+                                      "1 90 3 10 20 30 0.5 -40 2 15 -25 35\n0 90 0 0 0 0 0.50000001 -40 2 "
+                                      "40 50 60\n",
+                                      "2"),
+                            "held.bvh", 0.01);
+  const Motion b = ParseBvh(Hierarchy(plain, "1 90 3 10 20 30 15 -25 35\n0 90 0 0 0 0 40 50 60\n", "2"),
+                            "plain.bvh", 0.01);
+  ASSERT_EQ(a.num_joints(), b.num_joints());
+  EXPECT_EQ(a.skeleton().joint(1).channels, b.skeleton().joint(1).channels);
+  for (int f = 0; f < 2; ++f) {
+    EXPECT_NEAR(glm::length(a.root_position(f) - b.root_position(f)), 0.0, 1e-15);
+    for (int j = 0; j < 2; ++j)
+      EXPECT_LT(testing::RotationDistance(a.rotation(f, j), b.rotation(f, j)), 1e-15);
+  }
+  // A joint that really moves is an error naming the frame, the joint and the fix.
+  try {
+    ParseBvh(Hierarchy(held, "1 90 3 10 20 30 0.5 -40 2 15 -25 35\n0 90 0 0 0 0 0.5 -38 2 40 50 60\n", "2"),
+             "moving.bvh", 0.01);
+    ADD_FAILURE() << "accepted";
+  } catch (const FileFormatError& e) {
+    const std::string what = e.what();
+    EXPECT_NE(what.find("moving.bvh:"), std::string::npos) << what;
+    EXPECT_NE(what.find("frame 1: joint 'Leg' Yposition"), std::string::npos) << what;
+    EXPECT_NE(what.find("other than the root"), std::string::npos) << what;
   }
 }
 
