@@ -199,6 +199,8 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
       .def_property_readonly("dof_map", &Skeleton::dof_map)
       .def_property_readonly("segment_masses", &Skeleton::segment_masses)
       .def_property_readonly("file_unit", &Skeleton::file_unit, "Metres per unit of the source file.")
+      .def_property_readonly("file_z_up", &Skeleton::file_z_up,
+                             "Whether the source file was Z-up (read turned Y-up; written back Z-up).")
       .def_property_readonly("is_cmu", [](const Skeleton& s) { return IsCmuSkeleton(s); })
       .def("joint_index", &Skeleton::JointIndex, py::arg("name"))
       .def("point_index", &Skeleton::PointIndex, py::arg("name"))

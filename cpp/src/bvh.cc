@@ -65,6 +65,21 @@ std::string ReadFile(const std::string& path) {
 
 }  // namespace
 
+Quat ZUpToYUp() { return glm::angleAxis(-0.5 * kPi, Vec3(1.0, 0.0, 0.0)); }
+
+namespace {
+
+// A rest pose standing along z: more than twice as tall along z as along y.
+bool IsZUp(const Skeleton& s) {
+  const std::vector<Vec3> rest = s.RestPositions();
+  Vec3 lo = rest[0], hi = rest[0];
+  for (const Vec3& p : rest) lo = glm::min(lo, p), hi = glm::max(hi, p);
+  const Vec3 extent = hi - lo;
+  return extent.z > 2.0 * extent.y && extent.z > 0.0;
+}
+
+}  // namespace
+
 double InferBvhScale(const Skeleton& s) {
   // The unit in which the rest pose is a person's height, 1.0 .. 2.5 m: what the file is, not
   // what its joint names suggest (a CMU skeleton written in cm or m reads back in cm or m).
@@ -105,7 +120,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     text = cr_text;
   }
   Tokenizer tok(text, path);
-  const Hierarchy h = ParseHierarchy(tok);
+  Hierarchy h = ParseHierarchy(tok);
   Token motion_word;
   if (!tok.Next(&motion_word)) {
     tok.Fail(tok.line(), "the file has no MOTION section after the hierarchy; it is truncated");
@@ -143,14 +158,23 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     }
   }
 
-  // The skeleton in file units decides the scale, then is rebuilt in metres.
-  Skeleton file_skeleton = [&] {
+  // The skeleton in file units decides the up axis and the scale, then is rebuilt in metres.
+  auto build = [&] {
     try {
       return Skeleton(h.joints, h.end_sites);
     } catch (const InvalidArgument& e) {
       throw FileFormatError(path, 1, std::string("invalid hierarchy: ") + e.what());
     }
-  }();
+  };
+  const bool z_up = IsZUp(build());
+  const Quat turn = ZUpToYUp();
+  std::vector<Vec3> file_offsets;  // in the file's axes: what held position channels repeat
+  for (const JointSpec& j : h.joints) file_offsets.push_back(j.offset);
+  if (z_up) {
+    for (JointSpec& j : h.joints) j.offset = Rotate(turn, j.offset);
+    for (EndSite& e : h.end_sites) e.offset = Rotate(turn, e.offset);
+  }
+  const Skeleton file_skeleton = build();
   if (scale == kAutoScale) {
     try {
       scale = InferBvhScale(file_skeleton);
@@ -160,8 +184,9 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
   }
   std::shared_ptr<const Skeleton> skeleton;
   try {
-    skeleton = std::make_shared<const Skeleton>(file_skeleton.Scaled(scale).joints(),
-                                                file_skeleton.Scaled(scale).end_sites(), scale);
+    skeleton = std::make_shared<const Skeleton>(
+        Skeleton(file_skeleton.Scaled(scale).joints(), file_skeleton.Scaled(scale).end_sites(), scale)
+            .WithFileZUp(z_up));
   } catch (const InvalidArgument& e) {
     throw FileFormatError(
         path, 1, std::string("the hierarchy in metres is invalid (") + e.what() + "); check the scale");
@@ -178,7 +203,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
   double largest_offset = 0.0;
   for (int j = 0; j < nj; ++j) {
     for (Channel c : h.file_channels[j]) columns.push_back({j, c, j > 0 && !IsRotation(c)});
-    for (int a = 0; a < 3; ++a) largest_offset = std::max(largest_offset, std::abs(h.joints[j].offset[a]));
+    for (int a = 0; a < 3; ++a) largest_offset = std::max(largest_offset, std::abs(file_offsets[j][a]));
   }
   // A held channel may differ from its OFFSET by float printing, not by a motion.
   const double held_tolerance = 1e-4 * std::max(largest_offset, 1e-12);
@@ -257,7 +282,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
                                 " values but the hierarchy declares " + std::to_string(width) +
                                 " channels; the row or the CHANNELS lines are wrong");
     }
-    Vec3 root = root_offset;
+    Vec3 moved(0.0);  // the root's position channels, metres, in the file's axes
     size_t c = 0;
     for (int j = 0; j < nj; ++j) {
       int axes[6];
@@ -266,7 +291,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
       for (Channel ch : h.file_channels[j]) {
         const double v = values[c++];
         if (columns[c - 1].held) {
-          const double offset = h.joints[j].offset[ChannelAxis(ch)];
+          const double offset = file_offsets[j][ChannelAxis(ch)];
           if (std::abs(v - offset) > held_tolerance) {
             throw FileFormatError(
                 path, number,
@@ -280,11 +305,13 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
           axes[n] = ChannelAxis(ch);
           angles[n++] = v * kDegToRad;
         } else {
-          root[ChannelAxis(ch)] += v * scale;
+          moved[ChannelAxis(ch)] += v * scale;
         }
       }
-      rots.push_back(QuatFromAxisAngles(axes, angles, n));
+      const Quat q = QuatFromAxisAngles(axes, angles, n);
+      rots.push_back(z_up ? turn * q * glm::conjugate(turn) : q);
     }
+    const Vec3 root = root_offset + (z_up ? Rotate(turn, moved) : moved);
     if (!std::isfinite(root.x) || !std::isfinite(root.y) || !std::isfinite(root.z)) {
       throw FileFormatError(
           path, number,

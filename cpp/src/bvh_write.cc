@@ -3,6 +3,7 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <cerrno>
 #include <charconv>
 #include <cmath>
@@ -37,7 +38,10 @@ void AppendFixed(std::string* out, double v, int decimals) {
   auto r = std::to_chars(buf, buf + sizeof buf, v, std::chars_format::fixed, decimals);
   if (r.ec != std::errc())
     throw InvalidArgument("FormatBvh: the value " + Shortest(v) + " cannot be written");
-  out->append(buf, r.ptr);
+  // A value that prints as zero prints without a sign ("-0.000000" was a rounding's sign).
+  const char* from = buf;
+  if (buf[0] == '-' && std::all_of(buf + 1, r.ptr, [](char c) { return c == '0' || c == '.'; })) ++from;
+  out->append(from, static_cast<size_t>(r.ptr - from));
 }
 
 }  // namespace
@@ -49,6 +53,9 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
   }
   const Skeleton& s = motion.skeleton();
   const double unit = unit_metres > 0.0 ? unit_metres : s.file_unit();
+  // A Z-up file's skeleton was turned Y-up when read: turned back here.
+  const Quat back = s.file_z_up() ? glm::conjugate(ZUpToYUp()) : IdentityQuat();
+  auto file_axes = [&](const Vec3& v) { return s.file_z_up() ? Rotate(back, v) : v; };
   std::string out = "HIERARCHY\n";
   std::vector<std::vector<int>> children(s.num_joints());
   std::vector<std::vector<int>> ends(s.num_joints());
@@ -70,14 +77,14 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
     order.push_back(j);
     const std::string in(depth, '\t');
     out += in + (j == 0 ? "ROOT " : "JOINT ") + s.joint_name(j) + "\n" + in + "{\n";
-    offset_line(in + "\t", s.offset(j));
+    offset_line(in + "\t", file_axes(s.offset(j)));
     out += in + "\tCHANNELS " + std::to_string(s.joint(j).channels.size());
     for (Channel c : s.joint(j).channels) out += std::string(" ") + ChannelName(c);
     out += '\n';
     for (int c : children[j]) self(self, c, depth + 1);
     for (int e : ends[j]) {
       out += in + "\tEnd Site\n" + in + "\t{\n";
-      offset_line(in + "\t\t", s.end_site(e).offset);
+      offset_line(in + "\t\t", file_axes(s.end_site(e).offset));
       out += in + "\t}\n";
     }
     out += in + "}\n";
@@ -106,10 +113,12 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
     if (!IsRotation(c)) root_axis_written[ChannelAxis(c)] = true;
   }
   out.reserve(out.size() + static_cast<size_t>(nf) * (s.num_joints() * 3 + 3) * (decimals + 6));
+  const Vec3 root_offset = file_axes(s.offset(0));
   for (int f = 0; f < nf; ++f) {
     bool first = true;
+    const Vec3 root = file_axes(motion.root_position(f));
     for (int a = 0; a < 3; ++a) {
-      if (!root_axis_written[a] && std::abs(motion.root_position(f)[a] - s.offset(0)[a]) > 1e-9) {
+      if (!root_axis_written[a] && std::abs(root[a] - root_offset[a]) > 1e-9) {
         throw InvalidArgument("FormatBvh: frame " + std::to_string(f) + ": the root moves along " +
                               std::string(1, "xyz"[a]) + " but has no " + std::string(1, "XYZ"[a]) +
                               "position channel to hold it");
@@ -121,7 +130,9 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
       const bool continuous =
           branch == EulerBranch::kContinuous || (branch == EulerBranch::kContinuousRoot && j == 0);
       const double* previous = (f > 0 && continuous) ? c.previous : nullptr;
-      if (!AxisAnglesFromQuat(motion.rotation(f, j), c.axes, c.n, previous, angles)) {
+      const Quat q =
+          s.file_z_up() ? back * motion.rotation(f, j) * glm::conjugate(back) : motion.rotation(f, j);
+      if (!AxisAnglesFromQuat(q, c.axes, c.n, previous, angles)) {
         throw InvalidArgument("FormatBvh: frame " + std::to_string(f) + ": the rotation of joint '" +
                               s.joint_name(j) + "' cannot be written with its " + std::to_string(c.n) +
                               " rotation channels");
@@ -134,7 +145,7 @@ std::string FormatBvh(const Motion& motion, int decimals, EulerBranch branch, do
           v = angles[r++] / kDegToRad;
         } else {
           const int a = ChannelAxis(ch);
-          v = (motion.root_position(f)[a] - s.offset(0)[a]) / unit;
+          v = (root[a] - root_offset[a]) / unit;
         }
         if (!first) out += ' ';
         first = false;

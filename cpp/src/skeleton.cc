@@ -216,6 +216,12 @@ Skeleton Skeleton::WithDofMap(DofMap map) const {
   return s;
 }
 
+Skeleton Skeleton::WithFileZUp(bool z_up) const {
+  Skeleton s = *this;
+  s.file_z_up_ = z_up;
+  return s;
+}
+
 Skeleton Skeleton::WithSegmentMasses(std::vector<SegmentMass> masses) const {
   for (size_t i = 0; i < masses.size(); ++i) {
     const SegmentMass& m = masses[i];

@@ -126,6 +126,11 @@ class Skeleton:
         Metres per unit of the source file.
         """
     @property
+    def file_z_up(self) -> bool:
+        """
+        Whether the source file was Z-up (read turned Y-up; written back Z-up).
+        """
+    @property
     def is_cmu(self) -> bool:
         ...
     @property

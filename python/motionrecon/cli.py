@@ -56,6 +56,9 @@ def _info(args: argparse.Namespace) -> int:
         f"(frame time {motion.frame_time:.7g} s), duration {motion.duration:.3f} s\n"
     )
     out.write(f"unit      {s.file_unit:g} m per file unit{' (CMU skeleton)' if s.is_cmu else ''}\n")
+    if s.file_z_up:
+        out.write("up axis   Z in the file (its rest pose stands along z): turned Y-up on reading, "
+                  "written back Z-up\n")
     out.write(f"skeleton  {s.num_joints} joints, {s.num_end_sites} End Sites, {s.num_points} points\n")
     dm = s.dof_map
     dofs = dm.joint_dofs

@@ -377,6 +377,39 @@ TEST(Bvh, NonRootPositionChannelsHoldingTheOffsetAreDropped) {
   }
 }
 
+TEST(Bvh, ZUpFilesAreTurnedYUpAndWrittenBackZUp) {
+  // The walk written as a Z-up file would be: the writer turns a skeleton marked Z-up back.
+  const Motion walk = ReadBvh(DataPath("cmu_10_04_walk.bvh")).Slice(0, 40);
+  const Motion marked(std::make_shared<const Skeleton>(walk.skeleton().WithFileZUp(true)), walk.frame_time(),
+                      walk.root_positions(), walk.rotations());
+  const std::string z_up = FormatBvh(marked, 6);
+  ASSERT_NE(z_up, FormatBvh(walk, 6));
+  const Motion read = ParseBvh(z_up, "z_up.bvh");
+  EXPECT_TRUE(read.skeleton().file_z_up());
+  EXPECT_FALSE(walk.skeleton().file_z_up());
+  EXPECT_DOUBLE_EQ(read.skeleton().file_unit(), walk.skeleton().file_unit());
+  // Read back, it stands as the Y-up file does: the same points, to print precision.
+  std::vector<double> a(static_cast<size_t>(walk.num_frames()) * walk.skeleton().num_points() * 3),
+      b(a.size());
+  ForwardKinematicsMotion(walk, a.data());
+  ForwardKinematicsMotion(read, b.data());
+  double largest = 0.0;
+  for (size_t i = 0; i < a.size(); ++i) largest = std::max(largest, std::abs(a[i] - b[i]));
+  EXPECT_LT(largest, 1e-5);
+  // And it is written back Z-up, as it came: the same hierarchy, the same values to print
+  // precision (the angles pass through a rotation and back).
+  const std::string again = FormatBvh(read, 6);
+  EXPECT_EQ(again.substr(0, again.find("MOTION")), z_up.substr(0, z_up.find("MOTION")));
+  const auto x = RawRows(again), y = RawRows(z_up);
+  ASSERT_EQ(x.size(), y.size());
+  double worst = 0.0;
+  for (size_t f = 0; f < x.size(); ++f) {
+    ASSERT_EQ(x[f].size(), y[f].size());
+    for (size_t i = 0; i < x[f].size(); ++i) worst = std::max(worst, std::abs(x[f][i] - y[f][i]));
+  }
+  EXPECT_LT(worst, 2e-6);
+}
+
 TEST(Bvh, DeepHierarchyIsAnErrorNotACrash) {
   std::string body;
   for (int i = 0; i < 20000; ++i) body += "JOINT j" + std::to_string(i) + " { OFFSET 0 0.0001 0 CHANNELS 0\n";

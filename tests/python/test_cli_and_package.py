@@ -55,3 +55,65 @@ def test_public_names_exist_and_stubs_ship() -> None:
     pkg = Path(mr.__file__).parent
     assert (pkg / "py.typed").exists()
     assert (pkg / "_core.pyi").exists()
+
+
+def test_a_z_up_file_stands_up_and_info_says_so(tmp_path: Path, capsys) -> None:
+    from motionrecon import cli
+
+    # A person 170 cm tall along z (Z-up, as some exporters write), arms along x.
+    text = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 95
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Spine
+  {
+    OFFSET 0 0 50
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT Head
+    {
+      OFFSET 0 0 25
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 0 0 0
+      }
+    }
+    JOINT LeftArm
+    {
+      OFFSET 20 0 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 55 0 0
+      }
+    }
+  }
+  JOINT LeftLeg
+  {
+    OFFSET 10 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 0 -95
+    }
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.0333333
+0 0 95 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0
+"""
+    path = tmp_path / "z_up.bvh"
+    path.write_text(text)
+    m = mr.load_bvh(path)
+    assert m.skeleton.file_z_up and m.skeleton.file_unit == 0.01  # 170 file units tall: cm
+    p = mr.forward_kinematics(m)[0]  # (points, 3), metres, Y up
+    assert abs((p[:, 1].max() - p[:, 1].min()) - 1.70) < 1e-9
+    assert abs(p[:, 2]).max() < 1e-9  # nothing left standing along z
+    assert cli.main(["info", str(path)]) == 0
+    assert "up axis   Z in the file" in capsys.readouterr().out
+    # Saved, it is Z-up again.
+    out = tmp_path / "again.bvh"
+    mr.save_bvh(m, out)
+    assert "OFFSET 0.000000 0.000000 50.000000" in out.read_text()

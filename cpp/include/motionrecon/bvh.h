@@ -29,6 +29,11 @@ constexpr double kCmuUnitMetres = 0.056444;
 // Any other height is an error that asks for an explicit scale.
 constexpr double kAutoScale = 0.0;
 
+// The rotation that turns a Z-up file Y-up: -90 degrees about x (+z -> +y, +y -> -z).
+// A file is read as Z-up when its rest pose is more than twice as tall along z as
+// along y (a person's depth is the small extent); Skeleton::file_z_up() says so.
+Quat ZUpToYUp();
+
 // Reads a BVH file. Throws FileFormatError("<path>:<line>: ...") for a file
 // that cannot be opened, a syntax error, an unknown channel, a row with the
 // wrong number of values, a non-finite value, a truncated file or a missing

@@ -107,6 +107,9 @@ class Skeleton {
   const DofMap& dof_map() const { return dof_map_; }
   const std::vector<SegmentMass>& segment_masses() const { return masses_; }
   double file_unit() const { return file_unit_; }
+  // Whether the file was Z-up: the BVH reader then turned it Y-up (every offset,
+  // rotation and root position by -90 degrees about x), and the writer turns it back.
+  bool file_z_up() const { return file_z_up_; }
 
   // Rest-pose (all rotations identity, root at the origin) positions of all
   // points, metres.
@@ -115,6 +118,7 @@ class Skeleton {
   // New skeletons (this one is unchanged).
   Skeleton WithDofMap(DofMap map) const;  // throws if map is for another joint count.
   Skeleton WithSegmentMasses(std::vector<SegmentMass> masses) const;
+  Skeleton WithFileZUp(bool z_up) const;  // marks (only) what file_z_up() says
   // Every offset (joints, End Sites, mass centres) multiplied by `factor` > 0.
   Skeleton Scaled(double factor) const;
   // Same topology with new rest offsets (metres), e.g. an actor's proportions.
@@ -134,6 +138,7 @@ class Skeleton {
   DofMap dof_map_;
   std::vector<SegmentMass> masses_;
   double file_unit_ = 1.0;
+  bool file_z_up_ = false;
 };
 
 // Limits of a skeleton: joints and End Sites (each), and the bytes of a name.
