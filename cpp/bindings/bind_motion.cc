@@ -83,7 +83,7 @@ A Motion is immutable: the array properties return copies.)doc")
       .def(
           "shifted_angles",
           [](const Motion& mo, const Motion& poses, const py::object& times_obj, int max_shift,
-             int num_threads) {
+             int num_threads, double shift_step) {
             if (poses.num_joints() != mo.num_joints()) {
               throw InvalidArgument("shifted_angles: poses have " + std::to_string(poses.num_joints()) +
                                     " joints, the motion " + std::to_string(mo.num_joints()));
@@ -93,7 +93,7 @@ A Motion is immutable: the array properties return copies.)doc")
             std::vector<double> times(t.data(), t.data() + t.size());
             std::vector<double> angles = [&] {
               py::gil_scoped_release release;
-              return mo.ShiftedAngles(poses.rotations(), times, max_shift, num_threads);
+              return mo.ShiftedAngles(poses.rotations(), times, max_shift, num_threads, shift_step);
             }();
             Array out({static_cast<py::ssize_t>(2 * max_shift + 1),
                        static_cast<py::ssize_t>(poses.num_frames()),
@@ -102,8 +102,9 @@ A Motion is immutable: the array properties return copies.)doc")
             return out;
           },
           py::arg("poses"), py::arg("times"), py::arg("max_shift"), py::arg("num_threads") = 1,
+          py::arg("shift_step") = 0.0,
           "(2 max_shift + 1, N, J): the full angle (radians) between joint j of poses' frame i and this "
-          "motion's joint j at times[i, j] + s * frame_time (clamped to the clip, sampled as "
+          "motion's joint j at times[i, j] + s * shift_step (0: frame_time; clamped to the clip, sampled as "
           "sample_per_joint), s = -max_shift .. max_shift; num_threads 0: every core.")
       .def(
           "resample",

@@ -205,8 +205,14 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     for (Channel c : h.file_channels[j]) columns.push_back({j, c, j > 0 && !IsRotation(c)});
     for (int a = 0; a < 3; ++a) largest_offset = std::max(largest_offset, std::abs(file_offsets[j][a]));
   }
-  // A held channel may differ from its OFFSET by float printing, not by a motion.
-  const double held_tolerance = 1e-4 * std::max(largest_offset, 1e-12);
+  // A held channel may differ from its OFFSET by float printing, not by a motion: 1e-4 of the
+  // joint's own OFFSET (of a thousandth of the largest one for a joint at its parent's place).
+  std::vector<double> held_tolerance(nj);
+  for (int j = 0; j < nj; ++j) {
+    const Vec3& o = file_offsets[j];
+    const double own = std::max({std::abs(o.x), std::abs(o.y), std::abs(o.z)});
+    held_tolerance[j] = 1e-4 * std::max({own, 1e-3 * largest_offset, 1e-12});
+  }
   const size_t width = columns.size();
   if (frames > kMaxSamples / nj) {
     tok.Fail(frames_token.line, "'Frames: " + std::to_string(frames) + "' with " + std::to_string(nj) +
@@ -292,7 +298,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
         const double v = values[c++];
         if (columns[c - 1].held) {
           const double offset = file_offsets[j][ChannelAxis(ch)];
-          if (std::abs(v - offset) > held_tolerance) {
+          if (std::abs(v - offset) > held_tolerance[j]) {
             throw FileFormatError(
                 path, number,
                 "frame " + std::to_string(f) + ": joint '" + skeleton->joint_name(j) + "' " +

@@ -132,7 +132,7 @@ Motion Motion::SamplePerJoint(const std::vector<double>& times, double frame_tim
 }
 
 std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
-                                          int max_shift, int num_threads) const {
+                                          int max_shift, int num_threads, double shift_step) const {
   const char* who = "Motion::ShiftedAngles";
   const size_t j = num_joints();
   if (times.empty() || times.size() % j != 0 || poses.size() != times.size()) {
@@ -140,7 +140,10 @@ std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const 
                           " values (one per joint per frame), N >= 1; got " + std::to_string(poses.size()) +
                           " and " + std::to_string(times.size()));
   }
-  if (max_shift < 0) throw InvalidArgument(std::string(who) + ": max_shift must be >= 0 frames");
+  if (max_shift < 0) throw InvalidArgument(std::string(who) + ": max_shift must be >= 0 steps");
+  if (!(shift_step >= 0.0) || !std::isfinite(shift_step)) {
+    throw InvalidArgument(std::string(who) + ": shift_step must be a finite number of seconds >= 0");
+  }
   const int last = num_frames() - 1;
   // Per pair of neighbouring frames (f, f + 1) and joint: the short arc's angle
   // Omega (half the rotation angle) and the sign that puts f + 1 on it.
@@ -155,29 +158,32 @@ std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const 
   const size_t n = times.size(), shifts = 2 * static_cast<size_t>(max_shift) + 1;
   std::vector<double> out(shifts * n);
   const int frames = static_cast<int>(n / j);
+  const double step = shift_step > 0.0 ? shift_step : frame_time_;
+  const double end_time = duration();
   internal::ParallelForRanges(frames, num_threads, [&](int begin, int end) {
     for (size_t e = static_cast<size_t>(begin) * j; e < static_cast<size_t>(end) * j; ++e) {
       const size_t k = e % j;
       int f0, f1;
       double u;
-      Bracket(who, e, times[e], frame_time_, last, duration(), &f0, &f1, &u);
+      Bracket(who, e, times[e], frame_time_, last, end_time, &f0, &f1, &u);  // (checks the time)
       const Quat& p = poses[e];
       for (size_t s = 0; s < shifts; ++s) {
-        // The shifted time's frames: whole-frame shifts keep the fraction u.
-        const long g = static_cast<long>(f0) + static_cast<long>(s) - max_shift;
+        const double t =
+            std::min(std::max(times[e] + (static_cast<double>(s) - max_shift) * step, 0.0), end_time);
+        const double x = std::min(t / frame_time_, static_cast<double>(last));
+        const int g = std::min(static_cast<int>(std::floor(x)), last);
+        const double v = x - g;
         double c;
-        if (g < 0) {
-          c = glm::dot(p, rotation(0, k));
-        } else if (g >= last || (u == 0.0)) {
-          c = glm::dot(p, rotation(static_cast<int>(std::min<long>(g, last)), k));
+        if (g >= last || v == 0.0) {
+          c = glm::dot(p, rotation(g, k));
         } else {
-          // <p, slerp(a, b, u)> = (sin((1 - u) W) <p, a> + sin(u W) <p, +-b>) / sin W.
+          // <p, slerp(a, b, v)> = (sin((1 - v) W) <p, a> + sin(v W) <p, +-b>) / sin W.
           const size_t pair = static_cast<size_t>(g) * j + k;
           const double w = omega[pair];
-          const double da = glm::dot(p, rotation(static_cast<int>(g), k));
-          const double db = flip[pair] * glm::dot(p, rotation(static_cast<int>(g) + 1, k));
-          c = w < 1e-9 ? (1.0 - u) * da + u * db
-                       : (std::sin((1.0 - u) * w) * da + std::sin(u * w) * db) / std::sin(w);
+          const double da = glm::dot(p, rotation(g, k));
+          const double db = flip[pair] * glm::dot(p, rotation(g + 1, k));
+          c = w < 1e-9 ? (1.0 - v) * da + v * db
+                       : (std::sin((1.0 - v) * w) * da + std::sin(v * w) * db) / std::sin(w);
         }
         out[s * n + e] = 2.0 * std::acos(std::min(std::abs(c), 1.0));
       }

@@ -188,9 +188,9 @@ class Motion:
         """
         Poses where every joint has its own time (a timewarp): times (N, J) in seconds; joint j of frame i at times[i, j] (short-arc slerp), the root position at the root joint's time. Returns a Motion with the given frame time.
         """
-    def shifted_angles(self, poses: Motion, times: typing.Any, max_shift: typing.SupportsInt | typing.SupportsIndex, num_threads: typing.SupportsInt | typing.SupportsIndex = 1) -> numpy.typing.NDArray[numpy.float64]:
+    def shifted_angles(self, poses: Motion, times: typing.Any, max_shift: typing.SupportsInt | typing.SupportsIndex, num_threads: typing.SupportsInt | typing.SupportsIndex = 1, shift_step: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> numpy.typing.NDArray[numpy.float64]:
         """
-        (2 max_shift + 1, N, J): the full angle (radians) between joint j of poses' frame i and this motion's joint j at times[i, j] + s * frame_time (clamped to the clip, sampled as sample_per_joint), s = -max_shift .. max_shift; num_threads 0: every core.
+        (2 max_shift + 1, N, J): the full angle (radians) between joint j of poses' frame i and this motion's joint j at times[i, j] + s * shift_step (0: frame_time; clamped to the clip, sampled as sample_per_joint), s = -max_shift .. max_shift; num_threads 0: every core.
         """
     def slice(self, begin: typing.SupportsInt | typing.SupportsIndex, end: typing.SupportsInt | typing.SupportsIndex) -> Motion:
         """

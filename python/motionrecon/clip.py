@@ -242,6 +242,10 @@ def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float
 
     tried: dict[float, ClipSolution] = {}
 
+    def cost(u: float) -> float:  # (a failed candidate's NaN never wins)
+        c = tried[u].final_cost
+        return c if math.isfinite(c) else math.inf
+
     def evaluate(us: list[float]) -> None:
         new = [u for u in us if u not in tried]
         if parallel and len(new) == 2:
@@ -260,9 +264,9 @@ def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float
     while width > 2.0 * tolerance:
         quarter = width / 4.0
         evaluate([centre - quarter, centre + quarter])
-        centre = min((centre - quarter, centre, centre + quarter), key=lambda u: tried[u].final_cost)
+        centre = min((centre - quarter, centre, centre + quarter), key=cost)
         width /= 2.0
-    best = min(tried, key=lambda u: (tried[u].final_cost, u))  # a tie: the weaker perspective
+    best = min(tried, key=lambda u: (cost(u), u))  # a tie: the weaker perspective
     return focal(best), tried[best]
 
 

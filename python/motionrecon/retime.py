@@ -12,11 +12,16 @@ shift changes:
       + sum_k ((delta_k - delta_(k-1)) / dt / rate_sigma)^2
 
 (rho: the clip solve's prior Huber at ``robust_angle``; j over the group's joints, the root
-joint left out: its orientation is the camera's gauge). The features do not depend on the
-shift for fixed poses, so this is a coordinate-descent step on the whole-clip objective with
-the shifts as extra unknowns; the clip solve then runs again against the shifted reference
-from the same poses. The shifts are bounded (``max_shift``), change by at most ``max_rate``
-seconds per second, and keep reference time increasing and inside the reference.
+joint left out: its orientation is the camera's gauge). For the joints with DOFs the features
+do not depend on the shift for fixed poses, so this is a coordinate-descent step on the
+whole-clip objective with the shifts as extra unknowns; the clip solve then runs again
+against the shifted reference from the same poses. A joint without DOFs has no correction:
+its "pose" is the previous reference's, so it holds the shift near the previous one (it is
+counted: leaving it out changed the accuracy suites by -0.3 to +0.2 mm, docs/reconstruct.md).
+The shifts found at the video frames are bounded (``max_shift``), change by at most
+``max_rate`` seconds per second (in steps of a reference frame, or of ``max_rate`` video
+frames' time when that is shorter), and keep reference time increasing and inside the
+reference; the B-spline that carries them to every time may pass those bounds slightly.
 """
 
 from __future__ import annotations
@@ -43,8 +48,10 @@ class RetimeOptions:
     rate_sigma: seconds per second; how much a change of the shift costs (a change of
         rate_sigma per second of video costs as much as one feature sigma).
     max_rate: seconds per second; the fastest the shift may change.
-    smoothing: video frames; knot spacing of the cubic B-spline that carries the shifts found
-        at the video frames to every time (so that the reference's pace changes smoothly).
+    smoothing: knot spacing, in the whole-clip solve's frames (video frames, or every
+        stride-th above ReconstructOptions.clip_max_fps), of the cubic B-spline that carries the
+        shifts found at those frames to every time (so that the reference's pace changes
+        smoothly).
 
     Each keytime group (a leg; the joints of no group) gets its own shift: a kick's legs keep
     their own pace.
@@ -125,7 +132,9 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     if f < 2:
         return warp, np.zeros((f, len(warp.knots)))
     dt = float(times[1] - times[0])
-    h = reference.frame_time
+    # Shifts in steps of a reference frame, or finer when a video frame would not allow one
+    # (a reference at about the video's rate): at least one step per video frame.
+    h = min(reference.frame_time, options.max_rate * dt)
     n = int(round(options.max_shift / h))
     shifts = np.arange(-n, n + 1) * h
     joint_times = warp.joint_times(times)  # (F, J)
@@ -134,7 +143,7 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     member = np.array([[g == name for name in names] for g in warp.joint_map], dtype=np.float64)
     member[0] = 0.0
     poses = _core.Motion(reference.skeleton, dt, np.zeros((f, 3)), np.asarray(rotations, dtype=np.float64))
-    angles = reference.shifted_angles(poses, joint_times, n, num_threads)  # (S, F, J)
+    angles = reference.shifted_angles(poses, joint_times, n, num_threads, h)  # (S, F, J)
     costs = np.moveaxis(_huber(angles, robust_angle) @ member, 2, 0) / prior_sigma ** 2  # (G, S, F)
     half = int(math.floor(options.max_rate * dt / h + 1e-9))
     steps = np.arange(-half, half + 1)
@@ -152,7 +161,9 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     # (knot spacing `smoothing` video frames), sampled at the reference's rate, keeps the
     # refined reference's pace from jumping at every video frame.
     end = warp.video_duration
-    spline = _core.MultilevelBSpline.fit(times, out, options.smoothing * dt, domain=(0.0, end))
+    # (The clip solve's frame times may pass the video's end by a rounding step.)
+    spline = _core.MultilevelBSpline.fit(times, out, options.smoothing * dt,
+                                         domain=(0.0, max(end, float(times[-1]))))
     dense = np.linspace(0.0, end, int(math.ceil(end / min(h, dt) - 1e-9)) + 1)
     smooth = spline.evaluate(np.minimum(dense, times[-1]))  # held beyond the last solved frame
     knots = {}

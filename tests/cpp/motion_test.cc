@@ -125,6 +125,18 @@ TEST_F(MotionTest, ShiftedAnglesAreTheAnglesToTheShiftedSamples) {
   }
   EXPECT_GT(largest, 0.1);                                   // the poses are not the samples themselves
   EXPECT_EQ(clip_->ShiftedAngles(poses, times, n, 2), got);  // threads change nothing
+  // Steps other than a frame: each shifted time has its own fraction.
+  const double step = 0.37 * dt;
+  const std::vector<double> fine = clip_->ShiftedAngles(poses, times, n, 1, step);
+  for (int s = -n; s <= n; ++s) {
+    std::vector<double> shifted(times);
+    for (double& t : shifted) t = std::min(std::max(t + s * step, 0.0), clip_->duration());
+    const Motion m = clip_->SamplePerJoint(shifted, dt);
+    for (size_t e = 0; e < poses.size(); ++e) {
+      EXPECT_NEAR(fine[(s + n) * poses.size() + e], AngleBetween(poses[e], m.rotations()[e]), 1e-7) << s;
+    }
+  }
+  EXPECT_THROW(clip_->ShiftedAngles(poses, times, n, 1, -dt), InvalidArgument);
   EXPECT_THROW(clip_->ShiftedAngles(poses, std::vector<double>(times.size() - 1, 0.0), n), InvalidArgument);
   EXPECT_THROW(clip_->ShiftedAngles(poses, times, -1), InvalidArgument);
   std::vector<double> outside(times);

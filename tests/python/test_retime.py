@@ -138,3 +138,31 @@ def test_options_are_checked() -> None:
         mr.ReconstructOptions(retime=mr.RetimeOptions(rate_sigma=float("nan"))).validate()
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.retime"):
         mr.ReconstructOptions(retime=3).validate()
+
+
+def test_above_clip_max_fps_the_strided_clip_is_refined(kick) -> None:
+    # 125 Hz: the whole-clip solve takes every 3rd frame, whose times end a rounding step past
+    # the video's duration (151 frames over 1.2 s).
+    reference, rk, vk, _ = kick
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    feats = synthesize_features(actor, fps=125.0, noise_px=1.0, start=2.25, end=3.45, seed=2)
+    assert feats.num_frames == 151
+    r = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(focal_length=2.0))
+    assert r.retimed is not None and list(r.clip_frames[:3]) == [0, 3, 6]
+    assert np.all(np.isfinite(r.motion.rotations))
+
+
+def test_a_reference_at_the_videos_rate_still_shifts(kick) -> None:
+    # A 30 Hz reference and a 30 Hz video: a whole reference frame per video frame is more than
+    # max_rate allows, so the shifts step by max_rate video frames' time instead.
+    reference, _, _, warp = kick
+    slow = reference.resample(30.0)
+    warp = mr.build_timewarp(*kick[1:3], slow.duration, 1.2, slow.skeleton)
+    times = np.arange(37) / 30.0
+    def late(t):
+        return 0.08 * np.sin(np.pi * t / 1.2) ** 2
+    poses = _poses_at(slow, warp, times, late)
+    _, shifts = refine_timewarp(slow, warp, poses, times, 0.087, 0.1)
+    g = list(warp.knots).index(None)
+    assert len(np.unique(shifts[:, g])) > 3  # not one frozen shift
+    assert np.max(np.abs(shifts[:, g] - late(times))) <= 0.025

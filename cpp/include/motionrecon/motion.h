@@ -56,17 +56,17 @@ class Motion {
   Motion SamplePerJoint(const std::vector<double>& times, double frame_time) const;
 
   // How far `poses` (N x J rotations, row-major) are from this motion when each
-  // joint is taken at its own time shifted by whole frames: element
-  // (s + max_shift) * N * J + i * J + j is the full angle (radians, short arc)
-  // between poses[i * J + j] and joint j at times[i * J + j] + s * frame_time()
-  // (clamped to [0, duration()], sampled as SamplePerJoint does), for
-  // s = -max_shift .. max_shift. The cost of every shift of a timewarp at once
-  // (python/motionrecon/retime.py). Angles below ~1e-8 rad read as 0 (an acos
-  // of the quaternions' dot product). Throws for a size mismatch, a time
-  // outside the clip or max_shift < 0. num_threads as the solvers' (0: every
-  // core); the result does not depend on it.
+  // joint is taken at its own time shifted: element (s + max_shift) * N * J +
+  // i * J + j is the full angle (radians, short arc) between poses[i * J + j]
+  // and joint j at times[i * J + j] + s * shift_step (clamped to [0,
+  // duration()], sampled as SamplePerJoint does), for s = -max_shift ..
+  // max_shift; shift_step 0 means frame_time(). The cost of every shift of a
+  // timewarp at once (python/motionrecon/retime.py). Angles below ~1e-8 rad
+  // read as 0 (an acos of the quaternions' dot product). Throws for a size
+  // mismatch, a time outside the clip, max_shift < 0 or a negative step.
+  // num_threads as the solvers' (0: every core); the result does not depend on it.
   std::vector<double> ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
-                                    int max_shift, int num_threads = 1) const;
+                                    int max_shift, int num_threads = 1, double shift_step = 0.0) const;
 
   // The motion resampled at `fps` frames per second over [0, duration()]:
   // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9); at most 1e8 frames.
