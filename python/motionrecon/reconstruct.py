@@ -35,7 +35,7 @@ from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import CMU_FEET, Keytimes
 from .physics import PhysicsReport, check_physics
 from .retime import RetimeOptions, refine_timewarp, retimed_start
-from .root import RootOptions, contact_intervals, estimate_root, in_intervals
+from .root import RootOptions, contact_intervals, estimate_root, flight_intervals, in_intervals
 from .solver import FrameSolution, solve_frames, solved_rotations
 from .solver import dof_vectors as solver_dof_vectors
 from .timewarp import Timewarp, build_timewarp
@@ -344,6 +344,16 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
     warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
                           options.check_coverage)
+    if options.root == "contacts" and options.root_options.flight and not skeleton.segment_masses:
+        end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
+        marked = contact_intervals(video_keytimes, end)
+        flights = flight_intervals(marked, end) if all(f in marked for f in options.feet) else []
+        if flights:
+            raise InvalidArgumentError(
+                f"the video keytimes hold a flight ({flights[0][0]:.3f}-{flights[0][1]:.3f} s, both feet "
+                "off the ground), whose ballistic centre of gravity needs segment masses, which only "
+                "the CMU skeleton has; keep the solved root path in flights with ReconstructOptions("
+                "root_options=RootOptions(flight=False)), or use root='reference' (--root reference)")
     warped_video = warp.apply(ref, video_times, 1.0 / features.fps)
     warped_dense = warp.apply(ref, dense_times, 1.0 / fps_out)
 

@@ -156,16 +156,16 @@ def test_too_many_output_frames_are_refused(kick) -> None:
         reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk, ReconstructOptions(output_fps=1e9))
 
 
-def _renamed_rig(tmp_path: Path):
-    """The CMU walk with every joint renamed as a Mixamo rig's (``mixamorig:Hips``...), its
+def _renamed_rig(tmp_path: Path, clip: str = "cmu_10_04_walk"):
+    """A CMU clip with every joint renamed as a Mixamo rig's (``mixamorig:Hips``...), its
     keytimes and synthetic features on those names: the default (CMU) feet do not fit."""
     import json
     import re
 
-    text = (DATA / "cmu_10_04_walk.bvh").read_text()
+    text = (DATA / f"{clip}.bvh").read_text()
     bvh = tmp_path / "rig.bvh"
     bvh.write_text(re.sub(r"^(\s*(?:ROOT|JOINT)\s+)(\S+)", r"\1mixamorig:\2", text, flags=re.M))
-    keys = json.loads((DATA / "cmu_10_04_walk.keytimes.json").read_text())
+    keys = json.loads((DATA / f"{clip}.keytimes.json").read_text())
     for g in keys["groups"].values():
         g["joints"] = ["mixamorig:" + j for j in g["joints"]]
     (tmp_path / "rig.keytimes.json").write_text(json.dumps(keys))
@@ -201,3 +201,26 @@ def test_a_rig_without_the_default_feet_is_told_how_to_fix_it(tmp_path: Path) ->
     assert str(bvh) in proc.stderr and "'LeftFoot'" in proc.stderr and "--root reference" in proc.stderr
     assert "Traceback" not in proc.stderr
     assert not out.exists() or not any(out.iterdir())
+
+
+def test_a_flight_of_a_rig_without_segment_masses_is_refused_with_the_fix(tmp_path: Path) -> None:
+    # Forward jumps on a renamed rig: no segment masses (only the CMU skeleton has them).
+    _, motion, keys, _ = _renamed_rig(tmp_path, "cmu_01_01_forward_jumps")
+    assert not motion.skeleton.segment_masses
+    part = mr.keytimes.clip_part(motion, keys, 1.0, 3.0)
+    feats = synthesize_features(part.motion, fps=25.0, points=[n for n in motion.skeleton.point_names
+                                                                if not n.endswith("_End")][:17])
+    feet = {side: {"points": tuple("mixamorig:" + p for p in spec["points"]),
+                   "joints": tuple("mixamorig:" + j for j in spec["joints"])}
+            for side, spec in mr.keytimes.CMU_FEET.items()}
+    from motionrecon.root import RootOptions, flight_intervals
+
+    assert flight_intervals(contact_intervals(part.keytimes, part.motion.duration), part.motion.duration)
+    options = mr.ReconstructOptions(feet=feet, focal_length=2.0)
+    with pytest.raises(mr.InvalidArgumentError, match=r"flight.*RootOptions\(flight=False\)"):
+        mr.reconstruct(part.motion, feats, part.keytimes, part.keytimes, options)
+    from dataclasses import replace
+
+    r = mr.reconstruct(part.motion, feats, part.keytimes, part.keytimes,
+                       replace(options, root_options=RootOptions(flight=False)))
+    assert r.motion.num_frames > 1
