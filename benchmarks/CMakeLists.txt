@@ -5,5 +5,7 @@ target_compile_definitions(bench_forward_kinematics PRIVATE MOTIONRECON_DATA_DIR
 add_executable(bench_pose_solver bench_pose_solver.cc)
 target_link_libraries(bench_pose_solver PRIVATE motionrecon::core benchmark::benchmark)
 target_compile_definitions(bench_pose_solver PRIVATE MOTIONRECON_DATA_DIR="${PROJECT_SOURCE_DIR}/data")
+# (It times the Ceres cost functions, which are private: it reads the source tree.)
+target_include_directories(bench_pose_solver PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
 add_executable(bench_multilevel_bspline bench_multilevel_bspline.cc)
 target_link_libraries(bench_multilevel_bspline PRIVATE motionrecon::core benchmark::benchmark)

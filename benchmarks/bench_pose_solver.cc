@@ -10,8 +10,8 @@
 
 #include <random>
 
+#include "cost_functions.h"
 #include "motionrecon/bvh.h"
-#include "motionrecon/cost_functions.h"
 #include "motionrecon/forward_kinematics.h"
 #include "motionrecon/pose_solver.h"
 

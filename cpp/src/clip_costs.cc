@@ -1,4 +1,4 @@
-#include "motionrecon/clip_costs.h"
+#include "clip_costs.h"
 
 #include <algorithm>
 #include <cmath>

@@ -12,9 +12,9 @@
 #include <sstream>
 #include <string>
 
+#include "clip_costs.h"
 #include "clip_lm_solver.h"
-#include "motionrecon/clip_costs.h"
-#include "motionrecon/cost_functions.h"
+#include "cost_functions.h"
 #include "motionrecon/status.h"
 
 namespace motionrecon::internal {

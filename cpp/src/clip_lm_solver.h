@@ -16,8 +16,8 @@
 #include <utility>
 #include <vector>
 
+#include "cost_functions.h"
 #include "motionrecon/clip_solver.h"
-#include "motionrecon/cost_functions.h"
 #include "parallel_for.h"
 
 namespace motionrecon::internal {

@@ -5,9 +5,9 @@
 #include <array>
 #include <cmath>
 
+#include "clip_costs.h"
 #include "clip_lm_solver.h"
-#include "motionrecon/clip_costs.h"
-#include "motionrecon/cost_functions.h"
+#include "cost_functions.h"
 
 namespace motionrecon::internal {
 namespace {

@@ -7,9 +7,9 @@
 #include <functional>
 #include <memory>
 
+#include "clip_costs.h"
 #include "clip_lm.h"
-#include "motionrecon/clip_costs.h"
-#include "motionrecon/cost_functions.h"
+#include "cost_functions.h"
 #include "motionrecon/status.h"
 
 namespace motionrecon {

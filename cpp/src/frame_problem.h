@@ -18,7 +18,7 @@
 #include <memory>
 #include <vector>
 
-#include "motionrecon/cost_functions.h"
+#include "cost_functions.h"
 #include "motionrecon/pose_solver.h"
 
 namespace motionrecon::internal {

@@ -15,10 +15,10 @@
 #include <sstream>
 #include <utility>
 
+#include "cost_functions.h"
 #include "focal_length_search.h"
 #include "frame_problem.h"
 #include "initial_camera.h"
-#include "motionrecon/cost_functions.h"
 #include "motionrecon/rotation.h"
 #include "motionrecon/status.h"
 #include "parallel_for.h"

@@ -10,11 +10,11 @@ foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functio
     MOTIONRECON_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}")
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()
-# The solver's Levenberg-Marquardt, the thread pool and the robust residual are private: their
-# tests read the source tree.
-target_include_directories(damped_least_squares_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
-target_include_directories(parallel_for_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
-target_include_directories(robust_residual_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
+# The solver's Levenberg-Marquardt, the thread pool, the robust residual and the Ceres cost
+# functions are private: their tests read the source tree.
+foreach(name damped_least_squares parallel_for robust_residual cost_functions pose_solver clip_solver)
+  target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
+endforeach()
 
 # A C++ application builds against the installed package (find_package).
 add_test(NAME install_and_build_example

@@ -6,10 +6,10 @@
 
 #include <random>
 
+#include "clip_costs.h"
+#include "cost_functions.h"
 #include "gradient_check.h"
 #include "motionrecon/bvh.h"
-#include "motionrecon/clip_costs.h"
-#include "motionrecon/cost_functions.h"
 #include "motionrecon/status.h"
 #include "test_util.h"
 

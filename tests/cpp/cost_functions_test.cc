@@ -1,4 +1,4 @@
-#include "motionrecon/cost_functions.h"
+#include "cost_functions.h"
 
 #include <gtest/gtest.h>
 

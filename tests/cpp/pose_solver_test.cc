@@ -6,8 +6,8 @@
 #include <random>
 #include <utility>
 
+#include "cost_functions.h"
 #include "motionrecon/bvh.h"
-#include "motionrecon/cost_functions.h"
 #include "motionrecon/forward_kinematics.h"
 #include "motionrecon/status.h"
 #include "test_util.h"

@@ -117,3 +117,14 @@ Frame Time: 0.0333333
     out = tmp_path / "again.bvh"
     mr.save_bvh(m, out)
     assert "OFFSET 0.000000 0.000000 50.000000" in out.read_text()
+
+
+def test_no_public_header_includes_ceres() -> None:
+    # Ceres is the core's implementation: a C++ application that links the core includes only
+    # motionrecon's own headers, GLM and the standard library.
+    include = Path(__file__).resolve().parents[2] / "cpp" / "include" / "motionrecon"
+    headers = sorted(include.glob("*.h"))
+    assert headers
+    for h in headers:
+        for line in h.read_text().splitlines():
+            assert not (line.startswith("#include") and ("ceres" in line or "Eigen" in line)), (h.name, line)

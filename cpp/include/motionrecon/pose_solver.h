@@ -34,7 +34,7 @@ enum class SolverBackend {
   kAuto,        // kDenseLm unless bounds are set (then the Ceres Problem)
   kDenseLm,     // our Levenberg-Marquardt on the structured normal equations (prior as a diagonal); no bounds
   kTinySolver,  // ceres::TinySolver on the stacked residuals (same steps, dense J^T J); no bounds
-  kCeresProblem,  // ceres::Problem + ceres::Solve with the CostFunctions of cost_functions.h
+  kCeresProblem,  // ceres::Problem + ceres::Solve with the CostFunctions of cpp/src/cost_functions.h
 };
 
 struct PoseSolverOptions {

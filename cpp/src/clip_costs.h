@@ -14,7 +14,7 @@
 
 #include <vector>
 
-#include "motionrecon/cost_functions.h"
+#include "cost_functions.h"
 #include "motionrecon/rotation.h"
 
 namespace motionrecon {
