@@ -42,27 +42,25 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
   ancestor_begin.push_back(static_cast<int>(ancestors.size()));
 }
 
-namespace {
-void CheckWorkspace(const Skeleton& skeleton, const FkWorkspace& ws) {
-  if (ws.owner != &skeleton) {
+void FkWorkspace::CheckOwner(const Skeleton& skeleton) const {
+  if (owner != &skeleton) {
     throw InvalidArgument("FkWorkspace was built for another Skeleton object; build one per skeleton");
   }
 }
 
-// B_j theta_j. For the axes x, y, z it is the joint's three DOF values, the
-// same numbers DofMap::JointIncrement gives (products by 1 and sums with 0).
-Vec3 Increment(const DofMap& map, const FkWorkspace& ws, int j, const double* theta) {
-  if (ws.unit_axes[j]) {
+// For the axes x, y, z it is the joint's three DOF values, the same numbers
+// DofMap::JointIncrement gives (products by 1 and sums with 0).
+Vec3 FkWorkspace::Increment(const DofMap& map, int j, const double* theta) const {
+  if (unit_axes[j]) {
     const double* t = theta + map.joint_offset(j);
     return Vec3(t[0], t[1], t[2]);
   }
   return map.JointIncrement(j, theta);
 }
-}  // namespace
 
 void ForwardKinematics(const Skeleton& skeleton, const Vec3& root_position, const Quat* local_rotations,
                        FkWorkspace* ws) {
-  CheckWorkspace(skeleton, *ws);
+  ws->CheckOwner(skeleton);
   const int nj = ws->num_joints;
   if (ws->local_rotations.data() != local_rotations) {
     std::copy(local_rotations, local_rotations + nj, ws->local_rotations.begin());
@@ -100,7 +98,7 @@ void ForwardKinematicsMotion(const Motion& motion, double* positions) {
 }
 
 Vec3 CentreOfMass(const Skeleton& skeleton, const FkWorkspace& ws) {
-  CheckWorkspace(skeleton, ws);
+  ws.CheckOwner(skeleton);
   const auto& masses = skeleton.segment_masses();
   if (masses.empty()) {
     throw InvalidArgument("the skeleton has no segment masses; set them with WithSegmentMasses");
@@ -129,14 +127,14 @@ void CentreOfMassMotion(const Motion& motion, double* com) {
 
 void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* base_rotations,
                   const double* theta, FkWorkspace* ws) {
-  CheckWorkspace(skeleton, *ws);
+  ws->CheckOwner(skeleton);
   const DofMap& map = skeleton.dof_map();
   Vec3 root = base_root;
   std::copy(base_rotations, base_rotations + ws->num_joints, ws->local_rotations.begin());
   if (theta) {
     for (int j : ws->dof_joints) {
       ws->local_rotations[j] =
-          base_rotations[j] * QuatExp(Increment(map, *ws, j, theta), &ws->jr_a[j], &ws->jr_b[j]);
+          base_rotations[j] * QuatExp(ws->Increment(map, j, theta), &ws->jr_a[j], &ws->jr_b[j]);
     }
   }
   if (theta && map.root_translation()) root += Vec3(theta[0], theta[1], theta[2]);
@@ -144,7 +142,7 @@ void PoseWithDofs(const Skeleton& skeleton, const Vec3& base_root, const Quat* b
 }
 
 void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
-  CheckWorkspace(skeleton, *ws);
+  ws->CheckOwner(skeleton);
   const DofMap& map = skeleton.dof_map();
   if (map.root_translation()) {
     ws->dof_axes[0] = Vec3(1, 0, 0);
@@ -156,7 +154,7 @@ void DofAxes(const Skeleton& skeleton, const double* theta, FkWorkspace* ws) {
     const auto& axes = map.axes(j);
     Mat3 r = glm::mat3_cast(ws->global_rotations[j]);
     // Jr(phi) b = b when phi is zero or parallel to b (a hinge).
-    if (theta && k > 1) r = r * RightJacobian(Increment(map, *ws, j, theta), ws->jr_a[j], ws->jr_b[j]);
+    if (theta && k > 1) r = r * RightJacobian(ws->Increment(map, j, theta), ws->jr_a[j], ws->jr_b[j]);
     Vec3* out = &ws->dof_axes[map.joint_offset(j)];
     if (ws->unit_axes[j]) {
       // r times x, y, z: its columns.

@@ -44,7 +44,21 @@ class FkWorkspace {
   std::vector<Vec3> dof_axes;  // w_k (unit vectors for hinge/ball at 0)
   std::vector<int> dof_joint;  // joint moved by DOF k (-1 for root translation)
 
-  // Private plan, derived from the skeleton at construction: for each point
+ private:
+  // The algorithms below read the plan; nothing else does.
+  friend void ForwardKinematics(const Skeleton&, const Vec3&, const Quat*, FkWorkspace*);
+  friend void PoseWithDofs(const Skeleton&, const Vec3&, const Quat*, const double*, FkWorkspace*);
+  friend void DofAxes(const Skeleton&, const double*, FkWorkspace*);
+  friend void PointJacobian(const Skeleton&, const Vec3&, const Quat*, const double*, const int*, int,
+                            FkWorkspace*, double*, double*);
+  friend Vec3 CentreOfMass(const Skeleton&, const FkWorkspace&);
+
+  // Throws InvalidArgument unless this workspace was built for `skeleton`.
+  void CheckOwner(const Skeleton& skeleton) const;
+  // B_j theta_j (DofMap::JointIncrement), the DOF values themselves for axes x, y, z.
+  Vec3 Increment(const DofMap& map, int j, const double* theta) const;
+
+  // The plan, derived from the skeleton at construction: for each point
   // p, the chain of ancestor joints (nearest first) that carry DOF, at
   // ancestors[ancestor_begin[p] .. ancestor_begin[p + 1]) (one array: a
   // workspace costs a handful of allocations); the joints that carry DOF;
