@@ -157,9 +157,9 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     allowed = np.diff(bases, axis=1, prepend=bases[:, :1])[:, :, None] + steps * h > 1e-9  # (G, F, T)
     allowed[:, 0] = True
     out = shifts[_best_path(cost, allowed, steps, trans)].T  # (F, G)
-    # The shifts are whole reference frames at the video frames: a cubic B-spline through them
-    # (knot spacing `smoothing` video frames), sampled at the reference's rate, keeps the
-    # refined reference's pace from jumping at every video frame.
+    # The shifts are whole steps at the solve's frames: a cubic B-spline through them (knot
+    # spacing `smoothing` of those frames), sampled at the reference's rate (or finer), keeps
+    # the refined reference's pace from jumping at every frame.
     end = warp.video_duration
     # (The clip solve's frame times may pass the video's end by a rounding step.)
     spline = _core.MultilevelBSpline.fit(times, out, options.smoothing * dt,
