@@ -145,10 +145,15 @@ def _options(args: argparse.Namespace):
     from .reconstruct import ReconstructOptions
 
     actor = load_bvh(args.actor).skeleton if args.actor else None
+    extra = {}
+    if getattr(args, "feet", None):
+        from .keytimes import load_feet
+
+        extra["feet"] = load_feet(args.feet)
     options = ReconstructOptions(knot_spacing=args.knot_spacing, focal_length=_parse_focal(args.focal),
                                  num_threads=args.threads, prior_weight=args.prior_weight, loss=args.loss,
                                  output_fps=args.output_fps, actor_scale=args.actor_scale, actor=actor,
-                                 root=args.root)
+                                 root=args.root, **extra)
     options.validate()
     return options
 
@@ -403,6 +408,11 @@ def _keytimes(args: argparse.Namespace) -> int:
     from .features import load_features, load_joint_map
     from .keytimes import load_keytimes, save_keytimes
 
+    if args.motion:
+        return _clip_keytimes(args)
+    if args.features is None:
+        raise MotionreconError("give --features (the video's features) to carry a clip's keytimes over, or "
+                               "--motion CLIP.bvh to detect a clip's own")
     if bool(args.library) == bool(args.reference):
         raise MotionreconError("give --reference (a BVH clip) or --library (a folder of clips), one of them")
     if args.plot is not None:
@@ -467,13 +477,53 @@ def _batch(args: argparse.Namespace) -> int:
     return 0 if all(r.ok for r in results) else 1
 
 
+def _feet(args: argparse.Namespace, motion):
+    """--feet's feet, checked against the clip's skeleton (default: the CMU skeleton's)."""
+    from .keytimes import CMU_FEET, load_feet
+
+    if args.feet:
+        return load_feet(args.feet, motion.skeleton)
+    for foot, spec in CMU_FEET.items():
+        for name in spec["points"]:
+            if name not in motion.skeleton.point_names:
+                raise MotionreconError(f"{args.motion}: the default feet are the CMU skeleton's and this "
+                                       f"clip has no point {name!r} ({foot}); give --feet FILE with its "
+                                       "feet (docs/skeletons.md)")
+    return CMU_FEET
+
+
+def _clip_keytimes(args: argparse.Namespace) -> int:
+    """keytimes --motion: a clip's own keytimes, detected from its foot contacts."""
+    from .bvh import load_bvh
+    from .keytimes import detect_keytimes, save_keytimes
+
+    for name in ("features", "reference", "library", "plot"):
+        if getattr(args, name, None):
+            raise MotionreconError(f"--motion detects a clip's own keytimes; --{name} is for carrying them "
+                                   "over to a video")
+    motion = load_bvh(args.motion, scale="auto" if args.scale is None else args.scale)
+    keys = detect_keytimes(motion, _feet(args, motion), flights=True)
+    save_keytimes(keys, args.out)
+    counts = ", ".join(f"{name} {len(g.times)}" for name, g in keys.groups.items())
+    print(f"wrote {args.out} ({counts} events)")
+    return 0
+
+
 def _synth(args: argparse.Namespace) -> int:
     from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import detect_keytimes, load_keytimes, save_keytimes
 
-    motion = load_bvh(args.motion)
+    motion = load_bvh(args.motion, scale="auto" if args.scale is None else args.scale)
     end = motion.duration if args.end is None else args.end
+    points = {}
+    if args.points:
+        points["points"] = [n.strip() for n in args.points.split(",") if n.strip()]
+        for n in points["points"]:
+            if n not in motion.skeleton.point_names:
+                raise MotionreconError(f"--points: {n!r} is not a point of {args.motion} (its points: "
+                                       f"{', '.join(motion.skeleton.point_names[:10])}, ...)")
+    feet = _feet(args, motion)
     try:
         w, h = (int(v) for v in args.image_size.lower().split("x"))
     except ValueError:
@@ -488,9 +538,9 @@ def _synth(args: argparse.Namespace) -> int:
                             focal_length=focal, pan=args.pan)
     features = synthesize_features(motion, camera, fps=args.fps, noise_px=args.noise_px,
                                    occlusion=args.occlusion, seed=args.seed, image_size=(w, h),
-                                   start=args.start, end=end)
+                                   start=args.start, end=end, **points)
     side_car = Path(args.motion).with_suffix(".keytimes.json")
-    keys = load_keytimes(side_car) if side_car.exists() else detect_keytimes(motion)
+    keys = load_keytimes(side_car) if side_car.exists() else detect_keytimes(motion, feet)
     keys = keys.window(args.start, args.start + features.duration)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -669,6 +719,9 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor", default=None, help="a BVH whose skeleton has the actor's proportions")
     p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
                    help="root path: from contacts and flights (default) or the timewarped reference's")
+    p.add_argument("--feet", default=None,
+                   help="a feet file (JSON) for a rig other than CMU's: each foot's contact points and leg "
+                        "joints (docs/skeletons.md)")
     p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm", "mm", "inch"],
                    help="unit of motion.bvh: the reference file's (default), metres, centimetres, "
                         "millimetres or inches")
@@ -784,7 +837,12 @@ def main(argv: list[str] | None = None) -> int:
                                     "the video, as a keytime file to review (docs/align.md). Example: "
                                     "motionrecon keytimes --library data/mocap --features features.json "
                                     "--out keytimes.json")
-    kt.add_argument("--features", required=True, help="the video's 2D features (JSON)")
+    kt.add_argument("--features", default=None, help="the video's 2D features (JSON)")
+    kt.add_argument("--motion", default=None,
+                    help="instead: a motion-capture clip (BVH) whose own keytimes (foot strikes and offs, "
+                         "take-offs and landings) to detect from its foot contacts, as its side-car")
+    kt.add_argument("--feet", default=None,
+                    help="with --motion: a feet file (JSON) for a rig other than CMU's (docs/skeletons.md)")
     kt.add_argument("--reference", default=None, help="the reference clip (BVH)")
     kt.add_argument("--reference-keytimes", default=None, help="its keytimes (default: its side-car)")
     kt.add_argument("--library", default=None, help="instead of --reference: a folder of clips")
@@ -818,6 +876,12 @@ def main(argv: list[str] | None = None) -> int:
     syn.add_argument("--distance", type=float, default=6.0, help="camera distance, metres")
     syn.add_argument("--focal", default="2", help="focal length, normalised units, or 'inf'")
     syn.add_argument("--pan", type=float, default=0.0, help="degrees per second the camera circles the actor")
+    syn.add_argument("--points", default=None,
+                     help="the feature points, comma-separated (default: the CMU skeleton's 17)")
+    syn.add_argument("--feet", default=None,
+                     help="a feet file (JSON) for a rig other than CMU's, to detect the keytimes when the "
+                          "clip has no side-car (docs/skeletons.md)")
+    syn.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
 
     imp = sub.add_parser("import", help="a 2D detector's output -> the features JSON (CMU point names)",
                          description="Reads OpenPose BODY_25 (a folder of *_keypoints.json), COCO-17 "

@@ -35,6 +35,7 @@ from .errors import FileFormatError, InvalidArgumentError
 
 __all__ = [
     "CMU_FEET",
+    "load_feet",
     "ClipPart",
     "KeytimeGroup",
     "Keytimes",
@@ -257,6 +258,45 @@ def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
             raise InvalidArgumentError(
                 f"group {name!r} has events {list(er)} in {ra} but {list(ev)} in {vb}; "
                 "both sides must list the same events in the same order")
+
+
+def load_feet(path: PathLike,
+              skeleton: _core.Skeleton | None = None) -> dict[str, dict[str, tuple[str, ...]]]:
+    """Read a feet file for a rig other than CMU's: ``{"left_foot": {"points": [...], "joints":
+    [...]}, ...}``, like :data:`CMU_FEET` (the points that touch the ground; the leg joints, hip
+    to toe, that a foot's keytime group drives and the root stage may bend). With ``skeleton``,
+    every name must be one of its points / joints."""
+    p = os.fspath(path)
+
+    def _feet_error(where: str, message: str) -> FileFormatError:
+        return FileFormatError(f"{where}: {message}", path=where)
+
+    raw = read_json(p, "feet file")
+    if not isinstance(raw, dict) or not raw:
+        raise _feet_error(p, 'a feet file is a JSON object of feet, e.g. {"left_foot": {"points": '
+                             '["LeftFoot", "LeftToeBase"], "joints": ["LeftUpLeg", "LeftLeg", '
+                             '"LeftFoot"]}, "right_foot": {...}}')
+    feet: dict[str, dict[str, tuple[str, ...]]] = {}
+    for foot, spec in raw.items():
+        if not isinstance(spec, dict) or set(spec) != {"points", "joints"}:
+            raise _feet_error(p, f"foot {safe_text(foot)!r}: give exactly \"points\" and "
+                                 "\"joints\", each a list of names")
+        out = {}
+        for key in ("points", "joints"):
+            names = spec[key]
+            if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
+                raise _feet_error(p, f"foot {safe_text(foot)!r}: {key!r} must be a non-empty list of "
+                                     "names")
+            if skeleton is not None:
+                have = skeleton.point_names if key == "points" else skeleton.joint_names
+                for n in names:
+                    if n not in have:
+                        raise _feet_error(p, f"foot {safe_text(foot)!r}: {key[:-1]} {safe_text(n)!r} "
+                                             f"is not in the skeleton (its {key}: "
+                                             f"{', '.join(have[:8])}, ...)")
+            out[key] = tuple(names)
+        feet[str(foot)] = out
+    return feet
 
 
 def load_keytimes(path: PathLike, skeleton: _core.Skeleton | None = None,

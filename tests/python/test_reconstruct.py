@@ -224,3 +224,47 @@ def test_a_flight_of_a_rig_without_segment_masses_is_refused_with_the_fix(tmp_pa
     r = mr.reconstruct(part.motion, feats, part.keytimes, part.keytimes,
                        replace(options, root_options=RootOptions(flight=False)))
     assert r.motion.num_frames > 1
+
+
+def test_the_command_line_runs_a_rig_other_than_cmus_with_a_feet_file(tmp_path: Path) -> None:
+    import json
+
+    bvh, motion, _, feats = _renamed_rig(tmp_path)
+    feet = {side: {"points": ["mixamorig:" + p for p in spec["points"]],
+                   "joints": ["mixamorig:" + j for j in spec["joints"]]}
+            for side, spec in mr.keytimes.CMU_FEET.items()}
+    feet_file = tmp_path / "feet.json"
+    feet_file.write_text(json.dumps(feet))
+    scale = ["--scale", str(mr.CMU_UNIT_METRES)]
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "motionrecon", *args], capture_output=True, text=True)
+
+    # The clip's own keytimes: refused without the rig's feet, detected with them.
+    detected = tmp_path / "detected.keytimes.json"
+    proc = run("keytimes", "--motion", str(bvh), *scale, "--out", str(detected))
+    assert proc.returncode == 1 and "--feet" in proc.stderr and "Traceback" not in proc.stderr
+    proc = run("keytimes", "--motion", str(bvh), *scale, "--feet", str(feet_file), "--out", str(detected))
+    assert proc.returncode == 0, proc.stderr
+    keys = mr.load_keytimes(detected, motion.skeleton)
+    assert {"left_foot", "right_foot"} <= set(keys.groups)
+    left = keys.groups["left_foot"]
+    assert left.joints[0] == "mixamorig:LHipJoint" and len(left.times) > 2
+    # A synthetic video on the rig's points, then the reconstruction with its feet.
+    names = ",".join(feats.point_names)
+    proc = run("synth", "--motion", str(bvh), *scale, "--points", names, "--feet", str(feet_file),
+               "--start", "1.0", "--end", "2.0", "--fps", "25", "--out", str(tmp_path / "video"))
+    assert proc.returncode == 0, proc.stderr
+    out = tmp_path / "out"
+    video = tmp_path / "video"
+    proc = run("reconstruct", "--reference", str(bvh), *scale, "--features", str(video / "features.json"),
+               "--keytimes", str(video / "keytimes.json"), "--reference-range", "1.0:2.0",
+               "--feet", str(feet_file), "--focal", "2", "--no-figures", "--quiet", "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    result = mr.load_bvh(out / "motion.bvh", scale=mr.CMU_UNIT_METRES)  # written in the file's unit
+    assert result.skeleton.joint_names[0] == "mixamorig:Hips" and result.num_frames > 100
+    # A wrong name in the feet file is named with the file.
+    feet["left_foot"]["points"] = ["mixamorig:LeftFootX"]
+    feet_file.write_text(json.dumps(feet))
+    proc = run("keytimes", "--motion", str(bvh), *scale, "--feet", str(feet_file), "--out", str(detected))
+    assert proc.returncode == 1 and str(feet_file) in proc.stderr and "LeftFootX" in proc.stderr
