@@ -517,8 +517,11 @@ def _synth(args: argparse.Namespace) -> int:
     motion = load_bvh(args.motion, scale="auto" if args.scale is None else args.scale)
     end = motion.duration if args.end is None else args.end
     points = {}
-    if args.points:
+    if args.points is not None:
         points["points"] = [n.strip() for n in args.points.split(",") if n.strip()]
+        if len(points["points"]) < 2 or len(set(points["points"])) != len(points["points"]):
+            raise MotionreconError(f"--points {args.points!r}: give two or more distinct point names, "
+                                   "comma-separated")
         for n in points["points"]:
             if n not in motion.skeleton.point_names:
                 raise MotionreconError(f"--points: {n!r} is not a point of {args.motion} (its points: "

@@ -263,6 +263,11 @@ def test_the_command_line_runs_a_rig_other_than_cmus_with_a_feet_file(tmp_path: 
     assert proc.returncode == 0, proc.stderr
     result = mr.load_bvh(out / "motion.bvh", scale=mr.CMU_UNIT_METRES)  # written in the file's unit
     assert result.skeleton.joint_names[0] == "mixamorig:Hips" and result.num_frames > 100
+    for bad in (",", "mixamorig:Hips,mixamorig:Hips", "mixamorig:Hips,Nose"):
+        proc = run("synth", "--motion", str(bvh), *scale, "--points", bad, "--feet", str(feet_file),
+                   "--out", str(tmp_path / "bad"))
+        assert proc.returncode == 1 and "--points" in proc.stderr and "Traceback" not in proc.stderr, bad
+    assert not (tmp_path / "bad").exists()
     # A wrong name in the feet file is named with the file.
     feet["left_foot"]["points"] = ["mixamorig:LeftFootX"]
     feet_file.write_text(json.dumps(feet))
