@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import threading
 import warnings
 from collections.abc import Callable, Sequence
@@ -115,11 +116,34 @@ def _side_by_side(first, second, name: str = "motionrecon-second-pass") -> None:
             errors.append(e)
 
     other = threading.Thread(target=run_second, name=name)
-    other.start()
+    # The other thread runs in the core; the interpreter must never unwind or shut down under
+    # it (its return into Python then aborts the process). So signals are held while it starts
+    # and while it is joined, and a signal's exception (Ctrl-C: KeyboardInterrupt), which Python
+    # raises only at a call or a loop's jump back, is kept until the thread is done.
+    mask = getattr(signal, "pthread_sigmask", None)
+    signals = {signal.SIGINT, signal.SIGTERM}
+    held = mask(signal.SIG_BLOCK, signals) if mask else None  # (may raise: nothing started yet)
+    started = False
     try:
+        other.start()  # with the signals held it cannot be interrupted
+        started = True
+        if mask:
+            mask(signal.SIG_SETMASK, held)
         first()
     finally:
-        other.join()
+        pending: BaseException | None = None
+        while started:
+            try:
+                if mask:
+                    mask(signal.SIG_BLOCK, signals)
+                other.join()
+                break
+            except BaseException as e:  # raised below, once the thread is done
+                pending = pending or e
+        if mask:
+            mask(signal.SIG_SETMASK, held)
+        if pending is not None:
+            raise pending
     if errors:
         raise errors[0]
 

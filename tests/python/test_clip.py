@@ -188,3 +188,36 @@ def test_clip_focal_length_finds_the_cheapest() -> None:
     assert np.isinf(f)
     f, _ = clip_focal_length(lambda f: _Cost(1.0 if np.isinf(f) else abs(1.0 / f - 1.9)), 2.0)
     assert 1.0 / f > 1.7
+
+
+def test_side_by_side_waits_for_the_other_thread_whatever_signal_lands() -> None:
+    # A signal's exception in the caller (Ctrl-C) must not leave the other thread running in
+    # the core while the interpreter unwinds or shuts down: that aborted the process.
+    import os
+    import signal
+    import threading
+    import time
+
+    from motionrecon.clip import _side_by_side
+
+    class Stop(Exception):
+        pass
+
+    def handler(signum, frame):
+        raise Stop()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    done = threading.Event()
+
+    def second() -> None:
+        time.sleep(0.05)
+        os.kill(os.getpid(), signal.SIGTERM)  # lands while the caller waits for this thread
+        time.sleep(0.3)
+        done.set()
+
+    try:
+        with pytest.raises(Stop):
+            _side_by_side(lambda: None, second)
+        assert done.is_set()  # raised only once the other thread was done
+    finally:
+        signal.signal(signal.SIGTERM, previous)
