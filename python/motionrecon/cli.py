@@ -479,16 +479,16 @@ def _batch(args: argparse.Namespace) -> int:
 
 def _feet(args: argparse.Namespace, motion):
     """--feet's feet, checked against the clip's skeleton (default: the CMU skeleton's)."""
-    from .keytimes import CMU_FEET, load_feet
+    from .keytimes import CMU_FEET, load_feet, missing_foot_name
 
     if args.feet:
         return load_feet(args.feet, motion.skeleton)
-    for foot, spec in CMU_FEET.items():
-        for name in spec["points"]:
-            if name not in motion.skeleton.point_names:
-                raise MotionreconError(f"{args.motion}: the default feet are the CMU skeleton's and this "
-                                       f"clip has no point {name!r} ({foot}); give --feet FILE with its "
-                                       "feet (docs/skeletons.md)")
+    missing = missing_foot_name(motion.skeleton, CMU_FEET)
+    if missing:
+        foot, kind, name = missing
+        raise MotionreconError(f"{args.motion}: the default feet are the CMU skeleton's and this clip has "
+                               f"no {kind} {name!r} ({foot}); give --feet FILE with its feet "
+                               "(docs/skeletons.md)")
     return CMU_FEET
 
 

@@ -273,11 +273,9 @@ def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float
     def evaluate(us: list[float]) -> None:
         new = [u for u in us if u not in tried]
         if parallel and len(new) == 2:
-            done: dict[float, ClipSolution] = {}
-            _side_by_side(lambda: done.__setitem__(new[0], solve(focal(new[0]))),
-                          lambda: done.__setitem__(new[1], solve(focal(new[1]))),
+            _side_by_side(lambda: tried.__setitem__(new[0], solve(focal(new[0]))),
+                          lambda: tried.__setitem__(new[1], solve(focal(new[1]))),
                           "motionrecon-focal-candidate")
-            tried.update(done)
         else:
             for u in new:
                 tried[u] = solve(focal(u))

@@ -36,6 +36,7 @@ from .errors import FileFormatError, InvalidArgumentError
 __all__ = [
     "CMU_FEET",
     "load_feet",
+    "missing_foot_name",
     "ClipPart",
     "KeytimeGroup",
     "Keytimes",
@@ -260,6 +261,20 @@ def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
                 "both sides must list the same events in the same order")
 
 
+def missing_foot_name(skeleton: _core.Skeleton, feet: Mapping[str, Mapping[str, Sequence[str]]],
+                      only: Sequence[str] | None = None) -> tuple[str, str, str] | None:
+    """The first (foot, "point" or "joint", name) of ``feet`` (of the feet in ``only``, if given)
+    that ``skeleton`` lacks, or None."""
+    for foot, spec in feet.items():
+        if only is not None and foot not in only:
+            continue
+        for kind, have in (("point", skeleton.point_names), ("joint", skeleton.joint_names)):
+            for name in spec.get(kind + "s", ()):
+                if name not in have:
+                    return foot, kind, name
+    return None
+
+
 def load_feet(path: PathLike,
               skeleton: _core.Skeleton | None = None) -> dict[str, dict[str, tuple[str, ...]]]:
     """Read a feet file for a rig other than CMU's: ``{"left_foot": {"points": [...], "joints":
@@ -287,15 +302,14 @@ def load_feet(path: PathLike,
             if not isinstance(names, list) or not names or not all(isinstance(n, str) for n in names):
                 raise _feet_error(p, f"foot {safe_text(foot)!r}: {key!r} must be a non-empty list of "
                                      "names")
-            if skeleton is not None:
-                have = skeleton.point_names if key == "points" else skeleton.joint_names
-                for n in names:
-                    if n not in have:
-                        raise _feet_error(p, f"foot {safe_text(foot)!r}: {key[:-1]} {safe_text(n)!r} "
-                                             f"is not in the skeleton (its {key}: "
-                                             f"{', '.join(have[:8])}, ...)")
             out[key] = tuple(names)
         feet[str(foot)] = out
+    missing = None if skeleton is None else missing_foot_name(skeleton, feet)
+    if missing:
+        foot, kind, name = missing
+        have = skeleton.point_names if kind == "point" else skeleton.joint_names
+        raise _feet_error(p, f"foot {safe_text(foot)!r}: {kind} {safe_text(name)!r} is not in the "
+                             f"skeleton (its {kind}s: {', '.join(have[:8])}, ...)")
     return feet
 
 

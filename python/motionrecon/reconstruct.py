@@ -32,7 +32,7 @@ from .clip import (
 from .errors import InvalidArgumentError
 from .features import Features
 from .keypoints import VIRTUAL_POINTS, with_virtual_points
-from .keytimes import CMU_FEET, Keytimes
+from .keytimes import CMU_FEET, Keytimes, missing_foot_name
 from .physics import PhysicsReport, check_physics
 from .retime import RetimeOptions, refine_timewarp, retimed_start
 from .root import RootOptions, contact_intervals, estimate_root, flight_intervals, in_intervals
@@ -264,19 +264,16 @@ def check_feet(skeleton: _core.Skeleton, feet: Mapping[str, Mapping[str, Sequenc
                 video_keytimes: Keytimes) -> None:
     """Raise InvalidArgumentError, naming the name and the fix, when a foot that the video's
     keytimes mark names a point or joint the skeleton lacks (the default feet are CMU's)."""
-    for foot, spec in feet.items():
-        if foot not in video_keytimes.groups:
-            continue
-        for kind, names, have in (("point", spec.get("points", ()), skeleton.point_names),
-                                  ("joint", spec.get("joints", ()), skeleton.joint_names)):
-            for name in names:
-                if name not in have:
-                    default = " (the default feet are the CMU skeleton's)" if feet is CMU_FEET else ""
-                    raise InvalidArgumentError(
-                        f"foot {foot!r} names the {kind} {name!r}, which the skeleton lacks{default}; its "
-                        f"{kind}s are {', '.join(have[:12])}{', ...' if len(have) > 12 else ''}. Give "
-                        f"ReconstructOptions.feet with your rig's foot points and leg joints, or root="
-                        f"'reference' (--root reference) to keep the reference's root path")
+    missing = missing_foot_name(skeleton, feet, list(video_keytimes.groups))
+    if missing:
+        foot, kind, name = missing
+        have = skeleton.point_names if kind == "point" else skeleton.joint_names
+        default = " (the default feet are the CMU skeleton's)" if feet is CMU_FEET else ""
+        raise InvalidArgumentError(
+            f"foot {foot!r} names the {kind} {name!r}, which the skeleton lacks{default}; its "
+            f"{kind}s are {', '.join(have[:12])}{', ...' if len(have) > 12 else ''}. Give "
+            f"ReconstructOptions.feet with your rig's foot points and leg joints, or root="
+            f"'reference' (--root reference) to keep the reference's root path")
 
 
 def _camera_fits(skeleton, rotations, features, focal_length, num_threads, names, starts):
@@ -344,10 +341,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
     warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
                           options.check_coverage)
-    if options.root == "contacts" and options.root_options.flight and not skeleton.segment_masses:
-        end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
-        marked = contact_intervals(video_keytimes, end)
-        flights = flight_intervals(marked, end) if all(f in marked for f in options.feet) else []
+    end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
+    contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
+    if contacts and options.root_options.flight and not skeleton.segment_masses:
+        flights = flight_intervals(contacts, end) if all(f in contacts for f in options.feet) else []
         if flights:
             raise InvalidArgumentError(
                 f"the video keytimes hold a flight ({flights[0][0]:.3f}-{flights[0][1]:.3f} s, both feet "
@@ -378,8 +375,6 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     clip = branches = faults = retimed = None
     focal = float(sol.focal_length)
     dof_vectors = sol.dof_vectors()
-    end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
-    contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
     clip_frames = np.arange(features.num_frames)
     if options.solve == "clip":
         t = time.perf_counter()
