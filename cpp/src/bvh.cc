@@ -166,7 +166,8 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
       throw FileFormatError(path, 1, std::string("invalid hierarchy: ") + e.what());
     }
   };
-  const bool z_up = IsZUp(build());
+  Skeleton as_read = build();
+  const bool z_up = IsZUp(as_read);
   const Quat turn = ZUpToYUp();
   std::vector<Vec3> file_offsets;  // in the file's axes: what held position channels repeat
   for (const JointSpec& j : h.joints) file_offsets.push_back(j.offset);
@@ -174,7 +175,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     for (JointSpec& j : h.joints) j.offset = Rotate(turn, j.offset);
     for (EndSite& e : h.end_sites) e.offset = Rotate(turn, e.offset);
   }
-  const Skeleton file_skeleton = build();
+  const Skeleton file_skeleton = z_up ? build() : std::move(as_read);  // (rebuilt only when turned)
   if (scale == kAutoScale) {
     try {
       scale = InferBvhScale(file_skeleton);
