@@ -72,25 +72,21 @@ PoseProblem OneFrame(int i) {
   return p;
 }
 
-PoseSolverOptions Options(int strategy, int backend, int dense) {
+PoseSolverOptions Options(int strategy, int backend) {
   PoseSolverOptions o;
   o.strategy = strategy == 0 ? SolveStrategy::kJoint : SolveStrategy::kAlternating;
-  o.backend = backend == 0   ? SolverBackend::kDenseLm
-              : backend == 1 ? SolverBackend::kCeresProblem
-                             : SolverBackend::kTinySolver;
-  o.dense_solver = dense == 0 ? DenseSolver::kNormalCholesky : DenseSolver::kQr;
+  o.backend = backend == 0 ? SolverBackend::kDenseLm : SolverBackend::kCeresProblem;
   o.num_threads = 1;
   return o;
 }
 
 // One frame at a time (initial camera + solve), cycling through the clip.
 // Args: strategy (0 joint, 1 alternating), backend (0 our structured LM, the
-// default; 1 Ceres Problem; 2 ceres::TinySolver), dense solver of the Problem
-// backend (0 normal Cholesky, 1 QR).
+// default; 1 ceres::Problem + ceres::Solve on the same objective, the peer).
 void BM_SolveOneFrame(benchmark::State& state) {
   std::vector<PoseProblem> frames;
   for (int i = 0; i < 51; ++i) frames.push_back(OneFrame(i));
-  const PoseSolverOptions o = Options(state.range(0), state.range(1), state.range(2));
+  const PoseSolverOptions o = Options(state.range(0), state.range(1));
   int i = 0;
   double iterations = 0, error = 0, n = 0;
   for (auto _ : state) {
@@ -104,15 +100,11 @@ void BM_SolveOneFrame(benchmark::State& state) {
   state.counters["eq13_error"] = error / n;
 }
 BENCHMARK(BM_SolveOneFrame)
-    ->ArgNames({"alternating", "backend", "qr"})
-    ->Args({0, 0, 0})
-    ->Args({0, 2, 0})
-    ->Args({0, 1, 0})
-    ->Args({0, 1, 1})
-    ->Args({1, 0, 0})
-    ->Args({1, 2, 0})
-    ->Args({1, 1, 0})
-    ->Args({1, 1, 1})
+    ->ArgNames({"alternating", "backend"})
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Args({1, 1})
     ->Unit(benchmark::kMicrosecond);
 
 // The whole 51-frame clip on 1 and 2 threads (default options).

@@ -245,19 +245,15 @@ def table(cpp: dict[str, float], py: dict) -> str:
     def us(name: str) -> str:
         return f"{cpp[name] / 1e3:.0f}"
 
-    one = "BM_SolveOneFrame/alternating:{a}/backend:{b}/qr:{c}"
+    one = "BM_SolveOneFrame/alternating:{a}/backend:{b}"
     rs = py["ratio_scipy_over_ours"]
     lines = [
         "| per-frame solve (initial camera + solve), C++, 1 thread | mean µs |",
         "|---|---:|",
-        f"| joint, structured LM (default) | {us(one.format(a=0, b=0, c=0))} |",
-        f"| joint, ceres::TinySolver | {us(one.format(a=0, b=2, c=0))} |",
-        f"| joint, Ceres Problem, DENSE_NORMAL_CHOLESKY | {us(one.format(a=0, b=1, c=0))} |",
-        f"| joint, Ceres Problem, DENSE_QR | {us(one.format(a=0, b=1, c=1))} |",
-        f"| alternating (Fig. 4), structured LM | {us(one.format(a=1, b=0, c=0))} |",
-        f"| alternating (Fig. 4), ceres::TinySolver | {us(one.format(a=1, b=2, c=0))} |",
-        f"| alternating, Ceres Problem, DENSE_NORMAL_CHOLESKY | {us(one.format(a=1, b=1, c=0))} |",
-        f"| alternating, Ceres Problem, DENSE_QR | {us(one.format(a=1, b=1, c=1))} |",
+        f"| joint, structured LM (default) | {us(one.format(a=0, b=0))} |",
+        f"| joint, Ceres Problem, DENSE_NORMAL_CHOLESKY | {us(one.format(a=0, b=1))} |",
+        f"| alternating (Fig. 4), structured LM | {us(one.format(a=1, b=0))} |",
+        f"| alternating, Ceres Problem, DENSE_NORMAL_CHOLESKY | {us(one.format(a=1, b=1))} |",
         "",
         "| 51-frame clip (default options), C++ | ms |",
         "|---|---:|",

@@ -25,8 +25,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
       .def_static(
           "fit",
           [](const py::object& times_obj, const py::object& values_obj, double knot_spacing,
-             const py::object& weights_obj, const std::string& method, const py::object& domain,
-             bool keep_levels) {
+             const py::object& weights_obj, const std::string& method, const py::object& domain) {
             Array t = AsArray(times_obj, "times", {-1}, "sample times");
             const py::ssize_t k = t.shape(0);
             Array v = AsArray(values_obj, "values", {k, -1}, "sample values (NaN = missing)", false);
@@ -38,7 +37,6 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
             MultilevelBSpline::Options o;
             o.knot_spacing = knot_spacing;
             o.method = ParseMethod(method);
-            o.keep_levels = keep_levels;
             if (!domain.is_none()) {
               const auto d = domain.cast<std::pair<double, double>>();
               o.start = d.first;
@@ -50,7 +48,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
                                           w.empty() ? nullptr : w.data(), o);
           },
           py::arg("times"), py::arg("values"), py::arg("knot_spacing"), py::arg("weights") = py::none(),
-          py::arg("method") = "least_squares", py::arg("domain") = py::none(), py::arg("keep_levels") = false,
+          py::arg("method") = "least_squares", py::arg("domain") = py::none(),
           "Fit samples: times (K,) sorted, values (K, C) (NaN = missing), knot_spacing in the unit of the "
           "times, weights (K,) >= 0, method 'least_squares' or 'ba' (Lee-Wolberg-Shin), domain (start, end) "
           "defaulting to the sample range.")
@@ -86,16 +84,7 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
             return py::object(py::make_tuple(v, d1, d2));
           },
           py::arg("times"), py::arg("derivatives") = 0,
-          "Values (n, C); with derivatives=1 or 2 also the first (and second) time derivatives.")
-      .def(
-          "evaluate_levels",
-          [](const MultilevelBSpline& s, const py::object& times_obj) {
-            Array t = AsArray(times_obj, "times", {-1}, "times inside [start, end]");
-            Array v({t.shape(0), static_cast<py::ssize_t>(s.num_channels())});
-            s.EvaluateLevels(t.data(), static_cast<int>(t.shape(0)), v.mutable_data());
-            return v;
-          },
-          py::arg("times"), "The sum of the separate levels (fit with keep_levels=True); equals evaluate().");
+          "Values (n, C); with derivatives=1 or 2 also the first (and second) time derivatives.");
 
   m.def(
       "displacement",
@@ -106,7 +95,8 @@ Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).)doc")
             Vec3sToArray(d.rotations.data(), d.rotations.size(), {d.num_frames, d.num_joints, 3}));
       },
       py::arg("motion"), py::arg("reference"),
-      "motion (-) reference (eq. 6): (root (F, 3) metres, rotations (F, J, 3) full-angle rotation vectors).");
+      "motion (-) reference (eq. 6): (root (F, 3) metres, rotations (F, J, 3) full-angle rotation "
+      "vectors).");
   m.def(
       "add_displacement",
       [](const Motion& reference, const py::object& root_obj, const py::object& rot_obj) {

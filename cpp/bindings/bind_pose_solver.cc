@@ -17,13 +17,8 @@ const Names<SolveStrategy> kStrategy{"SolverOptions",
                                      {{"joint", SolveStrategy::kJoint},
                                       {"alternating", SolveStrategy::kAlternating},
                                       {"camera_only", SolveStrategy::kCameraOnly}}};
-const Names<SolverBackend> kBackend{"SolverOptions",
-                                    {{"auto", SolverBackend::kAuto},
-                                     {"lm", SolverBackend::kDenseLm},
-                                     {"tiny", SolverBackend::kTinySolver},
-                                     {"ceres", SolverBackend::kCeresProblem}}};
-const Names<DenseSolver> kDense{
-    "SolverOptions", {{"normal_cholesky", DenseSolver::kNormalCholesky}, {"qr", DenseSolver::kQr}}};
+const Names<SolverBackend> kBackend{
+    "SolverOptions", {{"lm", SolverBackend::kDenseLm}, {"ceres", SolverBackend::kCeresProblem}}};
 
 const char* InitialCameraName(InitialCamera c) {
   switch (c) {
@@ -71,14 +66,8 @@ set fields by name; see docs/solver.md for what each does.)doc")
       .def_property(
           "backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
           [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
-          "'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' "
-          "(ceres::Problem)")
-      .def_property(
-          "dense_solver", [](const PoseSolverOptions& o) { return kDense.Name(o.dense_solver); },
-          [](PoseSolverOptions& o, const std::string& v) {
-            o.dense_solver = kDense.Parse("dense_solver", v);
-          },
-          "'normal_cholesky' or 'qr' (Ceres Problem backend)")
+          "'lm' (our structured Levenberg-Marquardt, default) or 'ceres' (ceres::Problem and "
+          "ceres::Solve on the same objective)")
       .def_readwrite("max_rounds", &PoseSolverOptions::max_rounds)
       .def_readwrite("round_tolerance", &PoseSolverOptions::round_tolerance)
       .def_readwrite("max_iterations", &PoseSolverOptions::max_iterations)
@@ -88,12 +77,10 @@ set fields by name; see docs/solver.md for what each does.)doc")
       .def_readwrite("num_threads", &PoseSolverOptions::num_threads, "0 = all cores")
       .def_readwrite("warm_start", &PoseSolverOptions::warm_start)
       .def_readwrite("warm_start_chunk", &PoseSolverOptions::warm_start_chunk)
-      .def_readwrite("lower_bounds", &PoseSolverOptions::lower_bounds, "per solver DOF (radians) or empty")
-      .def_readwrite("upper_bounds", &PoseSolverOptions::upper_bounds, "per solver DOF (radians) or empty")
       .def("__copy__", [](const PoseSolverOptions& o) { return o; })
       .def(
-          "validate", [](const PoseSolverOptions& o, int n) { return o.Validate(n); }, py::arg("num_dofs"),
-          "'' if valid for a solver DOF vector of num_dofs values, else the problem");
+          "validate", [](const PoseSolverOptions& o) { return o.Validate(); },
+          "'' if valid, else the problem");
 
   m.def(
       "solver_dof_count", [](const Skeleton& s) { return SolverDofCount(s); }, py::arg("skeleton"),

@@ -92,24 +92,6 @@ MR_VECTOR_CLONES double QuadraticForm(const double* a, int n, const int* env, co
   return sum;
 }
 
-// Throws if a row of J has nonzeros at columns j < i with j < env[i] (J^T J(i, j) would be
-// nonzero outside the envelope).
-void CheckEnvelope(const double* jac, int m, int n, const int* env) {
-  for (int r = 0; r < m; ++r) {
-    const double* row = jac + static_cast<size_t>(r) * n;
-    int first = -1;  // the row's first nonzero column
-    for (int i = 0; i < n; ++i) {
-      if (row[i] == 0.0) continue;
-      if (first < 0) first = i;
-      if (first < env[i]) {
-        throw std::logic_error("damped least squares: Jacobian row " + std::to_string(r) +
-                               " couples unknowns " + std::to_string(first) + " and " + std::to_string(i) +
-                               " outside the envelope (" + std::to_string(env[i]) + ")");
-      }
-    }
-  }
-}
-
 double Cost(const std::vector<double>& r, int m, const double* prior, const double* x, int n) {
   double sum = 0.0;
   for (int i = 0; i < m; ++i) sum += r[i] * r[i];
@@ -149,7 +131,6 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
   bool first = true;
   auto linearize = [&]() {
     if (!f.Evaluate(x, ws->residuals.data(), ws->jacobian.data())) return false;
-    if (o.check_envelope) CheckEnvelope(ws->jacobian.data(), m, n, env);
     NormalEquations(ws->jacobian.data(), ws->residuals.data(), m, n, env, jtj, g, ws->column.data(),
                     ws->zeros.data());
     if (first) {
@@ -254,6 +235,22 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
   }
   summary.final_cost = cost;
   return summary;
+}
+
+std::string EnvelopeViolation(const double* jac, int m, int n, const int* env) {
+  for (int r = 0; r < m; ++r) {
+    const double* row = jac + static_cast<size_t>(r) * n;
+    int first = -1;  // the row's first nonzero column
+    for (int i = 0; i < n; ++i) {
+      if (row[i] == 0.0) continue;
+      if (first < 0) first = i;
+      if (first < env[i]) {
+        return "Jacobian row " + std::to_string(r) + " couples unknowns " + std::to_string(first) + " and " +
+               std::to_string(i) + " outside the envelope (" + std::to_string(env[i]) + ")";
+      }
+    }
+  }
+  return "";
 }
 
 }  // namespace motionrecon::internal

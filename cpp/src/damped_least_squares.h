@@ -17,6 +17,7 @@
 // at load time (simd.h).
 #pragma once
 
+#include <string>
 #include <vector>
 
 namespace motionrecon::internal {
@@ -45,9 +46,6 @@ struct DampedLeastSquaresOptions {
   double parameter_tolerance = 1e-8;
   double function_tolerance = 1e-6;
   double cost_threshold = 2.220446049250313e-16;
-  // Check every Jacobian against the envelope (two nonzeros of a row at columns j < i need
-  // j >= envelope[i]); a violation throws std::logic_error. For tests: it costs a pass over J.
-  bool check_envelope = false;
   double initial_trust_region_radius = 1e4;
 };
 
@@ -77,10 +75,14 @@ struct DampedLeastSquaresWorkspace {
 // Solves in place from x. `prior` has n entries (p_k >= 0). `envelope`
 // (n entries, or null for a dense problem) gives for each unknown i the
 // smallest j <= i such that some residual depends on both x_i and x_j;
-// derivatives outside that pattern must be zero.
+// derivatives outside that pattern must be zero (EnvelopeViolation checks a Jacobian).
 DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f, const double* prior,
                                                   const int* envelope,
                                                   const DampedLeastSquaresOptions& options, double* x,
                                                   DampedLeastSquaresWorkspace* workspace);
+
+// "" if the row-major m x n Jacobian `jac` fits `envelope` (two nonzeros of a row at columns
+// j < i need j >= envelope[i]), else the first row and columns that do not.
+std::string EnvelopeViolation(const double* jac, int m, int n, const int* envelope);
 
 }  // namespace motionrecon::internal

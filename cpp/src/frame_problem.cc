@@ -3,11 +3,28 @@
 #include <algorithm>
 #include <cmath>
 
+#include "initial_camera.h"
 #include "motionrecon/camera.h"
 #include "motionrecon/forward_kinematics.h"
 #include "robust_residual.h"
 
 namespace motionrecon::internal {
+
+Shared::Shared(const PoseSolverOptions& o, const PoseProblem& p)
+    : options(o),
+      problem(p),
+      solver_skeleton(std::make_shared<const Skeleton>(WithoutRootTranslation(*p.skeleton))),
+      num_dofs(SolverDofCount(*p.skeleton)),
+      root_slot(SlotOf(p.points, 0)) {
+  if (p.torso_points.empty() && p.fallback_torso_points.empty()) {
+    TorsoPoints torso = DefaultTorsoPoints(*p.skeleton, p.points);
+    torso_slots = std::move(torso.torso);
+    fallback_slots = std::move(torso.fallback);
+    return;
+  }
+  for (int point : p.torso_points) torso_slots.push_back(SlotOf(p.points, point));
+  for (int point : p.fallback_torso_points) fallback_slots.push_back(SlotOf(p.points, point));
+}
 
 FrameProblem::FrameProblem(const Shared& sh, int frame, const std::vector<int>& slots, bool with_prior)
     : sh_(sh), frame_(frame) {
@@ -74,12 +91,6 @@ ceres::Problem& FrameProblem::problem() {
   }
   if (num_features_ > 0) {
     problem_->SetParameterLowerBound(&gamma, 0, 1e-9);
-    const auto& lo = sh_.options.lower_bounds;
-    const auto& hi = sh_.options.upper_bounds;
-    for (size_t k = 0; k < lo.size(); ++k) {
-      if (std::isfinite(lo[k])) problem_->SetParameterLowerBound(theta.data(), k, lo[k]);
-      if (std::isfinite(hi[k])) problem_->SetParameterUpperBound(theta.data(), k, hi[k]);
-    }
   }
   return *problem_;
 }
@@ -112,8 +123,7 @@ ceres::Solver::Summary FrameProblem::Solve(bool body, bool camera) {
   set(&gamma, camera);
   if (!root_present_) set(root_image_param, camera);
   ceres::Solver::Options so;
-  so.linear_solver_type =
-      sh_.options.dense_solver == DenseSolver::kQr ? ceres::DENSE_QR : ceres::DENSE_NORMAL_CHOLESKY;
+  so.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
   so.max_num_iterations = sh_.options.max_iterations;
   so.function_tolerance = sh_.options.function_tolerance;
   so.gradient_tolerance = sh_.options.gradient_tolerance;
@@ -164,15 +174,6 @@ double FrameError(const Shared& sh, int frame, const std::vector<double>& theta,
   return e;
 }
 
-namespace {
-
-bool UseDenseSolver(const PoseSolverOptions& o) {
-  return o.backend == SolverBackend::kDenseLm || o.backend == SolverBackend::kTinySolver ||
-         (o.backend == SolverBackend::kAuto && o.lower_bounds.empty() && o.upper_bounds.empty());
-}
-
-}  // namespace
-
 void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::vector<double>* warm_theta,
                 FrameResult* r) {
   const auto start = Clock::now();
@@ -192,7 +193,7 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
     limited |= s.termination_type == ceres::NO_CONVERGENCE;
     failed |= !s.IsSolutionUsable();
   };
-  if (UseDenseSolver(o)) {
+  if (o.backend == SolverBackend::kDenseLm) {
     auto dense_step = [&](bool body, bool camera) {
       bool conv = false;
       failed |= !fp.DenseSolve(body, camera, &r->iterations, &conv);

@@ -3,9 +3,9 @@
 // A FrameProblem holds, for one video frame, the FK of the feature points on the
 // frame's reference pose, one FeatureCost per present feature and the unknowns
 // (theta, the camera rotation r, gamma and, when the root feature is missing, the
-// root's image). It is solved either as a ceres::Problem (the only backend with
-// bounds) or by a dense Levenberg-Marquardt on the same objective (DenseSolve,
-// packed_function.h). SolveFrame runs the joint solve, the paper's alternation
+// root's image). It is solved by a dense Levenberg-Marquardt (DenseSolve,
+// packed_function.h) or, as the options ask, as a ceres::Problem of the same
+// objective. SolveFrame runs the joint solve, the paper's alternation
 // (Fig. 4) or the camera alone on it and fills the frame's result.
 #pragma once
 
@@ -14,7 +14,6 @@
 
 #include <algorithm>
 #include <chrono>
-#include <cstdlib>
 #include <memory>
 #include <vector>
 
@@ -31,6 +30,9 @@ inline double Seconds(Clock::time_point a, Clock::time_point b) {
 
 // Everything a frame solve needs, shared read-only between threads.
 struct Shared {
+  // The problem's solver skeleton, root slot and the initial camera's torso points.
+  Shared(const PoseSolverOptions& options, const PoseProblem& problem);
+
   const PoseSolverOptions& options;
   const PoseProblem& problem;
   SkeletonPtr solver_skeleton;  // DOF map without root translation
@@ -38,8 +40,6 @@ struct Shared {
   int root_slot;                    // index in problem.points of the root joint, or -1
   std::vector<int> torso_slots;     // slots of pelvis + hips (the paper's 3 points), may be partial
   std::vector<int> fallback_slots;  // other torso points for the initial camera
-  // MOTIONRECON_CHECK_ENVELOPE set: check every Jacobian against its envelope (tests).
-  bool check_envelope = std::getenv("MOTIONRECON_CHECK_ENVELOPE") != nullptr;
 };
 
 // The slot (index in `points`) of skeleton point `point`, or -1.
@@ -84,10 +84,10 @@ class FrameProblem {
 
   FrameKinematics& kinematics() { return *kin_; }
 
-  // The same objective solved by a dense Levenberg-Marquardt over the body
-  // and/or the camera: ours (damped_least_squares.h) or ceres::TinySolver,
-  // as the options ask. Robust losses enter through the square-root
-  // rewrite of each feature term (robust_residual.h). No bounds. Returns
+  // The same objective solved by our dense Levenberg-Marquardt
+  // (damped_least_squares.h) over the body and/or the camera. Robust losses
+  // enter through the square-root rewrite of each feature term
+  // (robust_residual.h). Returns
   // false on failure; `iterations` is added to. In packed_function.cc.
   bool DenseSolve(bool body, bool camera, int* iterations, bool* converged);
 

@@ -265,13 +265,6 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       }
       Axpy(lambda, scratch.data(), x.size(), x.data());
       BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
-      if (options.keep_levels) {
-        std::vector<double> phi = x;
-        if (level > 0) {
-          for (size_t j = 0; j < phi.size(); ++j) phi[j] -= scratch[j];
-        }
-        s.levels_.push_back(std::move(phi));
-      }
       folded.swap(x);
       s.level_spacing_.push_back(h);
     }
@@ -300,7 +293,6 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       folded.swap(refined);
     }
     s.level_spacing_.push_back(h);
-    if (options.keep_levels) s.levels_.push_back(std::move(phi));
   }
   s.control_ = std::move(folded);
   s.spacing_ = h0 / (1 << k_levels);

@@ -89,18 +89,4 @@ void MultilevelBSpline::Evaluate(const double* times, int n, double* values, dou
                second);
 }
 
-void MultilevelBSpline::EvaluateLevels(const double* times, int n, double* values) const {
-  if (levels_.empty())
-    throw InvalidArgument("MultilevelBSpline::EvaluateLevels: fit with keep_levels = true");
-  CheckTimes(times, n);
-  std::fill(values, values + static_cast<size_t>(n) * channels_, 0.0);
-  for (size_t l = 0; l < levels_.size(); ++l) {
-    const int intervals = static_cast<int>(levels_[l].size()) / channels_ - 3;
-    for (int i = 0; i < n; ++i) {
-      EvaluateLattice(levels_[l], channels_, start_, level_spacing_[l], intervals, times[i],
-                      values + i * channels_, nullptr, nullptr, true);
-    }
-  }
-}
-
 }  // namespace motionrecon

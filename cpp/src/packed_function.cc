@@ -1,7 +1,5 @@
 #include "packed_function.h"
 
-#include <ceres/tiny_solver.h>
-
 #include <algorithm>
 #include <cmath>
 
@@ -112,56 +110,6 @@ bool PackedFunction::Evaluate(const double* x, double* residuals, double* jacobi
   return true;
 }
 
-namespace {
-
-// The same objective for ceres::TinySolver, which takes the prior as n more
-// residual rows sqrt(p_k) x_k and a column-major Jacobian (the comparison
-// backend; the default solver uses the diagonal directly).
-class StackedFunction {
- public:
-  using Scalar = double;
-  enum { NUM_RESIDUALS = Eigen::Dynamic, NUM_PARAMETERS = Eigen::Dynamic };
-  StackedFunction(const PackedFunction& f, const std::vector<double>& prior)
-      : f_(f), m_(f.NumResiduals()), n_(f.NumParameters()) {
-    for (int k = 0; k < n_; ++k) {
-      if (prior[k] > 0.0) rows_.push_back(k), sqrt_prior_.push_back(std::sqrt(prior[k]));
-    }
-    row_major_.resize(static_cast<size_t>(m_) * n_);
-  }
-  int NumResiduals() const { return m_ + static_cast<int>(rows_.size()); }
-  int NumParameters() const { return n_; }
-  bool operator()(const double* x, double* residuals, double* jacobian) const {
-    const int total = NumResiduals();
-    const bool ok = f_.Evaluate(x, residuals, jacobian ? row_major_.data() : nullptr);
-    if (!ok) {
-      // TinySolver does not look at the return value of a trial step:
-      // make the step's cost huge so that it is rejected.
-      std::fill(residuals, residuals + total, 1e6);
-      return false;
-    }
-    for (size_t i = 0; i < rows_.size(); ++i) residuals[m_ + i] = sqrt_prior_[i] * x[rows_[i]];
-    if (jacobian) {
-      std::fill(jacobian, jacobian + static_cast<size_t>(total) * n_, 0.0);
-      for (int r = 0; r < m_; ++r) {
-        for (int c = 0; c < n_; ++c)
-          jacobian[static_cast<size_t>(c) * total + r] = row_major_[static_cast<size_t>(r) * n_ + c];
-      }
-      for (size_t i = 0; i < rows_.size(); ++i)
-        jacobian[static_cast<size_t>(rows_[i]) * total + m_ + i] = sqrt_prior_[i];
-    }
-    return true;
-  }
-
- private:
-  const PackedFunction& f_;
-  int m_, n_;
-  std::vector<int> rows_;
-  std::vector<double> sqrt_prior_;
-  mutable std::vector<double> row_major_;
-};
-
-}  // namespace
-
 bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* converged) {
   if (body) {
     // DOF that move no feature sit at the prior's optimum (a warm start may have moved them).
@@ -181,32 +129,12 @@ bool FrameProblem::DenseSolve(bool body, bool camera, int* iterations, bool* con
   std::vector<double> x(n), prior(n, 0.0);
   fn.Pack(x.data());
   for (int k = 0; k < fn.NumBodyParameters(); ++k) prior[k] = sh_.options.prior_weight;
-  if (sh_.options.backend == SolverBackend::kTinySolver) {
-    StackedFunction stacked(fn, prior);
-    using Solver = ceres::TinySolver<StackedFunction>;
-    Solver solver;
-    Solver::Parameters xs = Eigen::Map<Solver::Parameters>(x.data(), n);
-    const double start_cost = PackedObjective(true);
-    solver.options.max_num_iterations = sh_.options.max_iterations;
-    solver.options.gradient_tolerance = sh_.options.gradient_tolerance;
-    solver.options.parameter_tolerance = sh_.options.parameter_tolerance;
-    // TinySolver's function tolerance is absolute, on changes of |f|^2 (twice
-    // the cost): make it that fraction of the starting cost (ours is relative
-    // to the current cost, which TinySolver cannot express).
-    solver.options.function_tolerance = 2.0 * sh_.options.function_tolerance * std::max(start_cost, 1e-300);
-    const auto& summary = solver.Solve(stacked, &xs);
-    fn.Unpack(xs.data());
-    *iterations += std::max(0, summary.iterations);
-    *converged = summary.status != Solver::HIT_MAX_ITERATIONS;
-    return std::isfinite(summary.final_cost) && summary.final_cost >= 0.0;
-  }
   DampedLeastSquaresOptions lo;
   lo.max_iterations = sh_.options.max_iterations;
   lo.gradient_tolerance = sh_.options.gradient_tolerance;
   lo.parameter_tolerance = sh_.options.parameter_tolerance;
   lo.function_tolerance = sh_.options.function_tolerance;
   thread_local DampedLeastSquaresWorkspace workspace;
-  lo.check_envelope = sh_.check_envelope;
   const std::vector<int> envelope = fn.Envelope();
   const DampedLeastSquaresSummary summary =
       SolveDampedLeastSquares(fn, prior.data(), envelope.data(), lo, x.data(), &workspace);

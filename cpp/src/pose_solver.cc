@@ -30,7 +30,7 @@ int SolverDofCount(const Skeleton& skeleton) {
   return m.num_dofs() - (m.root_translation() ? 3 : 0);
 }
 
-std::string PoseSolverOptions::Validate(int num_dofs) const {
+std::string PoseSolverOptions::Validate() const {
   auto bad = [](const char* field, const std::string& what) {
     return std::string("PoseSolverOptions.") + field + ": " + what;
   };
@@ -52,26 +52,6 @@ std::string PoseSolverOptions::Validate(int num_dofs) const {
   if (warm_start_chunk < 1) return bad("warm_start_chunk", "must be >= 1");
   if (estimate_focal_length && (!(focal_search_min >= 1e-3) || !(focal_search_min <= 1e6))) {
     return bad("focal_search_min", "must be a number in [1e-3, 1e6] (normalised units)");
-  }
-  for (const auto* b : {&lower_bounds, &upper_bounds}) {
-    if (!b->empty() && static_cast<int>(b->size()) != num_dofs) {
-      return bad(b == &lower_bounds ? "lower_bounds" : "upper_bounds",
-                 "must be empty or have one value per solver DOF (" + std::to_string(num_dofs) + ")");
-    }
-  }
-  if (lower_bounds.empty() != upper_bounds.empty()) return bad("lower_bounds", "give both bounds or neither");
-  if ((backend == SolverBackend::kTinySolver || backend == SolverBackend::kDenseLm) &&
-      (!lower_bounds.empty() || !upper_bounds.empty())) {
-    return bad("backend",
-               "the dense backends ('lm', 'tiny') have no bounds; use kAuto or kCeresProblem with bounds");
-  }
-  for (size_t k = 0; k < lower_bounds.size(); ++k) {
-    if (std::isnan(lower_bounds[k]) || std::isnan(upper_bounds[k]) || !(lower_bounds[k] <= 0.0) ||
-        !(upper_bounds[k] >= 0.0)) {
-      return bad("lower_bounds",
-                 "DOF " + std::to_string(k) +
-                     ": bounds must satisfy lower <= 0 <= upper (the reference pose is feasible)");
-    }
   }
   return "";
 }
@@ -162,6 +142,16 @@ std::string PoseProblem::Validate() const {
       }
     }
   }
+  for (const auto* list : {&torso_points, &fallback_torso_points}) {
+    const char* field = list == &torso_points ? "torso_points" : "fallback_torso_points";
+    for (int point : *list) {
+      if (point < 0 || point >= skeleton->num_points() ||
+          std::find(points.begin(), points.end(), point) == points.end()) {
+        return std::string("PoseProblem.") + field + ": point " + std::to_string(point) +
+               " is not one of the feature points";
+      }
+    }
+  }
   if (!any) return "PoseProblem.weights: every feature of every frame is missing";
   return "";
 }
@@ -189,15 +179,8 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
                                   PoseSolverSummary* summary) {
   const int num_dofs = SolverDofCount(*problem.skeleton);
   const auto start = Clock::now();
-  Shared sh{options,  problem, std::make_shared<const Skeleton>(WithoutRootTranslation(*problem.skeleton)),
-            num_dofs, -1,      {},
-            {}};
+  const Shared sh(options, problem);
   const Skeleton& skel = *problem.skeleton;
-  sh.root_slot = internal::SlotOf(problem.points, 0);
-  // The points the initial cameras are fitted to: for now always the CMU-named default.
-  internal::TorsoPoints torso = internal::DefaultTorsoPoints(skel, problem.points);
-  sh.torso_slots = std::move(torso.torso);
-  sh.fallback_slots = std::move(torso.fallback);
 
   const int nf = problem.num_frames;
   const int threads = std::min(internal::ResolveThreads(options.num_threads), nf);
@@ -322,7 +305,7 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
         "PoseProblem.skeleton: its DOF map has no rotational DOF, so there is no pose to "
         "solve for; give joints axes (DofMap)");
   }
-  if (std::string e = options.Validate(num_dofs); !e.empty()) throw InvalidArgument(e);
+  if (std::string e = options.Validate(); !e.empty()) throw InvalidArgument(e);
   // The cameras' rotation vectors on the short arc, |r| <= pi (the solver's parameters may
   // wind round: the same rotation, another vector).
   auto short_arc = [](std::vector<FrameResult> results) {

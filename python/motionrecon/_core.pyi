@@ -275,25 +275,17 @@ class SolverOptions:
         ...
     def __init__(self, **kwargs) -> None:
         ...
-    def validate(self, num_dofs: typing.SupportsInt | typing.SupportsIndex) -> str:
+    def validate(self) -> str:
         """
-        '' if valid for a solver DOF vector of num_dofs values, else the problem
+        '' if valid, else the problem
         """
     @property
     def backend(self) -> str:
         """
-        'auto', 'lm' (structured Levenberg-Marquardt), 'tiny' (ceres::TinySolver) or 'ceres' (ceres::Problem)
+        'lm' (our structured Levenberg-Marquardt, default) or 'ceres' (ceres::Problem and ceres::Solve on the same objective)
         """
     @backend.setter
     def backend(self, arg1: str) -> None:
-        ...
-    @property
-    def dense_solver(self) -> str:
-        """
-        'normal_cholesky' or 'qr' (Ceres Problem backend)
-        """
-    @dense_solver.setter
-    def dense_solver(self, arg1: str) -> None:
         ...
     @property
     def estimate_focal_length(self) -> bool:
@@ -348,14 +340,6 @@ class SolverOptions:
     def loss_scale(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
-    def lower_bounds(self) -> list[float]:
-        """
-        per solver DOF (radians) or empty
-        """
-    @lower_bounds.setter
-    def lower_bounds(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
-        ...
-    @property
     def max_iterations(self) -> int:
         ...
     @max_iterations.setter
@@ -402,14 +386,6 @@ class SolverOptions:
         """
     @strategy.setter
     def strategy(self, arg1: str) -> None:
-        ...
-    @property
-    def upper_bounds(self) -> list[float]:
-        """
-        per solver DOF (radians) or empty
-        """
-    @upper_bounds.setter
-    def upper_bounds(self, arg0: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex]) -> None:
         ...
     @property
     def warm_start_chunk(self) -> int:
@@ -582,17 +558,13 @@ class MultilevelBSpline:
     Lee, Wolberg & Shin 1997). Build with MultilevelBSpline.fit(...).
     """
     @staticmethod
-    def fit(times: typing.Any, values: typing.Any, knot_spacing: typing.SupportsFloat | typing.SupportsIndex, weights: typing.Any = None, method: str = 'least_squares', domain: typing.Any = None, keep_levels: bool = False) -> MultilevelBSpline:
+    def fit(times: typing.Any, values: typing.Any, knot_spacing: typing.SupportsFloat | typing.SupportsIndex, weights: typing.Any = None, method: str = 'least_squares', domain: typing.Any = None) -> MultilevelBSpline:
         """
         Fit samples: times (K,) sorted, values (K, C) (NaN = missing), knot_spacing in the unit of the times, weights (K,) >= 0, method 'least_squares' or 'ba' (Lee-Wolberg-Shin), domain (start, end) defaulting to the sample range.
         """
     def evaluate(self, times: typing.Any, derivatives: typing.SupportsInt | typing.SupportsIndex = 0) -> typing.Any:
         """
         Values (n, C); with derivatives=1 or 2 also the first (and second) time derivatives.
-        """
-    def evaluate_levels(self, times: typing.Any) -> numpy.typing.NDArray[numpy.float64]:
-        """
-        The sum of the separate levels (fit with keep_levels=True); equals evaluate().
         """
     @property
     def control_points(self) -> numpy.typing.NDArray[numpy.float64]:

@@ -10,9 +10,10 @@ foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functio
     MOTIONRECON_TMP_DIR="${CMAKE_CURRENT_BINARY_DIR}")
   gtest_discover_tests(${name}_test DISCOVERY_TIMEOUT 60)
 endforeach()
-# The solver's Levenberg-Marquardt, the thread pool, the robust residual and the Ceres cost
-# functions are private: their tests read the source tree.
-foreach(name damped_least_squares parallel_for robust_residual cost_functions pose_solver clip_solver)
+# The solver's Levenberg-Marquardt, the thread pool, the robust residual, the Ceres cost
+# functions and the B-spline lattices are private: their tests read the source tree.
+foreach(name damped_least_squares parallel_for robust_residual cost_functions pose_solver clip_solver
+        multilevel_bspline)
   target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
 endforeach()
 

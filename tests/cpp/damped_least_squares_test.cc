@@ -118,16 +118,14 @@ TEST(DampedLeastSquares, TakesTinySolversStepsWithThePriorAsADiagonal) {
 
 TEST(DampedLeastSquares, AWrongEnvelopeIsCaughtByTheCheck) {
   const BlockProblem f(3);
-  const std::vector<double> prior = Prior();
   std::vector<int> diagonal(BlockProblem::kN);
   for (int i = 0; i < BlockProblem::kN; ++i) diagonal[i] = i;  // claims no coupling at all
-  std::vector<double> x(BlockProblem::kN, 0.1);
-  DampedLeastSquaresOptions o;
-  o.check_envelope = true;
-  DampedLeastSquaresWorkspace ws;
-  EXPECT_THROW(SolveDampedLeastSquares(f, prior.data(), diagonal.data(), o, x.data(), &ws), std::logic_error);
+  std::vector<double> x(BlockProblem::kN, 0.1), r(f.NumResiduals());
+  std::vector<double> jac(static_cast<size_t>(f.NumResiduals()) * BlockProblem::kN);
+  ASSERT_TRUE(f.Evaluate(x.data(), r.data(), jac.data()));
+  EXPECT_NE(EnvelopeViolation(jac.data(), f.NumResiduals(), BlockProblem::kN, diagonal.data()), "");
   const auto env = f.Envelope();
-  EXPECT_NO_THROW(SolveDampedLeastSquares(f, prior.data(), env.data(), o, x.data(), &ws));
+  EXPECT_EQ(EnvelopeViolation(jac.data(), f.NumResiduals(), BlockProblem::kN, env.data()), "");
 }
 
 TEST(DampedLeastSquares, EnvelopeAndDenseGiveTheSameMinimum) {

@@ -8,6 +8,7 @@
 
 #include "motionrecon/rotation.h"
 #include "motionrecon/status.h"
+#include "multilevel_bspline_lattice.h"
 
 namespace motionrecon {
 namespace {
@@ -109,25 +110,31 @@ TEST(MultilevelBSpline, NoiseIsAttenuatedMoreAtSpacingFourThanOne) {
             5.0 * FitError(4.0, 0.0, 3));
 }
 
-TEST(MultilevelBSpline, RefinementEqualsTheSumOfTheLevels) {
-  const auto t = Range(0.0, 37.0, 60);
+TEST(MultilevelBSpline, RefinementKeepsTheSpline) {
+  // The levels are folded into one lattice by exact refinement (a coarse lattice written on
+  // one of half its spacing): both must be the same spline everywhere.
+  constexpr int kChannels = 2, kIntervals = 7;
+  constexpr double kStart = -1.5, kSpacing = 0.8;
   std::mt19937 rng(2);
   std::normal_distribution<double> g;
-  std::vector<double> z(60 * 2);
-  for (double& x : z) x = g(rng);
-  for (auto method :
-       {MultilevelBSpline::Method::kLeastSquares, MultilevelBSpline::Method::kBsplineApproximation}) {
-    Options o = Spacing(1.0);
-    o.keep_levels = true;
-    o.method = method;
-    const auto s = MultilevelBSpline::Fit(t.data(), 60, z.data(), 2, nullptr, o);
-    EXPECT_EQ(s.num_levels(), 5);  // 37 / 1 -> 3 x 2^4 = 48 intervals at the finest level
-    EXPECT_NEAR(s.knot_spacing(), 37.0 / 48.0, 1e-15);
-    const auto dense = Range(0.0, 37.0, 333);
-    std::vector<double> a(333 * 2), b(333 * 2);
-    s.Evaluate(dense.data(), 333, a.data());
-    s.EvaluateLevels(dense.data(), 333, b.data());
-    for (size_t i = 0; i < a.size(); ++i) EXPECT_NEAR(a[i], b[i], 1e-10);
+  std::vector<double> coarse((kIntervals + 3) * kChannels), fine;
+  for (double& c : coarse) c = g(rng);
+  internal::RefineInto(coarse, kIntervals, kChannels, &fine);
+  ASSERT_EQ(fine.size(), static_cast<size_t>(2 * kIntervals + 3) * kChannels);
+  auto value = [](const std::vector<double>& lattice, double h, int n, double t, int channel) {
+    double u = 0.0, b[4];
+    const int i = internal::Locate(t, kStart, h, n, &u);
+    internal::Basis(u, b);
+    double v = 0.0;
+    for (int k = 0; k < 4; ++k) v += b[k] * lattice[(i + k) * kChannels + channel];
+    return v;
+  };
+  for (const double t : Range(kStart, kStart + kIntervals * kSpacing, 301)) {
+    for (int c = 0; c < kChannels; ++c) {
+      EXPECT_NEAR(value(fine, kSpacing / 2, 2 * kIntervals, t, c), value(coarse, kSpacing, kIntervals, t, c),
+                  1e-12)
+          << "t " << t << " channel " << c;
+    }
   }
 }
 

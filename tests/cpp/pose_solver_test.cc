@@ -7,9 +7,12 @@
 #include <utility>
 
 #include "cost_functions.h"
+#include "damped_least_squares.h"
+#include "frame_problem.h"
 #include "motionrecon/bvh.h"
 #include "motionrecon/forward_kinematics.h"
 #include "motionrecon/status.h"
+#include "packed_function.h"
 #include "test_util.h"
 
 namespace motionrecon {
@@ -196,10 +199,6 @@ TEST(PoseSolver, InvalidInputIsRejectedBeforeSolving) {
   bad.loss = RobustLoss::kHuber;
   bad.loss_scale = 0.0;
   expect_error(s.problem, bad, "PoseSolverOptions.loss_scale");
-  bad = o;
-  bad.lower_bounds.assign(3, -1.0);
-  bad.upper_bounds.assign(3, 1.0);
-  expect_error(s.problem, bad, "PoseSolverOptions.lower_bounds");
 }
 
 TEST(PoseSolver, RobustLossResistsAnOutlier) {
@@ -225,35 +224,6 @@ TEST(PoseSolver, RobustLossResistsAnOutlier) {
 namespace motionrecon {
 namespace {
 
-TEST(PoseSolver, BoundsAreRespectedByTheCeresBackend) {
-  Synthetic s = MakeSynthetic(3, 0.2, 0.0, 0.0, kWeakPerspective, 8);
-  const int n = SolverDofCount(*s.skeleton);
-  PoseSolverOptions free_options;
-  free_options.prior_weight = 1e-6;
-  const auto free = SolvePoses(free_options, s.problem, nullptr);
-  double widest = 0.0;
-  for (const auto& r : free) {
-    for (double t : r.theta) widest = std::max(widest, std::abs(t));
-  }
-  ASSERT_GT(widest, 0.1);
-  PoseSolverOptions bounded = free_options;
-  bounded.lower_bounds.assign(n, -0.05);
-  bounded.upper_bounds.assign(n, 0.05);
-  const auto r = SolvePoses(bounded, s.problem, nullptr);  // kAuto picks the Ceres Problem
-  for (size_t f = 0; f < r.size(); ++f) {
-    for (double t : r[f].theta) {
-      EXPECT_GE(t, -0.05 - 1e-12);
-      EXPECT_LE(t, 0.05 + 1e-12);
-    }
-    EXPECT_GT(r[f].error, free[f].error);  // the bounds cost fit
-  }
-  for (SolverBackend dense : {SolverBackend::kDenseLm, SolverBackend::kTinySolver}) {
-    PoseSolverOptions o = bounded;
-    o.backend = dense;
-    EXPECT_THROW(SolvePoses(o, s.problem, nullptr), InvalidArgument);
-  }
-}
-
 TEST(PoseSolver, DefaultToleranceReachesTheMinimumOfTightOnes) {
   // A start far above the optimum must not end the solve on one slow step
   // (a function tolerance relative to the starting cost did: +20% in eq. 5).
@@ -273,27 +243,52 @@ TEST(PoseSolver, DefaultToleranceReachesTheMinimumOfTightOnes) {
 }
 
 TEST(PoseSolver, EveryJacobianStaysInsideItsEnvelope) {
-  // The solver's packed unknowns promise a sparsity envelope (damped_least_squares.h); with
-  // the check on, any Jacobian entry outside it throws. Missing features (the root's too:
-  // 6-parameter cameras), both strategies (body-only and camera-only sub-solves), the
-  // initial-camera fits, every loss, perspective and weak perspective.
-  setenv("MOTIONRECON_CHECK_ENVELOPE", "1", 1);
+  // The dense solver's packed unknowns promise a sparsity envelope (damped_least_squares.h):
+  // every packed Jacobian must fit it. Missing features (the root's too: 6-parameter
+  // cameras), the body and/or the camera free, the initial camera's torso-only problems,
+  // every loss, perspective and weak perspective; at the start and away from it.
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-0.3, 0.3);
+  int checked = 0;
   for (double focal : {kWeakPerspective, 2.0}) {
     for (auto [missing, seed] : {std::pair{0.0, 1u}, std::pair{0.4, 2u}, std::pair{0.6, 3u}}) {
       Synthetic s = MakeSynthetic(3, 0.2, 0.003, missing, focal, seed);
-      for (auto strategy : {SolveStrategy::kJoint, SolveStrategy::kAlternating}) {
-        for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
-          PoseSolverOptions o;
-          o.focal_length = focal;
-          o.strategy = strategy;
-          o.loss = loss;
-          o.max_rounds = 3;
-          EXPECT_NO_THROW(SolvePoses(o, s.problem, nullptr)) << missing << " " << static_cast<int>(loss);
+      for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
+        PoseSolverOptions o;
+        o.focal_length = focal;
+        o.loss = loss;
+        const internal::Shared sh(o, s.problem);
+        std::vector<int> every(s.problem.points.size());
+        for (size_t k = 0; k < every.size(); ++k) every[k] = static_cast<int>(k);
+        const std::vector<int>& all = every;
+        for (int f = 0; f < s.problem.num_frames; ++f) {
+          for (const std::vector<int>* slots : {&all, &sh.torso_slots}) {
+            internal::FrameProblem fp(sh, f, *slots, slots == &all);
+            fp.SetCamera(s.cameras[f]);
+            for (double& t : fp.theta) t = u(rng);
+            for (auto [body, camera] :
+                 {std::pair{true, true}, std::pair{true, false}, std::pair{false, true}}) {
+              internal::PackedFunction fn(&fp, body, camera);
+              const int m = fn.NumResiduals(), n = fn.NumParameters();
+              if (m == 0 || n == 0) continue;
+              std::vector<double> x(n), r(m), jac(static_cast<size_t>(m) * n);
+              fn.Pack(x.data());
+              const std::vector<int> env = fn.Envelope();
+              for (int trial = 0; trial < 2; ++trial) {
+                ASSERT_TRUE(fn.Evaluate(x.data(), r.data(), jac.data()));
+                EXPECT_EQ(internal::EnvelopeViolation(jac.data(), m, n, env.data()), "")
+                    << "focal " << focal << " missing " << missing << " frame " << f << " body " << body
+                    << " camera " << camera;
+                ++checked;
+                for (double& v : x) v += 0.02 * u(rng);
+              }
+            }
+          }
         }
       }
     }
   }
-  unsetenv("MOTIONRECON_CHECK_ENVELOPE");
+  EXPECT_GT(checked, 300);
 }
 
 TEST(PoseSolver, GivenStartsResumeASolve) {
@@ -336,8 +331,7 @@ TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
 
 TEST(PoseSolver, AllBackendsAgree) {
   Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
-  const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kTinySolver,
-                                    SolverBackend::kCeresProblem};
+  const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kCeresProblem};
   for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber}) {
     std::vector<std::vector<FrameResult>> results;
     for (SolverBackend backend : backends) {

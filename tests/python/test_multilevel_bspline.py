@@ -20,16 +20,15 @@ def test_cubic_reproduced_and_derivatives() -> None:
     np.testing.assert_allclose(d2[:, 0], -2 + 3 * dense, atol=1e-6)
 
 
-def test_noise_attenuation_and_levels() -> None:
+def test_noise_attenuation() -> None:
     rng = np.random.default_rng(0)
     t = np.arange(101.0)
     truth = np.sin(2 * np.pi * t / 40)[:, None]
     noisy = truth + rng.normal(scale=0.05, size=truth.shape)
     e = {}
     for h in (1.0, 4.0):
-        s = mr.MultilevelBSpline.fit(t, noisy, h, keep_levels=True)
+        s = mr.MultilevelBSpline.fit(t, noisy, h)
         e[h] = float(np.sqrt(np.mean((s.evaluate(t) - truth) ** 2)))
-        np.testing.assert_allclose(s.evaluate_levels(t), s.evaluate(t), atol=1e-10)
     assert e[4.0] < 0.7 * e[1.0]
 
 

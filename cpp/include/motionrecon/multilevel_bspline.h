@@ -45,7 +45,6 @@ class MultilevelBSpline {
     // Optional domain; NaN = the sample range. Must contain every sample.
     double start = std::numeric_limits<double>::quiet_NaN();
     double end = std::numeric_limits<double>::quiet_NaN();
-    bool keep_levels = false;  // keep each level's lattice (EvaluateLevels)
   };
 
   // Fits K samples of C channels.
@@ -74,19 +73,14 @@ class MultilevelBSpline {
   void Evaluate(const double* times, int n, double* values, double* first = nullptr,
                 double* second = nullptr) const;
 
-  // The sum of the separate levels at n times (needs keep_levels): equal to
-  // Evaluate up to round-off; kept to check the refinement.
-  void EvaluateLevels(const double* times, int n, double* values) const;
-
  private:
   MultilevelBSpline() = default;
   void CheckTimes(const double* times, int n) const;
 
   int channels_ = 0;
   double start_ = 0.0, end_ = 0.0, spacing_ = 1.0;
-  std::vector<double> control_;              // folded spline on the finest lattice
-  std::vector<double> level_spacing_;        // coarsest first
-  std::vector<std::vector<double>> levels_;  // per level lattice (keep_levels)
+  std::vector<double> control_;        // folded spline on the finest lattice
+  std::vector<double> level_spacing_;  // coarsest first
 };
 
 }  // namespace motionrecon

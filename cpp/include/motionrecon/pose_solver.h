@@ -29,12 +29,9 @@ enum class SolveStrategy {
   kJoint,        // camera and body together
   kCameraOnly,   // the camera alone, the body kept at the given pose (how well a motion fits: Table 2's rows)
 };
-enum class DenseSolver { kNormalCholesky, kQr };  // for the Ceres Problem backend
 enum class SolverBackend {
-  kAuto,        // kDenseLm unless bounds are set (then the Ceres Problem)
-  kDenseLm,     // our Levenberg-Marquardt on the structured normal equations (prior as a diagonal); no bounds
-  kTinySolver,  // ceres::TinySolver on the stacked residuals (same steps, dense J^T J); no bounds
-  kCeresProblem,  // ceres::Problem + ceres::Solve with the CostFunctions of cpp/src/cost_functions.h
+  kDenseLm,       // our Levenberg-Marquardt on the structured normal equations (prior as a diagonal)
+  kCeresProblem,  // ceres::Problem + ceres::Solve (dense normal Cholesky) on the same objective
 };
 
 struct PoseSolverOptions {
@@ -52,29 +49,23 @@ struct PoseSolverOptions {
   // objective in ~20x fewer iterations than the paper's alternation
   // (docs/solver.md has the measurements).
   SolveStrategy strategy = SolveStrategy::kJoint;
-  SolverBackend backend = SolverBackend::kAuto;
-  DenseSolver dense_solver = DenseSolver::kNormalCholesky;
+  SolverBackend backend = SolverBackend::kDenseLm;
   int max_rounds = 30;             // alternation rounds
   double round_tolerance = 1e-10;  // stop alternating when the objective falls by less (relative)
   int max_iterations = 100;        // Levenberg-Marquardt iterations per (sub)solve
   // Stop when a step changes the objective by less than this fraction of its
-  // current value (ceres::Solve's rule; the TinySolver backend: of its value at
-  // the start, as TinySolver's absolute threshold allows), the step is this
-  // small relative to the parameters, or the gradient's max norm falls below
-  // gradient_tolerance. Ceres' default values (docs/solver.md measures what
-  // tighter ones buy).
+  // current value (ceres::Solve's rule), the step is this small relative to
+  // the parameters, or the gradient's max norm falls below gradient_tolerance. Ceres' default values
+  // (docs/solver.md measures what tighter ones buy).
   double function_tolerance = 1e-6;
   double gradient_tolerance = 1e-10;
   double parameter_tolerance = 1e-8;
   int num_threads = 0;       // 0: all cores (at most 256 and the frame count are used)
   bool warm_start = false;   // start frame t from frame t-1's solution (within chunks)
   int warm_start_chunk = 8;  // frames per sequential chunk when warm-starting
-  // Optional bounds on theta (the solver DOF vector, no root translation);
-  // empty, or one value per DOF (use +-infinity for none). Radians.
-  std::vector<double> lower_bounds, upper_bounds;
 
   // "" if valid, else a message naming the field and the allowed values.
-  std::string Validate(int num_dofs) const;
+  std::string Validate() const;
 };
 
 // The data of a clip: per frame the base pose and the 2D features.
@@ -92,6 +83,11 @@ struct PoseProblem {
   // Optional: where each frame's theta starts (empty, or F x SolverDofCount values), instead
   // of the reference pose (theta = 0); e.g. another solve's result for a nearby problem.
   std::vector<double> initial_theta;
+  // Optional: the skeleton points paper 5.3 fits each frame's initial camera to, each
+  // among `points`: the pelvis and both hips (torso_points), and the torso points that
+  // stand in when one of those is missing (fallback_torso_points). Both empty: the
+  // CMU skeleton's by name, else the feature points nearest the root in the rest pose.
+  std::vector<int> torso_points, fallback_torso_points;
 
   // "" if valid, else a message naming the field, frame and point.
   std::string Validate() const;
