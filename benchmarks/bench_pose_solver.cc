@@ -72,8 +72,8 @@ PoseProblem OneFrame(int i) {
   return p;
 }
 
-PoseSolverOptions Options(int strategy, int backend) {
-  PoseSolverOptions o;
+SolverOptions Options(int strategy, int backend) {
+  SolverOptions o;
   o.strategy = strategy == 0 ? SolveStrategy::kJoint : SolveStrategy::kAlternating;
   o.backend = backend == 0 ? SolverBackend::kDenseLm : SolverBackend::kCeresProblem;
   o.num_threads = 1;
@@ -86,11 +86,11 @@ PoseSolverOptions Options(int strategy, int backend) {
 void BM_SolveOneFrame(benchmark::State& state) {
   std::vector<PoseProblem> frames;
   for (int i = 0; i < 51; ++i) frames.push_back(OneFrame(i));
-  const PoseSolverOptions o = Options(state.range(0), state.range(1));
+  const SolverOptions o = Options(state.range(0), state.range(1));
   int i = 0;
   double iterations = 0, error = 0, n = 0;
   for (auto _ : state) {
-    const auto r = SolvePoses(o, frames[i], nullptr);
+    const auto r = SolveFrames(o, frames[i], nullptr);
     iterations += r[0].iterations;
     error += r[0].error;
     n += 1;
@@ -109,11 +109,11 @@ BENCHMARK(BM_SolveOneFrame)
 
 // The whole 51-frame clip on 1 and 2 threads (default options).
 void BM_SolveClip51(benchmark::State& state) {
-  PoseSolverOptions o;
+  SolverOptions o;
   o.num_threads = static_cast<int>(state.range(0));
   for (auto _ : state) {
-    PoseSolverSummary summary;
-    const auto r = SolvePoses(o, Clip(), &summary);
+    SolverSummary summary;
+    const auto r = SolveFrames(o, Clip(), &summary);
     benchmark::DoNotOptimize(r.data());
     state.counters["mean_eq13_error"] = summary.error_mean;
   }

@@ -70,7 +70,7 @@ void PoseSolve(fuzz::Input& in) {
       prob.initial_cameras.push_back(
           {Vec3(in.Double(4), in.Double(4), in.Double(4)), in.Double(10), Vec2(in.Double(1), in.Double(1))});
   }
-  PoseSolverOptions o;
+  SolverOptions o;
   o.prior_weight = in.Byte() < 200 ? 1e-3 : in.Double(1.0);
   o.loss = static_cast<RobustLoss>(in.Int(0, 2));
   o.loss_scale = in.Byte() < 200 ? 0.02 : in.Double(1.0);
@@ -83,8 +83,8 @@ void PoseSolve(fuzz::Input& in) {
   o.warm_start = in.Byte() > 128;
   o.warm_start_chunk = in.Int(-1, 4);
   try {
-    PoseSolverSummary summary;
-    for (const FrameResult& r : SolvePoses(o, prob, &summary)) {
+    SolverSummary summary;
+    for (const FrameSolution& r : SolveFrames(o, prob, &summary)) {
       for (double v : r.theta) Finite(v);
       Finite(r.camera.gamma), Finite(r.camera.rotation.x), Finite(r.camera.root_image.x), Finite(r.error);
     }

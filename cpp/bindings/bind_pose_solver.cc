@@ -1,4 +1,5 @@
 // Bindings of pose_solver.h (and the camera of camera.h).
+#include <pybind11/native_enum.h>
 #include <pybind11/stl.h>
 
 #include <cmath>
@@ -38,58 +39,67 @@ const char* InitialCameraName(InitialCamera c) {
 }  // namespace
 
 void BindPoseSolver(py::module_& m) {
-  py::class_<PoseSolverOptions>(m, "SolverOptions", R"doc(
+  // The C++ flag bits themselves, as a Python enum.IntFlag (FrameSolution.flags holds them).
+  py::native_enum<FrameFlag>(m, "FrameFlag", "enum.IntFlag",
+                             "Status bits of a solved frame (FrameSolution.flags).")
+      .value("CONVERGED", kConverged, "the last solve reported convergence")
+      .value("TOO_FEW_FEATURES", kTooFewFeatures, "kept the reference pose and an interpolated camera")
+      .value("CAMERA_FALLBACK", kCameraFallback, "initial camera not from the pelvis and both hips")
+      .value("ROOT_IMAGE_ESTIMATED", kRootImageEstimated,
+             "the root feature was missing: its image was solved for")
+      .value("ITERATION_LIMIT", kIterationLimit, "stopped by max_iterations or max_rounds")
+      .value("SOLVER_FAILURE", kSolverFailure,
+             "the solve could not start or failed (kept the initial values)")
+      .finalize();
+
+  py::class_<SolverOptions>(m, "SolverOptions", R"doc(
 Options of the per-frame pose + camera solver (paper eq. 5). Keyword arguments
 set fields by name; see docs/solver.md for what each does.)doc")
-      .def(py::init([](const py::kwargs& kwargs) {
-        return OptionsFromKwargs<PoseSolverOptions>(kwargs, "SolverOptions");
-      }))
-      .def_readwrite("prior_weight", &PoseSolverOptions::prior_weight,
+      .def(py::init(
+          [](const py::kwargs& kwargs) { return OptionsFromKwargs<SolverOptions>(kwargs, "SolverOptions"); }))
+      .def_readwrite("prior_weight", &SolverOptions::prior_weight,
                      "omega of eq. 5 (per rad^2, normalised units^2)")
       .def_property(
-          "loss", [](const PoseSolverOptions& o) { return kLoss.Name(o.loss); },
-          [](PoseSolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
+          "loss", [](const SolverOptions& o) { return kLoss.Name(o.loss); },
+          [](SolverOptions& o, const std::string& v) { o.loss = kLoss.Parse("loss", v); },
           "'none', 'huber' or 'cauchy'")
-      .def_readwrite("loss_scale", &PoseSolverOptions::loss_scale,
-                     "robust loss scale, normalised image units")
-      .def_readwrite("focal_length", &PoseSolverOptions::focal_length,
+      .def_readwrite("loss_scale", &SolverOptions::loss_scale, "robust loss scale, normalised image units")
+      .def_readwrite("focal_length", &SolverOptions::focal_length,
                      "clip-wide focal length in normalised units; math.inf = weak perspective")
-      .def_readwrite("estimate_focal_length", &PoseSolverOptions::estimate_focal_length,
+      .def_readwrite("estimate_focal_length", &SolverOptions::estimate_focal_length,
                      "estimate the clip-wide focal length (focal_length is then ignored)")
-      .def_readwrite("focal_search_min", &PoseSolverOptions::focal_search_min,
+      .def_readwrite("focal_search_min", &SolverOptions::focal_search_min,
                      "shortest focal length the estimate considers, normalised units")
       .def_property(
-          "strategy", [](const PoseSolverOptions& o) { return kStrategy.Name(o.strategy); },
-          [](PoseSolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
+          "strategy", [](const SolverOptions& o) { return kStrategy.Name(o.strategy); },
+          [](SolverOptions& o, const std::string& v) { o.strategy = kStrategy.Parse("strategy", v); },
           "'joint' (camera and body together, default), 'alternating' (Fig. 4) or 'camera_only' (the body "
           "stays at the reference pose)")
       .def_property(
-          "backend", [](const PoseSolverOptions& o) { return kBackend.Name(o.backend); },
-          [](PoseSolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
+          "backend", [](const SolverOptions& o) { return kBackend.Name(o.backend); },
+          [](SolverOptions& o, const std::string& v) { o.backend = kBackend.Parse("backend", v); },
           "'lm' (our structured Levenberg-Marquardt, default) or 'ceres' (ceres::Problem and "
           "ceres::Solve on the same objective)")
-      .def_readwrite("max_rounds", &PoseSolverOptions::max_rounds)
-      .def_readwrite("round_tolerance", &PoseSolverOptions::round_tolerance)
-      .def_readwrite("max_iterations", &PoseSolverOptions::max_iterations)
-      .def_readwrite("function_tolerance", &PoseSolverOptions::function_tolerance)
-      .def_readwrite("gradient_tolerance", &PoseSolverOptions::gradient_tolerance)
-      .def_readwrite("parameter_tolerance", &PoseSolverOptions::parameter_tolerance)
-      .def_readwrite("num_threads", &PoseSolverOptions::num_threads, "0 = all cores")
-      .def_readwrite("warm_start", &PoseSolverOptions::warm_start)
-      .def_readwrite("warm_start_chunk", &PoseSolverOptions::warm_start_chunk)
-      .def("__copy__", [](const PoseSolverOptions& o) { return o; })
-      .def(
-          "validate", [](const PoseSolverOptions& o) { return o.Validate(); },
-          "'' if valid, else the problem");
+      .def_readwrite("max_rounds", &SolverOptions::max_rounds)
+      .def_readwrite("round_tolerance", &SolverOptions::round_tolerance)
+      .def_readwrite("max_iterations", &SolverOptions::max_iterations)
+      .def_readwrite("function_tolerance", &SolverOptions::function_tolerance)
+      .def_readwrite("gradient_tolerance", &SolverOptions::gradient_tolerance)
+      .def_readwrite("parameter_tolerance", &SolverOptions::parameter_tolerance)
+      .def_readwrite("num_threads", &SolverOptions::num_threads, "0 = all cores")
+      .def_readwrite("warm_start", &SolverOptions::warm_start)
+      .def_readwrite("warm_start_chunk", &SolverOptions::warm_start_chunk)
+      .def("__copy__", [](const SolverOptions& o) { return o; })
+      .def("validate", [](const SolverOptions& o) { return o.Validate(); }, "'' if valid, else the problem");
 
   m.def(
       "solver_dof_count", [](const Skeleton& s) { return SolverDofCount(s); }, py::arg("skeleton"),
       "Length of the solver's DOF vector: the skeleton's DOF map without root translation.");
 
   m.def(
-      "solve_poses",
+      "solve_frames",
       [](std::shared_ptr<Skeleton> skeleton, const py::object& reference, const py::object& features,
-         const py::object& weights, const std::vector<int>& points, const PoseSolverOptions& options,
+         const py::object& weights, const std::vector<int>& points, const SolverOptions& options,
          const py::object& initial_cameras) {
         if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
@@ -120,11 +130,11 @@ set fields by name; see docs/solver.md for what each does.)doc")
         for (size_t i = 0; i < p.weights.size(); ++i) {
           if (p.weights[i] == 0.0) p.features[2 * i] = p.features[2 * i + 1] = 0.0;
         }
-        PoseSolverSummary summary;
-        std::vector<FrameResult> results;
+        SolverSummary summary;
+        std::vector<FrameSolution> results;
         {
           py::gil_scoped_release release;
-          results = SolvePoses(options, p, &summary);
+          results = SolveFrames(options, p, &summary);
         }
         const py::ssize_t n = SolverDofCount(*skeleton);
         Array theta({nf, n}), root({nf, py::ssize_t{4}}), cam_r({nf, py::ssize_t{3}}), gamma({nf}),
@@ -134,7 +144,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
         py::array_t<uint32_t> flags(nf);
         py::list initial_camera;
         for (py::ssize_t f = 0; f < nf; ++f) {
-          const FrameResult& r = results[f];
+          const FrameSolution& r = results[f];
           std::copy(r.theta.begin(), r.theta.end(), theta.mutable_data() + f * n);
           QuatToWxyz(r.root_rotation, root.mutable_data() + 4 * f);
           cam_r.mutable_data()[3 * f] = r.camera.rotation.x;

@@ -34,8 +34,8 @@ PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
 // Clip-wide focal length minimising the summed objective of (up to 8
 // evenly spaced) frames: golden-section search over u = 1/f in
 // [0, 1 / focal_search_min]; u = 0 is weak perspective.
-double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& problem,
-                           const SolveFrames& solve) {
+double EstimateFocalLength(const SolverOptions& options, const PoseProblem& problem,
+                           const FrameSolve& solve) {
   // Up to kFocalFrames frames spread over the clip, each the best-observed of its stretch.
   std::vector<int> frames;
   const int count = std::min(problem.num_frames, kFocalFrames);
@@ -58,15 +58,15 @@ double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& 
   std::vector<Camera> warm_cameras;
   std::vector<double> warm_theta;
   auto cost = [&](double u) {
-    PoseSolverOptions o = options;
+    SolverOptions o = options;
     o.focal_length = u > 0.0 ? 1.0 / u : kWeakPerspective;
     for (;;) {
       try {
         const bool warm = warm_cameras.size() == static_cast<size_t>(sub.num_frames);
         sub.initial_cameras = warm ? warm_cameras : std::vector<Camera>();
         sub.initial_theta = warm ? warm_theta : std::vector<double>();
-        std::vector<FrameResult> results = solve(o, sub);
-        const auto failed = [](const FrameResult& r) { return (r.flags & kSolverFailure) != 0; };
+        std::vector<FrameSolution> results = solve(o, sub);
+        const auto failed = [](const FrameSolution& r) { return (r.flags & kSolverFailure) != 0; };
         if (warm && std::any_of(results.begin(), results.end(), failed)) {
           sub.initial_cameras.clear(), sub.initial_theta.clear();
           results = solve(o, sub);
@@ -74,7 +74,7 @@ double EstimateFocalLength(const PoseSolverOptions& options, const PoseProblem& 
         sub.initial_cameras.clear(), sub.initial_theta.clear();
         double total = 0.0;
         warm_cameras.clear(), warm_theta.clear();
-        for (const FrameResult& r : results) {
+        for (const FrameSolution& r : results) {
           total += r.objective;
           warm_cameras.push_back(r.camera);
           warm_theta.insert(warm_theta.end(), r.theta.begin(), r.theta.end());

@@ -10,7 +10,7 @@
 
 namespace motionrecon::internal {
 
-Shared::Shared(const PoseSolverOptions& o, const PoseProblem& p)
+Shared::Shared(const SolverOptions& o, const PoseProblem& p)
     : options(o),
       problem(p),
       solver_skeleton(std::make_shared<const Skeleton>(WithoutRootTranslation(*p.skeleton))),
@@ -175,7 +175,7 @@ double FrameError(const Shared& sh, int frame, const std::vector<double>& theta,
 }
 
 void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::vector<double>* warm_theta,
-                FrameResult* r) {
+                FrameSolution* r) {
   const auto start = Clock::now();
   std::vector<int> all(sh.problem.points.size());
   for (size_t s = 0; s < all.size(); ++s) all[s] = static_cast<int>(s);
@@ -185,7 +185,7 @@ void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::v
   r->initial_error = fp.Eq13();
   if (warm_theta) fp.theta = *warm_theta;
   if (!fp.root_present()) r->flags |= kRootImageEstimated;
-  const PoseSolverOptions& o = sh.options;
+  const SolverOptions& o = sh.options;
   bool converged = false, limited = false, failed = false;
   auto account = [&](const ceres::Solver::Summary& s) {
     r->iterations += std::max(0, static_cast<int>(s.iterations.size()) - 1);

@@ -31,9 +31,9 @@ inline double Seconds(Clock::time_point a, Clock::time_point b) {
 // Everything a frame solve needs, shared read-only between threads.
 struct Shared {
   // The problem's solver skeleton, root slot and the initial camera's torso points.
-  Shared(const PoseSolverOptions& options, const PoseProblem& problem);
+  Shared(const SolverOptions& options, const PoseProblem& problem);
 
-  const PoseSolverOptions& options;
+  const SolverOptions& options;
   const PoseProblem& problem;
   SkeletonPtr solver_skeleton;  // DOF map without root translation
   int num_dofs;
@@ -135,6 +135,6 @@ double FrameError(const Shared& sh, int frame, const std::vector<double>& theta,
 // Solves frame `frame` of eq. 5 from the camera `initial` and theta = `warm_theta` (or
 // the reference pose when null) with the options' strategy and backend, into `r`.
 void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::vector<double>* warm_theta,
-                FrameResult* r);
+                FrameSolution* r);
 
 }  // namespace motionrecon::internal

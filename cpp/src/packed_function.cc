@@ -86,7 +86,7 @@ bool PackedFunction::Evaluate(const double* x, double* residuals, double* jacobi
                        camera_ ? jroot : nullptr};
   const int np = num_params_;
   const int cam_col = na_;
-  const PoseSolverOptions& o = fp_->shared().options;
+  const SolverOptions& o = fp_->shared().options;
   for (size_t t = 0; t < fp_->costs().size(); ++t) {
     double r[2];
     if (!fp_->costs()[t]->Evaluate(params, r, jacobian ? blocks : nullptr)) return false;

@@ -30,9 +30,9 @@ int SolverDofCount(const Skeleton& skeleton) {
   return m.num_dofs() - (m.root_translation() ? 3 : 0);
 }
 
-std::string PoseSolverOptions::Validate() const {
+std::string SolverOptions::Validate() const {
   auto bad = [](const char* field, const std::string& what) {
-    return std::string("PoseSolverOptions.") + field + ": " + what;
+    return std::string("SolverOptions.") + field + ": " + what;
   };
   if (!(prior_weight >= 0.0) || !std::isfinite(prior_weight))
     return bad("prior_weight", "must be a finite number >= 0");
@@ -175,8 +175,8 @@ bool EnoughFeatures(const Shared& sh, int frame) {
 }
 
 // Solves all frames with options.focal_length (inputs already validated).
-std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PoseProblem& problem,
-                                  PoseSolverSummary* summary) {
+std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProblem& problem,
+                                    SolverSummary* summary) {
   const int num_dofs = SolverDofCount(*problem.skeleton);
   const auto start = Clock::now();
   const Shared sh(options, problem);
@@ -185,7 +185,7 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   const int nf = problem.num_frames;
   const int threads = std::min(internal::ResolveThreads(options.num_threads), nf);
   // 1. Initial cameras (paper 5.3), then fallbacks from the nearest frames.
-  std::vector<FrameResult> results(nf);
+  std::vector<FrameSolution> results(nf);
   std::vector<Camera> cameras(nf);
   std::vector<char> has_camera(nf, 0), enough(nf, 0);
   const bool given = !problem.initial_cameras.empty();
@@ -232,7 +232,7 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
     bool have_previous = false;
     std::vector<double> given;
     for (int f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) {
-      FrameResult& r = results[f];
+      FrameSolution& r = results[f];
       if (!enough[f]) continue;
       const Camera init = (options.warm_start && have_previous) ? previous_camera : cameras[f];
       if (!problem.initial_theta.empty() && !(options.warm_start && have_previous)) {
@@ -258,7 +258,7 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   internal::FillCameras(&solved, &has_solved);
   const int nj = skel.num_joints();
   for (int f = 0; f < nf; ++f) {
-    FrameResult& r = results[f];
+    FrameSolution& r = results[f];
     if (!enough[f]) {
       r.flags |= kTooFewFeatures;
       r.theta.assign(num_dofs, 0.0);
@@ -271,12 +271,12 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
   }
 
   if (summary) {
-    *summary = PoseSolverSummary();
+    *summary = SolverSummary();
     summary->num_frames = nf;
     summary->num_threads = threads;
     double sum = 0.0;
     int n = 0;
-    for (const FrameResult& r : results) {
+    for (const FrameSolution& r : results) {
       if (r.flags & kConverged) ++summary->num_converged;
       if (r.flags & (kTooFewFeatures | kSolverFailure)) {
         ++summary->num_flagged;
@@ -296,8 +296,8 @@ std::vector<FrameResult> SolveAll(const PoseSolverOptions& options, const PosePr
 
 }  // namespace
 
-std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const PoseProblem& problem,
-                                    PoseSolverSummary* summary) {
+std::vector<FrameSolution> SolveFrames(const SolverOptions& options, const PoseProblem& problem,
+                                       SolverSummary* summary) {
   if (std::string e = problem.Validate(); !e.empty()) throw InvalidArgument(e);
   const int num_dofs = SolverDofCount(*problem.skeleton);
   if (num_dofs == 0) {
@@ -308,8 +308,8 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
   if (std::string e = options.Validate(); !e.empty()) throw InvalidArgument(e);
   // The cameras' rotation vectors on the short arc, |r| <= pi (the solver's parameters may
   // wind round: the same rotation, another vector).
-  auto short_arc = [](std::vector<FrameResult> results) {
-    for (FrameResult& r : results) {
+  auto short_arc = [](std::vector<FrameSolution> results) {
+    for (FrameSolution& r : results) {
       r.camera.rotation = QuatLog(QuatExp(r.camera.rotation));
       r.initial_camera_value.rotation = QuatLog(QuatExp(r.initial_camera_value.rotation));
     }
@@ -317,17 +317,15 @@ std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const Pose
   };
   if (!options.estimate_focal_length) return short_arc(SolveAll(options, problem, summary));
   const auto start = Clock::now();
-  PoseSolverOptions used = options;
-  const auto solve_all = [](const PoseSolverOptions& o, const PoseProblem& p) {
-    return SolveAll(o, p, nullptr);
-  };
+  SolverOptions used = options;
+  const auto solve_all = [](const SolverOptions& o, const PoseProblem& p) { return SolveAll(o, p, nullptr); };
   used.focal_length = internal::EstimateFocalLength(options, problem, solve_all);
   auto results = short_arc(SolveAll(used, problem, summary));
   if (summary) summary->total_seconds = Seconds(start, Clock::now());
   return results;
 }
 
-std::string PoseSolverSummary::BriefReport() const {
+std::string SolverSummary::BriefReport() const {
   std::ostringstream s;
   s << "PoseSolver: " << num_frames << " frames, " << num_converged << " converged, " << num_flagged
     << " flagged; eq. 13 error min " << error_min << " max " << error_max << " mean " << error_mean << "; "

@@ -4,7 +4,7 @@
 
 namespace motionrecon::internal {
 
-std::unique_ptr<ceres::LossFunction> MakeLoss(const PoseSolverOptions& o, double weight) {
+std::unique_ptr<ceres::LossFunction> MakeLoss(const SolverOptions& o, double weight) {
   ceres::LossFunction* rho = nullptr;
   if (o.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(o.loss_scale);
   if (o.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(o.loss_scale);
@@ -12,7 +12,7 @@ std::unique_ptr<ceres::LossFunction> MakeLoss(const PoseSolverOptions& o, double
   return std::make_unique<ceres::ScaledLoss>(rho, weight, ceres::TAKE_OWNERSHIP);
 }
 
-void WeightedLoss(const PoseSolverOptions& o, double w, double s, double out[3]) {
+void WeightedLoss(const SolverOptions& o, double w, double s, double out[3]) {
   if (o.loss == RobustLoss::kNone) {
     out[0] = w * s, out[1] = w, out[2] = 0.0;
     return;
@@ -44,7 +44,7 @@ void CauchyRatio(double x, double* h, double* dh) {
 
 }  // namespace
 
-RobustResidual::RobustResidual(const PoseSolverOptions& options, double weight, const double r[2]) {
+RobustResidual::RobustResidual(const SolverOptions& options, double weight, const double r[2]) {
   r_[0] = r[0], r_[1] = r[1];
   const double sq = r[0] * r[0] + r[1] * r[1];
   if (options.loss == RobustLoss::kCauchy) {

@@ -26,16 +26,16 @@ namespace motionrecon::internal {
 
 // The Ceres loss of a feature term of weight `weight`: weight * rho, or null when that
 // is the identity (no robust loss and weight 1).
-std::unique_ptr<ceres::LossFunction> MakeLoss(const PoseSolverOptions& options, double weight);
+std::unique_ptr<ceres::LossFunction> MakeLoss(const SolverOptions& options, double weight);
 
 // w rho(s) in out[0] and its first two derivatives in s in out[1], out[2] (rho is the
 // identity without a robust loss).
-void WeightedLoss(const PoseSolverOptions& options, double w, double s, double out[3]);
+void WeightedLoss(const SolverOptions& options, double w, double s, double out[3]);
 
 // One feature term w rho(|r|^2), r in R^2, rewritten as the residual g(s) r.
 class RobustResidual {
  public:
-  RobustResidual(const PoseSolverOptions& options, double weight, const double r[2]);
+  RobustResidual(const SolverOptions& options, double weight, const double r[2]);
 
   double scale() const { return g_; }              // g(s)
   double scale_derivative() const { return dg_; }  // g'(s)

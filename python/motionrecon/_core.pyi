@@ -3,10 +3,11 @@ motionrecon C++ core (use the motionrecon package, not this module directly)
 """
 from __future__ import annotations
 import collections.abc
+import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['CMU_UNIT_METRES', 'ClipSolverOptions', 'DofMap', 'Kinematics', 'Motion', 'MultilevelBSpline', 'SegmentMass', 'Skeleton', 'SolverOptions', 'add_displacement', 'add_dof_displacement', 'centre_of_mass_motion', 'displacement', 'dof_displacement', 'format_bvh', 'forward_kinematics_motion', 'parse_bvh', 'project', 'quat_angle', 'quat_exp', 'quat_from_matrix', 'quat_log', 'quat_multiply', 'quat_rotate', 'read_bvh', 'slerp', 'smooth_dof_displacement', 'solve_clip', 'solve_point_targets', 'solve_poses', 'solver_dof_count', 'write_bvh']
+__all__: list[str] = ['CMU_UNIT_METRES', 'ClipSolverOptions', 'DofMap', 'FrameFlag', 'Kinematics', 'Motion', 'MultilevelBSpline', 'SegmentMass', 'Skeleton', 'SolverOptions', 'add_displacement', 'add_dof_displacement', 'centre_of_mass_motion', 'displacement', 'dof_displacement', 'format_bvh', 'forward_kinematics_motion', 'parse_bvh', 'project', 'quat_angle', 'quat_exp', 'quat_from_matrix', 'quat_log', 'quat_multiply', 'quat_rotate', 'read_bvh', 'slerp', 'smooth_dof_displacement', 'solve_clip', 'solve_frames', 'solve_point_targets', 'solver_dof_count', 'write_bvh']
 class DofMap:
     """
     Which rotations (and whether the root translation) are solver unknowns.
@@ -264,6 +265,35 @@ class Kinematics:
         """
     @property
     def skeleton(self) -> Skeleton:
+        ...
+class FrameFlag(enum.IntFlag):
+    """
+    Status bits of a solved frame (FrameSolution.flags).
+    """
+    CAMERA_FALLBACK: typing.ClassVar[FrameFlag]
+    CONVERGED: typing.ClassVar[FrameFlag]
+    ITERATION_LIMIT: typing.ClassVar[FrameFlag]
+    ROOT_IMAGE_ESTIMATED: typing.ClassVar[FrameFlag]
+    SOLVER_FAILURE: typing.ClassVar[FrameFlag]
+    TOO_FEW_FEATURES: typing.ClassVar[FrameFlag]
+    @classmethod
+    def __new__(cls, value):
+        ...
+    def __and__(self, other):
+        ...
+    def __format__(self, format_spec):
+        ...
+    def __invert__(self):
+        ...
+    def __or__(self, other):
+        ...
+    def __rand__(self, other):
+        ...
+    def __ror__(self, other):
+        ...
+    def __rxor__(self, other):
+        ...
+    def __xor__(self, other):
         ...
 class SolverOptions:
     """
@@ -660,13 +690,13 @@ def solve_clip(skeleton: Skeleton, reference_rotations: typing.Any, features: ty
     """
     Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, height).
     """
+def solve_frames(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], options: SolverOptions, initial_cameras: typing.Any = None) -> dict:
+    """
+    Low-level entry of motionrecon.solve_frames (use that).
+    """
 def solve_point_targets(motion: Motion, frames: typing.Any, points: typing.Any, targets: typing.Any, dofs: typing.Any, iterations: typing.SupportsInt | typing.SupportsIndex = 3, damping: typing.SupportsFloat | typing.SupportsIndex = 0.0001) -> numpy.typing.NDArray[numpy.float64]:
     """
     Damped least-squares IK per target (frame, point, world position): the change (T, len(dofs)) of the given DOF that puts each point on its target (point_targets.h).
-    """
-def solve_poses(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], options: SolverOptions, initial_cameras: typing.Any = None) -> dict:
-    """
-    Low-level entry of motionrecon.solve_frames (use that).
     """
 def solver_dof_count(skeleton: Skeleton) -> int:
     """

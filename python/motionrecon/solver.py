@@ -7,28 +7,16 @@ shapes the arrays and wraps the result.
 from __future__ import annotations
 
 import copy
-import enum
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 
 from . import _core
-from ._core import Skeleton, SolverOptions
+from ._core import FrameFlag, Skeleton, SolverOptions
 from .errors import ArgumentTypeError, InvalidArgumentError
 
 __all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"]
-
-
-class FrameFlag(enum.IntFlag):
-    """Status bits of a solved frame (``FrameSolution.flags``)."""
-
-    CONVERGED = 1
-    TOO_FEW_FEATURES = 2  # kept the reference pose and an interpolated camera
-    CAMERA_FALLBACK = 4  # initial camera not from the pelvis and both hips
-    ROOT_IMAGE_ESTIMATED = 8  # the root feature was missing: its image was solved for
-    ITERATION_LIMIT = 16
-    SOLVER_FAILURE = 32  # kept the initial values
 
 
 @dataclass(frozen=True)
@@ -158,6 +146,6 @@ def solve_frames(
         conf = np.all(np.isfinite(feats), axis=-1).astype(np.float64)
     else:
         conf = np.asarray(confidences, dtype=np.float64)
-    raw = _core.solve_poses(skeleton, reference_rotations, feats, conf, idx, opts, initial_cameras)
+    raw = _core.solve_frames(skeleton, reference_rotations, feats, conf, idx, opts, initial_cameras)
     return FrameSolution(skeleton=skeleton, reference_rotations=np.array(reference_rotations,
                                                                          dtype=np.float64), **raw)

@@ -80,13 +80,13 @@ Quat SeenRoot(const Camera& c, const Quat& root) { return QuatExp(c.rotation) * 
 
 TEST(PoseSolver, ZeroNoiseReachesExactFitAndRecoversTheCamera) {
   Synthetic s = MakeSynthetic(6, 0.15, 0.0, 0.0, kWeakPerspective, 1);
-  PoseSolverOptions o;
+  SolverOptions o;
   o.prior_weight = 1e-8;
   o.function_tolerance = o.parameter_tolerance = 1e-14;
-  PoseSolverSummary summary;
-  const auto results = SolvePoses(o, s.problem, &summary);
+  SolverSummary summary;
+  const auto results = SolveFrames(o, s.problem, &summary);
   for (int f = 0; f < s.problem.num_frames; ++f) {
-    const FrameResult& r = results[f];
+    const FrameSolution& r = results[f];
     EXPECT_LT(r.error, 1e-10) << "frame " << f << " initial " << r.initial_error;
     EXPECT_GT(r.initial_error, 1e-3) << f;  // the reference alone does not fit
     EXPECT_LT(AngleBetween(SeenRoot(r.camera, r.root_rotation), SeenRoot(s.cameras[f], s.truth_root[f])), 0.1)
@@ -100,12 +100,12 @@ TEST(PoseSolver, ZeroNoiseReachesExactFitAndRecoversTheCamera) {
 
 TEST(PoseSolver, PerspectiveZeroNoise) {
   Synthetic s = MakeSynthetic(4, 0.15, 0.0, 0.0, 3.0, 2);
-  PoseSolverOptions o;
+  SolverOptions o;
   o.prior_weight = 1e-8;
   o.function_tolerance = o.parameter_tolerance = 1e-14;
   o.focal_length = 3.0;
-  const auto results = SolvePoses(o, s.problem, nullptr);
-  for (const FrameResult& r : results) EXPECT_LT(r.error, 1e-10);
+  const auto results = SolveFrames(o, s.problem, nullptr);
+  for (const FrameSolution& r : results) EXPECT_LT(r.error, 1e-10);
 }
 
 TEST(PoseSolver, NoiseAndMissingFeaturesIncludingTheRoot) {
@@ -115,12 +115,12 @@ TEST(PoseSolver, NoiseAndMissingFeaturesIncludingTheRoot) {
   const size_t np = s.problem.points.size();
   s.problem.weights[2 * np] = 0.0;
   s.problem.weights[5 * np] = 0.0;
-  PoseSolverOptions alt;
+  SolverOptions alt;
   alt.prior_weight = 1e-4;
-  PoseSolverOptions joint = alt;
+  SolverOptions joint = alt;
   joint.strategy = SolveStrategy::kJoint;
-  const auto a = SolvePoses(alt, s.problem, nullptr);
-  const auto j = SolvePoses(joint, s.problem, nullptr);
+  const auto a = SolveFrames(alt, s.problem, nullptr);
+  const auto j = SolveFrames(joint, s.problem, nullptr);
   for (int f = 0; f < s.problem.num_frames; ++f) {
     int present = 0;
     for (size_t k = 0; k < np; ++k) present += s.problem.weights[f * np + k] > 0.0;
@@ -135,14 +135,14 @@ TEST(PoseSolver, NoiseAndMissingFeaturesIncludingTheRoot) {
 TEST(PoseSolver, DeterministicForAnyThreadCount) {
   Synthetic s = MakeSynthetic(7, 0.15, 0.002, 0.1, kWeakPerspective, 4);
   for (bool warm : {false, true}) {
-    PoseSolverOptions one;
+    SolverOptions one;
     one.num_threads = 1;
     one.warm_start = warm;
     one.warm_start_chunk = 3;
-    PoseSolverOptions two = one;
+    SolverOptions two = one;
     two.num_threads = 2;
-    const auto a = SolvePoses(one, s.problem, nullptr);
-    const auto b = SolvePoses(two, s.problem, nullptr);
+    const auto a = SolveFrames(one, s.problem, nullptr);
+    const auto b = SolveFrames(two, s.problem, nullptr);
     for (size_t f = 0; f < a.size(); ++f) {
       EXPECT_EQ(a[f].theta, b[f].theta) << f;
       EXPECT_EQ(a[f].camera.gamma, b[f].camera.gamma) << f;
@@ -155,8 +155,8 @@ TEST(PoseSolver, FrameWithTooFewFeaturesKeepsTheReferenceAndInterpolatesTheCamer
   Synthetic s = MakeSynthetic(5, 0.1, 0.0, 0.0, kWeakPerspective, 5);
   const size_t np = s.problem.points.size();
   for (size_t k = 1; k < np; ++k) s.problem.weights[2 * np + k] = 0.0;  // frame 2: only the root
-  PoseSolverOptions o;
-  const auto r = SolvePoses(o, s.problem, nullptr);
+  SolverOptions o;
+  const auto r = SolveFrames(o, s.problem, nullptr);
   EXPECT_TRUE(r[2].flags & kTooFewFeatures);
   EXPECT_EQ(r[2].theta, std::vector<double>(SolverDofCount(*s.skeleton), 0.0));
   EXPECT_NEAR(r[2].camera.gamma, 0.5 * (r[1].camera.gamma + r[3].camera.gamma), 1e-12);
@@ -165,10 +165,10 @@ TEST(PoseSolver, FrameWithTooFewFeaturesKeepsTheReferenceAndInterpolatesTheCamer
 
 TEST(PoseSolver, InvalidInputIsRejectedBeforeSolving) {
   Synthetic s = MakeSynthetic(2, 0.1, 0.0, 0.0, kWeakPerspective, 6);
-  PoseSolverOptions o;
-  auto expect_error = [&](PoseProblem p, const PoseSolverOptions& opts, const std::string& says) {
+  SolverOptions o;
+  auto expect_error = [&](PoseProblem p, const SolverOptions& opts, const std::string& says) {
     try {
-      SolvePoses(opts, p, nullptr);
+      SolveFrames(opts, p, nullptr);
       ADD_FAILURE() << says << ": accepted";
     } catch (const InvalidArgument& e) {
       EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
@@ -189,28 +189,28 @@ TEST(PoseSolver, InvalidInputIsRejectedBeforeSolving) {
   p = s.problem;
   p.points[1] = p.points[0];
   expect_error(p, o, "listed twice");
-  PoseSolverOptions bad = o;
+  SolverOptions bad = o;
   bad.focal_length = -1.0;
-  expect_error(s.problem, bad, "PoseSolverOptions.focal_length");
+  expect_error(s.problem, bad, "SolverOptions.focal_length");
   bad = o;
   bad.prior_weight = NAN;
-  expect_error(s.problem, bad, "PoseSolverOptions.prior_weight");
+  expect_error(s.problem, bad, "SolverOptions.prior_weight");
   bad = o;
   bad.loss = RobustLoss::kHuber;
   bad.loss_scale = 0.0;
-  expect_error(s.problem, bad, "PoseSolverOptions.loss_scale");
+  expect_error(s.problem, bad, "SolverOptions.loss_scale");
 }
 
 TEST(PoseSolver, RobustLossResistsAnOutlier) {
   Synthetic s = MakeSynthetic(3, 0.1, 0.001, 0.0, kWeakPerspective, 7);
   const size_t np = s.problem.points.size();
   s.problem.features[(1 * np + 13) * 2] += 0.3;  // frame 1, LeftHand: a gross outlier
-  PoseSolverOptions plain, robust;
+  SolverOptions plain, robust;
   plain.prior_weight = robust.prior_weight = 1e-2;
   robust.loss = RobustLoss::kCauchy;
   robust.loss_scale = 0.01;
-  const auto a = SolvePoses(plain, s.problem, nullptr);
-  const auto b = SolvePoses(robust, s.problem, nullptr);
+  const auto a = SolveFrames(plain, s.problem, nullptr);
+  const auto b = SolveFrames(robust, s.problem, nullptr);
   // The robust fit leaves the outlier unexplained instead of bending the
   // pose towards it, and changes little where there is no outlier.
   EXPECT_GT(b[1].error, a[1].error);
@@ -230,12 +230,12 @@ TEST(PoseSolver, DefaultToleranceReachesTheMinimumOfTightOnes) {
   // Missing features include the root's, so 6-parameter cameras take part.
   for (auto [missing, seed] : {std::pair{0.0, 12u}, std::pair{0.25, 3u}, std::pair{0.25, 7u}}) {
     Synthetic s = MakeSynthetic(4, 0.3, 0.003, missing, 2.0, seed);
-    PoseSolverOptions loose, tight;
+    SolverOptions loose, tight;
     tight.backend = SolverBackend::kCeresProblem;
     tight.function_tolerance = tight.parameter_tolerance = 1e-14;
     tight.gradient_tolerance = 1e-16;
-    const auto a = SolvePoses(loose, s.problem, nullptr);
-    const auto b = SolvePoses(tight, s.problem, nullptr);
+    const auto a = SolveFrames(loose, s.problem, nullptr);
+    const auto b = SolveFrames(tight, s.problem, nullptr);
     for (size_t f = 0; f < a.size(); ++f) {
       EXPECT_NEAR(a[f].objective, b[f].objective, 1e-3 * b[f].objective) << "seed " << seed << " frame " << f;
     }
@@ -254,7 +254,7 @@ TEST(PoseSolver, EveryJacobianStaysInsideItsEnvelope) {
     for (auto [missing, seed] : {std::pair{0.0, 1u}, std::pair{0.4, 2u}, std::pair{0.6, 3u}}) {
       Synthetic s = MakeSynthetic(3, 0.2, 0.003, missing, focal, seed);
       for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
-        PoseSolverOptions o;
+        SolverOptions o;
         o.focal_length = focal;
         o.loss = loss;
         const internal::Shared sh(o, s.problem);
@@ -293,33 +293,33 @@ TEST(PoseSolver, EveryJacobianStaysInsideItsEnvelope) {
 
 TEST(PoseSolver, GivenStartsResumeASolve) {
   Synthetic s = MakeSynthetic(4, 0.15, 0.002, 0.0, 2.0, 8);
-  PoseSolverOptions o;
+  SolverOptions o;
   o.focal_length = 2.0;
-  const auto first = SolvePoses(o, s.problem, nullptr);
+  const auto first = SolveFrames(o, s.problem, nullptr);
   PoseProblem again = s.problem;
-  for (const FrameResult& r : first) {
+  for (const FrameSolution& r : first) {
     again.initial_cameras.push_back(r.camera);
     again.initial_theta.insert(again.initial_theta.end(), r.theta.begin(), r.theta.end());
   }
-  const auto resumed = SolvePoses(o, again, nullptr);
+  const auto resumed = SolveFrames(o, again, nullptr);
   for (size_t f = 0; f < first.size(); ++f) {
     EXPECT_EQ(resumed[f].initial_camera, InitialCamera::kGiven);
     EXPECT_LE(resumed[f].objective, first[f].objective * (1.0 + 1e-9));  // starts at the optimum
     EXPECT_LT(resumed[f].iterations, first[f].iterations);
   }
   again.initial_theta.pop_back();
-  EXPECT_THROW(SolvePoses(o, again, nullptr), InvalidArgument);
+  EXPECT_THROW(SolveFrames(o, again, nullptr), InvalidArgument);
 }
 
 TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
   Synthetic s = MakeSynthetic(4, 0.15, 0.0, 0.0, kWeakPerspective, 5);
-  PoseSolverOptions o;
+  SolverOptions o;
   o.strategy = SolveStrategy::kCameraOnly;
   for (SolverBackend backend : {SolverBackend::kDenseLm, SolverBackend::kCeresProblem}) {
     o.backend = backend;
-    const auto r = SolvePoses(o, s.problem, nullptr);
-    PoseSolverOptions joint;
-    const auto full = SolvePoses(joint, s.problem, nullptr);
+    const auto r = SolveFrames(o, s.problem, nullptr);
+    SolverOptions joint;
+    const auto full = SolveFrames(joint, s.problem, nullptr);
     for (size_t f = 0; f < r.size(); ++f) {
       for (double t : r[f].theta) EXPECT_EQ(t, 0.0);
       EXPECT_TRUE(r[f].flags & kConverged);
@@ -333,18 +333,18 @@ TEST(PoseSolver, AllBackendsAgree) {
   Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
   const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kCeresProblem};
   for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber}) {
-    std::vector<std::vector<FrameResult>> results;
+    std::vector<std::vector<FrameSolution>> results;
     for (SolverBackend backend : backends) {
-      PoseSolverOptions o;
+      SolverOptions o;
       o.backend = backend;
       o.function_tolerance = 1e-12;
       o.parameter_tolerance = 1e-12;
       o.loss = loss;
-      results.push_back(SolvePoses(o, s.problem, nullptr));
+      results.push_back(SolveFrames(o, s.problem, nullptr));
     }
     for (size_t b = 1; b < results.size(); ++b) {
       for (size_t f = 0; f < results[0].size(); ++f) {
-        const FrameResult &x = results[0][f], &y = results[b][f];
+        const FrameSolution &x = results[0][f], &y = results[b][f];
         EXPECT_NEAR(x.error, y.error, 1e-3 * y.error + 1e-12) << "backend " << b << " frame " << f;
         EXPECT_NEAR(x.objective, y.objective, 1e-6 * y.objective) << "backend " << b << " frame " << f;
         EXPECT_TRUE(x.flags & kConverged);
@@ -361,19 +361,19 @@ namespace {
 
 TEST(PoseSolver, EstimatesTheFocalLength) {
   Synthetic s = MakeSynthetic(8, 0.15, 0.0, 0.0, 2.0, 10);
-  PoseSolverOptions o;
+  SolverOptions o;
   o.prior_weight = 1e-6;
   o.estimate_focal_length = true;
-  PoseSolverSummary summary;
-  const auto r = SolvePoses(o, s.problem, &summary);
+  SolverSummary summary;
+  const auto r = SolveFrames(o, s.problem, &summary);
   EXPECT_NEAR(summary.focal_length, 2.0, 0.2);
   for (const auto& f : r) EXPECT_LT(f.error, 1e-6);
   Synthetic weak = MakeSynthetic(8, 0.15, 0.0, 0.0, kWeakPerspective, 11);
-  SolvePoses(o, weak.problem, &summary);
+  SolveFrames(o, weak.problem, &summary);
   EXPECT_GT(summary.focal_length, 20.0);  // weak perspective or a very long lens
-  PoseSolverOptions bad = o;
+  SolverOptions bad = o;
   bad.focal_search_min = 0.0;
-  EXPECT_THROW(SolvePoses(bad, s.problem, nullptr), InvalidArgument);
+  EXPECT_THROW(SolveFrames(bad, s.problem, nullptr), InvalidArgument);
 }
 
 }  // namespace

@@ -17,8 +17,8 @@ constexpr double kWeight = 0.7;
 constexpr double kScale = 0.05;
 constexpr double kKink = kScale * kScale;  // Huber: rho(s) = s up to here, 2 scale sqrt(s) - scale^2 beyond
 
-PoseSolverOptions WithLoss(RobustLoss loss) {
-  PoseSolverOptions o;
+SolverOptions WithLoss(RobustLoss loss) {
+  SolverOptions o;
   o.loss = loss;
   o.loss_scale = kScale;
   return o;
@@ -34,7 +34,7 @@ double Derivative(const std::function<double(double)>& f, double s, double h) {
   return (f(s + h) - f(s - h)) / (2.0 * h);
 }
 
-double Loss(const PoseSolverOptions& o, double s, int k) {
+double Loss(const SolverOptions& o, double s, int k) {
   double out[3];
   WeightedLoss(o, kWeight, s, out);
   return out[k];
@@ -45,7 +45,7 @@ const RobustLoss kLosses[] = {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss:
 TEST(RobustResidual, WeightedLossDerivativesMatchFiniteDifferences) {
   const double h = 1e-5 * kKink;  // well inside the 1e-3 kKink gap to the kink
   for (RobustLoss loss : kLosses) {
-    const PoseSolverOptions o = WithLoss(loss);
+    const SolverOptions o = WithLoss(loss);
     for (double s : {0.0, 1e-3 * kKink, 0.5 * kKink, kKink * (1.0 - 1e-3), kKink, kKink * (1.0 + 1e-3),
                      4.0 * kKink, 400.0 * kKink}) {
       SCOPED_TRACE(Name(loss) + " s = " + std::to_string(s / kKink) + " kink");
@@ -73,7 +73,7 @@ std::vector<double> ResidualWithSquaredNorm(double s) { return {0.6 * std::sqrt(
 
 TEST(RobustResidual, SquaredNormIsTheTerm) {
   for (RobustLoss loss : kLosses) {
-    const PoseSolverOptions o = WithLoss(loss);
+    const SolverOptions o = WithLoss(loss);
     for (double s : {1e-20, 1e-3 * kKink, kKink, 4.0 * kKink, 400.0 * kKink}) {
       const std::vector<double> r = ResidualWithSquaredNorm(s);
       const RobustResidual term(o, kWeight, r.data());
@@ -86,7 +86,7 @@ TEST(RobustResidual, SquaredNormIsTheTerm) {
 
 TEST(RobustResidual, ScaleDerivativeMatchesFiniteDifferences) {
   for (RobustLoss loss : kLosses) {
-    const PoseSolverOptions o = WithLoss(loss);
+    const SolverOptions o = WithLoss(loss);
     auto g = [&](double s) { return RobustResidual(o, kWeight, ResidualWithSquaredNorm(s).data()).scale(); };
     // At s = 0 exactly the scale and its derivative are the limits sqrt(w rho'(0)) and
     // w rho''(0) / (4 g): they must continue g(s) of s > 0.
@@ -108,7 +108,7 @@ TEST(RobustResidual, ScaleDerivativeMatchesFiniteDifferences) {
 }
 
 // The 2 x 2 Jacobian of g(|r|^2) r with respect to r: from Column, and by central differences.
-void ExpectJacobianMatches(const PoseSolverOptions& o, const std::vector<double>& r, double tolerance) {
+void ExpectJacobianMatches(const SolverOptions& o, const std::vector<double>& r, double tolerance) {
   const RobustResidual term(o, kWeight, r.data());
   double exact[2][2];  // exact[i][k] = d (g r)_i / d r_k
   term.Column(1.0, 0.0, &exact[0][0], &exact[1][0]);
@@ -129,7 +129,7 @@ void ExpectJacobianMatches(const PoseSolverOptions& o, const std::vector<double>
 
 TEST(RobustResidual, JacobianMatchesFiniteDifferences) {
   for (RobustLoss loss : kLosses) {
-    const PoseSolverOptions o = WithLoss(loss);
+    const SolverOptions o = WithLoss(loss);
     SCOPED_TRACE(Name(loss));
     // s = 0 exactly, s below 1e-300 (the limit branch) and small s above it (the Cauchy
     // loss's closed form and its series, robust_residual.h).
@@ -152,7 +152,7 @@ TEST(RobustResidual, JacobianMatchesFiniteDifferences) {
 // The Cauchy term stays exact where 1 + s / b rounds to 1: g^2 s is the loss to full
 // precision, and g is sqrt(w (1 - x / 2)) to first order, not 0.
 TEST(RobustResidual, CauchyIsExactNearZero) {
-  const PoseSolverOptions o = WithLoss(RobustLoss::kCauchy);
+  const SolverOptions o = WithLoss(RobustLoss::kCauchy);
   for (double x : {1e-20, 1e-17, 1e-12, 1e-8}) {
     const double s = x * kKink;
     const RobustResidual term(o, kWeight, ResidualWithSquaredNorm(s).data());
@@ -181,7 +181,7 @@ TEST(RobustResidual, ColumnsFollowTheChainRule) {
     j[0] = col[k][0], j[1] = col[k][1];
   };
   for (RobustLoss loss : kLosses) {
-    const PoseSolverOptions o = WithLoss(loss);
+    const SolverOptions o = WithLoss(loss);
     const std::vector<std::vector<double>> points = {{0.3, -0.7, 1.1}, {1.5, 2.0, -0.4}, {-2.0, 0.1, 0.2}};
     for (const std::vector<double>& x : points) {
       double r[2];

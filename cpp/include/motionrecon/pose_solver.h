@@ -34,7 +34,7 @@ enum class SolverBackend {
   kCeresProblem,  // ceres::Problem + ceres::Solve (dense normal Cholesky) on the same objective
 };
 
-struct PoseSolverOptions {
+struct SolverOptions {
   double prior_weight = 1e-3;  // omega (normalised units^2 per rad^2)
   RobustLoss loss = RobustLoss::kNone;
   double loss_scale = 0.02;                // normalised image units (Huber / Cauchy)
@@ -106,7 +106,7 @@ enum FrameFlag : uint32_t {
 // How the initial camera was found (paper 5.3).
 enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kGiven, kNone };
 
-struct FrameResult {
+struct FrameSolution {
   std::vector<double> theta;  // the displacement d(i) of eq. 6 in the solver DOF vector (no root translation)
   Quat root_rotation;         // the solved root rotation (world)
   Camera camera;              // rotation vector on the short arc, |r| <= pi
@@ -121,7 +121,7 @@ struct FrameResult {
   InitialCamera initial_camera = InitialCamera::kNone;
 };
 
-struct PoseSolverSummary {
+struct SolverSummary {
   int num_frames = 0;
   int num_converged = 0;
   int num_flagged = 0;                                        // too few features or solver failure
@@ -133,12 +133,12 @@ struct PoseSolverSummary {
 };
 
 // The solver DOF vector layout: `skeleton`'s DOF map without root
-// translation. Its size is the length of FrameResult::theta.
+// translation. Its size is the length of FrameSolution::theta.
 int SolverDofCount(const Skeleton& skeleton);
 
 // Solves every frame. Throws InvalidArgument (naming the field) for invalid
 // options or problem data before any solve starts.
-std::vector<FrameResult> SolvePoses(const PoseSolverOptions& options, const PoseProblem& problem,
-                                    PoseSolverSummary* summary);
+std::vector<FrameSolution> SolveFrames(const SolverOptions& options, const PoseProblem& problem,
+                                       SolverSummary* summary);
 
 }  // namespace motionrecon
