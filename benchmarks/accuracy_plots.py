@@ -50,7 +50,7 @@ def joints_plot(kept: dict, title: str, path: Path,
         k = s.joint_index(j)
         for motion, label, style in ((truth, "truth", "k-"), (rec, "reconstruction", "C0-"),
                                      (ref, "timewarped reference", "C1--")):
-            angle = np.degrees(np.linalg.norm(mr.quat_log(motion.rotations[:, k]), axis=1))
+            angle = np.degrees(np.linalg.norm(mr.rotation.quat_log(motion.rotations[:, k]), axis=1))
             ax.plot(t, angle, style, label=label)
         ax.set_ylabel(f"{j} (°)")
     axes[0].legend(fontsize=8, ncol=3)
@@ -67,8 +67,8 @@ def sticks_plot(kept: dict, title: str, path: Path, count: int = 6) -> None:
     rec = kept["rows"]["spacing 1"][0]
     truth = _truth_at(kept, rec)
     s = rec.skeleton
-    p = mr.forward_kinematics(rec)
-    q = mr.forward_kinematics(truth)
+    p = mr.kinematics.forward_kinematics(rec)
+    q = mr.kinematics.forward_kinematics(truth)
     p = p - p[:, :1]
     q = q - q[:, :1]
     r = align_rotation(p, q)

@@ -97,12 +97,13 @@ class PinocchioSkeleton:
         q: list[float] = []
         for j, kind in self.kinds:
             if kind == "free":
-                rot = mr.quat_multiply(self.base_rotations[0], mr.quat_exp(dm.axes(0).T @ theta[3:6]))
+                rot = mr.rotation.quat_multiply(self.base_rotations[0],
+                                                mr.rotation.quat_exp(dm.axes(0).T @ theta[3:6]))
                 q += list(self.base_root + theta[:3]) + [rot[1], rot[2], rot[3], rot[0]]
             elif kind == "translation":
                 q += list(theta[:3])
             elif kind == "ball":
-                inc = mr.quat_exp(dm.axes(j).T @ theta[offsets[j] : offsets[j] + 3])
+                inc = mr.rotation.quat_exp(dm.axes(j).T @ theta[offsets[j] : offsets[j] + 3])
                 q += [inc[1], inc[2], inc[3], inc[0]]
             else:
                 q.append(theta[offsets[j]])

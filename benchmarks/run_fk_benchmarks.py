@@ -156,7 +156,7 @@ def python_side_by_side(blocks: int, block_seconds: float) -> dict[str, dict]:
     model, data, q0 = ps.model, ps.data, ps.neutral
     q = pin.integrate(model, q0, theta)
     q_posed = posed.configuration(theta)
-    k = mr.Kinematics(s)
+    k = mr.kinematics.Kinematics(s)
     pose_root, pose_rots = k.apply_dofs(root, rots, theta)
     names17 = ["Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase", "RightUpLeg", "RightLeg",
                "RightFoot", "RightToeBase", "Neck", "Head", "LeftArm", "LeftForeArm", "LeftHand", "RightArm",

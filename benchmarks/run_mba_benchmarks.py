@@ -4,7 +4,7 @@ Run by ``make bench``. 40 channels (a 40-DOF displacement map) sampled at 24 Hz
 with 0.01 noise on smooth signals, 51 and 3000 samples, finest knot spacing 1 and 4
 samples, evaluated at 120 Hz over the same span. In one run:
   * bench_multilevel_bspline (Google Benchmark, C++),
-  * from Python: motionrecon.MultilevelBSpline.fit + evaluate,
+  * from Python: motionrecon.displacement.MultilevelBSpline.fit + evaluate,
     scipy.interpolate.make_lsq_spline (cubic, knots at the same spacing) and
     scipy.interpolate.make_smoothing_spline (GCV-chosen smoothing, per channel),
 with the fit error of each: RMS against the noise-free signals at the 120 Hz times.
@@ -65,7 +65,7 @@ def python_side_by_side() -> list[dict]:
             h = spacing / 24.0
 
             def ours(t=t, z=z, h=h, dense=dense):
-                return mr.MultilevelBSpline.fit(t, z, h).evaluate(dense)
+                return mr.displacement.MultilevelBSpline.fit(t, z, h).evaluate(dense)
 
             knots = lsq_knots(t, h)
 

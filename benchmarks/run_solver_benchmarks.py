@@ -3,7 +3,7 @@
 Run by ``make bench``. In one run it
   1. runs bench_pose_solver (Google Benchmark: one frame with each strategy / backend /
      dense solver, and the 51-frame clip on 1 and 2 threads),
-  2. solves the same kind of clip from Python with motionrecon.solve_frames and with
+  2. solves the same kind of clip from Python with motionrecon.solver.solve_frames and with
      scipy.optimize.least_squares on the same objective (eq. 5: the same features,
      prior weight, start camera and analytic Jacobian from our FK), frame by frame,
      paired: each frame by both, alternating which goes first, three rounds,
@@ -41,7 +41,7 @@ def clip() -> tuple[mr.Skeleton, np.ndarray, np.ndarray]:
     truth = mr.load_bvh(ROOT / "data" / "mocap" / "cmu_10_01_soccer_kick.bvh")
     ref = mr.load_bvh(ROOT / "data" / "mocap" / "cmu_10_02_soccer_kick.bvh")
     s = truth.skeleton
-    k = mr.Kinematics(s)
+    k = mr.kinematics.Kinematics(s)
     idx = [s.point_index(n) for n in FEATURES]
     rng = np.random.default_rng(42)
     frames = [597 + 5 * (i - 25) for i in range(51)]
@@ -49,7 +49,7 @@ def clip() -> tuple[mr.Skeleton, np.ndarray, np.ndarray]:
     feats = np.zeros((51, len(idx), 2))
     for i, f in enumerate(frames):
         pts = k.forward(np.zeros(3), truth.rotations[f])[idx]
-        feats[i] = mr.project(pts, np.array([0.05, 1.45, 0.0]), 2.4, np.zeros(2))
+        feats[i] = mr.solver.project(pts, np.array([0.05, 1.45, 0.0]), 2.4, np.zeros(2))
     feats += rng.normal(scale=0.002, size=feats.shape)
     return s, ref.rotations[rframes], feats
 
@@ -66,8 +66,8 @@ def right_jacobian(phi: np.ndarray) -> np.ndarray:
     return np.eye(3) - (1 - math.cos(t)) / t**2 * k + (t - math.sin(t)) / t**3 * (k @ k)
 
 
-def scipy_frame(k: mr.Kinematics, idx: list[int], ref: np.ndarray, feats: np.ndarray, start: np.ndarray,
-                omega: float) -> tuple[float, float, int]:
+def scipy_frame(k: mr.kinematics.Kinematics, idx: list[int], ref: np.ndarray, feats: np.ndarray,
+                start: np.ndarray, omega: float) -> tuple[float, float, int]:
     """eq. 5 of one frame with scipy (weak perspective, root feature present).
 
     Returns (seconds, eq13, nfev)."""
@@ -131,13 +131,13 @@ def python_side_by_side() -> dict:
     per_call = []
     for f in range(51):
         t0 = time.perf_counter()
-        mr.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES, num_threads=1)
+        mr.solver.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES, num_threads=1)
         per_call.append(time.perf_counter() - t0)
     t0 = time.perf_counter()
-    whole = mr.solve_frames(s, ref, feats, FEATURES, num_threads=2)
+    whole = mr.solver.solve_frames(s, ref, feats, FEATURES, num_threads=2)
     whole_seconds = time.perf_counter() - t0
-    one = mr.solve_frames(s, ref, feats, FEATURES, num_threads=1)
-    k = mr.Kinematics(s)
+    one = mr.solver.solve_frames(s, ref, feats, FEATURES, num_threads=1)
+    k = mr.kinematics.Kinematics(s)
     idx = [s.point_index(n) for n in FEATURES]
     # Paired: each frame solved by both, alternating which goes first (ABBA), for
     # ROUNDS rounds; ours timed inside C++ around the solve (sol.times), scipy around
@@ -147,8 +147,8 @@ def python_side_by_side() -> dict:
     for _ in range(ROUNDS):
         for f in range(51):
             def ours(f: int = f) -> float:
-                return float(mr.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES,
-                                             num_threads=1).times[0])
+                return float(mr.solver.solve_frames(s, ref[f : f + 1], feats[f : f + 1], FEATURES,
+                                                    num_threads=1).times[0])
 
             def theirs(f: int = f) -> tuple[float, float, int]:
                 return scipy_frame(k, idx, ref[f], feats[f], one.initial_cameras[f], omega)
@@ -200,24 +200,24 @@ def strategies_on_shipped_clips() -> list[dict]:
         truth = mr.load_bvh(ROOT / "data" / "mocap" / video)
         ref = mr.load_bvh(ROOT / "data" / "mocap" / reference)
         s = truth.skeleton
-        k = mr.Kinematics(s)
+        k = mr.kinematics.Kinematics(s)
         idx = [s.point_index(n) for n in FEATURES]
         rng = np.random.default_rng(7)
         vf = [vc + 5 * (i - 25) for i in range(51)]
         rf = [rc + 5 * (i - 25) for i in range(51)]
-        feats = np.stack([mr.project(k.forward(np.zeros(3), truth.rotations[f])[idx],
-                                     np.array([0.05, 1.45, 0.0]), 2.4, np.zeros(2)) for f in vf])
+        feats = np.stack([mr.solver.project(k.forward(np.zeros(3), truth.rotations[f])[idx],
+                                            np.array([0.05, 1.45, 0.0]), 2.4, np.zeros(2)) for f in vf])
         feats += rng.normal(scale=0.002, size=feats.shape)
         row = {"video": video, "reference": reference}
         for strategy in ("joint", "alternating"):
-            sol = mr.solve_frames(s, ref.rotations[rf], feats, FEATURES, strategy=strategy, num_threads=1,
-                                  max_rounds=100)
+            sol = mr.solver.solve_frames(s, ref.rotations[rf], feats, FEATURES, strategy=strategy,
+                                         num_threads=1, max_rounds=100)
             row[strategy] = {
                 "eq13_mean": float(sol.errors.mean()),
                 "objective_mean": float(sol.objectives.mean()),
                 "iterations_mean": float(sol.iterations.mean()),
                 "solve_us_median": float(np.median(sol.times) * 1e6),
-                "converged": int(np.count_nonzero(sol.flags & mr.FrameFlag.CONVERGED)),
+                "converged": int(np.count_nonzero(sol.flags & mr.solver.FrameFlag.CONVERGED)),
             }
         row["reference_eq13_mean"] = float(sol.initial_errors.mean())
         rows.append(row)

@@ -27,7 +27,7 @@ def main() -> int:
     for bvh in sorted((ROOT / "data" / "mocap").glob("*.bvh")):
         motion = mr.load_bvh(bvh)
         keys = load_keytimes(bvh.with_suffix(".keytimes.json"))
-        pos = mr.forward_kinematics(motion)
+        pos = mr.kinematics.forward_kinematics(motion)
         t = np.arange(motion.num_frames) * motion.frame_time
         fig, axes = plt.subplots(2, 1, figsize=(12, 6), sharex=True, dpi=90)
         for foot, color in (("left_foot", "tab:blue"), ("right_foot", "tab:red")):

@@ -189,7 +189,7 @@ set fields by name; see docs/solver.md for what each does.)doc")
       },
       py::arg("skeleton"), py::arg("reference_rotations"), py::arg("features"), py::arg("confidences"),
       py::arg("points"), py::arg("options"), py::arg("initial_cameras") = py::none(),
-      "Low-level entry of motionrecon.solve_frames (use that).");
+      "Low-level entry of motionrecon.solver.solve_frames (use that).");
 
   m.def(
       "project",

@@ -692,7 +692,7 @@ def solve_clip(skeleton: Skeleton, reference_rotations: typing.Any, features: ty
     """
 def solve_frames(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], options: SolverOptions, initial_cameras: typing.Any = None) -> dict:
     """
-    Low-level entry of motionrecon.solve_frames (use that).
+    Low-level entry of motionrecon.solver.solve_frames (use that).
     """
 def solve_point_targets(motion: Motion, frames: typing.Any, points: typing.Any, targets: typing.Any, dofs: typing.Any, iterations: typing.SupportsInt | typing.SupportsIndex = 3, damping: typing.SupportsFloat | typing.SupportsIndex = 0.0001) -> numpy.typing.NDArray[numpy.float64]:
     """

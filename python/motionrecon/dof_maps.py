@@ -24,7 +24,7 @@ from ._core import DofMap, Skeleton
 from ._io import atomic_write_text, read_json
 from .errors import FileFormatError
 
-__all__ = ["dof_map_from_dict", "dof_map_to_dict", "load_dof_map", "save_dof_map"]
+__all__ = ["DofMap", "dof_map_from_dict", "dof_map_to_dict", "load_dof_map", "save_dof_map"]
 
 FORMAT = "motionrecon.dof_map/1"
 

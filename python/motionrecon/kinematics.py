@@ -7,10 +7,10 @@ from collections.abc import Sequence
 import numpy as np
 
 from . import _core
-from ._core import Kinematics, Motion, Skeleton
+from ._core import Kinematics, Motion, SegmentMass, Skeleton
 from .errors import ArgumentTypeError, InvalidArgumentError
 
-__all__ = ["forward_kinematics", "dof_jacobian", "centre_of_mass", "Kinematics"]
+__all__ = ["forward_kinematics", "dof_jacobian", "centre_of_mass", "Kinematics", "SegmentMass"]
 
 
 def forward_kinematics(

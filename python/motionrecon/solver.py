@@ -13,10 +13,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
-from ._core import FrameFlag, Skeleton, SolverOptions
+from ._core import FrameFlag, Skeleton, SolverOptions, project
 from .errors import ArgumentTypeError, InvalidArgumentError
 
-__all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "solve_frames"]
+__all__ = ["FrameFlag", "FrameSolution", "SolverOptions", "project", "solve_frames"]
 
 
 @dataclass(frozen=True)
@@ -28,7 +28,7 @@ class FrameSolution:
     root_rotations: (F, 4) solved root rotations (w, x, y, z).
     camera_rotations (F, 3), gammas (F,), root_images (F, 2): the reduced camera.
     errors / initial_errors: (F,) eq. 13 after solving / at the reference pose and initial camera.
-    Project a solved pose with ``motionrecon.project(points, camera_rotations[f], gammas[f],
+    Project a solved pose with ``motionrecon.solver.project(points, camera_rotations[f], gammas[f],
     root_images[f], focal_length)``.
     """
 

@@ -55,7 +55,7 @@ def test_blender_imports_our_bvh_with_the_same_skeleton_timing_and_positions(tmp
     assert out["bones"] == s.num_joints
     assert (out["frame_start"], out["frame_end"]) == (1, clip.num_frames)
     assert out["fps"] == pytest.approx(clip.fps, rel=1e-3)
-    pos = mr.forward_kinematics(clip)[frame - 1]
+    pos = mr.kinematics.forward_kinematics(clip)[frame - 1]
     for name in ("Hips", "LeftLeg", "RightFoot", "Head", "LeftHand"):
         assert np.allclose(out["heads"][name], pos[s.point_index(name)], atol=1e-4), name
     # A bone ending at an End Site: its tail is the End Site.

@@ -35,7 +35,7 @@ def test_round_trip_reproduces_every_channel(clip: str, tmp_path: Path) -> None:
 def test_cmu_units_frame_time_and_layout(kick: mr.Motion) -> None:
     s = kick.skeleton
     assert s.num_joints == 31 and s.num_end_sites == 7
-    assert s.file_unit == mr.CMU_UNIT_METRES
+    assert s.file_unit == mr.bvh.CMU_UNIT_METRES
     assert kick.frame_time == 0.0083333
     assert s.channels[0] == ["Xposition", "Yposition", "Zposition", "Zrotation", "Yrotation", "Xrotation"]
     # Root position: channel value times the CMU unit.
@@ -100,7 +100,7 @@ def test_euler_rules(tmp_path: Path) -> None:
     assert np.abs(rows[:, 3:6]).max() <= 180.0 + 1e-4
     assert np.abs(rows[:, 4]).max() <= 90.0 + 1e-4
     back = mr.load_bvh(tmp_path / "p.bvh")
-    assert mr.quat_angle(back.rotations, jumps.rotations).max() < 1e-5
+    assert mr.rotation.quat_angle(back.rotations, jumps.rotations).max() < 1e-5
 
 
 def test_written_unit_is_the_callers_choice(tmp_path) -> None:
@@ -136,7 +136,8 @@ def test_every_unit_written_reads_back_in_its_unit(unit, metres, tmp_path):
         back = mr.load_bvh(p)
         assert back.skeleton.file_unit == pytest.approx(metres or m.skeleton.file_unit)
         np.testing.assert_allclose(back.root_positions, m.root_positions, atol=1e-5)
-        np.testing.assert_allclose(mr.Kinematics(back.skeleton).forward(back.root_positions[:3],
-                                                                        back.rotations[:3]),
-                                   mr.Kinematics(m.skeleton).forward(m.root_positions[:3], m.rotations[:3]),
+        np.testing.assert_allclose(mr.kinematics.Kinematics(back.skeleton).forward(back.root_positions[:3],
+                                                                                   back.rotations[:3]),
+                                   mr.kinematics.Kinematics(m.skeleton).forward(m.root_positions[:3],
+                                                                                m.rotations[:3]),
                                    atol=1e-5)

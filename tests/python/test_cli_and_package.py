@@ -52,6 +52,16 @@ def test_info_reports_errors_without_traceback(tmp_path: Path) -> None:
 def test_public_names_exist_and_stubs_ship() -> None:
     for name in mr.__all__:
         assert hasattr(mr, name), name
+    # One name per function: the specialist ones live in their submodule only.
+    for module, name in (("rotation", "quat_exp"), ("kinematics", "forward_kinematics"),
+                         ("displacement", "MultilevelBSpline"), ("solver", "solve_frames"),
+                         ("timewarp", "build_timewarp"), ("dof_maps", "DofMap")):
+        assert callable(getattr(getattr(mr, module), name)), (module, name)
+        assert name not in mr.__all__ and not hasattr(mr, name), name
+    for name in mr.__all__:  # a submodule's names are in its own __all__
+        value = getattr(mr, name)
+        if isinstance(value, type(mr)):
+            assert all(hasattr(value, n) for n in getattr(value, "__all__", [])), name
     pkg = Path(mr.__file__).parent
     assert (pkg / "py.typed").exists()
     assert (pkg / "_core.pyi").exists()
@@ -108,7 +118,7 @@ Frame Time: 0.0333333
     path.write_text(text)
     m = mr.load_bvh(path)
     assert m.skeleton.file_z_up and m.skeleton.file_unit == 0.01  # 170 file units tall: cm
-    p = mr.forward_kinematics(m)[0]  # (points, 3), metres, Y up
+    p = mr.kinematics.forward_kinematics(m)[0]  # (points, 3), metres, Y up
     assert abs((p[:, 1].max() - p[:, 1].min()) - 1.70) < 1e-9
     assert abs(p[:, 2]).max() < 1e-9  # nothing left standing along z
     assert cli.main(["info", str(path)]) == 0

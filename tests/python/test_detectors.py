@@ -157,7 +157,7 @@ def test_virtual_points_join_the_skeleton_for_the_solve() -> None:
     s2 = with_virtual_points(clip.skeleton, clip, ["MidHip", "MidShoulder", "MidEars"])
     assert s2.num_joints == clip.skeleton.num_joints and s2.dof_map.num_dofs == clip.skeleton.dof_map.num_dofs
     aug = mr.Motion(s2, clip.frame_time, clip.root_positions, clip.rotations)
-    p, q = mr.forward_kinematics(aug), mr.forward_kinematics(clip)
+    p, q = mr.kinematics.forward_kinematics(aug), mr.kinematics.forward_kinematics(clip)
     for n in ("MidHip", "MidShoulder", "MidEars"):
         assert np.abs(p[:, s2.point_index(n)] - virtual_point_positions(clip.skeleton, q, n)).max() < 1e-9
     with pytest.raises(mr.InvalidArgumentError, match="virtual point"):

@@ -34,8 +34,8 @@ def test_the_shipped_file_is_the_built_in_cmu_map(skeleton) -> None:
 
 def test_a_map_round_trips_through_its_file(skeleton, tmp_path: Path) -> None:
     knee = [[1.0, 0.0, 0.0]]
-    dm = mr.dof_map_from_dict(skeleton, {"root_translation": False,
-                                         "joints": {"Hips": "ball", "LeftLeg": knee,
+    dm = mr.dof_maps.dof_map_from_dict(skeleton, {"root_translation": False,
+                                                  "joints": {"Hips": "ball", "LeftLeg": knee,
                                                     "RightUpLeg": [[0, 1, 0], [0, 0, 1]]}})
     assert not dm.root_translation
     assert dm.num_dofs == 3 + 1 + 2
@@ -46,7 +46,8 @@ def test_a_map_round_trips_through_its_file(skeleton, tmp_path: Path) -> None:
     assert json.loads(path.read_text())["joints"]["Hips"] == "ball"
     _same_map(mr.load_dof_map(path, skeleton), dm, skeleton.num_joints)
     # And the dict form without a file.
-    _same_map(mr.dof_map_from_dict(skeleton, mr.dof_map_to_dict(skeleton, dm)), dm, skeleton.num_joints)
+    _same_map(mr.dof_maps.dof_map_from_dict(skeleton, mr.dof_maps.dof_map_to_dict(skeleton, dm)), dm,
+              skeleton.num_joints)
 
 
 @pytest.mark.parametrize("spec, message", [
@@ -64,7 +65,7 @@ def test_a_map_round_trips_through_its_file(skeleton, tmp_path: Path) -> None:
 ])
 def test_bad_declarations_name_the_source_and_the_problem(skeleton, spec, message: str) -> None:
     with pytest.raises(mr.FileFormatError, match=message) as info:
-        mr.dof_map_from_dict(skeleton, spec, "maps/bad.json")
+        mr.dof_maps.dof_map_from_dict(skeleton, spec, "maps/bad.json")
     assert str(info.value).startswith("maps/bad.json: ")
     assert info.value.path == "maps/bad.json"
 

@@ -32,18 +32,19 @@ def test_the_bindings_raise_motionrecons_errors(kick) -> None:
     with pytest.raises(ArgumentTypeError, match="float64"):
         _core.quat_exp(np.array(["a", "b", "c"]))
     with pytest.raises(ArgumentTypeError, match="single string"):
-        mr.Kinematics(kick.skeleton).jacobian(np.zeros(3), kick.rotations[0], points="Hips")
+        mr.kinematics.Kinematics(kick.skeleton).jacobian(np.zeros(3), kick.rotations[0], points="Hips")
     with pytest.raises(InvalidArgumentError, match="derivatives"):
-        fit = mr.MultilevelBSpline.fit(np.linspace(0, 1, 10), np.zeros((10, 1)), 0.1)
+        fit = mr.displacement.MultilevelBSpline.fit(np.linspace(0, 1, 10), np.zeros((10, 1)), 0.1)
         fit.evaluate(np.array([0.5]), derivatives=3)
     with pytest.raises(InvalidArgumentError, match="method"):
-        mr.MultilevelBSpline.fit(np.linspace(0, 1, 10), np.zeros((10, 1)), 0.1, method="cubic")
+        mr.displacement.MultilevelBSpline.fit(np.linspace(0, 1, 10), np.zeros((10, 1)), 0.1, method="cubic")
 
 
 def test_the_package_raises_motionrecons_errors(kick) -> None:
     with pytest.raises(InvalidArgumentError, match="scale"):
         mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh", scale=-1.0)
     with pytest.raises(ArgumentTypeError, match="unknown option"):
-        mr.solve_frames(kick.skeleton, kick.rotations[:2], np.zeros((2, 1, 2)), ["Hips"], no_such_option=1)
+        mr.solver.solve_frames(kick.skeleton, kick.rotations[:2], np.zeros((2, 1, 2)), ["Hips"],
+                               no_such_option=1)
     with pytest.raises(MotionreconError, match="features"):
-        mr.solve_frames(kick.skeleton, kick.rotations[:2], np.zeros((2, 3, 2)), ["Hips"])
+        mr.solver.solve_frames(kick.skeleton, kick.rotations[:2], np.zeros((2, 3, 2)), ["Hips"])

@@ -48,7 +48,7 @@ def test_one_rotation_and_a_shift_of_the_whole_clip_are_forgiven(walk: mr.Motion
     r = rot_y(30.0)
     q = quat_of(r)
     rots = walk.rotations.copy()
-    rots[:, 0] = mr.quat_multiply(np.broadcast_to(q, rots[:, 0].shape), rots[:, 0])
+    rots[:, 0] = mr.rotation.quat_multiply(np.broadcast_to(q, rots[:, 0].shape), rots[:, 0])
     turned = moved(walk, walk.root_positions @ r.T + np.array([1.0, 0.0, -2.0]), rots)
     e = evaluate(turned, walk)
     assert e.mpjpe_mm == pytest.approx(0.0, abs=1e-6)
@@ -62,8 +62,8 @@ def test_a_bent_joint_gives_its_angle(walk: mr.Motion) -> None:
     s = walk.skeleton
     j = s.joint_index("LeftForeArm")
     rots = walk.rotations.copy()
-    bend = mr.quat_exp(np.array([np.radians(12.0), 0.0, 0.0]))
-    rots[:, j] = mr.quat_multiply(rots[:, j], np.broadcast_to(bend, rots[:, j].shape))
+    bend = mr.rotation.quat_exp(np.array([np.radians(12.0), 0.0, 0.0]))
+    rots[:, j] = mr.rotation.quat_multiply(rots[:, j], np.broadcast_to(bend, rots[:, j].shape))
     e = evaluate(moved(walk, rotations=rots), walk)
     dof_joints = [k for k in range(1, s.num_joints) if s.dof_map.joint_dofs[k] > 0]
     assert e.joint_angle_deg == pytest.approx(12.0 / len(dof_joints), rel=1e-6)
@@ -73,7 +73,7 @@ def test_a_bent_joint_gives_its_angle(walk: mr.Motion) -> None:
 
 def test_penetration_and_skating_have_their_known_values(walk: mr.Motion) -> None:
     s = walk.skeleton
-    pos = mr.forward_kinematics(walk)
+    pos = mr.kinematics.forward_kinematics(walk)
     feet = [s.point_index(n) for n in ("LeftFoot", "LeftToeBase", "RightFoot", "RightToeBase")]
     drop = 0.2
     e = evaluate(moved(walk, roots=walk.root_positions - [0.0, drop, 0.0]), walk)

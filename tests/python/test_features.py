@@ -47,7 +47,7 @@ def test_synthetic_features_project_the_clip_through_the_camera(kick: mr.Motion)
     # plus distance along the view direction, looking at the root.
     t = 1.0 + 10 / 30.0
     root, rot = kick.sample(np.array([t]))
-    world = mr.forward_kinematics(kick.skeleton, root[0], rot[0])
+    world = mr.kinematics.forward_kinematics(kick.skeleton, root[0], rot[0])
     idx = [kick.skeleton.point_index(n) for n in CMU_FEATURE_POINTS]
     az, el = math.radians(30.0), math.radians(5.0)
     back = np.array([math.sin(az) * math.cos(el), math.sin(el), math.cos(az) * math.cos(el)])

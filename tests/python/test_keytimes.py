@@ -50,7 +50,7 @@ def test_kick_impact_lies_in_the_kicking_foots_swing_at_its_fastest(clip: str) -
     t = g.times[g.events.index("impact")]
     assert not any(a <= t <= b for a, b in g.contact_intervals(motion.duration))
     # The toe moves faster at the impact than at any contact of either foot.
-    kin = mr.Kinematics(motion.skeleton)
+    kin = mr.kinematics.Kinematics(motion.skeleton)
     toe = motion.skeleton.point_index("RightToeBase" if "RightFoot" in g.joints else "LeftToeBase")
     f = round(t * motion.fps)
     p = np.array([kin.forward(motion.root_positions[i], motion.rotations[i])[toe] for i in (f - 1, f + 1)])
@@ -66,7 +66,7 @@ def test_detected_walk_contacts_alternate_and_hold_the_foot_still() -> None:
     for name in ("left_foot", "right_foot"):
         assert k.groups[name].events.count("strike") >= 3
     # During each complete detected contact (strike to off) the toe slides less than 10 cm.
-    kin = mr.Kinematics(motion.skeleton)
+    kin = mr.kinematics.Kinematics(motion.skeleton)
     toe = motion.skeleton.point_index("LeftToeBase")
     pos = np.array([kin.forward(motion.root_positions[f], motion.rotations[f])[toe]
                     for f in range(len(motion))])

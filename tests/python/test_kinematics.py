@@ -39,26 +39,26 @@ def independent_fk(path, frames: list[int]) -> np.ndarray:
 def test_fk_matches_independent_computation(clip: str) -> None:
     motion = mr.load_bvh(MOCAP / clip)
     frames = list(range(0, motion.num_frames, max(1, motion.num_frames // 25)))
-    ours = mr.forward_kinematics(motion)[frames]
+    ours = mr.kinematics.forward_kinematics(motion)[frames]
     np.testing.assert_allclose(ours, independent_fk(MOCAP / clip, frames), atol=1e-10)
 
 
 def test_single_pose_and_batch_agree(kick: mr.Motion) -> None:
     s = kick.skeleton
-    all_frames = mr.forward_kinematics(kick)
-    one = mr.forward_kinematics(s, kick.root_positions[7], kick.rotations[7])
+    all_frames = mr.kinematics.forward_kinematics(kick)
+    one = mr.kinematics.forward_kinematics(s, kick.root_positions[7], kick.rotations[7])
     np.testing.assert_array_equal(one, all_frames[7])
-    batch = mr.forward_kinematics(s, kick.root_positions[3:9], kick.rotations[3:9])
+    batch = mr.kinematics.forward_kinematics(s, kick.root_positions[3:9], kick.rotations[3:9])
     np.testing.assert_array_equal(batch, all_frames[3:9])
     assert all_frames.shape == (kick.num_frames, 38, 3)
 
 
 def test_strided_and_float32_inputs_work(kick: mr.Motion) -> None:
     s = kick.skeleton
-    k = mr.Kinematics(s)
+    k = mr.kinematics.Kinematics(s)
     roots = kick.root_positions[1:21:2]  # a strided view of a copy
     rots = kick.rotations[1:21:2]
-    expect = mr.forward_kinematics(kick)[1:21:2]
+    expect = mr.kinematics.forward_kinematics(kick)[1:21:2]
     np.testing.assert_allclose(k.forward(roots, rots), expect, atol=1e-14)
     # Quaternions with the last axis reversed and re-reversed: negative strides.
     flipped = rots[..., ::-1][..., ::-1]
@@ -68,7 +68,7 @@ def test_strided_and_float32_inputs_work(kick: mr.Motion) -> None:
 
 
 def test_bad_shapes_and_values_are_rejected(kick: mr.Motion) -> None:
-    k = mr.Kinematics(kick.skeleton)
+    k = mr.kinematics.Kinematics(kick.skeleton)
     r, q = kick.root_positions[1], kick.rotations[1]
     with pytest.raises(ValueError, match=r"\(31, 4\)"):
         k.forward(r, q[:, :3])
@@ -94,10 +94,10 @@ def test_bad_shapes_and_values_are_rejected(kick: mr.Motion) -> None:
         k.jacobian(r, q, None, [None])
     np.testing.assert_array_equal(k.jacobian(r, q, None, [np.int64(3)])[0], k.jacobian(r, q, None, [3])[0])
     with pytest.raises(ValueError, match="either a Motion"):
-        mr.forward_kinematics(kick, r, q)
+        mr.kinematics.forward_kinematics(kick, r, q)
 
 
-def numeric_jacobian(k: mr.Kinematics, root, rots, theta, points, h=1e-6) -> np.ndarray:
+def numeric_jacobian(k: mr.kinematics.Kinematics, root, rots, theta, points, h=1e-6) -> np.ndarray:
     cols = []
     for i in range(len(theta)):
         d = np.zeros_like(theta)
@@ -111,7 +111,7 @@ def numeric_jacobian(k: mr.Kinematics, root, rots, theta, points, h=1e-6) -> np.
 @pytest.mark.parametrize("frame", [0, 150, 597])  # T-pose (straight hinges), standing, ball impact
 def test_jacobian_matches_finite_differences(kick: mr.Motion, frame: int) -> None:
     s = kick.skeleton
-    k = mr.Kinematics(s)
+    k = mr.kinematics.Kinematics(s)
     rng = np.random.default_rng(frame)
     points = [s.point_index(n) for n in ("LeftToeBase_End", "Head_End", "RightHand", "LeftLeg", "Hips")]
     for theta in (np.zeros(40), rng.uniform(-0.8, 0.8, 40)):
@@ -125,7 +125,8 @@ def test_jacobian_matches_finite_differences(kick: mr.Motion, frame: int) -> Non
 
 def test_jacobian_structure(kick: mr.Motion) -> None:
     s = kick.skeleton
-    _, jac = mr.dof_jacobian(s, kick.root_positions[9], kick.rotations[9], points=["Hips", "LeftToeBase_End"])
+    _, jac = mr.kinematics.dof_jacobian(s, kick.root_positions[9], kick.rotations[9],
+                                        points=["Hips", "LeftToeBase_End"])
     np.testing.assert_array_equal(jac[0, :, :3], np.eye(3))  # root translation moves every point 1:1
     assert np.count_nonzero(jac[0, :, 3:]) == 0  # the root's own rotation does not move it
     offsets = s.dof_map.joint_offsets
@@ -135,13 +136,13 @@ def test_jacobian_structure(kick: mr.Motion) -> None:
 
 
 def test_dof_axes_are_unit_and_follow_the_pose(kick: mr.Motion) -> None:
-    k = mr.Kinematics(kick.skeleton)
+    k = mr.kinematics.Kinematics(kick.skeleton)
     axes = k.dof_axes(kick.root_positions[4], kick.rotations[4])
     np.testing.assert_allclose(np.linalg.norm(axes, axis=1), 1.0, atol=1e-12)
 
 
 def test_centre_of_mass(walk: mr.Motion) -> None:
-    com = mr.centre_of_mass(walk)
+    com = mr.kinematics.centre_of_mass(walk)
     assert com.shape == (walk.num_frames, 3)
     hips = walk.root_positions
     # During a walk the centre of mass stays within ~20 cm of the pelvis and
@@ -150,20 +151,20 @@ def test_centre_of_mass(walk: mr.Motion) -> None:
     travel_com = np.linalg.norm(com[-1] - com[1])
     travel_hips = np.linalg.norm(hips[-1] - hips[1])
     assert abs(travel_com - travel_hips) < 0.1
-    k = mr.Kinematics(walk.skeleton)
+    k = mr.kinematics.Kinematics(walk.skeleton)
     np.testing.assert_allclose(k.centre_of_mass(walk.root_positions[50], walk.rotations[50]), com[50])
 
 
 def test_orientations(kick: mr.Motion) -> None:
     s = kick.skeleton
-    k = mr.Kinematics(s)
+    k = mr.kinematics.Kinematics(s)
     pos, rot = k.forward(kick.root_positions[40], kick.rotations[40], orientations=True)
     assert pos.shape == (38, 3) and rot.shape == (38, 4)
     np.testing.assert_array_equal(pos, k.forward(kick.root_positions[40], kick.rotations[40]))
     # World rotation of a child = parent's world rotation * its local rotation.
     knee, hip = s.joint_index("LeftLeg"), s.joint_index("LeftUpLeg")
-    expect = mr.quat_multiply(rot[hip], kick.rotations[40, knee])
-    assert mr.quat_angle(rot[knee], expect) < 1e-12
+    expect = mr.rotation.quat_multiply(rot[hip], kick.rotations[40, knee])
+    assert mr.rotation.quat_angle(rot[knee], expect) < 1e-12
     # The offset to a child is rotated by the parent's world rotation.
     foot = s.joint_index("LeftFoot")
     w = Rotation.from_quat(rot[knee][[1, 2, 3, 0]])
@@ -176,8 +177,8 @@ def test_orientations(kick: mr.Motion) -> None:
 
 def test_none_and_single_string_are_rejected(kick: mr.Motion) -> None:
     with pytest.raises((TypeError, ValueError)):
-        mr.Kinematics(None)  # type: ignore[arg-type]
-    k = mr.Kinematics(kick.skeleton)
+        mr.kinematics.Kinematics(None)  # type: ignore[arg-type]
+    k = mr.kinematics.Kinematics(kick.skeleton)
     with pytest.raises(TypeError, match="single string"):
         k.jacobian(kick.root_positions[0], kick.rotations[0], None, "LeftLeg")  # type: ignore[arg-type]
 
@@ -185,7 +186,7 @@ def test_none_and_single_string_are_rejected(kick: mr.Motion) -> None:
 def test_long_batches_do_not_share_the_workspace(kick: mr.Motion) -> None:
     import threading
 
-    k = mr.Kinematics(kick.skeleton)
+    k = mr.kinematics.Kinematics(kick.skeleton)
     expect = k.forward(kick.root_positions[:400], kick.rotations[:400])
     results: list[np.ndarray] = []
 

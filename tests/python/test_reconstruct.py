@@ -67,7 +67,7 @@ def test_stance_feet_stay_planted_and_above_the_ground(kick) -> None:
     _, feats, vk, r = kick
     m = r.motion
     s = m.skeleton
-    pos = mr.forward_kinematics(m)
+    pos = mr.kinematics.forward_kinematics(m)
     t = np.arange(m.num_frames) * m.frame_time
     feet = {"left_foot": ["LeftFoot", "LeftToeBase"], "right_foot": ["RightFoot", "RightToeBase"]}
     checked = 0
@@ -95,7 +95,7 @@ def test_flight_follows_gravity() -> None:
     r = reconstruct(clip_range(jumps, 1.6, 2.6), feats, rk, vk)
     assert len(r.root_info["flights"]) == 1
     a, b = r.root_info["flights"][0]
-    cog = mr.centre_of_mass(r.motion)
+    cog = mr.kinematics.centre_of_mass(r.motion)
     t = np.arange(r.motion.num_frames) * r.motion.frame_time
     inside = (t > a + 0.02) & (t < b - 0.02)
     c = np.polyfit(t[inside], cog[inside, 1], 2)
@@ -169,7 +169,7 @@ def _renamed_rig(tmp_path: Path, clip: str = "cmu_10_04_walk"):
     for g in keys["groups"].values():
         g["joints"] = ["mixamorig:" + j for j in g["joints"]]
     (tmp_path / "rig.keytimes.json").write_text(json.dumps(keys))
-    motion = mr.load_bvh(bvh, scale=mr.CMU_UNIT_METRES)  # (CMU units: inferred from CMU names only)
+    motion = mr.load_bvh(bvh, scale=mr.bvh.CMU_UNIT_METRES)  # (CMU units: inferred from CMU names only)
     names = [n for n in motion.skeleton.point_names if not n.endswith("_End")][:17]
     feats = synthesize_features(motion, fps=25.0, start=1.0, end=2.0, points=names)
     return bvh, motion, mr.load_keytimes(tmp_path / "rig.keytimes.json", motion.skeleton), feats
@@ -194,7 +194,7 @@ def test_a_rig_without_the_default_feet_is_told_how_to_fix_it(tmp_path: Path) ->
     out = tmp_path / "out"
     proc = subprocess.run([sys.executable, "-m", "motionrecon", "reconstruct", "--reference", str(bvh),
                            "--features", str(feats_path), "--keytimes", str(video_keys),
-                           "--reference-range", "1.0:2.0", "--scale", str(mr.CMU_UNIT_METRES),
+                           "--reference-range", "1.0:2.0", "--scale", str(mr.bvh.CMU_UNIT_METRES),
                            "--out", str(out)],
                           capture_output=True, text=True)
     assert proc.returncode == 1, proc.stderr
@@ -235,7 +235,7 @@ def test_the_command_line_runs_a_rig_other_than_cmus_with_a_feet_file(tmp_path: 
             for side, spec in mr.keytimes.CMU_FEET.items()}
     feet_file = tmp_path / "feet.json"
     feet_file.write_text(json.dumps(feet))
-    scale = ["--scale", str(mr.CMU_UNIT_METRES)]
+    scale = ["--scale", str(mr.bvh.CMU_UNIT_METRES)]
 
     def run(*args):
         return subprocess.run([sys.executable, "-m", "motionrecon", *args], capture_output=True, text=True)
@@ -261,7 +261,7 @@ def test_the_command_line_runs_a_rig_other_than_cmus_with_a_feet_file(tmp_path: 
                "--keytimes", str(video / "keytimes.json"), "--reference-range", "1.0:2.0",
                "--feet", str(feet_file), "--focal", "2", "--no-figures", "--quiet", "--out", str(out))
     assert proc.returncode == 0, proc.stderr
-    result = mr.load_bvh(out / "motion.bvh", scale=mr.CMU_UNIT_METRES)  # written in the file's unit
+    result = mr.load_bvh(out / "motion.bvh", scale=mr.bvh.CMU_UNIT_METRES)  # written in the file's unit
     assert result.skeleton.joint_names[0] == "mixamorig:Hips" and result.num_frames > 100
     for bad in (",", "mixamorig:Hips,mixamorig:Hips", "mixamorig:Hips,Nose"):
         proc = run("synth", "--motion", str(bvh), *scale, "--points", bad, "--feet", str(feet_file),

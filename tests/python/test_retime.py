@@ -22,7 +22,7 @@ def kick():
     rk = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
     vk = mr.load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
-    warp = mr.build_timewarp(rk, vk, reference.duration, 1.2, reference.skeleton)
+    warp = mr.timewarp.build_timewarp(rk, vk, reference.duration, 1.2, reference.skeleton)
     return reference, rk, vk, warp
 
 
@@ -157,7 +157,7 @@ def test_a_reference_at_the_videos_rate_still_shifts(kick) -> None:
     # max_rate allows, so the shifts step by max_rate video frames' time instead.
     reference, _, _, warp = kick
     slow = reference.resample(30.0)
-    warp = mr.build_timewarp(*kick[1:3], slow.duration, 1.2, slow.skeleton)
+    warp = mr.timewarp.build_timewarp(*kick[1:3], slow.duration, 1.2, slow.skeleton)
     times = np.arange(37) / 30.0
     def late(t):
         return 0.08 * np.sin(np.pi * t / 1.2) ** 2

@@ -68,7 +68,7 @@ def test_the_stance_feet_stay_put_and_above_the_ground() -> None:
         # IK the slide is under a millimetre.
         assert before["feet"][foot]["max_slide_m"] > 0.03, (foot, before["feet"][foot])
         assert info["feet"][foot]["max_slide_m"] < 0.002, (foot, info["feet"][foot])
-    pos = mr.forward_kinematics(out)
+    pos = mr.kinematics.forward_kinematics(out)
     foot_points = [walk.skeleton.point_index(p) for pts in feet.values() for p in pts]
     assert pos[:, foot_points, 1].min() >= -1e-9  # nothing below the ground
     assert out.num_frames == walk.num_frames

@@ -21,7 +21,7 @@ def test_cmu_skeleton_properties(kick: mr.Motion) -> None:
     assert len(s.point_names) == 38
     assert s.dof_map.num_dofs == 40
     assert sum(m.fraction for m in s.segment_masses) == pytest.approx(1.0)
-    np.testing.assert_allclose(s.offsets[3], np.array([2.44396, -6.71474, 0.0]) * mr.CMU_UNIT_METRES)
+    np.testing.assert_allclose(s.offsets[3], np.array([2.44396, -6.71474, 0.0]) * mr.bvh.CMU_UNIT_METRES)
 
 
 def test_shipped_dof_map_file_is_the_builtin_map(kick: mr.Motion) -> None:
@@ -38,11 +38,11 @@ def test_declare_another_dof_map(kick: mr.Motion, tmp_path: Path) -> None:
     s = kick.skeleton
     spec = {"root_translation": False, "joints": {"Hips": "ball", "LeftLeg": [[1, 0, 0]],
                                                   "Neck": [[1, 0, 0], [0, 0, 1]]}}
-    dm = mr.dof_map_from_dict(s, spec)
+    dm = mr.dof_maps.dof_map_from_dict(s, spec)
     assert dm.num_dofs == 6 and not dm.root_translation
     s2 = s.with_dof_map(dm)
     assert s2.dof_map.num_dofs == 6 and s.dof_map.num_dofs == 40  # s is unchanged
-    _, jac = mr.dof_jacobian(s2, kick.root_positions[1], kick.rotations[1])
+    _, jac = mr.kinematics.dof_jacobian(s2, kick.root_positions[1], kick.rotations[1])
     assert jac.shape == (38, 3, 6)
     mr.save_dof_map(tmp_path / "map.json", s2)
     again = mr.load_dof_map(tmp_path / "map.json", s)
@@ -50,7 +50,7 @@ def test_declare_another_dof_map(kick: mr.Motion, tmp_path: Path) -> None:
     # In code, without JSON:
     axes = [None] * s.num_joints
     axes[s.joint_index("RightLeg")] = np.array([[0.0, 1.0, 0.0]])
-    assert mr.DofMap(True, axes).num_dofs == 4
+    assert mr.dof_maps.DofMap(True, axes).num_dofs == 4
 
 
 @pytest.mark.parametrize(
@@ -67,7 +67,7 @@ def test_declare_another_dof_map(kick: mr.Motion, tmp_path: Path) -> None:
 )
 def test_bad_dof_map(kick: mr.Motion, spec: dict, says: str) -> None:
     with pytest.raises(mr.FileFormatError, match=says):
-        mr.dof_map_from_dict(kick.skeleton, spec, "map.json")
+        mr.dof_maps.dof_map_from_dict(kick.skeleton, spec, "map.json")
 
 
 def test_bad_dof_map_file(kick: mr.Motion, tmp_path: Path) -> None:
