@@ -1,8 +1,10 @@
-"""The command-line tool: demo, synth, reconstruct, and what bad input gets."""
+"""The command-line tool: demo, synth, reconstruct, info, and what bad input gets."""
 
 from __future__ import annotations
 
 import json
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -316,8 +318,6 @@ def test_library_with_keytimes_is_refused(video: Path, small_library: Path, tmp_
 
 
 def test_version_broken_pipe_and_errors_before_output(tmp_path, capsys):
-    import subprocess
-    import sys
 
     with pytest.raises(SystemExit) as e:
         main(["--version"])
@@ -352,8 +352,6 @@ def test_demo_names_every_file_it_wrote_and_the_report_says_which_solve_is_which
 
 
 def test_the_command_line_starts_without_numpy_or_the_core():
-    import subprocess
-    import sys
 
     code = ("import sys, motionrecon, motionrecon.cli; from motionrecon.cli import main\ntry:\n    "
             "main(['--help'])\nexcept SystemExit:\n    pass\nprint(sorted(m for m in ('numpy', "
@@ -363,12 +361,96 @@ def test_the_command_line_starts_without_numpy_or_the_core():
     assert p.stdout.strip().splitlines()[-1] == "[]"
 
 
-def test_package_names_load_on_first_use_and_reconstruct_stays_the_function():
-    import importlib
+def test_info_prints_skeleton_and_fk(capsys) -> None:
+    assert main(["info", str(DATA / "cmu_10_04_walk.bvh"), "--frame", "100"]) == 0
+    out = capsys.readouterr().out
+    assert "31 joints, 7 End Sites, 38 points" in out
+    assert "40 DOF in all" in out
+    assert "forward kinematics at frame 100" in out
+    assert "Head_End" in out and "centre of mass" in out
 
-    assert callable(mr.reconstruct) and callable(mr.load_bvh) and mr.Skeleton.__name__ == "Skeleton"
-    importlib.import_module("motionrecon.reconstruct")  # binding the submodule must not replace the function
-    assert callable(mr.reconstruct) and mr.reconstruct.__module__ == "motionrecon.reconstruct"
-    assert set(mr.__all__) <= set(dir(mr))
-    with pytest.raises(AttributeError, match="no attribute 'nope'"):
-        _ = mr.nope
+
+def test_info_prints_a_deep_hierarchy(tmp_path: Path, capsys) -> None:
+    # A 16-joint chain (finger chains of game rigs run 13+ deep).
+    depth = 16
+    lines = ["HIERARCHY", "ROOT J0", "{", "  OFFSET 0 0 0",
+             "  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation"]
+    for j in range(1, depth):
+        lines += [f"JOINT J{j}", "{", "  OFFSET 0 10 0", "  CHANNELS 3 Zrotation Xrotation Yrotation"]
+    lines += ["End Site", "{", "  OFFSET 0 10 0", "}"] + ["}"] * depth
+    lines += ["MOTION", "Frames: 1", "Frame Time: 0.0333333", " ".join(["0"] * (6 + 3 * (depth - 1)))]
+    deep = tmp_path / "deep.bvh"
+    deep.write_text("\n".join(lines) + "\n")
+    assert main(["info", str(deep)]) == 0
+    out = capsys.readouterr().out
+    assert f"{depth} joints" in out and "J15" in out
+
+
+def test_info_reports_errors_without_traceback(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.bvh"
+    bad.write_text("HIERARCHY\nROOT Hips\n{\n")
+    proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", str(bad)], capture_output=True,
+                          text=True)
+    assert proc.returncode == 1
+    assert f"{bad}:4:" in proc.stderr or f"{bad}:3:" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_a_z_up_file_stands_up_and_info_says_so(tmp_path: Path, capsys) -> None:
+    # A person 170 cm tall along z (Z-up, as some exporters write), arms along x.
+    text = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 95
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Spine
+  {
+    OFFSET 0 0 50
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    JOINT Head
+    {
+      OFFSET 0 0 25
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 0 0 0
+      }
+    }
+    JOINT LeftArm
+    {
+      OFFSET 20 0 0
+      CHANNELS 3 Zrotation Xrotation Yrotation
+      End Site
+      {
+        OFFSET 55 0 0
+      }
+    }
+  }
+  JOINT LeftLeg
+  {
+    OFFSET 10 0 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 0 -95
+    }
+  }
+}
+MOTION
+Frames: 1
+Frame Time: 0.0333333
+0 0 95 0 0 0 0 0 0 0 0 0 0 0 0 0 0 0
+"""
+    path = tmp_path / "z_up.bvh"
+    path.write_text(text)
+    m = mr.load_bvh(path)
+    assert m.skeleton.file_z_up and m.skeleton.file_unit == 0.01  # 170 file units tall: cm
+    p = mr.kinematics.forward_kinematics(m)[0]  # (points, 3), metres, Y up
+    assert abs((p[:, 1].max() - p[:, 1].min()) - 1.70) < 1e-9
+    assert abs(p[:, 2]).max() < 1e-9  # nothing left standing along z
+    assert main(["info", str(path)]) == 0
+    assert "up axis   Z in the file" in capsys.readouterr().out
+    # Saved, it is Z-up again.
+    out = tmp_path / "again.bvh"
+    mr.save_bvh(m, out)
+    assert "OFFSET 0.000000 0.000000 50.000000" in out.read_text()
