@@ -16,5 +16,5 @@ from ._core import (
     smooth_dof_displacement,
 )
 
-__all__ = ["MultilevelBSpline", "add_displacement", "add_dof_displacement", "displacement", "dof_displacement",
-           "smooth_dof_displacement"]
+__all__ = ["MultilevelBSpline", "add_displacement", "add_dof_displacement", "displacement",
+           "dof_displacement", "smooth_dof_displacement"]
