@@ -215,6 +215,16 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
           "with_dof_map", [](const Skeleton& s, const DofMap& d) { return Share(s.WithDofMap(d)); },
           py::arg("dof_map"), "A new skeleton with another DOF map.")
       .def(
+          "with_de_leva_masses",
+          [](const Skeleton& s, const std::unordered_map<std::string, std::string>& names) {
+            return Share(s.WithSegmentMasses(DeLevaSegmentMasses(s, names)));
+          },
+          py::arg("names"),
+          "A new skeleton with de Leva's segment masses (docs/anthropometry.md) on its points: names maps "
+          "the CMU point names of the table (Head, Head_End, Neck, Spine, LeftUpLeg, LeftLeg, LeftFoot, "
+          "LeftToeBase_End, LeftArm, LeftForeArm, LeftHand, LeftFingerBase, LeftHandIndex1, and the Right "
+          "ones) to this skeleton's; a name without an entry is looked up as it is.")
+      .def(
           "scaled", [](const Skeleton& s, double f) { return Share(s.Scaled(f)); }, py::arg("factor"),
           "A new skeleton with every length multiplied by factor.")
       .def(

@@ -322,54 +322,100 @@ DofMap DefaultDofMap(const Skeleton& skeleton) {
   return DofMap(true, std::move(axes));
 }
 
+namespace {
+
+// de Leva (1996), "Adjustments to Zatsiorsky-Seluyanov's segment inertia
+// parameters", J. Biomech. 29(9), Table 4, male: mass fraction and centre of
+// mass as a fraction of the way from the proximal to the distal point. The
+// mapping onto CMU points is ours (docs/anthropometry.md).
+struct DeLevaRow {
+  const char* name;
+  const char* body;
+  const char* proximal;
+  const char* distal;  // "mid" = midpoint of both hip joints
+  double fraction;
+  double com;
+};
+constexpr DeLevaRow kDeLeva[] = {
+    {"head", "Head", "Head_End", "Neck", 0.0694, 0.5976},
+    {"trunk", "Spine", "Neck", "mid", 0.4346, 0.4486},
+    {"left_upper_arm", "LeftArm", "LeftArm", "LeftForeArm", 0.0271, 0.5772},
+    {"left_forearm", "LeftForeArm", "LeftForeArm", "LeftHand", 0.0162, 0.4574},
+    {"left_hand", "LeftFingerBase", "LeftFingerBase", "LeftHandIndex1", 0.0061, 0.7900},
+    {"right_upper_arm", "RightArm", "RightArm", "RightForeArm", 0.0271, 0.5772},
+    {"right_forearm", "RightForeArm", "RightForeArm", "RightHand", 0.0162, 0.4574},
+    {"right_hand", "RightFingerBase", "RightFingerBase", "RightHandIndex1", 0.0061, 0.7900},
+    {"left_thigh", "LeftUpLeg", "LeftUpLeg", "LeftLeg", 0.1416, 0.4095},
+    {"left_shank", "LeftLeg", "LeftLeg", "LeftFoot", 0.0433, 0.4459},
+    {"left_foot", "LeftFoot", "LeftFoot", "LeftToeBase_End", 0.0137, 0.4415},
+    {"right_thigh", "RightUpLeg", "RightUpLeg", "RightLeg", 0.1416, 0.4095},
+    {"right_shank", "RightLeg", "RightLeg", "RightFoot", 0.0433, 0.4459},
+    {"right_foot", "RightFoot", "RightFoot", "RightToeBase_End", 0.0137, 0.4415},
+};
+
+// The table's rows on `skeleton`, its points found by `find` (a CMU name -> a point, or
+// -1); false (and `missing` set to the CMU name) when one is not found.
+template <typename Find>
+bool DeLevaRows(const Skeleton& skeleton, Find find, std::vector<SegmentMass>* out, std::string* missing) {
+  const std::vector<Vec3> rest = skeleton.RestPositions();
+  auto one = [&](const char* name, Vec3* at) {
+    const int p = find(name);
+    if (p < 0) *missing = name;
+    if (p >= 0) *at = rest[p];
+    return p >= 0;
+  };
+  auto point = [&](const char* name, Vec3* at) {
+    if (std::string(name) != "mid") return one(name, at);
+    Vec3 left, right;
+    if (!one("LeftUpLeg", &left) || !one("RightUpLeg", &right)) return false;
+    *at = 0.5 * (left + right);
+    return true;
+  };
+  out->clear();
+  for (const DeLevaRow& r : kDeLeva) {
+    Vec3 a, b;
+    if (!point(r.proximal, &a) || !point(r.distal, &b)) return false;
+    const int body = find(r.body);
+    if (body < 0 || body >= skeleton.num_joints()) {
+      *missing = r.body;
+      return false;
+    }
+    // Rest rotations are the identity, so world = local orientation here.
+    out->push_back({r.name, body, a + r.com * (b - a) - rest[body], r.fraction});
+  }
+  return true;
+}
+
+}  // namespace
+
 std::vector<SegmentMass> DeLevaSegmentMasses(const Skeleton& skeleton) {
   if (!IsCmuSkeleton(skeleton)) return {};
-  // de Leva (1996), "Adjustments to Zatsiorsky-Seluyanov's segment inertia
-  // parameters", J. Biomech. 29(9), Table 4, male: mass fraction and centre
-  // of mass as a fraction of the way from the proximal to the distal point.
-  // The mapping onto CMU points is ours (docs/anthropometry.md).
-  struct Row {
-    const char* name;
-    const char* body;
-    const char* proximal;
-    const char* distal;  // "mid" = midpoint of both hip joints
-    double fraction;
-    double com;
-  };
-  static const Row kRows[] = {
-      {"head", "Head", "Head_End", "Neck", 0.0694, 0.5976},
-      {"trunk", "Spine", "Neck", "mid", 0.4346, 0.4486},
-      {"left_upper_arm", "LeftArm", "LeftArm", "LeftForeArm", 0.0271, 0.5772},
-      {"left_forearm", "LeftForeArm", "LeftForeArm", "LeftHand", 0.0162, 0.4574},
-      {"left_hand", "LeftFingerBase", "LeftFingerBase", "LeftHandIndex1", 0.0061, 0.7900},
-      {"right_upper_arm", "RightArm", "RightArm", "RightForeArm", 0.0271, 0.5772},
-      {"right_forearm", "RightForeArm", "RightForeArm", "RightHand", 0.0162, 0.4574},
-      {"right_hand", "RightFingerBase", "RightFingerBase", "RightHandIndex1", 0.0061, 0.7900},
-      {"left_thigh", "LeftUpLeg", "LeftUpLeg", "LeftLeg", 0.1416, 0.4095},
-      {"left_shank", "LeftLeg", "LeftLeg", "LeftFoot", 0.0433, 0.4459},
-      {"left_foot", "LeftFoot", "LeftFoot", "LeftToeBase_End", 0.0137, 0.4415},
-      {"right_thigh", "RightUpLeg", "RightUpLeg", "RightLeg", 0.1416, 0.4095},
-      {"right_shank", "RightLeg", "RightLeg", "RightFoot", 0.0433, 0.4459},
-      {"right_foot", "RightFoot", "RightFoot", "RightToeBase_End", 0.0137, 0.4415},
-  };
-  const std::vector<Vec3> rest = skeleton.RestPositions();
-  auto point = [&](const std::string& name) -> Vec3 {
-    if (name == "mid") {
-      return 0.5 * (rest[skeleton.JointIndex("LeftUpLeg")] + rest[skeleton.JointIndex("RightUpLeg")]);
-    }
+  auto find = [&](const std::string& name) {
     // The finger joints may carry their 2008 names.
     int p = skeleton.FindPoint(name);
     if (p < 0 && name == "LeftHandIndex1") p = skeleton.FindPoint("LFingers");
     if (p < 0 && name == "RightHandIndex1") p = skeleton.FindPoint("RFingers");
-    return p < 0 ? Vec3(NAN) : rest[p];
+    return p;
   };
   std::vector<SegmentMass> out;
-  for (const Row& r : kRows) {
-    const Vec3 a = point(r.proximal), b = point(r.distal);
-    const int body = skeleton.FindJoint(r.body);
-    if (body < 0 || !std::isfinite(a.x) || !std::isfinite(b.x)) return {};  // unexpected layout
-    // Rest rotations are the identity, so world = local orientation here.
-    out.push_back({r.name, body, a + r.com * (b - a) - rest[body], r.fraction});
+  std::string missing;
+  return DeLevaRows(skeleton, find, &out, &missing) ? out : std::vector<SegmentMass>{};  // unexpected layout
+}
+
+std::vector<SegmentMass> DeLevaSegmentMasses(const Skeleton& skeleton,
+                                             const std::unordered_map<std::string, std::string>& names) {
+  auto find = [&](const std::string& name) {
+    const auto it = names.find(name);
+    return skeleton.FindPoint(it == names.end() ? name : it->second);
+  };
+  std::vector<SegmentMass> out;
+  std::string missing;
+  if (!DeLevaRows(skeleton, find, &out, &missing)) {
+    const auto it = names.find(missing);
+    throw InvalidArgument("segment masses: the skeleton has no " +
+                          (it == names.end() ? "point '" + missing + "'" : "point '" + it->second + "'") +
+                          " for de Leva's table (the CMU point '" + missing +
+                          "'); name the rig's point for it");
   }
   return out;
 }

@@ -94,6 +94,10 @@ class Skeleton:
         """
         A new skeleton with every length multiplied by factor.
         """
+    def with_de_leva_masses(self, names: collections.abc.Mapping[str, str]) -> Skeleton:
+        """
+        A new skeleton with de Leva's segment masses (docs/anthropometry.md) on its points: names maps the CMU point names of the table (Head, Head_End, Neck, Spine, LeftUpLeg, LeftLeg, LeftFoot, LeftToeBase_End, LeftArm, LeftForeArm, LeftHand, LeftFingerBase, LeftHandIndex1, and the Right ones) to this skeleton's; a name without an entry is looked up as it is.
+        """
     def with_dof_map(self, dof_map: DofMap) -> Skeleton:
         """
         A new skeleton with another DOF map.

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <unordered_map>
 
 #include "motionrecon/bvh.h"
 #include "motionrecon/status.h"
@@ -164,6 +165,37 @@ TEST_F(CmuSkeleton, SegmentMassesSumToOneAndSitInsideTheBody) {
   EXPECT_GT(com.y, rest[skel().JointIndex("LeftLeg")].y);
   EXPECT_LT(com.y, rest[skel().JointIndex("Neck")].y);
   EXPECT_LT(std::abs(com.x), 0.05);
+}
+
+TEST_F(CmuSkeleton, SegmentMassesOfARenamedRigFollowTheGivenNames) {
+  // The same bones under other names: de Leva's table through a name map gives the same masses.
+  std::vector<JointSpec> joints = skel().joints();
+  std::vector<EndSite> ends = skel().end_sites();
+  std::unordered_map<std::string, std::string> names;
+  for (auto& j : joints) names[j.name] = "rig:" + j.name, j.name = "rig:" + j.name;
+  for (auto& e : ends) names[e.name] = "rig:" + e.name, e.name = "rig:" + e.name;
+  const Skeleton rig(joints, ends);
+  EXPECT_TRUE(rig.segment_masses().empty());  // not CMU by name
+  const auto masses = DeLevaSegmentMasses(rig, names);
+  const auto& cmu = skel().segment_masses();
+  ASSERT_EQ(masses.size(), cmu.size());
+  for (size_t i = 0; i < masses.size(); ++i) {
+    EXPECT_EQ(masses[i].name, cmu[i].name);
+    EXPECT_EQ(masses[i].joint, cmu[i].joint);
+    EXPECT_EQ(masses[i].fraction, cmu[i].fraction);
+    EXPECT_LT(glm::length(masses[i].local_com - cmu[i].local_com), 1e-12);
+  }
+  // An identity map on the CMU skeleton is the default table.
+  EXPECT_EQ(DeLevaSegmentMasses(skel(), {}).size(), cmu.size());
+  // A point the rig lacks is named, with the CMU name it stands for.
+  names["Head_End"] = "rig:Nope";
+  try {
+    DeLevaSegmentMasses(rig, names);
+    ADD_FAILURE() << "expected InvalidArgument";
+  } catch (const InvalidArgument& e) {
+    EXPECT_NE(std::string(e.what()).find("'rig:Nope'"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("'Head_End'"), std::string::npos) << e.what();
+  }
 }
 
 TEST_F(CmuSkeleton, ScaledAndNewOffsetsGiveNewSkeletons) {

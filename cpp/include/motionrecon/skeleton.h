@@ -175,4 +175,13 @@ DofMap Cmu40DofMap(const Skeleton& skeleton);
 // skeleton (docs/anthropometry.md); empty for other skeletons.
 std::vector<SegmentMass> DeLevaSegmentMasses(const Skeleton& skeleton);
 
+// The same table on any skeleton whose points `names` gives for the CMU point
+// names the table uses (Head, Head_End, Neck, Spine, LeftUpLeg, RightUpLeg,
+// LeftArm, LeftForeArm, LeftHand, LeftFingerBase, LeftHandIndex1, LeftLeg,
+// LeftFoot, LeftToeBase_End and the Right ones); a name without an entry is
+// looked up as it is. Throws InvalidArgument naming the first CMU name whose
+// point (or, for a segment's body, joint) the skeleton lacks.
+std::vector<SegmentMass> DeLevaSegmentMasses(const Skeleton& skeleton,
+                                             const std::unordered_map<std::string, std::string>& names);
+
 }  // namespace motionrecon
