@@ -14,26 +14,35 @@ EulerBranch ParseBranch(const std::string& s) {
   throw InvalidArgument("euler must be 'continuous_root', 'continuous' or 'principal', got '" + s + "'");
 }
 
+UpAxis ParseUpAxis(const std::string& s) {
+  if (s == "auto") return UpAxis::kAuto;
+  if (s == "y") return UpAxis::kY;
+  if (s == "z") return UpAxis::kZ;
+  throw InvalidArgument("up_axis must be 'auto', 'y' or 'z', got '" + s + "'");
+}
+
 }  // namespace
 
 void BindBvh(py::module_& m) {
   m.attr("CMU_UNIT_METRES") = kCmuUnitMetres;
   m.def(
       "read_bvh",
-      [](const std::string& path, double scale) {
+      [](const std::string& path, double scale, const std::string& up_axis) {
+        const UpAxis up = ParseUpAxis(up_axis);
         py::gil_scoped_release release;
-        return ReadBvh(path, scale);
+        return ReadBvh(path, scale, up);
       },
-      py::arg("path"), py::arg("scale") = kAutoScale,
-      "Read a BVH file; scale = metres per file unit, 0 to infer it.");
+      py::arg("path"), py::arg("scale") = kAutoScale, py::arg("up_axis") = "auto",
+      "Read a BVH file; scale = metres per file unit, 0 to infer it; up_axis 'auto', 'y' or 'z'.");
   m.def(
       "parse_bvh",
-      [](const std::string& text, const std::string& name, double scale) {
+      [](const std::string& text, const std::string& name, double scale, const std::string& up_axis) {
+        const UpAxis up = ParseUpAxis(up_axis);
         py::gil_scoped_release release;
-        return ParseBvh(text, name, scale);
+        return ParseBvh(text, name, scale, up);
       },
       py::arg("text"), py::arg("name") = "<string>", py::arg("scale") = kAutoScale,
-      "Parse BVH text; name is used in error messages.");
+      py::arg("up_axis") = "auto", "Parse BVH text; name is used in error messages.");
   m.def(
       "format_bvh",
       [](const Motion& motion, int decimals, const std::string& euler, double unit) {

@@ -104,7 +104,7 @@ double InferBvhScale(const Skeleton& s) {
       "give the scale (metres per file unit: --scale on the command line, scale= in Python)");
 }
 
-Motion ParseBvh(std::string_view text_in, const std::string& path, double scale) {
+Motion ParseBvh(std::string_view text_in, const std::string& path, double scale, UpAxis up) {
   if (!(scale >= 0.0) || !std::isfinite(scale)) {
     throw InvalidArgument(
         "BVH scale must be a positive number of metres per file unit "
@@ -167,7 +167,7 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
     }
   };
   Skeleton as_read = build();
-  const bool z_up = IsZUp(as_read);
+  const bool z_up = up == UpAxis::kAuto ? IsZUp(as_read) : up == UpAxis::kZ;
   const Quat turn = ZUpToYUp();
   std::vector<Vec3> file_offsets;  // in the file's axes: what held position channels repeat
   for (const JointSpec& j : h.joints) file_offsets.push_back(j.offset);
@@ -341,9 +341,9 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale)
   }
 }
 
-Motion ReadBvh(const std::string& path, double scale) {
+Motion ReadBvh(const std::string& path, double scale, UpAxis up) {
   const std::string text = ReadFile(path);
-  return ParseBvh(text, path, scale);
+  return ParseBvh(text, path, scale, up);
 }
 
 }  // namespace motionrecon

@@ -646,7 +646,7 @@ def forward_kinematics_motion(motion: Motion) -> numpy.typing.NDArray[numpy.floa
     """
     (F, P, 3) world positions of all points of every frame, metres.
     """
-def parse_bvh(text: str, name: str = '<string>', scale: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> Motion:
+def parse_bvh(text: str, name: str = '<string>', scale: typing.SupportsFloat | typing.SupportsIndex = 0.0, up_axis: str = 'auto') -> Motion:
     """
     Parse BVH text; name is used in error messages.
     """
@@ -678,9 +678,9 @@ def quat_rotate(q: typing.Any, v: typing.Any) -> numpy.typing.NDArray[numpy.floa
     """
     Vectors v (..., 3) rotated by unit quaternions q (..., 4) (w, x, y, z).
     """
-def read_bvh(path: str, scale: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> Motion:
+def read_bvh(path: str, scale: typing.SupportsFloat | typing.SupportsIndex = 0.0, up_axis: str = 'auto') -> Motion:
     """
-    Read a BVH file; scale = metres per file unit, 0 to infer it.
+    Read a BVH file; scale = metres per file unit, 0 to infer it; up_axis 'auto', 'y' or 'z'.
     """
 def slerp(a: typing.Any, b: typing.Any, t: typing.SupportsFloat | typing.SupportsIndex) -> numpy.typing.NDArray[numpy.float64]:
     """

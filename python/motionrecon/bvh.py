@@ -17,7 +17,8 @@ CMU_UNIT_METRES: float = _core.CMU_UNIT_METRES
 PathLike = Union[str, "os.PathLike[str]"]
 
 
-def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto") -> Motion:
+def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto",
+             up_axis: Literal["auto", "y", "z"] = "auto") -> Motion:
     """Read a BVH file into a :class:`Motion` in metres.
 
     Args:
@@ -25,6 +26,9 @@ def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto") -> Motion:
         scale: metres per file unit, or ``"auto"``: 0.056444 for the CMU skeleton,
             otherwise inferred from the rest-pose height (m, cm, mm or inches);
             a height that fits no unit raises and asks for an explicit scale.
+        up_axis: the file's up axis: ``"auto"`` (Z-up when the rest pose is more than twice as
+            tall along z as along y), ``"y"`` or ``"z"``. A Z-up file is turned Y-up
+            (``Skeleton.file_z_up``) and written back Z-up.
 
     Raises:
         FileFormatError: naming the file and line, for any malformed input.
@@ -38,7 +42,9 @@ def load_bvh(path: PathLike, scale: float | Literal["auto"] = "auto") -> Motion:
         value = float(scale)
         if not value > 0.0:
             raise InvalidArgumentError(f"scale must be > 0 metres per file unit, got {scale!r}")
-    return _core.read_bvh(os.fspath(path), value)
+    if up_axis not in ("auto", "y", "z"):
+        raise InvalidArgumentError(f"up_axis must be 'auto', 'y' or 'z', got {up_axis!r}")
+    return _core.read_bvh(os.fspath(path), value, up_axis)
 
 
 def save_bvh(

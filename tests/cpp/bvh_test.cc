@@ -410,6 +410,25 @@ TEST(Bvh, ZUpFilesAreTurnedYUpAndWrittenBackZUp) {
   EXPECT_LT(worst, 2e-6);
 }
 
+TEST(Bvh, AGivenUpAxisOverridesTheDetection) {
+  const Motion walk = ReadBvh(DataPath("cmu_10_04_walk.bvh")).Slice(0, 5);
+  const std::string y_up = FormatBvh(walk, 6);
+  // Read as Z-up although it stands along y: turned, so it lies along -z, and marked.
+  const double unit = walk.skeleton().file_unit();  // (lying down it has no height to infer it from)
+  const Motion forced = ParseBvh(y_up, "walk.bvh", unit, UpAxis::kZ);
+  EXPECT_TRUE(forced.skeleton().file_z_up());
+  const auto rest = forced.skeleton().RestPositions(), plain = walk.skeleton().RestPositions();
+  const int head = walk.skeleton().PointIndex("Head_End");
+  EXPECT_NEAR(rest[head].z, -plain[head].y, 1e-9);
+  EXPECT_NEAR(rest[head].y, plain[head].z, 1e-9);
+  // And a Z-up file read as Y-up is left as it lies.
+  const Motion marked(std::make_shared<const Skeleton>(walk.skeleton().WithFileZUp(true)), walk.frame_time(),
+                      walk.root_positions(), walk.rotations());
+  const Motion lying = ParseBvh(FormatBvh(marked, 6), "z_up.bvh", unit, UpAxis::kY);
+  EXPECT_FALSE(lying.skeleton().file_z_up());
+  EXPECT_TRUE(ParseBvh(FormatBvh(marked, 6), "z_up.bvh").skeleton().file_z_up());
+}
+
 TEST(Bvh, DeepHierarchyIsAnErrorNotACrash) {
   std::string body;
   for (int i = 0; i < 20000; ++i) body += "JOINT j" + std::to_string(i) + " { OFFSET 0 0.0001 0 CHANNELS 0\n";

@@ -30,18 +30,21 @@ constexpr double kCmuUnitMetres = 0.056444;
 constexpr double kAutoScale = 0.0;
 
 // The rotation that turns a Z-up file Y-up: -90 degrees about x (+z -> +y, +y -> -z).
-// A file is read as Z-up when its rest pose is more than twice as tall along z as
-// along y (a person's depth is the small extent); Skeleton::file_z_up() says so.
+// With UpAxis::kAuto a file is read as Z-up when its rest pose is more than twice as
+// tall along z as along y (a person's depth is the small extent); kY and kZ say which
+// it is (a rig whose rest pose lies down, or a crouch). Skeleton::file_z_up() says so.
 Quat ZUpToYUp();
+enum class UpAxis { kAuto, kY, kZ };
 
 // Reads a BVH file. Throws FileFormatError("<path>:<line>: ...") for a file
 // that cannot be opened, a syntax error, an unknown channel, a row with the
 // wrong number of values, a non-finite value, a truncated file or a missing
 // MOTION section.
-Motion ReadBvh(const std::string& path, double scale = kAutoScale);
+Motion ReadBvh(const std::string& path, double scale = kAutoScale, UpAxis up = UpAxis::kAuto);
 
 // Parses BVH text; `source_name` is used in error messages.
-Motion ParseBvh(std::string_view text, const std::string& source_name, double scale = kAutoScale);
+Motion ParseBvh(std::string_view text, const std::string& source_name, double scale = kAutoScale,
+                UpAxis up = UpAxis::kAuto);
 
 // The unit (metres per file unit) kAutoScale picks for a skeleton whose
 // offsets are still in file units; throws InvalidArgument if none fits.
