@@ -25,3 +25,9 @@ install(FILES
   ${PROJECT_SOURCE_DIR}/data/mocap/SOURCES.md
   DESTINATION motionrecon/data)
 install(FILES ${PROJECT_SOURCE_DIR}/data/joint_maps/cmu.json DESTINATION motionrecon/data/joint_maps)
+install(FILES
+  ${PROJECT_SOURCE_DIR}/data/profiles/cmu.json
+  ${PROJECT_SOURCE_DIR}/data/profiles/mixamo.json
+  ${PROJECT_SOURCE_DIR}/data/profiles/bandai_namco.json
+  ${PROJECT_SOURCE_DIR}/data/profiles/lafan1.json
+  DESTINATION motionrecon/data/profiles)

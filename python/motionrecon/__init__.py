@@ -35,7 +35,8 @@ _LAZY = {
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 # Submodules that are package attributes by name (`motionrecon.rotation.quat_exp`).
 _MODULES = ("accuracy", "align", "batch", "bvh", "clip", "displacement", "dof_maps", "errors", "evaluate",
-            "features", "keytimes", "kinematics", "library", "retime", "rotation", "solver", "timewarp")
+            "features", "keytimes", "kinematics", "library", "profiles", "retime", "rotation", "solver",
+            "timewarp")
 
 
 def __getattr__(name: str):
@@ -111,6 +112,7 @@ __all__ = [
     "keytimes",
     "kinematics",
     "library",
+    "profiles",
     "retime",
     "rotation",
     "solver",
