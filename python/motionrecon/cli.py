@@ -35,6 +35,9 @@ from pathlib import Path
 from . import _swap
 from .errors import MotionreconError
 
+PROFILE_HELP = ("a skeleton profile: a shipped one (cmu, mixamo, bandai_namco, lafan1) or a profile file "
+                "(docs/skeletons.md); default: the shipped one the joint names fit")
+
 # numpy, the C++ core and the drawing libraries are imported by the commands that need them:
 # `motionrecon --help` and argument errors come back at Python's start-up speed.
 
@@ -234,7 +237,6 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     folder's entries included). Returns (the Reconstruction, the paths written, the
     automatic choice of the reference or None)."""
     from .align import align_reference
-    from .bvh import load_bvh
     from .errors import InvalidArgumentError
     from .features import load_features, load_joint_map
     from .keytimes import clip_part, load_keytimes
@@ -267,7 +269,16 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         video_keys = best.alignment.keytimes
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
     else:
-        reference = load_bvh(reference_path, scale=scale)
+        reference, profile = _load_rig(args, reference_path, quiet=getattr(args, "quiet", False))
+        if profile is not None and profile.name != "cmu":
+            from dataclasses import replace
+
+            if not getattr(args, "feet", None):
+                options = replace(options, feet=profile.feet)
+            # Features named as the CMU skeleton (import, detect) or by a detector map: onto
+            # the rig's points.
+            joint_map = {**{k: v for k, v in profile.names.items() if v},
+                         **profile.translate(joint_map or load_joint_map("cmu"))}
         side_car = os.path.abspath(_side_car(reference_path, args.reference_keytimes))
         ref_keys = load_keytimes(side_car, reference.skeleton)
         a, b = 0.0, reference.duration
@@ -477,32 +488,109 @@ def _batch(args: argparse.Namespace) -> int:
     return 0 if all(r.ok for r in results) else 1
 
 
-def _feet(args: argparse.Namespace, motion):
-    """--feet's feet, checked against the clip's skeleton (default: the CMU skeleton's)."""
+def _load_rig(args: argparse.Namespace, path: str, quiet: bool = False):
+    """A clip and its skeleton profile: --profile's (checked against it), else the shipped one
+    its joint names fit (None when none does); the clip read in the profile's unit and up axis
+    and given its DOF map and masses. A profile other than CMU's is said on stdout."""
+    from .bvh import load_bvh
+    from .errors import InvalidArgumentError
+    from .profiles import choose_profile, load_profile
+
+    scale = "auto" if getattr(args, "scale", None) is None else args.scale
+    given = getattr(args, "profile", None)
+    profile = None
+    if given:
+        try:
+            profile = load_profile(given)
+        except InvalidArgumentError as e:
+            raise MotionreconError(f"--profile {given}: {e}") from None
+
+    def read(p):
+        return load_bvh(path, scale=p.unit if p and p.unit and scale == "auto" else scale,
+                        up_axis=p.up_axis if p else "auto")
+
+    motion = read(profile)
+    if profile is None:
+        profile = choose_profile(motion.skeleton)
+        if profile is not None and (profile.unit or profile.up_axis != "auto"):
+            motion = read(profile)
+    if profile is None:
+        return motion, None
+    try:
+        motion = profile.apply(motion)
+    except InvalidArgumentError as e:
+        raise MotionreconError(f"{path}: {e}") from None
+    if not quiet and (given or profile.name != "cmu"):
+        how = "given" if given else "chosen from the joint names"
+        print(f"skeleton profile: {profile.name} ({how}) for {path}")
+    return motion, profile
+
+
+def _profile(args: argparse.Namespace) -> int:
+    """profile init: a starting profile for a rig; profile check: what a profile gives a clip."""
+    from .bvh import load_bvh
+    from .profiles import init_profile
+
+    if args.action == "init":
+        motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
+        name = args.name or Path(args.clip).stem
+        profile = init_profile(motion.skeleton, name)
+        out = Path(args.out)
+        if not out.parent.is_dir():
+            raise MotionreconError(f"--out {args.out}: the folder {out.parent} does not exist")
+        profile.save(out)
+        print(f"wrote {out}: {len(profile.names) - len(profile.todo)} CMU points named for {name}")
+        if profile.todo:
+            print(f"  not placed (name the rig's point for each in \"names\", then remove \"todo\"): "
+                  f"{', '.join(profile.todo)}")
+        print("  check every name, and the hinges in \"dof\", then: motionrecon profile check "
+              f"{args.clip} --profile {out}")
+        return 0
+    motion, profile = _load_rig(args, args.clip, quiet=True)
+    if profile is None:
+        raise MotionreconError(f"{args.clip}: none of the shipped profiles (cmu, mixamo, bandai_namco, "
+                               "lafan1) fits its joint names; write one: motionrecon profile init "
+                               f"{args.clip} --out my_rig.profile.json")
+    s = motion.skeleton
+    how = "given" if args.profile else "chosen from the joint names"
+    print(f"profile   {profile.name} ({how}) fits {args.clip}")
+    print(f"points    {', '.join(profile.feature_points)}")
+    for foot, spec in profile.feet.items():
+        print(f"{foot:<9} contact {', '.join(spec['points'])}; leg {', '.join(spec['joints'])}")
+    print(f"DOF       {s.dof_map.num_dofs} (of {s.num_joints} joints)")
+    masses = f"de Leva, {len(s.segment_masses)} segments" if s.segment_masses else "none (no flights)"
+    print(f"masses    {masses}")
+    return 0
+
+
+def _feet(args: argparse.Namespace, motion, profile=None):
+    """--feet's feet, checked against the clip's skeleton; else the profile's; else the CMU
+    skeleton's."""
     from .keytimes import CMU_FEET, load_feet, missing_foot_name
 
     if args.feet:
         return load_feet(args.feet, motion.skeleton)
+    if profile is not None:
+        return profile.feet
     missing = missing_foot_name(motion.skeleton, CMU_FEET)
     if missing:
         foot, kind, name = missing
         raise MotionreconError(f"{args.motion}: the default feet are the CMU skeleton's and this clip has "
-                               f"no {kind} {name!r} ({foot}); give --feet FILE with its feet "
-                               "(docs/skeletons.md)")
+                               f"no {kind} {name!r} ({foot}); give --profile FILE for its rig, or --feet "
+                               "FILE with its feet (docs/skeletons.md)")
     return CMU_FEET
 
 
 def _clip_keytimes(args: argparse.Namespace) -> int:
     """keytimes --motion: a clip's own keytimes, detected from its foot contacts."""
-    from .bvh import load_bvh
     from .keytimes import detect_keytimes, save_keytimes
 
     for name in ("features", "reference", "library", "plot"):
         if getattr(args, name, None):
             raise MotionreconError(f"--motion detects a clip's own keytimes; --{name} is for carrying them "
                                    "over to a video")
-    motion = load_bvh(args.motion, scale="auto" if args.scale is None else args.scale)
-    keys = detect_keytimes(motion, _feet(args, motion), flights=True)
+    motion, profile = _load_rig(args, args.motion)
+    keys = detect_keytimes(motion, _feet(args, motion, profile), flights=True)
     save_keytimes(keys, args.out)
     counts = ", ".join(f"{name} {len(g.times)}" for name, g in keys.groups.items())
     print(f"wrote {args.out} ({counts} events)")
@@ -510,13 +598,14 @@ def _clip_keytimes(args: argparse.Namespace) -> int:
 
 
 def _synth(args: argparse.Namespace) -> int:
-    from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import detect_keytimes, load_keytimes, save_keytimes
 
-    motion = load_bvh(args.motion, scale="auto" if args.scale is None else args.scale)
+    motion, profile = _load_rig(args, args.motion)
     end = motion.duration if args.end is None else args.end
     points = {}
+    if args.points is None and profile is not None:
+        points["points"] = list(profile.feature_points)
     if args.points is not None:
         points["points"] = [n.strip() for n in args.points.split(",") if n.strip()]
         if len(points["points"]) < 2 or len(set(points["points"])) != len(points["points"]):
@@ -526,7 +615,7 @@ def _synth(args: argparse.Namespace) -> int:
             if n not in motion.skeleton.point_names:
                 raise MotionreconError(f"--points: {n!r} is not a point of {args.motion} (its points: "
                                        f"{', '.join(motion.skeleton.point_names[:10])}, ...)")
-    feet = _feet(args, motion)
+    feet = _feet(args, motion, profile)
     try:
         w, h = (int(v) for v in args.image_size.lower().split("x"))
     except ValueError:
@@ -724,7 +813,9 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
                    help="root path: from contacts and flights (default) or the timewarped reference's")
     p.add_argument("--feet", default=None,
                    help="a feet file (JSON) for a rig other than CMU's: each foot's contact points and leg "
-                        "joints (docs/skeletons.md)")
+                        "joints (docs/skeletons.md; default: the skeleton profile's)")
+    p.add_argument("--profile", default=None,
+                   help=PROFILE_HELP)
     p.add_argument("--bvh-unit", default="file", choices=["file", "m", "cm", "mm", "inch"],
                    help="unit of motion.bvh: the reference file's (default), metres, centimetres, "
                         "millimetres or inches")
@@ -846,6 +937,7 @@ def main(argv: list[str] | None = None) -> int:
                          "take-offs and landings) to detect from its foot contacts, as its side-car")
     kt.add_argument("--feet", default=None,
                     help="with --motion: a feet file (JSON) for a rig other than CMU's (docs/skeletons.md)")
+    kt.add_argument("--profile", default=None, help="with --motion: " + PROFILE_HELP)
     kt.add_argument("--reference", default=None, help="the reference clip (BVH)")
     kt.add_argument("--reference-keytimes", default=None, help="its keytimes (default: its side-car)")
     kt.add_argument("--library", default=None, help="instead of --reference: a folder of clips")
@@ -880,7 +972,8 @@ def main(argv: list[str] | None = None) -> int:
     syn.add_argument("--focal", default="2", help="focal length, normalised units, or 'inf'")
     syn.add_argument("--pan", type=float, default=0.0, help="degrees per second the camera circles the actor")
     syn.add_argument("--points", default=None,
-                     help="the feature points, comma-separated (default: the CMU skeleton's 17)")
+                     help="the feature points, comma-separated (default: the skeleton profile's 17)")
+    syn.add_argument("--profile", default=None, help=PROFILE_HELP)
     syn.add_argument("--feet", default=None,
                      help="a feet file (JSON) for a rig other than CMU's, to detect the keytimes when the "
                           "clip has no side-car (docs/skeletons.md)")
@@ -966,10 +1059,24 @@ def main(argv: list[str] | None = None) -> int:
     info.add_argument("clip", help="a BVH file")
     info.add_argument("--frame", type=int, default=None, help="frame for the FK numbers (default 1)")
     info.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
+
+    prof = sub.add_parser("profile", help="write or check a skeleton profile for a rig (docs/skeletons.md)",
+                          description="Examples: motionrecon profile init rig.bvh --out rig.profile.json; "
+                                      "motionrecon profile check rig.bvh --profile rig.profile.json")
+    prof_sub = prof.add_subparsers(dest="action", required=True, metavar="ACTION")
+    pinit = prof_sub.add_parser("init", help="a starting profile guessed from a clip's joint names")
+    pinit.add_argument("clip", help="a BVH clip of the rig")
+    pinit.add_argument("--out", required=True, help="the profile file to write (JSON)")
+    pinit.add_argument("--name", default=None, help="the profile's name (default: the clip's file name)")
+    pinit.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
+    pcheck = prof_sub.add_parser("check", help="which profile fits a clip, and what it gives")
+    pcheck.add_argument("clip", help="a BVH clip")
+    pcheck.add_argument("--profile", default=None, help="the profile to check (default: the shipped ones)")
+    pcheck.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
     args = parser.parse_args(argv)
     handlers = {"demo": _demo, "reconstruct": _reconstruct, "batch": _batch, "synth": _synth,
                 "import": _import, "overlay": _overlay, "view": _view, "info": _info, "library": _library,
-                "keytimes": _keytimes, "detect": _detect}
+                "keytimes": _keytimes, "detect": _detect, "profile": _profile}
     _signalled.clear()
     _active.append(True)
     previous = _terminate_as_exception()

@@ -27,6 +27,7 @@ LAFAN1; :func:`choose_profile` picks the one a skeleton fits.
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 import os
@@ -281,13 +282,18 @@ _SHIPPED = ("cmu", "mixamo", "bandai_namco", "lafan1")
 
 def shipped_profiles() -> dict[str, SkeletonProfile]:
     """The profiles that ship with the package, by name (the order :func:`choose_profile` tries)."""
+    return dict(_shipped())
+
+
+@functools.lru_cache(maxsize=1)
+def _shipped() -> tuple[tuple[str, SkeletonProfile], ...]:
     folder = resources.files("motionrecon") / "data" / "profiles"
     out = {}
     for name in _SHIPPED:
         text = (folder / f"{name}.json").read_text()
         p = profile_from_dict(json.loads(text), f"{name}.json")
         out[name] = SkeletonProfile(**{**p.__dict__, "source": ""})
-    return out
+    return tuple(out.items())
 
 
 def load_profile(name_or_path: PathLike) -> SkeletonProfile:
@@ -369,8 +375,10 @@ def init_profile(skeleton: _core.Skeleton, name: str) -> SkeletonProfile:
             continue
         side = next((s for s in ("Left", "Right") if cmu.startswith(s)), "")
         base = cmu[len(side):]
-        found = next((by_key[(side, w)] for w in _WORDS.get(base, (base.lower(),))
-                      if (side, w) in by_key and (by_key[(side, w)] not in taken or base in _SHARED)), None)
+        words = [w for w in _WORDS.get(base, (base.lower(),)) if (side, w) in by_key]
+        found = next((by_key[(side, w)] for w in words if by_key[(side, w)] not in taken), None)
+        if found is None and base in _SHARED and words:  # a rig with fewer bones: share one
+            found = by_key[(side, words[0])]
         if found:
             names[cmu] = found
             taken.add(found)

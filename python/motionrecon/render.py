@@ -19,7 +19,7 @@ from .bvh import load_bvh
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features, load_features
 
-__all__ = ["BONES", "draw_skeleton", "overlay_video", "stick_video"]
+__all__ = ["BONES", "bone_points", "draw_skeleton", "overlay_video", "stick_video"]
 
 #: Bones drawn between CMU points (both ends must be present to draw one).
 BONES = [("Hips", "LeftUpLeg"), ("LeftUpLeg", "LeftLeg"), ("LeftLeg", "LeftFoot"),
@@ -101,7 +101,20 @@ def _writer(path: Path, fps: float, size: tuple[int, int]):
     return w
 
 
+def bone_points(skeleton: _core.Skeleton, xy: np.ndarray) -> dict[str, np.ndarray]:
+    """The points (P, 2) of a skeleton by the CMU names BONES uses: the skeleton's own names,
+    or, for another rig, through the skeleton profile it fits (motionrecon.profiles)."""
+    from .profiles import choose_profile
+
+    named = dict(zip(skeleton.point_names, xy))
+    profile = choose_profile(skeleton)
+    if profile is None or profile.name == "cmu":
+        return named
+    return {cmu: named[rig] for cmu, rig in profile.names.items() if rig in named}
+
+
 def draw_skeleton(img, pts: dict[str, np.ndarray], color, thickness: int = 2) -> None:
+    """The BONES between the points ``pts`` (CMU names; bone_points gives them for any rig)."""
     import cv2
 
     for a, b in BONES:
@@ -171,7 +184,8 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
             uv = _core.project(p, np.array(c["rotation"]), float(c["gamma"]), np.array(c["root_image"]),
                                focal)
             px = feats.to_pixels(uv)
-            draw_skeleton(img, dict(zip(motion.skeleton.point_names, px)), (200, 90, 30), max(2, w // 480))
+            bones = bone_points(motion.skeleton, px)
+            draw_skeleton(img, bones, (200, 90, 30), max(2, w // 480))
             fpx = feats.to_pixels(feats.points[k])
             for i in range(len(names)):
                 if feats.confidences[k, i] > 0:
@@ -237,7 +251,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             scale = size / 2.6
             xy = np.stack([size / 2 + scale * (rel @ right), size * 0.85 - scale * (rel @ up)], axis=1)
             xy[:, 0] += k * size
-            named = {p: xy[i] for i, p in enumerate(m.skeleton.point_names)}
+            named = bone_points(m.skeleton, xy)
             g0 = (int(k * size + 10), int(size * 0.85))
             cv2.line(canvas, g0, (int((k + 1) * size - 10), int(size * 0.85)), (160, 160, 160), 1)
             draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))

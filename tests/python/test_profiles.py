@@ -1,0 +1,134 @@
+"""Skeleton profiles: the shipped ones, profile files and their errors, profile init, and the whole
+command line on a clip of each shipped profile's layout."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon.cli import main
+from motionrecon.errors import FileFormatError, InvalidArgumentError
+from motionrecon.profiles import REQUIRED_NAMES, choose_profile, init_profile, load_profile, shipped_profiles
+from rig_layouts import layout_bvh, run_pipeline
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+
+
+@pytest.fixture(scope="module")
+def walk() -> mr.Motion:
+    return mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
+
+
+@pytest.fixture(scope="module")
+def layouts(walk, tmp_path_factory) -> dict[str, Path]:
+    folder = tmp_path_factory.mktemp("layouts")
+    out = {}
+    for name, profile in shipped_profiles().items():
+        out[name] = folder / f"{name}.bvh"
+        out[name].write_text(layout_bvh(walk, profile))
+    return out
+
+
+def test_each_layout_reads_at_its_height_picks_its_profile_and_gets_the_papers_dofs(walk, layouts) -> None:
+    cmu = shipped_profiles()["cmu"]
+    idx = [walk.skeleton.point_index(n) for n in cmu.feature_points]
+    truth = mr.kinematics.forward_kinematics(walk)[:, idx]
+    for name, path in layouts.items():
+        m = mr.load_bvh(path)
+        profile = choose_profile(m.skeleton)
+        assert profile is not None and profile.name == name
+        rigged = profile.apply(m)
+        assert rigged.skeleton.dof_map.num_dofs == 40, name  # not 3 per joint with channels
+        assert len(rigged.skeleton.segment_masses) == 14, name
+        idx = [m.skeleton.point_index(n) for n in profile.feature_points]
+        got = mr.kinematics.forward_kinematics(rigged)[:, idx]
+        np.testing.assert_allclose(got, truth, atol=1e-5, err_msg=name)  # the same person, the same motion
+    assert "mixamorig:Hips" in mr.load_bvh(layouts["mixamo"]).skeleton.joint_names
+
+
+def test_the_cmu_profile_changes_nothing(walk) -> None:
+    applied = shipped_profiles()["cmu"].apply(walk)
+    assert applied.skeleton.dof_map.num_dofs == walk.skeleton.dof_map.num_dofs
+    for j in range(walk.skeleton.num_joints):
+        np.testing.assert_array_equal(applied.skeleton.dof_map.axes(j), walk.skeleton.dof_map.axes(j))
+    assert [m.name for m in applied.skeleton.segment_masses] == [m.name for m in walk.skeleton.segment_masses]
+
+
+def test_a_hinge_turns_about_the_axis_across_the_bone(walk) -> None:
+    # The rule's knee and elbow axes on the CMU rig, against the ASF axes of the paper's map:
+    # across the bone, and within 35 degrees of CMU's (whose axes are tilted by their rig).
+    profile = init_profile(walk.skeleton, "cmu-by-rule")
+    dm = profile.dof_map(walk.skeleton)
+    rest = walk.skeleton.rest_positions()
+    for joint, child in (("LeftLeg", "LeftFoot"), ("RightForeArm", "RightHand")):
+        j = walk.skeleton.joint_index(joint)
+        axis = dm.axes(j)[0]
+        bone = rest[walk.skeleton.point_index(child)] - rest[j]
+        assert abs(axis @ bone) < 1e-9 * np.linalg.norm(bone)
+        asf = walk.skeleton.dof_map.axes(j)[0]
+        assert np.degrees(np.arccos(min(1.0, abs(axis @ asf)))) < 35.0, joint
+
+
+def test_profile_init_names_each_shipped_layout_as_its_profile_does(layouts) -> None:
+    for name, path in layouts.items():
+        skeleton = mr.load_bvh(path).skeleton
+        guessed = init_profile(skeleton, name)
+        shipped = shipped_profiles()[name]
+        for cmu in REQUIRED_NAMES:
+            assert guessed.names.get(cmu) == shipped.names[cmu], (name, cmu)
+        assert guessed.fits(skeleton)
+
+
+def test_profile_files_round_trip_and_errors_name_the_file_and_field(tmp_path, walk) -> None:
+    path = tmp_path / "rig.profile.json"
+    shipped_profiles()["mixamo"].save(path)
+    again = load_profile(path)
+    assert again.names == shipped_profiles()["mixamo"].names and again.source == str(path)
+    raw = json.loads(path.read_text())
+    for change, message in ((lambda d: d.update(colour="red"), "unknown field 'colour'"),
+                            (lambda d: d["names"].update(Hips=None), "'Hips' is needed"),
+                            (lambda d: d["names"].update(Nose="x"), "'Nose' is not a CMU point"),
+                            (lambda d: d.update(dof={"LeftLeg": "twist"}), '"dof": \'LeftLeg\' must be'),
+                            (lambda d: d.update(unit="furlong"), '"unit" must be'),
+                            (lambda d: d.update(format="other"), "not a skeleton profile")):
+        bad = json.loads(json.dumps(raw))
+        change(bad)
+        path.write_text(json.dumps(bad))
+        with pytest.raises(FileFormatError, match=message) as e:
+            load_profile(path)
+        assert str(path) in str(e.value)
+    with pytest.raises(InvalidArgumentError, match="not a shipped profile"):
+        load_profile(tmp_path / "nothing.json")
+    # A profile that does not fit says which point, what it named it and how to fix it.
+    with pytest.raises(InvalidArgumentError, match=r"'mixamorig:Hips'.*profile init"):
+        shipped_profiles()["mixamo"].check(walk.skeleton)
+
+
+@pytest.mark.parametrize("name", ["cmu", "mixamo", "bandai_namco", "lafan1"])
+def test_the_whole_command_line_runs_on_each_layout(walk, name, tmp_path, capsys) -> None:
+    r = run_pipeline(walk, shipped_profiles()[name], tmp_path)
+    assert r["status"] == {"keytimes": 0, "synth": 0, "reconstruct": 0, "overlay": 0}, capsys.readouterr().err
+    assert r["joints"][0] == shipped_profiles()[name].names["Hips"] and r["dofs"] == 40
+    assert r["frames"] > 100  # 1 s at the reference's 120 Hz
+    assert r["mpjpe_mm"] < 20.0  # its own clip as the reference, 2 px noise: about 10 mm (profiles.md)
+    if name != "cmu":
+        assert f"skeleton profile: {name} (chosen from the joint names)" in capsys.readouterr().out
+
+
+def test_profile_init_and_check_from_the_command_line(layouts, tmp_path, capsys) -> None:
+    out = tmp_path / "mine.json"
+    assert main(["profile", "init", str(layouts["bandai_namco"]), "--out", str(out), "--name", "mine"]) == 0
+    assert load_profile(out).names["LeftUpLeg"] == "UpperLeg_L"
+    assert main(["profile", "check", str(layouts["bandai_namco"]), "--profile", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "profile   mine (given)" in printed and "DOF       40" in printed
+    # A profile that does not fit the clip is refused with the fix, before any output.
+    assert main(["synth", "--motion", str(layouts["lafan1"]), "--profile", "mixamo", "--out",
+                 str(tmp_path / "video")]) == 1
+    err = capsys.readouterr().err
+    assert "profile 'mixamo' does not fit" in err and "Traceback" not in err
+    assert not (tmp_path / "video").exists()
