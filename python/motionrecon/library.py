@@ -25,7 +25,8 @@ from .align import Alignment, align_reference
 from .bvh import load_bvh
 from .errors import InvalidArgumentError, MotionreconError
 from .features import Features
-from .keytimes import Keytimes, detect_keytimes, load_keytimes, save_keytimes
+from .keytimes import CMU_FEET, Keytimes, detect_keytimes, load_keytimes, save_keytimes
+from .profiles import choose_profile
 
 __all__ = ["INDEX_NAME", "LibraryClip", "MotionLibrary", "Ranked"]
 
@@ -90,12 +91,18 @@ class MotionLibrary:
         clips = []
         for f in files:
             motion = load_bvh(f, scale=scale)
+            # A rig a shipped skeleton profile fits gets its DOF map and masses, and its feet
+            # for the contact detector (motionrecon.profiles).
+            profile = choose_profile(motion.skeleton)
+            if profile is not None:
+                motion = profile.apply(motion)
             side_car = f.with_suffix(".keytimes.json")
             if side_car.exists():
                 keys, detected = load_keytimes(side_car, motion.skeleton, motion.duration), False
             elif detect_missing:
                 try:
-                    keys, detected = detect_keytimes(motion, flights=True), True
+                    feet = profile.feet if profile is not None else CMU_FEET
+                    keys, detected = detect_keytimes(motion, feet, flights=True), True
                 except MotionreconError as e:
                     raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}, and the contact "
                                                f"detector cannot make one ({e}); write the side-car by "

@@ -132,3 +132,12 @@ def test_profile_init_and_check_from_the_command_line(layouts, tmp_path, capsys)
     err = capsys.readouterr().err
     assert "profile 'mixamo' does not fit" in err and "Traceback" not in err
     assert not (tmp_path / "video").exists()
+
+
+def test_a_library_of_another_rig_is_indexed_with_its_profiles_feet(layouts, tmp_path) -> None:
+    folder = tmp_path / "library"
+    folder.mkdir()
+    (folder / "walk.bvh").write_text(layouts["mixamo"].read_text())
+    assert main(["library", "index", str(folder)]) == 0
+    keys = mr.load_keytimes(folder / "walk.keytimes.json")
+    assert keys.groups["left_foot"].joints[0] == "mixamorig:LeftUpLeg" and len(keys.groups["left_foot"].times) > 2
