@@ -140,4 +140,5 @@ def test_a_library_of_another_rig_is_indexed_with_its_profiles_feet(layouts, tmp
     (folder / "walk.bvh").write_text(layouts["mixamo"].read_text())
     assert main(["library", "index", str(folder)]) == 0
     keys = mr.load_keytimes(folder / "walk.keytimes.json")
-    assert keys.groups["left_foot"].joints[0] == "mixamorig:LeftUpLeg" and len(keys.groups["left_foot"].times) > 2
+    left = keys.groups["left_foot"]
+    assert left.joints[0] == "mixamorig:LeftUpLeg" and len(left.times) > 2
