@@ -79,6 +79,7 @@ bench: setup-bench cpp-build py-install
 	$(PY) benchmarks/run_pipeline_benchmarks.py
 	$(PY) benchmarks/run_cli_benchmarks.py
 	$(PY) benchmarks/run_batch_benchmarks.py
+	$(PY) benchmarks/profiles_benchmark.py
 
 clean:
 	rm -rf build
