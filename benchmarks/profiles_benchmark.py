@@ -38,8 +38,8 @@ def without_profile(folder: Path, profile) -> dict:
     clip = folder / f"{profile.name}.bvh"
     video = folder / "video"
     motion = mr.load_bvh(clip)
-    part = mr.keytimes.clip_part(motion, mr.load_keytimes(clip.with_suffix(".keytimes.json"), motion.skeleton),
-                                 1.0, 2.0)
+    side_car = mr.load_keytimes(clip.with_suffix(".keytimes.json"), motion.skeleton)
+    part = mr.keytimes.clip_part(motion, side_car, 1.0, 2.0)
     feats = mr.load_features(video / "features.json", motion.skeleton)
     keys = mr.load_keytimes(video / "keytimes.json", motion.skeleton)
     r = mr.reconstruct(part.motion, feats, part.keytimes, keys,

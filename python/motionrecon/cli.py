@@ -239,7 +239,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     from .align import align_reference
     from .errors import InvalidArgumentError
     from .features import load_features, load_joint_map
-    from .keytimes import clip_part, load_keytimes
+    from .keytimes import clip_part
     from .outputs import check_output_dir, write_outputs
     from .reconstruct import check_feet, reconstruct
 
@@ -249,7 +249,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     check_output_dir(out, _output_names(extra))
     options = _options(args)
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
-    choice = None
+    choice = profile = None
     scale = "auto" if args.scale is None else args.scale
     if library_path:
         from .library import MotionLibrary
@@ -280,7 +280,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             joint_map = {**{k: v for k, v in profile.names.items() if v},
                          **profile.translate(joint_map or load_joint_map("cmu"))}
         side_car = os.path.abspath(_side_car(reference_path, args.reference_keytimes))
-        ref_keys = load_keytimes(side_car, reference.skeleton)
+        ref_keys = _rig_keytimes(side_car, reference.skeleton, profile)
         a, b = 0.0, reference.duration
         if args.reference_range:
             try:
@@ -299,7 +299,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment)
     if keytimes_path is not None:
-        video_keys = load_keytimes(keytimes_path, reference.skeleton)
+        video_keys = _rig_keytimes(keytimes_path, reference.skeleton, profile)
         if cut or getattr(args, "end", None) is not None:
             # The keytimes are seconds into the features file, as the features: cut them the same.
             video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
@@ -524,6 +524,18 @@ def _load_rig(args: argparse.Namespace, path: str, quiet: bool = False):
         how = "given" if given else "chosen from the joint names"
         print(f"skeleton profile: {profile.name} ({how}) for {path}")
     return motion, profile
+
+
+def _rig_keytimes(path, skeleton, profile):
+    """A keytimes file for a profiled rig: groups that name CMU joints (a file written for the
+    CMU skeleton) get the rig's names."""
+    from .keytimes import load_keytimes
+
+    if profile is None or profile.name == "cmu":
+        return load_keytimes(path, skeleton)
+    keys = profile.translate_keytimes(load_keytimes(path), skeleton)
+    keys.validate(skeleton)
+    return keys
 
 
 def _profile(args: argparse.Namespace) -> int:

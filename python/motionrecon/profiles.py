@@ -107,6 +107,24 @@ class SkeletonProfile:
         a CMU name the profile does not give stays as it is."""
         return {k: (self.point(v) or v) for k, v in cmu_names.items()}
 
+    def translate_keytimes(self, keytimes, skeleton: _core.Skeleton):
+        """Keytimes whose groups name CMU joints (as a video's keytimes written for the CMU
+        skeleton do), with those joints named as the rig's; a joint the skeleton has stays, one
+        the rig lacks (LHipJoint) is left out."""
+        from .keytimes import KeytimeGroup, Keytimes
+
+        have = set(skeleton.joint_names)
+        groups = {}
+        for name, g in keytimes.groups.items():
+            joints = []
+            for j in g.joints:
+                if j in have or j not in self.names:
+                    joints.append(j)  # the rig's own, or unknown (the check names it)
+                elif self.names[j]:
+                    joints.append(self.names[j])
+            groups[name] = KeytimeGroup(tuple(joints), g.times, g.events)
+        return Keytimes(groups, keytimes.source)
+
     def _required(self, cmu_name: str) -> str:
         rig = self.point(cmu_name)
         if not rig:

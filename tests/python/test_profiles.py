@@ -142,3 +142,18 @@ def test_a_library_of_another_rig_is_indexed_with_its_profiles_feet(layouts, tmp
     keys = mr.load_keytimes(folder / "walk.keytimes.json")
     left = keys.groups["left_foot"]
     assert left.joints[0] == "mixamorig:LeftUpLeg" and len(left.times) > 2
+
+
+def test_a_video_and_keytimes_named_for_cmu_reconstruct_on_another_rig(layouts, tmp_path, capsys) -> None:
+    # Features and keytimes written with CMU names (import, detect, hand-made keytimes) against a
+    # Mixamo reference whose side-car also names CMU joints: mapped through the profile.
+    video, out = tmp_path / "video", tmp_path / "out"
+    assert main(["synth", "--motion", str(DATA / "cmu_10_04_walk.bvh"), "--start", "1", "--end", "2",
+                 "--fps", "25", "--out", str(video)]) == 0
+    reference = tmp_path / "walk.bvh"
+    reference.write_text(layouts["mixamo"].read_text())
+    (tmp_path / "walk.keytimes.json").write_text((DATA / "cmu_10_04_walk.keytimes.json").read_text())
+    assert main(["reconstruct", "--reference", str(reference), "--features", str(video / "features.json"),
+                 "--keytimes", str(video / "keytimes.json"), "--reference-range", "1:2", "--focal", "2",
+                 "--no-figures", "--quiet", "--out", str(out)]) == 0, capsys.readouterr().err
+    assert mr.load_bvh(out / "motion.bvh").skeleton.joint_names[0] == "mixamorig:Hips"
