@@ -215,6 +215,10 @@ and segment masses. Points are the joints followed by the End Sites.)doc")
           "with_dof_map", [](const Skeleton& s, const DofMap& d) { return Share(s.WithDofMap(d)); },
           py::arg("dof_map"), "A new skeleton with another DOF map.")
       .def(
+          "with_file_z_up", [](const Skeleton& s, bool z_up) { return Share(s.WithFileZUp(z_up)); },
+          py::arg("z_up"),
+          "A new skeleton marked as read from a Z-up file (or not): the writer turns it back Z-up.")
+      .def(
           "with_de_leva_masses",
           [](const Skeleton& s, const std::unordered_map<std::string, std::string>& names) {
             return Share(s.WithSegmentMasses(DeLevaSegmentMasses(s, names)));

@@ -102,6 +102,10 @@ class Skeleton:
         """
         A new skeleton with another DOF map.
         """
+    def with_file_z_up(self, z_up: bool) -> Skeleton:
+        """
+        A new skeleton marked as read from a Z-up file (or not): the writer turns it back Z-up.
+        """
     def with_offsets(self, joint_offsets: typing.Any, end_site_offsets: typing.Any) -> Skeleton:
         """
         A new skeleton of the same topology with other rest offsets (metres).
