@@ -43,7 +43,7 @@ from ._io import (
     safe_text,
 )
 from .errors import FileFormatError, InvalidArgumentError
-from .keypoints import VIRTUAL_POINTS, detector_style_points, virtual_point_positions
+from .keypoints import VIRTUAL_POINTS, detector_style_points, virtual_point, virtual_point_positions
 
 __all__ = ["CMU_FEATURE_POINTS", "DetectorNoise", "Features", "TrackingCamera", "load_features",
            "load_joint_map", "save_features", "synthesize_features"]
@@ -215,7 +215,7 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
         for n, target in zip(names, point_names):
             if target in VIRTUAL_POINTS and target not in skeleton_points:
                 # Defined on the skeleton and added for the solve (keypoints.with_virtual_points).
-                parent, recipe = VIRTUAL_POINTS[target]
+                parent, recipe = virtual_point(skeleton, target)
                 missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton_points]
                 if missing:
                     raise InvalidArgumentError(

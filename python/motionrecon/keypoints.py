@@ -17,8 +17,8 @@ from . import _core
 from .errors import InvalidArgumentError
 
 __all__ = ["BODY_25", "COCO_17", "COCO_TO_CMU", "DETECTOR_STYLES", "MEDIAPIPE_33", "MEDIAPIPE_TO_CMU",
-           "OPENPOSE_TO_CMU", "VIRTUAL_POINTS", "detector_style_points", "virtual_point_positions",
-           "with_virtual_points"]
+           "OPENPOSE_TO_CMU", "VIRTUAL_POINTS", "detector_style_points", "virtual_point",
+           "virtual_point_positions", "with_virtual_points"]
 
 BODY_25 = ("Nose", "Neck", "RShoulder", "RElbow", "RWrist", "LShoulder", "LElbow", "LWrist", "MidHip", "RHip",
            "RKnee", "RAnkle", "LHip", "LKnee", "LAnkle", "REye", "LEye", "REar", "LEar", "LBigToe",
@@ -44,9 +44,28 @@ VIRTUAL_POINTS = {
 }
 
 
+def virtual_point(skeleton, name: str) -> tuple[str, tuple]:
+    """(parent joint, recipe) of a virtual point on ``skeleton``: VIRTUAL_POINTS' CMU names, or,
+    on a rig a shipped skeleton profile fits, the rig's names for them (motionrecon.profiles)."""
+    parent, recipe = VIRTUAL_POINTS[name]
+    have = set(skeleton.point_names)
+    if {parent, recipe[1], recipe[2]} <= have:
+        return parent, recipe
+    from .profiles import choose_profile  # (profiles imports the features, which import this)
+
+    profile = choose_profile(skeleton)
+    if profile is None:
+        return parent, recipe  # the callers name what the skeleton lacks
+
+    def rig(n: str) -> str:
+        return profile.point(n) or n
+
+    return rig(parent), (recipe[0], rig(recipe[1]), rig(recipe[2]), *recipe[3:])
+
+
 def virtual_point_positions(skeleton, positions: np.ndarray, name: str) -> np.ndarray:
     """World place (..., 3) of a virtual point for skeleton points at ``positions`` (..., P, 3)."""
-    _, recipe = VIRTUAL_POINTS[name]
+    _, recipe = virtual_point(skeleton, name)
     a = positions[..., skeleton.point_index(recipe[1]), :]
     b = positions[..., skeleton.point_index(recipe[2]), :]
     return 0.5 * (a + b) if recipe[0] == "mean" else a + recipe[3] * (b - a)
@@ -68,7 +87,7 @@ def with_virtual_points(skeleton, reference, names: Sequence[str]):
         if n not in VIRTUAL_POINTS:
             raise InvalidArgumentError(f"{n!r} is neither a skeleton point nor a known virtual point "
                                        f"({', '.join(VIRTUAL_POINTS)})")
-        parent = skeleton.joint_index(VIRTUAL_POINTS[n][0])
+        parent = skeleton.joint_index(virtual_point(skeleton, n)[0])
         world = virtual_point_positions(skeleton, pos, n) - pos[:, parent]
         q = glob_rot[:, parent]  # (F, 4) w, x, y, z: joint frame -> world
         inv = q * np.array([1.0, -1.0, -1.0, -1.0])

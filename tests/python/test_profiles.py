@@ -157,3 +157,29 @@ def test_a_video_and_keytimes_named_for_cmu_reconstruct_on_another_rig(layouts, 
                  "--keytimes", str(video / "keytimes.json"), "--reference-range", "1:2", "--focal", "2",
                  "--no-figures", "--quiet", "--out", str(out)]) == 0, capsys.readouterr().err
     assert mr.load_bvh(out / "motion.bvh").skeleton.joint_names[0] == "mixamorig:Hips"
+
+
+def test_a_real_detectors_video_reconstructs_on_a_mixamo_rig(layouts, tmp_path) -> None:
+    # MediaPipe on the street video (its pelvis, neck and head as the virtual points MidHip,
+    # MidShoulder and MidEars, defined on CMU joints): with the walk as a Mixamo rig, through
+    # its profile, the same physical checks pass as with the CMU walk (test_street_walk.py).
+    root = DATA.parent
+    feats = tmp_path / "street.json"
+    detected = root / "video" / "street_walk.mediapipe.json"
+    assert main(["import", "--format", "mediapipe", str(detected), "--fps", "50", "--image-size", "1280x720",
+                 "--out", str(feats)]) == 0
+    reference = tmp_path / "walk.bvh"
+    reference.write_text(layouts["mixamo"].read_text())
+    (tmp_path / "walk.keytimes.json").write_text((DATA / "cmu_10_04_walk.keytimes.json").read_text())
+    marked = mr.load_keytimes(root / "video" / "street_walk_156-204.keytimes.json")
+    shifted = mr.Keytimes({n: mr.KeytimeGroup(g.joints, tuple(t + 3.12 for t in g.times), g.events)
+                           for n, g in marked.groups.items()})
+    mr.save_keytimes(shifted, tmp_path / "k.json")
+    out = tmp_path / "out"
+    assert main(["reconstruct", "--quiet", "--reference", str(reference), "--reference-range", "1.95:3.2167",
+                 "--features", str(feats), "--keytimes", str(tmp_path / "k.json"), "--start", "3.12", "--end",
+                 "4.08", "--no-figures", "--out", str(out)]) == 0
+    physics = json.loads((out / "report.json").read_text())["physics"]
+    assert physics["flags"] == [] and physics["fit_rms_px"] < 20.0
+    assert physics["root_speed_m_s"]["max"] < 3.0 and physics["camera_turn_deg"]["max"] < 15.0
+    assert {c["point"] for c in physics["contacts"]} == {"mixamorig:LeftToeBase", "mixamorig:RightToeBase"}
