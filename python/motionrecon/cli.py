@@ -254,7 +254,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     if library_path:
         from .library import MotionLibrary
 
-        library = MotionLibrary.from_directory(library_path, scale=scale)
+        library = MotionLibrary.from_directory(library_path, scale=scale, profile=_given_profile(args))
         features, cut = _cut(_library_features(library, features_path, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
@@ -263,6 +263,13 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                 f"{r.clip.name}: {r.reason}" for r in ranked))
         reference, ref_keys, a = best.alignment.reference_part(best.clip.motion)
         reference_path = best.clip.path
+        from .profiles import choose_profile
+
+        profile = _given_profile(args) or choose_profile(reference.skeleton)
+        if profile is not None and profile.name != "cmu" and not getattr(args, "feet", None):
+            from dataclasses import replace
+
+            options = replace(options, feet=profile.feet)
         side_car = ("detected (no side-car; 'motionrecon library index' writes it)" if best.clip.detected
                     else os.path.abspath(Path(best.clip.path).with_suffix(".keytimes.json")))
         b = a + reference.duration
@@ -376,7 +383,8 @@ def _library(args: argparse.Namespace) -> int:
     from .library import MotionLibrary
 
     folder = args.dir if args.library_command == "index" else args.library
-    library = MotionLibrary.from_directory(folder, scale="auto" if args.scale is None else args.scale)
+    library = MotionLibrary.from_directory(folder, scale="auto" if args.scale is None else args.scale,
+                                           profile=_given_profile(args))
     if args.library_command == "index":
         index = library.index(folder)
         print(f"wrote {Path(folder) / 'library.json'}: {len(index['clips'])} clips")
@@ -437,7 +445,7 @@ def _keytimes(args: argparse.Namespace) -> int:
     if args.library:
         from .library import MotionLibrary
 
-        library = MotionLibrary.from_directory(args.library, scale=scale)
+        library = MotionLibrary.from_directory(args.library, scale=scale, profile=_given_profile(args))
         features = _library_features(library, args.features, joint_map)
         best = library.rank(features, num_threads=args.threads)[0]
         if best.alignment is None:
@@ -494,16 +502,11 @@ def _load_rig(args: argparse.Namespace, path: str, quiet: bool = False):
     and given its DOF map and masses. A profile other than CMU's is said on stdout."""
     from .bvh import load_bvh
     from .errors import InvalidArgumentError
-    from .profiles import choose_profile, load_profile
+    from .profiles import choose_profile
 
     scale = "auto" if getattr(args, "scale", None) is None else args.scale
     given = getattr(args, "profile", None)
-    profile = None
-    if given:
-        try:
-            profile = load_profile(given)
-        except InvalidArgumentError as e:
-            raise MotionreconError(f"--profile {given}: {e}") from None
+    profile = _given_profile(args)
 
     def read(p):
         return load_bvh(path, scale=p.unit if p and p.unit and scale == "auto" else scale,
@@ -524,6 +527,20 @@ def _load_rig(args: argparse.Namespace, path: str, quiet: bool = False):
         how = "given" if given else "chosen from the joint names"
         print(f"skeleton profile: {profile.name} ({how}) for {path}")
     return motion, profile
+
+
+def _given_profile(args: argparse.Namespace):
+    """--profile's skeleton profile (None when not given)."""
+    from .errors import InvalidArgumentError
+    from .profiles import load_profile
+
+    given = getattr(args, "profile", None)
+    if not given:
+        return None
+    try:
+        return load_profile(given)
+    except InvalidArgumentError as e:
+        raise MotionreconError(f"--profile {given}: {e}") from None
 
 
 def _rig_keytimes(path, skeleton, profile):
@@ -717,13 +734,23 @@ def _import(args: argparse.Namespace) -> int:
         feats = load_mediapipe(args.input, args.fps, (w, h), mapping)
     if args.start is not None or args.end is not None:
         feats, _ = _cut(feats, args)
+    named = "CMU"
+    if args.profile:
+        from dataclasses import replace
+
+        profile = _given_profile(args)
+        # The rig's names for the CMU points (a virtual point keeps its name: the solve finds
+        # it on the rig through the profile).
+        rig = tuple(profile.point(n) or n for n in feats.point_names)
+        feats = replace(feats, names=rig, point_names=rig)
+        named = f"{profile.name}'s"
     out.parent.mkdir(parents=True, exist_ok=True)
     save_features(feats, out)
     for note in feats.notes:
         print(f"note: {note}", file=sys.stderr)
     present = float((feats.confidences > 0).mean())
-    print(f"wrote {out}: {feats.num_frames} frames at {feats.fps:g} fps, {len(feats.point_names)} CMU points "
-          f"({present:.0%} present)")
+    print(f"wrote {out}: {feats.num_frames} frames at {feats.fps:g} fps, {len(feats.point_names)} {named} "
+          f"points ({present:.0%} present)")
     return 0
 
 
@@ -929,9 +956,11 @@ def main(argv: list[str] | None = None) -> int:
     lidx = lsub.add_parser("index", help="write missing keytime side-cars and DIR/library.json")
     lidx.add_argument("dir", help="the library folder")
     lidx.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+    lidx.add_argument("--profile", default=None, help=PROFILE_HELP + ", per clip")
     lrank = lsub.add_parser("rank", help="align every clip to the video's features, best first")
     lrank.add_argument("--library", required=True, help="the library folder")
     lrank.add_argument("--features", required=True, help="the video's 2D features (JSON)")
+    lrank.add_argument("--profile", default=None, help=PROFILE_HELP + ", per clip")
     lrank.add_argument("--top", type=int, default=10, help="how many clips to list (default 10)")
     lrank.add_argument("--out", default=None, help="also write the ranking (JSON)")
     _add_alignment_options(lrank)
@@ -949,7 +978,7 @@ def main(argv: list[str] | None = None) -> int:
                          "take-offs and landings) to detect from its foot contacts, as its side-car")
     kt.add_argument("--feet", default=None,
                     help="with --motion: a feet file (JSON) for a rig other than CMU's (docs/skeletons.md)")
-    kt.add_argument("--profile", default=None, help="with --motion: " + PROFILE_HELP)
+    kt.add_argument("--profile", default=None, help="with --motion or --library: " + PROFILE_HELP)
     kt.add_argument("--reference", default=None, help="the reference clip (BVH)")
     kt.add_argument("--reference-keytimes", default=None, help="its keytimes (default: its side-car)")
     kt.add_argument("--library", default=None, help="instead of --reference: a folder of clips")
@@ -1010,6 +1039,9 @@ def main(argv: list[str] | None = None) -> int:
                      help="your own detector map: JSON {skeleton or virtual point: keypoint or [a, b]} "
                           "(default: the shipped CMU map, docs/detectors.md)")
     imp.add_argument("--out", required=True, help="the features JSON to write")
+    imp.add_argument("--profile", default=None,
+                     help="name the points as this skeleton profile's rig does (default: the CMU skeleton's; "
+                          "docs/skeletons.md)")
     imp.add_argument("--start", type=float, default=None,
                      help="keep the video from this time (s, to the nearest frame); the features then start "
                           "at 0 s")

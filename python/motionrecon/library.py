@@ -79,9 +79,11 @@ class MotionLibrary:
 
     @classmethod
     def from_directory(cls, path: str | os.PathLike[str], scale: float | str = "auto",
-                       detect_missing: bool = True) -> MotionLibrary:
+                       detect_missing: bool = True, profile=None) -> MotionLibrary:
         """Every ``*.bvh`` in the folder (not its subfolders), in name order, with its side-car
-        keytimes; a clip without one gets detected keytimes (``detect_missing``) or is an error."""
+        keytimes; a clip without one gets detected keytimes (``detect_missing``) or is an error.
+        Each clip gets the skeleton profile ``profile`` (a profiles.SkeletonProfile, checked
+        against it), or else the shipped one its joint names fit."""
         folder = Path(path)
         if not folder.is_dir():
             raise InvalidArgumentError(f"{folder}: not a folder (a motion library is a folder of BVH clips)")
@@ -93,15 +95,18 @@ class MotionLibrary:
             motion = load_bvh(f, scale=scale)
             # A rig a shipped skeleton profile fits gets its DOF map and masses, and its feet
             # for the contact detector (motionrecon.profiles).
-            profile = choose_profile(motion.skeleton)
-            if profile is not None:
-                motion = profile.apply(motion)
+            rig = profile if profile is not None else choose_profile(motion.skeleton)
+            if rig is not None:
+                try:
+                    motion = rig.apply(motion)
+                except InvalidArgumentError as e:
+                    raise InvalidArgumentError(f"{f}: {e}") from None
             side_car = f.with_suffix(".keytimes.json")
             if side_car.exists():
                 keys, detected = load_keytimes(side_car, motion.skeleton, motion.duration), False
             elif detect_missing:
                 try:
-                    feet = profile.feet if profile is not None else CMU_FEET
+                    feet = rig.feet if rig is not None else CMU_FEET
                     keys, detected = detect_keytimes(motion, feet, flights=True), True
                 except MotionreconError as e:
                     raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}, and the contact "

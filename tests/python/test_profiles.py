@@ -183,3 +183,22 @@ def test_a_real_detectors_video_reconstructs_on_a_mixamo_rig(layouts, tmp_path) 
     assert physics["flags"] == [] and physics["fit_rms_px"] < 20.0
     assert physics["root_speed_m_s"]["max"] < 3.0 and physics["camera_turn_deg"]["max"] < 15.0
     assert {c["point"] for c in physics["contacts"]} == {"mixamorig:LeftToeBase", "mixamorig:RightToeBase"}
+
+
+def test_a_real_video_against_a_mixamo_library_with_no_hand_work(layouts, tmp_path) -> None:
+    # import --profile names the detector's points as the rig does; the library (one Mixamo
+    # walk, its side-car detected by `library index`) picks the clip, its part and the keytimes.
+    feats = tmp_path / "street.json"
+    detected = DATA.parent / "video" / "street_walk.mediapipe.json"
+    assert main(["import", "--format", "mediapipe", str(detected), "--fps", "50", "--image-size", "1280x720",
+                 "--profile", "mixamo", "--out", str(feats)]) == 0
+    assert "mixamorig:LeftUpLeg" in json.loads(feats.read_text())["joints"]
+    library = tmp_path / "library"
+    library.mkdir()
+    (library / "walk.bvh").write_text(layouts["mixamo"].read_text())
+    assert main(["library", "index", str(library)]) == 0
+    out = tmp_path / "out"
+    assert main(["reconstruct", "--quiet", "--library", str(library), "--features", str(feats), "--start",
+                 "3.12", "--end", "4.08", "--no-figures", "--out", str(out)]) == 0
+    report = json.loads((out / "report.json").read_text())
+    assert report["inputs"]["reference_choice"]["clip"] == "walk" and report["physics"]["flags"] == []
