@@ -17,6 +17,7 @@ with min / median / max per command and the paired ratio to bare Python per roun
 from __future__ import annotations
 
 import argparse
+import os
 import random
 import shutil
 import statistics
@@ -66,9 +67,15 @@ def commands(work: Path) -> dict[str, list[str]]:
     return out
 
 
+# As on a user's machine: Python writes (and then reads) the .pyc files. A shell that sets
+# PYTHONDONTWRITEBYTECODE would make every run compile the package's modules again (the
+# command line's own module alone is ~11 ms of it).
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def run_once(cmd: list[str]) -> float:
     t0 = time.perf_counter()
-    done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    done = subprocess.run(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True, env=ENV)
     seconds = time.perf_counter() - t0
     if done.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed ({done.returncode}): {done.stderr.strip()}")
