@@ -12,6 +12,7 @@
     motionrecon synth --motion B.bvh --out DIR   features + keytimes of a synthetic video of a clip
     motionrecon import --format openpose DIR --fps 30 --image-size 1920x1080 --out F.json
     motionrecon info CLIP.bvh             a clip's skeleton, DOF map and forward-kinematics numbers
+    motionrecon profile init CLIP.bvh --out P.json | check CLIP.bvh   a rig's skeleton profile
 
 Every command checks its inputs before it writes anything; on bad input it prints one line
 naming the file, the place and the fix, and exits with status 1 (docs/cli.md). SIGINT and
