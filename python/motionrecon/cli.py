@@ -64,6 +64,16 @@ def _info(args: argparse.Namespace) -> int:
         out.write("up axis   Z in the file (its rest pose stands along z): turned Y-up on reading, "
                   "written back Z-up\n")
     out.write(f"skeleton  {s.num_joints} joints, {s.num_end_sites} End Sites, {s.num_points} points\n")
+    from .profiles import choose_profile
+
+    profile = choose_profile(s)
+    if profile is not None:
+        motion = profile.apply(motion)  # the DOF and masses the commands use
+        s = motion.skeleton
+        out.write(f"profile   {profile.name} (the shipped skeleton profile its joint names fit)\n")
+    else:
+        out.write("profile   none of the shipped ones fits: 'motionrecon profile init' writes one "
+                  "(docs/skeletons.md)\n")
     dm = s.dof_map
     dofs = dm.joint_dofs
     depth = [0] * s.num_joints

@@ -202,3 +202,10 @@ def test_a_real_video_against_a_mixamo_library_with_no_hand_work(layouts, tmp_pa
                  "3.12", "--end", "4.08", "--no-figures", "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
     assert report["inputs"]["reference_choice"]["clip"] == "walk" and report["physics"]["flags"] == []
+
+
+def test_info_names_the_profile_and_shows_its_dofs_and_masses(layouts, capsys) -> None:
+    assert main(["info", str(layouts["bandai_namco"])]) == 0
+    out = capsys.readouterr().out
+    assert "profile   bandai_namco" in out and "centre of mass" in out
+    assert "LowerLeg_L" in out and "1 DOF" in out  # the knee a hinge, as the commands solve it
