@@ -20,6 +20,8 @@ PoseProblem SubProblem(const PoseProblem& p, const std::vector<int>& frames) {
   PoseProblem q;
   q.skeleton = p.skeleton;
   q.points = p.points;
+  q.torso_points = p.torso_points;
+  q.fallback_torso_points = p.fallback_torso_points;
   q.num_frames = static_cast<int>(frames.size());
   const size_t nj = p.skeleton->num_joints(), np = p.points.size();
   for (int f : frames) {

@@ -45,10 +45,11 @@ PROFILE_HELP = ("a skeleton profile: a shipped one (cmu, mixamo, bandai_namco, l
 def _info(args: argparse.Namespace) -> int:
     import numpy as np
 
-    from .bvh import load_bvh
     from .kinematics import centre_of_mass, forward_kinematics
+    from .profiles import load_rig
 
-    motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
+    # (With the shipped profile its names fit: the DOF and masses the commands use.)
+    motion, profile = load_rig(args.clip, "auto" if args.scale is None else args.scale)
     frame = args.frame if args.frame is not None else min(1, motion.num_frames - 1)
     if not 0 <= frame < motion.num_frames:  # before anything is printed
         raise MotionreconError(f"--frame {frame} is outside 0..{motion.num_frames - 1}")
@@ -64,12 +65,7 @@ def _info(args: argparse.Namespace) -> int:
         out.write("up axis   Z in the file (its rest pose stands along z): turned Y-up on reading, "
                   "written back Z-up\n")
     out.write(f"skeleton  {s.num_joints} joints, {s.num_end_sites} End Sites, {s.num_points} points\n")
-    from .profiles import choose_profile
-
-    profile = choose_profile(s)
     if profile is not None:
-        motion = profile.apply(motion)  # the DOF and masses the commands use
-        s = motion.skeleton
         out.write(f"profile   {profile.name} (the shipped skeleton profile its joint names fit)\n")
     else:
         out.write("profile   none of the shipped ones fits: 'motionrecon profile init' writes one "
@@ -264,8 +260,10 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     scale = "auto" if args.scale is None else args.scale
     if library_path:
         from .library import MotionLibrary
+        from .profiles import choose_profile
 
-        library = MotionLibrary.from_directory(library_path, scale=scale, profile=_given_profile(args))
+        given = _given_profile(args)
+        library = MotionLibrary.from_directory(library_path, scale=scale, profile=given)
         features, cut = _cut(_library_features(library, features_path, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
@@ -274,13 +272,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                 f"{r.clip.name}: {r.reason}" for r in ranked))
         reference, ref_keys, a = best.alignment.reference_part(best.clip.motion)
         reference_path = best.clip.path
-        from .profiles import choose_profile
-
-        profile = _given_profile(args) or choose_profile(reference.skeleton)
-        if profile is not None and profile.name != "cmu" and not getattr(args, "feet", None):
-            from dataclasses import replace
-
-            options = replace(options, feet=profile.feet)
+        profile = given or choose_profile(reference.skeleton)
         side_car = ("detected (no side-car; 'motionrecon library index' writes it)" if best.clip.detected
                     else os.path.abspath(Path(best.clip.path).with_suffix(".keytimes.json")))
         b = a + reference.duration
@@ -288,15 +280,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
     else:
         reference, profile = _load_rig(args, reference_path, quiet=getattr(args, "quiet", False))
-        if profile is not None and profile.name != "cmu":
-            from dataclasses import replace
-
-            if not getattr(args, "feet", None):
-                options = replace(options, feet=profile.feet)
-            # Features named as the CMU skeleton (import, detect) or by a detector map: onto
-            # the rig's points.
-            joint_map = {**{k: v for k, v in profile.names.items() if v},
-                         **profile.translate(joint_map or load_joint_map("cmu"))}
+        joint_map = _rig_joint_map(features_path, reference, profile, joint_map)
         side_car = os.path.abspath(_side_car(reference_path, args.reference_keytimes))
         ref_keys = _rig_keytimes(side_car, reference.skeleton, profile)
         a, b = 0.0, reference.duration
@@ -316,6 +300,10 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             a, b = a + first, a + first + reference.duration
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment)
+    if profile is not None and not profile.identity and not getattr(args, "feet", None):
+        from dataclasses import replace
+
+        options = replace(options, feet=profile.feet)  # the rig's feet
     if keytimes_path is not None:
         video_keys = _rig_keytimes(keytimes_path, reference.skeleton, profile)
         if cut or getattr(args, "end", None) is not None:
@@ -434,9 +422,8 @@ def _library(args: argparse.Namespace) -> int:
 
 def _keytimes(args: argparse.Namespace) -> int:
     from .align import align_reference
-    from .bvh import load_bvh
     from .features import load_features, load_joint_map
-    from .keytimes import load_keytimes, save_keytimes
+    from .keytimes import save_keytimes
 
     if args.motion:
         return _clip_keytimes(args)
@@ -464,10 +451,11 @@ def _keytimes(args: argparse.Namespace) -> int:
                                    f"{best.reason})")
         name, alignment = best.clip.name, best.alignment
     else:
-        reference = load_bvh(args.reference, scale=scale)
-        keys = load_keytimes(_side_car(args.reference, args.reference_keytimes), reference.skeleton,
-                             reference.duration)
-        features = load_features(args.features, reference.skeleton, joint_map)
+        reference, profile = _load_rig(args, args.reference)
+        keys = _rig_keytimes(_side_car(args.reference, args.reference_keytimes), reference.skeleton, profile)
+        keys.validate(reference.skeleton, reference.duration)
+        features = load_features(args.features, reference.skeleton, _rig_joint_map(args.features, reference,
+                                                                                   profile, joint_map))
         name, alignment = Path(args.reference).stem, align_reference(reference, keys, features,
                                                                      num_threads=args.threads)
     save_keytimes(alignment.keytimes, args.out)
@@ -511,30 +499,14 @@ def _load_rig(args: argparse.Namespace, path: str, quiet: bool = False):
     """A clip and its skeleton profile: --profile's (checked against it), else the shipped one
     its joint names fit (None when none does); the clip read in the profile's unit and up axis
     and given its DOF map and masses. A profile other than CMU's is said on stdout."""
-    from .bvh import load_bvh
-    from .errors import InvalidArgumentError
-    from .profiles import choose_profile
+    from .profiles import load_rig
 
     scale = "auto" if getattr(args, "scale", None) is None else args.scale
     given = getattr(args, "profile", None)
-    profile = _given_profile(args)
-
-    def read(p):
-        return load_bvh(path, scale=p.unit if p and p.unit and scale == "auto" else scale,
-                        up_axis=p.up_axis if p else "auto")
-
-    motion = read(profile)
-    if profile is None:
-        profile = choose_profile(motion.skeleton)
-        if profile is not None and (profile.unit or profile.up_axis != "auto"):
-            motion = read(profile)
+    motion, profile = load_rig(path, scale, _given_profile(args))
     if profile is None:
         return motion, None
-    try:
-        motion = profile.apply(motion)
-    except InvalidArgumentError as e:
-        raise MotionreconError(f"{path}: {e}") from None
-    if not quiet and (given or profile.name != "cmu"):
+    if not quiet and (given or not profile.identity):
         how = "given" if given else "chosen from the joint names"
         print(f"skeleton profile: {profile.name} ({how}) for {path}")
     return motion, profile
@@ -554,12 +526,27 @@ def _given_profile(args: argparse.Namespace):
         raise MotionreconError(f"--profile {given}: {e}") from None
 
 
+def _rig_joint_map(features_path, reference, profile, joint_map):
+    """The joint map for a features file against a profiled rig: a file named for the CMU
+    skeleton (import, detect) or by a detector map goes onto the rig's points; a file in the
+    rig's own names keeps them."""
+    from .features import load_features, load_joint_map
+    from .keypoints import VIRTUAL_POINTS
+
+    if profile is None or profile.identity:
+        return joint_map
+    if set(load_features(features_path).names) <= set(reference.skeleton.point_names) | set(VIRTUAL_POINTS):
+        return joint_map
+    return {**{k: v for k, v in profile.names.items() if v},
+            **profile.translate(joint_map or load_joint_map("cmu"))}
+
+
 def _rig_keytimes(path, skeleton, profile):
     """A keytimes file for a profiled rig: groups that name CMU joints (a file written for the
     CMU skeleton) get the rig's names."""
     from .keytimes import load_keytimes
 
-    if profile is None or profile.name == "cmu":
+    if profile is None or profile.identity:
         return load_keytimes(path, skeleton)
     keys = profile.translate_keytimes(load_keytimes(path), skeleton)
     keys.validate(skeleton)
@@ -572,7 +559,16 @@ def _profile(args: argparse.Namespace) -> int:
     from .profiles import init_profile
 
     if args.action == "init":
-        motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
+        try:
+            motion = load_bvh(args.clip, scale="auto" if args.scale is None else args.scale)
+        except MotionreconError:
+            if args.scale is not None:
+                raise
+            # (The names are what init reads: a rest pose whose height says no unit, as
+            # LAFAN1's, is read in file units; the profile's "unit" is then for the user.)
+            motion = load_bvh(args.clip, scale=1.0, up_axis="y")
+            print(f"note: {args.clip}: its unit could not be inferred from its rest pose; set \"unit\" and "
+                  "\"up_axis\" in the profile")
         name = args.name or Path(args.clip).stem
         profile = init_profile(motion.skeleton, name)
         out = Path(args.out)

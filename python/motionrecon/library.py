@@ -22,11 +22,10 @@ from pathlib import Path
 from ._core import Motion
 from ._io import atomic_write_text
 from .align import Alignment, align_reference
-from .bvh import load_bvh
 from .errors import InvalidArgumentError, MotionreconError
 from .features import Features
 from .keytimes import CMU_FEET, Keytimes, detect_keytimes, load_keytimes, save_keytimes
-from .profiles import choose_profile
+from .profiles import load_rig
 
 __all__ = ["INDEX_NAME", "LibraryClip", "MotionLibrary", "Ranked"]
 
@@ -92,17 +91,15 @@ class MotionLibrary:
             raise InvalidArgumentError(f"{folder}: no .bvh files; a motion library is a folder of BVH clips")
         clips = []
         for f in files:
-            motion = load_bvh(f, scale=scale)
-            # A rig a shipped skeleton profile fits gets its DOF map and masses, and its feet
-            # for the contact detector (motionrecon.profiles).
-            rig = profile if profile is not None else choose_profile(motion.skeleton)
-            if rig is not None:
-                try:
-                    motion = rig.apply(motion)
-                except InvalidArgumentError as e:
-                    raise InvalidArgumentError(f"{f}: {e}") from None
+            # A rig a skeleton profile fits is read in its unit and up axis and gets its DOF map,
+            # masses and feet (motionrecon.profiles).
+            motion, rig = load_rig(f, scale, profile)
             side_car = f.with_suffix(".keytimes.json")
-            if side_car.exists():
+            if side_car.exists() and rig is not None and not rig.identity:  # (may name CMU joints)
+                keys = rig.translate_keytimes(load_keytimes(side_car), motion.skeleton)
+                keys.validate(motion.skeleton, motion.duration)
+                detected = False
+            elif side_car.exists():
                 keys, detected = load_keytimes(side_car, motion.skeleton, motion.duration), False
             elif detect_missing:
                 try:

@@ -50,7 +50,8 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
         "inputs": dict(inputs),
         "video": {"frames": features.num_frames, "fps": features.fps, "duration_s": features.duration,
                   "image_size": list(features.image_size)},
-        "output": {"frames": result.motion.num_frames, "fps": result.motion.fps},
+        "output": {"frames": result.motion.num_frames, "fps": result.motion.fps,
+                   "dofs": result.motion.skeleton.dof_map.num_dofs},
         "focal_length": None if math.isinf(result.focal_length) else result.focal_length,
         "table2": result.table(),
         "errors": {name: [float(v) if np.isfinite(v) else None for v in e]

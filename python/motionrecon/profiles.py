@@ -46,7 +46,7 @@ from .features import CMU_FEATURE_POINTS
 from .keytimes import CMU_FEET
 
 __all__ = ["FORMAT", "REQUIRED_NAMES", "SkeletonProfile", "choose_profile", "init_profile", "load_profile",
-           "shipped_profiles"]
+           "load_rig", "shipped_profiles"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 FORMAT = "motionrecon.skeleton_profile/1"
@@ -109,19 +109,24 @@ class SkeletonProfile:
 
     def translate_keytimes(self, keytimes, skeleton: _core.Skeleton):
         """Keytimes whose groups name CMU joints (as a video's keytimes written for the CMU
-        skeleton do), with those joints named as the rig's; a joint the skeleton has stays, one
-        the rig lacks (LHipJoint) is left out."""
+        skeleton do), with those joints named as the rig's. A group that names only the rig's
+        joints stays as it is; in any other, every CMU name is translated (one the rig lacks,
+        LHipJoint, is left out) and other names stay (the keytimes' check names them). Two
+        joints of a group landing on one of the rig's is an error naming the group."""
         from .keytimes import KeytimeGroup, Keytimes
 
         have = set(skeleton.joint_names)
         groups = {}
         for name, g in keytimes.groups.items():
-            joints = []
-            for j in g.joints:
-                if j in have or j not in self.names:
-                    joints.append(j)  # the rig's own, or unknown (the check names it)
-                elif self.names[j]:
-                    joints.append(self.names[j])
+            joints = list(g.joints)
+            if not set(joints) <= have:
+                joints = [self.names[j] if j in self.names else j for j in joints]
+                joints = [j for j in joints if j]
+            if len(set(joints)) != len(joints):
+                raise InvalidArgumentError(
+                    f"{keytimes.source or 'keytimes'}: group {name!r}: its joints {', '.join(g.joints)} name "
+                    f"one of the rig's joints twice through profile {self.label}; name the rig's joints in "
+                    "the file")
             groups[name] = KeytimeGroup(tuple(joints), g.times, g.events)
         return Keytimes(groups, keytimes.source)
 
@@ -131,6 +136,12 @@ class SkeletonProfile:
             raise InvalidArgumentError(f"profile {self.label}: gives no point for the CMU point "
                                        f"{cmu_name!r}; add it to \"names\"")
         return rig
+
+    @property
+    def identity(self) -> bool:
+        """Whether the profile changes nothing on a skeleton that has its names: every name its
+        own, the reader's DOF map (the CMU profile)."""
+        return self.dof == "skeleton" and all(k == v for k, v in self.names.items() if v)
 
     @property
     def label(self) -> str:
@@ -193,8 +204,10 @@ class SkeletonProfile:
                         raise InvalidArgumentError(f"profile {self.label}: hinge {cmu!r} has no child "
                                                    "joint to take its bone from; give its axis")
                     end = rest[kids[0]]
-                axis = np.cross(end - rest[joint], facing)
-                if not np.linalg.norm(axis) > 1e-9:
+                bone = end - rest[joint]
+                axis = np.cross(bone, facing)
+                # (A bone within ~10 degrees of the facing direction: the rule has no axis.)
+                if not np.linalg.norm(axis) > 0.17 * np.linalg.norm(bone):
                     raise InvalidArgumentError(f"profile {self.label}: hinge {cmu!r} points along the body's "
                                                "facing direction in the rest pose; give its axis")
                 axes[joint] = (axis / np.linalg.norm(axis))[None, :]
@@ -324,6 +337,53 @@ def load_profile(name_or_path: PathLike) -> SkeletonProfile:
         raise InvalidArgumentError(f"profile {s!r}: no such file, and not a shipped profile "
                                    f"({', '.join(shipped)})")
     return profile_from_dict(read_json(s, "skeleton profile"), s)
+
+
+def load_rig(path: PathLike, scale: float | str = "auto", profile: SkeletonProfile | None = None):
+    """(motion, profile): a BVH clip read in its profile's unit and up axis and given the
+    profile's DOF map and masses. ``profile`` None: the shipped one the joint names fit (None
+    when none does; the clip is then as load_bvh reads it). A clip whose unit cannot be
+    inferred from its height is read in its profile's unit when the profile gives one."""
+    from .bvh import load_bvh
+
+    def read(p: SkeletonProfile | None):
+        unit = p.unit if p is not None and p.unit and scale == "auto" else scale
+        return load_bvh(path, scale=unit, up_axis=p.up_axis if p is not None else "auto")
+
+    if profile is None:
+        try:
+            motion = read(None)
+        except FileFormatError:
+            # The names may still say which rig it is, and its profile the unit.
+            try:
+                named = choose_profile(load_bvh(path, scale=1.0, up_axis="y").skeleton)
+            except (FileFormatError, InvalidArgumentError):
+                named = None
+            if named is None or named.unit is None or scale != "auto":
+                raise
+            profile, motion = named, read(named)
+        else:
+            profile = choose_profile(motion.skeleton)
+            if profile is not None and (profile.unit or profile.up_axis != "auto"):
+                motion = read(profile)
+    else:
+        try:
+            motion = read(profile)
+        except FileFormatError:
+            # A profile that does not fit the file says so, before its unit question does.
+            try:
+                names = load_bvh(path, scale=1.0, up_axis="y").skeleton
+            except (FileFormatError, InvalidArgumentError):
+                names = None
+            if names is not None:
+                profile.check(names, os.fspath(path))
+            raise
+    if profile is None:
+        return motion, None
+    try:
+        return profile.apply(motion), profile
+    except InvalidArgumentError as e:
+        raise InvalidArgumentError(f"{os.fspath(path)}: {e}") from None
 
 
 def choose_profile(skeleton: _core.Skeleton) -> SkeletonProfile | None:

@@ -15,9 +15,9 @@ import numpy as np
 
 from . import _core
 from ._io import read_json
-from .bvh import load_bvh
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features, load_features
+from .profiles import load_rig
 
 __all__ = ["BONES", "bone_points", "draw_skeleton", "overlay_video", "stick_video"]
 
@@ -38,7 +38,7 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     for name in ("motion.bvh", "cameras.json", "report.json"):
         if not (d / name).is_file():
             raise InvalidArgumentError(f"{d}: no {name}; give a folder written by 'motionrecon reconstruct'")
-    motion = load_bvh(d / "motion.bvh")
+    motion, _ = load_rig(d / "motion.bvh")  # (in its profile's unit when its height cannot say)
     bad = lambda what: FileFormatError(  # noqa: E731
         f"{d}/{what}; rerun 'motionrecon reconstruct' for this folder", path=str(d / what.split(":")[0]))
     cameras = read_json(str(d / "cameras.json"), "result's cameras.json")
@@ -108,7 +108,7 @@ def bone_points(skeleton: _core.Skeleton, xy: np.ndarray) -> dict[str, np.ndarra
 
     named = dict(zip(skeleton.point_names, xy))
     profile = choose_profile(skeleton)
-    if profile is None or profile.name == "cmu":
+    if profile is None or profile.identity:
         return named
     return {cmu: named[rig] for cmu, rig in profile.names.items() if rig in named}
 

@@ -291,6 +291,31 @@ TEST(PoseSolver, EveryJacobianStaysInsideItsEnvelope) {
   EXPECT_GT(checked, 300);
 }
 
+TEST(PoseSolver, GivenTorsoPointsStartTheCamera) {
+  // Paper 5.3's camera from the points the problem names: the hips and the pelvis by default
+  // (CMU names), or others (a rig's own); a torso point that is no feature is refused.
+  Synthetic s = MakeSynthetic(3, 0.15, 0.0, 0.0, kWeakPerspective, 4);
+  SolverOptions o;
+  o.max_iterations = 1;
+  const auto by_names = SolveFrames(o, s.problem, nullptr);
+  PoseProblem given = s.problem;
+  const int hips = s.skeleton->PointIndex("Hips");
+  given.torso_points = {hips, s.skeleton->PointIndex("LeftUpLeg"), s.skeleton->PointIndex("RightUpLeg")};
+  const auto same = SolveFrames(o, given, nullptr);
+  // Other points (the arms and the head): another start.
+  given.torso_points = {hips, s.skeleton->PointIndex("LeftArm"), s.skeleton->PointIndex("Head")};
+  const auto other = SolveFrames(o, given, nullptr);
+  for (size_t f = 0; f < by_names.size(); ++f) {
+    EXPECT_EQ(same[f].initial_error, by_names[f].initial_error);
+    EXPECT_EQ(same[f].initial_camera_value.gamma, by_names[f].initial_camera_value.gamma);
+    EXPECT_GT(std::abs(other[f].initial_camera_value.gamma - by_names[f].initial_camera_value.gamma), 0.01);
+  }
+  o.estimate_focal_length = true;  // the focal search's sub-problems keep them
+  EXPECT_NO_THROW(SolveFrames(o, given, nullptr));
+  given.torso_points.push_back(s.skeleton->PointIndex("Head_End") + 1000);
+  EXPECT_THROW(SolveFrames(o, given, nullptr), InvalidArgument);
+}
+
 TEST(PoseSolver, GivenStartsResumeASolve) {
   Synthetic s = MakeSynthetic(4, 0.15, 0.002, 0.0, 2.0, 8);
   SolverOptions o;

@@ -3,7 +3,8 @@
 Each is the CMU clip's motion, unchanged, on its bones under the names a shipped skeleton
 profile gives (Mixamo's mixamorig:..., Bandai-Namco's UpperLeg_L, LAFAN1's LeftToe, ...), in the
 layout's unit and channels: centimetres, and for Bandai-Namco and LAFAN1 position channels on
-every joint that repeat its OFFSET, as those datasets write them. A CMU joint the profile does
+every joint that repeat its OFFSET, as those datasets write them; LAFAN1's with its rest pose's
+bones along x. A CMU joint the profile does
 not name keeps its name with the layout's prefix (Mixamo's, or x_ for a bone the layout lacks);
 a point the profile names as a joint where CMU has an End Site (Mixamo's HeadTop_End,
 LeftToe_End) becomes a joint without channels. These are not files from those datasets: their
@@ -11,6 +12,8 @@ names, units and channel layouts are.
 """
 
 from __future__ import annotations
+
+import json
 
 import numpy as np
 
@@ -79,6 +82,39 @@ def layout_motion(motion: mr.Motion, profile: SkeletonProfile) -> mr.Motion:
     return mr.Motion(skeleton, motion.frame_time, motion.root_positions, rotations)
 
 
+def _bones_along_x(motion: mr.Motion) -> mr.Motion:
+    """The same motion on a skeleton whose rest pose has every joint's first bone along its +x
+    (as LAFAN1's files have it: no standing rest pose): each joint's frame turned by a constant
+    B_j, its offsets by its parent's B^-1 and its rotations to B_parent^-1 q_j B_j, so that every
+    point moves as before."""
+    from motionrecon.rotation import quat_exp, quat_multiply
+
+    s = motion.skeleton
+    offsets, parents = np.asarray(s.offsets), list(s.parents)
+    turn = []
+    for j in range(s.num_joints):
+        kids = [c for c in range(s.num_joints) if parents[c] == j] or \
+            [s.num_joints + e for e, p in enumerate(s.end_site_parents) if p == j]
+        d = (offsets[kids[0]] if kids[0] < s.num_joints else s.end_site_offsets[kids[0] - s.num_joints]) \
+            if kids else np.array([1.0, 0.0, 0.0])
+        d = d / np.linalg.norm(d) if np.linalg.norm(d) > 1e-9 else np.array([1.0, 0.0, 0.0])
+        axis = np.cross([1.0, 0.0, 0.0], d)
+        angle = np.arctan2(np.linalg.norm(axis), d[0])
+        turn.append(quat_exp(axis / max(np.linalg.norm(axis), 1e-12) * angle))
+    turn = np.array(turn)
+    inverse = turn * np.array([1.0, -1.0, -1.0, -1.0])
+    back = np.array([[1.0, 0.0, 0.0, 0.0]] + [inverse[p] for p in parents[1:]])  # B_parent^-1 per joint
+    new_offsets = mr.rotation.quat_rotate(back, offsets)
+    new_ends = mr.rotation.quat_rotate(inverse[list(s.end_site_parents)], s.end_site_offsets) \
+        if s.num_end_sites else np.zeros((0, 3))
+    skeleton = mr.Skeleton(s.joint_names, parents, new_offsets, s.channels, s.end_site_names,
+                           list(s.end_site_parents), new_ends)
+    f = motion.num_frames
+    rotations = quat_multiply(quat_multiply(np.broadcast_to(back, (f,) + back.shape).copy(), motion.rotations),
+                              np.broadcast_to(turn, (f,) + turn.shape).copy())
+    return mr.Motion(skeleton, motion.frame_time, motion.root_positions, rotations)
+
+
 def _positions_everywhere(text: str) -> str:
     """BVH text with position channels (holding the OFFSET) on every joint with rotations."""
     lines = text.split("\n")
@@ -126,6 +162,8 @@ def layout_bvh(motion: mr.Motion, profile: SkeletonProfile) -> str:
     if profile.name == "cmu":
         return _core.format_bvh(motion, 6, "continuous_root", 0.0)
     m = layout_motion(motion, profile)
+    if profile.name == "lafan1":
+        m = _bones_along_x(m)
     _, centimetres = LAYOUTS[profile.name]
     text = _core.format_bvh(m, 6, "continuous_root", 0.01 if centimetres else 0.0)
     return _positions_everywhere(text) if profile.name in ("bandai_namco", "lafan1") else text
@@ -157,11 +195,12 @@ def run_pipeline(walk: mr.Motion, profile: SkeletonProfile, folder, start: float
                                   "--reference-range", f"{start}:{end}", "--focal", "2", "--no-figures",
                                   "--quiet", "--out", str(out)])
     status["overlay"] = main(["overlay", "--result", str(out), "--out", str(out / "overlay.avi"), "--quiet"])
-    result = mr.load_bvh(out / "motion.bvh")
-    truth = mr.load_bvh(clip)
+    result, _ = mr.profiles.load_rig(out / "motion.bvh")
+    truth, _ = mr.profiles.load_rig(clip)  # (LAFAN1's clip has no height to infer its unit from)
     feats = mr.load_features(video / "features.json", truth.skeleton)
     keys = mr.load_keytimes(video / "keytimes.json", truth.skeleton)
     e = evaluate(result, truth, start, list(feats.point_names), keys, feet=profile.feet)
+    report = json.loads((out / "report.json").read_text())
     return {"status": status, "mpjpe_mm": e.mpjpe_features_mm, "pa_mpjpe_mm": e.pa_mpjpe_features_mm,
-            "joints": result.skeleton.joint_names, "dofs": profile.apply(truth).skeleton.dof_map.num_dofs,
+            "joints": result.skeleton.joint_names, "dofs": report["output"]["dofs"],  # the solve's
             "frames": int(result.num_frames)}

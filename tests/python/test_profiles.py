@@ -12,10 +12,12 @@ import pytest
 import motionrecon as mr
 from motionrecon.cli import main
 from motionrecon.errors import FileFormatError, InvalidArgumentError
-from motionrecon.profiles import REQUIRED_NAMES, choose_profile, init_profile, load_profile, shipped_profiles
+from motionrecon.profiles import REQUIRED_NAMES, init_profile, load_profile, load_rig, shipped_profiles
 from rig_layouts import layout_bvh, run_pipeline
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+# The paper's 40 DOF; LAFAN1's knees and elbows are balls (its rest pose gives no hinge axis).
+DOFS = {"cmu": 40, "mixamo": 40, "bandai_namco": 40, "lafan1": 48}
 
 
 @pytest.fixture(scope="module")
@@ -38,16 +40,17 @@ def test_each_layout_reads_at_its_height_picks_its_profile_and_gets_the_papers_d
     idx = [walk.skeleton.point_index(n) for n in cmu.feature_points]
     truth = mr.kinematics.forward_kinematics(walk)[:, idx]
     for name, path in layouts.items():
-        m = mr.load_bvh(path)
-        profile = choose_profile(m.skeleton)
+        rigged, profile = load_rig(path)  # LAFAN1's: no height to infer the unit from, its profile's
         assert profile is not None and profile.name == name
-        rigged = profile.apply(m)
-        assert rigged.skeleton.dof_map.num_dofs == 40, name  # not 3 per joint with channels
+        m = rigged
+        assert rigged.skeleton.dof_map.num_dofs == DOFS[name], name  # not 3 per joint with channels
         assert len(rigged.skeleton.segment_masses) == 14, name
         idx = [m.skeleton.point_index(n) for n in profile.feature_points]
         got = mr.kinematics.forward_kinematics(rigged)[:, idx]
         np.testing.assert_allclose(got, truth, atol=1e-5, err_msg=name)  # the same person, the same motion
     assert "mixamorig:Hips" in mr.load_bvh(layouts["mixamo"]).skeleton.joint_names
+    with pytest.raises(FileFormatError, match="cannot infer the length unit"):
+        mr.load_bvh(layouts["lafan1"])  # its rest pose lies along x, as LAFAN1's files do
 
 
 def test_the_cmu_profile_changes_nothing(walk) -> None:
@@ -75,7 +78,7 @@ def test_a_hinge_turns_about_the_axis_across_the_bone(walk) -> None:
 
 def test_profile_init_names_each_shipped_layout_as_its_profile_does(layouts) -> None:
     for name, path in layouts.items():
-        skeleton = mr.load_bvh(path).skeleton
+        skeleton = mr.load_bvh(path, scale=0.01 if name == "lafan1" else "auto").skeleton
         guessed = init_profile(skeleton, name)
         shipped = shipped_profiles()[name]
         for cmu in REQUIRED_NAMES:
@@ -112,7 +115,7 @@ def test_profile_files_round_trip_and_errors_name_the_file_and_field(tmp_path, w
 def test_the_whole_command_line_runs_on_each_layout(walk, name, tmp_path, capsys) -> None:
     r = run_pipeline(walk, shipped_profiles()[name], tmp_path)
     assert r["status"] == {"keytimes": 0, "synth": 0, "reconstruct": 0, "overlay": 0}, capsys.readouterr().err
-    assert r["joints"][0] == shipped_profiles()[name].names["Hips"] and r["dofs"] == 40
+    assert r["joints"][0] == shipped_profiles()[name].names["Hips"] and r["dofs"] == DOFS[name]
     assert r["frames"] > 100  # 1 s at the reference's 120 Hz
     assert r["mpjpe_mm"] < 20.0  # its own clip as the reference, 2 px noise: about 10 mm (profiles.md)
     if name != "cmu":
