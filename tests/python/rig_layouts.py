@@ -110,8 +110,8 @@ def _bones_along_x(motion: mr.Motion) -> mr.Motion:
     skeleton = mr.Skeleton(s.joint_names, parents, new_offsets, s.channels, s.end_site_names,
                            list(s.end_site_parents), new_ends)
     f = motion.num_frames
-    rotations = quat_multiply(quat_multiply(np.broadcast_to(back, (f,) + back.shape).copy(), motion.rotations),
-                              np.broadcast_to(turn, (f,) + turn.shape).copy())
+    per_frame = lambda q: np.broadcast_to(q, (f,) + q.shape).copy()  # noqa: E731
+    rotations = quat_multiply(quat_multiply(per_frame(back), motion.rotations), per_frame(turn))
     return mr.Motion(skeleton, motion.frame_time, motion.root_positions, rotations)
 
 
