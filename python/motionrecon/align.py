@@ -119,9 +119,11 @@ def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, p
     return cost
 
 
-def _solve_skeleton(reference: _core.Motion, features: Features):
+def _solve_skeleton(reference: _core.Motion, features: Features, profile=None):
     virtual = [n for n in features.point_names if n not in reference.skeleton.point_names]
-    return with_virtual_points(reference.skeleton, reference, virtual) if virtual else reference.skeleton
+    if not virtual:
+        return reference.skeleton
+    return with_virtual_points(reference.skeleton, reference, virtual, profile)
 
 
 def _finite(cost: np.ndarray) -> np.ndarray:
@@ -134,11 +136,13 @@ def _finite(cost: np.ndarray) -> np.ndarray:
 
 def pair_costs(reference: _core.Motion, features: Features, reference_times: np.ndarray, frames: np.ndarray,
                num_threads: int = 0, loss_scale: float = ALIGN_LOSS_SCALE,
-               pairs: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+               pairs: tuple[np.ndarray, np.ndarray] | None = None, solve_skeleton=None) -> np.ndarray:
     """(len(frames), len(reference_times)) eq. 13 per present feature of the reference pose at
     each time against each video frame, each pair with its best weak-perspective camera;
     with ``loss_scale`` > 0 the fit and the cost are Huber's at that scale (normalised units).
-    With ``pairs`` (row and column indices) only those entries are fitted, the rest are inf."""
+    With ``pairs`` (row and column indices) only those entries are fitted, the rest are inf.
+    ``solve_skeleton``: the reference's skeleton with the features' virtual points (default:
+    made here, with the shipped profile the skeleton fits)."""
     f, m = len(frames), len(reference_times)
     rows, cols = pairs if pairs is not None else (np.repeat(np.arange(f), m), np.tile(np.arange(m), f))
     if len(rows) > MAX_PAIRS:
@@ -146,7 +150,8 @@ def pair_costs(reference: _core.Motion, features: Features, reference_times: np.
             f"align: {len(rows)} pose fits (video frames x reference samples), more than {MAX_PAIRS}; align "
             "a shorter part of the video (import or reconstruct --start/--end) or a shorter clip")
     poses = reference.sample(np.clip(reference_times, 0.0, reference.duration))[1]  # (M, J, 4)
-    c = _fit_costs(_solve_skeleton(reference, features), poses[cols], features.points[frames][rows],
+    skeleton = solve_skeleton if solve_skeleton is not None else _solve_skeleton(reference, features)
+    c = _fit_costs(skeleton, poses[cols], features.points[frames][rows],
                    features.confidences[frames][rows], features.point_names, num_threads, loss_scale)
     cost = np.full((f, m), np.inf)
     cost[rows, cols] = _finite(c)
@@ -218,7 +223,7 @@ def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndar
 def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, features: Features, *,
                     max_fps: float = 30.0, slope_penalty: float = SLOPE_PENALTY, num_threads: int = 0,
                     exclude: tuple[float, float] | None = None,
-                    loss_scale: float = ALIGN_LOSS_SCALE) -> Alignment:
+                    loss_scale: float = ALIGN_LOSS_SCALE, profile=None) -> Alignment:
     """Find the part of ``reference`` the video shows and carry its keytimes over (module doc).
 
     Args:
@@ -231,6 +236,8 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         exclude: (start, end) seconds of the reference the path must not use (e.g. the
             video's own take when the video was made from the same clip: leave-one-out).
         loss_scale: the pair costs' Huber scale (normalised units; 0: plain least squares).
+        profile: the reference's skeleton profile, for the virtual points (default: the shipped
+            one its skeleton fits).
     """
     if not (max_fps > 0 and math.isfinite(max_fps)):
         raise InvalidArgumentError(f"align: max_fps must be > 0 frames per second, got {max_fps}")
@@ -241,6 +248,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     for name in features.point_names:
         if name not in VIRTUAL_POINTS:
             reference.skeleton.point_index(name)  # raises naming the point
+    solve_skeleton = _solve_skeleton(reference, features, profile)
     stride = max(1, int(math.ceil(features.fps / max_fps - 1e-9)))
     frames = np.arange(0, features.num_frames, stride)
     dt = stride / features.fps
@@ -255,12 +263,14 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         excluded = (samples >= exclude[0]) & (samples <= exclude[1])
     penalty = None
     if len(frames) * len(samples) <= DIRECT_PAIRS:
-        cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale)
+        cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale,
+                          solve_skeleton=solve_skeleton)
     else:
         # Coarse to fine: the path at a third of the rate on both sides, then every pair within
         # BAND samples of it (about a seventh of the pairs of a 20 s clip).
         c = COARSE_STRIDE
-        coarse = pair_costs(reference, features, samples[::c], frames[::c], num_threads, loss_scale)
+        coarse = pair_costs(reference, features, samples[::c], frames[::c], num_threads, loss_scale,
+                            solve_skeleton=solve_skeleton)
         # The step penalty from all pairs (the coarse ones), not from the band's, which all lie
         # near the path: the same penalty as fitting every pair.
         penalty = slope_penalty * float(np.median(coarse[np.isfinite(coarse)]))
@@ -273,7 +283,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
             rows.append(np.full(hi - lo, k))
             cols.append(np.arange(lo, hi))
         cost = pair_costs(reference, features, samples, frames, num_threads, loss_scale,
-                          (np.concatenate(rows), np.concatenate(cols)))
+                          (np.concatenate(rows), np.concatenate(cols)), solve_skeleton=solve_skeleton)
     if penalty is None:
         penalty = slope_penalty * float(np.median(cost[np.isfinite(cost)]))
     cost[:, excluded] = np.inf

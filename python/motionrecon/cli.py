@@ -209,7 +209,7 @@ def _library_features(library, path: str, joint_map):
     first_error = None
     for clip in library.clips:
         try:
-            return load_features(path, clip.motion.skeleton, joint_map)
+            return load_features(path, clip.motion.skeleton, joint_map, clip.profile)
         except MotionreconError as e:
             first_error = first_error or e
     raise first_error
@@ -292,18 +292,21 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                                        f"{e}") from None
             reference, ref_keys, a, b = part.motion, part.keytimes, part.start, part.end
         ref_keys.validate(reference.skeleton, reference.duration)
-        features, cut = _cut(load_features(features_path, reference.skeleton, joint_map), args)
+        features, cut = _cut(load_features(features_path, reference.skeleton, joint_map, profile), args)
         if keytimes_path is None:
             # No video keytimes: the video's part of the reference and its keytimes, found.
-            alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads)
+            alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads,
+                                        profile=profile)
             reference, ref_keys, first = alignment.reference_part(reference)
             a, b = a + first, a + first + reference.duration
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment)
-    if profile is not None and not profile.identity and not getattr(args, "feet", None):
+    if profile is not None and not profile.identity:
         from dataclasses import replace
 
-        options = replace(options, feet=profile.feet)  # the rig's feet
+        options = replace(options, profile=profile)  # its names for the virtual points
+        if not getattr(args, "feet", None):
+            options = replace(options, feet=profile.feet)  # the rig's feet
     if keytimes_path is not None:
         video_keys = _rig_keytimes(keytimes_path, reference.skeleton, profile)
         if cut or getattr(args, "end", None) is not None:
@@ -332,6 +335,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
               "features_window_s": [cut, cut + features.duration],
               "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
               "actor_scale": args.actor_scale}
+    if profile is not None and not profile.identity:  # (overlay and view draw the rig through it)
+        inputs["profile"] = os.path.abspath(profile.source) if profile.source else profile.name
     if choice is not None:
         inputs["reference_choice"] = choice
         inputs["video_keytimes"] = video_keys.to_dict()
@@ -454,10 +459,10 @@ def _keytimes(args: argparse.Namespace) -> int:
         reference, profile = _load_rig(args, args.reference)
         keys = _rig_keytimes(_side_car(args.reference, args.reference_keytimes), reference.skeleton, profile)
         keys.validate(reference.skeleton, reference.duration)
-        features = load_features(args.features, reference.skeleton, _rig_joint_map(args.features, reference,
-                                                                                   profile, joint_map))
-        name, alignment = Path(args.reference).stem, align_reference(reference, keys, features,
-                                                                     num_threads=args.threads)
+        features = load_features(args.features, reference.skeleton,
+                                 _rig_joint_map(args.features, reference, profile, joint_map), profile)
+        alignment = align_reference(reference, keys, features, num_threads=args.threads, profile=profile)
+        name = Path(args.reference).stem
     save_keytimes(alignment.keytimes, args.out)
     if args.plot:
         from .render import plot_alignment

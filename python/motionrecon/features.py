@@ -137,7 +137,7 @@ class Features:
 
 
 def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
-           joint_map: Mapping[str, str] | None) -> Features:
+           joint_map: Mapping[str, str] | None, profile=None) -> Features:
     def fail(message: str) -> FileFormatError:
         return FileFormatError(f"{where}: {message}", path=where)
 
@@ -215,7 +215,7 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
         for n, target in zip(names, point_names):
             if target in VIRTUAL_POINTS and target not in skeleton_points:
                 # Defined on the skeleton and added for the solve (keypoints.with_virtual_points).
-                parent, recipe = virtual_point(skeleton, target)
+                parent, recipe = virtual_point(skeleton, target, profile)
                 missing = [p for p in (parent, recipe[1], recipe[2]) if p not in skeleton_points]
                 if missing:
                     raise InvalidArgumentError(
@@ -263,16 +263,19 @@ def load_joint_map(name_or_path: str | os.PathLike) -> dict[str, str]:
 
 
 def load_features(path: PathLike, skeleton: _core.Skeleton | None = None,
-                  joint_map: Mapping[str, str] | None = None) -> Features:
+                  joint_map: Mapping[str, str] | None = None, profile=None) -> Features:
     """Read a features JSON file (pixels) into normalised coordinates.
 
     Args:
         path: the file.
-        skeleton: when given, every joint name (after ``joint_map``) must be one of its points.
+        skeleton: when given, every joint name (after ``joint_map``) must be one of its points
+            (or a virtual point, keypoints.VIRTUAL_POINTS, defined on them).
         joint_map: feature name -> skeleton point name, for names that differ.
+        profile: the skeleton's profile (motionrecon.profiles), for its names of the points the
+            virtual points are defined on (default: the shipped one the skeleton fits).
     """
     p = os.fspath(path)
-    return _parse(read_json(p, "features file"), p, skeleton, joint_map)
+    return _parse(read_json(p, "features file"), p, skeleton, joint_map, profile)
 
 
 def save_features(features: Features, path: PathLike) -> None:

@@ -44,16 +44,18 @@ VIRTUAL_POINTS = {
 }
 
 
-def virtual_point(skeleton, name: str) -> tuple[str, tuple]:
+def virtual_point(skeleton, name: str, profile=None) -> tuple[str, tuple]:
     """(parent joint, recipe) of a virtual point on ``skeleton``: VIRTUAL_POINTS' CMU names, or,
-    on a rig a shipped skeleton profile fits, the rig's names for them (motionrecon.profiles)."""
+    on another rig, the rig's names for them from ``profile`` (a profiles.SkeletonProfile;
+    default: the shipped one the skeleton fits)."""
     parent, recipe = VIRTUAL_POINTS[name]
     have = set(skeleton.point_names)
     if {parent, recipe[1], recipe[2]} <= have:
         return parent, recipe
-    from .profiles import choose_profile  # (profiles imports the features, which import this)
+    if profile is None:
+        from .profiles import choose_profile  # (profiles imports the features, which import this)
 
-    profile = choose_profile(skeleton)
+        profile = choose_profile(skeleton)
     if profile is None:
         return parent, recipe  # the callers name what the skeleton lacks
 
@@ -63,15 +65,15 @@ def virtual_point(skeleton, name: str) -> tuple[str, tuple]:
     return rig(parent), (recipe[0], rig(recipe[1]), rig(recipe[2]), *recipe[3:])
 
 
-def virtual_point_positions(skeleton, positions: np.ndarray, name: str) -> np.ndarray:
+def virtual_point_positions(skeleton, positions: np.ndarray, name: str, profile=None) -> np.ndarray:
     """World place (..., 3) of a virtual point for skeleton points at ``positions`` (..., P, 3)."""
-    _, recipe = virtual_point(skeleton, name)
+    _, recipe = virtual_point(skeleton, name, profile)
     a = positions[..., skeleton.point_index(recipe[1]), :]
     b = positions[..., skeleton.point_index(recipe[2]), :]
     return 0.5 * (a + b) if recipe[0] == "mean" else a + recipe[3] * (b - a)
 
 
-def with_virtual_points(skeleton, reference, names: Sequence[str]):
+def with_virtual_points(skeleton, reference, names: Sequence[str], profile=None):
     """The skeleton with the virtual points ``names`` added as End Sites (same joints, DOF map).
 
     Each End Site's offset in its parent joint's frame is the mean, over the reference's
@@ -87,8 +89,8 @@ def with_virtual_points(skeleton, reference, names: Sequence[str]):
         if n not in VIRTUAL_POINTS:
             raise InvalidArgumentError(f"{n!r} is neither a skeleton point nor a known virtual point "
                                        f"({', '.join(VIRTUAL_POINTS)})")
-        parent = skeleton.joint_index(virtual_point(skeleton, n)[0])
-        world = virtual_point_positions(skeleton, pos, n) - pos[:, parent]
+        parent = skeleton.joint_index(virtual_point(skeleton, n, profile)[0])
+        world = virtual_point_positions(skeleton, pos, n, profile) - pos[:, parent]
         q = glob_rot[:, parent]  # (F, 4) w, x, y, z: joint frame -> world
         inv = q * np.array([1.0, -1.0, -1.0, -1.0])
         local = _core.quat_rotate(inv, world).mean(axis=0)

@@ -43,6 +43,7 @@ class LibraryClip:
     motion: Motion
     keytimes: Keytimes
     detected: bool = False
+    profile: object = None  # its skeleton profile (profiles.SkeletonProfile), or None
 
 
 @dataclass(frozen=True)
@@ -112,7 +113,7 @@ class MotionLibrary:
             else:
                 raise InvalidArgumentError(f"{f}: no keytime side-car {side_car.name}; run 'motionrecon "
                                            "library index'")
-            clips.append(LibraryClip(f.stem, str(f), motion, keys, detected))
+            clips.append(LibraryClip(f.stem, str(f), motion, keys, detected, rig))
         return cls(clips)
 
     def index(self, folder: str | os.PathLike[str]) -> dict:
@@ -142,7 +143,7 @@ class MotionLibrary:
         for c in self.clips:
             try:
                 a = align_reference(c.motion, c.keytimes, features, max_fps=max_fps, num_threads=num_threads,
-                                    exclude=exclude.get(c.name))
+                                    exclude=exclude.get(c.name), profile=c.profile)
                 out.append(Ranked(c, a))
             except MotionreconError as e:
                 out.append(Ranked(c, None, str(e)))

@@ -102,6 +102,9 @@ class ReconstructOptions:
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
         another whole-clip solve against it (motionrecon.retime; ``RetimeOptions(rounds=0)``:
         eq. 1's warp as it is). The refined warp is ``Reconstruction.retimed``.
+    profile: the reference's skeleton profile (motionrecon.profiles), for its names of the
+        points the features' virtual points (MidHip, ...) are defined on; default: the shipped
+        one the skeleton fits. (Its feet are ``feet``; profile.apply gives its DOF map.)
     """
 
     prior_weight: float = 1e-3
@@ -129,6 +132,7 @@ class ReconstructOptions:
     clip_focal: bool = True
     focal_start: float = 1.73
     retime: RetimeOptions = RetimeOptions()
+    profile: object = None  # a profiles.SkeletonProfile
 
     def validate(self) -> None:
         def bad(name: str, what: str) -> InvalidArgumentError:
@@ -168,6 +172,12 @@ class ReconstructOptions:
                 raise InvalidArgumentError(f"ReconstructOptions.clip: {problem}")
         if self.num_threads < 0:
             raise bad("num_threads", f"must be >= 0 (0: all cores), got {self.num_threads}")
+        if self.profile is not None:
+            from .profiles import SkeletonProfile
+
+            if not isinstance(self.profile, SkeletonProfile):
+                raise bad("profile", "must be a profiles.SkeletonProfile or None, got "
+                                     f"{type(self.profile).__name__}")
         if not isinstance(self.retime, RetimeOptions):
             raise bad("retime", f"must be a RetimeOptions, got {type(self.retime).__name__}")
         try:
@@ -357,7 +367,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     # Virtual feature points (a detector's mid-hip, mid-shoulder, mid-ears) become End Sites of
     # the skeleton the solve uses; smoothing, root and output keep the reference's skeleton.
     virtual = [n for n in features.point_names if n not in skeleton.point_names]
-    solve_skeleton = with_virtual_points(skeleton, ref, virtual) if virtual else skeleton
+    solve_skeleton = with_virtual_points(skeleton, ref, virtual, options.profile) if virtual else skeleton
     timings["timewarp"] = time.perf_counter() - t0
 
     t = time.perf_counter()

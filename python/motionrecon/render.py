@@ -17,7 +17,7 @@ from . import _core
 from ._io import read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features, load_features
-from .profiles import load_rig
+from .profiles import load_profile, load_rig
 
 __all__ = ["BONES", "bone_points", "draw_skeleton", "overlay_video", "stick_video"]
 
@@ -38,11 +38,23 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     for name in ("motion.bvh", "cameras.json", "report.json"):
         if not (d / name).is_file():
             raise InvalidArgumentError(f"{d}: no {name}; give a folder written by 'motionrecon reconstruct'")
-    motion, _ = load_rig(d / "motion.bvh")  # (in its profile's unit when its height cannot say)
     bad = lambda what: FileFormatError(  # noqa: E731
         f"{d}/{what}; rerun 'motionrecon reconstruct' for this folder", path=str(d / what.split(":")[0]))
     cameras = read_json(str(d / "cameras.json"), "result's cameras.json")
     report = read_json(str(d / "report.json"), "result's report.json")
+    inputs = report.get("inputs") if isinstance(report, dict) else None
+    # The skeleton profile the reconstruction used (a file, or a shipped one by name).
+    profile = None
+    named = inputs.get("profile") if isinstance(inputs, dict) else None
+    if isinstance(named, str):
+        try:
+            profile = load_profile(named)
+        except (InvalidArgumentError, FileFormatError):
+            profile = None  # (moved or edited since: the shipped ones the names fit)
+    try:
+        motion, profile = load_rig(d / "motion.bvh", profile=profile)  # (in the profile's unit if need be)
+    except InvalidArgumentError:
+        motion, profile = load_rig(d / "motion.bvh")
     frames = cameras.get("frames") if isinstance(cameras, dict) else None
     if not isinstance(frames, list) or not frames:
         raise bad("cameras.json: no 'frames' list")
@@ -60,8 +72,7 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
         raise bad("cameras.json: focal_length must be a number > 0 or null")
     focal = math.inf if focal is None else float(focal)
     if not with_features:
-        return motion, frames, focal, None
-    inputs = report.get("inputs") if isinstance(report, dict) else None
+        return motion, frames, focal, None, profile
     feats_path = inputs.get("features") if isinstance(inputs, dict) else None
     candidates = [Path(feats_path)] if isinstance(feats_path, str) else []
     if isinstance(feats_path, str) and not Path(feats_path).is_absolute():
@@ -72,14 +83,15 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
         raise InvalidArgumentError(f"{d}/report.json names the features file {feats_path!r}, which is not "
                                    f"there (nor is {d / 'features.json'}); copy the features next to the "
                                    "result")
-    feats = load_features(found, motion.skeleton)
+    # (Features named for the CMU skeleton on a rig: drawn by their own names, not checked.)
+    feats = load_features(found, motion.skeleton if profile is None or profile.identity else None)
     window = inputs.get("features_window_s") if isinstance(inputs, dict) else None
     if isinstance(window, list) and len(window) == 2 and all(isinstance(v, (int, float)) for v in window):
         # reconstruct --start/--end used a part of the file: the same part here.
         a, b = float(window[0]), float(window[1])
         if a > 0.0 or b < feats.duration - 0.5 / feats.fps:
             feats = feats.window(a, b)
-    return motion, frames, focal, feats
+    return motion, frames, focal, feats, profile
 
 
 def _temporary(out: Path) -> Path:
@@ -101,13 +113,14 @@ def _writer(path: Path, fps: float, size: tuple[int, int]):
     return w
 
 
-def bone_points(skeleton: _core.Skeleton, xy: np.ndarray) -> dict[str, np.ndarray]:
+def bone_points(skeleton: _core.Skeleton, xy: np.ndarray, profile=None) -> dict[str, np.ndarray]:
     """The points (P, 2) of a skeleton by the CMU names BONES uses: the skeleton's own names,
-    or, for another rig, through the skeleton profile it fits (motionrecon.profiles)."""
+    or, for another rig, through its skeleton profile (motionrecon.profiles; default: the
+    shipped one it fits)."""
     from .profiles import choose_profile
 
     named = dict(zip(skeleton.point_names, xy))
-    profile = choose_profile(skeleton)
+    profile = profile if profile is not None else choose_profile(skeleton)
     if profile is None or profile.identity:
         return named
     return {cmu: named[rig] for cmu, rig in profile.names.items() if rig in named}
@@ -133,7 +146,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
 
     if start is not None and not (math.isfinite(start) and start >= 0.0):
         raise InvalidArgumentError(f"--start {start}: must be a time >= 0 s into the video")
-    motion, cam_frames, focal, feats = _load_result(result_dir)
+    motion, cam_frames, focal, feats, profile = _load_result(result_dir)
     w, h = feats.image_size
     frames = min(feats.num_frames, len(cam_frames))
     cap = None
@@ -184,7 +197,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
             uv = _core.project(p, np.array(c["rotation"]), float(c["gamma"]), np.array(c["root_image"]),
                                focal)
             px = feats.to_pixels(uv)
-            bones = bone_points(motion.skeleton, px)
+            bones = bone_points(motion.skeleton, px, profile)
             draw_skeleton(img, bones, (200, 90, 30), max(2, w // 480))
             fpx = feats.to_pixels(feats.points[k])
             for i in range(len(names)):
@@ -220,7 +233,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
     out_path = Path(out)
     if out_path.suffix.lower() not in (".gif", ".mp4", ".avi"):
         raise InvalidArgumentError(f"{out_path}: a view is written as .gif, .mp4 or .avi")
-    motion, _, _, _ = _load_result(result_dir, with_features=False)
+    motion, _, _, _, profile = _load_result(result_dir, with_features=False)
     last = motion.duration if end is None else end
     if not (math.isfinite(start) and start >= 0.0 and math.isfinite(last) and start <= last
             <= motion.duration + 1e-9
@@ -251,7 +264,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             scale = size / 2.6
             xy = np.stack([size / 2 + scale * (rel @ right), size * 0.85 - scale * (rel @ up)], axis=1)
             xy[:, 0] += k * size
-            named = bone_points(m.skeleton, xy)
+            named = bone_points(m.skeleton, xy, profile if k == 0 else None)
             g0 = (int(k * size + 10), int(size * 0.85))
             cv2.line(canvas, g0, (int((k + 1) * size - 10), int(size * 0.85)), (160, 160, 160), 1)
             draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))

@@ -212,3 +212,39 @@ def test_info_names_the_profile_and_shows_its_dofs_and_masses(layouts, capsys) -
     out = capsys.readouterr().out
     assert "profile   bandai_namco" in out and "centre of mass" in out
     assert "LowerLeg_L" in out and "1 DOF" in out  # the knee a hinge, as the commands solve it
+
+
+def test_a_rig_of_your_own_runs_with_the_profile_init_writes(layouts, tmp_path, capsys) -> None:
+    # The Mixamo layout under other names (rig:...), so that no shipped profile fits: profile
+    # init's file alone carries it through a real detector's video (its virtual points found
+    # through the profile) and the overlay (its bones drawn through it).
+    text = layouts["mixamo"].read_text().replace("mixamorig:", "rig:")
+    clip = tmp_path / "walk.bvh"
+    clip.write_text(text)
+    (tmp_path / "walk.keytimes.json").write_text((DATA / "cmu_10_04_walk.keytimes.json").read_text())
+    prof = tmp_path / "rig.json"
+    assert main(["profile", "init", str(clip), "--out", str(prof)]) == 0
+    assert load_profile(prof).names["LeftUpLeg"] == "rig:LeftUpLeg"
+    assert main(["profile", "check", str(clip)]) == 1  # no shipped profile fits
+    feats = tmp_path / "street.json"
+    detected = DATA.parent / "video" / "street_walk.mediapipe.json"
+    assert main(["import", "--format", "mediapipe", str(detected), "--fps", "50", "--image-size", "1280x720",
+                 "--out", str(feats)]) == 0
+    marked = mr.load_keytimes(DATA.parent / "video" / "street_walk_156-204.keytimes.json")
+    shifted = mr.Keytimes({n: mr.KeytimeGroup(g.joints, tuple(t + 3.12 for t in g.times), g.events)
+                           for n, g in marked.groups.items()})
+    mr.save_keytimes(shifted, tmp_path / "k.json")
+    out = tmp_path / "out"
+    capsys.readouterr()
+    keys = str(tmp_path / "k.json")
+    assert main(["reconstruct", "--quiet", "--reference", str(clip), "--profile", str(prof),
+                 "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes", keys,
+                 "--start", "3.12", "--end", "4.08", "--no-figures", "--out", str(out)]) == 0, capsys.readouterr().err
+    report = json.loads((out / "report.json").read_text())
+    assert report["physics"]["flags"] == [] and report["inputs"]["profile"] == str(prof)
+    from motionrecon.render import _load_result, bone_points
+
+    motion, _, _, _, profile = _load_result(out, with_features=False)
+    xy = np.zeros((motion.skeleton.num_points, 2))
+    assert profile is not None and len(bone_points(motion.skeleton, xy, profile)) >= 17
+    assert main(["overlay", "--result", str(out), "--out", str(tmp_path / "o.avi"), "--quiet"]) == 0
