@@ -239,7 +239,8 @@ def test_a_rig_of_your_own_runs_with_the_profile_init_writes(layouts, tmp_path, 
     keys = str(tmp_path / "k.json")
     assert main(["reconstruct", "--quiet", "--reference", str(clip), "--profile", str(prof),
                  "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes", keys,
-                 "--start", "3.12", "--end", "4.08", "--no-figures", "--out", str(out)]) == 0, capsys.readouterr().err
+                 "--start", "3.12", "--end", "4.08", "--no-figures", "--out", str(out)]) == 0, \
+        capsys.readouterr().err
     report = json.loads((out / "report.json").read_text())
     assert report["physics"]["flags"] == [] and report["inputs"]["profile"] == str(prof)
     from motionrecon.render import _load_result, bone_points
