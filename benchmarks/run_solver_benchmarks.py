@@ -1,8 +1,8 @@
 """The per-frame pose + camera solver: our C++ kernels, and side by side with scipy.
 
 Run by ``make bench``. In one run it
-  1. runs bench_pose_solver (Google Benchmark: one frame with each strategy / backend /
-     dense solver, and the 51-frame clip on 1 and 2 threads),
+  1. runs bench_pose_solver (Google Benchmark: one frame with each strategy and backend, ours
+     and ceres::Problem, and the 51-frame clip on 1 and 2 threads),
   2. solves the same kind of clip from Python with motionrecon.solver.solve_frames and with
      scipy.optimize.least_squares on the same objective (eq. 5: the same features,
      prior weight, start camera and analytic Jacobian from our FK), frame by frame,

@@ -577,10 +577,12 @@ def _profile(args: argparse.Namespace) -> int:
         name = args.name or Path(args.clip).stem
         profile = init_profile(motion.skeleton, name)
         out = Path(args.out)
-        if not out.parent.is_dir():
-            raise MotionreconError(f"--out {args.out}: the folder {out.parent} does not exist")
+        if out.is_dir() or not out.parent.is_dir():
+            raise MotionreconError(f"--out {args.out}: give a file name in an existing folder (e.g. "
+                                   f"{name}.profile.json)")
         profile.save(out)
-        print(f"wrote {out}: {len(profile.names) - len(profile.todo)} CMU points named for {name}")
+        placed = sum(1 for v in profile.names.values() if v)
+        print(f"wrote {out}: {placed} CMU points named for {name}")
         if profile.todo:
             print(f"  not placed (name the rig's point for each in \"names\", then remove \"todo\"): "
                   f"{', '.join(profile.todo)}")
@@ -589,9 +591,11 @@ def _profile(args: argparse.Namespace) -> int:
         return 0
     motion, profile = _load_rig(args, args.clip, quiet=True)
     if profile is None:
-        raise MotionreconError(f"{args.clip}: none of the shipped profiles (cmu, mixamo, bandai_namco, "
-                               "lafan1) fits its joint names; write one: motionrecon profile init "
-                               f"{args.clip} --out my_rig.profile.json")
+        from .profiles import shipped_profiles
+
+        shipped = ", ".join(shipped_profiles())
+        raise MotionreconError(f"{args.clip}: none of the shipped profiles ({shipped}) fits its joint names; "
+                               f"write one: motionrecon profile init {args.clip} --out my_rig.profile.json")
     s = motion.skeleton
     how = "given" if args.profile else "chosen from the joint names"
     print(f"profile   {profile.name} ({how}) fits {args.clip}")

@@ -35,6 +35,7 @@ import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from importlib import resources
+from types import MappingProxyType
 from typing import Any, Union
 
 import numpy as np
@@ -58,14 +59,13 @@ _MASS_POINTS = ("Head", "Head_End", "Neck", "Spine", "LeftUpLeg", "LeftLeg", "Le
                 "LeftArm", "LeftForeArm", "LeftHand", "LeftFingerBase", "LeftHandIndex1", "RightUpLeg",
                 "RightLeg", "RightFoot", "RightToeBase_End", "RightArm", "RightForeArm", "RightHand",
                 "RightFingerBase", "RightHandIndex1")
-_VIRTUAL = ("Spine1", "Head_End")  # the detectors' MidShoulder and MidEars (keypoints.VIRTUAL_POINTS)
 _OPTIONAL = ("LHipJoint", "RHipJoint")  # a leg's first joint in CMU's files; most rigs have none
 #: The CMU names every profile must give a point for: the feature points, the feet, the
 #: torso the virtual points need.
 REQUIRED_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
     _FEATURE_POINTS + tuple(n for f in _FEET.values() for k in ("points", "joints") for n in f[k]
                             if n not in _OPTIONAL) + ("LowerBack", "Spine", "Spine1", "Head_End")))
-KNOWN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(REQUIRED_NAMES + _OPTIONAL + _MASS_POINTS + _VIRTUAL))
+KNOWN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(REQUIRED_NAMES + _OPTIONAL + _MASS_POINTS))
 # The bone a hinge turns across: from the joint to this CMU point.
 _HINGE_CHILD = {"LeftLeg": "LeftFoot", "RightLeg": "RightFoot", "LeftForeArm": "LeftHand",
                 "RightForeArm": "RightHand"}
@@ -323,7 +323,10 @@ def _shipped() -> tuple[tuple[str, SkeletonProfile], ...]:
     for name in _SHIPPED:
         text = (folder / f"{name}.json").read_text()
         p = profile_from_dict(json.loads(text), f"{name}.json")
-        out[name] = SkeletonProfile(**{**p.__dict__, "source": ""})
+        # (Read-only names: the shipped profiles are shared by every caller.)
+        dof = p.dof if isinstance(p.dof, str) else MappingProxyType(dict(p.dof))
+        out[name] = SkeletonProfile(**{**p.__dict__, "source": "", "names": MappingProxyType(dict(p.names)),
+                                       "dof": dof})
     return tuple(out.items())
 
 
