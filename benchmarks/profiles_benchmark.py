@@ -2,14 +2,14 @@
 
 For each profile (CMU, Mixamo, Bandai-Namco, LAFAN1), a clip in that layout made from the CMU
 walk (tests/python/rig_layouts.py: the walk's bones under the layout's names, in its unit and
-channels; LAFAN1's with its files' rest pose, every bone along x) goes through keytimes --motion -> synth -> reconstruct -> overlay, the way a user of
-that rig runs them, the profile chosen from the joint names. The clip is its own reference (the
-video is its part 1-2 s, the reference the same part), so the numbers measure what a profile
-carries (names, DOF map, masses, feet), not the method's accuracy on a new performance: every
-layout should give the CMU row's, but for LAFAN1's ball knees and elbows (its rest pose gives no
-hinge axis). One more row runs the Mixamo clip without its profile (every
-joint with rotation channels a ball, as a rig no profile fits gets), to show what the DOF map
-buys. MPJPE / PA-MPJPE over the 17 feature points, mm.
+channels; LAFAN1's with its files' rest pose, every bone along x) goes through keytimes --motion
+-> synth -> reconstruct -> overlay, the way a user of that rig runs them, the profile chosen
+from the joint names. The clip is its own reference (the video is its part 1-2 s, the reference
+the same part), so the numbers measure what a profile carries (names, DOF map, masses, feet),
+not the method's accuracy on a new performance: every layout should give the CMU row's, but for
+LAFAN1's ball knees and elbows (its rest pose gives no hinge axis). One more row runs the Mixamo
+clip without its profile (every joint with rotation channels a ball, as a rig no profile fits
+gets), to show what the DOF map buys. MPJPE / PA-MPJPE over the 17 feature points, mm.
 
 Run: .venv/bin/python benchmarks/profiles_benchmark.py  (about a minute)
 """
