@@ -138,6 +138,23 @@ TEST(MultilevelBSpline, RefinementKeepsTheSpline) {
   }
 }
 
+TEST(MultilevelBSpline, LevelsHalveTheSpacingDownToTheRequestedOne) {
+  const auto t = Range(0.0, 37.0, 60);
+  std::mt19937 rng(2);
+  std::normal_distribution<double> g;
+  std::vector<double> z(60 * 2);
+  for (double& x : z) x = g(rng);
+  for (auto method :
+       {MultilevelBSpline::Method::kLeastSquares, MultilevelBSpline::Method::kBsplineApproximation}) {
+    Options o = Spacing(1.0);
+    o.method = method;
+    const auto s = MultilevelBSpline::Fit(t.data(), 60, z.data(), 2, nullptr, o);
+    EXPECT_EQ(s.num_levels(), 5);  // 37 / 1 -> 3 x 2^4 = 48 intervals at the finest level
+    EXPECT_NEAR(s.knot_spacing(), 37.0 / 48.0, 1e-15);
+    EXPECT_EQ(s.num_control_points(), 48 + 3);
+  }
+}
+
 TEST(MultilevelBSpline, WeightsAndMissingSamples) {
   const auto t = Range(0.0, 20.0, 21);
   std::vector<double> z(21 * 2);
