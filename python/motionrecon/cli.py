@@ -248,6 +248,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     from .features import load_features, load_joint_map
     from .keytimes import clip_part
     from .outputs import check_output_dir, write_outputs
+    from .profiles import load_rig_keytimes
     from .reconstruct import check_feet, reconstruct
 
     library_path = getattr(args, "library", None)
@@ -260,10 +261,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     scale = "auto" if args.scale is None else args.scale
     if library_path:
         from .library import MotionLibrary
-        from .profiles import choose_profile
 
-        given = _given_profile(args)
-        library = MotionLibrary.from_directory(library_path, scale=scale, profile=given)
+        library = MotionLibrary.from_directory(library_path, scale=scale, profile=_given_profile(args))
         features, cut = _cut(_library_features(library, features_path, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
@@ -272,7 +271,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                 f"{r.clip.name}: {r.reason}" for r in ranked))
         reference, ref_keys, a = best.alignment.reference_part(best.clip.motion)
         reference_path = best.clip.path
-        profile = given or choose_profile(reference.skeleton)
+        profile = best.clip.profile  # (given, or the one its names fit)
         side_car = ("detected (no side-car; 'motionrecon library index' writes it)" if best.clip.detected
                     else os.path.abspath(Path(best.clip.path).with_suffix(".keytimes.json")))
         b = a + reference.duration
@@ -282,7 +281,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         reference, profile = _load_rig(args, reference_path, quiet=getattr(args, "quiet", False))
         joint_map = _rig_joint_map(features_path, reference, profile, joint_map)
         side_car = os.path.abspath(_side_car(reference_path, args.reference_keytimes))
-        ref_keys = _rig_keytimes(side_car, reference.skeleton, profile)
+        ref_keys = load_rig_keytimes(side_car, reference.skeleton, profile)
         a, b = 0.0, reference.duration
         if args.reference_range:
             try:
@@ -308,7 +307,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         if not getattr(args, "feet", None):
             options = replace(options, feet=profile.feet)  # the rig's feet
     if keytimes_path is not None:
-        video_keys = _rig_keytimes(keytimes_path, reference.skeleton, profile)
+        video_keys = load_rig_keytimes(keytimes_path, reference.skeleton, profile)
         if cut or getattr(args, "end", None) is not None:
             # The keytimes are seconds into the features file, as the features: cut them the same.
             video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
@@ -429,6 +428,7 @@ def _keytimes(args: argparse.Namespace) -> int:
     from .align import align_reference
     from .features import load_features, load_joint_map
     from .keytimes import save_keytimes
+    from .profiles import load_rig_keytimes
 
     if args.motion:
         return _clip_keytimes(args)
@@ -457,8 +457,8 @@ def _keytimes(args: argparse.Namespace) -> int:
         name, alignment = best.clip.name, best.alignment
     else:
         reference, profile = _load_rig(args, args.reference)
-        keys = _rig_keytimes(_side_car(args.reference, args.reference_keytimes), reference.skeleton, profile)
-        keys.validate(reference.skeleton, reference.duration)
+        side_car = _side_car(args.reference, args.reference_keytimes)
+        keys = load_rig_keytimes(side_car, reference.skeleton, profile, reference.duration)
         features = load_features(args.features, reference.skeleton,
                                  _rig_joint_map(args.features, reference, profile, joint_map), profile)
         alignment = align_reference(reference, keys, features, num_threads=args.threads, profile=profile)
@@ -544,18 +544,6 @@ def _rig_joint_map(features_path, reference, profile, joint_map):
         return joint_map
     return {**{k: v for k, v in profile.names.items() if v},
             **profile.translate(joint_map or load_joint_map("cmu"))}
-
-
-def _rig_keytimes(path, skeleton, profile):
-    """A keytimes file for a profiled rig: groups that name CMU joints (a file written for the
-    CMU skeleton) get the rig's names."""
-    from .keytimes import load_keytimes
-
-    if profile is None or profile.identity:
-        return load_keytimes(path, skeleton)
-    keys = profile.translate_keytimes(load_keytimes(path), skeleton)
-    keys.validate(skeleton)
-    return keys
 
 
 def _profile(args: argparse.Namespace) -> int:

@@ -24,8 +24,8 @@ from ._io import atomic_write_text
 from .align import Alignment, align_reference
 from .errors import InvalidArgumentError, MotionreconError
 from .features import Features
-from .keytimes import CMU_FEET, Keytimes, detect_keytimes, load_keytimes, save_keytimes
-from .profiles import load_rig
+from .keytimes import CMU_FEET, Keytimes, detect_keytimes, save_keytimes
+from .profiles import load_rig, load_rig_keytimes
 
 __all__ = ["INDEX_NAME", "LibraryClip", "MotionLibrary", "Ranked"]
 
@@ -96,12 +96,8 @@ class MotionLibrary:
             # masses and feet (motionrecon.profiles).
             motion, rig = load_rig(f, scale, profile)
             side_car = f.with_suffix(".keytimes.json")
-            if side_car.exists() and rig is not None and not rig.identity:  # (may name CMU joints)
-                keys = rig.translate_keytimes(load_keytimes(side_car), motion.skeleton)
-                keys.validate(motion.skeleton, motion.duration)
-                detected = False
-            elif side_car.exists():
-                keys, detected = load_keytimes(side_car, motion.skeleton, motion.duration), False
+            if side_car.exists():  # (its groups may name CMU joints: mapped through the profile)
+                keys, detected = load_rig_keytimes(side_car, motion.skeleton, rig, motion.duration), False
             elif detect_missing:
                 try:
                     feet = rig.feet if rig is not None else CMU_FEET

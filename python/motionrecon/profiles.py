@@ -47,14 +47,12 @@ from .features import CMU_FEATURE_POINTS
 from .keytimes import CMU_FEET
 
 __all__ = ["FORMAT", "REQUIRED_NAMES", "SkeletonProfile", "choose_profile", "init_profile", "load_profile",
-           "load_rig", "shipped_profiles"]
+           "load_rig", "load_rig_keytimes", "shipped_profiles"]
 
 PathLike = Union[str, "os.PathLike[str]"]
 FORMAT = "motionrecon.skeleton_profile/1"
 
 # The CMU names a profile may map, by what uses them.
-_FEATURE_POINTS = CMU_FEATURE_POINTS
-_FEET = CMU_FEET
 _MASS_POINTS = ("Head", "Head_End", "Neck", "Spine", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase_End",
                 "LeftArm", "LeftForeArm", "LeftHand", "LeftFingerBase", "LeftHandIndex1", "RightUpLeg",
                 "RightLeg", "RightFoot", "RightToeBase_End", "RightArm", "RightForeArm", "RightHand",
@@ -63,7 +61,7 @@ _OPTIONAL = ("LHipJoint", "RHipJoint")  # a leg's first joint in CMU's files; mo
 #: The CMU names every profile must give a point for: the feature points, the feet, the
 #: torso the virtual points need.
 REQUIRED_NAMES: tuple[str, ...] = tuple(dict.fromkeys(
-    _FEATURE_POINTS + tuple(n for f in _FEET.values() for k in ("points", "joints") for n in f[k]
+    CMU_FEATURE_POINTS + tuple(n for f in CMU_FEET.values() for k in ("points", "joints") for n in f[k]
                             if n not in _OPTIONAL) + ("LowerBack", "Spine", "Spine1", "Head_End")))
 KNOWN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(REQUIRED_NAMES + _OPTIONAL + _MASS_POINTS))
 # The bone a hinge turns across: from the joint to this CMU point.
@@ -94,13 +92,13 @@ class SkeletonProfile:
     @property
     def feature_points(self) -> tuple[str, ...]:
         """The rig's names of the 17 points a detector marks (features.CMU_FEATURE_POINTS)."""
-        return tuple(self._required(n) for n in _FEATURE_POINTS)
+        return tuple(self._required(n) for n in CMU_FEATURE_POINTS)
 
     @property
     def feet(self) -> dict[str, dict[str, tuple[str, ...]]]:
         """The feet in the rig's names (keytimes.CMU_FEET), a leg's optional joints left out."""
         return {foot: {k: tuple(self.point(n) for n in spec[k] if self.point(n))
-                       for k in ("points", "joints")} for foot, spec in _FEET.items()}
+                       for k in ("points", "joints")} for foot, spec in CMU_FEET.items()}
 
     def translate(self, cmu_names: Mapping[str, str]) -> dict[str, str]:
         """A map onto CMU names (a detector's keypoint -> a CMU point) onto the rig's points;
@@ -387,6 +385,20 @@ def load_rig(path: PathLike, scale: float | str = "auto", profile: SkeletonProfi
         return profile.apply(motion), profile
     except InvalidArgumentError as e:
         raise InvalidArgumentError(f"{os.fspath(path)}: {e}") from None
+
+
+def load_rig_keytimes(path: PathLike, skeleton: _core.Skeleton, profile: SkeletonProfile | None,
+                      duration: float | None = None):
+    """A keytime file for a rig, checked against its skeleton (and ``duration``): with a profile
+    that renames, groups that name CMU joints (a file written for the CMU skeleton) get the
+    rig's names (SkeletonProfile.translate_keytimes)."""
+    from .keytimes import load_keytimes
+
+    if profile is None or profile.identity:
+        return load_keytimes(path, skeleton, duration)
+    keys = profile.translate_keytimes(load_keytimes(path), skeleton)
+    keys.validate(skeleton, duration)
+    return keys
 
 
 def choose_profile(skeleton: _core.Skeleton) -> SkeletonProfile | None:

@@ -17,7 +17,7 @@ from . import _core
 from ._io import read_json
 from .errors import FileFormatError, InvalidArgumentError
 from .features import Features, load_features
-from .profiles import load_profile, load_rig
+from .profiles import choose_profile, load_profile, load_rig
 
 __all__ = ["BONES", "bone_points", "draw_skeleton", "overlay_video", "stick_video"]
 
@@ -115,12 +115,9 @@ def _writer(path: Path, fps: float, size: tuple[int, int]):
 
 def bone_points(skeleton: _core.Skeleton, xy: np.ndarray, profile=None) -> dict[str, np.ndarray]:
     """The points (P, 2) of a skeleton by the CMU names BONES uses: the skeleton's own names,
-    or, for another rig, through its skeleton profile (motionrecon.profiles; default: the
-    shipped one it fits)."""
-    from .profiles import choose_profile
-
+    or, for another rig, through its skeleton profile (motionrecon.profiles; callers resolve it
+    once, e.g. profiles.choose_profile, not per frame)."""
     named = dict(zip(skeleton.point_names, xy))
-    profile = profile if profile is not None else choose_profile(skeleton)
     if profile is None or profile.identity:
         return named
     return {cmu: named[rig] for cmu, rig in profile.names.items() if rig in named}
@@ -248,9 +245,10 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
     fps = motion.fps
     step = max(1, round(fps / 30.0))  # at most ~30 frames per second in the video
     frames_out = []
-    kin = {}
-    for _, m, _ in panels:
+    kin, rigs = {}, {}
+    for k, (_, m, _) in enumerate(panels):
         kin[id(m)] = _core.Kinematics(m.skeleton)
+        rigs[id(m)] = profile if k == 0 else choose_profile(m.skeleton)  # (once, not per frame)
     first, stop = int(round(start * fps)), min(n, int(round(last * fps)) + 1)
     for f in range(first, stop, step):
         canvas = np.full((size, size * len(panels), 3), 255, np.uint8)
@@ -264,7 +262,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             scale = size / 2.6
             xy = np.stack([size / 2 + scale * (rel @ right), size * 0.85 - scale * (rel @ up)], axis=1)
             xy[:, 0] += k * size
-            named = bone_points(m.skeleton, xy, profile if k == 0 else None)
+            named = bone_points(m.skeleton, xy, rigs[id(m)])
             g0 = (int(k * size + 10), int(size * 0.85))
             cv2.line(canvas, g0, (int((k + 1) * size - 10), int(size * 0.85)), (160, 160, 160), 1)
             draw_skeleton(canvas, named, (200, 90, 30) if k == 0 else (90, 90, 90))

@@ -58,7 +58,7 @@ def _layouts(walk):
     return out
 
 
-def test_fourteen_layouts_read_at_the_right_height_and_round_trip(walk, tmp_path) -> None:
+def test_each_layout_reads_at_the_right_height_and_round_trips(walk, tmp_path) -> None:
     layouts = _layouts(walk)
     assert len(layouts) == 15  # the six orders, each other layout, and metres as well as cm and inches
     truth = mr.kinematics.forward_kinematics(walk)
