@@ -58,6 +58,11 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       .def_readwrite("linear_iterations", &ClipSolverOptions::linear_iterations,
                      "structured backend: conjugate-gradient iterations per step")
       .def_readwrite("function_tolerance", &ClipSolverOptions::function_tolerance)
+      .def_readwrite("estimate_focal_length", &ClipSolverOptions::estimate_focal_length,
+                     "the focal length one more unknown, started at the given one (1/f in [0, "
+                     "1 / min_focal_length])")
+      .def_readwrite("min_focal_length", &ClipSolverOptions::min_focal_length,
+                     "normalised units: the shortest focal length an estimate may take")
       .def_readwrite("num_threads", &ClipSolverOptions::num_threads,
                      "structured backend: threads for the per-frame work (0: all cores)")
       .def("__copy__", [](const ClipSolverOptions& o) { return o; })
@@ -127,6 +132,7 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
         out["root_positions"] = roots;
         out["errors"] = errors;
         out["anchors"] = anchors;
+        out["focal_length"] = r.focal_length;
         out["initial_cost"] = r.initial_cost;
         out["final_cost"] = r.final_cost;
         out["iterations"] = r.iterations;

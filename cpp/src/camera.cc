@@ -30,6 +30,8 @@ bool ProjectWith(const Mat3& rotation, const Mat3& left_jacobian, const Camera& 
   }
   jac->d_gamma[0] = -c.x * inv_s * inv_s;
   jac->d_gamma[1] = -c.y * inv_s * inv_s;
+  jac->d_inverse_focal[0] = c.x * c.z * inv_s * inv_s;
+  jac->d_inverse_focal[1] = c.y * c.z * inv_s * inv_s;
   return true;
 }
 

@@ -135,8 +135,13 @@ void JointBlocks::Update(double const* const* parameters, FrameKinematics* kinem
 }
 
 JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point,
-                                             const Vec2& observed, double focal)
-    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), observed_(observed), focal_(focal) {
+                                             const Vec2& observed, double focal, bool free_focal)
+    : kin_(kinematics),
+      blocks_(std::move(blocks)),
+      point_(point),
+      observed_(observed),
+      focal_(focal),
+      free_focal_(free_focal) {
   if (point < 0 || point >= kinematics->num_points())
     throw InvalidArgument("JointBlockFeatureCost: point out of range");
   set_num_residuals(2);
@@ -145,6 +150,7 @@ JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointB
   sizes->push_back(3);
   sizes->push_back(1);
   sizes->push_back(2);
+  if (free_focal_) sizes->push_back(1);
 }
 
 bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* residuals,
@@ -160,9 +166,10 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
   const bool want = jacobians != nullptr;
   const Mat3 *rot, *jl;
   kin_->CameraRotation(r, &rot, &jl);
+  const double focal = !free_focal_ ? focal_ : InverseToFocal(parameters[nb + 3][0]);
   Vec2 u;
   ProjectionJacobians pj;
-  if (!ProjectWith(*rot, *jl, cam, focal_, kin_->position(point_), &u, want ? &pj : nullptr)) return false;
+  if (!ProjectWith(*rot, *jl, cam, focal, kin_->position(point_), &u, want ? &pj : nullptr)) return false;
   residuals[0] = observed_.x - u.x;
   residuals[1] = observed_.y - u.y;
   if (!want) return true;
@@ -185,6 +192,10 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
     jacobians[nb + 2][1] = 0.0;
     jacobians[nb + 2][2] = 0.0;
     jacobians[nb + 2][3] = -1.0;
+  }
+  if (free_focal_ && jacobians[nb + 3]) {
+    jacobians[nb + 3][0] = -pj.d_inverse_focal[0];
+    jacobians[nb + 3][1] = -pj.d_inverse_focal[1];
   }
   return true;
 }

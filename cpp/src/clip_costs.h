@@ -74,12 +74,13 @@ struct JointBlocks {
 
 // One feature of a frame with theta in joint blocks and the root image an
 // unknown: residual = observed - projection (2 values). Blocks: the joint
-// blocks of `blocks`, then rotation (3), gamma (1), root image (2).
-// `point` indexes the FrameKinematics' point list.
+// blocks of `blocks`, then rotation (3), gamma (1), root image (2), and with
+// `free_focal` the clip's inverse focal length 1/f (1; 0: weak perspective),
+// else the fixed `focal`. `point` indexes the FrameKinematics' point list.
 class JointBlockFeatureCost : public ceres::CostFunction {
  public:
   JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point, const Vec2& observed,
-                        double focal);
+                        double focal, bool free_focal = false);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
@@ -88,6 +89,7 @@ class JointBlockFeatureCost : public ceres::CostFunction {
   int point_;
   Vec2 observed_;
   double focal_;
+  bool free_focal_;
 };
 
 // A stance foot's contact point held at its anchor in the world:

@@ -62,6 +62,17 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
       contacts_[f].push_back({slot, c, k.height});
     }
   }
+  // The shared unknowns: the anchors, then 1/f when it is free (seen by every frame).
+  free_focal_ = o.estimate_focal_length;
+  inverse_focal_max_ = 1.0 / o.min_focal_length;
+  ns_ = kA * nc_ + (free_focal_ ? 1 : 0);
+  shared_cols_.resize(nf_);
+  for (int f = 0; f < nf_; ++f) {
+    for (const Contact& ct : contacts_[f]) {
+      for (int q = 0; q < kA; ++q) shared_cols_[f].push_back(kA * ct.index + q);
+    }
+    if (free_focal_) shared_cols_[f].push_back(ns_ - 1);
+  }
   kin_.resize(nf_);
   for (int f = 0; f < nf_; ++f) {
     std::vector<Quat> base(p.reference.begin() + static_cast<size_t>(f) * nj_,
@@ -91,7 +102,8 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
     y[0] = r.x, y[1] = r.y, y[2] = r.z, y[3] = c.gamma, y[4] = c.root_image.x, y[5] = c.root_image.y;
     y[6] = p.root_positions[3 * f], y[7] = p.root_positions[3 * f + 1], y[8] = p.root_positions[3 * f + 2];
   }
-  anchors_.assign(static_cast<size_t>(kA * nc_), 0.0);
+  shared_.assign(static_cast<size_t>(ns_), 0.0);
+  if (free_focal_) shared_[ns_ - 1] = std::clamp(FocalToInverse(p.focal_length), 0.0, inverse_focal_max_);
   for (int c = 0; c < nc_; ++c) {
     const ClipContact& k = p.contacts[c];
     double sx = 0.0, sz = 0.0;
@@ -105,7 +117,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
       }
     }
     const double count = k.last_frame - k.first_frame + 1;
-    anchors_[kA * c] = sx / count, anchors_[kA * c + 1] = k.height, anchors_[kA * c + 2] = sz / count;
+    shared_[kA * c] = sx / count, shared_[kA * c + 1] = k.height, shared_[kA * c + 2] = sz / count;
   }
   // Fixed unknowns: the root path without a contact of two frames or more (one-frame
   // contacts leave a slope of the whole path free), and the first frame's horizontal root
@@ -120,7 +132,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   if (root_free_) fixed_[6] = fixed_[8] = 1;
   n_theta_ = static_cast<size_t>(nf_) * nd_;
   n_y_ = static_cast<size_t>(nf_) * kY;
-  n_all_ = n_theta_ + n_y_ + kA * nc_;
+  n_all_ = n_theta_ + n_y_ + ns_;
 }
 
 ClipResult ClipLmSolver::Run() {
@@ -128,7 +140,7 @@ ClipResult ClipLmSolver::Run() {
   ClipResult out;
   steps_.resize(nf_);
   yy_.resize(nf_);
-  double cost = Cost(theta_, y_, anchors_);
+  double cost = Cost(theta_, y_, shared_);
   if (!std::isfinite(cost))
     throw InvalidArgument("the whole-clip solve cannot start: a feature point is behind its camera");
   out.initial_cost = cost;
@@ -151,15 +163,17 @@ ClipResult ClipLmSolver::Run() {
       lambda *= nu, nu *= 2.0;
       continue;
     }
-    std::vector<double> theta2 = theta_, y2 = y_, anchors2 = anchors_;
+    std::vector<double> theta2 = theta_, y2 = y_, shared2 = shared_;
     for (size_t i = 0; i < n_theta_; ++i) theta2[i] += delta(i);
     for (size_t i = 0; i < n_y_; ++i) y2[i] += fixed_[i] ? 0.0 : delta(n_theta_ + i);
-    for (int c = 0; c < kA * nc_; ++c) anchors2[c] += delta(n_theta_ + n_y_ + c);
-    const double cost2 = Cost(theta2, y2, anchors2);
+    for (int c = 0; c < ns_; ++c) shared2[c] += delta(n_theta_ + n_y_ + c);
+    // 1/f held in its range: the step projected onto it (the cost then decides, as always).
+    if (free_focal_) shared2[ns_ - 1] = std::clamp(shared2[ns_ - 1], 0.0, inverse_focal_max_);
+    const double cost2 = Cost(theta2, y2, shared2);
     const double change = cost - cost2;
     if (std::isfinite(cost2) && change > 0.0) {
       const double rho = model > 0.0 ? change / model : 1.0;
-      theta_.swap(theta2), y_.swap(y2), anchors_.swap(anchors2);
+      theta_.swap(theta2), y_.swap(y2), shared_.swap(shared2);
       cost = cost2;
       ++successful;
       lambda *= std::max(1.0 / 3.0, 1.0 - std::pow(2.0 * rho - 1.0, 3));
@@ -197,8 +211,9 @@ ClipResult ClipLmSolver::Run() {
   }
   out.anchors.resize(3 * nc_);
   for (int c = 0; c < nc_; ++c) {
-    for (int q = 0; q < kA; ++q) out.anchors[3 * c + q] = anchors_[kA * c + q];
+    for (int q = 0; q < kA; ++q) out.anchors[3 * c + q] = shared_[kA * c + q];
   }
+  out.focal_length = free_focal_ ? InverseToFocal(shared_[ns_ - 1]) : p_.focal_length;
   // Eq. 13 per frame (unweighted, no loss).
   out.errors.assign(nf_, 0.0);
   for (int f = 0; f < nf_; ++f) {
@@ -208,7 +223,7 @@ ClipResult ClipLmSolver::Run() {
       if (p_.weights[static_cast<size_t>(f) * np_ + s] <= 0.0) continue;
       const double* obs = &p_.features[(static_cast<size_t>(f) * np_ + s) * 2];
       Vec2 u;
-      if (!Project(c, p_.focal_length, kin_[f]->position(s), &u)) {
+      if (!Project(c, out.focal_length, kin_[f]->position(s), &u)) {
         out.errors[f] = kInf;
         break;
       }

@@ -3,13 +3,15 @@
 // time linear in the number of frames.
 //
 // Per frame k the unknowns are theta_k (N) and y_k = (r, gamma, root image,
-// root position) (9); contacts add an anchor (2) each. Every term but one
-// couples the frames only through the y's and the anchors: the features, the
-// prior and the contacts are per frame, and the camera, distance, root-image
-// and root-path accelerations involve y's alone. So each step eliminates
-// theta_k frame by frame (a dense N x N Cholesky) and solves the reduced
-// system in the y's and anchors (9 per frame, banded, with a border of
-// anchors: a sparse Cholesky), then substitutes back.
+// root position) (9); contacts add an anchor (3) each, and an unknown focal
+// length adds 1/f, shared by every frame (anchors and 1/f: the shared
+// unknowns). Every term but one couples the frames only through the y's and
+// the shared unknowns: the features, the prior and the contacts are per frame,
+// and the camera, distance, root-image and root-path accelerations involve y's
+// alone. So each step eliminates theta_k frame by frame (a dense N x N
+// Cholesky) and solves the reduced system in the y's and the shared unknowns
+// (9 per frame, banded, with a border of shared ones: a sparse Cholesky), then
+// substitutes back.
 //
 // The one exception is the smoothness of theta (second differences across
 // frames). Its gradient is exact, but its Hessian enters only through a

@@ -3,7 +3,7 @@
 // files: the set-up and the iterations (clip_lm.cc), the objective's terms and
 // their assembly into per-frame blocks (clip_lm_terms.cc), and the step from
 // those blocks: theta eliminated per frame, the reduced system in the y's and
-// anchors, conjugate gradients on the exact step equations (clip_lm_step.cc).
+// shared unknowns (anchors, 1/f), conjugate gradients on the exact step equations (clip_lm_step.cc).
 #pragma once
 
 #include <Eigen/Cholesky>
@@ -45,14 +45,16 @@ class ClipLmSolver {
 
   // What one frame contributes to a step.
   struct FrameStep {
-    Matrix h;    // m x m (theta then y)
-    Vector g;    // m
-    Matrix e;    // m x 3 nc: couplings with the frame's contacts' anchors
-    Matrix haa;  // 3 nc x 3 nc
-    Vector ga;   // 3 nc
+    Matrix h;  // m x m (theta then y)
+    Vector g;  // m
+    // The frame's shared unknowns (shared_cols_): its contacts' anchors (3 each), then 1/f
+    // when the focal length is free; na of them.
+    Matrix e;    // m x na: couplings with them
+    Matrix haa;  // na x na
+    Vector ga;   // na
     // After elimination:
-    Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x 3nc, 3nc x 3nc
-    Matrix xb, xe;            // N x 9, N x 3nc
+    Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x na, na x na
+    Matrix xb, xe;            // N x 9, N x na
     Eigen::LLT<Matrix> chol;  // of the theta block (damped)
     Vector dtheta_diag;       // the theta part of diag(H), for the damping and the model decrease
     double cost = 0.0;
@@ -71,20 +73,20 @@ class ClipLmSolver {
   }
 
   // --- the objective (clip_lm_terms.cc)
-  // The frame's own terms (features, prior, contacts) at (theta, y, anchors); with `step`
+  // The frame's own terms (features, prior, contacts) at (theta, y, shared); with `step`
   // also their gradient and IRLS Hessian. Returns 1/2 the frame's objective (inf if invalid).
   double FrameTerms(int f, const std::vector<double>& theta, const std::vector<double>& y,
-                    const std::vector<double>& anchors, FrameStep* step);
-  // The cross-frame terms; with `grad` their gradient (theta, y, anchors laid out as the
+                    const std::vector<double>& shared, FrameStep* step);
+  // The cross-frame terms; with `grad` their gradient (theta, y laid out as the
   // unknowns) and the diagonal of theta's part, with `yy` the y-y blocks (k, k + d).
   double CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
                     std::vector<double>* g_theta, std::vector<double>* g_y, std::vector<double>* h_theta_diag,
                     std::vector<YyBlocks>* yy);
   double Cost(const std::vector<double>& theta, const std::vector<double>& y,
-              const std::vector<double>& anchors);
+              const std::vector<double>& shared);
   // Every term's gradient and (IRLS, theta's smoothness majorised) Hessian at the current
-  // unknowns, gathered per frame into steps_, with the anchors' gradient g_a_, the
-  // cross-frame y-y blocks yy_ and the height prior h_anchor_. Returns max |gradient|.
+  // unknowns, gathered per frame into steps_, with the shared unknowns' gradient g_shared_,
+  // the cross-frame y-y blocks yy_ and the height prior h_shared_. Returns max |gradient|.
   double Assemble();
 
   // --- the step (clip_lm_step.cc), from what Assemble gathered
@@ -92,10 +94,10 @@ class ClipLmSolver {
   // factorisation fails (the caller damps more).
   bool Step(double lambda, Vector* delta, double* model);
   // theta eliminated per frame: the damped Cholesky factor of each frame's theta block and
-  // the Schur complements in y and the anchors.
+  // the Schur complements in y and the shared unknowns.
   bool Eliminate(double lambda);
-  // The reduced matrix in the y's and the anchors, factorised (sparse Cholesky).
-  bool FactorReduced(double lambda, const std::vector<double>& d_y, const std::vector<double>& d_a);
+  // The reduced matrix in the y's and the shared unknowns, factorised (sparse Cholesky).
+  bool FactorReduced(double lambda, const std::vector<double>& d_y, const std::vector<double>& d_s);
   // z = M^-1 bvec by the elimination (frames in parallel on long clips).
   void ApplyMInverse(const Vector& bvec, Vector* z);
   // out = (H + damping) v with theta's smoothness exact (for the conjugate gradients).
@@ -104,20 +106,24 @@ class ClipLmSolver {
   const ClipSolverOptions& o_;
   const ClipProblem& p_;
   int nf_, np_, nj_, nd_, m_, nc_, threads_;
+  int ns_;                   // shared unknowns: 3 per contact (anchors), then 1/f when free
+  bool free_focal_ = false;  // 1/f is the last shared unknown, in [0, inverse_focal_max_]
+  double inverse_focal_max_ = 0.0;
   bool root_free_ = false;  // some contact spans two frames or more
   SkeletonPtr skel_;
   std::vector<std::pair<int, int>> blocks_;
   std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
   std::vector<std::vector<Contact>> contacts_;
+  std::vector<std::vector<int>> shared_cols_;  // per frame: the shared unknown of each column of e
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
   double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_;
-  std::vector<double> h_anchor_;  // the height prior's Hessian, diagonal
-  std::vector<double> theta_, y_, anchors_;
+  std::vector<double> h_shared_;  // the height prior's Hessian, diagonal
+  std::vector<double> theta_, y_, shared_;
   std::vector<char> fixed_;
-  size_t n_theta_, n_y_, n_all_;  // the unknowns laid out flat: theta (F N), y (F 9), anchors (3 C)
+  size_t n_theta_, n_y_, n_all_;  // the unknowns laid out flat: theta (F N), y (F 9), shared (ns_)
   // Assembled at the current unknowns (Assemble):
   std::vector<FrameStep> steps_;
-  std::vector<double> g_theta_, g_y_, h_theta_diag_, g_a_;
+  std::vector<double> g_theta_, g_y_, h_theta_diag_, g_shared_;
   std::vector<YyBlocks> yy_;
   // The step's (Step):
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt_;

@@ -1,5 +1,5 @@
 // The step of the structured Levenberg-Marquardt (clip_lm.h): theta eliminated
-// frame by frame, the reduced system in the y's and the anchors (a sparse
+// frame by frame, the reduced system in the y's and the shared unknowns (a sparse
 // Cholesky), and conjugate gradients on the exact step equations with that
 // elimination as the preconditioner.
 #include <Eigen/Cholesky>
@@ -37,7 +37,7 @@ bool ClipLmSolver::Eliminate(double lambda) {
       const auto bm = s.h.topRightCorner(nd_, kY);
       s.xb = s.chol.solve(Matrix(bm));
       s.s_yy = s.h.bottomRightCorner(kY, kY) - bm.transpose() * s.xb;
-      // A frame without contacts has no anchor columns: Eigen must not take blocks of, or
+      // A frame without shared unknowns has no columns in e: Eigen must not take blocks of, or
       // solve for, an empty matrix (its data pointer is null).
       if (s.e.cols() > 0) {
         s.xe = s.chol.solve(Matrix(s.e.topRows(nd_)));
@@ -54,8 +54,8 @@ bool ClipLmSolver::Eliminate(double lambda) {
 }
 
 bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
-                                 const std::vector<double>& d_a) {
-  const int nred = nf_ * kY + kA * nc_;
+                                 const std::vector<double>& d_s) {
+  const int nred = nf_ * kY + ns_;
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
   auto add = [&](int i, int j, double v) {
@@ -83,21 +83,16 @@ bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
       const int ia = f * kY + a;
       add(ia, ia, fixed_[ia] ? 1.0 : Damp(lambda, d_y[ia]));
     }
-    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-      const int c = contacts_[f][ci].index;
-      for (int q = 0; q < kA; ++q) {
-        const int iq = nf_ * kY + kA * c + q;
-        for (int a = 0; a < kY; ++a) {
-          if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, kA * ci + q));
-        }
-        for (size_t cj = 0; cj < contacts_[f].size(); ++cj) {
-          const int c2 = contacts_[f][cj].index;
-          for (int q2 = 0; q2 < kA; ++q2) add(iq, nf_ * kY + kA * c2 + q2, s.s_aa(kA * ci + q, kA * cj + q2));
-        }
+    const std::vector<int>& sc = shared_cols_[f];
+    for (size_t i = 0; i < sc.size(); ++i) {
+      const int iq = nf_ * kY + sc[i];
+      for (int a = 0; a < kY; ++a) {
+        if (!fixed_[f * kY + a]) add(iq, f * kY + a, s.s_ya(a, i));
       }
+      for (size_t j = 0; j < sc.size(); ++j) add(iq, nf_ * kY + sc[j], s.s_aa(i, j));
     }
   }
-  for (int c = 0; c < kA * nc_; ++c) add(nf_ * kY + c, nf_ * kY + c, h_anchor_[c] + Damp(lambda, d_a[c]));
+  for (int c = 0; c < ns_; ++c) add(nf_ * kY + c, nf_ * kY + c, h_shared_[c] + Damp(lambda, d_s[c]));
   Eigen::SparseMatrix<double> sm(nred, nred);
   sm.setFromTriplets(trip.begin(), trip.end());
   if (!analysed_) {
@@ -112,7 +107,7 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
   const int pcg_threads = nf_ >= 256 ? threads_ : 1;
   z->setZero(n_all_);
   rhs_.setZero();
-  rhs_.tail(kA * nc_) = bvec.tail(kA * nc_);
+  rhs_.tail(ns_) = bvec.tail(ns_);
   FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
@@ -120,21 +115,18 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
       const Vector ry =
           bvec.segment(n_theta_ + f * kY, kY) - s.h.topRightCorner(nd_, kY).transpose() * xg_[f];
       for (int k = 0; k < kY; ++k) rhs_(f * kY + k) = fixed_[f * kY + k] ? 0.0 : ry(k);
-      if (!contacts_[f].empty()) ra_[f] = s.e.topRows(nd_).transpose() * xg_[f];
+      if (s.e.cols() > 0) ra_[f] = s.e.topRows(nd_).transpose() * xg_[f];
     }
   });
   for (int f = 0; f < nf_; ++f) {
-    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-      const int c = contacts_[f][ci].index;
-      for (int q = 0; q < kA; ++q) rhs_(nf_ * kY + kA * c + q) -= ra_[f](kA * ci + q);
-    }
+    for (size_t j = 0; j < shared_cols_[f].size(); ++j) rhs_(nf_ * kY + shared_cols_[f][j]) -= ra_[f](j);
   }
   const Vector zr = llt_.solve(rhs_);
-  z->segment(n_theta_, n_y_ + kA * nc_) = zr;
+  z->segment(n_theta_, n_y_ + ns_) = zr;
   FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
-      const int nct = static_cast<int>(contacts_[f].size());
+      const std::vector<int>& sc = shared_cols_[f];
       Eigen::Matrix<double, kY, 1> dy = zr.segment<kY>(f * kY);
       for (int k = 0; k < kY; ++k) {
         if (fixed_[f * kY + k]) dy(k) = 0.0, (*z)(n_theta_ + f * kY + k) = 0.0;
@@ -142,10 +134,7 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
       auto dt = z->segment(static_cast<size_t>(f) * nd_, nd_);
       dt = xg_[f];
       dt.noalias() -= s.xb * dy;
-      for (int ci = 0; ci < nct; ++ci) {
-        for (int q = 0; q < kA; ++q)
-          dt.noalias() -= s.xe.col(kA * ci + q) * zr(nf_ * kY + kA * contacts_[f][ci].index + q);
-      }
+      for (size_t j = 0; j < sc.size(); ++j) dt.noalias() -= s.xe.col(j) * zr(nf_ * kY + sc[j]);
     }
   });
 }
@@ -160,13 +149,12 @@ void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
       const FrameStep& s = steps_[f];
       vf.head(nd_) = v.segment(static_cast<size_t>(f) * nd_, nd_);
       vf.tail(kY) = v.segment(n_theta_ + f * kY, kY);
-      const int nct = static_cast<int>(contacts_[f].size());
-      Vector va(kA * nct);
-      for (int ci = 0; ci < nct; ++ci) {
-        for (int q = 0; q < kA; ++q) va(kA * ci + q) = v(n_theta_ + n_y_ + kA * contacts_[f][ci].index + q);
-      }
+      const std::vector<int>& sc = shared_cols_[f];
+      const int na = static_cast<int>(sc.size());
+      Vector va(na);
+      for (int j = 0; j < na; ++j) va(j) = v(n_theta_ + n_y_ + sc[j]);
       of.noalias() = s.h * vf;
-      if (nct) of.noalias() += s.e * va;
+      if (na) of.noalias() += s.e * va;
       auto ot = out->segment(static_cast<size_t>(f) * nd_, nd_);
       ot = of.head(nd_) - Eigen::Map<const Vector>(&h_theta_diag_[static_cast<size_t>(f) * nd_], nd_)
                               .cwiseProduct(vf.head(nd_));  // the majoriser out, the exact term in
@@ -184,53 +172,48 @@ void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
         if (f + d < nf_) oy += yy_[f][d] * v.segment(n_theta_ + (f + d) * kY, kY);
         if (d > 0 && f - d >= 0) oy += yy_[f - d][d].transpose() * v.segment(n_theta_ + (f - d) * kY, kY);
       }
-      if (nct) oa_[f] = s.e.transpose() * vf + s.haa * va;
+      if (na) oa_[f] = s.e.transpose() * vf + s.haa * va;
     }
   });
   for (int f = 0; f < nf_; ++f) {
-    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-      for (int q = 0; q < kA; ++q)
-        (*out)(n_theta_ + n_y_ + kA * contacts_[f][ci].index + q) += oa_[f](kA * ci + q);
-    }
+    for (size_t j = 0; j < shared_cols_[f].size(); ++j)
+      (*out)(n_theta_ + n_y_ + shared_cols_[f][j]) += oa_[f](j);
   }
   for (size_t i = 0; i < n_all_; ++i) (*out)(i) += lam_[i] * v(i);
-  for (int c = 0; c < kA * nc_; ++c) (*out)(n_theta_ + n_y_ + c) += h_anchor_[c] * v(n_theta_ + n_y_ + c);
+  for (int c = 0; c < ns_; ++c) (*out)(n_theta_ + n_y_ + c) += h_shared_[c] * v(n_theta_ + n_y_ + c);
   for (size_t i = n_theta_; i < n_theta_ + n_y_; ++i) {
     if (fixed_[i - n_theta_]) (*out)(i) = v(i);
   }
 }
 
 bool ClipLmSolver::Step(double lambda, Vector* delta_out, double* model_out) {
-  // The diagonal of H in the y's and the anchors: what the damping scales.
-  std::vector<double> d_y(y_.size()), d_a(kA * nc_, 0.0);
+  // The diagonal of H in the y's and the shared unknowns: what the damping scales.
+  std::vector<double> d_y(y_.size()), d_s(ns_, 0.0);
   for (int f = 0; f < nf_; ++f) {
     for (int k = 0; k < kY; ++k) d_y[f * kY + k] = steps_[f].h(nd_ + k, nd_ + k) + yy_[f][0](k, k);
   }
   for (int f = 0; f < nf_; ++f) {
-    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-      const int c = contacts_[f][ci].index;
-      for (int q = 0; q < kA; ++q) d_a[kA * c + q] += steps_[f].haa(kA * ci + q, kA * ci + q);
-    }
+    for (size_t j = 0; j < shared_cols_[f].size(); ++j) d_s[shared_cols_[f][j]] += steps_[f].haa(j, j);
   }
-  if (!Eliminate(lambda) || !FactorReduced(lambda, d_y, d_a)) return false;
+  if (!Eliminate(lambda) || !FactorReduced(lambda, d_y, d_s)) return false;
   lam_.assign(n_all_, 0.0);  // the damping, diagonal
   for (int f = 0; f < nf_; ++f) {
     for (int k = 0; k < nd_; ++k) lam_[static_cast<size_t>(f) * nd_ + k] = steps_[f].dtheta_diag(k);
     for (int k = 0; k < kY; ++k)
       lam_[n_theta_ + f * kY + k] = fixed_[f * kY + k] ? 0.0 : Damp(lambda, d_y[f * kY + k]);
   }
-  for (int c = 0; c < kA * nc_; ++c) lam_[n_theta_ + n_y_ + c] = Damp(lambda, d_a[c]);
+  for (int c = 0; c < ns_; ++c) lam_[n_theta_ + n_y_ + c] = Damp(lambda, d_s[c]);
   // Scratch of ApplyMInverse and ApplyK.
   xg_.assign(nf_, Vector());
   ra_.assign(nf_, Vector());
   oa_.assign(nf_, Vector());
-  rhs_.resize(nf_ * kY + kA * nc_);
+  rhs_.resize(nf_ * kY + ns_);
   Vector bvec(n_all_);
   for (int f = 0; f < nf_; ++f) {
     bvec.segment(static_cast<size_t>(f) * nd_, nd_) = -steps_[f].g.head(nd_);
     bvec.segment(n_theta_ + f * kY, kY) = -steps_[f].g.tail(kY);
   }
-  for (int c = 0; c < kA * nc_; ++c) bvec(n_theta_ + n_y_ + c) = -g_a_[c];
+  for (int c = 0; c < ns_; ++c) bvec(n_theta_ + n_y_ + c) = -g_shared_[c];
   // Preconditioned conjugate gradients on K d = -g, started from M^-1 (-g).
   Vector delta, r(n_all_), z, pdir, kp;
   ApplyMInverse(bvec, &delta);

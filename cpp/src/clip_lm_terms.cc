@@ -30,7 +30,7 @@ void Loss(RobustLoss type, double a, double w, double s, double* rho, double* d1
 }  // namespace
 
 double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const std::vector<double>& y,
-                                const std::vector<double>& anchors, FrameStep* step) {
+                                const std::vector<double>& shared, FrameStep* step) {
   FrameKinematics& kin = *kin_[f];
   const double* t = &theta[static_cast<size_t>(f) * nd_];
   const double* yf = &y[static_cast<size_t>(f) * kY];
@@ -43,7 +43,9 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
   const Mat3 *rot, *jl;
   kin.CameraRotation(yf, &rot, &jl);
   const std::vector<Contact>& cts = contacts_[f];
-  const int na = kA * static_cast<int>(cts.size());
+  const int na = static_cast<int>(shared_cols_[f].size());
+  const int focal_col = na - 1;  // e's column of 1/f when it is free
+  const double focal = free_focal_ ? InverseToFocal(shared[ns_ - 1]) : p_.focal_length;
   if (step) {
     step->h.setZero(m_, m_);
     step->g.setZero(m_);
@@ -59,7 +61,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
     const double* obs = &p_.features[(static_cast<size_t>(f) * np_ + s) * 2];
     Vec2 u;
     ProjectionJacobians pj;
-    if (!ProjectWith(*rot, *jl, cam, p_.focal_length, kin.position(s), &u, step ? &pj : nullptr)) return kInf;
+    if (!ProjectWith(*rot, *jl, cam, focal, kin.position(s), &u, step ? &pj : nullptr)) return kInf;
     const double r0 = obs[0] - u.x, r1 = obs[1] - u.y;
     double rho, d1;
     Loss(o_.loss, o_.loss_scale, w, r0 * r0 + r1 * r1, &rho, &d1);
@@ -87,6 +89,13 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       double* col = h + static_cast<size_t>(cols[b]) * m_;
       for (int a = b; a < nc; ++a) col[cols[a]] += w0 * jrow[0][a] + w1 * jrow[1][a];
       step->g(cols[b]) += w0 * r0 + w1 * r1;
+    }
+    if (free_focal_) {
+      // The residual's derivative in 1/f, coupling the frame with the shared unknown.
+      const double j0 = -pj.d_inverse_focal[0], j1 = -pj.d_inverse_focal[1];
+      for (int b = 0; b < nc; ++b) step->e(cols[b], focal_col) += d1 * (jrow[0][b] * j0 + jrow[1][b] * j1);
+      step->haa(focal_col, focal_col) += d1 * (j0 * j0 + j1 * j1);
+      step->ga(focal_col) += d1 * (j0 * r0 + j1 * r1);
     }
   }
   // A level camera (clip_costs.h: CameraRollCost).
@@ -121,7 +130,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
   for (size_t ci = 0; ci < cts.size(); ++ci) {
     const Contact& ct = cts[ci];
     const Vec3 q = kin.position(ct.frame_slot);
-    const double* a = &anchors[kA * ct.index];
+    const double* a = &shared[kA * ct.index];
     const double res[3] = {s_contact_ * (yf[6] + q.x - a[0]), s_contact_ * (yf[7] + q.y - a[1]),
                            s_contact_ * (yf[8] + q.z - a[2])};
     cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
@@ -202,15 +211,15 @@ double ClipLmSolver::CrossTerms(const std::vector<double>& theta, const std::vec
 }
 
 double ClipLmSolver::Cost(const std::vector<double>& theta, const std::vector<double>& y,
-                          const std::vector<double>& anchors) {
+                          const std::vector<double>& shared) {
   std::vector<double> costs(nf_, 0.0);
   FrameRanges(nf_, threads_, [&](int b, int e) {
-    for (int f = b; f < e; ++f) costs[f] = FrameTerms(f, theta, y, anchors, nullptr);
+    for (int f = b; f < e; ++f) costs[f] = FrameTerms(f, theta, y, shared, nullptr);
   });
   double c = CrossTerms(theta, y, nullptr, nullptr, nullptr, nullptr);
   for (double v : costs) c += v;
   for (int k = 0; k < nc_; ++k) {
-    const double r = s_height_ * (anchors[kA * k + 1] - p_.contacts[k].height);
+    const double r = s_height_ * (shared[kA * k + 1] - p_.contacts[k].height);
     c += 0.5 * r * r;
   }
   return c;
@@ -218,7 +227,7 @@ double ClipLmSolver::Cost(const std::vector<double>& theta, const std::vector<do
 
 double ClipLmSolver::Assemble() {
   FrameRanges(nf_, threads_, [&](int b, int e) {
-    for (int f = b; f < e; ++f) steps_[f].cost = FrameTerms(f, theta_, y_, anchors_, &steps_[f]);
+    for (int f = b; f < e; ++f) steps_[f].cost = FrameTerms(f, theta_, y_, shared_, &steps_[f]);
   });
   g_theta_.assign(theta_.size(), 0.0);
   g_y_.assign(y_.size(), 0.0);
@@ -227,7 +236,7 @@ double ClipLmSolver::Assemble() {
     for (auto& m : b) m.setZero();
   }
   CrossTerms(theta_, y_, &g_theta_, &g_y_, &h_theta_diag_, &yy_);
-  g_a_.assign(kA * nc_, 0.0);
+  g_shared_.assign(ns_, 0.0);
   for (int f = 0; f < nf_; ++f) {
     FrameStep& s = steps_[f];
     for (int k = 0; k < nd_; ++k) {
@@ -235,23 +244,20 @@ double ClipLmSolver::Assemble() {
       s.h(k, k) += h_theta_diag_[static_cast<size_t>(f) * nd_ + k];
     }
     for (int k = 0; k < kY; ++k) s.g(nd_ + k) += g_y_[static_cast<size_t>(f) * kY + k];
-    for (size_t ci = 0; ci < contacts_[f].size(); ++ci) {
-      const int c = contacts_[f][ci].index;
-      for (int q = 0; q < kA; ++q) g_a_[kA * c + q] += s.ga(kA * ci + q);
-    }
+    for (size_t j = 0; j < shared_cols_[f].size(); ++j) g_shared_[shared_cols_[f][j]] += s.ga(j);
     for (int k = 0; k < kY; ++k) {
       if (fixed_[f * kY + k]) s.g(nd_ + k) = 0.0;
     }
   }
   // Each anchor's height near the reference's height for its point (a soft prior).
-  h_anchor_.assign(kA * nc_, 0.0);
+  h_shared_.assign(ns_, 0.0);
   for (int c = 0; c < nc_; ++c) {
-    g_a_[kA * c + 1] += s_height_ * s_height_ * (anchors_[kA * c + 1] - p_.contacts[c].height);
-    h_anchor_[kA * c + 1] = s_height_ * s_height_;
+    g_shared_[kA * c + 1] += s_height_ * s_height_ * (shared_[kA * c + 1] - p_.contacts[c].height);
+    h_shared_[kA * c + 1] = s_height_ * s_height_;
   }
   double gmax = 0.0;
   for (int f = 0; f < nf_; ++f) gmax = std::max(gmax, steps_[f].g.cwiseAbs().maxCoeff());
-  for (double v : g_a_) gmax = std::max(gmax, std::abs(v));
+  for (double v : g_shared_) gmax = std::max(gmax, std::abs(v));
   return gmax;
 }
 

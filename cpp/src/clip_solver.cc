@@ -2,6 +2,7 @@
 
 #include <ceres/ceres.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cmath>
 #include <functional>
@@ -38,7 +39,8 @@ std::string ClipSolverOptions::Validate() const {
                                 {"root_accel_sigma", root_accel_sigma},
                                 {"contact_sigma", contact_sigma},
                                 {"contact_height_sigma", contact_height_sigma},
-                                {"camera_roll_sigma", camera_roll_sigma}}) {
+                                {"camera_roll_sigma", camera_roll_sigma},
+                                {"min_focal_length", min_focal_length}}) {
     const std::string m = Positive(name, v);
     if (!m.empty()) return m;
   }
@@ -139,6 +141,9 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   }
   out.anchors.assign(problem.contacts.size() * 3, 0.0);
   std::vector<double> anchor(problem.contacts.size() * 3, 0.0);
+  const bool free_focal = options.estimate_focal_length;
+  const double inverse_focal_max = 1.0 / options.min_focal_length;
+  double inverse_focal = std::clamp(FocalToInverse(problem.focal_length), 0.0, inverse_focal_max);
 
   // Per frame: the kinematics of its feature points and contact points.
   std::vector<std::vector<int>> frame_points(nf, problem.points);
@@ -212,7 +217,8 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       if (w <= 0.0) continue;
       const double* p = &problem.features[(static_cast<size_t>(f) * np + s) * 2];
       auto [jb, params] = blocks_above(f, problem.points[s]);
-      auto* cost = new JointBlockFeatureCost(kin[f].get(), jb, s, Vec2(p[0], p[1]), problem.focal_length);
+      auto* cost =
+          new JointBlockFeatureCost(kin[f].get(), jb, s, Vec2(p[0], p[1]), problem.focal_length, free_focal);
       ceres::LossFunction* rho = nullptr;
       if (options.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(options.loss_scale);
       if (options.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(options.loss_scale);
@@ -221,6 +227,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       params.push_back(&rotation[3 * f]);
       params.push_back(&gamma[f]);
       params.push_back(&root_image[2 * f]);
+      if (free_focal) params.push_back(&inverse_focal);
       pr.AddResidualBlock(cost, loss, params);
       feature_costs[f].push_back({cost, params});
     }
@@ -234,6 +241,10 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       }
     }
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);
+  }
+  if (free_focal && pr.HasParameterBlock(&inverse_focal)) {
+    pr.SetParameterLowerBound(&inverse_focal, 0, 0.0);
+    pr.SetParameterUpperBound(&inverse_focal, 0, inverse_focal_max);
   }
 
   // A level camera, every frame.
@@ -346,6 +357,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   for (size_t c = 0; c < problem.contacts.size(); ++c) {
     for (int q = 0; q < 3; ++q) out.anchors[3 * c + q] = anchor[3 * c + q];
   }
+  out.focal_length = free_focal ? InverseToFocal(inverse_focal) : problem.focal_length;
   // Eq. 13 per frame at the solution (unweighted, no loss).
   out.errors.assign(nf, 0.0);
   for (int f = 0; f < nf; ++f) {

@@ -491,6 +491,14 @@ class ClipSolverOptions:
     def distance_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def estimate_focal_length(self) -> bool:
+        """
+        the focal length one more unknown, started at the given one (1/f in [0, 1 / min_focal_length])
+        """
+    @estimate_focal_length.setter
+    def estimate_focal_length(self, arg0: bool) -> None:
+        ...
+    @property
     def feature_sigma(self) -> float:
         """
         normalised image units: a quantity one sigma off costs as much as a feature this far off
@@ -541,6 +549,14 @@ class ClipSolverOptions:
         ...
     @max_iterations.setter
     def max_iterations(self, arg0: typing.SupportsInt | typing.SupportsIndex) -> None:
+        ...
+    @property
+    def min_focal_length(self) -> float:
+        """
+        normalised units: the shortest focal length an estimate may take
+        """
+    @min_focal_length.setter
+    def min_focal_length(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
     def num_threads(self) -> int:

@@ -17,7 +17,7 @@ import os
 import signal
 import threading
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -61,6 +61,7 @@ class ClipSolution:
     converged: bool
     seconds: float
     report: str
+    focal_length: float = math.inf  # the problem's, or the estimate (estimate_focal_length)
 
 
 def gauge_free_orientations(camera_rotations: np.ndarray, root_rotations: np.ndarray) -> np.ndarray:
@@ -244,52 +245,7 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"],
                         iterations=raw["iterations"], converged=raw["converged"], seconds=raw["seconds"],
-                        report=raw["report"])
-
-
-def clip_focal_length(solve: Callable[[float], ClipSolution], inverse_max: float, tolerance: float = 0.3,
-                      parallel: bool = False) -> tuple[float, ClipSolution]:
-    """The clip-wide focal length whose whole-clip solve costs least, and that solve.
-
-    ``solve(f)`` is the whole-clip solve at focal length f (math.inf: weak perspective), all
-    from the same start and with the same weights, so that their final costs compare. A search
-    over u = 1 / f in [0, inverse_max]: weak perspective (u = 0) and the middle first, then in
-    each round the two points a quarter of the bracket either side of the best so far, the
-    bracket halving around the best of the three, until it is at most 2 ``tolerance`` wide (6
-    solves over [0, 2]; the cost is smooth with one minimum in u on the accuracy suite's
-    pairings, docs/reconstruct.md). Each round's two solves are independent: with ``parallel``
-    they run side by side (a whole-clip solve of a short clip keeps one core busy), and the
-    result is the same.
-    """
-    def focal(u: float) -> float:
-        return math.inf if u <= 0.0 else 1.0 / u
-
-    tried: dict[float, ClipSolution] = {}
-
-    def cost(u: float) -> float:  # (a failed candidate's NaN never wins)
-        c = tried[u].final_cost
-        return c if math.isfinite(c) else math.inf
-
-    def evaluate(us: list[float]) -> None:
-        new = [u for u in us if u not in tried]
-        if parallel and len(new) == 2:
-            _side_by_side(lambda: tried.__setitem__(new[0], solve(focal(new[0]))),
-                          lambda: tried.__setitem__(new[1], solve(focal(new[1]))),
-                          "motionrecon-focal-candidate")
-        else:
-            for u in new:
-                tried[u] = solve(focal(u))
-
-    width = float(inverse_max)
-    centre = width / 2.0
-    evaluate([0.0, centre])
-    while width > 2.0 * tolerance:
-        quarter = width / 4.0
-        evaluate([centre - quarter, centre + quarter])
-        centre = min((centre - quarter, centre, centre + quarter), key=cost)
-        width /= 2.0
-    best = min(tried, key=lambda u: (cost(u), u))  # a tie: the weaker perspective
-    return focal(best), tried[best]
+                        report=raw["report"], focal_length=raw["focal_length"])
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],

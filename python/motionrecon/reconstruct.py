@@ -21,9 +21,7 @@ from .clip import (
     ClipContact,
     ClipSolution,
     Faults,
-    _resolved_threads,
     choose_branches,
-    clip_focal_length,
     find_faults,
     predicted_features,
     solve_clip,
@@ -94,9 +92,10 @@ class ReconstructOptions:
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
         for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
-    clip_focal: with the focal length estimated and solve="clip", the whole-clip solve
-        estimates it (clip.clip_focal_length); the per-frame solves, a start, then use
-        ``focal_start`` instead of their own search (which the noise of single frames misled).
+    clip_focal: with the focal length estimated and solve="clip", the whole-clip solves
+        estimate it, 1/f one more of their unknowns (ClipSolverOptions.estimate_focal_length);
+        the per-frame solves, a start, then use ``focal_start`` instead of their own search
+        (which the noise of single frames misled).
     focal_start: normalised units; see clip_focal. 1.73 is a 60 degree field of view across
         the image's long side; 1.4 and 3.0 gave the harder suite's accuracy to 0.2 mm.
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
@@ -559,6 +558,9 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     clip_options = copy.copy(options.clip) if options.clip is not None else _core.ClipSolverOptions()
     if clip_options.num_threads == 0:  # unset: the pipeline's thread count
         clip_options.num_threads = options.num_threads
+    # With the focal length unknown, it is one more unknown of every whole-clip solve (1/f,
+    # started at the per-frame solves' focal_start, then at the previous solve's estimate).
+    clip_options.estimate_focal_length = options.focal_length is None and options.clip_focal
     if adapt:
         clip_options.prior_weight = (clip_options.feature_sigma / options.prior_sigma) ** 2
         clip_options.prior_robust_angle = options.prior_robust_angle
@@ -583,6 +585,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
                       first)
+    focal = clip.focal_length
     faults = None
     mended, conf = feats, confidences
     again = False
@@ -612,21 +615,6 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
             branches["feature_sigma"] = sigma
             again = True
-    if options.focal_length is None and options.clip_focal:
-        # Every candidate from the same start, with the same weights: their costs compare. Two
-        # candidates at a time on two threads, one each.
-        rough, start_clip = _rough(clip_options), clip
-        parallel = _resolved_threads(clip_options.num_threads) > 1
-        if parallel:
-            rough.num_threads = 1
-
-        def at(focal_length: float) -> ClipSolution:
-            return solve_clip(skeleton, warped_video.rotations, mended, points, conf, start_clip.theta,
-                              start_clip.cameras, start_clip.root_positions, clip_contacts,
-                              1.0 / features.fps, focal_length, rough)
-
-        focal, clip = clip_focal_length(at, 1.0 / _core.SolverOptions().focal_search_min, parallel=parallel)
-        again = True
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.
@@ -645,4 +633,5 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         clip = solve_clip(skeleton, ref_rotations, mended, points, conf, theta, clip.cameras,
                           clip.root_positions, clip_contacts, 1.0 / features.fps, focal,
                           clip_options if final else _rough(clip_options))
+        focal = clip.focal_length
     return clip, branches, faults, retimed, focal

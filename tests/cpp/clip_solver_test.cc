@@ -150,6 +150,11 @@ TEST_F(ClipSolverTest, JointBlockCostGradients) {
       auto fp = params;
       fp.insert(fp.end(), {rot, gamma, root_image});
       ExpectGradientsMatch(feature, fp, "feature " + label);
+      // The focal length an unknown (1/f), at this focal length.
+      const double inverse_focal[1] = {FocalToInverse(focal)};
+      JointBlockFeatureCost free(&kin, jb, i, Vec2(0.1, 0.2), 7.0, true);
+      fp.push_back(inverse_focal);
+      ExpectGradientsMatch(free, fp, "feature, free focal " + label);
       ContactCost contact(&kin, jb, i, 2.0);
       auto cp = params;
       cp.insert(cp.end(), {root, anchor});
@@ -182,13 +187,13 @@ TEST_F(ClipSolverTest, JointBlockFeatureCostMatchesThePerFrameCost) {
 // A small clip: the walk's frames seen by a camera that turns slowly, one frame's
 // start camera thrown far off; contacts of the right toe.
 ClipProblem WalkProblem(const Motion& clip, const SkeletonPtr& solver, const std::vector<int>& points,
-                        int frames) {
+                        int frames, double focal = kWeakPerspective) {
   ClipProblem p;
   p.skeleton = std::make_shared<const Skeleton>(clip.skeleton());
   p.points = points;
   p.num_frames = frames;
   p.frame_time = 1.0 / 30.0;
-  p.focal_length = kWeakPerspective;
+  p.focal_length = focal;
   const int nd = SolverDofCount(*p.skeleton);
   FkWorkspace ws(*solver);
   for (int f = 0; f < frames; ++f) {
@@ -201,7 +206,7 @@ ClipProblem WalkProblem(const Motion& clip, const SkeletonPtr& solver, const std
     ForwardKinematics(*solver, Vec3(0.0), q, &ws);
     for (int pt : points) {
       Vec2 u;
-      Project(cam, kWeakPerspective, ws.positions[pt], &u);
+      Project(cam, focal, ws.positions[pt], &u);
       p.features.push_back(u.x);
       p.features.push_back(u.y);
       p.weights.push_back(1.0);
@@ -263,6 +268,37 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
   for (size_t i = 0; i < a.root_positions.size(); ++i)
     EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
+}
+
+TEST_F(ClipSolverTest, EstimatesTheFocalLengthAsCeresDoes) {
+  // Features seen at f = 2, the solve started at f = 1.2 with the focal length free: both
+  // backends end at the same minimum and near the true focal length; held fixed at 1.2, the
+  // minimum is higher.
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 15, 2.0);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 3, 9, 0.04});
+  p.focal_length = 1.2;
+  ClipSolverOptions o;
+  o.max_iterations = 100;
+  o.function_tolerance = 1e-12;
+  o.linear_iterations = 50;
+  const ClipResult fixed = SolveClip(o, p);
+  EXPECT_EQ(fixed.focal_length, 1.2);
+  o.estimate_focal_length = true;
+  ClipSolverOptions oc = o;
+  oc.backend = ClipBackend::kCeres;
+  const ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
+  EXPECT_NEAR(a.initial_cost, b.initial_cost, 1e-12 * b.initial_cost);
+  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
+  EXPECT_LT(a.final_cost, 0.5 * fixed.final_cost);
+  EXPECT_NEAR(a.focal_length, b.focal_length, 1e-2 * b.focal_length);
+  EXPECT_NEAR(a.focal_length, 2.0, 0.2);
+  // The estimate stays in [min_focal_length, infinity]: from weak perspective too.
+  p.focal_length = kWeakPerspective;
+  o.min_focal_length = 2.5;
+  const ClipResult c = SolveClip(o, p);
+  EXPECT_GE(c.focal_length, 2.5);
+  o.min_focal_length = 0.0;
+  EXPECT_NE(o.Validate().find("min_focal_length"), std::string::npos);
 }
 
 TEST_F(ClipSolverTest, ResultDoesNotDependOnTheThreads) {

@@ -11,7 +11,7 @@ import pytest
 import motionrecon as mr
 from motionrecon.accuracy import HARD, run_pairing
 from motionrecon.clip import LEFT_RIGHT_PAIRS, find_faults, swap_legs
-from motionrecon.features import DetectorNoise, synthesize_features
+from motionrecon.features import DetectorNoise, TrackingCamera, synthesize_features
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 
@@ -136,9 +136,8 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes and the focal candidates one after the
-    # other (no Python thread started); 2 threads run them side by side; the reconstruction is
-    # the same.
+    # num_threads=1 runs the branch choice's two passes one after the other (no Python thread
+    # started); 2 threads run them side by side; the reconstruction is the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -159,35 +158,29 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    # The branch choice's second pass; the focal search's rounds, two candidates each.
-    assert started == ["motionrecon-second-pass"] + ["motionrecon-focal-candidate"] * 3
+    # The branch choice's second pass.
+    assert started == ["motionrecon-second-pass"]
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
 
 
-class _Cost:
-    def __init__(self, final_cost: float) -> None:
-        self.final_cost = final_cost
-
-
-def test_clip_focal_length_finds_the_cheapest() -> None:
-    from motionrecon.clip import clip_focal_length
-
-    calls = []
-
-    def solve(f):
-        u = 0.0 if np.isinf(f) else 1.0 / f
-        calls.append(u)
-        return _Cost((u - 0.55) ** 2)
-
-    f, best = clip_focal_length(solve, 2.0)
-    assert abs(1.0 / f - 0.55) <= 0.3 and best.final_cost == min((u - 0.55) ** 2 for u in calls)
-    assert 0.0 in calls and len(calls) <= 6
-    # Weak perspective when it does at least as well.
-    f, _ = clip_focal_length(lambda f: _Cost(0.0 if np.isinf(f) else 1.0 / f), 2.0)
-    assert np.isinf(f)
-    f, _ = clip_focal_length(lambda f: _Cost(1.0 if np.isinf(f) else abs(1.0 / f - 1.9)), 2.0)
-    assert 1.0 / f > 1.7
+def test_the_clip_focal_length_follows_the_video_not_the_start() -> None:
+    # The focal length is an unknown of the whole-clip solves: from starts a factor of 4
+    # apart the estimate is the same, and a longer lens gives a longer estimate.
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    rk = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = mr.load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    estimates = {}
+    for focal in (1.0, 4.0):
+        feats = synthesize_features(actor, TrackingCamera(focal_length=focal), fps=25.0, start=2.25, end=3.45,
+                                    noise_px=2.0, seed=1)
+        got = [mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(focal_start=s)).focal_length
+               for s in (1.0, 4.0)]
+        assert abs(got[0] - got[1]) < 0.05 * got[0], (focal, got)
+        estimates[focal] = got[0]
+    assert 0.5 < estimates[1.0] < 1.5 and 2.5 < estimates[4.0] < 6.0, estimates
 
 
 def test_side_by_side_waits_for_the_other_thread_whatever_signal_lands() -> None:

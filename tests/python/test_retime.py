@@ -118,8 +118,10 @@ def test_reconstruct_refines_and_keeps_the_keytime_row(kick) -> None:
     reference, rk, vk, _ = kick
     actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
     feats = synthesize_features(actor, fps=25.0, noise_px=2.0, start=2.25, end=3.45, seed=3)
-    off = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(retime=mr.RetimeOptions(rounds=0)))
-    on = mr.reconstruct(reference, feats, rk, vk)
+    # (The focal length given: estimated, it is the whole-clip solves', which differ.)
+    off = mr.reconstruct(reference, feats, rk, vk,
+                         mr.ReconstructOptions(retime=mr.RetimeOptions(rounds=0), focal_length=2.0))
+    on = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(focal_length=2.0))
     assert off.retimed is None and off.retime_shifts() == {}
     assert on.retimed is not None
     shifts = on.retime_shifts()

@@ -24,6 +24,10 @@ using Vec2 = glm::dvec2;
 
 constexpr double kWeakPerspective = std::numeric_limits<double>::infinity();
 
+// f <-> 1/f, weak perspective <-> 0 (the form in which a solve estimates f).
+inline double InverseToFocal(double inverse) { return inverse == 0.0 ? kWeakPerspective : 1.0 / inverse; }
+inline double FocalToInverse(double focal) { return std::isinf(focal) ? 0.0 : 1.0 / focal; }
+
 struct Camera {
   Vec3 rotation{0.0};    // r: world -> camera, rotation vector (radians)
   double gamma = 1.0;    // distance / focal length (> 0)
@@ -32,9 +36,10 @@ struct Camera {
 
 // Jacobians of one projection, row-major 2 x k arrays.
 struct ProjectionJacobians {
-  double d_point[2][3];     // du / dp (p: root-relative world position)
-  double d_rotation[2][3];  // du / dr
-  double d_gamma[2];        // du / dgamma
+  double d_point[2][3];       // du / dp (p: root-relative world position)
+  double d_rotation[2][3];    // du / dr
+  double d_gamma[2];          // du / dgamma
+  double d_inverse_focal[2];  // du / d(1/f): c_xy c_z / s^2 (a clip's focal length as an unknown)
   // du / droot_image is the 2 x 2 identity.
 };
 

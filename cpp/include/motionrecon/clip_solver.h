@@ -21,7 +21,9 @@
 // with u0_k the root's image position (an unknown in every frame: an observed
 // root feature is one more feature term, so a detector's noisy pelvis does
 // not pin the camera), p_k the root's world position and a = (a_x, h, a_z)
-// a contact's anchor (unknown; its height near the reference's h). Each
+// a contact's anchor (unknown; its height near the reference's h). P_c_k
+// projects with the clip's focal length f: given, or (estimate_focal_length)
+// one more unknown 1/f shared by every frame. Each
 // scale is s = sigma_feature / (sigma_quantity dt^2) for the accelerations
 // and sigma_feature / sigma_contact for contacts: a quantity one sigma off
 // costs as much as one feature coordinate sigma_feature off, so the weights
@@ -80,6 +82,10 @@ struct ClipSolverOptions {
   int linear_iterations = 5;
   double linear_tolerance = 0.03;    // stop the conjugate gradients at this residual relative to the gradient
   double function_tolerance = 1e-6;  // relative change of the cost (ceres::Solve's rule)
+  // The clip's focal length: held at ClipProblem.focal_length (false), or one more
+  // unknown, started there: 1/f in [0, 1 / min_focal_length] (0: weak perspective).
+  bool estimate_focal_length = false;
+  double min_focal_length = 0.5;  // normalised units (a ~127-degree field of view across the long side)
   // Structured backend: threads for the per-frame work (0: all cores; the process's pool,
   // at most one thread per 16 frames). The result does not depend on it.
   int num_threads = 0;
@@ -101,11 +107,11 @@ struct ClipProblem {
   SkeletonPtr skeleton;     // its DOF map gives the unknowns (root translation ignored)
   std::vector<int> points;  // P feature points (skeleton point indices, distinct)
   int num_frames = 0;
-  double frame_time = 0.0;  // s between video frames
-  double focal_length = kWeakPerspective;
-  std::vector<Quat> reference;   // F x J (timewarped reference)
-  std::vector<double> features;  // F x P x 2 normalised image coordinates
-  std::vector<double> weights;   // F x P confidences, 0 = missing
+  double frame_time = 0.0;                 // s between video frames
+  double focal_length = kWeakPerspective;  // (the start, with estimate_focal_length)
+  std::vector<Quat> reference;             // F x J (timewarped reference)
+  std::vector<double> features;            // F x P x 2 normalised image coordinates
+  std::vector<double> weights;             // F x P confidences, 0 = missing
   // Where the solve starts (e.g. the per-frame solution):
   std::vector<double> theta;           // F x SolverDofCount
   std::vector<Camera> cameras;         // F
@@ -120,6 +126,7 @@ struct ClipResult {
   std::vector<double> root_positions;           // F x 3
   std::vector<double> anchors;                  // contacts x 3 (x, y, z)
   std::vector<double> errors;                   // eq. 13 per frame (0 where no feature)
+  double focal_length = kWeakPerspective;       // the problem's, or the estimate
   double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
   int iterations = 0;
   bool converged = false;
