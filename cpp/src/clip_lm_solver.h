@@ -98,7 +98,7 @@ class ClipLmSolver {
   bool Eliminate(double lambda);
   // The reduced matrix in the y's and the shared unknowns, factorised (sparse Cholesky).
   bool FactorReduced(double lambda, const std::vector<double>& d_y, const std::vector<double>& d_s);
-  // z = M^-1 bvec by the elimination (frames in parallel on long clips).
+  // z = M^-1 bvec by the elimination (frames in parallel).
   void ApplyMInverse(const Vector& bvec, Vector* z);
   // out = (H + damping) v with theta's smoothness exact (for the conjugate gradients).
   void ApplyK(const Vector& v, Vector* out);

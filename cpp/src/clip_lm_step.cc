@@ -104,11 +104,10 @@ bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
 }
 
 void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
-  const int pcg_threads = nf_ >= 256 ? threads_ : 1;
   z->setZero(n_all_);
   rhs_.setZero();
   rhs_.tail(ns_) = bvec.tail(ns_);
-  FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
+  FrameRanges(nf_, threads_, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
       xg_[f] = s.chol.solve(bvec.segment(static_cast<size_t>(f) * nd_, nd_));
@@ -123,7 +122,7 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
   }
   const Vector zr = llt_.solve(rhs_);
   z->segment(n_theta_, n_y_ + ns_) = zr;
-  FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
+  FrameRanges(nf_, threads_, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
       const std::vector<int>& sc = shared_cols_[f];
@@ -140,10 +139,9 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
 }
 
 void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
-  const int pcg_threads = nf_ >= 256 ? threads_ : 1;
   const double s2 = s_pose_ * s_pose_;
   out->setZero(n_all_);
-  FrameRanges(nf_, pcg_threads, [&](int b0, int e0) {
+  FrameRanges(nf_, threads_, [&](int b0, int e0) {
     Vector vf(m_), of(m_);
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];

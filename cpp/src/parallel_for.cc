@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <condition_variable>
 #include <deque>
 #include <exception>
@@ -76,7 +77,10 @@ class Pool {
       std::lock_guard<std::mutex> lock(mutex_);
       helpers = std::min(helpers, static_cast<int>(workers_.size()));
       try {
-        for (int k = 0; k < helpers; ++k) queue_.push_back(loop);
+        for (int k = 0; k < helpers; ++k) {
+          queue_.push_back(loop);
+          queued_.fetch_add(1, std::memory_order_release);
+        }
       } catch (const std::bad_alloc&) {
         // fewer helpers; the caller works through the rest
       }
@@ -112,12 +116,20 @@ class Pool {
  private:
   void Run() {
     for (;;) {
+      // Before sleeping, watch for the next loop a while: a solver's parallel sections
+      // follow each other within tens to hundreds of microseconds, and a wake-up through
+      // the condition variable costs about as much as a section's half.
+      const auto until = std::chrono::steady_clock::now() + SpinTime();
+      while (queued_.load(std::memory_order_acquire) == 0 && std::chrono::steady_clock::now() < until) {
+        Pause();
+      }
       std::shared_ptr<Loop> loop;
       {
         std::unique_lock<std::mutex> lock(mutex_);
         wake_.wait(lock, [this] { return !queue_.empty(); });
         loop = std::move(queue_.front());
         queue_.pop_front();
+        queued_.fetch_sub(1, std::memory_order_relaxed);
       }
       if (loop->Work()) {
         std::lock_guard<std::mutex> lock(loop->mutex);
@@ -126,7 +138,21 @@ class Pool {
     }
   }
 
+ public:
+  // How long a worker watches for the next loop, and a caller for its helpers' last
+  // indices, before sleeping: longer than most gaps between a solver's sections, short
+  // enough that an idle pool soon stops using a core. (A 51-frame whole-clip solve on 2
+  // threads: no faster than on one when both sleep at once; 1.4x with 50-500 us.)
+  static std::chrono::microseconds SpinTime() { return std::chrono::microseconds(200); }
+  static void Pause() {
+#if defined(__x86_64__) || defined(__i386__)
+    __builtin_ia32_pause();
+#endif
+  }
+
+ private:
   static inline Pool* instance_ = nullptr;
+  std::atomic<int> queued_{0};  // entries in queue_, read without the mutex by spinning workers
   std::mutex mutex_;
   std::condition_variable wake_;
   std::deque<std::shared_ptr<Loop>> queue_;
@@ -154,6 +180,12 @@ void ParallelFor(int count, int num_threads, const std::function<void(int)>& bod
   pool.Reserve(threads - 1);
   pool.Submit(loop, threads - 1);
   if (!loop->Work()) {
+    // The helpers' last indices are usually done within microseconds: watch before sleeping.
+    const auto until = std::chrono::steady_clock::now() + Pool::SpinTime();
+    while (loop->finished.load(std::memory_order_acquire) != count &&
+           std::chrono::steady_clock::now() < until) {
+      Pool::Pause();
+    }
     std::unique_lock<std::mutex> lock(loop->mutex);
     loop->done.wait(lock, [&] { return loop->finished.load() == count; });
   }

@@ -4,8 +4,9 @@
 // milliseconds per parallel section, and the focal search and the branch choice run
 // such sections dozens of times, so starting std::threads for every section (tens of
 // microseconds each, plus the first-touch costs of a fresh thread) ate what the
-// second core gave. Workers here are started once, on first use, and wait on a
-// condition variable between sections.
+// second core gave. Workers here are started once, on first use; between sections
+// they watch for the next one for 200 microseconds, then sleep on a condition variable
+// (a wake-up from sleep costs about as much as half a short section).
 //
 // Why not OpenMP or TBB: libgomp's pool does not survive fork() (a child that uses
 // it hangs), and Python users fork (multiprocessing's default start method on Linux
