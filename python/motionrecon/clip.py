@@ -33,6 +33,13 @@ __all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose
 LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),
                     ("LeftToeBase", "RightToeBase"), ("LeftToeBase_End", "RightToeBase_End"))
 
+#: Levenberg-Marquardt iterations per frame for the legs-swapped candidates: a frame whose
+#: legs the detector did swap converges in about as many as its own solve (6-7 on average
+#: on the pipeline benchmark's 51-frame kick), the others, which the branch choice does not
+#: take, ran 18 on average there (up to 41). 15 gives seven conditions of the harder and
+#: classic suites to the digit; 6 loses up to 1 mm.
+SWAPPED_MAX_ITERATIONS = 15
+
 
 @dataclass(frozen=True)
 class ClipContact:
@@ -203,7 +210,7 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     if point_names is not None and any(a in point_names and b in point_names for a, b in LEFT_RIGHT_PAIRS):
         sf, sc = swap_legs(point_names, features, confidences)
         sol = solve_frames(skeleton, reference_rotations, sf, points, sc, estimate_focal_length=False,
-                           focal_length=first.focal_length, **opts)
+                           focal_length=first.focal_length, **{**opts, "max_iterations": SWAPPED_MAX_ITERATIONS})
         c = _candidate(sol)
         c["swapped"] = np.ones(f, dtype=bool)
         cands.append(c)
