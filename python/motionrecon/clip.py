@@ -210,7 +210,8 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     if point_names is not None and any(a in point_names and b in point_names for a, b in LEFT_RIGHT_PAIRS):
         sf, sc = swap_legs(point_names, features, confidences)
         sol = solve_frames(skeleton, reference_rotations, sf, points, sc, estimate_focal_length=False,
-                           focal_length=first.focal_length, **{**opts, "max_iterations": SWAPPED_MAX_ITERATIONS})
+                           focal_length=first.focal_length,
+                           **{**opts, "max_iterations": SWAPPED_MAX_ITERATIONS})
         c = _candidate(sol)
         c["swapped"] = np.ones(f, dtype=bool)
         cands.append(c)
