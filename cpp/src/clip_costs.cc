@@ -240,15 +240,46 @@ bool ContactCost::Evaluate(double const* const* parameters, double* residuals, d
   return true;
 }
 
-double CameraRollCost::Roll(const Mat3& rotation, const Mat3& left_jacobian, double* gradient) {
-  // R^T e_x is R's first row; with exp(r + d) = exp(Jl d) R its change is
-  // R^T [e_x]x Jl d. GLM is column-major: m[col][row].
+namespace {
+
+// (R^T a)_y for the camera axis a (e_x, e_y or e_z: index), and its gradient in r. R^T a is
+// R's row `axis`; with exp(r + d) = exp(Jl d) R its change is R^T [a]x Jl d. GLM is
+// column-major: m[col][row].
+double WorldHeightOfAxis(const Mat3& rotation, const Mat3& left_jacobian, int axis, double* gradient) {
   const Mat3 rt = glm::transpose(rotation);
   if (gradient) {
-    const Mat3 m = rt * Skew(Vec3(1.0, 0.0, 0.0)) * left_jacobian;
+    Vec3 a(0.0);
+    a[axis] = 1.0;
+    const Mat3 m = rt * Skew(a) * left_jacobian;
     for (int k = 0; k < 3; ++k) gradient[k] = m[k][1];
   }
-  return rt[0][1];
+  return rt[axis][1];
+}
+
+}  // namespace
+
+double CameraRollCost::Roll(const Mat3& rotation, const Mat3& left_jacobian, double* gradient) {
+  return WorldHeightOfAxis(rotation, left_jacobian, 0, gradient);
+}
+
+double CameraTiltRateCost::Tilt(const Mat3& rotation, const Mat3& left_jacobian, double* gradient) {
+  return WorldHeightOfAxis(rotation, left_jacobian, 2, gradient);
+}
+
+bool CameraTiltRateCost::Evaluate(double const* const* parameters, double* residuals,
+                                  double** jacobians) const {
+  double value[2], grad[2][3];
+  for (int i = 0; i < 2; ++i) {
+    const Vec3 r(parameters[i][0], parameters[i][1], parameters[i][2]);
+    value[i] = Tilt(glm::mat3_cast(QuatExp(r)), RightJacobian(-r), grad[i]);
+  }
+  residuals[0] = scale_ * (value[1] - value[0]);
+  for (int i = 0; i < 2; ++i) {
+    if (jacobians && jacobians[i]) {
+      for (int k = 0; k < 3; ++k) jacobians[i][k] = (i == 0 ? -scale_ : scale_) * grad[i][k];
+    }
+  }
+  return true;
 }
 
 bool CameraRollCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {

@@ -127,6 +127,23 @@ class CameraRollCost : public ceres::SizedCostFunction<1, 3> {
   double scale_;
 };
 
+// A camera that tilts slowly: residual = scale ((R_(k+1)^T e_z)_y - (R_k^T e_z)_y)
+// (1 value), the change of the sine of the camera's pitch (its viewing axis out of
+// the horizontal) from one video frame to the next; blocks: r_k (3), r_(k+1) (3).
+// Tilting the camera by a and the body by -a about the camera's x axis changes
+// nothing in the image; a camera operator holds the tilt far steadier than a body
+// leans, so this gives the lean to the body.
+class CameraTiltRateCost : public ceres::SizedCostFunction<1, 3, 3> {
+ public:
+  explicit CameraTiltRateCost(double scale) : scale_(scale) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+  // (R^T e_z)_y, the sine of the pitch, and its gradient (3) for R = exp(r) with Jl(r).
+  static double Tilt(const Mat3& rotation, const Mat3& left_jacobian, double* gradient);
+
+ private:
+  double scale_;
+};
+
 // A contact anchor's height near a given one: residual = scale (a_y - height)
 // (1 value); block: the anchor (3).
 class AnchorHeightCost : public ceres::SizedCostFunction<1, 3> {

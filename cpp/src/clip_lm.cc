@@ -92,6 +92,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   s_contact_ = sf / o.contact_sigma;
   s_height_ = sf / o.contact_height_sigma;
   s_roll_ = sf / o.camera_roll_sigma;
+  s_tilt_ = std::isfinite(o.camera_tilt_rate_sigma) ? sf / (o.camera_tilt_rate_sigma * p.frame_time) : 0.0;
   // Start.
   theta_ = p.theta;
   y_.assign(static_cast<size_t>(nf_) * kY, 0.0);

@@ -116,7 +116,7 @@ class ClipLmSolver {
   std::vector<std::vector<Contact>> contacts_;
   std::vector<std::vector<int>> shared_cols_;  // per frame: the shared unknown of each column of e
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
-  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_;
+  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_, s_tilt_;
   std::vector<double> h_shared_;  // the height prior's Hessian, diagonal
   std::vector<double> theta_, y_, shared_;
   std::vector<char> fixed_;

@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <vector>
 
 #include "clip_costs.h"
 #include "clip_lm_solver.h"
@@ -156,8 +157,29 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
 double ClipLmSolver::CrossTerms(const std::vector<double>& theta, const std::vector<double>& y,
                                 std::vector<double>* g_theta, std::vector<double>* g_y,
                                 std::vector<double>* h_theta_diag, std::vector<YyBlocks>* yy) {
-  if (nf_ < 3) return 0.0;
   double cost = 0.0;
+  // The camera's tilt rate (clip_costs.h: CameraTiltRateCost), frames k and k + 1.
+  if (nf_ >= 2 && s_tilt_ > 0.0) {
+    std::vector<double> tilt(nf_);
+    std::vector<Eigen::Vector3d> grad(nf_);
+    for (int k = 0; k < nf_; ++k) {
+      const Vec3 r(y[k * kY], y[k * kY + 1], y[k * kY + 2]);
+      tilt[k] = CameraTiltRateCost::Tilt(glm::mat3_cast(QuatExp(r)), RightJacobian(-r), grad[k].data());
+    }
+    for (int k = 0; k + 1 < nf_; ++k) {
+      const double res = s_tilt_ * (tilt[k + 1] - tilt[k]);
+      cost += 0.5 * res * res;
+      if (!g_y) continue;
+      const Eigen::Vector3d j0 = -s_tilt_ * grad[k], j1 = s_tilt_ * grad[k + 1];
+      Eigen::Map<Eigen::Vector3d>(&(*g_y)[k * kY]) += j0 * res;
+      Eigen::Map<Eigen::Vector3d>(&(*g_y)[(k + 1) * kY]) += j1 * res;
+      if (!yy) continue;
+      (*yy)[k][0].block<3, 3>(0, 0) += j0 * j0.transpose();
+      (*yy)[k + 1][0].block<3, 3>(0, 0) += j1 * j1.transpose();
+      (*yy)[k][1].block<3, 3>(0, 0) += j0 * j1.transpose();
+    }
+  }
+  if (nf_ < 3) return cost;
   const double c3[3] = {1.0, -2.0, 1.0};
   // Linear second differences: theta (all DOF), gamma, root image, root position.
   auto linear = [&](const std::vector<double>& x, int stride, int offset, int dim, double scale,

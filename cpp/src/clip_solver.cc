@@ -44,6 +44,10 @@ std::string ClipSolverOptions::Validate() const {
     const std::string m = Positive(name, v);
     if (!m.empty()) return m;
   }
+  if (!(camera_tilt_rate_sigma > 0.0)) {
+    return "ClipSolverOptions.camera_tilt_rate_sigma: must be a number > 0 (infinity: no term), got " +
+           std::to_string(camera_tilt_rate_sigma);
+  }
   if (!(prior_robust_angle >= 0.0) || !std::isfinite(prior_robust_angle)) {
     return "ClipSolverOptions.prior_robust_angle: must be a finite angle >= 0 (0: quadratic prior)";
   }
@@ -252,9 +256,14 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     pr.AddResidualBlock(new CameraRollCost(options.feature_sigma / options.camera_roll_sigma), nullptr,
                         &rotation[3 * f]);
   }
-  // Temporal terms: accelerations at equal steps dt, scale sigma_f / (sigma dt^2).
+  // Temporal terms: accelerations at equal steps dt, scale sigma_f / (sigma dt^2); the
+  // camera's tilt rate, sigma_f / (sigma dt).
   const double dt2 = problem.frame_time * problem.frame_time;
   const double sf = options.feature_sigma;
+  for (int k = 0; k + 1 < nf && std::isfinite(options.camera_tilt_rate_sigma); ++k) {
+    pr.AddResidualBlock(new CameraTiltRateCost(sf / (options.camera_tilt_rate_sigma * problem.frame_time)),
+                        nullptr, &rotation[3 * k], &rotation[3 * (k + 1)]);
+  }
   if (nf >= 3) {
     for (int k = 1; k + 1 < nf; ++k) {
       for (const auto& [o, n] : joint_blocks) {

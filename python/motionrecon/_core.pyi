@@ -467,6 +467,14 @@ class ClipSolverOptions:
     def camera_roll_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def camera_tilt_rate_sigma(self) -> float:
+        """
+        rad/s of the pitch's sine: how fast the camera tilts
+        """
+    @camera_tilt_rate_sigma.setter
+    def camera_tilt_rate_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def contact_height_sigma(self) -> float:
         """
         m an anchor may sit from the reference's height for its point

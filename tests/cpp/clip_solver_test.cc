@@ -51,6 +51,27 @@ TEST(ClipCosts, CameraRollGradientAndValue) {
   }
 }
 
+TEST(ClipCosts, CameraTiltRateGradientAndValue) {
+  CameraTiltRateCost cost(2.0);
+  std::mt19937 rng(6);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  for (int trial = 0; trial < 10; ++trial) {
+    const double r0[3] = {u(rng), u(rng), u(rng)}, r1[3] = {u(rng), u(rng), u(rng)};
+    ExpectGradientsMatch(cost, {r0, r1}, "tilt rate " + std::to_string(trial));
+  }
+  // Tilting by 0.1 rad (about the camera's x axis) changes the pitch's sine by sin(0.1);
+  // panning (about y) and rolling (about z) a level camera change nothing.
+  for (const auto& [axis, expected] :
+       {std::pair<Vec3, double>{Vec3(1, 0, 0), std::sin(0.1)}, {Vec3(0, 1, 0), 0.0}, {Vec3(0, 0, 1), 0.0}}) {
+    const Vec3 v = 0.1 * axis;
+    const double r0[3] = {0.0, 0.0, 0.0}, r1[3] = {v.x, v.y, v.z};
+    const double* p[2] = {r0, r1};
+    double res;
+    ASSERT_TRUE(cost.Evaluate(p, &res, nullptr));
+    EXPECT_NEAR(std::abs(res), 2.0 * std::abs(expected), 1e-12);
+  }
+}
+
 TEST(ClipCosts, AnchorHeightGradient) {
   AnchorHeightCost cost(0.05, 3.0);
   const double a[3] = {0.4, 0.09, -1.0};
@@ -256,6 +277,7 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   p.features[2 * 7 * Points().size() + 5] += 0.05;  // an outlier
   ClipSolverOptions o;
   o.prior_robust_angle = 0.1;
+  o.camera_tilt_rate_sigma = 0.5;
   o.max_iterations = 100;
   o.function_tolerance = 1e-12;
   o.linear_iterations = 50;
@@ -359,6 +381,9 @@ TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {
   } catch (const InvalidArgument& e) {
     EXPECT_NE(std::string(e.what()).find("ClipSolverOptions.contact_sigma"), std::string::npos) << e.what();
   }
+  o = ClipSolverOptions();
+  o.camera_tilt_rate_sigma = 0.0;
+  EXPECT_NE(o.Validate().find("camera_tilt_rate_sigma"), std::string::npos);
   ClipProblem bad = p;
   bad.contacts.push_back({solver_->PointIndex("LeftFoot"), 3, 9, 0.0});
   try {

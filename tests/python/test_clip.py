@@ -164,14 +164,20 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
 
 
-def test_the_clip_focal_length_follows_the_video_not_the_start() -> None:
-    # The focal length is an unknown of the whole-clip solves: from starts a factor of 4
-    # apart the estimate is the same, and a longer lens gives a longer estimate.
+@pytest.fixture(scope="module")
+def kick_pairing():
+    """CMU 10_02's kick (the actor), and 10_01's kick as the reference with both keytimes."""
     actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
     ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
     rk = mr.load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     vk = mr.load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
-    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    return actor, ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1), rk, vk
+
+
+def test_the_clip_focal_length_follows_the_video_not_the_start(kick_pairing) -> None:
+    # The focal length is an unknown of the whole-clip solves: from starts a factor of 4
+    # apart the estimate is the same, and a longer lens gives a longer estimate.
+    actor, reference, rk, vk = kick_pairing
     estimates = {}
     for focal in (1.0, 4.0):
         feats = synthesize_features(actor, TrackingCamera(focal_length=focal), fps=25.0, start=2.25, end=3.45,
@@ -181,6 +187,33 @@ def test_the_clip_focal_length_follows_the_video_not_the_start() -> None:
         assert abs(got[0] - got[1]) < 0.05 * got[0], (focal, got)
         estimates[focal] = got[0]
     assert 0.5 < estimates[1.0] < 1.5 and 2.5 < estimates[4.0] < 6.0, estimates
+
+
+def test_a_steady_tilt_holds_the_cameras_pitch(kick_pairing) -> None:
+    # ClipSolverOptions.camera_tilt_rate_sigma: off by default; on, the solved cameras' pitch
+    # varies less over the clip (the video's camera did not tilt at all).
+    from motionrecon import _core
+
+    actor, reference, rk, vk = kick_pairing
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0), fps=25.0, start=2.25,
+                                end=3.45, noise_px=2.0, seed=2)
+
+    def pitch_range(options: _core.ClipSolverOptions) -> float:
+        cams = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(clip=options)).clip.cameras
+        q = _core.quat_exp(np.ascontiguousarray(cams[:, :3]))
+        # The camera's z axis in the world, R^T e_z: e_z rotated by the inverse (conjugate).
+        view = _core.quat_rotate(q * [1.0, -1.0, -1.0, -1.0], np.tile([0.0, 0.0, 1.0], (len(q), 1)))
+        pitch = np.degrees(np.arcsin(view[:, 1]))
+        return float(pitch.max() - pitch.min())
+
+    assert np.isinf(_core.ClipSolverOptions().camera_tilt_rate_sigma)
+    steady = _core.ClipSolverOptions()
+    steady.camera_tilt_rate_sigma = 0.05
+    free, held = pitch_range(_core.ClipSolverOptions()), pitch_range(steady)
+    assert held < 0.5 * free and held < 1.0, (free, held)
+    steady.camera_tilt_rate_sigma = 0.0
+    with pytest.raises(ValueError, match="camera_tilt_rate_sigma"):
+        mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(clip=steady))
 
 
 def test_side_by_side_waits_for_the_other_thread_whatever_signal_lands() -> None:

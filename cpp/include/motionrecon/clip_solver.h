@@ -14,6 +14,7 @@
 //   + sum_k s_dist^2     (gamma_{k+1} - 2 gamma_k + gamma_{k-1})^2 / gbar^2
 //   + sum_k s_image^2    |u0_{k+1} - 2 u0_k + u0_{k-1}|^2                    the root's image
 //   + sum_k s_roll^2     ((R_k^T e_x)_y)^2                                    a level camera
+//   + sum_k s_tilt^2     ((R_{k+1}^T e_z)_y - (R_k^T e_z)_y)^2                a steadily tilted camera
 //   + sum_k s_root^2     |p_{k+1} - 2 p_k + p_{k-1}|^2                       the root's world path
 //   + sum_contacts sum_{k in contact} s_contact^2 |p_k + f_c(theta_k) - a|^2 stance foot planted
 //   + sum_contacts s_height^2 (a_y - h)^2                                     near the reference's height
@@ -37,6 +38,7 @@
 // per frame and evaluation point (a ceres::EvaluationCallback).
 #pragma once
 
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -63,10 +65,15 @@ struct ClipSolverOptions {
   RobustLoss loss = RobustLoss::kHuber;  // on each feature term: a detector's faults are the rule
   double loss_scale = 0.01;              // normalised image units (2 feature_sigma)
   double feature_sigma = 0.005;          // normalised image units: the yardstick of the weights below
-  double pose_accel_sigma = 40.0;     // rad/s^2, second derivative of theta (the correction, not the motion)
-  double camera_accel_sigma = 3.0;    // rad/s^2, the camera's angular acceleration
-  double camera_roll_sigma = 0.05;    // rad (sine of): how far from level the camera may roll
-  double distance_accel_sigma = 3.0;  // 1/s^2, of gamma relative to its clip mean
+  double pose_accel_sigma = 40.0;   // rad/s^2, second derivative of theta (the correction, not the motion)
+  double camera_accel_sigma = 3.0;  // rad/s^2, the camera's angular acceleration
+  double camera_roll_sigma = 0.05;  // rad (sine of): how far from level the camera may roll
+  // rad/s (of the pitch's sine): how fast the camera tilts; infinity (the default): no term.
+  // For a camera on a tripod or held steady: on the accuracy suites 0.3 gains 0.2-0.8 mm at
+  // 2.5-5 px, but costs up to 6 mm on a short walk under a detector's errors
+  // (docs/reconstruct.md).
+  double camera_tilt_rate_sigma = std::numeric_limits<double>::infinity();
+  double distance_accel_sigma = 3.0;     // 1/s^2, of gamma relative to its clip mean
   double root_image_accel_sigma = 20.0;  // normalised image units / s^2
   double root_accel_sigma = 10.0;        // m/s^2, the root's world acceleration
   // m: how far a contact's anchor may sit from the reference's height for its point (the
