@@ -214,7 +214,7 @@ ClipResult ClipLmSolver::Run() {
   for (int c = 0; c < nc_; ++c) {
     for (int q = 0; q < kA; ++q) out.anchors[3 * c + q] = shared_[kA * c + q];
   }
-  out.focal_length = free_focal_ ? InverseToFocal(shared_[ns_ - 1]) : p_.focal_length;
+  out.focal_length = free_focal_ ? EstimatedFocal(shared_[ns_ - 1]) : p_.focal_length;
   // Eq. 13 per frame (unweighted, no loss).
   out.errors.assign(nf_, 0.0);
   for (int f = 0; f < nf_; ++f) {

@@ -7,11 +7,11 @@
 // length adds 1/f, shared by every frame (anchors and 1/f: the shared
 // unknowns). Every term but one couples the frames only through the y's and
 // the shared unknowns: the features, the prior and the contacts are per frame,
-// and the camera, distance, root-image and root-path accelerations involve y's
-// alone. So each step eliminates theta_k frame by frame (a dense N x N
-// Cholesky) and solves the reduced system in the y's and the shared unknowns
-// (9 per frame, banded, with a border of shared ones: a sparse Cholesky), then
-// substitutes back.
+// and the camera's acceleration and tilt rate, the distance, root-image and
+// root-path accelerations involve y's alone. So each step eliminates theta_k
+// frame by frame (a dense N x N Cholesky) and solves the reduced system in the
+// y's and the shared unknowns (9 per frame, banded, with a border of shared
+// ones: a sparse Cholesky), then substitutes back.
 //
 // The one exception is the smoothness of theta (second differences across
 // frames). Its gradient is exact, but its Hessian enters only through a
@@ -32,5 +32,9 @@
 namespace motionrecon::internal {
 
 ClipResult SolveClipStructured(const ClipSolverOptions& options, const ClipProblem& problem);
+
+// The focal length of an estimated 1/f: weak perspective below 1e-6 (f above 1e6, beyond
+// what a ClipProblem takes), so that the estimate can start another solve.
+inline double EstimatedFocal(double inverse) { return inverse < 1e-6 ? kWeakPerspective : 1.0 / inverse; }
 
 }  // namespace motionrecon::internal

@@ -93,6 +93,9 @@ class ClipLmSolver {
   // The Levenberg-Marquardt step at damping lambda and its model decrease; false when a
   // factorisation fails (the caller damps more).
   bool Step(double lambda, Vector* delta, double* model);
+  // The shared index of 1/f when it sits on a bound of its range and the gradient pushes it
+  // out (the step then holds it, and the convergence test leaves its gradient out); else -1.
+  int HeldFocal() const;
   // theta eliminated per frame: the damped Cholesky factor of each frame's theta block and
   // the Schur complements in y and the shared unknowns.
   bool Eliminate(double lambda);
@@ -109,6 +112,7 @@ class ClipLmSolver {
   int ns_;                   // shared unknowns: 3 per contact (anchors), then 1/f when free
   bool free_focal_ = false;  // 1/f is the last shared unknown, in [0, inverse_focal_max_]
   double inverse_focal_max_ = 0.0;
+  int held_ = -1;           // HeldFocal() for the step being taken
   bool root_free_ = false;  // some contact spans two frames or more
   SkeletonPtr skel_;
   std::vector<std::pair<int, int>> blocks_;

@@ -58,7 +58,11 @@ bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
   const int nred = nf_ * kY + ns_;
   std::vector<Eigen::Triplet<double>> trip;
   trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
+  // A held shared unknown (HeldFocal) keeps its entries in the pattern, as zeros, and a unit
+  // diagonal: its step is 0.
+  const int held_row = held_ >= 0 ? nf_ * kY + held_ : -1;
   auto add = [&](int i, int j, double v) {
+    if (i == held_row || j == held_row) v = 0.0;
     if (i >= j) trip.emplace_back(i, j, v);  // lower triangle
   };
   for (int f = 0; f < nf_; ++f) {
@@ -92,7 +96,14 @@ bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
       for (size_t j = 0; j < sc.size(); ++j) add(iq, nf_ * kY + sc[j], s.s_aa(i, j));
     }
   }
-  for (int c = 0; c < ns_; ++c) add(nf_ * kY + c, nf_ * kY + c, h_shared_[c] + Damp(lambda, d_s[c]));
+  for (int c = 0; c < ns_; ++c) {
+    const int i = nf_ * kY + c;
+    if (c == held_) {
+      trip.emplace_back(i, i, 1.0);
+    } else {
+      add(i, i, h_shared_[c] + Damp(lambda, d_s[c]));
+    }
+  }
   Eigen::SparseMatrix<double> sm(nred, nred);
   sm.setFromTriplets(trip.begin(), trip.end());
   if (!analysed_) {
@@ -120,6 +131,7 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
   for (int f = 0; f < nf_; ++f) {
     for (size_t j = 0; j < shared_cols_[f].size(); ++j) rhs_(nf_ * kY + shared_cols_[f][j]) -= ra_[f](j);
   }
+  if (held_ >= 0) rhs_(nf_ * kY + held_) = 0.0;
   const Vector zr = llt_.solve(rhs_);
   z->segment(n_theta_, n_y_ + ns_) = zr;
   FrameRanges(nf_, threads_, [&](int b0, int e0) {
@@ -150,7 +162,7 @@ void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
       const std::vector<int>& sc = shared_cols_[f];
       const int na = static_cast<int>(sc.size());
       Vector va(na);
-      for (int j = 0; j < na; ++j) va(j) = v(n_theta_ + n_y_ + sc[j]);
+      for (int j = 0; j < na; ++j) va(j) = sc[j] == held_ ? 0.0 : v(n_theta_ + n_y_ + sc[j]);
       of.noalias() = s.h * vf;
       if (na) of.noalias() += s.e * va;
       auto ot = out->segment(static_cast<size_t>(f) * nd_, nd_);
@@ -179,6 +191,7 @@ void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
   }
   for (size_t i = 0; i < n_all_; ++i) (*out)(i) += lam_[i] * v(i);
   for (int c = 0; c < ns_; ++c) (*out)(n_theta_ + n_y_ + c) += h_shared_[c] * v(n_theta_ + n_y_ + c);
+  if (held_ >= 0) (*out)(n_theta_ + n_y_ + held_) = v(n_theta_ + n_y_ + held_);
   for (size_t i = n_theta_; i < n_theta_ + n_y_; ++i) {
     if (fixed_[i - n_theta_]) (*out)(i) = v(i);
   }
@@ -193,6 +206,7 @@ bool ClipLmSolver::Step(double lambda, Vector* delta_out, double* model_out) {
   for (int f = 0; f < nf_; ++f) {
     for (size_t j = 0; j < shared_cols_[f].size(); ++j) d_s[shared_cols_[f][j]] += steps_[f].haa(j, j);
   }
+  held_ = HeldFocal();
   if (!Eliminate(lambda) || !FactorReduced(lambda, d_y, d_s)) return false;
   lam_.assign(n_all_, 0.0);  // the damping, diagonal
   for (int f = 0; f < nf_; ++f) {
@@ -200,7 +214,7 @@ bool ClipLmSolver::Step(double lambda, Vector* delta_out, double* model_out) {
     for (int k = 0; k < kY; ++k)
       lam_[n_theta_ + f * kY + k] = fixed_[f * kY + k] ? 0.0 : Damp(lambda, d_y[f * kY + k]);
   }
-  for (int c = 0; c < ns_; ++c) lam_[n_theta_ + n_y_ + c] = Damp(lambda, d_s[c]);
+  for (int c = 0; c < ns_; ++c) lam_[n_theta_ + n_y_ + c] = c == held_ ? 0.0 : Damp(lambda, d_s[c]);
   // Scratch of ApplyMInverse and ApplyK.
   xg_.assign(nf_, Vector());
   ra_.assign(nf_, Vector());
@@ -211,7 +225,7 @@ bool ClipLmSolver::Step(double lambda, Vector* delta_out, double* model_out) {
     bvec.segment(static_cast<size_t>(f) * nd_, nd_) = -steps_[f].g.head(nd_);
     bvec.segment(n_theta_ + f * kY, kY) = -steps_[f].g.tail(kY);
   }
-  for (int c = 0; c < ns_; ++c) bvec(n_theta_ + n_y_ + c) = -g_shared_[c];
+  for (int c = 0; c < ns_; ++c) bvec(n_theta_ + n_y_ + c) = c == held_ ? 0.0 : -g_shared_[c];
   // Preconditioned conjugate gradients on K d = -g, started from M^-1 (-g).
   Vector delta, r(n_all_), z, pdir, kp;
   ApplyMInverse(bvec, &delta);

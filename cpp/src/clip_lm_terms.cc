@@ -279,8 +279,17 @@ double ClipLmSolver::Assemble() {
   }
   double gmax = 0.0;
   for (int f = 0; f < nf_; ++f) gmax = std::max(gmax, steps_[f].g.cwiseAbs().maxCoeff());
-  for (double v : g_shared_) gmax = std::max(gmax, std::abs(v));
+  const int held = HeldFocal();
+  for (int c = 0; c < ns_; ++c) {
+    if (c != held) gmax = std::max(gmax, std::abs(g_shared_[c]));
+  }
   return gmax;
+}
+
+int ClipLmSolver::HeldFocal() const {
+  if (!free_focal_ || g_shared_.size() != static_cast<size_t>(ns_)) return -1;
+  const double u = shared_[ns_ - 1], g = g_shared_[ns_ - 1];
+  return (u <= 0.0 && g > 0.0) || (u >= inverse_focal_max_ && g < 0.0) ? ns_ - 1 : -1;
 }
 
 }  // namespace motionrecon::internal

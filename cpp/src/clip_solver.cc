@@ -39,10 +39,15 @@ std::string ClipSolverOptions::Validate() const {
                                 {"root_accel_sigma", root_accel_sigma},
                                 {"contact_sigma", contact_sigma},
                                 {"contact_height_sigma", contact_height_sigma},
-                                {"camera_roll_sigma", camera_roll_sigma},
-                                {"min_focal_length", min_focal_length}}) {
+                                {"camera_roll_sigma", camera_roll_sigma}}) {
     const std::string m = Positive(name, v);
     if (!m.empty()) return m;
+  }
+  // (The range a ClipProblem's focal length may have, so that an estimate can start the next
+  // solve.)
+  if (!(min_focal_length >= 1e-3 && min_focal_length <= 1e6)) {
+    return "ClipSolverOptions.min_focal_length: must be in [1e-3, 1e6] normalised units, got " +
+           std::to_string(min_focal_length);
   }
   if (!(camera_tilt_rate_sigma > 0.0)) {
     return "ClipSolverOptions.camera_tilt_rate_sigma: must be a number > 0 (infinity: no term), got " +
@@ -366,7 +371,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   for (size_t c = 0; c < problem.contacts.size(); ++c) {
     for (int q = 0; q < 3; ++q) out.anchors[3 * c + q] = anchor[3 * c + q];
   }
-  out.focal_length = free_focal ? InverseToFocal(inverse_focal) : problem.focal_length;
+  out.focal_length = free_focal ? internal::EstimatedFocal(inverse_focal) : problem.focal_length;
   // Eq. 13 per frame at the solution (unweighted, no loss).
   out.errors.assign(nf, 0.0);
   for (int f = 0; f < nf; ++f) {

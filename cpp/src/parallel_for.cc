@@ -143,7 +143,11 @@ class Pool {
   // indices, before sleeping: longer than most gaps between a solver's sections, short
   // enough that an idle pool soon stops using a core. (A 51-frame whole-clip solve on 2
   // threads: no faster than on one when both sleep at once; 1.4x with 50-500 us.)
-  static std::chrono::microseconds SpinTime() { return std::chrono::microseconds(200); }
+  // (None on one core: the thread it waits for could not run meanwhile.)
+  static std::chrono::microseconds SpinTime() {
+    static const std::chrono::microseconds spin(std::thread::hardware_concurrency() > 1 ? 200 : 0);
+    return spin;
+  }
   static void Pause() {
 #if defined(__x86_64__) || defined(__i386__)
     __builtin_ia32_pause();

@@ -112,9 +112,9 @@ def _resolved_threads(num_threads: object) -> int:
     return n if n > 0 else (os.cpu_count() or 1)
 
 
-def _side_by_side(first, second, name: str = "motionrecon-second-pass") -> None:
-    """first() here and second() on another thread (called ``name``); the first error of either
-    is raised."""
+def _side_by_side(first, second) -> None:
+    """first() here and second() on another thread (motionrecon-second-pass); the first error
+    of either is raised."""
     errors: list[BaseException] = []
 
     def run_second() -> None:
@@ -123,7 +123,7 @@ def _side_by_side(first, second, name: str = "motionrecon-second-pass") -> None:
         except BaseException as e:  # re-raised in the caller's thread below
             errors.append(e)
 
-    other = threading.Thread(target=run_second, name=name)
+    other = threading.Thread(target=run_second, name="motionrecon-second-pass")
     # The other thread runs in the core; the interpreter must never unwind or shut down under
     # it (its return into Python then aborts the process). So signals are held while it starts
     # and while it is joined, and a signal's exception (Ctrl-C: KeyboardInterrupt), which Python
@@ -209,9 +209,9 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
         c["swapped"] = np.zeros(f, dtype=bool)
     if point_names is not None and any(a in point_names and b in point_names for a, b in LEFT_RIGHT_PAIRS):
         sf, sc = swap_legs(point_names, features, confidences)
+        cap = min(SWAPPED_MAX_ITERATIONS, int(opts.get("max_iterations", SWAPPED_MAX_ITERATIONS)))
         sol = solve_frames(skeleton, reference_rotations, sf, points, sc, estimate_focal_length=False,
-                           focal_length=first.focal_length,
-                           **{**opts, "max_iterations": SWAPPED_MAX_ITERATIONS})
+                           focal_length=first.focal_length, **{**opts, "max_iterations": cap})
         c = _candidate(sol)
         c["swapped"] = np.ones(f, dtype=bool)
         cands.append(c)

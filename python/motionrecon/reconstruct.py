@@ -72,7 +72,9 @@ class ReconstructOptions:
     clip: the whole-clip solve's options (None: ClipSolverOptions(); they include a Huber
         loss at twice the feature sigma: a detector's faults are the rule). With
         adapt_to_noise their feature_sigma, loss_scale, prior_weight and prior_robust_angle
-        are set from the measured noise, prior_sigma and prior_robust_angle below.
+        are set from the measured noise, prior_sigma and prior_robust_angle below; their
+        estimate_focal_length is set by focal_length and clip_focal (the focal length is
+        estimated when not given).
     repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
         features a detector confused and drop outlier features (clip.find_faults), then solve
         again; what was mended is in ``Reconstruction.faults``.

@@ -314,13 +314,22 @@ TEST_F(ClipSolverTest, EstimatesTheFocalLengthAsCeresDoes) {
   EXPECT_LT(a.final_cost, 0.5 * fixed.final_cost);
   EXPECT_NEAR(a.focal_length, b.focal_length, 1e-2 * b.focal_length);
   EXPECT_NEAR(a.focal_length, 2.0, 0.2);
-  // The estimate stays in [min_focal_length, infinity]: from weak perspective too.
+  // The estimate stays in [min_focal_length, infinity], from weak perspective too; held on
+  // the bound (the features want f = 2), the solve converges to the minimum it has there:
+  // that of the focal length fixed at the bound.
   p.focal_length = kWeakPerspective;
   o.min_focal_length = 2.5;
   const ClipResult c = SolveClip(o, p);
-  EXPECT_GE(c.focal_length, 2.5);
-  o.min_focal_length = 0.0;
-  EXPECT_NE(o.Validate().find("min_focal_length"), std::string::npos);
+  EXPECT_EQ(c.focal_length, 2.5);
+  EXPECT_TRUE(c.converged) << c.report;
+  ClipSolverOptions at_bound = o;
+  at_bound.estimate_focal_length = false;
+  p.focal_length = 2.5;
+  EXPECT_NEAR(c.final_cost, SolveClip(at_bound, p).final_cost, 1e-6 * c.final_cost);
+  for (double bad : {0.0, 1e-4, 2e6, std::nan("")}) {
+    o.min_focal_length = bad;
+    EXPECT_NE(o.Validate().find("min_focal_length"), std::string::npos) << bad;
+  }
 }
 
 TEST_F(ClipSolverTest, ResultDoesNotDependOnTheThreads) {
@@ -336,6 +345,12 @@ TEST_F(ClipSolverTest, ResultDoesNotDependOnTheThreads) {
   EXPECT_EQ(a.final_cost, b.final_cost);
   EXPECT_EQ(a.theta, b.theta);
   EXPECT_EQ(a.root_positions, b.root_positions);
+  one.estimate_focal_length = two.estimate_focal_length = true;
+  p.focal_length = 1.5;
+  const ClipResult c = SolveClip(one, p), d = SolveClip(two, p);
+  EXPECT_NE(c.focal_length, 1.5);
+  EXPECT_EQ(c.focal_length, d.focal_length);
+  EXPECT_EQ(c.theta, d.theta);
   one.num_threads = -1;
   EXPECT_NE(one.Validate().find("num_threads"), std::string::npos);
 }

@@ -25,8 +25,9 @@
 // a contact's anchor (unknown; its height near the reference's h). P_c_k
 // projects with the clip's focal length f: given, or (estimate_focal_length)
 // one more unknown 1/f shared by every frame. Each
-// scale is s = sigma_feature / (sigma_quantity dt^2) for the accelerations
-// and sigma_feature / sigma_contact for contacts: a quantity one sigma off
+// scale is s = sigma_feature / (sigma_quantity dt^2) for the accelerations,
+// sigma_feature / (sigma_tilt_rate dt) for the tilt rate and
+// sigma_feature / sigma_contact for contacts: a quantity one sigma off
 // costs as much as one feature coordinate sigma_feature off, so the weights
 // are stated in physical units (ClipSolverOptions). docs/reconstruct.md
 // explains each term and the scan behind the defaults.
@@ -90,7 +91,8 @@ struct ClipSolverOptions {
   double linear_tolerance = 0.03;    // stop the conjugate gradients at this residual relative to the gradient
   double function_tolerance = 1e-6;  // relative change of the cost (ceres::Solve's rule)
   // The clip's focal length: held at ClipProblem.focal_length (false), or one more
-  // unknown, started there: 1/f in [0, 1 / min_focal_length] (0: weak perspective).
+  // unknown, started there: 1/f in [0, 1 / min_focal_length] (0: weak perspective; an
+  // estimate below 1e-6 is reported as weak perspective). min_focal_length: 1e-3 to 1e6.
   bool estimate_focal_length = false;
   double min_focal_length = 0.5;  // normalised units (a ~127-degree field of view across the long side)
   // Structured backend: threads for the per-frame work (0: all cores; the process's pool,
