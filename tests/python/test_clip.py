@@ -189,6 +189,19 @@ def test_the_clip_focal_length_follows_the_video_not_the_start(kick_pairing) -> 
     assert 0.5 < estimates[1.0] < 1.5 and 2.5 < estimates[4.0] < 6.0, estimates
 
 
+def test_a_telephoto_video_is_reconstructed_with_its_focal_length_estimated(kick_pairing) -> None:
+    # f = 8 at the accuracy suites' 6 m: a search over whole-clip solves from one start failed
+    # here ("a feature point is behind its camera" for its candidate at f = 0.5) and, from
+    # 12 m, could not go beyond f = 4; the estimate inside the solves moves 1/f from the start
+    # a step at a time.
+    actor, reference, rk, vk = kick_pairing
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, distance=6.0,
+                                                      focal_length=8.0), fps=25.0, start=2.25, end=3.45,
+                                noise_px=2.0, seed=4)
+    r = mr.reconstruct(reference, feats, rk, vk)
+    assert 6.0 < r.focal_length < 11.0 and r.physics.fit_rms_px < 10.0, (r.focal_length, r.physics.fit_rms_px)
+
+
 def test_a_steady_tilt_holds_the_cameras_pitch(kick_pairing) -> None:
     # ClipSolverOptions.camera_tilt_rate_sigma: off by default; on, the solved cameras' pitch
     # varies less over the clip (the video's camera did not tilt at all).
