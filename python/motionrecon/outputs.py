@@ -65,6 +65,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "initial_cost": result.clip.initial_cost, "final_cost": result.clip.final_cost,
             "branch_changes": (result.branches or {}).get("changed", 0),
             "feature_sigma": (result.branches or {}).get("feature_sigma"),
+            "focal_restart": (result.branches or {}).get("focal_restart"),
             "faults": None if result.faults is None else result.faults.as_dict(),
             "retime_max_shift_s": {name: float(np.abs(v).max())
                                    for name, v in result.retime_shifts().items()},

@@ -100,6 +100,12 @@ class ReconstructOptions:
         (which the noise of single frames misled).
     focal_start: normalised units; see clip_focal. 1.73 is a 60 degree field of view across
         the image's long side; 1.4 and 3.0 gave the harder suite's accuracy to 0.2 mm.
+    focal_restart: with the focal length estimated by the whole-clip solves: when their
+        estimate is more than this factor from ``focal_start``, the per-frame solves and the
+        whole-clip solves run once more, from the estimate (the minimum they reach depends on
+        the focal length the per-frame solves started at: a long lens, docs/reconstruct.md);
+        ``math.inf``: never. ``Reconstruction.branches["focal_restart"]`` holds the first
+        estimate when it happened.
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
         another whole-clip solve against it (motionrecon.retime; ``RetimeOptions(rounds=0)``:
         eq. 1's warp as it is). The refined warp is ``Reconstruction.retimed``.
@@ -132,6 +138,7 @@ class ReconstructOptions:
     check_coverage: bool = True
     clip_focal: bool = True
     focal_start: float = 1.73
+    focal_restart: float = 2.0
     retime: RetimeOptions = RetimeOptions()
     profile: object = None  # a profiles.SkeletonProfile
 
@@ -165,6 +172,8 @@ class ReconstructOptions:
             raise bad("prior_sigma", f"must be > 0 radians, got {self.prior_sigma}")
         if not (self.focal_start > 0):
             raise bad("focal_start", f"must be > 0 (normalised units) or inf, got {self.focal_start}")
+        if not (self.focal_restart > 1):
+            raise bad("focal_restart", f"must be a factor > 1 (inf: never), got {self.focal_restart}")
         if not (self.turn_sigma > 0 and math.isfinite(self.turn_sigma)):
             raise bad("turn_sigma", f"must be > 0 radians, got {self.turn_sigma}")
         if self.clip is not None:
@@ -376,11 +385,14 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     search = options.focal_length is None
     if search and options.solve == "clip" and options.clip_focal:
         focal, search = options.focal_start, False  # the whole-clip solve estimates it
-    sol = solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names,
-                       features.confidences, prior_weight=options.prior_weight, loss=options.loss,
-                       loss_scale=options.loss_scale, focal_length=focal,
-                       estimate_focal_length=search, num_threads=options.num_threads,
-                       strategy=options.strategy)
+    def each_frame(focal_length: float, estimate: bool) -> FrameSolution:
+        return solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names,
+                            features.confidences, prior_weight=options.prior_weight, loss=options.loss,
+                            loss_scale=options.loss_scale, focal_length=focal_length,
+                            estimate_focal_length=estimate, num_threads=options.num_threads,
+                            strategy=options.strategy)
+
+    sol = each_frame(focal, search)
     timings["solve"] = time.perf_counter() - t
 
     clip = branches = faults = retimed = None
@@ -401,6 +413,18 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub,
                                                       _take_frames(sol, clip_frames), contacts, options,
                                                       (ref, warp))
+        if (options.focal_length is None and options.clip_focal
+                and max(focal / options.focal_start, options.focal_start / focal) > options.focal_restart):
+            # Far from the start (a long lens, or a wide one): the per-frame solves, whose
+            # solutions start the clip, again at the estimate, and the whole-clip solves after
+            # them. (On the issue's condition shot at f = 8: 27.0 -> 19.5 mm, 19.3 with the
+            # focal length known.)
+            first_estimate = focal
+            sol = each_frame(focal, False)
+            clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub,
+                                                          _take_frames(sol, clip_frames), contacts,
+                                                          options, (ref, warp))
+            branches["focal_restart"] = first_estimate
         dof_vectors = solver_dof_vectors(solve_skeleton, clip.theta)
         if retimed is not None:
             # The output carries the solved poses at the video frames, as displacements of eq. 1's

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 from pathlib import Path
 
@@ -200,6 +201,13 @@ def test_a_telephoto_video_is_reconstructed_with_its_focal_length_estimated(kick
                                 noise_px=2.0, seed=4)
     r = mr.reconstruct(reference, feats, rk, vk)
     assert 6.0 < r.focal_length < 11.0 and r.physics.fit_rms_px < 10.0, (r.focal_length, r.physics.fit_rms_px)
+    # Far from the start, the per-frame solves ran again from the first estimate
+    # (ReconstructOptions.focal_restart; on the accuracy suites shot at f = 8 it gains 2-8 mm).
+    once = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(focal_restart=math.inf))
+    assert r.branches["focal_restart"] > 2.0 * 1.73 and "focal_restart" not in once.branches
+    assert r.focal_length != once.focal_length
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.focal_restart"):
+        mr.ReconstructOptions(focal_restart=1.0).validate()
 
 
 def test_a_steady_tilt_holds_the_cameras_pitch(kick_pairing) -> None:
