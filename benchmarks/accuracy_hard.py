@@ -38,6 +38,10 @@ CONDITIONS = {"hard": HARD,
               # The measurement condition without a detector's faults: 2.5 px, 15% missing.
               "60 pitched, 25 Hz, 2.5 px": Condition(view="60 pitched", noise_px=2.5, occlusion=0.15,
                                                      fps=25.0),
+              # The same through a long lens (f = 8, about a 14 degree view across the long side),
+              # the focal length unknown: the whole-clip estimate's hardest case.
+              "60 pitched, 25 Hz, 2.5 px, f = 8": Condition(view="60 pitched", noise_px=2.5, occlusion=0.15,
+                                                            fps=25.0, focal_length=8.0),
               "classic default": Condition()}
 
 
