@@ -70,7 +70,7 @@ struct ClipSolverOptions {
   double camera_accel_sigma = 3.0;  // rad/s^2, the camera's angular acceleration
   double camera_roll_sigma = 0.05;  // rad (sine of): how far from level the camera may roll
   // rad/s (of the pitch's sine): how fast the camera tilts; infinity (the default): no term.
-  // For a camera on a tripod or held steady: on the accuracy suites 0.3 gains 0.2-0.8 mm at
+  // For a camera on a tripod or held steady: on the accuracy suites 0.3 gains 0.7-0.8 mm at
   // 2.5-5 px, but costs up to 6 mm on a short walk under a detector's errors
   // (docs/reconstruct.md).
   double camera_tilt_rate_sigma = std::numeric_limits<double>::infinity();
