@@ -266,7 +266,7 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       Axpy(lambda, scratch.data(), x.size(), x.data());
       BandCholeskySolve(band, n + 3, x.data(), num_channels, -1);
       folded.swap(x);
-      s.level_spacing_.push_back(h);
+      ++s.levels_;
     }
     if (level > 0 && level <= k_levels) {
       SubtractLevel(folded, num_channels, s.start_, h0 / (1 << (level - 1)), n0 << (level - 1), t, present,
@@ -292,7 +292,7 @@ MultilevelBSpline MultilevelBSpline::Fit(const double* times, int num_samples, c
       for (size_t j = 0; j < refined.size(); ++j) refined[j] += phi[j];
       folded.swap(refined);
     }
-    s.level_spacing_.push_back(h);
+    ++s.levels_;
   }
   s.control_ = std::move(folded);
   s.spacing_ = h0 / (1 << k_levels);

@@ -1,4 +1,4 @@
-// Evaluation of a fitted multilevel B-spline: the folded spline, or its levels apart.
+// Evaluation of a fitted multilevel B-spline (its folded spline).
 #include <algorithm>
 #include <cmath>
 #include <string>
@@ -17,28 +17,27 @@ using internal::Basis2;
 using internal::Locate;
 
 // A lattice's value at t and, where asked, its first and second derivatives in
-// time; with `accumulate` the value is added to *value.
+// time.
 inline void EvaluateLattice(const std::vector<double>& lattice, int channels, double start, double h, int n,
-                            double t, double* value, double* first, double* second, bool accumulate) {
+                            double t, double* value, double* first, double* second) {
   double u, b[4];
   const int i = Locate(t, start, h, n, &u);
   const double* rows = &lattice[static_cast<size_t>(i) * channels];
-  auto combine = [&](const double w[4], double scale, double* out, bool add) {
+  auto combine = [&](const double w[4], double scale, double* out) {
     for (int c = 0; c < channels; ++c) {
-      const double v = w[0] * rows[c] + w[1] * rows[channels + c] + w[2] * rows[2 * channels + c] +
-                       w[3] * rows[3 * channels + c];
-      out[c] = add ? out[c] + scale * v : scale * v;
+      out[c] = scale * (w[0] * rows[c] + w[1] * rows[channels + c] + w[2] * rows[2 * channels + c] +
+                        w[3] * rows[3 * channels + c]);
     }
   };
   Basis(u, b);
-  combine(b, 1.0, value, accumulate);
+  combine(b, 1.0, value);
   if (first) {
     Basis1(u, b);
-    combine(b, 1.0 / h, first, false);
+    combine(b, 1.0 / h, first);
   }
   if (second) {
     Basis2(u, b);
-    combine(b, 1.0 / (h * h), second, false);
+    combine(b, 1.0 / (h * h), second);
   }
 }
 
@@ -77,7 +76,7 @@ MR_VECTOR_CLONES void EvaluateMany(const std::vector<double>& lattice, int chann
     EvaluateLattice(lattice, channels, start, h, intervals, times[i],
                     values + static_cast<size_t>(i) * channels,
                     first ? first + static_cast<size_t>(i) * channels : nullptr,
-                    second ? second + static_cast<size_t>(i) * channels : nullptr, false);
+                    second ? second + static_cast<size_t>(i) * channels : nullptr);
   }
 }
 }  // namespace

@@ -177,9 +177,9 @@ bool EnoughFeatures(const Shared& sh, int frame) {
 // Solves all frames with options.focal_length (inputs already validated).
 std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProblem& problem,
                                     SolverSummary* summary) {
-  const int num_dofs = SolverDofCount(*problem.skeleton);
   const auto start = Clock::now();
   const Shared sh(options, problem);
+  const int num_dofs = sh.num_dofs;
   const Skeleton& skel = *problem.skeleton;
 
   const int nf = problem.num_frames;

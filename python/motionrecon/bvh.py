@@ -14,6 +14,9 @@ __all__ = ["load_bvh", "save_bvh", "CMU_UNIT_METRES"]
 #: Metres per unit of the CMU (cgspeed) BVH conversion.
 CMU_UNIT_METRES: float = _core.CMU_UNIT_METRES
 
+#: Metres per file unit of the named units a BVH file may be written or read in.
+UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+
 PathLike = Union[str, "os.PathLike[str]"]
 
 
@@ -70,7 +73,7 @@ def save_bvh(
     angles for the other joints; ``"continuous"`` does so for every joint;
     ``"principal"`` writes the middle angle in [-90, 90] deg everywhere.
     """
-    units = {"file": 0.0, "m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
+    units = {"file": 0.0, **UNITS}
     if isinstance(unit, str):
         if unit not in units:
             raise InvalidArgumentError("unit must be 'file', 'm', 'cm', 'mm', 'inch' or metres per unit, got "

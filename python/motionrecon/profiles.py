@@ -42,6 +42,7 @@ import numpy as np
 
 from . import _core
 from ._io import atomic_write_text, read_json, safe_text
+from .bvh import UNITS
 from .errors import FileFormatError, InvalidArgumentError
 from .features import CMU_FEATURE_POINTS
 from .keytimes import CMU_FEET
@@ -67,7 +68,6 @@ KNOWN_NAMES: tuple[str, ...] = tuple(dict.fromkeys(REQUIRED_NAMES + _OPTIONAL + 
 # The bone a hinge turns across: from the joint to this CMU point.
 _HINGE_CHILD = {"LeftLeg": "LeftFoot", "RightLeg": "RightFoot", "LeftForeArm": "LeftHand",
                 "RightForeArm": "RightHand"}
-_UNITS = {"m": 1.0, "cm": 0.01, "mm": 0.001, "inch": 0.0254}
 
 
 @dataclass(frozen=True)
@@ -273,12 +273,12 @@ def profile_from_dict(raw: Any, where: str = "<profile>") -> SkeletonProfile:
     unit = raw.get("unit", "auto")
     if unit == "auto":
         metres = None
-    elif isinstance(unit, str) and unit in _UNITS:
-        metres = _UNITS[unit]
+    elif isinstance(unit, str) and unit in UNITS:
+        metres = UNITS[unit]
     elif isinstance(unit, (int, float)) and not isinstance(unit, bool) and math.isfinite(unit) and unit > 0:
         metres = float(unit)
     else:
-        raise _bad(where, f'"unit" must be "auto", one of {", ".join(_UNITS)} or metres per file unit > 0, '
+        raise _bad(where, f'"unit" must be "auto", one of {", ".join(UNITS)} or metres per file unit > 0, '
                           f"got {safe_text(unit)!r}")
     up = raw.get("up_axis", "auto")
     if up not in ("auto", "y", "z"):

@@ -61,7 +61,7 @@ class MultilevelBSpline {
   double start() const { return start_; }
   double end() const { return end_; }
   double knot_spacing() const { return spacing_; }  // the finest spacing used (<= the requested)
-  int num_levels() const { return static_cast<int>(level_spacing_.size()); }
+  int num_levels() const { return levels_; }
   // Control points of the folded spline: (intervals + 3) x C row-major;
   // control point i sits at start + (i - 1) * knot_spacing.
   const std::vector<double>& control_points() const { return control_; }
@@ -79,8 +79,8 @@ class MultilevelBSpline {
 
   int channels_ = 0;
   double start_ = 0.0, end_ = 0.0, spacing_ = 1.0;
-  std::vector<double> control_;        // folded spline on the finest lattice
-  std::vector<double> level_spacing_;  // coarsest first
+  std::vector<double> control_;  // folded spline on the finest lattice
+  int levels_ = 0;               // lattices fitted, coarsest to finest
 };
 
 }  // namespace motionrecon
