@@ -12,6 +12,7 @@ add_library(motionrecon_core
   src/camera.cc
   src/cost_functions.cc
   src/damped_least_squares.cc
+  src/envelope_cholesky.cc
   src/point_targets.cc
   src/pose_solver.cc
   src/robust_residual.cc

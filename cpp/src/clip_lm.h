@@ -9,7 +9,8 @@
 // the shared unknowns: the features, the prior and the contacts are per frame,
 // and the camera's acceleration and tilt rate, the distance, root-image and
 // root-path accelerations involve y's alone. So each step eliminates theta_k
-// frame by frame (a dense N x N Cholesky) and solves the reduced system in the
+// frame by frame (an N x N Cholesky inside the envelope of the limbs, children
+// before parents: envelope_cholesky.h) and solves the reduced system in the
 // y's and the shared unknowns (9 per frame, banded, with a border of shared
 // ones: a sparse Cholesky), then substitutes back.
 //

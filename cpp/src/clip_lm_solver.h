@@ -6,7 +6,6 @@
 // shared unknowns (anchors, 1/f), conjugate gradients on the exact step equations (clip_lm_step.cc).
 #pragma once
 
-#include <Eigen/Cholesky>
 #include <Eigen/Dense>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -54,9 +53,13 @@ class ClipLmSolver {
     Vector ga;   // na
     // After elimination:
     Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x na, na x na
-    Matrix xb, xe;            // N x 9, N x na
-    Eigen::LLT<Matrix> chol;  // of the theta block (damped)
-    Vector dtheta_diag;       // the theta part of diag(H), for the damping and the model decrease
+    // The damped frame matrix in the elimination's order (theta reversed: children before
+    // parents, then y, then the shared unknowns; q = m + na), row-major lower triangle,
+    // factorised over theta (envelope_cholesky.h): L of the theta block, and in the rows
+    // past it W^T = (L^-1 [B E])^T, B and E theta's couplings with y and the shared unknowns.
+    std::vector<double> factor;  // q x q
+    std::vector<int> env;        // q: each row's envelope
+    Vector dtheta_diag;          // the theta part of the damping, for the model decrease
     double cost = 0.0;
   };
 

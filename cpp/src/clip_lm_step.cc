@@ -2,7 +2,6 @@
 // frame by frame, the reduced system in the y's and the shared unknowns (a sparse
 // Cholesky), and conjugate gradients on the exact step equations with that
 // elimination as the preconditioner.
-#include <Eigen/Cholesky>
 #include <Eigen/Dense>
 #include <Eigen/SparseCholesky>
 #include <algorithm>
@@ -10,6 +9,7 @@
 #include <vector>
 
 #include "clip_lm_solver.h"
+#include "envelope_cholesky.h"
 
 namespace motionrecon::internal {
 namespace {
@@ -21,32 +21,52 @@ double Damp(double lambda, double d) { return lambda * std::clamp(d, 1e-6, 1e32)
 
 bool ClipLmSolver::Eliminate(double lambda) {
   // Eliminate theta per frame: the factors of M, the step's matrix with theta's
-  // smoothness majorised by a diagonal.
+  // smoothness majorised by a diagonal. Theta is reversed (children before parents: the DOF
+  // map numbers joints parents first), so that a limb's DOF couple only with their own limb,
+  // the trunk and what follows, and the factorisation stays in the envelope.
   std::atomic<bool> ok{true};
   FrameRanges(nf_, threads_, [&](int b, int e) {
     for (int f = b; f < e; ++f) {
       FrameStep& s = steps_[f];
-      Matrix a = s.h.topLeftCorner(nd_, nd_);
-      s.dtheta_diag = a.diagonal().unaryExpr([lambda](double d) { return Damp(lambda, d); });
-      a.diagonal() += s.dtheta_diag;
-      s.chol.compute(a);
-      if (s.chol.info() != Eigen::Success) {
+      const int na = static_cast<int>(s.e.cols());
+      const int q = m_ + na;
+      s.factor.assign(static_cast<size_t>(q) * q, 0.0);
+      s.env.resize(q);
+      s.dtheta_diag.resize(nd_);
+      double* a = s.factor.data();
+      // Row r of the elimination order is unknown u(r): theta reversed, then y and shared.
+      auto u = [&](int r) { return r < nd_ ? nd_ - 1 - r : r; };
+      for (int r = 0; r < m_; ++r) {
+        double* ar = a + static_cast<size_t>(r) * q;
+        for (int c = 0; c <= r; ++c) ar[c] = s.h(u(r), u(c));
+      }
+      for (int i = 0; i < na; ++i) {
+        double* ar = a + static_cast<size_t>(m_ + i) * q;
+        for (int c = 0; c < m_; ++c) ar[c] = s.e(u(c), i);
+        for (int c = 0; c <= i; ++c) ar[m_ + c] = s.haa(i, c);
+      }
+      for (int k = 0; k < nd_; ++k) {
+        s.dtheta_diag(k) = Damp(lambda, s.h(k, k));
+        a[static_cast<size_t>(nd_ - 1 - k) * q + (nd_ - 1 - k)] += s.dtheta_diag(k);
+      }
+      FindEnvelope(a, q, s.env.data());
+      if (!PartialEnvelopeCholesky(a, q, nd_, s.env.data())) {
         ok = false;
         continue;
       }
-      const auto bm = s.h.topRightCorner(nd_, kY);
-      s.xb = s.chol.solve(Matrix(bm));
-      s.s_yy = s.h.bottomRightCorner(kY, kY) - bm.transpose() * s.xb;
-      // A frame without shared unknowns has no columns in e: Eigen must not take blocks of, or
-      // solve for, an empty matrix (its data pointer is null).
-      if (s.e.cols() > 0) {
-        s.xe = s.chol.solve(Matrix(s.e.topRows(nd_)));
-        s.s_ya = s.e.bottomRows(kY) - bm.transpose() * s.xe;
-        s.s_aa = s.haa - s.e.topRows(nd_).transpose() * s.xe;
-      } else {
-        s.xe.resize(nd_, 0);
-        s.s_ya.resize(kY, 0);
-        s.s_aa.resize(0, 0);
+      // The Schur complements, from the trailing block (lower triangle).
+      auto at = [&](int r, int c) {
+        return r >= c ? a[static_cast<size_t>(r) * q + c] : a[static_cast<size_t>(c) * q + r];
+      };
+      s.s_yy.resize(kY, kY);
+      for (int i = 0; i < kY; ++i) {
+        for (int j = 0; j < kY; ++j) s.s_yy(i, j) = at(nd_ + i, nd_ + j);
+      }
+      s.s_ya.resize(kY, na);
+      s.s_aa.resize(na, na);
+      for (int i = 0; i < na; ++i) {
+        for (int j = 0; j < kY; ++j) s.s_ya(j, i) = at(m_ + i, nd_ + j);
+        for (int j = 0; j < na; ++j) s.s_aa(i, j) = at(m_ + i, m_ + j);
       }
     }
   });
@@ -115,17 +135,28 @@ bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
 }
 
 void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
+  // With M's theta block L L^T and W = L^-1 [B E] (Eliminate): u = L^-1 b_theta, the reduced
+  // right-hand side b_(y, shared) - W^T u, and theta's part L^-T (u - W d_(y, shared)).
   z->setZero(n_all_);
   rhs_.setZero();
   rhs_.tail(ns_) = bvec.tail(ns_);
   FrameRanges(nf_, threads_, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
-      xg_[f] = s.chol.solve(bvec.segment(static_cast<size_t>(f) * nd_, nd_));
-      const Vector ry =
-          bvec.segment(n_theta_ + f * kY, kY) - s.h.topRightCorner(nd_, kY).transpose() * xg_[f];
-      for (int k = 0; k < kY; ++k) rhs_(f * kY + k) = fixed_[f * kY + k] ? 0.0 : ry(k);
-      if (s.e.cols() > 0) ra_[f] = s.e.topRows(nd_).transpose() * xg_[f];
+      const int q = static_cast<int>(s.env.size());
+      const double* l = s.factor.data();
+      Vector& uf = xg_[f];
+      uf.resize(nd_);
+      for (int k = 0; k < nd_; ++k) uf(nd_ - 1 - k) = bvec(static_cast<size_t>(f) * nd_ + k);
+      EnvelopeForward(l, q, nd_, s.env.data(), uf.data());
+      for (int k = 0; k < kY; ++k) {
+        const double ry =
+            bvec(n_theta_ + f * kY + k) - EnvelopeRowDot(l, q, nd_ + k, nd_, s.env.data(), uf.data());
+        rhs_(f * kY + k) = fixed_[f * kY + k] ? 0.0 : ry;
+      }
+      const int na = q - m_;
+      ra_[f].resize(na);
+      for (int j = 0; j < na; ++j) ra_[f](j) = EnvelopeRowDot(l, q, m_ + j, nd_, s.env.data(), uf.data());
     }
   });
   for (int f = 0; f < nf_; ++f) {
@@ -137,15 +168,21 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
   FrameRanges(nf_, threads_, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
+      const int q = static_cast<int>(s.env.size());
+      const double* l = s.factor.data();
       const std::vector<int>& sc = shared_cols_[f];
-      Eigen::Matrix<double, kY, 1> dy = zr.segment<kY>(f * kY);
+      Vector& v = xg_[f];  // u, then u - W d, then theta's step (reversed)
       for (int k = 0; k < kY; ++k) {
-        if (fixed_[f * kY + k]) dy(k) = 0.0, (*z)(n_theta_ + f * kY + k) = 0.0;
+        if (fixed_[f * kY + k]) {
+          (*z)(n_theta_ + f * kY + k) = 0.0;
+        } else {
+          EnvelopeRowAxpy(l, q, nd_ + k, nd_, s.env.data(), zr(f * kY + k), v.data());
+        }
       }
-      auto dt = z->segment(static_cast<size_t>(f) * nd_, nd_);
-      dt = xg_[f];
-      dt.noalias() -= s.xb * dy;
-      for (size_t j = 0; j < sc.size(); ++j) dt.noalias() -= s.xe.col(j) * zr(nf_ * kY + sc[j]);
+      for (size_t j = 0; j < sc.size(); ++j)
+        EnvelopeRowAxpy(l, q, m_ + static_cast<int>(j), nd_, s.env.data(), zr(nf_ * kY + sc[j]), v.data());
+      EnvelopeBackward(l, q, nd_, s.env.data(), v.data());
+      for (int k = 0; k < nd_; ++k) (*z)(static_cast<size_t>(f) * nd_ + k) = v(nd_ - 1 - k);
     }
   });
 }

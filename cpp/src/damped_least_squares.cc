@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "envelope_cholesky.h"
 #include "simd.h"
 
 namespace motionrecon::internal {
@@ -38,56 +39,12 @@ MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m,
   }
 }
 
-// Dot product of a[0..len) and b[0..len); vectorised in a fixed order
-// (deterministic for a given machine).
-inline double Dot(const double* a, const double* b, int len) {
-  double sum = 0.0;
-#pragma omp simd reduction(+ : sum)
-  for (int k = 0; k < len; ++k) sum += a[k] * b[k];
-  return sum;
-}
-
-// In-place Cholesky factorisation A = L L^T of the lower triangle of the
-// n x n row-major A, row by row (the Cholesky-Crout order: each entry is one
-// dot product of two row prefixes). L keeps A's envelope: entries left of
-// env[i] are zero in both and are not touched. False if A is not
-// numerically positive definite.
-MR_VECTOR_CLONES bool Cholesky(double* a, int n, const int* env) {
-  for (int i = 0; i < n; ++i) {
-    double* li = a + static_cast<size_t>(i) * n;
-    const int fi = env[i];
-    for (int j = fi; j < i; ++j) {
-      const double* lj = a + static_cast<size_t>(j) * n;
-      const int k0 = std::max(fi, env[j]);
-      li[j] = (li[j] - Dot(li + k0, lj + k0, j - k0)) / lj[j];
-    }
-    const double d = li[i] - Dot(li + fi, li + fi, i - fi);
-    if (!(d > 0.0) || !std::isfinite(d)) return false;
-    li[i] = std::sqrt(d);
-  }
-  return true;
-}
-
-// Solves L L^T x = b with the factor of Cholesky(); b is overwritten by x.
-MR_VECTOR_CLONES void CholeskySolve(const double* l, int n, const int* env, double* b) {
-  for (int i = 0; i < n; ++i) {
-    const double* li = l + static_cast<size_t>(i) * n;
-    b[i] = (b[i] - Dot(li + env[i], b + env[i], i - env[i])) / li[i];
-  }
-  for (int i = n - 1; i >= 0; --i) {
-    const double* li = l + static_cast<size_t>(i) * n;
-    b[i] /= li[i];
-    const double xi = b[i];
-    for (int j = env[i]; j < i; ++j) b[j] -= li[j] * xi;
-  }
-}
-
 // s^T A s for the symmetric A stored in its lower triangle.
 MR_VECTOR_CLONES double QuadraticForm(const double* a, int n, const int* env, const double* s) {
   double sum = 0.0;
   for (int i = 0; i < n; ++i) {
     const double* ai = a + static_cast<size_t>(i) * n;
-    sum += s[i] * (ai[i] * s[i] + 2.0 * Dot(ai + env[i], s + env[i], i - env[i]));
+    sum += s[i] * (ai[i] * s[i] + 2.0 * SimdDot(ai + env[i], s + env[i], i - env[i]));
   }
   return sum;
 }
@@ -176,13 +133,14 @@ DampedLeastSquaresSummary SolveDampedLeastSquares(const LeastSquaresFunction& f,
       const double d = jtj[static_cast<size_t>(i) * n + i];
       ws->factor[static_cast<size_t>(i) * n + i] += u * std::min(std::max(d, 1e-6), 1e32);
     }
-    if (!Cholesky(ws->factor.data(), n, env)) {
+    if (!EnvelopeCholesky(ws->factor.data(), n, env)) {
       u *= v, v *= 2.0;  // not numerically positive definite: damp more
       continue;
     }
     double* step = ws->step.data();
     std::copy(g, g + n, step);
-    CholeskySolve(ws->factor.data(), n, env, step);
+    EnvelopeForward(ws->factor.data(), n, n, env, step);
+    EnvelopeBackward(ws->factor.data(), n, n, env, step);
     double dx_norm = 0.0, x_norm = 0.0;
     for (int k = 0; k < n; ++k) {
       ws->dx[k] = s[k] * step[k];

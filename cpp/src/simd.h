@@ -11,3 +11,16 @@
 #else
 #define MR_VECTOR_CLONES
 #endif
+
+namespace motionrecon::internal {
+
+// Dot product of a[0..len) and b[0..len); vectorised in a fixed order
+// (deterministic for a given machine).
+inline double SimdDot(const double* a, const double* b, int len) {
+  double sum = 0.0;
+#pragma omp simd reduction(+ : sum)
+  for (int k = 0; k < len; ++k) sum += a[k] * b[k];
+  return sum;
+}
+
+}  // namespace motionrecon::internal

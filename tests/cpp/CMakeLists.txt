@@ -1,7 +1,7 @@
 find_package(GTest REQUIRED)
 include(GoogleTest)
 
-foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functions pose_solver multilevel_bspline displacement_map damped_least_squares point_targets clip_solver parallel_for robust_residual dof_map)
+foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functions pose_solver multilevel_bspline displacement_map damped_least_squares envelope_cholesky point_targets clip_solver parallel_for robust_residual dof_map)
   add_executable(${name}_test ${name}_test.cc)
   target_link_libraries(${name}_test PRIVATE motionrecon::core GTest::gtest_main)
   target_compile_definitions(${name}_test PRIVATE
@@ -12,7 +12,7 @@ foreach(name rotation skeleton motion bvh forward_kinematics camera cost_functio
 endforeach()
 # The solver's Levenberg-Marquardt, the thread pool, the robust residual, the Ceres cost
 # functions and the B-spline lattices are private: their tests read the source tree.
-foreach(name damped_least_squares parallel_for robust_residual cost_functions pose_solver clip_solver
+foreach(name damped_least_squares envelope_cholesky parallel_for robust_residual cost_functions pose_solver clip_solver
         multilevel_bspline)
   target_include_directories(${name}_test PRIVATE ${PROJECT_SOURCE_DIR}/cpp/src)
 endforeach()
