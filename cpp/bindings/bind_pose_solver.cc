@@ -31,6 +31,8 @@ const char* InitialCameraName(InitialCamera c) {
       return "neighbour_frame";
     case InitialCamera::kGiven:
       return "given";
+    case InitialCamera::kPreviousFrame:
+      return "previous_frame";
     default:
       return "none";
   }

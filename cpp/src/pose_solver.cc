@@ -184,61 +184,73 @@ std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProb
 
   const int nf = problem.num_frames;
   const int threads = std::min(internal::ResolveThreads(options.num_threads), nf);
-  // 1. Initial cameras (paper 5.3), then fallbacks from the nearest frames.
+  // 1. Initial cameras (paper 5.3), found when a frame first needs one: with a warm start
+  // only a chunk's first frame does (the others start from their predecessor's solution).
   std::vector<FrameSolution> results(nf);
-  std::vector<Camera> cameras(nf);
-  std::vector<char> has_camera(nf, 0), enough(nf, 0);
+  std::vector<Camera> cameras(nf), filled;
+  std::vector<InitialCamera> source(nf, InitialCamera::kNone);
+  std::vector<char> has_camera(nf, 0), enough(nf, 0), found(nf, 0);
   const bool given = !problem.initial_cameras.empty();
-  internal::ParallelFor(nf, threads, [&](int f) {
-    enough[f] = EnoughFeatures(sh, f);
+  internal::ParallelFor(nf, threads, [&](int f) { enough[f] = EnoughFeatures(sh, f); });
+  const char* no_camera =
+      "PoseProblem: no frame could initialise the camera: each lacks the torso features "
+      "(pelvis and hips, or three torso points) or has no camera that sees every feature "
+      "from the front (check focal_length)";
+  if (std::none_of(enough.begin(), enough.end(), [](char c) { return c != 0; }))
+    throw InvalidArgument(no_camera);
+  auto find = [&](int f) {  // (each frame is one chunk's: no two threads write the same f)
+    if (found[f]) return;
+    found[f] = 1;
     if (!enough[f]) return;
     if (given) {
       cameras[f] = problem.initial_cameras[f];
       has_camera[f] = 1;
-      results[f].initial_camera = InitialCamera::kGiven;
-      return;
-    }
-    InitialCamera source;
-    if (internal::InitialCameraOf(sh, f, &cameras[f], &source)) {
+      source[f] = InitialCamera::kGiven;
+    } else if (internal::InitialCameraOf(sh, f, &cameras[f], &source[f])) {
       has_camera[f] = 1;
-      results[f].initial_camera = source;
     }
-  });
-  std::vector<char> has_initial = has_camera;
-  internal::FillCameras(&cameras, &has_initial);
-  for (int f = 0; f < nf; ++f) {
-    if (enough[f] && !has_camera[f]) {
-      results[f].initial_camera = InitialCamera::kNeighbourFrame;
-      results[f].flags |= kCameraFallback;
-    } else if (results[f].initial_camera == InitialCamera::kTorsoPoints) {
-      results[f].flags |= kCameraFallback;
-    }
-  }
-  const bool any_camera = std::any_of(has_camera.begin(), has_camera.end(), [](char c) { return c != 0; });
-  if (!any_camera) {
-    throw InvalidArgument(
-        "PoseProblem: no frame could initialise the camera: each lacks the torso features "
-        "(pelvis and hips, or three torso points) or has no camera that sees every feature "
-        "from the front (check focal_length)");
-  }
+  };
+  // A frame without a camera of its own starts from the nearest frames' (FillCameras):
+  // then every frame's is found.
+  auto fill = [&]() {
+    internal::ParallelFor(nf, threads, [&](int f) { find(f); });
+    if (std::none_of(has_camera.begin(), has_camera.end(), [](char c) { return c != 0; }))
+      throw InvalidArgument(no_camera);
+    filled = cameras;
+    std::vector<char> has = has_camera;
+    internal::FillCameras(&filled, &has);
+  };
 
   // 2. Solve the frames: independently, or in fixed chunks when warm-starting
-  // (the result never depends on the number of threads).
+  // (the result never depends on the number of threads). A chunk stops (false) at a frame
+  // that needs the nearest frames' cameras before they are all found.
   const int chunk = options.warm_start ? options.warm_start_chunk : 1;
   const int num_chunks = (nf + chunk - 1) / chunk;
-  internal::ParallelFor(num_chunks, threads, [&](int c) {
+  auto solve_chunk = [&](int c) {
     const std::vector<double>* warm = nullptr;
     Camera previous_camera;
     bool have_previous = false;
-    std::vector<double> given;
+    std::vector<double> given_theta;
     for (int f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) {
       FrameSolution& r = results[f];
       if (!enough[f]) continue;
-      const Camera init = (options.warm_start && have_previous) ? previous_camera : cameras[f];
-      if (!problem.initial_theta.empty() && !(options.warm_start && have_previous)) {
-        given.assign(problem.initial_theta.begin() + static_cast<size_t>(f) * num_dofs,
-                     problem.initial_theta.begin() + static_cast<size_t>(f + 1) * num_dofs);
-        warm = &given;
+      const bool from_previous = options.warm_start && have_previous;
+      Camera init = previous_camera;
+      if (from_previous) {
+        r.initial_camera = InitialCamera::kPreviousFrame;
+      } else {
+        find(f);
+        if (!has_camera[f] && filled.empty()) return false;
+        init = has_camera[f] ? cameras[f] : filled[f];
+        r.initial_camera = has_camera[f] ? source[f] : InitialCamera::kNeighbourFrame;
+        if (r.initial_camera == InitialCamera::kNeighbourFrame ||
+            r.initial_camera == InitialCamera::kTorsoPoints)
+          r.flags |= kCameraFallback;
+        if (!problem.initial_theta.empty()) {
+          given_theta.assign(problem.initial_theta.begin() + static_cast<size_t>(f) * num_dofs,
+                             problem.initial_theta.begin() + static_cast<size_t>(f + 1) * num_dofs);
+          warm = &given_theta;
+        }
       }
       internal::SolveFrame(sh, f, init, warm, &r);
       if (!(r.flags & kSolverFailure)) {
@@ -247,7 +259,21 @@ std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProb
         have_previous = true;
       }
     }
-  });
+    return true;
+  };
+  std::vector<char> done(num_chunks, 0);
+  internal::ParallelFor(num_chunks, threads, [&](int c) { done[c] = solve_chunk(c); });
+  std::vector<int> again;
+  for (int c = 0; c < num_chunks; ++c) {
+    if (!done[c]) again.push_back(c);
+  }
+  if (!again.empty()) {
+    fill();
+    for (int c : again) {
+      for (int f = c * chunk; f < std::min(nf, (c + 1) * chunk); ++f) results[f] = FrameSolution();
+    }
+    internal::ParallelFor(static_cast<int>(again.size()), threads, [&](int i) { solve_chunk(again[i]); });
+  }
 
   // 3. Frames with too few features: reference pose, interpolated camera.
   std::vector<Camera> solved(nf);

@@ -48,6 +48,8 @@ class FrameSolution:
     rounds: np.ndarray
     times: np.ndarray
     flags: np.ndarray
+    # Where each start came from: pelvis_and_hips, torso_points, neighbour_frame, given,
+    # previous_frame (a warm start), none.
     initial_camera: list[str]
     report: str
     total_seconds: float

@@ -104,7 +104,8 @@ enum FrameFlag : uint32_t {
 };
 
 // How the initial camera was found (paper 5.3).
-enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kGiven, kNone };
+// kPreviousFrame: a warm start's frame, from its predecessor's solved camera.
+enum class InitialCamera { kPelvisAndHips, kTorsoPoints, kNeighbourFrame, kGiven, kPreviousFrame, kNone };
 
 struct FrameSolution {
   std::vector<double> theta;  // the displacement d(i) of eq. 6 in the solver DOF vector (no root translation)
