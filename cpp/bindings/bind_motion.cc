@@ -2,6 +2,9 @@
 #include <pybind11/stl.h>
 
 #include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
 
 #include "motionrecon/motion.h"
 #include "numpy_util.h"
@@ -121,6 +124,43 @@ A Motion is immutable: the array properties return copies.)doc")
         return "<motionrecon.Motion " + std::to_string(mo.num_frames()) + " frames at " +
                std::to_string(mo.fps()) + " fps, " + std::to_string(mo.num_joints()) + " joints>";
       });
+  m.def(
+      "best_state_paths",
+      [](const py::object& cost_obj, const py::object& allowed_obj, const py::object& steps_obj,
+         const py::object& trans_obj) {
+        Array cost = AsArray(cost_obj, "cost", {-1, -1, -1}, "costs per problem, state and frame", false);
+        const auto g = static_cast<int>(cost.shape(0)), s = static_cast<int>(cost.shape(1)),
+                   f = static_cast<int>(cost.shape(2));
+        Array steps = AsArray(steps_obj, "steps", {-1}, "state changes per step");
+        const auto nt = static_cast<py::ssize_t>(steps.shape(0));
+        Array trans = AsArray(trans_obj, "trans", {nt}, "a cost per step");
+        Array allowed = AsArray(allowed_obj, "allowed", {g, f, nt}, "which steps each frame may take");
+        std::vector<double> c(cost.data(), cost.data() + cost.size());
+        for (double v : c) {
+          if (std::isnan(v))
+            throw InvalidArgument("best_state_paths: cost holds NaN (inf: a state that is out)");
+        }
+        std::vector<char> ok(allowed.size());
+        for (py::ssize_t i = 0; i < allowed.size(); ++i) ok[i] = allowed.data()[i] != 0.0;
+        std::vector<int> st(nt);
+        for (py::ssize_t t = 0; t < nt; ++t) {
+          st[t] = static_cast<int>(steps.data()[t]);
+          if (st[t] != steps.data()[t])
+            throw InvalidArgument("best_state_paths: steps must be whole numbers");
+        }
+        std::vector<double> tr(trans.data(), trans.data() + nt);
+        std::vector<int> path = [&] {
+          py::gil_scoped_release release;
+          return BestStatePaths(c, g, s, f, ok, st, tr);
+        }();
+        py::array_t<int64_t> out({static_cast<py::ssize_t>(g), static_cast<py::ssize_t>(f)});
+        std::copy(path.begin(), path.end(), out.mutable_data());
+        return out;
+      },
+      py::arg("cost"), py::arg("allowed"), py::arg("steps"), py::arg("trans"),
+      "(G, F) int: the least-cost state path of each of G problems (a Viterbi pass): cost (G, S, F) per "
+      "state and frame (inf: out), from frame k - 1 to k a path moves by steps[t] states at trans[t] "
+      "where allowed[g, k, t]; ties to the first step and the lowest state.");
 }
 
 }  // namespace motionrecon::bindings

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "motionrecon/status.h"
 #include "parallel_for.h"
@@ -190,6 +191,49 @@ std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const 
     }
   });
   return out;
+}
+
+std::vector<int> BestStatePaths(const std::vector<double>& cost, int problems, int states, int frames,
+                                const std::vector<char>& allowed, const std::vector<int>& steps,
+                                const std::vector<double>& trans) {
+  const int nt = static_cast<int>(steps.size());
+  if (problems < 0 || states < 1 || frames < 1 || nt < 1 || trans.size() != steps.size() ||
+      cost.size() != static_cast<size_t>(problems) * states * frames ||
+      allowed.size() != static_cast<size_t>(problems) * frames * nt) {
+    throw InvalidArgument(
+        "BestStatePaths: cost must hold problems x states x frames values, allowed "
+        "problems x frames x steps, trans one per step (states, frames, steps >= 1)");
+  }
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  std::vector<int> path(static_cast<size_t>(problems) * frames);
+  std::vector<double> now(states), next(states);
+  std::vector<int> back(static_cast<size_t>(frames) * states);
+  for (int p = 0; p < problems; ++p) {
+    const double* c = &cost[static_cast<size_t>(p) * states * frames];
+    for (int i = 0; i < states; ++i) now[i] = c[static_cast<size_t>(i) * frames];
+    for (int k = 1; k < frames; ++k) {
+      const char* ok = &allowed[(static_cast<size_t>(p) * frames + k) * nt];
+      for (int i = 0; i < states; ++i) {
+        double best = kInf;
+        int from = 0;
+        for (int t = 0; t < nt; ++t) {
+          const int j = i - steps[t];
+          const double v = (j >= 0 && j < states && ok[t]) ? now[j] + trans[t] : kInf;
+          if (t == 0 || v < best) best = v, from = j;
+        }
+        back[static_cast<size_t>(k) * states + i] = from;
+        next[i] = best + c[static_cast<size_t>(i) * frames + k];
+      }
+      now.swap(next);
+    }
+    int* out = &path[static_cast<size_t>(p) * frames];
+    out[frames - 1] = static_cast<int>(std::min_element(now.begin(), now.end()) - now.begin());
+    for (int k = frames - 1; k > 0; --k) {
+      const int from = back[static_cast<size_t>(k) * states + out[k]];
+      out[k - 1] = from >= 0 && from < states ? from : 0;
+    }
+  }
+  return path;
 }
 
 Motion Motion::Resample(double fps) const {

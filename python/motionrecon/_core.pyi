@@ -7,7 +7,7 @@ import enum
 import numpy
 import numpy.typing
 import typing
-__all__: list[str] = ['CMU_UNIT_METRES', 'ClipSolverOptions', 'DofMap', 'FrameFlag', 'Kinematics', 'Motion', 'MultilevelBSpline', 'SegmentMass', 'Skeleton', 'SolverOptions', 'add_displacement', 'add_dof_displacement', 'centre_of_mass_motion', 'displacement', 'dof_displacement', 'format_bvh', 'forward_kinematics_motion', 'parse_bvh', 'project', 'quat_angle', 'quat_exp', 'quat_from_matrix', 'quat_log', 'quat_multiply', 'quat_rotate', 'read_bvh', 'slerp', 'smooth_dof_displacement', 'solve_clip', 'solve_frames', 'solve_point_targets', 'solver_dof_count', 'write_bvh']
+__all__: list[str] = ['CMU_UNIT_METRES', 'ClipSolverOptions', 'DofMap', 'FrameFlag', 'Kinematics', 'Motion', 'MultilevelBSpline', 'SegmentMass', 'Skeleton', 'SolverOptions', 'add_displacement', 'add_dof_displacement', 'best_state_paths', 'centre_of_mass_motion', 'displacement', 'dof_displacement', 'format_bvh', 'forward_kinematics_motion', 'parse_bvh', 'project', 'quat_angle', 'quat_exp', 'quat_from_matrix', 'quat_log', 'quat_multiply', 'quat_rotate', 'read_bvh', 'slerp', 'smooth_dof_displacement', 'solve_clip', 'solve_frames', 'solve_point_targets', 'solver_dof_count', 'write_bvh']
 class DofMap:
     """
     Which rotations (and whether the root translation) are solver unknowns.
@@ -655,6 +655,10 @@ def add_displacement(reference: Motion, root: typing.Any, rotations: typing.Any)
 def add_dof_displacement(reference: Motion, theta: typing.Any) -> Motion:
     """
     reference (+) theta (F, N) as a new Motion.
+    """
+def best_state_paths(cost: typing.Any, allowed: typing.Any, steps: typing.Any, trans: typing.Any) -> numpy.typing.NDArray[numpy.int64]:
+    """
+    (G, F) int: the least-cost state path of each of G problems (a Viterbi pass): cost (G, S, F) per state and frame (inf: out), from frame k - 1 to k a path moves by steps[t] states at trans[t] where allowed[g, k, t]; ties to the first step and the lowest state.
     """
 def centre_of_mass_motion(motion: Motion) -> numpy.typing.NDArray[numpy.float64]:
     """

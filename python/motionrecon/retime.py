@@ -90,26 +90,9 @@ def _huber(a: np.ndarray, c: float) -> np.ndarray:
 def _best_path(cost: np.ndarray, allowed: np.ndarray, steps: np.ndarray, trans: np.ndarray) -> np.ndarray:
     """Viterbi over states, for G problems at once: cost (G, S, F); transitions by ``steps``
     (state index changes, -h..h) costing ``trans``; ``allowed`` (G, F, 2h + 1) masks the steps
-    each frame may take from frame k - 1 to k. The best state per problem and frame (G, F)."""
-    g, s, f = cost.shape
-    half = (len(steps) - 1) // 2
-    padded = np.full((g, s + 2 * half), np.inf)
-    # source[i, t]: the state that step steps[t] leads from into state i.
-    source = np.arange(s)[:, None] - steps[None, :] + half
-    step_cost = np.where(allowed, trans, np.inf)[:, :, None, :]  # (G, F, 1, T)
-    problems, rows = np.arange(g)[:, None], np.arange(s)[None, :]
-    back = np.zeros((f, g, s), dtype=np.int64)
-    padded[:, half:half + s] = cost[:, :, 0]
-    for k in range(1, f):
-        total = padded[:, source] + step_cost[:, k]  # (G, S, T)
-        t = np.argmin(total, axis=2)
-        back[k] = source[rows, t] - half
-        padded[:, half:half + s] = total[problems, rows, t] + cost[:, :, k]
-    path = np.empty((g, f), dtype=np.int64)
-    path[:, -1] = np.argmin(padded[:, half:half + s], axis=1)
-    for k in range(f - 1, 0, -1):
-        path[:, k - 1] = back[k, np.arange(g), path[:, k]]
-    return path
+    each frame may take from frame k - 1 to k. The best state per problem and frame (G, F)
+    (C++ ``BestStatePaths``)."""
+    return _core.best_state_paths(cost, allowed, steps, trans)
 
 
 def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarray, times: np.ndarray,

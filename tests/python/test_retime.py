@@ -33,6 +33,7 @@ def test_best_path_is_the_cheapest_path() -> None:
     costs = rng.uniform(0.0, 3.0, size=(5, 4, 5))  # five problems, solved together
     allowed = rng.uniform(size=(5, 5, 3)) > 0.2
     allowed[:, :, 1] = True  # staying put is always possible: some path exists
+    costs[:, 0, 2] = costs[:, 3, 4] = np.inf  # states that are out
     got = _best_path(costs, allowed, steps, trans)
     for cost, ok, path_got in zip(costs, allowed, got):
         best, best_path = np.inf, None
@@ -47,6 +48,20 @@ def test_best_path_is_the_cheapest_path() -> None:
             if total < best:
                 best, best_path = total, path
         assert tuple(path_got) == best_path
+
+
+def test_best_path_refuses_what_it_cannot_read() -> None:
+    costs, allowed = np.zeros((2, 4, 5)), np.ones((2, 5, 3), dtype=bool)
+    steps, trans = np.array([-1, 0, 1]), np.zeros(3)
+    with pytest.raises(ValueError, match="allowed"):
+        _best_path(costs, allowed[:, :4], steps, trans)
+    with pytest.raises(ValueError, match="trans"):
+        _best_path(costs, allowed, steps, trans[:2])
+    costs[1, 2, 3] = np.nan
+    with pytest.raises(ValueError, match="NaN"):
+        _best_path(costs, allowed, steps, trans)
+    with pytest.raises(ValueError, match="whole numbers"):
+        _best_path(np.zeros((2, 4, 5)), allowed, steps + 0.5, trans)
 
 
 def _poses_at(reference, warp, times, shift):

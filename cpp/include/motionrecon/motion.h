@@ -87,4 +87,17 @@ class Motion {
   std::vector<Quat> rotations_;
 };
 
+// The least-cost path through `states` states over `frames` frames, for `problems`
+// problems at once (a Viterbi pass; the other half of the timewarp refinement of
+// python/motionrecon/retime.py). cost (problems x states x frames, row-major) is what
+// each state costs at each frame; from frame k - 1 to k a path moves by steps[t]
+// states (state i comes from i - steps[t]) at trans[t], where allowed[(p * frames + k)
+// * T + t] is nonzero (T = steps.size(); frame 0's entries are not read). Ties go to
+// the first step and the lowest state. Returns problems x frames states, row-major;
+// a problem with no finite path gets state 0 throughout its infinite stretch. Throws
+// for sizes that do not match.
+std::vector<int> BestStatePaths(const std::vector<double>& cost, int problems, int states, int frames,
+                                const std::vector<char>& allowed, const std::vector<int>& steps,
+                                const std::vector<double>& trans);
+
 }  // namespace motionrecon
