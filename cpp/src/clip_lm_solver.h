@@ -134,9 +134,11 @@ class ClipLmSolver {
   std::vector<YyBlocks> yy_;
   // The step's (Step):
   Eigen::SimplicialLLT<Eigen::SparseMatrix<double>> llt_;
-  bool analysed_ = false;             // llt_'s pattern (the same in every step)
-  std::vector<double> lam_;           // the damping, diagonal, over all unknowns
-  std::vector<Vector> xg_, ra_, oa_;  // per frame scratch of ApplyMInverse and ApplyK
+  bool analysed_ = false;                // llt_'s pattern (the same in every step)
+  Eigen::SparseMatrix<double> reduced_;  // the reduced matrix (lower triangle), its pattern fixed
+  std::vector<int> slots_;               // where each entry FactorReduced emits lands in reduced_
+  std::vector<double> lam_;              // the damping, diagonal, over all unknowns
+  std::vector<Vector> xg_, ra_, oa_;     // per frame scratch of ApplyMInverse and ApplyK
   Vector rhs_;
 };
 

@@ -76,14 +76,31 @@ bool ClipLmSolver::Eliminate(double lambda) {
 bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
                                  const std::vector<double>& d_s) {
   const int nred = nf_ * kY + ns_;
+  // The entries are emitted in the same order at every step. The first step gathers them
+  // (triplets, duplicates summed) and finds where each lands in the matrix; later steps
+  // add them there directly.
+  const bool first = !analysed_;
   std::vector<Eigen::Triplet<double>> trip;
-  trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
+  if (first) {
+    trip.reserve(static_cast<size_t>(nf_) * kY * kY * 3 + 64);
+  } else {
+    std::fill(reduced_.valuePtr(), reduced_.valuePtr() + reduced_.nonZeros(), 0.0);
+  }
+  double* values = first ? nullptr : reduced_.valuePtr();
+  size_t next = 0;
+  auto emit = [&](int i, int j, double v) {
+    if (first) {
+      trip.emplace_back(i, j, v);
+    } else {
+      values[slots_[next++]] += v;
+    }
+  };
   // A held shared unknown (HeldFocal) keeps its entries in the pattern, as zeros, and a unit
   // diagonal: its step is 0.
   const int held_row = held_ >= 0 ? nf_ * kY + held_ : -1;
   auto add = [&](int i, int j, double v) {
     if (i == held_row || j == held_row) v = 0.0;
-    if (i >= j) trip.emplace_back(i, j, v);  // lower triangle
+    if (i >= j) emit(i, j, v);  // lower triangle
   };
   for (int f = 0; f < nf_; ++f) {
     const FrameStep& s = steps_[f];
@@ -119,18 +136,26 @@ bool ClipLmSolver::FactorReduced(double lambda, const std::vector<double>& d_y,
   for (int c = 0; c < ns_; ++c) {
     const int i = nf_ * kY + c;
     if (c == held_) {
-      trip.emplace_back(i, i, 1.0);
+      emit(i, i, 1.0);
     } else {
       add(i, i, h_shared_[c] + Damp(lambda, d_s[c]));
     }
   }
-  Eigen::SparseMatrix<double> sm(nred, nred);
-  sm.setFromTriplets(trip.begin(), trip.end());
-  if (!analysed_) {
-    llt_.analyzePattern(sm);
+  if (first) {
+    reduced_.resize(nred, nred);
+    reduced_.setFromTriplets(trip.begin(), trip.end());
+    reduced_.makeCompressed();
+    slots_.resize(trip.size());
+    const int* outer = reduced_.outerIndexPtr();
+    const int* inner = reduced_.innerIndexPtr();
+    for (size_t t = 0; t < trip.size(); ++t) {  // column-major: column j's rows, ascending
+      const int j = trip[t].col(), i = trip[t].row();
+      slots_[t] = static_cast<int>(std::lower_bound(inner + outer[j], inner + outer[j + 1], i) - inner);
+    }
+    llt_.analyzePattern(reduced_);
     analysed_ = true;
   }
-  llt_.factorize(sm);
+  llt_.factorize(reduced_);
   return llt_.info() == Eigen::Success;
 }
 
