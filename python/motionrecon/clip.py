@@ -36,9 +36,11 @@ LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("Left
 #: Levenberg-Marquardt iterations per frame for the legs-swapped candidates: a frame whose
 #: legs the detector did swap converges in about as many as its own solve (6-7 on average
 #: on the pipeline benchmark's 51-frame kick), the others, which the branch choice does not
-#: take, ran 18 on average there (up to 41). 15 gives seven conditions of the harder and
-#: classic suites to the digit; 6 loses up to 1 mm.
-SWAPPED_MAX_ITERATIONS = 15
+#: take, ran 18 on average there (up to 41). 15 gave seven conditions of the harder and
+#: classic suites to the digit, and so does 10 (the harder suite, its second seed, its f = 8
+#: row, the issue's condition, broadcast and 5 px: MPJPE and PA-MPJPE equal to 0.1 mm);
+#: 7 loses 0.1-0.2 mm on the harder suite's second seed, 6 up to 1 mm.
+SWAPPED_MAX_ITERATIONS = 10
 
 
 @dataclass(frozen=True)
