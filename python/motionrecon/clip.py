@@ -223,15 +223,18 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     unary = np.where(np.isfinite(unary), unary, 1e30)
     orient = np.stack([c["orientation"] for c in cands], axis=1)  # (F, M, 4)
     theta = np.stack([c["theta"] for c in cands], axis=1)  # (F, M, N)
+    # The pairwise costs of every step at once: (F - 1, M_now, M_prev).
+    dots = np.abs(np.einsum("kia,kja->kij", orient[1:], orient[:-1]))
+    turn = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))
+    dpose = np.sum((theta[1:, :, None, :] - theta[:-1, None, :, :]) ** 2, axis=3)
+    pair = (turn / turn_sigma) ** 2 + dpose / pose_sigma ** 2
     cost = unary[0].copy()
     back_ptr = np.zeros((f, m), dtype=int)
+    rows = np.arange(m)
     for k in range(1, f):
-        dots = np.abs(np.einsum("ia,ja->ij", orient[k], orient[k - 1]))
-        turn = 2.0 * np.arccos(np.clip(dots, -1.0, 1.0))  # (M_now, M_prev)
-        dpose = np.sum((theta[k][:, None, :] - theta[k - 1][None, :, :]) ** 2, axis=2)
-        total = cost[None, :] + (turn / turn_sigma) ** 2 + dpose / pose_sigma ** 2
+        total = cost[None, :] + pair[k - 1]
         back_ptr[k] = np.argmin(total, axis=1)
-        cost = total[np.arange(m), back_ptr[k]] + unary[k]
+        cost = total[rows, back_ptr[k]] + unary[k]
     choice = np.zeros(f, dtype=int)
     choice[-1] = int(np.argmin(cost))
     for k in range(f - 1, 0, -1):
