@@ -10,6 +10,18 @@ import tempfile
 from pathlib import Path
 
 
+def package_data():
+    """The package's data folder (profiles, joint maps, the demo's clips): beside this file in an
+    installed package; through importlib.resources otherwise (it costs ~2 ms of imports, which
+    every command line run would pay)."""
+    here = Path(__file__).resolve().parent / "data"
+    if here.is_dir():
+        return here
+    from importlib import resources
+
+    return resources.files("motionrecon") / "data"
+
+
 def atomic_write_text(path: str, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder and a rename,
     so that readers see the old file or the whole new one; permissions follow the umask."""

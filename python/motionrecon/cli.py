@@ -679,8 +679,7 @@ def _synth(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
-    from importlib import resources  # here, not at the top: it costs every other command ~10 ms
-
+    from ._io import package_data
     from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import load_keytimes, save_keytimes
@@ -688,7 +687,7 @@ def _demo(args: argparse.Namespace) -> int:
 
     check_output_dir(args.out, OUTPUT_FILES + ("features.json", "keytimes.json"))
     _options(args)  # bad options stop the demo before it writes its inputs
-    data = resources.files("motionrecon") / "data"
+    data = package_data()
     reference = str(data / "cmu_10_01_soccer_kick.bvh")
     actor_path = str(data / "cmu_10_02_soccer_kick.bvh")
     out = Path(args.out)

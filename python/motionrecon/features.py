@@ -38,6 +38,7 @@ from ._io import (
     atomic_write_text,
     is_json_number,
     name_problem,
+    package_data,
     parse_json,
     read_json,
     safe_text,
@@ -136,6 +137,12 @@ class Features:
                 "frames": frames}
 
 
+def _is_number(v: object) -> bool:
+    """A JSON number (int or float, not a bool); JSON's own types first, the fast way."""
+    t = type(v)
+    return t is float or t is int or (isinstance(v, (int, float)) and not isinstance(v, bool))
+
+
 def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
            joint_map: Mapping[str, str] | None, profile=None) -> Features:
     def fail(message: str) -> FileFormatError:
@@ -174,31 +181,42 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     p = len(names)
     pts = np.full((len(frames), p, 2), np.nan)
     conf = np.zeros((len(frames), p))
+    half_w, half_h, far = size[0] / 2, size[1] / 2, MAX_OUTSIDE_SIZES * max(size)
+    where_f, where_i, xs, ys, cs = [], [], [], [], []
     for f, row in enumerate(frames):
         if not isinstance(row, list) or len(row) != p:
             raise fail(f"frames[{f}] must list {p} entries (one per joint, null when missing)")
         for i, e in enumerate(row):
             if e is None:
                 continue
-            if (not isinstance(e, list) or len(e) not in (2, 3) or
-                    not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in e)):
+            n = len(e) if isinstance(e, list) else 0
+            if n not in (2, 3) or not all(_is_number(v) for v in e):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) must be [x, y, confidence], [x, y] or null")
-            if not all(is_json_number(v) for v in e):
+            try:
+                x, y, c = float(e[0]), float(e[1]), float(e[2]) if n == 3 else 1.0
+            except OverflowError:  # an integer too large for a float
+                x = math.inf
+            if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(c)):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing "
                            "feature")
-            c = float(e[2]) if len(e) == 3 else 1.0
             if not 0.0 <= c <= MAX_CONFIDENCE:
                 raise fail(f"frames[{f}][{i}] ({names[i]}) has confidence {c:g}; confidences are in [0, "
                            f"{MAX_CONFIDENCE:g}] (weights, usually 0 to 1)")
-            if max(abs(float(e[0]) - size[0] / 2),
-                   abs(float(e[1]) - size[1] / 2)) > MAX_OUTSIDE_SIZES * max(size):
-                raise fail(f"frames[{f}][{i}] ({names[i]}) lies at ({float(e[0]):g}, {float(e[1]):g}) px, "
+            if max(abs(x - half_w), abs(y - half_h)) > far:
+                raise fail(f"frames[{f}][{i}] ({names[i]}) lies at ({x:g}, {y:g}) px, "
                            f"more than {MAX_OUTSIDE_SIZES:g} image sizes outside the {size[0]}x{size[1]} "
                            "image; check the file")
             if c == 0.0:
                 continue
-            pts[f, i] = e[0], e[1]
-            conf[f, i] = c
+            where_f.append(f)
+            where_i.append(i)
+            xs.append(x)
+            ys.append(y)
+            cs.append(c)
+    # (One assignment for every feature: numpy's per-item stores were half of this loop.)
+    pts[where_f, where_i, 0] = xs
+    pts[where_f, where_i, 1] = ys
+    conf[where_f, where_i] = cs
     w, h = size
     s = max(w, h) / 2.0
     norm = np.stack([(pts[..., 0] - w / 2.0) / s, (h / 2.0 - pts[..., 1]) / s], axis=-1)
@@ -238,10 +256,8 @@ def load_joint_map(name_or_path: str | os.PathLike) -> dict[str, str]:
     """A joint map {feature name: skeleton point}: ``"cmu"`` (shipped, generic names such as
     ``left_knee`` -> CMU points; data/joint_maps/cmu.json) or a JSON file holding such an
     object, bare or under ``"map"``."""
-    from importlib import resources
-
     if os.fspath(name_or_path) == "cmu":
-        text = (resources.files("motionrecon") / "data" / "joint_maps" / "cmu.json").read_text()
+        text = (package_data() / "joint_maps" / "cmu.json").read_text()
         where = "the shipped CMU joint map"
     else:
         where = os.fspath(name_or_path)

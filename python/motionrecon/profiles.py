@@ -34,14 +34,13 @@ import os
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from importlib import resources
 from types import MappingProxyType
 from typing import Any, Union
 
 import numpy as np
 
 from . import _core
-from ._io import atomic_write_text, read_json, safe_text
+from ._io import atomic_write_text, package_data, read_json, safe_text
 from .bvh import UNITS
 from .errors import FileFormatError, InvalidArgumentError
 from .features import CMU_FEATURE_POINTS
@@ -316,7 +315,7 @@ def shipped_profiles() -> dict[str, SkeletonProfile]:
 
 @functools.lru_cache(maxsize=1)
 def _shipped() -> tuple[tuple[str, SkeletonProfile], ...]:
-    folder = resources.files("motionrecon") / "data" / "profiles"
+    folder = package_data() / "profiles"
     out = {}
     for name in _SHIPPED:
         text = (folder / f"{name}.json").read_text()
