@@ -42,6 +42,13 @@ LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("Left
 #: 7 loses 0.1-0.2 mm on the harder suite's second seed, 6 up to 1 mm.
 SWAPPED_MAX_ITERATIONS = 10
 
+#: The relative cost change at which the branch choice's warm-started passes and legs-swapped
+#: candidates stop (the per-frame solve's own default is 1e-6): the whole-clip solve refines
+#: whichever is chosen. At 1e-4 the seven conditions of SWAPPED_MAX_ITERATIONS are equal to
+#: 0.1 mm (the harder suite's second seed 0.1 mm better) and a warm pass over the 51-frame demo
+#: takes 4.1 instead of 6.3 iterations a frame (3.3 -> 2.4 ms); at 1e-3 the f = 8 row loses 0.5 mm.
+CANDIDATE_FUNCTION_TOLERANCE = 1e-4
+
 
 @dataclass(frozen=True)
 class ClipContact:
@@ -168,7 +175,8 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     a pass backward through the clip in which every frame starts from its neighbour's
     solution (camera and correction theta); and, given ``point_names`` with left and right
     leg points, each frame solved with its leg features swapped (a detector's left/right
-    confusion). The choice minimises, by dynamic programming over the clip,
+    confusion); the candidates other than ``first`` stop at CANDIDATE_FUNCTION_TOLERANCE. The
+    choice minimises, by dynamic programming over the clip,
 
         sum_k objective_k / feature_sigma^2
         + sum_k (turn_k / turn_sigma)^2 + |theta_k - theta_(k-1)|^2 / pose_sigma^2,
@@ -183,6 +191,8 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
     names = ["own"]
     opts = dict(solver_options)
     opts.pop("estimate_focal_length", None)
+    # (A looser tolerance the caller gave stays; a tighter one is not needed for a candidate.)
+    opts["function_tolerance"] = max(CANDIDATE_FUNCTION_TOLERANCE, float(opts.get("function_tolerance", 0.0)))
     # The two passes run side by side (the solver releases the GIL); a long clip is cut into
     # chunks of 128 frames, each warm-started from its own first frame, solved in parallel.
     chunk = f if f <= 256 else 128
