@@ -45,6 +45,15 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
     if (cols.size() > 64) throw InvalidArgument("ClipProblem: a feature point moves with more than 58 DOF");
     columns_.push_back(std::move(cols));
   }
+  for (const ClipContact& k : p.contacts) {
+    const JointBlocks jb = JointBlocks::Above(*skel_, k.point, nullptr);
+    std::vector<int> dofs;
+    for (size_t b = 0; b < jb.offsets.size(); ++b) {
+      for (int q = 0; q < jb.sizes[b]; ++q) dofs.push_back(jb.offsets[b] + q);
+    }
+    std::sort(dofs.begin(), dofs.end());
+    contact_dofs_.push_back(std::move(dofs));
+  }
   // Kinematics of each frame: feature points, then contact points.
   std::vector<std::vector<int>> pts(nf_, p.points);
   contacts_.resize(nf_);

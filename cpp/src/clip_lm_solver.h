@@ -42,23 +42,23 @@ class ClipLmSolver {
     double height;
   };
 
-  // What one frame contributes to a step.
+  // What one frame contributes to a step. Its unknowns: theta then y (m), and its shared
+  // unknowns (shared_cols_: its contacts' anchors, 3 each, then 1/f when the focal length is
+  // free; na of them). The Hessian is kept in the elimination's order (Packed(): theta
+  // reversed, children before parents, so that a limb's DOF couple only with their own limb,
+  // the trunk and what follows; then y; then the shared unknowns; q = m + na), as the lower
+  // triangle of a row-major q x q matrix, whose envelope (envelope_cholesky.h) stays small.
   struct FrameStep {
-    Matrix h;  // m x m (theta then y)
-    Vector g;  // m
-    // The frame's shared unknowns (shared_cols_): its contacts' anchors (3 each), then 1/f
-    // when the focal length is free; na of them.
-    Matrix e;    // m x na: couplings with them
-    Matrix haa;  // na x na
-    Vector ga;   // na
+    int q = 0;
+    std::vector<double> hp;  // q x q, undamped (theta's smoothness as its majorising diagonal)
+    Vector g;                // m, in the unknowns' order
+    Vector ga;               // na
     // After elimination:
     Matrix s_yy, s_ya, s_aa;  // 9 x 9, 9 x na, na x na
-    // The damped frame matrix in the elimination's order (theta reversed: children before
-    // parents, then y, then the shared unknowns; q = m + na), row-major lower triangle,
-    // factorised over theta (envelope_cholesky.h): L of the theta block, and in the rows
-    // past it W^T = (L^-1 [B E])^T, B and E theta's couplings with y and the shared unknowns.
+    // hp damped and factorised over theta: L of the theta block, and in the rows past it
+    // W^T = (L^-1 [B E])^T, B and E theta's couplings with y and the shared unknowns.
     std::vector<double> factor;  // q x q
-    std::vector<int> env;        // q: each row's envelope
+    std::vector<int> env;        // q: each row's envelope (hp's and the factor's)
     Vector dtheta_diag;          // the theta part of the damping, for the model decrease
     double cost = 0.0;
   };
@@ -74,6 +74,9 @@ class ClipLmSolver {
     }
     ParallelForRanges(n, threads, fn);
   }
+
+  // The elimination's order of unknown i of a frame (theta then y).
+  int Packed(int i) const { return i < nd_ ? nd_ - 1 - i : i; }
 
   // --- the objective (clip_lm_terms.cc)
   // The frame's own terms (features, prior, contacts) at (theta, y, shared); with `step`
@@ -121,7 +124,8 @@ class ClipLmSolver {
   std::vector<std::pair<int, int>> blocks_;
   std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
   std::vector<std::vector<Contact>> contacts_;
-  std::vector<std::vector<int>> shared_cols_;  // per frame: the shared unknown of each column of e
+  std::vector<std::vector<int>> contact_dofs_;  // per contact: the DOF above its point, ascending
+  std::vector<std::vector<int>> shared_cols_;   // per frame: the shared unknown of each column of e
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
   double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_, s_tilt_;
   std::vector<double> h_shared_;  // the height prior's Hessian, diagonal

@@ -28,27 +28,16 @@ bool ClipLmSolver::Eliminate(double lambda) {
   FrameRanges(nf_, threads_, [&](int b, int e) {
     for (int f = b; f < e; ++f) {
       FrameStep& s = steps_[f];
-      const int na = static_cast<int>(s.e.cols());
-      const int q = m_ + na;
-      s.factor.assign(static_cast<size_t>(q) * q, 0.0);
-      s.env.resize(q);
+      const int q = s.q, na = q - m_;
+      s.factor = s.hp;
       s.dtheta_diag.resize(nd_);
       double* a = s.factor.data();
-      // Row r of the elimination order is unknown u(r): theta reversed, then y and shared.
-      auto u = [&](int r) { return r < nd_ ? nd_ - 1 - r : r; };
-      for (int r = 0; r < m_; ++r) {
-        double* ar = a + static_cast<size_t>(r) * q;
-        for (int c = 0; c <= r; ++c) ar[c] = s.h(u(r), u(c));
-      }
-      for (int i = 0; i < na; ++i) {
-        double* ar = a + static_cast<size_t>(m_ + i) * q;
-        for (int c = 0; c < m_; ++c) ar[c] = s.e(u(c), i);
-        for (int c = 0; c <= i; ++c) ar[m_ + c] = s.haa(i, c);
-      }
       for (int k = 0; k < nd_; ++k) {
-        s.dtheta_diag(k) = Damp(lambda, s.h(k, k));
-        a[static_cast<size_t>(nd_ - 1 - k) * q + (nd_ - 1 - k)] += s.dtheta_diag(k);
+        double& d = a[static_cast<size_t>(Packed(k)) * q + Packed(k)];
+        s.dtheta_diag(k) = Damp(lambda, d);
+        d += s.dtheta_diag(k);
       }
+      s.env.resize(q);
       FindEnvelope(a, q, s.env.data());
       if (!PartialEnvelopeCholesky(a, q, nd_, s.env.data())) {
         ok = false;
@@ -216,20 +205,22 @@ void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
   const double s2 = s_pose_ * s_pose_;
   out->setZero(n_all_);
   FrameRanges(nf_, threads_, [&](int b0, int e0) {
-    Vector vf(m_), of(m_);
+    std::vector<double> vp, op;
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
-      vf.head(nd_) = v.segment(static_cast<size_t>(f) * nd_, nd_);
-      vf.tail(kY) = v.segment(n_theta_ + f * kY, kY);
       const std::vector<int>& sc = shared_cols_[f];
-      const int na = static_cast<int>(sc.size());
-      Vector va(na);
-      for (int j = 0; j < na; ++j) va(j) = sc[j] == held_ ? 0.0 : v(n_theta_ + n_y_ + sc[j]);
-      of.noalias() = s.h * vf;
-      if (na) of.noalias() += s.e * va;
+      const int na = static_cast<int>(sc.size()), q = s.q;
+      // The frame's unknowns in the elimination's order, times its Hessian (symmetric).
+      vp.resize(q);
+      op.resize(q);
+      for (int k = 0; k < nd_; ++k) vp[Packed(k)] = v(static_cast<size_t>(f) * nd_ + k);
+      for (int k = 0; k < kY; ++k) vp[nd_ + k] = v(n_theta_ + f * kY + k);
+      for (int j = 0; j < na; ++j) vp[m_ + j] = sc[j] == held_ ? 0.0 : v(n_theta_ + n_y_ + sc[j]);
+      EnvelopeSymmetricProduct(s.hp.data(), q, s.env.data(), vp.data(), op.data());
       auto ot = out->segment(static_cast<size_t>(f) * nd_, nd_);
-      ot = of.head(nd_) - Eigen::Map<const Vector>(&h_theta_diag_[static_cast<size_t>(f) * nd_], nd_)
-                              .cwiseProduct(vf.head(nd_));  // the majoriser out, the exact term in
+      for (int k = 0; k < nd_; ++k) {  // the majoriser out, the exact term in
+        ot(k) = op[Packed(k)] - h_theta_diag_[static_cast<size_t>(f) * nd_ + k] * vp[Packed(k)];
+      }
       // theta's smoothness, gathered: out_k = s^2 sum_j c_(k - j + 1) r_j over the interior j
       // next to k, with r_j = v_(j+1) - 2 v_j + v_(j-1).
       for (int j = std::max(1, f - 1); j <= std::min(nf_ - 2, f + 1); ++j) {
@@ -239,12 +230,13 @@ void ClipLmSolver::ApplyK(const Vector& v, Vector* out) {
                           v.segment(static_cast<size_t>(j - 1) * nd_, nd_));
       }
       auto oy = out->segment(n_theta_ + f * kY, kY);
-      oy = of.tail(kY);
+      for (int k = 0; k < kY; ++k) oy(k) = op[nd_ + k];
       for (int d = 0; d < 3; ++d) {
         if (f + d < nf_) oy += yy_[f][d] * v.segment(n_theta_ + (f + d) * kY, kY);
         if (d > 0 && f - d >= 0) oy += yy_[f - d][d].transpose() * v.segment(n_theta_ + (f - d) * kY, kY);
       }
-      if (na) oa_[f] = s.e.transpose() * vf + s.haa * va;
+      oa_[f].resize(na);
+      for (int j = 0; j < na; ++j) oa_[f](j) = op[m_ + j];
     }
   });
   for (int f = 0; f < nf_; ++f) {
@@ -263,10 +255,14 @@ bool ClipLmSolver::Step(double lambda, Vector* delta_out, double* model_out) {
   // The diagonal of H in the y's and the shared unknowns: what the damping scales.
   std::vector<double> d_y(y_.size()), d_s(ns_, 0.0);
   for (int f = 0; f < nf_; ++f) {
-    for (int k = 0; k < kY; ++k) d_y[f * kY + k] = steps_[f].h(nd_ + k, nd_ + k) + yy_[f][0](k, k);
+    const FrameStep& s = steps_[f];
+    for (int k = 0; k < kY; ++k)
+      d_y[f * kY + k] = s.hp[static_cast<size_t>(nd_ + k) * s.q + nd_ + k] + yy_[f][0](k, k);
   }
   for (int f = 0; f < nf_; ++f) {
-    for (size_t j = 0; j < shared_cols_[f].size(); ++j) d_s[shared_cols_[f][j]] += steps_[f].haa(j, j);
+    const FrameStep& s = steps_[f];
+    for (size_t j = 0; j < shared_cols_[f].size(); ++j)
+      d_s[shared_cols_[f][j]] += s.hp[(m_ + j) * s.q + m_ + j];
   }
   held_ = HeldFocal();
   if (!Eliminate(lambda) || !FactorReduced(lambda, d_y, d_s)) return false;

@@ -47,13 +47,20 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
   const int na = static_cast<int>(shared_cols_[f].size());
   const int focal_col = na - 1;  // e's column of 1/f when it is free
   const double focal = free_focal_ ? InverseToFocal(shared[ns_ - 1]) : p_.focal_length;
+  // The Hessian goes straight into the elimination's order (FrameStep::hp): theta reversed,
+  // then y, then the frame's shared unknowns; lower triangle, row-major.
+  const int q = m_ + na;
+  double* hp = nullptr;
   if (step) {
-    step->h.setZero(m_, m_);
+    step->q = q;
+    step->hp.assign(static_cast<size_t>(q) * q, 0.0);
     step->g.setZero(m_);
-    step->e.setZero(m_, na);
-    step->haa.setZero(na, na);
     step->ga.setZero(na);
+    hp = step->hp.data();
   }
+  auto H = [&](int i, int j) -> double& {  // packed indices, either order
+    return i >= j ? hp[static_cast<size_t>(i) * q + j] : hp[static_cast<size_t>(j) * q + i];
+  };
   double cost = 0.0;
   double jrow[2][64];
   for (int s = 0; s < np_; ++s) {
@@ -84,18 +91,19 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       jrow[row][nc - 2] = row == 0 ? -1.0 : 0.0;
       jrow[row][nc - 1] = row == 1 ? -1.0 : 0.0;
     }
-    double* h = step->h.data();  // column-major m x m; the lower triangle is filled
+    int pc[64];
+    for (int b = 0; b < nc; ++b) pc[b] = Packed(cols[b]);
     for (int b = 0; b < nc; ++b) {
       const double w0 = d1 * jrow[0][b], w1 = d1 * jrow[1][b];
-      double* col = h + static_cast<size_t>(cols[b]) * m_;
-      for (int a = b; a < nc; ++a) col[cols[a]] += w0 * jrow[0][a] + w1 * jrow[1][a];
+      for (int a = b; a < nc; ++a) H(pc[a], pc[b]) += w0 * jrow[0][a] + w1 * jrow[1][a];
       step->g(cols[b]) += w0 * r0 + w1 * r1;
     }
     if (free_focal_) {
       // The residual's derivative in 1/f, coupling the frame with the shared unknown.
       const double j0 = -pj.d_inverse_focal[0], j1 = -pj.d_inverse_focal[1];
-      for (int b = 0; b < nc; ++b) step->e(cols[b], focal_col) += d1 * (jrow[0][b] * j0 + jrow[1][b] * j1);
-      step->haa(focal_col, focal_col) += d1 * (j0 * j0 + j1 * j1);
+      double* row = hp + static_cast<size_t>(m_ + focal_col) * q;
+      for (int b = 0; b < nc; ++b) row[pc[b]] += d1 * (jrow[0][b] * j0 + jrow[1][b] * j1);
+      row[m_ + focal_col] += d1 * (j0 * j0 + j1 * j1);
       step->ga(focal_col) += d1 * (j0 * r0 + j1 * r1);
     }
   }
@@ -107,7 +115,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
     if (step) {
       for (int a = 0; a < 3; ++a) {
         step->g(nd_ + a) += s_roll_ * grad[a] * r;
-        for (int b = 0; b <= a; ++b) step->h(nd_ + a, nd_ + b) += s_roll_ * s_roll_ * grad[a] * grad[b];
+        for (int b = 0; b <= a; ++b) H(nd_ + a, nd_ + b) += s_roll_ * s_roll_ * grad[a] * grad[b];
       }
     }
   }
@@ -123,7 +131,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
     cost += 0.5 * rho;
     if (!step) continue;
     for (int k = 0; k < n; ++k) {
-      step->h(off + k, off + k) += d1 * o_.prior_weight;
+      H(Packed(off + k), Packed(off + k)) += d1 * o_.prior_weight;
       step->g(off + k) += d1 * o_.prior_weight * t[off + k];
     }
   }
@@ -136,21 +144,35 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
                            s_contact_ * (yf[8] + q.z - a[2])};
     cost += 0.5 * (res[0] * res[0] + res[1] * res[1] + res[2] * res[2]);
     if (!step) continue;
+    // The residual moves with the DOF above the contact point, the root position (row k:
+    // y's 6 + k) and the anchor (-s_contact).
     const double* jp = kin.jacobian(ct.frame_slot);
-    Eigen::Matrix<double, 3, Eigen::Dynamic> jc = Eigen::Matrix<double, 3, Eigen::Dynamic>::Zero(3, m_);
-    for (int row = 0; row < 3; ++row) {
-      for (int k = 0; k < nd_; ++k) jc(row, k) = s_contact_ * jp[row * nd_ + k];
-      jc(row, nd_ + 6 + row) = s_contact_;
+    const std::vector<int>& dofs = contact_dofs_[ct.index];
+    const int nk = static_cast<int>(dofs.size());
+    const int anchor = m_ + kA * static_cast<int>(ci);
+    for (int b = 0; b < nk; ++b) {
+      const int kb = dofs[b], pb = Packed(kb);
+      const double jb[3] = {s_contact_ * jp[kb], s_contact_ * jp[nd_ + kb], s_contact_ * jp[2 * nd_ + kb]};
+      for (int a = b; a < nk; ++a) {
+        const int ka = dofs[a];
+        H(Packed(ka), pb) += jb[0] * s_contact_ * jp[ka] + jb[1] * s_contact_ * jp[nd_ + ka] +
+                             jb[2] * s_contact_ * jp[2 * nd_ + ka];
+      }
+      for (int row = 0; row < 3; ++row) {
+        H(nd_ + 6 + row, pb) += jb[row] * s_contact_;
+        H(anchor + row, pb) -= jb[row] * s_contact_;
+        step->g(kb) += jb[row] * res[row];
+      }
     }
-    const Eigen::Matrix3d ja = -s_contact_ * Eigen::Matrix3d::Identity();
-    const Eigen::Vector3d rv(res[0], res[1], res[2]);
-    step->h.selfadjointView<Eigen::Lower>().rankUpdate(jc.transpose(), 1.0);
-    step->g.noalias() += jc.transpose() * rv;
-    step->e.middleCols(kA * ci, kA).noalias() += jc.transpose() * ja;
-    step->haa.block(kA * ci, kA * ci, kA, kA).noalias() += ja.transpose() * ja;
-    step->ga.segment(kA * ci, kA).noalias() += ja.transpose() * rv;
+    for (int row = 0; row < 3; ++row) {
+      const double s2 = s_contact_ * s_contact_;
+      H(nd_ + 6 + row, nd_ + 6 + row) += s2;
+      H(anchor + row, nd_ + 6 + row) -= s2;
+      H(anchor + row, anchor + row) += s2;
+      step->g(nd_ + 6 + row) += s_contact_ * res[row];
+      step->ga(kA * ci + row) -= s_contact_ * res[row];
+    }
   }
-  if (step) step->h.triangularView<Eigen::StrictlyUpper>() = step->h.transpose();
   return cost;
 }
 
@@ -263,7 +285,8 @@ double ClipLmSolver::Assemble() {
     FrameStep& s = steps_[f];
     for (int k = 0; k < nd_; ++k) {
       s.g(k) += g_theta_[static_cast<size_t>(f) * nd_ + k];
-      s.h(k, k) += h_theta_diag_[static_cast<size_t>(f) * nd_ + k];
+      s.hp[static_cast<size_t>(Packed(k)) * s.q + Packed(k)] +=
+          h_theta_diag_[static_cast<size_t>(f) * nd_ + k];
     }
     for (int k = 0; k < kY; ++k) s.g(nd_ + k) += g_y_[static_cast<size_t>(f) * kY + k];
     for (size_t j = 0; j < shared_cols_[f].size(); ++j) g_shared_[shared_cols_[f][j]] += s.ga(j);

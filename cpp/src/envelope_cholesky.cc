@@ -62,6 +62,18 @@ MR_VECTOR_CLONES void EnvelopeBackward(const double* l, int stride, int k, const
   }
 }
 
+MR_VECTOR_CLONES void EnvelopeSymmetricProduct(const double* a, int n, const int* env, const double* x,
+                                               double* y) {
+  std::fill(y, y + n, 0.0);
+  for (int i = 0; i < n; ++i) {
+    const double* ai = a + static_cast<size_t>(i) * n;
+    const int fi = env[i];
+    const double xi = x[i];
+    y[i] += SimdDot(ai + fi, x + fi, i - fi) + ai[i] * xi;
+    for (int j = fi; j < i; ++j) y[j] += ai[j] * xi;
+  }
+}
+
 double EnvelopeRowDot(const double* l, int stride, int i, int k, const int* env, const double* b) {
   const int first = std::min(env[i], k);
   return SimdDot(l + static_cast<size_t>(i) * stride + first, b + first, k - first);

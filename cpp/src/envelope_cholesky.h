@@ -32,6 +32,9 @@ bool PartialEnvelopeCholesky(double* a, int n, int k, const int* env);
 void EnvelopeForward(const double* l, int stride, int k, const int* env, double* b);
 void EnvelopeBackward(const double* l, int stride, int k, const int* env, double* b);
 
+// y = A x for the symmetric n x n A stored as its lower triangle within `env`.
+void EnvelopeSymmetricProduct(const double* a, int n, const int* env, const double* x, double* y);
+
 // Row i of a factor times b, over its columns env[i] .. k - 1 (W^T b for the rows past k
 // of a partial factorisation).
 double EnvelopeRowDot(const double* l, int stride, int i, int k, const int* env, const double* b);

@@ -95,6 +95,18 @@ TEST(EnvelopeCholeskyTest, PartialFactorGivesTheSchurComplement) {
   EXPECT_LT((v - (u - w * d)).norm(), 1e-9);
 }
 
+TEST(EnvelopeCholeskyTest, SymmetricProductFromTheLowerTriangleMatchesTheDenseOne) {
+  const MatrixXd a = FrameLike(3, 4, 5);
+  const int n = static_cast<int>(a.rows());
+  const std::vector<double> l = RowMajorLower(a);
+  std::vector<int> env(n);
+  FindEnvelope(l.data(), n, env.data());
+  const VectorXd x = VectorXd::LinSpaced(n, -2.0, 1.0);
+  VectorXd y = VectorXd::Constant(n, 7.0);  // overwritten, not added to
+  EnvelopeSymmetricProduct(l.data(), n, env.data(), x.data(), y.data());
+  EXPECT_LT((y - a * x).norm(), 1e-12 * (a * x).norm());
+}
+
 TEST(EnvelopeCholeskyTest, RefusesAMatrixThatIsNotPositiveDefinite) {
   MatrixXd a = FrameLike(2, 1, 4);
   a(5, 5) = -1.0;
