@@ -30,11 +30,15 @@ MR_VECTOR_CLONES void NormalEquations(const double* jac, const double* f, int m,
       jtf[j] += row0[j] * f0 + row1[j] * f1;
       column_sq[j] += row0[j] * row0[j] + row1[j] * row1[j];
     }
+    // Left of the pair's first nonzero column both rows are zero: the products start there
+    // (a feature of one limb skips the other limbs, which come first in the order).
+    int first = -1;
     for (int i = 0; i < n; ++i) {
       const double a0 = row0[i], a1 = row1[i];
       if (a0 == 0.0 && a1 == 0.0) continue;
+      if (first < 0) first = i;
       double* gi = jtj + static_cast<size_t>(i) * n;
-      for (int j = env[i]; j <= i; ++j) gi[j] += a0 * row0[j] + a1 * row1[j];
+      for (int j = std::max(env[i], first); j <= i; ++j) gi[j] += a0 * row0[j] + a1 * row1[j];
     }
   }
 }
