@@ -74,6 +74,7 @@ FeatureCost::FeatureCost(FrameKinematics* kinematics, int point, const Vec2& obs
       root_image_(root_image) {
   set_num_residuals(2);
   auto* sizes = mutable_parameter_block_sizes();
+  sizes->reserve(4);  // one allocation (a frame problem builds one cost per feature)
   sizes->push_back(kinematics->num_dofs());
   sizes->push_back(3);
   sizes->push_back(1);
