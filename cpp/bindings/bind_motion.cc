@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <vector>
 
 #include "motionrecon/motion.h"
@@ -137,16 +138,17 @@ A Motion is immutable: the array properties return copies.)doc")
         Array allowed = AsArray(allowed_obj, "allowed", {g, f, nt}, "which steps each frame may take");
         std::vector<double> c(cost.data(), cost.data() + cost.size());
         for (double v : c) {
-          if (std::isnan(v))
-            throw InvalidArgument("best_state_paths: cost holds NaN (inf: a state that is out)");
+          if (std::isnan(v) || v == -std::numeric_limits<double>::infinity())
+            throw InvalidArgument("best_state_paths: cost holds NaN or -inf (+inf: a state that is out)");
         }
         std::vector<char> ok(allowed.size());
         for (py::ssize_t i = 0; i < allowed.size(); ++i) ok[i] = allowed.data()[i] != 0.0;
         std::vector<int> st(nt);
         for (py::ssize_t t = 0; t < nt; ++t) {
-          st[t] = static_cast<int>(steps.data()[t]);
-          if (st[t] != steps.data()[t])
-            throw InvalidArgument("best_state_paths: steps must be whole numbers");
+          const double v = steps.data()[t];
+          if (!(std::abs(v) <= 1e9) || v != std::floor(v))
+            throw InvalidArgument("best_state_paths: steps must be whole numbers (within +-1e9)");
+          st[t] = static_cast<int>(v);
         }
         std::vector<double> tr(trans.data(), trans.data() + nt);
         std::vector<int> path = [&] {

@@ -56,7 +56,10 @@ TorsoPoints DefaultTorsoPoints(const Skeleton& skel, const std::vector<int>& poi
 // minima (a weak-perspective view of three points has a mirror ambiguity),
 // the one that best explains all the frame's features. Falls back to other
 // torso points. Returns false if the frame has too few of them.
-bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* source) {
+namespace {
+
+// The torso points paper 5.3's camera of the frame is fitted to, and how they were chosen.
+std::vector<int> CameraPoints(const Shared& sh, int frame, InitialCamera* source) {
   const PoseProblem& p = sh.problem;
   const bool root_present = sh.root_slot >= 0 && Weight(p, frame, sh.root_slot) > 0.0;
   auto present = [&](const std::vector<int>& slots) {
@@ -68,14 +71,32 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   };
   std::vector<int> use = present(sh.torso_slots);
   *source = InitialCamera::kPelvisAndHips;
-  const size_t needed = root_present ? 2 : 3;
   if (!root_present || use.size() < 2) {
     *source = InitialCamera::kTorsoPoints;
     std::vector<int> all = sh.torso_slots;
     all.insert(all.end(), sh.fallback_slots.begin(), sh.fallback_slots.end());
     use = present(all);
   }
-  if (use.size() < needed) return false;
+  if (use.size() < (root_present ? 2u : 3u)) {
+    *source = InitialCamera::kNeighbourFrame;
+    use.clear();
+  }
+  return use;
+}
+
+}  // namespace
+
+InitialCamera InitialCameraSource(const Shared& sh, int frame) {
+  InitialCamera source;
+  CameraPoints(sh, frame, &source);
+  return source;
+}
+
+bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* source) {
+  const PoseProblem& p = sh.problem;
+  const bool root_present = sh.root_slot >= 0 && Weight(p, frame, sh.root_slot) > 0.0;
+  const std::vector<int> use = CameraPoints(sh, frame, source);
+  if (use.empty()) return false;
   FrameProblem fit(sh, frame, use, false);
   // Scale guess: root-relative spread in 3D (reference pose) over its spread in 2D.
   fit.kinematics().Update(fit.theta.data());

@@ -31,6 +31,11 @@ struct TorsoPoints {
 // root in the rest pose (more than 1 cm from it), and the next four are the fallback.
 TorsoPoints DefaultTorsoPoints(const Skeleton& skeleton, const std::vector<int>& points);
 
+// Which points paper 5.3's camera of frame `frame` would be fitted to, from the features
+// present alone (no fit): kPelvisAndHips, kTorsoPoints, or kNeighbourFrame when the frame has
+// too few of them (its start then comes from the nearest frames').
+InitialCamera InitialCameraSource(const Shared& sh, int frame);
+
 // Paper 5.3: the camera of frame `frame` from the torso points of `sh` on the reference
 // pose, and how it was found (pelvis and hips, or other torso points). Returns false
 // when the frame has too few of them or no fitted camera sees every feature from the

@@ -227,7 +227,12 @@ std::vector<int> BestStatePaths(const std::vector<double>& cost, int problems, i
       now.swap(next);
     }
     int* out = &path[static_cast<size_t>(p) * frames];
-    out[frames - 1] = static_cast<int>(std::min_element(now.begin(), now.end()) - now.begin());
+    const auto best = std::min_element(now.begin(), now.end());
+    if (!(*best < kInf)) {  // no finite path: state 0 throughout, as documented
+      std::fill(out, out + frames, 0);
+      continue;
+    }
+    out[frames - 1] = static_cast<int>(best - now.begin());
     for (int k = frames - 1; k > 0; --k) {
       const int from = back[static_cast<size_t>(k) * states + out[k]];
       out[k - 1] = from >= 0 && from < states ? from : 0;

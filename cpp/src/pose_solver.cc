@@ -238,6 +238,9 @@ std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProb
       Camera init = previous_camera;
       if (from_previous) {
         r.initial_camera = InitialCamera::kPreviousFrame;
+        // The flag still tells a frame whose features would not give paper 5.3's camera
+        // from the pelvis and both hips (found from the features present, no fit).
+        if (internal::InitialCameraSource(sh, f) != InitialCamera::kPelvisAndHips) r.flags |= kCameraFallback;
       } else {
         find(f);
         if (!has_camera[f] && filled.empty()) return false;

@@ -30,6 +30,25 @@ MatrixXd FrameLike(int limbs, int tail, unsigned seed) {
   return j.transpose() * j + MatrixXd::Identity(n, n);
 }
 
+// Three limbs of 4 and a trunk of 3 (k = 15 unknowns to factor), then 3 trailing ones: a
+// camera that every row touches, an anchor that only the last limb's rows touch (its row's
+// envelope starts inside the factored block) and one that touches the camera alone (its row
+// starts past the block).
+MatrixXd WithTrailingEnvelopes(unsigned seed) {
+  std::mt19937 rng(seed);
+  std::normal_distribution<double> n01;
+  const int k = 15, n = k + 3;
+  MatrixXd j = MatrixXd::Zero(6 * 3 + 4, n);
+  for (int r = 0; r < 18; ++r) {
+    const int limb = r / 6;
+    for (int c = 0; c < 4; ++c) j(r, 4 * limb + c) = n01(rng);
+    for (int c = 12; c < k + 1; ++c) j(r, c) = n01(rng);
+    if (limb == 2) j(r, k + 1) = n01(rng);
+  }
+  for (int r = 18; r < 22; ++r) j(r, k) = n01(rng), j(r, k + 2) = n01(rng);
+  return j.transpose() * j + MatrixXd::Identity(n, n);
+}
+
 std::vector<double> RowMajorLower(const MatrixXd& a) {
   const int n = static_cast<int>(a.rows());
   std::vector<double> out(static_cast<size_t>(n) * n, 0.0);
@@ -70,9 +89,8 @@ TEST(EnvelopeCholeskyTest, FullFactorAndSolveMatchEigen) {
   EXPECT_LT((a * x - b).norm(), 1e-10 * b.norm());
 }
 
-TEST(EnvelopeCholeskyTest, PartialFactorGivesTheSchurComplement) {
-  const MatrixXd a = FrameLike(4, 5, 3);
-  const int n = static_cast<int>(a.rows()), k = n - 5;
+void ExpectTheSchurComplement(const MatrixXd& a, int k) {
+  const int n = static_cast<int>(a.rows());
   std::vector<double> l = RowMajorLower(a);
   std::vector<int> env(n);
   FindEnvelope(l.data(), n, env.data());
@@ -93,6 +111,21 @@ TEST(EnvelopeCholeskyTest, PartialFactorGivesTheSchurComplement) {
   VectorXd d(n - k);
   for (int i = 0; i < n - k; ++i) d(i) = 0.25 * (i + 1);
   EXPECT_LT((v - (u - w * d)).norm(), 1e-9);
+}
+
+TEST(EnvelopeCholeskyTest, PartialFactorGivesTheSchurComplement) {
+  const MatrixXd a = FrameLike(4, 5, 3);
+  ExpectTheSchurComplement(a, static_cast<int>(a.rows()) - 5);
+}
+
+TEST(EnvelopeCholeskyTest, PartialFactorOfRowsThatStartInsideOrPastTheBlock) {
+  const MatrixXd a = WithTrailingEnvelopes(6);
+  std::vector<double> l = RowMajorLower(a);
+  std::vector<int> env(a.rows());
+  FindEnvelope(l.data(), static_cast<int>(a.rows()), env.data());
+  ASSERT_EQ(env[16], 8);   // the last limb's anchor
+  ASSERT_EQ(env[17], 15);  // the camera's alone: past the factored block
+  ExpectTheSchurComplement(a, 15);
 }
 
 TEST(EnvelopeCholeskyTest, SymmetricProductFromTheLowerTriangleMatchesTheDenseOne) {

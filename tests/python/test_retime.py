@@ -62,6 +62,20 @@ def test_best_path_refuses_what_it_cannot_read() -> None:
         _best_path(costs, allowed, steps, trans)
     with pytest.raises(ValueError, match="whole numbers"):
         _best_path(np.zeros((2, 4, 5)), allowed, steps + 0.5, trans)
+    with pytest.raises(ValueError, match="whole numbers"):
+        _best_path(np.zeros((2, 4, 5)), allowed, steps * 1e10, trans)
+    costs[1, 2, 3] = -np.inf
+    with pytest.raises(ValueError, match="-inf"):
+        _best_path(costs, allowed, steps, trans)
+
+
+def test_best_path_without_a_finite_path_stays_at_state_0() -> None:
+    costs = np.zeros((2, 3, 4))
+    costs[1] = np.inf  # every state of every frame out
+    steps, trans = np.array([-1, 0, 1]), np.zeros(3)
+    got = _best_path(costs, np.ones((2, 4, 3), dtype=bool), steps, trans)
+    assert got[1].tolist() == [0, 0, 0, 0]
+    assert np.all((got[0] >= 0) & (got[0] < 3))
 
 
 def _poses_at(reference, warp, times, shift):

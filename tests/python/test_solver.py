@@ -157,21 +157,24 @@ def test_review_regressions(kick: mr.Motion) -> None:
 
 def test_a_warm_start_fits_paper_cameras_only_where_it_needs_one(kick: mr.Motion) -> None:
     ref, feats = synthetic(kick, frames=7, noise=0.002, seed=6)
-    # Frame 3 has no torso features: no camera of its own (paper 5.3), the nearest frames' instead.
+    # Frames 3 and 5 have no torso features: no camera of their own (paper 5.3), the nearest
+    # frames' instead.
     torso = [FEATURES.index(n) for n in ("Hips", "LeftUpLeg", "RightUpLeg", "Neck", "Head", "LeftArm",
                                          "RightArm")]
-    feats[3, torso] = np.nan
+    feats[3, torso] = feats[5, torso] = np.nan
     cold = mr.solver.solve_frames(kick.skeleton, ref, feats, FEATURES)
     warm = mr.solver.solve_frames(kick.skeleton, ref, feats, FEATURES, warm_start=True, warm_start_chunk=3)
-    paper = ["pelvis_and_hips"] * 3
-    assert list(cold.initial_camera) == paper + ["neighbour_frame"] + paper
+    assert list(cold.initial_camera) == (["pelvis_and_hips"] * 3 + ["neighbour_frame", "pelvis_and_hips",
+                                                                      "neighbour_frame", "pelvis_and_hips"])
     # A chunk's first frame starts as the cold solve does (frame 3 too: its chunk waits for the
     # other frames' cameras), every other frame from its predecessor's solution.
     assert list(warm.initial_camera) == (["pelvis_and_hips", "previous_frame", "previous_frame",
                                           "neighbour_frame", "previous_frame", "previous_frame",
                                           "pelvis_and_hips"])
-    assert bool(warm.flags[3] & mr.solver.FrameFlag.CAMERA_FALLBACK)
-    assert not np.any(warm.flags[[1, 2, 4, 5]] & mr.solver.FrameFlag.CAMERA_FALLBACK)
+    # The flag still marks the frames whose features lack the pelvis and hips, warm-started or not.
+    fallback = (warm.flags & mr.solver.FrameFlag.CAMERA_FALLBACK) != 0
+    assert list(fallback) == [False, False, False, True, False, True, False]
+    assert list(fallback) == list((cold.flags & mr.solver.FrameFlag.CAMERA_FALLBACK) != 0)
     np.testing.assert_allclose(warm.initial_cameras[[0, 3, 6]], cold.initial_cameras[[0, 3, 6]], atol=1e-12)
     solved = np.concatenate([warm.camera_rotations, warm.gammas[:, None], warm.root_images], axis=1)
     np.testing.assert_allclose(warm.initial_cameras[[1, 2, 4, 5]], solved[[0, 1, 3, 4]], atol=1e-12)

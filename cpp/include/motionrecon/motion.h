@@ -94,8 +94,8 @@ class Motion {
 // states (state i comes from i - steps[t]) at trans[t], where allowed[(p * frames + k)
 // * T + t] is nonzero (T = steps.size(); frame 0's entries are not read). Ties go to
 // the first step and the lowest state. Returns problems x frames states, row-major;
-// a problem with no finite path gets state 0 throughout its infinite stretch. Throws
-// for sizes that do not match.
+// a problem with no finite path gets state 0 throughout. Costs are finite or +inf (a
+// state that is out). Throws for sizes that do not match.
 std::vector<int> BestStatePaths(const std::vector<double>& cost, int problems, int states, int frames,
                                 const std::vector<char>& allowed, const std::vector<int>& steps,
                                 const std::vector<double>& trans);

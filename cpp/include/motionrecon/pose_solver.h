@@ -97,7 +97,8 @@ struct PoseProblem {
 enum FrameFlag : uint32_t {
   kConverged = 1u << 0,           // the last solve reported convergence
   kTooFewFeatures = 1u << 1,      // kept the reference pose and an interpolated camera
-  kCameraFallback = 1u << 2,      // initial camera not from pelvis + both hips
+  kCameraFallback = 1u << 2,      // initial camera not from pelvis + both hips (warm start: the
+                                  // features lack them, the start being the previous frame's)
   kRootImageEstimated = 1u << 3,  // the root feature was missing: its image was solved for
   kIterationLimit = 1u << 4,      // stopped by max_iterations or max_rounds
   kSolverFailure = 1u << 5,       // the solve could not start or failed (kept the initial values)
