@@ -2,6 +2,9 @@
 
 #include <gtest/gtest.h>
 
+#include <limits>
+#include <vector>
+
 #include "motionrecon/bvh.h"
 #include "motionrecon/status.h"
 #include "test_util.h"
@@ -186,6 +189,34 @@ namespace {
 TEST(Motion, ResampleRefusesAbsurdRates) {
   const Motion m = ReadBvh(testing::FixturePath("two_joints.bvh"));
   EXPECT_THROW(m.Resample(1e12), InvalidArgument);
+}
+
+// Two problems of 3 states over 4 frames: one whose cheap states force a move (at a price),
+// one that must stay (the move is not allowed); the least-cost paths by hand.
+TEST(Motion, BestStatePathsFindsTheCheapestPaths) {
+  const double inf = std::numeric_limits<double>::infinity();
+  // cost[(p * 3 + s) * 4 + k]
+  std::vector<double> cost = {0,   0, 5, 5,   // problem 0, state 0: cheap early
+                              5,   5, 6, 5,   //            state 1
+                              5,   5, 0, 0,   //            state 2: cheap late (two steps away)
+                              0,   0, 3, 3,   // problem 1, state 0
+                              5,   1, 1, 1,   //            state 1
+                              inf, 9, 9, 9};  //         state 2: out at frame 0
+  const std::vector<int> steps = {-1, 0, 1};
+  const std::vector<double> trans = {0.5, 0.0, 0.5};
+  std::vector<char> allowed(2 * 4 * 3, 1);
+  for (int k = 0; k < 4; ++k) allowed[(1 * 4 + k) * 3 + 2] = 0;  // problem 1 may not move up (+1)
+  const std::vector<int> path = BestStatePaths(cost, 2, 3, 4, allowed, steps, trans);
+  // Problem 0: 0, 1 (cost 5 + 0.5), 2 (0 + 0.5), 2 = 6 against 0, 0, 1, 2 (7) and staying at
+  // 0 or at 2 (10).
+  EXPECT_EQ(std::vector<int>(path.begin(), path.begin() + 4), (std::vector<int>{0, 1, 2, 2}));
+  // Problem 1: 0, 0, 1, 1 would cost 2.5 but may not move up; 0, 0, 0, 0 (6) beats 1, 1, 1, 1 (8).
+  EXPECT_EQ(std::vector<int>(path.begin() + 4, path.end()), (std::vector<int>{0, 0, 0, 0}));
+  allowed.assign(allowed.size(), 1);
+  const std::vector<int> free = BestStatePaths(cost, 2, 3, 4, allowed, steps, trans);
+  EXPECT_EQ(std::vector<int>(free.begin() + 4, free.end()), (std::vector<int>{0, 0, 1, 1}));
+  EXPECT_THROW(BestStatePaths(cost, 2, 3, 5, allowed, steps, trans), InvalidArgument);
+  EXPECT_THROW(BestStatePaths(cost, 2, 3, 4, allowed, steps, {0.5}), InvalidArgument);
 }
 
 }  // namespace
