@@ -16,7 +16,6 @@ import math
 import os
 import signal
 import threading
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -361,10 +360,13 @@ def find_faults(point_names: Sequence[str], features: np.ndarray, confidences: n
     padded = np.pad(resid, ((window, window), (0, 0)), constant_values=np.nan)
     around = np.stack([padded[window + o:window + o + n] for o in range(-window, window + 1) if o != 0],
                       axis=0)
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore", RuntimeWarning)  # a point missing in every frame around
-        usual = np.nanmedian(around, axis=0)
-    usual = np.where(np.isfinite(usual), usual, 0.0)
+    # (np.nanmedian's value, by one sort: NaN sorts last; its masked-array path took half of
+    # this function on a 51-frame clip.)
+    ordered = np.sort(around, axis=0)
+    count = np.sum(np.isfinite(around), axis=0)
+    lo = np.take_along_axis(ordered, np.maximum(count - 1, 0)[None] // 2, axis=0)[0]
+    hi = np.take_along_axis(ordered, (count // 2)[None], axis=0)[0]
+    usual = np.where(count > 0, (lo + hi) / 2.0, 0.0)  # a point missing in every frame around: 0
     bad = np.isfinite(resid) & (resid > outlier_sigmas * feature_sigma) & (resid > 3.0 * usual)
     for k, i in zip(*np.nonzero(bad)):
         conf[k, i] = 0.0
