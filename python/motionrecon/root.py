@@ -314,8 +314,11 @@ def _above_ground(kin, times, roots, rotations, point_idx, contacts, blend: floa
     roots = roots.copy()
     if np.any(depth > 0.0):
         lift = np.zeros(len(times))
-        for i in np.nonzero(depth > 0.0)[0]:
-            lift = np.maximum(lift, depth[i] * np.maximum(0.0, 1.0 - np.abs(times - times[i]) / blend))
+        below = np.nonzero(depth > 0.0)[0]
+        for start in range(0, len(below), 256):  # (256 tents at a time: bounded memory)
+            i = below[start:start + 256]
+            tents = depth[i, None] * np.maximum(0.0, 1.0 - np.abs(times[None, :] - times[i, None]) / blend)
+            lift = np.maximum(lift, tents.max(axis=0))
         roots[:, 1] += lift
     return roots
 
