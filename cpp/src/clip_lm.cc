@@ -32,28 +32,24 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   for (int j = 0; j < nj_; ++j) {
     if (dm.joint_dofs(j) > 0) blocks_.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
   }
-  // The columns of each feature: the DOF above its point (ascending), then r, gamma and
-  // the root image.
-  for (int s = 0; s < np_; ++s) {
-    const JointBlocks jb = JointBlocks::Above(*skel_, p.points[s], nullptr);
-    std::vector<int> cols;
+  // The DOF above a point, ascending.
+  auto dofs_above = [&](int point) {
+    const JointBlocks jb = JointBlocks::Above(*skel_, point, nullptr);
+    std::vector<int> dofs;
     for (size_t b = 0; b < jb.offsets.size(); ++b) {
-      for (int k = 0; k < jb.sizes[b]; ++k) cols.push_back(jb.offsets[b] + k);
+      for (int k = 0; k < jb.sizes[b]; ++k) dofs.push_back(jb.offsets[b] + k);
     }
-    std::sort(cols.begin(), cols.end());
+    std::sort(dofs.begin(), dofs.end());
+    return dofs;
+  };
+  // The columns of each feature: the DOF above its point, then r, gamma and the root image.
+  for (int s = 0; s < np_; ++s) {
+    std::vector<int> cols = dofs_above(p.points[s]);
     for (int k = 0; k < 6; ++k) cols.push_back(nd_ + k);
     if (cols.size() > 64) throw InvalidArgument("ClipProblem: a feature point moves with more than 58 DOF");
     columns_.push_back(std::move(cols));
   }
-  for (const ClipContact& k : p.contacts) {
-    const JointBlocks jb = JointBlocks::Above(*skel_, k.point, nullptr);
-    std::vector<int> dofs;
-    for (size_t b = 0; b < jb.offsets.size(); ++b) {
-      for (int q = 0; q < jb.sizes[b]; ++q) dofs.push_back(jb.offsets[b] + q);
-    }
-    std::sort(dofs.begin(), dofs.end());
-    contact_dofs_.push_back(std::move(dofs));
-  }
+  for (const ClipContact& k : p.contacts) contact_dofs_.push_back(dofs_above(k.point));
   // Kinematics of each frame: feature points, then contact points.
   std::vector<std::vector<int>> pts(nf_, p.points);
   contacts_.resize(nf_);

@@ -157,7 +157,7 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
   FrameRanges(nf_, threads_, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
-      const int q = static_cast<int>(s.env.size());
+      const int q = s.q;
       const double* l = s.factor.data();
       Vector& uf = xg_[f];
       uf.resize(nd_);
@@ -182,7 +182,7 @@ void ClipLmSolver::ApplyMInverse(const Vector& bvec, Vector* z) {
   FrameRanges(nf_, threads_, [&](int b0, int e0) {
     for (int f = b0; f < e0; ++f) {
       const FrameStep& s = steps_[f];
-      const int q = static_cast<int>(s.env.size());
+      const int q = s.q;
       const double* l = s.factor.data();
       const std::vector<int>& sc = shared_cols_[f];
       Vector& v = xg_[f];  // u, then u - W d, then theta's step (reversed)

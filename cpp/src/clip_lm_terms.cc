@@ -45,7 +45,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
   kin.CameraRotation(yf, &rot, &jl);
   const std::vector<Contact>& cts = contacts_[f];
   const int na = static_cast<int>(shared_cols_[f].size());
-  const int focal_col = na - 1;  // e's column of 1/f when it is free
+  const int focal_col = na - 1;  // the frame's shared unknown 1/f when it is free (its last)
   const double focal = free_focal_ ? InverseToFocal(shared[ns_ - 1]) : p_.focal_length;
   // The Hessian goes straight into the elimination's order (FrameStep::hp): theta reversed,
   // then y, then the frame's shared unknowns; lower triangle, row-major.

@@ -7,6 +7,7 @@
 #include "simd.h"
 
 namespace motionrecon::internal {
+
 void FindEnvelope(const double* a, int n, int* env) {
   for (int i = 0; i < n; ++i) {
     const double* ai = a + static_cast<size_t>(i) * n;

@@ -195,7 +195,7 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
             try:
                 x, y, c = float(e[0]), float(e[1]), float(e[2]) if n == 3 else 1.0
             except OverflowError:  # an integer too large for a float
-                x = math.inf
+                x = y = c = math.inf
             if not (math.isfinite(x) and math.isfinite(y) and math.isfinite(c)):
                 raise fail(f"frames[{f}][{i}] ({names[i]}) has a non-finite value; use null for a missing "
                            "feature")
