@@ -10,6 +10,10 @@ def _early(signum, frame):
 
 
 def run() -> int:
+    # numpy's OpenBLAS starts a thread per core when numpy is imported, ~20 ms of a command's
+    # start on 2 cores (docs/cli.md). A command's numpy arrays are small and the C++ core has
+    # threads of its own: one BLAS thread, unless the user's environment says otherwise.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     for s in (signal.SIGINT, signal.SIGTERM):
         if signal.getsignal(s) is not signal.SIG_IGN:
             signal.signal(s, _early)

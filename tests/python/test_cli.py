@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -359,6 +360,19 @@ def test_the_command_line_starts_without_numpy_or_the_core():
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize("given", [None, "3"])
+def test_the_command_runs_blas_on_one_thread_unless_told(given) -> None:
+    # (numpy's OpenBLAS reads the variable when numpy is imported: the command sets it first.)
+    code = ("import os, sys\nfrom motionrecon.__main__ import run\nsys.argv = ['motionrecon', '--version']\n"
+            "try:\n    run()\nexcept SystemExit:\n    pass\nprint(os.environ.get('OPENBLAS_NUM_THREADS'))")
+    env = {k: v for k, v in os.environ.items() if k != "OPENBLAS_NUM_THREADS"}
+    if given:
+        env["OPENBLAS_NUM_THREADS"] = given
+    p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert p.returncode == 0, p.stderr
+    assert p.stdout.strip().splitlines()[-1] == (given or "1")
 
 
 def test_info_prints_skeleton_and_fk(capsys) -> None:
