@@ -111,6 +111,36 @@ A Motion is immutable: the array properties return copies.)doc")
           "motion's joint j at times[i, j] + s * shift_step (0: frame_time; clamped to the clip, sampled as "
           "sample_per_joint), s = -max_shift .. max_shift; num_threads 0: every core.")
       .def(
+          "shifted_prior_costs",
+          [](const Motion& mo, const Motion& poses, const py::object& times_obj, int max_shift,
+             const std::vector<int>& groups, int num_groups, double robust_angle, int num_threads,
+             double shift_step) {
+            if (poses.num_joints() != mo.num_joints()) {
+              throw InvalidArgument("shifted_prior_costs: poses have " + std::to_string(poses.num_joints()) +
+                                    " joints, the motion " + std::to_string(mo.num_joints()));
+            }
+            Array t = AsArray(times_obj, "times", {poses.num_frames(), mo.num_joints()},
+                              "seconds per pose frame and joint");
+            std::vector<double> times(t.data(), t.data() + t.size());
+            std::vector<double> costs = [&] {
+              py::gil_scoped_release release;
+              return mo.ShiftedPriorCosts(poses.rotations(), times, max_shift, groups, num_groups,
+                                          robust_angle, num_threads, shift_step);
+            }();
+            Array out({static_cast<py::ssize_t>(num_groups), static_cast<py::ssize_t>(2 * max_shift + 1),
+                       static_cast<py::ssize_t>(poses.num_frames())});
+            std::copy(costs.begin(), costs.end(), out.mutable_data());
+            return out;
+          },
+          py::arg("poses"), py::arg("times"), py::arg("max_shift"), py::arg("groups"), py::arg("num_groups"),
+          py::arg("robust_angle"), py::arg("num_threads") = 1, py::arg("shift_step") = 0.0,
+          "(num_groups, 2 max_shift + 1, N): per group g, shift s and pose frame i, the sum over the joints "
+          "j "
+          "with groups[j] == g of the Huber (a^2 up to robust_angle, 2 c a - c^2 beyond; robust_angle 0: "
+          "a^2) "
+          "of shifted_angles' angle a; groups[j] = -1 leaves joint j out. The timewarp refinement's prior "
+          "cost of every shift at once.")
+      .def(
           "resample",
           [](const Motion& mo, double fps) {
             py::gil_scoped_release release;

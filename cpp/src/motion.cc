@@ -2,10 +2,27 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 
 #include "motionrecon/status.h"
 #include "parallel_for.h"
+#include "simd.h"
+
+// glibc (2.35 and later) has vector versions of acos and sin (libmvec, linked through libm):
+// declared so, the angle loops below run 2 (baseline) or 4 (AVX2) at a time. Other systems
+// call the scalar functions in the same loops.
+#if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__) && \
+    defined(__GLIBC_PREREQ)
+#if __GLIBC_PREREQ(2, 35)
+extern "C" {
+#pragma omp declare simd notinbranch
+double acos(double) noexcept;
+#pragma omp declare simd notinbranch
+double sin(double) noexcept;
+}
+#endif
+#endif
 
 namespace motionrecon {
 
@@ -132,62 +149,152 @@ Motion Motion::SamplePerJoint(const std::vector<double>& times, double frame_tim
   return Motion(Trusted{}, skeleton_, frame_time, std::move(roots), std::move(rots));
 }
 
-std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
-                                          int max_shift, int num_threads, double shift_step) const {
-  const char* who = "Motion::ShiftedAngles";
+namespace {
+
+// The angles of one pose to its joint's shifted samples (Motion::ShiftedAngles), given per
+// shift s: the slerp's arguments a1 = (1 - v) W and a2 = v W, the dot products of the pose
+// with both ends (da, db, the second on the short arc) and 1 / sin W; where that is 0 (a
+// sample on a frame, or W ~ 0) the dot product with the sample is `direct` (else 0).
+// (Three loops: with a select before a call GCC keeps the loop scalar.)
+MR_VECTOR_CLONES void ArcAngles(int n, const double* a1, const double* a2, const double* da, const double* db,
+                                const double* inverse_sine, const double* direct, double* out) {
+  // <p, slerp(a, b, v)> = (sin((1 - v) W) <p, a> + sin(v W) <p, +-b>) / sin W.
+#pragma omp simd
+  for (int s = 0; s < n; ++s)
+    out[s] = direct[s] + (::sin(a1[s]) * da[s] + ::sin(a2[s]) * db[s]) * inverse_sine[s];
+#pragma omp simd
+  for (int s = 0; s < n; ++s) out[s] = std::min(std::abs(out[s]), 1.0);
+#pragma omp simd
+  for (int s = 0; s < n; ++s) out[s] = 2.0 * ::acos(out[s]);
+}
+
+}  // namespace
+
+void Motion::CheckShiftArguments(const char* who, size_t num_poses, const std::vector<double>& times,
+                                 int max_shift, double shift_step) const {
   const size_t j = num_joints();
-  if (times.empty() || times.size() % j != 0 || poses.size() != times.size()) {
+  if (times.empty() || times.size() % j != 0 || num_poses != times.size()) {
     throw InvalidArgument(std::string(who) + ": poses and times must both hold N x " + std::to_string(j) +
-                          " values (one per joint per frame), N >= 1; got " + std::to_string(poses.size()) +
+                          " values (one per joint per frame), N >= 1; got " + std::to_string(num_poses) +
                           " and " + std::to_string(times.size()));
   }
   if (max_shift < 0) throw InvalidArgument(std::string(who) + ": max_shift must be >= 0 steps");
   if (!(shift_step >= 0.0) || !std::isfinite(shift_step)) {
     throw InvalidArgument(std::string(who) + ": shift_step must be a finite number of seconds >= 0");
   }
+}
+
+void Motion::ForEachShiftedAngles(const char* who, const std::vector<Quat>& poses,
+                                  const std::vector<double>& times, int max_shift, int num_threads,
+                                  double shift_step,
+                                  const std::function<void(size_t, const double*)>& take) const {
+  const size_t j = num_joints();
   const int last = num_frames() - 1;
   // Per pair of neighbouring frames (f, f + 1) and joint: the short arc's angle
-  // Omega (half the rotation angle) and the sign that puts f + 1 on it.
-  std::vector<double> omega(static_cast<size_t>(std::max(last, 0)) * j), flip(omega.size());
+  // Omega (half the rotation angle), 1 / sin Omega and the sign that puts f + 1 on it.
+  const size_t pairs = static_cast<size_t>(std::max(last, 0)) * j;
+  std::vector<double> omega(pairs), inverse_sine(pairs), flip(pairs);
   for (int f = 0; f < last; ++f) {
     for (size_t k = 0; k < j; ++k) {
       const double c = glm::dot(rotation(f, k), rotation(f + 1, k));
-      flip[f * j + k] = c < 0.0 ? -1.0 : 1.0;
-      omega[f * j + k] = std::acos(std::min(std::abs(c), 1.0));
+      const size_t i = f * j + k;
+      flip[i] = c < 0.0 ? -1.0 : 1.0;
+      omega[i] = std::acos(std::min(std::abs(c), 1.0));
+      inverse_sine[i] = omega[i] < 1e-9 ? 0.0 : 1.0 / std::sin(omega[i]);  // (0: interpolated linearly)
     }
   }
-  const size_t n = times.size(), shifts = 2 * static_cast<size_t>(max_shift) + 1;
-  std::vector<double> out(shifts * n);
+  const size_t n = times.size();
+  const int shifts = 2 * max_shift + 1;
   const int frames = static_cast<int>(n / j);
   const double step = shift_step > 0.0 ? shift_step : frame_time_;
   const double end_time = duration();
   internal::ParallelForRanges(frames, num_threads, [&](int begin, int end) {
+    std::vector<double> buffer(7 * static_cast<size_t>(shifts));
+    double* a1 = buffer.data();
+    double *a2 = a1 + shifts, *da = a2 + shifts, *db = da + shifts, *inv = db + shifts;
+    double *direct = inv + shifts, *angles = direct + shifts;
     for (size_t e = static_cast<size_t>(begin) * j; e < static_cast<size_t>(end) * j; ++e) {
       const size_t k = e % j;
       int f0, f1;
       double u;
       Bracket(who, e, times[e], frame_time_, last, end_time, &f0, &f1, &u);  // (checks the time)
       const Quat& p = poses[e];
-      for (size_t s = 0; s < shifts; ++s) {
+      for (int s = 0; s < shifts; ++s) {
         const double t =
             std::min(std::max(times[e] + (static_cast<double>(s) - max_shift) * step, 0.0), end_time);
         const double x = std::min(t / frame_time_, static_cast<double>(last));
         const int g = std::min(static_cast<int>(std::floor(x)), last);
         const double v = x - g;
-        double c;
+        a1[s] = a2[s] = da[s] = db[s] = inv[s] = 0.0;
         if (g >= last || v == 0.0) {
-          c = glm::dot(p, rotation(g, k));
-        } else {
-          // <p, slerp(a, b, v)> = (sin((1 - v) W) <p, a> + sin(v W) <p, +-b>) / sin W.
-          const size_t pair = static_cast<size_t>(g) * j + k;
-          const double w = omega[pair];
-          const double da = glm::dot(p, rotation(g, k));
-          const double db = flip[pair] * glm::dot(p, rotation(g + 1, k));
-          c = w < 1e-9 ? (1.0 - v) * da + v * db
-                       : (std::sin((1.0 - v) * w) * da + std::sin(v * w) * db) / std::sin(w);
+          direct[s] = glm::dot(p, rotation(g, k));
+          continue;
         }
-        out[s * n + e] = 2.0 * std::acos(std::min(std::abs(c), 1.0));
+        const size_t pair = static_cast<size_t>(g) * j + k;
+        const double a = glm::dot(p, rotation(g, k)), b = flip[pair] * glm::dot(p, rotation(g + 1, k));
+        if (inverse_sine[pair] == 0.0) {
+          direct[s] = (1.0 - v) * a + v * b;  // W ~ 0: linear
+          continue;
+        }
+        direct[s] = 0.0;
+        da[s] = a;
+        db[s] = b;
+        inv[s] = inverse_sine[pair];
+        a1[s] = (1.0 - v) * omega[pair];
+        a2[s] = v * omega[pair];
       }
+      ArcAngles(shifts, a1, a2, da, db, inv, direct, angles);
+      take(e, angles);
+    }
+  });
+}
+
+std::vector<double> Motion::ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
+                                          int max_shift, int num_threads, double shift_step) const {
+  const char* who = "Motion::ShiftedAngles";
+  CheckShiftArguments(who, poses.size(), times, max_shift, shift_step);
+  const size_t n = times.size();
+  std::vector<double> out((2 * static_cast<size_t>(max_shift) + 1) * n);
+  ForEachShiftedAngles(who, poses, times, max_shift, num_threads, shift_step, [&](size_t e, const double* a) {
+    for (int s = 0; s <= 2 * max_shift; ++s) out[s * n + e] = a[s];
+  });
+  return out;
+}
+
+std::vector<double> Motion::ShiftedPriorCosts(const std::vector<Quat>& poses,
+                                              const std::vector<double>& times, int max_shift,
+                                              const std::vector<int>& groups, int num_groups,
+                                              double robust_angle, int num_threads, double shift_step) const {
+  const char* who = "Motion::ShiftedPriorCosts";
+  CheckShiftArguments(who, poses.size(), times, max_shift, shift_step);
+  const size_t j = num_joints();
+  if (groups.size() != j || num_groups < 0) {
+    throw InvalidArgument(std::string(who) + ": groups must hold one entry per joint (" + std::to_string(j) +
+                          "), got " + std::to_string(groups.size()) + "; num_groups must be >= 0");
+  }
+  for (size_t k = 0; k < j; ++k) {
+    if (groups[k] < -1 || groups[k] >= num_groups) {
+      throw InvalidArgument(std::string(who) + ": groups[" + std::to_string(k) +
+                            "] = " + std::to_string(groups[k]) + " is not a group 0.." +
+                            std::to_string(num_groups - 1) + " or -1 (left out)");
+    }
+  }
+  if (!(robust_angle >= 0.0)) {
+    throw InvalidArgument(std::string(who) + ": robust_angle must be a number of radians >= 0 (inf: a^2)");
+  }
+  const size_t frames = times.size() / j;
+  const int shifts = 2 * max_shift + 1;
+  std::vector<double> out(static_cast<size_t>(num_groups) * shifts * frames, 0.0);
+  const double c = robust_angle;
+  // Each frame is one thread's: its joints add to its entries in joint order.
+  ForEachShiftedAngles(who, poses, times, max_shift, num_threads, shift_step, [&](size_t e, const double* a) {
+    const int g = groups[e % j];
+    if (g < 0) return;
+    double* row = &out[static_cast<size_t>(g) * shifts * frames + e / j];
+    for (int s = 0; s < shifts; ++s) {
+      // The clip solve's prior Huber: a^2 up to c, 2 c a - c^2 beyond (m (2 a - m), m = min(a, c)).
+      const double m = std::min(a[s], c);
+      row[static_cast<size_t>(s) * frames] += c > 0.0 ? (2.0 * a[s] - m) * m : a[s] * a[s];
     }
   });
   return out;

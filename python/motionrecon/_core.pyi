@@ -201,6 +201,10 @@ class Motion:
         """
         (2 max_shift + 1, N, J): the full angle (radians) between joint j of poses' frame i and this motion's joint j at times[i, j] + s * shift_step (0: frame_time; clamped to the clip, sampled as sample_per_joint), s = -max_shift .. max_shift; num_threads 0: every core.
         """
+    def shifted_prior_costs(self, poses: Motion, times: typing.Any, max_shift: typing.SupportsInt | typing.SupportsIndex, groups: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], num_groups: typing.SupportsInt | typing.SupportsIndex, robust_angle: typing.SupportsFloat | typing.SupportsIndex, num_threads: typing.SupportsInt | typing.SupportsIndex = 1, shift_step: typing.SupportsFloat | typing.SupportsIndex = 0.0) -> numpy.typing.NDArray[numpy.float64]:
+        """
+        (num_groups, 2 max_shift + 1, N): per group g, shift s and pose frame i, the sum over the joints j with groups[j] == g of the Huber (a^2 up to robust_angle, 2 c a - c^2 beyond; robust_angle 0: a^2) of shifted_angles' angle a; groups[j] = -1 leaves joint j out. The timewarp refinement's prior cost of every shift at once.
+        """
     def slice(self, begin: typing.SupportsInt | typing.SupportsIndex, end: typing.SupportsInt | typing.SupportsIndex) -> Motion:
         """
         Frames [begin, end) as a new motion with the same frame time.

@@ -75,18 +75,6 @@ class RetimeOptions:
                 raise bad(name, "must be a finite number of seconds (per second) > 0")
 
 
-def _huber(a: np.ndarray, c: float) -> np.ndarray:
-    """a^2 up to c, 2 c a - c^2 beyond (the clip solve's prior); in place on ``a``. With
-    m = min(a, c) both are m (2 a - m)."""
-    if not c > 0:
-        return np.square(a, out=a)
-    m = np.minimum(a, c)
-    a *= 2.0
-    a -= m
-    a *= m
-    return a
-
-
 def _best_path(cost: np.ndarray, allowed: np.ndarray, steps: np.ndarray, trans: np.ndarray) -> np.ndarray:
     """Viterbi over states, for G problems at once: cost (G, S, F); transitions by ``steps``
     (state index changes, -h..h) costing ``trans``; ``allowed`` (G, F, 2h + 1) masks the steps
@@ -122,12 +110,13 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     shifts = np.arange(-n, n + 1) * h
     joint_times = warp.joint_times(times)  # (F, J)
     names = list(warp.knots)
-    # (J, G): which group's cost a joint adds to; the root's orientation is the camera's gauge.
-    member = np.array([[g == name for name in names] for g in warp.joint_map], dtype=np.float64)
-    member[0] = 0.0
+    # Which group's cost a joint adds to (-1: none); the root's orientation is the camera's gauge.
+    groups = [names.index(g) if g in names else -1 for g in warp.joint_map]
+    groups[0] = -1
     poses = _core.Motion(reference.skeleton, dt, np.zeros((f, 3)), np.asarray(rotations, dtype=np.float64))
-    angles = reference.shifted_angles(poses, joint_times, n, num_threads, h)  # (S, F, J)
-    costs = np.moveaxis(_huber(angles, robust_angle) @ member, 2, 0) / prior_sigma ** 2  # (G, S, F)
+    # (G, S, F): the prior's Huber of every joint's angle to its shifted reference, per group.
+    costs = reference.shifted_prior_costs(poses, joint_times, n, groups, len(names), robust_angle,
+                                          num_threads, h) / prior_sigma ** 2
     half = int(math.floor(options.max_rate * dt / h + 1e-9))
     steps = np.arange(-half, half + 1)
     trans = (steps * h / dt / options.rate_sigma) ** 2

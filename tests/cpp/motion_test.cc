@@ -147,6 +147,58 @@ TEST_F(MotionTest, ShiftedAnglesAreTheAnglesToTheShiftedSamples) {
   EXPECT_THROW(clip_->ShiftedAngles(poses, outside, n), InvalidArgument);
 }
 
+TEST_F(MotionTest, ShiftedPriorCostsSumTheHuberOfTheAnglesPerGroup) {
+  const int nj = clip_->num_joints();
+  const double dt = clip_->frame_time();
+  const int last = clip_->num_frames() - 1;
+  std::vector<Quat> poses;
+  std::vector<double> times;
+  const double at[] = {0.0, 5.5, 20.25, last - 0.5};
+  const int frames = 4;
+  for (int i = 0; i < frames; ++i) {
+    for (int j = 0; j < nj; ++j) {
+      poses.push_back(clip_->rotation((11 * i + 5) % (last + 1), j));
+      times.push_back(std::min((at[i] + j / 7.0) * dt, clip_->duration()));
+    }
+  }
+  // Two groups in a pattern, the root and every fifth joint left out.
+  std::vector<int> groups(nj);
+  for (int j = 0; j < nj; ++j) groups[j] = (j == 0 || j % 5 == 0) ? -1 : j % 2;
+  const int n = 3, shifts = 2 * n + 1;
+  const std::vector<double> angles = clip_->ShiftedAngles(poses, times, n, 1, 0.6 * dt);
+  for (double c : {0.0, 0.1, std::numeric_limits<double>::infinity()}) {
+    const std::vector<double> got = clip_->ShiftedPriorCosts(poses, times, n, groups, 2, c, 1, 0.6 * dt);
+    ASSERT_EQ(got.size(), static_cast<size_t>(2 * shifts * frames));
+    int beyond = 0;
+    for (int g = 0; g < 2; ++g) {
+      for (int s = 0; s < shifts; ++s) {
+        for (int i = 0; i < frames; ++i) {
+          double want = 0.0;
+          for (int j = 0; j < nj; ++j) {
+            if (groups[j] != g) continue;
+            const double a = angles[(static_cast<size_t>(s) * frames + i) * nj + j];
+            beyond += c > 0.0 && a > c;
+            want += (c > 0.0 && a > c) ? 2.0 * c * a - c * c : a * a;  // (inf: a^2)
+          }
+          EXPECT_NEAR(got[(static_cast<size_t>(g) * shifts + s) * frames + i], want, 1e-12 * (1.0 + want))
+              << g << " " << s << " " << i << " " << c;
+        }
+      }
+    }
+    if (c == 0.1) EXPECT_GT(beyond, 10);  // both sides of the Huber's corner are tried
+    EXPECT_EQ(clip_->ShiftedPriorCosts(poses, times, n, groups, 2, c, 2, 0.6 * dt), got);  // threads
+  }
+  std::vector<int> bad(groups);
+  bad[3] = 2;
+  EXPECT_THROW(clip_->ShiftedPriorCosts(poses, times, n, bad, 2, 0.1), InvalidArgument);
+  bad[3] = -2;
+  EXPECT_THROW(clip_->ShiftedPriorCosts(poses, times, n, bad, 2, 0.1), InvalidArgument);
+  EXPECT_THROW(clip_->ShiftedPriorCosts(poses, times, n, std::vector<int>(nj - 1, 0), 2, 0.1),
+               InvalidArgument);
+  EXPECT_THROW(clip_->ShiftedPriorCosts(poses, times, n, groups, 2, -0.1), InvalidArgument);
+  EXPECT_THROW(clip_->ShiftedPriorCosts(poses, times, -1, groups, 2, 0.1), InvalidArgument);
+}
+
 TEST_F(MotionTest, ResampleCountsFramesOverTheDuration) {
   const Motion r = clip_->Resample(30.0);
   EXPECT_EQ(r.num_frames(), static_cast<int>(std::floor(clip_->duration() * 30.0 + 1e-9)) + 1);

@@ -26,6 +26,26 @@ def kick():
     return reference, rk, vk, warp
 
 
+def test_shifted_prior_costs_are_the_huber_of_the_shifted_angles_per_group(kick) -> None:
+    reference = kick[0]
+    rng = np.random.default_rng(2)
+    f, j = 6, reference.skeleton.num_joints
+    poses = _core.Motion(reference.skeleton, 0.04, np.zeros((f, 3)),
+                         reference.rotations[rng.integers(0, reference.num_frames, f)])
+    times = rng.uniform(0.0, reference.duration, size=(f, j))
+    groups = rng.integers(-1, 3, size=j)
+    angles = reference.shifted_angles(poses, times, 5, 1, 0.01)  # (S, F, J)
+    c = 0.1
+    huber = np.where(angles <= c, angles ** 2, 2 * c * angles - c * c)
+    want = np.stack([huber[:, :, groups == g].sum(axis=2) for g in range(3)])  # (G, S, F)
+    got = reference.shifted_prior_costs(poses, times, 5, groups.tolist(), 3, c, 2, 0.01)
+    assert got.shape == (3, 11, f)
+    assert np.any(angles > c) and np.any(angles < c)
+    np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-15)
+    with pytest.raises(mr.InvalidArgumentError, match="groups"):
+        reference.shifted_prior_costs(poses, times, 5, groups.tolist()[:-1], 3, c)
+
+
 def test_best_path_is_the_cheapest_path() -> None:
     rng = np.random.default_rng(4)
     steps = np.array([-1, 0, 1])

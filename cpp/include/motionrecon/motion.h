@@ -7,6 +7,8 @@
 // f * num_joints + j. A Motion is a value type; all methods are const.
 #pragma once
 
+#include <cstddef>
+#include <functional>
 #include <vector>
 
 #include "motionrecon/rotation.h"
@@ -68,6 +70,18 @@ class Motion {
   std::vector<double> ShiftedAngles(const std::vector<Quat>& poses, const std::vector<double>& times,
                                     int max_shift, int num_threads = 1, double shift_step = 0.0) const;
 
+  // The timewarp refinement's prior cost of every shift (python/motionrecon/retime.py), summed
+  // per group of joints: element (g * (2 max_shift + 1) + s + max_shift) * N + i is the sum
+  // over the joints j with groups[j] == g of rho(ShiftedAngles' angle of pose i, joint j,
+  // shift s), rho the Huber a^2 up to robust_angle and 2 c a - c^2 beyond (robust_angle 0:
+  // a^2, and so is inf). groups[j] = -1 leaves joint j out; 0 <= groups[j] < num_groups. Throws as
+  // ShiftedAngles does, and for groups of the wrong size or out of range. The result does
+  // not depend on num_threads.
+  std::vector<double> ShiftedPriorCosts(const std::vector<Quat>& poses, const std::vector<double>& times,
+                                        int max_shift, const std::vector<int>& groups, int num_groups,
+                                        double robust_angle, int num_threads = 1,
+                                        double shift_step = 0.0) const;
+
   // The motion resampled at `fps` frames per second over [0, duration()]:
   // frames at n / fps for n = 0 .. floor(duration * fps + 1e-9); at most 1e8 frames.
   Motion Resample(double fps) const;
@@ -80,6 +94,13 @@ class Motion {
   struct Trusted {};
   Motion(Trusted, SkeletonPtr skeleton, double frame_time, std::vector<Vec3> root_positions,
          std::vector<Quat> rotations);
+  // ShiftedAngles' checks, and its angles: take(e, angles) for every pose e, the 2 max_shift
+  // + 1 shifts' angles in order (called from num_threads threads, each pose once).
+  void CheckShiftArguments(const char* who, size_t num_poses, const std::vector<double>& times, int max_shift,
+                           double shift_step) const;
+  void ForEachShiftedAngles(const char* who, const std::vector<Quat>& poses, const std::vector<double>& times,
+                            int max_shift, int num_threads, double shift_step,
+                            const std::function<void(size_t, const double*)>& take) const;
 
   SkeletonPtr skeleton_;
   double frame_time_;
