@@ -120,9 +120,9 @@ def _resolved_threads(num_threads: object) -> int:
     return n if n > 0 else (os.cpu_count() or 1)
 
 
-def _side_by_side(first, second, name: str = "motionrecon-second-pass") -> None:
-    """first() here and second() on another thread (named ``name``); the first error of either
-    is raised."""
+def _side_by_side(first, second) -> None:
+    """first() here and second() on another thread (motionrecon-second-pass); the first error
+    of either is raised."""
     errors: list[BaseException] = []
 
     def run_second() -> None:
@@ -131,7 +131,7 @@ def _side_by_side(first, second, name: str = "motionrecon-second-pass") -> None:
         except BaseException as e:  # re-raised in the caller's thread below
             errors.append(e)
 
-    other = threading.Thread(target=run_second, name=name)
+    other = threading.Thread(target=run_second, name="motionrecon-second-pass")
     # The other thread runs in the core; the interpreter must never unwind or shut down under
     # it (its return into Python then aborts the process). So signals are held while it starts
     # and while it is joined, and a signal's exception (Ctrl-C: KeyboardInterrupt), which Python

@@ -21,8 +21,6 @@ from .clip import (
     ClipContact,
     ClipSolution,
     Faults,
-    _resolved_threads,
-    _side_by_side,
     choose_branches,
     find_faults,
     predicted_features,
@@ -443,70 +441,47 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                 _core.Motion(solve_skeleton, 1.0, zeros, warped_video.rotations[clip_frames]))
         timings["clip"] = time.perf_counter() - t
     solved_times = video_times[clip_frames]
-    # Table 2's original and timewarped rows (eq. 13, each frame with its best camera) need
-    # only the final focal length: with threads to spare their fits run beside the smoothing
-    # and the root stage (mostly Python, on one core), on one thread; the reconstructed row
-    # follows the root stage.
-    original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
-    original = ref.sample(np.minimum(original_times, ref.duration))[1]
-    early_rows = {"original": original, "timewarped": warped_video.rotations}
-    early_starts = {"timewarped": sol.initial_cameras}
-    beside = _resolved_threads(options.num_threads) > 1
-    rows: dict = {}
-    motion: _core.Motion | None = None
-    root_info: dict = {}
-
-    def smooth_and_root() -> None:
-        nonlocal motion, root_info
-        t = time.perf_counter()
-        try:
-            smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
-                                                     options.knot_spacing / features.fps)
-        except InvalidArgumentError as e:
-            raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video "
-                                       f"frames at {features.fps:g} fps: {e}") from None
-        if clip is not None and clip.contacts:
-            # The root's world path of the clip solve, as a displacement of the timewarped
-            # reference's path (its detail between video frames stays), carried to the output
-            # rate.
-            shift = clip.root_positions - warped_video.root_positions[clip_frames]
-            spacing = (float(solved_times[1] - solved_times[0]) if len(solved_times) > 1
-                       else 1.0 / features.fps)
-            spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
-            roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
-            smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
-        timings["smooth"] = time.perf_counter() - t
-
-        t = time.perf_counter()
-        root_info = {}
-        motion = smoothed
-        if options.root == "contacts":
-            feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
-            legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
-            # Flights need every foot marked: an unmarked foot may be on the ground.
-            root_options = options.root_options
-            if not all(f in contacts for f in options.feet):
-                root_options = replace(root_options, flight=False)
-            # With the whole-clip solve the feet are planted at the video frames already; the
-            # root stage's shift and stance-leg IK then only mend what the interpolation to the
-            # output rate leaves between them (measured on the quick accuracy pairings: MPJPE
-            # unchanged to 0.1 mm, foot skating 2.1 -> 0.1 mm per output frame).
-            planted = None
-            if clip is not None and clip.contacts:
-                planted = {(c.foot, c.interval): (c.point, clip.anchors[i])
-                           for i, c in enumerate(clip.contacts)}
-            motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options,
-                                              planted)
-        timings["root"] = time.perf_counter() - t
-
-    if beside:
-        _side_by_side(smooth_and_root, lambda: rows.update(
-            fit_error(solve_skeleton, early_rows, features, focal, 1, starts=early_starts)),
-            "motionrecon-table-rows")
-    else:
-        smooth_and_root()
 
     t = time.perf_counter()
+    try:
+        smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
+                                                 options.knot_spacing / features.fps)
+    except InvalidArgumentError as e:
+        raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames "
+                                   f"at {features.fps:g} fps: {e}") from None
+    if clip is not None and clip.contacts:
+        # The root's world path of the clip solve, as a displacement of the timewarped
+        # reference's path (its detail between video frames stays), carried to the output rate.
+        shift = clip.root_positions - warped_video.root_positions[clip_frames]
+        spacing = float(solved_times[1] - solved_times[0]) if len(solved_times) > 1 else 1.0 / features.fps
+        spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
+        roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
+        smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
+    timings["smooth"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    root_info: dict = {}
+    motion = smoothed
+    if options.root == "contacts":
+        feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
+        legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
+        # Flights need every foot marked: an unmarked foot may be on the ground.
+        root_options = options.root_options
+        if not all(f in contacts for f in options.feet):
+            root_options = replace(root_options, flight=False)
+        # With the whole-clip solve the feet are planted at the video frames already; the
+        # root stage's shift and stance-leg IK then only mend what the interpolation to the
+        # output rate leaves between them (measured on the quick accuracy pairings: MPJPE
+        # unchanged to 0.1 mm, foot skating 2.1 -> 0.1 mm per output frame).
+        planted = None
+        if clip is not None and clip.contacts:
+            planted = {(c.foot, c.interval): (c.point, clip.anchors[i]) for i, c in enumerate(clip.contacts)}
+        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options, planted)
+    timings["root"] = time.perf_counter() - t
+
+    t = time.perf_counter()
+    original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
+    original = ref.sample(np.minimum(original_times, ref.duration))[1]
     recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
     # the reconstructed one from the solved cameras; the original row needs its own start.
@@ -514,12 +489,9 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                                                   features.num_frames)
     solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
-    if beside:
-        rows.update(fit_error(solve_skeleton, {"reconstructed": recon_video}, features, focal,
-                              options.num_threads, starts={"reconstructed": solved}))
-    else:
-        rows = fit_error(solve_skeleton, {**early_rows, "reconstructed": recon_video}, features, focal,
-                         options.num_threads, starts={**early_starts, "reconstructed": solved})
+    rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
+                                "reconstructed": recon_video}, features, focal,
+                     options.num_threads, starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
     # A frame without features has nothing to fit: NaN, not a perfect 0.
     empty = ~np.any(features.confidences > 0, axis=1)
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}

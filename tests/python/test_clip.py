@@ -137,9 +137,8 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes one after the other, and Table 2's
-    # rows after the root stage (no Python thread started); 2 threads run them side by side;
-    # the reconstruction and its e(t) are the same.
+    # num_threads=1 runs the branch choice's two passes one after the other (no Python thread
+    # started); 2 threads run them side by side; the reconstruction is the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -160,13 +159,10 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    # The branch choice's second pass; the original and timewarped rows' fits.
-    assert started == ["motionrecon-second-pass", "motionrecon-table-rows"]
+    # The branch choice's second pass.
+    assert started == ["motionrecon-second-pass"]
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
-    assert list(one.errors) == list(two.errors) == ["original", "timewarped", "reconstructed"]
-    for name in one.errors:
-        np.testing.assert_array_equal(one.errors[name], two.errors[name])
 
 
 @pytest.fixture(scope="module")
