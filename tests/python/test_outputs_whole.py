@@ -139,12 +139,12 @@ def _reconstruct_killed(video: Path, out: Path, sig: int, delay: float) -> int:
     return proc.returncode
 
 
-def _run_time(video: Path, out: Path, runs: int = 3) -> float:
+def _run_time(video: Path, out: Path) -> float:
     """Seconds a whole reconstruct process takes here (the signals' moments are drawn within it):
     the fastest of three runs, since the first in a fresh tree (cold caches, bytecode compiled)
     can take long enough that every later, warm run ends before its drawn moment."""
     times = []
-    for _ in range(runs):
+    for _ in range(3):
         start = time.perf_counter()
         subprocess.run([sys.executable, "-m", "motionrecon", *_args(video, out)], check=True,
                        capture_output=True)
@@ -170,10 +170,6 @@ def test_interrupted_at_random_moments_one_whole_result_and_nothing_left(video, 
         seen.add(_whole(out))
         assert (out / "notes.txt").read_text() == "mine"
         assert _stray(tmp_path) == []
-        if rc == 0:
-            # Done before a moment drawn inside the timed run: the timing met a busier machine
-            # (another job's load that has gone since); the later moments from a new timing.
-            took = min(took, _run_time(video, tmp_path / "timed", runs=1))
     assert code in codes, codes  # most moments fall inside the work
 
 
