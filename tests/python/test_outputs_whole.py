@@ -129,9 +129,17 @@ def test_what_dead_runs_left_is_cleaned_and_a_moved_aside_result_put_back(tmp_pa
     assert _stray(tmp_path) == [mine.name]
 
 
+def _default_signals() -> None:
+    # A user's Ctrl-C and kill reach the command with their default handling; a test run started
+    # in the background of a non-interactive shell (`make test &`) ignores SIGINT, and so would
+    # its children (the command keeps an ignored SIGINT ignored, as a program run by nohup must).
+    for s in (signal.SIGINT, signal.SIGTERM):
+        signal.signal(s, signal.SIG_DFL)
+
+
 def _reconstruct_killed(video: Path, out: Path, sig: int, delay: float) -> int:
     proc = subprocess.Popen([sys.executable, "-m", "motionrecon", *_args(video, out)], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True)
+                            stderr=subprocess.PIPE, text=True, preexec_fn=_default_signals)
     time.sleep(delay)
     proc.send_signal(sig)
     _, err = proc.communicate(timeout=60)
