@@ -15,6 +15,7 @@
 #if defined(__GNUC__) && !defined(__clang__) && defined(__x86_64__) && defined(__GLIBC__) && \
     defined(__GLIBC_PREREQ)
 #if __GLIBC_PREREQ(2, 35)
+#define MR_VECTOR_MATHS 1
 extern "C" {
 #pragma omp declare simd notinbranch
 double acos(double) noexcept;
@@ -22,6 +23,13 @@ double acos(double) noexcept;
 double sin(double) noexcept;
 }
 #endif
+#endif
+// The loops that call them are marked for vectorising only where they can be (clang warns
+// about a marked loop it cannot vectorise).
+#if defined(MR_VECTOR_MATHS)
+#define MR_SIMD_MATHS _Pragma("omp simd")
+#else
+#define MR_SIMD_MATHS
 #endif
 
 namespace motionrecon {
@@ -159,12 +167,12 @@ namespace {
 MR_VECTOR_CLONES void ArcAngles(int n, const double* a1, const double* a2, const double* da, const double* db,
                                 const double* inverse_sine, const double* direct, double* out) {
   // <p, slerp(a, b, v)> = (sin((1 - v) W) <p, a> + sin(v W) <p, +-b>) / sin W.
-#pragma omp simd
+  MR_SIMD_MATHS
   for (int s = 0; s < n; ++s)
     out[s] = direct[s] + (::sin(a1[s]) * da[s] + ::sin(a2[s]) * db[s]) * inverse_sine[s];
 #pragma omp simd
   for (int s = 0; s < n; ++s) out[s] = std::min(std::abs(out[s]), 1.0);
-#pragma omp simd
+  MR_SIMD_MATHS
   for (int s = 0; s < n; ++s) out[s] = 2.0 * ::acos(out[s]);
 }
 
