@@ -243,7 +243,6 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     paths to record in report.json instead of the ones read (real path -> path to show, a
     folder's entries included). Returns (the Reconstruction, the paths written, the
     automatic choice of the reference or None)."""
-    from .align import align_reference
     from .errors import InvalidArgumentError
     from .features import load_features, load_joint_map
     from .keytimes import clip_part
@@ -294,6 +293,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         features, cut = _cut(load_features(features_path, reference.skeleton, joint_map, profile), args)
         if keytimes_path is None:
             # No video keytimes: the video's part of the reference and its keytimes, found.
+            from .align import align_reference
+
             alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads,
                                         profile=profile)
             reference, ref_keys, first = alignment.reference_part(reference)
