@@ -170,8 +170,7 @@ MR_VECTOR_CLONES void ArcAngles(int n, const double* a1, const double* a2, const
   MR_SIMD_MATHS
   for (int s = 0; s < n; ++s)
     out[s] = direct[s] + (::sin(a1[s]) * da[s] + ::sin(a2[s]) * db[s]) * inverse_sine[s];
-#pragma omp simd
-  for (int s = 0; s < n; ++s) out[s] = std::min(std::abs(out[s]), 1.0);
+  for (int s = 0; s < n; ++s) out[s] = std::min(std::abs(out[s]), 1.0);  // (vectorised as it is)
   MR_SIMD_MATHS
   for (int s = 0; s < n; ++s) out[s] = 2.0 * ::acos(out[s]);
 }
