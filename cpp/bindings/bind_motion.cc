@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <string>
 #include <vector>
 
 #include "motionrecon/motion.h"
@@ -14,6 +15,19 @@ namespace motionrecon::bindings {
 namespace {
 
 std::shared_ptr<Skeleton> Mutable(const SkeletonPtr& s) { return std::const_pointer_cast<Skeleton>(s); }
+
+// The per-joint times of poses (N, J) compared with the motion mo, checked (shifted_angles and
+// shifted_prior_costs).
+std::vector<double> PoseTimes(const char* who, const Motion& mo, const Motion& poses,
+                              const py::object& times) {
+  if (poses.num_joints() != mo.num_joints()) {
+    throw InvalidArgument(std::string(who) + ": poses have " + std::to_string(poses.num_joints()) +
+                          " joints, the motion " + std::to_string(mo.num_joints()));
+  }
+  Array t =
+      AsArray(times, "times", {poses.num_frames(), mo.num_joints()}, "seconds per pose frame and joint");
+  return std::vector<double>(t.data(), t.data() + t.size());
+}
 
 }  // namespace
 
@@ -88,22 +102,12 @@ A Motion is immutable: the array properties return copies.)doc")
           "shifted_angles",
           [](const Motion& mo, const Motion& poses, const py::object& times_obj, int max_shift,
              int num_threads, double shift_step) {
-            if (poses.num_joints() != mo.num_joints()) {
-              throw InvalidArgument("shifted_angles: poses have " + std::to_string(poses.num_joints()) +
-                                    " joints, the motion " + std::to_string(mo.num_joints()));
-            }
-            Array t = AsArray(times_obj, "times", {poses.num_frames(), mo.num_joints()},
-                              "seconds per pose frame and joint");
-            std::vector<double> times(t.data(), t.data() + t.size());
+            const std::vector<double> times = PoseTimes("shifted_angles", mo, poses, times_obj);
             std::vector<double> angles = [&] {
               py::gil_scoped_release release;
               return mo.ShiftedAngles(poses.rotations(), times, max_shift, num_threads, shift_step);
             }();
-            Array out({static_cast<py::ssize_t>(2 * max_shift + 1),
-                       static_cast<py::ssize_t>(poses.num_frames()),
-                       static_cast<py::ssize_t>(mo.num_joints())});
-            std::copy(angles.begin(), angles.end(), out.mutable_data());
-            return out;
+            return DoublesToArray(angles, {2 * max_shift + 1, poses.num_frames(), mo.num_joints()});
           },
           py::arg("poses"), py::arg("times"), py::arg("max_shift"), py::arg("num_threads") = 1,
           py::arg("shift_step") = 0.0,
@@ -115,31 +119,20 @@ A Motion is immutable: the array properties return copies.)doc")
           [](const Motion& mo, const Motion& poses, const py::object& times_obj, int max_shift,
              const std::vector<int>& groups, int num_groups, double robust_angle, int num_threads,
              double shift_step) {
-            if (poses.num_joints() != mo.num_joints()) {
-              throw InvalidArgument("shifted_prior_costs: poses have " + std::to_string(poses.num_joints()) +
-                                    " joints, the motion " + std::to_string(mo.num_joints()));
-            }
-            Array t = AsArray(times_obj, "times", {poses.num_frames(), mo.num_joints()},
-                              "seconds per pose frame and joint");
-            std::vector<double> times(t.data(), t.data() + t.size());
+            const std::vector<double> times = PoseTimes("shifted_prior_costs", mo, poses, times_obj);
             std::vector<double> costs = [&] {
               py::gil_scoped_release release;
               return mo.ShiftedPriorCosts(poses.rotations(), times, max_shift, groups, num_groups,
                                           robust_angle, num_threads, shift_step);
             }();
-            Array out({static_cast<py::ssize_t>(num_groups), static_cast<py::ssize_t>(2 * max_shift + 1),
-                       static_cast<py::ssize_t>(poses.num_frames())});
-            std::copy(costs.begin(), costs.end(), out.mutable_data());
-            return out;
+            return DoublesToArray(costs, {num_groups, 2 * max_shift + 1, poses.num_frames()});
           },
           py::arg("poses"), py::arg("times"), py::arg("max_shift"), py::arg("groups"), py::arg("num_groups"),
           py::arg("robust_angle"), py::arg("num_threads") = 1, py::arg("shift_step") = 0.0,
-          "(num_groups, 2 max_shift + 1, N): per group g, shift s and pose frame i, the sum over the joints "
-          "j "
-          "with groups[j] == g of the Huber (a^2 up to robust_angle, 2 c a - c^2 beyond; robust_angle 0: "
-          "a^2) "
-          "of shifted_angles' angle a; groups[j] = -1 leaves joint j out. The timewarp refinement's prior "
-          "cost of every shift at once.")
+          "(num_groups, 2 max_shift + 1, N): per group g, shift s and pose frame i, the sum over the "
+          "joints j with groups[j] == g of the Huber (a^2 up to robust_angle, 2 c a - c^2 beyond; "
+          "robust_angle 0: a^2) of shifted_angles' angle a; groups[j] = -1 leaves joint j out. The "
+          "timewarp refinement's prior cost of every shift at once.")
       .def(
           "resample",
           [](const Motion& mo, double fps) {

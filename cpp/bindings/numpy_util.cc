@@ -1,6 +1,8 @@
 #include "numpy_util.h"
 
+#include <algorithm>
 #include <sstream>
+#include <utility>
 
 namespace motionrecon::bindings {
 
@@ -114,6 +116,12 @@ std::vector<Vec3> ToVec3s(const Array& a) {
   const double* p = a.data();
   for (size_t i = 0; i < v.size(); ++i) v[i] = Vec3(p[3 * i], p[3 * i + 1], p[3 * i + 2]);
   return v;
+}
+
+Array DoublesToArray(const std::vector<double>& values, std::vector<py::ssize_t> shape) {
+  Array out(std::move(shape));
+  std::copy(values.begin(), values.end(), out.mutable_data());
+  return out;
 }
 
 Array QuatsToArray(const Quat* q, size_t n, std::vector<py::ssize_t> shape) {

@@ -99,5 +99,7 @@ std::vector<Vec3> ToVec3s(const Array& a);
 // New numpy arrays with the given shape, filled from the data.
 Array QuatsToArray(const Quat* q, size_t n, std::vector<py::ssize_t> shape);
 Array Vec3sToArray(const Vec3* v, size_t n, std::vector<py::ssize_t> shape);
+// (values.size() must be the shape's product.)
+Array DoublesToArray(const std::vector<double>& values, std::vector<py::ssize_t> shape);
 
 }  // namespace motionrecon::bindings
