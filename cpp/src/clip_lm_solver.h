@@ -64,11 +64,10 @@ class ClipLmSolver {
   };
 
   // Runs fn(begin, end) over [0, n) in contiguous ranges on the process's pool: at most
-  // one thread per 16 frames (below that a section is too short to share). The ranges (4 per
-  // thread, of 4 frames or more) are claimed in turn, so that a thread that joins late or
-  // runs slower takes fewer (with one range per thread the caller waited for its helper
-  // ~10% of a 51-frame solve on 2 threads). Every frame's result is its own: the split
-  // changes nothing.
+  // one thread per 16 frames (below that a section is too short to share), chunks of 4
+  // frames or more claimed in turn (ParallelForChunks: on 2 threads, one range each had the
+  // caller wait ~10% of a 51-frame solve for its helper). Every frame's result is its own:
+  // the split changes nothing.
   template <typename Fn>
   static void FrameRanges(int n, int threads, Fn fn) {
     threads = std::max(1, std::min(threads, n / 16));
@@ -76,9 +75,7 @@ class ClipLmSolver {
       fn(0, n);
       return;
     }
-    const int length = std::max(4, (n + 4 * threads - 1) / (4 * threads));
-    const int ranges = (n + length - 1) / length;
-    ParallelFor(ranges, threads, [&](int r) { fn(r * length, std::min(n, (r + 1) * length)); });
+    ParallelForChunks(n, threads, 4, fn);
   }
 
   // The elimination's order of unknown i of a frame (theta then y).

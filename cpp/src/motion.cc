@@ -215,11 +215,7 @@ void Motion::ForEachShiftedAngles(const char* who, const std::vector<Quat>& pose
   const int frames = static_cast<int>(n / j);
   const double step = shift_step > 0.0 ? shift_step : frame_time_;
   const double end_time = duration();
-  // Chunks of frames (4 per thread) claimed in turn: a thread that joins late takes fewer.
-  const int threads = internal::ResolveThreads(num_threads);
-  const int length = std::max(1, (frames + 4 * threads - 1) / (4 * threads));
-  internal::ParallelFor((frames + length - 1) / length, threads, [&](int chunk) {
-    const int begin = chunk * length, end = std::min(frames, begin + length);
+  internal::ParallelForChunks(frames, num_threads, 1, [&](int begin, int end) {
     std::vector<double> buffer(7 * static_cast<size_t>(shifts));
     double* a1 = buffer.data();
     double *a2 = a1 + shifts, *da = a2 + shifts, *db = da + shifts, *inv = db + shifts;

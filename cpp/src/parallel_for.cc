@@ -204,6 +204,15 @@ void ParallelForRanges(int count, int num_threads, const std::function<void(int,
   ParallelFor(used, used, [&](int r) { body(r * length, std::min(count, (r + 1) * length)); });
 }
 
+void ParallelForChunks(int count, int num_threads, int min_length,
+                       const std::function<void(int, int)>& body) {
+  if (count <= 0) return;
+  const int threads = ResolveThreads(num_threads);
+  const int length = std::max({1, min_length, (count + 4 * threads - 1) / (4 * threads)});
+  const int chunks = (count + length - 1) / length;
+  ParallelFor(chunks, threads, [&](int c) { body(c * length, std::min(count, (c + 1) * length)); });
+}
+
 int PoolWorkers() { return Pool::Get().Workers(); }
 
 }  // namespace motionrecon::internal

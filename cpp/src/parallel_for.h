@@ -37,6 +37,12 @@ void ParallelFor(int count, int num_threads, const std::function<void(int)>& bod
 // must not depend on the order in which indices are handed out.
 void ParallelForRanges(int count, int num_threads, const std::function<void(int, int)>& body);
 
+// Calls body(begin, end) on contiguous chunks that cover [0, count), about four per
+// thread and of at least `min_length` indices, handed out one at a time: a thread that
+// joins late or runs slower takes fewer (one range per thread made the caller wait for its
+// helper). For loops whose every index's work is its own.
+void ParallelForChunks(int count, int num_threads, int min_length, const std::function<void(int, int)>& body);
+
 // How many worker threads the pool has started so far (for tests).
 int PoolWorkers();
 

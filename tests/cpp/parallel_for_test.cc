@@ -100,6 +100,36 @@ TEST(ParallelForRanges, CoverTheRangeInOrderWithoutOverlap) {
   }
 }
 
+TEST(ParallelForChunks, CoverTheRangeInOrderInChunksOfTheLeastLength) {
+  for (int threads : {1, 2, 5}) {
+    for (int count : {1, 3, 4, 17, 100}) {
+      for (int min_length : {1, 4}) {
+        std::mutex m;
+        std::vector<std::pair<int, int>> chunks;
+        ParallelForChunks(count, threads, min_length, [&](int b, int e) {
+          std::lock_guard<std::mutex> lock(m);
+          chunks.push_back({b, e});
+        });
+        std::sort(chunks.begin(), chunks.end());
+        ASSERT_FALSE(chunks.empty());
+        EXPECT_LE(static_cast<int>(chunks.size()), 4 * threads);
+        EXPECT_EQ(chunks.front().first, 0);
+        EXPECT_EQ(chunks.back().second, count);
+        for (size_t c = 0; c < chunks.size(); ++c) {
+          EXPECT_LT(chunks[c].first, chunks[c].second);
+          if (c + 1 < chunks.size())
+            EXPECT_GE(chunks[c].second - chunks[c].first, min_length);  // (the last may be short)
+          if (c > 0) EXPECT_EQ(chunks[c].first, chunks[c - 1].second);
+        }
+      }
+    }
+  }
+  // More than one chunk a thread, so that the chunks are shared out as the threads come.
+  std::atomic<int> calls{0};
+  ParallelForChunks(100, 2, 1, [&](int, int) { ++calls; });
+  EXPECT_EQ(calls.load(), 8);
+}
+
 TEST(ParallelFor, WorksInAForkedChild) {
   std::atomic<int> n{0};
   ParallelFor(64, 2, [&](int) { ++n; });  // the parent's pool exists
