@@ -94,6 +94,10 @@ class ReconstructOptions:
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
         for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
+    warp_ends: the timewarp before the first keytime and after the last (build_timewarp's
+        ``ends``): "pace" (default), the reference runs at the marked part's pace and holds
+        its end pose where it has no more; "scale", the paper's Fig. 3b, the clips' ends map
+        onto each other (docs/keytimes.md: what each costs on the accuracy suites).
     clip_focal: with the focal length estimated and solve="clip", the whole-clip solves
         estimate it, 1/f one more of their unknowns (ClipSolverOptions.estimate_focal_length);
         the per-frame solves, a start, then use ``focal_start`` instead of their own search
@@ -136,6 +140,7 @@ class ReconstructOptions:
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
     check_coverage: bool = True
+    warp_ends: str = "pace"
     clip_focal: bool = True
     focal_start: float = 1.73
     focal_restart: float = 2.0
@@ -163,6 +168,8 @@ class ReconstructOptions:
             raise bad("strategy", f"must be 'joint' or 'alternating', got {self.strategy!r}")
         if self.solve not in ("clip", "frames"):
             raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
+        if self.warp_ends not in ("pace", "scale"):
+            raise bad("warp_ends", f"must be 'pace' or 'scale', got {self.warp_ends!r}")
         if not (self.clip_max_fps > 0):
             raise bad("clip_max_fps", f"must be > 0 frames per second, got {self.clip_max_fps}")
         if not (self.prior_robust_angle >= 0 and math.isfinite(self.prior_robust_angle)):
@@ -360,7 +367,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
             f"output frames, more than {MAX_OUTPUT_FRAMES}; choose a lower rate")
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
     warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
-                          options.check_coverage)
+                          options.check_coverage, options.warp_ends)
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
     contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
     if contacts and options.root_options.flight and not skeleton.segment_masses:

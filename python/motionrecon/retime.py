@@ -126,7 +126,9 @@ def refine_timewarp(reference: _core.Motion, warp: Timewarp, rotations: np.ndarr
     moved = bases[:, None, :] + shifts[None, :, None]  # (G, S, F)
     inside = (moved >= -1e-9) & (moved <= reference.duration + 1e-9)
     cost = np.where(inside, costs + 1e-6 * (shifts[None, :, None] / options.max_shift) ** 2, np.inf)
-    allowed = np.diff(bases, axis=1, prepend=bases[:, :1])[:, :, None] + steps * h > 1e-9  # (G, F, T)
+    # (Where the warp holds a pose, build_timewarp's held ends, the time may stand still.)
+    advance = np.diff(bases, axis=1, prepend=bases[:, :1])[:, :, None]
+    allowed = (advance + steps * h > 1e-9) | ((advance <= 1e-9) & (steps >= 0))  # (G, F, T)
     allowed[:, 0] = True
     out = shifts[_best_path(cost, allowed, steps, trans)].T  # (F, G)
     # The shifts are whole steps at the solve's frames: a cubic B-spline through them (knot

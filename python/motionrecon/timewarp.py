@@ -4,7 +4,11 @@ The reference clip ``[0, T_r]`` is put on the video's timeline ``[0, T_v]``: fir
 the video's duration (Fig. 3b), then, for every keytime group, bent piecewise linearly so
 that the group's reference keytimes land exactly on the video's (eq. 1, Figs. 3c-d). Both
 steps together are one piecewise-linear map per group through ``(0, 0)``, the keytime
-pairs ``(t_k, t̄_k)`` and ``(T_r, T_v)``. A group's map drives the joints it lists; joints of
+pairs ``(t_k, t̄_k)`` and ``(T_r, T_v)`` (``ends="scale"``). By default (``ends="pace"``,
+our change) the stretches before the first keytime and after the last run at the marked
+part's pace instead: a reference range and a video cut whose ends are not the same moment
+of the motion (the rule, not the exception) would otherwise play the reference's ends up to
+several times too fast or too slow. A group's map drives the joints it lists; joints of
 no group (and the root position, unless the root joint is in a group) follow the map
 through the keytimes of all groups together. The warped reference at video time ``t'``
 takes each joint from the reference at the inverse of its map (rotations by short-arc
@@ -34,10 +38,11 @@ _SAME_MOMENT = 0.05
 class Timewarp:
     """Piecewise-linear maps from reference time to video time, one per group plus the all-groups map.
 
-    ``knots[name] = (reference_knots, video_knots)``, both strictly increasing, from
-    ``(0, 0)`` to ``(reference_duration, video_duration)`` (a warp refined by
-    motionrecon.retime: video knots strictly increasing over ``[0, video_duration]``, reference
-    knots non-decreasing inside ``[0, reference_duration]``); ``None`` names the all-groups map
+    ``knots[name] = (reference_knots, video_knots)``: video knots strictly increasing over
+    ``[0, video_duration]``, reference knots inside ``[0, reference_duration]``, increasing
+    except where the map holds a pose (an end the reference has no more for; a warp refined
+    by motionrecon.retime anywhere); with ``ends="scale"`` from ``(0, 0)`` to
+    ``(reference_duration, video_duration)``, strictly increasing; ``None`` names the all-groups map
     (absent when every joint follows a group and the groups' keytimes admit none).
     ``joint_map[j]`` is the name of the map joint ``j`` follows (``None``: the all-groups map).
     """
@@ -81,18 +86,40 @@ class Timewarp:
         return reference.sample_per_joint(self.joint_times(video_times), frame_time)
 
 
+def _end_knots(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
+               pace: float | None) -> tuple[list, list, list, list]:
+    """(reference, video) knots before the first keytime and after the last. ``pace`` None:
+    the clips' ends (Fig. 3b). Else from each outer keytime at ``pace`` reference seconds per
+    video second, as far as the reference goes; where it ends first, its end pose is held."""
+    if pace is None or not len(ref):
+        return [0.0], [0.0], [tr], [tv]
+    if ref[0] >= pace * vid[0]:
+        head_r, head_v = [ref[0] - pace * vid[0]], [0.0]
+    else:  # the reference starts later than the video: its first pose until then
+        head_r, head_v = [0.0, 0.0], [0.0, vid[0] - ref[0] / pace]
+    if tr - ref[-1] >= pace * (tv - vid[-1]):
+        tail_r, tail_v = [ref[-1] + pace * (tv - vid[-1])], [tv]
+    else:  # the reference ends sooner than the video: its last pose from then
+        tail_r, tail_v = [tr, tr], [vid[-1] + (tr - ref[-1]) / pace, tv]
+    return head_r, head_v, tail_r, tail_v
+
+
 def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
-                 where: str) -> tuple[np.ndarray, np.ndarray]:
-    # Knots: both clips' starts, the keytime pairs, both clips' ends. A keytime at a clip's
-    # start or end on both sides coincides with that end point and is kept once.
-    r = [0.0] + list(ref) + [tr]
-    v = [0.0] + list(vid) + [tv]
+                 where: str, pace: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+    # Knots: the ends (_end_knots) and the keytime pairs. A keytime at an end on both sides
+    # coincides with that end's knot and is kept once; a held end keeps the reference time.
+    head_r, head_v, tail_r, tail_v = _end_knots(ref, vid, tr, tv, pace)
+    r = head_r + list(ref) + tail_r
+    v = head_v + list(vid) + tail_v
+    held = {1} if len(head_r) == 2 else set()
+    if len(tail_r) == 2:
+        held.add(len(r) - 1)
     keep_r, keep_v = [r[0]], [v[0]]
     for k in range(1, len(r)):
         dr, dv = r[k] - keep_r[-1], v[k] - keep_v[-1]
         if abs(dr) <= 1e-9 and abs(dv) <= 1e-9:
             continue
-        if not (dr > 1e-9 and dv > 1e-9):
+        if not ((dr > 1e-9 or (k in held and dr >= 0.0)) and dv > 1e-9):
             raise InvalidArgumentError(
                 f"{where}: the keytimes of {name} cannot be mapped: reference {r[k]:.6g} s -> video "
                 f"{v[k]:.6g} s does not come after reference {keep_r[-1]:.6g} s -> video {keep_v[-1]:.6g} s "
@@ -139,7 +166,8 @@ def _check_coverage(ref: Sequence[float], vid: Sequence[float], tr: float, tv: f
 
 
 def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, reference_duration: float,
-                   video_duration: float, skeleton: _core.Skeleton, check_coverage: bool = True) -> Timewarp:
+                   video_duration: float, skeleton: _core.Skeleton, check_coverage: bool = True,
+                   ends: str = "pace") -> Timewarp:
     """The timewarp of eq. 1 from the keytimes of both sides.
 
     Args:
@@ -150,11 +178,18 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
         skeleton: the reference's skeleton (joint names for the groups).
         check_coverage: refuse keytimes that mark only part of the clips (COVERAGE_SPEED_FACTOR);
             off for keytimes an alignment carried over, whose ends are the alignment's own.
+        ends: before the first keytime and after the last (of all groups), "pace": the
+            reference runs at the marked part's pace (its reference seconds per video second,
+            first to last keytime), holding its first or last pose where it has no more;
+            "scale": the paper's Fig. 3b, both clips' starts and ends map onto each other, so
+            an end runs as fast or as slow as the two clips' remaining spans make it.
 
     Raises:
         InvalidArgumentError: groups or events that do not pair up, unknown joints, keytimes
             outside either clip, or keytimes whose order differs between the two sides.
     """
+    if ends not in ("pace", "scale"):
+        raise InvalidArgumentError(f"build_timewarp: ends must be 'pace' or 'scale', got {ends!r}")
     if not (reference_duration > 0.0 and np.isfinite(reference_duration)):
         raise InvalidArgumentError(f"the reference must last > 0 s, got {reference_duration}")
     if not (video_duration > 0.0 and np.isfinite(video_duration)):
@@ -165,9 +200,6 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
     where = (f"{reference_keytimes.source or 'reference keytimes'} / "
              f"{video_keytimes.source or 'video keytimes'}")
     knots: dict = {}
-    for name, g in reference_keytimes.groups.items():
-        knots[name] = _group_knots(f"group {name!r}", g.times, video_keytimes.groups[name].times,
-                                   reference_duration, video_duration, where)
     owner = {j: name for name, g in reference_keytimes.groups.items() for j in g.joints}
     joint_map = tuple(owner.get(j) for j in skeleton.joint_names)
     # The all-groups map: every keytime pair, by reference time; keytimes of different
@@ -185,9 +217,19 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
     merged_v = [float(np.mean([p[1] for p in c])) for c in clusters]
     if check_coverage:
         _check_coverage(merged_r, merged_v, reference_duration, video_duration, where)
+    # The marked part's pace (reference seconds per video second), for the ends: one for the
+    # clip, from the first to the last keytime of all groups (a group's own two keytimes may
+    # be a fraction of a second apart).
+    pace = None
+    if ends == "pace" and len(merged_r) >= 2 and merged_r[-1] - merged_r[0] > 1e-6 and \
+            merged_v[-1] - merged_v[0] > 1e-6:
+        pace = (merged_r[-1] - merged_r[0]) / (merged_v[-1] - merged_v[0])
+    for name, g in reference_keytimes.groups.items():
+        knots[name] = _group_knots(f"group {name!r}", g.times, video_keytimes.groups[name].times,
+                                   reference_duration, video_duration, where, pace)
     try:
         knots[None] = _group_knots("all groups together (the map of joints in no group)", merged_r, merged_v,
-                                   reference_duration, video_duration, where)
+                                   reference_duration, video_duration, where, pace)
     except InvalidArgumentError:
         if None in joint_map:
             raise

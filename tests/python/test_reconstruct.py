@@ -106,9 +106,10 @@ def test_flight_follows_gravity() -> None:
 
 def test_keytimes_land_where_asked(kick) -> None:
     _, _, vk, r = kick
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     for name, g in vk.groups.items():
-        ref_times = np.array(r.timewarp.knots[name][0][1:-1])
-        assert np.allclose(r.timewarp.to_video(ref_times, name), g.times, atol=1e-12)
+        got = r.timewarp.to_reference(np.array(g.times), name)
+        assert np.allclose(got, rk.groups[name].times, atol=1e-12)
 
 
 def test_bad_options_are_named() -> None:

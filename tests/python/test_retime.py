@@ -136,6 +136,24 @@ def test_poses_on_the_warp_keep_it(kick) -> None:
     assert np.max(np.abs(shifts)) <= reference.frame_time + 1e-12
 
 
+def test_a_held_end_is_kept_and_refined(kick) -> None:
+    # A reference cut 0.05 s after its last keytime: the warp holds its last pose over the video's
+    # last ~0.08 s (timewarp's held ends), where reference time stands still.
+    reference, rk, vk, _ = kick
+    last = max(t for g in rk.groups.values() for t in g.times)
+    short = reference.slice(0, round((last + 0.05) * reference.fps) + 1)
+    warp = mr.timewarp.build_timewarp(rk, vk, short.duration, 1.2, short.skeleton)
+    times = np.arange(31) / 25.0
+    bases = np.stack([warp.to_reference(times, name) for name in warp.knots])
+    assert np.any(np.diff(bases, axis=1) == 0.0)  # held
+    poses = _poses_at(short, warp, times, lambda t: 0.0 * t)
+    refined, shifts = refine_timewarp(short, warp, poses, times, prior_sigma=0.087, robust_angle=0.1)
+    assert np.max(np.abs(shifts)) <= short.frame_time + 1e-12
+    for name in refined.knots:
+        r, v = refined.knots[name]
+        assert np.all(np.diff(r) >= 0) and r[-1] <= short.duration + 1e-9
+
+
 def test_the_shift_rate_is_limited(kick) -> None:
     reference, _, _, warp = kick
     times = np.arange(31) / 25.0

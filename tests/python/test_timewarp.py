@@ -47,9 +47,62 @@ def test_every_keytime_lands_exactly_where_asked(kick: mr.Motion) -> None:
         truth = kick.sample(np.array(g.times))[1]
         cols = [names.index(j) for j in g.joints]
         assert angle(warped.rotations[:, cols], truth[:, cols]).max() < 1e-9
-    # The ends of the clips map onto each other for every map.
+    # With the paper's ends the clips' ends map onto each other for every map.
+    tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton, ends="scale")
     for key in tw.knots:
-        assert np.allclose(tw.to_video(np.array([0.0, kick.duration]), key), [0.0, 2.0])
+        assert np.allclose(tw.to_reference(np.array([0.0, 2.0]), key), [0.0, kick.duration])
+
+
+def test_the_ends_run_at_the_marked_parts_pace(kick: mr.Motion) -> None:
+    ref, vid = pair(kick)
+    # Marked part: reference 0.85-2.52 s over video 0.30-1.55 s.
+    pace = (2.52 - 0.85) / (1.55 - 0.30)
+    tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
+    head = np.linspace(0.0, 0.30, 7)
+    tail = np.linspace(1.55, 2.0, 7)
+    for key in tw.knots:
+        r, v = tw.knots[key]
+        first = tw.to_reference(np.array([0.30]), key)[0]  # the map's first knot after the start
+        last = tw.to_reference(np.array([1.55]), key)[0]
+        np.testing.assert_allclose(np.diff(tw.to_reference(head, key)) / np.diff(head), pace, rtol=1e-9)
+        np.testing.assert_allclose(np.diff(tw.to_reference(tail, key)) / np.diff(tail), pace, rtol=1e-9)
+        assert tw.to_reference(np.array([0.0]), key)[0] == pytest.approx(first - pace * 0.30)
+        assert tw.to_reference(np.array([2.0]), key)[0] == pytest.approx(last + pace * 0.45)
+        assert np.all(np.diff(v) > 0) and v[0] == 0.0 and v[-1] == 2.0
+    # The paper's ends play the same stretches 0.85 / 0.30 = 2.8x and (T_r - 2.52) / 0.45
+    # times the reference's pace.
+    scaled = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton, ends="scale")
+    assert np.diff(scaled.to_reference(head, None))[0] / np.diff(head)[0] == pytest.approx(0.85 / 0.30)
+
+
+def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) -> None:
+    ref, vid = pair(kick)
+    # A reference that ends 0.1 s after its last keytime, a video that goes on 0.45 s.
+    short = kick.slice(0, round(2.62 * kick.fps) + 1)
+    tr = short.duration
+    pace = (2.52 - 0.85) / (1.55 - 0.30)
+    tw = build_timewarp(ref, vid, tr, 2.0, kick.skeleton)
+    t = np.linspace(0.0, 2.0, 401)
+    for key in tw.knots:
+        r = tw.to_reference(t, key)
+        assert np.all(np.diff(r) >= 0.0) and r[-1] == pytest.approx(tr)
+        ends = tw.to_reference(np.array([1.55]), key)[0]
+        held = t >= 1.55 + (tr - ends) / pace + 1e-9
+        assert held.any() and np.all(r[held] == pytest.approx(tr))
+    for name, g in ref.groups.items():  # every keytime still lands where asked
+        got = tw.to_reference(np.array(vid.groups[name].times), name)
+        np.testing.assert_allclose(got, g.times, atol=1e-12)
+    warped = tw.apply(short, t[-3:], 1 / 200)
+    assert angle(warped.rotations, short.rotations[-1][None]).max() < 1e-9
+    # The start: a video whose first keytime comes 0.45 s in, a reference's 0.2 s in.
+    j = ("LeftUpLeg", "LeftLeg")
+    late = build_timewarp(Keytimes({"left": KeytimeGroup(j, (0.2, 1.2), ("off", "strike"))}),
+                          Keytimes({"left": KeytimeGroup(j, (0.45, 1.45), ("off", "strike"))}),
+                          2.0, 1.9, kick.skeleton)
+    np.testing.assert_allclose(late.to_reference(np.array([0.0, 0.1, 0.25, 0.45, 1.45, 1.9]), "left"),
+                               [0.0, 0.0, 0.0, 0.2, 1.2, 1.65], atol=1e-12)
+    with pytest.raises(mr.InvalidArgumentError, match="ends must be 'pace' or 'scale'"):
+        build_timewarp(ref, vid, tr, 2.0, kick.skeleton, ends="clip")
 
 
 def test_without_keytimes_the_reference_is_scaled_to_the_video(kick: mr.Motion) -> None:
