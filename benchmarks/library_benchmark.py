@@ -51,8 +51,9 @@ def event_errors(estimated, truth, fps: float) -> list[float]:
 
 
 def mpjpe(x, reference, ref_keys, video_keys, carried: bool) -> float:
-    r = reconstruct(reference, x.features, ref_keys, video_keys,
-                    ReconstructOptions(check_coverage=not carried))
+    # Carried keytimes as the command line takes them (the matched part's ends are the video's).
+    options = ReconstructOptions(check_coverage=False, warp_ends="scale") if carried else ReconstructOptions()
+    r = reconstruct(reference, x.features, ref_keys, video_keys, options)
     names = [n for n in x.features.point_names if n in x.truth.skeleton.point_names]
     return evaluate(r.motion, x.truth, x.truth_start, names, x.video_keytimes).mpjpe_features_mm
 

@@ -72,8 +72,9 @@ class Alignment:
     score: the path's mean pair cost (normalised units^2 per feature; lower is better).
     keytimes: the video's keytimes (seconds into the video) carried over from the reference's.
         They follow the path, ends included, so reconstruct them with
-        ``ReconstructOptions(check_coverage=False)``: the timewarp's rule against keytimes that
-        mark only part of the clips (docs/keytimes.md) is for keytimes marked by hand.
+        ``ReconstructOptions(check_coverage=False, warp_ends="scale")``: the timewarp's rule
+        against keytimes that mark only part of the clips (docs/keytimes.md) is for keytimes
+        marked by hand, and the matched part's ends are the video's.
     reference_keytimes: the reference's keytimes inside [start, end], seconds into that part
         (what ``reconstruct`` takes with the reference sliced to [start, end]).
     dropped: groups left out, with why (an event of theirs fell outside the video).

@@ -321,10 +321,11 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     progress.step("inputs checked")
     if choice is not None:
         # Carried keytimes follow the alignment's path to both ends: the rule against keytimes
-        # that mark only part of the clips is for keytimes marked by hand.
+        # that mark only part of the clips is for keytimes marked by hand, and the matched
+        # part's ends are the video's (the timewarp's ends scaled, not at the marked pace).
         from dataclasses import replace
 
-        options = replace(options, check_coverage=False)
+        options = replace(options, check_coverage=False, warp_ends="scale")
     result = reconstruct(reference, features, ref_keys, video_keys, options)
     progress.step("reconstructed")
     absolute = os.path.abspath

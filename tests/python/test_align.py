@@ -139,5 +139,6 @@ def test_carried_keytimes_skip_the_coverage_rule_marked_ones_meet() -> None:
     part, part_keys, _ = a.reference_part(ref)
     with pytest.raises(mr.InvalidArgumentError, match="cover only part"):
         mr.reconstruct(part, x.features, part_keys, a.keytimes)
-    r = mr.reconstruct(part, x.features, part_keys, a.keytimes, mr.ReconstructOptions(check_coverage=False))
+    r = mr.reconstruct(part, x.features, part_keys, a.keytimes,
+                       mr.ReconstructOptions(check_coverage=False, warp_ends="scale"))
     assert r.motion.num_frames > 1

@@ -98,7 +98,8 @@ def test_the_library_picks_the_walk_and_its_keytimes() -> None:
             near += gap * feats.fps <= 3.0
     assert near >= 2  # of the 5 marked events (docs/align.md: the ends are where it misses)
     part, part_keys, _ = best.alignment.reference_part(best.clip.motion)
-    r = reconstruct(part, feats, part_keys, best.alignment.keytimes, ReconstructOptions(check_coverage=False))
+    r = reconstruct(part, feats, part_keys, best.alignment.keytimes,
+                    ReconstructOptions(check_coverage=False, warp_ends="scale"))
     assert not r.physics.flags, r.physics.flags
 
 
