@@ -5,8 +5,8 @@ the video's duration (Fig. 3b), then, for every keytime group, bent piecewise li
 that the group's reference keytimes land exactly on the video's (eq. 1, Figs. 3c-d). Both
 steps together are one piecewise-linear map per group through ``(0, 0)``, the keytime
 pairs ``(t_k, t̄_k)`` and ``(T_r, T_v)`` (``ends="scale"``). By default (``ends="pace"``,
-our change) the stretches before the first keytime and after the last run at the marked
-part's pace instead: a reference range and a video cut whose ends are not the same moment
+our change) the stretches before the first keytime and after the last run at the pace of the
+marked part next to them instead: a reference range and a video cut whose ends are not the same moment
 of the motion (the rule, not the exception) would otherwise play the reference's ends up to
 several times too fast or too slow. A group's map drives the joints it lists; joints of
 no group (and the root position, unless the root joint is in a group) follow the map
@@ -87,25 +87,45 @@ class Timewarp:
 
 
 def _end_knots(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
-               pace: float | None) -> tuple[list, list, list, list]:
+               pace: tuple[float, float] | None) -> tuple[list, list, list, list]:
     """(reference, video) knots before the first keytime and after the last. ``pace`` None:
-    the clips' ends (Fig. 3b). Else from each outer keytime at ``pace`` reference seconds per
-    video second, as far as the reference goes; where it ends first, its end pose is held."""
+    the clips' ends (Fig. 3b). Else from the first (last) keytime at ``pace[0]`` (``pace[1]``)
+    reference seconds per video second, as far as the reference goes; where it ends first,
+    its end pose is held."""
     if pace is None or not len(ref):
         return [0.0], [0.0], [tr], [tv]
-    if ref[0] >= pace * vid[0]:
-        head_r, head_v = [ref[0] - pace * vid[0]], [0.0]
+    head, tail = pace
+    if ref[0] >= head * vid[0]:
+        head_r, head_v = [ref[0] - head * vid[0]], [0.0]
     else:  # the reference starts later than the video: its first pose until then
-        head_r, head_v = [0.0, 0.0], [0.0, vid[0] - ref[0] / pace]
-    if tr - ref[-1] >= pace * (tv - vid[-1]):
-        tail_r, tail_v = [ref[-1] + pace * (tv - vid[-1])], [tv]
+        head_r, head_v = [0.0, 0.0], [0.0, vid[0] - ref[0] / head]
+    if tr - ref[-1] >= tail * (tv - vid[-1]):
+        tail_r, tail_v = [ref[-1] + tail * (tv - vid[-1])], [tv]
     else:  # the reference ends sooner than the video: its last pose from then
-        tail_r, tail_v = [tr, tr], [vid[-1] + (tr - ref[-1]) / pace, tv]
+        tail_r, tail_v = [tr, tr], [vid[-1] + (tr - ref[-1]) / tail, tv]
     return head_r, head_v, tail_r, tail_v
 
 
+#: The ends' pace is the marked part's over this many intervals between the keytimes (of all
+#: groups) next to each end (or all of them, if fewer).
+END_PACE_INTERVALS = 2
+
+
+def end_paces(merged_r: Sequence[float], merged_v: Sequence[float]) -> tuple[float, float] | None:
+    """(head, tail) pace, reference seconds per video second, of the END_PACE_INTERVALS
+    intervals between the sorted keytime moments ``merged_r`` / ``merged_v`` next to each end;
+    None with fewer than two distinct moments."""
+    n = len(merged_r)
+    if n < 2 or not (merged_r[-1] - merged_r[0] > 1e-6 and merged_v[-1] - merged_v[0] > 1e-6):
+        return None
+    a = min(END_PACE_INTERVALS, n - 1)
+    head = (merged_r[a] - merged_r[0]) / (merged_v[a] - merged_v[0])
+    tail = (merged_r[-1] - merged_r[-1 - a]) / (merged_v[-1] - merged_v[-1 - a])
+    return head, tail
+
+
 def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
-                 where: str, pace: float | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 where: str, pace: tuple[float, float] | None = None) -> tuple[np.ndarray, np.ndarray]:
     # Knots: the ends (_end_knots) and the keytime pairs. A keytime at an end on both sides
     # coincides with that end's knot and is kept once; a held end keeps the reference time.
     head_r, head_v, tail_r, tail_v = _end_knots(ref, vid, tr, tv, pace)
@@ -179,8 +199,9 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
         check_coverage: refuse keytimes that mark only part of the clips (COVERAGE_SPEED_FACTOR);
             off for keytimes an alignment carried over, whose ends are the alignment's own.
         ends: before the first keytime and after the last (of all groups), "pace": the
-            reference runs at the marked part's pace (its reference seconds per video second,
-            first to last keytime), holding its first or last pose where it has no more;
+            reference runs at the marked part's pace next to that end (reference seconds per
+            video second over the END_PACE_INTERVALS intervals between keytimes there),
+            holding its first or last pose where it has no more;
             "scale": the paper's Fig. 3b, both clips' starts and ends map onto each other, so
             an end runs as fast or as slow as the two clips' remaining spans make it.
 
@@ -217,13 +238,10 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
     merged_v = [float(np.mean([p[1] for p in c])) for c in clusters]
     if check_coverage:
         _check_coverage(merged_r, merged_v, reference_duration, video_duration, where)
-    # The marked part's pace (reference seconds per video second), for the ends: one for the
-    # clip, from the first to the last keytime of all groups (a group's own two keytimes may
-    # be a fraction of a second apart).
-    pace = None
-    if ends == "pace" and len(merged_r) >= 2 and merged_r[-1] - merged_r[0] > 1e-6 and \
-            merged_v[-1] - merged_v[0] > 1e-6:
-        pace = (merged_r[-1] - merged_r[0]) / (merged_v[-1] - merged_v[0])
+    # The marked part's pace next to each end (reference seconds per video second), from the
+    # keytimes of all groups together (a group's own two keytimes may be a fraction of a second
+    # apart), the same for every map.
+    pace = end_paces(merged_r, merged_v) if ends == "pace" else None
     for name, g in reference_keytimes.groups.items():
         knots[name] = _group_knots(f"group {name!r}", g.times, video_keytimes.groups[name].times,
                                    reference_duration, video_duration, where, pace)

@@ -9,7 +9,7 @@ import pytest
 
 import motionrecon as mr
 from motionrecon.keytimes import KeytimeGroup, Keytimes, load_keytimes
-from motionrecon.timewarp import build_timewarp
+from motionrecon.timewarp import END_PACE_INTERVALS, build_timewarp
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 LEFT = ("LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase")
@@ -55,24 +55,26 @@ def test_every_keytime_lands_exactly_where_asked(kick: mr.Motion) -> None:
 
 def test_the_ends_run_at_the_marked_parts_pace(kick: mr.Motion) -> None:
     ref, vid = pair(kick)
-    # Marked part: reference 0.85-2.52 s over video 0.30-1.55 s.
-    pace = (2.52 - 0.85) / (1.55 - 0.30)
+    # All keytimes by reference time: 0.85, 1.21, 1.35, 1.91, 2.05, 2.52 s at video 0.30, 0.70,
+    # 0.80, 1.20, 1.25, 1.55 s; the pace over the two intervals next to each end.
+    head, tail = (1.35 - 0.85) / (0.80 - 0.30), (2.52 - 1.91) / (1.55 - 1.20)
+    assert END_PACE_INTERVALS == 2
     tw = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton)
-    head = np.linspace(0.0, 0.30, 7)
-    tail = np.linspace(1.55, 2.0, 7)
+    early = np.linspace(0.0, 0.30, 7)
+    late = np.linspace(1.55, 2.0, 7)
     for key in tw.knots:
         r, v = tw.knots[key]
         first = tw.to_reference(np.array([0.30]), key)[0]  # the map's first knot after the start
         last = tw.to_reference(np.array([1.55]), key)[0]
-        np.testing.assert_allclose(np.diff(tw.to_reference(head, key)) / np.diff(head), pace, rtol=1e-9)
-        np.testing.assert_allclose(np.diff(tw.to_reference(tail, key)) / np.diff(tail), pace, rtol=1e-9)
-        assert tw.to_reference(np.array([0.0]), key)[0] == pytest.approx(first - pace * 0.30)
-        assert tw.to_reference(np.array([2.0]), key)[0] == pytest.approx(last + pace * 0.45)
+        np.testing.assert_allclose(np.diff(tw.to_reference(early, key)) / np.diff(early), head, rtol=1e-9)
+        np.testing.assert_allclose(np.diff(tw.to_reference(late, key)) / np.diff(late), tail, rtol=1e-9)
+        assert tw.to_reference(np.array([0.0]), key)[0] == pytest.approx(first - head * 0.30)
+        assert tw.to_reference(np.array([2.0]), key)[0] == pytest.approx(last + tail * 0.45)
         assert np.all(np.diff(v) > 0) and v[0] == 0.0 and v[-1] == 2.0
     # The paper's ends play the same stretches 0.85 / 0.30 = 2.8x and (T_r - 2.52) / 0.45
     # times the reference's pace.
     scaled = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton, ends="scale")
-    assert np.diff(scaled.to_reference(head, None))[0] / np.diff(head)[0] == pytest.approx(0.85 / 0.30)
+    assert np.diff(scaled.to_reference(early, None))[0] / np.diff(early)[0] == pytest.approx(0.85 / 0.30)
 
 
 def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) -> None:
@@ -80,7 +82,7 @@ def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) ->
     # A reference that ends 0.1 s after its last keytime, a video that goes on 0.45 s.
     short = kick.slice(0, round(2.62 * kick.fps) + 1)
     tr = short.duration
-    pace = (2.52 - 0.85) / (1.55 - 0.30)
+    pace = (2.52 - 1.91) / (1.55 - 1.20)
     tw = build_timewarp(ref, vid, tr, 2.0, kick.skeleton)
     t = np.linspace(0.0, 2.0, 401)
     for key in tw.knots:
