@@ -107,21 +107,26 @@ def _end_knots(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
 
 
 #: The ends' pace is the marked part's over this many intervals between the keytimes (of all
-#: groups) next to each end (or all of them, if fewer).
+#: groups) next to each end (or all of them, if fewer), held within END_PACE_RANGE times the
+#: pace of all the marked part (two keytimes a frame apart on one side would otherwise set it).
 END_PACE_INTERVALS = 2
+END_PACE_RANGE = 2.0
 
 
 def end_paces(merged_r: Sequence[float], merged_v: Sequence[float]) -> tuple[float, float] | None:
     """(head, tail) pace, reference seconds per video second, of the END_PACE_INTERVALS
-    intervals between the sorted keytime moments ``merged_r`` / ``merged_v`` next to each end;
-    None with fewer than two distinct moments."""
+    intervals between the sorted keytime moments ``merged_r`` / ``merged_v`` next to each end
+    (within END_PACE_RANGE of the whole marked part's); None with fewer than two distinct
+    moments."""
     n = len(merged_r)
     if n < 2 or not (merged_r[-1] - merged_r[0] > 1e-6 and merged_v[-1] - merged_v[0] > 1e-6):
         return None
+    whole = (merged_r[-1] - merged_r[0]) / (merged_v[-1] - merged_v[0])
     a = min(END_PACE_INTERVALS, n - 1)
     head = (merged_r[a] - merged_r[0]) / (merged_v[a] - merged_v[0])
     tail = (merged_r[-1] - merged_r[-1 - a]) / (merged_v[-1] - merged_v[-1 - a])
-    return head, tail
+    lo, hi = whole / END_PACE_RANGE, whole * END_PACE_RANGE
+    return min(max(head, lo), hi), min(max(tail, lo), hi)
 
 
 def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,

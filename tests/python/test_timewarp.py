@@ -9,7 +9,7 @@ import pytest
 
 import motionrecon as mr
 from motionrecon.keytimes import KeytimeGroup, Keytimes, load_keytimes
-from motionrecon.timewarp import END_PACE_INTERVALS, build_timewarp
+from motionrecon.timewarp import END_PACE_INTERVALS, END_PACE_RANGE, build_timewarp, end_paces
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 LEFT = ("LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase")
@@ -75,6 +75,19 @@ def test_the_ends_run_at_the_marked_parts_pace(kick: mr.Motion) -> None:
     # times the reference's pace.
     scaled = build_timewarp(ref, vid, kick.duration, 2.0, kick.skeleton, ends="scale")
     assert np.diff(scaled.to_reference(early, None))[0] / np.diff(early)[0] == pytest.approx(0.85 / 0.30)
+
+
+def test_the_ends_pace_stays_near_the_marked_parts() -> None:
+    # Three keytimes a video frame apart but 0.3 s apart in the reference: their intervals'
+    # pace (15) is held to END_PACE_RANGE times the whole marked part's.
+    r, v = [0.2, 0.5, 0.8, 2.5], [0.2, 0.22, 0.24, 2.4]
+    whole = (2.5 - 0.2) / (2.4 - 0.2)
+    head, tail = end_paces(r, v)
+    assert head == pytest.approx(whole * END_PACE_RANGE)
+    assert tail == pytest.approx((2.5 - 0.5) / (2.4 - 0.22))
+    r, v = [0.2, 0.22, 0.24, 2.5], [0.2, 0.5, 0.8, 2.4]  # and at a fifteenth: held from below
+    assert end_paces(r, v)[0] == pytest.approx((2.5 - 0.2) / (2.4 - 0.2) / END_PACE_RANGE)
+    assert end_paces([0.2], [0.3]) is None and end_paces([0.2, 0.2], [0.3, 0.3]) is None
 
 
 def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) -> None:
