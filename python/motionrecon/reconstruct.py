@@ -96,9 +96,9 @@ class ReconstructOptions:
         for keytimes an alignment carried over (motionrecon.align), whose ends are its own.
     warp_ends: the timewarp before the first keytime and after the last (build_timewarp's
         ``ends``): "pace" (default), the reference runs at the pace of the marked part next
-        to each end and holds its end pose where it has no more; "scale", the paper's Fig.
-        3b, the clips' ends map onto each other (docs/keytimes.md: what each costs on the
-        accuracy suites).
+        to each end and holds its end pose where it has no more (with fewer than two distinct
+        keytimes: as "scale"); "scale", the paper's Fig. 3b, the clips' ends map onto each
+        other (docs/keytimes.md: what each costs on the accuracy suites).
     clip_focal: with the focal length estimated and solve="clip", the whole-clip solves
         estimate it, 1/f one more of their unknowns (ClipSolverOptions.estimate_focal_length);
         the per-frame solves, a start, then use ``focal_start`` instead of their own search

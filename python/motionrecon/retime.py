@@ -20,8 +20,9 @@ its "pose" is the previous reference's, so it holds the shift near the previous 
 counted: leaving it out changed the accuracy suites by -0.3 to +0.2 mm, docs/reconstruct.md).
 The shifts found at the video frames are bounded (``max_shift``), change by at most
 ``max_rate`` seconds per second (in steps of a reference frame, or of ``max_rate`` video
-frames' time when that is shorter), and keep reference time increasing and inside the
-reference; the B-spline that carries them to every time may pass those bounds slightly.
+frames' time when that is shorter), and keep reference time increasing (or standing still
+where the keytime warp holds a pose at an end) and inside the reference; the B-spline that
+carries them to every time may pass those bounds slightly.
 """
 
 from __future__ import annotations

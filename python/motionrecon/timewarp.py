@@ -53,7 +53,9 @@ class Timewarp:
     joint_map: tuple
 
     def to_video(self, reference_times: np.ndarray, group: str | None = None) -> np.ndarray:
-        """Video times of reference times under a group's map (eq. 1)."""
+        """Video times of reference times under a group's map (eq. 1). Where the map holds a
+        pose, its reference time gives the end of the hold; reference times the map leaves out
+        (before its first knot, after its last) give the video's start or end."""
         r, v = self.knots[group]
         return np.interp(np.asarray(reference_times, dtype=float), r, v)
 
@@ -95,14 +97,16 @@ def _end_knots(ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
     if pace is None or not len(ref):
         return [0.0], [0.0], [tr], [tv]
     head, tail = pace
-    if ref[0] >= head * vid[0]:
-        head_r, head_v = [ref[0] - head * vid[0]], [0.0]
+    # (Keytimes may pass the clips' ends by validate's rounding allowance.)
+    first, last = max(float(ref[0]), 0.0), min(float(ref[-1]), tr)
+    if first >= head * vid[0]:
+        head_r, head_v = [first - head * vid[0]], [0.0]
     else:  # the reference starts later than the video: its first pose until then
-        head_r, head_v = [0.0, 0.0], [0.0, vid[0] - ref[0] / head]
-    if tr - ref[-1] >= tail * (tv - vid[-1]):
-        tail_r, tail_v = [ref[-1] + tail * (tv - vid[-1])], [tv]
+        head_r, head_v = [0.0, 0.0], [0.0, vid[0] - first / head]
+    if tr - last >= tail * (tv - vid[-1]):
+        tail_r, tail_v = [last + tail * (tv - vid[-1])], [tv]
     else:  # the reference ends sooner than the video: its last pose from then
-        tail_r, tail_v = [tr, tr], [vid[-1] + (tr - ref[-1]) / tail, tv]
+        tail_r, tail_v = [tr, tr], [vid[-1] + (tr - last) / tail, tv]
     return head_r, head_v, tail_r, tail_v
 
 
@@ -123,10 +127,15 @@ def end_paces(merged_r: Sequence[float], merged_v: Sequence[float]) -> tuple[flo
         return None
     whole = (merged_r[-1] - merged_r[0]) / (merged_v[-1] - merged_v[0])
     a = min(END_PACE_INTERVALS, n - 1)
-    head = (merged_r[a] - merged_r[0]) / (merged_v[a] - merged_v[0])
-    tail = (merged_r[-1] - merged_r[-1 - a]) / (merged_v[-1] - merged_v[-1 - a])
-    lo, hi = whole / END_PACE_RANGE, whole * END_PACE_RANGE
-    return min(max(head, lo), hi), min(max(tail, lo), hi)
+
+    def pace(dr: float, dv: float) -> float:
+        # Moments on one video frame, or in another order than the reference's (the maps
+        # then fail by themselves, naming the keytimes): the whole part's pace.
+        p = dr / dv if dv > 1e-9 and dr > 0.0 else whole
+        return min(max(p, whole / END_PACE_RANGE), whole * END_PACE_RANGE)
+
+    return (pace(merged_r[a] - merged_r[0], merged_v[a] - merged_v[0]),
+            pace(merged_r[-1] - merged_r[-1 - a], merged_v[-1] - merged_v[-1 - a]))
 
 
 def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: float, tv: float,
@@ -144,20 +153,21 @@ def _group_knots(name: str, ref: Sequence[float], vid: Sequence[float], tr: floa
         dr, dv = r[k] - keep_r[-1], v[k] - keep_v[-1]
         if abs(dr) <= 1e-9 and abs(dv) <= 1e-9:
             continue
-        if not ((dr > 1e-9 or (k in held and dr >= 0.0)) and dv > 1e-9):
+        if not ((dr > 1e-9 or (k in held and dr >= -1e-9)) and dv > 1e-9):
+            ends = " (the clips' start and end count as keytimes)" if pace is None else ""
             raise InvalidArgumentError(
                 f"{where}: the keytimes of {name} cannot be mapped: reference {r[k]:.6g} s -> video "
-                f"{v[k]:.6g} s does not come after reference {keep_r[-1]:.6g} s -> video {keep_v[-1]:.6g} s "
-                "(the clips' start and end count as keytimes); a timewarp keeps the order of time on "
-                "both sides, so fix the keytimes that are out of order")
+                f"{v[k]:.6g} s does not come after reference {keep_r[-1]:.6g} s -> video {keep_v[-1]:.6g} s"
+                f"{ends}; a timewarp keeps the order of time on both sides, so fix the keytimes that are "
+                "out of order")
         keep_r.append(r[k]), keep_v.append(v[k])
     return np.array(keep_r), np.array(keep_v)
 
 
-#: Beyond the first and last keytimes the timewarp maps the rest of each side linearly; a
-#: stretch whose speed there differs from the marked part's by more than this factor, and that
-#: lasts COVERAGE_MIN_S or more on one side, is not the same motion (keytimes for a part of the
-#: features only): an error.
+#: Before the first and after the last keytime, the rest of each clip: a stretch whose speed
+#: (the rest of the reference over the rest of the video) differs from the marked part's by
+#: more than this factor, and that lasts COVERAGE_MIN_S or more on one side, is not the same
+#: motion (keytimes for a part of the features only): an error, whichever ends the warp uses.
 COVERAGE_SPEED_FACTOR = 4.0
 COVERAGE_MIN_S = 0.5
 
@@ -257,4 +267,10 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
         if None in joint_map:
             raise
         # Every joint follows its own group: the all-groups map is not needed.
+    if pace is not None and None in knots:
+        # A group without keytimes (a window of keytimes can leave one empty) follows the
+        # all-groups map, so that its ends keep the others' pace.
+        for name, g in reference_keytimes.groups.items():
+            if not g.times:
+                knots[name] = knots[None]
     return Timewarp(float(reference_duration), float(video_duration), knots, joint_map)

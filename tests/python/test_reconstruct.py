@@ -117,6 +117,19 @@ def test_bad_options_are_named() -> None:
         ReconstructOptions(knot_spacing=0.0).validate()
     with pytest.raises(mr.InvalidArgumentError, match="root"):
         ReconstructOptions(root="floor").validate()
+    with pytest.raises(mr.InvalidArgumentError, match="warp_ends"):
+        ReconstructOptions(warp_ends="clips").validate()
+
+
+def test_warp_ends_choose_the_timewarps_ends(kick) -> None:
+    ref, feats, vk, r = kick
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    scaled = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk,
+                         ReconstructOptions(warp_ends="scale", solve="frames"))
+    ends = np.array([0.0, scaled.timewarp.video_duration])
+    assert np.allclose(scaled.timewarp.to_reference(ends), [0.0, scaled.timewarp.reference_duration])
+    # The default's ends run at the pace next to them: the reference's first 0.09 s are left out.
+    assert r.timewarp.to_reference(ends[:1])[0] > 0.05
 
 
 def test_actor_scale_scales_the_skeleton_and_the_root_path(kick) -> None:

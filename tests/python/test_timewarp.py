@@ -90,6 +90,67 @@ def test_the_ends_pace_stays_near_the_marked_parts() -> None:
     assert end_paces([0.2], [0.3]) is None and end_paces([0.2, 0.2], [0.3, 0.3]) is None
 
 
+def test_both_ends_held_at_their_own_pace(kick: mr.Motion) -> None:
+    # Keytimes (reference -> video) 0.1 -> 0.45, 0.7 -> 0.75, 1.3 -> 1.05, 1.5 -> 1.25 over a
+    # 1.6 s reference and a 1.6 s video: over two intervals, head pace 2.0, tail 1.6.
+    j = ("LeftUpLeg", "LeftLeg")
+    ref = Keytimes({"left": KeytimeGroup(j, (0.1, 0.7, 1.3, 1.5), ("off", "strike", "off", "strike"))})
+    vid = Keytimes({"left": KeytimeGroup(j, (0.45, 0.75, 1.05, 1.25), ("off", "strike", "off", "strike"))})
+    head, tail = (1.3 - 0.1) / (1.05 - 0.45), (1.5 - 0.7) / (1.25 - 0.75)
+    assert end_paces([0.1, 0.7, 1.3, 1.5], [0.45, 0.75, 1.05, 1.25]) == pytest.approx((head, tail))
+    assert head != tail
+    tw = build_timewarp(ref, vid, 1.6, 1.6, kick.skeleton)
+    start, stop = 0.45 - 0.1 / head, 1.25 + (1.6 - 1.5) / tail  # where the reference runs
+    t = np.array([0.0, start - 0.01, start, start + 0.05, 0.45, 1.25, stop - 0.05, stop, stop + 0.01, 1.6])
+    want = [0.0, 0.0, 0.0, 0.05 * head, 0.1, 1.5, 1.6 - 0.05 * tail, 1.6, 1.6, 1.6]
+    for key in ("left", None):
+        np.testing.assert_allclose(tw.to_reference(t, key), want, atol=1e-12)
+
+
+def test_awkward_keytimes_build_or_fail_as_with_the_papers_ends(kick: mr.Motion) -> None:
+    j = ("LeftUpLeg", "LeftLeg")
+    k = ("RightUpLeg", "RightLeg")
+    # Three moments 0.06 s apart in the reference on one video frame (both feet off and a
+    # take-off; every joint in a group, so no all-groups map is needed): no pace from them, the
+    # whole marked part's instead.
+    rest = tuple(n for n in kick.skeleton.joint_names if n not in j + k)
+    ref = Keytimes({"left": KeytimeGroup(j, (1.00, 1.6), ("off", "strike")),
+                    "right": KeytimeGroup(k, (1.06, 1.7), ("off", "strike")),
+                    "flight": KeytimeGroup(rest, (1.12, 1.8), ("takeoff", "landing"))})
+    vid = Keytimes({"left": KeytimeGroup(j, (0.52, 1.1), ("off", "strike")),
+                    "right": KeytimeGroup(k, (0.52, 1.2), ("off", "strike")),
+                    "flight": KeytimeGroup(rest, (0.52, 1.3), ("takeoff", "landing"))})
+    assert end_paces([1.0, 1.06, 1.12, 1.6, 1.7, 1.8], [0.52] * 3 + [1.1, 1.2, 1.3]) == \
+        pytest.approx(((1.8 - 1.0) / (1.3 - 0.52), 1.0))
+    for ends in ("pace", "scale"):
+        tw = build_timewarp(ref, vid, 2.0, 1.6, kick.skeleton, ends=ends)
+        assert None not in tw.knots
+        for name, g in ref.groups.items():
+            got = tw.to_reference(np.array(vid.groups[name].times), name)
+            np.testing.assert_allclose(got, g.times, atol=1e-12)
+    # Groups in another order in the video than in the reference: the named error.
+    ref = Keytimes({"left": KeytimeGroup(j, (1.0, 1.5), ("off", "strike")),
+                    "right": KeytimeGroup(k, (2.0, 3.0), ("off", "strike"))})
+    vid = Keytimes({"left": KeytimeGroup(j, (1.0, 2.0), ("off", "strike")),
+                    "right": KeytimeGroup(k, (1.0, 3.0), ("off", "strike"))})
+    for ends in ("pace", "scale"):
+        with pytest.raises(mr.InvalidArgumentError, match="keeps the order of time"):
+            build_timewarp(ref, vid, 3.5, 3.5, kick.skeleton, ends=ends)
+    # A keytime a rounding step past the reference's end (validate allows 1e-9 s): held there.
+    ref = Keytimes({"left": KeytimeGroup(j, (0.5, 1.0, 1.5 + 1e-12), ("off", "strike", "off"))})
+    vid = Keytimes({"left": KeytimeGroup(j, (0.5, 1.0, 1.4), ("off", "strike", "off"))})
+    tw = build_timewarp(ref, vid, 1.5, 1.8, kick.skeleton)
+    assert tw.to_reference(np.array([1.4, 1.6, 1.8]), "left") == pytest.approx([1.5, 1.5, 1.5])
+    # A group left without keytimes (a window of keytimes can do that) follows the all-groups
+    # map, ends and all.
+    ref = Keytimes({"left": KeytimeGroup(j, (0.6, 1.2), ("off", "strike")), "right": KeytimeGroup(k, (), ())})
+    vid = Keytimes({"left": KeytimeGroup(j, (0.3, 0.9), ("off", "strike")), "right": KeytimeGroup(k, (), ())})
+    tw = build_timewarp(ref, vid, 2.0, 1.4, kick.skeleton)
+    t = np.linspace(0.0, 1.4, 15)
+    np.testing.assert_allclose(tw.to_reference(t, "right"), tw.to_reference(t, None), atol=1e-12)
+    assert tw.to_reference(np.array([0.0]), "right")[0] == pytest.approx(0.3)
+
+
 def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) -> None:
     ref, vid = pair(kick)
     # A reference that ends 0.1 s after its last keytime, a video that goes on 0.45 s.
