@@ -226,7 +226,18 @@ def test_keytimes_are_carried_over_from_a_reference(video: Path, tmp_path: Path,
 
 
 def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library: Path, tmp_path: Path,
-                                                     capsys) -> None:
+                                                     capsys, monkeypatch) -> None:
+    import sys
+
+    module = sys.modules["motionrecon.reconstruct"]
+    seen = []
+
+    def spy(*args, **kwargs):
+        seen.append(args[4])
+        return real(*args, **kwargs)
+
+    real = module.reconstruct
+    monkeypatch.setattr(module, "reconstruct", spy)
     assert main(["library", "index", str(small_library)]) == 0
     assert (small_library / "cmu_10_04_walk.keytimes.json").exists()
     assert "detected" in capsys.readouterr().out
@@ -244,6 +255,8 @@ def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library:
     assert a < 5.2 and b > 4.6  # the kick (4.2-5.7 s is the hand-chosen part)
     assert [r["clip"] for r in choice["ranking"]] == ["cmu_10_01_soccer_kick", "cmu_10_04_walk"]
     assert (out / "motion.bvh").exists() and report["table2"]
+    # The carried keytimes: no coverage rule, and the matched part's ends are the video's.
+    assert len(seen) == 1 and not seen[0].check_coverage and seen[0].warp_ends == "scale"
 
 
 @pytest.mark.parametrize("argv, message", [
