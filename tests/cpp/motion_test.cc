@@ -20,6 +20,18 @@ class MotionTest : public ::testing::Test {
     clip_ = new Motion(ReadBvh(testing::DataPath("cmu_10_05_soccer_kick.bvh")));
   }
   static void TearDownTestSuite() { delete clip_; }
+  // Poses from other frames of the clip (pose i's joints from frame (stride i + offset) mod
+  // frames) and per-joint times at[i] + j / spread frames, clamped to the clip.
+  static void PosesAndTimes(const std::vector<double>& at, int stride, int offset, double spread,
+                            std::vector<Quat>* poses, std::vector<double>* times) {
+    const int frames = clip_->num_frames();
+    for (size_t i = 0; i < at.size(); ++i) {
+      for (int j = 0; j < clip_->num_joints(); ++j) {
+        poses->push_back(clip_->rotation((stride * static_cast<int>(i) + offset) % frames, j));
+        times->push_back(std::min((at[i] + j / spread) * clip_->frame_time(), clip_->duration()));
+      }
+    }
+  }
   static Motion* clip_;
 };
 Motion* MotionTest::clip_ = nullptr;
@@ -98,20 +110,13 @@ TEST_F(MotionTest, SamplePerJointTakesEachJointAtItsOwnTime) {
 }
 
 TEST_F(MotionTest, ShiftedAnglesAreTheAnglesToTheShiftedSamples) {
-  const int nj = clip_->num_joints();
   const double dt = clip_->frame_time();
   const int last = clip_->num_frames() - 1;
   // Poses from other frames of the clip; times near both ends so that shifts clamp, one on
   // a frame exactly (u = 0) and the rest between frames.
   std::vector<Quat> poses;
   std::vector<double> times;
-  const double at[] = {0.3, 2.0, 40.25, 41.0, last - 1.6, static_cast<double>(last)};
-  for (int i = 0; i < 6; ++i) {
-    for (int j = 0; j < nj; ++j) {
-      poses.push_back(clip_->rotation((7 * i + 3) % (last + 1), j));
-      times.push_back(std::min((at[i] + j / 11.0) * dt, clip_->duration()));
-    }
-  }
+  PosesAndTimes({0.3, 2.0, 40.25, 41.0, last - 1.6, static_cast<double>(last)}, 7, 3, 11.0, &poses, &times);
   const int n = 4;
   const std::vector<double> got = clip_->ShiftedAngles(poses, times, n);
   ASSERT_EQ(got.size(), (2 * n + 1) * poses.size());
@@ -153,14 +158,8 @@ TEST_F(MotionTest, ShiftedPriorCostsSumTheHuberOfTheAnglesPerGroup) {
   const int last = clip_->num_frames() - 1;
   std::vector<Quat> poses;
   std::vector<double> times;
-  const double at[] = {0.0, 5.5, 20.25, last - 0.5};
   const int frames = 4;
-  for (int i = 0; i < frames; ++i) {
-    for (int j = 0; j < nj; ++j) {
-      poses.push_back(clip_->rotation((11 * i + 5) % (last + 1), j));
-      times.push_back(std::min((at[i] + j / 7.0) * dt, clip_->duration()));
-    }
-  }
+  PosesAndTimes({0.0, 5.5, 20.25, last - 0.5}, 11, 5, 7.0, &poses, &times);
   // Two groups in a pattern, the root and every fifth joint left out.
   std::vector<int> groups(nj);
   for (int j = 0; j < nj; ++j) groups[j] = (j == 0 || j % 5 == 0) ? -1 : j % 2;

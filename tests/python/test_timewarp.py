@@ -63,9 +63,9 @@ def test_the_ends_run_at_the_marked_parts_pace(kick: mr.Motion) -> None:
     early = np.linspace(0.0, 0.30, 7)
     late = np.linspace(1.55, 2.0, 7)
     for key in tw.knots:
-        r, v = tw.knots[key]
-        first = tw.to_reference(np.array([0.30]), key)[0]  # the map's first knot after the start
-        last = tw.to_reference(np.array([1.55]), key)[0]
+        v = tw.knots[key][1]
+        first = tw.to_reference(np.array([0.30]), key)[0]  # where the map is at the first keytime
+        last = tw.to_reference(np.array([1.55]), key)[0]  # and at the last (of all groups)
         np.testing.assert_allclose(np.diff(tw.to_reference(early, key)) / np.diff(early), head, rtol=1e-9)
         np.testing.assert_allclose(np.diff(tw.to_reference(late, key)) / np.diff(late), tail, rtol=1e-9)
         assert tw.to_reference(np.array([0.0]), key)[0] == pytest.approx(first - head * 0.30)
