@@ -6,8 +6,10 @@ truth's own contacts, the root path and the camera's continuity.
 
 Pairings: every subject-10 kick against every other (both directions), hops of CMU 01_01
 against each other, and steps of the CMU walk against other steps. Conditions: ``hard``
-(motionrecon.accuracy.HARD), the same view and rate with 2.5 px white noise and 15% missing,
-and, as a row for comparison, the classic protocol's default.
+(motionrecon.accuracy.HARD), the same view and rate with 2.5 px white noise and 15% missing
+(and through a long lens), as a row for comparison the classic protocol's default, and three of
+them with the target performed by the other shipped subject (its skeleton, whose proportions the
+reference's differ from).
 Rows per pairing: the timewarped reference, each frame's own solve, the per-frame pipeline
 (solve="frames"), and the whole-clip pipeline (the default) at knot spacing 1 and 4.
 Writes benchmarks/results/accuracy_hard.{json,md} (--quick: accuracy_hard_quick.*, three
@@ -19,6 +21,7 @@ from __future__ import annotations
 import argparse
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -42,7 +45,15 @@ CONDITIONS = {"hard": HARD,
               # the focal length unknown: the whole-clip estimate's hardest case.
               "60 pitched, 25 Hz, 2.5 px, f = 8": Condition(view="60 pitched", noise_px=2.5, occlusion=0.15,
                                                             fps=25.0, focal_length=8.0),
-              "classic default": Condition()}
+              "classic default": Condition(),
+              # Other people: the target on the other shipped subject's skeleton
+              # (accuracy.OTHER_SUBJECT), as the independent measurement of other subjects' takes.
+              "60 pitched, 25 Hz, 2.5 px, other subject": Condition(
+                  view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0, other_subject=True),
+              "60 pitched, 25 Hz, 2.5 px, f = 8, other subject": Condition(
+                  view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0, focal_length=8.0,
+                  other_subject=True),
+              "hard, other subject": replace(HARD, other_subject=True)}
 
 
 def pairings(quick: bool) -> list[tuple]:

@@ -67,6 +67,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
                      "normalised units: the shortest focal length an estimate may take")
       .def_readwrite("num_threads", &ClipSolverOptions::num_threads,
                      "structured backend: threads for the per-frame work (0: all cores)")
+      .def_readwrite("proportion_sigma", &ClipSolverOptions::proportion_sigma,
+                     "log scale: how far a group of offsets (offset_groups) may be from the skeleton's")
       .def("__copy__", [](const ClipSolverOptions& o) { return o; })
       .def("validate", [](const ClipSolverOptions& o) { return o.Validate(); });
 
@@ -76,7 +78,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
          const py::object& weights, const std::vector<int>& points, const py::object& theta,
          const py::object& cameras, const py::object& root_positions,
          const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time,
-         double focal_length, const ClipSolverOptions& options) {
+         double focal_length, const ClipSolverOptions& options, const std::vector<int>& offset_groups,
+         const std::vector<double>& log_scales) {
         if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
@@ -111,6 +114,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
         p.root_positions.assign(root.data(), root.data() + root.size());
         for (const auto& [point, first, last, height] : contacts)
           p.contacts.push_back({point, first, last, height});
+        p.offset_groups = offset_groups;
+        p.log_scales = log_scales;
         ClipResult r;
         {
           py::gil_scoped_release release;
@@ -141,13 +146,16 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
         out["converged"] = r.converged;
         out["seconds"] = r.seconds;
         out["report"] = r.report;
+        out["log_scales"] = r.log_scales;
         return out;
       },
       py::arg("skeleton"), py::arg("reference_rotations"), py::arg("features"), py::arg("confidences"),
       py::arg("points"), py::arg("theta"), py::arg("cameras"), py::arg("root_positions"), py::arg("contacts"),
       py::arg("frame_time"), py::arg("focal_length"), py::arg("options"),
+      py::arg("offset_groups") = std::vector<int>(), py::arg("log_scales") = std::vector<double>(),
       "Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, "
-      "height).");
+      "height). offset_groups: per skeleton point its offset's group of the estimated proportions (-1: "
+      "none; empty: proportions held), log_scales: where they start.");
 }
 
 }  // namespace motionrecon::bindings

@@ -67,15 +67,20 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
       contacts_[f].push_back({slot, c, k.height});
     }
   }
-  // The shared unknowns: the anchors, then 1/f when it is free (seen by every frame).
+  // The shared unknowns: the anchors, the proportions' log scales, then 1/f when it is free
+  // (the last two seen by every frame).
   free_focal_ = o.estimate_focal_length;
   inverse_focal_max_ = 1.0 / o.min_focal_length;
-  ns_ = kA * nc_ + (free_focal_ ? 1 : 0);
+  groups_ = p.offset_groups;
+  for (int g : groups_) ng_ = std::max(ng_, g + 1);
+  prop0_ = kA * nc_;
+  ns_ = kA * nc_ + ng_ + (free_focal_ ? 1 : 0);
   shared_cols_.resize(nf_);
   for (int f = 0; f < nf_; ++f) {
     for (const Contact& ct : contacts_[f]) {
       for (int q = 0; q < kA; ++q) shared_cols_[f].push_back(kA * ct.index + q);
     }
+    for (int g = 0; g < ng_; ++g) shared_cols_[f].push_back(prop0_ + g);
     if (free_focal_) shared_cols_[f].push_back(ns_ - 1);
   }
   kin_.resize(nf_);
@@ -98,6 +103,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   s_height_ = sf / o.contact_height_sigma;
   s_roll_ = sf / o.camera_roll_sigma;
   s_tilt_ = std::isfinite(o.camera_tilt_rate_sigma) ? sf / (o.camera_tilt_rate_sigma * p.frame_time) : 0.0;
+  s_prop_ = sf / o.proportion_sigma;
   // Start.
   theta_ = p.theta;
   y_.assign(static_cast<size_t>(nf_) * kY, 0.0);
@@ -110,6 +116,8 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   }
   shared_.assign(static_cast<size_t>(ns_), 0.0);
   if (free_focal_) shared_[ns_ - 1] = std::clamp(FocalToInverse(p.focal_length), 0.0, inverse_focal_max_);
+  for (int g = 0; g < ng_; ++g) shared_[prop0_ + g] = p.log_scales.empty() ? 0.0 : p.log_scales[g];
+  ApplyProportions(shared_);
   for (int c = 0; c < nc_; ++c) {
     const ClipContact& k = p.contacts[c];
     double sx = 0.0, sz = 0.0;
@@ -220,6 +228,8 @@ ClipResult ClipLmSolver::Run() {
     for (int q = 0; q < kA; ++q) out.anchors[3 * c + q] = shared_[kA * c + q];
   }
   out.focal_length = free_focal_ ? EstimatedFocal(shared_[ns_ - 1]) : p_.focal_length;
+  out.log_scales.assign(shared_.begin() + prop0_, shared_.begin() + prop0_ + ng_);
+  ApplyProportions(shared_);  // (the last evaluation may have been a rejected step's)
   // Eq. 13 per frame (unweighted, no loss).
   out.errors.assign(nf_, 0.0);
   for (int f = 0; f < nf_; ++f) {
@@ -242,6 +252,43 @@ ClipResult ClipLmSolver::Run() {
       << out.initial_cost << " -> " << out.final_cost << ", " << why;
   out.report = rep.str();
   return out;
+}
+
+void ClipLmSolver::ApplyProportions(const std::vector<double>& shared) {
+  if (ng_ == 0) return;
+  std::vector<double> scales(shared.begin() + prop0_, shared.begin() + prop0_ + ng_);
+  if (scales == applied_) return;
+  const int nj = skel_->num_joints(), ne = skel_->num_end_sites();
+  std::vector<Vec3> joints(nj), ends(ne);
+  auto factor = [&](int point) { return groups_[point] >= 0 ? std::exp(scales[groups_[point]]) : 1.0; };
+  for (int j = 0; j < nj; ++j) joints[j] = skel_->offset(j) * factor(j);
+  for (int e = 0; e < ne; ++e) ends[e] = skel_->end_site(e).offset * factor(nj + e);
+  auto scaled = std::make_shared<const Skeleton>(skel_->WithOffsets(joints, ends));
+  for (int f = 0; f < nf_; ++f) kin_[f]->SetSkeleton(scaled);
+  applied_.swap(scales);
+}
+
+std::vector<double> ClipLmSolver::Unknowns() const {
+  std::vector<double> x(theta_);
+  x.insert(x.end(), y_.begin(), y_.end());
+  x.insert(x.end(), shared_.begin(), shared_.end());
+  return x;
+}
+
+double ClipLmSolver::CostAndGradient(const std::vector<double>& x, std::vector<double>* gradient) {
+  theta_.assign(x.begin(), x.begin() + n_theta_);
+  y_.assign(x.begin() + n_theta_, x.begin() + n_theta_ + n_y_);
+  shared_.assign(x.begin() + n_theta_ + n_y_, x.end());
+  steps_.resize(nf_);
+  yy_.resize(nf_);
+  Assemble();
+  gradient->assign(n_all_, 0.0);
+  for (int f = 0; f < nf_; ++f) {
+    for (int k = 0; k < nd_; ++k) (*gradient)[static_cast<size_t>(f) * nd_ + k] = steps_[f].g(k);
+    for (int k = 0; k < kY; ++k) (*gradient)[n_theta_ + f * kY + k] = steps_[f].g(nd_ + k);
+  }
+  for (int c = 0; c < ns_; ++c) (*gradient)[n_theta_ + n_y_ + c] = g_shared_[c];
+  return Cost(theta_, y_, shared_);
 }
 
 ClipResult SolveClipStructured(const ClipSolverOptions& options, const ClipProblem& problem) {

@@ -27,6 +27,11 @@ class ClipLmSolver {
 
   ClipResult Run();
 
+  // For the tests: the unknowns where the solve starts (theta F x N, then y F x 9, then the
+  // shared ones), and 1/2 the objective at x with its gradient (0 for the fixed y's).
+  std::vector<double> Unknowns() const;
+  double CostAndGradient(const std::vector<double>& x, std::vector<double>* gradient);
+
  private:
   using Matrix = Eigen::MatrixXd;
   using Vector = Eigen::VectorXd;
@@ -43,11 +48,11 @@ class ClipLmSolver {
   };
 
   // What one frame contributes to a step. Its unknowns: theta then y (m), and its shared
-  // unknowns (shared_cols_: its contacts' anchors, 3 each, then 1/f when the focal length is
-  // free; na of them). The Hessian is kept in the elimination's order (Packed(): theta
-  // reversed, children before parents, so that a limb's DOF couple only with their own limb,
-  // the trunk and what follows; then y; then the shared unknowns; q = m + na), as the lower
-  // triangle of a row-major q x q matrix, whose envelope (envelope_cholesky.h) stays small.
+  // unknowns (shared_cols_: its contacts' anchors, 3 each, the proportions' log scales, then
+  // 1/f when the focal length is free; na of them). The Hessian is kept in the elimination's order (Packed():
+  // theta reversed, children before parents, so that a limb's DOF couple only with their own limb, the trunk
+  // and what follows; then y; then the shared unknowns; q = m + na), as the lower triangle of a row-major q x
+  // q matrix, whose envelope (envelope_cholesky.h) stays small.
   struct FrameStep {
     int q = 0;
     std::vector<double> hp;  // q x q, undamped (theta's smoothness as its majorising diagonal)
@@ -93,6 +98,9 @@ class ClipLmSolver {
                     std::vector<YyBlocks>* yy);
   double Cost(const std::vector<double>& theta, const std::vector<double>& y,
               const std::vector<double>& shared);
+  // Brings every frame's kinematics to the proportions (log scales) in `shared`; serial, a
+  // no-op when they are the ones the kinematics hold.
+  void ApplyProportions(const std::vector<double>& shared);
   // Every term's gradient and (IRLS, theta's smoothness majorised) Hessian at the current
   // unknowns, gathered per frame into steps_, with the shared unknowns' gradient g_shared_,
   // the cross-frame y-y blocks yy_ and the height prior h_shared_. Returns max |gradient|.
@@ -118,8 +126,12 @@ class ClipLmSolver {
   const ClipSolverOptions& o_;
   const ClipProblem& p_;
   int nf_, np_, nj_, nd_, m_, nc_, threads_;
-  int ns_;                   // shared unknowns: 3 per contact (anchors), then 1/f when free
-  bool free_focal_ = false;  // 1/f is the last shared unknown, in [0, inverse_focal_max_]
+  int ns_;      // shared unknowns: 3 per contact (anchors), the proportions, then 1/f when free
+  int ng_ = 0;  // offset groups: their log scales are shared unknowns prop0_ .. prop0_ + ng_ - 1
+  int prop0_ = 0;
+  std::vector<int> groups_;      // per skeleton point, its offset's group (-1: none)
+  std::vector<double> applied_;  // the log scales the kinematics hold
+  bool free_focal_ = false;      // 1/f is the last shared unknown, in [0, inverse_focal_max_]
   double inverse_focal_max_ = 0.0;
   int held_ = -1;           // HeldFocal() for the step being taken
   bool root_free_ = false;  // some contact spans two frames or more
@@ -131,6 +143,7 @@ class ClipLmSolver {
   std::vector<std::vector<int>> shared_cols_;   // per frame: its shared unknowns (hp's rows past m)
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
   double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_, s_tilt_;
+  double s_prop_ = 0.0;
   std::vector<double> h_shared_;  // the height prior's Hessian, diagonal
   std::vector<double> theta_, y_, shared_;
   std::vector<char> fixed_;

@@ -46,6 +46,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
   const std::vector<Contact>& cts = contacts_[f];
   const int na = static_cast<int>(shared_cols_[f].size());
   const int focal_col = na - 1;  // the frame's shared unknown 1/f when it is free (its last)
+  const int prop_col = kA * static_cast<int>(cts.size());  // its first log scale (after the anchors)
   const double focal = free_focal_ ? InverseToFocal(shared[ns_ - 1]) : p_.focal_length;
   // The Hessian goes straight into the elimination's order (FrameStep::hp): theta reversed,
   // then y, then the frame's shared unknowns; lower triangle, row-major.
@@ -98,11 +99,30 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       for (int a = b; a < nc; ++a) H(pc[a], pc[b]) += w0 * jrow[0][a] + w1 * jrow[1][a];
       step->g(cols[b]) += w0 * r0 + w1 * r1;
     }
+    // The residual's derivatives in the proportions' log scales (shared by every frame).
+    double jg[2][kMaxOffsetGroups];
+    if (ng_ > 0) {
+      double dp[3 * kMaxOffsetGroups];
+      std::fill(dp, dp + 3 * ng_, 0.0);
+      kin.AddOffsetGroupJacobian(s, groups_, ng_, dp);
+      for (int row = 0; row < 2; ++row) {
+        const double a = pj.d_point[row][0], b = pj.d_point[row][1], c = pj.d_point[row][2];
+        for (int g = 0; g < ng_; ++g) jg[row][g] = -(a * dp[g] + b * dp[ng_ + g] + c * dp[2 * ng_ + g]);
+      }
+      for (int g = 0; g < ng_; ++g) {
+        double* row = hp + static_cast<size_t>(m_ + prop_col + g) * q;
+        const double w0 = d1 * jg[0][g], w1 = d1 * jg[1][g];
+        for (int b = 0; b < nc; ++b) row[pc[b]] += w0 * jrow[0][b] + w1 * jrow[1][b];
+        for (int h = 0; h <= g; ++h) row[m_ + prop_col + h] += w0 * jg[0][h] + w1 * jg[1][h];
+        step->ga(prop_col + g) += w0 * r0 + w1 * r1;
+      }
+    }
     if (free_focal_) {
       // The residual's derivative in 1/f, coupling the frame with the shared unknown.
       const double j0 = -pj.d_inverse_focal[0], j1 = -pj.d_inverse_focal[1];
       double* row = hp + static_cast<size_t>(m_ + focal_col) * q;
       for (int b = 0; b < nc; ++b) row[pc[b]] += d1 * (jrow[0][b] * j0 + jrow[1][b] * j1);
+      for (int g = 0; g < ng_; ++g) row[m_ + prop_col + g] += d1 * (jg[0][g] * j0 + jg[1][g] * j1);
       row[m_ + focal_col] += d1 * (j0 * j0 + j1 * j1);
       step->ga(focal_col) += d1 * (j0 * r0 + j1 * r1);
     }
@@ -162,6 +182,24 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
         H(nd_ + 6 + row, pb) += jb[row] * s_contact_;
         H(anchor + row, pb) -= jb[row] * s_contact_;
         step->g(kb) += jb[row] * res[row];
+      }
+    }
+    if (ng_ > 0) {
+      // The contact point moves with the proportions too.
+      double dq[3 * kMaxOffsetGroups];
+      std::fill(dq, dq + 3 * ng_, 0.0);
+      kin.AddOffsetGroupJacobian(ct.frame_slot, groups_, ng_, dq);
+      for (int g = 0; g < ng_; ++g) {
+        const int pg = m_ + prop_col + g;
+        for (int row = 0; row < 3; ++row) {
+          const double jg_row = s_contact_ * dq[row * ng_ + g];
+          step->ga(prop_col + g) += jg_row * res[row];
+          H(pg, nd_ + 6 + row) += jg_row * s_contact_;
+          H(pg, anchor + row) -= jg_row * s_contact_;
+          for (int b = 0; b < nk; ++b)
+            H(pg, Packed(dofs[b])) += jg_row * s_contact_ * jp[row * nd_ + dofs[b]];
+          for (int h = 0; h <= g; ++h) H(pg, m_ + prop_col + h) += jg_row * s_contact_ * dq[row * ng_ + h];
+        }
       }
     }
     for (int row = 0; row < 3; ++row) {
@@ -256,6 +294,7 @@ double ClipLmSolver::CrossTerms(const std::vector<double>& theta, const std::vec
 
 double ClipLmSolver::Cost(const std::vector<double>& theta, const std::vector<double>& y,
                           const std::vector<double>& shared) {
+  ApplyProportions(shared);
   std::vector<double> costs(nf_, 0.0);
   FrameRanges(nf_, threads_, [&](int b, int e) {
     for (int f = b; f < e; ++f) costs[f] = FrameTerms(f, theta, y, shared, nullptr);
@@ -266,10 +305,15 @@ double ClipLmSolver::Cost(const std::vector<double>& theta, const std::vector<do
     const double r = s_height_ * (shared[kA * k + 1] - p_.contacts[k].height);
     c += 0.5 * r * r;
   }
+  for (int g = 0; g < ng_; ++g) {  // the proportions near the skeleton's
+    const double r = s_prop_ * shared[prop0_ + g];
+    c += 0.5 * r * r;
+  }
   return c;
 }
 
 double ClipLmSolver::Assemble() {
+  ApplyProportions(shared_);
   FrameRanges(nf_, threads_, [&](int b, int e) {
     for (int f = b; f < e; ++f) steps_[f].cost = FrameTerms(f, theta_, y_, shared_, &steps_[f]);
   });
@@ -299,6 +343,10 @@ double ClipLmSolver::Assemble() {
   for (int c = 0; c < nc_; ++c) {
     g_shared_[kA * c + 1] += s_height_ * s_height_ * (shared_[kA * c + 1] - p_.contacts[c].height);
     h_shared_[kA * c + 1] = s_height_ * s_height_;
+  }
+  for (int g = 0; g < ng_; ++g) {
+    g_shared_[prop0_ + g] += s_prop_ * s_prop_ * shared_[prop0_ + g];
+    h_shared_[prop0_ + g] = s_prop_ * s_prop_;
   }
   double gmax = 0.0;
   for (int f = 0; f < nf_; ++f) gmax = std::max(gmax, steps_[f].g.cwiseAbs().maxCoeff());

@@ -53,6 +53,9 @@ std::string ClipSolverOptions::Validate() const {
     return "ClipSolverOptions.camera_tilt_rate_sigma: must be a number > 0 (infinity: no term), got " +
            std::to_string(camera_tilt_rate_sigma);
   }
+  if (!(proportion_sigma > 0.0) || !std::isfinite(proportion_sigma)) {
+    return "ClipSolverOptions.proportion_sigma: must be a finite log scale > 0";
+  }
   if (!(prior_robust_angle >= 0.0) || !std::isfinite(prior_robust_angle)) {
     return "ClipSolverOptions.prior_robust_angle: must be a finite angle >= 0 (0: quadratic prior)";
   }
@@ -114,6 +117,29 @@ std::string ClipProblem::Validate() const {
     if (!std::isfinite(k.height) || std::abs(k.height) > 1e3)
       return where + ".height: not a finite height within 1000 m";
   }
+  if (!offset_groups.empty()) {
+    if (offset_groups.size() != static_cast<size_t>(skeleton->num_points())) {
+      return "ClipProblem.offset_groups: expected one group per skeleton point (" +
+             std::to_string(skeleton->num_points()) + "), got " + std::to_string(offset_groups.size());
+    }
+    int groups = 0;
+    for (size_t i = 0; i < offset_groups.size(); ++i) {
+      if (offset_groups[i] < -1 || offset_groups[i] >= kMaxOffsetGroups) {
+        return "ClipProblem.offset_groups[" + std::to_string(i) + "]: must be -1 (none) or a group 0.." +
+               std::to_string(kMaxOffsetGroups - 1);
+      }
+      groups = std::max(groups, offset_groups[i] + 1);
+    }
+    if (!log_scales.empty() && log_scales.size() != static_cast<size_t>(groups)) {
+      return "ClipProblem.log_scales: expected one per offset group (" + std::to_string(groups) + ")";
+    }
+    for (size_t g = 0; g < log_scales.size(); ++g) {
+      if (!std::isfinite(log_scales[g]) || std::abs(log_scales[g]) > 1.0)
+        return "ClipProblem.log_scales[" + std::to_string(g) + "]: must be finite, within [-1, 1]";
+    }
+  } else if (!log_scales.empty()) {
+    return "ClipProblem.log_scales: given without offset_groups";
+  }
   return "";
 }
 
@@ -121,6 +147,11 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   const auto start = std::chrono::steady_clock::now();
   if (std::string m = options.Validate(); !m.empty()) throw InvalidArgument(m);
   if (std::string m = problem.Validate(); !m.empty()) throw InvalidArgument(m);
+  if (!problem.offset_groups.empty() && options.backend != ClipBackend::kStructured) {
+    throw InvalidArgument(
+        "ClipProblem.offset_groups: the proportions are unknowns of the structured backend only; use "
+        "ClipBackend::kStructured or leave offset_groups empty");
+  }
   if (options.backend == ClipBackend::kStructured) {
     ClipResult r = internal::SolveClipStructured(options, problem);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -50,6 +50,34 @@ void FrameKinematics::Update(const double* theta) {
   valid_ = true;
 }
 
+void FrameKinematics::SetSkeleton(SkeletonPtr skeleton) {
+  if (!skeleton || !skeleton->SameTopology(*skeleton_) || skeleton->dof_map().num_dofs() != num_dofs_ ||
+      skeleton->dof_map().root_translation()) {
+    throw InvalidArgument("FrameKinematics::SetSkeleton: the skeleton must have the same joints and DOF");
+  }
+  skeleton_ = std::move(skeleton);
+  ws_ = FkWorkspace(*skeleton_);
+  valid_ = false;
+}
+
+void FrameKinematics::AddOffsetGroupJacobian(int slot, const std::vector<int>& groups, int num_groups,
+                                             double* out) const {
+  const Skeleton& s = *skeleton_;
+  const int nj = s.num_joints();
+  for (int p = points_[slot];;) {
+    const int parent = p < nj ? s.parent(p) : s.end_site(p - nj).parent;
+    if (parent < 0) break;  // the root sits at the origin: its own offset is not used
+    const int g = groups[p];
+    if (g >= 0) {
+      const Vec3 d = ws_.positions[p] - ws_.positions[parent];
+      out[g] += d.x;
+      out[num_groups + g] += d.y;
+      out[2 * num_groups + g] += d.z;
+    }
+    p = parent;
+  }
+}
+
 void FrameKinematics::CameraRotation(const double* r, const Mat3** rotation, const Mat3** left_jacobian) {
   if (!camera_valid_ || std::memcmp(r, camera_r_, sizeof camera_r_) != 0) {
     const Vec3 v(r[0], r[1], r[2]);

@@ -52,6 +52,17 @@ class FrameKinematics {
   // The pose base (+) theta after Update (local rotations, J).
   const std::vector<Quat>& pose() const { return ws_.local_rotations; }
 
+  // Replaces the skeleton by one of the same topology with other offsets (the
+  // whole-clip solve's proportions); the next Update evaluates it.
+  void SetSkeleton(SkeletonPtr skeleton);
+  // After Update: adds d p / d log s_g of point slot i to `out` (3 x num_groups,
+  // row-major), where the offsets of group g (joints and End Sites by point
+  // index: groups[p], -1 for none) are the skeleton's scaled by s_g. Positions
+  // are linear in the offsets, so the derivative is the sum of
+  // (p_point - p_parent) over the group's offsets on the chain from the root
+  // (whose own offset is not used) down to the point.
+  void AddOffsetGroupJacobian(int slot, const std::vector<int>& groups, int num_groups, double* out) const;
+
   // R = exp(r) and Jl(r) of the camera rotation vector r (3 values), cached
   // like the FK so that a frame's features share one evaluation.
   void CameraRotation(const double* r, const Mat3** rotation, const Mat3** left_jacobian);

@@ -603,6 +603,14 @@ class ClipSolverOptions:
     def prior_weight(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def proportion_sigma(self) -> float:
+        """
+        log scale: how far a group of offsets (offset_groups) may be from the skeleton's
+        """
+    @proportion_sigma.setter
+    def proportion_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def root_accel_sigma(self) -> float:
         """
         m/s^2 of the root's world path
@@ -726,9 +734,9 @@ def smooth_dof_displacement(reference: Motion, sample_times: typing.Any, theta: 
     """
     Eq. 8: fit the DOF displacement samples (K, N) at sample_times (seconds) with multilevel B-splines (knot_spacing in seconds) and return reference (+) d(t) at every reference frame.
     """
-def solve_clip(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], theta: typing.Any, cameras: typing.Any, root_positions: typing.Any, contacts: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex]], frame_time: typing.SupportsFloat | typing.SupportsIndex, focal_length: typing.SupportsFloat | typing.SupportsIndex, options: ClipSolverOptions) -> dict:
+def solve_clip(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], theta: typing.Any, cameras: typing.Any, root_positions: typing.Any, contacts: collections.abc.Sequence[tuple[typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsInt | typing.SupportsIndex, typing.SupportsFloat | typing.SupportsIndex]], frame_time: typing.SupportsFloat | typing.SupportsIndex, focal_length: typing.SupportsFloat | typing.SupportsIndex, options: ClipSolverOptions, offset_groups: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex] = [], log_scales: collections.abc.Sequence[typing.SupportsFloat | typing.SupportsIndex] = []) -> dict:
     """
-    Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, height).
+    Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, height). offset_groups: per skeleton point its offset's group of the estimated proportions (-1: none; empty: proportions held), log_scales: where they start.
     """
 def solve_frames(skeleton: Skeleton, reference_rotations: typing.Any, features: typing.Any, confidences: typing.Any, points: collections.abc.Sequence[typing.SupportsInt | typing.SupportsIndex], options: SolverOptions, initial_cameras: typing.Any = None) -> dict:
     """

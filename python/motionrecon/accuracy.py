@@ -47,6 +47,9 @@ class Condition:
     # sees them.
     style: str = "cmu"
     detector: DetectorNoise | None = None  # a real detector's kinds of error on top of noise_px
+    # The target performed by another person: its rotations on the other shipped subject's
+    # skeleton (OTHER_SUBJECT), its root path scaled by their hip heights.
+    other_subject: bool = False
 
     def camera(self) -> TrackingCamera:
         az, el, dist = VIEWS[self.view]
@@ -132,12 +135,28 @@ class PairingInputs:
     windows: dict  # {"reference": [start, end], "target": [start, end]} in seconds
 
 
+#: The skeleton whose proportions an "other subject" target has: CMU subject 01's for subject 10's
+#: clips, subject 10's for subject 01's (their segments differ by up to 20%, the shins by 8%).
+OTHER_SUBJECT = {"cmu_01_01_forward_jumps": "cmu_10_01_soccer_kick"}
+
+
+def other_subject(data: Path, name: str, motion: _core.Motion) -> _core.Motion:
+    """``motion`` (the shipped clip ``name``) performed by the other shipped subject."""
+    other_name = OTHER_SUBJECT.get(name, "cmu_01_01_forward_jumps")
+    other = _core.read_bvh(str(data / f"{other_name}.bvh"), 0.0).skeleton
+    height = lambda s: -float(s.rest_positions()[:, 1].min())  # noqa: E731  (the hips above the feet)
+    scale = height(other) / height(motion.skeleton)
+    return _core.Motion(other, motion.frame_time, motion.root_positions * scale, motion.rotations)
+
+
 def pairing_inputs(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref_index: int = 0,
                    vid_index: int = 0, condition: Condition = Condition()) -> PairingInputs:
     """The two clips cut to matching windows around their anchors, and the target filmed as
     ``condition`` says."""
     ref = _core.read_bvh(str(data / f"{ref_name}.bvh"), 0.0)
     vid = _core.read_bvh(str(data / f"{vid_name}.bvh"), 0.0)
+    if condition.other_subject:
+        vid = other_subject(data, vid_name, vid)
     rk = load_keytimes(data / f"{ref_name}.keytimes.json")
     vk = load_keytimes(data / f"{vid_name}.keytimes.json")
     (r0, r1), (v0, v1) = matching_windows(rk, vk, _anchor(rk, anchor_event, ref_index),

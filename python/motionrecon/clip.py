@@ -17,7 +17,7 @@ import os
 import signal
 import threading
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
@@ -77,6 +77,8 @@ class ClipSolution:
     seconds: float
     report: str
     focal_length: float = math.inf  # the problem's, or the estimate (estimate_focal_length)
+    # The proportions' log scales per offset group (motionrecon.proportions), empty when held.
+    log_scales: np.ndarray = field(default_factory=lambda: np.zeros(0))
 
 
 def gauge_free_orientations(camera_rotations: np.ndarray, root_rotations: np.ndarray) -> np.ndarray:
@@ -257,17 +259,22 @@ def choose_branches(skeleton: _core.Skeleton, reference_rotations: np.ndarray, f
 def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
                points: Sequence[int], confidences: np.ndarray, theta: np.ndarray, cameras: np.ndarray,
                root_positions: np.ndarray, contacts: Sequence[ClipContact], frame_time: float,
-               focal_length: float, options: ClipSolverOptions | None = None) -> ClipSolution:
-    """All video frames together (C++ ``SolveClip``): see docs/reconstruct.md for the terms."""
+               focal_length: float, options: ClipSolverOptions | None = None,
+               offset_groups: Sequence[int] = (), log_scales: Sequence[float] = ()) -> ClipSolution:
+    """All video frames together (C++ ``SolveClip``): see docs/reconstruct.md for the terms.
+    With ``offset_groups`` (motionrecon.proportions) the actor's proportions are unknowns too,
+    started at ``log_scales`` (empty: the skeleton's)."""
     opts = ClipSolverOptions() if options is None else options
     raw = _core.solve_clip(skeleton, reference_rotations, features, confidences, list(points), theta, cameras,
                            root_positions, [(c.point, c.first, c.last, c.height) for c in contacts],
-                           frame_time, focal_length, opts)
+                           frame_time, focal_length, opts, list(offset_groups),
+                           [float(v) for v in log_scales])
     return ClipSolution(theta=raw["theta"], cameras=raw["cameras"], root_positions=raw["root_positions"],
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"],
                         iterations=raw["iterations"], converged=raw["converged"], seconds=raw["seconds"],
-                        report=raw["report"], focal_length=raw["focal_length"])
+                        report=raw["report"], focal_length=raw["focal_length"],
+                        log_scales=np.asarray(raw["log_scales"], dtype=float))
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],

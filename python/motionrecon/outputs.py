@@ -69,6 +69,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "faults": None if result.faults is None else result.faults.as_dict(),
             "retime_max_shift_s": {name: float(np.abs(v).max())
                                    for name, v in result.retime_shifts().items()},
+            "proportions": result.proportions,
             "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }
@@ -104,6 +105,10 @@ def _report_md(report: dict, result: Reconstruction) -> str:
             lines += ["", "Timewarp refined by the whole-clip solve (largest shift of the reference per "
                           "keytime group): " + ", ".join(f"{name or 'joints of no group'} {v * 1000:.0f} ms"
                                                  for name, v in shifts.items()) + "."]
+        props = (report.get("clip_solve") or {}).get("proportions")
+        if props:
+            lines += ["", "The actor's proportions (segment length / the reference's; motion.bvh's "
+                          "skeleton): " + ", ".join(f"{name} {v:.3f}" for name, v in props.items()) + "."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

@@ -32,6 +32,7 @@ from .features import Features
 from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import CMU_FEET, Keytimes, missing_foot_name
 from .physics import PhysicsReport, check_physics
+from .proportions import offset_groups, scaled_skeleton
 from .retime import RetimeOptions, refine_timewarp, retimed_start
 from .root import RootOptions, contact_intervals, estimate_root, flight_intervals, in_intervals
 from .solver import FrameSolution, solve_frames, solved_rotations
@@ -46,6 +47,9 @@ FIRST_PASS_ITERATIONS = (4, 3)
 
 #: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
 MAX_OUTPUT_FRAMES = 1_000_000
+#: Normalised image units: the feature noise up to which the proportions' prior keeps its
+#: proportion_sigma (2.5 px at 1080p); above it the prior tightens with the noise squared.
+PROPORTION_NOISE = 2.5 / 960.0
 
 
 @dataclass(frozen=True)
@@ -114,6 +118,16 @@ class ReconstructOptions:
     retime: the keytime warp refined by the whole-clip solve's poses, each round followed by
         another whole-clip solve against it (motionrecon.retime; ``RetimeOptions(rounds=0)``:
         eq. 1's warp as it is). The refined warp is ``Reconstruction.retimed``.
+    proportions: "estimate" (default with solve="clip"): the whole-clip solves after the first
+        take the actor's segment lengths as unknowns too (motionrecon.proportions: one log
+        scale per segment the feature points bound), and the output motion is on the skeleton
+        they find (``Reconstruction.proportions``); "reference": the reference's (times
+        ``actor_scale``, or ``actor``) are held. Skeletons without the CMU names hold theirs.
+    proportion_sigma: log scale; how far a segment's length may be from the reference's
+        (ClipSolverOptions.proportion_sigma) on features as clean as PROPORTION_NOISE; with
+        adapt_to_noise it shrinks with (PROPORTION_NOISE / measured noise)^2 above that: a
+        detector's noisy track has per-joint offsets of its own that lengths would absorb
+        (docs/reconstruct.md: what each costs).
     profile: the reference's skeleton profile (motionrecon.profiles), for its names of the
         points the features' virtual points (MidHip, ...) are defined on; default: the shipped
         one the skeleton fits. (Its feet are ``feet``; profile.apply gives its DOF map.)
@@ -146,6 +160,8 @@ class ReconstructOptions:
     focal_start: float = 1.73
     focal_restart: float = 2.0
     retime: RetimeOptions = RetimeOptions()
+    proportions: str = "estimate"
+    proportion_sigma: float = 0.02
     profile: object = None  # a profiles.SkeletonProfile
 
     def validate(self) -> None:
@@ -169,6 +185,10 @@ class ReconstructOptions:
             raise bad("strategy", f"must be 'joint' or 'alternating', got {self.strategy!r}")
         if self.solve not in ("clip", "frames"):
             raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
+        if self.proportions not in ("estimate", "reference"):
+            raise bad("proportions", f"must be 'estimate' or 'reference', got {self.proportions!r}")
+        if not (self.proportion_sigma > 0 and math.isfinite(self.proportion_sigma)):
+            raise bad("proportion_sigma", f"must be a log scale > 0, got {self.proportion_sigma}")
         if self.warp_ends not in ("pace", "scale"):
             raise bad("warp_ends", f"must be 'pace' or 'scale', got {self.warp_ends!r}")
         if not (self.clip_max_fps > 0):
@@ -238,6 +258,7 @@ class Reconstruction:
     faults: Faults | None = None
     clip_frames: np.ndarray | None = None  # the video frames the whole-clip solve took
     retimed: Timewarp | None = None
+    proportions: dict | None = None  # segment group -> the actor's length / the reference's
 
     def contact_points(self) -> dict:
         """(foot, contact interval index) -> the point the whole-clip solve planted."""
@@ -386,6 +407,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     # the skeleton the solve uses; smoothing, root and output keep the reference's skeleton.
     virtual = [n for n in features.point_names if n not in skeleton.point_names]
     solve_skeleton = with_virtual_points(skeleton, ref, virtual, options.profile) if virtual else skeleton
+    reference_solve_skeleton = solve_skeleton
     timings["timewarp"] = time.perf_counter() - t0
 
     t = time.perf_counter()
@@ -403,7 +425,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     sol = each_frame(focal, search)
     timings["solve"] = time.perf_counter() - t
 
-    clip = branches = faults = retimed = None
+    clip = branches = faults = retimed = proportions = None
     focal = float(sol.focal_length)
     dof_vectors = sol.dof_vectors()
     clip_frames = np.arange(features.num_frames)
@@ -433,6 +455,17 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                                           _take_frames(sol, clip_frames), contacts,
                                                           options, (ref, warp))
             branches["focal_restart"] = first_estimate
+        if clip.log_scales.size and np.any(clip.log_scales):
+            # The actor's proportions as the whole-clip solve found them: the rest of the
+            # pipeline and the output motion are on that skeleton.
+            names = offset_groups(skeleton)[1]
+            proportions = {n: float(math.exp(v)) for n, v in zip(names, clip.log_scales)}
+            logs = clip.log_scales
+            skeleton = scaled_skeleton(skeleton, offset_groups(skeleton)[0], logs)
+            solve_skeleton = scaled_skeleton(solve_skeleton, offset_groups(solve_skeleton)[0], logs)
+            ref = ref.with_skeleton(skeleton)
+            warped_video = warped_video.with_skeleton(skeleton)
+            warped_dense = warped_dense.with_skeleton(skeleton)
         dof_vectors = solver_dof_vectors(solve_skeleton, clip.theta)
         if retimed is not None:
             # The output carries the solved poses at the video frames, as displacements of eq. 1's
@@ -497,9 +530,17 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                                                   features.num_frames)
     solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
-    rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
-                                "reconstructed": recon_video}, features, focal,
-                     options.num_threads, starts={"timewarped": sol.initial_cameras, "reconstructed": solved})
+    starts = {"timewarped": sol.initial_cameras, "reconstructed": solved}
+    if proportions is None:
+        rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
+                                          "reconstructed": recon_video}, features, focal,
+                         options.num_threads, starts=starts)
+    else:  # the reference's rows on its own skeleton, the output on the actor's
+        rows = fit_error(reference_solve_skeleton,
+                         {"original": original, "timewarped": warped_video.rotations},
+                         features, focal, options.num_threads, starts=starts)
+        rows.update(fit_error(solve_skeleton, {"reconstructed": recon_video}, features, focal,
+                              options.num_threads, starts=starts))
     # A frame without features has nothing to fit: NaN, not a perfect 0.
     empty = ~np.any(features.confidences > 0, axis=1)
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
@@ -517,7 +558,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                             contact_points=planted)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, focal, errors, sol, warp, timings, root_info,
-                          features.fps, clip, branches, physics, faults, clip_frames, retimed)
+                          features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
 
 
 def _take_frames(sol: FrameSolution, frames: np.ndarray) -> FrameSolution:
@@ -607,6 +648,9 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                       loss_scale=options.loss_scale, num_threads=options.num_threads,
                                       strategy=options.strategy)
     clip_contacts = _clip_contacts(skeleton, warped_video, features.times, contacts, options.feet)
+    # (Only the structured backend takes the proportions as unknowns; the Ceres one holds them.)
+    estimate = options.proportions == "estimate" and clip_options.backend == "structured"
+    groups = offset_groups(skeleton)[0] if estimate else []
     focal = float(sol.focal_length)
     confidences = features.confidences
     if np.any(start["swapped"]):
@@ -616,16 +660,19 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     # (Without a prior there is nothing to refine the timewarp for.)
     rounds = options.retime.rounds if clip_options.prior_weight > 0 else 0
     first = _rough(clip_options) if adapt or options.repair_faults or rounds else clip_options
+    clip_options.proportion_sigma = options.proportion_sigma
+    # The proportions are unknowns of the solves after the first when there are any (they need
+    # the noise it measures); the first holds the reference's.
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                      first)
+                      first, groups if first is clip_options else [])
     focal = clip.focal_length
     faults = None
     mended, conf = feats, confidences
     again = False
     if options.repair_faults or adapt:
-        predicted = predicted_features(skeleton, warped_video.rotations, points, clip.theta, clip.cameras,
-                                       focal)
+        predicted = predicted_features(scaled_skeleton(skeleton, groups, clip.log_scales),
+                                       warped_video.rotations, points, clip.theta, clip.cameras, focal)
     if options.repair_faults:
         mended, conf, faults = find_faults(features.point_names, feats, confidences, predicted,
                                            clip_options.feature_sigma)
@@ -647,6 +694,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             clip_options.feature_sigma = sigma
             clip_options.loss_scale = 2.0 * sigma
             clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
+            clip_options.proportion_sigma = (options.proportion_sigma
+                                             * min(1.0, (PROPORTION_NOISE / sigma) ** 2))
             branches["feature_sigma"] = sigma
             again = True
     reference, warp = keytime_warp
@@ -666,6 +715,6 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         final = i == solves - 1
         clip = solve_clip(skeleton, ref_rotations, mended, points, conf, theta, clip.cameras,
                           clip.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                          clip_options if final else _rough(clip_options))
+                          clip_options if final else _rough(clip_options), groups, clip.log_scales)
         focal = clip.focal_length
     return clip, branches, faults, retimed, focal

@@ -7,6 +7,7 @@
 #include <random>
 
 #include "clip_costs.h"
+#include "clip_lm_solver.h"
 #include "cost_functions.h"
 #include "gradient_check.h"
 #include "motionrecon/bvh.h"
@@ -268,6 +269,88 @@ TEST_F(ClipSolverTest, SolvesAClipAndHoldsItsContacts) {
   for (const Camera& cam : r.cameras) EXPECT_LE(glm::length(cam.rotation), 3.14159265358979323846 + 1e-12);
 }
 
+// The walk's skeleton with some offsets scaled: `scales` maps point names to factors.
+Skeleton WithScaledOffsets(const Skeleton& s, const std::vector<std::pair<const char*, double>>& scales) {
+  std::vector<Vec3> joints(s.num_joints()), ends(s.num_end_sites());
+  for (int j = 0; j < s.num_joints(); ++j) joints[j] = s.offset(j);
+  for (int e = 0; e < s.num_end_sites(); ++e) ends[e] = s.end_site(e).offset;
+  for (const auto& [name, factor] : scales) {
+    const int p = s.PointIndex(name);
+    (p < s.num_joints() ? joints[p] : ends[p - s.num_joints()]) *= factor;
+  }
+  return s.WithOffsets(joints, ends);
+}
+
+TEST_F(ClipSolverTest, ProportionGradientMatchesFiniteDifferences) {
+  // The structured solve's gradient against central differences of its objective, in the
+  // proportions' log scales and in every other kind of unknown, with the proportions moving
+  // features, a contact and a free focal length (a robust loss and a robust prior on).
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 6, 2.0);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 1, 4, 0.04});
+  p.offset_groups.assign(solver_->num_points(), -1);
+  const std::vector<std::pair<const char*, int>> groups = {
+      {"LeftLeg", 0},      {"RightLeg", 0}, {"LeftFoot", 1}, {"RightFoot", 1},
+      {"RightToeBase", 1}, {"Spine", 2},    {"Head_End", 3}, {"LeftHand", 4}};
+  for (const auto& [name, g] : groups) p.offset_groups[solver_->PointIndex(name)] = g;
+  p.log_scales = {0.05, -0.03, 0.02, 0.1, -0.05};
+  for (size_t i = 0; i < p.features.size(); ++i) p.features[i] += 0.004 * std::sin(1.7 * i);
+  for (size_t i = 0; i < p.theta.size(); ++i) p.theta[i] = 0.03 * std::cos(0.9 * i);
+  ClipSolverOptions o;
+  o.estimate_focal_length = true;
+  o.prior_robust_angle = 0.05;
+  o.loss_scale = 0.005;
+  internal::ClipLmSolver solver(o, p);
+  std::vector<double> x = solver.Unknowns(), g, unused;
+  solver.CostAndGradient(x, &g);
+  const size_t nf = 6, nd = SolverDofCount(*p.skeleton), n_theta = nf * nd, n_y = nf * 9;
+  ASSERT_EQ(x.size(), n_theta + n_y + 3 + 5 + 1);  // the anchor, five log scales, 1/f
+  std::vector<size_t> probe = {0,
+                               nd + 7,
+                               3 * nd + 20,
+                               n_theta + 3,
+                               n_theta + 9 + 1,
+                               n_theta + 2 * 9 + 7,
+                               n_theta + n_y,
+                               n_theta + n_y + 1,
+                               n_theta + n_y + 8};
+  for (size_t k = 0; k < 5; ++k) probe.push_back(n_theta + n_y + 3 + k);
+  for (size_t i : probe) {
+    const double h = 1e-6;
+    std::vector<double> a = x, b = x;
+    a[i] += h, b[i] -= h;
+    const double numeric =
+        (solver.CostAndGradient(a, &unused) - solver.CostAndGradient(b, &unused)) / (2 * h);
+    EXPECT_NEAR(g[i], numeric, 1e-5 * std::max(1.0, std::abs(numeric))) << "unknown " << i;
+  }
+}
+
+TEST_F(ClipSolverTest, EstimatesTheActorsProportions) {
+  // Features of an actor with shins 10% shorter and a left forearm 10% longer than the
+  // reference skeleton's: with those offsets as two groups the solve finds the shins' scale
+  // and moves the forearm's most of the way (one point, the hand, sees it, and a bent elbow
+  // explains part of it), and its minimum is far lower than with the reference's proportions
+  // held.
+  const auto actor = std::make_shared<const Skeleton>(WithoutRootTranslation(
+      WithScaledOffsets(clip_->skeleton(), {{"LeftFoot", 0.9}, {"RightFoot", 0.9}, {"LeftHand", 1.1}})));
+  ClipProblem held = WalkProblem(*clip_, actor, Points(), 12);
+  ClipProblem p = held;
+  p.offset_groups.assign(solver_->num_points(), -1);
+  p.offset_groups[solver_->PointIndex("LeftFoot")] = p.offset_groups[solver_->PointIndex("RightFoot")] = 0;
+  p.offset_groups[solver_->PointIndex("LeftHand")] = 1;
+  ClipSolverOptions o;
+  o.max_iterations = 30;
+  const ClipResult r = SolveClip(o, p), r_held = SolveClip(o, held);
+  ASSERT_EQ(r.log_scales.size(), 2u);
+  EXPECT_NEAR(r.log_scales[0], std::log(0.9), 0.02);
+  EXPECT_GT(r.log_scales[1], 0.6 * std::log(1.1));
+  EXPECT_LT(r.log_scales[1], std::log(1.1) + 0.02);
+  EXPECT_LT(r.final_cost, 0.2 * r_held.final_cost) << r.final_cost << " " << r_held.final_cost;
+  // Only the structured backend estimates proportions.
+  ClipSolverOptions oc = o;
+  oc.backend = ClipBackend::kCeres;
+  EXPECT_THROW(SolveClip(oc, p), InvalidArgument);
+}
+
 TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   // The same objective minimised by our structured Levenberg-Marquardt and by ceres::Solve:
   // both start at the same cost and end at the same minimum, with a robust loss, a robust
@@ -384,6 +467,36 @@ TEST_F(ClipSolverTest, OneFrameContactsLeaveTheRootPathWhereItStarts) {
     const ClipResult r = SolveClip(o, p);
     for (size_t i = 0; i < r.root_positions.size(); ++i) EXPECT_EQ(r.root_positions[i], p.root_positions[i]);
   }
+}
+
+TEST_F(ClipSolverTest, InvalidProportionsAreNamed) {
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 4);
+  ClipSolverOptions o;
+  auto expect_message = [&](const ClipProblem& q, const ClipSolverOptions& oo, const std::string& part) {
+    try {
+      SolveClip(oo, q);
+      ADD_FAILURE() << "no error for " << part;
+    } catch (const InvalidArgument& e) {
+      EXPECT_NE(std::string(e.what()).find(part), std::string::npos) << e.what();
+    }
+  };
+  ClipProblem q = p;
+  q.offset_groups = {0, 1};
+  expect_message(q, o, "ClipProblem.offset_groups: expected one group per skeleton point");
+  q.offset_groups.assign(solver_->num_points(), -1);
+  q.offset_groups[3] = kMaxOffsetGroups;
+  expect_message(q, o, "ClipProblem.offset_groups[3]");
+  q.offset_groups[3] = 0;
+  q.log_scales = {0.1, 0.2};
+  expect_message(q, o, "ClipProblem.log_scales: expected one per offset group (1)");
+  q.log_scales = {std::nan("")};
+  expect_message(q, o, "ClipProblem.log_scales[0]");
+  ClipProblem r = p;
+  r.log_scales = {0.1};
+  expect_message(r, o, "given without offset_groups");
+  ClipSolverOptions bad = o;
+  bad.proportion_sigma = 0.0;
+  expect_message(p, bad, "ClipSolverOptions.proportion_sigma");
 }
 
 TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {

@@ -14,6 +14,7 @@ import pytest
 import motionrecon as mr
 from motionrecon.cli import main
 from motionrecon.outputs import OUTPUT_FILES
+from motionrecon.proportions import offset_groups, scaled_skeleton
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 REF = str(DATA / "cmu_10_01_soccer_kick.bvh")
@@ -43,7 +44,12 @@ def test_demo_writes_every_output_and_prints_the_table(tmp_path: Path, capsys) -
     s = motion.skeleton
     assert s.joint_names == ref.joint_names and s.channels == ref.channels
     assert s.end_site_names == ref.end_site_names and s.file_unit == ref.file_unit
-    assert np.allclose(s.offsets, ref.offsets, atol=1e-6)
+    # Its offsets: the reference's at the actor's proportions, as the report gives them.
+    props = report["clip_solve"]["proportions"]
+    groups, names = offset_groups(ref)
+    actor = scaled_skeleton(ref, groups, np.log([props[n] for n in names]))
+    assert np.allclose(s.offsets, actor.offsets, atol=1e-6)
+    assert np.allclose(s.end_site_offsets, actor.end_site_offsets, atol=1e-6)
     assert motion.frame_time == mr.load_bvh(REF).frame_time
     cams = json.loads((out / "cameras.json").read_text())
     assert len(cams["frames"]) == report["video"]["frames"]

@@ -18,13 +18,18 @@
 //   + sum_k s_root^2     |p_{k+1} - 2 p_k + p_{k-1}|^2                       the root's world path
 //   + sum_contacts sum_{k in contact} s_contact^2 |p_k + f_c(theta_k) - a|^2 stance foot planted
 //   + sum_contacts s_height^2 (a_y - h)^2                                     near the reference's height
+//   + sum_g s_prop^2 (log s_g)^2                                              the reference's proportions
 //
 // with u0_k the root's image position (an unknown in every frame: an observed
 // root feature is one more feature term, so a detector's noisy pelvis does
 // not pin the camera), p_k the root's world position and a = (a_x, h, a_z)
 // a contact's anchor (unknown; its height near the reference's h). P_c_k
 // projects with the clip's focal length f: given, or (estimate_focal_length)
-// one more unknown 1/f shared by every frame. Each
+// one more unknown 1/f shared by every frame. With ClipProblem.offset_groups
+// the actor's proportions are unknowns too (structured backend): the offsets
+// of group g are the skeleton's times s_g, shared by every frame, and the
+// prior holds log s_g near 0 (the reference's proportions; the overall size,
+// which a camera's distance trades for, stays near the reference's). Each
 // scale is s = sigma_feature / (sigma_quantity dt^2) for the accelerations,
 // sigma_feature / (sigma_tilt_rate dt) for the tilt rate and
 // sigma_feature / sigma_contact for contacts: a quantity one sigma off
@@ -54,6 +59,9 @@ namespace motionrecon {
 // or ceres::Solve with sparse normal Cholesky (the reference it is tested
 // against; 10-100x slower).
 enum class ClipBackend { kStructured, kCeres };
+
+// The most offset groups (ClipProblem.offset_groups) a whole-clip solve takes.
+constexpr int kMaxOffsetGroups = 64;
 
 struct ClipSolverOptions {
   ClipBackend backend = ClipBackend::kStructured;
@@ -98,6 +106,10 @@ struct ClipSolverOptions {
   // Structured backend: threads for the per-frame work (0: all cores; the process's pool,
   // at most one thread per 16 frames). The result does not depend on it.
   int num_threads = 0;
+  // With ClipProblem.offset_groups: how far (log scale, about a fraction of the length) a
+  // group of offsets may be from the skeleton's. People of one height differ by a few per
+  // cent in their segments' lengths.
+  double proportion_sigma = 0.08;
   // "" if valid, else a message naming the field.
   std::string Validate() const;
 };
@@ -126,6 +138,11 @@ struct ClipProblem {
   std::vector<Camera> cameras;         // F
   std::vector<double> root_positions;  // F x 3, world, metres
   std::vector<ClipContact> contacts;
+  // The actor's proportions as unknowns (structured backend only): per skeleton point (joints,
+  // then End Sites: J + E values) the group its offset belongs to, -1 for none; empty: the
+  // skeleton's proportions are held. G = the largest group + 1 (at most 64 groups).
+  std::vector<int> offset_groups;
+  std::vector<double> log_scales;  // G, where they start (empty: 0, the skeleton as given)
   std::string Validate() const;
 };
 
@@ -136,6 +153,7 @@ struct ClipResult {
   std::vector<double> anchors;                  // contacts x 3 (x, y, z)
   std::vector<double> errors;                   // eq. 13 per frame (0 where no feature)
   double focal_length = kWeakPerspective;       // the problem's, or the estimate
+  std::vector<double> log_scales;               // G: the proportions' estimate (offset_groups)
   double initial_cost = 0.0, final_cost = 0.0;  // 1/2 the objective above
   int iterations = 0;
   bool converged = false;

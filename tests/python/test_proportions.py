@@ -1,0 +1,90 @@
+"""The actor's proportions as unknowns of the whole-clip solve (motionrecon.proportions)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon import _core
+from motionrecon.errors import InvalidArgumentError
+from motionrecon.features import TrackingCamera, synthesize_features
+from motionrecon.keytimes import load_keytimes
+from motionrecon.proportions import CMU_GROUPS, offset_groups, scaled_skeleton
+from motionrecon.reconstruct import ReconstructOptions, reconstruct
+
+DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
+
+
+def test_groups_cover_the_cmu_segments_and_nothing_else(kick: mr.Motion) -> None:
+    s = kick.skeleton
+    groups, names = offset_groups(s)
+    assert names == list(CMU_GROUPS)
+    assert len(groups) == s.num_points
+    for g, name in enumerate(names):
+        assert sorted(p for p, k in zip(s.point_names, groups) if k == g) == sorted(CMU_GROUPS[name])
+    assert groups[s.point_index("LeftFingerBase")] == -1 and groups[s.point_index("Hips")] == -1
+    other = _core.Skeleton(["pelvis", "knee"], [-1, 0], np.array([[0.0, 0.0, 0.0], [0.0, -0.4, 0.0]]))
+    assert offset_groups(other) == ([], [])
+
+
+def test_scaled_skeleton_scales_each_group_by_its_factor(kick: mr.Motion) -> None:
+    s = kick.skeleton
+    groups, names = offset_groups(s)
+    logs = np.zeros(len(names))
+    assert scaled_skeleton(s, groups, logs) is s
+    logs[names.index("shins")] = np.log(0.9)
+    logs[names.index("feet")] = np.log(1.2)
+    t = scaled_skeleton(s, groups, logs)
+    shin = s.point_index("LeftFoot")
+    assert np.allclose(t.offsets[shin], 0.9 * s.offsets[shin])
+    toe_end = s.end_site_names.index("RightToeBase_End")
+    assert np.allclose(t.end_site_offsets[toe_end], 1.2 * s.end_site_offsets[toe_end])
+    thigh = s.point_index("LeftLeg")
+    assert np.allclose(t.offsets[thigh], s.offsets[thigh])
+
+
+@pytest.fixture(scope="module")
+def other_actor():
+    """10_01's kick as reference; the video shows 10_02's kick performed by an actor whose shins
+    are 8% shorter and forearms 8% longer than the reference skeleton's (30 Hz, 1.5 px)."""
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    truth = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    groups, names = offset_groups(truth.skeleton)
+    logs = np.zeros(len(names))
+    logs[names.index("shins")], logs[names.index("forearms")] = np.log(0.92), np.log(1.08)
+    actor = scaled_skeleton(truth.skeleton, groups, logs)
+    truth = mr.Motion(actor, truth.frame_time, truth.root_positions, truth.rotations)
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    feats = synthesize_features(truth, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
+                                fps=30.0, noise_px=1.5, occlusion=0.0, seed=3, start=2.25, end=3.45)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    return reference, feats, rk, vk
+
+
+def test_the_solve_finds_shorter_shins_and_the_output_carries_them(other_actor) -> None:
+    reference, feats, rk, vk = other_actor
+    r = reconstruct(reference, feats, rk, vk)
+    assert r.proportions is not None and set(r.proportions) == set(CMU_GROUPS)
+    assert r.proportions["shins"] < 0.98
+    assert r.proportions["forearms"] > 1.02
+    for name, v in r.proportions.items():
+        assert 0.85 < v < 1.15, name
+    # The output motion is on the skeleton found: its shins are the reference's times the scale.
+    s, t = reference.skeleton, r.motion.skeleton
+    shin = s.point_index("RightFoot")
+    assert np.linalg.norm(t.offsets[shin]) == pytest.approx(r.proportions["shins"] * np.linalg.norm(s.offsets[shin]))
+    held = reconstruct(reference, feats, rk, vk, ReconstructOptions(proportions="reference"))
+    assert held.proportions is None
+    assert np.allclose(held.motion.skeleton.offsets, s.offsets)
+
+
+@pytest.mark.parametrize("change, message", [({"proportions": "free"}, "ReconstructOptions.proportions"),
+                                             ({"proportion_sigma": 0.0}, "ReconstructOptions.proportion_sigma")])
+def test_bad_options_are_named(other_actor, change: dict, message: str) -> None:
+    reference, feats, rk, vk = other_actor
+    with pytest.raises(InvalidArgumentError, match=message):
+        reconstruct(reference, feats, rk, vk, ReconstructOptions(**change))
