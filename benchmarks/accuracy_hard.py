@@ -11,7 +11,8 @@ against each other, and steps of the CMU walk against other steps. Conditions: `
 them with the target performed by the other shipped subject (its skeleton, whose proportions the
 reference's differ from).
 Rows per pairing: the timewarped reference, each frame's own solve, the per-frame pipeline
-(solve="frames"), and the whole-clip pipeline (the default) at knot spacing 1 and 4.
+(solve="frames"), the whole-clip pipeline (the default) at knot spacing 1 and 4, and at 1 with
+the reference's proportions held (proportions="reference").
 Writes benchmarks/results/accuracy_hard.{json,md} (--quick: accuracy_hard_quick.*, three
 pairings).
 """
@@ -118,9 +119,10 @@ def per_pairing_table(results: list[dict], cname: str) -> str:
 def means_table(results: list[dict]) -> str:
     lines = ["Means per condition and kind (feature points; mm unless stated):", "",
              "| condition | kind | pairings | MPJPE timewarped / per-frame solve / frames pipeline / clip 1 "
-             "/ clip 4 | worst clip 1 ÷ timewarped | PA-MPJPE clip 1 | skating (truth contacts) clip 1 | "
-             "root path clip 1 | max turn clip 1 (deg) |",
-             "|---|---|---:|---|---:|---:|---:|---:|---:|"]
+             "/ clip 4 | MPJPE clip 1, proportions held | worst clip 1 ÷ timewarped | "
+             "PA-MPJPE clip 1 / held | "
+             "skating (truth contacts) clip 1 | root path clip 1 | max turn clip 1 (deg) |",
+             "|---|---|---:|---|---:|---:|---|---:|---:|---:|"]
     groups: dict[tuple, list] = {}
     for r in results:
         groups.setdefault((r["condition_name"], r["kind"]), []).append(r)
@@ -129,9 +131,12 @@ def means_table(results: list[dict]) -> str:
         m = lambda row, key, rs=rs: float(np.nanmean([r["rows"][row][key] for r in rs]))  # noqa: E731
         worst = max(r["rows"]["spacing 1"]["mpjpe_features_mm"] / r["rows"]["timewarped"]["mpjpe_features_mm"]
                     for r in rs)
-        lines.append(f"| {cname} | {kind} | {len(rs)} | " + " / ".join(f"{m(k, 'mpjpe_features_mm'):.0f}"
-                                                                       for k in ROWS)
-                     + f" | {worst:.2f} | {m('spacing 1', 'pa_mpjpe_features_mm'):.0f}"
+        lines.append(f"| {cname} | {kind} | {len(rs)} | "
+                     + " / ".join(f"{m(k, 'mpjpe_features_mm'):.0f}" for k in ROWS[:3])
+                     + "".join(f" / {m(k, 'mpjpe_features_mm'):.1f}" for k in ROWS[3:])
+                     + f" | {m('proportions held', 'mpjpe_features_mm'):.1f}"
+                     + f" | {worst:.2f} | {m('spacing 1', 'pa_mpjpe_features_mm'):.1f} / "
+                       f"{m('proportions held', 'pa_mpjpe_features_mm'):.1f}"
                      + f" | {m('spacing 1', 'foot_skating_truth_mm'):.2f} | "
                        f"{m('spacing 1', 'root_error_mm'):.0f}"
                      + f" | {max(r['rows']['spacing 1']['camera_turn_max_deg'] for r in rs):.1f} |")

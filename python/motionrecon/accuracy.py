@@ -184,7 +184,8 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
     ``suite="hard"``
     gives the rows "timewarped", "per-frame solve" (each frame's own solution, no smoothing
     or root stage), "frames pipeline" (solve="frames", spacing 1), "spacing 1" and "spacing 4"
-    (the default whole-clip pipeline), foot skating against the truth's contacts and the
+    (the default whole-clip pipeline), "proportions held" (spacing 1 on the reference's
+    proportions), foot skating against the truth's contacts and the
     physical checks (camera turn, root speed) of each pipeline. With ``keep``,
     ``"kept"`` also holds every row's motion and e(t), the truth clip and the video times
     (for plots).
@@ -232,6 +233,9 @@ def run_pairing(data: Path, ref_name: str, vid_name: str, anchor_event: str, ref
         measure("per-frame solve", per_frame, sol.errors, 0.0)
         r4 = reconstruct(reference, feats, ref_keys, vid_keys, replace(base, knot_spacing=4.0))
         measure("spacing 4", r4.motion, r4.errors["reconstructed"], 0.0, r4)
+        held = reconstruct(reference, feats, ref_keys, vid_keys,
+                           replace(base, knot_spacing=1.0, proportions="reference"))
+        measure("proportions held", held.motion, held.errors["reconstructed"], 0.0, held)
         return {"reference": ref_name, "target": vid_name, "anchor": anchor_event,
                 "condition": asdict(condition), "windows": inputs.windows,
                 "video_frames": feats.num_frames, "focal_estimated": main.focal_length, "rows": rows,

@@ -163,7 +163,8 @@ def _options(args: argparse.Namespace):
     options = ReconstructOptions(knot_spacing=args.knot_spacing, focal_length=_parse_focal(args.focal),
                                  num_threads=args.threads, prior_weight=args.prior_weight, loss=args.loss,
                                  output_fps=args.output_fps, actor_scale=args.actor_scale, actor=actor,
-                                 root=args.root, **extra)
+                                 root=args.root, proportions=getattr(args, "proportions", "estimate"),
+                                 **extra)
     options.validate()
     return options
 
@@ -335,7 +336,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
               "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
               "features_window_s": [cut, cut + features.duration],
               "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
-              "actor_scale": args.actor_scale}
+              "actor_scale": args.actor_scale, "proportions": args.proportions}
     if profile is not None and not profile.identity:  # (overlay and view draw the rig through it)
         inputs["profile"] = os.path.abspath(profile.source) if profile.source else profile.name
     if choice is not None:
@@ -853,6 +854,9 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--actor-scale", type=float, default=1.0,
                    help="the actor's size relative to the reference")
     p.add_argument("--actor", default=None, help="a BVH whose skeleton has the actor's proportions")
+    p.add_argument("--proportions", default="estimate", choices=["estimate", "reference"],
+                   help="the actor's segment lengths: estimated by the whole-clip solve (default) or held at "
+                        "the reference's (or --actor's)")
     p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
                    help="root path: from contacts and flights (default) or the timewarped reference's")
     p.add_argument("--feet", default=None,

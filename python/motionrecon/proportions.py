@@ -25,7 +25,8 @@ __all__ = ["CMU_GROUPS", "offset_groups", "scaled_skeleton"]
 
 #: Group name -> the CMU points whose offsets (from their parents) it scales.
 CMU_GROUPS: Mapping[str, tuple[str, ...]] = {
-    "hips": ("LeftUpLeg", "RightUpLeg"), "thighs": ("LeftLeg", "RightLeg"), "shins": ("LeftFoot", "RightFoot"),
+    "hips": ("LeftUpLeg", "RightUpLeg"), "thighs": ("LeftLeg", "RightLeg"),
+    "shins": ("LeftFoot", "RightFoot"),
     "feet": ("LeftToeBase", "LeftToeBase_End", "RightToeBase", "RightToeBase_End"),
     "trunk": ("LowerBack", "Spine", "Spine1", "Neck"), "neck and head": ("Neck1", "Head", "Head_End"),
     "clavicles": ("LeftShoulder", "LeftArm", "RightShoulder", "RightArm"),
@@ -51,7 +52,8 @@ def offset_groups(skeleton: _core.Skeleton,
     return (out, kept) if kept else ([], [])
 
 
-def scaled_skeleton(skeleton: _core.Skeleton, groups: Sequence[int], log_scales: np.ndarray) -> _core.Skeleton:
+def scaled_skeleton(skeleton: _core.Skeleton, groups: Sequence[int],
+                    log_scales: np.ndarray) -> _core.Skeleton:
     """``skeleton`` with each grouped offset times exp(its group's log scale)."""
     if not len(groups) or not np.any(log_scales):
         return skeleton

@@ -487,3 +487,16 @@ Frame Time: 0.0333333
     out = tmp_path / "again.bvh"
     mr.save_bvh(m, out)
     assert "OFFSET 0.000000 0.000000 50.000000" in out.read_text()
+
+
+@pytest.mark.parametrize("argv, expected", [([], "estimate"), (["--proportions", "reference"], "reference")])
+def test_proportions_option_reaches_the_reconstruction(argv: list, expected: str) -> None:
+    import argparse
+
+    from motionrecon.cli import _add_reconstruct_options, _options
+
+    parser = argparse.ArgumentParser()
+    _add_reconstruct_options(parser)
+    assert _options(parser.parse_args(argv)).proportions == expected
+    with pytest.raises(SystemExit):
+        parser.parse_args(["--proportions", "free"])

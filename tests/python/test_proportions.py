@@ -59,8 +59,9 @@ def other_actor():
     truth = mr.Motion(actor, truth.frame_time, truth.root_positions, truth.rotations)
     rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
     vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
-    feats = synthesize_features(truth, TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0),
-                                fps=30.0, noise_px=1.5, occlusion=0.0, seed=3, start=2.25, end=3.45)
+    camera = TrackingCamera(azimuth=60.0, elevation=8.0, distance=6.0, focal_length=2.0)
+    feats = synthesize_features(truth, camera, fps=30.0, noise_px=1.5, occlusion=0.0, seed=3, start=2.25,
+                                end=3.45)
     reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
     return reference, feats, rk, vk
 
@@ -76,14 +77,16 @@ def test_the_solve_finds_shorter_shins_and_the_output_carries_them(other_actor) 
     # The output motion is on the skeleton found: its shins are the reference's times the scale.
     s, t = reference.skeleton, r.motion.skeleton
     shin = s.point_index("RightFoot")
-    assert np.linalg.norm(t.offsets[shin]) == pytest.approx(r.proportions["shins"] * np.linalg.norm(s.offsets[shin]))
+    expected = r.proportions["shins"] * np.linalg.norm(s.offsets[shin])
+    assert np.linalg.norm(t.offsets[shin]) == pytest.approx(expected)
     held = reconstruct(reference, feats, rk, vk, ReconstructOptions(proportions="reference"))
     assert held.proportions is None
     assert np.allclose(held.motion.skeleton.offsets, s.offsets)
 
 
-@pytest.mark.parametrize("change, message", [({"proportions": "free"}, "ReconstructOptions.proportions"),
-                                             ({"proportion_sigma": 0.0}, "ReconstructOptions.proportion_sigma")])
+@pytest.mark.parametrize("change, message", [
+    ({"proportions": "free"}, "ReconstructOptions.proportions"),
+    ({"proportion_sigma": 0.0}, "ReconstructOptions.proportion_sigma")])
 def test_bad_options_are_named(other_actor, change: dict, message: str) -> None:
     reference, feats, rk, vk = other_actor
     with pytest.raises(InvalidArgumentError, match=message):
