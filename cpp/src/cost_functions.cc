@@ -51,12 +51,11 @@ void FrameKinematics::Update(const double* theta) {
 }
 
 void FrameKinematics::SetSkeleton(SkeletonPtr skeleton) {
-  if (!skeleton || !skeleton->SameTopology(*skeleton_) || skeleton->dof_map().num_dofs() != num_dofs_ ||
-      skeleton->dof_map().root_translation()) {
-    throw InvalidArgument("FrameKinematics::SetSkeleton: the skeleton must have the same joints and DOF");
+  if (!skeleton || skeleton->dof_map().root_translation()) {
+    throw InvalidArgument("FrameKinematics::SetSkeleton: the skeleton must not translate the root");
   }
+  ws_.Rebind(*skeleton);  // throws unless only the offsets differ
   skeleton_ = std::move(skeleton);
-  ws_ = FkWorkspace(*skeleton_);
   valid_ = false;
 }
 

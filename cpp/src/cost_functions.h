@@ -52,8 +52,8 @@ class FrameKinematics {
   // The pose base (+) theta after Update (local rotations, J).
   const std::vector<Quat>& pose() const { return ws_.local_rotations; }
 
-  // Replaces the skeleton by one of the same topology with other offsets (the
-  // whole-clip solve's proportions); the next Update evaluates it.
+  // Replaces the skeleton by one that differs only in its offsets, zero ones
+  // kept (the whole-clip solve's proportions); the next Update evaluates it.
   void SetSkeleton(SkeletonPtr skeleton);
   // After Update: adds d p / d log s_g of point slot i to `out` (3 x num_groups,
   // row-major), where the offsets of group g (joints and End Sites by point

@@ -42,6 +42,16 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
   ancestor_begin.push_back(static_cast<int>(ancestors.size()));
 }
 
+void FkWorkspace::Rebind(const Skeleton& skeleton) {
+  bool same = skeleton.num_joints() == num_joints && skeleton.num_points() == num_points &&
+              skeleton.dof_map().num_dofs() == num_dofs;
+  for (int j = 0; same && j < num_joints; ++j) {
+    same = (j > 0 && skeleton.offset(j) == Vec3(0.0)) == static_cast<bool>(zero_offset[j]);
+  }
+  if (!same) throw InvalidArgument("FkWorkspace::Rebind: the skeleton differs in more than its offsets");
+  owner = &skeleton;
+}
+
 void FkWorkspace::CheckOwner(const Skeleton& skeleton) const {
   if (owner != &skeleton) {
     throw InvalidArgument("FkWorkspace was built for another Skeleton object; build one per skeleton");

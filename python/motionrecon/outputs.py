@@ -70,6 +70,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "retime_max_shift_s": {name: float(np.abs(v).max())
                                    for name, v in result.retime_shifts().items()},
             "proportions": result.proportions,
+            "proportion_evidence": (result.branches or {}).get("proportion_evidence"),
             "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }

@@ -21,6 +21,8 @@ from .clip import (
     ClipContact,
     ClipSolution,
     Faults,
+    _resolved_threads,
+    _side_by_side,
     choose_branches,
     find_faults,
     predicted_features,
@@ -50,6 +52,10 @@ MAX_OUTPUT_FRAMES = 1_000_000
 #: Normalised image units: the feature noise up to which the proportions' prior keeps its
 #: proportion_sigma (2.5 px at 1080p); above it the prior tightens with the noise squared.
 PROPORTION_NOISE = 2.5 / 960.0
+#: How much lower (in feature sigma^2, of 1/2 the whole-clip objective) the final solve's minimum
+#: must be with the proportions free than with the reference's held for them to be kept: with
+#: nine of them, chance alone lowers it by about 4.5.
+PROPORTION_EVIDENCE = 20.0
 
 
 @dataclass(frozen=True)
@@ -120,9 +126,12 @@ class ReconstructOptions:
         eq. 1's warp as it is). The refined warp is ``Reconstruction.retimed``.
     proportions: "estimate" (default with solve="clip"): the whole-clip solves after the first
         take the actor's segment lengths as unknowns too (motionrecon.proportions: one log
-        scale per segment the feature points bound), and the output motion is on the skeleton
-        they find (``Reconstruction.proportions``); "reference": the reference's (times
-        ``actor_scale``, or ``actor``) are held. Skeletons without the CMU names hold theirs.
+        scale per segment the feature points bound); the final solve runs beside the same solve
+        with them held, and they are kept when they lower its objective by PROPORTION_EVIDENCE
+        feature sigma^2 or more (``branches["proportion_evidence"]``). The output motion is then
+        on the skeleton found (``Reconstruction.proportions``, None when held); "reference": the
+        reference's (times ``actor_scale``, or ``actor``) are held. Skeletons without the CMU
+        names hold theirs.
     proportion_sigma: log scale; how far a segment's length may be from the reference's
         (ClipSolverOptions.proportion_sigma) on features as clean as PROPORTION_NOISE; with
         adapt_to_noise it shrinks with (PROPORTION_NOISE / measured noise)^2 above that: a
@@ -713,8 +722,31 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             ref_rotations, theta = retimed_start(skeleton, reference, retimed, poses, features.times)
         # Only the last solve needs the last millimetre: the ones between refinements are rough.
         final = i == solves - 1
-        clip = solve_clip(skeleton, ref_rotations, mended, points, conf, theta, clip.cameras,
-                          clip.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                          clip_options if final else _rough(clip_options), groups, clip.log_scales)
+        start = clip
+        here = clip_options if final else _rough(clip_options)
+
+        def solve(opts, proportions, start=start, ref_rotations=ref_rotations, theta=theta, focal=focal):
+            return solve_clip(skeleton, ref_rotations, mended, points, conf, theta, start.cameras,
+                              start.root_positions, clip_contacts, 1.0 / features.fps, focal, opts,
+                              groups if proportions else [], start.log_scales if proportions else ())
+
+        if final and groups:
+            # The proportions are kept only when they explain the clip clearly better than the
+            # reference's: the same solve with them held beside it (one thread each where there
+            # are two: the solve gains little from a second thread), and the objective's drop in
+            # units of the feature sigma^2 against PROPORTION_EVIDENCE.
+            pair: dict = {}
+            if _resolved_threads(options.num_threads) > 1:
+                one = copy.copy(here)
+                one.num_threads = 1
+                _side_by_side(lambda pair=pair, one=one: pair.__setitem__("free", solve(one, True)),
+                              lambda pair=pair, one=one: pair.__setitem__("held", solve(one, False)))
+            else:
+                pair = {"free": solve(here, True), "held": solve(here, False)}
+            evidence = (pair["held"].final_cost - pair["free"].final_cost) / clip_options.feature_sigma ** 2
+            branches["proportion_evidence"] = float(evidence)
+            clip = pair["free"] if evidence >= PROPORTION_EVIDENCE else pair["held"]
+        else:
+            clip = solve(here, bool(groups))
         focal = clip.focal_length
     return clip, branches, faults, retimed, focal

@@ -44,10 +44,11 @@ def test_demo_writes_every_output_and_prints_the_table(tmp_path: Path, capsys) -
     s = motion.skeleton
     assert s.joint_names == ref.joint_names and s.channels == ref.channels
     assert s.end_site_names == ref.end_site_names and s.file_unit == ref.file_unit
-    # Its offsets: the reference's at the actor's proportions, as the report gives them.
+    # Its offsets: the reference's at the actor's proportions, as the report gives them (none:
+    # held, the reference's).
     props = report["clip_solve"]["proportions"]
     groups, names = offset_groups(ref)
-    actor = scaled_skeleton(ref, groups, np.log([props[n] for n in names]))
+    actor = scaled_skeleton(ref, groups, np.log([props[n] for n in names]) if props else np.zeros(len(names)))
     assert np.allclose(s.offsets, actor.offsets, atol=1e-6)
     assert np.allclose(s.end_site_offsets, actor.end_site_offsets, atol=1e-6)
     assert motion.frame_time == mr.load_bvh(REF).frame_time

@@ -138,8 +138,9 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes one after the other (no Python thread
-    # started); 2 threads run them side by side; the reconstruction is the same.
+    # num_threads=1 runs the branch choice's two passes, and the final whole-clip solves with the
+    # proportions free and held, one after the other (no Python thread started); 2 threads run
+    # each pair side by side; the reconstruction is the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -160,8 +161,8 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    # The branch choice's second pass.
-    assert started == ["motionrecon-second-pass"]
+    # The branch choice's second pass, then the final solve with the proportions held.
+    assert started == ["motionrecon-second-pass"] * 2
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
 

@@ -46,15 +46,14 @@ def test_scaled_skeleton_scales_each_group_by_its_factor(kick: mr.Motion) -> Non
     assert np.allclose(t.offsets[thigh], s.offsets[thigh])
 
 
-@pytest.fixture(scope="module")
-def other_actor():
+def kick_inputs(shins: float, forearms: float):
     """10_01's kick as reference; the video shows 10_02's kick performed by an actor whose shins
-    are 8% shorter and forearms 8% longer than the reference skeleton's (30 Hz, 1.5 px)."""
+    and forearms are these factors of the reference skeleton's (30 Hz, 1.5 px)."""
     ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
     truth = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
     groups, names = offset_groups(truth.skeleton)
     logs = np.zeros(len(names))
-    logs[names.index("shins")], logs[names.index("forearms")] = np.log(0.92), np.log(1.08)
+    logs[names.index("shins")], logs[names.index("forearms")] = np.log(shins), np.log(forearms)
     actor = scaled_skeleton(truth.skeleton, groups, logs)
     truth = mr.Motion(actor, truth.frame_time, truth.root_positions, truth.rotations)
     rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
@@ -64,6 +63,11 @@ def other_actor():
                                 end=3.45)
     reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
     return reference, feats, rk, vk
+
+
+@pytest.fixture(scope="module")
+def other_actor():
+    return kick_inputs(0.92, 1.08)
 
 
 def test_the_solve_finds_shorter_shins_and_the_output_carries_them(other_actor) -> None:
@@ -91,3 +95,17 @@ def test_bad_options_are_named(other_actor, change: dict, message: str) -> None:
     reference, feats, rk, vk = other_actor
     with pytest.raises(InvalidArgumentError, match=message):
         reconstruct(reference, feats, rk, vk, ReconstructOptions(**change))
+
+
+def test_the_reference_subject_keeps_the_reference_proportions() -> None:
+    """The same person as the reference: freeing the lengths lowers the objective by less than
+    the evidence asked for, so the reference's are held (and the evidence is reported)."""
+    import sys
+
+    reconstruct_module = sys.modules["motionrecon.reconstruct"]
+    r = reconstruct(*kick_inputs(1.0, 1.0))
+    evidence = r.branches["proportion_evidence"]
+    assert 0.0 <= evidence < reconstruct_module.PROPORTION_EVIDENCE
+    assert r.proportions is None
+    r = reconstruct(*kick_inputs(0.92, 1.08))
+    assert r.branches["proportion_evidence"] >= reconstruct_module.PROPORTION_EVIDENCE

@@ -36,6 +36,11 @@ class FkWorkspace {
  public:
   explicit FkWorkspace(const Skeleton& skeleton);
 
+  // Moves the workspace to another skeleton object whose only difference is its offsets, with
+  // the same ones zero (e.g. one with its segments scaled): the plan stays valid, so nothing
+  // is rebuilt. Throws InvalidArgument if the joint, point or DOF counts or a zero offset differ.
+  void Rebind(const Skeleton& skeleton);
+
   // Results of the last ForwardKinematics / PoseWithDofs call.
   std::vector<Quat> local_rotations;   // J (the pose actually evaluated)
   std::vector<Quat> global_rotations;  // J, joint frame -> world
