@@ -56,6 +56,8 @@ PROPORTION_NOISE = 2.5 / 960.0
 #: must be with the proportions free than with the reference's held for them to be kept: with
 #: nine of them, chance alone lowers it by about 4.5.
 PROPORTION_EVIDENCE = 20.0
+#: The most (every stride-th) video frames the proportions are decided on.
+PROPORTION_FRAMES = 128
 
 
 @dataclass(frozen=True)
@@ -632,6 +634,19 @@ def _rough(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
     return rough
 
 
+def _free_and_held(solve, options: _core.ClipSolverOptions, num_threads: int):
+    """solve(options, True) (the proportions free) and solve(options, False) (held): side by side
+    on one thread each where there are two (a solve gains little from a second thread)."""
+    if _resolved_threads(num_threads) <= 1:
+        return solve(options, True), solve(options, False)
+    one = copy.copy(options)
+    one.num_threads = 1
+    pair: dict = {}
+    _side_by_side(lambda: pair.__setitem__("free", solve(one, True)),
+                  lambda: pair.__setitem__("held", solve(one, False)))
+    return pair["free"], pair["held"]
+
+
 def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions,
                 keytime_warp: tuple[_core.Motion, Timewarp]):
@@ -732,20 +747,40 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
 
         if final and groups:
             # The proportions are kept only when they explain the clip clearly better than the
-            # reference's: the same solve with them held beside it (one thread each where there
-            # are two: the solve gains little from a second thread), and the objective's drop in
-            # units of the feature sigma^2 against PROPORTION_EVIDENCE.
-            pair: dict = {}
-            if _resolved_threads(options.num_threads) > 1:
-                one = copy.copy(here)
-                one.num_threads = 1
-                _side_by_side(lambda pair=pair, one=one: pair.__setitem__("free", solve(one, True)),
-                              lambda pair=pair, one=one: pair.__setitem__("held", solve(one, False)))
+            # reference's: the same solve with them held beside it, and the objective's drop in
+            # units of the feature sigma^2 against PROPORTION_EVIDENCE. A long clip decides on
+            # every stride-th frame (at most PROPORTION_FRAMES; the lengths are the clip's
+            # own, a few dozen frames show them), then solves all frames with the choice held.
+            n = len(features.times)
+            stride = max(1, math.ceil(n / PROPORTION_FRAMES))
+            if stride == 1:
+                free, held = _free_and_held(solve, here, options.num_threads)
             else:
-                pair = {"free": solve(here, True), "held": solve(here, False)}
-            evidence = (pair["held"].final_cost - pair["free"].final_cost) / clip_options.feature_sigma ** 2
+                pick = np.arange(0, n, stride)
+                dt = stride / features.fps
+                sub_warped = _core.Motion(warped_video.skeleton, dt, warped_video.root_positions[pick],
+                                          warped_video.rotations[pick])
+                sub_contacts = _clip_contacts(skeleton, sub_warped, features.times[pick], contacts,
+                                              options.feet)
+
+                def solve_sub(opts, proportions, start=start, ref_rotations=ref_rotations, theta=theta,
+                              focal=focal, pick=pick, dt=dt, sub_contacts=sub_contacts):
+                    return solve_clip(skeleton, ref_rotations[pick], mended[pick], points, conf[pick],
+                                      theta[pick], start.cameras[pick], start.root_positions[pick],
+                                      sub_contacts, dt, focal, opts, groups if proportions else [])
+
+                free, held = _free_and_held(solve_sub, here, options.num_threads)
+            evidence = (held.final_cost - free.final_cost) / clip_options.feature_sigma ** 2
             branches["proportion_evidence"] = float(evidence)
-            clip = pair["free"] if evidence >= PROPORTION_EVIDENCE else pair["held"]
+            keep = evidence >= PROPORTION_EVIDENCE
+            if stride == 1:
+                clip = free if keep else held
+            else:
+                logs = free.log_scales if keep else np.zeros(0)
+                clip = solve_clip(scaled_skeleton(skeleton, groups, logs), ref_rotations, mended, points,
+                                  conf, theta, start.cameras, start.root_positions, clip_contacts,
+                                  1.0 / features.fps, focal, here)
+                clip = replace(clip, log_scales=logs)
         else:
             clip = solve(here, bool(groups))
         focal = clip.focal_length

@@ -109,3 +109,22 @@ def test_the_reference_subject_keeps_the_reference_proportions() -> None:
     assert r.proportions is None
     r = reconstruct(*kick_inputs(0.92, 1.08))
     assert r.branches["proportion_evidence"] >= reconstruct_module.PROPORTION_EVIDENCE
+
+
+def test_a_long_clip_decides_on_every_stride_th_frame(other_actor, monkeypatch) -> None:
+    """Above PROPORTION_FRAMES video frames the lengths are decided on a strided subset, then
+    every frame is solved with them held: the same shorter shins, the output on them."""
+    import sys
+
+    reconstruct_module = sys.modules["motionrecon.reconstruct"]
+    reference, feats, rk, vk = other_actor
+    whole = reconstruct(reference, feats, rk, vk)
+    monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", feats.num_frames // 3)
+    r = reconstruct(reference, feats, rk, vk)
+    assert r.proportions is not None and r.proportions["shins"] < 0.98
+    assert r.proportions["shins"] != whole.proportions["shins"]  # (another solve found them)
+    assert r.proportions["shins"] == pytest.approx(whole.proportions["shins"], abs=0.02)
+    assert r.clip.theta.shape == whole.clip.theta.shape
+    shin = reference.skeleton.point_index("LeftFoot")
+    expected = r.proportions["shins"] * np.linalg.norm(reference.skeleton.offsets[shin])
+    assert np.linalg.norm(r.motion.skeleton.offsets[shin]) == pytest.approx(expected)
