@@ -135,13 +135,15 @@ void JointBlocks::Update(double const* const* parameters, FrameKinematics* kinem
 }
 
 JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point,
-                                             const Vec2& observed, double focal, bool free_focal)
+                                             const Vec2& observed, double focal, bool free_focal,
+                                             OffsetGroups* proportions)
     : kin_(kinematics),
       blocks_(std::move(blocks)),
       point_(point),
       observed_(observed),
       focal_(focal),
-      free_focal_(free_focal) {
+      free_focal_(free_focal),
+      proportions_(proportions) {
   if (point < 0 || point >= kinematics->num_points())
     throw InvalidArgument("JointBlockFeatureCost: point out of range");
   set_num_residuals(2);
@@ -151,12 +153,15 @@ JointBlockFeatureCost::JointBlockFeatureCost(FrameKinematics* kinematics, JointB
   sizes->push_back(1);
   sizes->push_back(2);
   if (free_focal_) sizes->push_back(1);
+  if (proportions_) sizes->push_back(proportions_->num_groups());
 }
 
 bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* residuals,
                                      double** jacobians) const {
   const int n = kin_->num_dofs();
   const int nb = static_cast<int>(blocks_.sizes.size());
+  const int prop = nb + 3 + (free_focal_ ? 1 : 0);  // the proportions' block
+  if (proportions_) proportions_->Apply(parameters[prop], kin_);
   blocks_.Update(parameters, kin_);
   const double* r = parameters[nb];
   Camera cam;
@@ -197,11 +202,23 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
     jacobians[nb + 3][0] = -pj.d_inverse_focal[0];
     jacobians[nb + 3][1] = -pj.d_inverse_focal[1];
   }
+  if (proportions_ && jacobians[prop]) {
+    const int ng = proportions_->num_groups();
+    std::vector<double> dp(3 * ng, 0.0);
+    kin_->AddOffsetGroupJacobian(point_, proportions_->groups(), ng, dp.data());
+    for (int row = 0; row < 2; ++row) {
+      for (int g = 0; g < ng; ++g) {
+        jacobians[prop][row * ng + g] = -(pj.d_point[row][0] * dp[g] + pj.d_point[row][1] * dp[ng + g] +
+                                          pj.d_point[row][2] * dp[2 * ng + g]);
+      }
+    }
+  }
   return true;
 }
 
-ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale)
-    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), scale_(scale) {
+ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale,
+                         OffsetGroups* proportions)
+    : kin_(kinematics), blocks_(std::move(blocks)), point_(point), scale_(scale), proportions_(proportions) {
   if (point < 0 || point >= kinematics->num_points())
     throw InvalidArgument("ContactCost: point out of range");
   if (!(scale >= 0.0) || !std::isfinite(scale)) throw InvalidArgument("ContactCost: scale must be >= 0");
@@ -210,11 +227,13 @@ ContactCost::ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int po
   for (int s : blocks_.sizes) sizes->push_back(s);
   sizes->push_back(3);
   sizes->push_back(3);
+  if (proportions_) sizes->push_back(proportions_->num_groups());
 }
 
 bool ContactCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const int n = kin_->num_dofs();
   const int nb = static_cast<int>(blocks_.sizes.size());
+  if (proportions_) proportions_->Apply(parameters[nb + 2], kin_);
   blocks_.Update(parameters, kin_);
   const Vec3& p = kin_->position(point_);
   const double* root = parameters[nb];
@@ -236,6 +255,12 @@ bool ContactCost::Evaluate(double const* const* parameters, double* residuals, d
   if (jacobians[nb + 1]) {
     std::fill(jacobians[nb + 1], jacobians[nb + 1] + 9, 0.0);
     for (int i = 0; i < 3; ++i) jacobians[nb + 1][i * 3 + i] = -scale_;
+  }
+  if (proportions_ && jacobians[nb + 2]) {
+    const int ng = proportions_->num_groups();
+    std::fill(jacobians[nb + 2], jacobians[nb + 2] + 3 * ng, 0.0);
+    kin_->AddOffsetGroupJacobian(point_, proportions_->groups(), ng, jacobians[nb + 2]);
+    for (int i = 0; i < 3 * ng; ++i) jacobians[nb + 2][i] *= scale_;
   }
   return true;
 }

@@ -76,11 +76,13 @@ struct JointBlocks {
 // unknown: residual = observed - projection (2 values). Blocks: the joint
 // blocks of `blocks`, then rotation (3), gamma (1), root image (2), and with
 // `free_focal` the clip's inverse focal length 1/f (1; 0: weak perspective),
-// else the fixed `focal`. `point` indexes the FrameKinematics' point list.
+// else the fixed `focal`, and with `proportions` the proportions' log scales
+// (num_groups; the cost brings the kinematics to them). `point` indexes the
+// FrameKinematics' point list.
 class JointBlockFeatureCost : public ceres::CostFunction {
  public:
   JointBlockFeatureCost(FrameKinematics* kinematics, JointBlocks blocks, int point, const Vec2& observed,
-                        double focal, bool free_focal = false);
+                        double focal, bool free_focal = false, OffsetGroups* proportions = nullptr);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
@@ -90,6 +92,7 @@ class JointBlockFeatureCost : public ceres::CostFunction {
   Vec2 observed_;
   double focal_;
   bool free_focal_;
+  OffsetGroups* proportions_;
 };
 
 // A stance foot's contact point held at its anchor in the world:
@@ -97,10 +100,11 @@ class JointBlockFeatureCost : public ceres::CostFunction {
 // with f_c the contact point's root-relative world position (FrameKinematics
 // point `point`), root the root's world position (3) and a the contact's
 // anchor (3, shared by the contact's frames). Blocks: the joint blocks of
-// `blocks`, root (3), anchor (3).
+// `blocks`, root (3), anchor (3), and with `proportions` their log scales.
 class ContactCost : public ceres::CostFunction {
  public:
-  ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale);
+  ContactCost(FrameKinematics* kinematics, JointBlocks blocks, int point, double scale,
+              OffsetGroups* proportions = nullptr);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
 
  private:
@@ -108,6 +112,7 @@ class ContactCost : public ceres::CostFunction {
   JointBlocks blocks_;
   int point_;
   double scale_;
+  OffsetGroups* proportions_;
 };
 
 // A level camera: residual = scale (R^T e_x)_y (1 value), the sine of the

@@ -117,6 +117,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   shared_.assign(static_cast<size_t>(ns_), 0.0);
   if (free_focal_) shared_[ns_ - 1] = std::clamp(FocalToInverse(p.focal_length), 0.0, inverse_focal_max_);
   for (int g = 0; g < ng_; ++g) shared_[prop0_ + g] = p.log_scales.empty() ? 0.0 : p.log_scales[g];
+  if (ng_ > 0) offset_groups_ = std::make_unique<OffsetGroups>(skel_, groups_);
   ApplyProportions(shared_);
   for (int c = 0; c < nc_; ++c) {
     const ClipContact& k = p.contacts[c];
@@ -256,16 +257,7 @@ ClipResult ClipLmSolver::Run() {
 
 void ClipLmSolver::ApplyProportions(const std::vector<double>& shared) {
   if (ng_ == 0) return;
-  std::vector<double> scales(shared.begin() + prop0_, shared.begin() + prop0_ + ng_);
-  if (scales == applied_) return;
-  const int nj = skel_->num_joints(), ne = skel_->num_end_sites();
-  std::vector<Vec3> joints(nj), ends(ne);
-  auto factor = [&](int point) { return groups_[point] >= 0 ? std::exp(scales[groups_[point]]) : 1.0; };
-  for (int j = 0; j < nj; ++j) joints[j] = skel_->offset(j) * factor(j);
-  for (int e = 0; e < ne; ++e) ends[e] = skel_->end_site(e).offset * factor(nj + e);
-  auto scaled = std::make_shared<const Skeleton>(skel_->WithOffsets(joints, ends));
-  for (int f = 0; f < nf_; ++f) kin_[f]->SetSkeleton(scaled);
-  applied_.swap(scales);
+  for (int f = 0; f < nf_; ++f) offset_groups_->Apply(&shared[prop0_], kin_[f].get());
 }
 
 std::vector<double> ClipLmSolver::Unknowns() const {

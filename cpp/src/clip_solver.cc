@@ -147,11 +147,6 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   const auto start = std::chrono::steady_clock::now();
   if (std::string m = options.Validate(); !m.empty()) throw InvalidArgument(m);
   if (std::string m = problem.Validate(); !m.empty()) throw InvalidArgument(m);
-  if (!problem.offset_groups.empty() && options.backend != ClipBackend::kStructured) {
-    throw InvalidArgument(
-        "ClipProblem.offset_groups: the proportions are unknowns of the structured backend only; use "
-        "ClipBackend::kStructured or leave offset_groups empty");
-  }
   if (options.backend == ClipBackend::kStructured) {
     ClipResult r = internal::SolveClipStructured(options, problem);
     r.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -209,6 +204,15 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
                            problem.reference.begin() + static_cast<size_t>(f + 1) * nj);
     kin[f] = std::make_unique<FrameKinematics>(solver_skeleton, std::move(base), frame_points[f]);
   }
+  // The proportions' log scales (with offset groups), one block shared by every frame.
+  std::unique_ptr<OffsetGroups> proportions;
+  std::vector<double> log_scales;
+  if (!problem.offset_groups.empty()) {
+    proportions = std::make_unique<OffsetGroups>(solver_skeleton, problem.offset_groups);
+    log_scales = problem.log_scales;
+    log_scales.resize(proportions->num_groups(), 0.0);
+    for (int f = 0; f < nf; ++f) proportions->Apply(log_scales.data(), kin[f].get());
+  }
 
   // Theta in one block per joint that carries DOF (clip_costs.h: JointBlocks).
   const DofMap& dm = solver_skeleton->dof_map();
@@ -224,13 +228,20 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   struct Prepare : ceres::EvaluationCallback {
     std::vector<std::unique_ptr<FrameKinematics>>* kin;
     std::function<double*(int)> theta;
+    OffsetGroups* proportions = nullptr;
+    const double* log_scales = nullptr;
     void PrepareForEvaluation(bool, bool new_point) override {
       if (!new_point) return;
-      for (size_t f = 0; f < kin->size(); ++f) (*kin)[f]->Update(theta(static_cast<int>(f)));
+      for (size_t f = 0; f < kin->size(); ++f) {
+        if (proportions) proportions->Apply(log_scales, (*kin)[f].get());
+        (*kin)[f]->Update(theta(static_cast<int>(f)));
+      }
     }
   } prepare;
   prepare.kin = &kin;
   prepare.theta = th;
+  prepare.proportions = proportions.get();
+  prepare.log_scales = log_scales.data();
 
   ceres::Problem::Options po;
   po.cost_function_ownership = ceres::TAKE_OWNERSHIP;
@@ -257,8 +268,8 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       if (w <= 0.0) continue;
       const double* p = &problem.features[(static_cast<size_t>(f) * np + s) * 2];
       auto [jb, params] = blocks_above(f, problem.points[s]);
-      auto* cost =
-          new JointBlockFeatureCost(kin[f].get(), jb, s, Vec2(p[0], p[1]), problem.focal_length, free_focal);
+      auto* cost = new JointBlockFeatureCost(kin[f].get(), jb, s, Vec2(p[0], p[1]), problem.focal_length,
+                                             free_focal, proportions.get());
       ceres::LossFunction* rho = nullptr;
       if (options.loss == RobustLoss::kHuber) rho = new ceres::HuberLoss(options.loss_scale);
       if (options.loss == RobustLoss::kCauchy) rho = new ceres::CauchyLoss(options.loss_scale);
@@ -268,6 +279,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       params.push_back(&gamma[f]);
       params.push_back(&root_image[2 * f]);
       if (free_focal) params.push_back(&inverse_focal);
+      if (proportions) params.push_back(log_scales.data());
       pr.AddResidualBlock(cost, loss, params);
       feature_costs[f].push_back({cost, params});
     }
@@ -281,6 +293,11 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       }
     }
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);
+  }
+  if (proportions) {  // near the skeleton's proportions
+    const double s_prop = options.feature_sigma / options.proportion_sigma;
+    pr.AddResidualBlock(new PriorCost(proportions->num_groups(), s_prop * s_prop), nullptr,
+                        log_scales.data());
   }
   if (free_focal && pr.HasParameterBlock(&inverse_focal)) {
     pr.SetParameterLowerBound(&inverse_focal, 0, 0.0);
@@ -351,7 +368,9 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
         auto [jb, params] = blocks_above(f, problem.contacts[c].point);
         params.push_back(root + 3 * f);
         params.push_back(&anchor[3 * c]);
-        pr.AddResidualBlock(new ContactCost(kin[f].get(), jb, slot, s_contact), nullptr, params);
+        if (proportions) params.push_back(log_scales.data());
+        pr.AddResidualBlock(new ContactCost(kin[f].get(), jb, slot, s_contact, proportions.get()), nullptr,
+                            params);
       }
     }
     if (nf >= 3 && root_free) {
@@ -403,6 +422,7 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
     for (int q = 0; q < 3; ++q) out.anchors[3 * c + q] = anchor[3 * c + q];
   }
   out.focal_length = free_focal ? internal::EstimatedFocal(inverse_focal) : problem.focal_length;
+  out.log_scales = log_scales;
   // Eq. 13 per frame at the solution (unweighted, no loss).
   out.errors.assign(nf, 0.0);
   for (int f = 0; f < nf; ++f) {

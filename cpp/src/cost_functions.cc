@@ -50,13 +50,38 @@ void FrameKinematics::Update(const double* theta) {
   valid_ = true;
 }
 
-void FrameKinematics::SetSkeleton(SkeletonPtr skeleton) {
+void FrameKinematics::SetSkeleton(SkeletonPtr skeleton, std::vector<double> log_scales) {
   if (!skeleton || skeleton->dof_map().root_translation()) {
     throw InvalidArgument("FrameKinematics::SetSkeleton: the skeleton must not translate the root");
   }
   ws_.Rebind(*skeleton);  // throws unless only the offsets differ
   skeleton_ = std::move(skeleton);
+  log_scales_ = std::move(log_scales);
   valid_ = false;
+}
+
+OffsetGroups::OffsetGroups(SkeletonPtr base, std::vector<int> groups)
+    : base_(std::move(base)), groups_(std::move(groups)) {
+  if (!base_ || static_cast<int>(groups_.size()) != base_->num_points())
+    throw InvalidArgument("OffsetGroups: one group per skeleton point");
+  for (int g : groups_) num_groups_ = std::max(num_groups_, g + 1);
+  if (num_groups_ == 0) throw InvalidArgument("OffsetGroups: no group");
+}
+
+void OffsetGroups::Apply(const double* log_scales, FrameKinematics* kinematics) {
+  const std::vector<double>& held = kinematics->log_scales();
+  if (held.size() == static_cast<size_t>(num_groups_) && std::equal(held.begin(), held.end(), log_scales))
+    return;
+  if (!last_ || !std::equal(last_scales_.begin(), last_scales_.end(), log_scales)) {
+    const int nj = base_->num_joints(), ne = base_->num_end_sites();
+    std::vector<Vec3> joints(nj), ends(ne);
+    auto factor = [&](int point) { return groups_[point] >= 0 ? std::exp(log_scales[groups_[point]]) : 1.0; };
+    for (int j = 0; j < nj; ++j) joints[j] = base_->offset(j) * factor(j);
+    for (int e = 0; e < ne; ++e) ends[e] = base_->end_site(e).offset * factor(nj + e);
+    last_ = std::make_shared<const Skeleton>(base_->WithOffsets(joints, ends));
+    last_scales_.assign(log_scales, log_scales + num_groups_);
+  }
+  kinematics->SetSkeleton(last_, last_scales_);
 }
 
 void FrameKinematics::AddOffsetGroupJacobian(int slot, const std::vector<int>& groups, int num_groups,

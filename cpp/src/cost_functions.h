@@ -53,8 +53,10 @@ class FrameKinematics {
   const std::vector<Quat>& pose() const { return ws_.local_rotations; }
 
   // Replaces the skeleton by one that differs only in its offsets, zero ones
-  // kept (the whole-clip solve's proportions); the next Update evaluates it.
-  void SetSkeleton(SkeletonPtr skeleton);
+  // kept (the whole-clip solve's proportions: OffsetGroups), tagged with the
+  // log scales it was made at; the next Update evaluates it.
+  void SetSkeleton(SkeletonPtr skeleton, std::vector<double> log_scales = {});
+  const std::vector<double>& log_scales() const { return log_scales_; }
   // After Update: adds d p / d log s_g of point slot i to `out` (3 x num_groups,
   // row-major), where the offsets of group g (joints and End Sites by point
   // index: groups[p], -1 for none) are the skeleton's scaled by s_g. Positions
@@ -69,6 +71,7 @@ class FrameKinematics {
 
  private:
   SkeletonPtr skeleton_;
+  std::vector<double> log_scales_;
   std::vector<Quat> base_;
   std::vector<int> points_;
   int num_dofs_;
@@ -81,6 +84,28 @@ class FrameKinematics {
   double camera_r_[3] = {0.0, 0.0, 0.0};
   bool camera_valid_ = false;
   Mat3 camera_rotation_{1.0}, camera_jl_{1.0};
+};
+
+// The actor's proportions of the whole-clip solve: the offsets of group g
+// (ClipProblem.offset_groups) are the base skeleton's times exp(log s_g). It
+// builds the scaled skeleton once per set of log scales and hands it to every
+// frame's kinematics.
+class OffsetGroups {
+ public:
+  // `groups`: per point of `base` (J + E) its group, -1 for none; at least one group.
+  OffsetGroups(SkeletonPtr base, std::vector<int> groups);
+  int num_groups() const { return num_groups_; }
+  const std::vector<int>& groups() const { return groups_; }
+  // Brings `kinematics` to the skeleton at `log_scales` (num_groups() values); a no-op when
+  // it holds them already.
+  void Apply(const double* log_scales, FrameKinematics* kinematics);
+
+ private:
+  SkeletonPtr base_;
+  std::vector<int> groups_;
+  int num_groups_ = 0;
+  std::vector<double> last_scales_;
+  SkeletonPtr last_;
 };
 
 // One feature: residual = observed - projection (2 values). Parameter

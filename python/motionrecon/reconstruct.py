@@ -672,9 +672,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                       loss_scale=options.loss_scale, num_threads=options.num_threads,
                                       strategy=options.strategy)
     clip_contacts = _clip_contacts(skeleton, warped_video, features.times, contacts, options.feet)
-    # (Only the structured backend takes the proportions as unknowns; the Ceres one holds them.)
-    estimate = options.proportions == "estimate" and clip_options.backend == "structured"
-    groups = offset_groups(skeleton)[0] if estimate else []
+    groups = offset_groups(skeleton)[0] if options.proportions == "estimate" else []
     focal = float(sol.focal_length)
     confidences = features.confidences
     if np.any(start["swapped"]):

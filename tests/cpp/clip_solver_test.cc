@@ -181,6 +181,26 @@ TEST_F(ClipSolverTest, JointBlockCostGradients) {
       auto cp = params;
       cp.insert(cp.end(), {root, anchor});
       ExpectGradientsMatch(contact, cp, "contact " + label);
+      // The proportions' log scales one more block of both (the costs bring the kinematics to them).
+      std::vector<int> groups(solver_->num_points(), -1);
+      for (const auto& [name, g] : std::vector<std::pair<const char*, int>>{{"LeftLeg", 0},
+                                                                            {"LeftFoot", 1},
+                                                                            {"RightFoot", 1},
+                                                                            {"Spine", 2},
+                                                                            {"LeftHand", 0},
+                                                                            {"Head_End", 2}}) {
+        groups[solver_->PointIndex(name)] = g;
+      }
+      OffsetGroups proportions(solver_, groups);
+      const double log_scales[3] = {0.05, -0.08, 0.03};
+      JointBlockFeatureCost scaled(&kin, jb, i, Vec2(0.1, 0.2), 7.0, true, &proportions);
+      fp.push_back(log_scales);
+      ExpectGradientsMatch(scaled, fp, "feature, proportions " + label);
+      ContactCost scaled_contact(&kin, jb, i, 2.0, &proportions);
+      cp.push_back(log_scales);
+      ExpectGradientsMatch(scaled_contact, cp, "contact, proportions " + label);
+      const double none[3] = {0.0, 0.0, 0.0};
+      proportions.Apply(none, &kin);  // (the next point's costs start at the skeleton)
     }
   }
 }
@@ -345,10 +365,34 @@ TEST_F(ClipSolverTest, EstimatesTheActorsProportions) {
   EXPECT_GT(r.log_scales[1], 0.6 * std::log(1.1));
   EXPECT_LT(r.log_scales[1], std::log(1.1) + 0.02);
   EXPECT_LT(r.final_cost, 0.2 * r_held.final_cost) << r.final_cost << " " << r_held.final_cost;
-  // Only the structured backend estimates proportions.
+}
+
+TEST_F(ClipSolverTest, ProportionsReachTheCeresMinimum) {
+  // The proportions in both backends: the same objective, the same minimum and scales, with a
+  // contact, a free focal length and a robust loss.
+  const auto actor = std::make_shared<const Skeleton>(WithoutRootTranslation(
+      WithScaledOffsets(clip_->skeleton(), {{"LeftFoot", 0.92}, {"RightFoot", 0.92}, {"LeftLeg", 1.05}})));
+  ClipProblem p = WalkProblem(*clip_, actor, Points(), 12, 2.0);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 3, 8, 0.04});
+  p.offset_groups.assign(solver_->num_points(), -1);
+  p.offset_groups[solver_->PointIndex("LeftFoot")] = p.offset_groups[solver_->PointIndex("RightFoot")] = 0;
+  p.offset_groups[solver_->PointIndex("LeftLeg")] = 1;
+  p.log_scales = {0.01, -0.01};
+  ClipSolverOptions o;
+  o.estimate_focal_length = true;
+  o.max_iterations = 100;
+  o.function_tolerance = 1e-12;
+  o.linear_iterations = 50;
   ClipSolverOptions oc = o;
   oc.backend = ClipBackend::kCeres;
-  EXPECT_THROW(SolveClip(oc, p), InvalidArgument);
+  const ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
+  EXPECT_NEAR(a.initial_cost, b.initial_cost, 1e-12 * b.initial_cost);
+  EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
+  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
+  ASSERT_EQ(a.log_scales.size(), 2u);
+  ASSERT_EQ(b.log_scales.size(), 2u);
+  for (int g = 0; g < 2; ++g) EXPECT_NEAR(a.log_scales[g], b.log_scales[g], 2e-3) << g;
+  EXPECT_NEAR(a.log_scales[0], std::log(0.92), 0.03);
 }
 
 TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {

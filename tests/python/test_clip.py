@@ -88,13 +88,15 @@ def test_structured_and_ceres_backends_agree(kick_video) -> None:
     for backend in ("structured", "ceres"):
         clip = mr.ClipSolverOptions(backend=backend, max_iterations=60, linear_iterations=40,
                                     function_tolerance=1e-10)
-        # (The Ceres backend holds the proportions: the same objective needs them held.)
         options = mr.ReconstructOptions(clip=clip, repair_faults=False, adapt_to_noise=False,
-                                        retime=mr.RetimeOptions(rounds=0), proportions="reference")
+                                        retime=mr.RetimeOptions(rounds=0))
         out[backend] = mr.reconstruct(reference, feats, rk, vk, options)
     a, b = out["structured"].clip, out["ceres"].clip
     assert a.final_cost == pytest.approx(b.final_cost, rel=2e-3)
     assert np.max(np.abs(a.theta - b.theta)) < 5e-3
+    # The proportions (free in both, kept or held on the same evidence).
+    assert a.log_scales.shape == b.log_scales.shape
+    np.testing.assert_allclose(a.log_scales, b.log_scales, atol=2e-3)
     with pytest.raises(ValueError, match="backend"):
         mr.ClipSolverOptions(backend="dense")
 

@@ -26,7 +26,7 @@
 // a contact's anchor (unknown; its height near the reference's h). P_c_k
 // projects with the clip's focal length f: given, or (estimate_focal_length)
 // one more unknown 1/f shared by every frame. With ClipProblem.offset_groups
-// the actor's proportions are unknowns too (structured backend): the offsets
+// the actor's proportions are unknowns too: the offsets
 // of group g are the skeleton's times s_g, shared by every frame, and the
 // prior holds log s_g near 0 (the reference's proportions; the overall size,
 // which a camera's distance trades for, stays near the reference's). Each
@@ -138,7 +138,7 @@ struct ClipProblem {
   std::vector<Camera> cameras;         // F
   std::vector<double> root_positions;  // F x 3, world, metres
   std::vector<ClipContact> contacts;
-  // The actor's proportions as unknowns (structured backend only): per skeleton point (joints,
+  // The actor's proportions as unknowns: per skeleton point (joints,
   // then End Sites: J + E values) the group its offset belongs to, -1 for none; empty: the
   // skeleton's proportions are held. G = the largest group + 1 (at most 64 groups).
   std::vector<int> offset_groups;
