@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "motionrecon/clip_solver.h"
 #include "motionrecon/status.h"
 
 namespace motionrecon {
@@ -204,8 +205,9 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
   }
   if (proportions_ && jacobians[prop]) {
     const int ng = proportions_->num_groups();
-    std::vector<double> dp(3 * ng, 0.0);
-    kin_->AddOffsetGroupJacobian(point_, proportions_->groups(), ng, dp.data());
+    double dp[3 * kMaxOffsetGroups];
+    std::fill(dp, dp + 3 * ng, 0.0);
+    kin_->AddOffsetGroupJacobian(point_, proportions_->groups(), ng, dp);
     for (int row = 0; row < 2; ++row) {
       for (int g = 0; g < ng; ++g) {
         jacobians[prop][row * ng + g] = -(pj.d_point[row][0] * dp[g] + pj.d_point[row][1] * dp[ng + g] +

@@ -3,8 +3,9 @@
 // time linear in the number of frames.
 //
 // Per frame k the unknowns are theta_k (N) and y_k = (r, gamma, root image,
-// root position) (9); contacts add an anchor (3) each, and an unknown focal
-// length adds 1/f, shared by every frame (anchors and 1/f: the shared
+// root position) (9); contacts add an anchor (3) each, the proportions (with
+// offset groups) a log scale per group and an unknown focal length 1/f, the
+// last two shared by every frame (anchors, log scales and 1/f: the shared
 // unknowns). Every term but one couples the frames only through the y's and
 // the shared unknowns: the features, the prior and the contacts are per frame,
 // and the camera's acceleration and tilt rate, the distance, root-image and

@@ -3,7 +3,8 @@
 // files: the set-up and the iterations (clip_lm.cc), the objective's terms and
 // their assembly into per-frame blocks (clip_lm_terms.cc), and the step from
 // those blocks: theta eliminated per frame, the reduced system in the y's and
-// shared unknowns (anchors, 1/f), conjugate gradients on the exact step equations (clip_lm_step.cc).
+// shared unknowns (anchors, log scales, 1/f), conjugate gradients on the exact step equations
+// (clip_lm_step.cc).
 #pragma once
 
 #include <Eigen/Dense>

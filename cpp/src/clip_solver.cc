@@ -53,8 +53,10 @@ std::string ClipSolverOptions::Validate() const {
     return "ClipSolverOptions.camera_tilt_rate_sigma: must be a number > 0 (infinity: no term), got " +
            std::to_string(camera_tilt_rate_sigma);
   }
-  if (!(proportion_sigma > 0.0) || !std::isfinite(proportion_sigma)) {
-    return "ClipSolverOptions.proportion_sigma: must be a finite log scale > 0";
+  if (!(proportion_sigma > 0.0 && proportion_sigma <= kMaxProportionSigma)) {
+    return "ClipSolverOptions.proportion_sigma: must be a log scale in (0, " +
+           std::to_string(kMaxProportionSigma) +
+           "] (looser, the overall size, which only this prior holds, drifts)";
   }
   if (!(prior_robust_angle >= 0.0) || !std::isfinite(prior_robust_angle)) {
     return "ClipSolverOptions.prior_robust_angle: must be a finite angle >= 0 (0: quadratic prior)";
@@ -129,6 +131,10 @@ std::string ClipProblem::Validate() const {
                std::to_string(kMaxOffsetGroups - 1);
       }
       groups = std::max(groups, offset_groups[i] + 1);
+    }
+    if (groups == 0) {
+      return "ClipProblem.offset_groups: no offset is in a group (all -1); leave it empty to hold the "
+             "proportions";
     }
     if (!log_scales.empty() && log_scales.size() != static_cast<size_t>(groups)) {
       return "ClipProblem.log_scales: expected one per offset group (" + std::to_string(groups) + ")";

@@ -136,7 +136,8 @@ class PairingInputs:
 
 
 #: The skeleton whose proportions an "other subject" target has: CMU subject 01's for subject 10's
-#: clips, subject 10's for subject 01's (their segments differ by up to 20%, the shins by 8%).
+#: clips, subject 10's for subject 01's (their segments differ by up to 25% (the fingers), the limbs'
+#: by up to 18%, the shins by 8%).
 OTHER_SUBJECT = {"cmu_01_01_forward_jumps": "cmu_10_01_soccer_kick"}
 
 

@@ -336,7 +336,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
               "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
               "features_window_s": [cut, cut + features.duration],
               "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
-              "actor_scale": args.actor_scale, "proportions": args.proportions}
+              "actor_scale": args.actor_scale, "proportions": getattr(args, "proportions", "estimate")}
     if profile is not None and not profile.identity:  # (overlay and view draw the rig through it)
         inputs["profile"] = os.path.abspath(profile.source) if profile.source else profile.name
     if choice is not None:

@@ -108,8 +108,9 @@ def _report_md(report: dict, result: Reconstruction) -> str:
                                                  for name, v in shifts.items()) + "."]
         props = (report.get("clip_solve") or {}).get("proportions")
         if props:
-            lines += ["", "The actor's proportions (segment length / the reference's; motion.bvh's "
-                          "skeleton): " + ", ".join(f"{name} {v:.3f}" for name, v in props.items()) + "."]
+            lines += ["", "The actor's proportions (segment length / the reference skeleton's; "
+                          "motion.bvh's skeleton): "
+                          + ", ".join(f"{name} {v:.3f}" for name, v in props.items()) + "."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

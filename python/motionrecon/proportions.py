@@ -9,8 +9,10 @@ with a prior ``log s_g ~ N(0, proportion_sigma^2)`` (``ClipSolverOptions``). The
 stays near the reference's: a camera's distance trades for it, so only the prior decides it.
 
 ``CMU_GROUPS`` is the table for the CMU skeleton: one group per segment the 17 feature points
-bound, left and right apart (people are not symmetric to a per cent, and detectors see each side
-on its own). Offsets that no feature point sees (fingers, thumbs) keep the reference's length.
+bound, left and right together (apart, the near and far side's sizes traded with the focal
+length: docs/reconstruct.md). Offsets that no feature point sees (fingers, thumbs) keep the
+reference's length. The virtual points a detector's features add (MidHip, MidShoulder, MidEars:
+motionrecon.keypoints) scale with the segments they are made of (``VIRTUAL_GROUPS``).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ import numpy as np
 
 from . import _core
 
-__all__ = ["CMU_GROUPS", "offset_groups", "scaled_skeleton"]
+__all__ = ["CMU_GROUPS", "VIRTUAL_GROUPS", "offset_groups", "scaled_skeleton"]
 
 #: Group name -> the CMU points whose offsets (from their parents) it scales.
 CMU_GROUPS: Mapping[str, tuple[str, ...]] = {
@@ -33,12 +35,18 @@ CMU_GROUPS: Mapping[str, tuple[str, ...]] = {
     "upper arms": ("LeftForeArm", "RightForeArm"), "forearms": ("LeftHand", "RightHand"),
 }
 
+#: A virtual point's End Site -> the group its offset scales with: MidHip is the mean of the hip
+#: joints (hips), MidShoulder of the shoulders seen from Spine1 (clavicles), MidEars a point of the
+#: head (neck and head).
+VIRTUAL_GROUPS: Mapping[str, str] = {"MidHip": "hips", "MidShoulder": "clavicles", "MidEars": "neck and head"}
+
 
 def offset_groups(skeleton: _core.Skeleton,
                   groups: Mapping[str, Sequence[str]] = CMU_GROUPS) -> tuple[list[int], list[str]]:
     """Per skeleton point (joints, then End Sites) the index of the group its offset is in (-1:
     none), and the names of the groups, for the groups whose points the skeleton has all of.
-    Empty lists when it has none of them (a skeleton with other names keeps its proportions)."""
+    Empty lists when it has none of them (a skeleton with other names keeps its proportions).
+    The End Sites of VIRTUAL_GROUPS join their group."""
     names = skeleton.point_names
     index = {n: i for i, n in enumerate(names)}
     out = [-1] * len(names)
@@ -49,6 +57,9 @@ def offset_groups(skeleton: _core.Skeleton,
         for p in points:
             out[index[p]] = len(kept)
         kept.append(group)
+    for point, group in VIRTUAL_GROUPS.items():
+        if point in skeleton.end_site_names and group in kept:
+            out[skeleton.num_joints + skeleton.end_site_names.index(point)] = kept.index(group)
     return (out, kept) if kept else ([], [])
 
 

@@ -50,14 +50,18 @@ FIRST_PASS_ITERATIONS = (4, 3)
 #: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
 MAX_OUTPUT_FRAMES = 1_000_000
 #: Normalised image units: the feature noise up to which the proportions' prior keeps its
-#: proportion_sigma (2.5 px at 1080p); above it the prior tightens with the noise squared.
+#: proportion_sigma (2.5 px at 1080p); above it the prior tightens with the noise squared. Also
+#: the least unit of the evidence for them (PROPORTION_EVIDENCE).
 PROPORTION_NOISE = 2.5 / 960.0
-#: How much lower (in feature sigma^2, of 1/2 the whole-clip objective) the final solve's minimum
-#: must be with the proportions free than with the reference's held for them to be kept: with
-#: nine of them, chance alone lowers it by about 4.5.
-PROPORTION_EVIDENCE = 20.0
+#: How much lower (in feature sigma^2, at least PROPORTION_NOISE^2, of 1/2 the whole-clip
+#: objective) the final solve's minimum must be with the proportions free than with the
+#: reference's held for them to be kept: with nine of them, chance alone lowers it by about 4.5.
+PROPORTION_EVIDENCE = 30.0
 #: The most (every stride-th) video frames the proportions are decided on.
 PROPORTION_FRAMES = 128
+#: The loosest proportions' prior (log scale): looser, the overall size (which the camera's
+#: distance trades for) drifts.
+MAX_PROPORTION_SIGMA = 0.2
 
 
 @dataclass(frozen=True)
@@ -198,8 +202,10 @@ class ReconstructOptions:
             raise bad("solve", f"must be 'clip' or 'frames', got {self.solve!r}")
         if self.proportions not in ("estimate", "reference"):
             raise bad("proportions", f"must be 'estimate' or 'reference', got {self.proportions!r}")
-        if not (self.proportion_sigma > 0 and math.isfinite(self.proportion_sigma)):
-            raise bad("proportion_sigma", f"must be a log scale > 0, got {self.proportion_sigma}")
+        if not (0 < self.proportion_sigma <= MAX_PROPORTION_SIGMA):
+            raise bad("proportion_sigma",
+                      f"must be a log scale in (0, {MAX_PROPORTION_SIGMA:g}] (the overall size is held "
+                      f"only by this prior), got {self.proportion_sigma}")
         if self.warp_ends not in ("pace", "scale"):
             raise bad("warp_ends", f"must be 'pace' or 'scale', got {self.warp_ends!r}")
         if not (self.clip_max_fps > 0):
@@ -269,7 +275,8 @@ class Reconstruction:
     faults: Faults | None = None
     clip_frames: np.ndarray | None = None  # the video frames the whole-clip solve took
     retimed: Timewarp | None = None
-    proportions: dict | None = None  # segment group -> the actor's length / the reference's
+    # segment group -> the actor's length / the reference skeleton's (times actor_scale, or actor's)
+    proportions: dict | None = None
 
     def contact_points(self) -> dict:
         """(foot, contact interval index) -> the point the whole-clip solve planted."""
@@ -415,7 +422,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     warped_dense = warp.apply(ref, dense_times, 1.0 / fps_out)
 
     # Virtual feature points (a detector's mid-hip, mid-shoulder, mid-ears) become End Sites of
-    # the skeleton the solve uses; smoothing, root and output keep the reference's skeleton.
+    # the skeleton the solve uses; smoothing, root and output keep the reference's skeleton (at
+    # the proportions the whole-clip solve found, when it found any).
     virtual = [n for n in features.point_names if n not in skeleton.point_names]
     solve_skeleton = with_virtual_points(skeleton, ref, virtual, options.profile) if virtual else skeleton
     reference_solve_skeleton = solve_skeleton
@@ -672,7 +680,10 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                       loss_scale=options.loss_scale, num_threads=options.num_threads,
                                       strategy=options.strategy)
     clip_contacts = _clip_contacts(skeleton, warped_video, features.times, contacts, options.feet)
-    groups = offset_groups(skeleton)[0] if options.proportions == "estimate" else []
+    # (With root="reference" the output's root path is the reference's, at its hip height: it
+    # keeps the reference's legs, so the proportions are held.)
+    estimate = options.proportions == "estimate" and options.root == "contacts"
+    groups = offset_groups(skeleton)[0] if estimate else []
     focal = float(sol.focal_length)
     confidences = features.confidences
     if np.any(start["swapped"]):
@@ -683,11 +694,11 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     rounds = options.retime.rounds if clip_options.prior_weight > 0 else 0
     first = _rough(clip_options) if adapt or options.repair_faults or rounds else clip_options
     clip_options.proportion_sigma = options.proportion_sigma
-    # The proportions are unknowns of the solves after the first when there are any (they need
-    # the noise it measures); the first holds the reference's.
+    # The proportions are unknowns of the solves after the first (they need the noise it
+    # measures, and the final one decides on them): the first holds the reference's.
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                      first, groups if first is clip_options else [])
+                      first)
     focal = clip.focal_length
     faults = None
     mended, conf = feats, confidences
@@ -723,7 +734,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.
-    solves = max(rounds, int(again or first is not clip_options))
+    solves = max(rounds, int(again or first is not clip_options or bool(groups)))
     for i in range(solves):
         if i < rounds:
             # Coordinate descent on the clip's objective with the warp's shifts as unknowns: the
@@ -741,7 +752,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         def solve(opts, proportions, start=start, ref_rotations=ref_rotations, theta=theta, focal=focal):
             return solve_clip(skeleton, ref_rotations, mended, points, conf, theta, start.cameras,
                               start.root_positions, clip_contacts, 1.0 / features.fps, focal, opts,
-                              groups if proportions else [], start.log_scales if proportions else ())
+                              groups if proportions else [],
+                              np.clip(start.log_scales, -1.0, 1.0) if proportions else ())
 
         if final and groups:
             # The proportions are kept only when they explain the clip clearly better than the
@@ -765,10 +777,14 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                               focal=focal, pick=pick, dt=dt, sub_contacts=sub_contacts):
                     return solve_clip(skeleton, ref_rotations[pick], mended[pick], points, conf[pick],
                                       theta[pick], start.cameras[pick], start.root_positions[pick],
-                                      sub_contacts, dt, focal, opts, groups if proportions else [])
+                                      sub_contacts, dt, focal, opts, groups if proportions else [],
+                                      np.clip(start.log_scales, -1.0, 1.0) if proportions else ())
 
                 free, held = _free_and_held(solve_sub, here, options.num_threads)
-            evidence = (held.final_cost - free.final_cost) / clip_options.feature_sigma ** 2
+            # (In units of at least PROPORTION_NOISE: below it the residuals are the reference's
+            # poses' misfit more than noise, and lengths would take some of it.)
+            unit = max(clip_options.feature_sigma, PROPORTION_NOISE)
+            evidence = (held.final_cost - free.final_cost) / unit ** 2
             branches["proportion_evidence"] = float(evidence)
             keep = evidence >= PROPORTION_EVIDENCE
             if stride == 1:

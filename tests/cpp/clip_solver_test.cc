@@ -538,8 +538,13 @@ TEST_F(ClipSolverTest, InvalidProportionsAreNamed) {
   ClipProblem r = p;
   r.log_scales = {0.1};
   expect_message(r, o, "given without offset_groups");
+  q.offset_groups.assign(solver_->num_points(), -1);
+  q.log_scales.clear();
+  expect_message(q, o, "no offset is in a group");
   ClipSolverOptions bad = o;
   bad.proportion_sigma = 0.0;
+  expect_message(p, bad, "ClipSolverOptions.proportion_sigma");
+  bad.proportion_sigma = 0.5;
   expect_message(p, bad, "ClipSolverOptions.proportion_sigma");
 }
 

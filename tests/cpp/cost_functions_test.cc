@@ -112,5 +112,35 @@ TEST_F(CostTest, SolverSkeletonHasNoRootTranslation) {
   EXPECT_THROW(FrameKinematics(clip_->skeleton_ptr(), std::vector<Quat>(31), {0}), InvalidArgument);
 }
 
+TEST(FrameKinematics, MovesToScaledOffsetsOnly) {
+  // Moved to a skeleton with longer segments (its workspace rebound, not rebuilt), a frame's
+  // kinematics give that skeleton's positions and Jacobian, exactly as new kinematics would; a
+  // skeleton whose zero offsets or parents differ is refused.
+  const Motion m = ReadBvh(testing::DataPath("cmu_10_01_soccer_kick.bvh"));
+  const Skeleton s = WithoutRootTranslation(m.skeleton());
+  std::vector<Vec3> joints(s.num_joints()), ends(s.num_end_sites());
+  for (int j = 0; j < s.num_joints(); ++j) joints[j] = s.offset(j) * (1.0 + 0.01 * j);
+  for (int e = 0; e < s.num_end_sites(); ++e) ends[e] = s.end_site(e).offset * 1.1;
+  const auto base = std::make_shared<const Skeleton>(s);
+  const auto longer = std::make_shared<const Skeleton>(s.WithOffsets(joints, ends));
+  const std::vector<Quat> pose(m.frame_rotations(9), m.frame_rotations(9) + s.num_joints());
+  std::vector<int> points;
+  for (int p = 0; p < s.num_points(); ++p) points.push_back(p);
+  FrameKinematics moved(base, pose, points), fresh(longer, pose, points);
+  std::vector<double> theta(s.dof_map().num_dofs(), 0.05);
+  moved.Update(theta.data());  // (at the base skeleton first)
+  moved.SetSkeleton(longer);
+  moved.Update(theta.data());
+  fresh.Update(theta.data());
+  for (int p = 0; p < s.num_points(); ++p) {
+    EXPECT_EQ(moved.position(p), fresh.position(p)) << p;
+    for (int k = 0; k < 3 * s.dof_map().num_dofs(); ++k)
+      EXPECT_EQ(moved.jacobian(p)[k], fresh.jacobian(p)[k]);
+  }
+  joints[s.JointIndex("LHipJoint")] = Vec3(0.1, 0.0, 0.0);  // a zero offset made nonzero
+  EXPECT_THROW(moved.SetSkeleton(std::make_shared<const Skeleton>(s.WithOffsets(joints, ends))),
+               InvalidArgument);
+}
+
 }  // namespace
 }  // namespace motionrecon

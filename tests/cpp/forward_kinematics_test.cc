@@ -279,24 +279,5 @@ TEST(Fk, WorkspaceBelongsToItsSkeletonObject) {
   EXPECT_THROW(ForwardKinematics(copy, m.root_position(0), m.frame_rotations(0), &ws), InvalidArgument);
 }
 
-TEST(Fk, WorkspaceRebindsToScaledOffsetsOnly) {
-  // Rebound to a skeleton with longer segments the workspace gives that skeleton's positions,
-  // exactly as a new workspace would; a skeleton whose zero offsets differ is refused.
-  const Motion m = ReadBvh(testing::DataPath("cmu_10_01_soccer_kick.bvh"));
-  const Skeleton& s = m.skeleton();
-  std::vector<Vec3> joints(s.num_joints()), ends(s.num_end_sites());
-  for (int j = 0; j < s.num_joints(); ++j) joints[j] = s.offset(j) * (1.0 + 0.01 * j);
-  for (int e = 0; e < s.num_end_sites(); ++e) ends[e] = s.end_site(e).offset * 1.1;
-  const Skeleton longer = s.WithOffsets(joints, ends);
-  FkWorkspace ws(s), fresh(longer);
-  ws.Rebind(longer);
-  ForwardKinematics(longer, m.root_position(9), m.frame_rotations(9), &ws);
-  ForwardKinematics(longer, m.root_position(9), m.frame_rotations(9), &fresh);
-  for (int p = 0; p < s.num_points(); ++p) EXPECT_EQ(ws.positions[p], fresh.positions[p]) << p;
-  EXPECT_THROW(ForwardKinematics(s, m.root_position(9), m.frame_rotations(9), &ws), InvalidArgument);
-  joints[s.JointIndex("LHipJoint")] = Vec3(0.1, 0.0, 0.0);  // a zero offset made nonzero
-  EXPECT_THROW(ws.Rebind(s.WithOffsets(joints, ends)), InvalidArgument);
-}
-
 }  // namespace
 }  // namespace motionrecon

@@ -90,7 +90,8 @@ def test_the_solve_finds_shorter_shins_and_the_output_carries_them(other_actor) 
 
 @pytest.mark.parametrize("change, message", [
     ({"proportions": "free"}, "ReconstructOptions.proportions"),
-    ({"proportion_sigma": 0.0}, "ReconstructOptions.proportion_sigma")])
+    ({"proportion_sigma": 0.0}, "ReconstructOptions.proportion_sigma"),
+    ({"proportion_sigma": 0.5}, "ReconstructOptions.proportion_sigma")])
 def test_bad_options_are_named(other_actor, change: dict, message: str) -> None:
     reference, feats, rk, vk = other_actor
     with pytest.raises(InvalidArgumentError, match=message):
@@ -119,7 +120,7 @@ def test_a_long_clip_decides_on_every_stride_th_frame(other_actor, monkeypatch) 
     reconstruct_module = sys.modules["motionrecon.reconstruct"]
     reference, feats, rk, vk = other_actor
     whole = reconstruct(reference, feats, rk, vk)
-    monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", feats.num_frames // 3)
+    monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", feats.num_frames // 2)
     r = reconstruct(reference, feats, rk, vk)
     assert r.proportions is not None and r.proportions["shins"] < 0.98
     assert r.proportions["shins"] != whole.proportions["shins"]  # (another solve found them)
@@ -128,3 +129,27 @@ def test_a_long_clip_decides_on_every_stride_th_frame(other_actor, monkeypatch) 
     shin = reference.skeleton.point_index("LeftFoot")
     expected = r.proportions["shins"] * np.linalg.norm(reference.skeleton.offsets[shin])
     assert np.linalg.norm(r.motion.skeleton.offsets[shin]) == pytest.approx(expected)
+
+
+def test_virtual_points_scale_with_their_segments(kick: mr.Motion) -> None:
+    from motionrecon.keypoints import with_virtual_points
+    from motionrecon.proportions import VIRTUAL_GROUPS
+
+    s = with_virtual_points(kick.skeleton, kick.slice(0, 60), list(VIRTUAL_GROUPS))
+    groups, names = offset_groups(s)
+    for point, group in VIRTUAL_GROUPS.items():
+        assert groups[s.point_index(point)] == names.index(group), point
+
+
+def test_every_path_decides_on_evidence_and_a_reference_root_holds_them(other_actor) -> None:
+    """The final solve's free/held pair runs whatever the options (here no noise measure, no
+    fault search, no timewarp refinement: the first solve is the last); with root="reference"
+    (the reference's hip height) the proportions are held."""
+    from motionrecon.retime import RetimeOptions
+
+    reference, feats, rk, vk = other_actor
+    plain = ReconstructOptions(adapt_to_noise=False, repair_faults=False, retime=RetimeOptions(rounds=0))
+    r = reconstruct(reference, feats, rk, vk, plain)
+    assert "proportion_evidence" in r.branches and r.proportions is not None
+    r = reconstruct(reference, feats, rk, vk, ReconstructOptions(root="reference"))
+    assert r.proportions is None and "proportion_evidence" not in r.branches

@@ -62,6 +62,9 @@ enum class ClipBackend { kStructured, kCeres };
 
 // The most offset groups (ClipProblem.offset_groups) a whole-clip solve takes.
 constexpr int kMaxOffsetGroups = 64;
+// The loosest prior on the proportions (ClipSolverOptions.proportion_sigma): a camera's distance
+// trades for the overall size, which only the prior holds.
+constexpr double kMaxProportionSigma = 0.2;
 
 struct ClipSolverOptions {
   ClipBackend backend = ClipBackend::kStructured;

@@ -29,17 +29,14 @@
 
 namespace motionrecon {
 
+class FrameKinematics;  // (cpp/src/cost_functions.h)
+
 // Results and scratch of the algorithms below. A workspace belongs to the
 // Skeleton object it was built from; passing another skeleton object (even
 // an equal copy) throws InvalidArgument.
 class FkWorkspace {
  public:
   explicit FkWorkspace(const Skeleton& skeleton);
-
-  // Moves the workspace to another skeleton object whose only difference is its offsets, with
-  // the same ones zero (e.g. one with its segments scaled): the plan stays valid, so nothing
-  // is rebuilt. Throws InvalidArgument if the joint, point or DOF counts or a zero offset differ.
-  void Rebind(const Skeleton& skeleton);
 
   // Results of the last ForwardKinematics / PoseWithDofs call.
   std::vector<Quat> local_rotations;   // J (the pose actually evaluated)
@@ -60,6 +57,13 @@ class FkWorkspace {
 
   // Throws InvalidArgument unless this workspace was built for `skeleton`.
   void CheckOwner(const Skeleton& skeleton) const;
+  // Moves the workspace to another skeleton object whose only difference is its offsets, with
+  // the same ones zero (the whole-clip solve's proportions scale the reference's): the plan
+  // stays valid, so nothing is rebuilt. Private: the caller vouches for the topology and DOF
+  // map (checked here: the counts, the parents and the zero offsets).
+  friend class FrameKinematics;
+  void Rebind(const Skeleton& skeleton);
+  std::vector<int> parents;  // of every point (joints, then End Sites)
   // B_j theta_j (DofMap::JointIncrement), the DOF values themselves for axes x, y, z.
   Vec3 Increment(const DofMap& map, int j, const double* theta) const;
 
