@@ -136,8 +136,8 @@ class ReconstructOptions:
         with them held, and they are kept when they lower its objective by PROPORTION_EVIDENCE
         feature sigma^2 or more (``branches["proportion_evidence"]``). The output motion is then
         on the skeleton found (``Reconstruction.proportions``, None when held); "reference": the
-        reference's (times ``actor_scale``, or ``actor``) are held. Skeletons without the CMU
-        names hold theirs.
+        reference's (times ``actor_scale``) are held. With ``actor`` given, or root="reference",
+        they are held too. Skeletons without the CMU names hold theirs.
     proportion_sigma: log scale; how far a segment's length may be from the reference's
         (ClipSolverOptions.proportion_sigma) on features as clean as PROPORTION_NOISE; with
         adapt_to_noise it shrinks with (PROPORTION_NOISE / measured noise)^2 above that: a
@@ -681,8 +681,9 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                       strategy=options.strategy)
     clip_contacts = _clip_contacts(skeleton, warped_video, features.times, contacts, options.feet)
     # (With root="reference" the output's root path is the reference's, at its hip height: it
-    # keeps the reference's legs, so the proportions are held.)
-    estimate = options.proportions == "estimate" and options.root == "contacts"
+    # keeps the reference's legs, so the proportions are held; an actor skeleton given is the
+    # actor's, held as given.)
+    estimate = options.proportions == "estimate" and options.root == "contacts" and options.actor is None
     groups = offset_groups(skeleton)[0] if estimate else []
     focal = float(sol.focal_length)
     confidences = features.confidences

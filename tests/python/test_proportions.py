@@ -144,7 +144,7 @@ def test_virtual_points_scale_with_their_segments(kick: mr.Motion) -> None:
 def test_every_path_decides_on_evidence_and_a_reference_root_holds_them(other_actor) -> None:
     """The final solve's free/held pair runs whatever the options (here no noise measure, no
     fault search, no timewarp refinement: the first solve is the last); with root="reference"
-    (the reference's hip height) the proportions are held."""
+    (the reference's hip height) or an actor skeleton given the proportions are held."""
     from motionrecon.retime import RetimeOptions
 
     reference, feats, rk, vk = other_actor
@@ -153,3 +153,7 @@ def test_every_path_decides_on_evidence_and_a_reference_root_holds_them(other_ac
     assert "proportion_evidence" in r.branches and r.proportions is not None
     r = reconstruct(reference, feats, rk, vk, ReconstructOptions(root="reference"))
     assert r.proportions is None and "proportion_evidence" not in r.branches
+    # An actor skeleton given is the actor's: held as given.
+    r = reconstruct(reference, feats, rk, vk, ReconstructOptions(actor=reference.skeleton.scaled(1.02)))
+    assert r.proportions is None and "proportion_evidence" not in r.branches
+    assert np.allclose(r.motion.skeleton.offsets, 1.02 * reference.skeleton.offsets)
