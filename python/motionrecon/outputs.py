@@ -20,7 +20,7 @@ from ._swap import check_target, result_folder
 from .bvh import save_bvh
 from .errors import MotionreconError
 from .features import Features
-from .reconstruct import Reconstruction
+from .reconstruct import PROPORTION_EVIDENCE, Reconstruction
 
 __all__ = ["DERIVED_FILES", "OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
@@ -107,10 +107,16 @@ def _report_md(report: dict, result: Reconstruction) -> str:
                           "keytime group): " + ", ".join(f"{name or 'joints of no group'} {v * 1000:.0f} ms"
                                                  for name, v in shifts.items()) + "."]
         props = (report.get("clip_solve") or {}).get("proportions")
+        evidence = (report.get("clip_solve") or {}).get("proportion_evidence")
         if props:
             lines += ["", "The actor's proportions (segment length / the reference skeleton's; "
                           "motion.bvh's skeleton): "
-                          + ", ".join(f"{name} {v:.3f}" for name, v in props.items()) + "."]
+                          + ", ".join(f"{name} {v:.3f}" for name, v in props.items())
+                          + f" (evidence {evidence:.1f} >= {PROPORTION_EVIDENCE:g})."]
+        elif evidence is not None:
+            lines += ["", "The actor's proportions: the reference skeleton's, held (freeing them lowered the "
+                          f"whole-clip objective by {evidence:.1f}, less than the {PROPORTION_EVIDENCE:g} "
+                          "asked for)."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

@@ -47,6 +47,9 @@ def test_demo_writes_every_output_and_prints_the_table(tmp_path: Path, capsys) -
     # Its offsets: the reference's at the actor's proportions, as the report gives them (none:
     # held, the reference's).
     props = report["clip_solve"]["proportions"]
+    evidence = report["clip_solve"]["proportion_evidence"]
+    said = "held (freeing them lowered" if props is None else f"(evidence {evidence:.1f} >="
+    assert said in (out / "report.md").read_text()
     groups, names = offset_groups(ref)
     actor = scaled_skeleton(ref, groups, np.log([props[n] for n in names]) if props else np.zeros(len(names)))
     assert np.allclose(s.offsets, actor.offsets, atol=1e-6)
