@@ -3,7 +3,6 @@
 #include <algorithm>
 #include <cmath>
 
-#include "motionrecon/clip_solver.h"
 #include "motionrecon/status.h"
 
 namespace motionrecon {
@@ -204,16 +203,8 @@ bool JointBlockFeatureCost::Evaluate(double const* const* parameters, double* re
     jacobians[nb + 3][1] = -pj.d_inverse_focal[1];
   }
   if (proportions_ && jacobians[prop]) {
-    const int ng = proportions_->num_groups();
-    double dp[3 * kMaxOffsetGroups];
-    std::fill(dp, dp + 3 * ng, 0.0);
-    kin_->AddOffsetGroupJacobian(point_, proportions_->groups(), ng, dp);
-    for (int row = 0; row < 2; ++row) {
-      for (int g = 0; g < ng; ++g) {
-        jacobians[prop][row * ng + g] = -(pj.d_point[row][0] * dp[g] + pj.d_point[row][1] * dp[ng + g] +
-                                          pj.d_point[row][2] * dp[2 * ng + g]);
-      }
-    }
+    kin_->FeatureOffsetGroupJacobian(point_, pj.d_point, proportions_->groups(), proportions_->num_groups(),
+                                     jacobians[prop]);
   }
   return true;
 }

@@ -71,8 +71,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   // (the last two seen by every frame).
   free_focal_ = o.estimate_focal_length;
   inverse_focal_max_ = 1.0 / o.min_focal_length;
-  groups_ = p.offset_groups;
-  for (int g : groups_) ng_ = std::max(ng_, g + 1);
+  for (int g : p.offset_groups) ng_ = std::max(ng_, g + 1);
   prop0_ = kA * nc_;
   ns_ = kA * nc_ + ng_ + (free_focal_ ? 1 : 0);
   shared_cols_.resize(nf_);
@@ -117,7 +116,7 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   shared_.assign(static_cast<size_t>(ns_), 0.0);
   if (free_focal_) shared_[ns_ - 1] = std::clamp(FocalToInverse(p.focal_length), 0.0, inverse_focal_max_);
   for (int g = 0; g < ng_; ++g) shared_[prop0_ + g] = p.log_scales.empty() ? 0.0 : p.log_scales[g];
-  if (ng_ > 0) offset_groups_ = std::make_unique<OffsetGroups>(skel_, groups_);
+  if (ng_ > 0) offset_groups_ = std::make_unique<OffsetGroups>(skel_, p.offset_groups);
   ApplyProportions(shared_);
   for (int c = 0; c < nc_; ++c) {
     const ClipContact& k = p.contacts[c];

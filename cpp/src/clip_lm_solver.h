@@ -130,8 +130,7 @@ class ClipLmSolver {
   int ns_;      // shared unknowns: 3 per contact (anchors), the proportions, then 1/f when free
   int ng_ = 0;  // offset groups: their log scales are shared unknowns prop0_ .. prop0_ + ng_ - 1
   int prop0_ = 0;
-  std::vector<int> groups_;                      // per skeleton point, its offset's group (-1: none)
-  std::unique_ptr<OffsetGroups> offset_groups_;  // the scaled skeletons (with groups)
+  std::unique_ptr<OffsetGroups> offset_groups_;  // with groups: the groups, their scaled skeletons
   bool free_focal_ = false;                      // 1/f is the last shared unknown, in [0, inverse_focal_max_]
   double inverse_focal_max_ = 0.0;
   int held_ = -1;           // HeldFocal() for the step being taken

@@ -100,20 +100,15 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       step->g(cols[b]) += w0 * r0 + w1 * r1;
     }
     // The residual's derivatives in the proportions' log scales (shared by every frame).
-    double jg[2][kMaxOffsetGroups];
+    double jg[2 * kMaxOffsetGroups];  // 2 x ng_
     if (ng_ > 0) {
-      double dp[3 * kMaxOffsetGroups];
-      std::fill(dp, dp + 3 * ng_, 0.0);
-      kin.AddOffsetGroupJacobian(s, groups_, ng_, dp);
-      for (int row = 0; row < 2; ++row) {
-        const double a = pj.d_point[row][0], b = pj.d_point[row][1], c = pj.d_point[row][2];
-        for (int g = 0; g < ng_; ++g) jg[row][g] = -(a * dp[g] + b * dp[ng_ + g] + c * dp[2 * ng_ + g]);
-      }
+      kin.FeatureOffsetGroupJacobian(s, pj.d_point, offset_groups_->groups(), ng_, jg);
+      const double* jg1 = jg + ng_;
       for (int g = 0; g < ng_; ++g) {
         double* row = hp + static_cast<size_t>(m_ + prop_col + g) * q;
-        const double w0 = d1 * jg[0][g], w1 = d1 * jg[1][g];
+        const double w0 = d1 * jg[g], w1 = d1 * jg1[g];
         for (int b = 0; b < nc; ++b) row[pc[b]] += w0 * jrow[0][b] + w1 * jrow[1][b];
-        for (int h = 0; h <= g; ++h) row[m_ + prop_col + h] += w0 * jg[0][h] + w1 * jg[1][h];
+        for (int h = 0; h <= g; ++h) row[m_ + prop_col + h] += w0 * jg[h] + w1 * jg1[h];
         step->ga(prop_col + g) += w0 * r0 + w1 * r1;
       }
     }
@@ -122,7 +117,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       const double j0 = -pj.d_inverse_focal[0], j1 = -pj.d_inverse_focal[1];
       double* row = hp + static_cast<size_t>(m_ + focal_col) * q;
       for (int b = 0; b < nc; ++b) row[pc[b]] += d1 * (jrow[0][b] * j0 + jrow[1][b] * j1);
-      for (int g = 0; g < ng_; ++g) row[m_ + prop_col + g] += d1 * (jg[0][g] * j0 + jg[1][g] * j1);
+      for (int g = 0; g < ng_; ++g) row[m_ + prop_col + g] += d1 * (jg[g] * j0 + jg[ng_ + g] * j1);
       row[m_ + focal_col] += d1 * (j0 * j0 + j1 * j1);
       step->ga(focal_col) += d1 * (j0 * r0 + j1 * r1);
     }
@@ -188,7 +183,7 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       // The contact point moves with the proportions too.
       double dq[3 * kMaxOffsetGroups];
       std::fill(dq, dq + 3 * ng_, 0.0);
-      kin.AddOffsetGroupJacobian(ct.frame_slot, groups_, ng_, dq);
+      kin.AddOffsetGroupJacobian(ct.frame_slot, offset_groups_->groups(), ng_, dq);
       for (int g = 0; g < ng_; ++g) {
         const int pg = m_ + prop_col + g;
         for (int row = 0; row < 3; ++row) {

@@ -4,6 +4,7 @@
 #include <cmath>
 #include <cstring>
 
+#include "motionrecon/clip_solver.h"
 #include "motionrecon/status.h"
 
 namespace motionrecon {
@@ -86,10 +87,8 @@ void OffsetGroups::Apply(const double* log_scales, FrameKinematics* kinematics) 
 
 void FrameKinematics::AddOffsetGroupJacobian(int slot, const std::vector<int>& groups, int num_groups,
                                              double* out) const {
-  const Skeleton& s = *skeleton_;
-  const int nj = s.num_joints();
   for (int p = points_[slot];;) {
-    const int parent = p < nj ? s.parent(p) : s.end_site(p - nj).parent;
+    const int parent = skeleton_->FirstMovingJoint(p);  // (a point's parent joint)
     if (parent < 0) break;  // the root sits at the origin: its own offset is not used
     const int g = groups[p];
     if (g >= 0) {
@@ -99,6 +98,19 @@ void FrameKinematics::AddOffsetGroupJacobian(int slot, const std::vector<int>& g
       out[2 * num_groups + g] += d.z;
     }
     p = parent;
+  }
+}
+
+void FrameKinematics::FeatureOffsetGroupJacobian(int slot, const double (&d_point)[2][3],
+                                                 const std::vector<int>& groups, int num_groups,
+                                                 double* out) const {
+  double dp[3 * kMaxOffsetGroups];
+  std::fill(dp, dp + 3 * num_groups, 0.0);
+  AddOffsetGroupJacobian(slot, groups, num_groups, dp);
+  for (int row = 0; row < 2; ++row) {
+    const double a = d_point[row][0], b = d_point[row][1], c = d_point[row][2];
+    for (int g = 0; g < num_groups; ++g)
+      out[row * num_groups + g] = -(a * dp[g] + b * dp[num_groups + g] + c * dp[2 * num_groups + g]);
   }
 }
 

@@ -64,6 +64,11 @@ class FrameKinematics {
   // (p_point - p_parent) over the group's offsets on the chain from the root
   // (whose own offset is not used) down to the point.
   void AddOffsetGroupJacobian(int slot, const std::vector<int>& groups, int num_groups, double* out) const;
+  // After Update: the derivative in the log scales of a feature residual at point slot
+  // i, observed - u with du/dp = d_point (ProjectionJacobians): 2 x num_groups, row-major,
+  // written to `out`.
+  void FeatureOffsetGroupJacobian(int slot, const double (&d_point)[2][3], const std::vector<int>& groups,
+                                  int num_groups, double* out) const;
 
   // R = exp(r) and Jl(r) of the camera rotation vector r (3 values), cached
   // like the FK so that a frame's features share one evaluation.

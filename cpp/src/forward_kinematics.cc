@@ -41,20 +41,15 @@ FkWorkspace::FkWorkspace(const Skeleton& skeleton)
   }
   ancestor_begin.push_back(static_cast<int>(ancestors.size()));
   parents.reserve(num_points);
-  for (int p = 0; p < num_points; ++p) {
-    parents.push_back(p < num_joints ? skeleton.parent(p) : skeleton.end_site(p - num_joints).parent);
-  }
+  for (int p = 0; p < num_points; ++p) parents.push_back(skeleton.FirstMovingJoint(p));
 }
 
 void FkWorkspace::Rebind(const Skeleton& skeleton) {
   bool same = skeleton.num_joints() == num_joints && skeleton.num_points() == num_points &&
               skeleton.dof_map().num_dofs() == num_dofs;
-  for (int j = 0; same && j < num_joints; ++j) {
-    same = (j > 0 && skeleton.offset(j) == Vec3(0.0)) == static_cast<bool>(zero_offset[j]) &&
-           skeleton.parent(j) == parents[j];
-  }
-  for (int e = 0; same && e < num_points - num_joints; ++e)
-    same = skeleton.end_site(e).parent == parents[num_joints + e];
+  for (int p = 0; same && p < num_points; ++p) same = skeleton.FirstMovingJoint(p) == parents[p];
+  for (int j = 0; same && j < num_joints; ++j)
+    same = (j > 0 && skeleton.offset(j) == Vec3(0.0)) == static_cast<bool>(zero_offset[j]);
   if (!same) throw InvalidArgument("FkWorkspace::Rebind: the skeleton differs in more than its offsets");
   owner = &skeleton;
 }

@@ -9,6 +9,7 @@ C++ core. docs/reconstruct.md describes every stage and its choices.
 from __future__ import annotations
 
 import copy
+import functools
 import math
 import time
 from collections.abc import Mapping, Sequence
@@ -477,10 +478,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         if clip.log_scales.size and np.any(clip.log_scales):
             # The actor's proportions as the whole-clip solve found them: the rest of the
             # pipeline and the output motion are on that skeleton.
-            names = offset_groups(skeleton)[1]
+            groups, names = offset_groups(skeleton)
             proportions = {n: float(math.exp(v)) for n, v in zip(names, clip.log_scales)}
             logs = clip.log_scales
-            skeleton = scaled_skeleton(skeleton, offset_groups(skeleton)[0], logs)
+            skeleton = scaled_skeleton(skeleton, groups, logs)
             solve_skeleton = scaled_skeleton(solve_skeleton, offset_groups(solve_skeleton)[0], logs)
             ref = ref.with_skeleton(skeleton)
             warped_video = warped_video.with_skeleton(skeleton)
@@ -749,10 +750,13 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         final = i == solves - 1
         start = clip
         here = clip_options if final else _rough(clip_options)
+        every = (slice(None), 1.0 / features.fps, clip_contacts)  # (rows, frame time, contacts)
 
-        def solve(opts, proportions, start=start, ref_rotations=ref_rotations, theta=theta, focal=focal):
-            return solve_clip(skeleton, ref_rotations, mended, points, conf, theta, start.cameras,
-                              start.root_positions, clip_contacts, 1.0 / features.fps, focal, opts,
+        def solve(opts, proportions, frames=every, on=skeleton, start=start, ref_rotations=ref_rotations,
+                  theta=theta, focal=focal):
+            rows, dt, cts = frames
+            return solve_clip(on, ref_rotations[rows], mended[rows], points, conf[rows], theta[rows],
+                              start.cameras[rows], start.root_positions[rows], cts, dt, focal, opts,
                               groups if proportions else [],
                               np.clip(start.log_scales, -1.0, 1.0) if proportions else ())
 
@@ -764,38 +768,27 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             # own, a few dozen frames show them), then solves all frames with the choice held.
             n = len(features.times)
             stride = max(1, math.ceil(n / PROPORTION_FRAMES))
-            if stride == 1:
-                free, held = _free_and_held(solve, here, options.num_threads)
-            else:
+            frames = every
+            if stride > 1:
                 pick = np.arange(0, n, stride)
                 dt = stride / features.fps
                 sub_warped = _core.Motion(warped_video.skeleton, dt, warped_video.root_positions[pick],
                                           warped_video.rotations[pick])
-                sub_contacts = _clip_contacts(skeleton, sub_warped, features.times[pick], contacts,
-                                              options.feet)
-
-                def solve_sub(opts, proportions, start=start, ref_rotations=ref_rotations, theta=theta,
-                              focal=focal, pick=pick, dt=dt, sub_contacts=sub_contacts):
-                    return solve_clip(skeleton, ref_rotations[pick], mended[pick], points, conf[pick],
-                                      theta[pick], start.cameras[pick], start.root_positions[pick],
-                                      sub_contacts, dt, focal, opts, groups if proportions else [],
-                                      np.clip(start.log_scales, -1.0, 1.0) if proportions else ())
-
-                free, held = _free_and_held(solve_sub, here, options.num_threads)
+                frames = (pick, dt, _clip_contacts(skeleton, sub_warped, features.times[pick], contacts,
+                                                   options.feet))
+            free, held = _free_and_held(functools.partial(solve, frames=frames), here, options.num_threads)
             # (In units of at least PROPORTION_NOISE: below it the residuals are the reference's
             # poses' misfit more than noise, and lengths would take some of it.)
             unit = max(clip_options.feature_sigma, PROPORTION_NOISE)
             evidence = (held.final_cost - free.final_cost) / unit ** 2
             branches["proportion_evidence"] = float(evidence)
             keep = evidence >= PROPORTION_EVIDENCE
-            if stride == 1:
+            if frames is every:
                 clip = free if keep else held
             else:
                 logs = free.log_scales if keep else np.zeros(0)
-                clip = solve_clip(scaled_skeleton(skeleton, groups, logs), ref_rotations, mended, points,
-                                  conf, theta, start.cameras, start.root_positions, clip_contacts,
-                                  1.0 / features.fps, focal, here)
-                clip = replace(clip, log_scales=logs)
+                clip = replace(solve(here, False, on=scaled_skeleton(skeleton, groups, logs)),
+                               log_scales=logs)
         else:
             clip = solve(here, bool(groups))
         focal = clip.focal_length

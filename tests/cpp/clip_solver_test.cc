@@ -367,6 +367,20 @@ TEST_F(ClipSolverTest, EstimatesTheActorsProportions) {
   EXPECT_LT(r.final_cost, 0.2 * r_held.final_cost) << r.final_cost << " " << r_held.final_cost;
 }
 
+// `o` run to the minimum (100 iterations, tight tolerances) by both backends, which start at
+// the same cost and end at the same minimum; (structured, Ceres).
+std::pair<ClipResult, ClipResult> BothBackendsToTheMinimum(const ClipProblem& p, ClipSolverOptions o) {
+  o.max_iterations = 100;
+  o.function_tolerance = 1e-12;
+  o.linear_iterations = 50;
+  ClipSolverOptions oc = o;
+  oc.backend = ClipBackend::kCeres;
+  ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
+  EXPECT_NEAR(a.initial_cost, b.initial_cost, 1e-12 * b.initial_cost);
+  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
+  return {std::move(a), std::move(b)};
+}
+
 TEST_F(ClipSolverTest, ProportionsReachTheCeresMinimum) {
   // The proportions in both backends: the same objective, the same minimum and scales, with a
   // contact, a free focal length and a robust loss.
@@ -380,15 +394,8 @@ TEST_F(ClipSolverTest, ProportionsReachTheCeresMinimum) {
   p.log_scales = {0.01, -0.01};
   ClipSolverOptions o;
   o.estimate_focal_length = true;
-  o.max_iterations = 100;
-  o.function_tolerance = 1e-12;
-  o.linear_iterations = 50;
-  ClipSolverOptions oc = o;
-  oc.backend = ClipBackend::kCeres;
-  const ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
-  EXPECT_NEAR(a.initial_cost, b.initial_cost, 1e-12 * b.initial_cost);
+  const auto [a, b] = BothBackendsToTheMinimum(p, o);
   EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
-  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
   ASSERT_EQ(a.log_scales.size(), 2u);
   ASSERT_EQ(b.log_scales.size(), 2u);
   for (int g = 0; g < 2; ++g) EXPECT_NEAR(a.log_scales[g], b.log_scales[g], 2e-3) << g;
@@ -405,15 +412,8 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   ClipSolverOptions o;
   o.prior_robust_angle = 0.1;
   o.camera_tilt_rate_sigma = 0.5;
-  o.max_iterations = 100;
-  o.function_tolerance = 1e-12;
-  o.linear_iterations = 50;
-  ClipSolverOptions oc = o;
-  oc.backend = ClipBackend::kCeres;
-  const ClipResult a = SolveClip(o, p), b = SolveClip(oc, p);
-  EXPECT_NEAR(a.initial_cost, b.initial_cost, 1e-12 * b.initial_cost);
+  const auto [a, b] = BothBackendsToTheMinimum(p, o);
   EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
-  EXPECT_NEAR(a.final_cost, b.final_cost, 1e-3 * b.final_cost);
   for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
   for (size_t i = 0; i < a.root_positions.size(); ++i)
     EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
