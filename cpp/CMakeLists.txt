@@ -16,6 +16,7 @@ add_library(motionrecon_core
   src/point_targets.cc
   src/pose_solver.cc
   src/robust_residual.cc
+  src/camera_fit.cc
   src/frame_problem.cc
   src/packed_function.cc
   src/initial_camera.cc

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "camera_fit.h"
 #include "initial_camera.h"
 #include "motionrecon/camera.h"
 #include "motionrecon/forward_kinematics.h"
@@ -174,9 +175,56 @@ double FrameError(const Shared& sh, int frame, const std::vector<double>& theta,
   return e;
 }
 
+namespace {
+
+// SolveFrame of the camera_only strategy on the dense backend: the pose held, only the
+// camera solved (camera_fit.h: the same objective and iterates as the frame problem's
+// DenseSolve(false, true), without building it).
+void SolveCameraOnly(const Shared& sh, int frame, const Camera& initial,
+                     const std::vector<double>* warm_theta, FrameSolution* r, Clock::time_point start) {
+  const PoseProblem& p = sh.problem;
+  r->theta = warm_theta ? *warm_theta : std::vector<double>(sh.num_dofs, 0.0);
+  thread_local std::vector<Vec3> positions;
+  FramePointPositions(sh, frame, r->theta.empty() ? nullptr : r->theta.data(), &positions);
+  thread_local std::vector<int> all;
+  all.resize(p.points.size());
+  for (size_t s = 0; s < all.size(); ++s) all[s] = static_cast<int>(s);
+  const CameraFit fit(sh, frame, all, positions.data());
+  Camera cam = fit.Held(initial);
+  r->initial_camera_value = initial;
+  r->initial_error = fit.Eq13(cam);
+  if (!fit.root_present()) r->flags |= kRootImageEstimated;
+  bool converged = false;
+  const bool failed = !fit.Solve(&cam, &r->iterations, &converged);
+  r->rounds = 1;
+  r->camera = cam;
+  if (failed) {
+    // (As the frame problem's path: the reference pose and the initial camera.)
+    r->flags |= kSolverFailure;
+    r->theta.assign(sh.num_dofs, 0.0);
+    r->camera = initial;
+    FramePointPositions(sh, frame, nullptr, &positions);
+  }
+  if (converged && !failed) r->flags |= kConverged;
+  if (!converged) r->flags |= kIterationLimit;
+  const CameraFit at(sh, frame, all, positions.data());
+  const Camera held = at.Held(r->camera);
+  r->error = at.Eq13(held);
+  double prior = 0.0;
+  for (double t : r->theta) prior += t * t;
+  r->objective = 2.0 * at.Objective(held) + sh.options.prior_weight * prior;
+  r->time_seconds = Seconds(start, Clock::now());
+}
+
+}  // namespace
+
 void SolveFrame(const Shared& sh, int frame, const Camera& initial, const std::vector<double>* warm_theta,
                 FrameSolution* r) {
   const auto start = Clock::now();
+  if (sh.options.strategy == SolveStrategy::kCameraOnly && sh.options.backend == SolverBackend::kDenseLm) {
+    SolveCameraOnly(sh, frame, initial, warm_theta, r, start);
+    return;
+  }
   std::vector<int> all(sh.problem.points.size());
   for (size_t s = 0; s < all.size(); ++s) all[s] = static_cast<int>(s);
   FrameProblem fp(sh, frame, all, true);

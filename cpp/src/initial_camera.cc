@@ -4,6 +4,7 @@
 #include <cmath>
 #include <utility>
 
+#include "camera_fit.h"
 #include "motionrecon/rotation.h"
 
 namespace motionrecon::internal {
@@ -97,9 +98,13 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   const bool root_present = sh.root_slot >= 0 && Weight(p, frame, sh.root_slot) > 0.0;
   const std::vector<int> use = CameraPoints(sh, frame, source);
   if (use.empty()) return false;
-  FrameProblem fit(sh, frame, use, false);
+  // The reference pose's points, once: the fits move only the camera (camera_fit.h).
+  thread_local std::vector<Vec3> positions, used;
+  FramePointPositions(sh, frame, nullptr, &positions);
+  used.clear();
+  for (int s : use) used.push_back(positions[s]);
+  const CameraFit fit(sh, frame, use, used.data());
   // Scale guess: root-relative spread in 3D (reference pose) over its spread in 2D.
-  fit.kinematics().Update(fit.theta.data());
   Vec2 centre =
       root_present ? Vec2(Feature(p, frame, sh.root_slot)[0], Feature(p, frame, sh.root_slot)[1]) : Vec2(0.0);
   if (!root_present) {
@@ -107,7 +112,7 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   }
   double spread3 = 0.0, spread2 = 0.0;
   for (size_t i = 0; i < use.size(); ++i) {
-    spread3 += glm::dot(fit.kinematics().position(i), fit.kinematics().position(i));
+    spread3 += glm::dot(used[i], used[i]);
     const Vec2 d = Vec2(Feature(p, frame, use[i])[0], Feature(p, frame, use[i])[1]) - centre;
     spread2 += glm::dot(d, d);
   }
@@ -118,30 +123,28 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
   if (std::isfinite(sh.options.focal_length)) {
     // Perspective: start with every point well in front (s = gamma - c_z / f > 0).
     double reach = 0.0;
-    for (size_t i = 0; i < use.size(); ++i)
-      reach = std::max(reach, glm::length(fit.kinematics().position(i)));
+    for (size_t i = 0; i < use.size(); ++i) reach = std::max(reach, glm::length(used[i]));
     gamma0 = std::max(gamma0, 2.0 * reach / sh.options.focal_length);
   }
   // All features at the reference pose, to choose between the candidates.
   std::vector<int> everything(p.points.size());
   for (size_t s = 0; s < everything.size(); ++s) everything[s] = static_cast<int>(s);
-  FrameProblem judge(sh, frame, everything, false);
+  const CameraFit judge(sh, frame, everything, positions.data());
   double best = INFINITY;
   for (int yaw = 0; yaw < kCameraStarts; ++yaw) {
     Camera start;
     start.rotation = Vec3(0.0, yaw * 2.0 * kPi / kCameraStarts, 0.0);
     start.gamma = gamma0;
     start.root_image = centre;
-    fit.SetCamera(start);
     int iterations = 0;
     bool converged = false;
-    if (!fit.DenseSolve(false, true, &iterations, &converged)) continue;
-    judge.SetCamera(fit.GetCamera());
-    if (!judge.AllInFront()) continue;  // a camera that sees a feature from behind is no start
-    const double value = judge.PackedObjective(false);
+    if (!fit.Solve(&start, &iterations, &converged)) continue;
+    // (A root feature present is the root's image, as the frame problems hold it.)
+    if (!judge.AllInFront(start)) continue;  // a camera that sees a feature from behind is no start
+    const double value = judge.Objective(start);
     if (value < best) {
       best = value;
-      *out = fit.GetCamera();
+      *out = start;
     }
   }
   return std::isfinite(best);

@@ -597,20 +597,24 @@ def _take_frames(sol: FrameSolution, frames: np.ndarray) -> FrameSolution:
 
 
 def _every_frame_cameras(cameras: np.ndarray, frames: np.ndarray, count: int) -> np.ndarray:
-    """(count, 6) cameras at every video frame from those at ``frames``: rotations by slerp,
-    distance and root image linearly, held beyond the last."""
+    """(count, 6) cameras at every video frame from those at ``frames`` (ascending, from 0):
+    rotations by slerp, distance and root image linearly, held beyond the last."""
     if len(frames) == count:
         return cameras
+    k = np.arange(count)
+    last = len(frames) - 1
+    j = np.clip(np.searchsorted(frames, k, side="right") - 1, 0, last)
+    nxt = np.minimum(j + 1, last)
+    exact = (frames[j] == k) | (j == last)
+    u = np.where(exact, 0.0, (k - frames[j]) / np.where(exact, 1, frames[nxt] - frames[j]))
+    q = _core.quat_exp(cameras[:, :3])
+    a = q[j]
+    # slerp(a, b, u) = a exp(u log(a^-1 b)), log on the short arc.
+    step = _core.quat_log(_core.quat_multiply(a * np.array([1.0, -1.0, -1.0, -1.0]), q[nxt]))
+    between = _core.quat_log(_core.quat_multiply(a, _core.quat_exp(u[:, None] * step)))
     out = np.empty((count, 6))
-    q = np.stack([_core.quat_exp(r) for r in cameras[:, :3]])
-    for k in range(count):
-        j = min(int(np.searchsorted(frames, k, side="right")) - 1, len(frames) - 1)
-        if frames[j] == k or j == len(frames) - 1:
-            out[k] = cameras[j]
-            continue
-        u = (k - frames[j]) / (frames[j + 1] - frames[j])
-        out[k, :3] = _core.quat_log(_core.slerp(q[j], q[j + 1], u))
-        out[k, 3:] = (1 - u) * cameras[j, 3:] + u * cameras[j + 1, 3:]
+    out[:, :3] = np.where(exact[:, None], cameras[j, :3], between)
+    out[:, 3:] = (1 - u)[:, None] * cameras[j, 3:] + u[:, None] * cameras[nxt, 3:]
     return out
 
 

@@ -6,6 +6,7 @@
 #include <random>
 #include <utility>
 
+#include "camera_fit.h"
 #include "cost_functions.h"
 #include "damped_least_squares.h"
 #include "frame_problem.h"
@@ -289,6 +290,114 @@ TEST(PoseSolver, EveryJacobianStaysInsideItsEnvelope) {
     }
   }
   EXPECT_GT(checked, 300);
+}
+
+// The camera-only fits (camera_fit.h) on the problems of EveryJacobianStaysInsideItsEnvelope:
+// calls fn(shared, frame, camera, theta, positions, slots, label) for each, with the points'
+// positions at theta and every slot of the problem.
+template <typename Fn>
+void ForEachCameraFitCase(Fn fn) {
+  std::mt19937 rng(8);
+  std::uniform_real_distribution<double> u(-0.2, 0.2);
+  for (double focal : {kWeakPerspective, 2.0}) {
+    for (auto [missing, seed] : {std::pair{0.0, 1u}, std::pair{0.4, 3u}}) {
+      Synthetic s = MakeSynthetic(3, 0.2, 0.003, missing, focal, seed);
+      // Frame 1 without its root feature (Hips, slot 0): its image is two more unknowns.
+      if (missing > 0.0) s.problem.weights[s.problem.points.size()] = 0.0;
+      for (auto loss : {RobustLoss::kNone, RobustLoss::kHuber, RobustLoss::kCauchy}) {
+        SolverOptions o;
+        o.focal_length = focal;
+        o.loss = loss;
+        o.loss_scale = 0.005;
+        const internal::Shared sh(o, s.problem);
+        for (int f = 0; f < s.problem.num_frames; ++f) {
+          std::vector<double> theta(sh.num_dofs);
+          for (double& t : theta) t = u(rng);
+          Camera start = s.cameras[f];
+          start.rotation += Vec3(u(rng), u(rng), u(rng));
+          start.gamma *= 1.0 + u(rng);
+          start.root_image += Vec2(0.1 * u(rng), 0.1 * u(rng));
+          std::vector<Vec3> positions;
+          internal::FramePointPositions(sh, f, theta.data(), &positions);
+          std::vector<int> all(sh.problem.points.size());
+          for (size_t k = 0; k < all.size(); ++k) all[k] = static_cast<int>(k);
+          fn(sh, f, start, theta, positions, all,
+             "focal " + std::to_string(focal) + " missing " + std::to_string(missing) + " loss " +
+                 std::to_string(static_cast<int>(loss)) + " frame " + std::to_string(f));
+        }
+      }
+    }
+  }
+}
+
+TEST(PoseSolver, CameraFitJacobianMatchesFiniteDifferences) {
+  int checked = 0, without_root = 0;
+  ForEachCameraFitCase([&](const internal::Shared& sh, int f, const Camera& cam, const std::vector<double>&,
+                           const std::vector<Vec3>& positions, const std::vector<int>& all,
+                           const std::string& label) {
+    const internal::CameraFit fit(sh, f, all, positions.data());
+    const int m = fit.NumResiduals(), n = fit.NumParameters();
+    without_root += n == 6;
+    std::vector<double> x(n), r(m), jac(static_cast<size_t>(m) * n), rp(m), rm(m);
+    fit.Pack(cam, x.data());
+    ASSERT_TRUE(fit.Evaluate(x.data(), r.data(), jac.data())) << label;
+    for (int k = 0; k < n; ++k) {
+      const double h = 1e-6 * std::max(1.0, std::abs(x[k]));
+      std::vector<double> xp = x, xm = x;
+      xp[k] += h, xm[k] -= h;
+      ASSERT_TRUE(fit.Evaluate(xp.data(), rp.data(), nullptr));
+      ASSERT_TRUE(fit.Evaluate(xm.data(), rm.data(), nullptr));
+      double scale = 1.0;
+      for (int i = 0; i < m; ++i) scale = std::max(scale, std::abs(jac[i * n + k]));
+      for (int i = 0; i < m; ++i) {
+        EXPECT_NEAR(jac[i * n + k], (rp[i] - rm[i]) / (2.0 * h), 1e-6 * scale)
+            << label << " residual " << i << " unknown " << k;
+      }
+      ++checked;
+    }
+  });
+  EXPECT_GT(checked, 100);
+  EXPECT_GT(without_root, 0);  // the root's image as unknowns was checked too
+}
+
+TEST(PoseSolver, CameraFitTakesTheFrameProblemsSteps) {
+  // The fast camera fit and the frame problem's dense solve of the camera alone: the same
+  // objective, the same iterates (to rounding), the same eq. 13, on the frame's own points
+  // and on the initial camera's torso points.
+  int compared = 0;
+  ForEachCameraFitCase([&](const internal::Shared& sh, int f, const Camera& cam,
+                           const std::vector<double>& theta, const std::vector<Vec3>& positions,
+                           const std::vector<int>& all, const std::string& label) {
+    for (const std::vector<int>* slots : {&all, &sh.torso_slots}) {
+      std::vector<Vec3> used;
+      for (int k : *slots) used.push_back(positions[k]);
+      internal::FrameProblem fp(sh, f, *slots, false);
+      fp.theta = theta;
+      fp.SetCamera(cam);
+      const internal::CameraFit fit(sh, f, *slots, used.data());
+      const Camera held = fit.Held(cam);
+      EXPECT_NEAR(fit.Objective(held), fp.PackedObjective(false), 1e-12 * fp.PackedObjective(false)) << label;
+      EXPECT_NEAR(fit.Eq13(held), fp.Eq13(), 1e-12 * fp.Eq13()) << label;
+      int it_fp = 0, it_fit = 0;
+      bool conv_fp = false, conv_fit = false;
+      const bool ok_fp = fp.DenseSolve(false, true, &it_fp, &conv_fp);
+      Camera solved = held;
+      const bool ok_fit = fit.Solve(&solved, &it_fit, &conv_fit);
+      ASSERT_EQ(ok_fp, ok_fit) << label;
+      if (!ok_fp) continue;
+      EXPECT_EQ(it_fp, it_fit) << label;
+      EXPECT_EQ(conv_fp, conv_fit) << label;
+      const Camera ref = fp.GetCamera();
+      for (int k = 0; k < 3; ++k) EXPECT_NEAR(solved.rotation[k], ref.rotation[k], 1e-9) << label;
+      EXPECT_NEAR(solved.gamma, ref.gamma, 1e-9 * ref.gamma) << label;
+      EXPECT_NEAR(solved.root_image.x, ref.root_image.x, 1e-9) << label;
+      EXPECT_NEAR(solved.root_image.y, ref.root_image.y, 1e-9) << label;
+      EXPECT_NEAR(fit.Objective(solved), fp.PackedObjective(false), 1e-9 * fp.PackedObjective(false) + 1e-300)
+          << label;
+      ++compared;
+    }
+  });
+  EXPECT_GT(compared, 60);
 }
 
 TEST(PoseSolver, GivenTorsoPointsStartTheCamera) {
