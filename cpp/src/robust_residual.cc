@@ -1,6 +1,8 @@
 #include "robust_residual.h"
 
+#include <algorithm>
 #include <cmath>
+#include <limits>
 
 namespace motionrecon::internal {
 
@@ -18,7 +20,18 @@ void WeightedLoss(const SolverOptions& o, double w, double s, double out[3]) {
     return;
   }
   if (o.loss == RobustLoss::kHuber) {
-    ceres::HuberLoss(o.loss_scale).Evaluate(s, out);
+    // Ceres' HuberLoss(a) (rho = s up to b = a^2, 2 a sqrt(s) - b beyond; the same
+    // formulas, so the same values as the ceres::Problem backend's loss), without
+    // constructing one per term.
+    const double a = o.loss_scale, b = a * a;
+    if (s > b) {
+      const double r = std::sqrt(s);
+      out[0] = 2.0 * a * r - b;
+      out[1] = std::max(std::numeric_limits<double>::min(), a / r);
+      out[2] = -out[1] / (2.0 * s);
+    } else {
+      out[0] = s, out[1] = 1.0, out[2] = 0.0;
+    }
   } else {
     // Ceres' CauchyLoss (rho = b log(1 + s / b), b = scale^2), with log1p: Ceres' log(1 + x)
     // loses the digits of a small x.

@@ -794,6 +794,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 clip = replace(solve(here, False, on=scaled_skeleton(skeleton, groups, logs)),
                                log_scales=logs)
         else:
-            clip = solve(here, bool(groups))
+            # (A long clip decides on its lengths on a subset, from the reference's: its
+            # in-between solves hold them, and cost no more than a held solve.)
+            clip = solve(here, bool(groups) and len(features.times) <= PROPORTION_FRAMES)
         focal = clip.focal_length
     return clip, branches, faults, retimed, focal

@@ -71,6 +71,19 @@ TEST(RobustResidual, WeightedLossDerivativesMatchFiniteDifferences) {
 // r with |r|^2 = s, in a direction that mixes both components.
 std::vector<double> ResidualWithSquaredNorm(double s) { return {0.6 * std::sqrt(s), -0.8 * std::sqrt(s)}; }
 
+TEST(RobustResidual, HuberIsCeresHuberLoss) {
+  // The dense backends' Huber and the ceres::Problem backend's (ceres::HuberLoss, scaled by
+  // the weight): the same values, to the bit, on both sides of the kink.
+  const SolverOptions o = WithLoss(RobustLoss::kHuber);
+  const ceres::HuberLoss huber(kScale);
+  for (double s : {0.0, 1e-3 * kKink, 0.5 * kKink, kKink, kKink * (1.0 + 1e-12), 4.0 * kKink, 1e6 * kKink}) {
+    double ours[3], theirs[3];
+    WeightedLoss(o, kWeight, s, ours);
+    huber.Evaluate(s, theirs);
+    for (int k = 0; k < 3; ++k) EXPECT_EQ(ours[k], kWeight * theirs[k]) << "s = " << s << " k = " << k;
+  }
+}
+
 TEST(RobustResidual, SquaredNormIsTheTerm) {
   for (RobustLoss loss : kLosses) {
     const SolverOptions o = WithLoss(loss);
