@@ -251,7 +251,8 @@ class Reconstruction:
     errors: eq. 13 per video frame for the rows "original" (the reference scaled to the
         video's duration), "timewarped" and "reconstructed", each with its best camera;
         NaN at frames without any feature.
-    solution: the per-frame solve. timings: seconds per stage. root_info: see estimate_root.
+    solution: the per-frame solve (with solve="clip", at the frames the whole-clip solve
+        takes, clip_frames). timings: seconds per stage. root_info: see estimate_root.
     clip: the whole-clip solve (None with solve="frames") at the video frames ``clip_frames``
         (every one up to clip_max_fps, then every stride-th); branches: the branch choice's summary.
     physics: the plausibility checks of motionrecon.physics (camera turn, root speed, stance
@@ -435,9 +436,17 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     search = options.focal_length is None
     if search and options.solve == "clip" and options.clip_focal:
         focal, search = options.focal_start, False  # the whole-clip solve estimates it
+    # Above clip_max_fps the whole-clip solve takes every stride-th video frame: neighbouring
+    # frames add little, and at high rates the correction's smoothness is stiff and slow. The
+    # per-frame solve, which starts it, then solves those frames only.
+    stride = (max(1, int(math.ceil(features.fps / options.clip_max_fps - 1e-9))) if options.solve == "clip"
+              else 1)
+    clip_frames = np.arange(0, features.num_frames, stride)
+
     def each_frame(focal_length: float, estimate: bool) -> FrameSolution:
-        return solve_frames(solve_skeleton, warped_video.rotations, features.points, features.point_names,
-                            features.confidences, prior_weight=options.prior_weight, loss=options.loss,
+        return solve_frames(solve_skeleton, warped_video.rotations[clip_frames], features.points[clip_frames],
+                            features.point_names, features.confidences[clip_frames],
+                            prior_weight=options.prior_weight, loss=options.loss,
                             loss_scale=options.loss_scale, focal_length=focal_length,
                             estimate_focal_length=estimate, num_threads=options.num_threads,
                             strategy=options.strategy)
@@ -448,21 +457,15 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     clip = branches = faults = retimed = proportions = None
     focal = float(sol.focal_length)
     dof_vectors = sol.dof_vectors()
-    clip_frames = np.arange(features.num_frames)
     if options.solve == "clip":
         t = time.perf_counter()
-        # Above clip_max_fps the whole-clip solve takes every stride-th video frame: neighbouring
-        # frames add little, and at high rates the correction's smoothness is stiff and slow.
-        stride = max(1, int(math.ceil(features.fps / options.clip_max_fps - 1e-9)))
-        clip_frames = np.arange(0, features.num_frames, stride)
         sub = replace(features, fps=features.fps / stride, points=features.points[clip_frames],
                       confidences=features.confidences[clip_frames])
         sub_warped = _core.Motion(warped_video.skeleton, stride / features.fps,
                                   warped_video.root_positions[clip_frames],
                                   warped_video.rotations[clip_frames])
-        clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub,
-                                                      _take_frames(sol, clip_frames), contacts, options,
-                                                      (ref, warp))
+        clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub, sol, contacts,
+                                                      options, (ref, warp))
         if (options.focal_length is None and options.clip_focal
                 and max(focal / options.focal_start, options.focal_start / focal) > options.focal_restart):
             # Far from the start (a long lens, or a wide one): the per-frame solves, whose
@@ -471,9 +474,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
             # focal length known.)
             first_estimate = focal
             sol = each_frame(focal, False)
-            clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub,
-                                                          _take_frames(sol, clip_frames), contacts,
-                                                          options, (ref, warp))
+            clip, branches, faults, retimed, focal = _clip_solve(solve_skeleton, sub_warped, sub, sol,
+                                                          contacts, options, (ref, warp))
             branches["focal_restart"] = first_estimate
         if clip.log_scales.size and np.any(clip.log_scales):
             # The actor's proportions as the whole-clip solve found them: the rest of the
@@ -550,7 +552,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                                                   features.num_frames)
     solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
-    starts = {"timewarped": sol.initial_cameras, "reconstructed": solved}
+    # (With a stride the per-frame solve's cameras are at clip_frames: between them the
+    # timewarped row starts from theirs interpolated.)
+    starts = {"timewarped": _every_frame_cameras(sol.initial_cameras, clip_frames, features.num_frames),
+              "reconstructed": solved}
     if proportions is None:
         rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
                                           "reconstructed": recon_video}, features, focal,
@@ -579,21 +584,6 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, focal, errors, sol, warp, timings, root_info,
                           features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
-
-
-def _take_frames(sol: FrameSolution, frames: np.ndarray) -> FrameSolution:
-    """The per-frame solution at some of its frames."""
-    if len(frames) == sol.num_frames:
-        return sol
-    f = sol.num_frames
-    changes = {}
-    for name in sol.__dataclass_fields__:
-        v = getattr(sol, name)
-        if isinstance(v, np.ndarray) and v.ndim >= 1 and v.shape[0] == f:
-            changes[name] = v[frames]
-        elif isinstance(v, list) and len(v) == f:
-            changes[name] = [v[i] for i in frames]
-    return replace(sol, **changes)
 
 
 def _every_frame_cameras(cameras: np.ndarray, frames: np.ndarray, count: int) -> np.ndarray:

@@ -13,6 +13,7 @@ import motionrecon as mr
 from motionrecon.accuracy import HARD, run_pairing
 from motionrecon.clip import LEFT_RIGHT_PAIRS, find_faults, swap_legs
 from motionrecon.features import DetectorNoise, TrackingCamera, synthesize_features
+from motionrecon.reconstruct import fit_error
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 
@@ -124,6 +125,26 @@ def test_tiny_clips_and_strides_reconstruct(kick_video, frames: int, max_fps: fl
     assert r.motion.num_frames >= frames
     assert np.all(np.isfinite(r.motion.root_positions)) and np.all(np.isfinite(r.cameras))
     assert len(r.clip_frames) == len(range(0, frames, int(np.ceil(30.0 / max_fps - 1e-9))))
+
+
+def test_a_strided_clip_solves_its_frames_only(kick_video) -> None:
+    # Above clip_max_fps the per-frame solve runs on the whole-clip solve's frames only, and
+    # Table 2's timewarped row still has every video frame, each with its own best camera:
+    # started between those frames from their cameras interpolated, it reaches the fits that
+    # start from paper 5.3's camera (up to the rounding of another start).
+    actor, _ = kick_video
+    ref = mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh")
+    reference = ref.slice(round(4.2 * ref.fps), round(4.5 * ref.fps) + 1)
+    empty = mr.Keytimes.from_dict({"groups": {}})
+    f = synthesize_features(actor, fps=30.0, start=2.25, end=2.55 + 1e-6, noise_px=1.0, seed=3)
+    r = mr.reconstruct(reference, f, empty, empty, mr.ReconstructOptions(clip_max_fps=10.0, focal_length=2.0))
+    assert list(r.clip_frames) == list(range(0, f.num_frames, 3))
+    assert r.solution.num_frames == len(r.clip_frames)
+    timewarped = r.errors["timewarped"]
+    assert timewarped.shape == (f.num_frames,) and np.all(np.isfinite(timewarped))
+    warped = r.timewarp.apply(reference, f.times, 1.0 / f.fps).rotations
+    own = fit_error(reference.skeleton, {"timewarped": warped}, f, 2.0)
+    np.testing.assert_allclose(timewarped, own["timewarped"][0], rtol=1e-6, atol=1e-12)
 
 
 @pytest.mark.parametrize("field, value", [("swap_fraction", 1.5), ("outlier_fraction", -0.1), ("rho", 1.0),
