@@ -139,7 +139,6 @@ bool InitialCameraOf(const Shared& sh, int frame, Camera* out, InitialCamera* so
     int iterations = 0;
     bool converged = false;
     if (!fit.Solve(&start, &iterations, &converged)) continue;
-    // (A root feature present is the root's image, as the frame problems hold it.)
     if (!judge.AllInFront(start)) continue;  // a camera that sees a feature from behind is no start
     const double value = judge.Objective(start);
     if (value < best) {
