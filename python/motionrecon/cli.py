@@ -169,10 +169,11 @@ def _options(args: argparse.Namespace):
     return options
 
 
-def _choice(name: str, path: str, alignment, ranked=None) -> dict:
+def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False) -> dict:
     """What the automatic choice of the reference part and the keytimes picked, for the report."""
     out = {"clip": name, "file": os.path.abspath(path), "window_s": [alignment.start, alignment.end],
-           "score": alignment.score, "keytimes": "estimated", "dropped_groups": list(alignment.dropped)}
+           "score": alignment.score, "keytimes": "estimated", "dropped_groups": list(alignment.dropped),
+           "mirrored": mirrored}
     if ranked is not None:
         out["ranking"] = [{"clip": r.clip.name, "score": None if r.alignment is None else r.score,
                            "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
@@ -232,6 +233,12 @@ def check_sources(reference_path: str | None, keytimes_path: str | None, args: a
         raise MotionreconError("--keytimes with --library: the library chooses the clip, its part and the "
                                "keytimes together; to use your own keytimes give --reference (and "
                                "--reference-range), or leave --keytimes out")
+    if library_path and getattr(args, "mirror_reference", False):
+        raise MotionreconError("--mirror-reference mirrors --reference; with --library give --mirrored (the "
+                               "mirror image of every clip is ranked beside it)")
+    if not library_path and getattr(args, "mirrored", False):
+        raise MotionreconError("--mirrored ranks the mirror image of every --library clip; with --reference "
+                               "give --mirror-reference")
 
 
 def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
@@ -263,6 +270,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         from .library import MotionLibrary
 
         library = MotionLibrary.from_directory(library_path, scale=scale, profile=_given_profile(args))
+        if getattr(args, "mirrored", False):
+            library = library.with_mirrors()
         features, cut = _cut(_library_features(library, features_path, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
@@ -276,7 +285,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                     else os.path.abspath(Path(best.clip.path).with_suffix(".keytimes.json")))
         b = a + reference.duration
         video_keys = best.alignment.keytimes
-        choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked)
+        choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked, best.clip.mirrored)
     else:
         reference, profile = _load_rig(args, reference_path, quiet=getattr(args, "quiet", False))
         joint_map = _rig_joint_map(features_path, reference, profile, joint_map)
@@ -290,6 +299,13 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                 raise MotionreconError(f"--reference-range {args.reference_range}: {reference_path}: "
                                        f"{e}") from None
             reference, ref_keys, a, b = part.motion, part.keytimes, part.start, part.end
+        if getattr(args, "mirror_reference", False):
+            from .mirror import mirror_keytimes, mirror_motion
+
+            try:
+                reference, ref_keys = mirror_motion(reference), mirror_keytimes(ref_keys)
+            except InvalidArgumentError as e:
+                raise MotionreconError(f"--mirror-reference: {reference_path}: {e}") from None
         ref_keys.validate(reference.skeleton, reference.duration)
         features, cut = _cut(load_features(features_path, reference.skeleton, joint_map, profile), args)
         if keytimes_path is None:
@@ -301,7 +317,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             reference, ref_keys, first = alignment.reference_part(reference)
             a, b = a + first, a + first + reference.duration
             video_keys = alignment.keytimes
-            choice = _choice(Path(reference_path).stem, reference_path, alignment)
+            choice = _choice(Path(reference_path).stem, reference_path, alignment,
+                             mirrored=bool(getattr(args, "mirror_reference", False)))
     if profile is not None and not profile.identity:
         from dataclasses import replace
 
@@ -336,7 +353,9 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
               "keytimes": absolute(keytimes_path) if keytimes_path else "estimated from the features",
               "features_window_s": [cut, cut + features.duration],
               "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
-              "actor_scale": args.actor_scale, "proportions": getattr(args, "proportions", "estimate")}
+              "actor_scale": args.actor_scale, "proportions": getattr(args, "proportions", "estimate"),
+              "reference_mirrored": bool(getattr(args, "mirror_reference", False)
+                                         or (choice is not None and choice.get("mirrored", False)))}
     if profile is not None and not profile.identity:  # (overlay and view draw the rig through it)
         inputs["profile"] = os.path.abspath(profile.source) if profile.source else profile.name
     if choice is not None:
@@ -391,6 +410,8 @@ def _library(args: argparse.Namespace) -> int:
     folder = args.dir if args.library_command == "index" else args.library
     library = MotionLibrary.from_directory(folder, scale="auto" if args.scale is None else args.scale,
                                            profile=_given_profile(args))
+    if getattr(args, "mirrored", False):
+        library = library.with_mirrors()
     if args.library_command == "index":
         index = library.index(folder)
         print(f"wrote {Path(folder) / 'library.json'}: {len(index['clips'])} clips")
@@ -452,6 +473,8 @@ def _keytimes(args: argparse.Namespace) -> int:
         from .library import MotionLibrary
 
         library = MotionLibrary.from_directory(args.library, scale=scale, profile=_given_profile(args))
+        if args.mirrored:
+            library = library.with_mirrors()
         features = _library_features(library, args.features, joint_map)
         best = library.rank(features, num_threads=args.threads)[0]
         if best.alignment is None:
@@ -831,11 +854,16 @@ def _view(args: argparse.Namespace) -> int:
     return 0
 
 
+MIRRORED_HELP = ("with --library: also the mirror image of every clip (left and right exchanged: a "
+                 "right-footed kick for a left-footed one), named 'NAME (mirrored)' (docs/align.md)")
+
+
 def _add_alignment_options(p: argparse.ArgumentParser) -> None:
     """The options of the commands that align clips to a video (library rank, keytimes)."""
     p.add_argument("--joint-map", default=None, help="as for reconstruct")
     p.add_argument("--threads", type=int, default=0, help="solver threads (default 0: all cores)")
     p.add_argument("--scale", type=float, default=None, help="metres per BVH unit (default: inferred)")
+    p.add_argument("--mirrored", action="store_true", help=MIRRORED_HELP)
 
 
 def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
@@ -892,6 +920,10 @@ def add_reconstruct_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--reference-range", default=None,
                    help="START:END seconds: use this part of the reference (its keytimes are shifted to "
                         "match)")
+    p.add_argument("--mirror-reference", action="store_true",
+                   help="use the reference's mirror image (left and right exchanged, its keytimes too): "
+                        "a right-footed kick for a video of a left-footed one")
+    p.add_argument("--mirrored", action="store_true", help=MIRRORED_HELP)
     p.add_argument("--scale", type=float, default=None,
                    help="metres per unit of the reference BVH (default: inferred; CMU files are "
                         "recognised)")

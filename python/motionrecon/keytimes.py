@@ -245,6 +245,26 @@ def clip_part(motion: _core.Motion, keytimes: Keytimes, start: float, end: float
     return ClipPart(motion.slice(i0, i1), keytimes.window(a, b + 1e-9), a, b)
 
 
+def _same_events(reference: Keytimes, video: Keytimes) -> bool:
+    return set(reference.groups) == set(video.groups) and all(
+        g.events == video.groups[name].events for name, g in reference.groups.items())
+
+
+def _mirror_hint(reference: Keytimes, video: Keytimes) -> str:
+    """A hint when the reference's events match the video's with left and right exchanged."""
+    from .mirror import mirror_keytimes
+
+    try:
+        mirrored = mirror_keytimes(reference)
+    except InvalidArgumentError:
+        return ""
+    if not _same_events(mirrored, video):
+        return ""
+    return ("; with left and right exchanged they match: the video shows the motion the other way "
+            "round, so mirror the reference (--mirror-reference; in Python motionrecon.mirror's "
+            "mirror_motion and mirror_keytimes)")
+
+
 def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
     """Raise unless both sides have the same groups with the same events in the same order."""
     a, b = set(reference.groups), set(video.groups)
@@ -252,13 +272,13 @@ def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
     if a != b:
         raise InvalidArgumentError(
             f"keytime groups differ: only in {ra}: {sorted(a - b)}, only in {vb}: {sorted(b - a)}; "
-            "both sides must mark the same groups")
+            "both sides must mark the same groups" + _mirror_hint(reference, video))
     for name in sorted(a):
         er, ev = reference.groups[name].events, video.groups[name].events
         if er != ev:
             raise InvalidArgumentError(
                 f"group {name!r} has events {list(er)} in {ra} but {list(ev)} in {vb}; "
-                "both sides must list the same events in the same order")
+                "both sides must list the same events in the same order" + _mirror_hint(reference, video))
 
 
 def missing_foot_name(skeleton: _core.Skeleton, feet: Mapping[str, Mapping[str, Sequence[str]]],

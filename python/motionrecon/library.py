@@ -27,10 +27,12 @@ from .features import Features
 from .keytimes import CMU_FEET, Keytimes, detect_keytimes, save_keytimes
 from .profiles import load_rig, load_rig_keytimes
 
-__all__ = ["INDEX_NAME", "LibraryClip", "MotionLibrary", "Ranked"]
+__all__ = ["INDEX_NAME", "MIRRORED", "LibraryClip", "MotionLibrary", "Ranked"]
 
 #: The index file ``motionrecon library index`` writes into the library's folder.
 INDEX_NAME = "library.json"
+#: What :meth:`MotionLibrary.with_mirrors` appends to a mirrored clip's name.
+MIRRORED = " (mirrored)"
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class LibraryClip:
     keytimes: Keytimes
     detected: bool = False
     profile: object = None  # its skeleton profile (profiles.SkeletonProfile), or None
+    mirrored: bool = False  # the mirror image of the file's motion (MotionLibrary.with_mirrors)
 
 
 @dataclass(frozen=True)
@@ -117,6 +120,8 @@ class MotionLibrary:
         duration, skeleton size, keytime groups and events) into ``folder``; returns the index."""
         entries = []
         for c in self.clips:
+            if c.mirrored:  # (not a file of the folder)
+                continue
             if c.detected:
                 save_keytimes(c.keytimes, Path(c.path).with_suffix(".keytimes.json"))
             entries.append({
@@ -128,6 +133,27 @@ class MotionLibrary:
         index = {"format": "motionrecon-library-1", "clips": entries}
         atomic_write_text(str(Path(folder) / INDEX_NAME), json.dumps(index, indent=2) + "\n")
         return index
+
+    def with_mirrors(self) -> MotionLibrary:
+        """This library and the mirror image of each clip (motionrecon.mirror: left and right
+        exchanged, so a right-footed kick gives a left-footed one), named ``NAME (mirrored)``,
+        after it; a clip whose skeleton has no mirror image (one side named without the other)
+        has none."""
+        from .mirror import mirror_keytimes, mirror_motion
+
+        clips = []
+        have = {c.name for c in self.clips}
+        for c in self.clips:
+            clips.append(c)
+            if c.mirrored or f"{c.name}{MIRRORED}" in have:
+                continue
+            try:
+                motion, keys = mirror_motion(c.motion), mirror_keytimes(c.keytimes)
+            except InvalidArgumentError:
+                continue
+            clips.append(LibraryClip(f"{c.name}{MIRRORED}", c.path, motion, keys, c.detected, c.profile,
+                                     mirrored=True))
+        return MotionLibrary(clips)
 
     def rank(self, features: Features, *, max_fps: float = 30.0, num_threads: int = 0,
              exclude: Mapping[str, tuple[float, float]] | None = None) -> list[Ranked]:
