@@ -9,7 +9,7 @@
 // evaluation rotates them by one exp(r). The unknowns, residuals and the solver
 // (SolveDampedLeastSquares, dense: every camera unknown moves every feature) are those of
 // FrameProblem::DenseSolve(false, true), so both give the same iterates up to rounding
-// (tests/cpp/camera_fit_test.cc checks it); this one does no allocation per evaluation and
+// (tests/cpp/pose_solver_test.cc checks it); this one does no allocation per evaluation and
 // builds no cost objects, no kinematics and no Ceres problem.
 #pragma once
 

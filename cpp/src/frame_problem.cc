@@ -192,7 +192,14 @@ void SolveCameraOnly(const Shared& sh, int frame, const Camera& initial,
   const CameraFit fit(sh, frame, all, positions.data());
   Camera cam = fit.Held(initial);
   r->initial_camera_value = initial;
-  r->initial_error = fit.Eq13(cam);
+  if (warm_theta) {
+    // (The initial error is at the reference pose, as the frame problem's path has it.)
+    thread_local std::vector<Vec3> reference_positions;
+    FramePointPositions(sh, frame, nullptr, &reference_positions);
+    r->initial_error = CameraFit(sh, frame, all, reference_positions.data()).Eq13(cam);
+  } else {
+    r->initial_error = fit.Eq13(cam);
+  }
   if (!fit.root_present()) r->flags |= kRootImageEstimated;
   bool converged = false;
   const bool failed = !fit.Solve(&cam, &r->iterations, &converged);

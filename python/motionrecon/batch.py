@@ -45,7 +45,11 @@ ROW_FIELDS = ("name", "features", "keytimes", "reference", "library", "options")
 #: solver threads are the batch's --threads-per-worker, and the result folder is the name.
 JOB_OPTIONS = ("start", "end", "reference_keytimes", "reference_range", "scale", "joint_map", "knot_spacing",
                "focal", "prior_weight", "loss", "output_fps", "actor_scale", "actor", "root", "bvh_unit",
-               "no_figures")
+               "no_figures", "mirror_reference", "mirrored")
+#: The on/off options (true / false in a row); the mirror ones enter a job's hash only when on,
+#: so that the jobs of earlier manifests keep theirs.
+SWITCHES = ("no_figures", "mirror_reference", "mirrored")
+MIRROR_SWITCHES = ("mirror_reference", "mirrored")
 #: The options that name input files (their contents are part of the job's hash).
 FILE_OPTIONS = ("reference_keytimes", "actor", "joint_map")
 #: The Dask worker resource a job takes: one job at a time per worker that declares it (the
@@ -265,7 +269,7 @@ def _job(row, n: int, base: str, where: str, parser: argparse.ArgumentParser) ->
         if value is None or value == "":
             continue
         flag = "--" + dest.replace("_", "-")
-        if dest == "no_figures":
+        if dest in SWITCHES:
             on = _boolean(value)
             if on is None:
                 raise MotionreconError(f"{what}: expected true or false, not {value!r}")
@@ -357,7 +361,8 @@ def job_hash(job: Job, cache: dict | None = None) -> str:
         "motionrecon": __version__,
         "files": {role: _file_hash(p, cache) for role, p in job.files().items()},
         "library": {os.path.basename(p): _file_hash(p, cache) for p in job.library_files()},
-        "options": {k: getattr(job.args, k) for k in JOB_OPTIONS if k not in FILE_OPTIONS},
+        "options": {k: getattr(job.args, k) for k in JOB_OPTIONS
+                    if k not in FILE_OPTIONS and (k not in MIRROR_SWITCHES or getattr(job.args, k))},
         "joint_map": job.args.joint_map == "cmu",
     }
     return hashlib.sha256(json.dumps(record, sort_keys=True).encode()).hexdigest()

@@ -175,7 +175,8 @@ def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False
            "score": alignment.score, "keytimes": "estimated", "dropped_groups": list(alignment.dropped),
            "mirrored": mirrored}
     if ranked is not None:
-        out["ranking"] = [{"clip": r.clip.name, "score": None if r.alignment is None else r.score,
+        out["ranking"] = [{"clip": r.clip.name, "mirrored": r.clip.mirrored,
+                           "score": None if r.alignment is None else r.score,
                            "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
                            "reason": r.reason or None} for r in ranked]
     return out
@@ -271,7 +272,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
 
         library = MotionLibrary.from_directory(library_path, scale=scale, profile=_given_profile(args))
         if getattr(args, "mirrored", False):
-            library = library.with_mirrors()
+            library = _with_mirrors(library)
         features, cut = _cut(_library_features(library, features_path, joint_map), args)
         ranked = library.rank(features, num_threads=options.num_threads)
         best = ranked[0]
@@ -411,7 +412,7 @@ def _library(args: argparse.Namespace) -> int:
     library = MotionLibrary.from_directory(folder, scale="auto" if args.scale is None else args.scale,
                                            profile=_given_profile(args))
     if getattr(args, "mirrored", False):
-        library = library.with_mirrors()
+        library = _with_mirrors(library)
     if args.library_command == "index":
         index = library.index(folder)
         print(f"wrote {Path(folder) / 'library.json'}: {len(index['clips'])} clips")
@@ -438,7 +439,8 @@ def _library(args: argparse.Namespace) -> int:
     if args.out:
         from ._io import atomic_write_text
 
-        rows = [{"clip": r.clip.name, "file": r.clip.path, "score": None if r.alignment is None else r.score,
+        rows = [{"clip": r.clip.name, "file": r.clip.path, "mirrored": r.clip.mirrored,
+                 "score": None if r.alignment is None else r.score,
                  "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
                  "keytimes": None if r.alignment is None else r.alignment.keytimes.to_dict(),
                  "reason": r.reason or None} for r in ranked]
@@ -455,12 +457,17 @@ def _keytimes(args: argparse.Namespace) -> int:
     from .profiles import load_rig_keytimes
 
     if args.motion:
+        if args.mirrored:
+            raise MotionreconError("--mirrored is for --library; --motion detects the clip's own keytimes")
         return _clip_keytimes(args)
     if args.features is None:
         raise MotionreconError("give --features (the video's features) to carry a clip's keytimes over, or "
                                "--motion CLIP.bvh to detect a clip's own")
     if bool(args.library) == bool(args.reference):
         raise MotionreconError("give --reference (a BVH clip) or --library (a folder of clips), one of them")
+    if args.mirrored and not args.library:
+        raise MotionreconError("--mirrored ranks the mirror image of every --library clip; it does nothing "
+                               "with --reference")
     if args.plot is not None:
         plot = Path(args.plot)
         if plot.suffix.lower() not in (".png", ".pdf", ".svg"):
@@ -474,7 +481,7 @@ def _keytimes(args: argparse.Namespace) -> int:
 
         library = MotionLibrary.from_directory(args.library, scale=scale, profile=_given_profile(args))
         if args.mirrored:
-            library = library.with_mirrors()
+            library = _with_mirrors(library)
         features = _library_features(library, args.features, joint_map)
         best = library.rank(features, num_threads=args.threads)[0]
         if best.alignment is None:
@@ -852,6 +859,14 @@ def _view(args: argparse.Namespace) -> int:
                     progress=None if args.quiet else _frame_progress, start=args.start or 0.0, end=args.end)
     print(f"wrote {out} ({n} frames)")
     return 0
+
+
+def _with_mirrors(library):
+    """The library and its clips' mirror images (--mirrored), saying which have none."""
+    out = library.with_mirrors()
+    for name, why in out.without_mirror:
+        print(f"note: {name}: no mirror image ({why})", file=sys.stderr)
+    return out
 
 
 MIRRORED_HELP = ("with --library: also the mirror image of every clip (left and right exchanged: a "

@@ -260,6 +260,9 @@ def _mirror_hint(reference: Keytimes, video: Keytimes) -> str:
         return ""
     if not _same_events(mirrored, video):
         return ""
+    if (reference.source or "").endswith(" (mirrored)"):
+        return ("; with left and right exchanged they match: the reference is mirrored and the video "
+                "is not, so drop --mirror-reference")
     return ("; with left and right exchanged they match: the video shows the motion the other way "
             "round, so mirror the reference (--mirror-reference; in Python motionrecon.mirror's "
             "mirror_motion and mirror_keytimes)")

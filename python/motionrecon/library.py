@@ -72,6 +72,7 @@ class MotionLibrary:
         if len(set(names)) != len(names):
             raise InvalidArgumentError(f"MotionLibrary: clip names repeat: {sorted(names)}")
         self.clips = tuple(clips)
+        self.without_mirror: tuple[tuple[str, str], ...] = ()  # (with_mirrors: the clips it could not mirror)
 
     def clip(self, name: str) -> LibraryClip:
         for c in self.clips:
@@ -138,10 +139,10 @@ class MotionLibrary:
         """This library and the mirror image of each clip (motionrecon.mirror: left and right
         exchanged, so a right-footed kick gives a left-footed one), named ``NAME (mirrored)``,
         after it; a clip whose skeleton has no mirror image (one side named without the other)
-        has none."""
+        has none: ``without_mirror`` lists those (name, why)."""
         from .mirror import mirror_keytimes, mirror_motion
 
-        clips = []
+        clips, without = [], []
         have = {c.name for c in self.clips}
         for c in self.clips:
             clips.append(c)
@@ -149,11 +150,14 @@ class MotionLibrary:
                 continue
             try:
                 motion, keys = mirror_motion(c.motion), mirror_keytimes(c.keytimes)
-            except InvalidArgumentError:
+            except InvalidArgumentError as e:
+                without.append((c.name, str(e)))
                 continue
             clips.append(LibraryClip(f"{c.name}{MIRRORED}", c.path, motion, keys, c.detected, c.profile,
                                      mirrored=True))
-        return MotionLibrary(clips)
+        out = MotionLibrary(clips)
+        out.without_mirror = tuple(without)
+        return out
 
     def rank(self, features: Features, *, max_fps: float = 30.0, num_threads: int = 0,
              exclude: Mapping[str, tuple[float, float]] | None = None) -> list[Ranked]:

@@ -16,8 +16,10 @@ its partner's. A rotation about a DOF axis a becomes one about M a by the opposi
 where the partner's axis is the mirror image of the joint's (the shipped DOF maps: x axes, and
 CMU's tilted knee hinges, mirrored between the sides) a hinge stays a hinge of the map.
 
-Partners are found by name: Left <-> Right (any case), a leading L / R before a capital
-(CMU's LHipJoint / RHipJoint), a trailing _L / _R, .L / .R, _l / _r. A skeleton that names
+Partners are found by name: Left <-> Right (any case), a leading L_ / R_ (l_, L.), a
+trailing _L / _R, .L / .R, _l / _r (before an _End too), and an L / R before a capital at the
+start or after a namespace (CMU's LHipJoint / RHipJoint, rig:LHipJoint) where the other name
+exists; an End Site's partner is the one at its place under its joint's partner. A skeleton that names
 one side without the other, or whose two sides do not hang from mirrored parents, has no
 mirror image (:class:`motionrecon.InvalidArgumentError` names the joint).
 """
@@ -25,7 +27,6 @@ mirror image (:class:`motionrecon.InvalidArgumentError` names the joint).
 from __future__ import annotations
 
 import re
-from collections.abc import Sequence
 
 import numpy as np
 
@@ -36,55 +37,73 @@ from .keytimes import KeytimeGroup, Keytimes
 __all__ = ["mirror_keytimes", "mirror_motion", "mirror_skeleton", "side_partner"]
 
 _WORDS = (("Left", "Right"), ("left", "right"), ("LEFT", "RIGHT"))
-_PREFIX = re.compile(r"^([LR])(?=[A-Z])")
-_SUFFIX = re.compile(r"([._])([LRlr])$")
+_PREFIX_SEP = re.compile(r"^([LRlr])(?=[_.])")  # L_Hip, l_hip, L.hip
+_SUFFIX = re.compile(r"([._])([LRlr])(?=(?:[._]?End\d*)?$)")  # upper_arm.L, foot_l, Hand_L_End
+# CMU's LHipJoint, also after a namespace (rig:LHipJoint, x_LHipJoint); an all-caps word
+# (LOWERBACK) too, so it counts only where the other name exists.
+_PREFIX_CAP = re.compile(r"(^|[:_|])([LR])(?=[A-Z])")
 _FLIP = {"L": "R", "R": "L", "l": "r", "r": "l"}
 #: The reflection's effect on a quaternion (w, x, y, z) and on a point (x, y, z).
 _QUAT = np.array([1.0, 1.0, -1.0, -1.0])
 _POINT = np.array([-1.0, 1.0, 1.0])
 
 
-def side_partner(name: str) -> str:
-    """The name of the other side's joint for ``name`` (``name`` itself when it names no side)."""
+def _flip(name: str) -> tuple[str, bool]:
+    """The other side's name and whether ``name`` surely names a side (a lone capital L / R
+    before a capital may be a word: LOWERBACK)."""
     for a, b in _WORDS:
         if a in name or b in name:
             swap = {a: b, b: a}
-            return re.sub(f"{a}|{b}", lambda m, swap=swap: swap[m.group(0)], name)
-    if _PREFIX.match(name):
-        return _PREFIX.sub(lambda m: _FLIP[m.group(1)], name, count=1)
+            return re.sub(f"{a}|{b}", lambda m, swap=swap: swap[m.group(0)], name), True
+    if _PREFIX_SEP.match(name):
+        return _PREFIX_SEP.sub(lambda m: _FLIP[m.group(1)], name, count=1), True
     if _SUFFIX.search(name):
-        return _SUFFIX.sub(lambda m: m.group(1) + _FLIP[m.group(2)], name, count=1)
-    return name
+        return _SUFFIX.sub(lambda m: m.group(1) + _FLIP[m.group(2)], name, count=1), True
+    if _PREFIX_CAP.search(name):
+        return _PREFIX_CAP.sub(lambda m: m.group(1) + _FLIP[m.group(2)], name, count=1), False
+    return name, False
 
 
-def _partners(names: Sequence[str], what: str) -> list[int]:
-    index = {n: i for i, n in enumerate(names)}
-    out = []
-    for n in names:
-        p = side_partner(n)
-        if p not in index:
-            raise InvalidArgumentError(f"the {what} {n!r} has no partner {p!r} on the other side: a skeleton "
-                                       "needs both sides to be mirrored")
-        out.append(index[p])
-    return out
+def side_partner(name: str) -> str:
+    """The name of the other side's joint for ``name`` (``name`` itself when it names no side)."""
+    return _flip(name)[0]
 
 
 def _maps(skeleton: _core.Skeleton) -> tuple[list[int], list[int]]:
-    """Each joint's and each End Site's partner index; checks the two sides hang alike."""
-    joints = _partners(skeleton.joint_names, "joint")
-    ends = _partners(skeleton.end_site_names, "End Site")
+    """Each joint's and each End Site's partner index (an End Site's: the one at its place under
+    its joint's partner); checks that the two sides hang alike."""
+    names = skeleton.joint_names
+    index = {n: i for i, n in enumerate(names)}
+    joints = []
+    for i, n in enumerate(names):
+        p, sure = _flip(n)
+        if p in index:
+            joints.append(index[p])
+        elif sure:
+            raise InvalidArgumentError(f"the joint {n!r} has no partner {p!r} on the other side: a skeleton "
+                                       "needs both sides to be mirrored")
+        else:
+            joints.append(i)
+    if joints[0] != 0 or any(joints[p] != j for j, p in enumerate(joints)):
+        raise InvalidArgumentError("the skeleton's left and right joint names do not pair up one to one (the "
+                                   "root must name no side)")
     parents = skeleton.parents
     for j, p in enumerate(joints):
         if j and (parents[p] < 0 or joints[parents[j]] != parents[p]):
             raise InvalidArgumentError(
-                f"the joints {skeleton.joint_names[j]!r} and {skeleton.joint_names[p]!r} are partners but "
-                "their parents are not: the two sides of the skeleton do not mirror each other")
-    end_parents = skeleton.end_site_parents
-    for e, p in enumerate(ends):
-        if joints[end_parents[e]] != end_parents[p]:
-            raise InvalidArgumentError(f"the End Sites {skeleton.end_site_names[e]!r} and "
-                                       f"{skeleton.end_site_names[p]!r} are partners but their joints are "
-                                       "not")
+                f"the joints {names[j]!r} and {names[p]!r} are partners but their parents are not: the two "
+                "sides of the skeleton do not mirror each other")
+    end_parents = [int(e) for e in skeleton.end_site_parents]
+    under = {}
+    for e, j in enumerate(end_parents):
+        under.setdefault(j, []).append(e)
+    ends = []
+    for e, j in enumerate(end_parents):
+        mine, theirs = under[j], under.get(joints[j], [])
+        if len(mine) != len(theirs):
+            raise InvalidArgumentError(f"the joints {names[j]!r} and {names[joints[j]]!r} are partners but "
+                                       "have different numbers of End Sites")
+        ends.append(theirs[mine.index(e)])
     return joints, ends
 
 

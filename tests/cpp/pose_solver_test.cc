@@ -463,6 +463,52 @@ TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
   }
 }
 
+TEST(PoseSolver, CameraOnlyGivesTheFrameProblemsSolution) {
+  // The dense backend's camera_only frames (camera_fit.h) against the Ceres backend's (the
+  // frame problem's path): the same initial error (at the reference pose, also with a start
+  // theta), the same flags, error and objective (prior included), with the root's feature
+  // missing in one frame and no feature at all in another.
+  Synthetic s = MakeSynthetic(5, 0.15, 0.002, 0.0, 2.0, 12);
+  const size_t np = s.problem.points.size();
+  s.problem.weights[1 * np] = 0.0;  // frame 1 without its root feature (Hips, slot 0)
+  for (size_t k = 0; k < np; ++k) s.problem.weights[3 * np + k] = 0.0;  // frame 3 without any
+  std::mt19937 rng(4);
+  std::uniform_real_distribution<double> u(-0.1, 0.1);
+  const int n = SolverDofCount(*s.skeleton);
+  for (bool warm : {false, true}) {
+    PoseProblem p = s.problem;
+    if (warm) {
+      p.initial_theta.resize(static_cast<size_t>(p.num_frames) * n);
+      for (double& t : p.initial_theta) t = u(rng);
+    }
+    std::vector<std::vector<FrameSolution>> results;
+    for (SolverBackend backend : {SolverBackend::kDenseLm, SolverBackend::kCeresProblem}) {
+      SolverOptions o;
+      o.strategy = SolveStrategy::kCameraOnly;
+      o.backend = backend;
+      o.focal_length = 2.0;
+      o.prior_weight = 1e-2;
+      o.function_tolerance = 1e-12;
+      o.parameter_tolerance = 1e-12;
+      results.push_back(SolveFrames(o, p, nullptr));
+    }
+    for (int f = 0; f < p.num_frames; ++f) {
+      const FrameSolution &a = results[0][f], &b = results[1][f];
+      const std::string at = std::string(warm ? "warm" : "cold") + " frame " + std::to_string(f);
+      EXPECT_NEAR(a.initial_error, b.initial_error, 1e-12 * (1.0 + b.initial_error)) << at;
+      EXPECT_EQ(a.flags & (kRootImageEstimated | kTooFewFeatures | kSolverFailure),
+                b.flags & (kRootImageEstimated | kTooFewFeatures | kSolverFailure))
+          << at;
+      EXPECT_EQ(a.theta, b.theta) << at;
+      if (f == 3) continue;  // (no feature: nothing solved)
+      EXPECT_TRUE(a.flags & kConverged) << at;
+      EXPECT_NEAR(a.error, b.error, 1e-6 * b.error + 1e-14) << at;
+      EXPECT_NEAR(a.objective, b.objective, 1e-6 * b.objective + 1e-14) << at;
+    }
+    EXPECT_TRUE(results[0][1].flags & kRootImageEstimated);
+  }
+}
+
 TEST(PoseSolver, AllBackendsAgree) {
   Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, kWeakPerspective, 9);
   const SolverBackend backends[] = {SolverBackend::kDenseLm, SolverBackend::kCeresProblem};

@@ -16,6 +16,8 @@ from motionrecon.features import TrackingCamera, save_features, synthesize_featu
 from motionrecon.keytimes import check_keytime_pair, load_keytimes, save_keytimes
 from motionrecon.library import MotionLibrary
 from motionrecon.mirror import mirror_keytimes, mirror_motion, mirror_skeleton, side_partner
+from motionrecon.profiles import shipped_profiles
+from rig_layouts import layout_motion
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 REF = DATA / "cmu_10_01_soccer_kick.bvh"
@@ -25,10 +27,34 @@ ACTOR = DATA / "cmu_10_02_soccer_kick.bvh"
 @pytest.mark.parametrize("name, partner", [
     ("LeftUpLeg", "RightUpLeg"), ("RightHandIndex1", "LeftHandIndex1"), ("LHipJoint", "RHipJoint"),
     ("mixamorig:LeftArm", "mixamorig:RightArm"), ("upper_arm.L", "upper_arm.R"), ("foot_r", "foot_l"),
-    ("left_knee", "right_knee"), ("LowerBack", "LowerBack"), ("Spine1", "Spine1"), ("Head", "Head")])
+    ("Hand_L", "Hand_R"), ("Hand_L_End", "Hand_R_End"), ("L_Hip", "R_Hip"), ("l_hip", "r_hip"),
+    ("left_knee", "right_knee"),
+    ("LowerBack", "LowerBack"), ("Spine1", "Spine1"), ("Head", "Head")])
 def test_side_partners_by_name(name: str, partner: str) -> None:
     assert side_partner(name) == partner
     assert side_partner(partner) == name
+
+
+def _reflects_onto_partners(clip: mr.Motion) -> None:
+    mirrored = mirror_motion(clip)
+    s, m = clip.skeleton, mirrored.skeleton
+    p = _core.Kinematics(s).forward(clip.root_positions, clip.rotations)
+    q = _core.Kinematics(m).forward(mirrored.root_positions, mirrored.rotations)
+    # (partners by their joints; an End Site's is the one under its joint's partner)
+    joints = [s.joint_names.index(side_partner(n)) for n in s.joint_names]
+    np.testing.assert_allclose(q[:, :s.num_joints], p[:, joints] * np.array([-1.0, 1.0, 1.0]), atol=1e-9)
+    ends = s.end_site_parents
+    for e, j in enumerate(ends):
+        (partner,) = [k for k, jj in enumerate(ends) if jj == joints[j]]
+        np.testing.assert_allclose(q[:, s.num_joints + e],
+                                   p[:, s.num_joints + partner] * np.array([-1, 1, 1]), atol=1e-9)
+
+
+@pytest.mark.parametrize("layout", ["mixamo", "bandai_namco", "lafan1"])
+def test_every_shipped_layout_mirrors(layout: str) -> None:
+    # Mixamo's mixamorig:Left..., Bandai-Namco's ..._L suffixes (End Sites Hand_L_End), LAFAN1's.
+    clip = layout_motion(mr.load_bvh(REF).slice(0, 60), shipped_profiles()[layout])
+    _reflects_onto_partners(clip)
 
 
 def test_the_mirror_reflects_every_point_onto_its_partner() -> None:
@@ -76,6 +102,10 @@ def test_the_dof_map_holds_for_the_mirror() -> None:
 
 
 def test_a_skeleton_without_both_sides_has_no_mirror() -> None:
+    smpl = _core.Skeleton(["Pelvis", "L_Hip", "ROOTLESS"], [-1, 0, 0],
+                          np.array([[0, 0, 0], [0.1, 0, 0], [0, 0.1, 0]]))
+    with pytest.raises(mr.InvalidArgumentError, match="'L_Hip' has no partner 'R_Hip'"):
+        mirror_skeleton(smpl)  # (not reflected onto itself: a left joint on the right)
     s = _core.Skeleton(["Hips", "Spine", "LeftArm"], [-1, 0, 1],
                        np.array([[0, 0, 0], [0, 0.2, 0], [0.2, 0, 0]]))
     with pytest.raises(mr.InvalidArgumentError, match="'LeftArm' has no partner 'RightArm'"):
@@ -165,3 +195,6 @@ def test_the_command_line_mirrors_the_reference(left_footed, tmp_path: Path, cap
     assert main(["reconstruct", "--library", str(DATA), "--mirror-reference", "--features",
                  str(tmp_path / "f.json"), "--out", str(tmp_path / "y"), "--quiet"]) == 1
     assert "--mirrored" in capsys.readouterr().err
+    assert main(["keytimes", "--reference", str(REF), "--mirrored", "--features", str(tmp_path / "f.json"),
+                 "--out", str(tmp_path / "k2.json")]) == 1
+    assert "--mirrored" in capsys.readouterr().err and not (tmp_path / "k2.json").exists()
