@@ -12,6 +12,7 @@ terms of docs/reconstruct.md.
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 import signal
@@ -283,14 +284,63 @@ def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray
     f = theta.shape[0]
     rotations = solved_rotations(skeleton, reference_rotations, theta)
     pos = _core.Kinematics(skeleton).forward(np.zeros((f, 3)), rotations)[:, list(points)]
-    out = np.empty((f, len(points), 2))
-    for k in range(f):
-        c = cameras[k]
-        try:
-            out[k] = _core.project(pos[k], c[:3], float(c[3]), c[4:6], focal_length)
-        except ValueError:  # a point behind the camera: nothing to compare with
-            out[k] = np.nan
+    # The camera model (docs/conventions.md), every frame at once: u = u0 + (R p)_xy / s,
+    # s = gamma - (R p)_z / f.
+    cameras = np.asarray(cameras, dtype=float)
+    c = _core.quat_rotate(np.repeat(_core.quat_exp(cameras[:, :3])[:, None, :], pos.shape[1], axis=1), pos)
+    gamma = cameras[:, 3:4]
+    s = gamma - (0.0 if math.isinf(focal_length) else c[..., 2] / focal_length)
+    out = cameras[:, None, 4:6] + c[..., :2] / s[..., None]
+    # A frame with a point behind its camera (or no camera) has nothing to compare with.
+    bad = ~np.all(s > 1e-9 * gamma, axis=1) | ~(gamma[:, 0] > 0)
+    out[bad] = np.nan
     return out
+
+
+def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
+                   points: Sequence[int], confidences: np.ndarray, start: ClipSolution,
+                   frame_time: float, options: ClipSolverOptions, seed: int = 0) -> dict:
+    """How far the clip says the actor is from the reference: MacKay's evidence estimate of the
+    prior's scale, tau^2 = |theta|^2 / gamma, at a whole-clip solution ``start``.
+
+    gamma is the number of the corrections' parameters the features determine (of the F x N
+    thetas; the rest the prior holds): the trace of theta's share of the hat matrix, d(the
+    features the solve predicts)/d(the features), by Hutchinson's estimator with one probe. One
+    Levenberg-Marquardt iteration of the same objective from ``start`` runs twice, side by side,
+    on the features as they are and on them moved by eps z (z standard normal per present
+    coordinate, eps half the feature sigma); then gamma = z . (p(theta_b) - p(theta_a)) / eps,
+    p the features predicted with the first run's cameras (so that the cameras' share is left
+    out). Where the reference is nearly the actor's motion the solve's corrections are little
+    more than the noise it fits: tau is then well below the corrections' usual spread.
+    Returns {"tau" (radians per DOF; inf when gamma < 1), "gamma", "theta_squared"}.
+    """
+    one = copy.copy(options)
+    one.max_iterations = 1
+    one.num_threads = 1
+    rng = np.random.default_rng(seed)
+    present = confidences > 0
+    z = rng.standard_normal(features.shape) * present[..., None]
+    eps = 0.5 * options.feature_sigma
+    runs: dict = {}
+
+    def run(name: str, f: np.ndarray) -> None:
+        runs[name] = solve_clip(skeleton, reference_rotations, f, points, confidences, start.theta,
+                                start.cameras, start.root_positions, start.contacts, frame_time,
+                                start.focal_length, one)
+
+    if _resolved_threads(options.num_threads) <= 1:
+        run("a", features)
+        run("b", features + eps * z)
+    else:
+        _side_by_side(lambda: run("a", features), lambda: run("b", features + eps * z))
+    a, b = runs["a"], runs["b"]
+    pa = predicted_features(skeleton, reference_rotations, points, a.theta, a.cameras, a.focal_length)
+    pb = predicted_features(skeleton, reference_rotations, points, b.theta, a.cameras, a.focal_length)
+    ok = present & np.all(np.isfinite(pa), axis=2) & np.all(np.isfinite(pb), axis=2)
+    gamma = float(np.sum(((pb - pa) * z)[ok]) / eps)
+    squared = float(np.sum(np.asarray(a.theta) ** 2))
+    tau = math.sqrt(squared / gamma) if gamma >= 1.0 else math.inf
+    return {"tau": tau, "gamma": gamma, "theta_squared": squared}
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ from ._swap import check_target, result_folder
 from .bvh import save_bvh
 from .errors import MotionreconError
 from .features import Features
-from .reconstruct import PROPORTION_EVIDENCE, Reconstruction
+from .reconstruct import PRIOR_TAU, PROPORTION_EVIDENCE, Reconstruction
 
 __all__ = ["DERIVED_FILES", "OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
@@ -71,9 +71,19 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
                                    for name, v in result.retime_shifts().items()},
             "proportions": result.proportions,
             "proportion_evidence": (result.branches or {}).get("proportion_evidence"),
+            "prior_evidence": _prior_evidence(result.branches),
             "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }
+
+
+def _prior_evidence(branches: dict | None) -> dict | None:
+    e = (branches or {}).get("prior_evidence")
+    if e is None:
+        return None
+    # (tau is inf when the features determine no correction: JSON has no inf.)
+    return {"tau": e["tau"] if math.isfinite(e["tau"]) else None, "gamma": e["gamma"],
+            "prior_sigma": e["prior_sigma"]}
 
 
 def _report_md(report: dict, result: Reconstruction) -> str:
@@ -117,6 +127,11 @@ def _report_md(report: dict, result: Reconstruction) -> str:
             lines += ["", "The actor's proportions: the reference skeleton's, held (freeing them lowered the "
                           f"whole-clip objective by {evidence:.1f}, less than the {PROPORTION_EVIDENCE:g} "
                           "asked for)."]
+        prior = (report.get("clip_solve") or {}).get("prior_evidence")
+        if prior and prior["tau"] is not None and prior["tau"] < PRIOR_TAU:
+            lines += ["", f"The reference is close to the video's motion (the clip's corrections spread "
+                          f"{prior['tau']:.3f} rad per DOF, below the usual {PRIOR_TAU:g}): the prior was "
+                          f"tightened to {prior['prior_sigma']:.3f} rad."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

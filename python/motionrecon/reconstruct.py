@@ -27,6 +27,7 @@ from .clip import (
     choose_branches,
     find_faults,
     predicted_features,
+    prior_evidence,
     solve_clip,
     swap_legs,
 )
@@ -58,6 +59,12 @@ PROPORTION_NOISE = 2.5 / 960.0
 #: objective) the final solve's minimum must be with the proportions free than with the
 #: reference's held for them to be kept: with nine of them, chance alone lowers it by about 4.5.
 PROPORTION_EVIDENCE = 30.0
+#: The corrections' usual spread (radians per DOF) by clip.prior_evidence's tau on the harder
+#: suite's pairings of different performances (0.13-0.5; a near-copy of the actor's motion:
+#: 0.03-0.05): with prior_from_clip, a clip whose tau is below it tightens prior_sigma by
+#: sqrt(tau / PRIOR_TAU), at most PRIOR_TIGHTEST-fold.
+PRIOR_TAU = 0.16
+PRIOR_TIGHTEST = 0.3
 #: The most (every stride-th) video frames the proportions are decided on.
 PROPORTION_FRAMES = 128
 #: The loosest proportions' prior (log scale): looser, the overall size (which the camera's
@@ -107,6 +114,12 @@ class ReconstructOptions:
     adapt_to_noise: measure the features' noise on the first whole-clip
         solve (a robust standard deviation of the residuals) and solve again with it as the
         feature sigma of every weight.
+    prior_from_clip: with adapt_to_noise, the first whole-clip solve also measures how far the
+        clip says the actor is from the reference (clip.prior_evidence: MacKay's estimate tau of
+        the prior's scale); where tau is below the usual PRIOR_TAU (the reference is nearly
+        the actor's motion, and the corrections would mostly fit noise) the later solves use
+        prior_sigma * sqrt(tau / PRIOR_TAU) (at least PRIOR_TIGHTEST * prior_sigma); never
+        looser. ``branches["prior_evidence"]`` holds tau, gamma and the prior_sigma used.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
@@ -170,6 +183,7 @@ class ReconstructOptions:
     prior_sigma: float = 0.087
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
+    prior_from_clip: bool = True
     check_coverage: bool = True
     warp_ends: str = "pace"
     clip_focal: bool = True
@@ -696,6 +710,12 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
                       first)
     focal = clip.focal_length
+    prior_sigma = options.prior_sigma
+    if adapt and options.prior_from_clip and clip_options.prior_weight > 0:
+        evidence = prior_evidence(skeleton, warped_video.rotations, feats, points, confidences, clip,
+                                  1.0 / features.fps, first)
+        prior_sigma *= max(PRIOR_TIGHTEST, min(1.0, math.sqrt(evidence["tau"] / PRIOR_TAU)))
+        branches["prior_evidence"] = {**evidence, "prior_sigma": prior_sigma}
     faults = None
     mended, conf = feats, confidences
     again = False
@@ -722,7 +742,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             clip_options = copy.copy(clip_options)
             clip_options.feature_sigma = sigma
             clip_options.loss_scale = 2.0 * sigma
-            clip_options.prior_weight = (sigma / options.prior_sigma) ** 2
+            clip_options.prior_weight = (sigma / prior_sigma) ** 2
             clip_options.proportion_sigma = (options.proportion_sigma
                                              * min(1.0, (PROPORTION_NOISE / sigma) ** 2))
             branches["feature_sigma"] = sigma

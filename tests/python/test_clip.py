@@ -161,9 +161,9 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes, and the final whole-clip solves with the
-    # proportions free and held, one after the other (no Python thread started); 2 threads run
-    # each pair side by side; the reconstruction is the same.
+    # num_threads=1 runs the branch choice's two passes, the prior evidence's two probes and the
+    # final whole-clip solves with the proportions free and held, one after the other (no Python
+    # thread started); 2 threads run each pair side by side; the reconstruction is the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -184,8 +184,9 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    # The branch choice's second pass, then the final solve with the proportions held.
-    assert started == ["motionrecon-second-pass"] * 2
+    # The branch choice's second pass, the second probe, then the final solve with the
+    # proportions held.
+    assert started == ["motionrecon-second-pass"] * 3
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
 
@@ -293,3 +294,72 @@ def test_side_by_side_waits_for_the_other_thread_whatever_signal_lands() -> None
         assert done.is_set()  # raised only once the other thread was done
     finally:
         signal.signal(signal.SIGTERM, previous)
+
+
+@pytest.fixture(scope="module")
+def near_copy_and_other():
+    # The issue's measurement condition (60 degrees, pitched, 25 Hz, 2.5 px, 15% missing). The
+    # walk's steps 3 and 5 are nearly the same motion (the timewarped reference is 10 mm off);
+    # two different kicks are not (62 mm).
+    from motionrecon.accuracy import Condition, pairing_inputs
+
+    cond = Condition(view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0)
+    near = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 3, 5, cond)
+    other = pairing_inputs(DATA, "cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "impact", 0, 0, cond)
+    return near, other
+
+
+def _mpjpe(x, result) -> float:
+    from motionrecon.evaluate import evaluate
+
+    names = [n for n in x.features.point_names if n in x.truth.skeleton.point_names]
+    return evaluate(result.motion, x.truth, x.truth_start, names, x.video_keytimes).mpjpe_features_mm
+
+
+def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near_copy_and_other) -> None:
+    from motionrecon.reconstruct import PRIOR_TAU, PRIOR_TIGHTEST
+
+    near, other = near_copy_and_other
+    default = mr.ReconstructOptions()
+    run = lambda x, **kw: mr.reconstruct(x.reference, x.features, x.reference_keytimes,  # noqa: E731
+                                         x.video_keytimes, replace(default, **kw))
+    r_near, r_other = run(near), run(other)
+    e_near, e_other = r_near.branches["prior_evidence"], r_other.branches["prior_evidence"]
+    # The near copy's corrections spread far less than the different kicks'.
+    assert e_near["tau"] < 0.5 * PRIOR_TAU < PRIOR_TAU < e_other["tau"]
+    assert PRIOR_TIGHTEST * default.prior_sigma <= e_near["prior_sigma"] < 0.8 * default.prior_sigma
+    assert e_other["prior_sigma"] == default.prior_sigma
+    # And it is closer to the truth for it (14 -> 11 mm when measured); the kick is as it was.
+    off_near, off_other = run(near, prior_from_clip=False), run(other, prior_from_clip=False)
+    assert "prior_evidence" not in off_near.branches
+    assert _mpjpe(near, r_near) < _mpjpe(near, off_near) - 1.0
+    np.testing.assert_array_equal(r_other.motion.rotations, off_other.motion.rotations)
+
+
+def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) -> None:
+    # gamma (the corrections' parameters the features determine) falls as the prior stiffens,
+    # and never exceeds the present coordinates; the estimate is repeatable (a seeded probe).
+    from motionrecon.clip import prior_evidence, solve_clip
+
+    _, x = near_copy_and_other
+    r = mr.reconstruct(x.reference, x.features, x.reference_keytimes, x.video_keytimes)
+    sk = x.reference.skeleton
+    points = [sk.point_index(n) for n in x.features.point_names]
+    feats = np.where(x.features.confidences[..., None] > 0, x.features.points, 0.0)
+    warped = r.timewarp.apply(x.reference, x.features.times, 1.0 / x.features.fps)
+    gammas = []
+    for weight in (1e-5, 1e-3, 1e-1):  # the default's is about 1e-3 at 2.5 px
+        opts = mr.ClipSolverOptions()
+        opts.prior_weight = weight
+        opts.max_iterations = 4
+        start = solve_clip(sk, warped.rotations, feats, points, x.features.confidences,
+                           np.zeros_like(r.clip.theta), r.clip.cameras, r.clip.root_positions,
+                           (), 1.0 / x.features.fps, r.focal_length, opts)
+        e = prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
+                           1.0 / x.features.fps, opts)
+        assert e == prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
+                                   1.0 / x.features.fps, opts)
+        gammas.append(e["gamma"])
+    present = 2 * int(np.count_nonzero(x.features.confidences > 0))
+    # (Measured: 240, 200 and 45 of 824.)
+    assert 0.5 * present > gammas[0] > gammas[1] > 3 * gammas[2] > 0
