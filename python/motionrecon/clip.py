@@ -312,7 +312,8 @@ def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, fe
     p the features predicted with the first run's cameras (so that the cameras' share is left
     out). Where the reference is nearly the actor's motion the solve's corrections are little
     more than the noise it fits: tau is then well below the corrections' usual spread.
-    Returns {"tau" (radians per DOF; inf when gamma < 1), "gamma", "theta_squared"}.
+    Returns ({"tau" (radians per DOF; inf when gamma < 1), "gamma", "theta_squared"}, the
+    unperturbed run's solution: one more iteration from ``start``).
     """
     one = copy.copy(options)
     one.max_iterations = 1
@@ -340,7 +341,7 @@ def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, fe
     gamma = float(np.sum(((pb - pa) * z)[ok]) / eps)
     squared = float(np.sum(np.asarray(a.theta) ** 2))
     tau = math.sqrt(squared / gamma) if gamma >= 1.0 else math.inf
-    return {"tau": tau, "gamma": gamma, "theta_squared": squared}
+    return {"tau": tau, "gamma": gamma, "theta_squared": squared}, a
 
 
 @dataclass(frozen=True)

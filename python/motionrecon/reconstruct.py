@@ -706,16 +706,25 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     clip_options.proportion_sigma = options.proportion_sigma
     # The proportions are unknowns of the solves after the first (they need the noise it
     # measures, and the final one decides on them): the first holds the reference's.
+    # With the prior's evidence probed, the probe's unperturbed run is the first solve's last
+    # iteration (its perturbed twin runs beside it).
+    probe = adapt and options.prior_from_clip and clip_options.prior_weight > 0
+    ahead = first
+    if probe and first.max_iterations >= 2:
+        ahead = copy.copy(first)
+        ahead.max_iterations -= 1
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                      first)
-    focal = clip.focal_length
+                      ahead)
     prior_sigma = options.prior_sigma
-    if adapt and options.prior_from_clip and clip_options.prior_weight > 0:
-        evidence = prior_evidence(skeleton, warped_video.rotations, feats, points, confidences, clip,
-                                  1.0 / features.fps, first)
+    if probe:
+        evidence, last = prior_evidence(skeleton, warped_video.rotations, feats, points, confidences, clip,
+                                        1.0 / features.fps, first)
+        if ahead is not first:
+            clip = last
         prior_sigma *= max(PRIOR_TIGHTEST, min(1.0, math.sqrt(evidence["tau"] / PRIOR_TAU)))
         branches["prior_evidence"] = {**evidence, "prior_sigma": prior_sigma}
+    focal = clip.focal_length
     faults = None
     mended, conf = feats, confidences
     again = False

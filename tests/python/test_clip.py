@@ -329,11 +329,12 @@ def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near
     assert e_near["tau"] < 0.5 * PRIOR_TAU < PRIOR_TAU < e_other["tau"]
     assert PRIOR_TIGHTEST * default.prior_sigma <= e_near["prior_sigma"] < 0.8 * default.prior_sigma
     assert e_other["prior_sigma"] == default.prior_sigma
-    # And it is closer to the truth for it (14 -> 11 mm when measured); the kick is as it was.
+    # And it is closer to the truth for it (14 -> 11 mm when measured); the kick keeps its prior
+    # (the probe's first run is the first solve's last iteration, restarted: within 0.3 mm).
     off_near, off_other = run(near, prior_from_clip=False), run(other, prior_from_clip=False)
     assert "prior_evidence" not in off_near.branches
     assert _mpjpe(near, r_near) < _mpjpe(near, off_near) - 1.0
-    np.testing.assert_array_equal(r_other.motion.rotations, off_other.motion.rotations)
+    assert abs(_mpjpe(other, r_other) - _mpjpe(other, off_other)) < 0.3
 
 
 def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) -> None:
@@ -355,10 +356,12 @@ def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) 
         start = solve_clip(sk, warped.rotations, feats, points, x.features.confidences,
                            np.zeros_like(r.clip.theta), r.clip.cameras, r.clip.root_positions,
                            (), 1.0 / x.features.fps, r.focal_length, opts)
-        e = prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
-                           1.0 / x.features.fps, opts)
+        e, a = prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
+                              1.0 / x.features.fps, opts)
         assert e == prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
-                                   1.0 / x.features.fps, opts)
+                                   1.0 / x.features.fps, opts)[0]
+        # The unperturbed run is one more iteration of the same solve: it lowers the objective.
+        assert a.iterations == 1 and a.final_cost < start.final_cost
         gammas.append(e["gamma"])
     present = 2 * int(np.count_nonzero(x.features.confidences > 0))
     # (Measured: 240, 200 and 45 of 824.)
