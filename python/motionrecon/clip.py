@@ -299,7 +299,8 @@ def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray
 
 def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
                    points: Sequence[int], confidences: np.ndarray, start: ClipSolution,
-                   frame_time: float, options: ClipSolverOptions, seed: int = 0) -> dict:
+                   frame_time: float, options: ClipSolverOptions,
+                   seed: int = 0) -> tuple[dict, ClipSolution]:
     """How far the clip says the actor is from the reference: MacKay's evidence estimate of the
     prior's scale, tau^2 = |theta|^2 / gamma, at a whole-clip solution ``start``.
 
