@@ -316,7 +316,8 @@ def _mpjpe(x, result) -> float:
     return evaluate(result.motion, x.truth, x.truth_start, names, x.video_keytimes).mpjpe_features_mm
 
 
-def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near_copy_and_other) -> None:
+def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near_copy_and_other,
+                                                                          tmp_path) -> None:
     from motionrecon.reconstruct import PRIOR_TAU, PRIOR_TIGHTEST
 
     near, other = near_copy_and_other
@@ -329,6 +330,18 @@ def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near
     assert e_near["tau"] < 0.5 * PRIOR_TAU < PRIOR_TAU < e_other["tau"]
     assert PRIOR_TIGHTEST * default.prior_sigma <= e_near["prior_sigma"] < 0.8 * default.prior_sigma
     assert e_other["prior_sigma"] == default.prior_sigma
+    # report.json keeps what was measured; report.md says so only where the prior was tightened.
+    import json
+
+    from motionrecon.outputs import write_outputs
+
+    for x, r, tightened in ((near, r_near, True), (other, r_other, False)):
+        out = tmp_path / ("near" if tightened else "other")
+        write_outputs(r, x.features, out, {"test": True}, figures=False)
+        saved = json.loads((out / "report.json").read_text())["clip_solve"]["prior_evidence"]
+        assert saved["prior_sigma"] == pytest.approx(r.branches["prior_evidence"]["prior_sigma"])
+        assert saved["tau"] == pytest.approx(r.branches["prior_evidence"]["tau"])
+        assert ("the prior was tightened" in (out / "report.md").read_text()) == tightened
     # And it is closer to the truth for it (14 -> 11 mm when measured); the kick keeps its prior
     # (the probe's first run is the first solve's last iteration, restarted: within 0.3 mm).
     off_near, off_other = run(near, prior_from_clip=False), run(other, prior_from_clip=False)
