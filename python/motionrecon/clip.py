@@ -287,20 +287,23 @@ def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray
     # The camera model (docs/conventions.md), every frame at once: u = u0 + (R p)_xy / s,
     # s = gamma - (R p)_z / f.
     cameras = np.asarray(cameras, dtype=float)
-    c = _core.quat_rotate(np.repeat(_core.quat_exp(cameras[:, :3])[:, None, :], pos.shape[1], axis=1), pos)
+    finite = np.all(np.isfinite(cameras), axis=1)
+    rotation = np.where(finite[:, None], cameras[:, :3], 0.0)
+    c = _core.quat_rotate(np.repeat(_core.quat_exp(rotation)[:, None, :], pos.shape[1], axis=1), pos)
     gamma = cameras[:, 3:4]
     s = gamma - (0.0 if math.isinf(focal_length) else c[..., 2] / focal_length)
-    out = cameras[:, None, 4:6] + c[..., :2] / s[..., None]
-    # A frame with a point behind its camera (or no camera) has nothing to compare with.
-    bad = ~np.all(s > 1e-9 * gamma, axis=1) | ~(gamma[:, 0] > 0)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        out = cameras[:, None, 4:6] + c[..., :2] / s[..., None]
+        # A frame with a point behind its camera (or no camera) has nothing to compare with.
+        bad = ~finite | ~(gamma[:, 0] > 0) | ~np.all(s > 1e-9 * gamma, axis=1)
     out[bad] = np.nan
     return out
 
 
 def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, features: np.ndarray,
                    points: Sequence[int], confidences: np.ndarray, start: ClipSolution,
-                   frame_time: float, options: ClipSolverOptions,
-                   seed: int = 0) -> tuple[dict, ClipSolution]:
+                   frame_time: float, options: ClipSolverOptions, num_threads: int = 0,
+                   seed: int = 0) -> dict:
     """How far the clip says the actor is from the reference: MacKay's evidence estimate of the
     prior's scale, tau^2 = |theta|^2 / gamma, at a whole-clip solution ``start``.
 
@@ -313,8 +316,12 @@ def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, fe
     p the features predicted with the first run's cameras (so that the cameras' share is left
     out). Where the reference is nearly the actor's motion the solve's corrections are little
     more than the noise it fits: tau is then well below the corrections' usual spread.
-    Returns ({"tau" (radians per DOF; inf when gamma < 1), "gamma", "theta_squared"}, the
-    unperturbed run's solution: one more iteration from ``start``).
+    The two runs go side by side on one thread each unless ``num_threads`` (the pipeline's;
+    0: every core) is 1. Returns {"tau" (radians per DOF; inf when gamma < 1 or either run's
+    step was rejected: then the probe measured nothing), "gamma", "theta_squared"}.
+    One probe's gamma varies by about 15 % with the seed (the kicks' 198-256 over three seeds);
+    the tightening is continuous in tau, so that moves a clip near PRIOR_TAU by a few per cent
+    of prior_sigma at most.
     """
     one = copy.copy(options)
     one.max_iterations = 1
@@ -330,7 +337,7 @@ def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, fe
                                 start.cameras, start.root_positions, start.contacts, frame_time,
                                 start.focal_length, one)
 
-    if _resolved_threads(options.num_threads) <= 1:
+    if _resolved_threads(num_threads) <= 1:
         run("a", features)
         run("b", features + eps * z)
     else:
@@ -341,8 +348,9 @@ def prior_evidence(skeleton: _core.Skeleton, reference_rotations: np.ndarray, fe
     ok = present & np.all(np.isfinite(pa), axis=2) & np.all(np.isfinite(pb), axis=2)
     gamma = float(np.sum(((pb - pa) * z)[ok]) / eps)
     squared = float(np.sum(np.asarray(a.theta) ** 2))
-    tau = math.sqrt(squared / gamma) if gamma >= 1.0 else math.inf
-    return {"tau": tau, "gamma": gamma, "theta_squared": squared}, a
+    moved = a.final_cost < a.initial_cost and b.final_cost < b.initial_cost
+    tau = math.sqrt(squared / gamma) if moved and gamma >= 1.0 else math.inf
+    return {"tau": tau, "gamma": gamma, "theta_squared": squared}
 
 
 @dataclass(frozen=True)

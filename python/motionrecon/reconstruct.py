@@ -60,8 +60,8 @@ PROPORTION_NOISE = 2.5 / 960.0
 #: reference's held for them to be kept: with nine of them, chance alone lowers it by about 4.5.
 PROPORTION_EVIDENCE = 30.0
 #: The corrections' usual spread (radians per DOF) by clip.prior_evidence's tau on the harder
-#: suite's pairings of different performances (0.13-0.5; a near-copy of the actor's motion:
-#: 0.03-0.05): with prior_from_clip, a clip whose tau is below it tightens prior_sigma by
+#: suite's pairings of different performances (0.13-0.62; a near-copy of the actor's motion:
+#: 0.03-0.05 at 2.5 px): with prior_from_clip, a clip whose tau is below it tightens prior_sigma by
 #: sqrt(tau / PRIOR_TAU), at most PRIOR_TIGHTEST-fold.
 PRIOR_TAU = 0.16
 PRIOR_TIGHTEST = 0.3
@@ -706,25 +706,16 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     clip_options.proportion_sigma = options.proportion_sigma
     # The proportions are unknowns of the solves after the first (they need the noise it
     # measures, and the final one decides on them): the first holds the reference's.
-    # With the prior's evidence probed, the probe's unperturbed run is the first solve's last
-    # iteration (its perturbed twin runs beside it).
-    probe = adapt and options.prior_from_clip and clip_options.prior_weight > 0
-    ahead = first
-    if probe and first.max_iterations >= 2:
-        ahead = copy.copy(first)
-        ahead.max_iterations -= 1
     clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
                       start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                      ahead)
+                      first)
+    focal = clip.focal_length
     prior_sigma = options.prior_sigma
-    if probe:
-        evidence, last = prior_evidence(skeleton, warped_video.rotations, feats, points, confidences, clip,
-                                        1.0 / features.fps, first)
-        if ahead is not first:
-            clip = last
+    if adapt and options.prior_from_clip and clip_options.prior_weight > 0:
+        evidence = prior_evidence(skeleton, warped_video.rotations, feats, points, confidences, clip,
+                                  1.0 / features.fps, first, options.num_threads)
         prior_sigma *= max(PRIOR_TIGHTEST, min(1.0, math.sqrt(evidence["tau"] / PRIOR_TAU)))
         branches["prior_evidence"] = {**evidence, "prior_sigma": prior_sigma}
-    focal = clip.focal_length
     faults = None
     mended, conf = feats, confidences
     again = False

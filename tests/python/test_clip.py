@@ -342,12 +342,12 @@ def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near
         assert saved["prior_sigma"] == pytest.approx(r.branches["prior_evidence"]["prior_sigma"])
         assert saved["tau"] == pytest.approx(r.branches["prior_evidence"]["tau"])
         assert ("the prior was tightened" in (out / "report.md").read_text()) == tightened
-    # And it is closer to the truth for it (14 -> 11 mm when measured); the kick keeps its prior
-    # (the probe's first run is the first solve's last iteration, restarted: within 0.3 mm).
+    # And it is closer to the truth for it (14 -> 11 mm when measured); the kick, its prior kept,
+    # is exactly as without the probe.
     off_near, off_other = run(near, prior_from_clip=False), run(other, prior_from_clip=False)
     assert "prior_evidence" not in off_near.branches
     assert _mpjpe(near, r_near) < _mpjpe(near, off_near) - 1.0
-    assert abs(_mpjpe(other, r_other) - _mpjpe(other, off_other)) < 0.3
+    np.testing.assert_array_equal(r_other.motion.rotations, off_other.motion.rotations)
 
 
 def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) -> None:
@@ -369,13 +369,43 @@ def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) 
         start = solve_clip(sk, warped.rotations, feats, points, x.features.confidences,
                            np.zeros_like(r.clip.theta), r.clip.cameras, r.clip.root_positions,
                            (), 1.0 / x.features.fps, r.focal_length, opts)
-        e, a = prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
-                              1.0 / x.features.fps, opts)
+        e = prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
+                           1.0 / x.features.fps, opts)
+        # On one thread the same (the runs are each on one thread either way).
         assert e == prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
-                                   1.0 / x.features.fps, opts)[0]
-        # The unperturbed run is one more iteration of the same solve: it lowers the objective.
-        assert a.iterations == 1 and a.final_cost < start.final_cost
+                                   1.0 / x.features.fps, opts, num_threads=1)
+        assert math.isfinite(e["tau"])
         gammas.append(e["gamma"])
     present = 2 * int(np.count_nonzero(x.features.confidences > 0))
     # (Measured: 240, 200 and 45 of 824.)
     assert 0.5 * present > gammas[0] > gammas[1] > 3 * gammas[2] > 0
+    # A prior so stiff that the features pin nothing down: no estimate (tau inf, no tightening).
+    opts.prior_weight = 1e4
+    e = prior_evidence(sk, warped.rotations, feats, points, x.features.confidences, start,
+                       1.0 / x.features.fps, opts)
+    assert e["gamma"] < 1.0 and e["tau"] == math.inf
+
+
+def test_predicted_features_leave_out_frames_without_a_camera(kick_video) -> None:
+    # The features every frame's camera predicts, and NaN for a frame whose camera is missing
+    # (NaN), degenerate (gamma <= 0) or has a point behind it; the others as one frame at a time.
+    from motionrecon.clip import predicted_features
+
+    actor, feats = kick_video
+    sk = actor.skeleton
+    points = [sk.point_index(n) for n in feats.point_names]
+    f = feats.num_frames
+    rotations = actor.sample(feats.times)[1]
+    theta = np.zeros((f, mr.solver.solve_frames(sk, rotations[:1], feats.points[:1], points,
+                                                 feats.confidences[:1]).theta.shape[1]))
+    cams = np.tile([0.1, 0.2, 0.3, 5.0, 0.0, 0.0], (f, 1))
+    cams[1, 0] = np.nan
+    cams[2, 3] = 0.0
+    cams[3, 3] = 1e-3  # a point behind the camera at f = 2
+    with np.errstate(all="raise"):
+        p = predicted_features(sk, rotations, points, theta, cams, 2.0)
+    bad = np.isnan(p).any(axis=(1, 2))
+    assert list(np.nonzero(bad)[0]) == [1, 2, 3]
+    pos = mr.kinematics.Kinematics(sk).forward(np.zeros((1, 3)), rotations[:1])[0, points]
+    one = mr.solver.project(pos, cams[0, :3], float(cams[0, 3]), cams[0, 4:6], 2.0)
+    np.testing.assert_allclose(p[0], one, atol=1e-12)
