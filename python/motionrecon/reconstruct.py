@@ -712,8 +712,22 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     focal = clip.focal_length
     prior_sigma = options.prior_sigma
     if adapt and options.prior_from_clip and clip_options.prior_weight > 0:
-        evidence = prior_evidence(skeleton, warped_video.rotations, feats, points, confidences, clip,
-                                  1.0 / features.fps, first, options.num_threads)
+        # (A long clip is probed on its middle PROPORTION_FRAMES frames: two single-thread
+        # iterations over all of 3000 frames cost 13 % of the pipeline. Not every stride-th
+        # frame: the smoothness terms, per second^2, then hold the corrections far less, and
+        # gamma grows, tau shrinks (3000 frames: 0.012 against 0.042).)
+        n = len(features.times)
+        lo = max(0, (n - PROPORTION_FRAMES) // 2)
+        rows = np.arange(lo, min(n, lo + PROPORTION_FRAMES))
+        probed = clip
+        if len(rows) < n:
+            sub_warped = _core.Motion(warped_video.skeleton, 1.0 / features.fps,
+                                      warped_video.root_positions[rows], warped_video.rotations[rows])
+            window = _clip_contacts(skeleton, sub_warped, features.times[rows], contacts, options.feet)
+            probed = replace(clip, theta=clip.theta[rows], cameras=clip.cameras[rows],
+                             root_positions=clip.root_positions[rows], contacts=tuple(window))
+        evidence = prior_evidence(skeleton, warped_video.rotations[rows], feats[rows], points,
+                                  confidences[rows], probed, 1.0 / features.fps, first, options.num_threads)
         prior_sigma *= max(PRIOR_TIGHTEST, min(1.0, math.sqrt(evidence["tau"] / PRIOR_TAU)))
         branches["prior_evidence"] = {**evidence, "prior_sigma": prior_sigma}
     faults = None

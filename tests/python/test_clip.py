@@ -409,3 +409,24 @@ def test_predicted_features_leave_out_frames_without_a_camera(kick_video) -> Non
     pos = mr.kinematics.Kinematics(sk).forward(np.zeros((1, 3)), rotations[:1])[0, points]
     one = mr.solver.project(pos, cams[0, :3], float(cams[0, 3]), cams[0, 4:6], 2.0)
     np.testing.assert_allclose(p[0], one, atol=1e-12)
+
+
+def test_a_long_clip_is_probed_on_its_middle_frames(near_copy_and_other, monkeypatch) -> None:
+    # Beyond PROPORTION_FRAMES the probe runs on the middle PROPORTION_FRAMES frames at the clip's
+    # own rate (every stride-th frame would loosen the smoothness terms and shrink tau): the kick
+    # probed on 24 of its frames tells about what all of them tell, and is not tightened either.
+    import sys
+
+    reconstruct_module = sys.modules["motionrecon.reconstruct"]
+    from motionrecon.reconstruct import PRIOR_TAU
+
+    _, x = near_copy_and_other
+    run = lambda: mr.reconstruct(x.reference, x.features, x.reference_keytimes,  # noqa: E731
+                                 x.video_keytimes).branches["prior_evidence"]
+    whole = run()
+    assert x.features.num_frames > 24
+    monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", 24)
+    middle = run()
+    assert middle["gamma"] < 0.9 * whole["gamma"]  # fewer frames, fewer parameters determined
+    assert 0.67 < middle["tau"] / whole["tau"] < 1.5
+    assert middle["tau"] > PRIOR_TAU
