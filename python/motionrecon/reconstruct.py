@@ -622,6 +622,15 @@ def _every_frame_cameras(cameras: np.ndarray, frames: np.ndarray, count: int) ->
     return out
 
 
+def _rows_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: np.ndarray, rows: np.ndarray,
+                   frame_time: float, contacts: Mapping[str, Sequence[tuple[float, float]]],
+                   feet: Mapping[str, Mapping[str, Sequence[str]]]) -> list[ClipContact]:
+    """_clip_contacts of the video frames ``rows`` alone, ``frame_time`` apart."""
+    sub = _core.Motion(warped_video.skeleton, frame_time, warped_video.root_positions[rows],
+                       warped_video.rotations[rows])
+    return _clip_contacts(skeleton, sub, times[rows], contacts, feet)
+
+
 def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: np.ndarray,
                    contacts: Mapping[str, Sequence[tuple[float, float]]],
                    feet: Mapping[str, Mapping[str, Sequence[str]]]) -> list[ClipContact]:
@@ -721,9 +730,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         rows = np.arange(lo, min(n, lo + PROPORTION_FRAMES))
         probed = clip
         if len(rows) < n:
-            sub_warped = _core.Motion(warped_video.skeleton, 1.0 / features.fps,
-                                      warped_video.root_positions[rows], warped_video.rotations[rows])
-            window = _clip_contacts(skeleton, sub_warped, features.times[rows], contacts, options.feet)
+            window = _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps,
+                                    contacts, options.feet)
             probed = replace(clip, theta=clip.theta[rows], cameras=clip.cameras[rows],
                              root_positions=clip.root_positions[rows], contacts=tuple(window))
         evidence = prior_evidence(skeleton, warped_video.rotations[rows], feats[rows], points,
@@ -800,9 +808,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             if stride > 1:
                 pick = np.arange(0, n, stride)
                 dt = stride / features.fps
-                sub_warped = _core.Motion(warped_video.skeleton, dt, warped_video.root_positions[pick],
-                                          warped_video.rotations[pick])
-                frames = (pick, dt, _clip_contacts(skeleton, sub_warped, features.times[pick], contacts,
+                frames = (pick, dt, _rows_contacts(skeleton, warped_video, features.times, pick, dt, contacts,
                                                    options.feet))
             free, held = _free_and_held(functools.partial(solve, frames=frames), here, options.num_threads)
             # (In units of at least PROPORTION_NOISE: below it the residuals are the reference's
