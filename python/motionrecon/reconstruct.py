@@ -518,75 +518,97 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                 _core.Motion(solve_skeleton, 1.0, zeros, warped_video.rotations[clip_frames]))
         timings["clip"] = time.perf_counter() - t
     solved_times = video_times[clip_frames]
-
-    t = time.perf_counter()
-    try:
-        smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
-                                                 options.knot_spacing / features.fps)
-    except InvalidArgumentError as e:
-        raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video frames "
-                                   f"at {features.fps:g} fps: {e}") from None
-    if clip is not None and clip.contacts:
-        # The root's world path of the clip solve, as a displacement of the timewarped
-        # reference's path (its detail between video frames stays), carried to the output rate.
-        shift = clip.root_positions - warped_video.root_positions[clip_frames]
-        spacing = float(solved_times[1] - solved_times[0]) if len(solved_times) > 1 else 1.0 / features.fps
-        spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
-        roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
-        smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
-    timings["smooth"] = time.perf_counter() - t
-
-    t = time.perf_counter()
-    root_info: dict = {}
-    motion = smoothed
-    if options.root == "contacts":
-        feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
-        legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
-        # Flights need every foot marked: an unmarked foot may be on the ground.
-        root_options = options.root_options
-        if not all(f in contacts for f in options.feet):
-            root_options = replace(root_options, flight=False)
-        # With the whole-clip solve the feet are planted at the video frames already; the
-        # root stage's shift and stance-leg IK then only mend what the interpolation to the
-        # output rate leaves between them (measured on the quick accuracy pairings: MPJPE
-        # unchanged to 0.1 mm, foot skating 2.1 -> 0.1 mm per output frame).
-        planted = None
-        if clip is not None and clip.contacts:
-            planted = {(c.foot, c.interval): (c.point, clip.anchors[i]) for i, c in enumerate(clip.contacts)}
-        motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options, planted)
-    timings["root"] = time.perf_counter() - t
-
-    t = time.perf_counter()
+    # Table 2's rows of the reference (original, timewarped) need only the final focal length:
+    # with two threads or more their camera fits run on one of them beside the smoothing and the
+    # root stage (the fits run in the core, without the interpreter's lock; the result does not
+    # depend on it), then the output's row on every thread.
     original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
     original = ref.sample(np.minimum(original_times, ref.duration))[1]
-    recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
     # the reconstructed one from the solved cameras; the original row needs its own start.
+    # (With a stride the per-frame solve's cameras are at clip_frames: between them the
+    # timewarped row starts from theirs interpolated.)
+    starts = {"timewarped": _every_frame_cameras(sol.initial_cameras, clip_frames, features.num_frames)}
+    rows: dict = {}
+    stage: dict = {}
+
+    def reference_rows(threads: int) -> None:
+        t = time.perf_counter()
+        rows.update(fit_error(reference_solve_skeleton,
+                              {"original": original, "timewarped": warped_video.rotations},
+                              features, focal, threads, starts=starts))
+        stage["reference rows"] = time.perf_counter() - t
+
+    def smooth_and_root() -> None:
+        t = time.perf_counter()
+        try:
+            smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
+                                                     options.knot_spacing / features.fps)
+        except InvalidArgumentError as e:
+            raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video "
+                                       f"frames at {features.fps:g} fps: {e}") from None
+        if clip is not None and clip.contacts:
+            # The root's world path of the clip solve, as a displacement of the timewarped
+            # reference's path (its detail between video frames stays), carried to the output rate.
+            shift = clip.root_positions - warped_video.root_positions[clip_frames]
+            spacing = (float(solved_times[1] - solved_times[0]) if len(solved_times) > 1
+                       else 1.0 / features.fps)
+            spline = _core.MultilevelBSpline.fit(solved_times, shift, spacing, domain=(0.0, max(tv, end)))
+            roots = warped_dense.root_positions + spline.evaluate(np.arange(n_out) / fps_out)
+            smoothed = _core.Motion(smoothed.skeleton, smoothed.frame_time, roots, smoothed.rotations)
+        timings["smooth"] = time.perf_counter() - t
+        t = time.perf_counter()
+        root_info: dict = {}
+        motion = smoothed
+        if options.root == "contacts":
+            feet = {f: spec["points"] for f, spec in options.feet.items() if f in contacts}
+            legs = {f: spec["joints"] for f, spec in options.feet.items() if f in contacts}
+            # Flights need every foot marked: an unmarked foot may be on the ground.
+            root_options = options.root_options
+            if not all(f in contacts for f in options.feet):
+                root_options = replace(root_options, flight=False)
+            # With the whole-clip solve the feet are planted at the video frames already; the
+            # root stage's shift and stance-leg IK then only mend what the interpolation to the
+            # output rate leaves between them (measured on the quick accuracy pairings: MPJPE
+            # unchanged to 0.1 mm, foot skating 2.1 -> 0.1 mm per output frame).
+            planted = None
+            if clip is not None and clip.contacts:
+                planted = {(c.foot, c.interval): (c.point, clip.anchors[i])
+                           for i, c in enumerate(clip.contacts)}
+            motion, root_info = estimate_root(smoothed, warped_dense, feet, contacts, legs, root_options,
+                                              planted)
+        timings["root"] = time.perf_counter() - t
+        stage["motion"], stage["root_info"] = motion, root_info
+
+    t = time.perf_counter()
+    if _resolved_threads(options.num_threads) > 1:
+        _side_by_side(smooth_and_root, lambda: reference_rows(1))
+    else:
+        smooth_and_root()
+        reference_rows(options.num_threads)
+    motion, root_info = stage["motion"], stage["root_info"]
+    overlap = time.perf_counter() - t
+
+    t = time.perf_counter()
+    recon_video = motion.sample(np.minimum(video_times, motion.duration))[1]
     clip_cameras = None if clip is None else _every_frame_cameras(clip.cameras, clip_frames,
                                                                   features.num_frames)
     solved = (clip_cameras if clip is not None
               else np.concatenate([sol.camera_rotations, sol.gammas[:, None], sol.root_images], axis=1))
-    # (With a stride the per-frame solve's cameras are at clip_frames: between them the
-    # timewarped row starts from theirs interpolated.)
-    starts = {"timewarped": _every_frame_cameras(sol.initial_cameras, clip_frames, features.num_frames),
-              "reconstructed": solved}
-    if proportions is None:
-        rows = fit_error(solve_skeleton, {"original": original, "timewarped": warped_video.rotations,
-                                          "reconstructed": recon_video}, features, focal,
-                         options.num_threads, starts=starts)
-    else:  # the reference's rows on its own skeleton, the output on the actor's
-        rows = fit_error(reference_solve_skeleton,
-                         {"original": original, "timewarped": warped_video.rotations},
-                         features, focal, options.num_threads, starts=starts)
-        rows.update(fit_error(solve_skeleton, {"reconstructed": recon_video}, features, focal,
-                              options.num_threads, starts=starts))
+    # (The output's row on the actor's skeleton when the proportions were estimated.)
+    rows.update(fit_error(solve_skeleton, {"reconstructed": recon_video}, features, focal,
+                          options.num_threads, starts={"reconstructed": solved}))
+    rows = {name: rows[name] for name in ("original", "timewarped", "reconstructed")}
     # A frame without features has nothing to fit: NaN, not a perfect 0.
     empty = ~np.any(features.confidences > 0, axis=1)
     errors = {name: np.where(empty, np.nan, e) for name, (e, _) in rows.items()}
     # The cameras of the output: the whole-clip solve's (continuous by construction; the
     # per-frame camera-only fits behind e(t) may jump where a detector's features do).
     cameras = clip_cameras if clip is not None else rows["reconstructed"][1]
-    timings["errors"] = time.perf_counter() - t
+    # e(t): the output's row, and the reference's rows where they ran alone (beside the root
+    # stage, only what they took longer than it).
+    timings["errors"] = (time.perf_counter() - t
+                         + max(0.0, overlap - timings["smooth"] - timings["root"]))
     present = int(np.count_nonzero(features.confidences > 0))
     rms_px = math.sqrt(float(np.nansum(errors["reconstructed"])) / max(present, 1)) * features.scale
     planted = {} if clip is None else {(c.foot, c.interval): skeleton.point_names[c.point]

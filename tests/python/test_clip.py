@@ -161,9 +161,10 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes, the prior evidence's two probes and the
-    # final whole-clip solves with the proportions free and held, one after the other (no Python
-    # thread started); 2 threads run each pair side by side; the reconstruction is the same.
+    # num_threads=1 runs the branch choice's two passes, the prior evidence's two probes, the
+    # final whole-clip solves with the proportions free and held, and the root stage and e(t)'s
+    # reference rows one after the other (no Python thread started); 2 threads run each pair
+    # side by side; the reconstruction and its e(t) are the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -184,11 +185,13 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    # The branch choice's second pass, the second probe, then the final solve with the
-    # proportions held.
-    assert started == ["motionrecon-second-pass"] * 3
+    # The branch choice's second pass, the second probe, the final solve with the proportions
+    # held, then the camera fits of e(t)'s original and timewarped rows.
+    assert started == ["motionrecon-second-pass"] * 4
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
+    for row in ("original", "timewarped", "reconstructed"):
+        np.testing.assert_array_equal(one.errors[row], two.errors[row])
 
 
 @pytest.fixture(scope="module")
