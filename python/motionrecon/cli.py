@@ -948,6 +948,30 @@ def add_reconstruct_arguments(p: argparse.ArgumentParser) -> None:
     _add_reconstruct_options(p)
 
 
+#: The commands of main(), in the order --help lists them.
+COMMANDS = ("demo", "reconstruct", "batch", "library", "keytimes", "synth", "import", "detect", "overlay",
+            "view", "info", "profile")
+
+
+class _Unused:
+    """Stands in for the parser of a command not asked for: takes every call and does nothing."""
+
+    def __getattr__(self, name: str):
+        return lambda *args, **kwargs: self
+
+
+class _OnlyCommand:
+    """The subparsers of main(), with only ``wanted``'s parser built (every one when None)."""
+
+    def __init__(self, sub, wanted: str | None) -> None:
+        self._sub, self._wanted = sub, wanted
+
+    def add_parser(self, name: str, **kwargs):
+        if self._wanted is None or name == self._wanted:
+            return self._sub.add_parser(name, **kwargs)
+        return _Unused()
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
         prog="motionrecon",
@@ -957,7 +981,11 @@ def main(argv: list[str] | None = None) -> int:
     from . import __version__
 
     parser.add_argument("--version", action="version", version=f"motionrecon {__version__}")
-    sub = parser.add_subparsers(dest="command", required=True)
+    given = sys.argv[1:] if argv is None else argv
+    # Only the command asked for gets its options (building all twelve commands' parsers is
+    # 5-10 ms of a process that reconstructs in ~60); without one (--help, --version, a typo) all.
+    sub = _OnlyCommand(parser.add_subparsers(dest="command", required=True),
+                       given[0] if given and given[0] in COMMANDS else None)
 
     demo = sub.add_parser("demo", help="reconstruct a shipped kick from another kick's synthetic features",
                           description="Reconstructs CMU 10_01's kick from a synthetic video of CMU 10_02's "

@@ -105,6 +105,29 @@ def test_help_explains_the_commands(capsys) -> None:
         assert flag in text
 
 
+def test_only_the_command_asked_for_is_built_and_it_is_the_same(capsys, monkeypatch) -> None:
+    # main() builds the parser of the command in argv only; its help (every option, default and
+    # text) must be what the parser of all commands gives, and --help lists every command.
+    import motionrecon.cli as cli
+
+    def help_of(argv: list[str]) -> str:
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 0
+        return capsys.readouterr().out
+
+    listed = help_of(["--help"])
+    for command in cli.COMMANDS:
+        assert command in listed
+    lazy = {c: help_of([c, "--help"]) for c in cli.COMMANDS}
+    monkeypatch.setattr(cli, "COMMANDS", ())  # no command is known: every parser is built
+    for command, text in lazy.items():
+        assert help_of([command, "--help"]) == text, command
+    assert help_of(["library", "rank", "--help"]).count("--features") >= 1
+    # COMMANDS names every command --help lists.
+    assert set(lazy) == {line.split()[0] for line in listed.split("{", 1)[1].split("}", 1)[0].split(",")}
+
+
 def _rec_args(video: Path, out: Path, *extra: str) -> list[str]:
     return ["reconstruct", "--quiet", "--reference", REF, "--reference-range", "4.2:5.7", "--features",
             str(video / "features.json"), "--keytimes", str(video / "keytimes.json"), "--out", str(out),
