@@ -519,9 +519,9 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         timings["clip"] = time.perf_counter() - t
     solved_times = video_times[clip_frames]
     # Table 2's rows of the reference (original, timewarped) need only the final focal length:
-    # with two threads or more their camera fits run on one of them beside the smoothing and the
-    # root stage (the fits run in the core, without the interpreter's lock; the result does not
-    # depend on it), then the output's row on every thread.
+    # with two threads or more their camera fits run beside the smoothing and the root stage (the
+    # fits run in the core, without the interpreter's lock, on the pool's threads; the result
+    # does not depend on them), then the output's row.
     original_times = np.arange(features.num_frames) / features.fps * (ref.duration / tv)
     original = ref.sample(np.minimum(original_times, ref.duration))[1]
     # The timewarped row starts where the solve did (paper 5.3's camera for the same pose),
@@ -582,7 +582,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
 
     t = time.perf_counter()
     if _resolved_threads(options.num_threads) > 1:
-        _side_by_side(smooth_and_root, lambda: reference_rows(1))
+        _side_by_side(smooth_and_root, lambda: reference_rows(options.num_threads))
     else:
         smooth_and_root()
         reference_rows(options.num_threads)
