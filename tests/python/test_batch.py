@@ -403,7 +403,12 @@ def test_the_command_line_on_an_existing_scheduler(videos, client, tmp_path, cap
     assert "failed: broken: " + str(videos / "features_broken.json") in captured.out
     assert "batch: 2 jobs on 2 workers" in captured.err
     assert (out / "side" / "motion.bvh").is_file() and (out / "batch_summary.md").is_file()
-    assert len(client.scheduler_info()["workers"]) == 2  # still there
+    # Still there: the batch leaves a cluster it did not start running (on a loaded machine a
+    # worker may be between a missed heartbeat and its nanny's restart: wait for it, a closed
+    # cluster's workers would not come back).
+    assert client.status == "running"
+    client.wait_for_workers(2, timeout=60)
+    assert len(client.scheduler_info()["workers"]) == 2
     assert main(["batch", str(manifest), "--out", str(out), "--scheduler", client.scheduler.address,
                  "--quiet"]) == 1
     captured = capsys.readouterr()
