@@ -953,22 +953,29 @@ COMMANDS = ("demo", "reconstruct", "batch", "library", "keytimes", "synth", "imp
             "view", "info", "profile")
 
 
+#: Build every command's options even when no command is asked for (for tests: their help).
+FULL_PARSERS = False
+
+
 class _Unused:
-    """Stands in for the parser of a command not asked for: takes every call and does nothing."""
+    """Stands in for the options of a command not asked for: takes every call, does nothing."""
 
     def __getattr__(self, name: str):
         return lambda *args, **kwargs: self
 
 
 class _OnlyCommand:
-    """The subparsers of main(), with only ``wanted``'s parser built (every one when None)."""
+    """The subparsers of main(): ``wanted``'s parser with its options; without a command
+    (``--help``, ``--version``, a typo) every command is listed, with no options of its own."""
 
     def __init__(self, sub, wanted: str | None) -> None:
         self._sub, self._wanted = sub, wanted
 
     def add_parser(self, name: str, **kwargs):
-        if self._wanted is None or name == self._wanted:
+        if name == self._wanted or (self._wanted is None and FULL_PARSERS):
             return self._sub.add_parser(name, **kwargs)
+        if self._wanted is None:
+            self._sub.add_parser(name, **kwargs)  # listed by --help and in a typo's error
         return _Unused()
 
 
@@ -983,7 +990,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--version", action="version", version=f"motionrecon {__version__}")
     given = sys.argv[1:] if argv is None else argv
     # Only the command asked for gets its options (building all twelve commands' parsers is
-    # 5-10 ms of a process that reconstructs in ~60); without one (--help, --version, a typo) all.
+    # 5-10 ms of a process that reconstructs in ~60); without one (--help, --version, a typo)
+    # every command is listed.
     sub = _OnlyCommand(parser.add_subparsers(dest="command", required=True),
                        given[0] if given and given[0] in COMMANDS else None)
 

@@ -106,8 +106,9 @@ def test_help_explains_the_commands(capsys) -> None:
 
 
 def test_only_the_command_asked_for_is_built_and_it_is_the_same(capsys, monkeypatch) -> None:
-    # main() builds the parser of the command in argv only; its help (every option, default and
-    # text) must be what the parser of all commands gives, and --help lists every command.
+    # main() builds the parser of the command in argv only (and for --help, a listing of the
+    # commands without their options); each help (every option, default and text) must be what
+    # the build of every parser gives, and --help lists every command.
     import motionrecon.cli as cli
 
     def help_of(argv: list[str]) -> str:
@@ -120,6 +121,8 @@ def test_only_the_command_asked_for_is_built_and_it_is_the_same(capsys, monkeypa
     for command in cli.COMMANDS:
         assert command in listed
     lazy = {c: help_of([c, "--help"]) for c in cli.COMMANDS}
+    monkeypatch.setattr(cli, "FULL_PARSERS", True)
+    assert help_of(["--help"]) == listed  # the listing is the same with every parser built
     monkeypatch.setattr(cli, "COMMANDS", ())  # no command is known: every parser is built
     for command, text in lazy.items():
         assert help_of([command, "--help"]) == text, command
