@@ -532,12 +532,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     rows: dict = {}
     stage: dict = {}
 
-    def reference_rows(threads: int) -> None:
-        t = time.perf_counter()
+    def reference_rows() -> None:
         rows.update(fit_error(reference_solve_skeleton,
                               {"original": original, "timewarped": warped_video.rotations},
-                              features, focal, threads, starts=starts))
-        stage["reference rows"] = time.perf_counter() - t
+                              features, focal, options.num_threads, starts=starts))
 
     def smooth_and_root() -> None:
         t = time.perf_counter()
@@ -582,10 +580,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
 
     t = time.perf_counter()
     if _resolved_threads(options.num_threads) > 1:
-        _side_by_side(smooth_and_root, lambda: reference_rows(options.num_threads))
+        _side_by_side(smooth_and_root, reference_rows)
     else:
         smooth_and_root()
-        reference_rows(options.num_threads)
+        reference_rows()
     motion, root_info = stage["motion"], stage["root_info"]
     overlap = time.perf_counter() - t
 
