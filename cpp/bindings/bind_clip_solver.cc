@@ -42,6 +42,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       .def_readwrite("camera_accel_sigma", &ClipSolverOptions::camera_accel_sigma, "rad/s^2 of the camera")
       .def_readwrite("camera_tilt_rate_sigma", &ClipSolverOptions::camera_tilt_rate_sigma,
                      "rad/s of the pitch's sine: how fast the camera tilts")
+      .def_readwrite("camera_heading_rate_sigma", &ClipSolverOptions::camera_heading_rate_sigma,
+                     "rad/s of the heading change's sine: how fast the camera pans about the vertical")
       .def_readwrite("camera_roll_sigma", &ClipSolverOptions::camera_roll_sigma,
                      "rad: how far from level the camera may roll")
       .def_readwrite("distance_accel_sigma", &ClipSolverOptions::distance_accel_sigma,

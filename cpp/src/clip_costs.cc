@@ -300,6 +300,51 @@ bool CameraTiltRateCost::Evaluate(double const* const* parameters, double* resid
   return true;
 }
 
+bool CameraHeadingRateCost::Heading(const Mat3& rotation, const Mat3& left_jacobian, double heading[2],
+                                    double jacobian[6]) {
+  // v = R^T e_z and dv = R^T [e_z]x Jl dr (as WorldHeightOfAxis); h = (v_x, v_z) / n.
+  const Mat3 rt = glm::transpose(rotation);
+  const Vec3 v = rt[2];
+  const double n = std::sqrt(v.x * v.x + v.z * v.z);
+  if (!(n > 1e-9)) {
+    heading[0] = heading[1] = 0.0;
+    for (int i = 0; i < 6; ++i) jacobian[i] = 0.0;
+    return false;
+  }
+  heading[0] = v.x / n;
+  heading[1] = v.z / n;
+  const Mat3 m = rt * Skew(Vec3(0.0, 0.0, 1.0)) * left_jacobian;  // dv/dr, m[col][row]
+  // dh = (I - h h^T) / n d(v_x, v_z).
+  const double p[2][2] = {{(1.0 - heading[0] * heading[0]) / n, -heading[0] * heading[1] / n},
+                          {-heading[0] * heading[1] / n, (1.0 - heading[1] * heading[1]) / n}};
+  for (int k = 0; k < 3; ++k) {
+    const double dx = m[k][0], dz = m[k][2];
+    jacobian[k] = p[0][0] * dx + p[0][1] * dz;
+    jacobian[3 + k] = p[1][0] * dx + p[1][1] * dz;
+  }
+  return true;
+}
+
+bool CameraHeadingRateCost::Evaluate(double const* const* parameters, double* residuals,
+                                     double** jacobians) const {
+  double h[2][2], dh[2][6];
+  for (int i = 0; i < 2; ++i) {
+    const Vec3 r(parameters[i][0], parameters[i][1], parameters[i][2]);
+    Heading(glm::mat3_cast(QuatExp(r)), RightJacobian(-r), h[i], dh[i]);
+  }
+  // (a x b)_y = a_z b_x - a_x b_z with a = (h0_x, 0, h0_z), b = (h1_x, 0, h1_z).
+  residuals[0] = scale_ * (h[0][1] * h[1][0] - h[0][0] * h[1][1]);
+  if (jacobians) {
+    // d/dh0 = (-h1_z, h1_x), d/dh1 = (h0_z, -h0_x).
+    const double d[2][2] = {{-h[1][1], h[1][0]}, {h[0][1], -h[0][0]}};
+    for (int i = 0; i < 2; ++i) {
+      if (!jacobians[i]) continue;
+      for (int k = 0; k < 3; ++k) jacobians[i][k] = scale_ * (d[i][0] * dh[i][k] + d[i][1] * dh[i][3 + k]);
+    }
+  }
+  return true;
+}
+
 bool CameraRollCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
   const Vec3 r(parameters[0][0], parameters[0][1], parameters[0][2]);
   const Mat3 rotation = glm::mat3_cast(QuatExp(r));

@@ -149,6 +149,25 @@ class CameraTiltRateCost : public ceres::SizedCostFunction<1, 3, 3> {
   double scale_;
 };
 
+// A camera that does not pan: residual = scale (h_k x h_(k+1))_y (1 value), the sine of
+// the change of the camera's heading from one video frame to the next, h being its viewing
+// axis (R^T e_z) projected on the horizontal plane and normalised; blocks: r_k (3),
+// r_(k+1) (3). Panning the camera by a about the world's vertical and turning the body by
+// -a about it changes nothing in the image (the camera keeps the root in view); a camera on
+// a tripod or one that follows the actor without turning does not pan, so this gives the
+// turn to the body. A camera looking straight down or up has no heading: the term is 0 there.
+class CameraHeadingRateCost : public ceres::SizedCostFunction<1, 3, 3> {
+ public:
+  explicit CameraHeadingRateCost(double scale) : scale_(scale) {}
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+  // The heading h (x and z of the world, unit length) of R = exp(r) with Jl(r) and its
+  // Jacobian (2 x 3, row-major) in r; false (h and the Jacobian zero) for a vertical axis.
+  static bool Heading(const Mat3& rotation, const Mat3& left_jacobian, double heading[2], double jacobian[6]);
+
+ private:
+  double scale_;
+};
+
 // A contact anchor's height near a given one: residual = scale (a_y - height)
 // (1 value); block: the anchor (3).
 class AnchorHeightCost : public ceres::SizedCostFunction<1, 3> {

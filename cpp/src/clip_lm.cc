@@ -102,6 +102,8 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   s_height_ = sf / o.contact_height_sigma;
   s_roll_ = sf / o.camera_roll_sigma;
   s_tilt_ = std::isfinite(o.camera_tilt_rate_sigma) ? sf / (o.camera_tilt_rate_sigma * p.frame_time) : 0.0;
+  s_heading_ =
+      std::isfinite(o.camera_heading_rate_sigma) ? sf / (o.camera_heading_rate_sigma * p.frame_time) : 0.0;
   s_prop_ = sf / o.proportion_sigma;
   // Start.
   theta_ = p.theta;

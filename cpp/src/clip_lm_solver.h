@@ -142,7 +142,8 @@ class ClipLmSolver {
   std::vector<std::vector<int>> contact_dofs_;  // per contact: the DOF above its point, ascending
   std::vector<std::vector<int>> shared_cols_;   // per frame: its shared unknowns (hp's rows past m)
   std::vector<std::unique_ptr<FrameKinematics>> kin_;
-  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_, s_tilt_;
+  double gamma_mean_, s_pose_, s_cam_, s_gamma_, s_image_, s_root_, s_contact_, s_height_, s_roll_, s_tilt_,
+      s_heading_;
   double s_prop_ = 0.0;
   std::vector<double> h_shared_;  // the height prior's Hessian, diagonal
   std::vector<double> theta_, y_, shared_;

@@ -213,25 +213,47 @@ double ClipLmSolver::CrossTerms(const std::vector<double>& theta, const std::vec
                                 std::vector<double>* g_theta, std::vector<double>* g_y,
                                 std::vector<double>* h_theta_diag, std::vector<YyBlocks>* yy) {
   double cost = 0.0;
+  // A residual of the rotations r_k and r_(k+1) alone, with its gradients j0 and j1 in them:
+  // its cost, its share of the gradient and of the y-y blocks (k, k) (k+1, k+1) (k, k+1).
+  auto add_pair = [&](int k, double res, const Eigen::Vector3d& j0, const Eigen::Vector3d& j1) {
+    cost += 0.5 * res * res;
+    if (!g_y) return;
+    Eigen::Map<Eigen::Vector3d>(&(*g_y)[k * kY]) += j0 * res;
+    Eigen::Map<Eigen::Vector3d>(&(*g_y)[(k + 1) * kY]) += j1 * res;
+    if (!yy) return;
+    (*yy)[k][0].block<3, 3>(0, 0) += j0 * j0.transpose();
+    (*yy)[k + 1][0].block<3, 3>(0, 0) += j1 * j1.transpose();
+    (*yy)[k][1].block<3, 3>(0, 0) += j0 * j1.transpose();
+  };
+  auto rotation = [&](int k) { return Vec3(y[k * kY], y[k * kY + 1], y[k * kY + 2]); };
   // The camera's tilt rate (clip_costs.h: CameraTiltRateCost), frames k and k + 1.
   if (nf_ >= 2 && s_tilt_ > 0.0) {
     std::vector<double> tilt(nf_);
     std::vector<Eigen::Vector3d> grad(nf_);
     for (int k = 0; k < nf_; ++k) {
-      const Vec3 r(y[k * kY], y[k * kY + 1], y[k * kY + 2]);
+      const Vec3 r = rotation(k);
       tilt[k] = CameraTiltRateCost::Tilt(glm::mat3_cast(QuatExp(r)), RightJacobian(-r), grad[k].data());
     }
+    for (int k = 0; k + 1 < nf_; ++k)
+      add_pair(k, s_tilt_ * (tilt[k + 1] - tilt[k]), -s_tilt_ * grad[k], s_tilt_ * grad[k + 1]);
+  }
+  // The camera's heading rate (clip_costs.h: CameraHeadingRateCost), frames k and k + 1.
+  if (nf_ >= 2 && s_heading_ > 0.0) {
+    std::vector<std::array<double, 2>> h(nf_);
+    std::vector<std::array<double, 6>> dh(nf_);
+    for (int k = 0; k < nf_; ++k) {
+      const Vec3 r = rotation(k);
+      CameraHeadingRateCost::Heading(glm::mat3_cast(QuatExp(r)), RightJacobian(-r), h[k].data(),
+                                     dh[k].data());
+    }
     for (int k = 0; k + 1 < nf_; ++k) {
-      const double res = s_tilt_ * (tilt[k + 1] - tilt[k]);
-      cost += 0.5 * res * res;
-      if (!g_y) continue;
-      const Eigen::Vector3d j0 = -s_tilt_ * grad[k], j1 = s_tilt_ * grad[k + 1];
-      Eigen::Map<Eigen::Vector3d>(&(*g_y)[k * kY]) += j0 * res;
-      Eigen::Map<Eigen::Vector3d>(&(*g_y)[(k + 1) * kY]) += j1 * res;
-      if (!yy) continue;
-      (*yy)[k][0].block<3, 3>(0, 0) += j0 * j0.transpose();
-      (*yy)[k + 1][0].block<3, 3>(0, 0) += j1 * j1.transpose();
-      (*yy)[k][1].block<3, 3>(0, 0) += j0 * j1.transpose();
+      // (h_k x h_(k+1))_y = h_k,z h_(k+1),x - h_k,x h_(k+1),z; dh rows: x, then z.
+      Eigen::Vector3d j0, j1;
+      for (int c = 0; c < 3; ++c) {
+        j0[c] = s_heading_ * (-h[k + 1][1] * dh[k][c] + h[k + 1][0] * dh[k][3 + c]);
+        j1[c] = s_heading_ * (h[k][1] * dh[k + 1][c] - h[k][0] * dh[k + 1][3 + c]);
+      }
+      add_pair(k, s_heading_ * (h[k][1] * h[k + 1][0] - h[k][0] * h[k + 1][1]), j0, j1);
     }
   }
   if (nf_ < 3) return cost;

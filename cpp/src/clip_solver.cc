@@ -53,6 +53,10 @@ std::string ClipSolverOptions::Validate() const {
     return "ClipSolverOptions.camera_tilt_rate_sigma: must be a number > 0 (infinity: no term), got " +
            std::to_string(camera_tilt_rate_sigma);
   }
+  if (!(camera_heading_rate_sigma > 0.0)) {
+    return "ClipSolverOptions.camera_heading_rate_sigma: must be a number > 0 (infinity: no term), got " +
+           std::to_string(camera_heading_rate_sigma);
+  }
   if (!(proportion_sigma > 0.0 && proportion_sigma <= kMaxProportionSigma)) {
     return "ClipSolverOptions.proportion_sigma: must be a log scale in (0, " +
            std::to_string(kMaxProportionSigma) +
@@ -316,12 +320,17 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
                         &rotation[3 * f]);
   }
   // Temporal terms: accelerations at equal steps dt, scale sigma_f / (sigma dt^2); the
-  // camera's tilt rate, sigma_f / (sigma dt).
+  // camera's tilt and heading rates, sigma_f / (sigma dt).
   const double dt2 = problem.frame_time * problem.frame_time;
   const double sf = options.feature_sigma;
   for (int k = 0; k + 1 < nf && std::isfinite(options.camera_tilt_rate_sigma); ++k) {
     pr.AddResidualBlock(new CameraTiltRateCost(sf / (options.camera_tilt_rate_sigma * problem.frame_time)),
                         nullptr, &rotation[3 * k], &rotation[3 * (k + 1)]);
+  }
+  for (int k = 0; k + 1 < nf && std::isfinite(options.camera_heading_rate_sigma); ++k) {
+    pr.AddResidualBlock(
+        new CameraHeadingRateCost(sf / (options.camera_heading_rate_sigma * problem.frame_time)), nullptr,
+        &rotation[3 * k], &rotation[3 * (k + 1)]);
   }
   if (nf >= 3) {
     for (int k = 1; k + 1 < nf; ++k) {

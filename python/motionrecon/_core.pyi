@@ -463,6 +463,14 @@ class ClipSolverOptions:
     def camera_accel_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
         ...
     @property
+    def camera_heading_rate_sigma(self) -> float:
+        """
+        rad/s of the heading change's sine: how fast the camera pans about the vertical
+        """
+    @camera_heading_rate_sigma.setter
+    def camera_heading_rate_sigma(self, arg0: typing.SupportsFloat | typing.SupportsIndex) -> None:
+        ...
+    @property
     def camera_roll_sigma(self) -> float:
         """
         rad: how far from level the camera may roll

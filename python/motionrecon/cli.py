@@ -164,7 +164,7 @@ def _options(args: argparse.Namespace):
                                  num_threads=args.threads, prior_weight=args.prior_weight, loss=args.loss,
                                  output_fps=args.output_fps, actor_scale=args.actor_scale, actor=actor,
                                  root=args.root, proportions=getattr(args, "proportions", "estimate"),
-                                 **extra)
+                                 camera=getattr(args, "camera", "auto"), **extra)
     options.validate()
     return options
 
@@ -355,6 +355,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
               "features_window_s": [cut, cut + features.duration],
               "knot_spacing": args.knot_spacing, "focal": args.focal, "actor": args.actor,
               "actor_scale": args.actor_scale, "proportions": getattr(args, "proportions", "estimate"),
+              "camera": getattr(args, "camera", "auto"),
               "reference_mirrored": bool(getattr(args, "mirror_reference", False)
                                          or (choice is not None and choice.get("mirrored", False)))}
     if profile is not None and not profile.identity:  # (overlay and view draw the rig through it)
@@ -900,6 +901,9 @@ def _add_reconstruct_options(p: argparse.ArgumentParser) -> None:
     p.add_argument("--proportions", default="estimate", choices=["estimate", "reference"],
                    help="the actor's segment lengths: estimated by the whole-clip solve (default) or held at "
                         "the reference's (or --actor's)")
+    p.add_argument("--camera", default="auto", choices=["auto", "steady", "pans"],
+                   help="how the camera may turn: 'steady' neither pans nor tilts (a tripod, or a camera "
+                        "that follows without turning), 'pans' may; 'auto' (default) decides from the clip")
     p.add_argument("--root", default="contacts", choices=["contacts", "reference"],
                    help="root path: from contacts and flights (default) or the timewarped reference's")
     p.add_argument("--feet", default=None,

@@ -27,7 +27,7 @@ from ._core import ClipSolverOptions
 from .solver import FrameSolution, solve_frames, solved_rotations
 
 __all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose_branches", "find_faults",
-           "gauge_free_orientations", "predicted_features", "solve_clip"]
+           "gauge_free_orientations", "predicted_features", "solve_clip", "steady_camera_cost"]
 
 #: Left/right point pairs whose features a detector confuses (legs: where feet cross).
 LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),
@@ -276,6 +276,39 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                         iterations=raw["iterations"], converged=raw["converged"], seconds=raw["seconds"],
                         report=raw["report"], focal_length=raw["focal_length"],
                         log_scales=np.asarray(raw["log_scales"], dtype=float))
+
+
+def steady_camera_cost(cameras: np.ndarray, frame_time: float, options: ClipSolverOptions) -> float:
+    """The share of a whole-clip objective that the camera's heading and tilt rates add
+    (``options.camera_heading_rate_sigma`` / ``camera_tilt_rate_sigma``, 0 for an infinite
+    one) at ``cameras`` (F, 6): 1/2 sum over neighbouring video frames of (sigma_f / (sigma
+    dt))^2 times the squared change of the heading's sine and of the pitch's sine, as
+    clip_costs.h's CameraHeadingRateCost and CameraTiltRateCost count them."""
+    cameras = np.asarray(cameras, dtype=float)
+    if len(cameras) < 2:
+        return 0.0
+    # R^T e_z (the camera's z axis in the world) is the third row of R = exp(r).
+    axis = _z_axes(cameras[:, :3])
+    cost = 0.0
+    if math.isfinite(options.camera_heading_rate_sigma):
+        horizontal = axis[:, [0, 2]]
+        norm = np.linalg.norm(horizontal, axis=1)
+        h = np.where(norm[:, None] > 1e-9, horizontal / np.maximum(norm, 1e-300)[:, None], 0.0)
+        sine = h[:-1, 1] * h[1:, 0] - h[:-1, 0] * h[1:, 1]
+        scale = options.feature_sigma / (options.camera_heading_rate_sigma * frame_time)
+        cost += 0.5 * float(np.sum((scale * sine) ** 2))
+    if math.isfinite(options.camera_tilt_rate_sigma):
+        scale = options.feature_sigma / (options.camera_tilt_rate_sigma * frame_time)
+        cost += 0.5 * float(np.sum((scale * np.diff(axis[:, 1])) ** 2))
+    return cost
+
+
+def _z_axes(rotation_vectors: np.ndarray) -> np.ndarray:
+    """(F, 3) R^T e_z for R = exp(r), each row of ``rotation_vectors`` (F, 3)."""
+    q = np.asarray(_core.quat_exp(rotation_vectors), dtype=float).reshape(-1, 4)  # (w, x, y, z)
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    # The third row of the rotation matrix of (w, x, y, z).
+    return np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],

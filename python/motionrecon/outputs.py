@@ -20,7 +20,7 @@ from ._swap import check_target, result_folder
 from .bvh import save_bvh
 from .errors import MotionreconError
 from .features import Features
-from .reconstruct import PRIOR_TAU, PROPORTION_EVIDENCE, Reconstruction
+from .reconstruct import PRIOR_TAU, PROPORTION_EVIDENCE, STEADY_EVIDENCE, Reconstruction
 
 __all__ = ["DERIVED_FILES", "OUTPUT_FILES", "check_output_dir", "write_outputs"]
 
@@ -72,6 +72,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "proportions": result.proportions,
             "proportion_evidence": (result.branches or {}).get("proportion_evidence"),
             "prior_evidence": _prior_evidence(result.branches),
+            "steady_camera": (result.branches or {}).get("steady_camera"),
             "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }
@@ -132,6 +133,17 @@ def _report_md(report: dict, result: Reconstruction) -> str:
             lines += ["", f"The reference is close to the video's motion (the clip's corrections spread "
                           f"{prior['tau']:.3f} rad per DOF, below the usual {PRIOR_TAU:g}): the prior was "
                           f"tightened to {prior['prior_sigma']:.3f} rad."]
+        steady = (report.get("clip_solve") or {}).get("steady_camera")
+        if steady is not None:
+            how = ("held steady (it neither pans nor tilts)" if steady["steady"] else "free to pan and tilt")
+            if steady["evidence"] is None:
+                lines += ["", f"The camera: {how}, as asked."]
+            else:
+                cost = (f"{steady['per_frame_pair']:.2f} feature sigma^2 per pair of video frames, "
+                        + ("less than" if steady["steady"] else "at least") + f" {STEADY_EVIDENCE:g}")
+                decides = "the image" if steady["steady"] else "the reference"
+                lines += ["", f"The camera: {how}; holding it steady raised the whole-clip objective by "
+                              f"{cost}: {decides} decides how the body turns."]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

@@ -29,6 +29,7 @@ from .clip import (
     predicted_features,
     prior_evidence,
     solve_clip,
+    steady_camera_cost,
     swap_legs,
 )
 from .errors import InvalidArgumentError
@@ -67,6 +68,16 @@ PRIOR_TAU = 0.16
 PRIOR_TIGHTEST = 0.3
 #: The most (every stride-th) video frames the proportions are decided on.
 PROPORTION_FRAMES = 128
+#: rad/s: a steady camera's heading and tilt rates (ClipSolverOptions.camera_heading_rate_sigma
+#: and camera_tilt_rate_sigma) with ``camera`` "steady", or "auto" when the clip shows it.
+STEADY_HEADING_SIGMA = 0.1
+STEADY_TILT_SIGMA = 0.1
+#: With camera="auto", the camera is held steady when that raises the first whole-clip solve's
+#: objective (without the steady terms themselves) by less than this many feature sigma^2 per
+#: pair of neighbouring video frames (per pair: a steady camera held over more frames costs
+#: more, panning or not). Chosen on the harder suite's pairings at 0, 20 and 45 deg/s of pan
+#: (docs/reconstruct.md).
+STEADY_EVIDENCE = 0.3
 #: The loosest proportions' prior (log scale): looser, the overall size (which the camera's
 #: distance trades for) drifts.
 MAX_PROPORTION_SIGMA = 0.2
@@ -157,6 +168,17 @@ class ReconstructOptions:
         adapt_to_noise it shrinks with (PROPORTION_NOISE / measured noise)^2 above that: a
         detector's noisy track has per-joint offsets of its own that lengths would absorb
         (docs/reconstruct.md: what each costs).
+    camera: how the video's camera may turn, with solve="clip". Turning the camera about the
+        vertical (a pan) or about its own x axis (a tilt) and the body the other way changes
+        nothing in the image, so only an assumption decides which of the two turned.
+        "pans": the camera may pan and tilt (its angular acceleration is smoothed), the
+        reference decides how the body turns; "steady": the camera neither pans nor tilts
+        (a tripod, or a camera that follows the actor without turning), the image decides
+        (heading and tilt rates at STEADY_HEADING_SIGMA / STEADY_TILT_SIGMA rad/s unless
+        ``clip`` sets them); "auto" (default): the first whole-clip solve runs both ways and
+        the camera is held steady when that raises its objective (without the steady terms)
+        by less than STEADY_EVIDENCE feature sigma^2 per pair of neighbouring video frames
+        (``branches["steady_camera"]``).
     profile: the reference's skeleton profile (motionrecon.profiles), for its names of the
         points the features' virtual points (MidHip, ...) are defined on; default: the shipped
         one the skeleton fits. (Its feet are ``feet``; profile.apply gives its DOF map.)
@@ -192,6 +214,7 @@ class ReconstructOptions:
     retime: RetimeOptions = RetimeOptions()
     proportions: str = "estimate"
     proportion_sigma: float = 0.02
+    camera: str = "auto"
     profile: object = None  # a profiles.SkeletonProfile
 
     def validate(self) -> None:
@@ -221,6 +244,8 @@ class ReconstructOptions:
             raise bad("proportion_sigma",
                       f"must be a log scale in (0, {MAX_PROPORTION_SIGMA:g}] (the overall size is held "
                       f"only by this prior), got {self.proportion_sigma}")
+        if self.camera not in ("auto", "steady", "pans"):
+            raise bad("camera", f"must be 'auto', 'steady' or 'pans', got {self.camera!r}")
         if self.warp_ends not in ("pace", "scale"):
             raise bad("warp_ends", f"must be 'pace' or 'scale', got {self.warp_ends!r}")
         if not (self.clip_max_fps > 0):
@@ -680,9 +705,21 @@ def _rough(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
     return rough
 
 
+def _steady(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
+    """``options`` for a camera that neither pans nor tilts: its heading and tilt rates at
+    STEADY_HEADING_SIGMA / STEADY_TILT_SIGMA unless ``options`` sets them."""
+    steady = copy.copy(options)
+    if math.isinf(steady.camera_heading_rate_sigma):
+        steady.camera_heading_rate_sigma = STEADY_HEADING_SIGMA
+    if math.isinf(steady.camera_tilt_rate_sigma):
+        steady.camera_tilt_rate_sigma = STEADY_TILT_SIGMA
+    return steady
+
+
 def _free_and_held(solve, options: _core.ClipSolverOptions, num_threads: int):
-    """solve(options, True) (the proportions free) and solve(options, False) (held): side by side
-    on one thread each where there are two (a solve gains little from a second thread)."""
+    """solve(options, True) and solve(options, False) (the proportions free and held, or the
+    camera free and steady): side by side on one thread each where there are two (a solve gains
+    little from a second thread)."""
     if _resolved_threads(num_threads) <= 1:
         return solve(options, True), solve(options, False)
     one = copy.copy(options)
@@ -733,11 +770,24 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     rounds = options.retime.rounds if clip_options.prior_weight > 0 else 0
     first = _rough(clip_options) if adapt or options.repair_faults or rounds else clip_options
     clip_options.proportion_sigma = options.proportion_sigma
+    if options.camera == "steady":
+        clip_options, first = _steady(clip_options), _steady(first)
     # The proportions are unknowns of the solves after the first (they need the noise it
     # measures, and the final one decides on them): the first holds the reference's.
-    clip = solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
-                      start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps, focal,
-                      first)
+
+    def first_solve(opts):
+        return solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
+                          start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps,
+                          focal, opts)
+
+    steady_first = None
+    if options.camera == "auto":
+        # Both ways side by side (one thread each where there are two): the camera free to pan
+        # and tilt, and held steady; which one the clip shows is decided once the noise is known.
+        clip, steady_first = _free_and_held(lambda opts, free: first_solve(opts if free else _steady(opts)),
+                                            first, options.num_threads)
+    else:
+        clip = first_solve(first)
     focal = clip.focal_length
     prior_sigma = options.prior_sigma
     if adapt and options.prior_from_clip and clip_options.prior_weight > 0:
@@ -789,6 +839,24 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                              * min(1.0, (PROPORTION_NOISE / sigma) ** 2))
             branches["feature_sigma"] = sigma
             again = True
+    if steady_first is not None:
+        # The steady camera's cost of fitting the clip: its objective without its own terms,
+        # against the free camera's, in units of the measured feature sigma^2 (both solves
+        # weigh every term with the first solve's yardstick, first.feature_sigma).
+        unit = branches.get("feature_sigma", first.feature_sigma)
+        cost = steady_first.final_cost - steady_camera_cost(steady_first.cameras, 1.0 / features.fps,
+                                                            _steady(first))
+        evidence = (cost - clip.final_cost) / unit ** 2
+        per_pair = evidence / max(len(features.times) - 1, 1)
+        steady = per_pair < STEADY_EVIDENCE
+        branches["steady_camera"] = {"evidence": float(evidence), "per_frame_pair": float(per_pair),
+                                     "steady": bool(steady)}
+        if steady:
+            clip, clip_options = steady_first, _steady(clip_options)
+            focal = clip.focal_length
+    else:
+        branches["steady_camera"] = {"evidence": None, "per_frame_pair": None,
+                                     "steady": options.camera == "steady"}
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.

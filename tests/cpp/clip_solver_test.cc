@@ -73,6 +73,70 @@ TEST(ClipCosts, CameraTiltRateGradientAndValue) {
   }
 }
 
+TEST(ClipCosts, CameraHeadingRateGradientAndValue) {
+  CameraHeadingRateCost cost(2.0);
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> u(-1.5, 1.5);
+  // Cameras up to 1.2 rad (69 degrees) from level, any heading and roll (the heading turns
+  // infinitely fast as the viewing axis nears the vertical, where numeric derivatives fail).
+  auto camera = [&](double* r) {
+    const Vec3 v = QuatLog(QuatExp(Vec3(0.0, 2.0 * u(rng), 0.0)) * QuatExp(Vec3(0.8 * u(rng), 0.0, 0.0)) *
+                           QuatExp(Vec3(0.0, 0.0, u(rng))));
+    r[0] = v.x;
+    r[1] = v.y;
+    r[2] = v.z;
+  };
+  for (int trial = 0; trial < 10; ++trial) {
+    double r0[3], r1[3];
+    camera(r0);
+    camera(r1);
+    // Central differences on both blocks (Ceres' checker, at its relative step, is off by up
+    // to 1e-4 here where the analytic Jacobian agrees with these to 1e-9).
+    const double* at[2] = {r0, r1};
+    double res, j0[3], j1[3];
+    double* jac[2] = {j0, j1};
+    ASSERT_TRUE(cost.Evaluate(at, &res, jac));
+    for (int b = 0; b < 2; ++b) {
+      for (int k = 0; k < 3; ++k) {
+        double plus[2][3] = {{r0[0], r0[1], r0[2]}, {r1[0], r1[1], r1[2]}};
+        double minus[2][3] = {{r0[0], r0[1], r0[2]}, {r1[0], r1[1], r1[2]}};
+        plus[b][k] += 1e-6;
+        minus[b][k] -= 1e-6;
+        const double* p[2] = {plus[0], plus[1]};
+        const double* m[2] = {minus[0], minus[1]};
+        double fp, fm;
+        ASSERT_TRUE(cost.Evaluate(p, &fp, nullptr));
+        ASSERT_TRUE(cost.Evaluate(m, &fm, nullptr));
+        EXPECT_NEAR(jac[b][k], (fp - fm) / 2e-6, 1e-7) << "trial " << trial << " block " << b << " " << k;
+      }
+    }
+  }
+  // From a camera pitched 0.3 rad down: panning by 0.1 rad about the world's vertical changes
+  // the heading's sine by sin(0.1) whatever the pitch; tilting it further (about its own x
+  // axis) and rolling it (about its viewing axis) leave the heading as it was.
+  const Quat pitched = QuatExp(Vec3(0.3, 0.0, 0.0));
+  const Vec3 p0 = QuatLog(pitched);
+  for (const auto& [rotated, expected] :
+       {std::pair<Quat, double>{pitched * QuatExp(Vec3(0.0, 0.1, 0.0)), std::sin(0.1)},
+        {QuatExp(Vec3(0.1, 0.0, 0.0)) * pitched, 0.0},
+        {QuatExp(Vec3(0.0, 0.0, 0.1)) * pitched, 0.0}}) {
+    const Vec3 v = QuatLog(rotated);
+    const double r0[3] = {p0.x, p0.y, p0.z}, r1[3] = {v.x, v.y, v.z};
+    const double* p[2] = {r0, r1};
+    double res;
+    ASSERT_TRUE(cost.Evaluate(p, &res, nullptr));
+    EXPECT_NEAR(std::abs(res), 2.0 * std::abs(expected), 1e-12);
+  }
+  // A camera looking straight down has no heading: no residual, no gradient.
+  const double down[3] = {M_PI / 2, 0.0, 0.0}, level[3] = {0.0, 0.0, 0.0};
+  const double* p[2] = {down, level};
+  double res, j0[3], j1[3];
+  double* jac[2] = {j0, j1};
+  ASSERT_TRUE(cost.Evaluate(p, &res, jac));
+  EXPECT_NEAR(res, 0.0, 1e-9);
+  for (int k = 0; k < 3; ++k) EXPECT_NEAR(j0[k], 0.0, 1e-6);
+}
+
 TEST(ClipCosts, AnchorHeightGradient) {
   AnchorHeightCost cost(0.05, 3.0);
   const double a[3] = {0.4, 0.09, -1.0};
@@ -412,6 +476,7 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
   ClipSolverOptions o;
   o.prior_robust_angle = 0.1;
   o.camera_tilt_rate_sigma = 0.5;
+  o.camera_heading_rate_sigma = 0.5;
   const auto [a, b] = BothBackendsToTheMinimum(p, o);
   EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
   for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
@@ -561,6 +626,9 @@ TEST_F(ClipSolverTest, InvalidInputIsNamedBeforeCeresSeesIt) {
   o = ClipSolverOptions();
   o.camera_tilt_rate_sigma = 0.0;
   EXPECT_NE(o.Validate().find("camera_tilt_rate_sigma"), std::string::npos);
+  o = ClipSolverOptions();
+  o.camera_heading_rate_sigma = -1.0;
+  EXPECT_NE(o.Validate().find("camera_heading_rate_sigma"), std::string::npos);
   ClipProblem bad = p;
   bad.contacts.push_back({solver_->PointIndex("LeftFoot"), 3, 9, 0.0});
   try {

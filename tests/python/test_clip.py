@@ -161,10 +161,11 @@ def test_prior_robust_angle_is_checked() -> None:
 
 def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(kick_video,
                                                                                monkeypatch) -> None:
-    # num_threads=1 runs the branch choice's two passes, the prior evidence's two probes, the
-    # final whole-clip solves with the proportions free and held, and the root stage and e(t)'s
-    # reference rows one after the other (no Python thread started); 2 threads run each pair
-    # side by side; the reconstruction and its e(t) are the same.
+    # num_threads=1 runs the branch choice's two passes, the first whole-clip solve with the
+    # camera free and steady, the prior evidence's two probes, the final whole-clip solves with
+    # the proportions free and held, and the root stage and e(t)'s reference rows one after the
+    # other (no Python thread started); 2 threads run each pair side by side; the
+    # reconstruction and its e(t) are the same.
     import threading
 
     import motionrecon.clip as clip_module
@@ -185,9 +186,10 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     one = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=1))
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
-    # The branch choice's second pass, the second probe, the final solve with the proportions
-    # held, then the camera fits of e(t)'s original and timewarped rows.
-    assert started == ["motionrecon-second-pass"] * 4
+    # The branch choice's second pass, the first solve with a steady camera, the second probe,
+    # the final solve with the proportions held, then the camera fits of e(t)'s original and
+    # timewarped rows.
+    assert started == ["motionrecon-second-pass"] * 5
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)
     for row in ("original", "timewarped", "reconstructed"):
@@ -249,7 +251,8 @@ def test_a_steady_tilt_holds_the_cameras_pitch(kick_pairing) -> None:
                                 end=3.45, noise_px=2.0, seed=2)
 
     def pitch_range(options: _core.ClipSolverOptions) -> float:
-        cams = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(clip=options)).clip.cameras
+        cams = mr.reconstruct(reference, feats, rk, vk,
+                              mr.ReconstructOptions(clip=options, camera="pans")).clip.cameras
         q = _core.quat_exp(np.ascontiguousarray(cams[:, :3]))
         # The camera's z axis in the world, R^T e_z: e_z rotated by the inverse (conjugate).
         view = _core.quat_rotate(q * [1.0, -1.0, -1.0, -1.0], np.tile([0.0, 0.0, 1.0], (len(q), 1)))
@@ -264,6 +267,73 @@ def test_a_steady_tilt_holds_the_cameras_pitch(kick_pairing) -> None:
     steady.camera_tilt_rate_sigma = 0.0
     with pytest.raises(ValueError, match="camera_tilt_rate_sigma"):
         mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(clip=steady))
+
+
+def _view_axes(cams: np.ndarray) -> np.ndarray:
+    """(F, 3) each camera's z axis in the world, R^T e_z."""
+    from motionrecon import _core
+
+    q = _core.quat_exp(np.ascontiguousarray(cams[:, :3]))
+    return _core.quat_rotate(q * [1.0, -1.0, -1.0, -1.0], np.tile([0.0, 0.0, 1.0], (len(q), 1)))
+
+
+def test_the_steady_camera_terms_cost_what_the_solver_counts(kick_pairing) -> None:
+    # clip.steady_camera_cost (the evidence for a steady camera leaves these terms out) against
+    # the core's objective: the same start with and without the heading and tilt rates.
+    from motionrecon import _core
+    from motionrecon.clip import solve_clip, steady_camera_cost
+
+    actor, reference, rk, vk = kick_pairing
+    feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, pan=30.0), fps=25.0,
+                                start=2.25, end=3.45, noise_px=2.0, seed=2)
+    r = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(camera="pans"))
+    cams = r.clip.cameras  # a panning camera's, as solved
+    skeleton = reference.skeleton
+    points = [skeleton.point_index(n) for n in feats.point_names]
+    f, j = feats.num_frames, skeleton.num_joints
+    rest = np.tile([1.0, 0.0, 0.0, 0.0], (f, j, 1))
+    theta = np.zeros((f, _core.solver_dof_count(skeleton)))
+    plain = _core.ClipSolverOptions()
+    plain.max_iterations = 0
+    steady = _core.ClipSolverOptions()
+    steady.max_iterations = 0
+    steady.camera_heading_rate_sigma = 0.2
+    steady.camera_tilt_rate_sigma = 0.3
+    pts = np.where(feats.confidences[..., None] > 0, feats.points, 0.0)
+
+    def cost(opts):
+        # (Everything but the cameras is arbitrary: the two objectives differ by the steady terms.)
+        return solve_clip(skeleton, rest, pts, points, feats.confidences, theta, cams, np.zeros((f, 3)),
+                             (), 1.0 / feats.fps, r.focal_length, opts).initial_cost
+
+    added = cost(steady) - cost(plain)
+    assert added > 0.0
+    assert steady_camera_cost(cams, 1.0 / feats.fps, steady) == pytest.approx(added, rel=1e-9)
+    assert steady_camera_cost(cams, 1.0 / feats.fps, plain) == 0.0
+
+
+def test_the_camera_is_held_steady_where_the_clip_shows_it(kick_pairing) -> None:
+    # camera="auto" (the default): a camera that follows the actor without turning is held
+    # steady, its heading then nearly constant; one that pans at 45 deg/s is left to pan.
+    actor, reference, rk, vk = kick_pairing
+
+    def run(pan: float, camera: str = "auto"):
+        feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, pan=pan), fps=25.0,
+                                    start=2.25, end=3.45, noise_px=2.5, seed=2)
+        r = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(camera=camera))
+        v = _view_axes(r.clip.cameras)
+        heading = np.degrees(np.unwrap(np.arctan2(v[:, 0], v[:, 2])))
+        return r, float(heading.max() - heading.min())
+
+    still, still_span = run(0.0)
+    assert still.branches["steady_camera"]["steady"] is True, still.branches["steady_camera"]
+    moving, moving_span = run(45.0)
+    assert moving.branches["steady_camera"]["steady"] is False, moving.branches["steady_camera"]
+    assert moving_span > 30.0  # it pans about 54 degrees over the 1.2 s
+    _, free_span = run(0.0, "pans")
+    assert still_span < 0.5 * free_span, (still_span, free_span)
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.camera"):
+        mr.ReconstructOptions(camera="tripod").validate()
 
 
 def test_side_by_side_waits_for_the_other_thread_whatever_signal_lands() -> None:

@@ -85,6 +85,11 @@ struct ClipSolverOptions {
   // 2.5-5 px, but costs up to 6 mm on a short walk under a detector's errors
   // (docs/reconstruct.md).
   double camera_tilt_rate_sigma = std::numeric_limits<double>::infinity();
+  // rad/s (of the heading change's sine): how fast the camera pans about the world's vertical;
+  // infinity (the default): no term. For a camera that does not pan (a tripod, a camera that
+  // follows the actor without turning): panning the camera and turning the body the other way
+  // about the vertical change nothing in the image, so this gives the turn to the body.
+  double camera_heading_rate_sigma = std::numeric_limits<double>::infinity();
   double distance_accel_sigma = 3.0;     // 1/s^2, of gamma relative to its clip mean
   double root_image_accel_sigma = 20.0;  // normalised image units / s^2
   double root_accel_sigma = 10.0;        // m/s^2, the root's world acceleration
