@@ -178,7 +178,8 @@ class ReconstructOptions:
         ``clip`` sets them); "auto" (default): the first whole-clip solve runs both ways and
         the camera is held steady when that raises its objective (without the steady terms)
         by less than STEADY_EVIDENCE feature sigma^2 per pair of neighbouring video frames
-        (``branches["steady_camera"]``).
+        (``branches["steady_camera"]``; a clip longer than PROPORTION_FRAMES decides on its
+        middle PROPORTION_FRAMES frames).
     profile: the reference's skeleton profile (motionrecon.profiles), for its names of the
         points the features' virtual points (MidHip, ...) are defined on; default: the shipped
         one the skeleton fits. (Its feet are ``feet``; profile.apply gives its DOF map.)
@@ -780,13 +781,29 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                           start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps,
                           focal, opts)
 
-    steady_first = None
-    if options.camera == "auto":
+    camera_pair = None  # (free, steady, video frames) of the first solve, for camera="auto"
+    n = len(features.times)
+    if options.camera == "auto" and n <= PROPORTION_FRAMES:
         # Both ways side by side (one thread each where there are two): the camera free to pan
         # and tilt, and held steady; which one the clip shows is decided once the noise is known.
         clip, steady_first = _free_and_held(lambda opts, free: first_solve(opts if free else _steady(opts)),
                                             first, options.num_threads)
+        camera_pair = (clip, steady_first, n)
     else:
+        if options.camera == "auto":
+            # A long clip shows its camera on its middle PROPORTION_FRAMES frames (at its own
+            # rate, as the prior's probe): that pair, then the first solve of all frames free.
+            rows = np.arange((n - PROPORTION_FRAMES) // 2, (n - PROPORTION_FRAMES) // 2 + PROPORTION_FRAMES)
+            window = _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps,
+                                    contacts, options.feet)
+
+            def middle(opts, free):
+                return solve_clip(skeleton, warped_video.rotations[rows], feats[rows], points,
+                                  confidences[rows], start["theta"][rows], start["cams"][rows],
+                                  warped_video.root_positions[rows], window, 1.0 / features.fps, focal,
+                                  opts if free else _steady(opts))
+
+            camera_pair = (*_free_and_held(middle, first, options.num_threads), len(rows))
         clip = first_solve(first)
     focal = clip.focal_length
     prior_sigma = options.prior_sigma
@@ -839,21 +856,24 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                              * min(1.0, (PROPORTION_NOISE / sigma) ** 2))
             branches["feature_sigma"] = sigma
             again = True
-    if steady_first is not None:
+    if camera_pair is not None:
         # The steady camera's cost of fitting the clip: its objective without its own terms,
         # against the free camera's, in units of the measured feature sigma^2 (both solves
         # weigh every term with the first solve's yardstick, first.feature_sigma).
+        free_first, steady_first, m = camera_pair
         unit = branches.get("feature_sigma", first.feature_sigma)
         cost = steady_first.final_cost - steady_camera_cost(steady_first.cameras, 1.0 / features.fps,
                                                             _steady(first))
-        evidence = (cost - clip.final_cost) / unit ** 2
-        per_pair = evidence / max(len(features.times) - 1, 1)
+        evidence = (cost - free_first.final_cost) / unit ** 2
+        per_pair = evidence / max(m - 1, 1)
         steady = per_pair < STEADY_EVIDENCE
         branches["steady_camera"] = {"evidence": float(evidence), "per_frame_pair": float(per_pair),
                                      "steady": bool(steady)}
         if steady:
-            clip, clip_options = steady_first, _steady(clip_options)
-            focal = clip.focal_length
+            clip_options = _steady(clip_options)
+            if m == n:  # (a long clip's later solves start from its free first solve)
+                clip = steady_first
+                focal = clip.focal_length
     else:
         branches["steady_camera"] = {"evidence": None, "per_frame_pair": None,
                                      "steady": options.camera == "steady"}

@@ -336,6 +336,33 @@ def test_the_camera_is_held_steady_where_the_clip_shows_it(kick_pairing) -> None
         mr.ReconstructOptions(camera="tripod").validate()
 
 
+def test_a_long_clip_shows_its_camera_on_its_middle_frames(kick_pairing, monkeypatch) -> None:
+    # Beyond PROPORTION_FRAMES the steady camera is decided on the middle PROPORTION_FRAMES
+    # frames (the evidence per pair of them), then the whole clip is solved with the choice:
+    # its later solves start from the free first solve of every frame and hold the camera.
+    import sys
+
+    reconstruct_module = sys.modules["motionrecon.reconstruct"]
+    actor, reference, rk, vk = kick_pairing
+    monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", 24)
+    # (This kick's still camera sits near the default threshold on 24 frames: 0.29-0.36.)
+    monkeypatch.setattr(reconstruct_module, "STEADY_EVIDENCE", 0.6)
+    per_pair = {}
+    for pan, steady in ((0.0, True), (45.0, False)):
+        feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, pan=pan), fps=25.0,
+                                    start=2.25, end=3.45, noise_px=2.5, seed=2)
+        assert feats.num_frames > 24
+        r = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions())
+        got = r.branches["steady_camera"]
+        assert got["steady"] is steady, (pan, got)
+        assert got["evidence"] == pytest.approx(23 * got["per_frame_pair"])
+        per_pair[pan] = got["per_frame_pair"]
+        v = _view_axes(r.clip.cameras)
+        span = np.ptp(np.degrees(np.unwrap(np.arctan2(v[:, 0], v[:, 2]))))
+        assert (span < 3.0) if steady else (span > 30.0), (pan, span)
+    assert per_pair[45.0] > 4 * per_pair[0.0], per_pair
+
+
 def test_side_by_side_waits_for_the_other_thread_whatever_signal_lands() -> None:
     # A signal's exception in the caller (Ctrl-C) must not leave the other thread running in
     # the core while the interpreter unwinds or shuts down: that aborted the process.
