@@ -78,6 +78,26 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
     }
 
 
+def _camera_line(steady: dict) -> str:
+    """report.md's line on how the camera was allowed to turn (ReconstructOptions.camera)."""
+    rates = [f"{what} rate sigma {sigma:g} rad/s" for what, sigma in
+             (("heading", steady.get("heading_rate_sigma")), ("tilt", steady.get("tilt_rate_sigma")))
+             if sigma is not None]
+    if len(rates) == 2:
+        held = f"held steady ({', '.join(rates)})"
+    elif rates:
+        held = f"free to turn, its {rates[0]}"
+    else:
+        held = "free to pan and tilt"
+    if steady["evidence"] is None:
+        return f"The camera: {held}, as the options asked."
+    verdict = "below" if steady["steady"] else "not below"
+    decides = "the image" if steady["steady"] else "the reference"
+    return (f"The camera: {held}. Holding it steady changed the first whole-clip objective by "
+            f"{steady['per_frame_pair']:+.2f} feature sigma^2 per pair of video frames, {verdict} "
+            f"{STEADY_EVIDENCE:g}: {decides} decides how the body turns.")
+
+
 def _prior_evidence(branches: dict | None) -> dict | None:
     e = (branches or {}).get("prior_evidence")
     if e is None:
@@ -135,15 +155,7 @@ def _report_md(report: dict, result: Reconstruction) -> str:
                           f"tightened to {prior['prior_sigma']:.3f} rad."]
         steady = (report.get("clip_solve") or {}).get("steady_camera")
         if steady is not None:
-            how = ("held steady (it neither pans nor tilts)" if steady["steady"] else "free to pan and tilt")
-            if steady["evidence"] is None:
-                lines += ["", f"The camera: {how}, as asked."]
-            else:
-                cost = (f"{steady['per_frame_pair']:.2f} feature sigma^2 per pair of video frames, "
-                        + ("less than" if steady["steady"] else "at least") + f" {STEADY_EVIDENCE:g}")
-                decides = "the image" if steady["steady"] else "the reference"
-                lines += ["", f"The camera: {how}; holding it steady raised the whole-clip objective by "
-                              f"{cost}: {decides} decides how the body turns."]
+            lines += ["", _camera_line(steady)]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
     lines += ["", "Time per stage: "

@@ -179,7 +179,7 @@ class ReconstructOptions:
         the camera is held steady when that raises its objective (without the steady terms)
         by less than STEADY_EVIDENCE feature sigma^2 per pair of neighbouring video frames
         (``branches["steady_camera"]``; a clip longer than PROPORTION_FRAMES decides on its
-        middle PROPORTION_FRAMES frames).
+        middle PROPORTION_FRAMES frames). ``clip`` setting both rates leaves "auto" as "steady".
     profile: the reference's skeleton profile (motionrecon.profiles), for its names of the
         points the features' virtual points (MidHip, ...) are defined on; default: the shipped
         one the skeleton fits. (Its feet are ``feet``; profile.apply gives its DOF map.)
@@ -706,6 +706,10 @@ def _rough(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
     return rough
 
 
+def _finite_or_none(value: float) -> float | None:
+    return float(value) if math.isfinite(value) else None
+
+
 def _steady(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
     """``options`` for a camera that neither pans nor tilts: its heading and tilt rates at
     STEADY_HEADING_SIGMA / STEADY_TILT_SIGMA unless ``options`` sets them."""
@@ -769,10 +773,17 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     # does not need the last millimetre, the next solve starts from it.
     # (Without a prior there is nothing to refine the timewarp for.)
     rounds = options.retime.rounds if clip_options.prior_weight > 0 else 0
-    first = _rough(clip_options) if adapt or options.repair_faults or rounds else clip_options
+    rough_first = bool(adapt or options.repair_faults or rounds)
+    first = _rough(clip_options) if rough_first else clip_options
     clip_options.proportion_sigma = options.proportion_sigma
-    if options.camera == "steady":
-        clip_options, first = _steady(clip_options), _steady(first)
+    # camera="auto" has nothing to choose when the options set both steady terms themselves.
+    camera = options.camera
+    if camera == "auto" and math.isfinite(clip_options.camera_heading_rate_sigma) \
+            and math.isfinite(clip_options.camera_tilt_rate_sigma):
+        camera = "steady"
+    if camera == "steady":
+        clip_options = _steady(clip_options)
+        first = _rough(clip_options) if rough_first else clip_options
     # The proportions are unknowns of the solves after the first (they need the noise it
     # measures, and the final one decides on them): the first holds the reference's.
 
@@ -783,14 +794,14 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
 
     camera_pair = None  # (free, steady, video frames) of the first solve, for camera="auto"
     n = len(features.times)
-    if options.camera == "auto" and n <= PROPORTION_FRAMES:
+    if camera == "auto" and n <= PROPORTION_FRAMES:
         # Both ways side by side (one thread each where there are two): the camera free to pan
         # and tilt, and held steady; which one the clip shows is decided once the noise is known.
         clip, steady_first = _free_and_held(lambda opts, free: first_solve(opts if free else _steady(opts)),
                                             first, options.num_threads)
         camera_pair = (clip, steady_first, n)
     else:
-        if options.camera == "auto":
+        if camera == "auto":
             # A long clip shows its camera on its middle PROPORTION_FRAMES frames (at its own
             # rate, as the prior's probe): that pair, then the first solve of all frames free.
             rows = np.arange((n - PROPORTION_FRAMES) // 2, (n - PROPORTION_FRAMES) // 2 + PROPORTION_FRAMES)
@@ -862,9 +873,12 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         # weigh every term with the first solve's yardstick, first.feature_sigma).
         free_first, steady_first, m = camera_pair
         unit = branches.get("feature_sigma", first.feature_sigma)
-        cost = steady_first.final_cost - steady_camera_cost(steady_first.cameras, 1.0 / features.fps,
-                                                            _steady(first))
-        evidence = (cost - free_first.final_cost) / unit ** 2
+        # (Both without the heading and tilt rate terms: the free solve has those of the options,
+        # if they set one of them.)
+        dt = 1.0 / features.fps
+        cost = steady_first.final_cost - steady_camera_cost(steady_first.cameras, dt, _steady(first))
+        free_cost = free_first.final_cost - steady_camera_cost(free_first.cameras, dt, first)
+        evidence = (cost - free_cost) / unit ** 2
         per_pair = evidence / max(m - 1, 1)
         steady = per_pair < STEADY_EVIDENCE
         branches["steady_camera"] = {"evidence": float(evidence), "per_frame_pair": float(per_pair),
@@ -875,12 +889,15 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 clip = steady_first
                 focal = clip.focal_length
     else:
-        branches["steady_camera"] = {"evidence": None, "per_frame_pair": None,
-                                     "steady": options.camera == "steady"}
+        branches["steady_camera"] = {"evidence": None, "per_frame_pair": None, "steady": camera == "steady"}
+    # The rates the later solves hold the camera to (None: no term), for the report.
+    branches["steady_camera"].update(
+        {"heading_rate_sigma": _finite_or_none(clip_options.camera_heading_rate_sigma),
+         "tilt_rate_sigma": _finite_or_none(clip_options.camera_tilt_rate_sigma)})
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.
-    solves = max(rounds, int(again or first is not clip_options or bool(groups)))
+    solves = max(rounds, int(again or rough_first or bool(groups)))
     for i in range(solves):
         if i < rounds:
             # Coordinate descent on the clip's objective with the warp's shifts as unknowns: the

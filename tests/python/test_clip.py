@@ -317,10 +317,11 @@ def test_the_camera_is_held_steady_where_the_clip_shows_it(kick_pairing) -> None
     # steady, its heading then nearly constant; one that pans at 45 deg/s is left to pan.
     actor, reference, rk, vk = kick_pairing
 
-    def run(pan: float, camera: str = "auto"):
+    def run(pan: float, camera: str = "auto", threads: int = 2, clip=None):
         feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, pan=pan), fps=25.0,
                                     start=2.25, end=3.45, noise_px=2.5, seed=2)
-        r = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(camera=camera))
+        r = mr.reconstruct(reference, feats, rk, vk,
+                           mr.ReconstructOptions(camera=camera, num_threads=threads, clip=clip))
         v = _view_axes(r.clip.cameras)
         heading = np.degrees(np.unwrap(np.arctan2(v[:, 0], v[:, 2])))
         return r, float(heading.max() - heading.min())
@@ -332,6 +333,16 @@ def test_the_camera_is_held_steady_where_the_clip_shows_it(kick_pairing) -> None
     assert moving_span > 30.0  # it pans about 54 degrees over the 1.2 s
     _, free_span = run(0.0, "pans")
     assert still_span < 0.5 * free_span, (still_span, free_span)
+    # One thread solves the pair one after the other: the same choice and motion, bit for bit.
+    alone, _ = run(0.0, threads=1)
+    assert alone.branches["steady_camera"] == still.branches["steady_camera"]
+    np.testing.assert_array_equal(alone.motion.rotations, still.motion.rotations)
+    # Options that set both steady terms leave "auto" nothing to choose: held, no evidence.
+    both = mr.ClipSolverOptions()
+    both.camera_heading_rate_sigma = both.camera_tilt_rate_sigma = 0.5
+    given, _ = run(45.0, clip=both)
+    assert given.branches["steady_camera"]["evidence"] is None
+    assert given.branches["steady_camera"]["heading_rate_sigma"] == 0.5
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.camera"):
         mr.ReconstructOptions(camera="tripod").validate()
 
