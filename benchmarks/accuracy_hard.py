@@ -54,7 +54,11 @@ CONDITIONS = {"hard": HARD,
               "60 pitched, 25 Hz, 2.5 px, f = 8, other subject": Condition(
                   view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0, focal_length=8.0,
                   other_subject=True),
-              "hard, other subject": replace(HARD, other_subject=True)}
+              "hard, other subject": replace(HARD, other_subject=True),
+              # A camera that pans while it follows (a hand-held or broadcast camera): the
+              # steady camera's automatic choice must let it pan (docs/reconstruct.md).
+              "60 pitched, 25 Hz, 2.5 px, panning 30 deg/s": Condition(
+                  view="60 pitched", noise_px=2.5, occlusion=0.15, fps=25.0, pan=30.0)}
 
 
 def pairings(quick: bool) -> list[tuple]:

@@ -50,10 +50,12 @@ class Condition:
     # The target performed by another person: its rotations on the other shipped subject's
     # skeleton (OTHER_SUBJECT), its root path scaled by their hip heights.
     other_subject: bool = False
+    pan: float = 0.0  # degrees per second the camera turns about the vertical (TrackingCamera.pan)
 
     def camera(self) -> TrackingCamera:
         az, el, dist = VIEWS[self.view]
-        return TrackingCamera(azimuth=az, elevation=el, distance=dist, focal_length=self.focal_length)
+        return TrackingCamera(azimuth=az, elevation=el, distance=dist, focal_length=self.focal_length,
+                              pan=self.pan)
 
 
 #: The harder protocol's condition (the headline): a tracking camera 60 degrees from the front and
