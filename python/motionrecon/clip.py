@@ -24,6 +24,7 @@ import numpy as np
 
 from . import _core
 from ._core import ClipSolverOptions
+from .physics import camera_view_directions
 from .solver import FrameSolution, solve_frames, solved_rotations
 
 __all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose_branches", "find_faults",
@@ -287,8 +288,9 @@ def steady_camera_cost(cameras: np.ndarray, frame_time: float, options: ClipSolv
     cameras = np.asarray(cameras, dtype=float)
     if len(cameras) < 2:
         return 0.0
-    # R^T e_z (the camera's z axis in the world) is the third row of R = exp(r).
-    axis = _z_axes(cameras[:, :3])
+    # The viewing direction -R^T e_z: the sine of the heading's change and the change of the
+    # pitch's sine, squared, are those of R^T e_z.
+    axis = camera_view_directions(cameras[:, :3])
     cost = 0.0
     if math.isfinite(options.camera_heading_rate_sigma):
         horizontal = axis[:, [0, 2]]
@@ -301,14 +303,6 @@ def steady_camera_cost(cameras: np.ndarray, frame_time: float, options: ClipSolv
         scale = options.feature_sigma / (options.camera_tilt_rate_sigma * frame_time)
         cost += 0.5 * float(np.sum((scale * np.diff(axis[:, 1])) ** 2))
     return cost
-
-
-def _z_axes(rotation_vectors: np.ndarray) -> np.ndarray:
-    """(F, 3) R^T e_z for R = exp(r), each row of ``rotation_vectors`` (F, 3)."""
-    q = np.asarray(_core.quat_exp(rotation_vectors), dtype=float).reshape(-1, 4)  # (w, x, y, z)
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    # The third row of the rotation matrix of (w, x, y, z).
-    return np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], axis=1)
 
 
 def predicted_features(skeleton: _core.Skeleton, reference_rotations: np.ndarray, points: Sequence[int],

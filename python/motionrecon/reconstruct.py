@@ -787,34 +787,29 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     # The proportions are unknowns of the solves after the first (they need the noise it
     # measures, and the final one decides on them): the first holds the reference's.
 
-    def first_solve(opts):
-        return solve_clip(skeleton, warped_video.rotations, feats, points, confidences, start["theta"],
-                          start["cams"], warped_video.root_positions, clip_contacts, 1.0 / features.fps,
-                          focal, opts)
+    def first_solve(opts, rows=slice(None), cts=clip_contacts):
+        return solve_clip(skeleton, warped_video.rotations[rows], feats[rows], points, confidences[rows],
+                          start["theta"][rows], start["cams"][rows], warped_video.root_positions[rows], cts,
+                          1.0 / features.fps, focal, opts)
 
     camera_pair = None  # (free, steady, video frames) of the first solve, for camera="auto"
     n = len(features.times)
-    if camera == "auto" and n <= PROPORTION_FRAMES:
+    if camera == "auto":
         # Both ways side by side (one thread each where there are two): the camera free to pan
         # and tilt, and held steady; which one the clip shows is decided once the noise is known.
-        clip, steady_first = _free_and_held(lambda opts, free: first_solve(opts if free else _steady(opts)),
-                                            first, options.num_threads)
-        camera_pair = (clip, steady_first, n)
-    else:
-        if camera == "auto":
-            # A long clip shows its camera on its middle PROPORTION_FRAMES frames (at its own
-            # rate, as the prior's probe): that pair, then the first solve of all frames free.
+        # A long clip shows its camera on its middle PROPORTION_FRAMES frames (at its own rate,
+        # as the prior's probe): that pair, then the first solve of all frames free.
+        rows, cts = slice(None), clip_contacts
+        if n > PROPORTION_FRAMES:
             rows = np.arange((n - PROPORTION_FRAMES) // 2, (n - PROPORTION_FRAMES) // 2 + PROPORTION_FRAMES)
-            window = _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps,
-                                    contacts, options.feet)
-
-            def middle(opts, free):
-                return solve_clip(skeleton, warped_video.rotations[rows], feats[rows], points,
-                                  confidences[rows], start["theta"][rows], start["cams"][rows],
-                                  warped_video.root_positions[rows], window, 1.0 / features.fps, focal,
-                                  opts if free else _steady(opts))
-
-            camera_pair = (*_free_and_held(middle, first, options.num_threads), len(rows))
+            cts = _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps, contacts,
+                                 options.feet)
+        free_first, steady_first = _free_and_held(
+            lambda opts, free: first_solve(opts if free else _steady(opts), rows, cts), first,
+            options.num_threads)
+        camera_pair = (free_first, steady_first, min(n, PROPORTION_FRAMES))
+        clip = free_first if n <= PROPORTION_FRAMES else first_solve(first)
+    else:
         clip = first_solve(first)
     focal = clip.focal_length
     prior_sigma = options.prior_sigma

@@ -270,11 +270,10 @@ def test_a_steady_tilt_holds_the_cameras_pitch(kick_pairing) -> None:
 
 
 def _view_axes(cams: np.ndarray) -> np.ndarray:
-    """(F, 3) each camera's z axis in the world, R^T e_z."""
-    from motionrecon import _core
+    """(F, 3) each camera's z axis in the world, R^T e_z (minus its viewing direction)."""
+    from motionrecon.physics import camera_view_directions
 
-    q = _core.quat_exp(np.ascontiguousarray(cams[:, :3]))
-    return _core.quat_rotate(q * [1.0, -1.0, -1.0, -1.0], np.tile([0.0, 0.0, 1.0], (len(q), 1)))
+    return -camera_view_directions(cams[:, :3])
 
 
 def test_the_steady_camera_terms_cost_what_the_solver_counts(kick_pairing) -> None:
