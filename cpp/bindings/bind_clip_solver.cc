@@ -81,7 +81,7 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
          const py::object& cameras, const py::object& root_positions,
          const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time,
          double focal_length, const ClipSolverOptions& options, const std::vector<int>& offset_groups,
-         const std::vector<double>& log_scales) {
+         const std::vector<double>& log_scales, const py::object& prior_scales) {
         if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
@@ -118,6 +118,11 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
           p.contacts.push_back({point, first, last, height});
         p.offset_groups = offset_groups;
         p.log_scales = log_scales;
+        if (!prior_scales.is_none()) {
+          Array ps =
+              AsArray(prior_scales, "prior_scales", {nf, nj}, "factors on the prior per frame and joint");
+          p.prior_scales.assign(ps.data(), ps.data() + ps.size());
+        }
         ClipResult r;
         {
           py::gil_scoped_release release;
@@ -155,9 +160,11 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       py::arg("points"), py::arg("theta"), py::arg("cameras"), py::arg("root_positions"), py::arg("contacts"),
       py::arg("frame_time"), py::arg("focal_length"), py::arg("options"),
       py::arg("offset_groups") = std::vector<int>(), py::arg("log_scales") = std::vector<double>(),
+      py::arg("prior_scales") = py::none(),
       "Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, "
       "height). offset_groups: per skeleton point its offset's group of the estimated proportions (-1: "
-      "none; empty: proportions held), log_scales: where they start.");
+      "none; empty: proportions held), log_scales: where they start. prior_scales: (frames, joints) "
+      "factors on the prior's weight (None: 1).");
 }
 
 }  // namespace motionrecon::bindings

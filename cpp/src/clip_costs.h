@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "cost_functions.h"
+#include "motionrecon/clip_solver.h"
 #include "motionrecon/rotation.h"
 
 namespace motionrecon {
@@ -179,5 +180,11 @@ class AnchorHeightCost : public ceres::SizedCostFunction<1, 3> {
   double height_;
   double scale_;
 };
+
+// The factor on omega for joint j in frame f (ClipProblem.prior_scales; 1 when empty).
+inline double PriorScale(const ClipProblem& problem, int f, int j) {
+  if (problem.prior_scales.empty()) return 1.0;
+  return problem.prior_scales[static_cast<size_t>(f) * problem.skeleton->num_joints() + j];
+}
 
 }  // namespace motionrecon

@@ -30,7 +30,10 @@ ClipLmSolver::ClipLmSolver(const ClipSolverOptions& o, const ClipProblem& p) : o
   threads_ = ResolveThreads(o.num_threads);
   const DofMap& dm = skel_->dof_map();
   for (int j = 0; j < nj_; ++j) {
-    if (dm.joint_dofs(j) > 0) blocks_.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+    if (dm.joint_dofs(j) > 0) {
+      blocks_.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+      block_joints_.push_back(j);
+    }
   }
   // The DOF above a point, ascending.
   auto dofs_above = [&](int point) {

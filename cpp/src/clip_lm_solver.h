@@ -137,6 +137,7 @@ class ClipLmSolver {
   bool root_free_ = false;  // some contact spans two frames or more
   SkeletonPtr skel_;
   std::vector<std::pair<int, int>> blocks_;
+  std::vector<int> block_joints_;          // the joint of each block
   std::vector<std::vector<int>> columns_;  // per feature point: the unknowns of a frame it moves with
   std::vector<std::vector<Contact>> contacts_;
   std::vector<std::vector<int>> contact_dofs_;  // per contact: the DOF above its point, ascending

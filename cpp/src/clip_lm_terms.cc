@@ -134,20 +134,21 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       }
     }
   }
-  // The prior, per joint (Huber beyond prior_robust_angle).
-  const double sw = std::sqrt(o_.prior_weight);
-  for (const auto& [off, n] : blocks_) {
+  // The prior, per joint (Huber beyond prior_robust_angle), omega scaled per frame and joint.
+  for (size_t b = 0; b < blocks_.size(); ++b) {
+    const auto [off, n] = blocks_[b];
+    const double w = o_.prior_weight * PriorScale(p_, f, block_joints_[b]);
     double s = 0.0;
     for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k];
-    s *= o_.prior_weight;
+    s *= w;
     double rho, d1;
-    Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone, sw * o_.prior_robust_angle,
-         1.0, s, &rho, &d1);
+    Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone,
+         std::sqrt(w) * o_.prior_robust_angle, 1.0, s, &rho, &d1);
     cost += 0.5 * rho;
     if (!step) continue;
     for (int k = 0; k < n; ++k) {
-      H(Packed(off + k), Packed(off + k)) += d1 * o_.prior_weight;
-      step->g(off + k) += d1 * o_.prior_weight * t[off + k];
+      H(Packed(off + k), Packed(off + k)) += d1 * w;
+      step->g(off + k) += d1 * w * t[off + k];
     }
   }
   // Contacts.

@@ -150,6 +150,20 @@ std::string ClipProblem::Validate() const {
   } else if (!log_scales.empty()) {
     return "ClipProblem.log_scales: given without offset_groups";
   }
+  if (!prior_scales.empty()) {
+    const size_t want = static_cast<size_t>(num_frames) * static_cast<size_t>(skeleton->num_joints());
+    if (prior_scales.size() != want) {
+      return "ClipProblem.prior_scales: expected frames x joints = " + std::to_string(num_frames) + " x " +
+             std::to_string(skeleton->num_joints()) + " values (empty: 1 everywhere), got " +
+             std::to_string(prior_scales.size());
+    }
+    for (size_t i = 0; i < prior_scales.size(); ++i) {
+      if (!(prior_scales[i] >= 0.0) || !std::isfinite(prior_scales[i])) {
+        return "ClipProblem.prior_scales[frame " + std::to_string(i / skeleton->num_joints()) + ", joint " +
+               std::to_string(i % skeleton->num_joints()) + "]: must be a finite factor >= 0";
+      }
+    }
+  }
   return "";
 }
 
@@ -227,8 +241,12 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
   // Theta in one block per joint that carries DOF (clip_costs.h: JointBlocks).
   const DofMap& dm = solver_skeleton->dof_map();
   std::vector<std::pair<int, int>> joint_blocks;  // (offset, size)
+  std::vector<int> block_joint;                   // the joint of each
   for (int j = 0; j < nj; ++j) {
-    if (dm.joint_dofs(j) > 0) joint_blocks.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+    if (dm.joint_dofs(j) > 0) {
+      joint_blocks.push_back({dm.joint_offset(j), dm.joint_dofs(j)});
+      block_joint.push_back(j);
+    }
   }
   double* theta = out.theta.data();
   auto th = [&](int f) { return theta + static_cast<size_t>(f) * nd; };
@@ -294,12 +312,14 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
       feature_costs[f].push_back({cost, params});
     }
     if (options.prior_weight > 0.0) {
-      for (const auto& [o, n] : joint_blocks) {
+      for (size_t b = 0; b < joint_blocks.size(); ++b) {
+        const auto [o, n] = joint_blocks[b];
+        const double w = options.prior_weight * PriorScale(problem, f, block_joint[b]);
+        if (w <= 0.0) continue;
         ceres::LossFunction* robust = nullptr;
-        if (options.prior_robust_angle > 0.0) {
-          robust = new ceres::HuberLoss(std::sqrt(options.prior_weight) * options.prior_robust_angle);
-        }
-        pr.AddResidualBlock(new PriorCost(n, options.prior_weight), robust, th(f) + o);
+        if (options.prior_robust_angle > 0.0)
+          robust = new ceres::HuberLoss(std::sqrt(w) * options.prior_robust_angle);
+        pr.AddResidualBlock(new PriorCost(n, w), robust, th(f) + o);
       }
     }
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);

@@ -28,7 +28,8 @@ from .physics import camera_view_directions
 from .solver import FrameSolution, solve_frames, solved_rotations
 
 __all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose_branches", "find_faults",
-           "gauge_free_orientations", "predicted_features", "solve_clip", "steady_camera_cost"]
+           "gauge_free_orientations", "predicted_features", "solve_clip", "steady_camera_cost",
+           "timing_prior_scales"]
 
 #: Left/right point pairs whose features a detector confuses (legs: where feet cross).
 LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),
@@ -262,21 +263,46 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                points: Sequence[int], confidences: np.ndarray, theta: np.ndarray, cameras: np.ndarray,
                root_positions: np.ndarray, contacts: Sequence[ClipContact], frame_time: float,
                focal_length: float, options: ClipSolverOptions | None = None,
-               offset_groups: Sequence[int] = (), log_scales: Sequence[float] = ()) -> ClipSolution:
+               offset_groups: Sequence[int] = (), log_scales: Sequence[float] = (),
+               prior_scales: np.ndarray | None = None) -> ClipSolution:
     """All video frames together (C++ ``SolveClip``): see docs/reconstruct.md for the terms.
     With ``offset_groups`` (motionrecon.proportions) the actor's proportions are unknowns too,
-    started at ``log_scales`` (empty: the skeleton's)."""
+    started at ``log_scales`` (empty: the skeleton's). ``prior_scales`` (F, J): factors on the
+    prior's weight per frame and joint (None: 1)."""
     opts = ClipSolverOptions() if options is None else options
     raw = _core.solve_clip(skeleton, reference_rotations, features, confidences, list(points), theta, cameras,
                            root_positions, [(c.point, c.first, c.last, c.height) for c in contacts],
                            frame_time, focal_length, opts, list(offset_groups),
-                           [float(v) for v in log_scales])
+                           [float(v) for v in log_scales], prior_scales)
     return ClipSolution(theta=raw["theta"], cameras=raw["cameras"], root_positions=raw["root_positions"],
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"],
                         iterations=raw["iterations"], converged=raw["converged"], seconds=raw["seconds"],
                         report=raw["report"], focal_length=raw["focal_length"],
                         log_scales=np.asarray(raw["log_scales"], dtype=float))
+
+
+def timing_prior_scales(reference_rotations: np.ndarray, frame_time: float, timing: float,
+                        prior_sigma: float) -> np.ndarray:
+    """(F, J) factors on the prior's weight (``solve_clip``'s ``prior_scales``) for a reference
+    whose timing is sure to ``timing`` seconds: a joint turning at omega rad/s is, for that,
+    omega * timing further from the actor's pose, so its prior's variance is prior_sigma^2 +
+    (omega timing)^2 and its weight's factor prior_sigma^2 / that. omega is each joint's local
+    rotation's speed by central differences between video frames (one-sided at the ends)."""
+    q = np.asarray(reference_rotations, dtype=float)
+    f = q.shape[0]
+    if f < 2 or timing <= 0:
+        return np.ones(q.shape[:2])
+
+    def angle(a, b):
+        return 2.0 * np.arccos(np.clip(np.abs(np.sum(a * b, axis=-1)), 0.0, 1.0))
+
+    turn = np.empty(q.shape[:2])
+    turn[1:-1] = 0.5 * angle(q[2:], q[:-2])
+    turn[0] = angle(q[1], q[0])
+    turn[-1] = angle(q[-1], q[-2])
+    spread = turn / frame_time * timing / prior_sigma
+    return 1.0 / (1.0 + spread ** 2)
 
 
 def steady_camera_cost(cameras: np.ndarray, frame_time: float, options: ClipSolverOptions) -> float:

@@ -73,6 +73,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
             "proportion_evidence": (result.branches or {}).get("proportion_evidence"),
             "prior_evidence": _prior_evidence(result.branches),
             "steady_camera": (result.branches or {}).get("steady_camera"),
+            "prior_timing": (result.branches or {}).get("prior_timing"),
             "report": result.clip.report},
         "physics": None if result.physics is None else result.physics.as_dict(),
     }

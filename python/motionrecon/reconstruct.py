@@ -31,6 +31,7 @@ from .clip import (
     solve_clip,
     steady_camera_cost,
     swap_legs,
+    timing_prior_scales,
 )
 from .errors import InvalidArgumentError
 from .features import Features
@@ -78,6 +79,11 @@ STEADY_TILT_SIGMA = 0.1
 #: more, panning or not). Chosen on the harder suite's pairings at 0, 20 and 45 deg/s of pan
 #: (docs/reconstruct.md).
 STEADY_EVIDENCE = 0.3
+#: Normalised image units: the measured feature noise below which the prior makes room for the
+#: reference's timing (``prior_timing``) in full, and above which not at all (linear between):
+#: about 3 and 5 px at 1080p. Where the features are noisy (a detector's errors are correlated in
+#: time and offset per point) a looser prior fits the noise instead (docs/reconstruct.md).
+PRIOR_TIMING_NOISE = (0.003, 0.005)
 #: The loosest proportions' prior (log scale): looser, the overall size (which the camera's
 #: distance trades for) drifts.
 MAX_PROPORTION_SIGMA = 0.2
@@ -131,6 +137,11 @@ class ReconstructOptions:
         the actor's motion, and the corrections would mostly fit noise) the later solves use
         prior_sigma * sqrt(tau / PRIOR_TAU) (at least PRIOR_TIGHTEST * prior_sigma); never
         looser. ``branches["prior_evidence"]`` holds tau, gamma and the prior_sigma used.
+    prior_timing: seconds; how sure the timewarped reference's timing is. A joint the reference
+        turns fast is that much less sure (clip.timing_prior_scales: its prior's variance is
+        prior_sigma^2 + (speed * prior_timing)^2), for the solves after the first, in full where
+        the measured feature noise is below PRIOR_TIMING_NOISE[0], not at all above [1]
+        (``branches["prior_timing"]``); 0: every joint's prior is prior_sigma at all times.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
@@ -207,6 +218,7 @@ class ReconstructOptions:
     prior_robust_angle: float = 0.1
     adapt_to_noise: bool = True
     prior_from_clip: bool = True
+    prior_timing: float = 0.04
     check_coverage: bool = True
     warp_ends: str = "pace"
     clip_focal: bool = True
@@ -251,6 +263,9 @@ class ReconstructOptions:
             raise bad("warp_ends", f"must be 'pace' or 'scale', got {self.warp_ends!r}")
         if not (self.clip_max_fps > 0):
             raise bad("clip_max_fps", f"must be > 0 frames per second, got {self.clip_max_fps}")
+        if not (self.prior_timing >= 0 and math.isfinite(self.prior_timing)):
+            raise bad("prior_timing",
+                      f"must be a finite time >= 0 in seconds (0: off), got {self.prior_timing}")
         if not (self.prior_robust_angle >= 0 and math.isfinite(self.prior_robust_angle)):
             raise bad("prior_robust_angle",
                       f"must be a finite angle >= 0 (0: quadratic), got {self.prior_robust_angle}")
@@ -889,6 +904,12 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     branches["steady_camera"].update(
         {"heading_rate_sigma": _finite_or_none(clip_options.camera_heading_rate_sigma),
          "tilt_rate_sigma": _finite_or_none(clip_options.camera_tilt_rate_sigma)})
+    # The reference's timing in the later solves' prior, as far as the measured noise allows.
+    low, high = PRIOR_TIMING_NOISE
+    timing = options.prior_timing * min(1.0, max(0.0, (high - clip_options.feature_sigma) / (high - low)))
+    if clip_options.prior_weight <= 0:
+        timing = 0.0
+    branches["prior_timing"] = {"timing_s": timing, "feature_sigma": clip_options.feature_sigma}
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.
@@ -911,10 +932,12 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         def solve(opts, proportions, frames=every, on=skeleton, start=start, ref_rotations=ref_rotations,
                   theta=theta, focal=focal):
             rows, dt, cts = frames
+            scales = (timing_prior_scales(ref_rotations[rows], dt, timing, options.prior_sigma)
+                      if timing > 0 else None)
             return solve_clip(on, ref_rotations[rows], mended[rows], points, conf[rows], theta[rows],
                               start.cameras[rows], start.root_positions[rows], cts, dt, focal, opts,
                               groups if proportions else [],
-                              np.clip(start.log_scales, -1.0, 1.0) if proportions else ())
+                              np.clip(start.log_scales, -1.0, 1.0) if proportions else (), scales)
 
         if final and groups:
             # The proportions are kept only when they explain the clip clearly better than the

@@ -484,6 +484,41 @@ TEST_F(ClipSolverTest, StructuredBackendReachesCeresMinimum) {
     EXPECT_NEAR(a.root_positions[i], b.root_positions[i], 1e-3);
 }
 
+TEST_F(ClipSolverTest, PriorScalesPerFrameAndJointInBothBackends) {
+  // ClipProblem.prior_scales: uneven factors (0 for one joint in one frame) reach the same
+  // minimum in both backends, with the robust prior; 2 everywhere is the prior weight doubled.
+  ClipProblem p = WalkProblem(*clip_, solver_, Points(), 12);
+  p.contacts.push_back({solver_->PointIndex("RightToeBase"), 3, 8, 0.04});
+  const int nj = solver_->num_joints();
+  p.prior_scales.resize(static_cast<size_t>(p.num_frames) * nj);
+  for (size_t i = 0; i < p.prior_scales.size(); ++i)
+    p.prior_scales[i] = 0.2 + 0.15 * static_cast<double>(i % 11);
+  p.prior_scales[5 * nj + solver_->JointIndex("LeftLeg")] = 0.0;
+  ClipSolverOptions o;
+  o.prior_weight = 2e-3;
+  o.prior_robust_angle = 0.1;
+  const auto [a, b] = BothBackendsToTheMinimum(p, o);
+  EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
+  for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
+  // The scales change the minimum: without them the solve ends elsewhere.
+  ClipProblem plain = p;
+  plain.prior_scales.clear();
+  const ClipResult c = SolveClip(o, plain);
+  double moved = 0.0;
+  for (size_t i = 0; i < a.theta.size(); ++i) moved = std::max(moved, std::abs(a.theta[i] - c.theta[i]));
+  EXPECT_GT(moved, 2e-4);
+  // Uniform 2 is prior_weight x 2 (the Huber's angle stays an angle).
+  p.prior_scales.assign(p.prior_scales.size(), 2.0);
+  ClipSolverOptions doubled = o;
+  doubled.prior_weight = 2.0 * o.prior_weight;
+  for (ClipBackend backend : {ClipBackend::kStructured, ClipBackend::kCeres}) {
+    o.backend = doubled.backend = backend;
+    const ClipResult x = SolveClip(o, p), y = SolveClip(doubled, plain);
+    EXPECT_NEAR(x.initial_cost, y.initial_cost, 1e-12 * y.initial_cost);
+    EXPECT_NEAR(x.final_cost, y.final_cost, 1e-9 * y.final_cost);
+  }
+}
+
 TEST_F(ClipSolverTest, EstimatesTheFocalLengthAsCeresDoes) {
   // Features seen at f = 2, the solve started at f = 1.2 with the focal length free: both
   // backends end at the same minimum and near the true focal length; held fixed at 1.2, the
@@ -606,6 +641,14 @@ TEST_F(ClipSolverTest, InvalidProportionsAreNamed) {
   q.offset_groups.assign(solver_->num_points(), -1);
   q.log_scales.clear();
   expect_message(q, o, "no offset is in a group");
+  ClipProblem ps = p;
+  ps.prior_scales = {1.0, 2.0};
+  expect_message(ps, o, "ClipProblem.prior_scales: expected frames x joints = 4 x ");
+  ps.prior_scales.assign(static_cast<size_t>(4 * solver_->num_joints()), 1.0);
+  ps.prior_scales[solver_->num_joints() + 2] = -1.0;
+  expect_message(ps, o, "ClipProblem.prior_scales[frame 1, joint 2]");
+  ps.prior_scales[solver_->num_joints() + 2] = std::nan("");
+  expect_message(ps, o, "ClipProblem.prior_scales[frame 1, joint 2]");
   ClipSolverOptions bad = o;
   bad.proportion_sigma = 0.0;
   expect_message(p, bad, "ClipSolverOptions.proportion_sigma");

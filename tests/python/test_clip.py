@@ -460,6 +460,58 @@ def test_the_prior_tightens_where_the_reference_is_nearly_the_actors_motion(near
     np.testing.assert_array_equal(r_other.motion.rotations, off_other.motion.rotations)
 
 
+def test_timing_prior_scales_follow_each_joints_speed() -> None:
+    from motionrecon.clip import timing_prior_scales
+
+    # Joint 1 turns about x at 2 rad/s, joint 0 stands still, at 25 Hz.
+    dt, speed = 0.04, 2.0
+    angle = speed * dt * np.arange(6)
+    q = np.zeros((6, 2, 4))
+    q[:, 0, 0] = 1.0
+    q[:, 1, 0], q[:, 1, 1] = np.cos(angle / 2), np.sin(angle / 2)
+    scales = timing_prior_scales(q, dt, 0.04, 0.087)
+    np.testing.assert_allclose(scales[:, 0], 1.0)
+    np.testing.assert_allclose(scales[:, 1], 1.0 / (1.0 + (speed * 0.04 / 0.087) ** 2), rtol=1e-9)
+    # Faster is less sure; no timing, or one frame, is 1 everywhere.
+    assert np.all(timing_prior_scales(np.concatenate([q[::2], q[::2]])[:6], dt, 0.04, 0.087)[1:2, 1]
+                  < scales[1:2, 1])
+    np.testing.assert_array_equal(timing_prior_scales(q, dt, 0.0, 0.087), 1.0)
+    np.testing.assert_array_equal(timing_prior_scales(q[:1], dt, 0.04, 0.087), 1.0)
+
+
+def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_clean(
+        near_copy_and_other, tmp_path) -> None:
+    from motionrecon.reconstruct import PRIOR_TIMING_NOISE
+
+    _, other = near_copy_and_other
+    run = lambda x, **kw: mr.reconstruct(x.reference, x.features, x.reference_keytimes,  # noqa: E731
+                                         x.video_keytimes, mr.ReconstructOptions(**kw))
+    r, off = run(other), run(other, prior_timing=0.0)
+    timing = r.branches["prior_timing"]
+    assert timing["feature_sigma"] < PRIOR_TIMING_NOISE[1] and 0.0 < timing["timing_s"] <= 0.04, timing
+    assert off.branches["prior_timing"]["timing_s"] == 0.0
+    # The kick's fast leg: closer to the truth with room for the timing (2.5 px, measured
+    # 18.3 -> 17.2 mm).
+    assert _mpjpe(other, r) < _mpjpe(other, off) - 0.3
+    from motionrecon.outputs import write_outputs
+
+    write_outputs(r, other.features, tmp_path, {"test": True}, figures=False)
+    import json
+
+    saved = json.loads((tmp_path / "report.json").read_text())["clip_solve"]["prior_timing"]
+    assert saved["timing_s"] == pytest.approx(timing["timing_s"])
+    # Under a detector's errors the measured noise is above the band: nothing changes.
+    from motionrecon.accuracy import pairing_inputs
+
+    hard = pairing_inputs(DATA, "cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "impact", 0, 0, HARD)
+    noisy = run(hard)
+    assert noisy.branches["prior_timing"]["feature_sigma"] > PRIOR_TIMING_NOISE[1]
+    assert noisy.branches["prior_timing"]["timing_s"] == 0.0
+    np.testing.assert_array_equal(noisy.motion.rotations, run(hard, prior_timing=0.0).motion.rotations)
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_timing"):
+        mr.ReconstructOptions(prior_timing=-0.01).validate()
+
+
 def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) -> None:
     # gamma (the corrections' parameters the features determine) falls as the prior stiffens,
     # and never exceeds the present coordinates; the estimate is repeatable (a seeded probe).

@@ -151,6 +151,9 @@ struct ClipProblem {
   // skeleton's proportions are held. G = the largest group + 1 (at most 64 groups).
   std::vector<int> offset_groups;
   std::vector<double> log_scales;  // G, where they start (empty: 0, the skeleton as given)
+  // F x J factors on omega, per frame and joint (a joint without DOF has none to scale); empty:
+  // 1 everywhere. E.g. a prior looser where the reference moves fast (its timing is least sure).
+  std::vector<double> prior_scales;
   std::string Validate() const;
 };
 
