@@ -81,7 +81,8 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
          const py::object& cameras, const py::object& root_positions,
          const std::vector<std::tuple<int, int, int, double>>& contacts, double frame_time,
          double focal_length, const ClipSolverOptions& options, const std::vector<int>& offset_groups,
-         const std::vector<double>& log_scales, const py::object& prior_scales) {
+         const std::vector<double>& log_scales, const py::object& prior_scales,
+         const py::object& prior_spread) {
         if (!skeleton) throw InvalidArgument("skeleton must not be None");
         const py::ssize_t nj = skeleton->num_joints();
         const py::ssize_t np = static_cast<py::ssize_t>(points.size());
@@ -123,6 +124,10 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
               AsArray(prior_scales, "prior_scales", {nf, nj}, "factors on the prior per frame and joint");
           p.prior_scales.assign(ps.data(), ps.data() + ps.size());
         }
+        if (!prior_spread.is_none()) {
+          Array e = AsArray(prior_spread, "prior_spread", {nf, nd}, "the reference timing's spread per DOF");
+          p.prior_spread.assign(e.data(), e.data() + e.size());
+        }
         ClipResult r;
         {
           py::gil_scoped_release release;
@@ -160,11 +165,12 @@ physical scales of the temporal and contact terms. Keyword arguments set fields 
       py::arg("points"), py::arg("theta"), py::arg("cameras"), py::arg("root_positions"), py::arg("contacts"),
       py::arg("frame_time"), py::arg("focal_length"), py::arg("options"),
       py::arg("offset_groups") = std::vector<int>(), py::arg("log_scales") = std::vector<double>(),
-      py::arg("prior_scales") = py::none(),
+      py::arg("prior_scales") = py::none(), py::arg("prior_spread") = py::none(),
       "Low-level entry of motionrecon.clip.solve_clip (use that). contacts: (point, first frame, last frame, "
       "height). offset_groups: per skeleton point its offset's group of the estimated proportions (-1: "
       "none; empty: proportions held), log_scales: where they start. prior_scales: (frames, joints) "
-      "factors on the prior's weight (None: 1).");
+      "factors on the prior's weight (None: 1). prior_spread: (frames, solver DOF) the reference "
+      "timing's spread of each joint's pose in prior sigmas (None: none).");
 }
 
 }  // namespace motionrecon::bindings

@@ -368,4 +368,43 @@ bool AnchorHeightCost::Evaluate(double const* const* parameters, double* residua
   return true;
 }
 
+SpreadPriorCost::SpreadPriorCost(int n, double omega, const double* spread) : sqrt_omega_(std::sqrt(omega)) {
+  if (n < 1 || n > 3) throw InvalidArgument("SpreadPriorCost: a joint block has 1 to 3 DOF");
+  set_num_residuals(n);
+  mutable_parameter_block_sizes()->push_back(n);
+  double ee = 0.0;
+  for (int k = 0; k < n; ++k) ee += spread[k] * spread[k];
+  if (ee > 0.0) {
+    const double norm = std::sqrt(ee);
+    for (int k = 0; k < n; ++k) u_[k] = spread[k] / norm;
+    a_ = 1.0 - 1.0 / std::sqrt(1.0 + ee);
+  }
+}
+
+bool SpreadPriorCost::Evaluate(double const* const* parameters, double* residuals, double** jacobians) const {
+  const int n = num_residuals();
+  const double* t = parameters[0];
+  double ut = 0.0;
+  for (int k = 0; k < n; ++k) ut += u_[k] * t[k];
+  for (int k = 0; k < n; ++k) residuals[k] = sqrt_omega_ * (t[k] - a_ * ut * u_[k]);
+  if (jacobians && jacobians[0]) {
+    for (int r = 0; r < n; ++r) {
+      for (int k = 0; k < n; ++k)
+        jacobians[0][r * n + k] = sqrt_omega_ * ((r == k ? 1.0 : 0.0) - a_ * u_[r] * u_[k]);
+    }
+  }
+  return true;
+}
+
+double SpreadPriorCost::Precision(const double* e, int n, const double* theta, double* out) {
+  double ee = 0.0, et = 0.0;
+  for (int k = 0; k < n; ++k) ee += e[k] * e[k], et += e[k] * theta[k];
+  double s = 0.0;
+  for (int k = 0; k < n; ++k) {
+    out[k] = theta[k] - e[k] * et / (1.0 + ee);
+    s += theta[k] * out[k];
+  }
+  return s;
+}
+
 }  // namespace motionrecon

@@ -181,6 +181,29 @@ class AnchorHeightCost : public ceres::SizedCostFunction<1, 3> {
   double scale_;
 };
 
+// eq. 5's prior on one joint's block theta (n <= 3 values) whose reference timing spreads it by
+// e (ClipProblem.prior_spread): residual = sqrt(omega) (theta - a (u . theta) u), u = e / |e|,
+// a = 1 - 1 / sqrt(1 + |e|^2), so |residual|^2 = omega theta^T (I + e e^T)^-1 theta.
+class SpreadPriorCost : public ceres::CostFunction {
+ public:
+  SpreadPriorCost(int n, double omega, const double* spread);
+  bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
+  // (I + e e^T)^-1 theta into out (n values); returns theta . out.
+  static double Precision(const double* e, int n, const double* theta, double* out);
+
+ private:
+  double sqrt_omega_;
+  double u_[3] = {0.0, 0.0, 0.0};
+  double a_ = 0.0;
+};
+
+// Frame f's spread for the block at DOF offset o (ClipProblem.prior_spread), or nullptr for none.
+inline const double* PriorSpread(const ClipProblem& problem, int f, int o) {
+  if (problem.prior_spread.empty()) return nullptr;
+  const size_t n = problem.prior_spread.size() / static_cast<size_t>(problem.num_frames);
+  return &problem.prior_spread[static_cast<size_t>(f) * n + o];
+}
+
 // The factor on omega for joint j in frame f (ClipProblem.prior_scales; 1 when empty).
 inline double PriorScale(const ClipProblem& problem, int f, int j) {
   if (problem.prior_scales.empty()) return 1.0;

@@ -134,12 +134,19 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       }
     }
   }
-  // The prior, per joint (Huber beyond prior_robust_angle), omega scaled per frame and joint.
+  // The prior, per joint (Huber beyond prior_robust_angle), omega scaled per frame and joint;
+  // with a spread e (the reference's timing) its precision is (I + e e^T)^-1 (SpreadPriorCost).
   for (size_t b = 0; b < blocks_.size(); ++b) {
     const auto [off, n] = blocks_[b];
     const double w = o_.prior_weight * PriorScale(p_, f, block_joints_[b]);
+    const double* e = PriorSpread(p_, f, off);
+    double pt[3];
     double s = 0.0;
-    for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k];
+    if (e != nullptr) {
+      s = SpreadPriorCost::Precision(e, n, t + off, pt);
+    } else {
+      for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k], pt[k] = t[off + k];
+    }
     s *= w;
     double rho, d1;
     Loss(o_.prior_robust_angle > 0.0 ? RobustLoss::kHuber : RobustLoss::kNone,
@@ -148,7 +155,14 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
     if (!step) continue;
     for (int k = 0; k < n; ++k) {
       H(Packed(off + k), Packed(off + k)) += d1 * w;
-      step->g(off + k) += d1 * w * t[off + k];
+      step->g(off + k) += d1 * w * pt[k];
+    }
+    if (e != nullptr) {
+      double ee = 0.0;
+      for (int k = 0; k < n; ++k) ee += e[k] * e[k];
+      for (int k = 0; k < n; ++k) {
+        for (int l = 0; l <= k; ++l) H(Packed(off + k), Packed(off + l)) -= d1 * w * e[k] * e[l] / (1.0 + ee);
+      }
     }
   }
   // Contacts.

@@ -164,6 +164,19 @@ std::string ClipProblem::Validate() const {
       }
     }
   }
+  if (!prior_spread.empty()) {
+    const size_t n = static_cast<size_t>(SolverDofCount(*skeleton));
+    if (prior_spread.size() != static_cast<size_t>(num_frames) * n) {
+      return "ClipProblem.prior_spread: expected frames x solver DOF = " + std::to_string(num_frames) +
+             " x " + std::to_string(n) + " values (empty: none), got " + std::to_string(prior_spread.size());
+    }
+    for (size_t i = 0; i < prior_spread.size(); ++i) {
+      if (!std::isfinite(prior_spread[i])) {
+        return "ClipProblem.prior_spread[frame " + std::to_string(i / n) + ", DOF " + std::to_string(i % n) +
+               "]: must be finite";
+      }
+    }
+  }
   return "";
 }
 
@@ -319,7 +332,12 @@ ClipResult SolveClip(const ClipSolverOptions& options, const ClipProblem& proble
         ceres::LossFunction* robust = nullptr;
         if (options.prior_robust_angle > 0.0)
           robust = new ceres::HuberLoss(std::sqrt(w) * options.prior_robust_angle);
-        pr.AddResidualBlock(new PriorCost(n, w), robust, th(f) + o);
+        const double* e = PriorSpread(problem, f, o);
+        if (e != nullptr) {
+          pr.AddResidualBlock(new SpreadPriorCost(n, w, e), robust, th(f) + o);
+        } else {
+          pr.AddResidualBlock(new PriorCost(n, w), robust, th(f) + o);
+        }
       }
     }
     pr.SetParameterLowerBound(&gamma[f], 0, 1e-6 * gamma_mean);

@@ -29,7 +29,7 @@ from .solver import FrameSolution, solve_frames, solved_rotations
 
 __all__ = ["ClipContact", "ClipSolution", "ClipSolverOptions", "Faults", "choose_branches", "find_faults",
            "gauge_free_orientations", "predicted_features", "solve_clip", "steady_camera_cost",
-           "timing_prior_scales"]
+           "timing_prior_scales", "timing_prior_spread"]
 
 #: Left/right point pairs whose features a detector confuses (legs: where feet cross).
 LEFT_RIGHT_PAIRS = (("LeftUpLeg", "RightUpLeg"), ("LeftLeg", "RightLeg"), ("LeftFoot", "RightFoot"),
@@ -264,16 +264,19 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                root_positions: np.ndarray, contacts: Sequence[ClipContact], frame_time: float,
                focal_length: float, options: ClipSolverOptions | None = None,
                offset_groups: Sequence[int] = (), log_scales: Sequence[float] = (),
-               prior_scales: np.ndarray | None = None) -> ClipSolution:
+               prior_scales: np.ndarray | None = None,
+               prior_spread: np.ndarray | None = None) -> ClipSolution:
     """All video frames together (C++ ``SolveClip``): see docs/reconstruct.md for the terms.
     With ``offset_groups`` (motionrecon.proportions) the actor's proportions are unknowns too,
     started at ``log_scales`` (empty: the skeleton's). ``prior_scales`` (F, J): factors on the
-    prior's weight per frame and joint (None: 1)."""
+    prior's weight per frame and joint (None: 1). ``prior_spread`` (F, solver DOF): how far
+    the reference's timing spreads each joint's pose, in prior sigmas: the prior's covariance of
+    a joint is prior_sigma^2 (I + e e^T) (None: I)."""
     opts = ClipSolverOptions() if options is None else options
     raw = _core.solve_clip(skeleton, reference_rotations, features, confidences, list(points), theta, cameras,
                            root_positions, [(c.point, c.first, c.last, c.height) for c in contacts],
                            frame_time, focal_length, opts, list(offset_groups),
-                           [float(v) for v in log_scales], prior_scales)
+                           [float(v) for v in log_scales], prior_scales, prior_spread)
     return ClipSolution(theta=raw["theta"], cameras=raw["cameras"], root_positions=raw["root_positions"],
                         anchors=raw["anchors"], errors=raw["errors"], contacts=tuple(contacts),
                         initial_cost=raw["initial_cost"], final_cost=raw["final_cost"],
@@ -303,6 +306,32 @@ def timing_prior_scales(reference_rotations: np.ndarray, frame_time: float, timi
     turn[-1] = angle(q[-1], q[-2])
     spread = turn / frame_time * timing / prior_sigma
     return 1.0 / (1.0 + spread ** 2)
+
+
+def timing_prior_spread(skeleton: _core.Skeleton, reference_rotations: np.ndarray, frame_time: float,
+                        timing: float, prior_sigma: float) -> np.ndarray:
+    """(F, solver DOF): ``solve_clip``'s ``prior_spread`` for a reference whose timing is sure
+    to ``timing`` seconds: the reference's DOF velocity (each joint's turn between video frames
+    projected on its DOF axes, central differences, one-sided at the ends) times ``timing``, in
+    units of ``prior_sigma``. A timing error moves a pose along the reference's motion, so the
+    prior's covariance grows along it, not across."""
+    q = np.asarray(reference_rotations, dtype=float)
+    f = q.shape[0]
+    skip = 3 if skeleton.dof_map.root_translation else 0
+    n = skeleton.dof_map.num_dofs - skip
+    if f < 2 or timing <= 0:
+        return np.zeros((f, n))
+
+    def step(later, earlier):  # DOF displacement taking `earlier` to `later`, per frame
+        zero = np.zeros((len(later), 3))
+        return _core.dof_displacement(_core.Motion(skeleton, 1.0, zero, later),
+                                      _core.Motion(skeleton, 1.0, zero, earlier))[:, skip:]
+
+    velocity = np.empty((f, n))
+    velocity[1:-1] = 0.5 * step(q[2:], q[:-2]) if f > 2 else 0.0
+    velocity[0] = step(q[1:2], q[:1])[0]
+    velocity[-1] = step(q[-1:], q[-2:-1])[0]
+    return velocity / frame_time * (timing / prior_sigma)
 
 
 def steady_camera_cost(cameras: np.ndarray, frame_time: float, options: ClipSolverOptions) -> float:

@@ -32,6 +32,7 @@ from .clip import (
     steady_camera_cost,
     swap_legs,
     timing_prior_scales,
+    timing_prior_spread,
 )
 from .errors import InvalidArgumentError
 from .features import Features
@@ -137,11 +138,13 @@ class ReconstructOptions:
         the actor's motion, and the corrections would mostly fit noise) the later solves use
         prior_sigma * sqrt(tau / PRIOR_TAU) (at least PRIOR_TIGHTEST * prior_sigma); never
         looser. ``branches["prior_evidence"]`` holds tau, gamma and the prior_sigma used.
-    prior_timing: seconds; how sure the timewarped reference's timing is. A joint the reference
-        turns fast is that much less sure (clip.timing_prior_scales: its prior's variance is
-        prior_sigma^2 + (speed * prior_timing)^2), for the solves after the first, in full where
-        the measured feature noise is below PRIOR_TIMING_NOISE[0], not at all above [1]
-        (``branches["prior_timing"]``); 0: every joint's prior is prior_sigma at all times.
+    prior_timing, prior_timing_along: seconds; how sure the timewarped reference's timing is.
+        A joint the reference turns fast is that much less sure: its prior's variance is
+        prior_sigma^2 + (speed * prior_timing)^2 in every direction (clip.timing_prior_scales)
+        and (speed * prior_timing_along)^2 more along the reference's motion
+        (clip.timing_prior_spread), for the solves after the first, in full where the measured
+        feature noise is below PRIOR_TIMING_NOISE[0], not at all above [1]
+        (``branches["prior_timing"]``); 0 and 0: every joint's prior is prior_sigma at all times.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
@@ -219,6 +222,7 @@ class ReconstructOptions:
     adapt_to_noise: bool = True
     prior_from_clip: bool = True
     prior_timing: float = 0.04
+    prior_timing_along: float = 0.08
     check_coverage: bool = True
     warp_ends: str = "pace"
     clip_focal: bool = True
@@ -263,9 +267,10 @@ class ReconstructOptions:
             raise bad("warp_ends", f"must be 'pace' or 'scale', got {self.warp_ends!r}")
         if not (self.clip_max_fps > 0):
             raise bad("clip_max_fps", f"must be > 0 frames per second, got {self.clip_max_fps}")
-        if not (self.prior_timing >= 0 and math.isfinite(self.prior_timing)):
-            raise bad("prior_timing",
-                      f"must be a finite time >= 0 in seconds (0: off), got {self.prior_timing}")
+        for name in ("prior_timing", "prior_timing_along"):
+            value = getattr(self, name)
+            if not (value >= 0 and math.isfinite(value)):
+                raise bad(name, f"must be a finite time >= 0 in seconds (0: off), got {value}")
         if not (self.prior_robust_angle >= 0 and math.isfinite(self.prior_robust_angle)):
             raise bad("prior_robust_angle",
                       f"must be a finite angle >= 0 (0: quadratic), got {self.prior_robust_angle}")
@@ -750,6 +755,13 @@ def _free_and_held(solve, options: _core.ClipSolverOptions, num_threads: int):
     return pair["free"], pair["held"]
 
 
+def _timing_prior(skeleton, reference_rotations, frame_time, timing, along, prior_sigma):
+    """solve_clip's prior_scales and prior_spread for the reference's timing (None: off)."""
+    return (timing_prior_scales(reference_rotations, frame_time, timing, prior_sigma) if timing > 0 else None,
+            timing_prior_spread(skeleton, reference_rotations, frame_time, along, prior_sigma)
+            if along > 0 else None)
+
+
 def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
                 contacts: Mapping[str, Sequence[tuple[float, float]]], options: ReconstructOptions,
                 keytime_warp: tuple[_core.Motion, Timewarp]):
@@ -906,10 +918,12 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
          "tilt_rate_sigma": _finite_or_none(clip_options.camera_tilt_rate_sigma)})
     # The reference's timing in the later solves' prior, as far as the measured noise allows.
     low, high = PRIOR_TIMING_NOISE
-    timing = options.prior_timing * min(1.0, max(0.0, (high - clip_options.feature_sigma) / (high - low)))
+    share = min(1.0, max(0.0, (high - clip_options.feature_sigma) / (high - low)))
     if clip_options.prior_weight <= 0:
-        timing = 0.0
-    branches["prior_timing"] = {"timing_s": timing, "feature_sigma": clip_options.feature_sigma}
+        share = 0.0
+    timing, along = options.prior_timing * share, options.prior_timing_along * share
+    branches["prior_timing"] = {"timing_s": timing, "along_s": along,
+                                "feature_sigma": clip_options.feature_sigma}
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
     # A rough first solve is always followed by a full one.
@@ -932,12 +946,11 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         def solve(opts, proportions, frames=every, on=skeleton, start=start, ref_rotations=ref_rotations,
                   theta=theta, focal=focal):
             rows, dt, cts = frames
-            scales = (timing_prior_scales(ref_rotations[rows], dt, timing, options.prior_sigma)
-                      if timing > 0 else None)
+            scales, spread = _timing_prior(on, ref_rotations[rows], dt, timing, along, options.prior_sigma)
             return solve_clip(on, ref_rotations[rows], mended[rows], points, conf[rows], theta[rows],
                               start.cameras[rows], start.root_positions[rows], cts, dt, focal, opts,
                               groups if proportions else [],
-                              np.clip(start.log_scales, -1.0, 1.0) if proportions else (), scales)
+                              np.clip(start.log_scales, -1.0, 1.0) if proportions else (), scales, spread)
 
         if final and groups:
             # The proportions are kept only when they explain the clip clearly better than the

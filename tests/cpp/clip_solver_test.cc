@@ -147,6 +147,36 @@ TEST(ClipCosts, AnchorHeightGradient) {
   EXPECT_NEAR(r, 3.0 * 0.04, 1e-15);
 }
 
+TEST(ClipCosts, SpreadPriorGradientAndValue) {
+  // |r|^2 = omega theta^T (I + e e^T)^-1 theta, for 3, 2 and 1 DOF, and no spread (e = 0).
+  const double e[3] = {0.8, -1.5, 0.3}, t[3] = {0.2, 0.1, -0.4};
+  for (int n : {3, 2, 1}) {
+    SpreadPriorCost cost(n, 2.5, e);
+    ExpectGradientsMatch(cost, {t}, "spread prior");
+    double r[3];
+    const double* params[1] = {t};
+    ASSERT_TRUE(cost.Evaluate(params, r, nullptr));
+    Eigen::MatrixXd cov = Eigen::MatrixXd::Identity(n, n);
+    Eigen::VectorXd ev(n), tv(n);
+    for (int k = 0; k < n; ++k) ev(k) = e[k], tv(k) = t[k];
+    cov += ev * ev.transpose();
+    double rr = 0.0;
+    for (int k = 0; k < n; ++k) rr += r[k] * r[k];
+    const double expected = 2.5 * tv.dot(cov.ldlt().solve(tv));
+    EXPECT_NEAR(rr, expected, 1e-14) << n;
+    double pt[3];
+    EXPECT_NEAR(SpreadPriorCost::Precision(e, n, t, pt), expected / 2.5, 1e-15) << n;
+    const Eigen::VectorXd want = cov.ldlt().solve(tv);
+    for (int k = 0; k < n; ++k) EXPECT_NEAR(pt[k], want(k), 1e-15) << n;
+  }
+  const double zero[3] = {0.0, 0.0, 0.0};
+  SpreadPriorCost plain(3, 2.5, zero);
+  double r[3];
+  const double* params[1] = {t};
+  ASSERT_TRUE(plain.Evaluate(params, r, nullptr));
+  for (int k = 0; k < 3; ++k) EXPECT_DOUBLE_EQ(r[k], std::sqrt(2.5) * t[k]);
+}
+
 TEST(ClipCosts, SecondDifferenceGradient) {
   SecondDifferenceCost cost(3, 7.5);
   const double a[3] = {0.1, -2.0, 3.0}, b[3] = {0.4, 0.5, -0.6}, c[3] = {1.0, 2.0, 3.5};
@@ -494,6 +524,11 @@ TEST_F(ClipSolverTest, PriorScalesPerFrameAndJointInBothBackends) {
   for (size_t i = 0; i < p.prior_scales.size(); ++i)
     p.prior_scales[i] = 0.2 + 0.15 * static_cast<double>(i % 11);
   p.prior_scales[5 * nj + solver_->JointIndex("LeftLeg")] = 0.0;
+  // And a spread along some DOF in every frame (ClipProblem.prior_spread).
+  const int nd = static_cast<int>(p.theta.size()) / p.num_frames;
+  p.prior_spread.resize(p.theta.size());
+  for (size_t i = 0; i < p.prior_spread.size(); ++i)
+    p.prior_spread[i] = 0.7 * std::sin(1.3 * static_cast<double>(i));
   ClipSolverOptions o;
   o.prior_weight = 2e-3;
   o.prior_robust_angle = 0.1;
@@ -506,8 +541,18 @@ TEST_F(ClipSolverTest, PriorScalesPerFrameAndJointInBothBackends) {
   const ClipResult c = SolveClip(o, plain);
   double moved = 0.0;
   for (size_t i = 0; i < a.theta.size(); ++i) moved = std::max(moved, std::abs(a.theta[i] - c.theta[i]));
-  EXPECT_GT(moved, 2e-4);
+  EXPECT_GT(moved, 1e-4);
+  // Without the spread the minimum moves too.
+  ClipProblem unspread = p;
+  unspread.prior_spread.clear();
+  const ClipResult d = SolveClip(o, unspread);
+  moved = 0.0;
+  for (size_t i = 0; i < a.theta.size(); ++i) moved = std::max(moved, std::abs(a.theta[i] - d.theta[i]));
+  EXPECT_GT(moved, 1e-4);
+  EXPECT_EQ(nd, static_cast<int>(SolverDofCount(*solver_)));
   // Uniform 2 is prior_weight x 2 (the Huber's angle stays an angle).
+  p.prior_spread.clear();
+  plain.prior_spread.clear();
   p.prior_scales.assign(p.prior_scales.size(), 2.0);
   ClipSolverOptions doubled = o;
   doubled.prior_weight = 2.0 * o.prior_weight;
@@ -649,6 +694,12 @@ TEST_F(ClipSolverTest, InvalidProportionsAreNamed) {
   expect_message(ps, o, "ClipProblem.prior_scales[frame 1, joint 2]");
   ps.prior_scales[solver_->num_joints() + 2] = std::nan("");
   expect_message(ps, o, "ClipProblem.prior_scales[frame 1, joint 2]");
+  ClipProblem sp = p;
+  sp.prior_spread = {0.5};
+  expect_message(sp, o, "ClipProblem.prior_spread: expected frames x solver DOF = 4 x ");
+  sp.prior_spread.assign(p.theta.size(), 0.0);
+  sp.prior_spread[p.theta.size() / 4 + 1] = std::nan("");
+  expect_message(sp, o, "ClipProblem.prior_spread[frame 1, DOF 1]");
   ClipSolverOptions bad = o;
   bad.proportion_sigma = 0.0;
   expect_message(p, bad, "ClipSolverOptions.proportion_sigma");

@@ -479,6 +479,31 @@ def test_timing_prior_scales_follow_each_joints_speed() -> None:
     np.testing.assert_array_equal(timing_prior_scales(q[:1], dt, 0.04, 0.087), 1.0)
 
 
+def test_timing_prior_spread_is_the_references_dof_velocity() -> None:
+    from motionrecon.clip import timing_prior_spread
+
+    # The reference's left hip turns about its x axis at 2 rad/s, its knee about its own axis
+    # at 3 rad/s, the rest stands still: the spread is that velocity times the timing, in prior
+    # sigmas, in their DOF (the solver's: no root translation).
+    skeleton = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh").skeleton
+    dofs = skeleton.dof_map
+    hip, knee = skeleton.joint_names.index("LeftUpLeg"), skeleton.joint_names.index("LeftLeg")
+    dt, frames = 0.04, 5
+    q = np.zeros((frames, skeleton.num_joints, 4))
+    q[..., 0] = 1.0
+    t = dt * np.arange(frames)
+    q[:, hip] = mr.rotation.quat_exp(np.outer(2.0 * t, [1.0, 0.0, 0.0]))
+    q[:, knee] = mr.rotation.quat_exp(np.outer(3.0 * t, dofs.axes(knee)[0]))
+    spread = timing_prior_spread(skeleton, q, dt, 0.08, 0.087)
+    skip = 3 if dofs.root_translation else 0
+    assert spread.shape == (frames, dofs.num_dofs - skip)
+    expected = np.zeros_like(spread)
+    expected[:, dofs.joint_offsets[hip] - skip] = 2.0 * 0.08 / 0.087
+    expected[:, dofs.joint_offsets[knee] - skip] = 3.0 * 0.08 / 0.087
+    np.testing.assert_allclose(spread, expected, atol=1e-9)
+    np.testing.assert_array_equal(timing_prior_spread(skeleton, q, dt, 0.0, 0.087), 0.0)
+
+
 def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_clean(
         near_copy_and_other, tmp_path) -> None:
     from motionrecon.reconstruct import PRIOR_TIMING_NOISE
@@ -486,12 +511,14 @@ def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_c
     _, other = near_copy_and_other
     run = lambda x, **kw: mr.reconstruct(x.reference, x.features, x.reference_keytimes,  # noqa: E731
                                          x.video_keytimes, mr.ReconstructOptions(**kw))
-    r, off = run(other), run(other, prior_timing=0.0)
+    r = run(other)
     timing = r.branches["prior_timing"]
     assert timing["feature_sigma"] < PRIOR_TIMING_NOISE[1] and 0.0 < timing["timing_s"] <= 0.04, timing
-    assert off.branches["prior_timing"]["timing_s"] == 0.0
+    assert timing["along_s"] == pytest.approx(2.0 * timing["timing_s"])
+    off = run(other, prior_timing=0.0, prior_timing_along=0.0)
+    assert off.branches["prior_timing"]["timing_s"] == off.branches["prior_timing"]["along_s"] == 0.0
     # The kick's fast leg: closer to the truth with room for the timing (2.5 px, measured
-    # 18.3 -> 17.2 mm).
+    # 18.3 -> 16.9 mm).
     assert _mpjpe(other, r) < _mpjpe(other, off) - 0.3
     from motionrecon.outputs import write_outputs
 
@@ -507,9 +534,12 @@ def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_c
     noisy = run(hard)
     assert noisy.branches["prior_timing"]["feature_sigma"] > PRIOR_TIMING_NOISE[1]
     assert noisy.branches["prior_timing"]["timing_s"] == 0.0
-    np.testing.assert_array_equal(noisy.motion.rotations, run(hard, prior_timing=0.0).motion.rotations)
+    np.testing.assert_array_equal(noisy.motion.rotations,
+                                  run(hard, prior_timing=0.0, prior_timing_along=0.0).motion.rotations)
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_timing"):
         mr.ReconstructOptions(prior_timing=-0.01).validate()
+    with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_timing_along"):
+        mr.ReconstructOptions(prior_timing_along=math.inf).validate()
 
 
 def test_prior_evidence_counts_what_the_features_determine(near_copy_and_other) -> None:
