@@ -942,11 +942,21 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         start = clip
         here = clip_options if final else _rough(clip_options)
         every = (slice(None), 1.0 / features.fps, clip_contacts)  # (rows, frame time, contacts)
+        # This round's prior_scales and prior_spread by the solve's frames (the same for the free
+        # and the held proportions: the DOF map is the skeleton's).
+        timing_priors = {}
+
+        def timing_prior(frames, ref_rotations=ref_rotations, timing_priors=timing_priors):
+            rows, dt, _ = frames
+            if dt not in timing_priors:
+                timing_priors[dt] = _timing_prior(skeleton, ref_rotations[rows], dt, timing, along,
+                                                  options.prior_sigma)
+            return timing_priors[dt]
 
         def solve(opts, proportions, frames=every, on=skeleton, start=start, ref_rotations=ref_rotations,
-                  theta=theta, focal=focal):
+                  theta=theta, focal=focal, timing_prior=timing_prior):
             rows, dt, cts = frames
-            scales, spread = _timing_prior(on, ref_rotations[rows], dt, timing, along, options.prior_sigma)
+            scales, spread = timing_prior(frames)
             return solve_clip(on, ref_rotations[rows], mended[rows], points, conf[rows], theta[rows],
                               start.cameras[rows], start.root_positions[rows], cts, dt, focal, opts,
                               groups if proportions else [],
@@ -966,6 +976,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 dt = stride / features.fps
                 frames = (pick, dt, _rows_contacts(skeleton, warped_video, features.times, pick, dt, contacts,
                                                    options.feet))
+            timing_prior(frames)  # (once, before the two threads)
             free, held = _free_and_held(functools.partial(solve, frames=frames), here, options.num_threads)
             # (In units of at least PROPORTION_NOISE: below it the residuals are the reference's
             # poses' misfit more than noise, and lengths would take some of it.)
