@@ -81,8 +81,7 @@ STEADY_TILT_SIGMA = 0.1
 #: (docs/reconstruct.md).
 STEADY_EVIDENCE = 0.3
 #: Normalised image units: the measured feature noise below which the prior makes room for the
-#: reference's timing in every direction (``prior_timing``) in full, and above which not at all
-#: (linear between):
+#: reference's timing (``prior_timing``) in full, and above which not at all (linear between):
 #: about 3 and 5 px at 1080p. Where the features are noisy (a detector's errors are correlated in
 #: time and offset per point) a looser prior fits the noise instead (docs/reconstruct.md).
 PRIOR_TIMING_NOISE = (0.003, 0.005)
@@ -143,10 +142,9 @@ class ReconstructOptions:
         A joint the reference turns fast is that much less sure: its prior's variance is
         prior_sigma^2 + (speed * prior_timing)^2 in every direction (clip.timing_prior_scales)
         and (speed * prior_timing_along)^2 more along the reference's motion
-        (clip.timing_prior_spread), for the solves after the first; the first part in full where
-        the measured feature noise is below PRIOR_TIMING_NOISE[0], not at all above [1], the
-        second whatever the noise (``branches["prior_timing"]``); 0 and 0: every joint's prior
-        is prior_sigma at all times.
+        (clip.timing_prior_spread), for the solves after the first, in full where the measured
+        feature noise is below PRIOR_TIMING_NOISE[0], not at all above [1]
+        (``branches["prior_timing"]``); 0 and 0: every joint's prior is prior_sigma at all times.
     turn_sigma: radians per video frame; how much a frame-to-frame turn of the body as the
         camera sees it costs in the branch choice (clip.choose_branches).
     check_coverage: refuse keytimes that mark only part of the clips (build_timewarp); False
@@ -920,12 +918,10 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
          "tilt_rate_sigma": _finite_or_none(clip_options.camera_tilt_rate_sigma)})
     # The reference's timing in the later solves' prior, as far as the measured noise allows.
     low, high = PRIOR_TIMING_NOISE
-    # (Along the reference's motion, whatever the noise: that is the warp's own uncertainty, and
-    # under a detector's errors it gains a little too.)
     share = min(1.0, max(0.0, (high - clip_options.feature_sigma) / (high - low)))
-    timing, along = options.prior_timing * share, options.prior_timing_along
     if clip_options.prior_weight <= 0:
-        timing = along = 0.0
+        share = 0.0
+    timing, along = options.prior_timing * share, options.prior_timing_along * share
     branches["prior_timing"] = {"timing_s": timing, "along_s": along,
                                 "feature_sigma": clip_options.feature_sigma}
     reference, warp = keytime_warp

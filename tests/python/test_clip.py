@@ -514,7 +514,7 @@ def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_c
     r = run(other)
     timing = r.branches["prior_timing"]
     assert timing["feature_sigma"] < PRIOR_TIMING_NOISE[1] and 0.0 < timing["timing_s"] <= 0.04, timing
-    assert timing["along_s"] == 0.08
+    assert timing["along_s"] == pytest.approx(2.0 * timing["timing_s"])
     off = run(other, prior_timing=0.0, prior_timing_along=0.0)
     assert off.branches["prior_timing"]["timing_s"] == off.branches["prior_timing"]["along_s"] == 0.0
     # The kick's fast leg: closer to the truth with room for the timing (2.5 px, measured
@@ -527,16 +527,15 @@ def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_c
 
     saved = json.loads((tmp_path / "report.json").read_text())["clip_solve"]["prior_timing"]
     assert saved["timing_s"] == pytest.approx(timing["timing_s"])
-    # Under a detector's errors the measured noise is above the band: the prior makes room for
-    # the timing along the reference's motion only, as without the isotropic part.
+    # Under a detector's errors the measured noise is above the band: nothing changes.
     from motionrecon.accuracy import pairing_inputs
 
     hard = pairing_inputs(DATA, "cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "impact", 0, 0, HARD)
     noisy = run(hard)
     assert noisy.branches["prior_timing"]["feature_sigma"] > PRIOR_TIMING_NOISE[1]
     assert noisy.branches["prior_timing"]["timing_s"] == 0.0
-    assert noisy.branches["prior_timing"]["along_s"] == 0.08
-    np.testing.assert_array_equal(noisy.motion.rotations, run(hard, prior_timing=0.0).motion.rotations)
+    np.testing.assert_array_equal(noisy.motion.rotations,
+                                  run(hard, prior_timing=0.0, prior_timing_along=0.0).motion.rotations)
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_timing"):
         mr.ReconstructOptions(prior_timing=-0.01).validate()
     with pytest.raises(mr.InvalidArgumentError, match="ReconstructOptions.prior_timing_along"):
