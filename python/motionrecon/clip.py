@@ -24,6 +24,7 @@ import numpy as np
 
 from . import _core
 from ._core import ClipSolverOptions
+from .errors import InvalidArgumentError
 from .physics import camera_view_directions
 from .solver import FrameSolution, solve_frames, solved_rotations
 
@@ -285,6 +286,14 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
                         log_scales=np.asarray(raw["log_scales"], dtype=float))
 
 
+def _check_timing(frame_time: float, timing: float, prior_sigma: float, where: str) -> None:
+    for name, value, least in (("frame_time", frame_time, 0.0), ("prior_sigma", prior_sigma, 0.0)):
+        if not (value > least and math.isfinite(value)):
+            raise InvalidArgumentError(f"{where}: {name} must be a finite number > 0, got {value}")
+    if not (timing >= 0 and math.isfinite(timing)):
+        raise InvalidArgumentError(f"{where}: timing must be a finite time >= 0 in seconds, got {timing}")
+
+
 def timing_prior_scales(reference_rotations: np.ndarray, frame_time: float, timing: float,
                         prior_sigma: float) -> np.ndarray:
     """(F, J) factors on the prior's weight (``solve_clip``'s ``prior_scales``) for a reference
@@ -292,9 +301,10 @@ def timing_prior_scales(reference_rotations: np.ndarray, frame_time: float, timi
     omega * timing further from the actor's pose, so its prior's variance is prior_sigma^2 +
     (omega timing)^2 and its weight's factor prior_sigma^2 / that. omega is each joint's local
     rotation's speed by central differences between video frames (one-sided at the ends)."""
+    _check_timing(frame_time, timing, prior_sigma, "timing_prior_scales")
     q = np.asarray(reference_rotations, dtype=float)
     f = q.shape[0]
-    if f < 2 or timing <= 0:
+    if f < 2 or timing == 0:
         return np.ones(q.shape[:2])
 
     def angle(a, b):
@@ -309,17 +319,22 @@ def timing_prior_scales(reference_rotations: np.ndarray, frame_time: float, timi
 
 
 def timing_prior_spread(skeleton: _core.Skeleton, reference_rotations: np.ndarray, frame_time: float,
-                        timing: float, prior_sigma: float) -> np.ndarray:
-    """(F, solver DOF): ``solve_clip``'s ``prior_spread`` for a reference whose timing is sure
-    to ``timing`` seconds: the reference's DOF velocity (each joint's turn between video frames
-    projected on its DOF axes, central differences, one-sided at the ends) times ``timing``, in
-    units of ``prior_sigma``. A timing error moves a pose along the reference's motion, so the
-    prior's covariance grows along it, not across."""
+                        timing: float, prior_sigma: float, scales: np.ndarray | None = None) -> np.ndarray:
+    """(F, solver DOF): ``solve_clip``'s ``prior_spread`` e for a reference whose timing is sure
+    to ``timing`` seconds along its motion: a timing error moves a pose along the reference's
+    motion, so the prior's covariance of a joint grows by (timing v)(timing v)^T, v the joint's
+    DOF velocity (its turn to the frames before and after, each from the frame itself, projected
+    on its DOF axes; one-sided at the ends). e = timing v / prior_sigma; with ``scales`` (F, J,
+    ``timing_prior_scales``' factors s on the same prior) e is sqrt(s) timing v / prior_sigma,
+    in units of the joint's loosened sigma, so that together the covariance is prior_sigma^2 / s
+    I + (timing v)(timing v)^T."""
+    _check_timing(frame_time, timing, prior_sigma, "timing_prior_spread")
     q = np.asarray(reference_rotations, dtype=float)
     f = q.shape[0]
-    skip = 3 if skeleton.dof_map.root_translation else 0
-    n = skeleton.dof_map.num_dofs - skip
-    if f < 2 or timing <= 0:
+    dofs = skeleton.dof_map
+    skip = 3 if dofs.root_translation else 0
+    n = dofs.num_dofs - skip
+    if f < 2 or timing == 0:
         return np.zeros((f, n))
 
     def step(later, earlier):  # DOF displacement taking `earlier` to `later`, per frame
@@ -328,10 +343,19 @@ def timing_prior_spread(skeleton: _core.Skeleton, reference_rotations: np.ndarra
                                       _core.Motion(skeleton, 1.0, zero, earlier))[:, skip:]
 
     velocity = np.empty((f, n))
-    velocity[1:-1] = 0.5 * step(q[2:], q[:-2]) if f > 2 else 0.0
+    if f > 2:
+        velocity[1:-1] = 0.5 * (step(q[2:], q[1:-1]) - step(q[:-2], q[1:-1]))
     velocity[0] = step(q[1:2], q[:1])[0]
-    velocity[-1] = step(q[-1:], q[-2:-1])[0]
-    return velocity / frame_time * (timing / prior_sigma)
+    velocity[-1] = -step(q[-2:-1], q[-1:])[0]
+    spread = velocity / frame_time * (timing / prior_sigma)
+    if scales is not None:
+        scales = np.asarray(scales, dtype=float)
+        for j in range(skeleton.num_joints):
+            k = dofs.joint_dofs[j]
+            if k:
+                o = dofs.joint_offsets[j] - skip
+                spread[:, o:o + k] *= np.sqrt(scales[:, j:j + 1])
+    return spread
 
 
 def steady_camera_cost(cameras: np.ndarray, frame_time: float, options: ClipSolverOptions) -> float:

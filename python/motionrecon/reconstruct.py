@@ -756,10 +756,12 @@ def _free_and_held(solve, options: _core.ClipSolverOptions, num_threads: int):
 
 
 def _timing_prior(skeleton, reference_rotations, frame_time, timing, along, prior_sigma):
-    """solve_clip's prior_scales and prior_spread for the reference's timing (None: off)."""
-    return (timing_prior_scales(reference_rotations, frame_time, timing, prior_sigma) if timing > 0 else None,
-            timing_prior_spread(skeleton, reference_rotations, frame_time, along, prior_sigma)
-            if along > 0 else None)
+    """solve_clip's prior_scales and prior_spread for the reference's timing (None: off): the
+    covariance prior_sigma^2 + (speed timing)^2 in every direction, (along v)(along v)^T more."""
+    scales = timing_prior_scales(reference_rotations, frame_time, timing, prior_sigma) if timing > 0 else None
+    spread = (timing_prior_spread(skeleton, reference_rotations, frame_time, along, prior_sigma, scales)
+              if along > 0 else None)
+    return scales, spread
 
 
 def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: Features, sol: FrameSolution,
@@ -922,6 +924,11 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     if clip_options.prior_weight <= 0:
         share = 0.0
     timing, along = options.prior_timing * share, options.prior_timing_along * share
+    # (In units of the prior sigma the solves use: prior_sigma, tightened where the clip showed a
+    # near copy; the timing's own spread stays what it is.)
+    joint_sigma = 0.0
+    if timing or along:
+        joint_sigma = clip_options.feature_sigma / math.sqrt(clip_options.prior_weight)
     branches["prior_timing"] = {"timing_s": timing, "along_s": along,
                                 "feature_sigma": clip_options.feature_sigma}
     reference, warp = keytime_warp
@@ -950,7 +957,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             rows, dt, _ = frames
             if dt not in timing_priors:
                 timing_priors[dt] = _timing_prior(skeleton, ref_rotations[rows], dt, timing, along,
-                                                  options.prior_sigma)
+                                                  joint_sigma)
             return timing_priors[dt]
 
         def solve(opts, proportions, frames=every, on=skeleton, start=start, ref_rotations=ref_rotations,

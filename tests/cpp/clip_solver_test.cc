@@ -525,16 +525,18 @@ TEST_F(ClipSolverTest, PriorScalesPerFrameAndJointInBothBackends) {
     p.prior_scales[i] = 0.2 + 0.15 * static_cast<double>(i % 11);
   p.prior_scales[5 * nj + solver_->JointIndex("LeftLeg")] = 0.0;
   // And a spread along some DOF in every frame (ClipProblem.prior_spread).
-  const int nd = static_cast<int>(p.theta.size()) / p.num_frames;
   p.prior_spread.resize(p.theta.size());
   for (size_t i = 0; i < p.prior_spread.size(); ++i)
-    p.prior_spread[i] = 0.7 * std::sin(1.3 * static_cast<double>(i));
+    p.prior_spread[i] = 2.0 * std::sin(1.3 * static_cast<double>(i));
   ClipSolverOptions o;
   o.prior_weight = 2e-3;
   o.prior_robust_angle = 0.1;
   const auto [a, b] = BothBackendsToTheMinimum(p, o);
   EXPECT_LT(a.final_cost, 0.1 * a.initial_cost);
   for (size_t i = 0; i < a.theta.size(); ++i) EXPECT_NEAR(a.theta[i], b.theta[i], 2e-3) << i;
+  // Gauss-Newton on the right Hessian converges as fast as Ceres (without the spread's
+  // off-diagonal terms the structured solve took 14 iterations here instead of 6).
+  EXPECT_LE(a.iterations, b.iterations + 3) << a.iterations << " against " << b.iterations;
   // The scales change the minimum: without them the solve ends elsewhere.
   ClipProblem plain = p;
   plain.prior_scales.clear();
@@ -549,7 +551,6 @@ TEST_F(ClipSolverTest, PriorScalesPerFrameAndJointInBothBackends) {
   moved = 0.0;
   for (size_t i = 0; i < a.theta.size(); ++i) moved = std::max(moved, std::abs(a.theta[i] - d.theta[i]));
   EXPECT_GT(moved, 1e-4);
-  EXPECT_EQ(nd, static_cast<int>(SolverDofCount(*solver_)));
   // Uniform 2 is prior_weight x 2 (the Huber's angle stays an angle).
   p.prior_spread.clear();
   plain.prior_spread.clear();

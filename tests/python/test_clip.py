@@ -480,7 +480,7 @@ def test_timing_prior_scales_follow_each_joints_speed() -> None:
 
 
 def test_timing_prior_spread_is_the_references_dof_velocity() -> None:
-    from motionrecon.clip import timing_prior_spread
+    from motionrecon.clip import timing_prior_scales, timing_prior_spread
 
     # The reference's left hip turns about its x axis at 2 rad/s, its knee about its own axis
     # at 3 rad/s, the rest stands still: the spread is that velocity times the timing, in prior
@@ -502,6 +502,23 @@ def test_timing_prior_spread_is_the_references_dof_velocity() -> None:
     expected[:, dofs.joint_offsets[knee] - skip] = 3.0 * 0.08 / 0.087
     np.testing.assert_allclose(spread, expected, atol=1e-9)
     np.testing.assert_array_equal(timing_prior_spread(skeleton, q, dt, 0.0, 0.087), 0.0)
+    # Speeding up (angle 5 t^2 about the hip's z): central differences give 10 t inside, the
+    # ends their one-sided differences; with the isotropic factors s each joint's spread is
+    # sqrt(s) of it (in units of its loosened sigma).
+    q[:, hip] = mr.rotation.quat_exp(np.outer(5.0 * t ** 2, [0.0, 0.0, 1.0]))
+    spread = timing_prior_spread(skeleton, q, dt, 0.08, 0.087)
+    z = spread[:, dofs.joint_offsets[hip] - skip + 2] * 0.087 / 0.08
+    np.testing.assert_allclose(z[1:-1], 10.0 * t[1:-1], rtol=1e-9)
+    np.testing.assert_allclose(z[[0, -1]], [5.0 * dt, 5.0 * (t[-1] ** 2 - t[-2] ** 2) / dt], rtol=1e-9)
+    scales = timing_prior_scales(q, dt, 0.04, 0.087)
+    scaled = timing_prior_spread(skeleton, q, dt, 0.08, 0.087, scales)
+    np.testing.assert_allclose(scaled[:, dofs.joint_offsets[hip] - skip + 2],
+                               spread[:, dofs.joint_offsets[hip] - skip + 2] * np.sqrt(scales[:, hip]))
+    assert np.all(scales[1:, hip] < 1.0)
+    for bad, name in (((dt, -0.1, 0.087), "timing"), ((0.0, 0.08, 0.087), "frame_time"),
+                      ((dt, 0.08, 0.0), "prior_sigma")):
+        with pytest.raises(mr.InvalidArgumentError, match=f"timing_prior_spread: {name}"):
+            timing_prior_spread(skeleton, q, *bad)
 
 
 def test_the_prior_makes_room_for_the_references_timing_where_the_features_are_clean(

@@ -121,7 +121,7 @@ def test_a_long_clip_decides_on_every_stride_th_frame(other_actor, monkeypatch) 
     reference, feats, rk, vk = other_actor
     whole = reconstruct(reference, feats, rk, vk)
     # (Every 2nd frame: 19 of 37. Every 3rd, 13 frames, shows the shins with an evidence near
-    # PROPORTION_EVIDENCE: 40 without the reference's timing in the prior, 29 with its isotropic part.)
+    # PROPORTION_EVIDENCE: 40 without the reference's timing in the prior, 28 with it.)
     monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", feats.num_frames - 1)
     r = reconstruct(reference, feats, rk, vk)
     assert r.proportions is not None and r.proportions["shins"] < 0.98

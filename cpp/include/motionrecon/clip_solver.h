@@ -155,9 +155,10 @@ struct ClipProblem {
   // 1 everywhere. E.g. a prior looser where the reference moves fast (its timing is least sure).
   std::vector<double> prior_scales;
   // F x SolverDofCount: per frame, how far the reference's timing spreads each joint's pose, in
-  // units of the prior's sigma (e: the reference's DOF velocity times a time): the prior's
-  // covariance for a joint's block is sigma^2 (I + e e^T), so the actor may differ from the
-  // reference along its motion more than across it. Empty: none (I).
+  // units of the joint's prior sigma (sigma / sqrt(its prior_scales factor); e: the reference's
+  // DOF velocity times a time): the prior's covariance for a joint's block is that sigma^2
+  // (I + e e^T), so the actor may differ from the reference along its motion more than across
+  // it. Empty: none (I).
   std::vector<double> prior_spread;
   std::string Validate() const;
 };
