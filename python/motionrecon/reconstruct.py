@@ -924,10 +924,11 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     if clip_options.prior_weight <= 0:
         share = 0.0
     timing, along = options.prior_timing * share, options.prior_timing_along * share
-    # (In units of the prior sigma the solves use: prior_sigma, tightened where the clip showed a
-    # near copy; the timing's own spread stays what it is.)
-    joint_sigma = 0.0
-    if timing or along:
+    # (Against prior_sigma as given: where the clip shows a near copy, its tightening scales the
+    # whole covariance, the timing's share with it, as tau measured the corrections' spread with
+    # it. Without adapt_to_noise, the sigma of the options' own prior_weight.)
+    joint_sigma = options.prior_sigma
+    if not adapt and (timing or along):
         joint_sigma = clip_options.feature_sigma / math.sqrt(clip_options.prior_weight)
     branches["prior_timing"] = {"timing_s": timing, "along_s": along,
                                 "feature_sigma": clip_options.feature_sigma}
