@@ -325,6 +325,17 @@ bool CameraHeadingRateCost::Heading(const Mat3& rotation, const Mat3& left_jacob
   return true;
 }
 
+double CameraHeadingRateCost::Residual(double scale, const double h0[2], const double dh0[6],
+                                       const double h1[2], const double dh1[6], double j0[3], double j1[3]) {
+  // (a x b)_y = a_z b_x - a_x b_z with a = (h0_x, 0, h0_z), b = (h1_x, 0, h1_z);
+  // d/dh0 = (-h1_z, h1_x), d/dh1 = (h0_z, -h0_x); dh rows: x, then z.
+  for (int k = 0; k < 3; ++k) {
+    j0[k] = scale * (-h1[1] * dh0[k] + h1[0] * dh0[3 + k]);
+    j1[k] = scale * (h0[1] * dh1[k] - h0[0] * dh1[3 + k]);
+  }
+  return scale * (h0[1] * h1[0] - h0[0] * h1[1]);
+}
+
 bool CameraHeadingRateCost::Evaluate(double const* const* parameters, double* residuals,
                                      double** jacobians) const {
   double h[2][2], dh[2][6];
@@ -332,15 +343,10 @@ bool CameraHeadingRateCost::Evaluate(double const* const* parameters, double* re
     const Vec3 r(parameters[i][0], parameters[i][1], parameters[i][2]);
     Heading(glm::mat3_cast(QuatExp(r)), RightJacobian(-r), h[i], dh[i]);
   }
-  // (a x b)_y = a_z b_x - a_x b_z with a = (h0_x, 0, h0_z), b = (h1_x, 0, h1_z).
-  residuals[0] = scale_ * (h[0][1] * h[1][0] - h[0][0] * h[1][1]);
-  if (jacobians) {
-    // d/dh0 = (-h1_z, h1_x), d/dh1 = (h0_z, -h0_x).
-    const double d[2][2] = {{-h[1][1], h[1][0]}, {h[0][1], -h[0][0]}};
-    for (int i = 0; i < 2; ++i) {
-      if (!jacobians[i]) continue;
-      for (int k = 0; k < 3; ++k) jacobians[i][k] = scale_ * (d[i][0] * dh[i][k] + d[i][1] * dh[i][3 + k]);
-    }
+  double j[2][3];
+  residuals[0] = Residual(scale_, h[0], dh[0], h[1], dh[1], j[0], j[1]);
+  for (int i = 0; i < 2 && jacobians; ++i) {
+    if (jacobians[i]) std::copy(j[i], j[i] + 3, jacobians[i]);
   }
   return true;
 }
@@ -396,12 +402,13 @@ bool SpreadPriorCost::Evaluate(double const* const* parameters, double* residual
   return true;
 }
 
-double SpreadPriorCost::Precision(const double* e, int n, const double* theta, double* out) {
-  double ee = 0.0, et = 0.0;
-  for (int k = 0; k < n; ++k) ee += e[k] * e[k], et += e[k] * theta[k];
+double SpreadPriorCost::Precision(const double* e, int n, const double* theta, double* out, double* ee) {
+  double et = 0.0;
+  *ee = 0.0;
+  for (int k = 0; k < n; ++k) *ee += e[k] * e[k], et += e[k] * theta[k];
   double s = 0.0;
   for (int k = 0; k < n; ++k) {
-    out[k] = theta[k] - e[k] * et / (1.0 + ee);
+    out[k] = theta[k] - e[k] * et / (1.0 + *ee);
     s += theta[k] * out[k];
   }
   return s;

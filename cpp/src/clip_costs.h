@@ -164,6 +164,10 @@ class CameraHeadingRateCost : public ceres::SizedCostFunction<1, 3, 3> {
   // The heading h (x and z of the world, unit length) of R = exp(r) with Jl(r) and its
   // Jacobian (2 x 3, row-major) in r; false (h and the Jacobian zero) for a vertical axis.
   static bool Heading(const Mat3& rotation, const Mat3& left_jacobian, double heading[2], double jacobian[6]);
+  // The residual scale (h0 x h1)_y from two headings and their Jacobians (Heading), and its
+  // gradients in r_k (j0) and r_(k+1) (j1).
+  static double Residual(double scale, const double h0[2], const double dh0[6], const double h1[2],
+                         const double dh1[6], double j0[3], double j1[3]);
 
  private:
   double scale_;
@@ -188,8 +192,8 @@ class SpreadPriorCost : public ceres::CostFunction {
  public:
   SpreadPriorCost(int n, double omega, const double* spread);
   bool Evaluate(double const* const* parameters, double* residuals, double** jacobians) const override;
-  // (I + e e^T)^-1 theta into out (n values); returns theta . out.
-  static double Precision(const double* e, int n, const double* theta, double* out);
+  // (I + e e^T)^-1 theta into out (n values); returns theta . out, and |e|^2 in *ee.
+  static double Precision(const double* e, int n, const double* theta, double* out, double* ee);
 
  private:
   double sqrt_omega_;

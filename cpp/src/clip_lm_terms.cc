@@ -141,9 +141,9 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
     const double w = o_.prior_weight * PriorScale(p_, f, block_joints_[b]);
     const double* e = PriorSpread(p_, f, off);
     double pt[3];
-    double s = 0.0;
+    double s = 0.0, ee = 0.0;
     if (e != nullptr) {
-      s = SpreadPriorCost::Precision(e, n, t + off, pt);
+      s = SpreadPriorCost::Precision(e, n, t + off, pt, &ee);
     } else {
       for (int k = 0; k < n; ++k) s += t[off + k] * t[off + k], pt[k] = t[off + k];
     }
@@ -158,8 +158,6 @@ double ClipLmSolver::FrameTerms(int f, const std::vector<double>& theta, const s
       step->g(off + k) += d1 * w * pt[k];
     }
     if (e != nullptr) {
-      double ee = 0.0;
-      for (int k = 0; k < n; ++k) ee += e[k] * e[k];
       for (int k = 0; k < n; ++k) {
         for (int l = 0; l <= k; ++l) H(Packed(off + k), Packed(off + l)) -= d1 * w * e[k] * e[l] / (1.0 + ee);
       }
@@ -262,13 +260,10 @@ double ClipLmSolver::CrossTerms(const std::vector<double>& theta, const std::vec
                                      dh[k].data());
     }
     for (int k = 0; k + 1 < nf_; ++k) {
-      // (h_k x h_(k+1))_y = h_k,z h_(k+1),x - h_k,x h_(k+1),z; dh rows: x, then z.
       Eigen::Vector3d j0, j1;
-      for (int c = 0; c < 3; ++c) {
-        j0[c] = s_heading_ * (-h[k + 1][1] * dh[k][c] + h[k + 1][0] * dh[k][3 + c]);
-        j1[c] = s_heading_ * (h[k][1] * dh[k + 1][c] - h[k][0] * dh[k + 1][3 + c]);
-      }
-      add_pair(k, s_heading_ * (h[k][1] * h[k + 1][0] - h[k][0] * h[k + 1][1]), j0, j1);
+      const double res = CameraHeadingRateCost::Residual(
+          s_heading_, h[k].data(), dh[k].data(), h[k + 1].data(), dh[k + 1].data(), j0.data(), j1.data());
+      add_pair(k, res, j0, j1);
     }
   }
   if (nf_ < 3) return cost;

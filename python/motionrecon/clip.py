@@ -287,8 +287,8 @@ def solve_clip(skeleton: _core.Skeleton, reference_rotations: np.ndarray, featur
 
 
 def _check_timing(frame_time: float, timing: float, prior_sigma: float, where: str) -> None:
-    for name, value, least in (("frame_time", frame_time, 0.0), ("prior_sigma", prior_sigma, 0.0)):
-        if not (value > least and math.isfinite(value)):
+    for name, value in (("frame_time", frame_time), ("prior_sigma", prior_sigma)):
+        if not (value > 0 and math.isfinite(value)):
             raise InvalidArgumentError(f"{where}: {name} must be a finite number > 0, got {value}")
     if not (timing >= 0 and math.isfinite(timing)):
         raise InvalidArgumentError(f"{where}: timing must be a finite time >= 0 in seconds, got {timing}")

@@ -823,16 +823,19 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
 
     camera_pair = None  # (free, steady, video frames) of the first solve, for camera="auto"
     n = len(features.times)
+    # A long clip shows its camera and the prior's scale on its middle PROPORTION_FRAMES frames,
+    # at its own rate: their rows and contacts.
+    middle = slice(None), clip_contacts
+    if n > PROPORTION_FRAMES:
+        lo = (n - PROPORTION_FRAMES) // 2
+        rows = np.arange(lo, lo + PROPORTION_FRAMES)
+        middle = rows, _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps,
+                                      contacts, options.feet)
     if camera == "auto":
         # Both ways side by side (one thread each where there are two): the camera free to pan
         # and tilt, and held steady; which one the clip shows is decided once the noise is known.
-        # A long clip shows its camera on its middle PROPORTION_FRAMES frames (at its own rate,
-        # as the prior's probe): that pair, then the first solve of all frames free.
-        rows, cts = slice(None), clip_contacts
-        if n > PROPORTION_FRAMES:
-            rows = np.arange((n - PROPORTION_FRAMES) // 2, (n - PROPORTION_FRAMES) // 2 + PROPORTION_FRAMES)
-            cts = _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps, contacts,
-                                 options.feet)
+        # A long clip: that pair on its middle frames, then the first solve of all frames free.
+        rows, cts = middle
         free_first, steady_first = _free_and_held(
             lambda opts, free: first_solve(opts if free else _steady(opts), rows, cts), first,
             options.num_threads)
@@ -847,13 +850,9 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         # iterations over all of 3000 frames cost 13 % of the pipeline. Not every stride-th
         # frame: the smoothness terms, per second^2, then hold the corrections far less, and
         # gamma grows, tau shrinks (3000 frames: 0.012 against 0.042).)
-        n = len(features.times)
-        lo = max(0, (n - PROPORTION_FRAMES) // 2)
-        rows = np.arange(lo, min(n, lo + PROPORTION_FRAMES))
+        rows, window = middle
         probed = clip
-        if len(rows) < n:
-            window = _rows_contacts(skeleton, warped_video, features.times, rows, 1.0 / features.fps,
-                                    contacts, options.feet)
+        if n > PROPORTION_FRAMES:
             probed = replace(clip, theta=clip.theta[rows], cameras=clip.cameras[rows],
                              root_positions=clip.root_positions[rows], contacts=tuple(window))
         evidence = prior_evidence(skeleton, warped_video.rotations[rows], feats[rows], points,
@@ -950,21 +949,19 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         start = clip
         here = clip_options if final else _rough(clip_options)
         every = (slice(None), 1.0 / features.fps, clip_contacts)  # (rows, frame time, contacts)
-        # This round's prior_scales and prior_spread by the solve's frames (the same for the free
-        # and the held proportions: the DOF map is the skeleton's).
-        timing_priors = {}
 
-        def timing_prior(frames, ref_rotations=ref_rotations, timing_priors=timing_priors):
+        def timing_prior(frames, ref_rotations=ref_rotations):
+            # solve_clip's prior_scales and prior_spread on these frames (the same for the free
+            # and the held proportions: the DOF map is the skeleton's).
             rows, dt, _ = frames
-            if dt not in timing_priors:
-                timing_priors[dt] = _timing_prior(skeleton, ref_rotations[rows], dt, timing, along,
-                                                  joint_sigma)
-            return timing_priors[dt]
+            return _timing_prior(skeleton, ref_rotations[rows], dt, timing, along, joint_sigma)
 
-        def solve(opts, proportions, frames=every, on=skeleton, start=start, ref_rotations=ref_rotations,
-                  theta=theta, focal=focal, timing_prior=timing_prior):
+        prior_every = timing_prior(every)
+
+        def solve(opts, proportions, frames=every, prior=prior_every, on=skeleton, start=start,
+                  ref_rotations=ref_rotations, theta=theta, focal=focal):
             rows, dt, cts = frames
-            scales, spread = timing_prior(frames)
+            scales, spread = prior
             return solve_clip(on, ref_rotations[rows], mended[rows], points, conf[rows], theta[rows],
                               start.cameras[rows], start.root_positions[rows], cts, dt, focal, opts,
                               groups if proportions else [],
@@ -978,14 +975,14 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             # own, a few dozen frames show them), then solves all frames with the choice held.
             n = len(features.times)
             stride = max(1, math.ceil(n / PROPORTION_FRAMES))
-            frames = every
+            frames, pair = every, solve
             if stride > 1:
                 pick = np.arange(0, n, stride)
                 dt = stride / features.fps
                 frames = (pick, dt, _rows_contacts(skeleton, warped_video, features.times, pick, dt, contacts,
                                                    options.feet))
-            timing_prior(frames)  # (once, before the two threads)
-            free, held = _free_and_held(functools.partial(solve, frames=frames), here, options.num_threads)
+                pair = functools.partial(solve, frames=frames, prior=timing_prior(frames))
+            free, held = _free_and_held(pair, here, options.num_threads)
             # (In units of at least PROPORTION_NOISE: below it the residuals are the reference's
             # poses' misfit more than noise, and lengths would take some of it.)
             unit = max(clip_options.feature_sigma, PROPORTION_NOISE)

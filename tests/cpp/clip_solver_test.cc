@@ -164,8 +164,8 @@ TEST(ClipCosts, SpreadPriorGradientAndValue) {
     for (int k = 0; k < n; ++k) rr += r[k] * r[k];
     const double expected = 2.5 * tv.dot(cov.ldlt().solve(tv));
     EXPECT_NEAR(rr, expected, 1e-14) << n;
-    double pt[3];
-    EXPECT_NEAR(SpreadPriorCost::Precision(e, n, t, pt), expected / 2.5, 1e-15) << n;
+    double pt[3], ee;
+    EXPECT_NEAR(SpreadPriorCost::Precision(e, n, t, pt, &ee), expected / 2.5, 1e-15) << n;
     const Eigen::VectorXd want = cov.ldlt().solve(tv);
     for (int k = 0; k < n; ++k) EXPECT_NEAR(pt[k], want(k), 1e-15) << n;
   }
