@@ -52,6 +52,15 @@ __all__ = ["MAX_OUTPUT_FRAMES", "ReconstructOptions", "Reconstruction", "check_f
 #: (Levenberg-Marquardt, conjugate-gradient) iterations of the whole-clip solves before the last.
 FIRST_PASS_ITERATIONS = (4, 3)
 
+#: The whole-clip solves' conjugate-gradient budgets (ClipSolverOptions.linear_iterations and
+#: FIRST_PASS_ITERATIONS[1]) are for video at CG_RATE Hz or slower; above it they grow with the
+#: square of the rate, to at most MAX_LINEAR_ITERATIONS. The pose's smoothness couples
+#: neighbouring frames by 1/dt^4 against the features' per-frame terms, and the step's
+#: preconditioner holds that coupling by a diagonal bound, so a faster video needs more
+#: iterations for the same step (docs/reconstruct.md, "The step at higher frame rates").
+CG_RATE = 25.0
+MAX_LINEAR_ITERATIONS = 20
+
 #: Most output frames reconstruct() makes (e.g. 2.3 hours at 120 Hz).
 MAX_OUTPUT_FRAMES = 1_000_000
 #: Normalised image units: the feature noise up to which the proportions' prior keeps its
@@ -718,11 +727,21 @@ def _clip_contacts(skeleton: _core.Skeleton, warped_video: _core.Motion, times: 
     return out
 
 
-def _rough(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
-    """``options`` with at most FIRST_PASS_ITERATIONS."""
+def _cg_factor(fps: float) -> float:
+    """How much larger than at CG_RATE the conjugate-gradient budgets are at ``fps``."""
+    return max(1.0, fps / CG_RATE) ** 2
+
+
+def _cg_budget(iterations: int, factor: float) -> int:
+    return min(max(iterations, MAX_LINEAR_ITERATIONS), math.ceil(iterations * factor))
+
+
+def _rough(options: _core.ClipSolverOptions, factor: float = 1.0) -> _core.ClipSolverOptions:
+    """``options`` with at most FIRST_PASS_ITERATIONS (its conjugate gradients times the rate's
+    ``factor``, _cg_factor)."""
     rough = copy.copy(options)
     rough.max_iterations = min(rough.max_iterations, FIRST_PASS_ITERATIONS[0])
-    rough.linear_iterations = min(rough.linear_iterations, FIRST_PASS_ITERATIONS[1])
+    rough.linear_iterations = min(rough.linear_iterations, _cg_budget(FIRST_PASS_ITERATIONS[1], factor))
     return rough
 
 
@@ -774,6 +793,8 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     clip_options = copy.copy(options.clip) if options.clip is not None else _core.ClipSolverOptions()
     if clip_options.num_threads == 0:  # unset: the pipeline's thread count
         clip_options.num_threads = options.num_threads
+    factor = _cg_factor(features.fps)  # (the conjugate gradients' budgets at this rate: CG_RATE)
+    clip_options.linear_iterations = _cg_budget(clip_options.linear_iterations, factor)
     # With the focal length unknown, it is one more unknown of every whole-clip solve (1/f,
     # started at the per-frame solves' focal_start, then at the previous solve's estimate).
     clip_options.estimate_focal_length = options.focal_length is None and options.clip_focal
@@ -803,7 +824,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
     # (Without a prior there is nothing to refine the timewarp for.)
     rounds = options.retime.rounds if clip_options.prior_weight > 0 else 0
     rough_first = bool(adapt or options.repair_faults or rounds)
-    first = _rough(clip_options) if rough_first else clip_options
+    first = _rough(clip_options, factor) if rough_first else clip_options
     clip_options.proportion_sigma = options.proportion_sigma
     # camera="auto" has nothing to choose when the options set both steady terms themselves.
     camera = options.camera
@@ -812,7 +833,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         camera = "steady"
     if camera == "steady":
         clip_options = _steady(clip_options)
-        first = _rough(clip_options) if rough_first else clip_options
+        first = _rough(clip_options, factor) if rough_first else clip_options
     # The proportions are unknowns of the solves after the first (they need the noise it
     # measures, and the final one decides on them): the first holds the reference's.
 
@@ -947,7 +968,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         # Only the last solve needs the last millimetre: the ones between refinements are rough.
         final = i == solves - 1
         start = clip
-        here = clip_options if final else _rough(clip_options)
+        here = clip_options if final else _rough(clip_options, factor)
         every = (slice(None), 1.0 / features.fps, clip_contacts)  # (rows, frame time, contacts)
 
         def timing_prior(frames, ref_rotations=ref_rotations):

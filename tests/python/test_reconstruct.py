@@ -287,3 +287,38 @@ def test_the_command_line_runs_a_rig_other_than_cmus_with_a_feet_file(tmp_path: 
     feet_file.write_text(json.dumps(feet))
     proc = run("keytimes", "--motion", str(bvh), *scale, "--feet", str(feet_file), "--out", str(detected))
     assert proc.returncode == 1 and str(feet_file) in proc.stderr and "LeftFootX" in proc.stderr
+
+
+def test_the_conjugate_gradients_budget_grows_with_the_rate(monkeypatch) -> None:
+    # The 25 Hz budgets (5 per final step, 3 per rough one) hold at 25 Hz and below; at 50 Hz
+    # four times that, capped at MAX_LINEAR_ITERATIONS; a budget set above the cap stays.
+    rec = sys.modules["motionrecon.reconstruct"]  # (the package's reconstruct() shadows the module)
+    seen: list[int] = []
+    solve = rec.solve_clip
+
+    def spy(*args, **kwargs):
+        seen.append(args[11].linear_iterations)
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(rec, "solve_clip", spy)
+    root = Path(__file__).resolve().parents[2] / "data" / "mocap"
+    ref = mr.load_bvh(root / "cmu_10_01_soccer_kick.bvh")
+    actor = mr.load_bvh(root / "cmu_10_02_soccer_kick.bvh")
+    rk = load_keytimes(root / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = load_keytimes(root / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
+    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    budgets = {}
+    for fps, clip in ((20.0, None), (25.0, None), (50.0, None), (50.0, 30)):
+        feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=fps, noise_px=2.0, seed=1,
+                                    start=2.25, end=3.45)
+        options = ReconstructOptions()
+        if clip is not None:
+            o = mr.ClipSolverOptions()
+            o.linear_iterations = clip
+            options = ReconstructOptions(clip=o)
+        seen.clear()
+        reconstruct(reference, feats, rk, vk, options)
+        budgets[fps, clip] = sorted(set(seen))
+    assert budgets[20.0, None] == budgets[25.0, None] == [3, 5]
+    assert budgets[50.0, None] == [12, rec.MAX_LINEAR_ITERATIONS]
+    assert budgets[50.0, 30] == [12, 30]
