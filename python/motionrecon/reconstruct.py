@@ -94,6 +94,13 @@ STEADY_EVIDENCE = 0.3
 #: about 3 and 5 px at 1080p. Where the features are noisy (a detector's errors are correlated in
 #: time and offset per point) a looser prior fits the noise instead (docs/reconstruct.md).
 PRIOR_TIMING_NOISE = (0.003, 0.005)
+#: The same band for the camera's tilt: with camera="auto" and the camera not held steady, the
+#: solves after the first hold its tilt rate to STEADY_TILT_SIGMA where the measured noise is
+#: below the band, not at all above it, and to STEADY_TILT_SIGMA / share between (share falling
+#: from 1 to 0 across it). A camera that pans rarely tilts as fast, and a free tilt trades with
+#: the body's pitch; under a detector's errors the free tilt takes up some of the slowly moving
+#: noise instead (docs/reconstruct.md, "A steady camera").
+TILT_NOISE = PRIOR_TIMING_NOISE
 #: The loosest proportions' prior (log scale): looser, the overall size (which the camera's
 #: distance trades for) drifts.
 MAX_PROPORTION_SIGMA = 0.2
@@ -760,6 +767,12 @@ def _steady(options: _core.ClipSolverOptions) -> _core.ClipSolverOptions:
     return steady
 
 
+def _clean_share(sigma: float, band: tuple[float, float]) -> float:
+    """1 where the measured feature noise ``sigma`` is below ``band``, 0 above it, linear between."""
+    low, high = band
+    return min(1.0, max(0.0, (high - sigma) / (high - low)))
+
+
 def _free_and_held(solve, options: _core.ClipSolverOptions, num_threads: int):
     """solve(options, True) and solve(options, False) (the proportions free and held, or the
     camera free and steady): side by side on one thread each where there are two (a solve gains
@@ -934,13 +947,18 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 focal = clip.focal_length
     else:
         branches["steady_camera"] = {"evidence": None, "per_frame_pair": None, "steady": camera == "steady"}
+    if camera == "auto" and math.isinf(clip_options.camera_tilt_rate_sigma):
+        # Not steady: the pan is free; the tilt as far as the measured noise allows (TILT_NOISE).
+        share = _clean_share(clip_options.feature_sigma, TILT_NOISE)
+        if share > 0:
+            clip_options = copy.copy(clip_options)
+            clip_options.camera_tilt_rate_sigma = STEADY_TILT_SIGMA / share
     # The rates the later solves hold the camera to (None: no term), for the report.
     branches["steady_camera"].update(
         {"heading_rate_sigma": _finite_or_none(clip_options.camera_heading_rate_sigma),
          "tilt_rate_sigma": _finite_or_none(clip_options.camera_tilt_rate_sigma)})
     # The reference's timing in the later solves' prior, as far as the measured noise allows.
-    low, high = PRIOR_TIMING_NOISE
-    share = min(1.0, max(0.0, (high - clip_options.feature_sigma) / (high - low)))
+    share = _clean_share(clip_options.feature_sigma, PRIOR_TIMING_NOISE)
     if clip_options.prior_weight <= 0:
         share = 0.0
     timing, along = options.prior_timing * share, options.prior_timing_along * share

@@ -346,6 +346,31 @@ def test_the_camera_is_held_steady_where_the_clip_shows_it(kick_pairing) -> None
         mr.ReconstructOptions(camera="tripod").validate()
 
 
+def test_a_panning_camera_keeps_its_tilt_where_the_features_are_clean(kick_pairing) -> None:
+    # camera="auto" with the camera left to pan: the solves after the first hold its tilt rate
+    # as far as the measured noise allows (reconstruct.TILT_NOISE), not at all at 8 px, and
+    # camera="pans" leaves it free.
+    import sys
+
+    rec = sys.modules["motionrecon.reconstruct"]  # (the package's reconstruct() shadows the module)
+    actor, reference, rk, vk = kick_pairing
+
+    def branch(noise: float, camera: str = "auto") -> dict:
+        feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, pan=45.0), fps=25.0,
+                                    start=2.25, end=3.45, noise_px=noise, seed=2)
+        return mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(camera=camera)).branches
+
+    clean = branch(2.5)
+    assert clean["steady_camera"]["steady"] is False and clean["steady_camera"]["heading_rate_sigma"] is None
+    share = rec._clean_share(clean["feature_sigma"], rec.TILT_NOISE)
+    assert share > 0.5, clean["feature_sigma"]
+    assert clean["steady_camera"]["tilt_rate_sigma"] == pytest.approx(rec.STEADY_TILT_SIGMA / share)
+    noisy = branch(8.0)
+    assert noisy["feature_sigma"] > rec.TILT_NOISE[1]
+    assert noisy["steady_camera"]["tilt_rate_sigma"] is None
+    assert branch(2.5, "pans")["steady_camera"]["tilt_rate_sigma"] is None
+
+
 def test_a_long_clip_shows_its_camera_on_its_middle_frames(kick_pairing, monkeypatch) -> None:
     # Beyond PROPORTION_FRAMES the steady camera is decided on the middle PROPORTION_FRAMES
     # frames (the evidence per pair of them), then the whole clip is solved with the choice:
