@@ -86,8 +86,9 @@ def _camera_line(steady: dict) -> str:
              if sigma is not None]
     if len(rates) == 2:
         held = f"held steady ({', '.join(rates)})"
-    elif rates:
-        held = f"free to turn, its {rates[0]}"
+    elif rates:  # (camera="auto" letting it pan holds its tilt where the features are clean)
+        free = "tilt" if steady.get("heading_rate_sigma") is not None else "pan"
+        held = f"free to {free}, its {rates[0]}"
     else:
         held = "free to pan and tilt"
     if steady["evidence"] is None:

@@ -99,7 +99,7 @@ PRIOR_TIMING_NOISE = (0.003, 0.005)
 #: below the band, not at all above it, and to STEADY_TILT_SIGMA / share between (share falling
 #: from 1 to 0 across it). A camera that pans rarely tilts as fast, and a free tilt trades with
 #: the body's pitch; under a detector's errors the free tilt takes up some of the slowly moving
-#: noise instead (docs/reconstruct.md, "A steady camera").
+#: noise instead (docs/reconstruct.md, "The tilt where the features are clean").
 TILT_NOISE = PRIOR_TIMING_NOISE
 #: The loosest proportions' prior (log scale): looser, the overall size (which the camera's
 #: distance trades for) drifts.
@@ -132,7 +132,9 @@ class ReconstructOptions:
         adapt_to_noise their feature_sigma, loss_scale, prior_weight and prior_robust_angle
         are set from the measured noise, prior_sigma and prior_robust_angle below; their
         estimate_focal_length is set by focal_length and clip_focal (the focal length is
-        estimated when not given).
+        estimated when not given). Their linear_iterations (and the rough solves' budget) are
+        for video at CG_RATE Hz or slower: above it they grow with the square of the rate, to at
+        most MAX_LINEAR_ITERATIONS (a value set above that is kept).
     repair_faults: after a first whole-clip solve, swap back frames whose left and right leg
         features a detector confused and drop outlier features (clip.find_faults), then solve
         again; what was mended is in ``Reconstruction.faults``.
@@ -209,7 +211,9 @@ class ReconstructOptions:
         the camera is held steady when that raises its objective (without the steady terms)
         by less than STEADY_EVIDENCE feature sigma^2 per pair of neighbouring video frames
         (``branches["steady_camera"]``; a clip longer than PROPORTION_FRAMES decides on its
-        middle PROPORTION_FRAMES frames). ``clip`` setting both rates leaves "auto" as "steady".
+        middle PROPORTION_FRAMES frames); not held steady, its tilt rate is still held in the
+        solves after the first as far as the measured noise allows (TILT_NOISE), unless ``clip``
+        sets a rate. ``clip`` setting both rates leaves "auto" as "steady".
     profile: the reference's skeleton profile (motionrecon.profiles), for its names of the
         points the features' virtual points (MidHip, ...) are defined on; default: the shipped
         one the skeleton fits. (Its feet are ``feet``; profile.apply gives its DOF map.)
@@ -740,10 +744,10 @@ def _cg_factor(fps: float) -> float:
 
 
 def _cg_budget(iterations: int, factor: float) -> int:
-    return min(max(iterations, MAX_LINEAR_ITERATIONS), math.ceil(iterations * factor))
+    return min(max(iterations, MAX_LINEAR_ITERATIONS), math.ceil(iterations * factor - 1e-9))
 
 
-def _rough(options: _core.ClipSolverOptions, factor: float = 1.0) -> _core.ClipSolverOptions:
+def _rough(options: _core.ClipSolverOptions, factor: float) -> _core.ClipSolverOptions:
     """``options`` with at most FIRST_PASS_ITERATIONS (its conjugate gradients times the rate's
     ``factor``, _cg_factor)."""
     rough = copy.copy(options)
@@ -947,8 +951,12 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                 focal = clip.focal_length
     else:
         branches["steady_camera"] = {"evidence": None, "per_frame_pair": None, "steady": camera == "steady"}
-    if camera == "auto" and math.isinf(clip_options.camera_tilt_rate_sigma):
-        # Not steady: the pan is free; the tilt as far as the measured noise allows (TILT_NOISE).
+    # A rough first solve is always followed by a full one.
+    solves = max(rounds, int(again or rough_first or bool(groups)))
+    if (camera == "auto" and solves and math.isinf(clip_options.camera_tilt_rate_sigma)
+            and math.isinf(clip_options.camera_heading_rate_sigma)):
+        # Not steady, and the options set neither rate: the pan is free; the tilt as far as the
+        # measured noise allows (TILT_NOISE), in the solves after the first.
         share = _clean_share(clip_options.feature_sigma, TILT_NOISE)
         if share > 0:
             clip_options = copy.copy(clip_options)
@@ -972,8 +980,6 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                 "feature_sigma": clip_options.feature_sigma}
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
-    # A rough first solve is always followed by a full one.
-    solves = max(rounds, int(again or rough_first or bool(groups)))
     for i in range(solves):
         if i < rounds:
             # Coordinate descent on the clip's objective with the warp's shifts as unknowns: the

@@ -346,29 +346,57 @@ def test_the_camera_is_held_steady_where_the_clip_shows_it(kick_pairing) -> None
         mr.ReconstructOptions(camera="tripod").validate()
 
 
-def test_a_panning_camera_keeps_its_tilt_where_the_features_are_clean(kick_pairing) -> None:
+def test_a_panning_camera_keeps_its_tilt_where_the_features_are_clean(kick_pairing, monkeypatch) -> None:
     # camera="auto" with the camera left to pan: the solves after the first hold its tilt rate
-    # as far as the measured noise allows (reconstruct.TILT_NOISE), not at all at 8 px, and
-    # camera="pans" leaves it free.
+    # as far as the measured noise allows (reconstruct.TILT_NOISE), not at all at 8 px;
+    # camera="pans", or options that set the heading's rate, leave it as they say.
     import sys
 
+    from motionrecon.outputs import _camera_line
+
     rec = sys.modules["motionrecon.reconstruct"]  # (the package's reconstruct() shadows the module)
+    tilts: list[float] = []
+    solve = rec.solve_clip
+
+    def spy(*args, **kwargs):
+        tilts.append(args[11].camera_tilt_rate_sigma)
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(rec, "solve_clip", spy)
     actor, reference, rk, vk = kick_pairing
 
-    def branch(noise: float, camera: str = "auto") -> dict:
+    def branch(noise: float, camera: str = "auto", clip=None) -> dict:
         feats = synthesize_features(actor, TrackingCamera(azimuth=60.0, elevation=15.0, pan=45.0), fps=25.0,
                                     start=2.25, end=3.45, noise_px=noise, seed=2)
-        return mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(camera=camera)).branches
+        tilts.clear()
+        options = mr.ReconstructOptions(camera=camera, clip=clip)
+        return mr.reconstruct(reference, feats, rk, vk, options).branches
 
     clean = branch(2.5)
     assert clean["steady_camera"]["steady"] is False and clean["steady_camera"]["heading_rate_sigma"] is None
     share = rec._clean_share(clean["feature_sigma"], rec.TILT_NOISE)
     assert share > 0.5, clean["feature_sigma"]
-    assert clean["steady_camera"]["tilt_rate_sigma"] == pytest.approx(rec.STEADY_TILT_SIGMA / share)
+    held = rec.STEADY_TILT_SIGMA / share
+    assert clean["steady_camera"]["tilt_rate_sigma"] == pytest.approx(held)
+    # The first pair: free (no tilt term) and steady (0.1); every solve after them: held.
+    assert tilts[:2] == [np.inf, rec.STEADY_TILT_SIGMA] or tilts[:2] == [rec.STEADY_TILT_SIGMA, np.inf]
+    assert len(tilts) > 2 and all(t == pytest.approx(held) for t in tilts[2:]), tilts
+    assert "free to pan, its tilt rate sigma" in _camera_line(clean["steady_camera"])
     noisy = branch(8.0)
     assert noisy["feature_sigma"] > rec.TILT_NOISE[1]
     assert noisy["steady_camera"]["tilt_rate_sigma"] is None
     assert branch(2.5, "pans")["steady_camera"]["tilt_rate_sigma"] is None
+    heading = mr.ClipSolverOptions()
+    heading.camera_heading_rate_sigma = 5.0
+    own = branch(2.5, clip=heading)["steady_camera"]
+    assert own["heading_rate_sigma"] == 5.0
+    assert own["tilt_rate_sigma"] in (None, rec.STEADY_TILT_SIGMA)  # (steady or not, by the evidence)
+    assert own["tilt_rate_sigma"] is None or own["steady"] is True
+    # The share across the band: 1 below it, 0 above, linear between.
+    low, high = rec.TILT_NOISE
+    assert rec._clean_share(0.5 * low, rec.TILT_NOISE) == 1.0
+    assert rec._clean_share(2 * high, rec.TILT_NOISE) == 0.0
+    assert rec._clean_share(0.5 * (low + high), rec.TILT_NOISE) == pytest.approx(0.5)
 
 
 def test_a_long_clip_shows_its_camera_on_its_middle_frames(kick_pairing, monkeypatch) -> None:

@@ -290,14 +290,15 @@ def test_the_command_line_runs_a_rig_other_than_cmus_with_a_feet_file(tmp_path: 
 
 
 def test_the_conjugate_gradients_budget_grows_with_the_rate(monkeypatch) -> None:
-    # The 25 Hz budgets (5 per final step, 3 per rough one) hold at 25 Hz and below; at 50 Hz
-    # four times that, capped at MAX_LINEAR_ITERATIONS; a budget set above the cap stays.
+    # The 25 Hz budgets (5 per final step, 3 per rough one) hold at 25 Hz and below; above, they
+    # grow with the square of the rate (30 Hz: 1.44x), capped at MAX_LINEAR_ITERATIONS; a budget
+    # set below the cap grows as the default does, one set above it stays.
     rec = sys.modules["motionrecon.reconstruct"]  # (the package's reconstruct() shadows the module)
-    seen: list[int] = []
+    seen: list[tuple[int, int]] = []
     solve = rec.solve_clip
 
     def spy(*args, **kwargs):
-        seen.append(args[11].linear_iterations)
+        seen.append((args[11].max_iterations, args[11].linear_iterations))
         return solve(*args, **kwargs)
 
     monkeypatch.setattr(rec, "solve_clip", spy)
@@ -308,17 +309,20 @@ def test_the_conjugate_gradients_budget_grows_with_the_rate(monkeypatch) -> None
     vk = load_keytimes(root / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
     reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
     budgets = {}
-    for fps, clip in ((20.0, None), (25.0, None), (50.0, None), (50.0, 30)):
+    for fps, given in ((20.0, None), (25.0, None), (30.0, None), (50.0, None), (50.0, 8), (50.0, 30)):
         feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=fps, noise_px=2.0, seed=1,
                                     start=2.25, end=3.45)
         options = ReconstructOptions()
-        if clip is not None:
-            o = mr.ClipSolverOptions()
-            o.linear_iterations = clip
-            options = ReconstructOptions(clip=o)
+        if given is not None:
+            clip = mr.ClipSolverOptions()
+            clip.linear_iterations = given
+            options = ReconstructOptions(clip=clip)
         seen.clear()
         reconstruct(reference, feats, rk, vk, options)
-        budgets[fps, clip] = sorted(set(seen))
-    assert budgets[20.0, None] == budgets[25.0, None] == [3, 5]
-    assert budgets[50.0, None] == [12, rec.MAX_LINEAR_ITERATIONS]
-    assert budgets[50.0, 30] == [12, 30]
+        # {Levenberg-Marquardt iterations: conjugate-gradient budget}: rough 4, final 6
+        budgets[fps, given] = dict(sorted(set(seen)))
+    assert budgets[20.0, None] == budgets[25.0, None] == {4: 3, 6: 5}
+    assert budgets[30.0, None] == {4: 5, 6: 8}
+    assert budgets[50.0, None] == {4: 12, 6: rec.MAX_LINEAR_ITERATIONS}
+    assert budgets[50.0, 8] == {4: 12, 6: rec.MAX_LINEAR_ITERATIONS}
+    assert budgets[50.0, 30] == {4: 12, 6: 30}

@@ -102,7 +102,9 @@ struct ClipSolverOptions {
   int max_iterations = 6;
   // Structured backend: conjugate-gradient iterations per step on the exact step equations
   // (theta's smoothness couples frames; the per-frame elimination is their preconditioner).
-  // On the harder and the classic accuracy pairings 5 and 10 give the same MPJPE to 0.1 mm.
+  // On the harder and the classic accuracy pairings (25 and 30 Hz) 5 and 10 give the same
+  // MPJPE to 0.1 mm; faster video needs more (the coupling grows as 1/dt^4), and the Python
+  // pipeline scales this budget with the square of the rate above 25 Hz (reconstruct.CG_RATE).
   int linear_iterations = 5;
   double linear_tolerance = 0.03;    // stop the conjugate gradients at this residual relative to the gradient
   double function_tolerance = 1e-6;  // relative change of the cost (ceres::Solve's rule)
