@@ -1,7 +1,9 @@
 """The harder protocol's pairings filmed in ways the suite does not film them: views around the
-actor, a high and a near camera, other frame rates, noise levels and lenses, a detector's errors
-from other views and at 50 Hz, a faster pan. A search for the conditions where the default
-pipeline breaks, not a headline (that is benchmarks/accuracy_hard.py).
+actor, a high, a near and a far camera, other frame rates, noise levels, lenses, missing
+features and detectors' point sets, another subject, a detector's errors from other views and at
+50 Hz, a faster pan, and the suite's condition with two more noise seeds (how far a mean moves
+by chance). A search for the conditions where the default pipeline breaks, not a headline
+(that is benchmarks/accuracy_hard.py).
 
     .venv/bin/python benchmarks/robustness.py [--conditions "NAME;NAME"]
 
@@ -62,6 +64,16 @@ CONDITIONS = {
     "8 px": replace(BASE, noise_px=8.0),
     "wide lens (f = 1.2)": replace(BASE, focal_length=1.2),
     "panning 60 deg/s": replace(BASE, pan=60.0),
+    "30 % missing": replace(BASE, occlusion=0.3),
+    "15 m away": replace(BASE, distance=15.0),
+    "COCO-17 points": replace(BASE, style="coco"),
+    "MediaPipe points": replace(BASE, style="mediapipe"),
+    "f = 8, azimuth 0": replace(BASE, azimuth=0.0, focal_length=8.0),
+    "other subject, azimuth 0": replace(BASE, azimuth=0.0, other_subject=True),
+    "other subject, 50 Hz": replace(BASE, fps=50.0, other_subject=True),
+    # The same condition with other noise and missing features: how far a mean moves by chance.
+    "as the suite, noise seed 2": replace(BASE, seed=2),
+    "as the suite, noise seed 3": replace(BASE, seed=3),
     "detector errors, azimuth 150": replace(HARD_SEEN, azimuth=150.0),
     "detector errors, azimuth 300": replace(HARD_SEEN, azimuth=300.0),
     "detector errors, 50 Hz": replace(HARD_SEEN, fps=50.0),
