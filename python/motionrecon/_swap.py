@@ -23,12 +23,13 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-import shutil
-import tempfile
 from collections.abc import Iterator, Sequence
 from pathlib import Path
 
 from .errors import InvalidArgumentError
+
+# (shutil and tempfile are imported where they are used: `motionrecon --help` and every command's
+# start-up import this module, and do not need them.)
 
 #: Staging folders and temporary files: ``.motionrecon-<target>.<pid>.<kind>.<random>``.
 PREFIX = ".motionrecon-"
@@ -60,6 +61,7 @@ def _alive(pid: int) -> bool:
 def clean_stale(parent: Path, target: str | None = None) -> None:
     """Remove what runs that are gone left in ``parent`` (for ``target``, or for any target);
     a previous result a killed run had moved aside is put back first when the target is missing."""
+    import shutil
     try:
         entries = _entries(parent)
     except OSError:
@@ -89,6 +91,7 @@ def real_target(out: Path) -> Path:
 
 def check_target(out: Path, own: Sequence[str]) -> None:
     """Raise, before any work, unless a result folder can be switched in at ``out``."""
+    import tempfile
     target = real_target(out)
     if target.exists():
         if not target.is_dir():
@@ -128,6 +131,7 @@ def _merge_aside(aside: Path, target: Path, drop: Sequence[str]) -> None:
     (the new result's and those derived from the old one) and entries the new folder already
     has (carried by hard link, or newer) go; anything else (a file the user saved meanwhile)
     moves into ``target``. ``aside`` is removed when empty."""
+    import shutil
     for e in _entries(aside):
         here = target / e.name
         if e.name in drop or here.exists() or here.is_symlink():
@@ -180,6 +184,8 @@ def _held() -> Iterator[None]:
 def result_folder(out: Path, own: Sequence[str], derived: Sequence[str]) -> Iterator[Path]:
     """Yield a staging folder; when the block ends normally, it becomes ``out`` (module doc).
     ``own``: the names the block writes; ``derived``: names made from a previous result, dropped."""
+    import shutil
+    import tempfile
     check_target(out, own)
     target = real_target(out)
     here = Path(os.path.abspath(os.getcwd()))
