@@ -12,7 +12,7 @@ feature points, root-relative, one rotation per clip, mm) of the timewarped refe
 default reconstruction (whole-clip solve, knot spacing 1, focal length unknown), its PA-MPJPE
 and root path error, the median and worst pairing's ratio to its timewarped reference, and the physical
 checks' worst camera turn between video frames and root speed. A pairing that raises counts as
-failed. Writes benchmarks/results/robustness.{json,md}.
+failed. Writes benchmarks/results/robustness.{json,md} (with --conditions it only prints).
 """
 
 from __future__ import annotations
@@ -148,6 +148,9 @@ def main() -> int:
         print(table({name: results[name]}).splitlines()[-1], flush=True)
     text = table(results)
     seconds = time.perf_counter() - t
+    if args.conditions:  # (a subset is printed, not written over the whole run's results)
+        print(text)
+        return 0
     write_results("robustness", {"results": results}, "Robustness: the harder protocol's pairings, filmed "
                   "otherwise", f"{__doc__.split(chr(10) + chr(10), 1)[0]}\n\n"
                   f"Command: `.venv/bin/python benchmarks/robustness.py`; {seconds:.0f} s.\n\n{text}",

@@ -9,7 +9,9 @@ is wrong", gives the formulas and the thresholds):
   cameras' viewing directions in the world (R^T (0, 0, -1) with R = exp(r)).
 * ``root_speed``: the root's speed (m/s) at the output rate, from central differences over
   one video frame time or 1/30 s, whichever is longer (so that it measures motion, not the
-  jitter of a high output or video rate).
+  jitter of a high output or video rate). Flagged above ``PhysicsLimits.root_speed`` or, where
+  the reference (timewarped) moves faster, above ``root_speed_factor`` times its own fastest:
+  the reference is the kind of motion the video shows (a kicker's run-up reaches 3.4 m/s).
 * per foot contact: the contact point (the foot point lowest on average during the
   contact) and how far it moves up and down (``lift``: max - min height) and sideways
   (``slide``: the norm of its horizontal extent) between the contact's first and last frame.
@@ -34,7 +36,9 @@ class PhysicsLimits:
     hand-held or tracking camera)."""
 
     camera_turn_deg: float = 15.0  # per video frame
-    root_speed: float = 3.0  # m/s (a run reaches ~8; walks and kicks stay under 3)
+    root_speed: float = 3.0  # m/s (a walk stays under 2, a run reaches ~8)
+    # The limit grows to this times the reference's own fastest where that is faster.
+    root_speed_factor: float = 1.5
     contact_lift: float = 0.03  # m over a contact
     contact_slide: float = 0.02  # m over a contact
     fit_rms_px: float = 25.0  # 2D fit, pixels RMS over the present features
@@ -47,6 +51,7 @@ class PhysicsReport:
     root_speed: np.ndarray  # (F_out,)
     contacts: list[dict] = field(default_factory=list)  # foot, start, end, point, lift_m, slide_m
     flags: list[str] = field(default_factory=list)
+    root_speed_limit: float = PhysicsLimits.root_speed  # m/s, the one the flag used
 
     def as_dict(self) -> dict:
         turn = self.camera_turn_deg
@@ -57,7 +62,8 @@ class PhysicsReport:
                                 "mean": float(turn.mean()) if turn.size else 0.0,
                                 "per_frame": [round(float(v), 4) for v in turn]},
             "root_speed_m_s": {"max": float(speed.max()) if speed.size else 0.0,
-                               "mean": float(speed.mean()) if speed.size else 0.0},
+                               "mean": float(speed.mean()) if speed.size else 0.0,
+                               "limit": self.root_speed_limit},
             "contacts": self.contacts,
             "flags": list(self.flags),
         }
@@ -85,25 +91,36 @@ def camera_view_directions(rotation_vectors: np.ndarray) -> np.ndarray:
 def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
                   contacts: Mapping[str, Sequence[tuple[float, float]]], feet: Mapping[str, Sequence[str]],
                   fit_rms_px: float = float("nan"), limits: PhysicsLimits = PhysicsLimits(),
-                  contact_points: Mapping[tuple[str, int], str] | None = None) -> PhysicsReport:
+                  contact_points: Mapping[tuple[str, int], str] | None = None,
+                  reference_roots: np.ndarray | None = None) -> PhysicsReport:
     """The checks above for ``motion`` (output rate, frame n at n * frame_time video seconds),
     ``cameras`` (F_video, >= 3: rotation vectors first) and the contact intervals (video
     seconds) of the feet, whose candidate contact points ``feet`` names. ``contact_points``
     may name the point of (foot, interval index) that the reconstruction planted; other
-    contacts use the foot point lowest on average during the contact."""
+    contacts use the foot point lowest on average during the contact. ``reference_roots``:
+    the timewarped reference's root path at the same frames, whose speed raises the root's
+    limit (module doc)."""
     s = motion.skeleton
     dirs = camera_view_directions(np.asarray(cameras)[:, :3])
     cosines = np.clip(np.sum(dirs[1:] * dirs[:-1], axis=1), -1.0, 1.0)
     turn = np.degrees(np.arccos(cosines))
 
     n = motion.num_frames
-    roots = motion.root_positions
     step = max(1, int(round(motion.fps / min(video_fps, 30.0))))
-    speed = np.zeros(n)
-    if n > 1:
-        idx = np.arange(n)
-        lo, hi = np.maximum(idx - step, 0), np.minimum(idx + step, n - 1)
-        speed = np.linalg.norm(roots[hi] - roots[lo], axis=1) / ((hi - lo) * motion.frame_time)
+
+    def speeds(roots: np.ndarray) -> np.ndarray:
+        if len(roots) < 2:
+            return np.zeros(len(roots))
+        idx = np.arange(len(roots))
+        lo, hi = np.maximum(idx - step, 0), np.minimum(idx + step, len(roots) - 1)
+        return np.linalg.norm(roots[hi] - roots[lo], axis=1) / ((hi - lo) * motion.frame_time)
+
+    roots = motion.root_positions
+    speed = speeds(roots)
+    speed_limit = limits.root_speed
+    if reference_roots is not None and len(reference_roots) > 1:
+        fastest = float(speeds(np.asarray(reference_roots)).max())
+        speed_limit = max(speed_limit, limits.root_speed_factor * fastest)
 
     times = np.arange(n) * motion.frame_time
     pos = _core.Kinematics(s).forward(roots, motion.rotations)
@@ -131,9 +148,9 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
         k = int(np.argmax(turn))
         flags.append(f"the camera turns {turn.max():.0f} deg between video frames {k} and {k + 1} "
                      f"(limit {limits.camera_turn_deg:g})")
-    if speed.size and speed.max() > limits.root_speed:
+    if speed.size and speed.max() > speed_limit:
         flags.append(f"the root moves at {speed.max():.1f} m/s at {times[int(np.argmax(speed))]:.3f} s "
-                     f"(limit {limits.root_speed:g})")
+                     f"(limit {speed_limit:.3g})")
     for c in report_contacts:
         if c["lift_m"] > limits.contact_lift:
             flags.append(f"{c['foot']}'s contact {c['start_s']:.2f}-{c['end_s']:.2f} s: {c['point']} moves "
@@ -143,4 +160,4 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
                          f"{c['slide_m'] * 100:.1f} cm (limit {limits.contact_slide * 100:g})")
     if np.isfinite(fit_rms_px) and fit_rms_px > limits.fit_rms_px:
         flags.append(f"the 2D fit is {fit_rms_px:.1f} px RMS (limit {limits.fit_rms_px:g})")
-    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags)
+    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags, speed_limit)

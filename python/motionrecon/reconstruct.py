@@ -680,7 +680,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                         if c.point < skeleton.num_points}
     physics = check_physics(motion, cameras, features.fps, contacts,
                             {f: spec["points"] for f, spec in options.feet.items()}, rms_px,
-                            contact_points=planted)
+                            contact_points=planted, reference_roots=warped_dense.root_positions)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, focal, errors, sol, warp, timings, root_info,
                           features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
