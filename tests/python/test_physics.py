@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 import motionrecon as mr
 from motionrecon.physics import PhysicsLimits, check_physics
 
-DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 
-
-def _moving(speed: float, seconds: float = 1.0, fps: float = 120.0) -> mr.Motion:
+def _moving(walk: mr.Motion, speed: float, seconds: float = 1.0, fps: float = 120.0) -> mr.Motion:
     """The walk's first pose, its root carried along x at ``speed`` m/s."""
-    walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
     n = int(seconds * fps) + 1
     t = np.arange(n) / fps
     roots = np.stack([speed * t, np.full(n, 0.9), np.zeros(n)], axis=1)
@@ -29,21 +24,21 @@ def _check(motion: mr.Motion, reference: mr.Motion | None = None):
                          reference_roots=None if reference is None else reference.root_positions)
 
 
-def test_the_root_speed_limit_is_the_references_kind_of_motion() -> None:
+def test_the_root_speed_limit_is_the_references_kind_of_motion(walk) -> None:
     # 3.4 m/s (CMU 10_05's kicker at his fastest) is flagged against the plain 3 m/s limit, but
     # not when the reference moves that fast too: the limit is then 1.5 times the reference's.
-    fast = _moving(3.4)
+    fast = _moving(walk, 3.4)
     alone = _check(fast)
     assert alone.root_speed.max() == pytest.approx(3.4)
     assert alone.root_speed_limit == PhysicsLimits.root_speed
     assert any("root moves at 3.4 m/s" in f and "limit 3)" in f for f in alone.flags), alone.flags
-    beside = _check(fast, reference=_moving(3.4))
+    beside = _check(fast, reference=_moving(walk, 3.4))
     assert beside.root_speed_limit == pytest.approx(1.5 * 3.4)
     assert not beside.flags, beside.flags
     assert beside.as_dict()["root_speed_m_s"]["limit"] == pytest.approx(5.1)
     # Faster than half as fast again as the reference: flagged, naming the limit it broke.
-    racing = _check(_moving(5.5), reference=_moving(3.4))
+    racing = _check(_moving(walk, 5.5), reference=_moving(walk, 3.4))
     assert any("root moves at 5.5 m/s" in f and "limit 5.1)" in f for f in racing.flags), racing.flags
     # A slow reference leaves the plain limit: a walk's 1.4 m/s does not lower it.
-    walking = _check(_moving(2.9), reference=_moving(1.4))
+    walking = _check(_moving(walk, 2.9), reference=_moving(walk, 1.4))
     assert walking.root_speed_limit == PhysicsLimits.root_speed and not walking.flags

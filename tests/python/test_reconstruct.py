@@ -302,12 +302,10 @@ def test_the_conjugate_gradients_budget_grows_with_the_rate(monkeypatch) -> None
         return solve(*args, **kwargs)
 
     monkeypatch.setattr(rec, "solve_clip", spy)
-    root = Path(__file__).resolve().parents[2] / "data" / "mocap"
-    ref = mr.load_bvh(root / "cmu_10_01_soccer_kick.bvh")
-    actor = mr.load_bvh(root / "cmu_10_02_soccer_kick.bvh")
-    rk = load_keytimes(root / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
-    vk = load_keytimes(root / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
-    reference = ref.slice(round(4.2 * ref.fps), round(5.7 * ref.fps) + 1)
+    reference = clip_range(mr.load_bvh(DATA / "cmu_10_01_soccer_kick.bvh"), 4.2, 5.7)
+    actor = mr.load_bvh(DATA / "cmu_10_02_soccer_kick.bvh")
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    vk = load_keytimes(DATA / "cmu_10_02_soccer_kick.keytimes.json").window(2.25, 3.45)
     budgets = {}
     for fps, given in ((20.0, None), (25.0, None), (30.0, None), (50.0, None), (50.0, 8), (50.0, 30)):
         feats = synthesize_features(actor, TrackingCamera(azimuth=60.0), fps=fps, noise_px=2.0, seed=1,
