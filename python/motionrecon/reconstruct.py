@@ -68,8 +68,9 @@ MAX_OUTPUT_FRAMES = 1_000_000
 #: the least unit of the evidence for them (PROPORTION_EVIDENCE).
 PROPORTION_NOISE = 2.5 / 960.0
 #: How much lower (in feature sigma^2, at least PROPORTION_NOISE^2, of 1/2 the whole-clip
-#: objective) the final solve's minimum must be with the proportions free than with the
-#: reference's held for them to be kept: with nine of them, chance alone lowers it by about 4.5.
+#: objective) the deciding solve's minimum (the first after the timewarp's refinement, or the
+#: only one) must be with the proportions free than with the reference's held for them to be
+#: kept: with nine of them, chance alone lowers it by about 4.5.
 PROPORTION_EVIDENCE = 30.0
 #: The corrections' usual spread (radians per DOF) by clip.prior_evidence's tau on the harder
 #: suite's pairings of different performances (0.13-0.62; a near-copy of the actor's motion:
@@ -980,6 +981,11 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                                 "feature_sigma": clip_options.feature_sigma}
     reference, warp = keytime_warp
     ref_rotations, theta, retimed = warped_video.rotations, clip.theta, None
+    # The proportions are decided once, by a solve with them free beside one with them held: the
+    # first of these solves where there are two or more (a rough one, between refinements; the
+    # solves after it, the final one too, run once with the choice), else the only one.
+    decided = None  # the kept log scales (empty: the reference's lengths held) once decided
+    decide_at = 0 if solves >= 2 else solves - 1
     for i in range(solves):
         if i < rounds:
             # Coordinate descent on the clip's objective with the warp's shifts as unknowns: the
@@ -1012,13 +1018,17 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
                               groups if proportions else [],
                               np.clip(start.log_scales, -1.0, 1.0) if proportions else (), scales, spread)
 
-        if final and groups:
+        def held_at(logs, here=here, solve=solve):
+            # Every frame on the skeleton with those log scales (empty: the reference's), held.
+            return replace(solve(here, False, on=scaled_skeleton(skeleton, groups, logs)), log_scales=logs)
+
+        n = len(features.times)
+        if groups and decided is None and i == decide_at:
             # The proportions are kept only when they explain the clip clearly better than the
             # reference's: the same solve with them held beside it, and the objective's drop in
             # units of the feature sigma^2 against PROPORTION_EVIDENCE. A long clip decides on
             # every stride-th frame (at most PROPORTION_FRAMES; the lengths are the clip's
             # own, a few dozen frames show them), then solves all frames with the choice held.
-            n = len(features.times)
             stride = max(1, math.ceil(n / PROPORTION_FRAMES))
             frames, pair = every, solve
             if stride > 1:
@@ -1034,15 +1044,15 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             evidence = (held.final_cost - free.final_cost) / unit ** 2
             branches["proportion_evidence"] = float(evidence)
             keep = evidence >= PROPORTION_EVIDENCE
-            if frames is every:
-                clip = free if keep else held
-            else:
-                logs = free.log_scales if keep else np.zeros(0)
-                clip = replace(solve(here, False, on=scaled_skeleton(skeleton, groups, logs)),
-                               log_scales=logs)
+            decided = free.log_scales if keep else np.zeros(0)
+            clip = (free if keep else held) if frames is every else held_at(decided)
+        elif decided is not None and len(decided) and n > PROPORTION_FRAMES:
+            clip = held_at(decided)  # (a long clip: the lengths it decided on, held)
+        elif decided is not None:
+            clip = solve(here, bool(len(decided)))
         else:
             # (A long clip decides on its lengths on a subset, from the reference's: its
             # in-between solves hold them, and cost no more than a held solve.)
-            clip = solve(here, bool(groups) and len(features.times) <= PROPORTION_FRAMES)
+            clip = solve(here, bool(groups) and n <= PROPORTION_FRAMES)
         focal = clip.focal_length
     return clip, branches, faults, retimed, focal

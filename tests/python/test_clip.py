@@ -187,8 +187,8 @@ def test_one_thread_means_one_thread_and_the_result_does_not_depend_on_threads(k
     assert started == []
     two = mr.reconstruct(reference, feats, rk, vk, mr.ReconstructOptions(num_threads=2))
     # The branch choice's second pass, the first solve with a steady camera, the second probe,
-    # the final solve with the proportions held, then the camera fits of e(t)'s original and
-    # timewarped rows.
+    # the rough solve with the proportions held (between the timewarp's refinements), then the
+    # camera fits of e(t)'s original and timewarped rows.
     assert started == ["motionrecon-second-pass"] * 5
     np.testing.assert_array_equal(one.motion.rotations, two.motion.rotations)
     np.testing.assert_array_equal(one.motion.root_positions, two.motion.root_positions)

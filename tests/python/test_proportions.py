@@ -144,7 +144,7 @@ def test_virtual_points_scale_with_their_segments(kick: mr.Motion) -> None:
 
 
 def test_every_path_decides_on_evidence_and_a_reference_root_holds_them(other_actor) -> None:
-    """The final solve's free/held pair runs whatever the options (here no noise measure, no
+    """The lengths' free/held pair runs whatever the options (here no noise measure, no
     fault search, no timewarp refinement: the first solve is the last); with root="reference"
     (the reference's hip height) or an actor skeleton given the proportions are held."""
     from motionrecon.retime import RetimeOptions
@@ -159,3 +159,32 @@ def test_every_path_decides_on_evidence_and_a_reference_root_holds_them(other_ac
     r = reconstruct(reference, feats, rk, vk, ReconstructOptions(actor=reference.skeleton.scaled(1.02)))
     assert r.proportions is None and "proportion_evidence" not in r.branches
     assert np.allclose(r.motion.skeleton.offsets, 1.02 * reference.skeleton.offsets)
+
+
+def test_the_lengths_are_decided_once_by_the_first_solve_after_a_refinement(other_actor, monkeypatch) -> None:
+    """With the timewarp refined (the default two rounds) the free/held pair is the rough solve
+    between the refinements; the final solve then runs once, with the lengths it kept free."""
+    import sys
+
+    reconstruct_module = sys.modules["motionrecon.reconstruct"]
+    reference, feats, rk, vk = other_actor
+    pairs, solves = [], []
+    pair, solve = reconstruct_module._free_and_held, reconstruct_module.solve_clip
+
+    def counted_pair(run, options, num_threads):
+        pairs.append((options.max_iterations, len(solves)))
+        return pair(run, options, num_threads)
+
+    def counted_solve(*args, **kwargs):
+        solves.append(len(args[12]) if len(args) > 12 else 0)  # the offset groups it estimates
+        return solve(*args, **kwargs)
+
+    monkeypatch.setattr(reconstruct_module, "_free_and_held", counted_pair)
+    monkeypatch.setattr(reconstruct_module, "solve_clip", counted_solve)
+    r = reconstruct(reference, feats, rk, vk)
+    assert r.proportions is not None and r.retimed is not None
+    # The camera's pair (the first solve), then the lengths' pair, both rough.
+    rough = reconstruct_module.FIRST_PASS_ITERATIONS[0]
+    assert [iterations for iterations, _ in pairs] == [rough, rough]
+    after = solves[pairs[1][1] + 2:]
+    assert len(after) == 1 and after[0] > 0
