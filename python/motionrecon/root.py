@@ -8,10 +8,11 @@ the horizontal path is the reference's) and is then made plausible:
   keytimes), its contact point — the foot point lowest in the timewarped reference during
   that contact — should be at the reference's height for it and stay put for the whole contact.
   The root shift that does this, averaged over the feet on the ground, is sampled at the
-  contact frames and smoothed over time with multilevel B-splines (eq. 8), as the paper
-  corrects the stance foot's height; what one shift cannot do for two feet at once is done
-  by a damped least-squares IK on each stance leg (hip, knee, ankle DOF), whose change is
-  smoothed the same way (in the spirit of Lee & Shin 1999).
+  contact frames and smoothed over time with multilevel B-splines (eq. 8; finest knots
+  0.1 s apart, so that the root moves as a body does), as the paper corrects the stance
+  foot's height; what one smooth shift cannot do for two feet at once is done by a damped
+  least-squares IK on each stance leg (hip, knee, ankle DOF), whose change is smoothed the
+  same way at the output's frame time (in the spirit of Lee & Shin 1999).
 * **Flight** (6.2): between a take-off and a landing no foot is on the ground, so the
   centre of gravity (eqs. 10-11, the skeleton's segment masses) follows a parabola under
   gravity. The reference's does, but the timewarp scales its time and so its curvature;
@@ -44,11 +45,17 @@ GRAVITY = 9.81  # m/s^2, along -y
 class RootOptions:
     """Options of the root trajectory.
 
-    knot_spacing: seconds, finest knot spacing of the B-splines that carry the root shift
-        and the stance-leg IK change between contact frames; None (default) = the output's
-        frame time, so that contact frames are met (measured: a 1 / 30 s spacing left the
-        stance foot sliding up to 11 cm, because the per-frame poses move the foot between
-        video frames and a coarser spline cannot cancel that).
+    knot_spacing: seconds, finest knot spacing of the B-spline that carries the stance-leg
+        IK change between contact frames; None (default) = the output's frame time, so that
+        contact frames are met (the per-frame poses move the foot between video frames, and
+        a coarser spline cannot cancel that).
+    shift_spacing: seconds, finest knot spacing of the B-spline that carries the root shift;
+        None = knot_spacing's. Default 0.1 s: the root moves as a body does, and the IK takes
+        what the shift leaves. The shift is an average over the feet on the ground, which
+        jumps where a foot lands or lifts, and it follows whatever jitter the poses have at the
+        output rate (a reference's capture noise): at the output's frame time it made the root
+        jump at up to 8-10 m/s between output frames (docs/reconstruct.md, "The root stage's
+        shift").
     ik_iterations: Gauss-Newton iterations of the stance-leg IK per frame.
     ik_damping: damping of the IK (m^2 per rad^2): larger = smaller joint changes.
     ik_blend: seconds over which a stance leg's IK change fades to none in its swing.
@@ -59,6 +66,7 @@ class RootOptions:
     """
 
     knot_spacing: float | None = None
+    shift_spacing: float | None = 0.1
     ik_iterations: int = 3
     ik_damping: float = 1e-4
     ik_blend: float = 0.1
@@ -74,9 +82,10 @@ class RootOptions:
         def real(value) -> bool:  # numbers.Real takes numpy's scalars too
             return isinstance(value, numbers.Real) and math.isfinite(value)
 
-        spacing = self.knot_spacing
-        if spacing is not None and not (real(spacing) and spacing > 0):
-            raise bad("knot_spacing", "None or > 0 seconds")
+        for name in ("knot_spacing", "shift_spacing"):
+            spacing = getattr(self, name)
+            if spacing is not None and not (real(spacing) and spacing > 0):
+                raise bad(name, "None or > 0 seconds")
         if not (isinstance(self.ik_iterations, numbers.Integral) and 0 <= self.ik_iterations <= 1000):
             raise bad("ik_iterations", "an integer from 0 to 1000")
         for name in ("ik_damping", "ik_blend"):
@@ -154,6 +163,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     times = np.arange(n) * motion.frame_time
     kin = _core.Kinematics(s)
     spacing = motion.frame_time if options.knot_spacing is None else options.knot_spacing
+    shift_spacing = spacing if options.shift_spacing is None else options.shift_spacing
     roots = motion.root_positions.copy()
     rotations = motion.rotations.copy()
     ref_pos = kin.forward(reference.root_positions, reference.rotations)
@@ -162,7 +172,7 @@ def estimate_root(motion: _core.Motion, reference: _core.Motion, feet: Mapping[s
     contact_point = _contact_points(times, ref_pos, point_idx, contacts, planted)
     pos = kin.forward(roots, rotations)
     anchors = _anchors(times, pos, ref_pos, contact_point, contacts, planted)
-    roots = roots + _root_shift(times, pos, contact_point, anchors, masks, spacing)
+    roots = roots + _root_shift(times, pos, contact_point, anchors, masks, shift_spacing)
     shifted = _core.Motion(s, motion.frame_time, roots, rotations)
     rotations = _stance_legs(shifted, rotations, times, contact_point, anchors, masks, leg_joints, options,
                              spacing)

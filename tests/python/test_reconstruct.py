@@ -13,7 +13,7 @@ import motionrecon as mr
 from motionrecon.features import TrackingCamera, synthesize_features
 from motionrecon.keytimes import load_keytimes
 from motionrecon.reconstruct import ReconstructOptions, reconstruct
-from motionrecon.root import GRAVITY, contact_intervals
+from motionrecon.root import GRAVITY, RootOptions, contact_intervals
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 NOISE_PX = 2.0
@@ -83,6 +83,22 @@ def test_stance_feet_stay_planted_and_above_the_ground(kick) -> None:
     assert checked >= 3
     every_foot_point = [s.point_index(p) for pts in feet.values() for p in pts]
     assert pos[:, every_foot_point, 1].min() > -0.005
+
+
+def test_the_root_moves_like_a_body_between_output_frames(kick) -> None:
+    """Where a foot lands or lifts, the root shift that plants the feet changes: carried at the
+    output's frame time it made the root jump (8 m/s for one output frame in this kick, whose
+    body moves at under 2 m/s); carried by a 0.1 s spline (RootOptions.shift_spacing) it stays
+    with the body, and the stance feet still stay put (test above)."""
+    ref, feats, vk, r = kick
+    speed = np.linalg.norm(np.diff(r.motion.root_positions, axis=0), axis=1) / r.motion.frame_time
+    assert speed.max() < 2.5, speed.max()
+    rk = load_keytimes(DATA / "cmu_10_01_soccer_kick.keytimes.json").window(4.2, 5.7)
+    per_frame = RootOptions(shift_spacing=None)  # (the IK's spacing: the output's frame time)
+    per_frame = reconstruct(clip_range(ref, 4.2, 5.7), feats, rk, vk,
+                            ReconstructOptions(knot_spacing=1.0, root_options=per_frame))
+    jumpy = np.linalg.norm(np.diff(per_frame.motion.root_positions, axis=0), axis=1) / r.motion.frame_time
+    assert jumpy.max() > 2.0 * speed.max()
 
 
 def test_flight_follows_gravity() -> None:

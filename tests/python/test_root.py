@@ -19,7 +19,8 @@ DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 @pytest.mark.parametrize("field, value", [("knot_spacing", 0.0), ("knot_spacing", float("nan")),
                                           ("ik_iterations", -1), ("ik_iterations", 2.5),
                                           ("ik_damping", -1e-3), ("ik_blend", float("inf")),
-                                          ("ground_blend", 0.0)])
+                                          ("ground_blend", 0.0), ("shift_spacing", 0.0),
+                                          ("shift_spacing", float("inf"))])
 def test_root_options_are_checked(field: str, value: object) -> None:
     with pytest.raises(mr.InvalidArgumentError, match=f"RootOptions.{field}"):
         replace(RootOptions(), **{field: value}).validate()
