@@ -320,6 +320,8 @@ def _check(job: Job) -> None:
             cli._parse_range(job.args.reference_range)
     except MotionreconError as e:
         raise MotionreconError(f"{at}: options: {e}") from None
+    if job.reference and not os.path.isfile(job.reference):
+        raise MotionreconError(f"{at}: field reference: {job.reference}: no such file")
     if job.reference and not job.args.reference_keytimes:
         side_car = str(Path(job.reference).with_suffix(".keytimes.json"))
         if not os.path.isfile(side_car):

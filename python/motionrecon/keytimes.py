@@ -41,6 +41,7 @@ __all__ = [
     "KeytimeGroup",
     "Keytimes",
     "check_keytime_pair",
+    "paired_groups",
     "clip_part",
     "detect_foot_contacts",
     "detect_keytimes",
@@ -268,8 +269,21 @@ def _mirror_hint(reference: Keytimes, video: Keytimes) -> str:
             "mirror_motion and mirror_keytimes)")
 
 
+def paired_groups(reference: Keytimes, video: Keytimes) -> tuple[Keytimes, Keytimes]:
+    """Both sides without the groups that have no events and that the other side lacks: a group
+    without events constrains nothing (its joints follow the all-groups map either way), so a
+    side-car's empty ``flight`` group pairs with keytimes that have none."""
+    def keep(k: Keytimes, other: Keytimes) -> Keytimes:
+        groups = {n: g for n, g in k.groups.items() if g.events or n in other.groups}
+        return k if len(groups) == len(k.groups) else Keytimes(groups, k.source)
+
+    return keep(reference, video), keep(video, reference)
+
+
 def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
-    """Raise unless both sides have the same groups with the same events in the same order."""
+    """Raise unless both sides have the same groups with the same events in the same order (a
+    group without events that the other side lacks counts as absent: paired_groups)."""
+    reference, video = paired_groups(reference, video)
     a, b = set(reference.groups), set(video.groups)
     ra, vb = reference.source or "reference keytimes", video.source or "video keytimes"
     if a != b:
@@ -439,7 +453,7 @@ def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequen
     its foot is off the ground; the kicking foot is the one with the fastest such point.
     With ``flights`` (jumps), a group ``flight`` driving the joints of no foot group (trunk,
     head, arms) gets a ``takeoff`` / ``landing`` pair around every interval with neither
-    foot on the ground.
+    foot on the ground (and there is no such group when there is no such interval).
     """
     if motion.num_frames < 2:
         raise InvalidArgumentError("detect_keytimes: the clip has fewer than 2 frames; contacts need motion")
@@ -453,10 +467,12 @@ def detect_keytimes(motion: _core.Motion, feet: Mapping[str, Mapping[str, Sequen
     if flights:
         airborne = ~np.any(np.stack(list(contacts.values())), axis=0)
         times, events = _transitions(airborne, dt, "takeoff", "landing")
-        # A flight group drives the trunk and arms: the joints of no foot group.
+        # A flight group drives the trunk and arms: the joints of no foot group. (None without a
+        # flight: an empty group would be one the video's keytimes must mark too.)
         used = {j for spec in feet.values() for j in spec["joints"]}
         trunk = [j for j in motion.skeleton.joint_names if j not in used]
-        groups["flight"] = {"joints": trunk, "times": times, "events": events}
+        if events:
+            groups["flight"] = {"joints": trunk, "times": times, "events": events}
     if impact:
         s = motion.skeleton
         best = (-1.0, None, 0)

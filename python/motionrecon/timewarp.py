@@ -25,7 +25,7 @@ import numpy as np
 
 from . import _core
 from .errors import InvalidArgumentError
-from .keytimes import Keytimes, check_keytime_pair
+from .keytimes import Keytimes, check_keytime_pair, paired_groups
 
 __all__ = ["Timewarp", "build_timewarp"]
 
@@ -231,6 +231,7 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
     if not (video_duration > 0.0 and np.isfinite(video_duration)):
         raise InvalidArgumentError(f"the video must last > 0 s (at least two frames), got {video_duration}")
     check_keytime_pair(reference_keytimes, video_keytimes)
+    reference_keytimes, video_keytimes = paired_groups(reference_keytimes, video_keytimes)
     reference_keytimes.validate(skeleton, reference_duration)
     video_keytimes.validate(skeleton, video_duration)
     where = (f"{reference_keytimes.source or 'reference keytimes'} / "

@@ -304,6 +304,8 @@ def test_manifest_errors_name_the_row_and_the_field(videos, tmp_path):
         ({**good, "name": "b", "library": str(MOCAP)}, "row 2 (b): fields reference/library/keytimes: give"),
         ({**good, "name": "b", "reference": str(videos / "keytimes.json")},
          "row 2 (b): field reference_keytimes: the reference has no keytime side-car"),
+        ({**good, "name": "b", "reference": str(tmp_path / "nothere.bvh")},
+         f"row 2 (b): field reference: {tmp_path / 'nothere.bvh'}: no such file"),
         ({**good, "name": "b", "options": {"actor": "actor.bvh"}}, "row 2 (b): field actor: "),
     ]
     for row, message in cases:

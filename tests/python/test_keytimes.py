@@ -149,6 +149,30 @@ def test_reference_and_video_must_mark_the_same_events() -> None:
         check_keytime_pair(a, Keytimes({}))
 
 
+def test_a_group_without_events_pairs_with_none() -> None:
+    """A side-car's empty flight group (no flight in the clip) constrains nothing: keytimes that
+    lack the group pair with it, and the timewarp is the one without it; a walk's detected
+    keytimes have no flight group at all."""
+    from motionrecon.timewarp import build_timewarp
+
+    walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
+    assert "flight" not in detect_keytimes(walk, flights=True).groups
+    a = Keytimes({"left_foot": KeytimeGroup(tuple(LEG), (0.5, 1.0), ("off", "strike"))})
+    b = Keytimes({"left_foot": KeytimeGroup(tuple(LEG), (0.4, 0.9), ("off", "strike"))})
+    empty = Keytimes({**a.groups, "flight": KeytimeGroup(("Head",), (), ())})
+    check_keytime_pair(empty, b)
+    check_keytime_pair(b, empty)
+    plain = build_timewarp(a, b, 2.0, 1.5, walk.skeleton)
+    with_empty = build_timewarp(empty, b, 2.0, 1.5, walk.skeleton)
+    t = np.linspace(0.0, 1.5, 7)
+    for group in (None, "left_foot"):
+        np.testing.assert_allclose(with_empty.to_reference(t, group), plain.to_reference(t, group))
+    assert with_empty.joint_map == plain.joint_map
+    # A group with events that the other side lacks still differs.
+    with pytest.raises(mr.InvalidArgumentError, match="groups differ"):
+        check_keytime_pair(Keytimes({**a.groups, "flight": KeytimeGroup(("Head",), (0.7,), ("off",))}), b)
+
+
 def test_huge_numbers_and_clips_without_motion_are_errors(tmp_path: Path) -> None:
     p = write(tmp_path, '{"groups": {"l": {"joints": ["LeftFoot"], "times": [1' + "0" * 400
               + '], "events": ["off"]}}}')
