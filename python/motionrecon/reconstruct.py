@@ -482,8 +482,10 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     video_times = features.times
     tv = features.duration
     # Output frames n / fps_out up to the first one at or after the video's last frame (so
-    # that the output spans the video); the timewarp is sampled at min(n / fps_out, end).
-    n_out = int(math.ceil(tv * fps_out - 1e-9)) + 1
+    # that the output spans the video; within 1 % of a frame counts as at it: a BVH's frame
+    # time is rounded, CMU's 0.0083333 s put frame 144 5 us before a 1.2 s video's end and
+    # added a frame); the timewarp is sampled at min(n / fps_out, end).
+    n_out = int(math.ceil(tv * fps_out - 0.01)) + 1
     if n_out > MAX_OUTPUT_FRAMES:
         raise InvalidArgumentError(
             f"ReconstructOptions.output_fps: {fps_out:g} fps over the video's {tv:.3f} s gives {n_out} "
@@ -607,7 +609,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     def smooth_and_root() -> None:
         t = time.perf_counter()
         try:
-            smoothed = _core.smooth_dof_displacement(warped_dense, solved_times, dof_vectors,
+            # (The last video frame may lie up to 1 % of an output frame past the output's last.)
+            smoothed = _core.smooth_dof_displacement(warped_dense, np.minimum(solved_times, end), dof_vectors,
                                                      options.knot_spacing / features.fps)
         except InvalidArgumentError as e:
             raise InvalidArgumentError(f"ReconstructOptions.knot_spacing {options.knot_spacing:g} video "

@@ -43,7 +43,11 @@ def test_output_rereads_at_the_references_rate_and_spans_the_video(kick, tmp_pat
     again = mr.load_bvh(tmp_path / "motion.bvh")
     assert again.num_frames == r.motion.num_frames
     assert again.fps == pytest.approx(ref.fps, rel=1e-6)
-    assert feats.duration <= again.duration < feats.duration + again.frame_time
+    # It ends at the video's end, to 1 % of a frame (CMU's rounded 0.0083333 s frame time puts
+    # frame 144 5 us before 1.2 s: that is the end, not a frame short of it).
+    assert feats.duration - 0.01 * again.frame_time <= again.duration
+    assert again.duration < feats.duration + 0.99 * again.frame_time
+    assert again.num_frames == 145
     assert np.allclose(again.root_positions, r.motion.root_positions, atol=1e-5)
 
 
