@@ -149,8 +149,9 @@ def _float(text: str) -> float:
 
 
 def parse_json(text: str, where: str, what: str) -> object:
-    """Parse JSON text of ``where`` (a file or a description): errors name it and the line, and
-    the limits above hold (NaN and Infinity are refused: every value must be finite)."""
+    """Parse JSON text of ``where`` (a file or a description): errors name it, the line and the
+    column (and say when the text stops inside a value), and the limits above hold (NaN and
+    Infinity are refused: every value must be finite)."""
     from .errors import FileFormatError
 
     if _depth(text) > MAX_JSON_DEPTH:
@@ -159,7 +160,10 @@ def parse_json(text: str, where: str, what: str) -> object:
     try:
         return json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
     except json.JSONDecodeError as e:
-        raise FileFormatError(f"{where}:{e.lineno}: not valid JSON ({e.msg})", path=where,
+        # (At the text's end: the file stops inside a value, as a copy or a write cut short does.)
+        cut = ("; the file ends there: it looks cut short, so write or copy it again"
+               if e.pos >= len(text.rstrip()) else "")
+        raise FileFormatError(f"{where}:{e.lineno}:{e.colno}: not valid JSON ({e.msg}){cut}", path=where,
                               line=e.lineno) from None
     except _JsonLimit as e:
         raise FileFormatError(f"{where}: {e}", path=where) from None

@@ -45,7 +45,8 @@ BOX_MIN = 0.2
 #: Landmarks at least this visible bound the person box.
 BOX_VISIBILITY = 0.5
 
-INSTALL_HINT = ('pip install "motionrecon[detect]" (MediaPipe Pose ' + MEDIAPIPE_VERSION +
+INSTALL_HINT = ('pip install "motionrecon[detect]", or from a checkout of motionrecon .venv/bin/pip '
+                'install -r requirements-detect.txt (MediaPipe Pose ' + MEDIAPIPE_VERSION +
                 ', Python 3.9-3.12; it needs numpy < 2)')
 
 
@@ -197,9 +198,9 @@ def detect_video(video: str | os.PathLike, *, start: float | None = None, end: f
         raise InvalidArgumentError(f"--fps {fps}: must be in (0, 10000] frames per second")
     if not (0.0 < min_confidence < 1.0):
         raise InvalidArgumentError(f"min_confidence {min_confidence}: must be in (0, 1)")
-    pose_module = _pose_module()
     if not os.path.isfile(where):
         raise InvalidArgumentError(f"{where}: no such video file")
+    pose_module = _pose_module()
     cap = cv2.VideoCapture(where)
     try:
         if not cap.isOpened():

@@ -100,16 +100,17 @@ def _temporary(out: Path) -> Path:
     return out.with_name(f".{out.stem}.partial{out.suffix}")
 
 
-def _writer(path: Path, fps: float, size: tuple[int, int]):
+def _writer(path: Path, fps: float, size: tuple[int, int], named: Path):
+    """An OpenCV writer of ``path`` (the temporary file); errors name ``named``, the user's."""
     import cv2
 
     suffix = path.suffix.lower()
     fourcc = {".mp4": "mp4v", ".avi": "MJPG"}.get(suffix)
     if fourcc is None:
-        raise InvalidArgumentError(f"{path}: a video is written as .mp4 or .avi")
+        raise InvalidArgumentError(f"{named}: a video is written as .mp4 or .avi: name it so")
     w = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*fourcc), float(fps), size)
     if not w.isOpened():
-        raise InvalidArgumentError(f"{path}: OpenCV cannot write this video format here; try .avi")
+        raise InvalidArgumentError(f"{named}: OpenCV cannot write this video format here; try .avi")
     return w
 
 
@@ -172,7 +173,7 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
             cap.set(cv2.CAP_PROP_POS_FRAMES, first)
     out_path = Path(out)
     partial = _temporary(out_path)
-    writer = _writer(partial, feats.fps, (w, h))
+    writer = _writer(partial, feats.fps, (w, h), out_path)
     kin = _core.Kinematics(motion.skeleton)
     names = list(feats.point_names)
     written = 0
@@ -280,7 +281,7 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
             images[0].save(partial, format="GIF", save_all=True, append_images=images[1:],
                            duration=int(1000 * step / fps), loop=0)
         else:
-            writer = _writer(partial, fps / step, (size * len(panels), size))
+            writer = _writer(partial, fps / step, (size * len(panels), size), out_path)
             try:
                 for fr in frames_out:
                     writer.write(fr)

@@ -215,6 +215,11 @@ def test_overlay_refuses_a_broken_result_and_writes_nothing(tmp_path: Path, caps
     shutil.copytree(out, moved)  # report.json still names demo/features.json; moved/ has its own copy
     shutil.rmtree(out)
     assert main(["overlay", "--quiet", "--result", str(moved), "--out", str(tmp_path / "ok.avi")]) == 0
+    # The error names the user's file, not the temporary one beside it.
+    assert main(["overlay", "--quiet", "--result", str(moved), "--out", str(tmp_path / "x.gif")]) == 1
+    err = capsys.readouterr().err
+    assert f"{tmp_path / 'x.gif'}: a video is written as .mp4 or .avi" in err and "partial" not in err
+    assert not any(p.name.startswith(".") or p.name == "x.gif" for p in tmp_path.iterdir())
     cams = json.loads((moved / "cameras.json").read_text())
     cams["frames"][3]["gamma"] = -1.0
     (moved / "cameras.json").write_text(json.dumps(cams))

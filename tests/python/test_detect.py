@@ -102,8 +102,14 @@ def _errors_px(feats, tracks, first: int = 0) -> np.ndarray:
 
 def test_without_the_extra_the_error_says_how_to_install(monkeypatch, tmp_path):
     monkeypatch.setitem(sys.modules, "mediapipe", None)  # import mediapipe raises ImportError
-    with pytest.raises(MotionreconError, match=r'pip install "motionrecon\[detect\]"'):
-        detect_video(tmp_path / "any.mp4")
+    video = tmp_path / "any.mp4"
+    # A missing video is named first: installing the extra would not help.
+    with pytest.raises(InvalidArgumentError, match="any.mp4: no such video file"):
+        detect_video(video)
+    video.write_bytes(b"")
+    hint = r'pip install "motionrecon\[detect\]".*requirements-detect.txt'
+    with pytest.raises(MotionreconError, match=hint):
+        detect_video(video)
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -123,7 +123,13 @@ def test_invalid_json_reports_the_line(tmp_path: Path) -> None:
     p = write(tmp_path, '{\n "groups": {\n  "l": [1,,2]\n }\n}')
     with pytest.raises(mr.FileFormatError) as e:
         load_keytimes(p)
-    assert e.value.line == 3 and f"{p}:3" in str(e.value)
+    assert e.value.line == 3 and f"{p}:3:11: not valid JSON" in str(e.value)
+    assert "cut short" not in str(e.value)
+    # A file that stops inside a value (a copy cut short) says so.
+    whole = json.dumps({"groups": {"l": {"joints": LEG, "times": [0.5], "events": ["off"]}}})
+    cut = write(tmp_path, whole[:40], "cut.json")
+    with pytest.raises(mr.FileFormatError, match=r"cut.json:1:41: not valid JSON .*looks cut short"):
+        load_keytimes(cut)
     with pytest.raises(mr.FileFormatError, match="cannot read"):
         load_keytimes(tmp_path / "missing.json")
 

@@ -73,7 +73,7 @@ def test_bad_dof_map(kick: mr.Motion, spec: dict, says: str) -> None:
 def test_bad_dof_map_file(kick: mr.Motion, tmp_path: Path) -> None:
     p = tmp_path / "bad.json"
     p.write_text('{"joints": {"Hips": "ball",}}')
-    with pytest.raises(mr.FileFormatError, match=r"bad.json:1: not valid JSON") as info:
+    with pytest.raises(mr.FileFormatError, match=r"bad.json:1:28: not valid JSON") as info:
         mr.load_dof_map(p, kick.skeleton)
     assert info.value.line == 1
 
