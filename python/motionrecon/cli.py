@@ -670,6 +670,12 @@ def _synth(args: argparse.Namespace) -> int:
 
     motion, profile = _load_rig(args, args.motion)
     end = motion.duration if args.end is None else args.end
+    if not args.start < end:
+        raise MotionreconError(f"--start {args.start:g} / --end {end:g}: the start must come before the end")
+    if not 0.0 <= args.occlusion < 1.0:
+        raise MotionreconError(f"--occlusion {args.occlusion:g}: the share of points hidden, in [0, 1)")
+    if not args.noise_px >= 0.0:
+        raise MotionreconError(f"--noise-px {args.noise_px:g}: must be >= 0 pixels")
     points = {}
     if args.points is None and profile is not None:
         points["points"] = list(profile.feature_points)
@@ -1103,10 +1109,11 @@ def main(argv: list[str] | None = None) -> int:
                      help="random seed of the noise and the missing features (default 0)")
     syn.add_argument("--image-size", default="1920x1080",
                      help="the video's WIDTHxHEIGHT in pixels (default 1920x1080)")
-    syn.add_argument("--azimuth", type=float, default=60.0, help="camera position around the actor, degrees")
-    syn.add_argument("--elevation", type=float, default=8.0, help="camera elevation, degrees")
-    syn.add_argument("--distance", type=float, default=6.0, help="camera distance, metres")
-    syn.add_argument("--focal", default="2", help="focal length, normalised units, or 'inf'")
+    syn.add_argument("--azimuth", type=float, default=60.0,
+                     help="camera position around the actor, degrees (default 60)")
+    syn.add_argument("--elevation", type=float, default=8.0, help="camera elevation, degrees (default 8)")
+    syn.add_argument("--distance", type=float, default=6.0, help="camera distance, metres (default 6)")
+    syn.add_argument("--focal", default="2", help="focal length, normalised units, or 'inf' (default 2)")
     syn.add_argument("--pan", type=float, default=0.0, help="degrees per second the camera circles the actor")
     syn.add_argument("--points", default=None,
                      help="the feature points, comma-separated (default: the skeleton profile's 17)")

@@ -152,7 +152,11 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
         raise fail('expected an object {"fps", "image_size", "joints", "frames"}')
     missing = {"fps", "image_size", "joints", "frames"} - set(data)
     if missing:
-        raise fail(f"lacks {sorted(missing)}")
+        example = {"fps": '"fps": 30', "image_size": '"image_size": [1920, 1080]',
+                   "joints": '"joints": ["Hips", "LeftUpLeg", ...]',
+                   "frames": '"frames": [[[x, y] or null per joint], ...] (pixels)'}
+        raise fail(f"lacks {sorted(missing)}; a features file has, e.g., "
+                   + ", ".join(example[k] for k in sorted(missing)))
     fps = data["fps"]
     if not is_json_number(fps) or not MIN_FPS <= float(fps) <= MAX_FPS:
         raise fail(f"fps must be a number of frames per second in [{MIN_FPS:g}, {MAX_FPS:g}], got "
@@ -230,7 +234,7 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
                        "takes one feature")
     if skeleton is not None:
         skeleton_points = set(skeleton.point_names)
-        for n, target in zip(names, point_names):
+        for k, (n, target) in enumerate(zip(names, point_names)):
             if target in VIRTUAL_POINTS and target not in skeleton_points:
                 # Defined on the skeleton and added for the solve (keypoints.with_virtual_points).
                 parent, recipe = virtual_point(skeleton, target, profile)
@@ -240,13 +244,15 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
                         f"{where}: joint {n!r} is the virtual point {target!r}, defined on {missing} which "
                         "this skeleton lacks; map it to one of the skeleton's points with a joint map")
                 continue
-            try:
-                skeleton.point_index(target)
-            except Exception:
+            if target not in skeleton_points:
+                import difflib
+
+                close = difflib.get_close_matches(target, skeleton.point_names, n=1, cutoff=0.8)
+                hint = f"did you mean {close[0]!r}? " if close else ""
                 raise InvalidArgumentError(
-                    f"{where}: joint {n!r} maps to {target!r}, which is not a joint or End Site of the "
-                    "skeleton; give a joint map: --joint-map cmu for generic names such as left_knee, or "
-                    "your own JSON {feature name: skeleton point}") from None
+                    f"{where}: joints[{k}] {n!r} maps to {target!r}, which is not a joint or End Site of "
+                    f"the skeleton; {hint}give a joint map: --joint-map cmu for generic names such as "
+                    "left_knee, or your own JSON {feature name: skeleton point}")
     if not np.any(conf > 0.0):
         raise fail("no frame has any feature")
     return Features(float(fps), (int(w), int(h)), tuple(names), point_names, norm, conf, where)
@@ -428,7 +434,9 @@ def synthesize_features(motion: _core.Motion, camera: TrackingCamera = TrackingC
     end = motion.duration if end is None else end
     if not (fps > 0 and math.isfinite(fps)):
         raise InvalidArgumentError(f"fps must be > 0, got {fps}")
-    if not (0.0 <= start < end <= motion.duration + 1e-9):
+    if not start < end:
+        raise InvalidArgumentError(f"the video window [{start}, {end}] s: its start must come before its end")
+    if not (0.0 <= start and end <= motion.duration + 1e-9):
         raise InvalidArgumentError(
             f"the video window [{start}, {end}] s must lie inside the clip [0, {motion.duration:.6g}] s")
     if not (0.0 <= occlusion < 1.0):

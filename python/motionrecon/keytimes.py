@@ -205,6 +205,8 @@ class Keytimes:
 
     def window(self, start: float, end: float) -> Keytimes:
         """The keytimes inside ``[start, end]`` (s), shifted to start at 0 (a part of the clip)."""
+        if not (math.isfinite(start) and math.isfinite(end) and start <= end):
+            raise InvalidArgumentError(f"Keytimes.window({start}, {end}): give a start <= end, in seconds")
         groups = {}
         for name, g in self.groups.items():
             keep = [(t - start, e) for t, e in zip(g.times, g.events) if start <= t <= end]

@@ -175,6 +175,13 @@ def test_synth_refuses_what_it_cannot_make(tmp_path: Path, capsys) -> None:
     assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "s"), "--focal", "auto"]) == 1
     err = capsys.readouterr().err
     assert "must be > 0" in err and "needs the camera's focal length" in err
+    # Each bad option is named, and nothing is written.
+    for extra, message in ((["--start", "3", "--end", "2"], "--start 3 / --end 2: the start must come"),
+                           (["--occlusion", "1.5"], "--occlusion 1.5: "),
+                           (["--noise-px", "-1"], "--noise-px -1: ")):
+        assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "s")] + extra) == 1
+        assert message in capsys.readouterr().err
+    assert not (tmp_path / "s").exists()
 
 
 def test_overlay_and_view_videos(tmp_path: Path, capsys) -> None:

@@ -94,7 +94,8 @@ def test_save_and_load_round_trip(tmp_path: Path, kick: mr.Motion) -> None:
      "confidence -1"),
     ({"fps": 30, "image_size": [10, 10], "joints": ["Hips"], "frames": [[None], [None]]}, "no frame has any"),
     ({"fps": 30, "image_size": [10, 10], "joints": ["Hips"], "frames": [[[1, 2]]]}, "at least 2 frames"),
-    ({"fps": 30, "image_size": [10, 10], "joints": ["Hips"]}, "lacks"),
+    ({"fps": 30, "image_size": [10, 10], "joints": ["Hips"]}, r"lacks \['frames'\]; a features file has"),
+    ({"fps": 30, "joints": ["Hips"], "frames": [[[1, 2]], [[1, 2]]]}, r'"image_size": \[1920, 1080\]'),
 ])
 def test_malformed_files_name_the_file_and_the_place(tmp_path: Path, data: dict, message: str) -> None:
     p = tmp_path / "bad.json"
@@ -108,8 +109,15 @@ def test_unknown_joint_names_ask_for_a_joint_map(tmp_path: Path, kick: mr.Motion
     p = tmp_path / "f.json"
     p.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["nose"],
                              "frames": [[[1, 2]], [[1, 2]]]}))
-    with pytest.raises(mr.InvalidArgumentError, match="joint map"):
+    with pytest.raises(mr.InvalidArgumentError, match="joint map") as e:
         load_features(p, kick.skeleton)
+    assert "did you mean" not in str(e.value)
+    # A misspelt point is named with its place, and the close name is suggested.
+    typo = tmp_path / "typo.json"
+    typo.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["Hips", "LeftFot"],
+                                "frames": [[[1, 2], [3, 4]], [[1, 2], [3, 4]]]}))
+    with pytest.raises(mr.InvalidArgumentError, match=r"joints\[1\] 'LeftFot' .*did you mean 'LeftFoot'\?"):
+        load_features(typo, kick.skeleton)
     f = load_features(p, kick.skeleton, joint_map={"nose": "Head"})
     assert f.point_names == ("Head",)
     with pytest.raises(mr.FileFormatError, match="not valid JSON"):

@@ -155,6 +155,14 @@ def test_reference_and_video_must_mark_the_same_events() -> None:
         check_keytime_pair(a, Keytimes({}))
 
 
+def test_a_window_must_run_forwards() -> None:
+    k = Keytimes({"left_foot": KeytimeGroup(tuple(LEG), (0.5, 1.0), ("off", "strike"))})
+    assert k.window(0.4, 0.9).groups["left_foot"].times == pytest.approx((0.1,))
+    for start, end in ((5.0, 2.0), (0.0, float("nan"))):
+        with pytest.raises(mr.InvalidArgumentError, match=r"Keytimes.window\(.*start <= end"):
+            k.window(start, end)
+
+
 def test_a_group_without_events_pairs_with_none() -> None:
     """A side-car's empty flight group (no flight in the clip) constrains nothing: keytimes that
     lack the group pair with it, and the timewarp is the one without it; a walk's detected
