@@ -711,10 +711,8 @@ def _synth(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     save_features(features, out / "features.json")
     save_keytimes(keys, out / "keytimes.json")
-    print(f"wrote {out / 'features.json'}, {out / 'keytimes.json'} (the synthetic video's features and "
-          "keytimes)")
-    print(f"wrote {out / 'features.json'} ({features.num_frames} frames at {features.fps:g} fps) and "
-          f"{out / 'keytimes.json'}")
+    print(f"wrote {out / 'features.json'} (the synthetic video's features: {features.num_frames} frames at "
+          f"{features.fps:g} fps) and {out / 'keytimes.json'} (its keytimes)")
     return 0
 
 

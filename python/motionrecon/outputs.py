@@ -160,10 +160,13 @@ def _report_md(report: dict, result: Reconstruction) -> str:
             lines += ["", _camera_line(steady)]
         lines += ["", "Physical checks: " + result.physics.summary() + ".",
                   "Implausible: " + ("; ".join(phys["flags"]) if phys["flags"] else "nothing flagged") + "."]
+    started = result.clip is not None and result.solution.focal_length != result.focal_length
     lines += ["", "Time per stage: "
                   + ", ".join(f"{k} {v * 1000:.1f} ms" for k, v in report["timings_s"].items()),
               "", "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing; the "
-                  "table's 'reconstructed' row is after both, hence another maximum): "
+                  "table's 'reconstructed' row is after both, hence another maximum"
+                  + ("; its focal length is where the whole-clip solve started from, the result's is the one "
+                     "at the top" if started else "") + "): "
                   f"{report['solver']}", ""]
     return "\n".join(lines)
 

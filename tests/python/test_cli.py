@@ -175,6 +175,11 @@ def test_synth_refuses_what_it_cannot_make(tmp_path: Path, capsys) -> None:
     assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "s"), "--focal", "auto"]) == 1
     err = capsys.readouterr().err
     assert "must be > 0" in err and "needs the camera's focal length" in err
+    # One line says what was written.
+    assert main(["synth", "--motion", ACTOR, "--out", str(tmp_path / "ok"), "--start", "2.25", "--end",
+                 "3.45"]) == 0
+    printed = capsys.readouterr().out
+    assert printed.count("wrote") == 1 and str(tmp_path / "ok" / "keytimes.json") in printed
     # Each bad option is named, and nothing is written.
     for extra, message in ((["--start", "3", "--end", "2"], "--start 3 / --end 2: the start must come"),
                            (["--occlusion", "1.5"], "--occlusion 1.5: "),
@@ -411,6 +416,11 @@ def test_demo_names_every_file_it_wrote_and_the_report_says_which_solve_is_which
         assert str(out / name) in printed
     report = (out / "report.md").read_text()
     assert "Per-frame solve (each frame alone, before the whole-clip solve and the smoothing" in report
+    assert "where the whole-clip solve started from" not in report  # (the focal length was given)
+    # With the focal length estimated, the per-frame solve's is the whole-clip solve's start: said so.
+    assert main(["demo", "--out", str(tmp_path / "auto"), "--quiet", "--no-figures"]) == 0
+    auto = (tmp_path / "auto" / "report.md").read_text()
+    assert "its focal length is where the whole-clip solve started from" in auto
 
 
 def test_the_command_line_starts_without_numpy_or_the_core():

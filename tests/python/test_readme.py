@@ -23,3 +23,23 @@ def test_readme_python_block_runs(k, tmp_path, monkeypatch, capsys):
     exec(compile(BLOCKS[k], f"README.md python block {k + 1}", "exec"), {"__name__": "__readme__"})
     written = [p.name for p in tmp_path.iterdir() if p.suffix == ".bvh"]
     assert written  # each block ends by writing a BVH
+
+
+def test_the_whole_reconstruction_block_is_what_the_demo_does(tmp_path, monkeypatch, capsys):
+    """The README says its reconstruction block is what `motionrecon demo` does: the same video,
+    so the same original row of Table 2 (the reference's part against the video)."""
+    import json
+
+    from motionrecon.cli import main
+
+    block = next(b for b in BLOCKS if "mr.reconstruct(" in b)
+    (tmp_path / "data").symlink_to(ROOT / "data", target_is_directory=True)
+    monkeypatch.chdir(tmp_path)
+    names: dict = {"__name__": "__readme__"}
+    exec(compile(block, "README.md reconstruction block", "exec"), names)
+    assert main(["demo", "--out", str(tmp_path / "demo"), "--quiet", "--no-figures"]) == 0
+    table = json.loads((tmp_path / "demo" / "report.json").read_text())["table2"]
+    demo = {r["row"]: r["mean"] for r in table}
+    readme = {r["row"]: r["mean"] for r in names["result"].table()}
+    assert readme["original"] == pytest.approx(demo["original"], rel=1e-9)
+    assert readme["reconstructed"] == pytest.approx(demo["reconstructed"], rel=0.05)
