@@ -161,8 +161,12 @@ def parse_json(text: str, where: str, what: str) -> object:
         return json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
     except json.JSONDecodeError as e:
         # (At the text's end: the file stops inside a value, as a copy or a write cut short does.)
-        cut = ("; the file ends there: it looks cut short, so write or copy it again"
-               if e.pos >= len(text.rstrip()) else "")
+        # (An unterminated string is reported where it starts, a number or a literal cut in two
+        # where its rest begins: both run to the end too.)
+        tail = text[e.pos:].strip()
+        ends = (not tail or e.msg.startswith("Unterminated string")
+                or (len(tail) <= 4 and all(c.isalnum() or c in ".+-" for c in tail)))
+        cut = "; the file ends there: it looks cut short, so write or copy it again" if ends else ""
         raise FileFormatError(f"{where}:{e.lineno}:{e.colno}: not valid JSON ({e.msg}){cut}", path=where,
                               line=e.lineno) from None
     except _JsonLimit as e:

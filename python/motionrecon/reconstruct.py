@@ -190,9 +190,11 @@ class ReconstructOptions:
         eq. 1's warp as it is). The refined warp is ``Reconstruction.retimed``.
     proportions: "estimate" (default with solve="clip"): the whole-clip solves after the first
         take the actor's segment lengths as unknowns too (motionrecon.proportions: one log
-        scale per segment the feature points bound); the final solve runs beside the same solve
-        with them held, and they are kept when they lower its objective by PROPORTION_EVIDENCE
-        feature sigma^2 or more (``branches["proportion_evidence"]``). The output motion is then
+        scale per segment the feature points bound); the first solve after the timewarp's
+        refinement (or the only one) runs beside the same solve with them held, and they are
+        kept when they lower its objective by PROPORTION_EVIDENCE feature sigma^2 or more
+        (``branches["proportion_evidence"]``); the solves after it keep them free, or the
+        reference's held. The output motion is then
         on the skeleton found (``Reconstruction.proportions``, None when held); "reference": the
         reference's (times ``actor_scale``) are held. With ``actor`` given, or root="reference",
         they are held too. Skeletons without the CMU names hold theirs.
@@ -494,7 +496,8 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
                           options.check_coverage, options.warp_ends)
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
-    contacts = contact_intervals(video_keytimes, end) if options.root == "contacts" else {}
+    # (To the video's end: its last frame may lie up to 1 % of an output frame past the output's.)
+    contacts = contact_intervals(video_keytimes, max(tv, end)) if options.root == "contacts" else {}
     if contacts and options.root_options.flight and not skeleton.segment_masses:
         flights = flight_intervals(contacts, end) if all(f in contacts for f in options.feet) else []
         if flights:
@@ -856,7 +859,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
         clip_options = _steady(clip_options)
         first = _rough(clip_options, factor) if rough_first else clip_options
     # The proportions are unknowns of the solves after the first (they need the noise it
-    # measures, and the final one decides on them): the first holds the reference's.
+    # measures; the first of those decides on them): the first holds the reference's.
 
     def first_solve(opts, rows=slice(None), cts=clip_contacts):
         return solve_clip(skeleton, warped_video.rotations[rows], feats[rows], points, confidences[rows],
@@ -1025,22 +1028,23 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             # Every frame on the skeleton with those log scales (empty: the reference's), held.
             return replace(solve(here, False, on=scaled_skeleton(skeleton, groups, logs)), log_scales=logs)
 
-        n = len(features.times)
         if groups and decided is None and i == decide_at:
             # The proportions are kept only when they explain the clip clearly better than the
             # reference's: the same solve with them held beside it, and the objective's drop in
             # units of the feature sigma^2 against PROPORTION_EVIDENCE. A long clip decides on
             # every stride-th frame (at most PROPORTION_FRAMES; the lengths are the clip's
-            # own, a few dozen frames show them), then solves all frames with the choice held.
+            # own, a few dozen frames show them), to the last millimetre (its choice is then held
+            # in every solve), then solves all frames with the choice held.
             stride = max(1, math.ceil(n / PROPORTION_FRAMES))
-            frames, pair = every, solve
+            frames, pair, pair_options = every, solve, here
             if stride > 1:
+                pair_options = clip_options
                 pick = np.arange(0, n, stride)
                 dt = stride / features.fps
                 frames = (pick, dt, _rows_contacts(skeleton, warped_video, features.times, pick, dt, contacts,
                                                    options.feet))
                 pair = functools.partial(solve, frames=frames, prior=timing_prior(frames))
-            free, held = _free_and_held(pair, here, options.num_threads)
+            free, held = _free_and_held(pair, pair_options, options.num_threads)
             # (In units of at least PROPORTION_NOISE: below it the residuals are the reference's
             # poses' misfit more than noise, and lengths would take some of it.)
             unit = max(clip_options.feature_sigma, PROPORTION_NOISE)
@@ -1051,11 +1055,7 @@ def _clip_solve(skeleton: _core.Skeleton, warped_video: _core.Motion, features: 
             clip = (free if keep else held) if frames is every else held_at(decided)
         elif decided is not None and len(decided) and n > PROPORTION_FRAMES:
             clip = held_at(decided)  # (a long clip: the lengths it decided on, held)
-        elif decided is not None:
-            clip = solve(here, bool(len(decided)))
-        else:
-            # (A long clip decides on its lengths on a subset, from the reference's: its
-            # in-between solves hold them, and cost no more than a held solve.)
-            clip = solve(here, bool(groups) and n <= PROPORTION_FRAMES)
+        else:  # (kept lengths stay free in a short clip's later solves; no groups: none)
+            clip = solve(here, decided is not None and bool(len(decided)))
         focal = clip.focal_length
     return clip, branches, faults, retimed, focal

@@ -130,6 +130,10 @@ def test_invalid_json_reports_the_line(tmp_path: Path) -> None:
     cut = write(tmp_path, whole[:40], "cut.json")
     with pytest.raises(mr.FileFormatError, match=r"cut.json:1:41: not valid JSON .*looks cut short"):
         load_keytimes(cut)
+    # Cut anywhere, it says so (inside a string too, which JSON reports where the string starts).
+    for k in range(1, len(whole)):
+        with pytest.raises(mr.FileFormatError, match="looks cut short"):
+            load_keytimes(write(tmp_path, whole[:k], "cut.json"))
     with pytest.raises(mr.FileFormatError, match="cannot read"):
         load_keytimes(tmp_path / "missing.json")
 

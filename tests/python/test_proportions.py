@@ -123,7 +123,18 @@ def test_a_long_clip_decides_on_every_stride_th_frame(other_actor, monkeypatch) 
     # (Every 2nd frame: 19 of 37. Every 3rd, 13 frames, shows the shins with an evidence near
     # PROPORTION_EVIDENCE: 40 without the reference's timing in the prior, 28 with it.)
     monkeypatch.setattr(reconstruct_module, "PROPORTION_FRAMES", feats.num_frames - 1)
+    iterations, pair = [], reconstruct_module._free_and_held
+
+    def counted_pair(run, options, num_threads):
+        iterations.append(options.max_iterations)
+        return pair(run, options, num_threads)
+
+    monkeypatch.setattr(reconstruct_module, "_free_and_held", counted_pair)
     r = reconstruct(reference, feats, rk, vk)
+    # The subset's pair runs to the last millimetre, its choice then held in every solve (the
+    # camera's pair, on the middle frames, is rough).
+    rough = reconstruct_module.FIRST_PASS_ITERATIONS[0]
+    assert iterations[0] == rough and iterations[1] > rough
     assert r.proportions is not None and r.proportions["shins"] < 0.98
     assert r.proportions["shins"] != whole.proportions["shins"]  # (another solve found them)
     assert r.proportions["shins"] == pytest.approx(whole.proportions["shins"], abs=0.02)
@@ -168,12 +179,17 @@ def test_the_lengths_are_decided_once_by_the_first_solve_after_a_refinement(othe
 
     reconstruct_module = sys.modules["motionrecon.reconstruct"]
     reference, feats, rk, vk = other_actor
-    pairs, solves = [], []
+    pairs, solves, refinements = [], [], []
     pair, solve = reconstruct_module._free_and_held, reconstruct_module.solve_clip
+    refine = reconstruct_module.refine_timewarp
 
     def counted_pair(run, options, num_threads):
-        pairs.append((options.max_iterations, len(solves)))
+        pairs.append((options.max_iterations, len(solves), len(refinements)))
         return pair(run, options, num_threads)
+
+    def counted_refine(*args, **kwargs):
+        refinements.append(1)
+        return refine(*args, **kwargs)
 
     def counted_solve(*args, **kwargs):
         solves.append(len(args[12]) if len(args) > 12 else 0)  # the offset groups it estimates
@@ -181,10 +197,13 @@ def test_the_lengths_are_decided_once_by_the_first_solve_after_a_refinement(othe
 
     monkeypatch.setattr(reconstruct_module, "_free_and_held", counted_pair)
     monkeypatch.setattr(reconstruct_module, "solve_clip", counted_solve)
+    monkeypatch.setattr(reconstruct_module, "refine_timewarp", counted_refine)
     r = reconstruct(reference, feats, rk, vk)
     assert r.proportions is not None and r.retimed is not None
     # The camera's pair (the first solve), then the lengths' pair, both rough.
     rough = reconstruct_module.FIRST_PASS_ITERATIONS[0]
-    assert [iterations for iterations, _ in pairs] == [rough, rough]
+    assert [iterations for iterations, _, _ in pairs] == [rough, rough]
+    # The camera's pair before any refinement, the lengths' after the first of the two.
+    assert [done for _, _, done in pairs] == [0, 1] and len(refinements) == 2
     after = solves[pairs[1][1] + 2:]
     assert len(after) == 1 and after[0] > 0

@@ -42,4 +42,4 @@ def test_the_whole_reconstruction_block_is_what_the_demo_does(tmp_path, monkeypa
     demo = {r["row"]: r["mean"] for r in table}
     readme = {r["row"]: r["mean"] for r in names["result"].table()}
     assert readme["original"] == pytest.approx(demo["original"], rel=1e-9)
-    assert readme["reconstructed"] == pytest.approx(demo["reconstructed"], rel=0.05)
+    assert readme["reconstructed"] == pytest.approx(demo["reconstructed"], rel=1e-9)

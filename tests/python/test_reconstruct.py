@@ -89,6 +89,16 @@ def test_stance_feet_stay_planted_and_above_the_ground(kick) -> None:
     assert pos[:, every_foot_point, 1].min() > -0.005
 
 
+def test_a_contact_to_the_videos_end_holds_its_last_frame(kick) -> None:
+    # (The output's last frame may lie a hair before the video's last: the contact still
+    # covers that video frame in the whole-clip solve.)
+    _, feats, vk, r = kick
+    last = feats.num_frames - 1
+    ending = [g for g in contact_intervals(vk, feats.duration).values() if g and g[-1][1] >= feats.duration]
+    assert ending
+    assert sum(c.last == last for c in r.clip.contacts) == len(ending)
+
+
 def test_the_root_moves_like_a_body_between_output_frames(kick) -> None:
     """Where a foot lands or lifts, the root shift that plants the feet changes: carried at the
     output's frame time it made the root jump (8 m/s for one output frame in this kick, whose
