@@ -80,6 +80,10 @@ bool IsZUp(const Skeleton& s) {
 
 }  // namespace
 
+// The longest OFFSET a person's skeleton has, in metres (the tallest rest pose InferBvhScale
+// takes): longer ones are refused.
+constexpr double kLongestOffsetMetres = 2.5;
+
 double InferBvhScale(const Skeleton& s) {
   // The unit in which the rest pose is a person's height, 1.0 .. 2.5 m: what the file is, not
   // what its joint names suggest (a CMU skeleton written in cm or m reads back in cm or m).
@@ -176,12 +180,34 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale,
     for (EndSite& e : h.end_sites) e.offset = Rotate(turn, e.offset);
   }
   const Skeleton file_skeleton = z_up ? build() : std::move(as_read);  // (rebuilt only when turned)
-  if (scale == kAutoScale) {
+  const bool inferred = scale == kAutoScale;
+  if (inferred) {
     try {
       scale = InferBvhScale(file_skeleton);
     } catch (const InvalidArgument& e) {
       throw FileFormatError(path, 1, e.what());
     }
+  }
+  // No bone of a person is longer than a person is tall: an OFFSET that long in the unit the
+  // rest pose's height gave is a typo, and the motion read with it would be silently wrong. (A
+  // scale given is the caller's: a rig is also read at 1 m per unit to look at its names.)
+  if (inferred) {
+    auto check = [&](const Vec3& offset, const std::string& name, int line) {
+      const double metres = glm::length(offset) * scale;
+      if (metres > kLongestOffsetMetres) {
+        throw FileFormatError(path, line,
+                              "the OFFSET of " + name + " is " + Shortest(metres) + " m long (" +
+                                  Shortest(glm::length(offset)) + " file units at " + Shortest(scale) +
+                                  " m each, the unit the rest pose's height gives), longer than a person "
+                                  "is tall; check its numbers, or give the scale (--scale on the command "
+                                  "line, scale= in Python)");
+      }
+    };
+    for (size_t j = 1; j < h.joints.size(); ++j)
+      check(h.joints[j].offset, "joint '" + h.joints[j].name + "'", h.offset_lines[j]);
+    for (size_t e = 0; e < h.end_sites.size(); ++e)
+      check(h.end_sites[e].offset, "the End Site of '" + h.joints[h.end_sites[e].parent].name + "'",
+            h.end_site_offset_lines[e]);
   }
   std::shared_ptr<const Skeleton> skeleton;
   try {

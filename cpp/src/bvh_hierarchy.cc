@@ -29,6 +29,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
   h.file_channels.emplace_back();
   h.channel_lines.push_back(name.line);
   h.end_site_count.push_back(0);
+  h.offset_lines.push_back(name.line);
   tok.ExpectWord("{");
   bool has_offset = false, has_channels = false, has_children = false;
   for (;;) {
@@ -40,6 +41,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       o.y = tok.Number("OFFSET y");
       o.z = tok.Number("OFFSET z");
       h.joints[index].offset = o;
+      h.offset_lines[index] = t.line;
       has_offset = true;
     } else if (t.text == "CHANNELS") {
       if (has_channels) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has a second CHANNELS line");
@@ -82,7 +84,11 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       has_children = true;
       tok.ExpectWord("Site");
       tok.ExpectWord("{");
-      tok.ExpectWord("OFFSET");
+      const Token offset_word = tok.Expect("OFFSET");
+      if (offset_word.text != "OFFSET") {
+        tok.Fail(offset_word.line, "expected 'OFFSET' but found '" + Quote(offset_word.text) + "'");
+      }
+      const int offset_line = offset_word.line;
       Vec3 o;
       o.x = tok.Number("OFFSET x");
       o.y = tok.Number("OFFSET y");
@@ -96,6 +102,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       const int count = h.end_site_count[index]++;
       if (count > 0) site += std::to_string(count + 1);
       h.end_sites.push_back({site, index, o});
+      h.end_site_offset_lines.push_back(offset_line);
     } else if (t.text == "}") {
       if (!has_offset) tok.Fail(t.line, "joint '" + h.joints[index].name + "' has no OFFSET");
       return;

@@ -119,6 +119,8 @@ struct Hierarchy {
   std::vector<std::vector<Channel>> file_channels;
   std::vector<int> channel_lines;
   std::vector<int> end_site_count;  // per joint, its End Sites so far
+  std::vector<int> offset_lines;    // per joint, then per End Site: the line of its OFFSET
+  std::vector<int> end_site_offset_lines;
 };
 
 // Reads the HIERARCHY section (from its first word to the root's closing '}');

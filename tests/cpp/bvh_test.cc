@@ -187,6 +187,9 @@ TEST(Bvh, MalformedFilesNameFileAndLine) {
       {"a joint's position moving", Replace(good, "CHANNELS 3 Zrotation", "CHANNELS 3 Zposition"), 20,
        "other than the root"},
       {"not BVH", "hello", 1, "HIERARCHY"},
+      // A bone longer than a person is tall: an OFFSET typo (the file reads in metres).
+      {"a bone of 100 m", Replace(good, "OFFSET 1 0 0", "OFFSET 100 0 0"), 8, "joint 'Arm' is 100 m long"},
+      {"an End Site of 30 m", Replace(good, "OFFSET 0 2 0", "OFFSET 30 2 0"), 12, "End Site of 'Arm'"},
   };
   for (const Bad& c : cases) {
     try {

@@ -76,6 +76,22 @@ def test_malformed_file_raises_with_file_and_line(case: str, tmp_path: Path) -> 
     assert isinstance(info.value, ValueError)
 
 
+def test_an_offset_typo_in_a_cmu_clip_is_named(tmp_path: Path) -> None:
+    # A hip OFFSET written 100 times too long reads as a 7.6 m bone: refused, with its line.
+    text = (MOCAP / "cmu_10_04_walk.bvh").read_text()
+    lines = text.splitlines(keepends=True)
+    k = next(i for i, line in enumerate(lines)
+             if line.strip().startswith("OFFSET") and i > 3 and float(line.split()[1]) != 0.0)
+    x = float(lines[k].split()[1])  # (LeftUpLeg's 1.35324)
+    lines[k] = lines[k].replace(lines[k].split()[1], f"{x * 100:g}", 1)
+    path = tmp_path / "typo.bvh"
+    path.write_text("".join(lines))
+    with pytest.raises(mr.FileFormatError, match="m long .* longer than a person is tall") as info:
+        mr.load_bvh(path)
+    assert info.value.line == k + 1 and str(info.value).startswith(f"{path}:{k + 1}: ")
+    mr.load_bvh(MOCAP / "cmu_10_04_walk.bvh")  # (the clip itself reads)
+
+
 def test_missing_file(tmp_path: Path) -> None:
     with pytest.raises(mr.FileFormatError, match="cannot open"):
         mr.load_bvh(tmp_path / "nope.bvh")
