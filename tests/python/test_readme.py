@@ -43,3 +43,16 @@ def test_the_whole_reconstruction_block_is_what_the_demo_does(tmp_path, monkeypa
     readme = {r["row"]: r["mean"] for r in names["result"].table()}
     assert readme["original"] == pytest.approx(demo["original"], rel=1e-9)
     assert readme["reconstructed"] == pytest.approx(demo["reconstructed"], rel=1e-9)
+
+
+def test_the_readme_lists_the_top_level_as_it_is():
+    """README's list of what the top level holds is the package's __all__ (its functions and
+    classes; the submodules and the errors are named apart)."""
+    import motionrecon as mr
+
+    text = (ROOT / "README.md").read_text()
+    start = text.index("Python: the top level holds")
+    listed = set(re.findall(r"`(\w+)`", text[start:text.index("every other", start)]))
+    errors = {"ArgumentTypeError", "FileFormatError", "InvalidArgumentError", "MotionreconError"}
+    top = {n for n in mr.__all__ if n not in mr._MODULES and n not in errors}
+    assert listed == top
