@@ -180,18 +180,15 @@ Motion ParseBvh(std::string_view text_in, const std::string& path, double scale,
     for (EndSite& e : h.end_sites) e.offset = Rotate(turn, e.offset);
   }
   const Skeleton file_skeleton = z_up ? build() : std::move(as_read);  // (rebuilt only when turned)
-  const bool inferred = scale == kAutoScale;
-  if (inferred) {
+  if (scale == kAutoScale) {
     try {
       scale = InferBvhScale(file_skeleton);
     } catch (const InvalidArgument& e) {
       throw FileFormatError(path, 1, e.what());
     }
-  }
-  // No bone of a person is longer than a person is tall: an OFFSET that long in the unit the
-  // rest pose's height gave is a typo, and the motion read with it would be silently wrong. (A
-  // scale given is the caller's: a rig is also read at 1 m per unit to look at its names.)
-  if (inferred) {
+    // No bone of a person is longer than a person is tall: an OFFSET that long in the unit the
+    // rest pose's height gave is a typo, and the motion read with it would be silently wrong. (A
+    // scale given is the caller's: a rig is also read at 1 m per unit to look at its names.)
     auto check = [&](const Vec3& offset, const std::string& name, int line) {
       const double metres = glm::length(offset) * scale;
       if (metres > kLongestOffsetMetres) {

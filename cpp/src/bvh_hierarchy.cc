@@ -84,11 +84,7 @@ void ParseJoint(Tokenizer& tok, Hierarchy& h, int parent, const Token& name, int
       has_children = true;
       tok.ExpectWord("Site");
       tok.ExpectWord("{");
-      const Token offset_word = tok.Expect("OFFSET");
-      if (offset_word.text != "OFFSET") {
-        tok.Fail(offset_word.line, "expected 'OFFSET' but found '" + Quote(offset_word.text) + "'");
-      }
-      const int offset_line = offset_word.line;
+      const int offset_line = tok.ExpectWord("OFFSET").line;
       Vec3 o;
       o.x = tok.Number("OFFSET x");
       o.y = tok.Number("OFFSET y");

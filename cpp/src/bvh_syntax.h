@@ -68,11 +68,12 @@ class Tokenizer {
     return t;
   }
 
-  void ExpectWord(const char* word) {
+  Token ExpectWord(const char* word) {
     Token t = Expect(word);
     if (t.text != word) {
       Fail(t.line, "expected '" + std::string(word) + "' but found '" + Quote(t.text) + "'");
     }
+    return t;
   }
 
   double Number(const char* what) {
@@ -118,9 +119,9 @@ struct Hierarchy {
   // position channels are here only; the reader accepts them when they hold the OFFSET.
   std::vector<std::vector<Channel>> file_channels;
   std::vector<int> channel_lines;
-  std::vector<int> end_site_count;  // per joint, its End Sites so far
-  std::vector<int> offset_lines;    // per joint, then per End Site: the line of its OFFSET
-  std::vector<int> end_site_offset_lines;
+  std::vector<int> end_site_count;         // per joint, its End Sites so far
+  std::vector<int> offset_lines;           // per joint, the line of its OFFSET
+  std::vector<int> end_site_offset_lines;  // per End Site, the line of its OFFSET
 };
 
 // Reads the HIERARCHY section (from its first word to the root's closing '}');

@@ -160,9 +160,9 @@ def parse_json(text: str, where: str, what: str) -> object:
     try:
         return json.loads(text, parse_int=_int, parse_float=_float, parse_constant=_constant)
     except json.JSONDecodeError as e:
-        # (At the text's end: the file stops inside a value, as a copy or a write cut short does.)
-        # (An unterminated string is reported where it starts, a number or a literal cut in two
-        # where its rest begins: both run to the end too.)
+        # Cut short (a copy or a write that stopped): the error is at the text's end, or, for an
+        # unterminated string, where it starts, and for a number or literal cut in two, where
+        # its rest begins.
         tail = text[e.pos:].strip()
         ends = (not tail or e.msg.startswith("Unterminated string")
                 or (len(tail) <= 4 and all(c.isalnum() or c in ".+-" for c in tail)))
