@@ -8,7 +8,9 @@ Commands (each a new process, wall time from spawn to exit):
 * `motionrecon reconstruct` on the demo's inputs (CMU 10_01's kick as the reference, 4.2-5.7 s;
   CMU 10_02's kick seen by a synthetic 30 Hz camera, 37 frames, focal length estimated), with
   the figures and with `--no-figures`;
-* the same on a 51-frame video of the same kick (41.7 Hz).
+* the same on a 51-frame video of the same kick (41.7 Hz);
+* that 51-frame `--no-figures` run through the same `main()` with Python's ordinary exit
+  instead of the command's `os._exit` (docs/cli.md): the teardown the command skips.
 A round runs every command once, in a new random order, so that a busy moment of the machine
 falls on a random command rather than on one. Writes benchmarks/results/cli_benchmarks.{json,md}
 with min / median / max per command and the paired ratio to bare Python per round.
@@ -64,7 +66,14 @@ def commands(work: Path) -> dict[str, list[str]]:
                 "--quiet"]
         out[f"reconstruct, {name}, figures"] = base + ["--out", str(work / "out-figures")]
         out[f"reconstruct, {name}, --no-figures"] = base + ["--out", str(work / "out-plain"), "--no-figures"]
+    plain = out["reconstruct, 51 frames, --no-figures"]
+    out["reconstruct, 51 frames, --no-figures, ordinary exit"] = [PY, "-c", ORDINARY_EXIT] + plain[1:]
     return out
+
+
+# The command's own start (one BLAS thread) and main(), then Python's exit with its teardown.
+ORDINARY_EXIT = ("import os, sys\nos.environ.setdefault('OPENBLAS_NUM_THREADS', '1')\n"
+                 "from motionrecon.cli import main\nsys.exit(main(sys.argv[1:]))")
 
 
 # As on a user's machine: Python writes (and then reads) the .pyc files. A shell that sets
@@ -111,8 +120,18 @@ def main() -> int:
     for r in rows:
         lines.append(f"| {r['command']} | {r['min_s'] * 1e3:.0f} | {r['median_s'] * 1e3:.0f} | "
                      f"{r['max_s'] * 1e3:.0f} | {r['over_bare_python_median_s'] * 1e3:.0f} |")
+    fast = times["reconstruct, 51 frames, --no-figures"]
+    ordinary = times["reconstruct, 51 frames, --no-figures, ordinary exit"]
+    ratios = [a / b for a, b in zip(fast, ordinary)]
+    saved = statistics.median(b - a for a, b in zip(fast, ordinary))
+    exit_pair = {"ratio_min": min(ratios), "ratio_median": statistics.median(ratios),
+                 "ratio_max": max(ratios), "saved_median_s": saved}
+    lines.append("")
+    lines.append(f"The command's os._exit against the ordinary exit (51 frames, --no-figures), paired per "
+                 f"round: ratio min {min(ratios):.2f} / median {statistics.median(ratios):.2f} / max "
+                 f"{max(ratios):.2f}, median {saved * 1e3:.0f} ms saved.")
     text = "\n".join(lines)
-    write_results("cli_benchmarks", {"rows": rows}, "Command-line benchmarks",
+    write_results("cli_benchmarks", {"rows": rows, "exit_pair": exit_pair}, "Command-line benchmarks",
                   f"Whole processes, {args.rounds} rounds, every command once per round in random order.\n\n"
                   "Command: `.venv/bin/python benchmarks/run_cli_benchmarks.py --rounds "
                   f"{args.rounds}`\n\n{text}",

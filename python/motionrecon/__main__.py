@@ -2,6 +2,11 @@
 
 import os
 import signal
+import sys
+
+#: Commands that end by skipping the interpreter's teardown (``_finish``): all but ``batch``,
+#: whose Dask cluster and its worker processes are Python objects that atexit may still need.
+_SLOW_EXIT = frozenset({"batch"})
 
 
 def _early(signum, frame):
@@ -20,11 +25,33 @@ def run() -> int:
     from .cli import Terminated, main
 
     try:
-        return main()
+        code = main()
     except KeyboardInterrupt:  # a signal while main() put the handlers back, after its work
         return 130
     except Terminated:
         return 143
+    if len(sys.argv) > 1 and sys.argv[1] in _SLOW_EXIT:
+        return code
+    return _finish(int(code or 0))
+
+
+def _finish(code: int) -> int:
+    """Exit now with ``code``, once what was printed is out: every file the command wrote is
+    closed (or renamed in) by then, and freeing the process's numpy and core objects one by one
+    would be ~20 ms of a 0.25 s reconstruction (docs/cli.md, "Speed")."""
+    from .cli import EXIT_BROKEN_PIPE
+
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:  # the reader went away after the command's last line
+        code = code or EXIT_BROKEN_PIPE
+    except OSError:  # (as Python's own exit: 120 when what was printed could not be written)
+        code = code or 120
+    try:
+        sys.stderr.flush()
+    except OSError:
+        pass
+    os._exit(code)
 
 
 if __name__ == "__main__":

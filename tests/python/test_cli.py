@@ -483,6 +483,27 @@ def test_info_reports_errors_without_traceback(tmp_path: Path) -> None:
     assert "Traceback" not in proc.stderr
 
 
+def test_the_process_exits_with_everything_printed(tmp_path: Path, capsys) -> None:
+    # The command skips the interpreter's teardown (os._exit): what it printed to a file (fully
+    # buffered, unlike a terminal, when PYTHONUNBUFFERED is not set) must all be there first, and the
+    # exit status must be main()'s.
+    import os
+
+    assert main(["info", REF, "--frame", "3"]) == 0
+    expected = capsys.readouterr().out
+    out = tmp_path / "info.txt"
+    buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
+    with open(out, "w") as f:
+        proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", REF, "--frame", "3"], stdout=f,
+                              stderr=subprocess.PIPE, text=True, env=buffered)
+    assert proc.returncode == 0 and proc.stderr == ""
+    assert out.read_text() == expected and len(expected) > 1000
+    with open(out, "w") as f:
+        proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", REF, "--frame", "100000"],
+                              stdout=f, stderr=subprocess.PIPE, text=True, env=buffered)
+    assert proc.returncode == 1 and "--frame 100000 is outside" in proc.stderr
+
+
 def test_a_z_up_file_stands_up_and_info_says_so(tmp_path: Path, capsys) -> None:
     # A person 170 cm tall along z (Z-up, as some exporters write), arms along x.
     text = """HIERARCHY
