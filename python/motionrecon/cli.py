@@ -402,6 +402,9 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
         print(f"reference: {choice['clip']} {choice['window_s'][0]:.3f}-{choice['window_s'][1]:.3f} s "
               f"(alignment score {choice['score']:.3g}); video keytimes {choice['keytimes']}")
     print(result.report())
+    held = result.held_note()
+    if held:
+        print(f"note: {held}")
     return 0
 
 

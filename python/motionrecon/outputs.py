@@ -54,6 +54,7 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
                    "dofs": result.motion.skeleton.dof_map.num_dofs},
         "focal_length": None if math.isinf(result.focal_length) else result.focal_length,
         "table2": result.table(),
+        "timewarp": dict(zip(("held_start_s", "held_end_s"), result.timewarp.held())),
         "errors": {name: [float(v) if np.isfinite(v) else None for v in e]
                    for name, e in result.errors.items()},
         "timings_s": result.timings,
@@ -119,6 +120,9 @@ def _report_md(report: dict, result: Reconstruction) -> str:
              "", "Eq. 13 error e(t) per video frame (normalised image units squared), as the paper's Table "
                  "2:", "",
              result.report(), ""]
+    held = result.held_note()
+    if held:
+        lines += [held, ""]
     feet = report["root"]["feet"]
     if feet:
         lines.append("Stance feet (contact point during each contact): " + "; ".join(

@@ -380,6 +380,21 @@ class Reconstruction:
         return {name or "": self.retimed.to_reference(t, name) - self.timewarp.to_reference(t, name)
                 for name in self.timewarp.knots}
 
+    def held_note(self) -> str | None:
+        """A sentence for the user when eq. 1's warp holds the reference's first or last pose for
+        more than half a video frame (the reference, or its range, has no motion left there at
+        its marked pace: the prior then pulls towards a still pose), else None."""
+        start, end = self.timewarp.held()
+        parts = [f"the video's {what} {seconds:.3f} s" for what, seconds in (("first", start), ("last", end))
+                 if seconds > 0.5 / self.video_fps]
+        if not parts:
+            return None
+        ends = [p for p, s in (("first", start), ("last", end)) if s > 0.5 / self.video_fps]
+        poses = f"{ends[0]} pose is" if len(ends) == 1 else "first and last poses are"
+        return (f"The reference has no motion for {' and '.join(parts)} at the pace of its keytimes: its "
+                f"{poses} held there, and the prior pulls the actor towards them. A reference range "
+                "that starts earlier or ends later (--reference-range), or a longer clip, gives it motion.")
+
     def table(self) -> list[dict]:
         """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames
         without any are NaN in ``errors`` and left out; ``frames`` counts those used)."""

@@ -69,6 +69,19 @@ class Timewarp:
                 f"got [{t.min():.6g}, {t.max():.6g}]")
         return np.clip(np.interp(t, v, r), 0.0, self.reference_duration)
 
+    def held(self) -> tuple[float, float]:
+        """Video seconds at the start and at the end where some map holds the reference's first
+        or last pose, because the reference (its range) has no more motion there at the pace
+        of its marked part (``ends="pace"``; 0 where it has, and always with ``"scale"``)."""
+        start = end = 0.0
+        for r, v in self.knots.values():
+            r, v = np.asarray(r, dtype=float), np.asarray(v, dtype=float)
+            if len(r) > 1 and r[0] <= 0.0 and r[1] <= 0.0:
+                start = max(start, float(v[1] - v[0]))
+            if len(r) > 1 and r[-1] >= self.reference_duration and r[-2] >= self.reference_duration:
+                end = max(end, float(v[-1] - v[-2]))
+        return start, end
+
     def joint_times(self, video_times: np.ndarray) -> np.ndarray:
         """(N, J) reference time of every joint at every video time."""
         t = np.asarray(video_times, dtype=float).reshape(-1)

@@ -70,6 +70,25 @@ def test_synth_then_reconstruct_a_part_of_the_reference(video: Path, tmp_path: P
     assert report["inputs"]["knot_spacing"] == 4.0
 
 
+def test_a_reference_range_too_short_for_the_video_is_said(video: Path, tmp_path: Path, capsys) -> None:
+    # 4.39-5.52 s holds the kick's events but little before the first and after the last: at their
+    # pace the range runs out before the video does, and the held poses are named.
+    base = ["reconstruct", "--reference", REF, "--features", str(video / "features.json"), "--keytimes",
+            str(video / "keytimes.json"), "--focal", "2", "--quiet", "--no-figures"]
+    assert main(base + ["--reference-range", "4.39:5.52", "--out", str(tmp_path / "short")]) == 0
+    printed = capsys.readouterr().out
+    held = json.loads((tmp_path / "short" / "report.json").read_text())["timewarp"]
+    assert held["held_start_s"] > 0.05 and held["held_end_s"] > 0.05
+    note = "first and last poses are held there"
+    assert f"note: The reference has no motion for the video's first {held['held_start_s']:.3f} s" in printed
+    assert note in printed and note in (tmp_path / "short" / "report.md").read_text()
+    assert main(base + ["--reference-range", "4.2:5.7", "--out", str(tmp_path / "long")]) == 0
+    assert "note:" not in capsys.readouterr().out
+    held = json.loads((tmp_path / "long" / "report.json").read_text())["timewarp"]
+    assert held == {"held_start_s": 0.0, "held_end_s": 0.0}
+    assert "no motion for" not in (tmp_path / "long" / "report.md").read_text()
+
+
 @pytest.mark.parametrize("change, message", [
     ({"--features": "missing.json"}, "cannot read the features file"),
     ({"--keytimes": "bad_keys.json"}, "same events"),

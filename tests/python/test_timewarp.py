@@ -177,6 +177,12 @@ def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) ->
                           2.0, 1.9, kick.skeleton)
     np.testing.assert_allclose(late.to_reference(np.array([0.0, 0.1, 0.25, 0.45, 1.45, 1.9]), "left"),
                                [0.0, 0.0, 0.0, 0.2, 1.2, 1.65], atol=1e-12)
+    # held(): the video seconds each end holds a pose for (the longest over the maps).
+    assert late.held() == pytest.approx((0.25, 0.0))
+    hold_from = min(1.55 + (tr - tw.to_reference(np.array([1.55]), key)[0]) / pace for key in tw.knots)
+    assert tw.held() == pytest.approx((0.0, 2.0 - hold_from)) and 0.0 < tw.held()[1] < 0.45
+    # The paper's ends (Fig. 3b) map the clips' ends onto each other: nothing held.
+    assert build_timewarp(ref, vid, tr, 2.0, kick.skeleton, ends="scale").held() == (0.0, 0.0)
     with pytest.raises(mr.InvalidArgumentError, match="ends must be 'pace' or 'scale'"):
         build_timewarp(ref, vid, tr, 2.0, kick.skeleton, ends="clip")
 
