@@ -73,7 +73,7 @@ def commands(work: Path) -> dict[str, list[str]]:
 
 # The command's own start (one BLAS thread) and main(), then Python's exit with its teardown.
 ORDINARY_EXIT = ("import os, sys\nos.environ.setdefault('OPENBLAS_NUM_THREADS', '1')\n"
-                 "from motionrecon.cli import main\nsys.exit(main(sys.argv[1:]))")
+                 "from motionrecon.cli import main\nsys.exit(main())")
 
 
 # As on a user's machine: Python writes (and then reads) the .pyc files. A shell that sets

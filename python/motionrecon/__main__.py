@@ -3,10 +3,12 @@
 import os
 import signal
 import sys
+from typing import NoReturn
 
-#: Commands that end by skipping the interpreter's teardown (``_finish``): all but ``batch``,
-#: whose Dask cluster and its worker processes are Python objects that atexit may still need.
-_SLOW_EXIT = frozenset({"batch"})
+#: Commands that exit the ordinary way, with the interpreter's teardown; every other command
+#: skips it (``_finish``). ``batch``: its Dask cluster and worker processes are Python objects
+#: whose clean-up may still run at exit.
+_ORDINARY_EXIT = frozenset({"batch"})
 
 
 def _early(signum, frame):
@@ -30,26 +32,34 @@ def run() -> int:
         return 130
     except Terminated:
         return 143
-    if len(sys.argv) > 1 and sys.argv[1] in _SLOW_EXIT:
+    # (The top level has only --help and --version, which exit inside main(): once it returns,
+    # the first argument is the command.) A profiler or a coverage tracer writes its results
+    # at exit: then the ordinary exit too.
+    if (len(sys.argv) > 1 and sys.argv[1] in _ORDINARY_EXIT) or sys.gettrace() or sys.getprofile():
         return code
-    return _finish(int(code or 0))
+    _finish(int(code or 0))
 
 
-def _finish(code: int) -> int:
+def _finish(code: int) -> NoReturn:
     """Exit now with ``code``, once what was printed is out: every file the command wrote is
-    closed (or renamed in) by then, and freeing the process's numpy and core objects one by one
-    would be ~20 ms of a 0.25 s reconstruction (docs/cli.md, "Speed")."""
+    closed (or switched in) by then, and freeing the process's numpy and core objects one by one
+    took ~20 ms of a 0.25 s reconstruction (docs/cli.md). SIGINT and SIGTERM wait meanwhile, so
+    that a signal cannot cut the flush short (they are dropped at the exit)."""
     from .cli import EXIT_BROKEN_PIPE
 
+    if hasattr(signal, "pthread_sigmask"):
+        signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT, signal.SIGTERM})
     try:
-        sys.stdout.flush()
+        if sys.stdout is not None:
+            sys.stdout.flush()
     except BrokenPipeError:  # the reader went away after the command's last line
         code = code or EXIT_BROKEN_PIPE
-    except OSError:  # (as Python's own exit: 120 when what was printed could not be written)
+    except (OSError, ValueError):  # (120 when what was printed could not be written, as Python's)
         code = code or 120
     try:
-        sys.stderr.flush()
-    except OSError:
+        if sys.stderr is not None:
+            sys.stderr.flush()
+    except (OSError, ValueError):
         pass
     os._exit(code)
 

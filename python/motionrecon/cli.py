@@ -404,7 +404,7 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
     print(result.report())
     held = result.held_note()
     if held:
-        print(f"note: {held}")
+        print(f"note: {held}", file=sys.stderr)
     return 0
 
 

@@ -54,7 +54,11 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
                    "dofs": result.motion.skeleton.dof_map.num_dofs},
         "focal_length": None if math.isinf(result.focal_length) else result.focal_length,
         "table2": result.table(),
-        "timewarp": dict(zip(("held_start_s", "held_end_s"), result.timewarp.held())),
+        # Video seconds where eq. 1's warp, and the refined warp the prior pulled toward, hold
+        # the reference's first or last pose (Reconstruction.held_note).
+        "timewarp": {"held_start_s": result.timewarp.held()[0], "held_end_s": result.timewarp.held()[1],
+                     "refined": None if result.retimed is None else
+                     dict(zip(("held_start_s", "held_end_s"), result.retimed.held()))},
         "errors": {name: [float(v) if np.isfinite(v) else None for v in e]
                    for name, e in result.errors.items()},
         "timings_s": result.timings,

@@ -381,19 +381,27 @@ class Reconstruction:
                 for name in self.timewarp.knots}
 
     def held_note(self) -> str | None:
-        """A sentence for the user when eq. 1's warp holds the reference's first or last pose for
-        more than half a video frame (the reference, or its range, has no motion left there at
-        its marked pace: the prior then pulls towards a still pose), else None."""
-        start, end = self.timewarp.held()
-        parts = [f"the video's {what} {seconds:.3f} s" for what, seconds in (("first", start), ("last", end))
-                 if seconds > 0.5 / self.video_fps]
-        if not parts:
+        """A sentence for the user when the warp the prior pulled toward (the refined one, else
+        eq. 1's) holds the reference's first or last pose for a video frame or more: the
+        reference, or its range, has no motion left there at its keytimes' pace, and the prior
+        pulls towards a still pose. None otherwise."""
+        warp = self.retimed if self.retimed is not None else self.timewarp
+        start, end = warp.held()
+        ends = [(what, seconds) for what, seconds in (("first", start), ("last", end))
+                if seconds >= 1.0 / self.video_fps - 1e-9]
+        if not ends:
             return None
-        ends = [p for p, s in (("first", start), ("last", end)) if s > 0.5 / self.video_fps]
-        poses = f"{ends[0]} pose is" if len(ends) == 1 else "first and last poses are"
-        return (f"The reference has no motion for {' and '.join(parts)} at the pace of its keytimes: its "
-                f"{poses} held there, and the prior pulls the actor towards them. A reference range "
-                "that starts earlier or ends later (--reference-range), or a longer clip, gives it motion.")
+        span = " and ".join(f"the video's {what} {seconds:.3f} s" for what, seconds in ends)
+        poses = f"{ends[0][0]} pose" if len(ends) == 1 else "first and last poses"
+        wider = {"first": "starts earlier", "last": "ends later"}
+        fix = " and ".join(wider[what] for what, _ in ends)
+        one = len(ends) == 1
+        return (f"The reference has no motion for {span} at the pace of its keytimes: its {poses} "
+                f"{'is' if one else 'are'} held there (for some joints or all), and the prior pulls the "
+                f"actor towards {'it' if one else 'them'}. A reference range that {fix} "
+                "(--reference-range; in Python, keytimes.clip_part), a longer clip, or the video's "
+                "features cut to the reference's motion (--start/--end) would give the prior motion to "
+                "follow.")
 
     def table(self) -> list[dict]:
         """Table 2's rows: min / max / mean of e(t) over the frames that have features (frames

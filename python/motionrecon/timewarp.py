@@ -70,16 +70,21 @@ class Timewarp:
         return np.clip(np.interp(t, v, r), 0.0, self.reference_duration)
 
     def held(self) -> tuple[float, float]:
-        """Video seconds at the start and at the end where some map holds the reference's first
-        or last pose, because the reference (its range) has no more motion there at the pace
-        of its marked part (``ends="pace"``; 0 where it has, and always with ``"scale"``)."""
+        """Video seconds at the start and at the end where the map of some joint holds the
+        reference's first or last pose: the reference (its range) has no motion there at the
+        pace its keytimes set (``ends="pace"``), or a refinement's shifts ran past its ends
+        (motionrecon.retime). The longest over the maps the joints follow; 0 where none holds."""
         start = end = 0.0
-        for r, v in self.knots.values():
-            r, v = np.asarray(r, dtype=float), np.asarray(v, dtype=float)
-            if len(r) > 1 and r[0] <= 0.0 and r[1] <= 0.0:
-                start = max(start, float(v[1] - v[0]))
-            if len(r) > 1 and r[-1] >= self.reference_duration and r[-2] >= self.reference_duration:
-                end = max(end, float(v[-1] - v[-2]))
+        for name in set(self.joint_map):
+            r, v = (np.asarray(x, dtype=float) for x in self.knots[name])
+            first = r <= 1e-9  # (keytimes may pass a clip's ends by validate's 1e-9 s)
+            if first[0]:
+                k = len(r) if first.all() else int(np.argmin(first))  # knots at the first pose
+                start = max(start, float(v[k - 1] - v[0]))
+            last = r >= self.reference_duration - 1e-9
+            if last[-1]:
+                k = len(r) if last.all() else int(np.argmin(last[::-1]))
+                end = max(end, float(v[-1] - v[len(r) - k]))
         return start, end
 
     def joint_times(self, video_times: np.ndarray) -> np.ndarray:

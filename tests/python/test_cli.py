@@ -72,20 +72,29 @@ def test_synth_then_reconstruct_a_part_of_the_reference(video: Path, tmp_path: P
 
 def test_a_reference_range_too_short_for_the_video_is_said(video: Path, tmp_path: Path, capsys) -> None:
     # 4.39-5.52 s holds the kick's events but little before the first and after the last: at their
-    # pace the range runs out before the video does, and the held poses are named.
+    # pace the range runs out before the video does, and the held poses are named (those of the
+    # warp the prior pulled toward: the refined one).
     base = ["reconstruct", "--reference", REF, "--features", str(video / "features.json"), "--keytimes",
             str(video / "keytimes.json"), "--focal", "2", "--quiet", "--no-figures"]
     assert main(base + ["--reference-range", "4.39:5.52", "--out", str(tmp_path / "short")]) == 0
-    printed = capsys.readouterr().out
+    said = capsys.readouterr().err
     held = json.loads((tmp_path / "short" / "report.json").read_text())["timewarp"]
-    assert held["held_start_s"] > 0.05 and held["held_end_s"] > 0.05
-    note = "first and last poses are held there"
-    assert f"note: The reference has no motion for the video's first {held['held_start_s']:.3f} s" in printed
-    assert note in printed and note in (tmp_path / "short" / "report.md").read_text()
+    assert held["held_start_s"] > 0.05 and held["held_end_s"] > 0.05  # eq. 1's warp
+    refined = held["refined"]
+    frame = 1 / 30
+    assert refined["held_end_s"] >= frame  # (the refinement moved the start off its hold)
+    ends = [(what, refined[f"held_{key}_s"]) for what, key in (("first", "start"), ("last", "end"))
+            if refined[f"held_{key}_s"] >= frame]
+    spans = " and ".join(f"the video's {w} {v:.3f} s" for w, v in ends)
+    note = f"note: The reference has no motion for {spans}"
+    assert note in said
+    fix = " and ".join({"first": "starts earlier", "last": "ends later"}[w] for w, _ in ends)
+    assert f"A reference range that {fix} (--reference-range" in said
+    assert said.split("note: ")[1].strip() in (tmp_path / "short" / "report.md").read_text()
     assert main(base + ["--reference-range", "4.2:5.7", "--out", str(tmp_path / "long")]) == 0
-    assert "note:" not in capsys.readouterr().out
+    assert "note:" not in capsys.readouterr().err
     held = json.loads((tmp_path / "long" / "report.json").read_text())["timewarp"]
-    assert held == {"held_start_s": 0.0, "held_end_s": 0.0}
+    assert held["held_start_s"] == 0.0 and held["held_end_s"] == 0.0
     assert "no motion for" not in (tmp_path / "long" / "report.md").read_text()
 
 
@@ -506,21 +515,36 @@ def test_the_process_exits_with_everything_printed(tmp_path: Path, capsys) -> No
     # The command skips the interpreter's teardown (os._exit): what it printed to a file (fully
     # buffered, unlike a terminal, when PYTHONUNBUFFERED is not set) must all be there first, and the
     # exit status must be main()'s.
-    import os
-
     assert main(["info", REF, "--frame", "3"]) == 0
     expected = capsys.readouterr().out
     out = tmp_path / "info.txt"
     buffered = {k: v for k, v in os.environ.items() if k != "PYTHONUNBUFFERED"}
-    with open(out, "w") as f:
-        proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", REF, "--frame", "3"], stdout=f,
+
+    def run(args: list[str], stdout) -> subprocess.CompletedProcess:
+        return subprocess.run([sys.executable, "-m", "motionrecon", *args], stdout=stdout,
                               stderr=subprocess.PIPE, text=True, env=buffered)
-    assert proc.returncode == 0 and proc.stderr == ""
+
+    with open(out, "w") as f:
+        proc = run(["info", REF, "--frame", "3"], f)
+    assert proc.returncode == 0 and "Traceback" not in proc.stderr
     assert out.read_text() == expected and len(expected) > 1000
     with open(out, "w") as f:
-        proc = subprocess.run([sys.executable, "-m", "motionrecon", "info", REF, "--frame", "100000"],
-                              stdout=f, stderr=subprocess.PIPE, text=True, env=buffered)
+        proc = run(["info", REF, "--frame", "100000"], f)
     assert proc.returncode == 1 and "--frame 100000 is outside" in proc.stderr
+    # A short output stays in the buffer until the exit's own flush: a reader gone by then gives
+    # the shell's SIGPIPE status, a full disk Python's 120, each without a traceback.
+    check = ["profile", "check", REF]
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        proc = run(check, write_end)
+    finally:
+        os.close(write_end)
+    assert proc.returncode == 141 and "Traceback" not in proc.stderr
+    if os.path.exists("/dev/full"):
+        with open("/dev/full", "w") as f:
+            proc = run(check, f)
+        assert proc.returncode == 120 and "Traceback" not in proc.stderr
 
 
 def test_a_z_up_file_stands_up_and_info_says_so(tmp_path: Path, capsys) -> None:

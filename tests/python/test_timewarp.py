@@ -9,7 +9,7 @@ import pytest
 
 import motionrecon as mr
 from motionrecon.keytimes import KeytimeGroup, Keytimes, load_keytimes
-from motionrecon.timewarp import END_PACE_INTERVALS, END_PACE_RANGE, build_timewarp, end_paces
+from motionrecon.timewarp import END_PACE_INTERVALS, END_PACE_RANGE, Timewarp, build_timewarp, end_paces
 
 DATA = Path(__file__).resolve().parents[2] / "data" / "mocap"
 LEFT = ("LHipJoint", "LeftUpLeg", "LeftLeg", "LeftFoot", "LeftToeBase")
@@ -183,6 +183,18 @@ def test_an_end_the_reference_has_no_more_for_holds_its_pose(kick: mr.Motion) ->
     assert tw.held() == pytest.approx((0.0, 2.0 - hold_from)) and 0.0 < tw.held()[1] < 0.45
     # The paper's ends (Fig. 3b) map the clips' ends onto each other: nothing held.
     assert build_timewarp(ref, vid, tr, 2.0, kick.skeleton, ends="scale").held() == (0.0, 0.0)
+    # A last keytime a rounding step below the reference's end (validate's 1e-9 s) holds as well.
+    near = build_timewarp(Keytimes({"left": KeytimeGroup(j, (0.5, 1.5 - 1e-12), ("off", "strike"))}),
+                          Keytimes({"left": KeytimeGroup(j, (0.5, 1.4), ("off", "strike"))}),
+                          1.5, 1.8, kick.skeleton)
+    assert near.held() == pytest.approx((0.5 - 0.5 * 0.9, 0.4))  # (the pace: 1 / 0.9 at both ends)
+    # A refined warp (motionrecon.retime: dense knots, clipped to the reference) holds for the
+    # whole run of knots at an end, and only the maps some joint follows count.
+    dense = np.linspace(0.0, 1.8, 19)
+    r = np.clip(dense - 0.25, 0.0, 1.2)
+    refined = Timewarp(1.2, 1.8, {"left": (r, dense), None: (np.linspace(0.0, 1.2, 19), dense)},
+                          tuple("left" for _ in kick.skeleton.joint_names))
+    assert refined.held() == pytest.approx((0.2, 0.3))
     with pytest.raises(mr.InvalidArgumentError, match="ends must be 'pace' or 'scale'"):
         build_timewarp(ref, vid, tr, 2.0, kick.skeleton, ends="clip")
 
