@@ -3,7 +3,6 @@
 import os
 import signal
 import sys
-from typing import NoReturn
 
 #: Commands that exit the ordinary way, with the interpreter's teardown; every other command
 #: skips it (``_finish``). ``batch``: its Dask cluster and worker processes are Python objects
@@ -40,7 +39,7 @@ def run() -> int:
     _finish(int(code or 0))
 
 
-def _finish(code: int) -> NoReturn:
+def _finish(code: int):  # (never returns; typing's NoReturn would cost every start its import)
     """Exit now with ``code``, once what was printed is out: every file the command wrote is
     closed (or switched in) by then, and freeing the process's numpy and core objects one by one
     took ~20 ms of a 0.25 s reconstruction (docs/cli.md). SIGINT and SIGTERM wait meanwhile, so

@@ -452,12 +452,12 @@ def test_demo_names_every_file_it_wrote_and_the_report_says_which_solve_is_which
 
 
 def test_the_command_line_starts_without_numpy_or_the_core():
-    # (nor tempfile, which only the commands that write a result folder need; argparse's help
-    # itself imports shutil, for the terminal's width)
+    # (nor tempfile, which only the commands that write a result folder need, nor typing, ~3 ms;
+    # argparse's help itself imports shutil, for the terminal's width)
 
-    code = ("import sys, motionrecon, motionrecon.cli; from motionrecon.cli import main\ntry:\n    "
-            "main(['--help'])\nexcept SystemExit:\n    pass\nprint(sorted(m for m in ('numpy', "
-            "'motionrecon._core', 'matplotlib', 'cv2', 'tempfile') if m in sys.modules))")
+    code = ("import sys, motionrecon, motionrecon.__main__, motionrecon.cli; from motionrecon.cli import main"
+            "\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\nprint(sorted(m for m in ('numpy', "
+            "'motionrecon._core', 'matplotlib', 'cv2', 'tempfile', 'typing') if m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == "[]"
