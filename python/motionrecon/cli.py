@@ -24,16 +24,13 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import json
 import math
 import os
 import signal
 import sys
 import threading
 import time
-from pathlib import Path
 
-from . import _swap
 from .errors import MotionreconError
 
 PROFILE_HELP = ("a skeleton profile: a shipped one (cmu, mixamo, bandai_namco, lafan1) or a profile file "
@@ -184,6 +181,8 @@ def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False
 
 def _side_car(reference_path: str, given: str | None) -> str:
     """The reference's keytime file: ``given`` (--reference-keytimes) or its side-car."""
+    from pathlib import Path
+
     if given:
         return given
     side_car = str(Path(reference_path).with_suffix(".keytimes.json"))
@@ -252,6 +251,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     paths to record in report.json instead of the ones read (real path -> path to show, a
     folder's entries included). Returns (the Reconstruction, the paths written, the
     automatic choice of the reference or None)."""
+    from pathlib import Path
+
     from .errors import InvalidArgumentError
     from .features import load_features, load_joint_map
     from .keytimes import clip_part
@@ -409,6 +410,8 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
 
 
 def _library(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .features import load_joint_map
     from .library import MotionLibrary
 
@@ -441,6 +444,8 @@ def _library(args: argparse.Namespace) -> int:
         print(f"{i:3d}. {r.clip.name}: score {r.score:.3g}, part "
               f"{r.alignment.start:.3f}-{r.alignment.end:.3f} s, {events} events carried over")
     if args.out:
+        import json
+
         from ._io import atomic_write_text
 
         rows = [{"clip": r.clip.name, "file": r.clip.path, "mirrored": r.clip.mirrored,
@@ -455,6 +460,8 @@ def _library(args: argparse.Namespace) -> int:
 
 
 def _keytimes(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .align import align_reference
     from .features import load_features, load_joint_map
     from .keytimes import save_keytimes
@@ -523,6 +530,8 @@ def _reconstruct(args: argparse.Namespace) -> int:
 
 
 def _batch(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .batch import SUMMARY_FILES, run
 
     results = run(args.manifest, args.out, scheduler=args.scheduler, workers=args.workers,
@@ -585,6 +594,8 @@ def _rig_joint_map(features_path, reference, profile, joint_map):
 
 def _profile(args: argparse.Namespace) -> int:
     """profile init: a starting profile for a rig; profile check: what a profile gives a clip."""
+    from pathlib import Path
+
     from .bvh import load_bvh
     from .profiles import init_profile
 
@@ -668,6 +679,8 @@ def _clip_keytimes(args: argparse.Namespace) -> int:
 
 
 def _synth(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .features import TrackingCamera, save_features, synthesize_features
     from .keytimes import detect_keytimes, load_keytimes, save_keytimes
 
@@ -720,6 +733,8 @@ def _synth(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from ._io import package_data
     from .bvh import load_bvh
     from .features import TrackingCamera, save_features, synthesize_features
@@ -749,8 +764,10 @@ def _demo(args: argparse.Namespace) -> int:
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
 
-def _features_out(arg: str) -> Path:
+def _features_out(arg: str):  # -> pathlib.Path
     """--out of the commands that write a features JSON: a file, not a folder."""
+    from pathlib import Path
+
     out = Path(arg)
     if arg.endswith(("/", os.sep)) or (out.exists() and not out.is_file()):
         raise MotionreconError(f"--out {arg}: give a file name for the features JSON, not a folder")
@@ -841,6 +858,8 @@ def _detect(args: argparse.Namespace) -> int:
 
 
 def _overlay(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .render import overlay_video
 
     out = Path(args.out) if args.out else Path(args.result) / "overlay.mp4"
@@ -853,6 +872,8 @@ def _overlay(args: argparse.Namespace) -> int:
 
 
 def _view(args: argparse.Namespace) -> int:
+    from pathlib import Path
+
     from .bvh import load_bvh
     from .render import stick_video
 
@@ -975,6 +996,30 @@ class _Unused:
         return lambda *args, **kwargs: self
 
 
+def _columns() -> int:
+    """The terminal's width as shutil.get_terminal_size gives it ($COLUMNS, then the terminal
+    of stdout, then 80), without importing shutil (and with it bz2 and lzma: ~3 ms of --help)."""
+    try:
+        columns = int(os.environ.get("COLUMNS", ""))
+        if columns > 0:
+            return columns
+    except ValueError:
+        pass
+    try:
+        return os.get_terminal_size(sys.__stdout__.fileno()).columns or 80
+    except (AttributeError, ValueError, OSError):
+        return 80
+
+
+class _Help(argparse.HelpFormatter):
+    """argparse's help layout, the width found by _columns."""
+
+    def __init__(self, prog: str, indent_increment: int = 2, max_help_position: int = 24,
+                 width: int | None = None) -> None:
+        width = _columns() - 2 if width is None else width  # (argparse's own: the width less 2)
+        super().__init__(prog, indent_increment, max_help_position, width)
+
+
 class _OnlyCommand:
     """The subparsers of main(): ``wanted``'s parser with its options; without a command
     (``--help``, ``--version``, a typo) every command is listed, with no options of its own."""
@@ -983,6 +1028,7 @@ class _OnlyCommand:
         self._sub, self._wanted = sub, wanted
 
     def add_parser(self, name: str, **kwargs):
+        kwargs.setdefault("formatter_class", _Help)
         if name == self._wanted or (self._wanted is None and FULL_PARSERS):
             return self._sub.add_parser(name, **kwargs)
         if self._wanted is None:
@@ -992,7 +1038,7 @@ class _OnlyCommand:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(
-        prog="motionrecon",
+        prog="motionrecon", formatter_class=_Help,
         description="Reconstruct a person's 3D motion from one uncalibrated video's 2D joint features and a "
                     "similar motion-capture clip (Park, Choi & Shin 2002).",
         epilog="Start with 'motionrecon demo'. Files and conventions: docs/cli.md and docs/conventions.md.")
@@ -1312,8 +1358,10 @@ def _in_import(frame) -> bool:
 def _on_signal(signum, frame):
     """SIGINT raises KeyboardInterrupt, SIGTERM :class:`Terminated` — but not inside an import
     (a half-imported extension prints its own traceback) nor while a result folder is switched
-    in (``_swap.holding``): there the signal comes again 20 ms later."""
-    if _swap.holding() or _in_import(frame):
+    in (``_swap.holding``): there the signal comes again 20 ms later. (_swap is not imported
+    here: a result folder is switched in only once it is.)"""
+    swap = sys.modules.get(f"{__package__}._swap")
+    if (swap is not None and swap.holding()) or _in_import(frame):
         if not _deferred:  # one waiting signal at a time
             _deferred.append(signum)
             again = threading.Timer(0.02, _resend, (signum,))

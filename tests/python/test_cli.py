@@ -452,15 +452,39 @@ def test_demo_names_every_file_it_wrote_and_the_report_says_which_solve_is_which
 
 
 def test_the_command_line_starts_without_numpy_or_the_core():
-    # (nor tempfile, which only the commands that write a result folder need, nor typing, ~3 ms;
-    # argparse's help itself imports shutil, for the terminal's width)
+    # (nor tempfile, which only the commands that write a result folder need, nor typing, pathlib,
+    # json or shutil, a few ms each: the help's width comes without shutil)
 
     code = ("import sys, motionrecon, motionrecon.__main__, motionrecon.cli; from motionrecon.cli import main"
             "\ntry:\n    main(['--help'])\nexcept SystemExit:\n    pass\nprint(sorted(m for m in ('numpy', "
-            "'motionrecon._core', 'matplotlib', 'cv2', 'tempfile', 'typing') if m in sys.modules))")
+            "'motionrecon._core', 'matplotlib', 'cv2', 'tempfile', 'typing', 'pathlib', 'json', 'shutil') "
+            "if m in sys.modules))")
     p = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == "[]"
+
+
+@pytest.mark.parametrize("columns", ["60", "100"])
+def test_the_help_is_laid_out_as_argparse_lays_it_out(columns, monkeypatch, capsys) -> None:
+    # The command's help formatter only finds the width its own way (no shutil): the same text as
+    # argparse's own formatter at the same $COLUMNS, for the command list and a command's options.
+    import argparse
+
+    import motionrecon.cli as cli
+
+    monkeypatch.setenv("COLUMNS", columns)
+
+    def text(argv: list[str]) -> str:
+        with pytest.raises(SystemExit):
+            main(argv)
+        return capsys.readouterr().out
+
+    ours = [text(["--help"]), text(["reconstruct", "--help"])]
+    monkeypatch.setattr(cli, "_Help", argparse.HelpFormatter)
+    assert ours == [text(["--help"]), text(["reconstruct", "--help"])]
+    monkeypatch.undo()
+    monkeypatch.setenv("COLUMNS", "200")  # (and the width is the one asked for)
+    assert text(["reconstruct", "--help"]) != ours[1]
 
 
 @pytest.mark.parametrize("given", [None, "3"])
