@@ -256,6 +256,19 @@ std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProb
         }
       }
       internal::SolveFrame(sh, f, init, warm, &r);
+      Camera own;
+      InitialCamera own_source;
+      if ((r.flags & kSolverFailure) && r.initial_camera != InitialCamera::kPelvisAndHips &&
+          r.initial_camera != InitialCamera::kTorsoPoints &&
+          internal::InitialCameraOf(sh, f, &own, &own_source)) {
+        // A start that was not paper 5.3's (given, the previous frame's, a neighbour's) can
+        // fail where that one would not, e.g. with features behind it at this focal length:
+        // the frame again from its own initial camera and the reference pose.
+        r = FrameSolution();
+        r.initial_camera = own_source;
+        if (own_source == InitialCamera::kTorsoPoints) r.flags |= kCameraFallback;
+        internal::SolveFrame(sh, f, own, nullptr, &r);
+      }
       if (!(r.flags & kSolverFailure)) {
         warm = &r.theta;
         previous_camera = r.camera;

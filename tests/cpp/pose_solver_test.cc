@@ -445,6 +445,28 @@ TEST(PoseSolver, GivenStartsResumeASolve) {
   EXPECT_THROW(SolveFrames(o, again, nullptr), InvalidArgument);
 }
 
+TEST(PoseSolver, AGivenStartThatCannotSolveFallsBackToTheFramesOwnCamera) {
+  // A given camera so close (gamma 0.01 at focal length 2) that the body is behind it: the
+  // solve from it fails, and the frame is solved again from paper 5.3's camera, as if no camera
+  // had been given (a fuzzer found the given start's failure reported with an infinite error).
+  Synthetic s = MakeSynthetic(3, 0.15, 0.002, 0.0, 2.0, 9);
+  SolverOptions o;
+  o.focal_length = 2.0;
+  for (SolveStrategy strategy : {SolveStrategy::kJoint, SolveStrategy::kCameraOnly}) {
+    o.strategy = strategy;
+    const auto own = SolveFrames(o, s.problem, nullptr);
+    PoseProblem given = s.problem;
+    for (const FrameSolution& r : own) given.initial_cameras.push_back(r.camera);
+    given.initial_cameras[1].gamma = 0.01;
+    const auto got = SolveFrames(o, given, nullptr);
+    EXPECT_EQ(got[0].initial_camera, InitialCamera::kGiven);
+    EXPECT_EQ(got[1].initial_camera, own[1].initial_camera);
+    EXPECT_FALSE(got[1].flags & kSolverFailure);
+    EXPECT_TRUE(std::isfinite(got[1].error));
+    EXPECT_NEAR(got[1].error, own[1].error, 1e-9 + 1e-6 * own[1].error);
+  }
+}
+
 TEST(PoseSolver, CameraOnlyKeepsTheBodyAndFitsTheCamera) {
   Synthetic s = MakeSynthetic(4, 0.15, 0.0, 0.0, kWeakPerspective, 5);
   SolverOptions o;
