@@ -45,6 +45,11 @@ def _cameras_json(result: Reconstruction, features: Features) -> dict:
             "focal_length": None if math.isinf(f) else f, "weak_perspective": math.isinf(f), "frames": frames}
 
 
+def _held(warp) -> dict:
+    start, end = warp.held()
+    return {"held_start_s": start, "held_end_s": end}
+
+
 def _report(result: Reconstruction, features: Features, inputs: Mapping[str, object]) -> dict:
     return {
         "inputs": dict(inputs),
@@ -56,9 +61,8 @@ def _report(result: Reconstruction, features: Features, inputs: Mapping[str, obj
         "table2": result.table(),
         # Video seconds where eq. 1's warp, and the refined warp the prior pulled toward, hold
         # the reference's first or last pose (Reconstruction.held_note).
-        "timewarp": {"held_start_s": result.timewarp.held()[0], "held_end_s": result.timewarp.held()[1],
-                     "refined": None if result.retimed is None else
-                     dict(zip(("held_start_s", "held_end_s"), result.retimed.held()))},
+        "timewarp": {**_held(result.timewarp),
+                     "refined": None if result.retimed is None else _held(result.retimed)},
         "errors": {name: [float(v) if np.isfinite(v) else None for v in e]
                    for name, e in result.errors.items()},
         "timings_s": result.timings,

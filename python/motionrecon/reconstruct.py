@@ -391,14 +391,14 @@ class Reconstruction:
                 if seconds >= 1.0 / self.video_fps - 1e-9]
         if not ends:
             return None
+        one = len(ends) == 1
         span = " and ".join(f"the video's {what} {seconds:.3f} s" for what, seconds in ends)
-        poses = f"{ends[0][0]} pose" if len(ends) == 1 else "first and last poses"
+        poses = f"{ends[0][0]} pose is" if one else "first and last poses are"
         wider = {"first": "starts earlier", "last": "ends later"}
         fix = " and ".join(wider[what] for what, _ in ends)
-        one = len(ends) == 1
         return (f"The reference has no motion for {span} at the pace of its keytimes: its {poses} "
-                f"{'is' if one else 'are'} held there (for some joints or all), and the prior pulls the "
-                f"actor towards {'it' if one else 'them'}. A reference range that {fix} "
+                f"held there (for some joints or all), and the prior pulls the actor towards "
+                f"{'it' if one else 'them'}. A reference range that {fix} "
                 "(--reference-range; in Python, keytimes.clip_part), a longer clip, or the video's "
                 "features cut to the reference's motion (--start/--end) would give the prior motion to "
                 "follow.")

@@ -248,8 +248,8 @@ def build_timewarp(reference_keytimes: Keytimes, video_keytimes: Keytimes, refer
         raise InvalidArgumentError(f"the reference must last > 0 s, got {reference_duration}")
     if not (video_duration > 0.0 and np.isfinite(video_duration)):
         raise InvalidArgumentError(f"the video must last > 0 s (at least two frames), got {video_duration}")
-    check_keytime_pair(reference_keytimes, video_keytimes)
     reference_keytimes, video_keytimes = paired_groups(reference_keytimes, video_keytimes)
+    check_keytime_pair(reference_keytimes, video_keytimes)  # (its own pairing then keeps both as they are)
     reference_keytimes.validate(skeleton, reference_duration)
     video_keytimes.validate(skeleton, video_duration)
     where = (f"{reference_keytimes.source or 'reference keytimes'} / "
