@@ -1359,9 +1359,10 @@ def _on_signal(signum, frame):
     """SIGINT raises KeyboardInterrupt, SIGTERM :class:`Terminated` — but not inside an import
     (a half-imported extension prints its own traceback) nor while a result folder is switched
     in (``_swap.holding``): there the signal comes again 20 ms later. (_swap is not imported
-    here: a result folder is switched in only once it is.)"""
-    swap = sys.modules.get(f"{__package__}._swap")
-    if (swap is not None and swap.holding()) or _in_import(frame):
+    here: a result folder is switched in only once it is; while it is being imported it has no
+    ``holding`` yet, and the signal is inside an import.)"""
+    holding = getattr(sys.modules.get(f"{__package__}._swap"), "holding", None)
+    if _in_import(frame) or (holding is not None and holding()):
         if not _deferred:  # one waiting signal at a time
             _deferred.append(signum)
             again = threading.Timer(0.02, _resend, (signum,))

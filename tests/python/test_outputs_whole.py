@@ -283,3 +283,19 @@ def test_a_parent_that_cannot_hold_a_folder_is_refused_before_the_work(video, tm
     err = capsys.readouterr().err
     assert "--out /proc/motionrecon-nope: the result is built beside it" in err and "/proc cannot hold" in err
     assert "[Errno" not in err
+
+
+def test_a_signal_while_the_folder_switch_module_is_half_imported(monkeypatch):
+    # The command line's handler looks the folder switch up without importing it; a signal that
+    # lands while that module is being imported finds it without its functions yet (the random
+    # moments above met that as an internal error, exit status 70). It is then no switch: the
+    # signal is the user's interrupt.
+    import types
+
+    from motionrecon import cli
+
+    monkeypatch.setitem(sys.modules, "motionrecon._swap", types.ModuleType("motionrecon._swap"))
+    monkeypatch.setattr(cli, "_signalled", [])
+    with pytest.raises(KeyboardInterrupt):
+        cli._on_signal(signal.SIGINT, None)
+    assert cli._signalled == [signal.SIGINT]
