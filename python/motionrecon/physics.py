@@ -52,6 +52,8 @@ class PhysicsReport:
     contacts: list[dict] = field(default_factory=list)  # foot, start, end, point, lift_m, slide_m
     flags: list[str] = field(default_factory=list)
     root_speed_limit: float = PhysicsLimits.root_speed  # m/s, the one the flag used
+    # Where the limit is root_speed_factor x the reference's fastest (above the plain limit).
+    root_speed_from_reference: bool = False
 
     def as_dict(self) -> dict:
         turn = self.camera_turn_deg
@@ -73,9 +75,12 @@ class PhysicsReport:
         speed = float(self.root_speed.max()) if self.root_speed.size else 0.0
         lift = max((c["lift_m"] for c in self.contacts), default=0.0)
         slide = max((c["slide_m"] for c in self.contacts), default=0.0)
+        # (The speed limit, where the reference's own speed raised it above the default.)
+        limit = (f" (limit {self.root_speed_limit:.2f}, from the reference's own fastest)"
+                 if self.root_speed_from_reference else "")
         return (f"2D fit {self.fit_rms_px:.1f} px RMS; camera turns at most {turn:.1f} deg per video frame; "
-                f"root speed at most {speed:.2f} m/s; stance contact points move at most {lift * 100:.1f} cm "
-                f"vertically and {slide * 100:.1f} cm sideways")
+                f"root speed at most {speed:.2f} m/s{limit}; stance contact points move at most "
+                f"{lift * 100:.1f} cm vertically and {slide * 100:.1f} cm sideways")
 
 
 def camera_view_directions(rotation_vectors: np.ndarray) -> np.ndarray:
@@ -117,9 +122,10 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
 
     roots = motion.root_positions
     speed = speeds(roots)
-    speed_limit = limits.root_speed
+    speed_limit, from_reference = limits.root_speed, False
     if reference_roots is not None and len(reference_roots) > 1:
         fastest = float(speeds(np.asarray(reference_roots)).max())
+        from_reference = limits.root_speed_factor * fastest > speed_limit
         speed_limit = max(speed_limit, limits.root_speed_factor * fastest)
 
     times = np.arange(n) * motion.frame_time
@@ -160,4 +166,4 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
                          f"{c['slide_m'] * 100:.1f} cm (limit {limits.contact_slide * 100:g})")
     if np.isfinite(fit_rms_px) and fit_rms_px > limits.fit_rms_px:
         flags.append(f"the 2D fit is {fit_rms_px:.1f} px RMS (limit {limits.fit_rms_px:g})")
-    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags, speed_limit)
+    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags, speed_limit, from_reference)

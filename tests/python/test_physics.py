@@ -36,9 +36,14 @@ def test_the_root_speed_limit_is_the_references_kind_of_motion(walk) -> None:
     assert beside.root_speed_limit == pytest.approx(1.5 * 3.4)
     assert not beside.flags, beside.flags
     assert beside.as_dict()["root_speed_m_s"]["limit"] == pytest.approx(5.1)
+    # The summary (report.md's physical checks) names a limit the reference raised, so that a
+    # speed over 3 m/s left unflagged is explained; the plain limit is not repeated.
+    assert "root speed at most 3.40 m/s (limit 5.10, from the reference's own fastest);" in beside.summary()
+    assert "root speed at most 3.40 m/s;" in alone.summary()
     # Faster than half as fast again as the reference: flagged, naming the limit it broke.
     racing = _check(_moving(walk, 5.5), reference=_moving(walk, 3.4))
     assert any("root moves at 5.5 m/s" in f and "limit 5.1)" in f for f in racing.flags), racing.flags
     # A slow reference leaves the plain limit: a walk's 1.4 m/s does not lower it.
     walking = _check(_moving(walk, 2.9), reference=_moving(walk, 1.4))
     assert walking.root_speed_limit == PhysicsLimits.root_speed and not walking.flags
+    assert "from the reference" not in walking.summary()
