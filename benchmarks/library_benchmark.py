@@ -105,12 +105,80 @@ def table(rows: list[dict]) -> str:
     return "\n".join(lines)
 
 
+#: Videos with more steps than their clip: the walk's (clip, video) spans (s) of CMU 10_04; the
+#: clips are later steps of the take than most of the video shows.
+LONGER = {"4 steps against 6": ((2.0, 4.57), (0.9, 4.4)), "3 steps against 6": ((2.9, 4.57), (0.9, 4.4))}
+
+
+def longer_videos() -> list[dict]:
+    """The walk's part as the clip, a longer stretch of the take as the video, aligned with and
+    without the clip's repeats (motionrecon.cycle): events placed and MPJPE of the result."""
+    from motionrecon import load_bvh, load_keytimes
+    from motionrecon.align import align_reference
+    from motionrecon.errors import MotionreconError
+    from motionrecon.features import synthesize_features
+
+    walk = load_bvh(DATA / "cmu_10_04_walk.bvh")
+    keys = load_keytimes(DATA / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    out = []
+    for cname, cond in CONDITIONS.items():
+        for case, ((c0, c1), (v0, v1)) in LONGER.items():
+            i0, i1 = round(c0 * walk.fps), min(walk.num_frames, round(c1 * walk.fps) + 1)
+            clip = walk.slice(i0, i1)
+            clip_keys = keys.window(i0 * walk.frame_time, (i1 - 1) * walk.frame_time + 1e-9)
+            feats = synthesize_features(walk, cond.camera(), fps=cond.fps, noise_px=cond.noise_px,
+                                        occlusion=cond.occlusion, seed=cond.seed, image_size=cond.image_size,
+                                        start=v0, end=v1, style=cond.style, detector=cond.detector)
+            truth_keys = keys.window(v0, v0 + feats.duration)
+            names = [n for n in feats.point_names if n in walk.skeleton.point_names]
+            for cyclic in (False, True):
+                row = {"condition": cname, "case": case, "clip_s": [c0, c1], "video_s": [v0, v1],
+                       "cyclic": cyclic, "error": None}
+                try:
+                    a = align_reference(clip, clip_keys, feats, cyclic=cyclic)
+                except MotionreconError as e:
+                    row["error"] = str(e)
+                    out.append(row)
+                    print(f"{cname:>15} {case:<18} cyclic {cyclic!s:<5} refused", flush=True)
+                    continue
+                part, part_keys, _ = a.reference_part(clip)
+                r = reconstruct(part, feats, part_keys, a.keytimes,
+                                ReconstructOptions(check_coverage=False, warp_ends="scale"))
+                row.update({"looped": a.loop_info(),
+                            "event_errors_frames": event_errors(a.keytimes, truth_keys, feats.fps),
+                            "mpjpe_mm": evaluate(r.motion, walk, v0, names, truth_keys).mpjpe_features_mm,
+                            "flags": list(r.physics.flags)})
+                out.append(row)
+                print(f"{cname:>15} {case:<18} cyclic {cyclic!s:<5} MPJPE {row['mpjpe_mm']:.0f} mm",
+                      flush=True)
+    return out
+
+
+def longer_table(rows: list[dict]) -> str:
+    lines = ["| condition | video (clip) | repeats | copies | events within 2 frames | MPJPE (mm) | "
+             "flagged |", "|---|---|---|---:|---:|---:|---|"]
+    for r in rows:
+        (v0, v1), (c0, c1) = r["video_s"], r["clip_s"]
+        what = f"{r['case']} ({v0}-{v1} s; clip {c0}-{c1} s)"
+        if r["error"]:
+            lines.append(f"| {r['condition']} | {what} | {'yes' if r['cyclic'] else 'no'} | — | — | — | "
+                         f"refused: {r['error'].split(';')[0]} |")
+            continue
+        e = np.array(r["event_errors_frames"])
+        copies = r["looped"]["copies"] if r["looped"] else 0
+        lines.append(f"| {r['condition']} | {what} | {'yes' if r['cyclic'] else 'no'} | {copies} | "
+                     f"{int(np.sum(e <= 2.0))}/{len(e)} | {r['mpjpe_mm']:.1f} | "
+                     f"{'yes' if r['flags'] else 'no'} |")
+    return "\n".join(lines)
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true", help="one kick, one hop and one walk pairing")
     args = parser.parse_args()
     t = time.perf_counter()
     rows = run(args.quick)
+    longer = longer_videos()
     summary = []
     for cname in CONDITIONS:
         rs = [r for r in rows if r["condition"] == cname]
@@ -125,8 +193,13 @@ def main() -> None:
         __doc__.split("\n\n", 1)[1].strip(), "", f"{time.perf_counter() - t:.0f} s in all.", "",
         "| condition | videos | same kind ranked first | true events within 2 video frames | "
         "mean MPJPE auto / hand (mm) | MPJPE auto ÷ hand (min / median / max) |",
-        "|---|---:|---:|---:|---|---|", *summary, "", table(rows)])
-    write_results("library_quick" if args.quick else "library", {"rows": rows},
+        "|---|---:|---:|---:|---|---|", *summary, "", table(rows), "",
+        "**Videos with more steps than their clip** (the walk's later steps as the clip, a longer "
+        "stretch of the same take as the video: the clip's poses are the truth's own, so this measures "
+        "the alignment, not the method): aligned without and with the clip's repeats "
+        "(`align_reference(..., cyclic=...)`, motionrecon.cycle), the events placed and the "
+        "reconstruction's MPJPE over the feature points.", "", longer_table(longer)])
+    write_results("library_quick" if args.quick else "library", {"rows": rows, "longer_videos": longer},
                   "Motion library and automatic keytimes", body)
     print(body)
 

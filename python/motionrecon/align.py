@@ -21,6 +21,9 @@ features alone:
    the video by the path (linearly between samples), keeping the groups whose events all
    land inside the video.
 
+A clip that repeats (a walk, hops) is aligned with copies of its cycle inserted
+(:mod:`motionrecon.cycle`), so a video with more steps than the clip is matched at its own pace.
+
 The path is at the sampling's resolution: an event lands within about one video frame of
 where the path puts it; docs/align.md has what was measured.
 """
@@ -33,6 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from . import _core
+from .cycle import CYCLE_PERIODS, Cycle, find_cycle, loop_keytimes, loop_motion, looped_time
 from .errors import InvalidArgumentError
 from .features import Features
 from .keypoints import VIRTUAL_POINTS, with_virtual_points
@@ -78,6 +82,9 @@ class Alignment:
     reference_keytimes: the reference's keytimes inside [start, end], seconds into that part
         (what ``reconstruct`` takes with the reference sliced to [start, end]).
     dropped: groups left out, with why (an event of theirs fell outside the video).
+    cycle, copies: where the clip repeats (a walk's gait cycle: motionrecon.cycle), the clip was
+        aligned with ``copies`` copies of its cycle inserted (:meth:`looped`), and the times
+        above are that longer clip's; None and 0 where it has no cycle or ``cyclic`` was off.
     """
 
     reference_times: np.ndarray
@@ -87,11 +94,38 @@ class Alignment:
     keytimes: Keytimes
     reference_keytimes: Keytimes
     dropped: tuple[str, ...] = ()
+    cycle: Cycle | None = None
+    copies: int = 0
+
+    def looped(self, reference: _core.Motion) -> _core.Motion:
+        """The clip as aligned: ``reference`` (the clip given to :func:`align_reference`) with
+        :attr:`copies` copies of its :attr:`cycle` inserted (motionrecon.cycle), or as it is
+        where the alignment did not loop it."""
+        if self.cycle is None or self.copies == 0:
+            return reference
+        if self.cycle.end >= reference.num_frames:
+            raise InvalidArgumentError(f"Alignment: the clip given has {reference.num_frames} frames; the "
+                                       f"one aligned repeats its frames {self.cycle.start}-{self.cycle.end}")
+        return loop_motion(reference, self.cycle, self.copies)
+
+    def loop_info(self) -> dict | None:
+        """The repeats the clip was aligned with (None: none), for reports: the cycle's span in
+        the clip (s), its period and the copies inserted after it."""
+        if self.cycle is None or self.copies == 0:
+            return None
+        c = self.cycle
+        return {"cycle_s": [c.start * c.frame_time, c.end * c.frame_time], "period_s": c.period,
+                "copies": self.copies}
+
+    def loop_note(self) -> str:
+        """'' or, where the clip was looped, what its times are (for messages)."""
+        return loop_words(self.loop_info())
 
     def reference_part(self, reference: _core.Motion) -> tuple[_core.Motion, Keytimes, float]:
-        """The matched part of ``reference`` (whole frames, at least two), its keytimes in its
-        own time (with :attr:`keytimes`, what ``reconstruct`` takes) and the time of its first
-        frame in ``reference`` (s)."""
+        """The matched part of ``reference`` (whole frames, at least two; of the clip looped as
+        aligned, :meth:`looped`), its keytimes in its own time (with :attr:`keytimes`, what
+        ``reconstruct`` takes) and the time of its first frame in that clip (s)."""
+        reference = self.looped(reference)
         i0 = min(int(math.floor(self.start * reference.fps + 1e-6)), max(reference.num_frames - 2, 0))
         i1 = min(reference.num_frames, int(math.ceil(self.end * reference.fps - 1e-6)) + 1)
         i1 = max(i1, min(reference.num_frames, i0 + 2))
@@ -100,6 +134,14 @@ class Alignment:
         groups = {n: KeytimeGroup(g.joints, tuple(min(t + shift, part.duration) for t in g.times), g.events)
                   for n, g in self.reference_keytimes.groups.items()}
         return part, Keytimes(groups), i0 * reference.frame_time
+
+
+def loop_words(info: dict | None) -> str:
+    """Words for :meth:`Alignment.loop_info` ('' for None): what the part's times are of."""
+    if not info:
+        return ""
+    a, b = info["cycle_s"]
+    return f"of the clip with its {a:.2f}-{b:.2f} s cycle repeated {info['copies']} more times"
 
 
 def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, point_names, num_threads: int,
@@ -224,7 +266,7 @@ def _carry_events(keys: Keytimes, ref_of_video: np.ndarray, video_times: np.ndar
 def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, features: Features, *,
                     max_fps: float = 30.0, slope_penalty: float = SLOPE_PENALTY, num_threads: int = 0,
                     exclude: tuple[float, float] | None = None,
-                    loss_scale: float = ALIGN_LOSS_SCALE, profile=None) -> Alignment:
+                    loss_scale: float = ALIGN_LOSS_SCALE, profile=None, cyclic: bool = True) -> Alignment:
     """Find the part of ``reference`` the video shows and carry its keytimes over (module doc).
 
     Args:
@@ -239,6 +281,11 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         loss_scale: the pair costs' Huber scale (normalised units; 0: plain least squares).
         profile: the reference's skeleton profile, for the virtual points (default: the shipped
             one its skeleton fits).
+        cyclic: where the clip repeats (:func:`motionrecon.cycle.find_cycle`, outside
+            ``exclude``) and its longest stretch outside ``exclude`` is shorter than twice the
+            video and a period, align the video with enough copies of its cycle inserted for the
+            video at up to twice the clip's speed, so that a video with more steps than the clip
+            is matched whole (the result's times are then the looped clip's).
     """
     if not (max_fps > 0 and math.isfinite(max_fps)):
         raise InvalidArgumentError(f"align: max_fps must be > 0 frames per second, got {max_fps}")
@@ -250,6 +297,23 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         if name not in VIRTUAL_POINTS:
             reference.skeleton.point_index(name)  # raises naming the point
     solve_skeleton = _solve_skeleton(reference, features, profile)
+    # A clip is looped only where its longest usable stretch is shorter than twice the video
+    # (and a period): a long clip has the video's steps already, and looping it costs time.
+    usable = reference.duration
+    if exclude is not None:
+        usable = max(min(exclude[0], reference.duration), reference.duration - max(exclude[1], 0.0))
+    cycle = find_cycle(reference, exclude) if cyclic and usable < 2.0 * features.duration + CYCLE_PERIODS[1] \
+        else None
+    if cycle is not None and usable >= 2.0 * features.duration + cycle.period:
+        cycle = None
+    copies = 0
+    if cycle is not None:
+        # Enough copies for the video at up to twice the clip's speed within the repeats.
+        copies = max(1, int(math.ceil(2.0 * features.duration / cycle.period)) - 1)
+        if exclude is not None:
+            exclude = tuple(float(looped_time(t, cycle, copies)) for t in exclude)
+        reference = loop_motion(reference, cycle, copies)
+        reference_keytimes = loop_keytimes(reference_keytimes, cycle, copies)
     stride = max(1, int(math.ceil(features.fps / max_fps - 1e-9)))
     frames = np.arange(0, features.num_frames, stride)
     dt = stride / features.fps
@@ -312,4 +376,4 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         ref_of_video[tail] = np.minimum(path_times[-1] + slope * ahead, reference.duration)
     start, end = float(ref_of_video[0]), float(ref_of_video[-1])
     keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end)
-    return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped)
+    return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped, cycle, copies)

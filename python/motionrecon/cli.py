@@ -170,7 +170,7 @@ def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False
     """What the automatic choice of the reference part and the keytimes picked, for the report."""
     out = {"clip": name, "file": os.path.abspath(path), "window_s": [alignment.start, alignment.end],
            "score": alignment.score, "keytimes": "estimated", "dropped_groups": list(alignment.dropped),
-           "mirrored": mirrored}
+           "mirrored": mirrored, "looped": alignment.loop_info()}
     if ranked is not None:
         out["ranking"] = [{"clip": r.clip.name, "mirrored": r.clip.mirrored,
                            "score": None if r.alignment is None else r.score,
@@ -400,7 +400,11 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
                                                _Progress(4, args.quiet))
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     if choice is not None:
-        print(f"reference: {choice['clip']} {choice['window_s'][0]:.3f}-{choice['window_s'][1]:.3f} s "
+        from .align import loop_words
+
+        loop = loop_words(choice.get("looped"))
+        print(f"reference: {choice['clip']} {choice['window_s'][0]:.3f}-{choice['window_s'][1]:.3f} s"
+              f"{' ' + loop if loop else ''} "
               f"(alignment score {choice['score']:.3g}); video keytimes {choice['keytimes']}")
     print(result.report())
     held = result.held_note()
@@ -441,8 +445,10 @@ def _library(args: argparse.Namespace) -> int:
             print(f"{i:3d}. {r.clip.name}: not aligned: {r.reason}")
             continue
         events = sum(len(g.times) for g in r.alignment.keytimes.groups.values())
+        loop = r.alignment.loop_note()
         print(f"{i:3d}. {r.clip.name}: score {r.score:.3g}, part "
-              f"{r.alignment.start:.3f}-{r.alignment.end:.3f} s, {events} events carried over")
+              f"{r.alignment.start:.3f}-{r.alignment.end:.3f} s{' ' + loop if loop else ''}, {events} events "
+              "carried over")
     if args.out:
         import json
 
@@ -451,6 +457,7 @@ def _library(args: argparse.Namespace) -> int:
         rows = [{"clip": r.clip.name, "file": r.clip.path, "mirrored": r.clip.mirrored,
                  "score": None if r.alignment is None else r.score,
                  "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
+                 "looped": None if r.alignment is None else r.alignment.loop_info(),
                  "keytimes": None if r.alignment is None else r.alignment.keytimes.to_dict(),
                  "reason": r.reason or None} for r in ranked]
         atomic_write_text(args.out, json.dumps({"features": os.path.abspath(args.features), "ranking": rows},
@@ -515,8 +522,10 @@ def _keytimes(args: argparse.Namespace) -> int:
                                                        f"{alignment.start:.3f}-{alignment.end:.3f} s, score "
                                                        f"{alignment.score:.3g}")
         print(f"wrote {args.plot}")
-    print(f"wrote {args.out}: the events of {name} {alignment.start:.3f}-{alignment.end:.3f} s carried over "
-          f"(alignment score {alignment.score:.3g}); review them before use")
+    loop = alignment.loop_note()
+    print(f"wrote {args.out}: the events of {name} {alignment.start:.3f}-{alignment.end:.3f} s"
+          f"{' ' + loop if loop else ''} carried over (alignment score {alignment.score:.3g}); review them "
+          "before use")
     for g, grp in alignment.keytimes.groups.items():
         print(f"  {g}: " + (", ".join(f"{e} {t:.3f} s" for t, e in zip(grp.times, grp.events))
                             or "no events"))

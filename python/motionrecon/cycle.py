@@ -1,0 +1,257 @@
+"""A clip's repeating part, and the clip made longer by repeating it.
+
+A walk, a run or a series of hops repeats: a gait cycle later the body is in the same pose,
+moving the same way, only further along and perhaps turned. A video of such a motion can be
+longer than the clip, or show a stretch the clip has only once where the alignment needs it
+twice (a library clip with the video's own take left out). :func:`find_cycle` finds the
+clip's best cycle; :func:`loop_motion` and :func:`loop_keytimes` insert copies of it, so that
+the alignment (:func:`motionrecon.align.align_reference`) can match any number of its periods.
+
+**The cycle** (:func:`find_cycle`). Each instant t of the clip (sampled at ``CYCLE_RATE``) is
+described by every point's position at t and at t + ``CYCLE_LAG``, relative to the root's
+ground position at t and turned by the root's heading at t (the body's pose and how it moves,
+wherever it is and whichever way it faces). The cycle is the pair of instants a < b, a
+period of ``CYCLE_PERIODS`` apart, whose descriptions differ least (root mean square over the
+points); it counts only below ``CYCLE_MAX_DISTANCE``, and only where the body moves in between
+(the description travels ``CYCLE_MIN_MOTION`` at least from a to b: a clip's still start and
+end repeat too). Refined to the clip's frames around the sampled best.
+
+**The longer clip** (:func:`loop_motion`). Frames 0..b, then k copies of frames a+1..b, then
+frames b+1..: copy m is moved on the ground and turned about the vertical by m times the
+cycle's own move (the root's ground position and heading from frame a to frame b), and the
+frames after the copies by k times, so the clip walks on where it ended. What does not repeat
+exactly (frame b's pose against frame a's: the joints' rotations, the root's height, tilt and
+the rest of its turn) is carried into each copy at its start and faded out linearly over
+``CYCLE_BLEND`` seconds, so the seam is continuous.
+
+**The keytimes** (:func:`loop_keytimes`): each copy repeats the events of (a, b]; the events
+after b move by the k periods.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from . import _core
+from .errors import InvalidArgumentError
+from .keytimes import KeytimeGroup, Keytimes
+
+__all__ = ["Cycle", "find_cycle", "loop_keytimes", "loop_motion", "looped_time"]
+
+#: Rate (Hz) the clip is described at to search for its cycle.
+CYCLE_RATE = 30.0
+#: Seconds between the two poses that describe an instant (the motion, not only the pose).
+CYCLE_LAG = 1.0 / 30.0
+#: Shortest and longest period searched for (s): a run's stride to a slow walk's, a hop's.
+CYCLE_PERIODS = (0.5, 3.0)
+#: A cycle counts when its two ends' descriptions differ by less than this (m, RMS over the
+#: points). The shipped walk's best differs by 1.8 cm.
+CYCLE_MAX_DISTANCE = 0.04
+#: ... and the body moves in between: the description's path from one end to the other (m, the
+#: RMS distances from sample to sample summed; the shipped walk's cycle 0.75, a still 0.5 s 0.03-0.05).
+CYCLE_MIN_MOTION = 0.3
+#: Seconds over which a copy's seam mismatch fades out.
+CYCLE_BLEND = 0.25
+
+
+@dataclass(frozen=True)
+class Cycle:
+    """A clip's repeating part: frames ``start`` < ``end`` (the pose and motion at ``end``
+    about those at ``start``, ``distance`` m apart, RMS over the points)."""
+
+    start: int
+    end: int
+    distance: float
+    frame_time: float
+
+    @property
+    def period(self) -> float:
+        """Seconds from one repeat to the next."""
+        return (self.end - self.start) * self.frame_time
+
+
+def _headings(root_rotations: np.ndarray) -> np.ndarray:
+    """(N,) the root's heading about the vertical (radians): the yaw of whichever of its local
+    z and x axes lies nearer the ground plane over the clip (a rig's root may point either up)."""
+    q = np.ascontiguousarray(root_rotations, dtype=float)
+    best = None
+    for axis in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0]):
+        d = _core.quat_rotate(q, np.ascontiguousarray(np.broadcast_to(axis, q.shape[:-1] + (3,))))
+        flat = float(np.mean(np.hypot(d[..., 0], d[..., 2])))
+        if best is None or flat > best[0]:
+            best = (flat, d)
+    d = best[1]
+    return np.arctan2(d[..., 0], d[..., 2])
+
+
+def _yaw(angles: np.ndarray) -> np.ndarray:
+    """(N, 4) rotations about the vertical (y) by ``angles``."""
+    angles = np.asarray(angles, dtype=float)
+    zero = np.zeros_like(angles)
+    return np.stack([np.cos(angles / 2), zero, np.sin(angles / 2), zero], axis=-1)
+
+
+def _descriptions(motion: _core.Motion, times: np.ndarray) -> np.ndarray:
+    """(N, 2P, 3) every point at t and at t + CYCLE_LAG, about the root's ground position and
+    heading at t."""
+    kin = _core.Kinematics(motion.skeleton)
+    roots, rots = motion.sample(times)
+    later_roots, later_rots = motion.sample(np.minimum(times + CYCLE_LAG, motion.duration))
+    points = np.concatenate([kin.forward(roots, rots), kin.forward(later_roots, later_rots)], axis=1)
+    ground = roots * np.array([1.0, 0.0, 1.0])
+    unturn = np.repeat(_yaw(-_headings(rots[:, 0]))[:, None], points.shape[1], axis=1)
+    return _core.quat_rotate(unturn, points - ground[:, None])
+
+
+def _distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(np.sum((x - y) ** 2, axis=-1), axis=-1))
+
+
+def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None) -> Cycle | None:
+    """The clip's best cycle (module doc), or None where it has none. ``exclude``: a span
+    (s) the cycle's frames must stay out of (leave-one-out)."""
+    lo, hi = CYCLE_PERIODS
+    step = 1.0 / CYCLE_RATE
+    times = np.arange(0.0, motion.duration - CYCLE_LAG + 1e-9, step)
+    if len(times) < 2 or motion.duration < lo:
+        return None
+    d = _descriptions(motion, times)
+    n = len(times)
+    near, far = int(math.ceil(lo / step - 1e-9)), min(int(math.floor(hi / step + 1e-9)), n - 1)
+    allowed = np.ones(n, dtype=bool)
+    if exclude is not None:
+        allowed = (times + CYCLE_LAG < exclude[0]) | (times > exclude[1])
+    blocked = np.cumsum(~allowed)  # (a and b on the same side of every excluded span)
+    # How far the description travels from each sample to the next, summed: a still stretch
+    # repeats too, but hardly travels.
+    travel = np.concatenate([[0.0], np.cumsum(_distance(d[1:], d[:-1]))])
+    best = (math.inf, -1, -1)
+    for lag in range(near, far + 1):
+        a = np.arange(n - lag)
+        b = a + lag
+        ok = (allowed[a] & allowed[b] & (blocked[a] == blocked[b])
+              & (travel[b] - travel[a] >= CYCLE_MIN_MOTION))
+        if not np.any(ok):
+            continue
+        a, b = a[ok], b[ok]
+        dist = _distance(d[b], d[a])
+        k = int(np.argmin(dist))
+        if dist[k] < best[0]:
+            best = (float(dist[k]), int(a[k]), int(b[k]))
+    if not best[0] < CYCLE_MAX_DISTANCE:
+        return None
+    # Refined to the clip's own frames within a sample of the sampled best.
+    fa, fb = (int(round(times[i] * motion.fps)) for i in best[1:])
+    r = max(1, int(round(step * motion.fps)))
+    cand_a = np.arange(max(0, fa - r), min(motion.num_frames, fa + r + 1))
+    cand_b = np.arange(max(0, fb - r), min(motion.num_frames, fb + r + 1))
+    ta, tb = cand_a * motion.frame_time, cand_b * motion.frame_time
+    if exclude is not None:
+        ta = ta[(ta + CYCLE_LAG < exclude[0]) | (ta > exclude[1])]
+        tb = tb[(tb + CYCLE_LAG < exclude[0]) | (tb > exclude[1])]
+    ta = ta[ta <= motion.duration - CYCLE_LAG]
+    tb = tb[tb <= motion.duration - CYCLE_LAG]
+    if not (len(ta) and len(tb)):
+        return Cycle(fa, fb, best[0], motion.frame_time)
+    da, db = _descriptions(motion, ta), _descriptions(motion, tb)
+    dist = _distance(db[None, :], da[:, None])
+    i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
+    return Cycle(int(round(ta[i] * motion.fps)), int(round(tb[j] * motion.fps)), float(dist[i, j]),
+                 motion.frame_time)
+
+
+def looped_time(t: np.ndarray | float, cycle: Cycle, copies: int) -> np.ndarray | float:
+    """Where time ``t`` of the clip lies in the clip looped ``copies`` times (its first
+    occurrence: times after the cycle's end move by the copies' periods)."""
+    end = cycle.end * cycle.frame_time
+    return np.where(np.asarray(t) > end + 1e-9, np.asarray(t) + copies * cycle.period, t)
+
+
+def loop_motion(motion: _core.Motion, cycle: Cycle, copies: int) -> _core.Motion:
+    """The clip with ``copies`` copies of its cycle inserted after the cycle's end (module
+    doc)."""
+    if copies < 0:
+        raise InvalidArgumentError(f"loop_motion: copies must be >= 0, got {copies}")
+    a, b = cycle.start, cycle.end
+    if not (0 <= a < b < motion.num_frames):
+        raise InvalidArgumentError(f"loop_motion: the cycle's frames {a}-{b} are not frames of the clip "
+                                   f"(0-{motion.num_frames - 1})")
+    if copies == 0:
+        return motion
+    roots, rots = np.array(motion.root_positions), np.array(motion.rotations)
+    heading = _headings(rots[[a, b], 0])
+    turn = float(heading[1] - heading[0])
+    # The cycle's move: frame a's root ground position and heading onto frame b's.
+    ground_a, ground_b = roots[a] * np.array([1.0, 0.0, 1.0]), roots[b] * np.array([1.0, 0.0, 1.0])
+
+    def moved(m: int, r: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        # m times the move: about the vertical by m * turn, carrying a's ground point to where
+        # m moves take it.
+        place = ground_a.copy()
+        for _ in range(m):
+            place = ground_b + _core.quat_rotate(_yaw(turn), place - ground_a)
+        yaw = _yaw(m * turn)
+        r2 = place + _core.quat_rotate(np.repeat(yaw[None], len(r), axis=0), r - ground_a)
+        q2 = q.copy()
+        q2[:, 0] = _core.quat_multiply(np.repeat(yaw[None], len(q), axis=0), q[:, 0])
+        return r2, q2
+
+    # What frame b's pose has that a's moved once has not: per joint, q_b q_(a moved)^-1.
+    ra_moved, qa_moved = moved(1, roots[a:a + 1], rots[a:a + 1])
+    inverse = qa_moved[0] * np.array([1.0, -1.0, -1.0, -1.0])
+    mismatch = _core.quat_multiply(rots[b], inverse)  # (J, 4)
+    mismatch *= np.where(mismatch[:, :1] < 0, -1.0, 1.0)  # (the shorter way round)
+    lift = roots[b] - ra_moved[0]
+    blend = max(1, int(round(CYCLE_BLEND / motion.frame_time)))
+    log_mismatch = _core.quat_log(mismatch)  # (J, 3)
+    pieces_r, pieces_q = [roots[:b + 1]], [rots[:b + 1]]
+    seg_r, seg_q = roots[a + 1:b + 1], rots[a + 1:b + 1]
+    weight = np.clip(1.0 - np.arange(len(seg_r)) / blend, 0.0, 1.0)  # 1 at the seam, fading
+    for m in range(1, copies + 1):
+        r2, q2 = moved(m, seg_r, seg_q)
+        # The seam: the previous copy's last frame is b moved m - 1 times; this copy starts
+        # from a moved m times. Carry the difference in, fading.
+        place_shift = _core.quat_rotate(_yaw((m - 1) * turn), lift)
+        r2 = r2 + weight[:, None] * place_shift
+        yaw = _yaw((m - 1) * turn)
+        for j in range(q2.shape[1]):
+            fix = _core.quat_exp(weight[:, None] * log_mismatch[j])
+            if j == 0:
+                # (The root's mismatch is in world directions: turned with the copy.)
+                fix = _core.quat_multiply(np.repeat(yaw[None], len(fix), axis=0),
+                                          _core.quat_multiply(fix, np.repeat((yaw * [1, -1, -1, -1])[None],
+                                                                             len(fix), axis=0)))
+            q2[:, j] = _core.quat_multiply(fix, q2[:, j])
+        pieces_r.append(r2)
+        pieces_q.append(q2)
+    r2, q2 = moved(copies, roots[b + 1:], rots[b + 1:])
+    pieces_r.append(r2)
+    pieces_q.append(q2)
+    return _core.Motion(motion.skeleton, motion.frame_time, np.concatenate(pieces_r),
+                        np.concatenate(pieces_q))
+
+
+def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int) -> Keytimes:
+    """The clip's keytimes for :func:`loop_motion`'s clip: each copy repeats the events of
+    the cycle (start, end]; the events after it move by the copies' periods."""
+    t_a, t_b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
+    groups = {}
+    for name, g in keytimes.groups.items():
+        times, events = [], []
+        inside = [(t, e) for t, e in zip(g.times, g.events) if t_a + 1e-9 < t <= t_b + 1e-9]
+        for t, e in zip(g.times, g.events):
+            if t <= t_b + 1e-9:
+                times.append(t)
+                events.append(e)
+        for m in range(1, copies + 1):
+            times += [t + m * cycle.period for t, _ in inside]
+            events += [e for _, e in inside]
+        for t, e in zip(g.times, g.events):
+            if t > t_b + 1e-9:
+                times.append(t + copies * cycle.period)
+                events.append(e)
+        groups[name] = KeytimeGroup(g.joints, tuple(times), tuple(events))
+    return Keytimes(groups)

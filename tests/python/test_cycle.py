@@ -1,0 +1,177 @@
+"""A clip's repeating part (motionrecon.cycle), and videos longer than a clip's repeats."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import motionrecon as mr
+from motionrecon import _core
+from motionrecon.align import align_reference
+from motionrecon.cycle import CYCLE_MAX_DISTANCE, find_cycle, loop_keytimes, loop_motion, looped_time
+from motionrecon.features import TrackingCamera, synthesize_features
+
+from conftest import MOCAP
+
+
+def _points(motion: mr.Motion) -> np.ndarray:
+    return _core.Kinematics(motion.skeleton).forward(motion.root_positions, motion.rotations)
+
+
+def _steps(motion: mr.Motion) -> np.ndarray:
+    """(F - 1,) the largest move of any point from each frame to the next (m)."""
+    p = _points(motion)
+    return np.linalg.norm(np.diff(p, axis=0), axis=2).max(axis=1)
+
+
+def test_the_walk_repeats_every_gait_cycle_and_a_kick_does_not(walk) -> None:
+    c = find_cycle(walk)
+    assert c is not None
+    # CMU 10_04's gait cycle: left off to left off 1.18 s, strike to strike 1.13-1.19 s.
+    assert 1.0 < c.period < 1.25
+    assert c.distance < CYCLE_MAX_DISTANCE
+    assert 0 <= c.start < c.end < walk.num_frames
+    for name in ("cmu_10_01_soccer_kick", "cmu_10_02_soccer_kick", "cmu_10_05_soccer_kick"):
+        assert find_cycle(mr.load_bvh(MOCAP / f"{name}.bvh")) is None, name
+
+
+def test_a_pose_held_still_is_no_cycle(walk) -> None:
+    # Standing still repeats at every period; it must not count as a cycle to loop.
+    n = 300
+    still = mr.Motion(walk.skeleton, walk.frame_time, np.repeat(walk.root_positions[:1], n, axis=0),
+                      np.repeat(walk.rotations[:1], n, axis=0))
+    assert find_cycle(still) is None
+
+
+def test_the_cycle_stays_out_of_an_excluded_span(walk) -> None:
+    full = find_cycle(walk)
+    t_a, t_b = full.start * walk.frame_time, full.end * walk.frame_time
+    # The best cycle's own span excluded: another one, clear of it, or none.
+    other = find_cycle(walk, exclude=(t_a + 0.1, t_b - 0.1))
+    if other is not None:
+        a, b = other.start * walk.frame_time, other.end * walk.frame_time
+        assert b < t_a + 0.1 or a > t_b - 0.1, (a, b)
+    assert find_cycle(walk, exclude=(0.0, walk.duration)) is None
+
+
+def test_the_looped_walk_is_continuous_and_walks_on(walk) -> None:
+    c = find_cycle(walk)
+    k = 2
+    looped = loop_motion(walk, c, k)
+    length = c.end - c.start
+    assert looped.num_frames == walk.num_frames + k * length
+    # Up to the cycle's end the clip is as it was.
+    np.testing.assert_allclose(looped.rotations[:c.end + 1], walk.rotations[:c.end + 1], atol=1e-12)
+    np.testing.assert_allclose(looped.root_positions[:c.end + 1], walk.root_positions[:c.end + 1], atol=1e-12)
+    # No jump at the seams: the move into each copy (frame b, or the previous copy's b, to the
+    # copy's a + 1) is the clip's own moves' size around frame a. Without the blend it is
+    # twice that (the mismatch between frames a and b, 1.7 cm RMS, on top).
+    own = _steps(walk)[c.start - 3:c.start + 4].max()
+    steps = _steps(looped)
+    for m in range(k):
+        seam = c.end + m * length
+        assert steps[seam] <= 1.1 * own, (m, steps[seam], own)
+    assert steps[c.end + k * length] <= 1.1 * _steps(walk)[c.end - 3:c.end + 4].max()  # (back onto b + 1)
+    # The copies walk on: the root's ground travel grows by one cycle's per copy.
+    ground = np.array([1.0, 0.0, 1.0])
+
+    def travel(roots):
+        return np.linalg.norm(np.diff(roots * ground, axis=0), axis=1).sum()
+
+    one = travel(walk.root_positions[c.start:c.end + 1])
+    assert travel(looped.root_positions) == pytest.approx(travel(walk.root_positions) + k * one, rel=0.02)
+    # After the blend a copy's poses are the cycle's own (the joints below the root).
+    blend = int(round(0.25 / walk.frame_time))
+    i = c.end + 1 + blend + 5
+    np.testing.assert_allclose(np.abs(np.sum(looped.rotations[i, 1:] * walk.rotations[i - length, 1:], axis=-1)),
+                               1.0, atol=1e-9)
+    with pytest.raises(mr.InvalidArgumentError, match="copies"):
+        loop_motion(walk, c, -1)
+
+
+def test_the_looped_keytimes_repeat_the_cycles_events(walk) -> None:
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    c = find_cycle(walk)
+    t_a, t_b = c.start * walk.frame_time, c.end * walk.frame_time
+    looped = loop_keytimes(keys, c, 3)
+    looped.validate(walk.skeleton, walk.duration + 3 * c.period)
+    for name, g in keys.groups.items():
+        inside = [(t, e) for t, e in zip(g.times, g.events) if t_a < t <= t_b]
+        assert inside, name
+        lg = looped.groups[name]
+        assert len(lg.times) == len(g.times) + 3 * len(inside)
+        # Each event of the cycle again one period later, three times; the rest moved on.
+        for t, e in inside:
+            for m in range(1, 4):
+                assert any(abs(s - (t + m * c.period)) < 1e-9 and f == e for s, f in zip(lg.times, lg.events))
+        last = g.times[-1]
+        assert lg.times[-1] == pytest.approx(float(looped_time(last, c, 3)))
+
+
+def _walk_part(walk, start, end):
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    i0, i1 = round(start * walk.fps), min(walk.num_frames, round(end * walk.fps) + 1)
+    return walk.slice(i0, i1), keys.window(i0 * walk.frame_time, (i1 - 1) * walk.frame_time + 1e-9)
+
+
+def _event_errors(estimated, truth, fps):
+    out = []
+    for name, g in truth.groups.items():
+        est = estimated.groups.get(name)
+        for t, e in zip(g.times, g.events):
+            near = [abs(t - s) for s, f in zip(est.times, est.events) if f == e] if est else []
+            out.append(min(near, default=np.inf) * fps)
+    return np.array(out)
+
+
+def test_a_video_with_more_steps_than_the_clip_is_aligned_with_its_repeats(walk) -> None:
+    # 3.5 s of walking (six steps) against 2.6 s of the same walk's later steps (four): without
+    # the repeats the path must run the clip at ~1.4x to cover the video and misplaces the
+    # events; with them every event lands within 2 video frames and the reconstruction is as
+    # good as the clip's poses allow.
+    clip, clip_keys = _walk_part(walk, 2.0, 4.57)
+    video = synthesize_features(walk, TrackingCamera(azimuth=60.0, elevation=15.0), fps=25.0, noise_px=2.5,
+                                occlusion=0.15, seed=1, start=0.9, end=4.4)
+    truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
+    plain = align_reference(clip, clip_keys, video, cyclic=False)
+    looped = align_reference(clip, clip_keys, video)
+    assert plain.cycle is None and plain.loop_info() is None and plain.loop_note() == ""
+    assert looped.cycle is not None and looped.copies >= 1
+    assert looped.end > clip.duration  # (the path runs into the repeats)
+    assert "cycle repeated" in looped.loop_note()
+    e_plain, e_looped = _event_errors(plain.keytimes, truth, video.fps), _event_errors(looped.keytimes, truth,
+                                                                                       video.fps)
+    assert np.sum(e_looped <= 2.0) == len(e_looped), e_looped
+    assert np.sum(e_plain <= 2.0) < len(e_plain) - 2, e_plain
+    part, part_keys, first = looped.reference_part(clip)
+    assert part.duration == pytest.approx(looped.end - looped.start, abs=2 * clip.frame_time)
+    part_keys.validate(part.skeleton, part.duration)
+    from motionrecon.evaluate import evaluate
+    from motionrecon.reconstruct import ReconstructOptions, reconstruct
+
+    opts = ReconstructOptions(check_coverage=False, warp_ends="scale")
+    points = [p for p in video.point_names if p in walk.skeleton.point_names]
+
+    def mpjpe(alignment):
+        p, pk, _ = alignment.reference_part(clip)
+        r = reconstruct(p, video, pk, alignment.keytimes, opts)
+        assert not r.physics.flags, r.physics.flags
+        return evaluate(r.motion, walk, 0.9, points, truth).as_dict()["mpjpe_features_mm"]
+
+    with_repeats, without = mpjpe(looped), mpjpe(plain)
+    assert with_repeats < 20.0 and with_repeats < 0.7 * without, (with_repeats, without)
+    # The clip given to reference_part must be the one aligned.
+    with pytest.raises(mr.InvalidArgumentError, match="frames"):
+        looped.reference_part(clip.slice(0, looped.cycle.end))
+
+
+def test_a_video_longer_than_twice_the_clip_needs_its_repeats(walk) -> None:
+    clip, clip_keys = _walk_part(walk, 2.9, 4.57)
+    video = synthesize_features(walk, TrackingCamera(azimuth=60.0), fps=25.0, noise_px=1.0, seed=2,
+                                start=0.9, end=4.4)
+    with pytest.raises(mr.InvalidArgumentError, match="more than twice as long"):
+        align_reference(clip, clip_keys, video, cyclic=False)
+    a = align_reference(clip, clip_keys, video)
+    truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
+    errors = _event_errors(a.keytimes, truth, video.fps)
+    assert np.mean(errors <= 2.0) >= 0.8, errors
