@@ -340,6 +340,32 @@ def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library:
     assert len(seen) == 1 and not seen[0].check_coverage and seen[0].warp_ends == "scale"
 
 
+def test_a_library_walk_shorter_than_the_video_is_looped(tmp_path: Path, capsys) -> None:
+    # Six steps of the walk against a library clip of its last four (motionrecon.cycle): the
+    # clip is aligned with copies of its gait cycle, which the report and the message say.
+    walk = mr.load_bvh(DATA / "cmu_10_04_walk.bvh")
+    keys = mr.load_keytimes(DATA / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    lib = tmp_path / "lib"
+    lib.mkdir()
+    i0 = round(2.0 * walk.fps)
+    mr.save_bvh(walk.slice(i0, walk.num_frames), lib / "walk_end.bvh")
+    mr.save_keytimes(keys.window(i0 * walk.frame_time, walk.duration),
+                     lib / "walk_end.keytimes.json")
+    assert main(["synth", "--motion", str(DATA / "cmu_10_04_walk.bvh"), "--start", "0.9", "--end", "4.4",
+                 "--out", str(tmp_path / "v")]) == 0
+    out = tmp_path / "rec"
+    capsys.readouterr()
+    assert main(["reconstruct", "--library", str(lib), "--features", str(tmp_path / "v" / "features.json"),
+                 "--out", str(out), "--no-figures"]) == 0
+    printed = capsys.readouterr().out
+    assert "cycle repeated" in printed, printed
+    report = json.loads((out / "report.json").read_text())
+    looped = report["inputs"]["reference_choice"]["looped"]
+    assert looped["copies"] >= 1 and 1.0 < looped["period_s"] < 1.25
+    assert report["inputs"]["reference_choice"]["window_s"][1] > walk.duration - 2.0  # into the copies
+    assert report["physics"]["flags"] == []
+
+
 @pytest.mark.parametrize("argv, message", [
     (["--reference", REF, "--library", "LIB"], "not both"),
     ([], "give --reference"),
