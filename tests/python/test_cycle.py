@@ -6,12 +6,11 @@ import numpy as np
 import pytest
 
 import motionrecon as mr
+from conftest import MOCAP
 from motionrecon import _core
 from motionrecon.align import align_reference
 from motionrecon.cycle import CYCLE_MAX_DISTANCE, find_cycle, loop_keytimes, loop_motion, looped_time
 from motionrecon.features import TrackingCamera, synthesize_features
-
-from conftest import MOCAP
 
 
 def _points(motion: mr.Motion) -> np.ndarray:
@@ -83,8 +82,8 @@ def test_the_looped_walk_is_continuous_and_walks_on(walk) -> None:
     # After the blend a copy's poses are the cycle's own (the joints below the root).
     blend = int(round(0.25 / walk.frame_time))
     i = c.end + 1 + blend + 5
-    np.testing.assert_allclose(np.abs(np.sum(looped.rotations[i, 1:] * walk.rotations[i - length, 1:], axis=-1)),
-                               1.0, atol=1e-9)
+    same = np.abs(np.sum(looped.rotations[i, 1:] * walk.rotations[i - length, 1:], axis=-1))
+    np.testing.assert_allclose(same, 1.0, atol=1e-9)
     with pytest.raises(mr.InvalidArgumentError, match="copies"):
         loop_motion(walk, c, -1)
 
