@@ -141,7 +141,11 @@ def loop_words(info: dict | None) -> str:
     if not info:
         return ""
     a, b = info["cycle_s"]
-    return f"of the clip with its {a:.2f}-{b:.2f} s cycle repeated {info['copies']} more times"
+    return f"of the clip with its {a:.2f}-{b:.2f} s cycle repeated {_times(info['copies'])}"
+
+
+def _times(k: int) -> str:
+    return "once more" if k == 1 else f"{k} more times"
 
 
 def _fit_costs(skeleton, poses: np.ndarray, pts: np.ndarray, conf: np.ndarray, point_names, num_threads: int,

@@ -179,6 +179,25 @@ def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False
     return out
 
 
+def _loop_for_events(reference, ref_keys, video_keys, duration: float):
+    """(reference, its keytimes, None) as they are where the keytimes pair; where they do not and
+    the reference repeats, its looped part with the video's events (motionrecon.cycle
+    .loop_to_events) and what was looped. Otherwise as they are: reconstruct's check then says
+    what differs."""
+    from .errors import InvalidArgumentError
+    from .keytimes import check_keytime_pair
+
+    try:
+        check_keytime_pair(ref_keys, video_keys)
+        return reference, ref_keys, None
+    except InvalidArgumentError:
+        pass
+    from .cycle import loop_to_events
+
+    fitted = loop_to_events(reference, ref_keys, video_keys, duration)
+    return (reference, ref_keys, None) if fitted is None else fitted
+
+
 def _side_car(reference_path: str, given: str | None) -> str:
     """The reference's keytime file: ``given`` (--reference-keytimes) or its side-car."""
     from pathlib import Path
@@ -243,14 +262,16 @@ def check_sources(reference_path: str | None, keytimes_path: str | None, args: a
 
 def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
                        args: argparse.Namespace, progress: _Progress | None = None,
-                       extra: dict[str, str] | None = None, shown: dict[str, str] | None = None):
+                       extra: dict[str, str] | None = None, shown: dict[str, str] | None = None,
+                       notes: list[str] | None = None):
     """What ``motionrecon reconstruct`` does, without printing: check the inputs, reconstruct and
     switch the result folder ``out`` in. ``args``: the reconstruct command's options (a
     Namespace as its parser makes); ``progress``: the stage lines (None: silent); ``extra``:
     more files of the result (name -> text, written in the same switch); ``shown``: input
     paths to record in report.json instead of the ones read (real path -> path to show, a
-    folder's entries included). Returns (the Reconstruction, the paths written, the
-    automatic choice of the reference or None)."""
+    folder's entries included); ``notes``: a list that gets what the command says on stderr
+    besides the result's own notes (a reference looped for the video's keytimes). Returns (the
+    Reconstruction, the paths written, the automatic choice of the reference or None)."""
     from pathlib import Path
 
     from .errors import InvalidArgumentError
@@ -266,7 +287,7 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     check_output_dir(out, _output_names(extra))
     options = _options(args)
     joint_map = load_joint_map(args.joint_map) if args.joint_map else None
-    choice = profile = None
+    choice = profile = looped = None
     scale = "auto" if args.scale is None else args.scale
     if library_path:
         from .library import MotionLibrary
@@ -333,6 +354,16 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             # The keytimes are seconds into the features file, as the features: cut them the same.
             video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
         video_keys.validate(reference.skeleton, features.duration)
+        reference, ref_keys, looped = _loop_for_events(reference, ref_keys, video_keys, features.duration)
+        if looped is not None:
+            a, b = a + looped["part_s"][0], a + looped["part_s"][1]  # (the looped clip's seconds)
+            from .align import loop_words
+
+            if notes is not None:
+                part = f"{looped['part_s'][0]:.3f}-{looped['part_s'][1]:.3f} s"
+                notes.append(f"the video's keytimes mark more events than the reference's: the reference is "
+                             f"the part {part} {loop_words(looped)} ({reference_path}), which has the "
+                             "video's events (report.json: inputs.reference_looped)")
     if options.root == "contacts":
         try:
             check_feet(reference.skeleton, options.feet, video_keys)
@@ -361,6 +392,8 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
                                          or (choice is not None and choice.get("mirrored", False)))}
     if profile is not None and not profile.identity:  # (overlay and view draw the rig through it)
         inputs["profile"] = os.path.abspath(profile.source) if profile.source else profile.name
+    if looped is not None:
+        inputs["reference_looped"] = looped
     if choice is not None:
         inputs["reference_choice"] = choice
         inputs["video_keytimes"] = video_keys.to_dict()
@@ -396,8 +429,9 @@ def _shown(value, shown: dict[str, str]):
 
 def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_path: str | None, out: str,
                      args: argparse.Namespace) -> int:
+    notes: list[str] = []
     result, paths, choice = reconstruct_folder(reference_path, features_path, keytimes_path, out, args,
-                                               _Progress(4, args.quiet))
+                                               _Progress(4, args.quiet), notes=notes)
     print(f"wrote {', '.join(str(p) for p in paths.values())}")
     if choice is not None:
         from .align import loop_words
@@ -408,8 +442,8 @@ def _run_reconstruct(reference_path: str | None, features_path: str, keytimes_pa
               f"(alignment score {choice['score']:.3g}); video keytimes {choice['keytimes']}")
     print(result.report())
     held = result.held_note()
-    if held:
-        print(f"note: {held}", file=sys.stderr)
+    for note in notes + ([held] if held else []):
+        print(f"note: {note}", file=sys.stderr)
     return 0
 
 

@@ -255,3 +255,85 @@ def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int) -> Keytimes:
                 events.append(e)
         groups[name] = KeytimeGroup(g.joints, tuple(times), tuple(events))
     return Keytimes(groups)
+
+
+
+def _event_windows(keys: Keytimes, video: Keytimes, duration: float):
+    """Every window of the clip (keytimes ``keys``, ``duration`` s) whose events are the
+    video's, group by group: (t0 range, t1 range, first and last matched event times), with
+    t0 in (lo0, hi0] and t1 in [lo1, hi1) keeping every other event out."""
+    names = sorted(video.groups)
+    if set(names) - set(keys.groups):
+        return []
+
+    def spans(name):
+        # (t0 range, t1 range, matched times) of each place the group's events can sit.
+        ref, vid = keys.groups[name], video.groups[name]
+        t, e, n = list(ref.times), list(ref.events), len(vid.events)
+        out = []
+        for p in range(len(e) - n + 1):
+            if tuple(e[p:p + n]) != tuple(vid.events):
+                continue
+            before = t[p - 1] if p > 0 else -math.inf
+            after = t[p + n] if p + n < len(t) else math.inf
+            if n == 0:
+                out.append(((before, after), (before, after), ()))
+            else:
+                out.append(((before, t[p]), (t[p + n - 1], after), tuple(t[p:p + n])))
+        return out
+
+    windows = [((-math.inf, math.inf), (-math.inf, math.inf), ())]
+    for name in names:
+        grown = []
+        for (a0, b0), (a1, b1), times in windows:
+            for (c0, d0), (c1, d1), more in spans(name):
+                lo0, hi0, lo1, hi1 = max(a0, c0), min(b0, d0), max(a1, c1), min(b1, d1)
+                if lo0 < hi0 and lo1 < hi1 and lo0 < hi1:
+                    grown.append(((lo0, hi0), (lo1, hi1), times + more))
+        windows = grown
+    return [(w0, w1, min(times), max(times)) for w0, w1, times in windows if times
+            and w0[0] < duration and w1[1] > 0.0]
+
+
+def loop_to_events(motion: _core.Motion, keytimes: Keytimes, video_keytimes: Keytimes, video_duration: float,
+                   max_copies: int = 100) -> tuple[_core.Motion, Keytimes, dict] | None:
+    """A reference part with the video's events, from the clip looped: where the video's
+    keytimes mark more events than the clip has (a walk of more steps), the fewest copies of
+    the clip's cycle with which a part of it has, group by group, the video's events in the
+    video's order and no others. The part reaches as far before its first event and after its
+    last as the video does (at the clip's pace over the events), as far as the events left out
+    and the clip allow. Returns (part, its keytimes in its own time, {"cycle_s", "period_s",
+    "copies", "part_s"}) or None (no cycle, or no copies up to ``max_copies`` give the events)."""
+    from .keytimes import check_keytime_pair, clip_part
+
+    cycle = find_cycle(motion)
+    times = [t for g in video_keytimes.groups.values() for t in g.times]
+    if cycle is None or not times:
+        return None
+    v_first, v_last = min(times), max(times)
+    lead, tail = v_first, video_duration - v_last
+    best = None
+    for copies in range(1, max_copies + 1):
+        looped, keys = loop_motion(motion, cycle, copies), loop_keytimes(keytimes, cycle, copies)
+        for (lo0, hi0), (lo1, hi1), first, last in _event_windows(keys, video_keytimes, looped.duration):
+            pace = (last - first) / (v_last - v_first) if v_last > v_first else 1.0
+            # As far out as the video reaches, within the window and the clip.
+            start = max(min(first - lead * pace, hi0), lo0 + 1e-6 if math.isfinite(lo0) else 0.0, 0.0)
+            end = min(max(last + tail * pace, lo1), hi1 - 1e-6 if math.isfinite(hi1) else looped.duration,
+                      looped.duration)
+            room = min(first - start - lead * pace, end - last - tail * pace)
+            if best is None or room > best[0] + 1e-9:
+                best = (room, copies, looped, keys, start, end)
+        if best is not None and best[0] >= -1e-6:
+            break
+    if best is None:
+        return None
+    _, copies, looped, keys, start, end = best
+    part = clip_part(looped, keys, start, end)
+    try:
+        check_keytime_pair(part.keytimes, video_keytimes)
+    except InvalidArgumentError:
+        return None
+    info = {"cycle_s": [cycle.start * cycle.frame_time, cycle.end * cycle.frame_time],
+            "period_s": cycle.period, "copies": copies, "part_s": [part.start, part.end]}
+    return part.motion, part.keytimes, info

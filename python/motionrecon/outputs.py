@@ -131,6 +131,15 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     held = result.held_note()
     if held:
         lines += [held, ""]
+    inputs = report.get("inputs") if isinstance(report.get("inputs"), dict) else {}
+    looped = inputs.get("reference_looped") or (inputs.get("reference_choice") or {}).get("looped")
+    if looped:
+        (a, b), (s0, s1) = looped["cycle_s"], (looped.get("part_s")
+                                                or (inputs.get("reference_choice") or {}).get("window_s"))
+        k = looped["copies"]
+        lines += [f"The reference repeats: its {a:.2f}-{b:.2f} s cycle ({looped['period_s']:.2f} s) was "
+                  f"repeated {'once more' if k == 1 else f'{k} more times'} for the video's motion; the "
+                  f"reference part is {s0:.3f}-{s1:.3f} s of that longer clip.", ""]
     feet = report["root"]["feet"]
     if feet:
         lines.append("Stance feet (contact point during each contact): " + "; ".join(

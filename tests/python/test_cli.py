@@ -364,6 +364,19 @@ def test_a_library_walk_shorter_than_the_video_is_looped(tmp_path: Path, capsys)
     assert looped["copies"] >= 1 and 1.0 < looped["period_s"] < 1.25
     assert report["inputs"]["reference_choice"]["window_s"][1] > walk.duration - 2.0  # into the copies
     assert report["physics"]["flags"] == []
+    assert "The reference repeats" in (out / "report.md").read_text()
+    # The same clip with the video's hand-marked keytimes (six steps against its four): looped
+    # until a part of it has the video's events, with a note that says so.
+    hand = tmp_path / "hand"
+    assert main(["reconstruct", "--reference", str(lib / "walk_end.bvh"), "--features",
+                 str(tmp_path / "v" / "features.json"), "--keytimes", str(tmp_path / "v" / "keytimes.json"),
+                 "--out", str(hand), "--no-figures"]) == 0
+    err = capsys.readouterr().err
+    assert "note: the video's keytimes mark more events than the reference's" in err, err
+    report = json.loads((hand / "report.json").read_text())
+    assert report["inputs"]["reference_looped"]["copies"] >= 1
+    assert report["inputs"]["reference_range"] == report["inputs"]["reference_looped"]["part_s"]
+    assert report["physics"]["flags"] == [] and "The reference repeats" in (hand / "report.md").read_text()
 
 
 @pytest.mark.parametrize("argv, message", [

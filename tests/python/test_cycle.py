@@ -174,3 +174,37 @@ def test_a_video_longer_than_twice_the_clip_needs_its_repeats(walk) -> None:
     truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
     errors = _event_errors(a.keytimes, truth, video.fps)
     assert np.mean(errors <= 2.0) >= 0.8, errors
+
+
+def test_hand_keytimes_with_more_steps_than_the_reference_get_a_looped_part(walk, kick) -> None:
+    # The paper's way (keytimes marked on both sides) with six video steps and a reference of
+    # four: the events cannot pair, so reconstruct() refuses; the reference looped once has a
+    # part with the video's events, and the reconstruction with it is as good as a near copy.
+    from motionrecon.cycle import loop_to_events
+    from motionrecon.evaluate import evaluate
+    from motionrecon.keytimes import check_keytime_pair
+    from motionrecon.reconstruct import reconstruct
+
+    clip, clip_keys = _walk_part(walk, 2.0, 4.57)
+    video = synthesize_features(walk, TrackingCamera(azimuth=60.0, elevation=15.0), fps=25.0, noise_px=2.5,
+                                occlusion=0.15, seed=1, start=0.9, end=4.4)
+    truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
+    with pytest.raises(mr.InvalidArgumentError, match="same events in the same order"):
+        reconstruct(clip, video, clip_keys, truth)
+    part, part_keys, info = loop_to_events(clip, clip_keys, truth, video.duration)
+    check_keytime_pair(part_keys, truth)
+    assert info["copies"] == 1 and 1.0 < info["period_s"] < 1.25
+    s0, s1 = info["part_s"]
+    assert part.duration == pytest.approx(s1 - s0, abs=clip.frame_time)
+    assert s1 > clip.duration  # (into the copy)
+    # The part reaches before its first event and after its last as the video does, at its pace.
+    first = min(t for g in part_keys.groups.values() for t in g.times)
+    v_first = min(t for g in truth.groups.values() for t in g.times)
+    assert first == pytest.approx(v_first, abs=0.1)
+    r = reconstruct(part, video, part_keys, truth)
+    assert not r.physics.flags, r.physics.flags
+    points = [p for p in video.point_names if p in walk.skeleton.point_names]
+    assert evaluate(r.motion, walk, 0.9, points, truth).mpjpe_features_mm < 20.0
+    # A clip that does not repeat has nothing to loop.
+    kick_keys = mr.load_keytimes(MOCAP / "cmu_10_01_soccer_kick.keytimes.json", kick.skeleton)
+    assert loop_to_events(kick, kick_keys, truth, video.duration) is None
