@@ -314,10 +314,14 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
     if cycle is not None:
         # Enough copies for the video at up to twice the clip's speed within the repeats.
         copies = max(1, int(math.ceil(2.0 * features.duration / cycle.period)) - 1)
+        try:
+            looped_keys = loop_keytimes(reference_keytimes, cycle, copies, reference.duration)
+        except InvalidArgumentError:  # (steps too unlike one another to repeat: as it is)
+            cycle, copies = None, 0
+    if cycle is not None:
         if exclude is not None:
             exclude = tuple(float(looped_time(t, cycle, copies)) for t in exclude)
-        reference = loop_motion(reference, cycle, copies)
-        reference_keytimes = loop_keytimes(reference_keytimes, cycle, copies)
+        reference, reference_keytimes = loop_motion(reference, cycle, copies), looped_keys
     stride = max(1, int(math.ceil(features.fps / max_fps - 1e-9)))
     frames = np.arange(0, features.num_frames, stride)
     dt = stride / features.fps

@@ -180,18 +180,22 @@ def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False
 
 
 def _loop_for_events(reference, ref_keys, video_keys, duration: float):
-    """(reference, its keytimes, None) as they are where the keytimes pair; where they do not and
-    the reference repeats, its looped part with the video's events (motionrecon.cycle
-    .loop_to_events) and what was looped. Otherwise as they are: reconstruct's check then says
-    what differs."""
+    """(reference, its keytimes, None) as they are where the keytimes pair; where they do not,
+    a group of the video's has more events than the reference's and the reference repeats, its
+    looped part with the video's events (motionrecon.cycle.loop_to_events) and what was looped.
+    Otherwise as they are: reconstruct's check then says what differs (and hints at a mirror)."""
     from .errors import InvalidArgumentError
-    from .keytimes import check_keytime_pair
+    from .keytimes import check_keytime_pair, paired_groups
 
     try:
         check_keytime_pair(ref_keys, video_keys)
         return reference, ref_keys, None
     except InvalidArgumentError:
         pass
+    ours, theirs = paired_groups(ref_keys, video_keys)
+    if not any(name in ours.groups and len(g.events) > len(ours.groups[name].events)
+               for name, g in theirs.groups.items()):
+        return reference, ref_keys, None
     from .cycle import loop_to_events
 
     fitted = loop_to_events(reference, ref_keys, video_keys, duration)
@@ -356,7 +360,11 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         video_keys.validate(reference.skeleton, features.duration)
         reference, ref_keys, looped = _loop_for_events(reference, ref_keys, video_keys, features.duration)
         if looped is not None:
-            a, b = a + looped["part_s"][0], a + looped["part_s"][1]  # (the looped clip's seconds)
+            # In the reference file's seconds (a: where --reference-range starts), the part's of
+            # the file looped.
+            looped = {**looped, "cycle_s": [a + t for t in looped["cycle_s"]],
+                      "part_s": [a + t for t in looped["part_s"]]}
+            a, b = looped["part_s"]
             from .align import loop_words
 
             if notes is not None:

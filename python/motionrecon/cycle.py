@@ -24,8 +24,13 @@ exactly (frame b's pose against frame a's: the joints' rotations, the root's hei
 the rest of its turn) is carried into each copy at its start and faded out linearly over
 ``CYCLE_BLEND`` seconds, so the seam is continuous.
 
-**The keytimes** (:func:`loop_keytimes`): each copy repeats the events of (a, b]; the events
-after b move by the k periods.
+**The keytimes** (:func:`loop_keytimes`): each copy repeats one period of each group's events,
+the events after it move by the k periods. A group's period is (a, b] shifted, by up to half a
+period, to where its ends lie farthest from the group's events: steps are not exactly periodic,
+and an event just before a whose next one falls just after b would be in no copy.
+
+**Hand-marked keytimes** (:func:`loop_to_events`): where the video's keytimes have more events
+than the clip's, the fewest copies with which a part of the looped clip has the video's events.
 """
 
 from __future__ import annotations
@@ -37,7 +42,7 @@ import numpy as np
 
 from . import _core
 from .errors import InvalidArgumentError
-from .keytimes import KeytimeGroup, Keytimes
+from .keytimes import FOOT_EVENTS, KeytimeGroup, Keytimes
 
 __all__ = ["Cycle", "find_cycle", "loop_keytimes", "loop_motion", "looped_time"]
 
@@ -73,17 +78,21 @@ class Cycle:
         return (self.end - self.start) * self.frame_time
 
 
-def _headings(root_rotations: np.ndarray) -> np.ndarray:
-    """(N,) the root's heading about the vertical (radians): the yaw of whichever of its local
-    z and x axes lies nearer the ground plane over the clip (a rig's root may point either up)."""
-    q = np.ascontiguousarray(root_rotations, dtype=float)
-    best = None
+def _heading_axis(motion: _core.Motion) -> list[float]:
+    """Whichever of the root's local z and x axes lies nearer the ground plane over the clip (a
+    rig's root may point either up): the axis whose yaw is the body's heading."""
+    q = np.ascontiguousarray(motion.rotations[:, 0], dtype=float)
+    flat = []
     for axis in ([0.0, 0.0, 1.0], [1.0, 0.0, 0.0]):
         d = _core.quat_rotate(q, np.ascontiguousarray(np.broadcast_to(axis, q.shape[:-1] + (3,))))
-        flat = float(np.mean(np.hypot(d[..., 0], d[..., 2])))
-        if best is None or flat > best[0]:
-            best = (flat, d)
-    d = best[1]
+        flat.append(float(np.mean(np.hypot(d[..., 0], d[..., 2]))))
+    return [0.0, 0.0, 1.0] if flat[0] >= flat[1] else [1.0, 0.0, 0.0]
+
+
+def _headings(root_rotations: np.ndarray, axis: list[float]) -> np.ndarray:
+    """(N,) the root's heading about the vertical (radians): the yaw of its local ``axis``."""
+    q = np.ascontiguousarray(root_rotations, dtype=float)
+    d = _core.quat_rotate(q, np.ascontiguousarray(np.broadcast_to(axis, q.shape[:-1] + (3,))))
     return np.arctan2(d[..., 0], d[..., 2])
 
 
@@ -102,7 +111,7 @@ def _descriptions(motion: _core.Motion, times: np.ndarray) -> np.ndarray:
     later_roots, later_rots = motion.sample(np.minimum(times + CYCLE_LAG, motion.duration))
     points = np.concatenate([kin.forward(roots, rots), kin.forward(later_roots, later_rots)], axis=1)
     ground = roots * np.array([1.0, 0.0, 1.0])
-    unturn = np.repeat(_yaw(-_headings(rots[:, 0]))[:, None], points.shape[1], axis=1)
+    unturn = np.repeat(_yaw(-_headings(rots[:, 0], _heading_axis(motion)))[:, None], points.shape[1], axis=1)
     return _core.quat_rotate(unturn, points - ground[:, None])
 
 
@@ -143,24 +152,30 @@ def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None)
             best = (float(dist[k]), int(a[k]), int(b[k]))
     if not best[0] < CYCLE_MAX_DISTANCE:
         return None
-    # Refined to the clip's own frames within a sample of the sampled best.
+    # Refined to the clip's own frames within a sample of the sampled best, keeping the period
+    # within CYCLE_PERIODS and the whole cycle out of the excluded span.
     fa, fb = (int(round(times[i] * motion.fps)) for i in best[1:])
     r = max(1, int(round(step * motion.fps)))
-    cand_a = np.arange(max(0, fa - r), min(motion.num_frames, fa + r + 1))
-    cand_b = np.arange(max(0, fb - r), min(motion.num_frames, fb + r + 1))
-    ta, tb = cand_a * motion.frame_time, cand_b * motion.frame_time
+    last = int(math.floor((motion.duration - CYCLE_LAG) * motion.fps + 1e-9))
+    cand_a = np.arange(max(0, fa - r), min(last, fa + r) + 1)
+    cand_b = np.arange(max(0, fb - r), min(last, fb + r) + 1)
+    if not (len(cand_a) and len(cand_b)):
+        return None
+    da = _descriptions(motion, cand_a * motion.frame_time)
+    db = _descriptions(motion, cand_b * motion.frame_time)
+    dist = _distance(db[None, :], da[:, None])  # (A, B)
+    span_a, span_b = np.meshgrid(cand_a * motion.frame_time, cand_b * motion.frame_time, indexing="ij")
+    period = span_b - span_a
+    ok = (period >= lo - 1e-9) & (period <= hi + 1e-9)
     if exclude is not None:
-        ta = ta[(ta + CYCLE_LAG < exclude[0]) | (ta > exclude[1])]
-        tb = tb[(tb + CYCLE_LAG < exclude[0]) | (tb > exclude[1])]
-    ta = ta[ta <= motion.duration - CYCLE_LAG]
-    tb = tb[tb <= motion.duration - CYCLE_LAG]
-    if not (len(ta) and len(tb)):
-        return Cycle(fa, fb, best[0], motion.frame_time)
-    da, db = _descriptions(motion, ta), _descriptions(motion, tb)
-    dist = _distance(db[None, :], da[:, None])
+        ok &= (span_b + CYCLE_LAG < exclude[0]) | (span_a > exclude[1])
+    if not np.any(ok):
+        return None
+    dist = np.where(ok, dist, np.inf)
     i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
-    return Cycle(int(round(ta[i] * motion.fps)), int(round(tb[j] * motion.fps)), float(dist[i, j]),
-                 motion.frame_time)
+    if not dist[i, j] < CYCLE_MAX_DISTANCE:
+        return None
+    return Cycle(int(cand_a[i]), int(cand_b[j]), float(dist[i, j]), motion.frame_time)
 
 
 def looped_time(t: np.ndarray | float, cycle: Cycle, copies: int) -> np.ndarray | float:
@@ -182,7 +197,7 @@ def loop_motion(motion: _core.Motion, cycle: Cycle, copies: int) -> _core.Motion
     if copies == 0:
         return motion
     roots, rots = np.array(motion.root_positions), np.array(motion.rotations)
-    heading = _headings(rots[[a, b], 0])
+    heading = _headings(rots[[a, b], 0], _heading_axis(motion))
     turn = float(heading[1] - heading[0])
     # The cycle's move: frame a's root ground position and heading onto frame b's.
     ground_a, ground_b = roots[a] * np.array([1.0, 0.0, 1.0]), roots[b] * np.array([1.0, 0.0, 1.0])
@@ -234,36 +249,59 @@ def loop_motion(motion: _core.Motion, cycle: Cycle, copies: int) -> _core.Motion
                         np.concatenate(pieces_q))
 
 
-def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int) -> Keytimes:
-    """The clip's keytimes for :func:`loop_motion`'s clip: each copy repeats the events of
-    the cycle (start, end]; the events after it move by the copies' periods."""
+def _window_shift(times: tuple[float, ...], t_a: float, t_b: float, duration: float) -> float:
+    """The shift s (|s| <= half the period) of a group's repeat window (t_a + s, t_b + s] that
+    puts both of its ends farthest from the group's events (the nearest shift among equals)."""
+    half = 0.5 * (t_b - t_a)
+    shifts = np.arange(-half, half + 1e-9, 1.0 / 240.0)
+    shifts = shifts[(t_a + shifts >= 0.0) & (t_b + shifts <= duration)]
+    if not len(times) or not len(shifts):
+        return 0.0
+    shifts = shifts[np.argsort(np.abs(shifts), kind="stable")]
+    t = np.asarray(times)[None, :]
+    gap = np.minimum(np.abs(t - (t_a + shifts[:, None])), np.abs(t - (t_b + shifts[:, None]))).min(axis=1)
+    return float(shifts[int(np.argmax(gap >= gap.max() - 1e-9))])
+
+
+def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float | None = None) -> Keytimes:
+    """The clip's keytimes for :func:`loop_motion`'s clip: each copy repeats one period of each
+    group's events, the events after them move by the copies' periods. A group's period is the
+    cycle's span (start, end] shifted (by up to half a period, within the clip of ``duration``
+    s) so that its ends lie farthest from the group's events: steps are not exactly periodic,
+    and an event just before the cycle's start whose next one falls just after its end would
+    otherwise be in no copy. Raises InvalidArgumentError where a foot's strikes and offs would
+    not alternate."""
     t_a, t_b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
+    if duration is None:
+        duration = max([t_b] + [t for g in keytimes.groups.values() for t in g.times])
     groups = {}
     for name, g in keytimes.groups.items():
-        times, events = [], []
-        inside = [(t, e) for t, e in zip(g.times, g.events) if t_a + 1e-9 < t <= t_b + 1e-9]
-        for t, e in zip(g.times, g.events):
-            if t <= t_b + 1e-9:
-                times.append(t)
-                events.append(e)
+        shift = _window_shift(g.times, t_a, t_b, duration) if copies else 0.0
+        c0, c1 = t_a + shift, t_b + shift
+        pairs = [(t, e) for t, e in zip(g.times, g.events) if t <= c1]
+        inside = [(t, e) for t, e in zip(g.times, g.events) if c0 < t <= c1]
         for m in range(1, copies + 1):
-            times += [t + m * cycle.period for t, _ in inside]
-            events += [e for _, e in inside]
-        for t, e in zip(g.times, g.events):
-            if t > t_b + 1e-9:
-                times.append(t + copies * cycle.period)
-                events.append(e)
-        groups[name] = KeytimeGroup(g.joints, tuple(times), tuple(events))
-    return Keytimes(groups)
-
+            pairs += [(t + m * cycle.period, e) for t, e in inside]
+        pairs += [(t + copies * cycle.period, e) for t, e in zip(g.times, g.events) if t > c1]
+        feet = [e for _, e in pairs if e in FOOT_EVENTS]
+        if any(x == y for x, y in zip(feet, feet[1:])):
+            raise InvalidArgumentError(f"loop_keytimes: group {name!r}'s strikes and offs would not "
+                                       "alternate in the looped clip (its steps differ too much from one "
+                                       "cycle to the next)")
+        groups[name] = KeytimeGroup(g.joints, tuple(t for t, _ in pairs), tuple(e for _, e in pairs))
+    return Keytimes(groups, keytimes.source)
 
 
 def _event_windows(keys: Keytimes, video: Keytimes, duration: float):
     """Every window of the clip (keytimes ``keys``, ``duration`` s) whose events are the
-    video's, group by group: (t0 range, t1 range, first and last matched event times), with
-    t0 in (lo0, hi0] and t1 in [lo1, hi1) keeping every other event out."""
+    video's, group by group (groups without events that the other side lacks left out, as
+    ``paired_groups`` does): (t0 range, t1 range, first and last matched event times), with t0
+    in (lo0, hi0] and t1 in [lo1, hi1) keeping every other event out."""
+    from .keytimes import paired_groups
+
+    keys, video = paired_groups(keys, video)
     names = sorted(video.groups)
-    if set(names) - set(keys.groups):
+    if set(names) != set(keys.groups):
         return []
 
     def spans(name):
@@ -295,45 +333,75 @@ def _event_windows(keys: Keytimes, video: Keytimes, duration: float):
             and w0[0] < duration and w1[1] > 0.0]
 
 
+def _whole_frames(window, lead: float, tail: float, fps: float, duration: float):
+    """A window's part in whole frames: (first frame, last frame, room) with the video's lead
+    and tail (s, at the clip's pace) as far as the events left out and the clip allow (room:
+    the shortfall, <= 0; None where no whole frames keep the events in and the others out)."""
+    (lo0, hi0), (lo1, hi1), first, last = window
+    last_frame = int(math.floor(duration * fps + 1e-6))
+    f_lo = int(math.floor(lo0 * fps + 1e-9)) + 1 if math.isfinite(lo0) else 0  # after the event before
+    f_first = int(math.floor(first * fps + 1e-9))  # at or before the first event
+    f_hi = int(math.ceil(hi1 * fps - 1e-9)) - 1 if math.isfinite(hi1) else last_frame  # before the one after
+    f_last = int(math.ceil(last * fps - 1e-9))  # at or after the last event
+    f_lo, f_hi = max(f_lo, 0), min(f_hi, last_frame)
+    if f_lo > f_first or f_last > f_hi:
+        return None
+    start = min(max(int(round((first - lead) * fps)), f_lo), f_first)
+    end = max(min(int(round((last + tail) * fps)), f_hi), f_last)
+    if end <= start:
+        return None
+    room = min(first - start / fps - lead, end / fps - last - tail, 0.0)
+    return start, end, (0.0 if room > -0.5 / fps else room)  # (to the frame)
+
+
 def loop_to_events(motion: _core.Motion, keytimes: Keytimes, video_keytimes: Keytimes, video_duration: float,
-                   max_copies: int = 100) -> tuple[_core.Motion, Keytimes, dict] | None:
+                   max_copies: int | None = None) -> tuple[_core.Motion, Keytimes, dict] | None:
     """A reference part with the video's events, from the clip looped: where the video's
     keytimes mark more events than the clip has (a walk of more steps), the fewest copies of
-    the clip's cycle with which a part of it has, group by group, the video's events in the
-    video's order and no others. The part reaches as far before its first event and after its
-    last as the video does (at the clip's pace over the events), as far as the events left out
-    and the clip allow. Returns (part, its keytimes in its own time, {"cycle_s", "period_s",
-    "copies", "part_s"}) or None (no cycle, or no copies up to ``max_copies`` give the events)."""
+    the clip's cycle (at least one) with which a part of it has, group by group, the video's
+    events in the video's order and no others. The part reaches as far before its first event
+    and after its last as the video does (at the clip's pace over the events), in whole frames,
+    as far as the events left out and the clip allow. Returns (part, its keytimes in its own
+    time, {"cycle_s", "period_s", "copies", "part_s"}; seconds of the clip given, the part's of
+    the looped one) or None (no cycle, steps that do not repeat, or no copies up to
+    ``max_copies`` — default: enough for the video's events — give the events)."""
     from .keytimes import check_keytime_pair, clip_part
 
-    cycle = find_cycle(motion)
     times = [t for g in video_keytimes.groups.values() for t in g.times]
-    if cycle is None or not times:
+    cycle = find_cycle(motion) if times else None
+    if cycle is None:
         return None
     v_first, v_last = min(times), max(times)
-    lead, tail = v_first, video_duration - v_last
-    best = None
+    lead, tail = v_first, max(video_duration - v_last, 0.0)
+    if max_copies is None:
+        # The video's events over the clip's own per cycle, and two more.
+        t_a, t_b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
+        per_cycle = max(1, sum(1 for g in keytimes.groups.values() for t in g.times if t_a < t <= t_b))
+        max_copies = int(math.ceil(len(times) / per_cycle)) + 2
+    candidates = []
     for copies in range(1, max_copies + 1):
-        looped, keys = loop_motion(motion, cycle, copies), loop_keytimes(keytimes, cycle, copies)
-        for (lo0, hi0), (lo1, hi1), first, last in _event_windows(keys, video_keytimes, looped.duration):
+        try:
+            keys = loop_keytimes(keytimes, cycle, copies, motion.duration)
+        except InvalidArgumentError:
+            return None
+        duration = motion.duration + copies * cycle.period
+        for w in _event_windows(keys, video_keytimes, duration):
+            first, last = w[2], w[3]
             pace = (last - first) / (v_last - v_first) if v_last > v_first else 1.0
-            # As far out as the video reaches, within the window and the clip.
-            start = max(min(first - lead * pace, hi0), lo0 + 1e-6 if math.isfinite(lo0) else 0.0, 0.0)
-            end = min(max(last + tail * pace, lo1), hi1 - 1e-6 if math.isfinite(hi1) else looped.duration,
-                      looped.duration)
-            room = min(first - start - lead * pace, end - last - tail * pace)
-            if best is None or room > best[0] + 1e-9:
-                best = (room, copies, looped, keys, start, end)
-        if best is not None and best[0] >= -1e-6:
+            part = _whole_frames(w, lead * pace, tail * pace, motion.fps, duration)
+            if part is not None:
+                candidates.append((part[2], copies, keys, part[0], part[1]))
+        if any(c[0] == 0.0 for c in candidates):
             break
-    if best is None:
-        return None
-    _, copies, looped, keys, start, end = best
-    part = clip_part(looped, keys, start, end)
-    try:
-        check_keytime_pair(part.keytimes, video_keytimes)
-    except InvalidArgumentError:
-        return None
-    info = {"cycle_s": [cycle.start * cycle.frame_time, cycle.end * cycle.frame_time],
-            "period_s": cycle.period, "copies": copies, "part_s": [part.start, part.end]}
-    return part.motion, part.keytimes, info
+    # The one with the most of the video's lead and tail, then the fewest copies.
+    for _, copies, keys, f0, f1 in sorted(candidates, key=lambda c: (-c[0], c[1])):
+        looped = loop_motion(motion, cycle, copies)
+        try:
+            part = clip_part(looped, keys, f0 * looped.frame_time, f1 * looped.frame_time)
+            check_keytime_pair(part.keytimes, video_keytimes)
+        except InvalidArgumentError:
+            continue
+        info = {"cycle_s": [cycle.start * cycle.frame_time, cycle.end * cycle.frame_time],
+                "period_s": cycle.period, "copies": copies, "part_s": [part.start, part.end]}
+        return part.motion, part.keytimes, info
+    return None

@@ -377,6 +377,23 @@ def test_a_library_walk_shorter_than_the_video_is_looped(tmp_path: Path, capsys)
     assert report["inputs"]["reference_looped"]["copies"] >= 1
     assert report["inputs"]["reference_range"] == report["inputs"]["reference_looped"]["part_s"]
     assert report["physics"]["flags"] == [] and "The reference repeats" in (hand / "report.md").read_text()
+    # With --reference-range the seconds are the reference file's: the range's part looped.
+    ranged = tmp_path / "ranged"
+    assert main(["reconstruct", "--reference", str(DATA / "cmu_10_04_walk.bvh"), "--reference-range",
+                 "2.0:4.57", "--features", str(tmp_path / "v" / "features.json"), "--keytimes",
+                 str(tmp_path / "v" / "keytimes.json"), "--out", str(ranged), "--no-figures", "--quiet"]) == 0
+    looped = json.loads((ranged / "report.json").read_text())["inputs"]["reference_looped"]
+    assert looped["cycle_s"][0] >= 2.0 and looped["part_s"][0] >= 2.0
+    assert json.loads((ranged / "report.json").read_text())["inputs"]["reference_range"] == looped["part_s"]
+    # Fewer events on the video's side is no reason to loop: the pairing error stands.
+    few = mr.load_keytimes(tmp_path / "v" / "keytimes.json").window(0.0, 1.5)
+    mr.save_keytimes(few, tmp_path / "few.json")
+    capsys.readouterr()
+    assert main(["reconstruct", "--reference", str(lib / "walk_end.bvh"), "--features",
+                 str(tmp_path / "v" / "features.json"), "--keytimes", str(tmp_path / "few.json"), "--out",
+                 str(tmp_path / "few"), "--no-figures", "--quiet"]) == 1
+    err = capsys.readouterr().err
+    assert "same events in the same order" in err and "note:" not in err, err
 
 
 @pytest.mark.parametrize("argv, message", [

@@ -208,3 +208,52 @@ def test_hand_keytimes_with_more_steps_than_the_reference_get_a_looped_part(walk
     # A clip that does not repeat has nothing to loop.
     kick_keys = mr.load_keytimes(MOCAP / "cmu_10_01_soccer_kick.keytimes.json", kick.skeleton)
     assert loop_to_events(kick, kick_keys, truth, video.duration) is None
+
+
+def test_the_repeated_events_alternate_where_steps_are_not_exactly_periodic(walk) -> None:
+    # With 3.1-3.7 s left out, the walk's cycle is 1.93-3.07 s; its right strike at 1.917 s is
+    # just before it and the next at 3.083 s just after: repeating only the cycle's own span
+    # would give each copy a right off and no strike. The repeated span moves for each group
+    # to where its ends are far from the group's events.
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    c = find_cycle(walk, exclude=(3.1, 3.7))
+    assert c is not None and c.end * walk.frame_time < 3.1
+    looped = loop_keytimes(keys, c, 2, walk.duration)
+    mr.Keytimes.from_dict(looped.to_dict())  # (strikes and offs alternate; raises otherwise)
+    for name, g in keys.groups.items():
+        assert len(looped.groups[name].times) > len(g.times), name
+    video = synthesize_features(walk, TrackingCamera(azimuth=60.0), fps=25.0, noise_px=1.0, seed=2,
+                                start=0.3, end=4.5)
+    a = align_reference(walk, keys, video, exclude=(3.1, 3.7))
+    assert a.copies >= 1
+    mr.Keytimes.from_dict(a.keytimes.to_dict())
+
+
+def test_the_part_reaches_as_far_as_the_video_within_whole_frames(walk) -> None:
+    # Videos whose events start 0.8 s later, or end 1.5 s before their end: a walk has no 0.8 s
+    # without an event, so the part reaches as far as it can without the looped clip's event
+    # before (or its start) and after (or its end), in whole frames, and still pairs; quickly
+    # (the copies tried are keytimes, one looped motion is made).
+    import time
+
+    from motionrecon.cycle import loop_to_events
+    from motionrecon.keytimes import check_keytime_pair
+
+    clip, clip_keys = _walk_part(walk, 2.0, 4.57)
+    truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
+    later = mr.Keytimes({n: mr.KeytimeGroup(g.joints, tuple(t + 0.8 for t in g.times), g.events)
+                         for n, g in truth.groups.items()})
+    c = find_cycle(clip)
+    t = time.perf_counter()
+    for video_keys, duration in ((later, 3.5 + 0.8), (truth, 3.5 + 1.5)):
+        part, part_keys, info = loop_to_events(clip, clip_keys, video_keys, duration)
+        check_keytime_pair(part_keys, video_keys)
+        s0, s1 = info["part_s"]
+        keys = loop_keytimes(clip_keys, c, info["copies"], clip.duration)
+        times = np.array([t for g in keys.groups.values() for t in g.times])
+        before, after = times[times < s0 - 1e-9], times[times > s1 + 1e-9]
+        if duration == 3.5 + 0.8:  # (the lead)
+            assert s0 - (before.max() if len(before) else 0.0) <= 2.5 * clip.frame_time, (s0, before)
+        else:  # (the tail)
+            assert len(after) and after.min() - s1 <= 2.5 * clip.frame_time, (s1, after)
+    assert time.perf_counter() - t < 2.0
