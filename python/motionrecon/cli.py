@@ -560,9 +560,9 @@ def _keytimes(args: argparse.Namespace) -> int:
     if args.plot:
         from .render import plot_alignment
 
-        plot_alignment(alignment, features, args.plot, f"{name}: part "
-                                                       f"{alignment.start:.3f}-{alignment.end:.3f} s, score "
-                                                       f"{alignment.score:.3g}")
+        loop = alignment.loop_note()
+        title = f"{name}: part {alignment.start:.3f}-{alignment.end:.3f} s, score {alignment.score:.3g}"
+        plot_alignment(alignment, features, args.plot, title + (f"\n({loop})" if loop else ""))
         print(f"wrote {args.plot}")
     loop = alignment.loop_note()
     print(f"wrote {args.out}: the events of {name} {alignment.start:.3f}-{alignment.end:.3f} s"
