@@ -118,19 +118,27 @@ class MotionLibrary:
 
     def index(self, folder: str | os.PathLike[str]) -> dict:
         """Write the detected side-cars and ``library.json`` (each clip's file, frames, rate,
-        duration, skeleton size, keytime groups and events) into ``folder``; returns the index."""
+        duration, skeleton size, keytime groups and events, and its cycle where it repeats:
+        motionrecon.cycle, what the alignment loops for a longer video) into ``folder``; returns
+        the index."""
+        from .cycle import find_cycle
+
         entries = []
         for c in self.clips:
             if c.mirrored:  # (not a file of the folder)
                 continue
             if c.detected:
                 save_keytimes(c.keytimes, Path(c.path).with_suffix(".keytimes.json"))
+            cycle = find_cycle(c.motion)
             entries.append({
                 "name": c.name, "file": os.path.basename(c.path), "frames": c.motion.num_frames,
                 "fps": c.motion.fps, "duration_s": c.motion.duration, "joints": c.motion.num_joints,
                 "keytimes": os.path.basename(str(Path(c.path).with_suffix(".keytimes.json"))),
                 "keytimes_detected": c.detected,
-                "events": {g: list(grp.events) for g, grp in c.keytimes.groups.items()}})
+                "events": {g: list(grp.events) for g, grp in c.keytimes.groups.items()},
+                "cycle_s": None if cycle is None else [cycle.start * cycle.frame_time,
+                                                       cycle.end * cycle.frame_time],
+                "cycle_distance_m": None if cycle is None else cycle.distance})
         index = {"format": "motionrecon-library-1", "clips": entries}
         atomic_write_text(str(Path(folder) / INDEX_NAME), json.dumps(index, indent=2) + "\n")
         return index

@@ -108,6 +108,10 @@ def test_the_library_ranks_the_walk_first_for_a_walk(tmp_path: Path) -> None:
     assert (tmp_path / "cmu_10_01_soccer_kick.keytimes.json").exists()
     assert json.loads((tmp_path / INDEX_NAME).read_text()) == index
     assert [e["keytimes_detected"] for e in index["clips"]] == [False, True, False]
+    # Each clip's cycle, where it repeats (what the alignment loops for a longer video).
+    cycles = {e["name"]: e["cycle_s"] for e in index["clips"]}
+    assert cycles["cmu_10_01_soccer_kick"] is None
+    assert 1.0 < cycles["cmu_10_04_walk"][1] - cycles["cmu_10_04_walk"][0] < 1.25
 
 
 def test_an_empty_or_missing_library_is_named(tmp_path: Path) -> None:
