@@ -516,8 +516,14 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
             f"ReconstructOptions.output_fps: {fps_out:g} fps over the video's {tv:.3f} s gives {n_out} "
             f"output frames, more than {MAX_OUTPUT_FRAMES}; choose a lower rate")
     dense_times = np.minimum(np.arange(n_out) / fps_out, tv)
-    warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
-                          options.check_coverage, options.warp_ends)
+    try:
+        warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
+                              options.check_coverage, options.warp_ends)
+    except InvalidArgumentError as e:
+        hint = _loop_hint(reference, reference_keytimes, video_keytimes)
+        if not hint:
+            raise
+        raise InvalidArgumentError(str(e) + hint) from None
     end = float(dense_times[-1] if n_out == 1 else (n_out - 1) / fps_out)
     # (To the video's end: its last frame may lie up to 1 % of an output frame past the output's.)
     contacts = contact_intervals(video_keytimes, max(tv, end)) if options.root == "contacts" else {}
@@ -714,6 +720,26 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, focal, errors, sol, warp, timings, root_info,
                           features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
+
+
+def _loop_hint(reference: _core.Motion, reference_keytimes: Keytimes, video_keytimes: Keytimes) -> str:
+    """Where the video's keytimes have more events than a repeating reference's, how to loop
+    it (motionrecon.cycle); else ''."""
+    from .keytimes import paired_groups
+
+    ours, theirs = paired_groups(reference_keytimes, video_keytimes)
+    if not any(n in ours.groups and len(g.events) > len(ours.groups[n].events)
+               for n, g in theirs.groups.items()):
+        return ""
+    from .cycle import find_cycle
+
+    cycle = find_cycle(reference)
+    if cycle is None:
+        return ""
+    a, b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
+    return (f"; the reference repeats (its {a:.2f}-{b:.2f} s cycle): motionrecon.cycle.loop_to_events("
+            "reference, reference_keytimes, video_keytimes, features.duration) gives a part of it looped "
+            "with the video's events (the command line does this itself)")
 
 
 def _every_frame_cameras(cameras: np.ndarray, frames: np.ndarray, count: int) -> np.ndarray:

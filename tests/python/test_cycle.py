@@ -189,7 +189,7 @@ def test_hand_keytimes_with_more_steps_than_the_reference_get_a_looped_part(walk
     video = synthesize_features(walk, TrackingCamera(azimuth=60.0, elevation=15.0), fps=25.0, noise_px=2.5,
                                 occlusion=0.15, seed=1, start=0.9, end=4.4)
     truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
-    with pytest.raises(mr.InvalidArgumentError, match="same events in the same order"):
+    with pytest.raises(mr.InvalidArgumentError, match="same events in the same order.*loop_to_events"):
         reconstruct(clip, video, clip_keys, truth)
     part, part_keys, info = loop_to_events(clip, clip_keys, truth, video.duration)
     check_keytime_pair(part_keys, truth)
