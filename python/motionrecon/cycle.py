@@ -14,7 +14,10 @@ wherever it is and whichever way it faces). The cycle is the pair of instants a 
 period of ``CYCLE_PERIODS`` apart, whose descriptions differ least (root mean square over the
 points); it counts only below ``CYCLE_MAX_DISTANCE``, and only where the body moves in between
 (the description travels ``CYCLE_MIN_MOTION`` at least from a to b: a clip's still start and
-end repeat too). Refined to the clip's frames around the sampled best.
+end repeat too). Refined to the clip's frames around the sampled best. Where the clip has no
+whole cycle, a **half cycle** may do: one step against the mirror image of the one before it
+(left and right exchanged, ``HALF_CYCLE_PERIODS`` apart, below ``HALF_CYCLE_MAX_DISTANCE``:
+a person's two sides differ), whose copies alternate the mirror image and the clip itself.
 
 **The longer clip** (:func:`loop_motion`). Frames 0..b, then k copies of frames a+1..b, then
 frames b+1..: copy m is moved on the ground and turned about the vertical by m times the
@@ -52,6 +55,12 @@ CYCLE_RATE = 30.0
 CYCLE_LAG = 1.0 / 30.0
 #: Shortest and longest period searched for (s): a run's stride to a slow walk's, a hop's.
 CYCLE_PERIODS = (0.5, 3.0)
+#: ... and for a half cycle, one step whose mirror image is the next (s).
+HALF_CYCLE_PERIODS = (0.25, 1.5)
+#: A half cycle counts below this (m): a person's two sides, and their two steps, differ more
+#: than one step from the same step a cycle later (the shipped walk's best half cycles 4.0-4.3
+#: cm, its best whole one 1.7 cm).
+HALF_CYCLE_MAX_DISTANCE = 0.06
 #: A cycle counts when its two ends' descriptions differ by less than this (m, RMS over the
 #: points). The shipped walk's best differs by 1.8 cm.
 CYCLE_MAX_DISTANCE = 0.04
@@ -65,12 +74,16 @@ CYCLE_BLEND = 0.25
 @dataclass(frozen=True)
 class Cycle:
     """A clip's repeating part: frames ``start`` < ``end`` (the pose and motion at ``end``
-    about those at ``start``, ``distance`` m apart, RMS over the points)."""
+    about those at ``start``, ``distance`` m apart, RMS over the points). ``mirrored``: a half
+    cycle, the pose and motion at ``end`` about the mirror image of those at ``start`` (one
+    step, whose mirror image with left and right exchanged is the next): its copies alternate
+    mirrored and not, so they come in pairs."""
 
     start: int
     end: int
     distance: float
     frame_time: float
+    mirrored: bool = False
 
     @property
     def period(self) -> float:
@@ -115,28 +128,31 @@ def _descriptions(motion: _core.Motion, times: np.ndarray) -> np.ndarray:
     return _core.quat_rotate(unturn, points - ground[:, None])
 
 
+def _mirrored(motion: _core.Motion) -> _core.Motion | None:
+    """The clip's mirror image (motionrecon.mirror) on the clip's own skeleton, or None where the
+    rig has no mirror image (a side without the other)."""
+    from .mirror import _POINT, _QUAT, _maps
+
+    try:
+        joints, _ = _maps(motion.skeleton)
+    except InvalidArgumentError:
+        return None
+    return _core.Motion(motion.skeleton, motion.frame_time, motion.root_positions * _POINT,
+                        motion.rotations[:, joints] * _QUAT)
+
+
 def _distance(x: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.sqrt(np.mean(np.sum((x - y) ** 2, axis=-1), axis=-1))
 
 
-def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None) -> Cycle | None:
-    """The clip's best cycle (module doc), or None where it has none. ``exclude``: a span
-    (s) the cycle's frames must stay out of (leave-one-out)."""
-    lo, hi = CYCLE_PERIODS
-    step = 1.0 / CYCLE_RATE
-    times = np.arange(0.0, motion.duration - CYCLE_LAG + 1e-9, step)
-    if len(times) < 2 or motion.duration < lo:
-        return None
-    d = _descriptions(motion, times)
+def _search(d: np.ndarray, d_start: np.ndarray, times: np.ndarray, periods: tuple[float, float],
+            allowed: np.ndarray, blocked: np.ndarray, travel: np.ndarray) -> tuple[float, int, int]:
+    """(distance, a, b) of the sampled pair a < b ``periods`` apart whose descriptions d[b] and
+    d_start[a] differ least, the body travelling CYCLE_MIN_MOTION between, outside exclusions."""
+    step = times[1] - times[0]
     n = len(times)
-    near, far = int(math.ceil(lo / step - 1e-9)), min(int(math.floor(hi / step + 1e-9)), n - 1)
-    allowed = np.ones(n, dtype=bool)
-    if exclude is not None:
-        allowed = (times + CYCLE_LAG < exclude[0]) | (times > exclude[1])
-    blocked = np.cumsum(~allowed)  # (a and b on the same side of every excluded span)
-    # How far the description travels from each sample to the next, summed: a still stretch
-    # repeats too, but hardly travels.
-    travel = np.concatenate([[0.0], np.cumsum(_distance(d[1:], d[:-1]))])
+    near = int(math.ceil(periods[0] / step - 1e-9))
+    far = min(int(math.floor(periods[1] / step + 1e-9)), n - 1)
     best = (math.inf, -1, -1)
     for lag in range(near, far + 1):
         a = np.arange(n - lag)
@@ -146,14 +162,54 @@ def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None)
         if not np.any(ok):
             continue
         a, b = a[ok], b[ok]
-        dist = _distance(d[b], d[a])
+        dist = _distance(d[b], d_start[a])
         k = int(np.argmin(dist))
         if dist[k] < best[0]:
             best = (float(dist[k]), int(a[k]), int(b[k]))
-    if not best[0] < CYCLE_MAX_DISTANCE:
+    return best
+
+
+def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None,
+               half: bool = True) -> Cycle | None:
+    """The clip's best cycle (module doc), or None where it has none. ``exclude``: a span
+    (s) the cycle's frames must stay out of (leave-one-out). Where the clip has no whole cycle
+    (outside ``exclude``) and ``half``, its best mirrored half cycle (one step against the
+    mirror image of the one before: ``Cycle.mirrored``) where the rig has a mirror image."""
+    step = 1.0 / CYCLE_RATE
+    times = np.arange(0.0, motion.duration - CYCLE_LAG + 1e-9, step)
+    if len(times) < 2 or motion.duration < HALF_CYCLE_PERIODS[0]:
         return None
-    # Refined to the clip's own frames within a sample of the sampled best, keeping the period
-    # within CYCLE_PERIODS and the whole cycle out of the excluded span.
+    d = _descriptions(motion, times)
+    n = len(times)
+    allowed = np.ones(n, dtype=bool)
+    if exclude is not None:
+        allowed = (times + CYCLE_LAG < exclude[0]) | (times > exclude[1])
+    blocked = np.cumsum(~allowed)  # (a and b on the same side of every excluded span)
+    # How far the description travels from each sample to the next, summed: a still stretch
+    # repeats too, but hardly travels.
+    travel = np.concatenate([[0.0], np.cumsum(_distance(d[1:], d[:-1]))])
+    found = _refine(motion, motion, _search(d, d, times, CYCLE_PERIODS, allowed, blocked, travel), times,
+                    CYCLE_PERIODS, exclude, False)
+    if found is not None or not half:
+        return found
+    mirror = _mirrored(motion)
+    if mirror is None:
+        return None
+    dm = _descriptions(mirror, times)
+    return _refine(motion, mirror, _search(d, dm, times, HALF_CYCLE_PERIODS, allowed, blocked, travel), times,
+                   HALF_CYCLE_PERIODS, exclude, True)
+
+
+def _refine(motion: _core.Motion, start_source: _core.Motion, best: tuple[float, int, int],
+            times: np.ndarray, periods: tuple[float, float], exclude: tuple[float, float] | None,
+            mirrored: bool) -> Cycle | None:
+    """The sampled best refined to the clip's own frames within a sample, keeping the period
+    within ``periods`` and the whole cycle out of the excluded span (None where it fails)."""
+    limit = HALF_CYCLE_MAX_DISTANCE if mirrored else CYCLE_MAX_DISTANCE
+    if not best[0] < limit:
+        return None
+    lo, hi = periods
+    step = times[1] - times[0]
     fa, fb = (int(round(times[i] * motion.fps)) for i in best[1:])
     r = max(1, int(round(step * motion.fps)))
     last = int(math.floor((motion.duration - CYCLE_LAG) * motion.fps + 1e-9))
@@ -161,7 +217,7 @@ def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None)
     cand_b = np.arange(max(0, fb - r), min(last, fb + r) + 1)
     if not (len(cand_a) and len(cand_b)):
         return None
-    da = _descriptions(motion, cand_a * motion.frame_time)
+    da = _descriptions(start_source, cand_a * motion.frame_time)
     db = _descriptions(motion, cand_b * motion.frame_time)
     dist = _distance(db[None, :], da[:, None])  # (A, B)
     span_a, span_b = np.meshgrid(cand_a * motion.frame_time, cand_b * motion.frame_time, indexing="ij")
@@ -173,9 +229,9 @@ def find_cycle(motion: _core.Motion, exclude: tuple[float, float] | None = None)
         return None
     dist = np.where(ok, dist, np.inf)
     i, j = np.unravel_index(int(np.argmin(dist)), dist.shape)
-    if not dist[i, j] < CYCLE_MAX_DISTANCE:
+    if not dist[i, j] < limit:
         return None
-    return Cycle(int(cand_a[i]), int(cand_b[j]), float(dist[i, j]), motion.frame_time)
+    return Cycle(int(cand_a[i]), int(cand_b[j]), float(dist[i, j]), motion.frame_time, mirrored)
 
 
 def looped_time(t: np.ndarray | float, cycle: Cycle, copies: int) -> np.ndarray | float:
@@ -185,64 +241,72 @@ def looped_time(t: np.ndarray | float, cycle: Cycle, copies: int) -> np.ndarray 
     return np.where(np.asarray(t) > end + 1e-9, np.asarray(t) + copies * cycle.period, t)
 
 
+def _ground(roots: np.ndarray, rots: np.ndarray, f: int, axis: list[float]) -> tuple[float, np.ndarray]:
+    """Frame f's root heading (radians about the vertical) and ground point."""
+    return float(_headings(rots[f:f + 1, 0], axis)[0]), roots[f] * np.array([1.0, 0.0, 1.0])
+
+
+def _placed(roots: np.ndarray, rots: np.ndarray, turn: float,
+            shift: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Frames turned about the vertical through the origin by ``turn`` and moved by ``shift``."""
+    yaw = _yaw(turn)
+    r = _core.quat_rotate(np.repeat(yaw[None], len(roots), axis=0), roots) + shift
+    q = rots.copy()
+    q[:, 0] = _core.quat_multiply(np.repeat(yaw[None], len(rots), axis=0), rots[:, 0])
+    return r, q
+
+
 def loop_motion(motion: _core.Motion, cycle: Cycle, copies: int) -> _core.Motion:
     """The clip with ``copies`` copies of its cycle inserted after the cycle's end (module
-    doc)."""
+    doc); a mirrored half cycle's copies alternate the mirror image and the clip itself, so
+    they come in pairs."""
     if copies < 0:
         raise InvalidArgumentError(f"loop_motion: copies must be >= 0, got {copies}")
+    if cycle.mirrored and copies % 2:
+        raise InvalidArgumentError(f"loop_motion: a mirrored half cycle's copies come in pairs, got {copies}")
     a, b = cycle.start, cycle.end
     if not (0 <= a < b < motion.num_frames):
         raise InvalidArgumentError(f"loop_motion: the cycle's frames {a}-{b} are not frames of the clip "
                                    f"(0-{motion.num_frames - 1})")
     if copies == 0:
         return motion
-    roots, rots = np.array(motion.root_positions), np.array(motion.rotations)
-    heading = _headings(rots[[a, b], 0], _heading_axis(motion))
-    turn = float(heading[1] - heading[0])
-    # The cycle's move: frame a's root ground position and heading onto frame b's.
-    ground_a, ground_b = roots[a] * np.array([1.0, 0.0, 1.0]), roots[b] * np.array([1.0, 0.0, 1.0])
-
-    def moved(m: int, r: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        # m times the move: about the vertical by m * turn, carrying a's ground point to where
-        # m moves take it.
-        place = ground_a.copy()
-        for _ in range(m):
-            place = ground_b + _core.quat_rotate(_yaw(turn), place - ground_a)
-        yaw = _yaw(m * turn)
-        r2 = place + _core.quat_rotate(np.repeat(yaw[None], len(r), axis=0), r - ground_a)
-        q2 = q.copy()
-        q2[:, 0] = _core.quat_multiply(np.repeat(yaw[None], len(q), axis=0), q[:, 0])
-        return r2, q2
-
-    # What frame b's pose has that a's moved once has not: per joint, q_b q_(a moved)^-1.
-    ra_moved, qa_moved = moved(1, roots[a:a + 1], rots[a:a + 1])
-    inverse = qa_moved[0] * np.array([1.0, -1.0, -1.0, -1.0])
-    mismatch = _core.quat_multiply(rots[b], inverse)  # (J, 4)
-    mismatch *= np.where(mismatch[:, :1] < 0, -1.0, 1.0)  # (the shorter way round)
-    lift = roots[b] - ra_moved[0]
+    axis = _heading_axis(motion)
+    own = (np.array(motion.root_positions), np.array(motion.rotations))
+    mirror = _mirrored(motion) if cycle.mirrored else None
+    if cycle.mirrored and mirror is None:
+        raise InvalidArgumentError("loop_motion: a mirrored half cycle needs a rig with a mirror image")
+    flipped = (np.array(mirror.root_positions), np.array(mirror.rotations)) if mirror is not None else own
     blend = max(1, int(round(CYCLE_BLEND / motion.frame_time)))
-    log_mismatch = _core.quat_log(mismatch)  # (J, 3)
-    pieces_r, pieces_q = [roots[:b + 1]], [rots[:b + 1]]
-    seg_r, seg_q = roots[a + 1:b + 1], rots[a + 1:b + 1]
-    weight = np.clip(1.0 - np.arange(len(seg_r)) / blend, 0.0, 1.0)  # 1 at the seam, fading
+    weight = np.clip(1.0 - np.arange(b - a) / blend, 0.0, 1.0)  # 1 at the seam, fading
+    pieces_r, pieces_q = [own[0][:b + 1]], [own[1][:b + 1]]
+    end_heading, end_ground = _ground(*own, b, axis)  # where the last piece ends, as placed
+    last_r, last_q = own[0][b], own[1][b]
     for m in range(1, copies + 1):
-        r2, q2 = moved(m, seg_r, seg_q)
-        # The seam: the previous copy's last frame is b moved m - 1 times; this copy starts
-        # from a moved m times. Carry the difference in, fading.
-        place_shift = _core.quat_rotate(_yaw((m - 1) * turn), lift)
-        r2 = r2 + weight[:, None] * place_shift
-        yaw = _yaw((m - 1) * turn)
+        roots, rots = flipped if (cycle.mirrored and m % 2) else own
+        # The copy turned and moved so that its frame a's ground pose is the last piece's end's.
+        heading, ground = _ground(roots, rots, a, axis)
+        turn = end_heading - heading
+        shift = end_ground - _core.quat_rotate(_yaw(turn), ground)
+        start_r, start_q = _placed(roots[a:a + 1], rots[a:a + 1], turn, shift)
+        r2, q2 = _placed(roots[a + 1:b + 1], rots[a + 1:b + 1], turn, shift)
+        # What the last piece's end has that the copy's frame a has not (each joint's rotation,
+        # the root's in world directions, its height): carried in at the seam, fading.
+        mismatch = _core.quat_multiply(last_q, start_q[0] * np.array([1.0, -1.0, -1.0, -1.0]))
+        mismatch *= np.where(mismatch[:, :1] < 0, -1.0, 1.0)  # (the shorter way round)
+        log_mismatch = _core.quat_log(mismatch)
+        r2 = r2 + weight[:, None] * (last_r - start_r[0])
         for j in range(q2.shape[1]):
-            fix = _core.quat_exp(weight[:, None] * log_mismatch[j])
-            if j == 0:
-                # (The root's mismatch is in world directions: turned with the copy.)
-                fix = _core.quat_multiply(np.repeat(yaw[None], len(fix), axis=0),
-                                          _core.quat_multiply(fix, np.repeat((yaw * [1, -1, -1, -1])[None],
-                                                                             len(fix), axis=0)))
-            q2[:, j] = _core.quat_multiply(fix, q2[:, j])
+            q2[:, j] = _core.quat_multiply(_core.quat_exp(weight[:, None] * log_mismatch[j]), q2[:, j])
         pieces_r.append(r2)
         pieces_q.append(q2)
-    r2, q2 = moved(copies, roots[b + 1:], rots[b + 1:])
+        end_heading = _ground(roots, rots, b, axis)[0] + turn
+        end_ground = _core.quat_rotate(_yaw(turn), roots[b] * np.array([1.0, 0.0, 1.0])) + shift
+        last_r, last_q = r2[-1], q2[-1]
+    # The rest of the clip from frame b on, placed where the last copy (the clip's own) ends.
+    heading, ground = _ground(*own, b, axis)
+    turn = end_heading - heading
+    shift = end_ground - _core.quat_rotate(_yaw(turn), ground)
+    r2, q2 = _placed(own[0][b + 1:], own[1][b + 1:], turn, shift)
     pieces_r.append(r2)
     pieces_q.append(q2)
     return _core.Motion(motion.skeleton, motion.frame_time, np.concatenate(pieces_r),
@@ -265,7 +329,8 @@ def _window_shift(times: tuple[float, ...], t_a: float, t_b: float, duration: fl
 
 def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float | None = None) -> Keytimes:
     """The clip's keytimes for :func:`loop_motion`'s clip: each copy repeats one period of each
-    group's events, the events after them move by the copies' periods. A group's period is the
+    group's events (a mirrored half cycle's mirrored copies: its partner's, left_foot <->
+    right_foot), the events after them move by the copies' periods. A group's period is the
     cycle's span (start, end] shifted (by up to half a period, within the clip of ``duration``
     s) so that its ends lie farthest from the group's events: steps are not exactly periodic,
     and an event just before the cycle's start whose next one falls just after its end would
@@ -274,14 +339,23 @@ def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float
     t_a, t_b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
     if duration is None:
         duration = max([t_b] + [t for g in keytimes.groups.values() for t in g.times])
+    if cycle.mirrored and copies % 2:
+        raise InvalidArgumentError(f"loop_keytimes: a mirrored half cycle's copies come in pairs, got "
+                                   f"{copies}")
+    from .mirror import side_partner
+
     groups = {}
     for name, g in keytimes.groups.items():
-        shift = _window_shift(g.times, t_a, t_b, duration) if copies else 0.0
+        # A mirrored copy's events of this group are its partner's (left_foot <-> right_foot).
+        partner = keytimes.groups.get(side_partner(name), g) if cycle.mirrored else g
+        shift = _window_shift(tuple(sorted(g.times + partner.times)), t_a, t_b, duration) if copies else 0.0
         c0, c1 = t_a + shift, t_b + shift
         pairs = [(t, e) for t, e in zip(g.times, g.events) if t <= c1]
         inside = [(t, e) for t, e in zip(g.times, g.events) if c0 < t <= c1]
+        mirrored = [(t, e) for t, e in zip(partner.times, partner.events) if c0 < t <= c1]
         for m in range(1, copies + 1):
-            pairs += [(t + m * cycle.period, e) for t, e in inside]
+            source = mirrored if cycle.mirrored and m % 2 else inside
+            pairs += [(t + m * cycle.period, e) for t, e in source]
         pairs += [(t + copies * cycle.period, e) for t, e in zip(g.times, g.events) if t > c1]
         feet = [e for _, e in pairs if e in FOOT_EVENTS]
         if any(x == y for x, y in zip(feet, feet[1:])):
@@ -379,7 +453,7 @@ def loop_to_events(motion: _core.Motion, keytimes: Keytimes, video_keytimes: Key
         per_cycle = max(1, sum(1 for g in keytimes.groups.values() for t in g.times if t_a < t <= t_b))
         max_copies = int(math.ceil(len(times) / per_cycle)) + 2
     candidates = []
-    for copies in range(1, max_copies + 1):
+    for copies in range(2 if cycle.mirrored else 1, max_copies + 1, 2 if cycle.mirrored else 1):
         try:
             keys = loop_keytimes(keytimes, cycle, copies, motion.duration)
         except InvalidArgumentError:

@@ -132,14 +132,15 @@ def test_a_reference_part_has_two_frames_at_least() -> None:
 
 
 def test_carried_keytimes_skip_the_coverage_rule_marked_ones_meet() -> None:
-    # The walk's step 2 with its own take excluded: what is left of the take has no step that
-    # starts like it, and the best path covers the video's start at a fifth of the rest's speed.
-    # Marked by hand, such keytimes would be refused (they mark only part of the clips); carried
-    # over, they are the alignment's own, and reconstruct with check_coverage=False.
+    # The walk's step 2 with its own take excluded and the clip not looped (motionrecon.cycle):
+    # what is left of the take has no step that starts like it, and the best path covers the
+    # video's start at a fifth of the rest's speed. Marked by hand, such keytimes would be
+    # refused (they mark only part of the clips); carried over, they are the alignment's own,
+    # and reconstruct with check_coverage=False.
     x = pairing_inputs(DATA, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 0, 2, Condition())
     ref, keys = _clip("cmu_10_04_walk")
     t0, t1 = x.windows["target"]
-    a = align_reference(ref, keys, x.features, exclude=(t0 - 0.1, t1 + 0.1))
+    a = align_reference(ref, keys, x.features, exclude=(t0 - 0.1, t1 + 0.1), cyclic=False)
     part, part_keys, _ = a.reference_part(ref)
     with pytest.raises(mr.InvalidArgumentError, match="cover only part"):
         mr.reconstruct(part, x.features, part_keys, a.keytimes)

@@ -257,3 +257,58 @@ def test_the_part_reaches_as_far_as_the_video_within_whole_frames(walk) -> None:
         else:  # (the tail)
             assert len(after) and after.min() - s1 <= 2.5 * clip.frame_time, (s1, after)
     assert time.perf_counter() - t < 2.0
+
+
+def test_a_clip_without_a_whole_cycle_repeats_a_step_as_its_mirror_image(walk) -> None:
+    # The walk's last 1.05 s holds no whole gait cycle (1.09 s) but two steps: one step's mirror
+    # image (left and right exchanged) is the next. Its copies alternate mirrored and not.
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    i0 = round(3.52 * walk.fps)
+    part, part_keys = walk.slice(i0, walk.num_frames), keys.window(i0 * walk.frame_time, walk.duration)
+    assert find_cycle(part, half=False) is None
+    c = find_cycle(part)
+    assert c is not None and c.mirrored and 0.45 < c.period < 0.65
+    with pytest.raises(mr.InvalidArgumentError, match="pairs"):
+        loop_motion(part, c, 3)
+    looped = loop_motion(part, c, 4)
+    length = c.end - c.start
+    assert looped.num_frames == part.num_frames + 4 * length
+    own = _steps(part)[max(c.start - 3, 0):c.start + 4].max()
+    steps = _steps(looped)
+    for m in range(4):
+        assert steps[c.end + m * length] <= 1.15 * own, (m, steps[c.end + m * length], own)
+    # The copies walk on, as the steps do.
+    ground = np.array([1.0, 0.0, 1.0])
+    step_length = np.linalg.norm((part.root_positions[c.end] - part.root_positions[c.start]) * ground)
+    advance = np.linalg.norm((looped.root_positions[-1] - part.root_positions[-1]) * ground)
+    assert advance == pytest.approx(4 * step_length, rel=0.15)
+    # A mirrored copy's left foot does what the right foot did in the step it copies.
+    lk = loop_keytimes(part_keys, c, 4, part.duration)
+    mr.Keytimes.from_dict(lk.to_dict())
+    t_end = c.end * walk.frame_time
+    first_copy = {n: [e for t, e in zip(g.times, g.events) if t_end < t <= t_end + c.period]
+                  for n, g in lk.groups.items()}
+    second_copy = {n: [e for t, e in zip(g.times, g.events) if t_end + c.period < t <= t_end + 2 * c.period]
+                   for n, g in lk.groups.items()}
+    assert first_copy["left_foot"] == second_copy["right_foot"]
+    assert first_copy["right_foot"] == second_copy["left_foot"]
+
+
+def test_a_walk_step_left_out_of_its_take_is_found_with_the_mirrored_steps() -> None:
+    # The library benchmark's walk video 10_04#0 -> 10_04#2 (step 2, its take left out): the
+    # take's rest has no whole cycle after the gap, only steps; aligned with them mirrored and
+    # repeated, every event of the video lands within 2 video frames (one missed without).
+    from motionrecon.accuracy import Condition, pairing_inputs
+
+    x = pairing_inputs(MOCAP, "cmu_10_04_walk", "cmu_10_04_walk", "strike", 0, 2, Condition())
+    t0, t1 = x.windows["target"]
+    clip = mr.load_bvh(MOCAP / "cmu_10_04_walk.bvh")
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", clip.skeleton)
+    exclude = (t0 - 0.1, t1 + 0.1)
+    plain = align_reference(clip, keys, x.features, exclude=exclude, cyclic=False)
+    looped = align_reference(clip, keys, x.features, exclude=exclude)
+    assert looped.cycle is not None and looped.cycle.mirrored
+    e_plain = _event_errors(plain.keytimes, x.video_keytimes, x.features.fps)
+    e_looped = _event_errors(looped.keytimes, x.video_keytimes, x.features.fps)
+    assert np.all(e_looped <= 2.0), e_looped
+    assert np.sum(e_plain <= 2.0) < len(e_plain), e_plain
