@@ -115,7 +115,7 @@ class Alignment:
             return None
         c = self.cycle
         return {"cycle_s": [c.start * c.frame_time, c.end * c.frame_time], "period_s": c.period,
-                "copies": self.copies}
+                "copies": self.copies, "mirrored": c.mirrored}
 
     def loop_note(self) -> str:
         """'' or, where the clip was looped, what its times are (for messages)."""
@@ -141,6 +141,9 @@ def loop_words(info: dict | None) -> str:
     if not info:
         return ""
     a, b = info["cycle_s"]
+    if info.get("mirrored"):
+        return (f"of the clip with its {a:.2f}-{b:.2f} s step repeated {_times(info['copies'])}, in turn "
+                "mirrored (left and right exchanged)")
     return f"of the clip with its {a:.2f}-{b:.2f} s cycle repeated {_times(info['copies'])}"
 
 

@@ -19,10 +19,11 @@ whole cycle, a **half cycle** may do: one step against the mirror image of the o
 (left and right exchanged, ``HALF_CYCLE_PERIODS`` apart, below ``HALF_CYCLE_MAX_DISTANCE``:
 a person's two sides differ), whose copies alternate the mirror image and the clip itself.
 
-**The longer clip** (:func:`loop_motion`). Frames 0..b, then k copies of frames a+1..b, then
-frames b+1..: copy m is moved on the ground and turned about the vertical by m times the
-cycle's own move (the root's ground position and heading from frame a to frame b), and the
-frames after the copies by k times, so the clip walks on where it ended. What does not repeat
+**The longer clip** (:func:`loop_motion`). Frames 0..b, then k copies of frames a+1..b (of a
+half cycle's: the mirror image and the clip in turn), then frames b+1..: each copy is turned
+about the vertical and moved on the ground so that its frame a's root lies where the piece
+before it ends (frame b's, as placed), and the frames after the copies go on from the last
+one, so the clip walks on where it ended. What does not repeat
 exactly (frame b's pose against frame a's: the joints' rotations, the root's height, tilt and
 the rest of its turn) is carried into each copy at its start and faded out linearly over
 ``CYCLE_BLEND`` seconds, so the seam is continuous.
@@ -56,7 +57,7 @@ CYCLE_LAG = 1.0 / 30.0
 #: Shortest and longest period searched for (s): a run's stride to a slow walk's, a hop's.
 CYCLE_PERIODS = (0.5, 3.0)
 #: ... and for a half cycle, one step whose mirror image is the next (s).
-HALF_CYCLE_PERIODS = (0.25, 1.5)
+HALF_CYCLE_PERIODS = (0.3, 1.5)
 #: A half cycle counts below this (m): a person's two sides, and their two steps, differ more
 #: than one step from the same step a cycle later (the shipped walk's best half cycles 4.0-4.3
 #: cm, its best whole one 1.7 cm).
@@ -136,6 +137,8 @@ def _mirrored(motion: _core.Motion) -> _core.Motion | None:
     try:
         joints, _ = _maps(motion.skeleton)
     except InvalidArgumentError:
+        return None
+    if joints == list(range(motion.num_joints)):  # (no side names: a reflection, not a mirror image)
         return None
     return _core.Motion(motion.skeleton, motion.frame_time, motion.root_positions * _POINT,
                         motion.rotations[:, joints] * _QUAT)
@@ -277,7 +280,8 @@ def loop_motion(motion: _core.Motion, cycle: Cycle, copies: int) -> _core.Motion
         raise InvalidArgumentError("loop_motion: a mirrored half cycle needs a rig with a mirror image")
     flipped = (np.array(mirror.root_positions), np.array(mirror.rotations)) if mirror is not None else own
     blend = max(1, int(round(CYCLE_BLEND / motion.frame_time)))
-    weight = np.clip(1.0 - np.arange(b - a) / blend, 0.0, 1.0)  # 1 at the seam, fading
+    # 1 at the seam, fading to 0 within the copy (a copy shorter than the fade: by its last frame).
+    weight = np.clip(1.0 - np.arange(b - a) / min(blend, max(b - a - 1, 1)), 0.0, 1.0)
     pieces_r, pieces_q = [own[0][:b + 1]], [own[1][:b + 1]]
     end_heading, end_ground = _ground(*own, b, axis)  # where the last piece ends, as placed
     last_r, last_q = own[0][b], own[1][b]
@@ -347,7 +351,12 @@ def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float
     groups = {}
     for name, g in keytimes.groups.items():
         # A mirrored copy's events of this group are its partner's (left_foot <-> right_foot).
-        partner = keytimes.groups.get(side_partner(name), g) if cycle.mirrored else g
+        partner = g
+        if cycle.mirrored and side_partner(name) != name:
+            if side_partner(name) not in keytimes.groups:
+                raise InvalidArgumentError(f"loop_keytimes: a mirrored half cycle gives {name!r} the events "
+                                           f"of {side_partner(name)!r}, which the keytimes lack")
+            partner = keytimes.groups[side_partner(name)]
         shift = _window_shift(tuple(sorted(g.times + partner.times)), t_a, t_b, duration) if copies else 0.0
         c0, c1 = t_a + shift, t_b + shift
         pairs = [(t, e) for t, e in zip(g.times, g.events) if t <= c1]
@@ -476,6 +485,7 @@ def loop_to_events(motion: _core.Motion, keytimes: Keytimes, video_keytimes: Key
         except InvalidArgumentError:
             continue
         info = {"cycle_s": [cycle.start * cycle.frame_time, cycle.end * cycle.frame_time],
-                "period_s": cycle.period, "copies": copies, "part_s": [part.start, part.end]}
+                "period_s": cycle.period, "copies": copies, "part_s": [part.start, part.end],
+                "mirrored": cycle.mirrored}
         return part.motion, part.keytimes, info
     return None

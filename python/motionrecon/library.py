@@ -138,7 +138,8 @@ class MotionLibrary:
                 "events": {g: list(grp.events) for g, grp in c.keytimes.groups.items()},
                 "cycle_s": None if cycle is None else [cycle.start * cycle.frame_time,
                                                        cycle.end * cycle.frame_time],
-                "cycle_distance_m": None if cycle is None else cycle.distance})
+                "cycle_distance_m": None if cycle is None else cycle.distance,
+                "cycle_mirrored": None if cycle is None else cycle.mirrored})
         index = {"format": "motionrecon-library-1", "clips": entries}
         atomic_write_text(str(Path(folder) / INDEX_NAME), json.dumps(index, indent=2) + "\n")
         return index

@@ -137,9 +137,12 @@ def _report_md(report: dict, result: Reconstruction) -> str:
         (a, b), (s0, s1) = looped["cycle_s"], (looped.get("part_s")
                                                 or (inputs.get("reference_choice") or {}).get("window_s"))
         k = looped["copies"]
-        lines += [f"The reference repeats: its {a:.2f}-{b:.2f} s cycle ({looped['period_s']:.2f} s) was "
-                  f"repeated {'once more' if k == 1 else f'{k} more times'} for the video's motion; the "
-                  f"reference part is {s0:.3f}-{s1:.3f} s of that longer clip.", ""]
+        what = "step" if looped.get("mirrored") else "cycle"
+        turns = ", in turn mirrored (left and right exchanged)," if looped.get("mirrored") else ""
+        again = "once more" if k == 1 else f"{k} more times"
+        lines += [f"The reference repeats: its {a:.2f}-{b:.2f} s {what} ({looped['period_s']:.2f} s) was "
+                  f"repeated {again}{turns} for the video's motion; the reference part is "
+                  f"{s0:.3f}-{s1:.3f} s of that longer clip.", ""]
     feet = report["root"]["feet"]
     if feet:
         lines.append("Stance feet (contact point during each contact): " + "; ".join(

@@ -292,6 +292,10 @@ def test_a_clip_without_a_whole_cycle_repeats_a_step_as_its_mirror_image(walk) -
                    for n, g in lk.groups.items()}
     assert first_copy["left_foot"] == second_copy["right_foot"]
     assert first_copy["right_foot"] == second_copy["left_foot"]
+    # A foot without its partner's keytimes cannot take them in a mirrored copy.
+    alone = mr.Keytimes({"left_foot": part_keys.groups["left_foot"]})
+    with pytest.raises(mr.InvalidArgumentError, match="'right_foot', which the keytimes lack"):
+        loop_keytimes(alone, c, 2, part.duration)
 
 
 def test_a_walk_step_left_out_of_its_take_is_found_with_the_mirrored_steps() -> None:
@@ -308,6 +312,7 @@ def test_a_walk_step_left_out_of_its_take_is_found_with_the_mirrored_steps() -> 
     plain = align_reference(clip, keys, x.features, exclude=exclude, cyclic=False)
     looped = align_reference(clip, keys, x.features, exclude=exclude)
     assert looped.cycle is not None and looped.cycle.mirrored
+    assert looped.loop_info()["mirrored"] and "step repeated" in looped.loop_note()
     e_plain = _event_errors(plain.keytimes, x.video_keytimes, x.features.fps)
     e_looped = _event_errors(looped.keytimes, x.video_keytimes, x.features.fps)
     assert np.all(e_looped <= 2.0), e_looped
