@@ -62,6 +62,9 @@ HALF_CYCLE_PERIODS = (0.3, 1.5)
 #: than one step from the same step a cycle later (the shipped walk's best half cycles 4.0-4.3
 #: cm, its best whole one 1.7 cm).
 HALF_CYCLE_MAX_DISTANCE = 0.06
+#: A rig is mirrored on its own skeleton only where every bone's mirror partner is within this
+#: of it (m; the shipped CMU clips: 1.7-2.6 cm at most).
+MIRROR_ASYMMETRY = 0.05
 #: A cycle counts when its two ends' descriptions differ by less than this (m, RMS over the
 #: points). The shipped walk's best differs by 1.8 cm.
 CYCLE_MAX_DISTANCE = 0.04
@@ -131,8 +134,10 @@ def _descriptions(motion: _core.Motion, times: np.ndarray) -> np.ndarray:
 
 def _mirrored(motion: _core.Motion) -> _core.Motion | None:
     """The clip's mirror image (motionrecon.mirror) on the clip's own skeleton, or None where the
-    rig has no mirror image (a side without the other)."""
-    from .mirror import _POINT, _QUAT, _maps
+    rig has no mirror image (a side without the other, no sides named) or is not nearly
+    symmetric (a bone's mirror partner more than MIRROR_ASYMMETRY away: its mirrored poses would
+    not be the mirror image on this skeleton)."""
+    from .mirror import _POINT, _QUAT, _maps, mirror_skeleton
 
     try:
         joints, _ = _maps(motion.skeleton)
@@ -140,6 +145,12 @@ def _mirrored(motion: _core.Motion) -> _core.Motion | None:
         return None
     if joints == list(range(motion.num_joints)):  # (no side names: a reflection, not a mirror image)
         return None
+    mirrored = mirror_skeleton(motion.skeleton)
+    for own, theirs in ((motion.skeleton.offsets, mirrored.offsets),
+                        (motion.skeleton.end_site_offsets, mirrored.end_site_offsets)):
+        own, theirs = np.asarray(own).reshape(-1, 3), np.asarray(theirs).reshape(-1, 3)
+        if len(own) and np.max(np.linalg.norm(theirs - own, axis=1)) > MIRROR_ASYMMETRY:
+            return None
     return _core.Motion(motion.skeleton, motion.frame_time, motion.root_positions * _POINT,
                         motion.rotations[:, joints] * _QUAT)
 

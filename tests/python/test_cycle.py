@@ -292,6 +292,15 @@ def test_a_clip_without_a_whole_cycle_repeats_a_step_as_its_mirror_image(walk) -
                    for n, g in lk.groups.items()}
     assert first_copy["left_foot"] == second_copy["right_foot"]
     assert first_copy["right_foot"] == second_copy["left_foot"]
+    # A rig far from symmetric (a thigh 10 cm longer than the other) is not mirrored on its own
+    # skeleton: no half cycle.
+    s = part.skeleton
+    offsets = np.array(s.offsets)
+    knee = s.joint_names.index("LeftLeg")
+    offsets[knee] *= 1.0 + 0.10 / np.linalg.norm(offsets[knee])
+    lopsided = mr.Motion(s.with_offsets(offsets, np.array(s.end_site_offsets)), part.frame_time,
+                         part.root_positions, part.rotations)
+    assert find_cycle(lopsided) is None
     # A foot without its partner's keytimes cannot take them in a mirrored copy.
     alone = mr.Keytimes({"left_foot": part_keys.groups["left_foot"]})
     with pytest.raises(mr.InvalidArgumentError, match="'right_foot', which the keytimes lack"):
