@@ -34,9 +34,9 @@ _LAZY = {
 }
 _WHERE = {name: module for module, names in _LAZY.items() for name in names}
 # Submodules that are package attributes by name (`motionrecon.rotation.quat_exp`).
-_MODULES = ("accuracy", "align", "batch", "bvh", "clip", "displacement", "dof_maps", "errors", "evaluate",
-            "features", "keytimes", "kinematics", "library", "profiles", "retime", "rotation", "solver",
-            "timewarp")
+_MODULES = ("accuracy", "align", "batch", "bvh", "clip", "cycle", "displacement", "dof_maps", "errors",
+            "evaluate", "features", "keytimes", "kinematics", "library", "mirror", "profiles", "retime",
+            "rotation", "solver", "timewarp")
 
 
 def __getattr__(name: str):
@@ -104,6 +104,7 @@ __all__ = [
     "batch",
     "bvh",
     "clip",
+    "cycle",
     "displacement",
     "dof_maps",
     "errors",
@@ -112,6 +113,7 @@ __all__ = [
     "keytimes",
     "kinematics",
     "library",
+    "mirror",
     "profiles",
     "retime",
     "rotation",

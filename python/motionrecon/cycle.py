@@ -23,15 +23,17 @@ a person's two sides differ), whose copies alternate the mirror image and the cl
 half cycle's: the mirror image and the clip in turn), then frames b+1..: each copy is turned
 about the vertical and moved on the ground so that its frame a's root lies where the piece
 before it ends (frame b's, as placed), and the frames after the copies go on from the last
-one, so the clip walks on where it ended. What does not repeat
-exactly (frame b's pose against frame a's: the joints' rotations, the root's height, tilt and
-the rest of its turn) is carried into each copy at its start and faded out linearly over
-``CYCLE_BLEND`` seconds, so the seam is continuous.
+one, so the clip walks on where it ended. What does not repeat exactly (the piece's last pose
+against the copy's frame a: the joints' rotations, the root's height, tilt and the rest of its
+turn) is carried into each copy at its start and faded out linearly over ``CYCLE_BLEND``
+seconds, so the seam is continuous.
 
 **The keytimes** (:func:`loop_keytimes`): each copy repeats one period of each group's events,
 the events after it move by the k periods. A group's period is (a, b] shifted, by up to half a
 period, to where its ends lie farthest from the group's events: steps are not exactly periodic,
 and an event just before a whose next one falls just after b would be in no copy.
+
+A mirrored copy's groups take their partners' events (left_foot <-> right_foot).
 
 **Hand-marked keytimes** (:func:`loop_to_events`): where the video's keytimes have more events
 than the clip's, the fewest copies with which a part of the looped clip has the video's events.
@@ -48,7 +50,7 @@ from . import _core
 from .errors import InvalidArgumentError
 from .keytimes import FOOT_EVENTS, KeytimeGroup, Keytimes
 
-__all__ = ["Cycle", "find_cycle", "loop_keytimes", "loop_motion", "looped_time"]
+__all__ = ["Cycle", "find_cycle", "loop_keytimes", "loop_motion", "loop_to_events", "looped_time"]
 
 #: Rate (Hz) the clip is described at to search for its cycle.
 CYCLE_RATE = 30.0
