@@ -96,6 +96,7 @@ class Alignment:
     dropped: tuple[str, ...] = ()
     cycle: Cycle | None = None
     copies: int = 0
+    clip_frames: int = 0  # (the clip aligned, before it was looped: its frames)
 
     def looped(self, reference: _core.Motion) -> _core.Motion:
         """The clip as aligned: ``reference`` (the clip given to :func:`align_reference`) with
@@ -103,9 +104,11 @@ class Alignment:
         where the alignment did not loop it."""
         if self.cycle is None or self.copies == 0:
             return reference
-        if self.cycle.end >= reference.num_frames:
+        if self.cycle.end >= reference.num_frames or reference.num_frames != (self.clip_frames or
+                                                                              reference.num_frames):
             raise InvalidArgumentError(f"Alignment: the clip given has {reference.num_frames} frames; the "
-                                       f"one aligned repeats its frames {self.cycle.start}-{self.cycle.end}")
+                                       f"one aligned had {self.clip_frames or 'more'} and repeats its frames "
+                                       f"{self.cycle.start}-{self.cycle.end}")
         return loop_motion(reference, self.cycle, self.copies)
 
     def loop_info(self) -> dict | None:
@@ -313,7 +316,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         else None
     if cycle is not None and usable >= 2.0 * features.duration + cycle.period:
         cycle = None
-    copies = 0
+    copies, clip_frames = 0, reference.num_frames
     if cycle is not None:
         # Enough copies for the video at up to twice the clip's speed within the repeats.
         copies = max(1, int(math.ceil(2.0 * features.duration / cycle.period)) - 1)
@@ -388,4 +391,5 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         ref_of_video[tail] = np.minimum(path_times[-1] + slope * ahead, reference.duration)
     start, end = float(ref_of_video[0]), float(ref_of_video[-1])
     keys, ref_keys, dropped = _carry_events(reference_keytimes, ref_of_video, video_times, start, end)
-    return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped, cycle, copies)
+    return Alignment(ref_of_video, start, end, score, keys, ref_keys, dropped, cycle, copies,
+                     clip_frames if cycle is not None else 0)

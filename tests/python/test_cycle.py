@@ -162,6 +162,8 @@ def test_a_video_with_more_steps_than_the_clip_is_aligned_with_its_repeats(walk)
     # The clip given to reference_part must be the one aligned.
     with pytest.raises(mr.InvalidArgumentError, match="frames"):
         looped.reference_part(clip.slice(0, looped.cycle.end))
+    with pytest.raises(mr.InvalidArgumentError, match="frames"):
+        looped.reference_part(walk)  # (another clip, long enough for the cycle's frames)
 
 
 def test_a_video_longer_than_twice_the_clip_needs_its_repeats(walk) -> None:
