@@ -134,15 +134,11 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     inputs = report.get("inputs") if isinstance(report.get("inputs"), dict) else {}
     looped = inputs.get("reference_looped") or (inputs.get("reference_choice") or {}).get("looped")
     if looped:
-        (a, b), (s0, s1) = looped["cycle_s"], (looped.get("part_s")
-                                                or (inputs.get("reference_choice") or {}).get("window_s"))
-        k = looped["copies"]
-        what = "step" if looped.get("mirrored") else "cycle"
-        turns = ", in turn mirrored (left and right exchanged)," if looped.get("mirrored") else ""
-        again = "once more" if k == 1 else f"{k} more times"
-        lines += [f"The reference repeats: its {a:.2f}-{b:.2f} s {what} ({looped['period_s']:.2f} s) was "
-                  f"repeated {again}{turns} for the video's motion; the reference part is "
-                  f"{s0:.3f}-{s1:.3f} s of that longer clip.", ""]
+        from .align import loop_words
+
+        s0, s1 = looped.get("part_s") or (inputs.get("reference_choice") or {}).get("window_s")
+        lines += [f"The reference repeats: the reference is the part {s0:.3f}-{s1:.3f} s "
+                  f"{loop_words(looped)} (a period of {looped['period_s']:.2f} s), for the video's motion.", ""]
     feet = report["root"]["feet"]
     if feet:
         lines.append("Stance feet (contact point during each contact): " + "; ".join(
