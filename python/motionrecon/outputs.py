@@ -138,7 +138,8 @@ def _report_md(report: dict, result: Reconstruction) -> str:
 
         s0, s1 = looped.get("part_s") or (inputs.get("reference_choice") or {}).get("window_s")
         lines += [f"The reference repeats: the reference is the part {s0:.3f}-{s1:.3f} s "
-                  f"{loop_words(looped)} (a period of {looped['period_s']:.2f} s), for the video's motion.", ""]
+                  f"{loop_words(looped)} (a period of {looped['period_s']:.2f} s), for the video's "
+                  "motion.", ""]
     feet = report["root"]["feet"]
     if feet:
         lines.append("Stance feet (contact point during each contact): " + "; ".join(
