@@ -472,7 +472,11 @@ def _library(args: argparse.Namespace) -> int:
         for e in index["clips"]:
             events = sum(len(v) for v in e["events"].values())
             made = " (keytimes detected and written)" if e["keytimes_detected"] else ""
-            print(f"  {e['name']}: {e['duration_s']:.2f} s at {e['fps']:.0f} fps, {events} events{made}")
+            cycle = e.get("cycle_s")
+            repeats = ("" if cycle is None else f"; repeats every {cycle[1] - cycle[0]:.2f} s"
+                       + (" (a step and its mirror image)" if e.get("cycle_mirrored") else ""))
+            print(f"  {e['name']}: {e['duration_s']:.2f} s at {e['fps']:.0f} fps, {events} events{made}"
+                  f"{repeats}")
         return 0
     if args.top < 1:
         raise MotionreconError(f"--top {args.top}: list at least 1 clip")

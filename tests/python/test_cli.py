@@ -321,7 +321,12 @@ def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library:
     monkeypatch.setattr(module, "reconstruct", spy)
     assert main(["library", "index", str(small_library)]) == 0
     assert (small_library / "cmu_10_04_walk.keytimes.json").exists()
-    assert "detected" in capsys.readouterr().out
+    printed = capsys.readouterr().out
+    assert "detected" in printed
+    # The walk repeats (its gait cycle); the kick does not.
+    walk_line = next(line for line in printed.splitlines() if "cmu_10_04_walk:" in line)
+    kick_line = next(line for line in printed.splitlines() if "cmu_10_01_soccer_kick:" in line)
+    assert "repeats every 1." in walk_line and "repeats" not in kick_line, printed
     assert main(["library", "rank", "--library", str(small_library), "--features",
                  str(video / "features.json"), "--out", str(tmp_path / "rank.json")]) == 0
     ranking = json.loads((tmp_path / "rank.json").read_text())["ranking"]
