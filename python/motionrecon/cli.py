@@ -313,6 +313,10 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         b = a + reference.duration
         video_keys = best.alignment.keytimes
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked, best.clip.mirrored)
+        from .outputs import close_choice
+
+        if notes is not None and close_choice(choice):
+            notes.append(close_choice(choice))
     else:
         reference, profile = _load_rig(args, reference_path, quiet=getattr(args, "quiet", False))
         joint_map = _rig_joint_map(features_path, reference, profile, joint_map)

@@ -118,6 +118,43 @@ def _prior_evidence(branches: dict | None) -> dict | None:
             "prior_sigma": e["prior_sigma"]}
 
 
+#: The library's two best clips within this of each other (relative score) make a close choice.
+CLOSE_CHOICE = 0.10
+
+
+def close_choice(choice: Mapping | None) -> str:
+    """'' or, where the library's best two clips fit the video nearly alike, what to check."""
+    ranking = [r for r in (choice or {}).get("ranking") or [] if r.get("score") is not None]
+    if len(ranking) < 2 or not ranking[0]["score"] > 0:
+        return ""
+    (best, next_best), margin = ranking[:2], ranking[1]["score"] / ranking[0]["score"] - 1.0
+    if margin >= CLOSE_CHOICE:
+        return ""
+    return (f"the library's best two clips fit the video nearly alike ({best['clip']} {best['score']:.3g}, "
+            f"{next_best['clip']} {next_best['score']:.3g}: {margin:.0%} apart); check the choice, or give "
+            "--reference")
+
+
+def _reference_lines(inputs: object) -> list[str]:
+    """report.md's lines on the reference: its file and part, and how the library chose it."""
+    if not isinstance(inputs, dict) or not inputs.get("reference"):
+        return []
+    part = inputs.get("reference_range") or [None, None]
+    where = f" {part[0]:.3f}-{part[1]:.3f} s" if None not in part else ""
+    mirrored = " (its mirror image)" if inputs.get("reference_mirrored") else ""
+    lines = [f"Reference: {inputs['reference']}{where}{mirrored}"]
+    choice = inputs.get("reference_choice")
+    if isinstance(choice, dict):
+        ranking = [r for r in choice.get("ranking") or [] if r.get("score") is not None]
+        nxt = f"; the next best {ranking[1]['clip']} {ranking[1]['score']:.3g}" if len(ranking) > 1 else ""
+        lines.append(f"Chosen from the library: {choice.get('clip')}, alignment score "
+                     f"{choice.get('score', float('nan')):.3g}{nxt}.")
+        close = close_choice(choice)
+        if close:
+            lines.append(f"A close choice: {close}.")
+    return lines
+
+
 def _report_md(report: dict, result: Reconstruction) -> str:
     lines = ["# Reconstruction report", "",
              f"Video: {report['video']['frames']} frames at {report['video']['fps']:g} fps "
@@ -125,6 +162,7 @@ def _report_md(report: dict, result: Reconstruction) -> str:
              f"{report['output']['fps']:.6g} fps.",
              "Focal length: " + ("weak perspective" if report["focal_length"] is None
                                  else f"{report['focal_length']:.4g} (normalised units)"),
+             *_reference_lines(report.get("inputs")),
              "", "Eq. 13 error e(t) per video frame (normalised image units squared), as the paper's Table "
                  "2:", "",
              result.report(), ""]

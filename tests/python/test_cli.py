@@ -340,6 +340,9 @@ def test_reconstruct_from_a_library_without_keytimes(video: Path, small_library:
     a, b = choice["window_s"]
     assert a < 5.2 and b > 4.6  # the kick (4.2-5.7 s is the hand-chosen part)
     assert [r["clip"] for r in choice["ranking"]] == ["cmu_10_01_soccer_kick", "cmu_10_04_walk"]
+    md = (out / "report.md").read_text()
+    assert f"Reference: {small_library / 'cmu_10_01_soccer_kick.bvh'} {a:.3f}-" in md
+    assert "Chosen from the library: cmu_10_01_soccer_kick" in md and "A close choice" not in md
     assert (out / "motion.bvh").exists() and report["table2"]
     # The carried keytimes: no coverage rule, and the matched part's ends are the video's.
     assert len(seen) == 1 and not seen[0].check_coverage and seen[0].warp_ends == "scale"

@@ -299,3 +299,20 @@ def test_a_signal_while_the_folder_switch_module_is_half_imported(monkeypatch):
     with pytest.raises(KeyboardInterrupt):
         cli._on_signal(signal.SIGINT, None)
     assert cli._signalled == [signal.SIGINT]
+
+
+def test_a_close_library_choice_is_said() -> None:
+    # The best two clips' scores 4 % apart (the street video's walk and kick): a note that
+    # says to check; 30 % apart: nothing. report.md names the reference either way.
+    from motionrecon.outputs import _reference_lines, close_choice
+
+    ranking = [{"clip": "walk", "score": 1.40e-3}, {"clip": "kick", "score": 1.45e-3}]
+    choice = {"clip": "walk", "score": 1.40e-3, "ranking": ranking}
+    assert "walk 0.0014, kick 0.00145: 4% apart" in close_choice(choice)
+    far = {**choice, "ranking": [ranking[0], {"clip": "kick", "score": 1.82e-3}]}
+    assert close_choice(far) == ""
+    assert close_choice({"ranking": [ranking[0]]}) == "" and close_choice(None) == ""
+    lines = _reference_lines({"reference": "/lib/walk.bvh", "reference_range": [0.8, 1.9],
+                              "reference_choice": choice})
+    assert lines[0] == "Reference: /lib/walk.bvh 0.800-1.900 s"
+    assert lines[2].startswith("A close choice: the library's best two clips")
