@@ -173,6 +173,7 @@ def _choice(name: str, path: str, alignment, ranked=None, mirrored: bool = False
            "mirrored": mirrored, "looped": alignment.loop_info()}
     if ranked is not None:
         out["ranking"] = [{"clip": r.clip.name, "mirrored": r.clip.mirrored,
+                           "events": sorted({e for g in r.clip.keytimes.groups.values() for e in g.events}),
                            "score": None if r.alignment is None else r.score,
                            "window_s": None if r.alignment is None else [r.alignment.start, r.alignment.end],
                            "reason": r.reason or None} for r in ranked]

@@ -123,12 +123,14 @@ CLOSE_CHOICE = 0.10
 
 
 def close_choice(choice: Mapping | None) -> str:
-    """'' or, where the library's best two clips fit the video nearly alike, what to check."""
+    """'' or, where the library's best two clips fit the video nearly alike and are not the same
+    kind of motion (their clips' kinds of event differ: a kick's impact, a jump's take-offs), what
+    to check."""
     ranking = [r for r in (choice or {}).get("ranking") or [] if r.get("score") is not None]
     if len(ranking) < 2 or not ranking[0]["score"] > 0:
         return ""
     (best, next_best), margin = ranking[:2], ranking[1]["score"] / ranking[0]["score"] - 1.0
-    if margin >= CLOSE_CHOICE:
+    if margin >= CLOSE_CHOICE or best.get("events") == next_best.get("events"):
         return ""
     return (f"the library's best two clips fit the video nearly alike ({best['clip']} {best['score']:.3g}, "
             f"{next_best['clip']} {next_best['score']:.3g}: {margin:.0%} apart); check the choice, or give "

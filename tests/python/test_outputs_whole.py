@@ -306,12 +306,16 @@ def test_a_close_library_choice_is_said() -> None:
     # says to check; 30 % apart: nothing. report.md names the reference either way.
     from motionrecon.outputs import _reference_lines, close_choice
 
-    ranking = [{"clip": "walk", "score": 1.40e-3}, {"clip": "kick", "score": 1.45e-3}]
+    ranking = [{"clip": "walk", "score": 1.40e-3, "events": ["off", "strike"]},
+               {"clip": "kick", "score": 1.45e-3, "events": ["impact", "off", "strike"]}]
     choice = {"clip": "walk", "score": 1.40e-3, "ranking": ranking}
     assert "walk 0.0014, kick 0.00145: 4% apart" in close_choice(choice)
     far = {**choice, "ranking": [ranking[0], {"clip": "kick", "score": 1.82e-3}]}
     assert close_choice(far) == ""
     assert close_choice({"ranking": [ranking[0]]}) == "" and close_choice(None) == ""
+    # Two kicks as close: the same kind of motion, nothing to check.
+    kicks = {**choice, "ranking": [{**ranking[1], "clip": "kick 1"}, {**ranking[1], "clip": "kick 2"}]}
+    assert close_choice(kicks) == ""
     lines = _reference_lines({"reference": "/lib/walk.bvh", "reference_range": [0.8, 1.9],
                               "reference_choice": choice})
     assert lines[0] == "Reference: /lib/walk.bvh 0.800-1.900 s"

@@ -120,6 +120,8 @@ def test_the_command_line_from_the_whole_video(tmp_path: Path, capsys) -> None:
                  "--start", "3.12", "--end", "4.08", "--out", str(out)]) == 0
     report = json.loads((out / "report.json").read_text())
     assert report["inputs"]["reference_choice"]["clip"] == "cmu_10_04_walk"
+    # (The walk fits 4 % better than a kick: report.md says the choice is close.)
+    assert "A close choice" in (out / "report.md").read_text()
     assert report["inputs"]["features_window_s"] == pytest.approx([3.12, 4.08])
     assert report["video"]["frames"] == LAST - FIRST + 1
     assert report["physics"]["flags"] == []
