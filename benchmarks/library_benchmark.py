@@ -107,7 +107,8 @@ def table(rows: list[dict]) -> str:
 
 #: Videos with more steps than their clip: the walk's (clip, video) spans (s) of CMU 10_04; the
 #: clips are later steps of the take than most of the video shows.
-LONGER = {"4 steps against 6": ((2.0, 4.57), (0.9, 4.4)), "3 steps against 6": ((2.9, 4.57), (0.9, 4.4))}
+LONGER = {"6 video steps against a clip of 4": ((2.0, 4.57), (0.9, 4.4)),
+          "6 video steps against a clip of 3": ((2.9, 4.57), (0.9, 4.4))}
 
 
 def longer_videos() -> list[dict]:

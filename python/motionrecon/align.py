@@ -322,7 +322,7 @@ def align_reference(reference: _core.Motion, reference_keytimes: Keytimes, featu
         copies = max(1, int(math.ceil(2.0 * features.duration / cycle.period)) - 1)
         copies += copies % 2 if cycle.mirrored else 0  # (a mirrored half cycle's copies come in pairs)
         try:
-            looped_keys = loop_keytimes(reference_keytimes, cycle, copies, reference.duration)
+            looped_keys = loop_keytimes(reference_keytimes, cycle, copies, reference.duration, exclude)
         except InvalidArgumentError:  # (steps too unlike one another to repeat: as it is)
             cycle, copies = None, 0
     if cycle is not None:

@@ -347,10 +347,16 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             alignment = align_reference(reference, ref_keys, features, num_threads=options.num_threads,
                                         profile=profile)
             reference, ref_keys, first = alignment.reference_part(reference)
-            a, b = a + first, a + first + reference.duration
             video_keys = alignment.keytimes
             choice = _choice(Path(reference_path).stem, reference_path, alignment,
                              mirrored=bool(getattr(args, "mirror_reference", False)))
+            # In the reference file's seconds, as with the library (a: where --reference-range
+            # starts; a looped part's continue past the cycle's end).
+            choice["window_s"] = [a + t for t in choice["window_s"]]
+            if choice["looped"]:
+                cycle = [a + t for t in choice["looped"]["cycle_s"]]
+                choice["looped"] = {**choice["looped"], "cycle_s": cycle}
+            a, b = a + first, a + first + reference.duration
     if profile is not None and not profile.identity:
         from dataclasses import replace
 
@@ -478,8 +484,9 @@ def _library(args: argparse.Namespace) -> int:
             events = sum(len(v) for v in e["events"].values())
             made = " (keytimes detected and written)" if e["keytimes_detected"] else ""
             cycle = e.get("cycle_s")
-            repeats = ("" if cycle is None else f"; repeats every {cycle[1] - cycle[0]:.2f} s"
-                       + (" (a step and its mirror image)" if e.get("cycle_mirrored") else ""))
+            span = 0.0 if cycle is None else cycle[1] - cycle[0]
+            repeats = ("" if cycle is None else f"; a step every {span:.2f} s, mirrored in turn"
+                       if e.get("cycle_mirrored") else f"; repeats every {span:.2f} s")
             print(f"  {e['name']}: {e['duration_s']:.2f} s at {e['fps']:.0f} fps, {events} events{made}"
                   f"{repeats}")
         return 0

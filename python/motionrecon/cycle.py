@@ -253,6 +253,8 @@ def _refine(motion: _core.Motion, start_source: _core.Motion, best: tuple[float,
 def looped_time(t: np.ndarray | float, cycle: Cycle, copies: int) -> np.ndarray | float:
     """Where time ``t`` of the clip lies in the clip looped ``copies`` times (its first
     occurrence: times after the cycle's end move by the copies' periods)."""
+    if copies < 0:
+        raise InvalidArgumentError(f"looped_time: copies must be >= 0, got {copies}")
     end = cycle.end * cycle.frame_time
     return np.where(np.asarray(t) > end + 1e-9, np.asarray(t) + copies * cycle.period, t)
 
@@ -330,12 +332,17 @@ def loop_motion(motion: _core.Motion, cycle: Cycle, copies: int) -> _core.Motion
                         np.concatenate(pieces_q))
 
 
-def _window_shift(times: tuple[float, ...], t_a: float, t_b: float, duration: float) -> float:
+def _window_shift(times: tuple[float, ...], t_a: float, t_b: float, duration: float,
+                  exclude: tuple[float, float] | None = None) -> float:
     """The shift s (|s| <= half the period) of a group's repeat window (t_a + s, t_b + s] that
-    puts both of its ends farthest from the group's events (the nearest shift among equals)."""
+    puts both of its ends farthest from the group's events (the nearest shift among equals),
+    the window inside the clip and clear of ``exclude`` (the cycle's own span is)."""
     half = 0.5 * (t_b - t_a)
     shifts = np.arange(-half, half + 1e-9, 1.0 / 240.0)
-    shifts = shifts[(t_a + shifts >= 0.0) & (t_b + shifts <= duration)]
+    keep = (t_a + shifts >= 0.0) & (t_b + shifts <= duration)
+    if exclude is not None:
+        keep &= (t_b + shifts <= exclude[0]) | (t_a + shifts >= exclude[1])
+    shifts = shifts[keep]
     if not len(times) or not len(shifts):
         return 0.0
     shifts = shifts[np.argsort(np.abs(shifts), kind="stable")]
@@ -344,18 +351,22 @@ def _window_shift(times: tuple[float, ...], t_a: float, t_b: float, duration: fl
     return float(shifts[int(np.argmax(gap >= gap.max() - 1e-9))])
 
 
-def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float | None = None) -> Keytimes:
+def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float | None = None,
+                  exclude: tuple[float, float] | None = None) -> Keytimes:
     """The clip's keytimes for :func:`loop_motion`'s clip: each copy repeats one period of each
     group's events (a mirrored half cycle's mirrored copies: its partner's, left_foot <->
     right_foot), the events after them move by the copies' periods. A group's period is the
     cycle's span (start, end] shifted (by up to half a period, within the clip of ``duration``
     s) so that its ends lie farthest from the group's events: steps are not exactly periodic,
     and an event just before the cycle's start whose next one falls just after its end would
-    otherwise be in no copy. Raises InvalidArgumentError where a foot's strikes and offs would
-    not alternate."""
+    otherwise be in no copy. The shifted span stays clear of ``exclude`` (seconds of the clip
+    left out of an alignment: its events are not repeated). Raises InvalidArgumentError where a
+    foot's strikes and offs would not alternate."""
     t_a, t_b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
     if duration is None:
         duration = max([t_b] + [t for g in keytimes.groups.values() for t in g.times])
+    if copies < 0:
+        raise InvalidArgumentError(f"loop_keytimes: copies must be >= 0, got {copies}")
     if cycle.mirrored and copies % 2:
         raise InvalidArgumentError(f"loop_keytimes: a mirrored half cycle's copies come in pairs, got "
                                    f"{copies}")
@@ -370,7 +381,8 @@ def loop_keytimes(keytimes: Keytimes, cycle: Cycle, copies: int, duration: float
                 raise InvalidArgumentError(f"loop_keytimes: a mirrored half cycle gives {name!r} the events "
                                            f"of {side_partner(name)!r}, which the keytimes lack")
             partner = keytimes.groups[side_partner(name)]
-        shift = _window_shift(tuple(sorted(g.times + partner.times)), t_a, t_b, duration) if copies else 0.0
+        shift = (_window_shift(tuple(sorted(g.times + partner.times)), t_a, t_b, duration, exclude)
+                 if copies else 0.0)
         c0, c1 = t_a + shift, t_b + shift
         pairs = [(t, e) for t, e in zip(g.times, g.events) if t <= c1]
         inside = [(t, e) for t, e in zip(g.times, g.events) if c0 < t <= c1]

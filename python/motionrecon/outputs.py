@@ -123,18 +123,22 @@ CLOSE_CHOICE = 0.10
 
 
 def close_choice(choice: Mapping | None) -> str:
-    """'' or, where the library's best two clips fit the video nearly alike and are not the same
-    kind of motion (their clips' kinds of event differ: a kick's impact, a jump's take-offs), what
-    to check."""
+    """'' or, where the library's best clip and its best of another kind of motion (a clip whose
+    kinds of event differ: a kick's impact, a jump's take-offs; not the best clip's mirror image
+    or another kick) fit the video nearly alike, what to check."""
     ranking = [r for r in (choice or {}).get("ranking") or [] if r.get("score") is not None]
     if len(ranking) < 2 or not ranking[0]["score"] > 0:
         return ""
-    (best, next_best), margin = ranking[:2], ranking[1]["score"] / ranking[0]["score"] - 1.0
-    if margin >= CLOSE_CHOICE or best.get("events") == next_best.get("events"):
+    best = ranking[0]
+    other = next((r for r in ranking[1:] if r.get("events") != best.get("events")), None)
+    if other is None:
         return ""
-    return (f"the library's best two clips fit the video nearly alike ({best['clip']} {best['score']:.3g}, "
-            f"{next_best['clip']} {next_best['score']:.3g}: {margin:.0%} apart); check the choice, or give "
-            "--reference")
+    margin = other["score"] / best["score"] - 1.0
+    if margin >= CLOSE_CHOICE:
+        return ""
+    return (f"the library's best clip and its best of another kind of motion fit the video nearly alike "
+            f"({best['clip']} {best['score']:.3g}, {other['clip']} {other['score']:.3g}: {margin:.0%} "
+            "apart); check the choice, or give --reference")
 
 
 def _reference_lines(inputs: object) -> list[str]:
@@ -144,13 +148,19 @@ def _reference_lines(inputs: object) -> list[str]:
     part = inputs.get("reference_range") or [None, None]
     where = f" {part[0]:.3f}-{part[1]:.3f} s" if None not in part else ""
     mirrored = " (its mirror image)" if inputs.get("reference_mirrored") else ""
-    lines = [f"Reference: {inputs['reference']}{where}{mirrored}"]
     choice = inputs.get("reference_choice")
+    looped = inputs.get("reference_looped") or (choice.get("looped") if isinstance(choice, dict) else None)
+    of_loop = " of the clip looped (below)" if looped and where else ""
+    lines = [f"Reference: {inputs['reference']}{where}{of_loop}{mirrored}"]
     if isinstance(choice, dict):
+        score = f"alignment score {choice.get('score', float('nan')):.3g}"
+        if "ranking" not in choice:
+            # (--reference without --keytimes: the clip given, its part found by the alignment.)
+            lines.append(f"Part found by aligning the clip to the video: {score}; keytimes carried over.")
+            return lines
         ranking = [r for r in choice.get("ranking") or [] if r.get("score") is not None]
         nxt = f"; the next best {ranking[1]['clip']} {ranking[1]['score']:.3g}" if len(ranking) > 1 else ""
-        lines.append(f"Chosen from the library: {choice.get('clip')}, alignment score "
-                     f"{choice.get('score', float('nan')):.3g}{nxt}.")
+        lines.append(f"Chosen from the library: {choice.get('clip')}, {score}{nxt}.")
         close = close_choice(choice)
         if close:
             lines.append(f"A close choice: {close}.")

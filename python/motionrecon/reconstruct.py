@@ -520,7 +520,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
         warp = build_timewarp(reference_keytimes, video_keytimes, ref.duration, tv, skeleton,
                               options.check_coverage, options.warp_ends)
     except InvalidArgumentError as e:
-        hint = _loop_hint(reference, reference_keytimes, video_keytimes)
+        hint = _loop_hint(reference, reference_keytimes, video_keytimes, tv)
         if not hint:
             raise
         raise InvalidArgumentError(str(e) + hint) from None
@@ -722,21 +722,25 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                           features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
 
 
-def _loop_hint(reference: _core.Motion, reference_keytimes: Keytimes, video_keytimes: Keytimes) -> str:
-    """Where the video's keytimes have more events than a repeating reference's, how to loop
-    it (motionrecon.cycle); else ''."""
+def _loop_hint(reference: _core.Motion, reference_keytimes: Keytimes, video_keytimes: Keytimes,
+               video_duration: float) -> str:
+    """Where the video's keytimes have more events than a repeating reference's and a part of it
+    looped has them (motionrecon.cycle.loop_to_events), how to get that part; else ''."""
     from .keytimes import paired_groups
 
     ours, theirs = paired_groups(reference_keytimes, video_keytimes)
     if not any(n in ours.groups and len(g.events) > len(ours.groups[n].events)
                for n, g in theirs.groups.items()):
         return ""
-    from .cycle import find_cycle
+    from .cycle import loop_to_events
 
-    cycle = find_cycle(reference)
-    if cycle is None:
+    try:
+        fitted = loop_to_events(reference, reference_keytimes, video_keytimes, video_duration)
+    except InvalidArgumentError:
+        fitted = None
+    if fitted is None:
         return ""
-    a, b = cycle.start * cycle.frame_time, cycle.end * cycle.frame_time
+    a, b = fitted[2]["cycle_s"]
     return (f"; the reference repeats (its {a:.2f}-{b:.2f} s cycle): motionrecon.cycle.loop_to_events("
             "reference, reference_keytimes, video_keytimes, features.duration) gives a part of it looped "
             "with the video's events (the command line does this itself)")

@@ -393,6 +393,21 @@ def test_a_library_walk_shorter_than_the_video_is_looped(tmp_path: Path, capsys)
     looped = json.loads((ranged / "report.json").read_text())["inputs"]["reference_looped"]
     assert looped["cycle_s"][0] >= 2.0 and looped["part_s"][0] >= 2.0
     assert json.loads((ranged / "report.json").read_text())["inputs"]["reference_range"] == looped["part_s"]
+    # The same range without the video's keytimes: aligned, looped, and reported in the file's
+    # seconds too (not the range's); the part was found, not chosen from a library.
+    found = tmp_path / "found"
+    assert main(["reconstruct", "--reference", str(DATA / "cmu_10_04_walk.bvh"), "--reference-range",
+                 "2.0:4.57", "--features", str(tmp_path / "v" / "features.json"), "--out", str(found),
+                 "--no-figures", "--quiet"]) == 0
+    inputs = json.loads((found / "report.json").read_text())["inputs"]
+    cycle = inputs["reference_choice"]["looped"]["cycle_s"]
+    assert 2.0 <= cycle[0] < cycle[1] <= 4.57, cycle
+    assert inputs["reference_choice"]["window_s"][0] >= 2.0
+    assert inputs["reference_range"][0] == pytest.approx(inputs["reference_choice"]["window_s"][0], abs=0.01)
+    md = (found / "report.md").read_text()
+    assert "of the clip looped (below)" in md and "Part found by aligning the clip" in md, md
+    assert "Chosen from the library" not in md
+    assert f"{cycle[0]:.2f}-{cycle[1]:.2f} s cycle" in md, md
     # Fewer events on the video's side is no reason to loop: the pairing error stands.
     few = mr.load_keytimes(tmp_path / "v" / "keytimes.json").window(0.0, 1.5)
     mr.save_keytimes(few, tmp_path / "few.json")

@@ -231,6 +231,53 @@ def test_the_repeated_events_alternate_where_steps_are_not_exactly_periodic(walk
     mr.Keytimes.from_dict(a.keytimes.to_dict())
 
 
+def test_the_repeated_span_stays_clear_of_an_excluded_span(walk) -> None:
+    # Leave-one-out (the library benchmark's 10_04#3 -> #5): with 3.87-4.64 s left out, the
+    # cycle is 2.52-3.62 s, and the left foot's repeated span, shifted to be far from its events,
+    # reached 2.88-3.97 s, into the excluded take. It stays clear of it, and what is repeated
+    # still alternates.
+    from motionrecon.cycle import _window_shift
+
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    exclude = (3.87, 4.64)
+    c = find_cycle(walk, exclude=exclude)
+    t_a, t_b = c.start * c.frame_time, c.end * c.frame_time
+    assert t_b <= exclude[0]
+    left = tuple(sorted(keys.groups["left_foot"].times))
+    assert t_b + _window_shift(left, t_a, t_b, walk.duration) > exclude[0]  # (unconstrained: into it)
+    for name, g in keys.groups.items():
+        s = _window_shift(tuple(sorted(g.times)), t_a, t_b, walk.duration, exclude)
+        assert t_b + s <= exclude[0] + 1e-9 or t_a + s >= exclude[1] - 1e-9, name
+    looped = loop_keytimes(keys, c, 2, walk.duration, exclude)
+    mr.Keytimes.from_dict(looped.to_dict())
+
+
+def test_negative_copies_are_refused(walk) -> None:
+    keys = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton)
+    c = find_cycle(walk)
+    for call in (lambda: loop_keytimes(keys, c, -1, walk.duration), lambda: looped_time(1.0, c, -1),
+                 lambda: loop_motion(walk, c, -1)):
+        with pytest.raises(mr.InvalidArgumentError, match="copies must be >= 0, got -1"):
+            call()
+
+
+def test_no_loop_hint_where_no_looped_part_has_the_video_events(walk) -> None:
+    # A video event the walk never has (an impact on the left foot): reconstruct() refuses the
+    # pairing, and does not point at loop_to_events, which cannot help.
+    from motionrecon.reconstruct import reconstruct
+
+    clip, clip_keys = _walk_part(walk, 2.0, 4.57)
+    video = synthesize_features(walk, TrackingCamera(azimuth=60.0), fps=25.0, noise_px=1.0, seed=3,
+                                start=0.9, end=4.4)
+    truth = mr.load_keytimes(MOCAP / "cmu_10_04_walk.keytimes.json", walk.skeleton).window(0.9, 4.4)
+    left = truth.groups["left_foot"]
+    odd = mr.Keytimes({**truth.groups, "left_foot": mr.KeytimeGroup(
+        left.joints, (*left.times, 3.45), (*left.events, "impact"))})
+    with pytest.raises(mr.InvalidArgumentError) as info:
+        reconstruct(clip, video, clip_keys, odd)
+    assert "loop_to_events" not in str(info.value), info.value
+
+
 def test_the_part_reaches_as_far_as_the_video_within_whole_frames(walk) -> None:
     # Videos whose events start 0.8 s later, or end 1.5 s before their end: a walk has no 0.8 s
     # without an event, so the part reaches as far as it can without the looped clip's event

@@ -302,7 +302,7 @@ def test_a_signal_while_the_folder_switch_module_is_half_imported(monkeypatch):
 
 
 def test_a_close_library_choice_is_said() -> None:
-    # The best two clips' scores 4 % apart (the street video's walk and kick): a note that
+    # The best clip and the best of another kind 4 % apart (the street video's walk and kick): a note that
     # says to check; 30 % apart: nothing. report.md names the reference either way.
     from motionrecon.outputs import _reference_lines, close_choice
 
@@ -319,4 +319,16 @@ def test_a_close_library_choice_is_said() -> None:
     lines = _reference_lines({"reference": "/lib/walk.bvh", "reference_range": [0.8, 1.9],
                               "reference_choice": choice})
     assert lines[0] == "Reference: /lib/walk.bvh 0.800-1.900 s"
-    assert lines[2].startswith("A close choice: the library's best two clips")
+    assert lines[2].startswith("A close choice: the library's best clip and its best of another kind")
+    # The runner-up the best clip's own mirror image (--mirrored): the kick behind it is compared.
+    mirrored = {**choice, "ranking": [ranking[0], {**ranking[0], "clip": "walk (mirrored)",
+                                                   "score": 1.41e-3}, ranking[1]]}
+    assert "walk 0.0014, kick 0.00145: 4% apart" in close_choice(mirrored)
+    # A clip given (--reference without keytimes) has no ranking: its part was found, not chosen.
+    found = _reference_lines({"reference": "/clips/walk.bvh", "reference_range": [0.8, 1.9],
+                              "reference_choice": {"clip": "walk", "score": 1.4e-3}})
+    assert found[1].startswith("Part found by aligning the clip to the video: alignment score 0.0014")
+    assert not any("library" in line for line in found)
+    looped = _reference_lines({"reference": "/clips/walk.bvh", "reference_range": [0.8, 5.9],
+                               "reference_looped": {"cycle_s": [1.0, 2.1], "period_s": 1.1, "copies": 3}})
+    assert looped[0] == "Reference: /clips/walk.bvh 0.800-5.900 s of the clip looped (below)"
