@@ -831,13 +831,17 @@ def _demo(args: argparse.Namespace) -> int:
     return _run_reconstruct(reference, str(out / "features.json"), str(out / "keytimes.json"), str(out), args)
 
 
-def _features_out(arg: str):  # -> pathlib.Path
-    """--out of the commands that write a features JSON: a file, not a folder."""
+def _features_out(arg: str, source: str | None = None):  # -> pathlib.Path
+    """--out of the commands that write a features JSON: a file, not a folder, and not the
+    command's own input ``source`` (it would be overwritten by what is read from it)."""
     from pathlib import Path
 
     out = Path(arg)
     if arg.endswith(("/", os.sep)) or (out.exists() and not out.is_file()):
         raise MotionreconError(f"--out {arg}: give a file name for the features JSON, not a folder")
+    if source is not None and out.exists() and os.path.samefile(out, source):
+        raise MotionreconError(f"--out {arg}: that is the input {source}; give another file name for the "
+                               "features JSON (the input would be overwritten)")
     return out
 
 
@@ -850,7 +854,10 @@ def _import(args: argparse.Namespace) -> int:
     except ValueError:
         raise MotionreconError(f"--image-size {args.image_size!r}: expected WIDTHxHEIGHT, e.g. "
                                "1920x1080") from None
-    out = _features_out(args.out)
+    if w <= 0 or h <= 0:
+        raise MotionreconError(f"--image-size {args.image_size!r}: the width and the height must be whole "
+                               "numbers of pixels > 0, e.g. 1920x1080")
+    out = _features_out(args.out, args.input)
     mapping = load_detector_map(args.map) if args.map else None
     if args.format == "openpose":
         feats = load_openpose(args.input, args.fps, (w, h), args.person, mapping)
@@ -901,7 +908,7 @@ def _detect(args: argparse.Namespace) -> int:
     from .detectors import load_detector_map
     from .features import save_features
 
-    out = _features_out(args.out)
+    out = _features_out(args.out, args.video)
     person = None
     if args.person is not None:
         try:

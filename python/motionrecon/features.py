@@ -148,6 +148,17 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
     def fail(message: str) -> FileFormatError:
         return FileFormatError(f"{where}: {message}", path=where)
 
+    # A detector's own output given where the features go: say how to import it.
+    detector = ""
+    if isinstance(data, list):
+        detector = ("a list, as a detector's output is (MediaPipe's, COCO's): `motionrecon import "
+                    "--format mediapipe|coco FILE --fps F --image-size WxH --out features.json` makes the "
+                    "features file")
+    elif isinstance(data, dict) and "people" in data:
+        detector = ("one frame of OpenPose's output: `motionrecon import --format openpose FOLDER --fps F "
+                    "--image-size WxH --out features.json` makes the features file from the folder of them")
+    if detector:
+        raise fail(f'expected an object {{"fps", "image_size", "joints", "frames"}}, got {detector}')
     if not isinstance(data, dict):
         raise fail('expected an object {"fps", "image_size", "joints", "frames"}')
     missing = {"fps", "image_size", "joints", "frames"} - set(data)

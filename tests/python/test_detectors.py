@@ -283,3 +283,35 @@ def test_import_keeps_a_part_of_the_video(tmp_path: Path, capsys) -> None:
     assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
                  "--start", "99", "--out", str(tmp_path / "none.json")]) == 1
     assert "--start/--end of" in capsys.readouterr().err and not (tmp_path / "none.json").exists()
+
+
+def test_import_refuses_to_overwrite_its_input_and_a_size_of_zero(tmp_path: Path, capsys) -> None:
+    # --out the detector file itself would replace the landmarks by the features read from them.
+    import shutil
+
+    from motionrecon.cli import main
+
+    src = tmp_path / "landmarks.json"
+    shutil.copy(Path(__file__).resolve().parents[2] / "data" / "video" / "street_walk.mediapipe.json", src)
+    before = src.read_bytes()
+    assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
+                 "--out", str(src)]) == 1
+    assert "that is the input" in capsys.readouterr().err and src.read_bytes() == before
+    for size in ("0x720", "1280x-720"):
+        assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", size,
+                     "--out", str(tmp_path / "f.json")]) == 1
+        err = capsys.readouterr().err
+        assert f"--image-size {size!r}" in err and "> 0" in err and "Warning" not in err, err
+        assert not (tmp_path / "f.json").exists()
+
+
+def test_a_detector_file_given_as_features_says_how_to_import_it(tmp_path: Path) -> None:
+    from motionrecon.features import load_features
+
+    src = Path(__file__).resolve().parents[2] / "data" / "video" / "street_walk.mediapipe.json"
+    with pytest.raises(mr.FileFormatError, match="motionrecon import --format mediapipe"):
+        load_features(src)
+    frame = tmp_path / "frame_000000000000_keypoints.json"
+    frame.write_text(json.dumps({"version": 1.3, "people": []}))
+    with pytest.raises(mr.FileFormatError, match="motionrecon import --format openpose FOLDER"):
+        load_features(frame)
