@@ -367,7 +367,17 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         video_keys = load_rig_keytimes(keytimes_path, reference.skeleton, profile)
         if cut or getattr(args, "end", None) is not None:
             # The keytimes are seconds into the features file, as the features: cut them the same.
+            whole = video_keys
             video_keys = video_keys.window(cut, cut + features.duration + 1e-9)
+            lost = [n for n, g in whole.groups.items() if g.times and not video_keys.groups[n].times]
+            if lost:
+                times = [t for g in whole.groups.values() for t in g.times]
+                span = f"{cut:.3f}-{cut + features.duration:.3f} s"
+                raise MotionreconError(
+                    f"--keytimes {keytimes_path}: its events ({min(times):.3f}-{max(times):.3f} s) lie "
+                    f"outside the part of the features --start/--end keep ({span}), with no event of {lost} "
+                    "in it; keytimes are seconds into the features file, as --start and --end are: shift "
+                    f"them by {cut:.3f} s, or leave out --start/--end if they were marked on the part")
         video_keys.validate(reference.skeleton, features.duration)
         reference, ref_keys, looped = _loop_for_events(reference, ref_keys, video_keys, features.duration)
         if looped is not None:
@@ -396,7 +406,15 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         from dataclasses import replace
 
         options = replace(options, check_coverage=False, warp_ends="scale")
-    result = reconstruct(reference, features, ref_keys, video_keys, options)
+    try:
+        result = reconstruct(reference, features, ref_keys, video_keys, options)
+    except InvalidArgumentError as e:
+        if (keytimes_path is None or choice is not None or args.reference_range or looped is not None
+                or "both sides must list the same events" not in str(e)):
+            raise
+        raise MotionreconError(f"{e}; give --reference-range A:B, a part of {reference_path} with the "
+                               "video's events, or leave out --keytimes to have the part and the keytimes "
+                               "found by aligning the reference to the features") from None
     progress.step("reconstructed")
     absolute = os.path.abspath
     inputs = {"reference": absolute(reference_path), "reference_range": [a, b],

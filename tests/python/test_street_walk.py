@@ -134,3 +134,24 @@ def test_the_command_line_from_the_whole_video(tmp_path: Path, capsys) -> None:
                  str(tmp_path / "k.json"), "--start", "3.12", "--end", "4.08", "--out",
                  str(tmp_path / "hand")]) == 0
     assert json.loads((tmp_path / "hand" / "report.json").read_text())["physics"]["flags"] == []
+    # The keytimes as marked (the part's own time, from 0) with --start/--end: every event falls
+    # before the part, and the error says keytimes are in the features file's time.
+    capsys.readouterr()
+    assert main(["reconstruct", "--quiet", "--reference", str(ROOT / "mocap" / "cmu_10_04_walk.bvh"),
+                 "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes",
+                 str(ROOT / "video" / "street_walk_156-204.keytimes.json"), "--start", "3.12", "--end",
+                 "4.08", "--out", str(tmp_path / "unshifted")]) == 1
+    err = capsys.readouterr().err
+    assert "lie outside the part of the features --start/--end keep (3.120-4.080 s)" in err, err
+    assert "shift them by 3.120 s" in err and not (tmp_path / "unshifted").exists()
+    # The whole walk as the reference with the part's keytimes: the events differ, and the error
+    # names the fixes (a range, or no keytimes).
+    part, marked_file = tmp_path / "part.json", ROOT / "video" / "street_walk_156-204.keytimes.json"
+    assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
+                 "--start", "3.12", "--end", "4.08", "--out", str(part)]) == 0
+    capsys.readouterr()
+    assert main(["reconstruct", "--quiet", "--reference", str(ROOT / "mocap" / "cmu_10_04_walk.bvh"),
+                 "--features", str(part), "--keytimes", str(marked_file), "--out",
+                 str(tmp_path / "whole")]) == 1
+    err = capsys.readouterr().err
+    assert "give --reference-range A:B" in err and "leave out --keytimes" in err, err
