@@ -69,6 +69,26 @@ FOOT_EVENTS = ("strike", "off")
 MAX_SECONDS = 1e6
 
 
+#: The event names the pipeline reads (any other name is free, and only marks a time).
+KNOWN_EVENTS = ("strike", "off", "impact", "takeoff", "landing")
+
+
+def _typo_hint(at: str, events: Sequence[str]) -> str:
+    """'' or, where an event name is not one of KNOWN_EVENTS but nearly is (another case, a
+    letter off), which one it may have meant: free names are allowed, so a misspelt 'strike'
+    shows only as a foot's events out of turn."""
+    import difflib
+
+    for k, e in enumerate(events):
+        if e in KNOWN_EVENTS:
+            continue
+        near = difflib.get_close_matches(e.lower(), KNOWN_EVENTS, n=1, cutoff=0.8)
+        if near:
+            return (f"; {at}.events[{k}] is {safe_text(e)!r}, not an event the pipeline reads: "
+                    f"{near[0]!r}? (event names are case-sensitive)")
+    return ""
+
+
 @dataclass(frozen=True)
 class KeytimeGroup:
     """One group: the joints it drives, its sorted times (s) and their events."""
@@ -170,7 +190,7 @@ class Keytimes:
             for (_, a), (k, b) in zip(contacts, contacts[1:]):
                 if a == b:
                     raise fail(f"{at}.events[{k}] is a second '{b}' in a row; a foot alternates strike and "
-                               "off")
+                               "off" + _typo_hint(at, events))
             groups[name] = KeytimeGroup(tuple(joints), tuple(float(t) for t in times), tuple(events))
         joint_owner: dict[str, str] = {}
         for name, g in groups.items():

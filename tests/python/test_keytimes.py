@@ -223,3 +223,27 @@ def test_clip_part_keeps_whole_frames_and_the_events_inside_them() -> None:
         clip_part(ref, keys, 4.2, 4.2 + 0.4 * ref.frame_time)
     with pytest.raises(mr.InvalidArgumentError, match="start < end"):
         clip_part(ref, keys, 5.0, 4.0)
+
+
+def test_a_misspelt_event_is_named_where_a_foot_then_repeats_one(tmp_path: Path) -> None:
+    # 'strik' or 'Strike' is a free name, so the foot's events read off, off: the error says
+    # which name was probably meant, at its own index.
+    good = json.loads((DATA / "cmu_10_04_walk.keytimes.json").read_text())
+    events = good["groups"]["left_foot"]["events"]
+    k = events.index("strike")
+    for typo in ("strik", "Strike"):
+        bad = json.loads(json.dumps(good))
+        bad["groups"]["left_foot"]["events"][k] = typo
+        p = tmp_path / f"{typo}.json"
+        p.write_text(json.dumps(bad))
+        with pytest.raises(mr.FileFormatError,
+                           match=rf"events\[{k}\] is '{typo}', not an event the pipeline reads: 'strike'\?"):
+            mr.load_keytimes(p)
+    # A free name far from any ('kickoff') gets no guess.
+    bad = json.loads(json.dumps(good))
+    bad["groups"]["left_foot"]["events"][k] = "kickoff"
+    p = tmp_path / "free.json"
+    p.write_text(json.dumps(bad))
+    with pytest.raises(mr.FileFormatError) as info:
+        mr.load_keytimes(p)
+    assert "pipeline reads" not in str(info.value)
