@@ -154,6 +154,10 @@ def _reference_lines(inputs: object) -> list[str]:
     lines = [f"Reference: {inputs['reference']}{where}{of_loop}{mirrored}"]
     if isinstance(choice, dict):
         score = f"alignment score {choice.get('score', float('nan')):.3g}"
+        window = choice.get("window_s")
+        if window and None not in window:
+            # (The alignment's span, which the command prints; the part above is in whole frames.)
+            score = f"the video matched to its {window[0]:.3f}-{window[1]:.3f} s, {score}"
         if "ranking" not in choice:
             # (--reference without --keytimes: the clip given, its part found by the alignment.)
             lines.append(f"Part found by aligning the clip to the video: {score}; keytimes carried over.")

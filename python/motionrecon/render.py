@@ -35,6 +35,9 @@ def _load_result(result_dir: str | os.PathLike, with_features: bool = True) -> t
     """motion.bvh, the checked cameras (one dict per video frame), the focal length, and the
     features (the file report.json names, or RESULT/features.json when that path is gone)."""
     d = Path(result_dir)
+    if d.is_file():
+        raise InvalidArgumentError(f"{d}: a file; give the folder 'motionrecon reconstruct' wrote it in "
+                                   f"({d.parent}), which holds its cameras and report too")
     for name in ("motion.bvh", "cameras.json", "report.json"):
         if not (d / name).is_file():
             raise InvalidArgumentError(f"{d}: no {name}; give a folder written by 'motionrecon reconstruct'")
@@ -144,6 +147,9 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
 
     if start is not None and not (math.isfinite(start) and start >= 0.0):
         raise InvalidArgumentError(f"--start {start}: must be a time >= 0 s into the video")
+    if video is not None and not os.path.isfile(video):
+        raise InvalidArgumentError(f"{video}: no such video file (--video); leave it out to draw on a blank "
+                                   "canvas")
     motion, cam_frames, focal, feats, profile = _load_result(result_dir)
     w, h = feats.image_size
     frames = min(feats.num_frames, len(cam_frames))
@@ -151,7 +157,8 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
     if video is not None:
         cap = cv2.VideoCapture(os.fspath(video))
         if not cap.isOpened():
-            raise InvalidArgumentError(f"{video}: OpenCV cannot open this video")
+            raise InvalidArgumentError(f"{video}: OpenCV cannot open this video; convert it to .mp4 (H.264) "
+                                       "first")
         vw, vh = int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))
         vfps, vcount = cap.get(cv2.CAP_PROP_FPS), int(cap.get(cv2.CAP_PROP_FRAME_COUNT))
         problem = None
@@ -236,8 +243,8 @@ def stick_video(result_dir: str | os.PathLike, out: str | os.PathLike, azimuth: 
     if not (math.isfinite(start) and start >= 0.0 and math.isfinite(last) and start <= last
             <= motion.duration + 1e-9
             and start < motion.duration):
-        raise InvalidArgumentError(f"--start {start} / --end {end}: choose a part of the result's "
-                                   f"0-{motion.duration:.3f} s")
+        given = f"--start {start:g}" + (f" / --end {end:g}" if end is not None else "")
+        raise InvalidArgumentError(f"{given}: choose a part of the result's 0-{motion.duration:.3f} s")
     panels = [("reconstruction", motion, 0.0)] + list(others)
     az, el = math.radians(azimuth), math.radians(elevation)
     right = np.array([math.cos(az), 0.0, -math.sin(az)])

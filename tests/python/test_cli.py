@@ -241,9 +241,17 @@ def test_overlay_and_view_videos(tmp_path: Path, capsys) -> None:
     with Image.open(tmp_path / "p.gif") as gif:
         assert 0 < gif.n_frames < whole / 2
     assert main(["view", str(out), "--quiet", "--start", "9", "--out", str(tmp_path / "q.gif")]) == 1
-    assert "choose a part" in capsys.readouterr().err and not (tmp_path / "q.gif").exists()
+    err = capsys.readouterr().err
+    assert "--start 9: choose a part" in err and "None" not in err and not (tmp_path / "q.gif").exists()
     assert main(["overlay", "--result", str(tmp_path / "nothing")]) == 1
     assert "no motion.bvh" in capsys.readouterr().err
+    # The result's motion.bvh given for its folder; a video that is not there.
+    assert main(["view", str(out / "motion.bvh"), "--quiet", "--out", str(tmp_path / "r.gif")]) == 1
+    assert f"a file; give the folder 'motionrecon reconstruct' wrote it in ({out})" in capsys.readouterr().err
+    assert main(["overlay", "--quiet", "--result", str(out), "--video", str(tmp_path / "none.mp4"), "--out",
+                 str(tmp_path / "n.mp4")]) == 1
+    assert "none.mp4: no such video file (--video)" in capsys.readouterr().err
+    assert not (tmp_path / "r.gif").exists() and not (tmp_path / "n.mp4").exists()
 
 
 def test_overlay_refuses_a_broken_result_and_writes_nothing(tmp_path: Path, capsys) -> None:

@@ -328,6 +328,11 @@ def test_a_close_library_choice_is_said() -> None:
     found = _reference_lines({"reference": "/clips/walk.bvh", "reference_range": [0.8, 1.9],
                               "reference_choice": {"clip": "walk", "score": 1.4e-3}})
     assert found[1].startswith("Part found by aligning the clip to the video: alignment score 0.0014")
+    # The alignment's own span (what the command prints) beside the whole-frame part.
+    spanned = _reference_lines({"reference": "/clips/walk.bvh", "reference_range": [0.833, 1.967],
+                                "reference_choice": {"clip": "walk", "score": 1.4e-3,
+                                                     "window_s": [0.84, 1.96]}})
+    assert "the video matched to its 0.840-1.960 s, alignment score 0.0014" in spanned[1]
     assert not any("library" in line for line in found)
     looped = _reference_lines({"reference": "/clips/walk.bvh", "reference_range": [0.8, 5.9],
                                "reference_looped": {"cycle_s": [1.0, 2.1], "period_s": 1.1, "copies": 3}})
