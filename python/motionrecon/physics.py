@@ -15,6 +15,12 @@ is wrong", gives the formulas and the thresholds):
 * per foot contact: the contact point (the foot point lowest on average during the
   contact) and how far it moves up and down (``lift``: max - min height) and sideways
   (``slide``: the norm of its horizontal extent) between the contact's first and last frame.
+* ``feature_aspect`` (:func:`feature_aspect`): how wide the features are for their height
+  against the timewarped reference seen by its camera-only fits (Table 2's timewarped row), the
+  median over the video's frames. About 1 where the image size is right (0.86-1.03 on the
+  synthetic suites, 0.78 on MediaPipe's street video); a width and a height given the wrong
+  way round squash the person by the frame's aspect ratio squared (0.25 on the street video),
+  which the solve otherwise absorbs with no other flag.
 """
 
 from __future__ import annotations
@@ -27,7 +33,7 @@ import numpy as np
 from . import _core
 from .root import in_intervals
 
-__all__ = ["PhysicsLimits", "PhysicsReport", "check_physics", "camera_view_directions"]
+__all__ = ["PhysicsLimits", "PhysicsReport", "check_physics", "camera_view_directions", "feature_aspect"]
 
 
 @dataclass(frozen=True)
@@ -42,6 +48,8 @@ class PhysicsLimits:
     contact_lift: float = 0.03  # m over a contact
     contact_slide: float = 0.02  # m over a contact
     fit_rms_px: float = 25.0  # 2D fit, pixels RMS over the present features
+    # feature_aspect outside this range: the image size is likely wrong (module doc).
+    feature_aspect: tuple[float, float] = (0.55, 1.8)
 
 
 @dataclass
@@ -54,6 +62,7 @@ class PhysicsReport:
     root_speed_limit: float = PhysicsLimits.root_speed  # m/s, the one the flag used
     # Where the limit is root_speed_factor x the reference's fastest (above the plain limit).
     root_speed_from_reference: bool = False
+    feature_aspect: float | None = None  # (module doc; None: too few frames to tell)
 
     def as_dict(self) -> dict:
         turn = self.camera_turn_deg
@@ -67,6 +76,7 @@ class PhysicsReport:
                                "mean": float(speed.mean()) if speed.size else 0.0,
                                "limit": self.root_speed_limit},
             "contacts": self.contacts,
+            "feature_aspect": self.feature_aspect,
             "flags": list(self.flags),
         }
 
@@ -83,6 +93,26 @@ class PhysicsReport:
                 f"{lift * 100:.1f} cm vertically and {slide * 100:.1f} cm sideways")
 
 
+def feature_aspect(features: np.ndarray, confidences: np.ndarray, predicted: np.ndarray) -> float | None:
+    """The median over frames of sx / sy, the least-squares scales in x and in y that map the
+    ``predicted`` image points (F, P, 2; NaN where none) onto the ``features`` (F, P, 2), both
+    about their means over the frame's present points; None with fewer than 5 frames of 6
+    present points or more."""
+    ratios = []
+    for u, c, p in zip(np.asarray(features, dtype=float), np.asarray(confidences), np.asarray(predicted)):
+        ok = (c > 0) & np.all(np.isfinite(p), axis=1) & np.all(np.isfinite(u), axis=1)
+        if ok.sum() < 6:
+            continue
+        du, dp = u[ok] - u[ok].mean(axis=0), p[ok] - p[ok].mean(axis=0)
+        px, py = float(dp[:, 0] @ dp[:, 0]), float(dp[:, 1] @ dp[:, 1])
+        if not (px > 0 and py > 0):
+            continue
+        sx, sy = float(du[:, 0] @ dp[:, 0]) / px, float(du[:, 1] @ dp[:, 1]) / py
+        if sy > 0:
+            ratios.append(sx / sy)
+    return float(np.median(ratios)) if len(ratios) >= 5 else None
+
+
 def camera_view_directions(rotation_vectors: np.ndarray) -> np.ndarray:
     """(F, 3) world viewing direction R^T (0, 0, -1) of each camera r (F, 3): the direction
     (0, 0, -1) rotated by exp(-r)."""
@@ -97,14 +127,15 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
                   contacts: Mapping[str, Sequence[tuple[float, float]]], feet: Mapping[str, Sequence[str]],
                   fit_rms_px: float = float("nan"), limits: PhysicsLimits = PhysicsLimits(),
                   contact_points: Mapping[tuple[str, int], str] | None = None,
-                  reference_roots: np.ndarray | None = None) -> PhysicsReport:
+                  reference_roots: np.ndarray | None = None, aspect: float | None = None) -> PhysicsReport:
     """The checks above for ``motion`` (output rate, frame n at n * frame_time video seconds),
     ``cameras`` (F_video, >= 3: rotation vectors first) and the contact intervals (video
     seconds) of the feet, whose candidate contact points ``feet`` names. ``contact_points``
     may name the point of (foot, interval index) that the reconstruction planted; other
     contacts use the foot point lowest on average during the contact. ``reference_roots``:
     the timewarped reference's root path at the same frames, whose speed raises the root's
-    limit (module doc)."""
+    limit (module doc). ``aspect``: :func:`feature_aspect` of the video, flagged outside
+    ``limits.feature_aspect``."""
     s = motion.skeleton
     dirs = camera_view_directions(np.asarray(cameras)[:, :3])
     cosines = np.clip(np.sum(dirs[1:] * dirs[:-1], axis=1), -1.0, 1.0)
@@ -166,4 +197,10 @@ def check_physics(motion: _core.Motion, cameras: np.ndarray, video_fps: float,
                          f"{c['slide_m'] * 100:.1f} cm (limit {limits.contact_slide * 100:g})")
     if np.isfinite(fit_rms_px) and fit_rms_px > limits.fit_rms_px:
         flags.append(f"the 2D fit is {fit_rms_px:.1f} px RMS (limit {limits.fit_rms_px:g})")
-    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags, speed_limit, from_reference)
+    low, high = limits.feature_aspect
+    if aspect is not None and not low <= aspect <= high:
+        flags.append(f"the features are {aspect:.2f} times as wide for their height as the reference's poses "
+                     f"fit them (about 1 where the image size is right; limits {low:g}-{high:g}): is the "
+                     "image size WIDTHxHEIGHT the video's, not the other way round?")
+    return PhysicsReport(float(fit_rms_px), turn, speed, report_contacts, flags, speed_limit, from_reference,
+                         aspect)

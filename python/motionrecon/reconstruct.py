@@ -38,7 +38,7 @@ from .errors import InvalidArgumentError
 from .features import Features
 from .keypoints import VIRTUAL_POINTS, with_virtual_points
 from .keytimes import CMU_FEET, Keytimes, missing_foot_name
-from .physics import PhysicsReport, check_physics
+from .physics import PhysicsReport, check_physics, feature_aspect
 from .proportions import offset_groups, scaled_skeleton
 from .retime import RetimeOptions, refine_timewarp, retimed_start
 from .root import RootOptions, contact_intervals, estimate_root, flight_intervals, in_intervals
@@ -714,12 +714,27 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     planted = {} if clip is None else {(c.foot, c.interval): skeleton.point_names[c.point]
                                        for c in clip.contacts
                                         if c.point < skeleton.num_points}
+    # The features' width for their height against the timewarped reference's own camera fits
+    # (a width and height given the wrong way round: physics.feature_aspect).
+    tw_cameras = rows["timewarped"][1]
+    tw_points = predicted_features(reference_solve_skeleton, warped_video.rotations,
+                                   [reference_solve_skeleton.point_index(n) for n in features.point_names],
+                                   np.zeros((features.num_frames, _solver_dofs(reference_solve_skeleton))),
+                                   tw_cameras, focal)
+    aspect = feature_aspect(features.points, features.confidences, tw_points)
     physics = check_physics(motion, cameras, features.fps, contacts,
                             {f: spec["points"] for f, spec in options.feet.items()}, rms_px,
-                            contact_points=planted, reference_roots=warped_dense.root_positions)
+                            contact_points=planted, reference_roots=warped_dense.root_positions,
+                            aspect=aspect)
     timings["total"] = time.perf_counter() - t0
     return Reconstruction(motion, cameras, focal, errors, sol, warp, timings, root_info,
                           features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
+
+
+def _solver_dofs(skeleton: _core.Skeleton) -> int:
+    """The width of the solver's theta on ``skeleton`` (its DOF without the root's translation)."""
+    dm = skeleton.dof_map
+    return dm.num_dofs - (3 if dm.root_translation else 0)
 
 
 def _loop_hint(reference: _core.Motion, reference_keytimes: Keytimes, video_keytimes: Keytimes,

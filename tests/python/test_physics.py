@@ -47,3 +47,18 @@ def test_the_root_speed_limit_is_the_references_kind_of_motion(walk) -> None:
     walking = _check(_moving(walk, 2.9), reference=_moving(walk, 1.4))
     assert walking.root_speed_limit == PhysicsLimits.root_speed and not walking.flags
     assert "from the reference" not in walking.summary()
+
+
+def test_feature_aspect_reads_a_stretch_of_the_image() -> None:
+    # Features that are the prediction stretched 2x in x and 0.5x in y: 4; unstretched: 1;
+    # too few frames or points: None.
+    from motionrecon.physics import feature_aspect
+
+    rng = np.random.default_rng(0)
+    pred = rng.normal(size=(10, 8, 2)) * 0.2
+    conf = np.ones((10, 8))
+    assert feature_aspect(pred * 3.0 + 1.0, conf, pred) == pytest.approx(1.0)
+    assert feature_aspect(pred * np.array([2.0, 0.5]), conf, pred) == pytest.approx(4.0)
+    conf[:, 3:] = 0.0  # (5 points a frame: too few)
+    assert feature_aspect(pred, conf, pred) is None
+    assert feature_aspect(pred[:4], np.ones((4, 8)), pred[:4]) is None

@@ -155,3 +155,18 @@ def test_the_command_line_from_the_whole_video(tmp_path: Path, capsys) -> None:
                  str(tmp_path / "whole")]) == 1
     err = capsys.readouterr().err
     assert "give --reference-range A:B" in err and "leave out --keytimes" in err, err
+
+
+def test_an_image_size_given_the_wrong_way_round_is_flagged(walk) -> None:
+    # 720x1280 for the 1280x720 video: MediaPipe's fractions squash the person, the solve bends
+    # the body to fit, and only the features' aspect against the reference's own camera fits
+    # tells (0.25 against 0.79 with the right size).
+    ref, feats, rk, vk = _inputs()
+    right = walk["clip"].physics.feature_aspect
+    assert 0.7 < right < 1.1 and not any("as wide" in f for f in walk["clip"].physics.flags)
+    swapped = load_mediapipe(ROOT / "video" / "street_walk.mediapipe.json", 50.0, (720, 1280))
+    swapped = replace(swapped, points=swapped.points[FIRST:LAST + 1],
+                      confidences=swapped.confidences[FIRST:LAST + 1])
+    p = reconstruct(ref, swapped, rk, vk, ReconstructOptions()).physics
+    assert p.feature_aspect < 0.4
+    assert any("WIDTHxHEIGHT the video's, not the other way round" in f for f in p.flags), p.flags
