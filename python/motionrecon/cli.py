@@ -373,11 +373,16 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
             if lost:
                 times = [t for g in whole.groups.values() for t in g.times]
                 span = f"{cut:.3f}-{cut + features.duration:.3f} s"
+                if any(g.times for g in video_keys.groups.values()) or not cut > 0:
+                    raise MotionreconError(
+                        f"--keytimes {keytimes_path}: the part of the features --start/--end keep ({span}) "
+                        f"holds no event of {lost}; keep a longer part, or give keytimes without those "
+                        "groups")
                 raise MotionreconError(
-                    f"--keytimes {keytimes_path}: its events ({min(times):.3f}-{max(times):.3f} s) lie "
-                    f"outside the part of the features --start/--end keep ({span}), with no event of {lost} "
-                    "in it; keytimes are seconds into the features file, as --start and --end are: shift "
-                    f"them by {cut:.3f} s, or leave out --start/--end if they were marked on the part")
+                    f"--keytimes {keytimes_path}: its events ({min(times):.3f}-{max(times):.3f} s) all lie "
+                    f"outside the part of the features --start/--end keep ({span}); keytimes are seconds "
+                    f"into the features file, as --start and --end are: shift them by {cut:.3f} s, or leave "
+                    "out --start/--end if they were marked on the part")
         video_keys.validate(reference.skeleton, features.duration)
         reference, ref_keys, looped = _loop_for_events(reference, ref_keys, video_keys, features.duration)
         if looped is not None:
@@ -409,8 +414,14 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
     try:
         result = reconstruct(reference, features, ref_keys, video_keys, options)
     except InvalidArgumentError as e:
+        from .keytimes import paired_groups
+
+        ours, theirs = paired_groups(ref_keys, video_keys)
+        fewer = all(n in ours.groups and len(g.events) <= len(ours.groups[n].events)
+                    for n, g in theirs.groups.items())
         if (keytimes_path is None or choice is not None or args.reference_range or looped is not None
-                or "both sides must list the same events" not in str(e)):
+                or "both sides must list the same events" not in str(e)
+                or "left and right exchanged" in str(e) or not fewer):
             raise
         raise MotionreconError(f"{e}; give --reference-range A:B, a part of {reference_path} with the "
                                "video's events, or leave out --keytimes to have the part and the keytimes "
@@ -857,7 +868,7 @@ def _features_out(arg: str, source: str | None = None):  # -> pathlib.Path
     out = Path(arg)
     if arg.endswith(("/", os.sep)) or (out.exists() and not out.is_file()):
         raise MotionreconError(f"--out {arg}: give a file name for the features JSON, not a folder")
-    if source is not None and out.exists() and os.path.samefile(out, source):
+    if source is not None and out.exists() and os.path.exists(source) and os.path.samefile(out, source):
         raise MotionreconError(f"--out {arg}: that is the input {source}; give another file name for the "
                                "features JSON (the input would be overwritten)")
     return out

@@ -154,7 +154,7 @@ def _parse(data: object, where: str, skeleton: _core.Skeleton | None,
         detector = ("a list, as a detector's output is (MediaPipe's, COCO's): `motionrecon import "
                     "--format mediapipe|coco FILE --fps F --image-size WxH --out features.json` makes the "
                     "features file")
-    elif isinstance(data, dict) and "people" in data:
+    elif isinstance(data, dict) and "people" in data and "frames" not in data:
         detector = ("one frame of OpenPose's output: `motionrecon import --format openpose FOLDER --fps F "
                     "--image-size WxH --out features.json` makes the features file from the folder of them")
     if detector:

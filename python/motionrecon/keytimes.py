@@ -69,23 +69,29 @@ FOOT_EVENTS = ("strike", "off")
 MAX_SECONDS = 1e6
 
 
-#: The event names the pipeline reads (any other name is free, and only marks a time).
+#: The event names motionrecon gives meaning to or writes: a foot's strike and off (its
+#: contacts), and what the contact detector marks besides (a kick's impact, a jump's take-off and
+#: landing). Any other name is free, and only marks a time.
 KNOWN_EVENTS = ("strike", "off", "impact", "takeoff", "landing")
 
 
-def _typo_hint(at: str, events: Sequence[str]) -> str:
+def _typo_hint(at: str, events: Sequence[str], first: int = 0, last: int | None = None) -> str:
     """'' or, where an event name is not one of KNOWN_EVENTS but nearly is (another case, a
     letter off), which one it may have meant: free names are allowed, so a misspelt 'strike'
-    shows only as a foot's events out of turn."""
+    shows only as a foot's events out of turn. Names between ``first`` and ``last`` (where the
+    turn was missed) are looked at before the rest."""
     import difflib
 
-    for k, e in enumerate(events):
+    last = len(events) - 1 if last is None else last
+    order = list(range(first, last + 1)) + [k for k in range(len(events)) if not first <= k <= last]
+    for k in order:
+        e = events[k]
         if e in KNOWN_EVENTS:
             continue
         near = difflib.get_close_matches(e.lower(), KNOWN_EVENTS, n=1, cutoff=0.8)
         if near:
-            return (f"; {at}.events[{k}] is {safe_text(e)!r}, not an event the pipeline reads: "
-                    f"{near[0]!r}? (event names are case-sensitive)")
+            case = " (event names are case-sensitive)" if e.lower() == near[0] else ""
+            return f"; {at}.events[{k}] is {safe_text(e)!r}, not a name motionrecon knows: {near[0]!r}?{case}"
     return ""
 
 
@@ -187,10 +193,10 @@ class Keytimes:
                     raise fail(f"{at}.times[{k}] = {t} s is not after times[{k - 1}] = {times[k - 1]} s; "
                                "keytimes must be strictly increasing within a group")
             contacts = [(k, e) for k, e in enumerate(events) if e in FOOT_EVENTS]
-            for (_, a), (k, b) in zip(contacts, contacts[1:]):
+            for (j, a), (k, b) in zip(contacts, contacts[1:]):
                 if a == b:
                     raise fail(f"{at}.events[{k}] is a second '{b}' in a row; a foot alternates strike and "
-                               "off" + _typo_hint(at, events))
+                               "off" + _typo_hint(at, events, j + 1, k - 1))
             groups[name] = KeytimeGroup(tuple(joints), tuple(float(t) for t in times), tuple(events))
         joint_owner: dict[str, str] = {}
         for name, g in groups.items():

@@ -18,9 +18,12 @@ is wrong", gives the formulas and the thresholds):
 * ``feature_aspect`` (:func:`feature_aspect`): how wide the features are for their height
   against the timewarped reference seen by its camera-only fits (Table 2's timewarped row), the
   median over the video's frames. About 1 where the image size is right (0.86-1.03 on the
-  synthetic suites, 0.78 on MediaPipe's street video); a width and a height given the wrong
-  way round squash the person by the frame's aspect ratio squared (0.25 on the street video),
-  which the solve otherwise absorbs with no other flag.
+  synthetic suites, 0.79 on MediaPipe's street video). A detector that gives fractions of the
+  image (MediaPipe) and a width and a height given the wrong way round squash the person by the
+  frame's aspect ratio squared, which the solve otherwise absorbs with no other flag; the camera
+  fit absorbs part of it too, so what is measured is less: 0.25 for the 16:9 street video
+  swapped, 1.4-1.6 for a portrait 9:16 one, 0.66-0.71 and 1.2-1.3 for 4:3 and 3:4 (the last two
+  mostly not flagged: closer to what a real detector's own points give).
 """
 
 from __future__ import annotations
@@ -49,7 +52,7 @@ class PhysicsLimits:
     contact_slide: float = 0.02  # m over a contact
     fit_rms_px: float = 25.0  # 2D fit, pixels RMS over the present features
     # feature_aspect outside this range: the image size is likely wrong (module doc).
-    feature_aspect: tuple[float, float] = (0.55, 1.8)
+    feature_aspect: tuple[float, float] = (0.6, 1.3)
 
 
 @dataclass
@@ -88,9 +91,12 @@ class PhysicsReport:
         # (The speed limit, where the reference's own speed raised it above the default.)
         limit = (f" (limit {self.root_speed_limit:.2f}, from the reference's own fastest)"
                  if self.root_speed_from_reference else "")
+        aspect = ("" if self.feature_aspect is None else
+                  f"; the features {self.feature_aspect:.2f} times as wide for their height as the "
+                  "reference's poses fit them")
         return (f"2D fit {self.fit_rms_px:.1f} px RMS; camera turns at most {turn:.1f} deg per video frame; "
                 f"root speed at most {speed:.2f} m/s{limit}; stance contact points move at most "
-                f"{lift * 100:.1f} cm vertically and {slide * 100:.1f} cm sideways")
+                f"{lift * 100:.1f} cm vertically and {slide * 100:.1f} cm sideways{aspect}")
 
 
 def feature_aspect(features: np.ndarray, confidences: np.ndarray, predicted: np.ndarray) -> float | None:

@@ -147,7 +147,9 @@ def overlay_video(result_dir: str | os.PathLike, out: str | os.PathLike,
 
     if start is not None and not (math.isfinite(start) and start >= 0.0):
         raise InvalidArgumentError(f"--start {start}: must be a time >= 0 s into the video")
-    if video is not None and not os.path.isfile(video):
+    # (OpenCV also opens image sequences, frames/%04d.png, and URLs: only a plain path must exist.)
+    plain = video is not None and "%" not in os.fspath(video) and "://" not in os.fspath(video)
+    if plain and not os.path.isfile(video):
         raise InvalidArgumentError(f"{video}: no such video file (--video); leave it out to draw on a blank "
                                    "canvas")
     motion, cam_frames, focal, feats, profile = _load_result(result_dir)

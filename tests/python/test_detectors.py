@@ -315,3 +315,20 @@ def test_a_detector_file_given_as_features_says_how_to_import_it(tmp_path: Path)
     frame.write_text(json.dumps({"version": 1.3, "people": []}))
     with pytest.raises(mr.FileFormatError, match="motionrecon import --format openpose FOLDER"):
         load_features(frame)
+
+
+def test_a_features_file_with_extra_keys_is_still_one_and_import_names_a_missing_input(tmp_path: Path,
+                                                                                        capsys) -> None:
+    # A "people" key beside "frames" is an extra key of a features file, not OpenPose's frame; a
+    # missing detector file is said to be missing even where --out exists.
+    from motionrecon.cli import main
+    from motionrecon.features import load_features
+
+    p = tmp_path / "f.json"
+    p.write_text(json.dumps({"fps": 30, "image_size": [100, 100], "joints": ["Hips"], "people": [],
+                             "frames": [[[1, 2]], [[1, 2]]]}))
+    assert load_features(p).num_frames == 2
+    assert main(["import", "--format", "mediapipe", str(tmp_path / "none.json"), "--fps", "50",
+                 "--image-size", "1280x720", "--out", str(p)]) == 1
+    err = capsys.readouterr().err
+    assert "none.json" in err and "Errno" not in err, err

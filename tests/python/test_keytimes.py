@@ -236,9 +236,11 @@ def test_a_misspelt_event_is_named_where_a_foot_then_repeats_one(tmp_path: Path)
         bad["groups"]["left_foot"]["events"][k] = typo
         p = tmp_path / f"{typo}.json"
         p.write_text(json.dumps(bad))
-        with pytest.raises(mr.FileFormatError,
-                           match=rf"events\[{k}\] is '{typo}', not an event the pipeline reads: 'strike'\?"):
+        expected = rf"events\[{k}\] is '{typo}', not a name motionrecon knows: 'strike'\?"
+        with pytest.raises(mr.FileFormatError, match=expected) as info:
             mr.load_keytimes(p)
+        # (Another case is said to be one; a letter off is not.)
+        assert ("case-sensitive" in str(info.value)) == (typo == "Strike")
     # A free name far from any ('kickoff') gets no guess.
     bad = json.loads(json.dumps(good))
     bad["groups"]["left_foot"]["events"][k] = "kickoff"
@@ -246,4 +248,4 @@ def test_a_misspelt_event_is_named_where_a_foot_then_repeats_one(tmp_path: Path)
     p.write_text(json.dumps(bad))
     with pytest.raises(mr.FileFormatError) as info:
         mr.load_keytimes(p)
-    assert "pipeline reads" not in str(info.value)
+    assert "motionrecon knows" not in str(info.value)

@@ -142,8 +142,15 @@ def test_the_command_line_from_the_whole_video(tmp_path: Path, capsys) -> None:
                  str(ROOT / "video" / "street_walk_156-204.keytimes.json"), "--start", "3.12", "--end",
                  "4.08", "--out", str(tmp_path / "unshifted")]) == 1
     err = capsys.readouterr().err
-    assert "lie outside the part of the features --start/--end keep (3.120-4.080 s)" in err, err
+    assert "all lie outside the part of the features --start/--end keep (3.120-4.080 s)" in err, err
     assert "shift them by 3.120 s" in err and not (tmp_path / "unshifted").exists()
+    # A part that keeps one foot's events but none of the other's: no shift to suggest.
+    assert main(["reconstruct", "--quiet", "--reference", str(ROOT / "mocap" / "cmu_10_04_walk.bvh"),
+                 "--reference-range", "1.95:3.2167", "--features", str(feats), "--keytimes",
+                 str(tmp_path / "k.json"), "--start", "3.12", "--end", "3.2", "--out",
+                 str(tmp_path / "short")]) == 1
+    err = capsys.readouterr().err
+    assert "holds no event of" in err and "keep a longer part" in err and "shift" not in err, err
     # The whole walk as the reference with the part's keytimes: the events differ, and the error
     # names the fixes (a range, or no keytimes).
     part, marked_file = tmp_path / "part.json", ROOT / "video" / "street_walk_156-204.keytimes.json"
@@ -170,3 +177,30 @@ def test_an_image_size_given_the_wrong_way_round_is_flagged(walk) -> None:
     p = reconstruct(ref, swapped, rk, vk, ReconstructOptions()).physics
     assert p.feature_aspect < 0.4
     assert any("WIDTHxHEIGHT the video's, not the other way round" in f for f in p.flags), p.flags
+
+
+
+def test_mirrored_keytimes_get_the_mirror_hint_and_not_a_range(tmp_path: Path, capsys) -> None:
+    # The part's keytimes with the feet exchanged: the reference's events match them mirrored, so
+    # the error says to mirror it, not to pick another range.
+    from motionrecon.cli import main
+    from motionrecon.mirror import mirror_keytimes
+
+    src = ROOT / "video" / "street_walk.mediapipe.json"
+    part = tmp_path / "part.json"
+    assert main(["import", "--format", "mediapipe", str(src), "--fps", "50", "--image-size", "1280x720",
+                 "--start", "3.12", "--end", "4.08", "--out", str(part)]) == 0
+    from motionrecon.keytimes import clip_part
+
+    # The walk's 1.5-2.45 s: the left foot's off, the right foot's strike; mirrored, the other way.
+    ref = mr.load_bvh(ROOT / "mocap" / "cmu_10_04_walk.bvh")
+    keys = mr.load_keytimes(ROOT / "mocap" / "cmu_10_04_walk.keytimes.json", ref.skeleton)
+    first = clip_part(ref, keys, 1.5, 2.45)
+    mr.save_keytimes(mirror_keytimes(first.keytimes), tmp_path / "mirrored.json")
+    mr.save_bvh(first.motion, tmp_path / "first.bvh")
+    mr.save_keytimes(first.keytimes, tmp_path / "first.keytimes.json")
+    capsys.readouterr()
+    assert main(["reconstruct", "--quiet", "--reference", str(tmp_path / "first.bvh"), "--features",
+                 str(part), "--keytimes", str(tmp_path / "mirrored.json"), "--out", str(tmp_path / "o")]) == 1
+    err = capsys.readouterr().err
+    assert "--mirror-reference" in err and "give --reference-range" not in err, err
