@@ -104,19 +104,19 @@ def feature_aspect(features: np.ndarray, confidences: np.ndarray, predicted: np.
     ``predicted`` image points (F, P, 2; NaN where none) onto the ``features`` (F, P, 2), both
     about their means over the frame's present points; None with fewer than 5 frames of 6
     present points or more."""
-    ratios = []
-    for u, c, p in zip(np.asarray(features, dtype=float), np.asarray(confidences), np.asarray(predicted)):
-        ok = (c > 0) & np.all(np.isfinite(p), axis=1) & np.all(np.isfinite(u), axis=1)
-        if ok.sum() < 6:
-            continue
-        du, dp = u[ok] - u[ok].mean(axis=0), p[ok] - p[ok].mean(axis=0)
-        px, py = float(dp[:, 0] @ dp[:, 0]), float(dp[:, 1] @ dp[:, 1])
-        if not (px > 0 and py > 0):
-            continue
-        sx, sy = float(du[:, 0] @ dp[:, 0]) / px, float(du[:, 1] @ dp[:, 1]) / py
-        if sy > 0:
-            ratios.append(sx / sy)
-    return float(np.median(ratios)) if len(ratios) >= 5 else None
+    u, p = np.asarray(features, dtype=float), np.asarray(predicted, dtype=float)
+    ok = ((np.asarray(confidences) > 0) & np.all(np.isfinite(p), axis=2) & np.all(np.isfinite(u), axis=2))
+    w = ok[..., None].astype(float)
+    count = ok.sum(axis=1)
+    n = np.maximum(count, 1)[:, None, None]
+    u0, p0 = np.where(ok[..., None], u, 0.0), np.where(ok[..., None], p, 0.0)
+    du = (u0 - u0.sum(axis=1, keepdims=True) / n) * w
+    dp = (p0 - p0.sum(axis=1, keepdims=True) / n) * w
+    pp, up = np.sum(dp * dp, axis=1), np.sum(du * dp, axis=1)  # (F, 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        sx, sy = up[:, 0] / pp[:, 0], up[:, 1] / pp[:, 1]
+    good = (count >= 6) & (pp[:, 0] > 0) & (pp[:, 1] > 0) & (sy > 0)
+    return float(np.median(sx[good] / sy[good])) if good.sum() >= 5 else None
 
 
 def camera_view_directions(rotation_vectors: np.ndarray) -> np.ndarray:

@@ -80,6 +80,8 @@ PRIOR_TAU = 0.16
 PRIOR_TIGHTEST = 0.3
 #: The most (every stride-th) video frames the proportions are decided on.
 PROPORTION_FRAMES = 128
+#: At most this many video frames (every k-th) give physics.feature_aspect's median.
+ASPECT_FRAMES = 200
 #: rad/s: a steady camera's heading and tilt rates (ClipSolverOptions.camera_heading_rate_sigma
 #: and camera_tilt_rate_sigma) with ``camera`` "steady", or "auto" when the clip shows it.
 STEADY_HEADING_SIGMA = 0.1
@@ -715,13 +717,15 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                                        for c in clip.contacts
                                         if c.point < skeleton.num_points}
     # The features' width for their height against the timewarped reference's own camera fits
-    # (a width and height given the wrong way round: physics.feature_aspect).
-    tw_cameras = rows["timewarped"][1]
-    tw_points = predicted_features(reference_solve_skeleton, warped_video.rotations,
+    # (a width and height given the wrong way round: physics.feature_aspect), a median over at
+    # most ASPECT_FRAMES frames spread over the video.
+    every = slice(None, None, max(1, math.ceil(features.num_frames / ASPECT_FRAMES)))
+    tw_points = predicted_features(reference_solve_skeleton, warped_video.rotations[every],
                                    [reference_solve_skeleton.point_index(n) for n in features.point_names],
-                                   np.zeros((features.num_frames, _solver_dofs(reference_solve_skeleton))),
-                                   tw_cameras, focal)
-    aspect = feature_aspect(features.points, features.confidences, tw_points)
+                                   np.zeros((len(warped_video.rotations[every]),
+                                             _solver_dofs(reference_solve_skeleton))),
+                                   rows["timewarped"][1][every], focal)
+    aspect = feature_aspect(features.points[every], features.confidences[every], tw_points)
     physics = check_physics(motion, cameras, features.fps, contacts,
                             {f: spec["points"] for f, spec in options.feet.items()}, rms_px,
                             contact_points=planted, reference_roots=warped_dense.root_positions,
