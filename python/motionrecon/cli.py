@@ -1370,7 +1370,16 @@ def main(argv: list[str] | None = None) -> int:
     pcheck.add_argument("clip", help="a BVH clip")
     pcheck.add_argument("--profile", default=None, help="the profile to check (default: the shipped ones)")
     pcheck.add_argument("--scale", type=float, default=None, help="metres per file unit (default: infer)")
-    args = parser.parse_args(argv)
+    args, unknown = parser.parse_known_args(argv)
+    if unknown:
+        # (Said by the command's own parser, with its usage: the main parser's would list only
+        # the command built, "motionrecon [-h] [--version] {keytimes} ...".)
+        command = sub._sub.choices.get(args.command, parser)
+        for action in list(getattr(command, "_actions", [])):
+            chosen = getattr(args, action.dest, None)
+            if isinstance(action, argparse._SubParsersAction) and chosen in action.choices:
+                command = action.choices[chosen]
+        command.error(f"unrecognized arguments: {' '.join(unknown)}")
     handlers = {"demo": _demo, "reconstruct": _reconstruct, "batch": _batch, "synth": _synth,
                 "import": _import, "overlay": _overlay, "view": _view, "info": _info, "library": _library,
                 "keytimes": _keytimes, "detect": _detect, "profile": _profile}

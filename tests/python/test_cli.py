@@ -133,6 +133,20 @@ def test_help_explains_the_commands(capsys) -> None:
         assert flag in text
 
 
+def test_an_unknown_option_is_said_by_its_command(capsys) -> None:
+    # The main parser built with only the command asked for would show "motionrecon [-h]
+    # [--version] {keytimes} ..."; the command's own usage and name say it, nested ones too.
+    for argv, prog in ((["keytimes", "--features", "f.json", "--out", "k.json", "--quiet"],
+                        "motionrecon keytimes"),
+                       (["library", "index", "lib", "--bogus"], "motionrecon library index"),
+                       (["profile", "check", "x.bvh", "--bogus"], "motionrecon profile check")):
+        with pytest.raises(SystemExit) as e:
+            main(argv)
+        assert e.value.code == 2
+        err = capsys.readouterr().err
+        assert f"usage: {prog} " in err and f"{prog}: error: unrecognized arguments: {argv[-1]}" in err, err
+
+
 def test_only_the_command_asked_for_is_built_and_it_is_the_same(capsys, monkeypatch) -> None:
     # main() builds the parser of the command in argv only (and for --help, a listing of the
     # commands without their options); each help (every option, default and text) must be what
