@@ -186,16 +186,14 @@ def _loop_for_events(reference, ref_keys, video_keys, duration: float):
     looped part with the video's events (motionrecon.cycle.loop_to_events) and what was looped.
     Otherwise as they are: reconstruct's check then says what differs (and hints at a mirror)."""
     from .errors import InvalidArgumentError
-    from .keytimes import check_keytime_pair, paired_groups
+    from .keytimes import check_keytime_pair, more_events
 
     try:
         check_keytime_pair(ref_keys, video_keys)
         return reference, ref_keys, None
     except InvalidArgumentError:
         pass
-    ours, theirs = paired_groups(ref_keys, video_keys)
-    if not any(name in ours.groups and len(g.events) > len(ours.groups[name].events)
-               for name, g in theirs.groups.items()):
+    if not more_events(ref_keys, video_keys):
         return reference, ref_keys, None
     from .cycle import loop_to_events
 
@@ -316,8 +314,9 @@ def reconstruct_folder(reference_path: str | None, features_path: str, keytimes_
         choice = _choice(best.clip.name, best.clip.path, best.alignment, ranked, best.clip.mirrored)
         from .outputs import close_choice
 
-        if notes is not None and close_choice(choice):
-            notes.append(close_choice(choice))
+        close = close_choice(choice)
+        if notes is not None and close:
+            notes.append(close)
     else:
         reference, profile = _load_rig(args, reference_path, quiet=getattr(args, "quiet", False))
         joint_map = _rig_joint_map(features_path, reference, profile, joint_map)
@@ -1375,7 +1374,7 @@ def main(argv: list[str] | None = None) -> int:
         # (Said by the command's own parser, with its usage: the main parser's would list only
         # the command built, "motionrecon [-h] [--version] {keytimes} ...".)
         command = sub._sub.choices.get(args.command, parser)
-        for action in list(getattr(command, "_actions", [])):
+        for action in getattr(command, "_actions", []):
             chosen = getattr(args, action.dest, None)
             if isinstance(action, argparse._SubParsersAction) and chosen in action.choices:
                 command = action.choices[chosen]

@@ -308,6 +308,15 @@ def paired_groups(reference: Keytimes, video: Keytimes) -> tuple[Keytimes, Keyti
     return keep(reference, video), keep(video, reference)
 
 
+def more_events(reference: Keytimes, video: Keytimes) -> bool:
+    """Whether some group of the video's (paired as :func:`paired_groups` pairs them) marks more
+    events than the reference's same group: what looping a repeating reference can meet
+    (motionrecon.cycle.loop_to_events)."""
+    ours, theirs = paired_groups(reference, video)
+    return any(n in ours.groups and len(g.events) > len(ours.groups[n].events)
+               for n, g in theirs.groups.items())
+
+
 def check_keytime_pair(reference: Keytimes, video: Keytimes) -> None:
     """Raise unless both sides have the same groups with the same events in the same order (a
     group without events that the other side lacks counts as absent: paired_groups)."""

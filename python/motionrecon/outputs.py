@@ -141,6 +141,13 @@ def close_choice(choice: Mapping | None) -> str:
             "apart); check the choice, or give --reference")
 
 
+def _looped(inputs: Mapping) -> dict | None:
+    """What was looped of the reference (report.json's inputs): hand keytimes' reference_looped,
+    else the alignment's reference_choice.looped; None where nothing was."""
+    choice = inputs.get("reference_choice")
+    return inputs.get("reference_looped") or (choice.get("looped") if isinstance(choice, dict) else None)
+
+
 def _reference_lines(inputs: object) -> list[str]:
     """report.md's lines on the reference: its file and part, and how the library chose it."""
     if not isinstance(inputs, dict) or not inputs.get("reference"):
@@ -149,8 +156,7 @@ def _reference_lines(inputs: object) -> list[str]:
     where = f" {part[0]:.3f}-{part[1]:.3f} s" if None not in part else ""
     mirrored = " (its mirror image)" if inputs.get("reference_mirrored") else ""
     choice = inputs.get("reference_choice")
-    looped = inputs.get("reference_looped") or (choice.get("looped") if isinstance(choice, dict) else None)
-    of_loop = " of the clip looped (below)" if looped and where else ""
+    of_loop = " of the clip looped (below)" if _looped(inputs) and where else ""
     lines = [f"Reference: {inputs['reference']}{where}{of_loop}{mirrored}"]
     if isinstance(choice, dict):
         score = f"alignment score {choice.get('score', float('nan')):.3g}"
@@ -186,7 +192,7 @@ def _report_md(report: dict, result: Reconstruction) -> str:
     if held:
         lines += [held, ""]
     inputs = report.get("inputs") if isinstance(report.get("inputs"), dict) else {}
-    looped = inputs.get("reference_looped") or (inputs.get("reference_choice") or {}).get("looped")
+    looped = _looped(inputs)
     if looped:
         from .align import loop_words
 

@@ -722,8 +722,7 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
     every = slice(None, None, max(1, math.ceil(features.num_frames / ASPECT_FRAMES)))
     tw_points = predicted_features(reference_solve_skeleton, warped_video.rotations[every],
                                    [reference_solve_skeleton.point_index(n) for n in features.point_names],
-                                   np.zeros((len(warped_video.rotations[every]),
-                                             _solver_dofs(reference_solve_skeleton))),
+                                   np.zeros((len(warped_video.rotations[every]), sol.theta.shape[1])),
                                    rows["timewarped"][1][every], focal)
     aspect = feature_aspect(features.points[every], features.confidences[every], tw_points)
     physics = check_physics(motion, cameras, features.fps, contacts,
@@ -735,21 +734,13 @@ def reconstruct(reference: _core.Motion, features: Features, reference_keytimes:
                           features.fps, clip, branches, physics, faults, clip_frames, retimed, proportions)
 
 
-def _solver_dofs(skeleton: _core.Skeleton) -> int:
-    """The width of the solver's theta on ``skeleton`` (its DOF without the root's translation)."""
-    dm = skeleton.dof_map
-    return dm.num_dofs - (3 if dm.root_translation else 0)
-
-
 def _loop_hint(reference: _core.Motion, reference_keytimes: Keytimes, video_keytimes: Keytimes,
                video_duration: float) -> str:
     """Where the video's keytimes have more events than a repeating reference's and a part of it
     looped has them (motionrecon.cycle.loop_to_events), how to get that part; else ''."""
-    from .keytimes import paired_groups
+    from .keytimes import more_events
 
-    ours, theirs = paired_groups(reference_keytimes, video_keytimes)
-    if not any(n in ours.groups and len(g.events) > len(ours.groups[n].events)
-               for n, g in theirs.groups.items()):
+    if not more_events(reference_keytimes, video_keytimes):
         return ""
     from .cycle import loop_to_events
 
