@@ -291,6 +291,14 @@ std::vector<FrameSolution> SolveAll(const SolverOptions& options, const PoseProb
     internal::ParallelFor(static_cast<int>(again.size()), threads, [&](int i) { solve_chunk(again[i]); });
   }
 
+  // No frame solved and none with an error to show (every start failed, e.g. given cameras
+  // with the body behind them and no paper 5.3 camera at this focal length): as when no frame
+  // could initialise the camera, an error rather than frames of infinite error.
+  bool any_solved = false;
+  for (int f = 0; f < nf && !any_solved; ++f)
+    any_solved = enough[f] && (!(results[f].flags & kSolverFailure) || std::isfinite(results[f].error));
+  if (!any_solved) throw InvalidArgument(no_camera);
+
   // 3. Frames with too few features: reference pose, interpolated camera.
   std::vector<Camera> solved(nf);
   std::vector<char> has_solved(nf, 0);
